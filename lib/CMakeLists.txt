@@ -1,0 +1,25 @@
+# seamstream core: pure C++, no OS calls, no heap after init, no exceptions, no RTTI.
+add_library(seamstream_core STATIC
+  src/curvature.cpp
+  src/rng.cpp
+  src/simplifier.cpp)
+target_include_directories(seamstream_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+target_link_libraries(seamstream_core PRIVATE Eigen3::Eigen)
+target_compile_options(seamstream_core PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fno-exceptions -fno-rtti -fno-math-errno)
+# Eigen: fixed-size types only, never touch the heap.
+target_compile_definitions(seamstream_core PRIVATE EIGEN_NO_MALLOC EIGEN_NO_DEBUG)
+add_library(seamstream::core ALIAS seamstream_core)
+
+# Simulator: streaming, allocation-free, usable on target as a self-test source.
+add_library(seamstream_sim STATIC src/sim.cpp)
+target_link_libraries(seamstream_sim PUBLIC seamstream_core)
+target_compile_options(seamstream_sim PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fno-exceptions -fno-rtti -fno-math-errno)
+add_library(seamstream::sim ALIAS seamstream_sim)
+
+if(SEAMSTREAM_HOST)
+  # Host-side quality metrics (allocate freely).
+  add_library(seamstream_metrics STATIC src/metrics.cpp src/harness.cpp)
+  target_link_libraries(seamstream_metrics PUBLIC seamstream_core seamstream_sim)
+  target_compile_options(seamstream_metrics PRIVATE ${SEAMSTREAM_STRICT_WARNINGS})
+endif()

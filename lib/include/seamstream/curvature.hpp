@@ -1,0 +1,28 @@
+// Mean curvature of a small patch by a least-squares quadric in the patch's own PCA frame
+// (paper 000, Section 4.1, with the standard mean curvature of a graph surface in place of the
+// garbled Eq. 10).
+#pragma once
+
+#include <cstddef>
+
+#include "seamstream/types.hpp"
+
+namespace seamstream {
+
+struct CurvatureResult {
+  float mean_curvature = 0.0f;  ///< |H| at the centre point, 1/length unit; 0 when !valid
+  float normal[3] = {0, 0, 1};  ///< unit normal of the PCA frame (smallest-variance axis)
+  bool valid = false;           ///< false when fewer than 6 points or a degenerate fit
+};
+
+/// Largest number of points a fit uses (the paper's 30).
+inline constexpr std::size_t kFitPoints = 30;
+
+/// Fits w = a u^2 + b uv + c v^2 + d u + e v + f over the points in the PCA frame centred on
+/// pts[centre], and returns |H| of that graph surface at (0, 0):
+///   H = ((1 + fv^2) fuu - 2 fu fv fuv + (1 + fu^2) fvv) / (2 (1 + fu^2 + fv^2)^(3/2)).
+/// Uses at most kFitPoints points, chosen evenly over [0, n) (the centre always among them).
+/// Cost: O(min(n, 30)) plus a fixed 3x3 eigen-decomposition and a 6x6 solve. No allocation.
+CurvatureResult fit_mean_curvature(const Point* pts, std::size_t n, std::size_t centre) noexcept;
+
+}  // namespace seamstream

@@ -1,0 +1,80 @@
+// Laser-line profiler simulator over a T-profile plate with fillet welds.
+//
+// The plate's cross-section lies in the y-z plane (flange top at z = 0, web standing on it at
+// y = 0), the scanner travels along x. Each sensor fans a laser line over one weld; every ray is
+// cast against the flange, the web and the two convex weld beads, the nearest hit wins (so
+// occlusion is real). Range noise acts along the ray; dropouts come out as NaN points, as a
+// profiler's 'no data'; outliers land at a random range on their ray. The plate is tilted and
+// warped. Every point carries its ground truth in the tag (see sim_label()).
+//
+// Generation is streaming: one profile at a time into the caller's buffer, no allocation.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "seamstream/rng.hpp"
+#include "seamstream/types.hpp"
+
+namespace seamstream {
+
+enum class SimLabel : std::uint8_t { kNone = 0, kFlange = 1, kWeb = 2, kWeld = 3, kOutlier = 4 };
+
+inline SimLabel sim_label(std::uint32_t tag) noexcept { return static_cast<SimLabel>(tag & 0xFu); }
+inline std::uint32_t sim_sensor(std::uint32_t tag) noexcept { return (tag >> 4) & 0xFu; }
+const char* sim_label_name(SimLabel l) noexcept;
+
+struct SimConfig {
+  float length_mm = 500.0f;            ///< plate length along the travel axis
+  float flange_width_mm = 200.0f;
+  float flange_thickness_mm = 12.0f;
+  float web_height_mm = 80.0f;
+  float web_thickness_mm = 10.0f;
+  float weld_leg_mm = 6.0f;            ///< fillet leg on both plates
+  float weld_convexity_mm = 1.0f;      ///< bead bulge over the 45-degree chord (0: flat fillet)
+  float weld_zone_margin_mm = 1.0f;    ///< plate points this close to a weld toe are weld zone too
+  float travel_step_mm = 0.25f;        ///< profile spacing along travel
+  std::uint32_t points_per_profile = 800;  ///< per sensor
+  std::uint32_t sensors = 2;           ///< 1: right weld only; 2: one sensor per weld
+  float fan_deg = 40.0f;               ///< full opening of the laser fan
+  float standoff_mm = 180.0f;          ///< sensor to weld distance
+  float sensor_tilt_deg = 45.0f;       ///< view direction from vertical
+  float range_noise_mm = 0.02f;        ///< 1-sigma, along the ray
+  float dropout = 0.01f;               ///< probability a ray gives no data (NaN point)
+  float outlier = 0.001f;              ///< probability of a spurious return
+  float tilt_deg = 0.5f;               ///< plate roll about the travel axis
+  float warp_mm = 0.4f;                ///< amplitude of a smooth plate warp
+  std::uint64_t seed = 7;
+};
+
+class ProfileSim {
+ public:
+  explicit ProfileSim(const SimConfig& cfg) noexcept;
+
+  /// Scanlines the scan will produce in all (travel steps x sensors).
+  std::size_t scanlines() const noexcept { return steps_ * cfg_.sensors; }
+  std::size_t max_points() const noexcept { return cfg_.points_per_profile; }
+
+  /// Writes the next scanline into buf (at least max_points() entries); false at the end.
+  bool next(Point* buf, Scanline* out) noexcept;
+
+  /// Starts over with the same seed (the same scan again).
+  void reset() noexcept;
+
+ private:
+  struct Hit {
+    float t, y, z;
+    SimLabel label;
+  };
+  Hit cast(float sy, float sz, float dy, float dz) const noexcept;
+  bool near_toe(float y, float z) const noexcept;
+
+  SimConfig cfg_;
+  std::size_t steps_ = 0;
+  std::size_t line_ = 0;
+  Rng rng_;
+  // Bead arcs: centre and radius, for the right bead; the left one is mirrored.
+  float arc_cy_ = 0, arc_cz_ = 0, arc_r_ = 0, arc_lim_ = 0;
+};
+
+}  // namespace seamstream
