@@ -28,7 +28,8 @@ set(SEAMSTREAM_STRICT_WARNINGS -Wall -Wextra -Wconversion -Wsign-conversion -Wsh
 if(SEAMSTREAM_WERROR)
   list(APPEND SEAMSTREAM_STRICT_WARNINGS -Werror)
 endif()
-set(SEAMSTREAM_HOST_WARNINGS -Wall -Wextra -Wconversion)
+# -Wno-restrict: GCC 12 false positive in std::string concatenation (GCC bug 105329).
+set(SEAMSTREAM_HOST_WARNINGS -Wall -Wextra -Wconversion -Wno-restrict)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 

@@ -42,9 +42,9 @@ GeometricError geometric_error(const std::vector<Point>& input, const std::vecto
   std::vector<Keyed> grid;
   grid.reserve(kept.size());
   for (const Point& p : kept) {
-    grid.push_back({key_of(static_cast<std::int64_t>(std::floor((p.x_mm - lo[0]) * inv)),
-                           static_cast<std::int64_t>(std::floor((p.y_mm - lo[1]) * inv)),
-                           static_cast<std::int64_t>(std::floor((p.z_mm - lo[2]) * inv))),
+    grid.push_back({key_of(static_cast<std::int64_t>(std::floor(static_cast<double>(p.x_mm - lo[0]) * inv)),
+                           static_cast<std::int64_t>(std::floor(static_cast<double>(p.y_mm - lo[1]) * inv)),
+                           static_cast<std::int64_t>(std::floor(static_cast<double>(p.z_mm - lo[2]) * inv))),
                     p.x_mm, p.y_mm, p.z_mm});
   }
   std::sort(grid.begin(), grid.end(), [](const Keyed& a, const Keyed& b) { return a.key < b.key; });
@@ -52,9 +52,9 @@ GeometricError geometric_error(const std::vector<Point>& input, const std::vecto
   std::size_t n = 0;
   for (const Point& q : input) {
     if (!std::isfinite(q.x_mm) || !std::isfinite(q.y_mm) || !std::isfinite(q.z_mm)) continue;
-    const std::int64_t ci = static_cast<std::int64_t>(std::floor((q.x_mm - lo[0]) * inv));
-    const std::int64_t cj = static_cast<std::int64_t>(std::floor((q.y_mm - lo[1]) * inv));
-    const std::int64_t ck = static_cast<std::int64_t>(std::floor((q.z_mm - lo[2]) * inv));
+    const std::int64_t ci = static_cast<std::int64_t>(std::floor(static_cast<double>(q.x_mm - lo[0]) * inv));
+    const std::int64_t cj = static_cast<std::int64_t>(std::floor(static_cast<double>(q.y_mm - lo[1]) * inv));
+    const std::int64_t ck = static_cast<std::int64_t>(std::floor(static_cast<double>(q.z_mm - lo[2]) * inv));
     double best = std::numeric_limits<double>::max();
     // Expanding shells until the shell is farther than the best found.
     for (std::int64_t r = 0; r <= 24; ++r) {
