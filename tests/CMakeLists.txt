@@ -1,1 +1,34 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+set(SEAMSTREAM_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
 
+add_executable(seamstream_tests
+  lib/octree_test.cpp
+  lib/curvature_test.cpp
+  lib/simplifier_test.cpp
+  lib/table2_test.cpp
+  drivers/cloud_io_test.cpp
+  drivers/mug_replay_test.cpp)
+target_include_directories(seamstream_tests PRIVATE lib)
+target_link_libraries(seamstream_tests PRIVATE seamstream_metrics seamstream_cloudio GTest::gtest_main)
+target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}")
+target_compile_options(seamstream_tests PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+gtest_discover_tests(seamstream_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# The counting malloc replacement cannot coexist with a sanitizer's own interposition.
+if(NOT SEAMSTREAM_SANITIZE)
+  add_executable(seamstream_alloc_test lib/alloc_test.cpp)
+  target_link_libraries(seamstream_alloc_test PRIVATE seamstream_sim GTest::gtest_main)
+  gtest_discover_tests(seamstream_alloc_test DISCOVERY_TIMEOUT 60)
+endif()
+
+add_executable(seamstream_cli_test cli/cli_test.cpp)
+target_link_libraries(seamstream_cli_test PRIVATE seamstream_cloudio GTest::gtest_main)
+target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
+                           SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>")
+add_dependencies(seamstream_cli_test seamstream)
+gtest_discover_tests(seamstream_cli_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+if(SEAMSTREAM_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -56,7 +56,9 @@ simplify options:
   --flat-keep F      random keep rate in flat cells (default 0.5)
   --steep-keep F     fraction a steep cell keeps when --sub-mm is not given (default 0.9)
   --threshold F      curvature threshold factor (default 1.0)
-  --threshold-mode auto|mean   reference: 3 x running median (auto) or the running mean (paper)
+  --threshold-mode auto|mean   reference: 4.5 x running median (auto) or the running mean (paper)
+  --dilate cross|full|none     neighbours a steep cell makes steep: 8 in its cross-section
+                     (default), all 26, or none (the paper's per-cell classification)
   --target-keep F    adapt the rates so the kept fraction converges on F
   --seed N           seed of the random sampling (default 1)
   --travel-axis x|y|z  axis the scanner moves along (default x)
@@ -171,6 +173,11 @@ ss::Config stage_config(const Args& a) {
   c.threshold = static_cast<float>(num(a, "--threshold", c.threshold));
   c.target_keep = static_cast<float>(num(a, "--target-keep", 0));
   c.seed = static_cast<std::uint64_t>(num(a, "--seed", 1));
+  const std::string dl = a.get("--dilate", "cross");
+  if (dl == "cross") c.dilate = ss::Dilate::kCrossSection;
+  else if (dl == "full") c.dilate = ss::Dilate::kFull;
+  else if (dl == "none") c.dilate = ss::Dilate::kNone;
+  else die("--dilate: '" + dl + "' is not cross, full or none");
   const std::string tm = a.get("--threshold-mode", "auto");
   if (tm == "mean") c.threshold_mode = ss::ThresholdMode::kMean;
   else if (tm != "auto") die("--threshold-mode: '" + tm + "' is not auto or mean");
@@ -292,7 +299,7 @@ struct SimplifyRun {
 
 int cmd_simplify(const Args& a) {
   check_known(a, {"--mode", "--cell-mm", "--sub-mm", "--flat-keep", "--steep-keep", "--threshold", "--threshold-mode",
-                  "--target-keep", "--seed", "--travel-axis", "--slice-mm", "--stats", "--quiet", "--picture"});
+                  "--target-keep", "--seed", "--travel-axis", "--slice-mm", "--dilate", "--stats", "--quiet", "--picture"});
   if (a.pos.size() != 2) die("simplify needs IN and OUT (see 'seamstream help')");
   ss::Config cfg = stage_config(a);
   std::string err;
@@ -515,7 +522,9 @@ int cmd_sim(const Args& a) {
 void print_table2(const std::vector<ss::MethodResult>& rows, bool with_error) {
   std::printf("%-26s", "method");
   for (const auto& r : rows) std::printf(" %12s", ss::mode_name(r.mode));
-  std::printf("\n%-26s", "total points");
+  std::printf("\n%-26s", "scanline slots");
+  for (const auto& r : rows) std::printf(" %12zu", r.slots);
+  std::printf("\n%-26s", "total points (measured)");
   for (const auto& r : rows) std::printf(" %12zu", r.points_in);
   std::printf("\n%-26s", "remaining points");
   for (const auto& r : rows) std::printf(" %12zu", r.points_out);

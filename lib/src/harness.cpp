@@ -71,9 +71,11 @@ MethodResult run_method_on_sim(const SimConfig& sc, Mode mode, float target_keep
   r.seconds = std::chrono::duration<double>(t1 - t0).count();
   r.stats = h->stage().stats();
   r.derived = h->stage().derived();
-  r.points_in = off;
+  // The paper's total is measured points: 'no data' slots (NaN) are not points.
+  r.slots = off;
+  r.points_in = off - r.stats.rejected_nonfinite;
   r.points_out = h->kept.size();
-  r.reduction_rate = off ? static_cast<double>(r.points_out) / static_cast<double>(off) : 0.0;
+  r.reduction_rate = r.points_in ? static_cast<double>(r.points_out) / static_cast<double>(r.points_in) : 0.0;
   for (const Point& p : all)
     if (sim_label(p.tag) == SimLabel::kWeld) ++r.weld.in;
   for (const Point& p : h->kept)

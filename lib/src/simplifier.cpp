@@ -63,6 +63,10 @@ constexpr std::uint32_t kMaxSensors = 8;
 constexpr int kHistBins = 128;                             // log2 curvature, 4 bins per octave
 constexpr float kHistLo = -24.0f;                          // 2^-24 .. 2^8
 constexpr float kTargetHorizon = 8192.0f;                  // points over which a rate error is paid back
+constexpr std::int64_t kQuotaPerPoint = 3;                 // finishing work per pushed point: classify + reduce + slack
+constexpr float kSteepShare = 0.9f;                        // most of a target budget steep cells may take
+constexpr float kAutoReference = 4.5f;                     // auto threshold reference: this x the median
+constexpr float kNoiseCurvature = 2.3f;                    // |H| of a noisy plane ~ kNoiseCurvature sigma / L^2
 
 struct Chunk {
   Point pts[kChunkPoints];
@@ -79,6 +83,9 @@ struct Cell {
   std::uint32_t prev, next;  // slab list; next doubles as the free-list link
   std::uint32_t gen;
   std::int32_t cj, ck;
+  float h;              // |H| once classified (0 when not computed)
+  float thr;            // threshold in force when it was classified
+  std::uint8_t classified, own_steep, flagged, pad;  // flagged: a 26-neighbour was steep
 };
 
 struct AgeEntry {
@@ -128,7 +135,7 @@ inline bool finite3(const Point& p) {
 inline float axis(const Point& p, unsigned a) { return a == 0 ? p.x_mm : (a == 1 ? p.y_mm : p.z_mm); }
 
 struct Layout {
-  std::size_t impl, hash, cells, chunks, slabs, ages, calib, calib_lines, scratch, out, slots, bits, subs, total;
+  std::size_t impl, hash, cells, chunks, slabs, tails, ages, calib, calib_lines, scratch, out, slots, bits, subs, total;
 };
 
 }  // namespace
@@ -152,6 +159,7 @@ struct Simplifier::Impl {
   std::uint32_t n_chunks = 0;
   std::uint32_t free_chunk = kNone;
   std::uint32_t* slab_head = nullptr;
+  std::uint32_t* slab_tail = nullptr;
   AgeEntry* ages = nullptr;
   std::uint32_t age_head = 0, age_count = 0;
   Point* calib = nullptr;
@@ -179,7 +187,9 @@ struct Simplifier::Impl {
   // Window.
   bool front_init = false;
   std::int64_t front = 0;   // newest scanline's trailing travel index (monotone)
-  std::int64_t t_done = 0;  // lowest slab not yet finished
+  std::int64_t t_cls = 0;   // lowest slab not yet fully classified
+  std::int64_t t_red = 0;   // lowest slab not yet fully reduced (t_red <= t_cls)
+  std::uint32_t cls_cursor = kNone;  // last classified cell of slab t_cls
   std::uint32_t cache_cell = kNone;
   std::int64_t cache_ti = 0;
   std::int32_t cache_cj = 0, cache_ck = 0;
@@ -196,6 +206,8 @@ struct Simplifier::Impl {
   // Calibration samples.
   float spacing[kSpacingSamples];
   std::uint32_t spacing_n = 0;
+  float noise[kSpacingSamples];
+  std::uint32_t noise_n = 0;
   float steps[kStepSamples];
   std::uint32_t steps_n = 0;
   float last_travel[kMaxSensors];
@@ -214,6 +226,8 @@ struct Simplifier::Impl {
     l.chunks = o;
     o = align_up(o + sizeof(Chunk) * ((b.window_points + kChunkPoints - 1) / kChunkPoints), 16);
     l.slabs = o;
+    o = align_up(o + sizeof(std::uint32_t) * b.travel_slabs, 16);
+    l.tails = o;
     o = align_up(o + sizeof(std::uint32_t) * b.travel_slabs, 16);
     l.ages = o;
     o = align_up(o + sizeof(AgeEntry) * b.live_cells, 16);
@@ -279,11 +293,17 @@ struct Simplifier::Impl {
     return slab_head[static_cast<std::uint64_t>(ti) & (bud.travel_slabs - 1u)];
   }
 
+  std::uint32_t& tail_of(std::int64_t ti) {
+    return slab_tail[static_cast<std::uint64_t>(ti) & (bud.travel_slabs - 1u)];
+  }
+
   void slab_unlink(std::uint32_t id) {
     Cell& c = cells[id];
     if (c.prev != kNone) cells[c.prev].next = c.next;
     else slab(c.ti) = c.next;
     if (c.next != kNone) cells[c.next].prev = c.prev;
+    else tail_of(c.ti) = c.prev;
+    if (cls_cursor == id) cls_cursor = kNone;
     c.prev = c.next = kNone;
   }
 
@@ -310,11 +330,15 @@ struct Simplifier::Impl {
     c.born = st.points_in;
     c.head = c.tail = k;
     c.count = c.seen = 0;
-    c.prev = kNone;
-    std::uint32_t& h = slab(ti);
-    c.next = h;
-    if (h != kNone) cells[h].prev = id;
-    h = id;
+    c.h = c.thr = 0.0f;
+    c.classified = c.own_steep = c.flagged = 0;
+    // Append at the slab's tail, so a classification walk over the slab sees late-born cells.
+    std::uint32_t& t = tail_of(ti);
+    c.prev = t;
+    c.next = kNone;
+    if (t != kNone) cells[t].next = id;
+    else slab(ti) = id;
+    t = id;
     hash_insert(id);
     ++live_cells;
     if (live_cells > st.peak_live_cells) st.peak_live_cells = live_cells;
@@ -326,25 +350,71 @@ struct Simplifier::Impl {
   }
 
   // ---------------------------------------------------------------------------------------------
-  // Finishing a cell: gather, classify, reduce, emit, free.
-  void finish_cell(std::uint32_t id) {
-    Cell& c = cells[id];
-    slab_unlink(id);
-    hash_erase(c.code);
-    if (cache_cell == id) cache_cell = kNone;
-    assigned_m = 0;
+  // Finishing a cell happens in two steps, one slab apart: classification (curvature, threshold,
+  // marking the 26 neighbours of a steep cell) once the front has passed the cell's slab, and
+  // reduction (sampling, emit, free) once the next slab is classified too, so that every
+  // neighbour had its say.
+
+  bool needs_curvature() const {
+    return cfg.mode == Mode::kOctreeCurvature || cfg.mode == Mode::kCurvatureSampling;
+  }
+
+  // Copies the cell's stored points to scratch; with `release` its chunks go back to the pool.
+  std::uint32_t gather(Cell& c, bool release) {
     std::uint32_t n = 0;
     for (std::uint32_t k = c.head; k != kNone;) {
       const std::uint32_t take = std::min(kChunkPoints, c.count - n);
       std::memcpy(scratch + n, chunks[k].pts, sizeof(Point) * take);
       n += take;
       const std::uint32_t nx = chunks[k].next;
-      chunks[k].next = free_chunk;
-      free_chunk = k;
+      if (release) {
+        chunks[k].next = free_chunk;
+        free_chunk = k;
+      }
       k = nx;
     }
+    return n;
+  }
+
+  void classify_cell(std::uint32_t id) {
+    Cell& c = cells[id];
+    c.classified = 1;
+    if (!needs_curvature()) return;
+    const std::uint32_t n = gather(c, false);
+    CellInfo info{};
+    curvature_of(n, &info);
+    c.h = info.curvature;
+    c.thr = threshold;
+    c.own_steep = (cfg.mode == Mode::kOctreeCurvature && c.h > 0.0f && threshold > 0.0f && c.h > threshold) ? 1 : 0;
+    if (c.own_steep && cfg.dilate != Dilate::kNone) flag_neighbours(c);
+  }
+
+  // Marks the live neighbours of a steep cell: the 8 around it in its own cross-section slab, or
+  // all 26 (paper 000, Section 3: (i +- 1, j +- 1, k +- 1)).
+  void flag_neighbours(const Cell& c) {
+    const int span = cfg.dilate == Dilate::kFull ? 1 : 0;
+    for (int di = -span; di <= span; ++di)
+      for (int dj = -1; dj <= 1; ++dj)
+        for (int dk = -1; dk <= 1; ++dk) {
+          if (di == 0 && dj == 0 && dk == 0) continue;
+          const std::int64_t nj = c.cj + dj, nk = c.ck + dk;
+          if (nj < 0 || nk < 0 || nj >= cross_cells[0] || nk >= cross_cells[1]) continue;
+          const std::uint64_t code = octree::encode(static_cast<std::uint32_t>(static_cast<std::uint64_t>(c.ti + di)),
+                                                    static_cast<std::uint32_t>(nj), static_cast<std::uint32_t>(nk));
+          const std::uint32_t n = lookup(code);
+          if (n != kNone) cells[n].flagged = 1;
+        }
+  }
+
+  void reduce_cell(std::uint32_t id) {
+    Cell& c = cells[id];
+    slab_unlink(id);
+    hash_erase(c.code);
+    if (cache_cell == id) cache_cell = kNone;
+    assigned_m = 0;
+    const std::uint32_t n = gather(c, true);
     st.live_points -= n;
-    CellInfo info{c.code, c.ti, 0.0f, threshold, PointClass::kFlat, c.seen};
+    CellInfo info{c.code, c.ti, c.h, c.thr, PointClass::kFlat, c.seen, c.born};
     const std::uint32_t kept = reduce(c, n, &info);
     if (info.cls == PointClass::kSteep) {
       st.kept_steep += kept;
@@ -362,6 +432,12 @@ struct Simplifier::Impl {
     c.next = free_cell;
     free_cell = id;
     --live_cells;
+  }
+
+  // Out of order (budget, age): classify if not yet done, then reduce.
+  void finish_now(std::uint32_t id) {
+    if (!cells[id].classified) classify_cell(id);
+    reduce_cell(id);
   }
 
   // Kept points go to out[]; returns their number.
@@ -385,17 +461,16 @@ struct Simplifier::Impl {
         return sub_reduce(c, n, choose_m(c, n, r), centre);
       }
       case Mode::kCurvatureSampling: {
-        const float h = curvature_of(n, info);
+        const float h = c.h;
         const float mean = curv_n ? static_cast<float>(curv_sum / static_cast<double>(curv_n)) : h;
         const float base = target > 0.0f ? target + corr : cfg.flat_keep;
         const float r = mean > 0.0f ? base * h / mean : base;
-        info->cls = (info->curvature > threshold && threshold > 0.0f) ? PointClass::kSteep : PointClass::kFlat;
+        info->cls = (c.h > c.thr && c.thr > 0.0f) ? PointClass::kSteep : PointClass::kFlat;
         return sample_random(n, r);
       }
       case Mode::kOctreeCurvature:
       default: {
-        const float h = curvature_of(n, info);
-        const bool steep = info->curvature > 0.0f && threshold > 0.0f && h > threshold;
+        const bool steep = c.own_steep || c.flagged;
         info->cls = steep ? PointClass::kSteep : PointClass::kFlat;
         float steep_rate = cfg.steep_keep;
         float flat_rate = cfg.flat_keep;
@@ -403,7 +478,7 @@ struct Simplifier::Impl {
           const float phi = fin_points > 1000
                                 ? static_cast<float>(fin_steep_points) / static_cast<float>(fin_points)
                                 : 0.1f;
-          steep_rate = std::min(cfg.steep_keep, 0.8f * target / std::max(phi, 1e-3f));
+          steep_rate = std::min(cfg.steep_keep, kSteepShare * target / std::max(phi, 1e-3f));
           flat_rate = (target - steep_rate * phi) / std::max(1.0f - phi, 1e-3f) + corr;
           if (steep) steep_rate = std::clamp(steep_rate + corr, 0.0f, 1.0f);
         }
@@ -478,7 +553,7 @@ struct Simplifier::Impl {
       }
     }
     const float factor = cfg.threshold > 0.0f ? cfg.threshold : 1.0f;
-    threshold = factor * (cfg.threshold_mode == ThresholdMode::kMean ? mean : 3.0f * median);
+    threshold = factor * (cfg.threshold_mode == ThresholdMode::kMean ? mean : kAutoReference * median);
     dv.threshold = threshold;
     dv.curvature_mean = mean;
     dv.curvature_median = median;
@@ -670,9 +745,9 @@ struct Simplifier::Impl {
   // Finishes the oldest live cell other than `protect`; false when there is none.
   bool force_finish_oldest(std::uint32_t protect) {
     for (std::uint32_t s = 0; s < bud.travel_slabs; ++s) {
-      for (std::uint32_t id = slab(t_done + s); id != kNone; id = cells[id].next) {
+      for (std::uint32_t id = slab(t_red + s); id != kNone; id = cells[id].next) {
         if (id == protect) continue;
-        finish_cell(id);
+        finish_now(id);
         ++st.forced_finishes;
         return true;
       }
@@ -691,32 +766,56 @@ struct Simplifier::Impl {
       age_head = (age_head + 1) % bud.live_cells;
       --age_count;
       if (alive) {
-        finish_cell(e.id);
+        finish_now(e.id);
         ++st.aged_finishes;
       }
     }
   }
 
-  // Finishes due cells (behind front - margin) until `quota` stored points have been processed.
+  // Classifies due slabs (behind front - margin) and reduces the slabs behind the classified
+  // ones, until `quota` stored points have been processed.
   void finish_due(std::int64_t quota) {
     const std::int64_t due_end = front - margin_cells;
-    while (t_done < due_end) {
-      std::uint32_t& h = slab(t_done);
-      if (h == kNone) {
-        ++t_done;
+    for (;;) {
+      if (t_red < t_cls) {
+        const std::uint32_t h = slab(t_red);
+        if (h == kNone) {
+          ++t_red;
+          continue;
+        }
+        if (quota <= 0) return;
+        quota -= static_cast<std::int64_t>(cells[h].count) + 1;
+        reduce_cell(h);
         continue;
       }
-      if (quota <= 0) break;
-      quota -= static_cast<std::int64_t>(cells[h].count) + 1;
-      finish_cell(h);
+      if (t_cls < due_end) {
+        std::uint32_t id = cls_cursor == kNone ? slab(t_cls) : cells[cls_cursor].next;
+        while (id != kNone && cells[id].classified) id = cells[id].next;
+        if (id == kNone) {
+          ++t_cls;
+          cls_cursor = kNone;
+          continue;
+        }
+        if (quota <= 0) return;
+        quota -= static_cast<std::int64_t>(cells[id].count) + 1;
+        classify_cell(id);
+        cls_cursor = id;
+        continue;
+      }
+      return;
     }
   }
 
+  // Everything live: classify slab by slab, then reduce.
   void finish_all() {
+    for (std::uint32_t s = 0; s < bud.travel_slabs; ++s)
+      for (std::uint32_t id = slab(t_red + s); id != kNone; id = cells[id].next)
+        if (!cells[id].classified) classify_cell(id);
     for (std::uint32_t s = 0; s < bud.travel_slabs; ++s) {
-      std::uint32_t& h = slab(t_done + s);
-      while (h != kNone) finish_cell(h);
+      std::uint32_t& h = slab(t_red + s);
+      while (h != kNone) reduce_cell(h);
     }
+    cls_cursor = kNone;
   }
 
   void set_volume(const Point* pts, std::size_t n) {
@@ -763,16 +862,17 @@ struct Simplifier::Impl {
       if (!front_init) {
         front_init = true;
         front = ft;
-        t_done = ft - margin_cells - 1;
+        t_cls = t_red = ft - margin_cells - 1;
+        cls_cursor = kNone;
       } else if (ft > front) {
         front = ft;
       }
       const std::int64_t span = static_cast<std::int64_t>(bud.travel_slabs);
-      if (front - margin_cells - t_done > span / 2) {
+      if (front - margin_cells - t_red > span / 2) {
         // The scan front left the window behind (a gap in the scan, or finishing fell behind):
         // finish everything now and move the window.
         finish_all();
-        t_done = front - margin_cells;
+        t_cls = t_red = front - margin_cells;
         ++st.front_jumps;
       }
     }
@@ -800,7 +900,8 @@ struct Simplifier::Impl {
     constexpr unsigned B = T == 0 ? 1 : 0;
     constexpr unsigned C = T == 2 ? 1 : 2;
     const double inv = static_cast<double>(inv_d0);
-    const double t0 = static_cast<double>(t_done);
+    const double t0 = static_cast<double>(t_red);
+    const double late = static_cast<double>(t_cls - t_red);
     const double span = static_cast<double>(bud.travel_slabs);
     const double b0 = static_cast<double>(cross_min[0]), c0 = static_cast<double>(cross_min[1]);
     const double nb = static_cast<double>(cross_cells[0]), nc = static_cast<double>(cross_cells[1]);
@@ -817,11 +918,11 @@ struct Simplifier::Impl {
         ++st.rejected_outside;
         continue;
       }
-      if (rt < 0.0) {
+      if (rt < late) {
         ++st.rejected_late;
         continue;
       }
-      const std::int64_t ti = t_done + static_cast<std::int64_t>(rt);
+      const std::int64_t ti = t_red + static_cast<std::int64_t>(rt);
       const std::int32_t cj = static_cast<std::int32_t>(rb), ck = static_cast<std::int32_t>(rc);
       if (cache_cell != kNone && ti == cache_ti && cj == cache_cj && ck == cache_ck) {
         append(cells[cache_cell], cache_cell, p);
@@ -914,6 +1015,13 @@ struct Simplifier::Impl {
     double tsum = 0;
     for (std::uint32_t i = 0; i < n; ++i) {
       tsum += static_cast<double>(axis(pts[i], ax_t));
+      if (i >= 2 && noise_n < kSpacingSamples) {
+        // Second difference: how far the middle of three neighbours is from their chord's midpoint.
+        const float ex = pts[i - 1].x_mm - 0.5f * (pts[i - 2].x_mm + pts[i].x_mm);
+        const float ey = pts[i - 1].y_mm - 0.5f * (pts[i - 2].y_mm + pts[i].y_mm);
+        const float ez = pts[i - 1].z_mm - 0.5f * (pts[i - 2].z_mm + pts[i].z_mm);
+        noise[noise_n++] = std::sqrt(ex * ex + ey * ey + ez * ez);
+      }
       if (i == 0 || spacing_n >= kSpacingSamples) continue;
       const float dx = pts[i].x_mm - pts[i - 1].x_mm, dy = pts[i].y_mm - pts[i - 1].y_mm,
                   dz = pts[i].z_mm - pts[i - 1].z_mm;
@@ -951,12 +1059,24 @@ struct Simplifier::Impl {
     const float sv = median_of(steps, steps_n);
     dv.line_spacing_mm = su;
     dv.travel_step_mm = sv;
+    // Range noise: the median second difference along a line is 0.826 sigma for Gaussian noise
+    // along the ray (half-normal of 1.5 sigma^2).
+    const float sigma = median_of(noise, noise_n) / 0.826f;
+    dv.noise_mm = sigma;
     float cell = 1.0f;
     if (su > 0.0f) {
       const float area = sv > 0.0f ? su * std::max(sv, su) : su * su;
       cell = std::sqrt(cfg.points_per_cell * area);
     } else if (sv > 0.0f) {
       cell = sv * std::sqrt(cfg.points_per_cell);
+    }
+    // Noise floor: a 30-point quadric over a cell of side L reads about 2.3 sigma / L^2 of mean
+    // curvature from noise alone (measured on planes, see tests). Grow the cell until that is a
+    // third of the smallest feature curvature to resolve.
+    if (cfg.feature_curvature > 0.0f && sigma > 0.0f) {
+      const float noise_cell = std::sqrt(3.0f * kNoiseCurvature * sigma / cfg.feature_curvature);
+      dv.noise_cell_mm = noise_cell;
+      cell = std::max(cell, noise_cell);
     }
     set_cell(cell);
     // Replay what was held, line by line, through the normal path.
@@ -965,7 +1085,7 @@ struct Simplifier::Impl {
       st.live_points -= b - a;
       place(calib + a, b - a);
       finish_aged();
-      finish_due(2 * static_cast<std::int64_t>(b - a) + 1);
+      finish_due(kQuotaPerPoint * static_cast<std::int64_t>(b - a) + 1);
     }
     calib_n = 0;
     calib_line_n = 0;
@@ -1038,6 +1158,8 @@ Simplifier* Simplifier::create(const Config& cfg, const Budget& b, void* arena, 
   im->free_chunk = 0;
   im->slab_head = reinterpret_cast<std::uint32_t*>(base + l.slabs);
   std::fill(im->slab_head, im->slab_head + b.travel_slabs, kNone);
+  im->slab_tail = reinterpret_cast<std::uint32_t*>(base + l.tails);
+  std::fill(im->slab_tail, im->slab_tail + b.travel_slabs, kNone);
   im->ages = reinterpret_cast<AgeEntry*>(base + l.ages);
   im->calib = reinterpret_cast<Point*>(base + l.calib);
   im->calib_lines = reinterpret_cast<std::uint32_t*>(base + l.calib_lines);
@@ -1073,7 +1195,7 @@ Status Simplifier::push(const Scanline& line) noexcept {
   }
   m.place(line.points, n);
   m.finish_aged();
-  m.finish_due(2 * static_cast<std::int64_t>(n) + 1);
+  m.finish_due(kQuotaPerPoint * static_cast<std::int64_t>(n) + 1);
   return Status::kOk;
 }
 
@@ -1104,6 +1226,7 @@ bool Simplifier::self_check() const noexcept {
     for (std::uint32_t id = m.slab_head[s]; id != kNone; id = m.cells[id].next) {
       const Cell& c = m.cells[id];
       if (c.prev != prev) return false;
+      if (c.next == kNone && m.slab_tail[s] != id) return false;
       if ((static_cast<std::uint64_t>(c.ti) & (m.bud.travel_slabs - 1u)) != s) return false;
       if (m.lookup(c.code) != id) return false;
       if (c.count > m.bud.points_per_cell || c.count > c.seen) return false;

@@ -37,8 +37,10 @@ class Harness {
 /// One row of the paper's Table 2.
 struct MethodResult {
   Mode mode;
-  std::size_t points_in = 0, points_out = 0;
-  double reduction_rate = 0;   ///< remaining / total
+  std::size_t slots = 0;       ///< scanline slots streamed, 'no data' (NaN) included
+  std::size_t points_in = 0;   ///< measured points (slots less NaN)
+  std::size_t points_out = 0;
+  double reduction_rate = 0;   ///< remaining / measured total
   Retention weld;              ///< weld-zone retention
   GeometricError error;
   double seconds = 0;          ///< pipeline alone

@@ -26,9 +26,12 @@ const char* mode_name(Mode m) noexcept;
 /// Parses "octree", "bbox", "random", "gravity", "curvature"; false when unknown.
 bool parse_mode(const char* s, Mode* out) noexcept;
 
+/// Which neighbours of a steep cell are treated as steep too.
+enum class Dilate : std::uint8_t { kNone = 0, kCrossSection, kFull };
+
 /// How the curvature threshold is derived.
 enum class ThresholdMode : std::uint8_t {
-  kAuto = 0,  ///< factor x (3 x running median of finished cells' curvature): robust to sensor noise
+  kAuto = 0,  ///< factor x (4.5 x running median of finished cells' curvature): robust to sensor noise
   kMean,      ///< factor x running mean of finished cells' curvature (paper Eq. 11, streaming)
 };
 
@@ -39,10 +42,18 @@ struct Config {
   /// points_per_cell points (paper: 4 mm at 0.6 mm spacing).
   float cell_mm = 0.0f;
   float points_per_cell = 64.0f;
+  /// Smallest mean curvature (1/length) the classification must resolve above sensor noise: the
+  /// derived cell grows with the measured range noise so noise reads below a third of it.
+  /// Default 0.05/mm: a weld bead of 10 mm radius. 0: spacing alone decides.
+  float feature_curvature = 0.05f;
   /// Sub-cube side s of the gravity-centre reduction. 0: chosen per cell so that a steep cell keeps
   /// about steep_keep of its points (paper: 3 mm).
   float sub_mm = 0.0f;
   float steep_keep = 0.9f;
+  /// A steep cell makes its neighbours steep too, so the whole weld zone (the flat faces of a bead
+  /// between its creased toes included) is reduced as steep: the 8 neighbours in its cross-section
+  /// slab (default), all 26 (paper 000, Section 3's neighbourhood), or none (per-cell, as the paper).
+  Dilate dilate = Dilate::kCrossSection;
   /// Keep rate of random sampling in flat cells (paper: 0.5). Ignored when target_keep > 0.
   float flat_keep = 0.5f;
   /// Curvature threshold factor (paper: 1.0 x the mean). 0 means 1.0.
@@ -119,6 +130,7 @@ struct CellInfo {
   float threshold;         ///< threshold in force when it was classified
   PointClass cls;
   std::uint32_t points;    ///< points the cell received (stored + subsampled away)
+  std::uint64_t born;      ///< Stats::points_in when its first point arrived
 };
 
 /// Receives the kept points of each finished cell. Called from push() and flush(); pts is valid
@@ -131,6 +143,8 @@ struct Derived {
   float cell_mm = 0.0f;
   float line_spacing_mm = 0.0f;    ///< median distance between neighbours along a scanline
   float travel_step_mm = 0.0f;     ///< median travel advance between scanlines of one sensor
+  float noise_mm = 0.0f;           ///< range noise estimated from second differences along lines
+  float noise_cell_mm = 0.0f;      ///< cell side the noise floor asks for
   float threshold = 0.0f;          ///< curvature threshold currently in force
   float curvature_mean = 0.0f;
   float curvature_median = 0.0f;
@@ -153,9 +167,9 @@ class Simplifier {
                                           std::size_t bytes, EmitFn emit, void* emit_ctx,
                                           Status* status) noexcept;
 
-  /// Feeds one scanline. Cost: O(line.count) to place the points plus finishing work of about twice
-  /// that many stored points (at least one cell), so the backlog drains and no push pays for a
-  /// burst. The calibration push (when cell_mm is derived) also replays the held points once.
+  /// Feeds one scanline. Cost: O(line.count) to place the points plus finishing work (classifying
+  /// and reducing) of about three times that many stored points (at least one cell), so the
+  /// backlog drains and no push pays for a burst. The calibration push (when cell_mm is derived) also replays the held points once.
   /// Points beyond Budget::max_scanline are rejected as budget.
   [[nodiscard]] Status push(const Scanline& line) noexcept;
 

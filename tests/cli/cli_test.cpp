@@ -1,0 +1,149 @@
+// End-to-end tests of the command-line tool, as a user runs it.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <string>
+
+#include "seamstream/drivers/cloud_io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+fs::path tmpdir() {
+  fs::path d = fs::temp_directory_path() / ("seamstream_cli_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+
+Result run(const std::string& args) {
+  const fs::path o = tmpdir() / "stdout", e = tmpdir() / "stderr";
+  const std::string cmd = std::string(SEAMSTREAM_CLI) + " " + args + " >" + o.string() + " 2>" + e.string();
+  const int st = std::system(cmd.c_str());
+  auto slurp = [](const fs::path& p) {
+    std::ifstream i(p);
+    return std::string(std::istreambuf_iterator<char>(i), {});
+  };
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(o), slurp(e)};
+}
+
+double field(const std::string& json, const std::string& name) {
+  std::smatch m;
+  const std::regex re("\"" + name + "\":(-?[0-9.eE+-]+)");
+  if (!std::regex_search(json, m, re)) return std::nan("");
+  return std::stod(m[1]);
+}
+
+std::string data(const char* n) { return (fs::path(SEAMSTREAM_TEST_DATA) / n).string(); }
+
+}  // namespace
+
+TEST(Cli, HelpAndUnknownCommands) {
+  EXPECT_EQ(run("help").code, 0);
+  const Result r = run("frobnicate");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("unknown command"), std::string::npos);
+  const Result o = run("simplify a b --no-such-option 3");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.err.find("unknown option --no-such-option"), std::string::npos);
+  const Result v = run("simplify a b --flat-keep lots");
+  EXPECT_EQ(v.code, 2);
+  EXPECT_NE(v.err.find("not a number"), std::string::npos);
+}
+
+TEST(Cli, SimThenSimplifyCarriesLabelsAndReportsRetention) {
+  const std::string scan = (tmpdir() / "scan.ply").string(), out = (tmpdir() / "out.ply").string();
+  const Result s = run("sim " + scan + " --length-mm 60 --quiet");
+  ASSERT_EQ(s.code, 0) << s.err;
+  const Result r = run("simplify " + scan + " " + out + " --target-keep 0.15 --stats --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos) << r.out;
+  const double in = field(r.out, "points_in"), kept = field(r.out, "points_out");
+  EXPECT_EQ(in, 2.0 * 800 * 241);
+  EXPECT_NEAR(kept / in, 0.15, 0.01);
+  EXPECT_EQ(field(r.out, "points_out"), field(r.out, "kept_flat") + field(r.out, "kept_steep"));
+  EXPECT_EQ(in, kept + field(r.out, "represented") + field(r.out, "total"));
+  EXPECT_GT(field(r.out, "weld_retention"), 0.3);
+  EXPECT_GT(field(r.out, "state_bytes"), 0);
+  EXPECT_GT(field(r.out, "mpts_per_s"), 0);
+  // The output is a readable cloud with class and the carried properties.
+  std::string err;
+  auto rd = seamstream::io::CloudReader::open(out, &err);
+  ASSERT_TRUE(rd) << err;
+  EXPECT_EQ(static_cast<double>(rd->info().points), kept);
+  std::vector<std::string> names;
+  for (const auto& p : rd->info().extras) names.push_back(p.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"class", "intensity", "label", "sensor", "profile"}));
+}
+
+TEST(Cli, MugScanRowsAsScanlinesNanCounted) {
+  const std::string out = (tmpdir() / "mug.pcd").string();
+  const Result r = run("simplify " + data("table_scene_mug_stereo_textured.pcd") + " " + out + " --travel-axis y --stats --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(field(r.out, "points_in"), 307200);
+  EXPECT_EQ(field(r.out, "scanlines"), 480);
+  // Count the NaN slots independently.
+  std::string err;
+  auto rd = seamstream::io::CloudReader::open(data("table_scene_mug_stereo_textured.pcd"), &err);
+  ASSERT_TRUE(rd);
+  std::vector<seamstream::Point> p(4096);
+  std::vector<unsigned char> ex(4096 * 4);
+  double nan = 0;
+  for (long n; (n = rd->read(p.data(), ex.data(), p.size(), &err)) > 0;)
+    for (long i = 0; i < n; ++i) nan += std::isnan(p[static_cast<std::size_t>(i)].z_mm);
+  EXPECT_EQ(field(r.out, "nonfinite"), nan);
+  EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos);
+  auto o = seamstream::io::CloudReader::open(out, &err);
+  ASSERT_TRUE(o) << err;
+  EXPECT_EQ(static_cast<double>(o->info().points), field(r.out, "points_out"));
+  EXPECT_EQ(o->info().extras.back().name, "rgba");
+}
+
+TEST(Cli, UnstructuredCloudIsSliced) {
+  const std::string out = (tmpdir() / "bun.ply").string();
+  const Result r = run("simplify " + data("bun0.pcd") + " " + out + " --stats --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(field(r.out, "points_in"), 397);
+  EXPECT_GT(field(r.out, "scanlines"), 5);
+  EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos);
+}
+
+TEST(Cli, MalformedInputFailsWithAMessage) {
+  std::ifstream i(data("table_scene_mug_stereo_textured.pcd"), std::ios::binary);
+  std::string mug((std::istreambuf_iterator<char>(i)), {});
+  const std::string bad = (tmpdir() / "trunc.pcd").string();
+  std::ofstream(bad, std::ios::binary) << mug.substr(0, 100000);
+  const Result r = run("simplify " + bad + " " + (tmpdir() / "x.ply").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("truncated"), std::string::npos) << r.err;
+  const Result m = run("simplify /nonexistent/file.ply " + (tmpdir() / "x.ply").string());
+  EXPECT_EQ(m.code, 1);
+  EXPECT_NE(m.err.find("cannot open"), std::string::npos);
+}
+
+TEST(Cli, DemoPrintsItsFigures) {
+  const Result r = run("demo --length-mm 80 --no-error");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("counters balance: yes"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("weld-zone retention"), std::string::npos);
+  EXPECT_NE(r.out.find("Table 2"), std::string::npos);
+}
+
+TEST(Cli, MemoryDoesNotGrowWithTheScan) {
+  const Result a = run("bench-memory --scale 0.2");
+  const Result b = run("bench-memory --scale 2");
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_NEAR(field(b.out, "points_in"), 10 * field(a.out, "points_in"), 0.01 * field(b.out, "points_in"));
+  EXPECT_LT(field(b.out, "peak_rss_mib"), field(a.out, "peak_rss_mib") * 1.1 + 2.0) << a.out << b.out;
+}

@@ -1,0 +1,242 @@
+#include "seamstream/drivers/cloud_io.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <unistd.h>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+namespace io = seamstream::io;
+namespace fs = std::filesystem;
+using seamstream::Point;
+
+namespace {
+
+fs::path data(const char* name) { return fs::path(SEAMSTREAM_TEST_DATA) / name; }
+
+fs::path tmp(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("seamstream_test_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d / name;
+}
+
+void write_file(const fs::path& p, const std::string& s) {
+  std::ofstream o(p, std::ios::binary);
+  o << s;
+}
+
+std::string read_file(const fs::path& p) {
+  std::ifstream i(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(i), {});
+}
+
+struct All {
+  std::vector<Point> pts;
+  std::vector<unsigned char> ex;
+};
+
+All read_all(io::CloudReader& r) {
+  All a;
+  std::vector<Point> p(1000);
+  std::vector<unsigned char> e(1000 * std::max<std::size_t>(r.info().extras_stride, 1));
+  std::string err;
+  for (;;) {
+    const long n = r.read(p.data(), e.data(), p.size(), &err);
+    EXPECT_GE(n, 0) << err;
+    if (n <= 0) break;
+    a.pts.insert(a.pts.end(), p.begin(), p.begin() + n);
+    a.ex.insert(a.ex.end(), e.begin(), e.begin() + n * static_cast<long>(r.info().extras_stride));
+  }
+  return a;
+}
+
+std::string open_error(const fs::path& p) {
+  std::string err;
+  auto r = io::CloudReader::open(p.string(), &err);
+  if (!r) return err;
+  std::vector<Point> pts(4096);
+  std::vector<unsigned char> ex(4096 * 64);
+  for (;;) {
+    const long n = r->read(pts.data(), ex.data(), pts.size(), &err);
+    if (n < 0) return err;
+    if (n == 0) return "";
+  }
+}
+
+}  // namespace
+
+TEST(CloudIo, ReadsTheRealCompressedMugScan) {
+  std::string err;
+  auto r = io::CloudReader::open(data("table_scene_mug_stereo_textured.pcd").string(), &err);
+  ASSERT_TRUE(r) << err;
+  EXPECT_EQ(r->info().format, io::Format::kPcdCompressed);
+  EXPECT_EQ(r->info().points, 307200u);
+  EXPECT_EQ(r->info().width, 640u);
+  EXPECT_EQ(r->info().height, 480u);
+  EXPECT_TRUE(r->info().organized);
+  ASSERT_EQ(r->info().extras.size(), 1u);
+  EXPECT_EQ(r->info().extras[0].name, "rgba");
+  const All a = read_all(*r);
+  ASSERT_EQ(a.pts.size(), 307200u);
+  std::size_t nan = 0;
+  double zmin = 1e9, zmax = -1e9;
+  for (const Point& p : a.pts) {
+    if (std::isnan(p.x_mm) || std::isnan(p.y_mm) || std::isnan(p.z_mm)) {
+      ++nan;
+      continue;
+    }
+    zmin = std::min(zmin, static_cast<double>(p.z_mm));
+    zmax = std::max(zmax, static_cast<double>(p.z_mm));
+  }
+  // A table-top stereo scan: many holes, depths within a couple of metres.
+  EXPECT_GT(nan, 50000u);
+  EXPECT_LT(nan, 200000u);
+  EXPECT_GT(zmin, 0.3);
+  EXPECT_LT(zmax, 3.0);
+}
+
+TEST(CloudIo, ReadsTheAsciiBunny) {
+  std::string err;
+  auto r = io::CloudReader::open(data("bun0.pcd").string(), &err);
+  ASSERT_TRUE(r) << err;
+  EXPECT_EQ(r->info().format, io::Format::kPcdAscii);
+  const All a = read_all(*r);
+  ASSERT_EQ(a.pts.size(), 397u);
+  EXPECT_FLOAT_EQ(a.pts[0].x_mm, 0.0054215998f);
+  EXPECT_FLOAT_EQ(a.pts[0].y_mm, 0.11349f);
+  ASSERT_EQ(r->info().extras.size(), 4u);  // normal_x normal_y normal_z curvature
+  EXPECT_NEAR(io::extra_value(a.ex.data(), r->info().extras[3]), 0.0030943851, 1e-9);
+}
+
+TEST(CloudIo, PlyBinaryRoundTripCarriesProperties) {
+  std::vector<io::Property> props = {{"intensity", {'F', 4}, 0}, {"label", {'U', 1}, 4}, {"profile", {'U', 4}, 5}};
+  std::string err;
+  const auto path = tmp("round.ply");
+  {
+    auto w = io::CloudWriter::create(path.string(), props, &err);
+    ASSERT_TRUE(w) << err;
+    std::vector<Point> pts;
+    std::vector<std::uint8_t> cls;
+    std::vector<unsigned char> ex;
+    for (int i = 0; i < 100; ++i) {
+      pts.push_back({static_cast<float>(i), -static_cast<float>(i) * 0.5f, 3.25f, 0, 0});
+      cls.push_back(static_cast<std::uint8_t>(i & 1));
+      unsigned char e[9];
+      const float inten = static_cast<float>(i) * 2.0f;
+      const std::uint32_t prof = static_cast<std::uint32_t>(i / 10);
+      std::memcpy(e, &inten, 4);
+      e[4] = static_cast<unsigned char>(i % 5);
+      std::memcpy(e + 5, &prof, 4);
+      ex.insert(ex.end(), e, e + 9);
+    }
+    ASSERT_TRUE(w->write(pts.data(), cls.data(), ex.data(), pts.size(), &err)) << err;
+    ASSERT_TRUE(w->close(&err)) << err;
+  }
+  auto r = io::CloudReader::open(path.string(), &err);
+  ASSERT_TRUE(r) << err;
+  EXPECT_EQ(r->info().format, io::Format::kPlyBinary);
+  EXPECT_EQ(r->info().points, 100u);
+  ASSERT_EQ(r->info().extras.size(), 4u);  // class, intensity, label, profile
+  EXPECT_EQ(r->info().extras[0].name, "class");
+  EXPECT_EQ(r->info().scan_property, 3);
+  const All a = read_all(*r);
+  ASSERT_EQ(a.pts.size(), 100u);
+  for (int i = 0; i < 100; ++i) {
+    const unsigned char* e = a.ex.data() + static_cast<std::size_t>(i) * r->info().extras_stride;
+    EXPECT_EQ(a.pts[static_cast<std::size_t>(i)].x_mm, static_cast<float>(i));
+    EXPECT_EQ(a.pts[static_cast<std::size_t>(i)].intensity, static_cast<float>(i) * 2.0f);
+    EXPECT_EQ(io::extra_value(e, r->info().extras[0]), i & 1);
+    EXPECT_EQ(io::extra_value(e, r->info().extras[2]), i % 5);
+    EXPECT_EQ(io::extra_value(e, r->info().extras[3]), i / 10);
+  }
+}
+
+TEST(CloudIo, PcdBinaryRoundTrip) {
+  std::string err;
+  const auto path = tmp("round.pcd");
+  std::vector<io::Property> props = {{"rgba", {'U', 4}, 0}};
+  {
+    auto w = io::CloudWriter::create(path.string(), props, &err);
+    ASSERT_TRUE(w) << err;
+    std::vector<Point> pts = {{1, 2, 3, 0, 0}, {4, 5, 6, 0, 0}};
+    std::uint8_t cls[2] = {0, 1};
+    std::uint32_t rgba[2] = {0xFF00FF00u, 0x12345678u};
+    ASSERT_TRUE(w->write(pts.data(), cls, reinterpret_cast<unsigned char*>(rgba), 2, &err));
+    ASSERT_TRUE(w->close(&err));
+  }
+  auto r = io::CloudReader::open(path.string(), &err);
+  ASSERT_TRUE(r) << err;
+  EXPECT_EQ(r->info().format, io::Format::kPcdBinary);
+  const All a = read_all(*r);
+  ASSERT_EQ(a.pts.size(), 2u);
+  EXPECT_EQ(a.pts[1].z_mm, 6.0f);
+  EXPECT_EQ(io::extra_value(a.ex.data() + r->info().extras_stride, r->info().extras[1]), 0x12345678u);
+}
+
+TEST(CloudIo, PlyAsciiAndXyz) {
+  const auto ply = tmp("a.ply");
+  write_file(ply, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                  "property uchar label\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n"
+                  "1 2 3 4\n5 6 7 8\n9 10 11 12\n");
+  std::string err;
+  auto r = io::CloudReader::open(ply.string(), &err);
+  ASSERT_TRUE(r) << err;
+  const All a = read_all(*r);
+  ASSERT_EQ(a.pts.size(), 3u);
+  EXPECT_EQ(a.pts[2].z_mm, 11.0f);
+  EXPECT_EQ(io::extra_value(a.ex.data() + 2, r->info().extras[0]), 12);
+
+  const auto xyz = tmp("a.xyz");
+  write_file(xyz, "# comment\n1 2 3\n4 5 6\n\n7 8 9\n");
+  r = io::CloudReader::open(xyz.string(), &err);
+  ASSERT_TRUE(r) << err;
+  EXPECT_EQ(read_all(*r).pts.size(), 3u);
+}
+
+TEST(CloudIo, MalformedFilesGiveClearErrors) {
+  const std::string mug = read_file(data("table_scene_mug_stereo_textured.pcd"));
+  // Truncated compressed payload.
+  const auto t1 = tmp("trunc.pcd");
+  write_file(t1, mug.substr(0, mug.size() / 2));
+  EXPECT_NE(open_error(t1).find("truncated"), std::string::npos) << open_error(t1);
+  // Header lies about its count.
+  const auto t2 = tmp("lie.pcd");
+  std::string lie = mug;
+  lie.replace(lie.find("POINTS 307200"), 13, "POINTS 307201");
+  write_file(t2, lie);
+  EXPECT_NE(open_error(t2).find("lies"), std::string::npos) << open_error(t2);
+  // Corrupt LZF stream.
+  const auto t3 = tmp("corrupt.pcd");
+  std::string bad = mug;
+  for (std::size_t i = bad.find("DATA binary_compressed") + 40; i < bad.size(); i += 97) bad[i] = static_cast<char>(bad[i] ^ 0x5A);
+  write_file(t3, bad);
+  EXPECT_FALSE(open_error(t3).empty());
+  // Truncated binary PLY.
+  const auto t4 = tmp("trunc.ply");
+  write_file(t4, "ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\nproperty float y\n"
+                 "property float z\nend_header\n" + std::string(50, '\0'));
+  EXPECT_NE(open_error(t4).find("truncated"), std::string::npos) << open_error(t4);
+  // No z.
+  const auto t5 = tmp("noz.ply");
+  write_file(t5, "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n");
+  EXPECT_NE(open_error(t5).find("x, y and z"), std::string::npos) << open_error(t5);
+  // Big endian is refused by name.
+  const auto t6 = tmp("be.ply");
+  write_file(t6, "ply\nformat binary_big_endian 1.0\nelement vertex 1\nproperty float x\nend_header\n");
+  EXPECT_NE(open_error(t6).find("binary_big_endian"), std::string::npos);
+  // Ascii file shorter than declared.
+  const auto t7 = tmp("short.ply");
+  write_file(t7, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n");
+  EXPECT_NE(open_error(t7).find("truncated"), std::string::npos) << open_error(t7);
+  // Not a number.
+  const auto t8 = tmp("nan.xyz");
+  write_file(t8, "1 2 3\n4 five 6\n");
+  EXPECT_NE(open_error(t8).find("not a number"), std::string::npos) << open_error(t8);
+  // Missing file.
+  EXPECT_NE(open_error(tmp("missing.ply")).find("cannot open"), std::string::npos);
+}

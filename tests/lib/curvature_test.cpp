@@ -1,0 +1,117 @@
+#include "seamstream/curvature.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "seamstream/rng.hpp"
+
+using seamstream::fit_mean_curvature;
+using seamstream::Point;
+
+namespace {
+
+constexpr float kPi = 3.14159265f;
+
+// Points on a sphere cap of radius r around direction (dx, dy, dz), spread over a patch of
+// angular radius a; the first point is the cap's centre.
+std::vector<Point> sphere_cap(float r, float a, int n, float noise = 0.0f, std::uint64_t seed = 1) {
+  seamstream::Rng rng(seed);
+  std::vector<Point> v;
+  v.push_back({0, 0, r, 0, 0});
+  for (int i = 1; i < n; ++i) {
+    const float t = a * std::sqrt(rng.uniform()), ph = 2 * kPi * rng.uniform();
+    const float rr = r + noise * static_cast<float>(rng.normal());
+    v.push_back({rr * std::sin(t) * std::cos(ph), rr * std::sin(t) * std::sin(ph), rr * std::cos(t), 0, 0});
+  }
+  return v;
+}
+
+// Rotates all points (about x by ax, then about z by az) and shifts them.
+void pose(std::vector<Point>& v, float ax, float az, float sx, float sy, float sz) {
+  for (Point& p : v) {
+    const float y1 = std::cos(ax) * p.y_mm - std::sin(ax) * p.z_mm, z1 = std::sin(ax) * p.y_mm + std::cos(ax) * p.z_mm;
+    const float x2 = std::cos(az) * p.x_mm - std::sin(az) * y1, y2 = std::sin(az) * p.x_mm + std::cos(az) * y1;
+    p = {x2 + sx, y2 + sy, z1 + sz, 0, 0};
+  }
+}
+
+}  // namespace
+
+TEST(Curvature, SphereGivesOneOverRadius) {
+  for (float r : {2.0f, 5.0f, 20.0f}) {
+    // A small cap: over a wide one the sphere's quartic term biases any quadric fit upward.
+    auto v = sphere_cap(r, 0.2f, 60);
+    const auto res = fit_mean_curvature(v.data(), v.size(), 0);
+    ASSERT_TRUE(res.valid);
+    EXPECT_NEAR(res.mean_curvature, 1.0f / r, 0.03f / r) << "r=" << r;
+  }
+}
+
+TEST(Curvature, CylinderGivesOneOverTwoRadii) {
+  for (float r : {3.0f, 9.5f}) {
+    seamstream::Rng rng(3);
+    std::vector<Point> v = {{0, 0, r, 0, 0}};
+    for (int i = 1; i < 50; ++i) {
+      const float t = 0.5f * (rng.uniform() - 0.5f), x = 2.0f * (rng.uniform() - 0.5f);
+      v.push_back({x, r * std::sin(t), r * std::cos(t), 0, 0});
+    }
+    const auto res = fit_mean_curvature(v.data(), v.size(), 0);
+    ASSERT_TRUE(res.valid);
+    EXPECT_NEAR(res.mean_curvature, 0.5f / r, 0.03f / r) << "r=" << r;
+  }
+}
+
+TEST(Curvature, PlaneIsFlatInAnyOrientation) {
+  // Includes a vertical plane (the web), which a z(x, y) fit could not represent.
+  for (float ax : {0.0f, 0.7f, kPi / 2}) {
+    seamstream::Rng rng(5);
+    std::vector<Point> v;
+    for (int i = 0; i < 40; ++i) v.push_back({4 * rng.uniform(), 4 * rng.uniform(), 0, 0, 0});
+    pose(v, ax, 0.3f, 500, -20, 7);
+    const auto res = fit_mean_curvature(v.data(), v.size(), 0);
+    ASSERT_TRUE(res.valid);
+    EXPECT_LT(res.mean_curvature, 1e-3f) << "ax=" << ax;
+  }
+}
+
+TEST(Curvature, SphereOnTheWebSideStillMeasures) {
+  // A sphere cap seen sideways, far from the origin: the PCA frame must find it.
+  auto v = sphere_cap(4.0f, 0.2f, 60);
+  pose(v, kPi / 2, 1.1f, 1000, 250, -40);
+  const auto res = fit_mean_curvature(v.data(), v.size(), 0);
+  ASSERT_TRUE(res.valid);
+  EXPECT_NEAR(res.mean_curvature, 0.25f, 0.01f);
+}
+
+TEST(Curvature, NoiseRaisesAFlatPatchOnlySlightly) {
+  seamstream::Rng rng(9);
+  std::vector<Point> v;
+  for (int i = 0; i < 64; ++i)
+    v.push_back({2 * rng.uniform(), 2 * rng.uniform(), 0.02f * static_cast<float>(rng.normal()), 0, 0});
+  const auto flat = fit_mean_curvature(v.data(), v.size(), 0);
+  auto s = sphere_cap(2.0f, 0.5f, 64, 0.02f);  // wide enough to stand out of the noise
+  const auto round = fit_mean_curvature(s.data(), s.size(), 0);
+  ASSERT_TRUE(flat.valid && round.valid);
+  EXPECT_LT(flat.mean_curvature * 3, round.mean_curvature);
+}
+
+TEST(Curvature, DegenerateInputIsInvalid) {
+  std::vector<Point> line;
+  for (int i = 0; i < 20; ++i) line.push_back({static_cast<float>(i), 2.0f * static_cast<float>(i), 0, 0, 0});
+  EXPECT_FALSE(fit_mean_curvature(line.data(), line.size(), 0).valid);
+  std::vector<Point> few(5, Point{1, 2, 3, 0, 0});
+  EXPECT_FALSE(fit_mean_curvature(few.data(), few.size(), 0).valid);
+  EXPECT_FALSE(fit_mean_curvature(nullptr, 10, 0).valid);
+  std::vector<Point> same(30, Point{1, 2, 3, 0, 0});
+  EXPECT_FALSE(fit_mean_curvature(same.data(), same.size(), 0).valid);
+}
+
+TEST(Curvature, UsesAtMostThirtyPointsSpreadOverTheCell) {
+  // 3000 points: the result must match a fit of the evenly spread subset, and stay accurate.
+  auto v = sphere_cap(5.0f, 0.2f, 3000);
+  const auto res = fit_mean_curvature(v.data(), v.size(), 0);
+  ASSERT_TRUE(res.valid);
+  EXPECT_NEAR(res.mean_curvature, 0.2f, 0.01f);
+}

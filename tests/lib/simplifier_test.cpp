@@ -1,0 +1,421 @@
+#include "seamstream/simplifier.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <memory>
+#include <set>
+#include <tuple>
+
+#include "test_util.hpp"
+
+namespace ss = seamstream;
+using ss::test::make_scan;
+using ss::test::short_sim;
+
+namespace {
+
+std::unique_ptr<ss::Harness> harness(const ss::Config& cfg, const ss::Budget& bud = ss::Budget{}) {
+  std::string err;
+  auto h = ss::Harness::make(cfg, bud, &err);
+  EXPECT_TRUE(h) << err;
+  return h;
+}
+
+// Streams the scan, checking the counters after every push.
+void stream(ss::Harness& h, const ss::test::Scan& scan) {
+  for (const auto& l : scan.lines) {
+    ASSERT_EQ(h.stage().push(l), ss::Status::kOk);
+    ASSERT_TRUE(h.stage().stats().balanced());
+  }
+  ASSERT_EQ(h.stage().flush(), ss::Status::kOk);
+  ASSERT_TRUE(h.stage().stats().balanced());
+  ASSERT_EQ(h.stage().stats().live_points, 0u);
+  ASSERT_TRUE(h.stage().self_check());
+}
+
+std::tuple<float, float, float, std::uint32_t> key(const ss::Point& p) {
+  return {p.x_mm, p.y_mm, p.z_mm, p.tag};
+}
+
+}  // namespace
+
+TEST(Simplifier, RejectsBadBudgetsAndArenas) {
+  ss::Config cfg;
+  ss::Budget b;
+  EXPECT_GT(ss::Simplifier::required_bytes(cfg, b), 0u);
+  ss::Budget z = b;
+  z.live_cells = 0;
+  EXPECT_EQ(ss::Simplifier::required_bytes(cfg, z), 0u);
+  z = b;
+  z.travel_slabs = 1000;  // not a power of two
+  EXPECT_EQ(ss::Simplifier::required_bytes(cfg, z), 0u);
+  z = b;
+  z.window_points = z.points_per_cell - 1;
+  EXPECT_EQ(ss::Simplifier::required_bytes(cfg, z), 0u);
+  z = b;
+  z.calib_points = 0;  // cannot derive the cell side without calibration points
+  EXPECT_EQ(ss::Simplifier::required_bytes(cfg, z), 0u);
+  ss::Config given = cfg;
+  given.cell_mm = 4.0f;
+  EXPECT_GT(ss::Simplifier::required_bytes(given, z), 0u);
+
+  const std::size_t need = ss::Simplifier::required_bytes(cfg, b);
+  std::vector<unsigned char> raw(need + 64);
+  auto* aligned = reinterpret_cast<unsigned char*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+  ss::Status st = ss::Status::kOk;
+  EXPECT_EQ(ss::Simplifier::create(cfg, b, aligned + 1, need, nullptr, nullptr, &st), nullptr);
+  EXPECT_EQ(st, ss::Status::kMisaligned);
+  EXPECT_EQ(ss::Simplifier::create(cfg, b, aligned, need - 1, nullptr, nullptr, &st), nullptr);
+  EXPECT_EQ(st, ss::Status::kBufferTooSmall);
+  EXPECT_EQ(ss::Simplifier::create(cfg, b, nullptr, need, nullptr, nullptr, &st), nullptr);
+  EXPECT_EQ(st, ss::Status::kBadArgument);
+  ss::Config bad = cfg;
+  bad.flat_keep = 1.5f;
+  EXPECT_EQ(ss::Simplifier::create(bad, b, aligned, need, nullptr, nullptr, &st), nullptr);
+  EXPECT_EQ(st, ss::Status::kBadArgument);
+  bad = cfg;
+  bad.cell_mm = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(ss::Simplifier::create(bad, b, aligned, need, nullptr, nullptr, &st), nullptr);
+  ss::Simplifier* s = ss::Simplifier::create(cfg, b, aligned, need, nullptr, nullptr, &st);
+  ASSERT_NE(s, nullptr);
+  EXPECT_EQ(st, ss::Status::kOk);
+  EXPECT_EQ(s->state_bytes(), need);
+  ss::Scanline l;
+  l.count = 3;
+  l.points = nullptr;
+  EXPECT_EQ(s->push(l), ss::Status::kBadArgument);
+}
+
+TEST(Simplifier, CountersAddUpInEveryMode) {
+  const auto scan = make_scan(short_sim());
+  for (ss::Mode m : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
+                     ss::Mode::kCurvatureSampling}) {
+    for (float target : {0.0f, 0.15f}) {
+      ss::Config cfg;
+      cfg.mode = m;
+      cfg.target_keep = target;
+      auto h = harness(cfg);
+      stream(*h, scan);
+      const auto& s = h->stage().stats();
+      EXPECT_EQ(s.points_in, scan.points.size());
+      EXPECT_EQ(s.kept(), h->kept.size()) << ss::mode_name(m);
+      std::size_t nan = 0;
+      for (const auto& p : scan.points) nan += std::isnan(p.y_mm);
+      EXPECT_EQ(s.rejected_nonfinite, nan);
+      EXPECT_GT(s.kept(), 0u);
+    }
+  }
+}
+
+TEST(Simplifier, OutputsAreOriginalPointsOnceEach) {
+  const auto scan = make_scan(short_sim());
+  ss::Config cfg;
+  cfg.target_keep = 0.2f;
+  auto h = harness(cfg);
+  stream(*h, scan);
+  std::multiset<std::tuple<float, float, float, std::uint32_t>> in;
+  for (const auto& p : scan.points)
+    if (!std::isnan(p.y_mm)) in.insert(key(p));
+  std::set<std::tuple<float, float, float, std::uint32_t>> seen;
+  for (const auto& p : h->kept) {
+    EXPECT_TRUE(in.count(key(p)) != 0) << "not an input point";
+    EXPECT_TRUE(seen.insert(key(p)).second || in.count(key(p)) > 1) << "kept twice";
+  }
+}
+
+TEST(Simplifier, DeterministicForASeed) {
+  const auto scan = make_scan(short_sim(40));
+  auto run = [&](std::uint64_t seed) {
+    ss::Config cfg;
+    cfg.seed = seed;
+    auto h = harness(cfg);
+    stream(*h, scan);
+    return h->kept;
+  };
+  const auto a = run(7), b = run(7), c = run(8);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_TRUE(std::equal(a.begin(), a.end(), b.begin(), [](const ss::Point& p, const ss::Point& q) { return key(p) == key(q); }));
+  bool differs = a.size() != c.size();
+  for (std::size_t i = 0; !differs && i < a.size(); ++i) differs = key(a[i]) != key(c[i]);
+  EXPECT_TRUE(differs) << "another seed must sample differently";
+}
+
+TEST(Simplifier, FlatCellsKeepTheirRateAndSteepCellsAreDenser) {
+  const auto scan = make_scan(short_sim());
+  ss::Config cfg;  // paper defaults: flat keep 0.5
+  auto h = harness(cfg);
+  std::uint64_t flat_in = 0, steep_in = 0, flat_kept = 0, steep_kept = 0;
+  struct Ctx {
+    std::uint64_t *fi, *si, *fk, *sk;
+  } ctx{&flat_in, &steep_in, &flat_kept, &steep_kept};
+  // A custom emitter to see every cell's class and size.
+  const ss::Budget bud;
+  std::vector<unsigned char> raw(ss::Simplifier::required_bytes(cfg, bud) + 16);
+  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+  ss::Status st;
+  auto* s = ss::Simplifier::create(
+      cfg, bud, arena, raw.size() - 16,
+      [](void* c, const ss::Point*, std::size_t n, const ss::CellInfo& cell) {
+        auto* x = static_cast<Ctx*>(c);
+        if (cell.cls == ss::PointClass::kSteep) {
+          *x->si += cell.points;
+          *x->sk += n;
+        } else {
+          *x->fi += cell.points;
+          *x->fk += n;
+        }
+      },
+      &ctx, &st);
+  ASSERT_NE(s, nullptr);
+  for (const auto& l : scan.lines) ASSERT_EQ(s->push(l), ss::Status::kOk);
+  ASSERT_EQ(s->flush(), ss::Status::kOk);
+  ASSERT_GT(flat_in, 0u);
+  ASSERT_GT(steep_in, 0u);
+  const double fr = static_cast<double>(flat_kept) / static_cast<double>(flat_in);
+  const double sr = static_cast<double>(steep_kept) / static_cast<double>(steep_in);
+  EXPECT_NEAR(fr, 0.5, 0.02);
+  EXPECT_GT(sr, fr + 0.2) << "steep regions must end up denser than flat ones";
+}
+
+TEST(Simplifier, TargetKeepConvergesInEveryMode) {
+  const auto scan = make_scan(short_sim(120));
+  for (ss::Mode m : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
+                     ss::Mode::kCurvatureSampling}) {
+    for (float target : {0.05f, 0.15f, 0.4f}) {
+      ss::Config cfg;
+      cfg.mode = m;
+      cfg.target_keep = target;
+      auto h = harness(cfg);
+      stream(*h, scan);
+      const double rate = static_cast<double>(h->kept.size()) / static_cast<double>(scan.points.size());
+      EXPECT_NEAR(rate, target, 0.01 + 0.05 * target) << ss::mode_name(m) << " target " << target;
+    }
+  }
+}
+
+TEST(Simplifier, PaperConstantsAreReachable) {
+  const auto scan = make_scan(short_sim());
+  ss::Config cfg;
+  cfg.cell_mm = 4.0f;
+  cfg.sub_mm = 3.0f;
+  cfg.threshold_mode = ss::ThresholdMode::kMean;
+  cfg.threshold = 1.0f;
+  cfg.flat_keep = 0.5f;
+  auto h = harness(cfg);
+  stream(*h, scan);
+  EXPECT_FLOAT_EQ(h->stage().derived().cell_mm, 4.0f);
+  EXPECT_NEAR(h->stage().derived().threshold, h->stage().derived().curvature_mean, 1e-6f);
+  // With 4 mm cells and 3 mm sub-cubes (one division), a steep cell keeps one point per occupied sub-cube.
+  EXPECT_GT(h->stage().stats().cells_steep, 0u);
+  EXPECT_LT(h->stage().stats().kept_steep, h->stage().stats().cells_steep * 8);
+}
+
+TEST(Simplifier, DerivesTheCellFromSpacing) {
+  auto sc = short_sim();
+  auto scan = make_scan(sc);
+  ss::Config cfg;
+  auto h = harness(cfg);
+  stream(*h, scan);
+  const auto& d = h->stage().derived();
+  EXPECT_NEAR(d.travel_step_mm, sc.travel_step_mm, 1e-4f);
+  EXPECT_GT(d.line_spacing_mm, 0.05f);
+  EXPECT_LT(d.line_spacing_mm, 0.5f);
+  // The cell holds about points_per_cell points, unless the noise floor asks for a larger one.
+  const float spacing_cell = std::sqrt(cfg.points_per_cell * d.line_spacing_mm * d.travel_step_mm);
+  EXPECT_NEAR(d.cell_mm, std::max(spacing_cell, d.noise_cell_mm), 1e-4f);
+  EXPECT_NEAR(d.noise_mm, sc.range_noise_mm, 0.25f * sc.range_noise_mm);
+  // Noisier sensor, larger cell.
+  sc.range_noise_mm = 0.1f;
+  auto noisy = make_scan(sc);
+  auto h2 = harness(cfg);
+  stream(*h2, noisy);
+  EXPECT_NEAR(h2->stage().derived().noise_mm, 0.1f, 0.025f);
+  EXPECT_GT(h2->stage().derived().cell_mm, 1.5f * d.cell_mm);
+}
+
+TEST(Simplifier, BadCoordinatesAreCountedNotTrusted) {
+  ss::Config cfg;
+  cfg.cell_mm = 1.0f;
+  cfg.cross_min_mm[0] = -50;
+  cfg.cross_max_mm[0] = 50;
+  cfg.cross_min_mm[1] = -50;
+  cfg.cross_max_mm[1] = 50;
+  auto h = harness(cfg);
+  const float inf = std::numeric_limits<float>::infinity(), nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<ss::Point> pts;
+  for (int i = 0; i < 100; ++i) pts.push_back({0.0f, static_cast<float>(i) * 0.5f - 25.0f, 0.0f, 0, 0});
+  pts.push_back({nan, 0, 0, 0, 0});
+  pts.push_back({0, inf, 0, 0, 0});
+  pts.push_back({0, 0, -inf, 0, 0});
+  pts.push_back({0, 60.0f, 0, 0, 0});     // outside the cross volume
+  pts.push_back({0, 0, -51.0f, 0, 0});    // outside
+  pts.push_back({1e9f, 0, 0, 0, 0});      // far ahead of the window
+  pts.push_back({3e38f, 3e38f, 3e38f, 0, 0});
+  ss::Scanline l{{}, pts.data(), pts.size()};
+  ASSERT_EQ(h->stage().push(l), ss::Status::kOk);
+  const auto& s = h->stage().stats();
+  EXPECT_EQ(s.rejected_nonfinite, 3u);
+  EXPECT_EQ(s.rejected_outside, 4u);
+  EXPECT_TRUE(s.balanced());
+  // Move the front far on, then send a point far behind it: late.
+  for (int k = 1; k <= 40; ++k) {
+    std::vector<ss::Point> line;
+    for (int i = 0; i < 50; ++i) line.push_back({static_cast<float>(k), static_cast<float>(i) - 25.0f, 0, 0, 0});
+    ASSERT_EQ(h->stage().push({{}, line.data(), line.size()}), ss::Status::kOk);
+  }
+  ss::Point late{0.5f, 0, 0, 0, 0};
+  ASSERT_EQ(h->stage().push({{}, &late, 1}), ss::Status::kOk);
+  EXPECT_EQ(s.rejected_late, 1u);
+  ASSERT_EQ(h->stage().flush(), ss::Status::kOk);
+  EXPECT_TRUE(s.balanced());
+  EXPECT_TRUE(h->stage().self_check());
+}
+
+TEST(Simplifier, TinyBudgetDegradesInADefinedWay) {
+  const auto scan = make_scan(short_sim());
+  ss::Config cfg;
+  cfg.target_keep = 0.15f;
+  ss::Budget bud;
+  bud.live_cells = 64;
+  bud.points_per_cell = 32;
+  bud.window_points = 512;
+  bud.calib_points = 2048;
+  bud.travel_slabs = 64;
+  bud.max_scanline = 2048;
+  auto h = harness(cfg, bud);
+  stream(*h, scan);
+  const auto& s = h->stage().stats();
+  EXPECT_GT(s.forced_finishes, 0u);
+  EXPECT_LE(s.peak_live_cells, 64u);
+  EXPECT_LE(s.peak_live_points, 512u + 2048u);  // window + calibration buffer
+  EXPECT_GT(s.kept(), 0u);
+}
+
+TEST(Simplifier, FullCellIsSubsampledNotOverrun) {
+  const auto scan = make_scan(short_sim());
+  ss::Config cfg;
+  ss::Budget bud;
+  bud.points_per_cell = 16;
+  auto h = harness(cfg, bud);
+  stream(*h, scan);
+  const auto& s = h->stage().stats();
+  EXPECT_GT(s.cell_overflow_points, 0u);
+  EXPECT_EQ(s.rejected_budget, 0u);
+  EXPECT_GT(s.kept(), 0u);
+}
+
+TEST(Simplifier, OversizeScanlineTailIsRejectedAsBudget) {
+  ss::Config cfg;
+  cfg.cell_mm = 1.0f;
+  ss::Budget bud;
+  bud.max_scanline = 100;
+  auto h = harness(cfg, bud);
+  std::vector<ss::Point> pts(150);
+  for (std::size_t i = 0; i < pts.size(); ++i) pts[i] = {0, static_cast<float>(i) * 0.1f, 0, 0, 0};
+  ASSERT_EQ(h->stage().push({{}, pts.data(), pts.size()}), ss::Status::kOk);
+  EXPECT_EQ(h->stage().stats().rejected_budget, 50u);
+  EXPECT_EQ(h->stage().stats().scanlines_oversize, 1u);
+  ASSERT_EQ(h->stage().flush(), ss::Status::kOk);
+  EXPECT_TRUE(h->stage().stats().balanced());
+}
+
+TEST(Simplifier, CellAgeBoundsLatency) {
+  const auto scan = make_scan(short_sim());
+  ss::Config cfg;
+  cfg.max_cell_age_points = 5000;
+  cfg.cell_mm = 1.6f;
+  ss::Budget bud;
+  struct Ctx {
+    ss::Simplifier* s = nullptr;
+    std::uint64_t worst = 0;
+  } ctx;
+  std::vector<unsigned char> raw(ss::Simplifier::required_bytes(cfg, bud) + 16);
+  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+  ss::Status st;
+  ctx.s = ss::Simplifier::create(
+      cfg, bud, arena, raw.size() - 16,
+      [](void* c, const ss::Point*, std::size_t, const ss::CellInfo& cell) {
+        auto* x = static_cast<Ctx*>(c);
+        x->worst = std::max(x->worst, x->s->stats().points_in - cell.born);
+      },
+      &ctx, &st);
+  ASSERT_NE(ctx.s, nullptr);
+  for (const auto& l : scan.lines) ASSERT_EQ(ctx.s->push(l), ss::Status::kOk);
+  EXPECT_GT(ctx.s->stats().aged_finishes, 0u);
+  // A cell is finished within the age bound plus the scanline that crossed it.
+  EXPECT_LE(ctx.worst, 5000u + scan.lines[0].count);
+  ASSERT_EQ(ctx.s->flush(), ss::Status::kOk);
+  EXPECT_TRUE(ctx.s->stats().balanced());
+}
+
+TEST(Simplifier, GapInTheScanMovesTheWindow) {
+  ss::Config cfg;
+  cfg.cell_mm = 1.0f;
+  ss::Budget bud;
+  bud.travel_slabs = 64;
+  auto h = harness(cfg, bud);
+  auto line_at = [&](float x) {
+    std::vector<ss::Point> line;
+    for (int i = 0; i < 40; ++i) line.push_back({x, static_cast<float>(i) * 0.25f, 0.01f * static_cast<float>(i % 3), 0, 0});
+    return line;
+  };
+  for (int k = 0; k < 10; ++k) {
+    auto l = line_at(static_cast<float>(k) * 0.3f);
+    ASSERT_EQ(h->stage().push({{}, l.data(), l.size()}), ss::Status::kOk);
+  }
+  for (int k = 0; k < 10; ++k) {
+    auto l = line_at(1000.0f + static_cast<float>(k) * 0.3f);  // 1000 cells later
+    ASSERT_EQ(h->stage().push({{}, l.data(), l.size()}), ss::Status::kOk);
+  }
+  ASSERT_EQ(h->stage().flush(), ss::Status::kOk);
+  const auto& s = h->stage().stats();
+  EXPECT_EQ(s.front_jumps, 1u);
+  EXPECT_EQ(s.rejected_total(), 0u);
+  EXPECT_TRUE(s.balanced());
+}
+
+TEST(Simplifier, NoPushPaysForABurst) {
+  // Every push finishes (classifies + reduces) at most about three times its own points plus one cell.
+  const auto scan = make_scan(short_sim(100));
+  ss::Config cfg;
+  ss::Budget bud;
+  struct Ctx {
+    std::uint64_t emitted = 0;
+    std::uint64_t cell_points = 0;
+  } ctx;
+  std::vector<unsigned char> raw(ss::Simplifier::required_bytes(cfg, bud) + 16);
+  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+  ss::Status st;
+  auto* s = ss::Simplifier::create(
+      cfg, bud, arena, raw.size() - 16,
+      [](void* c, const ss::Point*, std::size_t, const ss::CellInfo& cell) {
+        static_cast<Ctx*>(c)->cell_points += cell.points;
+      },
+      &ctx, &st);
+  ASSERT_NE(s, nullptr);
+  std::uint64_t worst = 0;
+  for (std::size_t i = 0; i < scan.lines.size(); ++i) {
+    const std::uint64_t before = ctx.cell_points;
+    ASSERT_EQ(s->push(scan.lines[i]), ss::Status::kOk);
+    if (!s->derived().calibrated || i < 20) continue;  // the calibration push replays its held lines
+    worst = std::max(worst, ctx.cell_points - before);
+  }
+  EXPECT_LE(worst, 3 * scan.lines[0].count + bud.points_per_cell + 1);
+}
+
+TEST(Simplifier, SelfCheckHoldsMidStream) {
+  const auto scan = make_scan(short_sim(40));
+  ss::Config cfg;
+  auto h = harness(cfg);
+  for (std::size_t i = 0; i < scan.lines.size(); ++i) {
+    ASSERT_EQ(h->stage().push(scan.lines[i]), ss::Status::kOk);
+    if (i % 25 == 0) {
+      ASSERT_TRUE(h->stage().self_check()) << "after scanline " << i;
+    }
+  }
+  ASSERT_EQ(h->stage().flush(), ss::Status::kOk);
+}

@@ -1,0 +1,93 @@
+// The paper's headline figure (Table 2) as a test: at equal reduction (about 15%) the
+// octree-curvature method keeps at least three times the weld-zone fraction of the bounding-box
+// method, across the simulator's range of plates, welds, noise and scanner layouts.
+#include <gtest/gtest.h>
+
+#include <cctype>
+#include <cstdio>
+#include <ostream>
+
+#include "seamstream/harness.hpp"
+
+namespace ss = seamstream;
+
+namespace {
+
+struct Case {
+  const char* name;
+  ss::SimConfig sc;
+};
+void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
+
+std::vector<Case> cases() {
+  std::vector<Case> v;
+  auto base = [] {
+    ss::SimConfig s;
+    s.length_mm = 120.0f;
+    return s;
+  };
+  v.push_back({"default", base()});
+  { auto s = base(); s.weld_leg_mm = 3.0f; s.weld_convexity_mm = 0.5f; v.push_back({"small weld", s}); }
+  { auto s = base(); s.weld_leg_mm = 10.0f; s.weld_convexity_mm = 2.0f; v.push_back({"large weld", s}); }
+  { auto s = base(); s.weld_convexity_mm = 0.0f; v.push_back({"flat fillet", s}); }
+  { auto s = base(); s.range_noise_mm = 0.005f; v.push_back({"low noise", s}); }
+  { auto s = base(); s.range_noise_mm = 0.08f; v.push_back({"high noise", s}); }
+  { auto s = base(); s.sensors = 1; v.push_back({"one sensor", s}); }
+  { auto s = base(); s.points_per_profile = 1600; s.travel_step_mm = 0.5f; v.push_back({"dense lines, sparse steps", s}); }
+  { auto s = base(); s.points_per_profile = 400; s.travel_step_mm = 0.1f; v.push_back({"sparse lines, dense steps", s}); }
+  { auto s = base(); s.flange_width_mm = 400.0f; s.web_height_mm = 150.0f; s.flange_thickness_mm = 20.0f; v.push_back({"large plate", s}); }
+  { auto s = base(); s.flange_width_mm = 100.0f; s.web_height_mm = 40.0f; s.web_thickness_mm = 6.0f; v.push_back({"small plate", s}); }
+  { auto s = base(); s.sensor_tilt_deg = 30.0f; s.fan_deg = 30.0f; v.push_back({"steep sensors", s}); }
+  { auto s = base(); s.sensor_tilt_deg = 60.0f; s.standoff_mm = 250.0f; v.push_back({"shallow sensors", s}); }
+  { auto s = base(); s.tilt_deg = 3.0f; s.warp_mm = 2.0f; v.push_back({"tilted and warped", s}); }
+  { auto s = base(); s.outlier = 0.01f; s.dropout = 0.05f; v.push_back({"dirty", s}); }
+  { auto s = base(); s.flange_width_mm = 120.0f; s.range_noise_mm = 0.06f; s.sensors = 1; v.push_back({"small noisy one sensor", s}); }
+  { auto s = base(); s.weld_leg_mm = 8.0f; s.weld_convexity_mm = 0.0f; s.tilt_deg = 2.0f; s.points_per_profile = 1200; v.push_back({"flat fillet tilted dense", s}); }
+  { auto s = base(); s.seed = 99; s.length_mm = 200.0f; s.travel_step_mm = 0.4f; v.push_back({"other seed longer", s}); }
+  return v;
+}
+
+}  // namespace
+
+class Table2 : public ::testing::TestWithParam<Case> {};
+
+TEST_P(Table2, OctreeKeepsThreeTimesTheWeldZoneOfBoundingBox) {
+  const Case& c = GetParam();
+  const auto oct = ss::run_method_on_sim(c.sc, ss::Mode::kOctreeCurvature, 0.15f, false);
+  const auto box = ss::run_method_on_sim(c.sc, ss::Mode::kBoundingBox, 0.15f, false);
+  ASSERT_GT(oct.weld.in, 0u);
+  EXPECT_NEAR(oct.reduction_rate, 0.15, 0.01) << c.name;
+  EXPECT_NEAR(box.reduction_rate, 0.15, 0.01) << c.name;
+  const double ratio = oct.weld.rate() / box.weld.rate();
+  std::printf("[%s] weld retention octree %.2f%% bbox %.2f%% ratio %.2f\n", c.name, 100 * oct.weld.rate(),
+              100 * box.weld.rate(), ratio);
+  EXPECT_GE(ratio, 3.0) << c.name;
+  EXPECT_TRUE(oct.stats.balanced());
+  EXPECT_TRUE(box.stats.balanced());
+}
+
+INSTANTIATE_TEST_SUITE_P(SimulatorRange, Table2, ::testing::ValuesIn(cases()),
+                         [](const ::testing::TestParamInfo<Case>& i) {
+                           std::string n = i.param.name;
+                           for (char& ch : n)
+                             if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+                           return n;
+                         });
+
+TEST(Table2Methods, AllFiveAtEqualReduction) {
+  ss::SimConfig sc;
+  sc.length_mm = 100.0f;
+  double rates[5];
+  int k = 0;
+  for (ss::Mode m : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
+                     ss::Mode::kCurvatureSampling}) {
+    const auto r = ss::run_method_on_sim(sc, m, 0.15f, true);
+    rates[k++] = r.reduction_rate;
+    EXPECT_NEAR(r.reduction_rate, 0.15, 0.01) << ss::mode_name(m);
+    EXPECT_GT(r.error.points, 0u);
+    EXPECT_GE(r.error.max_mm, r.error.rms_mm);
+    EXPECT_GE(r.error.rms_mm, r.error.mean_mm);
+    EXPECT_GT(r.error.mean_mm, 0.0);
+  }
+  (void)rates;
+}

@@ -1,0 +1,37 @@
+// Shared helpers for the core tests.
+#pragma once
+
+#include <vector>
+
+#include "seamstream/harness.hpp"
+#include "seamstream/sim.hpp"
+
+namespace seamstream::test {
+
+struct Scan {
+  std::vector<Point> points;
+  std::vector<Scanline> lines;
+};
+
+/// A short simulated scan, generated whole.
+inline Scan make_scan(SimConfig sc) {
+  Scan s;
+  ProfileSim sim(sc);
+  s.points.resize(sim.scanlines() * sim.max_points());
+  std::size_t off = 0;
+  Scanline l;
+  while (sim.next(s.points.data() + off, &l)) {
+    s.lines.push_back(l);
+    off += l.count;
+  }
+  s.points.resize(off);
+  return s;
+}
+
+inline SimConfig short_sim(float length_mm = 60.0f) {
+  SimConfig sc;
+  sc.length_mm = length_mm;
+  return sc;
+}
+
+}  // namespace seamstream::test
