@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Command (2) of the README: set up, build and run every test.
+#   1. Release build, warnings as errors in lib/, all tests (the zero-allocation test included).
+#   2. The same tests under AddressSanitizer + UndefinedBehaviorSanitizer.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+jobs="$(nproc)"
+t0=$(date +%s)
+
+echo "== release build and tests"
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build -j"$jobs"
+(cd build && ctest -j"$jobs" --output-on-failure)
+t1=$(date +%s)
+
+echo "== ASan + UBSan build and tests"
+cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSEAMSTREAM_SANITIZE=address,undefined \
+  -DSEAMSTREAM_BENCH=OFF >/dev/null
+cmake --build build-asan -j"$jobs"
+(cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ctest -j"$jobs" --output-on-failure)
+t2=$(date +%s)
+
+echo "== timing: release $((t1 - t0)) s, sanitizers $((t2 - t1)) s"
