@@ -6,17 +6,15 @@
 namespace seamstream {
 
 namespace {
-// Index of the k-th of m evenly spread picks over [0, n).
-inline std::size_t pick(std::size_t k, std::size_t m, std::size_t n) noexcept {
-  return (2 * k + 1) * n / (2 * m);
-}
 
 // Cholesky solve of a symmetric positive definite 6x6 system, unrolled by the compiler;
 // false when the matrix is not positive definite or the result is not finite.
 bool solve_spd6(const Eigen::Matrix<float, 6, 6>& a, const Eigen::Matrix<float, 6, 1>& b,
                 Eigen::Matrix<float, 6, 1>* x) noexcept {
   float l[6][6] = {};
+#pragma GCC unroll 6
   for (int i = 0; i < 6; ++i) {
+#pragma GCC unroll 6
     for (int j = 0; j <= i; ++j) {
       float s = a(i, j);
       for (int k = 0; k < j; ++k) s -= l[i][k] * l[j][k];
@@ -49,32 +47,39 @@ CurvatureResult fit_mean_curvature(const Point* pts, std::size_t n, std::size_t 
   const std::size_t m = n < kFitPoints ? n : kFitPoints;
 
   // Gather the fit points relative to the centre point, so the fit is well conditioned
-  // whatever the absolute coordinates are.
-  Eigen::Matrix<float, 3, static_cast<int>(kFitPoints)> q;
-  const Eigen::Vector3f c(pts[centre].x_mm, pts[centre].y_mm, pts[centre].z_mm);
+  // whatever the absolute coordinates are. Plain arrays: the loops below stay scalar-tight.
+  float qx[kFitPoints], qy[kFitPoints], qz[kFitPoints];
+  const float cx = pts[centre].x_mm, cy = pts[centre].y_mm, cz = pts[centre].z_mm;
   bool centre_seen = false;
+  float mx = 0, my = 0, mz = 0;
   for (std::size_t k = 0; k < m; ++k) {
-    std::size_t idx = (m == n) ? k : pick(k, m, n);
+    std::size_t idx = (m == n) ? k : fit_pick(k, m, n);
     if (idx == centre) centre_seen = true;
     if (k + 1 == m && !centre_seen) idx = centre;  // the centre point always takes part
-    q.col(static_cast<Eigen::Index>(k)) =
-        Eigen::Vector3f(pts[idx].x_mm, pts[idx].y_mm, pts[idx].z_mm) - c;
+    qx[k] = pts[idx].x_mm - cx;
+    qy[k] = pts[idx].y_mm - cy;
+    qz[k] = pts[idx].z_mm - cz;
+    mx += qx[k];
+    my += qy[k];
+    mz += qz[k];
   }
-  const auto qm = q.leftCols(static_cast<Eigen::Index>(m));
+  const float inv_m = 1.0f / static_cast<float>(m);
+  mx *= inv_m;
+  my *= inv_m;
+  mz *= inv_m;
 
   // PCA frame of the fit points. The normal starts as the least-squares plane normal solved along
   // the best-conditioned axis (no eigen-solver, no trigonometry) and is refined to the PCA normal
   // below. The in-plane axes are any orthonormal pair: H does not depend on them.
-  const Eigen::Vector3f mean = qm.rowwise().mean();
   float xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
-  for (Eigen::Index k = 0; k < static_cast<Eigen::Index>(m); ++k) {
-    const Eigen::Vector3f d = qm.col(k) - mean;
-    xx += d.x() * d.x();
-    xy += d.x() * d.y();
-    xz += d.x() * d.z();
-    yy += d.y() * d.y();
-    yz += d.y() * d.z();
-    zz += d.z() * d.z();
+  for (std::size_t k = 0; k < m; ++k) {
+    const float dx = qx[k] - mx, dy = qy[k] - my, dz = qz[k] - mz;
+    xx += dx * dx;
+    xy += dx * dy;
+    xz += dx * dz;
+    yy += dy * dy;
+    yz += dy * dz;
+    zz += dz * dz;
   }
   const float scale = xx + yy + zz;
   if (!(scale > 0.0f) || !std::isfinite(scale)) return r;
@@ -115,9 +120,13 @@ CurvatureResult fit_mean_curvature(const Point* pts, std::size_t n, std::size_t 
   float s00 = 0, s10 = 0, s01 = 0, s20 = 0, s11 = 0, s02 = 0, s30 = 0, s21 = 0, s12 = 0, s03 = 0;
   float s40 = 0, s31 = 0, s22 = 0, s13 = 0, s04 = 0;
   float w00 = 0, w10 = 0, w01 = 0, w20 = 0, w11 = 0, w02 = 0;
-  for (Eigen::Index k = 0; k < static_cast<Eigen::Index>(m); ++k) {
-    const Eigen::Vector3f d = qm.col(k) * inv_len;
-    const float u = d.dot(eu), v = d.dot(ev), w = d.dot(nrm);
+  const float eux = eu.x() * inv_len, euy = eu.y() * inv_len, euz = eu.z() * inv_len;
+  const float evx = ev.x() * inv_len, evy = ev.y() * inv_len, evz = ev.z() * inv_len;
+  const float nx = nrm.x() * inv_len, ny = nrm.y() * inv_len, nz = nrm.z() * inv_len;
+  for (std::size_t k = 0; k < m; ++k) {
+    const float u = qx[k] * eux + qy[k] * euy + qz[k] * euz;
+    const float v = qx[k] * evx + qy[k] * evy + qz[k] * evz;
+    const float w = qx[k] * nx + qy[k] * ny + qz[k] * nz;
     const float uu = u * u, uv = u * v, vv = v * v;
     s00 += 1.0f;
     s10 += u;

@@ -135,7 +135,7 @@ inline bool finite3(const Point& p) {
 inline float axis(const Point& p, unsigned a) { return a == 0 ? p.x_mm : (a == 1 ? p.y_mm : p.z_mm); }
 
 struct Layout {
-  std::size_t impl, hash, cells, chunks, slabs, tails, ages, calib, calib_lines, scratch, out, slots, bits, subs, total;
+  std::size_t impl, hash, cells, chunks, slabs, tails, ages, calib, calib_lines, scratch, out, slots, bits, chunk_tab, subs, total;
 };
 
 }  // namespace
@@ -173,6 +173,7 @@ struct Simplifier::Impl {
   std::uint32_t sub_mask = 0;
   std::uint32_t* point_slot = nullptr;
   std::uint64_t* pick_bits = nullptr;
+  std::uint32_t* chunk_tab = nullptr;
   std::uint32_t sub_stamp = 0;
   std::uint32_t assigned_m = 0, assigned_used = 0;  // the last assign() still in point_slot[]
 
@@ -245,6 +246,8 @@ struct Simplifier::Impl {
     o = align_up(o + sizeof(std::uint32_t) * b.points_per_cell, 16);
     l.bits = o;
     o = align_up(o + sizeof(std::uint64_t) * ((b.points_per_cell + 63) / 64), 16);
+    l.chunk_tab = o;
+    o = align_up(o + sizeof(std::uint32_t) * ((b.points_per_cell + kChunkPoints - 1) / kChunkPoints), 16);
     l.subs = o;
     o = align_up(o + sizeof(SubCube) * sub_slots_for(b.points_per_cell), 16);
     l.total = o;
@@ -380,9 +383,8 @@ struct Simplifier::Impl {
     Cell& c = cells[id];
     c.classified = 1;
     if (!needs_curvature()) return;
-    const std::uint32_t n = gather(c, false);
     CellInfo info{};
-    curvature_of(n, &info);
+    curvature_of(c, &info);
     c.h = info.curvature;
     c.thr = threshold;
     c.own_steep = (cfg.mode == Mode::kOctreeCurvature && c.h > 0.0f && threshold > 0.0f && c.h > threshold) ? 1 : 0;
@@ -493,34 +495,61 @@ struct Simplifier::Impl {
 
   // Mean curvature of the cell in scratch[0, n): fit centred on the point nearest the cell's
   // gravity centre. Updates the running distribution and the threshold.
-  float curvature_of(std::uint32_t n, CellInfo* info) {
+  float curvature_of(const Cell& c, CellInfo* info) {
+    const std::uint32_t n = c.count;
     if (n < 6) {
       ++st.cells_sparse;
       return 0.0f;
     }
-    // Sum relative to the first point: absolute coordinates of a long scan would cost precision.
-    const float ox = scratch[0].x_mm, oy = scratch[0].y_mm, oz = scratch[0].z_mm;
+    // Chunk table, so points can be read in place by index (no gather of the whole cell).
+    std::uint32_t nch = 0;
+    for (std::uint32_t k = c.head; k != kNone && nch * kChunkPoints < n; k = chunks[k].next) chunk_tab[nch++] = k;
+    auto at = [&](std::uint32_t i) -> const Point& { return chunks[chunk_tab[i / kChunkPoints]].pts[i % kChunkPoints]; };
+    // Gravity centre, summed relative to the first point: absolute coordinates of a long scan
+    // would cost precision.
+    const Point& p0 = at(0);
+    const float ox = p0.x_mm, oy = p0.y_mm, oz = p0.z_mm;
     float mx = 0, my = 0, mz = 0;
-    for (std::uint32_t i = 0; i < n; ++i) {
-      mx += scratch[i].x_mm - ox;
-      my += scratch[i].y_mm - oy;
-      mz += scratch[i].z_mm - oz;
+    for (std::uint32_t k = 0, i = 0; k < nch; ++k) {
+      const Point* q = chunks[chunk_tab[k]].pts;
+      const std::uint32_t take = std::min(kChunkPoints, n - i);
+      for (std::uint32_t j = 0; j < take; ++j) {
+        mx += q[j].x_mm - ox;
+        my += q[j].y_mm - oy;
+        mz += q[j].z_mm - oz;
+      }
+      i += take;
     }
     const float inv = 1.0f / static_cast<float>(n);
     mx = mx * inv + ox;
     my = my * inv + oy;
     mz = mz * inv + oz;
+    // The original point nearest the gravity centre (branch-free select).
     std::uint32_t best = 0;
     float bd = std::numeric_limits<float>::max();
-    for (std::uint32_t i = 0; i < n; ++i) {
-      const float dx = scratch[i].x_mm - mx, dy = scratch[i].y_mm - my, dz = scratch[i].z_mm - mz;
-      const float d = dx * dx + dy * dy + dz * dz;
-      if (d < bd) {
-        bd = d;
-        best = i;
+    for (std::uint32_t k = 0, i = 0; k < nch; ++k) {
+      const Point* q = chunks[chunk_tab[k]].pts;
+      const std::uint32_t take = std::min(kChunkPoints, n - i);
+      for (std::uint32_t j = 0; j < take; ++j) {
+        const float dx = q[j].x_mm - mx, dy = q[j].y_mm - my, dz = q[j].z_mm - mz;
+        const float d = dx * dx + dy * dy + dz * dz;
+        const bool better = d < bd;
+        bd = better ? d : bd;
+        best = better ? i + j : best;
       }
+      i += take;
     }
-    const CurvatureResult r = fit_mean_curvature(scratch, n, best);
+    // Up to kFitPoints points spread over the cell, the centre among them.
+    Point fit[kFitPoints];
+    const std::uint32_t m = std::min<std::uint32_t>(n, static_cast<std::uint32_t>(kFitPoints));
+    std::uint32_t centre = m;
+    for (std::uint32_t k = 0; k < m; ++k) {
+      std::uint32_t idx = m == n ? k : static_cast<std::uint32_t>(fit_pick(k, m, n));
+      if (k + 1 == m && centre == m && idx != best) idx = best;
+      if (idx == best) centre = k;
+      fit[k] = at(idx);
+    }
+    const CurvatureResult r = fit_mean_curvature(fit, m, centre);
     if (!r.valid) {
       ++st.cells_sparse;
       return 0.0f;
@@ -850,12 +879,20 @@ struct Simplifier::Impl {
   // Places validated points into cells. Points counted in points_in by the caller.
   void place(const Point* pts, std::size_t n) {
     if (!volume_ready) set_volume(pts, n);
-    // Trailing edge of this scanline along the travel axis.
+    // Trailing edge of this scanline along the travel axis. NaN compares false and is skipped;
+    // the select compiles to a branch-free minss.
     float tmin = std::numeric_limits<float>::max();
-    for (std::size_t i = 0; i < n; ++i) {
-      const float t = axis(pts[i], ax_t);
-      // NaN compares false and is skipped, and so is -inf.
-      tmin = (t < tmin && t > -std::numeric_limits<float>::max()) ? t : tmin;
+    switch (ax_t) {
+      case 0: for (std::size_t i = 0; i < n; ++i) tmin = pts[i].x_mm < tmin ? pts[i].x_mm : tmin; break;
+      case 1: for (std::size_t i = 0; i < n; ++i) tmin = pts[i].y_mm < tmin ? pts[i].y_mm : tmin; break;
+      default: for (std::size_t i = 0; i < n; ++i) tmin = pts[i].z_mm < tmin ? pts[i].z_mm : tmin; break;
+    }
+    if (tmin == -std::numeric_limits<float>::infinity()) {  // rare: skip -inf coordinates
+      tmin = std::numeric_limits<float>::max();
+      for (std::size_t i = 0; i < n; ++i) {
+        const float t = axis(pts[i], ax_t);
+        if (t < tmin && t > -std::numeric_limits<float>::max()) tmin = t;
+      }
     }
     if (tmin != std::numeric_limits<float>::max()) {
       const std::int64_t ft = octree::cell_index(tmin, 0.0f, inv_d0);
@@ -951,7 +988,7 @@ struct Simplifier::Impl {
     append(cells[id], id, p);
   }
 
-  inline void append(Cell& c, std::uint32_t id, const Point& p) {
+  [[gnu::always_inline]] inline void append(Cell& c, std::uint32_t id, const Point& p) {
     ++c.seen;
     if (c.count < bud.points_per_cell) {
       if (c.count != 0 && c.count % kChunkPoints == 0) {
@@ -1170,6 +1207,7 @@ Simplifier* Simplifier::create(const Config& cfg, const Budget& b, void* arena, 
   im->out = reinterpret_cast<Point*>(base + l.out);
   im->point_slot = reinterpret_cast<std::uint32_t*>(base + l.slots);
   im->pick_bits = reinterpret_cast<std::uint64_t*>(base + l.bits);
+  im->chunk_tab = reinterpret_cast<std::uint32_t*>(base + l.chunk_tab);
   im->subs = reinterpret_cast<SubCube*>(base + l.subs);
   im->sub_mask = sub_slots_for(b.points_per_cell) - 1;
   for (std::uint32_t i = 0; i <= im->sub_mask; ++i) im->subs[i] = SubCube{0, 0, 0, 0, 0, 0, 0, 0};

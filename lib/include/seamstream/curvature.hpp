@@ -18,6 +18,11 @@ struct CurvatureResult {
 /// Largest number of points a fit uses (the paper's 30).
 inline constexpr std::size_t kFitPoints = 30;
 
+/// Index of the k-th of m fit points spread evenly over [0, n).
+inline std::size_t fit_pick(std::size_t k, std::size_t m, std::size_t n) noexcept {
+  return (2 * k + 1) * n / (2 * m);
+}
+
 /// Fits w = a u^2 + b uv + c v^2 + d u + e v + f over the points in the PCA frame centred on
 /// pts[centre], and returns |H| of that graph surface at (0, 0):
 ///   H = ((1 + fv^2) fuu - 2 fu fv fuv + (1 + fu^2) fvv) / (2 (1 + fu^2 + fv^2)^(3/2)).
