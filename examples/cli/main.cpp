@@ -63,6 +63,8 @@ simplify options:
   --seed N           seed of the random sampling (default 1)
   --travel-axis x|y|z  axis the scanner moves along (default x)
   --slice-mm F       slice thickness when the file has no scanlines (default: about sqrt(N) slices)
+  --units mm|m       length unit of the file (default mm; PCL's sample data is in metres). The
+                     core works in mm; OUT is written back in the file's unit
   --stats            print one JSON object with the counters on stdout
   --picture FILE.png write a top view of the kept points (blue flat, red steep)
   --quiet            no progress line
@@ -270,6 +272,7 @@ struct SimplifyRun {
   std::string err;
   bool failed = false;
   int label_prop = -1;
+  float from_mm = 1.0f;  // back to the file's unit
   std::uint64_t weld_in = 0, weld_kept = 0;
   Picture* picture = nullptr;
 
@@ -289,6 +292,11 @@ struct SimplifyRun {
       if (label_prop >= 0 && std::lround(ss::io::extra_value(out_ex.data() + i * stride, info->extras[static_cast<std::size_t>(label_prop)])) == 3)
         ++weld_kept;
       if (picture) picture->add(out_pts[i], out_cls[i]);
+      if (from_mm != 1.0f) {
+        out_pts[i].x_mm *= from_mm;
+        out_pts[i].y_mm *= from_mm;
+        out_pts[i].z_mm *= from_mm;
+      }
     }
     if (!writer->write(out_pts.data(), out_cls.data(), stride ? out_ex.data() : nullptr, out_pts.size(), &err))
       failed = true;
@@ -299,7 +307,7 @@ struct SimplifyRun {
 
 int cmd_simplify(const Args& a) {
   check_known(a, {"--mode", "--cell-mm", "--sub-mm", "--flat-keep", "--steep-keep", "--threshold", "--threshold-mode",
-                  "--target-keep", "--seed", "--travel-axis", "--slice-mm", "--dilate", "--stats", "--quiet", "--picture"});
+                  "--target-keep", "--seed", "--travel-axis", "--slice-mm", "--dilate", "--units", "--stats", "--quiet", "--picture"});
   if (a.pos.size() != 2) die("simplify needs IN and OUT (see 'seamstream help')");
   ss::Config cfg = stage_config(a);
   std::string err;
@@ -319,6 +327,18 @@ int cmd_simplify(const Args& a) {
     run.picture = pic.get();
   }
 
+  const std::string units = a.get("--units", "mm");
+  if (units != "mm" && units != "m") die("--units: '" + units + "' is not mm or m");
+  const float to_mm = units == "m" ? 1000.0f : 1.0f;
+  run.from_mm = 1.0f / to_mm;
+  auto scale_in = [&](ss::Point* p, std::size_t n) {
+    if (to_mm == 1.0f) return;
+    for (std::size_t i = 0; i < n; ++i) {
+      p[i].x_mm *= to_mm;
+      p[i].y_mm *= to_mm;
+      p[i].z_mm *= to_mm;
+    }
+  };
   ss::Budget bud;
   const std::size_t stride = info.extras_stride;
   // Scanlines: rows of an organized cloud, runs of a profile/scanline property, or slices.
@@ -372,6 +392,7 @@ int cmd_simplify(const Args& a) {
       if (got == 0) break;
       const std::size_t n = static_cast<std::size_t>(got);
       count_weld(ex.data(), n);
+      scale_in(pts.data(), n);
       for (std::size_t i = 0; i < n; ++i) {
         pts[i].tag = static_cast<std::uint32_t>(ordinal);
         if (stride) std::memcpy(run.ring.data() + (ordinal & (kRing - 1)) * stride, ex.data() + i * stride, stride);
@@ -412,6 +433,7 @@ int cmd_simplify(const Args& a) {
       if (got == 0) break;
       const std::size_t n = static_cast<std::size_t>(got);
       count_weld(ex.data(), n);
+      scale_in(pts.data(), n);
       for (std::size_t i = 0; i < n; ++i) pts[i].tag = static_cast<std::uint32_t>(all.size() + i);
       all.insert(all.end(), pts.begin(), pts.begin() + static_cast<long>(n));
       ex_all.insert(ex_all.end(), ex.begin(), ex.begin() + static_cast<long>(n * stride));
@@ -539,6 +561,12 @@ void print_table2(const std::vector<ss::MethodResult>& rows, bool with_error) {
     for (const auto& r : rows) std::printf(" %12.4f", r.error.mean_mm);
     std::printf("\n%-26s", "error RMS (mm)");
     for (const auto& r : rows) std::printf(" %12.4f", r.error.rms_mm);
+    std::printf("\n%-26s", "surface error max (mm)");
+    for (const auto& r : rows) std::printf(" %12.4f", r.error_surface.max_mm);
+    std::printf("\n%-26s", "surface error mean (mm)");
+    for (const auto& r : rows) std::printf(" %12.4f", r.error_surface.mean_mm);
+    std::printf("\n%-26s", "surface error RMS (mm)");
+    for (const auto& r : rows) std::printf(" %12.4f", r.error_surface.rms_mm);
   }
   std::printf("\n%-26s", "pipeline time (s)");
   for (const auto& r : rows) std::printf(" %12.4f", r.seconds);
@@ -581,6 +609,11 @@ int cmd_demo(const Args& a) {
   std::string err;
   auto h = ss::Harness::make(cfg, ss::budget_for_sim(sc), &err);
   if (!h) die(err);
+  h->collect = a.has("--picture");  // counting only, unless a picture needs the points
+  if (h->collect) {
+    h->kept.reserve(ss::ProfileSim(sc).scanlines() * sc.points_per_profile);
+    h->kept_class.reserve(h->kept.capacity());
+  }
   ss::ProfileSim sim(sc);
   std::vector<ss::Point> buf(sim.max_points());
   std::vector<double> lat;
@@ -601,8 +634,7 @@ int cmd_demo(const Args& a) {
     (void)h->stage().flush();
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
   }
-  std::uint64_t weld_kept = 0;
-  for (const auto& p : h->kept) weld_kept += ss::sim_label(p.tag) == ss::SimLabel::kWeld;
+  const std::uint64_t weld_kept = h->emitted_weld;
   const ss::Stats& s = h->stage().stats();
   const ss::Derived& d = h->stage().derived();
   std::sort(lat.begin(), lat.end());

@@ -26,6 +26,7 @@ std::unique_ptr<Harness> Harness::make(const Config& cfg, const Budget& budget, 
 void Harness::on_emit(void* ctx, const Point* pts, std::size_t n, const CellInfo& cell) {
   auto* h = static_cast<Harness*>(ctx);
   h->emitted += n;
+  for (std::size_t i = 0; i < n; ++i) h->emitted_weld += sim_label(pts[i].tag) == SimLabel::kWeld;
   if (!h->collect) return;
   h->kept.insert(h->kept.end(), pts, pts + n);
   h->kept_class.insert(h->kept_class.end(), n, static_cast<std::uint8_t>(cell.cls));
@@ -80,7 +81,14 @@ MethodResult run_method_on_sim(const SimConfig& sc, Mode mode, float target_keep
     if (sim_label(p.tag) == SimLabel::kWeld) ++r.weld.in;
   for (const Point& p : h->kept)
     if (sim_label(p.tag) == SimLabel::kWeld) ++r.weld.kept;
-  if (with_error) r.error = geometric_error(all, h->kept);
+  if (with_error) {
+    r.error = geometric_error(all, h->kept);
+    std::vector<Point> surface;
+    surface.reserve(all.size());
+    for (const Point& p : all)
+      if (sim_label(p.tag) != SimLabel::kOutlier) surface.push_back(p);
+    r.error_surface = geometric_error(surface, h->kept);
+  }
   return r;
 }
 

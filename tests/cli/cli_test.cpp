@@ -88,9 +88,12 @@ TEST(Cli, SimThenSimplifyCarriesLabelsAndReportsRetention) {
 
 TEST(Cli, MugScanRowsAsScanlinesNanCounted) {
   const std::string out = (tmpdir() / "mug.pcd").string();
-  const Result r = run("simplify " + data("table_scene_mug_stereo_textured.pcd") + " " + out + " --travel-axis y --stats --quiet");
+  const Result r = run("simplify " + data("table_scene_mug_stereo_textured.pcd") + " " + out + " --travel-axis y --units m --stats --quiet");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(field(r.out, "points_in"), 307200);
+  EXPECT_GT(field(r.out, "kept_steep"), 0);  // the mug's rim and the table edge
+  EXPECT_GT(field(r.out, "cell_mm"), 1.0);   // millimetres inside the core
+  EXPECT_LT(field(r.out, "cell_mm"), 30.0);
   EXPECT_EQ(field(r.out, "scanlines"), 480);
   // Count the NaN slots independently.
   std::string err;
@@ -107,6 +110,11 @@ TEST(Cli, MugScanRowsAsScanlinesNanCounted) {
   ASSERT_TRUE(o) << err;
   EXPECT_EQ(static_cast<double>(o->info().points), field(r.out, "points_out"));
   EXPECT_EQ(o->info().extras.back().name, "rgba");
+  // Written back in metres: the first kept point lies in the scan's metre-scale box.
+  std::vector<seamstream::Point> q(1);
+  std::vector<unsigned char> qe(o->info().extras_stride);
+  ASSERT_EQ(o->read(q.data(), qe.data(), 1, &err), 1);
+  EXPECT_LT(std::fabs(q[0].z_mm), 5.0f);
 }
 
 TEST(Cli, UnstructuredCloudIsSliced) {

@@ -32,7 +32,11 @@ TEST(MugReplay, RowsStreamThroughWithCountersAddingUp) {
       ASSERT_GE(n, 0) << err;
       if (n == 0) break;
       for (long i = 0; i < n; ++i) {
-        nan += std::isnan(row[static_cast<std::size_t>(i)].x_mm);
+        auto& p = row[static_cast<std::size_t>(i)];
+        p.x_mm *= 1000.0f;  // PCL data is in metres, the core in millimetres
+        p.y_mm *= 1000.0f;
+        p.z_mm *= 1000.0f;
+        nan += std::isnan(p.x_mm);
         row[static_cast<std::size_t>(i)].tag = static_cast<std::uint32_t>(total + static_cast<std::size_t>(i));
       }
       total += static_cast<std::size_t>(n);

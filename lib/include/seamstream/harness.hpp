@@ -27,6 +27,7 @@ class Harness {
   std::vector<std::uint8_t> kept_class;
   bool collect = true;
   std::uint64_t emitted = 0;
+  std::uint64_t emitted_weld = 0;  ///< emitted points whose tag carries the simulator's weld label
 
  private:
   static void on_emit(void* ctx, const Point* pts, std::size_t n, const CellInfo& cell);
@@ -42,7 +43,8 @@ struct MethodResult {
   std::size_t points_out = 0;
   double reduction_rate = 0;   ///< remaining / measured total
   Retention weld;              ///< weld-zone retention
-  GeometricError error;
+  GeometricError error;        ///< from every measured point
+  GeometricError error_surface;  ///< from every measured point but the simulator's outliers
   double seconds = 0;          ///< pipeline alone
   Stats stats;
   Derived derived;
