@@ -32,6 +32,7 @@ endif()
 set(SEAMSTREAM_HOST_WARNINGS -Wall -Wextra -Wconversion -Wno-restrict)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
 
 add_subdirectory(lib)
 if(SEAMSTREAM_HOST)

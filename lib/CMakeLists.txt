@@ -2,7 +2,12 @@
 add_library(seamstream_core STATIC
   src/curvature.cpp
   src/rng.cpp
-  src/simplifier.cpp)
+  src/simplifier.cpp
+  src/crc32c.cpp
+  src/proto_profile.cpp
+  src/proto_reassembler.cpp
+  src/proto_vlp16.cpp
+  src/proto_ingest.cpp)
 target_include_directories(seamstream_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(seamstream_core PRIVATE Eigen3::Eigen)

@@ -9,6 +9,8 @@ packages=(
   liblzf-dev             # PCL's binary_compressed PCD
   libgtest-dev           # tests
   libbenchmark-dev       # benchmarks
+  libpcap-dev            # capture files
+  clang libclang-rt-14-dev  # libFuzzer targets
 )
 
 missing=()

@@ -22,14 +22,14 @@
 #include <string>
 #include <vector>
 
+#include "cli_common.hpp"
 #include "picture.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/harness.hpp"
 #include "seamstream/sim.hpp"
 #include "seamstream/simplifier.hpp"
 
-namespace ss = seamstream;
-using Clock = std::chrono::steady_clock;
+using namespace cli;
 
 namespace {
 
@@ -41,6 +41,17 @@ usage:
                                          when OUT ends in .pcd)
   seamstream sim OUT.ply [sim options]   write a simulated T-profile scan (label, sensor, profile
                                          properties per point)
+  seamstream sim --udp HOST:PORT --rate HZ [--encoding int16|xyz] [--loops N] [--intensity] [sim options]
+                                         the scanner emulator: the simulated scan as SSPF packets
+                                         at a real-time profile rate (per sensor)
+  seamstream record --source udp://ADDR:PORT --out FILE.pcap [--seconds S] [--count N] [--idle-ms MS]
+                                         record datagrams into a classic pcap file
+  seamstream run --source udp://ADDR:PORT | pcap:FILE | file:CLOUD [--out FILE.ply] [--stats]
+                 [--speed X] [--seconds S] [--idle-ms MS] [--scanner IP:PORT] [--deliver-incomplete]
+                                         live, replayed (paced at X times the recorded timing, 0 for
+                                         as fast as possible) or file input through the pipeline;
+                                         --stats adds the driver's counters; VLP-16 data packets
+                                         (port 2368) in a pcap are decoded too
   seamstream demo [sim options]          stream the simulated default scan through the pipeline,
                                          print its figures and the five-method comparison
   seamstream table2 [--error] [--target-keep F] [sim options]
@@ -74,186 +85,6 @@ sim options:
   --points-per-profile N --sensors 1|2 --noise-mm --dropout --outlier --tilt-deg --warp-mm
   --sensor-tilt-deg --standoff-mm --seed N
 )";
-
-struct Args {
-  std::vector<std::string> pos;
-  std::map<std::string, std::string> opt;
-  bool has(const char* k) const { return opt.count(k) != 0; }
-  std::string get(const char* k, const std::string& d = "") const {
-    auto it = opt.find(k);
-    return it == opt.end() ? d : it->second;
-  }
-};
-
-const char* kFlags[] = {"--stats", "--quiet", "--error", "--no-error"};
-
-bool is_flag(const std::string& s) {
-  for (const char* f : kFlags)
-    if (s == f) return true;
-  return false;
-}
-
-[[noreturn]] void die(const std::string& msg, int code = 2) {
-  std::fprintf(stderr, "seamstream: %s\n", msg.c_str());
-  std::exit(code);
-}
-
-Args parse(int argc, char** argv, int from) {
-  Args a;
-  for (int i = from; i < argc; ++i) {
-    std::string s = argv[i];
-    if (s.rfind("--", 0) == 0) {
-      const auto eq = s.find('=');
-      if (eq != std::string::npos) {
-        a.opt[s.substr(0, eq)] = s.substr(eq + 1);
-      } else if (is_flag(s)) {
-        a.opt[s] = "1";
-      } else {
-        if (i + 1 >= argc) die("option " + s + " needs a value");
-        a.opt[s] = argv[++i];
-      }
-    } else {
-      a.pos.push_back(s);
-    }
-  }
-  return a;
-}
-
-double num(const Args& a, const char* k, double d) {
-  if (!a.has(k)) return d;
-  const std::string v = a.get(k);
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (end == v.c_str() || *end != '\0' || !std::isfinite(x)) die(std::string("option ") + k + ": '" + v + "' is not a number");
-  return x;
-}
-
-void check_known(const Args& a, std::initializer_list<const char*> known) {
-  for (const auto& kv : a.opt) {
-    bool ok = false;
-    for (const char* k : known) ok = ok || kv.first == k;
-    if (!ok) die("unknown option " + kv.first + " (see 'seamstream help')");
-  }
-}
-
-#define SIM_OPTIONS "--length-mm", "--flange-width-mm", "--web-height-mm", "--weld-leg-mm", "--convexity-mm", \
-    "--step-mm", "--points-per-profile", "--sensors", "--noise-mm", "--dropout", "--outlier", "--tilt-deg",     \
-    "--warp-mm", "--sensor-tilt-deg", "--standoff-mm", "--seed"
-
-ss::SimConfig sim_config(const Args& a) {
-  ss::SimConfig c;
-  c.length_mm = static_cast<float>(num(a, "--length-mm", c.length_mm));
-  c.flange_width_mm = static_cast<float>(num(a, "--flange-width-mm", c.flange_width_mm));
-  c.web_height_mm = static_cast<float>(num(a, "--web-height-mm", c.web_height_mm));
-  c.weld_leg_mm = static_cast<float>(num(a, "--weld-leg-mm", c.weld_leg_mm));
-  c.weld_convexity_mm = static_cast<float>(num(a, "--convexity-mm", c.weld_convexity_mm));
-  c.travel_step_mm = static_cast<float>(num(a, "--step-mm", c.travel_step_mm));
-  c.points_per_profile = static_cast<std::uint32_t>(num(a, "--points-per-profile", c.points_per_profile));
-  c.sensors = static_cast<std::uint32_t>(num(a, "--sensors", c.sensors));
-  c.range_noise_mm = static_cast<float>(num(a, "--noise-mm", c.range_noise_mm));
-  c.dropout = static_cast<float>(num(a, "--dropout", c.dropout));
-  c.outlier = static_cast<float>(num(a, "--outlier", c.outlier));
-  c.tilt_deg = static_cast<float>(num(a, "--tilt-deg", c.tilt_deg));
-  c.warp_mm = static_cast<float>(num(a, "--warp-mm", c.warp_mm));
-  c.sensor_tilt_deg = static_cast<float>(num(a, "--sensor-tilt-deg", c.sensor_tilt_deg));
-  c.standoff_mm = static_cast<float>(num(a, "--standoff-mm", c.standoff_mm));
-  c.seed = static_cast<std::uint64_t>(num(a, "--seed", static_cast<double>(c.seed)));
-  if (c.points_per_profile < 2 || c.points_per_profile > 65536) die("--points-per-profile must be 2..65536");
-  if (c.sensors < 1 || c.sensors > 2) die("--sensors must be 1 or 2");
-  if (!(c.travel_step_mm > 0) || !(c.length_mm > 0)) die("--step-mm and --length-mm must be positive");
-  return c;
-}
-
-ss::Config stage_config(const Args& a) {
-  ss::Config c;
-  if (a.has("--mode") && !ss::parse_mode(a.get("--mode").c_str(), &c.mode))
-    die("--mode: '" + a.get("--mode") + "' is not one of octree, bbox, random, gravity, curvature");
-  c.cell_mm = static_cast<float>(num(a, "--cell-mm", 0));
-  c.sub_mm = static_cast<float>(num(a, "--sub-mm", 0));
-  c.flat_keep = static_cast<float>(num(a, "--flat-keep", c.flat_keep));
-  c.steep_keep = static_cast<float>(num(a, "--steep-keep", c.steep_keep));
-  c.threshold = static_cast<float>(num(a, "--threshold", c.threshold));
-  c.target_keep = static_cast<float>(num(a, "--target-keep", 0));
-  c.seed = static_cast<std::uint64_t>(num(a, "--seed", 1));
-  const std::string dl = a.get("--dilate", "cross");
-  if (dl == "cross") c.dilate = ss::Dilate::kCrossSection;
-  else if (dl == "full") c.dilate = ss::Dilate::kFull;
-  else if (dl == "none") c.dilate = ss::Dilate::kNone;
-  else die("--dilate: '" + dl + "' is not cross, full or none");
-  const std::string tm = a.get("--threshold-mode", "auto");
-  if (tm == "mean") c.threshold_mode = ss::ThresholdMode::kMean;
-  else if (tm != "auto") die("--threshold-mode: '" + tm + "' is not auto or mean");
-  const std::string ax = a.get("--travel-axis", "x");
-  if (ax == "x") c.travel_axis = 0;
-  else if (ax == "y") c.travel_axis = 1;
-  else if (ax == "z") c.travel_axis = 2;
-  else die("--travel-axis: '" + ax + "' is not x, y or z");
-  if (c.cell_mm < 0 || c.sub_mm < 0) die("--cell-mm and --sub-mm must not be negative");
-  if (c.flat_keep < 0 || c.flat_keep > 1) die("--flat-keep must be within 0..1");
-  if (!(c.steep_keep > 0) || c.steep_keep > 1) die("--steep-keep must be within (0, 1]");
-  if (c.target_keep < 0 || c.target_keep > 1) die("--target-keep must be within 0..1");
-  if (c.threshold < 0) die("--threshold must not be negative");
-  return c;
-}
-
-double peak_rss_mib() {
-  struct rusage ru {};
-  getrusage(RUSAGE_SELF, &ru);
-  return static_cast<double>(ru.ru_maxrss) / 1024.0;
-}
-
-// Progress on stderr, only when stderr is a terminal, at most four times a second.
-class Progress {
- public:
-  explicit Progress(bool enabled) : on_(enabled && isatty(2) != 0) {}
-  void update(double fraction, std::uint64_t points) {
-    if (!on_) return;
-    const auto now = Clock::now();
-    if (now - last_ < std::chrono::milliseconds(250)) return;
-    last_ = now;
-    std::fprintf(stderr, "\rseamstream: %5.1f%%  %.2f M points", 100.0 * fraction, static_cast<double>(points) / 1e6);
-    std::fflush(stderr);
-    shown_ = true;
-  }
-  void done() {
-    if (shown_) std::fprintf(stderr, "\r%60s\r", "");
-  }
-
- private:
-  bool on_;
-  bool shown_ = false;
-  Clock::time_point last_{};
-};
-
-void print_stats_json(std::FILE* o, const ss::Stats& s, const ss::Derived& d, const ss::Config& c, double seconds,
-                      std::size_t state_bytes, const std::string& extra) {
-  const double in = static_cast<double>(s.points_in);
-  std::fprintf(o, "{\"points_in\":%llu,\"points_out\":%llu,\"keep_rate\":%.6f,\"kept_flat\":%llu,\"kept_steep\":%llu,",
-               static_cast<unsigned long long>(s.points_in), static_cast<unsigned long long>(s.kept()),
-               in > 0 ? static_cast<double>(s.kept()) / in : 0.0, static_cast<unsigned long long>(s.kept_flat),
-               static_cast<unsigned long long>(s.kept_steep));
-  std::fprintf(o, "\"represented\":%llu,\"rejected\":{\"nonfinite\":%llu,\"outside\":%llu,\"late\":%llu,\"budget\":%llu,\"total\":%llu},",
-               static_cast<unsigned long long>(s.represented), static_cast<unsigned long long>(s.rejected_nonfinite),
-               static_cast<unsigned long long>(s.rejected_outside), static_cast<unsigned long long>(s.rejected_late),
-               static_cast<unsigned long long>(s.rejected_budget), static_cast<unsigned long long>(s.rejected_total()));
-  std::fprintf(o, "\"balanced\":%s,\"seconds\":%.6f,\"mpts_per_s\":%.3f,\"state_bytes\":%zu,", s.balanced() ? "true" : "false",
-               seconds, seconds > 0 ? in / seconds / 1e6 : 0.0, state_bytes);
-  std::fprintf(o, "\"mode\":\"%s\",\"cell_mm\":%.6g,\"line_spacing_mm\":%.6g,\"travel_step_mm\":%.6g,\"threshold\":%.6g,"
-               "\"curvature_median\":%.6g,\"curvature_mean\":%.6g,\"flat_rate\":%.6g,\"steep_rate\":%.6g,",
-               ss::mode_name(c.mode), static_cast<double>(d.cell_mm), static_cast<double>(d.line_spacing_mm),
-               static_cast<double>(d.travel_step_mm), static_cast<double>(d.threshold),
-               static_cast<double>(d.curvature_median), static_cast<double>(d.curvature_mean),
-               static_cast<double>(d.flat_rate), static_cast<double>(d.steep_rate));
-  std::fprintf(o, "\"scanlines\":%llu,\"cells\":{\"flat\":%llu,\"steep\":%llu,\"sparse\":%llu},"
-               "\"degraded\":{\"forced_finishes\":%llu,\"aged_finishes\":%llu,\"cell_overflow_points\":%llu,\"front_jumps\":%llu,\"oversize_scanlines\":%llu},"
-               "\"peak_live_cells\":%llu,\"peak_live_points\":%llu%s}\n",
-               static_cast<unsigned long long>(s.scanlines), static_cast<unsigned long long>(s.cells_flat),
-               static_cast<unsigned long long>(s.cells_steep), static_cast<unsigned long long>(s.cells_sparse),
-               static_cast<unsigned long long>(s.forced_finishes), static_cast<unsigned long long>(s.aged_finishes),
-               static_cast<unsigned long long>(s.cell_overflow_points), static_cast<unsigned long long>(s.front_jumps),
-               static_cast<unsigned long long>(s.scanlines_oversize), static_cast<unsigned long long>(s.peak_live_cells),
-               static_cast<unsigned long long>(s.peak_live_points), extra.c_str());
-}
 
 // ------------------------------------------------------------------------------------------------
 // simplify
@@ -505,6 +336,7 @@ int cmd_simplify(const Args& a) {
 // sim
 
 int cmd_sim(const Args& a) {
+  if (a.has("--udp")) return cmd_sim_udp(a);
   check_known(a, {SIM_OPTIONS, "--quiet"});
   if (a.pos.size() != 1) die("sim needs OUT.ply");
   const ss::SimConfig sc = sim_config(a);
@@ -714,6 +546,8 @@ int cmd_bench_memory(const Args& a) {
 
 }  // namespace
 
+int cli::cmd_simplify_from(const Args& a) { return cmd_simplify(a); }
+
 int main(int argc, char** argv) {
   if (argc < 2) {
     std::fputs(kUsage, stderr);
@@ -722,6 +556,8 @@ int main(int argc, char** argv) {
   const std::string cmd = argv[1];
   const Args a = parse(argc, argv, 2);
   if (cmd == "simplify") return cmd_simplify(a);
+  if (cmd == "run") return cli::cmd_run(a);
+  if (cmd == "record") return cli::cmd_record(a);
   if (cmd == "sim") return cmd_sim(a);
   if (cmd == "demo") return cmd_demo(a);
   if (cmd == "table2") return cmd_table2(a);

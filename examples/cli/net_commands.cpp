@@ -1,0 +1,427 @@
+// seamstream record / run / sim --udp: the driver layer on the command line.
+#include <signal.h>
+#include <time.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "cli_common.hpp"
+#include "seamstream/drivers/cloud_io.hpp"
+#include "seamstream/drivers/pcap_io.hpp"
+#include "seamstream/drivers/scanline_ring.hpp"
+#include "seamstream/drivers/udp.hpp"
+#include "seamstream/proto/ingest.hpp"
+#include "seamstream/proto/vlp16.hpp"
+
+namespace cli {
+
+namespace dr = seamstream::drivers;
+namespace pr = seamstream::proto;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop = true; }
+void catch_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+std::uint64_t mono_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::uint64_t>(ts.tv_sec) * 1000000000ull + static_cast<std::uint64_t>(ts.tv_nsec);
+}
+
+// Sleeps until the monotonic time t (ns): sleep while far, spin the last 50 us.
+void wait_until(std::uint64_t t) {
+  for (;;) {
+    const std::uint64_t now = mono_ns();
+    if (now >= t) return;
+    if (t - now > 60000) {
+      const std::uint64_t d = t - now - 50000;
+      timespec ts{static_cast<time_t>(d / 1000000000ull), static_cast<long>(d % 1000000000ull)};
+      nanosleep(&ts, nullptr);
+    }
+  }
+}
+
+dr::UdpReceiverConfig receiver_config(const Args& a, const std::string& spec) {
+  dr::UdpReceiverConfig rc;
+  std::string err;
+  if (!dr::parse_endpoint(spec, &rc.bind, &err)) die("--source: " + err);
+  rc.rcvbuf_bytes = static_cast<int>(num(a, "--rcvbuf", rc.rcvbuf_bytes));
+  return rc;
+}
+
+std::string strip(const std::string& s, const char* prefix) {
+  const std::size_t n = std::strlen(prefix);
+  return s.compare(0, n, prefix) == 0 ? s.substr(n) : std::string();
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------------------
+// record: datagrams from a UDP port into a pcap file.
+
+int cmd_record(const Args& a) {
+  check_known(a, {"--source", "--out", "--seconds", "--count", "--idle-ms", "--rcvbuf", "--quiet"});
+  const std::string spec = strip(a.get("--source"), "udp://");
+  if (spec.empty() || !a.has("--out")) die("record needs --source udp://ADDR:PORT and --out FILE.pcap");
+  const dr::UdpReceiverConfig rc = receiver_config(a, spec);
+  std::string err;
+  auto rx = dr::UdpReceiver::open(rc, &err);
+  if (!rx) die(err, 1);
+  auto w = dr::PcapWriter::create(a.get("--out"), &err);
+  if (!w) die(err, 1);
+  catch_signals();
+  const double seconds = num(a, "--seconds", 0), count = num(a, "--count", 0), idle_ms = num(a, "--idle-ms", 0);
+  struct Ctx {
+    dr::PcapWriter* w;
+    pr::Endpoint local;
+    std::uint64_t n = 0;
+  } ctx{w.get(), rc.bind};
+  ctx.local.port = rx->local_port();
+  if (ctx.local.ip == 0) ctx.local.ip = 0x7F000001;  // an unspecified bind address is recorded as loopback
+  const std::uint64_t t0 = mono_ns();
+  std::uint64_t last = t0;
+  std::fprintf(stderr, "seamstream: recording %s to %s (receive buffer %d bytes)\n", dr::endpoint_string(ctx.local).c_str(),
+               a.get("--out").c_str(), rx->stats().rcvbuf_granted);
+  while (!g_stop) {
+    const int got = rx->poll(50, [](void* c, std::uint32_t ip, std::uint16_t port, const std::uint8_t* d, std::size_t len,
+                                    std::uint64_t rx_ns) {
+      auto* x = static_cast<Ctx*>(c);
+      dr::Datagram dg;
+      dg.ts_ns = rx_ns;
+      dg.src_ip = ip;
+      dg.src_port = port;
+      dg.dst_ip = x->local.ip;
+      dg.dst_port = x->local.port;
+      dg.data = d;
+      dg.len = len;
+      x->w->write(dg);
+      ++x->n;
+    }, &ctx, &err);
+    if (got < 0) die(err, 1);
+    const std::uint64_t now = mono_ns();
+    if (got > 0) last = now;
+    if (count > 0 && static_cast<double>(ctx.n) >= count) break;
+    if (seconds > 0 && static_cast<double>(now - t0) >= seconds * 1e9) break;
+    if (idle_ms > 0 && ctx.n > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;
+  }
+  w->close();
+  std::fprintf(stderr, "seamstream: recorded %llu datagrams (%llu truncated, %llu dropped by the kernel)\n",
+               static_cast<unsigned long long>(ctx.n), static_cast<unsigned long long>(rx->stats().truncated),
+               static_cast<unsigned long long>(rx->stats().kernel_drops));
+  return 0;
+}
+
+// ------------------------------------------------------------------------------------------------
+// sim --udp: the scanner emulator, the simulated scan as real packets at a real profile rate.
+
+int cmd_sim_udp(const Args& a) {
+  check_known(a, {SIM_OPTIONS, "--udp", "--rate", "--encoding", "--loops", "--quiet", "--intensity", "--mtu"});
+  const ss::SimConfig sc = sim_config(a);
+  std::string err;
+  pr::Endpoint to;
+  if (!dr::parse_endpoint(a.get("--udp"), &to, &err)) die("--udp: " + err);
+  auto tx = dr::UdpSender::open(to, &err);
+  if (!tx) die(err, 1);
+  const double rate = num(a, "--rate", 1000);  // profiles per second per sensor
+  const double loops = num(a, "--loops", 1);
+  const std::string enc = a.get("--encoding", "int16");
+  pr::ProfileHeader h;
+  if (enc == "int16") {
+    h.encoding = pr::Encoding::kProfileInt16;
+    h.scale_nm = 10000;  // 10 um a step: +-327 mm
+  } else if (enc == "xyz") {
+    h.encoding = pr::Encoding::kXyzMicrometre;
+  } else {
+    die("--encoding: '" + enc + "' is not int16 or xyz");
+  }
+  if (a.has("--intensity")) h.flags |= pr::kFlagIntensity;
+  const std::size_t mtu = static_cast<std::size_t>(num(a, "--mtu", 1500));
+  const std::size_t per = pr::points_per_datagram(h.encoding, h.flags, mtu - 28);
+  catch_signals();
+  ss::ProfileSim sim(sc);
+  std::vector<ss::Point> buf(sim.max_points());
+  std::vector<std::uint8_t> dg(pr::kMaxDatagram + 64);
+  std::uint32_t seq[2] = {0, 0};
+  const std::uint64_t period = rate > 0 ? static_cast<std::uint64_t>(1e9 / rate) : 0;
+  std::uint64_t due = mono_ns();
+  std::uint64_t profiles = 0;
+  for (int loop = 0; loop < static_cast<int>(loops) && !g_stop; ++loop) {
+    sim.reset();
+    ss::Scanline l;
+    while (!g_stop && sim.next(buf.data(), &l)) {
+      if (l.header.sensor_id == 0 && period) {
+        wait_until(due);
+        due += period;
+      }
+      h.sensor_id = static_cast<std::uint16_t>(l.header.sensor_id);
+      h.sequence = seq[l.header.sensor_id & 1]++;
+      h.timestamp_ns = mono_ns();
+      h.travel_um = static_cast<std::int64_t>(std::llround((l.header.travel_mm + loop * (sc.length_mm + 10.0)) * 1000.0));
+      h.point_count = static_cast<std::uint32_t>(l.count);
+      h.frag_count = static_cast<std::uint16_t>((l.count + per - 1) / per);
+      for (std::uint16_t f = 0; f < h.frag_count; ++f) {
+        h.frag_index = f;
+        h.first_point = static_cast<std::uint32_t>(f * per);
+        h.frag_points = static_cast<std::uint16_t>(std::min(per, l.count - f * per));
+        const std::size_t n = pr::encode_packet(h, l.points + h.first_point, dg.data(), dg.size());
+        tx->send(dg.data(), n);
+      }
+      ++profiles;
+    }
+  }
+  std::fprintf(stderr, "seamstream: sent %llu profiles in %llu datagrams to %s (%llu refused by the kernel)\n",
+               static_cast<unsigned long long>(profiles), static_cast<unsigned long long>(tx->sent()),
+               dr::endpoint_string(to).c_str(), static_cast<unsigned long long>(tx->refused()));
+  return 0;
+}
+
+// ------------------------------------------------------------------------------------------------
+// run: live, replayed or file input through the core pipeline.
+
+namespace {
+
+struct Pipeline {
+  ss::Simplifier* stage = nullptr;
+  std::unique_ptr<ss::io::CloudWriter> writer;
+  std::vector<ss::Point> out;
+  std::vector<std::uint8_t> cls;
+  std::vector<unsigned char> ex;
+  double seconds = 0;
+  std::uint64_t profiles = 0;
+  std::string err;
+  bool failed = false;
+
+  static void on_emit(void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
+    auto* x = static_cast<Pipeline*>(c);
+    x->out.insert(x->out.end(), p, p + n);
+    x->cls.insert(x->cls.end(), n, static_cast<std::uint8_t>(cell.cls));
+  }
+  void push(const ss::Scanline& l) {
+    const auto t0 = Clock::now();
+    (void)stage->push(l);
+    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    ++profiles;
+    drain();
+  }
+  void drain() {
+    if (out.empty()) return;
+    if (writer && !failed) {
+      ex.resize(out.size() * 8);
+      for (std::size_t i = 0; i < out.size(); ++i) {
+        std::memcpy(ex.data() + i * 8, &out[i].intensity, 4);
+        std::memcpy(ex.data() + i * 8 + 4, &out[i].tag, 4);
+      }
+      if (!writer->write(out.data(), cls.data(), ex.data(), out.size(), &err)) failed = true;
+    }
+    out.clear();
+    cls.clear();
+  }
+};
+
+std::string driver_json(const pr::IngestStats& in, const pr::ReassemblyStats& r) {
+  char b[1024];
+  std::snprintf(b, sizeof b,
+                ",\"driver\":{\"datagrams\":%llu,\"accepted\":%llu,\"stray\":%llu,\"too_short\":%llu,\"bad_magic\":%llu,"
+                "\"bad_version\":%llu,\"bad_crc\":%llu,\"bad_encoding\":%llu,\"bad_count\":%llu,\"bad_length\":%llu,"
+                "\"profiles_complete\":%llu,\"profiles_incomplete\":%llu,\"profiles_incomplete_delivered\":%llu,"
+                "\"lost\":%llu,\"duplicated\":%llu,\"reordered\":%llu,\"late\":%llu,\"evicted\":%llu,"
+                "\"fragments_inconsistent\":%llu,\"bad_sensor\":%llu,\"oversize\":%llu,\"points_missing\":%llu}",
+                (unsigned long long)in.datagrams, (unsigned long long)in.accepted, (unsigned long long)in.stray,
+                (unsigned long long)in.too_short, (unsigned long long)in.bad_magic, (unsigned long long)in.bad_version,
+                (unsigned long long)in.bad_crc, (unsigned long long)in.bad_encoding, (unsigned long long)in.bad_count,
+                (unsigned long long)in.bad_length, (unsigned long long)r.profiles_complete,
+                (unsigned long long)r.profiles_incomplete_dropped, (unsigned long long)r.profiles_incomplete_delivered,
+                (unsigned long long)r.profiles_lost, (unsigned long long)r.fragments_duplicate,
+                (unsigned long long)r.profiles_reordered, (unsigned long long)r.profiles_late,
+                (unsigned long long)r.profiles_evicted, (unsigned long long)r.fragments_inconsistent,
+                (unsigned long long)r.fragments_bad_sensor, (unsigned long long)r.fragments_oversize,
+                (unsigned long long)r.points_missing);
+  return b;
+}
+
+}  // namespace
+
+int cmd_simplify_from(const Args& a);  // main.cpp
+
+int cmd_run(const Args& a) {
+  const std::string src = a.get("--source");
+  if (src.rfind("file:", 0) == 0) {
+    // Any cloud simplify reads: the same path, with --out as OUT.
+    Args b = a;
+    b.opt.erase("--source");
+    b.opt.erase("--out");
+    b.pos = {src.substr(5), a.get("--out", "/dev/null")};
+    return cmd_simplify_from(b);
+  }
+  check_known(a, {"--source", "--out", "--stats", "--speed", "--seconds", "--idle-ms", "--rcvbuf", "--quiet",
+                  "--deliver-incomplete", "--scanner", "--mode", "--cell-mm", "--sub-mm", "--flat-keep", "--steep-keep",
+                  "--threshold", "--threshold-mode", "--target-keep", "--seed", "--travel-axis", "--dilate", "--ring"});
+  if (src.empty()) die("run needs --source udp://ADDR:PORT | pcap:FILE | file:CLOUD");
+  ss::Config cfg = stage_config(a);
+  ss::Budget bud;
+  const std::size_t need = ss::Simplifier::required_bytes(cfg, bud);
+  std::unique_ptr<unsigned char[]> raw(new unsigned char[need + 16]);
+  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.get()) + 15) / 16 * 16);
+  Pipeline pl;
+  ss::Status st;
+  pl.stage = ss::Simplifier::create(cfg, bud, arena, need, &Pipeline::on_emit, &pl, &st);
+  if (!pl.stage) die(std::string("configuration rejected: ") + ss::status_name(st));
+  std::string err;
+  if (a.has("--out")) {
+    pl.writer = ss::io::CloudWriter::create(a.get("--out"), {{"intensity", {'F', 4}, 0}, {"tag", {'U', 4}, 4}}, &err);
+    if (!pl.writer) die(err, 1);
+  }
+
+  pr::ReassemblyConfig rcfg;
+  rcfg.deliver_incomplete = a.has("--deliver-incomplete");
+  std::vector<unsigned char> rmem(pr::Reassembler::required_bytes(rcfg) + 16);
+  pr::Endpoint scanner;
+  if (a.has("--scanner") && !dr::parse_endpoint(a.get("--scanner"), &scanner, &err)) die("--scanner: " + err);
+  std::string extra;
+  catch_signals();
+
+  if (src.rfind("pcap:", 0) == 0) {
+    auto rd = dr::PcapReader::open(src.substr(5), &err);
+    if (!rd) die(err, 1);
+    pr::Reassembler* re = pr::Reassembler::create(
+        rcfg, reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(rmem.data()) + 15) / 16 * 16), rmem.size() - 16,
+        [](void* c, const ss::Scanline& l) { static_cast<Pipeline*>(c)->push(l); }, &pl);
+    pr::Ingest ingest(re, scanner);
+    const double speed = num(a, "--speed", 1.0);  // 0: as fast as possible
+    std::uint64_t first_ts = 0, t0 = mono_ns(), vlp_packets = 0, vlp_bad = 0, position_packets = 0;
+    std::uint32_t vlp_seq = 0;
+    dr::Datagram dg;
+    const auto wall0 = Clock::now();
+    while (!g_stop && rd->next(&dg, &err)) {
+      if (first_ts == 0) first_ts = dg.ts_ns;
+      if (speed > 0) wait_until(t0 + static_cast<std::uint64_t>(static_cast<double>(dg.ts_ns - first_ts) / speed));
+      if (dg.dst_port == pr::vlp16::kPositionPort) {
+        ++position_packets;
+        continue;
+      }
+      if (dg.dst_port == pr::vlp16::kDataPort && dg.len == pr::vlp16::kPacketBytes) {
+        ++vlp_packets;
+        pr::vlp16::PacketInfo info;
+        if (pr::vlp16::decode(dg.data, dg.len, &vlp_seq, &info,
+                              [](void* c, const ss::Scanline& l) { static_cast<Pipeline*>(c)->push(l); }, &pl) !=
+            pr::vlp16::Result::kOk)
+          ++vlp_bad;
+        continue;
+      }
+      ingest.datagram(dg.src_ip, dg.src_port, dg.data, dg.len, dg.ts_ns);
+      ingest.tick(dg.ts_ns);
+      if (pl.failed) die(pl.err, 1);
+    }
+    if (!err.empty()) die(err, 1);
+    ingest.flush();
+    const double wall = std::chrono::duration<double>(Clock::now() - wall0).count();
+    const auto& ps = rd->stats();
+    char b[512];
+    std::snprintf(b, sizeof b,
+                  ",\"pcap\":{\"frames\":%llu,\"not_ipv4\":%llu,\"not_udp\":%llu,\"truncated\":%llu,\"ip_length_wrong\":%llu,\"ip_fragments\":%llu,"
+                  "\"ip_reassembled\":%llu,\"ip_fragments_dropped\":%llu,\"datagrams\":%llu,\"vlp16_packets\":%llu,"
+                  "\"vlp16_bad\":%llu,\"position_packets\":%llu,\"wall_seconds\":%.6f,\"profiles_per_s\":%.1f}",
+                  (unsigned long long)ps.frames, (unsigned long long)ps.not_ipv4, (unsigned long long)ps.not_udp,
+                  (unsigned long long)ps.truncated, (unsigned long long)ps.ip_length_wrong, (unsigned long long)ps.ip_fragments,
+                  (unsigned long long)ps.ip_reassembled, (unsigned long long)ps.ip_fragments_dropped,
+                  (unsigned long long)ps.datagrams, (unsigned long long)vlp_packets, (unsigned long long)vlp_bad,
+                  (unsigned long long)position_packets, wall, wall > 0 ? static_cast<double>(pl.profiles) / wall : 0.0);
+    extra = driver_json(ingest.stats(), ingest.reassembly()) + b;
+  } else if (src.rfind("udp://", 0) == 0) {
+    const dr::UdpReceiverConfig rc = receiver_config(a, src.substr(6));
+    auto rx = dr::UdpReceiver::open(rc, &err);
+    if (!rx) die(err, 1);
+    dr::ScanlineRing ring(static_cast<std::size_t>(num(a, "--ring", 1024)), rcfg.max_points);
+    struct RxCtx {
+      dr::ScanlineRing* ring;
+      std::uint64_t ring_full = 0;
+    } rxc{&ring};
+    pr::Reassembler* re = pr::Reassembler::create(
+        rcfg, reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(rmem.data()) + 15) / 16 * 16), rmem.size() - 16,
+        [](void* c, const ss::Scanline& l) {
+          auto* x = static_cast<RxCtx*>(c);
+          if (!x->ring->try_push(l)) ++x->ring_full;
+        },
+        &rxc);
+    pr::Ingest ingest(re, scanner);
+    const double seconds = num(a, "--seconds", 0), idle_ms = num(a, "--idle-ms", 0);
+    std::atomic<bool> rx_done{false};
+    struct rusage ru0 {};
+    std::uint64_t rx_cpu_ns = 0;
+    std::thread rx_thread([&] {
+      getrusage(RUSAGE_THREAD, &ru0);
+      const std::uint64_t t0 = mono_ns();
+      std::uint64_t last = t0;
+      while (!g_stop) {
+        const int got = rx->poll(20, [](void* c, std::uint32_t ip, std::uint16_t port, const std::uint8_t* d, std::size_t len,
+                                        std::uint64_t rx_ns) { static_cast<pr::Ingest*>(c)->datagram(ip, port, d, len, rx_ns); },
+                                 &ingest, &err);
+        if (got < 0) break;
+        const std::uint64_t now = mono_ns();
+        timespec rt{};
+        clock_gettime(CLOCK_REALTIME, &rt);
+        ingest.tick(static_cast<std::uint64_t>(rt.tv_sec) * 1000000000ull + static_cast<std::uint64_t>(rt.tv_nsec));
+        if (got > 0) last = now;
+        if (seconds > 0 && static_cast<double>(now - t0) >= seconds * 1e9) break;
+        if (idle_ms > 0 && ingest.stats().datagrams > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;
+      }
+      ingest.flush();
+      struct rusage ru1 {};
+      getrusage(RUSAGE_THREAD, &ru1);
+      rx_cpu_ns = static_cast<std::uint64_t>((ru1.ru_utime.tv_sec - ru0.ru_utime.tv_sec + ru1.ru_stime.tv_sec - ru0.ru_stime.tv_sec) * 1000000000ll +
+                                             (ru1.ru_utime.tv_usec - ru0.ru_utime.tv_usec + ru1.ru_stime.tv_usec - ru0.ru_stime.tv_usec) * 1000ll);
+      rx_done = true;
+    });
+    ss::Scanline l;
+    for (;;) {
+      if (ring.front(&l)) {
+        pl.push(l);
+        ring.pop();
+        continue;
+      }
+      if (rx_done) {
+        if (!ring.front(&l)) break;
+        continue;
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(50));
+    }
+    rx_thread.join();
+    char b[512];
+    const double pts = static_cast<double>(ingest.reassembly().points_delivered);
+    std::snprintf(b, sizeof b,
+                  ",\"udp\":{\"calls\":%llu,\"datagrams\":%llu,\"truncated\":%llu,\"kernel_drops\":%llu,\"rcvbuf_granted\":%d,"
+                  "\"ring_full\":%llu,\"receive_cpu_ns_per_mpt\":%.0f}",
+                  (unsigned long long)rx->stats().calls, (unsigned long long)rx->stats().datagrams,
+                  (unsigned long long)rx->stats().truncated, (unsigned long long)rx->stats().kernel_drops,
+                  rx->stats().rcvbuf_granted, (unsigned long long)rxc.ring_full,
+                  pts > 0 ? static_cast<double>(rx_cpu_ns) / (pts / 1e6) : 0.0);
+    extra = driver_json(ingest.stats(), ingest.reassembly()) + b;
+  } else {
+    die("--source: '" + src + "' is not udp://ADDR:PORT, pcap:FILE or file:CLOUD");
+  }
+  {
+    const auto t0 = Clock::now();
+    (void)pl.stage->flush();
+    pl.seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    pl.drain();
+  }
+  if (pl.failed) die(pl.err, 1);
+  if (pl.writer && !pl.writer->close(&err)) die(err, 1);
+  if (!pl.stage->stats().balanced()) die("internal error: the counters do not add up", 3);
+  if (a.has("--stats")) print_stats_json(stdout, pl.stage->stats(), pl.stage->derived(), cfg, pl.seconds, pl.stage->state_bytes(), extra);
+  return 0;
+}
+
+}  // namespace cli
