@@ -7,10 +7,14 @@ add_executable(seamstream_tests
   lib/curvature_test.cpp
   lib/simplifier_test.cpp
   lib/table2_test.cpp
+  lib/proto_test.cpp
   drivers/cloud_io_test.cpp
-  drivers/mug_replay_test.cpp)
+  drivers/mug_replay_test.cpp
+  drivers/capture_replay_test.cpp
+  drivers/udp_test.cpp
+  drivers/vlp16_test.cpp)
 target_include_directories(seamstream_tests PRIVATE lib)
-target_link_libraries(seamstream_tests PRIVATE seamstream_metrics seamstream_cloudio GTest::gtest_main)
+target_link_libraries(seamstream_tests PRIVATE seamstream_metrics seamstream_cloudio seamstream_net GTest::gtest_main)
 target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}")
 target_compile_options(seamstream_tests PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 gtest_discover_tests(seamstream_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
@@ -32,3 +36,9 @@ gtest_discover_tests(seamstream_cli_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT
 if(SEAMSTREAM_BENCH)
   add_subdirectory(bench)
 endif()
+
+# Regenerates the damaged captures from the clean one (their contents are stated in the tool).
+add_executable(make_damaged_captures tools/make_damaged_captures.cpp)
+target_link_libraries(make_damaged_captures PRIVATE seamstream_net)
+add_executable(make_fuzz_corpus fuzz/make_corpus.cpp)
+target_link_libraries(make_fuzz_corpus PRIVATE seamstream_net)

@@ -100,6 +100,12 @@ std::unique_ptr<UdpReceiver> UdpReceiver::adopt(int fd, const UdpReceiverConfig&
   (void)setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);
   socklen_t len = sizeof r->st_.rcvbuf_granted;
   (void)getsockopt(fd, SOL_SOCKET, SO_RCVBUF, &r->st_.rcvbuf_granted, &len);
+  if (r->st_.rcvbuf_granted < cfg.rcvbuf_bytes) {
+    // Over net.core.rmem_max: SO_RCVBUFFORCE works with CAP_NET_ADMIN; otherwise keep what we got.
+    (void)setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &cfg.rcvbuf_bytes, sizeof cfg.rcvbuf_bytes);
+    len = sizeof r->st_.rcvbuf_granted;
+    (void)getsockopt(fd, SOL_SOCKET, SO_RCVBUF, &r->st_.rcvbuf_granted, &len);
+  }
   r->prepare();
   return r;
 }

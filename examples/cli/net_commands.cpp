@@ -150,25 +150,27 @@ int cmd_sim_udp(const Args& a) {
   const std::size_t mtu = static_cast<std::size_t>(num(a, "--mtu", 1500));
   const std::size_t per = pr::points_per_datagram(h.encoding, h.flags, mtu - 28);
   catch_signals();
-  ss::ProfileSim sim(sc);
-  std::vector<ss::Point> buf(sim.max_points());
-  std::vector<std::uint8_t> dg(pr::kMaxDatagram + 64);
-  std::uint32_t seq[2] = {0, 0};
-  const std::uint64_t period = rate > 0 ? static_cast<std::uint64_t>(1e9 / rate) : 0;
-  std::uint64_t due = mono_ns();
-  std::uint64_t profiles = 0;
-  for (int loop = 0; loop < static_cast<int>(loops) && !g_stop; ++loop) {
-    sim.reset();
+  // One pass of the scan is simulated and encoded up front, so the send loop costs only a
+  // restamp (sequence, travel, time, CRC) and a send: the emulator keeps real profile rates.
+  struct Sent {
+    std::size_t off, len;
+    std::uint16_t sensor;
+    std::uint32_t seq;
+    std::int64_t travel_um;
+    bool first;  // first datagram of a travel step (pacing point)
+  };
+  std::vector<std::uint8_t> pass;
+  std::vector<Sent> dgs;
+  std::uint32_t per_sensor[2] = {0, 0};
+  {
+    ss::ProfileSim sim(sc);
+    std::vector<ss::Point> buf(sim.max_points());
+    std::vector<std::uint8_t> dg(pr::kMaxDatagram + 64);
     ss::Scanline l;
-    while (!g_stop && sim.next(buf.data(), &l)) {
-      if (l.header.sensor_id == 0 && period) {
-        wait_until(due);
-        due += period;
-      }
+    while (sim.next(buf.data(), &l)) {
       h.sensor_id = static_cast<std::uint16_t>(l.header.sensor_id);
-      h.sequence = seq[l.header.sensor_id & 1]++;
-      h.timestamp_ns = mono_ns();
-      h.travel_um = static_cast<std::int64_t>(std::llround((l.header.travel_mm + loop * (sc.length_mm + 10.0)) * 1000.0));
+      h.sequence = per_sensor[l.header.sensor_id & 1]++;
+      h.travel_um = static_cast<std::int64_t>(std::llround(l.header.travel_mm * 1000.0));
       h.point_count = static_cast<std::uint32_t>(l.count);
       h.frag_count = static_cast<std::uint16_t>((l.count + per - 1) / per);
       for (std::uint16_t f = 0; f < h.frag_count; ++f) {
@@ -176,11 +178,35 @@ int cmd_sim_udp(const Args& a) {
         h.first_point = static_cast<std::uint32_t>(f * per);
         h.frag_points = static_cast<std::uint16_t>(std::min(per, l.count - f * per));
         const std::size_t n = pr::encode_packet(h, l.points + h.first_point, dg.data(), dg.size());
-        tx->send(dg.data(), n);
+        dgs.push_back({pass.size(), n, h.sensor_id, h.sequence, h.travel_um, l.header.sensor_id == 0 && f == 0});
+        pass.insert(pass.end(), dg.begin(), dg.begin() + static_cast<long>(n));
       }
-      ++profiles;
     }
   }
+  const std::uint64_t period = rate > 0 ? static_cast<std::uint64_t>(1e9 / rate) : 0;
+  const std::int64_t loop_um = static_cast<std::int64_t>((sc.length_mm + 10.0f) * 1000.0f);
+  std::uint64_t due = mono_ns();
+  std::uint64_t profiles = 0, steps = 0;
+  const std::uint64_t t_start = mono_ns();
+  for (int loop = 0; loop < static_cast<int>(loops) && !g_stop; ++loop) {
+    for (const Sent& s : dgs) {
+      if (g_stop) break;
+      if (s.first) {
+        if (period) {
+          wait_until(due);
+          due += period;
+        }
+        ++steps;
+      }
+      std::uint8_t* d = pass.data() + s.off;
+      pr::restamp_packet(d, s.len, s.seq + static_cast<std::uint32_t>(loop) * per_sensor[s.sensor & 1],
+                         s.travel_um + loop * loop_um, mono_ns());
+      tx->send(d, s.len);
+      profiles += (d[pr::off::kFragIndex] | d[pr::off::kFragIndex + 1]) == 0;
+    }
+  }
+  const double secs = static_cast<double>(mono_ns() - t_start) * 1e-9;
+  std::fprintf(stderr, "seamstream: %.0f travel steps a second achieved (asked %.0f)\n", secs > 0 ? static_cast<double>(steps) / secs : 0.0, rate);
   std::fprintf(stderr, "seamstream: sent %llu profiles in %llu datagrams to %s (%llu refused by the kernel)\n",
                static_cast<unsigned long long>(profiles), static_cast<unsigned long long>(tx->sent()),
                dr::endpoint_string(to).c_str(), static_cast<unsigned long long>(tx->refused()));
@@ -244,7 +270,7 @@ std::string driver_json(const pr::IngestStats& in, const pr::ReassemblyStats& r)
                 (unsigned long long)in.bad_length, (unsigned long long)r.profiles_complete,
                 (unsigned long long)r.profiles_incomplete_dropped, (unsigned long long)r.profiles_incomplete_delivered,
                 (unsigned long long)r.profiles_lost, (unsigned long long)r.fragments_duplicate,
-                (unsigned long long)r.profiles_reordered, (unsigned long long)r.profiles_late,
+                (unsigned long long)r.profiles_reordered, (unsigned long long)r.fragments_late,
                 (unsigned long long)r.profiles_evicted, (unsigned long long)r.fragments_inconsistent,
                 (unsigned long long)r.fragments_bad_sensor, (unsigned long long)r.fragments_oversize,
                 (unsigned long long)r.points_missing);
@@ -267,7 +293,8 @@ int cmd_run(const Args& a) {
   }
   check_known(a, {"--source", "--out", "--stats", "--speed", "--seconds", "--idle-ms", "--rcvbuf", "--quiet",
                   "--deliver-incomplete", "--scanner", "--mode", "--cell-mm", "--sub-mm", "--flat-keep", "--steep-keep",
-                  "--threshold", "--threshold-mode", "--target-keep", "--seed", "--travel-axis", "--dilate", "--ring"});
+                  "--threshold", "--threshold-mode", "--target-keep", "--seed", "--travel-axis", "--dilate", "--ring",
+                  "--ring-points"});
   if (src.empty()) die("run needs --source udp://ADDR:PORT | pcap:FILE | file:CLOUD");
   ss::Config cfg = stage_config(a);
   ss::Budget bud;
@@ -343,7 +370,9 @@ int cmd_run(const Args& a) {
     const dr::UdpReceiverConfig rc = receiver_config(a, src.substr(6));
     auto rx = dr::UdpReceiver::open(rc, &err);
     if (!rx) die(err, 1);
-    dr::ScanlineRing ring(static_cast<std::size_t>(num(a, "--ring", 1024)), rcfg.max_points);
+    std::size_t slots = 1;
+    while (slots < static_cast<std::size_t>(num(a, "--ring", 4096))) slots <<= 1;
+    dr::ScanlineRing ring(slots, static_cast<std::size_t>(num(a, "--ring-points", 2048)));
     struct RxCtx {
       dr::ScanlineRing* ring;
       std::uint64_t ring_full = 0;

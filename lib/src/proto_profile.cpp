@@ -168,4 +168,13 @@ std::size_t encode_packet(const ProfileHeader& h, const Point* pts, std::uint8_t
   return len;
 }
 
+void restamp_packet(std::uint8_t* d, std::size_t len, std::uint32_t sequence, std::int64_t travel_um,
+                    std::uint64_t timestamp_ns) noexcept {
+  if (d == nullptr || len < kHeaderBytes + kCrcBytes) return;
+  le::put32(d + off::kSequence, sequence);
+  le::put64(d + off::kTravel, static_cast<std::uint64_t>(travel_um));
+  le::put64(d + off::kTimestamp, timestamp_ns);
+  le::put32(d + len - kCrcBytes, crc32c(d, len - kCrcBytes));
+}
+
 }  // namespace seamstream::proto

@@ -70,7 +70,7 @@ struct Reassembler::Impl {
     }
     const std::uint32_t back = static_cast<std::uint32_t>(-static_cast<std::int64_t>(d));
     if (back >= 64) {
-      ++st.profiles_late;
+      ++st.fragments_late;
       return false;
     }
     const std::uint64_t bit = std::uint64_t{1} << back;

@@ -21,7 +21,7 @@ std::string endpoint_string(const proto::Endpoint& e);
 
 struct UdpReceiverConfig {
   proto::Endpoint bind;              ///< address and port to listen on
-  int rcvbuf_bytes = 8 << 20;        ///< SO_RCVBUF asked for (the kernel may grant less)
+  int rcvbuf_bytes = 32 << 20;       ///< SO_RCVBUF asked for; over rmem_max SO_RCVBUFFORCE is tried
   std::size_t batch = 64;            ///< datagrams per recvmmsg call
   std::size_t max_datagram = 2048;   ///< larger datagrams are truncated and counted
 };

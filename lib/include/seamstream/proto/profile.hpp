@@ -86,4 +86,9 @@ std::size_t points_per_datagram(Encoding e, std::uint16_t flags, std::size_t max
 /// 'no data'; see the spec) -- 0 only for a too small buffer.
 std::size_t encode_packet(const ProfileHeader& h, const Point* pts, std::uint8_t* out, std::size_t cap) noexcept;
 
+/// Rewrites sequence, travel position and timestamp of an encoded datagram and its CRC (an
+/// emulator re-sending a recorded pass). O(len).
+void restamp_packet(std::uint8_t* d, std::size_t len, std::uint32_t sequence, std::int64_t travel_um,
+                    std::uint64_t timestamp_ns) noexcept;
+
 }  // namespace seamstream::proto

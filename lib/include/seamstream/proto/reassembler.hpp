@@ -33,7 +33,7 @@ struct ReassemblyStats {
   std::uint64_t profiles_incomplete_delivered = 0;
   std::uint64_t profiles_lost = 0;          ///< sequence numbers never seen (no fragment at all)
   std::uint64_t profiles_reordered = 0;     ///< first seen after a newer profile
-  std::uint64_t profiles_late = 0;          ///< older than the tracking window: dropped
+  std::uint64_t fragments_late = 0;         ///< of a profile older than the 64-profile window: dropped
   std::uint64_t profiles_evicted = 0;       ///< incomplete profiles pushed out by a full slot table
   std::uint64_t points_delivered = 0;
   std::uint64_t points_missing = 0;         ///< points of incomplete profiles that never arrived

@@ -1,0 +1,144 @@
+// The UDP receive path: a socketpair injected in place of the socket, and a real loopback socket.
+#include <gtest/gtest.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <vector>
+
+#include "seamstream/drivers/scanline_ring.hpp"
+#include "seamstream/drivers/udp.hpp"
+#include "seamstream/proto/ingest.hpp"
+
+namespace dr = seamstream::drivers;
+namespace pr = seamstream::proto;
+using seamstream::Point;
+using seamstream::Scanline;
+
+namespace {
+
+std::vector<std::vector<std::uint8_t>> profile_datagrams(std::uint32_t seq, std::size_t n = 800) {
+  std::vector<Point> pts(n);
+  for (std::size_t i = 0; i < n; ++i) pts[i] = {0, static_cast<float>(i) * 0.1f, 1.0f, 0, 0};
+  pr::ProfileHeader h;
+  h.encoding = pr::Encoding::kProfileInt16;
+  h.scale_nm = 10000;
+  h.sequence = seq;
+  h.point_count = static_cast<std::uint32_t>(n);
+  const std::size_t per = pr::points_per_datagram(h.encoding, h.flags);
+  h.frag_count = static_cast<std::uint16_t>((n + per - 1) / per);
+  std::vector<std::vector<std::uint8_t>> out;
+  for (std::uint16_t f = 0; f < h.frag_count; ++f) {
+    h.frag_index = f;
+    h.first_point = static_cast<std::uint32_t>(f * per);
+    h.frag_points = static_cast<std::uint16_t>(std::min(per, n - f * per));
+    std::vector<std::uint8_t> d(pr::kMaxDatagram);
+    d.resize(pr::encode_packet(h, pts.data() + h.first_point, d.data(), d.size()));
+    out.push_back(d);
+  }
+  return out;
+}
+
+struct Rx {
+  pr::ReassemblyConfig cfg;
+  std::vector<unsigned char> mem;
+  pr::Reassembler* re;
+  dr::ScanlineRing ring{64, 4096};
+  pr::Ingest* ingest = nullptr;
+  Rx() {
+    mem.resize(pr::Reassembler::required_bytes(cfg) + 16);
+    re = pr::Reassembler::create(cfg, reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(mem.data()) + 15) / 16 * 16),
+                                 mem.size() - 16, [](void* c, const Scanline& l) { static_cast<dr::ScanlineRing*>(c)->try_push(l); },
+                                 &ring);
+  }
+  static void on_datagram(void* c, std::uint32_t ip, std::uint16_t port, const std::uint8_t* d, std::size_t len, std::uint64_t t) {
+    static_cast<pr::Ingest*>(c)->datagram(ip, port, d, len, t);
+  }
+};
+
+}  // namespace
+
+TEST(UdpReceiver, InjectedSocketpairCarriesDatagrams) {
+  int sv[2];
+  ASSERT_EQ(socketpair(AF_UNIX, SOCK_DGRAM, 0, sv), 0);
+  dr::UdpReceiverConfig rc;
+  rc.batch = 4;  // several recvmmsg rounds
+  auto rx = dr::UdpReceiver::adopt(sv[0], rc);
+  Rx r;
+  pr::Ingest ingest(r.re, {});
+  std::size_t sent = 0;
+  for (std::uint32_t s = 0; s < 5; ++s)
+    for (auto& d : profile_datagrams(s)) {
+      ASSERT_EQ(::send(sv[1], d.data(), d.size(), 0), static_cast<ssize_t>(d.size()));
+      ++sent;
+    }
+  const char junk[] = "not a profile";
+  ::send(sv[1], junk, sizeof junk, 0);
+  std::string err;
+  int got = 0;
+  for (int i = 0; i < 10 && got < static_cast<int>(sent + 1); ++i) got += rx->poll(100, &Rx::on_datagram, &ingest, &err);
+  EXPECT_EQ(got, static_cast<int>(sent + 1)) << err;
+  EXPECT_EQ(ingest.stats().accepted, sent);
+  EXPECT_EQ(ingest.stats().too_short, 1u);
+  EXPECT_EQ(r.ring.size(), 5u);
+  Scanline l;
+  ASSERT_TRUE(r.ring.front(&l));
+  EXPECT_EQ(l.count, 800u);
+  EXPECT_NEAR(l.points[799].y_mm, 79.9f, 0.006f);
+  EXPECT_GT(rx->stats().calls, 1u);
+  ::close(sv[1]);
+}
+
+TEST(UdpReceiver, RealLoopbackSocket) {
+  dr::UdpReceiverConfig rc;
+  rc.bind = {0x7F000001, 0};  // any free port
+  rc.max_datagram = 1600;
+  std::string err;
+  auto rx = dr::UdpReceiver::open(rc, &err);
+  ASSERT_TRUE(rx) << err;
+  EXPECT_GT(rx->stats().rcvbuf_granted, 0);
+  const std::uint16_t port = rx->local_port();
+  ASSERT_NE(port, 0);
+  auto tx = dr::UdpSender::open({0x7F000001, port}, &err);
+  ASSERT_TRUE(tx) << err;
+  Rx r;
+  pr::Ingest ingest(r.re, pr::Endpoint{0x7F000001, 0});
+  std::size_t sent = 0;
+  for (std::uint32_t s = 0; s < 20; ++s)
+    for (auto& d : profile_datagrams(s)) sent += tx->send(d.data(), d.size());
+  std::vector<std::uint8_t> big(3000, 1);
+  tx->send(big.data(), big.size());  // larger than max_datagram: truncated, counted
+  int got = 0;
+  for (int i = 0; i < 50 && ingest.stats().datagrams < sent; ++i) got += rx->poll(50, &Rx::on_datagram, &ingest, &err);
+  EXPECT_EQ(ingest.stats().accepted, sent);
+  EXPECT_EQ(rx->stats().truncated, 1u);
+  EXPECT_EQ(ingest.reassembly().profiles_complete, 20u);
+  EXPECT_EQ(r.ring.size(), 20u);
+}
+
+TEST(UdpReceiver, EndpointsParse) {
+  pr::Endpoint e;
+  std::string err;
+  ASSERT_TRUE(dr::parse_endpoint("127.0.0.1:2368", &e, &err));
+  EXPECT_EQ(e.ip, 0x7F000001u);
+  EXPECT_EQ(e.port, 2368);
+  EXPECT_EQ(dr::endpoint_string(e), "127.0.0.1:2368");
+  EXPECT_FALSE(dr::parse_endpoint("127.0.0.1", &e, &err));
+  EXPECT_FALSE(dr::parse_endpoint("127.0.0.1:99999", &e, &err));
+  EXPECT_TRUE(dr::parse_endpoint(":9000", &e, &err));
+  EXPECT_EQ(e.ip, 0u);
+}
+
+TEST(ScanlineRing, FullRingRefusesInsteadOfBlocking) {
+  dr::ScanlineRing ring(4, 8);
+  std::vector<Point> p(9);
+  Scanline l{{}, p.data(), 8};
+  for (int i = 0; i < 4; ++i) EXPECT_TRUE(ring.try_push(l));
+  EXPECT_FALSE(ring.try_push(l));
+  Scanline too_long{{}, p.data(), 9};
+  Scanline out;
+  ASSERT_TRUE(ring.front(&out));
+  ring.pop();
+  EXPECT_FALSE(ring.try_push(too_long));
+  EXPECT_TRUE(ring.try_push(l));
+  EXPECT_EQ(ring.size(), 4u);
+}
