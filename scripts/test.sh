@@ -22,4 +22,13 @@ cmake --build build-asan -j"$jobs"
   ctest -j"$jobs" --output-on-failure)
 t2=$(date +%s)
 
-echo "== timing: release $((t1 - t0)) s, sanitizers $((t2 - t1)) s"
+echo "== fuzz: packet parser and reassembler, libFuzzer + ASan + UBSan, 60 s on a seed corpus"
+cmake -S tests/fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build-fuzz -j"$jobs"
+corpus=build-fuzz/corpus
+rm -rf "$corpus" && mkdir -p "$corpus"
+build/bin/make_fuzz_corpus tests/data/sspf_clean.pcap "$corpus"
+build-fuzz/fuzz_ingest -max_total_time=60 -print_final_stats=1 "$corpus" 2>&1 | tail -4
+t3=$(date +%s)
+
+echo "== timing: release $((t1 - t0)) s, sanitizers $((t2 - t1)) s, fuzz $((t3 - t2)) s"

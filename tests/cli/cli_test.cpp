@@ -155,3 +155,52 @@ TEST(Cli, MemoryDoesNotGrowWithTheScan) {
   EXPECT_NEAR(field(b.out, "points_in"), 10 * field(a.out, "points_in"), 0.01 * field(b.out, "points_in"));
   EXPECT_LT(field(b.out, "peak_rss_mib"), field(a.out, "peak_rss_mib") * 1.1 + 2.0) << a.out << b.out;
 }
+
+TEST(Cli, RunReplaysADamagedCaptureWithItsCounters) {
+  const Result r = run("run --source pcap:" + data("sspf_lost.pcap") + " --speed 0 --stats");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(field(r.out, "lost"), 2);
+  EXPECT_EQ(field(r.out, "profiles_complete"), 79);
+  EXPECT_EQ(field(r.out, "profiles_incomplete"), 1);
+  EXPECT_EQ(field(r.out, "points_in"), 79 * 800);
+  EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos);
+  const Result s = run("run --source pcap:" + data("sspf_stray.pcap") + " --speed 0 --stats --scanner 127.0.0.1:0");
+  ASSERT_EQ(s.code, 0) << s.err;
+  EXPECT_EQ(field(s.out, "stray"), 6);
+}
+
+TEST(Cli, RunDecodesTheVelodyneCapture) {
+  const Result r = run("run --source pcap:" + data("velodyne_vlp16.pcap") + " --speed 0 --stats --cell-mm 50");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(field(r.out, "vlp16_packets"), 84);
+  EXPECT_EQ(field(r.out, "position_packets"), 16);
+  EXPECT_EQ(field(r.out, "scanlines"), 84 * 24);
+  EXPECT_EQ(field(r.out, "points_in"), 84 * 24 * 16);
+  EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos);
+}
+
+TEST(Cli, EmulatorRecorderAndLiveReceiverOverLoopback) {
+  const int port = 40000 + ::getpid() % 20000;
+  const std::string cap = (tmpdir() / "rec.pcap").string();
+  const std::string bin = SEAMSTREAM_CLI;
+  // Record while the emulator sends a short scan, then replay the recording.
+  const std::string rec = bin + " record --source udp://127.0.0.1:" + std::to_string(port) + " --out " + cap +
+                          " --idle-ms 700 2>/dev/null & sleep 0.4; " + bin + " sim --udp 127.0.0.1:" + std::to_string(port) +
+                          " --rate 2000 --length-mm 5 2>/dev/null; wait";
+  ASSERT_EQ(std::system(rec.c_str()), 0);
+  const Result r = run("run --source pcap:" + cap + " --speed 0 --stats");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(field(r.out, "profiles_complete"), 42);  // 21 travel steps x 2 sensors
+  EXPECT_EQ(field(r.out, "lost"), 0);
+  // Live: the receiver simplifies while the emulator streams.
+  const std::string out = (tmpdir() / "live.json").string();
+  const std::string live = bin + " run --source udp://127.0.0.1:" + std::to_string(port + 1) + " --idle-ms 700 --stats >" + out +
+                           " 2>/dev/null & sleep 0.4; " + bin + " sim --udp 127.0.0.1:" + std::to_string(port + 1) +
+                           " --rate 2000 --length-mm 5 2>/dev/null; wait";
+  ASSERT_EQ(std::system(live.c_str()), 0);
+  std::ifstream i(out);
+  const std::string j((std::istreambuf_iterator<char>(i)), {});
+  EXPECT_EQ(field(j, "profiles_complete"), 42) << j;
+  EXPECT_EQ(field(j, "points_in"), 42 * 800);
+  EXPECT_NE(j.find("\"balanced\":true"), std::string::npos);
+}
