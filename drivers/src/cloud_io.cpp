@@ -313,14 +313,25 @@ bool ends_with(const std::string& s, const char* suf) {
   return true;
 }
 
-std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std::string* err) {
+// True (with *err set) when a binary body of `points` records of `record` bytes, starting at
+// `header_end`, does not fit in a file of `fsize` bytes (0: size unknown, not checked).
+bool binary_too_short(const std::string& path, std::size_t points, std::size_t record, std::uint64_t header_end,
+                      std::uint64_t fsize, std::string* err) {
+  const std::uint64_t need = header_end + static_cast<std::uint64_t>(record) * points;
+  if (fsize == 0 || fsize >= need) return false;
+  *err = path + ": truncated binary data: the header declares " + std::to_string(points) + " points (" +
+         std::to_string(need - header_end) + " bytes), the file holds " + std::to_string(fsize - header_end) +
+         " bytes after the header";
+  return true;
+}
+
+std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std::string* err, std::uint64_t fsize) {
   auto r = std::make_unique<FileReader>();
   r->f_ = f;
   r->path_ = path;
   std::string line;
   bool in_vertex = false, seen_vertex = false, format_ok = false;
   std::size_t offset = 0, token = 0;
-  std::vector<std::tuple<std::string, ScalarType, std::size_t>> props;
   for (int guard = 0; guard < 10000; ++guard) {
     if (!r->getline(err)) {
       if (err && err->empty()) *err = path + ": the PLY header has no end_header line";
@@ -388,15 +399,7 @@ std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std
   r->record_ = r->ascii_ ? token : offset;
   r->info_.format = r->ascii_ ? Format::kPlyAscii : Format::kPlyBinary;
   r->info_.width = r->info_.points;
-  if (!r->ascii_) {
-    const std::uint64_t need = r->pos_ + static_cast<std::uint64_t>(r->record_) * r->info_.points;
-    if (r->file_size_ != 0 && r->file_size_ < need) {
-      *err = path + ": truncated binary data: the header declares " + std::to_string(r->info_.points) +
-             " points (" + std::to_string(need - r->pos_) + " bytes), the file holds " +
-             std::to_string(r->file_size_ - r->pos_) + " bytes after the header";
-      return nullptr;
-    }
-  }
+  if (!r->ascii_ && binary_too_short(path, r->info_.points, r->record_, r->pos_, fsize, err)) return nullptr;
   return r;
 }
 
@@ -484,13 +487,7 @@ std::unique_ptr<CloudReader> open_pcd(const std::string& path, std::FILE* f, std
   }
   if (data == "binary") {
     r->info_.format = Format::kPcdBinary;
-    const std::uint64_t need = r->pos_ + static_cast<std::uint64_t>(offset) * r->info_.points;
-    if (fsize != 0 && fsize < need) {
-      *err = path + ": truncated binary data: the header declares " + std::to_string(points) + " points (" +
-             std::to_string(need - r->pos_) + " bytes), the file holds " + std::to_string(fsize - r->pos_) +
-             " bytes after the header";
-      return nullptr;
-    }
+    if (binary_too_short(path, r->info_.points, offset, r->pos_, fsize, err)) return nullptr;
     return r;
   }
   if (data != "binary_compressed") {
@@ -604,7 +601,7 @@ std::unique_ptr<CloudReader> CloudReader::open(const std::string& path, std::str
   std::rewind(f);
   std::unique_ptr<CloudReader> r;
   if (got == 3 && std::memcmp(magic, "ply", 3) == 0) {
-    r = open_ply(path, f, err);
+    r = open_ply(path, f, err, fsize);
   } else if (ends_with(path, ".pcd")) {
     r = open_pcd(path, f, err, fsize);
   } else if (ends_with(path, ".ply")) {
