@@ -194,6 +194,7 @@ struct Simplifier::Impl {
   std::uint32_t cache_cell = kNone;
   std::int64_t cache_ti = 0;
   std::int32_t cache_cj = 0, cache_ck = 0;
+  float cache_lo[3] = {0, 0, 0}, cache_hi[3] = {0, 0, 0};
 
   // Classification and rate control.
   double curv_sum = 0.0;
@@ -823,6 +824,7 @@ struct Simplifier::Impl {
         if (id == kNone) {
           ++t_cls;
           cls_cursor = kNone;
+          if (cache_cell != kNone && cache_ti < t_cls) cache_cell = kNone;  // its slab is now late
           continue;
         }
         if (quota <= 0) return;
@@ -944,6 +946,13 @@ struct Simplifier::Impl {
     const double nb = static_cast<double>(cross_cells[0]), nc = static_cast<double>(cross_cells[1]);
     for (std::size_t i = 0; i < n; ++i) {
       const Point& p = pts[i];
+      // Fast path: inside the box of the cell the previous point went to (consecutive points of a
+      // scanline mostly share a cell). NaN fails every comparison and takes the full path.
+      if (cache_cell != kNone && coord<T>(p) >= cache_lo[0] && coord<T>(p) < cache_hi[0] && coord<B>(p) >= cache_lo[1] &&
+          coord<B>(p) < cache_hi[1] && coord<C>(p) >= cache_lo[2] && coord<C>(p) < cache_hi[2]) {
+        append(cells[cache_cell], cache_cell, p);
+        continue;
+      }
       if (!finite3(p)) {
         ++st.rejected_nonfinite;
         continue;
@@ -985,6 +994,14 @@ struct Simplifier::Impl {
     cache_ti = ti;
     cache_cj = cj;
     cache_ck = ck;
+    // The cell's box, in the order (travel, first cross, second cross) place_points compares.
+    const double d = static_cast<double>(d0);
+    cache_lo[0] = static_cast<float>(static_cast<double>(ti) * d);
+    cache_hi[0] = static_cast<float>(static_cast<double>(ti + 1) * d);
+    cache_lo[1] = static_cast<float>(static_cast<double>(cross_min[0]) + static_cast<double>(cj) * d);
+    cache_hi[1] = static_cast<float>(static_cast<double>(cross_min[0]) + static_cast<double>(cj + 1) * d);
+    cache_lo[2] = static_cast<float>(static_cast<double>(cross_min[1]) + static_cast<double>(ck) * d);
+    cache_hi[2] = static_cast<float>(static_cast<double>(cross_min[1]) + static_cast<double>(ck + 1) * d);
     append(cells[id], id, p);
   }
 
