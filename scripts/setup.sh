@@ -10,6 +10,9 @@ packages=(
   libgtest-dev           # tests
   libbenchmark-dev       # benchmarks
   libpcap-dev            # capture files
+  libsodium-dev          # robot-link authentication
+  tshark                 # the Wireshark dissector test
+  draco                  # bytes-per-point comparison (draco_encoder)
   clang libclang-rt-14-dev  # libFuzzer targets
 )
 

@@ -8,13 +8,15 @@ add_executable(seamstream_tests
   lib/simplifier_test.cpp
   lib/table2_test.cpp
   lib/proto_test.cpp
+  lib/frame_test.cpp
   drivers/cloud_io_test.cpp
   drivers/mug_replay_test.cpp
   drivers/capture_replay_test.cpp
   drivers/udp_test.cpp
-  drivers/vlp16_test.cpp)
+  drivers/vlp16_test.cpp
+  drivers/isotp_test.cpp)
 target_include_directories(seamstream_tests PRIVATE lib)
-target_link_libraries(seamstream_tests PRIVATE seamstream_metrics seamstream_cloudio seamstream_net GTest::gtest_main)
+target_link_libraries(seamstream_tests PRIVATE seamstream_metrics seamstream_cloudio seamstream_net seamstream_auth GTest::gtest_main)
 target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}")
 target_compile_options(seamstream_tests PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 gtest_discover_tests(seamstream_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

@@ -208,5 +208,7 @@ int cmd_record(const Args& a);
 int cmd_run(const Args& a);
 int cmd_sim_udp(const Args& a);
 int cmd_simplify_from(const Args& a);
+int cmd_receive(const Args& a);
+int cmd_keygen(const Args& a);
 
 }  // namespace cli

@@ -52,6 +52,12 @@ usage:
                                          as fast as possible) or file input through the pipeline;
                                          --stats adds the driver's counters; VLP-16 data packets
                                          (port 2368) in a pcap are decoded too
+                 [--sink udp://HOST:PORT [--key FILE] [--budget-bps N] [--frame-bytes N] [--quantum-mm Q]]
+                                         send the reduced cloud to the robot (SSRF frames, CRC-32C,
+                                         SecOC-style MAC with --key, never more than N bit/s)
+  seamstream receive --source udp://ADDR:PORT [--key FILE] [--out FILE.ply] [--stats] [--idle-ms MS]
+                                         the robot side: frames checked, authenticated, decoded
+  seamstream keygen FILE                 a fresh 32-byte pre-shared key (hex)
   seamstream demo [sim options]          stream the simulated default scan through the pipeline,
                                          print its figures and the five-method comparison
   seamstream table2 [--error] [--target-keep F] [sim options]
@@ -558,6 +564,8 @@ int main(int argc, char** argv) {
   if (cmd == "simplify") return cmd_simplify(a);
   if (cmd == "run") return cli::cmd_run(a);
   if (cmd == "record") return cli::cmd_record(a);
+  if (cmd == "receive") return cli::cmd_receive(a);
+  if (cmd == "keygen") return cli::cmd_keygen(a);
   if (cmd == "sim") return cmd_sim(a);
   if (cmd == "demo") return cmd_demo(a);
   if (cmd == "table2") return cmd_table2(a);

@@ -11,7 +11,10 @@
 #include <vector>
 
 #include "cli_common.hpp"
+#include "seamstream/drivers/auth.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
+#include "seamstream/drivers/frame_sink.hpp"
+#include "seamstream/proto/frame.hpp"
 #include "seamstream/drivers/pcap_io.hpp"
 #include "seamstream/drivers/scanline_ring.hpp"
 #include "seamstream/drivers/udp.hpp"
@@ -218,8 +221,17 @@ int cmd_sim_udp(const Args& a) {
 
 namespace {
 
+struct UdpTransport : dr::FrameTransport {
+  std::unique_ptr<dr::UdpSender> tx;
+  bool send(const std::uint8_t* f, std::size_t n) override { return tx->send(f, n); }
+};
+
 struct Pipeline {
   ss::Simplifier* stage = nullptr;
+  pr::frame::Encoder* enc = nullptr;
+  dr::FrameSink* sink = nullptr;
+  std::uint64_t line_ts = 0;
+  unsigned travel_axis = 0;
   std::unique_ptr<ss::io::CloudWriter> writer;
   std::vector<ss::Point> out;
   std::vector<std::uint8_t> cls;
@@ -231,15 +243,19 @@ struct Pipeline {
 
   static void on_emit(void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
     auto* x = static_cast<Pipeline*>(c);
+    if (x->enc) x->enc->add_cell(p, n, cell.cls, x->line_ts, x->travel_axis);
+    if (!x->writer) return;
     x->out.insert(x->out.end(), p, p + n);
     x->cls.insert(x->cls.end(), n, static_cast<std::uint8_t>(cell.cls));
   }
   void push(const ss::Scanline& l) {
+    line_ts = l.header.timestamp_ns;
     const auto t0 = Clock::now();
     (void)stage->push(l);
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     ++profiles;
     drain();
+    if (sink) sink->pump(mono_ns());
   }
   void drain() {
     if (out.empty()) return;
@@ -294,7 +310,7 @@ int cmd_run(const Args& a) {
   check_known(a, {"--source", "--out", "--stats", "--speed", "--seconds", "--idle-ms", "--rcvbuf", "--quiet",
                   "--deliver-incomplete", "--scanner", "--mode", "--cell-mm", "--sub-mm", "--flat-keep", "--steep-keep",
                   "--threshold", "--threshold-mode", "--target-keep", "--seed", "--travel-axis", "--dilate", "--ring",
-                  "--ring-points"});
+                  "--ring-points", "--sink", "--key", "--budget-bps", "--frame-bytes", "--quantum-mm", "--queue"});
   if (src.empty()) die("run needs --source udp://ADDR:PORT | pcap:FILE | file:CLOUD");
   ss::Config cfg = stage_config(a);
   ss::Budget bud;
@@ -310,6 +326,40 @@ int cmd_run(const Args& a) {
     pl.writer = ss::io::CloudWriter::create(a.get("--out"), {{"intensity", {'F', 4}, 0}, {"tag", {'U', 4}, 4}}, &err);
     if (!pl.writer) die(err, 1);
   }
+
+  // The robot link: encoder -> bounded queue -> (budget) -> UDP.
+  std::unique_ptr<dr::Key> key;
+  if (a.has("--key")) {
+    key = dr::Key::load(a.get("--key"), &err);
+    if (!key) die(err, 1);
+  }
+  std::unique_ptr<pr::frame::Encoder> enc;
+  std::unique_ptr<dr::FrameSink> sink;
+  UdpTransport udp_tx;
+  if (a.has("--sink")) {
+    const std::string sk = a.get("--sink");
+    pr::Endpoint to;
+    if (sk.rfind("udp://", 0) != 0 || !dr::parse_endpoint(sk.substr(6), &to, &err))
+      die("--sink: '" + sk + "' is not udp://HOST:PORT" + (sk.rfind("can:", 0) == 0 ? " (the CAN sink is not built yet)" : ""));
+    udp_tx.tx = dr::UdpSender::open(to, &err);
+    if (!udp_tx.tx) die(err, 1);
+    pr::frame::EncoderConfig ec;
+    ec.max_frame_bytes = static_cast<std::size_t>(num(a, "--frame-bytes", 1400));
+    ec.quantum_nm = static_cast<std::uint32_t>(std::llround(num(a, "--quantum-mm", 0.01) * 1e6));
+    ec.scan_id = static_cast<std::uint32_t>(mono_ns() / 1000000000ull);
+    ec.mac = key ? &key->mac() : nullptr;
+    enc = std::make_unique<pr::frame::Encoder>();
+    sink = std::make_unique<dr::FrameSink>(&udp_tx, static_cast<std::size_t>(num(a, "--queue", 256)), ec.max_frame_bytes,
+                                           num(a, "--budget-bps", 0) / 8.0);
+    if (!enc->init(ec, [](void* c, const std::uint8_t* f, std::size_t n) { static_cast<dr::FrameSink*>(c)->offer(f, n, mono_ns()); },
+                   sink.get()))
+      die("--frame-bytes must be 96..65535 and --quantum-mm positive");
+    pl.enc = enc.get();
+    pl.sink = sink.get();
+  } else if (a.has("--key") || a.has("--budget-bps")) {
+    die("--key and --budget-bps go with --sink");
+  }
+  pl.travel_axis = cfg.travel_axis;
 
   pr::ReassemblyConfig rcfg;
   rcfg.deliver_incomplete = a.has("--deliver-incomplete");
@@ -446,10 +496,121 @@ int cmd_run(const Args& a) {
     pl.seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     pl.drain();
   }
+  if (enc) {
+    enc->flush();
+    for (int i = 0; i < 2000 && sink->queued() != 0; ++i) {  // drain, at most about 2 s
+      sink->pump(mono_ns());
+      if (sink->queued()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    const auto& ss_ = sink->stats();
+    const auto& es = enc->stats();
+    char b[512];
+    std::snprintf(b, sizeof b,
+                  ",\"sink\":{\"frames\":%llu,\"bytes\":%llu,\"points\":%llu,\"bytes_per_point\":%.3f,\"dropped\":%llu,"
+                  "\"retried\":%llu,\"queue_peak\":%llu,\"left_in_queue\":%zu,\"budget_bytes_per_s\":%.0f,"
+                  "\"peak_bytes_in_1s\":%llu,\"authenticated\":%s}",
+                  (unsigned long long)ss_.frames_sent, (unsigned long long)ss_.bytes_sent, (unsigned long long)es.points,
+                  es.points ? static_cast<double>(es.bytes) / static_cast<double>(es.points) : 0.0,
+                  (unsigned long long)ss_.dropped, (unsigned long long)ss_.retried, (unsigned long long)ss_.queue_peak,
+                  sink->queued(), sink->limiter().budget(), (unsigned long long)sink->limiter().peak_window_bytes(),
+                  key ? "true" : "false");
+    extra += b;
+  }
   if (pl.failed) die(pl.err, 1);
   if (pl.writer && !pl.writer->close(&err)) die(err, 1);
   if (!pl.stage->stats().balanced()) die("internal error: the counters do not add up", 3);
   if (a.has("--stats")) print_stats_json(stdout, pl.stage->stats(), pl.stage->derived(), cfg, pl.seconds, pl.stage->state_bytes(), extra);
+  return 0;
+}
+
+// ------------------------------------------------------------------------------------------------
+// receive: the robot side.
+
+int cmd_receive(const Args& a) {
+  check_known(a, {"--source", "--out", "--key", "--stats", "--seconds", "--idle-ms", "--rcvbuf", "--quiet"});
+  const std::string spec = strip(a.get("--source"), "udp://");
+  if (spec.empty()) die("receive needs --source udp://ADDR:PORT" +
+                        std::string(a.get("--source").rfind("can:", 0) == 0 ? " (the CAN receiver is not built yet)" : ""));
+  std::string err;
+  std::unique_ptr<dr::Key> key;
+  if (a.has("--key")) {
+    key = dr::Key::load(a.get("--key"), &err);
+    if (!key) die(err, 1);
+  }
+  dr::UdpReceiverConfig rc = receiver_config(a, spec);
+  auto rx = dr::UdpReceiver::open(rc, &err);
+  if (!rx) die(err, 1);
+  struct Ctx {
+    std::unique_ptr<ss::io::CloudWriter> w;
+    std::vector<std::uint8_t> cls;
+    pr::frame::Receiver fr;
+    std::uint16_t seen_key_check = 0;
+    bool failed = false;
+    std::string err;
+  } ctx;
+  if (a.has("--out")) {
+    ctx.w = ss::io::CloudWriter::create(a.get("--out"), {}, &err);
+    if (!ctx.w) die(err, 1);
+  }
+  ctx.fr.init(key ? &key->mac() : nullptr,
+              [](void* c, const pr::frame::FrameHeader&, const ss::Point* p, std::size_t n, ss::PointClass k) {
+                auto* x = static_cast<Ctx*>(c);
+                if (!x->w || x->failed) return;
+                x->cls.assign(n, static_cast<std::uint8_t>(k));
+                if (!x->w->write(p, x->cls.data(), nullptr, n, &x->err)) x->failed = true;
+              },
+              &ctx);
+  catch_signals();
+  const double seconds = num(a, "--seconds", 0), idle_ms = num(a, "--idle-ms", 0);
+  const std::uint64_t t0 = mono_ns();
+  std::uint64_t last = t0, datagrams = 0;
+  while (!g_stop) {
+    const int got = rx->poll(20, [](void* c, std::uint32_t, std::uint16_t, const std::uint8_t* d, std::size_t len, std::uint64_t) {
+      auto* x = static_cast<Ctx*>(c);
+      pr::frame::FrameHeader h;
+      if (pr::frame::peek(d, len, &h) == pr::frame::Result::kOk) x->seen_key_check = h.key_check;
+      (void)x->fr.receive(d, len);
+    }, &ctx, &err);
+    if (got < 0) die(err, 1);
+    const std::uint64_t now = mono_ns();
+    if (got > 0) {
+      last = now;
+      datagrams += static_cast<std::uint64_t>(got);
+    }
+    if (seconds > 0 && static_cast<double>(now - t0) >= seconds * 1e9) break;
+    if (idle_ms > 0 && datagrams > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;
+  }
+  if (ctx.failed) die(ctx.err, 1);
+  if (ctx.w && !ctx.w->close(&err)) die(err, 1);
+  const auto& s = ctx.fr.stats();
+  if (a.has("--stats"))
+    std::printf("{\"frames\":%llu,\"accepted\":%llu,\"points\":%llu,\"bad_crc\":%llu,\"bad_format\":%llu,\"too_short\":%llu,"
+                "\"bad_magic\":%llu,\"bad_version\":%llu,\"forged\":%llu,\"replayed\":%llu,\"key_mismatch\":%llu,"
+                "\"not_authenticated\":%llu,\"lost\":%llu,\"kernel_drops\":%llu}\n",
+                (unsigned long long)s.frames, (unsigned long long)s.accepted, (unsigned long long)s.points,
+                (unsigned long long)s.bad_crc, (unsigned long long)s.bad_format, (unsigned long long)s.too_short,
+                (unsigned long long)s.bad_magic, (unsigned long long)s.bad_version, (unsigned long long)s.forged,
+                (unsigned long long)s.replayed, (unsigned long long)s.key_mismatch, (unsigned long long)s.unexpected_auth,
+                (unsigned long long)s.lost, (unsigned long long)rx->stats().kernel_drops);
+  if (s.frames > 0 && s.key_mismatch == s.frames) {
+    char b[200];
+    if (key)
+      std::snprintf(b, sizeof b, "every frame was authenticated with another key (key check %04x, ours %04x): check --key",
+                    ctx.seen_key_check, key->mac().key_check);
+    else
+      std::snprintf(b, sizeof b, "the frames are authenticated (key check %04x): give the link's key with --key", ctx.seen_key_check);
+    die(b, 1);
+  }
+  if (s.frames > 0 && s.unexpected_auth == s.frames) die("the frames are not authenticated, but --key was given", 1);
+  return 0;
+}
+
+int cmd_keygen(const Args& a) {
+  check_known(a, {});
+  if (a.pos.size() != 1) die("keygen needs FILE");
+  std::string err;
+  if (!dr::Key::generate(a.pos[0], &err)) die(err, 1);
+  std::fprintf(stderr, "seamstream: wrote a 32-byte key to %s (keep it secret; give the same file to both ends)\n", a.pos[0].c_str());
   return 0;
 }
 

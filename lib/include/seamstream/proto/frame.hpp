@@ -1,0 +1,147 @@
+// SSRF v1: the reduced cloud on its way to the robot. Specification in docs/robot_link.md.
+// Encoder (scanner side) and decoder/receiver (robot side) are the same pure code; no sockets,
+// no heap: the encoder builds frames in a buffer it owns by value, the decoder reads in place.
+//
+// A frame carries whole cells of kept points: each cell's origin (delta-coded from the previous
+// cell's) and class, then every point as unsigned offsets from that origin, all in `quantum`
+// units as LEB128 varints. CRC-32C closes the frame. With a key, a SecOC-style authenticator
+// comes before the CRC: the low 32 bits of a 64-bit freshness counter (the frame sequence) travel
+// in the header, and a MAC truncated to 8 bytes covers the header, the payload and the full
+// freshness value.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "seamstream/types.hpp"
+
+namespace seamstream::proto::frame {
+
+inline constexpr std::uint8_t kMagic[4] = {'S', 'S', 'R', 'F'};
+inline constexpr std::uint8_t kVersion = 1;
+inline constexpr std::size_t kHeaderBytes = 40;
+inline constexpr std::size_t kCrcBytes = 4;
+inline constexpr std::size_t kMacBytes = 8;
+inline constexpr std::size_t kMaxFrame = 65535;
+inline constexpr std::uint8_t kFlagAuthenticated = 1u << 0;
+
+namespace off {
+inline constexpr std::size_t kMagic = 0, kVersion = 4, kFlags = 5, kKeyCheck = 6, kScanId = 8, kSequence = 12,
+                             kTimestamp = 16, kTravelMin = 24, kTravelMax = 28, kQuantum = 32, kCells = 36, kPoints = 38;
+}  // namespace off
+
+/// Message authentication, supplied by the platform (drivers/auth.hpp has libsodium's
+/// HMAC-SHA-256). compute() writes the MAC of data || freshness (8 bytes, little endian),
+/// truncated to kMacBytes.
+struct Mac {
+  void (*compute)(void* ctx, const std::uint8_t* data, std::size_t len, std::uint64_t freshness,
+                  std::uint8_t out[kMacBytes]) = nullptr;
+  void* ctx = nullptr;
+  std::uint16_t key_check = 0;  ///< 16 bits derived from the key, so a wrong key is told apart from forgery
+};
+
+struct EncoderConfig {
+  std::uint32_t quantum_nm = 10000;   ///< 0.01 mm
+  std::size_t max_frame_bytes = 1400; ///< one UDP datagram; up to kMaxFrame (ISO-TP: any)
+  std::uint32_t scan_id = 0;
+  const Mac* mac = nullptr;           ///< null: no authentication
+};
+
+struct EncoderStats {
+  std::uint64_t frames = 0, bytes = 0, points = 0, cells = 0;
+  std::uint64_t cells_split = 0;          ///< cells larger than one frame, carried over several
+  std::uint64_t points_unrepresentable = 0;  ///< NaN or beyond +-2^31 quanta: dropped, counted
+};
+
+/// A finished frame; valid during the call only.
+using FrameFn = void (*)(void* ctx, const std::uint8_t* frame, std::size_t len);
+
+class Encoder {
+ public:
+  /// Fixed-size buffer; false when the config is unusable (frame too small or large, quantum 0).
+  [[nodiscard]] bool init(const EncoderConfig& cfg, FrameFn fn, void* ctx) noexcept;
+  /// Adds one cell's kept points; emits frames as they fill. travel_mm is the point's coordinate
+  /// along the travel axis (for the frame's travel span). O(n).
+  void add_cell(const Point* pts, std::size_t n, PointClass cls, std::uint64_t timestamp_ns, unsigned travel_axis) noexcept;
+  /// Closes the current frame, if it holds anything.
+  void flush() noexcept;
+  const EncoderStats& stats() const noexcept { return st_; }
+  /// Next frame sequence number (the low bits of the freshness counter).
+  std::uint64_t freshness() const noexcept { return fv_; }
+  void set_freshness(std::uint64_t fv) noexcept { fv_ = fv; }
+
+ private:
+  void start() noexcept;
+  void finish() noexcept;
+  EncoderConfig cfg_{};
+  FrameFn fn_ = nullptr;
+  void* ctx_ = nullptr;
+  EncoderStats st_{};
+  std::uint64_t fv_ = 1;
+  std::size_t len_ = 0;
+  std::uint16_t cells_ = 0, points_ = 0;
+  std::int64_t prev_origin_[3] = {0, 0, 0};
+  std::int64_t travel_min_q_ = 0, travel_max_q_ = 0;
+  std::uint64_t ts_ = 0;
+  double inv_q_mm_ = 0;  // quanta per mm
+  std::uint8_t buf_[kMaxFrame];
+};
+
+enum class Result : std::uint8_t {
+  kOk = 0,
+  kTooShort,
+  kBadMagic,
+  kBadVersion,
+  kBadCrc,
+  kBadFormat,   ///< varints overrun, counts disagree, trailing bytes
+  kKeyMismatch, ///< authenticated frame, but its key check is not ours (or we have no key)
+  kForged,      ///< MAC wrong
+  kReplayed,    ///< MAC right for an old freshness value
+  kUnexpectedAuth,  ///< we expect authenticated frames and this one is not
+};
+const char* result_name(Result r) noexcept;
+
+struct FrameHeader {
+  std::uint8_t flags = 0;
+  std::uint16_t key_check = 0;
+  std::uint32_t scan_id = 0, sequence = 0;
+  std::uint64_t timestamp_ns = 0;
+  double travel_min_mm = 0, travel_max_mm = 0;
+  std::uint32_t quantum_nm = 0;
+  std::uint16_t cells = 0, points = 0;
+};
+
+/// Receives the decoded points of one cell record: millimetres (the quantized values times the
+/// quantum), tag 0, intensity 0.
+using CellFn = void (*)(void* ctx, const FrameHeader& h, const Point* pts, std::size_t n, PointClass cls);
+
+/// Robot side: validates, authenticates (when a Mac is given), checks freshness and decodes.
+struct ReceiverStats {
+  std::uint64_t frames = 0, accepted = 0, points = 0;
+  std::uint64_t too_short = 0, bad_magic = 0, bad_version = 0, bad_crc = 0, bad_format = 0;
+  std::uint64_t key_mismatch = 0, forged = 0, replayed = 0, unexpected_auth = 0;
+  std::uint64_t lost = 0;  ///< frame sequence numbers skipped
+};
+
+class Receiver {
+ public:
+  /// mac: null to accept only unauthenticated frames.
+  void init(const Mac* mac, CellFn fn, void* ctx) noexcept;
+  /// One frame. O(len). Points go to the callback in pieces of at most 256.
+  Result receive(const std::uint8_t* data, std::size_t len) noexcept;
+  const ReceiverStats& stats() const noexcept { return st_; }
+
+ private:
+  Result check(const std::uint8_t* d, std::size_t len, FrameHeader* h, std::size_t* payload_end) noexcept;
+  const Mac* mac_ = nullptr;
+  CellFn fn_ = nullptr;
+  void* ctx_ = nullptr;
+  ReceiverStats st_{};
+  bool have_last_ = false;
+  std::uint64_t last_fv_ = 0;
+};
+
+/// Parses the header and checks magic, version, length and CRC only (no MAC, no decode).
+Result peek(const std::uint8_t* d, std::size_t len, FrameHeader* h) noexcept;
+
+}  // namespace seamstream::proto::frame

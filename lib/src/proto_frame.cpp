@@ -1,0 +1,333 @@
+#include <cmath>
+#include <cstring>
+
+#include "seamstream/bytes.hpp"
+#include "seamstream/crc32c.hpp"
+#include "seamstream/proto/frame.hpp"
+
+namespace seamstream::proto::frame {
+
+const char* result_name(Result r) noexcept {
+  switch (r) {
+    case Result::kOk: return "ok";
+    case Result::kTooShort: return "too short";
+    case Result::kBadMagic: return "bad magic";
+    case Result::kBadVersion: return "bad version";
+    case Result::kBadCrc: return "bad crc";
+    case Result::kBadFormat: return "bad format";
+    case Result::kKeyMismatch: return "key mismatch";
+    case Result::kForged: return "forged";
+    case Result::kReplayed: return "replayed";
+    case Result::kUnexpectedAuth: return "not authenticated";
+  }
+  return "unknown";
+}
+
+namespace {
+
+constexpr std::size_t varint_size(std::uint64_t v) {
+  std::size_t n = 1;
+  while (v >= 0x80) {
+    v >>= 7;
+    ++n;
+  }
+  return n;
+}
+inline std::size_t put_varint(std::uint8_t* p, std::uint64_t v) {
+  std::size_t n = 0;
+  while (v >= 0x80) {
+    p[n++] = static_cast<std::uint8_t>(v | 0x80);
+    v >>= 7;
+  }
+  p[n++] = static_cast<std::uint8_t>(v);
+  return n;
+}
+inline std::uint64_t zigzag(std::int64_t v) { return (static_cast<std::uint64_t>(v) << 1) ^ static_cast<std::uint64_t>(v >> 63); }
+inline std::int64_t unzigzag(std::uint64_t v) { return static_cast<std::int64_t>(v >> 1) ^ -static_cast<std::int64_t>(v & 1); }
+
+// Reads a varint of at most 10 bytes inside [p, end); false on overrun or overlong encoding.
+inline bool get_varint(const std::uint8_t*& p, const std::uint8_t* end, std::uint64_t* v) {
+  std::uint64_t r = 0;
+  for (int shift = 0; shift < 64; shift += 7) {
+    if (p >= end) return false;
+    const std::uint8_t b = *p++;
+    r |= static_cast<std::uint64_t>(b & 0x7F) << shift;
+    if ((b & 0x80) == 0) {
+      *v = r;
+      return true;
+    }
+  }
+  return false;
+}
+
+constexpr std::int64_t kLimit = 2147483647;  // quantized coordinates stay within int32
+
+bool constant_time_equal(const std::uint8_t* a, const std::uint8_t* b, std::size_t n) {
+  std::uint8_t d = 0;
+  for (std::size_t i = 0; i < n; ++i) d = static_cast<std::uint8_t>(d | (a[i] ^ b[i]));
+  return d == 0;
+}
+
+}  // namespace
+
+bool Encoder::init(const EncoderConfig& cfg, FrameFn fn, void* ctx) noexcept {
+  if (cfg.quantum_nm == 0 || cfg.max_frame_bytes < 96 || cfg.max_frame_bytes > kMaxFrame) return false;
+  if (cfg.mac != nullptr && cfg.mac->compute == nullptr) return false;
+  cfg_ = cfg;
+  fn_ = fn;
+  ctx_ = ctx;
+  st_ = EncoderStats{};
+  inv_q_mm_ = 1e6 / static_cast<double>(cfg.quantum_nm);
+  len_ = 0;
+  return true;
+}
+
+void Encoder::start() noexcept {
+  len_ = kHeaderBytes;
+  cells_ = points_ = 0;
+  prev_origin_[0] = prev_origin_[1] = prev_origin_[2] = 0;
+  travel_min_q_ = INT64_MAX;
+  travel_max_q_ = INT64_MIN;
+  ts_ = 0;
+}
+
+void Encoder::finish() noexcept {
+  if (len_ == 0 || cells_ == 0) {
+    len_ = 0;
+    return;
+  }
+  std::uint8_t* b = buf_;
+  std::memcpy(b, kMagic, 4);
+  b[off::kVersion] = kVersion;
+  b[off::kFlags] = cfg_.mac ? kFlagAuthenticated : 0;
+  le::put16(b + off::kKeyCheck, cfg_.mac ? cfg_.mac->key_check : 0);
+  le::put32(b + off::kScanId, cfg_.scan_id);
+  le::put32(b + off::kSequence, static_cast<std::uint32_t>(fv_));
+  le::put64(b + off::kTimestamp, ts_);
+  const double q_um = static_cast<double>(cfg_.quantum_nm) * 1e-3;
+  le::put32(b + off::kTravelMin, static_cast<std::uint32_t>(static_cast<std::int32_t>(std::llround(static_cast<double>(travel_min_q_) * q_um))));
+  le::put32(b + off::kTravelMax, static_cast<std::uint32_t>(static_cast<std::int32_t>(std::llround(static_cast<double>(travel_max_q_) * q_um))));
+  le::put32(b + off::kQuantum, cfg_.quantum_nm);
+  le::put16(b + off::kCells, cells_);
+  le::put16(b + off::kPoints, points_);
+  if (cfg_.mac) {
+    cfg_.mac->compute(cfg_.mac->ctx, b, len_, fv_, b + len_);
+    len_ += kMacBytes;
+  }
+  le::put32(b + len_, crc32c(b, len_));
+  len_ += kCrcBytes;
+  ++st_.frames;
+  st_.bytes += len_;
+  ++fv_;
+  if (fn_) fn_(ctx_, b, len_);
+  len_ = 0;
+}
+
+void Encoder::add_cell(const Point* pts, std::size_t n, PointClass cls, std::uint64_t timestamp_ns,
+                       unsigned travel_axis) noexcept {
+  // Quantize in place into a small window at a time: offsets need the cell's origin first.
+  constexpr std::size_t kChunk = 256;
+  std::int64_t q[kChunk][3];
+  const std::size_t trailer = kCrcBytes + (cfg_.mac ? kMacBytes : 0);
+  std::size_t i = 0;
+  ++st_.cells;
+  bool first_piece = true;
+  while (i < n) {
+    // Quantize up to kChunk representable points.
+    std::size_t k = 0, consumed = 0;
+    while (i + consumed < n && k < kChunk) {
+      const Point& p = pts[i + consumed];
+      ++consumed;
+      const double v[3] = {static_cast<double>(p.x_mm), static_cast<double>(p.y_mm), static_cast<double>(p.z_mm)};
+      bool ok = true;
+      for (int a = 0; a < 3; ++a) {
+        if (!std::isfinite(v[a])) { ok = false; break; }
+        const double r = std::nearbyint(v[a] * inv_q_mm_);
+        if (!(r >= -static_cast<double>(kLimit) && r <= static_cast<double>(kLimit))) { ok = false; break; }
+        q[k][a] = static_cast<std::int64_t>(r);
+      }
+      if (ok) ++k;
+      else ++st_.points_unrepresentable;
+    }
+    i += consumed;
+    std::size_t done = 0;
+    while (done < k) {
+      if (len_ == 0) start();
+      std::int64_t origin[3] = {q[done][0], q[done][1], q[done][2]};
+      for (std::size_t j = done; j < k; ++j)
+        for (int a = 0; a < 3; ++a) origin[a] = q[j][a] < origin[a] ? q[j][a] : origin[a];
+      std::size_t head = 0;
+      for (int a = 0; a < 3; ++a) head += varint_size(zigzag(origin[a] - prev_origin_[a]));
+      const std::size_t avail = cfg_.max_frame_bytes - trailer - len_;
+      // As many points as fit, the count varint included.
+      std::size_t take = 0, body = 0;
+      while (done + take < k && points_ + take < 65535) {
+        std::size_t s = 0;
+        for (int a = 0; a < 3; ++a) s += varint_size(static_cast<std::uint64_t>(q[done + take][a] - origin[a]));
+        if (head + varint_size((take + 1) * 2 + 1) + body + s > avail) break;
+        body += s;
+        ++take;
+      }
+      if (take == 0 || cells_ == 65535) {
+        finish();  // nothing more fits here: the next frame
+        continue;
+      }
+      if (!first_piece || take < k - done) ++st_.cells_split;
+      first_piece = false;
+      std::uint8_t* w = buf_ + len_;
+      for (int a = 0; a < 3; ++a) {
+        w += put_varint(w, zigzag(origin[a] - prev_origin_[a]));
+        prev_origin_[a] = origin[a];
+      }
+      w += put_varint(w, static_cast<std::uint64_t>(take) * 2 + (cls == PointClass::kSteep ? 1u : 0u));
+      for (std::size_t j = done; j < done + take; ++j) {
+        for (int a = 0; a < 3; ++a) w += put_varint(w, static_cast<std::uint64_t>(q[j][a] - origin[a]));
+        const std::int64_t t = q[j][travel_axis < 3 ? travel_axis : 0];
+        travel_min_q_ = t < travel_min_q_ ? t : travel_min_q_;
+        travel_max_q_ = t > travel_max_q_ ? t : travel_max_q_;
+      }
+      len_ = static_cast<std::size_t>(w - buf_);
+      ++cells_;
+      points_ = static_cast<std::uint16_t>(points_ + take);
+      st_.points += take;
+      ts_ = timestamp_ns > ts_ ? timestamp_ns : ts_;
+      done += take;
+    }
+  }
+}
+
+void Encoder::flush() noexcept { finish(); }
+
+Result peek(const std::uint8_t* d, std::size_t len, FrameHeader* h) noexcept {
+  if (d == nullptr || len < kHeaderBytes + kCrcBytes) return Result::kTooShort;
+  if (std::memcmp(d, kMagic, 4) != 0) return Result::kBadMagic;
+  if (d[off::kVersion] != kVersion) return Result::kBadVersion;
+  if (crc32c(d, len - kCrcBytes) != le::u32(d + len - kCrcBytes)) return Result::kBadCrc;
+  h->flags = d[off::kFlags];
+  h->key_check = le::u16(d + off::kKeyCheck);
+  h->scan_id = le::u32(d + off::kScanId);
+  h->sequence = le::u32(d + off::kSequence);
+  h->timestamp_ns = le::u64(d + off::kTimestamp);
+  h->travel_min_mm = static_cast<double>(le::i32(d + off::kTravelMin)) * 1e-3;
+  h->travel_max_mm = static_cast<double>(le::i32(d + off::kTravelMax)) * 1e-3;
+  h->quantum_nm = le::u32(d + off::kQuantum);
+  h->cells = le::u16(d + off::kCells);
+  h->points = le::u16(d + off::kPoints);
+  if (h->quantum_nm == 0) return Result::kBadFormat;
+  if ((h->flags & kFlagAuthenticated) && len < kHeaderBytes + kMacBytes + kCrcBytes) return Result::kTooShort;
+  return Result::kOk;
+}
+
+void Receiver::init(const Mac* mac, CellFn fn, void* ctx) noexcept {
+  mac_ = mac;
+  fn_ = fn;
+  ctx_ = ctx;
+  st_ = ReceiverStats{};
+  have_last_ = false;
+  last_fv_ = 0;
+}
+
+Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
+  ++st_.frames;
+  FrameHeader h;
+  Result r = peek(d, len, &h);
+  auto count = [&](Result x) {
+    switch (x) {
+      case Result::kTooShort: ++st_.too_short; break;
+      case Result::kBadMagic: ++st_.bad_magic; break;
+      case Result::kBadVersion: ++st_.bad_version; break;
+      case Result::kBadCrc: ++st_.bad_crc; break;
+      case Result::kBadFormat: ++st_.bad_format; break;
+      case Result::kKeyMismatch: ++st_.key_mismatch; break;
+      case Result::kForged: ++st_.forged; break;
+      case Result::kReplayed: ++st_.replayed; break;
+      case Result::kUnexpectedAuth: ++st_.unexpected_auth; break;
+      case Result::kOk: break;
+    }
+    return x;
+  };
+  if (r != Result::kOk) return count(r);
+  const bool authed = (h.flags & kFlagAuthenticated) != 0;
+  const std::size_t payload_end = len - kCrcBytes - (authed ? kMacBytes : 0);
+  // Freshness: the 64-bit counter whose low 32 bits the header carries, nearest above the last.
+  std::uint64_t fv = h.sequence;
+  if (have_last_) {
+    fv = (last_fv_ & ~std::uint64_t{0xFFFFFFFF}) | h.sequence;
+    if (fv <= last_fv_) fv += std::uint64_t{1} << 32;
+  }
+  if (mac_ != nullptr) {
+    if (!authed) return count(Result::kUnexpectedAuth);
+    if (h.key_check != mac_->key_check) return count(Result::kKeyMismatch);
+    std::uint8_t m[kMacBytes];
+    mac_->compute(mac_->ctx, d, payload_end, fv, m);
+    if (!constant_time_equal(m, d + payload_end, kMacBytes)) {
+      // Right MAC for an older freshness value: a replay. Otherwise a forgery.
+      if (have_last_ && fv >= (std::uint64_t{1} << 32)) {
+        mac_->compute(mac_->ctx, d, payload_end, fv - (std::uint64_t{1} << 32), m);
+        if (constant_time_equal(m, d + payload_end, kMacBytes)) return count(Result::kReplayed);
+      }
+      return count(Result::kForged);
+    }
+  } else {
+    if (authed) return count(Result::kKeyMismatch);  // an authenticated link, and no key here
+    if (have_last_ && static_cast<std::int32_t>(h.sequence - static_cast<std::uint32_t>(last_fv_)) <= 0)
+      return count(Result::kReplayed);
+  }
+  // Decode (after authentication: nothing unauthenticated is parsed further).
+  const std::uint8_t* p = d + kHeaderBytes;
+  const std::uint8_t* end = d + payload_end;
+  const double q_mm = static_cast<double>(h.quantum_nm) * 1e-6;
+  std::int64_t origin[3] = {0, 0, 0};
+  std::uint32_t cells = 0, points = 0;
+  Point out[256];
+  // Two passes: validate everything first, so a malformed frame delivers nothing.
+  for (int pass = 0; pass < 2; ++pass) {
+    p = d + kHeaderBytes;
+    origin[0] = origin[1] = origin[2] = 0;
+    cells = points = 0;
+    while (p < end) {
+      std::uint64_t v;
+      for (int a = 0; a < 3; ++a) {
+        if (!get_varint(p, end, &v)) return count(Result::kBadFormat);
+        origin[a] += unzigzag(v);
+        if (origin[a] > kLimit || origin[a] < -kLimit) return count(Result::kBadFormat);
+      }
+      std::uint64_t cc;
+      if (!get_varint(p, end, &cc) || cc < 2 || (cc >> 1) > 65535) return count(Result::kBadFormat);
+      const std::uint32_t n = static_cast<std::uint32_t>(cc >> 1);
+      const PointClass cls = (cc & 1) ? PointClass::kSteep : PointClass::kFlat;
+      std::size_t k = 0;
+      for (std::uint32_t j = 0; j < n; ++j) {
+        std::int64_t c[3];
+        for (int a = 0; a < 3; ++a) {
+          if (!get_varint(p, end, &v) || v > static_cast<std::uint64_t>(2 * kLimit)) return count(Result::kBadFormat);
+          c[a] = origin[a] + static_cast<std::int64_t>(v);
+          if (c[a] > kLimit) return count(Result::kBadFormat);
+        }
+        if (pass == 1) {
+          out[k] = Point{static_cast<float>(static_cast<double>(c[0]) * q_mm), static_cast<float>(static_cast<double>(c[1]) * q_mm),
+                         static_cast<float>(static_cast<double>(c[2]) * q_mm), 0.0f, 0};
+          if (++k == 256) {
+            if (fn_) fn_(ctx_, h, out, k, cls);
+            k = 0;
+          }
+        }
+      }
+      if (pass == 1 && k && fn_) fn_(ctx_, h, out, k, cls);
+      ++cells;
+      points += n;
+    }
+    if (cells != h.cells || points != h.points) return count(Result::kBadFormat);
+  }
+  if (have_last_) {
+    const std::int64_t gap = static_cast<std::int64_t>(fv - last_fv_);
+    if (gap > 1) st_.lost += static_cast<std::uint64_t>(gap - 1);
+  }
+  have_last_ = true;
+  last_fv_ = fv;
+  ++st_.accepted;
+  st_.points += points;
+  return Result::kOk;
+}
+
+}  // namespace seamstream::proto::frame

@@ -1,0 +1,295 @@
+// ISO-TP over SocketCAN frames: sender and receiver run over socketpair(AF_UNIX, SOCK_SEQPACKET)
+// carrying the kernel's struct can_frame / canfd_frame, with lost frames, wrong sequence numbers,
+// WAIT storms and overflow. A real AF_CAN socket is tried too, and skipped where the kernel lacks it.
+#include <gtest/gtest.h>
+#include <sys/socket.h>
+
+#include <cstring>
+#include <linux/can.h>
+#include <vector>
+
+#include "seamstream/drivers/socketcan.hpp"
+#include "seamstream/proto/isotp.hpp"
+
+namespace pi = seamstream::proto::isotp;
+namespace dr = seamstream::drivers;
+
+namespace {
+
+struct Link {
+  std::unique_ptr<dr::CanSocket> a, b;  // a: sender's end, b: receiver's end
+  explicit Link(bool fd) {
+    int sv[2];
+    EXPECT_EQ(socketpair(AF_UNIX, SOCK_SEQPACKET, 0, sv), 0);
+    a = dr::CanSocket::adopt(sv[0], fd);
+    b = dr::CanSocket::adopt(sv[1], fd);
+  }
+};
+
+struct Rig {
+  pi::Config cfg;
+  Link link;
+  pi::Sender tx;
+  pi::Receiver rx;
+  std::vector<std::uint8_t> buf;
+  std::vector<std::vector<std::uint8_t>> got;
+  std::vector<pi::CanFrame> wire;       // every data frame the sender put on the bus
+  int drop_cf = -1;                      // consecutive frame index to lose on the way
+  int corrupt_sn = -1;                   // consecutive frame index whose SN is damaged
+  int cf_seen = 0;
+  std::uint64_t now = 0;
+
+  explicit Rig(pi::Config c, std::size_t cap = 1 << 20) : cfg(c), link(c.fd), buf(cap) {
+    tx.init(cfg, [](void* x, const pi::CanFrame& f) { return static_cast<Rig*>(x)->link.a->write(f); }, this);
+    pi::Config rc = cfg;
+    std::swap(rc.tx_id, rc.rx_id);
+    rx.init(rc, buf.data(), buf.size(), [](void* x, const pi::CanFrame& f) { return static_cast<Rig*>(x)->link.b->write(f); },
+            [](void* x, const std::uint8_t* m, std::size_t n) { static_cast<Rig*>(x)->got.emplace_back(m, m + n); }, this);
+  }
+  // Moves frames both ways until nothing moves; the clock advances 1 ms a round.
+  void run(int rounds = 100000) {
+    for (int i = 0; i < rounds; ++i) {
+      tx.poll(now);
+      rx.poll(now);
+      bool moved = false;
+      pi::CanFrame f;
+      while (link.b->read(&f, 0)) {  // sender -> receiver
+        moved = true;
+        wire.push_back(f);
+        if ((f.data[0] >> 4) == 2) {
+          const int k = cf_seen++;
+          if (k == drop_cf) continue;
+          if (k == corrupt_sn) f.data[0] = static_cast<std::uint8_t>(0x20 | ((f.data[0] + 3) & 0x0F));
+        }
+        rx.on_frame(f, now);
+      }
+      while (link.a->read(&f, 0)) {  // receiver -> sender (flow control)
+        moved = true;
+        tx.on_frame(f, now);
+      }
+      if (!moved && !tx.busy()) break;
+      now += 1000;
+    }
+  }
+};
+
+std::vector<std::uint8_t> message(std::size_t n) {
+  std::vector<std::uint8_t> m(n);
+  for (std::size_t i = 0; i < n; ++i) m[i] = static_cast<std::uint8_t>(i * 31 + 7);
+  return m;
+}
+
+pi::Config classic() {
+  pi::Config c;
+  c.tx_id = 0x6A0;
+  c.rx_id = 0x6A1;
+  return c;
+}
+
+pi::Config canfd() {
+  pi::Config c = classic();
+  c.fd = true;
+  c.tx_dl = 64;
+  return c;
+}
+
+}  // namespace
+
+TEST(IsoTp, ClassicFramesAreLaidOutAsLinuxSendsThem) {
+  Rig r(classic());
+  const auto m = message(19);
+  ASSERT_TRUE(r.tx.send(m.data(), m.size(), 0));
+  r.run();
+  ASSERT_EQ(r.got.size(), 1u);
+  EXPECT_EQ(r.got[0], m);
+  ASSERT_EQ(r.wire.size(), 3u);  // FF (6 bytes) + CF (7) + CF (6, padded)
+  const std::uint8_t ff[8] = {0x10, 19, m[0], m[1], m[2], m[3], m[4], m[5]};
+  EXPECT_EQ(std::memcmp(r.wire[0].data, ff, 8), 0);
+  EXPECT_EQ(r.wire[0].len, 8);
+  EXPECT_EQ(r.wire[1].data[0], 0x21);
+  EXPECT_EQ(r.wire[2].data[0], 0x22);
+  EXPECT_EQ(r.wire[2].len, 8);  // padded
+  EXPECT_EQ(r.wire[2].data[7], 0xCC);
+  EXPECT_EQ(r.wire[0].id, 0x6A0u);
+}
+
+TEST(IsoTp, SingleFramesClassicAndFd) {
+  Rig r(classic());
+  const auto m = message(7);
+  ASSERT_TRUE(r.tx.send(m.data(), m.size(), 0));
+  r.run();
+  ASSERT_EQ(r.wire.size(), 1u);
+  EXPECT_EQ(r.wire[0].data[0], 0x07);
+  Rig f(canfd());
+  const auto big = message(62);
+  ASSERT_TRUE(f.tx.send(big.data(), big.size(), 0));
+  f.run();
+  ASSERT_EQ(f.wire.size(), 1u);
+  EXPECT_EQ(f.wire[0].data[0], 0x00);  // SF_DL escape
+  EXPECT_EQ(f.wire[0].data[1], 62);
+  EXPECT_EQ(f.wire[0].len, 64);
+  EXPECT_TRUE(f.wire[0].fd);
+  EXPECT_TRUE(f.wire[0].brs);
+  ASSERT_EQ(f.got.size(), 1u);
+  EXPECT_EQ(f.got[0], big);
+}
+
+TEST(IsoTp, CanFdMultiFrameWithValidLengths) {
+  Rig r(canfd());
+  const auto m = message(100);
+  ASSERT_TRUE(r.tx.send(m.data(), m.size(), 0));
+  r.run();
+  ASSERT_EQ(r.got.size(), 1u);
+  EXPECT_EQ(r.got[0], m);
+  ASSERT_EQ(r.wire.size(), 2u);
+  EXPECT_EQ(r.wire[0].len, 64);  // FF: 2 + 62 bytes
+  EXPECT_EQ(r.wire[1].len, 48);  // CF: 1 + 38 bytes, padded to the next CAN FD length
+  EXPECT_EQ(r.wire[1].data[39], 0xCC);
+}
+
+TEST(IsoTp, LengthEscapeOver4095Bytes) {
+  for (pi::Config c : {classic(), canfd()}) {
+    Rig r(c);
+    const auto m = message(70000);
+    ASSERT_TRUE(r.tx.send(m.data(), m.size(), 0));
+    r.run();
+    ASSERT_EQ(r.got.size(), 1u);
+    EXPECT_EQ(r.got[0], m);
+    EXPECT_EQ(r.wire[0].data[0], 0x10);
+    EXPECT_EQ(r.wire[0].data[1], 0x00);
+    EXPECT_EQ((r.wire[0].data[2] << 24) | (r.wire[0].data[3] << 16) | (r.wire[0].data[4] << 8) | r.wire[0].data[5], 70000);
+    EXPECT_EQ(r.tx.stats().messages, 1u);
+  }
+}
+
+TEST(IsoTp, BlockSizeAndStminAreHonoured) {
+  pi::Config c = classic();
+  c.block_size = 4;
+  c.stmin = 5;  // 5 ms between consecutive frames
+  Rig r(c);
+  const auto m = message(200);
+  ASSERT_TRUE(r.tx.send(m.data(), m.size(), 0));
+  r.run();
+  ASSERT_EQ(r.got.size(), 1u) << "rx wrong_sn " << r.rx.stats().wrong_sn << " timeouts " << r.rx.stats().timeouts
+                              << " unexpected " << r.rx.stats().unexpected << " fc " << r.rx.stats().fc_sent
+                              << " tx timeouts " << r.tx.stats().timeouts << " cts " << r.tx.stats().fc_cts << " frames "
+                              << r.tx.stats().frames << " busy " << r.tx.busy();
+  EXPECT_EQ(r.got[0], m);
+  // 200 bytes: FF (6) + 28 CF; a flow control frame every 4 CF, plus the first.
+  EXPECT_EQ(r.rx.stats().fc_sent, 1u + (28 - 1) / 4);
+  // STmin spaces the consecutive frames inside each block of 4 (7 blocks x 3 gaps x 5 ms); the first
+  // frame of a block follows its flow control frame at once.
+  EXPECT_GE(r.now, 7u * 3u * 5000u);
+}
+
+TEST(IsoTp, LostFrameAndWrongSequenceNumberAbortTheMessage) {
+  {
+    Rig r(classic());
+    r.drop_cf = 3;
+    const auto m = message(100);
+    ASSERT_TRUE(r.tx.send(m.data(), m.size(), 0));
+    r.run();
+    EXPECT_TRUE(r.got.empty());
+    EXPECT_EQ(r.rx.stats().wrong_sn, 1u);
+  }
+  {
+    Rig r(classic());
+    r.corrupt_sn = 1;
+    const auto m = message(100);
+    ASSERT_TRUE(r.tx.send(m.data(), m.size(), 0));
+    r.run();
+    EXPECT_TRUE(r.got.empty());
+    EXPECT_EQ(r.rx.stats().wrong_sn, 1u);
+    // The link recovers: the next message goes through.
+    ASSERT_TRUE(r.tx.send(m.data(), m.size(), r.now));
+    r.corrupt_sn = -1;
+    r.run();
+    ASSERT_EQ(r.got.size(), 1u);
+  }
+}
+
+TEST(IsoTp, OverflowIsRefusedByFlowControl) {
+  Rig r(classic(), 64);  // the receiver holds 64 bytes at most
+  const auto m = message(500);
+  ASSERT_TRUE(r.tx.send(m.data(), m.size(), 0));
+  r.run();
+  EXPECT_TRUE(r.got.empty());
+  EXPECT_EQ(r.rx.stats().overflows, 1u);
+  EXPECT_EQ(r.tx.stats().fc_overflow, 1u);
+  EXPECT_TRUE(r.tx.failed());
+  EXPECT_FALSE(r.tx.busy());
+}
+
+TEST(IsoTp, WaitStormAndTimeouts) {
+  // A receiver that answers WAIT forever: the sender gives up after max_wft.
+  pi::Config c = classic();
+  c.max_wft = 5;
+  Link link(false);
+  pi::Sender tx;
+  tx.init(c, [](void* x, const pi::CanFrame& f) { return static_cast<dr::CanSocket*>(x)->write(f); }, link.a.get());
+  const auto m = message(50);
+  ASSERT_TRUE(tx.send(m.data(), m.size(), 0));
+  pi::CanFrame wait;
+  wait.id = c.rx_id;
+  wait.len = 8;
+  wait.data[0] = 0x31;
+  for (int i = 0; i < 10 && tx.busy(); ++i) tx.on_frame(wait, static_cast<std::uint64_t>(i) * 1000);
+  EXPECT_EQ(tx.stats().wait_storms, 1u);
+  EXPECT_TRUE(tx.failed());
+  // Nobody answers at all: N_Bs.
+  ASSERT_TRUE(tx.send(m.data(), m.size(), 0));
+  tx.poll(500000);
+  EXPECT_TRUE(tx.busy());
+  tx.poll(1000001);
+  EXPECT_FALSE(tx.busy());
+  EXPECT_EQ(tx.stats().timeouts, 1u);
+  // A receiver whose sender stops after the first frame: N_Cr.
+  Rig r(classic());
+  pi::CanFrame ff;
+  ff.id = r.cfg.tx_id;
+  ff.len = 8;
+  ff.data[0] = 0x10;
+  ff.data[1] = 40;
+  r.rx.on_frame(ff, 0);
+  r.rx.poll(2000000);
+  EXPECT_EQ(r.rx.stats().timeouts, 1u);
+}
+
+TEST(IsoTp, FullTransmitQueueIsCountedAndSurvived) {
+  // Fill the socketpair until it refuses: the sender counts the refusals and retries.
+  Rig r(classic());
+  pi::CanFrame junk;
+  junk.id = 0x123;
+  junk.len = 8;
+  int stuffed = 0;
+  while (r.link.a->write(junk) && stuffed < 100000) ++stuffed;
+  EXPECT_GT(r.link.a->stats().tx_refused, 0u);
+  const auto m = message(300);
+  EXPECT_FALSE(r.tx.send(m.data(), m.size(), 0));  // the first frame cannot go: refused, not lost
+  EXPECT_GT(r.tx.stats().tx_refused, 0u);
+  pi::CanFrame f;
+  while (r.link.b->read(&f, 0)) {
+  }  // the bus drains
+  ASSERT_TRUE(r.tx.send(m.data(), m.size(), 0));
+  r.run();
+  ASSERT_EQ(r.got.size(), 1u);
+  EXPECT_EQ(r.got[0], m);
+}
+
+TEST(IsoTp, KernelFrameStructsKeepTheirSizes) {
+  EXPECT_EQ(sizeof(can_frame), 16u);
+  EXPECT_EQ(sizeof(canfd_frame), 72u);
+  EXPECT_EQ(pi::fd_length(9), 12);
+  EXPECT_EQ(pi::fd_length(33), 48);
+  EXPECT_EQ(pi::fd_length(65), 64);
+}
+
+TEST(IsoTp, RealAfCanSocket) {
+  std::string err;
+  auto s = dr::CanSocket::open("vcan0", false, &err);
+  if (!s) GTEST_SKIP() << "no real CAN here: " << err << " (the kernel needs AF_CAN and a vcan0 interface)";
+  pi::CanFrame f;
+  f.id = 0x123;
+  f.len = 2;
+  EXPECT_TRUE(s->write(f));
+}

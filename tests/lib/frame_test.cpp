@@ -1,0 +1,199 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include "seamstream/bytes.hpp"
+#include "seamstream/crc32c.hpp"
+#include "seamstream/drivers/auth.hpp"
+#include "seamstream/proto/frame.hpp"
+#include "seamstream/rng.hpp"
+
+namespace fr = seamstream::proto::frame;
+using seamstream::Point;
+using seamstream::PointClass;
+
+namespace {
+
+struct Frames {
+  std::vector<std::vector<std::uint8_t>> v;
+  static void fn(void* c, const std::uint8_t* d, std::size_t n) { static_cast<Frames*>(c)->v.emplace_back(d, d + n); }
+};
+
+struct Got {
+  std::vector<Point> pts;
+  std::vector<PointClass> cls;
+  static void fn(void* c, const fr::FrameHeader&, const Point* p, std::size_t n, PointClass k) {
+    auto* g = static_cast<Got*>(c);
+    g->pts.insert(g->pts.end(), p, p + n);
+    g->cls.insert(g->cls.end(), n, k);
+  }
+};
+
+std::vector<std::vector<Point>> cells(int count, int per, std::uint64_t seed = 3) {
+  seamstream::Rng r(seed);
+  std::vector<std::vector<Point>> out;
+  for (int c = 0; c < count; ++c) {
+    std::vector<Point> v;
+    const float ox = 0.5f * static_cast<float>(c), oy = -20.0f + 1.7f * static_cast<float>(c % 13), oz = 3.0f;
+    for (int i = 0; i < per; ++i) v.push_back({ox + 1.7f * r.uniform(), oy + 1.7f * r.uniform(), oz + 1.7f * r.uniform(), 0, 0});
+    out.push_back(v);
+  }
+  return out;
+}
+
+std::int64_t quant(float v, double q_mm) { return static_cast<std::int64_t>(std::nearbyint(static_cast<double>(v) / q_mm)); }
+
+}  // namespace
+
+TEST(Frame, RoundTripIsExactAtTheQuantum) {
+  for (std::size_t max : {std::size_t{200}, std::size_t{1400}, std::size_t{4095}}) {
+    fr::EncoderConfig ec;
+    ec.max_frame_bytes = max;
+    fr::Encoder enc;
+    Frames f;
+    ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
+    const auto cs = cells(200, 12);
+    std::vector<Point> all;
+    std::vector<PointClass> all_cls;
+    for (std::size_t c = 0; c < cs.size(); ++c) {
+      const PointClass k = c % 3 == 0 ? PointClass::kSteep : PointClass::kFlat;
+      enc.add_cell(cs[c].data(), cs[c].size(), k, 1000 + c, 0);
+      all.insert(all.end(), cs[c].begin(), cs[c].end());
+      all_cls.insert(all_cls.end(), cs[c].size(), k);
+    }
+    enc.flush();
+    EXPECT_EQ(enc.stats().points, all.size());
+    fr::Receiver rx;
+    Got g;
+    rx.init(nullptr, &Got::fn, &g);
+    for (const auto& fm : f.v) {
+      EXPECT_LE(fm.size(), max);
+      ASSERT_EQ(rx.receive(fm.data(), fm.size()), fr::Result::kOk);
+    }
+    ASSERT_EQ(g.pts.size(), all.size());
+    const double q = 0.01;  // mm
+    for (std::size_t i = 0; i < all.size(); ++i) {
+      // The decoded value is the quantized value, exactly (float rounding of q x n aside).
+      EXPECT_EQ(quant(g.pts[i].x_mm, q), quant(all[i].x_mm, q));
+      EXPECT_EQ(quant(g.pts[i].y_mm, q), quant(all[i].y_mm, q));
+      EXPECT_EQ(quant(g.pts[i].z_mm, q), quant(all[i].z_mm, q));
+      EXPECT_EQ(g.cls[i], all_cls[i]);
+    }
+    EXPECT_EQ(rx.stats().accepted, f.v.size());
+    EXPECT_EQ(rx.stats().lost, 0u);
+    if (max == 200) {
+      EXPECT_GT(enc.stats().cells_split, 0u);
+    }
+    // Compact: well under 12 bytes a point.
+    EXPECT_LT(static_cast<double>(enc.stats().bytes) / static_cast<double>(all.size()), 7.0);
+  }
+}
+
+TEST(Frame, DamageIsDetected) {
+  fr::EncoderConfig ec;
+  fr::Encoder enc;
+  Frames f;
+  ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
+  const auto cs = cells(5, 10);
+  for (const auto& c : cs) enc.add_cell(c.data(), c.size(), PointClass::kFlat, 0, 0);
+  enc.flush();
+  ASSERT_EQ(f.v.size(), 1u);
+  fr::Receiver rx;
+  Got g;
+  rx.init(nullptr, &Got::fn, &g);
+  auto b = f.v[0];
+  b[50] ^= 0x10;
+  EXPECT_EQ(rx.receive(b.data(), b.size()), fr::Result::kBadCrc);
+  EXPECT_EQ(rx.receive(b.data(), 10), fr::Result::kTooShort);
+  b = f.v[0];
+  b[0] = 'X';
+  EXPECT_EQ(rx.receive(b.data(), b.size()), fr::Result::kBadMagic);
+  // A varint that runs past the payload, with a valid CRC: bad format, and nothing delivered.
+  b = f.v[0];
+  b.insert(b.end() - 4, 0xFF);
+  seamstream::le::put32(b.data() + b.size() - 4, seamstream::crc32c(b.data(), b.size() - 4));
+  EXPECT_EQ(rx.receive(b.data(), b.size()), fr::Result::kBadFormat);
+  EXPECT_TRUE(g.pts.empty());
+  EXPECT_EQ(rx.receive(f.v[0].data(), f.v[0].size()), fr::Result::kOk);
+  EXPECT_EQ(rx.receive(f.v[0].data(), f.v[0].size()), fr::Result::kReplayed);  // the same frame again
+  EXPECT_EQ(rx.stats().frames, 6u);
+}
+
+TEST(Frame, AuthenticationRejectsForgedReplayedAndWrongKeys) {
+  std::uint8_t k1[32], k2[32];
+  for (int i = 0; i < 32; ++i) {
+    k1[i] = static_cast<std::uint8_t>(i);
+    k2[i] = static_cast<std::uint8_t>(255 - i);
+  }
+  auto key = seamstream::drivers::Key::from_bytes(k1);
+  auto other = seamstream::drivers::Key::from_bytes(k2);
+  ASSERT_TRUE(key && other);
+  EXPECT_NE(key->mac().key_check, other->mac().key_check);
+  fr::EncoderConfig ec;
+  ec.mac = &key->mac();
+  fr::Encoder enc;
+  Frames f;
+  ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
+  for (int n = 0; n < 4; ++n) {
+    const auto cs = cells(3, 10, static_cast<std::uint64_t>(n));
+    for (const auto& c : cs) enc.add_cell(c.data(), c.size(), PointClass::kSteep, 0, 0);
+    enc.flush();
+  }
+  ASSERT_EQ(f.v.size(), 4u);
+  fr::Receiver rx;
+  Got g;
+  rx.init(&key->mac(), &Got::fn, &g);
+  EXPECT_EQ(rx.receive(f.v[0].data(), f.v[0].size()), fr::Result::kOk);
+  // Altered point data with a recomputed CRC: the MAC catches it.
+  auto b = f.v[1];
+  b[fr::kHeaderBytes + 3] ^= 1;
+  seamstream::le::put32(b.data() + b.size() - 4, seamstream::crc32c(b.data(), b.size() - 4));
+  EXPECT_EQ(rx.receive(b.data(), b.size()), fr::Result::kForged);
+  EXPECT_EQ(rx.receive(f.v[1].data(), f.v[1].size()), fr::Result::kOk);
+  EXPECT_EQ(rx.receive(f.v[0].data(), f.v[0].size()), fr::Result::kReplayed);
+  EXPECT_EQ(rx.receive(f.v[3].data(), f.v[3].size()), fr::Result::kOk);  // frame 2 lost on the way
+  EXPECT_EQ(rx.stats().lost, 1u);
+  EXPECT_EQ(rx.stats().forged, 1u);
+  EXPECT_EQ(rx.stats().replayed, 1u);
+  // A receiver with another key says so; one without a key refuses authenticated frames.
+  fr::Receiver wrong;
+  wrong.init(&other->mac(), &Got::fn, &g);
+  EXPECT_EQ(wrong.receive(f.v[0].data(), f.v[0].size()), fr::Result::kKeyMismatch);
+  fr::Receiver none;
+  none.init(nullptr, &Got::fn, &g);
+  EXPECT_EQ(none.receive(f.v[0].data(), f.v[0].size()), fr::Result::kKeyMismatch);
+  // A keyed receiver refuses unauthenticated frames.
+  fr::EncoderConfig plain;
+  fr::Encoder penc;
+  Frames pf;
+  ASSERT_TRUE(penc.init(plain, &Frames::fn, &pf));
+  const auto cs = cells(1, 5);
+  penc.add_cell(cs[0].data(), cs[0].size(), PointClass::kFlat, 0, 0);
+  penc.flush();
+  EXPECT_EQ(rx.receive(pf.v[0].data(), pf.v[0].size()), fr::Result::kUnexpectedAuth);
+}
+
+TEST(Frame, FreshnessSurvivesTheWrapOfItsLowBits) {
+  std::uint8_t k[32] = {7};
+  auto key = seamstream::drivers::Key::from_bytes(k);
+  fr::EncoderConfig ec;
+  ec.mac = &key->mac();
+  fr::Encoder enc;
+  Frames f;
+  ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
+  enc.set_freshness(0xFFFFFFFEull);
+  const auto cs = cells(4, 5);
+  for (const auto& c : cs) {
+    enc.add_cell(c.data(), c.size(), PointClass::kFlat, 0, 0);
+    enc.flush();
+  }
+  fr::Receiver rx;
+  Got g;
+  rx.init(&key->mac(), &Got::fn, &g);
+  // The receiver learns the epoch from the first frame it accepts in epoch 0 ... here the first
+  // frame is at 0xFFFFFFFE, so it is taken as epoch 0 and the next two cross into epoch 1.
+  for (const auto& fm : f.v) EXPECT_EQ(rx.receive(fm.data(), fm.size()), fr::Result::kOk);
+  EXPECT_EQ(rx.stats().lost, 0u);
+}
