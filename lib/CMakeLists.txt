@@ -9,7 +9,8 @@ add_library(seamstream_core STATIC
   src/proto_vlp16.cpp
   src/proto_ingest.cpp
   src/proto_frame.cpp
-  src/proto_isotp.cpp)
+  src/proto_isotp.cpp
+  src/proto_link.cpp)
 target_include_directories(seamstream_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(seamstream_core PRIVATE Eigen3::Eigen)

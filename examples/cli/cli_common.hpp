@@ -210,5 +210,6 @@ int cmd_sim_udp(const Args& a);
 int cmd_simplify_from(const Args& a);
 int cmd_receive(const Args& a);
 int cmd_keygen(const Args& a);
+int cmd_bench_link(const Args& a);
 
 }  // namespace cli

@@ -58,6 +58,9 @@ usage:
   seamstream receive --source udp://ADDR:PORT [--key FILE] [--out FILE.ply] [--stats] [--idle-ms MS]
                                          the robot side: frames checked, authenticated, decoded
   seamstream keygen FILE                 a fresh 32-byte pre-shared key (hex)
+  seamstream bench-link [--budget-bps N] [--link can|canfd|udp] [--profile-rate HZ] [sim options]
+                                         the simulated scan over a modelled link of that budget
+                                         (scan time): what the robot receives, weld retention
   seamstream demo [sim options]          stream the simulated default scan through the pipeline,
                                          print its figures and the five-method comparison
   seamstream table2 [--error] [--target-keep F] [sim options]
@@ -566,6 +569,7 @@ int main(int argc, char** argv) {
   if (cmd == "record") return cli::cmd_record(a);
   if (cmd == "receive") return cli::cmd_receive(a);
   if (cmd == "keygen") return cli::cmd_keygen(a);
+  if (cmd == "bench-link") return cli::cmd_bench_link(a);
   if (cmd == "sim") return cmd_sim(a);
   if (cmd == "demo") return cmd_demo(a);
   if (cmd == "table2") return cmd_table2(a);

@@ -1254,6 +1254,16 @@ Status Simplifier::push(const Scanline& line) noexcept {
   return Status::kOk;
 }
 
+void Simplifier::set_target_keep(float target) noexcept {
+  Impl& m = *impl_;
+  if (!(target >= 0.0f)) target = 0.0f;
+  if (target > 1.0f) target = 1.0f;
+  // The rate controller pays back past error against the target; a new target starts that
+  // integral afresh, so the kept rate follows the new value instead of the old debt.
+  m.fin_kept = static_cast<std::uint64_t>(static_cast<double>(m.fin_points) * static_cast<double>(target));
+  m.cfg.target_keep = target;
+}
+
 Status Simplifier::flush() noexcept {
   Impl& m = *impl_;
   if (!m.dv.calibrated && m.calib_line_n != 0) m.calibrate();

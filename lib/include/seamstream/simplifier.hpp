@@ -173,6 +173,10 @@ class Simplifier {
   /// Points beyond Budget::max_scanline are rejected as budget.
   [[nodiscard]] Status push(const Scanline& line) noexcept;
 
+  /// Changes the target keep rate from now on (link-budget control). 0 turns the target off and
+  /// goes back to flat_keep. O(1).
+  void set_target_keep(float target) noexcept;
+
   /// Finishes every live cell (end of scan). After it the stage accepts a new scan.
   [[nodiscard]] Status flush() noexcept;
 
