@@ -58,6 +58,7 @@ void FrameSink::offer(const std::uint8_t* frame, std::size_t len, std::uint64_t 
 }
 
 void FrameSink::pump(std::uint64_t now) {
+  t_->service();
   while (count_ != 0) {
     const std::size_t n = len_[head_];
     if (!lim_.allows(now, n)) return;

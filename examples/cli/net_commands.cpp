@@ -12,6 +12,7 @@
 
 #include "cli_common.hpp"
 #include "seamstream/drivers/auth.hpp"
+#include "seamstream/drivers/can_link.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/drivers/frame_sink.hpp"
 #include "seamstream/proto/frame.hpp"
@@ -63,6 +64,24 @@ dr::UdpReceiverConfig receiver_config(const Args& a, const std::string& spec) {
   if (!dr::parse_endpoint(spec, &rc.bind, &err)) die("--source: " + err);
   rc.rcvbuf_bytes = static_cast<int>(num(a, "--rcvbuf", rc.rcvbuf_bytes));
   return rc;
+}
+
+// "can:IFACE[,fd]" -> interface and ISO-TP config (ids 0x6A0 data, 0x6A1 flow control).
+bool can_spec(const std::string& s, std::string* iface, seamstream::proto::isotp::Config* c) {
+  if (s.rfind("can:", 0) != 0) return false;
+  std::string rest = s.substr(4);
+  c->tx_id = 0x6A0;
+  c->rx_id = 0x6A1;
+  const auto comma = rest.find(',');
+  if (comma != std::string::npos) {
+    if (rest.substr(comma + 1) == "fd") {
+      c->fd = true;
+      c->tx_dl = 64;
+    }
+    rest = rest.substr(0, comma);
+  }
+  *iface = rest;
+  return !rest.empty();
 }
 
 std::string strip(const std::string& s, const char* prefix) {
@@ -231,7 +250,8 @@ struct Pipeline {
   ss::Simplifier* stage = nullptr;
   pr::frame::Encoder* enc = nullptr;
   dr::FrameSink* sink = nullptr;
-  std::uint64_t line_ts = 0;
+  std::unique_ptr<pr::LinkController> ctl;  // with --budget-bps: steers the keep rate
+  std::uint64_t line_ts = 0, frames_seen = 0;
   unsigned travel_axis = 0;
   std::unique_ptr<ss::io::CloudWriter> writer;
   std::vector<ss::Point> out;
@@ -251,6 +271,15 @@ struct Pipeline {
   }
   void push(const ss::Scanline& l) {
     line_ts = l.header.timestamp_ns;
+    if (ctl) {
+      ctl->input(l.count, mono_ns());
+      ctl->backlog(sink->queued() * 1024);
+      if (enc->stats().frames != frames_seen) {
+        frames_seen = enc->stats().frames;
+        ctl->output(static_cast<std::size_t>(enc->stats().bytes), static_cast<std::size_t>(enc->stats().points));
+      }
+      stage->set_target_keep(ctl->target());
+    }
     const auto t0 = Clock::now();
     (void)stage->push(l);
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
@@ -337,21 +366,38 @@ int cmd_run(const Args& a) {
   std::unique_ptr<pr::frame::Encoder> enc;
   std::unique_ptr<dr::FrameSink> sink;
   UdpTransport udp_tx;
+  std::unique_ptr<dr::IsoTpTransport> can_tx;
+  dr::FrameTransport* transport = &udp_tx;
   if (a.has("--sink")) {
     const std::string sk = a.get("--sink");
     pr::Endpoint to;
-    if (sk.rfind("udp://", 0) != 0 || !dr::parse_endpoint(sk.substr(6), &to, &err))
-      die("--sink: '" + sk + "' is not udp://HOST:PORT" + (sk.rfind("can:", 0) == 0 ? " (the CAN sink is not built yet)" : ""));
-    udp_tx.tx = dr::UdpSender::open(to, &err);
-    if (!udp_tx.tx) die(err, 1);
+    std::string iface;
+    pr::isotp::Config icfg;
+    bool is_can = false;
+    if (can_spec(sk, &iface, &icfg)) {
+      auto sock = dr::CanSocket::open(iface, icfg.fd, &err);
+      if (!sock) die("--sink " + sk + ": " + err, 1);
+      can_tx = std::make_unique<dr::IsoTpTransport>(std::move(sock), icfg);
+      transport = can_tx.get();
+      is_can = true;
+    } else if (sk.rfind("udp://", 0) == 0 && dr::parse_endpoint(sk.substr(6), &to, &err)) {
+      udp_tx.tx = dr::UdpSender::open(to, &err);
+      if (!udp_tx.tx) die(err, 1);
+    } else {
+      die("--sink: '" + sk + "' is not udp://HOST:PORT or can:IFACE[,fd]");
+    }
     pr::frame::EncoderConfig ec;
-    ec.max_frame_bytes = static_cast<std::size_t>(num(a, "--frame-bytes", 1400));
+    ec.max_frame_bytes = static_cast<std::size_t>(num(a, "--frame-bytes", is_can ? 1024 : 1400));
     ec.quantum_nm = static_cast<std::uint32_t>(std::llround(num(a, "--quantum-mm", 0.01) * 1e6));
     ec.scan_id = static_cast<std::uint32_t>(mono_ns() / 1000000000ull);
     ec.mac = key ? &key->mac() : nullptr;
     enc = std::make_unique<pr::frame::Encoder>();
-    sink = std::make_unique<dr::FrameSink>(&udp_tx, static_cast<std::size_t>(num(a, "--queue", 256)), ec.max_frame_bytes,
+    sink = std::make_unique<dr::FrameSink>(transport, static_cast<std::size_t>(num(a, "--queue", 256)), ec.max_frame_bytes,
                                            num(a, "--budget-bps", 0) / 8.0);
+    if (a.has("--budget-bps")) {
+      const double payload_share = is_can ? 1024.0 / pr::isotp_wire_bytes(1024, icfg.tx_dl) : 1400.0 / 1466.0;
+      pl.ctl = std::make_unique<pr::LinkController>(num(a, "--budget-bps", 0) / 8.0 * payload_share);
+    }
     if (!enc->init(ec, [](void* c, const std::uint8_t* f, std::size_t n) { static_cast<dr::FrameSink*>(c)->offer(f, n, mono_ns()); },
                    sink.get()))
       die("--frame-bytes must be 96..65535 and --quantum-mm positive");
@@ -682,17 +728,25 @@ int cmd_bench_link(const Args& a) {
 int cmd_receive(const Args& a) {
   check_known(a, {"--source", "--out", "--key", "--stats", "--seconds", "--idle-ms", "--rcvbuf", "--quiet"});
   const std::string spec = strip(a.get("--source"), "udp://");
-  if (spec.empty()) die("receive needs --source udp://ADDR:PORT" +
-                        std::string(a.get("--source").rfind("can:", 0) == 0 ? " (the CAN receiver is not built yet)" : ""));
+  std::string iface;
+  pr::isotp::Config icfg;
+  const bool is_can = can_spec(a.get("--source"), &iface, &icfg);
+  if (spec.empty() && !is_can) die("receive needs --source udp://ADDR:PORT or can:IFACE[,fd]");
   std::string err;
   std::unique_ptr<dr::Key> key;
   if (a.has("--key")) {
     key = dr::Key::load(a.get("--key"), &err);
     if (!key) die(err, 1);
   }
-  dr::UdpReceiverConfig rc = receiver_config(a, spec);
-  auto rx = dr::UdpReceiver::open(rc, &err);
-  if (!rx) die(err, 1);
+  std::unique_ptr<dr::UdpReceiver> rx;
+  std::unique_ptr<dr::IsoTpMessageReceiver> can_rx;
+  if (is_can) {
+    std::swap(icfg.tx_id, icfg.rx_id);  // we take the data frames and answer with flow control
+  } else {
+    dr::UdpReceiverConfig rc = receiver_config(a, spec);
+    rx = dr::UdpReceiver::open(rc, &err);
+    if (!rx) die(err, 1);
+  }
   struct Ctx {
     std::unique_ptr<ss::io::CloudWriter> w;
     std::vector<std::uint8_t> cls;
@@ -717,13 +771,26 @@ int cmd_receive(const Args& a) {
   const double seconds = num(a, "--seconds", 0), idle_ms = num(a, "--idle-ms", 0);
   const std::uint64_t t0 = mono_ns();
   std::uint64_t last = t0, datagrams = 0;
+  auto on_frame = [](void* c, const std::uint8_t* d, std::size_t len) {
+    auto* x = static_cast<Ctx*>(c);
+    pr::frame::FrameHeader h;
+    if (pr::frame::peek(d, len, &h) == pr::frame::Result::kOk) x->seen_key_check = h.key_check;
+    (void)x->fr.receive(d, len);
+  };
+  if (is_can) {
+    auto sock = dr::CanSocket::open(iface, icfg.fd, &err);
+    if (!sock) die("--source " + a.get("--source") + ": " + err, 1);
+    can_rx = std::make_unique<dr::IsoTpMessageReceiver>(std::move(sock), icfg, 1 << 20, on_frame, &ctx);
+  }
   while (!g_stop) {
-    const int got = rx->poll(20, [](void* c, std::uint32_t, std::uint16_t, const std::uint8_t* d, std::size_t len, std::uint64_t) {
-      auto* x = static_cast<Ctx*>(c);
-      pr::frame::FrameHeader h;
-      if (pr::frame::peek(d, len, &h) == pr::frame::Result::kOk) x->seen_key_check = h.key_check;
-      (void)x->fr.receive(d, len);
-    }, &ctx, &err);
+    const int got = is_can ? can_rx->poll(20)
+                           : rx->poll(20, [](void* c, std::uint32_t, std::uint16_t, const std::uint8_t* d, std::size_t len,
+                                             std::uint64_t) {
+                               auto* x = static_cast<Ctx*>(c);
+                               pr::frame::FrameHeader h;
+                               if (pr::frame::peek(d, len, &h) == pr::frame::Result::kOk) x->seen_key_check = h.key_check;
+                               (void)x->fr.receive(d, len);
+                             }, &ctx, &err);
     if (got < 0) die(err, 1);
     const std::uint64_t now = mono_ns();
     if (got > 0) {
@@ -744,7 +811,7 @@ int cmd_receive(const Args& a) {
                 (unsigned long long)s.bad_crc, (unsigned long long)s.bad_format, (unsigned long long)s.too_short,
                 (unsigned long long)s.bad_magic, (unsigned long long)s.bad_version, (unsigned long long)s.forged,
                 (unsigned long long)s.replayed, (unsigned long long)s.key_mismatch, (unsigned long long)s.unexpected_auth,
-                (unsigned long long)s.lost, (unsigned long long)rx->stats().kernel_drops);
+                (unsigned long long)s.lost, (unsigned long long)(rx ? rx->stats().kernel_drops : 0));
   if (s.frames > 0 && s.key_mismatch == s.frames) {
     char b[200];
     if (key)

@@ -183,13 +183,15 @@ void Sender::poll(std::uint64_t now) noexcept {
   }
 }
 
-void Receiver::init(const Config& cfg, std::uint8_t* buf, std::size_t capacity, TxFn tx, MessageFn fn, void* ctx) noexcept {
+void Receiver::init(const Config& cfg, std::uint8_t* buf, std::size_t capacity, TxFn tx, void* tx_ctx, MessageFn fn,
+                    void* fn_ctx) noexcept {
   cfg_ = cfg;
   buf_ = buf;
   cap_ = capacity;
   tx_ = tx;
+  tx_ctx_ = tx_ctx;
   fn_ = fn;
-  ctx_ = ctx;
+  fn_ctx_ = fn_ctx;
   active_ = false;
   st_ = ReceiverStats{};
 }
@@ -204,7 +206,7 @@ void Receiver::flow_control(std::uint8_t status, std::uint64_t) noexcept {
   f.data[2] = cfg_.stmin;
   f.len = cfg_.pad ? 8 : 3;
   for (std::size_t i = 3; i < f.len; ++i) f.data[i] = cfg_.pad_byte;
-  if (tx_(ctx_, f)) ++st_.fc_sent;
+  if (tx_ && tx_(tx_ctx_, f)) ++st_.fc_sent;
 }
 
 void Receiver::on_frame(const CanFrame& f, std::uint64_t now) noexcept {
@@ -243,7 +245,7 @@ void Receiver::on_frame(const CanFrame& f, std::uint64_t now) noexcept {
     }
     std::memcpy(buf_, f.data + at, len);
     ++st_.messages;
-    if (fn_) fn_(ctx_, buf_, len);
+    if (fn_) fn_(fn_ctx_, buf_, len);
     return;
   }
   if (pci == 1) {  // first frame
@@ -302,7 +304,7 @@ void Receiver::on_frame(const CanFrame& f, std::uint64_t now) noexcept {
     if (got_ == len_) {
       active_ = false;
       ++st_.messages;
-      if (fn_) fn_(ctx_, buf_, len_);
+      if (fn_) fn_(fn_ctx_, buf_, len_);
       return;
     }
     if (cfg_.block_size != 0 && --block_left_ == 0) {

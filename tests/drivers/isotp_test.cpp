@@ -43,7 +43,7 @@ struct Rig {
     tx.init(cfg, [](void* x, const pi::CanFrame& f) { return static_cast<Rig*>(x)->link.a->write(f); }, this);
     pi::Config rc = cfg;
     std::swap(rc.tx_id, rc.rx_id);
-    rx.init(rc, buf.data(), buf.size(), [](void* x, const pi::CanFrame& f) { return static_cast<Rig*>(x)->link.b->write(f); },
+    rx.init(rc, buf.data(), buf.size(), [](void* x, const pi::CanFrame& f) { return static_cast<Rig*>(x)->link.b->write(f); }, this,
             [](void* x, const std::uint8_t* m, std::size_t n) { static_cast<Rig*>(x)->got.emplace_back(m, m + n); }, this);
   }
   // Moves frames both ways until nothing moves; the clock advances 1 ms a round.

@@ -40,6 +40,8 @@ class FrameTransport {
  public:
   virtual ~FrameTransport() = default;
   virtual bool send(const std::uint8_t* frame, std::size_t len) = 0;
+  /// Lets a stateful transport (ISO-TP) read its peer's frames and move on; called by pump().
+  virtual void service() {}
 };
 
 struct SinkStats {

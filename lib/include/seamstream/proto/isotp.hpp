@@ -87,8 +87,10 @@ struct ReceiverStats {
 
 class Receiver {
  public:
-  /// buf: where messages are reassembled (capacity bytes, the largest message accepted).
-  void init(const Config& cfg, std::uint8_t* buf, std::size_t capacity, TxFn tx, MessageFn fn, void* ctx) noexcept;
+  /// buf: where messages are reassembled (capacity bytes, the largest message accepted). Flow
+  /// control frames go out through tx(tx_ctx, ...), messages to fn(fn_ctx, ...).
+  void init(const Config& cfg, std::uint8_t* buf, std::size_t capacity, TxFn tx, void* tx_ctx, MessageFn fn,
+            void* fn_ctx) noexcept;
   void on_frame(const CanFrame& f, std::uint64_t now_us) noexcept;
   void poll(std::uint64_t now_us) noexcept;  ///< N_Cr
   const ReceiverStats& stats() const noexcept { return st_; }
@@ -102,8 +104,9 @@ class Receiver {
   std::uint8_t sn_ = 0, block_left_ = 0;
   std::uint64_t deadline_us_ = 0;
   TxFn tx_ = nullptr;
+  void* tx_ctx_ = nullptr;
   MessageFn fn_ = nullptr;
-  void* ctx_ = nullptr;
+  void* fn_ctx_ = nullptr;
   ReceiverStats st_{};
 };
 
