@@ -32,7 +32,7 @@ endif()
 add_executable(seamstream_cli_test cli/cli_test.cpp)
 target_link_libraries(seamstream_cli_test PRIVATE seamstream_cloudio GTest::gtest_main)
 target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
-                           SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>")
+                           SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>" SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(seamstream_cli_test seamstream)
 gtest_discover_tests(seamstream_cli_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <sstream>
 #include <string>
 
 #include "seamstream/drivers/cloud_io.hpp"
@@ -42,6 +43,12 @@ double field(const std::string& json, const std::string& name) {
   const std::regex re("\"" + name + "\":(-?[0-9.eE+-]+)");
   if (!std::regex_search(json, m, re)) return std::nan("");
   return std::stod(m[1]);
+}
+
+// A field inside one named object of the JSON ("sink", "driver", ...).
+double field_in(const std::string& json, const std::string& object, const std::string& name) {
+  const auto at = json.find("\"" + object + "\":");
+  return at == std::string::npos ? std::nan("") : field(json.substr(at), name);
 }
 
 std::string data(const char* n) { return (fs::path(SEAMSTREAM_TEST_DATA) / n).string(); }
@@ -203,4 +210,90 @@ TEST(Cli, EmulatorRecorderAndLiveReceiverOverLoopback) {
   EXPECT_EQ(field(j, "profiles_complete"), 42) << j;
   EXPECT_EQ(field(j, "points_in"), 42 * 800);
   EXPECT_NE(j.find("\"balanced\":true"), std::string::npos);
+}
+
+namespace {
+int free_port(int offset) { return 30000 + (::getpid() * 7 + offset) % 25000; }
+}  // namespace
+
+TEST(Cli, ScannerToRobotOverUdpAuthenticated) {
+  const std::string bin = SEAMSTREAM_CLI, dir = tmpdir().string();
+  ASSERT_EQ(run("keygen " + dir + "/a.key").code, 0);
+  ASSERT_EQ(run("keygen " + dir + "/b.key").code, 0);
+  const int port = free_port(3);
+  const std::string robot = dir + "/robot.ply";
+  const std::string cmd = bin + " receive --source udp://127.0.0.1:" + std::to_string(port) + " --key " + dir + "/a.key --out " + robot +
+                          " --idle-ms 700 --stats >" + dir + "/rx.json 2>" + dir + "/rx.err & sleep 0.4; " + bin +
+                          " run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --target-keep 0.2 --sink udp://127.0.0.1:" +
+                          std::to_string(port) + " --key " + dir + "/a.key --stats >" + dir + "/tx.json; wait";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  auto slurp = [](const std::string& p) {
+    std::ifstream i(p);
+    return std::string(std::istreambuf_iterator<char>(i), {});
+  };
+  const std::string tx = slurp(dir + "/tx.json"), rx = slurp(dir + "/rx.json");
+  EXPECT_GT(field_in(tx, "sink", "frames"), 0) << tx;
+  EXPECT_EQ(field(rx, "accepted"), field_in(tx, "sink", "frames")) << rx;
+  EXPECT_EQ(field(rx, "points"), field(tx, "points_out"));
+  EXPECT_EQ(field(rx, "forged") + field(rx, "replayed") + field(rx, "key_mismatch") + field(rx, "lost"), 0);
+  EXPECT_LT(field(tx, "bytes_per_point"), 6.0);
+  std::string err;
+  auto rd = seamstream::io::CloudReader::open(robot, &err);
+  ASSERT_TRUE(rd) << err;
+  EXPECT_EQ(static_cast<double>(rd->info().points), field(tx, "points_out"));
+  // The wrong key: a clear error and a non-zero exit, not silence.
+  const int port2 = free_port(4);
+  const std::string bad = bin + " receive --source udp://127.0.0.1:" + std::to_string(port2) + " --key " + dir +
+                          "/b.key --idle-ms 700 >/dev/null 2>" + dir + "/bad.err & p=$!; sleep 0.4; " + bin +
+                          " run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --sink udp://127.0.0.1:" + std::to_string(port2) +
+                          " --key " + dir + "/a.key >/dev/null; wait $p";
+  EXPECT_NE(std::system(bad.c_str()), 0);
+  EXPECT_NE(slurp(dir + "/bad.err").find("another key"), std::string::npos) << slurp(dir + "/bad.err");
+}
+
+TEST(Cli, WiresharkDissectorDecodesOurOwnOutput) {
+  if (std::system("command -v tshark >/dev/null 2>&1") != 0) GTEST_SKIP() << "tshark is not installed (scripts/setup.sh installs it)";
+  const std::string bin = SEAMSTREAM_CLI, dir = tmpdir().string();
+  const int port = free_port(5);
+  const std::string cap = dir + "/own.pcap";
+  const std::string cmd = bin + " record --source udp://127.0.0.1:" + std::to_string(port) + " --out " + cap +
+                          " --idle-ms 700 2>/dev/null & sleep 0.4; " + bin + " run --source pcap:" + data("sspf_clean.pcap") +
+                          " --speed 0 --target-keep 0.2 --sink udp://127.0.0.1:" + std::to_string(port) + " --stats >" + dir +
+                          "/tx.json; wait";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const std::string lua = std::string(SEAMSTREAM_SOURCE_DIR) + "/docs/integrators/ssrf.lua";
+  const Result r = [&] {
+    const std::string t = "tshark -X lua_script:" + lua + " -r " + cap + " -Y ssrf -T fields -e ssrf.sequence -e ssrf.points -e ssrf.cells -e ssrf.cell.points";
+    const std::string o = dir + "/tshark.out";
+    const int st = std::system((t + " >" + o + " 2>/dev/null").c_str());
+    std::ifstream i(o);
+    return Result{WIFEXITED(st) ? WEXITSTATUS(st) : -1, std::string(std::istreambuf_iterator<char>(i), {}), ""};
+  }();
+  ASSERT_EQ(r.code, 0);
+  std::ifstream i(dir + "/tx.json");
+  const std::string tx((std::istreambuf_iterator<char>(i)), {});
+  // Every frame decoded: sequences 1, 2, 3, ...; per frame the cell records add up to the header.
+  std::istringstream lines(r.out);
+  std::string line;
+  double frames = 0, points = 0;
+  while (std::getline(lines, line)) {
+    std::istringstream f(line);
+    double seq, pts, cells;
+    std::string per_cell;
+    f >> seq >> pts >> cells >> per_cell;
+    ++frames;
+    EXPECT_EQ(seq, frames);
+    double sum = 0, n = 0;
+    std::istringstream pc(per_cell);
+    std::string v;
+    while (std::getline(pc, v, ',')) {
+      sum += std::stod(v);
+      ++n;
+    }
+    EXPECT_EQ(n, cells);
+    EXPECT_EQ(sum, pts);
+    points += pts;
+  }
+  EXPECT_EQ(frames, field_in(tx, "sink", "frames"));
+  EXPECT_EQ(points, field(tx, "points_out"));
 }
