@@ -35,6 +35,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
 
 add_subdirectory(lib)
+add_subdirectory(firmware_iface)
 if(SEAMSTREAM_HOST)
   add_subdirectory(drivers)
   add_subdirectory(examples)

@@ -18,9 +18,11 @@ add_executable(seamstream_tests
   drivers/robot_link_test.cpp)
 target_include_directories(seamstream_tests PRIVATE lib)
 target_link_libraries(seamstream_tests PRIVATE seamstream_metrics seamstream_cloudio seamstream_net seamstream_auth GTest::gtest_main)
-target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}")
+target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
+                           SEAMSTREAM_RX_C_TEST="$<TARGET_FILE:seamstream_rx_c_test>")
 target_compile_options(seamstream_tests PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 gtest_discover_tests(seamstream_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+add_dependencies(seamstream_tests seamstream_rx_c_test)
 
 # The counting malloc replacement cannot coexist with a sanitizer's own interposition.
 if(NOT SEAMSTREAM_SANITIZE)
@@ -45,3 +47,9 @@ add_executable(make_damaged_captures tools/make_damaged_captures.cpp)
 target_link_libraries(make_damaged_captures PRIVATE seamstream_net)
 add_executable(make_fuzz_corpus fuzz/make_corpus.cpp)
 target_link_libraries(make_fuzz_corpus PRIVATE seamstream_net)
+
+# The receiver's C ABI, compiled as C99.
+add_executable(seamstream_rx_c_test c/rx_c_test.c)
+set_target_properties(seamstream_rx_c_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON LINKER_LANGUAGE CXX)
+target_compile_options(seamstream_rx_c_test PRIVATE -Wall -Wextra -pedantic)
+target_link_libraries(seamstream_rx_c_test PRIVATE seamstream_rx)

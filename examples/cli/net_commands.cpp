@@ -2,6 +2,7 @@
 #include <signal.h>
 #include <time.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstring>
@@ -252,6 +253,17 @@ struct Pipeline {
   dr::FrameSink* sink = nullptr;
   std::unique_ptr<pr::LinkController> ctl;  // with --budget-bps: steers the keep rate
   std::uint64_t line_ts = 0, frames_seen = 0;
+  // Latency, scanline in to frame out: when each push began, by the input count before it.
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> entered;
+  std::uint64_t oldest_in_frame = UINT64_MAX;
+  std::vector<double> latency_us;
+  static void on_frame(void* c, const std::uint8_t* f, std::size_t n) {
+    auto* x = static_cast<Pipeline*>(c);
+    const std::uint64_t now = mono_ns();
+    if (x->oldest_in_frame != UINT64_MAX) x->latency_us.push_back(static_cast<double>(now - x->oldest_in_frame) * 1e-3);
+    x->oldest_in_frame = UINT64_MAX;
+    x->sink->offer(f, n, now);
+  }
   unsigned travel_axis = 0;
   std::unique_ptr<ss::io::CloudWriter> writer;
   std::vector<ss::Point> out;
@@ -264,7 +276,12 @@ struct Pipeline {
 
   static void on_emit(void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
     auto* x = static_cast<Pipeline*>(c);
-    if (x->enc) x->enc->add_cell(p, n, cell.cls, x->line_ts, x->travel_axis);
+    if (x->enc) {
+      // The push that brought the cell's first point.
+      auto it = std::upper_bound(x->entered.begin(), x->entered.end(), std::make_pair(cell.born, UINT64_MAX));
+      if (it != x->entered.begin()) x->oldest_in_frame = std::min(x->oldest_in_frame, std::prev(it)->second);
+      x->enc->add_cell(p, n, cell.cls, x->line_ts, x->travel_axis);
+    }
     if (!x->writer) return;
     x->out.insert(x->out.end(), p, p + n);
     x->cls.insert(x->cls.end(), n, static_cast<std::uint8_t>(cell.cls));
@@ -280,6 +297,7 @@ struct Pipeline {
       }
       stage->set_target_keep(ctl->target());
     }
+    if (enc) entered.emplace_back(stage->stats().points_in, mono_ns());
     const auto t0 = Clock::now();
     (void)stage->push(l);
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
@@ -398,8 +416,7 @@ int cmd_run(const Args& a) {
       const double payload_share = is_can ? 1024.0 / pr::isotp_wire_bytes(1024, icfg.tx_dl) : 1400.0 / 1466.0;
       pl.ctl = std::make_unique<pr::LinkController>(num(a, "--budget-bps", 0) / 8.0 * payload_share);
     }
-    if (!enc->init(ec, [](void* c, const std::uint8_t* f, std::size_t n) { static_cast<dr::FrameSink*>(c)->offer(f, n, mono_ns()); },
-                   sink.get()))
+    if (!enc->init(ec, &Pipeline::on_frame, &pl))
       die("--frame-bytes must be 96..65535 and --quantum-mm positive");
     pl.enc = enc.get();
     pl.sink = sink.get();
@@ -551,6 +568,12 @@ int cmd_run(const Args& a) {
     }
     const auto& ss_ = sink->stats();
     const auto& es = enc->stats();
+    std::sort(pl.latency_us.begin(), pl.latency_us.end());
+    auto q = [&](double f) {
+      return pl.latency_us.empty() ? 0.0 : pl.latency_us[static_cast<std::size_t>(f * static_cast<double>(pl.latency_us.size() - 1))];
+    };
+    char lat[160];
+    std::snprintf(lat, sizeof lat, ",\"latency_us\":{\"p50\":%.1f,\"p99\":%.1f,\"max\":%.1f}", q(0.5), q(0.99), q(1.0));
     char b[512];
     std::snprintf(b, sizeof b,
                   ",\"sink\":{\"frames\":%llu,\"bytes\":%llu,\"points\":%llu,\"bytes_per_point\":%.3f,\"dropped\":%llu,"
@@ -562,6 +585,7 @@ int cmd_run(const Args& a) {
                   sink->queued(), sink->limiter().budget(), (unsigned long long)sink->limiter().peak_window_bytes(),
                   key ? "true" : "false");
     extra += b;
+    extra.insert(extra.size() - 1, lat);
   }
   if (pl.failed) die(pl.err, 1);
   if (pl.writer && !pl.writer->close(&err)) die(err, 1);

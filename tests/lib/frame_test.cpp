@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <cstring>
 #include <vector>
 
@@ -196,4 +199,36 @@ TEST(Frame, FreshnessSurvivesTheWrapOfItsLowBits) {
   // frame is at 0xFFFFFFFE, so it is taken as epoch 0 and the next two cross into epoch 1.
   for (const auto& fm : f.v) EXPECT_EQ(rx.receive(fm.data(), fm.size()), fr::Result::kOk);
   EXPECT_EQ(rx.stats().lost, 0u);
+}
+
+TEST(Frame, CReceiverAbiDecodesWhatTheEncoderWrote) {
+  const std::string path = (std::filesystem::temp_directory_path() / "seamstream_frames.bin").string();
+  fr::EncoderConfig ec;
+  fr::Encoder enc;
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  ASSERT_NE(f, nullptr);
+  ASSERT_TRUE(enc.init(ec, [](void* c, const std::uint8_t* d, std::size_t n) {
+    const std::uint8_t l[2] = {static_cast<std::uint8_t>(n), static_cast<std::uint8_t>(n >> 8)};
+    std::fwrite(l, 1, 2, static_cast<std::FILE*>(c));
+    std::fwrite(d, 1, n, static_cast<std::FILE*>(c));
+  }, f));
+  std::size_t points = 0, steep = 0;
+  const auto cs = cells(150, 9);
+  for (std::size_t c = 0; c < cs.size(); ++c) {
+    const PointClass k = c % 4 == 0 ? PointClass::kSteep : PointClass::kFlat;
+    enc.add_cell(cs[c].data(), cs[c].size(), k, 0, 0);
+    points += cs[c].size();
+    steep += k == PointClass::kSteep ? cs[c].size() : 0;
+  }
+  enc.flush();
+  std::fclose(f);
+  const std::string out = path + ".out";
+  ASSERT_EQ(std::system((std::string(SEAMSTREAM_RX_C_TEST) + " " + path + " >" + out).c_str()), 0);
+  std::ifstream in(out);
+  unsigned long long frames = 0, accepted = 0, got = 0, got_steep = 0;
+  in >> frames >> accepted >> got >> got_steep;
+  EXPECT_EQ(frames, enc.stats().frames);
+  EXPECT_EQ(accepted, frames);
+  EXPECT_EQ(got, points);
+  EXPECT_EQ(got_steep, steep);
 }

@@ -1,0 +1,82 @@
+/* seamstream robot-side receiver, C ABI (C99, no C++ in this header).
+ *
+ * Decodes SSRF v1 frames (docs/robot_link.md): checks CRC-32C, optionally authenticates
+ * (SecOC-style truncated MAC and freshness), rejects replays, and hands the decoded points of each
+ * cell to a callback. The instance lives in caller memory; nothing is allocated.
+ *
+ *   static unsigned char mem[SS_RX_MEMORY_BYTES];   // or ss_rx_memory_bytes()
+ *   ss_rx* rx;
+ *   if (ss_rx_init(mem, sizeof mem, NULL, on_points, ctx, &rx) != SS_RX_OK) ...
+ *   ss_rx_frame(rx, datagram, len);                  // returns an ss_rx_result
+ */
+#ifndef SEAMSTREAM_RX_H
+#define SEAMSTREAM_RX_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct ss_rx ss_rx;
+
+/* Result of one frame (and status of init). */
+typedef enum {
+  SS_RX_OK = 0,
+  SS_RX_TOO_SHORT = 1,
+  SS_RX_BAD_MAGIC = 2,
+  SS_RX_BAD_VERSION = 3,
+  SS_RX_BAD_CRC = 4,
+  SS_RX_BAD_FORMAT = 5,
+  SS_RX_KEY_MISMATCH = 6,
+  SS_RX_FORGED = 7,
+  SS_RX_REPLAYED = 8,
+  SS_RX_NOT_AUTHENTICATED = 9,
+  SS_RX_BAD_ARGUMENT = 100,
+  SS_RX_BUFFER_TOO_SMALL = 101,
+  SS_RX_MISALIGNED = 102
+} ss_rx_result;
+
+/* A decoded point: millimetres, and the class of the cell that kept it (0 flat, 1 steep). */
+typedef struct {
+  float x_mm, y_mm, z_mm;
+  uint8_t steep;
+} ss_rx_point;
+
+/* Called with up to 256 points at a time; the array is valid during the call only. */
+typedef void (*ss_rx_points_fn)(void* ctx, const ss_rx_point* pts, size_t n, uint32_t frame_sequence);
+
+/* The MAC: writes the 8-byte truncated MAC of data || freshness (little endian) to out. */
+typedef void (*ss_rx_mac_fn)(void* ctx, const uint8_t* data, size_t len, uint64_t freshness, uint8_t out[8]);
+typedef struct {
+  ss_rx_mac_fn compute;
+  void* ctx;
+  uint16_t key_check; /* 16 bits derived from the key (see docs/robot_link.md) */
+} ss_rx_mac;
+
+typedef struct {
+  uint64_t frames, accepted, points;
+  uint64_t too_short, bad_magic, bad_version, bad_crc, bad_format;
+  uint64_t key_mismatch, forged, replayed, not_authenticated, lost;
+} ss_rx_stats;
+
+/* Bytes an instance needs (alignment 16). */
+size_t ss_rx_memory_bytes(void);
+
+/* Places an instance in mem. mac: NULL for unauthenticated links (the MAC context must outlive rx). */
+ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out);
+
+/* One frame (one UDP datagram or one ISO-TP message). O(len), no allocation. */
+ss_rx_result ss_rx_frame(ss_rx* rx, const uint8_t* data, size_t len);
+
+void ss_rx_get_stats(const ss_rx* rx, ss_rx_stats* out);
+
+/* Static name of a result code. */
+const char* ss_rx_result_name(ss_rx_result r);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SEAMSTREAM_RX_H */

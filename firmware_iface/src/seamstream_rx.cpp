@@ -1,0 +1,96 @@
+// C ABI over proto::frame::Receiver.
+#include "seamstream/seamstream_rx.h"
+
+#include <cstdint>
+#include <new>
+
+#include "seamstream/proto/frame.hpp"
+
+namespace fr = seamstream::proto::frame;
+
+struct ss_rx {
+  fr::Receiver rx;
+  fr::Mac mac;
+  bool has_mac;
+  ss_rx_points_fn fn;
+  void* ctx;
+  std::uint32_t sequence;
+  ss_rx_point out[256];
+};
+
+namespace {
+void on_cell(void* c, const fr::FrameHeader& h, const seamstream::Point* p, std::size_t n, seamstream::PointClass cls) {
+  auto* s = static_cast<ss_rx*>(c);
+  if (s->fn == nullptr) return;
+  for (std::size_t i = 0; i < n; ++i)
+    s->out[i] = ss_rx_point{p[i].x_mm, p[i].y_mm, p[i].z_mm, static_cast<std::uint8_t>(cls == seamstream::PointClass::kSteep)};
+  s->fn(s->ctx, s->out, n, h.sequence);
+}
+}  // namespace
+
+extern "C" {
+
+size_t ss_rx_memory_bytes(void) { return (sizeof(ss_rx) + 15) / 16 * 16; }
+
+ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out) {
+  if (mem == nullptr || out == nullptr || (mac != nullptr && mac->compute == nullptr)) return SS_RX_BAD_ARGUMENT;
+  if (reinterpret_cast<std::uintptr_t>(mem) % 16 != 0) return SS_RX_MISALIGNED;
+  if (len < sizeof(ss_rx)) return SS_RX_BUFFER_TOO_SMALL;
+  auto* s = new (mem) ss_rx();
+  s->has_mac = mac != nullptr;
+  if (mac) {
+    s->mac.compute = mac->compute;
+    s->mac.ctx = mac->ctx;
+    s->mac.key_check = mac->key_check;
+  }
+  s->fn = fn;
+  s->ctx = ctx;
+  s->rx.init(s->has_mac ? &s->mac : nullptr, &on_cell, s);
+  *out = s;
+  return SS_RX_OK;
+}
+
+ss_rx_result ss_rx_frame(ss_rx* rx, const uint8_t* data, size_t len) {
+  if (rx == nullptr) return SS_RX_BAD_ARGUMENT;
+  switch (rx->rx.receive(data, len)) {
+    case fr::Result::kOk: return SS_RX_OK;
+    case fr::Result::kTooShort: return SS_RX_TOO_SHORT;
+    case fr::Result::kBadMagic: return SS_RX_BAD_MAGIC;
+    case fr::Result::kBadVersion: return SS_RX_BAD_VERSION;
+    case fr::Result::kBadCrc: return SS_RX_BAD_CRC;
+    case fr::Result::kBadFormat: return SS_RX_BAD_FORMAT;
+    case fr::Result::kKeyMismatch: return SS_RX_KEY_MISMATCH;
+    case fr::Result::kForged: return SS_RX_FORGED;
+    case fr::Result::kReplayed: return SS_RX_REPLAYED;
+    case fr::Result::kUnexpectedAuth: return SS_RX_NOT_AUTHENTICATED;
+  }
+  return SS_RX_BAD_FORMAT;
+}
+
+void ss_rx_get_stats(const ss_rx* rx, ss_rx_stats* o) {
+  if (rx == nullptr || o == nullptr) return;
+  const auto& s = rx->rx.stats();
+  *o = ss_rx_stats{s.frames, s.accepted, s.points, s.too_short, s.bad_magic, s.bad_version, s.bad_crc, s.bad_format,
+                   s.key_mismatch, s.forged, s.replayed, s.unexpected_auth, s.lost};
+}
+
+const char* ss_rx_result_name(ss_rx_result r) {
+  switch (r) {
+    case SS_RX_OK: return "ok";
+    case SS_RX_TOO_SHORT: return "too short";
+    case SS_RX_BAD_MAGIC: return "bad magic";
+    case SS_RX_BAD_VERSION: return "bad version";
+    case SS_RX_BAD_CRC: return "bad crc";
+    case SS_RX_BAD_FORMAT: return "bad format";
+    case SS_RX_KEY_MISMATCH: return "key mismatch";
+    case SS_RX_FORGED: return "forged";
+    case SS_RX_REPLAYED: return "replayed";
+    case SS_RX_NOT_AUTHENTICATED: return "not authenticated";
+    case SS_RX_BAD_ARGUMENT: return "bad argument";
+    case SS_RX_BUFFER_TOO_SMALL: return "buffer too small";
+    case SS_RX_MISALIGNED: return "misaligned";
+  }
+  return "unknown";
+}
+
+}  // extern "C"
