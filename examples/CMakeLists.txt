@@ -1,1 +1,5 @@
 add_subdirectory(cli)
+add_executable(seamstream_c_example c_api/main.c)
+set_target_properties(seamstream_c_example PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON LINKER_LANGUAGE CXX)
+target_compile_options(seamstream_c_example PRIVATE -Wall -Wextra -pedantic)
+target_link_libraries(seamstream_c_example PRIVATE seamstream_c m)

@@ -4,3 +4,17 @@ target_include_directories(seamstream_rx PUBLIC $<BUILD_INTERFACE:${CMAKE_CURREN
 target_link_libraries(seamstream_rx PUBLIC seamstream_core)
 target_compile_options(seamstream_rx PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fno-exceptions -fno-rtti)
 add_library(seamstream::rx ALIAS seamstream_rx)
+
+add_library(seamstream_c STATIC src/seamstream_c.cpp)
+target_include_directories(seamstream_c PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+target_link_libraries(seamstream_c PUBLIC seamstream_core)
+target_compile_options(seamstream_c PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fno-exceptions -fno-rtti)
+add_library(seamstream::c ALIAS seamstream_c)
+
+if(SEAMSTREAM_BARE_METAL)
+  # The minimal Cortex-M7 firmware image (toolchains/arm-none-eabi-cortex-m7.cmake).
+  add_executable(seamstream_m7_firmware cortex_m7/startup.c cortex_m7/main.c)
+  set_target_properties(seamstream_m7_firmware PROPERTIES SUFFIX ".elf" LINKER_LANGUAGE CXX)
+  target_link_libraries(seamstream_m7_firmware PRIVATE seamstream_c m)
+  target_link_options(seamstream_m7_firmware PRIVATE -T${CMAKE_CURRENT_SOURCE_DIR}/cortex_m7/link.ld -Wl,-Map=seamstream_m7_firmware.map)
+endif()

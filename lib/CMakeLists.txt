@@ -25,7 +25,7 @@ target_link_libraries(seamstream_sim PUBLIC seamstream_core)
 target_compile_options(seamstream_sim PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fno-exceptions -fno-rtti -fno-math-errno)
 add_library(seamstream::sim ALIAS seamstream_sim)
 
-if(SEAMSTREAM_HOST)
+if(SEAMSTREAM_HOST OR SEAMSTREAM_CROSS_TESTS)
   # Host-side quality metrics (allocate freely).
   add_library(seamstream_metrics STATIC src/metrics.cpp src/harness.cpp)
   target_link_libraries(seamstream_metrics PUBLIC seamstream_core seamstream_sim)

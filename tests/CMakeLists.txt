@@ -53,3 +53,11 @@ add_executable(seamstream_rx_c_test c/rx_c_test.c)
 set_target_properties(seamstream_rx_c_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON LINKER_LANGUAGE CXX)
 target_compile_options(seamstream_rx_c_test PRIVATE -Wall -Wextra -pedantic)
 target_link_libraries(seamstream_rx_c_test PRIVATE seamstream_rx)
+
+# The core's C ABI, from C99: its own test program (ctest runs it), and the C example.
+add_executable(seamstream_abi_test c/abi_test.c)
+set_target_properties(seamstream_abi_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON LINKER_LANGUAGE CXX)
+target_compile_options(seamstream_abi_test PRIVATE -Wall -Wextra -pedantic)
+target_link_libraries(seamstream_abi_test PRIVATE seamstream_c m)
+add_test(NAME CAbi.Core COMMAND seamstream_abi_test)
+add_test(NAME CAbi.Example COMMAND seamstream_c_example)

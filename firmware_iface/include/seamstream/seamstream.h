@@ -1,0 +1,137 @@
+/* seamstream core, C ABI (C99; no C++ in this header).
+ *
+ * The instance lives in caller memory: ask how many bytes a configuration needs, hand them in
+ * (16-byte aligned), push scanlines, poll the reduced points (and, when enabled, the encoded
+ * robot-link frames), flush at the end of a scan. Calls return status codes; nothing allocates
+ * after ss_init and no exception crosses the ABI.
+ *
+ *   ss_config cfg; ss_budget bud;
+ *   ss_default_config(&cfg); ss_default_budget(&bud);
+ *   size_t n = ss_required_bytes(&cfg, &bud);          // 0: the configuration is invalid
+ *   static unsigned char mem[...] __attribute__((aligned(16)));
+ *   ss_instance* s;
+ *   ss_init(mem, sizeof mem, &cfg, &bud, &s);
+ *   ss_push(s, &header, points, count);                 // SS_ERR_OUTPUT_FULL: poll first
+ *   n = ss_poll_points(s, out, 256);
+ *   ss_flush(s);
+ */
+#ifndef SEAMSTREAM_H
+#define SEAMSTREAM_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define SS_VERSION_MAJOR 0
+#define SS_VERSION_MINOR 1
+#define SS_VERSION_PATCH 0
+
+typedef enum {
+  SS_OK = 0,
+  SS_ERR_ARGUMENT = 1,      /* a NULL pointer, a nonsensical option */
+  SS_ERR_TOO_SMALL = 2,     /* memory smaller than ss_required_bytes() */
+  SS_ERR_MISALIGNED = 3,    /* memory not 16-byte aligned */
+  SS_ERR_STATE = 4,         /* not an initialised instance, or frames asked for but not enabled */
+  SS_ERR_OUTPUT_FULL = 5,   /* the output queue may not hold what this push could emit: poll, then retry */
+  SS_ERR_EMPTY = 6,         /* nothing to poll */
+  SS_ERR_BUFFER = 7         /* the caller's buffer is too small for the next frame */
+} ss_status;
+
+typedef enum { SS_MODE_OCTREE = 0, SS_MODE_BBOX, SS_MODE_RANDOM, SS_MODE_GRAVITY, SS_MODE_CURVATURE } ss_mode;
+
+typedef struct {
+  ss_mode mode;
+  float cell_mm;          /* 0: derived from the data */
+  float sub_mm;           /* 0: derived per cell */
+  float flat_keep;        /* random keep rate in flat cells (0.5) */
+  float steep_keep;       /* fraction a steep cell keeps (0.9) */
+  float threshold;        /* curvature threshold factor (1.0) */
+  int threshold_mean;     /* 1: the paper's running mean as reference; 0: 4.5 x median */
+  float target_keep;      /* 0: off */
+  uint64_t seed;
+  uint8_t travel_axis;    /* 0 x, 1 y, 2 z */
+  uint32_t max_cell_age_points; /* latency bound, 0: none */
+  /* Robot-link frames (SSRF v1, docs/robot_link.md), polled with ss_poll_frame. */
+  int frames;             /* 1: encode frames; 0: points only */
+  uint32_t frame_bytes;   /* largest frame (96..65535) */
+  uint32_t quantum_nm;    /* 10000 = 0.01 mm */
+} ss_config;
+
+typedef struct {
+  uint32_t live_cells;
+  uint32_t points_per_cell;
+  uint32_t window_points;
+  uint32_t calib_points;  /* 0 allowed when cell_mm is given */
+  uint32_t travel_slabs;  /* power of two */
+  uint32_t max_scanline;
+  uint32_t output_points; /* reduced points queued for ss_poll_points */
+  uint32_t output_frames; /* frames queued for ss_poll_frame (when frames are on) */
+} ss_budget;
+
+typedef struct {
+  float x_mm, y_mm, z_mm, intensity;
+  uint32_t tag;           /* carried through untouched */
+} ss_point;
+
+typedef struct {
+  ss_point p;
+  uint8_t steep;          /* class of the cell that kept the point */
+} ss_out_point;
+
+typedef struct {
+  uint32_t sensor_id, sequence;
+  uint64_t timestamp_ns;
+  double travel_mm;
+  uint32_t flags;
+} ss_scanline_header;
+
+typedef struct {
+  uint64_t points_in, kept_flat, kept_steep, represented;
+  uint64_t rejected_nonfinite, rejected_outside, rejected_late, rejected_budget;
+  uint64_t live_points, scanlines, cells_flat, cells_steep;
+  uint64_t forced_finishes, aged_finishes, cell_overflow_points;
+  uint64_t points_queued;  /* reduced points waiting in the output queue */
+  uint64_t frames, frame_bytes, frames_queued;
+  float cell_mm, threshold;
+} ss_stats;
+
+void ss_default_config(ss_config* cfg);
+/* A small budget for a microcontroller: 512 cells, 8192 window points, an output queue that can
+ * always take what a push emits (window + one scanline); about 0.5 MB in all. */
+void ss_default_budget(ss_budget* bud);
+
+typedef struct ss_instance ss_instance;
+
+/* Bytes an instance needs, 0 when the configuration or budget is invalid. */
+size_t ss_required_bytes(const ss_config* cfg, const ss_budget* bud);
+
+ss_status ss_init(void* mem, size_t len, const ss_config* cfg, const ss_budget* bud, ss_instance** out);
+
+/* One scanline. Bounded work (about 3x its points). The output queue must have room for every
+ * point that could leave (the live points plus this line's); otherwise SS_ERR_OUTPUT_FULL and the
+ * line is left unread, so nothing is ever lost: poll, then push again. */
+ss_status ss_push(ss_instance* s, const ss_scanline_header* h, const ss_point* pts, size_t n);
+
+/* Up to max reduced points, oldest first; returns how many. */
+size_t ss_poll_points(ss_instance* s, ss_out_point* out, size_t max);
+
+/* The next encoded frame into buf; SS_ERR_EMPTY when none, SS_ERR_BUFFER when cap is too small. */
+ss_status ss_poll_frame(ss_instance* s, uint8_t* buf, size_t cap, size_t* len);
+
+/* End of scan: every live cell is finished (the output queue must have room: see ss_push). */
+ss_status ss_flush(ss_instance* s);
+
+void ss_get_stats(const ss_instance* s, ss_stats* out);
+
+const char* ss_version(void);
+uint32_t ss_version_number(void); /* major << 16 | minor << 8 | patch */
+const char* ss_status_name(ss_status st);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SEAMSTREAM_H */

@@ -1,0 +1,293 @@
+// C ABI over the core (Simplifier) and the robot-link encoder.
+#include "seamstream/seamstream.h"
+
+#include <cstdint>
+#include <cstring>
+#include <new>
+
+#include "seamstream/proto/frame.hpp"
+#include "seamstream/simplifier.hpp"
+
+namespace ss = seamstream;
+namespace fr = seamstream::proto::frame;
+
+namespace {
+constexpr std::uint32_t kMagic = 0x53534331u;  // "SSC1"
+constexpr std::size_t align16(std::size_t v) { return (v + 15) / 16 * 16; }
+}  // namespace
+
+struct ss_instance {
+  std::uint32_t magic;
+  ss::Simplifier* stage;
+  ss::Config cfg;
+  ss_out_point* out;
+  std::size_t out_cap, out_head, out_count;
+  fr::Encoder* enc;
+  std::uint8_t* frames;        // output_frames slots of (4-byte length + frame_bytes)
+  std::size_t frame_cap, frame_slot, frame_head, frame_count;
+  std::uint64_t frames_dropped;
+  std::uint64_t line_ts;
+};
+
+namespace {
+
+bool to_cpp(const ss_config* c, const ss_budget* b, ss::Config* cfg, ss::Budget* bud) {
+  if (c == nullptr || b == nullptr) return false;
+  if (static_cast<int>(c->mode) < 0 || static_cast<int>(c->mode) > 4) return false;
+  cfg->mode = static_cast<ss::Mode>(c->mode);
+  cfg->cell_mm = c->cell_mm;
+  cfg->sub_mm = c->sub_mm;
+  cfg->flat_keep = c->flat_keep;
+  cfg->steep_keep = c->steep_keep;
+  cfg->threshold = c->threshold;
+  cfg->threshold_mode = c->threshold_mean ? ss::ThresholdMode::kMean : ss::ThresholdMode::kAuto;
+  cfg->target_keep = c->target_keep;
+  cfg->seed = c->seed;
+  cfg->travel_axis = c->travel_axis;
+  cfg->max_cell_age_points = c->max_cell_age_points;
+  bud->live_cells = b->live_cells;
+  bud->points_per_cell = b->points_per_cell;
+  bud->window_points = b->window_points;
+  bud->calib_points = b->calib_points;
+  bud->travel_slabs = b->travel_slabs;
+  bud->max_scanline = b->max_scanline;
+  if (b->output_points == 0) return false;
+  if (c->frames && (c->frame_bytes < 96 || c->frame_bytes > 65535 || c->quantum_nm == 0 || b->output_frames == 0)) return false;
+  return true;
+}
+
+struct Layout {
+  std::size_t stage, out, enc, frames, total;
+};
+
+Layout layout(const ss_config* c, const ss_budget* b, std::size_t stage_bytes) {
+  Layout l{};
+  std::size_t o = align16(sizeof(ss_instance));
+  l.stage = o;
+  o = align16(o + stage_bytes);
+  l.out = o;
+  o = align16(o + sizeof(ss_out_point) * b->output_points);
+  if (c->frames) {
+    l.enc = o;
+    o = align16(o + sizeof(fr::Encoder));
+    l.frames = o;
+    o = align16(o + static_cast<std::size_t>(b->output_frames) * (4 + c->frame_bytes));
+  }
+  l.total = o;
+  return l;
+}
+
+void on_frame(void* ctx, const std::uint8_t* f, std::size_t n) {
+  auto* s = static_cast<ss_instance*>(ctx);
+  if (s->frame_count == s->frame_cap) {  // full: the oldest frame goes (counted)
+    s->frame_head = (s->frame_head + 1) % s->frame_cap;
+    --s->frame_count;
+    ++s->frames_dropped;
+  }
+  std::uint8_t* slot = s->frames + ((s->frame_head + s->frame_count) % s->frame_cap) * s->frame_slot;
+  const std::uint32_t len = static_cast<std::uint32_t>(n);
+  std::memcpy(slot, &len, 4);
+  std::memcpy(slot + 4, f, n);
+  ++s->frame_count;
+}
+
+void on_cell(void* ctx, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
+  auto* s = static_cast<ss_instance*>(ctx);
+  const std::uint8_t steep = cell.cls == ss::PointClass::kSteep ? 1 : 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    // ss_push made sure of the room; this guard never drops in a correct build.
+    if (s->out_count == s->out_cap) break;
+    ss_out_point& o = s->out[(s->out_head + s->out_count) % s->out_cap];
+    o.p = ss_point{p[i].x_mm, p[i].y_mm, p[i].z_mm, p[i].intensity, p[i].tag};
+    o.steep = steep;
+    ++s->out_count;
+  }
+  if (s->enc) s->enc->add_cell(p, n, cell.cls, s->line_ts, s->cfg.travel_axis);
+}
+
+bool valid(const ss_instance* s) { return s != nullptr && s->magic == kMagic; }
+
+}  // namespace
+
+extern "C" {
+
+void ss_default_config(ss_config* c) {
+  if (c == nullptr) return;
+  const ss::Config d;
+  *c = ss_config{};
+  c->mode = SS_MODE_OCTREE;
+  c->cell_mm = d.cell_mm;
+  c->sub_mm = d.sub_mm;
+  c->flat_keep = d.flat_keep;
+  c->steep_keep = d.steep_keep;
+  c->threshold = d.threshold;
+  c->threshold_mean = 0;
+  c->target_keep = 0;
+  c->seed = d.seed;
+  c->travel_axis = 0;
+  c->max_cell_age_points = 0;
+  c->frames = 0;
+  c->frame_bytes = 1024;
+  c->quantum_nm = 10000;
+}
+
+void ss_default_budget(ss_budget* b) {
+  if (b == nullptr) return;
+  b->live_cells = 512;
+  b->points_per_cell = 256;
+  b->window_points = 8192;
+  b->calib_points = 2048;
+  b->travel_slabs = 256;
+  b->max_scanline = 1024;
+  b->output_points = b->window_points + b->max_scanline;
+  b->output_frames = 8;
+}
+
+size_t ss_required_bytes(const ss_config* c, const ss_budget* b) {
+  ss::Config cfg;
+  ss::Budget bud;
+  if (!to_cpp(c, b, &cfg, &bud)) return 0;
+  const std::size_t stage = ss::Simplifier::required_bytes(cfg, bud);
+  if (stage == 0) return 0;
+  return layout(c, b, stage).total;
+}
+
+ss_status ss_init(void* mem, size_t len, const ss_config* c, const ss_budget* b, ss_instance** out) {
+  if (mem == nullptr || out == nullptr) return SS_ERR_ARGUMENT;
+  ss::Config cfg;
+  ss::Budget bud;
+  if (!to_cpp(c, b, &cfg, &bud)) return SS_ERR_ARGUMENT;
+  const std::size_t stage_bytes = ss::Simplifier::required_bytes(cfg, bud);
+  if (stage_bytes == 0) return SS_ERR_ARGUMENT;
+  if (reinterpret_cast<std::uintptr_t>(mem) % 16 != 0) return SS_ERR_MISALIGNED;
+  const Layout l = layout(c, b, stage_bytes);
+  if (len < l.total) return SS_ERR_TOO_SMALL;
+  auto* base = static_cast<unsigned char*>(mem);
+  auto* s = new (base) ss_instance();
+  s->magic = 0;
+  s->cfg = cfg;
+  s->out = reinterpret_cast<ss_out_point*>(base + l.out);
+  s->out_cap = b->output_points;
+  s->out_head = s->out_count = 0;
+  s->enc = nullptr;
+  s->frame_cap = s->frame_head = s->frame_count = 0;
+  s->frames_dropped = 0;
+  s->line_ts = 0;
+  ss::Status st;
+  s->stage = ss::Simplifier::create(cfg, bud, base + l.stage, stage_bytes, &on_cell, s, &st);
+  if (s->stage == nullptr) return st == ss::Status::kMisaligned ? SS_ERR_MISALIGNED : SS_ERR_ARGUMENT;
+  if (c->frames) {
+    s->enc = new (base + l.enc) fr::Encoder();
+    fr::EncoderConfig ec;
+    ec.max_frame_bytes = c->frame_bytes;
+    ec.quantum_nm = c->quantum_nm;
+    if (!s->enc->init(ec, &on_frame, s)) return SS_ERR_ARGUMENT;
+    s->frames = base + l.frames;
+    s->frame_cap = b->output_frames;
+    s->frame_slot = 4 + c->frame_bytes;
+  }
+  s->magic = kMagic;
+  *out = s;
+  return SS_OK;
+}
+
+ss_status ss_push(ss_instance* s, const ss_scanline_header* h, const ss_point* pts, size_t n) {
+  if (!valid(s)) return SS_ERR_STATE;
+  if (h == nullptr || (n != 0 && pts == nullptr)) return SS_ERR_ARGUMENT;
+  // Everything live plus this line could leave in this call (budget pressure finishes cells early).
+  if (s->stage->stats().live_points + n > s->out_cap - s->out_count) return SS_ERR_OUTPUT_FULL;
+  static_assert(sizeof(ss_point) == sizeof(ss::Point), "ss_point mirrors seamstream::Point");
+  ss::Scanline l;
+  l.header.sensor_id = h->sensor_id;
+  l.header.sequence = h->sequence;
+  l.header.timestamp_ns = h->timestamp_ns;
+  l.header.travel_mm = h->travel_mm;
+  l.header.flags = h->flags;
+  l.points = reinterpret_cast<const ss::Point*>(pts);  // same layout, checked above
+  l.count = n;
+  s->line_ts = h->timestamp_ns;
+  return s->stage->push(l) == ss::Status::kOk ? SS_OK : SS_ERR_ARGUMENT;
+}
+
+size_t ss_poll_points(ss_instance* s, ss_out_point* out, size_t max) {
+  if (!valid(s) || out == nullptr) return 0;
+  std::size_t n = 0;
+  while (n < max && s->out_count != 0) {
+    out[n++] = s->out[s->out_head];
+    s->out_head = (s->out_head + 1) % s->out_cap;
+    --s->out_count;
+  }
+  return n;
+}
+
+ss_status ss_poll_frame(ss_instance* s, uint8_t* buf, size_t cap, size_t* len) {
+  if (!valid(s)) return SS_ERR_STATE;
+  if (s->enc == nullptr) return SS_ERR_STATE;
+  if (buf == nullptr || len == nullptr) return SS_ERR_ARGUMENT;
+  if (s->frame_count == 0) return SS_ERR_EMPTY;
+  const std::uint8_t* slot = s->frames + s->frame_head * s->frame_slot;
+  std::uint32_t n;
+  std::memcpy(&n, slot, 4);
+  if (n > cap) return SS_ERR_BUFFER;
+  std::memcpy(buf, slot + 4, n);
+  *len = n;
+  s->frame_head = (s->frame_head + 1) % s->frame_cap;
+  --s->frame_count;
+  return SS_OK;
+}
+
+ss_status ss_flush(ss_instance* s) {
+  if (!valid(s)) return SS_ERR_STATE;
+  if (s->stage->stats().live_points > s->out_cap - s->out_count) return SS_ERR_OUTPUT_FULL;
+  (void)s->stage->flush();
+  if (s->enc) s->enc->flush();
+  return SS_OK;
+}
+
+void ss_get_stats(const ss_instance* s, ss_stats* o) {
+  if (!valid(s) || o == nullptr) return;
+  const ss::Stats& t = s->stage->stats();
+  *o = ss_stats{};
+  o->points_in = t.points_in;
+  o->kept_flat = t.kept_flat;
+  o->kept_steep = t.kept_steep;
+  o->represented = t.represented;
+  o->rejected_nonfinite = t.rejected_nonfinite;
+  o->rejected_outside = t.rejected_outside;
+  o->rejected_late = t.rejected_late;
+  o->rejected_budget = t.rejected_budget;
+  o->live_points = t.live_points;
+  o->scanlines = t.scanlines;
+  o->cells_flat = t.cells_flat;
+  o->cells_steep = t.cells_steep;
+  o->forced_finishes = t.forced_finishes;
+  o->aged_finishes = t.aged_finishes;
+  o->cell_overflow_points = t.cell_overflow_points;
+  o->points_queued = s->out_count;
+  if (s->enc) {
+    o->frames = s->enc->stats().frames;
+    o->frame_bytes = s->enc->stats().bytes;
+  }
+  o->frames_queued = s->frame_count;
+  o->cell_mm = s->stage->derived().cell_mm;
+  o->threshold = s->stage->derived().threshold;
+}
+
+const char* ss_version(void) { return "seamstream 0.1.0"; }
+uint32_t ss_version_number(void) { return (SS_VERSION_MAJOR << 16) | (SS_VERSION_MINOR << 8) | SS_VERSION_PATCH; }
+
+const char* ss_status_name(ss_status st) {
+  switch (st) {
+    case SS_OK: return "ok";
+    case SS_ERR_ARGUMENT: return "bad argument";
+    case SS_ERR_TOO_SMALL: return "memory too small";
+    case SS_ERR_MISALIGNED: return "memory misaligned";
+    case SS_ERR_STATE: return "bad state";
+    case SS_ERR_OUTPUT_FULL: return "output queue full";
+    case SS_ERR_EMPTY: return "empty";
+    case SS_ERR_BUFFER: return "buffer too small";
+  }
+  return "unknown";
+}
+
+}  // extern "C"

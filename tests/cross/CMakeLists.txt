@@ -1,0 +1,17 @@
+# The core's unit tests for a cross target, run under qemu-user through CMAKE_CROSSCOMPILING_EMULATOR
+# (toolchains/aarch64-linux-gnu.cmake). GoogleTest is built from the sources Debian's libgtest-dev ships.
+set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+set(BUILD_GMOCK OFF CACHE BOOL "" FORCE)
+add_subdirectory(/usr/src/googletest ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
+include(GoogleTest)
+set(dir ${CMAKE_CURRENT_SOURCE_DIR}/..)
+add_executable(seamstream_core_tests ${dir}/lib/octree_test.cpp ${dir}/lib/curvature_test.cpp ${dir}/lib/simplifier_test.cpp
+               ${dir}/lib/table2_test.cpp ${dir}/lib/proto_test.cpp)
+target_include_directories(seamstream_core_tests PRIVATE ${dir}/lib)
+target_link_libraries(seamstream_core_tests PRIVATE seamstream_metrics gtest_main)
+gtest_discover_tests(seamstream_core_tests DISCOVERY_TIMEOUT 300 PROPERTIES TIMEOUT 1200)
+
+add_executable(seamstream_abi_test ${dir}/c/abi_test.c)
+set_target_properties(seamstream_abi_test PROPERTIES C_STANDARD 99 LINKER_LANGUAGE CXX)
+target_link_libraries(seamstream_abi_test PRIVATE seamstream_c m)
+add_test(NAME CAbi.Core COMMAND seamstream_abi_test)
