@@ -16,6 +16,11 @@ packages=(
   clang libclang-rt-14-dev  # libFuzzer targets
 )
 
+# --cross: also the cross compilers and qemu-user for the ARM targets (toolchains/).
+if [ "${1:-}" = "--cross" ]; then
+  packages+=(g++-aarch64-linux-gnu qemu-user gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib)
+fi
+
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

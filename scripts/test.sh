@@ -4,7 +4,7 @@
 #   2. The same tests under AddressSanitizer + UndefinedBehaviorSanitizer.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+bash scripts/setup.sh --cross
 jobs="$(nproc)"
 t0=$(date +%s)
 
@@ -31,4 +31,18 @@ build/bin/make_fuzz_corpus tests/data/sspf_clean.pcap "$corpus"
 build-fuzz/fuzz_ingest -max_total_time=60 -print_final_stats=1 "$corpus" 2>&1 | tail -4
 t3=$(date +%s)
 
-echo "== timing: release $((t1 - t0)) s, sanitizers $((t2 - t1)) s, fuzz $((t3 - t2)) s"
+echo "== aarch64: cross-built core tests under qemu-aarch64"
+cmake -S . -B build-aarch64 -DCMAKE_TOOLCHAIN_FILE=toolchains/aarch64-linux-gnu.cmake -DCMAKE_BUILD_TYPE=Release \
+  -DSEAMSTREAM_HOST=OFF -DSEAMSTREAM_CROSS_TESTS=ON >/dev/null
+cmake --build build-aarch64 -j"$jobs"
+(cd build-aarch64 && ctest -j"$jobs" --output-on-failure)
+t4=$(date +%s)
+
+echo "== Cortex-M7: bare-metal library and firmware image"
+cmake -S . -B build-m7 -DCMAKE_TOOLCHAIN_FILE=toolchains/arm-none-eabi-cortex-m7.cmake -DCMAKE_BUILD_TYPE=MinSizeRel \
+  -DSEAMSTREAM_HOST=OFF >/dev/null
+cmake --build build-m7 -j"$jobs"
+bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_firmware.elf
+t5=$(date +%s)
+
+echo "== timing: release $((t1 - t0)) s, sanitizers $((t2 - t1)) s, fuzz $((t3 - t2)) s, aarch64 $((t4 - t3)) s, cortex-m7 $((t5 - t4)) s"

@@ -9,6 +9,15 @@
 #include "seamstream/simplifier.hpp"
 
 namespace ss = seamstream;
+
+namespace {
+// Tables are carved out of the 16-aligned arena at 16-aligned offsets; going through void* says
+// so to -Wcast-align (ARM), which cannot see the alignment.
+template <class T>
+inline T* carve(unsigned char* p) noexcept {
+  return static_cast<T*>(static_cast<void*>(p));
+}
+}  // namespace
 namespace fr = seamstream::proto::frame;
 
 namespace {
@@ -33,7 +42,7 @@ namespace {
 
 bool to_cpp(const ss_config* c, const ss_budget* b, ss::Config* cfg, ss::Budget* bud) {
   if (c == nullptr || b == nullptr) return false;
-  if (static_cast<int>(c->mode) < 0 || static_cast<int>(c->mode) > 4) return false;
+  if (static_cast<unsigned>(c->mode) > 4u) return false;
   cfg->mode = static_cast<ss::Mode>(c->mode);
   cfg->cell_mm = c->cell_mm;
   cfg->sub_mm = c->sub_mm;
@@ -166,7 +175,7 @@ ss_status ss_init(void* mem, size_t len, const ss_config* c, const ss_budget* b,
   auto* s = new (base) ss_instance();
   s->magic = 0;
   s->cfg = cfg;
-  s->out = reinterpret_cast<ss_out_point*>(base + l.out);
+  s->out = carve<ss_out_point>(base + l.out);
   s->out_cap = b->output_points;
   s->out_head = s->out_count = 0;
   s->enc = nullptr;

@@ -6,6 +6,15 @@
 namespace seamstream::proto {
 
 namespace {
+// Tables are carved out of the 16-aligned arena at 16-aligned offsets; going through void* says
+// so to -Wcast-align (ARM), which cannot see the alignment.
+template <class T>
+inline T* carve(unsigned char* p) noexcept {
+  return static_cast<T*>(static_cast<void*>(p));
+}
+}  // namespace
+
+namespace {
 
 constexpr std::size_t align16(std::size_t v) { return (v + 15) / 16 * 16; }
 
@@ -206,20 +215,20 @@ Reassembler* Reassembler::create(const ReassemblyConfig& c, void* arena, std::si
   m->cfg = c;
   m->fn = fn;
   m->ctx = ctx;
-  m->slots = reinterpret_cast<Slot*>(base + o);
+  m->slots = carve<Slot>(base + o);
   o += align16(sizeof(Slot) * c.slots);
-  m->seq = reinterpret_cast<SeqWindow*>(base + o);
+  m->seq = carve<SeqWindow>(base + o);
   o += align16(sizeof(SeqWindow) * c.sensors);
   for (std::uint32_t i = 0; i < c.sensors; ++i) m->seq[i] = SeqWindow{false, 0, 0, 0};
   for (std::uint32_t i = 0; i < c.slots; ++i) {
     Slot& s = m->slots[i];
     s = Slot{};
-    s.pts = reinterpret_cast<Point*>(base + o);
+    s.pts = carve<Point>(base + o);
     o += align16(sizeof(Point) * c.max_points);
     s.present = base + o;
     o += align16(c.max_points);
   }
-  m->out = reinterpret_cast<Point*>(base + o);
+  m->out = carve<Point>(base + o);
   return self;
 }
 

@@ -18,6 +18,15 @@
 
 namespace seamstream {
 
+namespace {
+// Tables are carved out of the 16-aligned arena at 16-aligned offsets; going through void* says
+// so to -Wcast-align (ARM), which cannot see the alignment.
+template <class T>
+inline T* carve(unsigned char* p) noexcept {
+  return static_cast<T*>(static_cast<void*>(p));
+}
+}  // namespace
+
 const char* status_name(Status s) noexcept {
   switch (s) {
     case Status::kOk: return "ok";
@@ -64,7 +73,7 @@ constexpr int kHistBins = 128;                             // log2 curvature, 4 
 constexpr float kHistLo = -24.0f;                          // 2^-24 .. 2^8
 constexpr float kTargetHorizon = 8192.0f;                  // points over which a rate error is paid back
 constexpr std::int64_t kQuotaPerPoint = 3;                 // finishing work per pushed point: classify + reduce + slack
-constexpr float kSteepShare = 0.9f;                        // most of a target budget steep cells may take
+constexpr float kSteepShare = 0.95f;                       // most of a target budget steep cells may take
 constexpr float kAutoReference = 4.5f;                     // auto threshold reference: this x the median
 constexpr float kNoiseCurvature = 2.3f;                    // |H| of a noisy plane ~ kNoiseCurvature sigma / L^2
 
@@ -1196,10 +1205,10 @@ Simplifier* Simplifier::create(const Config& cfg, const Budget& b, void* arena, 
   if (im->ax_b > im->ax_c) std::swap(im->ax_b, im->ax_c);
 
   const std::uint32_t slots = hash_slots_for(b.live_cells);
-  im->hash = reinterpret_cast<std::uint32_t*>(base + l.hash);
+  im->hash = carve<std::uint32_t>(base + l.hash);
   im->hash_mask = slots - 1;
   std::fill(im->hash, im->hash + slots, kNone);
-  im->cells = reinterpret_cast<Cell*>(base + l.cells);
+  im->cells = carve<Cell>(base + l.cells);
   for (std::uint32_t i = 0; i < b.live_cells; ++i) {
     im->cells[i] = Cell{};
     im->cells[i].next = (i + 1 < b.live_cells) ? i + 1 : kNone;
@@ -1207,25 +1216,24 @@ Simplifier* Simplifier::create(const Config& cfg, const Budget& b, void* arena, 
   }
   im->free_cell = 0;
   im->n_chunks = (b.window_points + kChunkPoints - 1) / kChunkPoints;
-  im->chunks = reinterpret_cast<Chunk*>(base + l.chunks);
+  im->chunks = carve<Chunk>(base + l.chunks);
   for (std::uint32_t i = 0; i < im->n_chunks; ++i) im->chunks[i].next = (i + 1 < im->n_chunks) ? i + 1 : kNone;
   im->free_chunk = 0;
-  im->slab_head = reinterpret_cast<std::uint32_t*>(base + l.slabs);
+  im->slab_head = carve<std::uint32_t>(base + l.slabs);
   std::fill(im->slab_head, im->slab_head + b.travel_slabs, kNone);
-  im->slab_tail = reinterpret_cast<std::uint32_t*>(base + l.tails);
+  im->slab_tail = carve<std::uint32_t>(base + l.tails);
   std::fill(im->slab_tail, im->slab_tail + b.travel_slabs, kNone);
-  im->ages = reinterpret_cast<AgeEntry*>(base + l.ages);
-  im->calib = reinterpret_cast<Point*>(base + l.calib);
-  im->calib_lines = reinterpret_cast<std::uint32_t*>(base + l.calib_lines);
+  im->ages = carve<AgeEntry>(base + l.ages);
+  im->calib = carve<Point>(base + l.calib);
+  im->calib_lines = carve<std::uint32_t>(base + l.calib_lines);
   im->calib_lines[0] = 0;
-  im->calib_headers = reinterpret_cast<ScanlineHeader*>(
-      base + align_up(l.calib_lines + sizeof(std::uint32_t) * (b.calib_points ? 1025u : 1u), 16));
-  im->scratch = reinterpret_cast<Point*>(base + l.scratch);
-  im->out = reinterpret_cast<Point*>(base + l.out);
-  im->point_slot = reinterpret_cast<std::uint32_t*>(base + l.slots);
-  im->pick_bits = reinterpret_cast<std::uint64_t*>(base + l.bits);
-  im->chunk_tab = reinterpret_cast<std::uint32_t*>(base + l.chunk_tab);
-  im->subs = reinterpret_cast<SubCube*>(base + l.subs);
+  im->calib_headers = carve<ScanlineHeader>(base + align_up(l.calib_lines + sizeof(std::uint32_t) * (b.calib_points ? 1025u : 1u), 16));
+  im->scratch = carve<Point>(base + l.scratch);
+  im->out = carve<Point>(base + l.out);
+  im->point_slot = carve<std::uint32_t>(base + l.slots);
+  im->pick_bits = carve<std::uint64_t>(base + l.bits);
+  im->chunk_tab = carve<std::uint32_t>(base + l.chunk_tab);
+  im->subs = carve<SubCube>(base + l.subs);
   im->sub_mask = sub_slots_for(b.points_per_cell) - 1;
   for (std::uint32_t i = 0; i <= im->sub_mask; ++i) im->subs[i] = SubCube{0, 0, 0, 0, 0, 0, 0, 0};
   if (cfg.cell_mm > 0.0f) im->set_cell(cfg.cell_mm);
