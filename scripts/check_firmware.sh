@@ -8,5 +8,6 @@ if arm-none-eabi-nm "$elf" | grep -Ew "$forbidden" ; then
   exit 1
 fi
 read -r text data bss _ < <(arm-none-eabi-size "$elf" | tail -1)
-arena=$(arm-none-eabi-nm -S "$elf" | awk '$4 == "g_arena" {print strtonum("0x" $2)}')
+arena_hex=$(arm-none-eabi-nm -S "$elf" | awk '$4 == "g_arena" {print $2}')
+arena=$([ -n "$arena_hex" ] && printf '%d' "0x$arena_hex" || echo "?")
 echo "check_firmware: no malloc/free/new/exception symbols; flash (text+data) $((text + data)) B, RAM (data+bss) $((data + bss)) B of which the seamstream arena ${arena:-?} B"
