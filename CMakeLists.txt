@@ -10,6 +10,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+include(GNUInstallDirs)
 
 option(SEAMSTREAM_HOST "Build host parts: drivers, CLI, tests, benchmarks" ON)
 option(SEAMSTREAM_TESTS "Build the tests" ON)
@@ -61,3 +62,15 @@ if(SEAMSTREAM_HOST)
     add_subdirectory(tests)
   endif()
 endif()
+
+# Installed package: headers, static libraries, a CMake package (find_package(seamstream CONFIG),
+# targets seamstream::core, seamstream::sim, seamstream::c, seamstream::rx) and a pkg-config file.
+include(CMakePackageConfigHelpers)
+install(EXPORT seamstreamTargets NAMESPACE seamstream:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/seamstream)
+configure_package_config_file(cmake/seamstreamConfig.cmake.in ${CMAKE_BINARY_DIR}/seamstreamConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/seamstream)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/seamstreamConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/seamstreamConfig.cmake ${CMAKE_BINARY_DIR}/seamstreamConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/seamstream)
+configure_file(cmake/seamstream.pc.in ${CMAKE_BINARY_DIR}/seamstream.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/seamstream.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -11,6 +11,9 @@ target_link_libraries(seamstream_c PUBLIC seamstream_core)
 target_compile_options(seamstream_c PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fno-exceptions -fno-rtti)
 add_library(seamstream::c ALIAS seamstream_c)
 
+install(TARGETS seamstream_c seamstream_rx EXPORT seamstreamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(FILES include/seamstream/seamstream.h include/seamstream/seamstream_rx.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/seamstream)
+
 if(SEAMSTREAM_BARE_METAL)
   # The minimal Cortex-M7 firmware image (toolchains/arm-none-eabi-cortex-m7.cmake).
   add_executable(seamstream_m7_firmware cortex_m7/startup.c cortex_m7/main.c)
@@ -18,3 +21,5 @@ if(SEAMSTREAM_BARE_METAL)
   target_link_libraries(seamstream_m7_firmware PRIVATE seamstream_c m)
   target_link_options(seamstream_m7_firmware PRIVATE -T${CMAKE_CURRENT_SOURCE_DIR}/cortex_m7/link.ld -Wl,-Map=seamstream_m7_firmware.map)
 endif()
+set_target_properties(seamstream_c PROPERTIES EXPORT_NAME c)
+set_target_properties(seamstream_rx PROPERTIES EXPORT_NAME rx)

@@ -1,0 +1,10 @@
+# A tiny consumer of the installed package, C++ and C.
+cmake_minimum_required(VERSION 3.20)
+project(seamstream_consumer C CXX)
+set(CMAKE_CXX_STANDARD 20)
+find_package(seamstream 0.1 CONFIG REQUIRED)
+add_executable(consumer_cpp main.cpp)
+target_link_libraries(consumer_cpp PRIVATE seamstream::core)
+add_executable(consumer_c main.c)
+target_link_libraries(consumer_c PRIVATE seamstream::c)
+set_target_properties(consumer_c PROPERTIES LINKER_LANGUAGE CXX)
