@@ -18,7 +18,8 @@ packages=(
 
 # --cross: also the cross compilers and qemu-user for the ARM targets (toolchains/).
 if [ "${1:-}" = "--cross" ]; then
-  packages+=(g++-aarch64-linux-gnu qemu-user gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib)
+  packages+=(g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user gcc-arm-none-eabi libnewlib-arm-none-eabi
+            libstdc++-arm-none-eabi-newlib)
 fi
 
 missing=()
