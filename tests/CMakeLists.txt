@@ -61,4 +61,7 @@ target_compile_options(seamstream_abi_test PRIVATE -Wall -Wextra -pedantic)
 target_link_libraries(seamstream_abi_test PRIVATE seamstream_c m)
 add_test(NAME CAbi.Core COMMAND seamstream_abi_test)
 add_test(NAME CAbi.Example COMMAND seamstream_c_example)
-add_test(NAME Package.InstallAndConsume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/check_install.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+# The installed libraries of a sanitizer build need the sanitizer runtime to link: checked in the plain build.
+if(NOT SEAMSTREAM_SANITIZE)
+  add_test(NAME Package.InstallAndConsume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/check_install.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+endif()
