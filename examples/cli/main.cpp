@@ -194,8 +194,7 @@ int cmd_simplify(const Args& a) {
   const std::size_t need = ss::Simplifier::required_bytes(cfg, bud);
   if (need == 0) die("invalid budget");
   std::unique_ptr<unsigned char[]> raw(new unsigned char[need + ss::kArenaAlignment]);
-  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.get()) + ss::kArenaAlignment - 1) /
-                                        ss::kArenaAlignment * ss::kArenaAlignment);
+  void* arena = ss::align_up(raw.get(), ss::kArenaAlignment);
   ss::Simplifier* stage = ss::Simplifier::create(cfg, bud, arena, need, &SimplifyRun::on_emit, &run, &st);
   if (!stage) die(std::string("configuration rejected: ") + ss::status_name(st));
 
@@ -538,7 +537,7 @@ int cmd_bench_memory(const Args& a) {
   const ss::Budget bud = ss::budget_for_sim(sc);
   const std::size_t need = ss::Simplifier::required_bytes(cfg, bud);
   std::unique_ptr<unsigned char[]> raw(new unsigned char[need + 16]);
-  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.get()) + 15) / 16 * 16);
+  void* arena = ss::align_up(raw.get(), 16);
   std::uint64_t kept = 0;
   ss::Status st;
   ss::Simplifier* s = ss::Simplifier::create(cfg, bud, arena, need, discard, &kept, &st);

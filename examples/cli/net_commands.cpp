@@ -364,7 +364,7 @@ int cmd_run(const Args& a) {
   ss::Budget bud;
   const std::size_t need = ss::Simplifier::required_bytes(cfg, bud);
   std::unique_ptr<unsigned char[]> raw(new unsigned char[need + 16]);
-  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.get()) + 15) / 16 * 16);
+  void* arena = ss::align_up(raw.get(), 16);
   Pipeline pl;
   ss::Status st;
   pl.stage = ss::Simplifier::create(cfg, bud, arena, need, &Pipeline::on_emit, &pl, &st);
@@ -437,7 +437,7 @@ int cmd_run(const Args& a) {
     auto rd = dr::PcapReader::open(src.substr(5), &err);
     if (!rd) die(err, 1);
     pr::Reassembler* re = pr::Reassembler::create(
-        rcfg, reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(rmem.data()) + 15) / 16 * 16), rmem.size() - 16,
+        rcfg, ss::align_up(rmem.data(), 16), rmem.size() - 16,
         [](void* c, const ss::Scanline& l) { static_cast<Pipeline*>(c)->push(l); }, &pl);
     pr::Ingest ingest(re, scanner);
     const double speed = num(a, "--speed", 1.0);  // 0: as fast as possible
@@ -492,7 +492,7 @@ int cmd_run(const Args& a) {
       std::uint64_t ring_full = 0;
     } rxc{&ring};
     pr::Reassembler* re = pr::Reassembler::create(
-        rcfg, reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(rmem.data()) + 15) / 16 * 16), rmem.size() - 16,
+        rcfg, ss::align_up(rmem.data(), 16), rmem.size() - 16,
         [](void* c, const ss::Scanline& l) {
           auto* x = static_cast<RxCtx*>(c);
           if (!x->ring->try_push(l)) ++x->ring_full;
@@ -661,7 +661,7 @@ struct LinkRun {
       die("bad frame size");
     ss::Status st;
     ss::Simplifier* s = ss::Simplifier::create(
-        cfg, bud, reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(mem.data()) + 15) / 16 * 16), need,
+        cfg, bud, ss::align_up(mem.data(), 16), need,
         [](void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
           auto* x = static_cast<Ctx*>(c);
           x->res->kept += n;

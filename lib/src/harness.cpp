@@ -12,8 +12,7 @@ std::unique_ptr<Harness> Harness::make(const Config& cfg, const Budget& budget, 
   }
   auto h = std::unique_ptr<Harness>(new Harness());
   h->raw_.reset(new unsigned char[need + kArenaAlignment]);
-  auto addr = reinterpret_cast<std::uintptr_t>(h->raw_.get());
-  void* arena = reinterpret_cast<void*>((addr + kArenaAlignment - 1) / kArenaAlignment * kArenaAlignment);
+  void* arena = align_up(h->raw_.get(), kArenaAlignment);
   Status st = Status::kOk;
   h->stage_ = Simplifier::create(cfg, budget, arena, need, &Harness::on_emit, h.get(), &st);
   if (h->stage_ == nullptr) {
