@@ -2,7 +2,10 @@
 // (ISO-TP over a SOCK_SEQPACKET socketpair standing in for SocketCAN, or UDP on loopback) ->
 // receiver -> decoder, with authentication; and a link that is down.
 #include <gtest/gtest.h>
+#include <linux/can.h>
+#include <linux/can/error.h>
 #include <sys/socket.h>
+#include <unistd.h>
 
 #include <thread>
 #include <vector>
@@ -139,4 +142,26 @@ TEST(RobotLink, BudgetHoldsInEveryOneSecondWindow) {
   EXPECT_LE(sink.limiter().peak_window_bytes(), 10000u);
   EXPECT_GE(sink.stats().frames_sent, 40u);  // ~10 a second for 5 s
   EXPECT_GT(sink.stats().dropped, 0u);
+}
+
+TEST(RobotLink, BusOffErrorFramesAreCountedAndSurvived) {
+  int sv[2];
+  ASSERT_EQ(socketpair(AF_UNIX, SOCK_SEQPACKET, 0, sv), 0);
+  auto rx = dr::CanSocket::adopt(sv[0], false);
+  // What the kernel delivers with CAN_RAW_ERR_FILTER set: an error frame with CAN_ERR_BUSOFF.
+  can_frame err{};
+  err.can_id = CAN_ERR_FLAG | CAN_ERR_BUSOFF;
+  err.len = 8;
+  ASSERT_EQ(::write(sv[1], &err, sizeof err), static_cast<ssize_t>(sizeof err));
+  can_frame ok{};
+  ok.can_id = 0x6A1;
+  ok.len = 3;
+  ok.data[0] = 0x30;
+  ASSERT_EQ(::write(sv[1], &ok, sizeof ok), static_cast<ssize_t>(sizeof ok));
+  pi::CanFrame f;
+  ASSERT_TRUE(rx->read(&f, 100));  // the error frame is counted, the next real frame returned
+  EXPECT_EQ(f.id, 0x6A1u);
+  EXPECT_EQ(rx->stats().bus_off, 1u);
+  EXPECT_EQ(rx->stats().error_frames, 1u);
+  ::close(sv[1]);
 }

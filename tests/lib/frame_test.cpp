@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -10,6 +11,7 @@
 #include "seamstream/bytes.hpp"
 #include "seamstream/crc32c.hpp"
 #include "seamstream/drivers/auth.hpp"
+#include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/proto/frame.hpp"
 #include "seamstream/rng.hpp"
 
@@ -231,4 +233,42 @@ TEST(Frame, CReceiverAbiDecodesWhatTheEncoderWrote) {
   EXPECT_EQ(accepted, frames);
   EXPECT_EQ(got, points);
   EXPECT_EQ(got_steep, steep);
+}
+
+TEST(Frame, RealScansRoundTripAtTheQuantum) {
+  // The real scans of tests/data (in millimetres), every finite point, in cells of 64.
+  for (const char* name : {"table_scene_mug_stereo_textured.pcd", "bun0.pcd"}) {
+    std::string err;
+    auto rd = seamstream::io::CloudReader::open((std::filesystem::path(SEAMSTREAM_TEST_DATA) / name).string(), &err);
+    ASSERT_TRUE(rd) << err;
+    std::vector<Point> pts(4096), all;
+    std::vector<unsigned char> ex(4096 * 64);
+    for (long n; (n = rd->read(pts.data(), ex.data(), pts.size(), &err)) > 0;)
+      for (long i = 0; i < n; ++i) {
+        Point p = pts[static_cast<std::size_t>(i)];
+        if (std::isnan(p.x_mm) || std::isnan(p.y_mm) || std::isnan(p.z_mm)) continue;
+        p.x_mm *= 1000.0f;  // PCL data is in metres
+        p.y_mm *= 1000.0f;
+        p.z_mm *= 1000.0f;
+        all.push_back(p);
+      }
+    ASSERT_GT(all.size(), 300u);
+    fr::EncoderConfig ec;
+    fr::Encoder enc;
+    Frames f;
+    ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
+    for (std::size_t i = 0; i < all.size(); i += 64)
+      enc.add_cell(all.data() + i, std::min<std::size_t>(64, all.size() - i), PointClass::kFlat, 0, 0);
+    enc.flush();
+    fr::Receiver rx;
+    Got g;
+    rx.init(nullptr, &Got::fn, &g);
+    for (const auto& fm : f.v) ASSERT_EQ(rx.receive(fm.data(), fm.size()), fr::Result::kOk);
+    ASSERT_EQ(g.pts.size(), all.size()) << name;
+    for (std::size_t i = 0; i < all.size(); ++i) {
+      ASSERT_EQ(quant(g.pts[i].x_mm, 0.01), quant(all[i].x_mm, 0.01)) << name << " point " << i;
+      ASSERT_EQ(quant(g.pts[i].y_mm, 0.01), quant(all[i].y_mm, 0.01));
+      ASSERT_EQ(quant(g.pts[i].z_mm, 0.01), quant(all[i].z_mm, 0.01));
+    }
+  }
 }
