@@ -38,6 +38,13 @@ cmake --build build-aarch64 -j"$jobs"
 (cd build-aarch64 && ctest -j"$jobs" --output-on-failure)
 t4=$(date +%s)
 
+echo "== armhf: the same tests, 32-bit, under qemu-arm"
+cmake -S . -B build-armhf -DCMAKE_TOOLCHAIN_FILE=toolchains/arm-linux-gnueabihf.cmake -DCMAKE_BUILD_TYPE=Release \
+  -DSEAMSTREAM_HOST=OFF -DSEAMSTREAM_CROSS_TESTS=ON >/dev/null
+cmake --build build-armhf -j"$jobs"
+(cd build-armhf && ctest -j"$jobs" --output-on-failure)
+t4b=$(date +%s)
+
 echo "== Cortex-M7: bare-metal library and firmware image"
 cmake -S . -B build-m7 -DCMAKE_TOOLCHAIN_FILE=toolchains/arm-none-eabi-cortex-m7.cmake -DCMAKE_BUILD_TYPE=MinSizeRel \
   -DSEAMSTREAM_HOST=OFF >/dev/null
@@ -45,4 +52,4 @@ cmake --build build-m7 -j"$jobs"
 bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_firmware.elf
 t5=$(date +%s)
 
-echo "== timing: release $((t1 - t0)) s, sanitizers $((t2 - t1)) s, fuzz $((t3 - t2)) s, aarch64 $((t4 - t3)) s, cortex-m7 $((t5 - t4)) s"
+echo "== timing: release $((t1 - t0)) s, sanitizers $((t2 - t1)) s, fuzz $((t3 - t2)) s, aarch64 $((t4 - t3)) s, armhf $((t4b - t4)) s, cortex-m7 $((t5 - t4b)) s"

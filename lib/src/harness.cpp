@@ -73,7 +73,7 @@ MethodResult run_method_on_sim(const SimConfig& sc, Mode mode, float target_keep
   r.derived = h->stage().derived();
   // The paper's total is measured points: 'no data' slots (NaN) are not points.
   r.slots = off;
-  r.points_in = off - r.stats.rejected_nonfinite;
+  r.points_in = off - static_cast<std::size_t>(r.stats.rejected_nonfinite);
   r.points_out = h->kept.size();
   r.reduction_rate = r.points_in ? static_cast<double>(r.points_out) / static_cast<double>(r.points_in) : 0.0;
   for (const Point& p : all)
