@@ -190,13 +190,10 @@ int cmd_simplify(const Args& a) {
     cfg.max_cell_age_points = static_cast<std::uint32_t>(kRing - hold);
     if (stride) run.ring.resize(kRing * stride);
   }
-  ss::Status st;
-  const std::size_t need = ss::Simplifier::required_bytes(cfg, bud);
-  if (need == 0) die("invalid budget");
-  std::unique_ptr<unsigned char[]> raw(new unsigned char[need + ss::kArenaAlignment]);
-  void* arena = ss::align_up(raw.get(), ss::kArenaAlignment);
-  ss::Simplifier* stage = ss::Simplifier::create(cfg, bud, arena, need, &SimplifyRun::on_emit, &run, &st);
-  if (!stage) die(std::string("configuration rejected: ") + ss::status_name(st));
+  std::string herr;
+  auto harness = ss::Harness::make(cfg, bud, &herr, &SimplifyRun::on_emit, &run);
+  if (!harness) die(herr);
+  ss::Simplifier* stage = &harness->stage();
 
   Progress progress(!a.has("--quiet"));
   double seconds = 0;
@@ -535,13 +532,12 @@ int cmd_bench_memory(const Args& a) {
   ss::ProfileSim sim(sc);
   ss::Config cfg;
   const ss::Budget bud = ss::budget_for_sim(sc);
-  const std::size_t need = ss::Simplifier::required_bytes(cfg, bud);
-  std::unique_ptr<unsigned char[]> raw(new unsigned char[need + 16]);
-  void* arena = ss::align_up(raw.get(), 16);
   std::uint64_t kept = 0;
-  ss::Status st;
-  ss::Simplifier* s = ss::Simplifier::create(cfg, bud, arena, need, discard, &kept, &st);
-  if (!s) die("configuration rejected");
+  std::string err;
+  auto h = ss::Harness::make(cfg, bud, &err, discard, &kept);
+  if (!h) die(err);
+  ss::Simplifier* s = &h->stage();
+  const std::size_t need = s->state_bytes();
   std::vector<ss::Point> buf(sim.max_points());
   ss::Scanline l;
   while (sim.next(buf.data(), &l)) (void)s->push(l);

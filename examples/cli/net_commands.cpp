@@ -20,6 +20,7 @@
 #include "seamstream/drivers/pcap_io.hpp"
 #include "seamstream/drivers/scanline_ring.hpp"
 #include "seamstream/drivers/udp.hpp"
+#include "seamstream/harness.hpp"
 #include "seamstream/proto/ingest.hpp"
 #include "seamstream/proto/link.hpp"
 #include "seamstream/proto/vlp16.hpp"
@@ -361,15 +362,11 @@ int cmd_run(const Args& a) {
                   "--ring-points", "--sink", "--key", "--budget-bps", "--frame-bytes", "--quantum-mm", "--queue"});
   if (src.empty()) die("run needs --source udp://ADDR:PORT | pcap:FILE | file:CLOUD");
   ss::Config cfg = stage_config(a);
-  ss::Budget bud;
-  const std::size_t need = ss::Simplifier::required_bytes(cfg, bud);
-  std::unique_ptr<unsigned char[]> raw(new unsigned char[need + 16]);
-  void* arena = ss::align_up(raw.get(), 16);
   Pipeline pl;
-  ss::Status st;
-  pl.stage = ss::Simplifier::create(cfg, bud, arena, need, &Pipeline::on_emit, &pl, &st);
-  if (!pl.stage) die(std::string("configuration rejected: ") + ss::status_name(st));
   std::string err;
+  auto harness = ss::Harness::make(cfg, ss::Budget{}, &err, &Pipeline::on_emit, &pl);
+  if (!harness) die(err);
+  pl.stage = &harness->stage();
   if (a.has("--out")) {
     pl.writer = ss::io::CloudWriter::create(a.get("--out"), {{"intensity", {'F', 4}, 0}, {"tag", {'U', 4}, 4}}, &err);
     if (!pl.writer) die(err, 1);
@@ -613,10 +610,6 @@ struct LinkRun {
 
   Result go() {
     Result res;
-    ss::Config cfg;
-    ss::Budget bud;
-    const std::size_t need = ss::Simplifier::required_bytes(cfg, bud);
-    std::vector<unsigned char> mem(need + 16);
     struct Ctx {
       LinkRun* run;
       Result* res;
@@ -659,16 +652,18 @@ struct LinkRun {
           ++x->res->frames;
         }, &ctx))
       die("bad frame size");
-    ss::Status st;
-    ss::Simplifier* s = ss::Simplifier::create(
-        cfg, bud, ss::align_up(mem.data(), 16), need,
+    std::string err;
+    auto harness = ss::Harness::make(
+        ss::Config{}, ss::Budget{}, &err,
         [](void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
           auto* x = static_cast<Ctx*>(c);
           x->res->kept += n;
           for (std::size_t i = 0; i < n; ++i) x->labels.push_back(static_cast<std::uint8_t>(ss::sim_label(p[i].tag)));
           x->enc.add_cell(p, n, cell.cls, x->line_ts, 0);
         },
-        &ctx, &st);
+        &ctx);
+    if (!harness) die(err);
+    ss::Simplifier* s = &harness->stage();
     // The link as the sink drives it: a frame goes when the last second's bytes plus its own stay
     // within the budget (the one-second window of drivers/frame_sink.hpp).
     auto pump = [&](double t) {

@@ -4,7 +4,8 @@
 
 namespace seamstream {
 
-std::unique_ptr<Harness> Harness::make(const Config& cfg, const Budget& budget, std::string* err) {
+std::unique_ptr<Harness> Harness::make(const Config& cfg, const Budget& budget, std::string* err, EmitFn emit,
+                                       void* emit_ctx) {
   const std::size_t need = Simplifier::required_bytes(cfg, budget);
   if (need == 0) {
     if (err) *err = "invalid budget (zero capacity, travel_slabs not a power of two, or points_per_cell > window_points)";
@@ -14,7 +15,8 @@ std::unique_ptr<Harness> Harness::make(const Config& cfg, const Budget& budget, 
   h->raw_.reset(new unsigned char[need + kArenaAlignment]);
   void* arena = align_up(h->raw_.get(), kArenaAlignment);
   Status st = Status::kOk;
-  h->stage_ = Simplifier::create(cfg, budget, arena, need, &Harness::on_emit, h.get(), &st);
+  h->stage_ = emit ? Simplifier::create(cfg, budget, arena, need, emit, emit_ctx, &st)
+                   : Simplifier::create(cfg, budget, arena, need, &Harness::on_emit, h.get(), &st);
   if (h->stage_ == nullptr) {
     if (err) *err = std::string("configuration rejected: ") + status_name(st);
     return nullptr;

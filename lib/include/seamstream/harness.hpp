@@ -16,8 +16,10 @@ namespace seamstream {
 
 class Harness {
  public:
-  /// Null (and *err set) when the config or budget is rejected.
-  static std::unique_ptr<Harness> make(const Config& cfg, const Budget& budget, std::string* err);
+  /// Owns an arena of the right size and a Simplifier in it. Null (and *err set) when the config or
+  /// budget is rejected. With `emit`, finished cells go to the caller's callback instead of `kept`.
+  static std::unique_ptr<Harness> make(const Config& cfg, const Budget& budget, std::string* err,
+                                       EmitFn emit = nullptr, void* emit_ctx = nullptr);
 
   Simplifier& stage() { return *stage_; }
   const Simplifier& stage() const { return *stage_; }
