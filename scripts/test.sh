@@ -31,18 +31,20 @@ build/bin/make_fuzz_corpus tests/data/sspf_clean.pcap "$corpus"
 build-fuzz/fuzz_ingest -max_total_time=60 -print_final_stats=1 "$corpus" 2>&1 | tail -4
 t3=$(date +%s)
 
+# The core's tests cross-built for an ARM Linux target and run under qemu-user.
+cross_tests() {  # NAME TOOLCHAIN
+  cmake -S . -B "build-$1" -DCMAKE_TOOLCHAIN_FILE="toolchains/$2.cmake" -DCMAKE_BUILD_TYPE=Release \
+    -DSEAMSTREAM_HOST=OFF -DSEAMSTREAM_CROSS_TESTS=ON >/dev/null
+  cmake --build "build-$1" -j"$jobs"
+  (cd "build-$1" && ctest -j"$jobs" --output-on-failure)
+}
+
 echo "== aarch64: cross-built core tests under qemu-aarch64"
-cmake -S . -B build-aarch64 -DCMAKE_TOOLCHAIN_FILE=toolchains/aarch64-linux-gnu.cmake -DCMAKE_BUILD_TYPE=Release \
-  -DSEAMSTREAM_HOST=OFF -DSEAMSTREAM_CROSS_TESTS=ON >/dev/null
-cmake --build build-aarch64 -j"$jobs"
-(cd build-aarch64 && ctest -j"$jobs" --output-on-failure)
+cross_tests aarch64 aarch64-linux-gnu
 t4=$(date +%s)
 
 echo "== armhf: the same tests, 32-bit, under qemu-arm"
-cmake -S . -B build-armhf -DCMAKE_TOOLCHAIN_FILE=toolchains/arm-linux-gnueabihf.cmake -DCMAKE_BUILD_TYPE=Release \
-  -DSEAMSTREAM_HOST=OFF -DSEAMSTREAM_CROSS_TESTS=ON >/dev/null
-cmake --build build-armhf -j"$jobs"
-(cd build-armhf && ctest -j"$jobs" --output-on-failure)
+cross_tests armhf arm-linux-gnueabihf
 t4b=$(date +%s)
 
 echo "== Cortex-M7: bare-metal library and firmware image"
