@@ -1,16 +1,33 @@
-# seamstream core: pure C++, no OS calls, no heap after init, no exceptions, no RTTI.
+# lib/: the embedded core, one folder per stage (see docs/algorithm.md, "Where the code lives").
+#   core/      vocabulary (Point, Scanline, Status), arena carving, CRC-32C, the seeded generator
+#   window/    octree codes and the live cell window (table, slabs, age FIFO)
+#   calibrate/ cell size from the first scanlines (spacing, travel step, range noise)
+#   classify/  per-cell quadric fit and the adaptive curvature threshold
+#   reduce/    the samplers (random, sub-cube gravity/box) and the keep-rate controller
+#   proto/     wire formats: SSPF profiles in, SSRF frames out, ISO-TP, VLP-16
+#   simplifier.cpp: the one place that orchestrates the stages
+#   host/      simulator, metrics, harness: never compiled for bare metal
+# Pure C++, no OS calls, no heap after init, no exceptions, no RTTI.
 add_library(seamstream_core STATIC
-  src/curvature.cpp
-  src/rng.cpp
+  src/core/crc32c.cpp
+  src/core/rng.cpp
+  src/core/status.cpp
+  src/window/cell_window.cpp
+  src/calibrate/calibration.cpp
+  src/classify/curvature.cpp
+  src/classify/cell_curvature.cpp
+  src/classify/threshold.cpp
+  src/reduce/random_sampler.cpp
+  src/reduce/subcube_reducer.cpp
+  src/reduce/rate_control.cpp
   src/simplifier.cpp
-  src/crc32c.cpp
-  src/proto_profile.cpp
-  src/proto_reassembler.cpp
-  src/proto_vlp16.cpp
-  src/proto_ingest.cpp
-  src/proto_frame.cpp
-  src/proto_isotp.cpp
-  src/proto_link.cpp)
+  src/proto/profile.cpp
+  src/proto/reassembler.cpp
+  src/proto/vlp16.cpp
+  src/proto/ingest.cpp
+  src/proto/frame.cpp
+  src/proto/isotp.cpp
+  src/proto/link.cpp)
 target_include_directories(seamstream_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 # Eigen is header-only and used only inside the .cpp files: consumers of the installed library need nothing.
@@ -19,23 +36,22 @@ target_compile_options(seamstream_core PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fn
 # Eigen: fixed-size types only, never touch the heap.
 target_compile_definitions(seamstream_core PRIVATE EIGEN_NO_MALLOC EIGEN_NO_DEBUG)
 add_library(seamstream::core ALIAS seamstream_core)
-
-# Simulator: streaming, allocation-free, usable on target as a self-test source.
-add_library(seamstream_sim STATIC src/sim.cpp)
-target_link_libraries(seamstream_sim PUBLIC seamstream_core)
-target_include_directories(seamstream_sim PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
-target_compile_options(seamstream_sim PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fno-exceptions -fno-rtti -fno-math-errno)
-add_library(seamstream::sim ALIAS seamstream_sim)
-
-if(SEAMSTREAM_HOST OR SEAMSTREAM_CROSS_TESTS)
-  # Host-side quality metrics (allocate freely).
-  add_library(seamstream_metrics STATIC src/metrics.cpp src/harness.cpp)
-  target_link_libraries(seamstream_metrics PUBLIC seamstream_core seamstream_sim)
-  target_compile_options(seamstream_metrics PRIVATE ${SEAMSTREAM_STRICT_WARNINGS})
-endif()
-
-install(TARGETS seamstream_core seamstream_sim EXPORT seamstreamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/seamstream DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
-        PATTERN "harness.hpp" EXCLUDE PATTERN "metrics.hpp" EXCLUDE)
 set_target_properties(seamstream_core PROPERTIES EXPORT_NAME core)
-set_target_properties(seamstream_sim PROPERTIES EXPORT_NAME sim)
+install(TARGETS seamstream_core EXPORT seamstreamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/seamstream DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+        PATTERN "metrics.hpp" EXCLUDE PATTERN "harness.hpp" EXCLUDE)
+
+if(NOT SEAMSTREAM_BARE_METAL)
+  # host/: the simulator (streaming and allocation-free itself, installed as seamstream::sim) and the
+  # metrics and harness, which allocate freely.
+  add_library(seamstream_sim STATIC src/host/sim.cpp)
+  target_link_libraries(seamstream_sim PUBLIC seamstream_core)
+  target_compile_options(seamstream_sim PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fno-exceptions -fno-rtti -fno-math-errno)
+  add_library(seamstream::sim ALIAS seamstream_sim)
+  set_target_properties(seamstream_sim PROPERTIES EXPORT_NAME sim)
+  install(TARGETS seamstream_sim EXPORT seamstreamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+
+  add_library(seamstream_host STATIC src/host/metrics.cpp src/host/harness.cpp)
+  target_link_libraries(seamstream_host PUBLIC seamstream_core seamstream_sim)
+  target_compile_options(seamstream_host PRIVATE ${SEAMSTREAM_STRICT_WARNINGS})
+endif()

@@ -6,6 +6,7 @@ add_executable(seamstream_tests
   lib/octree_test.cpp
   lib/curvature_test.cpp
   lib/simplifier_test.cpp
+  lib/regression_test.cpp
   lib/table2_test.cpp
   lib/proto_test.cpp
   lib/frame_test.cpp
@@ -17,7 +18,7 @@ add_executable(seamstream_tests
   drivers/isotp_test.cpp
   drivers/robot_link_test.cpp)
 target_include_directories(seamstream_tests PRIVATE lib)
-target_link_libraries(seamstream_tests PRIVATE seamstream_metrics seamstream_cloudio seamstream_net seamstream_auth GTest::gtest_main)
+target_link_libraries(seamstream_tests PRIVATE seamstream_host seamstream_cloudio seamstream_net seamstream_auth GTest::gtest_main)
 target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
                            SEAMSTREAM_RX_C_TEST="$<TARGET_FILE:seamstream_rx_c_test>")
 target_compile_options(seamstream_tests PRIVATE ${SEAMSTREAM_HOST_WARNINGS})

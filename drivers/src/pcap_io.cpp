@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cstring>
 
-#include "seamstream/bytes.hpp"
+#include "seamstream/core/bytes.hpp"
 
 namespace seamstream::drivers {
 

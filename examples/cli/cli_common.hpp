@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "seamstream/sim.hpp"
+#include "seamstream/host/sim.hpp"
 #include "seamstream/simplifier.hpp"
 
 namespace ss = seamstream;

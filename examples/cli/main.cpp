@@ -25,8 +25,8 @@
 #include "cli_common.hpp"
 #include "picture.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
-#include "seamstream/harness.hpp"
-#include "seamstream/sim.hpp"
+#include "seamstream/host/harness.hpp"
+#include "seamstream/host/sim.hpp"
 #include "seamstream/simplifier.hpp"
 
 using namespace cli;

@@ -20,7 +20,7 @@
 #include "seamstream/drivers/pcap_io.hpp"
 #include "seamstream/drivers/scanline_ring.hpp"
 #include "seamstream/drivers/udp.hpp"
-#include "seamstream/harness.hpp"
+#include "seamstream/host/harness.hpp"
 #include "seamstream/proto/ingest.hpp"
 #include "seamstream/proto/link.hpp"
 #include "seamstream/proto/vlp16.hpp"

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "seamstream/types.hpp"
+#include "seamstream/core/types.hpp"
 
 class Picture {
  public:

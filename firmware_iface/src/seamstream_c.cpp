@@ -10,19 +10,10 @@
 
 namespace ss = seamstream;
 
-namespace {
-// Tables are carved out of the 16-aligned arena at 16-aligned offsets; going through void* says
-// so to -Wcast-align (ARM), which cannot see the alignment.
-template <class T>
-inline T* carve(unsigned char* p) noexcept {
-  return static_cast<T*>(static_cast<void*>(p));
-}
-}  // namespace
 namespace fr = seamstream::proto::frame;
 
 namespace {
 constexpr std::uint32_t kMagic = 0x53534331u;  // "SSC1"
-constexpr std::size_t align16(std::size_t v) { return (v + 15) / 16 * 16; }
 }  // namespace
 
 struct ss_instance {
@@ -66,23 +57,25 @@ bool to_cpp(const ss_config* c, const ss_budget* b, ss::Config* cfg, ss::Budget*
 }
 
 struct Layout {
-  std::size_t stage, out, enc, frames, total;
+  unsigned char* stage;
+  ss_out_point* out;
+  void* enc;
+  std::uint8_t* frames;
+  std::size_t total;
 };
 
-Layout layout(const ss_config* c, const ss_budget* b, std::size_t stage_bytes) {
+// One layout for ss_required_bytes and ss_init: with a null base it only counts.
+Layout layout(void* base, const ss_config* c, const ss_budget* b, std::size_t stage_bytes) {
+  ss::ArenaLayout a(base);
   Layout l{};
-  std::size_t o = align16(sizeof(ss_instance));
-  l.stage = o;
-  o = align16(o + stage_bytes);
-  l.out = o;
-  o = align16(o + sizeof(ss_out_point) * b->output_points);
+  (void)a.take<ss_instance>(1);
+  l.stage = a.take<unsigned char>(stage_bytes);
+  l.out = a.take<ss_out_point>(b->output_points);
   if (c->frames) {
-    l.enc = o;
-    o = align16(o + sizeof(fr::Encoder));
-    l.frames = o;
-    o = align16(o + static_cast<std::size_t>(b->output_frames) * (4 + c->frame_bytes));
+    l.enc = a.take<fr::Encoder>(1);
+    l.frames = a.take<std::uint8_t>(static_cast<std::size_t>(b->output_frames) * (4 + c->frame_bytes));
   }
-  l.total = o;
+  l.total = a.bytes();
   return l;
 }
 
@@ -158,7 +151,7 @@ size_t ss_required_bytes(const ss_config* c, const ss_budget* b) {
   if (!to_cpp(c, b, &cfg, &bud)) return 0;
   const std::size_t stage = ss::Simplifier::required_bytes(cfg, bud);
   if (stage == 0) return 0;
-  return layout(c, b, stage).total;
+  return layout(nullptr, c, b, stage).total;
 }
 
 ss_status ss_init(void* mem, size_t len, const ss_config* c, const ss_budget* b, ss_instance** out) {
@@ -168,14 +161,13 @@ ss_status ss_init(void* mem, size_t len, const ss_config* c, const ss_budget* b,
   if (!to_cpp(c, b, &cfg, &bud)) return SS_ERR_ARGUMENT;
   const std::size_t stage_bytes = ss::Simplifier::required_bytes(cfg, bud);
   if (stage_bytes == 0) return SS_ERR_ARGUMENT;
-  if (reinterpret_cast<std::uintptr_t>(mem) % 16 != 0) return SS_ERR_MISALIGNED;
-  const Layout l = layout(c, b, stage_bytes);
+  if (!ss::arena_aligned(mem)) return SS_ERR_MISALIGNED;
+  const Layout l = layout(mem, c, b, stage_bytes);
   if (len < l.total) return SS_ERR_TOO_SMALL;
-  auto* base = static_cast<unsigned char*>(mem);
-  auto* s = new (base) ss_instance();
+  auto* s = new (mem) ss_instance();
   s->magic = 0;
   s->cfg = cfg;
-  s->out = carve<ss_out_point>(base + l.out);
+  s->out = l.out;
   s->out_cap = b->output_points;
   s->out_head = s->out_count = 0;
   s->enc = nullptr;
@@ -183,15 +175,15 @@ ss_status ss_init(void* mem, size_t len, const ss_config* c, const ss_budget* b,
   s->frames_dropped = 0;
   s->line_ts = 0;
   ss::Status st;
-  s->stage = ss::Simplifier::create(cfg, bud, base + l.stage, stage_bytes, &on_cell, s, &st);
+  s->stage = ss::Simplifier::create(cfg, bud, l.stage, stage_bytes, &on_cell, s, &st);
   if (s->stage == nullptr) return st == ss::Status::kMisaligned ? SS_ERR_MISALIGNED : SS_ERR_ARGUMENT;
   if (c->frames) {
-    s->enc = new (base + l.enc) fr::Encoder();
+    s->enc = new (l.enc) fr::Encoder();
     fr::EncoderConfig ec;
     ec.max_frame_bytes = c->frame_bytes;
     ec.quantum_nm = c->quantum_nm;
     if (!s->enc->init(ec, &on_frame, s)) return SS_ERR_ARGUMENT;
-    s->frames = base + l.frames;
+    s->frames = l.frames;
     s->frame_cap = b->output_frames;
     s->frame_slot = 4 + c->frame_bytes;
   }

@@ -7,8 +7,8 @@
 #include <memory>
 #include <vector>
 
-#include "seamstream/harness.hpp"
-#include "seamstream/sim.hpp"
+#include "seamstream/host/harness.hpp"
+#include "seamstream/host/sim.hpp"
 #include "seamstream/simplifier.hpp"
 
 namespace ss = seamstream;

@@ -5,10 +5,10 @@ set(BUILD_GMOCK OFF CACHE BOOL "" FORCE)
 add_subdirectory(/usr/src/googletest ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
 include(GoogleTest)
 set(dir ${CMAKE_CURRENT_SOURCE_DIR}/..)
-add_executable(seamstream_core_tests ${dir}/lib/octree_test.cpp ${dir}/lib/curvature_test.cpp ${dir}/lib/simplifier_test.cpp
+add_executable(seamstream_core_tests ${dir}/lib/octree_test.cpp ${dir}/lib/curvature_test.cpp ${dir}/lib/simplifier_test.cpp ${dir}/lib/regression_test.cpp
                ${dir}/lib/table2_test.cpp ${dir}/lib/proto_test.cpp)
 target_include_directories(seamstream_core_tests PRIVATE ${dir}/lib)
-target_link_libraries(seamstream_core_tests PRIVATE seamstream_metrics gtest_main)
+target_link_libraries(seamstream_core_tests PRIVATE seamstream_host gtest_main)
 gtest_discover_tests(seamstream_core_tests DISCOVERY_TIMEOUT 300 PROPERTIES TIMEOUT 1200)
 
 add_executable(seamstream_abi_test ${dir}/c/abi_test.c)

@@ -10,7 +10,7 @@
 
 #include "seamstream/drivers/pcap_io.hpp"
 #include "seamstream/proto/ingest.hpp"
-#include "seamstream/sim.hpp"
+#include "seamstream/host/sim.hpp"
 #include "seamstream/simplifier.hpp"
 
 namespace dr = seamstream::drivers;

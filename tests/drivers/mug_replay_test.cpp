@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "seamstream/drivers/cloud_io.hpp"
-#include "seamstream/harness.hpp"
+#include "seamstream/host/harness.hpp"
 
 namespace ss = seamstream;
 

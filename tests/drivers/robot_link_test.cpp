@@ -15,7 +15,7 @@
 #include "seamstream/drivers/frame_sink.hpp"
 #include "seamstream/drivers/udp.hpp"
 #include "seamstream/proto/frame.hpp"
-#include "seamstream/rng.hpp"
+#include "seamstream/core/rng.hpp"
 
 namespace dr = seamstream::drivers;
 namespace fr = seamstream::proto::frame;

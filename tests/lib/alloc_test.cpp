@@ -8,7 +8,7 @@
 #include <new>
 #include <vector>
 
-#include "seamstream/sim.hpp"
+#include "seamstream/host/sim.hpp"
 #include "seamstream/simplifier.hpp"
 
 extern "C" void* __libc_malloc(std::size_t);

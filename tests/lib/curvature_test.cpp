@@ -1,11 +1,11 @@
-#include "seamstream/curvature.hpp"
+#include "seamstream/classify/curvature.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <vector>
 
-#include "seamstream/rng.hpp"
+#include "seamstream/core/rng.hpp"
 
 using seamstream::fit_mean_curvature;
 using seamstream::Point;

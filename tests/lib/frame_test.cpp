@@ -8,12 +8,12 @@
 #include <cstring>
 #include <vector>
 
-#include "seamstream/bytes.hpp"
-#include "seamstream/crc32c.hpp"
+#include "seamstream/core/bytes.hpp"
+#include "seamstream/core/crc32c.hpp"
 #include "seamstream/drivers/auth.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/proto/frame.hpp"
-#include "seamstream/rng.hpp"
+#include "seamstream/core/rng.hpp"
 
 namespace fr = seamstream::proto::frame;
 using seamstream::Point;

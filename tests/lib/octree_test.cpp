@@ -1,4 +1,4 @@
-#include "seamstream/octree.hpp"
+#include "seamstream/window/octree.hpp"
 
 #include <gtest/gtest.h>
 

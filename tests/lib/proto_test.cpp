@@ -4,8 +4,8 @@
 #include <cstring>
 #include <vector>
 
-#include "seamstream/bytes.hpp"
-#include "seamstream/crc32c.hpp"
+#include "seamstream/core/bytes.hpp"
+#include "seamstream/core/crc32c.hpp"
 #include "seamstream/proto/ingest.hpp"
 #include "seamstream/proto/profile.hpp"
 #include "seamstream/proto/reassembler.hpp"

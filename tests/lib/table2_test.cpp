@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <ostream>
 
-#include "seamstream/harness.hpp"
+#include "seamstream/host/harness.hpp"
 
 namespace ss = seamstream;
 

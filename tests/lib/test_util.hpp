@@ -3,8 +3,8 @@
 
 #include <vector>
 
-#include "seamstream/harness.hpp"
-#include "seamstream/sim.hpp"
+#include "seamstream/host/harness.hpp"
+#include "seamstream/host/sim.hpp"
 
 namespace seamstream::test {
 

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "seamstream/bytes.hpp"
-#include "seamstream/crc32c.hpp"
+#include "seamstream/core/bytes.hpp"
+#include "seamstream/core/crc32c.hpp"
 #include "seamstream/drivers/pcap_io.hpp"
 #include "seamstream/proto/profile.hpp"
 

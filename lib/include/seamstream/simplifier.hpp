@@ -3,13 +3,15 @@
 //
 // Lifetime and memory: Simplifier::create() places the instance and all of its tables inside the
 // arena the caller hands in (at least required_bytes(), aligned to kArenaAlignment). Nothing is
-// allocated afterwards; the arena must outlive the instance. destroy() is trivial: drop the arena.
+// allocated afterwards; the arena must outlive the instance. There is nothing to destroy: the
+// instance holds no other resource, so the caller simply stops using the arena.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
 
-#include "seamstream/types.hpp"
+#include "seamstream/core/arena.hpp"
+#include "seamstream/core/types.hpp"
 
 namespace seamstream {
 
@@ -134,7 +136,7 @@ struct CellInfo {
 };
 
 /// Receives the kept points of each finished cell. Called from push() and flush(); pts is valid
-/// only during the call. Must not call back into the Simplifier.
+/// only during the call. push() and flush() called from here return kBadState; reading stats() is fine.
 using EmitFn = void (*)(void* ctx, const Point* pts, std::size_t n, const CellInfo& cell);
 
 /// Derived parameters, readable after calibration.
@@ -152,12 +154,11 @@ struct Derived {
   float steep_rate = 0.0f;         ///< current steep keep target
 };
 
-inline constexpr std::size_t kArenaAlignment = 16;
-
 class Simplifier {
  public:
   /// Bytes the arena must have for this config and budget; 0 when the budget is invalid
-  /// (zero capacities, travel_slabs not a power of two, points_per_cell > window_points).
+  /// (zero capacities, travel_slabs not a power of two or over 2^21 (the octree code's travel
+  /// bits), points_per_cell > window_points).
   [[nodiscard]] static std::size_t required_bytes(const Config& cfg, const Budget& budget) noexcept;
 
   /// Places an instance in [arena, arena + bytes). Returns null and sets *status on a bad config,
@@ -171,6 +172,7 @@ class Simplifier {
   /// and reducing) of about three times that many stored points (at least one cell), so the
   /// backlog drains and no push pays for a burst. The calibration push (when cell_mm is derived) also replays the held points once.
   /// Points beyond Budget::max_scanline are rejected as budget.
+  /// kBadArgument: points is null with a count; kBadState: called from inside the emit callback.
   [[nodiscard]] Status push(const Scanline& line) noexcept;
 
   /// Changes the target keep rate from now on (link-budget control). 0 turns the target off and
@@ -178,6 +180,7 @@ class Simplifier {
   void set_target_keep(float target) noexcept;
 
   /// Finishes every live cell (end of scan). After it the stage accepts a new scan.
+  /// kBadState: called from inside the emit callback.
   [[nodiscard]] Status flush() noexcept;
 
   const Stats& stats() const noexcept;

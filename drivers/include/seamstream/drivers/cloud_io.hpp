@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "seamstream/types.hpp"
+#include "seamstream/core/types.hpp"
 
 namespace seamstream::io {
 

@@ -10,7 +10,7 @@
 #include <cstring>
 #include <memory>
 
-#include "seamstream/types.hpp"
+#include "seamstream/core/types.hpp"
 
 namespace seamstream::drivers {
 

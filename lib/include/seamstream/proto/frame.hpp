@@ -13,7 +13,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "seamstream/types.hpp"
+#include "seamstream/core/types.hpp"
 
 namespace seamstream::proto::frame {
 

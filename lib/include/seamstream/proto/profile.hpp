@@ -1,13 +1,13 @@
 // The seamstream profile protocol (SSPF v1): laser profiles over UDP. Specification in
 // docs/profile_protocol.md. Pure code: parse and encode datagrams; no sockets here.
 //
-// Every field is little endian and read at its byte offset (seamstream/bytes.hpp).
+// Every field is little endian and read at its byte offset (seamstream/core/bytes.hpp).
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
 
-#include "seamstream/types.hpp"
+#include "seamstream/core/types.hpp"
 
 namespace seamstream::proto {
 

@@ -7,7 +7,7 @@
 #include <cstdint>
 
 #include "seamstream/proto/profile.hpp"
-#include "seamstream/types.hpp"
+#include "seamstream/core/types.hpp"
 
 namespace seamstream::proto {
 
@@ -64,6 +64,7 @@ class Reassembler {
 
  private:
   Reassembler() = default;
+  static std::size_t lay(void* base, const ReassemblyConfig& c, Reassembler** self) noexcept;
   struct Impl;
   Impl* impl_ = nullptr;
 };

@@ -1,4 +1,4 @@
-#include "seamstream/curvature.hpp"
+#include "seamstream/classify/curvature.hpp"
 
 #include <Eigen/Dense>
 #include <cmath>

@@ -1,8 +1,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "seamstream/bytes.hpp"
-#include "seamstream/crc32c.hpp"
+#include "seamstream/core/bytes.hpp"
+#include "seamstream/core/crc32c.hpp"
 #include "seamstream/proto/frame.hpp"
 
 namespace seamstream::proto::frame {

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <limits>
 
-#include "seamstream/bytes.hpp"
+#include "seamstream/core/bytes.hpp"
 
 namespace seamstream::proto::vlp16 {
 

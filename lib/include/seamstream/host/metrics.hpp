@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "seamstream/types.hpp"
+#include "seamstream/core/types.hpp"
 
 namespace seamstream {
 

@@ -1,4 +1,4 @@
-#include "seamstream/rng.hpp"
+#include "seamstream/core/rng.hpp"
 
 #include <cmath>
 

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "seamstream/metrics.hpp"
-#include "seamstream/sim.hpp"
+#include "seamstream/host/metrics.hpp"
+#include "seamstream/host/sim.hpp"
 #include "seamstream/simplifier.hpp"
 
 namespace seamstream {

@@ -2,8 +2,8 @@
 #include <cstring>
 #include <limits>
 
-#include "seamstream/bytes.hpp"
-#include "seamstream/crc32c.hpp"
+#include "seamstream/core/bytes.hpp"
+#include "seamstream/core/crc32c.hpp"
 #include "seamstream/proto/profile.hpp"
 
 namespace seamstream::proto {

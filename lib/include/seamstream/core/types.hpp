@@ -47,13 +47,6 @@ enum class Status : std::uint8_t {
   kBadState,         ///< call out of order (push after finish, ...)
 };
 
-/// The first address at or after p that is a multiple of `alignment` (a power of two): for carving
-/// an aligned arena out of a larger buffer (allocate alignment - 1 bytes more).
-inline void* align_up(void* p, std::size_t alignment) noexcept {
-  const auto a = reinterpret_cast<std::uintptr_t>(p);
-  return reinterpret_cast<void*>((a + alignment - 1) & ~static_cast<std::uintptr_t>(alignment - 1));
-}
-
 /// Human-readable name of a status code (static storage).
 const char* status_name(Status s) noexcept;
 

@@ -13,8 +13,8 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "seamstream/rng.hpp"
-#include "seamstream/types.hpp"
+#include "seamstream/core/rng.hpp"
+#include "seamstream/core/types.hpp"
 
 namespace seamstream {
 

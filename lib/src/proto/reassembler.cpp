@@ -3,20 +3,11 @@
 #include <cstring>
 #include <new>
 
+#include "seamstream/core/arena.hpp"
+
 namespace seamstream::proto {
 
 namespace {
-// Tables are carved out of the 16-aligned arena at 16-aligned offsets; going through void* says
-// so to -Wcast-align (ARM), which cannot see the alignment.
-template <class T>
-inline T* carve(unsigned char* p) noexcept {
-  return static_cast<T*>(static_cast<void*>(p));
-}
-}  // namespace
-
-namespace {
-
-constexpr std::size_t align16(std::size_t v) { return (v + 15) / 16 * 16; }
 
 struct Slot {
   bool used;
@@ -194,41 +185,49 @@ struct Reassembler::Impl {
 std::size_t Reassembler::required_bytes(const ReassemblyConfig& c) noexcept {
   if (c.slots == 0 || c.max_points == 0 || c.max_points > kMaxProfilePoints || c.sensors == 0 || c.sensors > 65536)
     return 0;
-  std::size_t n = align16(sizeof(Reassembler)) + align16(sizeof(Impl));
-  n += align16(sizeof(Slot) * c.slots);
-  n += align16(sizeof(SeqWindow) * c.sensors);
-  n += c.slots * (align16(sizeof(Point) * c.max_points) + align16(c.max_points));
-  n += align16(sizeof(Point) * c.max_points);
-  return n;
+  return lay(nullptr, c, nullptr);
+}
+
+// One layout for both passes: with a null base it only counts.
+std::size_t Reassembler::lay(void* base, const ReassemblyConfig& c, Reassembler** self) noexcept {
+  ArenaLayout a(base);
+  Reassembler* r = a.take<Reassembler>(1);
+  Impl* m = a.take<Impl>(1);
+  if (base != nullptr) {
+    r = new (r) Reassembler();
+    r->impl_ = new (m) Impl();
+    m->cfg = c;
+    *self = r;
+  }
+  Slot* slots = a.take<Slot>(c.slots);
+  SeqWindow* seq = a.take<SeqWindow>(c.sensors);
+  if (base != nullptr) {
+    m->slots = slots;
+    m->seq = seq;
+    for (std::uint32_t i = 0; i < c.sensors; ++i) seq[i] = SeqWindow{false, 0, 0, 0};
+  }
+  for (std::uint32_t i = 0; i < c.slots; ++i) {
+    Point* pts = a.take<Point>(c.max_points);
+    std::uint8_t* present = a.take<std::uint8_t>(c.max_points);
+    if (base != nullptr) {
+      slots[i] = Slot{};
+      slots[i].pts = pts;
+      slots[i].present = present;
+    }
+  }
+  Point* out = a.take<Point>(c.max_points);
+  if (base != nullptr) m->out = out;
+  return a.bytes();
 }
 
 Reassembler* Reassembler::create(const ReassemblyConfig& c, void* arena, std::size_t bytes, ProfileFn fn,
                                  void* ctx) noexcept {
   const std::size_t need = required_bytes(c);
-  if (need == 0 || arena == nullptr || bytes < need || reinterpret_cast<std::uintptr_t>(arena) % 16 != 0) return nullptr;
-  auto* base = static_cast<unsigned char*>(arena);
-  auto* self = new (base) Reassembler();
-  std::size_t o = align16(sizeof(Reassembler));
-  Impl* m = new (base + o) Impl();
-  o += align16(sizeof(Impl));
-  self->impl_ = m;
-  m->cfg = c;
-  m->fn = fn;
-  m->ctx = ctx;
-  m->slots = carve<Slot>(base + o);
-  o += align16(sizeof(Slot) * c.slots);
-  m->seq = carve<SeqWindow>(base + o);
-  o += align16(sizeof(SeqWindow) * c.sensors);
-  for (std::uint32_t i = 0; i < c.sensors; ++i) m->seq[i] = SeqWindow{false, 0, 0, 0};
-  for (std::uint32_t i = 0; i < c.slots; ++i) {
-    Slot& s = m->slots[i];
-    s = Slot{};
-    s.pts = carve<Point>(base + o);
-    o += align16(sizeof(Point) * c.max_points);
-    s.present = base + o;
-    o += align16(c.max_points);
-  }
-  m->out = carve<Point>(base + o);
+  if (need == 0 || arena == nullptr || bytes < need || !arena_aligned(arena)) return nullptr;
+  Reassembler* self = nullptr;
+  (void)lay(arena, c, &self);
+  self->impl_->fn = fn;
+  self->impl_->ctx = ctx;
   return self;
 }
 

@@ -1,4 +1,4 @@
-#include "seamstream/harness.hpp"
+#include "seamstream/host/harness.hpp"
 
 #include <chrono>
 

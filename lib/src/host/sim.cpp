@@ -1,4 +1,4 @@
-#include "seamstream/sim.hpp"
+#include "seamstream/host/sim.hpp"
 
 #include <cmath>
 #include <initializer_list>

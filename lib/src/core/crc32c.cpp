@@ -1,4 +1,4 @@
-#include "seamstream/crc32c.hpp"
+#include "seamstream/core/crc32c.hpp"
 
 #include <array>
 

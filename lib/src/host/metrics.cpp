@@ -1,4 +1,4 @@
-#include "seamstream/metrics.hpp"
+#include "seamstream/host/metrics.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -5,7 +5,7 @@
 
 #include <cstddef>
 
-#include "seamstream/types.hpp"
+#include "seamstream/core/types.hpp"
 
 namespace seamstream {
 

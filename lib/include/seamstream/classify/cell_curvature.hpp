@@ -1,0 +1,23 @@
+// A cell's mean curvature: the quadric fit of curvature.hpp over up to 30 points spread over the
+// cell, centred on the original point nearest the cell's gravity centre (paper 000, Section 4.1).
+#pragma once
+
+#include <cstdint>
+
+#include "seamstream/window/cell_window.hpp"
+
+namespace seamstream::classify {
+
+struct CellCurvature {
+  float mean_curvature = 0.0f;  ///< |H|; 0 when not valid
+  std::uint32_t centre = 0;     ///< index of the point nearest the gravity centre
+  bool valid = false;           ///< false: fewer than 6 points or a degenerate fit (a sparse cell)
+};
+
+/// Reads the points in place. O(n) for the gravity centre plus a fixed-size fit.
+CellCurvature cell_curvature(const window::CellPoints& pts) noexcept;
+
+/// Index of the point nearest the gravity centre of pts[0, n) (contiguous). O(n).
+std::uint32_t nearest_to_centroid(const Point* pts, std::uint32_t n) noexcept;
+
+}  // namespace seamstream::classify

@@ -1,0 +1,82 @@
+// A cell's mean curvature. See cell_curvature.hpp.
+#include "seamstream/classify/cell_curvature.hpp"
+
+#include <algorithm>
+#include <limits>
+
+#include "seamstream/classify/curvature.hpp"
+
+namespace seamstream::classify {
+
+namespace {
+
+// Gravity centre of the points (summed relative to the first one: absolute coordinates of a long
+// scan would cost precision), then the index of the original point nearest it (branch-free select).
+template <class Chunks>
+std::uint32_t nearest_centre(const Chunks& chunks, std::uint32_t nch, std::uint32_t n, const Point& p0) {
+  const float ox = p0.x_mm, oy = p0.y_mm, oz = p0.z_mm;
+  float mx = 0, my = 0, mz = 0;
+  for (std::uint32_t k = 0, i = 0; k < nch; ++k) {
+    const Point* q = chunks(k);
+    const std::uint32_t take = std::min(window::kChunkPoints, n - i);
+    for (std::uint32_t j = 0; j < take; ++j) {
+      mx += q[j].x_mm - ox;
+      my += q[j].y_mm - oy;
+      mz += q[j].z_mm - oz;
+    }
+    i += take;
+  }
+  const float inv = 1.0f / static_cast<float>(n);
+  mx = mx * inv + ox;
+  my = my * inv + oy;
+  mz = mz * inv + oz;
+  std::uint32_t best = 0;
+  float bd = std::numeric_limits<float>::max();
+  for (std::uint32_t k = 0, i = 0; k < nch; ++k) {
+    const Point* q = chunks(k);
+    const std::uint32_t take = std::min(window::kChunkPoints, n - i);
+    for (std::uint32_t j = 0; j < take; ++j) {
+      const float dx = q[j].x_mm - mx, dy = q[j].y_mm - my, dz = q[j].z_mm - mz;
+      const float d = dx * dx + dy * dy + dz * dz;
+      const bool better = d < bd;
+      bd = better ? d : bd;
+      best = better ? i + j : best;
+    }
+    i += take;
+  }
+  return best;
+}
+
+}  // namespace
+
+std::uint32_t nearest_to_centroid(const Point* pts, std::uint32_t n) noexcept {
+  if (n == 0) return 0;
+  // One "chunk" of at most kChunkPoints at a time over the contiguous array.
+  const std::uint32_t nch = (n + window::kChunkPoints - 1) / window::kChunkPoints;
+  return nearest_centre([pts](std::uint32_t k) { return pts + k * window::kChunkPoints; }, nch, n, pts[0]);
+}
+
+CellCurvature cell_curvature(const window::CellPoints& pts) noexcept {
+  CellCurvature r;
+  const std::uint32_t n = pts.size();
+  if (n < 6) return r;
+  const std::uint32_t best = nearest_centre([&pts](std::uint32_t k) { return pts.chunk(k); }, pts.chunks(), n, pts[0]);
+  r.centre = best;
+  // Up to kFitPoints points spread over the cell, the centre among them.
+  Point fit[kFitPoints];
+  const std::uint32_t m = std::min<std::uint32_t>(n, static_cast<std::uint32_t>(kFitPoints));
+  std::uint32_t centre = m;
+  for (std::uint32_t k = 0; k < m; ++k) {
+    std::uint32_t idx = m == n ? k : static_cast<std::uint32_t>(fit_pick(k, m, n));
+    if (k + 1 == m && centre == m && idx != best) idx = best;
+    if (idx == best) centre = k;
+    fit[k] = pts[idx];
+  }
+  const CurvatureResult c = fit_mean_curvature(fit, m, centre);
+  if (!c.valid) return r;
+  r.mean_curvature = c.mean_curvature;
+  r.valid = true;
+  return r;
+}
+
+}  // namespace seamstream::classify

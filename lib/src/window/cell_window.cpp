@@ -1,0 +1,416 @@
+// The cell window. See cell_window.hpp.
+#include "seamstream/window/cell_window.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "seamstream/window/octree.hpp"
+
+namespace seamstream::window {
+
+namespace {
+
+std::uint32_t hash_slots_for(std::uint32_t cells) {
+  std::uint32_t s = 16;
+  while (s < 2u * cells) s <<= 1;
+  return s;
+}
+
+inline std::uint64_t mix64(std::uint64_t x) {
+  x ^= x >> 33;
+  x *= 0xff51afd7ed558ccdull;
+  x ^= x >> 33;
+  x *= 0xc4ceb9fe1a85ec53ull;
+  x ^= x >> 33;
+  return x;
+}
+
+// True when no coordinate is NaN or inf: x * 0 is 0 for finite x and NaN otherwise (IEEE 754;
+// the core is never built with -ffast-math).
+inline bool finite3(const Point& p) {
+  return p.x_mm * 0.0f + p.y_mm * 0.0f + p.z_mm * 0.0f == 0.0f;
+}
+
+template <unsigned T>
+inline float coord(const Point& p) {
+  if constexpr (T == 0) return p.x_mm;
+  else if constexpr (T == 1) return p.y_mm;
+  else return p.z_mm;
+}
+
+}  // namespace
+
+void CellWindow::layout(ArenaLayout& a, const WindowBudget& b) noexcept {
+  bud_ = b;
+  const std::uint32_t slots = hash_slots_for(b.live_cells);
+  hash_mask_ = slots - 1;
+  n_chunks_ = (b.window_points + kChunkPoints - 1) / kChunkPoints;
+  age_cap_ = b.ages ? 2u * b.live_cells : 0u;
+  hash_ = a.take<std::uint32_t>(slots);
+  cells_ = a.take<Cell>(b.live_cells);
+  chunks_ = a.take<Chunk>(n_chunks_);
+  chunk_tab_ = a.take<std::uint32_t>((b.points_per_cell + kChunkPoints - 1) / kChunkPoints);
+  slab_head_ = a.take<std::uint32_t>(b.travel_slabs);
+  slab_tail_ = a.take<std::uint32_t>(b.travel_slabs);
+  ages_ = a.take<AgeEntry>(age_cap_);
+}
+
+void CellWindow::init(std::uint64_t seed) noexcept {
+  rng_ = Rng(seed ^ 0xC3115EEDull);
+  std::fill(hash_, hash_ + hash_mask_ + 1, kNone);
+  for (std::uint32_t i = 0; i < bud_.live_cells; ++i) {
+    cells_[i] = Cell{};
+    cells_[i].next = (i + 1 < bud_.live_cells) ? i + 1 : kNone;
+    cells_[i].prev = kNone;
+  }
+  free_cell_ = 0;
+  for (std::uint32_t i = 0; i < n_chunks_; ++i) chunks_[i].next = (i + 1 < n_chunks_) ? i + 1 : kNone;
+  free_chunk_ = 0;
+  std::fill(slab_head_, slab_head_ + bud_.travel_slabs, kNone);
+  std::fill(slab_tail_, slab_tail_ + bud_.travel_slabs, kNone);
+}
+
+// -- Geometry -------------------------------------------------------------------------------------
+
+void CellWindow::set_cell(float d0, unsigned travel_axis) noexcept {
+  d0_ = d0;
+  inv_d0_ = 1.0f / d0;
+  ax_t_ = travel_axis;
+  ax_b_ = (travel_axis + 1u) % 3u;
+  ax_c_ = (travel_axis + 2u) % 3u;
+  if (ax_b_ > ax_c_) std::swap(ax_b_, ax_c_);
+}
+
+void CellWindow::set_cross_volume(const double lo[2], const double hi[2]) noexcept {
+  const double d = static_cast<double>(d0_);
+  for (int a = 0; a < 2; ++a) {
+    cross_lo_[a] = lo[a];
+    const double span = std::min((hi[a] - lo[a]) / d, static_cast<double>(octree::kAxisMask) + 1.0);
+    cross_span_[a] = span > 0.0 ? span : 0.0;
+    cross_cells_[a] = static_cast<std::int64_t>(std::ceil(cross_span_[a]));
+  }
+  volume_ready_ = true;
+}
+
+std::int64_t CellWindow::travel_index(float v) const noexcept {
+  return std::clamp(octree::cell_index(v, 0.0f, inv_d0_), -kTravelLimit, kTravelLimit);
+}
+
+void CellWindow::corner(const Cell& c, double o[3]) const noexcept {
+  const double d = static_cast<double>(d0_);
+  o[ax_t_] = static_cast<double>(c.ti) * d;
+  o[ax_b_] = cross_lo_[0] + static_cast<double>(c.cj) * d;
+  o[ax_c_] = cross_lo_[1] + static_cast<double>(c.ck) * d;
+}
+
+// -- Front ----------------------------------------------------------------------------------------
+
+bool CellWindow::advance_front(std::int64_t ti, std::int64_t margin) noexcept {
+  if (!front_init_) {
+    front_init_ = true;
+    front_ = ti;
+    base_ = closed_ = ti - margin - 1;
+    cache_ = kNone;
+  } else if (ti > front_) {
+    front_ = ti;
+  }
+  // Every term is within +-(kTravelLimit + margin + 1): no overflow.
+  return front_ - margin - base_ > static_cast<std::int64_t>(bud_.travel_slabs / 2);
+}
+
+void CellWindow::rebase(std::int64_t ti) noexcept {
+  base_ = closed_ = ti;
+  cache_ = kNone;
+}
+
+void CellWindow::set_closed(std::int64_t t) noexcept {
+  closed_ = t;
+  if (cache_ != kNone && cache_ti_ < t) cache_ = kNone;  // its slab is now late
+}
+
+void CellWindow::reset_front() noexcept {
+  front_init_ = false;
+  cache_ = kNone;
+}
+
+// -- Cell table -----------------------------------------------------------------------------------
+
+std::uint32_t CellWindow::hash_slot(std::uint64_t code) const noexcept {
+  return static_cast<std::uint32_t>(mix64(code)) & hash_mask_;
+}
+
+std::uint32_t CellWindow::lookup(std::uint64_t code) const noexcept {
+  for (std::uint32_t s = hash_slot(code);; s = (s + 1) & hash_mask_) {
+    const std::uint32_t id = hash_[s];
+    if (id == kNone) return kNone;
+    if (cells_[id].code == code) return id;
+  }
+}
+
+void CellWindow::hash_insert(std::uint32_t id) noexcept {
+  std::uint32_t s = hash_slot(cells_[id].code);
+  while (hash_[s] != kNone) s = (s + 1) & hash_mask_;
+  hash_[s] = id;
+}
+
+// Backward-shift deletion keeps linear probing tombstone-free.
+void CellWindow::hash_erase(std::uint64_t code) noexcept {
+  std::uint32_t s = hash_slot(code);
+  while (hash_[s] != kNone && cells_[hash_[s]].code != code) s = (s + 1) & hash_mask_;
+  if (hash_[s] == kNone) return;
+  std::uint32_t hole = s;
+  for (std::uint32_t j = (hole + 1) & hash_mask_; hash_[j] != kNone; j = (j + 1) & hash_mask_) {
+    const std::uint32_t home = hash_slot(cells_[hash_[j]].code);
+    // Move j into the hole unless its home lies cyclically in (hole, j].
+    const bool stays = (hole <= j) ? (home > hole && home <= j) : (home > hole || home <= j);
+    if (!stays) {
+      hash_[hole] = hash_[j];
+      hole = j;
+    }
+  }
+  hash_[hole] = kNone;
+}
+
+std::uint32_t CellWindow::create(std::uint64_t code, std::int64_t ti, std::int32_t cj, std::int32_t ck,
+                                 std::uint64_t born) noexcept {
+  if (free_cell_ == kNone || free_chunk_ == kNone) return kNone;
+  const std::uint32_t id = free_cell_;
+  Cell& c = cells_[id];
+  free_cell_ = c.next;
+  const std::uint32_t k = free_chunk_;
+  free_chunk_ = chunks_[k].next;
+  chunks_[k].next = kNone;
+  c.code = code;
+  c.ti = ti;
+  c.cj = cj;
+  c.ck = ck;
+  c.born = born;
+  c.head = c.tail = k;
+  c.count = c.seen = 0;
+  c.marks = CellMarks{};
+  // Append at the slab's tail, so a walk over the slab sees late-born cells.
+  std::uint32_t& t = slab_tail_[slot(ti)];
+  c.prev = t;
+  c.next = kNone;
+  if (t != kNone) cells_[t].next = id;
+  else slab_head_[slot(ti)] = id;
+  t = id;
+  hash_insert(id);
+  ++live_;
+  peak_live_ = std::max(peak_live_, live_);
+  if (age_cap_ != 0) push_age(id);
+  return id;
+}
+
+CellPoints CellWindow::points(std::uint32_t id) noexcept {
+  const Cell& c = cells_[id];
+  std::uint32_t n = 0;
+  for (std::uint32_t k = c.head; k != kNone && n * kChunkPoints < c.count; k = chunks_[k].next) chunk_tab_[n++] = k;
+  return CellPoints(chunks_, chunk_tab_, c.count);
+}
+
+std::uint32_t CellWindow::release(std::uint32_t id, Point* dst) noexcept {
+  Cell& c = cells_[id];
+  // Slab list.
+  if (c.prev != kNone) cells_[c.prev].next = c.next;
+  else slab_head_[slot(c.ti)] = c.next;
+  if (c.next != kNone) cells_[c.next].prev = c.prev;
+  else slab_tail_[slot(c.ti)] = c.prev;
+  hash_erase(c.code);
+  if (cache_ == id) cache_ = kNone;
+  // Points out, chunks back to the pool.
+  std::uint32_t n = 0;
+  for (std::uint32_t k = c.head; k != kNone;) {
+    const std::uint32_t take = std::min(kChunkPoints, c.count - n);
+    std::memcpy(dst + n, chunks_[k].pts, sizeof(Point) * take);
+    n += take;
+    const std::uint32_t nx = chunks_[k].next;
+    chunks_[k].next = free_chunk_;
+    free_chunk_ = k;
+    k = nx;
+  }
+  live_points_ -= n;
+  ++c.gen;
+  c.prev = kNone;
+  c.next = free_cell_;
+  free_cell_ = id;
+  --live_;
+  return n;
+}
+
+// -- Age FIFO -------------------------------------------------------------------------------------
+
+// Entries of released cells stay until they reach the head; when the FIFO is full they are
+// squeezed out (at most live_cells entries are alive, so at least half the capacity frees up).
+void CellWindow::push_age(std::uint32_t id) noexcept {
+  if (age_count_ == age_cap_) {
+    std::uint32_t kept = 0;
+    for (std::uint32_t i = 0; i < age_count_; ++i) {
+      const AgeEntry e = ages_[(age_head_ + i) % age_cap_];
+      if (cells_[e.id].gen == e.gen && e.id != id) ages_[(age_head_ + kept++) % age_cap_] = e;
+    }
+    age_count_ = kept;
+  }
+  ages_[(age_head_ + age_count_) % age_cap_] = AgeEntry{id, cells_[id].gen};
+  ++age_count_;
+}
+
+std::uint32_t CellWindow::pop_aged(std::uint64_t born_before) noexcept {
+  while (age_count_ != 0) {
+    const AgeEntry e = ages_[age_head_];
+    const bool alive = cells_[e.id].gen == e.gen;
+    if (alive && cells_[e.id].born >= born_before) return kNone;
+    age_head_ = (age_head_ + 1) % age_cap_;
+    --age_count_;
+    if (alive) return e.id;
+  }
+  return kNone;
+}
+
+// -- Placing points -------------------------------------------------------------------------------
+
+PlaceResult CellWindow::place(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept {
+  switch (ax_t_) {
+    case 0: return place_axis<0>(pts, n, points_in, k);
+    case 1: return place_axis<1>(pts, n, points_in, k);
+    default: return place_axis<2>(pts, n, points_in, k);
+  }
+}
+
+// Reservoir sampling inside a full cell keeps the stored set a uniform sample of all received.
+[[gnu::always_inline]] inline bool CellWindow::append(const Point& p, PlaceCounters& k) noexcept {
+  Cell& c = cells_[cache_];
+  if (c.count < bud_.points_per_cell) {
+    if (c.count != 0 && c.count % kChunkPoints == 0) {
+      const std::uint32_t nk = free_chunk_;
+      if (nk == kNone) return false;
+      free_chunk_ = chunks_[nk].next;
+      chunks_[nk].next = kNone;
+      chunks_[c.tail].next = nk;
+      c.tail = nk;
+    }
+    ++c.seen;
+    chunks_[c.tail].pts[c.count % kChunkPoints] = p;
+    ++c.count;
+    ++live_points_;
+    ++k.stored;
+    return true;
+  }
+  squeeze(p, k);
+  return true;
+}
+
+void CellWindow::squeeze(const Point& p, PlaceCounters& k) noexcept {
+  Cell& c = cells_[cache_];
+  ++c.seen;
+  ++k.subsampled;
+  const std::uint32_t r = rng_.below(c.seen);
+  if (r < c.count) {
+    std::uint32_t ch = c.head;
+    for (std::uint32_t skip = r / kChunkPoints; skip != 0; --skip) ch = chunks_[ch].next;
+    chunks_[ch].pts[r % kChunkPoints] = p;
+  }
+}
+
+// Opens (finds or creates) the cell and makes it the cached one; false when the pool is empty.
+bool CellWindow::open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born) noexcept {
+  const std::uint64_t code = octree::encode(static_cast<std::uint32_t>(static_cast<std::uint64_t>(ti)),
+                                            static_cast<std::uint32_t>(cj), static_cast<std::uint32_t>(ck));
+  std::uint32_t id = lookup(code);
+  if (id == kNone) id = create(code, ti, cj, ck, born);
+  if (id == kNone) return false;
+  cache_ = id;
+  cache_ti_ = ti;
+  cache_cj_ = cj;
+  cache_ck_ = ck;
+  // The cell's box in the order (travel, first cross, second cross) place_axis compares; the
+  // cross sides stop at the volume's end, so the fast path never takes a point outside it.
+  const double d = static_cast<double>(d0_);
+  const double lb = cross_lo_[0] + static_cast<double>(cj) * d, lc = cross_lo_[1] + static_cast<double>(ck) * d;
+  cache_lo_[0] = static_cast<float>(static_cast<double>(ti) * d);
+  cache_hi_[0] = static_cast<float>(static_cast<double>(ti + 1) * d);
+  cache_lo_[1] = static_cast<float>(lb);
+  cache_hi_[1] = static_cast<float>(std::min(lb + d, cross_lo_[0] + cross_span_[0] * d));
+  cache_lo_[2] = static_cast<float>(lc);
+  cache_hi_[2] = static_cast<float>(std::min(lc + d, cross_lo_[1] + cross_span_[1] * d));
+  return true;
+}
+
+// The per-point hot loop, specialised on the travel axis. Indices are computed in double relative
+// to the window's origin, range-checked in floating point before any conversion (so no undefined
+// float-to-int conversion), then truncated: every value is >= 0 there, so truncation is floor.
+template <unsigned T>
+PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept {
+  constexpr unsigned B = T == 0 ? 1 : 0;
+  constexpr unsigned C = T == 2 ? 1 : 2;
+  const double inv = static_cast<double>(inv_d0_);
+  const double t0 = static_cast<double>(base_);
+  const double late = static_cast<double>(closed_ - base_);
+  const double span = static_cast<double>(bud_.travel_slabs);
+  const double b0 = cross_lo_[0], c0 = cross_lo_[1];
+  const double nb = cross_span_[0], nc = cross_span_[1];
+  for (std::size_t i = 0; i < n; ++i) {
+    const Point& p = pts[i];
+    // Fast path: inside the box of the cell the previous point went to (consecutive points of a
+    // scanline mostly share a cell). NaN fails every comparison and takes the full path.
+    if (cache_ != kNone && coord<T>(p) >= cache_lo_[0] && coord<T>(p) < cache_hi_[0] && coord<B>(p) >= cache_lo_[1] &&
+        coord<B>(p) < cache_hi_[1] && coord<C>(p) >= cache_lo_[2] && coord<C>(p) < cache_hi_[2]) {
+      if (!append(p, k)) return PlaceResult{i, true, cache_};
+      continue;
+    }
+    if (!finite3(p)) {
+      ++k.nonfinite;
+      continue;
+    }
+    const double rt = static_cast<double>(coord<T>(p)) * inv - t0;
+    const double rb = (static_cast<double>(coord<B>(p)) - b0) * inv;
+    const double rc = (static_cast<double>(coord<C>(p)) - c0) * inv;
+    if (!(rb >= 0.0 && rb < nb && rc >= 0.0 && rc < nc && rt < span)) {
+      ++k.outside;
+      continue;
+    }
+    if (rt < late) {
+      ++k.late;
+      continue;
+    }
+    const std::int64_t ti = base_ + static_cast<std::int64_t>(rt);
+    const std::int32_t cj = static_cast<std::int32_t>(rb), ck = static_cast<std::int32_t>(rc);
+    if (cache_ == kNone || ti != cache_ti_ || cj != cache_cj_ || ck != cache_ck_) {
+      if (!open_cell(ti, cj, ck, points_in)) return PlaceResult{i, true, kNone};
+    }
+    if (!append(p, k)) return PlaceResult{i, true, cache_};
+  }
+  return PlaceResult{n, false, kNone};
+}
+
+// -- Invariants -----------------------------------------------------------------------------------
+
+bool CellWindow::self_check() const noexcept {
+  std::uint64_t stored = 0;
+  std::uint32_t live = 0;
+  for (std::uint32_t s = 0; s < bud_.travel_slabs; ++s) {
+    std::uint32_t prev = kNone;
+    for (std::uint32_t id = slab_head_[s]; id != kNone; id = cells_[id].next) {
+      const Cell& c = cells_[id];
+      if (c.prev != prev) return false;
+      if (c.next == kNone && slab_tail_[s] != id) return false;
+      if (slot(c.ti) != s) return false;
+      if (lookup(c.code) != id) return false;
+      if (c.count > bud_.points_per_cell || c.count > c.seen) return false;
+      if (c.ti < base_ || c.ti >= base_ + static_cast<std::int64_t>(bud_.travel_slabs)) return false;
+      stored += c.count;
+      ++live;
+      prev = id;
+      if (live > bud_.live_cells) return false;
+    }
+  }
+  if (live != live_ || stored != live_points_) return false;
+  if (age_count_ > age_cap_) return false;
+  std::uint32_t in_hash = 0;
+  for (std::uint32_t s = 0; s <= hash_mask_; ++s) in_hash += hash_[s] != kNone;
+  return in_hash == live;
+}
+
+}  // namespace seamstream::window
