@@ -18,6 +18,7 @@ add_library(seamstream_core STATIC
   src/classify/cell_curvature.cpp
   src/classify/threshold.cpp
   src/reduce/random_sampler.cpp
+  src/reduce/stratified_sampler.cpp
   src/reduce/subcube_reducer.cpp
   src/reduce/rate_control.cpp
   src/simplifier.cpp

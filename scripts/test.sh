@@ -22,13 +22,14 @@ cmake --build build-asan -j"$jobs"
   ctest -j"$jobs" --output-on-failure)
 t2=$(date +%s)
 
-echo "== fuzz: packet parser and reassembler, libFuzzer + ASan + UBSan, 60 s on a seed corpus"
+echo "== fuzz: libFuzzer + ASan + UBSan on seed corpora: packet parser and reassembler 40 s, robot-link receiver 30 s"
 cmake -S tests/fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build-fuzz -j"$jobs"
-corpus=build-fuzz/corpus
-rm -rf "$corpus" && mkdir -p "$corpus"
-build/bin/make_fuzz_corpus tests/data/sspf_clean.pcap "$corpus"
-build-fuzz/fuzz_ingest -max_total_time=60 -print_final_stats=1 "$corpus" 2>&1 | tail -4
+for t in ingest frame; do rm -rf "build-fuzz/corpus-$t" && mkdir -p "build-fuzz/corpus-$t"; done
+build/bin/make_fuzz_corpus tests/data/sspf_clean.pcap build-fuzz/corpus-ingest
+build/bin/make_fuzz_corpus --frames build-fuzz/corpus-frame
+build-fuzz/fuzz_ingest -max_total_time=40 -print_final_stats=1 build-fuzz/corpus-ingest 2>&1 | tail -4
+build-fuzz/fuzz_frame -max_total_time=30 -print_final_stats=1 build-fuzz/corpus-frame 2>&1 | tail -4
 t3=$(date +%s)
 
 # The core's tests cross-built for an ARM Linux target and run under qemu-user.

@@ -24,6 +24,7 @@
 #include "seamstream/classify/threshold.hpp"
 #include "seamstream/reduce/random_sampler.hpp"
 #include "seamstream/reduce/rate_control.hpp"
+#include "seamstream/reduce/stratified_sampler.hpp"
 #include "seamstream/reduce/subcube_reducer.hpp"
 #include "seamstream/window/cell_window.hpp"
 #include "seamstream/window/octree.hpp"
@@ -67,6 +68,7 @@ struct Parts {
   window::CellWindow* win;
   calibrate::Calibrator* cal;
   reduce::RandomSampler* rnd;
+  reduce::StratifiedSampler* strat;
   reduce::SubCubeReducer* sub;
   Point** scratch;
   Point** out;
@@ -79,6 +81,7 @@ void lay_parts(ArenaLayout& a, const Config& cfg, const Budget& b, const Parts& 
   *p.scratch = a.take<Point>(b.points_per_cell);
   *p.out = a.take<Point>(b.points_per_cell);
   p.rnd->layout(a, b.points_per_cell);
+  p.strat->layout(a, b.points_per_cell);
   p.sub->layout(a, b.points_per_cell);
 }
 
@@ -97,6 +100,7 @@ struct Simplifier::Impl {
   calibrate::Calibrator cal;
   classify::CurvatureThreshold thr;
   reduce::RandomSampler rnd;
+  reduce::StratifiedSampler strat;
   reduce::SubCubeReducer sub;
   reduce::RateController rate;
   Point* scratch = nullptr;
@@ -108,7 +112,7 @@ struct Simplifier::Impl {
   std::uint64_t held = 0;             // calibration points not yet placed in the window
   bool busy = false;                  // inside push() or flush(): re-entry is refused
 
-  Parts parts() { return Parts{&win, &cal, &rnd, &sub, &scratch, &out}; }
+  Parts parts() { return Parts{&win, &cal, &rnd, &strat, &sub, &scratch, &out}; }
 
   void sync() {
     st.live_points = win.live_points() + held;
@@ -296,14 +300,14 @@ struct Simplifier::Impl {
         const bool steep = c.marks.own_steep || c.marks.flagged;
         info->cls = steep ? PointClass::kSteep : PointClass::kFlat;
         reduce::Rates r{cfg.flat_keep, cfg.steep_keep};
-        if (target) {
-          r = rate.octree_rates(cfg.steep_keep, -1.0f);
-          if (steep) r.steep = std::clamp(r.steep + rate.corrected() - rate.target(), 0.0f, 1.0f);
-        }
+        if (target) r = rate.octree_rates(cfg.steep_keep);
         dv.flat_rate = std::clamp(r.flat, 0.0f, 1.0f);
         dv.steep_rate = r.steep;
-        if (!steep) return rnd.sample(scratch, n, r.flat, out);
-        return sub.reduce(scratch, n, grid(r.steep), reduce::SubPick::kGravity, out);
+        if (!steep) return strat.sample(scratch, n, r.flat, out);
+        // A cell steep only by dilation (a bead's flat face, or the plate beside an edge) keeps the
+        // mean of the two rates: the budget goes first to the cells whose own curvature is steep.
+        const float rs = c.marks.own_steep ? r.steep : 0.5f * (r.flat + r.steep);
+        return sub.reduce(scratch, n, grid(rs), reduce::SubPick::kGravity, out);
       }
     }
   }
@@ -425,13 +429,14 @@ std::size_t Simplifier::required_bytes(const Config& cfg, const Budget& b) noexc
   window::CellWindow win;
   calibrate::Calibrator cal;
   reduce::RandomSampler rnd;
+  reduce::StratifiedSampler strat;
   reduce::SubCubeReducer sub;
   Point* scratch = nullptr;
   Point* out = nullptr;
   ArenaLayout a;
   (void)a.take<Simplifier>(1);
   (void)a.take<Impl>(1);
-  lay_parts(a, cfg, b, Parts{&win, &cal, &rnd, &sub, &scratch, &out});
+  lay_parts(a, cfg, b, Parts{&win, &cal, &rnd, &strat, &sub, &scratch, &out});
   return a.bytes();
 }
 
@@ -475,6 +480,7 @@ Simplifier* Simplifier::create(const Config& cfg, const Budget& b, void* arena, 
                                                                : classify::ThresholdRule::kMedian,
                     cfg.threshold);
   im->rnd.seed(cfg.seed);
+  im->strat.seed(cfg.seed);
   im->sub.init();
   im->rate.set_target(cfg.target_keep);
   if (cfg.cell_mm > 0.0f) im->set_cell(cfg.cell_mm);

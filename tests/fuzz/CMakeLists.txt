@@ -1,14 +1,20 @@
-# Standalone build of the libFuzzer target (clang only):
+# Standalone build of the libFuzzer targets (clang only):
 #   cmake -S tests/fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ && cmake --build build-fuzz
 #   build-fuzz/fuzz_ingest -max_total_time=60 CORPUS_DIR
+#   build-fuzz/fuzz_frame -max_total_time=60 CORPUS_DIR
 cmake_minimum_required(VERSION 3.20)
 project(seamstream_fuzz CXX)
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
-set(root ${CMAKE_CURRENT_SOURCE_DIR}/../..)
-add_executable(fuzz_ingest fuzz_ingest.cpp
-  ${root}/lib/src/crc32c.cpp ${root}/lib/src/proto_profile.cpp ${root}/lib/src/proto_reassembler.cpp
-  ${root}/lib/src/proto_ingest.cpp ${root}/lib/src/proto_vlp16.cpp)
-target_include_directories(fuzz_ingest PRIVATE ${root}/lib/include)
-target_compile_options(fuzz_ingest PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
-target_link_options(fuzz_ingest PRIVATE -fsanitize=fuzzer,address,undefined)
+set(src ${CMAKE_CURRENT_SOURCE_DIR}/../../lib/src)
+function(fuzz_target name)
+  add_executable(${name} ${ARGN})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../lib/include)
+  target_compile_options(${name} PRIVATE -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+endfunction()
+# SSPF packets through the parser and the reassembler.
+fuzz_target(fuzz_ingest fuzz_ingest.cpp ${src}/core/crc32c.cpp ${src}/proto/profile.cpp ${src}/proto/reassembler.cpp
+            ${src}/proto/ingest.cpp ${src}/proto/vlp16.cpp)
+# SSRF robot-link frames through the receiver (CRC fixed up by the target, so the fuzzer reaches the payload).
+fuzz_target(fuzz_frame fuzz_frame.cpp ${src}/core/crc32c.cpp ${src}/proto/frame.cpp)

@@ -272,3 +272,39 @@ TEST(Frame, RealScansRoundTripAtTheQuantum) {
     }
   }
 }
+
+// Issue #8, bug 7b: an origin delta near 2^63 overflowed the int64 origin (undefined behaviour,
+// found by libFuzzer). A valid first cell puts the origin at +kLimit; the second cell's delta is
+// the largest positive int64: bad format, nothing delivered.
+TEST(Frame, HugeOriginDeltaIsBadFormatNotOverflow) {
+  fr::EncoderConfig ec;
+  fr::Encoder enc;
+  Frames f;
+  ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
+  const auto cs = cells(1, 3);
+  enc.add_cell(cs[0].data(), cs[0].size(), PointClass::kFlat, 0, 0);
+  enc.flush();
+  ASSERT_EQ(f.v.size(), 1u);
+  std::vector<std::uint8_t> b(f.v[0].begin(), f.v[0].begin() + fr::kHeaderBytes);
+  auto varint = [&b](std::uint64_t v) {
+    while (v >= 0x80) {
+      b.push_back(static_cast<std::uint8_t>(v | 0x80));
+      v >>= 7;
+    }
+    b.push_back(static_cast<std::uint8_t>(v));
+  };
+  const std::uint64_t limit = 2147483647u;                 // SSRF: coordinates within int32 quanta
+  varint(limit * 2); varint(0); varint(0);                  // zigzag(+limit), 0, 0
+  varint(2); varint(0); varint(0); varint(0);               // one flat point at the origin
+  varint(~std::uint64_t{0} - 1); varint(0); varint(0);      // zigzag(INT64_MAX)
+  varint(2); varint(0); varint(0); varint(0);
+  seamstream::le::put16(b.data() + fr::off::kCells, 2);
+  seamstream::le::put16(b.data() + fr::off::kPoints, 2);
+  b.resize(b.size() + 4);
+  seamstream::le::put32(b.data() + b.size() - 4, seamstream::crc32c(b.data(), b.size() - 4));
+  fr::Receiver rx;
+  Got g;
+  rx.init(nullptr, &Got::fn, &g);
+  EXPECT_EQ(rx.receive(b.data(), b.size()), fr::Result::kBadFormat);
+  EXPECT_TRUE(g.pts.empty());
+}

@@ -279,7 +279,8 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
   const double q_mm = static_cast<double>(h.quantum_nm) * 1e-6;
   std::int64_t origin[3] = {0, 0, 0};
   std::uint32_t cells = 0, points = 0;
-  Point out[256];
+  constexpr std::size_t kBatch = 32;  // points per callback: 640 bytes of stack
+  Point out[kBatch];
   // Two passes: validate everything first, so a malformed frame delivers nothing.
   for (int pass = 0; pass < 2; ++pass) {
     p = d + kHeaderBytes;
@@ -289,7 +290,9 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
       std::uint64_t v;
       for (int a = 0; a < 3; ++a) {
         if (!get_varint(p, end, &v)) return count(Result::kBadFormat);
-        origin[a] += unzigzag(v);
+        const std::int64_t delta = unzigzag(v);  // any int64: bound it before adding
+        if (delta > 2 * kLimit || delta < -2 * kLimit) return count(Result::kBadFormat);
+        origin[a] += delta;
         if (origin[a] > kLimit || origin[a] < -kLimit) return count(Result::kBadFormat);
       }
       std::uint64_t cc;
@@ -307,7 +310,7 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
         if (pass == 1) {
           out[k] = Point{static_cast<float>(static_cast<double>(c[0]) * q_mm), static_cast<float>(static_cast<double>(c[1]) * q_mm),
                          static_cast<float>(static_cast<double>(c[2]) * q_mm), 0.0f, 0};
-          if (++k == 256) {
+          if (++k == kBatch) {
             if (fn_) fn_(ctx_, h, out, k, cls);
             k = 0;
           }

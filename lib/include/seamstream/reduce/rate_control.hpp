@@ -30,9 +30,9 @@ class RateController {
   float corrected() const noexcept;
   /// Share of received points that went to steep cells (0.1 until 1000 points are in).
   float steep_share() const noexcept;
-  /// Rates of the octree-curvature method: steep cells take at most `steep_budget_share` of the
-  /// target, flat cells the rest, never below `flat_floor`. O(1).
-  Rates octree_rates(float steep_keep, float flat_floor) const noexcept;
+  /// Rates of the octree-curvature method: flat cells are guaranteed half the target rate, steep
+  /// cells take the rest of the budget up to steep_keep; both carry the correction. O(1).
+  Rates octree_rates(float steep_keep) const noexcept;
 
  private:
   float target_ = 0.0f;

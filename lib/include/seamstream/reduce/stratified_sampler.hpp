@@ -1,0 +1,46 @@
+// Stratified sampling of a flat cell: the cell's points are spread over a grid of m_u x m_v
+// rectangles across the two widest axes of their bounding box, and each occupied rectangle keeps
+// the original point nearest a random spot in its middle half (jittered strata: seeded, so another
+// seed samples differently, and never two kept points closer than half a stratum by design). A cell asked for one point keeps the point nearest its
+// gravity centre; no cell that received points keeps none. The count's rounding carries over to
+// the next cell, so the kept count tracks the rate over many small cells.
+//
+// This replaces paper 000's plain random sampling in flat cells: random draws leave holes of a
+// cell or more on the flat plate when the rate is low; strata cannot.
+#pragma once
+
+#include <cstdint>
+
+#include "seamstream/core/arena.hpp"
+#include "seamstream/core/rng.hpp"
+#include "seamstream/core/types.hpp"
+
+namespace seamstream::reduce {
+
+class StratifiedSampler {
+ public:
+  void layout(ArenaLayout& a, std::uint32_t max_points) noexcept;
+  void seed(std::uint64_t s) noexcept { rng_ = Rng(s ^ 0x57A7F1EDull); }
+
+  /// Keeps about r n points of in[0, n) (at least one when n > 0) into out, in input order.
+  /// Two passes over the points, no hashing. Returns how many.
+  std::uint32_t sample(const Point* in, std::uint32_t n, float r, Point* out) noexcept;
+
+  /// Cells that kept one point only because no cell keeps none (the floor), since start.
+  std::uint64_t floor_cells() const noexcept { return floor_cells_; }
+
+ private:
+  struct Stratum {
+    float best;
+    std::uint32_t index;
+    float cu, cv;  // the spot the stratum keeps the point nearest to
+  };
+  Stratum* strata_ = nullptr;
+  std::uint64_t* bits_ = nullptr;
+  std::uint32_t cap_ = 0;
+  float carry_ = 0.0f;
+  std::uint64_t floor_cells_ = 0;
+  Rng rng_{1};
+};
+
+}  // namespace seamstream::reduce
