@@ -14,6 +14,7 @@ add_library(seamstream_core STATIC
   src/core/status.cpp
   src/window/cell_window.cpp
   src/calibrate/calibration.cpp
+  src/calibrate/travel_axis.cpp
   src/classify/curvature.cpp
   src/classify/cell_curvature.cpp
   src/classify/threshold.cpp

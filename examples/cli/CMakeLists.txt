@@ -1,3 +1,8 @@
-add_executable(seamstream main.cpp net_commands.cpp)
-target_link_libraries(seamstream PRIVATE seamstream_host seamstream_cloudio seamstream_net seamstream_auth Threads::Threads)
+# The seamstream tool: one file per command.
+add_executable(seamstream main.cpp cli_common.cpp cmd_simplify.cpp cmd_sim.cpp cmd_demo.cpp cmd_table2.cpp
+               cmd_bench_memory.cpp net_commands.cpp)
+find_package(PNG REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+target_link_libraries(seamstream PRIVATE seamstream_host seamstream_cloudio seamstream_net seamstream_auth Threads::Threads
+                      PNG::PNG nlohmann_json::nlohmann_json)
 target_compile_options(seamstream PRIVATE ${SEAMSTREAM_HOST_WARNINGS})

@@ -14,6 +14,9 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "seamstream/host/harness.hpp"
 #include "seamstream/host/sim.hpp"
 #include "seamstream/simplifier.hpp"
 
@@ -172,44 +175,32 @@ class Progress {
   Clock::time_point last_{};
 };
 
-inline void print_stats_json(std::FILE* o, const ss::Stats& s, const ss::Derived& d, const ss::Config& c, double seconds,
-                      std::size_t state_bytes, const std::string& extra) {
-  const double in = static_cast<double>(s.points_in);
-  std::fprintf(o, "{\"points_in\":%llu,\"points_out\":%llu,\"keep_rate\":%.6f,\"kept_flat\":%llu,\"kept_steep\":%llu,",
-               static_cast<unsigned long long>(s.points_in), static_cast<unsigned long long>(s.kept()),
-               in > 0 ? static_cast<double>(s.kept()) / in : 0.0, static_cast<unsigned long long>(s.kept_flat),
-               static_cast<unsigned long long>(s.kept_steep));
-  std::fprintf(o, "\"represented\":%llu,\"rejected\":{\"nonfinite\":%llu,\"outside\":%llu,\"late\":%llu,\"budget\":%llu,\"total\":%llu},",
-               static_cast<unsigned long long>(s.represented), static_cast<unsigned long long>(s.rejected_nonfinite),
-               static_cast<unsigned long long>(s.rejected_outside), static_cast<unsigned long long>(s.rejected_late),
-               static_cast<unsigned long long>(s.rejected_budget), static_cast<unsigned long long>(s.rejected_total()));
-  std::fprintf(o, "\"balanced\":%s,\"seconds\":%.6f,\"mpts_per_s\":%.3f,\"state_bytes\":%zu,", s.balanced() ? "true" : "false",
-               seconds, seconds > 0 ? in / seconds / 1e6 : 0.0, state_bytes);
-  std::fprintf(o, "\"mode\":\"%s\",\"cell_mm\":%.6g,\"line_spacing_mm\":%.6g,\"travel_step_mm\":%.6g,\"threshold\":%.6g,"
-               "\"curvature_median\":%.6g,\"curvature_mean\":%.6g,\"flat_rate\":%.6g,\"steep_rate\":%.6g,",
-               ss::mode_name(c.mode), static_cast<double>(d.cell_mm), static_cast<double>(d.line_spacing_mm),
-               static_cast<double>(d.travel_step_mm), static_cast<double>(d.threshold),
-               static_cast<double>(d.curvature_median), static_cast<double>(d.curvature_mean),
-               static_cast<double>(d.flat_rate), static_cast<double>(d.steep_rate));
-  std::fprintf(o, "\"scanlines\":%llu,\"cells\":{\"flat\":%llu,\"steep\":%llu,\"sparse\":%llu},"
-               "\"degraded\":{\"forced_finishes\":%llu,\"aged_finishes\":%llu,\"cell_overflow_points\":%llu,\"front_jumps\":%llu,\"oversize_scanlines\":%llu},"
-               "\"peak_live_cells\":%llu,\"peak_live_points\":%llu%s}\n",
-               static_cast<unsigned long long>(s.scanlines), static_cast<unsigned long long>(s.cells_flat),
-               static_cast<unsigned long long>(s.cells_steep), static_cast<unsigned long long>(s.cells_sparse),
-               static_cast<unsigned long long>(s.forced_finishes), static_cast<unsigned long long>(s.aged_finishes),
-               static_cast<unsigned long long>(s.cell_overflow_points), static_cast<unsigned long long>(s.front_jumps),
-               static_cast<unsigned long long>(s.scanlines_oversize), static_cast<unsigned long long>(s.peak_live_cells),
-               static_cast<unsigned long long>(s.peak_live_points), extra.c_str());
-}
+/// The stage's counters and derived figures as one JSON object (the --stats output).
+nlohmann::json stats_json(const ss::Stats& s, const ss::Derived& d, const ss::Config& c, double seconds,
+                          std::size_t state_bytes);
 
+/// Prints stats_json() with the fields of `extra` (a JSON object) added, on one line.
+void print_stats_json(std::FILE* o, const ss::Stats& s, const ss::Derived& d, const ss::Config& c, double seconds,
+                      std::size_t state_bytes, const nlohmann::json& extra);
 
-/// The command handlers of net_commands.cpp.
+/// True when both paths name the same existing file (also through links).
+bool same_file(const std::string& a, const std::string& b);
+
+/// The commands, one file each (cmd_NAME.cpp).
+int cmd_simplify(const Args& a);
+int cmd_sim(const Args& a);
+int cmd_sim_udp(const Args& a);
+int cmd_demo(const Args& a);
+int cmd_table2(const Args& a);
+int cmd_bench_memory(const Args& a);
 int cmd_record(const Args& a);
 int cmd_run(const Args& a);
-int cmd_sim_udp(const Args& a);
-int cmd_simplify_from(const Args& a);
 int cmd_receive(const Args& a);
 int cmd_keygen(const Args& a);
 int cmd_bench_link(const Args& a);
+
+/// Table 2 helpers (cmd_table2.cpp), shared with the demo.
+std::vector<ss::MethodResult> table2(const ss::SimConfig& sc, float target, bool with_error);
+void print_table2(const std::vector<ss::MethodResult>& rows, bool with_error);
 
 }  // namespace cli

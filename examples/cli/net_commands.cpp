@@ -321,30 +321,21 @@ struct Pipeline {
   }
 };
 
-std::string driver_json(const pr::IngestStats& in, const pr::ReassemblyStats& r) {
-  char b[1024];
-  std::snprintf(b, sizeof b,
-                ",\"driver\":{\"datagrams\":%llu,\"accepted\":%llu,\"stray\":%llu,\"too_short\":%llu,\"bad_magic\":%llu,"
-                "\"bad_version\":%llu,\"bad_crc\":%llu,\"bad_encoding\":%llu,\"bad_count\":%llu,\"bad_length\":%llu,"
-                "\"profiles_complete\":%llu,\"profiles_incomplete\":%llu,\"profiles_incomplete_delivered\":%llu,"
-                "\"lost\":%llu,\"duplicated\":%llu,\"reordered\":%llu,\"late\":%llu,\"evicted\":%llu,"
-                "\"fragments_inconsistent\":%llu,\"bad_sensor\":%llu,\"oversize\":%llu,\"points_missing\":%llu}",
-                (unsigned long long)in.datagrams, (unsigned long long)in.accepted, (unsigned long long)in.stray,
-                (unsigned long long)in.too_short, (unsigned long long)in.bad_magic, (unsigned long long)in.bad_version,
-                (unsigned long long)in.bad_crc, (unsigned long long)in.bad_encoding, (unsigned long long)in.bad_count,
-                (unsigned long long)in.bad_length, (unsigned long long)r.profiles_complete,
-                (unsigned long long)r.profiles_incomplete_dropped, (unsigned long long)r.profiles_incomplete_delivered,
-                (unsigned long long)r.profiles_lost, (unsigned long long)r.fragments_duplicate,
-                (unsigned long long)r.profiles_reordered, (unsigned long long)r.fragments_late,
-                (unsigned long long)r.profiles_evicted, (unsigned long long)r.fragments_inconsistent,
-                (unsigned long long)r.fragments_bad_sensor, (unsigned long long)r.fragments_oversize,
-                (unsigned long long)r.points_missing);
-  return b;
+nlohmann::json driver_json(const pr::IngestStats& in, const pr::ReassemblyStats& r) {
+  return {{"driver",
+           {{"datagrams", in.datagrams}, {"accepted", in.accepted}, {"stray", in.stray}, {"too_short", in.too_short},
+            {"bad_magic", in.bad_magic}, {"bad_version", in.bad_version}, {"bad_crc", in.bad_crc},
+            {"bad_encoding", in.bad_encoding}, {"bad_count", in.bad_count}, {"bad_length", in.bad_length},
+            {"profiles_complete", r.profiles_complete}, {"profiles_incomplete", r.profiles_incomplete_dropped},
+            {"profiles_incomplete_delivered", r.profiles_incomplete_delivered}, {"lost", r.profiles_lost},
+            {"duplicated", r.fragments_duplicate}, {"reordered", r.profiles_reordered}, {"late", r.fragments_late},
+            {"evicted", r.profiles_evicted}, {"fragments_inconsistent", r.fragments_inconsistent},
+            {"bad_sensor", r.fragments_bad_sensor}, {"oversize", r.fragments_oversize},
+            {"points_missing", r.points_missing}}}};
 }
 
 }  // namespace
 
-int cmd_simplify_from(const Args& a);  // main.cpp
 
 int cmd_run(const Args& a) {
   const std::string src = a.get("--source");
@@ -354,7 +345,7 @@ int cmd_run(const Args& a) {
     b.opt.erase("--source");
     b.opt.erase("--out");
     b.pos = {src.substr(5), a.get("--out", "/dev/null")};
-    return cmd_simplify_from(b);
+    return cmd_simplify(b);
   }
   check_known(a, {"--source", "--out", "--stats", "--speed", "--seconds", "--idle-ms", "--rcvbuf", "--quiet",
                   "--deliver-incomplete", "--scanner", "--mode", "--cell-mm", "--sub-mm", "--flat-keep", "--steep-keep",
@@ -427,7 +418,7 @@ int cmd_run(const Args& a) {
   std::vector<unsigned char> rmem(pr::Reassembler::required_bytes(rcfg) + 16);
   pr::Endpoint scanner;
   if (a.has("--scanner") && !dr::parse_endpoint(a.get("--scanner"), &scanner, &err)) die("--scanner: " + err);
-  std::string extra;
+  nlohmann::json extra = nlohmann::json::object();
   catch_signals();
 
   if (src.rfind("pcap:", 0) == 0) {
@@ -466,17 +457,13 @@ int cmd_run(const Args& a) {
     ingest.flush();
     const double wall = std::chrono::duration<double>(Clock::now() - wall0).count();
     const auto& ps = rd->stats();
-    char b[512];
-    std::snprintf(b, sizeof b,
-                  ",\"pcap\":{\"frames\":%llu,\"not_ipv4\":%llu,\"not_udp\":%llu,\"truncated\":%llu,\"ip_length_wrong\":%llu,\"ip_fragments\":%llu,"
-                  "\"ip_reassembled\":%llu,\"ip_fragments_dropped\":%llu,\"datagrams\":%llu,\"vlp16_packets\":%llu,"
-                  "\"vlp16_bad\":%llu,\"position_packets\":%llu,\"wall_seconds\":%.6f,\"profiles_per_s\":%.1f}",
-                  (unsigned long long)ps.frames, (unsigned long long)ps.not_ipv4, (unsigned long long)ps.not_udp,
-                  (unsigned long long)ps.truncated, (unsigned long long)ps.ip_length_wrong, (unsigned long long)ps.ip_fragments,
-                  (unsigned long long)ps.ip_reassembled, (unsigned long long)ps.ip_fragments_dropped,
-                  (unsigned long long)ps.datagrams, (unsigned long long)vlp_packets, (unsigned long long)vlp_bad,
-                  (unsigned long long)position_packets, wall, wall > 0 ? static_cast<double>(pl.profiles) / wall : 0.0);
-    extra = driver_json(ingest.stats(), ingest.reassembly()) + b;
+    extra = driver_json(ingest.stats(), ingest.reassembly());
+    extra["pcap"] = {{"frames", ps.frames}, {"not_ipv4", ps.not_ipv4}, {"not_udp", ps.not_udp},
+                     {"truncated", ps.truncated}, {"ip_length_wrong", ps.ip_length_wrong}, {"ip_fragments", ps.ip_fragments},
+                     {"ip_reassembled", ps.ip_reassembled}, {"ip_fragments_dropped", ps.ip_fragments_dropped},
+                     {"datagrams", ps.datagrams}, {"vlp16_packets", vlp_packets}, {"vlp16_bad", vlp_bad},
+                     {"position_packets", position_packets}, {"wall_seconds", wall},
+                     {"profiles_per_s", wall > 0 ? static_cast<double>(pl.profiles) / wall : 0.0}};
   } else if (src.rfind("udp://", 0) == 0) {
     const dr::UdpReceiverConfig rc = receiver_config(a, src.substr(6));
     auto rx = dr::UdpReceiver::open(rc, &err);
@@ -538,16 +525,12 @@ int cmd_run(const Args& a) {
       std::this_thread::sleep_for(std::chrono::microseconds(50));
     }
     rx_thread.join();
-    char b[512];
     const double pts = static_cast<double>(ingest.reassembly().points_delivered);
-    std::snprintf(b, sizeof b,
-                  ",\"udp\":{\"calls\":%llu,\"datagrams\":%llu,\"truncated\":%llu,\"kernel_drops\":%llu,\"rcvbuf_granted\":%d,"
-                  "\"ring_full\":%llu,\"receive_cpu_ns_per_mpt\":%.0f}",
-                  (unsigned long long)rx->stats().calls, (unsigned long long)rx->stats().datagrams,
-                  (unsigned long long)rx->stats().truncated, (unsigned long long)rx->stats().kernel_drops,
-                  rx->stats().rcvbuf_granted, (unsigned long long)rxc.ring_full,
-                  pts > 0 ? static_cast<double>(rx_cpu_ns) / (pts / 1e6) : 0.0);
-    extra = driver_json(ingest.stats(), ingest.reassembly()) + b;
+    extra = driver_json(ingest.stats(), ingest.reassembly());
+    extra["udp"] = {{"calls", rx->stats().calls}, {"datagrams", rx->stats().datagrams}, {"truncated", rx->stats().truncated},
+                    {"kernel_drops", rx->stats().kernel_drops}, {"rcvbuf_granted", rx->stats().rcvbuf_granted},
+                    {"ring_full", rxc.ring_full},
+                    {"receive_cpu_ns_per_mpt", pts > 0 ? static_cast<double>(rx_cpu_ns) / (pts / 1e6) : 0.0}};
   } else {
     die("--source: '" + src + "' is not udp://ADDR:PORT, pcap:FILE or file:CLOUD");
   }
@@ -569,20 +552,12 @@ int cmd_run(const Args& a) {
     auto q = [&](double f) {
       return pl.latency_us.empty() ? 0.0 : pl.latency_us[static_cast<std::size_t>(f * static_cast<double>(pl.latency_us.size() - 1))];
     };
-    char lat[160];
-    std::snprintf(lat, sizeof lat, ",\"latency_us\":{\"p50\":%.1f,\"p99\":%.1f,\"max\":%.1f}", q(0.5), q(0.99), q(1.0));
-    char b[512];
-    std::snprintf(b, sizeof b,
-                  ",\"sink\":{\"frames\":%llu,\"bytes\":%llu,\"points\":%llu,\"bytes_per_point\":%.3f,\"dropped\":%llu,"
-                  "\"retried\":%llu,\"queue_peak\":%llu,\"left_in_queue\":%zu,\"budget_bytes_per_s\":%.0f,"
-                  "\"peak_bytes_in_1s\":%llu,\"authenticated\":%s}",
-                  (unsigned long long)ss_.frames_sent, (unsigned long long)ss_.bytes_sent, (unsigned long long)es.points,
-                  es.points ? static_cast<double>(es.bytes) / static_cast<double>(es.points) : 0.0,
-                  (unsigned long long)ss_.dropped, (unsigned long long)ss_.retried, (unsigned long long)ss_.queue_peak,
-                  sink->queued(), sink->limiter().budget(), (unsigned long long)sink->limiter().peak_window_bytes(),
-                  key ? "true" : "false");
-    extra += b;
-    extra.insert(extra.size() - 1, lat);
+    extra["sink"] = {{"frames", ss_.frames_sent}, {"bytes", ss_.bytes_sent}, {"points", es.points},
+                     {"bytes_per_point", es.points ? static_cast<double>(es.bytes) / static_cast<double>(es.points) : 0.0},
+                     {"dropped", ss_.dropped}, {"retried", ss_.retried}, {"queue_peak", ss_.queue_peak},
+                     {"left_in_queue", sink->queued()}, {"budget_bytes_per_s", sink->limiter().budget()},
+                     {"peak_bytes_in_1s", sink->limiter().peak_window_bytes()}, {"authenticated", key != nullptr},
+                     {"latency_us", {{"p50", q(0.5)}, {"p99", q(0.99)}, {"max", q(1.0)}}}};
   }
   if (pl.failed) die(pl.err, 1);
   if (pl.writer && !pl.writer->close(&err)) die(err, 1);

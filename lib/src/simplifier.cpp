@@ -118,6 +118,7 @@ struct Simplifier::Impl {
     st.live_points = win.live_points() + held;
     st.peak_live_points = std::max(st.peak_live_points, st.live_points);
     st.peak_live_cells = win.peak_live();
+    st.floor_cells = strat.floor_cells();
   }
 
   // -- Geometry -----------------------------------------------------------------------------------

@@ -297,3 +297,121 @@ TEST(Cli, WiresharkDissectorDecodesOurOwnOutput) {
   EXPECT_EQ(frames, field_in(tx, "sink", "frames"));
   EXPECT_EQ(points, field(tx, "points_out"));
 }
+
+namespace {
+
+// Copies a cloud file with its coordinates permuted: out (x, y, z) = in (p[0], p[1], p[2]), and
+// optionally keeps only the first `rows` x `width` points as an organized PCD-like layout (the
+// writer writes a plain cloud; rows come from the profile property).
+void permute_cloud(const std::string& in, const std::string& out, int p0, int p1, int p2) {
+  std::string err;
+  auto rd = seamstream::io::CloudReader::open(in, &err);
+  ASSERT_TRUE(rd) << err;
+  auto w = seamstream::io::CloudWriter::create(out, rd->info().extras, &err, false);
+  ASSERT_TRUE(w) << err;
+  std::vector<seamstream::Point> pts(4096);
+  std::vector<unsigned char> ex(4096 * std::max<std::size_t>(rd->info().extras_stride, 1));
+  for (;;) {
+    const long n = rd->read(pts.data(), ex.data(), pts.size(), &err);
+    ASSERT_GE(n, 0) << err;
+    if (n == 0) break;
+    for (long i = 0; i < n; ++i) {
+      const float c[3] = {pts[i].x_mm, pts[i].y_mm, pts[i].z_mm};
+      pts[i].x_mm = c[p0];
+      pts[i].y_mm = c[p1];
+      pts[i].z_mm = c[p2];
+    }
+    ASSERT_TRUE(w->write(pts.data(), nullptr, ex.data(), static_cast<std::size_t>(n), &err)) << err;
+  }
+  ASSERT_TRUE(w->close(&err)) << err;
+}
+
+std::string text_field(const std::string& json, const std::string& name) {
+  std::smatch m;
+  const std::regex re("\"" + name + "\":\"([^\"]*)\"");
+  return std::regex_search(json, m, re) ? std::string(m[1]) : std::string();
+}
+
+}  // namespace
+
+// Issue #8, part 3: a scan in any orientation. The simulator's scan travels along x; the same scan
+// with its travel along y, and along z, is detected as such and loses nothing; forcing the wrong
+// axis loses most of it as late, and says so on stderr.
+TEST(Cli, TravelAxisIsDetectedFromHowScanlinesAdvance) {
+  const std::string scan = (tmpdir() / "axis_scan.ply").string();
+  ASSERT_EQ(run("sim " + scan + " --length-mm 40 --quiet").code, 0);
+  const struct {
+    int p[3];
+    const char* axis;
+  } cases[] = {{{0, 1, 2}, "x"}, {{1, 0, 2}, "y"}, {{2, 1, 0}, "z"}};
+  for (const auto& c : cases) {
+    const std::string in = (tmpdir() / (std::string("axis_") + c.axis + ".ply")).string();
+    permute_cloud(scan, in, c.p[0], c.p[1], c.p[2]);
+    const Result r = run("simplify " + in + " " + (tmpdir() / "axis_out.ply").string() + " --target-keep 0.15 --stats --quiet");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_EQ(text_field(r.out, "travel_axis"), c.axis);
+    EXPECT_EQ(text_field(r.out, "travel_axis_source"), "detected");
+    EXPECT_EQ(field(r.out, "late"), 0) << c.axis;
+    EXPECT_EQ(field(r.out, "outside"), 0) << c.axis;
+    EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  }
+  // The y-travel scan forced along x: the loss is loud.
+  const Result bad = run("simplify " + (tmpdir() / "axis_y.ply").string() + " " + (tmpdir() / "axis_out.ply").string() +
+                         " --travel-axis x --stats --quiet");
+  ASSERT_EQ(bad.code, 0) << bad.err;
+  EXPECT_EQ(text_field(bad.out, "travel_axis_source"), "given");
+  EXPECT_GT(field(bad.out, "late") + field(bad.out, "outside"), 0.01 * field(bad.out, "points_in"));
+  EXPECT_NE(bad.err.find("warning"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("--travel-axis"), std::string::npos) << bad.err;
+}
+
+// Rows that do not advance like a scan's (here: a scan's lines written in shuffled order) are cut into slices instead, and say so.
+TEST(Cli, RowsThatDoNotAdvanceAreSliced) {
+  const std::string scan = (tmpdir() / "shuffle_scan.ply").string();
+  ASSERT_EQ(run("sim " + scan + " --length-mm 30 --sensors 1 --quiet").code, 0);
+  std::string err;
+  auto rd = seamstream::io::CloudReader::open(scan, &err);
+  ASSERT_TRUE(rd) << err;
+  const std::size_t stride = rd->info().extras_stride;
+  std::vector<seamstream::Point> all(rd->info().points);
+  std::vector<unsigned char> ex(all.size() * stride);
+  ASSERT_EQ(rd->read(all.data(), ex.data(), all.size(), &err), static_cast<long>(all.size())) << err;
+  const std::size_t per = 800, lines = all.size() / per;  // the simulator's profile length
+  std::vector<std::size_t> order(lines);
+  for (std::size_t i = 0; i < lines; ++i) order[i] = i;
+  std::uint64_t x = 12345;  // a seeded Fisher-Yates shuffle (LCG), the same on every platform
+  for (std::size_t i = lines - 1; i > 0; --i) {
+    x = x * 6364136223846793005ull + 1442695040888963407ull;
+    std::swap(order[i], order[static_cast<std::size_t>((x >> 33) % (i + 1))]);
+  }
+  const std::string shuffled = (tmpdir() / "shuffled.ply").string();
+  auto w = seamstream::io::CloudWriter::create(shuffled, rd->info().extras, &err, false);
+  ASSERT_TRUE(w) << err;
+  for (std::size_t l : order) ASSERT_TRUE(w->write(all.data() + l * per, nullptr, ex.data() + l * per * stride, per, &err));
+  ASSERT_TRUE(w->close(&err));
+  const Result r = run("simplify " + shuffled + " " + (tmpdir() / "shuffled_out.ply").string() + " --stats --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(text_field(r.out, "travel_axis_source"), "sliced");
+  EXPECT_EQ(text_field(r.out, "scanlines_from"), "slices");
+  EXPECT_NE(r.err.find("do not advance"), std::string::npos) << r.err;
+  EXPECT_EQ(field(r.out, "late"), 0);
+  EXPECT_EQ(field(r.out, "points_in"), static_cast<double>(lines * per));
+}
+
+// --slice-mm is honoured for organized input too (the way out when rows mislead), and an output
+// that is the input is refused before anything is written.
+TEST(Cli, SliceMmIsHonouredEverywhereAndInputIsNeverOverwritten) {
+  const std::string out = (tmpdir() / "mug_sliced.pcd").string();
+  const Result r = run("simplify " + data("table_scene_mug_stereo_textured.pcd") + " " + out + " --units m --slice-mm 5 --stats --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(text_field(r.out, "scanlines_from"), "slices");
+  EXPECT_EQ(field(r.out, "nonfinite"), 97920);
+  const std::string scan = (tmpdir() / "self.ply").string();
+  ASSERT_EQ(run("sim " + scan + " --length-mm 10 --quiet").code, 0);
+  const auto size = fs::file_size(scan);
+  const Result self = run("simplify " + scan + " " + scan);
+  EXPECT_EQ(self.code, 2);
+  EXPECT_NE(self.err.find("same file"), std::string::npos) << self.err;
+  EXPECT_EQ(fs::file_size(scan), size);
+  EXPECT_EQ(run("simplify " + scan + " " + out + " --slice-mm 1e-30").code, 2);
+}

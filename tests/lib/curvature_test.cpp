@@ -115,3 +115,54 @@ TEST(Curvature, UsesAtMostThirtyPointsSpreadOverTheCell) {
   ASSERT_TRUE(res.valid);
   EXPECT_NEAR(res.mean_curvature, 0.2f, 0.01f);
 }
+
+#include "seamstream/calibrate/travel_axis.hpp"
+
+namespace {
+// Scanlines of 50 points across `across`, advancing `step` per line along `along`.
+std::vector<seamstream::Point> line_at(int along, int across, float t, float offset) {
+  std::vector<seamstream::Point> v(50);
+  for (int i = 0; i < 50; ++i) {
+    float c[3] = {0.0f, 0.0f, 1.0f};
+    c[along] = t;
+    c[across] = offset + 0.2f * static_cast<float>(i);
+    v[static_cast<std::size_t>(i)] = {c[0], c[1], c[2], 0, 0};
+  }
+  return v;
+}
+}  // namespace
+
+TEST(TravelAxis, OneSensorTwoInterleavedSensorsAndAFrame) {
+  namespace cal = seamstream::calibrate;
+  {  // one sensor travelling along -z
+    cal::TravelAxisDetector d;
+    for (int l = 0; l < 40; ++l) d.add(line_at(2, 0, -0.25f * static_cast<float>(l), 0).data(), 50);
+    const auto v = d.verdict();
+    EXPECT_TRUE(v.decided && v.advances);
+    EXPECT_EQ(v.axis, 2);
+    EXPECT_NEAR(v.step_mm, -0.25f, 1e-4f);
+  }
+  {  // two sensors, one each side of the web (+-60 mm across), at the same travel position
+    cal::TravelAxisDetector d;
+    for (int l = 0; l < 40; ++l) d.add(line_at(1, 0, 0.25f * static_cast<float>(l / 2), l % 2 ? 60.0f : -60.0f).data(), 50);
+    const auto v = d.verdict();
+    EXPECT_TRUE(v.advances);
+    EXPECT_EQ(v.axis, 1);
+    EXPECT_NEAR(v.step_mm, 0.125f, 1e-3f);
+  }
+  {  // rows in no order (a seeded shuffle): a frame, not a scan
+    cal::TravelAxisDetector d;
+    std::vector<int> order(64);
+    for (int l = 0; l < 64; ++l) order[static_cast<std::size_t>(l)] = l;
+    seamstream::Rng r(5);
+    for (std::uint32_t i = 63; i > 0; --i) std::swap(order[i], order[r.below(i + 1)]);
+    for (int l : order) d.add(line_at(0, 1, static_cast<float>(l), 0).data(), 50);
+    EXPECT_TRUE(d.verdict().decided);
+    EXPECT_FALSE(d.verdict().advances) << d.verdict().monotone;
+  }
+  {  // too few lines to say
+    cal::TravelAxisDetector d;
+    for (int l = 0; l < 5; ++l) d.add(line_at(0, 1, static_cast<float>(l), 0).data(), 50);
+    EXPECT_FALSE(d.verdict().decided);
+  }
+}

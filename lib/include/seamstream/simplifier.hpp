@@ -108,6 +108,7 @@ struct Stats {
   std::uint64_t cells_flat = 0;
   std::uint64_t cells_steep = 0;
   std::uint64_t cells_sparse = 0;         ///< too few points for a fit: treated as flat
+  std::uint64_t floor_cells = 0;          ///< flat cells that kept one point only because none keeps none
   std::uint64_t forced_finishes = 0;      ///< cells finished early because the cell or point pool was full
   std::uint64_t aged_finishes = 0;        ///< cells finished by max_cell_age_points
   std::uint64_t cell_overflow_points = 0; ///< points subsampled away inside a full cell (in represented)

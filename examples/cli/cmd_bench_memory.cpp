@@ -1,0 +1,43 @@
+// seamstream bench-memory [--scale N]: the pipeline's peak RSS must not grow with the scan's length.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "cli_common.hpp"
+#include "seamstream/host/harness.hpp"
+#include "seamstream/host/sim.hpp"
+
+namespace cli {
+namespace {
+void discard(void* ctx, const ss::Point*, std::size_t n, const ss::CellInfo&) { *static_cast<std::uint64_t*>(ctx) += n; }
+}  // namespace
+
+int cmd_bench_memory(const Args& a) {
+  check_known(a, {"--scale"});
+  const double scale = num(a, "--scale", 1);
+  if (!(scale > 0)) die("--scale must be positive");
+  ss::SimConfig sc;
+  sc.length_mm = static_cast<float>(sc.length_mm * scale);
+  ss::ProfileSim sim(sc);
+  ss::Config cfg;
+  const ss::Budget bud = ss::budget_for_sim(sc);
+  std::uint64_t kept = 0;
+  std::string err;
+  auto h = ss::Harness::make(cfg, bud, &err, discard, &kept);
+  if (!h) die(err);
+  ss::Simplifier* s = &h->stage();
+  const std::size_t need = s->state_bytes();
+  std::vector<ss::Point> buf(sim.max_points());
+  ss::Scanline l;
+  while (sim.next(buf.data(), &l)) (void)s->push(l);
+  (void)s->flush();
+  std::printf("{\"scale\":%g,\"points_in\":%llu,\"points_out\":%llu,\"state_bytes\":%zu,\"peak_rss_mib\":%.1f,\"balanced\":%s}\n",
+              scale, static_cast<unsigned long long>(s->stats().points_in), static_cast<unsigned long long>(kept), need,
+              peak_rss_mib(), s->stats().balanced() ? "true" : "false");
+  return 0;
+}
+
+}  // namespace cli

@@ -1,0 +1,376 @@
+// seamstream simplify IN OUT [options]: a cloud file through the pipeline.
+//
+// Scanlines come from the file's own structure (the rows of an organized cloud, or runs of a
+// profile/scanline property), in file order, streamed in fixed memory; the travel axis is
+// detected from how the first scanlines advance unless --travel-axis gives it. A file with no
+// scanlines, rows that do not advance like a scan's (a camera frame), or --slice-mm, is read
+// whole, sorted along the travel axis and cut into slices.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cli_common.hpp"
+#include "picture.hpp"
+#include "seamstream/calibrate/travel_axis.hpp"
+#include "seamstream/drivers/cloud_io.hpp"
+#include "seamstream/host/harness.hpp"
+
+namespace cli {
+namespace {
+
+constexpr std::size_t kRingBits = 21;  // extras kept for the newest 2^21 input points
+constexpr std::size_t kRing = std::size_t{1} << kRingBits;
+constexpr std::size_t kDetectLines = 64;
+
+float coord(const ss::Point& p, unsigned a) { return a == 0 ? p.x_mm : a == 1 ? p.y_mm : p.z_mm; }
+
+// What the stage emits, joined with the input's extras and written out.
+struct Output {
+  std::unique_ptr<ss::io::CloudWriter> writer;
+  const ss::io::CloudInfo* info = nullptr;
+  std::vector<unsigned char> ring;      // extras by ordinal % kRing (streaming) or by ordinal (whole)
+  bool whole = false;                   // extras indexed directly (slice mode)
+  std::vector<ss::Point> pts;
+  std::vector<std::uint8_t> cls;
+  std::vector<unsigned char> ex;
+  std::string err;
+  bool failed = false;
+  int label_prop = -1;
+  float from_mm = 1.0f;  // back to the file's unit
+  std::uint64_t weld_in = 0, weld_kept = 0;
+  Picture* picture = nullptr;
+
+  static void on_emit(void* ctx, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
+    auto* o = static_cast<Output*>(ctx);
+    o->pts.insert(o->pts.end(), p, p + n);
+    o->cls.insert(o->cls.end(), n, static_cast<std::uint8_t>(cell.cls));
+  }
+
+  bool is_weld(const unsigned char* rec) const {
+    return label_prop >= 0 &&
+           std::lround(ss::io::extra_value(rec, info->extras[static_cast<std::size_t>(label_prop)])) == 3;
+  }
+
+  void drain() {
+    if (pts.empty() || failed) return;
+    const std::size_t stride = info->extras_stride;
+    ex.resize(pts.size() * stride);
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      const std::size_t slot = whole ? pts[i].tag : (pts[i].tag & (kRing - 1));
+      if (stride) std::memcpy(ex.data() + i * stride, ring.data() + slot * stride, stride);
+      weld_kept += is_weld(ex.data() + i * stride);
+      if (picture) picture->add(pts[i], cls[i]);
+      pts[i].x_mm *= from_mm;
+      pts[i].y_mm *= from_mm;
+      pts[i].z_mm *= from_mm;
+    }
+    if (!writer->write(pts.data(), cls.data(), stride ? ex.data() : nullptr, pts.size(), &err)) failed = true;
+    pts.clear();
+    cls.clear();
+  }
+};
+
+// The input: points in batches, tagged with their ordinal, extras stored for the output.
+struct Input {
+  std::unique_ptr<ss::io::CloudReader> reader;
+  const ss::io::CloudInfo* info = nullptr;
+  Output* out = nullptr;
+  float to_mm = 1.0f;
+  std::uint64_t ordinal = 0;
+  std::vector<ss::Point> pts;
+  std::vector<unsigned char> ex;
+  std::size_t have = 0, at = 0;  // points in the batch, next to hand out
+  Progress* progress = nullptr;
+
+  // The next batch; false at the end of the file. Dies on a read error.
+  bool fill(std::size_t batch) {
+    const std::size_t stride = info->extras_stride;
+    pts.resize(std::max<std::size_t>(batch, 1));
+    ex.resize(std::max<std::size_t>(batch, 1) * std::max<std::size_t>(stride, 1));
+    std::string err;
+    const long got = reader->read(pts.data(), stride ? ex.data() : nullptr, batch, &err);
+    if (got < 0) die(err, 1);
+    have = static_cast<std::size_t>(got);
+    at = 0;
+    for (std::size_t i = 0; i < have; ++i) {
+      out->weld_in += out->is_weld(ex.data() + i * stride);
+      pts[i].x_mm *= to_mm;
+      pts[i].y_mm *= to_mm;
+      pts[i].z_mm *= to_mm;
+    }
+    progress->update(reader->file_size() ? static_cast<double>(reader->position()) / static_cast<double>(reader->file_size()) : 0.0,
+                     ordinal + have);
+    return have != 0;
+  }
+
+  // Streaming: extras into the ring by ordinal.
+  void tag_ring(std::size_t i) {
+    const std::size_t stride = info->extras_stride;
+    pts[i].tag = static_cast<std::uint32_t>(ordinal);
+    if (stride) std::memcpy(out->ring.data() + (ordinal & (kRing - 1)) * stride, ex.data() + i * stride, stride);
+    ++ordinal;
+  }
+
+  // The next scanline (a row, or a run of equal scan-property value, at most `max` points);
+  // false at the end.
+  bool next_line(std::vector<ss::Point>& line, std::size_t max) {
+    line.clear();
+    if (info->organized) {
+      if (!fill(info->width)) return false;
+      for (std::size_t i = 0; i < have; ++i) tag_ring(i);
+      line.assign(pts.begin(), pts.begin() + static_cast<long>(have));
+      return true;
+    }
+    const ss::io::Property& sp = info->extras[static_cast<std::size_t>(info->scan_property)];
+    double cur = std::nan("");
+    for (;;) {
+      if (at == have && !fill(4096)) return !line.empty();
+      const double v = ss::io::extra_value(ex.data() + at * info->extras_stride, sp);
+      if (!line.empty() && (v != cur || line.size() >= max)) return true;
+      cur = v;
+      tag_ring(at);
+      line.push_back(pts[at++]);
+    }
+  }
+
+  // The rest of the file, whole, extras indexed by ordinal (slice mode).
+  void read_rest(std::vector<ss::Point>& all, std::vector<unsigned char>& ex_all) {
+    const std::size_t stride = info->extras_stride;
+    for (;;) {
+      for (; at < have; ++at) {
+        pts[at].tag = static_cast<std::uint32_t>(ordinal++);
+        all.push_back(pts[at]);
+        ex_all.insert(ex_all.end(), ex.begin() + static_cast<long>(at * stride), ex.begin() + static_cast<long>((at + 1) * stride));
+      }
+      if (!fill(65536)) return;
+    }
+  }
+};
+
+struct Pipeline {
+  std::unique_ptr<ss::Harness> harness;
+  double seconds = 0;
+  Output* out = nullptr;
+
+  void push(const ss::Point* p, std::size_t n, std::uint32_t seq) {
+    ss::Scanline l;
+    l.header.sequence = seq;
+    l.points = p;
+    l.count = n;
+    const auto t0 = Clock::now();
+    (void)harness->stage().push(l);
+    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    out->drain();
+    if (out->failed) die(out->err, 1);
+  }
+  void flush() {
+    const auto t0 = Clock::now();
+    (void)harness->stage().flush();
+    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    out->drain();
+  }
+};
+
+Pipeline make_pipeline(const ss::Config& cfg, const ss::Budget& bud, Output* out) {
+  std::string err;
+  Pipeline p;
+  p.harness = ss::Harness::make(cfg, bud, &err, &Output::on_emit, out);
+  if (!p.harness) die(err);
+  p.out = out;
+  return p;
+}
+
+// Sorts the whole cloud along the travel axis and pushes it as slices of `slice_mm`.
+void push_slices(Pipeline& pl, std::vector<ss::Point>& all, unsigned axis, double slice_mm, std::size_t max_line) {
+  const unsigned across = axis == 0 ? 1 : 0;
+  // NaN points sort last and go in as their own scanlines (they are rejected and counted).
+  std::stable_sort(all.begin(), all.end(), [&](const ss::Point& p, const ss::Point& q) {
+    const float a = coord(p, axis), b = coord(q, axis);
+    if (std::isnan(a)) return false;
+    if (std::isnan(b)) return true;
+    return a < b;
+  });
+  std::size_t finite = 0;
+  while (finite < all.size() && !std::isnan(coord(all[finite], axis))) ++finite;
+  if (!(slice_mm > 0) && finite > 1) {
+    const double extent = static_cast<double>(coord(all[finite - 1], axis) - coord(all[0], axis));
+    slice_mm = extent / std::max(1.0, std::sqrt(static_cast<double>(finite)));  // ~sqrt(N) points a slice
+  }
+  if (!(slice_mm > 0)) slice_mm = 1.0;
+  std::uint32_t seq = 0;
+  for (std::size_t i = 0; i < finite;) {
+    std::size_t j = i + 1;  // at least one point a slice, whatever the thickness
+    const double lim = static_cast<double>(coord(all[i], axis)) + slice_mm;
+    while (j < finite && static_cast<double>(coord(all[j], axis)) < lim && j - i < max_line) ++j;
+    std::sort(all.begin() + static_cast<long>(i), all.begin() + static_cast<long>(j),
+              [&](const ss::Point& p, const ss::Point& q) { return coord(p, across) < coord(q, across); });
+    pl.push(all.data() + i, j - i, seq++);
+    i = j;
+  }
+  for (std::size_t k = finite; k < all.size(); k += max_line) pl.push(all.data() + k, std::min(max_line, all.size() - k), seq++);
+}
+
+// The axis along which a cloud extends furthest (slicing without --travel-axis).
+unsigned longest_axis(const std::vector<ss::Point>& all) {
+  float lo[3] = {1e30f, 1e30f, 1e30f}, hi[3] = {-1e30f, -1e30f, -1e30f};
+  for (const auto& p : all)
+    for (unsigned a = 0; a < 3; ++a) {
+      const float v = coord(p, a);
+      if (std::isfinite(v)) {
+        lo[a] = std::min(lo[a], v);
+        hi[a] = std::max(hi[a], v);
+      }
+    }
+  unsigned best = 0;
+  for (unsigned a = 1; a < 3; ++a) best = hi[a] - lo[a] > hi[best] - lo[best] ? a : best;
+  return best;
+}
+
+const char* axis_name(unsigned a) { return a == 0 ? "x" : a == 1 ? "y" : "z"; }
+
+// Loss the user must hear about: more than 1% of the finite input rejected as late or outside.
+void warn_on_loss(const ss::Stats& s, const std::string& path, const std::string& how) {
+  const std::uint64_t finite = s.points_in - s.rejected_nonfinite;
+  const std::uint64_t lost = s.rejected_late + s.rejected_outside;
+  if (finite == 0 || static_cast<double>(lost) <= 0.01 * static_cast<double>(finite)) return;
+  std::fprintf(stderr,
+               "seamstream: warning: %s: %llu of %llu points (%.1f%%) were rejected (%llu late, %llu outside the working "
+               "volume) with the scanlines taken as %s; try --travel-axis x|y|z, or --slice-mm to cut the cloud into slices\n",
+               path.c_str(), static_cast<unsigned long long>(lost), static_cast<unsigned long long>(finite),
+               100.0 * static_cast<double>(lost) / static_cast<double>(finite),
+               static_cast<unsigned long long>(s.rejected_late), static_cast<unsigned long long>(s.rejected_outside), how.c_str());
+}
+
+struct Choice {
+  bool slice = false;
+  unsigned axis = 0;
+  std::string source;  // given, detected, sliced
+};
+
+// Streams the file's scanlines; the first ones decide the travel axis unless it was given. Falls
+// back to slicing (returns false, with the lines read so far in `held`) when they do not advance.
+bool stream_lines(Input& in, ss::Config& cfg, const ss::Budget& bud, Choice& ch, std::vector<ss::Point>& held,
+                  Pipeline* pl_out) {
+  std::vector<std::vector<ss::Point>> first;
+  std::vector<ss::Point> line;
+  if (ch.source != "given") {
+    ss::calibrate::TravelAxisDetector det;
+    while (first.size() < kDetectLines && in.next_line(line, bud.max_scanline)) {
+      det.add(line.data(), line.size());
+      first.push_back(line);
+    }
+    const auto v = det.verdict();
+    if (v.decided && !v.advances) {
+      for (const auto& l : first) held.insert(held.end(), l.begin(), l.end());
+      return false;
+    }
+    ch.axis = v.decided ? v.axis : cfg.travel_axis;
+    ch.source = v.decided ? "detected" : "default";
+    cfg.travel_axis = static_cast<std::uint8_t>(ch.axis);
+  }
+  *pl_out = make_pipeline(cfg, bud, in.out);
+  std::uint32_t seq = 0;
+  for (const auto& l : first) pl_out->push(l.data(), l.size(), seq++);
+  while (in.next_line(line, bud.max_scanline)) pl_out->push(line.data(), line.size(), seq++);
+  return true;
+}
+
+void print_stats(const Pipeline& pl, const ss::Config& cfg, const ss::io::CloudInfo& info, const Output& out, const Choice& ch) {
+  const ss::Simplifier& st = pl.harness->stage();
+  nlohmann::json j = stats_json(st.stats(), st.derived(), cfg, pl.seconds, st.state_bytes());
+  j["input_format"] = ss::io::format_name(info.format);
+  j["travel_axis"] = axis_name(ch.axis);
+  j["travel_axis_source"] = ch.source;
+  j["scanlines_from"] = ch.slice ? "slices" : info.organized ? "rows" : "property";
+  if (out.label_prop >= 0) {
+    j["weld_in"] = out.weld_in;
+    j["weld_kept"] = out.weld_kept;
+    j["weld_retention"] = out.weld_in ? static_cast<double>(out.weld_kept) / static_cast<double>(out.weld_in) : 0.0;
+  }
+  std::printf("%s\n", j.dump().c_str());
+}
+
+}  // namespace
+
+int cmd_simplify(const Args& a) {
+  check_known(a, {"--mode", "--cell-mm", "--sub-mm", "--flat-keep", "--steep-keep", "--threshold", "--threshold-mode",
+                  "--target-keep", "--seed", "--travel-axis", "--slice-mm", "--dilate", "--units", "--stats", "--quiet", "--picture"});
+  if (a.pos.size() != 2) die("simplify needs IN and OUT (see 'seamstream help')");
+  if (same_file(a.pos[0], a.pos[1])) die("simplify: OUT is the same file as IN; that would destroy the input");
+  ss::Config cfg = stage_config(a);
+  const double slice_mm = num(a, "--slice-mm", 0);
+  if (a.has("--slice-mm") && !(slice_mm >= 1e-6 && slice_mm <= 1e9)) die("--slice-mm must be within 1e-6..1e9");
+  const std::string units = a.get("--units", "mm");
+  if (units != "mm" && units != "m") die("--units: '" + units + "' is not mm or m");
+
+  std::string err;
+  Input in;
+  in.reader = ss::io::CloudReader::open(a.pos[0], &err);
+  if (!in.reader) die(err, 1);
+  const ss::io::CloudInfo& info = in.reader->info();
+  Output out;
+  out.info = in.info = &info;
+  in.out = &out;
+  in.to_mm = units == "m" ? 1000.0f : 1.0f;
+  out.from_mm = 1.0f / in.to_mm;
+  for (std::size_t i = 0; i < info.extras.size(); ++i)
+    if (info.extras[i].name == "label") out.label_prop = static_cast<int>(i);
+  out.writer = ss::io::CloudWriter::create(a.pos[1], info.extras, &err);
+  if (!out.writer) die(err, 1);
+  std::unique_ptr<Picture> pic;
+  if (a.has("--picture")) out.picture = (pic = std::make_unique<Picture>()).get();
+  Progress progress(!a.has("--quiet"));
+  in.progress = &progress;
+
+  Choice ch;
+  ch.axis = cfg.travel_axis;
+  ch.source = a.has("--travel-axis") ? "given" : "default";
+  ch.slice = a.has("--slice-mm") || !(info.organized || info.scan_property >= 0);
+  ss::Budget bud;
+  if (info.organized) bud.max_scanline = static_cast<std::uint32_t>(std::max<std::size_t>(info.width, 1024));
+  Pipeline pl;
+  std::vector<ss::Point> all;
+  if (!ch.slice) {
+    // Extras come back from a ring by ordinal: bound how long a cell may live so none is overwritten.
+    cfg.max_cell_age_points = static_cast<std::uint32_t>(kRing - (bud.calib_points + 2u * bud.max_scanline + 4096));
+    if (info.extras_stride) out.ring.resize(kRing * info.extras_stride);
+    if (!stream_lines(in, cfg, bud, ch, all, &pl)) {
+      ch.slice = true;
+      std::fprintf(stderr, "seamstream: %s: the scanlines do not advance like a scan's (a camera frame?): cutting the cloud into slices\n",
+                   a.pos[0].c_str());
+      // The ring holds the extras of what was read: move them to ordinal order.
+      std::vector<unsigned char> ex_all(in.ordinal * info.extras_stride);
+      for (std::uint64_t k = 0; k < in.ordinal && info.extras_stride; ++k)
+        std::memcpy(ex_all.data() + k * info.extras_stride, out.ring.data() + (k & (kRing - 1)) * info.extras_stride, info.extras_stride);
+      out.ring = std::move(ex_all);
+    }
+  }
+  if (ch.slice) {
+    cfg.max_cell_age_points = 0;
+    in.read_rest(all, out.ring);
+    out.whole = true;
+    if (ch.source != "given") {
+      ch.axis = longest_axis(all);
+      ch.source = "sliced";
+      cfg.travel_axis = static_cast<std::uint8_t>(ch.axis);
+    }
+    pl = make_pipeline(cfg, bud, &out);
+    push_slices(pl, all, ch.axis, slice_mm, bud.max_scanline);
+  }
+  pl.flush();
+  progress.done();
+  if (out.failed) die(out.err, 1);
+  if (!out.writer->close(&err)) die(err, 1);
+  if (pic && !pic->write(a.get("--picture"), &err)) die(err, 1);
+  const ss::Stats& s = pl.harness->stage().stats();
+  if (!s.balanced()) die("internal error: the counters do not add up", 3);
+  warn_on_loss(s, a.pos[0], std::string(ch.slice ? "slices" : "scanlines") + " along " + axis_name(ch.axis));
+  if (a.has("--stats")) print_stats(pl, cfg, info, out, ch);
+  return 0;
+}
+
+}  // namespace cli
