@@ -11,6 +11,9 @@ packages=(
   libbenchmark-dev       # benchmarks
   libpcap-dev            # capture files
   libsodium-dev          # robot-link authentication
+  nlohmann-json3-dev     # the CLI's JSON
+  libcli11-dev           # the CLI's options
+  libpng-dev             # the CLI's pictures
   tshark                 # the Wireshark dissector test
   draco                  # bytes-per-point comparison (draco_encoder)
   clang libclang-rt-14-dev  # libFuzzer targets
