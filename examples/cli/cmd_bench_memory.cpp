@@ -1,4 +1,5 @@
-// seamstream bench-memory [--scale N]: the pipeline's peak RSS must not grow with the scan's length.
+// seamstream bench-memory [--scale N] [--target-keep F] [sim options]: the pipeline's peak RSS must
+// not grow with the scan's length. Also the workload under callgrind for instructions per point.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -16,13 +17,15 @@ void discard(void* ctx, const ss::Point*, std::size_t n, const ss::CellInfo&) { 
 }  // namespace
 
 int cmd_bench_memory(const Args& a) {
-  check_known(a, {"--scale"});
+  check_known(a, {"--scale", "--target-keep", SIM_OPTIONS});
   const double scale = num(a, "--scale", 1);
   if (!(scale > 0)) die("--scale must be positive");
-  ss::SimConfig sc;
+  ss::SimConfig sc = sim_config(a);
   sc.length_mm = static_cast<float>(sc.length_mm * scale);
   ss::ProfileSim sim(sc);
   ss::Config cfg;
+  cfg.target_keep = static_cast<float>(num(a, "--target-keep", 0));
+  if (!(cfg.target_keep >= 0 && cfg.target_keep <= 1)) die("--target-keep must be within 0..1");
   const ss::Budget bud = ss::budget_for_sim(sc);
   std::uint64_t kept = 0;
   std::string err;

@@ -51,7 +51,7 @@ std::uint32_t nearest_centre(const Chunks& chunks, std::uint32_t nch, std::uint3
 
 std::uint32_t nearest_to_centroid(const Point* pts, std::uint32_t n) noexcept {
   if (n == 0) return 0;
-  // One "chunk" of at most kChunkPoints at a time over the contiguous array.
+  // In blocks of kChunkPoints over the contiguous array.
   const std::uint32_t nch = (n + window::kChunkPoints - 1) / window::kChunkPoints;
   return nearest_centre([pts](std::uint32_t k) { return pts + k * window::kChunkPoints; }, nch, n, pts[0]);
 }
@@ -60,18 +60,14 @@ CellCurvature cell_curvature(const window::CellPoints& pts) noexcept {
   CellCurvature r;
   const std::uint32_t n = pts.size();
   if (n < 6) return r;
-  const std::uint32_t best = nearest_centre([&pts](std::uint32_t k) { return pts.chunk(k); }, pts.chunks(), n, pts[0]);
-  r.centre = best;
-  // Up to kFitPoints points spread over the cell, the centre among them.
+  // Up to kFitPoints points spread evenly over the cell's points (which are stored in scan order,
+  // so evenly over its scanlines); their mean stands for the cell's gravity centre and the fit is
+  // centred on the sample point nearest it. O(30), whatever the cell holds.
   Point fit[kFitPoints];
   const std::uint32_t m = std::min<std::uint32_t>(n, static_cast<std::uint32_t>(kFitPoints));
-  std::uint32_t centre = m;
-  for (std::uint32_t k = 0; k < m; ++k) {
-    std::uint32_t idx = m == n ? k : static_cast<std::uint32_t>(fit_pick(k, m, n));
-    if (k + 1 == m && centre == m && idx != best) idx = best;
-    if (idx == best) centre = k;
-    fit[k] = pts[idx];
-  }
+  for (std::uint32_t k = 0; k < m; ++k) fit[k] = pts[m == n ? k : static_cast<std::uint32_t>(fit_pick(k, m, n))];
+  const std::uint32_t centre = nearest_to_centroid(fit, m);
+  r.centre = m == n ? centre : static_cast<std::uint32_t>(fit_pick(centre, m, n));
   const CurvatureResult c = fit_mean_curvature(fit, m, centre);
   if (!c.valid) return r;
   r.mean_curvature = c.mean_curvature;

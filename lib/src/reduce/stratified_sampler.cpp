@@ -11,9 +11,26 @@
 namespace seamstream::reduce {
 
 namespace {
-inline float coord(const Point& p, unsigned a) { return a == 0 ? p.x_mm : (a == 1 ? p.y_mm : p.z_mm); }
 constexpr float kCarryLimit = 1.0f;  // rounding debt carried to the next cell, at most one point
 }  // namespace
+
+// Each point to its stratum; the stratum keeps the point nearest its spot. U and V are the two
+// axes across the patch, fixed at compile time so the loop has no per-point axis selection.
+template <float Point::*U, float Point::*V>
+void StratifiedSampler::assign(const Point* in, std::uint32_t n, const Grid& g) noexcept {
+  const float iu = 1.0f / g.su, iv = 1.0f / g.sv;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const float u = in[i].*U - g.u0, v = in[i].*V - g.v0;
+    const std::uint32_t cu = std::min(static_cast<std::uint32_t>(std::max(u * iu, 0.0f)), g.mu - 1);
+    const std::uint32_t cv = std::min(static_cast<std::uint32_t>(std::max(v * iv, 0.0f)), g.mv - 1);
+    Stratum& s = strata_[cu * g.mv + cv];
+    const float du = u - s.cu, dv = v - s.cv;
+    const float d = du * du + dv * dv;
+    const bool better = d < s.best;
+    s.best = better ? d : s.best;
+    s.index = better ? i : s.index;
+  }
+}
 
 void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
   cap_ = max_points;
@@ -43,11 +60,12 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   // Bounding box: the strata lie across its two widest axes (a flat patch is thin along the third).
   float lo[3] = {in[0].x_mm, in[0].y_mm, in[0].z_mm}, hi[3] = {lo[0], lo[1], lo[2]};
   for (std::uint32_t i = 1; i < n; ++i) {
-    const float v[3] = {in[i].x_mm, in[i].y_mm, in[i].z_mm};
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = v[a] < lo[a] ? v[a] : lo[a];
-      hi[a] = v[a] > hi[a] ? v[a] : hi[a];
-    }
+    lo[0] = std::min(lo[0], in[i].x_mm);
+    hi[0] = std::max(hi[0], in[i].x_mm);
+    lo[1] = std::min(lo[1], in[i].y_mm);
+    hi[1] = std::max(hi[1], in[i].y_mm);
+    lo[2] = std::min(lo[2], in[i].z_mm);
+    hi[2] = std::max(hi[2], in[i].z_mm);
   }
   const float ext[3] = {hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]};
   unsigned thin = 0;
@@ -61,24 +79,16 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   std::uint32_t mv = static_cast<std::uint32_t>(std::max(1.0f, std::round(fk / static_cast<float>(mu))));
   while (mu * mv > cap_) mv > 1 ? --mv : --mu;
   const std::uint32_t cells = mu * mv;
-  const float su = eu / static_cast<float>(mu), sv = ev / static_cast<float>(mv);
+  const Grid g{lo[au], lo[av], eu / static_cast<float>(mu), ev / static_cast<float>(mv), mu, mv};
   for (std::uint32_t s = 0; s < cells; ++s) {
     const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
-    strata_[s] = Stratum{std::numeric_limits<float>::max(), 0, (static_cast<float>(s / mv) + ju) * su,
-                         (static_cast<float>(s % mv) + jv) * sv};
+    strata_[s] = Stratum{std::numeric_limits<float>::max(), 0, (static_cast<float>(s / mv) + ju) * g.su,
+                         (static_cast<float>(s % mv) + jv) * g.sv};
   }
-  const float iu = 1.0f / su, iv = 1.0f / sv;
-  for (std::uint32_t i = 0; i < n; ++i) {
-    const float u = coord(in[i], au) - lo[au], v = coord(in[i], av) - lo[av];
-    const std::uint32_t cu = std::min(static_cast<std::uint32_t>(std::max(u * iu, 0.0f)), mu - 1);
-    const std::uint32_t cv = std::min(static_cast<std::uint32_t>(std::max(v * iv, 0.0f)), mv - 1);
-    Stratum& s = strata_[cu * mv + cv];
-    const float du = u - s.cu, dv = v - s.cv;
-    const float d = du * du + dv * dv;
-    if (d < s.best) {
-      s.best = d;
-      s.index = i;
-    }
+  switch (thin) {
+    case 0: assign<&Point::y_mm, &Point::z_mm>(in, n, g); break;
+    case 1: assign<&Point::x_mm, &Point::z_mm>(in, n, g); break;
+    default: assign<&Point::x_mm, &Point::y_mm>(in, n, g); break;
   }
   // Emit in input order.
   const std::uint32_t words = (n + 63) / 64;

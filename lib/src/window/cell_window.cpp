@@ -294,8 +294,6 @@ PlaceResult CellWindow::place(const Point* pts, std::size_t n, std::uint64_t poi
     ++c.seen;
     chunks_[c.tail].pts[c.count % kChunkPoints] = p;
     ++c.count;
-    ++live_points_;
-    ++k.stored;
     return true;
   }
   squeeze(p, k);
@@ -343,6 +341,17 @@ bool CellWindow::open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, st
 // float-to-int conversion), then truncated: every value is >= 0 there, so truncation is floor.
 template <unsigned T>
 PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept {
+  // Stored points are counted once at the end (every placed point is stored or subsampled).
+  const std::uint64_t rejected0 = k.nonfinite + k.outside + k.late, sub0 = k.subsampled;
+  const PlaceResult r = place_loop<T>(pts, n, points_in, k);
+  const std::uint64_t stored = r.done - (k.nonfinite + k.outside + k.late - rejected0) - (k.subsampled - sub0);
+  live_points_ += stored;
+  k.stored += stored;
+  return r;
+}
+
+template <unsigned T>
+PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept {
   constexpr unsigned B = T == 0 ? 1 : 0;
   constexpr unsigned C = T == 2 ? 1 : 2;
   const double inv = static_cast<double>(inv_d0_);

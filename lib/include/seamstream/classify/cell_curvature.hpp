@@ -1,5 +1,7 @@
 // A cell's mean curvature: the quadric fit of curvature.hpp over up to 30 points spread over the
-// cell, centred on the original point nearest the cell's gravity centre (paper 000, Section 4.1).
+// cell, centred on the one of them nearest their gravity centre (paper 000, Section 4.1, which
+// centres on the point nearest the cell's gravity centre: the sample's mean stands for it, so the
+// cost does not grow with the points a cell holds).
 #pragma once
 
 #include <cstdint>
@@ -14,7 +16,7 @@ struct CellCurvature {
   bool valid = false;           ///< false: fewer than 6 points or a degenerate fit (a sparse cell)
 };
 
-/// Reads the points in place. O(n) for the gravity centre plus a fixed-size fit.
+/// Reads up to 30 points in place. O(1) in the points the cell holds: a fixed-size fit.
 CellCurvature cell_curvature(const window::CellPoints& pts) noexcept;
 
 /// Index of the point nearest the gravity centre of pts[0, n) (contiguous). O(n).

@@ -35,6 +35,13 @@ class StratifiedSampler {
     std::uint32_t index;
     float cu, cv;  // the spot the stratum keeps the point nearest to
   };
+  struct Grid {
+    float u0, v0, su, sv;
+    std::uint32_t mu, mv;
+  };
+  template <float Point::*U, float Point::*V>
+  void assign(const Point* in, std::uint32_t n, const Grid& g) noexcept;
+
   Stratum* strata_ = nullptr;
   std::uint64_t* bits_ = nullptr;
   std::uint32_t cap_ = 0;

@@ -178,6 +178,8 @@ class CellWindow {
   std::uint32_t create(std::uint64_t code, std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born) noexcept;
   void push_age(std::uint32_t id) noexcept;
   template <unsigned T>
+  PlaceResult place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
+  template <unsigned T>
   PlaceResult place_axis(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
   bool open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born) noexcept;
   /// Stores p in the cached cell; false when a chunk is needed and none is free.
