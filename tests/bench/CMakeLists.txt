@@ -2,3 +2,15 @@ find_package(benchmark REQUIRED)
 add_executable(seamstream_bench bench_pipeline.cpp)
 target_link_libraries(seamstream_bench PRIVATE seamstream_host benchmark::benchmark)
 target_compile_options(seamstream_bench PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+
+# The peer comparison against PCL (scripts/bench_peers.sh). PCL is a benchmark dependency only:
+# built when -DSEAMSTREAM_PEERS=ON and PCL is installed.
+option(SEAMSTREAM_PEERS "Build the PCL peer benchmark (needs libpcl-dev)" OFF)
+if(SEAMSTREAM_PEERS)
+  find_package(PCL 1.13 REQUIRED COMPONENTS common filters features search kdtree)
+  find_package(nlohmann_json 3 REQUIRED)
+  add_executable(seamstream_peers bench_peers.cpp)
+  target_include_directories(seamstream_peers SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_link_libraries(seamstream_peers PRIVATE seamstream_host seamstream_cloudio ${PCL_LIBRARIES} nlohmann_json::nlohmann_json)
+  target_compile_definitions(seamstream_peers PRIVATE ${PCL_DEFINITIONS})
+endif()

@@ -1,0 +1,246 @@
+// seamstream against PCL 1.13 on the same cloud, in the same process: PCL's VoxelGrid (at the same
+// keep rate: the leaf is searched until VoxelGrid keeps what seamstream kept), UniformSampling (the
+// same leaf) and NormalEstimation (k = 20, the per-point work a curvature method would do with a
+// k-d tree). PCL is a benchmark dependency only; scripts/bench_peers.sh installs it.
+//
+//   seamstream_peers CLOUD [--units m] [--target-keep 0.15] [--repeat 3]
+//   seamstream_peers --sim [sim overrides: length=, points=, step=, seed=, sensors=, noise=]
+//
+// Prints one JSON object per cloud: points, seamstream's time and keep, each peer's time, and the
+// ratios. Times are the best of --repeat runs of the computation alone (no file I/O).
+#include <pcl/features/normal_3d.h>
+#include <pcl/filters/uniform_sampling.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "seamstream/calibrate/travel_axis.hpp"
+#include "seamstream/drivers/cloud_io.hpp"
+#include "seamstream/host/harness.hpp"
+#include "seamstream/host/metrics.hpp"
+#include "seamstream/host/sim.hpp"
+
+namespace ss = seamstream;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+struct Cloud {
+  std::string name;
+  std::vector<ss::Point> pts;          // every slot, NaN included, in scan order
+  std::vector<std::size_t> line_start;  // scanline boundaries (size lines + 1)
+  std::vector<ss::Point> weld;          // ground-truth weld-zone points (simulator only)
+};
+
+double best_of(int repeat, const std::function<void()>& f) {
+  double best = 1e30;
+  for (int r = 0; r < repeat; ++r) {
+    const auto t0 = Clock::now();
+    f();
+    best = std::min(best, std::chrono::duration<double>(Clock::now() - t0).count());
+  }
+  return best;
+}
+
+Cloud from_sim(const ss::SimConfig& sc, const std::string& name) {
+  Cloud c;
+  c.name = name;
+  ss::ProfileSim sim(sc);
+  c.pts.resize(sim.scanlines() * sim.max_points());
+  std::size_t off = 0;
+  ss::Scanline l;
+  c.line_start.push_back(0);
+  while (sim.next(c.pts.data() + off, &l)) {
+    off += l.count;
+    c.line_start.push_back(off);
+  }
+  c.pts.resize(off);
+  return c;
+}
+
+// A cloud file: scanlines from its rows or profile property, else slices of sqrt(N) points.
+Cloud from_file(const std::string& path, float to_mm) {
+  Cloud c;
+  c.name = path;
+  std::string err;
+  auto rd = ss::io::CloudReader::open(path, &err);
+  if (!rd) {
+    std::fprintf(stderr, "%s\n", err.c_str());
+    std::exit(1);
+  }
+  const auto& info = rd->info();
+  std::vector<ss::Point> buf(65536);
+  std::vector<unsigned char> ex(65536 * std::max<std::size_t>(info.extras_stride, 1));
+  std::vector<double> scan;
+  for (;;) {
+    const long n = rd->read(buf.data(), ex.data(), buf.size(), &err);
+    if (n <= 0) break;
+    for (long i = 0; i < n; ++i) {
+      ss::Point p = buf[static_cast<std::size_t>(i)];
+      p.x_mm *= to_mm;
+      p.y_mm *= to_mm;
+      p.z_mm *= to_mm;
+      c.pts.push_back(p);
+      if (info.scan_property >= 0)
+        scan.push_back(ss::io::extra_value(ex.data() + static_cast<std::size_t>(i) * info.extras_stride,
+                                           info.extras[static_cast<std::size_t>(info.scan_property)]));
+    }
+  }
+  c.line_start.push_back(0);
+  const std::size_t step = info.organized ? info.width : std::max<std::size_t>(1, static_cast<std::size_t>(std::sqrt(c.pts.size())));
+  for (std::size_t i = 1; i < c.pts.size(); ++i) {
+    const bool cut = info.scan_property >= 0 ? scan[i] != scan[i - 1] : (i % step == 0);
+    if (cut) c.line_start.push_back(i);
+  }
+  c.line_start.push_back(c.pts.size());
+  return c;
+}
+
+pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const Cloud& c) {
+  auto pc = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  pc->reserve(c.pts.size());
+  for (const auto& p : c.pts)
+    if (std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm)) pc->push_back({p.x_mm, p.y_mm, p.z_mm});
+  return pc;
+}
+
+std::size_t voxel_keep(const pcl::PointCloud<pcl::PointXYZ>::Ptr& pc, float leaf) {
+  pcl::VoxelGrid<pcl::PointXYZ> vg;
+  vg.setInputCloud(pc);
+  vg.setLeafSize(leaf, leaf, leaf);
+  pcl::PointCloud<pcl::PointXYZ> out;
+  vg.filter(out);
+  return out.size();
+}
+
+// Leaf at which VoxelGrid keeps `want` points (bisection on log leaf).
+float leaf_for(const pcl::PointCloud<pcl::PointXYZ>::Ptr& pc, std::size_t want) {
+  float lo = 0.01f, hi = 50.0f;
+  for (int i = 0; i < 30; ++i) {
+    const float mid = std::sqrt(lo * hi);
+    if (voxel_keep(pc, mid) > want) lo = mid;
+    else hi = mid;
+  }
+  return std::sqrt(lo * hi);
+}
+
+nlohmann::json run(const Cloud& c, float target, int repeat) {
+  ss::Config cfg;
+  cfg.target_keep = target;
+  // The travel axis from how the first scanlines advance, as `seamstream simplify` finds it.
+  ss::calibrate::TravelAxisDetector det;
+  for (std::size_t l = 0; l + 1 < c.line_start.size() && !det.full(); ++l)
+    det.add(c.pts.data() + c.line_start[l], c.line_start[l + 1] - c.line_start[l]);
+  if (det.verdict().advances) cfg.travel_axis = det.verdict().axis;
+  ss::Budget bud;
+  std::size_t longest = 0;
+  for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) longest = std::max(longest, c.line_start[l + 1] - c.line_start[l]);
+  bud.max_scanline = static_cast<std::uint32_t>(std::max<std::size_t>(longest, 1024));
+  std::uint64_t kept = 0;
+  double t_ss = 1e30;  // the pipeline alone: the arena is set up once at start-up, outside the timing
+  for (int r = 0; r < repeat; ++r) {
+    std::string err;
+    auto h = ss::Harness::make(cfg, bud, &err, [](void* k, const ss::Point*, std::size_t n, const ss::CellInfo&) {
+      *static_cast<std::uint64_t*>(k) += n;
+    }, &kept);
+    kept = 0;
+    const auto t0 = Clock::now();
+    for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) {
+      ss::Scanline s;
+      s.points = c.pts.data() + c.line_start[l];
+      s.count = c.line_start[l + 1] - c.line_start[l];
+      (void)h->stage().push(s);
+    }
+    (void)h->stage().flush();
+    t_ss = std::min(t_ss, std::chrono::duration<double>(Clock::now() - t0).count());
+  }
+  auto pc = to_pcl(c);
+  const float leaf = leaf_for(pc, kept);
+  std::size_t vg_kept = 0, us_kept = 0;
+  const double t_vg = best_of(repeat, [&] { vg_kept = voxel_keep(pc, leaf); });
+  const double t_us = best_of(repeat, [&] {
+    pcl::UniformSampling<pcl::PointXYZ> us;
+    us.setInputCloud(pc);
+    us.setRadiusSearch(leaf);
+    pcl::PointCloud<pcl::PointXYZ> out;
+    us.filter(out);
+    us_kept = out.size();
+  });
+  const double t_ne = best_of(1, [&] {
+    pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
+    ne.setInputCloud(pc);
+    ne.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+    ne.setKSearch(20);
+    pcl::PointCloud<pcl::Normal> normals;
+    ne.compute(normals);
+  });
+  const double n = static_cast<double>(c.pts.size());
+  nlohmann::json j;
+  j["cloud"] = c.name;
+  j["points"] = c.pts.size();
+  j["finite_points"] = pc->size();
+  j["scanlines"] = c.line_start.size() - 1;
+  j["travel_axis"] = cfg.travel_axis;
+  j["seamstream"] = {{"seconds", t_ss}, {"mpts_per_s", n / t_ss / 1e6}, {"kept", kept}};
+  j["pcl_voxel_grid"] = {{"seconds", t_vg}, {"leaf_mm", leaf}, {"kept", vg_kept}, {"ratio", t_vg / t_ss}};
+  j["pcl_uniform_sampling"] = {{"seconds", t_us}, {"kept", us_kept}, {"ratio", t_us / t_ss}};
+  j["pcl_normal_estimation_k20"] = {{"seconds", t_ne}, {"ratio", t_ne / t_ss}};
+  return j;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  float target = 0.15f, to_mm = 1.0f;
+  int repeat = 3;
+  std::vector<Cloud> clouds;
+  std::vector<std::string> files;  // read once every option is known (--units may follow them)
+  ss::SimConfig sc;
+  bool sim = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto val = [&](const std::string& key) { return std::stod(a.substr(key.size())); };
+    if (a == "--units" && i + 1 < args.size()) to_mm = args[++i] == "m" ? 1000.0f : 1.0f;
+    else if (a == "--target-keep" && i + 1 < args.size()) target = std::stof(args[++i]);
+    else if (a == "--repeat" && i + 1 < args.size()) repeat = std::stoi(args[++i]);
+    else if (a == "--sim") sim = true;
+    else if (a.rfind("length=", 0) == 0) sc.length_mm = static_cast<float>(val("length="));
+    else if (a.rfind("points=", 0) == 0) sc.points_per_profile = static_cast<std::uint32_t>(val("points="));
+    else if (a.rfind("step=", 0) == 0) sc.travel_step_mm = static_cast<float>(val("step="));
+    else if (a.rfind("seed=", 0) == 0) sc.seed = static_cast<std::uint64_t>(val("seed="));
+    else if (a.rfind("sensors=", 0) == 0) sc.sensors = static_cast<std::uint32_t>(val("sensors="));
+    else if (a.rfind("noise=", 0) == 0) sc.range_noise_mm = static_cast<float>(val("noise="));
+    else if (a.rfind("warp=", 0) == 0) sc.warp_mm = static_cast<float>(val("warp="));
+    else if (a.rfind("--", 0) != 0) files.push_back(a);
+    else {
+      std::fprintf(stderr, "seamstream_peers: unknown argument %s\n", a.c_str());
+      return 2;
+    }
+  }
+  for (const auto& f : files) clouds.push_back(from_file(f, to_mm));
+  if (sim) {
+    char name[160];
+    std::snprintf(name, sizeof name, "sim length=%g points=%u step=%g seed=%llu sensors=%u", static_cast<double>(sc.length_mm),
+                  sc.points_per_profile, static_cast<double>(sc.travel_step_mm), static_cast<unsigned long long>(sc.seed), sc.sensors);
+    clouds.push_back(from_sim(sc, name));
+  }
+  if (clouds.empty()) {
+    std::fprintf(stderr, "usage: seamstream_peers CLOUD... [--units m] [--target-keep F] | --sim [length= points= step= seed= sensors= noise= warp=]\n");
+    return 2;
+  }
+  for (const auto& c : clouds) std::printf("%s\n", run(c, target, repeat).dump().c_str());
+  return 0;
+}
