@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  cmake g++ make pkg-config
+  cmake g++ make pkg-config python3-minimal
   libeigen3-dev          # fixed-size matrices in the core
   liblzf-dev             # PCL's binary_compressed PCD
   libgtest-dev           # tests

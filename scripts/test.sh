@@ -53,6 +53,8 @@ cmake -S . -B build-m7 -DCMAKE_TOOLCHAIN_FILE=toolchains/arm-none-eabi-cortex-m7
   -DSEAMSTREAM_HOST=OFF >/dev/null
 cmake --build build-m7 -j"$jobs"
 bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_firmware.elf
+# Worst-case stack of every C ABI call, from GCC's call graphs; the header states these figures.
+python3 scripts/stack_usage.py build-m7 --max 2304
 t5=$(date +%s)
 
 echo "== timing: release $((t1 - t0)) s, sanitizers $((t2 - t1)) s, fuzz $((t3 - t2)) s, aarch64 $((t4 - t3)) s, armhf $((t4b - t4)) s, cortex-m7 $((t5 - t4b)) s"

@@ -27,6 +27,7 @@ struct ss_instance {
   std::size_t frame_cap, frame_slot, frame_head, frame_count;
   std::uint64_t frames_dropped;
   std::uint64_t line_ts;
+  std::size_t max_scanline;
 };
 
 namespace {
@@ -51,7 +52,11 @@ bool to_cpp(const ss_config* c, const ss_budget* b, ss::Config* cfg, ss::Budget*
   bud->calib_points = b->calib_points;
   bud->travel_slabs = b->travel_slabs;
   bud->max_scanline = b->max_scanline;
-  if (b->output_points == 0) return false;
+  // The output queue must take, when empty, everything a push may emit (every live point, which is
+  // at most the window or the calibration buffer, plus one scanline), or ss_push would refuse
+  // forever.
+  const std::uint64_t live_max = b->window_points > b->calib_points ? b->window_points : b->calib_points;
+  if (b->output_points < live_max + b->max_scanline) return false;
   if (c->frames && (c->frame_bytes < 96 || c->frame_bytes > 65535 || c->quantum_nm == 0 || b->output_frames == 0)) return false;
   return true;
 }
@@ -174,6 +179,7 @@ ss_status ss_init(void* mem, size_t len, const ss_config* c, const ss_budget* b,
   s->frame_cap = s->frame_head = s->frame_count = 0;
   s->frames_dropped = 0;
   s->line_ts = 0;
+  s->max_scanline = b->max_scanline;
   ss::Status st;
   s->stage = ss::Simplifier::create(cfg, bud, l.stage, stage_bytes, &on_cell, s, &st);
   if (s->stage == nullptr) return st == ss::Status::kMisaligned ? SS_ERR_MISALIGNED : SS_ERR_ARGUMENT;
@@ -195,8 +201,10 @@ ss_status ss_init(void* mem, size_t len, const ss_config* c, const ss_budget* b,
 ss_status ss_push(ss_instance* s, const ss_scanline_header* h, const ss_point* pts, size_t n) {
   if (!valid(s)) return SS_ERR_STATE;
   if (h == nullptr || (n != 0 && pts == nullptr)) return SS_ERR_ARGUMENT;
-  // Everything live plus this line could leave in this call (budget pressure finishes cells early).
-  if (s->stage->stats().live_points + n > s->out_cap - s->out_count) return SS_ERR_OUTPUT_FULL;
+  // Everything live plus this line could leave in this call (budget pressure finishes cells early);
+  // points beyond max_scanline are rejected by the core, so they never leave.
+  const std::size_t placed = n < s->max_scanline ? n : s->max_scanline;
+  if (s->stage->stats().live_points + placed > s->out_cap - s->out_count) return SS_ERR_OUTPUT_FULL;
   static_assert(sizeof(ss_point) == sizeof(ss::Point), "ss_point mirrors seamstream::Point");
   ss::Scanline l;
   l.header.sensor_id = h->sensor_id;
@@ -270,11 +278,14 @@ void ss_get_stats(const ss_instance* s, ss_stats* o) {
     o->frame_bytes = s->enc->stats().bytes;
   }
   o->frames_queued = s->frame_count;
+  o->frames_dropped = s->frames_dropped;
+  o->cells_sparse = t.cells_sparse;
+  o->floor_cells = t.floor_cells;
   o->cell_mm = s->stage->derived().cell_mm;
   o->threshold = s->stage->derived().threshold;
 }
 
-const char* ss_version(void) { return "seamstream 0.1.0"; }
+const char* ss_version(void) { return "seamstream 0.2.0"; }
 uint32_t ss_version_number(void) { return (SS_VERSION_MAJOR << 16) | (SS_VERSION_MINOR << 8) | SS_VERSION_PATCH; }
 
 const char* ss_status_name(ss_status st) {

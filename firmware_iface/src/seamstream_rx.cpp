@@ -18,6 +18,8 @@ struct ss_rx {
   ss_rx_point out[256];
 };
 
+static_assert(sizeof(ss_rx) + 15 <= SS_RX_MEMORY_BYTES, "SS_RX_MEMORY_BYTES holds an instance at any alignment");
+
 namespace {
 void on_cell(void* c, const fr::FrameHeader& h, const seamstream::Point* p, std::size_t n, seamstream::PointClass cls) {
   auto* s = static_cast<ss_rx*>(c);

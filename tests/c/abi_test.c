@@ -49,6 +49,17 @@ int main(void) {
   CHECK(ss_required_bytes(&cfg, &bud) == 0);
   CHECK(ss_init(mem, sizeof mem, &cfg, &bud, &s) == SS_ERR_ARGUMENT);
   ss_default_budget(&bud);
+  /* An output queue that could not take one push's worth even when empty (issue #8: it used to be
+   * accepted, and ss_push then returned SS_ERR_OUTPUT_FULL forever). The bound is
+   * max(window_points, calib_points) + max_scanline = 8192 + 1024 for the default budget. */
+  bud.output_points = 512;
+  CHECK(ss_required_bytes(&cfg, &bud) == 0);
+  CHECK(ss_init(mem, sizeof mem, &cfg, &bud, &s) == SS_ERR_ARGUMENT);
+  bud.output_points = 8192 + 1024 - 1;
+  CHECK(ss_required_bytes(&cfg, &bud) == 0);
+  bud.output_points = 8192 + 1024;
+  CHECK(ss_required_bytes(&cfg, &bud) > 0);
+  ss_default_budget(&bud);
   cfg.frames = 1;
   cfg.frame_bytes = 10; /* too small for a frame */
   CHECK(ss_required_bytes(&cfg, &bud) == 0);
@@ -115,6 +126,11 @@ int main(void) {
     static uint8_t big[2048];
     CHECK(ss_poll_frame(s, big, sizeof big, &len) == SS_OK);
     CHECK(len > 40 && memcmp(big, "SSRF", 4) == 0);
+    /* Frames nobody polls: the queue of 8 keeps the newest, and the rest are counted as dropped. */
+    ss_get_stats(s, &st);
+    CHECK(st.frames > 9);
+    CHECK(st.frames_dropped == st.frames - 8);
+    CHECK(st.frames_queued == 7); /* one was polled above */
   }
   if (failures == 0) printf("1 passed, 0 failed\n");
   return failures == 0 ? 0 : 1;

@@ -26,7 +26,7 @@ extern "C" {
 #endif
 
 #define SS_VERSION_MAJOR 0
-#define SS_VERSION_MINOR 1
+#define SS_VERSION_MINOR 2
 #define SS_VERSION_PATCH 0
 
 typedef enum {
@@ -96,34 +96,54 @@ typedef struct {
   uint64_t points_queued;  /* reduced points waiting in the output queue */
   uint64_t frames, frame_bytes, frames_queued;
   float cell_mm, threshold;
+  /* since 0.2 */
+  uint64_t frames_dropped;  /* frames overwritten in a full frame queue (poll faster, or more output_frames) */
+  uint64_t cells_sparse;    /* cells with too few points for a curvature fit (reduced as flat) */
+  uint64_t floor_cells;     /* flat cells that kept one point only because no cell keeps none */
 } ss_stats;
 
 void ss_default_config(ss_config* cfg);
 /* A small budget for a microcontroller: 512 cells, 8192 window points, an output queue that can
- * always take what a push emits (window + one scanline); about 0.5 MB in all. */
+ * always take what a push emits (window + one scanline); about 0.5 MB in all. O(1). */
 void ss_default_budget(ss_budget* bud);
 
 typedef struct ss_instance ss_instance;
 
-/* Bytes an instance needs, 0 when the configuration or budget is invalid. */
+/* Every call below: no allocation, no exception, no global state (instances are independent).
+ * Worst stack on Cortex-M7 (-Os, measured by scripts/stack_usage.py from GCC's call graphs, and
+ * checked in the test command): ss_push and ss_flush 2.0 KB, ss_init 0.9 KB, ss_required_bytes
+ * 0.8 KB, the rest under 64 bytes. */
+
+/* Bytes an instance needs, 0 when the configuration or budget is invalid (among others: an output
+ * queue smaller than max(window_points, calib_points) + max_scanline, which could refuse every
+ * push). O(1). */
 size_t ss_required_bytes(const ss_config* cfg, const ss_budget* bud);
 
+/* Places an instance in [mem, mem + len): mem 16-byte aligned, len >= ss_required_bytes(); mem
+ * must outlive the instance and nothing else may write it. cfg and bud are read during the call
+ * only. SS_ERR_ARGUMENT (invalid configuration or budget, NULL), SS_ERR_MISALIGNED,
+ * SS_ERR_TOO_SMALL. O(the budget's capacities), once, to clear the tables. */
 ss_status ss_init(void* mem, size_t len, const ss_config* cfg, const ss_budget* bud, ss_instance** out);
 
-/* One scanline. Bounded work (about 3x its points). The output queue must have room for every
- * point that could leave (the live points plus this line's); otherwise SS_ERR_OUTPUT_FULL and the
- * line is left unread, so nothing is ever lost: poll, then push again. */
+/* One scanline. h and pts are read during the call only. Bounded work: O(n) to place the points
+ * plus finishing work of about 3x that many stored points (the first calibrated push also replays
+ * the calibration buffer once). The output queue must have room for every point that could leave
+ * (the live points plus this line's); otherwise SS_ERR_OUTPUT_FULL and the line is left unread, so
+ * nothing is ever lost: poll, then push again. */
 ss_status ss_push(ss_instance* s, const ss_scanline_header* h, const ss_point* pts, size_t n);
 
-/* Up to max reduced points, oldest first; returns how many. */
+/* Up to max reduced points into out, oldest first; returns how many. O(max). */
 size_t ss_poll_points(ss_instance* s, ss_out_point* out, size_t max);
 
-/* The next encoded frame into buf; SS_ERR_EMPTY when none, SS_ERR_BUFFER when cap is too small. */
+/* The next encoded frame copied into buf[0, cap); SS_ERR_EMPTY when none, SS_ERR_BUFFER when cap is
+ * too small (the frame stays queued). O(frame bytes). */
 ss_status ss_poll_frame(ss_instance* s, uint8_t* buf, size_t cap, size_t* len);
 
-/* End of scan: every live cell is finished (the output queue must have room: see ss_push). */
+/* End of scan: every live cell is finished and the last frame closed (the output queue must have
+ * room: see ss_push). O(live points). The instance then accepts the next scan. */
 ss_status ss_flush(ss_instance* s);
 
+/* The counters (points_in = kept + represented + rejected + live, always). O(1). */
 void ss_get_stats(const ss_instance* s, ss_stats* out);
 
 const char* ss_version(void);

@@ -4,7 +4,7 @@
  * (SecOC-style truncated MAC and freshness), rejects replays, and hands the decoded points of each
  * cell to a callback. The instance lives in caller memory; nothing is allocated.
  *
- *   static unsigned char mem[SS_RX_MEMORY_BYTES];   // or ss_rx_memory_bytes()
+ *   static unsigned char mem[SS_RX_MEMORY_BYTES] __attribute__((aligned(16)));  // >= ss_rx_memory_bytes()
  *   ss_rx* rx;
  *   if (ss_rx_init(mem, sizeof mem, NULL, on_points, ctx, &rx) != SS_RX_OK) ...
  *   ss_rx_frame(rx, datagram, len);                  // returns an ss_rx_result
@@ -20,6 +20,10 @@ extern "C" {
 #endif
 
 typedef struct ss_rx ss_rx;
+
+/* Memory an instance needs at most, on every target (a compile-time constant for static buffers;
+ * ss_rx_memory_bytes() gives the exact figure). */
+#define SS_RX_MEMORY_BYTES 8192u
 
 /* Result of one frame (and status of init). */
 typedef enum {
@@ -67,7 +71,9 @@ size_t ss_rx_memory_bytes(void);
 /* Places an instance in mem. mac: NULL for unauthenticated links (the MAC context must outlive rx). */
 ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out);
 
-/* One frame (one UDP datagram or one ISO-TP message). O(len), no allocation. */
+/* One frame (one UDP datagram or one ISO-TP message). O(len), no allocation; data is read during
+ * the call only. Worst stack on Cortex-M7: about 0.9 KB plus the points callback
+ * (scripts/stack_usage.py). */
 ss_rx_result ss_rx_frame(ss_rx* rx, const uint8_t* data, size_t len);
 
 void ss_rx_get_stats(const ss_rx* rx, ss_rx_stats* out);

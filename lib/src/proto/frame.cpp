@@ -125,9 +125,10 @@ void Encoder::finish() noexcept {
 
 void Encoder::add_cell(const Point* pts, std::size_t n, PointClass cls, std::uint64_t timestamp_ns,
                        unsigned travel_axis) noexcept {
-  // Quantize in place into a small window at a time: offsets need the cell's origin first.
-  constexpr std::size_t kChunk = 256;
-  std::int64_t q[kChunk][3];
+  // Quantize into a small window at a time (offsets need the window's origin first): 64 points of
+  // int32 quanta, 768 bytes of stack. A cell of more kept points goes out as several pieces.
+  constexpr std::size_t kChunk = 64;
+  std::int32_t q[kChunk][3];
   const std::size_t trailer = kCrcBytes + (cfg_.mac ? kMacBytes : 0);
   std::size_t i = 0;
   ++st_.cells;
@@ -144,7 +145,7 @@ void Encoder::add_cell(const Point* pts, std::size_t n, PointClass cls, std::uin
         if (!std::isfinite(v[a])) { ok = false; break; }
         const double r = std::nearbyint(v[a] * inv_q_mm_);
         if (!(r >= -static_cast<double>(kLimit) && r <= static_cast<double>(kLimit))) { ok = false; break; }
-        q[k][a] = static_cast<std::int64_t>(r);
+        q[k][a] = static_cast<std::int32_t>(r);  // |r| <= kLimit = 2^31 - 1
       }
       if (ok) ++k;
       else ++st_.points_unrepresentable;
@@ -153,7 +154,7 @@ void Encoder::add_cell(const Point* pts, std::size_t n, PointClass cls, std::uin
     std::size_t done = 0;
     while (done < k) {
       if (len_ == 0) start();
-      std::int64_t origin[3] = {q[done][0], q[done][1], q[done][2]};
+      std::int64_t origin[3] = {q[done][0], q[done][1], q[done][2]};  // int64: differences below may reach 2^32
       for (std::size_t j = done; j < k; ++j)
         for (int a = 0; a < 3; ++a) origin[a] = q[j][a] < origin[a] ? q[j][a] : origin[a];
       std::size_t head = 0;
@@ -182,7 +183,7 @@ void Encoder::add_cell(const Point* pts, std::size_t n, PointClass cls, std::uin
       w += put_varint(w, static_cast<std::uint64_t>(take) * 2 + (cls == PointClass::kSteep ? 1u : 0u));
       for (std::size_t j = done; j < done + take; ++j) {
         for (int a = 0; a < 3; ++a) w += put_varint(w, static_cast<std::uint64_t>(q[j][a] - origin[a]));
-        const std::int64_t t = q[j][travel_axis < 3 ? travel_axis : 0];
+        const std::int64_t t = q[j][travel_axis < 3 ? travel_axis : 0];  // widened
         travel_min_q_ = t < travel_min_q_ ? t : travel_min_q_;
         travel_max_q_ = t > travel_max_q_ ? t : travel_max_q_;
       }

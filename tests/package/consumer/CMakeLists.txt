@@ -2,7 +2,7 @@
 cmake_minimum_required(VERSION 3.20)
 project(seamstream_consumer C CXX)
 set(CMAKE_CXX_STANDARD 20)
-find_package(seamstream 0.1 CONFIG REQUIRED)
+find_package(seamstream 0.2 CONFIG REQUIRED)
 add_executable(consumer_cpp main.cpp)
 target_link_libraries(consumer_cpp PRIVATE seamstream::core)
 add_executable(consumer_c main.c)
