@@ -14,6 +14,13 @@ cmake --build build -j"$jobs"
 (cd build && ctest -j"$jobs" --output-on-failure)
 t1=$(date +%s)
 
+echo "== static analysis: clang-tidy (.clang-tidy) and cppcheck over lib/, firmware_iface/, drivers/, at zero findings"
+find lib/src firmware_iface/src drivers/src -name '*.cpp' -print0 |
+  xargs -0 -n 4 -P "$jobs" clang-tidy -p build --quiet 2>/dev/null
+cppcheck --enable=warning,performance,portability --std=c++20 --inline-suppr --quiet --error-exitcode=1 \
+  -I lib/include -I drivers/include -I firmware_iface/include lib/src firmware_iface/src drivers/src
+t1b=$(date +%s)
+
 echo "== ASan + UBSan build and tests"
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSEAMSTREAM_SANITIZE=address,undefined \
   -DSEAMSTREAM_BENCH=OFF >/dev/null
@@ -57,4 +64,4 @@ bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_firmware.elf
 python3 scripts/stack_usage.py build-m7 --max 2304
 t5=$(date +%s)
 
-echo "== timing: release $((t1 - t0)) s, sanitizers $((t2 - t1)) s, fuzz $((t3 - t2)) s, aarch64 $((t4 - t3)) s, armhf $((t4b - t4)) s, cortex-m7 $((t5 - t4b)) s"
+echo "== timing: release $((t1 - t0)) s, static analysis $((t1b - t1)) s, sanitizers $((t2 - t1b)) s, fuzz $((t3 - t2)) s, aarch64 $((t4 - t3)) s, armhf $((t4b - t4)) s, cortex-m7 $((t5 - t4b)) s"

@@ -347,7 +347,8 @@ std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std
       if (fmt == "ascii") r->ascii_ = true;
       else if (fmt == "binary_little_endian") r->ascii_ = false;
       else {
-        *err = path + ": PLY format '" + fmt + "' is not supported (ascii and binary_little_endian are)";
+        *err = path;
+        *err += ": PLY format '" + fmt + "' is not supported (ascii and binary_little_endian are)";
         return nullptr;
       }
       format_ok = true;
@@ -365,7 +366,8 @@ std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std
         r->info_.points = static_cast<std::size_t>(count);
       } else {
         if (!seen_vertex) {
-          *err = path + ": element '" + name + "' comes before the vertex element; vertices must come first";
+          *err = path;
+          *err += ": element '" + name + "' comes before the vertex element; vertices must come first";
           return nullptr;
         }
         in_vertex = false;
@@ -380,7 +382,8 @@ std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std
       ls >> name;
       ScalarType t;
       if (!ply_type(type, &t)) {
-        *err = path + ": unknown PLY property type '" + type + "'";
+        *err = path;
+        *err += ": unknown PLY property type '" + type + "'";
         return nullptr;
       }
       r->add_property(name, t, r->ascii_ ? token : offset, true);

@@ -127,7 +127,8 @@ struct Simplifier::Impl {
     win.set_cell(cell, cfg.travel_axis);
     const float margin = cfg.margin_mm > 0.0f ? cfg.margin_mm : d0;
     const double mc = std::ceil(static_cast<double>(margin) / static_cast<double>(d0));
-    margin_cells = static_cast<std::int64_t>(std::clamp(mc, 1.0, static_cast<double>(bud.travel_slabs / 4)));
+    const std::uint32_t quarter = bud.travel_slabs / 4;  // a margin beyond a quarter of the window is nonsense
+    margin_cells = static_cast<std::int64_t>(std::clamp(mc, 1.0, static_cast<double>(quarter)));
     dv.cell_mm = d0;
     dv.calibrated = true;
   }

@@ -53,7 +53,7 @@ std::uint32_t nearest_to_centroid(const Point* pts, std::uint32_t n) noexcept {
   if (n == 0) return 0;
   // In blocks of kChunkPoints over the contiguous array.
   const std::uint32_t nch = (n + window::kChunkPoints - 1) / window::kChunkPoints;
-  return nearest_centre([pts](std::uint32_t k) { return pts + k * window::kChunkPoints; }, nch, n, pts[0]);
+  return nearest_centre([pts](std::uint32_t k) { return pts + std::size_t{k} * window::kChunkPoints; }, nch, n, pts[0]);
 }
 
 CellCurvature cell_curvature(const window::CellPoints& pts) noexcept {

@@ -26,7 +26,7 @@ bool solve_spd6(const Eigen::Matrix<float, 6, 6>& a, const Eigen::Matrix<float, 
       }
     }
   }
-  float y[6];
+  float y[6] = {};
   for (int i = 0; i < 6; ++i) {
     float s = b(i);
     for (int k = 0; k < i; ++k) s -= l[i][k] * y[k];

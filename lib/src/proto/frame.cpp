@@ -42,7 +42,7 @@ inline std::size_t put_varint(std::uint8_t* p, std::uint64_t v) {
   p[n++] = static_cast<std::uint8_t>(v);
   return n;
 }
-inline std::uint64_t zigzag(std::int64_t v) { return (static_cast<std::uint64_t>(v) << 1) ^ static_cast<std::uint64_t>(v >> 63); }
+inline std::uint64_t zigzag(std::int64_t v) { return (static_cast<std::uint64_t>(v) << 1) ^ (v < 0 ? ~std::uint64_t{0} : 0u); }
 inline std::int64_t unzigzag(std::uint64_t v) { return static_cast<std::int64_t>(v >> 1) ^ -static_cast<std::int64_t>(v & 1); }
 
 // Reads a varint of at most 10 bytes inside [p, end); false on overrun or overlong encoding.
@@ -275,7 +275,7 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
       return count(Result::kReplayed);
   }
   // Decode (after authentication: nothing unauthenticated is parsed further).
-  const std::uint8_t* p = d + kHeaderBytes;
+  const std::uint8_t* p = nullptr;  // set at the start of each pass
   const std::uint8_t* end = d + payload_end;
   const double q_mm = static_cast<double>(h.quantum_nm) * 1e-6;
   std::int64_t origin[3] = {0, 0, 0};

@@ -141,6 +141,7 @@ struct Reassembler::Impl {
         else if (oldest == nullptr || slots[i].first_ns < oldest->first_ns) oldest = &slots[i];
       }
       if (slot == nullptr) {
+        if (oldest == nullptr) return;  // no slots at all: required_bytes() refuses that budget
         ++st.profiles_evicted;
         give_up(*oldest);
         slot = oldest;

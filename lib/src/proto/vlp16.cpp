@@ -18,7 +18,7 @@ Result decode(const std::uint8_t* p, std::size_t len, std::uint32_t* sequence, P
   if (p == nullptr || len != kPacketBytes) return Result::kBadLength;
   std::uint16_t az[kBlocks];
   for (int b = 0; b < kBlocks; ++b) {
-    const std::uint8_t* blk = p + 100 * b;
+    const std::uint8_t* blk = p + std::ptrdiff_t{100} * b;
     if (blk[0] != 0xFF || blk[1] != 0xEE) return Result::kBadFlag;
     az[b] = le::u16(blk + 2);
     if (az[b] >= 36000) return Result::kBadAzimuth;
@@ -43,7 +43,7 @@ Result decode(const std::uint8_t* p, std::size_t len, std::uint32_t* sequence, P
     const int pb = b + 1 < kBlocks ? b : b - 1;
     int gap = static_cast<int>(az[nb]) - static_cast<int>(az[pb]);
     if (gap < 0) gap += 36000;
-    const std::uint8_t* blk = p + 100 * b;
+    const std::uint8_t* blk = p + std::ptrdiff_t{100} * b;
     for (int s = 0; s < 2; ++s) {
       double seq_az = 0;
       for (int i = 0; i < kLasers; ++i) {
@@ -51,7 +51,7 @@ Result decode(const std::uint8_t* p, std::size_t len, std::uint32_t* sequence, P
         double a = static_cast<double>(az[b]) + static_cast<double>(gap) * t / (2.0 * kSequenceUs);
         if (a >= 36000.0) a -= 36000.0;
         if (i == 0) seq_az = a / 100.0;
-        const std::uint8_t* r = blk + 4 + 3 * (s * kLasers + i);
+        const std::uint8_t* r = blk + 4 + std::ptrdiff_t{3} * (s * kLasers + i);
         const std::uint16_t dist = le::u16(r);
         Point& o = pts[i];
         o.tag = static_cast<std::uint32_t>(i);

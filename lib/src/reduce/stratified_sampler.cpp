@@ -42,7 +42,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   if (n == 0) return 0;
   r = std::clamp(r, 0.0f, 1.0f);
   const float want = r * static_cast<float>(n) + carry_;
-  std::uint32_t k = want > 0.5f ? static_cast<std::uint32_t>(want + 0.5f) : 0u;
+  std::uint32_t k = want > 0.5f ? static_cast<std::uint32_t>(std::lround(want)) : 0u;
   if (k == 0) {
     k = 1;
     ++floor_cells_;
@@ -82,8 +82,9 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   const Grid g{lo[au], lo[av], eu / static_cast<float>(mu), ev / static_cast<float>(mv), mu, mv};
   for (std::uint32_t s = 0; s < cells; ++s) {
     const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
-    strata_[s] = Stratum{std::numeric_limits<float>::max(), 0, (static_cast<float>(s / mv) + ju) * g.su,
-                         (static_cast<float>(s % mv) + jv) * g.sv};
+    const std::uint32_t row = s / mv, col = s % mv;  // the stratum's place in the grid
+    strata_[s] = Stratum{std::numeric_limits<float>::max(), 0, (static_cast<float>(row) + ju) * g.su,
+                         (static_cast<float>(col) + jv) * g.sv};
   }
   switch (thin) {
     case 0: assign<&Point::y_mm, &Point::z_mm>(in, n, g); break;

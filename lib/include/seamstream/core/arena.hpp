@@ -22,7 +22,8 @@ constexpr std::size_t align_up(std::size_t v, std::size_t a = kArenaAlignment) n
 /// an aligned arena out of a larger buffer (allocate alignment - 1 bytes more).
 inline void* align_up(void* p, std::size_t alignment) noexcept {
   const auto a = reinterpret_cast<std::uintptr_t>(p);
-  return reinterpret_cast<void*>((a + alignment - 1) & ~static_cast<std::uintptr_t>(alignment - 1));
+  const std::size_t pad = static_cast<std::size_t>((alignment - (a & (alignment - 1))) & (alignment - 1));
+  return static_cast<unsigned char*>(p) + pad;  // pointer arithmetic, not an integer-to-pointer cast
 }
 
 /// True when p is aligned for an arena.
