@@ -245,6 +245,19 @@ void warn_on_loss(const ss::Stats& s, const std::string& path, const std::string
                static_cast<unsigned long long>(s.rejected_late), static_cast<unsigned long long>(s.rejected_outside), how.c_str());
 }
 
+// A target below one point per cell cannot be met: every cell that received points keeps one.
+void warn_on_floor(const ss::Stats& s, float target, const std::string& path) {
+  const std::uint64_t finite = s.points_in - s.rejected_total();
+  if (target <= 0.0f || finite == 0 || s.floor_cells == 0) return;
+  const double kept = static_cast<double>(s.kept()) / static_cast<double>(finite);
+  if (kept <= 1.1 * static_cast<double>(target)) return;
+  std::fprintf(stderr,
+               "seamstream: warning: %s: --target-keep %.3g is below the floor of one point per cell: kept %.3g "
+               "(%llu cells kept one point only because no cell keeps none); larger cells (--cell-mm, or none to derive "
+               "it) lower the floor\n",
+               path.c_str(), static_cast<double>(target), kept, static_cast<unsigned long long>(s.floor_cells));
+}
+
 struct Choice {
   bool slice = false;
   unsigned axis = 0;
@@ -369,6 +382,7 @@ int cmd_simplify(const Args& a) {
   const ss::Stats& s = pl.harness->stage().stats();
   if (!s.balanced()) die("internal error: the counters do not add up", 3);
   warn_on_loss(s, a.pos[0], std::string(ch.slice ? "slices" : "scanlines") + " along " + axis_name(ch.axis));
+  warn_on_floor(s, cfg.target_keep, a.pos[0]);
   if (a.has("--stats")) print_stats(pl, cfg, info, out, ch);
   return 0;
 }

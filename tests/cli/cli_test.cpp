@@ -415,3 +415,22 @@ TEST(Cli, SliceMmIsHonouredEverywhereAndInputIsNeverOverwritten) {
   EXPECT_EQ(fs::file_size(scan), size);
   EXPECT_EQ(run("simplify " + scan + " " + out + " --slice-mm 1e-30").code, 2);
 }
+
+// Issue #8, part 1: at the paper's density (1.8 mm spacing) 4 mm cells hold about five points, so
+// a 5% target is below the floor of one point per cell: the floor is kept (no holes), counted in
+// floor_cells, and said on stderr.
+TEST(Cli, TargetBelowTheOnePointFloorIsReported) {
+  const std::string scan = (tmpdir() / "paper_density.ply").string();
+  ASSERT_EQ(run("sim " + scan + " --points-per-profile 73 --step-mm 1.8 --length-mm 100 --quiet").code, 0);
+  const Result r = run("simplify " + scan + " " + (tmpdir() / "paper_out.ply").string() +
+                       " --cell-mm 4 --target-keep 0.05 --stats --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const double finite = field(r.out, "points_in") - field(r.out, "total");
+  EXPECT_GT(field(r.out, "points_out") / finite, 0.1);  // ~one point per 4.6-point cell
+  EXPECT_GT(field(r.out, "floor_cells"), 0);
+  EXPECT_GE(field(r.out, "points_out"), field(r.out, "flat") + field(r.out, "steep"));  // every cell kept one
+  EXPECT_NE(r.err.find("below the floor"), std::string::npos) << r.err;
+  // A target the cells can meet says nothing.
+  const Result ok = run("simplify " + scan + " " + (tmpdir() / "paper_out.ply").string() + " --cell-mm 4 --target-keep 0.5 --quiet");
+  EXPECT_EQ(ok.err.find("below the floor"), std::string::npos) << ok.err;
+}
