@@ -59,35 +59,35 @@ namespace {
 using window::kNone;
 constexpr std::int64_t kQuotaPerPoint = 3;  // finishing work per pushed point: classify + reduce + slack
 
-inline bool finite3(const Point& p) { return p.x_mm * 0.0f + p.y_mm * 0.0f + p.z_mm * 0.0f == 0.0f; }
 inline float axis(const Point& p, unsigned a) { return a == 0 ? p.x_mm : (a == 1 ? p.y_mm : p.z_mm); }
 bool is_pow2(std::uint32_t v) { return v != 0 && (v & (v - 1)) == 0; }
 
-// The parts of the stage that own arena memory.
-struct Parts {
-  window::CellWindow* win;
-  calibrate::Calibrator* cal;
-  reduce::RandomSampler* rnd;
-  reduce::StratifiedSampler* strat;
-  reduce::SubCubeReducer* sub;
-  Point** scratch;
-  Point** out;
-};
+// The stages that own arena memory. required_bytes() lays out a scratch copy, create() the
+// instance's own (Impl derives from it): one layout function for both.
+struct Stages {
+  window::CellWindow win;
+  calibrate::Calibrator cal;
+  reduce::RandomSampler rnd;
+  reduce::StratifiedSampler strat;
+  reduce::SubCubeReducer sub;
+  Point* scratch = nullptr;
+  Point* out = nullptr;
 
-void lay_parts(ArenaLayout& a, const Config& cfg, const Budget& b, const Parts& p) {
-  p.win->layout(a, window::WindowBudget{b.live_cells, b.points_per_cell, b.window_points, b.travel_slabs,
-                                        cfg.max_cell_age_points != 0});
-  p.cal->layout(a, b.calib_points);
-  *p.scratch = a.take<Point>(b.points_per_cell);
-  *p.out = a.take<Point>(b.points_per_cell);
-  p.rnd->layout(a, b.points_per_cell);
-  p.strat->layout(a, b.points_per_cell);
-  p.sub->layout(a, b.points_per_cell);
-}
+  void lay(ArenaLayout& a, const Config& cfg, const Budget& b) {
+    win.layout(a, window::WindowBudget{b.live_cells, b.points_per_cell, b.window_points, b.travel_slabs,
+                                       cfg.max_cell_age_points != 0});
+    cal.layout(a, b.calib_points);
+    scratch = a.take<Point>(b.points_per_cell);
+    out = a.take<Point>(b.points_per_cell);
+    rnd.layout(a, b.points_per_cell);
+    strat.layout(a, b.points_per_cell);
+    sub.layout(a, b.points_per_cell);
+  }
+};
 
 }  // namespace
 
-struct Simplifier::Impl {
+struct Simplifier::Impl : Stages {
   Config cfg;
   Budget bud;
   Stats st;
@@ -96,23 +96,14 @@ struct Simplifier::Impl {
   void* emit_ctx = nullptr;
   std::size_t bytes_in_use = 0;
 
-  window::CellWindow win;
-  calibrate::Calibrator cal;
   classify::CurvatureThreshold thr;
-  reduce::RandomSampler rnd;
-  reduce::StratifiedSampler strat;
-  reduce::SubCubeReducer sub;
   reduce::RateController rate;
-  Point* scratch = nullptr;
-  Point* out = nullptr;
 
   float d0 = 0.0f;
   std::int64_t margin_cells = 1;
   std::uint32_t cls_cursor = kNone;   // last classified cell of slab closed()
   std::uint64_t held = 0;             // calibration points not yet placed in the window
   bool busy = false;                  // inside push() or flush(): re-entry is refused
-
-  Parts parts() { return Parts{&win, &cal, &rnd, &strat, &sub, &scratch, &out}; }
 
   void sync() {
     st.live_points = win.live_points() + held;
@@ -138,7 +129,7 @@ struct Simplifier::Impl {
     double sb = 0, sc = 0;
     std::size_t k = 0;
     for (std::size_t i = 0; i < n; ++i) {
-      if (!finite3(pts[i])) continue;
+      if (!is_finite(pts[i])) continue;
       sb += static_cast<double>(axis(pts[i], ab));
       sc += static_cast<double>(axis(pts[i], ac));
       ++k;
@@ -428,17 +419,11 @@ std::size_t Simplifier::required_bytes(const Config& cfg, const Budget& b) noexc
       b.live_cells > (1u << 28) || b.window_points > (1u << 30) || b.max_scanline == 0)
     return 0;
   if (cfg.cell_mm <= 0.0f && b.calib_points == 0) return 0;
-  window::CellWindow win;
-  calibrate::Calibrator cal;
-  reduce::RandomSampler rnd;
-  reduce::StratifiedSampler strat;
-  reduce::SubCubeReducer sub;
-  Point* scratch = nullptr;
-  Point* out = nullptr;
+  Stages scratch_copy;
   ArenaLayout a;
   (void)a.take<Simplifier>(1);
   (void)a.take<Impl>(1);
-  lay_parts(a, cfg, b, Parts{&win, &cal, &rnd, &strat, &sub, &scratch, &out});
+  scratch_copy.lay(a, cfg, b);
   return a.bytes();
 }
 
@@ -474,7 +459,7 @@ Simplifier* Simplifier::create(const Config& cfg, const Budget& b, void* arena, 
   im->emit = emit;
   im->emit_ctx = emit_ctx;
   im->bytes_in_use = need;
-  lay_parts(a, cfg, b, im->parts());
+  im->lay(a, cfg, b);
   im->win.init(cfg.seed);
   im->win.set_cell(1.0f, cfg.travel_axis);
   im->cal.set_travel_axis(cfg.travel_axis);

@@ -10,7 +10,6 @@ namespace {
 
 constexpr float kNoiseCurvature = 2.3f;  // |H| of a noisy plane ~ kNoiseCurvature sigma / L^2
 
-inline bool finite3(const Point& p) { return p.x_mm * 0.0f + p.y_mm * 0.0f + p.z_mm * 0.0f == 0.0f; }
 inline float axis(const Point& p, unsigned a) { return a == 0 ? p.x_mm : (a == 1 ? p.y_mm : p.z_mm); }
 
 float median_of(float* v, std::uint32_t n) {
@@ -37,7 +36,7 @@ std::size_t Calibrator::take(const Scanline& line, std::size_t n, std::uint64_t*
   const std::uint32_t start = n_;
   for (; i < n && n_ < cap_; ++i) {
     const Point& p = line.points[i];
-    if (!finite3(p)) {
+    if (!is_finite(p)) {
       ++*nonfinite;
       continue;
     }

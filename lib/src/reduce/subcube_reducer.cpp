@@ -5,24 +5,12 @@
 #include <cmath>
 #include <limits>
 
+#include "seamstream/core/hash.hpp"
+
 namespace seamstream::reduce {
 
 namespace {
 
-std::uint32_t sub_slots_for(std::uint32_t points) {
-  std::uint32_t s = 16;
-  while (s < 2u * points) s <<= 1;
-  return s;
-}
-
-inline std::uint32_t mix32(std::uint32_t x) {
-  x ^= x >> 16;
-  x *= 0x7feb352du;
-  x ^= x >> 15;
-  x *= 0x846ca68bu;
-  x ^= x >> 16;
-  return x;
-}
 
 inline std::uint32_t sub_axis(float local, float scale, std::uint32_t m) {
   const float s = local * scale;
@@ -46,7 +34,7 @@ inline float box_centre(std::uint32_t u, float side, float cell) {
 }  // namespace
 
 void SubCubeReducer::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
-  const std::uint32_t slots = sub_slots_for(max_points);
+  const std::uint32_t slots = open_slots_for(max_points);
   mask_ = slots - 1;
   subs_ = a.take<SubCube>(slots);
   point_slot_ = a.take<std::uint32_t>(max_points);
@@ -72,7 +60,7 @@ SubGrid SubCubeReducer::grid_of_divisions(const double corner[3], float cell_mm,
 // Open addressing over (at least) twice the points a cell can hold; an entry belongs to the
 // current pass when its stamp matches.
 std::uint32_t SubCubeReducer::slot(std::uint32_t key, std::uint32_t stamp, std::uint32_t* used) noexcept {
-  for (std::uint32_t h = mix32(key) & mask_;; h = (h + 1) & mask_) {
+  for (std::uint32_t h = static_cast<std::uint32_t>(mix64(key)) & mask_;; h = (h + 1) & mask_) {
     SubCube& s = subs_[h];
     if (s.stamp != stamp) {
       s = SubCube{0, 0, 0, 0, std::numeric_limits<float>::max(), 0, stamp, key};

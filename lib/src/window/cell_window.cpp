@@ -6,32 +6,13 @@
 #include <cstring>
 #include <limits>
 
+#include "seamstream/core/hash.hpp"
 #include "seamstream/window/octree.hpp"
 
 namespace seamstream::window {
 
 namespace {
 
-std::uint32_t hash_slots_for(std::uint32_t cells) {
-  std::uint32_t s = 16;
-  while (s < 2u * cells) s <<= 1;
-  return s;
-}
-
-inline std::uint64_t mix64(std::uint64_t x) {
-  x ^= x >> 33;
-  x *= 0xff51afd7ed558ccdull;
-  x ^= x >> 33;
-  x *= 0xc4ceb9fe1a85ec53ull;
-  x ^= x >> 33;
-  return x;
-}
-
-// True when no coordinate is NaN or inf: x * 0 is 0 for finite x and NaN otherwise (IEEE 754;
-// the core is never built with -ffast-math).
-inline bool finite3(const Point& p) {
-  return p.x_mm * 0.0f + p.y_mm * 0.0f + p.z_mm * 0.0f == 0.0f;
-}
 
 template <unsigned T>
 inline float coord(const Point& p) {
@@ -44,7 +25,7 @@ inline float coord(const Point& p) {
 
 void CellWindow::layout(ArenaLayout& a, const WindowBudget& b) noexcept {
   bud_ = b;
-  const std::uint32_t slots = hash_slots_for(b.live_cells);
+  const std::uint32_t slots = open_slots_for(b.live_cells);
   hash_mask_ = slots - 1;
   n_chunks_ = (b.window_points + kChunkPoints - 1) / kChunkPoints;
   age_cap_ = b.ages ? 2u * b.live_cells : 0u;
@@ -369,7 +350,7 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
       if (!append(p, k)) return PlaceResult{i, true, cache_};
       continue;
     }
-    if (!finite3(p)) {
+    if (!is_finite(p)) {
       ++k.nonfinite;
       continue;
     }

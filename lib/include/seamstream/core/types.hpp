@@ -35,6 +35,12 @@ struct Scanline {
   std::size_t count = 0;
 };
 
+/// True when no coordinate is NaN or inf: x * 0 is 0 for finite x and NaN otherwise (IEEE 754; the
+/// core is never built with -ffast-math). Branch-free.
+inline bool is_finite(const Point& p) noexcept {
+  return p.x_mm * 0.0f + p.y_mm * 0.0f + p.z_mm * 0.0f == 0.0f;
+}
+
 /// Class of the cell that kept a point.
 enum class PointClass : std::uint8_t { kFlat = 0, kSteep = 1 };
 
