@@ -32,6 +32,10 @@ namespace pr = seamstream::proto;
 
 namespace {
 
+// Under a link budget flat cells are guaranteed only this share of what the link carries: the
+// robot needs the weld zone first (bench-link shows what a CAN bus delivers).
+constexpr float kLinkFlatShare = 0.05f;
+
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop = true; }
 void catch_signals() {
@@ -353,6 +357,11 @@ int cmd_run(const Args& a) {
                   "--ring-points", "--sink", "--key", "--budget-bps", "--frame-bytes", "--quantum-mm", "--queue"});
   if (src.empty()) die("run needs --source udp://ADDR:PORT | pcap:FILE | file:CLOUD");
   ss::Config cfg = stage_config(a);
+  if (a.has("--budget-bps")) {
+    // A link budget is hard: the weld first, and below one point per cell the plate may thin out.
+    cfg.flat_share = kLinkFlatShare;
+    cfg.cell_floor = false;
+  }
   Pipeline pl;
   std::string err;
   auto harness = ss::Harness::make(cfg, ss::Budget{}, &err, &Pipeline::on_emit, &pl);
@@ -628,8 +637,13 @@ struct LinkRun {
         }, &ctx))
       die("bad frame size");
     std::string err;
+    ss::Config lcfg;
+    if (budget_Bps > 0) {  // as run --budget-bps does
+      lcfg.flat_share = kLinkFlatShare;
+      lcfg.cell_floor = false;
+    }
     auto harness = ss::Harness::make(
-        ss::Config{}, ss::Budget{}, &err,
+        lcfg, ss::Budget{}, &err,
         [](void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
           auto* x = static_cast<Ctx*>(c);
           x->res->kept += n;

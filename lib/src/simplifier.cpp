@@ -254,7 +254,7 @@ struct Simplifier::Impl : Stages {
       ++st.cells_flat;
     }
     st.represented += n - kept;
-    rate.finished(c.seen, kept, steep);
+    rate.finished(c.seen, kept, steep && c.marks.own_steep, steep && !c.marks.own_steep);
     sync();
     if (kept != 0 && emit != nullptr) emit(emit_ctx, out, kept, info);
   }
@@ -437,6 +437,7 @@ Simplifier* Simplifier::create(const Config& cfg, const Budget& b, void* arena, 
                        cfg.target_keep > 1.0f || !(cfg.steep_keep > 0.0f) || cfg.steep_keep > 1.0f ||
                        cfg.travel_axis > 2 || !(cfg.points_per_cell >= 1.0f) || !(cfg.threshold >= 0.0f) ||
                        !(cfg.margin_mm >= 0.0f) || cfg.calib_scanlines == 0 ||
+                       !(cfg.flat_share >= 0.0f && cfg.flat_share <= 1.0f) ||
                        (cfg.cell_mm > 0.0f && cfg.cell_mm < 1e-6f);
   if (need == 0 || bad_cfg || arena == nullptr) {
     *status = Status::kBadArgument;
@@ -468,6 +469,8 @@ Simplifier* Simplifier::create(const Config& cfg, const Budget& b, void* arena, 
                     cfg.threshold);
   im->rnd.seed(cfg.seed);
   im->strat.seed(cfg.seed);
+  im->strat.set_floor(cfg.cell_floor);
+  im->rate.set_flat_share(cfg.flat_share);
   im->sub.init();
   im->rate.set_target(cfg.target_keep);
   if (cfg.cell_mm > 0.0f) im->set_cell(cfg.cell_mm);

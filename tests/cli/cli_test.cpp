@@ -434,3 +434,18 @@ TEST(Cli, TargetBelowTheOnePointFloorIsReported) {
   const Result ok = run("simplify " + scan + " " + (tmpdir() / "paper_out.ply").string() + " --cell-mm 4 --target-keep 0.5 --quiet");
   EXPECT_EQ(ok.err.find("below the floor"), std::string::npos) << ok.err;
 }
+
+// The link budget is hard: over a 500 kbit/s CAN bus the budget holds in every one-second window,
+// and what it cuts comes from the flat plate first (the weld zone keeps several times the overall
+// fraction). Below one point per cell the plate may thin out (no floor under a link budget).
+TEST(Cli, LinkBudgetCarriesTheWeldFirst) {
+  const Result r = run("bench-link --budget-bps 500000 --link can --profile-rate 1000 --length-mm 150");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto at = r.out.find("\"run\":\"budget\"");
+  ASSERT_NE(at, std::string::npos) << r.out;
+  const std::string b = r.out.substr(at);
+  EXPECT_LE(field(b, "peak_bps_in_1s"), 500000);
+  const double overall = field(b, "delivered") / field(b, "points_in");
+  EXPECT_GT(overall, 0.0);
+  EXPECT_GE(field(b, "weld_retention"), 3.0 * overall) << b;
+}

@@ -64,6 +64,13 @@ struct Config {
   /// Overall kept fraction to converge on (0: off). Adapts the flat keep rate and, where needed,
   /// the steep sub-cube side (and for the comparison modes their one rate).
   float target_keep = 0.0f;
+  /// With a target: the share of it flat cells are guaranteed (the rest goes to steep cells first).
+  /// 0.4 keeps the flat plate within 2x the uniform grid's surface error; a link budget that must
+  /// carry the weld above all uses a small share.
+  float flat_share = 0.4f;
+  /// Every finished cell that received points keeps at least one (no holes). false: a flat cell
+  /// asked for no point keeps none, for a hard budget (a link) below one point per cell.
+  bool cell_floor = true;
   std::uint64_t seed = 1;
   /// Axis the scanner travels along: 0 x, 1 y, 2 z.
   std::uint8_t travel_axis = 0;

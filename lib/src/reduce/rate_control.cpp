@@ -7,11 +7,10 @@ namespace seamstream::reduce {
 
 namespace {
 constexpr float kHorizon = 8192.0f;     // points over which a rate error is paid back
-// Flat cells are guaranteed this fraction of the target rate, so the plate never starves; steep
-// cells take the rest of the budget, up to their own keep rate. 0.4 is the largest share that
-// keeps the weld-zone ratio over the simulator's range (tests/lib/table2_test.cpp); 0.5 costs
-// about 10% of weld retention for 10% less surface error.
-constexpr float kFlatShare = 0.4f;
+// Flat cells are guaranteed flat_share_ of the target rate (Config::flat_share, 0.4 by default), so
+// the plate never starves; steep cells take the rest of the budget, up to their own keep rate. 0.4
+// is the largest share that keeps the weld-zone ratio over the simulator's range
+// (tests/lib/table2_test.cpp); 0.5 costs about 10% of weld retention for 10% less surface error.
 }  // namespace
 
 void RateController::set_target(float target) noexcept {
@@ -24,17 +23,25 @@ float RateController::corrected() const noexcept {
 }
 
 float RateController::steep_share() const noexcept {
-  return points_ > 1000 ? static_cast<float>(steep_points_) / static_cast<float>(points_) : 0.1f;
+  return points_ > 1000 ? static_cast<float>(steep_points_ + dilated_points_) / static_cast<float>(points_) : 0.1f;
 }
 
 Rates RateController::octree_rates(float steep_keep) const noexcept {
   const float phi = steep_share();
+  // Of the steep share, the part steep only by dilation keeps (flat + steep) / 2.
+  const float phi_d = points_ > 1000 ? static_cast<float>(dilated_points_) / static_cast<float>(points_) : 0.0f;
+  const float phi_o = phi - phi_d;
   const float corr = corrected() - target_;
-  const float flat_min = kFlatShare * target_;
+  const float flat_min = flat_share_ * target_;
   Rates r;
-  r.steep = phi > 1e-3f ? std::min(steep_keep, (target_ - flat_min * (1.0f - phi)) / phi) : steep_keep;
+  r.flat = flat_min;
+  const float room = target_ - flat_min * (1.0f - phi) - 0.5f * flat_min * phi_d;  // for the steep rate
+  const float weight = phi_o + 0.5f * phi_d;
+  r.steep = weight > 1e-3f ? std::min(steep_keep, room / weight) : steep_keep;
   r.steep = std::max(r.steep, flat_min);
-  r.flat = std::max((target_ - r.steep * phi) / std::max(1.0f - phi, 1e-3f), flat_min);
+  // What the steep cells cannot take at their cap goes to the flat cells.
+  const float steep_spent = r.steep * weight + 0.5f * flat_min * phi_d;
+  r.flat = std::max((target_ - steep_spent) / std::max(1.0f - phi + 0.5f * phi_d, 1e-3f), flat_min);
   // A positive correction (kept too few) goes to the steep cells up to their cap, the rest to the
   // flat cells; a negative one to the flat cells while they stay above their share, the rest to
   // the steep cells. Steep amounts are scaled by (1 - phi) / phi so the loop gain stays the same.

@@ -6,7 +6,6 @@
 #include <cstring>
 #include <limits>
 
-#include "seamstream/classify/cell_curvature.hpp"
 
 namespace seamstream::reduce {
 
@@ -44,6 +43,10 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   const float want = r * static_cast<float>(n) + carry_;
   std::uint32_t k = want > 0.5f ? static_cast<std::uint32_t>(std::lround(want)) : 0u;
   if (k == 0) {
+    if (!floor_) {
+      carry_ = std::clamp(want, -kCarryLimit, kCarryLimit);
+      return 0;
+    }
     k = 1;
     ++floor_cells_;
   }
@@ -51,11 +54,6 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
     carry_ = std::clamp(want - static_cast<float>(n), -kCarryLimit, kCarryLimit);
     std::memcpy(out, in, sizeof(Point) * n);
     return n;
-  }
-  if (k == 1) {
-    carry_ = std::clamp(want - 1.0f, -kCarryLimit, kCarryLimit);
-    out[0] = in[classify::nearest_to_centroid(in, n)];
-    return 1;
   }
   // Bounding box: the strata lie across its two widest axes (a flat patch is thin along the third).
   float lo[3] = {in[0].x_mm, in[0].y_mm, in[0].z_mm}, hi[3] = {lo[0], lo[1], lo[2]};

@@ -16,27 +16,33 @@ class RateController {
  public:
   /// 0 turns the target off. A new target starts the error integral afresh.
   void set_target(float target) noexcept;
+  /// The share of the target flat cells are guaranteed (0..1).
+  void set_flat_share(float share) noexcept { flat_share_ = share; }
   float target() const noexcept { return target_; }
   bool active() const noexcept { return target_ > 0.0f; }
 
-  /// Records one finished cell: the points it received, kept, and whether it was reduced as steep.
-  void finished(std::uint32_t received, std::uint32_t kept, bool steep) noexcept {
+  /// Records one finished cell: the points it received, kept, and whether it was reduced as steep
+  /// by its own curvature (own) or only because a neighbour marked it (dilated).
+  void finished(std::uint32_t received, std::uint32_t kept, bool own, bool dilated) noexcept {
     points_ += received;
     kept_ += kept;
-    if (steep) steep_points_ += received;
+    if (own) steep_points_ += received;
+    if (dilated) dilated_points_ += received;
   }
 
   /// The target plus the correction that pays back the error so far. O(1).
   float corrected() const noexcept;
   /// Share of received points that went to steep cells (0.1 until 1000 points are in).
   float steep_share() const noexcept;
-  /// Rates of the octree-curvature method: flat cells are guaranteed half the target rate, steep
-  /// cells take the rest of the budget up to steep_keep; both carry the correction. O(1).
+  /// Rates of the octree-curvature method: flat cells are guaranteed flat_share of the target,
+  /// steep cells take the rest of the budget up to steep_keep (cells steep by dilation only keep
+  /// the mean of the two rates, and the split accounts for them); both carry the correction. O(1).
   Rates octree_rates(float steep_keep) const noexcept;
 
  private:
   float target_ = 0.0f;
-  std::uint64_t points_ = 0, kept_ = 0, steep_points_ = 0;
+  float flat_share_ = 0.4f;
+  std::uint64_t points_ = 0, kept_ = 0, steep_points_ = 0, dilated_points_ = 0;
 };
 
 }  // namespace seamstream::reduce

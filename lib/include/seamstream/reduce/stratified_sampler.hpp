@@ -1,9 +1,13 @@
 // Stratified sampling of a flat cell: the cell's points are spread over a grid of m_u x m_v
 // rectangles across the two widest axes of their bounding box, and each occupied rectangle keeps
 // the original point nearest a random spot in its middle half (jittered strata: seeded, so another
-// seed samples differently, and never two kept points closer than half a stratum by design). A cell asked for one point keeps the point nearest its
-// gravity centre; no cell that received points keeps none. The count's rounding carries over to
-// the next cell, so the kept count tracks the rate over many small cells.
+// seed samples differently). A cell asked for one point is a 1 x 1 grid: it keeps the point nearest
+// a spot in the middle half of its points' extent. That departs from "the point nearest the gravity
+// centre": on a partly covered or skewed cell the gravity centre leans to the dense side and leaves
+// the far side farther from a kept point than it need be (on one scan of the range test the surface
+// error's maximum went from 2.16x to 1.70x the bounding-box method's). No cell that received points
+// keeps none (unless the floor is off). The count's rounding carries over to the next cell, so the
+// kept count tracks the rate over many small cells.
 //
 // This replaces paper 000's plain random sampling in flat cells: random draws leave holes of a
 // cell or more on the flat plate when the rate is low; strata cannot.
@@ -21,6 +25,8 @@ class StratifiedSampler {
  public:
   void layout(ArenaLayout& a, std::uint32_t max_points) noexcept;
   void seed(std::uint64_t s) noexcept { rng_ = Rng(s ^ 0x57A7F1EDull); }
+  /// true (default): a cell asked for no point keeps one anyway (counted in floor_cells).
+  void set_floor(bool on) noexcept { floor_ = on; }
 
   /// Keeps about r n points of in[0, n) (at least one when n > 0) into out, in input order.
   /// Two passes over the points, no hashing. Returns how many.
@@ -48,6 +54,7 @@ class StratifiedSampler {
   float carry_ = 0.0f;
   std::uint64_t floor_cells_ = 0;
   Rng rng_{1};
+  bool floor_ = true;
 };
 
 }  // namespace seamstream::reduce
