@@ -9,7 +9,9 @@ jobs="$(nproc)"
 t0=$(date +%s)
 
 echo "== release build and tests"
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+# Tests and benchmarks ON explicitly: the demo's build (scripts/demo.sh) configures the same build/ with
+# the tests off, and the cache would keep that.
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DSEAMSTREAM_TESTS=ON -DSEAMSTREAM_BENCH=ON >/dev/null
 cmake --build build -j"$jobs"
 (cd build && ctest -j"$jobs" --output-on-failure)
 t1=$(date +%s)
