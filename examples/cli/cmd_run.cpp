@@ -1,0 +1,375 @@
+// seamstream run --source udp://|pcap:|file: [--sink udp://|can:]: scanlines through the pipeline,
+// the reduced cloud to a file and to the robot.
+#include "net_common.hpp"
+
+namespace cli {
+
+namespace {
+
+struct UdpTransport : dr::FrameTransport {
+  std::unique_ptr<dr::UdpSender> tx;
+  bool send(const std::uint8_t* f, std::size_t n) override { return tx->send(f, n); }
+};
+
+struct Pipeline {
+  ss::Simplifier* stage = nullptr;
+  pr::frame::Encoder* enc = nullptr;
+  dr::FrameSink* sink = nullptr;
+  std::unique_ptr<pr::LinkController> ctl;  // with --budget-bps: steers the keep rate
+  std::uint64_t line_ts = 0, frames_seen = 0;
+  // Latency, scanline in to frame out: when each push began, by the input count before it.
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> entered;
+  std::uint64_t oldest_in_frame = UINT64_MAX;
+  std::vector<double> latency_us;
+  static void on_frame(void* c, const std::uint8_t* f, std::size_t n) {
+    auto* x = static_cast<Pipeline*>(c);
+    const std::uint64_t now = mono_ns();
+    if (x->oldest_in_frame != UINT64_MAX) x->latency_us.push_back(static_cast<double>(now - x->oldest_in_frame) * 1e-3);
+    x->oldest_in_frame = UINT64_MAX;
+    x->sink->offer(f, n, now);
+  }
+  unsigned travel_axis = 0;
+  std::unique_ptr<ss::io::CloudWriter> writer;
+  std::vector<ss::Point> out;
+  std::vector<std::uint8_t> cls;
+  std::vector<unsigned char> ex;
+  double seconds = 0;
+  std::uint64_t profiles = 0;
+  std::string err;
+  bool failed = false;
+
+  static void on_emit(void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
+    auto* x = static_cast<Pipeline*>(c);
+    if (x->enc) {
+      // The push that brought the cell's first point.
+      auto it = std::upper_bound(x->entered.begin(), x->entered.end(), std::make_pair(cell.born, UINT64_MAX));
+      if (it != x->entered.begin()) x->oldest_in_frame = std::min(x->oldest_in_frame, std::prev(it)->second);
+      x->enc->add_cell(p, n, cell.cls, x->line_ts, x->travel_axis);
+    }
+    if (!x->writer) return;
+    x->out.insert(x->out.end(), p, p + n);
+    x->cls.insert(x->cls.end(), n, static_cast<std::uint8_t>(cell.cls));
+  }
+  void push(const ss::Scanline& l) {
+    line_ts = l.header.timestamp_ns;
+    if (ctl) {
+      ctl->input(l.count, mono_ns());
+      ctl->backlog(sink->queued() * 1024);
+      if (enc->stats().frames != frames_seen) {
+        frames_seen = enc->stats().frames;
+        ctl->output(static_cast<std::size_t>(enc->stats().bytes), static_cast<std::size_t>(enc->stats().points));
+      }
+      stage->set_target_keep(ctl->target());
+    }
+    if (enc) entered.emplace_back(stage->stats().points_in, mono_ns());
+    const auto t0 = Clock::now();
+    (void)stage->push(l);
+    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    ++profiles;
+    drain();
+    if (sink) sink->pump(mono_ns());
+  }
+  void drain() {
+    if (out.empty()) return;
+    if (writer && !failed) {
+      ex.resize(out.size() * 8);
+      for (std::size_t i = 0; i < out.size(); ++i) {
+        std::memcpy(ex.data() + i * 8, &out[i].intensity, 4);
+        std::memcpy(ex.data() + i * 8 + 4, &out[i].tag, 4);
+      }
+      if (!writer->write(out.data(), cls.data(), ex.data(), out.size(), &err)) failed = true;
+    }
+    out.clear();
+    cls.clear();
+  }
+};
+
+nlohmann::json driver_json(const pr::IngestStats& in, const pr::ReassemblyStats& r) {
+  return {{"driver",
+           {{"datagrams", in.datagrams}, {"accepted", in.accepted}, {"stray", in.stray}, {"too_short", in.too_short},
+            {"bad_magic", in.bad_magic}, {"bad_version", in.bad_version}, {"bad_crc", in.bad_crc},
+            {"bad_encoding", in.bad_encoding}, {"bad_count", in.bad_count}, {"bad_length", in.bad_length},
+            {"profiles_complete", r.profiles_complete}, {"profiles_incomplete", r.profiles_incomplete_dropped},
+            {"profiles_incomplete_delivered", r.profiles_incomplete_delivered}, {"lost", r.profiles_lost},
+            {"duplicated", r.fragments_duplicate}, {"reordered", r.profiles_reordered}, {"late", r.fragments_late},
+            {"evicted", r.profiles_evicted}, {"fragments_inconsistent", r.fragments_inconsistent},
+            {"bad_sensor", r.fragments_bad_sensor}, {"oversize", r.fragments_oversize},
+            {"points_missing", r.points_missing}}}};
+}
+
+}  // namespace
+
+
+namespace {
+
+// What both sources need to reassemble SSPF profiles.
+struct Reassembly {
+  pr::ReassemblyConfig cfg;
+  std::vector<unsigned char> mem;
+  pr::Endpoint scanner;
+};
+
+// The robot link: encoder -> bounded queue -> (budget) -> UDP or ISO-TP on CAN.
+struct RobotLink {
+  std::unique_ptr<dr::Key> key;
+  std::unique_ptr<pr::frame::Encoder> enc;
+  std::unique_ptr<dr::FrameSink> sink;
+  UdpTransport udp_tx;
+  std::unique_ptr<dr::IsoTpTransport> can_tx;
+};
+
+void open_link(const Args& a, Pipeline& pl, RobotLink& link) {
+  std::string err;
+  if (a.has("--key")) {
+    link.key = dr::Key::load(a.get("--key"), &err);
+    if (!link.key) die(err, 1);
+  }
+  dr::FrameTransport* transport = &link.udp_tx;
+  if (a.has("--sink")) {
+    const std::string sk = a.get("--sink");
+    pr::Endpoint to;
+    std::string iface;
+    pr::isotp::Config icfg;
+    bool is_can = false;
+    if (can_spec(sk, &iface, &icfg)) {
+      auto sock = dr::CanSocket::open(iface, icfg.fd, &err);
+      if (!sock) die("--sink " + sk + ": " + err, 1);
+      link.can_tx = std::make_unique<dr::IsoTpTransport>(std::move(sock), icfg);
+      transport = link.can_tx.get();
+      is_can = true;
+    } else if (sk.rfind("udp://", 0) == 0 && dr::parse_endpoint(sk.substr(6), &to, &err)) {
+      link.udp_tx.tx = dr::UdpSender::open(to, &err);
+      if (!link.udp_tx.tx) die(err, 1);
+    } else {
+      die("--sink: '" + sk + "' is not udp://HOST:PORT or can:IFACE[,fd]");
+    }
+    pr::frame::EncoderConfig ec;
+    ec.max_frame_bytes = static_cast<std::size_t>(num(a, "--frame-bytes", is_can ? 1024 : 1400));
+    ec.quantum_nm = static_cast<std::uint32_t>(std::llround(num(a, "--quantum-mm", 0.01) * 1e6));
+    ec.scan_id = static_cast<std::uint32_t>(mono_ns() / 1000000000ull);
+    ec.mac = link.key ? &link.key->mac() : nullptr;
+    link.enc = std::make_unique<pr::frame::Encoder>();
+    link.sink = std::make_unique<dr::FrameSink>(transport, static_cast<std::size_t>(num(a, "--queue", 256)), ec.max_frame_bytes,
+                                           num(a, "--budget-bps", 0) / 8.0);
+    if (a.has("--budget-bps")) {
+      const double payload_share = is_can ? 1024.0 / pr::isotp_wire_bytes(1024, icfg.tx_dl) : 1400.0 / 1466.0;
+      pl.ctl = std::make_unique<pr::LinkController>(num(a, "--budget-bps", 0) / 8.0 * payload_share);
+    }
+    if (!link.enc->init(ec, &Pipeline::on_frame, &pl))
+      die("--frame-bytes must be 96..65535 and --quantum-mm positive");
+    pl.enc = link.enc.get();
+    pl.sink = link.sink.get();
+  } else if (a.has("--key") || a.has("--budget-bps")) {
+    die("--key and --budget-bps go with --sink");
+  }
+}
+
+// A capture replayed at its recorded timing (times --speed; 0: as fast as possible); VLP-16 packets
+// decoded, SSPF ones reassembled. Returns the driver's counters.
+nlohmann::json replay_pcap(const Args& a, const std::string& file, Reassembly& r, Pipeline& pl) {
+  std::string err;
+  auto rd = dr::PcapReader::open(file, &err);
+  if (!rd) die(err, 1);
+  pr::Reassembler* re = pr::Reassembler::create(
+      r.cfg, ss::align_up(r.mem.data(), 16), r.mem.size() - 16,
+      [](void* c, const ss::Scanline& l) { static_cast<Pipeline*>(c)->push(l); }, &pl);
+  pr::Ingest ingest(re, r.scanner);
+  const double speed = num(a, "--speed", 1.0);  // 0: as fast as possible
+  std::uint64_t first_ts = 0, t0 = mono_ns(), vlp_packets = 0, vlp_bad = 0, position_packets = 0;
+  std::uint32_t vlp_seq = 0;
+  dr::Datagram dg;
+  const auto wall0 = Clock::now();
+  while (!g_stop && rd->next(&dg, &err)) {
+    if (first_ts == 0) first_ts = dg.ts_ns;
+    if (speed > 0) wait_until(t0 + static_cast<std::uint64_t>(static_cast<double>(dg.ts_ns - first_ts) / speed));
+    if (dg.dst_port == pr::vlp16::kPositionPort) {
+      ++position_packets;
+      continue;
+    }
+    if (dg.dst_port == pr::vlp16::kDataPort && dg.len == pr::vlp16::kPacketBytes) {
+      ++vlp_packets;
+      pr::vlp16::PacketInfo info;
+      if (pr::vlp16::decode(dg.data, dg.len, &vlp_seq, &info,
+                            [](void* c, const ss::Scanline& l) { static_cast<Pipeline*>(c)->push(l); }, &pl) !=
+          pr::vlp16::Result::kOk)
+        ++vlp_bad;
+      continue;
+    }
+    ingest.datagram(dg.src_ip, dg.src_port, dg.data, dg.len, dg.ts_ns);
+    ingest.tick(dg.ts_ns);
+    if (pl.failed) die(pl.err, 1);
+  }
+  if (!err.empty()) die(err, 1);
+  ingest.flush();
+  const double wall = std::chrono::duration<double>(Clock::now() - wall0).count();
+  const auto& ps = rd->stats();
+  nlohmann::json extra = driver_json(ingest.stats(), ingest.reassembly());
+  extra["pcap"] = {{"frames", ps.frames}, {"not_ipv4", ps.not_ipv4}, {"not_udp", ps.not_udp},
+                   {"truncated", ps.truncated}, {"ip_length_wrong", ps.ip_length_wrong}, {"ip_fragments", ps.ip_fragments},
+                   {"ip_reassembled", ps.ip_reassembled}, {"ip_fragments_dropped", ps.ip_fragments_dropped},
+                   {"datagrams", ps.datagrams}, {"vlp16_packets", vlp_packets}, {"vlp16_bad", vlp_bad},
+                   {"position_packets", position_packets}, {"wall_seconds", wall},
+                   {"profiles_per_s", wall > 0 ? static_cast<double>(pl.profiles) / wall : 0.0}};
+  return extra;
+}
+
+// Live: a receiving thread reassembles into a fixed SPSC ring, this thread simplifies. Returns the
+// driver's counters.
+nlohmann::json receive_live(const Args& a, const std::string& spec, Reassembly& r, Pipeline& pl) {
+  std::string err;
+  const dr::UdpReceiverConfig rc = receiver_config(a, spec);
+  auto rx = dr::UdpReceiver::open(rc, &err);
+  if (!rx) die(err, 1);
+  std::size_t slots = 1;
+  while (slots < static_cast<std::size_t>(num(a, "--ring", 4096))) slots <<= 1;
+  dr::ScanlineRing ring(slots, static_cast<std::size_t>(num(a, "--ring-points", 2048)));
+  struct RxCtx {
+    dr::ScanlineRing* ring;
+    std::uint64_t ring_full = 0;
+  } rxc{&ring};
+  pr::Reassembler* re = pr::Reassembler::create(
+      r.cfg, ss::align_up(r.mem.data(), 16), r.mem.size() - 16,
+      [](void* c, const ss::Scanline& l) {
+        auto* x = static_cast<RxCtx*>(c);
+        if (!x->ring->try_push(l)) ++x->ring_full;
+      },
+      &rxc);
+  pr::Ingest ingest(re, r.scanner);
+  const double seconds = num(a, "--seconds", 0), idle_ms = num(a, "--idle-ms", 0);
+  std::atomic<bool> rx_done{false};
+  struct rusage ru0 {};
+  std::uint64_t rx_cpu_ns = 0;
+  std::thread rx_thread([&] {
+    getrusage(RUSAGE_THREAD, &ru0);
+    const std::uint64_t t0 = mono_ns();
+    std::uint64_t last = t0;
+    while (!g_stop) {
+      const int got = rx->poll(20, [](void* c, std::uint32_t ip, std::uint16_t port, const std::uint8_t* d, std::size_t len,
+                                      std::uint64_t rx_ns) { static_cast<pr::Ingest*>(c)->datagram(ip, port, d, len, rx_ns); },
+                               &ingest, &err);
+      if (got < 0) break;
+      const std::uint64_t now = mono_ns();
+      timespec rt{};
+      clock_gettime(CLOCK_REALTIME, &rt);
+      ingest.tick(static_cast<std::uint64_t>(rt.tv_sec) * 1000000000ull + static_cast<std::uint64_t>(rt.tv_nsec));
+      if (got > 0) last = now;
+      if (seconds > 0 && static_cast<double>(now - t0) >= seconds * 1e9) break;
+      if (idle_ms > 0 && ingest.stats().datagrams > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;
+    }
+    ingest.flush();
+    struct rusage ru1 {};
+    getrusage(RUSAGE_THREAD, &ru1);
+    rx_cpu_ns = static_cast<std::uint64_t>((ru1.ru_utime.tv_sec - ru0.ru_utime.tv_sec + ru1.ru_stime.tv_sec - ru0.ru_stime.tv_sec) * 1000000000ll +
+                                           (ru1.ru_utime.tv_usec - ru0.ru_utime.tv_usec + ru1.ru_stime.tv_usec - ru0.ru_stime.tv_usec) * 1000ll);
+    rx_done = true;
+  });
+  ss::Scanline l;
+  for (;;) {
+    if (ring.front(&l)) {
+      pl.push(l);
+      ring.pop();
+      continue;
+    }
+    if (rx_done) {
+      if (!ring.front(&l)) break;
+      continue;
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(50));
+  }
+  rx_thread.join();
+  const double pts = static_cast<double>(ingest.reassembly().points_delivered);
+  nlohmann::json extra = driver_json(ingest.stats(), ingest.reassembly());
+  extra["udp"] = {{"calls", rx->stats().calls}, {"datagrams", rx->stats().datagrams}, {"truncated", rx->stats().truncated},
+                  {"kernel_drops", rx->stats().kernel_drops}, {"rcvbuf_granted", rx->stats().rcvbuf_granted},
+                  {"ring_full", rxc.ring_full},
+                  {"receive_cpu_ns_per_mpt", pts > 0 ? static_cast<double>(rx_cpu_ns) / (pts / 1e6) : 0.0}};
+  return extra;
+}
+
+// End of scan on the link: the last frame out, the queue drained (at most about 2 s), its counters.
+nlohmann::json close_link(RobotLink& link, Pipeline& pl) {
+  auto& enc = link.enc;
+  auto& sink = link.sink;
+  enc->flush();
+  for (int i = 0; i < 2000 && sink->queued() != 0; ++i) {  // drain, at most about 2 s
+    sink->pump(mono_ns());
+    if (sink->queued()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  const auto& ss_ = sink->stats();
+  const auto& es = enc->stats();
+  std::sort(pl.latency_us.begin(), pl.latency_us.end());
+  auto q = [&](double f) {
+    return pl.latency_us.empty() ? 0.0 : pl.latency_us[static_cast<std::size_t>(f * static_cast<double>(pl.latency_us.size() - 1))];
+  };
+  return {{"frames", ss_.frames_sent}, {"bytes", ss_.bytes_sent}, {"points", es.points},
+                   {"bytes_per_point", es.points ? static_cast<double>(es.bytes) / static_cast<double>(es.points) : 0.0},
+                   {"dropped", ss_.dropped}, {"retried", ss_.retried}, {"queue_peak", ss_.queue_peak},
+                   {"left_in_queue", sink->queued()}, {"budget_bytes_per_s", sink->limiter().budget()},
+                   {"peak_bytes_in_1s", sink->limiter().peak_window_bytes()}, {"authenticated", link.key != nullptr},
+                   {"latency_us", {{"p50", q(0.5)}, {"p99", q(0.99)}, {"max", q(1.0)}}}};
+}
+
+}  // namespace
+
+int cmd_run(const Args& a) {
+  const std::string src = a.get("--source");
+  if (src.rfind("file:", 0) == 0) {
+    // Any cloud simplify reads: the same path, with --out as OUT.
+    Args b = a;
+    b.opt.erase("--source");
+    b.opt.erase("--out");
+    b.pos = {src.substr(5), a.get("--out", "/dev/null")};
+    return cmd_simplify(b);
+  }
+  check_known(a, {"--source", "--out", "--stats", "--speed", "--seconds", "--idle-ms", "--rcvbuf", "--quiet",
+                  "--deliver-incomplete", "--scanner", "--mode", "--cell-mm", "--sub-mm", "--flat-keep", "--steep-keep",
+                  "--threshold", "--threshold-mode", "--target-keep", "--seed", "--travel-axis", "--dilate", "--ring",
+                  "--ring-points", "--sink", "--key", "--budget-bps", "--frame-bytes", "--quantum-mm", "--queue"});
+  if (src.empty()) die("run needs --source udp://ADDR:PORT | pcap:FILE | file:CLOUD");
+  ss::Config cfg = stage_config(a);
+  if (a.has("--budget-bps")) {
+    // A link budget is hard: the weld first, and below one point per cell the plate may thin out.
+    cfg.flat_share = kLinkFlatShare;
+    cfg.cell_floor = false;
+  }
+  Pipeline pl;
+  std::string err;
+  auto harness = ss::Harness::make(cfg, ss::Budget{}, &err, &Pipeline::on_emit, &pl);
+  if (!harness) die(err);
+  pl.stage = &harness->stage();
+  if (a.has("--out")) {
+    pl.writer = ss::io::CloudWriter::create(a.get("--out"), {{"intensity", {'F', 4}, 0}, {"tag", {'U', 4}, 4}}, &err);
+    if (!pl.writer) die(err, 1);
+  }
+  RobotLink link;
+  open_link(a, pl, link);
+  pl.travel_axis = cfg.travel_axis;
+
+  Reassembly r;
+  r.cfg.deliver_incomplete = a.has("--deliver-incomplete");
+  r.mem.resize(pr::Reassembler::required_bytes(r.cfg) + 16);
+  if (a.has("--scanner") && !dr::parse_endpoint(a.get("--scanner"), &r.scanner, &err)) die("--scanner: " + err);
+  catch_signals();
+  nlohmann::json extra;
+  if (src.rfind("pcap:", 0) == 0) extra = replay_pcap(a, src.substr(5), r, pl);
+  else if (src.rfind("udp://", 0) == 0) extra = receive_live(a, src.substr(6), r, pl);
+  else die("--source: '" + src + "' is not udp://ADDR:PORT, pcap:FILE or file:CLOUD");
+  {
+    const auto t0 = Clock::now();
+    (void)pl.stage->flush();
+    pl.seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    pl.drain();
+  }
+  if (link.enc) extra["sink"] = close_link(link, pl);
+  if (pl.failed) die(pl.err, 1);
+  if (pl.writer && !pl.writer->close(&err)) die(err, 1);
+  if (!pl.stage->stats().balanced()) die("internal error: the counters do not add up", 3);
+  if (a.has("--stats")) print_stats_json(stdout, pl.stage->stats(), pl.stage->derived(), cfg, pl.seconds, pl.stage->state_bytes(), extra);
+  return 0;
+}
+
+// ------------------------------------------------------------------------------------------------
+// bench-link: the simulated scan through the pipeline, the encoder and a modelled serial link of
+// a given budget, in scan time. What the robot would receive, and how much of the weld zone.
+
+}  // namespace cli

@@ -1,0 +1,67 @@
+// Helpers of the network commands. See net_common.hpp.
+#include "net_common.hpp"
+
+namespace cli {
+
+std::atomic<bool> g_stop{false};
+namespace {
+void on_signal(int) { g_stop = true; }
+}  // namespace
+void catch_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+std::uint64_t mono_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::uint64_t>(ts.tv_sec) * 1000000000ull + static_cast<std::uint64_t>(ts.tv_nsec);
+}
+
+// Sleeps until the monotonic time t (ns): sleep while far, spin the last 50 us.
+void wait_until(std::uint64_t t) {
+  for (;;) {
+    const std::uint64_t now = mono_ns();
+    if (now >= t) return;
+    if (t - now > 60000) {
+      const std::uint64_t d = t - now - 50000;
+      timespec ts{static_cast<time_t>(d / 1000000000ull), static_cast<long>(d % 1000000000ull)};
+      nanosleep(&ts, nullptr);
+    }
+  }
+}
+
+dr::UdpReceiverConfig receiver_config(const Args& a, const std::string& spec) {
+  dr::UdpReceiverConfig rc;
+  std::string err;
+  if (!dr::parse_endpoint(spec, &rc.bind, &err)) die("--source: " + err);
+  rc.rcvbuf_bytes = static_cast<int>(num(a, "--rcvbuf", rc.rcvbuf_bytes));
+  return rc;
+}
+
+// "can:IFACE[,fd]" -> interface and ISO-TP config (ids 0x6A0 data, 0x6A1 flow control).
+bool can_spec(const std::string& s, std::string* iface, seamstream::proto::isotp::Config* c) {
+  if (s.rfind("can:", 0) != 0) return false;
+  std::string rest = s.substr(4);
+  c->tx_id = 0x6A0;
+  c->rx_id = 0x6A1;
+  const auto comma = rest.find(',');
+  if (comma != std::string::npos) {
+    if (rest.substr(comma + 1) == "fd") {
+      c->fd = true;
+      c->tx_dl = 64;
+    }
+    rest = rest.substr(0, comma);
+  }
+  *iface = rest;
+  return !rest.empty();
+}
+
+std::string strip(const std::string& s, const char* prefix) {
+  const std::size_t n = std::strlen(prefix);
+  return s.compare(0, n, prefix) == 0 ? s.substr(n) : std::string();
+}
+
+}  // namespace cli

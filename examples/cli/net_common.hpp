@@ -1,0 +1,54 @@
+// Shared by the network commands (record, sim --udp, run, receive, bench-link, keygen): the
+// driver and protocol headers, monotonic time, signals, endpoint and CAN specs.
+#pragma once
+
+#include <signal.h>
+#include <time.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "cli_common.hpp"
+#include "seamstream/drivers/auth.hpp"
+#include "seamstream/drivers/can_link.hpp"
+#include "seamstream/drivers/cloud_io.hpp"
+#include "seamstream/drivers/frame_sink.hpp"
+#include "seamstream/proto/frame.hpp"
+#include "seamstream/drivers/pcap_io.hpp"
+#include "seamstream/drivers/scanline_ring.hpp"
+#include "seamstream/drivers/udp.hpp"
+#include "seamstream/host/harness.hpp"
+#include "seamstream/proto/ingest.hpp"
+#include "seamstream/proto/link.hpp"
+#include "seamstream/proto/vlp16.hpp"
+
+namespace cli {
+
+namespace dr = seamstream::drivers;
+namespace pr = seamstream::proto;
+
+/// Under a link budget flat cells are guaranteed only this share of what the link carries: the
+/// robot needs the weld zone first (bench-link shows what a CAN bus delivers).
+inline constexpr float kLinkFlatShare = 0.05f;
+
+/// Set by SIGINT / SIGTERM once catch_signals() ran: the commands stop cleanly and write their files.
+extern std::atomic<bool> g_stop;
+void catch_signals();
+/// CLOCK_MONOTONIC in ns.
+std::uint64_t mono_ns();
+/// Sleeps until the monotonic time t (ns): sleep while far, spin the last 50 us.
+void wait_until(std::uint64_t t);
+/// --source udp://ADDR:PORT (spec without the scheme) and --rcvbuf.
+dr::UdpReceiverConfig receiver_config(const Args& a, const std::string& spec);
+/// "can:IFACE[,fd]" -> interface and ISO-TP config (ids 0x6A0 data, 0x6A1 flow control).
+bool can_spec(const std::string& s, std::string* iface, seamstream::proto::isotp::Config* c);
+/// s without prefix, or "" when it does not start with it.
+std::string strip(const std::string& s, const char* prefix);
+
+}  // namespace cli
