@@ -17,6 +17,7 @@ add_library(seamstream_core STATIC
   src/calibrate/travel_axis.cpp
   src/classify/curvature.cpp
   src/classify/cell_curvature.cpp
+  src/classify/neighbourhood.cpp
   src/classify/threshold.cpp
   src/reduce/random_sampler.cpp
   src/reduce/stratified_sampler.cpp

@@ -32,7 +32,8 @@ nlohmann::json stats_json(const ss::Stats& s, const ss::Derived& d, const ss::Co
   j["steep_rate"] = d.steep_rate;
   j["floor_cells"] = s.floor_cells;
   j["scanlines"] = s.scanlines;
-  j["cells"] = {{"flat", s.cells_flat}, {"steep", s.cells_steep}, {"sparse", s.cells_sparse}};
+  j["cells"] = {{"flat", s.cells_flat}, {"steep", s.cells_steep}, {"sparse", s.cells_sparse},
+                {"neighbourhood_fits", s.cells_neighbourhood}};
   j["degraded"] = {{"forced_finishes", s.forced_finishes}, {"aged_finishes", s.aged_finishes},
                    {"cell_overflow_points", s.cell_overflow_points}, {"front_jumps", s.front_jumps},
                    {"oversize_scanlines", s.scanlines_oversize}};

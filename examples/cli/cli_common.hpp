@@ -35,7 +35,8 @@ struct Args {
   }
 };
 
-inline const char* kFlags[] = {"--stats", "--quiet", "--error", "--no-error", "--deliver-incomplete", "--intensity"};
+inline const char* kFlags[] = {"--stats", "--quiet", "--error", "--no-error", "--deliver-incomplete", "--intensity",
+                               "--no-floor"};
 
 inline bool is_flag(const std::string& s) {
   for (const char* f : kFlags)
@@ -138,6 +139,7 @@ inline ss::Config stage_config(const Args& a) {
   else if (ax == "y") c.travel_axis = 1;
   else if (ax == "z") c.travel_axis = 2;
   else die("--travel-axis: '" + ax + "' is not x, y or z");
+  c.cell_floor = !a.has("--no-floor");
   if (c.cell_mm < 0 || c.sub_mm < 0) die("--cell-mm and --sub-mm must not be negative");
   if (c.flat_keep < 0 || c.flat_keep > 1) die("--flat-keep must be within 0..1");
   if (!(c.steep_keep > 0) || c.steep_keep > 1) die("--steep-keep must be within (0, 1]");

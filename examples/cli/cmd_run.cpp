@@ -323,7 +323,7 @@ int cmd_run(const Args& a) {
   }
   check_known(a, {"--source", "--out", "--stats", "--speed", "--seconds", "--idle-ms", "--rcvbuf", "--quiet",
                   "--deliver-incomplete", "--scanner", "--mode", "--cell-mm", "--sub-mm", "--flat-keep", "--steep-keep",
-                  "--threshold", "--threshold-mode", "--target-keep", "--seed", "--travel-axis", "--dilate", "--ring",
+                  "--threshold", "--threshold-mode", "--target-keep", "--seed", "--travel-axis", "--dilate", "--ring", "--no-floor",
                   "--ring-points", "--sink", "--key", "--budget-bps", "--frame-bytes", "--quantum-mm", "--queue"});
   if (src.empty()) die("run needs --source udp://ADDR:PORT | pcap:FILE | file:CLOUD");
   ss::Config cfg = stage_config(a);

@@ -311,7 +311,8 @@ void print_stats(const Pipeline& pl, const ss::Config& cfg, const ss::io::CloudI
 
 int cmd_simplify(const Args& a) {
   check_known(a, {"--mode", "--cell-mm", "--sub-mm", "--flat-keep", "--steep-keep", "--threshold", "--threshold-mode",
-                  "--target-keep", "--seed", "--travel-axis", "--slice-mm", "--dilate", "--units", "--stats", "--quiet", "--picture"});
+                  "--target-keep", "--seed", "--travel-axis", "--slice-mm", "--dilate", "--units", "--stats", "--quiet", "--picture",
+                  "--no-floor"});
   if (a.pos.size() != 2) die("simplify needs IN and OUT (see 'seamstream help')");
   if (same_file(a.pos[0], a.pos[1])) die("simplify: OUT is the same file as IN; that would destroy the input");
   ss::Config cfg = stage_config(a);

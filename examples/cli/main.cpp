@@ -56,6 +56,8 @@ simplify options:
   --dilate cross|full|none     neighbours a steep cell makes steep: 8 in its cross-section
                      (default), all 26, or none (the paper's per-cell classification)
   --target-keep F    adapt the rates so the kept fraction converges on F
+  --no-floor         let a flat cell asked for no point keep none (the paper's random sampling);
+                     by default every cell that received points keeps at least one (no holes)
   --seed N           seed of the random sampling (default 1)
   --travel-axis x|y|z  axis the scanner moves along (default x)
   --slice-mm F       slice thickness when the file has no scanlines (default: about sqrt(N) slices)

@@ -21,6 +21,8 @@
 
 #include "seamstream/calibrate/calibration.hpp"
 #include "seamstream/classify/cell_curvature.hpp"
+#include "seamstream/classify/curvature.hpp"
+#include "seamstream/classify/neighbourhood.hpp"
 #include "seamstream/classify/threshold.hpp"
 #include "seamstream/reduce/random_sampler.hpp"
 #include "seamstream/reduce/rate_control.hpp"
@@ -103,6 +105,7 @@ struct Simplifier::Impl : Stages {
   std::int64_t margin_cells = 1;
   std::uint32_t cls_cursor = kNone;   // last classified cell of slab closed()
   std::uint64_t held = 0;             // calibration points not yet placed in the window
+  std::uint64_t classified_cells = 0, classified_points = 0;  // how dense the scan's cells are
   bool busy = false;                  // inside push() or flush(): re-entry is refused
 
   void sync() {
@@ -202,7 +205,21 @@ struct Simplifier::Impl : Stages {
     window::Cell& c = win.cell(id);
     c.marks.classified = 1;
     if (!needs_curvature()) return;
-    const classify::CellCurvature r = classify::cell_curvature(win.points(id));
+    classify::CellCurvature r;
+    ++classified_cells;
+    classified_points += c.count;
+    // A sparse scan (cells of a dozen points or fewer on average, as at the paper's density): a cell
+    // too sparse for a fit of its own is fitted over its neighbourhood (paper 000's k neighbours).
+    // On a dense scan the few sparse cells are edges and slivers, and stay unfitted (flat).
+    const bool sparse_scan = classified_points < 2u * classify::kOwnFitPoints * classified_cells;
+    if (c.count < classify::kOwnFitPoints && sparse_scan) {
+      Point near[kFitPoints];
+      const std::uint32_t n = classify::gather_neighbourhood(win, id, near, static_cast<std::uint32_t>(kFitPoints));
+      r = classify::points_curvature(near, n);
+      st.cells_neighbourhood += r.valid ? 1u : 0u;
+    } else {
+      r = classify::cell_curvature(win.points(id));
+    }
     float h = 0.0f;
     if (r.valid) {
       h = r.mean_curvature;

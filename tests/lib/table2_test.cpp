@@ -5,7 +5,9 @@
 // maximum and 1.5x its mean (issue #8; the bounding-box method is the uniform-grid reference).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <ostream>
 
@@ -118,4 +120,49 @@ TEST(Table2Methods, AllFiveAtEqualReduction) {
     EXPECT_GT(r.error.mean_mm, 0.0);
   }
   (void)rates;
+}
+
+// Issue #8, part 7: the paper's own conditions. Paper 000 scanned about 37,734 points of plate,
+// roughly 1.8 mm apart, with 4 mm cells and 3 mm sub-cubes, and reports at 14.7% kept a weld-zone
+// retention of 30.31% against 10.61% for the bounding box (2.86x). At that density a 4 mm cell holds
+// about five points, too few for a quadric: the fit then takes the cell's neighbourhood, as the
+// paper takes a k-neighbourhood. With the paper's constants and its random flat sampling (no
+// one-point floor, which 14.7% could not afford with five-point cells), the method must keep at
+// least twice the weld-zone fraction of a uniform grid at the same keep rate. The grid's retention
+// depends on how its cells fall on the welds, so the reference is its best over several cell
+// sides that reach the rate.
+TEST(Table2Paper, PaperDensityAndConstantsBeatAUniformGrid) {
+  ss::SimConfig sc;
+  sc.points_per_profile = 73;  // ~1.8 mm along a line
+  sc.travel_step_mm = 1.8f;
+  sc.length_mm = 417.0f;       // ~33,800 points with two sensors
+  ss::Config paper;
+  paper.cell_mm = 4.0f;
+  paper.sub_mm = 3.0f;
+  paper.flat_keep = 0.5f;
+  paper.threshold = 1.0f;
+  paper.threshold_mode = ss::ThresholdMode::kMean;
+  paper.dilate = ss::Dilate::kNone;
+  paper.target_keep = 0.147f;
+  paper.cell_floor = false;
+  const auto oct = ss::run_config_on_sim(sc, paper, false);
+  ASSERT_GT(oct.points_in, 30000u);
+  EXPECT_NEAR(oct.reduction_rate, 0.147, 0.01);
+  EXPECT_GT(oct.stats.cells_neighbourhood, oct.stats.cells_flat / 2);  // most cells needed their neighbours
+  double best_grid = 0.0;
+  int grids = 0;
+  for (float cell = 4.0f; cell <= 8.01f; cell += 0.5f) {
+    ss::Config grid;
+    grid.mode = ss::Mode::kBoundingBox;
+    grid.cell_mm = cell;
+    grid.target_keep = 0.147f;
+    const auto g = ss::run_config_on_sim(sc, grid, false);
+    if (std::fabs(g.reduction_rate - oct.reduction_rate) > 0.015) continue;  // not at the same keep rate
+    best_grid = std::max(best_grid, g.weld.rate());
+    ++grids;
+  }
+  ASSERT_GE(grids, 3);
+  std::printf("[paper density] octree keeps %.2f%% at %.2f%%; best uniform grid of %d at the same rate %.2f%%: %.2fx\n",
+              100 * oct.weld.rate(), 100 * oct.reduction_rate, grids, 100 * best_grid, oct.weld.rate() / best_grid);
+  EXPECT_GE(oct.weld.rate(), 2.0 * best_grid);
 }

@@ -114,7 +114,8 @@ struct Stats {
   std::uint64_t scanlines_oversize = 0;   ///< scanlines longer than Budget::max_scanline (tail rejected as budget)
   std::uint64_t cells_flat = 0;
   std::uint64_t cells_steep = 0;
-  std::uint64_t cells_sparse = 0;         ///< too few points for a fit: treated as flat
+  std::uint64_t cells_sparse = 0;         ///< too few points for a fit, even with neighbours: treated as flat
+  std::uint64_t cells_neighbourhood = 0;  ///< under 12 points: fitted over the cell and its live neighbours
   std::uint64_t floor_cells = 0;          ///< flat cells that kept one point only because none keeps none
   std::uint64_t forced_finishes = 0;      ///< cells finished early because the cell or point pool was full
   std::uint64_t aged_finishes = 0;        ///< cells finished by max_cell_age_points

@@ -75,4 +75,17 @@ CellCurvature cell_curvature(const window::CellPoints& pts) noexcept {
   return r;
 }
 
+CellCurvature points_curvature(const Point* pts, std::uint32_t n) noexcept {
+  CellCurvature r;
+  if (n < 6) return r;
+  const std::uint32_t m = std::min<std::uint32_t>(n, static_cast<std::uint32_t>(kFitPoints));
+  const std::uint32_t centre = nearest_to_centroid(pts, m);
+  r.centre = centre;
+  const CurvatureResult c = fit_mean_curvature(pts, m, centre);
+  if (!c.valid) return r;
+  r.mean_curvature = c.mean_curvature;
+  r.valid = true;
+  return r;
+}
+
 }  // namespace seamstream::classify

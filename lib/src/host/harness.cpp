@@ -42,12 +42,16 @@ Budget budget_for_sim(const SimConfig& sim) {
 
 MethodResult run_method_on_sim(const SimConfig& sc, Mode mode, float target_keep, bool with_error,
                                std::uint64_t seed) {
-  MethodResult r;
-  r.mode = mode;
   Config cfg;
   cfg.mode = mode;
   cfg.target_keep = target_keep;
   cfg.seed = seed;
+  return run_config_on_sim(sc, cfg, with_error);
+}
+
+MethodResult run_config_on_sim(const SimConfig& sc, const Config& cfg, bool with_error) {
+  MethodResult r;
+  r.mode = cfg.mode;
   std::string err;
   auto h = Harness::make(cfg, budget_for_sim(sc), &err);
   if (!h) return r;

@@ -19,6 +19,9 @@ struct CellCurvature {
 /// Reads up to 30 points in place. O(1) in the points the cell holds: a fixed-size fit.
 CellCurvature cell_curvature(const window::CellPoints& pts) noexcept;
 
+/// The same for up to kFitPoints contiguous points (a gathered neighbourhood). O(1).
+CellCurvature points_curvature(const Point* pts, std::uint32_t n) noexcept;
+
 /// Index of the point nearest the gravity centre of pts[0, n) (contiguous). O(n).
 std::uint32_t nearest_to_centroid(const Point* pts, std::uint32_t n) noexcept;
 

@@ -57,6 +57,9 @@ struct MethodResult {
 MethodResult run_method_on_sim(const SimConfig& sim, Mode mode, float target_keep, bool with_error,
                                std::uint64_t seed = 1);
 
+/// The same with any configuration.
+MethodResult run_config_on_sim(const SimConfig& sim, const Config& cfg, bool with_error);
+
 /// A default budget that fits a simulated scan of this configuration.
 Budget budget_for_sim(const SimConfig& sim);
 

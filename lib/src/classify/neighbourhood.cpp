@@ -1,0 +1,60 @@
+// A sparse cell's neighbourhood. See neighbourhood.hpp.
+#include "seamstream/classify/neighbourhood.hpp"
+
+#include "seamstream/window/octree.hpp"
+
+namespace seamstream::classify {
+
+std::uint32_t gather_neighbourhood(window::CellWindow& win, std::uint32_t id, Point* out, std::uint32_t max) noexcept {
+  if (max == 0) return 0;
+  const window::Cell c = win.cell(id);
+  float cx = 0, cy = 0, cz = 0;
+  {
+    const window::CellPoints own = win.points(id);
+    for (std::uint32_t i = 0; i < own.size(); ++i) {
+      cx += own[i].x_mm;
+      cy += own[i].y_mm;
+      cz += own[i].z_mm;
+    }
+    const float inv = own.size() != 0 ? 1.0f / static_cast<float>(own.size()) : 0.0f;
+    cx *= inv;
+    cy *= inv;
+    cz *= inv;
+  }
+  // The max nearest so far, with the index of the farthest of them (replaced first).
+  float dist[64];
+  if (max > 64) max = 64;
+  std::uint32_t n = 0, far = 0;
+  for (int di = -1; di <= 1; ++di)
+    for (int dj = -1; dj <= 1; ++dj)
+      for (int dk = -1; dk <= 1; ++dk) {
+        const std::int64_t nj = c.cj + dj, nk = c.ck + dk;
+        if (nj < 0 || nk < 0 || nj >= win.cross_cells(0) || nk >= win.cross_cells(1)) continue;
+        const std::uint32_t nb =
+            (di == 0 && dj == 0 && dk == 0)
+                ? id
+                : win.lookup(octree::encode(static_cast<std::uint32_t>(static_cast<std::uint64_t>(c.ti + di)),
+                                            static_cast<std::uint32_t>(nj), static_cast<std::uint32_t>(nk)));
+        if (nb == window::kNone) continue;
+        const window::CellPoints v = win.points(nb);
+        for (std::uint32_t i = 0; i < v.size(); ++i) {
+          const Point& p = v[i];
+          const float dx = p.x_mm - cx, dy = p.y_mm - cy, dz = p.z_mm - cz;
+          const float d = dx * dx + dy * dy + dz * dz;
+          if (n < max) {
+            out[n] = p;
+            dist[n] = d;
+            if (d > dist[far]) far = n;
+            ++n;
+            continue;
+          }
+          if (d >= dist[far]) continue;
+          out[far] = p;
+          dist[far] = d;
+          for (std::uint32_t k = 0; k < n; ++k) far = dist[k] > dist[far] ? k : far;
+        }
+      }
+  return n;
+}
+
+}  // namespace seamstream::classify
