@@ -211,7 +211,7 @@ struct Simplifier::Impl : Stages {
     // A sparse scan (cells of a dozen points or fewer on average, as at the paper's density): a cell
     // too sparse for a fit of its own is fitted over its neighbourhood (paper 000's k neighbours).
     // On a dense scan the few sparse cells are edges and slivers, and stay unfitted (flat).
-    const bool sparse_scan = classified_points < 2u * classify::kOwnFitPoints * classified_cells;
+    const bool sparse_scan = classified_points < std::uint64_t{2} * classify::kOwnFitPoints * classified_cells;
     if (c.count < classify::kOwnFitPoints && sparse_scan) {
       Point near[kFitPoints];
       const std::uint32_t n = classify::gather_neighbourhood(win, id, near, static_cast<std::uint32_t>(kFitPoints));
