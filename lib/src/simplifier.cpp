@@ -213,9 +213,10 @@ struct Simplifier::Impl : Stages {
     // On a dense scan the few sparse cells are edges and slivers, and stay unfitted (flat).
     const bool sparse_scan = classified_points < std::uint64_t{2} * classify::kOwnFitPoints * classified_cells;
     if (c.count < classify::kOwnFitPoints && sparse_scan) {
-      Point near[kFitPoints];
-      const std::uint32_t n = classify::gather_neighbourhood(win, id, near, static_cast<std::uint32_t>(kFitPoints));
-      r = classify::points_curvature(near, n);
+      // The reduction scratch holds the neighbourhood (no reduction runs during a classification).
+      const std::uint32_t n = classify::gather_neighbourhood(
+          win, id, scratch, std::min<std::uint32_t>(bud.points_per_cell, static_cast<std::uint32_t>(kFitPoints)));
+      r = classify::points_curvature(scratch, n);
       st.cells_neighbourhood += r.valid ? 1u : 0u;
     } else {
       r = classify::cell_curvature(win.points(id));
