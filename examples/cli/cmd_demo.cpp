@@ -57,7 +57,7 @@ int cmd_demo(const Args& a) {
   const ss::Stats& s = h->stage().stats();
   const ss::Derived& d = h->stage().derived();
   std::sort(lat.begin(), lat.end());
-  std::printf("default configuration (paper method: flat keep 0.5, steep cells keep their gravity centres):\n");
+  std::printf("default configuration (paper 000: flat cells keep 0.5 in jittered strata, steep cells their sub-cubes' gravity centres):\n");
   std::printf("  points in %llu, kept %llu (%.1f%%: %llu flat, %llu steep), represented %llu, rejected %llu "
               "(%llu NaN/dropout, %llu outside, %llu late, %llu budget)\n",
               static_cast<unsigned long long>(s.points_in), static_cast<unsigned long long>(s.kept()),

@@ -3,6 +3,18 @@
 
 namespace cli {
 
+namespace {
+// The receiver's counters as one JSON object on stdout.
+void print_receive_stats(const pr::frame::ReceiverStats& s, std::uint64_t kernel_drops) {
+  const nlohmann::json j = {{"frames", s.frames}, {"accepted", s.accepted}, {"points", s.points},
+                            {"bad_crc", s.bad_crc}, {"bad_format", s.bad_format}, {"too_short", s.too_short},
+                            {"bad_magic", s.bad_magic}, {"bad_version", s.bad_version}, {"forged", s.forged},
+                            {"replayed", s.replayed}, {"key_mismatch", s.key_mismatch},
+                            {"not_authenticated", s.unexpected_auth}, {"lost", s.lost}, {"kernel_drops", kernel_drops}};
+  std::printf("%s\n", j.dump().c_str());
+}
+}  // namespace
+
 int cmd_receive(const Args& a) {
   check_known(a, {"--source", "--out", "--key", "--stats", "--seconds", "--idle-ms", "--rcvbuf", "--quiet"});
   const std::string spec = strip(a.get("--source"), "udp://");
@@ -81,15 +93,7 @@ int cmd_receive(const Args& a) {
   if (ctx.failed) die(ctx.err, 1);
   if (ctx.w && !ctx.w->close(&err)) die(err, 1);
   const auto& s = ctx.fr.stats();
-  if (a.has("--stats"))
-    std::printf("{\"frames\":%llu,\"accepted\":%llu,\"points\":%llu,\"bad_crc\":%llu,\"bad_format\":%llu,\"too_short\":%llu,"
-                "\"bad_magic\":%llu,\"bad_version\":%llu,\"forged\":%llu,\"replayed\":%llu,\"key_mismatch\":%llu,"
-                "\"not_authenticated\":%llu,\"lost\":%llu,\"kernel_drops\":%llu}\n",
-                (unsigned long long)s.frames, (unsigned long long)s.accepted, (unsigned long long)s.points,
-                (unsigned long long)s.bad_crc, (unsigned long long)s.bad_format, (unsigned long long)s.too_short,
-                (unsigned long long)s.bad_magic, (unsigned long long)s.bad_version, (unsigned long long)s.forged,
-                (unsigned long long)s.replayed, (unsigned long long)s.key_mismatch, (unsigned long long)s.unexpected_auth,
-                (unsigned long long)s.lost, (unsigned long long)(rx ? rx->stats().kernel_drops : 0));
+  if (a.has("--stats")) print_receive_stats(s, rx ? rx->stats().kernel_drops : 0);
   if (s.frames > 0 && s.key_mismatch == s.frames) {
     char b[200];
     if (key)
