@@ -139,13 +139,13 @@ int cmd_bench_link(const Args& a) {
   lr.frame_bytes = static_cast<std::size_t>(num(a, "--frame-bytes", link == "udp" ? 1400 : 1024));
   const double bps = num(a, "--budget-bps", 500000);
   auto show = [&](const char* name, const LinkRun::Result& r) {
-    std::printf("{\"run\":\"%s\",\"link\":\"%s\",\"budget_bps\":%.0f,\"profile_rate_hz\":%.0f,\"scan_seconds\":%.3f,"
-                "\"points_in\":%llu,\"kept\":%llu,\"delivered\":%llu,\"frames\":%llu,\"dropped_frames\":%llu,"
-                "\"weld_retention\":%.5f,\"wire_bps\":%.0f,\"peak_bps_in_1s\":%.0f}\n",
-                name, link.c_str(), lr.budget_Bps * 8, lr.profile_rate, r.duration_s, (unsigned long long)r.points_in,
-                (unsigned long long)r.kept, (unsigned long long)r.delivered, (unsigned long long)r.frames,
-                (unsigned long long)r.dropped, r.weld_in ? static_cast<double>(r.weld_delivered) / static_cast<double>(r.weld_in) : 0.0,
-                r.duration_s > 0 ? r.wire_bytes * 8 / r.duration_s : 0.0, r.peak_1s * 8);
+    const nlohmann::json j = {
+        {"run", name}, {"link", link}, {"budget_bps", lr.budget_Bps * 8}, {"profile_rate_hz", lr.profile_rate},
+        {"scan_seconds", r.duration_s}, {"points_in", r.points_in}, {"kept", r.kept}, {"delivered", r.delivered},
+        {"frames", r.frames}, {"dropped_frames", r.dropped},
+        {"weld_retention", r.weld_in ? static_cast<double>(r.weld_delivered) / static_cast<double>(r.weld_in) : 0.0},
+        {"wire_bps", r.duration_s > 0 ? r.wire_bytes * 8 / r.duration_s : 0.0}, {"peak_bps_in_1s", r.peak_1s * 8}};
+    std::printf("%s\n", j.dump().c_str());
   };
   lr.budget_Bps = 0;
   show("unconstrained", lr.go());

@@ -37,9 +37,9 @@ int cmd_bench_memory(const Args& a) {
   ss::Scanline l;
   while (sim.next(buf.data(), &l)) (void)s->push(l);
   (void)s->flush();
-  std::printf("{\"scale\":%g,\"points_in\":%llu,\"points_out\":%llu,\"state_bytes\":%zu,\"peak_rss_mib\":%.1f,\"balanced\":%s}\n",
-              scale, static_cast<unsigned long long>(s->stats().points_in), static_cast<unsigned long long>(kept), need,
-              peak_rss_mib(), s->stats().balanced() ? "true" : "false");
+  const nlohmann::json j = {{"scale", scale}, {"points_in", s->stats().points_in}, {"points_out", kept},
+                            {"state_bytes", need}, {"peak_rss_mib", peak_rss_mib()}, {"balanced", s->stats().balanced()}};
+  std::printf("%s\n", j.dump().c_str());
   return 0;
 }
 

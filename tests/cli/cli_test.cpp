@@ -443,7 +443,8 @@ TEST(Cli, LinkBudgetCarriesTheWeldFirst) {
   ASSERT_EQ(r.code, 0) << r.err;
   const auto at = r.out.find("\"run\":\"budget\"");
   ASSERT_NE(at, std::string::npos) << r.out;
-  const std::string b = r.out.substr(at);
+  const auto begin = r.out.rfind('\n', at), end = r.out.find('\n', at);  // that run's line
+  const std::string b = r.out.substr(begin == std::string::npos ? 0 : begin + 1, end - (begin == std::string::npos ? 0 : begin + 1));
   EXPECT_LE(field(b, "peak_bps_in_1s"), 500000);
   const double overall = field(b, "delivered") / field(b, "points_in");
   EXPECT_GT(overall, 0.0);
