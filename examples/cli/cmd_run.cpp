@@ -225,13 +225,22 @@ nlohmann::json receive_live(const Args& a, const std::string& spec, Reassembly& 
   dr::ScanlineRing ring(slots, static_cast<std::size_t>(num(a, "--ring-points", 2048)));
   struct RxCtx {
     dr::ScanlineRing* ring;
-    std::uint64_t ring_full = 0;
-  } rxc{&ring};
+    std::size_t ring_points;
+    std::uint64_t ring_full = 0, ring_full_points = 0, too_long = 0, too_long_points = 0;
+  } rxc{&ring, static_cast<std::size_t>(num(a, "--ring-points", 2048))};
   pr::Reassembler* re = pr::Reassembler::create(
       r.cfg, ss::align_up(r.mem.data(), 16), r.mem.size() - 16,
       [](void* c, const ss::Scanline& l) {
         auto* x = static_cast<RxCtx*>(c);
-        if (!x->ring->try_push(l)) ++x->ring_full;
+        if (x->ring->try_push(l)) return;
+        // Dropped before the core: counted, and said on stderr at the end.
+        if (l.count > x->ring_points) {
+          ++x->too_long;
+          x->too_long_points += l.count;
+        } else {
+          ++x->ring_full;
+          x->ring_full_points += l.count;
+        }
       },
       &rxc);
   pr::Ingest ingest(re, r.scanner);
@@ -277,11 +286,21 @@ nlohmann::json receive_live(const Args& a, const std::string& spec, Reassembly& 
     std::this_thread::sleep_for(std::chrono::microseconds(50));
   }
   rx_thread.join();
+  if (rxc.ring_full != 0)
+    std::fprintf(stderr,
+                 "seamstream: warning: %llu profiles (%llu points) were dropped because the simplifying thread fell "
+                 "behind (the ring between the threads was full): try a larger --ring, a lower profile rate, or a "
+                 "core of its own for each thread\n",
+                 static_cast<unsigned long long>(rxc.ring_full), static_cast<unsigned long long>(rxc.ring_full_points));
+  if (rxc.too_long != 0)
+    std::fprintf(stderr, "seamstream: warning: %llu profiles (%llu points) were longer than --ring-points and dropped\n",
+                 static_cast<unsigned long long>(rxc.too_long), static_cast<unsigned long long>(rxc.too_long_points));
   const double pts = static_cast<double>(ingest.reassembly().points_delivered);
   nlohmann::json extra = driver_json(ingest.stats(), ingest.reassembly());
   extra["udp"] = {{"calls", rx->stats().calls}, {"datagrams", rx->stats().datagrams}, {"truncated", rx->stats().truncated},
                   {"kernel_drops", rx->stats().kernel_drops}, {"rcvbuf_granted", rx->stats().rcvbuf_granted},
-                  {"ring_full", rxc.ring_full},
+                  {"ring_full", rxc.ring_full}, {"ring_full_points", rxc.ring_full_points},
+                  {"too_long_for_ring", rxc.too_long}, {"too_long_points", rxc.too_long_points},
                   {"receive_cpu_ns_per_mpt", pts > 0 ? static_cast<double>(rx_cpu_ns) / (pts / 1e6) : 0.0}};
   return extra;
 }

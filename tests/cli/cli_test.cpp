@@ -450,3 +450,25 @@ TEST(Cli, LinkBudgetCarriesTheWeldFirst) {
   EXPECT_GT(overall, 0.0);
   EXPECT_GE(field(b, "weld_retention"), 3.0 * overall) << b;
 }
+
+// A profile that the live path cannot carry to the core (longer than --ring-points; or a full ring
+// when the simplifier falls behind) is counted with its points and said on stderr: never a silent loss.
+TEST(Cli, LiveDropsBeforeTheCoreAreCountedAndSaid) {
+  const int port = 40000 + (::getpid() + 7) % 20000;
+  const std::string bin = SEAMSTREAM_CLI;
+  const std::string out = (tmpdir() / "live_drop.json").string(), err = (tmpdir() / "live_drop.err").string();
+  const std::string live = bin + " run --source udp://127.0.0.1:" + std::to_string(port) + " --idle-ms 700 --ring-points 100 --stats >" +
+                           out + " 2>" + err + " & sleep 0.4; " + bin + " sim --udp 127.0.0.1:" + std::to_string(port) +
+                           " --rate 2000 --length-mm 5 2>/dev/null; wait";
+  ASSERT_EQ(std::system(live.c_str()), 0);
+  auto slurp = [](const std::string& p) {
+    std::ifstream i(p);
+    return std::string(std::istreambuf_iterator<char>(i), {});
+  };
+  const std::string j = slurp(out), e = slurp(err);
+  EXPECT_EQ(field(j, "profiles_complete"), 42) << j;
+  EXPECT_EQ(field(j, "too_long_for_ring"), 42) << j;  // 800-point profiles, 100-point ring slots
+  EXPECT_EQ(field(j, "too_long_points"), 42 * 800) << j;
+  EXPECT_EQ(field(j, "points_in"), 0) << j;
+  EXPECT_NE(e.find("longer than --ring-points"), std::string::npos) << e;
+}
