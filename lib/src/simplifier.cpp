@@ -101,7 +101,6 @@ struct Simplifier::Impl : Stages {
   classify::CurvatureThreshold thr;
   reduce::RateController rate;
 
-  float d0 = 0.0f;
   std::int64_t margin_cells = 1;
   std::uint32_t cls_cursor = kNone;   // last classified cell of slab closed()
   std::uint64_t held = 0;             // calibration points not yet placed in the window
@@ -117,13 +116,12 @@ struct Simplifier::Impl : Stages {
 
   // -- Geometry -----------------------------------------------------------------------------------
   void set_cell(float cell) {
-    d0 = cell;
     win.set_cell(cell, cfg.travel_axis);
-    const float margin = cfg.margin_mm > 0.0f ? cfg.margin_mm : d0;
-    const double mc = std::ceil(static_cast<double>(margin) / static_cast<double>(d0));
+    const float margin = cfg.margin_mm > 0.0f ? cfg.margin_mm : cell;
+    const double mc = std::ceil(static_cast<double>(margin) / static_cast<double>(cell));
     const std::uint32_t quarter = bud.travel_slabs / 4;  // a margin beyond a quarter of the window is nonsense
     margin_cells = static_cast<std::int64_t>(std::clamp(mc, 1.0, static_cast<double>(quarter)));
-    dv.cell_mm = d0;
+    dv.cell_mm = cell;
     dv.calibrated = true;
   }
 
@@ -138,7 +136,7 @@ struct Simplifier::Impl : Stages {
       ++k;
     }
     if (k == 0) return;
-    const double half = std::ldexp(static_cast<double>(d0), octree::kLevels - 1);
+    const double half = std::ldexp(static_cast<double>(win.cell_mm()), octree::kLevels - 1);
     double lo[2], hi[2];
     for (int a = 0; a < 2; ++a) {
       if (cfg.cross_min_mm[a] <= cfg.cross_max_mm[a]) {
@@ -288,6 +286,7 @@ struct Simplifier::Impl : Stages {
     if (n == 0) return 0;
     const bool target = rate.active();
     const float base = target ? rate.corrected() : cfg.flat_keep;
+    const float d0 = win.cell_mm();
     auto grid = [&](float r) {
       return (!target && cfg.sub_mm > 0.0f) ? reduce::SubCubeReducer::grid_of_side(corner, d0, cfg.sub_mm)
                                             : sub.choose(scratch, n, corner, d0, r);

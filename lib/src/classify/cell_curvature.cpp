@@ -8,23 +8,16 @@
 
 namespace seamstream::classify {
 
-namespace {
-
 // Gravity centre of the points (summed relative to the first one: absolute coordinates of a long
 // scan would cost precision), then the index of the original point nearest it (branch-free select).
-template <class Chunks>
-std::uint32_t nearest_centre(const Chunks& chunks, std::uint32_t nch, std::uint32_t n, const Point& p0) {
-  const float ox = p0.x_mm, oy = p0.y_mm, oz = p0.z_mm;
+std::uint32_t nearest_to_centroid(const Point* pts, std::uint32_t n) noexcept {
+  if (n == 0) return 0;
+  const float ox = pts[0].x_mm, oy = pts[0].y_mm, oz = pts[0].z_mm;
   float mx = 0, my = 0, mz = 0;
-  for (std::uint32_t k = 0, i = 0; k < nch; ++k) {
-    const Point* q = chunks(k);
-    const std::uint32_t take = std::min(window::kChunkPoints, n - i);
-    for (std::uint32_t j = 0; j < take; ++j) {
-      mx += q[j].x_mm - ox;
-      my += q[j].y_mm - oy;
-      mz += q[j].z_mm - oz;
-    }
-    i += take;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    mx += pts[i].x_mm - ox;
+    my += pts[i].y_mm - oy;
+    mz += pts[i].z_mm - oz;
   }
   const float inv = 1.0f / static_cast<float>(n);
   mx = mx * inv + ox;
@@ -32,28 +25,14 @@ std::uint32_t nearest_centre(const Chunks& chunks, std::uint32_t nch, std::uint3
   mz = mz * inv + oz;
   std::uint32_t best = 0;
   float bd = std::numeric_limits<float>::max();
-  for (std::uint32_t k = 0, i = 0; k < nch; ++k) {
-    const Point* q = chunks(k);
-    const std::uint32_t take = std::min(window::kChunkPoints, n - i);
-    for (std::uint32_t j = 0; j < take; ++j) {
-      const float dx = q[j].x_mm - mx, dy = q[j].y_mm - my, dz = q[j].z_mm - mz;
-      const float d = dx * dx + dy * dy + dz * dz;
-      const bool better = d < bd;
-      bd = better ? d : bd;
-      best = better ? i + j : best;
-    }
-    i += take;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const float dx = pts[i].x_mm - mx, dy = pts[i].y_mm - my, dz = pts[i].z_mm - mz;
+    const float d = dx * dx + dy * dy + dz * dz;
+    const bool better = d < bd;
+    bd = better ? d : bd;
+    best = better ? i : best;
   }
   return best;
-}
-
-}  // namespace
-
-std::uint32_t nearest_to_centroid(const Point* pts, std::uint32_t n) noexcept {
-  if (n == 0) return 0;
-  // In blocks of kChunkPoints over the contiguous array.
-  const std::uint32_t nch = (n + window::kChunkPoints - 1) / window::kChunkPoints;
-  return nearest_centre([pts](std::uint32_t k) { return pts + std::size_t{k} * window::kChunkPoints; }, nch, n, pts[0]);
 }
 
 CellCurvature cell_curvature(const window::CellPoints& pts) noexcept {

@@ -322,12 +322,12 @@ bool CellWindow::open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, st
 // float-to-int conversion), then truncated: every value is >= 0 there, so truncation is floor.
 template <unsigned T>
 PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept {
-  // Stored points are counted once at the end (every placed point is stored or subsampled).
+  // Stored points are added to live_points_ once at the end (every placed point is stored,
+  // subsampled or rejected).
   const std::uint64_t rejected0 = k.nonfinite + k.outside + k.late, sub0 = k.subsampled;
   const PlaceResult r = place_loop<T>(pts, n, points_in, k);
   const std::uint64_t stored = r.done - (k.nonfinite + k.outside + k.late - rejected0) - (k.subsampled - sub0);
   live_points_ += stored;
-  k.stored += stored;
   return r;
 }
 

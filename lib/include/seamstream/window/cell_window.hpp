@@ -66,7 +66,6 @@ struct PlaceCounters {
   std::uint64_t nonfinite = 0;
   std::uint64_t outside = 0;
   std::uint64_t late = 0;
-  std::uint64_t stored = 0;        ///< points stored in cells
   std::uint64_t subsampled = 0;    ///< points dropped by the reservoir of a full cell (represented)
 };
 
@@ -84,9 +83,6 @@ class CellPoints {
       : chunks_(chunks), table_(table), n_(n) {}
   std::uint32_t size() const noexcept { return n_; }
   const Point& operator[](std::uint32_t i) const noexcept { return chunks_[table_[i / kChunkPoints]].pts[i % kChunkPoints]; }
-  /// Chunk k's points (kChunkPoints of them, fewer in the last).
-  const Point* chunk(std::uint32_t k) const noexcept { return chunks_[table_[k]].pts; }
-  std::uint32_t chunks() const noexcept { return (n_ + kChunkPoints - 1) / kChunkPoints; }
 
  private:
   const Chunk* chunks_;
