@@ -4,6 +4,7 @@ add_executable(seamstream main.cpp cli_common.cpp cmd_simplify.cpp cmd_sim.cpp c
                cmd_receive.cpp cmd_keygen.cpp)
 find_package(PNG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 2 REQUIRED)
 target_link_libraries(seamstream PRIVATE seamstream_host seamstream_cloudio seamstream_net seamstream_auth Threads::Threads
-                      PNG::PNG nlohmann_json::nlohmann_json)
+                      PNG::PNG nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(seamstream PRIVATE ${SEAMSTREAM_HOST_WARNINGS})

@@ -1,9 +1,94 @@
-// Helpers shared by the commands: the --stats JSON, file identity.
+// Helpers shared by the commands: option sets and their ranges, the --stats JSON, file identity.
 #include "cli_common.hpp"
 
 #include <sys/stat.h>
 
+#include <sstream>
+
 namespace cli {
+
+namespace {
+std::string show(double x) {
+  if (x == std::floor(x) && std::fabs(x) < 1e16) return std::to_string(static_cast<long long>(x));
+  std::ostringstream o;
+  o << x;
+  return o.str();
+}
+
+CLI::Validator range_validator(double lo, double hi, bool integer, bool zero) {
+  const std::string what = std::string(integer ? "an integer" : "a number") + " within " + show(lo) + ".." + show(hi) +
+                           (zero ? " (or 0)" : "");
+  return CLI::Validator(
+      [=](std::string& s) -> std::string {
+        char* end = nullptr;
+        const double x = std::strtod(s.c_str(), &end);
+        const bool number = !s.empty() && end == s.c_str() + s.size() && std::isfinite(x);
+        if (number && zero && x == 0.0) return {};
+        if (!number || x < lo || x > hi || (integer && x != std::floor(x))) return "'" + s + "' is not " + what;
+        return {};
+      },
+      zero ? "0 or " + show(lo) + ".." + show(hi) : show(lo) + ".." + show(hi));
+}
+}  // namespace
+
+CLI::Validator within(double lo, double hi, bool integer) { return range_validator(lo, hi, integer, false); }
+CLI::Validator zero_or_within(double lo, double hi, bool integer) { return range_validator(lo, hi, integer, true); }
+
+void add_sim_options(CLI::App* app, ss::SimConfig* c) {
+  auto* g = app;
+  g->add_option("--length-mm", c->length_mm, "plate length along travel")->check(within(1, 1e5))->capture_default_str();
+  g->add_option("--flange-width-mm", c->flange_width_mm, "flange plate width")->check(within(20, 5000))->capture_default_str();
+  g->add_option("--web-height-mm", c->web_height_mm, "web plate height")->check(within(10, 2000))->capture_default_str();
+  g->add_option("--weld-leg-mm", c->weld_leg_mm, "fillet weld leg")->check(within(0.5, 50))->capture_default_str();
+  g->add_option("--convexity-mm", c->weld_convexity_mm, "bead bulge over the chord")->check(within(-5, 10))->capture_default_str();
+  g->add_option("--step-mm", c->travel_step_mm, "profile spacing along travel")->check(within(0.01, 100))->capture_default_str();
+  g->add_option("--points-per-profile", c->points_per_profile, "points a profile, per sensor")
+      ->check(within(2, 65536, true))->capture_default_str();
+  g->add_option("--sensors", c->sensors, "1: one weld, 2: one sensor per weld")->check(within(1, 2, true))->capture_default_str();
+  g->add_option("--noise-mm", c->range_noise_mm, "range noise, 1 sigma")->check(within(0, 5))->capture_default_str();
+  g->add_option("--dropout", c->dropout, "probability a ray returns nothing")->check(within(0, 1))->capture_default_str();
+  g->add_option("--outlier", c->outlier, "probability of a spurious return")->check(within(0, 1))->capture_default_str();
+  g->add_option("--tilt-deg", c->tilt_deg, "plate roll about travel")->check(within(-30, 30))->capture_default_str();
+  g->add_option("--warp-mm", c->warp_mm, "plate warp amplitude")->check(within(0, 50))->capture_default_str();
+  g->add_option("--sensor-tilt-deg", c->sensor_tilt_deg, "view direction from vertical")->check(within(0, 80))->capture_default_str();
+  g->add_option("--standoff-mm", c->standoff_mm, "sensor to weld distance")->check(within(20, 2000))->capture_default_str();
+  g->add_option("--seed", c->seed, "simulator seed")->check(within(0, 9007199254740992.0, true))->capture_default_str();
+}
+
+void add_stage_options(CLI::App* app, StageOptions* s) {
+  app->add_option("--mode", s->mode, "method (octree is the paper's)")
+      ->check(CLI::IsMember({"octree", "bbox", "random", "gravity", "curvature"}))->capture_default_str();
+  app->add_option("--cell-mm", s->c.cell_mm, "cell side d0; 0: derived from the point spacing")
+      ->check(zero_or_within(0.05, 1000))->capture_default_str();
+  app->add_option("--sub-mm", s->c.sub_mm, "sub-cube side of the gravity centres; 0: derived per cell")
+      ->check(zero_or_within(0.01, 1000))->capture_default_str();
+  app->add_option("--flat-keep", s->c.flat_keep, "keep rate in flat cells")->check(within(0, 1))->capture_default_str();
+  app->add_option("--steep-keep", s->c.steep_keep, "fraction a steep cell keeps when --sub-mm is not given")
+      ->check(within(1e-6, 1))->capture_default_str();
+  app->add_option("--threshold", s->c.threshold, "curvature threshold factor")->check(within(0, 1000))->capture_default_str();
+  app->add_option("--threshold-mode", s->threshold_mode, "auto: 4.5 x running median; mean: the running mean (paper)")
+      ->check(CLI::IsMember({"auto", "mean"}))->capture_default_str();
+  app->add_option("--dilate", s->dilate, "neighbours a steep cell makes steep: cross-section (8), full (26), none")
+      ->check(CLI::IsMember({"cross", "full", "none"}))->capture_default_str();
+  s->target_keep_opt = app->add_option("--target-keep", s->target_keep, "adapt the rates so the kept fraction converges on F")
+                           ->check(within(0.0001, 1));
+  app->add_flag("--no-floor", s->no_floor, "let a flat cell asked for no point keep none (the paper's random sampling)");
+  app->add_option("--seed", s->c.seed, "seed of the random sampling")->check(within(0, 9007199254740992.0, true))
+      ->capture_default_str();
+  s->travel_axis_opt = app->add_option("--travel-axis", s->travel_axis, "axis the scanner moves along (default: detected)")
+                           ->check(CLI::IsMember({"x", "y", "z"}));
+}
+
+ss::Config StageOptions::config() const {
+  ss::Config k = c;
+  if (!ss::parse_mode(mode.c_str(), &k.mode)) die("--mode: '" + mode + "' is not a method");
+  k.dilate = dilate == "full" ? ss::Dilate::kFull : dilate == "none" ? ss::Dilate::kNone : ss::Dilate::kCrossSection;
+  k.threshold_mode = threshold_mode == "mean" ? ss::ThresholdMode::kMean : k.threshold_mode;
+  k.travel_axis = static_cast<std::uint8_t>(travel_axis == "y" ? 1 : travel_axis == "z" ? 2 : 0);
+  k.target_keep = static_cast<float>(target_keep);
+  k.cell_floor = !no_floor;
+  return k;
+}
 
 nlohmann::json stats_json(const ss::Stats& s, const ss::Derived& d, const ss::Config& c, double seconds,
                           std::size_t state_bytes) {

@@ -16,25 +16,68 @@ struct LinkRun {
     double wire_bytes = 0, duration_s = 0, peak_1s = 0;
   };
 
+  // The encoder's frames on a bounded queue in front of the modelled link.
+  struct Ctx {
+    LinkRun* run;
+    Result* res;
+    pr::frame::Encoder enc;
+    pr::LinkController ctl{0};
+    std::vector<std::uint8_t> labels;  // of points handed to the encoder, in order
+    std::size_t label_head = 0;
+    struct Q {
+      double wire;
+      std::size_t points, weld;
+    };
+    std::vector<Q> queue;
+    std::size_t qhead = 0;
+    double t_free = 0, queued_wire = 0;
+    dr::WindowLimiter limiter{0};
+    std::uint64_t line_ts = 0;
+
+    static void on_frame(void* c, const std::uint8_t* f, std::size_t n) {
+      auto* x = static_cast<Ctx*>(c);
+      pr::frame::FrameHeader h;
+      (void)pr::frame::peek(f, n, &h);
+      std::size_t weld = 0;
+      for (std::size_t i = 0; i < h.points; ++i) weld += x->labels[x->label_head++] == 3;
+      const double wire = x->run->tx_dl ? pr::isotp_wire_bytes(n, x->run->tx_dl) : static_cast<double>(n + 66);
+      x->ctl.output(n, h.points);
+      if (x->queue.size() - x->qhead >= 64) {  // bounded queue: the oldest frame goes
+        x->queued_wire -= x->queue[x->qhead].wire;
+        ++x->qhead;
+        ++x->res->dropped;
+      }
+      x->queue.push_back({wire, h.points, weld});
+      x->queued_wire += wire;
+      ++x->res->frames;
+    }
+    static void on_emit(void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
+      auto* x = static_cast<Ctx*>(c);
+      x->res->kept += n;
+      for (std::size_t i = 0; i < n; ++i) x->labels.push_back(static_cast<std::uint8_t>(ss::sim_label(p[i].tag)));
+      x->enc.add_cell(p, n, cell.cls, x->line_ts, 0);
+    }
+    // The link as the sink drives it: a frame goes when the last second's bytes plus its own stay
+    // within the budget (the one-second window of drivers/frame_sink.hpp).
+    void pump(double t) {
+      const double budget = run->budget_Bps;
+      while (qhead < queue.size()) {
+        const auto& q = queue[qhead];
+        const auto now = static_cast<std::uint64_t>(t * 1e9);
+        if (budget > 0 && !limiter.allows(now, static_cast<std::size_t>(q.wire + 0.5))) break;
+        limiter.sent(now, static_cast<std::size_t>(q.wire + 0.5));
+        t_free = t + (budget > 0 ? q.wire / budget : 0.0);  // when its last bit is on the wire
+        res->wire_bytes += q.wire;
+        res->delivered += q.points;
+        res->weld_delivered += q.weld;
+        queued_wire -= q.wire;
+        ++qhead;
+      }
+    }
+  };
+
   Result go() {
     Result res;
-    struct Ctx {
-      LinkRun* run;
-      Result* res;
-      pr::frame::Encoder enc;
-      pr::LinkController ctl{0};
-      std::vector<std::uint8_t> labels;  // of points handed to the encoder, in order
-      std::size_t label_head = 0;
-      struct Q {
-        double wire;
-        std::size_t points, weld;
-      };
-      std::vector<Q> queue;
-      std::size_t qhead = 0;
-      double t_free = 0, queued_wire = 0;
-      dr::WindowLimiter limiter;
-      std::uint64_t line_ts = 0;
-    };
     Ctx ctx{this, &res, pr::frame::Encoder{}, pr::LinkController(0), {}, 0, {}, 0, 0, 0, dr::WindowLimiter(budget_Bps), 0};
     // The controller sees payload bytes; the link is counted in wire bytes (ISO-TP framing, CAN
     // bits): its budget is the payload share of the wire.
@@ -42,65 +85,22 @@ struct LinkRun {
     ctx.ctl = pr::LinkController(budget_Bps * payload_share);
     pr::frame::EncoderConfig ec;
     ec.max_frame_bytes = frame_bytes;
-    if (!ctx.enc.init(ec, [](void* c, const std::uint8_t* f, std::size_t n) {
-          auto* x = static_cast<Ctx*>(c);
-          pr::frame::FrameHeader h;
-          (void)pr::frame::peek(f, n, &h);
-          std::size_t weld = 0;
-          for (std::size_t i = 0; i < h.points; ++i) weld += x->labels[x->label_head++] == 3;
-          const double wire = x->run->tx_dl ? pr::isotp_wire_bytes(n, x->run->tx_dl) : static_cast<double>(n + 66);
-          x->ctl.output(n, h.points);
-          if (x->queue.size() - x->qhead >= 64) {  // bounded queue: the oldest frame goes
-            x->queued_wire -= x->queue[x->qhead].wire;
-            ++x->qhead;
-            ++x->res->dropped;
-          }
-          x->queue.push_back({wire, h.points, weld});
-          x->queued_wire += wire;
-          ++x->res->frames;
-        }, &ctx))
-      die("bad frame size");
+    if (!ctx.enc.init(ec, &Ctx::on_frame, &ctx)) die("bad frame size");
     std::string err;
     ss::Config lcfg;
     if (budget_Bps > 0) {  // as run --budget-bps does
       lcfg.flat_share = kLinkFlatShare;
       lcfg.cell_floor = false;
     }
-    auto harness = ss::Harness::make(
-        lcfg, ss::Budget{}, &err,
-        [](void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
-          auto* x = static_cast<Ctx*>(c);
-          x->res->kept += n;
-          for (std::size_t i = 0; i < n; ++i) x->labels.push_back(static_cast<std::uint8_t>(ss::sim_label(p[i].tag)));
-          x->enc.add_cell(p, n, cell.cls, x->line_ts, 0);
-        },
-        &ctx);
+    auto harness = ss::Harness::make(lcfg, ss::Budget{}, &err, &Ctx::on_emit, &ctx);
     if (!harness) die(err);
     ss::Simplifier* s = &harness->stage();
-    // The link as the sink drives it: a frame goes when the last second's bytes plus its own stay
-    // within the budget (the one-second window of drivers/frame_sink.hpp).
-    auto pump = [&](double t) {
-      while (ctx.qhead < ctx.queue.size()) {
-        const auto& q = ctx.queue[ctx.qhead];
-        const auto now = static_cast<std::uint64_t>(t * 1e9);
-        if (budget_Bps > 0 && !ctx.limiter.allows(now, static_cast<std::size_t>(q.wire + 0.5))) break;
-        ctx.limiter.sent(now, static_cast<std::size_t>(q.wire + 0.5));
-        ctx.t_free = t + (budget_Bps > 0 ? q.wire / budget_Bps : 0.0);  // when its last bit is on the wire
-        res.wire_bytes += q.wire;
-        res.delivered += q.points;
-        res.weld_delivered += q.weld;
-        ctx.queued_wire -= q.wire;
-        ++ctx.qhead;
-      }
-    };
     ss::ProfileSim sim(sc);
     std::vector<ss::Point> buf(sim.max_points());
     ss::Scanline l;
-    std::size_t step = 0;
     double t = 0;
     while (sim.next(buf.data(), &l)) {
-      step = l.header.sequence / sc.sensors;
-      t = static_cast<double>(step) / profile_rate;
+      t = static_cast<double>(l.header.sequence / sc.sensors) / profile_rate;
       l.header.timestamp_ns = static_cast<std::uint64_t>(t * 1e9);
       ctx.line_ts = l.header.timestamp_ns;
       for (std::size_t i = 0; i < l.count; ++i) res.weld_in += ss::sim_label(buf[i].tag) == ss::SimLabel::kWeld;
@@ -111,33 +111,37 @@ struct LinkRun {
         s->set_target_keep(ctx.ctl.target());
       }
       (void)s->push(l);
-      pump(t);
+      ctx.pump(t);
     }
     (void)s->flush();
     ctx.enc.flush();
     double t_end = t + 1.0 / profile_rate;
-    pump(t_end);
+    ctx.pump(t_end);
     while (ctx.qhead < ctx.queue.size()) {  // the link drains what is queued, a millisecond at a time
       t_end += 0.001;
-      pump(t_end);
+      ctx.pump(t_end);
     }
     res.duration_s = std::max(t_end, ctx.t_free);
     res.peak_1s = static_cast<double>(ctx.limiter.peak_window_bytes());
     return res;
   }
 };
-}  // namespace
 
-int cmd_bench_link(const Args& a) {
-  check_known(a, {SIM_OPTIONS, "--budget-bps", "--link", "--profile-rate", "--frame-bytes"});
+struct BenchLinkOptions {
+  ss::SimConfig sc;
+  std::string link = "can";
+  double profile_rate = 1000, budget_bps = 500000;
+  std::uint32_t frame_bytes = 0;
+};
+
+int bench_link(const BenchLinkOptions& o) {
   LinkRun lr;
-  lr.sc = sim_config(a);
-  const std::string link = a.get("--link", "can");
-  lr.tx_dl = link == "can" ? 8u : link == "canfd" ? 64u : link == "udp" ? 0u : 1000u;
-  if (lr.tx_dl == 1000u) die("--link: '" + link + "' is not can, canfd or udp");
-  lr.profile_rate = num(a, "--profile-rate", 1000);
-  lr.frame_bytes = static_cast<std::size_t>(num(a, "--frame-bytes", link == "udp" ? 1400 : 1024));
-  const double bps = num(a, "--budget-bps", 500000);
+  lr.sc = o.sc;
+  const std::string& link = o.link;
+  lr.tx_dl = link == "can" ? 8u : link == "canfd" ? 64u : 0u;
+  lr.profile_rate = o.profile_rate;
+  lr.frame_bytes = static_cast<std::size_t>(o.frame_bytes > 0 ? o.frame_bytes : link == "udp" ? 1400 : 1024);
+  const double bps = o.budget_bps;
   auto show = [&](const char* name, const LinkRun::Result& r) {
     const nlohmann::json j = {
         {"run", name}, {"link", link}, {"budget_bps", lr.budget_Bps * 8}, {"profile_rate_hz", lr.profile_rate},
@@ -153,8 +157,18 @@ int cmd_bench_link(const Args& a) {
   show("budget", lr.go());
   return 0;
 }
+}  // namespace
 
-// ------------------------------------------------------------------------------------------------
-// receive: the robot side.
+Command add_bench_link(CLI::App& app) {
+  auto o = std::make_shared<BenchLinkOptions>();
+  CLI::App* c = app.add_subcommand("bench-link", "the simulated scan over a modelled link of a budget (scan time)");
+  add_sim_options(c, &o->sc);
+  c->add_option("--link", o->link, "the modelled link")->check(CLI::IsMember({"can", "canfd", "udp"}))->capture_default_str();
+  c->add_option("--budget-bps", o->budget_bps, "the link's budget, bit/s")->check(within(1000, 1e10))->capture_default_str();
+  c->add_option("--profile-rate", o->profile_rate, "profiles a second (scan time)")->check(within(1, 1e6))->capture_default_str();
+  c->add_option("--frame-bytes", o->frame_bytes, "largest robot-link frame (default 1024 on CAN, 1400 on UDP)")
+      ->check(within(96, 65507, true));
+  return {c, [o] { return bench_link(*o); }};
+}
 
 }  // namespace cli

@@ -14,18 +14,19 @@
 namespace cli {
 namespace {
 void discard(void* ctx, const ss::Point*, std::size_t n, const ss::CellInfo&) { *static_cast<std::uint64_t*>(ctx) += n; }
-}  // namespace
 
-int cmd_bench_memory(const Args& a) {
-  check_known(a, {"--scale", "--target-keep", SIM_OPTIONS});
-  const double scale = num(a, "--scale", 1);
-  if (!(scale > 0)) die("--scale must be positive");
-  ss::SimConfig sc = sim_config(a);
+struct MemoryOptions {
+  ss::SimConfig sc;
+  double scale = 1, target = 0;
+};
+
+int bench_memory(const MemoryOptions& o) {
+  const double scale = o.scale;
+  ss::SimConfig sc = o.sc;
   sc.length_mm = static_cast<float>(sc.length_mm * scale);
   ss::ProfileSim sim(sc);
   ss::Config cfg;
-  cfg.target_keep = static_cast<float>(num(a, "--target-keep", 0));
-  if (!(cfg.target_keep >= 0 && cfg.target_keep <= 1)) die("--target-keep must be within 0..1");
+  cfg.target_keep = static_cast<float>(o.target);
   const ss::Budget bud = ss::budget_for_sim(sc);
   std::uint64_t kept = 0;
   std::string err;
@@ -41,6 +42,16 @@ int cmd_bench_memory(const Args& a) {
                             {"state_bytes", need}, {"peak_rss_mib", peak_rss_mib()}, {"balanced", s->stats().balanced()}};
   std::printf("%s\n", j.dump().c_str());
   return 0;
+}
+}  // namespace
+
+Command add_bench_memory(CLI::App& app) {
+  auto o = std::make_shared<MemoryOptions>();
+  CLI::App* c = app.add_subcommand("bench-memory", "stream a scan N times the default length, not stored; print the peak RSS");
+  c->add_option("--scale", o->scale, "scan length, times --length-mm")->check(within(0.01, 10000))->capture_default_str();
+  c->add_option("--target-keep", o->target, "target keep rate; 0: off")->check(zero_or_within(0.0001, 1))->capture_default_str();
+  add_sim_options(c, &o->sc);
+  return {c, [o] { return bench_memory(*o); }};
 }
 
 }  // namespace cli

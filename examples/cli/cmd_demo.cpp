@@ -14,48 +14,18 @@
 
 namespace cli {
 
-int cmd_demo(const Args& a) {
-  check_known(a, {SIM_OPTIONS, "--no-error", "--picture"});
-  const ss::SimConfig sc = sim_config(a);
-  std::printf("seamstream demo: simulated T-profile plate, %.0f mm long, flange %.0f mm, web %.0f mm, fillet legs %.1f mm,\n"
-              "  %u sensor(s) x %u points per profile, a profile every %.2f mm, range noise %.3f mm\n\n",
-              static_cast<double>(sc.length_mm), static_cast<double>(sc.flange_width_mm), static_cast<double>(sc.web_height_mm),
-              static_cast<double>(sc.weld_leg_mm), sc.sensors, sc.points_per_profile,
-              static_cast<double>(sc.travel_step_mm), static_cast<double>(sc.range_noise_mm));
+namespace {
+struct DemoOptions {
+  ss::SimConfig sc;
+  bool no_error = false;
+  std::string picture;
+};
 
-  // 1. The default configuration, streamed scanline by scanline.
-  ss::Config cfg;
-  std::string err;
-  auto h = ss::Harness::make(cfg, ss::budget_for_sim(sc), &err);
-  if (!h) die(err);
-  h->collect = a.has("--picture");  // counting only, unless a picture needs the points
-  if (h->collect) {
-    h->kept.reserve(ss::ProfileSim(sc).scanlines() * sc.points_per_profile);
-    h->kept_class.reserve(h->kept.capacity());
-  }
-  ss::ProfileSim sim(sc);
-  std::vector<ss::Point> buf(sim.max_points());
-  std::vector<double> lat;
-  lat.reserve(sim.scanlines());
-  std::uint64_t weld_in = 0;
-  ss::Scanline l;
-  double seconds = 0;
-  while (sim.next(buf.data(), &l)) {
-    for (std::size_t i = 0; i < l.count; ++i) weld_in += ss::sim_label(buf[i].tag) == ss::SimLabel::kWeld;
-    const auto t0 = Clock::now();
-    (void)h->stage().push(l);
-    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
-    seconds += dt;
-    lat.push_back(dt * 1e6);
-  }
-  {
-    const auto t0 = Clock::now();
-    (void)h->stage().flush();
-    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
-  }
-  const std::uint64_t weld_kept = h->emitted_weld;
-  const ss::Stats& s = h->stage().stats();
-  const ss::Derived& d = h->stage().derived();
+// The default run's figures: counters, derived sizes, retention, speed and latency, memory.
+void print_default_run(const ss::Simplifier& st, std::uint64_t weld_in, std::uint64_t weld_kept, double seconds,
+                       std::vector<double>& lat) {
+  const ss::Stats& s = st.stats();
+  const ss::Derived& d = st.derived();
   std::sort(lat.begin(), lat.end());
   std::printf("default configuration (paper 000: flat cells keep 0.5 in jittered strata, steep cells their sub-cubes' gravity centres):\n");
   std::printf("  points in %llu, kept %llu (%.1f%%: %llu flat, %llu steep), represented %llu, rejected %llu "
@@ -80,24 +50,75 @@ int cmd_demo(const Args& a) {
               seconds, static_cast<double>(s.points_in) / seconds / 1e6, lat[lat.size() / 2],
               lat[static_cast<std::size_t>(0.99 * static_cast<double>(lat.size() - 1))], lat.back());
   std::printf("  memory: state %zu bytes (the whole budget, fixed at start-up); peak live cells %llu, live points %llu\n\n",
-              h->stage().state_bytes(), static_cast<unsigned long long>(s.peak_live_cells),
+              st.state_bytes(), static_cast<unsigned long long>(s.peak_live_cells),
               static_cast<unsigned long long>(s.peak_live_points));
-  if (a.has("--picture")) {
+}
+
+int demo(const DemoOptions& o) {
+  const ss::SimConfig& sc = o.sc;
+  std::printf("seamstream demo: simulated T-profile plate, %.0f mm long, flange %.0f mm, web %.0f mm, fillet legs %.1f mm,\n"
+              "  %u sensor(s) x %u points per profile, a profile every %.2f mm, range noise %.3f mm\n\n",
+              static_cast<double>(sc.length_mm), static_cast<double>(sc.flange_width_mm), static_cast<double>(sc.web_height_mm),
+              static_cast<double>(sc.weld_leg_mm), sc.sensors, sc.points_per_profile,
+              static_cast<double>(sc.travel_step_mm), static_cast<double>(sc.range_noise_mm));
+
+  // 1. The default configuration, streamed scanline by scanline.
+  ss::Config cfg;
+  std::string err;
+  auto h = ss::Harness::make(cfg, ss::budget_for_sim(sc), &err);
+  if (!h) die(err);
+  h->collect = !o.picture.empty();  // counting only, unless a picture needs the points
+  if (h->collect) {
+    h->kept.reserve(ss::ProfileSim(sc).scanlines() * sc.points_per_profile);
+    h->kept_class.reserve(h->kept.capacity());
+  }
+  ss::ProfileSim sim(sc);
+  std::vector<ss::Point> buf(sim.max_points());
+  std::vector<double> lat;
+  lat.reserve(sim.scanlines());
+  std::uint64_t weld_in = 0;
+  ss::Scanline l;
+  double seconds = 0;
+  while (sim.next(buf.data(), &l)) {
+    for (std::size_t i = 0; i < l.count; ++i) weld_in += ss::sim_label(buf[i].tag) == ss::SimLabel::kWeld;
+    const auto t0 = Clock::now();
+    (void)h->stage().push(l);
+    const double dt = std::chrono::duration<double>(Clock::now() - t0).count();
+    seconds += dt;
+    lat.push_back(dt * 1e6);
+  }
+  {
+    const auto t0 = Clock::now();
+    (void)h->stage().flush();
+    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+  }
+  print_default_run(h->stage(), weld_in, h->emitted_weld, seconds, lat);
+  if (!o.picture.empty()) {
     Picture pic;
     for (std::size_t i = 0; i < h->kept.size(); ++i) pic.add(h->kept[i], h->kept_class[i]);
-    if (!pic.write(a.get("--picture"), &err)) die(err, 1);
-    std::printf("  picture of the kept points: %s\n\n", a.get("--picture").c_str());
+    if (!pic.write(o.picture, &err)) die(err, 1);
+    std::printf("  picture of the kept points: %s\n\n", o.picture.c_str());
   }
   h.reset();
 
   // 2. The paper's Table 2: all five methods at the same reduction rate.
   std::printf("Table 2 on this scan: five methods at the same reduction rate (target 15%%):\n");
-  const bool with_error = !a.has("--no-error");
+  const bool with_error = !o.no_error;
   const auto rows = table2(sc, 0.15f, with_error);
   print_table2(rows, with_error);
   std::printf("octree-curvature retains %.2fx the weld-zone fraction of the bounding-box method (paper: 30.31%% vs 10.61%%, 2.86x)\n",
               rows[0].weld.rate() / std::max(1e-9, rows[1].weld.rate()));
   return 0;
+}
+}  // namespace
+
+Command add_demo(CLI::App& app) {
+  auto o = std::make_shared<DemoOptions>();
+  CLI::App* c = app.add_subcommand("demo", "stream the simulated default scan through the pipeline and print its figures");
+  add_sim_options(c, &o->sc);
+  c->add_flag("--no-error", o->no_error, "skip the surface-error columns of the comparison (faster)");
+  c->add_option("--picture", o->picture, "a top view of the kept points (PNG)");
+  return {c, [o] { return demo(*o); }};
 }
 
 }  // namespace cli

@@ -3,13 +3,17 @@
 
 namespace cli {
 
-int cmd_keygen(const Args& a) {
-  check_known(a, {});
-  if (a.pos.size() != 1) die("keygen needs FILE");
-  std::string err;
-  if (!dr::Key::generate(a.pos[0], &err)) die(err, 1);
-  std::fprintf(stderr, "seamstream: wrote a 32-byte key to %s (keep it secret; give the same file to both ends)\n", a.pos[0].c_str());
-  return 0;
+Command add_keygen(CLI::App& app) {
+  auto file = std::make_shared<std::string>();
+  CLI::App* c = app.add_subcommand("keygen", "a fresh 32-byte pre-shared key for the robot link (hex)");
+  c->add_option("FILE", *file, "where to write the key")->required();
+  return {c, [file] {
+            std::string err;
+            if (!dr::Key::generate(*file, &err)) die(err, 1);
+            std::fprintf(stderr, "seamstream: wrote a 32-byte key to %s (keep it secret; give the same file to both ends)\n",
+                         file->c_str());
+            return 0;
+          }};
 }
 
 }  // namespace cli

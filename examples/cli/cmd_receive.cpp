@@ -13,19 +13,23 @@ void print_receive_stats(const pr::frame::ReceiverStats& s, std::uint64_t kernel
                             {"not_authenticated", s.unexpected_auth}, {"lost", s.lost}, {"kernel_drops", kernel_drops}};
   std::printf("%s\n", j.dump().c_str());
 }
-}  // namespace
 
-int cmd_receive(const Args& a) {
-  check_known(a, {"--source", "--out", "--key", "--stats", "--seconds", "--idle-ms", "--rcvbuf", "--quiet"});
-  const std::string spec = strip(a.get("--source"), "udp://");
+struct ReceiveOptions {
+  ListenOptions listen;
+  std::string out, key;
+  bool stats = false;
+};
+
+int receive(const ReceiveOptions& o) {
+  const std::string spec = strip(o.listen.source, "udp://");
   std::string iface;
   pr::isotp::Config icfg;
-  const bool is_can = can_spec(a.get("--source"), &iface, &icfg);
+  const bool is_can = can_spec(o.listen.source, &iface, &icfg);
   if (spec.empty() && !is_can) die("receive needs --source udp://ADDR:PORT or can:IFACE[,fd]");
   std::string err;
   std::unique_ptr<dr::Key> key;
-  if (a.has("--key")) {
-    key = dr::Key::load(a.get("--key"), &err);
+  if (!o.key.empty()) {
+    key = dr::Key::load(o.key, &err);
     if (!key) die(err, 1);
   }
   std::unique_ptr<dr::UdpReceiver> rx;
@@ -33,7 +37,7 @@ int cmd_receive(const Args& a) {
   if (is_can) {
     std::swap(icfg.tx_id, icfg.rx_id);  // we take the data frames and answer with flow control
   } else {
-    dr::UdpReceiverConfig rc = receiver_config(a, spec);
+    dr::UdpReceiverConfig rc = receiver_config(o.listen, spec);
     rx = dr::UdpReceiver::open(rc, &err);
     if (!rx) die(err, 1);
   }
@@ -45,8 +49,8 @@ int cmd_receive(const Args& a) {
     bool failed = false;
     std::string err;
   } ctx;
-  if (a.has("--out")) {
-    ctx.w = ss::io::CloudWriter::create(a.get("--out"), {}, &err);
+  if (!o.out.empty()) {
+    ctx.w = ss::io::CloudWriter::create(o.out, {}, &err);
     if (!ctx.w) die(err, 1);
   }
   ctx.fr.init(key ? &key->mac() : nullptr,
@@ -58,7 +62,7 @@ int cmd_receive(const Args& a) {
               },
               &ctx);
   catch_signals();
-  const double seconds = num(a, "--seconds", 0), idle_ms = num(a, "--idle-ms", 0);
+  const double seconds = o.listen.seconds, idle_ms = o.listen.idle_ms;
   const std::uint64_t t0 = mono_ns();
   std::uint64_t last = t0, datagrams = 0;
   auto on_frame = [](void* c, const std::uint8_t* d, std::size_t len) {
@@ -69,7 +73,7 @@ int cmd_receive(const Args& a) {
   };
   if (is_can) {
     auto sock = dr::CanSocket::open(iface, icfg.fd, &err);
-    if (!sock) die("--source " + a.get("--source") + ": " + err, 1);
+    if (!sock) die("--source " + o.listen.source + ": " + err, 1);
     can_rx = std::make_unique<dr::IsoTpMessageReceiver>(std::move(sock), icfg, 1 << 20, on_frame, &ctx);
   }
   while (!g_stop) {
@@ -93,7 +97,7 @@ int cmd_receive(const Args& a) {
   if (ctx.failed) die(ctx.err, 1);
   if (ctx.w && !ctx.w->close(&err)) die(err, 1);
   const auto& s = ctx.fr.stats();
-  if (a.has("--stats")) print_receive_stats(s, rx ? rx->stats().kernel_drops : 0);
+  if (o.stats) print_receive_stats(s, rx ? rx->stats().kernel_drops : 0);
   if (s.frames > 0 && s.key_mismatch == s.frames) {
     char b[200];
     if (key)
@@ -105,6 +109,17 @@ int cmd_receive(const Args& a) {
   }
   if (s.frames > 0 && s.unexpected_auth == s.frames) die("the frames are not authenticated, but --key was given", 1);
   return 0;
+}
+}  // namespace
+
+Command add_receive(CLI::App& app) {
+  auto o = std::make_shared<ReceiveOptions>();
+  CLI::App* c = app.add_subcommand("receive", "the robot side: frames checked, authenticated, decoded");
+  add_listen_options(c, &o->listen, "udp://ADDR:PORT or can:IFACE[,fd] to receive on");
+  c->add_option("--key", o->key, "the link's pre-shared key file (seamstream keygen)");
+  c->add_option("--out", o->out, "the received cloud (.ply or .pcd)");
+  c->add_flag("--stats", o->stats, "the receiver's counters as JSON on stdout");
+  return {c, [o] { return receive(*o); }};
 }
 
 }  // namespace cli

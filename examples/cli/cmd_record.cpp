@@ -3,18 +3,25 @@
 
 namespace cli {
 
-int cmd_record(const Args& a) {
-  check_known(a, {"--source", "--out", "--seconds", "--count", "--idle-ms", "--rcvbuf", "--quiet"});
-  const std::string spec = strip(a.get("--source"), "udp://");
-  if (spec.empty() || !a.has("--out")) die("record needs --source udp://ADDR:PORT and --out FILE.pcap");
-  const dr::UdpReceiverConfig rc = receiver_config(a, spec);
+namespace {
+struct RecordOptions {
+  ListenOptions listen;
+  std::string out;
+  std::uint64_t count = 0;
+};
+
+int record(const RecordOptions& o) {
+  const std::string spec = strip(o.listen.source, "udp://");
+  if (spec.empty()) die("record needs --source udp://ADDR:PORT");
+  const dr::UdpReceiverConfig rc = receiver_config(o.listen, spec);
   std::string err;
   auto rx = dr::UdpReceiver::open(rc, &err);
   if (!rx) die(err, 1);
-  auto w = dr::PcapWriter::create(a.get("--out"), &err);
+  auto w = dr::PcapWriter::create(o.out, &err);
   if (!w) die(err, 1);
   catch_signals();
-  const double seconds = num(a, "--seconds", 0), count = num(a, "--count", 0), idle_ms = num(a, "--idle-ms", 0);
+  const double seconds = o.listen.seconds, idle_ms = o.listen.idle_ms;
+  const std::uint64_t count = o.count;
   struct Ctx {
     dr::PcapWriter* w;
     pr::Endpoint local;
@@ -25,7 +32,7 @@ int cmd_record(const Args& a) {
   const std::uint64_t t0 = mono_ns();
   std::uint64_t last = t0;
   std::fprintf(stderr, "seamstream: recording %s to %s (receive buffer %d bytes)\n", dr::endpoint_string(ctx.local).c_str(),
-               a.get("--out").c_str(), rx->stats().rcvbuf_granted);
+               o.out.c_str(), rx->stats().rcvbuf_granted);
   while (!g_stop) {
     const int got = rx->poll(50, [](void* c, std::uint32_t ip, std::uint16_t port, const std::uint8_t* d, std::size_t len,
                                     std::uint64_t rx_ns) {
@@ -44,7 +51,7 @@ int cmd_record(const Args& a) {
     if (got < 0) die(err, 1);
     const std::uint64_t now = mono_ns();
     if (got > 0) last = now;
-    if (count > 0 && static_cast<double>(ctx.n) >= count) break;
+    if (count > 0 && ctx.n >= count) break;
     if (seconds > 0 && static_cast<double>(now - t0) >= seconds * 1e9) break;
     if (idle_ms > 0 && ctx.n > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;
   }
@@ -54,8 +61,16 @@ int cmd_record(const Args& a) {
                static_cast<unsigned long long>(rx->stats().kernel_drops));
   return 0;
 }
+}  // namespace
 
-// ------------------------------------------------------------------------------------------------
-// sim --udp: the scanner emulator, the simulated scan as real packets at a real profile rate.
+Command add_record(CLI::App& app) {
+  auto o = std::make_shared<RecordOptions>();
+  CLI::App* c = app.add_subcommand("record", "record datagrams into a classic pcap file");
+  add_listen_options(c, &o->listen, "udp://ADDR:PORT to listen on");
+  c->add_option("--out", o->out, "the pcap file")->required();
+  c->add_option("--count", o->count, "stop after N datagrams; 0: no limit")->check(zero_or_within(1, 1e15, true))
+      ->capture_default_str();
+  return {c, [o] { return record(*o); }};
+}
 
 }  // namespace cli

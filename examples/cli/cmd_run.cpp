@@ -102,6 +102,15 @@ nlohmann::json driver_json(const pr::IngestStats& in, const pr::ReassemblyStats&
 
 namespace {
 
+struct RunOptions {
+  ListenOptions listen;
+  StageOptions stage;
+  std::string out, scanner, sink, key;
+  double speed = 1, budget_bps = 0, quantum_mm = 0.01;
+  std::uint32_t ring = 4096, ring_points = 2048, frame_bytes = 0, queue = 256;
+  bool stats = false, quiet = false, deliver_incomplete = false;
+};
+
 // What both sources need to reassemble SSPF profiles.
 struct Reassembly {
   pr::ReassemblyConfig cfg;
@@ -118,15 +127,15 @@ struct RobotLink {
   std::unique_ptr<dr::IsoTpTransport> can_tx;
 };
 
-void open_link(const Args& a, Pipeline& pl, RobotLink& link) {
+void open_link(const RunOptions& o, Pipeline& pl, RobotLink& link) {
   std::string err;
-  if (a.has("--key")) {
-    link.key = dr::Key::load(a.get("--key"), &err);
+  if (!o.key.empty()) {
+    link.key = dr::Key::load(o.key, &err);
     if (!link.key) die(err, 1);
   }
   dr::FrameTransport* transport = &link.udp_tx;
-  if (a.has("--sink")) {
-    const std::string sk = a.get("--sink");
+  if (!o.sink.empty()) {
+    const std::string& sk = o.sink;
     pr::Endpoint to;
     std::string iface;
     pr::isotp::Config icfg;
@@ -137,36 +146,36 @@ void open_link(const Args& a, Pipeline& pl, RobotLink& link) {
       link.can_tx = std::make_unique<dr::IsoTpTransport>(std::move(sock), icfg);
       transport = link.can_tx.get();
       is_can = true;
-    } else if (sk.rfind("udp://", 0) == 0 && dr::parse_endpoint(sk.substr(6), &to, &err)) {
+    } else if (sk.rfind("udp://", 0) == 0 && dr::parse_endpoint(sk.substr(6), &to, &err) && to.port != 0) {
       link.udp_tx.tx = dr::UdpSender::open(to, &err);
       if (!link.udp_tx.tx) die(err, 1);
     } else {
       die("--sink: '" + sk + "' is not udp://HOST:PORT or can:IFACE[,fd]");
     }
     pr::frame::EncoderConfig ec;
-    ec.max_frame_bytes = static_cast<std::size_t>(num(a, "--frame-bytes", is_can ? 1024 : 1400));
-    ec.quantum_nm = static_cast<std::uint32_t>(std::llround(num(a, "--quantum-mm", 0.01) * 1e6));
+    ec.max_frame_bytes = static_cast<std::size_t>(o.frame_bytes > 0 ? o.frame_bytes : is_can ? 1024 : 1400);
+    ec.quantum_nm = static_cast<std::uint32_t>(std::llround(o.quantum_mm * 1e6));
     ec.scan_id = static_cast<std::uint32_t>(mono_ns() / 1000000000ull);
     ec.mac = link.key ? &link.key->mac() : nullptr;
     link.enc = std::make_unique<pr::frame::Encoder>();
-    link.sink = std::make_unique<dr::FrameSink>(transport, static_cast<std::size_t>(num(a, "--queue", 256)), ec.max_frame_bytes,
-                                           num(a, "--budget-bps", 0) / 8.0);
-    if (a.has("--budget-bps")) {
+    link.sink = std::make_unique<dr::FrameSink>(transport, static_cast<std::size_t>(o.queue), ec.max_frame_bytes,
+                                                o.budget_bps / 8.0);
+    if (o.budget_bps > 0) {
       const double payload_share = is_can ? 1024.0 / pr::isotp_wire_bytes(1024, icfg.tx_dl) : 1400.0 / 1466.0;
-      pl.ctl = std::make_unique<pr::LinkController>(num(a, "--budget-bps", 0) / 8.0 * payload_share);
+      pl.ctl = std::make_unique<pr::LinkController>(o.budget_bps / 8.0 * payload_share);
     }
     if (!link.enc->init(ec, &Pipeline::on_frame, &pl))
       die("--frame-bytes must be 96..65535 and --quantum-mm positive");
     pl.enc = link.enc.get();
     pl.sink = link.sink.get();
-  } else if (a.has("--key") || a.has("--budget-bps")) {
+  } else if (!o.key.empty() || o.budget_bps > 0) {
     die("--key and --budget-bps go with --sink");
   }
 }
 
 // A capture replayed at its recorded timing (times --speed; 0: as fast as possible); VLP-16 packets
 // decoded, SSPF ones reassembled. Returns the driver's counters.
-nlohmann::json replay_pcap(const Args& a, const std::string& file, Reassembly& r, Pipeline& pl) {
+nlohmann::json replay_pcap(const RunOptions& o, const std::string& file, Reassembly& r, Pipeline& pl) {
   std::string err;
   auto rd = dr::PcapReader::open(file, &err);
   if (!rd) die(err, 1);
@@ -174,7 +183,7 @@ nlohmann::json replay_pcap(const Args& a, const std::string& file, Reassembly& r
       r.cfg, ss::align_up(r.mem.data(), 16), r.mem.size() - 16,
       [](void* c, const ss::Scanline& l) { static_cast<Pipeline*>(c)->push(l); }, &pl);
   pr::Ingest ingest(re, r.scanner);
-  const double speed = num(a, "--speed", 1.0);  // 0: as fast as possible
+  const double speed = o.speed;  // 0: as fast as possible
   std::uint64_t first_ts = 0, t0 = mono_ns(), vlp_packets = 0, vlp_bad = 0, position_packets = 0;
   std::uint32_t vlp_seq = 0;
   dr::Datagram dg;
@@ -213,21 +222,42 @@ nlohmann::json replay_pcap(const Args& a, const std::string& file, Reassembly& r
   return extra;
 }
 
+// CPU time of the calling thread, ns.
+std::uint64_t thread_cpu_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<std::uint64_t>(ts.tv_sec) * 1000000000ull + static_cast<std::uint64_t>(ts.tv_nsec);
+}
+
+// Profiles dropped between the receiving and the simplifying thread: said on stderr.
+void warn_ring_drops(std::uint64_t ring_full, std::uint64_t ring_full_points, std::uint64_t too_long,
+                     std::uint64_t too_long_points) {
+  if (ring_full != 0)
+    std::fprintf(stderr,
+                 "seamstream: warning: %llu profiles (%llu points) were dropped because the simplifying thread fell "
+                 "behind (the ring between the threads was full): try a larger --ring, a lower profile rate, or a "
+                 "core of its own for each thread\n",
+                 static_cast<unsigned long long>(ring_full), static_cast<unsigned long long>(ring_full_points));
+  if (too_long != 0)
+    std::fprintf(stderr, "seamstream: warning: %llu profiles (%llu points) were longer than --ring-points and dropped\n",
+                 static_cast<unsigned long long>(too_long), static_cast<unsigned long long>(too_long_points));
+}
+
 // Live: a receiving thread reassembles into a fixed SPSC ring, this thread simplifies. Returns the
 // driver's counters.
-nlohmann::json receive_live(const Args& a, const std::string& spec, Reassembly& r, Pipeline& pl) {
+nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reassembly& r, Pipeline& pl) {
   std::string err;
-  const dr::UdpReceiverConfig rc = receiver_config(a, spec);
+  const dr::UdpReceiverConfig rc = receiver_config(o.listen, spec);
   auto rx = dr::UdpReceiver::open(rc, &err);
   if (!rx) die(err, 1);
   std::size_t slots = 1;
-  while (slots < static_cast<std::size_t>(num(a, "--ring", 4096))) slots <<= 1;
-  dr::ScanlineRing ring(slots, static_cast<std::size_t>(num(a, "--ring-points", 2048)));
+  while (slots < static_cast<std::size_t>(o.ring)) slots <<= 1;
+  dr::ScanlineRing ring(slots, static_cast<std::size_t>(o.ring_points));
   struct RxCtx {
     dr::ScanlineRing* ring;
     std::size_t ring_points;
     std::uint64_t ring_full = 0, ring_full_points = 0, too_long = 0, too_long_points = 0;
-  } rxc{&ring, static_cast<std::size_t>(num(a, "--ring-points", 2048))};
+  } rxc{&ring, static_cast<std::size_t>(o.ring_points)};
   pr::Reassembler* re = pr::Reassembler::create(
       r.cfg, ss::align_up(r.mem.data(), 16), r.mem.size() - 16,
       [](void* c, const ss::Scanline& l) {
@@ -244,12 +274,11 @@ nlohmann::json receive_live(const Args& a, const std::string& spec, Reassembly& 
       },
       &rxc);
   pr::Ingest ingest(re, r.scanner);
-  const double seconds = num(a, "--seconds", 0), idle_ms = num(a, "--idle-ms", 0);
+  const double seconds = o.listen.seconds, idle_ms = o.listen.idle_ms;
   std::atomic<bool> rx_done{false};
-  struct rusage ru0 {};
   std::uint64_t rx_cpu_ns = 0;
   std::thread rx_thread([&] {
-    getrusage(RUSAGE_THREAD, &ru0);
+    const std::uint64_t cpu0 = thread_cpu_ns();
     const std::uint64_t t0 = mono_ns();
     std::uint64_t last = t0;
     while (!g_stop) {
@@ -266,10 +295,7 @@ nlohmann::json receive_live(const Args& a, const std::string& spec, Reassembly& 
       if (idle_ms > 0 && ingest.stats().datagrams > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;
     }
     ingest.flush();
-    struct rusage ru1 {};
-    getrusage(RUSAGE_THREAD, &ru1);
-    rx_cpu_ns = static_cast<std::uint64_t>((ru1.ru_utime.tv_sec - ru0.ru_utime.tv_sec + ru1.ru_stime.tv_sec - ru0.ru_stime.tv_sec) * 1000000000ll +
-                                           (ru1.ru_utime.tv_usec - ru0.ru_utime.tv_usec + ru1.ru_stime.tv_usec - ru0.ru_stime.tv_usec) * 1000ll);
+    rx_cpu_ns = thread_cpu_ns() - cpu0;
     rx_done = true;
   });
   ss::Scanline l;
@@ -286,15 +312,7 @@ nlohmann::json receive_live(const Args& a, const std::string& spec, Reassembly& 
     std::this_thread::sleep_for(std::chrono::microseconds(50));
   }
   rx_thread.join();
-  if (rxc.ring_full != 0)
-    std::fprintf(stderr,
-                 "seamstream: warning: %llu profiles (%llu points) were dropped because the simplifying thread fell "
-                 "behind (the ring between the threads was full): try a larger --ring, a lower profile rate, or a "
-                 "core of its own for each thread\n",
-                 static_cast<unsigned long long>(rxc.ring_full), static_cast<unsigned long long>(rxc.ring_full_points));
-  if (rxc.too_long != 0)
-    std::fprintf(stderr, "seamstream: warning: %llu profiles (%llu points) were longer than --ring-points and dropped\n",
-                 static_cast<unsigned long long>(rxc.too_long), static_cast<unsigned long long>(rxc.too_long_points));
+  warn_ring_drops(rxc.ring_full, rxc.ring_full_points, rxc.too_long, rxc.too_long_points);
   const double pts = static_cast<double>(ingest.reassembly().points_delivered);
   nlohmann::json extra = driver_json(ingest.stats(), ingest.reassembly());
   extra["udp"] = {{"calls", rx->stats().calls}, {"datagrams", rx->stats().datagrams}, {"truncated", rx->stats().truncated},
@@ -328,25 +346,23 @@ nlohmann::json close_link(RobotLink& link, Pipeline& pl) {
                    {"latency_us", {{"p50", q(0.5)}, {"p99", q(0.99)}, {"max", q(1.0)}}}};
 }
 
-}  // namespace
 
-int cmd_run(const Args& a) {
-  const std::string src = a.get("--source");
+int run(const RunOptions& o) {
+  const std::string& src = o.listen.source;
   if (src.rfind("file:", 0) == 0) {
     // Any cloud simplify reads: the same path, with --out as OUT.
-    Args b = a;
-    b.opt.erase("--source");
-    b.opt.erase("--out");
-    b.pos = {src.substr(5), a.get("--out", "/dev/null")};
-    return cmd_simplify(b);
+    if (!o.sink.empty() || !o.key.empty() || o.budget_bps > 0)
+      die("run --source file: writes a file only: --sink, --key and --budget-bps need udp:// or pcap: input");
+    SimplifyOptions so;
+    so.in = src.substr(5);
+    so.out = o.out.empty() ? "/dev/null" : o.out;
+    so.stage = o.stage;
+    so.stats = o.stats;
+    so.quiet = o.quiet;
+    return simplify_file(so);
   }
-  check_known(a, {"--source", "--out", "--stats", "--speed", "--seconds", "--idle-ms", "--rcvbuf", "--quiet",
-                  "--deliver-incomplete", "--scanner", "--mode", "--cell-mm", "--sub-mm", "--flat-keep", "--steep-keep",
-                  "--threshold", "--threshold-mode", "--target-keep", "--seed", "--travel-axis", "--dilate", "--ring", "--no-floor",
-                  "--ring-points", "--sink", "--key", "--budget-bps", "--frame-bytes", "--quantum-mm", "--queue"});
-  if (src.empty()) die("run needs --source udp://ADDR:PORT | pcap:FILE | file:CLOUD");
-  ss::Config cfg = stage_config(a);
-  if (a.has("--budget-bps")) {
+  ss::Config cfg = o.stage.config();
+  if (o.budget_bps > 0) {
     // A link budget is hard: the weld first, and below one point per cell the plate may thin out.
     cfg.flat_share = kLinkFlatShare;
     cfg.cell_floor = false;
@@ -356,22 +372,22 @@ int cmd_run(const Args& a) {
   auto harness = ss::Harness::make(cfg, ss::Budget{}, &err, &Pipeline::on_emit, &pl);
   if (!harness) die(err);
   pl.stage = &harness->stage();
-  if (a.has("--out")) {
-    pl.writer = ss::io::CloudWriter::create(a.get("--out"), {{"intensity", {'F', 4}, 0}, {"tag", {'U', 4}, 4}}, &err);
+  if (!o.out.empty()) {
+    pl.writer = ss::io::CloudWriter::create(o.out, {{"intensity", {'F', 4}, 0}, {"tag", {'U', 4}, 4}}, &err);
     if (!pl.writer) die(err, 1);
   }
   RobotLink link;
-  open_link(a, pl, link);
+  open_link(o, pl, link);
   pl.travel_axis = cfg.travel_axis;
 
   Reassembly r;
-  r.cfg.deliver_incomplete = a.has("--deliver-incomplete");
+  r.cfg.deliver_incomplete = o.deliver_incomplete;
   r.mem.resize(pr::Reassembler::required_bytes(r.cfg) + 16);
-  if (a.has("--scanner") && !dr::parse_endpoint(a.get("--scanner"), &r.scanner, &err)) die("--scanner: " + err);
+  if (!o.scanner.empty() && !dr::parse_endpoint(o.scanner, &r.scanner, &err)) die("--scanner: " + err);
   catch_signals();
   nlohmann::json extra;
-  if (src.rfind("pcap:", 0) == 0) extra = replay_pcap(a, src.substr(5), r, pl);
-  else if (src.rfind("udp://", 0) == 0) extra = receive_live(a, src.substr(6), r, pl);
+  if (src.rfind("pcap:", 0) == 0) extra = replay_pcap(o, src.substr(5), r, pl);
+  else if (src.rfind("udp://", 0) == 0) extra = receive_live(o, src.substr(6), r, pl);
   else die("--source: '" + src + "' is not udp://ADDR:PORT, pcap:FILE or file:CLOUD");
   {
     const auto t0 = Clock::now();
@@ -383,12 +399,38 @@ int cmd_run(const Args& a) {
   if (pl.failed) die(pl.err, 1);
   if (pl.writer && !pl.writer->close(&err)) die(err, 1);
   if (!pl.stage->stats().balanced()) die("internal error: the counters do not add up", 3);
-  if (a.has("--stats")) print_stats_json(stdout, pl.stage->stats(), pl.stage->derived(), cfg, pl.seconds, pl.stage->state_bytes(), extra);
+  if (o.stats) print_stats_json(stdout, pl.stage->stats(), pl.stage->derived(), cfg, pl.seconds, pl.stage->state_bytes(), extra);
   return 0;
 }
+}  // namespace
 
-// ------------------------------------------------------------------------------------------------
-// bench-link: the simulated scan through the pipeline, the encoder and a modelled serial link of
-// a given budget, in scan time. What the robot would receive, and how much of the weld zone.
+Command add_run(CLI::App& app) {
+  auto o = std::make_shared<RunOptions>();
+  CLI::App* c = app.add_subcommand("run", "live (udp://), replayed (pcap:) or file (file:) input through the pipeline");
+  add_listen_options(c, &o->listen, "udp://ADDR:PORT, pcap:FILE or file:CLOUD");
+  add_stage_options(c, &o->stage);
+  c->add_option("--out", o->out, "the reduced cloud (.ply or .pcd)");
+  c->add_flag("--stats", o->stats, "the counters (the driver's too) as JSON on stdout");
+  c->add_flag("--quiet", o->quiet, "no progress line");
+  c->add_option("--speed", o->speed, "replay pace, times the recorded timing; 0: as fast as possible")
+      ->check(zero_or_within(0.001, 1000))->capture_default_str();
+  c->add_option("--scanner", o->scanner, "IP:PORT: accept SSPF datagrams from this source only");
+  c->add_flag("--deliver-incomplete", o->deliver_incomplete, "pass on profiles with fragments missing (counted)");
+  c->add_option("--ring", o->ring, "profiles between the receiving and the simplifying thread (rounded up to a power of 2)")
+      ->check(within(2, 1 << 20, true))->capture_default_str();
+  c->add_option("--ring-points", o->ring_points, "largest profile the ring carries")->check(within(16, 65536, true))
+      ->capture_default_str();
+  c->add_option("--sink", o->sink, "udp://HOST:PORT or can:IFACE[,fd]: send the reduced cloud to the robot");
+  c->add_option("--key", o->key, "the link's pre-shared key file (seamstream keygen)");
+  c->add_option("--budget-bps", o->budget_bps, "never more than N bit/s on the link (default: no budget)")
+      ->check(within(1000, 1e10));
+  c->add_option("--frame-bytes", o->frame_bytes, "largest robot-link frame (default 1024 on CAN, 1400 on UDP)")
+      ->check(within(96, 65507, true));
+  c->add_option("--quantum-mm", o->quantum_mm, "coordinate step of the robot-link frames")->check(within(0.000001, 1))
+      ->capture_default_str();
+  c->add_option("--queue", o->queue, "frames the sink holds before the oldest goes")->check(within(1, 65536, true))
+      ->capture_default_str();
+  return {c, [o] { return run(*o); }};
+}
 
 }  // namespace cli

@@ -12,21 +12,25 @@
 
 namespace cli {
 
-int cmd_sim(const Args& a) {
-  if (a.has("--udp")) return cmd_sim_udp(a);
-  check_known(a, {SIM_OPTIONS, "--quiet"});
-  if (a.pos.size() != 1) die("sim needs OUT.ply");
-  const ss::SimConfig sc = sim_config(a);
+namespace {
+struct SimOptions {
+  std::string out;
+  ss::SimConfig sc;
+  SimUdpOptions udp;
+};
+
+int write_sim(const SimOptions& o) {
+  const ss::SimConfig& sc = o.sc;
   ss::ProfileSim sim(sc);
   std::vector<ss::io::Property> props = {{"intensity", {'F', 4}, 0}, {"label", {'U', 1}, 4}, {"sensor", {'U', 1}, 5},
                                          {"profile", {'U', 4}, 6}};
   std::string err;
-  auto w = ss::io::CloudWriter::create(a.pos[0], props, &err, false);
+  auto w = ss::io::CloudWriter::create(o.out, props, &err, false);
   if (!w) die(err, 1);
   std::vector<ss::Point> buf(sim.max_points());
   std::vector<unsigned char> ex(sim.max_points() * 10);
   ss::Scanline l;
-  Progress progress(!a.has("--quiet"));
+  Progress progress(!o.udp.quiet);
   std::size_t lines = 0;
   while (sim.next(buf.data(), &l)) {
     for (std::size_t i = 0; i < l.count; ++i) {
@@ -43,8 +47,34 @@ int cmd_sim(const Args& a) {
   progress.done();
   if (!w->close(&err)) die(err, 1);
   std::fprintf(stderr, "seamstream: wrote %llu points in %zu scanlines to %s\n",
-               static_cast<unsigned long long>(w->written()), lines, a.pos[0].c_str());
+               static_cast<unsigned long long>(w->written()), lines, o.out.c_str());
   return 0;
+}
+}  // namespace
+
+Command add_sim(CLI::App& app) {
+  auto o = std::make_shared<SimOptions>();
+  CLI::App* c = app.add_subcommand("sim", "a simulated T-profile scan to a file, or (--udp) as live SSPF packets");
+  c->add_option("OUT", o->out, "the scan (PLY with label, sensor, profile per point)");
+  add_sim_options(c, &o->sc);
+  c->add_flag("--quiet", o->udp.quiet, "no progress line");
+  CLI::App* u = c;  // the emulator's options: they need --udp
+  CLI::Option* to = u->add_option("--udp", o->udp.udp, "HOST:PORT: the scanner emulator, the scan as SSPF packets");
+  u->add_option("--rate", o->udp.rate, "profiles a second per sensor")->check(within(0.1, 1e6))->needs(to)->capture_default_str();
+  u->add_option("--encoding", o->udp.encoding, "point encoding")->check(CLI::IsMember({"int16", "xyz"}))->needs(to)
+      ->capture_default_str();
+  u->add_option("--loops", o->udp.loops, "passes over the scan")->check(within(1, 1e6, true))->needs(to)->capture_default_str();
+  u->add_option("--mtu", o->udp.mtu, "link MTU: datagrams of at most MTU - 28 bytes")->check(within(576, 9000, true))->needs(to)
+      ->capture_default_str();
+  u->add_flag("--intensity", o->udp.intensity, "send intensities too")->needs(to);
+  return {c, [o] {
+            if (!o->udp.udp.empty()) {
+              if (!o->out.empty()) die("sim: give OUT or --udp, not both");
+              return sim_udp(o->udp, o->sc);
+            }
+            if (o->out.empty()) die("sim needs OUT.ply (or --udp HOST:PORT)");
+            return write_sim(*o);
+          }};
 }
 
 }  // namespace cli

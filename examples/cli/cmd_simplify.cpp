@@ -309,41 +309,49 @@ void print_stats(const Pipeline& pl, const ss::Config& cfg, const ss::io::CloudI
 
 }  // namespace
 
-int cmd_simplify(const Args& a) {
-  check_known(a, {"--mode", "--cell-mm", "--sub-mm", "--flat-keep", "--steep-keep", "--threshold", "--threshold-mode",
-                  "--target-keep", "--seed", "--travel-axis", "--slice-mm", "--dilate", "--units", "--stats", "--quiet", "--picture",
-                  "--no-floor"});
-  if (a.pos.size() != 2) die("simplify needs IN and OUT (see 'seamstream help')");
-  if (same_file(a.pos[0], a.pos[1])) die("simplify: OUT is the same file as IN; that would destroy the input");
-  ss::Config cfg = stage_config(a);
-  const double slice_mm = num(a, "--slice-mm", 0);
-  if (a.has("--slice-mm") && !(slice_mm >= 1e-6 && slice_mm <= 1e9)) die("--slice-mm must be within 1e-6..1e9");
-  const std::string units = a.get("--units", "mm");
-  if (units != "mm" && units != "m") die("--units: '" + units + "' is not mm or m");
+Command add_simplify(CLI::App& app) {
+  auto o = std::make_shared<SimplifyOptions>();
+  CLI::App* c = app.add_subcommand("simplify", "reduce a cloud file (PLY, PCD, XYZ) to OUT (binary PLY, or PCD)");
+  c->add_option("IN", o->in, "input cloud")->required();
+  c->add_option("OUT", o->out, "output cloud (.ply, or .pcd)")->required();
+  add_stage_options(c, &o->stage);
+  c->add_option("--slice-mm", o->slice_mm, "slice thickness when the file has no scanlines; 0: about sqrt(N) slices")
+      ->check(zero_or_within(1e-3, 1e6));
+  c->add_option("--units", o->units, "length unit of the file (the core works in mm; OUT is written back in it)")
+      ->check(CLI::IsMember({"mm", "m"}))->capture_default_str();
+  c->add_flag("--stats", o->stats, "one JSON object with the counters on stdout");
+  c->add_option("--picture", o->picture, "a top view of the kept points (PNG: blue flat, red steep)");
+  c->add_flag("--quiet", o->quiet, "no progress line");
+  return {c, [o] { return simplify_file(*o); }};
+}
 
+int simplify_file(const SimplifyOptions& o) {
+  if (same_file(o.in, o.out)) die("simplify: OUT is the same file as IN; that would destroy the input");
+  ss::Config cfg = o.stage.config();
+  const double slice_mm = o.slice_mm;
   std::string err;
   Input in;
-  in.reader = ss::io::CloudReader::open(a.pos[0], &err);
+  in.reader = ss::io::CloudReader::open(o.in, &err);
   if (!in.reader) die(err, 1);
   const ss::io::CloudInfo& info = in.reader->info();
   Output out;
   out.info = in.info = &info;
   in.out = &out;
-  in.to_mm = units == "m" ? 1000.0f : 1.0f;
+  in.to_mm = o.units == "m" ? 1000.0f : 1.0f;
   out.from_mm = 1.0f / in.to_mm;
   for (std::size_t i = 0; i < info.extras.size(); ++i)
     if (info.extras[i].name == "label") out.label_prop = static_cast<int>(i);
-  out.writer = ss::io::CloudWriter::create(a.pos[1], info.extras, &err);
+  out.writer = ss::io::CloudWriter::create(o.out, info.extras, &err);
   if (!out.writer) die(err, 1);
   std::unique_ptr<Picture> pic;
-  if (a.has("--picture")) out.picture = (pic = std::make_unique<Picture>()).get();
-  Progress progress(!a.has("--quiet"));
+  if (!o.picture.empty()) out.picture = (pic = std::make_unique<Picture>()).get();
+  Progress progress(!o.quiet);
   in.progress = &progress;
 
   Choice ch;
   ch.axis = cfg.travel_axis;
-  ch.source = a.has("--travel-axis") ? "given" : "default";
-  ch.slice = a.has("--slice-mm") || !(info.organized || info.scan_property >= 0);
+  ch.source = o.stage.axis_given() ? "given" : "default";
+  ch.slice = slice_mm > 0 || !(info.organized || info.scan_property >= 0);
   ss::Budget bud;
   if (info.organized) bud.max_scanline = static_cast<std::uint32_t>(std::max<std::size_t>(info.width, 1024));
   Pipeline pl;
@@ -355,7 +363,7 @@ int cmd_simplify(const Args& a) {
     if (!stream_lines(in, cfg, bud, ch, all, &pl)) {
       ch.slice = true;
       std::fprintf(stderr, "seamstream: %s: the scanlines do not advance like a scan's (a camera frame?): cutting the cloud into slices\n",
-                   a.pos[0].c_str());
+                   o.in.c_str());
       // The ring holds the extras of what was read: move them to ordinal order.
       std::vector<unsigned char> ex_all(in.ordinal * info.extras_stride);
       for (std::uint64_t k = 0; k < in.ordinal && info.extras_stride; ++k)
@@ -379,12 +387,12 @@ int cmd_simplify(const Args& a) {
   progress.done();
   if (out.failed) die(out.err, 1);
   if (!out.writer->close(&err)) die(err, 1);
-  if (pic && !pic->write(a.get("--picture"), &err)) die(err, 1);
+  if (pic && !pic->write(o.picture, &err)) die(err, 1);
   const ss::Stats& s = pl.harness->stage().stats();
   if (!s.balanced()) die("internal error: the counters do not add up", 3);
-  warn_on_loss(s, a.pos[0], std::string(ch.slice ? "slices" : "scanlines") + " along " + axis_name(ch.axis));
-  warn_on_floor(s, cfg.target_keep, a.pos[0]);
-  if (a.has("--stats")) print_stats(pl, cfg, info, out, ch);
+  warn_on_loss(s, o.in, std::string(ch.slice ? "slices" : "scanlines") + " along " + axis_name(ch.axis));
+  warn_on_floor(s, cfg.target_keep, o.in);
+  if (o.stats) print_stats(pl, cfg, info, out, ch);
   return 0;
 }
 

@@ -55,14 +55,23 @@ std::vector<ss::MethodResult> table2(const ss::SimConfig& sc, float target, bool
   return rows;
 }
 
-int cmd_table2(const Args& a) {
-  check_known(a, {SIM_OPTIONS, "--error", "--target-keep"});
-  const ss::SimConfig sc = sim_config(a);
-  const float target = static_cast<float>(num(a, "--target-keep", 0.15));
-  const auto rows = table2(sc, target, a.has("--error"));
-  print_table2(rows, a.has("--error"));
-  std::printf("octree / bbox weld-zone retention: %.2fx\n", rows[0].weld.rate() / std::max(1e-9, rows[1].weld.rate()));
-  return 0;
+Command add_table2(CLI::App& app) {
+  struct Options {
+    ss::SimConfig sc;
+    double target = 0.15;
+    bool error = false;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* c = app.add_subcommand("table2", "the paper's Table 2 on the simulator: five methods at one keep rate");
+  add_sim_options(c, &o->sc);
+  c->add_option("--target-keep", o->target, "the keep rate of every method")->check(within(0.0001, 1))->capture_default_str();
+  c->add_flag("--error", o->error, "add the error columns (distance to the nearest kept point)");
+  return {c, [o] {
+            const auto rows = table2(o->sc, static_cast<float>(o->target), o->error);
+            print_table2(rows, o->error);
+            std::printf("octree / bbox weld-zone retention: %.2fx\n", rows[0].weld.rate() / std::max(1e-9, rows[1].weld.rate()));
+            return 0;
+          }};
 }
 
 }  // namespace cli

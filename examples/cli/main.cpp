@@ -2,6 +2,7 @@
 // Run `seamstream help` for the commands and their options.
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "cli_common.hpp"
 
@@ -44,6 +45,7 @@ usage:
   seamstream bench-memory [--scale N]    stream a scan N times the default length without storing
                                          it and print the peak RSS
   seamstream help
+  seamstream COMMAND --help              the command's options, each with its range and default
 
 simplify options:
   --mode octree|bbox|random|gravity|curvature   method (default octree, the paper's)
@@ -80,21 +82,28 @@ int main(int argc, char** argv) {
     std::fputs(kUsage, stderr);
     return 2;
   }
-  const std::string cmd = argv[1];
-  const Args a = parse(argc, argv, 2);
-  if (cmd == "simplify") return cmd_simplify(a);
-  if (cmd == "run") return cmd_run(a);
-  if (cmd == "record") return cmd_record(a);
-  if (cmd == "receive") return cmd_receive(a);
-  if (cmd == "keygen") return cmd_keygen(a);
-  if (cmd == "bench-link") return cmd_bench_link(a);
-  if (cmd == "sim") return cmd_sim(a);
-  if (cmd == "demo") return cmd_demo(a);
-  if (cmd == "table2") return cmd_table2(a);
-  if (cmd == "bench-memory") return cmd_bench_memory(a);
-  if (cmd == "help" || cmd == "--help" || cmd == "-h") {
+  const std::string first = argv[1];
+  if (first == "help" || first == "--help" || first == "-h") {
     std::fputs(kUsage, stdout);
     return 0;
   }
-  die("unknown command '" + cmd + "' (see 'seamstream help')");
+  CLI::App app{"seamstream - scanner-side point cloud simplification for T-profile weld seams", "seamstream"};
+  app.require_subcommand(1, 1);
+  std::vector<Command> cmds = {add_simplify(app), add_run(app),   add_record(app), add_receive(app),
+                               add_keygen(app),   add_bench_link(app), add_sim(app), add_demo(app),
+                               add_table2(app),   add_bench_memory(app)};
+  bool known = false;
+  for (const Command& c : cmds) known = known || c.app->get_name() == first;
+  if (!known) die("unknown command '" + first + "' (see 'seamstream help')");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    // One line naming the option and its range, and exit 2 (the command's --help has the rest).
+    die(std::string(e.what()) + " (see 'seamstream " + first + " --help')");
+  }
+  for (const Command& c : cmds)
+    if (c.app->parsed()) return c.run();
+  die("no command given (see 'seamstream help')");
 }

@@ -33,11 +33,21 @@ void wait_until(std::uint64_t t) {
   }
 }
 
-dr::UdpReceiverConfig receiver_config(const Args& a, const std::string& spec) {
+void add_listen_options(CLI::App* app, ListenOptions* o, const char* source_help) {
+  app->add_option("--source", o->source, source_help)->required();
+  app->add_option("--seconds", o->seconds, "stop after S seconds; 0: no limit")->check(zero_or_within(0.001, 1e7))
+      ->capture_default_str();
+  app->add_option("--idle-ms", o->idle_ms, "stop when nothing came for MS after the first datagram; 0: never")
+      ->check(zero_or_within(1, 1e9))->capture_default_str();
+  app->add_option("--rcvbuf", o->rcvbuf, "socket receive buffer asked for, bytes")->check(within(4096, 1 << 30, true))
+      ->capture_default_str();
+}
+
+dr::UdpReceiverConfig receiver_config(const ListenOptions& o, const std::string& spec) {
   dr::UdpReceiverConfig rc;
   std::string err;
   if (!dr::parse_endpoint(spec, &rc.bind, &err)) die("--source: " + err);
-  rc.rcvbuf_bytes = static_cast<int>(num(a, "--rcvbuf", rc.rcvbuf_bytes));
+  rc.rcvbuf_bytes = static_cast<int>(o.rcvbuf);
   return rc;
 }
 
@@ -49,10 +59,9 @@ bool can_spec(const std::string& s, std::string* iface, seamstream::proto::isotp
   c->rx_id = 0x6A1;
   const auto comma = rest.find(',');
   if (comma != std::string::npos) {
-    if (rest.substr(comma + 1) == "fd") {
-      c->fd = true;
-      c->tx_dl = 64;
-    }
+    if (rest.substr(comma + 1) != "fd") die("'" + s + "': after the interface only ',fd' (CAN FD) may follow");
+    c->fd = true;
+    c->tx_dl = 64;
     rest = rest.substr(0, comma);
   }
   *iface = rest;

@@ -44,8 +44,15 @@ void catch_signals();
 std::uint64_t mono_ns();
 /// Sleeps until the monotonic time t (ns): sleep while far, spin the last 50 us.
 void wait_until(std::uint64_t t);
-/// --source udp://ADDR:PORT (spec without the scheme) and --rcvbuf.
-dr::UdpReceiverConfig receiver_config(const Args& a, const std::string& spec);
+/// The options of a command that listens: --source, how long, the socket's receive buffer.
+struct ListenOptions {
+  std::string source;
+  double seconds = 0, idle_ms = 0;
+  std::uint32_t rcvbuf = 32 << 20;
+};
+void add_listen_options(CLI::App* app, ListenOptions* o, const char* source_help);
+/// udp://ADDR:PORT (spec without the scheme) and --rcvbuf.
+dr::UdpReceiverConfig receiver_config(const ListenOptions& o, const std::string& spec);
 /// "can:IFACE[,fd]" -> interface and ISO-TP config (ids 0x6A0 data, 0x6A1 flow control).
 bool can_spec(const std::string& s, std::string* iface, seamstream::proto::isotp::Config* c);
 /// s without prefix, or "" when it does not start with it.

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -62,10 +63,57 @@ TEST(Cli, HelpAndUnknownCommands) {
   EXPECT_NE(r.err.find("unknown command"), std::string::npos);
   const Result o = run("simplify a b --no-such-option 3");
   EXPECT_EQ(o.code, 2);
-  EXPECT_NE(o.err.find("unknown option --no-such-option"), std::string::npos);
+  EXPECT_NE(o.err.find("not expected: 3 --no-such-option"), std::string::npos) << o.err;
   const Result v = run("simplify a b --flat-keep lots");
   EXPECT_EQ(v.code, 2);
-  EXPECT_NE(v.err.find("not a number"), std::string::npos);
+  EXPECT_NE(v.err.find("--flat-keep: 'lots' is not a number within 0..1"), std::string::npos) << v.err;
+  const Result h = run("run --help");
+  EXPECT_EQ(h.code, 0);
+  EXPECT_NE(h.out.find("--frame-bytes"), std::string::npos);
+}
+
+// Every value the trust review found crashing, hanging or silently taken: one line naming the
+// option on stderr, exit 2, nothing else done.
+TEST(Cli, NumericOptionsOutsideTheirRangeAreRefusedWithOneLine) {
+  const std::string scan = (tmpdir() / "range.ply").string();
+  const struct {
+    const char* args;
+    const char* option;
+  } cases[] = {
+      {"sim --udp 127.0.0.1:9 --mtu 20", "--mtu"},
+      {"sim --udp 127.0.0.1:9 --mtu 0", "--mtu"},
+      {"sim --udp 127.0.0.1:9 --mtu 100000", "--mtu"},
+      {"sim --udp 127.0.0.1:9 --loops -1", "--loops"},
+      {"sim --udp 127.0.0.1:9 --rate 0", "--rate"},
+      {"sim --udp 127.0.0.1:9 --rate -1", "--rate"},
+      {"sim --udp 127.0.0.1:0", "--udp"},
+      {"run --source pcap:x --frame-bytes 4294967392", "--frame-bytes"},
+      {"run --source pcap:x --frame-bytes -1", "--frame-bytes"},
+      {"run --source pcap:x --queue -1", "--queue"},
+      {"run --source pcap:x --ring -1", "--ring"},
+      {"run --source pcap:x --ring 1.5e19", "--ring"},
+      {"run --source pcap:x --speed -1", "--speed"},
+      {"run --source pcap:x --quantum-mm -1", "--quantum-mm"},
+      {"run --source pcap:x --budget-bps 0", "--budget-bps"},
+      {"run --source pcap:x --budget-bps -1", "--budget-bps"},
+      {"run --source pcap:x --sink udp://127.0.0.1:0", "--sink"},
+      {"run --source pcap:x --sink can:can0,xx", "can:can0,xx"},
+      {"bench-link --profile-rate 0", "--profile-rate"},
+      {"simplify a b --cell-mm 1e39", "--cell-mm"},
+      {"simplify a b --cell-mm 1e-30", "--cell-mm"},
+      {"simplify a b --cell-mm nan", "--cell-mm"},
+      {"simplify a b --target-keep 0", "--target-keep"},
+      {"simplify a b --seed -1", "--seed"},
+      {"simplify a b --seed 1.5", "--seed"},
+      {"record --source udp://127.0.0.1:9 --out x.pcap --count -3", "--count"},
+  };
+  for (const auto& c : cases) {
+    const Result r = run(c.args);
+    EXPECT_EQ(r.code, 2) << c.args;
+    EXPECT_NE(r.err.find(c.option), std::string::npos) << c.args << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << c.args << ": " << r.err;
+  }
+  EXPECT_FALSE(fs::exists("x.pcap"));
 }
 
 TEST(Cli, SimThenSimplifyCarriesLabelsAndReportsRetention) {
