@@ -9,16 +9,16 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 port=${1:-47950}
 # The default scan as packets, recorded over loopback.
-$bin record --source udp://127.0.0.1:$port --out "$tmp/scan.pcap" --idle-ms 800 2>/dev/null &
-sleep 0.4
+source scripts/listen.sh
+start_listener "$tmp/record.err" $bin record --source udp://127.0.0.1:$port --out "$tmp/scan.pcap" --idle-ms 3000
 $bin sim --udp 127.0.0.1:$port --rate 3000 2>/dev/null
-wait
+wait "$listener"
 $bin keygen "$tmp/k.key" 2>/dev/null
 # Frames go to a port nobody reads: the encoder's byte count is what matters here.
 for frame in 1400 4095; do
   for key in none key; do
     extra=""; [ "$key" = key ] && extra="--key $tmp/k.key"
-    $bin run --source pcap:"$tmp/scan.pcap" --speed 0 --target-keep 0.15 --sink udp://127.0.0.1:9 --frame-bytes $frame \
+    $bin run --source pcap:"$tmp/scan.pcap" --speed 0 --target-keep 0.15 --insecure --sink udp://127.0.0.1:9 --frame-bytes $frame \
       $extra --stats --out "$tmp/kept.ply" | python3 -c "
 import json, sys
 d = json.load(sys.stdin)['sink']

@@ -10,9 +10,9 @@ bin=build/bin/seamstream
 # One pass of the default scan is 2001 steps; loop it for the duration.
 loops=$(( (rate * seconds + 2000) / 2001 ))
 out=$(mktemp)
-$bin run --source udp://127.0.0.1:$port --idle-ms 2000 --stats --target-keep 0.15 > "$out" &
-rx=$!
-sleep 0.5
+source scripts/listen.sh
+start_listener "$out.err" $bin run --source udp://127.0.0.1:$port --idle-ms 3000 --stats --target-keep 0.15 >"$out"
+rx=$listener
 $bin sim --udp 127.0.0.1:$port --rate "$rate" --points-per-profile "$points" --loops "$loops"
 wait $rx
 python3 - "$out" "$rate" "$points" <<'PY'

@@ -18,6 +18,7 @@ for a in "$@"; do
 done
 [ ${#names[@]} -eq 0 ] && names=(table2 range bench callgrind memory bytes link latency replay ingest size stack mug peers picture)
 cmake --build build -j"$(nproc)" --target seamstream seamstream_bench seamstream_tests >/dev/null
+source scripts/listen.sh
 
 fig() {  # NAME: runs figure_NAME, tees it into build/figures/NAME.txt with the command line
   local n=$1
@@ -58,10 +59,9 @@ figure_link() {
 # A recording of the default scan, made over loopback (the replay and latency figures use it).
 record_scan() {
   [ -s build/figures/scan.pcap ] && return
-  $bin record --source udp://127.0.0.1:47400 --out build/figures/scan.pcap --idle-ms 800 2>/dev/null &
-  sleep 0.4
+  start_listener build/figures/record.err $bin record --source udp://127.0.0.1:47400 --out build/figures/scan.pcap --idle-ms 3000
   $bin sim --udp 127.0.0.1:47400 --rate 3000 2>/dev/null
-  wait
+  wait "$listener"
 }
 figure_replay() {
   record_scan
@@ -71,11 +71,10 @@ figure_replay() {
 }
 figure_latency() {
   record_scan
-  $bin receive --source udp://127.0.0.1:47700 --idle-ms 3000 >/dev/null 2>&1 &
-  local rx=$!
-  sleep 0.3
-  echo "\$ $bin run --source pcap:build/figures/scan.pcap --speed 1 --target-keep 0.15 --sink udp://127.0.0.1:47700 --stats"
-  $bin run --source pcap:build/figures/scan.pcap --speed 1 --target-keep 0.15 --sink udp://127.0.0.1:47700 --stats 2>/dev/null |
+  start_listener build/figures/receive.err $bin receive --source udp://127.0.0.1:47700 --insecure --idle-ms 3000
+  local rx=$listener
+  echo "\$ $bin run --source pcap:build/figures/scan.pcap --speed 1 --target-keep 0.15 --insecure --sink udp://127.0.0.1:47700 --stats"
+  $bin run --source pcap:build/figures/scan.pcap --speed 1 --target-keep 0.15 --insecure --sink udp://127.0.0.1:47700 --stats 2>/dev/null |
     python3 -c "import json,sys; d=json.load(sys.stdin)['sink']; print('latency us', d['latency_us'], 'frames', d['frames'], 'dropped', d['dropped'])"
   wait $rx || true
 }

@@ -16,7 +16,8 @@ add_executable(seamstream_tests
   drivers/udp_test.cpp
   drivers/vlp16_test.cpp
   drivers/isotp_test.cpp
-  drivers/robot_link_test.cpp)
+  drivers/robot_link_test.cpp
+  drivers/auth_test.cpp)
 target_include_directories(seamstream_tests PRIVATE lib)
 target_link_libraries(seamstream_tests PRIVATE seamstream_host seamstream_cloudio seamstream_net seamstream_auth GTest::gtest_main)
 target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
@@ -33,7 +34,7 @@ if(NOT SEAMSTREAM_SANITIZE)
 endif()
 
 add_executable(seamstream_cli_test cli/cli_test.cpp)
-target_link_libraries(seamstream_cli_test PRIVATE seamstream_cloudio GTest::gtest_main)
+target_link_libraries(seamstream_cli_test PRIVATE seamstream_cloudio seamstream_net GTest::gtest_main)
 target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
                            SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>" SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(seamstream_cli_test seamstream)

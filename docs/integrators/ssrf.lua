@@ -1,5 +1,5 @@
--- Wireshark / tshark dissector for SSRF v1, the reduced point cloud seamstream sends to the robot
--- (docs/robot_link.md). Heuristic on UDP: any datagram starting with "SSRF" version 1.
+-- Wireshark / tshark dissector for SSRF v2, the reduced point cloud seamstream sends to the robot
+-- (docs/robot_link.md). Heuristic on UDP: any datagram starting with "SSRF" version 2.
 --   tshark -X lua_script:docs/integrators/ssrf.lua -r capture.pcap -Y ssrf
 local ssrf = Proto("ssrf", "seamstream reduced frame")
 
@@ -42,7 +42,7 @@ end
 local function dissect(tvb, pinfo, tree)
   local len = tvb:len()
   if len < HEADER + 4 then return 0 end
-  if tvb(0, 4):string() ~= "SSRF" or tvb(4, 1):uint() ~= 1 then return 0 end
+  if tvb(0, 4):string() ~= "SSRF" or tvb(4, 1):uint() ~= 2 then return 0 end
   pinfo.cols.protocol = "SSRF"
   local t = tree:add(ssrf, tvb(), "seamstream reduced frame")
   t:add(f.magic, tvb(0, 4))

@@ -2,7 +2,12 @@
 
 #include <sodium.h>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cctype>
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -41,13 +46,114 @@ void Key::compute(void* ctx, const std::uint8_t* data, std::size_t len, std::uin
   sodium_memzero(full, sizeof full);
 }
 
-std::unique_ptr<Key> Key::load(const std::string& path, std::string* err) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) {
-    if (err) *err = path + ": cannot open the key file";
-    return nullptr;
+bool Key::weak(const std::uint8_t* key32) {
+  bool seen[256] = {};
+  int distinct = 0;
+  for (int i = 0; i < 32; ++i)
+    if (!seen[key32[i]]) {
+      seen[key32[i]] = true;
+      ++distinct;
+    }
+  return distinct < 10;
+}
+
+namespace {
+std::string errno_text() { return std::strerror(errno); }
+
+// Reads a small regular file that only its owner may touch; false with *err otherwise.
+bool read_private(const std::string& path, const char* what, std::string* out, std::string* err, bool secret) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+  if (fd < 0) {
+    if (err) *err = path + ": cannot open the " + what + ": " + (errno == ELOOP ? "it is a symlink" : errno_text());
+    return false;
   }
-  const std::string s((std::istreambuf_iterator<char>(f)), {});
+  struct stat st {};
+  if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    if (err) *err = path + ": the " + what + " is not a regular file";
+    return false;
+  }
+  const mode_t open_to = secret ? (S_IRWXG | S_IRWXO) : (S_IWGRP | S_IWOTH);
+  if ((st.st_mode & open_to) != 0) {
+    ::close(fd);
+    char mode[8];
+    std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
+    if (err) *err = path + ": the " + what + " has mode " + mode + ", open to group or others: chmod 600 " + path;
+    return false;
+  }
+  if (st.st_size > 4096) {
+    ::close(fd);
+    if (err) *err = path + ": the " + what + " is " + std::to_string(st.st_size) + " bytes, too large";
+    return false;
+  }
+  out->assign(static_cast<std::size_t>(st.st_size), '\0');
+  const ssize_t got = ::read(fd, out->data(), out->size());
+  ::close(fd);
+  if (got != static_cast<ssize_t>(out->size())) {
+    if (err) *err = path + ": cannot read the " + what;
+    return false;
+  }
+  return true;
+}
+
+// Writes `text` to `path` through PATH.tmp.PID (O_EXCL | O_NOFOLLOW, mode 0600), fsync and rename;
+// without `overwrite`, an existing path (a symlink included) is refused. Nothing is left behind on
+// failure.
+bool write_private(const std::string& path, const std::string& text, bool overwrite, std::string* err) {
+  struct stat st {};
+  if (!overwrite && lstat(path.c_str(), &st) == 0) {
+    if (err) *err = path + ": exists; not overwritten (--force replaces it)";
+    return false;
+  }
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
+  if (fd < 0) {
+    if (err) *err = tmp + ": cannot create: " + errno_text();
+    return false;
+  }
+  std::size_t done = 0;
+  bool ok = true;
+  while (ok && done < text.size()) {
+    const ssize_t w = ::write(fd, text.data() + done, text.size() - done);
+    if (w <= 0) ok = false;
+    else done += static_cast<std::size_t>(w);
+  }
+  const std::string why = ok ? std::string() : errno_text();
+  ok = ok && ::fsync(fd) == 0;
+  const std::string why_sync = ok || !why.empty() ? why : errno_text();
+  ok = (::close(fd) == 0) && ok;
+  if (ok && !overwrite && ::link(tmp.c_str(), path.c_str()) != 0) {
+    // link() fails on an existing name, so a file created meanwhile is not replaced either.
+    if (err) *err = path + ": " + (errno == EEXIST ? std::string("exists; not overwritten (--force replaces it)") : errno_text());
+    ::unlink(tmp.c_str());
+    return false;
+  }
+  if (ok && overwrite && ::rename(tmp.c_str(), path.c_str()) != 0) {
+    if (err) *err = path + ": cannot replace: " + errno_text();
+    ::unlink(tmp.c_str());
+    return false;
+  }
+  if (!ok) {
+    if (err) *err = path + ": cannot write: " + (why_sync.empty() ? std::string("I/O error") : why_sync);
+    ::unlink(tmp.c_str());
+    return false;
+  }
+  if (!overwrite) ::unlink(tmp.c_str());
+  // The directory entry too, so the new name survives a power cut.
+  const auto slash = path.rfind('/');
+  const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    (void)::fsync(dfd);
+    ::close(dfd);
+  }
+  return true;
+}
+}  // namespace
+
+std::unique_ptr<Key> Key::load(const std::string& path, std::string* err) {
+  std::string s;
+  if (!read_private(path, "key file", &s, err, true)) return nullptr;
   std::vector<std::uint8_t> key;
   if (s.size() == 32) {
     key.assign(s.begin(), s.end());
@@ -66,27 +172,54 @@ std::unique_ptr<Key> Key::load(const std::string& path, std::string* err) {
       return nullptr;
     }
   }
+  sodium_memzero(s.data(), s.size());
+  if (weak(key.data())) {
+    sodium_memzero(key.data(), key.size());
+    if (err) *err = path + ": a weak key (fewer than 10 distinct byte values): make one with 'seamstream keygen'";
+    return nullptr;
+  }
   auto k = from_bytes(key.data());
   sodium_memzero(key.data(), key.size());
   if (!k && err) *err = "libsodium failed to initialise";
   return k;
 }
 
-bool Key::generate(const std::string& path, std::string* err) {
-  if (sodium_init() < 0) return false;
+bool Key::generate(const std::string& path, bool overwrite, std::string* err) {
+  if (sodium_init() < 0) {
+    if (err) *err = "libsodium failed to initialise";
+    return false;
+  }
   std::uint8_t key[32];
-  randombytes_buf(key, sizeof key);
+  do randombytes_buf(key, sizeof key);
+  while (weak(key));
   char hex[65];
   sodium_bin2hex(hex, sizeof hex, key, sizeof key);
   sodium_memzero(key, sizeof key);
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) {
-    if (err) *err = path + ": cannot create";
+  std::string text = std::string(hex) + "\n";
+  sodium_memzero(hex, sizeof hex);
+  const bool ok = write_private(path, text, overwrite, err);
+  sodium_memzero(text.data(), text.size());
+  return ok;
+}
+
+bool FreshnessFile::read(const std::string& path, std::uint64_t* value, std::string* err) {
+  *value = 0;
+  struct stat st {};
+  if (lstat(path.c_str(), &st) != 0 && errno == ENOENT) return true;
+  std::string s;
+  if (!read_private(path, "freshness state", &s, err, false)) return false;
+  unsigned long long v = 0;
+  char tail = 0;
+  if (std::sscanf(s.c_str(), "seamstream freshness v1 %llu%c", &v, &tail) < 1 || (tail != 0 && tail != '\n')) {
+    if (err) *err = path + ": not a seamstream freshness state (delete it only if both ends are re-keyed)";
     return false;
   }
-  std::fprintf(f, "%s\n", hex);
-  sodium_memzero(hex, sizeof hex);
-  return std::fclose(f) == 0;
+  *value = v;
+  return true;
+}
+
+bool FreshnessFile::write(const std::string& path, std::uint64_t value, std::string* err) {
+  return write_private(path, "seamstream freshness v1 " + std::to_string(value) + "\n", true, err);
 }
 
 }  // namespace seamstream::drivers

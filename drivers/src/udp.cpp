@@ -231,7 +231,14 @@ bool UdpSender::send(const std::uint8_t* data, std::size_t len) {
     return true;
   }
   ++refused_;
+  if (r < 0 && errno == ECONNREFUSED) ++peer_refused_;
   return false;
+}
+
+void UdpSender::settle() {
+  int e = 0;
+  socklen_t len = sizeof e;
+  if (getsockopt(fd_, SOL_SOCKET, SO_ERROR, &e, &len) == 0 && e == ECONNREFUSED) ++peer_refused_;
 }
 
 }  // namespace seamstream::drivers

@@ -4,12 +4,18 @@
 namespace cli {
 
 Command add_keygen(CLI::App& app) {
-  auto file = std::make_shared<std::string>();
-  CLI::App* c = app.add_subcommand("keygen", "a fresh 32-byte pre-shared key for the robot link (hex)");
-  c->add_option("FILE", *file, "where to write the key")->required();
-  return {c, [file] {
+  struct Options {
+    std::string file;
+    bool force = false;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* c = app.add_subcommand("keygen", "a fresh 32-byte pre-shared key for the robot link (hex, mode 0600)");
+  c->add_option("FILE", o->file, "where to write the key (an existing file is refused)")->required();
+  c->add_flag("--force", o->force, "replace an existing FILE (by a rename: a symlink is replaced, not followed)");
+  return {c, [o] {
             std::string err;
-            if (!dr::Key::generate(*file, &err)) die(err, 1);
+            const std::string* file = &o->file;
+            if (!dr::Key::generate(*file, o->force, &err)) die(err, 1);
             std::fprintf(stderr, "seamstream: wrote a 32-byte key to %s (keep it secret; give the same file to both ends)\n",
                          file->c_str());
             return 0;

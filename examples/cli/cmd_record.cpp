@@ -31,7 +31,7 @@ int record(const RecordOptions& o) {
   if (ctx.local.ip == 0) ctx.local.ip = 0x7F000001;  // an unspecified bind address is recorded as loopback
   const std::uint64_t t0 = mono_ns();
   std::uint64_t last = t0;
-  std::fprintf(stderr, "seamstream: recording %s to %s (receive buffer %d bytes)\n", dr::endpoint_string(ctx.local).c_str(),
+  std::fprintf(stderr, "seamstream: receiving on udp://%s, recording to %s (receive buffer %d bytes)\n", dr::endpoint_string(ctx.local).c_str(),
                o.out.c_str(), rx->stats().rcvbuf_granted);
   while (!g_stop) {
     const int got = rx->poll(50, [](void* c, std::uint32_t ip, std::uint16_t port, const std::uint8_t* d, std::size_t len,
@@ -53,7 +53,7 @@ int record(const RecordOptions& o) {
     if (got > 0) last = now;
     if (count > 0 && ctx.n >= count) break;
     if (seconds > 0 && static_cast<double>(now - t0) >= seconds * 1e9) break;
-    if (idle_ms > 0 && ctx.n > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;
+    if (idle_ms > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;  // counted from the start
   }
   w->close();
   std::fprintf(stderr, "seamstream: recorded %llu datagrams (%llu truncated, %llu dropped by the kernel)\n",

@@ -17,14 +17,22 @@ struct Pipeline {
   dr::FrameSink* sink = nullptr;
   std::unique_ptr<pr::LinkController> ctl;  // with --budget-bps: steers the keep rate
   std::uint64_t line_ts = 0, frames_seen = 0;
-  // Latency, scanline in to frame out: when each push began, by the input count before it.
-  std::vector<std::pair<std::uint64_t, std::uint64_t>> entered;
+  // Latency, scanline in to frame out, in fixed memory (a live run may last for days).
+  PushTimes entered;
   std::uint64_t oldest_in_frame = UINT64_MAX;
-  std::vector<double> latency_us;
+  LatencyHistogram latency_us;
+  // With a key: the start counter on disk, raised again before a frame of a new scan id goes
+  // (the sequence wrapped after 2^32 frames).
+  std::string state_path;
+  std::uint64_t persisted_id = 0;
   static void on_frame(void* c, const std::uint8_t* f, std::size_t n) {
     auto* x = static_cast<Pipeline*>(c);
+    if (!x->state_path.empty() && (x->enc->freshness() >> 32) > x->persisted_id) {
+      x->persisted_id = x->enc->freshness() >> 32;
+      if (!dr::FreshnessFile::write(x->state_path, x->persisted_id, &x->err)) x->failed = true;
+    }
     const std::uint64_t now = mono_ns();
-    if (x->oldest_in_frame != UINT64_MAX) x->latency_us.push_back(static_cast<double>(now - x->oldest_in_frame) * 1e-3);
+    if (x->oldest_in_frame != UINT64_MAX) x->latency_us.add(static_cast<double>(now - x->oldest_in_frame) * 1e-3);
     x->oldest_in_frame = UINT64_MAX;
     x->sink->offer(f, n, now);
   }
@@ -42,8 +50,7 @@ struct Pipeline {
     auto* x = static_cast<Pipeline*>(c);
     if (x->enc) {
       // The push that brought the cell's first point.
-      auto it = std::upper_bound(x->entered.begin(), x->entered.end(), std::make_pair(cell.born, UINT64_MAX));
-      if (it != x->entered.begin()) x->oldest_in_frame = std::min(x->oldest_in_frame, std::prev(it)->second);
+      x->oldest_in_frame = std::min(x->oldest_in_frame, x->entered.at(cell.born));
       x->enc->add_cell(p, n, cell.cls, x->line_ts, x->travel_axis);
     }
     if (!x->writer) return;
@@ -61,7 +68,7 @@ struct Pipeline {
       }
       stage->set_target_keep(ctl->target());
     }
-    if (enc) entered.emplace_back(stage->stats().points_in, mono_ns());
+    if (enc) entered.add(stage->stats().points_in, mono_ns());
     const auto t0 = Clock::now();
     (void)stage->push(l);
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
@@ -105,7 +112,8 @@ namespace {
 struct RunOptions {
   ListenOptions listen;
   StageOptions stage;
-  std::string out, scanner, sink, key;
+  std::string out, scanner, sink, key, state;
+  bool insecure = false;
   double speed = 1, budget_bps = 0, quantum_mm = 0.01;
   std::uint32_t ring = 4096, ring_points = 2048, frame_bytes = 0, queue = 256;
   bool stats = false, quiet = false, deliver_incomplete = false;
@@ -120,6 +128,7 @@ struct Reassembly {
 
 // The robot link: encoder -> bounded queue -> (budget) -> UDP or ISO-TP on CAN.
 struct RobotLink {
+  std::string to;  // the --sink spec
   std::unique_ptr<dr::Key> key;
   std::unique_ptr<pr::frame::Encoder> enc;
   std::unique_ptr<dr::FrameSink> sink;
@@ -127,50 +136,69 @@ struct RobotLink {
   std::unique_ptr<dr::IsoTpTransport> can_tx;
 };
 
+// The sender's scan id: its start counter, persisted beside the key and raised before any frame
+// goes, so every run's freshness values lie above the last run's (docs/robot_link.md).
+std::uint32_t next_scan_id(const std::string& state, Pipeline& pl) {
+  std::string err;
+  std::uint64_t last = 0;
+  if (!dr::FreshnessFile::read(state, &last, &err)) die(err, 1);
+  if (last >= 0xFFFFFFFFull) die(state + ": the start counter is exhausted: make a new key for both ends", 1);
+  const std::uint64_t id = last + 1;
+  if (!dr::FreshnessFile::write(state, id, &err)) die(err, 1);
+  pl.state_path = state;
+  pl.persisted_id = id;
+  return static_cast<std::uint32_t>(id);
+}
+
 void open_link(const RunOptions& o, Pipeline& pl, RobotLink& link) {
   std::string err;
+  if (o.sink.empty()) {
+    if (!o.key.empty() || o.budget_bps > 0 || o.insecure || o.frame_bytes > 0)
+      die("--key, --insecure, --budget-bps and --frame-bytes go with --sink");
+    return;
+  }
+  const std::string& sk = o.sink;
+  pr::Endpoint to;
+  std::string iface;
+  pr::isotp::Config icfg;
+  const bool is_can = can_spec(sk, &iface, &icfg);
+  if (!is_can && !(sk.rfind("udp://", 0) == 0 && dr::parse_endpoint(sk.substr(6), &to, &err) && to.port != 0))
+    die("--sink: '" + sk + "' is not udp://HOST:PORT or can:IFACE[,fd]" + (err.empty() ? "" : ": " + err));
+  if (o.key.empty() && !o.insecure)
+    die("--sink needs --key FILE (make one with 'seamstream keygen FILE' and give the robot the same), or --insecure "
+        "to send frames anyone on the link can forge or replay");
   if (!o.key.empty()) {
     link.key = dr::Key::load(o.key, &err);
     if (!link.key) die(err, 1);
   }
   dr::FrameTransport* transport = &link.udp_tx;
-  if (!o.sink.empty()) {
-    const std::string& sk = o.sink;
-    pr::Endpoint to;
-    std::string iface;
-    pr::isotp::Config icfg;
-    bool is_can = false;
-    if (can_spec(sk, &iface, &icfg)) {
-      auto sock = dr::CanSocket::open(iface, icfg.fd, &err);
-      if (!sock) die("--sink " + sk + ": " + err, 1);
-      link.can_tx = std::make_unique<dr::IsoTpTransport>(std::move(sock), icfg);
-      transport = link.can_tx.get();
-      is_can = true;
-    } else if (sk.rfind("udp://", 0) == 0 && dr::parse_endpoint(sk.substr(6), &to, &err) && to.port != 0) {
-      link.udp_tx.tx = dr::UdpSender::open(to, &err);
-      if (!link.udp_tx.tx) die(err, 1);
-    } else {
-      die("--sink: '" + sk + "' is not udp://HOST:PORT or can:IFACE[,fd]");
-    }
-    pr::frame::EncoderConfig ec;
-    ec.max_frame_bytes = static_cast<std::size_t>(o.frame_bytes > 0 ? o.frame_bytes : is_can ? 1024 : 1400);
-    ec.quantum_nm = static_cast<std::uint32_t>(std::llround(o.quantum_mm * 1e6));
-    ec.scan_id = static_cast<std::uint32_t>(mono_ns() / 1000000000ull);
-    ec.mac = link.key ? &link.key->mac() : nullptr;
-    link.enc = std::make_unique<pr::frame::Encoder>();
-    link.sink = std::make_unique<dr::FrameSink>(transport, static_cast<std::size_t>(o.queue), ec.max_frame_bytes,
-                                                o.budget_bps / 8.0);
-    if (o.budget_bps > 0) {
-      const double payload_share = is_can ? 1024.0 / pr::isotp_wire_bytes(1024, icfg.tx_dl) : 1400.0 / 1466.0;
-      pl.ctl = std::make_unique<pr::LinkController>(o.budget_bps / 8.0 * payload_share);
-    }
-    if (!link.enc->init(ec, &Pipeline::on_frame, &pl))
-      die("--frame-bytes must be 96..65535 and --quantum-mm positive");
-    pl.enc = link.enc.get();
-    pl.sink = link.sink.get();
-  } else if (!o.key.empty() || o.budget_bps > 0) {
-    die("--key and --budget-bps go with --sink");
+  if (is_can) {
+    auto sock = dr::CanSocket::open(iface, icfg.fd, &err);
+    if (!sock) die("--sink " + sk + ": " + err, 1);
+    link.can_tx = std::make_unique<dr::IsoTpTransport>(std::move(sock), icfg);
+    transport = link.can_tx.get();
+  } else {
+    link.udp_tx.tx = dr::UdpSender::open(to, &err);
+    if (!link.udp_tx.tx) die(err, 1);
   }
+  link.to = sk;
+  pr::frame::EncoderConfig ec;
+  ec.max_frame_bytes = static_cast<std::size_t>(o.frame_bytes > 0 ? o.frame_bytes : is_can ? 1024 : 1400);
+  ec.quantum_nm = static_cast<std::uint32_t>(std::llround(o.quantum_mm * 1e6));
+  ec.mac = link.key ? &link.key->mac() : nullptr;
+  link.enc = std::make_unique<pr::frame::Encoder>();
+  pl.enc = link.enc.get();
+  // Insecure frames carry the time in seconds as their scan id: nothing is checked against it.
+  ec.scan_id = link.key ? next_scan_id(o.state.empty() ? dr::FreshnessFile::beside(o.key, true) : o.state, pl)
+                        : static_cast<std::uint32_t>(std::time(nullptr));
+  link.sink = std::make_unique<dr::FrameSink>(transport, static_cast<std::size_t>(o.queue), ec.max_frame_bytes,
+                                              o.budget_bps / 8.0);
+  if (o.budget_bps > 0) {
+    const double payload_share = is_can ? 1024.0 / pr::isotp_wire_bytes(1024, icfg.tx_dl) : 1400.0 / 1466.0;
+    pl.ctl = std::make_unique<pr::LinkController>(o.budget_bps / 8.0 * payload_share);
+  }
+  if (!link.enc->init(ec, &Pipeline::on_frame, &pl)) die("--frame-bytes must be 96..65535 and --quantum-mm positive");
+  pl.sink = link.sink.get();
 }
 
 // A capture replayed at its recorded timing (times --speed; 0: as fast as possible); VLP-16 packets
@@ -277,6 +305,7 @@ nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reasse
   const double seconds = o.listen.seconds, idle_ms = o.listen.idle_ms;
   std::atomic<bool> rx_done{false};
   std::uint64_t rx_cpu_ns = 0;
+  std::fprintf(stderr, "seamstream: receiving on udp://%s\n", spec.c_str());
   std::thread rx_thread([&] {
     const std::uint64_t cpu0 = thread_cpu_ns();
     const std::uint64_t t0 = mono_ns();
@@ -292,7 +321,7 @@ nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reasse
       ingest.tick(static_cast<std::uint64_t>(rt.tv_sec) * 1000000000ull + static_cast<std::uint64_t>(rt.tv_nsec));
       if (got > 0) last = now;
       if (seconds > 0 && static_cast<double>(now - t0) >= seconds * 1e9) break;
-      if (idle_ms > 0 && ingest.stats().datagrams > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;
+      if (idle_ms > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;  // counted from the start
     }
     ingest.flush();
     rx_cpu_ns = thread_cpu_ns() - cpu0;
@@ -334,18 +363,32 @@ nlohmann::json close_link(RobotLink& link, Pipeline& pl) {
   }
   const auto& ss_ = sink->stats();
   const auto& es = enc->stats();
-  std::sort(pl.latency_us.begin(), pl.latency_us.end());
-  auto q = [&](double f) {
-    return pl.latency_us.empty() ? 0.0 : pl.latency_us[static_cast<std::size_t>(f * static_cast<double>(pl.latency_us.size() - 1))];
-  };
+  // Frames the link lost after the sink let them go: refused by the peer host (UDP), or never
+  // answered with flow control (ISO-TP N_Bs timeouts).
+  std::uint64_t lost = 0;
+  if (link.udp_tx.tx) {
+    link.udp_tx.tx->settle();
+    lost = link.udp_tx.tx->peer_refused();
+  } else if (link.can_tx) {
+    lost = link.can_tx->isotp().timeouts;
+  }
+  if (lost + ss_.dropped + sink->queued() != 0)
+    std::fprintf(stderr,
+                 "seamstream: warning: the robot did not get %llu of %llu frames: %llu refused or unanswered by %s "
+                 "(is the robot listening?), %llu dropped from a full queue, %llu left in it at the end\n",
+                 static_cast<unsigned long long>(lost + ss_.dropped + sink->queued()),
+                 static_cast<unsigned long long>(ss_.frames_offered), static_cast<unsigned long long>(lost),
+                 link.to.c_str(), static_cast<unsigned long long>(ss_.dropped),
+                 static_cast<unsigned long long>(sink->queued()));
+  const LatencyHistogram& lat = pl.latency_us;
   return {{"frames", ss_.frames_sent}, {"bytes", ss_.bytes_sent}, {"points", es.points},
-                   {"bytes_per_point", es.points ? static_cast<double>(es.bytes) / static_cast<double>(es.points) : 0.0},
-                   {"dropped", ss_.dropped}, {"retried", ss_.retried}, {"queue_peak", ss_.queue_peak},
-                   {"left_in_queue", sink->queued()}, {"budget_bytes_per_s", sink->limiter().budget()},
-                   {"peak_bytes_in_1s", sink->limiter().peak_window_bytes()}, {"authenticated", link.key != nullptr},
-                   {"latency_us", {{"p50", q(0.5)}, {"p99", q(0.99)}, {"max", q(1.0)}}}};
+          {"bytes_per_point", es.points ? static_cast<double>(es.bytes) / static_cast<double>(es.points) : 0.0},
+          {"dropped", ss_.dropped}, {"lost", lost}, {"retried", ss_.retried}, {"queue_peak", ss_.queue_peak},
+          {"left_in_queue", sink->queued()}, {"budget_bytes_per_s", sink->limiter().budget()},
+          {"peak_bytes_in_1s", sink->limiter().peak_window_bytes()}, {"authenticated", link.key != nullptr},
+          {"scan_id", enc->freshness() >> 32},
+          {"latency_us", {{"p50", lat.quantile(0.5)}, {"p99", lat.quantile(0.99)}, {"max", lat.max()}}}};
 }
-
 
 int run(const RunOptions& o) {
   const std::string& src = o.listen.source;
@@ -421,7 +464,9 @@ Command add_run(CLI::App& app) {
   c->add_option("--ring-points", o->ring_points, "largest profile the ring carries")->check(within(16, 65536, true))
       ->capture_default_str();
   c->add_option("--sink", o->sink, "udp://HOST:PORT or can:IFACE[,fd]: send the reduced cloud to the robot");
-  c->add_option("--key", o->key, "the link's pre-shared key file (seamstream keygen)");
+  c->add_option("--key", o->key, "the link's pre-shared key file (seamstream keygen); --sink needs it or --insecure");
+  c->add_option("--state", o->state, "the sender's start counter (default KEY.tx-state beside the key)");
+  c->add_flag("--insecure", o->insecure, "send unauthenticated frames (anyone on the link can forge or replay them)");
   c->add_option("--budget-bps", o->budget_bps, "never more than N bit/s on the link (default: no budget)")
       ->check(within(1000, 1e10));
   c->add_option("--frame-bytes", o->frame_bytes, "largest robot-link frame (default 1024 on CAN, 1400 on UDP)")

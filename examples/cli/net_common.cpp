@@ -14,6 +14,43 @@ void catch_signals() {
   sigaction(SIGTERM, &sa, nullptr);
 }
 
+void LatencyHistogram::add(double us) {
+  const double l = us > 1.0 ? std::log10(us) * kPerDecade : 0.0;
+  const int b = std::min(kBins - 1, static_cast<int>(std::ceil(l)));
+  ++bins_[b];
+  ++n_;
+  max_ = std::max(max_, us);
+}
+
+double LatencyHistogram::quantile(double q) const {
+  if (n_ == 0) return 0.0;
+  const auto want = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(n_)));
+  std::uint64_t seen = 0;
+  for (int b = 0; b < kBins; ++b) {
+    seen += bins_[b];
+    if (seen >= std::max<std::uint64_t>(want, 1)) return std::min(max_, std::pow(10.0, static_cast<double>(b) / kPerDecade));
+  }
+  return max_;
+}
+
+void PushTimes::add(std::uint64_t points_before, std::uint64_t t_ns) {
+  ring_[(head_ + count_) % kCap] = {points_before, t_ns};
+  if (count_ < kCap) ++count_;
+  else head_ = (head_ + 1) % kCap;
+}
+
+std::uint64_t PushTimes::at(std::uint64_t points) const {
+  if (count_ == 0) return UINT64_MAX;
+  // The entries are in increasing point order: binary search for the last one <= points.
+  std::size_t lo = 0, hi = count_;
+  while (lo < hi) {
+    const std::size_t mid = (lo + hi) / 2;
+    if (ring_[(head_ + mid) % kCap].first <= points) lo = mid + 1;
+    else hi = mid;
+  }
+  return ring_[(head_ + (lo == 0 ? 0 : lo - 1)) % kCap].second;
+}
+
 std::uint64_t mono_ns() {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -37,7 +74,7 @@ void add_listen_options(CLI::App* app, ListenOptions* o, const char* source_help
   app->add_option("--source", o->source, source_help)->required();
   app->add_option("--seconds", o->seconds, "stop after S seconds; 0: no limit")->check(zero_or_within(0.001, 1e7))
       ->capture_default_str();
-  app->add_option("--idle-ms", o->idle_ms, "stop when nothing came for MS after the first datagram; 0: never")
+  app->add_option("--idle-ms", o->idle_ms, "stop when nothing came for MS (counted from the start); 0: never")
       ->check(zero_or_within(1, 1e9))->capture_default_str();
   app->add_option("--rcvbuf", o->rcvbuf, "socket receive buffer asked for, bytes")->check(within(4096, 1 << 30, true))
       ->capture_default_str();

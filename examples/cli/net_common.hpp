@@ -37,6 +37,36 @@ namespace pr = seamstream::proto;
 /// robot needs the weld zone first (bench-link shows what a CAN bus delivers).
 inline constexpr float kLinkFlatShare = 0.05f;
 
+/// Latencies in a fixed log-scale histogram (1 us to about 1000 s, 20 bins a decade): constant
+/// memory however long a run lasts; a quantile is its bin's upper edge (within 12%), max exact.
+class LatencyHistogram {
+ public:
+  void add(double us);
+  double quantile(double q) const;
+  double max() const { return max_; }
+  std::uint64_t count() const { return n_; }
+
+ private:
+  static constexpr int kPerDecade = 20, kBins = 9 * kPerDecade + 1;
+  std::uint64_t bins_[kBins] = {};
+  std::uint64_t n_ = 0;
+  double max_ = 0;
+};
+
+/// When each of the last kCap pushes began, by the input point count before it: which push brought
+/// a cell's first point (a fixed ring: a cell born before the oldest entry gets the oldest time).
+class PushTimes {
+ public:
+  static constexpr std::size_t kCap = 65536;
+  void add(std::uint64_t points_before, std::uint64_t t_ns);
+  /// The time of the last push that began at or before `points` (the cell's birth); UINT64_MAX if none.
+  std::uint64_t at(std::uint64_t points) const;
+
+ private:
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> ring_ = std::vector<std::pair<std::uint64_t, std::uint64_t>>(kCap);
+  std::size_t head_ = 0, count_ = 0;
+};
+
 /// Set by SIGINT / SIGTERM once catch_signals() ran: the commands stop cleanly and write their files.
 extern std::atomic<bool> g_stop;
 void catch_signals();

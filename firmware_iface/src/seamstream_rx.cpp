@@ -76,6 +76,12 @@ void ss_rx_get_stats(const ss_rx* rx, ss_rx_stats* o) {
                    s.key_mismatch, s.forged, s.replayed, s.unexpected_auth, s.lost};
 }
 
+uint64_t ss_rx_freshness(const ss_rx* rx) { return rx == nullptr ? 0 : rx->rx.freshness(); }
+
+void ss_rx_set_freshness_floor(ss_rx* rx, uint64_t freshness) {
+  if (rx != nullptr) rx->rx.set_freshness_floor(freshness);
+}
+
 const char* ss_rx_result_name(ss_rx_result r) {
   switch (r) {
     case SS_RX_OK: return "ok";

@@ -1,6 +1,7 @@
 // End-to-end tests of the command-line tool, as a user runs it.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -12,6 +13,8 @@
 #include <string>
 
 #include "seamstream/drivers/cloud_io.hpp"
+#include "seamstream/drivers/pcap_io.hpp"
+#include "seamstream/drivers/udp.hpp"
 
 namespace fs = std::filesystem;
 
@@ -53,6 +56,20 @@ double field_in(const std::string& json, const std::string& object, const std::s
 }
 
 std::string data(const char* n) { return (fs::path(SEAMSTREAM_TEST_DATA) / n).string(); }
+
+// A shell line that starts `listener` (its stderr to `err`), waits until it says it is listening
+// (at most 10 s, polling its stderr: an event, not a guessed sleep), runs `sender`, and waits for
+// the listener to end (its idle time counts from its start, so it always does); the listener's
+// exit code goes to ERR.code.
+std::string listen_then(const std::string& listener, const std::string& err, const std::string& sender) {
+  return "(" + listener + " 2>" + err + "; echo $? >" + err + ".code) & for i in $(seq 500); do grep -q 'receiving on' " +
+         err + " 2>/dev/null && break; sleep 0.02; done; " + sender + "; wait";
+}
+
+std::string slurp(const std::string& p) {
+  std::ifstream i(p);
+  return std::string(std::istreambuf_iterator<char>(i), {});
+}
 
 }  // namespace
 
@@ -239,9 +256,9 @@ TEST(Cli, EmulatorRecorderAndLiveReceiverOverLoopback) {
   const std::string cap = (tmpdir() / "rec.pcap").string();
   const std::string bin = SEAMSTREAM_CLI;
   // Record while the emulator sends a short scan, then replay the recording.
-  const std::string rec = bin + " record --source udp://127.0.0.1:" + std::to_string(port) + " --out " + cap +
-                          " --idle-ms 700 2>/dev/null & sleep 0.4; " + bin + " sim --udp 127.0.0.1:" + std::to_string(port) +
-                          " --rate 2000 --length-mm 5 2>/dev/null; wait";
+  const std::string rec = listen_then(bin + " record --source udp://127.0.0.1:" + std::to_string(port) + " --out " + cap +
+                                          " --idle-ms 1500", cap + ".err",
+                                      bin + " sim --udp 127.0.0.1:" + std::to_string(port) + " --rate 2000 --length-mm 5 2>/dev/null");
   ASSERT_EQ(std::system(rec.c_str()), 0);
   const Result r = run("run --source pcap:" + cap + " --speed 0 --stats");
   ASSERT_EQ(r.code, 0) << r.err;
@@ -249,9 +266,9 @@ TEST(Cli, EmulatorRecorderAndLiveReceiverOverLoopback) {
   EXPECT_EQ(field(r.out, "lost"), 0);
   // Live: the receiver simplifies while the emulator streams.
   const std::string out = (tmpdir() / "live.json").string();
-  const std::string live = bin + " run --source udp://127.0.0.1:" + std::to_string(port + 1) + " --idle-ms 700 --stats >" + out +
-                           " 2>/dev/null & sleep 0.4; " + bin + " sim --udp 127.0.0.1:" + std::to_string(port + 1) +
-                           " --rate 2000 --length-mm 5 2>/dev/null; wait";
+  const std::string live = listen_then(bin + " run --source udp://127.0.0.1:" + std::to_string(port + 1) +
+                                           " --idle-ms 1500 --stats >" + out, out + ".err",
+                                       bin + " sim --udp 127.0.0.1:" + std::to_string(port + 1) + " --rate 2000 --length-mm 5 2>/dev/null");
   ASSERT_EQ(std::system(live.c_str()), 0);
   std::ifstream i(out);
   const std::string j((std::istreambuf_iterator<char>(i)), {});
@@ -270,15 +287,12 @@ TEST(Cli, ScannerToRobotOverUdpAuthenticated) {
   ASSERT_EQ(run("keygen " + dir + "/b.key").code, 0);
   const int port = free_port(3);
   const std::string robot = dir + "/robot.ply";
-  const std::string cmd = bin + " receive --source udp://127.0.0.1:" + std::to_string(port) + " --key " + dir + "/a.key --out " + robot +
-                          " --idle-ms 700 --stats >" + dir + "/rx.json 2>" + dir + "/rx.err & sleep 0.4; " + bin +
-                          " run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --target-keep 0.2 --sink udp://127.0.0.1:" +
-                          std::to_string(port) + " --key " + dir + "/a.key --stats >" + dir + "/tx.json; wait";
+  const std::string cmd = listen_then(bin + " receive --source udp://127.0.0.1:" + std::to_string(port) + " --key " + dir +
+                                          "/a.key --out " + robot + " --idle-ms 1500 --stats >" + dir + "/rx.json", dir + "/rx.err",
+                                      bin + " run --source pcap:" + data("sspf_clean.pcap") +
+                                          " --speed 0 --target-keep 0.2 --sink udp://127.0.0.1:" + std::to_string(port) + " --key " +
+                                          dir + "/a.key --stats >" + dir + "/tx.json");
   ASSERT_EQ(std::system(cmd.c_str()), 0);
-  auto slurp = [](const std::string& p) {
-    std::ifstream i(p);
-    return std::string(std::istreambuf_iterator<char>(i), {});
-  };
   const std::string tx = slurp(dir + "/tx.json"), rx = slurp(dir + "/rx.json");
   EXPECT_GT(field_in(tx, "sink", "frames"), 0) << tx;
   EXPECT_EQ(field(rx, "accepted"), field_in(tx, "sink", "frames")) << rx;
@@ -291,11 +305,12 @@ TEST(Cli, ScannerToRobotOverUdpAuthenticated) {
   EXPECT_EQ(static_cast<double>(rd->info().points), field(tx, "points_out"));
   // The wrong key: a clear error and a non-zero exit, not silence.
   const int port2 = free_port(4);
-  const std::string bad = bin + " receive --source udp://127.0.0.1:" + std::to_string(port2) + " --key " + dir +
-                          "/b.key --idle-ms 700 >/dev/null 2>" + dir + "/bad.err & p=$!; sleep 0.4; " + bin +
-                          " run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --sink udp://127.0.0.1:" + std::to_string(port2) +
-                          " --key " + dir + "/a.key >/dev/null; wait $p";
-  EXPECT_NE(std::system(bad.c_str()), 0);
+  const std::string bad = listen_then(bin + " receive --source udp://127.0.0.1:" + std::to_string(port2) + " --key " + dir +
+                                          "/b.key --idle-ms 1500 >/dev/null", dir + "/bad.err",
+                                      bin + " run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --sink udp://127.0.0.1:" +
+                                          std::to_string(port2) + " --key " + dir + "/a.key >/dev/null 2>&1");
+  (void)std::system(bad.c_str());
+  EXPECT_EQ(slurp(dir + "/bad.err.code"), "1\n");
   EXPECT_NE(slurp(dir + "/bad.err").find("another key"), std::string::npos) << slurp(dir + "/bad.err");
 }
 
@@ -304,10 +319,11 @@ TEST(Cli, WiresharkDissectorDecodesOurOwnOutput) {
   const std::string bin = SEAMSTREAM_CLI, dir = tmpdir().string();
   const int port = free_port(5);
   const std::string cap = dir + "/own.pcap";
-  const std::string cmd = bin + " record --source udp://127.0.0.1:" + std::to_string(port) + " --out " + cap +
-                          " --idle-ms 700 2>/dev/null & sleep 0.4; " + bin + " run --source pcap:" + data("sspf_clean.pcap") +
-                          " --speed 0 --target-keep 0.2 --sink udp://127.0.0.1:" + std::to_string(port) + " --stats >" + dir +
-                          "/tx.json; wait";
+  const std::string cmd = listen_then(bin + " record --source udp://127.0.0.1:" + std::to_string(port) + " --out " + cap +
+                                          " --idle-ms 1500", cap + ".err",
+                                      bin + " run --source pcap:" + data("sspf_clean.pcap") +
+                                          " --speed 0 --target-keep 0.2 --insecure --sink udp://127.0.0.1:" + std::to_string(port) +
+                                          " --stats >" + dir + "/tx.json");
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   const std::string lua = std::string(SEAMSTREAM_SOURCE_DIR) + "/docs/integrators/ssrf.lua";
   const Result r = [&] {
@@ -505,18 +521,142 @@ TEST(Cli, LiveDropsBeforeTheCoreAreCountedAndSaid) {
   const int port = 40000 + (::getpid() + 7) % 20000;
   const std::string bin = SEAMSTREAM_CLI;
   const std::string out = (tmpdir() / "live_drop.json").string(), err = (tmpdir() / "live_drop.err").string();
-  const std::string live = bin + " run --source udp://127.0.0.1:" + std::to_string(port) + " --idle-ms 700 --ring-points 100 --stats >" +
-                           out + " 2>" + err + " & sleep 0.4; " + bin + " sim --udp 127.0.0.1:" + std::to_string(port) +
-                           " --rate 2000 --length-mm 5 2>/dev/null; wait";
+  const std::string live = listen_then(bin + " run --source udp://127.0.0.1:" + std::to_string(port) +
+                                           " --idle-ms 1500 --ring-points 100 --stats >" + out, err,
+                                       bin + " sim --udp 127.0.0.1:" + std::to_string(port) + " --rate 2000 --length-mm 5 2>/dev/null");
   ASSERT_EQ(std::system(live.c_str()), 0);
-  auto slurp = [](const std::string& p) {
-    std::ifstream i(p);
-    return std::string(std::istreambuf_iterator<char>(i), {});
-  };
   const std::string j = slurp(out), e = slurp(err);
   EXPECT_EQ(field(j, "profiles_complete"), 42) << j;
   EXPECT_EQ(field(j, "too_long_for_ring"), 42) << j;  // 800-point profiles, 100-point ring slots
   EXPECT_EQ(field(j, "too_long_points"), 42 * 800) << j;
   EXPECT_EQ(field(j, "points_in"), 0) << j;
   EXPECT_NE(e.find("longer than --ring-points"), std::string::npos) << e;
+}
+
+namespace {
+// Starts `cmd` in the background (stderr to `err`, exit code to ERR.code) and returns once it says
+// it is listening (at most 10 s).
+void start_listener(const std::string& cmd, const std::string& err) {
+  fs::remove(err + ".code");
+  fs::remove(err);
+  ASSERT_EQ(std::system(("(" + cmd + " 2>" + err + "; echo $? >" + err + ".code) &").c_str()), 0);
+  for (int i = 0; i < 500 && slurp(err).find("receiving on") == std::string::npos; ++i) usleep(20000);
+  ASSERT_NE(slurp(err).find("receiving on"), std::string::npos) << slurp(err);
+}
+// Waits (at most 20 s) for a background listener's exit code.
+int listener_code(const std::string& err) {
+  for (int i = 0; i < 1000 && !fs::exists(err + ".code"); ++i) usleep(20000);
+  const std::string c = slurp(err + ".code");
+  return c.empty() ? -1 : std::stoi(c);
+}
+// Sends every UDP datagram of a capture to 127.0.0.1:port, as an attacker replaying a recording would.
+std::size_t replay_to(const std::string& pcap, int port) {
+  std::string err;
+  auto rd = seamstream::drivers::PcapReader::open(pcap, &err);
+  EXPECT_TRUE(rd) << err;
+  auto tx = seamstream::drivers::UdpSender::open(seamstream::proto::Endpoint{0x7F000001, static_cast<std::uint16_t>(port)}, &err);
+  EXPECT_TRUE(tx) << err;
+  if (!rd || !tx) return 0;
+  seamstream::drivers::Datagram dg;
+  std::size_t n = 0;
+  while (rd->next(&dg, &err)) {
+    n += tx->send(dg.data, dg.len);
+    usleep(200);
+  }
+  return n;
+}
+}  // namespace
+
+// Authentication is the default path: no key, no robot link, unless the user says --insecure.
+TEST(Cli, TheRobotLinkNeedsAKeyUnlessToldInsecure) {
+  const std::string dir = tmpdir().string(), src = " --source pcap:" + data("sspf_clean.pcap") + " --speed 0";
+  const Result tx = run("run" + src + " --sink udp://127.0.0.1:9");
+  EXPECT_EQ(tx.code, 2);
+  EXPECT_NE(tx.err.find("--sink needs --key FILE"), std::string::npos) << tx.err;
+  const Result rx = run("receive --source udp://127.0.0.1:9 --idle-ms 10");
+  EXPECT_EQ(rx.code, 2);
+  EXPECT_NE(rx.err.find("--insecure"), std::string::npos) << rx.err;
+  EXPECT_EQ(run("run" + src + " --sink udp://127.0.0.1:9 --insecure").code, 0);
+  EXPECT_EQ(run("receive --source udp://127.0.0.1:9 --idle-ms 10 --insecure").code, 0);
+  // keygen: 0600, never over an existing key unless --force; a key others can read is refused.
+  const std::string k = dir + "/once.key";
+  fs::remove(k);
+  ASSERT_EQ(run("keygen " + k).code, 0);
+  EXPECT_EQ(fs::status(k).permissions(), fs::perms::owner_read | fs::perms::owner_write);
+  const Result again = run("keygen " + k);
+  EXPECT_EQ(again.code, 1);
+  EXPECT_NE(again.err.find("exists"), std::string::npos) << again.err;
+  EXPECT_EQ(run("keygen --force " + k).code, 0);
+  fs::permissions(k, fs::perms::group_read | fs::perms::others_read, fs::perm_options::add);
+  const Result open = run("run" + src + " --sink udp://127.0.0.1:9 --key " + k);
+  EXPECT_EQ(open.code, 1);
+  EXPECT_NE(open.err.find("chmod 600"), std::string::npos) << open.err;
+}
+
+// The review: a restarted receiver accepted a full replay of an earlier run, and a restarted
+// sender was locked out. Both ends now keep their freshness beside the key.
+TEST(Cli, FreshnessSurvivesRestartsOfSenderAndReceiver) {
+  const std::string bin = SEAMSTREAM_CLI, dir = (tmpdir() / "fresh").string();
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string key = dir + "/link.key", cap = dir + "/run1.pcap";
+  ASSERT_EQ(run("keygen " + key).code, 0);
+  const std::string src = " --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --target-keep 0.2 --key " + key;
+  // Run 1, recorded off the wire by an eavesdropper.
+  const int p = free_port(11), q = free_port(12);
+  start_listener(bin + " record --source udp://127.0.0.1:" + std::to_string(p) + " --out " + cap + " --idle-ms 1500", dir + "/rec.err");
+  const Result run1 = run("run" + src + " --sink udp://127.0.0.1:" + std::to_string(p) + " --stats");
+  ASSERT_EQ(run1.code, 0) << run1.err;
+  ASSERT_EQ(listener_code(dir + "/rec.err"), 0);
+  const double frames1 = field_in(run1.out, "sink", "frames");
+  ASSERT_GT(frames1, 10);
+  EXPECT_EQ(field_in(run1.out, "sink", "scan_id"), 1);  // the sender's first start
+  const std::string rx = bin + " receive --source udp://127.0.0.1:" + std::to_string(q) + " --key " + key + " --idle-ms 1500 --stats >";
+  // The robot sees run 1 (from the recording): every frame taken.
+  start_listener(rx + dir + "/r1.json", dir + "/r1.err");
+  EXPECT_EQ(replay_to(cap, q), static_cast<std::size_t>(frames1));
+  ASSERT_EQ(listener_code(dir + "/r1.err"), 0);
+  EXPECT_EQ(field(slurp(dir + "/r1.json"), "accepted"), frames1) << slurp(dir + "/r1.json");
+  // The robot restarts; the recording replayed again: every frame refused, and said.
+  start_listener(rx + dir + "/r2.json", dir + "/r2.err");
+  replay_to(cap, q);
+  ASSERT_EQ(listener_code(dir + "/r2.err"), 0);
+  const std::string r2 = slurp(dir + "/r2.json");
+  EXPECT_EQ(field(r2, "accepted"), 0) << r2;
+  EXPECT_EQ(field(r2, "replayed"), frames1) << r2;
+  EXPECT_NE(slurp(dir + "/r2.err").find("rejected as replayed"), std::string::npos);
+  // The scanner restarts: its frames are taken at once by the (again restarted) robot.
+  start_listener(rx + dir + "/r3.json", dir + "/r3.err");
+  const Result run2 = run("run" + src + " --sink udp://127.0.0.1:" + std::to_string(q) + " --stats");
+  ASSERT_EQ(run2.code, 0) << run2.err;
+  ASSERT_EQ(listener_code(dir + "/r3.err"), 0);
+  EXPECT_EQ(field_in(run2.out, "sink", "scan_id"), 2);
+  const std::string r3 = slurp(dir + "/r3.json");
+  EXPECT_EQ(field(r3, "accepted"), field_in(run2.out, "sink", "frames")) << r3;
+  EXPECT_EQ(field(r3, "replayed"), 0) << r3;
+  EXPECT_EQ(slurp(key + ".tx-state"), "seamstream freshness v1 2\n");
+  EXPECT_EQ(fs::status(key + ".rx-state").permissions(), fs::perms::owner_read | fs::perms::owner_write);
+}
+
+// Frames larger than the old 2,048-byte receive buffer reach the robot; a sink with nobody
+// listening says the robot got nothing.
+TEST(Cli, BigFramesArriveAndASinkWithNoListenerSaysSo) {
+  const std::string bin = SEAMSTREAM_CLI, dir = tmpdir().string();
+  const int port = free_port(13);
+  const std::string src = " --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --insecure --stats";
+  start_listener(bin + " receive --source udp://127.0.0.1:" + std::to_string(port) + " --insecure --idle-ms 1500 --stats >" + dir +
+                     "/big.json", dir + "/big.err");
+  const Result tx = run("run" + src + " --frame-bytes 4000 --sink udp://127.0.0.1:" + std::to_string(port));
+  ASSERT_EQ(tx.code, 0) << tx.err;
+  ASSERT_EQ(listener_code(dir + "/big.err"), 0);
+  const std::string rx = slurp(dir + "/big.json");
+  EXPECT_GT(field_in(tx.out, "sink", "frames"), 5);
+  EXPECT_EQ(field(rx, "accepted"), field_in(tx.out, "sink", "frames")) << rx;
+  EXPECT_EQ(field(rx, "points"), field(tx.out, "points_out"));
+  EXPECT_EQ(field(rx, "oversize"), 0);
+  // Nobody on the port: the frames are lost, counted, and said.
+  const Result lone = run("run" + src + " --sink udp://127.0.0.1:" + std::to_string(free_port(14)));
+  EXPECT_EQ(lone.code, 0);
+  EXPECT_GT(field_in(lone.out, "sink", "lost"), 0) << lone.out;
+  EXPECT_NE(lone.err.find("the robot did not get"), std::string::npos) << lone.err;
 }

@@ -122,7 +122,9 @@ TEST(Frame, DamageIsDetected) {
   EXPECT_EQ(rx.receive(b.data(), b.size()), fr::Result::kBadFormat);
   EXPECT_TRUE(g.pts.empty());
   EXPECT_EQ(rx.receive(f.v[0].data(), f.v[0].size()), fr::Result::kOk);
-  EXPECT_EQ(rx.receive(f.v[0].data(), f.v[0].size()), fr::Result::kReplayed);  // the same frame again
+  // Without a key nothing is trusted, so nothing is rejected for its freshness either: the same
+  // frame again is taken (an insecure link cannot tell a replay from a retransmission).
+  EXPECT_EQ(rx.receive(f.v[0].data(), f.v[0].size()), fr::Result::kOk);
   EXPECT_EQ(rx.stats().frames, 6u);
 }
 
@@ -178,6 +180,78 @@ TEST(Frame, AuthenticationRejectsForgedReplayedAndWrongKeys) {
   penc.add_cell(cs[0].data(), cs[0].size(), PointClass::kFlat, 0, 0);
   penc.flush();
   EXPECT_EQ(rx.receive(pf.v[0].data(), pf.v[0].size()), fr::Result::kUnexpectedAuth);
+}
+
+namespace {
+// One sender run: `frames` authenticated frames of scan id `scan_id`, the first numbered `first`.
+Frames sender_run(const fr::Mac& mac, std::uint32_t scan_id, int frames, std::uint32_t first = 1) {
+  fr::EncoderConfig ec;
+  ec.mac = &mac;
+  ec.scan_id = scan_id;
+  fr::Encoder enc;
+  Frames f;
+  EXPECT_TRUE(enc.init(ec, &Frames::fn, &f));
+  if (first != 1) enc.set_freshness((static_cast<std::uint64_t>(scan_id) << 32) | first);
+  for (int n = 0; n < frames; ++n) {
+    const auto cs = cells(2, 6, static_cast<std::uint64_t>(n));
+    for (const auto& c : cs) enc.add_cell(c.data(), c.size(), PointClass::kSteep, 0, 0);
+    enc.flush();
+  }
+  return f;
+}
+}  // namespace
+
+// The review's replays across restarts (docs/robot_link.md, "Freshness across restarts"): a
+// restarted receiver took a full replay of an earlier run, old-scan frames numbered above the
+// current ones got in, and a restarted sender was locked out.
+TEST(Frame, FreshnessSurvivesRestartsOfEitherEnd) {
+  std::uint8_t k[32];
+  for (int i = 0; i < 32; ++i) k[i] = static_cast<std::uint8_t>(i * 37 + 11);
+  auto key = seamstream::drivers::Key::from_bytes(k);
+  ASSERT_TRUE(key);
+  const Frames run1 = sender_run(key->mac(), 1, 20);
+  Got g;
+  fr::Receiver r1;
+  r1.init(&key->mac(), &Got::fn, &g);
+  for (const auto& fm : run1.v) ASSERT_EQ(r1.receive(fm.data(), fm.size()), fr::Result::kOk);
+  EXPECT_EQ(r1.freshness(), (1ull << 32) | 20u);  // what the receiver persists
+  // The receiver restarts with its persisted value: the whole earlier run replayed is refused.
+  fr::Receiver r2;
+  r2.init(&key->mac(), &Got::fn, &g);
+  r2.set_freshness_floor(r1.freshness());
+  for (const auto& fm : run1.v) EXPECT_EQ(r2.receive(fm.data(), fm.size()), fr::Result::kReplayed);
+  // The sender restarts (its start counter, persisted, is now 2): taken at once, from frame 1.
+  const Frames run2 = sender_run(key->mac(), 2, 5);
+  for (const auto& fm : run2.v) EXPECT_EQ(r2.receive(fm.data(), fm.size()), fr::Result::kOk);
+  // Frames of the old scan numbered far above the new run's: old all the same.
+  const Frames late = sender_run(key->mac(), 1, 3, 100000);
+  for (const auto& fm : late.v) EXPECT_EQ(r2.receive(fm.data(), fm.size()), fr::Result::kReplayed);
+  EXPECT_EQ(r2.stats().accepted, 5u);
+  EXPECT_EQ(r2.stats().replayed, 23u);
+  EXPECT_EQ(r2.stats().lost, 0u);  // a new run starts its count afresh
+  // Unauthenticated frames never move a keyed receiver's freshness.
+  fr::EncoderConfig plain;
+  plain.scan_id = 0xFFFFFFFFu;
+  fr::Encoder penc;
+  Frames pf;
+  ASSERT_TRUE(penc.init(plain, &Frames::fn, &pf));
+  const auto cs = cells(1, 5);
+  penc.add_cell(cs[0].data(), cs[0].size(), PointClass::kFlat, 0, 0);
+  penc.flush();
+  const std::uint64_t before = r2.freshness();
+  EXPECT_EQ(r2.receive(pf.v[0].data(), pf.v[0].size()), fr::Result::kUnexpectedAuth);
+  EXPECT_EQ(r2.freshness(), before);
+  // An insecure receiver is not locked out by a crafted frame numbered far ahead either.
+  fr::Receiver open;
+  open.init(nullptr, &Got::fn, &g);
+  EXPECT_EQ(open.receive(pf.v[0].data(), pf.v[0].size()), fr::Result::kOk);
+  fr::EncoderConfig plain1;
+  plain1.scan_id = 1;
+  Frames genuine;
+  ASSERT_TRUE(penc.init(plain1, &Frames::fn, &genuine));
+  penc.add_cell(cs[0].data(), cs[0].size(), PointClass::kFlat, 0, 0);
+  penc.flush();
+  EXPECT_EQ(open.receive(genuine.v[0].data(), genuine.v[0].size()), fr::Result::kOk);
 }
 
 TEST(Frame, FreshnessSurvivesTheWrapOfItsLowBits) {

@@ -54,7 +54,7 @@ typedef struct {
   uint64_t seed;
   uint8_t travel_axis;    /* 0 x, 1 y, 2 z */
   uint32_t max_cell_age_points; /* latency bound, 0: none */
-  /* Robot-link frames (SSRF v1, docs/robot_link.md), polled with ss_poll_frame. */
+  /* Robot-link frames (SSRF v2, docs/robot_link.md), polled with ss_poll_frame. */
   int frames;             /* 1: encode frames; 0: points only */
   uint32_t frame_bytes;   /* largest frame (96..65535) */
   uint32_t quantum_nm;    /* 10000 = 0.01 mm */

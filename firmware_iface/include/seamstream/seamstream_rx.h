@@ -1,6 +1,6 @@
 /* seamstream robot-side receiver, C ABI (C99, no C++ in this header).
  *
- * Decodes SSRF v1 frames (docs/robot_link.md): checks CRC-32C, optionally authenticates
+ * Decodes SSRF v2 frames (docs/robot_link.md): checks CRC-32C, optionally authenticates
  * (SecOC-style truncated MAC and freshness), rejects replays, and hands the decoded points of each
  * cell to a callback. The instance lives in caller memory; nothing is allocated.
  *
@@ -77,6 +77,14 @@ ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_point
 ss_rx_result ss_rx_frame(ss_rx* rx, const uint8_t* data, size_t len);
 
 void ss_rx_get_stats(const ss_rx* rx, ss_rx_stats* out);
+
+/* Freshness across restarts (authenticated links). The freshness value of a frame is its scan id
+ * (the sender's start counter) << 32 | its sequence; a frame is accepted only when its value is
+ * above the last accepted one. Persist ss_rx_freshness() (in flash, say every second and before
+ * a controlled shutdown) and give it back to ss_rx_set_freshness_floor() after ss_rx_init(), so a
+ * replay of anything accepted before the restart is rejected. O(1). */
+uint64_t ss_rx_freshness(const ss_rx* rx);
+void ss_rx_set_freshness_floor(ss_rx* rx, uint64_t freshness);
 
 /* Static name of a result code. */
 const char* ss_rx_result_name(ss_rx_result r);

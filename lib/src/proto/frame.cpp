@@ -77,6 +77,7 @@ bool Encoder::init(const EncoderConfig& cfg, FrameFn fn, void* ctx) noexcept {
   fn_ = fn;
   ctx_ = ctx;
   st_ = EncoderStats{};
+  fv_ = (static_cast<std::uint64_t>(cfg.scan_id) << 32) | 1u;
   inv_q_mm_ = 1e6 / static_cast<double>(cfg.quantum_nm);
   len_ = 0;
   return true;
@@ -101,7 +102,7 @@ void Encoder::finish() noexcept {
   b[off::kVersion] = kVersion;
   b[off::kFlags] = cfg_.mac ? kFlagAuthenticated : 0;
   le::put16(b + off::kKeyCheck, cfg_.mac ? cfg_.mac->key_check : 0);
-  le::put32(b + off::kScanId, cfg_.scan_id);
+  le::put32(b + off::kScanId, static_cast<std::uint32_t>(fv_ >> 32));
   le::put32(b + off::kSequence, static_cast<std::uint32_t>(fv_));
   le::put64(b + off::kTimestamp, ts_);
   const double q_um = static_cast<double>(cfg_.quantum_nm) * 1e-3;
@@ -224,9 +225,11 @@ void Receiver::init(const Mac* mac, CellFn fn, void* ctx) noexcept {
   fn_ = fn;
   ctx_ = ctx;
   st_ = ReceiverStats{};
-  have_last_ = false;
   last_fv_ = 0;
+  last_plain_ = 0;
 }
+
+void Receiver::set_freshness_floor(std::uint64_t fv) noexcept { last_fv_ = fv; }
 
 Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
   ++st_.frames;
@@ -250,29 +253,19 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
   if (r != Result::kOk) return count(r);
   const bool authed = (h.flags & kFlagAuthenticated) != 0;
   const std::size_t payload_end = len - kCrcBytes - (authed ? kMacBytes : 0);
-  // Freshness: the 64-bit counter whose low 32 bits the header carries, nearest above the last.
-  std::uint64_t fv = h.sequence;
-  if (have_last_) {
-    fv = (last_fv_ & ~std::uint64_t{0xFFFFFFFF}) | h.sequence;
-    if (fv <= last_fv_) fv += std::uint64_t{1} << 32;
-  }
+  // Freshness: the scan id (the sender's start counter) above the frame sequence.
+  const std::uint64_t fv = (static_cast<std::uint64_t>(h.scan_id) << 32) | h.sequence;
   if (mac_ != nullptr) {
     if (!authed) return count(Result::kUnexpectedAuth);
     if (h.key_check != mac_->key_check) return count(Result::kKeyMismatch);
     std::uint8_t m[kMacBytes];
     mac_->compute(mac_->ctx, d, payload_end, fv, m);
-    if (!constant_time_equal(m, d + payload_end, kMacBytes)) {
-      // Right MAC for an older freshness value: a replay. Otherwise a forgery.
-      if (have_last_ && fv >= (std::uint64_t{1} << 32)) {
-        mac_->compute(mac_->ctx, d, payload_end, fv - (std::uint64_t{1} << 32), m);
-        if (constant_time_equal(m, d + payload_end, kMacBytes)) return count(Result::kReplayed);
-      }
-      return count(Result::kForged);
-    }
-  } else {
-    if (authed) return count(Result::kKeyMismatch);  // an authenticated link, and no key here
-    if (have_last_ && static_cast<std::int32_t>(h.sequence - static_cast<std::uint32_t>(last_fv_)) <= 0)
-      return count(Result::kReplayed);
+    if (!constant_time_equal(m, d + payload_end, kMacBytes)) return count(Result::kForged);
+    // Authentic, but not newer than the last accepted frame (or what was accepted before a
+    // restart): a replay, also of an earlier run's frames, whose scan id is lower.
+    if (fv <= last_fv_) return count(Result::kReplayed);
+  } else if (authed) {
+    return count(Result::kKeyMismatch);  // an authenticated link, and no key here
   }
   // Decode (after authentication: nothing unauthenticated is parsed further).
   const std::uint8_t* p = nullptr;  // set at the start of each pass
@@ -323,12 +316,14 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
     }
     if (cells != h.cells || points != h.points) return count(Result::kBadFormat);
   }
-  if (have_last_) {
-    const std::int64_t gap = static_cast<std::int64_t>(fv - last_fv_);
-    if (gap > 1) st_.lost += static_cast<std::uint64_t>(gap - 1);
+  if (mac_ != nullptr) {
+    // Frames skipped within one run; a new run (scan id) starts its count afresh.
+    if (last_fv_ != 0 && (last_fv_ >> 32) == (fv >> 32)) st_.lost += fv - last_fv_ - 1;
+    last_fv_ = fv;
+  } else {
+    if (last_plain_ != 0 && fv > last_plain_ && (last_plain_ >> 32) == (fv >> 32)) st_.lost += fv - last_plain_ - 1;
+    if (fv > last_plain_) last_plain_ = fv;
   }
-  have_last_ = true;
-  last_fv_ = fv;
   ++st_.accepted;
   st_.points += points;
   return Result::kOk;

@@ -71,14 +71,20 @@ class UdpSender {
   ~UdpSender();
   /// Sends one datagram without blocking; false when the kernel refused it (counted).
   bool send(const std::uint8_t* data, std::size_t len);
+  /// Collects an error the peer reported after the last send (ICMP port unreachable arrives
+  /// after the datagram it answers); call at the end before reading peer_refused().
+  void settle();
   std::uint64_t sent() const { return sent_; }
   std::uint64_t refused() const { return refused_; }
+  /// Sends that failed with ECONNREFUSED: each means an earlier datagram reached a host where
+  /// nothing listened on the port. Those datagrams are lost (UDP has no other receipt).
+  std::uint64_t peer_refused() const { return peer_refused_; }
   int fd() const { return fd_; }
 
  private:
   UdpSender() = default;
   int fd_ = -1;
-  std::uint64_t sent_ = 0, refused_ = 0;
+  std::uint64_t sent_ = 0, refused_ = 0, peer_refused_ = 0;
 };
 
 }  // namespace seamstream::drivers

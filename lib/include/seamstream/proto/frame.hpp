@@ -1,13 +1,15 @@
-// SSRF v1: the reduced cloud on its way to the robot. Specification in docs/robot_link.md.
+// SSRF v2: the reduced cloud on its way to the robot. Specification in docs/robot_link.md.
 // Encoder (scanner side) and decoder/receiver (robot side) are the same pure code; no sockets,
 // no heap: the encoder builds frames in a buffer it owns by value, the decoder reads in place.
 //
 // A frame carries whole cells of kept points: each cell's origin (delta-coded from the previous
 // cell's) and class, then every point as unsigned offsets from that origin, all in `quantum`
 // units as LEB128 varints. CRC-32C closes the frame. With a key, a SecOC-style authenticator
-// comes before the CRC: the low 32 bits of a 64-bit freshness counter (the frame sequence) travel
-// in the header, and a MAC truncated to 8 bytes covers the header, the payload and the full
-// freshness value.
+// comes before the CRC: a MAC truncated to 8 bytes over the header, the payload and the 64-bit
+// freshness value, whose high 32 bits are the scan id (the sender's start counter, persisted by
+// it and raised at every start) and whose low 32 bits are the frame sequence. A restarted sender
+// is therefore fresh at once, and any frame of an earlier run is old, to a receiver that keeps
+// the last value it accepted across its own restarts (drivers/freshness.hpp).
 #pragma once
 
 #include <cstddef>
@@ -18,7 +20,7 @@
 namespace seamstream::proto::frame {
 
 inline constexpr std::uint8_t kMagic[4] = {'S', 'S', 'R', 'F'};
-inline constexpr std::uint8_t kVersion = 1;
+inline constexpr std::uint8_t kVersion = 2;  ///< 2: freshness = scan id << 32 | sequence
 inline constexpr std::size_t kHeaderBytes = 40;
 inline constexpr std::size_t kCrcBytes = 4;
 inline constexpr std::size_t kMacBytes = 8;
@@ -43,7 +45,7 @@ struct Mac {
 struct EncoderConfig {
   std::uint32_t quantum_nm = 10000;   ///< 0.01 mm
   std::size_t max_frame_bytes = 1400; ///< one UDP datagram; up to kMaxFrame (ISO-TP: any)
-  std::uint32_t scan_id = 0;
+  std::uint32_t scan_id = 0;           ///< the sender's start counter: the freshness value's high bits
   const Mac* mac = nullptr;           ///< null: no authentication
 };
 
@@ -66,7 +68,8 @@ class Encoder {
   /// Closes the current frame, if it holds anything.
   void flush() noexcept;
   const EncoderStats& stats() const noexcept { return st_; }
-  /// Next frame sequence number (the low bits of the freshness counter).
+  /// The next frame's freshness value: scan id << 32 | sequence (the sequence starts at 1; when
+  /// it wraps the scan id goes up by one, so a sender must persist freshness() >> 32).
   std::uint64_t freshness() const noexcept { return fv_; }
   void set_freshness(std::uint64_t fv) noexcept { fv_ = fv; }
 
@@ -96,7 +99,7 @@ enum class Result : std::uint8_t {
   kBadFormat,   ///< varints overrun, counts disagree, trailing bytes
   kKeyMismatch, ///< authenticated frame, but its key check is not ours (or we have no key)
   kForged,      ///< MAC wrong
-  kReplayed,    ///< MAC right for an old freshness value
+  kReplayed,    ///< MAC right, freshness value not above the last accepted one
   kUnexpectedAuth,  ///< we expect authenticated frames and this one is not
 };
 const char* result_name(Result r) noexcept;
@@ -125,8 +128,14 @@ struct ReceiverStats {
 
 class Receiver {
  public:
-  /// mac: null to accept only unauthenticated frames.
+  /// mac: null to accept only unauthenticated frames. Without a Mac nothing is trusted, so no
+  /// frame is rejected for its freshness (nor moves it): insecure mode, for tests and benches.
   void init(const Mac* mac, CellFn fn, void* ctx) noexcept;
+  /// With a Mac: only frames whose freshness value is above `fv` are accepted from now on (the
+  /// value a receiver persisted before its restart).
+  void set_freshness_floor(std::uint64_t fv) noexcept;
+  /// The last accepted freshness value (or the floor): what to persist.
+  std::uint64_t freshness() const noexcept { return last_fv_; }
   /// One frame. O(len). Points go to the callback in pieces of at most 256.
   Result receive(const std::uint8_t* data, std::size_t len) noexcept;
   const ReceiverStats& stats() const noexcept { return st_; }
@@ -137,8 +146,8 @@ class Receiver {
   CellFn fn_ = nullptr;
   void* ctx_ = nullptr;
   ReceiverStats st_{};
-  bool have_last_ = false;
-  std::uint64_t last_fv_ = 0;
+  std::uint64_t last_fv_ = 0;    // authenticated: the last accepted freshness value (0: none yet)
+  std::uint64_t last_plain_ = 0; // insecure: the last sequence seen, for the `lost` count only
 };
 
 /// Parses the header and checks magic, version, length and CRC only (no MAC, no decode).

@@ -1,0 +1,118 @@
+// Key files and the persisted freshness of the robot link (drivers/auth.hpp): what the trust
+// review found (keys written 0644, overwritten, through symlinks; 0666 and all-zero keys taken).
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "seamstream/drivers/auth.hpp"
+
+namespace dr = seamstream::drivers;
+namespace fs = std::filesystem;
+
+namespace {
+fs::path scratch(const char* name) {
+  const fs::path d = fs::temp_directory_path() / ("seamstream_auth_" + std::to_string(::getpid())) / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+std::string slurp(const fs::path& p) {
+  std::ifstream i(p);
+  return std::string(std::istreambuf_iterator<char>(i), {});
+}
+void put(const fs::path& p, const std::string& text, mode_t mode) {
+  std::ofstream(p) << text;
+  ASSERT_EQ(::chmod(p.c_str(), mode), 0);
+}
+unsigned mode_of(const fs::path& p) {
+  struct stat st {};
+  EXPECT_EQ(::lstat(p.c_str(), &st), 0);
+  return static_cast<unsigned>(st.st_mode & 07777);
+}
+}  // namespace
+
+TEST(KeyFiles, AGeneratedKeyIsPrivateAndNeverOverwrittenOrFollowed) {
+  const fs::path d = scratch("gen");
+  const fs::path k = d / "link.key";
+  std::string err;
+  ASSERT_TRUE(dr::Key::generate(k.string(), false, &err)) << err;
+  EXPECT_EQ(mode_of(k), 0600u);
+  const std::string first = slurp(k);
+  EXPECT_EQ(first.size(), 65u);  // 64 hex digits and a newline
+  EXPECT_FALSE(dr::Key::generate(k.string(), false, &err));
+  EXPECT_NE(err.find("exists"), std::string::npos) << err;
+  EXPECT_EQ(slurp(k), first);
+  ASSERT_TRUE(dr::Key::generate(k.string(), true, &err)) << err;  // --force
+  EXPECT_NE(slurp(k), first);
+  // A symlink at the key's path: refused; with --force replaced by a file, its target untouched.
+  const fs::path target = d / "elsewhere", link = d / "via-link.key";
+  put(target, "precious\n", 0644);
+  fs::create_symlink(target, link);
+  EXPECT_FALSE(dr::Key::generate(link.string(), false, &err));
+  ASSERT_TRUE(dr::Key::generate(link.string(), true, &err)) << err;
+  EXPECT_FALSE(fs::is_symlink(link));
+  EXPECT_EQ(slurp(target), "precious\n");
+  EXPECT_EQ(mode_of(link), 0600u);
+  // Nothing left behind (no temporary files).
+  std::size_t n = 0;
+  for (const auto& e : fs::directory_iterator(d)) n += e.path().string().find(".tmp.") != std::string::npos;
+  EXPECT_EQ(n, 0u);
+  EXPECT_TRUE(dr::Key::load(k.string(), &err)) << err;
+}
+
+TEST(KeyFiles, LoadingRefusesOpenModesSymlinksAndWeakKeys) {
+  const fs::path d = scratch("load");
+  const std::string good = "8f1c3a5e7b9d0f2143658798badcfe1032547698badcfe1032547698ba0c1d2e\n";
+  std::string err;
+  put(d / "open.key", good, 0644);
+  EXPECT_FALSE(dr::Key::load((d / "open.key").string(), &err));
+  EXPECT_NE(err.find("mode 0644"), std::string::npos) << err;
+  EXPECT_NE(err.find("chmod 600"), std::string::npos) << err;
+  put(d / "world.key", good, 0666);
+  EXPECT_FALSE(dr::Key::load((d / "world.key").string(), &err));
+  put(d / "ok.key", good, 0600);
+  EXPECT_TRUE(dr::Key::load((d / "ok.key").string(), &err)) << err;
+  fs::create_symlink(d / "ok.key", d / "sym.key");
+  EXPECT_FALSE(dr::Key::load((d / "sym.key").string(), &err));
+  EXPECT_NE(err.find("symlink"), std::string::npos) << err;
+  put(d / "zero.key", std::string(64, '0') + "\n", 0600);
+  EXPECT_FALSE(dr::Key::load((d / "zero.key").string(), &err));
+  EXPECT_NE(err.find("weak"), std::string::npos) << err;
+  put(d / "pattern.key", "0102030401020304010203040102030401020304010203040102030401020304", 0600);
+  EXPECT_FALSE(dr::Key::load((d / "pattern.key").string(), &err));
+  put(d / "phrase.key", "passwordpasswordpasswordpassword", 0600);  // 32 raw bytes, 7 distinct
+  EXPECT_FALSE(dr::Key::load((d / "phrase.key").string(), &err));
+  // A random key has about 25 distinct bytes of 32; the weakness rule is far from it.
+  std::uint8_t k[32];
+  for (int i = 0; i < 32; ++i) k[i] = static_cast<std::uint8_t>((i * 97 + 13) % 251);
+  EXPECT_FALSE(dr::Key::weak(k));
+}
+
+TEST(Freshness, TheStateFileRoundTripsAtomicallyAndRefusesDamage) {
+  const fs::path d = scratch("fresh");
+  const fs::path p = d / "link.key.rx-state";
+  std::string err;
+  std::uint64_t v = 99;
+  ASSERT_TRUE(dr::FreshnessFile::read(p.string(), &v, &err)) << err;
+  EXPECT_EQ(v, 0u);  // none yet
+  ASSERT_TRUE(dr::FreshnessFile::write(p.string(), (7ull << 32) | 12345u, &err)) << err;
+  ASSERT_TRUE(dr::FreshnessFile::read(p.string(), &v, &err)) << err;
+  EXPECT_EQ(v, (7ull << 32) | 12345u);
+  EXPECT_EQ(slurp(p), "seamstream freshness v1 30064783417\n");  // 7 x 2^32 = 30064771072, + 12345
+  EXPECT_EQ(mode_of(p), 0600u);
+  ASSERT_TRUE(dr::FreshnessFile::write(p.string(), 8ull << 32, &err)) << err;
+  ASSERT_TRUE(dr::FreshnessFile::read(p.string(), &v, &err));
+  EXPECT_EQ(v, 8ull << 32);
+  put(p, "seamstream freshness v1 12x\n", 0600);
+  EXPECT_FALSE(dr::FreshnessFile::read(p.string(), &v, &err));
+  put(p, "", 0600);
+  EXPECT_FALSE(dr::FreshnessFile::read(p.string(), &v, &err));
+  put(p, "seamstream freshness v1 5\n", 0666);  // others could roll it back
+  EXPECT_FALSE(dr::FreshnessFile::read(p.string(), &v, &err));
+  EXPECT_NE(err.find("chmod 600"), std::string::npos) << err;
+  EXPECT_EQ(dr::FreshnessFile::beside("/etc/robot/link.key", true), "/etc/robot/link.key.tx-state");
+}
