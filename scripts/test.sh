@@ -31,14 +31,16 @@ cmake --build build-asan -j"$jobs"
   ctest -j"$jobs" --output-on-failure)
 t2=$(date +%s)
 
-echo "== fuzz: libFuzzer + ASan + UBSan on seed corpora: packet parser and reassembler 40 s, robot-link receiver 30 s"
+echo "== fuzz: libFuzzer + ASan + UBSan on seed corpora: packet parser and reassembler 40 s, robot-link receiver 30 s, cloud readers 30 s"
 cmake -S tests/fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build-fuzz -j"$jobs"
-for t in ingest frame; do rm -rf "build-fuzz/corpus-$t" && mkdir -p "build-fuzz/corpus-$t"; done
+for t in ingest frame cloud; do rm -rf "build-fuzz/corpus-$t" && mkdir -p "build-fuzz/corpus-$t"; done
 build/bin/make_fuzz_corpus tests/data/sspf_clean.pcap build-fuzz/corpus-ingest
 build/bin/make_fuzz_corpus --frames build-fuzz/corpus-frame
+build/bin/make_fuzz_corpus --clouds build-fuzz/corpus-cloud
 build-fuzz/fuzz_ingest -max_total_time=40 -print_final_stats=1 build-fuzz/corpus-ingest 2>&1 | tail -4
 build-fuzz/fuzz_frame -max_total_time=30 -print_final_stats=1 build-fuzz/corpus-frame 2>&1 | tail -4
+build-fuzz/fuzz_cloud -max_total_time=30 -dict=tests/fuzz/cloud.dict -print_final_stats=1 build-fuzz/corpus-cloud 2>&1 | tail -4
 t3=$(date +%s)
 
 # The core's tests cross-built for an ARM Linux target and run under qemu-user.

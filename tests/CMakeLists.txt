@@ -48,7 +48,8 @@ endif()
 add_executable(make_damaged_captures tools/make_damaged_captures.cpp)
 target_link_libraries(make_damaged_captures PRIVATE seamstream_net)
 add_executable(make_fuzz_corpus fuzz/make_corpus.cpp)
-target_link_libraries(make_fuzz_corpus PRIVATE seamstream_net)
+target_link_libraries(make_fuzz_corpus PRIVATE seamstream_net seamstream_cloudio ${LZF_LIBRARY})
+target_include_directories(make_fuzz_corpus PRIVATE ${LZF_INCLUDE_DIR})
 
 # The receiver's C ABI, compiled as C99.
 add_executable(seamstream_rx_c_test c/rx_c_test.c)

@@ -10,6 +10,7 @@
 #include <limits>
 #include <sstream>
 #include <sys/stat.h>
+#include <unistd.h>
 
 namespace seamstream::io {
 
@@ -313,11 +314,22 @@ bool ends_with(const std::string& s, const char* suf) {
   return true;
 }
 
+// What a reader accepts (cloud_io.hpp): points are numbered with 32 bits downstream.
+constexpr std::uint64_t kMaxPoints = 0xFFFFFFFFull;
+constexpr std::size_t kMaxFields = 256;         // properties / values a point
+constexpr std::size_t kMaxRecordBytes = 4096;   // bytes a binary point record
+
 // True (with *err set) when a binary body of `points` records of `record` bytes, starting at
 // `header_end`, does not fit in a file of `fsize` bytes (0: size unknown, not checked).
 bool binary_too_short(const std::string& path, std::size_t points, std::size_t record, std::uint64_t header_end,
                       std::uint64_t fsize, std::string* err) {
-  const std::uint64_t need = header_end + static_cast<std::uint64_t>(record) * points;
+  std::uint64_t body = 0, need = 0;
+  if (__builtin_mul_overflow(static_cast<std::uint64_t>(record), static_cast<std::uint64_t>(points), &body) ||
+      __builtin_add_overflow(header_end, body, &need)) {
+    *err = path + ": the header declares " + std::to_string(points) + " points of " + std::to_string(record) +
+           " bytes: more than any file holds";
+    return true;
+  }
   if (fsize == 0 || fsize >= need) return false;
   *err = path + ": truncated binary data: the header declares " + std::to_string(points) + " points (" +
          std::to_string(need - header_end) + " bytes), the file holds " + std::to_string(fsize - header_end) +
@@ -357,8 +369,8 @@ std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std
       long long count = -1;
       ls >> name >> count;
       if (name == "vertex") {
-        if (count < 0) {
-          *err = path + ": the vertex element has no valid count";
+        if (count < 0 || static_cast<unsigned long long>(count) > kMaxPoints) {
+          *err = path + ": the vertex element has no valid count (0.." + std::to_string(kMaxPoints) + ")";
           return nullptr;
         }
         in_vertex = true;
@@ -389,6 +401,10 @@ std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std
       r->add_property(name, t, r->ascii_ ? token : offset, true);
       offset += t.size;
       ++token;
+      if (token > kMaxFields) {
+        *err = path + ": more than " + std::to_string(kMaxFields) + " vertex properties";
+        return nullptr;
+      }
     }
   }
   if (!format_ok || !seen_vertex) {
@@ -439,18 +455,34 @@ std::unique_ptr<CloudReader> open_pcd(const std::string& path, std::FILE* f, std
     *err = path + ": the PCD header's FIELDS, SIZE, TYPE and COUNT lines do not match";
     return nullptr;
   }
-  if (width < 0 || height < 1) {
-    *err = path + ": the PCD header has no valid WIDTH/HEIGHT";
+  const auto max = static_cast<long long>(kMaxPoints);
+  long long wh = 0;
+  if (width < 0 || height < 1 || width > max || height > max || __builtin_mul_overflow(width, height, &wh) || wh > max) {
+    *err = path + ": the PCD header has no valid WIDTH/HEIGHT (WIDTH x HEIGHT must be 0.." + std::to_string(kMaxPoints) + ")";
     return nullptr;
   }
-  if (points < 0) points = width * height;
-  if (points != width * height) {
+  if (points < 0) points = wh;
+  if (points != wh) {
     *err = path + ": the PCD header lies about its size: POINTS " + std::to_string(points) + " but WIDTH x HEIGHT = " +
-           std::to_string(width * height);
+           std::to_string(wh);
+    return nullptr;
+  }
+  if (names.size() > kMaxFields) {
+    *err = path + ": more than " + std::to_string(kMaxFields) + " fields";
     return nullptr;
   }
   std::size_t offset = 0;
   for (std::size_t i = 0; i < names.size(); ++i) {
+    // SIZE is checked before it is narrowed: a SIZE of 260 must not pass as 4 (it did).
+    if (sizes[i] != 1 && sizes[i] != 2 && sizes[i] != 4 && sizes[i] != 8) {
+      *err = path + ": field '" + names[i] + "' has SIZE " + std::to_string(sizes[i]) + " (1, 2, 4 or 8)";
+      return nullptr;
+    }
+    if (counts[i] < 1 || counts[i] > static_cast<int>(kMaxRecordBytes)) {
+      *err = path + ": field '" + names[i] + "' has COUNT " + std::to_string(counts[i]) + " (1.." +
+             std::to_string(kMaxRecordBytes) + ")";
+      return nullptr;
+    }
     ScalarType t{types[i].empty() ? 'F' : types[i][0], static_cast<std::uint8_t>(sizes[i])};
     const bool ok_type = (t.kind == 'F' && (t.size == 4 || t.size == 8)) ||
                          ((t.kind == 'I' || t.kind == 'U') && (t.size == 1 || t.size == 2 || t.size == 4 || t.size == 8));
@@ -465,6 +497,10 @@ std::unique_ptr<CloudReader> open_pcd(const std::string& path, std::FILE* f, std
       r->add_property(names[i], t, offset, false);
     }
     offset += static_cast<std::size_t>(t.size) * static_cast<std::size_t>(counts[i]);
+    if (offset > kMaxRecordBytes) {
+      *err = path + ": a point record of more than " + std::to_string(kMaxRecordBytes) + " bytes";
+      return nullptr;
+    }
   }
   if (!r->has_xyz()) {
     *err = path + ": the PCD fields have no x, y and z";
@@ -482,6 +518,10 @@ std::unique_ptr<CloudReader> open_pcd(const std::string& path, std::FILE* f, std
       r->slots_[k].src = tok;
       tok += static_cast<std::size_t>(counts[i]);
       ++k;
+    }
+    if (tok > kMaxFields) {
+      *err = path + ": more than " + std::to_string(kMaxFields) + " values a point";
+      return nullptr;
     }
     r->record_ = tok;
     r->ascii_ = true;
@@ -514,7 +554,7 @@ std::unique_ptr<CloudReader> open_pcd(const std::string& path, std::FILE* f, std
   std::uint32_t csize, usize;
   std::memcpy(&csize, sz, 4);
   std::memcpy(&usize, sz + 4, 4);
-  const std::uint64_t expect = static_cast<std::uint64_t>(offset) * c->info_.points;
+  const std::uint64_t expect = static_cast<std::uint64_t>(offset) * c->info_.points;  // < 2^32 x 2^12: no wrap
   if (usize != expect) {
     *err = path + ": binary_compressed payload would hold " + std::to_string(usize) + " bytes, but " +
            std::to_string(points) + " points of " + std::to_string(offset) + " bytes need " + std::to_string(expect);
@@ -525,10 +565,24 @@ std::unique_ptr<CloudReader> open_pcd(const std::string& path, std::FILE* f, std
            std::to_string(fsize - c->pos_ - 8) + " present";
     return nullptr;
   }
-  std::vector<unsigned char> comp(csize);
-  if (std::fread(comp.data(), 1, csize, c->f_) != csize) {
-    *err = path + ": truncated binary_compressed data";
+  // LZF expands at most 88 times (a 3-byte back reference stands for up to 264 bytes): a payload
+  // that claims more is refused before anything is allocated for it.
+  if (static_cast<std::uint64_t>(usize) > 88ull * csize + 8) {
+    *err = path + ": binary_compressed data claims " + std::to_string(usize) + " bytes from " + std::to_string(csize) +
+           " compressed (LZF expands at most 88 times)";
     return nullptr;
+  }
+  // Read in pieces, so memory follows what really arrives (a FIFO has no size to check first).
+  std::vector<unsigned char> comp;
+  for (std::size_t have = 0; have < csize;) {
+    const std::size_t piece = std::min<std::size_t>(csize - have, std::size_t{1} << 20);
+    comp.resize(have + piece);
+    const std::size_t got = std::fread(comp.data() + have, 1, piece, c->f_);
+    have += got;
+    if (got != piece) {
+      *err = path + ": truncated binary_compressed data (" + std::to_string(have) + " of " + std::to_string(csize) + " bytes)";
+      return nullptr;
+    }
   }
   c->pos_ += 8 + csize;
   c->data_.resize(usize);
@@ -634,9 +688,13 @@ std::unique_ptr<CloudWriter> CloudWriter::create(const std::string& path, const 
   w->with_class_ = with_class;
   w->path_ = path;
   w->pcd_ = ends_with(path, ".pcd");
-  w->f_ = std::fopen(path.c_str(), "wb");
+  struct stat st {};
+  const bool special = ::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode);
+  if (!special) w->tmp_ = path + ".tmp." + std::to_string(::getpid());
+  const std::string& target = special ? path : w->tmp_;
+  w->f_ = std::fopen(target.c_str(), "wb");
   if (w->f_ == nullptr) {
-    if (err) *err = path + ": cannot create: " + std::strerror(errno);
+    if (err) *err = target + ": cannot create: " + std::strerror(errno);
     return nullptr;
   }
   w->extras_ = extras;
@@ -676,6 +734,7 @@ std::unique_ptr<CloudWriter> CloudWriter::create(const std::string& path, const 
 
 CloudWriter::~CloudWriter() {
   if (f_) std::fclose(f_);
+  if (f_ && !tmp_.empty()) ::unlink(tmp_.c_str());
 }
 
 bool CloudWriter::write(const Point* pts, const std::uint8_t* cls, const unsigned char* extras, std::size_t n,
@@ -707,9 +766,20 @@ bool CloudWriter::close(std::string* err) {
   std::snprintf(num, sizeof num, "%012llu", static_cast<unsigned long long>(count_));
   bool ok = std::fseek(f_, count_pos_, SEEK_SET) == 0 && std::fwrite(num, 1, 12, f_) == 12;
   if (pcd_) ok = ok && std::fseek(f_, width_pos_, SEEK_SET) == 0 && std::fwrite(num, 1, 12, f_) == 12;
+  ok = std::fflush(f_) == 0 && ok;
+  ok = (!tmp_.empty() ? ::fsync(fileno(f_)) == 0 : true) && ok;
+  const std::string why = ok ? std::string() : std::strerror(errno);
   ok = (std::fclose(f_) == 0) && ok;
   f_ = nullptr;
-  if (!ok && err) *err = path_ + ": could not finish the file: " + std::strerror(errno);
+  if (ok && !tmp_.empty() && ::rename(tmp_.c_str(), path_.c_str()) != 0) {
+    if (err) *err = path_ + ": cannot move the finished file into place: " + std::strerror(errno);
+    ::unlink(tmp_.c_str());
+    return false;
+  }
+  if (!ok) {
+    if (err) *err = path_ + ": could not finish the file: " + (why.empty() ? std::strerror(errno) : why.c_str());
+    if (!tmp_.empty()) ::unlink(tmp_.c_str());
+  }
   return ok;
 }
 

@@ -25,6 +25,8 @@ namespace {
 constexpr std::size_t kRingBits = 21;  // extras kept for the newest 2^21 input points
 constexpr std::size_t kRing = std::size_t{1} << kRingBits;
 constexpr std::size_t kDetectLines = 64;
+constexpr std::size_t kMaxWholePoints = std::size_t{1} << 26;  // slice mode holds the cloud: 67 M points, 1 GiB
+constexpr std::size_t kMaxExtrasBytes = 128;        // extra properties carried a point (the ring: 256 MiB at most)
 
 float coord(const ss::Point& p, unsigned a) { return a == 0 ? p.x_mm : a == 1 ? p.y_mm : p.z_mm; }
 
@@ -76,6 +78,7 @@ struct Output {
 
 // The input: points in batches, tagged with their ordinal, extras stored for the output.
 struct Input {
+  std::string path;
   std::unique_ptr<ss::io::CloudReader> reader;
   const ss::io::CloudInfo* info = nullptr;
   Output* out = nullptr;
@@ -137,10 +140,15 @@ struct Input {
     }
   }
 
-  // The rest of the file, whole, extras indexed by ordinal (slice mode).
+  // The rest of the file, whole, extras indexed by ordinal (slice mode): the one case where memory
+  // follows the input, so it has a cap.
   void read_rest(std::vector<ss::Point>& all, std::vector<unsigned char>& ex_all) {
     const std::size_t stride = info->extras_stride;
     for (;;) {
+      if (all.size() + (have - at) > kMaxWholePoints)
+        die(path + ": more than " + std::to_string(kMaxWholePoints) +
+                " points to slice as a whole; give the cloud a per-point 'profile' or 'scanline' property (or rows) "
+                "so it streams in fixed memory", 1);
       for (; at < have; ++at) {
         pts[at].tag = static_cast<std::uint32_t>(ordinal++);
         all.push_back(pts[at]);
@@ -331,6 +339,7 @@ int simplify_file(const SimplifyOptions& o) {
   const double slice_mm = o.slice_mm;
   std::string err;
   Input in;
+  in.path = o.in;
   in.reader = ss::io::CloudReader::open(o.in, &err);
   if (!in.reader) die(err, 1);
   const ss::io::CloudInfo& info = in.reader->info();
@@ -339,6 +348,9 @@ int simplify_file(const SimplifyOptions& o) {
   in.out = &out;
   in.to_mm = o.units == "m" ? 1000.0f : 1.0f;
   out.from_mm = 1.0f / in.to_mm;
+  if (info.extras_stride > kMaxExtrasBytes)
+    die(o.in + ": " + std::to_string(info.extras_stride) + " bytes of extra properties a point; simplify carries at most " +
+            std::to_string(kMaxExtrasBytes), 1);
   for (std::size_t i = 0; i < info.extras.size(); ++i)
     if (info.extras[i].name == "label") out.label_prop = static_cast<int>(i);
   out.writer = ss::io::CloudWriter::create(o.out, info.extras, &err);

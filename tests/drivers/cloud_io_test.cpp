@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -239,4 +240,90 @@ TEST(CloudIo, MalformedFilesGiveClearErrors) {
   EXPECT_NE(open_error(t8).find("not a number"), std::string::npos) << open_error(t8);
   // Missing file.
   EXPECT_NE(open_error(tmp("missing.ply")).find("cannot open"), std::string::npos);
+}
+
+namespace {
+std::string pcd_header(const std::string& fields, const std::string& sizes, const std::string& width, const char* data,
+                       const std::string& height = "1") {
+  std::string types, counts;
+  for (std::size_t i = 0, n = static_cast<std::size_t>(std::count(fields.begin(), fields.end(), ' ') + 1); i < n; ++i) {
+    types += i ? " F" : "F";
+    counts += i ? " 1" : "1";
+  }
+  return "VERSION 0.7\nFIELDS " + fields + "\nSIZE " + sizes + "\nTYPE " + types + "\nCOUNT " + counts + "\nWIDTH " + width +
+         "\nHEIGHT " + height + "\nDATA " + data + "\n";
+}
+std::string u32(std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); }
+}  // namespace
+
+// The trust review's files that crashed or exhausted the reader: each now a one-line error that
+// names the file, read in bounded memory.
+TEST(CloudIo, HostileHeadersCannotCrashOrExhaustTheReader) {
+  struct Case {
+    const char* name;
+    std::string body;
+    const char* says;
+  };
+  const Case cases[] = {
+      // A SIZE the type check saw as 4 (260 narrowed to a byte) but the offsets used raw: an over-read.
+      {"size260.pcd", pcd_header("x y z", "4 4 260", "10", "binary_compressed") + u32(10) + u32(10) + std::string(10, '\0'),
+       "SIZE 260"},
+      // points x record size wrapping 64 bits: passed the size check, then a segfault.
+      {"wrap.pcd", pcd_header("x y z", "4 4 4", "1152921504606846977", "binary") + std::string(100, '\0'), "WIDTH/HEIGHT"},
+      {"wrap.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1152921504606846977\nproperty float x\nproperty float y\n"
+                   "property float z\nend_header\n" + std::string(100, '\0'), "valid count"},
+      // WIDTH x HEIGHT as signed overflow.
+      {"wh.pcd", pcd_header("x y z", "4 4 4", "1099511627776", "binary", "1099511627776"), "WIDTH/HEIGHT"},
+      // 300 bytes that declare 3 GiB of compressed payload.
+      {"bomb.pcd", pcd_header("x y z", "4 4 4", "268435456", "binary_compressed") + u32(200) + u32(3221225472u) +
+                       std::string(200, '\1'), "at most 88 times"},
+      // Millions declared, one point present (ascii streams: no allocation for the declared count).
+      {"ascii.pcd", pcd_header("x y z", "4 4 4", "2147483648", "ascii") + "1 2 3\n", "truncated"},
+  };
+  for (const Case& c : cases) {
+    const auto p = tmp(c.name);
+    write_file(p, c.body);
+    const std::string e = open_error(p);
+    EXPECT_NE(e.find(c.says), std::string::npos) << c.name << ": " << e;
+    EXPECT_NE(e.find(p.string()), std::string::npos) << c.name << ": " << e;
+  }
+  // 2,000 fields and a profile field: refused, not a bad_alloc.
+  std::string f = "x y z", s = "4 4 4";
+  for (int i = 0; i < 2000; ++i) {
+    f += " f" + std::to_string(i);
+    s += " 4";
+  }
+  const auto p = tmp("fields.pcd");
+  write_file(p, pcd_header(f + " profile", s + " 4", "1", "binary") + std::string(8016, '\0'));
+  EXPECT_NE(open_error(p).find("more than 256 fields"), std::string::npos) << open_error(p);
+}
+
+// A writer never leaves a damaged file at its path: the points go to PATH.tmp.PID until close().
+TEST(CloudIo, AnUnfinishedWriteLeavesNoFileAtThePath) {
+  const auto p = tmp("unfinished.ply");
+  fs::remove(p);
+  write_file(p, "the old file\n");
+  std::string err;
+  {
+    auto w = io::CloudWriter::create(p.string(), {}, &err);
+    ASSERT_TRUE(w) << err;
+    const Point pt{1, 2, 3, 0, 0};
+    ASSERT_TRUE(w->write(&pt, nullptr, nullptr, 1, &err));
+    EXPECT_EQ(read_file(p), "the old file\n");  // untouched while writing
+  }  // destroyed without close(): an interrupted run
+  EXPECT_EQ(read_file(p), "the old file\n");
+  std::size_t stray = 0;
+  for (const auto& e : fs::directory_iterator(p.parent_path())) stray += e.path().string().find("unfinished.ply.tmp") != std::string::npos;
+  EXPECT_EQ(stray, 0u);
+  auto w = io::CloudWriter::create(p.string(), {}, &err);
+  const Point pt{1, 2, 3, 0, 0};
+  ASSERT_TRUE(w->write(&pt, nullptr, nullptr, 1, &err));
+  ASSERT_TRUE(w->close(&err)) << err;
+  auto r = io::CloudReader::open(p.string(), &err);
+  ASSERT_TRUE(r) << err;
+  EXPECT_EQ(r->info().points, 1u);
+  // /dev/null is written in place (never renamed over).
+  auto n = io::CloudWriter::create("/dev/null", {}, &err);
+  ASSERT_TRUE(n && n->close(&err)) << err;
+  EXPECT_TRUE(fs::is_character_file("/dev/null"));
 }

@@ -3,10 +3,17 @@
 //                                     the fuzzer's length-prefixed framing
 //   make_corpus --frames OUTDIR       fuzz_frame: frames the encoder writes for a few small cells
 //                                     (the first byte picks the plain or the authenticating receiver)
+//   make_corpus --clouds OUTDIR       fuzz_cloud: small files of every format the readers take (the
+//                                     first byte picks the extension: 0 .ply, 1 .pcd, 2 .xyz)
 #include <cstdio>
 #include <string>
 #include <vector>
 
+#include <lzf.h>
+
+#include <cstring>
+
+#include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/drivers/pcap_io.hpp"
 #include "seamstream/proto/frame.hpp"
 
@@ -42,7 +49,69 @@ int frames(const std::string& dir) {
 }
 }  // namespace
 
+void seed(const std::string& dir, int n, std::uint8_t ext, const std::string& body) {
+  std::FILE* f = std::fopen((dir + "/cloud" + std::to_string(n)).c_str(), "wb");
+  if (!f) return;
+  std::fwrite(&ext, 1, 1, f);
+  std::fwrite(body.data(), 1, body.size(), f);
+  std::fclose(f);
+}
+
+std::string slurp(const std::string& p) {
+  std::string s;
+  if (std::FILE* f = std::fopen(p.c_str(), "rb")) {
+    char b[4096];
+    for (std::size_t k; (k = std::fread(b, 1, sizeof b, f)) > 0;) s.append(b, k);
+    std::fclose(f);
+  }
+  return s;
+}
+
+int clouds(const std::string& dir) {
+  namespace io = seamstream::io;
+  int n = 0;
+  seed(dir, n++, 0, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                     "property uchar label\nend_header\n1 2 3 1\n4 5 6 2\n7 8 9 3\n");
+  seed(dir, n++, 1, "VERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH 2\nHEIGHT 2\n"
+                     "POINTS 4\nDATA ascii\n1 2 3 0.5\nnan nan nan 0\n4 5 6 1\n7 8 9 2\n");
+  seed(dir, n++, 2, "1 2 3\n4 5 6 7\n# a comment\n8 9 10\n");
+  // Binary PLY and PCD as the writer makes them, with a profile property.
+  const std::vector<io::Property> props = {{"intensity", {'F', 4}, 0}, {"profile", {'U', 4}, 4}};
+  for (const char* ext : {".ply", ".pcd"}) {
+    const std::string p = dir + "/tmp_cloud" + ext;
+    std::string err;
+    auto w = io::CloudWriter::create(p, props, &err);
+    if (!w) return 1;
+    seamstream::Point pts[6];
+    unsigned char ex[6 * 8];
+    for (std::uint32_t i = 0; i < 6; ++i) {
+      pts[i] = {static_cast<float>(i), 0.5f * static_cast<float>(i), 1.0f, 0.25f, 0};
+      const float in = 0.25f;
+      const std::uint32_t prof = i / 3;
+      std::memcpy(ex + i * 8, &in, 4);
+      std::memcpy(ex + i * 8 + 4, &prof, 4);
+    }
+    if (!w->write(pts, nullptr, ex, 6, &err) || !w->close(&err)) return 1;
+    seed(dir, n++, ext[2] == 'l' ? 0 : 1, slurp(p));
+    std::remove(p.c_str());
+  }
+  // binary_compressed: columns x, y, z of four points, LZF-compressed.
+  float cols[12];
+  for (int i = 0; i < 12; ++i) cols[i] = static_cast<float>(i % 4) * 0.5f + static_cast<float>(i / 4);
+  unsigned char comp[256];
+  const unsigned csize = lzf_compress(cols, sizeof cols, comp, sizeof comp);
+  if (csize == 0) return 1;
+  std::string pcd = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 4\nHEIGHT 1\nPOINTS 4\n"
+                    "DATA binary_compressed\n";
+  const std::uint32_t sizes[2] = {csize, static_cast<std::uint32_t>(sizeof cols)};
+  pcd.append(reinterpret_cast<const char*>(sizes), 8);
+  pcd.append(reinterpret_cast<const char*>(comp), csize);
+  seed(dir, n++, 1, pcd);
+  return 0;
+}
+
 int main(int argc, char** argv) {
+  if (argc == 3 && std::string(argv[1]) == "--clouds") return clouds(argv[2]);
   if (argc == 3 && std::string(argv[1]) == "--frames") return frames(argv[2]);
   if (argc != 3) return 2;
   std::string err;

@@ -80,7 +80,10 @@ class CloudWriter {
   /// Appends points; extras may be null when there are no extras.
   bool write(const Point* pts, const std::uint8_t* cls, const unsigned char* extras, std::size_t n,
              std::string* err);
-  /// Patches the point count into the header and closes. Must be called for a valid file.
+  /// Patches the point count into the header, closes, and renames the file into place: until
+  /// then the points go to PATH.tmp.PID, so an interrupted or failed run never leaves a damaged
+  /// PATH (an existing non-regular PATH, /dev/null or a FIFO, is written in place). Must be called
+  /// for a valid file; without it the temporary file is removed.
   bool close(std::string* err);
   std::uint64_t written() const { return count_; }
 
@@ -90,6 +93,7 @@ class CloudWriter {
   bool pcd_ = false;
   bool with_class_ = true;
   std::string path_;
+  std::string tmp_;  // where the points go until close(); empty: written in place
   std::vector<Property> extras_;
   std::size_t stride_ = 0;
   long count_pos_ = 0, width_pos_ = 0;
