@@ -3,6 +3,7 @@
 #include <pcap/pcap.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstring>
 
 #include "seamstream/core/bytes.hpp"
@@ -205,16 +206,24 @@ std::unique_ptr<PcapWriter> PcapWriter::create(const std::string& path, std::str
   auto w = std::unique_ptr<PcapWriter>(new PcapWriter());
   w->pcap_ = p;
   w->dumper_ = d;
+  w->path_ = path;
   return w;
 }
 
-PcapWriter::~PcapWriter() { close(); }
+PcapWriter::~PcapWriter() { (void)close(); }
 
-void PcapWriter::close() {
-  if (dumper_) pcap_dump_close(static_cast<pcap_dumper_t*>(dumper_));
+bool PcapWriter::close(std::string* err) {
+  if (dumper_) {
+    auto* d = static_cast<pcap_dumper_t*>(dumper_);
+    if (error_.empty() && (pcap_dump_flush(d) != 0 || std::ferror(pcap_dump_file(d))))
+      error_ = path_ + ": write failed: " + std::strerror(errno);
+    pcap_dump_close(d);
+  }
   if (pcap_) pcap_close(static_cast<pcap_t*>(pcap_));
   dumper_ = nullptr;
   pcap_ = nullptr;
+  if (!error_.empty() && err) *err = error_;
+  return error_.empty();
 }
 
 namespace {
@@ -257,7 +266,7 @@ void PcapWriter::frame(const Datagram& d, const std::uint8_t* ip_payload, std::s
 }
 
 bool PcapWriter::write(const Datagram& d, std::size_t mtu) {
-  if (!dumper_ || d.len + 8 > 65515) return false;
+  if (!dumper_ || !error_.empty() || d.len + 8 > 65515) return false;
   std::vector<std::uint8_t> udp(8 + d.len);
   put_be16(udp.data(), d.src_port);
   put_be16(udp.data() + 2, d.dst_port);
@@ -275,6 +284,10 @@ bool PcapWriter::write(const Datagram& d, std::size_t mtu) {
     }
   }
   ++ip_id_;
+  if (std::ferror(pcap_dump_file(static_cast<pcap_dumper_t*>(dumper_)))) {
+    error_ = path_ + ": write failed: " + std::strerror(errno);
+    return false;
+  }
   return true;
 }
 

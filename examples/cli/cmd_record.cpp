@@ -26,6 +26,7 @@ int record(const RecordOptions& o) {
     dr::PcapWriter* w;
     pr::Endpoint local;
     std::uint64_t n = 0;
+    bool failed = false;
   } ctx{w.get(), rc.bind};
   ctx.local.port = rx->local_port();
   if (ctx.local.ip == 0) ctx.local.ip = 0x7F000001;  // an unspecified bind address is recorded as loopback
@@ -33,7 +34,7 @@ int record(const RecordOptions& o) {
   std::uint64_t last = t0;
   std::fprintf(stderr, "seamstream: receiving on udp://%s, recording to %s (receive buffer %d bytes)\n", dr::endpoint_string(ctx.local).c_str(),
                o.out.c_str(), rx->stats().rcvbuf_granted);
-  while (!g_stop) {
+  while (!g_stop && !ctx.failed) {
     const int got = rx->poll(50, [](void* c, std::uint32_t ip, std::uint16_t port, const std::uint8_t* d, std::size_t len,
                                     std::uint64_t rx_ns) {
       auto* x = static_cast<Ctx*>(c);
@@ -45,7 +46,10 @@ int record(const RecordOptions& o) {
       dg.dst_port = x->local.port;
       dg.data = d;
       dg.len = len;
-      x->w->write(dg);
+      if (x->failed || !x->w->write(dg)) {
+        x->failed = true;
+        return;
+      }
       ++x->n;
     }, &ctx, &err);
     if (got < 0) die(err, 1);
@@ -55,7 +59,8 @@ int record(const RecordOptions& o) {
     if (seconds > 0 && static_cast<double>(now - t0) >= seconds * 1e9) break;
     if (idle_ms > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;  // counted from the start
   }
-  w->close();
+  if (!w->close(&err))
+    die(err + " (" + std::to_string(ctx.n) + " datagrams were written before; the file ends there or earlier)", 1);
   std::fprintf(stderr, "seamstream: recorded %llu datagrams (%llu truncated, %llu dropped by the kernel)\n",
                static_cast<unsigned long long>(ctx.n), static_cast<unsigned long long>(rx->stats().truncated),
                static_cast<unsigned long long>(rx->stats().kernel_drops));

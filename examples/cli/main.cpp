@@ -1,5 +1,6 @@
 // seamstream command-line tool: one file per command (cmd_*.cpp), this one dispatches.
 // Run `seamstream help` for the commands and their options.
+#include <csignal>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -78,6 +79,8 @@ sim options:
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A file size limit (or a full disk) is an error to report, not a signal that kills silently.
+  std::signal(SIGXFSZ, SIG_IGN);
   if (argc < 2) {
     std::fputs(kUsage, stderr);
     return 2;

@@ -660,3 +660,42 @@ TEST(Cli, BigFramesArriveAndASinkWithNoListenerSaysSo) {
   EXPECT_GT(field_in(lone.out, "sink", "lost"), 0) << lone.out;
   EXPECT_NE(lone.err.find("the robot did not get"), std::string::npos) << lone.err;
 }
+
+// A full disk (here: a file size limit, which fails writes the same way) is an error with a
+// reason, and leaves no damaged file: keygen wrote an empty message and a 0-byte key, record said
+// "recorded 2406 datagrams" with exit 0 while its file ended mid-packet.
+TEST(Cli, AFullDiskIsAnErrorNotASilentShortFile) {
+  // The limit applies to files only: the command's messages and exit code go through a pipe.
+  const std::string bin = SEAMSTREAM_CLI, dir = tmpdir().string();
+  auto limited = [&](const char* blocks, const std::string& args) {
+    return "(ulimit -f " + std::string(blocks) + "; " + bin + " " + args + "; echo \"exit=$?\") 2>&1 | cat";
+  };
+  const std::string key = dir + "/full.key";
+  fs::remove(key);
+  ASSERT_EQ(std::system((limited("0", "keygen " + key) + " >" + dir + "/full.err").c_str()), 0);
+  const std::string e1 = slurp(dir + "/full.err");
+  EXPECT_NE(e1.find("cannot write: File too large"), std::string::npos) << e1;
+  EXPECT_NE(e1.find("exit=1"), std::string::npos) << e1;
+  EXPECT_FALSE(fs::exists(key));
+  // simplify: the old OUT stays as it was.
+  const std::string scan = dir + "/full_in.ply", out = dir + "/full_out.ply";
+  ASSERT_EQ(run("sim " + scan + " --length-mm 20 --quiet").code, 0);
+  std::ofstream(out) << "previous result\n";
+  ASSERT_EQ(std::system((limited("8", "simplify " + scan + " " + out + " --quiet") + " >" + dir + "/full2.err").c_str()), 0);
+  const std::string e2 = slurp(dir + "/full2.err");
+  EXPECT_NE(e2.find("File too large"), std::string::npos) << e2;
+  EXPECT_NE(e2.find("exit=1"), std::string::npos) << e2;
+  EXPECT_EQ(slurp(out), "previous result\n");
+  // record: stops, says so, exit 1 (not "recorded 2406 datagrams" and 0).
+  const int port = free_port(15);
+  const std::string cap = dir + "/full.pcap";
+  const std::string rec = limited("16", "record --source udp://127.0.0.1:" + std::to_string(port) + " --out " + cap + " --idle-ms 1500");
+  ASSERT_EQ(std::system(("(" + rec + " >" + dir + "/full3.err) & for i in $(seq 500); do grep -q 'receiving on' " + dir +
+                         "/full3.err && break; sleep 0.02; done; " + bin + " sim --udp 127.0.0.1:" + std::to_string(port) +
+                         " --rate 4000 --length-mm 20 2>/dev/null; wait")
+                            .c_str()),
+            0);
+  const std::string e3 = slurp(dir + "/full3.err");
+  EXPECT_NE(e3.find("write failed: File too large"), std::string::npos) << e3;
+  EXPECT_NE(e3.find("exit=1"), std::string::npos) << e3;
+}

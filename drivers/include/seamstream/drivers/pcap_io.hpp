@@ -55,9 +55,12 @@ class PcapWriter {
  public:
   static std::unique_ptr<PcapWriter> create(const std::string& path, std::string* err);
   ~PcapWriter();
-  /// Writes one datagram as one frame, or as IPv4 fragments when it does not fit in `mtu`.
+  /// Writes one datagram as one frame, or as IPv4 fragments when it does not fit in `mtu`. False
+  /// when the file could not take it (a full disk: error() says why); nothing more is written then.
   bool write(const Datagram& d, std::size_t mtu = 1500);
-  void close();
+  /// Flushes and closes; false with *err when anything written was lost. Idempotent.
+  bool close(std::string* err = nullptr);
+  const std::string& error() const { return error_; }
   std::uint64_t frames() const { return frames_; }
 
  private:
@@ -68,6 +71,7 @@ class PcapWriter {
   std::uint16_t ip_id_ = 1;
   std::uint64_t frames_ = 0;
   std::vector<std::uint8_t> buf_;
+  std::string path_, error_;
 };
 
 }  // namespace seamstream::drivers
