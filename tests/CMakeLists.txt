@@ -21,6 +21,7 @@ add_executable(seamstream_tests
 target_include_directories(seamstream_tests PRIVATE lib)
 target_link_libraries(seamstream_tests PRIVATE seamstream_host seamstream_cloudio seamstream_net seamstream_auth GTest::gtest_main)
 target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
+                           SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            SEAMSTREAM_RX_C_TEST="$<TARGET_FILE:seamstream_rx_c_test>")
 target_compile_options(seamstream_tests PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 gtest_discover_tests(seamstream_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

@@ -1,6 +1,9 @@
 -- Wireshark / tshark dissector for SSRF v2, the reduced point cloud seamstream sends to the robot
 -- (docs/robot_link.md). Heuristic on UDP: any datagram starting with "SSRF" version 2.
 --   tshark -X lua_script:docs/integrators/ssrf.lua -r capture.pcap -Y ssrf
+-- It checks what the robot checks before it trusts a frame: the CRC-32C, and that the cell records
+-- fill the payload exactly and add up to the header's cell and point counts. A bad frame is marked
+-- (expert info, and ssrf.crc32c.good / ssrf.counts.good false): filter with -Y "ssrf.bad".
 local ssrf = Proto("ssrf", "seamstream reduced frame")
 
 local f = ssrf.fields
@@ -22,6 +25,31 @@ f.cell_class = ProtoField.uint8("ssrf.cell.class", "Class", base.DEC, {[0] = "fl
 f.cell_count = ProtoField.uint32("ssrf.cell.points", "Points in cell")
 f.mac        = ProtoField.bytes("ssrf.mac", "MAC (truncated)")
 f.crc        = ProtoField.uint32("ssrf.crc32c", "CRC-32C", base.HEX)
+f.crc_good   = ProtoField.bool("ssrf.crc32c.good", "CRC-32C good")
+f.counts_good = ProtoField.bool("ssrf.counts.good", "Cell and point counts good")
+f.bad        = ProtoField.bool("ssrf.bad", "Bad frame (the robot rejects it)")
+
+local e_crc = ProtoExpert.new("ssrf.crc32c.bad", "CRC-32C does not match the frame", expert.group.CHECKSUM, expert.severity.ERROR)
+local e_counts = ProtoExpert.new("ssrf.counts.bad", "Cell records disagree with the header's counts", expert.group.MALFORMED,
+                                 expert.severity.ERROR)
+ssrf.experts = {e_crc, e_counts}
+
+-- CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), table-driven.
+local crc_table = {}
+for i = 0, 255 do
+  local c = i
+  for _ = 1, 8 do
+    if bit32.band(c, 1) == 1 then c = bit32.bxor(bit32.rshift(c, 1), 0x82F63B78) else c = bit32.rshift(c, 1) end
+  end
+  crc_table[i] = c
+end
+local function crc32c(bytes, n)
+  local c = 0xFFFFFFFF
+  for i = 0, n - 1 do
+    c = bit32.bxor(crc_table[bit32.band(bit32.bxor(c, bytes:get_index(i)), 0xFF)], bit32.rshift(c, 8))
+  end
+  return bit32.bxor(c, 0xFFFFFFFF)
+end
 
 local HEADER = 40
 
@@ -64,6 +92,7 @@ local function dissect(tvb, pinfo, tree)
   -- Cell records: three zigzag origin deltas, (count << 1 | class), then count x 3 offsets.
   local bytes = tvb(0, len):bytes()
   local o = HEADER
+  local cells, points, complete = 0, 0, true
   while o < payload_end do
     local start = o
     local ok = true
@@ -72,9 +101,9 @@ local function dissect(tvb, pinfo, tree)
       if not n then ok = false break end
       o = n
     end
-    if not ok then break end
+    if not ok then complete = false break end
     local cc, n = varint(bytes, o, payload_end)
-    if not n then break end
+    if not n then complete = false break end
     o = n
     local count, class = math.floor(cc / 2), cc % 2
     for _ = 1, count * 3 do
@@ -82,15 +111,28 @@ local function dissect(tvb, pinfo, tree)
       if not m then ok = false break end
       o = m
     end
-    if not ok then break end
+    if not ok then complete = false break end
     local ct = t:add(f.cell, tvb(start, o - start))
     ct:add(f.cell_class, class)
     ct:add(f.cell_count, count)
+    cells = cells + 1
+    points = points + count
   end
   if flags % 2 == 1 then t:add(f.mac, tvb(payload_end, 8)) end
-  t:add_le(f.crc, tvb(len - 4, 4))
-  pinfo.cols.info = string.format("SSRF seq %u, %u cells, %u points%s", tvb(12, 4):le_uint(), tvb(36, 2):le_uint(),
-                                  tvb(38, 2):le_uint(), (flags % 2 == 1) and ", authenticated" or "")
+  local crc_item = t:add_le(f.crc, tvb(len - 4, 4))
+  local crc_ok = crc32c(bytes, len - 4) == tvb(len - 4, 4):le_uint()
+  local counts_ok = complete and o == payload_end and cells == tvb(36, 2):le_uint() and points == tvb(38, 2):le_uint()
+  t:add(f.crc_good, crc_ok)
+  t:add(f.counts_good, counts_ok)
+  t:add(f.bad, not (crc_ok and counts_ok))
+  if not crc_ok then crc_item:add_proto_expert_info(e_crc) end
+  if not counts_ok then
+    t:add_proto_expert_info(e_counts, string.format("Cell records: %d cells, %d points; header: %d cells, %d points", cells, points,
+                                                    tvb(36, 2):le_uint(), tvb(38, 2):le_uint()))
+  end
+  pinfo.cols.info = string.format("SSRF seq %u, %u cells, %u points%s%s", tvb(12, 4):le_uint(), tvb(36, 2):le_uint(),
+                                  tvb(38, 2):le_uint(), (flags % 2 == 1) and ", authenticated" or "",
+                                  (crc_ok and counts_ok) and "" or " [BAD]")
   return len
 end
 

@@ -88,19 +88,18 @@ dr::UdpReceiverConfig receiver_config(const ListenOptions& o, const std::string&
   return rc;
 }
 
-// "can:IFACE[,fd]" -> interface and ISO-TP config (ids 0x6A0 data, 0x6A1 flow control).
+// "can:IFACE[,fd]" -> interface and ISO-TP config (proto::isotp::link_config: the DBC's ids).
 bool can_spec(const std::string& s, std::string* iface, seamstream::proto::isotp::Config* c) {
   if (s.rfind("can:", 0) != 0) return false;
   std::string rest = s.substr(4);
-  c->tx_id = 0x6A0;
-  c->rx_id = 0x6A1;
   const auto comma = rest.find(',');
+  bool fd = false;
   if (comma != std::string::npos) {
     if (rest.substr(comma + 1) != "fd") die("'" + s + "': after the interface only ',fd' (CAN FD) may follow");
-    c->fd = true;
-    c->tx_dl = 64;
+    fd = true;
     rest = rest.substr(0, comma);
   }
+  *c = seamstream::proto::isotp::link_config(fd);
   *iface = rest;
   return !rest.empty();
 }

@@ -83,7 +83,7 @@ struct ListenOptions {
 void add_listen_options(CLI::App* app, ListenOptions* o, const char* source_help);
 /// udp://ADDR:PORT (spec without the scheme) and --rcvbuf.
 dr::UdpReceiverConfig receiver_config(const ListenOptions& o, const std::string& spec);
-/// "can:IFACE[,fd]" -> interface and ISO-TP config (ids 0x6A0 data, 0x6A1 flow control).
+/// "can:IFACE[,fd]" -> interface and ISO-TP config (proto::isotp::link_config: 0x6A0/0x6A1, FD 0x6A2/0x6A3).
 bool can_spec(const std::string& s, std::string* iface, seamstream::proto::isotp::Config* c);
 /// s without prefix, or "" when it does not start with it.
 std::string strip(const std::string& s, const char* prefix);

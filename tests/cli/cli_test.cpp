@@ -12,6 +12,8 @@
 #include <sstream>
 #include <string>
 
+#include "seamstream/core/bytes.hpp"
+#include "seamstream/core/crc32c.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/drivers/pcap_io.hpp"
 #include "seamstream/drivers/udp.hpp"
@@ -360,6 +362,48 @@ TEST(Cli, WiresharkDissectorDecodesOurOwnOutput) {
   }
   EXPECT_EQ(frames, field_in(tx, "sink", "frames"));
   EXPECT_EQ(points, field(tx, "points_out"));
+  // Damage two frames: a flipped payload byte (CRC wrong), and a header that lies about its point
+  // count with the CRC recomputed (the robot's decoder rejects it as bad_format). The dissector marks
+  // exactly those, and no other.
+  const std::string bad = dir + "/bad.pcap";
+  {
+    std::string err;
+    auto rd = seamstream::drivers::PcapReader::open(cap, &err);
+    auto wr = seamstream::drivers::PcapWriter::create(bad, &err);
+    ASSERT_TRUE(rd && wr) << err;
+    seamstream::drivers::Datagram dg;
+    std::vector<std::uint8_t> b;
+    for (int k = 0; rd->next(&dg, &err); ++k) {
+      b.assign(dg.data, dg.data + dg.len);
+      if (k == 2) b[60] ^= 0x10;
+      if (k == 5) {
+        b[38] = static_cast<std::uint8_t>(b[38] + 1);  // points + 1
+        seamstream::le::put32(b.data() + b.size() - 4, seamstream::crc32c(b.data(), b.size() - 4));
+      }
+      dg.data = b.data();
+      ASSERT_TRUE(wr->write(dg));
+    }
+    ASSERT_TRUE(wr->close(&err)) << err;
+  }
+  const std::string t = "tshark -X lua_script:" + lua + " -r " + bad + " -Y ssrf -T fields -e ssrf.sequence -e ssrf.crc32c.good -e ssrf.counts.good >" +
+                        dir + "/bad.out 2>/dev/null";
+  ASSERT_EQ(std::system(t.c_str()), 0);
+  std::istringstream marks(slurp(dir + "/bad.out"));
+  int n = 0, crc_bad = 0, count_bad = 0;
+  while (std::getline(marks, line)) {
+    std::istringstream f(line);
+    std::string seq, crc_ok, counts_ok;
+    f >> seq >> crc_ok >> counts_ok;
+    const bool crc_good = crc_ok == "1" || crc_ok == "True", counts_good = counts_ok == "1" || counts_ok == "True";
+    EXPECT_EQ(crc_good, n != 2) << line;
+    if (n != 2) EXPECT_EQ(counts_good, n != 5) << line;
+    crc_bad += !crc_good;
+    count_bad += !counts_good && crc_good;
+    ++n;
+  }
+  EXPECT_EQ(n, frames);
+  EXPECT_EQ(crc_bad, 1);
+  EXPECT_EQ(count_bad, 1);
 }
 
 namespace {

@@ -5,6 +5,10 @@
 #include <sys/socket.h>
 
 #include <cstring>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <string>
 #include <linux/can.h>
 #include <vector>
 
@@ -34,16 +38,30 @@ struct Rig {
   std::vector<std::uint8_t> buf;
   std::vector<std::vector<std::uint8_t>> got;
   std::vector<pi::CanFrame> wire;       // every data frame the sender put on the bus
+  struct Event {
+    std::uint64_t t;
+    bool flow;  // a flow control frame (receiver -> sender); else a data frame
+    pi::CanFrame f;
+  };
+  std::vector<Event> events;             // both directions, in the order and at the time they were sent
   int drop_cf = -1;                      // consecutive frame index to lose on the way
   int corrupt_sn = -1;                   // consecutive frame index whose SN is damaged
   int cf_seen = 0;
   std::uint64_t now = 0;
 
   explicit Rig(pi::Config c, std::size_t cap = 1 << 20) : cfg(c), link(c.fd), buf(cap) {
-    tx.init(cfg, [](void* x, const pi::CanFrame& f) { return static_cast<Rig*>(x)->link.a->write(f); }, this);
+    tx.init(cfg, [](void* x, const pi::CanFrame& f) {
+      auto* r = static_cast<Rig*>(x);
+      r->events.push_back({r->now, false, f});
+      return r->link.a->write(f);
+    }, this);
     pi::Config rc = cfg;
     std::swap(rc.tx_id, rc.rx_id);
-    rx.init(rc, buf.data(), buf.size(), [](void* x, const pi::CanFrame& f) { return static_cast<Rig*>(x)->link.b->write(f); }, this,
+    rx.init(rc, buf.data(), buf.size(), [](void* x, const pi::CanFrame& f) {
+      auto* r = static_cast<Rig*>(x);
+      r->events.push_back({r->now, true, f});
+      return r->link.b->write(f);
+    }, this,
             [](void* x, const std::uint8_t* m, std::size_t n) { static_cast<Rig*>(x)->got.emplace_back(m, m + n); }, this);
   }
   // Moves frames both ways until nothing moves; the clock advances 1 ms a round.
@@ -79,19 +97,8 @@ std::vector<std::uint8_t> message(std::size_t n) {
   return m;
 }
 
-pi::Config classic() {
-  pi::Config c;
-  c.tx_id = 0x6A0;
-  c.rx_id = 0x6A1;
-  return c;
-}
-
-pi::Config canfd() {
-  pi::Config c = classic();
-  c.fd = true;
-  c.tx_dl = 64;
-  return c;
-}
+pi::Config classic() { return pi::link_config(false); }
+pi::Config canfd() { return pi::link_config(true); }
 
 }  // namespace
 
@@ -292,4 +299,146 @@ TEST(IsoTp, RealAfCanSocket) {
   f.id = 0x123;
   f.len = 2;
   EXPECT_TRUE(s->write(f));
+}
+
+// The sender's own behaviour on the wire (a sender that ignored the block size or STmin passed
+// every test before): it stops after each block and waits for the receiver's flow control, and
+// spaces its consecutive frames by at least STmin.
+TEST(IsoTp, TheSenderWaitsForFlowControlAfterEachBlockAndKeepsSTmin) {
+  for (const std::uint8_t bs : {1, 4, 7}) {
+    pi::Config c = classic();
+    c.block_size = bs;  // the receiver asks for it in its flow control
+    Rig r(c);
+    const auto m = message(200);  // FF (6 bytes) + 28 CF (7 each, 194 bytes)
+    ASSERT_TRUE(r.tx.send(m.data(), m.size(), 0));
+    r.run();
+    ASSERT_EQ(r.got.size(), 1u);
+    EXPECT_EQ(r.got[0], m);
+    int since_fc = -1, blocks = 0, cfs = 0;  // -1: before the first flow control
+    for (const auto& e : r.events) {
+      const int pci = e.f.data[0] >> 4;
+      if (e.flow) {
+        ASSERT_EQ(pci, 3);
+        EXPECT_EQ(e.f.data[1], bs);
+        EXPECT_EQ(e.f.id, pi::kFlowId);
+        // A flow control comes only when the sender waits for one: after the FF, or a full block.
+        EXPECT_TRUE(since_fc == -1 ? cfs == 0 : since_fc == bs) << "bs " << int(bs) << ": flow control after " << since_fc;
+        since_fc = 0;
+        ++blocks;
+      } else if (pci == 2) {
+        ASSERT_GE(since_fc, 0) << "a consecutive frame before any flow control";
+        ++since_fc;
+        ++cfs;
+        EXPECT_LE(since_fc, bs) << "bs " << int(bs) << ": " << since_fc << " consecutive frames in one block";
+      }
+    }
+    EXPECT_EQ(cfs, 28);
+    EXPECT_EQ(blocks, (28 + bs - 1) / bs);  // 28 CFs in blocks of bs, one flow control each
+    EXPECT_EQ(r.tx.stats().fc_cts, static_cast<std::uint64_t>(blocks));
+  }
+  for (const std::uint8_t stmin_ms : {2, 5, 20}) {
+    pi::Config c = classic();
+    c.stmin = stmin_ms;
+    Rig r(c);
+    const auto m = message(60);  // FF + 8 CF
+    ASSERT_TRUE(r.tx.send(m.data(), m.size(), 0));
+    r.run();
+    ASSERT_EQ(r.got.size(), 1u);
+    std::uint64_t last = 0;
+    int cfs = 0;
+    for (const auto& e : r.events) {
+      if (e.flow || (e.f.data[0] >> 4) != 2) continue;
+      if (cfs++ > 0) EXPECT_GE(e.t - last, stmin_ms * 1000u) << "STmin " << int(stmin_ms) << " ms, CF " << cfs;
+      last = e.t;
+    }
+    EXPECT_EQ(cfs, 8);
+  }
+}
+
+namespace {
+// A signal of the DBC, Motorola (big endian) bit numbering: start is the MSB's bit, byte * 8 + bit.
+struct DbcSignal {
+  int start = -1, length = 0;
+  std::uint64_t decode(const std::uint8_t* d) const {  // the DBC rule, written from the format's description
+    std::uint64_t v = 0;
+    int pos = start;
+    for (int i = 0; i < length; ++i) {
+      v = (v << 1) | ((d[pos / 8] >> (pos % 8)) & 1u);
+      pos = pos % 8 == 0 ? (pos / 8 + 1) * 8 + 7 : pos - 1;
+    }
+    return v;
+  }
+};
+struct Dbc {
+  std::map<std::string, std::uint32_t> id;                       // message name -> id
+  std::map<std::string, std::map<std::string, DbcSignal>> sig;   // message name -> signal -> position
+};
+Dbc read_dbc(const std::string& path) {
+  Dbc d;
+  std::ifstream in(path);
+  std::string line, msg;
+  const std::regex bo(R"(^BO_ (\d+) (\w+):)"), sg(R"(^ SG_ (\w+) [^:]*: (\d+)\|(\d+)@0\+)");
+  std::smatch m;
+  while (std::getline(in, line)) {
+    if (std::regex_search(line, m, bo)) {
+      msg = m[2];
+      d.id[msg] = static_cast<std::uint32_t>(std::stoul(m[1]));
+    } else if (std::regex_search(line, m, sg)) {
+      d.sig[msg][m[1]] = DbcSignal{std::stoi(m[2]), std::stoi(m[3])};
+    }
+  }
+  return d;
+}
+}  // namespace
+
+// The DBC an integrator loads describes what the library sends: ids, PCI, lengths (the 32-bit
+// first-frame escape and the CAN FD single-frame escape included), sequence numbers and flow
+// control, decoded here from the DBC's own bit positions.
+TEST(IsoTp, TheDbcDescribesTheFramesOnTheWire) {
+  const Dbc dbc = read_dbc(std::string(SEAMSTREAM_SOURCE_DIR) + "/docs/integrators/seamstream.dbc");
+  ASSERT_EQ(dbc.id.size(), 4u);
+  EXPECT_EQ(dbc.id.at("SEAMSTREAM_TP_DATA"), pi::kDataId);
+  EXPECT_EQ(dbc.id.at("SEAMSTREAM_TP_FLOW"), pi::kFlowId);
+  EXPECT_EQ(dbc.id.at("SEAMSTREAM_TP_DATA_FD"), pi::kDataIdFd);
+  EXPECT_EQ(dbc.id.at("SEAMSTREAM_TP_FLOW_FD"), pi::kFlowIdFd);
+  for (const bool fd : {false, true}) {
+    const auto& data = dbc.sig.at(fd ? "SEAMSTREAM_TP_DATA_FD" : "SEAMSTREAM_TP_DATA");
+    const auto& flow = dbc.sig.at(fd ? "SEAMSTREAM_TP_FLOW_FD" : "SEAMSTREAM_TP_FLOW");
+    for (const std::size_t n : {std::size_t{5}, std::size_t{40}, std::size_t{300}, std::size_t{5000}}) {
+      pi::Config c = pi::link_config(fd);
+      c.block_size = 8;
+      c.stmin = 1;
+      Rig r(c);
+      const auto m = message(n);
+      ASSERT_TRUE(r.tx.send(m.data(), m.size(), 0));
+      r.run();
+      ASSERT_EQ(r.got.size(), 1u) << n;
+      const pi::CanFrame& first = r.wire.at(0);
+      EXPECT_EQ(first.id, fd ? dbc.id.at("SEAMSTREAM_TP_DATA_FD") : dbc.id.at("SEAMSTREAM_TP_DATA"));
+      const std::uint64_t pci = data.at("PCI_Type").decode(first.data);
+      if (n <= (fd ? 62u : 7u)) {
+        EXPECT_EQ(pci, 0u);
+        const std::uint64_t sf = data.at("SF_DL").decode(first.data);
+        EXPECT_EQ(sf ? sf : data.at("SF_DL_Escaped").decode(first.data), n) << fd << " " << n;
+        if (n > 7) EXPECT_EQ(sf, 0u);  // the FD escape
+        continue;
+      }
+      EXPECT_EQ(pci, 1u);
+      const std::uint64_t ff = data.at("FF_DL").decode(first.data);
+      EXPECT_EQ(ff ? ff : data.at("FF_DL_Escaped").decode(first.data), n) << fd << " " << n;
+      EXPECT_EQ(ff == 0, n > 4095);
+      std::uint64_t sn = 0;
+      for (const auto& e : r.events) {
+        if (e.flow) {
+          EXPECT_EQ(e.f.id, fd ? dbc.id.at("SEAMSTREAM_TP_FLOW_FD") : dbc.id.at("SEAMSTREAM_TP_FLOW"));
+          EXPECT_EQ(flow.at("PCI_Type").decode(e.f.data), 3u);
+          EXPECT_EQ(flow.at("FC_FlowStatus").decode(e.f.data), 0u);
+          EXPECT_EQ(flow.at("FC_BlockSize").decode(e.f.data), 8u);
+          EXPECT_EQ(flow.at("FC_STmin").decode(e.f.data), 1u);
+        } else if (data.at("PCI_Type").decode(e.f.data) == 2) {
+          EXPECT_EQ(data.at("CF_SN").decode(e.f.data), (++sn) % 16);
+        }
+      }
+    }
+  }
 }

@@ -24,9 +24,14 @@ std::uint8_t fd_length(std::size_t n) noexcept;
 /// Bits one frame takes on the bus, stuffing estimated (for link budgets): classic or FD.
 std::uint32_t frame_bits(const CanFrame& f, bool fd_data_phase_counts_double = false) noexcept;
 
+/// The robot link's CAN ids, one default everywhere (the CLI, docs/integrators/seamstream.dbc):
+/// data frames from the scanner, flow control from the robot. A CAN FD link has its own pair, so
+/// the one DBC describes both and both kinds of link can share a bus.
+inline constexpr std::uint32_t kDataId = 0x6A0, kFlowId = 0x6A1, kDataIdFd = 0x6A2, kFlowIdFd = 0x6A3;
+
 struct Config {
-  std::uint32_t tx_id = 0x700;     ///< id our frames go out with
-  std::uint32_t rx_id = 0x701;     ///< id we accept (the peer's tx_id)
+  std::uint32_t tx_id = kDataId;   ///< id our frames go out with
+  std::uint32_t rx_id = kFlowId;   ///< id we accept (the peer's tx_id)
   bool fd = false;                 ///< CAN FD frames
   std::uint8_t tx_dl = 8;          ///< 8 (classic) or 64 (FD): the largest frame we send
   bool brs = true;                 ///< bit-rate switch on FD frames
@@ -38,6 +43,17 @@ struct Config {
   std::uint32_t n_cr_us = 1000000; ///< receiver: longest wait for the next consecutive frame
   std::uint8_t max_wft = 16;       ///< WAIT frames tolerated in a row
 };
+
+/// The scanner side's config of a robot link: classic (8-byte frames, kDataId / kFlowId) or CAN FD
+/// (64-byte frames with bit-rate switch, kDataIdFd / kFlowIdFd). The robot swaps tx_id and rx_id.
+inline Config link_config(bool fd) noexcept {
+  Config c;
+  c.fd = fd;
+  c.tx_dl = fd ? 64 : 8;
+  c.tx_id = fd ? kDataIdFd : kDataId;
+  c.rx_id = fd ? kFlowIdFd : kFlowId;
+  return c;
+}
 
 using TxFn = bool (*)(void* ctx, const CanFrame& f);  ///< false: the bus refused it (retried later)
 using MessageFn = void (*)(void* ctx, const std::uint8_t* msg, std::size_t len);
