@@ -16,10 +16,19 @@ install(FILES include/seamstream/seamstream.h include/seamstream/seamstream_rx.h
 
 if(SEAMSTREAM_BARE_METAL)
   # The minimal Cortex-M7 firmware image (toolchains/arm-none-eabi-cortex-m7.cmake).
-  add_executable(seamstream_m7_firmware cortex_m7/startup.c cortex_m7/main.c)
+  add_executable(seamstream_m7_firmware cortex_m7/startup.c cortex_m7/main.c cortex_m7/scan_run.c)
   set_target_properties(seamstream_m7_firmware PROPERTIES SUFFIX ".elf" LINKER_LANGUAGE CXX)
   target_link_libraries(seamstream_m7_firmware PRIVATE seamstream_c m)
   target_link_options(seamstream_m7_firmware PRIVATE -T${CMAKE_CURRENT_SOURCE_DIR}/cortex_m7/link.ld -Wl,-Map=seamstream_m7_firmware.map)
+  # The same work for QEMU's mps2-an500 (Cortex-M7), results over semihosting (scripts/check_m7_qemu.sh).
+  add_executable(seamstream_m7_qemu cortex_m7/startup.c cortex_m7/qemu_main.c cortex_m7/scan_run.c)
+  set_target_properties(seamstream_m7_qemu PROPERTIES SUFFIX ".elf" LINKER_LANGUAGE CXX)
+  target_link_libraries(seamstream_m7_qemu PRIVATE seamstream_c m)
+  target_link_options(seamstream_m7_qemu PRIVATE -T${CMAKE_CURRENT_SOURCE_DIR}/cortex_m7/mps2_an500.ld)
+  foreach(t seamstream_m7_firmware seamstream_m7_qemu)
+    set_target_properties(${t} PROPERTIES C_EXTENSIONS OFF)  # ISO C: no contraction into fused multiply-adds
+    target_compile_options(${t} PRIVATE -ffp-contract=off)
+  endforeach()
 endif()
 set_target_properties(seamstream_c PROPERTIES EXPORT_NAME c)
 set_target_properties(seamstream_rx PROPERTIES EXPORT_NAME rx)

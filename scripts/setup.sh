@@ -19,10 +19,11 @@ packages=(
   clang libclang-rt-14-dev  # libFuzzer targets
 )
 
-# --cross: also the cross compilers and qemu-user for the ARM targets (toolchains/).
+# --cross: also the cross compilers and qemu-user for the ARM targets (toolchains/), and
+# qemu-system-arm for the Cortex-M7 image (machine mps2-an500).
 if [ "${1:-}" = "--cross" ]; then
   packages+=(g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user gcc-arm-none-eabi libnewlib-arm-none-eabi
-            libstdc++-arm-none-eabi-newlib)
+            libstdc++-arm-none-eabi-newlib qemu-system-arm)
 fi
 
 missing=()

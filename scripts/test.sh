@@ -59,11 +59,15 @@ echo "== armhf: the same tests, 32-bit, under qemu-arm"
 cross_tests armhf arm-linux-gnueabihf
 t4b=$(date +%s)
 
-echo "== Cortex-M7: bare-metal library and firmware image"
+echo "== Cortex-M7: bare-metal library and firmware images, the QEMU one run and checked against the host"
 cmake -S . -B build-m7 -DCMAKE_TOOLCHAIN_FILE=toolchains/arm-none-eabi-cortex-m7.cmake -DCMAKE_BUILD_TYPE=MinSizeRel \
   -DSEAMSTREAM_HOST=OFF >/dev/null
 cmake --build build-m7 -j"$jobs"
+bash scripts/check_firmware.sh --self-test
 bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_firmware.elf
+bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_qemu.elf
+# The image runs: under qemu-system-arm (mps2-an500, a Cortex-M7), its results checked against the host build.
+bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu.elf build/bin/seamstream_m7_reference
 # Worst-case stack of every C ABI call, from GCC's call graphs; the header states these figures.
 python3 scripts/stack_usage.py build-m7 --max 2304
 t5=$(date +%s)

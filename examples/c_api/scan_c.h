@@ -3,11 +3,21 @@
 #ifndef SEAMSTREAM_SCAN_C_H
 #define SEAMSTREAM_SCAN_C_H
 
-#include <math.h>
-
 #include "seamstream/seamstream.h"
 
 #define SCAN_C_POINTS 400
+
+/* sin and cos on [0, pi/2] by their Taylor series in float: the same bits from every C library
+ * (newlib's sinf and glibc's may differ in the last place), so the firmware image and the host
+ * build see the very same scan and their results can be compared exactly. */
+static inline float scan_c_sin(float a) {
+  const float a2 = a * a;
+  return a * (1.0f - a2 / 6.0f * (1.0f - a2 / 20.0f * (1.0f - a2 / 42.0f * (1.0f - a2 / 72.0f * (1.0f - a2 / 110.0f)))));
+}
+static inline float scan_c_cos(float a) {
+  const float a2 = a * a;
+  return 1.0f - a2 / 2.0f * (1.0f - a2 / 12.0f * (1.0f - a2 / 30.0f * (1.0f - a2 / 56.0f * (1.0f - a2 / 90.0f))));
+}
 
 /* Profile k (travel x = 0.25 k mm): flange y in [-30, 0), a fillet of radius 5, the web z up. */
 static inline void scan_c_profile(unsigned k, ss_point* out) {
@@ -21,8 +31,8 @@ static inline void scan_c_profile(unsigned k, ss_point* out) {
       z = 0.0f;
     } else if (s < 25.0f + 7.85398f) { /* quarter-circle fillet */
       const float a = (s - 25.0f) / 5.0f;
-      y = -5.0f + 5.0f * sinf(a);
-      z = 5.0f - 5.0f * cosf(a);
+      y = -5.0f + 5.0f * scan_c_sin(a);
+      z = 5.0f - 5.0f * scan_c_cos(a);
     } else { /* web */
       y = 0.0f;
       z = 5.0f + (s - 25.0f - 7.85398f);

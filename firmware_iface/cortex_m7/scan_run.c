@@ -1,0 +1,145 @@
+/* See scan_run.h. */
+#include "scan_run.h"
+
+#include "../../examples/c_api/scan_c.h"
+#include "seamstream/seamstream.h"
+
+#define SS_ARENA_BYTES (640u * 1024u)
+#define SCAN_PROFILES 120u
+
+static unsigned char g_arena[SS_ARENA_BYTES] __attribute__((aligned(16)));
+static ss_point g_line[SCAN_C_POINTS];
+static ss_out_point g_out[64];
+static uint8_t g_frame[1100];
+
+/* Bitwise CRC-32C (reflected 0x82F63B78), kept apart from the library's own table-driven one. */
+static uint32_t crc_add(uint32_t crc, const uint8_t* d, unsigned n) {
+  unsigned i, b;
+  crc = ~crc;
+  for (i = 0; i < n; ++i) {
+    crc ^= d[i];
+    for (b = 0; b < 8; ++b) crc = (crc >> 1) ^ (0x82F63B78u & (0u - (crc & 1u)));
+  }
+  return ~crc;
+}
+
+static void put_u32(uint8_t* o, uint32_t v) {
+  o[0] = (uint8_t)v;
+  o[1] = (uint8_t)(v >> 8);
+  o[2] = (uint8_t)(v >> 16);
+  o[3] = (uint8_t)(v >> 24);
+}
+
+static uint32_t float_bits(float f) {
+  union {
+    float f;
+    uint32_t u;
+  } x;
+  x.f = f;
+  return x.u;
+}
+
+static void drain(ss_instance* s, scan_result* r) {
+  size_t n, i, len;
+  uint8_t rec[13];
+  while ((n = ss_poll_points(s, g_out, 64)) != 0) {
+    for (i = 0; i < n; ++i) {
+      put_u32(rec, float_bits(g_out[i].p.x_mm));
+      put_u32(rec + 4, float_bits(g_out[i].p.y_mm));
+      put_u32(rec + 8, float_bits(g_out[i].p.z_mm));
+      rec[12] = g_out[i].steep;
+      r->crc_points = crc_add(r->crc_points, rec, 13);
+    }
+    r->polled += n;
+  }
+  while (ss_poll_frame(s, g_frame, sizeof g_frame, &len) == SS_OK) {
+    r->crc_frames = crc_add(r->crc_frames, g_frame, (unsigned)len);
+    r->frame_bytes += len;
+    ++r->frames;
+  }
+}
+
+int scan_run(scan_result* r) {
+  ss_config cfg;
+  ss_budget bud;
+  ss_instance* s;
+  ss_stats st;
+  ss_scanline_header h = {0, 0, 0, 0.0, 0};
+  unsigned k;
+  ss_status e;
+  *r = (scan_result){0};
+  ss_default_config(&cfg);
+  ss_default_budget(&bud);
+  cfg.frames = 1;
+  cfg.frame_bytes = 1024;
+  if (ss_required_bytes(&cfg, &bud) > sizeof g_arena) return r->status = 1;
+  if (ss_init(g_arena, sizeof g_arena, &cfg, &bud, &s) != SS_OK) return r->status = 2;
+  for (k = 0; k < SCAN_PROFILES; ++k) {
+    scan_c_profile(k, g_line);
+    h.sequence = k;
+    h.travel_mm = 0.25 * k;
+    h.timestamp_ns = 1000000ull * k;
+    while ((e = ss_push(s, &h, g_line, SCAN_C_POINTS)) == SS_ERR_OUTPUT_FULL) drain(s, r);
+    if (e != SS_OK) return r->status = 3;
+    drain(s, r);
+  }
+  while ((e = ss_flush(s)) == SS_ERR_OUTPUT_FULL) drain(s, r);
+  if (e != SS_OK) return r->status = 4;
+  drain(s, r);
+  ss_get_stats(s, &st);
+  r->points_in = st.points_in;
+  r->kept = st.kept_flat + st.kept_steep;
+  r->represented = st.represented;
+  r->rejected = st.rejected_nonfinite + st.rejected_outside + st.rejected_late + st.rejected_budget;
+  r->balanced = r->points_in == r->kept + r->represented + r->rejected && r->polled == r->kept;
+  return r->balanced ? 0 : (r->status = 5);
+}
+
+/* No printf on bare metal: a small writer of decimal and hex fields. */
+static unsigned put_str(char* o, unsigned at, unsigned cap, const char* s) {
+  while (*s && at + 1 < cap) o[at++] = *s++;
+  o[at] = 0;
+  return at;
+}
+static unsigned put_dec(char* o, unsigned at, unsigned cap, uint64_t v) {
+  char t[24];
+  int n = 0;
+  do {
+    t[n++] = (char)('0' + (int)(v % 10u));
+    v /= 10u;
+  } while (v);
+  while (n && at + 1 < cap) o[at++] = t[--n];
+  o[at] = 0;
+  return at;
+}
+static unsigned put_hex(char* o, unsigned at, unsigned cap, uint32_t v) {
+  int i;
+  for (i = 7; i >= 0 && at + 1 < cap; --i) o[at++] = "0123456789abcdef"[(v >> (4 * i)) & 0xFu];
+  o[at] = 0;
+  return at;
+}
+
+void scan_format(const scan_result* r, char* o, unsigned cap) {
+  unsigned a = 0;
+  a = put_str(o, a, cap, "points_in=");
+  a = put_dec(o, a, cap, r->points_in);
+  a = put_str(o, a, cap, " kept=");
+  a = put_dec(o, a, cap, r->kept);
+  a = put_str(o, a, cap, " represented=");
+  a = put_dec(o, a, cap, r->represented);
+  a = put_str(o, a, cap, " rejected=");
+  a = put_dec(o, a, cap, r->rejected);
+  a = put_str(o, a, cap, " frames=");
+  a = put_dec(o, a, cap, r->frames);
+  a = put_str(o, a, cap, " frame_bytes=");
+  a = put_dec(o, a, cap, r->frame_bytes);
+  a = put_str(o, a, cap, " crc_points=");
+  a = put_hex(o, a, cap, r->crc_points);
+  a = put_str(o, a, cap, " crc_frames=");
+  a = put_hex(o, a, cap, r->crc_frames);
+  a = put_str(o, a, cap, " balanced=");
+  a = put_dec(o, a, cap, r->balanced);
+  a = put_str(o, a, cap, " status=");
+  a = put_dec(o, a, cap, (uint64_t)r->status);
+  (void)put_str(o, a, cap, "\n");
+}

@@ -1,0 +1,23 @@
+/* The firmware's work, shared by the images and the host reference (tests/c/m7_reference.c): the
+ * embedded scan (examples/c_api/scan_c.h) through the C API, reduced points and robot-link frames
+ * polled, and a fingerprint of everything that came out. No heap, no stdio. */
+#ifndef SEAMSTREAM_SCAN_RUN_H
+#define SEAMSTREAM_SCAN_RUN_H
+
+#include <stdint.h>
+
+typedef struct {
+  uint64_t points_in, kept, represented, rejected, polled, frames, frame_bytes;
+  uint32_t crc_points; /* CRC-32C over every polled point: x, y, z (IEEE bits, little endian), class */
+  uint32_t crc_frames; /* CRC-32C over every polled frame's bytes */
+  uint32_t balanced;   /* 1: in = kept + represented + rejected, and every kept point was polled */
+  int status;          /* 0, or the step that failed */
+} scan_result;
+
+/* Runs the scan; 0 on success. */
+int scan_run(scan_result* r);
+
+/* r as one line of text (NUL-terminated) in out[0, cap), the same on every platform. */
+void scan_format(const scan_result* r, char* out, unsigned cap);
+
+#endif

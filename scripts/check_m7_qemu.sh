@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Runs the Cortex-M7 image under QEMU (machine mps2-an500, a Cortex-M7 board; semihosting for its
+# output and exit code) and checks its results against the host build of the same work on the same
+# embedded scan: points in, kept, represented, rejected, frames and their bytes, and CRC-32Cs of
+# every reduced point and every frame must be identical.
+#   scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu.elf build/bin/seamstream_m7_reference
+set -euo pipefail
+elf=${1:?seamstream_m7_qemu.elf}
+ref=${2:?seamstream_m7_reference}
+if ! command -v qemu-system-arm >/dev/null; then
+  echo "check_m7_qemu: qemu-system-arm is missing (scripts/setup.sh --cross installs it)" >&2
+  exit 1
+fi
+out=$(mktemp)
+trap 'rm -f "$out"' EXIT
+# The semihosting console goes to a file chardev (with -nographic it would share QEMU's stdio).
+timeout 300 qemu-system-arm -M mps2-an500 -display none -monitor none -serial none \
+  -chardev file,id=sh,path="$out" -semihosting-config enable=on,target=native,chardev=sh -kernel "$elf"
+m7=$(cat "$out")
+host=$("$ref")
+echo "Cortex-M7 (QEMU mps2-an500): $m7"
+echo "host build:                  $host"
+if [ "$m7" != "$host" ]; then
+  echo "check_m7_qemu: the Cortex-M7 image and the host build disagree" >&2
+  exit 1
+fi
+echo "check_m7_qemu: identical"
