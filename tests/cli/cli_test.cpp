@@ -147,7 +147,13 @@ TEST(Cli, SimThenSimplifyCarriesLabelsAndReportsRetention) {
   EXPECT_NEAR(kept / in, 0.15, 0.01);
   EXPECT_EQ(field(r.out, "points_out"), field(r.out, "kept_flat") + field(r.out, "kept_steep"));
   EXPECT_EQ(in, kept + field(r.out, "represented") + field(r.out, "total"));
-  EXPECT_GT(field(r.out, "weld_retention"), 0.3);
+  // The weld zone against the bounding-box method on the same file at the same keep rate (the
+  // issue's goal: >= 3x); measured 0.66 against 0.17.
+  const double weld = field(r.out, "weld_retention");
+  EXPECT_NEAR(weld, 0.66, 0.05);
+  const Result box = run("simplify " + scan + " " + out + ".bbox.ply --mode bbox --target-keep 0.15 --stats --quiet");
+  ASSERT_EQ(box.code, 0) << box.err;
+  EXPECT_GE(weld, 3.0 * field(box.out, "weld_retention")) << box.out;
   EXPECT_GT(field(r.out, "state_bytes"), 0);
   EXPECT_GT(field(r.out, "mpts_per_s"), 0);
   // The output is a readable cloud with class and the carried properties.
@@ -300,7 +306,11 @@ TEST(Cli, ScannerToRobotOverUdpAuthenticated) {
   EXPECT_EQ(field(rx, "accepted"), field_in(tx, "sink", "frames")) << rx;
   EXPECT_EQ(field(rx, "points"), field(tx, "points_out"));
   EXPECT_EQ(field(rx, "forged") + field(rx, "replayed") + field(rx, "key_mismatch") + field(rx, "lost"), 0);
-  EXPECT_LT(field(tx, "bytes_per_point"), 6.0);
+  // By hand from the format: each point is three LEB128 offsets of 0.01 mm quanta from its cell's
+  // minimum; at this scan's 1.7 mm cells an offset is below 1.28 mm (one byte) most of the time and
+  // two bytes otherwise, so 3..6 bytes a point plus a few bytes a cell. Measured 3.9.
+  EXPECT_GT(field(tx, "bytes_per_point"), 3.3);
+  EXPECT_LT(field(tx, "bytes_per_point"), 4.5);
   std::string err;
   auto rd = seamstream::io::CloudReader::open(robot, &err);
   ASSERT_TRUE(rd) << err;

@@ -94,11 +94,20 @@ TEST(CloudIo, ReadsTheRealCompressedMugScan) {
     zmin = std::min(zmin, static_cast<double>(p.z_mm));
     zmax = std::max(zmax, static_cast<double>(p.z_mm));
   }
-  // A table-top stereo scan: many holes, depths within a couple of metres.
-  EXPECT_GT(nan, 50000u);
-  EXPECT_LT(nan, 200000u);
-  EXPECT_GT(zmin, 0.3);
-  EXPECT_LT(zmax, 3.0);
+  // The same file through an independent reader (tests/tools/pcd_nan_count.py: its own header
+  // parser and LZF decoder, in Python): the same NaN count and the same finite depth range.
+  const std::string cmd = "python3 " + std::string(SEAMSTREAM_SOURCE_DIR) + "/tests/tools/pcd_nan_count.py " +
+                          data("table_scene_mug_stereo_textured.pcd").string();
+  std::FILE* py = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(py, nullptr);
+  unsigned long long n_py = 0, nan_py = 0;
+  double zmin_py = 0, zmax_py = 0;
+  ASSERT_EQ(std::fscanf(py, "%llu %llu %lf %lf", &n_py, &nan_py, &zmin_py, &zmax_py), 4);
+  ASSERT_EQ(::pclose(py), 0);
+  EXPECT_EQ(n_py, 307200u);
+  EXPECT_EQ(nan, nan_py);  // 97,920
+  EXPECT_EQ(zmin, static_cast<double>(static_cast<float>(zmin_py)));
+  EXPECT_EQ(zmax, static_cast<double>(static_cast<float>(zmax_py)));
 }
 
 TEST(CloudIo, ReadsTheAsciiBunny) {

@@ -14,6 +14,7 @@
 
 #include "seamstream/drivers/socketcan.hpp"
 #include "seamstream/proto/isotp.hpp"
+#include "seamstream/proto/link.hpp"
 
 namespace pi = seamstream::proto::isotp;
 namespace dr = seamstream::drivers;
@@ -52,15 +53,17 @@ struct Rig {
   explicit Rig(pi::Config c, std::size_t cap = 1 << 20) : cfg(c), link(c.fd), buf(cap) {
     tx.init(cfg, [](void* x, const pi::CanFrame& f) {
       auto* r = static_cast<Rig*>(x);
+      if (!r->link.a->write(f)) return false;  // refused (the socket is full): sent again later
       r->events.push_back({r->now, false, f});
-      return r->link.a->write(f);
+      return true;
     }, this);
     pi::Config rc = cfg;
     std::swap(rc.tx_id, rc.rx_id);
     rx.init(rc, buf.data(), buf.size(), [](void* x, const pi::CanFrame& f) {
       auto* r = static_cast<Rig*>(x);
+      if (!r->link.b->write(f)) return false;
       r->events.push_back({r->now, true, f});
-      return r->link.b->write(f);
+      return true;
     }, this,
             [](void* x, const std::uint8_t* m, std::size_t n) { static_cast<Rig*>(x)->got.emplace_back(m, m + n); }, this);
   }
@@ -441,4 +444,70 @@ TEST(IsoTp, TheDbcDescribesTheFramesOnTheWire) {
       }
     }
   }
+}
+
+// The CAN bit model of link budgets, against figures worked out by hand from ISO 11898-1's field
+// layout: a worst-case stuffed 8-byte classic frame is the textbook 135 bit times, an empty one 55.
+TEST(CanBits, FrameBitsMatchTheFieldLayoutByHand) {
+  pi::CanFrame f;
+  f.len = 8;
+  EXPECT_EQ(pi::frame_bits(f), 135u);  // 34 + 64 = 98 stuffed bits, 24 stuff, 13 trailing
+  f.len = 0;
+  EXPECT_EQ(pi::frame_bits(f), 55u);   // 34 + 8 stuff + 13
+  f.fd = true;
+  f.len = 8;
+  EXPECT_EQ(pi::frame_bits(f), 147u);  // 86 + 21 stuff; 4 + 17 CRC + 6 fixed stuff; 13
+  f.len = 20;
+  EXPECT_EQ(pi::frame_bits(f), 272u);  // 182 + 45; 4 + 21 + 7; 13
+  f.len = 64;
+  EXPECT_EQ(pi::frame_bits(f), 712u);  // 534 + 133; 4 + 21 + 7; 13
+}
+
+// The wire model bench-link and the link controller use (proto::isotp_wire_bytes) against the
+// frames the ISO-TP engine really sends and receives, flow control included.
+TEST(CanBits, TheWireModelCountsTheFramesTheEngineSends) {
+  for (const bool fd : {false, true})
+    for (const std::uint8_t bs : {0, 8})
+      for (const std::size_t n : {std::size_t{3}, std::size_t{7}, std::size_t{40}, std::size_t{100}, std::size_t{1024},
+                                  std::size_t{5000}}) {
+        pi::Config c = pi::link_config(fd);
+        c.block_size = bs;
+        Rig r(c);
+        const auto m = message(n);
+        ASSERT_TRUE(r.tx.send(m.data(), m.size(), 0));
+        r.run();
+        ASSERT_EQ(r.got.size(), 1u);
+        std::uint64_t bits = 0;
+        for (const auto& e : r.events) bits += pi::frame_bits(e.f);
+        EXPECT_DOUBLE_EQ(seamstream::proto::isotp_wire_bytes(n, fd ? 64 : 8, bs), static_cast<double>(bits) / 8.0)
+            << (fd ? "fd" : "classic") << " bs " << int(bs) << " len " << n;
+      }
+  // By hand, classic 1024 bytes: a first frame (6 bytes) and 146 consecutive frames (7 each), all
+  // padded to 8, plus one flow control: 148 frames of 135 bits.
+  EXPECT_DOUBLE_EQ(seamstream::proto::isotp_wire_bytes(1024, 8), 148.0 * 135.0 / 8.0);
+}
+
+// The link controller: in steady state it asks for the keep rate that spends the budget's headroom
+// (budget x 0.85 / (input points a second x bytes a point)), and a backlog is paid back within a
+// quarter second.
+TEST(LinkControl, SteadyStateAndBacklogByHand) {
+  seamstream::proto::LinkController ctl(400000.0);  // bytes a second
+  EXPECT_FLOAT_EQ(ctl.target(), 0.01f);             // nothing measured yet: start low
+  for (std::uint64_t t = 0; t <= 2000000000ull; t += 1000000ull) {
+    ctl.input(1000, t);          // 1 M points a second
+    ctl.output(4000, 1000);      // 4 bytes a point
+  }
+  EXPECT_NEAR(ctl.input_points_per_s(), 1e6, 1e6 * 0.03);
+  EXPECT_NEAR(ctl.bytes_per_point(), 4.0, 1e-9);
+  EXPECT_NEAR(ctl.target(), 0.85 * 400000.0 / (1e6 * 4.0), 0.003);  // 0.085
+  ctl.backlog(50000);  // 50 kB queued: 200 kB/s of the 340 go to paying it back
+  EXPECT_NEAR(ctl.target(), (0.85 * 400000.0 - 4.0 * 50000.0) / (1e6 * 4.0), 0.003);  // 0.035
+  ctl.backlog(1000000);  // more than the link can pay back: the floor, never zero or negative
+  EXPECT_GT(ctl.target(), 0.0f);
+  EXPECT_LT(ctl.target(), 1e-5f);
+  seamstream::proto::LinkController wide(1e12);  // a link far faster than the input: keep all
+  wide.input(1000, 0);
+  wide.input(1000, 100000000ull);
+  EXPECT_FLOAT_EQ(wide.target(), 1.0f);
+  EXPECT_FLOAT_EQ(seamstream::proto::LinkController(0).target(), 0.0f);  // no budget: no control
 }

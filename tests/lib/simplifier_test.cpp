@@ -210,8 +210,14 @@ TEST(Simplifier, PaperConstantsAreReachable) {
   EXPECT_FLOAT_EQ(h->stage().derived().cell_mm, 4.0f);
   EXPECT_NEAR(h->stage().derived().threshold, h->stage().derived().curvature_mean, 1e-6f);
   // With 4 mm cells and 3 mm sub-cubes (one division), a steep cell keeps one point per occupied sub-cube.
-  EXPECT_GT(h->stage().stats().cells_steep, 0u);
-  EXPECT_LT(h->stage().stats().kept_steep, h->stage().stats().cells_steep * 8);
+  const auto& st = h->stage().stats();
+  EXPECT_GT(st.cells_steep, 0u);
+  // 4 mm / 3 mm = 2 divisions a side: a steep cell keeps one point per occupied sub-cube of its 8. By
+  // hand: a plane near an axis (the plates; 0.5 degree of roll) crosses 4 of the 2 x 2 x 2, exactly
+  // 4 unless it straddles the middle; the fillet's curve crosses a few more. Measured 4.16.
+  const double per_cell = static_cast<double>(st.kept_steep) / static_cast<double>(st.cells_steep);
+  EXPECT_GE(per_cell, 3.8);
+  EXPECT_LE(per_cell, 5.0);
 }
 
 TEST(Simplifier, DerivesTheCellFromSpacing) {

@@ -12,12 +12,21 @@ std::uint8_t fd_length(std::size_t n) noexcept {
 }
 
 std::uint32_t frame_bits(const CanFrame& f, bool) noexcept {
-  // 11-bit identifier, worst-case bit stuffing (ISO 11898-1): classic 44 + 8n + floor((34 + 8n - 1) / 4);
-  // FD frames: a longer CRC (17 or 21 bits) and fixed stuff bits, ~ 68 + 8n + n/4 + 5.
+  // Bus time of one frame with an 11-bit identifier in bit times, worst-case bit stuffing, the
+  // 3-bit intermission included (ISO 11898-1 field layout).
   const std::uint32_t n = f.len;
-  if (!f.fd) return 44 + 8 * n + (34 + 8 * n - 1) / 4;
+  if (!f.fd) {
+    // SOF, id 11, RTR, IDE, r0, DLC 4, data, CRC 15: 34 + 8n bits stuffed, at worst one stuff bit
+    // every 4 after the first; then CRC delimiter, ACK slot and delimiter, EOF 7, intermission 3
+    // (13, unstuffed). 8 data bytes: 135 bits.
+    return 34 + 8 * n + (34 + 8 * n - 1) / 4 + 13;
+  }
+  // CAN FD: SOF, id 11, RRS, IDE, FDF, res, BRS, ESI, DLC 4, data: 22 + 8n bits dynamically
+  // stuffed; then the stuff count (4) and the CRC (17 up to 16 data bytes, else 21) with a fixed
+  // stuff bit before each 4 bits (6 or 7); CRC delimiter, ACK, ACK delimiter, EOF 7, intermission 3.
   const std::uint32_t crc = n > 16 ? 21 : 17;
-  return 30 + 8 * n + crc + (8 * n + crc) / 4 + 10;
+  const std::uint32_t fixed_stuff = (4 + crc + 3) / 4;
+  return 22 + 8 * n + (22 + 8 * n - 1) / 4 + 4 + crc + fixed_stuff + 1 + 1 + 1 + 7 + 3;
 }
 
 namespace {

@@ -38,26 +38,31 @@ float LinkController::target() const noexcept {
 }
 
 double isotp_wire_bytes(std::size_t len, unsigned tx_dl, unsigned block_size) noexcept {
+  // The frames proto::isotp::Sender and Receiver put on the bus with padding on (the defaults):
+  // classic frames padded to 8 bytes, CAN FD frames to at least 8 and then to a valid FD length.
   isotp::CanFrame f;
   f.fd = tx_dl > 8;
   const std::size_t dl = f.fd ? 64 : 8;
-  double bits = 0;
+  auto length = [&](std::size_t used) {
+    return f.fd ? isotp::fd_length(used < 8 ? 8 : used) : static_cast<std::uint8_t>(8);
+  };
   if (len <= 7 || (f.fd && len <= dl - 2)) {
-    f.len = f.fd ? isotp::fd_length(len + (len <= 7 ? 1 : 2)) : 8;
+    f.len = length(len + (len <= 7 ? 1 : 2));  // single frame (CAN FD: the 2-byte escape over 7)
     return isotp::frame_bits(f) / 8.0;
   }
-  const std::size_t head = len > 4095 ? 6 : 2;
+  const std::size_t head = len > 4095 ? 6 : 2;  // first frame: the 32-bit length escape over 4095
   f.len = static_cast<std::uint8_t>(dl);
-  bits += isotp::frame_bits(f);  // first frame
+  double bits = isotp::frame_bits(f);
   std::size_t left = len - (dl - head), cfs = 0;
   while (left > 0) {
     const std::size_t n = left < dl - 1 ? left : dl - 1;
-    f.len = f.fd ? isotp::fd_length(n + 1) : 8;
+    f.len = length(n + 1);
     bits += isotp::frame_bits(f);
     left -= n;
     ++cfs;
   }
-  isotp::CanFrame fc;
+  isotp::CanFrame fc;  // flow control from the receiver: one, then one a block
+  fc.fd = f.fd;
   fc.len = 8;
   const std::size_t fcs = 1 + (block_size ? (cfs - 1) / block_size : 0);
   bits += static_cast<double>(fcs) * isotp::frame_bits(fc);
