@@ -30,7 +30,7 @@ add_dependencies(seamstream_tests seamstream_rx_c_test)
 # The counting malloc replacement cannot coexist with a sanitizer's own interposition.
 if(NOT SEAMSTREAM_SANITIZE)
   add_executable(seamstream_alloc_test lib/alloc_test.cpp)
-  target_link_libraries(seamstream_alloc_test PRIVATE seamstream_sim GTest::gtest_main)
+  target_link_libraries(seamstream_alloc_test PRIVATE seamstream_sim seamstream_c seamstream_rx GTest::gtest_main)
   gtest_discover_tests(seamstream_alloc_test DISCOVERY_TIMEOUT 60)
 endif()
 

@@ -3,12 +3,18 @@
 // Built without sanitizers (they interpose malloc themselves).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <new>
 #include <vector>
 
 #include "seamstream/host/sim.hpp"
+#include "seamstream/proto/frame.hpp"
+#include "seamstream/proto/ingest.hpp"
+#include "seamstream/proto/isotp.hpp"
+#include "seamstream/proto/profile.hpp"
+#include "seamstream/proto/reassembler.hpp"
 #include "seamstream/simplifier.hpp"
 
 extern "C" void* __libc_malloc(std::size_t);
@@ -67,35 +73,273 @@ TEST(ZeroAllocation, CountersWork) {
   EXPECT_EQ(g_allocs.load(), 2) << "the counting replacements are not in effect";
 }
 
+namespace {
+// Streams a scan through a stage of `cfg` with the counters armed around create, push and flush.
+void stream_armed(const ss::Config& cfg, float length_mm, const char* what) {
+  ss::SimConfig sc;
+  sc.length_mm = length_mm;
+  ss::ProfileSim sim(sc);
+  ss::Budget bud;
+  std::vector<unsigned char> raw(ss::Simplifier::required_bytes(cfg, bud) + 16);
+  std::vector<ss::Point> buf(sim.max_points());
+  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+  std::uint64_t kept = 0;
+  ss::Status st;
+  g_allocs = 0;
+  g_armed = true;
+  ss::Simplifier* s = ss::Simplifier::create(cfg, bud, arena, raw.size() - 16, sink, &kept, &st);
+  ss::Scanline l;
+  std::uint64_t in = 0;
+  while (s && sim.next(buf.data(), &l)) {
+    (void)s->push(l);
+    in += l.count;
+  }
+  if (s) (void)s->flush();
+  g_armed = false;
+  ASSERT_NE(s, nullptr) << what;
+  EXPECT_EQ(g_allocs.load(), 0) << what << ": the stage allocated";
+  EXPECT_GT(kept, 0u) << what;
+  EXPECT_TRUE(s->stats().balanced()) << what;
+  EXPECT_GE(in, length_mm >= 160.0f ? 1000000u : 1u) << what;
+}
+}  // namespace
+
 TEST(ZeroAllocation, StreamingAMillionPointsAllocatesNothing) {
-  for (ss::Mode mode : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kCurvatureSampling}) {
-    ss::SimConfig sc;
-    sc.length_mm = 160.0f;  // 2 sensors x 800 points x 641 profiles = 1.03 M points
-    ss::ProfileSim sim(sc);
+  for (ss::Mode mode : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
+                        ss::Mode::kCurvatureSampling}) {
     ss::Config cfg;
     cfg.mode = mode;
     cfg.target_keep = 0.15f;
-    ss::Budget bud;
-    std::vector<unsigned char> raw(ss::Simplifier::required_bytes(cfg, bud) + 16);
-    std::vector<ss::Point> buf(sim.max_points());
-    void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
-    std::uint64_t kept = 0;
-    ss::Status st;
-    g_allocs = 0;
-    g_armed = true;
-    ss::Simplifier* s = ss::Simplifier::create(cfg, bud, arena, raw.size() - 16, sink, &kept, &st);
-    ss::Scanline l;
-    std::uint64_t in = 0;
-    while (s && sim.next(buf.data(), &l)) {
-      (void)s->push(l);
-      in += l.count;
-    }
-    if (s) (void)s->flush();
-    g_armed = false;
-    ASSERT_NE(s, nullptr);
-    EXPECT_GE(in, 1000000u);
-    EXPECT_EQ(g_allocs.load(), 0) << ss::mode_name(mode) << ": the stage allocated";
-    EXPECT_GT(kept, 0u);
-    EXPECT_TRUE(s->stats().balanced());
+    stream_armed(cfg, 160.0f, ss::mode_name(mode));  // 2 sensors x 800 points x 641 profiles = 1.03 M points
   }
+}
+
+// Every other road through the stage: no target, the other dilations, the paper's mean threshold,
+// no floor, given cell and sub-cube sides, a latency bound, the sparse (neighbourhood) fits.
+TEST(ZeroAllocation, EveryOptionOfTheStageAllocatesNothing) {
+  ss::Config c;
+  stream_armed(c, 40.0f, "defaults, no target");
+  c.dilate = ss::Dilate::kFull;
+  stream_armed(c, 40.0f, "dilate full");
+  c.dilate = ss::Dilate::kNone;
+  c.threshold_mode = ss::ThresholdMode::kMean;
+  c.cell_floor = false;
+  stream_armed(c, 40.0f, "dilate none, mean threshold, no floor");
+  ss::Config p;
+  p.cell_mm = 4.0f;
+  p.sub_mm = 3.0f;
+  p.max_cell_age_points = 20000;
+  p.target_keep = 0.147f;
+  stream_armed(p, 40.0f, "paper constants, latency bound");
+}
+
+extern "C" {
+#include "seamstream/seamstream.h"
+#include "seamstream/seamstream_rx.h"
+}
+
+// The C ABI, scanner side with frames on and the robot side decoding them: from ss_init and
+// ss_rx_init on, nothing allocates.
+TEST(ZeroAllocation, TheCApiBothSidesAllocateNothing) {
+  ss_config cfg;
+  ss_budget bud;
+  ss_default_config(&cfg);
+  ss_default_budget(&bud);
+  cfg.frames = 1;
+  cfg.target_keep = 0.15f;
+  std::vector<unsigned char> raw(ss_required_bytes(&cfg, &bud) + 16);
+  void* mem = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+  static unsigned char rx_mem[SS_RX_MEMORY_BYTES] __attribute__((aligned(16)));
+  ss::SimConfig sc;
+  sc.length_mm = 30.0f;
+  ss::ProfileSim sim(sc);
+  std::vector<ss::Point> buf(sim.max_points());
+  std::vector<ss_point> line(sim.max_points());
+  std::vector<ss_out_point> out(256);
+  std::vector<std::uint8_t> frame(65536);
+  std::uint64_t polled = 0, frames = 0, rx_points = 0;
+  ss_instance* s = nullptr;
+  ss_rx* rx = nullptr;
+  g_allocs = 0;
+  g_armed = true;
+  ASSERT_EQ(ss_init(mem, raw.size() - 16, &cfg, &bud, &s), SS_OK);
+  ASSERT_EQ(ss_rx_init(rx_mem, sizeof rx_mem, nullptr, [](void* c, const ss_rx_point*, size_t n, uint32_t) {
+              *static_cast<std::uint64_t*>(c) += n;
+            }, &rx_points, &rx), SS_RX_OK);
+  ss::Scanline l;
+  ss_scanline_header h{0, 0, 0, 0.0, 0};
+  auto drain = [&] {
+    size_t n, len;
+    while ((n = ss_poll_points(s, out.data(), out.size())) != 0) polled += n;
+    while (ss_poll_frame(s, frame.data(), frame.size(), &len) == SS_OK) {
+      ++frames;
+      (void)ss_rx_frame(rx, frame.data(), len);
+    }
+  };
+  while (sim.next(buf.data(), &l)) {
+    for (std::size_t i = 0; i < l.count; ++i)
+      line[i] = ss_point{buf[i].x_mm, buf[i].y_mm, buf[i].z_mm, buf[i].intensity, buf[i].tag};
+    h.sequence = l.header.sequence;
+    while (ss_push(s, &h, line.data(), l.count) == SS_ERR_OUTPUT_FULL) drain();
+    drain();
+  }
+  while (ss_flush(s) == SS_ERR_OUTPUT_FULL) drain();
+  drain();
+  g_armed = false;
+  EXPECT_EQ(g_allocs.load(), 0) << "the C ABI allocated";
+  EXPECT_GT(frames, 0u);
+  EXPECT_EQ(rx_points, polled);  // every kept point came back through the robot side
+}
+
+namespace {
+void stand_in_mac(void*, const std::uint8_t* d, std::size_t n, std::uint64_t fv, std::uint8_t out[8]) {
+  std::uint64_t h = fv ^ 0x9E3779B97F4A7C15ull;
+  for (std::size_t i = 0; i < n; ++i) h = (h ^ d[i]) * 0x100000001B3ull;
+  for (int i = 0; i < 8; ++i) out[i] = static_cast<std::uint8_t>(h >> (8 * i));
+}
+}  // namespace
+
+// The protocols: SSPF packets through ingest and reassembly, the robot-link encoder with a MAC,
+// every frame over ISO-TP (sender and receiver, flow control in blocks) into an authenticating
+// receiver. Packets are encoded before the counters are armed; everything after allocates nothing.
+TEST(ZeroAllocation, IngestFramesAndIsoTpAllocateNothing) {
+  namespace pr = ss::proto;
+  namespace fr = ss::proto::frame;
+  namespace it = ss::proto::isotp;
+  ss::SimConfig sc;
+  sc.length_mm = 20.0f;
+  ss::ProfileSim sim(sc);
+  std::vector<ss::Point> buf(sim.max_points());
+  std::vector<std::vector<std::uint8_t>> packets;
+  ss::Scanline l;
+  std::uint32_t seq[2] = {0, 0};
+  while (sim.next(buf.data(), &l)) {
+    pr::ProfileHeader h;
+    h.encoding = pr::Encoding::kXyzMicrometre;
+    h.sensor_id = static_cast<std::uint16_t>(l.header.sensor_id);
+    h.sequence = seq[l.header.sensor_id & 1]++;
+    h.travel_um = static_cast<std::int64_t>(l.header.travel_mm * 1000.0);
+    h.point_count = static_cast<std::uint32_t>(l.count);
+    const std::size_t per = pr::points_per_datagram(h.encoding, h.flags);
+    h.frag_count = static_cast<std::uint16_t>((l.count + per - 1) / per);
+    for (std::uint16_t f = 0; f < h.frag_count; ++f) {
+      h.frag_index = f;
+      h.first_point = static_cast<std::uint32_t>(f * per);
+      h.frag_points = static_cast<std::uint16_t>(std::min(per, l.count - f * per));
+      std::vector<std::uint8_t> d(pr::kMaxDatagram);
+      d.resize(pr::encode_packet(h, l.points + h.first_point, d.data(), d.size()));
+      packets.push_back(std::move(d));
+    }
+  }
+  struct World {
+    ss::Simplifier* stage = nullptr;
+    fr::Encoder enc;
+    it::Sender tx;
+    it::Receiver rx;
+    fr::Receiver robot;
+    std::vector<it::CanFrame> to_robot, to_scanner;  // reserved up front
+    std::uint64_t frames = 0, lost = 0, robot_points = 0, now = 0;
+    std::vector<std::uint8_t> pending;  // the frame on its way (the sender reads it until done)
+    std::vector<std::vector<std::uint8_t>> queue;
+    std::size_t qhead = 0, qcount = 0;
+  } w;
+  fr::Mac mac;
+  mac.compute = &stand_in_mac;
+  mac.key_check = 0x4242;
+  fr::EncoderConfig ec;
+  ec.mac = &mac;
+  ec.scan_id = 3;
+  ec.max_frame_bytes = 1024;
+  it::Config ic = it::link_config(false);
+  ic.block_size = 8;
+  it::Config rc = ic;
+  std::swap(rc.tx_id, rc.rx_id);
+  std::vector<std::uint8_t> rx_buf(4096);
+  w.to_robot.reserve(4096);
+  w.to_scanner.reserve(4096);
+  w.queue.assign(4096, std::vector<std::uint8_t>(1100));
+  std::vector<std::size_t> qlen(4096);
+  ss::Config cfg;
+  cfg.target_keep = 0.2f;
+  ss::Budget bud;
+  std::vector<unsigned char> raw(ss::Simplifier::required_bytes(cfg, bud) + 16);
+  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+  pr::ReassemblyConfig rcfg;
+  std::vector<unsigned char> rmem(pr::Reassembler::required_bytes(rcfg) + 16);
+  void* rarena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(rmem.data()) + 15) / 16 * 16);
+  struct Q {
+    World* w;
+    std::vector<std::size_t>* len;
+  } q{&w, &qlen};
+  g_allocs = 0;
+  g_armed = true;
+  ASSERT_TRUE(w.enc.init(ec, [](void* c, const std::uint8_t* f, std::size_t n) {
+    auto* x = static_cast<Q*>(c);
+    const std::size_t i = (x->w->qhead + x->w->qcount) % x->w->queue.size();
+    std::copy(f, f + n, x->w->queue[i].begin());
+    (*x->len)[i] = n;
+    ++x->w->qcount;
+    ++x->w->frames;
+  }, &q));
+  w.robot.init(&mac, [](void* c, const fr::FrameHeader&, const ss::Point*, std::size_t n, ss::PointClass) {
+    static_cast<World*>(c)->robot_points += n;
+  }, &w);
+  w.tx.init(ic, [](void* c, const it::CanFrame& f) {
+    static_cast<World*>(c)->to_robot.push_back(f);
+    return true;
+  }, &w);
+  w.rx.init(rc, rx_buf.data(), rx_buf.size(), [](void* c, const it::CanFrame& f) {
+    static_cast<World*>(c)->to_scanner.push_back(f);
+    return true;
+  }, &w, [](void* c, const std::uint8_t* m, std::size_t n) { (void)static_cast<World*>(c)->robot.receive(m, n); }, &w);
+  std::uint64_t kept = 0;
+  struct Emit {
+    World* w;
+    std::uint64_t* kept;
+  } em{&w, &kept};
+  ss::Status st;
+  w.stage = ss::Simplifier::create(cfg, bud, arena, raw.size() - 16, [](void* c, const ss::Point* p, std::size_t n,
+                                                                         const ss::CellInfo& cell) {
+    auto* e = static_cast<Emit*>(c);
+    *e->kept += n;
+    e->w->enc.add_cell(p, n, cell.cls, 0, 0);
+  }, &em, &st);
+  ASSERT_NE(w.stage, nullptr);
+  pr::Reassembler* re = pr::Reassembler::create(rcfg, rarena, rmem.size() - 16, [](void* c, const ss::Scanline& sl) {
+    (void)static_cast<World*>(c)->stage->push(sl);
+  }, &w);
+  ASSERT_NE(re, nullptr);
+  pr::Ingest ingest(re, pr::Endpoint{});
+  // The link: one frame at a time over ISO-TP, frames moved both ways until the message is through.
+  auto pump = [&] {
+    while (w.qcount != 0) {
+      const std::size_t i = w.qhead;
+      if (!w.tx.send(w.queue[i].data(), qlen[i], w.now)) break;
+      for (int round = 0; round < 100000 && (w.tx.busy() || !w.to_robot.empty()); ++round) {
+        w.tx.poll(w.now);
+        for (const auto& f : w.to_robot) w.rx.on_frame(f, w.now);
+        w.to_robot.clear();
+        for (const auto& f : w.to_scanner) w.tx.on_frame(f, w.now);
+        w.to_scanner.clear();
+        w.now += 100;
+      }
+      w.qhead = (w.qhead + 1) % w.queue.size();
+      --w.qcount;
+    }
+  };
+  std::uint64_t t = 0;
+  for (const auto& d : packets) {
+    ingest.datagram(0x7F000001, 5000, d.data(), d.size(), t += 100000);
+    pump();
+  }
+  ingest.flush();
+  (void)w.stage->flush();
+  w.enc.flush();
+  pump();
+  g_armed = false;
+  EXPECT_EQ(g_allocs.load(), 0) << "a protocol path allocated";
+  EXPECT_GT(w.frames, 5u);
+  EXPECT_EQ(w.robot.stats().accepted, w.frames);
+  EXPECT_EQ(w.robot_points, kept);
+  EXPECT_TRUE(w.stage->stats().balanced());
 }
