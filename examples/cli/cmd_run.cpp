@@ -57,7 +57,20 @@ struct Pipeline {
     x->out.insert(x->out.end(), p, p + n);
     x->cls.insert(x->cls.end(), n, static_cast<std::uint8_t>(cell.cls));
   }
+  std::unique_ptr<ss::io::CloudWriter> raw;  // --raw-out: every decoded point, before the core
+  std::vector<unsigned char> raw_ex;
+  void write_raw(const ss::Scanline& l) {
+    raw_ex.resize(l.count * 12);
+    for (std::size_t i = 0; i < l.count; ++i) {
+      const std::uint32_t line = l.header.sequence;
+      std::memcpy(raw_ex.data() + i * 12, &l.points[i].intensity, 4);
+      std::memcpy(raw_ex.data() + i * 12 + 4, &l.points[i].tag, 4);
+      std::memcpy(raw_ex.data() + i * 12 + 8, &line, 4);
+    }
+    if (!raw->write(l.points, nullptr, raw_ex.data(), l.count, &err)) failed = true;
+  }
   void push(const ss::Scanline& l) {
+    if (raw && !failed) write_raw(l);
     line_ts = l.header.timestamp_ns;
     if (ctl) {
       ctl->input(l.count, mono_ns());
@@ -112,7 +125,7 @@ namespace {
 struct RunOptions {
   ListenOptions listen;
   StageOptions stage;
-  std::string out, scanner, sink, key, state;
+  std::string out, raw_out, scanner, sink, key, state;
   bool insecure = false;
   double speed = 1, budget_bps = 0, quantum_mm = 0.01;
   std::uint32_t ring = 4096, ring_points = 2048, frame_bytes = 0, queue = 256;
@@ -419,6 +432,12 @@ int run(const RunOptions& o) {
     pl.writer = ss::io::CloudWriter::create(o.out, {{"intensity", {'F', 4}, 0}, {"tag", {'U', 4}, 4}}, &err);
     if (!pl.writer) die(err, 1);
   }
+  if (!o.raw_out.empty()) {
+    // The decoded cloud as it reached the core, one scanline property per line (simplify reads it back).
+    pl.raw = ss::io::CloudWriter::create(o.raw_out, {{"intensity", {'F', 4}, 0}, {"tag", {'U', 4}, 4}, {"scanline", {'U', 4}, 8}},
+                                         &err, false);
+    if (!pl.raw) die(err, 1);
+  }
   RobotLink link;
   open_link(o, pl, link);
   pl.travel_axis = cfg.travel_axis;
@@ -441,6 +460,7 @@ int run(const RunOptions& o) {
   if (link.enc) extra["sink"] = close_link(link, pl);
   if (pl.failed) die(pl.err, 1);
   if (pl.writer && !pl.writer->close(&err)) die(err, 1);
+  if (pl.raw && !pl.raw->close(&err)) die(err, 1);
   if (!pl.stage->stats().balanced()) die("internal error: the counters do not add up", 3);
   if (o.stats) print_stats_json(stdout, pl.stage->stats(), pl.stage->derived(), cfg, pl.seconds, pl.stage->state_bytes(), extra);
   return 0;
@@ -453,6 +473,7 @@ Command add_run(CLI::App& app) {
   add_listen_options(c, &o->listen, "udp://ADDR:PORT, pcap:FILE or file:CLOUD");
   add_stage_options(c, &o->stage);
   c->add_option("--out", o->out, "the reduced cloud (.ply or .pcd)");
+  c->add_option("--raw-out", o->raw_out, "every decoded point as it reached the core (.ply or .pcd; udp:// and pcap:)");
   c->add_flag("--stats", o->stats, "the counters (the driver's too) as JSON on stdout");
   c->add_flag("--quiet", o->quiet, "no progress line");
   c->add_option("--speed", o->speed, "replay pace, times the recorded timing; 0: as fast as possible")

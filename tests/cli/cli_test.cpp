@@ -250,13 +250,34 @@ TEST(Cli, RunReplaysADamagedCaptureWithItsCounters) {
 }
 
 TEST(Cli, RunDecodesTheVelodyneCapture) {
-  const Result r = run("run --source pcap:" + data("velodyne_vlp16.pcap") + " --speed 0 --stats --cell-mm 50");
+  const std::string raw = (tmpdir() / "vlp_raw.ply").string();
+  const Result r = run("run --source pcap:" + data("velodyne_vlp16.pcap") + " --speed 0 --stats --cell-mm 50 --raw-out " + raw);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(field(r.out, "vlp16_packets"), 84);
   EXPECT_EQ(field(r.out, "position_packets"), 16);
   EXPECT_EQ(field(r.out, "scanlines"), 84 * 24);
   EXPECT_EQ(field(r.out, "points_in"), 84 * 24 * 16);
   EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos);
+  // --raw-out: the unreduced decoded cloud, every return in order, against the manual's decoder.
+  std::string err;
+  auto rd = seamstream::io::CloudReader::open(raw, &err);
+  ASSERT_TRUE(rd) << err;
+  EXPECT_EQ(rd->info().points, 84u * 24u * 16u);
+  std::FILE* py = ::popen(("python3 " + std::string(SEAMSTREAM_SOURCE_DIR) + "/tests/tools/vlp16_decode.py " +
+                           data("velodyne_vlp16.pcap")).c_str(), "r");
+  ASSERT_NE(py, nullptr);
+  std::vector<seamstream::Point> p(1);
+  std::vector<unsigned char> ex(rd->info().extras_stride);
+  char xs[32], ys[32], zs[32];
+  int refl = 0;
+  std::size_t same = 0, n = 0;
+  while (rd->read(p.data(), ex.data(), 1, &err) == 1 && std::fscanf(py, "%31s %31s %31s %d", xs, ys, zs, &refl) == 4) {
+    ++n;
+    same += std::string(xs) == "nan" ? std::isnan(p[0].x_mm) : std::fabs(p[0].x_mm - std::atof(xs)) < 0.05;
+  }
+  ::pclose(py);
+  EXPECT_EQ(n, 84u * 24u * 16u);
+  EXPECT_EQ(same, n);
 }
 
 TEST(Cli, EmulatorRecorderAndLiveReceiverOverLoopback) {

@@ -4,7 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "seamstream/drivers/pcap_io.hpp"
@@ -121,8 +124,103 @@ TEST(Vlp16, RealCaptureDecodesWithVlp16Geometry) {
   std::size_t even = 0;
   for (double s : steps) even += std::fabs(s - median) < 0.05;
   EXPECT_GT(even, steps.size() * 95 / 100);
+  // Every return against an independent decoder written from the VLP-16 manual in Python
+  // (tests/tools/vlp16_decode.py): the same points to float precision (about 1e-7 of the range),
+  // the same reflectivity. The digest only guards against change; this guards correctness.
+  const std::string cmd = "python3 " + std::string(SEAMSTREAM_SOURCE_DIR) + "/tests/tools/vlp16_decode.py " + path;
+  std::FILE* py = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(py, nullptr);
+  std::size_t n = 0, differ = 0;
+  char xs[32], ys[32], zs[32];
+  int refl = 0;
+  for (const auto& line : dec.lines)
+    for (const Point& p : line) {
+      ASSERT_EQ(std::fscanf(py, "%31s %31s %31s %d", xs, ys, zs, &refl), 4) << "the manual's decoder ended at return " << n;
+      ++n;
+      EXPECT_EQ(static_cast<int>(p.intensity), refl);
+      if (std::string(xs) == "nan") {
+        differ += !std::isnan(p.x_mm);
+        continue;
+      }
+      const double x = std::atof(xs), y = std::atof(ys), z = std::atof(zs);
+      const double tol = 1e-4 + 2e-7 * std::sqrt(x * x + y * y + z * z);  // the printed 0.1 um and float32 rounding
+      differ += std::fabs(p.x_mm - x) > tol || std::fabs(p.y_mm - y) > tol || std::fabs(p.z_mm - z) > tol;
+    }
+  EXPECT_EQ(std::fscanf(py, "%31s", xs), EOF);
+  ::pclose(py);
+  EXPECT_EQ(n, 84u * 24u * 16u);
+  EXPECT_EQ(differ, 0u);
   // Golden digest of every decoded point at micrometre resolution.
   EXPECT_EQ(dec.digest, 0x1539ad642343fd33ull) << std::hex << dec.digest;
+}
+
+namespace {
+void put_block(std::vector<std::uint8_t>& p, int b, std::uint16_t az) {
+  p[100 * b] = 0xFF;
+  p[100 * b + 1] = 0xEE;
+  p[100 * b + 2] = static_cast<std::uint8_t>(az);
+  p[100 * b + 3] = static_cast<std::uint8_t>(az >> 8);
+}
+void put_return(std::vector<std::uint8_t>& p, int b, int k, std::uint16_t dist, std::uint8_t refl) {
+  std::uint8_t* r = p.data() + 100 * b + 4 + 3 * k;
+  r[0] = static_cast<std::uint8_t>(dist);
+  r[1] = static_cast<std::uint8_t>(dist >> 8);
+  r[2] = refl;
+}
+}  // namespace
+
+// Dual-return packets (mode 0x39; ignored before, up to 0.49 m off): blocks in pairs of the same
+// firings. A packet built by hand from the manual's layout, its points worked out by hand.
+TEST(Vlp16, DualReturnPacketsPairTheirBlocks) {
+  std::vector<std::uint8_t> p(vlp::kPacketBytes, 0);
+  for (int b = 0; b < 12; ++b) put_block(p, b, static_cast<std::uint16_t>(9000 + 40 * (b / 2)));  // 90.00, 90.40, ... degrees
+  // Laser 0 (-15 degrees), first sequence of pair 0: last return 10 m (block 0), strongest 8 m (block 1).
+  put_return(p, 0, 0, 5000, 20);
+  put_return(p, 1, 0, 4000, 200);
+  // Laser 1 (+1 degree), same firing in both blocks: one return only.
+  put_return(p, 0, 1, 2500, 50);
+  put_return(p, 1, 1, 2500, 50);
+  // Laser 15 of the second sequence of pair 0: 4 m, fired 55.296 + 15 x 2.304 = 89.856 us in.
+  put_return(p, 0, 31, 2000, 9);
+  put_return(p, 1, 31, 2000, 9);
+  p[1204] = vlp::kReturnDual;
+  p[1205] = 0x22;
+  struct Got {
+    std::vector<std::vector<Point>> lines;
+  } got;
+  std::uint32_t seq = 0;
+  ASSERT_EQ(vlp::decode(p.data(), p.size(), &seq, nullptr,
+                        [](void* c, const Scanline& l) { static_cast<Got*>(c)->lines.emplace_back(l.points, l.points + l.count); },
+                        &got),
+            vlp::Result::kOk);
+  ASSERT_EQ(got.lines.size(), 12u);  // 6 pairs x 2 sequences
+  EXPECT_EQ(seq, 12u);
+  const auto& l0 = got.lines[0];
+  ASSERT_EQ(l0.size(), 17u);  // 16 last returns and one distinct strongest (laser 0)
+  auto near = [](double a, double b) { return std::fabs(a - b) < 0.01; };
+  // Laser 0 at t = 0: azimuth 90 degrees exactly. 10 m: x = 10000 cos 15 = 9659.258, y = 0, z = -2588.190.
+  EXPECT_TRUE(near(l0[0].x_mm, 9659.258) && near(l0[0].y_mm, 0.0) && near(l0[0].z_mm, -2588.190))
+      << l0[0].x_mm << " " << l0[0].y_mm << " " << l0[0].z_mm;
+  EXPECT_EQ(l0[0].tag, 0u);
+  EXPECT_EQ(l0[0].intensity, 20.0f);
+  // The strongest return of the same firing: 8 m, tag 16.
+  EXPECT_TRUE(near(l0[1].x_mm, 7727.407) && near(l0[1].z_mm, -2070.552)) << l0[1].x_mm << " " << l0[1].z_mm;
+  EXPECT_EQ(l0[1].tag, 16u);
+  EXPECT_EQ(l0[1].intensity, 200.0f);
+  // Laser 1 (one return): 5 m at azimuth 90 + 0.40 x 2.304 / 110.592 = 90.00833 degrees:
+  // x = 5000 cos 1 sin 90.00833 = 4999.238, y = 5000 cos 1 cos 90.00833 = -0.727, z = 5000 sin 1 = 87.262.
+  EXPECT_TRUE(near(l0[2].x_mm, 4999.238) && near(l0[2].y_mm, -0.727) && near(l0[2].z_mm, 87.262))
+      << l0[2].x_mm << " " << l0[2].y_mm << " " << l0[2].z_mm;
+  EXPECT_EQ(l0[2].tag, 1u);
+  // Sequence 2 (the pair's second), laser 15 (+15 degrees) at 90 + 0.40 x 89.856 / 110.592 = 90.325 degrees:
+  // x = 4000 cos 15 sin 90.325 = 3863.641, y = 4000 cos 15 cos 90.325 = -21.916, z = 4000 sin 15 = 1035.276.
+  const auto& l1 = got.lines[1];
+  ASSERT_EQ(l1.size(), 16u);
+  EXPECT_TRUE(near(l1[15].x_mm, 3863.641) && near(l1[15].y_mm, -21.916) && near(l1[15].z_mm, 1035.276))
+      << l1[15].x_mm << " " << l1[15].y_mm << " " << l1[15].z_mm;
+  // Paired blocks that disagree on the azimuth are refused.
+  put_block(p, 3, 9999);
+  EXPECT_EQ(vlp::decode(p.data(), p.size(), &seq, nullptr, nullptr, nullptr), vlp::Result::kBadDualPair);
 }
 
 TEST(Vlp16, BadPacketsAreRefused) {

@@ -21,7 +21,15 @@ inline constexpr std::uint16_t kPositionPort = 8308;
 /// Elevation of laser i, degrees (the firing order).
 inline constexpr int kElevationDeg[kLasers] = {-15, 1, -13, 3, -11, 5, -9, 7, -7, 9, -5, 11, -3, 13, -1, 15};
 
-enum class Result : std::uint8_t { kOk = 0, kBadLength, kBadFlag, kBadAzimuth };
+enum class Result : std::uint8_t {
+  kOk = 0,
+  kBadLength,
+  kBadFlag,
+  kBadAzimuth,
+  kBadDualPair,  ///< dual-return packet whose paired blocks disagree on the azimuth
+};
+
+inline constexpr std::uint8_t kReturnStrongest = 0x37, kReturnLast = 0x38, kReturnDual = 0x39;
 
 struct PacketInfo {
   std::uint32_t timestamp_us = 0;  ///< microseconds past the hour
@@ -32,9 +40,12 @@ struct PacketInfo {
 
 /// Receives one firing sequence: 16 points (NaN for no return), tag = laser id, intensity =
 /// reflectivity, header.travel_mm = the sequence's azimuth in degrees (the scanner's 'travel').
+/// Dual-return packets (return mode 0x39): each sequence carries every laser's last return (tag =
+/// laser id) and, where it differs, its strongest or second-strongest one (tag = 16 + laser id),
+/// up to 32 points; a packet holds 12 sequences instead of 24.
 using SequenceFn = void (*)(void* ctx, const Scanline& line);
 
-/// Decodes one data packet into 24 firing sequences. `sequence` numbers them across packets.
+/// Decodes one data packet into 24 firing sequences (12 in dual-return mode). `sequence` numbers them across packets.
 /// Cost: O(1) (384 returns), no allocation.
 Result decode(const std::uint8_t* payload, std::size_t len, std::uint32_t* sequence, PacketInfo* info,
               SequenceFn fn, void* ctx) noexcept;
