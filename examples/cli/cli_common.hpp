@@ -118,6 +118,10 @@ struct SimplifyOptions {
   StageOptions stage;
   double slice_mm = 0;
   bool stats = false, quiet = false;
+  /// run --source file: --sink: every finished cell also goes here (in millimetres), and finish()
+  /// runs at the end, before the counters are printed; its JSON object is added to them.
+  std::function<void(const ss::Point*, std::size_t, const ss::CellInfo&)> also_emit;
+  std::function<nlohmann::json()> finish;
 };
 int simplify_file(const SimplifyOptions& o);
 

@@ -403,20 +403,43 @@ nlohmann::json close_link(RobotLink& link, Pipeline& pl) {
           {"latency_us", {{"p50", lat.quantile(0.5)}, {"p99", lat.quantile(0.99)}, {"max", lat.max()}}}};
 }
 
+// A cloud file (anything simplify reads), with --out as OUT; with --sink its cells also go to the
+// robot. A file has no deadline, so the link sets the pace: when the sink's queue is full the
+// reader waits for it (with --budget-bps, at the budget) and nothing is dropped.
+int run_file(const RunOptions& o) {
+  SimplifyOptions so;
+  so.in = o.listen.source.substr(5);
+  so.out = o.out.empty() ? "/dev/null" : o.out;
+  so.stage = o.stage;
+  so.stats = o.stats;
+  so.quiet = o.quiet;
+  if (!o.raw_out.empty()) die("--raw-out goes with udp:// and pcap: (a file is its own raw cloud)");
+  Pipeline pl;
+  RobotLink link;
+  open_link(o, pl, link);
+  if (!link.enc) return simplify_file(so);
+  pl.travel_axis = so.stage.c.travel_axis;
+  so.also_emit = [&](const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
+    pl.enc->add_cell(p, n, cell.cls, mono_ns(), pl.travel_axis);
+    for (;;) {
+      pl.sink->pump(mono_ns());
+      if (pl.sink->queued() + 1 < o.queue) break;
+      std::this_thread::sleep_for(std::chrono::microseconds(200));  // the link's pace, not a race
+    }
+    if (pl.failed) die(pl.err, 1);
+  };
+  so.finish = [&] {
+    nlohmann::json extra;
+    extra["sink"] = close_link(link, pl);
+    if (pl.failed) die(pl.err, 1);
+    return extra;
+  };
+  return simplify_file(so);
+}
+
 int run(const RunOptions& o) {
   const std::string& src = o.listen.source;
-  if (src.rfind("file:", 0) == 0) {
-    // Any cloud simplify reads: the same path, with --out as OUT.
-    if (!o.sink.empty() || !o.key.empty() || o.budget_bps > 0)
-      die("run --source file: writes a file only: --sink, --key and --budget-bps need udp:// or pcap: input");
-    SimplifyOptions so;
-    so.in = src.substr(5);
-    so.out = o.out.empty() ? "/dev/null" : o.out;
-    so.stage = o.stage;
-    so.stats = o.stats;
-    so.quiet = o.quiet;
-    return simplify_file(so);
-  }
+  if (src.rfind("file:", 0) == 0) return run_file(o);
   ss::Config cfg = o.stage.config();
   if (o.budget_bps > 0) {
     // A link budget is hard: the weld first, and below one point per cell the plate may thin out.

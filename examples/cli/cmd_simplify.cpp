@@ -46,8 +46,10 @@ struct Output {
   std::uint64_t weld_in = 0, weld_kept = 0;
   Picture* picture = nullptr;
 
+  const SimplifyOptions* opts = nullptr;
   static void on_emit(void* ctx, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
     auto* o = static_cast<Output*>(ctx);
+    if (o->opts->also_emit) o->opts->also_emit(p, n, cell);
     o->pts.insert(o->pts.end(), p, p + n);
     o->cls.insert(o->cls.end(), n, static_cast<std::uint8_t>(cell.cls));
   }
@@ -300,9 +302,11 @@ bool stream_lines(Input& in, ss::Config& cfg, const ss::Budget& bud, Choice& ch,
   return true;
 }
 
-void print_stats(const Pipeline& pl, const ss::Config& cfg, const ss::io::CloudInfo& info, const Output& out, const Choice& ch) {
+void print_stats(const Pipeline& pl, const ss::Config& cfg, const ss::io::CloudInfo& info, const Output& out, const Choice& ch,
+                 const nlohmann::json& extra) {
   const ss::Simplifier& st = pl.harness->stage();
   nlohmann::json j = stats_json(st.stats(), st.derived(), cfg, pl.seconds, st.state_bytes());
+  if (extra.is_object()) j.update(extra);
   j["input_format"] = ss::io::format_name(info.format);
   j["travel_axis"] = axis_name(ch.axis);
   j["travel_axis_source"] = ch.source;
@@ -344,6 +348,7 @@ int simplify_file(const SimplifyOptions& o) {
   if (!in.reader) die(err, 1);
   const ss::io::CloudInfo& info = in.reader->info();
   Output out;
+  out.opts = &o;
   out.info = in.info = &info;
   in.out = &out;
   in.to_mm = o.units == "m" ? 1000.0f : 1.0f;
@@ -404,7 +409,8 @@ int simplify_file(const SimplifyOptions& o) {
   if (!s.balanced()) die("internal error: the counters do not add up", 3);
   warn_on_loss(s, o.in, std::string(ch.slice ? "slices" : "scanlines") + " along " + axis_name(ch.axis));
   warn_on_floor(s, cfg.target_keep, o.in);
-  if (o.stats) print_stats(pl, cfg, info, out, ch);
+  const nlohmann::json extra = o.finish ? o.finish() : nlohmann::json();
+  if (o.stats) print_stats(pl, cfg, info, out, ch, extra);
   return 0;
 }
 

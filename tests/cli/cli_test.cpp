@@ -204,6 +204,13 @@ TEST(Cli, UnstructuredCloudIsSliced) {
   EXPECT_EQ(field(r.out, "points_in"), 397);
   EXPECT_GT(field(r.out, "scanlines"), 5);
   EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos);
+  // A cloud of exactly one point and no scanline property used to never finish.
+  const std::string one = (tmpdir() / "one.xyz").string();
+  std::ofstream(one) << "1 2 3\n";
+  const Result o = run("simplify " + one + " " + out + " --stats --quiet");
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_EQ(field(o.out, "points_in"), 1);
+  EXPECT_EQ(field(o.out, "points_out") + field(o.out, "represented") + field(o.out, "total"), 1);
 }
 
 TEST(Cli, MalformedInputFailsWithAMessage) {
@@ -773,4 +780,26 @@ TEST(Cli, AFullDiskIsAnErrorNotASilentShortFile) {
   const std::string e3 = slurp(dir + "/full3.err");
   EXPECT_NE(e3.find("write failed: File too large"), std::string::npos) << e3;
   EXPECT_NE(e3.find("exit=1"), std::string::npos) << e3;
+}
+
+// run --source file:CLOUD takes --sink and --key like the live and replayed sources (help lists
+// them for all three); a file has no deadline, so the link sets the pace and nothing is dropped.
+TEST(Cli, RunFromAFileSendsTheReducedCloudToTheRobot) {
+  const std::string bin = SEAMSTREAM_CLI, dir = tmpdir().string();
+  const std::string key = dir + "/file.key", scan = dir + "/file_scan.ply";
+  fs::remove(key);
+  ASSERT_EQ(run("keygen " + key).code, 0);
+  ASSERT_EQ(run("sim " + scan + " --length-mm 40 --quiet").code, 0);
+  const int port = free_port(16);
+  start_listener(bin + " receive --source udp://127.0.0.1:" + std::to_string(port) + " --key " + key +
+                     " --idle-ms 1500 --stats >" + dir + "/file_rx.json", dir + "/file_rx.err");
+  const Result tx = run("run --source file:" + scan + " --target-keep 0.15 --queue 16 --sink udp://127.0.0.1:" +
+                        std::to_string(port) + " --key " + key + " --stats --quiet");
+  ASSERT_EQ(tx.code, 0) << tx.err;
+  ASSERT_EQ(listener_code(dir + "/file_rx.err"), 0);
+  const std::string rx = slurp(dir + "/file_rx.json");
+  EXPECT_GT(field_in(tx.out, "sink", "frames"), 20) << tx.out;
+  EXPECT_EQ(field_in(tx.out, "sink", "dropped"), 0) << tx.out;
+  EXPECT_EQ(field(rx, "accepted"), field_in(tx.out, "sink", "frames")) << rx;
+  EXPECT_EQ(field(rx, "points"), field(tx.out, "points_out")) << rx;
 }

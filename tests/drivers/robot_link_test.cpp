@@ -111,13 +111,14 @@ TEST(RobotLink, LinkDownDropsTheOldestAndNeverBlocks) {
   dr::FrameSink sink(&udp, 8, 1400);
   std::vector<std::uint8_t> frame(200, 7);
   const auto t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < 100; ++i) {
-    sink.offer(frame.data(), frame.size(), 0);
-    std::this_thread::sleep_for(std::chrono::microseconds(200));  // let the ICMP errors come back
-  }
+  // On loopback the port-unreachable answer is queued on the socket within the send itself, so the
+  // next send reports it: no waiting needed.
+  for (int i = 0; i < 100; ++i) sink.offer(frame.data(), frame.size(), 0);
+  udp.s->settle();
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_LT(ms, 2000.0);  // never waited on the link
   EXPECT_GT(udp.s->refused(), 0u);  // the ICMP port-unreachable came back as ECONNREFUSED, counted
+  EXPECT_GT(udp.s->peer_refused(), 0u);  // and as frames the peer refused (lost)
   EXPECT_GT(sink.stats().retried, 0u);
   EXPECT_LE(sink.queued(), 8u);
   EXPECT_EQ(sink.stats().frames_offered, sink.stats().frames_sent + sink.stats().dropped + sink.queued());
