@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Regenerates every figure in the README, each into build/figures/NAME.txt (and prints them).
 #   bash scripts/figures.sh            everything (about 15 minutes on the 2-core machine)
-#   bash scripts/figures.sh --quick    the same without the 60-second loopback ingest runs
+#   bash scripts/figures.sh --quick    the same without the loopback ingest runs and the 3-minute soak
 #   bash scripts/figures.sh NAME...    only these (table2 range bench callgrind memory bytes link
-#                                      latency replay ingest size stack mug peers picture)
+#                                      latency replay ingest soak size stack m7 mug peers picture)
 # Needs the Release build in build/ (bash scripts/test.sh, or cmake -S . -B build && cmake --build build),
 # build-m7/ for the Cortex-M7 figures, and installs PCL for the peer figures (scripts/bench_peers.sh).
 set -euo pipefail
@@ -16,8 +16,8 @@ names=()
 for a in "$@"; do
   if [ "$a" = "--quick" ]; then quick=1; else names+=("$a"); fi
 done
-[ ${#names[@]} -eq 0 ] && names=(table2 range bench callgrind memory bytes link latency replay ingest size stack mug peers picture)
-cmake --build build -j"$(nproc)" --target seamstream seamstream_bench seamstream_tests >/dev/null
+[ ${#names[@]} -eq 0 ] && names=(table2 range bench callgrind memory bytes link latency replay ingest soak size stack m7 mug peers picture)
+cmake --build build -j"$(nproc)" --target seamstream seamstream_bench seamstream_tests seamstream_m7_reference >/dev/null
 source scripts/listen.sh
 
 fig() {  # NAME: runs figure_NAME, tees it into build/figures/NAME.txt with the command line
@@ -81,6 +81,15 @@ figure_latency() {
 figure_ingest() {
   [ $quick -eq 1 ] && { echo "(skipped: --quick)"; return; }
   for r in 6000 8000 10000; do echo "\$ bash scripts/bench_udp.sh $r 60 1280"; bash scripts/bench_udp.sh $r 60 1280; done
+}
+figure_soak() {
+  [ $quick -eq 1 ] && { echo "(skipped: --quick)"; return; }
+  echo "\$ bash scripts/bench_soak.sh 3 1000"; bash scripts/bench_soak.sh 3 1000 2>/dev/null
+}
+figure_m7() {
+  [ -f build-m7/bin/seamstream_m7_qemu.elf ] || { echo "(no build-m7: run bash scripts/test.sh first)"; return; }
+  echo "\$ bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu.elf build/bin/seamstream_m7_reference"
+  bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu.elf build/bin/seamstream_m7_reference
 }
 figure_size() {
   echo "\$ size -t build/lib/libseamstream_core.a build/firmware_iface/libseamstream_c.a (x86-64)"
