@@ -39,7 +39,7 @@ build/bin/make_fuzz_corpus tests/data/sspf_clean.pcap build-fuzz/corpus-ingest
 build/bin/make_fuzz_corpus --frames build-fuzz/corpus-frame
 build/bin/make_fuzz_corpus --clouds build-fuzz/corpus-cloud
 build-fuzz/fuzz_ingest -max_total_time=40 -print_final_stats=1 build-fuzz/corpus-ingest 2>&1 | tail -4
-build-fuzz/fuzz_frame -max_total_time=30 -print_final_stats=1 build-fuzz/corpus-frame 2>&1 | tail -4
+build-fuzz/fuzz_frame -max_total_time=30 -dict=tests/fuzz/frame.dict -print_final_stats=1 build-fuzz/corpus-frame 2>&1 | tail -4
 build-fuzz/fuzz_cloud -max_total_time=30 -dict=tests/fuzz/cloud.dict -print_final_stats=1 build-fuzz/corpus-cloud 2>&1 | tail -4
 t3=$(date +%s)
 
