@@ -10,6 +10,7 @@ add_executable(seamstream_tests
   lib/table2_test.cpp
   lib/proto_test.cpp
   lib/frame_test.cpp
+  lib/laser_line_test.cpp
   drivers/cloud_io_test.cpp
   drivers/mug_replay_test.cpp
   drivers/capture_replay_test.cpp

@@ -803,3 +803,41 @@ TEST(Cli, RunFromAFileSendsTheReducedCloudToTheRobot) {
   EXPECT_EQ(field(rx, "accepted"), field_in(tx.out, "sink", "frames")) << rx;
   EXPECT_EQ(field(rx, "points"), field(tx.out, "points_out")) << rx;
 }
+
+// laser-line on a 16-bit PGM the test writes itself, its stripe centre known per column.
+TEST(Cli, LaserLineReadsAPgmAndWritesTheStripeRowPerColumn) {
+  const std::string dir = tmpdir().string(), pgm = dir + "/frame.pgm", csv = dir + "/line.csv";
+  const unsigned w = 64, h = 48;
+  std::vector<double> truth(w);
+  {
+    std::ofstream o(pgm, std::ios::binary);
+    o << "P5\n# a synthetic 12-bit frame\n" << w << " " << h << "\n4095\n";
+    for (unsigned c = 0; c < w; ++c) truth[c] = 20.0 + 0.21 * c;
+    for (unsigned r = 0; r < h; ++r)
+      for (unsigned c = 0; c < w; ++c) {
+        const double d = (r - truth[c]) / 1.6;
+        const unsigned v = static_cast<unsigned>(std::lround(3000.0 * std::exp(-0.5 * d * d)));
+        o.put(static_cast<char>(v >> 8)).put(static_cast<char>(v & 0xFF));  // PGM: big endian
+      }
+  }
+  const Result r = run("laser-line " + pgm + " --method gauss --out " + csv + " --stats --repeat 5");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(field(r.out, "columns"), w);
+  EXPECT_EQ(field(r.out, "valid"), w);
+  EXPECT_GT(field(r.out, "mpix_per_s"), 0);
+  std::istringstream in(slurp(csv));
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "col,row,peak,width,valid,flags");
+  unsigned n = 0;
+  while (std::getline(in, line)) {
+    unsigned col, peak, width, valid, flags;
+    double row;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%u,%lf,%u,%u,%u,%u", &col, &row, &peak, &width, &valid, &flags), 6) << line;
+    EXPECT_NEAR(row, truth[col], 0.005) << line;
+    EXPECT_EQ(valid, 1u);
+    ++n;
+  }
+  EXPECT_EQ(n, w);
+  EXPECT_EQ(run("laser-line " + dir + "/missing.pgm").code, 1);
+}

@@ -308,7 +308,7 @@ TEST(IsoTp, RealAfCanSocket) {
 // every test before): it stops after each block and waits for the receiver's flow control, and
 // spaces its consecutive frames by at least STmin.
 TEST(IsoTp, TheSenderWaitsForFlowControlAfterEachBlockAndKeepsSTmin) {
-  for (const std::uint8_t bs : {1, 4, 7}) {
+  for (const std::uint8_t bs : {std::uint8_t{1}, std::uint8_t{4}, std::uint8_t{7}}) {
     pi::Config c = classic();
     c.block_size = bs;  // the receiver asks for it in its flow control
     Rig r(c);
@@ -339,7 +339,7 @@ TEST(IsoTp, TheSenderWaitsForFlowControlAfterEachBlockAndKeepsSTmin) {
     EXPECT_EQ(blocks, (28 + bs - 1) / bs);  // 28 CFs in blocks of bs, one flow control each
     EXPECT_EQ(r.tx.stats().fc_cts, static_cast<std::uint64_t>(blocks));
   }
-  for (const std::uint8_t stmin_ms : {2, 5, 20}) {
+  for (const std::uint8_t stmin_ms : {std::uint8_t{2}, std::uint8_t{5}, std::uint8_t{20}}) {
     pi::Config c = classic();
     c.stmin = stmin_ms;
     Rig r(c);
@@ -351,7 +351,9 @@ TEST(IsoTp, TheSenderWaitsForFlowControlAfterEachBlockAndKeepsSTmin) {
     int cfs = 0;
     for (const auto& e : r.events) {
       if (e.flow || (e.f.data[0] >> 4) != 2) continue;
-      if (cfs++ > 0) EXPECT_GE(e.t - last, stmin_ms * 1000u) << "STmin " << int(stmin_ms) << " ms, CF " << cfs;
+      if (cfs++ > 0) {
+        EXPECT_GE(e.t - last, stmin_ms * 1000u) << "STmin " << int(stmin_ms) << " ms, CF " << cfs;
+      }
       last = e.t;
     }
     EXPECT_EQ(cfs, 8);
@@ -423,7 +425,9 @@ TEST(IsoTp, TheDbcDescribesTheFramesOnTheWire) {
         EXPECT_EQ(pci, 0u);
         const std::uint64_t sf = data.at("SF_DL").decode(first.data);
         EXPECT_EQ(sf ? sf : data.at("SF_DL_Escaped").decode(first.data), n) << fd << " " << n;
-        if (n > 7) EXPECT_EQ(sf, 0u);  // the FD escape
+        if (n > 7) {
+          EXPECT_EQ(sf, 0u);  // the FD escape
+        }
         continue;
       }
       EXPECT_EQ(pci, 1u);
@@ -467,7 +471,7 @@ TEST(CanBits, FrameBitsMatchTheFieldLayoutByHand) {
 // frames the ISO-TP engine really sends and receives, flow control included.
 TEST(CanBits, TheWireModelCountsTheFramesTheEngineSends) {
   for (const bool fd : {false, true})
-    for (const std::uint8_t bs : {0, 8})
+    for (const std::uint8_t bs : {std::uint8_t{0}, std::uint8_t{8}})
       for (const std::size_t n : {std::size_t{3}, std::size_t{7}, std::size_t{40}, std::size_t{100}, std::size_t{1024},
                                   std::size_t{5000}}) {
         pi::Config c = pi::link_config(fd);

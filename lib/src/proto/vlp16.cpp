@@ -75,6 +75,7 @@ Result decode(const std::uint8_t* p, std::size_t len, std::uint32_t* sequence, P
     int gap = static_cast<int>(az[nb]) - static_cast<int>(az[pb]);
     if (gap < 0) gap += 36000;
     const std::uint8_t* blk = p + std::ptrdiff_t{100} * b;
+    const int group = b / step;  // the group's index: two firing sequences each
     for (int s = 0; s < 2; ++s) {
       double seq_az = 0;
       std::size_t n = 0;
@@ -96,7 +97,7 @@ Result decode(const std::uint8_t* p, std::size_t len, std::uint32_t* sequence, P
       l.header.sensor_id = 0;
       l.header.sequence = (*sequence)++;
       l.header.timestamp_ns = (static_cast<std::uint64_t>(pi.timestamp_us) * 1000u) +
-                              static_cast<std::uint64_t>(((b / step) * 2 + s) * kSequenceUs * 1000.0);
+                              static_cast<std::uint64_t>(static_cast<double>(group * 2 + s) * kSequenceUs * 1000.0);
       l.header.travel_mm = seq_az;
       l.points = pts;
       l.count = n;

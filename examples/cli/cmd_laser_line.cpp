@@ -1,0 +1,112 @@
+// seamstream laser-line FRAME.pgm: the laser stripe's sub-pixel row in every column of one camera
+// frame (lib/include/seamstream/optics/laser_line.hpp), as CSV; --stats times --repeat extractions.
+#include <fstream>
+
+#include "cli_common.hpp"
+#include "seamstream/optics/laser_line.hpp"
+
+namespace cli {
+namespace {
+namespace op = seamstream::optics;
+
+struct Pgm {
+  std::uint32_t width = 0, height = 0;
+  std::uint32_t maxval = 0;
+  std::vector<std::uint8_t> data;  // 8-bit, or 16-bit little endian (PGM stores big endian)
+};
+
+// Binary PGM (P5), 8- or 16-bit; comments in the header allowed. Dies with the reason otherwise.
+Pgm read_pgm(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) die(path + ": cannot open", 1);
+  auto token = [&]() {
+    std::string t;
+    char ch;
+    while (in.get(ch)) {
+      if (ch == '#') {
+        std::string skip;
+        std::getline(in, skip);
+      } else if (std::isspace(static_cast<unsigned char>(ch))) {
+        if (!t.empty()) break;
+      } else {
+        t += ch;
+      }
+    }
+    return t;
+  };
+  if (token() != "P5") die(path + ": not a binary PGM (P5)", 1);
+  Pgm p;
+  const std::string w = token(), h = token(), m = token();
+  char* end = nullptr;
+  p.width = static_cast<std::uint32_t>(std::strtoul(w.c_str(), &end, 10));
+  p.height = static_cast<std::uint32_t>(std::strtoul(h.c_str(), &end, 10));
+  p.maxval = static_cast<std::uint32_t>(std::strtoul(m.c_str(), &end, 10));
+  if (p.width == 0 || p.height == 0 || p.width > 65536 || p.height > 65536 || p.maxval == 0 || p.maxval > 65535)
+    die(path + ": the PGM header has no valid width, height or maxval", 1);
+  const std::size_t bpp = p.maxval > 255 ? 2 : 1, n = std::size_t{p.width} * p.height * bpp;
+  p.data.resize(n);
+  if (!in.read(reinterpret_cast<char*>(p.data.data()), static_cast<std::streamsize>(n)))
+    die(path + ": truncated: " + std::to_string(n) + " bytes of pixels expected", 1);
+  if (bpp == 2)
+    for (std::size_t i = 0; i < n; i += 2) std::swap(p.data[i], p.data[i + 1]);
+  return p;
+}
+
+struct Options {
+  std::string frame, out, method = "cog";
+  std::uint32_t min_peak = 0, repeat = 1;
+  bool stats = false;
+};
+
+int laser_line(const Options& o) {
+  const Pgm pgm = read_pgm(o.frame);
+  op::LineConfig cfg;
+  if (!op::parse_method(o.method.c_str(), &cfg.method)) die("--method: '" + o.method + "' is not cog, br4 or gauss");
+  cfg.saturation = static_cast<std::uint16_t>(pgm.maxval);
+  cfg.min_peak = o.min_peak ? static_cast<std::uint16_t>(std::min<std::uint32_t>(o.min_peak, 65535))
+                            : static_cast<std::uint16_t>(std::max<std::uint32_t>(1, pgm.maxval * 40 / 255));
+  std::vector<unsigned char> mem(op::LineExtractor::required_bytes(pgm.width) + 16);
+  op::LineExtractor* x = op::LineExtractor::create(pgm.width, ss::align_up(mem.data(), 16), mem.size() - 16);
+  if (x == nullptr) die("internal error: no line extractor", 3);
+  const std::uint8_t bpp = pgm.maxval > 255 ? 2 : 1;
+  const op::Image img{pgm.data.data(), pgm.width, pgm.height, std::size_t{pgm.width} * bpp, bpp, 1};
+  std::vector<op::LinePoint> line(pgm.width);
+  const auto t0 = Clock::now();
+  for (std::uint32_t k = 0; k < o.repeat; ++k)
+    if (!x->extract(img, cfg, line.data())) die(o.frame + ": the frame could not be read as an image", 1);
+  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  std::FILE* f = o.out.empty() ? stdout : std::fopen(o.out.c_str(), "w");
+  if (f == nullptr) die(o.out + ": cannot create", 1);
+  std::fprintf(f, "col,row,peak,width,valid,flags\n");
+  for (std::uint32_t c = 0; c < pgm.width; ++c)
+    std::fprintf(f, "%u,%.4f,%u,%u,%u,%u\n", c, static_cast<double>(line[c].row), line[c].peak, line[c].width, line[c].valid,
+                 line[c].flags);
+  if (f != stdout && std::fclose(f) != 0) die(o.out + ": write failed", 1);
+  if (o.stats) {
+    std::uint64_t valid = 0;
+    for (const auto& p : line) valid += p.valid;
+    const nlohmann::json j = {{"columns", pgm.width}, {"rows", pgm.height}, {"valid", valid}, {"method", o.method},
+                              {"repeat", o.repeat}, {"seconds", seconds},
+                              {"mpix_per_s", seconds > 0 ? static_cast<double>(pgm.width) * pgm.height * o.repeat / seconds / 1e6 : 0.0}};
+    std::fprintf(o.out.empty() ? stderr : stdout, "%s\n", j.dump().c_str());
+  }
+  return 0;
+}
+}  // namespace
+
+Command add_laser_line(CLI::App& app) {
+  auto o = std::make_shared<Options>();
+  CLI::App* c = app.add_subcommand("laser-line", "the laser stripe's sub-pixel row per column of a camera frame (PGM), as CSV");
+  c->add_option("FRAME", o->frame, "8- or 16-bit binary PGM")->required();
+  c->add_option("--method", o->method, "centre of gravity, Blais-Rioux 4th order, or 3-point Gaussian")
+      ->check(CLI::IsMember({"cog", "br4", "gauss"}))->capture_default_str();
+  c->add_option("--min-peak", o->min_peak, "weaker columns are invalid (default: 40/255 of the PGM's maxval)")
+      ->check(within(1, 65535, true));
+  c->add_option("--out", o->out, "the CSV file (default: stdout)");
+  c->add_option("--repeat", o->repeat, "extractions of the frame held in memory, for --stats' timing")
+      ->check(within(1, 1000000, true))->capture_default_str();
+  c->add_flag("--stats", o->stats, "columns, valid, and mega-pixels a second as JSON (on stderr when the CSV is on stdout)");
+  return {c, [o] { return laser_line(*o); }};
+}
+
+}  // namespace cli

@@ -1,0 +1,191 @@
+// Laser-line extraction. See laser_line.hpp.
+#include "seamstream/optics/laser_line.hpp"
+
+#include <cmath>
+#include <cstring>
+#include <new>
+
+namespace seamstream::optics {
+
+namespace {
+struct Px8 {
+  static std::uint16_t at(const std::uint8_t* row, std::uint32_t c, std::uint32_t step) noexcept {
+    return row[std::size_t{c} * step];
+  }
+};
+struct Px16 {
+  static std::uint16_t at(const std::uint8_t* row, std::uint32_t c, std::uint32_t step) noexcept {
+    const std::size_t at_byte = std::size_t{2} * c * step;
+    return static_cast<std::uint16_t>(row[at_byte] | (row[at_byte + 1] << 8));
+  }
+};
+}  // namespace
+
+const char* method_name(LineMethod m) noexcept {
+  switch (m) {
+    case LineMethod::kCentreOfGravity: return "cog";
+    case LineMethod::kBlaisRioux4: return "br4";
+    case LineMethod::kGauss3: return "gauss";
+  }
+  return "?";
+}
+
+bool parse_method(const char* s, LineMethod* out) noexcept {
+  if (s == nullptr || out == nullptr) return false;
+  if (std::strcmp(s, "cog") == 0) *out = LineMethod::kCentreOfGravity;
+  else if (std::strcmp(s, "br4") == 0) *out = LineMethod::kBlaisRioux4;
+  else if (std::strcmp(s, "gauss") == 0) *out = LineMethod::kGauss3;
+  else return false;
+  return true;
+}
+
+std::size_t LineExtractor::required_bytes(std::uint32_t max_width) noexcept {
+  if (max_width == 0 || max_width > 65536) return 0;
+  ArenaLayout a;
+  (void)a.take<LineExtractor>(1);
+  (void)a.take<std::uint16_t>(max_width);
+  (void)a.take<std::uint32_t>(max_width);
+  (void)a.take<std::uint16_t>(max_width);
+  return a.bytes();
+}
+
+LineExtractor* LineExtractor::create(std::uint32_t max_width, void* arena, std::size_t bytes) noexcept {
+  const std::size_t need = required_bytes(max_width);
+  if (need == 0 || arena == nullptr || !arena_aligned(arena) || bytes < need) return nullptr;
+  ArenaLayout a(arena);
+  auto* e = new (a.take<LineExtractor>(1)) LineExtractor();
+  e->cap_ = max_width;
+  e->peak_ = a.take<std::uint16_t>(max_width);
+  e->at_ = a.take<std::uint32_t>(max_width);
+  e->second_ = a.take<std::uint16_t>(max_width);
+  return e;
+}
+
+// Pass 1: the brightest pixel per column (its first row). Pass 2: the brightest beyond the guard
+// rows around it. Both walk the image row by row, so memory is read in order.
+template <typename Px>
+void LineExtractor::passes(const Image& img, const LineConfig& cfg) noexcept {
+  const std::uint32_t w = img.width, step = img.pixel_step;
+  for (std::uint32_t c = 0; c < w; ++c) {
+    peak_[c] = 0;
+    at_[c] = 0;
+    second_[c] = 0;
+  }
+  for (std::uint32_t r = 0; r < img.height; ++r) {
+    const std::uint8_t* row = img.data + r * img.row_bytes;
+    for (std::uint32_t c = 0; c < w; ++c) {
+      const std::uint16_t v = Px::at(row, c, step);
+      const bool more = v > peak_[c];
+      peak_[c] = more ? v : peak_[c];
+      at_[c] = more ? r : at_[c];
+    }
+  }
+  const std::uint32_t guard = cfg.guard ? cfg.guard : (cfg.max_width / 2u > 4u ? cfg.max_width / 2u : 4u);
+  for (std::uint32_t r = 0; r < img.height; ++r) {
+    const std::uint8_t* row = img.data + r * img.row_bytes;
+    for (std::uint32_t c = 0; c < w; ++c) {
+      const std::uint32_t d = r > at_[c] ? r - at_[c] : at_[c] - r;
+      const std::uint16_t v = Px::at(row, c, step);
+      second_[c] = (d > guard && v > second_[c]) ? v : second_[c];
+    }
+  }
+}
+
+template <typename Px>
+LinePoint LineExtractor::column(const Image& img, const LineConfig& cfg, std::uint32_t c) const noexcept {
+  LinePoint o;
+  const std::uint32_t h = img.height, step = img.pixel_step;
+  auto I = [&](std::int64_t r) -> float {
+    if (r < 0 || r >= static_cast<std::int64_t>(h)) return 0.0f;
+    return static_cast<float>(Px::at(img.data + static_cast<std::size_t>(r) * img.row_bytes, c, step));
+  };
+  const std::uint16_t p = peak_[c];
+  o.peak = p;
+  if (p < cfg.min_peak || p == 0) {
+    o.flags |= kLineTooWeak;
+    return o;
+  }
+  if (static_cast<float>(second_[c]) >= cfg.second_ratio * static_cast<float>(p)) o.flags |= kLineDoublePeak;
+  // The run at or above half the peak around it: the stripe's width, and the CoG window.
+  const float half = 0.5f * static_cast<float>(p);
+  const auto r0 = static_cast<std::int64_t>(at_[c]);
+  std::int64_t lo = r0, hi = r0;
+  while (lo > 0 && I(lo - 1) >= half) --lo;
+  while (hi + 1 < static_cast<std::int64_t>(h) && I(hi + 1) >= half) ++hi;
+  const std::int64_t width = hi - lo + 1;
+  o.width = static_cast<std::uint16_t>(width > 65535 ? 65535 : width);
+  if (width > cfg.max_width) {
+    o.flags |= kLineTooWide;
+    return o;
+  }
+  // A clipped top: centre on the plateau (its first row is where pass 1 stopped).
+  float centre = static_cast<float>(r0);
+  std::int64_t top = r0;
+  if (p >= cfg.saturation) {
+    while (top + 1 < static_cast<std::int64_t>(h) && I(top + 1) >= static_cast<float>(cfg.saturation)) ++top;
+    centre = 0.5f * static_cast<float>(r0 + top);
+    o.flags |= kLineSaturated;
+  }
+  const bool clipped = (o.flags & kLineSaturated) != 0;
+  if (cfg.method == LineMethod::kCentreOfGravity || clipped) {
+    // Weights above a low threshold (cog_threshold of the peak), over the contiguous run of pixels
+    // above it around the peak: the window adapts to the stripe, and the threshold keeps the
+    // truncation bias small (a sampled Gaussian: 0.02 px at 10%, 0.08 px at half the peak).
+    const float t = cfg.cog_threshold * static_cast<float>(p);
+    std::int64_t a = r0, b = top;
+    while (a > 0 && I(a - 1) > t) --a;
+    while (b + 1 < static_cast<std::int64_t>(h) && I(b + 1) > t) ++b;
+    double sw = 0, swr = 0;
+    for (std::int64_t r = a; r <= b; ++r) {
+      const double wgt = static_cast<double>(I(r) - t);
+      if (wgt <= 0.0) continue;
+      sw += wgt;
+      swr += wgt * static_cast<double>(r);
+    }
+    o.row = sw > 0 ? static_cast<float>(swr / sw) : centre;  // a clipped stripe: CoG whatever the method
+  } else if (cfg.method == LineMethod::kGauss3) {
+    const float a = I(r0 - 1), b = I(r0), d = I(r0 + 1);
+    if (a > 0.0f && d > 0.0f && b > 0.0f) {
+      const float la = std::log(a), lb = std::log(b), ld = std::log(d);
+      const float den = la - 2.0f * lb + ld;
+      o.row = den < 0.0f ? static_cast<float>(r0) + 0.5f * (la - ld) / den : static_cast<float>(r0);
+    } else {
+      o.row = static_cast<float>(r0);
+    }
+  } else {
+    // Blais-Rioux: g(i) = I(i-2) + I(i-1) - I(i+1) - I(i+2) rises through zero at the centre
+    // (negative before it, where the brighter rows lie ahead); the crossing lies within a row of r0.
+    auto g = [&](std::int64_t i) { return I(i - 2) + I(i - 1) - I(i + 1) - I(i + 2); };
+    o.row = static_cast<float>(r0);
+    for (std::int64_t i = r0 - 1; i <= r0; ++i) {
+      const float g0 = g(i), g1 = g(i + 1);
+      if (g0 <= 0.0f && g1 > 0.0f) {
+        o.row = static_cast<float>(i) + g0 / (g0 - g1);
+        break;
+      }
+    }
+  }
+  o.valid = !((o.flags & kLineDoublePeak) != 0 && cfg.double_peak == DoublePeak::kReject);
+  return o;
+}
+
+bool LineExtractor::extract(const Image& img, const LineConfig& cfg, LinePoint* out) noexcept {
+  if (img.data == nullptr || out == nullptr || img.width == 0 || img.height == 0 || img.width > cap_) return false;
+  if ((img.bytes_per_pixel != 1 && img.bytes_per_pixel != 2) || img.pixel_step == 0) return false;
+  if (img.row_bytes < std::size_t{img.width} * img.bytes_per_pixel * img.pixel_step) return false;
+  if (img.bytes_per_pixel == 1) passes<Px8>(img, cfg);
+  else passes<Px16>(img, cfg);
+  for (std::uint32_t c = 0; c < img.width; ++c) {
+    const LinePoint o = img.bytes_per_pixel == 1 ? column<Px8>(img, cfg, c) : column<Px16>(img, cfg, c);
+    out[c] = o;
+    ++st_.columns;
+    st_.valid += o.valid;
+    st_.saturated += (o.flags & kLineSaturated) != 0;
+    st_.double_peak += (o.flags & kLineDoublePeak) != 0;
+    st_.too_wide += (o.flags & kLineTooWide) != 0;
+    st_.too_weak += (o.flags & kLineTooWeak) != 0;
+  }
+  return true;
+}
+
+}  // namespace seamstream::optics
