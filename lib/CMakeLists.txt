@@ -5,7 +5,7 @@
 #   classify/  per-cell quadric fit and the adaptive curvature threshold
 #   reduce/    the samplers (random, sub-cube gravity/box) and the keep-rate controller
 #   proto/     wire formats: SSPF profiles in, SSRF frames out, ISO-TP, VLP-16
-#   optics/    camera + line-laser profilers: the stripe's sub-pixel row per image column
+#   optics/    camera + line-laser profilers: the stripe's sub-pixel row per column, triangulation
 #   simplifier.cpp: the one place that orchestrates the stages
 #   host/      simulator, metrics, harness: never compiled for bare metal
 # Pure C++, no OS calls, no heap after init, no exceptions, no RTTI.
@@ -32,7 +32,8 @@ add_library(seamstream_core STATIC
   src/proto/frame.cpp
   src/proto/isotp.cpp
   src/proto/link.cpp
-  src/optics/laser_line.cpp)
+  src/optics/laser_line.cpp
+  src/optics/camera.cpp)
 target_include_directories(seamstream_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 # Eigen is header-only and used only inside the .cpp files: consumers of the installed library need nothing.

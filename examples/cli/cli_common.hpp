@@ -135,6 +135,9 @@ struct SimUdpOptions {
 };
 int sim_udp(const SimUdpOptions& o, const ss::SimConfig& sc);
 
+/// Camera frames of the simulated scan (sim --frames DIR, cmd_sim_frames.cpp).
+int sim_frames(const std::string& dir, const ss::SimConfig& sc, std::uint32_t width, std::uint32_t height);
+
 /// Table 2 helpers (cmd_table2.cpp), shared with the demo.
 std::vector<ss::MethodResult> table2(const ss::SimConfig& sc, float target, bool with_error);
 void print_table2(const std::vector<ss::MethodResult>& rows, bool with_error);

@@ -1,6 +1,11 @@
 // seamstream run --source udp://|pcap:|file: [--sink udp://|can:]: scanlines through the pipeline,
 // the reduced cloud to a file and to the robot.
+#include <dirent.h>
+
 #include "net_common.hpp"
+#include "pgm.hpp"
+#include "seamstream/drivers/calib_io.hpp"
+#include "seamstream/optics/laser_line.hpp"
 
 namespace cli {
 
@@ -284,6 +289,83 @@ void warn_ring_drops(std::uint64_t ring_full, std::uint64_t ring_full_points, st
                  static_cast<unsigned long long>(too_long), static_cast<unsigned long long>(too_long_points));
 }
 
+// Camera frames (PGM) of a line-laser profiler, in name order: the stripe's row per column, each
+// valid column triangulated through the calibration, one scanline a frame, the travel from the
+// calibration's travel_mm_per_frame. frames:DIR[?calib=FILE] (default DIR/calib.yml).
+nlohmann::json replay_frames(const std::string& spec, Pipeline& pl) {
+  namespace op = seamstream::optics;
+  const auto q = spec.find('?');
+  const std::string dir = spec.substr(0, q);
+  std::string calib = dir + "/calib.yml";
+  if (q != std::string::npos) {
+    const std::string query = spec.substr(q + 1);
+    if (query.rfind("calib=", 0) != 0) die("--source frames:" + spec + ": the one parameter is ?calib=FILE");
+    calib = query.substr(6);
+  }
+  std::string err;
+  dr::Calibration cal;
+  if (!dr::read_calibration(calib, &cal, &err)) die(err, 1);
+  std::vector<std::string> names;
+  if (DIR* d = ::opendir(dir.c_str())) {
+    while (const dirent* e = ::readdir(d)) {
+      const std::string n = e->d_name;
+      if (n.size() > 4 && n.compare(n.size() - 4, 4, ".pgm") == 0) names.push_back(n);
+    }
+    ::closedir(d);
+  } else {
+    die("--source frames:" + dir + ": cannot open the directory", 1);
+  }
+  std::sort(names.begin(), names.end());
+  if (names.empty()) die("--source frames:" + dir + ": no .pgm frames there", 1);
+  std::vector<unsigned char> mem;
+  op::LineExtractor* x = nullptr;
+  std::uint32_t width = 0;
+  std::vector<op::LinePoint> line;
+  std::vector<ss::Point> pts;
+  std::uint64_t triangulation_failed = 0;
+  for (std::size_t k = 0; k < names.size() && !g_stop; ++k) {
+    const Pgm f = read_pgm(dir + "/" + names[k]);
+    if (x == nullptr || f.width != width) {
+      width = f.width;
+      mem.assign(op::LineExtractor::required_bytes(width) + 16, 0);
+      x = op::LineExtractor::create(width, ss::align_up(mem.data(), 16), mem.size() - 16);
+      line.resize(width);
+      pts.resize(width);
+    }
+    op::LineConfig lc;
+    lc.saturation = static_cast<std::uint16_t>(f.maxval);
+    lc.min_peak = static_cast<std::uint16_t>(std::max<std::uint32_t>(1, f.maxval * 40 / 255));
+    const std::uint8_t bpp = f.maxval > 255 ? 2 : 1;
+    if (!x->extract(op::Image{f.data.data(), f.width, f.height, std::size_t{f.width} * bpp, bpp, 1}, lc, line.data()))
+      die(names[k] + ": not an image the extractor takes", 1);
+    const double travel = static_cast<double>(k) * cal.travel_mm_per_frame;
+    std::size_t n = 0;
+    for (std::uint32_t c = 0; c < width; ++c) {
+      if (!line[c].valid) continue;
+      ss::Point p;
+      if (!cal.geometry.triangulate(static_cast<double>(c), static_cast<double>(line[c].row), &p)) {
+        ++triangulation_failed;
+        continue;
+      }
+      p.x_mm = static_cast<float>(p.x_mm + travel);
+      p.intensity = static_cast<float>(line[c].peak);
+      p.tag = c;
+      pts[n++] = p;
+    }
+    ss::Scanline l;
+    l.header.sequence = static_cast<std::uint32_t>(k);
+    l.header.travel_mm = travel;
+    l.points = pts.data();
+    l.count = n;
+    pl.push(l);
+    if (pl.failed) die(pl.err, 1);
+  }
+  const op::LineStats& st = x->stats();
+  return {{"frames", {{"frames", names.size()}, {"columns", st.columns}, {"valid", st.valid}, {"saturated", st.saturated},
+                      {"double_peak", st.double_peak}, {"too_wide", st.too_wide}, {"too_weak", st.too_weak},
+                      {"triangulation_failed", triangulation_failed}, {"calibration", calib}}}};
+}
+
 // Live: a receiving thread reassembles into a fixed SPSC ring, this thread simplifies. Returns the
 // driver's counters.
 nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reassembly& r, Pipeline& pl) {
@@ -473,7 +555,8 @@ int run(const RunOptions& o) {
   nlohmann::json extra;
   if (src.rfind("pcap:", 0) == 0) extra = replay_pcap(o, src.substr(5), r, pl);
   else if (src.rfind("udp://", 0) == 0) extra = receive_live(o, src.substr(6), r, pl);
-  else die("--source: '" + src + "' is not udp://ADDR:PORT, pcap:FILE or file:CLOUD");
+  else if (src.rfind("frames:", 0) == 0) extra = replay_frames(src.substr(7), pl);
+  else die("--source: '" + src + "' is not udp://ADDR:PORT, pcap:FILE, frames:DIR or file:CLOUD");
   {
     const auto t0 = Clock::now();
     (void)pl.stage->flush();
@@ -493,7 +576,7 @@ int run(const RunOptions& o) {
 Command add_run(CLI::App& app) {
   auto o = std::make_shared<RunOptions>();
   CLI::App* c = app.add_subcommand("run", "live (udp://), replayed (pcap:) or file (file:) input through the pipeline");
-  add_listen_options(c, &o->listen, "udp://ADDR:PORT, pcap:FILE or file:CLOUD");
+  add_listen_options(c, &o->listen, "udp://ADDR:PORT, pcap:FILE, frames:DIR[?calib=FILE] (camera frames) or file:CLOUD");
   add_stage_options(c, &o->stage);
   c->add_option("--out", o->out, "the reduced cloud (.ply or .pcd)");
   c->add_option("--raw-out", o->raw_out, "every decoded point as it reached the core (.ply or .pcd; udp:// and pcap:)");

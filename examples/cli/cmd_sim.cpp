@@ -14,7 +14,8 @@ namespace cli {
 
 namespace {
 struct SimOptions {
-  std::string out;
+  std::string out, frames;
+  std::uint32_t frame_width = 800, frame_height = 480;
   ss::SimConfig sc;
   SimUdpOptions udp;
 };
@@ -67,7 +68,11 @@ Command add_sim(CLI::App& app) {
   u->add_option("--mtu", o->udp.mtu, "link MTU: datagrams of at most MTU - 28 bytes")->check(within(576, 9000, true))->needs(to)
       ->capture_default_str();
   u->add_flag("--intensity", o->udp.intensity, "send intensities too")->needs(to);
+  CLI::Option* fr = c->add_option("--frames", o->frames, "DIR: camera frames of the scan (PGM), calib.yml and truth.csv");
+  c->add_option("--frame-width", o->frame_width, "frame columns")->check(within(64, 8192, true))->needs(fr)->capture_default_str();
+  c->add_option("--frame-height", o->frame_height, "frame rows")->check(within(32, 8192, true))->needs(fr)->capture_default_str();
   return {c, [o] {
+            if (!o->frames.empty()) return sim_frames(o->frames, o->sc, o->frame_width, o->frame_height);
             if (!o->udp.udp.empty()) {
               if (!o->out.empty()) die("sim: give OUT or --udp, not both");
               return sim_udp(o->udp, o->sc);

@@ -6,7 +6,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <array>
+#include <cstring>
 #include <filesystem>
+#include <map>
 #include <fstream>
 #include <regex>
 #include <sstream>
@@ -840,4 +843,51 @@ TEST(Cli, LaserLineReadsAPgmAndWritesTheStripeRowPerColumn) {
   }
   EXPECT_EQ(n, w);
   EXPECT_EQ(run("laser-line " + dir + "/missing.pgm").code, 1);
+}
+
+// Camera + line laser end to end: the simulator's frames through laser-line extraction and the
+// calibration's triangulation, every point against the simulator's truth for its frame and column.
+TEST(Cli, CameraFramesTriangulateToTheSimulatedProfile) {
+  const std::string dir = (tmpdir() / "frames").string(), raw = (tmpdir() / "frames_raw.ply").string();
+  fs::remove_all(dir);
+  ASSERT_EQ(run("sim --frames " + dir + " --length-mm 5 --seed 11").code, 0);
+  const Result r = run("run --source frames:" + dir + " --stats --raw-out " + raw);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(field_in(r.out, "frames", "frames"), 21);
+  EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos);
+  // The truth: frame, column, row, x, y, z (x relative to the frame's travel), crossings.
+  std::map<std::pair<unsigned, unsigned>, std::array<double, 3>> truth;
+  std::istringstream t(slurp(dir + "/truth.csv"));
+  std::string line;
+  std::getline(t, line);
+  while (std::getline(t, line)) {
+    unsigned f, c;
+    double row, x, y, z;
+    int crossings;
+    if (std::sscanf(line.c_str(), "%u,%u,%lf,%lf,%lf,%lf,%d", &f, &c, &row, &x, &y, &z, &crossings) == 7 && crossings == 1)
+      truth[{f, c}] = {x, y, z};
+  }
+  std::string err;
+  auto rd = seamstream::io::CloudReader::open(raw, &err);
+  ASSERT_TRUE(rd) << err;
+  std::vector<seamstream::Point> p(1);
+  std::vector<unsigned char> ex(rd->info().extras_stride);
+  std::vector<double> e;
+  while (rd->read(p.data(), ex.data(), 1, &err) == 1) {
+    std::uint32_t tag, frame;
+    std::memcpy(&tag, ex.data() + 4, 4);
+    std::memcpy(&frame, ex.data() + 8, 4);
+    const auto it = truth.find({frame, tag});
+    if (it == truth.end()) continue;
+    const double dx = p[0].x_mm - 0.25 * frame - it->second[0], dy = p[0].y_mm - it->second[1], dz = p[0].z_mm - it->second[2];
+    e.push_back(std::sqrt(dx * dx + dy * dy + dz * dz));
+  }
+  ASSERT_GT(e.size(), 10000u);
+  std::sort(e.begin(), e.end());
+  double ss = 0;
+  for (double v : e) ss += v * v;
+  // Measured: RMS 0.006 mm, p99 0.015 mm, max 0.15 mm (pixel noise on a 1.3 px stripe).
+  EXPECT_LT(std::sqrt(ss / static_cast<double>(e.size())), 0.015);
+  EXPECT_LT(e[e.size() * 99 / 100], 0.04);
+  EXPECT_LT(e.back(), 0.4);
 }

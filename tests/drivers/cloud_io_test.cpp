@@ -336,3 +336,40 @@ TEST(CloudIo, AnUnfinishedWriteLeavesNoFileAtThePath) {
   ASSERT_TRUE(n && n->close(&err)) << err;
   EXPECT_TRUE(fs::is_character_file("/dev/null"));
 }
+
+#include "seamstream/drivers/calib_io.hpp"
+
+// The calibration file as OpenCV's cv::FileStorage writes it (a 5-coefficient distortion vector,
+// comments, the matrix header lines), with seamstream's three keys beside it.
+TEST(Calibration, ReadsOpenCvYamlAndWritesItBack) {
+  const auto p = tmp("calib.yml");
+  write_file(p, "%YAML:1.0\n---\ncalibration_time: \"Mon 14 Dec 2026\"\nimage_width: 1280\nimage_height: 720\n"
+                "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+                "   data: [ 1.4015e+03, 0., 6.4012e+02, 0., 1.3987e+03,\n       3.6034e+02, 0., 0., 1. ]\n"
+                "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n"
+                "   data: [ -1.2e-01, 5.1e-02, 8.0e-04, -5.0e-04, -1.1e-02 ]\n"
+                "avg_reprojection_error: 2.1e-01\n"
+                "laser_plane: !!opencv-matrix\n   rows: 1\n   cols: 4\n   dt: d\n   data: [ 0., 0., 2., -800. ]\n"
+                "camera_to_scanner: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
+                "   data: [ 1., 0., 0., 5., 0., 1., 0., 6., 0., 0., 1., 7., 0., 0., 0., 1. ]\n"
+                "travel_mm_per_frame: 0.2\n");
+  seamstream::drivers::Calibration c;
+  std::string err;
+  ASSERT_TRUE(seamstream::drivers::read_calibration(p.string(), &c, &err)) << err;
+  EXPECT_DOUBLE_EQ(c.geometry.camera.fx, 1401.5);
+  EXPECT_DOUBLE_EQ(c.geometry.camera.cy, 360.34);
+  EXPECT_DOUBLE_EQ(c.geometry.camera.k3, -0.011);
+  EXPECT_DOUBLE_EQ(c.geometry.plane[2], 1.0);   // normalised
+  EXPECT_DOUBLE_EQ(c.geometry.plane[3], -400.0);
+  EXPECT_DOUBLE_EQ(c.geometry.t[1], 6.0);
+  EXPECT_DOUBLE_EQ(c.travel_mm_per_frame, 0.2);
+  EXPECT_EQ(c.image_width, 1280);
+  const auto q = tmp("calib2.yml");
+  ASSERT_TRUE(seamstream::drivers::write_calibration(q.string(), c, &err)) << err;
+  seamstream::drivers::Calibration d;
+  ASSERT_TRUE(seamstream::drivers::read_calibration(q.string(), &d, &err)) << err;
+  EXPECT_DOUBLE_EQ(d.geometry.camera.k1, c.geometry.camera.k1);
+  EXPECT_DOUBLE_EQ(d.geometry.R[4], 1.0);
+  write_file(p, "%YAML:1.0\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1., 2. ]\n");
+  EXPECT_FALSE(seamstream::drivers::read_calibration(p.string(), &c, &err));
+}

@@ -1,0 +1,25 @@
+// The calibration of a camera + line-laser profiler in the YAML that OpenCV's calibration writes
+// (cv::FileStorage: camera_matrix and distortion_coefficients as !!opencv-matrix), with three keys
+// of seamstream's beside them: laser_plane (1 x 4: nx ny nz d, camera frame, n . X + d = 0),
+// camera_to_scanner (4 x 4, row major) and travel_mm_per_frame (a scalar; 0 when the travel comes
+// from elsewhere).
+#pragma once
+
+#include <string>
+
+#include "seamstream/optics/camera.hpp"
+
+namespace seamstream::drivers {
+
+struct Calibration {
+  optics::LaserGeometry geometry;
+  double travel_mm_per_frame = 0;
+  int image_width = 0, image_height = 0;
+};
+
+/// Reads FILE; false with *err naming the missing or malformed key.
+bool read_calibration(const std::string& path, Calibration* out, std::string* err);
+/// Writes FILE in the same format (what `seamstream sim --frames` leaves beside its frames).
+bool write_calibration(const std::string& path, const Calibration& c, std::string* err);
+
+}  // namespace seamstream::drivers
