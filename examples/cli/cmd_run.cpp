@@ -5,6 +5,8 @@
 #include "net_common.hpp"
 #include "pgm.hpp"
 #include "seamstream/drivers/calib_io.hpp"
+#include "seamstream/drivers/frame_profiler.hpp"
+#include "seamstream/drivers/v4l2_capture.hpp"
 #include "seamstream/optics/laser_line.hpp"
 
 namespace cli {
@@ -289,81 +291,116 @@ void warn_ring_drops(std::uint64_t ring_full, std::uint64_t ring_full_points, st
                  static_cast<unsigned long long>(too_long), static_cast<unsigned long long>(too_long_points));
 }
 
-// Camera frames (PGM) of a line-laser profiler, in name order: the stripe's row per column, each
-// valid column triangulated through the calibration, one scanline a frame, the travel from the
-// calibration's travel_mm_per_frame. frames:DIR[?calib=FILE] (default DIR/calib.yml).
-nlohmann::json replay_frames(const std::string& spec, Pipeline& pl) {
-  namespace op = seamstream::optics;
+// "DIR?calib=FILE" / "DEVICE?calib=FILE&format=GREY": the path, and the calibration (default
+// DIR/calib.yml for frames:, required for v4l2:), and the format.
+struct CameraSpec {
+  std::string path, calib, format;
+};
+CameraSpec camera_spec(const std::string& scheme, const std::string& spec, bool calib_required) {
+  CameraSpec c;
   const auto q = spec.find('?');
-  const std::string dir = spec.substr(0, q);
-  std::string calib = dir + "/calib.yml";
-  if (q != std::string::npos) {
-    const std::string query = spec.substr(q + 1);
-    if (query.rfind("calib=", 0) != 0) die("--source frames:" + spec + ": the one parameter is ?calib=FILE");
-    calib = query.substr(6);
+  c.path = spec.substr(0, q);
+  std::string query = q == std::string::npos ? std::string() : spec.substr(q + 1);
+  while (!query.empty()) {
+    const auto amp = query.find('&');
+    const std::string kv = query.substr(0, amp);
+    query = amp == std::string::npos ? std::string() : query.substr(amp + 1);
+    if (kv.rfind("calib=", 0) == 0) c.calib = kv.substr(6);
+    else if (kv.rfind("format=", 0) == 0) c.format = kv.substr(7);
+    else die("--source " + scheme + spec + ": '" + kv + "' is not calib=FILE or format=FOURCC");
   }
+  if (c.calib.empty() && !calib_required) c.calib = c.path + "/calib.yml";
+  if (c.calib.empty()) die("--source " + scheme + spec + ": give the camera's calibration with ?calib=FILE");
+  return c;
+}
+
+nlohmann::json camera_json(const dr::FrameProfiler& fp, std::uint64_t frames, const std::string& calib) {
+  const auto& st = fp.lines();
+  return {{"frames", frames}, {"columns", st.columns}, {"valid", st.valid}, {"saturated", st.saturated},
+          {"double_peak", st.double_peak}, {"too_wide", st.too_wide}, {"too_weak", st.too_weak},
+          {"triangulation_failed", fp.triangulation_failed()}, {"frames_refused", fp.frames_refused()}, {"calibration", calib}};
+}
+
+// Camera frames (PGM) of a line-laser profiler, in name order, one scanline a frame
+// (drivers::FrameProfiler), the travel from the calibration's travel_mm_per_frame.
+nlohmann::json replay_frames(const std::string& spec, Pipeline& pl) {
+  const CameraSpec cs = camera_spec("frames:", spec, false);
   std::string err;
   dr::Calibration cal;
-  if (!dr::read_calibration(calib, &cal, &err)) die(err, 1);
+  if (!dr::read_calibration(cs.calib, &cal, &err)) die(err, 1);
   std::vector<std::string> names;
-  if (DIR* d = ::opendir(dir.c_str())) {
+  if (DIR* d = ::opendir(cs.path.c_str())) {
     while (const dirent* e = ::readdir(d)) {
       const std::string n = e->d_name;
       if (n.size() > 4 && n.compare(n.size() - 4, 4, ".pgm") == 0) names.push_back(n);
     }
     ::closedir(d);
   } else {
-    die("--source frames:" + dir + ": cannot open the directory", 1);
+    die("--source frames:" + cs.path + ": cannot open the directory", 1);
   }
   std::sort(names.begin(), names.end());
-  if (names.empty()) die("--source frames:" + dir + ": no .pgm frames there", 1);
-  std::vector<unsigned char> mem;
-  op::LineExtractor* x = nullptr;
-  std::uint32_t width = 0;
-  std::vector<op::LinePoint> line;
-  std::vector<ss::Point> pts;
-  std::uint64_t triangulation_failed = 0;
+  if (names.empty()) die("--source frames:" + cs.path + ": no .pgm frames there", 1);
+  std::unique_ptr<dr::FrameProfiler> fp;
   for (std::size_t k = 0; k < names.size() && !g_stop; ++k) {
-    const Pgm f = read_pgm(dir + "/" + names[k]);
-    if (x == nullptr || f.width != width) {
-      width = f.width;
-      mem.assign(op::LineExtractor::required_bytes(width) + 16, 0);
-      x = op::LineExtractor::create(width, ss::align_up(mem.data(), 16), mem.size() - 16);
-      line.resize(width);
-      pts.resize(width);
-    }
-    op::LineConfig lc;
-    lc.saturation = static_cast<std::uint16_t>(f.maxval);
-    lc.min_peak = static_cast<std::uint16_t>(std::max<std::uint32_t>(1, f.maxval * 40 / 255));
+    const Pgm f = read_pgm(cs.path + "/" + names[k]);
+    if (!fp) fp = std::make_unique<dr::FrameProfiler>(cal, std::max<std::uint32_t>(f.width, 1));
     const std::uint8_t bpp = f.maxval > 255 ? 2 : 1;
-    if (!x->extract(op::Image{f.data.data(), f.width, f.height, std::size_t{f.width} * bpp, bpp, 1}, lc, line.data()))
-      die(names[k] + ": not an image the extractor takes", 1);
-    const double travel = static_cast<double>(k) * cal.travel_mm_per_frame;
-    std::size_t n = 0;
-    for (std::uint32_t c = 0; c < width; ++c) {
-      if (!line[c].valid) continue;
-      ss::Point p;
-      if (!cal.geometry.triangulate(static_cast<double>(c), static_cast<double>(line[c].row), &p)) {
-        ++triangulation_failed;
-        continue;
-      }
-      p.x_mm = static_cast<float>(p.x_mm + travel);
-      p.intensity = static_cast<float>(line[c].peak);
-      p.tag = c;
-      pts[n++] = p;
-    }
-    ss::Scanline l;
-    l.header.sequence = static_cast<std::uint32_t>(k);
-    l.header.travel_mm = travel;
-    l.points = pts.data();
-    l.count = n;
-    pl.push(l);
+    const ss::optics::Image img{f.data.data(), f.width, f.height, std::size_t{f.width} * bpp, bpp, 1};
+    pl.push(fp->profile(img, static_cast<std::uint32_t>(k), 0, static_cast<double>(k) * cal.travel_mm_per_frame, f.maxval));
     if (pl.failed) die(pl.err, 1);
   }
-  const op::LineStats& st = x->stats();
-  return {{"frames", {{"frames", names.size()}, {"columns", st.columns}, {"valid", st.valid}, {"saturated", st.saturated},
-                      {"double_peak", st.double_peak}, {"too_wide", st.too_wide}, {"too_weak", st.too_weak},
-                      {"triangulation_failed", triangulation_failed}, {"calibration", calib}}}};
+  return {{"frames", camera_json(*fp, names.size(), cs.calib)}};
+}
+
+// A V4L2 camera, live: frames until --seconds, --idle-ms without a frame, Ctrl-C, or the end of
+// the stream (unplugged: said, exit 1 after the files are written).
+nlohmann::json capture_v4l2(const RunOptions& o, const std::string& spec, Pipeline& pl) {
+  const CameraSpec cs = camera_spec("v4l2:", spec, true);
+  std::string err;
+  dr::Calibration cal;
+  if (!dr::read_calibration(cs.calib, &cal, &err)) die(err, 1);
+  dr::V4l2Config vc;
+  vc.device = cs.path;
+  if (!cs.format.empty()) {
+    const std::string f = (cs.format + "    ").substr(0, 4);
+    vc.fourcc = static_cast<std::uint32_t>(f[0]) | (static_cast<std::uint32_t>(f[1]) << 8) |
+                (static_cast<std::uint32_t>(f[2]) << 16) | (static_cast<std::uint32_t>(f[3]) << 24);
+  }
+  auto cam = dr::V4l2Capture::open(vc, dr::real_v4l2_calls(), &err);
+  if (!cam) die(err, 1);
+  std::fprintf(stderr, "seamstream: receiving on v4l2:%s (%ux%u %s)\n", cs.path.c_str(), cam->width(), cam->height(),
+               dr::fourcc_name(cam->fourcc()).c_str());
+  dr::FrameProfiler fp(cal, cam->width());
+  struct Ctx {
+    dr::FrameProfiler* fp;
+    Pipeline* pl;
+    std::uint32_t max;
+    double step;
+    std::uint64_t k = 0;
+  } ctx{&fp, &pl, cam->max_value(), cal.travel_mm_per_frame};
+  const std::uint64_t t0 = mono_ns();
+  std::uint64_t last = t0;
+  std::string end;
+  while (!g_stop) {
+    const int got = cam->next(100, [](void* c, const ss::optics::Image& img, std::uint32_t seq, std::uint64_t ts) {
+      auto* x = static_cast<Ctx*>(c);
+      x->pl->push(x->fp->profile(img, seq, ts, static_cast<double>(x->k++) * x->step, x->max));
+    }, &ctx, &end);
+    if (got < 0) break;
+    const std::uint64_t now = mono_ns();
+    if (got > 0) last = now;
+    if (o.listen.seconds > 0 && static_cast<double>(now - t0) >= o.listen.seconds * 1e9) break;
+    if (o.listen.idle_ms > 0 && static_cast<double>(now - last) >= o.listen.idle_ms * 1e6) break;
+  }
+  const auto& vs = cam->stats();
+  if (!end.empty()) std::fprintf(stderr, "seamstream: warning: v4l2:%s: %s\n", cs.path.c_str(), end.c_str());
+  if (vs.dropped + vs.error_flagged != 0)
+    std::fprintf(stderr, "seamstream: warning: v4l2:%s: %llu frames dropped by the camera, %llu flagged as errors\n",
+                 cs.path.c_str(), static_cast<unsigned long long>(vs.dropped), static_cast<unsigned long long>(vs.error_flagged));
+  nlohmann::json j = camera_json(fp, vs.frames, cs.calib);
+  j["v4l2"] = {{"error_flagged", vs.error_flagged}, {"dropped", vs.dropped}, {"timeouts", vs.timeouts},
+               {"restarts", vs.restarts}, {"ended", end}};
+  return {{"frames", j}};
 }
 
 // Live: a receiving thread reassembles into a fixed SPSC ring, this thread simplifies. Returns the
@@ -556,7 +593,8 @@ int run(const RunOptions& o) {
   if (src.rfind("pcap:", 0) == 0) extra = replay_pcap(o, src.substr(5), r, pl);
   else if (src.rfind("udp://", 0) == 0) extra = receive_live(o, src.substr(6), r, pl);
   else if (src.rfind("frames:", 0) == 0) extra = replay_frames(src.substr(7), pl);
-  else die("--source: '" + src + "' is not udp://ADDR:PORT, pcap:FILE, frames:DIR or file:CLOUD");
+  else if (src.rfind("v4l2:", 0) == 0) extra = capture_v4l2(o, src.substr(5), pl);
+  else die("--source: '" + src + "' is not udp://ADDR:PORT, pcap:FILE, frames:DIR, v4l2:DEVICE or file:CLOUD");
   {
     const auto t0 = Clock::now();
     (void)pl.stage->flush();
@@ -576,7 +614,9 @@ int run(const RunOptions& o) {
 Command add_run(CLI::App& app) {
   auto o = std::make_shared<RunOptions>();
   CLI::App* c = app.add_subcommand("run", "live (udp://), replayed (pcap:) or file (file:) input through the pipeline");
-  add_listen_options(c, &o->listen, "udp://ADDR:PORT, pcap:FILE, frames:DIR[?calib=FILE] (camera frames) or file:CLOUD");
+  add_listen_options(c, &o->listen,
+                     "udp://ADDR:PORT, pcap:FILE, frames:DIR[?calib=FILE] (camera frames), "
+                     "v4l2:/dev/videoN?calib=FILE[&format=GREY] (a camera) or file:CLOUD");
   add_stage_options(c, &o->stage);
   c->add_option("--out", o->out, "the reduced cloud (.ply or .pcd)");
   c->add_option("--raw-out", o->raw_out, "every decoded point as it reached the core (.ply or .pcd; udp:// and pcap:)");

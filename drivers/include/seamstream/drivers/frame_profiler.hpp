@@ -1,0 +1,38 @@
+// Camera frames to scanlines: the laser stripe's row per column (optics::LineExtractor), each valid
+// column triangulated through the calibration (optics::LaserGeometry), the frame's travel added.
+// Shared by `run --source frames:` and `v4l2:`, so both give the same scanlines for the same
+// frames. Its memory is fixed at construction (the widest frame it takes).
+#pragma once
+
+#include <vector>
+
+#include "seamstream/core/types.hpp"
+#include "seamstream/drivers/calib_io.hpp"
+#include "seamstream/optics/laser_line.hpp"
+
+namespace seamstream::drivers {
+
+class FrameProfiler {
+ public:
+  FrameProfiler(const Calibration& cal, std::uint32_t max_width);
+  /// The frame's scanline (valid until the next call): tag = column, intensity = stripe peak, x +=
+  /// travel_mm. max_value: the format's largest sample (the saturation level). Frames wider than
+  /// max_width give an empty scanline.
+  const Scanline& profile(const optics::Image& img, std::uint32_t sequence, std::uint64_t timestamp_ns, double travel_mm,
+                          std::uint32_t max_value) noexcept;
+  const optics::LineStats& lines() const noexcept { return x_->stats(); }
+  std::uint64_t triangulation_failed() const noexcept { return failed_; }
+  std::uint64_t frames_refused() const noexcept { return refused_; }
+  const Calibration& calibration() const noexcept { return cal_; }
+
+ private:
+  Calibration cal_;
+  std::vector<unsigned char> mem_;
+  optics::LineExtractor* x_ = nullptr;
+  std::vector<optics::LinePoint> line_;
+  std::vector<Point> pts_;
+  Scanline l_{};
+  std::uint64_t failed_ = 0, refused_ = 0;
+};
+
+}  // namespace seamstream::drivers

@@ -1,0 +1,46 @@
+// Camera frames to scanlines. See frame_profiler.hpp.
+#include "seamstream/drivers/frame_profiler.hpp"
+
+#include <algorithm>
+
+#include "seamstream/core/arena.hpp"
+
+namespace seamstream::drivers {
+
+FrameProfiler::FrameProfiler(const Calibration& cal, std::uint32_t max_width)
+    : cal_(cal), mem_(optics::LineExtractor::required_bytes(max_width) + kArenaAlignment), line_(max_width), pts_(max_width) {
+  x_ = optics::LineExtractor::create(max_width, align_up(mem_.data(), kArenaAlignment), mem_.size() - kArenaAlignment);
+}
+
+const Scanline& FrameProfiler::profile(const optics::Image& img, std::uint32_t sequence, std::uint64_t timestamp_ns,
+                                       double travel_mm, std::uint32_t max_value) noexcept {
+  optics::LineConfig lc;
+  lc.saturation = static_cast<std::uint16_t>(std::min<std::uint32_t>(max_value, 65535));
+  lc.min_peak = static_cast<std::uint16_t>(std::max<std::uint32_t>(1, max_value * 40 / 255));
+  std::size_t n = 0;
+  if (x_ != nullptr && x_->extract(img, lc, line_.data())) {
+    for (std::uint32_t c = 0; c < img.width; ++c) {
+      if (!line_[c].valid) continue;
+      Point p;
+      if (!cal_.geometry.triangulate(static_cast<double>(c), static_cast<double>(line_[c].row), &p)) {
+        ++failed_;
+        continue;
+      }
+      p.x_mm = static_cast<float>(static_cast<double>(p.x_mm) + travel_mm);
+      p.intensity = static_cast<float>(line_[c].peak);
+      p.tag = c;
+      pts_[n++] = p;
+    }
+  } else {
+    ++refused_;
+  }
+  l_ = Scanline{};
+  l_.header.sequence = sequence;
+  l_.header.timestamp_ns = timestamp_ns;
+  l_.header.travel_mm = travel_mm;
+  l_.points = pts_.data();
+  l_.count = n;
+  return l_;
+}
+
+}  // namespace seamstream::drivers

@@ -1,0 +1,182 @@
+// The V4L2 capture (drivers/v4l2_capture) against an emulated camera (v4l2_emu.hpp): the same
+// object code the CLI runs. Frames through the camera must give the very scanlines the same
+// frames give from memory (run --source v4l2: versus frames:), and every fault is counted.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "seamstream/drivers/frame_profiler.hpp"
+#include "v4l2_emu.hpp"
+
+namespace dr = seamstream::drivers;
+namespace op = seamstream::optics;
+
+namespace {
+constexpr std::uint32_t kW = 160, kH = 100;
+
+std::vector<std::vector<std::uint8_t>> stripe_frames(int n) {
+  std::vector<std::vector<std::uint8_t>> f(static_cast<std::size_t>(n), std::vector<std::uint8_t>(kW * kH));
+  for (int k = 0; k < n; ++k)
+    for (std::uint32_t c = 0; c < kW; ++c) {
+      const double centre = 40.0 + 0.1 * c + 2.0 * std::sin(0.3 * k + 0.05 * c);
+      for (std::uint32_t r = 0; r < kH; ++r) {
+        const double d = (r - centre) / 1.4;
+        f[static_cast<std::size_t>(k)][r * kW + c] = static_cast<std::uint8_t>(std::lround(10.0 + 190.0 * std::exp(-0.5 * d * d)));
+      }
+    }
+  return f;
+}
+
+dr::Calibration calibration() {
+  dr::Calibration c;
+  c.geometry.camera.fx = c.geometry.camera.fy = 400;
+  c.geometry.camera.cx = 80;
+  c.geometry.camera.cy = 50;
+  c.geometry.camera.k1 = -0.05;
+  c.geometry.plane[0] = 0;
+  c.geometry.plane[1] = -0.5;
+  c.geometry.plane[2] = 0.866;
+  c.geometry.plane[3] = -300;
+  c.travel_mm_per_frame = 0.5;
+  return c;
+}
+
+struct Sink {
+  dr::FrameProfiler* fp;
+  std::vector<std::vector<seamstream::Point>> lines;
+  std::vector<std::uint32_t> seqs;
+  std::uint64_t k = 0;
+  static void on(void* c, const op::Image& img, std::uint32_t seq, std::uint64_t ts) {
+    auto* s = static_cast<Sink*>(c);
+    const seamstream::Scanline& l = s->fp->profile(img, seq, ts, static_cast<double>(s->k++) * 0.5, 255);
+    s->lines.emplace_back(l.points, l.points + l.count);
+    s->seqs.push_back(seq);
+  }
+};
+
+// Everything the camera has, until it has no more (a timeout) or the stream ends.
+int drain(dr::V4l2Capture& cap, Sink& s, std::string* end) {
+  int idle = 0, r = 0;
+  while (idle < 3 && (r = cap.next(0, &Sink::on, &s, end)) >= 0) idle = r == 0 ? idle + 1 : 0;
+  return r;
+}
+
+bool same(const std::vector<seamstream::Point>& a, const std::vector<seamstream::Point>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (std::memcmp(&a[i], &b[i], sizeof(seamstream::Point)) != 0) return false;
+  return true;
+}
+}  // namespace
+
+TEST(V4l2, CapturedFramesGiveTheSameScanlinesAsTheFramesThemselves) {
+  const auto frames = stripe_frames(12);
+  for (const std::uint32_t fmt : {std::uint32_t{V4L2_PIX_FMT_GREY}, std::uint32_t{V4L2_PIX_FMT_YUYV}}) {
+    emu::Camera cam;
+    cam.formats = {V4L2_PIX_FMT_MJPEG, fmt};  // the capture must pick the one it can use
+    cam.width = kW;
+    cam.height = kH;
+    cam.frames = frames;
+    std::string err;
+    dr::V4l2Config vc;
+    vc.device = cam.path;
+    auto cap = dr::V4l2Capture::open(vc, cam.calls(), &err);
+    ASSERT_TRUE(cap) << err;
+    EXPECT_EQ(cap->fourcc(), fmt);
+    EXPECT_EQ(cam.mappings, 4);  // four MMAP buffers, mapped by the kernel
+    dr::FrameProfiler live(calibration(), kW), direct(calibration(), kW);
+    Sink s{&live, {}, {}};
+    std::string end;
+    drain(*cap, s, &end);
+    ASSERT_EQ(s.lines.size(), frames.size());
+    EXPECT_EQ(cap->stats().frames, frames.size());
+    EXPECT_EQ(cap->stats().dropped + cap->stats().error_flagged + cap->stats().restarts, 0u);
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+      const op::Image img{frames[k].data(), kW, kH, kW, 1, 1};
+      const seamstream::Scanline& l = direct.profile(img, static_cast<std::uint32_t>(k), 0, 0.5 * static_cast<double>(k), 255);
+      EXPECT_TRUE(same(s.lines[k], std::vector<seamstream::Point>(l.points, l.points + l.count))) << dr::fourcc_name(fmt) << " frame " << k;
+      EXPECT_EQ(s.lines[k].size(), kW);
+    }
+    cap.reset();
+    EXPECT_EQ(cam.mappings, 0);  // every buffer unmapped
+    EXPECT_FALSE(cam.streaming);
+  }
+}
+
+TEST(V4l2, FaultsAreCountedAndTheStreamSurvivesOrEndsClearly) {
+  emu::Camera cam;
+  cam.width = kW;
+  cam.height = kH;
+  cam.frames = stripe_frames(10);
+  using F = emu::Fault;
+  cam.faults = {F::kNone, F::kErrorFlag, F::kNone, F::kGap, F::kEagain, F::kNone, F::kEio, F::kNone, F::kNone};
+  std::string err;
+  dr::V4l2Config vc;
+  vc.device = cam.path;
+  auto cap = dr::V4l2Capture::open(vc, cam.calls(), &err);
+  ASSERT_TRUE(cap) << err;
+  dr::FrameProfiler fp(calibration(), kW);
+  Sink s{&fp, {}, {}};
+  std::string end;
+  drain(*cap, s, &end);
+  const auto& st = cap->stats();
+  EXPECT_EQ(st.error_flagged, 1u);  // never delivered
+  EXPECT_EQ(st.dropped, 3u);        // the gap of three
+  EXPECT_EQ(st.restarts, 1u);       // EIO: streaming restarted, frames continue
+  EXPECT_GE(st.timeouts, 1u);       // EAGAIN
+  EXPECT_EQ(st.frames, 9u);         // 10 frames, one flagged
+  EXPECT_EQ(s.seqs[1], 2u);         // sequence 1 was the flagged one
+  EXPECT_TRUE(end.empty()) << end;
+  // Unplugged mid-stream: the capture ends with a clear message.
+  emu::Camera gone;
+  gone.width = kW;
+  gone.height = kH;
+  gone.frames = stripe_frames(5);
+  gone.faults = {F::kNone, F::kNone, F::kEnodev};
+  vc.device = gone.path;
+  auto cap2 = dr::V4l2Capture::open(vc, gone.calls(), &err);
+  ASSERT_TRUE(cap2) << err;
+  Sink s2{&fp, {}, {}};
+  EXPECT_EQ(drain(*cap2, s2, &end), -1);
+  EXPECT_EQ(s2.lines.size(), 2u);
+  EXPECT_NE(end.find("unplugged"), std::string::npos) << end;
+}
+
+TEST(V4l2, AFormatTheCameraRefusesOrLacksIsAClearError) {
+  emu::Camera cam;
+  cam.width = kW;
+  cam.height = kH;
+  cam.formats = {V4L2_PIX_FMT_MJPEG};
+  std::string err;
+  dr::V4l2Config vc;
+  vc.device = cam.path;
+  EXPECT_FALSE(dr::V4l2Capture::open(vc, cam.calls(), &err));
+  EXPECT_NE(err.find("the device offers MJPG"), std::string::npos) << err;
+  emu::Camera grey;
+  grey.width = kW;
+  grey.height = kH;
+  vc.device = grey.path;
+  vc.fourcc = V4L2_PIX_FMT_Y16;  // asked for, not offered
+  EXPECT_FALSE(dr::V4l2Capture::open(vc, grey.calls(), &err));
+  EXPECT_NE(err.find("Y16"), std::string::npos) << err;
+  vc.device = "/dev/video-nothing";
+  EXPECT_FALSE(dr::V4l2Capture::open(vc, grey.calls(), &err));
+  EXPECT_NE(err.find("no such device"), std::string::npos) << err;
+}
+
+// A real camera where the kernel has one (vivid, or a USB camera); this machine has no /dev/video*.
+TEST(V4l2, ARealDeviceStreams) {
+  std::string dev;
+  for (int i = 0; i < 8 && dev.empty(); ++i)
+    if (std::filesystem::exists("/dev/video" + std::to_string(i))) dev = "/dev/video" + std::to_string(i);
+  if (dev.empty()) GTEST_SKIP() << "no /dev/video* here (no camera, no vivid module): the emulated camera tests cover the code";
+  dr::V4l2Config vc;
+  vc.device = dev;
+  std::string err;
+  auto cap = dr::V4l2Capture::open(vc, dr::real_v4l2_calls(), &err);
+  if (!cap) GTEST_SKIP() << dev << ": " << err;
+  int got = 0;
+  for (int i = 0; i < 50 && got < 3; ++i) got += cap->next(200, nullptr, nullptr, &err) > 0;
+  EXPECT_EQ(got, 3) << err;
+}
