@@ -64,6 +64,12 @@ bool read_calibration(const std::string& path, Calibration* c, std::string* err)
     *err = path + ": " + (why.empty() ? std::string("a matrix has the wrong number of values") : why);
     return false;
   }
+  for (const std::vector<double>* v : {&k, &d, &plane, &pose})
+    for (double x : *v)
+      if (!std::isfinite(x)) {
+        *err = path + ": a calibration value is not finite (nan or inf)";
+        return false;
+      }
   optics::LaserGeometry& g = c->geometry;
   g.camera.fx = k[0];
   g.camera.cx = k[2];

@@ -112,6 +112,7 @@ Command add_receive(CLI::App& app);
 Command add_keygen(CLI::App& app);
 Command add_bench_link(CLI::App& app);
 Command add_laser_line(CLI::App& app);
+Command add_bench_line(CLI::App& app);
 
 /// simplify's work, also behind run --source file:CLOUD.
 struct SimplifyOptions {

@@ -48,6 +48,8 @@ usage:
   seamstream laser-line FRAME.pgm [--method cog|br4|gauss] [--min-peak N] [--out line.csv] [--repeat N] [--stats]
                                          the laser stripe's sub-pixel row per column of a camera
                                          frame, as CSV (col,row,peak,width,valid,flags)
+  seamstream bench-line                  the line estimators' sub-pixel bias and RMS on synthetic
+                                         stripes (width, noise, clipping, a reflection)
   seamstream help
   seamstream COMMAND --help              the command's options, each with its range and default
 
@@ -97,7 +99,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1, 1);
   std::vector<Command> cmds = {add_simplify(app), add_run(app),   add_record(app), add_receive(app),
                                add_keygen(app),   add_bench_link(app), add_sim(app), add_demo(app),
-                               add_table2(app),   add_bench_memory(app), add_laser_line(app)};
+                               add_table2(app),   add_bench_memory(app), add_laser_line(app),
+                               add_bench_line(app)};
   bool known = false;
   for (const Command& c : cmds) known = known || c.app->get_name() == first;
   if (!known) die("unknown command '" + first + "' (see 'seamstream help')");

@@ -372,4 +372,14 @@ TEST(Calibration, ReadsOpenCvYamlAndWritesItBack) {
   EXPECT_DOUBLE_EQ(d.geometry.R[4], 1.0);
   write_file(p, "%YAML:1.0\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1., 2. ]\n");
   EXPECT_FALSE(seamstream::drivers::read_calibration(p.string(), &c, &err));
+  std::string text = read_file(q);
+  text.replace(text.find("data: [") + 8, 0, "nan, ");  // ten values, the first not finite
+  write_file(p, text);
+  EXPECT_FALSE(seamstream::drivers::read_calibration(p.string(), &c, &err));
+  std::string t2 = read_file(q);
+  const auto at = t2.find("data: [") + 8;
+  t2.replace(at, t2.find(',', at) - at, "inf");
+  write_file(p, t2);
+  EXPECT_FALSE(seamstream::drivers::read_calibration(p.string(), &c, &err));
+  EXPECT_NE(err.find("not finite"), std::string::npos) << err;
 }

@@ -44,7 +44,7 @@ std::size_t LineExtractor::required_bytes(std::uint32_t max_width) noexcept {
   ArenaLayout a;
   (void)a.take<LineExtractor>(1);
   (void)a.take<std::uint16_t>(max_width);
-  (void)a.take<std::uint32_t>(max_width);
+  (void)a.take<std::uint16_t>(max_width);
   (void)a.take<std::uint16_t>(max_width);
   return a.bytes();
 }
@@ -56,38 +56,67 @@ LineExtractor* LineExtractor::create(std::uint32_t max_width, void* arena, std::
   auto* e = new (a.take<LineExtractor>(1)) LineExtractor();
   e->cap_ = max_width;
   e->peak_ = a.take<std::uint16_t>(max_width);
-  e->at_ = a.take<std::uint32_t>(max_width);
+  e->at_ = a.take<std::uint16_t>(max_width);
   e->second_ = a.take<std::uint16_t>(max_width);
   return e;
 }
 
 // Pass 1: the brightest pixel per column (its first row). Pass 2: the brightest beyond the guard
-// rows around it. Both walk the image row by row, so memory is read in order.
+// rows around it. Both walk the image row by row, so memory is read in order, and the inner loops
+// are branch-free over contiguous columns (the compiler vectorises them for a unit pixel step).
+template <typename Px, unsigned Step>
+static void scan_rows(const Image& img, std::uint32_t guard, std::uint16_t* peak, std::uint16_t* at,
+                      std::uint16_t* second) noexcept {
+  const std::uint32_t w = img.width;
+  for (std::uint32_t c = 0; c < w; ++c) {
+    peak[c] = 0;
+    at[c] = 0;
+    second[c] = 0;
+  }
+  for (std::uint32_t r = 0; r < img.height; ++r) {
+    const std::uint8_t* row = img.data + r * img.row_bytes;
+    const auto rr = static_cast<std::uint16_t>(r);
+    for (std::uint32_t c = 0; c < w; ++c) {
+      const std::uint16_t v = Px::at(row, c, Step);
+      const bool more = v > peak[c];
+      peak[c] = more ? v : peak[c];
+      at[c] = more ? rr : at[c];
+    }
+  }
+  for (std::uint32_t r = 0; r < img.height; ++r) {
+    const std::uint8_t* row = img.data + r * img.row_bytes;
+    const auto rr = static_cast<std::uint16_t>(r);
+    for (std::uint32_t c = 0; c < w; ++c) {
+      const std::uint16_t d = static_cast<std::uint16_t>(rr > at[c] ? rr - at[c] : at[c] - rr);
+      const std::uint16_t v = Px::at(row, c, Step);
+      second[c] = (d > guard && v > second[c]) ? v : second[c];
+    }
+  }
+}
+
 template <typename Px>
 void LineExtractor::passes(const Image& img, const LineConfig& cfg) noexcept {
-  const std::uint32_t w = img.width, step = img.pixel_step;
-  for (std::uint32_t c = 0; c < w; ++c) {
-    peak_[c] = 0;
-    at_[c] = 0;
-    second_[c] = 0;
-  }
-  for (std::uint32_t r = 0; r < img.height; ++r) {
-    const std::uint8_t* row = img.data + r * img.row_bytes;
-    for (std::uint32_t c = 0; c < w; ++c) {
-      const std::uint16_t v = Px::at(row, c, step);
-      const bool more = v > peak_[c];
-      peak_[c] = more ? v : peak_[c];
-      at_[c] = more ? r : at_[c];
-    }
-  }
   const std::uint32_t guard = cfg.guard ? cfg.guard : (cfg.max_width / 2u > 4u ? cfg.max_width / 2u : 4u);
-  for (std::uint32_t r = 0; r < img.height; ++r) {
-    const std::uint8_t* row = img.data + r * img.row_bytes;
-    for (std::uint32_t c = 0; c < w; ++c) {
-      const std::uint32_t d = r > at_[c] ? r - at_[c] : at_[c] - r;
-      const std::uint16_t v = Px::at(row, c, step);
-      second_[c] = (d > guard && v > second_[c]) ? v : second_[c];
-    }
+  if (img.pixel_step == 1) scan_rows<Px, 1>(img, guard, peak_, at_, second_);
+  else if (img.pixel_step == 2) scan_rows<Px, 2>(img, guard, peak_, at_, second_);
+  else {
+    // Any other step: the same loops, the step at run time.
+    const std::uint32_t w = img.width, step = img.pixel_step;
+    for (std::uint32_t c = 0; c < w; ++c) peak_[c] = at_[c] = second_[c] = 0;
+    for (std::uint32_t r = 0; r < img.height; ++r)
+      for (std::uint32_t c = 0; c < w; ++c) {
+        const std::uint16_t v = Px::at(img.data + r * img.row_bytes, c, step);
+        if (v > peak_[c]) {
+          peak_[c] = v;
+          at_[c] = static_cast<std::uint16_t>(r);
+        }
+      }
+    for (std::uint32_t r = 0; r < img.height; ++r)
+      for (std::uint32_t c = 0; c < w; ++c) {
+        const std::uint32_t d = r > at_[c] ? r - at_[c] : at_[c] - r;
+        const std::uint16_t v = Px::at(img.data + r * img.row_bytes, c, step);
+        if (d > guard && v > second_[c]) second_[c] = v;
+      }
   }
 }
 
@@ -170,7 +199,8 @@ LinePoint LineExtractor::column(const Image& img, const LineConfig& cfg, std::ui
 }
 
 bool LineExtractor::extract(const Image& img, const LineConfig& cfg, LinePoint* out) noexcept {
-  if (img.data == nullptr || out == nullptr || img.width == 0 || img.height == 0 || img.width > cap_) return false;
+  if (img.data == nullptr || out == nullptr || img.width == 0 || img.height == 0 || img.width > cap_ || img.height > 65536)
+    return false;
   if ((img.bytes_per_pixel != 1 && img.bytes_per_pixel != 2) || img.pixel_step == 0) return false;
   if (img.row_bytes < std::size_t{img.width} * img.bytes_per_pixel * img.pixel_step) return false;
   if (img.bytes_per_pixel == 1) passes<Px8>(img, cfg);

@@ -84,7 +84,8 @@ class LineExtractor {
   [[nodiscard]] static LineExtractor* create(std::uint32_t max_width, void* arena, std::size_t bytes) noexcept;
 
   /// Extracts one frame into out[0, img.width). False (nothing written) when the image is wider than
-  /// the extractor, empty, or of an unsupported pixel format. O(width x height), no allocation.
+  /// the extractor, empty, taller than 65,536 rows, or of an unsupported pixel format. O(width x
+  /// height), no allocation.
   bool extract(const Image& img, const LineConfig& cfg, LinePoint* out) noexcept;
   const LineStats& stats() const noexcept { return st_; }
 
@@ -96,7 +97,7 @@ class LineExtractor {
   LinePoint column(const Image& img, const LineConfig& cfg, std::uint32_t c) const noexcept;
   std::uint32_t cap_ = 0;
   std::uint16_t* peak_ = nullptr;    // brightest value per column
-  std::uint32_t* at_ = nullptr;      // its (first) row
+  std::uint16_t* at_ = nullptr;      // its (first) row
   std::uint16_t* second_ = nullptr;  // brightest beyond the guard rows
   LineStats st_{};
 };
