@@ -34,13 +34,24 @@ t2=$(date +%s)
 echo "== fuzz: libFuzzer + ASan + UBSan on seed corpora: packet parser and reassembler 40 s, robot-link receiver 30 s, cloud readers 30 s"
 cmake -S tests/fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build-fuzz -j"$jobs"
+# A target's last lines on success; its crash report (and the input, under build-fuzz/) on failure.
+fuzz_run() {  # NAME ARGS...
+  local name=$1
+  shift
+  if ! "build-fuzz/$name" -artifact_prefix="build-fuzz/$name-" "$@" >"build-fuzz/$name.log" 2>&1; then
+    grep -B2 -A40 -m1 'ERROR' "build-fuzz/$name.log" || tail -40 "build-fuzz/$name.log"
+    echo "fuzz: $name failed; the input is build-fuzz/$name-crash-* (or leak-*, timeout-*)" >&2
+    return 1
+  fi
+  tail -4 "build-fuzz/$name.log"
+}
 for t in ingest frame cloud; do rm -rf "build-fuzz/corpus-$t" && mkdir -p "build-fuzz/corpus-$t"; done
 build/bin/make_fuzz_corpus tests/data/sspf_clean.pcap build-fuzz/corpus-ingest
 build/bin/make_fuzz_corpus --frames build-fuzz/corpus-frame
 build/bin/make_fuzz_corpus --clouds build-fuzz/corpus-cloud
-build-fuzz/fuzz_ingest -max_total_time=40 -print_final_stats=1 build-fuzz/corpus-ingest 2>&1 | tail -4
-build-fuzz/fuzz_frame -max_total_time=30 -dict=tests/fuzz/frame.dict -print_final_stats=1 build-fuzz/corpus-frame 2>&1 | tail -4
-build-fuzz/fuzz_cloud -max_total_time=30 -dict=tests/fuzz/cloud.dict -print_final_stats=1 build-fuzz/corpus-cloud 2>&1 | tail -4
+fuzz_run fuzz_ingest -max_total_time=40 -print_final_stats=1 build-fuzz/corpus-ingest
+fuzz_run fuzz_frame -max_total_time=30 -dict=tests/fuzz/frame.dict -print_final_stats=1 build-fuzz/corpus-frame
+fuzz_run fuzz_cloud -max_total_time=30 -dict=tests/fuzz/cloud.dict -print_final_stats=1 build-fuzz/corpus-cloud
 t3=$(date +%s)
 
 # The core's tests cross-built for an ARM Linux target and run under qemu-user.

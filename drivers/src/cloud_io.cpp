@@ -354,6 +354,10 @@ std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std
     ls >> kw;
     if (kw == "end_header") break;
     if (kw == "format") {
+      if (format_ok || token != 0) {
+        *err = path + ": the PLY format line must come once, before the elements";
+        return nullptr;
+      }
       std::string fmt;
       ls >> fmt;
       if (fmt == "ascii") r->ascii_ = true;
@@ -369,6 +373,10 @@ std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std
       long long count = -1;
       ls >> name >> count;
       if (name == "vertex") {
+        if (seen_vertex) {
+          *err = path + ": the PLY header has two vertex elements";
+          return nullptr;
+        }
         if (count < 0 || static_cast<unsigned long long>(count) > kMaxPoints) {
           *err = path + ": the vertex element has no valid count (0.." + std::to_string(kMaxPoints) + ")";
           return nullptr;
@@ -416,6 +424,13 @@ std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std
     return nullptr;
   }
   r->record_ = r->ascii_ ? token : offset;
+  // Every property inside the record (a header the checks above let through must still not send a
+  // reader past its record).
+  for (const Slot& sl : r->slots_)
+    if ((r->ascii_ && sl.src >= r->record_) || (!r->ascii_ && sl.src + sl.type.size > r->record_)) {
+      *err = path + ": the PLY header's properties do not fit its records";
+      return nullptr;
+    }
   r->info_.format = r->ascii_ ? Format::kPlyAscii : Format::kPlyBinary;
   r->info_.width = r->info_.points;
   if (!r->ascii_ && binary_too_short(path, r->info_.points, r->record_, r->pos_, fsize, err)) return nullptr;

@@ -286,6 +286,12 @@ TEST(CloudIo, HostileHeadersCannotCrashOrExhaustTheReader) {
       // 300 bytes that declare 3 GiB of compressed payload.
       {"bomb.pcd", pcd_header("x y z", "4 4 4", "268435456", "binary_compressed") + u32(200) + u32(3221225472u) +
                        std::string(200, '\1'), "at most 88 times"},
+      // Found by fuzz_cloud in the test command's 30 s: properties laid out as binary, then a format
+      // line saying ascii and a second vertex element; the reader went past its tokens.
+      {"twice.ply", "ply\nelement vertex 3\nproperty float x\nproperty float y\nformat ascii 1.0\nelement vertex 3\n"
+                    "property float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n", "format line"},
+      {"twice2.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nelement vertex 1\nproperty float y\n"
+                     "property float z\nend_header\n1 2 3\n", "two vertex elements"},
       // Millions declared, one point present (ascii streams: no allocation for the declared count).
       {"ascii.pcd", pcd_header("x y z", "4 4 4", "2147483648", "ascii") + "1 2 3\n", "truncated"},
   };
