@@ -19,23 +19,27 @@ usage:
                                          when OUT ends in .pcd)
   seamstream sim OUT.ply [sim options]   write a simulated T-profile scan (label, sensor, profile
                                          properties per point)
+  seamstream sim --frames DIR [--frame-width W --frame-height H] [sim options]
+                                         the simulated scan as camera frames of a line-laser
+                                         profiler (PGM), with calib.yml and the truth (docs/camera.md)
   seamstream sim --udp HOST:PORT --rate HZ [--encoding int16|xyz] [--loops N] [--intensity] [sim options]
                                          the scanner emulator: the simulated scan as SSPF packets
                                          at a real-time profile rate (per sensor)
   seamstream record --source udp://ADDR:PORT --out FILE.pcap [--seconds S] [--count N] [--idle-ms MS]
                                          record datagrams into a classic pcap file
-  seamstream run --source udp://ADDR:PORT | pcap:FILE | file:CLOUD [--out FILE.ply] [--stats]
+  seamstream run --source udp://ADDR:PORT | pcap:FILE | frames:DIR | v4l2:/dev/videoN?calib=FILE | file:CLOUD
+                 [--out FILE.ply] [--raw-out FILE.ply] [--stats]
                  [--speed X] [--seconds S] [--idle-ms MS] [--scanner IP:PORT] [--deliver-incomplete]
                                          live, replayed (paced at X times the recorded timing, 0 for
                                          as fast as possible) or file input through the pipeline;
                                          --stats adds the driver's counters; VLP-16 data packets
                                          (port 2368) in a pcap are decoded too
-                 [--sink udp://HOST:PORT [--key FILE] [--budget-bps N] [--frame-bytes N] [--quantum-mm Q]]
+                 [--sink udp://HOST:PORT|can:IFACE[,fd] --key FILE|--insecure [--budget-bps N] [--frame-bytes N]]
                                          send the reduced cloud to the robot (SSRF frames, CRC-32C,
                                          SecOC-style MAC with --key, never more than N bit/s)
-  seamstream receive --source udp://ADDR:PORT [--key FILE] [--out FILE.ply] [--stats] [--idle-ms MS]
+  seamstream receive --source udp://ADDR:PORT --key FILE|--insecure [--out FILE.ply] [--stats] [--idle-ms MS]
                                          the robot side: frames checked, authenticated, decoded
-  seamstream keygen FILE                 a fresh 32-byte pre-shared key (hex)
+  seamstream keygen FILE [--force]       a fresh 32-byte pre-shared key (hex, mode 0600)
   seamstream bench-link [--budget-bps N] [--link can|canfd|udp] [--profile-rate HZ] [sim options]
                                          the simulated scan over a modelled link of that budget
                                          (scan time): what the robot receives, weld retention

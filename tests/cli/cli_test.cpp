@@ -886,6 +886,8 @@ TEST(Cli, CameraFramesTriangulateToTheSimulatedProfile) {
   std::sort(e.begin(), e.end());
   double ss = 0;
   for (double v : e) ss += v * v;
+  std::printf("profile error against the truth over %zu points: RMS %.4f mm, p99 %.4f mm, max %.4f mm\n", e.size(),
+              std::sqrt(ss / static_cast<double>(e.size())), e[e.size() * 99 / 100], e.back());
   // Measured: RMS 0.006 mm, p99 0.015 mm, max 0.15 mm (pixel noise on a 1.3 px stripe).
   EXPECT_LT(std::sqrt(ss / static_cast<double>(e.size())), 0.015);
   EXPECT_LT(e[e.size() * 99 / 100], 0.04);
