@@ -658,11 +658,12 @@ TEST(Cli, TheRobotLinkNeedsAKeyUnlessToldInsecure) {
   const Result tx = run("run" + src + " --sink udp://127.0.0.1:9");
   EXPECT_EQ(tx.code, 2);
   EXPECT_NE(tx.err.find("--sink needs --key FILE"), std::string::npos) << tx.err;
-  const Result rx = run("receive --source udp://127.0.0.1:9 --idle-ms 10");
+  const std::string listen = "receive --source udp://127.0.0.1:" + std::to_string(free_port(17)) + " --idle-ms 10";
+  const Result rx = run(listen);
   EXPECT_EQ(rx.code, 2);
   EXPECT_NE(rx.err.find("--insecure"), std::string::npos) << rx.err;
   EXPECT_EQ(run("run" + src + " --sink udp://127.0.0.1:9 --insecure").code, 0);
-  EXPECT_EQ(run("receive --source udp://127.0.0.1:9 --idle-ms 10 --insecure").code, 0);
+  EXPECT_EQ(run(listen + " --insecure").code, 0);
   // keygen: 0600, never over an existing key unless --force; a key others can read is refused.
   const std::string k = dir + "/once.key";
   fs::remove(k);
