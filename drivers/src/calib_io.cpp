@@ -2,6 +2,7 @@
 #include "seamstream/drivers/calib_io.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -44,7 +45,25 @@ bool numbers(const std::string& text, const std::string& key, std::vector<double
   for (char& ch : body)
     if (ch == ',') ch = ' ';
   std::istringstream s(body);
-  for (double v; s >> v;) out->push_back(v);
+  for (std::string tok; s >> tok;) {
+    // OpenCV writes non-finite values as YAML's .Inf, -.Inf and .Nan: read them as such (and refuse
+    // them later), and anything else that is not a number now.
+    std::string t = tok;
+    if (t == ".Inf" || t == ".inf" || t == "+.Inf") t = "inf";
+    else if (t == "-.Inf" || t == "-.inf") t = "-inf";
+    else if (t == ".Nan" || t == ".NaN" || t == ".nan") t = "nan";
+    char* end = nullptr;
+    const double v = std::strtod(t.c_str(), &end);
+    if (end == t.c_str() || *end != '\0') {
+      *why = "'";
+      *why += key;
+      *why += "': '";
+      *why += tok;
+      *why += "' is not a number";
+      return false;
+    }
+    out->push_back(v);
+  }
   return true;
 }
 }  // namespace

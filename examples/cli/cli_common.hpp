@@ -113,6 +113,7 @@ Command add_keygen(CLI::App& app);
 Command add_bench_link(CLI::App& app);
 Command add_laser_line(CLI::App& app);
 Command add_bench_line(CLI::App& app);
+Command add_calibrate_plane(CLI::App& app);
 
 /// simplify's work, also behind run --source file:CLOUD.
 struct SimplifyOptions {
@@ -137,7 +138,8 @@ struct SimUdpOptions {
 int sim_udp(const SimUdpOptions& o, const ss::SimConfig& sc);
 
 /// Camera frames of the simulated scan (sim --frames DIR, cmd_sim_frames.cpp).
-int sim_frames(const std::string& dir, const ss::SimConfig& sc, std::uint32_t width, std::uint32_t height);
+/// flat_mm finite: frames of a flat calibration target at that height instead (calibrate-plane's input).
+int sim_frames(const std::string& dir, const ss::SimConfig& sc, std::uint32_t width, std::uint32_t height, double flat_mm);
 
 /// Table 2 helpers (cmd_table2.cpp), shared with the demo.
 std::vector<ss::MethodResult> table2(const ss::SimConfig& sc, float target, bool with_error);

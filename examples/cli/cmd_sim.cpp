@@ -10,12 +10,15 @@
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/host/sim.hpp"
 
+#include <cmath>
+
 namespace cli {
 
 namespace {
 struct SimOptions {
   std::string out, frames;
   std::uint32_t frame_width = 800, frame_height = 480;
+  double flat_mm = std::nan("");
   ss::SimConfig sc;
   SimUdpOptions udp;
 };
@@ -71,8 +74,10 @@ Command add_sim(CLI::App& app) {
   CLI::Option* fr = c->add_option("--frames", o->frames, "DIR: camera frames of the scan (PGM), calib.yml and truth.csv");
   c->add_option("--frame-width", o->frame_width, "frame columns")->check(within(64, 8192, true))->needs(fr)->capture_default_str();
   c->add_option("--frame-height", o->frame_height, "frame rows")->check(within(32, 8192, true))->needs(fr)->capture_default_str();
+  c->add_option("--flat-target-mm", o->flat_mm, "frames of a flat target at this height instead (for calibrate-plane)")
+      ->check(within(-100, 200))->needs(fr);
   return {c, [o] {
-            if (!o->frames.empty()) return sim_frames(o->frames, o->sc, o->frame_width, o->frame_height);
+            if (!o->frames.empty()) return sim_frames(o->frames, o->sc, o->frame_width, o->frame_height, o->flat_mm);
             if (!o->udp.udp.empty()) {
               if (!o->out.empty()) die("sim: give OUT or --udp, not both");
               return sim_udp(o->udp, o->sc);

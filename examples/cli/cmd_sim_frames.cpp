@@ -121,10 +121,40 @@ void render(const ss::drivers::Calibration& cal, const std::vector<ss::Point>& p
 }
 }  // namespace
 
-int sim_frames(const std::string& dir, const ss::SimConfig& base, std::uint32_t w, std::uint32_t h) {
+// Frames of a flat calibration target at height z = flat_mm (scanner frame) under the camera the scan's
+// frames use: the stripe runs straight across the target.
+int sim_flat_frames(const std::string& dir, const ss::SimConfig& sc, std::uint32_t w, std::uint32_t h, double flat_mm,
+                    const ss::drivers::Calibration& cal) {
+  std::vector<ss::Point> prof;
+  for (int i = 0; i <= 1200; ++i) prof.push_back(ss::Point{0.0f, static_cast<float>(-10.0 + 0.1 * i), static_cast<float>(flat_mm), 0.0f, 1});
+  std::vector<float> img;
+  std::vector<std::uint8_t> px(std::size_t{w} * h);
+  std::vector<Truth> truth;
+  ss::Rng rng(sc.seed ^ 0x5EEDF1A7ull);
+  for (std::uint32_t k = 0; k < 5; ++k) {
+    render(cal, prof, 0.0, w, h, rng, img, truth);
+    for (std::size_t i = 0; i < px.size(); ++i) px[i] = static_cast<std::uint8_t>(std::lround(img[i]));
+    char name[32];
+    std::snprintf(name, sizeof name, "/frame_%05u.pgm", k);
+    if (!write_pgm8(dir + name, w, h, px.data())) die(dir + name + ": write failed", 1);
+  }
+  std::string err;
+  if (!ss::drivers::write_calibration(dir + "/calib.yml", cal, &err)) die(err, 1);
+  std::fprintf(stderr, "seamstream: wrote 5 frames of a flat target at z = %g mm, and calib.yml, to %s\n", flat_mm, dir.c_str());
+  return 0;
+}
+
+int sim_frames(const std::string& dir, const ss::SimConfig& base, std::uint32_t w, std::uint32_t h, double flat_mm) {
   ss::SimConfig sc = base;
   sc.sensors = 1;
   ::mkdir(dir.c_str(), 0755);
+  if (std::isfinite(flat_mm)) {  // the camera the scan's frames would use, framed on its first profile
+    ss::ProfileSim first(sc);
+    std::vector<ss::Point> b(first.max_points());
+    ss::Scanline fl;
+    if (!first.next(b.data(), &fl)) die("the simulator gave no profile", 3);
+    return sim_flat_frames(dir, sc, w, h, flat_mm, make_camera(std::vector<ss::Point>(fl.points, fl.points + fl.count), w, h, 0.0));
+  }
   ss::ProfileSim sim(sc);
   std::vector<ss::Point> buf(sim.max_points());
   ss::Scanline l;

@@ -52,6 +52,8 @@ usage:
   seamstream laser-line FRAME.pgm [--method cog|br4|gauss] [--min-peak N] [--out line.csv] [--repeat N] [--stats]
                                          the laser stripe's sub-pixel row per column of a camera
                                          frame, as CSV (col,row,peak,width,valid,flags)
+  seamstream calibrate-plane --calib CAM.yml --target DIR:HEIGHT_MM ... [--out CALIB.yml]
+                                         the laser plane from frames of a flat target at 3+ heights
   seamstream bench-line                  the line estimators' sub-pixel bias and RMS on synthetic
                                          stripes (width, noise, clipping, a reflection)
   seamstream help
@@ -104,7 +106,7 @@ int main(int argc, char** argv) {
   std::vector<Command> cmds = {add_simplify(app), add_run(app),   add_record(app), add_receive(app),
                                add_keygen(app),   add_bench_link(app), add_sim(app), add_demo(app),
                                add_table2(app),   add_bench_memory(app), add_laser_line(app),
-                               add_bench_line(app)};
+                               add_bench_line(app), add_calibrate_plane(app)};
   bool known = false;
   for (const Command& c : cmds) known = known || c.app->get_name() == first;
   if (!known) die("unknown command '" + first + "' (see 'seamstream help')");

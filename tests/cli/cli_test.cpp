@@ -894,3 +894,39 @@ TEST(Cli, CameraFramesTriangulateToTheSimulatedProfile) {
   EXPECT_LT(e[e.size() * 99 / 100], 0.04);
   EXPECT_LT(e.back(), 0.4);
 }
+
+// calibrate-plane on simulated frames of a flat target at three heights, starting from a calibration
+// whose laser plane is wrong by 3 degrees and 4 mm: the fit recovers the plane the frames were
+// rendered with (the simulator's calib.yml).
+TEST(Cli, CalibratePlaneRecoversTheLaserPlaneFromFlatTargets) {
+  const std::string dir = (tmpdir() / "plane").string();
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  for (int h : {0, 20, 40})
+    ASSERT_EQ(run("sim --frames " + dir + "/t" + std::to_string(h) + " --flat-target-mm " + std::to_string(h)).code, 0);
+  std::string calib = slurp(dir + "/t0/calib.yml");
+  const auto at = calib.find("data: [", calib.find("laser_plane")) + 7;
+  const auto end = calib.find(']', at);
+  double truth[4];
+  ASSERT_EQ(std::sscanf(calib.substr(at, end - at).c_str(), "%lf, %lf, %lf, %lf", &truth[0], &truth[1], &truth[2], &truth[3]), 4);
+  char wrong[200];
+  std::snprintf(wrong, sizeof wrong, " %.9f, %.9f, %.9f, %.9f ", truth[0] + 0.05, truth[1], truth[2] - 0.03, truth[3] + 5.0);
+  calib.replace(at, end - at, wrong);
+  std::ofstream(dir + "/wrong.yml") << calib;
+  const std::string targets = " --target " + dir + "/t0:0 --target " + dir + "/t20:20 --target " + dir + "/t40:40";
+  const Result r = run("calibrate-plane --calib " + dir + "/wrong.yml" + targets + " --out " + dir + "/fitted.yml");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_GT(field(r.out, "angle_deg"), 2.0);  // the starting plane was that far off
+  EXPECT_LT(field(r.out, "rms_mm"), 0.01);
+  const std::string fitted = slurp(dir + "/fitted.yml");
+  const auto fa = fitted.find("data: [", fitted.find("laser_plane")) + 7;
+  double p[4];
+  ASSERT_EQ(std::sscanf(fitted.substr(fa).c_str(), "%lf, %lf, %lf, %lf", &p[0], &p[1], &p[2], &p[3]), 4);
+  const double cosang = p[0] * truth[0] + p[1] * truth[1] + p[2] * truth[2];
+  EXPECT_LT(std::acos(std::min(1.0, cosang)) * 180.0 / M_PI, 0.01);  // measured 1e-4 degrees
+  EXPECT_NEAR(p[3], truth[3], 0.01);                                  // measured 1e-4 mm
+  // Two targets do not make a plane: one line, exit 2.
+  const Result two = run("calibrate-plane --calib " + dir + "/wrong.yml --target " + dir + "/t0:0 --target " + dir + "/t20:20");
+  EXPECT_EQ(two.code, 2);
+  EXPECT_NE(two.err.find("three or more"), std::string::npos) << two.err;
+}

@@ -384,7 +384,7 @@ TEST(Calibration, ReadsOpenCvYamlAndWritesItBack) {
   EXPECT_FALSE(seamstream::drivers::read_calibration(p.string(), &c, &err));
   std::string t2 = read_file(q);
   const auto at = t2.find("data: [") + 8;
-  t2.replace(at, t2.find(',', at) - at, "inf");
+  t2.replace(at, t2.find(',', at) - at, ".Inf");  // how OpenCV writes an infinite value
   write_file(p, t2);
   EXPECT_FALSE(seamstream::drivers::read_calibration(p.string(), &c, &err));
   EXPECT_NE(err.find("not finite"), std::string::npos) << err;

@@ -1,6 +1,7 @@
 // Camera model and triangulation. See camera.hpp.
 #include "seamstream/optics/camera.hpp"
 
+#include <Eigen/Dense>
 #include <cmath>
 
 namespace seamstream::optics {
@@ -57,6 +58,43 @@ bool LaserGeometry::triangulate(double u, double v, Point* out) const noexcept {
   out->x_mm = static_cast<float>(R[0] * X[0] + R[1] * X[1] + R[2] * X[2] + t[0]);
   out->y_mm = static_cast<float>(R[3] * X[0] + R[4] * X[1] + R[5] * X[2] + t[1]);
   out->z_mm = static_cast<float>(R[6] * X[0] + R[7] * X[1] + R[8] * X[2] + t[2]);
+  return true;
+}
+
+void PlaneFit::add(const double x[3]) noexcept {
+  ++n_;
+  for (int i = 0; i < 3; ++i) s_[i] += x[i];
+  ss_[0] += x[0] * x[0];
+  ss_[1] += x[0] * x[1];
+  ss_[2] += x[0] * x[2];
+  ss_[3] += x[1] * x[1];
+  ss_[4] += x[1] * x[2];
+  ss_[5] += x[2] * x[2];
+}
+
+bool PlaneFit::solve(double plane[4], double* rms_out) const noexcept {
+  if (n_ < 3) return false;
+  const double n = static_cast<double>(n_);
+  const Eigen::Vector3d m(s_[0] / n, s_[1] / n, s_[2] / n);
+  Eigen::Matrix3d c;
+  c << ss_[0] / n - m.x() * m.x(), ss_[1] / n - m.x() * m.y(), ss_[2] / n - m.x() * m.z(),
+       ss_[1] / n - m.x() * m.y(), ss_[3] / n - m.y() * m.y(), ss_[4] / n - m.y() * m.z(),
+       ss_[2] / n - m.x() * m.z(), ss_[4] / n - m.y() * m.z(), ss_[5] / n - m.z() * m.z();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(c);
+  if (es.info() != Eigen::Success) return false;
+  const Eigen::Vector3d& ev = es.eigenvalues();
+  if (!(ev(1) > 1e-12 * (ev(2) + 1e-300))) return false;  // collinear: no plane
+  Eigen::Vector3d nrm = es.eigenvectors().col(0);
+  double d = -nrm.dot(m);
+  if (d > 0) {
+    nrm = -nrm;
+    d = -d;
+  }
+  plane[0] = nrm.x();
+  plane[1] = nrm.y();
+  plane[2] = nrm.z();
+  plane[3] = d;
+  if (rms_out) *rms_out = std::sqrt(std::max(0.0, ev(0)));
   return true;
 }
 

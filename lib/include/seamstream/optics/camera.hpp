@@ -37,4 +37,19 @@ struct LaserGeometry {
   bool triangulate(double u, double v, Point* out) const noexcept;
 };
 
+/// Least-squares plane through 3-D points (accumulated moments, no storage): the laser plane from
+/// stripe points on flat targets at known heights (`seamstream calibrate-plane`).
+class PlaneFit {
+ public:
+  void add(const double x[3]) noexcept;
+  std::uint64_t count() const noexcept { return n_; }
+  /// n . X + d = 0 with |n| = 1, the normal's sign so that d <= 0; rms_out: the points' RMS distance
+  /// from it. False with fewer than 3 points or when they are collinear.
+  bool solve(double plane[4], double* rms_out) const noexcept;
+
+ private:
+  std::uint64_t n_ = 0;
+  double s_[3] = {0, 0, 0}, ss_[6] = {0, 0, 0, 0, 0, 0};  // sums; xx xy xz yy yz zz
+};
+
 }  // namespace seamstream::optics
