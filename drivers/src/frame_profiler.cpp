@@ -14,9 +14,7 @@ FrameProfiler::FrameProfiler(const Calibration& cal, std::uint32_t max_width)
 
 const Scanline& FrameProfiler::profile(const optics::Image& img, std::uint32_t sequence, std::uint64_t timestamp_ns,
                                        double travel_mm, std::uint32_t max_value) noexcept {
-  optics::LineConfig lc;
-  lc.saturation = static_cast<std::uint16_t>(std::min<std::uint32_t>(max_value, 65535));
-  lc.min_peak = static_cast<std::uint16_t>(std::max<std::uint32_t>(1, max_value * 40 / 255));
+  const optics::LineConfig lc = optics::line_config_for(max_value);
   std::size_t n = 0;
   if (x_ != nullptr && x_->extract(img, lc, line_.data())) {
     for (std::uint32_t c = 0; c < img.width; ++c) {

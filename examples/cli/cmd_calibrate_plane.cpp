@@ -2,8 +2,6 @@
 // flat target at three or more known heights. Each frame's stripe pixels are intersected with the
 // target's plane (z = HEIGHT in the scanner frame, through the calibration's camera-to-scanner pose);
 // the points of all heights lie on the laser plane, which a least-squares fit recovers.
-#include <dirent.h>
-
 #include <algorithm>
 #include <cmath>
 
@@ -21,19 +19,6 @@ struct Options {
   std::vector<std::string> targets;
 };
 
-std::vector<std::string> pgm_files(const std::string& dir) {
-  std::vector<std::string> names;
-  DIR* d = ::opendir(dir.c_str());
-  if (d == nullptr) die(dir + ": cannot open the directory", 1);
-  while (const dirent* e = ::readdir(d)) {
-    const std::string n = e->d_name;
-    if (n.size() > 4 && n.compare(n.size() - 4, 4, ".pgm") == 0) names.push_back(dir + "/" + n);
-  }
-  ::closedir(d);
-  std::sort(names.begin(), names.end());
-  return names;
-}
-
 int calibrate_plane(const Options& o) {
   std::string err;
   ss::drivers::Calibration cal;
@@ -42,6 +27,10 @@ int calibrate_plane(const Options& o) {
   const op::LaserGeometry& g = cal.geometry;
   op::PlaneFit fit;
   nlohmann::json per;
+  std::vector<unsigned char> mem;
+  op::LineExtractor* x = nullptr;
+  std::uint32_t width = 0;
+  std::vector<op::LinePoint> line;
   for (const std::string& t : o.targets) {
     const auto colon = t.rfind(':');
     char* end = nullptr;
@@ -54,11 +43,13 @@ int calibrate_plane(const Options& o) {
     std::uint64_t points = 0;
     for (const std::string& f : pgm_files(dir)) {
       const Pgm pgm = read_pgm(f);
-      std::vector<unsigned char> mem(op::LineExtractor::required_bytes(pgm.width) + 16);
-      op::LineExtractor* x = op::LineExtractor::create(pgm.width, ss::align_up(mem.data(), 16), mem.size() - 16);
-      std::vector<op::LinePoint> line(pgm.width);
-      op::LineConfig lc;
-      lc.saturation = static_cast<std::uint16_t>(pgm.maxval);
+      if (x == nullptr || pgm.width != width) {  // one extractor while the frame width stays
+        width = pgm.width;
+        mem.assign(op::LineExtractor::required_bytes(width) + 16, 0);
+        x = op::LineExtractor::create(width, ss::align_up(mem.data(), 16), mem.size() - 16);
+        line.resize(width);
+      }
+      const op::LineConfig lc = op::line_config_for(pgm.maxval);
       const std::uint8_t bpp = pgm.maxval > 255 ? 2 : 1;
       if (!x || !x->extract(op::Image{pgm.data.data(), pgm.width, pgm.height, std::size_t{pgm.width} * bpp, bpp, 1}, lc, line.data()))
         die(f + ": not an image the extractor takes", 1);

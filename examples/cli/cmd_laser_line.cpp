@@ -18,11 +18,9 @@ struct Options {
 
 int laser_line(const Options& o) {
   const Pgm pgm = read_pgm(o.frame);
-  op::LineConfig cfg;
+  op::LineConfig cfg = op::line_config_for(pgm.maxval);
   if (!op::parse_method(o.method.c_str(), &cfg.method)) die("--method: '" + o.method + "' is not cog, br4 or gauss");
-  cfg.saturation = static_cast<std::uint16_t>(pgm.maxval);
-  cfg.min_peak = o.min_peak ? static_cast<std::uint16_t>(std::min<std::uint32_t>(o.min_peak, 65535))
-                            : static_cast<std::uint16_t>(std::max<std::uint32_t>(1, pgm.maxval * 40 / 255));
+  if (o.min_peak) cfg.min_peak = static_cast<std::uint16_t>(std::min<std::uint32_t>(o.min_peak, 65535));
   std::vector<unsigned char> mem(op::LineExtractor::required_bytes(pgm.width) + 16);
   op::LineExtractor* x = op::LineExtractor::create(pgm.width, ss::align_up(mem.data(), 16), mem.size() - 16);
   if (x == nullptr) die("internal error: no line extractor", 3);

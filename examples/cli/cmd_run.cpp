@@ -1,7 +1,5 @@
 // seamstream run --source udp://|pcap:|file: [--sink udp://|can:]: scanlines through the pipeline,
 // the reduced cloud to a file and to the robot.
-#include <dirent.h>
-
 #include "net_common.hpp"
 #include "pgm.hpp"
 #include "seamstream/drivers/calib_io.hpp"
@@ -328,21 +326,11 @@ nlohmann::json replay_frames(const std::string& spec, Pipeline& pl) {
   std::string err;
   dr::Calibration cal;
   if (!dr::read_calibration(cs.calib, &cal, &err)) die(err, 1);
-  std::vector<std::string> names;
-  if (DIR* d = ::opendir(cs.path.c_str())) {
-    while (const dirent* e = ::readdir(d)) {
-      const std::string n = e->d_name;
-      if (n.size() > 4 && n.compare(n.size() - 4, 4, ".pgm") == 0) names.push_back(n);
-    }
-    ::closedir(d);
-  } else {
-    die("--source frames:" + cs.path + ": cannot open the directory", 1);
-  }
-  std::sort(names.begin(), names.end());
+  const std::vector<std::string> names = pgm_files(cs.path);
   if (names.empty()) die("--source frames:" + cs.path + ": no .pgm frames there", 1);
   std::unique_ptr<dr::FrameProfiler> fp;
   for (std::size_t k = 0; k < names.size() && !g_stop; ++k) {
-    const Pgm f = read_pgm(cs.path + "/" + names[k]);
+    const Pgm f = read_pgm(names[k]);
     if (!fp) fp = std::make_unique<dr::FrameProfiler>(cal, std::max<std::uint32_t>(f.width, 1));
     const std::uint8_t bpp = f.maxval > 255 ? 2 : 1;
     const ss::optics::Image img{f.data.data(), f.width, f.height, std::size_t{f.width} * bpp, bpp, 1};

@@ -2,6 +2,9 @@
 // (`seamstream sim --frames`, `laser-line`, `run --source frames:`).
 #pragma once
 
+#include <dirent.h>
+
+#include <algorithm>
 #include <cctype>
 #include <cstdint>
 #include <cstdlib>
@@ -62,6 +65,20 @@ inline bool write_pgm8(const std::string& path, std::uint32_t w, std::uint32_t h
   o << "P5\n" << w << " " << h << "\n255\n";
   o.write(reinterpret_cast<const char*>(px), static_cast<std::streamsize>(std::size_t{w} * h));
   return static_cast<bool>(o);
+}
+
+/// The .pgm files of a directory, in name order (frame_00000.pgm, ...). Dies when it cannot be read.
+inline std::vector<std::string> pgm_files(const std::string& dir) {
+  std::vector<std::string> names;
+  DIR* d = ::opendir(dir.c_str());
+  if (d == nullptr) die(dir + ": cannot open the directory", 1);
+  while (const dirent* e = ::readdir(d)) {
+    const std::string n = e->d_name;
+    if (n.size() > 4 && n.compare(n.size() - 4, 4, ".pgm") == 0) names.push_back(dir + "/" + n);
+  }
+  ::closedir(d);
+  std::sort(names.begin(), names.end());
+  return names;
 }
 
 }  // namespace cli

@@ -39,6 +39,14 @@ bool parse_method(const char* s, LineMethod* out) noexcept {
   return true;
 }
 
+LineConfig line_config_for(std::uint32_t max_value) noexcept {
+  LineConfig c;
+  const std::uint32_t full = max_value < 65535u ? max_value : 65535u;
+  c.saturation = static_cast<std::uint16_t>(full);
+  c.min_peak = static_cast<std::uint16_t>(full * 40u / 255u > 1u ? full * 40u / 255u : 1u);
+  return c;
+}
+
 std::size_t LineExtractor::required_bytes(std::uint32_t max_width) noexcept {
   if (max_width == 0 || max_width > 65536) return 0;
   ArenaLayout a;
@@ -64,10 +72,10 @@ LineExtractor* LineExtractor::create(std::uint32_t max_width, void* arena, std::
 // Pass 1: the brightest pixel per column (its first row). Pass 2: the brightest beyond the guard
 // rows around it. Both walk the image row by row, so memory is read in order, and the inner loops
 // are branch-free over contiguous columns (the compiler vectorises them for a unit pixel step).
-template <typename Px, unsigned Step>
+template <typename Px, unsigned Step>  // Step 0: the image's pixel step, read at run time
 static void scan_rows(const Image& img, std::uint32_t guard, std::uint16_t* peak, std::uint16_t* at,
                       std::uint16_t* second) noexcept {
-  const std::uint32_t w = img.width;
+  const std::uint32_t w = img.width, step = Step != 0 ? Step : img.pixel_step;
   for (std::uint32_t c = 0; c < w; ++c) {
     peak[c] = 0;
     at[c] = 0;
@@ -77,7 +85,7 @@ static void scan_rows(const Image& img, std::uint32_t guard, std::uint16_t* peak
     const std::uint8_t* row = img.data + r * img.row_bytes;
     const auto rr = static_cast<std::uint16_t>(r);
     for (std::uint32_t c = 0; c < w; ++c) {
-      const std::uint16_t v = Px::at(row, c, Step);
+      const std::uint16_t v = Px::at(row, c, step);
       const bool more = v > peak[c];
       peak[c] = more ? v : peak[c];
       at[c] = more ? rr : at[c];
@@ -88,7 +96,7 @@ static void scan_rows(const Image& img, std::uint32_t guard, std::uint16_t* peak
     const auto rr = static_cast<std::uint16_t>(r);
     for (std::uint32_t c = 0; c < w; ++c) {
       const std::uint16_t d = static_cast<std::uint16_t>(rr > at[c] ? rr - at[c] : at[c] - rr);
-      const std::uint16_t v = Px::at(row, c, Step);
+      const std::uint16_t v = Px::at(row, c, step);
       second[c] = (d > guard && v > second[c]) ? v : second[c];
     }
   }
@@ -99,25 +107,7 @@ void LineExtractor::passes(const Image& img, const LineConfig& cfg) noexcept {
   const std::uint32_t guard = cfg.guard ? cfg.guard : (cfg.max_width / 2u > 4u ? cfg.max_width / 2u : 4u);
   if (img.pixel_step == 1) scan_rows<Px, 1>(img, guard, peak_, at_, second_);
   else if (img.pixel_step == 2) scan_rows<Px, 2>(img, guard, peak_, at_, second_);
-  else {
-    // Any other step: the same loops, the step at run time.
-    const std::uint32_t w = img.width, step = img.pixel_step;
-    for (std::uint32_t c = 0; c < w; ++c) peak_[c] = at_[c] = second_[c] = 0;
-    for (std::uint32_t r = 0; r < img.height; ++r)
-      for (std::uint32_t c = 0; c < w; ++c) {
-        const std::uint16_t v = Px::at(img.data + r * img.row_bytes, c, step);
-        if (v > peak_[c]) {
-          peak_[c] = v;
-          at_[c] = static_cast<std::uint16_t>(r);
-        }
-      }
-    for (std::uint32_t r = 0; r < img.height; ++r)
-      for (std::uint32_t c = 0; c < w; ++c) {
-        const std::uint32_t d = r > at_[c] ? r - at_[c] : at_[c] - r;
-        const std::uint16_t v = Px::at(img.data + r * img.row_bytes, c, step);
-        if (d > guard && v > second_[c]) second_[c] = v;
-      }
-  }
+  else scan_rows<Px, 0>(img, guard, peak_, at_, second_);
 }
 
 template <typename Px>

@@ -55,6 +55,10 @@ struct LineConfig {
   DoublePeak double_peak = DoublePeak::kStronger;
 };
 
+/// The defaults for samples up to `max_value` (255 for 8-bit, 4095 for 12-bit, ...): saturation at
+/// full scale, min_peak at 40/255 of it.
+LineConfig line_config_for(std::uint32_t max_value) noexcept;
+
 enum LineFlags : std::uint8_t {
   kLineSaturated = 1u << 0,   ///< the peak was clipped; centred on its plateau
   kLineDoublePeak = 1u << 1,  ///< a second stripe of comparable strength in the column
