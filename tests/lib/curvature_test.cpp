@@ -166,3 +166,56 @@ TEST(TravelAxis, OneSensorTwoInterleavedSensorsAndAFrame) {
     EXPECT_FALSE(d.verdict().decided);
   }
 }
+
+#include "seamstream/classify/cell_curvature.hpp"
+
+TEST(Curvature, SteppedPicksAreTheFormula) {
+  // fit_picks steps floor((2k + 1) n / 2m) without dividing; the formula itself is the reference.
+  std::uint32_t idx[seamstream::kFitPoints];
+  for (std::uint32_t n = 1; n <= 5000; ++n) {
+    for (std::uint32_t m = 1; m <= seamstream::kFitPoints && m <= n; ++m) {
+      seamstream::fit_picks(m, n, idx);
+      for (std::uint32_t k = 0; k < m; ++k) ASSERT_EQ(idx[k], seamstream::fit_pick(k, m, n)) << n << " " << m << " " << k;
+    }
+  }
+}
+
+namespace {
+// The reference: the first point nearest the mean, in double.
+std::uint32_t nearest_to_mean(const std::vector<Point>& v) {
+  double mx = 0, my = 0, mz = 0;
+  for (const Point& p : v) mx += p.x_mm, my += p.y_mm, mz += p.z_mm;
+  const double n = static_cast<double>(v.size());
+  mx /= n, my /= n, mz /= n;
+  std::uint32_t best = 0;
+  double bd = 1e300;
+  for (std::uint32_t i = 0; i < v.size(); ++i) {
+    const double dx = v[i].x_mm - mx, dy = v[i].y_mm - my, dz = v[i].z_mm - mz, d = dx * dx + dy * dy + dz * dz;
+    if (d < bd) bd = d, best = i;
+  }
+  return best;
+}
+}  // namespace
+
+TEST(Curvature, PatchIsCentredOnThePointNearestItsMean) {
+  // Random caps of every size 6..30 (the last lanes padded): the same centre as the plain
+  // double-precision search, and the same curvature as fitting about that centre point by point.
+  for (int n = 6; n <= 30; ++n) {
+    auto v = sphere_cap(4.0f, 0.3f, n, 0.0f, static_cast<std::uint64_t>(n));
+    pose(v, 0.4f, 1.1f, 1200.0f, -35.0f, 80.0f);
+    const auto r = seamstream::classify::points_curvature(v.data(), static_cast<std::uint32_t>(n));
+    ASSERT_TRUE(r.valid) << n;
+    EXPECT_EQ(r.centre, nearest_to_mean(v)) << n;
+    const auto ref = fit_mean_curvature(v.data(), v.size(), r.centre);
+    EXPECT_NEAR(r.mean_curvature, ref.mean_curvature, 2e-3f * ref.mean_curvature) << n;
+    EXPECT_NEAR(r.mean_curvature, 0.25f, 0.02f) << n;
+  }
+  // Ties: a plus sign of 4 points about the mean point, in two lanes; the first of the nearest is
+  // the mean point itself; without it, the first of the four equidistant ones (index 1).
+  std::vector<Point> plus{{5, 5, 0, 0, 0}, {4, 5, 0, 0, 0}, {6, 5, 0, 0, 0}, {5, 4, 0, 0, 0}, {5, 6, 0, 0, 0},
+                          {5, 5, 0.0f, 0, 0}, {3, 5, 0, 0, 0}, {7, 5, 0, 0, 0}};
+  EXPECT_EQ(seamstream::classify::points_curvature(plus.data(), 8).centre, 0u);
+  plus[0] = {5, 5, 50, 0, 0};  // away from the plane: the mean moves up z, the plus stays nearest
+  plus[5] = {5, 5, -50, 0, 0};
+  EXPECT_EQ(seamstream::classify::points_curvature(plus.data(), 8).centre, nearest_to_mean(plus));
+}

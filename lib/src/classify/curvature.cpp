@@ -3,6 +3,8 @@
 #include <Eigen/Dense>
 #include <cmath>
 
+#include "seamstream/core/lanes.hpp"
+
 namespace seamstream {
 
 namespace {
@@ -42,45 +44,61 @@ bool solve_spd6(const Eigen::Matrix<float, 6, 6>& a, const Eigen::Matrix<float, 
 }  // namespace
 
 CurvatureResult fit_mean_curvature(const Point* pts, std::size_t n, std::size_t centre) noexcept {
-  CurvatureResult r;
-  if (pts == nullptr || n < 6 || centre >= n) return r;
-  const std::size_t m = n < kFitPoints ? n : kFitPoints;
-
-  // Gather the fit points relative to the centre point, so the fit is well conditioned
-  // whatever the absolute coordinates are. Plain arrays: the loops below stay scalar-tight.
-  float qx[kFitPoints], qy[kFitPoints], qz[kFitPoints];
+  if (pts == nullptr || n < 6 || centre >= n) return CurvatureResult{};
+  // Gather the fit points relative to the centre point, so the fit is well conditioned whatever
+  // the absolute coordinates are.
+  FitPatch q;
+  q.m = n < kFitPoints ? n : kFitPoints;
   const float cx = pts[centre].x_mm, cy = pts[centre].y_mm, cz = pts[centre].z_mm;
   bool centre_seen = false;
-  float mx = 0, my = 0, mz = 0;
-  for (std::size_t k = 0; k < m; ++k) {
-    std::size_t idx = (m == n) ? k : fit_pick(k, m, n);
-    if (idx == centre) centre_seen = true;
-    if (k + 1 == m && !centre_seen) idx = centre;  // the centre point always takes part
-    qx[k] = pts[idx].x_mm - cx;
-    qy[k] = pts[idx].y_mm - cy;
-    qz[k] = pts[idx].z_mm - cz;
-    mx += qx[k];
-    my += qy[k];
-    mz += qz[k];
+  for (std::size_t b = 0; b < FitPatch::kBlocks; ++b) {
+    for (int l = 0; l < kLanes; ++l) {
+      const std::size_t k = b * kLanes + static_cast<std::size_t>(l);
+      if (k >= q.m) {
+        q.x[b][l] = q.y[b][l] = q.z[b][l] = q.live[b][l] = 0.0f;
+        continue;
+      }
+      std::size_t idx = (q.m == n) ? k : fit_pick(k, q.m, n);
+      if (idx == centre) centre_seen = true;
+      if (k + 1 == q.m && !centre_seen) idx = centre;  // the centre point always takes part
+      q.x[b][l] = pts[idx].x_mm - cx;
+      q.y[b][l] = pts[idx].y_mm - cy;
+      q.z[b][l] = pts[idx].z_mm - cz;
+      q.live[b][l] = 1.0f;
+    }
+  }
+  return fit_centred(q);
+}
+
+CurvatureResult fit_centred(const FitPatch& q) noexcept {
+  CurvatureResult r;
+  const std::size_t m = q.m, blocks = q.blocks();
+  if (m < 6 || m > kFitPoints) return r;
+  const F4 *qx = q.x, *qy = q.y, *qz = q.z, *live = q.live;
+  F4 ax = splat(0), ay = splat(0), az = splat(0);
+  for (std::size_t b = 0; b < blocks; ++b) {
+    ax += qx[b];
+    ay += qy[b];
+    az += qz[b];
   }
   const float inv_m = 1.0f / static_cast<float>(m);
-  mx *= inv_m;
-  my *= inv_m;
-  mz *= inv_m;
+  const float mx = lane_sum(ax) * inv_m, my = lane_sum(ay) * inv_m, mz = lane_sum(az) * inv_m;
 
   // PCA frame of the fit points. The normal starts as the least-squares plane normal solved along
   // the best-conditioned axis (no eigen-solver, no trigonometry) and is refined to the PCA normal
   // below. The in-plane axes are any orthonormal pair: H does not depend on them.
-  float xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
-  for (std::size_t k = 0; k < m; ++k) {
-    const float dx = qx[k] - mx, dy = qy[k] - my, dz = qz[k] - mz;
-    xx += dx * dx;
-    xy += dx * dy;
-    xz += dx * dz;
-    yy += dy * dy;
-    yz += dy * dz;
-    zz += dz * dz;
+  F4 vxx = splat(0), vxy = splat(0), vxz = splat(0), vyy = splat(0), vyz = splat(0), vzz = splat(0);
+  for (std::size_t b = 0; b < blocks; ++b) {
+    const F4 dx = (qx[b] - mx) * live[b], dy = (qy[b] - my) * live[b], dz = (qz[b] - mz) * live[b];
+    vxx += dx * dx;
+    vxy += dx * dy;
+    vxz += dx * dz;
+    vyy += dy * dy;
+    vyz += dy * dz;
+    vzz += dz * dz;
   }
+  const float xx = lane_sum(vxx), xy = lane_sum(vxy), xz = lane_sum(vxz);
+  const float yy = lane_sum(vyy), yz = lane_sum(vyz), zz = lane_sum(vzz);
   const float scale = xx + yy + zz;
   if (!(scale > 0.0f) || !std::isfinite(scale)) return r;
   const float det_x = yy * zz - yz * yz, det_y = xx * zz - xz * xz, det_z = xx * yy - xy * xy;
@@ -114,42 +132,49 @@ CurvatureResult fit_mean_curvature(const Point* pts, std::size_t n, std::size_t 
 
   // Normal equations of the 6-parameter quadric w = a u^2 + b uv + c v^2 + d u + e v + f, in a
   // unit-free frame (divide by the RMS radius). A^T A only holds 15 distinct moments
-  // S(u^i v^j), i + j <= 4, so those are summed instead of 36 products per point.
+  // S(u^i v^j), i + j <= 4, so those are summed instead of 36 products per point. A padding lane
+  // sits at the centre (u = v = w = 0) and adds nothing; S(1) is the point count.
   const float len = std::sqrt(scale / static_cast<float>(m));
   const float inv_len = 1.0f / len;
-  float s00 = 0, s10 = 0, s01 = 0, s20 = 0, s11 = 0, s02 = 0, s30 = 0, s21 = 0, s12 = 0, s03 = 0;
-  float s40 = 0, s31 = 0, s22 = 0, s13 = 0, s04 = 0;
-  float w00 = 0, w10 = 0, w01 = 0, w20 = 0, w11 = 0, w02 = 0;
-  const float eux = eu.x() * inv_len, euy = eu.y() * inv_len, euz = eu.z() * inv_len;
-  const float evx = ev.x() * inv_len, evy = ev.y() * inv_len, evz = ev.z() * inv_len;
-  const float nx = nrm.x() * inv_len, ny = nrm.y() * inv_len, nz = nrm.z() * inv_len;
-  for (std::size_t k = 0; k < m; ++k) {
-    const float u = qx[k] * eux + qy[k] * euy + qz[k] * euz;
-    const float v = qx[k] * evx + qy[k] * evy + qz[k] * evz;
-    const float w = qx[k] * nx + qy[k] * ny + qz[k] * nz;
-    const float uu = u * u, uv = u * v, vv = v * v;
-    s00 += 1.0f;
-    s10 += u;
-    s01 += v;
-    s20 += uu;
-    s11 += uv;
-    s02 += vv;
-    s30 += uu * u;
-    s21 += uu * v;
-    s12 += u * vv;
-    s03 += vv * v;
-    s40 += uu * uu;
-    s31 += uu * uv;
-    s22 += uu * vv;
-    s13 += uv * vv;
-    s04 += vv * vv;
-    w00 += w;
-    w10 += w * u;
-    w01 += w * v;
-    w20 += w * uu;
-    w11 += w * uv;
-    w02 += w * vv;
+  F4 v10 = splat(0), v01 = splat(0), v20 = splat(0), v11 = splat(0), v02 = splat(0), v30 = splat(0);
+  F4 v21 = splat(0), v12 = splat(0), v03 = splat(0), v40 = splat(0), v31 = splat(0), v22 = splat(0);
+  F4 v13 = splat(0), v04 = splat(0);
+  F4 x00 = splat(0), x10 = splat(0), x01 = splat(0), x20 = splat(0), x11 = splat(0), x02 = splat(0);
+  const F4 eux = splat(eu.x() * inv_len), euy = splat(eu.y() * inv_len), euz = splat(eu.z() * inv_len);
+  const F4 evx = splat(ev.x() * inv_len), evy = splat(ev.y() * inv_len), evz = splat(ev.z() * inv_len);
+  const F4 nx = splat(nrm.x() * inv_len), ny = splat(nrm.y() * inv_len), nz = splat(nrm.z() * inv_len);
+  for (std::size_t b = 0; b < blocks; ++b) {
+    const F4 u = qx[b] * eux + qy[b] * euy + qz[b] * euz;
+    const F4 v = qx[b] * evx + qy[b] * evy + qz[b] * evz;
+    const F4 w = qx[b] * nx + qy[b] * ny + qz[b] * nz;
+    const F4 uu = u * u, uv = u * v, vv = v * v;
+    v10 += u;
+    v01 += v;
+    v20 += uu;
+    v11 += uv;
+    v02 += vv;
+    v30 += uu * u;
+    v21 += uu * v;
+    v12 += u * vv;
+    v03 += vv * v;
+    v40 += uu * uu;
+    v31 += uu * uv;
+    v22 += uu * vv;
+    v13 += uv * vv;
+    v04 += vv * vv;
+    x00 += w;
+    x10 += w * u;
+    x01 += w * v;
+    x20 += w * uu;
+    x11 += w * uv;
+    x02 += w * vv;
   }
+  const float s00 = static_cast<float>(m), s10 = lane_sum(v10), s01 = lane_sum(v01), s20 = lane_sum(v20);
+  const float s11 = lane_sum(v11), s02 = lane_sum(v02), s30 = lane_sum(v30), s21 = lane_sum(v21);
+  const float s12 = lane_sum(v12), s03 = lane_sum(v03), s40 = lane_sum(v40), s31 = lane_sum(v31);
+  const float s22 = lane_sum(v22), s13 = lane_sum(v13), s04 = lane_sum(v04);
+  const float w00 = lane_sum(x00), w10 = lane_sum(x10), w01 = lane_sum(x01), w20 = lane_sum(x20);
+  const float w11 = lane_sum(x11), w02 = lane_sum(x02);
   // Rows/columns ordered (u^2, uv, v^2, u, v, 1).
   Eigen::Matrix<float, 6, 6> ata;
   ata << s40, s31, s22, s30, s21, s20,

@@ -38,6 +38,25 @@ void SubCubeReducer::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
   mask_ = slots - 1;
   subs_ = a.take<SubCube>(slots);
   point_slot_ = a.take<std::uint32_t>(max_points);
+  local_ = a.take<float>(3 * std::size_t{max_points});
+  cap_ = max_points;
+}
+
+// Each point's coordinates relative to the cell's corner, once per cell (in double: the corner of
+// a long scan is far from 0), as three float arrays every pass reads.
+void SubCubeReducer::localise(const Point* in, std::uint32_t n, const double corner[3]) noexcept {
+  float* lx = local_;
+  float* ly = local_ + cap_;
+  float* lz = local_ + 2 * std::size_t{cap_};
+  for (std::uint32_t i = 0; i < n; ++i) {
+    float l[3];
+    local_of(corner, in[i], l);
+    lx[i] = l[0];
+    ly[i] = l[1];
+    lz[i] = l[2];
+  }
+  local_in_ = in;
+  local_n_ = n;
 }
 
 void SubCubeReducer::init() noexcept {
@@ -72,6 +91,13 @@ std::uint32_t SubCubeReducer::slot(std::uint32_t key, std::uint32_t stamp, std::
 }
 
 std::uint32_t SubCubeReducer::occupied(const Point* in, std::uint32_t n, const SubGrid& g) noexcept {
+  localise(in, n, g.corner);
+  return assign(n, g);
+}
+
+// Each point to its sub-cube. While m^3 sub-cubes fit the table, a sub-cube's slot is its index
+// (a m + b) m + c: no hashing, no probing; finer grids hash the packed key.
+std::uint32_t SubCubeReducer::assign(std::uint32_t n, const SubGrid& g) noexcept {
   if (++stamp_ == 0) {  // stamps wrapped: clear once every 2^32 passes
     for (std::uint32_t i = 0; i <= mask_; ++i) subs_[i].stamp = 0;
     stamp_ = 1;
@@ -79,24 +105,38 @@ std::uint32_t SubCubeReducer::occupied(const Point* in, std::uint32_t n, const S
   const std::uint32_t stamp = stamp_;
   const float scale = 1.0f / g.side_mm;
   const std::uint32_t m = g.divisions;
+  const float* lx = local_;
+  const float* ly = local_ + cap_;
+  const float* lz = local_ + 2 * std::size_t{cap_};
   std::uint32_t used = 0;
+  const bool direct = std::uint64_t{m} * m * m <= std::uint64_t{mask_} + 1;
   for (std::uint32_t i = 0; i < n; ++i) {
-    float l[3];
-    local_of(g.corner, in[i], l);
-    const std::uint32_t key = (sub_axis(l[0], scale, m) << 20) | (sub_axis(l[1], scale, m) << 10) | sub_axis(l[2], scale, m);
-    point_slot_[i] = slot(key, stamp, &used);
+    const std::uint32_t a = sub_axis(lx[i], scale, m), b = sub_axis(ly[i], scale, m), c = sub_axis(lz[i], scale, m);
+    const std::uint32_t key = (a << 20) | (b << 10) | c;
+    if (direct) {
+      const std::uint32_t h = (a * m + b) * m + c;
+      SubCube& s = subs_[h];
+      if (s.stamp != stamp) {
+        s = SubCube{0, 0, 0, 0, std::numeric_limits<float>::max(), 0, stamp, key};
+        ++used;
+      }
+      point_slot_[i] = h;
+    } else {
+      point_slot_[i] = slot(key, stamp, &used);
+    }
   }
-  assigned_in_ = in;
   assigned_n_ = n;
   assigned_side_ = g.side_mm;
   assigned_m_ = m;
   assigned_used_ = used;
+  assigned_ = true;
   return used;
 }
 
 SubGrid SubCubeReducer::choose(const Point* in, std::uint32_t n, const double corner[3], float cell_mm, float r) noexcept {
   const float want = std::clamp(r, 0.0f, 1.0f) * static_cast<float>(n);
   if (want <= 1.0f) return grid_of_divisions(corner, cell_mm, 1);
+  localise(in, n, corner);
   float mf = std::clamp(std::round(std::sqrt(want)), 1.0f, static_cast<float>(kMaxDivisions));
   std::uint32_t best_m = 1;
   float best_err = std::numeric_limits<float>::max();
@@ -107,7 +147,7 @@ SubGrid SubCubeReducer::choose(const Point* in, std::uint32_t n, const double co
     for (int k = 0; k < step; ++k) seen = seen || tried[k] == m;
     if (seen) break;
     tried[step] = m;
-    const std::uint32_t occ = occupied(in, n, grid_of_divisions(corner, cell_mm, m));
+    const std::uint32_t occ = assign(n, grid_of_divisions(corner, cell_mm, m));
     const float err = std::fabs(static_cast<float>(occ) - want);
     if (err < best_err) {
       best_err = err;
@@ -122,23 +162,28 @@ SubGrid SubCubeReducer::choose(const Point* in, std::uint32_t n, const double co
 }
 
 std::uint32_t SubCubeReducer::reduce(const Point* in, std::uint32_t n, const SubGrid& g, SubPick pick, Point* out) noexcept {
-  const bool fresh = assigned_in_ == in && assigned_n_ == n && assigned_side_ == g.side_mm && assigned_m_ == g.divisions;
-  const std::uint32_t used = fresh ? assigned_used_ : occupied(in, n, g);
-  assigned_in_ = nullptr;
+  // choose() left this cell's coordinates and, for the grid it returned, its assignment.
+  if (local_in_ != in || local_n_ != n) {
+    localise(in, n, g.corner);
+    assigned_ = false;
+  }
+  const bool fresh = assigned_ && assigned_n_ == n && assigned_side_ == g.side_mm && assigned_m_ == g.divisions;
+  const std::uint32_t used = fresh ? assigned_used_ : assign(n, g);
+  const float* lx = local_;
+  const float* ly = local_ + cap_;
+  const float* lz = local_ + 2 * std::size_t{cap_};
+  local_in_ = nullptr;  // the caller reuses its buffer for the next cell
+  assigned_ = false;
   if (pick == SubPick::kGravity) {
     for (std::uint32_t i = 0; i < n; ++i) {
-      float l[3];
-      local_of(g.corner, in[i], l);
       SubCube& s = subs_[point_slot_[i]];
-      s.sx += l[0];
-      s.sy += l[1];
-      s.sz += l[2];
+      s.sx += lx[i];
+      s.sy += ly[i];
+      s.sz += lz[i];
       ++s.count;
     }
   }
   for (std::uint32_t i = 0; i < n; ++i) {
-    float l[3];
-    local_of(g.corner, in[i], l);
     SubCube& s = subs_[point_slot_[i]];
     float cx, cy, cz;
     if (pick == SubPick::kBoxCentre) {
@@ -151,7 +196,7 @@ std::uint32_t SubCubeReducer::reduce(const Point* in, std::uint32_t n, const Sub
       cy = s.sy * inv;
       cz = s.sz * inv;
     }
-    const float dx = l[0] - cx, dy = l[1] - cy, dz = l[2] - cz;
+    const float dx = lx[i] - cx, dy = ly[i] - cy, dz = lz[i] - cz;
     const float d = dx * dx + dy * dy + dz * dz;
     if (d < s.best) {
       s.best = d;

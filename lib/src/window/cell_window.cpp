@@ -341,12 +341,20 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
   const double span = static_cast<double>(bud_.travel_slabs);
   const double b0 = cross_lo_[0], c0 = cross_lo_[1];
   const double nb = cross_span_[0], nc = cross_span_[1];
+  // The cached cell's box in locals: the point stores below cannot make the compiler reload it.
+  // With no cached cell the box is empty (lo > hi) and every point takes the full path.
+  float lo0 = 1.0f, lo1 = 1.0f, lo2 = 1.0f, hi0 = 0.0f, hi1 = 0.0f, hi2 = 0.0f;
+  const auto load_box = [&] {
+    lo0 = cache_lo_[0], lo1 = cache_lo_[1], lo2 = cache_lo_[2];
+    hi0 = cache_hi_[0], hi1 = cache_hi_[1], hi2 = cache_hi_[2];
+  };
+  if (cache_ != kNone) load_box();
   for (std::size_t i = 0; i < n; ++i) {
     const Point& p = pts[i];
     // Fast path: inside the box of the cell the previous point went to (consecutive points of a
     // scanline mostly share a cell). NaN fails every comparison and takes the full path.
-    if (cache_ != kNone && coord<T>(p) >= cache_lo_[0] && coord<T>(p) < cache_hi_[0] && coord<B>(p) >= cache_lo_[1] &&
-        coord<B>(p) < cache_hi_[1] && coord<C>(p) >= cache_lo_[2] && coord<C>(p) < cache_hi_[2]) {
+    const float pt = coord<T>(p), pb = coord<B>(p), pc = coord<C>(p);
+    if (pt >= lo0 && pt < hi0 && pb >= lo1 && pb < hi1 && pc >= lo2 && pc < hi2) {
       if (!append(p, k)) return PlaceResult{i, true, cache_};
       continue;
     }
@@ -369,6 +377,7 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     const std::int32_t cj = static_cast<std::int32_t>(rb), ck = static_cast<std::int32_t>(rc);
     if (cache_ == kNone || ti != cache_ti_ || cj != cache_cj_ || ck != cache_ck_) {
       if (!open_cell(ti, cj, ck, points_in)) return PlaceResult{i, true, kNone};
+      load_box();
     }
     if (!append(p, k)) return PlaceResult{i, true, cache_};
   }

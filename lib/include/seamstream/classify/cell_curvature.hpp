@@ -22,7 +22,4 @@ CellCurvature cell_curvature(const window::CellPoints& pts) noexcept;
 /// The same for up to kFitPoints contiguous points (a gathered neighbourhood). O(1).
 CellCurvature points_curvature(const Point* pts, std::uint32_t n) noexcept;
 
-/// Index of the point nearest the gravity centre of pts[0, n) (contiguous). O(n).
-std::uint32_t nearest_to_centroid(const Point* pts, std::uint32_t n) noexcept;
-
 }  // namespace seamstream::classify

@@ -4,7 +4,9 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 
+#include "seamstream/core/lanes.hpp"
 #include "seamstream/core/types.hpp"
 
 namespace seamstream {
@@ -18,9 +20,39 @@ struct CurvatureResult {
 /// Largest number of points a fit uses (the paper's 30).
 inline constexpr std::size_t kFitPoints = 30;
 
+/// Up to kFitPoints points in four-lane structure of arrays (core/lanes.hpp), the form the fit
+/// works in. Lanes past m are padding: live 0, coordinates 0.
+struct FitPatch {
+  static constexpr std::size_t kBlocks = (kFitPoints + kLanes - 1) / kLanes;
+  F4 x[kBlocks], y[kBlocks], z[kBlocks], live[kBlocks];
+  std::size_t m = 0;
+  std::size_t blocks() const noexcept { return (m + kLanes - 1) / kLanes; }
+};
+
+/// The fit of fit_mean_curvature over a patch whose coordinates are already relative to the
+/// centre point (which is one of the patch's points).
+CurvatureResult fit_centred(const FitPatch& q) noexcept;
+
 /// Index of the k-th of m fit points spread evenly over [0, n).
 inline std::size_t fit_pick(std::size_t k, std::size_t m, std::size_t n) noexcept {
   return (2 * k + 1) * n / (2 * m);
+}
+
+/// fit_pick(k, m, n) for every k < m into idx[0, m), stepped exactly: the numerator's quotient and
+/// remainder by 2m advance by those of 2n, so no division a pick. n < 2^31.
+inline void fit_picks(std::uint32_t m, std::uint32_t n, std::uint32_t* idx) noexcept {
+  if (m == 0) return;
+  const std::uint32_t den = 2 * m, dq = (2 * n) / den, dr = (2 * n) % den;
+  std::uint32_t q = n / den, r = n % den;
+  for (std::uint32_t k = 0; k < m; ++k) {
+    idx[k] = q;
+    q += dq;
+    r += dr;
+    if (r >= den) {
+      r -= den;
+      ++q;
+    }
+  }
 }
 
 /// Fits w = a u^2 + b uv + c v^2 + d u + e v + f over the points in the PCA frame centred on

@@ -55,13 +55,19 @@ class SubCubeReducer {
     std::uint32_t key;
   };
   std::uint32_t slot(std::uint32_t key, std::uint32_t stamp, std::uint32_t* used) noexcept;
+  void localise(const Point* in, std::uint32_t n, const double corner[3]) noexcept;
+  std::uint32_t assign(std::uint32_t n, const SubGrid& g) noexcept;
 
   SubCube* subs_ = nullptr;
   std::uint32_t mask_ = 0;
   std::uint32_t* point_slot_ = nullptr;
   std::uint32_t stamp_ = 0;
+  float* local_ = nullptr;  // x, y, z relative to the cell's corner, cap_ floats each
+  std::uint32_t cap_ = 0;
+  const Point* local_in_ = nullptr;  // whose coordinates local_ holds (cleared by reduce())
+  std::uint32_t local_n_ = 0;
   // The last assignment still in point_slot_: its grid and the occupied count.
-  const Point* assigned_in_ = nullptr;
+  bool assigned_ = false;
   std::uint32_t assigned_n_ = 0, assigned_used_ = 0;
   float assigned_side_ = 0.0f;
   std::uint32_t assigned_m_ = 0;

@@ -1,0 +1,155 @@
+// The reduce/ room's samplers against brute-force references written here from their specification
+// (docs/algorithm.md): group the points by sub-cube or stratum, keep the first point nearest the
+// group's mean or spot, emit in input order.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <string>
+#include <memory>
+#include <tuple>
+#include <vector>
+
+#include "seamstream/core/arena.hpp"
+#include "seamstream/core/rng.hpp"
+#include "seamstream/reduce/subcube_reducer.hpp"
+
+namespace ss = seamstream;
+namespace rd = seamstream::reduce;
+
+namespace {
+
+struct Reducer {
+  std::vector<unsigned char> mem;
+  rd::SubCubeReducer r;
+  explicit Reducer(std::uint32_t cap) {
+    ss::ArenaLayout count;
+    r.layout(count, cap);
+    mem.resize(count.bytes() + ss::kArenaAlignment);
+    auto base = reinterpret_cast<std::uintptr_t>(mem.data());
+    base = (base + ss::kArenaAlignment - 1) / ss::kArenaAlignment * ss::kArenaAlignment;
+    ss::ArenaLayout lay(reinterpret_cast<void*>(base));
+    r.layout(lay, cap);
+    r.init();
+  }
+};
+
+// Points on a wavy sheet through a cell of side 2 mm at a far corner (a long scan's coordinates),
+// tagged with their index.
+std::vector<ss::Point> sheet(std::uint32_t n, std::uint64_t seed, const double corner[3]) {
+  ss::Rng rng(seed);
+  std::vector<ss::Point> v;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const float u = 2.0f * static_cast<float>(rng.uniform()), w = 2.0f * static_cast<float>(rng.uniform());
+    const float h = 1.0f + 0.4f * std::sin(2.0f * u) * std::cos(1.5f * w);
+    v.push_back({static_cast<float>(corner[0] + u), static_cast<float>(corner[1] + w), static_cast<float>(corner[2] + h),
+                 0.0f, i});
+  }
+  return v;
+}
+
+// The reference: sub-cube (a, b, c) = clamp(floor(local / side), 0, m - 1); gravity keeps the
+// point nearest the sub-cube's mean, box centre the one nearest the box's centre. Returns "" when
+// `kept` (indices, in the order emitted) is exactly one point per occupied sub-cube, in input
+// order, each within float rounding of its sub-cube's nearest distance (two points of a sub-cube
+// of two are equally near their mean: which one float arithmetic picks is not the reference's
+// business).
+std::string check(const std::vector<ss::Point>& v, const std::vector<std::uint32_t>& kept, const rd::SubGrid& g,
+                  rd::SubPick pick) {
+  using Key = std::tuple<int, int, int>;
+  const auto local = [&](const ss::Point& p, int a) {
+    const double c = a == 0 ? p.x_mm : (a == 1 ? p.y_mm : p.z_mm);
+    return static_cast<double>(static_cast<float>(c - g.corner[a]));
+  };
+  const auto key = [&](const ss::Point& p) {
+    int k[3];
+    for (int a = 0; a < 3; ++a) {
+      // In float, as a sub-cube boundary is a float multiple of the side: which side of it a
+      // point lies on must not depend on the precision.
+      const float s = static_cast<float>(local(p, a)) * (1.0f / g.side_mm);
+      k[a] = s > 0.0f ? std::min(static_cast<int>(s), static_cast<int>(g.divisions) - 1) : 0;
+    }
+    return Key{k[0], k[1], k[2]};
+  };
+  std::map<Key, std::vector<std::uint32_t>> groups;
+  for (std::uint32_t i = 0; i < v.size(); ++i) groups[key(v[i])].push_back(i);
+  std::map<Key, std::uint32_t> chosen;
+  for (std::size_t j = 0; j < kept.size(); ++j) {
+    if (j > 0 && kept[j] <= kept[j - 1]) return "not in input order at " + std::to_string(j);
+    if (!chosen.emplace(key(v[kept[j]]), kept[j]).second) return "two points of one sub-cube: " + std::to_string(kept[j]);
+  }
+  if (chosen.size() != groups.size())
+    return std::to_string(chosen.size()) + " sub-cubes kept of " + std::to_string(groups.size());
+  for (const auto& [k, idx] : groups) {
+    double c[3] = {0, 0, 0};
+    if (pick == rd::SubPick::kGravity) {
+      for (std::uint32_t i : idx)
+        for (int a = 0; a < 3; ++a) c[a] += local(v[i], a) / static_cast<double>(idx.size());
+    } else {
+      const int kk[3] = {std::get<0>(k), std::get<1>(k), std::get<2>(k)};
+      for (int a = 0; a < 3; ++a) {
+        const double lo = kk[a] * static_cast<double>(g.side_mm);
+        c[a] = 0.5 * (lo + std::min(lo + static_cast<double>(g.side_mm), static_cast<double>(g.cell_mm)));
+      }
+    }
+    const auto dist = [&](std::uint32_t i) {
+      double d = 0;
+      for (int a = 0; a < 3; ++a) d += (local(v[i], a) - c[a]) * (local(v[i], a) - c[a]);
+      return std::sqrt(d);
+    };
+    double best = 1e300;
+    for (std::uint32_t i : idx) best = std::min(best, dist(i));
+    if (dist(chosen[k]) > best + 1e-5 * static_cast<double>(g.cell_mm))
+      return "point " + std::to_string(chosen[k]) + " is " + std::to_string(dist(chosen[k])) + " from its sub-cube's " +
+             (pick == rd::SubPick::kGravity ? "mean" : "centre") + ", the nearest " + std::to_string(best);
+  }
+  return "";
+}
+
+std::vector<std::uint32_t> tags(const std::vector<ss::Point>& v, std::uint32_t n) {
+  std::vector<std::uint32_t> t;
+  for (std::uint32_t i = 0; i < n; ++i) t.push_back(v[i].tag);
+  return t;
+}
+
+}  // namespace
+
+TEST(SubCubeReducer, KeepsTheReferencePointOfEverySubCube) {
+  // Divisions 1..16: up to 12 the sub-cube's slot is its index (12^3 <= 2048 slots), above it the
+  // key is hashed; both must agree with the reference, for both picks, at a far corner.
+  Reducer red(1024);
+  const double corner[3] = {123456.0, -2000.0, 40.0};
+  std::vector<ss::Point> out(1024);
+  for (std::uint32_t m = 1; m <= 16; ++m) {
+    for (const rd::SubPick pick : {rd::SubPick::kGravity, rd::SubPick::kBoxCentre}) {
+      const auto v = sheet(600, 7 + m, corner);
+      const rd::SubGrid g = rd::SubCubeReducer::grid_of_divisions(corner, 2.0f, m);
+      const std::uint32_t k = red.r.reduce(v.data(), static_cast<std::uint32_t>(v.size()), g, pick, out.data());
+      EXPECT_EQ(check(v, tags(out, k), g, pick), "") << "m " << m << " pick " << static_cast<int>(pick);
+    }
+  }
+}
+
+TEST(SubCubeReducer, ChooseThenReduceIsReduceOnTheChosenGrid) {
+  // choose() leaves its last assignment for reduce() to reuse; a reused buffer holding the next
+  // cell's points (same address, same count) must not reuse the previous cell's coordinates.
+  Reducer red(1024);
+  const double c1[3] = {0.0, 0.0, 0.0}, c2[3] = {10.0, 0.0, 0.0};
+  std::vector<ss::Point> buf = sheet(500, 1, c1), out(1024);
+  for (const double* corner : {c1, c2, c1}) {
+    const auto cell = sheet(500, static_cast<std::uint64_t>(corner[0]) + 3, corner);
+    std::copy(cell.begin(), cell.end(), buf.begin());
+    const rd::SubGrid g = red.r.choose(buf.data(), 500, corner, 2.0f, 0.5f);
+    EXPECT_GT(g.divisions, 1u);
+    const std::uint32_t k = red.r.reduce(buf.data(), 500, g, rd::SubPick::kGravity, out.data());
+    EXPECT_EQ(check(buf, tags(out, k), g, rd::SubPick::kGravity), "");
+    EXPECT_NEAR(static_cast<double>(k), 250.0, 0.25 * 250.0);  // near r n: the point of choose()
+    // The same buffer refilled, reduced on a fixed grid with no choose() before it.
+    const auto next = sheet(500, static_cast<std::uint64_t>(corner[0]) + 4, corner);
+    std::copy(next.begin(), next.end(), buf.begin());  // in place: the same address
+    const rd::SubGrid fixed = rd::SubCubeReducer::grid_of_divisions(corner, 2.0f, 5);
+    const std::uint32_t k2 = red.r.reduce(buf.data(), 500, fixed, rd::SubPick::kGravity, out.data());
+    EXPECT_EQ(check(buf, tags(out, k2), fixed, rd::SubPick::kGravity), "");
+  }
+}
