@@ -74,6 +74,7 @@ struct Stages {
   reduce::SubCubeReducer sub;
   Point* scratch = nullptr;
   Point* out = nullptr;
+  FitPatch* patch = nullptr;  // the curvature fit's points (off the stack)
 
   void lay(ArenaLayout& a, const Config& cfg, const Budget& b) {
     win.layout(a, window::WindowBudget{b.live_cells, b.points_per_cell, b.window_points, b.travel_slabs,
@@ -81,6 +82,7 @@ struct Stages {
     cal.layout(a, b.calib_points);
     scratch = a.take<Point>(b.points_per_cell);
     out = a.take<Point>(b.points_per_cell);
+    patch = a.take<FitPatch>(1);
     rnd.layout(a, b.points_per_cell);
     strat.layout(a, b.points_per_cell);
     sub.layout(a, b.points_per_cell);
@@ -214,10 +216,10 @@ struct Simplifier::Impl : Stages {
       // The reduction scratch holds the neighbourhood (no reduction runs during a classification).
       const std::uint32_t n = classify::gather_neighbourhood(
           win, id, scratch, std::min<std::uint32_t>(bud.points_per_cell, static_cast<std::uint32_t>(kFitPoints)));
-      r = classify::points_curvature(scratch, n);
+      r = classify::points_curvature(scratch, n, *patch);
       st.cells_neighbourhood += r.valid ? 1u : 0u;
     } else {
-      r = classify::cell_curvature(win.points(id));
+      r = classify::cell_curvature(win.points(id), *patch);
     }
     float h = 0.0f;
     if (r.valid) {

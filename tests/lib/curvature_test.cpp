@@ -200,10 +200,11 @@ std::uint32_t nearest_to_mean(const std::vector<Point>& v) {
 TEST(Curvature, PatchIsCentredOnThePointNearestItsMean) {
   // Random caps of every size 6..30 (the last lanes padded): the same centre as the plain
   // double-precision search, and the same curvature as fitting about that centre point by point.
+  seamstream::FitPatch patch;
   for (int n = 6; n <= 30; ++n) {
     auto v = sphere_cap(4.0f, 0.3f, n, 0.0f, static_cast<std::uint64_t>(n));
     pose(v, 0.4f, 1.1f, 1200.0f, -35.0f, 80.0f);
-    const auto r = seamstream::classify::points_curvature(v.data(), static_cast<std::uint32_t>(n));
+    const auto r = seamstream::classify::points_curvature(v.data(), static_cast<std::uint32_t>(n), patch);
     ASSERT_TRUE(r.valid) << n;
     EXPECT_EQ(r.centre, nearest_to_mean(v)) << n;
     const auto ref = fit_mean_curvature(v.data(), v.size(), r.centre);
@@ -214,8 +215,8 @@ TEST(Curvature, PatchIsCentredOnThePointNearestItsMean) {
   // the mean point itself; without it, the first of the four equidistant ones (index 1).
   std::vector<Point> plus{{5, 5, 0, 0, 0}, {4, 5, 0, 0, 0}, {6, 5, 0, 0, 0}, {5, 4, 0, 0, 0}, {5, 6, 0, 0, 0},
                           {5, 5, 0.0f, 0, 0}, {3, 5, 0, 0, 0}, {7, 5, 0, 0, 0}};
-  EXPECT_EQ(seamstream::classify::points_curvature(plus.data(), 8).centre, 0u);
+  EXPECT_EQ(seamstream::classify::points_curvature(plus.data(), 8, patch).centre, 0u);
   plus[0] = {5, 5, 50, 0, 0};  // away from the plane: the mean moves up z, the plus stays nearest
   plus[5] = {5, 5, -50, 0, 0};
-  EXPECT_EQ(seamstream::classify::points_curvature(plus.data(), 8).centre, nearest_to_mean(plus));
+  EXPECT_EQ(seamstream::classify::points_curvature(plus.data(), 8, patch).centre, nearest_to_mean(plus));
 }

@@ -86,14 +86,13 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
 
 }  // namespace
 
-CellCurvature cell_curvature(const window::CellPoints& pts) noexcept {
+CellCurvature cell_curvature(const window::CellPoints& pts, FitPatch& q) noexcept {
   const std::uint32_t n = pts.size();
   if (n < 6) return CellCurvature{};
   // Up to kFitPoints points spread evenly over the cell's points (which are stored in scan order,
   // so evenly over its scanlines); their mean stands for the cell's gravity centre and the fit is
   // centred on the sample point nearest it. O(30), whatever the cell holds.
   const std::uint32_t m = std::min<std::uint32_t>(n, static_cast<std::uint32_t>(kFitPoints));
-  FitPatch q;
   std::uint32_t k_centre;
   if (m == n) {
     k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return pts[k]; });
@@ -107,10 +106,9 @@ CellCurvature cell_curvature(const window::CellPoints& pts) noexcept {
   return r;
 }
 
-CellCurvature points_curvature(const Point* pts, std::uint32_t n) noexcept {
+CellCurvature points_curvature(const Point* pts, std::uint32_t n, FitPatch& q) noexcept {
   if (n < 6) return CellCurvature{};
   const std::uint32_t m = std::min<std::uint32_t>(n, static_cast<std::uint32_t>(kFitPoints));
-  FitPatch q;
   const std::uint32_t centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return pts[k]; });
   return fitted(q, centre);
 }

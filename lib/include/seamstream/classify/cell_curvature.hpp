@@ -6,6 +6,7 @@
 
 #include <cstdint>
 
+#include "seamstream/classify/curvature.hpp"
 #include "seamstream/window/cell_window.hpp"
 
 namespace seamstream::classify {
@@ -16,10 +17,11 @@ struct CellCurvature {
   bool valid = false;           ///< false: fewer than 6 points or a degenerate fit (a sparse cell)
 };
 
-/// Reads up to 30 points in place. O(1) in the points the cell holds: a fixed-size fit.
-CellCurvature cell_curvature(const window::CellPoints& pts) noexcept;
+/// Reads up to 30 points in place. O(1) in the points the cell holds: a fixed-size fit. The patch
+/// is the caller's scratch (512 bytes: off the stack, which matters on a microcontroller).
+CellCurvature cell_curvature(const window::CellPoints& pts, FitPatch& patch) noexcept;
 
 /// The same for up to kFitPoints contiguous points (a gathered neighbourhood). O(1).
-CellCurvature points_curvature(const Point* pts, std::uint32_t n) noexcept;
+CellCurvature points_curvature(const Point* pts, std::uint32_t n, FitPatch& patch) noexcept;
 
 }  // namespace seamstream::classify
