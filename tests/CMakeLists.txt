@@ -73,3 +73,10 @@ add_test(NAME CAbi.Example COMMAND seamstream_c_example)
 if(NOT SEAMSTREAM_SANITIZE)
   add_test(NAME Package.InstallAndConsume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/check_install.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 endif()
+
+# The emulated camera behind a device node, for the CLI binary itself (tests/drivers/v4l2_shim.cpp).
+add_library(seamstream_v4l2_shim SHARED drivers/v4l2_shim.cpp)
+target_include_directories(seamstream_v4l2_shim PRIVATE ${PROJECT_SOURCE_DIR}/drivers/include ${PROJECT_SOURCE_DIR}/lib/include)
+target_link_libraries(seamstream_v4l2_shim PRIVATE dl)
+add_dependencies(seamstream_cli_test seamstream_v4l2_shim)
+target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_V4L2_SHIM="$<TARGET_FILE:seamstream_v4l2_shim>")

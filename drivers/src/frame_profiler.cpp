@@ -20,13 +20,14 @@ const Scanline& FrameProfiler::profile(const optics::Image& img, std::uint32_t s
     for (std::uint32_t c = 0; c < img.width; ++c) {
       if (!line_[c].valid) continue;
       Point p;
-      if (!cal_.geometry.triangulate(static_cast<double>(c), static_cast<double>(line_[c].row), &p)) {
+      const std::uint32_t col = c + origin_x_;  // the sensor's column: the calibration's pixel frame
+      if (!cal_.geometry.triangulate(static_cast<double>(col), static_cast<double>(line_[c].row) + origin_y_, &p)) {
         ++failed_;
         continue;
       }
       p.x_mm = static_cast<float>(static_cast<double>(p.x_mm) + travel_mm);
       p.intensity = static_cast<float>(line_[c].peak);
-      p.tag = c;
+      p.tag = col;
       pts_[n++] = p;
     }
   } else {

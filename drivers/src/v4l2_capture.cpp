@@ -7,7 +7,10 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <cstring>
 
 namespace seamstream::drivers {
@@ -121,35 +124,168 @@ std::unique_ptr<V4l2Capture> V4l2Capture::open(const V4l2Config& cfg, const V4l2
   c->height_ = f.fmt.pix.height;
   c->row_bytes_ = f.fmt.pix.bytesperline;
   c->fourcc_ = want;
+  c->dev_ = dev;
   const std::uint32_t bpp = (want == V4L2_PIX_FMT_GREY) ? 1u : 2u;  // YUYV: 2 bytes a pixel, luma first
   if (c->row_bytes_ < c->width_ * bpp) c->row_bytes_ = c->width_ * bpp;
-  v4l2_requestbuffers rb{};
-  rb.count = cfg.buffers;
-  rb.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  rb.memory = V4L2_MEMORY_MMAP;
-  if (k.ioctl(k.ctx, c->fd_, VIDIOC_REQBUFS, &rb) != 0 || rb.count == 0) {
-    *err = dev + ": no MMAP buffers (" + why("VIDIOC_REQBUFS") + ")";
-    return nullptr;
+  std::size_t image_bytes = std::max<std::size_t>(f.fmt.pix.sizeimage, std::size_t{c->row_bytes_} * c->height_);
+  if (cfg.roi.width != 0 || cfg.roi.height != 0) {
+    if (!c->crop(cfg.roi, err)) return nullptr;
+    if (c->setup_.crop == "device") {  // the format shrank with the crop
+      v4l2_format g{};
+      g.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+      if (k.ioctl(k.ctx, c->fd_, VIDIOC_G_FMT, &g) != 0) {
+        *err = dev + ": " + why("VIDIOC_G_FMT");
+        return nullptr;
+      }
+      c->width_ = g.fmt.pix.width;
+      c->height_ = g.fmt.pix.height;
+      c->row_bytes_ = std::max(g.fmt.pix.bytesperline, c->width_ * bpp);
+      image_bytes = std::max<std::size_t>(g.fmt.pix.sizeimage, std::size_t{c->row_bytes_} * c->height_);
+    }
   }
-  c->bufs_.resize(rb.count);
+  if (cfg.fps > 0.0) c->frame_rate(cfg.fps);
+  if (cfg.exposure >= 0) {
+    v4l2_control manual{V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL};
+    (void)k.ioctl(k.ctx, c->fd_, VIDIOC_S_CTRL, &manual);  // where there is an auto mode to leave
+    if (!c->control(V4L2_CID_EXPOSURE_ABSOLUTE, "exposure", cfg.exposure, err)) return nullptr;
+  }
+  if (cfg.gain >= 0 && !c->control(V4L2_CID_GAIN, "gain", cfg.gain, err)) return nullptr;
+  if (!c->buffers(cfg.buffers, cfg.userptr, image_bytes, err)) return nullptr;
+  if (!c->restart(err)) return nullptr;
+  return c;
+}
+
+// The device's crop rectangle where it has one (it may adjust it: the one it keeps is said), else
+// the region cut from every frame in software. A region outside the frame is an error.
+bool V4l2Capture::crop(const V4l2Roi& roi, std::string* err) {
+  const V4l2Calls& k = k_;
+  if (roi.width == 0 || roi.height == 0 || roi.x + roi.width > width_ || roi.y + roi.height > height_ ||
+      roi.x + roi.width < roi.x || roi.y + roi.height < roi.y) {
+    *err = dev_ + ": the region " + std::to_string(roi.x) + "," + std::to_string(roi.y) + "," + std::to_string(roi.width) +
+           "," + std::to_string(roi.height) + " is not inside the " + std::to_string(width_) + "x" +
+           std::to_string(height_) + " frame";
+    return false;
+  }
+  v4l2_selection sel{};
+  sel.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  sel.target = V4L2_SEL_TGT_CROP;
+  sel.r = v4l2_rect{static_cast<std::int32_t>(roi.x), static_cast<std::int32_t>(roi.y), roi.width, roi.height};
+  if (k.ioctl(k.ctx, fd_, VIDIOC_S_SELECTION, &sel) == 0 && sel.r.left >= 0 && sel.r.top >= 0) {
+    setup_.crop = "device";
+    setup_.origin_x = static_cast<std::uint32_t>(sel.r.left);
+    setup_.origin_y = static_cast<std::uint32_t>(sel.r.top);
+    if (setup_.origin_x != roi.x || setup_.origin_y != roi.y || sel.r.width != roi.width || sel.r.height != roi.height)
+      setup_.notes.push_back("the device adjusted the crop to " + std::to_string(sel.r.left) + "," +
+                             std::to_string(sel.r.top) + "," + std::to_string(sel.r.width) + "," +
+                             std::to_string(sel.r.height));
+    return true;
+  }
+  setup_.crop = "software";
+  setup_.origin_x = roi.x;
+  setup_.origin_y = roi.y;
+  const std::uint32_t bpp = (fourcc_ == V4L2_PIX_FMT_GREY) ? 1u : 2u;
+  sw_offset_ = std::size_t{roi.y} * row_bytes_ + std::size_t{roi.x} * bpp;
+  width_ = roi.width;
+  height_ = roi.height;
+  setup_.notes.push_back("the device cannot crop (VIDIOC_S_SELECTION: " + std::string(std::strerror(errno)) +
+                         "): the region is cut from each frame in software");
+  return true;
+}
+
+// The frame interval, where the device lets it be set; what it chose is read back.
+void V4l2Capture::frame_rate(double fps) {
+  const V4l2Calls& k = k_;
+  v4l2_streamparm parm{};
+  parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  if (k.ioctl(k.ctx, fd_, VIDIOC_G_PARM, &parm) != 0 || !(parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
+    setup_.notes.push_back("the device has no frame interval to set: --source ...&fps= ignored");
+    return;
+  }
+  parm.parm.capture.timeperframe = v4l2_fract{1000, static_cast<std::uint32_t>(std::lround(fps * 1000.0))};
+  if (k.ioctl(k.ctx, fd_, VIDIOC_S_PARM, &parm) != 0) {
+    setup_.notes.push_back(why("VIDIOC_S_PARM") + ": the frame rate is the device's");
+    return;
+  }
+  const v4l2_fract t = parm.parm.capture.timeperframe;
+  setup_.fps = t.numerator != 0 ? static_cast<double>(t.denominator) / static_cast<double>(t.numerator) : 0.0;
+  if (std::fabs(setup_.fps - fps) > 0.01 * fps)
+    setup_.notes.push_back("asked for " + std::to_string(fps) + " frames/s, the device runs " + std::to_string(setup_.fps));
+}
+
+// A control the user set: absent is said and skipped (not every camera has it); a value outside
+// the device's range is an error naming the range.
+bool V4l2Capture::control(std::uint32_t id, const char* name, std::int32_t value, std::string* err) {
+  const V4l2Calls& k = k_;
+  v4l2_queryctrl q{};
+  q.id = id;
+  if (k.ioctl(k.ctx, fd_, VIDIOC_QUERYCTRL, &q) != 0 || (q.flags & V4L2_CTRL_FLAG_DISABLED)) {
+    setup_.notes.push_back(std::string("the device has no ") + name + " control: " + name + "= ignored");
+    return true;
+  }
+  if (value < q.minimum || value > q.maximum) {
+    *err = dev_ + ": " + name + " " + std::to_string(value) + " is outside the device's range " +
+           std::to_string(q.minimum) + ".." + std::to_string(q.maximum);
+    return false;
+  }
+  v4l2_control c{id, value};
+  if (k.ioctl(k.ctx, fd_, VIDIOC_S_CTRL, &c) != 0) {
+    *err = dev_ + ": setting " + name + ": " + why("VIDIOC_S_CTRL");
+    return false;
+  }
+  return true;
+}
+
+// The buffers, all at open: USERPTR ones allocated here (page-aligned) where asked and accepted,
+// else the driver's, mapped.
+bool V4l2Capture::buffers(std::uint32_t count, bool userptr, std::size_t image_bytes, std::string* err) {
+  const V4l2Calls& k = k_;
+  v4l2_requestbuffers rb{};
+  rb.count = count;
+  rb.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  if (userptr) {
+    rb.memory = V4L2_MEMORY_USERPTR;
+    if (k.ioctl(k.ctx, fd_, VIDIOC_REQBUFS, &rb) == 0 && rb.count != 0) {
+      memory_ = V4L2_MEMORY_USERPTR;
+      setup_.memory = "userptr";
+      const std::size_t page = 4096, len = (image_bytes + page - 1) / page * page;
+      bufs_.resize(rb.count);
+      for (Buffer& b : bufs_) {
+        b = Buffer{std::aligned_alloc(page, len), len, true};
+        if (b.addr == nullptr) {
+          *err = dev_ + ": no memory for the USERPTR buffers";
+          return false;
+        }
+      }
+      return true;
+    }
+    setup_.notes.push_back("the device takes no USERPTR buffers (" + why("VIDIOC_REQBUFS") + "): MMAP instead");
+    rb = v4l2_requestbuffers{};
+    rb.count = count;
+    rb.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  }
+  rb.memory = V4L2_MEMORY_MMAP;
+  if (k.ioctl(k.ctx, fd_, VIDIOC_REQBUFS, &rb) != 0 || rb.count == 0) {
+    *err = dev_ + ": no MMAP buffers (" + why("VIDIOC_REQBUFS") + ")";
+    return false;
+  }
+  bufs_.resize(rb.count);
   for (std::uint32_t i = 0; i < rb.count; ++i) {
     v4l2_buffer b{};
     b.index = i;
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     b.memory = V4L2_MEMORY_MMAP;
-    if (k.ioctl(k.ctx, c->fd_, VIDIOC_QUERYBUF, &b) != 0) {
-      *err = dev + ": " + why("VIDIOC_QUERYBUF");
-      return nullptr;
+    if (k.ioctl(k.ctx, fd_, VIDIOC_QUERYBUF, &b) != 0) {
+      *err = dev_ + ": " + why("VIDIOC_QUERYBUF");
+      return false;
     }
-    void* a = k.mmap(k.ctx, nullptr, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, c->fd_, static_cast<off_t>(b.m.offset));
+    void* a = k.mmap(k.ctx, nullptr, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, static_cast<off_t>(b.m.offset));
     if (a == MAP_FAILED) {
-      *err = dev + ": " + why("mmap");
-      return nullptr;
+      *err = dev_ + ": " + why("mmap");
+      return false;
     }
-    c->bufs_[i] = Buffer{a, b.length};
+    bufs_[i] = Buffer{a, b.length, false};
   }
-  if (!c->restart(err)) return nullptr;
-  return c;
+  return true;
 }
 
 // Queues every buffer and starts streaming (again, after EIO).
@@ -162,7 +298,11 @@ bool V4l2Capture::restart(std::string* err) {
     v4l2_buffer b{};
     b.index = i;
     b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    b.memory = V4L2_MEMORY_MMAP;
+    b.memory = memory_;
+    if (memory_ == V4L2_MEMORY_USERPTR) {
+      b.m.userptr = reinterpret_cast<unsigned long>(bufs_[i].addr);
+      b.length = static_cast<std::uint32_t>(bufs_[i].len);
+    }
     if (k.ioctl(k.ctx, fd_, VIDIOC_QBUF, &b) != 0) {
       *err = why("VIDIOC_QBUF");
       return false;
@@ -196,7 +336,7 @@ int V4l2Capture::next(int timeout_ms, V4l2FrameFn fn, void* ctx, std::string* er
   }
   v4l2_buffer b{};
   b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  b.memory = V4L2_MEMORY_MMAP;
+  b.memory = memory_;
   if (k.ioctl(k.ctx, fd_, VIDIOC_DQBUF, &b) != 0) {
     if (errno == EAGAIN) {
       ++st_.timeouts;
@@ -217,7 +357,7 @@ int V4l2Capture::next(int timeout_ms, V4l2FrameFn fn, void* ctx, std::string* er
     ++st_.error_flagged;
   } else if (b.index < bufs_.size()) {
     const bool yuyv = fourcc_ == V4L2_PIX_FMT_YUYV;
-    const optics::Image img{static_cast<const std::uint8_t*>(bufs_[b.index].addr), width_, height_, row_bytes_,
+    const optics::Image img{static_cast<const std::uint8_t*>(bufs_[b.index].addr) + sw_offset_, width_, height_, row_bytes_,
                             static_cast<std::uint8_t>(fourcc_ == V4L2_PIX_FMT_GREY || yuyv ? 1 : 2),
                             static_cast<std::uint8_t>(yuyv ? 2 : 1)};
     const std::uint64_t ts = static_cast<std::uint64_t>(b.timestamp.tv_sec) * 1000000000ull +
@@ -225,6 +365,10 @@ int V4l2Capture::next(int timeout_ms, V4l2FrameFn fn, void* ctx, std::string* er
     if (fn) fn(ctx, img, b.sequence, ts);
     ++st_.frames;
     delivered = 1;
+  }
+  if (memory_ == V4L2_MEMORY_USERPTR && b.index < bufs_.size()) {  // back in as it went in
+    b.m.userptr = reinterpret_cast<unsigned long>(bufs_[b.index].addr);
+    b.length = static_cast<std::uint32_t>(bufs_[b.index].len);
   }
   if (k.ioctl(k.ctx, fd_, VIDIOC_QBUF, &b) != 0) {
     *err = errno == ENODEV ? std::string("the camera was unplugged (ENODEV)") : why("VIDIOC_QBUF");
@@ -239,9 +383,12 @@ V4l2Capture::~V4l2Capture() {
     int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     (void)k.ioctl(k.ctx, fd_, VIDIOC_STREAMOFF, &type);
   }
-  for (const Buffer& b : bufs_)
-    if (b.addr) (void)k.munmap(k.ctx, b.addr, b.len);
-  if (fd_ >= 0) (void)k.close(k.ctx, fd_);
+  if (fd_ >= 0) (void)k.close(k.ctx, fd_);  // the driver lets go of USERPTR memory
+  for (const Buffer& b : bufs_) {
+    if (b.addr == nullptr) continue;
+    if (b.owned) std::free(b.addr);
+    else (void)k.munmap(k.ctx, b.addr, b.len);
+  }
 }
 
 }  // namespace seamstream::drivers

@@ -1,4 +1,14 @@
 // seamstream record --source udp://ADDR:PORT --out FILE.pcap: datagrams into a classic pcap file.
+// seamstream record --source v4l2:DEVICE[?...] --out DIR: camera frames as PGM (8-bit, or 16-bit
+// for Y10/Y12/Y16), their sequence numbers and timestamps in DIR/frames.csv (with the region's
+// origin on the sensor), the calibration copied to DIR/calib.yml when given: a captured session
+// that replays through `run --source frames:DIR` exactly as it ran.
+#include <sys/stat.h>
+
+#include <cstdio>
+#include <fstream>
+
+#include "camera_common.hpp"
 #include "net_common.hpp"
 
 namespace cli {
@@ -10,7 +20,76 @@ struct RecordOptions {
   std::uint64_t count = 0;
 };
 
+// One frame as PGM: luma of YUYV, 16-bit big endian above 8 bits. False on a write error.
+bool write_frame(const std::string& path, const seamstream::optics::Image& img, std::uint32_t max_value) {
+  std::ofstream f(path, std::ios::binary);
+  f << "P5\n" << img.width << " " << img.height << "\n" << max_value << "\n";
+  std::vector<std::uint8_t> row(std::size_t{img.width} * (img.bytes_per_pixel == 2 ? 2 : 1));
+  for (std::uint32_t r = 0; r < img.height; ++r) {
+    const std::uint8_t* src = img.data + std::size_t{r} * img.row_bytes;
+    for (std::uint32_t c = 0; c < img.width; ++c) {
+      if (img.bytes_per_pixel == 2) {
+        row[2 * c] = src[2 * c + 1];  // PGM is big endian
+        row[2 * c + 1] = src[2 * c];
+      } else {
+        row[c] = src[std::size_t{c} * img.pixel_step];
+      }
+    }
+    f.write(reinterpret_cast<const char*>(row.data()), static_cast<std::streamsize>(row.size()));
+  }
+  return static_cast<bool>(f);
+}
+
+int record_camera(const RecordOptions& o, const std::string& spec) {
+  const CameraSpec cs = camera_spec("v4l2:", spec, true, false);
+  if (::mkdir(o.out.c_str(), 0755) != 0 && errno != EEXIST) die(o.out + ": cannot create the directory: " + std::strerror(errno), 1);
+  if (!cs.calib.empty()) {
+    std::ifstream in(cs.calib, std::ios::binary);
+    std::ofstream out(o.out + "/calib.yml", std::ios::binary);
+    if (!in || !(out << in.rdbuf())) die(cs.calib + ": cannot copy it to " + o.out + "/calib.yml", 1);
+  }
+  auto cam = open_camera(cs);
+  std::ofstream index(o.out + "/frames.csv");
+  index << "# origin " << cam->setup().origin_x << " " << cam->setup().origin_y << "\nfile,sequence,timestamp_ns\n";
+  catch_signals();
+  struct Ctx {
+    const RecordOptions* o;
+    std::ofstream* index;
+    std::uint32_t max;
+    std::uint64_t n = 0;
+    bool failed = false;
+  } ctx{&o, &index, cam->max_value()};
+  const std::uint64_t t0 = mono_ns();
+  std::uint64_t last = t0;
+  std::string end;
+  while (!g_stop && !ctx.failed) {
+    const int got = cam->next(100, [](void* c, const seamstream::optics::Image& img, std::uint32_t seq, std::uint64_t ts) {
+      auto* x = static_cast<Ctx*>(c);
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%08llu.pgm", static_cast<unsigned long long>(x->n));
+      if (!write_frame(x->o->out + "/" + name, img, x->max)) x->failed = true;
+      *x->index << name << "," << seq << "," << ts << "\n";
+      ++x->n;
+    }, &ctx, &end);
+    if (got < 0) break;
+    const std::uint64_t now = mono_ns();
+    if (got > 0) last = now;
+    if (o.count > 0 && ctx.n >= o.count) break;
+    if (o.listen.seconds > 0 && static_cast<double>(now - t0) >= o.listen.seconds * 1e9) break;
+    if (o.listen.idle_ms > 0 && static_cast<double>(now - last) >= o.listen.idle_ms * 1e6) break;
+  }
+  index.close();
+  if (ctx.failed || !index) die(o.out + ": a write failed after " + std::to_string(ctx.n) + " frames", 1);
+  const auto& vs = cam->stats();
+  if (!end.empty()) std::fprintf(stderr, "seamstream: warning: v4l2:%s: %s\n", cs.path.c_str(), end.c_str());
+  std::fprintf(stderr, "seamstream: recorded %llu frames to %s (%llu dropped by the camera, %llu flagged as errors)\n",
+               static_cast<unsigned long long>(ctx.n), o.out.c_str(), static_cast<unsigned long long>(vs.dropped),
+               static_cast<unsigned long long>(vs.error_flagged));
+  return end.empty() ? 0 : 1;
+}
+
 int record(const RecordOptions& o) {
+  if (o.listen.source.rfind("v4l2:", 0) == 0) return record_camera(o, o.listen.source.substr(5));
   const std::string spec = strip(o.listen.source, "udp://");
   if (spec.empty()) die("record needs --source udp://ADDR:PORT");
   const dr::UdpReceiverConfig rc = receiver_config(o.listen, spec);
@@ -70,10 +149,10 @@ int record(const RecordOptions& o) {
 
 Command add_record(CLI::App& app) {
   auto o = std::make_shared<RecordOptions>();
-  CLI::App* c = app.add_subcommand("record", "record datagrams into a classic pcap file");
-  add_listen_options(c, &o->listen, "udp://ADDR:PORT to listen on");
-  c->add_option("--out", o->out, "the pcap file")->required();
-  c->add_option("--count", o->count, "stop after N datagrams; 0: no limit")->check(zero_or_within(1, 1e15, true))
+  CLI::App* c = app.add_subcommand("record", "record datagrams into a classic pcap file, or camera frames into a directory");
+  add_listen_options(c, &o->listen, "udp://ADDR:PORT to listen on, or v4l2:DEVICE[?calib=FILE&...] (the run options)");
+  c->add_option("--out", o->out, "the pcap file (udp), or the directory of frames (v4l2)")->required();
+  c->add_option("--count", o->count, "stop after N datagrams or frames; 0: no limit")->check(zero_or_within(1, 1e15, true))
       ->capture_default_str();
   return {c, [o] { return record(*o); }};
 }

@@ -4,6 +4,9 @@
 #include "pgm.hpp"
 #include "seamstream/drivers/calib_io.hpp"
 #include "seamstream/drivers/frame_profiler.hpp"
+#include <fstream>
+
+#include "camera_common.hpp"
 #include "seamstream/drivers/v4l2_capture.hpp"
 #include "seamstream/optics/laser_line.hpp"
 
@@ -289,29 +292,6 @@ void warn_ring_drops(std::uint64_t ring_full, std::uint64_t ring_full_points, st
                  static_cast<unsigned long long>(too_long), static_cast<unsigned long long>(too_long_points));
 }
 
-// "DIR?calib=FILE" / "DEVICE?calib=FILE&format=GREY": the path, and the calibration (default
-// DIR/calib.yml for frames:, required for v4l2:), and the format.
-struct CameraSpec {
-  std::string path, calib, format;
-};
-CameraSpec camera_spec(const std::string& scheme, const std::string& spec, bool calib_required) {
-  CameraSpec c;
-  const auto q = spec.find('?');
-  c.path = spec.substr(0, q);
-  std::string query = q == std::string::npos ? std::string() : spec.substr(q + 1);
-  while (!query.empty()) {
-    const auto amp = query.find('&');
-    const std::string kv = query.substr(0, amp);
-    query = amp == std::string::npos ? std::string() : query.substr(amp + 1);
-    if (kv.rfind("calib=", 0) == 0) c.calib = kv.substr(6);
-    else if (kv.rfind("format=", 0) == 0) c.format = kv.substr(7);
-    else die("--source " + scheme + spec + ": '" + kv + "' is not calib=FILE or format=FOURCC");
-  }
-  if (c.calib.empty() && !calib_required) c.calib = c.path + "/calib.yml";
-  if (c.calib.empty()) die("--source " + scheme + spec + ": give the camera's calibration with ?calib=FILE");
-  return c;
-}
-
 nlohmann::json camera_json(const dr::FrameProfiler& fp, std::uint64_t frames, const std::string& calib) {
   const auto& st = fp.lines();
   return {{"frames", frames}, {"columns", st.columns}, {"valid", st.valid}, {"saturated", st.saturated},
@@ -328,10 +308,20 @@ nlohmann::json replay_frames(const std::string& spec, Pipeline& pl) {
   if (!dr::read_calibration(cs.calib, &cal, &err)) die(err, 1);
   const std::vector<std::string> names = pgm_files(cs.path);
   if (names.empty()) die("--source frames:" + cs.path + ": no .pgm frames there", 1);
+  // A recorded session (record --source v4l2:) says where its frames sit on the sensor.
+  std::uint32_t origin[2] = {0, 0};
+  std::ifstream index(cs.path + "/frames.csv");
+  std::string first;
+  if (index && std::getline(index, first) && first.rfind("# origin ", 0) == 0 &&
+      std::sscanf(first.c_str(), "# origin %u %u", &origin[0], &origin[1]) != 2)
+    die(cs.path + "/frames.csv: its first line must be '# origin X Y'", 1);
   std::unique_ptr<dr::FrameProfiler> fp;
   for (std::size_t k = 0; k < names.size() && !g_stop; ++k) {
     const Pgm f = read_pgm(names[k]);
-    if (!fp) fp = std::make_unique<dr::FrameProfiler>(cal, std::max<std::uint32_t>(f.width, 1));
+    if (!fp) {
+      fp = std::make_unique<dr::FrameProfiler>(cal, std::max<std::uint32_t>(f.width, 1));
+      fp->set_origin(origin[0], origin[1]);
+    }
     const std::uint8_t bpp = f.maxval > 255 ? 2 : 1;
     const ss::optics::Image img{f.data.data(), f.width, f.height, std::size_t{f.width} * bpp, bpp, 1};
     pl.push(fp->profile(img, static_cast<std::uint32_t>(k), 0, static_cast<double>(k) * cal.travel_mm_per_frame, f.maxval));
@@ -347,18 +337,10 @@ nlohmann::json capture_v4l2(const RunOptions& o, const std::string& spec, Pipeli
   std::string err;
   dr::Calibration cal;
   if (!dr::read_calibration(cs.calib, &cal, &err)) die(err, 1);
-  dr::V4l2Config vc;
-  vc.device = cs.path;
-  if (!cs.format.empty()) {
-    const std::string f = (cs.format + "    ").substr(0, 4);
-    vc.fourcc = static_cast<std::uint32_t>(f[0]) | (static_cast<std::uint32_t>(f[1]) << 8) |
-                (static_cast<std::uint32_t>(f[2]) << 16) | (static_cast<std::uint32_t>(f[3]) << 24);
-  }
-  auto cam = dr::V4l2Capture::open(vc, dr::real_v4l2_calls(), &err);
-  if (!cam) die(err, 1);
-  std::fprintf(stderr, "seamstream: receiving on v4l2:%s (%ux%u %s)\n", cs.path.c_str(), cam->width(), cam->height(),
-               dr::fourcc_name(cam->fourcc()).c_str());
+  auto cam = open_camera(cs);
+  const dr::V4l2Setup& su = cam->setup();
   dr::FrameProfiler fp(cal, cam->width());
+  fp.set_origin(su.origin_x, su.origin_y);
   struct Ctx {
     dr::FrameProfiler* fp;
     Pipeline* pl;
@@ -387,7 +369,8 @@ nlohmann::json capture_v4l2(const RunOptions& o, const std::string& spec, Pipeli
                  cs.path.c_str(), static_cast<unsigned long long>(vs.dropped), static_cast<unsigned long long>(vs.error_flagged));
   nlohmann::json j = camera_json(fp, vs.frames, cs.calib);
   j["v4l2"] = {{"error_flagged", vs.error_flagged}, {"dropped", vs.dropped}, {"timeouts", vs.timeouts},
-               {"restarts", vs.restarts}, {"ended", end}};
+               {"restarts", vs.restarts}, {"ended", end}, {"crop", su.crop}, {"origin", {su.origin_x, su.origin_y}},
+               {"fps", su.fps}, {"memory", su.memory}, {"notes", su.notes}};
   return {{"frames", j}};
 }
 

@@ -36,9 +36,10 @@ fs::path tmpdir() {
   return d;
 }
 
-Result run(const std::string& args) {
+// env: assignments put before the command ("A=1 B=2 "), for the emulated camera's shim.
+Result run(const std::string& args, const std::string& env = "") {
   const fs::path o = tmpdir() / "stdout", e = tmpdir() / "stderr";
-  const std::string cmd = std::string(SEAMSTREAM_CLI) + " " + args + " >" + o.string() + " 2>" + e.string();
+  const std::string cmd = env + std::string(SEAMSTREAM_CLI) + " " + args + " >" + o.string() + " 2>" + e.string();
   const int st = std::system(cmd.c_str());
   auto slurp = [](const fs::path& p) {
     std::ifstream i(p);
@@ -929,4 +930,58 @@ TEST(Cli, CalibratePlaneRecoversTheLaserPlaneFromFlatTargets) {
   const Result two = run("calibrate-plane --calib " + dir + "/wrong.yml --target " + dir + "/t0:0 --target " + dir + "/t20:20");
   EXPECT_EQ(two.code, 2);
   EXPECT_NE(two.err.find("three or more"), std::string::npos) << two.err;
+}
+
+// The emulated camera behind /dev/video-emu for the binary itself (tests/drivers/v4l2_shim.cpp,
+// LD_PRELOAD): serving `frames`, offering `offers` (crop, fps, exposure, gain, userptr). Under
+// AddressSanitizer the preloaded shim comes before its runtime, which it is told to accept.
+std::string camera_env(const std::string& frames, const std::string& offers) {
+  const char* asan = std::getenv("ASAN_OPTIONS");
+  return "SEAMSTREAM_V4L2_EMU_FRAMES=" + frames + " SEAMSTREAM_V4L2_EMU_CAMERA=" + offers + " LD_PRELOAD=" +
+         SEAMSTREAM_V4L2_SHIM + " ASAN_OPTIONS=" + (asan ? std::string(asan) + ":" : std::string()) +
+         "verify_asan_link_order=0 ";
+}
+
+// The binary, unchanged, captures from a camera (V4L2 through glibc's open, ioctl, mmap, poll) and
+// gives the very file the same frames give from disk; a recorded session replays the same.
+TEST(Cli, TheBinaryCapturesFromACameraAsFromItsFramesAndRecordsAReplayableSession) {
+  const std::string dir = (tmpdir() / "cam_frames").string(), rec = (tmpdir() / "cam_rec").string();
+  const std::string a = (tmpdir() / "cam_a.ply").string(), b = (tmpdir() / "cam_b.ply").string();
+  const std::string c = (tmpdir() / "cam_c.ply").string(), d = (tmpdir() / "cam_d.ply").string();
+  fs::remove_all(dir);
+  fs::remove_all(rec);
+  ASSERT_EQ(run("sim --frames " + dir + " --length-mm 5 --seed 11").code, 0);
+  ASSERT_EQ(run("run --source frames:" + dir + " --out " + a).code, 0);
+  const std::string dev = "'v4l2:/dev/video-emu?calib=" + dir + "/calib.yml";
+  Result r = run("run --source " + dev + "' --idle-ms 300 --stats --out " + b, camera_env(dir, ""));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("receiving on v4l2:/dev/video-emu (800x480 GREY at 0,0, mmap buffers)"), std::string::npos) << r.err;
+  EXPECT_EQ(field_in(r.out, "frames", "frames"), 21);
+  EXPECT_EQ(slurp(a), slurp(b));
+  EXPECT_GT(slurp(a).size(), 1000u);
+  // A band around the stripe, cropped by the camera into user-pointer buffers: recorded, then
+  // replayed from the directory, the same file again.
+  const std::string band = "&roi=101,100,600,300&memory=userptr'";
+  r = run("record --source " + dev + band + " --out " + rec + " --idle-ms 300", camera_env(dir, "crop,userptr"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("the device adjusted the crop to 100,100,600,300"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("recorded 21 frames"), std::string::npos) << r.err;
+  r = run("run --source " + dev + band + " --idle-ms 300 --stats --out " + c, camera_env(dir, "crop,userptr"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"crop\":\"device\""), std::string::npos);
+  EXPECT_NE(r.out.find("\"memory\":\"userptr\""), std::string::npos);
+  ASSERT_EQ(run("run --source frames:" + rec + " --out " + d).code, 0);
+  EXPECT_EQ(slurp(c), slurp(d));
+  // The same band from a camera that cannot crop nor take user memory: cut in software, said.
+  r = run("run --source " + dev + band + " --idle-ms 300 --stats --out " + d, camera_env(dir, ""));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"crop\":\"software\""), std::string::npos);
+  EXPECT_NE(r.err.find("no USERPTR buffers"), std::string::npos) << r.err;
+  // Bad settings: one line naming them.
+  r = run("run --source " + dev + "&roi=1,2,3' --idle-ms 300", camera_env(dir, ""));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("roi must be X,Y,W,H"), std::string::npos) << r.err;
+  r = run("run --source " + dev + "&exposure=20000' --idle-ms 300", camera_env(dir, "exposure"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("exposure 20000 is outside the device's range 1..10000"), std::string::npos) << r.err;
 }

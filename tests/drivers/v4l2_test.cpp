@@ -180,3 +180,144 @@ TEST(V4l2, ARealDeviceStreams) {
   for (int i = 0; i < 50 && got < 3; ++i) got += cap->next(200, nullptr, nullptr, &err) > 0;
   EXPECT_EQ(got, 3) << err;
 }
+
+namespace {
+emu::Camera camera_of(const std::vector<std::vector<std::uint8_t>>& frames) {
+  emu::Camera cam;
+  cam.width = kW;
+  cam.height = kH;
+  cam.frames = frames;
+  return cam;
+}
+bool has_note(const dr::V4l2Setup& s, const std::string& part) {
+  for (const std::string& n : s.notes)
+    if (n.find(part) != std::string::npos) return true;
+  return false;
+}
+}  // namespace
+
+TEST(V4l2, ARegionOfInterestGivesTheSensorsOwnPointsCroppedByTheCameraOrInSoftware) {
+  // The stripe lies in rows 36..60 for columns 20..119: the region 20,10,100,60 holds it. Whether
+  // the camera crops or the capture cuts the region from full frames, each column's point is the
+  // full frame's point of that sensor column (the profiler adds the region's origin back).
+  const auto frames = stripe_frames(6);
+  dr::FrameProfiler full(calibration(), kW);
+  std::vector<std::vector<seamstream::Point>> want;
+  for (const auto& f : frames) {
+    const seamstream::Scanline& l = full.profile(op::Image{f.data(), kW, kH, kW, 1, 1}, 0, 0, 0.5 * static_cast<double>(want.size()), 255);
+    want.emplace_back(l.points, l.points + l.count);
+  }
+  for (const bool device : {true, false}) {
+    emu::Camera cam = camera_of(frames);
+    cam.can_crop = device;
+    dr::V4l2Config vc;
+    vc.device = cam.path;
+    vc.roi = dr::V4l2Roi{21, 10, 100, 60};  // an odd left edge: the camera's crop aligns it to 20
+    std::string err;
+    auto cap = dr::V4l2Capture::open(vc, cam.calls(), &err);
+    ASSERT_TRUE(cap) << err;
+    const dr::V4l2Setup& su = cap->setup();
+    EXPECT_EQ(su.crop, device ? "device" : "software");
+    EXPECT_EQ(su.origin_x, device ? 20u : 21u);
+    EXPECT_EQ(su.origin_y, 10u);
+    EXPECT_TRUE(has_note(su, device ? "adjusted the crop to 20,10,100,60" : "cut from each frame in software"));
+    EXPECT_EQ(cap->width(), 100u);
+    EXPECT_EQ(cap->height(), 60u);
+    dr::FrameProfiler fp(calibration(), cap->width());
+    fp.set_origin(su.origin_x, su.origin_y);
+    Sink s{&fp, {}, {}};
+    std::string end;
+    drain(*cap, s, &end);
+    ASSERT_EQ(s.lines.size(), frames.size());
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+      ASSERT_EQ(s.lines[k].size(), 100u) << k;
+      for (const seamstream::Point& p : s.lines[k]) {
+        const seamstream::Point& q = want[k][p.tag];  // the full frame's point of that sensor column
+        ASSERT_EQ(q.tag, p.tag);
+        EXPECT_NEAR(p.x_mm, q.x_mm, 1e-3);
+        EXPECT_NEAR(p.y_mm, q.y_mm, 1e-3);
+        EXPECT_NEAR(p.z_mm, q.z_mm, 1e-3);
+      }
+    }
+  }
+  // A region outside the frame is an error that names the frame.
+  emu::Camera cam = camera_of(frames);
+  dr::V4l2Config vc;
+  vc.device = cam.path;
+  vc.roi = dr::V4l2Roi{100, 0, 100, 10};
+  std::string err;
+  EXPECT_FALSE(dr::V4l2Capture::open(vc, cam.calls(), &err));
+  EXPECT_NE(err.find("is not inside the 160x100 frame"), std::string::npos) << err;
+}
+
+TEST(V4l2, FrameRateExposureAndGainAreSetWhereTheCameraHasThemAndSaidWhereNot) {
+  const auto frames = stripe_frames(2);
+  {
+    emu::Camera cam = camera_of(frames);
+    cam.has_frame_interval = cam.has_exposure = cam.has_gain = true;
+    dr::V4l2Config vc;
+    vc.device = cam.path;
+    vc.fps = 55.0;
+    vc.exposure = 500;
+    vc.gain = 12;
+    std::string err;
+    auto cap = dr::V4l2Capture::open(vc, cam.calls(), &err);
+    ASSERT_TRUE(cap) << err;
+    EXPECT_DOUBLE_EQ(cap->setup().fps, 60.0);  // the camera's nearest
+    EXPECT_TRUE(has_note(cap->setup(), "the device runs 60"));
+    EXPECT_EQ(cam.exposure, 500);
+    EXPECT_EQ(cam.exposure_auto, V4L2_EXPOSURE_MANUAL);  // an absolute exposure needs auto off
+    EXPECT_EQ(cam.gain, 12);
+  }
+  {
+    emu::Camera cam = camera_of(frames);  // a camera with none of them
+    dr::V4l2Config vc;
+    vc.device = cam.path;
+    vc.fps = 55.0;
+    vc.exposure = 500;
+    vc.gain = 12;
+    std::string err;
+    auto cap = dr::V4l2Capture::open(vc, cam.calls(), &err);
+    ASSERT_TRUE(cap) << err;
+    EXPECT_TRUE(has_note(cap->setup(), "no frame interval"));
+    EXPECT_TRUE(has_note(cap->setup(), "no exposure control"));
+    EXPECT_TRUE(has_note(cap->setup(), "no gain control"));
+    EXPECT_EQ(cam.exposure, 100);
+  }
+  emu::Camera cam = camera_of(frames);
+  cam.has_exposure = true;
+  dr::V4l2Config vc;
+  vc.device = cam.path;
+  vc.exposure = 20000;
+  std::string err;
+  EXPECT_FALSE(dr::V4l2Capture::open(vc, cam.calls(), &err));
+  EXPECT_NE(err.find("exposure 20000 is outside the device's range 1..10000"), std::string::npos) << err;
+}
+
+TEST(V4l2, UserPointerBuffersGiveTheSameFramesAndMapNothing) {
+  const auto frames = stripe_frames(8);
+  std::vector<std::vector<std::vector<seamstream::Point>>> runs;
+  for (const bool takes : {true, false}) {
+    emu::Camera cam = camera_of(frames);
+    cam.takes_userptr = takes;
+    dr::V4l2Config vc;
+    vc.device = cam.path;
+    vc.userptr = true;
+    std::string err;
+    auto cap = dr::V4l2Capture::open(vc, cam.calls(), &err);
+    ASSERT_TRUE(cap) << err;
+    EXPECT_EQ(cap->setup().memory, takes ? "userptr" : "mmap");
+    EXPECT_EQ(cam.mappings, takes ? 0 : 4);
+    if (!takes) {
+      EXPECT_TRUE(has_note(cap->setup(), "no USERPTR buffers"));
+    }
+    dr::FrameProfiler fp(calibration(), kW);
+    Sink s{&fp, {}, {}};
+    std::string end;
+    drain(*cap, s, &end);
+    EXPECT_EQ(s.lines.size(), frames.size());
+    runs.push_back(s.lines);
+  }
+  ASSERT_EQ(runs.size(), 2u);
+  for (std::size_t k = 0; k < runs[0].size(); ++k) EXPECT_TRUE(same(runs[0][k], runs[1][k])) << k;
+}

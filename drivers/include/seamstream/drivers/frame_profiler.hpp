@@ -20,6 +20,12 @@ class FrameProfiler {
   /// max_width give an empty scanline.
   const Scanline& profile(const optics::Image& img, std::uint32_t sequence, std::uint64_t timestamp_ns, double travel_mm,
                           std::uint32_t max_value) noexcept;
+  /// Where the frames' first pixel sits on the sensor (a crop, a region of interest): pixel (c, r)
+  /// of a frame is the calibration's (c + x, r + y). Default (0, 0).
+  void set_origin(std::uint32_t x, std::uint32_t y) noexcept {
+    origin_x_ = x;
+    origin_y_ = static_cast<double>(y);
+  }
   const optics::LineStats& lines() const noexcept { return x_->stats(); }
   std::uint64_t triangulation_failed() const noexcept { return failed_; }
   std::uint64_t frames_refused() const noexcept { return refused_; }
@@ -33,6 +39,8 @@ class FrameProfiler {
   std::vector<Point> pts_;
   Scanline l_{};
   std::uint64_t failed_ = 0, refused_ = 0;
+  std::uint32_t origin_x_ = 0;
+  double origin_y_ = 0.0;
 };
 
 }  // namespace seamstream::drivers

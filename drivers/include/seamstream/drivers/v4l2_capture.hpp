@@ -6,6 +6,9 @@
 // emulated camera in the tests (tests/drivers/v4l2_emu.hpp: memfd-backed buffers, so the mmap is
 // real), so the tests run the very object code the CLI runs.
 //
+// Optional, where the device has them: a crop rectangle (else the region is cut in software), the
+// frame interval, exposure and gain controls, USERPTR buffers in this process's memory.
+//
 // Faults: a buffer flagged V4L2_BUF_FLAG_ERROR is counted and requeued, never delivered; a gap in
 // the buffer sequence numbers is counted as dropped frames; EAGAIN is a timeout; EIO restarts
 // streaming (counted); ENODEV (unplugged) ends the stream with a clear message.
@@ -36,11 +39,32 @@ struct V4l2Calls {
 /// The kernel's own calls.
 const V4l2Calls& real_v4l2_calls();
 
+/// A region of the sensor, in pixels of the negotiated format.
+struct V4l2Roi {
+  std::uint32_t x = 0, y = 0, width = 0, height = 0;  ///< width 0: the whole frame
+};
+
 struct V4l2Config {
   std::string device = "/dev/video0";
   std::uint32_t width = 0, height = 0;  ///< 0: keep the device's
   std::uint32_t fourcc = 0;             ///< 0: the first the device offers of GREY, Y16, Y12, Y10, YUYV
-  std::uint32_t buffers = 4;            ///< MMAP buffers, fixed at open
+  std::uint32_t buffers = 4;            ///< buffers, fixed at open
+  /// The band around the laser line: the device's crop rectangle (VIDIOC_S_SELECTION,
+  /// V4L2_SEL_TGT_CROP) where it has one, cut from each frame in software where not.
+  V4l2Roi roi;
+  double fps = 0.0;            ///< frame rate (VIDIOC_S_PARM time per frame); 0: the device's
+  std::int32_t exposure = -1;  ///< V4L2_CID_EXPOSURE_ABSOLUTE (100 us units, auto exposure off); -1: the device's
+  std::int32_t gain = -1;      ///< V4L2_CID_GAIN; -1: the device's
+  bool userptr = false;        ///< buffers in this process's memory (V4L2_MEMORY_USERPTR); MMAP where refused
+};
+
+/// What open() set up, and what it could not (each said in notes, one line each).
+struct V4l2Setup {
+  std::string crop = "none";      ///< none, device, software
+  std::uint32_t origin_x = 0, origin_y = 0;  ///< the delivered frame's first pixel on the sensor
+  double fps = 0.0;               ///< the frame rate the device reports (0: it does not say)
+  std::string memory = "mmap";    ///< mmap or userptr
+  std::vector<std::string> notes;
 };
 
 struct V4l2Stats {
@@ -64,6 +88,7 @@ class V4l2Capture {
   /// (timeout, or a buffer skipped); -1: the stream ended (*err says why: unplugged, ...).
   int next(int timeout_ms, V4l2FrameFn fn, void* ctx, std::string* err);
   const V4l2Stats& stats() const { return st_; }
+  const V4l2Setup& setup() const { return setup_; }
   std::uint32_t width() const { return width_; }
   std::uint32_t height() const { return height_; }
   std::uint32_t fourcc() const { return fourcc_; }
@@ -73,14 +98,23 @@ class V4l2Capture {
  private:
   V4l2Capture() = default;
   bool restart(std::string* err);
+  bool crop(const V4l2Roi& roi, std::string* err);
+  void frame_rate(double fps);
+  bool control(std::uint32_t id, const char* name, std::int32_t value, std::string* err);
+  bool buffers(std::uint32_t count, bool userptr, std::size_t image_bytes, std::string* err);
   V4l2Calls k_{};
   int fd_ = -1;
   std::uint32_t width_ = 0, height_ = 0, row_bytes_ = 0, fourcc_ = 0;
   struct Buffer {
     void* addr = nullptr;
     std::size_t len = 0;
+    bool owned = false;  // USERPTR: ours to free
   };
   std::vector<Buffer> bufs_;
+  std::uint32_t memory_ = 1;  // V4L2_MEMORY_MMAP
+  std::size_t sw_offset_ = 0;  // software crop: the region's first byte in a buffer
+  V4l2Setup setup_;
+  std::string dev_;
   bool streaming_ = false, have_seq_ = false;
   std::uint32_t last_seq_ = 0;
   V4l2Stats st_{};
