@@ -139,7 +139,15 @@ int sim_udp(const SimUdpOptions& o, const ss::SimConfig& sc);
 
 /// Camera frames of the simulated scan (sim --frames DIR, cmd_sim_frames.cpp).
 /// flat_mm finite: frames of a flat calibration target at that height instead (calibrate-plane's input).
-int sim_frames(const std::string& dir, const ss::SimConfig& sc, std::uint32_t width, std::uint32_t height, double flat_mm);
+/// How the frames look: bit depth, stripe brightness (of full scale; above 1 it clips), speckle
+/// contrast, and the web's reflection in the flange (of the stripe's brightness; 0: none).
+struct FrameLook {
+  unsigned bits = 8;
+  double peak = 0.75, speckle = 0.1, reflection = 0.25;
+  double full() const { return bits == 8 ? 255.0 : (bits == 12 ? 4095.0 : 65535.0); }
+};
+int sim_frames(const std::string& dir, const ss::SimConfig& sc, std::uint32_t width, std::uint32_t height, double flat_mm,
+               const FrameLook& look);
 
 /// Table 2 helpers (cmd_table2.cpp), shared with the demo.
 std::vector<ss::MethodResult> table2(const ss::SimConfig& sc, float target, bool with_error);

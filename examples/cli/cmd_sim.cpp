@@ -19,6 +19,7 @@ struct SimOptions {
   std::string out, frames;
   std::uint32_t frame_width = 800, frame_height = 480;
   double flat_mm = std::nan("");
+  FrameLook look;
   ss::SimConfig sc;
   SimUdpOptions udp;
 };
@@ -76,8 +77,16 @@ Command add_sim(CLI::App& app) {
   c->add_option("--frame-height", o->frame_height, "frame rows")->check(within(32, 8192, true))->needs(fr)->capture_default_str();
   c->add_option("--flat-target-mm", o->flat_mm, "frames of a flat target at this height instead (for calibrate-plane)")
       ->check(within(-100, 200))->needs(fr);
+  c->add_option("--frame-bits", o->look.bits, "bits a pixel: 8, or 12 and 16 (16-bit PGM)")->check(CLI::IsMember({8, 12, 16}))
+      ->needs(fr)->capture_default_str();
+  c->add_option("--stripe-peak", o->look.peak, "the stripe's brightness, of full scale (above 1 it clips)")
+      ->check(within(0.05, 4))->needs(fr)->capture_default_str();
+  c->add_option("--speckle", o->look.speckle, "laser speckle contrast (0: none)")->check(within(0, 1))->needs(fr)
+      ->capture_default_str();
+  c->add_option("--reflection", o->look.reflection, "the web's stripe reflected in the flange, of its brightness (0: none)")
+      ->check(within(0, 1))->needs(fr)->capture_default_str();
   return {c, [o] {
-            if (!o->frames.empty()) return sim_frames(o->frames, o->sc, o->frame_width, o->frame_height, o->flat_mm);
+            if (!o->frames.empty()) return sim_frames(o->frames, o->sc, o->frame_width, o->frame_height, o->flat_mm, o->look);
             if (!o->udp.udp.empty()) {
               if (!o->out.empty()) die("sim: give OUT or --udp, not both");
               return sim_udp(o->udp, o->sc);

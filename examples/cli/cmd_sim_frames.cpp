@@ -5,10 +5,16 @@
 // The laser plane is the profile plane of the simulator (x = travel); the camera sits 90 mm back
 // along the travel and looks at the fillet at about 24 degrees to the plane, an OpenCV-style
 // pinhole with Brown-Conrady distortion. Each column's stripe is a Gaussian across the rows
-// (sigma 1.3 px) centred on the projected profile, on ambient light with pixel noise.
+// (sigma 1.3 px) centred on the projected profile, its pixels scattered by laser speckle (a
+// multiplicative factor of the given contrast), as bright as --stripe-peak of full scale (above 1 it
+// clips), plus the web's stripe reflected in the flange (a ghost of --reflection of its brightness:
+// the web's profile mirrored in the flange's top plane, the classic second line on a fillet), on
+// ambient light with pixel noise; 8-, 12- or 16-bit (--frame-bits). Dropouts are the profile's own
+// (its NaN points leave gaps in the stripe). The truth is the direct stripe's.
 #include <sys/stat.h>
 
 #include <cmath>
+#include <fstream>
 
 #include "pgm.hpp"
 #include "seamstream/drivers/calib_io.hpp"
@@ -82,7 +88,7 @@ struct Truth {
   int crossings = 0;
 };
 void render(const ss::drivers::Calibration& cal, const std::vector<ss::Point>& prof, double travel, std::uint32_t w,
-            std::uint32_t h, ss::Rng& rng, std::vector<float>& img, std::vector<Truth>& truth) {
+            std::uint32_t h, const FrameLook& look, ss::Rng& rng, std::vector<float>& img, std::vector<Truth>& truth) {
   const auto& g = cal.geometry;
   img.assign(std::size_t{w} * h, 0.0f);
   truth.assign(w, Truth{});
@@ -92,39 +98,83 @@ void render(const ss::drivers::Calibration& cal, const std::vector<ss::Point>& p
                          g.R[2] * d[0] + g.R[5] * d[1] + g.R[8] * d[2]};
     return g.camera.project(X, u, v);
   };
-  for (std::size_t i = 0; i + 1 < prof.size(); ++i) {
-    const ss::Point &a = prof[i], &b = prof[i + 1];
-    if (!std::isfinite(a.x_mm) || !std::isfinite(b.x_mm)) continue;
-    if (ss::sim_label(a.tag) == ss::SimLabel::kOutlier || ss::sim_label(b.tag) == ss::SimLabel::kOutlier) continue;
+  const double full = look.full(), amp = look.peak * full;
+  // The reflection is light of its own, added to the direct stripe's (each drawn as the brightest
+  // of the segments that cross a pixel: a surface, not a sum of its segments).
+  std::vector<float> glow(look.reflection > 0.0 ? img.size() : 0, 0.0f);
+  // One segment a to b of the profile drawn as a stripe of that amplitude; the direct one (ghost
+  // false) also leaves the truth.
+  auto segment = [&](const ss::Point& a, const ss::Point& b, double amplitude, bool ghost) {
     double ua, va, ub, vb;
-    if (!project(a, &ua, &va) || !project(b, &ub, &vb)) continue;
-    if (std::fabs(ub - ua) > 8.0 || std::fabs(vb - va) > 8.0) continue;  // a jump: not one surface
+    if (!project(a, &ua, &va) || !project(b, &ub, &vb)) return;
+    if (std::fabs(ub - ua) > 8.0 || std::fabs(vb - va) > 8.0) return;  // a jump: not one surface
     const double u0 = std::min(ua, ub), u1 = std::max(ua, ub);
     for (auto c = static_cast<long>(std::ceil(u0)); c <= static_cast<long>(std::floor(u1)) && c < static_cast<long>(w); ++c) {
       if (c < 0 || u1 == u0) continue;
       const double s = (static_cast<double>(c) - ua) / (ub - ua);
       const double v = va + s * (vb - va);
-      Truth& t = truth[static_cast<std::size_t>(c)];
-      if (t.crossings == 0 || std::fabs(v - t.row) > 3.0) ++t.crossings;
-      t.row = v;
-      t.p = ss::Point{static_cast<float>(a.x_mm + s * (b.x_mm - a.x_mm) - travel), static_cast<float>(a.y_mm + s * (b.y_mm - a.y_mm)),
-                      static_cast<float>(a.z_mm + s * (b.z_mm - a.z_mm)), 0.0f, 0};
+      if (!ghost) {
+        Truth& t = truth[static_cast<std::size_t>(c)];
+        if (t.crossings == 0 || std::fabs(v - t.row) > 3.0) ++t.crossings;
+        t.row = v;
+        t.p = ss::Point{static_cast<float>(a.x_mm + s * (b.x_mm - a.x_mm) - travel), static_cast<float>(a.y_mm + s * (b.y_mm - a.y_mm)),
+                        static_cast<float>(a.z_mm + s * (b.z_mm - a.z_mm)), 0.0f, 0};
+      }
       for (long r = static_cast<long>(v) - 6; r <= static_cast<long>(v) + 6; ++r) {
         if (r < 0 || r >= static_cast<long>(h)) continue;
         const double dv = (static_cast<double>(r) - v) / 1.3;
-        float& px = img[static_cast<std::size_t>(r) * w + static_cast<std::size_t>(c)];
-        px = std::max(px, static_cast<float>(190.0 * std::exp(-0.5 * dv * dv)));
+        float& px = (ghost ? glow : img)[static_cast<std::size_t>(r) * w + static_cast<std::size_t>(c)];
+        const double speckle = look.speckle > 0.0 ? std::max(0.0, 1.0 + look.speckle * rng.normal()) : 1.0;
+        px = std::max(px, static_cast<float>(amplitude * speckle * std::exp(-0.5 * dv * dv)));
       }
     }
+  };
+  auto usable = [](const ss::Point& p) { return std::isfinite(p.x_mm) && ss::sim_label(p.tag) != ss::SimLabel::kOutlier; };
+  for (std::size_t i = 0; i + 1 < prof.size(); ++i)
+    if (usable(prof[i]) && usable(prof[i + 1])) segment(prof[i], prof[i + 1], amp, false);
+  if (look.reflection > 0.0) {  // the web's stripe mirrored in the flange's top plane
+    double zf = -1e30;
+    for (const ss::Point& p : prof)
+      if (usable(p) && ss::sim_label(p.tag) == ss::SimLabel::kFlange) zf = std::max(zf, static_cast<double>(p.z_mm));
+    auto mirror = [&](ss::Point p) {
+      p.z_mm = static_cast<float>(2.0 * zf - p.z_mm);
+      return p;
+    };
+    for (std::size_t i = 0; zf > -1e29 && i + 1 < prof.size(); ++i)
+      if (usable(prof[i]) && usable(prof[i + 1]) && ss::sim_label(prof[i].tag) == ss::SimLabel::kWeb &&
+          ss::sim_label(prof[i + 1].tag) == ss::SimLabel::kWeb)
+        segment(mirror(prof[i]), mirror(prof[i + 1]), amp * look.reflection, true);
+    for (std::size_t i = 0; i < img.size(); ++i) img[i] += glow[i];
   }
-  for (float& px : img) px = static_cast<float>(std::clamp(px + 12.0 + 2.0 * rng.normal(), 0.0, 255.0));
+  const double ambient = 12.0 / 255.0 * full, noise = 2.0 / 255.0 * full;
+  for (float& px : img) px = static_cast<float>(std::clamp(px + ambient + noise * rng.normal(), 0.0, full));
+}
+
+// The rendered frame at its bit depth: 8-bit PGM, or 16-bit (maxval 4095 or 65535).
+bool write_frame(const std::string& path, std::uint32_t w, std::uint32_t h, const FrameLook& look, const std::vector<float>& img,
+                 std::vector<std::uint8_t>& px) {
+  if (look.bits == 8) {
+    px.resize(img.size());
+    for (std::size_t i = 0; i < px.size(); ++i) px[i] = static_cast<std::uint8_t>(std::lround(img[i]));
+    return write_pgm8(path, w, h, px.data());
+  }
+  px.resize(2 * img.size());
+  for (std::size_t i = 0; i < img.size(); ++i) {
+    const auto v = static_cast<std::uint16_t>(std::lround(img[i]));
+    px[2 * i] = static_cast<std::uint8_t>(v >> 8);  // PGM is big endian
+    px[2 * i + 1] = static_cast<std::uint8_t>(v & 0xFF);
+  }
+  std::ofstream o(path, std::ios::binary);
+  o << "P5\n" << w << " " << h << "\n" << static_cast<unsigned>(look.full()) << "\n";
+  o.write(reinterpret_cast<const char*>(px.data()), static_cast<std::streamsize>(px.size()));
+  return static_cast<bool>(o);
 }
 }  // namespace
 
 // Frames of a flat calibration target at height z = flat_mm (scanner frame) under the camera the scan's
 // frames use: the stripe runs straight across the target.
 int sim_flat_frames(const std::string& dir, const ss::SimConfig& sc, std::uint32_t w, std::uint32_t h, double flat_mm,
-                    const ss::drivers::Calibration& cal) {
+                    const FrameLook& look, const ss::drivers::Calibration& cal) {
   std::vector<ss::Point> prof;
   for (int i = 0; i <= 1200; ++i) prof.push_back(ss::Point{0.0f, static_cast<float>(-10.0 + 0.1 * i), static_cast<float>(flat_mm), 0.0f, 1});
   std::vector<float> img;
@@ -132,11 +182,10 @@ int sim_flat_frames(const std::string& dir, const ss::SimConfig& sc, std::uint32
   std::vector<Truth> truth;
   ss::Rng rng(sc.seed ^ 0x5EEDF1A7ull);
   for (std::uint32_t k = 0; k < 5; ++k) {
-    render(cal, prof, 0.0, w, h, rng, img, truth);
-    for (std::size_t i = 0; i < px.size(); ++i) px[i] = static_cast<std::uint8_t>(std::lround(img[i]));
+    render(cal, prof, 0.0, w, h, look, rng, img, truth);
     char name[32];
     std::snprintf(name, sizeof name, "/frame_%05u.pgm", k);
-    if (!write_pgm8(dir + name, w, h, px.data())) die(dir + name + ": write failed", 1);
+    if (!write_frame(dir + name, w, h, look, img, px)) die(dir + name + ": write failed", 1);
   }
   std::string err;
   if (!ss::drivers::write_calibration(dir + "/calib.yml", cal, &err)) die(err, 1);
@@ -144,7 +193,8 @@ int sim_flat_frames(const std::string& dir, const ss::SimConfig& sc, std::uint32
   return 0;
 }
 
-int sim_frames(const std::string& dir, const ss::SimConfig& base, std::uint32_t w, std::uint32_t h, double flat_mm) {
+int sim_frames(const std::string& dir, const ss::SimConfig& base, std::uint32_t w, std::uint32_t h, double flat_mm,
+               const FrameLook& look) {
   ss::SimConfig sc = base;
   sc.sensors = 1;
   ::mkdir(dir.c_str(), 0755);
@@ -153,7 +203,7 @@ int sim_frames(const std::string& dir, const ss::SimConfig& base, std::uint32_t 
     std::vector<ss::Point> b(first.max_points());
     ss::Scanline fl;
     if (!first.next(b.data(), &fl)) die("the simulator gave no profile", 3);
-    return sim_flat_frames(dir, sc, w, h, flat_mm, make_camera(std::vector<ss::Point>(fl.points, fl.points + fl.count), w, h, 0.0));
+    return sim_flat_frames(dir, sc, w, h, flat_mm, look, make_camera(std::vector<ss::Point>(fl.points, fl.points + fl.count), w, h, 0.0));
   }
   ss::ProfileSim sim(sc);
   std::vector<ss::Point> buf(sim.max_points());
@@ -171,11 +221,10 @@ int sim_frames(const std::string& dir, const ss::SimConfig& base, std::uint32_t 
   while (sim.next(buf.data(), &l)) {
     const std::vector<ss::Point> prof(l.points, l.points + l.count);
     if (k == 0) cal = make_camera(prof, w, h, sc.travel_step_mm);
-    render(cal, prof, l.header.travel_mm, w, h, rng, img, truth);
-    for (std::size_t i = 0; i < px.size(); ++i) px[i] = static_cast<std::uint8_t>(std::lround(img[i]));
+    render(cal, prof, l.header.travel_mm, w, h, look, rng, img, truth);
     char name[32];
     std::snprintf(name, sizeof name, "/frame_%05u.pgm", k);
-    if (!write_pgm8(dir + name, w, h, px.data())) die(dir + name + ": write failed", 1);
+    if (!write_frame(dir + name, w, h, look, img, px)) die(dir + name + ": write failed", 1);
     for (std::uint32_t c = 0; c < w; ++c)
       if (truth[c].crossings > 0)
         std::fprintf(tf, "%u,%u,%.4f,%.4f,%.4f,%.4f,%d\n", k, c, truth[c].row, static_cast<double>(truth[c].p.x_mm),

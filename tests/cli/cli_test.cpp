@@ -849,12 +849,14 @@ TEST(Cli, LaserLineReadsAPgmAndWritesTheStripeRowPerColumn) {
 
 // Camera + line laser end to end: the simulator's frames through laser-line extraction and the
 // calibration's triangulation, every point against the simulator's truth for its frame and column.
-TEST(Cli, CameraFramesTriangulateToTheSimulatedProfile) {
+// Returns the sorted errors (mm); *out gets run's --stats.
+std::vector<double> profile_errors(const std::string& look, std::string* out) {
   const std::string dir = (tmpdir() / "frames").string(), raw = (tmpdir() / "frames_raw.ply").string();
   fs::remove_all(dir);
-  ASSERT_EQ(run("sim --frames " + dir + " --length-mm 5 --seed 11").code, 0);
+  EXPECT_EQ(run("sim --frames " + dir + " --length-mm 5 --seed 11 " + look).code, 0);
   const Result r = run("run --source frames:" + dir + " --stats --raw-out " + raw);
-  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.code, 0) << r.err;
+  *out = r.out;
   EXPECT_EQ(field_in(r.out, "frames", "frames"), 21);
   EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos);
   // The truth: frame, column, row, x, y, z (x relative to the frame's travel), crossings.
@@ -871,10 +873,11 @@ TEST(Cli, CameraFramesTriangulateToTheSimulatedProfile) {
   }
   std::string err;
   auto rd = seamstream::io::CloudReader::open(raw, &err);
-  ASSERT_TRUE(rd) << err;
+  EXPECT_TRUE(rd) << err;
+  std::vector<double> e;
+  if (!rd) return e;
   std::vector<seamstream::Point> p(1);
   std::vector<unsigned char> ex(rd->info().extras_stride);
-  std::vector<double> e;
   while (rd->read(p.data(), ex.data(), 1, &err) == 1) {
     std::uint32_t tag, frame;
     std::memcpy(&tag, ex.data() + 4, 4);
@@ -884,16 +887,41 @@ TEST(Cli, CameraFramesTriangulateToTheSimulatedProfile) {
     const double dx = p[0].x_mm - 0.25 * frame - it->second[0], dy = p[0].y_mm - it->second[1], dz = p[0].z_mm - it->second[2];
     e.push_back(std::sqrt(dx * dx + dy * dy + dz * dz));
   }
-  ASSERT_GT(e.size(), 10000u);
   std::sort(e.begin(), e.end());
-  double ss = 0;
-  for (double v : e) ss += v * v;
-  std::printf("profile error against the truth over %zu points: RMS %.4f mm, p99 %.4f mm, max %.4f mm\n", e.size(),
-              std::sqrt(ss / static_cast<double>(e.size())), e[e.size() * 99 / 100], e.back());
-  // Measured: RMS 0.006 mm, p99 0.015 mm, max 0.15 mm (pixel noise on a 1.3 px stripe).
-  EXPECT_LT(std::sqrt(ss / static_cast<double>(e.size())), 0.015);
-  EXPECT_LT(e[e.size() * 99 / 100], 0.04);
-  EXPECT_LT(e.back(), 0.4);
+  return e;
+}
+
+TEST(Cli, CameraFramesTriangulateToTheSimulatedProfile) {
+  // Clean stripes; the default look (speckle 0.1, the web's reflection in the flange at 0.25); a
+  // clipped 12-bit stripe; a strong reflection. Limits about 1.3x the measured figures (in the
+  // comments), so a regression of a third shows.
+  struct Look {
+    const char* args;
+    double rms, p99, max, min_saturated, min_double;
+  } looks[] = {
+      {"--speckle 0 --reflection 0", 0.008, 0.020, 0.15, 0, 0},  // measured 0.0060, 0.0148, 0.109
+      {"", 0.021, 0.055, 0.16, 1, 0},                            // measured 0.0161, 0.0422, 0.120; 30 clipped
+      {"--frame-bits 12 --stripe-peak 1.5", 0.019, 0.05, 0.15, 14000, 0},  // 0.0145, 0.0378, 0.114; all clipped
+      // The reflection as bright as 0.6 of the stripe: 135 columns see two peaks, and keep the
+      // stronger (the direct one: the figures stay those of the default look).
+      {"--reflection 0.6", 0.021, 0.055, 0.16, 1, 100},
+  };
+  for (const Look& l : looks) {
+    std::string out;
+    const std::vector<double> e = profile_errors(l.args, &out);
+    ASSERT_GT(e.size(), 10000u) << l.args;
+    double ss = 0;
+    for (double v : e) ss += v * v;
+    const double rms = std::sqrt(ss / static_cast<double>(e.size())), p99 = e[e.size() * 99 / 100];
+    std::printf("[%s] profile error against the truth over %zu points: RMS %.4f mm, p99 %.4f mm, max %.4f mm; "
+                "saturated %g, double peaks %g\n", l.args, e.size(), rms, p99, e.back(), field_in(out, "frames", "saturated"),
+                field_in(out, "frames", "double_peak"));
+    EXPECT_LT(rms, l.rms) << l.args;
+    EXPECT_LT(p99, l.p99) << l.args;
+    EXPECT_LT(e.back(), l.max) << l.args;
+    EXPECT_GE(field_in(out, "frames", "saturated"), l.min_saturated) << l.args;
+    EXPECT_GE(field_in(out, "frames", "double_peak"), l.min_double) << l.args;
+  }
 }
 
 // calibrate-plane on simulated frames of a flat target at three heights, starting from a calibration
