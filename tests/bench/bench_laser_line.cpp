@@ -30,13 +30,14 @@ std::vector<std::uint8_t> frame(int bytes, double amp) {
   return f;
 }
 
-void run(benchmark::State& state, int bytes, op::LineMethod m) {
+void run(benchmark::State& state, int bytes, op::LineMethod m, op::LineKernel k = op::LineKernel::kAuto) {
   const auto f = frame(bytes, bytes == 1 ? 220.0 : 3500.0);
   std::vector<unsigned char> mem(op::LineExtractor::required_bytes(kW) + 16);
   op::LineExtractor* x = op::LineExtractor::create(kW, seamstream::align_up(mem.data(), 16), mem.size() - 16);
   std::vector<op::LinePoint> out(kW);
   op::LineConfig cfg;
   cfg.method = m;
+  cfg.kernel = k;
   cfg.saturation = bytes == 1 ? 255 : 4095;
   cfg.min_peak = bytes == 1 ? 40 : 640;
   const op::Image img{f.data(), kW, kH, std::size_t{kW} * static_cast<std::size_t>(bytes), static_cast<std::uint8_t>(bytes), 1};
@@ -47,6 +48,7 @@ void run(benchmark::State& state, int bytes, op::LineMethod m) {
   state.counters["Mpix/s"] = benchmark::Counter(static_cast<double>(kW) * kH * static_cast<double>(state.iterations()) / 1e6,
                                                 benchmark::Counter::kIsRate);
   state.counters["profiles/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.SetLabel(x->kernel());
 }
 }  // namespace
 
@@ -54,7 +56,12 @@ static void BM_LaserLine_8bit_CoG(benchmark::State& s) { run(s, 1, op::LineMetho
 static void BM_LaserLine_8bit_Gauss(benchmark::State& s) { run(s, 1, op::LineMethod::kGauss3); }
 static void BM_LaserLine_8bit_BR4(benchmark::State& s) { run(s, 1, op::LineMethod::kBlaisRioux4); }
 static void BM_LaserLine_12bit_CoG(benchmark::State& s) { run(s, 2, op::LineMethod::kCentreOfGravity); }
+// The scalar reference beside the kernel the default picks (the label says which).
+static void BM_LaserLine_8bit_CoG_Scalar(benchmark::State& s) { run(s, 1, op::LineMethod::kCentreOfGravity, op::LineKernel::kScalar); }
+static void BM_LaserLine_12bit_CoG_Scalar(benchmark::State& s) { run(s, 2, op::LineMethod::kCentreOfGravity, op::LineKernel::kScalar); }
 BENCHMARK(BM_LaserLine_8bit_CoG)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_LaserLine_8bit_CoG_Scalar)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_LaserLine_12bit_CoG_Scalar)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_LaserLine_8bit_Gauss)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_LaserLine_8bit_BR4)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_LaserLine_12bit_CoG)->Unit(benchmark::kMicrosecond);

@@ -2,10 +2,13 @@
 // values come from the frame generator, not from the extractor): sampled Gaussian stripes at
 // sub-pixel rows, clipped stripes, a second stripe, weak and flooded columns, 8- and 16-bit, YUYV.
 #include "seamstream/optics/laser_line.hpp"
+#include "seamstream/core/rng.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <vector>
 
 namespace op = seamstream::optics;
@@ -170,4 +173,51 @@ TEST(LaserLine, SixteenBitAndYuyvFramesGiveTheSameRows) {
   short_rows.row_bytes = 100;
   EXPECT_FALSE(x.e->extract(short_rows, c8, a.data()));
   EXPECT_EQ(op::LineExtractor::create(128, nullptr, 0), nullptr);
+}
+
+TEST(LaserLine, TheVectorKernelsGiveTheReferencesResultsBitForBit) {
+  // Random frames full of ties (values from a small set, so many rows share a column's peak), two
+  // stripes, clipping; widths around every block size (8 and 16 lanes) and a camera's 1280; 8- and
+  // 16-bit. The scalar reference and the default kernel must agree in every field of every column.
+  seamstream::Rng rng(77);
+  for (const std::uint32_t w : {1u, 7u, 8u, 9u, 15u, 16u, 17u, 31u, 33u, 100u, 1280u}) {
+    for (const std::uint8_t bpp : {std::uint8_t{1}, std::uint8_t{2}}) {
+      const std::uint32_t h = 40 + w % 23;
+      std::vector<std::uint8_t> img(std::size_t{w} * h * bpp);
+      const unsigned full = bpp == 1 ? 255u : 4095u;
+      for (std::uint32_t r = 0; r < h; ++r)
+        for (std::uint32_t c = 0; c < w; ++c) {
+          const double s1 = 10.0 + 0.3 * c, s2 = 30.0 - 0.2 * c;  // two stripes crossing
+          const double v = std::max(std::exp(-0.5 * std::pow((r - s1) / 1.5, 2)), 0.8 * std::exp(-0.5 * std::pow((r - s2) / 1.5, 2)));
+          // Quantised coarsely (ties) with noise, clipped at full scale now and then.
+          unsigned px = static_cast<unsigned>(std::lround(1.3 * full * v / 16.0)) * 16u + static_cast<unsigned>(rng.below(3)) * 4u;
+          px = std::min(px, full);
+          const std::size_t i = (std::size_t{r} * w + c) * bpp;
+          img[i] = static_cast<std::uint8_t>(px & 0xFF);
+          if (bpp == 2) img[i + 1] = static_cast<std::uint8_t>(px >> 8);
+        }
+      const op::Image im{img.data(), w, h, std::size_t{w} * bpp, bpp, 1};
+      for (const op::LineMethod m : {op::LineMethod::kCentreOfGravity, op::LineMethod::kBlaisRioux4, op::LineMethod::kGauss3}) {
+        op::LineConfig cfg = op::line_config_for(full);
+        cfg.method = m;
+        Extractor ref(w), vec(w);
+        std::vector<op::LinePoint> a(w), b(w);
+        cfg.kernel = op::LineKernel::kScalar;
+        ASSERT_TRUE(ref.e->extract(im, cfg, a.data()));
+        EXPECT_STREQ(ref.e->kernel(), "scalar");
+        cfg.kernel = op::LineKernel::kAuto;
+        ASSERT_TRUE(vec.e->extract(im, cfg, b.data()));
+#if defined(__x86_64__) || defined(__aarch64__)
+        EXPECT_STRNE(vec.e->kernel(), "scalar");
+#endif
+        for (std::uint32_t c = 0; c < w; ++c) {
+          ASSERT_EQ(std::memcmp(&a[c].row, &b[c].row, sizeof(float)), 0) << w << " " << int(bpp) << " col " << c;
+          ASSERT_EQ(a[c].peak, b[c].peak) << w << " col " << c;
+          ASSERT_EQ(a[c].width, b[c].width) << w << " col " << c;
+          ASSERT_EQ(a[c].valid, b[c].valid) << w << " col " << c;
+          ASSERT_EQ(a[c].flags, b[c].flags) << w << " col " << c;
+        }
+      }
+    }
+  }
 }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <new>
+#include <type_traits>
 
 namespace seamstream::optics {
 
@@ -102,12 +103,123 @@ static void scan_rows(const Image& img, std::uint32_t guard, std::uint16_t* peak
   }
 }
 
+// The hand-vectorised row scans: the same two passes over N columns at a time, in compiler vector
+// types (GCC and Clang: SSE2 for N = 8 on x86-64, AVX2 for N = 16 in a function built for it and
+// chosen at run time, NEON on aarch64), the columns past the last whole block by the reference
+// loop. Comparisons and selects lane by lane are the reference's, so the results are identical.
+#if (defined(__x86_64__) || defined(__aarch64__) || defined(__ARM_NEON)) && !defined(SEAMSTREAM_NO_VECTOR_KERNELS)
+#define SEAMSTREAM_LINE_VECTOR 1
+namespace {
+
+template <unsigned N>
+struct Lanes {
+  typedef std::uint16_t U16 __attribute__((vector_size(2 * N)));  // NOLINT(modernize-use-using)
+  typedef std::uint8_t U8 __attribute__((vector_size(N)));        // NOLINT(modernize-use-using)
+};
+
+// Through a reference, not a return value: a 32-byte vector may not cross a call boundary of a
+// function built without AVX (-Wpsabi), inlined or not.
+template <unsigned N, bool Wide>
+[[gnu::always_inline]] inline void load_px(typename Lanes<N>::U16& v, const std::uint8_t* row, std::uint32_t c) noexcept {
+  if constexpr (Wide) {
+    std::memcpy(&v, row + 2 * std::size_t{c}, sizeof v);  // little-endian 16-bit samples
+  } else {
+    typename Lanes<N>::U8 b;
+    std::memcpy(&b, row + c, sizeof b);
+    v = __builtin_convertvector(b, typename Lanes<N>::U16);
+  }
+}
+
+template <unsigned N, bool Wide>
+[[gnu::always_inline]] inline std::uint32_t scan_vector(const Image& img, std::uint32_t guard, std::uint16_t* peak,
+                                                         std::uint16_t* at, std::uint16_t* second) noexcept {
+  using V = typename Lanes<N>::U16;
+  const std::uint32_t blocks = img.width / N;
+  for (std::uint32_t k = 0; k < blocks; ++k) {
+    V pk = {}, ar = {};
+    for (std::uint32_t r = 0; r < img.height; ++r) {
+      V v;
+      load_px<N, Wide>(v, img.data + std::size_t{r} * img.row_bytes, k * N);
+      const V rr = V{} + static_cast<std::uint16_t>(r);
+      const auto more = v > pk;
+      pk = more ? v : pk;
+      ar = more ? rr : ar;
+    }
+    V sc = {};
+    const V g = V{} + static_cast<std::uint16_t>(guard);
+    for (std::uint32_t r = 0; r < img.height; ++r) {
+      V v;
+      load_px<N, Wide>(v, img.data + std::size_t{r} * img.row_bytes, k * N);
+      const V rr = V{} + static_cast<std::uint16_t>(r);
+      const V d = rr > ar ? rr - ar : ar - rr;
+      sc = (d > g && v > sc) ? v : sc;
+    }
+    const std::size_t at0 = std::size_t{k} * N;
+    std::memcpy(peak + at0, &pk, sizeof pk);
+    std::memcpy(at + at0, &ar, sizeof ar);
+    std::memcpy(second + at0, &sc, sizeof sc);
+  }
+  return blocks * N;
+}
+
+#if defined(__x86_64__)
+__attribute__((target("avx2"))) std::uint32_t scan_avx2_8(const Image& img, std::uint32_t guard, std::uint16_t* p, std::uint16_t* a,
+                                                          std::uint16_t* s) noexcept {
+  return scan_vector<16, false>(img, guard, p, a, s);
+}
+__attribute__((target("avx2"))) std::uint32_t scan_avx2_16(const Image& img, std::uint32_t guard, std::uint16_t* p,
+                                                           std::uint16_t* a, std::uint16_t* s) noexcept {
+  return scan_vector<16, true>(img, guard, p, a, s);
+}
+bool has_avx2() noexcept {
+  static const bool yes = __builtin_cpu_supports("avx2") != 0;
+  return yes;
+}
+#endif
+
+}  // namespace
+#endif
+
+// The columns [from, width) by the reference loops (all of them for the scalar kernel).
+template <typename Px, unsigned Step>
+static void scan_rows_from(const Image& img, std::uint32_t from, std::uint32_t guard, std::uint16_t* peak, std::uint16_t* at,
+                           std::uint16_t* second) noexcept {
+  if (from >= img.width) return;
+  Image rest = img;
+  rest.width = img.width - from;
+  rest.data = img.data + std::size_t{from} * img.bytes_per_pixel * (Step != 0 ? Step : img.pixel_step);
+  scan_rows<Px, Step>(rest, guard, peak + from, at + from, second + from);
+}
+
 template <typename Px>
 void LineExtractor::passes(const Image& img, const LineConfig& cfg) noexcept {
   const std::uint32_t guard = cfg.guard ? cfg.guard : (cfg.max_width / 2u > 4u ? cfg.max_width / 2u : 4u);
-  if (img.pixel_step == 1) scan_rows<Px, 1>(img, guard, peak_, at_, second_);
-  else if (img.pixel_step == 2) scan_rows<Px, 2>(img, guard, peak_, at_, second_);
-  else scan_rows<Px, 0>(img, guard, peak_, at_, second_);
+  kernel_ = "scalar";
+  if (img.pixel_step == 1) {
+    std::uint32_t done = 0;
+#if defined(SEAMSTREAM_LINE_VECTOR)
+    constexpr bool kWide = sizeof(Px) != 0 && std::is_same_v<Px, Px16>;
+    if (cfg.kernel != LineKernel::kScalar) {
+#if defined(__x86_64__)
+      if (has_avx2()) {
+        done = kWide ? scan_avx2_16(img, guard, peak_, at_, second_) : scan_avx2_8(img, guard, peak_, at_, second_);
+        kernel_ = "avx2";
+      } else {
+        done = scan_vector<8, kWide>(img, guard, peak_, at_, second_);
+        kernel_ = "sse2";
+      }
+#else
+      done = scan_vector<8, kWide>(img, guard, peak_, at_, second_);
+      kernel_ = "neon";
+#endif
+    }
+#endif
+    scan_rows_from<Px, 1>(img, done, guard, peak_, at_, second_);
+  } else if (img.pixel_step == 2) {
+    scan_rows<Px, 2>(img, guard, peak_, at_, second_);
+  } else {
+    scan_rows<Px, 0>(img, guard, peak_, at_, second_);
+  }
 }
 
 template <typename Px>

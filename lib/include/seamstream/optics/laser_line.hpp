@@ -44,8 +44,14 @@ enum class DoublePeak : std::uint8_t {
   kReject,        ///< mark the column invalid
 };
 
+/// Which code scans the rows: the scalar reference, or the hand-vectorised kernels (unit pixel step,
+/// 8- or 16-bit; other steps run the reference). kAuto: the vector kernels where the target has
+/// a vector unit (SSE2, AVX2 when the CPU has it, NEON), else the reference. Same results, bit for bit.
+enum class LineKernel : std::uint8_t { kAuto = 0, kScalar, kVector };
+
 struct LineConfig {
   LineMethod method = LineMethod::kCentreOfGravity;
+  LineKernel kernel = LineKernel::kAuto;
   std::uint16_t min_peak = 40;     ///< weaker columns are invalid (no stripe)
   std::uint16_t saturation = 255;  ///< pixel value of a clipped pixel (4095 for 12-bit, ...)
   std::uint16_t max_width = 40;    ///< rows at or above half the peak; wider is not a stripe
@@ -92,6 +98,8 @@ class LineExtractor {
   /// height), no allocation.
   bool extract(const Image& img, const LineConfig& cfg, LinePoint* out) noexcept;
   const LineStats& stats() const noexcept { return st_; }
+  /// The row-scan code the last extract() ran: "scalar", "sse2", "avx2", "neon".
+  const char* kernel() const noexcept { return kernel_; }
 
  private:
   LineExtractor() = default;
@@ -104,6 +112,7 @@ class LineExtractor {
   std::uint16_t* at_ = nullptr;      // its (first) row
   std::uint16_t* second_ = nullptr;  // brightest beyond the guard rows
   LineStats st_{};
+  const char* kernel_ = "scalar";
 };
 
 }  // namespace seamstream::optics
