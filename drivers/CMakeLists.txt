@@ -4,7 +4,7 @@ find_package(liblzf CONFIG QUIET)
 find_path(LZF_INCLUDE_DIR lzf.h PATH_SUFFIXES liblzf REQUIRED)
 find_library(LZF_LIBRARY lzf REQUIRED)
 
-add_library(seamstream_cloudio STATIC src/cloud_io.cpp src/calib_io.cpp src/frame_profiler.cpp)
+add_library(seamstream_cloudio STATIC src/cloud_io.cpp src/calib_io.cpp src/frame_profiler.cpp src/pgm_io.cpp)
 target_include_directories(seamstream_cloudio PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${LZF_INCLUDE_DIR})
 target_link_libraries(seamstream_cloudio PUBLIC seamstream_core PRIVATE ${LZF_LIBRARY})
 target_compile_options(seamstream_cloudio PRIVATE ${SEAMSTREAM_HOST_WARNINGS})

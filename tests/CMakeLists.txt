@@ -21,7 +21,8 @@ add_executable(seamstream_tests
   drivers/isotp_test.cpp
   drivers/robot_link_test.cpp
   drivers/auth_test.cpp
-  drivers/v4l2_test.cpp)
+  drivers/v4l2_test.cpp
+  drivers/pgm_test.cpp)
 target_include_directories(seamstream_tests PRIVATE lib)
 target_link_libraries(seamstream_tests PRIVATE seamstream_host seamstream_cloudio seamstream_net seamstream_auth GTest::gtest_main)
 target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
@@ -75,7 +76,7 @@ if(NOT SEAMSTREAM_SANITIZE)
 endif()
 
 # The emulated camera behind a device node, for the CLI binary itself (tests/drivers/v4l2_shim.cpp).
-add_library(seamstream_v4l2_shim SHARED drivers/v4l2_shim.cpp)
+add_library(seamstream_v4l2_shim SHARED drivers/v4l2_shim.cpp ${PROJECT_SOURCE_DIR}/drivers/src/pgm_io.cpp)
 target_include_directories(seamstream_v4l2_shim PRIVATE ${PROJECT_SOURCE_DIR}/drivers/include ${PROJECT_SOURCE_DIR}/lib/include)
 target_link_libraries(seamstream_v4l2_shim PRIVATE dl)
 add_dependencies(seamstream_cli_test seamstream_v4l2_shim)

@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "camera_common.hpp"
+#include "seamstream/drivers/pgm_io.hpp"
 #include "net_common.hpp"
 
 namespace cli {
@@ -20,24 +21,19 @@ struct RecordOptions {
   std::uint64_t count = 0;
 };
 
-// One frame as PGM: luma of YUYV, 16-bit big endian above 8 bits. False on a write error.
-bool write_frame(const std::string& path, const seamstream::optics::Image& img, std::uint32_t max_value) {
-  std::ofstream f(path, std::ios::binary);
-  f << "P5\n" << img.width << " " << img.height << "\n" << max_value << "\n";
-  std::vector<std::uint8_t> row(std::size_t{img.width} * (img.bytes_per_pixel == 2 ? 2 : 1));
+// One frame as PGM: YUYV's luma, 16-bit for Y10/Y12/Y16. False on a write error.
+bool write_frame(const std::string& path, const seamstream::optics::Image& img, std::uint32_t max_value,
+                 std::vector<std::uint8_t>& px) {
+  const std::size_t bpp = img.bytes_per_pixel == 2 ? 2 : 1;
+  px.resize(std::size_t{img.width} * img.height * bpp);
   for (std::uint32_t r = 0; r < img.height; ++r) {
     const std::uint8_t* src = img.data + std::size_t{r} * img.row_bytes;
-    for (std::uint32_t c = 0; c < img.width; ++c) {
-      if (img.bytes_per_pixel == 2) {
-        row[2 * c] = src[2 * c + 1];  // PGM is big endian
-        row[2 * c + 1] = src[2 * c];
-      } else {
-        row[c] = src[std::size_t{c} * img.pixel_step];
-      }
-    }
-    f.write(reinterpret_cast<const char*>(row.data()), static_cast<std::streamsize>(row.size()));
+    std::uint8_t* dst = px.data() + std::size_t{r} * img.width * bpp;
+    for (std::uint32_t c = 0; c < img.width; ++c)
+      for (std::size_t b = 0; b < bpp; ++b) dst[c * bpp + b] = src[(std::size_t{c} * img.pixel_step) * bpp + b];
   }
-  return static_cast<bool>(f);
+  std::string err;
+  return seamstream::drivers::write_pgm(path, img.width, img.height, max_value, px.data(), &err);
 }
 
 int record_camera(const RecordOptions& o, const std::string& spec) {
@@ -58,7 +54,8 @@ int record_camera(const RecordOptions& o, const std::string& spec) {
     std::uint32_t max;
     std::uint64_t n = 0;
     bool failed = false;
-  } ctx{&o, &index, cam->max_value()};
+    std::vector<std::uint8_t> px;
+  } ctx{&o, &index, cam->max_value(), 0, false, {}};
   const std::uint64_t t0 = mono_ns();
   std::uint64_t last = t0;
   std::string end;
@@ -67,7 +64,7 @@ int record_camera(const RecordOptions& o, const std::string& spec) {
       auto* x = static_cast<Ctx*>(c);
       char name[32];
       std::snprintf(name, sizeof name, "frame_%08llu.pgm", static_cast<unsigned long long>(x->n));
-      if (!write_frame(x->o->out + "/" + name, img, x->max)) x->failed = true;
+      if (!write_frame(x->o->out + "/" + name, img, x->max, x->px)) x->failed = true;
       *x->index << name << "," << seq << "," << ts << "\n";
       ++x->n;
     }, &ctx, &end);

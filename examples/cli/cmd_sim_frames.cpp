@@ -14,7 +14,6 @@
 #include <sys/stat.h>
 
 #include <cmath>
-#include <fstream>
 
 #include "pgm.hpp"
 #include "seamstream/drivers/calib_io.hpp"
@@ -153,21 +152,15 @@ void render(const ss::drivers::Calibration& cal, const std::vector<ss::Point>& p
 // The rendered frame at its bit depth: 8-bit PGM, or 16-bit (maxval 4095 or 65535).
 bool write_frame(const std::string& path, std::uint32_t w, std::uint32_t h, const FrameLook& look, const std::vector<float>& img,
                  std::vector<std::uint8_t>& px) {
-  if (look.bits == 8) {
-    px.resize(img.size());
-    for (std::size_t i = 0; i < px.size(); ++i) px[i] = static_cast<std::uint8_t>(std::lround(img[i]));
-    return write_pgm8(path, w, h, px.data());
-  }
-  px.resize(2 * img.size());
+  const std::size_t bpp = look.bits == 8 ? 1 : 2;
+  px.resize(bpp * img.size());
   for (std::size_t i = 0; i < img.size(); ++i) {
     const auto v = static_cast<std::uint16_t>(std::lround(img[i]));
-    px[2 * i] = static_cast<std::uint8_t>(v >> 8);  // PGM is big endian
-    px[2 * i + 1] = static_cast<std::uint8_t>(v & 0xFF);
+    px[bpp * i] = static_cast<std::uint8_t>(v & 0xFF);
+    if (bpp == 2) px[2 * i + 1] = static_cast<std::uint8_t>(v >> 8);
   }
-  std::ofstream o(path, std::ios::binary);
-  o << "P5\n" << w << " " << h << "\n" << static_cast<unsigned>(look.full()) << "\n";
-  o.write(reinterpret_cast<const char*>(px.data()), static_cast<std::streamsize>(px.size()));
-  return static_cast<bool>(o);
+  std::string err;
+  return ss::drivers::write_pgm(path, w, h, static_cast<std::uint32_t>(look.full()), px.data(), &err);
 }
 }  // namespace
 

@@ -1,6 +1,6 @@
 find_package(benchmark REQUIRED)
-add_executable(seamstream_bench bench_pipeline.cpp bench_laser_line.cpp)
-target_link_libraries(seamstream_bench PRIVATE seamstream_host benchmark::benchmark)
+add_executable(seamstream_bench bench_pipeline.cpp bench_laser_line.cpp bench_frames.cpp)
+target_link_libraries(seamstream_bench PRIVATE seamstream_host seamstream_cloudio benchmark::benchmark)
 target_compile_options(seamstream_bench PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 
 # The peer comparison against PCL (scripts/bench_peers.sh). PCL is a benchmark dependency only:

@@ -17,11 +17,11 @@
 #include <cstdarg>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <string>
 #include <thread>
 
+#include "seamstream/drivers/pgm_io.hpp"
 #include "v4l2_emu.hpp"
 
 namespace {
@@ -45,24 +45,6 @@ std::string env(const char* n, const char* dflt) {
   return v ? v : dflt;
 }
 
-// 8-bit binary PGM, with comments; empty on anything else.
-bool read_pgm(const std::string& path, std::uint32_t* w, std::uint32_t* h, std::vector<std::uint8_t>* px) {
-  std::ifstream f(path, std::ios::binary);
-  std::string magic;
-  f >> magic;
-  long v[3];
-  for (long& x : v) {
-    while (f >> std::ws && f.peek() == '#') f.ignore(1 << 20, '\n');
-    if (!(f >> x)) return false;
-  }
-  if (magic != "P5" || v[2] > 255 || v[0] <= 0 || v[1] <= 0) return false;
-  f.get();
-  *w = static_cast<std::uint32_t>(v[0]);
-  *h = static_cast<std::uint32_t>(v[1]);
-  px->resize(std::size_t{*w} * *h);
-  return static_cast<bool>(f.read(reinterpret_cast<char*>(px->data()), static_cast<std::streamsize>(px->size())));
-}
-
 std::unique_ptr<emu::Camera> make_camera() {
   auto cam = std::make_unique<emu::Camera>();
   cam->path = env("SEAMSTREAM_V4L2_EMU_DEVICE", "/dev/video-emu");
@@ -73,15 +55,16 @@ std::unique_ptr<emu::Camera> make_camera() {
     if (e.path().extension() == ".pgm") names.push_back(e.path().string());
   std::sort(names.begin(), names.end());
   for (const std::string& n : names) {
-    std::uint32_t w = 0, h = 0;
-    std::vector<std::uint8_t> px;
-    if (!read_pgm(n, &w, &h, &px) || (cam->width != 0 && (w != cam->width || h != cam->height))) {
-      std::fprintf(stderr, "v4l2 shim: %s: not an 8-bit PGM of the first frame's size\n", n.c_str());
+    seamstream::drivers::Pgm f;
+    std::string err;
+    if (!seamstream::drivers::read_pgm(n, &f, &err) || f.maxval > 255 ||
+        (cam->width != 0 && (f.width != cam->width || f.height != cam->height))) {
+      std::fprintf(stderr, "v4l2 shim: %s: not an 8-bit PGM of the first frame's size %s\n", n.c_str(), err.c_str());
       return nullptr;
     }
-    cam->width = w;
-    cam->height = h;
-    cam->frames.push_back(std::move(px));
+    cam->width = f.width;
+    cam->height = f.height;
+    cam->frames.push_back(std::move(f.data));
   }
   const std::string offers = "," + env("SEAMSTREAM_V4L2_EMU_CAMERA", "") + ",";
   const auto has = [&](const char* what) { return offers.find(std::string(",") + what + ",") != std::string::npos; };
