@@ -98,6 +98,12 @@ figure_line() {
     grep -E 'median|Benchmark'
   echo "\$ build/bin/seamstream_cli_test --gtest_filter='*CameraFrames*' (profile error against the simulator's truth)"
   build/bin/seamstream_cli_test --gtest_filter='*CameraFrames*' | grep -E 'profile error|FAILED'
+  local fr=build/figures/frames_1280x256
+  echo "\$ build/bin/seamstream sim --frames $fr --frame-width 1280 --frame-height 256 --length-mm 150"
+  rm -rf "$fr" && $bin sim --frames "$fr" --frame-width 1280 --frame-height 256 --length-mm 150 2>&1 | tail -1
+  echo "\$ SEAMSTREAM_BENCH_FRAMES=$fr build/bin/seamstream_bench --benchmark_filter=Frames --benchmark_repetitions=3 --benchmark_report_aggregates_only=true"
+  SEAMSTREAM_BENCH_FRAMES=$fr build/bin/seamstream_bench --benchmark_filter=Frames --benchmark_repetitions=3 \
+    --benchmark_report_aggregates_only=true 2>&1 | grep -E 'median|Benchmark'
 }
 figure_size() {
   echo "\$ size -t build/lib/libseamstream_core.a build/firmware_iface/libseamstream_c.a (x86-64)"

@@ -252,9 +252,9 @@ TEST(V4l2, ARegionOfInterestGivesTheSensorsOwnPointsCroppedByTheCameraOrInSoftwa
 
 TEST(V4l2, FrameRateExposureAndGainAreSetWhereTheCameraHasThemAndSaidWhereNot) {
   const auto frames = stripe_frames(2);
-  {
+  for (const bool offers : {true, false}) {  // a camera with all three controls, and one with none
     emu::Camera cam = camera_of(frames);
-    cam.has_frame_interval = cam.has_exposure = cam.has_gain = true;
+    cam.has_frame_interval = cam.has_exposure = cam.has_gain = offers;
     dr::V4l2Config vc;
     vc.device = cam.path;
     vc.fps = 55.0;
@@ -263,26 +263,18 @@ TEST(V4l2, FrameRateExposureAndGainAreSetWhereTheCameraHasThemAndSaidWhereNot) {
     std::string err;
     auto cap = dr::V4l2Capture::open(vc, cam.calls(), &err);
     ASSERT_TRUE(cap) << err;
-    EXPECT_DOUBLE_EQ(cap->setup().fps, 60.0);  // the camera's nearest
-    EXPECT_TRUE(has_note(cap->setup(), "the device runs 60"));
-    EXPECT_EQ(cam.exposure, 500);
-    EXPECT_EQ(cam.exposure_auto, V4L2_EXPOSURE_MANUAL);  // an absolute exposure needs auto off
-    EXPECT_EQ(cam.gain, 12);
-  }
-  {
-    emu::Camera cam = camera_of(frames);  // a camera with none of them
-    dr::V4l2Config vc;
-    vc.device = cam.path;
-    vc.fps = 55.0;
-    vc.exposure = 500;
-    vc.gain = 12;
-    std::string err;
-    auto cap = dr::V4l2Capture::open(vc, cam.calls(), &err);
-    ASSERT_TRUE(cap) << err;
-    EXPECT_TRUE(has_note(cap->setup(), "no frame interval"));
-    EXPECT_TRUE(has_note(cap->setup(), "no exposure control"));
-    EXPECT_TRUE(has_note(cap->setup(), "no gain control"));
-    EXPECT_EQ(cam.exposure, 100);
+    if (offers) {
+      EXPECT_DOUBLE_EQ(cap->setup().fps, 60.0);  // the camera's nearest
+      EXPECT_TRUE(has_note(cap->setup(), "the device runs 60"));
+      EXPECT_EQ(cam.exposure, 500);
+      EXPECT_EQ(cam.exposure_auto, V4L2_EXPOSURE_MANUAL);  // an absolute exposure needs auto off
+      EXPECT_EQ(cam.gain, 12);
+    } else {
+      EXPECT_TRUE(has_note(cap->setup(), "no frame interval"));
+      EXPECT_TRUE(has_note(cap->setup(), "no exposure control"));
+      EXPECT_TRUE(has_note(cap->setup(), "no gain control"));
+      EXPECT_EQ(cam.exposure, 100);
+    }
   }
   emu::Camera cam = camera_of(frames);
   cam.has_exposure = true;
