@@ -75,7 +75,7 @@ bool read_calibration(const std::string& path, Calibration* c, std::string* err)
     return false;
   }
   const std::string text((std::istreambuf_iterator<char>(in)), {});
-  std::vector<double> k, d, plane, pose, travel, w, h;
+  std::vector<double> k, d, plane, pose, w, h;
   std::string why;
   if (!numbers(text, "camera_matrix", &k, &why) || k.size() != 9 || !numbers(text, "distortion_coefficients", &d, &why) ||
       d.size() < 4 || !numbers(text, "laser_plane", &plane, &why) || plane.size() != 4 ||
@@ -109,7 +109,31 @@ bool read_calibration(const std::string& path, Calibration* c, std::string* err)
     for (std::size_t col = 0; col < 3; ++col) g.R[3 * r + col] = pose[4 * r + col];
     g.t[r] = pose[4 * r + 3];
   }
-  c->travel_mm_per_frame = numbers(text, "travel_mm_per_frame", &travel, &why) && !travel.empty() ? travel[0] : 0.0;
+  // The travel: one way of the three.
+  auto scalar = [&](const char* key) {
+    std::vector<double> v;
+    std::string ignored;
+    return numbers(text, key, &v, &ignored) && !v.empty() ? v[0] : 0.0;
+  };
+  c->travel_mm_per_frame = scalar("travel_mm_per_frame");
+  c->travel_speed_mm_s = scalar("travel_speed_mm_s");
+  c->encoder_mm_per_count = scalar("encoder_mm_per_count");
+  c->encoder_counts_per_frame = scalar("encoder_counts_per_frame");
+  for (double v : {c->travel_mm_per_frame, c->travel_speed_mm_s, c->encoder_mm_per_count, c->encoder_counts_per_frame})
+    if (!std::isfinite(v)) {
+      *err = path + ": a travel value is not finite (nan or inf)";
+      return false;
+    }
+  const bool by_encoder = c->encoder_mm_per_count != 0 || c->encoder_counts_per_frame != 0;
+  if (by_encoder && (c->encoder_mm_per_count == 0 || c->encoder_counts_per_frame == 0)) {
+    *err = path + ": encoder_mm_per_count and encoder_counts_per_frame go together";
+    return false;
+  }
+  if ((c->travel_mm_per_frame != 0) + (c->travel_speed_mm_s != 0) + by_encoder > 1) {
+    *err = path + ": give the travel one way: travel_mm_per_frame, the encoder's two keys, or travel_speed_mm_s";
+    return false;
+  }
+  if (by_encoder) c->travel_mm_per_frame = c->encoder_mm_per_count * c->encoder_counts_per_frame;
   c->image_width = numbers(text, "image_width", &w, &why) && !w.empty() ? static_cast<int>(w[0]) : 0;
   c->image_height = numbers(text, "image_height", &h, &why) && !h.empty() ? static_cast<int>(h[0]) : 0;
   return true;
@@ -136,7 +160,14 @@ bool write_calibration(const std::string& path, const Calibration& c, std::strin
   matrix("distortion_coefficients", 1, 5, d);
   matrix("laser_plane", 1, 4, g.plane);
   matrix("camera_to_scanner", 4, 4, pose);
-  std::fprintf(f, "travel_mm_per_frame: %.17g\n", c.travel_mm_per_frame);
+  if (c.encoder_counts_per_frame != 0) {
+    std::fprintf(f, "encoder_mm_per_count: %.17g\n", c.encoder_mm_per_count);
+    std::fprintf(f, "encoder_counts_per_frame: %.17g\n", c.encoder_counts_per_frame);
+  } else if (c.travel_speed_mm_s != 0) {
+    std::fprintf(f, "travel_speed_mm_s: %.17g\n", c.travel_speed_mm_s);
+  } else {
+    std::fprintf(f, "travel_mm_per_frame: %.17g\n", c.travel_mm_per_frame);
+  }
   if (std::fclose(f) != 0) {
     *err = path + ": write failed";
     return false;

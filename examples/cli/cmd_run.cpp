@@ -5,6 +5,7 @@
 #include "seamstream/drivers/calib_io.hpp"
 #include "seamstream/drivers/frame_profiler.hpp"
 #include <fstream>
+#include <map>
 
 #include "camera_common.hpp"
 #include "seamstream/drivers/v4l2_capture.hpp"
@@ -300,7 +301,7 @@ nlohmann::json camera_json(const dr::FrameProfiler& fp, std::uint64_t frames, co
 }
 
 // Camera frames (PGM) of a line-laser profiler, in name order, one scanline a frame
-// (drivers::FrameProfiler), the travel from the calibration's travel_mm_per_frame.
+// (drivers::FrameProfiler), the travel from the calibration (drivers::FrameTravel).
 nlohmann::json replay_frames(const std::string& spec, Pipeline& pl) {
   const CameraSpec cs = camera_spec("frames:", spec, false);
   std::string err;
@@ -308,13 +309,26 @@ nlohmann::json replay_frames(const std::string& spec, Pipeline& pl) {
   if (!dr::read_calibration(cs.calib, &cal, &err)) die(err, 1);
   const std::vector<std::string> names = pgm_files(cs.path);
   if (names.empty()) die("--source frames:" + cs.path + ": no .pgm frames there", 1);
-  // A recorded session (record --source v4l2:) says where its frames sit on the sensor.
+  // A recorded session (record --source v4l2:) says where its frames sit on the sensor, and each
+  // frame's sequence number and timestamp.
   std::uint32_t origin[2] = {0, 0};
+  std::map<std::string, std::pair<std::uint32_t, std::uint64_t>> when;
   std::ifstream index(cs.path + "/frames.csv");
-  std::string first;
-  if (index && std::getline(index, first) && first.rfind("# origin ", 0) == 0 &&
-      std::sscanf(first.c_str(), "# origin %u %u", &origin[0], &origin[1]) != 2)
-    die(cs.path + "/frames.csv: its first line must be '# origin X Y'", 1);
+  std::string line;
+  while (index && std::getline(index, line)) {
+    if (line.rfind("# origin ", 0) == 0) {
+      if (std::sscanf(line.c_str(), "# origin %u %u", &origin[0], &origin[1]) != 2)
+        die(cs.path + "/frames.csv: '" + line + "' is not '# origin X Y'", 1);
+      continue;
+    }
+    char name[256];
+    unsigned seq;
+    unsigned long long ts;
+    if (std::sscanf(line.c_str(), "%255[^,],%u,%llu", name, &seq, &ts) == 3) when[cs.path + "/" + name] = {seq, ts};
+  }
+  dr::FrameTravel travel(cal);
+  if (travel.needs_timestamps() && when.empty())
+    die(cs.calib + ": travel_speed_mm_s needs the frames' timestamps, and " + cs.path + " has no frames.csv", 1);
   std::unique_ptr<dr::FrameProfiler> fp;
   for (std::size_t k = 0; k < names.size() && !g_stop; ++k) {
     const Pgm f = read_pgm(names[k]);
@@ -324,7 +338,10 @@ nlohmann::json replay_frames(const std::string& spec, Pipeline& pl) {
     }
     const std::uint8_t bpp = f.maxval > 255 ? 2 : 1;
     const ss::optics::Image img{f.data.data(), f.width, f.height, std::size_t{f.width} * bpp, bpp, 1};
-    pl.push(fp->profile(img, static_cast<std::uint32_t>(k), 0, static_cast<double>(k) * cal.travel_mm_per_frame, f.maxval));
+    const auto w = when.find(names[k]);
+    const std::uint32_t seq = w != when.end() ? w->second.first : static_cast<std::uint32_t>(k);
+    const std::uint64_t ts = w != when.end() ? w->second.second : 0;
+    pl.push(fp->profile(img, seq, ts, travel.at(seq, ts), f.maxval));
     if (pl.failed) die(pl.err, 1);
   }
   return {{"frames", camera_json(*fp, names.size(), cs.calib)}};
@@ -345,16 +362,15 @@ nlohmann::json capture_v4l2(const RunOptions& o, const std::string& spec, Pipeli
     dr::FrameProfiler* fp;
     Pipeline* pl;
     std::uint32_t max;
-    double step;
-    std::uint64_t k = 0;
-  } ctx{&fp, &pl, cam->max_value(), cal.travel_mm_per_frame};
+    dr::FrameTravel travel;
+  } ctx{&fp, &pl, cam->max_value(), dr::FrameTravel(cal)};
   const std::uint64_t t0 = mono_ns();
   std::uint64_t last = t0;
   std::string end;
   while (!g_stop) {
     const int got = cam->next(100, [](void* c, const ss::optics::Image& img, std::uint32_t seq, std::uint64_t ts) {
       auto* x = static_cast<Ctx*>(c);
-      x->pl->push(x->fp->profile(img, seq, ts, static_cast<double>(x->k++) * x->step, x->max));
+      x->pl->push(x->fp->profile(img, seq, ts, x->travel.at(seq, ts), x->max));
     }, &ctx, &end);
     if (got < 0) break;
     const std::uint64_t now = mono_ns();

@@ -963,9 +963,10 @@ TEST(Cli, CalibratePlaneRecoversTheLaserPlaneFromFlatTargets) {
 // The emulated camera behind /dev/video-emu for the binary itself (tests/drivers/v4l2_shim.cpp,
 // LD_PRELOAD): serving `frames`, offering `offers` (crop, fps, exposure, gain, userptr). Under
 // AddressSanitizer the preloaded shim comes before its runtime, which it is told to accept.
-std::string camera_env(const std::string& frames, const std::string& offers) {
+std::string camera_env(const std::string& frames, const std::string& offers, const std::string& faults = "") {
   const char* asan = std::getenv("ASAN_OPTIONS");
-  return "SEAMSTREAM_V4L2_EMU_FRAMES=" + frames + " SEAMSTREAM_V4L2_EMU_CAMERA=" + offers + " LD_PRELOAD=" +
+  return "SEAMSTREAM_V4L2_EMU_FRAMES=" + frames + " SEAMSTREAM_V4L2_EMU_CAMERA=" + offers +
+         " SEAMSTREAM_V4L2_EMU_FAULTS=" + faults + " LD_PRELOAD=" +
          SEAMSTREAM_V4L2_SHIM + " ASAN_OPTIONS=" + (asan ? std::string(asan) + ":" : std::string()) +
          "verify_asan_link_order=0 ";
 }
@@ -1012,4 +1013,42 @@ TEST(Cli, TheBinaryCapturesFromACameraAsFromItsFramesAndRecordsAReplayableSessio
   r = run("run --source " + dev + "&exposure=20000' --idle-ms 300", camera_env(dir, "exposure"));
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("exposure 20000 is outside the device's range 1..10000"), std::string::npos) << r.err;
+}
+
+// Frames the camera drops or flags: counted and said, the frames after them at their own travel
+// (sequence number times the step: a gap stays a gap), and the recorded session replays the same.
+TEST(Cli, FramesTheCameraLosesLeaveTheirGapInTheScan) {
+  const std::string dir = (tmpdir() / "gap_frames").string(), rec = (tmpdir() / "gap_rec").string();
+  const std::string a = (tmpdir() / "gap_a.ply").string(), b = (tmpdir() / "gap_b.ply").string();
+  fs::remove_all(dir);
+  fs::remove_all(rec);
+  ASSERT_EQ(run("sim --frames " + dir + " --length-mm 5 --seed 11").code, 0);
+  const std::string dev = "'v4l2:/dev/video-emu?calib=" + dir + "/calib.yml'";
+  const std::string env = camera_env(dir, "", "5:gap,9:error");  // 3 frames lost before the 6th, the 10th flagged
+  Result r = run("run --source " + dev + " --idle-ms 300 --stats --raw-out " + a, env);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("3 frames dropped by the camera, 1 flagged as errors"), std::string::npos) << r.err;
+  EXPECT_EQ(field_in(r.out, "v4l2", "dropped"), 3);
+  EXPECT_EQ(field_in(r.out, "v4l2", "error_flagged"), 1);
+  EXPECT_EQ(field_in(r.out, "frames", "frames"), 20);
+  // The last frame (the 21st on disk) is the camera's 24th (3 lost before the 6th): at 23 x 0.25 mm
+  // where the run without faults has it at 20 x 0.25 mm. The flagged frame keeps its place too.
+  std::string err;
+  auto rd = seamstream::io::CloudReader::open(a, &err);
+  ASSERT_TRUE(rd) << err;
+  std::vector<seamstream::Point> p(1);
+  std::vector<unsigned char> ex(rd->info().extras_stride);
+  float xmax = -1e9f;
+  while (rd->read(p.data(), ex.data(), 1, &err) == 1) xmax = std::max(xmax, p[0].x_mm);
+  ASSERT_TRUE(run("run --source frames:" + dir + " --raw-out " + b).code == 0);
+  auto rdb = seamstream::io::CloudReader::open(b, &err);
+  ASSERT_TRUE(rdb) << err;
+  float xmax0 = -1e9f;
+  while (rdb->read(p.data(), ex.data(), 1, &err) == 1) xmax0 = std::max(xmax0, p[0].x_mm);
+  EXPECT_NEAR(xmax - xmax0, 3 * 0.25, 0.01);
+  r = run("record --source " + dev + " --out " + rec + " --idle-ms 300", env);
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_EQ(run("run --source " + dev + " --idle-ms 300 --out " + a, env).code, 0);
+  ASSERT_EQ(run("run --source frames:" + rec + " --out " + b).code, 0);
+  EXPECT_EQ(slurp(a), slurp(b));
 }

@@ -389,3 +389,54 @@ TEST(Calibration, ReadsOpenCvYamlAndWritesItBack) {
   EXPECT_FALSE(seamstream::drivers::read_calibration(p.string(), &c, &err));
   EXPECT_NE(err.find("not finite"), std::string::npos) << err;
 }
+
+#include "seamstream/drivers/frame_profiler.hpp"
+
+TEST(Calibration, TheTravelComesOneWayOfThree) {
+  const std::string base =
+      "%YAML:1.0\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1000., 0., 640., 0., 1000., 360., 0., 0., 1. ]\n"
+      "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ 0., 0., 0., 0., 0. ]\n"
+      "laser_plane: !!opencv-matrix\n   rows: 1\n   cols: 4\n   dt: d\n   data: [ 0., 0., 1., -400. ]\n"
+      "camera_to_scanner: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
+      "   data: [ 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1. ]\n";
+  const auto p = tmp("travel.yml");
+  seamstream::drivers::Calibration c;
+  std::string err;
+  // An encoder of 0.005 mm a count, a frame every 40 counts: 0.2 mm a frame.
+  write_file(p, base + "encoder_mm_per_count: 0.005\nencoder_counts_per_frame: 40\n");
+  ASSERT_TRUE(seamstream::drivers::read_calibration(p.string(), &c, &err)) << err;
+  EXPECT_DOUBLE_EQ(c.travel_mm_per_frame, 0.2);
+  const auto q = tmp("travel2.yml");
+  ASSERT_TRUE(seamstream::drivers::write_calibration(q.string(), c, &err)) << err;
+  seamstream::drivers::Calibration d;
+  ASSERT_TRUE(seamstream::drivers::read_calibration(q.string(), &d, &err)) << err;
+  EXPECT_DOUBLE_EQ(d.encoder_counts_per_frame, 40.0);
+  EXPECT_DOUBLE_EQ(d.travel_mm_per_frame, 0.2);
+  write_file(p, base + "travel_speed_mm_s: 150\n");
+  ASSERT_TRUE(seamstream::drivers::read_calibration(p.string(), &c, &err)) << err;
+  EXPECT_DOUBLE_EQ(c.travel_speed_mm_s, 150.0);
+  write_file(p, base + "travel_speed_mm_s: 150\ntravel_mm_per_frame: 0.2\n");
+  EXPECT_FALSE(seamstream::drivers::read_calibration(p.string(), &c, &err));
+  EXPECT_NE(err.find("give the travel one way"), std::string::npos) << err;
+  write_file(p, base + "encoder_mm_per_count: 0.005\n");
+  EXPECT_FALSE(seamstream::drivers::read_calibration(p.string(), &c, &err));
+  EXPECT_NE(err.find("go together"), std::string::npos) << err;
+}
+
+TEST(Calibration, AFramesTravelFollowsItsSequenceNumberOrItsTimestamp) {
+  seamstream::drivers::Calibration c;
+  c.travel_mm_per_frame = 0.5;
+  seamstream::drivers::FrameTravel t(c);
+  EXPECT_DOUBLE_EQ(t.at(100, 0), 0.0);  // the first frame is the origin
+  EXPECT_DOUBLE_EQ(t.at(101, 0), 0.5);
+  EXPECT_DOUBLE_EQ(t.at(105, 0), 2.5);  // three frames dropped: their gap stays
+  seamstream::drivers::FrameTravel w(c);
+  EXPECT_DOUBLE_EQ(w.at(0xFFFFFFFEu, 0), 0.0);
+  EXPECT_DOUBLE_EQ(w.at(1u, 0), 1.5);  // across the wrap: 0xFFFFFFFF, 0, 1
+  seamstream::drivers::Calibration s;
+  s.travel_speed_mm_s = 200.0;
+  seamstream::drivers::FrameTravel v(s);
+  EXPECT_TRUE(v.needs_timestamps());
+  EXPECT_DOUBLE_EQ(v.at(7, 5'000'000'000ull), 0.0);
+  EXPECT_DOUBLE_EQ(v.at(8, 5'010'000'000ull), 2.0);  // 10 ms at 200 mm/s
+}

@@ -7,7 +7,8 @@
 //
 // DIR holds 8-bit PGM frames (sim --frames writes them), served in name order. Optional:
 // SEAMSTREAM_V4L2_EMU_DEVICE (the node, default /dev/video-emu) and SEAMSTREAM_V4L2_EMU_CAMERA, a
-// comma list of what the camera offers beyond the basics: crop, fps, exposure, gain, userptr.
+// comma list of what the camera offers beyond the basics: crop, fps, exposure, gain, userptr; and
+// SEAMSTREAM_V4L2_EMU_FAULTS, a fault script (see make_camera).
 // Every other path and descriptor goes straight to the real calls. Test tooling only.
 #include <dlfcn.h>
 #include <poll.h>
@@ -73,6 +74,26 @@ std::unique_ptr<emu::Camera> make_camera() {
   cam->has_exposure = has("exposure");
   cam->has_gain = has("gain");
   cam->takes_userptr = has("userptr");
+  // SEAMSTREAM_V4L2_EMU_FAULTS: "N:fault,..." with the N-th DQBUF (from 0) answered by error, gap,
+  // eagain, eio or enodev.
+  std::string faults = env("SEAMSTREAM_V4L2_EMU_FAULTS", "");
+  while (!faults.empty()) {
+    const auto comma = faults.find(',');
+    const std::string f = faults.substr(0, comma);
+    faults = comma == std::string::npos ? std::string() : faults.substr(comma + 1);
+    const auto colon = f.find(':');
+    if (colon == std::string::npos) continue;
+    const auto at = static_cast<std::size_t>(std::strtoul(f.c_str(), nullptr, 10));
+    const std::string what = f.substr(colon + 1);
+    const emu::Fault kind = what == "error" ? emu::Fault::kErrorFlag
+                            : what == "gap"  ? emu::Fault::kGap
+                            : what == "eagain" ? emu::Fault::kEagain
+                            : what == "eio"  ? emu::Fault::kEio
+                            : what == "enodev" ? emu::Fault::kEnodev
+                                               : emu::Fault::kNone;
+    if (cam->faults.size() <= at) cam->faults.resize(at + 1, emu::Fault::kNone);
+    cam->faults[at] = kind;
+  }
   return cam;
 }
 

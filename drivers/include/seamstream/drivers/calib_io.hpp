@@ -1,8 +1,10 @@
 // The calibration of a camera + line-laser profiler in the YAML that OpenCV's calibration writes
 // (cv::FileStorage: camera_matrix and distortion_coefficients as !!opencv-matrix), with three keys
 // of seamstream's beside them: laser_plane (1 x 4: nx ny nz d, camera frame, n . X + d = 0),
-// camera_to_scanner (4 x 4, row major) and travel_mm_per_frame (a scalar; 0 when the travel comes
-// from elsewhere).
+// camera_to_scanner (4 x 4, row major) and the travel along the scan, one of: travel_mm_per_frame
+// (a constant step), encoder_counts_per_frame with encoder_mm_per_count (a trigger divider on an
+// encoder: their product is the step), or travel_speed_mm_s (a constant speed, with the frames'
+// timestamps). None: every frame at travel 0.
 #pragma once
 
 #include <string>
@@ -13,7 +15,9 @@ namespace seamstream::drivers {
 
 struct Calibration {
   optics::LaserGeometry geometry;
-  double travel_mm_per_frame = 0;
+  double travel_mm_per_frame = 0;  ///< the step per frame (from the encoder keys when they are given)
+  double travel_speed_mm_s = 0;    ///< or a constant speed
+  double encoder_mm_per_count = 0, encoder_counts_per_frame = 0;
   int image_width = 0, image_height = 0;
 };
 

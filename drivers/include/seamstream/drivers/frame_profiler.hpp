@@ -4,6 +4,7 @@
 // frames. Its memory is fixed at construction (the widest frame it takes).
 #pragma once
 
+#include <cstdint>
 #include <vector>
 
 #include "seamstream/core/types.hpp"
@@ -11,6 +12,32 @@
 #include "seamstream/optics/laser_line.hpp"
 
 namespace seamstream::drivers {
+
+/// Where a frame lies along the travel, from the calibration: its sequence number times the step
+/// (so a frame the camera dropped leaves its gap instead of pulling the rest of the scan back), or
+/// its timestamp times the speed. The first frame is at 0. Sequence numbers may wrap.
+class FrameTravel {
+ public:
+  explicit FrameTravel(const Calibration& c) : step_(c.travel_mm_per_frame), speed_(c.travel_speed_mm_s) {}
+  bool needs_timestamps() const noexcept { return speed_ != 0.0; }
+  double at(std::uint32_t sequence, std::uint64_t timestamp_ns) noexcept {
+    if (!started_) {
+      started_ = true;
+      seq0_ = sequence;
+      ts0_ = timestamp_ns;
+    }
+    frames_ += static_cast<std::uint32_t>(sequence - seq0_);  // modulo 2^32: a wrap is one step
+    seq0_ = sequence;
+    if (speed_ != 0.0) return speed_ * static_cast<double>(static_cast<std::int64_t>(timestamp_ns - ts0_)) * 1e-9;
+    return step_ * static_cast<double>(frames_);
+  }
+
+ private:
+  double step_, speed_;
+  bool started_ = false;
+  std::uint32_t seq0_ = 0;
+  std::uint64_t ts0_ = 0, frames_ = 0;
+};
 
 class FrameProfiler {
  public:
