@@ -32,6 +32,7 @@ add_library(seamstream_core STATIC
   src/proto/frame.cpp
   src/proto/isotp.cpp
   src/proto/link.cpp
+  src/proto/usb_stream.cpp
   src/optics/laser_line.cpp
   src/optics/camera.cpp)
 target_include_directories(seamstream_core PUBLIC

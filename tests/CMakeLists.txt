@@ -13,6 +13,7 @@ add_executable(seamstream_tests
   lib/laser_line_test.cpp
   lib/camera_test.cpp
   lib/reduce_test.cpp
+  lib/usb_stream_test.cpp
   drivers/cloud_io_test.cpp
   drivers/mug_replay_test.cpp
   drivers/capture_replay_test.cpp
