@@ -21,3 +21,10 @@ add_library(seamstream_auth STATIC src/auth.cpp)
 target_include_directories(seamstream_auth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(seamstream_auth PUBLIC seamstream_core PRIVATE PkgConfig::SODIUM)
 target_compile_options(seamstream_auth PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+
+# USB profilers (libusb-1.0): drivers/usb_source.hpp, docs/usb_protocol.md.
+pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+add_library(seamstream_usb STATIC src/usb_source.cpp)
+target_include_directories(seamstream_usb PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(seamstream_usb PUBLIC seamstream_core PRIVATE PkgConfig::LIBUSB)
+target_compile_options(seamstream_usb PRIVATE ${SEAMSTREAM_HOST_WARNINGS})

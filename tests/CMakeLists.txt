@@ -82,3 +82,16 @@ target_include_directories(seamstream_v4l2_shim PRIVATE ${PROJECT_SOURCE_DIR}/dr
 target_link_libraries(seamstream_v4l2_shim PRIVATE dl)
 add_dependencies(seamstream_cli_test seamstream_v4l2_shim)
 target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_V4L2_SHIM="$<TARGET_FILE:seamstream_v4l2_shim>")
+
+# USB profilers: the real libusb against an emulated device (umockdev, in process: libumockdev-preload
+# linked in as libusb's own tests do). A binary of its own, as the preload redirects /dev and /sys.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)
+if(UMOCKDEV_FOUND)
+  add_executable(seamstream_usb_test usb/usb_test.cpp)
+  target_link_libraries(seamstream_usb_test PRIVATE seamstream_usb seamstream_host PkgConfig::UMOCKDEV GTest::gtest_main)
+  target_link_options(seamstream_usb_test PRIVATE -Wl,--push-state,--no-as-needed -lumockdev-preload -Wl,--pop-state)
+  gtest_discover_tests(seamstream_usb_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+else()
+  message(WARNING "umockdev-1.0 not found (apt-get install libumockdev-dev umockdev): the USB tests are not built")
+endif()

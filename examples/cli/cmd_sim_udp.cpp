@@ -1,50 +1,11 @@
 // seamstream sim --udp HOST:PORT --rate HZ: the scanner emulator (the simulated scan as SSPF packets).
 #include "net_common.hpp"
+#include "seamstream/host/sim_wire.hpp"
 
 namespace cli {
 
-namespace {
-// One pass of the scan is simulated and encoded up front, so the send loop costs only a restamp
-// (sequence, travel, time, CRC) and a send: the emulator keeps real profile rates.
-struct Sent {
-  std::size_t off, len;
-  std::uint16_t sensor;
-  std::uint32_t seq;
-  std::int64_t travel_um;
-  bool first;  // first datagram of a travel step (pacing point)
-};
-struct Pass {
-  std::vector<std::uint8_t> bytes;
-  std::vector<Sent> dgs;
-  std::uint32_t per_sensor[2] = {0, 0};
-};
-
-Pass encode_pass(const ss::SimConfig& sc, pr::ProfileHeader h, std::size_t mtu) {
-  Pass p;
-  const std::size_t per = pr::points_per_datagram(h.encoding, h.flags, mtu - 28);
-  ss::ProfileSim sim(sc);
-  std::vector<ss::Point> buf(sim.max_points());
-  std::vector<std::uint8_t> dg(mtu);
-  ss::Scanline l;
-  while (sim.next(buf.data(), &l)) {
-    h.sensor_id = static_cast<std::uint16_t>(l.header.sensor_id);
-    h.sequence = p.per_sensor[l.header.sensor_id & 1]++;
-    h.travel_um = static_cast<std::int64_t>(std::llround(l.header.travel_mm * 1000.0));
-    h.point_count = static_cast<std::uint32_t>(l.count);
-    h.frag_count = static_cast<std::uint16_t>((l.count + per - 1) / per);
-    for (std::uint16_t f = 0; f < h.frag_count; ++f) {
-      h.frag_index = f;
-      h.first_point = static_cast<std::uint32_t>(f * per);
-      h.frag_points = static_cast<std::uint16_t>(std::min(per, l.count - f * per));
-      const std::size_t n = pr::encode_packet(h, l.points + h.first_point, dg.data(), dg.size());
-      p.dgs.push_back({p.bytes.size(), n, h.sensor_id, h.sequence, h.travel_um, l.header.sensor_id == 0 && f == 0});
-      p.bytes.insert(p.bytes.end(), dg.begin(), dg.begin() + static_cast<long>(n));
-    }
-  }
-  return p;
-}
-}  // namespace
-
+// One pass of the scan is simulated and encoded up front (sim_datagrams), so the send loop costs
+// only a restamp (sequence, travel, time, CRC) and a send: the emulator keeps real profile rates.
 int sim_udp(const SimUdpOptions& o, const ss::SimConfig& sc) {
   std::string err;
   pr::Endpoint to;
@@ -63,9 +24,9 @@ int sim_udp(const SimUdpOptions& o, const ss::SimConfig& sc) {
   if (o.intensity) h.flags |= pr::kFlagIntensity;
   const std::size_t mtu = static_cast<std::size_t>(o.mtu);
   catch_signals();
-  Pass ps = encode_pass(sc, h, mtu);
+  ss::SimWire ps = ss::sim_datagrams(sc, h, mtu - 28);
   std::vector<std::uint8_t>& pass = ps.bytes;
-  const std::vector<Sent>& dgs = ps.dgs;
+  const std::vector<ss::SimDatagram>& dgs = ps.dgs;
   const std::uint32_t* per_sensor = ps.per_sensor;
   const std::uint64_t period = rate > 0 ? static_cast<std::uint64_t>(1e9 / rate) : 0;
   const std::int64_t loop_um = static_cast<std::int64_t>((sc.length_mm + 10.0f) * 1000.0f);
@@ -73,7 +34,7 @@ int sim_udp(const SimUdpOptions& o, const ss::SimConfig& sc) {
   std::uint64_t profiles = 0, steps = 0;
   const std::uint64_t t_start = mono_ns();
   for (std::uint32_t loop = 0; loop < loops && !g_stop; ++loop) {
-    for (const Sent& s : dgs) {
+    for (const ss::SimDatagram& s : dgs) {
       if (g_stop) break;
       if (s.first) {
         if (period) {
