@@ -14,6 +14,8 @@ packages=(
   nlohmann-json3-dev     # the CLI's JSON
   libcli11-dev           # the CLI's options
   libpng-dev             # the CLI's pictures
+  libusb-1.0-0-dev       # USB profilers (drivers/usb_source)
+  libumockdev-dev umockdev  # the emulated USB device the USB tests run libusb against
   tshark                 # the Wireshark dissector test
   draco                  # bytes-per-point comparison (draco_encoder)
   clang libclang-rt-14-dev  # libFuzzer targets

@@ -172,6 +172,7 @@ bool UsbSource::attach(std::string* err) {
       continue;
     }
     info_ = inf;
+    iface_ = iface;
     dh_ = h;
   }
   libusb_free_device_list(list, 1);
@@ -198,16 +199,18 @@ bool UsbSource::attach(std::string* err) {
       pool_.push_back(t);
     }
   }
+  gone_ = false;
+  failed_in_row_ = 0;
   for (std::size_t k = 0; k < pool_.size(); ++k) {
     libusb_fill_bulk_transfer(pool_[k], dh_, info_.endpoint, bufs_[k].get(), static_cast<int>(buf_len_), &UsbSource::on_transfer,
                               this, cfg_.timeout_ms);
     if (!submit(pool_[k])) {
       *err = "usb:" + name + ": the first transfers could not be submitted";
+      detach();  // those in flight cancelled and reaped, the device let go
       return false;
     }
   }
-  gone_ = false;
-  failed_in_row_ = 0;
+  ended_.clear();
   return true;
 }
 
@@ -283,6 +286,7 @@ int UsbSource::poll(int timeout_ms, UsbRecordFn fn, void* ctx, std::string* err)
       next_look_ns_ = now + 250000000ull;
       std::string why;
       if (attach(&why)) ++st_.reconnects;
+      else ended_ = why;  // the last reason it could not attach again
     }
     timeval shortly{0, std::min(timeout_ms, 50) * 1000};
     (void)libusb_handle_events_timeout_completed(ctx_, &shortly, nullptr);
@@ -325,7 +329,7 @@ void UsbSource::detach() {
     (void)libusb_handle_events_timeout_completed(ctx_, &tv, nullptr);
   }
   stalled_.clear();
-  (void)libusb_release_interface(dh_, 0);
+  (void)libusb_release_interface(dh_, iface_);
   libusb_close(dh_);
   dh_ = nullptr;
 }

@@ -3,9 +3,11 @@
 // records, several to a transfer; faults are scripted per transfer.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <memory>
 #include <vector>
 
+#include "seamstream/core/arena.hpp"
 #include "seamstream/host/sim_wire.hpp"
 #include "seamstream/proto/ingest.hpp"
 #include "seamstream/proto/reassembler.hpp"
@@ -105,4 +107,219 @@ TEST(Usb, TheProfilesArriveThroughTheTransferPool) {
   src.reset();  // every transfer in flight is cancelled and reaped before anything is freed
   EXPECT_TRUE(dev.stopped);
   EXPECT_TRUE(dev.flying.empty());
+}
+
+namespace {
+// One fault script against the whole scan: what arrived, and the source's counters.
+struct Outcome {
+  Got got;
+  dr::UsbStats st;
+  int clear_halts = 0, discards = 0;
+  int end = 0;
+  std::string err;
+};
+Outcome run_with(std::vector<usbemu::Fault> faults, std::size_t chunk = 0) {
+  usbemu::Device dev;
+  dev.stream = scan().records;
+  dev.faults = std::move(faults);
+  dev.chunk = chunk;
+  dev.plug();
+  Outcome r;
+  auto src = dr::UsbSource::open(config(dev), &r.err);
+  EXPECT_TRUE(src) << r.err;
+  if (!src) return r;
+  const std::size_t want = scan().wire.dgs.size();
+  // Until everything came, or no record came for 50 polls (the lost ones are not coming).
+  for (int idle = 0; idle < 50 && r.got.payloads.size() < want;) {
+    const std::size_t before = r.got.payloads.size();
+    if ((r.end = src->poll(10, &Got::on, &r.got, &r.err)) < 0) break;
+    idle = r.got.payloads.size() == before ? idle + 1 : 0;
+  }
+  r.st = src->stats();
+  src.reset();
+  r.clear_halts = dev.clear_halts;
+  r.discards = dev.discards;
+  EXPECT_TRUE(dev.flying.empty() && dev.held.empty());  // nothing left in flight after the source is gone
+  return r;
+}
+using F = usbemu::Fault;
+}  // namespace
+
+TEST(Usb, AStallIsClearedAndNothingIsLost) {
+  const Outcome r = run_with({F::kNone, F::kNone, F::kNone, F::kStall}, 4096);
+  EXPECT_EQ(r.got.payloads.size(), scan().wire.dgs.size()) << r.err;
+  EXPECT_EQ(r.st.stalls, 1u);
+  EXPECT_EQ(r.clear_halts, 1);
+  EXPECT_EQ(r.st.stream.records_lost, 0u);
+}
+
+TEST(Usb, ZeroLengthPacketsAndTimeoutsAreCountedAndNothingIsLost) {
+  const Outcome r = run_with({F::kNone, F::kZeroLength, F::kZeroLength, F::kTimeout, F::kNone}, 4096);
+  EXPECT_EQ(r.got.payloads.size(), scan().wire.dgs.size()) << r.err;
+  EXPECT_EQ(r.st.zero_length, 2u);
+  EXPECT_GE(r.st.timeouts, 1u);
+  EXPECT_GE(r.discards, 1);  // libusb cancelled the held transfer at its timeout
+  EXPECT_EQ(r.st.stream.records_lost + r.st.stream.resyncs, 0u);
+}
+
+TEST(Usb, AnOverflowOrATruncatedTransferLosesOnlyItsRecordsAndSaysHowMany) {
+  for (const F f : {F::kOverflow, F::kTruncate}) {
+    const Outcome r = run_with({F::kNone, F::kNone, F::kNone, F::kNone, F::kNone, f}, 4096);
+    const std::size_t total = scan().wire.dgs.size();
+    EXPECT_LT(r.got.payloads.size(), total);
+    EXPECT_EQ(r.got.payloads.size() + r.st.stream.records_lost, total) << static_cast<int>(f);  // every record accounted for
+    EXPECT_GE(r.st.stream.resyncs, 1u);
+    if (f == F::kOverflow) EXPECT_EQ(r.st.overflows, 1u);
+    for (std::size_t k = 0; k < r.got.payloads.size(); ++k) {  // the ones delivered are the device's, whole
+      const ss::SimDatagram& d = scan().wire.dgs[r.got.seqs[k]];
+      ASSERT_EQ(r.got.payloads[k].size(), d.len);
+      ASSERT_EQ(std::memcmp(r.got.payloads[k].data(), scan().wire.bytes.data() + d.off, d.len), 0);
+    }
+  }
+}
+
+TEST(Usb, ADeviceThatGoesAwayEndsTheStreamClearly) {
+  usbemu::Device dev;
+  dev.stream = scan().records;
+  dev.faults = {F::kNone, F::kNone, F::kGone};
+  dev.chunk = 4096;
+  dev.plug();
+  dr::UsbSourceConfig c = config(dev);
+  c.reconnect = false;
+  std::string err;
+  auto src = dr::UsbSource::open(c, &err);
+  ASSERT_TRUE(src) << err;
+  Got g;
+  const int r = drain(*src, g, scan().wire.dgs.size(), &err);
+  EXPECT_EQ(r, -1);
+  EXPECT_NE(err.find("unplugged"), std::string::npos) << err;
+  EXPECT_LT(g.payloads.size(), scan().wire.dgs.size());
+  src.reset();  // returns: no hang, nothing freed in flight (ASan would say)
+}
+
+TEST(Usb, TheSameDeviceComingBackIsAttachedAgain) {
+  usbemu::Device dev;
+  dev.stream = scan().records;
+  dev.faults = {F::kNone, F::kNone, F::kGone};
+  dev.chunk = 4096;
+  dev.plug();
+  std::string err;
+  auto src = dr::UsbSource::open(config(dev), &err);
+  ASSERT_TRUE(src) << err;
+  Got g;
+  for (int i = 0; i < 50; ++i) ASSERT_GE(src->poll(10, &Got::on, &g, &err), 0) << err;
+  const std::size_t before = g.payloads.size();
+  EXPECT_LT(before, scan().wire.dgs.size());
+  dev.unplug();
+  for (int i = 0; i < 20; ++i) ASSERT_GE(src->poll(10, &Got::on, &g, &err), 0) << err;
+  dev.faults.clear();
+  dev.plug();  // back, with the rest of the scan
+  drain(*src, g, scan().wire.dgs.size(), &err);
+  EXPECT_EQ(src->stats().reconnects, 1u) << src->waiting();
+  EXPECT_GT(g.payloads.size(), before);
+  EXPECT_EQ(g.seqs.back(), scan().wire.dgs.size() - 1);  // to the end of the scan
+}
+
+TEST(Usb, ADeviceWithoutTheEndpointOrWithGarbageIsRefusedByName) {
+  {
+    usbemu::Device dev;
+    dev.bulk_endpoint = false;
+    dev.plug();
+    std::string err;
+    EXPECT_FALSE(dr::UsbSource::open(config(dev), &err));
+    EXPECT_NE(err.find("no bulk IN endpoint"), std::string::npos) << err;
+  }
+  {
+    usbemu::Device dev;
+    dev.garbage_info = true;
+    dev.plug();
+    std::string err;
+    EXPECT_FALSE(dr::UsbSource::open(config(dev), &err));
+    EXPECT_NE(err.find("not a seamstream description"), std::string::npos) << err;
+  }
+  usbemu::Device dev;
+  dev.plug();
+  dr::UsbSourceConfig c = config(dev);
+  c.serial = "SS-9999";
+  std::string err;
+  EXPECT_FALSE(dr::UsbSource::open(c, &err));
+  EXPECT_NE(err.find("no device with serial SS-9999"), std::string::npos) << err;
+}
+
+TEST(Usb, StoppingWithTransfersInFlightReturns) {
+  usbemu::Device dev;  // no data: every transfer stays in flight
+  dev.plug();
+  std::string err;
+  auto src = dr::UsbSource::open(config(dev), &err);
+  ASSERT_TRUE(src) << err;
+  Got g;
+  EXPECT_EQ(src->poll(20, &Got::on, &g, &err), 0);
+  EXPECT_EQ(dev.flying.size(), src->transfers());
+  src.reset();
+  EXPECT_TRUE(dev.flying.empty());
+  EXPECT_EQ(dev.discards, 20);
+}
+
+namespace {
+// The reduced cloud of a datagram stream through the UDP path's ingest, reassembly and core.
+struct Core {
+  std::vector<unsigned char> mem, rmem;
+  ss::Simplifier* s = nullptr;
+  pr::Reassembler* re = nullptr;
+  std::unique_ptr<pr::Ingest> ingest;
+  std::vector<ss::Point> out;
+  Core() {
+    ss::Config cfg;
+    cfg.target_keep = 0.15f;
+    ss::Budget bud;
+    mem.resize(ss::Simplifier::required_bytes(cfg, bud) + 64);
+    ss::Status st;
+    s = ss::Simplifier::create(cfg, bud, ss::align_up(mem.data(), 64), mem.size() - 64,
+                               [](void* c, const ss::Point* p, std::size_t n, const ss::CellInfo&) {
+                                 auto* v = static_cast<std::vector<ss::Point>*>(c);
+                                 v->insert(v->end(), p, p + n);
+                               },
+                               &out, &st);
+    pr::ReassemblyConfig rc;
+    rmem.resize(pr::Reassembler::required_bytes(rc) + 16);
+    re = pr::Reassembler::create(rc, ss::align_up(rmem.data(), 16), rmem.size() - 16,
+                                 [](void* c, const ss::Scanline& l) { (void)static_cast<ss::Simplifier*>(c)->push(l); }, s);
+    ingest = std::make_unique<pr::Ingest>(re, pr::Endpoint{});
+  }
+  void datagram(const std::uint8_t* d, std::size_t n) { ingest->datagram(0x7F000001, 47000, d, n, 0); }
+  void finish() {
+    ingest->flush();
+    (void)s->flush();
+  }
+};
+}  // namespace
+
+TEST(Usb, TheSimulatorsScanThroughTheDeviceGivesTheUdpPathsCloudBitForBit) {
+  Core via_udp;
+  for (const ss::SimDatagram& d : scan().wire.dgs) via_udp.datagram(scan().wire.bytes.data() + d.off, d.len);
+  via_udp.finish();
+  usbemu::Device dev;
+  dev.stream = scan().records;
+  dev.chunk = 3000;  // records cut across transfers
+  dev.plug();
+  std::string err;
+  auto src = dr::UsbSource::open(config(dev), &err);
+  ASSERT_TRUE(src) << err;
+  Core via_usb;
+  std::size_t n = 0;
+  for (int i = 0; i < 2000 && n < scan().wire.dgs.size(); ++i) {
+    struct C {
+      Core* core;
+      std::size_t* n;
+    } c{&via_usb, &n};
+    ASSERT_GE(src->poll(10, [](void* x, const pr::usb::RecordHeader&, const std::uint8_t* p, std::size_t len) {
+      auto* cc = static_cast<C*>(x);
+      cc->core->datagram(p, len);
+      ++*cc->n;
+    }, &c, &err), 0) << err;
+  }
+  via_usb.finish();
+  ASSERT_GT(via_udp.out.size(), 1000u);
+  ASSERT_EQ(via_usb.out.size(), via_udp.out.size());
+  EXPECT_EQ(std::memcmp(via_usb.out.data(), via_udp.out.data(), via_udp.out.size() * sizeof(ss::Point)), 0);
 }

@@ -80,6 +80,8 @@ class UsbSource {
   int poll(int timeout_ms, UsbRecordFn fn, void* ctx, std::string* err);
 
   const UsbDeviceInfo& info() const { return info_; }
+  /// Waiting for the device to come back: why the last attempt to attach failed ("" when attached).
+  const std::string& waiting() const { return ended_; }
   UsbStats stats() const;
   std::uint32_t transfers() const { return static_cast<std::uint32_t>(pool_.size()); }
   std::size_t transfer_bytes() const { return buf_len_; }
@@ -101,7 +103,7 @@ class UsbSource {
   std::vector<std::unique_ptr<std::uint8_t[]>> bufs_;
   std::vector<libusb_transfer*> stalled_;
   std::size_t buf_len_ = 0;
-  int in_flight_ = 0, hotplug_ = 0;
+  int in_flight_ = 0, hotplug_ = 0, iface_ = 0;
   bool gone_ = false, arrived_ = false, stopping_ = false;
   std::uint32_t failed_in_row_ = 0;
   std::uint64_t next_look_ns_ = 0, got_ = 0;
@@ -109,7 +111,7 @@ class UsbSource {
   proto::usb::Deframer deframer_{&UsbSource::on_record, this};
   UsbRecordFn fn_ = nullptr;
   void* fn_ctx_ = nullptr;
-  std::string ended_;
+  std::string ended_;  // why the last attach attempt failed
 };
 
 /// The devices that match vid:pid (0:0 for every device of the protocol's class 0xFF interface),
