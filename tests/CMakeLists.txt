@@ -87,11 +87,21 @@ target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_V4L2_SHIM="$<T
 # linked in as libusb's own tests do). A binary of its own, as the preload redirects /dev and /sys.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)
+pkg_check_modules(TEST_LIBUSB IMPORTED_TARGET libusb-1.0)
 if(UMOCKDEV_FOUND)
   add_executable(seamstream_usb_test usb/usb_test.cpp)
   target_link_libraries(seamstream_usb_test PRIVATE seamstream_usb seamstream_host PkgConfig::UMOCKDEV GTest::gtest_main)
   target_link_options(seamstream_usb_test PRIVATE -Wl,--push-state,--no-as-needed -lumockdev-preload -Wl,--pop-state)
   gtest_discover_tests(seamstream_usb_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+  # The same device inside the CLI binary (LD_PRELOAD after libumockdev-preload), for the CLI tests.
+  add_library(seamstream_usb_shim SHARED usb/usb_shim.cpp ${PROJECT_SOURCE_DIR}/lib/src/host/sim_wire.cpp
+              ${PROJECT_SOURCE_DIR}/lib/src/host/sim.cpp ${PROJECT_SOURCE_DIR}/lib/src/proto/usb_stream.cpp
+              ${PROJECT_SOURCE_DIR}/lib/src/proto/profile.cpp ${PROJECT_SOURCE_DIR}/lib/src/core/crc32c.cpp ${PROJECT_SOURCE_DIR}/lib/src/core/rng.cpp
+              ${PROJECT_SOURCE_DIR}/drivers/src/usb_source.cpp ${PROJECT_SOURCE_DIR}/drivers/src/pcap_io.cpp)
+  target_include_directories(seamstream_usb_shim PRIVATE ${PROJECT_SOURCE_DIR}/lib/include ${PROJECT_SOURCE_DIR}/drivers/include)
+  target_link_libraries(seamstream_usb_shim PRIVATE PkgConfig::UMOCKDEV PkgConfig::TEST_LIBUSB pcap)
+  add_dependencies(seamstream_cli_test seamstream_usb_shim)
+  target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_USB_SHIM="$<TARGET_FILE:seamstream_usb_shim>")
 else()
   message(WARNING "umockdev-1.0 not found (apt-get install libumockdev-dev umockdev): the USB tests are not built")
 endif()

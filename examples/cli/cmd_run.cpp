@@ -8,6 +8,7 @@
 #include <map>
 
 #include "camera_common.hpp"
+#include "seamstream/drivers/usb_source.hpp"
 #include "seamstream/drivers/v4l2_capture.hpp"
 #include "seamstream/optics/laser_line.hpp"
 
@@ -390,13 +391,11 @@ nlohmann::json capture_v4l2(const RunOptions& o, const std::string& spec, Pipeli
   return {{"frames", j}};
 }
 
-// Live: a receiving thread reassembles into a fixed SPSC ring, this thread simplifies. Returns the
-// driver's counters.
-nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reassembly& r, Pipeline& pl) {
-  std::string err;
-  const dr::UdpReceiverConfig rc = receiver_config(o.listen, spec);
-  auto rx = dr::UdpReceiver::open(rc, &err);
-  if (!rx) die(err, 1);
+// Live: a receiving thread polls the source into the ingest (reassembly into a fixed SPSC ring),
+// this thread simplifies. poll(ingest, err): > 0 data came, 0 none, < 0 the source ended (said).
+// Returns the driver's counters and the ring's; *rx_cpu_ns the receiving thread's CPU.
+template <class Poll>
+nlohmann::json receive_threaded(const RunOptions& o, Reassembly& r, Pipeline& pl, Poll poll, std::uint64_t* rx_cpu_ns) {
   std::size_t slots = 1;
   while (slots < static_cast<std::size_t>(o.ring)) slots <<= 1;
   dr::ScanlineRing ring(slots, static_cast<std::size_t>(o.ring_points));
@@ -423,16 +422,13 @@ nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reasse
   pr::Ingest ingest(re, r.scanner);
   const double seconds = o.listen.seconds, idle_ms = o.listen.idle_ms;
   std::atomic<bool> rx_done{false};
-  std::uint64_t rx_cpu_ns = 0;
-  std::fprintf(stderr, "seamstream: receiving on udp://%s\n", spec.c_str());
+  std::string end;
   std::thread rx_thread([&] {
     const std::uint64_t cpu0 = thread_cpu_ns();
     const std::uint64_t t0 = mono_ns();
     std::uint64_t last = t0;
     while (!g_stop) {
-      const int got = rx->poll(20, [](void* c, std::uint32_t ip, std::uint16_t port, const std::uint8_t* d, std::size_t len,
-                                      std::uint64_t rx_ns) { static_cast<pr::Ingest*>(c)->datagram(ip, port, d, len, rx_ns); },
-                               &ingest, &err);
+      const int got = poll(ingest, &end);
       if (got < 0) break;
       const std::uint64_t now = mono_ns();
       timespec rt{};
@@ -443,7 +439,7 @@ nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reasse
       if (idle_ms > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;  // counted from the start
     }
     ingest.flush();
-    rx_cpu_ns = thread_cpu_ns() - cpu0;
+    *rx_cpu_ns = thread_cpu_ns() - cpu0;
     rx_done = true;
   });
   ss::Scanline l;
@@ -460,14 +456,81 @@ nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reasse
     std::this_thread::sleep_for(std::chrono::microseconds(50));
   }
   rx_thread.join();
+  if (!end.empty()) std::fprintf(stderr, "seamstream: warning: the source ended: %s\n", end.c_str());
   warn_ring_drops(rxc.ring_full, rxc.ring_full_points, rxc.too_long, rxc.too_long_points);
   const double pts = static_cast<double>(ingest.reassembly().points_delivered);
   nlohmann::json extra = driver_json(ingest.stats(), ingest.reassembly());
+  extra["ring"] = {{"ring_full", rxc.ring_full}, {"ring_full_points", rxc.ring_full_points}, {"too_long_for_ring", rxc.too_long},
+                   {"too_long_points", rxc.too_long_points},
+                   {"receive_cpu_ns_per_mpt", pts > 0 ? static_cast<double>(*rx_cpu_ns) / (pts / 1e6) : 0.0}};
+  extra["ended"] = end;
+  return extra;
+}
+
+nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reassembly& r, Pipeline& pl) {
+  std::string err;
+  const dr::UdpReceiverConfig rc = receiver_config(o.listen, spec);
+  auto rx = dr::UdpReceiver::open(rc, &err);
+  if (!rx) die(err, 1);
+  std::fprintf(stderr, "seamstream: receiving on udp://%s\n", spec.c_str());
+  std::uint64_t cpu = 0;
+  nlohmann::json extra = receive_threaded(o, r, pl, [&](pr::Ingest& ingest, std::string* end) {
+    return rx->poll(20, [](void* c, std::uint32_t ip, std::uint16_t port, const std::uint8_t* d, std::size_t len,
+                           std::uint64_t rx_ns) { static_cast<pr::Ingest*>(c)->datagram(ip, port, d, len, rx_ns); },
+                    &ingest, end);
+  }, &cpu);
   extra["udp"] = {{"calls", rx->stats().calls}, {"datagrams", rx->stats().datagrams}, {"truncated", rx->stats().truncated},
-                  {"kernel_drops", rx->stats().kernel_drops}, {"rcvbuf_granted", rx->stats().rcvbuf_granted},
-                  {"ring_full", rxc.ring_full}, {"ring_full_points", rxc.ring_full_points},
-                  {"too_long_for_ring", rxc.too_long}, {"too_long_points", rxc.too_long_points},
-                  {"receive_cpu_ns_per_mpt", pts > 0 ? static_cast<double>(rx_cpu_ns) / (pts / 1e6) : 0.0}};
+                  {"kernel_drops", rx->stats().kernel_drops}, {"rcvbuf_granted", rx->stats().rcvbuf_granted}};
+  for (const auto& [k, v] : extra["ring"].items()) extra["udp"][k] = v;  // where they have always been
+  return extra;
+}
+
+// "VID:PID[,serial=S]" in hex.
+dr::UsbSourceConfig usb_config(const std::string& spec) {
+  dr::UsbSourceConfig c;
+  const auto comma = spec.find(',');
+  const std::string ids = spec.substr(0, comma), rest = comma == std::string::npos ? "" : spec.substr(comma + 1);
+  unsigned vid = 0, pid = 0;
+  char tail = 0;
+  if (std::sscanf(ids.c_str(), "%x:%x%c", &vid, &pid, &tail) != 2 || vid > 0xFFFF || pid > 0xFFFF)
+    die("--source usb:" + spec + ": give the device as usb:VID:PID in hex (usb:1209:5353), optionally ,serial=S");
+  if (!rest.empty()) {
+    if (rest.rfind("serial=", 0) != 0) die("--source usb:" + spec + ": '" + rest + "' is not serial=S");
+    c.serial = rest.substr(7);
+  }
+  c.vid = static_cast<std::uint16_t>(vid);
+  c.pid = static_cast<std::uint16_t>(pid);
+  return c;
+}
+
+// A USB profiler (docs/usb_protocol.md): records' datagrams into the same ingest as UDP's.
+nlohmann::json receive_usb(const RunOptions& o, const std::string& spec, Reassembly& r, Pipeline& pl) {
+  std::string err;
+  auto src = dr::UsbSource::open(usb_config(spec), &err);
+  if (!src) die(err, 1);
+  const dr::UsbDeviceInfo& in = src->info();
+  std::fprintf(stderr, "seamstream: receiving on usb:%04x:%04x (bus %u device %u, serial %s, %u transfers of %zu bytes in flight)\n",
+               in.vid, in.pid, in.bus, in.address, in.serial.c_str(), src->transfers(), src->transfer_bytes());
+  std::uint64_t cpu = 0;
+  nlohmann::json extra = receive_threaded(o, r, pl, [&](pr::Ingest& ingest, std::string* end) {
+    return src->poll(20, [](void* c, const pr::usb::RecordHeader&, const std::uint8_t* d, std::size_t len) {
+      // The wall clock, as the UDP receiver's kernel timestamps and the ingest's tick are.
+      timespec rt{};
+      clock_gettime(CLOCK_REALTIME, &rt);
+      static_cast<pr::Ingest*>(c)->datagram(0, 0, d, len, static_cast<std::uint64_t>(rt.tv_sec) * 1000000000ull +
+                                                             static_cast<std::uint64_t>(rt.tv_nsec));
+    }, &ingest, end);
+  }, &cpu);
+  const dr::UsbStats st = src->stats();
+  extra["usb"] = {{"transfers", st.transfers}, {"bytes", st.bytes}, {"zero_length", st.zero_length}, {"timeouts", st.timeouts},
+                  {"stalls", st.stalls}, {"overflows", st.overflows}, {"errors", st.errors}, {"resubmits", st.resubmits},
+                  {"reconnects", st.reconnects}, {"records", st.stream.records}, {"resyncs", st.stream.resyncs},
+                  {"crc_errors", st.stream.crc_errors}, {"records_lost", st.stream.records_lost},
+                  {"bytes_skipped", st.stream.bytes_skipped}, {"pool_bytes", src->pool_bytes()}};
+  if (st.stream.records_lost + st.stream.resyncs + st.overflows != 0)
+    std::fprintf(stderr, "seamstream: warning: usb: %llu records lost, %llu resynchronisations, %llu overflows\n",
+                 static_cast<unsigned long long>(st.stream.records_lost), static_cast<unsigned long long>(st.stream.resyncs),
+                 static_cast<unsigned long long>(st.overflows));
   return extra;
 }
 
@@ -579,9 +642,10 @@ int run(const RunOptions& o) {
   nlohmann::json extra;
   if (src.rfind("pcap:", 0) == 0) extra = replay_pcap(o, src.substr(5), r, pl);
   else if (src.rfind("udp://", 0) == 0) extra = receive_live(o, src.substr(6), r, pl);
+  else if (src.rfind("usb:", 0) == 0) extra = receive_usb(o, src.substr(4), r, pl);
   else if (src.rfind("frames:", 0) == 0) extra = replay_frames(src.substr(7), pl);
   else if (src.rfind("v4l2:", 0) == 0) extra = capture_v4l2(o, src.substr(5), pl);
-  else die("--source: '" + src + "' is not udp://ADDR:PORT, pcap:FILE, frames:DIR, v4l2:DEVICE or file:CLOUD");
+  else die("--source: '" + src + "' is not udp://ADDR:PORT, usb:VID:PID, pcap:FILE, frames:DIR, v4l2:DEVICE or file:CLOUD");
   {
     const auto t0 = Clock::now();
     (void)pl.stage->flush();
@@ -602,7 +666,7 @@ Command add_run(CLI::App& app) {
   auto o = std::make_shared<RunOptions>();
   CLI::App* c = app.add_subcommand("run", "live (udp://), replayed (pcap:) or file (file:) input through the pipeline");
   add_listen_options(c, &o->listen,
-                     "udp://ADDR:PORT, pcap:FILE, frames:DIR[?calib=FILE] (camera frames), "
+                     "udp://ADDR:PORT, usb:VID:PID[,serial=S] (a USB profiler), pcap:FILE, frames:DIR[?calib=FILE] (camera frames), "
                      "v4l2:/dev/videoN?calib=FILE[&format=GREY] (a camera) or file:CLOUD");
   add_stage_options(c, &o->stage);
   c->add_option("--out", o->out, "the reduced cloud (.ply or .pcd)");

@@ -27,7 +27,8 @@ usage:
                                          at a real-time profile rate (per sensor)
   seamstream record --source udp://ADDR:PORT --out FILE.pcap [--seconds S] [--count N] [--idle-ms MS]
                                          record datagrams into a classic pcap file
-  seamstream run --source udp://ADDR:PORT | pcap:FILE | frames:DIR | v4l2:/dev/videoN?calib=FILE | file:CLOUD
+  seamstream usb-list [--device VID:PID]  the USB profilers attached and their descriptions
+  seamstream run --source udp://ADDR:PORT | usb:VID:PID[,serial=S] | pcap:FILE | frames:DIR | v4l2:/dev/videoN?calib=FILE | file:CLOUD
                  [--out FILE.ply] [--raw-out FILE.ply] [--stats]
                  [--speed X] [--seconds S] [--idle-ms MS] [--scanner IP:PORT] [--deliver-incomplete]
                                          live, replayed (paced at X times the recorded timing, 0 for
@@ -106,7 +107,7 @@ int main(int argc, char** argv) {
   std::vector<Command> cmds = {add_simplify(app), add_run(app),   add_record(app), add_receive(app),
                                add_keygen(app),   add_bench_link(app), add_sim(app), add_demo(app),
                                add_table2(app),   add_bench_memory(app), add_laser_line(app),
-                               add_bench_line(app), add_calibrate_plane(app)};
+                               add_bench_line(app), add_calibrate_plane(app), add_usb_list(app)};
   bool known = false;
   for (const Command& c : cmds) known = known || c.app->get_name() == first;
   if (!known) die("unknown command '" + first + "' (see 'seamstream help')");

@@ -1052,3 +1052,41 @@ TEST(Cli, FramesTheCameraLosesLeaveTheirGapInTheScan) {
   ASSERT_EQ(run("run --source frames:" + rec + " --out " + b).code, 0);
   EXPECT_EQ(slurp(a), slurp(b));
 }
+
+// A USB profiler (the emulated one, inside the unchanged binary: umockdev's preload and the
+// shim, tests/usb/usb_shim.cpp) streams the simulator's scan; the same datagrams replayed from a
+// capture through the UDP path's parsing give the same file, byte for byte.
+TEST(Cli, AUsbProfilerGivesTheUdpPathsCloud) {
+#ifndef SEAMSTREAM_USB_SHIM
+  GTEST_SKIP() << "umockdev was not found at configure time (apt-get install libumockdev-dev umockdev)";
+#else
+  const std::string a = (tmpdir() / "usb_a.ply").string(), b = (tmpdir() / "usb_b.ply").string();
+  const std::string pcap = (tmpdir() / "usb_same.pcap").string();
+  const char* asan = std::getenv("ASAN_OPTIONS");
+  const std::string env = std::string("LD_PRELOAD='libumockdev-preload.so.0 ") + SEAMSTREAM_USB_SHIM +
+                          "' SEAMSTREAM_USB_EMU_SIM_MM=30 SEAMSTREAM_USB_EMU_PCAP=" + pcap + " ASAN_OPTIONS=" +
+                          (asan ? std::string(asan) + ":" : std::string()) + "verify_asan_link_order=0 ";
+  Result r = run("usb-list", env);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("usb:1209:5353  bus 001 device 002  serial SS-0001  seamstream emulated profiler  firmware 1.2  "
+                       "800 points at 1000.000 profiles/s  endpoint 0x81 (512-byte packets)"),
+            std::string::npos)
+      << r.out;
+  r = run("run --source usb:1209:5353 --idle-ms 500 --stats --out " + a, env);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("receiving on usb:1209:5353 (bus 1 device 2, serial SS-0001, 20 transfers of 15360 bytes"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(field_in(r.out, "usb", "records_lost"), 0);
+  EXPECT_EQ(field_in(r.out, "driver", "profiles_complete"), 242);
+  ASSERT_EQ(run("run --source pcap:" + pcap + " --speed 0 --out " + b).code, 0);
+  EXPECT_GT(slurp(a).size(), 100000u);
+  EXPECT_EQ(slurp(a), slurp(b));
+  r = run("run --source usb:12345:1 --idle-ms 100");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("usb:VID:PID in hex"), std::string::npos) << r.err;
+  r = run("run --source usb:1209:5353,serial=NOPE --idle-ms 100", env);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("no device with serial NOPE"), std::string::npos) << r.err;
+#endif
+}
