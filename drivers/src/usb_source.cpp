@@ -278,7 +278,7 @@ int UsbSource::poll(int timeout_ms, UsbRecordFn fn, void* ctx, std::string* err)
   fn_ = fn;
   fn_ctx_ = ctx;
   got_ = 0;
-  timeval tv{timeout_ms / 1000, (timeout_ms % 1000) * 1000};
+  timeval tv{timeout_ms / 1000, static_cast<suseconds_t>(timeout_ms % 1000) * 1000};
   if (dh_ == nullptr) {  // waiting for the device to come back
     const std::uint64_t now = mono_ns();
     if (arrived_ || now >= next_look_ns_) {
@@ -288,7 +288,7 @@ int UsbSource::poll(int timeout_ms, UsbRecordFn fn, void* ctx, std::string* err)
       if (attach(&why)) ++st_.reconnects;
       else ended_ = why;  // the last reason it could not attach again
     }
-    timeval shortly{0, std::min(timeout_ms, 50) * 1000};
+    timeval shortly{0, static_cast<suseconds_t>(std::min(timeout_ms, 50)) * 1000};
     (void)libusb_handle_events_timeout_completed(ctx_, &shortly, nullptr);
     return 0;
   }
