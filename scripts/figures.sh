@@ -3,7 +3,7 @@
 #   bash scripts/figures.sh            everything (about 15 minutes on the 2-core machine)
 #   bash scripts/figures.sh --quick    the same without the loopback ingest runs and the 3-minute soak
 #   bash scripts/figures.sh NAME...    only these (table2 range bench callgrind memory bytes link
-#                                      latency replay ingest soak line size stack m7 mug peers picture)
+#                                      latency replay ingest soak line usb size stack m7 mug peers picture)
 # Needs the Release build in build/ (bash scripts/test.sh, or cmake -S . -B build && cmake --build build),
 # build-m7/ for the Cortex-M7 figures, and installs PCL for the peer figures (scripts/bench_peers.sh).
 set -euo pipefail
@@ -16,8 +16,8 @@ names=()
 for a in "$@"; do
   if [ "$a" = "--quick" ]; then quick=1; else names+=("$a"); fi
 done
-[ ${#names[@]} -eq 0 ] && names=(table2 range bench callgrind memory bytes link latency replay ingest soak line size stack m7 mug peers picture)
-cmake --build build -j"$(nproc)" --target seamstream seamstream_bench seamstream_tests seamstream_cli_test seamstream_m7_reference >/dev/null
+[ ${#names[@]} -eq 0 ] && names=(table2 range bench callgrind memory bytes link latency replay ingest soak line usb size stack m7 mug peers picture)
+cmake --build build -j"$(nproc)" --target seamstream seamstream_bench seamstream_usb_bench seamstream_tests seamstream_cli_test seamstream_m7_reference >/dev/null
 source scripts/listen.sh
 
 fig() {  # NAME: runs figure_NAME, tees it into build/figures/NAME.txt with the command line
@@ -104,6 +104,10 @@ figure_line() {
   echo "\$ SEAMSTREAM_BENCH_FRAMES=$fr build/bin/seamstream_bench --benchmark_filter=Frames --benchmark_repetitions=3 --benchmark_report_aggregates_only=true"
   SEAMSTREAM_BENCH_FRAMES=$fr build/bin/seamstream_bench --benchmark_filter=Frames --benchmark_repetitions=3 \
     --benchmark_report_aggregates_only=true 2>&1 | grep -E 'median|Benchmark'
+}
+figure_usb() {
+  echo "\$ build/bin/seamstream_usb_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true"
+  build/bin/seamstream_usb_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true 2>&1 | grep -E 'median|Benchmark'
 }
 figure_size() {
   echo "\$ size -t build/lib/libseamstream_core.a build/firmware_iface/libseamstream_c.a (x86-64)"

@@ -93,6 +93,12 @@ if(UMOCKDEV_FOUND)
   target_link_libraries(seamstream_usb_test PRIVATE seamstream_usb seamstream_host PkgConfig::UMOCKDEV GTest::gtest_main)
   target_link_options(seamstream_usb_test PRIVATE -Wl,--push-state,--no-as-needed -lumockdev-preload -Wl,--pop-state)
   gtest_discover_tests(seamstream_usb_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+  if(SEAMSTREAM_BENCH)
+    find_package(benchmark REQUIRED)
+    add_executable(seamstream_usb_bench usb/usb_bench.cpp)
+    target_link_libraries(seamstream_usb_bench PRIVATE seamstream_usb seamstream_host PkgConfig::UMOCKDEV benchmark::benchmark)
+    target_link_options(seamstream_usb_bench PRIVATE -Wl,--push-state,--no-as-needed -lumockdev-preload -Wl,--pop-state)
+  endif()
   # The same device inside the CLI binary (LD_PRELOAD after libumockdev-preload), for the CLI tests.
   add_library(seamstream_usb_shim SHARED usb/usb_shim.cpp ${PROJECT_SOURCE_DIR}/lib/src/host/sim_wire.cpp
               ${PROJECT_SOURCE_DIR}/lib/src/host/sim.cpp ${PROJECT_SOURCE_DIR}/lib/src/proto/usb_stream.cpp

@@ -1,0 +1,88 @@
+// The USB path's figures (Google Benchmark): the sustained rate through the emulated profiler (the
+// real libusb and deframer, the device answered by umockdev in this process: an upper bound on what
+// the host side costs, not a bus figure), and the transfer pool's memory for a profile rate.
+//   build/bin/seamstream_usb_bench
+#include <benchmark/benchmark.h>
+
+#include "seamstream/host/sim_wire.hpp"
+#include "usb_emu.hpp"
+
+namespace dr = seamstream::drivers;
+namespace pr = seamstream::proto;
+
+namespace {
+
+std::vector<std::uint8_t> records(float length_mm, std::size_t* count, std::uint64_t* points) {
+  seamstream::SimConfig sc;
+  sc.length_mm = length_mm;
+  pr::ProfileHeader h;
+  h.encoding = pr::Encoding::kXyzMicrometre;
+  const seamstream::SimWire w = seamstream::sim_datagrams(sc, h, pr::kMaxDatagram);
+  std::vector<std::uint8_t> s, rec(pr::usb::kMaxRecord);
+  std::uint32_t k = 0;
+  *points = 0;
+  for (const seamstream::SimDatagram& d : w.dgs) {
+    pr::usb::RecordHeader rh;
+    rh.sequence = k++;
+    const std::size_t n = pr::usb::encode_record(rh, w.bytes.data() + d.off, d.len, rec.data(), rec.size());
+    s.insert(s.end(), rec.begin(), rec.begin() + static_cast<std::ptrdiff_t>(n));
+    *points += (d.len - 52) / 12;  // the XYZ encoding's points: header 48 + CRC 4, 12 bytes a point
+  }
+  *count = w.dgs.size();
+  return s;
+}
+
+void BM_Usb_EmulatedProfilerToRecords(benchmark::State& state) {
+  std::size_t count = 0;
+  std::uint64_t points = 0;
+  const auto stream = records(100.0f, &count, &points);
+  std::uint64_t got = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    usbemu::Device dev;
+    dev.stream = stream;
+    dev.plug();
+    dr::UsbSourceConfig c;
+    c.vid = dev.vid;
+    c.pid = dev.pid;
+    std::string err;
+    auto src = dr::UsbSource::open(c, &err);
+    if (!src) return state.SkipWithError(err.c_str());
+    got = 0;
+    state.ResumeTiming();
+    while (got < count)
+      if (src->poll(10, [](void* n, const pr::usb::RecordHeader&, const std::uint8_t*, std::size_t) { ++*static_cast<std::uint64_t*>(n); },
+                    &got, &err) < 0)
+        return state.SkipWithError(err.c_str());
+    state.PauseTiming();
+    src.reset();
+    state.ResumeTiming();
+  }
+  const double it = static_cast<double>(state.iterations());
+  state.counters["MB/s"] = benchmark::Counter(static_cast<double>(stream.size()) * it / 1e6, benchmark::Counter::kIsRate);
+  state.counters["records/s"] = benchmark::Counter(static_cast<double>(count) * it, benchmark::Counter::kIsRate);
+  state.counters["Mpts/s"] = benchmark::Counter(static_cast<double>(points) * it / 1e6, benchmark::Counter::kIsRate);
+}
+
+// The pool at a profile rate (Hz, the argument) of 1,496-byte profiles on a high-speed device.
+void BM_Usb_PoolMemoryAtRate(benchmark::State& state) {
+  usbemu::Device dev;
+  dev.info.profile_rate_mhz = static_cast<std::uint32_t>(state.range(0)) * 1000u;
+  dev.plug();
+  dr::UsbSourceConfig c;
+  c.vid = dev.vid;
+  c.pid = dev.pid;
+  std::string err;
+  auto src = dr::UsbSource::open(c, &err);
+  if (!src) return state.SkipWithError(err.c_str());
+  for (auto _ : state) benchmark::DoNotOptimize(src->pool_bytes());
+  state.counters["pool_bytes"] = static_cast<double>(src->pool_bytes());
+  state.counters["transfers"] = src->transfers();
+  state.counters["transfer_bytes"] = static_cast<double>(src->transfer_bytes());
+}
+
+}  // namespace
+
+BENCHMARK(BM_Usb_EmulatedProfilerToRecords)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Usb_PoolMemoryAtRate)->Arg(100)->Arg(1000)->Arg(5000)->Arg(10000)->Iterations(1);
+BENCHMARK_MAIN();
