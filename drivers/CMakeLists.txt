@@ -11,7 +11,7 @@ target_compile_options(seamstream_cloudio PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 
 find_path(PCAP_INCLUDE_DIR pcap/pcap.h REQUIRED)
 find_library(PCAP_LIBRARY pcap REQUIRED)
-add_library(seamstream_net STATIC src/udp.cpp src/pcap_io.cpp src/frame_sink.cpp src/socketcan.cpp src/can_link.cpp src/v4l2_capture.cpp)
+add_library(seamstream_net STATIC src/udp.cpp src/pcap_io.cpp src/usbmon_io.cpp src/frame_sink.cpp src/socketcan.cpp src/can_link.cpp src/v4l2_capture.cpp)
 target_include_directories(seamstream_net PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${PCAP_INCLUDE_DIR})
 target_link_libraries(seamstream_net PUBLIC seamstream_core PRIVATE ${PCAP_LIBRARY})
 target_compile_options(seamstream_net PRIVATE ${SEAMSTREAM_HOST_WARNINGS})

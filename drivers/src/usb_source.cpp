@@ -247,6 +247,7 @@ void UsbSource::on_transfer(libusb_transfer* t) {
         ++s->failed_in_row_;
       } else {
         s->failed_in_row_ = 0;
+        if (s->tap_ != nullptr) s->tap_(s->tap_ctx_, t->buffer, static_cast<std::size_t>(t->actual_length), 0);
         s->deframer_.push(t->buffer, static_cast<std::size_t>(t->actual_length));
       }
       break;

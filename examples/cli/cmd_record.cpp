@@ -10,6 +10,8 @@
 
 #include "camera_common.hpp"
 #include "seamstream/drivers/pgm_io.hpp"
+#include "seamstream/drivers/usb_source.hpp"
+#include "seamstream/drivers/usbmon_io.hpp"
 #include "net_common.hpp"
 
 namespace cli {
@@ -85,8 +87,59 @@ int record_camera(const RecordOptions& o, const std::string& spec) {
   return end.empty() ? 0 : 1;
 }
 
+// A USB profiler's bulk IN transfers, as they came, into pcapng with the usbmon link type.
+int record_usb(const RecordOptions& o, const std::string& spec) {
+  std::string err;
+  auto src = dr::UsbSource::open(usb_config(spec), &err);
+  if (!src) die(err, 1);
+  auto w = dr::UsbmonWriter::create(o.out, &err);
+  if (!w) die(err, 1);
+  struct Tap {
+    dr::UsbmonWriter* w;
+    const dr::UsbDeviceInfo* info;
+    std::uint64_t id = 1;
+  } tap{w.get(), &src->info()};
+  src->set_tap([](void* c, const std::uint8_t* d, std::size_t n, int status) {
+    auto* t = static_cast<Tap*>(c);
+    dr::UsbmonEvent e;
+    timespec rt{};
+    clock_gettime(CLOCK_REALTIME, &rt);
+    e.ts_ns = static_cast<std::uint64_t>(rt.tv_sec) * 1000000000ull + static_cast<std::uint64_t>(rt.tv_nsec);
+    e.urb_id = t->id++;
+    e.endpoint = t->info->endpoint;
+    e.device = t->info->address;
+    e.bus = t->info->bus;
+    e.status = status;
+    e.data = d;
+    e.len = n;
+    (void)t->w->write(e);
+  }, &tap);
+  catch_signals();
+  std::fprintf(stderr, "seamstream: receiving on usb:%s, recording to %s\n", spec.c_str(), o.out.c_str());
+  const std::uint64_t t0 = mono_ns();
+  std::uint64_t last = t0, records = 0;
+  std::string end;
+  while (!g_stop) {
+    const int got = src->poll(20, [](void* c, const pr::usb::RecordHeader&, const std::uint8_t*, std::size_t) {
+      ++*static_cast<std::uint64_t*>(c);
+    }, &records, &end);
+    if (got < 0) break;
+    const std::uint64_t now = mono_ns();
+    if (got > 0) last = now;
+    if (o.count > 0 && records >= o.count) break;
+    if (o.listen.seconds > 0 && static_cast<double>(now - t0) >= o.listen.seconds * 1e9) break;
+    if (o.listen.idle_ms > 0 && static_cast<double>(now - last) >= o.listen.idle_ms * 1e6) break;
+  }
+  if (!w->close(&err)) die(err + " (the file ends at the last transfer written)", 1);
+  if (!end.empty()) std::fprintf(stderr, "seamstream: warning: usb: %s\n", end.c_str());
+  std::fprintf(stderr, "seamstream: recorded %llu transfers (%llu records) to %s\n", static_cast<unsigned long long>(w->events()),
+               static_cast<unsigned long long>(records), o.out.c_str());
+  return end.empty() ? 0 : 1;
+}
+
 int record(const RecordOptions& o) {
   if (o.listen.source.rfind("v4l2:", 0) == 0) return record_camera(o, o.listen.source.substr(5));
+  if (o.listen.source.rfind("usb:", 0) == 0) return record_usb(o, o.listen.source.substr(4));
   const std::string spec = strip(o.listen.source, "udp://");
   if (spec.empty()) die("record needs --source udp://ADDR:PORT");
   const dr::UdpReceiverConfig rc = receiver_config(o.listen, spec);
@@ -147,7 +200,7 @@ int record(const RecordOptions& o) {
 Command add_record(CLI::App& app) {
   auto o = std::make_shared<RecordOptions>();
   CLI::App* c = app.add_subcommand("record", "record datagrams into a classic pcap file, or camera frames into a directory");
-  add_listen_options(c, &o->listen, "udp://ADDR:PORT to listen on, or v4l2:DEVICE[?calib=FILE&...] (the run options)");
+  add_listen_options(c, &o->listen, "udp://ADDR:PORT to listen on, usb:VID:PID[,serial=S] (to pcapng, usbmon), or v4l2:DEVICE[?calib=FILE&...] (the run options)");
   c->add_option("--out", o->out, "the pcap file (udp), or the directory of frames (v4l2)")->required();
   c->add_option("--count", o->count, "stop after N datagrams or frames; 0: no limit")->check(zero_or_within(1, 1e15, true))
       ->capture_default_str();

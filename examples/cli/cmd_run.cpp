@@ -9,6 +9,7 @@
 
 #include "camera_common.hpp"
 #include "seamstream/drivers/usb_source.hpp"
+#include "seamstream/drivers/usbmon_io.hpp"
 #include "seamstream/drivers/v4l2_capture.hpp"
 #include "seamstream/optics/laser_line.hpp"
 
@@ -301,6 +302,53 @@ nlohmann::json camera_json(const dr::FrameProfiler& fp, std::uint64_t frames, co
           {"triangulation_failed", fp.triangulation_failed()}, {"frames_refused", fp.frames_refused()}, {"calibration", calib}};
 }
 
+// A USB packet dump (record --source usb:, or tcpdump -i usbmonN): the bulk IN transfers' bytes
+// through the deframer and the same ingest as a live USB profiler, paced at --speed.
+nlohmann::json replay_usbcap(const RunOptions& o, const std::string& file, Reassembly& r, Pipeline& pl) {
+  pr::Reassembler* re = pr::Reassembler::create(
+      r.cfg, ss::align_up(r.mem.data(), 16), r.mem.size() - 16,
+      [](void* c, const ss::Scanline& l) { static_cast<Pipeline*>(c)->push(l); }, &pl);
+  pr::Ingest ingest(re, r.scanner);
+  struct Ctx {
+    pr::Ingest* ingest;
+    Pipeline* pl;
+    double speed;
+    std::uint64_t first = 0, t0 = 0, now = 0;
+  } ctx{&ingest, &pl, o.speed, 0, mono_ns()};
+  pr::usb::Deframer deframer([](void* c, const pr::usb::RecordHeader&, const std::uint8_t* d, std::size_t n) {
+    auto* x = static_cast<Ctx*>(c);
+    x->ingest->datagram(0, 0, d, n, x->now);
+    x->ingest->tick(x->now);
+  }, &ctx);
+  struct Both {
+    Ctx* ctx;
+    pr::usb::Deframer* d;
+  } both{&ctx, &deframer};
+  dr::UsbmonReadStats st;
+  std::string err;
+  if (!dr::read_usbmon(file, [](void* c, const dr::UsbmonEvent& e) {
+        auto* b = static_cast<Both*>(c);
+        if (g_stop) return;
+        if (b->ctx->first == 0) b->ctx->first = e.ts_ns;
+        if (b->ctx->speed > 0)
+          wait_until(b->ctx->t0 + static_cast<std::uint64_t>(static_cast<double>(e.ts_ns - b->ctx->first) / b->ctx->speed));
+        b->ctx->now = e.ts_ns;
+        b->d->push(e.data, e.len);
+      }, &both, &st, &err))
+    die(err, 1);
+  if (pl.failed) die(pl.err, 1);
+  ingest.flush();
+  const auto& ds = deframer.stats();
+  if (ds.records_lost + ds.resyncs != 0)
+    std::fprintf(stderr, "seamstream: warning: usbcap: %llu records lost, %llu resynchronisations in the capture\n",
+                 static_cast<unsigned long long>(ds.records_lost), static_cast<unsigned long long>(ds.resyncs));
+  nlohmann::json extra = driver_json(ingest.stats(), ingest.reassembly());
+  extra["usbcap"] = {{"frames", st.frames}, {"bulk_in", st.bulk_in}, {"other", st.other}, {"short_frames", st.short_frames},
+                     {"records", ds.records}, {"resyncs", ds.resyncs}, {"crc_errors", ds.crc_errors},
+                     {"records_lost", ds.records_lost}, {"bytes_skipped", ds.bytes_skipped}};
+  return extra;
+}
+
 // Camera frames (PGM) of a line-laser profiler, in name order, one scanline a frame
 // (drivers::FrameProfiler), the travel from the calibration (drivers::FrameTravel).
 nlohmann::json replay_frames(const std::string& spec, Pipeline& pl) {
@@ -485,23 +533,6 @@ nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reasse
   return extra;
 }
 
-// "VID:PID[,serial=S]" in hex.
-dr::UsbSourceConfig usb_config(const std::string& spec) {
-  dr::UsbSourceConfig c;
-  const auto comma = spec.find(',');
-  const std::string ids = spec.substr(0, comma), rest = comma == std::string::npos ? "" : spec.substr(comma + 1);
-  unsigned vid = 0, pid = 0;
-  char tail = 0;
-  if (std::sscanf(ids.c_str(), "%x:%x%c", &vid, &pid, &tail) != 2 || vid > 0xFFFF || pid > 0xFFFF)
-    die("--source usb:" + spec + ": give the device as usb:VID:PID in hex (usb:1209:5353), optionally ,serial=S");
-  if (!rest.empty()) {
-    if (rest.rfind("serial=", 0) != 0) die("--source usb:" + spec + ": '" + rest + "' is not serial=S");
-    c.serial = rest.substr(7);
-  }
-  c.vid = static_cast<std::uint16_t>(vid);
-  c.pid = static_cast<std::uint16_t>(pid);
-  return c;
-}
 
 // A USB profiler (docs/usb_protocol.md): records' datagrams into the same ingest as UDP's.
 nlohmann::json receive_usb(const RunOptions& o, const std::string& spec, Reassembly& r, Pipeline& pl) {
@@ -641,11 +672,12 @@ int run(const RunOptions& o) {
   catch_signals();
   nlohmann::json extra;
   if (src.rfind("pcap:", 0) == 0) extra = replay_pcap(o, src.substr(5), r, pl);
+  else if (src.rfind("usbcap:", 0) == 0) extra = replay_usbcap(o, src.substr(7), r, pl);
   else if (src.rfind("udp://", 0) == 0) extra = receive_live(o, src.substr(6), r, pl);
   else if (src.rfind("usb:", 0) == 0) extra = receive_usb(o, src.substr(4), r, pl);
   else if (src.rfind("frames:", 0) == 0) extra = replay_frames(src.substr(7), pl);
   else if (src.rfind("v4l2:", 0) == 0) extra = capture_v4l2(o, src.substr(5), pl);
-  else die("--source: '" + src + "' is not udp://ADDR:PORT, usb:VID:PID, pcap:FILE, frames:DIR, v4l2:DEVICE or file:CLOUD");
+  else die("--source: '" + src + "' is not udp://ADDR:PORT, usb:VID:PID, pcap:FILE, usbcap:FILE, frames:DIR, v4l2:DEVICE or file:CLOUD");
   {
     const auto t0 = Clock::now();
     (void)pl.stage->flush();
@@ -666,7 +698,7 @@ Command add_run(CLI::App& app) {
   auto o = std::make_shared<RunOptions>();
   CLI::App* c = app.add_subcommand("run", "live (udp://), replayed (pcap:) or file (file:) input through the pipeline");
   add_listen_options(c, &o->listen,
-                     "udp://ADDR:PORT, usb:VID:PID[,serial=S] (a USB profiler), pcap:FILE, frames:DIR[?calib=FILE] (camera frames), "
+                     "udp://ADDR:PORT, usb:VID:PID[,serial=S] (a USB profiler), pcap:FILE, usbcap:FILE (a USB dump), frames:DIR[?calib=FILE] (camera frames), "
                      "v4l2:/dev/videoN?calib=FILE[&format=GREY] (a camera) or file:CLOUD");
   add_stage_options(c, &o->stage);
   c->add_option("--out", o->out, "the reduced cloud (.ply or .pcd)");

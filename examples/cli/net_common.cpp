@@ -109,4 +109,22 @@ std::string strip(const std::string& s, const char* prefix) {
   return s.compare(0, n, prefix) == 0 ? s.substr(n) : std::string();
 }
 
+// "VID:PID[,serial=S]" in hex.
+dr::UsbSourceConfig usb_config(const std::string& spec) {
+  dr::UsbSourceConfig c;
+  const auto comma = spec.find(',');
+  const std::string ids = spec.substr(0, comma), rest = comma == std::string::npos ? "" : spec.substr(comma + 1);
+  unsigned vid = 0, pid = 0;
+  char tail = 0;
+  if (std::sscanf(ids.c_str(), "%x:%x%c", &vid, &pid, &tail) != 2 || vid > 0xFFFF || pid > 0xFFFF)
+    die("--source usb:" + spec + ": give the device as usb:VID:PID in hex (usb:1209:5353), optionally ,serial=S");
+  if (!rest.empty()) {
+    if (rest.rfind("serial=", 0) != 0) die("--source usb:" + spec + ": '" + rest + "' is not serial=S");
+    c.serial = rest.substr(7);
+  }
+  c.vid = static_cast<std::uint16_t>(vid);
+  c.pid = static_cast<std::uint16_t>(pid);
+  return c;
+}
+
 }  // namespace cli

@@ -23,6 +23,7 @@
 #include "seamstream/drivers/pcap_io.hpp"
 #include "seamstream/drivers/scanline_ring.hpp"
 #include "seamstream/drivers/udp.hpp"
+#include "seamstream/drivers/usb_source.hpp"
 #include "seamstream/host/harness.hpp"
 #include "seamstream/proto/ingest.hpp"
 #include "seamstream/proto/link.hpp"
@@ -87,5 +88,8 @@ dr::UdpReceiverConfig receiver_config(const ListenOptions& o, const std::string&
 bool can_spec(const std::string& s, std::string* iface, seamstream::proto::isotp::Config* c);
 /// s without prefix, or "" when it does not start with it.
 std::string strip(const std::string& s, const char* prefix);
+
+/// "VID:PID[,serial=S]" (hex) of --source usb:; dies naming the form.
+dr::UsbSourceConfig usb_config(const std::string& spec);
 
 }  // namespace cli

@@ -1082,6 +1082,33 @@ TEST(Cli, AUsbProfilerGivesTheUdpPathsCloud) {
   ASSERT_EQ(run("run --source pcap:" + pcap + " --speed 0 --out " + b).code, 0);
   EXPECT_GT(slurp(a).size(), 100000u);
   EXPECT_EQ(slurp(a), slurp(b));
+  // The packet dump: record the transfers into pcapng (usbmon), Wireshark reads it, and it replays
+  // through the same deframer and ingest to the same file again.
+  const std::string cap = (tmpdir() / "usb.pcapng").string(), c = (tmpdir() / "usb_c.ply").string();
+  r = run("record --source usb:1209:5353 --out " + cap + " --idle-ms 400", env);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("(1694 records)"), std::string::npos) << r.err;
+  if (std::system("command -v tshark >/dev/null 2>&1") == 0) {
+    const std::string fields = (tmpdir() / "usb_tshark.txt").string();
+    ASSERT_EQ(std::system(("tshark -r " + cap + " -T fields -e usb.transfer_type -e usb.endpoint_address -e usb.urb_type > " + fields +
+                           " 2>/dev/null").c_str()), 0);
+    std::istringstream t(slurp(fields));
+    std::string line;
+    int bulk_in = 0, lines = 0;
+    while (std::getline(t, line)) {
+      ++lines;
+      bulk_in += line == "0x03\t0x81\t'C'";
+    }
+    EXPECT_GT(lines, 100);
+    EXPECT_EQ(bulk_in, lines) << slurp(fields).substr(0, 200);  // every frame a completed bulk IN transfer of endpoint 0x81
+  }
+  r = run("run --source usbcap:" + cap + " --stats --out " + c);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(field_in(r.out, "usbcap", "records"), 1694);
+  EXPECT_EQ(slurp(c), slurp(a));
+  r = run("run --source usbcap:" + pcap);  // an Ethernet capture is not a USB one
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("is not usbmon"), std::string::npos) << r.err;
   r = run("run --source usb:12345:1 --idle-ms 100");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("usb:VID:PID in hex"), std::string::npos) << r.err;

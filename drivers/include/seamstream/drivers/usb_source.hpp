@@ -63,6 +63,9 @@ struct UsbStats {
   proto::usb::DeframerStats stream;   ///< resynchronisations, CRC errors, lost records, skipped bytes
 };
 
+/// Every transfer that brought bytes, as it came (for the packet dump: record --source usb:).
+using UsbTapFn = void (*)(void* ctx, const std::uint8_t* data, std::size_t len, int status);
+
 /// A record's payload handed on (valid during the call), with the record's counts.
 using UsbRecordFn = void (*)(void* ctx, const proto::usb::RecordHeader& h, const std::uint8_t* payload, std::size_t len);
 
@@ -79,6 +82,10 @@ class UsbSource {
   /// -1: the stream ended (*err says why).
   int poll(int timeout_ms, UsbRecordFn fn, void* ctx, std::string* err);
 
+  void set_tap(UsbTapFn fn, void* ctx) {
+    tap_ = fn;
+    tap_ctx_ = ctx;
+  }
   const UsbDeviceInfo& info() const { return info_; }
   /// Waiting for the device to come back: why the last attempt to attach failed ("" when attached).
   const std::string& waiting() const { return ended_; }
@@ -109,6 +116,8 @@ class UsbSource {
   std::uint64_t next_look_ns_ = 0, got_ = 0;
   UsbStats st_{};
   proto::usb::Deframer deframer_{&UsbSource::on_record, this};
+  UsbTapFn tap_ = nullptr;
+  void* tap_ctx_ = nullptr;
   UsbRecordFn fn_ = nullptr;
   void* fn_ctx_ = nullptr;
   std::string ended_;  // why the last attach attempt failed
