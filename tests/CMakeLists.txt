@@ -24,7 +24,8 @@ add_executable(seamstream_tests
   drivers/auth_test.cpp
   drivers/v4l2_test.cpp
   drivers/pgm_test.cpp
-  drivers/usb_real_test.cpp)
+  drivers/usb_real_test.cpp
+  drivers/usbmon_test.cpp)
 target_include_directories(seamstream_tests PRIVATE lib)
 target_link_libraries(seamstream_tests PRIVATE seamstream_host seamstream_cloudio seamstream_net seamstream_usb seamstream_auth GTest::gtest_main)
 target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"

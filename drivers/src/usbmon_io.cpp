@@ -139,6 +139,7 @@ bool read_usbmon(const std::string& path, UsbmonFn fn, void* ctx, UsbmonReadStat
     const std::size_t len_cap = le::u32(d + 36);
     ev.data = d + hdr;
     ev.len = std::min<std::size_t>(len_cap, ph->caplen - hdr);  // never past what the file holds
+    if (len_cap > ph->caplen - hdr) ++st->claimed_more;
     if (ev.type == 'C' && ev.xfer_type == 3 && (ev.endpoint & 0x80) && ev.len != 0) {
       ++st->bulk_in;
       fn(ctx, ev);

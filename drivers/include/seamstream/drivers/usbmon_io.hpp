@@ -48,6 +48,7 @@ class UsbmonWriter {
 
 struct UsbmonReadStats {
   std::uint64_t frames = 0, bulk_in = 0, other = 0, short_frames = 0;
+  std::uint64_t claimed_more = 0;  ///< a header claiming more data than the frame carries (what is there is used)
 };
 
 /// Reads FILE (pcap or pcapng, link type 220 or 189) and hands every completed bulk IN transfer with
