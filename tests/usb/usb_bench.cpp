@@ -3,6 +3,7 @@
 // the host side costs, not a bus figure), and the transfer pool's memory for a profile rate.
 //   build/bin/seamstream_usb_bench
 #include <benchmark/benchmark.h>
+#include <time.h>
 
 #include "seamstream/host/sim_wire.hpp"
 #include "usb_emu.hpp"
@@ -37,6 +38,12 @@ void BM_Usb_EmulatedProfilerToRecords(benchmark::State& state) {
   std::uint64_t points = 0;
   const auto stream = records(100.0f, &count, &points);
   std::uint64_t got = 0;
+  double cpu_ns = 0;
+  const auto thread_cpu = [] {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) * 1e9 + static_cast<double>(t.tv_nsec);
+  };
   for (auto _ : state) {
     state.PauseTiming();
     usbemu::Device dev;
@@ -50,10 +57,12 @@ void BM_Usb_EmulatedProfilerToRecords(benchmark::State& state) {
     if (!src) return state.SkipWithError(err.c_str());
     got = 0;
     state.ResumeTiming();
+    const double c0 = thread_cpu();
     while (got < count)
       if (src->poll(10, [](void* n, const pr::usb::RecordHeader&, const std::uint8_t*, std::size_t) { ++*static_cast<std::uint64_t*>(n); },
                     &got, &err) < 0)
         return state.SkipWithError(err.c_str());
+    cpu_ns += thread_cpu() - c0;
     state.PauseTiming();
     src.reset();
     state.ResumeTiming();
@@ -62,6 +71,9 @@ void BM_Usb_EmulatedProfilerToRecords(benchmark::State& state) {
   state.counters["MB/s"] = benchmark::Counter(static_cast<double>(stream.size()) * it / 1e6, benchmark::Counter::kIsRate);
   state.counters["records/s"] = benchmark::Counter(static_cast<double>(count) * it, benchmark::Counter::kIsRate);
   state.counters["Mpts/s"] = benchmark::Counter(static_cast<double>(points) * it / 1e6, benchmark::Counter::kIsRate);
+  // The polling thread's CPU a million points: libusb, the deframer, and libusb's loop spinning on
+  // the emulator's always-ready descriptor while it has nothing to reap (an upper bound).
+  state.counters["cpu_ms_per_Mpt"] = cpu_ns / 1e6 / (static_cast<double>(points) * it / 1e6);
 }
 
 // The pool at a profile rate (Hz, the argument) of 1,496-byte profiles on a high-speed device.

@@ -38,7 +38,7 @@ struct Device {
   // Seen by the test (under mu).
   std::mutex mu;
   std::size_t at = 0;
-  int bulk_reaps = 0, clear_halts = 0, discards = 0;
+  int bulk_reaps = 0, clear_halts = 0, discards = 0, disconnect_claims = 0;
   bool started = false, stopped = false, gone = false;
   std::uint32_t rate_set = 0;
 
@@ -204,8 +204,10 @@ struct Device {
         return TRUE;
       }
       case USBDEVFS_CLEAR_HALT: ++dev->clear_halts; [[fallthrough]];
-      case USBDEVFS_CLAIMINTERFACE:
       case USBDEVFS_DISCONNECT_CLAIM:  // claim, detaching a kernel driver (libusb's auto-detach)
+        if (req == USBDEVFS_DISCONNECT_CLAIM) ++dev->disconnect_claims;
+        [[fallthrough]];
+      case USBDEVFS_CLAIMINTERFACE:
       case USBDEVFS_RELEASEINTERFACE:
       case USBDEVFS_RESET:
       case USBDEVFS_RESETEP: umockdev_ioctl_client_complete(c, 0, 0); return TRUE;

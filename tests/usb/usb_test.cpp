@@ -104,6 +104,7 @@ TEST(Usb, TheProfilesArriveThroughTheTransferPool) {
   EXPECT_EQ(st.bytes, scan().records.size());
   EXPECT_EQ(st.stream.resyncs + st.stream.crc_errors + st.stream.records_lost, 0u);
   EXPECT_TRUE(dev.started);
+  EXPECT_EQ(dev.disconnect_claims, 1);  // claimed with a bound kernel driver detached first (auto-detach)
   src.reset();  // every transfer in flight is cancelled and reaped before anything is freed
   EXPECT_TRUE(dev.stopped);
   EXPECT_TRUE(dev.flying.empty());
