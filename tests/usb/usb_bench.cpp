@@ -5,7 +5,6 @@
 #include <benchmark/benchmark.h>
 #include <time.h>
 
-#include "seamstream/host/sim_wire.hpp"
 #include "usb_emu.hpp"
 
 namespace dr = seamstream::drivers;
@@ -13,30 +12,12 @@ namespace pr = seamstream::proto;
 
 namespace {
 
-std::vector<std::uint8_t> records(float length_mm, std::size_t* count, std::uint64_t* points) {
-  seamstream::SimConfig sc;
-  sc.length_mm = length_mm;
-  pr::ProfileHeader h;
-  h.encoding = pr::Encoding::kXyzMicrometre;
-  const seamstream::SimWire w = seamstream::sim_datagrams(sc, h, pr::kMaxDatagram);
-  std::vector<std::uint8_t> s, rec(pr::usb::kMaxRecord);
-  std::uint32_t k = 0;
-  *points = 0;
-  for (const seamstream::SimDatagram& d : w.dgs) {
-    pr::usb::RecordHeader rh;
-    rh.sequence = k++;
-    const std::size_t n = pr::usb::encode_record(rh, w.bytes.data() + d.off, d.len, rec.data(), rec.size());
-    s.insert(s.end(), rec.begin(), rec.begin() + static_cast<std::ptrdiff_t>(n));
-    *points += (d.len - 52) / 12;  // the XYZ encoding's points: header 48 + CRC 4, 12 bytes a point
-  }
-  *count = w.dgs.size();
-  return s;
-}
-
 void BM_Usb_EmulatedProfilerToRecords(benchmark::State& state) {
-  std::size_t count = 0;
+  seamstream::SimWire wire;
+  const auto stream = usbemu::sim_records(100.0f, &wire);
+  const std::size_t count = wire.dgs.size();
   std::uint64_t points = 0;
-  const auto stream = records(100.0f, &count, &points);
+  for (const seamstream::SimDatagram& d : wire.dgs) points += (d.len - 52) / 12;  // XYZ: header 48 + CRC 4, 12 bytes a point
   std::uint64_t got = 0;
   double cpu_ns = 0;
   const auto thread_cpu = [] {
@@ -49,11 +30,8 @@ void BM_Usb_EmulatedProfilerToRecords(benchmark::State& state) {
     usbemu::Device dev;
     dev.stream = stream;
     dev.plug();
-    dr::UsbSourceConfig c;
-    c.vid = dev.vid;
-    c.pid = dev.pid;
     std::string err;
-    auto src = dr::UsbSource::open(c, &err);
+    auto src = usbemu::open_source(dev, &err);
     if (!src) return state.SkipWithError(err.c_str());
     got = 0;
     state.ResumeTiming();
@@ -81,11 +59,8 @@ void BM_Usb_PoolMemoryAtRate(benchmark::State& state) {
   usbemu::Device dev;
   dev.info.profile_rate_mhz = static_cast<std::uint32_t>(state.range(0)) * 1000u;
   dev.plug();
-  dr::UsbSourceConfig c;
-  c.vid = dev.vid;
-  c.pid = dev.pid;
   std::string err;
-  auto src = dr::UsbSource::open(c, &err);
+  auto src = usbemu::open_source(dev, &err);
   if (!src) return state.SkipWithError(err.c_str());
   for (auto _ : state) benchmark::DoNotOptimize(src->pool_bytes());
   state.counters["pool_bytes"] = static_cast<double>(src->pool_bytes());

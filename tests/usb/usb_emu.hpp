@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "seamstream/drivers/usb_source.hpp"
+#include "seamstream/host/sim_wire.hpp"
 
 namespace usbemu {
 
@@ -270,5 +271,35 @@ struct Device {
     return TRUE;
   }
 };
+
+/// The simulator's scan of length_mm as SSPF datagrams (XYZ encoding) and those as the device's
+/// record stream (record k: sequence and trigger k, encoder the travel in 5 um counts).
+inline std::vector<std::uint8_t> sim_records(float length_mm, seamstream::SimWire* wire_out = nullptr) {
+  seamstream::SimConfig sc;
+  sc.length_mm = length_mm;
+  seamstream::proto::ProfileHeader h;
+  h.encoding = seamstream::proto::Encoding::kXyzMicrometre;
+  seamstream::SimWire w = seamstream::sim_datagrams(sc, h, seamstream::proto::kMaxDatagram);
+  std::vector<std::uint8_t> s, rec(seamstream::proto::usb::kMaxRecord);
+  std::uint32_t k = 0;
+  for (const seamstream::SimDatagram& d : w.dgs) {
+    seamstream::proto::usb::RecordHeader rh;
+    rh.sequence = rh.trigger = k++;
+    rh.encoder = static_cast<std::int32_t>(d.travel_um / 5);
+    const std::size_t n = seamstream::proto::usb::encode_record(rh, w.bytes.data() + d.off, d.len, rec.data(), rec.size());
+    s.insert(s.end(), rec.begin(), rec.begin() + static_cast<std::ptrdiff_t>(n));
+  }
+  if (wire_out != nullptr) *wire_out = std::move(w);
+  return s;
+}
+
+/// A source on the device with the test's defaults (its VID:PID; short transfer timeouts).
+inline std::unique_ptr<seamstream::drivers::UsbSource> open_source(const Device& d, std::string* err, std::uint32_t timeout_ms = 1000) {
+  seamstream::drivers::UsbSourceConfig c;
+  c.vid = d.vid;
+  c.pid = d.pid;
+  c.timeout_ms = timeout_ms;
+  return seamstream::drivers::UsbSource::open(c, err);
+}
 
 }  // namespace usbemu

@@ -12,7 +12,6 @@
 #include <string>
 
 #include "seamstream/drivers/pcap_io.hpp"
-#include "seamstream/host/sim_wire.hpp"
 #include "usb_emu.hpp"
 
 namespace {
@@ -22,33 +21,23 @@ std::unique_ptr<usbemu::Device> g_dev;
 __attribute__((constructor)) void plug_emulated_profiler() {
   const char* mm = std::getenv("SEAMSTREAM_USB_EMU_SIM_MM");
   if (mm == nullptr) return;
-  seamstream::SimConfig sc;
-  sc.length_mm = static_cast<float>(std::atof(mm));
-  seamstream::proto::ProfileHeader h;
-  h.encoding = seamstream::proto::Encoding::kXyzMicrometre;
-  const seamstream::SimWire wire = seamstream::sim_datagrams(sc, h, seamstream::proto::kMaxDatagram);
+  seamstream::SimWire wire;
   g_dev = std::make_unique<usbemu::Device>();
-  std::vector<std::uint8_t> rec(seamstream::proto::usb::kMaxRecord);
+  g_dev->stream = usbemu::sim_records(static_cast<float>(std::atof(mm)), &wire);
   std::unique_ptr<seamstream::drivers::PcapWriter> pcap;
   std::string err;
   if (const char* p = std::getenv("SEAMSTREAM_USB_EMU_PCAP")) pcap = seamstream::drivers::PcapWriter::create(p, &err);
-  std::uint32_t k = 0;
-  for (const seamstream::SimDatagram& d : wire.dgs) {
-    seamstream::proto::usb::RecordHeader rh;
-    rh.sequence = rh.trigger = k++;
-    const std::size_t n = seamstream::proto::usb::encode_record(rh, wire.bytes.data() + d.off, d.len, rec.data(), rec.size());
-    g_dev->stream.insert(g_dev->stream.end(), rec.begin(), rec.begin() + static_cast<std::ptrdiff_t>(n));
-    if (pcap) {
-      seamstream::drivers::Datagram dg;
-      dg.ts_ns = 1000000000ull + 1000000ull * k;  // 1 kHz
-      dg.src_ip = 0x7F000001;
-      dg.src_port = 47001;
-      dg.dst_ip = 0x7F000001;
-      dg.dst_port = 47000;
-      dg.data = wire.bytes.data() + d.off;
-      dg.len = d.len;
-      pcap->write(dg);
-    }
+  std::uint64_t k = 0;
+  for (const seamstream::SimDatagram& d : wire.dgs) {  // the same datagrams for the UDP path's replay
+    if (!pcap) break;
+    seamstream::drivers::Datagram dg;
+    dg.ts_ns = 1000000000ull + 1000000ull * ++k;  // 1 kHz
+    dg.src_ip = dg.dst_ip = 0x7F000001;
+    dg.src_port = 47001;
+    dg.dst_port = 47000;
+    dg.data = wire.bytes.data() + d.off;
+    dg.len = d.len;
+    pcap->write(dg);
   }
   if (pcap) pcap->close(&err);
   g_dev->chunk = 16384;

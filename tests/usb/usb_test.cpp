@@ -28,22 +28,7 @@ struct Scan {
 const Scan& scan() {
   static Scan s = [] {
     Scan r;
-    ss::SimConfig sc;
-    sc.length_mm = 30.0f;
-    pr::ProfileHeader h;
-    h.encoding = pr::Encoding::kXyzMicrometre;
-    r.wire = ss::sim_datagrams(sc, h, pr::kMaxDatagram);
-    std::vector<std::uint8_t> rec(pr::usb::kMaxRecord);
-    std::uint32_t k = 0;
-    for (const ss::SimDatagram& d : r.wire.dgs) {
-      pr::usb::RecordHeader rh;
-      rh.sequence = k;
-      rh.trigger = k;
-      rh.encoder = static_cast<std::int32_t>(d.travel_um / 5);
-      ++k;
-      const std::size_t n = pr::usb::encode_record(rh, r.wire.bytes.data() + d.off, d.len, rec.data(), rec.size());
-      r.records.insert(r.records.end(), rec.begin(), rec.begin() + static_cast<std::ptrdiff_t>(n));
-    }
+    r.records = usbemu::sim_records(30.0f, &r.wire);
     return r;
   }();
   return s;
