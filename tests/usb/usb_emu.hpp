@@ -146,7 +146,7 @@ struct Device {
       return false;
     }
     const std::size_t n = std::min(len, a.size());
-    std::memcpy(data, a.data(), n);
+    if (n != 0) std::memcpy(data, a.data(), n);
     u->actual_length = static_cast<int>(n);
     u->status = 0;
     return true;
