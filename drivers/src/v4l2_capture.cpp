@@ -128,21 +128,7 @@ std::unique_ptr<V4l2Capture> V4l2Capture::open(const V4l2Config& cfg, const V4l2
   const std::uint32_t bpp = (want == V4L2_PIX_FMT_GREY) ? 1u : 2u;  // YUYV: 2 bytes a pixel, luma first
   if (c->row_bytes_ < c->width_ * bpp) c->row_bytes_ = c->width_ * bpp;
   std::size_t image_bytes = std::max<std::size_t>(f.fmt.pix.sizeimage, std::size_t{c->row_bytes_} * c->height_);
-  if (cfg.roi.width != 0 || cfg.roi.height != 0) {
-    if (!c->crop(cfg.roi, err)) return nullptr;
-    if (c->setup_.crop == "device") {  // the format shrank with the crop
-      v4l2_format g{};
-      g.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-      if (k.ioctl(k.ctx, c->fd_, VIDIOC_G_FMT, &g) != 0) {
-        *err = dev + ": " + why("VIDIOC_G_FMT");
-        return nullptr;
-      }
-      c->width_ = g.fmt.pix.width;
-      c->height_ = g.fmt.pix.height;
-      c->row_bytes_ = std::max(g.fmt.pix.bytesperline, c->width_ * bpp);
-      image_bytes = std::max<std::size_t>(g.fmt.pix.sizeimage, std::size_t{c->row_bytes_} * c->height_);
-    }
-  }
+  if ((cfg.roi.width != 0 || cfg.roi.height != 0) && !c->crop(cfg.roi, &image_bytes, err)) return nullptr;
   if (cfg.fps > 0.0) c->frame_rate(cfg.fps);
   if (cfg.exposure >= 0) {
     v4l2_control manual{V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL};
@@ -157,7 +143,11 @@ std::unique_ptr<V4l2Capture> V4l2Capture::open(const V4l2Config& cfg, const V4l2
 
 // The device's crop rectangle where it has one (it may adjust it: the one it keeps is said), else
 // the region cut from every frame in software. A region outside the frame is an error.
-bool V4l2Capture::crop(const V4l2Roi& roi, std::string* err) {
+// The device's crop rectangle where it has one (it may adjust it: the one it keeps is said), else
+// the region cut from every frame in software. A device that scales its crop to the old frame size
+// (the format did not shrink to the rectangle) has its crop put back, and the region is cut in
+// software: pixel coordinates stay the sensor's. A region outside the frame is an error.
+bool V4l2Capture::crop(const V4l2Roi& roi, std::size_t* image_bytes, std::string* err) {
   const V4l2Calls& k = k_;
   if (roi.width == 0 || roi.height == 0 || roi.x + roi.width > width_ || roi.y + roi.height > height_ ||
       roi.x + roi.width < roi.x || roi.y + roi.height < roi.y) {
@@ -166,29 +156,52 @@ bool V4l2Capture::crop(const V4l2Roi& roi, std::string* err) {
            std::to_string(height_) + " frame";
     return false;
   }
+  const std::uint32_t bpp = (fourcc_ == V4L2_PIX_FMT_GREY) ? 1u : 2u;
   v4l2_selection sel{};
   sel.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   sel.target = V4L2_SEL_TGT_CROP;
   sel.r = v4l2_rect{static_cast<std::int32_t>(roi.x), static_cast<std::int32_t>(roi.y), roi.width, roi.height};
+  std::string why_not;
   if (k.ioctl(k.ctx, fd_, VIDIOC_S_SELECTION, &sel) == 0 && sel.r.left >= 0 && sel.r.top >= 0) {
-    setup_.crop = "device";
-    setup_.origin_x = static_cast<std::uint32_t>(sel.r.left);
-    setup_.origin_y = static_cast<std::uint32_t>(sel.r.top);
-    if (setup_.origin_x != roi.x || setup_.origin_y != roi.y || sel.r.width != roi.width || sel.r.height != roi.height)
-      setup_.notes.push_back("the device adjusted the crop to " + std::to_string(sel.r.left) + "," +
-                             std::to_string(sel.r.top) + "," + std::to_string(sel.r.width) + "," +
-                             std::to_string(sel.r.height));
-    return true;
+    v4l2_format g{};
+    g.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    if (k.ioctl(k.ctx, fd_, VIDIOC_G_FMT, &g) != 0) {
+      *err = dev_ + ": " + why("VIDIOC_G_FMT");
+      return false;
+    }
+    if (g.fmt.pix.width == sel.r.width && g.fmt.pix.height == sel.r.height) {  // the format shrank with the crop
+      setup_.crop = "device";
+      setup_.origin_x = static_cast<std::uint32_t>(sel.r.left);
+      setup_.origin_y = static_cast<std::uint32_t>(sel.r.top);
+      if (setup_.origin_x != roi.x || setup_.origin_y != roi.y || sel.r.width != roi.width || sel.r.height != roi.height)
+        setup_.notes.push_back("the device adjusted the crop to " + std::to_string(sel.r.left) + "," +
+                               std::to_string(sel.r.top) + "," + std::to_string(sel.r.width) + "," +
+                               std::to_string(sel.r.height));
+      width_ = g.fmt.pix.width;
+      height_ = g.fmt.pix.height;
+      row_bytes_ = std::max(g.fmt.pix.bytesperline, width_ * bpp);
+      *image_bytes = std::max<std::size_t>(g.fmt.pix.sizeimage, std::size_t{row_bytes_} * height_);
+      return true;
+    }
+    // It scales the crop to the frame: put its default crop back and cut the region ourselves.
+    v4l2_selection def{};
+    def.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    def.target = V4L2_SEL_TGT_CROP_DEFAULT;
+    if (k.ioctl(k.ctx, fd_, VIDIOC_G_SELECTION, &def) == 0) {
+      def.target = V4L2_SEL_TGT_CROP;
+      (void)k.ioctl(k.ctx, fd_, VIDIOC_S_SELECTION, &def);
+    }
+    why_not = "the device scales its crop to " + std::to_string(g.fmt.pix.width) + "x" + std::to_string(g.fmt.pix.height);
+  } else {
+    why_not = "the device cannot crop (VIDIOC_S_SELECTION: " + std::string(std::strerror(errno)) + ")";
   }
   setup_.crop = "software";
   setup_.origin_x = roi.x;
   setup_.origin_y = roi.y;
-  const std::uint32_t bpp = (fourcc_ == V4L2_PIX_FMT_GREY) ? 1u : 2u;
   sw_offset_ = std::size_t{roi.y} * row_bytes_ + std::size_t{roi.x} * bpp;
   width_ = roi.width;
   height_ = roi.height;
-  setup_.notes.push_back("the device cannot crop (VIDIOC_S_SELECTION: " + std::string(std::strerror(errno)) +
-                         "): the region is cut from each frame in software");
+  setup_.notes.push_back(why_not + ": the region is cut from each frame in software");
   return true;
 }
 

@@ -33,7 +33,7 @@ struct Camera {
   std::vector<std::vector<std::uint8_t>> frames;  // 8-bit grey frames, width x height
   std::vector<Fault> faults;                      // by DQBUF count; missing: kNone
   // What the camera offers beyond the basics.
-  bool can_crop = false, has_frame_interval = false, takes_userptr = false;
+  bool can_crop = false, scales_crop = false, has_frame_interval = false, takes_userptr = false;
   bool has_exposure = false, has_gain = false;
   v4l2_rect crop{0, 0, 0, 0};  // width 0: none (the whole sensor)
   v4l2_fract interval{1, 30};
@@ -56,8 +56,10 @@ struct Camera {
     if (memfd >= 0) ::close(memfd);
   }
   std::uint32_t bpp() const { return fourcc == V4L2_PIX_FMT_GREY ? 1u : 2u; }
-  std::uint32_t out_w() const { return crop.width ? crop.width : width; }
-  std::uint32_t out_h() const { return crop.width ? crop.height : height; }
+  // A camera that scales its crop to the sensor's size keeps the format (scales_crop): frames of a
+  // scaled crop are not emulated, only that the format does not shrink.
+  std::uint32_t out_w() const { return crop.width && !scales_crop ? crop.width : width; }
+  std::uint32_t out_h() const { return crop.width && !scales_crop ? crop.height : height; }
 
   int ioctl(unsigned long req, void* arg) {
     if (unplugged) return fail(ENODEV);
@@ -92,6 +94,12 @@ struct Camera {
         f->fmt.pix.height = out_h();
         f->fmt.pix.bytesperline = out_w() * bpp();
         f->fmt.pix.sizeimage = out_w() * out_h() * bpp();
+        return 0;
+      }
+      case VIDIOC_G_SELECTION: {
+        auto* sel = static_cast<v4l2_selection*>(arg);
+        if (!can_crop) return fail(ENOTTY);
+        sel->r = sel->target == V4L2_SEL_TGT_CROP ? crop : v4l2_rect{0, 0, width, height};
         return 0;
       }
       case VIDIOC_S_SELECTION: {

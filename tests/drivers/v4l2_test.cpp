@@ -207,9 +207,13 @@ TEST(V4l2, ARegionOfInterestGivesTheSensorsOwnPointsCroppedByTheCameraOrInSoftwa
     const seamstream::Scanline& l = full.profile(op::Image{f.data(), kW, kH, kW, 1, 1}, 0, 0, 0.5 * static_cast<double>(want.size()), 255);
     want.emplace_back(l.points, l.points + l.count);
   }
-  for (const bool device : {true, false}) {
+  // A camera that crops; one that crops but scales the crop back to its frame size (put back, cut in
+  // software); one that cannot crop.
+  for (const int mode : {0, 1, 2}) {
+    const bool device = mode == 0;
     emu::Camera cam = camera_of(frames);
-    cam.can_crop = device;
+    cam.can_crop = mode != 2;
+    cam.scales_crop = mode == 1;
     dr::V4l2Config vc;
     vc.device = cam.path;
     vc.roi = dr::V4l2Roi{21, 10, 100, 60};  // an odd left edge: the camera's crop aligns it to 20
@@ -220,7 +224,13 @@ TEST(V4l2, ARegionOfInterestGivesTheSensorsOwnPointsCroppedByTheCameraOrInSoftwa
     EXPECT_EQ(su.crop, device ? "device" : "software");
     EXPECT_EQ(su.origin_x, device ? 20u : 21u);
     EXPECT_EQ(su.origin_y, 10u);
-    EXPECT_TRUE(has_note(su, device ? "adjusted the crop to 20,10,100,60" : "cut from each frame in software"));
+    EXPECT_TRUE(has_note(su, mode == 0   ? "adjusted the crop to 20,10,100,60"
+                             : mode == 1 ? "scales its crop to 160x100: the region is cut from each frame in software"
+                                         : "cannot crop"))
+        << (su.notes.empty() ? std::string() : su.notes.back());
+    if (mode == 1) {
+      EXPECT_EQ(cam.crop.width, kW);  // its default crop put back
+    }
     EXPECT_EQ(cap->width(), 100u);
     EXPECT_EQ(cap->height(), 60u);
     dr::FrameProfiler fp(calibration(), cap->width());

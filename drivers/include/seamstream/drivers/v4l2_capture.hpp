@@ -98,7 +98,7 @@ class V4l2Capture {
  private:
   V4l2Capture() = default;
   bool restart(std::string* err);
-  bool crop(const V4l2Roi& roi, std::string* err);
+  bool crop(const V4l2Roi& roi, std::size_t* image_bytes, std::string* err);
   void frame_rate(double fps);
   bool control(std::uint32_t id, const char* name, std::int32_t value, std::string* err);
   bool buffers(std::uint32_t count, bool userptr, std::size_t image_bytes, std::string* err);
