@@ -87,6 +87,7 @@ target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_V4L2_SHIM="$<T
 
 # USB profilers: the real libusb against an emulated device (umockdev, in process: libumockdev-preload
 # linked in as libusb's own tests do). A binary of its own, as the preload redirects /dev and /sys.
+option(SEAMSTREAM_USB_TESTS "The USB tests against an emulated device (needs umockdev)" ON)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(UMOCKDEV IMPORTED_TARGET umockdev-1.0)
 pkg_check_modules(TEST_LIBUSB IMPORTED_TARGET libusb-1.0)
@@ -110,6 +111,7 @@ if(UMOCKDEV_FOUND)
   target_link_libraries(seamstream_usb_shim PRIVATE PkgConfig::UMOCKDEV PkgConfig::TEST_LIBUSB pcap)
   add_dependencies(seamstream_cli_test seamstream_usb_shim)
   target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_USB_SHIM="$<TARGET_FILE:seamstream_usb_shim>")
-else()
-  message(WARNING "umockdev-1.0 not found (apt-get install libumockdev-dev umockdev): the USB tests are not built")
+elseif(SEAMSTREAM_USB_TESTS)
+  message(FATAL_ERROR "umockdev-1.0 not found: bash scripts/setup.sh installs it (libumockdev-dev umockdev), "
+                      "or configure with -DSEAMSTREAM_USB_TESTS=OFF to build without the USB tests")
 endif()
