@@ -103,6 +103,73 @@ std::unique_ptr<UsbSource> UsbSource::open(const UsbSourceConfig& cfg, std::stri
   return s;
 }
 
+// One candidate device: matched, opened, claimed, described and started, or *why says what stopped it
+// (its handle let go again).
+void UsbSource::try_device(libusb_device* dev, std::string* why_out) {
+  std::string& why = *why_out;
+  libusb_device_descriptor dd{};
+  if (libusb_get_device_descriptor(dev, &dd) != 0 || dd.idVendor != cfg_.vid || dd.idProduct != cfg_.pid) return;
+  int iface = 0;
+  std::uint8_t ep = 0;
+  std::uint16_t mps = 0;
+  if (!find_endpoint(dev, &iface, &ep, &mps) || mps == 0) {
+    why = "no bulk IN endpoint on a vendor-specific (0xFF) interface: not a seamstream profiler";
+    return;
+  }
+  libusb_device_handle* h = nullptr;
+  const int oe = libusb_open(dev, &h);
+  if (oe != 0) {
+    why = "cannot open it: " + usb_error(oe) + (oe == LIBUSB_ERROR_ACCESS ? " (a udev rule giving access?)" : "");
+    return;
+  }
+  const std::string serial = string_of(h, dd.iSerialNumber);
+  if (!cfg_.serial.empty() && serial != cfg_.serial) {
+    libusb_close(h);
+    why = "no device with serial " + cfg_.serial;
+    return;
+  }
+  (void)libusb_set_auto_detach_kernel_driver(h, 1);
+  const int ce = libusb_claim_interface(h, iface);
+  if (ce != 0) {
+    libusb_close(h);
+    why = "cannot claim interface " + std::to_string(iface) + ": " + usb_error(ce);
+    return;
+  }
+  std::uint8_t raw[64];
+  const int got = libusb_control_transfer(h, kVendorIn, kUsbGetInfo, 0, 0, raw, sizeof raw, 1000);
+  UsbDeviceInfo inf;
+  if (got < 0 || !parse_usb_info(raw, static_cast<std::size_t>(got), &inf)) {
+    libusb_release_interface(h, iface);
+    libusb_close(h);
+    why = got < 0 ? "GET_INFO failed: " + usb_error(got) : "its GET_INFO answer is not a seamstream description (" +
+                                                              std::to_string(got) + " bytes)";
+    return;
+  }
+  inf.vid = dd.idVendor;
+  inf.pid = dd.idProduct;
+  inf.serial = serial;
+  inf.product = string_of(h, dd.iProduct);
+  inf.bus = libusb_get_bus_number(dev);
+  inf.address = libusb_get_device_address(dev);
+  inf.max_packet = mps;
+  inf.endpoint = ep;
+  if (cfg_.profile_rate_mhz != 0) {
+    const int re = libusb_control_transfer(h, kVendorOut, kUsbSetRate, static_cast<std::uint16_t>(cfg_.profile_rate_mhz & 0xFFFF),
+                                           static_cast<std::uint16_t>(cfg_.profile_rate_mhz >> 16), nullptr, 0, 1000);
+    if (re == 0) inf.profile_rate_mhz = cfg_.profile_rate_mhz;
+  }
+  const int se = libusb_control_transfer(h, kVendorOut, kUsbStart, 0, 0, nullptr, 0, 1000);
+  if (se < 0) {
+    libusb_release_interface(h, iface);
+    libusb_close(h);
+    why = "START failed: " + usb_error(se);
+    return;
+  }
+  info_ = inf;
+  iface_ = iface;
+  dh_ = h;
+}
+
 bool UsbSource::attach(std::string* err) {
   const std::string name = hex4(cfg_.vid) + ":" + hex4(cfg_.pid) + (cfg_.serial.empty() ? "" : ",serial=" + cfg_.serial);
   libusb_device** list = nullptr;
@@ -112,69 +179,7 @@ bool UsbSource::attach(std::string* err) {
     return false;
   }
   std::string why = "no such device (is it connected? seamstream usb-list shows what is)";
-  for (ssize_t i = 0; i < n && dh_ == nullptr; ++i) {
-    libusb_device_descriptor dd{};
-    if (libusb_get_device_descriptor(list[i], &dd) != 0 || dd.idVendor != cfg_.vid || dd.idProduct != cfg_.pid) continue;
-    int iface = 0;
-    std::uint8_t ep = 0;
-    std::uint16_t mps = 0;
-    if (!find_endpoint(list[i], &iface, &ep, &mps) || mps == 0) {
-      why = "no bulk IN endpoint on a vendor-specific (0xFF) interface: not a seamstream profiler";
-      continue;
-    }
-    libusb_device_handle* h = nullptr;
-    const int oe = libusb_open(list[i], &h);
-    if (oe != 0) {
-      why = "cannot open it: " + usb_error(oe) + (oe == LIBUSB_ERROR_ACCESS ? " (a udev rule giving access?)" : "");
-      continue;
-    }
-    const std::string serial = string_of(h, dd.iSerialNumber);
-    if (!cfg_.serial.empty() && serial != cfg_.serial) {
-      libusb_close(h);
-      why = "no device with serial " + cfg_.serial;
-      continue;
-    }
-    (void)libusb_set_auto_detach_kernel_driver(h, 1);
-    const int ce = libusb_claim_interface(h, iface);
-    if (ce != 0) {
-      libusb_close(h);
-      why = "cannot claim interface " + std::to_string(iface) + ": " + usb_error(ce);
-      continue;
-    }
-    std::uint8_t raw[64];
-    const int got = libusb_control_transfer(h, kVendorIn, kUsbGetInfo, 0, 0, raw, sizeof raw, 1000);
-    UsbDeviceInfo inf;
-    if (got < 0 || !parse_usb_info(raw, static_cast<std::size_t>(got), &inf)) {
-      libusb_release_interface(h, iface);
-      libusb_close(h);
-      why = got < 0 ? "GET_INFO failed: " + usb_error(got) : "its GET_INFO answer is not a seamstream description (" +
-                                                                std::to_string(got) + " bytes)";
-      continue;
-    }
-    inf.vid = dd.idVendor;
-    inf.pid = dd.idProduct;
-    inf.serial = serial;
-    inf.product = string_of(h, dd.iProduct);
-    inf.bus = libusb_get_bus_number(list[i]);
-    inf.address = libusb_get_device_address(list[i]);
-    inf.max_packet = mps;
-    inf.endpoint = ep;
-    if (cfg_.profile_rate_mhz != 0) {
-      const int re = libusb_control_transfer(h, kVendorOut, kUsbSetRate, static_cast<std::uint16_t>(cfg_.profile_rate_mhz & 0xFFFF),
-                                             static_cast<std::uint16_t>(cfg_.profile_rate_mhz >> 16), nullptr, 0, 1000);
-      if (re == 0) inf.profile_rate_mhz = cfg_.profile_rate_mhz;
-    }
-    const int se = libusb_control_transfer(h, kVendorOut, kUsbStart, 0, 0, nullptr, 0, 1000);
-    if (se < 0) {
-      libusb_release_interface(h, iface);
-      libusb_close(h);
-      why = "START failed: " + usb_error(se);
-      continue;
-    }
-    info_ = inf;
-    iface_ = iface;
-    dh_ = h;
-  }
+  for (ssize_t i = 0; i < n && dh_ == nullptr; ++i) try_device(list[i], &why);
   libusb_free_device_list(list, 1);
   if (dh_ == nullptr) {
     *err = "usb:" + name + ": " + why;
@@ -198,6 +203,7 @@ bool UsbSource::attach(std::string* err) {
       }
       pool_.push_back(t);
     }
+    stalled_.reserve(pool_.size());  // no allocation in the stream, even when every transfer stalls
   }
   gone_ = false;
   failed_in_row_ = 0;
@@ -296,10 +302,9 @@ int UsbSource::poll(int timeout_ms, UsbRecordFn fn, void* ctx, std::string* err)
   (void)libusb_handle_events_timeout_completed(ctx_, &tv, nullptr);
   if (!stalled_.empty() && !gone_) {
     (void)libusb_clear_halt(dh_, info_.endpoint);
-    std::vector<libusb_transfer*> again;
-    again.swap(stalled_);
-    for (libusb_transfer* t : again)
+    for (libusb_transfer* t : stalled_)  // submitting calls no callback: stalled_ stays as it is meanwhile
       if (submit(t)) ++st_.resubmits;
+    stalled_.clear();
   }
   if (gone_) {
     detach();

@@ -128,17 +128,11 @@ int receive(const ReceiveOptions& o) {
   }
   catch_signals();
   std::fprintf(stderr, "seamstream: receiving on %s\n", o.listen.source.c_str());
-  const double seconds = o.listen.seconds, idle_ms = o.listen.idle_ms;
-  const std::uint64_t t0 = mono_ns();
-  std::uint64_t last = t0;  // the idle time counts from the start: a receiver never waits forever
-  while (!g_stop && !ctx.failed) {
+  listen_loop(o.listen, [&] {
     const int got = is_can ? can_rx->poll(20) : rx->poll(20, &Ctx::on_datagram, &ctx, &err);
     if (got < 0) die(err, 1);
-    const std::uint64_t now = mono_ns();
-    if (got > 0) last = now;
-    if (seconds > 0 && static_cast<double>(now - t0) >= seconds * 1e9) break;
-    if (idle_ms > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;
-  }
+    return got;
+  }, [&] { return ctx.failed; });
   return finish(o, ctx, key.get(), rx.get());
 }
 }  // namespace

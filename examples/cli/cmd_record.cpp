@@ -58,11 +58,9 @@ int record_camera(const RecordOptions& o, const std::string& spec) {
     bool failed = false;
     std::vector<std::uint8_t> px;
   } ctx{&o, &index, cam->max_value(), 0, false, {}};
-  const std::uint64_t t0 = mono_ns();
-  std::uint64_t last = t0;
   std::string end;
-  while (!g_stop && !ctx.failed) {
-    const int got = cam->next(100, [](void* c, const seamstream::optics::Image& img, std::uint32_t seq, std::uint64_t ts) {
+  listen_loop(o.listen, [&] {
+    return cam->next(100, [](void* c, const seamstream::optics::Image& img, std::uint32_t seq, std::uint64_t ts) {
       auto* x = static_cast<Ctx*>(c);
       char name[32];
       std::snprintf(name, sizeof name, "frame_%08llu.pgm", static_cast<unsigned long long>(x->n));
@@ -70,13 +68,7 @@ int record_camera(const RecordOptions& o, const std::string& spec) {
       *x->index << name << "," << seq << "," << ts << "\n";
       ++x->n;
     }, &ctx, &end);
-    if (got < 0) break;
-    const std::uint64_t now = mono_ns();
-    if (got > 0) last = now;
-    if (o.count > 0 && ctx.n >= o.count) break;
-    if (o.listen.seconds > 0 && static_cast<double>(now - t0) >= o.listen.seconds * 1e9) break;
-    if (o.listen.idle_ms > 0 && static_cast<double>(now - last) >= o.listen.idle_ms * 1e6) break;
-  }
+  }, [&] { return ctx.failed || (o.count > 0 && ctx.n >= o.count); });
   index.close();
   if (ctx.failed || !index) die(o.out + ": a write failed after " + std::to_string(ctx.n) + " frames", 1);
   const auto& vs = cam->stats();
@@ -116,20 +108,13 @@ int record_usb(const RecordOptions& o, const std::string& spec) {
   }, &tap);
   catch_signals();
   std::fprintf(stderr, "seamstream: receiving on usb:%s, recording to %s\n", spec.c_str(), o.out.c_str());
-  const std::uint64_t t0 = mono_ns();
-  std::uint64_t last = t0, records = 0;
+  std::uint64_t records = 0;
   std::string end;
-  while (!g_stop) {
-    const int got = src->poll(20, [](void* c, const pr::usb::RecordHeader&, const std::uint8_t*, std::size_t) {
+  listen_loop(o.listen, [&] {
+    return src->poll(20, [](void* c, const pr::usb::RecordHeader&, const std::uint8_t*, std::size_t) {
       ++*static_cast<std::uint64_t*>(c);
     }, &records, &end);
-    if (got < 0) break;
-    const std::uint64_t now = mono_ns();
-    if (got > 0) last = now;
-    if (o.count > 0 && records >= o.count) break;
-    if (o.listen.seconds > 0 && static_cast<double>(now - t0) >= o.listen.seconds * 1e9) break;
-    if (o.listen.idle_ms > 0 && static_cast<double>(now - last) >= o.listen.idle_ms * 1e6) break;
-  }
+  }, [&] { return o.count > 0 && records >= o.count; });
   if (!w->close(&err)) die(err + " (the file ends at the last transfer written)", 1);
   if (!end.empty()) std::fprintf(stderr, "seamstream: warning: usb: %s\n", end.c_str());
   std::fprintf(stderr, "seamstream: recorded %llu transfers (%llu records) to %s\n", static_cast<unsigned long long>(w->events()),
@@ -149,7 +134,6 @@ int record(const RecordOptions& o) {
   auto w = dr::PcapWriter::create(o.out, &err);
   if (!w) die(err, 1);
   catch_signals();
-  const double seconds = o.listen.seconds, idle_ms = o.listen.idle_ms;
   const std::uint64_t count = o.count;
   struct Ctx {
     dr::PcapWriter* w;
@@ -159,11 +143,9 @@ int record(const RecordOptions& o) {
   } ctx{w.get(), rc.bind};
   ctx.local.port = rx->local_port();
   if (ctx.local.ip == 0) ctx.local.ip = 0x7F000001;  // an unspecified bind address is recorded as loopback
-  const std::uint64_t t0 = mono_ns();
-  std::uint64_t last = t0;
   std::fprintf(stderr, "seamstream: receiving on udp://%s, recording to %s (receive buffer %d bytes)\n", dr::endpoint_string(ctx.local).c_str(),
                o.out.c_str(), rx->stats().rcvbuf_granted);
-  while (!g_stop && !ctx.failed) {
+  listen_loop(o.listen, [&] {
     const int got = rx->poll(50, [](void* c, std::uint32_t ip, std::uint16_t port, const std::uint8_t* d, std::size_t len,
                                     std::uint64_t rx_ns) {
       auto* x = static_cast<Ctx*>(c);
@@ -182,12 +164,8 @@ int record(const RecordOptions& o) {
       ++x->n;
     }, &ctx, &err);
     if (got < 0) die(err, 1);
-    const std::uint64_t now = mono_ns();
-    if (got > 0) last = now;
-    if (count > 0 && ctx.n >= count) break;
-    if (seconds > 0 && static_cast<double>(now - t0) >= seconds * 1e9) break;
-    if (idle_ms > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;  // counted from the start
-  }
+    return got;
+  }, [&] { return ctx.failed || (count > 0 && ctx.n >= count); });
   if (!w->close(&err))
     die(err + " (" + std::to_string(ctx.n) + " datagrams were written before; the file ends there or earlier)", 1);
   std::fprintf(stderr, "seamstream: recorded %llu datagrams (%llu truncated, %llu dropped by the kernel)\n",

@@ -413,20 +413,13 @@ nlohmann::json capture_v4l2(const RunOptions& o, const std::string& spec, Pipeli
     std::uint32_t max;
     dr::FrameTravel travel;
   } ctx{&fp, &pl, cam->max_value(), dr::FrameTravel(cal)};
-  const std::uint64_t t0 = mono_ns();
-  std::uint64_t last = t0;
   std::string end;
-  while (!g_stop) {
-    const int got = cam->next(100, [](void* c, const ss::optics::Image& img, std::uint32_t seq, std::uint64_t ts) {
+  listen_loop(o.listen, [&] {
+    return cam->next(100, [](void* c, const ss::optics::Image& img, std::uint32_t seq, std::uint64_t ts) {
       auto* x = static_cast<Ctx*>(c);
       x->pl->push(x->fp->profile(img, seq, ts, x->travel.at(seq, ts), x->max));
     }, &ctx, &end);
-    if (got < 0) break;
-    const std::uint64_t now = mono_ns();
-    if (got > 0) last = now;
-    if (o.listen.seconds > 0 && static_cast<double>(now - t0) >= o.listen.seconds * 1e9) break;
-    if (o.listen.idle_ms > 0 && static_cast<double>(now - last) >= o.listen.idle_ms * 1e6) break;
-  }
+  });
   const auto& vs = cam->stats();
   if (!end.empty()) std::fprintf(stderr, "seamstream: warning: v4l2:%s: %s\n", cs.path.c_str(), end.c_str());
   if (vs.dropped + vs.error_flagged != 0)
@@ -468,24 +461,17 @@ nlohmann::json receive_threaded(const RunOptions& o, Reassembly& r, Pipeline& pl
       },
       &rxc);
   pr::Ingest ingest(re, r.scanner);
-  const double seconds = o.listen.seconds, idle_ms = o.listen.idle_ms;
   std::atomic<bool> rx_done{false};
   std::string end;
   std::thread rx_thread([&] {
     const std::uint64_t cpu0 = thread_cpu_ns();
-    const std::uint64_t t0 = mono_ns();
-    std::uint64_t last = t0;
-    while (!g_stop) {
+    listen_loop(o.listen, [&] {
       const int got = poll(ingest, &end);
-      if (got < 0) break;
-      const std::uint64_t now = mono_ns();
       timespec rt{};
       clock_gettime(CLOCK_REALTIME, &rt);
       ingest.tick(static_cast<std::uint64_t>(rt.tv_sec) * 1000000000ull + static_cast<std::uint64_t>(rt.tv_nsec));
-      if (got > 0) last = now;
-      if (seconds > 0 && static_cast<double>(now - t0) >= seconds * 1e9) break;
-      if (idle_ms > 0 && static_cast<double>(now - last) >= idle_ms * 1e6) break;  // counted from the start
-    }
+      return got;
+    });
     ingest.flush();
     *rx_cpu_ns = thread_cpu_ns() - cpu0;
     rx_done = true;

@@ -82,6 +82,27 @@ struct ListenOptions {
   std::uint32_t rcvbuf = 32 << 20;
 };
 void add_listen_options(CLI::App* app, ListenOptions* o, const char* source_help);
+
+/// The listeners' loop: poll() until it returns < 0 (the source ended), Ctrl-C, done(), --seconds, or
+/// --idle-ms without data (counted from the start: a listener never waits forever). poll(): > 0 data
+/// came, 0 none yet.
+template <class Poll, class Done>
+void listen_loop(const ListenOptions& l, Poll poll, Done done) {
+  const std::uint64_t t0 = mono_ns();
+  std::uint64_t last = t0;
+  while (!g_stop && !done()) {
+    const int got = poll();
+    if (got < 0) return;
+    const std::uint64_t now = mono_ns();
+    if (got > 0) last = now;
+    if (l.seconds > 0 && static_cast<double>(now - t0) >= l.seconds * 1e9) return;
+    if (l.idle_ms > 0 && static_cast<double>(now - last) >= l.idle_ms * 1e6) return;
+  }
+}
+template <class Poll>
+void listen_loop(const ListenOptions& l, Poll poll) {
+  listen_loop(l, poll, [] { return false; });
+}
 /// udp://ADDR:PORT (spec without the scheme) and --rcvbuf.
 dr::UdpReceiverConfig receiver_config(const ListenOptions& o, const std::string& spec);
 /// "can:IFACE[,fd]" -> interface and ISO-TP config (proto::isotp::link_config: 0x6A0/0x6A1, FD 0x6A2/0x6A3).

@@ -238,6 +238,12 @@ struct Camera {
     return 0;
   }
 
+  // What poll says of the device: POLLERR once unplugged, POLLIN while a queued buffer can be filled.
+  short revents() const {
+    if (unplugged) return POLLERR;
+    return streaming && !queued.empty() && next_frame < frames.size() ? POLLIN : 0;
+  }
+
   static int fail(int e) {
     errno = e;
     return -1;
@@ -262,15 +268,8 @@ struct Camera {
               return ::munmap(a, l);
             },
             [](void* c, pollfd* f, nfds_t, int) {
-              auto* x = static_cast<Camera*>(c);
-              f->revents = 0;
-              if (x->unplugged) {
-                f->revents = POLLERR;
-                return 1;
-              }
-              const bool ready = x->streaming && !x->queued.empty() && x->next_frame < x->frames.size();
-              if (ready) f->revents = POLLIN;
-              return ready ? 1 : 0;
+              f->revents = static_cast<Camera*>(c)->revents();
+              return f->revents != 0 ? 1 : 0;
             },
             this};
   }

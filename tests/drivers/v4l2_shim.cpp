@@ -164,10 +164,8 @@ void* mmap64(void* addr, size_t len, int prot, int flags, int fd, off_t off) { r
 int poll(pollfd* fds, nfds_t n, int timeout) {
   State& s = st();
   if (n == 1 && s.cam && fds[0].fd == s.fd) {
-    emu::Camera& c = *s.cam;
-    fds[0].revents = 0;
-    if (c.unplugged) return fds[0].revents = POLLERR, 1;
-    if (c.streaming && !c.queued.empty() && c.next_frame < c.frames.size()) return fds[0].revents = POLLIN, 1;
+    fds[0].revents = s.cam->revents();
+    if (fds[0].revents != 0) return 1;
     // Nothing more to serve: wait as the kernel would, a little at a time.
     std::this_thread::sleep_for(std::chrono::milliseconds(std::min(timeout < 0 ? 10 : timeout, 10)));
     return 0;

@@ -21,6 +21,7 @@
 #include "seamstream/proto/usb_stream.hpp"
 
 struct libusb_context;
+struct libusb_device;
 struct libusb_device_handle;
 struct libusb_transfer;
 
@@ -97,6 +98,7 @@ class UsbSource {
  private:
   UsbSource() = default;
   bool attach(std::string* err);  // open, claim, describe, start, submit the pool
+  void try_device(libusb_device* dev, std::string* why);
   void detach();                  // cancel, reap, release, close (the pool stays allocated)
   bool submit(libusb_transfer* t);
   static void on_transfer(libusb_transfer* t);
