@@ -1,5 +1,6 @@
 #include "seamstream/host/sim.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <initializer_list>
 #include <limits>
@@ -39,17 +40,19 @@ ProfileSim::ProfileSim(const SimConfig& cfg) noexcept : cfg_(cfg), rng_(cfg.seed
   if (cfg_.sensors > 2) cfg_.sensors = 2;
   if (!(cfg_.travel_step_mm > 0.0f)) cfg_.travel_step_mm = 0.25f;
   steps_ = static_cast<std::size_t>(std::floor(cfg_.length_mm / cfg_.travel_step_mm)) + 1;
-  const float half_tw = 0.5f * cfg_.web_thickness_mm;
-  const float leg = cfg_.weld_leg_mm;
-  const float h = cfg_.weld_convexity_mm;
-  if (h > 0.0f) {
-    const float c = leg * std::sqrt(2.0f);
-    arc_r_ = (c * c / 4.0f + h * h) / (2.0f * h);
-    const float my = half_tw + 0.5f * leg, mz = 0.5f * leg;
-    const float n = 1.0f / std::sqrt(2.0f);
-    arc_cy_ = my - n * (arc_r_ - h);
-    arc_cz_ = mz - n * (arc_r_ - h);
-    arc_lim_ = arc_r_ - h;
+  // Spatter: its own generator, so a scan without it is the same scan as before it existed.
+  if (cfg_.spatter_per_m > 0.0f) {
+    Rng r(cfg_.seed ^ 0x5BA77E5ull);
+    const double want = static_cast<double>(cfg_.spatter_per_m) * static_cast<double>(cfg_.length_mm) / 1000.0 * 2.0;
+    ndrops_ = static_cast<std::uint32_t>(std::min<double>(want, kMaxDroplets));
+    const float half_tw = 0.5f * cfg_.web_thickness_mm;
+    for (std::uint32_t i = 0; i < ndrops_; ++i) {
+      Droplet& d = drops_[i];
+      d.x = r.uniform() * cfg_.length_mm;
+      d.sgn = r.uniform() < 0.5f ? -1.0f : 1.0f;
+      d.y = half_tw + std::max(cfg_.weld_leg_mm, cfg_.tack_leg_mm) + 1.0f + 10.0f * r.uniform();
+      d.r = 0.3f + 0.5f * r.uniform();
+    }
   }
 }
 
@@ -58,19 +61,53 @@ void ProfileSim::reset() noexcept {
   rng_ = Rng(cfg_.seed);
 }
 
-bool ProfileSim::near_toe(float y, float z) const noexcept {
+bool ProfileSim::in_tack(float x) const noexcept {
+  if (!(cfg_.tack_every_mm > 0.0f)) return false;
+  const float phase = std::fmod(x, cfg_.tack_every_mm) - 0.5f * cfg_.tack_every_mm;
+  return std::fabs(phase) < 0.5f * cfg_.tack_length_mm;
+}
+
+// The bead at x: the weld's, or a tack's where it is larger. The arc is a circle through both toes
+// bulging h outward (h > 0) or inward (h < 0) at the chord's middle.
+ProfileSim::Bead ProfileSim::bead_at(float x) const noexcept {
+  Bead b;
+  b.leg = cfg_.weld_leg_mm;
+  b.h = cfg_.weld_convexity_mm;
+  if (in_tack(x) && cfg_.tack_leg_mm > b.leg) {
+    if (!(b.leg > 0.0f)) b.h = 0.0f;
+    b.leg = cfg_.tack_leg_mm;
+  }
+  if (!(b.leg > 0.0f)) return Bead{};
+  const float half_tw = 0.5f * cfg_.web_thickness_mm;
+  const float c = b.leg * std::sqrt(2.0f);
+  b.h = std::clamp(b.h, -0.4f * c, 0.4f * c);
+  const float a = std::fabs(b.h);
+  if (a > 0.0f) {
+    b.r = (c * c / 4.0f + a * a) / (2.0f * a);
+    const float my = half_tw + 0.5f * b.leg, mz = 0.5f * b.leg;
+    const float n = 1.0f / std::sqrt(2.0f);
+    const float off = b.h > 0.0f ? -(b.r - a) : (b.r - a);  // centre toward the root (convex) or away
+    b.cy = my + n * off;
+    b.cz = mz + n * off;
+    b.lim = b.r - a;
+  }
+  return b;
+}
+
+bool ProfileSim::near_toe(float y, float z, float leg) const noexcept {
   const float ay = std::fabs(y);
   const float half_tw = 0.5f * cfg_.web_thickness_mm;
-  const float m = cfg_.weld_zone_margin_mm, leg = cfg_.weld_leg_mm;
+  const float m = cfg_.weld_zone_margin_mm;
   if (std::fabs(z) < 1e-3f && ay < half_tw + leg + m && ay >= half_tw) return true;  // flange near toe
   if (std::fabs(ay - half_tw) < 1e-3f && z < leg + m && z >= 0.0f) return true;     // web near toe
   return false;
 }
 
-ProfileSim::Hit ProfileSim::cast(float sy, float sz, float dy, float dz) const noexcept {
+ProfileSim::Hit ProfileSim::cast(float sy, float sz, float dy, float dz, const Bead& bd, float x) const noexcept {
   Hit best{kInf, 0, 0, SimLabel::kNone};
   const float half_w = 0.5f * cfg_.flange_width_mm, half_tw = 0.5f * cfg_.web_thickness_mm;
-  const float tf = cfg_.flange_thickness_mm, hw = cfg_.web_height_mm, leg = cfg_.weld_leg_mm;
+  const float tf = cfg_.flange_thickness_mm, hw = cfg_.web_height_mm, leg = bd.leg;
+  const float gap = std::max(0.0f, cfg_.root_gap_mm);
   for (int side = 0; side < 2; ++side) {
     // Cast against the right half; the left half is the mirror image.
     const float my = side == 0 ? sy : -sy, mdy = side == 0 ? dy : -dy;
@@ -85,30 +122,71 @@ ProfileSim::Hit ProfileSim::cast(float sy, float sz, float dy, float dz) const n
     };
     consider(hit_segment(my, sz, mdy, dz, half_tw + leg, 0, half_w, 0), SimLabel::kFlange);
     consider(hit_segment(my, sz, mdy, dz, half_w, 0, half_w, -tf), SimLabel::kFlange);
-    consider(hit_segment(my, sz, mdy, dz, half_tw, leg, half_tw, hw), SimLabel::kWeb);
+    consider(hit_segment(my, sz, mdy, dz, half_tw, std::max(leg, gap), half_tw, hw), SimLabel::kWeb);
     consider(hit_segment(my, sz, mdy, dz, 0, hw, half_tw, hw), SimLabel::kWeb);
-    if (arc_r_ > 0.0f) {
-      // Ray against the bead circle; keep roots on the outer (convex) arc.
-      const float oy = my - arc_cy_, oz = sz - arc_cz_;
+    if (gap > 0.0f && !(leg > 0.0f)) {  // an open joint with a gap: the flange under the web, its bottom face
+      consider(hit_segment(my, sz, mdy, dz, 0, 0, half_tw, 0), SimLabel::kFlange);
+      consider(hit_segment(my, sz, mdy, dz, 0, gap, half_tw, gap), SimLabel::kWeb);
+    }
+    if (bd.r > 0.0f) {
+      // Ray against the bead circle; the first root on the bead's arc (the outer arc of a convex
+      // bead, the inner one of a concave bead).
+      const float oy = my - bd.cy, oz = sz - bd.cz;
       const float b = oy * mdy + oz * dz;
-      const float c = oy * oy + oz * oz - arc_r_ * arc_r_;
+      const float c = oy * oy + oz * oz - bd.r * bd.r;
       const float disc = b * b - c;
       if (disc >= 0.0f) {
         const float sq = std::sqrt(disc);
         for (float t : {-b - sq, -b + sq}) {
           if (t <= 0.0f) continue;
-          const float py = my + t * mdy - arc_cy_, pz = sz + t * dz - arc_cz_;
-          if ((py + pz) / std::sqrt(2.0f) >= arc_lim_) {
+          const float py = my + t * mdy - bd.cy, pz = sz + t * dz - bd.cz;
+          const float along = (py + pz) / std::sqrt(2.0f);
+          if (bd.h > 0.0f ? along >= bd.lim : along <= -bd.lim) {
             consider(t, SimLabel::kWeld);
             break;
           }
         }
       }
-    } else {
+    } else if (leg > 0.0f) {
       consider(hit_segment(my, sz, mdy, dz, half_tw, leg, half_tw + leg, 0), SimLabel::kWeld);
+    }
+    // Spatter droplets on this half's flange: spheres cut by the profile's plane.
+    const float want = side == 0 ? 1.0f : -1.0f;
+    for (std::uint32_t i = 0; i < ndrops_; ++i) {
+      const Droplet& d = drops_[i];
+      const float dx = x - d.x;
+      if (d.sgn != want || std::fabs(dx) >= d.r) continue;
+      const float rc2 = d.r * d.r - dx * dx;
+      const float oy = my - d.y, oz = sz;
+      const float b = oy * mdy + oz * dz;
+      const float disc = b * b - (oy * oy + oz * oz - rc2);
+      if (disc < 0.0f) continue;
+      const float t = -b - std::sqrt(disc);
+      if (t > 0.0f && sz + t * dz >= 0.0f) consider(t, SimLabel::kFlange);
     }
   }
   return best;
+}
+
+SimSeamTruth ProfileSim::seam_truth(float x, int side) const noexcept {
+  const Bead b = bead_at(x);
+  const float half_tw = 0.5f * cfg_.web_thickness_mm;
+  const float s = side < 0 ? -1.0f : 1.0f;
+  const float roll = cfg_.tilt_deg * kPi / 180.0f;
+  const float cr = std::cos(roll), sr = std::sin(roll);
+  auto pose = [&](float y, float z, float* out) {  // the plate's roll, then its warp (as next() does)
+    out[0] = cr * y - sr * z;
+    out[1] = sr * y + cr * z + cfg_.warp_mm * std::sin(kPi * x / cfg_.length_mm) * std::cos(kPi * y / cfg_.flange_width_mm);
+  };
+  SimSeamTruth t{};
+  pose(s * half_tw, 0.0f, t.root);
+  pose(s * (half_tw + b.leg), 0.0f, t.toe_flange);
+  pose(s * half_tw, b.leg, t.toe_web);
+  t.leg_mm = b.leg;
+  t.convexity_mm = b.leg > 0.0f ? b.h : 0.0f;
+  t.root_gap_mm = std::max(0.0f, cfg_.root_gap_mm);
+  t.tack = in_tack(x) && cfg_.tack_leg_mm > cfg_.weld_leg_mm;
+  return t;
 }
 
 bool ProfileSim::next(Point* buf, Scanline* out) noexcept {
@@ -130,16 +208,17 @@ bool ProfileSim::next(Point* buf, Scanline* out) noexcept {
   const float cr = std::cos(roll), sr = std::sin(roll);
   const std::uint32_t n = cfg_.points_per_profile;
   const float nan = std::numeric_limits<float>::quiet_NaN();
+  const Bead bead = bead_at(x);
   for (std::uint32_t i = 0; i < n; ++i) {
     const float a = centre - 0.5f * fan + fan * (static_cast<float>(i) + 0.5f) / static_cast<float>(n);
     const float dy = std::cos(a), dz = std::sin(a);
-    Hit h = cast(sy, sz, dy, dz);
+    Hit h = cast(sy, sz, dy, dz, bead, x);
     Point& p = buf[i];
     p.x_mm = x;
     p.intensity = 0.0f;
     SimLabel label = h.label;
     if (label == SimLabel::kFlange || label == SimLabel::kWeb) {
-      if (near_toe(h.y, h.z)) label = SimLabel::kWeld;
+      if (near_toe(h.y, h.z, bead.leg)) label = SimLabel::kWeld;
     }
     const bool dropped = rng_.uniform() < cfg_.dropout;
     const bool outlier = rng_.uniform() < cfg_.outlier;

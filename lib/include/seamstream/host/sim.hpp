@@ -31,7 +31,7 @@ struct SimConfig {
   float web_height_mm = 80.0f;
   float web_thickness_mm = 10.0f;
   float weld_leg_mm = 6.0f;            ///< fillet leg on both plates
-  float weld_convexity_mm = 1.0f;      ///< bead bulge over the 45-degree chord (0: flat fillet)
+  float weld_convexity_mm = 1.0f;      ///< bead bulge over the 45-degree chord (0: flat fillet, < 0: concave)
   float weld_zone_margin_mm = 1.0f;    ///< plate points this close to a weld toe are weld zone too
   float travel_step_mm = 0.25f;        ///< profile spacing along travel
   std::uint32_t points_per_profile = 800;  ///< per sensor
@@ -44,7 +44,24 @@ struct SimConfig {
   float outlier = 0.001f;              ///< probability of a spurious return
   float tilt_deg = 0.5f;               ///< plate roll about the travel axis
   float warp_mm = 0.4f;                ///< amplitude of a smooth plate warp
+  float root_gap_mm = 0.0f;            ///< the web stands this far above the flange (under the bead)
+  float tack_every_mm = 0.0f;          ///< tack welds this far apart along travel (0: none)
+  float tack_length_mm = 8.0f;         ///< length of a tack weld
+  float tack_leg_mm = 4.0f;            ///< a tack's leg: the bead there is the larger of it and weld_leg_mm
+  float spatter_per_m = 0.0f;          ///< weld spatter droplets on the flange per metre and side
   std::uint64_t seed = 7;
+};
+
+/// The true seam of one side at a travel position, in the scan's (y, z) after the plate's roll
+/// and warp: what seamstream seam is measured against.
+struct SimSeamTruth {
+  float root[2];        ///< the web face's line meets the flange's
+  float toe_flange[2];  ///< where the bead leaves the flange
+  float toe_web[2];     ///< where the bead leaves the web
+  float leg_mm;         ///< both legs (0: an open joint)
+  float convexity_mm;
+  float root_gap_mm;
+  bool tack;            ///< inside a tack weld
 };
 
 class ProfileSim {
@@ -61,20 +78,35 @@ class ProfileSim {
   /// Starts over with the same seed (the same scan again).
   void reset() noexcept;
 
+  /// The true seam at travel position x on side +1 (y > 0, the one sensor's side) or -1.
+  SimSeamTruth seam_truth(float x, int side) const noexcept;
+  const SimConfig& config() const noexcept { return cfg_; }
+
  private:
   struct Hit {
     float t, y, z;
     SimLabel label;
   };
-  Hit cast(float sy, float sz, float dy, float dz) const noexcept;
-  bool near_toe(float y, float z) const noexcept;
+  struct Bead {
+    float leg = 0, h = 0;                       // leg and convexity
+    float cy = 0, cz = 0, r = 0, lim = 0;       // the arc (h != 0): centre, radius, chord offset
+  };
+  struct Droplet {
+    float x, y, r;  // on the flange at |y| (the side's sign in sgn), radius r
+    float sgn;
+  };
+  static constexpr std::uint32_t kMaxDroplets = 256;
+  Bead bead_at(float x) const noexcept;
+  bool in_tack(float x) const noexcept;
+  Hit cast(float sy, float sz, float dy, float dz, const Bead& b, float x) const noexcept;
+  bool near_toe(float y, float z, float leg) const noexcept;
 
   SimConfig cfg_;
   std::size_t steps_ = 0;
   std::size_t line_ = 0;
   Rng rng_;
-  // Bead arcs: centre and radius, for the right bead; the left one is mirrored.
-  float arc_cy_ = 0, arc_cz_ = 0, arc_r_ = 0, arc_lim_ = 0;
+  Droplet drops_[kMaxDroplets];
+  std::uint32_t ndrops_ = 0;
 };
 
 }  // namespace seamstream

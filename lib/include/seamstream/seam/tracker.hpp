@@ -1,0 +1,144 @@
+// The seam along the scan: per-profile joints smoothed into seam vertices, one every step_mm of
+// travel and side.
+//
+// Each side keeps its newest joints in a ring (fixed capacity, laid out in the arena). Vertex k
+// stands at travel k * step_mm; it is emitted as soon as a joint arrives at or beyond
+// k * step_mm + window_mm / 2, so the latency is half a window of travel. Over the joints in its
+// window (quality at least min_quality) each coordinate is fitted by a line in travel, the
+// joints whose root lies farther than max(outlier_mm, 3 x 1.4826 x MAD) from the fit are dropped
+// (spatter, reflections, a tack's bump in the toes) and the line refitted: the vertex is the fit's
+// value at k * step_mm, the travel tangent its slope. The torch direction is the bisector of the
+// two plates' normals.
+//
+// Events (bits of SeamVertex::events): the first vertex of a side starts its seam; flush() ends
+// it; a vertex whose mean leg is tack_leg_mm over the seam's running leg is in a tack weld; an
+// open joint's root gap over gap_limit_mm is a gap; a side with no usable joint for lost_mm of
+// travel emits one vertex flagged lost (with no geometry) and starts again when joints return.
+//
+// Works whichever way the scan travels (the sign is taken from the first joints). Bounded work:
+// O(capacity) a vertex, O(1) a joint; no allocation.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "seamstream/core/arena.hpp"
+#include "seamstream/core/types.hpp"
+#include "seamstream/seam/joint.hpp"
+
+namespace seamstream::seam {
+
+struct TrackerConfig {
+  std::uint8_t travel_axis = 0;   ///< as JointConfig::travel_axis: where travel goes in a vertex's (x, y, z)
+  float step_mm = 1.0f;           ///< a vertex every step_mm of travel and side
+  float window_mm = 6.0f;         ///< joints within window_mm / 2 of a vertex smooth it
+  float min_quality = 0.3f;       ///< joints below this quality are not used
+  float outlier_mm = 0.25f;       ///< a root at most this far off the fit is never an outlier
+  float tack_leg_mm = 1.0f;       ///< a leg this much over the seam's running leg: a tack weld
+  float gap_limit_mm = 1.0f;      ///< an open joint's root gap over this: a gap event
+  float lost_mm = 5.0f;           ///< no usable joint over this much travel: tracking lost
+  std::uint32_t capacity = 128;   ///< joints held per side (the window's count at the densest spacing, and more)
+};
+
+/// Event bits of a seam vertex.
+enum SeamEvent : std::uint8_t {
+  kSeamStart = 1u << 0,
+  kSeamEnd = 1u << 1,
+  kSeamTack = 1u << 2,
+  kSeamGap = 1u << 3,
+  kSeamLost = 1u << 4,  ///< no geometry in this vertex: tracking was lost here
+};
+
+/// Names of the events set in `events`, joined by '+' into buf (at most n bytes, NUL-terminated).
+const char* seam_event_names(std::uint8_t events, char* buf, std::size_t n) noexcept;
+
+/// One seam vertex, in the scan's (x, y, z) millimetres.
+struct SeamVertex {
+  std::int8_t side = 0;             ///< as Joint::side
+  std::uint8_t events = 0;
+  std::uint16_t joints = 0;         ///< joints the vertex was fitted on (after outliers)
+  double travel_mm = 0;             ///< the vertex's travel position
+  std::uint64_t timestamp_ns = 0;   ///< the scanline nearest the vertex
+  float root[3] = {0, 0, 0};
+  float toe_flange[3] = {0, 0, 0};
+  float toe_web[3] = {0, 0, 0};
+  float dir[3] = {0, 0, 0};         ///< torch direction: the plates' normals' bisector, into the air
+  float tangent[3] = {0, 0, 0};     ///< travel tangent of the root line
+  float leg_flange_mm = 0, leg_web_mm = 0, convexity_mm = 0;
+  float root_gap_mm = 0;            ///< NaN under a bead
+  float quality = 0;                ///< mean quality of the joints used, times the share kept
+};
+
+struct TrackerStats {
+  std::uint64_t joints = 0;          ///< joints added
+  std::uint64_t joints_low_quality = 0;
+  std::uint64_t joints_outliers = 0;  ///< dropped by a vertex's robust fit
+  std::uint64_t joints_overwritten = 0;  ///< pushed out of a full ring before their vertices were due
+  std::uint64_t vertices = 0;        ///< with geometry
+  std::uint64_t lost = 0;            ///< lost-tracking vertices
+  std::uint64_t tacks = 0, gaps = 0;  ///< vertices with those events
+};
+
+class SeamTracker {
+ public:
+  using EmitFn = void (*)(void* ctx, const SeamVertex& v);
+
+  void layout(ArenaLayout& a, std::uint32_t capacity) noexcept;
+  /// kBadArgument when a value is out of range or capacity exceeds the laid-out one.
+  [[nodiscard]] Status configure(const TrackerConfig& c, EmitFn emit, void* ctx) noexcept;
+  /// A 4 x 4 row-major rigid transform applied to every vertex on output (the scanner-to-robot
+  /// hand-eye result); null: none.
+  void set_transform(const float* m16) noexcept;
+
+  /// One profile's joint; emits the vertices it completes. O(capacity) per vertex emitted.
+  void add(const Joint& j, std::uint64_t timestamp_ns) noexcept;
+  /// The rest of every side's vertices (the last one flagged end); the tracker starts afresh.
+  void flush() noexcept;
+
+  const TrackerStats& stats() const noexcept { return st_; }
+  const TrackerConfig& config() const noexcept { return cfg_; }
+
+ private:
+  struct Meas {
+    float t;  // travel, signed so it grows along the scan
+    std::uint64_t ts;
+    float root[2], toe_f[2], toe_w[2], nf[2], nw[2];
+    float leg_f, leg_w, conv, gap, quality;
+  };
+  struct Side {
+    Meas* ring = nullptr;
+    std::uint32_t head = 0, count = 0;  // oldest at head
+    std::int64_t next_k = 0;
+    bool have_k = false, started = false, lost = false;
+    float last_good = 0;   // travel of the newest usable joint
+    float leg_base = 0;    // running leg (outside tacks)
+    bool have_base = false;
+  };
+  void place(const Joint& j, std::uint64_t timestamp_ns) noexcept;
+  void release_held() noexcept;
+  void emit_due(Side& s, int side, float newest) noexcept;
+  bool vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noexcept;
+  void output(SeamVertex& v) noexcept;
+  float to_travel(float t) const noexcept { return sign_ < 0 ? -t : t; }
+
+  Side sides_[2];
+  std::uint32_t cap_ = 0;
+  TrackerConfig cfg_{};
+  EmitFn emit_ = nullptr;
+  void* ctx_ = nullptr;
+  float xf_[16] = {};
+  bool have_xf_ = false;
+  int sign_ = 0;             // +1 / -1 once the scan's direction is known
+  float first_t_ = 0;
+  bool have_first_ = false;
+  // Joints held until the direction is known (the first few).
+  static constexpr std::uint32_t kHold = 8;
+  Joint hold_[kHold];
+  std::uint64_t hold_ts_[kHold] = {};
+  std::uint32_t held_ = 0;
+  float* scratch_ = nullptr;  // residuals for the median (capacity)
+  std::uint8_t* use_ = nullptr;
+  TrackerStats st_{};
+};
+
+}  // namespace seamstream::seam

@@ -1,0 +1,445 @@
+#include "seamstream/seam/joint.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace seamstream::seam {
+
+namespace {
+constexpr std::uint32_t kScoreSample = 256;  // hypotheses are scored on at most this many points
+constexpr std::uint32_t kBins = 128;         // toe search: bins along a plate from the root
+constexpr std::uint32_t kChordBins = 16;     // occlusion: bins along the toe chord
+constexpr float kPi = 3.14159265358979f;
+constexpr float kToeFitMm = 0.4f;  // the bead's end continued from its last 0.4 mm (best of 0.4, 0.6, 1.0 over the bead shapes)
+
+inline float coord(const Point& p, unsigned a) { return a == 0 ? p.x_mm : (a == 1 ? p.y_mm : p.z_mm); }
+}  // namespace
+
+struct JointExtractor::Bin {
+  std::uint32_t bead, plate;
+  float bead_max, plate_min;
+};
+
+void JointExtractor::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
+  u_ = a.take<float>(max_points);
+  v_ = a.take<float>(max_points);
+  idx_ = a.take<std::uint32_t>(max_points);
+  bins_ = a.take<Bin>(kBins);
+  cap_ = max_points;
+}
+
+Status JointExtractor::configure(const JointConfig& c) noexcept {
+  const float up = std::sqrt(c.up_u * c.up_u + c.up_v * c.up_v);
+  if (c.travel_axis > 2 || !(up > 1e-6f) || !(c.band_mm > 0.0f && c.band_mm < 1e3f) ||
+      !(c.window_mm > 0.0f && c.window_mm < 1e4f) || !(c.max_leg_mm > 0.0f && c.max_leg_mm < 1e4f) ||
+      !(c.angle_gate_deg > 0.0f && c.angle_gate_deg <= 40.0f) || c.hypotheses == 0 || c.hypotheses > 4096 ||
+      c.min_plate_points < 3)
+    return Status::kBadArgument;
+  cfg_ = c;
+  cu_ = c.up_u / up;
+  cv_ = c.up_v / up;
+  tan_gate_ = std::tan(c.angle_gate_deg * kPi / 180.0f);
+  rng_ = Rng(c.seed);
+  return Status::kOk;
+}
+
+// Candidates (idx_[0, k)) within `band` of l, on every stride-th candidate.
+std::uint32_t JointExtractor::count(const Line& l, float band, std::uint32_t k, std::uint32_t stride) const noexcept {
+  std::uint32_t c = 0;
+  for (std::uint32_t i = 0; i < k; i += stride) c += std::fabs(dist(l, idx_[i])) < band ? 1u : 0u;
+  return c;
+}
+
+// The best line through two of the candidates idx_[0, k): horizontal (within the gate of the u
+// axis) or vertical; parallel to *par within 5 degrees when given. inliers = 0: none found.
+JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, const Line* par) noexcept {
+  Line best{0, 1, 0, 0};
+  if (k < cfg_.min_plate_points) return best;
+  const std::uint32_t stride = std::max<std::uint32_t>(1, k / kScoreSample);
+  std::uint32_t best_score = 0;
+  for (std::uint32_t h = 0, draws = 0; h < cfg_.hypotheses && draws < 4 * cfg_.hypotheses; ++draws) {
+    const std::uint32_t a = idx_[rng_.below(k)], b = idx_[rng_.below(k)];
+    const float du = u_[b] - u_[a], dv = v_[b] - v_[a];
+    const float len = std::sqrt(du * du + dv * dv);
+    if (!(len > 1.0f)) continue;
+    if (horizontal ? std::fabs(dv) > tan_gate_ * std::fabs(du) : std::fabs(du) > tan_gate_ * std::fabs(dv)) continue;
+    ++h;
+    Line l{-dv / len, du / len, 0, 0};
+    if (horizontal ? l.nv < 0 : l.nu < 0) {
+      l.nu = -l.nu;
+      l.nv = -l.nv;
+    }
+    if (par != nullptr && l.nu * par->nu + l.nv * par->nv < 0.9962f) continue;  // cos 5 degrees
+    l.d = l.nu * u_[a] + l.nv * v_[a];
+    const std::uint32_t s = count(l, cfg_.band_mm, k, stride);
+    if (s > best_score) {
+      best_score = s;
+      best = l;
+    }
+  }
+  if (best_score != 0) best.inliers = count(best, cfg_.band_mm, k, 1);
+  return best;
+}
+
+// Total least squares over the points within `band` of l whose coordinate along dir from root is
+// in [lo, hi] (no root: every inlier). Keeps the normal's orientation. False with fewer than 3.
+bool JointExtractor::refit(Line& l, float band, const float* root, const float* dir, float lo, float hi, float* rss,
+                           std::uint32_t* k) const noexcept {
+  double su = 0, sv = 0, suu = 0, svv = 0, suv = 0;
+  std::uint32_t n = 0;
+  for (std::uint32_t i = 0; i < m_; ++i) {
+    if (!(std::fabs(dist(l, i)) < band)) continue;
+    if (root != nullptr) {
+      const float t = (u_[i] - root[0]) * dir[0] + (v_[i] - root[1]) * dir[1];
+      if (t < lo || t > hi) continue;
+    }
+    const double u = u_[i], v = v_[i];
+    su += u;
+    sv += v;
+    suu += u * u;
+    svv += v * v;
+    suv += u * v;
+    ++n;
+  }
+  *k = n;
+  if (n < 3) return false;
+  const double mu = su / n, mv = sv / n;
+  const double cuu = suu / n - mu * mu, cvv = svv / n - mv * mv, cuv = suv / n - mu * mv;
+  // The normal is the eigenvector of the smaller eigenvalue of [[cuu, cuv], [cuv, cvv]].
+  const double tr = cuu + cvv, det = cuu * cvv - cuv * cuv;
+  const double lmin = 0.5 * tr - std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
+  double nu = cuv, nv = lmin - cuu;
+  if (std::fabs(nu) + std::fabs(nv) < 1e-12) {
+    nu = lmin - cvv;
+    nv = cuv;
+  }
+  const double len = std::sqrt(nu * nu + nv * nv);
+  if (!(len > 0.0)) return false;
+  nu /= len;
+  nv /= len;
+  if (nu * static_cast<double>(l.nu) + nv * static_cast<double>(l.nv) < 0) {
+    nu = -nu;
+    nv = -nv;
+  }
+  l.nu = static_cast<float>(nu);
+  l.nv = static_cast<float>(nv);
+  l.d = static_cast<float>(nu * mu + nv * mv);
+  *rss = static_cast<float>(std::max(0.0, lmin) * n);
+  return true;
+}
+
+namespace {
+bool intersect(float anu, float anv, float ad, float bnu, float bnv, float bd, float out[2]) {
+  const float det = anu * bnv - anv * bnu;
+  if (!(std::fabs(det) > 0.5f)) return false;  // more than 30 degrees apart
+  out[0] = (ad * bnv - anv * bd) / det;
+  out[1] = (anu * bd - ad * bnu) / det;
+  return true;
+}
+}  // namespace
+
+// One side of the joint: the web face `w` over the flange `f`. False when it is not a joint.
+bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
+  float root[2];
+  if (!intersect(f.nu, f.nv, f.d, w.nu, w.nv, w.d, root)) return false;
+  const float band = cfg_.band_mm, reach = cfg_.max_leg_mm;
+  // The air side: the side of the face with more flange points near the root (the web's own
+  // material hides the flange on the other side for its thickness and the far bead).
+  const float tf0[2] = {f.nv, -f.nu};
+  std::uint32_t pos = 0, neg = 0;
+  for (std::uint32_t i = 0; i < m_; ++i) {
+    if (!(std::fabs(dist(f, i)) < band)) continue;
+    const float a = (u_[i] - root[0]) * tf0[0] + (v_[i] - root[1]) * tf0[1];
+    pos += (a > 0.0f && a <= reach) ? 1u : 0u;
+    neg += (a < 0.0f && a >= -reach) ? 1u : 0u;
+  }
+  if (pos == neg) return false;
+  const float sgn = pos > neg ? 1.0f : -1.0f;
+  float tf[2] = {sgn * tf0[0], sgn * tf0[1]};
+  if (w.nu * tf[0] + w.nv * tf[1] < 0) {  // the web's normal into the air, toward the flange points
+    w.nu = -w.nu;
+    w.nv = -w.nv;
+    w.d = -w.d;
+  }
+  float tw[2] = {-w.nv, w.nu};
+  if (tw[0] * f.nu + tw[1] * f.nv < 0) {
+    tw[0] = -tw[0];
+    tw[1] = -tw[1];
+  }
+  // The plates refitted on their points within the window, from lo_f / lo_w along each plate
+  // from the root; the root and the directions follow the lines.
+  float rss_f = 0, rss_w = 0;
+  std::uint32_t kf = 0, kw = 0;
+  auto fit = [&](float lo_f, float lo_w, float b) {
+    Line nf = f, nw = w;
+    float rf = 0, rw = 0;
+    std::uint32_t af = 0, aw = 0;
+    const bool okf = refit(nf, b, root, tf, lo_f, lo_f + cfg_.window_mm, &rf, &af);
+    const bool okw = refit(nw, b, root, tw, lo_w, lo_w + cfg_.window_mm, &rw, &aw);
+    if (okf && af >= 3) f = nf, rss_f = rf, kf = af;
+    if (okw && aw >= 3) w = nw, rss_w = rw, kw = aw;
+    float r2[2];
+    if (!intersect(f.nu, f.nv, f.d, w.nu, w.nv, w.d, r2)) return false;
+    root[0] = r2[0];
+    root[1] = r2[1];
+    tf[0] = sgn * f.nv;
+    tf[1] = -sgn * f.nu;
+    tw[0] = -w.nv;
+    tw[1] = w.nu;
+    if (tw[0] * f.nu + tw[1] * f.nv < 0) {
+      tw[0] = -tw[0];
+      tw[1] = -tw[1];
+    }
+    return true;
+  };
+  for (int pass = 0; pass < 2; ++pass)
+    if (!fit(0.0f, 0.0f, band)) return false;
+  auto noise = [&] {
+    const std::uint32_t dof = kf + kw > 4 ? kf + kw - 4 : 1;
+    return std::sqrt((rss_f + rss_w) / static_cast<float>(dof));
+  };
+  float sigma = noise();
+  float tau = std::clamp(4.0f * sigma, 0.04f, band);
+
+  // Toes: along each plate from the root, the bead ends where at least 0.5 mm of plate follows
+  // with no bead point in it (spatter farther out is not the bead).
+  const float bw = std::max(reach / static_cast<float>(kBins), 0.1f);
+  auto toe = [&](bool flange, bool* found) {
+    for (std::uint32_t b = 0; b < kBins; ++b) bins_[b] = Bin{0, 0, -1.0f, 1e30f};
+    const Line& own = flange ? f : w;
+    const float* t = flange ? tf : tw;
+    for (std::uint32_t i = 0; i < m_; ++i) {
+      const float du = u_[i] - root[0], dv = v_[i] - root[1];
+      const float a = du * t[0] + dv * t[1];
+      if (!(a >= 0.0f && a < reach)) continue;
+      const auto b = std::min(kBins - 1, static_cast<std::uint32_t>(a / bw));
+      const float hf = dist(f, i), hw = dist(w, i);
+      const float h_own = dist(own, i);
+      if (hf > tau && hw > tau && hf < reach && hw < reach && hf + hw < 1.5f * reach) {
+        ++bins_[b].bead;
+        bins_[b].bead_max = std::max(bins_[b].bead_max, a);
+      } else if (std::fabs(h_own) <= tau) {
+        ++bins_[b].plate;
+        bins_[b].plate_min = std::min(bins_[b].plate_min, a);
+      }
+    }
+    const std::uint32_t need = std::max<std::uint32_t>(1, static_cast<std::uint32_t>(std::ceil(0.5f / bw)));
+    float last_bead = -1.0f;
+    std::uint32_t run = 0, run_start = kBins;
+    for (std::uint32_t b = 0; b < kBins; ++b) {
+      if (bins_[b].bead != 0) {
+        last_bead = bins_[b].bead_max;
+        run = 0;
+        run_start = kBins;
+      } else if (bins_[b].plate != 0) {
+        if (run == 0) run_start = b;
+        if (++run >= need) break;
+      }
+    }
+    *found = last_bead >= 0.0f;
+    if (!*found) return 0.0f;
+    const float next = (run_start < kBins && bins_[run_start].plate_min < 1e29f) ? bins_[run_start].plate_min : last_bead;
+    // Where the bead's last kToeFitMm, continued as a line, meets the plate (a shallow bead's end
+    // hides in the noise band), else halfway between the outermost bead point and the first plate
+    // point.
+    double s1 = 0, sa = 0, sh = 0, saa = 0, sah = 0;
+    for (std::uint32_t i = 0; i < m_; ++i) {
+      const float du = u_[i] - root[0], dv = v_[i] - root[1];
+      const float a = du * t[0] + dv * t[1];
+      if (!(a >= last_bead - kToeFitMm && a <= last_bead)) continue;
+      const float hf = dist(f, i), hw = dist(w, i);
+      if (!(hf > tau && hw > tau && hf < reach && hw < reach)) continue;
+      const double h = static_cast<double>(dist(own, i));
+      s1 += 1;
+      sa += static_cast<double>(a);
+      sh += h;
+      saa += static_cast<double>(a) * static_cast<double>(a);
+      sah += static_cast<double>(a) * h;
+    }
+    const double den = s1 * saa - sa * sa;
+    if (s1 >= 3 && den > 1e-9) {
+      const double slope = (s1 * sah - sa * sh) / den;
+      if (slope < -0.05) {
+        const double c = (sh - slope * sa) / s1;  // h = c + slope a
+        const float a0 = static_cast<float>(-c / slope);
+        // A steep end (over 45 degrees) meets the plate before its first point; a shallow one can
+        // run on inside the noise band beyond it, up to a millimetre.
+        const float bound = slope < -1.0 ? std::max(next, last_bead + 0.05f) : last_bead + 1.0f;
+        if (a0 >= last_bead && a0 <= bound) return a0;
+      }
+    }
+    return 0.5f * (last_bead + next);
+  };
+  bool bead_f = false, bead_w = false;
+  float toe_a = toe(true, &bead_f);
+  float toe_b = toe(false, &bead_w);
+  bool bead = bead_f && bead_w;
+  if (bead) {
+    // Once more on the plates beyond the toes only, in the noise's band: the bead's shallow end
+    // near a toe no longer pulls the lines (and the root) toward it.
+    if (!fit(toe_a + 0.3f, toe_b + 0.3f, std::min(band, std::max(tau, 0.06f)))) return false;
+    sigma = noise();
+    tau = std::clamp(4.0f * sigma, 0.04f, band);
+    toe_a = toe(true, &bead_f);
+    toe_b = toe(false, &bead_w);
+    bead = bead_f && bead_w;
+  }
+
+  j = Joint{};
+  j.reasons = 0;
+  j.flange_points = kf;
+  j.web_points = kw;
+  j.noise_mm = sigma;
+  if (bead) {
+    j.toe_flange[0] = root[0] + toe_a * tf[0];
+    j.toe_flange[1] = root[1] + toe_a * tf[1];
+    j.toe_web[0] = root[0] + toe_b * tw[0];
+    j.toe_web[1] = root[1] + toe_b * tw[1];
+    j.leg_flange_mm = toe_a;
+    j.leg_web_mm = toe_b;
+    j.root_gap_mm = std::nanf("");
+    // The bead: its points' distance from the toe chord, and how much of the chord they cover.
+    const float cu = j.toe_web[0] - j.toe_flange[0], cv = j.toe_web[1] - j.toe_flange[1];
+    const float cl = std::sqrt(cu * cu + cv * cv);
+    float nu = cv / cl, nv = -cu / cl;                                 // chord normal, away from the root
+    if ((j.toe_flange[0] - root[0]) * nu + (j.toe_flange[1] - root[1]) * nv < 0) nu = -nu, nv = -nv;
+    std::uint32_t occupied[kChordBins] = {};
+    float hi = 0.0f, lo = 0.0f;
+    std::uint32_t nb = 0;
+    for (std::uint32_t i = 0; i < m_; ++i) {
+      const float du = u_[i] - root[0], dv = v_[i] - root[1];
+      const float a = du * tf[0] + dv * tf[1], b = du * tw[0] + dv * tw[1];
+      const float hf = dist(f, i), hw = dist(w, i);
+      if (!(hf > tau && hw > tau && a < toe_a && b < toe_b)) continue;
+      const float pu = u_[i] - j.toe_flange[0], pv = v_[i] - j.toe_flange[1];
+      const float s = (pu * cu + pv * cv) / (cl * cl);
+      if (s < 0.0f || s > 1.0f) continue;
+      const float h = pu * nu + pv * nv;
+      hi = std::max(hi, h);
+      lo = std::min(lo, h);
+      occupied[std::min(kChordBins - 1, static_cast<std::uint32_t>(s * kChordBins))] = 1;
+      ++nb;
+    }
+    j.bead_points = nb;
+    j.convexity_mm = hi >= -lo ? hi : lo;
+    std::uint32_t occ = 0;
+    for (std::uint32_t b : occupied) occ += b;
+    const float cover = static_cast<float>(occ) / static_cast<float>(kChordBins);
+    j.bead_cover = cover;
+    if (cover < 0.75f) j.reasons |= kReasonOcclusion;
+  } else {
+    j.toe_flange[0] = j.toe_web[0] = root[0];
+    j.toe_flange[1] = j.toe_web[1] = root[1];
+    j.reasons |= kReasonNoBead;
+    // The web face's lowest point above the flange: the gap under an open joint.
+    float low = 1e30f;
+    for (std::uint32_t i = 0; i < m_; ++i) {
+      if (!(std::fabs(dist(w, i)) <= tau)) continue;
+      const float b = (u_[i] - root[0]) * tw[0] + (v_[i] - root[1]) * tw[1];
+      if (b > -tau && b < cfg_.window_mm) low = std::min(low, b);
+    }
+    j.root_gap_mm = low < 1e29f ? std::max(0.0f, low) : 0.0f;
+  }
+  j.root[0] = root[0];
+  j.root[1] = root[1];
+  j.n_flange[0] = f.nu;
+  j.n_flange[1] = f.nv;
+  j.n_web[0] = w.nu;
+  j.n_web[1] = w.nv;
+  j.side = static_cast<std::int8_t>(w.nu > 0 ? 1 : -1);
+  return true;
+}
+
+int JointExtractor::extract(const Point* pts, std::size_t n, Joint out[kMaxJoints]) noexcept {
+  if (pts == nullptr || out == nullptr || cap_ == 0) return 0;
+  if (n > cap_) {
+    truncated_ += n - cap_;
+    n = cap_;
+  }
+  const unsigned ta = cfg_.travel_axis, ua = ta == 0 ? 1u : 0u, va = ta == 2 ? 1u : 2u;
+  m_ = 0;
+  double travel = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!is_finite(pts[i])) continue;
+    const float u = coord(pts[i], ua), v = coord(pts[i], va);
+    // Into the frame where up is +v.
+    u_[m_] = u * cv_ - v * cu_;
+    v_[m_] = u * cu_ + v * cv_;
+    travel += static_cast<double>(coord(pts[i], ta));
+    ++m_;
+  }
+  if (m_ < 2 * cfg_.min_plate_points) return 0;
+  const float travel_mm = static_cast<float>(travel / m_);
+
+  // The flange: the best horizontal line over all points.
+  for (std::uint32_t i = 0; i < m_; ++i) idx_[i] = i;
+  Line f = ransac(true, m_, nullptr);
+  if (f.inliers < cfg_.min_plate_points) return 0;
+  float rss = 0;
+  std::uint32_t kf = 0;
+  (void)refit(f, cfg_.band_mm, nullptr, nullptr, 0, 0, &rss, &kf);
+
+  // The web faces: vertical lines among the points above the flange.
+  std::uint32_t k = 0;
+  for (std::uint32_t i = 0; i < m_; ++i)
+    if (dist(f, i) > cfg_.band_mm) idx_[k++] = i;
+  Line w1 = ransac(false, k, nullptr);
+  if (w1.inliers < cfg_.min_plate_points) return 0;
+  std::uint32_t kw = 0;
+  (void)refit(w1, cfg_.band_mm, nullptr, nullptr, 0, 0, &rss, &kw);
+  Line faces[2] = {w1, w1};
+  int nfaces = 1;
+  std::uint32_t k2 = 0;
+  for (std::uint32_t i = 0; i < k; ++i)
+    if (std::fabs(dist(w1, idx_[i])) > cfg_.band_mm) idx_[k2++] = idx_[i];
+  Line w2 = ransac(false, k2, &w1);
+  if (w2.inliers >= cfg_.min_plate_points && std::fabs(w2.d - w1.d * (w2.nu * w1.nu + w2.nv * w1.nv)) > 1.0f) {
+    (void)refit(w2, cfg_.band_mm, nullptr, nullptr, 0, 0, &rss, &kw);
+    faces[nfaces++] = w2;
+  }
+
+  int found = 0;
+  for (int fi = 0; fi < nfaces; ++fi) {
+    Joint j;
+    if (!joint_of(f, faces[fi], j)) continue;
+    if (found == 1 && out[0].side == j.side) {  // two faces with their air on one side: keep the better
+      if (j.web_points > out[0].web_points) out[0] = j;
+      continue;
+    }
+    out[found++] = j;
+  }
+  // Quality, and back from the up-is-+v frame to the profile's (u, v).
+  for (int i = 0; i < found; ++i) {
+    Joint& j = out[i];
+    float q = 1.0f;
+    if (j.flange_points < cfg_.min_plate_points || j.web_points < cfg_.min_plate_points) {
+      j.reasons |= kReasonFewPoints;
+      q *= 0.3f;
+    }
+    if (j.noise_mm > 0.15f) {
+      j.reasons |= kReasonResidual;
+      q *= 0.15f / j.noise_mm;
+    }
+    const float c = std::fabs(j.n_flange[0] * j.n_web[0] + j.n_flange[1] * j.n_web[1]);
+    if (c > 0.1736f) {  // sin 10 degrees
+      j.reasons |= kReasonAngle;
+      q *= 0.5f;
+    }
+    if (j.reasons & kReasonOcclusion) q *= j.bead_cover;
+    j.quality = q;
+    j.travel_mm = travel_mm;
+    auto back = [&](float* p) {
+      const float a = p[0], b = p[1];
+      p[0] = a * cv_ + b * cu_;
+      p[1] = -a * cu_ + b * cv_;
+    };
+    back(j.root);
+    back(j.toe_flange);
+    back(j.toe_web);
+    back(j.n_flange);
+    back(j.n_web);
+  }
+  return found;
+}
+
+}  // namespace seamstream::seam

@@ -1,0 +1,385 @@
+#include "seamstream/seam/tracker.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace seamstream::seam {
+
+const char* seam_event_names(std::uint8_t events, char* buf, std::size_t n) noexcept {
+  if (buf == nullptr || n == 0) return "";
+  buf[0] = '\0';
+  static constexpr struct {
+    std::uint8_t bit;
+    const char* name;
+  } kNames[] = {{kSeamStart, "start"}, {kSeamEnd, "end"}, {kSeamTack, "tack"}, {kSeamGap, "gap"}, {kSeamLost, "lost"}};
+  std::size_t at = 0;
+  for (const auto& e : kNames) {
+    if ((events & e.bit) == 0) continue;
+    const std::size_t len = std::strlen(e.name) + (at != 0 ? 1 : 0);
+    if (at + len >= n) break;
+    if (at != 0) buf[at++] = '+';
+    std::memcpy(buf + at, e.name, std::strlen(e.name) + 1);
+    at += std::strlen(e.name);
+  }
+  return buf;
+}
+
+void SeamTracker::layout(ArenaLayout& a, std::uint32_t capacity) noexcept {
+  for (Side& s : sides_) s.ring = a.take<Meas>(capacity);
+  scratch_ = a.take<float>(capacity);
+  use_ = a.take<std::uint8_t>(capacity);
+  cap_ = capacity;
+}
+
+Status SeamTracker::configure(const TrackerConfig& c, EmitFn emit, void* ctx) noexcept {
+  if (c.travel_axis > 2 || !(c.step_mm >= 0.01f && c.step_mm <= 1e4f) || !(c.window_mm >= c.step_mm && c.window_mm <= 1e4f) ||
+      !(c.min_quality >= 0.0f && c.min_quality <= 1.0f) || !(c.outlier_mm > 0.0f) || !(c.tack_leg_mm > 0.0f) ||
+      !(c.gap_limit_mm > 0.0f) || !(c.lost_mm > 0.0f) || c.capacity < 4 || c.capacity > cap_)
+    return Status::kBadArgument;
+  cfg_ = c;
+  emit_ = emit;
+  ctx_ = ctx;
+  flush();
+  st_ = TrackerStats{};
+  return Status::kOk;
+}
+
+void SeamTracker::set_transform(const float* m16) noexcept {
+  have_xf_ = m16 != nullptr;
+  if (have_xf_) std::memcpy(xf_, m16, sizeof xf_);
+}
+
+void SeamTracker::add(const Joint& j, std::uint64_t timestamp_ns) noexcept {
+  ++st_.joints;
+  if (j.quality < cfg_.min_quality) ++st_.joints_low_quality;
+  if (sign_ == 0) {
+    // The scan's direction from the first joints that differ in travel; until then they wait.
+    if (!have_first_) {
+      first_t_ = j.travel_mm;
+      have_first_ = true;
+    } else if (std::fabs(j.travel_mm - first_t_) > 1e-3f) {
+      sign_ = j.travel_mm > first_t_ ? 1 : -1;
+    }
+    if (sign_ == 0 && held_ < kHold) {
+      hold_[held_] = j;
+      hold_ts_[held_++] = timestamp_ns;
+      return;
+    }
+    release_held();
+  }
+  place(j, timestamp_ns);
+}
+
+void SeamTracker::release_held() noexcept {
+  if (sign_ == 0) sign_ = 1;
+  const std::uint32_t n = held_;
+  held_ = 0;
+  for (std::uint32_t i = 0; i < n; ++i) place(hold_[i], hold_ts_[i]);
+}
+
+void SeamTracker::place(const Joint& j, std::uint64_t timestamp_ns) noexcept {
+  Side& s = sides_[j.side > 0 ? 1 : 0];
+  Meas m;
+  m.t = sign_ < 0 ? -j.travel_mm : j.travel_mm;
+  m.ts = timestamp_ns;
+  for (int a = 0; a < 2; ++a) {
+    m.root[a] = j.root[a];
+    m.toe_f[a] = j.toe_flange[a];
+    m.toe_w[a] = j.toe_web[a];
+    m.nf[a] = j.n_flange[a];
+    m.nw[a] = j.n_web[a];
+  }
+  m.leg_f = j.leg_flange_mm;
+  m.leg_w = j.leg_web_mm;
+  m.conv = j.convexity_mm;
+  m.gap = j.root_gap_mm;
+  m.quality = j.quality;
+  const float half = 0.5f * cfg_.window_mm;
+  if (!s.have_k) {
+    s.next_k = static_cast<std::int64_t>(std::ceil(m.t / cfg_.step_mm));  // no vertex before the first joint
+    s.have_k = true;
+  }
+  if (s.count == cfg_.capacity) {
+    const Meas& old = s.ring[s.head];
+    if (old.t >= static_cast<float>(s.next_k) * cfg_.step_mm - half) ++st_.joints_overwritten;
+    s.head = (s.head + 1) % cfg_.capacity;
+    --s.count;
+  }
+  s.ring[(s.head + s.count) % cfg_.capacity] = m;
+  ++s.count;
+  emit_due(s, j.side > 0 ? 1 : -1, m.t);
+}
+
+void SeamTracker::emit_due(Side& s, int side, float newest) noexcept {
+  const float half = 0.5f * cfg_.window_mm, step = cfg_.step_mm;
+  for (;;) {
+    const float tk = static_cast<float>(s.next_k) * step;
+    if (newest < tk + half) return;
+    // Joints no vertex from here on needs leave the ring.
+    while (s.count != 0 && s.ring[s.head].t < tk - half) {
+      s.head = (s.head + 1) % cfg_.capacity;
+      --s.count;
+    }
+    SeamVertex v;
+    if (vertex(s, side, s.next_k, v)) {
+      if (!s.started) v.events |= kSeamStart;
+      s.started = true;
+      s.lost = false;
+      output(v);
+      ++s.next_k;
+      continue;
+    }
+    if (s.started && !s.lost && tk - s.last_good > cfg_.lost_mm) {
+      SeamVertex l;
+      l.side = static_cast<std::int8_t>(side);
+      l.events = kSeamLost;
+      l.travel_mm = static_cast<double>(to_travel(tk));
+      l.root_gap_mm = std::nanf("");
+      s.lost = true;
+      s.started = false;  // the next vertex starts a seam again
+      ++st_.lost;
+      output(l);
+    }
+    // Skip to the first vertex with joints in its window (a gap in the scan costs no work a step).
+    float ahead = 1e30f;
+    for (std::uint32_t i = 0; i < s.count; ++i) {
+      const Meas& m = s.ring[(s.head + i) % cfg_.capacity];
+      if (m.t > tk + half && m.t < ahead) ahead = m.t;
+    }
+    std::int64_t k = s.next_k + 1;
+    if (ahead < 1e29f) k = std::max(k, static_cast<std::int64_t>(std::ceil((ahead - half) / step)));
+    else k = std::max(k, static_cast<std::int64_t>(std::ceil((newest - half) / step)));
+    s.next_k = k;
+  }
+}
+
+namespace {
+struct LineFit {
+  double s = 0, st = 0, stt = 0, sy = 0, sty = 0;
+  void add(double t, double y) {
+    s += 1;
+    st += t;
+    stt += t * t;
+    sy += y;
+    sty += t * y;
+  }
+  // Value and slope at t = 0.
+  void solve(float* a, float* b) const {
+    const double den = s * stt - st * st;
+    const double slope = std::fabs(den) > 1e-12 * s * s ? (s * sty - st * sy) / den : 0.0;
+    *b = static_cast<float>(slope);
+    *a = static_cast<float>((sy - slope * st) / s);
+  }
+};
+}  // namespace
+
+bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noexcept {
+  const float half = 0.5f * cfg_.window_mm, tk = static_cast<float>(k) * cfg_.step_mm;
+  std::uint32_t n = 0;
+  for (std::uint32_t i = 0; i < s.count; ++i) {
+    const Meas& m = s.ring[(s.head + i) % cfg_.capacity];
+    use_[i] = (std::fabs(m.t - tk) <= half && m.quality >= cfg_.min_quality) ? 1 : 0;
+    n += use_[i];
+  }
+  if (n < 3) return false;
+  float au = 0, bu = 0, av = 0, bv = 0;
+  auto fit_root = [&] {
+    LineFit fu, fv;
+    for (std::uint32_t i = 0; i < s.count; ++i) {
+      if (!use_[i]) continue;
+      const Meas& m = s.ring[(s.head + i) % cfg_.capacity];
+      fu.add(static_cast<double>(m.t - tk), static_cast<double>(m.root[0]));
+      fv.add(static_cast<double>(m.t - tk), static_cast<double>(m.root[1]));
+    }
+    fu.solve(&au, &bu);
+    fv.solve(&av, &bv);
+  };
+  fit_root();
+  auto resid = [&](const Meas& m) {
+    const float dt = m.t - tk;
+    return std::hypot(m.root[0] - (au + bu * dt), m.root[1] - (av + bv * dt));
+  };
+  std::uint32_t r = 0;
+  for (std::uint32_t i = 0; i < s.count; ++i)
+    if (use_[i]) scratch_[r++] = resid(s.ring[(s.head + i) % cfg_.capacity]);
+  std::nth_element(scratch_, scratch_ + r / 2, scratch_ + r);
+  const float lim = std::max(cfg_.outlier_mm, 3.0f * 1.4826f * scratch_[r / 2]);
+  std::uint32_t kept = 0;
+  for (std::uint32_t i = 0; i < s.count; ++i) {
+    if (!use_[i]) continue;
+    if (resid(s.ring[(s.head + i) % cfg_.capacity]) > lim) {
+      use_[i] = 0;
+      ++st_.joints_outliers;
+    } else {
+      ++kept;
+    }
+  }
+  if (kept < 3) return false;
+  fit_root();
+
+  // The bead's regime: the joints whose leg is near the window's median leg (at a tack's end the
+  // window holds two beads; the toes and legs follow the majority, so the edge stays sharp).
+  r = 0;
+  for (std::uint32_t i = 0; i < s.count; ++i) {
+    if (!use_[i]) continue;
+    const Meas& m = s.ring[(s.head + i) % cfg_.capacity];
+    scratch_[r++] = 0.5f * (m.leg_f + m.leg_w);
+  }
+  std::nth_element(scratch_, scratch_ + r / 2, scratch_ + r);
+  const float leg_med = scratch_[r / 2];
+  for (std::uint32_t i = 0; i < r; ++i) scratch_[i] = std::fabs(scratch_[i] - leg_med);
+  std::nth_element(scratch_, scratch_ + r / 2, scratch_ + r);
+  const float leg_lim = std::max(cfg_.outlier_mm, 3.0f * 1.4826f * scratch_[r / 2]);
+
+  LineFit tf[2], tw[2];
+  double nf[2] = {0, 0}, nw[2] = {0, 0}, leg_f = 0, leg_w = 0, conv = 0, gap = 0, q = 0;
+  std::uint32_t ngap = 0, nbead = 0;
+  std::uint64_t ts = 0;
+  float best_dt = 1e30f;
+  for (std::uint32_t i = 0; i < s.count; ++i) {
+    if (!use_[i]) continue;
+    const Meas& m = s.ring[(s.head + i) % cfg_.capacity];
+    const double dt = static_cast<double>(m.t - tk);
+    for (int a = 0; a < 2; ++a) {
+      nf[a] += static_cast<double>(m.nf[a]);
+      nw[a] += static_cast<double>(m.nw[a]);
+    }
+    if (std::isfinite(m.gap)) gap += static_cast<double>(m.gap), ++ngap;
+    q += static_cast<double>(m.quality);
+    if (std::fabs(m.t - tk) < best_dt) best_dt = std::fabs(m.t - tk), ts = m.ts;
+    s.last_good = std::max(s.last_good, m.t);
+    if (std::fabs(0.5f * (m.leg_f + m.leg_w) - leg_med) > leg_lim) continue;
+    for (int a = 0; a < 2; ++a) {
+      tf[a].add(dt, static_cast<double>(m.toe_f[a]));
+      tw[a].add(dt, static_cast<double>(m.toe_w[a]));
+    }
+    leg_f += static_cast<double>(m.leg_f);
+    leg_w += static_cast<double>(m.leg_w);
+    conv += static_cast<double>(m.conv);
+    ++nbead;
+  }
+  const double inv = 1.0 / kept;
+  const unsigned ta = cfg_.travel_axis, ua = ta == 0 ? 1u : 0u, va = ta == 2 ? 1u : 2u;
+  const float travel = to_travel(tk);
+  auto put = [&](float* p, float u, float v) {
+    p[ta] = travel;
+    p[ua] = u;
+    p[va] = v;
+  };
+  out = SeamVertex{};
+  out.side = static_cast<std::int8_t>(side);
+  out.joints = static_cast<std::uint16_t>(std::min<std::uint32_t>(kept, 65535));
+  out.travel_mm = static_cast<double>(travel);
+  out.timestamp_ns = ts;
+  put(out.root, au, av);
+  float a0, b0, a1, b1;
+  tf[0].solve(&a0, &b0);
+  tf[1].solve(&a1, &b1);
+  put(out.toe_flange, a0, a1);
+  tw[0].solve(&a0, &b0);
+  tw[1].solve(&a1, &b1);
+  put(out.toe_web, a0, a1);
+  // Torch direction: the bisector of the two plates' mean normals.
+  double lf = std::hypot(nf[0], nf[1]), lw = std::hypot(nw[0], nw[1]);
+  double du = nf[0] / lf + nw[0] / lw, dv = nf[1] / lf + nw[1] / lw;
+  const double ld = std::hypot(du, dv);
+  float d3[3];
+  d3[ta] = 0.0f;
+  d3[ua] = static_cast<float>(du / ld);
+  d3[va] = static_cast<float>(dv / ld);
+  std::memcpy(out.dir, d3, sizeof d3);
+  const float sg = sign_ < 0 ? -1.0f : 1.0f;
+  const float tl = std::sqrt(1.0f + bu * bu + bv * bv);
+  out.tangent[ta] = sg / tl;
+  out.tangent[ua] = bu / tl;
+  out.tangent[va] = bv / tl;
+  const double inb = 1.0 / nbead;  // at least the median joint
+  out.leg_flange_mm = static_cast<float>(leg_f * inb);
+  out.leg_web_mm = static_cast<float>(leg_w * inb);
+  out.convexity_mm = static_cast<float>(conv * inb);
+  out.root_gap_mm = ngap ? static_cast<float>(gap / ngap) : std::nanf("");
+  out.quality = static_cast<float>(q * inv * kept / n);
+
+  const float leg = 0.5f * (out.leg_flange_mm + out.leg_web_mm);
+  if (s.have_base && leg > s.leg_base + cfg_.tack_leg_mm) {
+    out.events |= kSeamTack;
+    ++st_.tacks;
+  } else {
+    s.leg_base = s.have_base ? s.leg_base + 0.1f * (leg - s.leg_base) : leg;
+    s.have_base = true;
+  }
+  if (ngap && out.root_gap_mm > cfg_.gap_limit_mm) {
+    out.events |= kSeamGap;
+    ++st_.gaps;
+  }
+  ++st_.vertices;
+  return true;
+}
+
+void SeamTracker::output(SeamVertex& v) noexcept {
+  if (have_xf_) {
+    auto point = [&](float* p) {
+      float r[3];
+      for (int i = 0; i < 3; ++i) r[i] = xf_[4 * i] * p[0] + xf_[4 * i + 1] * p[1] + xf_[4 * i + 2] * p[2] + xf_[4 * i + 3];
+      std::memcpy(p, r, sizeof r);
+    };
+    auto vec = [&](float* p) {
+      float r[3];
+      for (int i = 0; i < 3; ++i) r[i] = xf_[4 * i] * p[0] + xf_[4 * i + 1] * p[1] + xf_[4 * i + 2] * p[2];
+      std::memcpy(p, r, sizeof r);
+    };
+    if (v.joints != 0) {
+      point(v.root);
+      point(v.toe_flange);
+      point(v.toe_web);
+      vec(v.dir);
+      vec(v.tangent);
+    }
+  }
+  if (emit_ != nullptr) emit_(ctx_, v);
+}
+
+void SeamTracker::flush() noexcept {
+  // Joints still held for the direction: they decide it now (+1 when they never differed).
+  if (held_ != 0) release_held();
+  const float half = 0.5f * cfg_.window_mm;
+  for (int si = 0; si < 2; ++si) {
+    Side& s = sides_[si];
+    const int side = si == 1 ? 1 : -1;
+    if (s.count != 0) {
+      float newest = -1e30f;
+      for (std::uint32_t i = 0; i < s.count; ++i) newest = std::max(newest, s.ring[(s.head + i) % cfg_.capacity].t);
+      // Every vertex whose window reaches the last joint, the last one flagged end.
+      SeamVertex pend;
+      bool have = false;
+      for (; static_cast<float>(s.next_k) * cfg_.step_mm <= newest + 1e-4f; ++s.next_k) {
+        SeamVertex v;
+        if (!vertex(s, side, s.next_k, v)) continue;
+        if (!s.started) v.events |= kSeamStart;
+        s.started = true;
+        if (have) output(pend);
+        pend = v;
+        have = true;
+      }
+      if (have) {
+        pend.events |= kSeamEnd;
+        output(pend);
+      } else if (s.started) {
+        SeamVertex e;
+        e.side = static_cast<std::int8_t>(side);
+        e.events = kSeamEnd;
+        e.travel_mm = static_cast<double>(to_travel(static_cast<float>(s.next_k) * cfg_.step_mm - half));
+        e.root_gap_mm = std::nanf("");
+        output(e);
+      }
+    }
+    Meas* ring = s.ring;
+    s = Side{};
+    s.ring = ring;
+  }
+  sign_ = 0;
+  have_first_ = false;
+}
+
+}  // namespace seamstream::seam
