@@ -61,7 +61,7 @@ if(NOT SEAMSTREAM_BARE_METAL)
   set_target_properties(seamstream_sim PROPERTIES EXPORT_NAME sim)
   install(TARGETS seamstream_sim EXPORT seamstreamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 
-  add_library(seamstream_host STATIC src/host/metrics.cpp src/host/harness.cpp src/host/sim_wire.cpp)
+  add_library(seamstream_host STATIC src/host/metrics.cpp src/host/harness.cpp src/host/sim_wire.cpp src/host/seam_eval.cpp)
   target_link_libraries(seamstream_host PUBLIC seamstream_core seamstream_sim)
   target_compile_options(seamstream_host PRIVATE ${SEAMSTREAM_STRICT_WARNINGS})
 endif()

@@ -10,6 +10,7 @@ constexpr std::uint32_t kScoreSample = 256;  // hypotheses are scored on at most
 constexpr std::uint32_t kBins = 128;         // toe search: bins along a plate from the root
 constexpr std::uint32_t kChordBins = 16;     // occlusion: bins along the toe chord
 constexpr float kPi = 3.14159265358979f;
+constexpr float kMinPairMm = 4.0f;  // the two points of a line hypothesis at least this far apart
 constexpr float kToeFitMm = 0.4f;  // the bead's end continued from its last 0.4 mm (best of 0.4, 0.6, 1.0 over the bead shapes)
 
 inline float coord(const Point& p, unsigned a) { return a == 0 ? p.x_mm : (a == 1 ? p.y_mm : p.z_mm); }
@@ -50,18 +51,38 @@ std::uint32_t JointExtractor::count(const Line& l, float band, std::uint32_t k, 
   return c;
 }
 
+// A hypothesis's score: how much length of the line its inliers cover (half-millimetre bins over
+// 256 mm, wrapping), then how many there are. A plate is long; the steep flank of a densely kept
+// bead holds many points on a short stretch, and must not win over a sparser plate.
+std::uint64_t JointExtractor::score(const Line& l, std::uint32_t k, std::uint32_t stride) const noexcept {
+  std::uint64_t bits[8] = {};
+  std::uint32_t c = 0;
+  const float tu = -l.nv, tv = l.nu;  // along the line
+  for (std::uint32_t i = 0; i < k; i += stride) {
+    const std::uint32_t p = idx_[i];
+    if (!(std::fabs(dist(l, p)) < cfg_.band_mm)) continue;
+    ++c;
+    const float t = 2.0f * (u_[p] * tu + v_[p] * tv);  // half millimetres
+    const auto b = static_cast<std::uint32_t>(static_cast<std::int64_t>(std::floor(t)) & 511);
+    bits[b >> 6] |= std::uint64_t{1} << (b & 63);
+  }
+  std::uint32_t covered = 0;
+  for (std::uint64_t w : bits) covered += static_cast<std::uint32_t>(__builtin_popcountll(w));
+  return (std::uint64_t{covered} << 32) | c;
+}
+
 // The best line through two of the candidates idx_[0, k): horizontal (within the gate of the u
 // axis) or vertical; parallel to *par within 5 degrees when given. inliers = 0: none found.
 JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, const Line* par) noexcept {
   Line best{0, 1, 0, 0};
   if (k < cfg_.min_plate_points) return best;
   const std::uint32_t stride = std::max<std::uint32_t>(1, k / kScoreSample);
-  std::uint32_t best_score = 0;
-  for (std::uint32_t h = 0, draws = 0; h < cfg_.hypotheses && draws < 4 * cfg_.hypotheses; ++draws) {
+  std::uint64_t best_score = 0;
+  for (std::uint32_t h = 0, draws = 0; h < cfg_.hypotheses && draws < 8 * cfg_.hypotheses; ++draws) {
     const std::uint32_t a = idx_[rng_.below(k)], b = idx_[rng_.below(k)];
     const float du = u_[b] - u_[a], dv = v_[b] - v_[a];
     const float len = std::sqrt(du * du + dv * dv);
-    if (!(len > 1.0f)) continue;
+    if (!(len > kMinPairMm)) continue;  // a plate is long: a pair on a short flank is no plate
     if (horizontal ? std::fabs(dv) > tan_gate_ * std::fabs(du) : std::fabs(du) > tan_gate_ * std::fabs(dv)) continue;
     ++h;
     Line l{-dv / len, du / len, 0, 0};
@@ -71,7 +92,7 @@ JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, co
     }
     if (par != nullptr && l.nu * par->nu + l.nv * par->nv < 0.9962f) continue;  // cos 5 degrees
     l.d = l.nu * u_[a] + l.nv * v_[a];
-    const std::uint32_t s = count(l, cfg_.band_mm, k, stride);
+    const std::uint64_t s = score(l, k, stride);
     if (s > best_score) {
       best_score = s;
       best = l;
@@ -192,8 +213,9 @@ bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
     }
     return true;
   };
+  // From a band's width off the corner: a point there is on both lines.
   for (int pass = 0; pass < 2; ++pass)
-    if (!fit(0.0f, 0.0f, band)) return false;
+    if (!fit(band, band, band)) return false;
   auto noise = [&] {
     const std::uint32_t dof = kf + kw > 4 ? kf + kw - 4 : 1;
     return std::sqrt((rss_f + rss_w) / static_cast<float>(dof));
@@ -331,14 +353,15 @@ bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
     j.toe_flange[0] = j.toe_web[0] = root[0];
     j.toe_flange[1] = j.toe_web[1] = root[1];
     j.reasons |= kReasonNoBead;
-    // The web face's lowest point above the flange: the gap under an open joint.
+    // The web face's lowest point off the flange: the gap under an open joint (one under the
+    // inlier band reads 0: the face's points there are the flange's too).
     float low = 1e30f;
     for (std::uint32_t i = 0; i < m_; ++i) {
-      if (!(std::fabs(dist(w, i)) <= tau)) continue;
+      if (!(std::fabs(dist(w, i)) <= tau) || !(dist(f, i) > tau)) continue;
       const float b = (u_[i] - root[0]) * tw[0] + (v_[i] - root[1]) * tw[1];
-      if (b > -tau && b < cfg_.window_mm) low = std::min(low, b);
+      if (b < cfg_.window_mm) low = std::min(low, b);
     }
-    j.root_gap_mm = low < 1e29f ? std::max(0.0f, low) : 0.0f;
+    j.root_gap_mm = low < 1e29f && low > band ? low : 0.0f;
   }
   j.root[0] = root[0];
   j.root[1] = root[1];
@@ -402,9 +425,13 @@ int JointExtractor::extract(const Point* pts, std::size_t n, Joint out[kMaxJoint
   for (int fi = 0; fi < nfaces; ++fi) {
     Joint j;
     if (!joint_of(f, faces[fi], j)) continue;
-    if (found == 1 && out[0].side == j.side) {  // two faces with their air on one side: keep the better
-      if (j.web_points > out[0].web_points) out[0] = j;
-      continue;
+    if (found == 1) {
+      // Two faces of one web have their air on opposite sides, facing away from each other: the
+      // +1 face right of the -1 face. Otherwise the second is not a face (a bead's flank): the
+      // first, the longer line, stays.
+      const Joint& o = out[0];
+      const bool apart = o.side != j.side && (j.side > 0 ? j.root[0] > o.root[0] : j.root[0] < o.root[0]);
+      if (!apart) continue;
     }
     out[found++] = j;
   }

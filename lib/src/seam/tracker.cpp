@@ -58,21 +58,22 @@ void SeamTracker::add(const Joint& j, std::uint64_t timestamp_ns) noexcept {
     if (!have_first_) {
       first_t_ = j.travel_mm;
       have_first_ = true;
-    } else if (std::fabs(j.travel_mm - first_t_) > 1e-3f) {
-      sign_ = j.travel_mm > first_t_ ? 1 : -1;
+    } else if (std::fabs(j.travel_mm - first_t_) >= 0.5f * cfg_.step_mm) {
+      sign_ = j.travel_mm > first_t_ ? 1 : -1;  // a step's half: jitter between sides is not travel
     }
     if (sign_ == 0 && held_ < kHold) {
       hold_[held_] = j;
       hold_ts_[held_++] = timestamp_ns;
       return;
     }
+    if (sign_ == 0) sign_ = j.travel_mm < first_t_ ? -1 : 1;
     release_held();
   }
   place(j, timestamp_ns);
 }
 
 void SeamTracker::release_held() noexcept {
-  if (sign_ == 0) sign_ = 1;
+  if (sign_ == 0) sign_ = held_ != 0 && hold_[held_ - 1].travel_mm < first_t_ ? -1 : 1;
   const std::uint32_t n = held_;
   held_ = 0;
   for (std::uint32_t i = 0; i < n; ++i) place(hold_[i], hold_ts_[i]);
@@ -97,7 +98,8 @@ void SeamTracker::place(const Joint& j, std::uint64_t timestamp_ns) noexcept {
   m.quality = j.quality;
   const float half = 0.5f * cfg_.window_mm;
   if (!s.have_k) {
-    s.next_k = static_cast<std::int64_t>(std::ceil(m.t / cfg_.step_mm));  // no vertex before the first joint
+    // No vertex more than half a step before the first joint.
+    s.next_k = static_cast<std::int64_t>(std::ceil((m.t - 0.5f * cfg_.step_mm) / cfg_.step_mm));
     s.have_k = true;
   }
   if (s.count == cfg_.capacity) {
@@ -195,42 +197,58 @@ bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noe
     fu.solve(&au, &bu);
     fv.solve(&av, &bv);
   };
+  // Outliers twice: first around the window's median root (a gross outlier cannot pull a
+  // median), then around the line fitted on the rest.
+  auto median = [&](std::uint32_t r) {
+    std::nth_element(scratch_, scratch_ + r / 2, scratch_ + r);
+    return scratch_[r / 2];
+  };
+  float mu = 0, mv = 0;
+  {
+    std::uint32_t r = 0;
+    for (std::uint32_t i = 0; i < s.count; ++i)
+      if (use_[i]) scratch_[r++] = s.ring[(s.head + i) % cfg_.capacity].root[0];
+    mu = median(r);
+    r = 0;
+    for (std::uint32_t i = 0; i < s.count; ++i)
+      if (use_[i]) scratch_[r++] = s.ring[(s.head + i) % cfg_.capacity].root[1];
+    mv = median(r);
+  }
+  std::uint32_t kept = n;
+  auto reject = [&](auto resid) {
+    std::uint32_t r = 0;
+    for (std::uint32_t i = 0; i < s.count; ++i)
+      if (use_[i]) scratch_[r++] = resid(s.ring[(s.head + i) % cfg_.capacity]);
+    const float lim = std::max(cfg_.outlier_mm, 3.0f * 1.4826f * median(r));
+    for (std::uint32_t i = 0; i < s.count; ++i) {
+      if (use_[i] && resid(s.ring[(s.head + i) % cfg_.capacity]) > lim) {
+        use_[i] = 0;
+        ++st_.joints_outliers;
+        --kept;
+      }
+    }
+  };
+  reject([&](const Meas& m) { return std::hypot(m.root[0] - mu, m.root[1] - mv); });
+  if (kept < 3) return false;
   fit_root();
-  auto resid = [&](const Meas& m) {
+  reject([&](const Meas& m) {
     const float dt = m.t - tk;
     return std::hypot(m.root[0] - (au + bu * dt), m.root[1] - (av + bv * dt));
-  };
-  std::uint32_t r = 0;
-  for (std::uint32_t i = 0; i < s.count; ++i)
-    if (use_[i]) scratch_[r++] = resid(s.ring[(s.head + i) % cfg_.capacity]);
-  std::nth_element(scratch_, scratch_ + r / 2, scratch_ + r);
-  const float lim = std::max(cfg_.outlier_mm, 3.0f * 1.4826f * scratch_[r / 2]);
-  std::uint32_t kept = 0;
-  for (std::uint32_t i = 0; i < s.count; ++i) {
-    if (!use_[i]) continue;
-    if (resid(s.ring[(s.head + i) % cfg_.capacity]) > lim) {
-      use_[i] = 0;
-      ++st_.joints_outliers;
-    } else {
-      ++kept;
-    }
-  }
+  });
   if (kept < 3) return false;
   fit_root();
 
   // The bead's regime: the joints whose leg is near the window's median leg (at a tack's end the
   // window holds two beads; the toes and legs follow the majority, so the edge stays sharp).
-  r = 0;
+  std::uint32_t r = 0;
   for (std::uint32_t i = 0; i < s.count; ++i) {
     if (!use_[i]) continue;
     const Meas& m = s.ring[(s.head + i) % cfg_.capacity];
     scratch_[r++] = 0.5f * (m.leg_f + m.leg_w);
   }
-  std::nth_element(scratch_, scratch_ + r / 2, scratch_ + r);
-  const float leg_med = scratch_[r / 2];
+  const float leg_med = median(r);
   for (std::uint32_t i = 0; i < r; ++i) scratch_[i] = std::fabs(scratch_[i] - leg_med);
-  std::nth_element(scratch_, scratch_ + r / 2, scratch_ + r);
-  const float leg_lim = std::max(cfg_.outlier_mm, 3.0f * 1.4826f * scratch_[r / 2]);
+  const float leg_lim = std::max(cfg_.outlier_mm, 3.0f * 1.4826f * median(r));
 
   LineFit tf[2], tw[2];
   double nf[2] = {0, 0}, nw[2] = {0, 0}, leg_f = 0, leg_w = 0, conv = 0, gap = 0, q = 0;

@@ -5,8 +5,9 @@
 // The flange is the plate whose outward normal is near `up`; a web face is a plate line at right
 // angles to it, standing above it. Per profile:
 //
-//   1. the flange line: RANSAC over point pairs within the angle gate of horizontal (scored on a
-//      strided subset, the best scored on every point), refined by total least squares;
+//   1. the flange line: RANSAC over point pairs within the angle gate of horizontal, scored by the
+//      length its inliers cover, then their number (on a strided subset), refined by total least
+//      squares;
 //   2. up to two web faces: the same among the points above the flange, within the gate of vertical
 //      (the second parallel to the first and at least 1 mm from it: the web's other face, when a
 //      profile sees both fillets);
@@ -97,6 +98,7 @@ class JointExtractor {
   float dist(const Line& l, std::uint32_t i) const noexcept { return l.nu * u_[i] + l.nv * v_[i] - l.d; }
   Line ransac(bool horizontal, std::uint32_t k, const Line* par) noexcept;
   std::uint32_t count(const Line& l, float band, std::uint32_t k, std::uint32_t stride) const noexcept;
+  std::uint64_t score(const Line& l, std::uint32_t k, std::uint32_t stride) const noexcept;
   bool refit(Line& l, float band, const float* root, const float* dir, float lo, float hi, float* rss,
              std::uint32_t* k) const noexcept;
   bool joint_of(Line f, Line w, Joint& j) noexcept;

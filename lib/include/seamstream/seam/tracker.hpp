@@ -15,7 +15,8 @@
 // open joint's root gap over gap_limit_mm is a gap; a side with no usable joint for lost_mm of
 // travel emits one vertex flagged lost (with no geometry) and starts again when joints return.
 //
-// Works whichever way the scan travels (the sign is taken from the first joints). Bounded work:
+// Works whichever way the scan travels (the sign is taken from the first joints half a step
+// apart; up to 32 joints wait for it). Bounded work:
 // O(capacity) a vertex, O(1) a joint; no allocation.
 #pragma once
 
@@ -131,8 +132,8 @@ class SeamTracker {
   int sign_ = 0;             // +1 / -1 once the scan's direction is known
   float first_t_ = 0;
   bool have_first_ = false;
-  // Joints held until the direction is known (the first few).
-  static constexpr std::uint32_t kHold = 8;
+  // Joints held until the direction is known: until one is half a step from the first.
+  static constexpr std::uint32_t kHold = 32;
   Joint hold_[kHold];
   std::uint64_t hold_ts_[kHold] = {};
   std::uint32_t held_ = 0;

@@ -1,0 +1,138 @@
+#include "seamstream/host/seam_eval.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+#include "seamstream/core/arena.hpp"
+#include "seamstream/host/harness.hpp"
+
+namespace seamstream {
+
+namespace {
+struct Stage {
+  std::unique_ptr<unsigned char[]> mem;
+  seam::JointExtractor ex;
+  seam::SeamTracker tr;
+  std::vector<seam::SeamVertex> out;
+  double ns = 0;
+  std::uint64_t profiles = 0, joints = 0;
+
+  Stage(const SeamEvalOptions& o, std::uint32_t max_points) {
+    ArenaLayout count;
+    ex.layout(count, max_points);
+    tr.layout(count, o.tracker.capacity);
+    mem.reset(new unsigned char[count.bytes() + kArenaAlignment]);
+    ArenaLayout a(align_up(mem.get(), kArenaAlignment));
+    ex.layout(a, max_points);
+    tr.layout(a, o.tracker.capacity);
+    (void)ex.configure(o.joint);
+    (void)tr.configure(o.tracker, &Stage::on_vertex, this);
+  }
+  static void on_vertex(void* ctx, const seam::SeamVertex& v) { static_cast<Stage*>(ctx)->out.push_back(v); }
+  void profile(const Point* p, std::size_t n, std::uint64_t ts) {
+    seam::Joint j[seam::JointExtractor::kMaxJoints];
+    const auto t0 = std::chrono::steady_clock::now();
+    const int k = ex.extract(p, n, j);
+    ns += std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
+    ++profiles;
+    for (int i = 0; i < k; ++i) {
+      ++joints;
+      tr.add(j[i], ts);
+    }
+  }
+};
+}  // namespace
+
+SeamEval evaluate_seam(const SimConfig& sc, const SeamEvalOptions& o) {
+  ProfileSim sim(sc);
+  std::vector<Point> buf(sim.max_points());
+  SeamEval r;
+  std::uint32_t max_points = static_cast<std::uint32_t>(sim.max_points());
+  Stage st(o, std::max<std::uint32_t>(max_points, 1));
+  Scanline line;
+  if (o.target_keep > 0.0f) {
+    // The robot side: the kept cloud, pooled into slices along travel (the tag carries the
+    // profile's index, for its time stamp).
+    Config cfg;
+    cfg.target_keep = o.target_keep;
+    Budget bud;
+    std::string err;
+    auto h = Harness::make(cfg, bud, &err);
+    if (!h) return r;
+    std::vector<std::uint64_t> stamps;
+    std::uint64_t in = 0;
+    for (std::uint32_t idx = 0; sim.next(buf.data(), &line); ++idx) {
+      for (std::size_t i = 0; i < line.count; ++i) {
+        buf[i].tag = idx;
+        in += is_finite(buf[i]) ? 1u : 0u;
+      }
+      stamps.push_back(line.header.timestamp_ns);
+      (void)h->stage().push(line);
+    }
+    (void)h->stage().flush();
+    std::vector<Point> kept = h->kept;
+    r.kept_rate = in ? static_cast<double>(kept.size()) / static_cast<double>(in) : 0.0;
+    const float slice = o.slice_mm > 0.0f ? o.slice_mm : sc.travel_step_mm;
+    // One group a slice and sensor (as a file's 'sensor' property splits them).
+    auto key = [&](const Point& p) { return 2 * static_cast<long>(std::floor(p.x_mm / slice)) + static_cast<long>(p.tag % sc.sensors); };
+    std::stable_sort(kept.begin(), kept.end(), [&](const Point& a, const Point& b) { return key(a) < key(b); });
+    Stage pooled(o, static_cast<std::uint32_t>(std::max<std::size_t>(kept.size(), 1)));
+    for (std::size_t i = 0; i < kept.size();) {
+      std::size_t j = i;
+      while (j < kept.size() && key(kept[j]) == key(kept[i])) ++j;
+      pooled.profile(kept.data() + i, j - i, stamps[kept[(i + j) / 2].tag]);
+      i = j;
+    }
+    pooled.tr.flush();
+    st.out = std::move(pooled.out);
+    st.profiles = pooled.profiles;
+    st.joints = pooled.joints;
+    st.ns = pooled.ns;
+  } else {
+    while (sim.next(buf.data(), &line)) st.profile(line.points, line.count, line.header.timestamp_ns);
+    st.tr.flush();
+  }
+
+  r.profiles = st.profiles;
+  r.joints = st.joints;
+  r.extract_ns_per_profile = st.profiles ? st.ns / static_cast<double>(st.profiles) : 0.0;
+  const unsigned ta = o.tracker.travel_axis, ua = ta == 0 ? 1u : 0u, va = ta == 2 ? 1u : 2u;
+  double sr = 0, stoe = 0, sleg = 0;
+  std::uint64_t n = 0;
+  for (const auto& v : st.out) {
+    if (v.events & seam::kSeamLost) ++r.lost;
+    if (v.joints == 0) continue;
+    ++r.vertices;
+    const SimSeamTruth t = sim.seam_truth(static_cast<float>(v.travel_mm), v.side);
+    const double dr = std::hypot(v.root[ua] - t.root[0], v.root[va] - t.root[1]);
+    const double df = std::hypot(v.toe_flange[ua] - t.toe_flange[0], v.toe_flange[va] - t.toe_flange[1]);
+    const double dw = std::hypot(v.toe_web[ua] - t.toe_web[0], v.toe_web[va] - t.toe_web[1]);
+    sr += dr * dr;
+    stoe += 0.5 * (df * df + dw * dw);
+    sleg += 0.5 * (std::pow(v.leg_flange_mm - t.leg_mm, 2) + std::pow(v.leg_web_mm - t.leg_mm, 2));
+    r.root_max_mm = std::max(r.root_max_mm, dr);
+    r.toe_max_mm = std::max({r.toe_max_mm, df, dw});
+    ++n;
+    if (dr < 0.5) ++r.covered[v.side > 0 ? 1 : 0];
+    const bool tack = (v.events & seam::kSeamTack) != 0;
+    r.tack_vertices += tack;
+    r.tack_true += t.tack;
+    r.tack_found += tack && t.tack;
+  }
+  if (n) {
+    r.root_rms_mm = std::sqrt(sr / static_cast<double>(n));
+    r.toe_rms_mm = std::sqrt(stoe / static_cast<double>(n));
+    r.leg_rms_mm = std::sqrt(sleg / static_cast<double>(n));
+  }
+  // A vertex every step over the scan's length, on each side a sensor looks at.
+  const double len = static_cast<double>(sim.scanlines() / sc.sensors - 1) * static_cast<double>(sc.travel_step_mm);
+  const std::uint64_t per_side = static_cast<std::uint64_t>(std::floor(len / static_cast<double>(o.tracker.step_mm))) + 1;
+  r.expected[1] = per_side;
+  r.expected[0] = sc.sensors >= 2 ? per_side : 0;
+  r.seam = std::move(st.out);
+  return r;
+}
+
+}  // namespace seamstream
