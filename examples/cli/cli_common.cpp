@@ -39,7 +39,8 @@ void add_sim_options(CLI::App* app, ss::SimConfig* c) {
   g->add_option("--length-mm", c->length_mm, "plate length along travel")->check(within(1, 1e5))->capture_default_str();
   g->add_option("--flange-width-mm", c->flange_width_mm, "flange plate width")->check(within(20, 5000))->capture_default_str();
   g->add_option("--web-height-mm", c->web_height_mm, "web plate height")->check(within(10, 2000))->capture_default_str();
-  g->add_option("--weld-leg-mm", c->weld_leg_mm, "fillet weld leg")->check(within(0.5, 50))->capture_default_str();
+  g->add_option("--weld-leg-mm", c->weld_leg_mm, "fillet weld leg; 0: an open joint (no bead)")->check(zero_or_within(0.5, 50))
+      ->capture_default_str();
   g->add_option("--convexity-mm", c->weld_convexity_mm, "bead bulge over the chord")->check(within(-5, 10))->capture_default_str();
   g->add_option("--step-mm", c->travel_step_mm, "profile spacing along travel")->check(within(0.01, 100))->capture_default_str();
   g->add_option("--points-per-profile", c->points_per_profile, "points a profile, per sensor")
@@ -52,6 +53,14 @@ void add_sim_options(CLI::App* app, ss::SimConfig* c) {
   g->add_option("--warp-mm", c->warp_mm, "plate warp amplitude")->check(within(0, 50))->capture_default_str();
   g->add_option("--sensor-tilt-deg", c->sensor_tilt_deg, "view direction from vertical")->check(within(0, 80))->capture_default_str();
   g->add_option("--standoff-mm", c->standoff_mm, "sensor to weld distance")->check(within(20, 2000))->capture_default_str();
+  g->add_option("--root-gap-mm", c->root_gap_mm, "the web this far above the flange")->check(within(0, 10))->capture_default_str();
+  g->add_option("--tack-every-mm", c->tack_every_mm, "tack welds this far apart; 0: none")->check(zero_or_within(1, 1e5))
+      ->capture_default_str();
+  g->add_option("--tack-length-mm", c->tack_length_mm, "length of a tack weld")->check(within(0.5, 1000))->capture_default_str();
+  g->add_option("--tack-leg-mm", c->tack_leg_mm, "a tack's leg (where it is larger than the weld's)")->check(within(0.5, 50))
+      ->capture_default_str();
+  g->add_option("--spatter-per-m", c->spatter_per_m, "spatter droplets on the flange per metre and side")->check(within(0, 2000))
+      ->capture_default_str();
   g->add_option("--seed", c->seed, "simulator seed")->check(within(0, 9007199254740992.0, true))->capture_default_str();
 }
 

@@ -16,13 +16,39 @@ namespace cli {
 
 namespace {
 struct SimOptions {
-  std::string out, frames;
+  std::string out, frames, truth_seam;
+  double truth_step_mm = 1.0;
   std::uint32_t frame_width = 800, frame_height = 480;
   double flat_mm = std::nan("");
   FrameLook look;
   ss::SimConfig sc;
   SimUdpOptions udp;
 };
+
+// The true seam of the scan, a row every truth_step_mm per side a sensor sees (the columns of
+// seamstream seam's CSV that the simulator knows).
+void write_truth_seam(const SimOptions& o) {
+  const ss::ProfileSim sim(o.sc);
+  const std::string tmp = o.truth_seam + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "w");
+  if (f == nullptr) die("sim: cannot write " + o.truth_seam, 1);
+  std::fputs("side,travel_mm,x,y,z,toe_flange_x,toe_flange_y,toe_flange_z,toe_web_x,toe_web_y,toe_web_z,leg_mm,convexity_mm,"
+             "root_gap_mm,tack\n", f);
+  const std::size_t steps = static_cast<std::size_t>(std::floor(static_cast<double>(o.sc.length_mm) / o.truth_step_mm)) + 1;
+  for (int side : {-1, 1}) {
+    if (side < 0 && o.sc.sensors < 2) continue;  // one sensor sees the right weld only
+    for (std::size_t k = 0; k < steps; ++k) {
+      const float x = static_cast<float>(static_cast<double>(k) * o.truth_step_mm);
+      const ss::SimSeamTruth t = sim.seam_truth(x, side);
+      std::fprintf(f, "%d,%.4f,%.4f,%.5f,%.5f,%.4f,%.5f,%.5f,%.4f,%.5f,%.5f,%.4f,%.4f,%.4f,%d\n", side, static_cast<double>(x),
+                   static_cast<double>(x), static_cast<double>(t.root[0]), static_cast<double>(t.root[1]), static_cast<double>(x),
+                   static_cast<double>(t.toe_flange[0]), static_cast<double>(t.toe_flange[1]), static_cast<double>(x),
+                   static_cast<double>(t.toe_web[0]), static_cast<double>(t.toe_web[1]), static_cast<double>(t.leg_mm),
+                   static_cast<double>(t.convexity_mm), static_cast<double>(t.root_gap_mm), t.tack ? 1 : 0);
+    }
+  }
+  if (std::fclose(f) != 0 || std::rename(tmp.c_str(), o.truth_seam.c_str()) != 0) die("sim: cannot write " + o.truth_seam, 1);
+}
 
 int write_sim(const SimOptions& o) {
   const ss::SimConfig& sc = o.sc;
@@ -51,6 +77,7 @@ int write_sim(const SimOptions& o) {
   }
   progress.done();
   if (!w->close(&err)) die(err, 1);
+  if (!o.truth_seam.empty()) write_truth_seam(o);
   std::fprintf(stderr, "seamstream: wrote %llu points in %zu scanlines to %s\n",
                static_cast<unsigned long long>(w->written()), lines, o.out.c_str());
   return 0;
@@ -63,6 +90,9 @@ Command add_sim(CLI::App& app) {
   c->add_option("OUT", o->out, "the scan (PLY with label, sensor, profile per point)");
   add_sim_options(c, &o->sc);
   c->add_flag("--quiet", o->udp.quiet, "no progress line");
+  CLI::Option* ts = c->add_option("--truth-seam", o->truth_seam, "FILE.csv: the scan's true seam (root, toes, legs per side)");
+  c->add_option("--truth-step-mm", o->truth_step_mm, "a truth row every this much travel")->check(within(0.01, 1000))->needs(ts)
+      ->capture_default_str();
   CLI::App* u = c;  // the emulator's options: they need --udp
   CLI::Option* to = u->add_option("--udp", o->udp.udp, "HOST:PORT: the scanner emulator, the scan as SSPF packets");
   u->add_option("--rate", o->udp.rate, "profiles a second per sensor")->check(within(0.1, 1e6))->needs(to)->capture_default_str();

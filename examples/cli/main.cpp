@@ -17,8 +17,13 @@ usage:
   seamstream simplify IN OUT [options]   reduce a cloud file (PLY ascii/binary, PCD ascii/binary/
                                          binary_compressed, XYZ text) to OUT (binary PLY, or PCD
                                          when OUT ends in .pcd)
-  seamstream sim OUT.ply [sim options]   write a simulated T-profile scan (label, sensor, profile
-                                         properties per point)
+  seamstream seam IN [--out seam.csv] [--seam-step-mm S] [--stats] [--transform FILE]
+                                         the weld seam of a cloud (a scan, or one simplify reduced):
+                                         root, toes, legs, torch direction every S mm a side, as CSV
+                                         (docs/seam.md)
+  seamstream sim OUT.ply [--truth-seam FILE.csv] [sim options]
+                                         write a simulated T-profile scan (label, sensor, profile
+                                         properties per point), and its true seam
   seamstream sim --frames DIR [--frame-width W --frame-height H] [sim options]
                                          the simulated scan as camera frames of a line-laser
                                          profiler (PGM), with calib.yml and the truth (docs/camera.md)
@@ -86,6 +91,7 @@ sim options:
   --length-mm --flange-width-mm --web-height-mm --weld-leg-mm --convexity-mm --step-mm
   --points-per-profile N --sensors 1|2 --noise-mm --dropout --outlier --tilt-deg --warp-mm
   --sensor-tilt-deg --standoff-mm --seed N
+  --root-gap-mm --tack-every-mm --tack-length-mm --tack-leg-mm --spatter-per-m (weld seam cases)
 )";
 
 }  // namespace
@@ -107,7 +113,7 @@ int main(int argc, char** argv) {
   std::vector<Command> cmds = {add_simplify(app), add_run(app),   add_record(app), add_receive(app),
                                add_keygen(app),   add_bench_link(app), add_sim(app), add_demo(app),
                                add_table2(app),   add_bench_memory(app), add_laser_line(app),
-                               add_bench_line(app), add_calibrate_plane(app), add_usb_list(app)};
+                               add_bench_line(app), add_calibrate_plane(app), add_usb_list(app), add_seam(app)};
   bool known = false;
   for (const Command& c : cmds) known = known || c.app->get_name() == first;
   if (!known) die("unknown command '" + first + "' (see 'seamstream help')");

@@ -1117,3 +1117,146 @@ TEST(Cli, AUsbProfilerGivesTheUdpPathsCloud) {
   EXPECT_NE(r.err.find("no device with serial NOPE"), std::string::npos) << r.err;
 #endif
 }
+
+// -- seamstream seam ------------------------------------------------------------------------------
+
+namespace {
+
+// A CSV file as rows of named fields.
+std::vector<std::map<std::string, std::string>> read_csv(const std::string& path) {
+  std::ifstream f(path);
+  std::string line;
+  std::vector<std::string> names;
+  std::vector<std::map<std::string, std::string>> rows;
+  auto split = [](const std::string& l) {
+    std::vector<std::string> v;
+    std::stringstream s(l);
+    for (std::string c; std::getline(s, c, ',');) v.push_back(c);
+    if (!l.empty() && l.back() == ',') v.emplace_back();
+    return v;
+  };
+  if (!std::getline(f, line)) return rows;
+  names = split(line);
+  while (std::getline(f, line)) {
+    const auto v = split(line);
+    std::map<std::string, std::string> r;
+    for (std::size_t i = 0; i < names.size(); ++i) r[names[i]] = i < v.size() ? v[i] : "";
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+double num(const std::map<std::string, std::string>& r, const std::string& k) {
+  const auto it = r.find(k);
+  return it == r.end() || it->second.empty() ? std::nan("") : std::stod(it->second);
+}
+
+struct SeamError {
+  double root_rms = 0, toe_rms = 0;
+  std::size_t matched = 0, truth = 0;
+};
+
+// The seam's vertices against the simulator's truth rows, matched by side and travel.
+SeamError against_truth(const std::string& seam, const std::string& truth) {
+  std::map<std::pair<int, long>, std::map<std::string, std::string>> t;
+  for (const auto& r : read_csv(truth)) t[{static_cast<int>(num(r, "side")), std::lround(num(r, "travel_mm") * 1000)}] = r;
+  SeamError e;
+  e.truth = t.size();
+  for (const auto& r : read_csv(seam)) {
+    if (num(r, "joints") == 0) continue;
+    const auto it = t.find({static_cast<int>(num(r, "side")), std::lround(num(r, "travel_mm") * 1000)});
+    if (it == t.end()) continue;
+    const auto& q = it->second;
+    e.root_rms += std::pow(num(r, "y") - num(q, "y"), 2) + std::pow(num(r, "z") - num(q, "z"), 2);
+    e.toe_rms += 0.5 * (std::pow(num(r, "toe_flange_y") - num(q, "toe_flange_y"), 2) +
+                        std::pow(num(r, "toe_flange_z") - num(q, "toe_flange_z"), 2) +
+                        std::pow(num(r, "toe_web_y") - num(q, "toe_web_y"), 2) + std::pow(num(r, "toe_web_z") - num(q, "toe_web_z"), 2));
+    ++e.matched;
+  }
+  if (e.matched) {
+    e.root_rms = std::sqrt(e.root_rms / static_cast<double>(e.matched));
+    e.toe_rms = std::sqrt(e.toe_rms / static_cast<double>(e.matched));
+  }
+  return e;
+}
+
+}  // namespace
+
+TEST(CliSeam, ScanAndReducedCloudAgainstTheSimulatorsTruth) {
+  const std::string scan = (tmpdir() / "seam_scan.ply").string(), truth = (tmpdir() / "seam_truth.csv").string();
+  const std::string csv = (tmpdir() / "seam.csv").string(), red = (tmpdir() / "seam_red.ply").string();
+  ASSERT_EQ(run("sim " + scan + " --length-mm 150 --tack-every-mm 50 --tack-leg-mm 8 --truth-seam " + truth + " --quiet").code, 0);
+  Result r = run("seam " + scan + " --out " + csv + " --stats");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(field(r.out, "vertices"), 302);  // 151 a side
+  EXPECT_EQ(field(r.out, "profiles"), 1202);
+  EXPECT_NE(r.out.find("\"travel_axis\":\"x\""), std::string::npos);
+  // The columns the issue names, in the header.
+  const std::string header = slurp(csv).substr(0, slurp(csv).find('\n'));
+  for (const char* c : {"side", "travel_mm", "timestamp_ns", "x", "y", "z", "toe_flange_x", "toe_web_z", "leg_flange_mm",
+                        "leg_web_mm", "root_gap_mm", "dir_x", "dir_y", "dir_z", "quality", "event"})
+    EXPECT_NE(("," + header + ",").find("," + std::string(c) + ","), std::string::npos) << c;
+  SeamError e = against_truth(csv, truth);
+  std::printf("[seam, scan] root rms %.4f toe rms %.4f mm over %zu of %zu\n", e.root_rms, e.toe_rms, e.matched, e.truth);
+  EXPECT_EQ(e.matched, e.truth);
+  EXPECT_LT(e.root_rms, 0.025);
+  EXPECT_LT(e.toe_rms, 0.05);
+  int tacks = 0;
+  for (const auto& row : read_csv(csv)) tacks += row.at("event").find("tack") != std::string::npos;
+  EXPECT_GT(tacks, 0);
+
+  // The robot side: the cloud simplify kept at 15%, pooled in 1 mm slices. (Without tacks: a slice
+  // across a tack's end holds both beads, and its vertex a leg between them, 1 mm off the truth.)
+  ASSERT_EQ(run("sim " + scan + " --length-mm 150 --truth-seam " + truth + " --quiet").code, 0);
+  ASSERT_EQ(run("simplify " + scan + " " + red + " --target-keep 0.15 --quiet").code, 0);
+  r = run("seam " + red + " --out " + csv + " --stats --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"profiles_from\":\"slices\""), std::string::npos);
+  e = against_truth(csv, truth);
+  std::printf("[seam, reduced 15%%] root rms %.4f toe rms %.4f mm over %zu of %zu\n", e.root_rms, e.toe_rms, e.matched, e.truth);
+  EXPECT_GE(static_cast<double>(e.matched), 0.99 * static_cast<double>(e.truth));
+  EXPECT_LT(e.root_rms, 0.025);
+  EXPECT_LT(e.toe_rms, 0.05);
+}
+
+TEST(CliSeam, TransformPutsTheSeamInTheRobotFrame) {
+  const std::string scan = (tmpdir() / "seam_xf.ply").string(), xf = (tmpdir() / "handeye.txt").string();
+  const std::string a = (tmpdir() / "seam_a.csv").string(), b = (tmpdir() / "seam_b.csv").string();
+  ASSERT_EQ(run("sim " + scan + " --length-mm 40 --quiet").code, 0);
+  {
+    std::ofstream f(xf);  // 90 degrees about z, then (100, 0, 50): (x, y, z) -> (100 - y, x, z + 50)
+    f << "# hand-eye\n0 -1 0 100\n1 0 0 0\n0 0 1 50\n0 0 0 1\n";
+  }
+  ASSERT_EQ(run("seam " + scan + " --out " + a + " --quiet").code, 0);
+  Result r = run("seam " + scan + " --out " + b + " --transform " + xf + " --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto ra = read_csv(a), rb = read_csv(b);
+  ASSERT_EQ(ra.size(), rb.size());
+  ASSERT_FALSE(ra.empty());
+  for (std::size_t i = 0; i < ra.size(); ++i) {
+    EXPECT_NEAR(num(rb[i], "x"), 100 - num(ra[i], "y"), 2e-4);
+    EXPECT_NEAR(num(rb[i], "y"), num(ra[i], "x"), 2e-4);
+    EXPECT_NEAR(num(rb[i], "z"), num(ra[i], "z") + 50, 2e-4);
+    EXPECT_NEAR(num(rb[i], "dir_x"), -num(ra[i], "dir_y"), 2e-5);
+  }
+  // Not a rigid transform: refused with the reason.
+  {
+    std::ofstream f(xf);
+    f << "2 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n";
+  }
+  r = run("seam " + scan + " --out " + b + " --transform " + xf + " --quiet");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("not a rigid transform"), std::string::npos) << r.err;
+}
+
+TEST(CliSeam, NoTJointNoSeamAndSaysSo) {
+  const std::string csv = (tmpdir() / "seam_none.csv").string();
+  for (const std::string& in : {data("bun0.pcd"), data("table_scene_mug_stereo_textured.pcd") + " --units m"}) {
+    const Result r = run("seam " + in + " --out " + csv + " --stats");
+    EXPECT_EQ(r.code, 1) << in;
+    EXPECT_NE(r.err.find("no T-joint"), std::string::npos) << r.err;
+    EXPECT_EQ(field(r.out, "vertices"), 0);
+    const auto rows = read_csv(csv);
+    EXPECT_TRUE(rows.empty());  // the header only: nothing invented
+  }
+}

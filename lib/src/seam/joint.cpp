@@ -6,7 +6,8 @@
 namespace seamstream::seam {
 
 namespace {
-constexpr std::uint32_t kScoreSample = 256;  // hypotheses are scored on at most this many points
+constexpr std::uint32_t kScoreSample = 64;   // hypotheses are scored on about this many points
+constexpr std::uint32_t kMinHypotheses = 12;
 constexpr std::uint32_t kBins = 128;         // toe search: bins along a plate from the root
 constexpr std::uint32_t kChordBins = 16;     // occlusion: bins along the toe chord
 constexpr float kPi = 3.14159265358979f;
@@ -24,6 +25,8 @@ struct JointExtractor::Bin {
 void JointExtractor::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
   u_ = a.take<float>(max_points);
   v_ = a.take<float>(max_points);
+  lu_ = a.take<float>(max_points);
+  lv_ = a.take<float>(max_points);
   idx_ = a.take<std::uint32_t>(max_points);
   bins_ = a.take<Bin>(kBins);
   cap_ = max_points;
@@ -77,8 +80,12 @@ JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, co
   Line best{0, 1, 0, 0};
   if (k < cfg_.min_plate_points) return best;
   const std::uint32_t stride = std::max<std::uint32_t>(1, k / kScoreSample);
+  const float sampled = static_cast<float>((k + stride - 1) / stride);
   std::uint64_t best_score = 0;
-  for (std::uint32_t h = 0, draws = 0; h < cfg_.hypotheses && draws < 8 * cfg_.hypotheses; ++draws) {
+  // Adaptive: stop once a better line than the best would have been drawn with 99% odds (the
+  // best's inlier share w: log 0.01 / log(1 - w^2) pairs), never before kMinHypotheses.
+  std::uint32_t needed = cfg_.hypotheses;
+  for (std::uint32_t h = 0, draws = 0; h < needed && draws < 8 * cfg_.hypotheses; ++draws) {
     const std::uint32_t a = idx_[rng_.below(k)], b = idx_[rng_.below(k)];
     const float du = u_[b] - u_[a], dv = v_[b] - v_[a];
     const float len = std::sqrt(du * du + dv * dv);
@@ -96,6 +103,9 @@ JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, co
     if (s > best_score) {
       best_score = s;
       best = l;
+      const float w = std::min(0.99f, static_cast<float>(s & 0xFFFFFFFFu) / sampled);
+      const float n = std::log(0.01f) / std::log(1.0f - w * w);
+      needed = std::clamp(static_cast<std::uint32_t>(n) + 1, std::min(kMinHypotheses, cfg_.hypotheses), cfg_.hypotheses);
     }
   }
   if (best_score != 0) best.inliers = count(best, cfg_.band_mm, k, 1);
@@ -164,6 +174,34 @@ bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
   float root[2];
   if (!intersect(f.nu, f.nv, f.d, w.nu, w.nv, w.d, root)) return false;
   const float band = cfg_.band_mm, reach = cfg_.max_leg_mm;
+  // Every pass below looks at the points near the root only: copied once into the local arrays,
+  // which stand in for the profile's until this returns.
+  const float r2max = (cfg_.window_mm + reach + 1.0f) * (cfg_.window_mm + reach + 1.0f);
+  std::uint32_t lm = 0;
+  for (std::uint32_t i = 0; i < m_; ++i) {
+    const float du = u_[i] - root[0], dv = v_[i] - root[1];
+    if (du * du + dv * dv > r2max) continue;
+    lu_[lm] = u_[i];
+    lv_[lm] = v_[i];
+    ++lm;
+  }
+  struct Local {
+    JointExtractor& x;
+    float *u, *v;
+    std::uint32_t m;
+    Local(JointExtractor& e, std::uint32_t n) : x(e), u(e.u_), v(e.v_), m(e.m_) {
+      x.u_ = x.lu_;
+      x.v_ = x.lv_;
+      x.m_ = n;
+    }
+    ~Local() {
+      x.u_ = u;
+      x.v_ = v;
+      x.m_ = m;
+    }
+    Local(const Local&) = delete;
+    Local& operator=(const Local&) = delete;
+  } local(*this, lm);
   // The air side: the side of the face with more flange points near the root (the web's own
   // material hides the flange on the other side for its thickness and the far bead).
   const float tf0[2] = {f.nv, -f.nu};
@@ -412,9 +450,23 @@ int JointExtractor::extract(const Point* pts, std::size_t n, Joint out[kMaxJoint
   (void)refit(w1, cfg_.band_mm, nullptr, nullptr, 0, 0, &rss, &kw);
   Line faces[2] = {w1, w1};
   int nfaces = 1;
+  // The web's other face can only be behind this one: on the side of it away from the flange
+  // points next to it (its air side). A profile that sees one fillet has next to nothing there.
+  float root1[2];
+  float behind = 0.0f;  // the sign of dist(w1, .) on the material side
+  if (intersect(f.nu, f.nv, f.d, w1.nu, w1.nv, w1.d, root1)) {
+    std::uint32_t pos = 0, neg = 0;
+    for (std::uint32_t i = 0; i < m_; ++i) {
+      if (!(std::fabs(dist(f, i)) < cfg_.band_mm)) continue;
+      const float d = dist(w1, i);
+      pos += (d > 0.0f && d <= cfg_.max_leg_mm) ? 1u : 0u;
+      neg += (d < 0.0f && d >= -cfg_.max_leg_mm) ? 1u : 0u;
+    }
+    behind = pos > neg ? -1.0f : pos < neg ? 1.0f : 0.0f;
+  }
   std::uint32_t k2 = 0;
-  for (std::uint32_t i = 0; i < k; ++i)
-    if (std::fabs(dist(w1, idx_[i])) > cfg_.band_mm) idx_[k2++] = idx_[i];
+  for (std::uint32_t i = 0; i < k && behind != 0.0f; ++i)
+    if (behind * dist(w1, idx_[i]) > 1.0f) idx_[k2++] = idx_[i];
   Line w2 = ransac(false, k2, &w1);
   if (w2.inliers >= cfg_.min_plate_points && std::fabs(w2.d - w1.d * (w2.nu * w1.nu + w2.nv * w1.nv)) > 1.0f) {
     (void)refit(w2, cfg_.band_mm, nullptr, nullptr, 0, 0, &rss, &kw);

@@ -105,6 +105,8 @@ class JointExtractor {
 
   float* u_ = nullptr;
   float* v_ = nullptr;
+  float* lu_ = nullptr;  // the points near a root (joint_of)
+  float* lv_ = nullptr;
   std::uint32_t* idx_ = nullptr;  // candidate points of the line being searched
   Bin* bins_ = nullptr;
   std::uint32_t cap_ = 0, m_ = 0;
