@@ -382,3 +382,223 @@ TEST(Frame, HugeOriginDeltaIsBadFormatNotOverflow) {
   EXPECT_EQ(rx.receive(b.data(), b.size()), fr::Result::kBadFormat);
   EXPECT_TRUE(g.pts.empty());
 }
+
+// -- Seam records and heartbeats (docs/robot_link.md, "Seam record") ------------------------------
+
+namespace {
+namespace sm = seamstream::seam;
+
+struct GotSeam {
+  std::vector<sm::SeamVertex> v;
+  std::vector<std::uint32_t> seq;
+  static void fn(void* c, const fr::FrameHeader& h, const sm::SeamVertex& x) {
+    static_cast<GotSeam*>(c)->v.push_back(x);
+    static_cast<GotSeam*>(c)->seq.push_back(h.sequence);
+  }
+};
+
+sm::SeamVertex vertex(double travel, int side) {
+  sm::SeamVertex v;
+  v.side = static_cast<std::int8_t>(side);
+  v.events = sm::kSeamStart;
+  v.joints = 13;
+  v.travel_mm = travel;
+  v.timestamp_ns = 5000;
+  v.root[0] = static_cast<float>(travel);
+  v.root[1] = 5.0f * static_cast<float>(side);
+  v.root[2] = 0.04f;
+  v.toe_flange[0] = v.root[0];
+  v.toe_flange[1] = v.root[1] + 6.0f * static_cast<float>(side);
+  v.toe_flange[2] = 0.04f;
+  v.toe_web[0] = v.root[0];
+  v.toe_web[1] = v.root[1];
+  v.toe_web[2] = 6.04f;
+  v.dir[1] = std::sqrt(0.5f) * static_cast<float>(side);
+  v.dir[2] = std::sqrt(0.5f);
+  v.leg_flange_mm = 6.02f;
+  v.leg_web_mm = 5.98f;
+  v.convexity_mm = -0.25f;
+  v.root_gap_mm = std::nanf("");
+  v.quality = 1.0f;
+  return v;
+}
+}  // namespace
+
+TEST(FrameSeam, RecordBytesAreThoseTheSpecificationNames) {
+  fr::Encoder enc;
+  Frames f;
+  ASSERT_TRUE(enc.init(fr::EncoderConfig{}, &Frames::fn, &f));
+  enc.add_seam(vertex(1.0, 1));
+  enc.flush_seam();
+  ASSERT_EQ(f.v.size(), 1u);
+  const auto& b = f.v[0];
+  // Header: kind 1 (seam) in flags bits 1-2, one record, no points, the vertex's time stamp.
+  EXPECT_EQ(b[fr::off::kFlags], 0x02);
+  EXPECT_EQ(seamstream::le::u16(b.data() + fr::off::kCells), 1);
+  EXPECT_EQ(seamstream::le::u16(b.data() + fr::off::kPoints), 0);
+  EXPECT_EQ(seamstream::le::u64(b.data() + fr::off::kTimestamp), 5000u);
+  EXPECT_EQ(seamstream::le::i32(b.data() + fr::off::kTravelMin), 1000);  // micrometres
+  // The record, by hand at 0.01 mm: head = side 1 | start << 1 | geometry 0x40 = 0x43; travel
+  // 100 quanta, zigzag 200 = C8 01; time 5000 ns, zigzag 10000 = 90 4E; root (100, 500, 4):
+  // zigzag 200, 1000, 8 = C8 01, E8 07, 08; toe_flange - root (0, 600, 0): 00, B0 09, 00;
+  // toe_web - root (0, 0, 600): 00, 00, B0 09.
+  const std::vector<std::uint8_t> head = {0x43, 0xC8, 0x01, 0x90, 0x4E, 0xC8, 0x01, 0xE8, 0x07, 0x08,
+                                          0x00, 0xB0, 0x09, 0x00, 0x00, 0x00, 0xB0, 0x09};
+  ASSERT_GE(b.size(), fr::kHeaderBytes + head.size() + 14 + 4);
+  EXPECT_TRUE(std::equal(head.begin(), head.end(), b.begin() + fr::kHeaderBytes));
+  const std::uint8_t* p = b.data() + fr::kHeaderBytes + head.size();
+  // Direction (0, 0.7071, 0.7071) octahedral: (0, 0.5) -> (0, 16384); legs 602, 598; convexity
+  // -25; gap unknown 0xFFFF; quality 255; joints 13.
+  EXPECT_EQ(seamstream::le::i16(p), 0);
+  EXPECT_EQ(seamstream::le::i16(p + 2), 16384);
+  EXPECT_EQ(seamstream::le::u16(p + 4), 602);
+  EXPECT_EQ(seamstream::le::u16(p + 6), 598);
+  EXPECT_EQ(seamstream::le::i16(p + 8), -25);
+  EXPECT_EQ(seamstream::le::u16(p + 10), 0xFFFF);
+  EXPECT_EQ(p[12], 255);
+  EXPECT_EQ(p[13], 13);
+  EXPECT_EQ(b.size(), fr::kHeaderBytes + head.size() + 14 + 4);  // then the CRC, nothing else
+}
+
+TEST(FrameSeam, UnitVectorsOctahedral) {
+  const float cases[][3] = {{0, 0, 1}, {1, 0, 0}, {0, -1, 0}, {0, 0, -1}, {0.6f, -0.8f, 0}, {-0.48f, 0.6f, -0.64f}};
+  const std::int16_t want[][2] = {{0, 0}, {32767, 0}, {0, -32767}, {32767, 32767}};
+  for (int i = 0; i < 6; ++i) {
+    std::int16_t e[2];
+    fr::encode_unit(cases[i], e);
+    if (i < 4) {
+      EXPECT_EQ(e[0], want[i][0]) << i;
+      EXPECT_EQ(e[1], want[i][1]) << i;
+    }
+    float d[3];
+    fr::decode_unit(e, d);
+    // The angle from atan2(|a x b|, a . b): acos near 1 would drown in float rounding.
+    const double a0 = cases[i][0], a1 = cases[i][1], a2 = cases[i][2], b0 = d[0], b1 = d[1], b2 = d[2];
+    const double cx = a1 * b2 - a2 * b1, cy = a2 * b0 - a0 * b2, cz = a0 * b1 - a1 * b0;
+    const double deg = std::atan2(std::sqrt(cx * cx + cy * cy + cz * cz), a0 * b0 + a1 * b1 + a2 * b2) * 180.0 / 3.14159265358979;
+    EXPECT_LT(deg, 0.01) << i;  // two int16 on the octahedron: about 0.003 degrees at worst
+  }
+}
+
+TEST(FrameSeam, RoundTripSharesTheSequenceWithCloudFramesAndHeartbeats) {
+  seamstream::Rng r(9);
+  std::vector<sm::SeamVertex> in;
+  for (int k = 0; k < 300; ++k) {
+    sm::SeamVertex v = vertex(0.5 * k, (k & 1) ? 1 : -1);
+    v.events = static_cast<std::uint8_t>(k % 7 == 0 ? sm::kSeamTack : 0);
+    v.timestamp_ns = 1000000ull * static_cast<std::uint64_t>(k) + (k & 1);
+    for (float& c : v.root) c += 10.0f * r.uniform();
+    v.leg_flange_mm = 10.0f * r.uniform();
+    v.root_gap_mm = (k % 3 == 0) ? 1.37f : std::nanf("");
+    v.quality = r.uniform();
+    if (k == 150) {  // a lost-tracking event: no geometry
+      v = sm::SeamVertex{};
+      v.side = 1;
+      v.events = sm::kSeamLost;
+      v.travel_mm = 75.0;
+      v.timestamp_ns = 150000000;
+    }
+    in.push_back(v);
+  }
+  fr::EncoderConfig ec;
+  ec.max_frame_bytes = 512;  // several seam frames
+  fr::Encoder enc;
+  Frames f;
+  ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
+  const auto cs = cells(2, 10);
+  enc.add_cell(cs[0].data(), cs[0].size(), PointClass::kFlat, 0, 0);
+  for (const auto& v : in) enc.add_seam(v);
+  enc.flush_seam();
+  enc.flush();
+  enc.heartbeat(123456789, 42.0);
+  EXPECT_GT(enc.stats().seam_frames, 2u);
+  fr::Receiver rx;
+  Got g;
+  GotSeam s;
+  rx.init(nullptr, &Got::fn, &g);
+  rx.set_seam_callback(&GotSeam::fn, &s);
+  std::vector<std::uint32_t> seqs;
+  for (const auto& b : f.v) {
+    fr::FrameHeader h;
+    ASSERT_EQ(fr::peek(b.data(), b.size(), &h), fr::Result::kOk);
+    seqs.push_back(h.sequence);
+    EXPECT_EQ(rx.receive(b.data(), b.size()), fr::Result::kOk);
+  }
+  for (std::size_t i = 0; i < seqs.size(); ++i) EXPECT_EQ(seqs[i], i + 1);  // one sequence for every kind
+  EXPECT_EQ(rx.stats().heartbeats, 1u);
+  EXPECT_EQ(rx.stats().lost, 0u);
+  EXPECT_EQ(g.pts.size(), 10u);
+  ASSERT_EQ(s.v.size(), in.size());
+  for (std::size_t k = 0; k < in.size(); ++k) {
+    const auto &a = in[k], &b = s.v[k];
+    EXPECT_EQ(a.side, b.side);
+    EXPECT_EQ(a.events, b.events);
+    EXPECT_EQ(a.timestamp_ns, b.timestamp_ns);
+    EXPECT_NEAR(a.travel_mm, b.travel_mm, 0.005 + 1e-9);
+    EXPECT_EQ(a.joints, b.joints);
+    if (a.joints == 0) continue;
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_NEAR(a.root[i], b.root[i], 0.005f + 1e-5f);
+      EXPECT_NEAR(a.toe_flange[i], b.toe_flange[i], 0.005f + 1e-5f);
+      EXPECT_NEAR(a.dir[i], b.dir[i], 2e-4f);
+    }
+    EXPECT_NEAR(a.leg_flange_mm, b.leg_flange_mm, 0.005f + 1e-5f);
+    EXPECT_NEAR(a.convexity_mm, b.convexity_mm, 0.005f + 1e-5f);
+    EXPECT_EQ(std::isnan(a.root_gap_mm), std::isnan(b.root_gap_mm));
+    if (!std::isnan(a.root_gap_mm)) {
+      EXPECT_NEAR(a.root_gap_mm, b.root_gap_mm, 0.005f + 1e-5f);
+    }
+    EXPECT_NEAR(a.quality, b.quality, 0.5f / 255.0f + 1e-6f);
+  }
+}
+
+TEST(FrameSeam, AuthenticatedSeamFramesAndUnknownKinds) {
+  std::uint8_t k1[32];
+  for (int i = 0; i < 32; ++i) k1[i] = static_cast<std::uint8_t>(7 * i + 1);
+  auto key = seamstream::drivers::Key::from_bytes(k1);
+  ASSERT_TRUE(key);
+  fr::EncoderConfig ec;
+  ec.mac = &key->mac();
+  fr::Encoder enc;
+  Frames f;
+  ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
+  enc.add_seam(vertex(1.0, 1));
+  enc.flush_seam();
+  enc.add_seam(vertex(2.0, 1));
+  enc.flush_seam();
+  ASSERT_EQ(f.v.size(), 2u);
+  fr::Receiver rx;
+  GotSeam s;
+  rx.init(&key->mac(), nullptr, nullptr);
+  rx.set_seam_callback(&GotSeam::fn, &s);
+  // A root changed in flight, CRC recomputed: forged, nothing delivered.
+  auto b = f.v[0];
+  b[fr::kHeaderBytes + 6] ^= 1;
+  seamstream::le::put32(b.data() + b.size() - 4, seamstream::crc32c(b.data(), b.size() - 4));
+  EXPECT_EQ(rx.receive(b.data(), b.size()), fr::Result::kForged);
+  EXPECT_TRUE(s.v.empty());
+  EXPECT_EQ(rx.receive(f.v[0].data(), f.v[0].size()), fr::Result::kOk);
+  EXPECT_EQ(rx.receive(f.v[0].data(), f.v[0].size()), fr::Result::kReplayed);
+  EXPECT_EQ(s.v.size(), 1u);
+  // A kind this decoder does not know (3), authentic and fresh: accepted, counted, skipped.
+  fr::Receiver plain;
+  plain.init(nullptr, nullptr, nullptr);
+  GotSeam s2;
+  plain.set_seam_callback(&GotSeam::fn, &s2);
+  fr::Encoder e2;
+  Frames f2;
+  ASSERT_TRUE(e2.init(fr::EncoderConfig{}, &Frames::fn, &f2));
+  e2.add_seam(vertex(1.0, -1));
+  e2.flush_seam();
+  auto u = f2.v[0];
+  u[fr::off::kFlags] = static_cast<std::uint8_t>(3u << fr::kKindShift);
+  seamstream::le::put32(u.data() + u.size() - 4, seamstream::crc32c(u.data(), u.size() - 4));
+  EXPECT_EQ(plain.receive(u.data(), u.size()), fr::Result::kOk);
+  EXPECT_EQ(plain.stats().unknown_kind, 1u);
+  EXPECT_TRUE(s2.v.empty());
+  // A seam frame whose record count disagrees: bad format.
+  auto c = f2.v[0];
+  seamstream::le::put16(c.data() + fr::off::kCells, 2);
+  seamstream::le::put32(c.data() + c.size() - 4, seamstream::crc32c(c.data(), c.size() - 4));
+  EXPECT_EQ(plain.receive(c.data(), c.size()), fr::Result::kBadFormat);
+}

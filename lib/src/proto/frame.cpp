@@ -1,5 +1,6 @@
 #include <cmath>
 #include <cstring>
+#include <initializer_list>
 
 #include "seamstream/core/bytes.hpp"
 #include "seamstream/core/crc32c.hpp"
@@ -92,36 +93,45 @@ void Encoder::start() noexcept {
   ts_ = 0;
 }
 
+// Header, MAC and CRC around the payload b[kHeaderBytes, len); hands the frame on.
+void Encoder::seal(std::uint8_t* b, std::size_t& len, Kind kind, std::uint16_t records, std::uint16_t points,
+                   std::uint64_t ts, std::int64_t tmin_q, std::int64_t tmax_q) noexcept {
+  std::memcpy(b, kMagic, 4);
+  b[off::kVersion] = kVersion;
+  b[off::kFlags] = static_cast<std::uint8_t>((cfg_.mac ? kFlagAuthenticated : 0) | (static_cast<std::uint8_t>(kind) << kKindShift));
+  le::put16(b + off::kKeyCheck, cfg_.mac ? cfg_.mac->key_check : 0);
+  le::put32(b + off::kScanId, static_cast<std::uint32_t>(fv_ >> 32));
+  le::put32(b + off::kSequence, static_cast<std::uint32_t>(fv_));
+  le::put64(b + off::kTimestamp, ts);
+  const double q_um = static_cast<double>(cfg_.quantum_nm) * 1e-3;
+  auto um = [&](std::int64_t q) {
+    const double v = std::nearbyint(static_cast<double>(q) * q_um);
+    return static_cast<std::uint32_t>(static_cast<std::int32_t>(v > 2147483647.0 ? 2147483647.0 : v < -2147483647.0 ? -2147483647.0 : v));
+  };
+  le::put32(b + off::kTravelMin, um(tmin_q));
+  le::put32(b + off::kTravelMax, um(tmax_q));
+  le::put32(b + off::kQuantum, cfg_.quantum_nm);
+  le::put16(b + off::kCells, records);
+  le::put16(b + off::kPoints, points);
+  if (cfg_.mac) {
+    cfg_.mac->compute(cfg_.mac->ctx, b, len, fv_, b + len);
+    len += kMacBytes;
+  }
+  le::put32(b + len, crc32c(b, len));
+  len += kCrcBytes;
+  ++st_.frames;
+  st_.bytes += len;
+  ++fv_;
+  if (fn_) fn_(ctx_, b, len);
+  len = 0;
+}
+
 void Encoder::finish() noexcept {
   if (len_ == 0 || cells_ == 0) {
     len_ = 0;
     return;
   }
-  std::uint8_t* b = buf_;
-  std::memcpy(b, kMagic, 4);
-  b[off::kVersion] = kVersion;
-  b[off::kFlags] = cfg_.mac ? kFlagAuthenticated : 0;
-  le::put16(b + off::kKeyCheck, cfg_.mac ? cfg_.mac->key_check : 0);
-  le::put32(b + off::kScanId, static_cast<std::uint32_t>(fv_ >> 32));
-  le::put32(b + off::kSequence, static_cast<std::uint32_t>(fv_));
-  le::put64(b + off::kTimestamp, ts_);
-  const double q_um = static_cast<double>(cfg_.quantum_nm) * 1e-3;
-  le::put32(b + off::kTravelMin, static_cast<std::uint32_t>(static_cast<std::int32_t>(std::llround(static_cast<double>(travel_min_q_) * q_um))));
-  le::put32(b + off::kTravelMax, static_cast<std::uint32_t>(static_cast<std::int32_t>(std::llround(static_cast<double>(travel_max_q_) * q_um))));
-  le::put32(b + off::kQuantum, cfg_.quantum_nm);
-  le::put16(b + off::kCells, cells_);
-  le::put16(b + off::kPoints, points_);
-  if (cfg_.mac) {
-    cfg_.mac->compute(cfg_.mac->ctx, b, len_, fv_, b + len_);
-    len_ += kMacBytes;
-  }
-  le::put32(b + len_, crc32c(b, len_));
-  len_ += kCrcBytes;
-  ++st_.frames;
-  st_.bytes += len_;
-  ++fv_;
-  if (fn_) fn_(ctx_, b, len_);
-  len_ = 0;
+  seal(buf_, len_, Kind::kCloud, cells_, points_, ts_, travel_min_q_, travel_max_q_);
 }
 
 void Encoder::add_cell(const Point* pts, std::size_t n, PointClass cls, std::uint64_t timestamp_ns,
@@ -200,12 +210,128 @@ void Encoder::add_cell(const Point* pts, std::size_t n, PointClass cls, std::uin
 
 void Encoder::flush() noexcept { finish(); }
 
+// -- Seam records ---------------------------------------------------------------------------------
+
+void encode_unit(const float v[3], std::int16_t out[2]) noexcept {
+  const float n = std::fabs(v[0]) + std::fabs(v[1]) + std::fabs(v[2]);
+  float x = n > 0.0f ? v[0] / n : 0.0f, y = n > 0.0f ? v[1] / n : 0.0f;
+  if (n > 0.0f && v[2] < 0.0f) {  // the lower half folds over the diagonals
+    const float fx = (1.0f - std::fabs(y)) * (x >= 0.0f ? 1.0f : -1.0f);
+    const float fy = (1.0f - std::fabs(x)) * (y >= 0.0f ? 1.0f : -1.0f);
+    x = fx;
+    y = fy;
+  }
+  out[0] = static_cast<std::int16_t>(std::lround(std::fmax(-1.0f, std::fmin(1.0f, x)) * 32767.0f));
+  out[1] = static_cast<std::int16_t>(std::lround(std::fmax(-1.0f, std::fmin(1.0f, y)) * 32767.0f));
+}
+
+void decode_unit(const std::int16_t in[2], float v[3]) noexcept {
+  float x = static_cast<float>(in[0]) / 32767.0f, y = static_cast<float>(in[1]) / 32767.0f;
+  const float z = 1.0f - std::fabs(x) - std::fabs(y);
+  if (z < 0.0f) {
+    const float fx = (1.0f - std::fabs(y)) * (x >= 0.0f ? 1.0f : -1.0f);
+    const float fy = (1.0f - std::fabs(x)) * (y >= 0.0f ? 1.0f : -1.0f);
+    x = fx;
+    y = fy;
+  }
+  const float l = std::sqrt(x * x + y * y + z * z);
+  v[0] = x / l;
+  v[1] = y / l;
+  v[2] = z / l;
+}
+
+namespace {
+constexpr std::size_t kSeamRecordMax = 1 + 10 + 10 + 9 * 10 + 4 + 8 + 1 + 10;  // head .. joints, every varint at its longest
+constexpr std::uint8_t kSeamGeometry = 1u << 6;
+inline std::uint16_t hundredths(float mm, std::uint16_t cap) {
+  const float v = std::nearbyint(mm * 100.0f);
+  return !(v >= 0.0f) ? 0 : v >= static_cast<float>(cap) ? cap : static_cast<std::uint16_t>(v);
+}
+}  // namespace
+
+void Encoder::add_seam(const seam::SeamVertex& v) noexcept {
+  const std::size_t room = (cfg_.max_frame_bytes < kMaxSeamFrame ? cfg_.max_frame_bytes : kMaxSeamFrame) - kCrcBytes -
+                           (cfg_.mac ? kMacBytes : 0);
+  if (slen_ != 0 && (slen_ + kSeamRecordMax > room || svert_ == 65535)) flush_seam();
+  if (slen_ == 0) {
+    slen_ = kHeaderBytes;
+    svert_ = 0;
+    sprev_root_[0] = sprev_root_[1] = sprev_root_[2] = 0;
+    sprev_travel_ = 0;
+    sprev_ts_ = 0;
+    sts_ = 0;
+    stmin_ = INT64_MAX;
+    stmax_ = INT64_MIN;
+  }
+  auto q = [&](double mm) {
+    const double r = std::nearbyint(mm * inv_q_mm_);
+    return static_cast<std::int64_t>(r > static_cast<double>(kLimit) ? static_cast<double>(kLimit)
+                                     : r < -static_cast<double>(kLimit) ? -static_cast<double>(kLimit)
+                                     : std::isnan(r) ? 0.0 : r);
+  };
+  const bool geom = v.joints != 0;
+  std::uint8_t* w = sbuf_ + slen_;
+  *w++ = static_cast<std::uint8_t>((v.side > 0 ? 1u : 0u) | ((v.events & 0x1Fu) << 1) | (geom ? kSeamGeometry : 0u));
+  const std::int64_t t = q(v.travel_mm);
+  w += put_varint(w, zigzag(t - sprev_travel_));
+  sprev_travel_ = t;
+  w += put_varint(w, zigzag(static_cast<std::int64_t>(v.timestamp_ns - sprev_ts_)));
+  sprev_ts_ = v.timestamp_ns;
+  if (geom) {
+    std::int64_t root[3];
+    for (int a = 0; a < 3; ++a) {
+      root[a] = q(static_cast<double>(v.root[a]));
+      w += put_varint(w, zigzag(root[a] - sprev_root_[a]));
+      sprev_root_[a] = root[a];
+    }
+    for (int a = 0; a < 3; ++a) w += put_varint(w, zigzag(q(static_cast<double>(v.toe_flange[a])) - root[a]));
+    for (int a = 0; a < 3; ++a) w += put_varint(w, zigzag(q(static_cast<double>(v.toe_web[a])) - root[a]));
+    std::int16_t d[2];
+    encode_unit(v.dir, d);
+    le::put16(w, static_cast<std::uint16_t>(d[0]));
+    le::put16(w + 2, static_cast<std::uint16_t>(d[1]));
+    le::put16(w + 4, hundredths(v.leg_flange_mm, 65534));
+    le::put16(w + 6, hundredths(v.leg_web_mm, 65534));
+    const float c = std::nearbyint(v.convexity_mm * 100.0f);
+    le::put16(w + 8, static_cast<std::uint16_t>(static_cast<std::int16_t>(c > 32767.0f ? 32767.0f : c < -32767.0f ? -32767.0f : c)));
+    le::put16(w + 10, std::isnan(v.root_gap_mm) ? std::uint16_t{0xFFFF} : hundredths(v.root_gap_mm, 65534));
+    w[12] = static_cast<std::uint8_t>(std::lround(std::fmax(0.0f, std::fmin(1.0f, v.quality)) * 255.0f));
+    w += 13;
+    w += put_varint(w, v.joints);
+  }
+  slen_ = static_cast<std::size_t>(w - sbuf_);
+  ++svert_;
+  ++st_.seam_vertices;
+  sts_ = v.timestamp_ns > sts_ ? v.timestamp_ns : sts_;
+  stmin_ = t < stmin_ ? t : stmin_;
+  stmax_ = t > stmax_ ? t : stmax_;
+}
+
+void Encoder::flush_seam() noexcept {
+  if (slen_ == 0 || svert_ == 0) {
+    slen_ = 0;
+    return;
+  }
+  ++st_.seam_frames;
+  seal(sbuf_, slen_, Kind::kSeam, svert_, 0, sts_, stmin_, stmax_);
+}
+
+void Encoder::heartbeat(std::uint64_t timestamp_ns, double travel_mm) noexcept {
+  std::uint8_t b[kHeaderBytes + kMacBytes + kCrcBytes];
+  std::size_t len = kHeaderBytes;
+  const double r = std::nearbyint(travel_mm * inv_q_mm_);
+  const std::int64_t t = std::isfinite(r) && std::fabs(r) <= static_cast<double>(kLimit) ? static_cast<std::int64_t>(r) : 0;
+  ++st_.heartbeats;
+  seal(b, len, Kind::kHeartbeat, 0, 0, timestamp_ns, t, t);
+}
+
 Result peek(const std::uint8_t* d, std::size_t len, FrameHeader* h) noexcept {
   if (d == nullptr || len < kHeaderBytes + kCrcBytes) return Result::kTooShort;
   if (std::memcmp(d, kMagic, 4) != 0) return Result::kBadMagic;
   if (d[off::kVersion] != kVersion) return Result::kBadVersion;
   if (crc32c(d, len - kCrcBytes) != le::u32(d + len - kCrcBytes)) return Result::kBadCrc;
   h->flags = d[off::kFlags];
+  h->kind = static_cast<Kind>((h->flags & kKindMask) >> kKindShift);
   h->key_check = le::u16(d + off::kKeyCheck);
   h->scan_id = le::u32(d + off::kScanId);
   h->sequence = le::u32(d + off::kSequence);
@@ -267,54 +393,29 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
   } else if (authed) {
     return count(Result::kKeyMismatch);  // an authenticated link, and no key here
   }
-  // Decode (after authentication: nothing unauthenticated is parsed further).
-  const std::uint8_t* p = nullptr;  // set at the start of each pass
+  // Decode (after authentication: nothing unauthenticated is parsed further), twice: validate
+  // everything first, so a malformed frame delivers nothing.
+  const std::uint8_t* body = d + kHeaderBytes;
   const std::uint8_t* end = d + payload_end;
-  const double q_mm = static_cast<double>(h.quantum_nm) * 1e-6;
-  std::int64_t origin[3] = {0, 0, 0};
-  std::uint32_t cells = 0, points = 0;
-  constexpr std::size_t kBatch = 32;  // points per callback: 640 bytes of stack
-  Point out[kBatch];
-  // Two passes: validate everything first, so a malformed frame delivers nothing.
-  for (int pass = 0; pass < 2; ++pass) {
-    p = d + kHeaderBytes;
-    origin[0] = origin[1] = origin[2] = 0;
-    cells = points = 0;
-    while (p < end) {
-      std::uint64_t v;
-      for (int a = 0; a < 3; ++a) {
-        if (!get_varint(p, end, &v)) return count(Result::kBadFormat);
-        const std::int64_t delta = unzigzag(v);  // any int64: bound it before adding
-        if (delta > 2 * kLimit || delta < -2 * kLimit) return count(Result::kBadFormat);
-        origin[a] += delta;
-        if (origin[a] > kLimit || origin[a] < -kLimit) return count(Result::kBadFormat);
-      }
-      std::uint64_t cc;
-      if (!get_varint(p, end, &cc) || cc < 2 || (cc >> 1) > 65535) return count(Result::kBadFormat);
-      const std::uint32_t n = static_cast<std::uint32_t>(cc >> 1);
-      const PointClass cls = (cc & 1) ? PointClass::kSteep : PointClass::kFlat;
-      std::size_t k = 0;
-      for (std::uint32_t j = 0; j < n; ++j) {
-        std::int64_t c[3];
-        for (int a = 0; a < 3; ++a) {
-          if (!get_varint(p, end, &v) || v > static_cast<std::uint64_t>(2 * kLimit)) return count(Result::kBadFormat);
-          c[a] = origin[a] + static_cast<std::int64_t>(v);
-          if (c[a] > kLimit) return count(Result::kBadFormat);
-        }
-        if (pass == 1) {
-          out[k] = Point{static_cast<float>(static_cast<double>(c[0]) * q_mm), static_cast<float>(static_cast<double>(c[1]) * q_mm),
-                         static_cast<float>(static_cast<double>(c[2]) * q_mm), 0.0f, 0};
-          if (++k == kBatch) {
-            if (fn_) fn_(ctx_, h, out, k, cls);
-            k = 0;
-          }
-        }
-      }
-      if (pass == 1 && k && fn_) fn_(ctx_, h, out, k, cls);
-      ++cells;
-      points += n;
-    }
-    if (cells != h.cells || points != h.points) return count(Result::kBadFormat);
+  switch (h.kind) {
+    case Kind::kCloud:
+      if (!decode_cells(h, body, end, false)) return count(Result::kBadFormat);
+      (void)decode_cells(h, body, end, true);
+      st_.points += h.points;
+      break;
+    case Kind::kSeam:
+      if (!decode_seam(h, body, end, false)) return count(Result::kBadFormat);
+      (void)decode_seam(h, body, end, true);
+      ++st_.seam_frames;
+      st_.seam_vertices += h.cells;
+      break;
+    case Kind::kHeartbeat:
+      if (body != end || h.cells != 0 || h.points != 0) return count(Result::kBadFormat);
+      ++st_.heartbeats;
+      break;
+    default:
+      ++st_.unknown_kind;  // authentic and fresh, but not for this decoder: skipped
+      break;
   }
   if (mac_ != nullptr) {
     // Frames skipped within one run; a new run (scan id) starts its count afresh.
@@ -325,8 +426,108 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
     if (fv > last_plain_) last_plain_ = fv;
   }
   ++st_.accepted;
-  st_.points += points;
   return Result::kOk;
+}
+
+bool Receiver::decode_cells(const FrameHeader& h, const std::uint8_t* p, const std::uint8_t* end, bool deliver) noexcept {
+  const double q_mm = static_cast<double>(h.quantum_nm) * 1e-6;
+  std::int64_t origin[3] = {0, 0, 0};
+  std::uint32_t cells = 0, points = 0;
+  constexpr std::size_t kBatch = 32;  // points per callback: 640 bytes of stack
+  Point out[kBatch];
+  while (p < end) {
+    std::uint64_t v;
+    for (int a = 0; a < 3; ++a) {
+      if (!get_varint(p, end, &v)) return false;
+      const std::int64_t delta = unzigzag(v);  // any int64: bound it before adding
+      if (delta > 2 * kLimit || delta < -2 * kLimit) return false;
+      origin[a] += delta;
+      if (origin[a] > kLimit || origin[a] < -kLimit) return false;
+    }
+    std::uint64_t cc;
+    if (!get_varint(p, end, &cc) || cc < 2 || (cc >> 1) > 65535) return false;
+    const std::uint32_t n = static_cast<std::uint32_t>(cc >> 1);
+    const PointClass cls = (cc & 1) ? PointClass::kSteep : PointClass::kFlat;
+    std::size_t k = 0;
+    for (std::uint32_t j = 0; j < n; ++j) {
+      std::int64_t c[3];
+      for (int a = 0; a < 3; ++a) {
+        if (!get_varint(p, end, &v) || v > static_cast<std::uint64_t>(2 * kLimit)) return false;
+        c[a] = origin[a] + static_cast<std::int64_t>(v);
+        if (c[a] > kLimit) return false;
+      }
+      if (deliver) {
+        out[k] = Point{static_cast<float>(static_cast<double>(c[0]) * q_mm), static_cast<float>(static_cast<double>(c[1]) * q_mm),
+                       static_cast<float>(static_cast<double>(c[2]) * q_mm), 0.0f, 0};
+        if (++k == kBatch) {
+          if (fn_) fn_(ctx_, h, out, k, cls);
+          k = 0;
+        }
+      }
+    }
+    if (deliver && k && fn_) fn_(ctx_, h, out, k, cls);
+    ++cells;
+    points += n;
+  }
+  return cells == h.cells && points == h.points;
+}
+
+bool Receiver::decode_seam(const FrameHeader& h, const std::uint8_t* p, const std::uint8_t* end, bool deliver) noexcept {
+  const double q_mm = static_cast<double>(h.quantum_nm) * 1e-6;
+  std::int64_t root[3] = {0, 0, 0}, travel = 0;
+  std::uint64_t ts = 0;
+  std::uint32_t n = 0;
+  if (h.points != 0) return false;
+  auto delta = [&](std::int64_t& acc) {
+    std::uint64_t v;
+    if (!get_varint(p, end, &v)) return false;
+    const std::int64_t dv = unzigzag(v);
+    if (dv > 2 * kLimit || dv < -2 * kLimit) return false;
+    acc += dv;
+    return acc <= kLimit && acc >= -kLimit;
+  };
+  while (p < end) {
+    const std::uint8_t head = *p++;
+    if (head & 0x80) return false;  // reserved bit
+    seam::SeamVertex v;
+    v.side = static_cast<std::int8_t>((head & 1) ? 1 : -1);
+    v.events = static_cast<std::uint8_t>((head >> 1) & 0x1F);
+    if (!delta(travel)) return false;
+    std::uint64_t dts;
+    if (!get_varint(p, end, &dts)) return false;
+    ts += static_cast<std::uint64_t>(unzigzag(dts));
+    v.travel_mm = static_cast<double>(travel) * q_mm;
+    v.timestamp_ns = ts;
+    v.root_gap_mm = std::nanf("");
+    if (head & kSeamGeometry) {
+      for (int a = 0; a < 3; ++a) {
+        if (!delta(root[a])) return false;
+        v.root[a] = static_cast<float>(static_cast<double>(root[a]) * q_mm);
+      }
+      for (float* toe : {v.toe_flange, v.toe_web})
+        for (int a = 0; a < 3; ++a) {
+          std::int64_t c = root[a];
+          if (!delta(c)) return false;
+          toe[a] = static_cast<float>(static_cast<double>(c) * q_mm);
+        }
+      if (end - p < 13) return false;
+      const std::int16_t dir[2] = {le::i16(p), le::i16(p + 2)};
+      decode_unit(dir, v.dir);
+      v.leg_flange_mm = static_cast<float>(le::u16(p + 4)) * 0.01f;
+      v.leg_web_mm = static_cast<float>(le::u16(p + 6)) * 0.01f;
+      v.convexity_mm = static_cast<float>(le::i16(p + 8)) * 0.01f;
+      const std::uint16_t gap = le::u16(p + 10);
+      v.root_gap_mm = gap == 0xFFFF ? std::nanf("") : static_cast<float>(gap) * 0.01f;
+      v.quality = static_cast<float>(p[12]) / 255.0f;
+      p += 13;
+      std::uint64_t joints;
+      if (!get_varint(p, end, &joints) || joints == 0 || joints > 65535) return false;
+      v.joints = static_cast<std::uint16_t>(joints);
+    }
+    if (deliver && seam_fn_) seam_fn_(seam_ctx_, h, v);
+    ++n;
+  }
+  return n == h.cells;
 }
 
 }  // namespace seamstream::proto::frame

@@ -16,6 +16,7 @@
 #include <cstdint>
 
 #include "seamstream/core/types.hpp"
+#include "seamstream/seam/tracker.hpp"
 
 namespace seamstream::proto::frame {
 
@@ -26,6 +27,11 @@ inline constexpr std::size_t kCrcBytes = 4;
 inline constexpr std::size_t kMacBytes = 8;
 inline constexpr std::size_t kMaxFrame = 65535;
 inline constexpr std::uint8_t kFlagAuthenticated = 1u << 0;
+/// Bits 1-2 of the flags: what the payload holds. A decoder skips (and counts) a kind it does not
+/// know after its checks: new kinds keep the version (docs/robot_link.md, "Versions").
+inline constexpr std::uint8_t kKindShift = 1, kKindMask = 3u << kKindShift;
+enum class Kind : std::uint8_t { kCloud = 0, kSeam = 1, kHeartbeat = 2, kReserved = 3 };
+inline constexpr std::size_t kMaxSeamFrame = 4096;  ///< seam frames stay this small (ISO-TP, CAN FD)
 
 namespace off {
 inline constexpr std::size_t kMagic = 0, kVersion = 4, kFlags = 5, kKeyCheck = 6, kScanId = 8, kSequence = 12,
@@ -51,6 +57,7 @@ struct EncoderConfig {
 
 struct EncoderStats {
   std::uint64_t frames = 0, bytes = 0, points = 0, cells = 0;
+  std::uint64_t seam_frames = 0, seam_vertices = 0, heartbeats = 0;
   std::uint64_t cells_split = 0;          ///< cells larger than one frame, carried over several
   std::uint64_t points_unrepresentable = 0;  ///< NaN or beyond +-2^31 quanta: dropped, counted
 };
@@ -67,6 +74,14 @@ class Encoder {
   void add_cell(const Point* pts, std::size_t n, PointClass cls, std::uint64_t timestamp_ns, unsigned travel_axis) noexcept;
   /// Closes the current frame, if it holds anything.
   void flush() noexcept;
+  /// Adds one seam vertex to the seam frame (its own buffer of min(max_frame_bytes, kMaxSeamFrame)
+  /// bytes: the cloud frame being filled is not cut); a full seam frame goes out. O(1).
+  void add_seam(const seam::SeamVertex& v) noexcept;
+  /// Sends the seam frame now, if it holds a vertex (a sender calls it once a scanline, so a
+  /// vertex waits for nothing). The seam and cloud frames share one sequence.
+  void flush_seam() noexcept;
+  /// A frame with nothing in it (kind heartbeat): the link is alive while there is nothing to say.
+  void heartbeat(std::uint64_t timestamp_ns, double travel_mm) noexcept;
   const EncoderStats& stats() const noexcept { return st_; }
   /// The next frame's freshness value: scan id << 32 | sequence (the sequence starts at 1; when
   /// it wraps the scan id goes up by one, so a sender must persist freshness() >> 32).
@@ -76,6 +91,8 @@ class Encoder {
  private:
   void start() noexcept;
   void finish() noexcept;
+  void seal(std::uint8_t* b, std::size_t& len, Kind kind, std::uint16_t records, std::uint16_t points, std::uint64_t ts,
+            std::int64_t tmin_q, std::int64_t tmax_q) noexcept;
   EncoderConfig cfg_{};
   FrameFn fn_ = nullptr;
   void* ctx_ = nullptr;
@@ -87,8 +104,18 @@ class Encoder {
   std::int64_t travel_min_q_ = 0, travel_max_q_ = 0;
   std::uint64_t ts_ = 0;
   double inv_q_mm_ = 0;  // quanta per mm
+  // The seam frame being filled.
+  std::size_t slen_ = 0;
+  std::uint16_t svert_ = 0;
+  std::int64_t sprev_root_[3] = {0, 0, 0}, sprev_travel_ = 0, stmin_ = 0, stmax_ = 0;
+  std::uint64_t sprev_ts_ = 0, sts_ = 0;
   std::uint8_t buf_[kMaxFrame];
+  std::uint8_t sbuf_[kMaxSeamFrame];
 };
+
+/// The compact unit vector of a seam record: octahedral, two int16 (about 0.003 degrees).
+void encode_unit(const float v[3], std::int16_t out[2]) noexcept;
+void decode_unit(const std::int16_t in[2], float v[3]) noexcept;
 
 enum class Result : std::uint8_t {
   kOk = 0,
@@ -106,6 +133,7 @@ const char* result_name(Result r) noexcept;
 
 struct FrameHeader {
   std::uint8_t flags = 0;
+  Kind kind = Kind::kCloud;
   std::uint16_t key_check = 0;
   std::uint32_t scan_id = 0, sequence = 0;
   std::uint64_t timestamp_ns = 0;
@@ -117,6 +145,8 @@ struct FrameHeader {
 /// Receives the decoded points of one cell record: millimetres (the quantized values times the
 /// quantum), tag 0, intensity 0.
 using CellFn = void (*)(void* ctx, const FrameHeader& h, const Point* pts, std::size_t n, PointClass cls);
+/// Receives one decoded seam vertex (coordinates at the frame's quantum, legs at 0.01 mm).
+using SeamFn = void (*)(void* ctx, const FrameHeader& h, const seam::SeamVertex& v);
 
 /// Robot side: validates, authenticates (when a Mac is given), checks freshness and decodes.
 struct ReceiverStats {
@@ -124,6 +154,8 @@ struct ReceiverStats {
   std::uint64_t too_short = 0, bad_magic = 0, bad_version = 0, bad_crc = 0, bad_format = 0;
   std::uint64_t key_mismatch = 0, forged = 0, replayed = 0, unexpected_auth = 0;
   std::uint64_t lost = 0;  ///< frame sequence numbers skipped
+  std::uint64_t seam_frames = 0, seam_vertices = 0, heartbeats = 0;
+  std::uint64_t unknown_kind = 0;  ///< accepted frames of a kind this decoder does not know (skipped)
 };
 
 class Receiver {
@@ -131,6 +163,11 @@ class Receiver {
   /// mac: null to accept only unauthenticated frames. Without a Mac nothing is trusted, so no
   /// frame is rejected for its freshness (nor moves it): insecure mode, for tests and benches.
   void init(const Mac* mac, CellFn fn, void* ctx) noexcept;
+  /// Where seam vertices go (none by default: seam frames are checked and counted).
+  void set_seam_callback(SeamFn fn, void* ctx) noexcept {
+    seam_fn_ = fn;
+    seam_ctx_ = ctx;
+  }
   /// With a Mac: only frames whose freshness value is above `fv` are accepted from now on (the
   /// value a receiver persisted before its restart).
   void set_freshness_floor(std::uint64_t fv) noexcept;
@@ -142,9 +179,13 @@ class Receiver {
 
  private:
   Result check(const std::uint8_t* d, std::size_t len, FrameHeader* h, std::size_t* payload_end) noexcept;
+  bool decode_cells(const FrameHeader& h, const std::uint8_t* p, const std::uint8_t* end, bool deliver) noexcept;
+  bool decode_seam(const FrameHeader& h, const std::uint8_t* p, const std::uint8_t* end, bool deliver) noexcept;
   const Mac* mac_ = nullptr;
   CellFn fn_ = nullptr;
   void* ctx_ = nullptr;
+  SeamFn seam_fn_ = nullptr;
+  void* seam_ctx_ = nullptr;
   ReceiverStats st_{};
   std::uint64_t last_fv_ = 0;    // authenticated: the last accepted freshness value (0: none yet)
   std::uint64_t last_plain_ = 0; // insecure: the last sequence seen, for the `lost` count only
