@@ -1,9 +1,11 @@
 -- Wireshark / tshark dissector for SSRF v2, the reduced point cloud seamstream sends to the robot
 -- (docs/robot_link.md). Heuristic on UDP: any datagram starting with "SSRF" version 2.
 --   tshark -X lua_script:docs/integrators/ssrf.lua -r capture.pcap -Y ssrf
--- It checks what the robot checks before it trusts a frame: the CRC-32C, and that the cell records
--- fill the payload exactly and add up to the header's cell and point counts. A bad frame is marked
--- (expert info, and ssrf.crc32c.good / ssrf.counts.good false): filter with -Y "ssrf.bad".
+-- It checks what the robot checks before it trusts a frame: the CRC-32C, and that the records (cell
+-- records in a cloud frame, seam records in a seam frame, none in a heartbeat) fill the payload
+-- exactly and add up to the header's counts. A bad frame is marked (expert info, and
+-- ssrf.crc32c.good / ssrf.counts.good false): filter with -Y "ssrf.bad"; seam vertices with
+-- -Y ssrf.seam, heartbeats with -Y "ssrf.kind == 2".
 local ssrf = Proto("ssrf", "seamstream reduced frame")
 
 local f = ssrf.fields
@@ -11,6 +13,8 @@ f.magic      = ProtoField.string("ssrf.magic", "Magic")
 f.version    = ProtoField.uint8("ssrf.version", "Version")
 f.flags      = ProtoField.uint8("ssrf.flags", "Flags", base.HEX)
 f.auth       = ProtoField.bool("ssrf.authenticated", "Authenticated", 8, nil, 0x01)
+local kinds = {[0] = "cloud", [1] = "seam", [2] = "heartbeat", [3] = "reserved"}
+f.kind       = ProtoField.uint8("ssrf.kind", "Kind", base.DEC, kinds, 0x06)
 f.key_check  = ProtoField.uint16("ssrf.key_check", "Key check", base.HEX)
 f.scan_id    = ProtoField.uint32("ssrf.scan_id", "Scan id")
 f.sequence   = ProtoField.uint32("ssrf.sequence", "Frame sequence (freshness, low 32 bits)")
@@ -23,6 +27,13 @@ f.points     = ProtoField.uint16("ssrf.points", "Points")
 f.cell       = ProtoField.bytes("ssrf.cell", "Cell record")
 f.cell_class = ProtoField.uint8("ssrf.cell.class", "Class", base.DEC, {[0] = "flat", [1] = "steep"})
 f.cell_count = ProtoField.uint32("ssrf.cell.points", "Points in cell")
+f.seam       = ProtoField.bytes("ssrf.seam", "Seam record")
+f.seam_side  = ProtoField.int8("ssrf.seam.side", "Side")
+f.seam_events = ProtoField.uint8("ssrf.seam.events", "Events (1 start, 2 end, 4 tack, 8 gap, 16 lost)", base.HEX)
+f.seam_geom  = ProtoField.bool("ssrf.seam.geometry", "Geometry present")
+f.seam_leg_f = ProtoField.float("ssrf.seam.leg_flange_mm", "Leg on the flange (mm)")
+f.seam_leg_w = ProtoField.float("ssrf.seam.leg_web_mm", "Leg on the web (mm)")
+f.seam_quality = ProtoField.float("ssrf.seam.quality", "Quality")
 f.mac        = ProtoField.bytes("ssrf.mac", "MAC (truncated)")
 f.crc        = ProtoField.uint32("ssrf.crc32c", "CRC-32C", base.HEX)
 f.crc_good   = ProtoField.bool("ssrf.crc32c.good", "CRC-32C good")
@@ -78,6 +89,8 @@ local function dissect(tvb, pinfo, tree)
   local flags = tvb(5, 1):uint()
   t:add(f.flags, tvb(5, 1))
   t:add(f.auth, tvb(5, 1))
+  t:add(f.kind, tvb(5, 1))
+  local kind = math.floor(flags / 2) % 4
   t:add_le(f.key_check, tvb(6, 2))
   t:add_le(f.scan_id, tvb(8, 4))
   t:add_le(f.sequence, tvb(12, 4))
@@ -89,34 +102,76 @@ local function dissect(tvb, pinfo, tree)
   t:add_le(f.points, tvb(38, 2))
   local trailer = 4 + ((flags % 2 == 1) and 8 or 0)
   local payload_end = len - trailer
-  -- Cell records: three zigzag origin deltas, (count << 1 | class), then count x 3 offsets.
   local bytes = tvb(0, len):bytes()
   local o = HEADER
   local cells, points, complete = 0, 0, true
-  while o < payload_end do
-    local start = o
-    local ok = true
-    for _ = 1, 3 do
-      local _, n = varint(bytes, o, payload_end)
-      if not n then ok = false break end
+  if kind == 0 then
+    -- Cell records: three zigzag origin deltas, (count << 1 | class), then count x 3 offsets.
+    while o < payload_end do
+      local start = o
+      local ok = true
+      for _ = 1, 3 do
+        local _, n = varint(bytes, o, payload_end)
+        if not n then ok = false break end
+        o = n
+      end
+      if not ok then complete = false break end
+      local cc, n = varint(bytes, o, payload_end)
+      if not n then complete = false break end
       o = n
+      local count, class = math.floor(cc / 2), cc % 2
+      for _ = 1, count * 3 do
+        local _, m = varint(bytes, o, payload_end)
+        if not m then ok = false break end
+        o = m
+      end
+      if not ok then complete = false break end
+      local ct = t:add(f.cell, tvb(start, o - start))
+      ct:add(f.cell_class, class)
+      ct:add(f.cell_count, count)
+      cells = cells + 1
+      points = points + count
     end
-    if not ok then complete = false break end
-    local cc, n = varint(bytes, o, payload_end)
-    if not n then complete = false break end
-    o = n
-    local count, class = math.floor(cc / 2), cc % 2
-    for _ = 1, count * 3 do
-      local _, m = varint(bytes, o, payload_end)
-      if not m then ok = false break end
-      o = m
+  elseif kind == 1 then
+    -- Seam records: head (side, events, geometry), travel and time deltas, then with geometry
+    -- nine zigzag varints (root, toes), 13 fixed bytes (direction, legs, convexity, gap, quality)
+    -- and the joints varint.
+    while o < payload_end do
+      local start = o
+      local head = bytes:get_index(o)
+      o = o + 1
+      local ok = true
+      local geom = math.floor(head / 64) % 2 == 1
+      for _ = 1, geom and 11 or 2 do
+        local _, n = varint(bytes, o, payload_end)
+        if not n then ok = false break end
+        o = n
+      end
+      local legs_at = o + 4
+      if ok and geom then
+        if o + 13 > payload_end then ok = false else o = o + 13 end
+        if ok then
+          local _, n = varint(bytes, o, payload_end)
+          if not n then ok = false else o = n end
+        end
+      end
+      if not ok then complete = false break end
+      local st = t:add(f.seam, tvb(start, o - start))
+      st:add(f.seam_side, (head % 2 == 1) and 1 or -1)
+      st:add(f.seam_events, math.floor(head / 2) % 32)
+      st:add(f.seam_geom, geom)
+      if geom then
+        st:add(f.seam_leg_f, tvb(legs_at, 2):le_uint() / 100)
+        st:add(f.seam_leg_w, tvb(legs_at + 2, 2):le_uint() / 100)
+        st:add(f.seam_quality, tvb(legs_at + 8, 1):uint() / 255)
+      end
+      cells = cells + 1
     end
-    if not ok then complete = false break end
-    local ct = t:add(f.cell, tvb(start, o - start))
-    ct:add(f.cell_class, class)
-    ct:add(f.cell_count, count)
-    cells = cells + 1
-    points = points + count
+  elseif kind == 2 then
+    complete = o == payload_end
+  else
+    o = payload_end  -- a kind this dissector does not know: its records are not looked at
+    cells, points = tvb(36, 2):le_uint(), tvb(38, 2):le_uint()
   end
   if flags % 2 == 1 then t:add(f.mac, tvb(payload_end, 8)) end
   local crc_item = t:add_le(f.crc, tvb(len - 4, 4))
@@ -130,8 +185,11 @@ local function dissect(tvb, pinfo, tree)
     t:add_proto_expert_info(e_counts, string.format("Cell records: %d cells, %d points; header: %d cells, %d points", cells, points,
                                                     tvb(36, 2):le_uint(), tvb(38, 2):le_uint()))
   end
-  pinfo.cols.info = string.format("SSRF seq %u, %u cells, %u points%s%s", tvb(12, 4):le_uint(), tvb(36, 2):le_uint(),
-                                  tvb(38, 2):le_uint(), (flags % 2 == 1) and ", authenticated" or "",
+  local what
+  if kind == 1 then what = string.format("%u seam vertices", tvb(36, 2):le_uint())
+  elseif kind == 2 then what = "heartbeat"
+  else what = string.format("%u cells, %u points", tvb(36, 2):le_uint(), tvb(38, 2):le_uint()) end
+  pinfo.cols.info = string.format("SSRF seq %u, %s%s%s", tvb(12, 4):le_uint(), what, (flags % 2 == 1) and ", authenticated" or "",
                                   (crc_ok and counts_ok) and "" or " [BAD]")
   return len
 end

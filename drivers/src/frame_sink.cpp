@@ -36,41 +36,53 @@ void WindowLimiter::sent(std::uint64_t now, std::size_t bytes) {
 }
 
 FrameSink::FrameSink(FrameTransport* t, std::size_t queue_frames, std::size_t max_frame_bytes, double budget)
-    : t_(t), cap_(queue_frames ? queue_frames : 1), max_(max_frame_bytes), buf_(cap_ * max_frame_bytes), len_(cap_), lim_(budget) {}
+    : t_(t), max_(max_frame_bytes), lim_(budget) {
+  const std::size_t caps[2] = {kUrgentFrames, queue_frames ? queue_frames : 1};
+  for (int i = 0; i < 2; ++i) {
+    q_[i].cap = caps[i];
+    q_[i].buf.resize(caps[i] * max_frame_bytes);
+    q_[i].len.resize(caps[i]);
+  }
+}
 
-void FrameSink::offer(const std::uint8_t* frame, std::size_t len, std::uint64_t now) {
+void FrameSink::offer(const std::uint8_t* frame, std::size_t len, std::uint64_t now, bool urgent) {
   ++st_.frames_offered;
   if (len > max_) {
     ++st_.dropped;
     return;
   }
-  if (count_ == cap_) {  // full: the oldest goes
-    head_ = (head_ + 1) % cap_;
-    --count_;
+  Queue& q = q_[urgent ? 0 : 1];
+  if (q.count == q.cap) {  // full: the oldest goes
+    q.head = (q.head + 1) % q.cap;
+    --q.count;
     ++st_.dropped;
   }
-  const std::size_t i = (head_ + count_) % cap_;
-  std::memcpy(buf_.data() + i * max_, frame, len);
-  len_[i] = len;
-  ++count_;
-  if (count_ > st_.queue_peak) st_.queue_peak = count_;
+  const std::size_t i = (q.head + q.count) % q.cap;
+  std::memcpy(q.buf.data() + i * max_, frame, len);
+  q.len[i] = len;
+  ++q.count;
+  if (queued() > st_.queue_peak) st_.queue_peak = queued();
   pump(now);
 }
 
 void FrameSink::pump(std::uint64_t now) {
   t_->service();
-  while (count_ != 0) {
-    const std::size_t n = len_[head_];
-    if (!lim_.allows(now, n)) return;
-    if (!t_->send(buf_.data() + head_ * max_, n)) {
-      ++st_.retried;
-      return;
+  for (int k = 0; k < 2; ++k) {
+    Queue& q = q_[k];
+    while (q.count != 0) {
+      const std::size_t n = q.len[q.head];
+      if (!lim_.allows(now, n)) return;
+      if (!t_->send(q.buf.data() + q.head * max_, n)) {
+        ++st_.retried;
+        return;
+      }
+      lim_.sent(now, n);
+      ++st_.frames_sent;
+      st_.urgent_sent += k == 0 ? 1u : 0u;
+      st_.bytes_sent += n;
+      q.head = (q.head + 1) % q.cap;
+      --q.count;
     }
-    lim_.sent(now, n);
-    ++st_.frames_sent;
-    st_.bytes_sent += n;
-    head_ = (head_ + 1) % cap_;
-    --count_;
   }
 }
 

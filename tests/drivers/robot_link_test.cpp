@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <thread>
+#include <cstring>
 #include <vector>
 
 #include "seamstream/drivers/auth.hpp"
@@ -165,4 +166,28 @@ TEST(RobotLink, BusOffErrorFramesAreCountedAndSurvived) {
   EXPECT_EQ(rx->stats().bus_off, 1u);
   EXPECT_EQ(rx->stats().error_frames, 1u);
   ::close(sv[1]);
+}
+
+TEST(RobotLink, UrgentFramesGoBeforeQueuedCloudFrames) {
+  struct Log : dr::FrameTransport {
+    std::vector<std::uint8_t> first_bytes;
+    bool send(const std::uint8_t* f, std::size_t) override {
+      first_bytes.push_back(f[0]);
+      return true;
+    }
+  } log;
+  // 100 bytes a second: one 100-byte frame goes, the rest wait for the budget.
+  dr::FrameSink sink(&log, 16, 100, 100.0);
+  std::uint8_t cloud[100], seam[100];
+  std::memset(cloud, 'c', sizeof cloud);
+  std::memset(seam, 's', sizeof seam);
+  const std::uint64_t s = 1000000000ull;
+  for (int i = 0; i < 5; ++i) sink.offer(cloud, sizeof cloud, 0);
+  sink.offer(seam, sizeof seam, 0, true);
+  ASSERT_EQ(log.first_bytes.size(), 1u);  // the first cloud frame, within the budget
+  for (int t = 1; t <= 6; ++t) sink.pump(static_cast<std::uint64_t>(t) * s + 1);
+  ASSERT_EQ(log.first_bytes.size(), 6u);
+  EXPECT_EQ(log.first_bytes[1], 's');  // the seam frame overtook the four waiting cloud frames
+  for (std::size_t i = 2; i < 6; ++i) EXPECT_EQ(log.first_bytes[i], 'c');
+  EXPECT_EQ(sink.stats().urgent_sent, 1u);
 }

@@ -602,3 +602,36 @@ TEST(FrameSeam, AuthenticatedSeamFramesAndUnknownKinds) {
   seamstream::le::put32(c.data() + c.size() - 4, seamstream::crc32c(c.data(), c.size() - 4));
   EXPECT_EQ(plain.receive(c.data(), c.size()), fr::Result::kBadFormat);
 }
+
+TEST(FrameSeam, OvertakenFramesAreAcceptedOnceWithinTheWindow) {
+  std::uint8_t k1[32];
+  for (int i = 0; i < 32; ++i) k1[i] = static_cast<std::uint8_t>(11 * i + 3);
+  auto key = seamstream::drivers::Key::from_bytes(k1);
+  ASSERT_TRUE(key);
+  fr::EncoderConfig ec;
+  ec.mac = &key->mac();
+  fr::Encoder enc;
+  Frames f;
+  ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
+  for (int i = 0; i < 300; ++i) enc.heartbeat(static_cast<std::uint64_t>(i), 0.0);  // sequences 1..300
+  fr::Receiver rx;
+  rx.init(&key->mac(), nullptr, nullptr);
+  auto rcv = [&](int seq) { return rx.receive(f.v[static_cast<std::size_t>(seq - 1)].data(), f.v[static_cast<std::size_t>(seq - 1)].size()); };
+  EXPECT_EQ(rcv(1), fr::Result::kOk);
+  EXPECT_EQ(rcv(5), fr::Result::kOk);  // 2, 3, 4 overtaken
+  EXPECT_EQ(rx.stats().lost, 3u);
+  EXPECT_EQ(rcv(3), fr::Result::kOk);  // late, once
+  EXPECT_EQ(rcv(3), fr::Result::kReplayed);
+  EXPECT_EQ(rcv(5), fr::Result::kReplayed);
+  EXPECT_EQ(rx.stats().lost, 2u);
+  EXPECT_EQ(rx.stats().reordered, 1u);
+  EXPECT_EQ(rcv(300), fr::Result::kOk);
+  EXPECT_EQ(rcv(45), fr::Result::kOk);        // 255 behind: inside the window
+  EXPECT_EQ(rcv(44), fr::Result::kReplayed);  // 256 behind: outside it
+  EXPECT_EQ(rx.freshness() & 0xFFFFFFFFu, 300u);
+  // After a restart with the persisted value as the floor, nothing at or below it is fresh.
+  fr::Receiver again;
+  again.init(&key->mac(), nullptr, nullptr);
+  again.set_freshness_floor(rx.freshness());
+  EXPECT_EQ(again.receive(f.v[298].data(), f.v[298].size()), fr::Result::kReplayed);  // 299, never accepted
+}

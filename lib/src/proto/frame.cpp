@@ -352,10 +352,31 @@ void Receiver::init(const Mac* mac, CellFn fn, void* ctx) noexcept {
   ctx_ = ctx;
   st_ = ReceiverStats{};
   last_fv_ = 0;
+  for (std::uint64_t& w : window_) w = 0;
   last_plain_ = 0;
 }
 
-void Receiver::set_freshness_floor(std::uint64_t fv) noexcept { last_fv_ = fv; }
+void Receiver::set_freshness_floor(std::uint64_t fv) noexcept {
+  last_fv_ = fv;
+  for (std::uint64_t& w : window_) w = ~std::uint64_t{0};  // everything up to the floor is old
+}
+
+bool Receiver::seen(std::uint64_t back) const noexcept { return (window_[back >> 6] >> (back & 63)) & 1u; }
+void Receiver::mark(std::uint64_t back) noexcept { window_[back >> 6] |= std::uint64_t{1} << (back & 63); }
+void Receiver::slide(std::uint64_t by) noexcept {
+  if (by >= kWindow) {
+    for (std::uint64_t& w : window_) w = 0;
+    return;
+  }
+  // Shift the 256-bit window toward older values by `by` bits.
+  const std::size_t words = static_cast<std::size_t>(by >> 6), bits = static_cast<std::size_t>(by & 63);
+  constexpr std::size_t n = kWindow / 64;
+  for (std::size_t i = n; i-- > 0;) {
+    std::uint64_t v = i >= words ? window_[i - words] << bits : 0;
+    if (bits != 0 && i >= words + 1) v |= window_[i - words - 1] >> (64 - bits);
+    window_[i] = v;
+  }
+}
 
 Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
   ++st_.frames;
@@ -387,9 +408,10 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
     std::uint8_t m[kMacBytes];
     mac_->compute(mac_->ctx, d, payload_end, fv, m);
     if (!constant_time_equal(m, d + payload_end, kMacBytes)) return count(Result::kForged);
-    // Authentic, but not newer than the last accepted frame (or what was accepted before a
-    // restart): a replay, also of an earlier run's frames, whose scan id is lower.
-    if (fv <= last_fv_) return count(Result::kReplayed);
+    // Authentic, but accepted before (the window remembers the last kWindow values below the
+    // newest), or older than the window, or not above what was accepted before a restart: a
+    // replay, also of an earlier run's frames, whose scan id is lower.
+    if (fv <= last_fv_ && (last_fv_ - fv >= kWindow || seen(last_fv_ - fv))) return count(Result::kReplayed);
   } else if (authed) {
     return count(Result::kKeyMismatch);  // an authenticated link, and no key here
   }
@@ -418,9 +440,18 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
       break;
   }
   if (mac_ != nullptr) {
-    // Frames skipped within one run; a new run (scan id) starts its count afresh.
-    if (last_fv_ != 0 && (last_fv_ >> 32) == (fv >> 32)) st_.lost += fv - last_fv_ - 1;
-    last_fv_ = fv;
+    // Frames skipped within one run (a late one, overtaken by a seam frame, is found again); a new
+    // run (scan id) starts its count afresh.
+    if (fv > last_fv_) {
+      if (last_fv_ != 0 && (last_fv_ >> 32) == (fv >> 32)) st_.lost += fv - last_fv_ - 1;
+      slide(fv - last_fv_);
+      last_fv_ = fv;
+      mark(0);
+    } else {
+      mark(last_fv_ - fv);
+      if (st_.lost != 0 && (last_fv_ >> 32) == (fv >> 32)) --st_.lost;
+      ++st_.reordered;
+    }
   } else {
     if (last_plain_ != 0 && fv > last_plain_ && (last_plain_ >> 32) == (fv >> 32)) st_.lost += fv - last_plain_ - 1;
     if (fv > last_plain_) last_plain_ = fv;

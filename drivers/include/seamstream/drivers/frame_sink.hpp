@@ -49,25 +49,33 @@ struct SinkStats {
   std::uint64_t dropped = 0;   ///< oldest frames dropped from a full queue
   std::uint64_t retried = 0;   ///< sends the transport refused and the queue kept for later
   std::uint64_t queue_peak = 0;
+  std::uint64_t urgent_sent = 0;   ///< of frames_sent, urgent ones
 };
 
 class FrameSink {
  public:
+  /// Urgent frames wait in a queue of their own, this long.
+  static constexpr std::size_t kUrgentFrames = 32;
   FrameSink(FrameTransport* t, std::size_t queue_frames, std::size_t max_frame_bytes, double budget_bytes_per_s = 0);
-  /// Queues a frame (dropping the oldest when full) and pumps. Never blocks.
-  void offer(const std::uint8_t* frame, std::size_t len, std::uint64_t now_ns);
+  /// Queues a frame (dropping the oldest of its queue when full) and pumps. Never blocks. Urgent
+  /// frames (seam frames, heartbeats) go before every queued ordinary one: under a tight budget
+  /// the cloud waits, the seam does not (the receiver's window accepts the overtaken frames).
+  void offer(const std::uint8_t* frame, std::size_t len, std::uint64_t now_ns, bool urgent = false);
   /// Sends what the budget and the transport allow now.
   void pump(std::uint64_t now_ns);
-  std::size_t queued() const { return count_; }
+  std::size_t queued() const { return q_[0].count + q_[1].count; }
   const SinkStats& stats() const { return st_; }
   const WindowLimiter& limiter() const { return lim_; }
 
  private:
+  struct Queue {
+    std::size_t cap = 0, head = 0, count = 0;
+    std::vector<std::uint8_t> buf;
+    std::vector<std::size_t> len;
+  };
   FrameTransport* t_;
-  std::size_t cap_, max_;
-  std::vector<std::uint8_t> buf_;
-  std::vector<std::size_t> len_;
-  std::size_t head_ = 0, count_ = 0;
+  std::size_t max_;
+  Queue q_[2];  // 0: urgent, 1: ordinary
   WindowLimiter lim_;
   SinkStats st_;
 };

@@ -148,7 +148,10 @@ using CellFn = void (*)(void* ctx, const FrameHeader& h, const Point* pts, std::
 /// Receives one decoded seam vertex (coordinates at the frame's quantum, legs at 0.01 mm).
 using SeamFn = void (*)(void* ctx, const FrameHeader& h, const seam::SeamVertex& v);
 
-/// Robot side: validates, authenticates (when a Mac is given), checks freshness and decodes.
+/// Robot side: validates, authenticates (when a Mac is given), checks freshness and decodes. A
+/// frame is fresh when its freshness value is above the newest accepted, or one of the 255 below
+/// it not accepted yet (seam frames go ahead of queued cloud frames, so frames may arrive out of
+/// order); anything else is a replay.
 struct ReceiverStats {
   std::uint64_t frames = 0, accepted = 0, points = 0;
   std::uint64_t too_short = 0, bad_magic = 0, bad_version = 0, bad_crc = 0, bad_format = 0;
@@ -156,6 +159,7 @@ struct ReceiverStats {
   std::uint64_t lost = 0;  ///< frame sequence numbers skipped
   std::uint64_t seam_frames = 0, seam_vertices = 0, heartbeats = 0;
   std::uint64_t unknown_kind = 0;  ///< accepted frames of a kind this decoder does not know (skipped)
+  std::uint64_t reordered = 0;     ///< accepted behind a newer frame, within the window (a seam frame overtook it)
 };
 
 class Receiver {
@@ -181,6 +185,12 @@ class Receiver {
   Result check(const std::uint8_t* d, std::size_t len, FrameHeader* h, std::size_t* payload_end) noexcept;
   bool decode_cells(const FrameHeader& h, const std::uint8_t* p, const std::uint8_t* end, bool deliver) noexcept;
   bool decode_seam(const FrameHeader& h, const std::uint8_t* p, const std::uint8_t* end, bool deliver) noexcept;
+  // Anti-replay window (as IPsec's, RFC 4303): bit i set when last_fv_ - i was accepted.
+  static constexpr std::uint64_t kWindow = 256;
+  bool seen(std::uint64_t back) const noexcept;
+  void mark(std::uint64_t back) noexcept;
+  void slide(std::uint64_t by) noexcept;
+  std::uint64_t window_[kWindow / 64] = {};
   const Mac* mac_ = nullptr;
   CellFn fn_ = nullptr;
   void* ctx_ = nullptr;
