@@ -134,7 +134,7 @@ local function dissect(tvb, pinfo, tree)
     end
   elseif kind == 1 then
     -- Seam records: head (side, events, geometry), travel and time deltas, then with geometry
-    -- nine zigzag varints (root, toes), 13 fixed bytes (direction, legs, convexity, gap, quality)
+    -- nine zigzag varints (root, toes), 17 fixed bytes (direction, legs, convexity, gap, quality, tangent)
     -- and the joints varint.
     while o < payload_end do
       local start = o
@@ -149,7 +149,7 @@ local function dissect(tvb, pinfo, tree)
       end
       local legs_at = o + 4
       if ok and geom then
-        if o + 13 > payload_end then ok = false else o = o + 13 end
+        if o + 17 > payload_end then ok = false else o = o + 17 end
         if ok then
           local _, n = varint(bytes, o, payload_end)
           if not n then ok = false else o = n end

@@ -1,5 +1,6 @@
 // seamstream receive: the robot side (frames checked, authenticated, decoded).
 #include "net_common.hpp"
+#include "seam_common.hpp"
 
 namespace cli {
 
@@ -11,19 +12,21 @@ void print_receive_stats(const pr::frame::ReceiverStats& s, std::uint64_t kernel
                             {"bad_magic", s.bad_magic}, {"bad_version", s.bad_version}, {"forged", s.forged},
                             {"replayed", s.replayed}, {"key_mismatch", s.key_mismatch},
                             {"not_authenticated", s.unexpected_auth}, {"lost", s.lost}, {"kernel_drops", kernel_drops},
-                            {"oversize", oversize}};
+                            {"oversize", oversize}, {"seam_frames", s.seam_frames}, {"seam_vertices", s.seam_vertices},
+                            {"heartbeats", s.heartbeats}, {"unknown_kind", s.unknown_kind}, {"reordered", s.reordered}};
   std::printf("%s\n", j.dump().c_str());
 }
 
 struct ReceiveOptions {
   ListenOptions listen;
-  std::string out, key, state;
+  std::string out, key, state, seam_out;
   bool stats = false, insecure = false;
 };
 
 // The robot side's state: the frame receiver, the output file, the persisted freshness.
 struct Ctx {
   std::unique_ptr<ss::io::CloudWriter> w;
+  std::FILE* seam = nullptr;  // --seam-out
   std::vector<std::uint8_t> cls;
   pr::frame::Receiver fr;
   std::uint16_t seen_key_check = 0;
@@ -37,6 +40,10 @@ struct Ctx {
     if (!x->w || x->failed) return;
     x->cls.assign(n, static_cast<std::uint8_t>(k));
     if (!x->w->write(p, x->cls.data(), nullptr, n, &x->err)) x->failed = true;
+  }
+  static void on_seam(void* c, const pr::frame::FrameHeader&, const ss::seam::SeamVertex& v) {
+    auto* x = static_cast<Ctx*>(c);
+    if (x->seam) write_seam_row(x->seam, v);
   }
   static void on_frame(void* c, const std::uint8_t* d, std::size_t len) {
     auto* x = static_cast<Ctx*>(c);
@@ -67,6 +74,7 @@ int finish(const ReceiveOptions& o, Ctx& ctx, const dr::Key* key, const dr::UdpR
   ctx.persist(true);
   if (ctx.failed) die(ctx.err, 1);
   if (ctx.w && !ctx.w->close(&err)) die(err, 1);
+  if (ctx.seam && std::fclose(ctx.seam) != 0) die("receive: cannot write --seam-out " + o.seam_out, 1);
   const auto& s = ctx.fr.stats();
   const std::uint64_t oversize = rx ? rx->stats().truncated : 0;
   if (o.stats) print_receive_stats(s, rx ? rx->stats().kernel_drops : 0, oversize);
@@ -112,6 +120,12 @@ int receive(const ReceiveOptions& o) {
   }
   ctx.fr.init(key ? &key->mac() : nullptr, &Ctx::on_points, &ctx);
   ctx.fr.set_freshness_floor(ctx.persisted);
+  if (!o.seam_out.empty()) {
+    ctx.seam = std::fopen(o.seam_out.c_str(), "w");
+    if (ctx.seam == nullptr) die("receive: cannot write --seam-out " + o.seam_out, 1);
+    write_seam_header(ctx.seam);
+    ctx.fr.set_seam_callback(&Ctx::on_seam, &ctx);
+  }
   std::unique_ptr<dr::UdpReceiver> rx;
   std::unique_ptr<dr::IsoTpMessageReceiver> can_rx;
   if (is_can) {
@@ -145,6 +159,7 @@ Command add_receive(CLI::App& app) {
   c->add_option("--state", o->state, "the last accepted freshness value (default KEY.rx-state beside the key)");
   c->add_flag("--insecure", o->insecure, "accept unauthenticated frames (anyone on the link can forge them)");
   c->add_option("--out", o->out, "the received cloud (.ply or .pcd)");
+  c->add_option("--seam-out", o->seam_out, "FILE.csv: the received seam vertices (docs/seam.md)");
   c->add_flag("--stats", o->stats, "the receiver's counters as JSON on stdout");
   return {c, [o] { return receive(*o); }};
 }

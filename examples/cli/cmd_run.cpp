@@ -1,6 +1,7 @@
 // seamstream run --source udp://|pcap:|file: [--sink udp://|can:]: scanlines through the pipeline,
 // the reduced cloud to a file and to the robot.
 #include "net_common.hpp"
+#include "seam_common.hpp"
 #include "pgm.hpp"
 #include "seamstream/drivers/calib_io.hpp"
 #include "seamstream/drivers/frame_profiler.hpp"
@@ -36,16 +37,35 @@ struct Pipeline {
   // (the sequence wrapped after 2^32 frames).
   std::string state_path;
   std::uint64_t persisted_id = 0;
+  // --seam: the seam of the raw profiles, to the robot in seam frames and to --seam-out.
+  std::unique_ptr<SeamStage> seam;
+  std::FILE* seam_csv = nullptr;
+  std::uint64_t last_frame_ns = 0;
+  double last_travel_mm = 0;
+  static constexpr std::uint64_t kHeartbeatNs = 100000000;  // a frame at least every 100 ms
+  void on_vertex(const ss::seam::SeamVertex& v) {
+    if (enc) enc->add_seam(v);
+    if (seam_csv) write_seam_row(seam_csv, v);
+  }
+  // The link is never silent for longer than kHeartbeatNs: a quiet scanner from a dead one.
+  void tick(std::uint64_t now) {
+    if (!enc) return;
+    if (last_frame_ns == 0) last_frame_ns = now;
+    if (now - last_frame_ns >= kHeartbeatNs) enc->heartbeat(now, last_travel_mm);
+  }
   static void on_frame(void* c, const std::uint8_t* f, std::size_t n) {
     auto* x = static_cast<Pipeline*>(c);
+    x->last_frame_ns = mono_ns();
     if (!x->state_path.empty() && (x->enc->freshness() >> 32) > x->persisted_id) {
       x->persisted_id = x->enc->freshness() >> 32;
       if (!dr::FreshnessFile::write(x->state_path, x->persisted_id, &x->err)) x->failed = true;
     }
     const std::uint64_t now = mono_ns();
     if (x->oldest_in_frame != UINT64_MAX) x->latency_us.add(static_cast<double>(now - x->oldest_in_frame) * 1e-3);
-    x->oldest_in_frame = UINT64_MAX;
-    x->sink->offer(f, n, now);
+    // Seam frames and heartbeats go before queued cloud frames (pr::frame::Kind in flags bits 1-2).
+    const auto kind = static_cast<pr::frame::Kind>((f[pr::frame::off::kFlags] & pr::frame::kKindMask) >> pr::frame::kKindShift);
+    if (kind == pr::frame::Kind::kCloud) x->oldest_in_frame = UINT64_MAX;
+    x->sink->offer(f, n, now, kind != pr::frame::Kind::kCloud);
   }
   unsigned travel_axis = 0;
   std::unique_ptr<ss::io::CloudWriter> writer;
@@ -94,11 +114,17 @@ struct Pipeline {
     }
     if (enc) entered.add(stage->stats().points_in, mono_ns());
     const auto t0 = Clock::now();
+    if (seam) seam->profile(l.points, l.count, l.header.timestamp_ns);
     (void)stage->push(l);
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     ++profiles;
+    last_travel_mm = l.header.travel_mm;
     drain();
-    if (sink) sink->pump(mono_ns());
+    if (enc && seam) enc->flush_seam();  // a vertex waits for nothing
+    if (sink) {
+      tick(mono_ns());
+      sink->pump(mono_ns());
+    }
   }
   void drain() {
     if (out.empty()) return;
@@ -141,6 +167,9 @@ struct RunOptions {
   double speed = 1, budget_bps = 0, quantum_mm = 0.01;
   std::uint32_t ring = 4096, ring_points = 2048, frame_bytes = 0, queue = 256;
   bool stats = false, quiet = false, deliver_incomplete = false;
+  bool seam = false;
+  std::string seam_out;
+  ss::seam::TrackerConfig seam_tc;
 };
 
 // What both sources need to reassemble SSPF profiles.
@@ -487,6 +516,10 @@ nlohmann::json receive_threaded(const RunOptions& o, Reassembly& r, Pipeline& pl
       if (!ring.front(&l)) break;
       continue;
     }
+    if (pl.sink) {  // nothing came: the link still hears from us (heartbeats)
+      pl.tick(mono_ns());
+      pl.sink->pump(mono_ns());
+    }
     std::this_thread::sleep_for(std::chrono::microseconds(50));
   }
   rx_thread.join();
@@ -585,7 +618,8 @@ nlohmann::json close_link(RobotLink& link, Pipeline& pl) {
           {"dropped", ss_.dropped}, {"lost", lost}, {"retried", ss_.retried}, {"queue_peak", ss_.queue_peak},
           {"left_in_queue", sink->queued()}, {"budget_bytes_per_s", sink->limiter().budget()},
           {"peak_bytes_in_1s", sink->limiter().peak_window_bytes()}, {"authenticated", link.key != nullptr},
-          {"scan_id", enc->freshness() >> 32},
+          {"scan_id", enc->freshness() >> 32}, {"seam_frames", es.seam_frames}, {"heartbeats", es.heartbeats},
+          {"urgent_sent", ss_.urgent_sent},
           {"latency_us", {{"p50", lat.quantile(0.5)}, {"p99", lat.quantile(0.99)}, {"max", lat.max()}}}};
 }
 
@@ -650,6 +684,18 @@ int run(const RunOptions& o) {
   RobotLink link;
   open_link(o, pl, link);
   pl.travel_axis = cfg.travel_axis;
+  if (o.seam || !o.seam_out.empty()) {
+    ss::seam::JointConfig jc;
+    jc.travel_axis = cfg.travel_axis;
+    ss::seam::TrackerConfig tc = o.seam_tc;
+    tc.travel_axis = cfg.travel_axis;
+    pl.seam = std::make_unique<SeamStage>(jc, tc, 65536, [&pl](const ss::seam::SeamVertex& v) { pl.on_vertex(v); });
+    if (!o.seam_out.empty()) {
+      pl.seam_csv = std::fopen(o.seam_out.c_str(), "w");
+      if (pl.seam_csv == nullptr) die("run: cannot write --seam-out " + o.seam_out, 1);
+      write_seam_header(pl.seam_csv);
+    }
+  }
 
   Reassembly r;
   r.cfg.deliver_incomplete = o.deliver_incomplete;
@@ -669,6 +715,19 @@ int run(const RunOptions& o) {
     (void)pl.stage->flush();
     pl.seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     pl.drain();
+  }
+  if (pl.seam) {
+    pl.seam->flush();
+    if (link.enc) link.enc->flush_seam();
+    const auto& ts = pl.seam->stats();
+    extra["seam"] = {{"profiles", pl.seam->profiles}, {"profiles_with_joint", pl.seam->with_joint}, {"joints", ts.joints},
+                     {"vertices", ts.vertices}, {"lost", ts.lost}, {"tacks", ts.tacks}, {"gaps", ts.gaps},
+                     {"joints_outliers", ts.joints_outliers},
+                     {"extract_us_per_profile", pl.seam->profiles ? 1e6 * pl.seam->extract_seconds / static_cast<double>(pl.seam->profiles) : 0.0}};
+    if (pl.seam_csv && std::fclose(pl.seam_csv) != 0) die("run: cannot write --seam-out " + o.seam_out, 1);
+    if (ts.vertices == 0)
+      std::fprintf(stderr, "seamstream: warning: --seam: no T-joint in %llu profiles: no seam vertices sent\n",
+                   static_cast<unsigned long long>(pl.seam->profiles));
   }
   if (link.enc) extra["sink"] = close_link(link, pl);
   if (pl.failed) die(pl.err, 1);
@@ -711,7 +770,14 @@ Command add_run(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--queue", o->queue, "frames the sink holds before the oldest goes")->check(within(1, 65536, true))
       ->capture_default_str();
-  return {c, [o] { return run(*o); }};
+  c->add_flag("--seam", o->seam, "extract the weld seam from the raw profiles: seam frames to the robot, before the cloud's");
+  c->add_option("--seam-out", o->seam_out, "FILE.csv: the seam vertices (docs/seam.md); implies --seam");
+  c->add_option("--seam-step-mm", o->seam_tc.step_mm, "a seam vertex every this much travel and side")->check(within(0.01, 1000))
+      ->capture_default_str();
+  return {c, [o] {
+            if (o->seam && o->listen.source.rfind("file:", 0) == 0) die("--seam goes with live and replayed sources; for a file use 'seamstream seam'");
+            return run(*o);
+          }};
 }
 
 }  // namespace cli

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "cli_common.hpp"
+#include "seam_common.hpp"
 #include "seamstream/calibrate/travel_axis.hpp"
 #include "seamstream/core/arena.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
@@ -40,63 +41,6 @@ struct SeamOptions {
 unsigned axis_of(char c) { return c == 'x' ? 0u : c == 'y' ? 1u : 2u; }
 const char* axis_name(unsigned a) { return a == 0 ? "x" : a == 1 ? "y" : "z"; }
 float coord(const ss::Point& p, unsigned a) { return a == 0 ? p.x_mm : a == 1 ? p.y_mm : p.z_mm; }
-
-// A 4 x 4 rigid transform from a text file (16 numbers, row-major, '#' comments).
-std::vector<float> read_transform(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) die("seam: cannot read --transform " + path, 1);
-  std::vector<float> m;
-  std::string line;
-  while (std::getline(f, line)) {
-    line = line.substr(0, line.find('#'));
-    std::istringstream s(line);
-    for (double v; s >> v;) m.push_back(static_cast<float>(v));
-  }
-  if (m.size() != 16) die("seam: --transform " + path + ": 16 numbers expected (a 4 x 4 row-major matrix), found " +
-                          std::to_string(m.size()), 1);
-  double worst = 0;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) {
-      double d = 0;
-      for (int k = 0; k < 3; ++k) d += static_cast<double>(m[static_cast<std::size_t>(4 * k + i)]) * m[static_cast<std::size_t>(4 * k + j)];
-      worst = std::max(worst, std::fabs(d - (i == j ? 1.0 : 0.0)));
-    }
-  if (worst > 1e-3 || m[12] != 0.0f || m[13] != 0.0f || m[14] != 0.0f || m[15] != 1.0f)
-    die("seam: --transform " + path + " is not a rigid transform (rotation not orthonormal within 1e-3, or last row not 0 0 0 1)", 1);
-  return m;
-}
-
-struct Writer {
-  std::FILE* f = nullptr;
-  float from_mm = 1.0f;
-  std::vector<ss::seam::SeamVertex> all;
-  static void on(void* ctx, const ss::seam::SeamVertex& v) { static_cast<Writer*>(ctx)->all.push_back(v); }
-  void row(const ss::seam::SeamVertex& v) {
-    char ev[64];
-    ss::seam::seam_event_names(v.events, ev, sizeof ev);
-    std::fprintf(f, "%d,%.4f,%llu", v.side, v.travel_mm, static_cast<unsigned long long>(v.timestamp_ns));
-    if (v.joints == 0) {  // an event with no geometry (lost, a late end): 16 empty fields, the event, 4 empty
-      std::fprintf(f, "%s,%s,,,,,0\n", std::string(16, ',').c_str(), ev);
-      return;
-    }
-    auto p3 = [&](const float* p) {
-      for (int i = 0; i < 3; ++i) std::fprintf(f, ",%.4f", static_cast<double>(p[i] * from_mm));
-    };
-    p3(v.root);
-    p3(v.toe_flange);
-    p3(v.toe_web);
-    std::fprintf(f, ",%.4f,%.4f,", static_cast<double>(v.leg_flange_mm), static_cast<double>(v.leg_web_mm));
-    if (!std::isnan(v.root_gap_mm)) std::fprintf(f, "%.4f", static_cast<double>(v.root_gap_mm));
-    for (float d : v.dir) std::fprintf(f, ",%.5f", static_cast<double>(d));
-    std::fprintf(f, ",%.3f,%s", static_cast<double>(v.quality), ev);
-    for (float d : v.tangent) std::fprintf(f, ",%.5f", static_cast<double>(d));
-    std::fprintf(f, ",%.4f,%u\n", static_cast<double>(v.convexity_mm), v.joints);
-  }
-};
-
-constexpr const char* kHeader =
-    "side,travel_mm,timestamp_ns,x,y,z,toe_flange_x,toe_flange_y,toe_flange_z,toe_web_x,toe_web_y,toe_web_z,"
-    "leg_flange_mm,leg_web_mm,root_gap_mm,dir_x,dir_y,dir_z,quality,event,tangent_x,tangent_y,tangent_z,convexity_mm,joints\n";
 
 // The profile plane's up direction from "--up [-]AXIS" (a cross axis).
 void set_up(const std::string& up, unsigned travel, ss::seam::JointConfig& jc) {
@@ -221,56 +165,36 @@ int seam_file(const SeamOptions& o) {
   }
   ss::seam::TrackerConfig tc = o.tc;
   tc.travel_axis = static_cast<std::uint8_t>(ta);
-  ss::seam::JointExtractor ex_;
-  ss::seam::SeamTracker tr;
-  ss::ArenaLayout count;
-  ex_.layout(count, static_cast<std::uint32_t>(largest));
-  tr.layout(count, tc.capacity);
-  std::unique_ptr<unsigned char[]> mem(new unsigned char[count.bytes() + ss::kArenaAlignment]);
-  ss::ArenaLayout lay(ss::align_up(mem.get(), ss::kArenaAlignment));
-  ex_.layout(lay, static_cast<std::uint32_t>(largest));
-  tr.layout(lay, tc.capacity);
-  if (ex_.configure(jc) != ss::Status::kOk) die("seam: the joint options are out of range");
-  Writer w;
-  w.from_mm = 1.0f / to_mm;
-  if (tr.configure(tc, &Writer::on, &w) != ss::Status::kOk) die("seam: --window-mm must be at least --seam-step-mm");
+  std::vector<ss::seam::SeamVertex> all;
+  SeamStage stage(jc, tc, static_cast<std::uint32_t>(largest), [&](const ss::seam::SeamVertex& v) { all.push_back(v); });
   std::vector<float> xf;
   if (!o.transform.empty()) {
-    xf = read_transform(o.transform);
-    tr.set_transform(xf.data());
+    xf = read_transform(o.transform, "seam");
+    stage.set_transform(xf.data());
   }
-
   std::vector<ss::Point> group;
-  std::uint64_t profiles = 0, with_joint = 0, joints = 0;
-  double extract_s = 0;
+  std::uint64_t joints = 0;
   for (std::size_t i = 0; i < order.size();) {
     const std::size_t j = group_end(i);
     group.clear();
     for (std::size_t k = i; k < j; ++k) group.push_back(pts[order[k]]);
-    ss::seam::Joint jt[ss::seam::JointExtractor::kMaxJoints];
-    const auto t0 = Clock::now();
-    const int k = ex_.extract(group.data(), group.size(), jt);
-    extract_s += std::chrono::duration<double>(Clock::now() - t0).count();
-    ++profiles;
-    with_joint += k > 0 ? 1u : 0u;
-    for (int q = 0; q < k; ++q) {
-      ++joints;
-      tr.add(jt[q], 0);
-    }
+    joints += static_cast<std::uint64_t>(stage.profile(group.data(), group.size(), 0));
     i = j;
   }
-  tr.flush();
+  stage.flush();
 
   const std::string tmp = o.out + ".tmp";
-  w.f = std::fopen(tmp.c_str(), "w");
-  if (w.f == nullptr) die("seam: cannot write " + o.out, 1);
-  std::fputs(kHeader, w.f);
-  for (const auto& v : w.all) w.row(v);
-  if (std::fclose(w.f) != 0 || std::rename(tmp.c_str(), o.out.c_str()) != 0) die("seam: cannot write " + o.out, 1);
+  std::FILE* f = std::fopen(tmp.c_str(), "w");
+  if (f == nullptr) die("seam: cannot write " + o.out, 1);
+  write_seam_header(f);
+  for (const auto& v : all) write_seam_row(f, v, 1.0f / to_mm);
+  if (std::fclose(f) != 0 || std::rename(tmp.c_str(), o.out.c_str()) != 0) die("seam: cannot write " + o.out, 1);
+  const std::uint64_t profiles = stage.profiles, with_joint = stage.with_joint;
+  const double extract_s = stage.extract_seconds;
 
-  const ss::seam::TrackerStats& ts = tr.stats();
+  const ss::seam::TrackerStats& ts = stage.stats();
   std::uint64_t per_side[2] = {0, 0};
-  for (const auto& v : w.all)
+  for (const auto& v : all)
     if (v.joints != 0) ++per_side[v.side > 0 ? 1 : 0];
   if (o.stats) {
     nlohmann::json j;

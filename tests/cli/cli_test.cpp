@@ -1260,3 +1260,72 @@ TEST(CliSeam, NoTJointNoSeamAndSaysSo) {
     EXPECT_TRUE(rows.empty());  // the header only: nothing invented
   }
 }
+
+TEST(CliSeam, RunSendsSeamFramesTheRobotWritesTheSameSeam) {
+  const std::string bin = SEAMSTREAM_CLI, dir = tmpdir().string();
+  ASSERT_EQ(run("keygen " + dir + "/seam.key --force").code, 0);
+  const int port = free_port(41);
+  const std::string cmd =
+      listen_then(bin + " receive --source udp://127.0.0.1:" + std::to_string(port) + " --key " + dir + "/seam.key --seam-out " +
+                      dir + "/robot_seam.csv --idle-ms 1500 --stats >" + dir + "/srx.json",
+                  dir + "/srx.err",
+                  bin + " run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --target-keep 0.15 --seam-out " + dir +
+                      "/scanner_seam.csv --sink udp://127.0.0.1:" + std::to_string(port) + " --key " + dir +
+                      "/seam.key --budget-bps 200000 --stats >" + dir + "/stx.json 2>" + dir + "/stx.err");
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const std::string tx = slurp(dir + "/stx.json"), rx = slurp(dir + "/srx.json");
+  const double vertices = field_in(tx, "seam", "vertices");
+  EXPECT_GT(vertices, 10) << tx << slurp(dir + "/stx.err");
+  EXPECT_EQ(field(rx, "seam_vertices"), vertices) << rx;  // every vertex arrived, under a tight budget
+  EXPECT_EQ(field(rx, "forged") + field(rx, "replayed") + field(rx, "bad_format"), 0) << rx;
+  // The robot's CSV is the scanner's at the link's quantum (0.01 mm; legs at 0.01 mm).
+  const auto a = read_csv(dir + "/scanner_seam.csv"), b = read_csv(dir + "/robot_seam.csv");
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].at("side"), b[i].at("side"));
+    EXPECT_EQ(a[i].at("event"), b[i].at("event"));
+    for (const char* k : {"x", "y", "z", "toe_flange_y", "toe_web_z", "leg_flange_mm", "travel_mm"}) {
+      if (a[i].at(k).empty()) continue;
+      EXPECT_NEAR(num(a[i], k), num(b[i], k), 0.0051) << k << " row " << i;
+    }
+    EXPECT_EQ(a[i].at("timestamp_ns"), b[i].at("timestamp_ns"));
+  }
+}
+
+TEST(CliSeam, WiresharkDissectorReadsSeamFrames) {
+  if (std::system("command -v tshark >/dev/null 2>&1") != 0) GTEST_SKIP() << "tshark is not installed (scripts/setup.sh installs it)";
+  const std::string bin = SEAMSTREAM_CLI, dir = tmpdir().string();
+  const int port = free_port(43);
+  const std::string cap = dir + "/seam.pcap";
+  const std::string cmd = listen_then(bin + " record --source udp://127.0.0.1:" + std::to_string(port) + " --out " + cap +
+                                          " --idle-ms 1500", cap + ".err",
+                                      bin + " run --source pcap:" + data("sspf_clean.pcap") +
+                                          " --speed 0 --seam --insecure --sink udp://127.0.0.1:" + std::to_string(port) +
+                                          " --stats >" + dir + "/seam_tx.json");
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const std::string tx = slurp(dir + "/seam_tx.json");
+  const std::string lua = std::string(SEAMSTREAM_SOURCE_DIR) + "/docs/integrators/ssrf.lua";
+  const std::string out = dir + "/seam_tshark.out";
+  ASSERT_EQ(std::system(("tshark -X lua_script:" + lua + " -r " + cap +
+                         " -Y ssrf -T fields -e ssrf.kind -e ssrf.cells -e ssrf.bad -e ssrf.seam.side >" + out + " 2>/dev/null").c_str()),
+            0);
+  std::istringstream lines(slurp(out));
+  std::string line;
+  double seam_frames = 0, vertices = 0, bad = 0, sides = 0;
+  while (std::getline(lines, line)) {
+    std::istringstream f(line);
+    std::string kind, cells, isbad, side;
+    f >> kind >> cells >> isbad >> side;
+    bad += isbad == "True" || isbad == "1";
+    if (kind != "1") continue;
+    ++seam_frames;
+    vertices += std::stod(cells);
+    std::istringstream ss(side);
+    for (std::string v; std::getline(ss, v, ',');) ++sides;
+  }
+  EXPECT_GT(seam_frames, 0);
+  EXPECT_EQ(seam_frames, field_in(tx, "sink", "seam_frames")) << tx;
+  EXPECT_EQ(vertices, field_in(tx, "seam", "vertices"));
+  EXPECT_EQ(sides, vertices);  // a record parsed for every vertex
+  EXPECT_EQ(bad, 0);
+}

@@ -415,6 +415,7 @@ sm::SeamVertex vertex(double travel, int side) {
   v.toe_web[2] = 6.04f;
   v.dir[1] = std::sqrt(0.5f) * static_cast<float>(side);
   v.dir[2] = std::sqrt(0.5f);
+  v.tangent[0] = 1.0f;
   v.leg_flange_mm = 6.02f;
   v.leg_web_mm = 5.98f;
   v.convexity_mm = -0.25f;
@@ -444,11 +445,11 @@ TEST(FrameSeam, RecordBytesAreThoseTheSpecificationNames) {
   // toe_web - root (0, 0, 600): 00, 00, B0 09.
   const std::vector<std::uint8_t> head = {0x43, 0xC8, 0x01, 0x90, 0x4E, 0xC8, 0x01, 0xE8, 0x07, 0x08,
                                           0x00, 0xB0, 0x09, 0x00, 0x00, 0x00, 0xB0, 0x09};
-  ASSERT_GE(b.size(), fr::kHeaderBytes + head.size() + 14 + 4);
+  ASSERT_GE(b.size(), fr::kHeaderBytes + head.size() + 18 + 4);
   EXPECT_TRUE(std::equal(head.begin(), head.end(), b.begin() + fr::kHeaderBytes));
   const std::uint8_t* p = b.data() + fr::kHeaderBytes + head.size();
   // Direction (0, 0.7071, 0.7071) octahedral: (0, 0.5) -> (0, 16384); legs 602, 598; convexity
-  // -25; gap unknown 0xFFFF; quality 255; joints 13.
+  // -25; gap unknown 0xFFFF; quality 255; tangent (1, 0, 0) -> (32767, 0); joints 13.
   EXPECT_EQ(seamstream::le::i16(p), 0);
   EXPECT_EQ(seamstream::le::i16(p + 2), 16384);
   EXPECT_EQ(seamstream::le::u16(p + 4), 602);
@@ -456,8 +457,10 @@ TEST(FrameSeam, RecordBytesAreThoseTheSpecificationNames) {
   EXPECT_EQ(seamstream::le::i16(p + 8), -25);
   EXPECT_EQ(seamstream::le::u16(p + 10), 0xFFFF);
   EXPECT_EQ(p[12], 255);
-  EXPECT_EQ(p[13], 13);
-  EXPECT_EQ(b.size(), fr::kHeaderBytes + head.size() + 14 + 4);  // then the CRC, nothing else
+  EXPECT_EQ(seamstream::le::i16(p + 13), 32767);
+  EXPECT_EQ(seamstream::le::i16(p + 15), 0);
+  EXPECT_EQ(p[17], 13);
+  EXPECT_EQ(b.size(), fr::kHeaderBytes + head.size() + 18 + 4);  // then the CRC, nothing else
 }
 
 TEST(FrameSeam, UnitVectorsOctahedral) {
@@ -541,6 +544,7 @@ TEST(FrameSeam, RoundTripSharesTheSequenceWithCloudFramesAndHeartbeats) {
       EXPECT_NEAR(a.root[i], b.root[i], 0.005f + 1e-5f);
       EXPECT_NEAR(a.toe_flange[i], b.toe_flange[i], 0.005f + 1e-5f);
       EXPECT_NEAR(a.dir[i], b.dir[i], 2e-4f);
+      EXPECT_NEAR(a.tangent[i], b.tangent[i], 2e-4f);
     }
     EXPECT_NEAR(a.leg_flange_mm, b.leg_flange_mm, 0.005f + 1e-5f);
     EXPECT_NEAR(a.convexity_mm, b.convexity_mm, 0.005f + 1e-5f);

@@ -241,7 +241,8 @@ void decode_unit(const std::int16_t in[2], float v[3]) noexcept {
 }
 
 namespace {
-constexpr std::size_t kSeamRecordMax = 1 + 10 + 10 + 9 * 10 + 4 + 8 + 1 + 10;  // head .. joints, every varint at its longest
+constexpr std::size_t kSeamFixed = 17;  // direction, legs, convexity, gap, quality, tangent
+constexpr std::size_t kSeamRecordMax = 1 + 10 + 10 + 9 * 10 + kSeamFixed + 10;  // head .. joints, every varint at its longest
 constexpr std::uint8_t kSeamGeometry = 1u << 6;
 inline std::uint16_t hundredths(float mm, std::uint16_t cap) {
   const float v = std::nearbyint(mm * 100.0f);
@@ -290,13 +291,16 @@ void Encoder::add_seam(const seam::SeamVertex& v) noexcept {
     encode_unit(v.dir, d);
     le::put16(w, static_cast<std::uint16_t>(d[0]));
     le::put16(w + 2, static_cast<std::uint16_t>(d[1]));
+    encode_unit(v.tangent, d);
+    le::put16(w + 13, static_cast<std::uint16_t>(d[0]));
+    le::put16(w + 15, static_cast<std::uint16_t>(d[1]));
     le::put16(w + 4, hundredths(v.leg_flange_mm, 65534));
     le::put16(w + 6, hundredths(v.leg_web_mm, 65534));
     const float c = std::nearbyint(v.convexity_mm * 100.0f);
     le::put16(w + 8, static_cast<std::uint16_t>(static_cast<std::int16_t>(c > 32767.0f ? 32767.0f : c < -32767.0f ? -32767.0f : c)));
     le::put16(w + 10, std::isnan(v.root_gap_mm) ? std::uint16_t{0xFFFF} : hundredths(v.root_gap_mm, 65534));
     w[12] = static_cast<std::uint8_t>(std::lround(std::fmax(0.0f, std::fmin(1.0f, v.quality)) * 255.0f));
-    w += 13;
+    w += kSeamFixed;
     w += put_varint(w, v.joints);
   }
   slen_ = static_cast<std::size_t>(w - sbuf_);
@@ -541,16 +545,17 @@ bool Receiver::decode_seam(const FrameHeader& h, const std::uint8_t* p, const st
           if (!delta(c)) return false;
           toe[a] = static_cast<float>(static_cast<double>(c) * q_mm);
         }
-      if (end - p < 13) return false;
-      const std::int16_t dir[2] = {le::i16(p), le::i16(p + 2)};
+      if (end - p < static_cast<std::ptrdiff_t>(kSeamFixed)) return false;
+      const std::int16_t dir[2] = {le::i16(p), le::i16(p + 2)}, tan[2] = {le::i16(p + 13), le::i16(p + 15)};
       decode_unit(dir, v.dir);
+      decode_unit(tan, v.tangent);
       v.leg_flange_mm = static_cast<float>(le::u16(p + 4)) * 0.01f;
       v.leg_web_mm = static_cast<float>(le::u16(p + 6)) * 0.01f;
       v.convexity_mm = static_cast<float>(le::i16(p + 8)) * 0.01f;
       const std::uint16_t gap = le::u16(p + 10);
       v.root_gap_mm = gap == 0xFFFF ? std::nanf("") : static_cast<float>(gap) * 0.01f;
       v.quality = static_cast<float>(p[12]) / 255.0f;
-      p += 13;
+      p += kSeamFixed;
       std::uint64_t joints;
       if (!get_varint(p, end, &joints) || joints == 0 || joints > 65535) return false;
       v.joints = static_cast<std::uint16_t>(joints);
