@@ -42,7 +42,9 @@ target_include_directories(seamstream_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 # Eigen is header-only and used only inside the .cpp files: consumers of the installed library need nothing.
 target_link_libraries(seamstream_core PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen>)
-target_compile_options(seamstream_core PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fno-exceptions -fno-rtti -fno-math-errno)
+# -ffp-contract=off: no fused multiply-adds (GCC contracts by default in C++, and every ARM target has
+# them), so the Cortex-M7, aarch64 and x86-64 compute the same bits: the firmware's seam is the host's.
+target_compile_options(seamstream_core PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fno-exceptions -fno-rtti -fno-math-errno -ffp-contract=off)
 # Eigen: fixed-size types only, never touch the heap.
 target_compile_definitions(seamstream_core PRIVATE EIGEN_NO_MALLOC EIGEN_NO_DEBUG)
 add_library(seamstream::core ALIAS seamstream_core)

@@ -71,7 +71,7 @@ target_link_libraries(seamstream_rx_c_test PRIVATE seamstream_rx)
 add_executable(seamstream_abi_test c/abi_test.c)
 set_target_properties(seamstream_abi_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON LINKER_LANGUAGE CXX)
 target_compile_options(seamstream_abi_test PRIVATE -Wall -Wextra -pedantic)
-target_link_libraries(seamstream_abi_test PRIVATE seamstream_c m)
+target_link_libraries(seamstream_abi_test PRIVATE seamstream_c seamstream_rx m)
 add_test(NAME CAbi.Core COMMAND seamstream_abi_test)
 add_test(NAME CAbi.Example COMMAND seamstream_c_example)
 # The installed libraries of a sanitizer build need the sanitizer runtime to link: checked in the plain build.

@@ -3,6 +3,7 @@
 
 #include "../../examples/c_api/scan_c.h"
 #include "seamstream/seamstream.h"
+#include "seamstream/seamstream_seam.h"
 
 #define SS_ARENA_BYTES (640u * 1024u)
 #define SCAN_PROFILES 120u
@@ -11,6 +12,9 @@ static unsigned char g_arena[SS_ARENA_BYTES] __attribute__((aligned(16)));
 static ss_point g_line[SCAN_C_POINTS];
 static ss_out_point g_out[64];
 static uint8_t g_frame[1100];
+#define SEAM_ARENA_BYTES (24u * 1024u)
+static unsigned char g_seam_arena[SEAM_ARENA_BYTES] __attribute__((aligned(16)));
+static ss_seam_vertex g_vertex[8];
 
 /* Bitwise CRC-32C (reflected 0x82F63B78), kept apart from the library's own table-driven one. */
 static uint32_t crc_add(uint32_t crc, const uint8_t* d, unsigned n) {
@@ -59,6 +63,29 @@ static void drain(ss_instance* s, scan_result* r) {
   }
 }
 
+static void drain_seam(ss_seam* sm, ss_instance* s, scan_result* r) {
+  size_t n, i;
+  uint8_t rec[34];
+  while ((n = ss_seam_poll(sm, g_vertex, 8)) != 0) {
+    for (i = 0; i < n; ++i) {
+      const ss_seam_vertex* v = &g_vertex[i];
+      rec[0] = (uint8_t)v->side;
+      rec[1] = v->events;
+      put_u32(rec + 2, float_bits((float)v->travel_mm));
+      put_u32(rec + 6, float_bits(v->root[0]));
+      put_u32(rec + 10, float_bits(v->root[1]));
+      put_u32(rec + 14, float_bits(v->root[2]));
+      put_u32(rec + 18, float_bits(v->leg_flange_mm));
+      put_u32(rec + 22, float_bits(v->leg_web_mm));
+      put_u32(rec + 26, float_bits(v->dir[1]));
+      put_u32(rec + 30, float_bits(v->quality));
+      r->crc_seam = crc_add(r->crc_seam, rec, 34);
+      (void)ss_send_seam(s, v); /* to the robot with the cloud's frames */
+    }
+    r->seam_vertices += n;
+  }
+}
+
 int scan_run(scan_result* r) {
   ss_config cfg;
   ss_budget bud;
@@ -67,7 +94,15 @@ int scan_run(scan_result* r) {
   ss_scanline_header h = {0, 0, 0, 0.0, 0};
   unsigned k;
   ss_status e;
+  ss_seam_config sc;
+  ss_seam* sm;
   *r = (scan_result){0};
+  ss_seam_default_config(&sc);
+  sc.max_points = SCAN_C_POINTS;
+  sc.capacity = 48;
+  sc.queue = 8;
+  if (ss_seam_required_bytes(&sc) > sizeof g_seam_arena) return r->status = 6;
+  if (ss_seam_init(g_seam_arena, sizeof g_seam_arena, &sc, &sm) != 0) return r->status = 7;
   ss_default_config(&cfg);
   ss_default_budget(&bud);
   cfg.frames = 1;
@@ -79,10 +114,14 @@ int scan_run(scan_result* r) {
     h.sequence = k;
     h.travel_mm = 0.25 * k;
     h.timestamp_ns = 1000000ull * k;
+    if (ss_seam_push(sm, &h, g_line, SCAN_C_POINTS) != 0) return r->status = 8;
+    drain_seam(sm, s, r);
     while ((e = ss_push(s, &h, g_line, SCAN_C_POINTS)) == SS_ERR_OUTPUT_FULL) drain(s, r);
     if (e != SS_OK) return r->status = 3;
     drain(s, r);
   }
+  (void)ss_seam_flush(sm);
+  drain_seam(sm, s, r);
   while ((e = ss_flush(s)) == SS_ERR_OUTPUT_FULL) drain(s, r);
   if (e != SS_OK) return r->status = 4;
   drain(s, r);
@@ -137,6 +176,10 @@ void scan_format(const scan_result* r, char* o, unsigned cap) {
   a = put_hex(o, a, cap, r->crc_points);
   a = put_str(o, a, cap, " crc_frames=");
   a = put_hex(o, a, cap, r->crc_frames);
+  a = put_str(o, a, cap, " seam_vertices=");
+  a = put_dec(o, a, cap, r->seam_vertices);
+  a = put_str(o, a, cap, " crc_seam=");
+  a = put_hex(o, a, cap, r->crc_seam);
   a = put_str(o, a, cap, " balanced=");
   a = put_dec(o, a, cap, r->balanced);
   a = put_str(o, a, cap, " status=");

@@ -1,6 +1,6 @@
 /* The firmware's work, shared by the images and the host reference (tests/c/m7_reference.c): the
- * embedded scan (examples/c_api/scan_c.h) through the C API, reduced points and robot-link frames
- * polled, and a fingerprint of everything that came out. No heap, no stdio. */
+ * embedded scan (examples/c_api/scan_c.h) through the C API, reduced points, robot-link frames and
+ * seam vertices polled, and a fingerprint of everything that came out. No heap, no stdio. */
 #ifndef SEAMSTREAM_SCAN_RUN_H
 #define SEAMSTREAM_SCAN_RUN_H
 
@@ -11,6 +11,8 @@ typedef struct {
   uint32_t crc_points; /* CRC-32C over every polled point: x, y, z (IEEE bits, little endian), class */
   uint32_t crc_frames; /* CRC-32C over every polled frame's bytes */
   uint32_t balanced;   /* 1: in = kept + represented + rejected, and every kept point was polled */
+  uint64_t seam_vertices;  /* the seam stage (seamstream_seam.h) on the same profiles */
+  uint32_t crc_seam;   /* CRC-32C over every vertex: side, events, travel, root, legs (IEEE bits) */
   int status;          /* 0, or the step that failed */
 } scan_result;
 

@@ -1,5 +1,6 @@
 // C ABI over the core (Simplifier) and the robot-link encoder.
 #include "seamstream/seamstream.h"
+#include "seamstream/seamstream_seam.h"
 
 #include <cstdint>
 #include <cstring>
@@ -285,7 +286,32 @@ void ss_get_stats(const ss_instance* s, ss_stats* o) {
   o->threshold = s->stage->derived().threshold;
 }
 
-const char* ss_version(void) { return "seamstream 0.2.0"; }
+ss_status ss_send_seam(ss_instance* s, const ss_seam_vertex* v) {
+  if (!valid(s)) return SS_ERR_STATE;
+  if (s->enc == nullptr) return SS_ERR_STATE;
+  if (v == nullptr) return SS_ERR_ARGUMENT;
+  ss::seam::SeamVertex x;
+  x.side = v->side;
+  x.events = v->events;
+  x.joints = v->joints;
+  x.travel_mm = v->travel_mm;
+  x.timestamp_ns = v->timestamp_ns;
+  std::memcpy(x.root, v->root, sizeof x.root);
+  std::memcpy(x.toe_flange, v->toe_flange, sizeof x.toe_flange);
+  std::memcpy(x.toe_web, v->toe_web, sizeof x.toe_web);
+  std::memcpy(x.dir, v->dir, sizeof x.dir);
+  std::memcpy(x.tangent, v->tangent, sizeof x.tangent);
+  x.leg_flange_mm = v->leg_flange_mm;
+  x.leg_web_mm = v->leg_web_mm;
+  x.convexity_mm = v->convexity_mm;
+  x.root_gap_mm = v->root_gap_mm;
+  x.quality = v->quality;
+  s->enc->add_seam(x);
+  s->enc->flush_seam();
+  return SS_OK;
+}
+
+const char* ss_version(void) { return "seamstream 0.3.0"; }
 uint32_t ss_version_number(void) { return (SS_VERSION_MAJOR << 16) | (SS_VERSION_MINOR << 8) | SS_VERSION_PATCH; }
 
 const char* ss_status_name(ss_status st) {

@@ -15,6 +15,8 @@ struct ss_rx {
   ss_rx_points_fn fn;
   void* ctx;
   std::uint32_t sequence;
+  ss_rx_seam_fn seam_fn;
+  void* seam_ctx;
   ss_rx_point out[256];
 };
 
@@ -27,6 +29,30 @@ void on_cell(void* c, const fr::FrameHeader& h, const seamstream::Point* p, std:
   for (std::size_t i = 0; i < n; ++i)
     s->out[i] = ss_rx_point{p[i].x_mm, p[i].y_mm, p[i].z_mm, static_cast<std::uint8_t>(cls == seamstream::PointClass::kSteep)};
   s->fn(s->ctx, s->out, n, h.sequence);
+}
+
+void on_seam(void* c, const fr::FrameHeader& h, const seamstream::seam::SeamVertex& v) {
+  auto* s = static_cast<ss_rx*>(c);
+  if (s->seam_fn == nullptr) return;
+  ss_seam_vertex o;
+  o.side = v.side;
+  o.events = v.events;
+  o.joints = v.joints;
+  o.travel_mm = v.travel_mm;
+  o.timestamp_ns = v.timestamp_ns;
+  for (int a = 0; a < 3; ++a) {
+    o.root[a] = v.root[a];
+    o.toe_flange[a] = v.toe_flange[a];
+    o.toe_web[a] = v.toe_web[a];
+    o.dir[a] = v.dir[a];
+    o.tangent[a] = v.tangent[a];
+  }
+  o.leg_flange_mm = v.leg_flange_mm;
+  o.leg_web_mm = v.leg_web_mm;
+  o.convexity_mm = v.convexity_mm;
+  o.root_gap_mm = v.root_gap_mm;
+  o.quality = v.quality;
+  s->seam_fn(s->seam_ctx, &o, h.sequence);
 }
 }  // namespace
 
@@ -48,6 +74,7 @@ ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_point
   s->fn = fn;
   s->ctx = ctx;
   s->rx.init(s->has_mac ? &s->mac : nullptr, &on_cell, s);
+  s->rx.set_seam_callback(&on_seam, s);
   *out = s;
   return SS_RX_OK;
 }
@@ -74,6 +101,18 @@ void ss_rx_get_stats(const ss_rx* rx, ss_rx_stats* o) {
   const auto& s = rx->rx.stats();
   *o = ss_rx_stats{s.frames, s.accepted, s.points, s.too_short, s.bad_magic, s.bad_version, s.bad_crc, s.bad_format,
                    s.key_mismatch, s.forged, s.replayed, s.unexpected_auth, s.lost};
+}
+
+void ss_rx_set_seam_callback(ss_rx* rx, ss_rx_seam_fn fn, void* ctx) {
+  if (rx == nullptr) return;
+  rx->seam_fn = fn;
+  rx->seam_ctx = ctx;
+}
+
+void ss_rx_get_seam_stats(const ss_rx* rx, ss_rx_seam_stats* o) {
+  if (rx == nullptr || o == nullptr) return;
+  const auto& s = rx->rx.stats();
+  *o = ss_rx_seam_stats{s.seam_frames, s.seam_vertices, s.heartbeats, s.unknown_kind, s.reordered};
 }
 
 uint64_t ss_rx_freshness(const ss_rx* rx) { return rx == nullptr ? 0 : rx->rx.freshness(); }

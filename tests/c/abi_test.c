@@ -5,6 +5,8 @@
 
 #include "../../examples/c_api/scan_c.h"
 #include "seamstream/seamstream.h"
+#include "seamstream/seamstream_rx.h"
+#include "seamstream/seamstream_seam.h"
 
 static int failures;
 #define CHECK(c)                                                   \
@@ -16,6 +18,106 @@ static int failures;
   } while (0)
 
 static unsigned char mem[1 << 20] __attribute__((aligned(16)));
+static unsigned char seam_mem[1 << 18] __attribute__((aligned(16)));
+static unsigned char link_mem[1 << 20] __attribute__((aligned(16)));
+static unsigned char rx_mem[SS_RX_MEMORY_BYTES] __attribute__((aligned(16)));
+
+/* What the robot decoded of the seam frames. */
+static ss_seam_vertex g_rx[256];
+static size_t g_rx_n;
+static void on_rx_seam(void* ctx, const ss_seam_vertex* v, uint32_t seq) {
+  (void)ctx;
+  (void)seq;
+  if (g_rx_n < 256) g_rx[g_rx_n++] = *v;
+}
+static void on_rx_points(void* ctx, const ss_rx_point* p, size_t n, uint32_t seq) {
+  (void)ctx;
+  (void)p;
+  (void)n;
+  (void)seq;
+}
+
+static float fabs_(float v) { return v < 0 ? -v : v; }
+
+/* The seam of scan_c's profiles (a web at y = 0 on a flange at z = 0, a fillet of radius 5 on the
+ * -y side): by hand, the root is (x, 0, 0) plus the scan's mean noise (0.015 mm up), the side -1,
+ * a vertex every millimetre from 0 to 49 (200 profiles, 0.25 mm apart). Then the robot link: the
+ * vertices through seam frames, decoded by the C receiver at 0.01 mm. */
+static void seam_abi(void) {
+  ss_seam_config c;
+  ss_seam* sm = NULL;
+  ss_seam_vertex v[64];
+  ss_seam_stats st;
+  ss_scanline_header h;
+  ss_point line[SCAN_C_POINTS];
+  size_t got = 0, n, i, need;
+  unsigned k;
+  ss_config cfg;
+  ss_budget bud;
+  ss_instance* s = NULL;
+  ss_rx* rx = NULL;
+  ss_rx_seam_stats rs;
+  static ss_seam_vertex all[128];
+  static uint8_t frame[4096];
+  size_t len;
+
+  memset(&h, 0, sizeof h);
+  ss_seam_default_config(&c);
+  CHECK(ss_seam_required_bytes(NULL) == 0);
+  need = ss_seam_required_bytes(&c);
+  CHECK(need > 0 && need <= sizeof seam_mem);
+  CHECK(ss_seam_init(seam_mem + 8, sizeof seam_mem - 8, &c, &sm) == SS_ERR_MISALIGNED);
+  CHECK(ss_seam_init(seam_mem, need - 16, &c, &sm) == SS_ERR_TOO_SMALL);
+  c.queue = 0;
+  CHECK(ss_seam_init(seam_mem, sizeof seam_mem, &c, &sm) == SS_ERR_ARGUMENT);
+  ss_seam_default_config(&c);
+  CHECK(ss_seam_init(seam_mem, sizeof seam_mem, &c, &sm) == SS_OK);
+  CHECK(ss_seam_push(NULL, &h, line, SCAN_C_POINTS) == SS_ERR_ARGUMENT);
+  for (k = 0; k < 200; ++k) {
+    scan_c_profile(k, line);
+    h.sequence = k;
+    h.timestamp_ns = 1000000ull * k;
+    CHECK(ss_seam_push(sm, &h, line, SCAN_C_POINTS) == SS_OK);
+    while ((n = ss_seam_poll(sm, v, 64)) != 0)
+      for (i = 0; i < n && got < 128; ++i) all[got++] = v[i];
+  }
+  CHECK(ss_seam_flush(sm) == SS_OK);
+  while ((n = ss_seam_poll(sm, v, 64)) != 0)
+    for (i = 0; i < n && got < 128; ++i) all[got++] = v[i];
+  ss_seam_get_stats(sm, &st);
+  CHECK(got == 50);
+  CHECK(st.vertices == 50 && st.profiles == 200 && st.profiles_with_joint == 200 && st.vertices_dropped == 0);
+  for (i = 0; i < got; ++i) {
+    CHECK(all[i].side == -1);
+    CHECK(fabs_((float)all[i].travel_mm - (float)i) < 1e-4f);
+    CHECK(fabs_(all[i].root[0] - (float)i) < 1e-4f);
+    CHECK(fabs_(all[i].root[1]) < 0.02f);
+    CHECK(fabs_(all[i].root[2] - 0.015f) < 0.02f);
+  }
+  CHECK((all[0].events & SS_SEAM_START) != 0 && (all[got - 1].events & SS_SEAM_END) != 0);
+
+  /* To the robot: seam frames from an instance with frames on, decoded by the C receiver. */
+  ss_default_config(&cfg);
+  ss_default_budget(&bud);
+  cfg.frames = 1;
+  CHECK(ss_init(link_mem, sizeof link_mem, &cfg, &bud, &s) == SS_OK);
+  CHECK(ss_init(mem, sizeof mem, &cfg, &bud, NULL) == SS_ERR_ARGUMENT);
+  CHECK(ss_rx_init(rx_mem, sizeof rx_mem, NULL, on_rx_points, NULL, &rx) == SS_RX_OK);
+  ss_rx_set_seam_callback(rx, on_rx_seam, NULL);
+  CHECK(ss_send_seam(s, NULL) == SS_ERR_ARGUMENT);
+  for (i = 0; i < got; ++i) {
+    CHECK(ss_send_seam(s, &all[i]) == SS_OK);
+    while (ss_poll_frame(s, frame, sizeof frame, &len) == SS_OK) CHECK(ss_rx_frame(rx, frame, len) == SS_RX_OK);
+  }
+  ss_rx_get_seam_stats(rx, &rs);
+  CHECK(rs.seam_frames == got && rs.seam_vertices == got && g_rx_n == got);
+  for (i = 0; i < g_rx_n; ++i) {
+    CHECK(g_rx[i].side == all[i].side && g_rx[i].events == all[i].events && g_rx[i].joints == all[i].joints);
+    CHECK(g_rx[i].timestamp_ns == all[i].timestamp_ns);
+    for (k = 0; k < 3; ++k) CHECK(fabs_(g_rx[i].root[k] - all[i].root[k]) <= 0.0051f);
+    CHECK(fabs_(g_rx[i].leg_flange_mm - all[i].leg_flange_mm) <= 0.0051f);
+  }
+}
 
 int main(void) {
   ss_config cfg;
@@ -132,6 +234,7 @@ int main(void) {
     CHECK(st.frames_dropped == st.frames - 8);
     CHECK(st.frames_queued == 7); /* one was polled above */
   }
+  seam_abi();
   if (failures == 0) printf("1 passed, 0 failed\n");
   return failures == 0 ? 0 : 1;
 }

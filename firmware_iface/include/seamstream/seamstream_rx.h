@@ -15,6 +15,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "seamstream/seamstream_seam.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -85,6 +87,19 @@ void ss_rx_get_stats(const ss_rx* rx, ss_rx_stats* out);
  * replay of anything accepted before the restart is rejected. O(1). */
 uint64_t ss_rx_freshness(const ss_rx* rx);
 void ss_rx_set_freshness_floor(ss_rx* rx, uint64_t freshness);
+
+/* Seam frames (since 0.3): each decoded vertex to fn, with the frame's sequence; the vertex is valid
+ * during the call only. Without a callback seam frames are checked and counted. O(1). */
+typedef void (*ss_rx_seam_fn)(void* ctx, const ss_seam_vertex* v, uint32_t frame_sequence);
+void ss_rx_set_seam_callback(ss_rx* rx, ss_rx_seam_fn fn, void* ctx);
+
+typedef struct {
+  uint64_t seam_frames, seam_vertices;
+  uint64_t heartbeats;     /* frames with nothing in them: the scanner is alive */
+  uint64_t unknown_kind;   /* accepted frames of a kind this decoder does not know (skipped) */
+  uint64_t reordered;      /* accepted behind a newer frame, inside the 256-frame window */
+} ss_rx_seam_stats;
+void ss_rx_get_seam_stats(const ss_rx* rx, ss_rx_seam_stats* out);
 
 /* Static name of a result code. */
 const char* ss_rx_result_name(ss_rx_result r);

@@ -15,6 +15,15 @@ constexpr float kMinPairMm = 4.0f;  // the two points of a line hypothesis at le
 constexpr float kToeFitMm = 0.4f;  // the bead's end continued from its last 0.4 mm (best of 0.4, 0.6, 1.0 over the bead shapes)
 
 inline float coord(const Point& p, unsigned a) { return a == 0 ? p.x_mm : (a == 1 ? p.y_mm : p.z_mm); }
+
+// tan on [0, 40 degrees] from the Taylor series of sin and cos: only +, * and /, so every platform
+// (glibc, newlib on the Cortex-M7) computes the same bits, and the firmware's seam is the host's.
+float tan_deterministic(float a) {
+  const float a2 = a * a;
+  const float s = a * (1.0f - a2 / 6.0f * (1.0f - a2 / 20.0f * (1.0f - a2 / 42.0f * (1.0f - a2 / 72.0f * (1.0f - a2 / 110.0f)))));
+  const float c = 1.0f - a2 / 2.0f * (1.0f - a2 / 12.0f * (1.0f - a2 / 30.0f * (1.0f - a2 / 56.0f * (1.0f - a2 / 90.0f))));
+  return s / c;
+}
 }  // namespace
 
 struct JointExtractor::Bin {
@@ -42,7 +51,7 @@ Status JointExtractor::configure(const JointConfig& c) noexcept {
   cfg_ = c;
   cu_ = c.up_u / up;
   cv_ = c.up_v / up;
-  tan_gate_ = std::tan(c.angle_gate_deg * kPi / 180.0f);
+  tan_gate_ = tan_deterministic(c.angle_gate_deg * kPi / 180.0f);
   rng_ = Rng(c.seed);
   return Status::kOk;
 }
@@ -83,7 +92,7 @@ JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, co
   const float sampled = static_cast<float>((k + stride - 1) / stride);
   std::uint64_t best_score = 0;
   // Adaptive: stop once a better line than the best would have been drawn with 99% odds (the
-  // best's inlier share w: log 0.01 / log(1 - w^2) pairs), never before kMinHypotheses.
+  // best's inlier share w: the n with (1 - w^2)^n <= 0.01), never before kMinHypotheses.
   std::uint32_t needed = cfg_.hypotheses;
   for (std::uint32_t h = 0, draws = 0; h < needed && draws < 8 * cfg_.hypotheses; ++draws) {
     const std::uint32_t a = idx_[rng_.below(k)], b = idx_[rng_.below(k)];
@@ -104,8 +113,11 @@ JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, co
       best_score = s;
       best = l;
       const float w = std::min(0.99f, static_cast<float>(s & 0xFFFFFFFFu) / sampled);
-      const float n = std::log(0.01f) / std::log(1.0f - w * w);
-      needed = std::clamp(static_cast<std::uint32_t>(n) + 1, std::min(kMinHypotheses, cfg_.hypotheses), cfg_.hypotheses);
+      // The smallest n with (1 - w^2)^n <= 0.01, by multiplying (no libm: the same on every target).
+      const float miss = 1.0f - w * w;
+      std::uint32_t n = 1;
+      for (float p = miss; p > 0.01f && n < cfg_.hypotheses; p *= miss) ++n;
+      needed = std::clamp(n, std::min(kMinHypotheses, cfg_.hypotheses), cfg_.hypotheses);
     }
   }
   if (best_score != 0) best.inliers = count(best, cfg_.band_mm, k, 1);

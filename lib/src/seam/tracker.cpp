@@ -29,6 +29,8 @@ void SeamTracker::layout(ArenaLayout& a, std::uint32_t capacity) noexcept {
   for (Side& s : sides_) s.ring = a.take<Meas>(capacity);
   scratch_ = a.take<float>(capacity);
   use_ = a.take<std::uint8_t>(capacity);
+  hold_ = a.take<Joint>(kHold);
+  hold_ts_ = a.take<std::uint64_t>(kHold);
   cap_ = capacity;
 }
 
@@ -157,6 +159,10 @@ void SeamTracker::emit_due(Side& s, int side, float newest) noexcept {
 }
 
 namespace {
+// sqrt(a^2 + b^2) without libm's hypot, whose last bits differ between C libraries (the
+// firmware's seam must be the host's); the values here are millimetres, far from overflow.
+inline float norm2(float a, float b) { return std::sqrt(a * a + b * b); }
+
 struct LineFit {
   double s = 0, st = 0, stt = 0, sy = 0, sty = 0;
   void add(double t, double y) {
@@ -228,12 +234,12 @@ bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noe
       }
     }
   };
-  reject([&](const Meas& m) { return std::hypot(m.root[0] - mu, m.root[1] - mv); });
+  reject([&](const Meas& m) { return norm2(m.root[0] - mu, m.root[1] - mv); });
   if (kept < 3) return false;
   fit_root();
   reject([&](const Meas& m) {
     const float dt = m.t - tk;
-    return std::hypot(m.root[0] - (au + bu * dt), m.root[1] - (av + bv * dt));
+    return norm2(m.root[0] - (au + bu * dt), m.root[1] - (av + bv * dt));
   });
   if (kept < 3) return false;
   fit_root();
@@ -299,9 +305,9 @@ bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noe
   tw[1].solve(&a1, &b1);
   put(out.toe_web, a0, a1);
   // Torch direction: the bisector of the two plates' mean normals.
-  double lf = std::hypot(nf[0], nf[1]), lw = std::hypot(nw[0], nw[1]);
+  const double lf = std::sqrt(nf[0] * nf[0] + nf[1] * nf[1]), lw = std::sqrt(nw[0] * nw[0] + nw[1] * nw[1]);
   double du = nf[0] / lf + nw[0] / lw, dv = nf[1] / lf + nw[1] / lw;
-  const double ld = std::hypot(du, dv);
+  const double ld = std::sqrt(du * du + dv * dv);
   float d3[3];
   d3[ta] = 0.0f;
   d3[ua] = static_cast<float>(du / ld);

@@ -134,8 +134,8 @@ class SeamTracker {
   bool have_first_ = false;
   // Joints held until the direction is known: until one is half a step from the first.
   static constexpr std::uint32_t kHold = 32;
-  Joint hold_[kHold];
-  std::uint64_t hold_ts_[kHold] = {};
+  Joint* hold_ = nullptr;            // in the arena: the object stays small (stack of a counting pass)
+  std::uint64_t* hold_ts_ = nullptr;
   std::uint32_t held_ = 0;
   float* scratch_ = nullptr;  // residuals for the median (capacity)
   std::uint8_t* use_ = nullptr;
