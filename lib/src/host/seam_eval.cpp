@@ -127,7 +127,8 @@ SeamEval evaluate_seam(const SimConfig& sc, const SeamEvalOptions& o) {
     r.leg_rms_mm = std::sqrt(sleg / static_cast<double>(n));
   }
   // A vertex every step over the scan's length, on each side a sensor looks at.
-  const double len = static_cast<double>(sim.scanlines() / sc.sensors - 1) * static_cast<double>(sc.travel_step_mm);
+  const std::size_t steps = sim.scanlines() / std::max<std::uint32_t>(sc.sensors, 1);  // profiles a sensor makes
+  const double len = static_cast<double>(steps - 1) * static_cast<double>(sc.travel_step_mm);
   const std::uint64_t per_side = static_cast<std::uint64_t>(std::floor(len / static_cast<double>(o.tracker.step_mm))) + 1;
   r.expected[1] = per_side;
   r.expected[0] = sc.sensors >= 2 ? per_side : 0;

@@ -89,7 +89,8 @@ JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, co
   Line best{0, 1, 0, 0};
   if (k < cfg_.min_plate_points) return best;
   const std::uint32_t stride = std::max<std::uint32_t>(1, k / kScoreSample);
-  const float sampled = static_cast<float>((k + stride - 1) / stride);
+  const std::uint32_t scored = (k + stride - 1) / stride;  // candidates a hypothesis is scored on
+  const float sampled = static_cast<float>(scored);
   std::uint64_t best_score = 0;
   // Adaptive: stop once a better line than the best would have been drawn with 99% odds (the
   // best's inlier share w: the n with (1 - w^2)^n <= 0.01), never before kMinHypotheses.

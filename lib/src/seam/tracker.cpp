@@ -221,23 +221,25 @@ bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noe
     mv = median(r);
   }
   std::uint32_t kept = n;
+  // Drops the joints whose residual is over max(outlier_mm, 3 MAD); returns how many.
   auto reject = [&](auto resid) {
-    std::uint32_t r = 0;
+    std::uint32_t r = 0, dropped = 0;
     for (std::uint32_t i = 0; i < s.count; ++i)
       if (use_[i]) scratch_[r++] = resid(s.ring[(s.head + i) % cfg_.capacity]);
     const float lim = std::max(cfg_.outlier_mm, 3.0f * 1.4826f * median(r));
     for (std::uint32_t i = 0; i < s.count; ++i) {
       if (use_[i] && resid(s.ring[(s.head + i) % cfg_.capacity]) > lim) {
         use_[i] = 0;
-        ++st_.joints_outliers;
-        --kept;
+        ++dropped;
       }
     }
+    st_.joints_outliers += dropped;
+    return dropped;
   };
-  reject([&](const Meas& m) { return norm2(m.root[0] - mu, m.root[1] - mv); });
+  kept -= reject([&](const Meas& m) { return norm2(m.root[0] - mu, m.root[1] - mv); });
   if (kept < 3) return false;
   fit_root();
-  reject([&](const Meas& m) {
+  kept -= reject([&](const Meas& m) {
     const float dt = m.t - tk;
     return norm2(m.root[0] - (au + bu * dt), m.root[1] - (av + bv * dt));
   });
@@ -345,12 +347,12 @@ void SeamTracker::output(SeamVertex& v) noexcept {
   if (have_xf_) {
     auto point = [&](float* p) {
       float r[3];
-      for (int i = 0; i < 3; ++i) r[i] = xf_[4 * i] * p[0] + xf_[4 * i + 1] * p[1] + xf_[4 * i + 2] * p[2] + xf_[4 * i + 3];
+      for (std::size_t i = 0; i < 3; ++i) r[i] = xf_[4 * i] * p[0] + xf_[4 * i + 1] * p[1] + xf_[4 * i + 2] * p[2] + xf_[4 * i + 3];
       std::memcpy(p, r, sizeof r);
     };
     auto vec = [&](float* p) {
       float r[3];
-      for (int i = 0; i < 3; ++i) r[i] = xf_[4 * i] * p[0] + xf_[4 * i + 1] * p[1] + xf_[4 * i + 2] * p[2];
+      for (std::size_t i = 0; i < 3; ++i) r[i] = xf_[4 * i] * p[0] + xf_[4 * i + 1] * p[1] + xf_[4 * i + 2] * p[2];
       std::memcpy(p, r, sizeof r);
     };
     if (v.joints != 0) {

@@ -105,7 +105,7 @@ class ProfileSim {
   std::size_t steps_ = 0;
   std::size_t line_ = 0;
   Rng rng_;
-  Droplet drops_[kMaxDroplets];
+  Droplet drops_[kMaxDroplets] = {};
   std::uint32_t ndrops_ = 0;
 };
 
