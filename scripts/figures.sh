@@ -3,7 +3,7 @@
 #   bash scripts/figures.sh            everything (about 15 minutes on the 2-core machine)
 #   bash scripts/figures.sh --quick    the same without the loopback ingest runs and the 3-minute soak
 #   bash scripts/figures.sh NAME...    only these (table2 range bench callgrind memory bytes link
-#                                      latency replay ingest soak line usb size stack m7 mug peers picture)
+#                                      latency replay ingest soak line usb size stack m7 mug peers picture seam)
 # Needs the Release build in build/ (bash scripts/test.sh, or cmake -S . -B build && cmake --build build),
 # build-m7/ for the Cortex-M7 figures, and installs PCL for the peer figures (scripts/bench_peers.sh).
 set -euo pipefail
@@ -16,7 +16,7 @@ names=()
 for a in "$@"; do
   if [ "$a" = "--quick" ]; then quick=1; else names+=("$a"); fi
 done
-[ ${#names[@]} -eq 0 ] && names=(table2 range bench callgrind memory bytes link latency replay ingest soak line usb size stack m7 mug peers picture)
+[ ${#names[@]} -eq 0 ] && names=(table2 range bench callgrind memory bytes link latency replay ingest soak line usb size stack m7 mug peers picture seam)
 cmake --build build -j"$(nproc)" --target seamstream seamstream_bench seamstream_usb_bench seamstream_tests seamstream_cli_test seamstream_m7_reference >/dev/null
 source scripts/listen.sh
 
@@ -35,6 +35,14 @@ figure_range() {
 figure_bench() {
   echo "\$ build/bin/seamstream_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true"
   build/bin/seamstream_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true 2>&1 | grep -E 'median|Benchmark'
+}
+# The seam against the simulator's truth over its range, raw and from the cloud kept at 15%, and
+# what a profile costs.
+figure_seam() {
+  echo "\$ build/bin/seamstream_tests --gtest_filter='SeamSimulator*'"
+  build/bin/seamstream_tests --gtest_filter='SeamSimulator*' | grep -E '^\[[a-z]'
+  echo "\$ build/bin/seamstream_bench --benchmark_filter=Seam --benchmark_repetitions=3 --benchmark_report_aggregates_only=true"
+  build/bin/seamstream_bench --benchmark_filter=Seam --benchmark_repetitions=3 --benchmark_report_aggregates_only=true 2>&1 | grep -E 'median'
 }
 figure_callgrind() {
   for t in 0 0.15; do
