@@ -61,6 +61,8 @@ void add_sim_options(CLI::App* app, ss::SimConfig* c) {
       ->capture_default_str();
   g->add_option("--spatter-per-m", c->spatter_per_m, "spatter droplets on the flange per metre and side")->check(within(0, 2000))
       ->capture_default_str();
+  g->add_option("--mirror-returns", c->reflection, "probability a ray near the joint returns the web's mirror image (a profile's points)")
+      ->check(within(0, 1))->capture_default_str();
   g->add_option("--seed", c->seed, "simulator seed")->check(within(0, 9007199254740992.0, true))->capture_default_str();
 }
 

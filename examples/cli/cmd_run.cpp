@@ -77,8 +77,21 @@ struct Pipeline {
   std::string err;
   bool failed = false;
 
+  std::vector<float> xf;          // --transform: the hand-eye result, applied to what leaves
+  std::vector<ss::Point> moved;
   static void on_emit(void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
     auto* x = static_cast<Pipeline*>(c);
+    if (!x->xf.empty()) {
+      const float* m = x->xf.data();
+      x->moved.assign(p, p + n);
+      for (ss::Point& q : x->moved) {
+        const float a = q.x_mm, b = q.y_mm, d = q.z_mm;
+        q.x_mm = m[0] * a + m[1] * b + m[2] * d + m[3];
+        q.y_mm = m[4] * a + m[5] * b + m[6] * d + m[7];
+        q.z_mm = m[8] * a + m[9] * b + m[10] * d + m[11];
+      }
+      p = x->moved.data();
+    }
     if (x->enc) {
       // The push that brought the cell's first point.
       x->oldest_in_frame = std::min(x->oldest_in_frame, x->entered.at(cell.born));
@@ -168,7 +181,7 @@ struct RunOptions {
   std::uint32_t ring = 4096, ring_points = 2048, frame_bytes = 0, queue = 256;
   bool stats = false, quiet = false, deliver_incomplete = false;
   bool seam = false;
-  std::string seam_out;
+  std::string seam_out, transform;
   ss::seam::TrackerConfig seam_tc;
 };
 
@@ -684,12 +697,14 @@ int run(const RunOptions& o) {
   RobotLink link;
   open_link(o, pl, link);
   pl.travel_axis = cfg.travel_axis;
+  if (!o.transform.empty()) pl.xf = read_transform(o.transform, "run");
   if (o.seam || !o.seam_out.empty()) {
     ss::seam::JointConfig jc;
     jc.travel_axis = cfg.travel_axis;
     ss::seam::TrackerConfig tc = o.seam_tc;
     tc.travel_axis = cfg.travel_axis;
     pl.seam = std::make_unique<SeamStage>(jc, tc, 65536, [&pl](const ss::seam::SeamVertex& v) { pl.on_vertex(v); });
+    if (!pl.xf.empty()) pl.seam->set_transform(pl.xf.data());
     if (!o.seam_out.empty()) {
       pl.seam_csv = std::fopen(o.seam_out.c_str(), "w");
       if (pl.seam_csv == nullptr) die("run: cannot write --seam-out " + o.seam_out, 1);
@@ -772,10 +787,13 @@ Command add_run(CLI::App& app) {
       ->capture_default_str();
   c->add_flag("--seam", o->seam, "extract the weld seam from the raw profiles: seam frames to the robot, before the cloud's");
   c->add_option("--seam-out", o->seam_out, "FILE.csv: the seam vertices (docs/seam.md); implies --seam");
+  c->add_option("--transform", o->transform, "FILE: a 4 x 4 rigid transform (row-major), the hand-eye result: the reduced cloud and "
+                "the seam leave in the robot's base frame");
   c->add_option("--seam-step-mm", o->seam_tc.step_mm, "a seam vertex every this much travel and side")->check(within(0.01, 1000))
       ->capture_default_str();
   return {c, [o] {
-            if (o->seam && o->listen.source.rfind("file:", 0) == 0) die("--seam goes with live and replayed sources; for a file use 'seamstream seam'");
+            if ((o->seam || !o->seam_out.empty() || !o->transform.empty()) && o->listen.source.rfind("file:", 0) == 0)
+              die("--seam, --seam-out and --transform go with live and replayed sources; for a file use 'seamstream seam'");
             return run(*o);
           }};
 }

@@ -91,7 +91,7 @@ sim options:
   --length-mm --flange-width-mm --web-height-mm --weld-leg-mm --convexity-mm --step-mm
   --points-per-profile N --sensors 1|2 --noise-mm --dropout --outlier --tilt-deg --warp-mm
   --sensor-tilt-deg --standoff-mm --seed N
-  --root-gap-mm --tack-every-mm --tack-length-mm --tack-leg-mm --spatter-per-m (weld seam cases)
+  --root-gap-mm --tack-every-mm --tack-length-mm --tack-leg-mm --spatter-per-m --mirror-returns (weld seam cases)
 )";
 
 }  // namespace

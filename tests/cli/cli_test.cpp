@@ -1329,3 +1329,34 @@ TEST(CliSeam, WiresharkDissectorReadsSeamFrames) {
   EXPECT_EQ(sides, vertices);  // a record parsed for every vertex
   EXPECT_EQ(bad, 0);
 }
+
+TEST(CliSeam, RunTransformMovesCloudAndSeamIntoTheRobotFrame) {
+  const std::string dir = tmpdir().string(), xf = dir + "/run_handeye.txt";
+  {
+    std::ofstream f(xf);  // 90 degrees about z, then (100, 0, 50): (x, y, z) -> (100 - y, x, z + 50)
+    f << "0 -1 0 100\n1 0 0 0\n0 0 1 50\n0 0 0 1\n";
+  }
+  const std::string base = "run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --target-keep 0.2 --quiet";
+  ASSERT_EQ(run(base + " --out " + dir + "/run_a.ply --seam-out " + dir + "/run_a.csv").code, 0);
+  const Result r = run(base + " --out " + dir + "/run_b.ply --seam-out " + dir + "/run_b.csv --transform " + xf);
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::string err;
+  auto ra = seamstream::io::CloudReader::open(dir + "/run_a.ply", &err), rb = seamstream::io::CloudReader::open(dir + "/run_b.ply", &err);
+  ASSERT_TRUE(ra && rb) << err;
+  std::vector<seamstream::Point> a(ra->info().points), b(rb->info().points);
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_GT(a.size(), 100u);
+  std::vector<unsigned char> ea(a.size() * ra->info().extras_stride + 1), eb(b.size() * rb->info().extras_stride + 1);
+  ASSERT_EQ(ra->read(a.data(), ea.data(), a.size(), &err), static_cast<long>(a.size()));
+  ASSERT_EQ(rb->read(b.data(), eb.data(), b.size(), &err), static_cast<long>(b.size()));
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_NEAR(b[i].x_mm, 100.0f - a[i].y_mm, 1e-3f);
+    EXPECT_NEAR(b[i].y_mm, a[i].x_mm, 1e-3f);
+    EXPECT_NEAR(b[i].z_mm, a[i].z_mm + 50.0f, 1e-3f);
+  }
+  const auto sa = read_csv(dir + "/run_a.csv"), sb = read_csv(dir + "/run_b.csv");
+  ASSERT_EQ(sa.size(), sb.size());
+  ASSERT_FALSE(sa.empty());
+  for (std::size_t i = 0; i < sa.size(); ++i)
+    if (sa[i].at("joints") != "0") EXPECT_NEAR(num(sb[i], "x"), 100 - num(sa[i], "y"), 2e-4);
+}

@@ -377,6 +377,7 @@ const Case kCases[] = {
     {"open joint, gap 1.5, tacks", [](ss::SimConfig& c) { c.weld_leg_mm = 0.0f, c.root_gap_mm = 1.5f, c.tack_every_mm = 60.0f; }},
     {"tack welds on the bead", [](ss::SimConfig& c) { c.tack_every_mm = 50.0f, c.tack_leg_mm = 8.0f; }},
     {"spatter", [](ss::SimConfig& c) { c.spatter_per_m = 200.0f; }},
+    {"reflections off the web, 5% near the joint", [](ss::SimConfig& c) { c.reflection = 0.05f; }},
     // The warp bends the flange across the profile: a straight line fits it less well (0.039).
     {"tilted 5 deg, warp 2 mm", [](ss::SimConfig& c) { c.tilt_deg = 5.0f, c.warp_mm = 2.0f; }, 0.05},
     {"dropouts 20%, outliers 2%", [](ss::SimConfig& c) { c.dropout = 0.2f, c.outlier = 0.02f; }},

@@ -233,7 +233,14 @@ bool ProfileSim::next(Point* buf, Scanline* out) noexcept {
       continue;
     }
     t += static_cast<float>(rng_.normal()) * cfg_.range_noise_mm;
-    const float y = sy + t * dy, z = sz + t * dz;
+    float y = sy + t * dy, z = sz + t * dz;
+    // A reflection off the web: near the joint, the spot seen in the web's mirror (behind its face).
+    // Its own draw only when on, so a scan without reflections is the scan it always was.
+    if (cfg_.reflection > 0.0f && label != SimLabel::kOutlier && std::fabs(y) >= half_tw &&
+        std::fabs(y) - half_tw + z < 12.0f && rng_.uniform() < cfg_.reflection) {
+      y = (y < 0.0f ? -1.0f : 1.0f) * (2.0f * half_tw - std::fabs(y));
+      label = SimLabel::kOutlier;
+    }
     // Plate pose: roll about the travel axis, then a smooth warp.
     float yy = cr * y - sr * z;
     float zz = sr * y + cr * z;

@@ -49,6 +49,7 @@ struct SimConfig {
   float tack_length_mm = 8.0f;         ///< length of a tack weld
   float tack_leg_mm = 4.0f;            ///< a tack's leg: the bead there is the larger of it and weld_leg_mm
   float spatter_per_m = 0.0f;          ///< weld spatter droplets on the flange per metre and side
+  float reflection = 0.0f;             ///< probability that a ray near the joint returns the web's mirror image
   std::uint64_t seed = 7;
 };
 
