@@ -35,6 +35,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             for (std::size_t i = 0; i < n; ++i) *static_cast<std::uint64_t*>(ctx) += p[i].x_mm > 0.0f;
           },
           &touched);
+  rx.set_seam_callback(
+      [](void* ctx, const fr::FrameHeader&, const seamstream::seam::SeamVertex& v) {
+        *static_cast<std::uint64_t*>(ctx) += v.leg_flange_mm > 1.0f;
+      },
+      &touched);
   (void)rx.receive(f.data(), f.size());
   (void)rx.receive(f.data(), f.size());  // the same frame again: the replay path
   return 0;

@@ -5,6 +5,7 @@
 //                                     (the first byte picks the plain or the authenticating receiver)
 //   make_corpus --clouds OUTDIR       fuzz_cloud: small files of every format the readers take (the
 //                                     first byte picks the extension: 0 .ply, 1 .pcd, 2 .xyz)
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -45,6 +46,29 @@ int frames(const std::string& dir) {
     enc.add_cell(p, 8, c % 3 ? seamstream::PointClass::kFlat : seamstream::PointClass::kSteep, 1000u * static_cast<unsigned>(c), 0);
   }
   enc.flush();
+  // Seam frames (with and without geometry) and a heartbeat: seeds for the seam decoder.
+  for (int k = 0; k < 6; ++k) {
+    seamstream::seam::SeamVertex v;
+    v.side = static_cast<std::int8_t>(k & 1 ? 1 : -1);
+    v.events = static_cast<std::uint8_t>(k == 0 ? seamstream::seam::kSeamStart : k == 5 ? seamstream::seam::kSeamLost : 0);
+    v.joints = static_cast<std::uint16_t>(k == 5 ? 0 : 12);
+    v.travel_mm = k;
+    v.timestamp_ns = 1000000u * static_cast<unsigned>(k);
+    v.root[0] = static_cast<float>(k);
+    v.root[1] = 5.0f * v.side;
+    v.toe_flange[1] = 11.0f * v.side;
+    v.toe_web[2] = 6.0f;
+    v.dir[1] = 0.7f * v.side;
+    v.dir[2] = 0.7f;
+    v.tangent[0] = 1.0f;
+    v.leg_flange_mm = v.leg_web_mm = 6.0f;
+    v.root_gap_mm = k == 3 ? 1.2f : std::nanf("");
+    v.quality = 0.9f;
+    enc.add_seam(v);
+    if (k % 2 == 1) enc.flush_seam();
+  }
+  enc.flush_seam();
+  enc.heartbeat(42, 1.0);
   return out.files > 0 ? 0 : 1;
 }
 }  // namespace
