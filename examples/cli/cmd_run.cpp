@@ -625,13 +625,16 @@ nlohmann::json close_link(RobotLink& link, Pipeline& pl) {
                  static_cast<unsigned long long>(ss_.frames_offered), static_cast<unsigned long long>(lost),
                  link.to.c_str(), static_cast<unsigned long long>(ss_.dropped),
                  static_cast<unsigned long long>(sink->queued()));
+  if (es.seam_dropped != 0)
+    std::fprintf(stderr, "seamstream: warning: %llu seam vertices were not sent: --frame-bytes is under the %zu a seam frame needs\n",
+                 static_cast<unsigned long long>(es.seam_dropped), pr::frame::kMinSeamFrame);
   const LatencyHistogram& lat = pl.latency_us;
   return {{"frames", ss_.frames_sent}, {"bytes", ss_.bytes_sent}, {"points", es.points},
           {"bytes_per_point", es.points ? static_cast<double>(es.bytes) / static_cast<double>(es.points) : 0.0},
           {"dropped", ss_.dropped}, {"lost", lost}, {"retried", ss_.retried}, {"queue_peak", ss_.queue_peak},
           {"left_in_queue", sink->queued()}, {"budget_bytes_per_s", sink->limiter().budget()},
           {"peak_bytes_in_1s", sink->limiter().peak_window_bytes()}, {"authenticated", link.key != nullptr},
-          {"scan_id", enc->freshness() >> 32}, {"seam_frames", es.seam_frames}, {"heartbeats", es.heartbeats},
+          {"scan_id", enc->freshness() >> 32}, {"seam_frames", es.seam_frames}, {"seam_dropped", es.seam_dropped}, {"heartbeats", es.heartbeats},
           {"urgent_sent", ss_.urgent_sent},
           {"latency_us", {{"p50", lat.quantile(0.5)}, {"p99", lat.quantile(0.99)}, {"max", lat.max()}}}};
 }

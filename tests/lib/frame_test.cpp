@@ -639,3 +639,20 @@ TEST(FrameSeam, OvertakenFramesAreAcceptedOnceWithinTheWindow) {
   again.set_freshness_floor(rx.freshness());
   EXPECT_EQ(again.receive(f.v[298].data(), f.v[298].size()), fr::Result::kReplayed);  // 299, never accepted
 }
+
+TEST(FrameSeam, FramesTooSmallForASeamRecordCountTheVertex) {
+  // 40 header + 138 (the longest record) + 8 MAC + 4 CRC = 190 <= kMinSeamFrame.
+  static_assert(fr::kMinSeamFrame >= 190, "the longest seam record fits a minimal seam frame");
+  for (std::size_t bytes : {std::size_t{96}, fr::kMinSeamFrame}) {
+    fr::EncoderConfig ec;
+    ec.max_frame_bytes = bytes;
+    fr::Encoder enc;
+    Frames f;
+    ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
+    enc.add_seam(vertex(1.0, 1));
+    enc.flush_seam();
+    EXPECT_EQ(enc.stats().seam_dropped, bytes < fr::kMinSeamFrame ? 1u : 0u) << bytes;
+    EXPECT_EQ(f.v.size(), bytes < fr::kMinSeamFrame ? 0u : 1u) << bytes;
+    for (const auto& b : f.v) EXPECT_LE(b.size(), bytes);
+  }
+}

@@ -253,6 +253,10 @@ inline std::uint16_t hundredths(float mm, std::uint16_t cap) {
 void Encoder::add_seam(const seam::SeamVertex& v) noexcept {
   const std::size_t room = (cfg_.max_frame_bytes < kMaxSeamFrame ? cfg_.max_frame_bytes : kMaxSeamFrame) - kCrcBytes -
                            (cfg_.mac ? kMacBytes : 0);
+  if (kHeaderBytes + kSeamRecordMax > room) {  // a frame this small cannot hold a seam record at its longest
+    ++st_.seam_dropped;
+    return;
+  }
   if (slen_ != 0 && (slen_ + kSeamRecordMax > room || svert_ == 65535)) flush_seam();
   if (slen_ == 0) {
     slen_ = kHeaderBytes;

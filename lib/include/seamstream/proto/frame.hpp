@@ -32,6 +32,7 @@ inline constexpr std::uint8_t kFlagAuthenticated = 1u << 0;
 inline constexpr std::uint8_t kKindShift = 1, kKindMask = 3u << kKindShift;
 enum class Kind : std::uint8_t { kCloud = 0, kSeam = 1, kHeartbeat = 2, kReserved = 3 };
 inline constexpr std::size_t kMaxSeamFrame = 4096;  ///< seam frames stay this small (ISO-TP, CAN FD)
+inline constexpr std::size_t kMinSeamFrame = 192;   ///< seam frames need max_frame_bytes of at least this
 
 namespace off {
 inline constexpr std::size_t kMagic = 0, kVersion = 4, kFlags = 5, kKeyCheck = 6, kScanId = 8, kSequence = 12,
@@ -58,6 +59,7 @@ struct EncoderConfig {
 struct EncoderStats {
   std::uint64_t frames = 0, bytes = 0, points = 0, cells = 0;
   std::uint64_t seam_frames = 0, seam_vertices = 0, heartbeats = 0;
+  std::uint64_t seam_dropped = 0;  ///< vertices not sent: max_frame_bytes under kMinSeamFrame
   std::uint64_t cells_split = 0;          ///< cells larger than one frame, carried over several
   std::uint64_t points_unrepresentable = 0;  ///< NaN or beyond +-2^31 quanta: dropped, counted
 };
