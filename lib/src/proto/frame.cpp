@@ -419,7 +419,7 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
     // Authentic, but accepted before (the window remembers the last kWindow values below the
     // newest), or older than the window, or not above what was accepted before a restart: a
     // replay, also of an earlier run's frames, whose scan id is lower.
-    if (fv <= last_fv_ && (last_fv_ - fv >= kWindow || seen(last_fv_ - fv))) return count(Result::kReplayed);
+    if (fv == 0 || (fv <= last_fv_ && (last_fv_ - fv >= kWindow || seen(last_fv_ - fv)))) return count(Result::kReplayed);
   } else if (authed) {
     return count(Result::kKeyMismatch);  // an authenticated link, and no key here
   }
