@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "cli_common.hpp"
+#include "seamstream/host/seam_eval.hpp"
 #include "picture.hpp"
 #include "seamstream/host/harness.hpp"
 #include "seamstream/host/sim.hpp"
@@ -108,6 +109,20 @@ int demo(const DemoOptions& o) {
   print_table2(rows, with_error);
   std::printf("octree-curvature retains %.2fx the weld-zone fraction of the bounding-box method (paper: 30.31%% vs 10.61%%, 2.86x)\n",
               rows[0].weld.rate() / std::max(1e-9, rows[1].weld.rate()));
+
+  // 3. The weld seam, from the raw profiles and from the cloud kept at 15%, against the truth.
+  std::printf("\nthe weld seam (docs/seam.md), against the simulator's true seam:\n");
+  for (const float keep : {0.0f, 0.15f}) {
+    ss::SeamEvalOptions so;
+    so.target_keep = keep;
+    const ss::SeamEval e = ss::evaluate_seam(sc, so);
+    std::printf("  %-26s %llu vertices, root RMS %.4f mm (max %.3f), toes RMS %.4f mm (max %.3f), coverage %.1f%%, "
+                "%.1f us a profile\n",
+                keep > 0 ? "from the cloud kept at 15%:" : "from the raw profiles:", static_cast<unsigned long long>(e.vertices),
+                e.root_rms_mm, e.root_max_mm, e.toe_rms_mm, e.toe_max_mm, 100.0 * e.coverage(), e.extract_ns_per_profile * 1e-3);
+  }
+  std::printf("  a vertex every %.0f mm a side, %.0f mm of travel after its profile (half the smoothing window)\n",
+              static_cast<double>(ss::seam::TrackerConfig{}.step_mm), 0.5 * static_cast<double>(ss::seam::TrackerConfig{}.window_mm));
   return 0;
 }
 }  // namespace

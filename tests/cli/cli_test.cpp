@@ -236,6 +236,8 @@ TEST(Cli, DemoPrintsItsFigures) {
   EXPECT_NE(r.out.find("counters balance: yes"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("weld-zone retention"), std::string::npos);
   EXPECT_NE(r.out.find("Table 2"), std::string::npos);
+  EXPECT_NE(r.out.find("the weld seam"), std::string::npos);
+  EXPECT_NE(r.out.find("from the cloud kept at 15%"), std::string::npos);
 }
 
 TEST(Cli, MemoryDoesNotGrowWithTheScan) {
