@@ -8,6 +8,7 @@
 
 #include "seamstream/proto/frame.hpp"
 #include "seamstream/simplifier.hpp"
+#include "seam_vertex.hpp"
 
 namespace ss = seamstream;
 
@@ -290,22 +291,7 @@ ss_status ss_send_seam(ss_instance* s, const ss_seam_vertex* v) {
   if (!valid(s)) return SS_ERR_STATE;
   if (s->enc == nullptr) return SS_ERR_STATE;
   if (v == nullptr) return SS_ERR_ARGUMENT;
-  ss::seam::SeamVertex x;
-  x.side = v->side;
-  x.events = v->events;
-  x.joints = v->joints;
-  x.travel_mm = v->travel_mm;
-  x.timestamp_ns = v->timestamp_ns;
-  std::memcpy(x.root, v->root, sizeof x.root);
-  std::memcpy(x.toe_flange, v->toe_flange, sizeof x.toe_flange);
-  std::memcpy(x.toe_web, v->toe_web, sizeof x.toe_web);
-  std::memcpy(x.dir, v->dir, sizeof x.dir);
-  std::memcpy(x.tangent, v->tangent, sizeof x.tangent);
-  x.leg_flange_mm = v->leg_flange_mm;
-  x.leg_web_mm = v->leg_web_mm;
-  x.convexity_mm = v->convexity_mm;
-  x.root_gap_mm = v->root_gap_mm;
-  x.quality = v->quality;
+  const ss::seam::SeamVertex x = seamstream::cabi::from_c(*v);
   s->enc->add_seam(x);
   s->enc->flush_seam();
   return SS_OK;

@@ -5,6 +5,7 @@
 #include <new>
 
 #include "seamstream/proto/frame.hpp"
+#include "seam_vertex.hpp"
 
 namespace fr = seamstream::proto::frame;
 
@@ -34,24 +35,7 @@ void on_cell(void* c, const fr::FrameHeader& h, const seamstream::Point* p, std:
 void on_seam(void* c, const fr::FrameHeader& h, const seamstream::seam::SeamVertex& v) {
   auto* s = static_cast<ss_rx*>(c);
   if (s->seam_fn == nullptr) return;
-  ss_seam_vertex o;
-  o.side = v.side;
-  o.events = v.events;
-  o.joints = v.joints;
-  o.travel_mm = v.travel_mm;
-  o.timestamp_ns = v.timestamp_ns;
-  for (int a = 0; a < 3; ++a) {
-    o.root[a] = v.root[a];
-    o.toe_flange[a] = v.toe_flange[a];
-    o.toe_web[a] = v.toe_web[a];
-    o.dir[a] = v.dir[a];
-    o.tangent[a] = v.tangent[a];
-  }
-  o.leg_flange_mm = v.leg_flange_mm;
-  o.leg_web_mm = v.leg_web_mm;
-  o.convexity_mm = v.convexity_mm;
-  o.root_gap_mm = v.root_gap_mm;
-  o.quality = v.quality;
+  const ss_seam_vertex o = seamstream::cabi::to_c(v);
   s->seam_fn(s->seam_ctx, &o, h.sequence);
 }
 }  // namespace

@@ -8,6 +8,7 @@
 #include "seamstream/proto/frame.hpp"
 #include "seamstream/seam/joint.hpp"
 #include "seamstream/seam/tracker.hpp"
+#include "seam_vertex.hpp"
 
 namespace ss = seamstream;
 
@@ -44,22 +45,7 @@ struct ss_seam {
       --s->count;
       ++s->st.vertices_dropped;
     }
-    ss_seam_vertex& o = s->queue[(s->head + s->count) % s->cap];
-    o.side = v.side;
-    o.events = v.events;
-    o.joints = v.joints;
-    o.travel_mm = v.travel_mm;
-    o.timestamp_ns = v.timestamp_ns;
-    std::memcpy(o.root, v.root, sizeof o.root);
-    std::memcpy(o.toe_flange, v.toe_flange, sizeof o.toe_flange);
-    std::memcpy(o.toe_web, v.toe_web, sizeof o.toe_web);
-    std::memcpy(o.dir, v.dir, sizeof o.dir);
-    std::memcpy(o.tangent, v.tangent, sizeof o.tangent);
-    o.leg_flange_mm = v.leg_flange_mm;
-    o.leg_web_mm = v.leg_web_mm;
-    o.convexity_mm = v.convexity_mm;
-    o.root_gap_mm = v.root_gap_mm;
-    o.quality = v.quality;
+    s->queue[(s->head + s->count) % s->cap] = seamstream::cabi::to_c(v);
     ++s->count;
   }
 };
