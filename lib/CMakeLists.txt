@@ -31,6 +31,7 @@ add_library(seamstream_core STATIC
   src/proto/vlp16.cpp
   src/proto/ingest.cpp
   src/proto/frame.cpp
+  src/proto/packed.cpp
   src/proto/isotp.cpp
   src/proto/link.cpp
   src/proto/usb_stream.cpp

@@ -1,6 +1,9 @@
 // seamstream bench-link: the simulated scan over a modelled link of a budget (scan time).
 #include "net_common.hpp"
 
+#include <array>
+#include <map>
+
 namespace cli {
 
 namespace {
@@ -8,6 +11,7 @@ struct LinkRun {
   double budget_Bps = 0;        // wire bytes per second; 0: unconstrained
   unsigned tx_dl = 8;           // CAN frame size; 0: UDP (wire bytes = frame + 28 + 14 + 4 + 20)
   std::size_t frame_bytes = 1024;
+  pr::frame::Coding coding = pr::frame::Coding::kPacked;
   double profile_rate = 1000;
   ss::SimConfig sc;
 
@@ -22,8 +26,11 @@ struct LinkRun {
     Result* res;
     pr::frame::Encoder enc;
     pr::LinkController ctl{0};
-    std::vector<std::uint8_t> labels;  // of points handed to the encoder, in order
-    std::size_t label_head = 0;
+    // The weld points handed to the encoder, by quantized position: a packed frame orders its
+    // points by scanline, so a frame's weld points are found by decoding it.
+    std::map<std::array<std::int64_t, 3>, std::uint32_t> weld_at;
+    pr::frame::Receiver rx;
+    std::size_t frame_weld = 0;
     struct Q {
       double wire;
       std::size_t points, weld;
@@ -38,8 +45,9 @@ struct LinkRun {
       auto* x = static_cast<Ctx*>(c);
       pr::frame::FrameHeader h;
       (void)pr::frame::peek(f, n, &h);
-      std::size_t weld = 0;
-      for (std::size_t i = 0; i < h.points; ++i) weld += x->labels[x->label_head++] == 3;
+      x->frame_weld = 0;
+      (void)x->rx.receive(f, n);
+      const std::size_t weld = x->frame_weld;
       const double wire = x->run->tx_dl ? pr::isotp_wire_bytes(n, x->run->tx_dl) : static_cast<double>(n + 66);
       x->ctl.output(n, h.points);
       if (x->queue.size() - x->qhead >= 64) {  // bounded queue: the oldest frame goes
@@ -54,8 +62,22 @@ struct LinkRun {
     static void on_emit(void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
       auto* x = static_cast<Ctx*>(c);
       x->res->kept += n;
-      for (std::size_t i = 0; i < n; ++i) x->labels.push_back(static_cast<std::uint8_t>(ss::sim_label(p[i].tag)));
+      for (std::size_t i = 0; i < n; ++i)
+        if (ss::sim_label(p[i].tag) == ss::SimLabel::kWeld) ++x->weld_at[quantized(p[i])];
       x->enc.add_cell(p, n, cell.cls, x->line_ts, 0);
+    }
+    static std::array<std::int64_t, 3> quantized(const ss::Point& p) {  // the frames' 0.01 mm
+      return {static_cast<std::int64_t>(std::nearbyint(static_cast<double>(p.x_mm) * 100.0)), static_cast<std::int64_t>(std::nearbyint(static_cast<double>(p.y_mm) * 100.0)),
+              static_cast<std::int64_t>(std::nearbyint(static_cast<double>(p.z_mm) * 100.0))};
+    }
+    static void on_points(void* c, const pr::frame::FrameHeader&, const ss::Point* p, std::size_t n, ss::PointClass) {
+      auto* x = static_cast<Ctx*>(c);
+      for (std::size_t i = 0; i < n; ++i) {
+        const auto it = x->weld_at.find(quantized(p[i]));
+        if (it == x->weld_at.end()) continue;
+        ++x->frame_weld;
+        if (--it->second == 0) x->weld_at.erase(it);
+      }
     }
     // The link as the sink drives it: a frame goes when the last second's bytes plus its own stay
     // within the budget (the one-second window of drivers/frame_sink.hpp).
@@ -78,13 +100,15 @@ struct LinkRun {
 
   Result go() {
     Result res;
-    Ctx ctx{this, &res, pr::frame::Encoder{}, pr::LinkController(0), {}, 0, {}, 0, 0, 0, dr::WindowLimiter(budget_Bps), 0};
+    Ctx ctx{this, &res, pr::frame::Encoder{}, pr::LinkController(0), {}, {}, 0, {}, 0, 0, 0, dr::WindowLimiter(budget_Bps), 0};
+    ctx.rx.init(nullptr, &Ctx::on_points, &ctx);
     // The controller sees payload bytes; the link is counted in wire bytes (ISO-TP framing, CAN
     // bits): its budget is the payload share of the wire.
     const double payload_share = tx_dl ? 1024.0 / pr::isotp_wire_bytes(1024, tx_dl) : 1400.0 / 1466.0;
     ctx.ctl = pr::LinkController(budget_Bps * payload_share);
     pr::frame::EncoderConfig ec;
     ec.max_frame_bytes = frame_bytes;
+    ec.coding = coding;
     if (!ctx.enc.init(ec, &Ctx::on_frame, &ctx)) die("bad frame size");
     std::string err;
     ss::Config lcfg;
@@ -132,6 +156,7 @@ struct BenchLinkOptions {
   std::string link = "can";
   double profile_rate = 1000, budget_bps = 500000;
   std::uint32_t frame_bytes = 0;
+  std::string frame_coding = "packed";
 };
 
 int bench_link(const BenchLinkOptions& o) {
@@ -140,6 +165,7 @@ int bench_link(const BenchLinkOptions& o) {
   const std::string& link = o.link;
   lr.tx_dl = link == "can" ? 8u : link == "canfd" ? 64u : 0u;
   lr.profile_rate = o.profile_rate;
+  lr.coding = o.frame_coding == "varint" ? pr::frame::Coding::kVarint : pr::frame::Coding::kPacked;
   lr.frame_bytes = static_cast<std::size_t>(o.frame_bytes > 0 ? o.frame_bytes : link == "udp" ? 1400 : 1024);
   const double bps = o.budget_bps;
   auto show = [&](const char* name, const LinkRun::Result& r) {
@@ -168,6 +194,8 @@ Command add_bench_link(CLI::App& app) {
   c->add_option("--profile-rate", o->profile_rate, "profiles a second (scan time)")->check(within(1, 1e6))->capture_default_str();
   c->add_option("--frame-bytes", o->frame_bytes, "largest robot-link frame (default 1024 on CAN, 1400 on UDP)")
       ->check(within(96, 65507, true));
+  c->add_option("--frame-coding", o->frame_coding, "cloud frames packed or varint (as run)")
+      ->check(CLI::IsMember({"packed", "varint"}))->capture_default_str();
   return {c, [o] { return bench_link(*o); }};
 }
 

@@ -63,9 +63,9 @@ struct Pipeline {
     const std::uint64_t now = mono_ns();
     if (x->oldest_in_frame != UINT64_MAX) x->latency_us.add(static_cast<double>(now - x->oldest_in_frame) * 1e-3);
     // Seam frames and heartbeats go before queued cloud frames (pr::frame::Kind in flags bits 1-2).
-    const auto kind = static_cast<pr::frame::Kind>((f[pr::frame::off::kFlags] & pr::frame::kKindMask) >> pr::frame::kKindShift);
-    if (kind == pr::frame::Kind::kCloud) x->oldest_in_frame = UINT64_MAX;
-    x->sink->offer(f, n, now, kind != pr::frame::Kind::kCloud);
+    const bool cloud = pr::frame::is_cloud_frame(f, n);
+    if (cloud) x->oldest_in_frame = UINT64_MAX;
+    x->sink->offer(f, n, now, !cloud);
   }
   unsigned travel_axis = 0;
   std::unique_ptr<ss::io::CloudWriter> writer;
@@ -175,7 +175,7 @@ namespace {
 struct RunOptions {
   ListenOptions listen;
   StageOptions stage;
-  std::string out, raw_out, scanner, sink, key, state;
+  std::string out, raw_out, scanner, sink, key, state, frame_coding = "packed";
   bool insecure = false;
   double speed = 1, budget_bps = 0, quantum_mm = 0.01;
   std::uint32_t ring = 4096, ring_points = 2048, frame_bytes = 0, queue = 256;
@@ -219,7 +219,7 @@ std::uint32_t next_scan_id(const std::string& state, Pipeline& pl) {
 void open_link(const RunOptions& o, Pipeline& pl, RobotLink& link) {
   std::string err;
   if (o.sink.empty()) {
-    if (!o.key.empty() || o.budget_bps > 0 || o.insecure || o.frame_bytes > 0)
+    if (!o.key.empty() || o.budget_bps > 0 || o.insecure || o.frame_bytes > 0 || o.frame_coding != "packed")
       die("--key, --insecure, --budget-bps and --frame-bytes go with --sink");
     return;
   }
@@ -251,6 +251,7 @@ void open_link(const RunOptions& o, Pipeline& pl, RobotLink& link) {
   pr::frame::EncoderConfig ec;
   ec.max_frame_bytes = static_cast<std::size_t>(o.frame_bytes > 0 ? o.frame_bytes : is_can ? 1024 : 1400);
   ec.quantum_nm = static_cast<std::uint32_t>(std::llround(o.quantum_mm * 1e6));
+  ec.coding = o.frame_coding == "varint" ? pr::frame::Coding::kVarint : pr::frame::Coding::kPacked;
   ec.mac = link.key ? &link.key->mac() : nullptr;
   link.enc = std::make_unique<pr::frame::Encoder>();
   pl.enc = link.enc.get();
@@ -786,6 +787,9 @@ Command add_run(CLI::App& app) {
       ->check(within(96, 65507, true));
   c->add_option("--quantum-mm", o->quantum_mm, "coordinate step of the robot-link frames")->check(within(0.000001, 1))
       ->capture_default_str();
+  c->add_option("--frame-coding", o->frame_coding, "cloud frames packed (range-coded along the scanlines, about half the bytes) "
+                "or varint (for a robot whose decoder predates seamstream 0.4)")
+      ->check(CLI::IsMember({"packed", "varint"}))->capture_default_str();
   c->add_option("--queue", o->queue, "frames the sink holds before the oldest goes")->check(within(1, 65536, true))
       ->capture_default_str();
   c->add_flag("--seam", o->seam, "extract the weld seam from the raw profiles: seam frames to the robot, before the cloud's");

@@ -18,7 +18,7 @@ struct ss_rx {
   std::uint32_t sequence;
   ss_rx_seam_fn seam_fn;
   void* seam_ctx;
-  ss_rx_point out[256];
+  ss_rx_point out[32];  // the Receiver hands points on 32 at a time at most
 };
 
 static_assert(sizeof(ss_rx) + 15 <= SS_RX_MEMORY_BYTES, "SS_RX_MEMORY_BYTES holds an instance at any alignment");
@@ -27,9 +27,16 @@ namespace {
 void on_cell(void* c, const fr::FrameHeader& h, const seamstream::Point* p, std::size_t n, seamstream::PointClass cls) {
   auto* s = static_cast<ss_rx*>(c);
   if (s->fn == nullptr) return;
-  for (std::size_t i = 0; i < n; ++i)
-    s->out[i] = ss_rx_point{p[i].x_mm, p[i].y_mm, p[i].z_mm, static_cast<std::uint8_t>(cls == seamstream::PointClass::kSteep)};
-  s->fn(s->ctx, s->out, n, h.sequence);
+  constexpr std::size_t kOut = sizeof s->out / sizeof s->out[0];
+  for (std::size_t done = 0; done < n;) {
+    const std::size_t m = n - done < kOut ? n - done : kOut;
+    for (std::size_t i = 0; i < m; ++i) {
+      const seamstream::Point& q = p[done + i];
+      s->out[i] = ss_rx_point{q.x_mm, q.y_mm, q.z_mm, static_cast<std::uint8_t>(cls == seamstream::PointClass::kSteep)};
+    }
+    s->fn(s->ctx, s->out, m, h.sequence);
+    done += m;
+  }
 }
 
 void on_seam(void* c, const fr::FrameHeader& h, const seamstream::seam::SeamVertex& v) {

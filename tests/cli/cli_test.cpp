@@ -327,28 +327,37 @@ TEST(Cli, ScannerToRobotOverUdpAuthenticated) {
   const std::string bin = SEAMSTREAM_CLI, dir = tmpdir().string();
   ASSERT_EQ(run("keygen " + dir + "/a.key").code, 0);
   ASSERT_EQ(run("keygen " + dir + "/b.key").code, 0);
-  const int port = free_port(3);
-  const std::string robot = dir + "/robot.ply";
-  const std::string cmd = listen_then(bin + " receive --source udp://127.0.0.1:" + std::to_string(port) + " --key " + dir +
-                                          "/a.key --out " + robot + " --idle-ms 1500 --stats >" + dir + "/rx.json", dir + "/rx.err",
-                                      bin + " run --source pcap:" + data("sspf_clean.pcap") +
-                                          " --speed 0 --target-keep 0.2 --sink udp://127.0.0.1:" + std::to_string(port) + " --key " +
-                                          dir + "/a.key --stats >" + dir + "/tx.json");
-  ASSERT_EQ(std::system(cmd.c_str()), 0);
-  const std::string tx = slurp(dir + "/tx.json"), rx = slurp(dir + "/rx.json");
-  EXPECT_GT(field_in(tx, "sink", "frames"), 0) << tx;
-  EXPECT_EQ(field(rx, "accepted"), field_in(tx, "sink", "frames")) << rx;
-  EXPECT_EQ(field(rx, "points"), field(tx, "points_out"));
-  EXPECT_EQ(field(rx, "forged") + field(rx, "replayed") + field(rx, "key_mismatch") + field(rx, "lost"), 0);
-  // By hand from the format: each point is three LEB128 offsets of 0.01 mm quanta from its cell's
-  // minimum; at this scan's 1.7 mm cells an offset is below 1.28 mm (one byte) most of the time and
-  // two bytes otherwise, so 3..6 bytes a point plus a few bytes a cell. Measured 3.9.
-  EXPECT_GT(field(tx, "bytes_per_point"), 3.3);
-  EXPECT_LT(field(tx, "bytes_per_point"), 4.5);
-  std::string err;
-  auto rd = seamstream::io::CloudReader::open(robot, &err);
-  ASSERT_TRUE(rd) << err;
-  EXPECT_EQ(static_cast<double>(rd->info().points), field(tx, "points_out"));
+  double bpp[2] = {0, 0};
+  for (int packed = 0; packed < 2; ++packed) {
+    SCOPED_TRACE(packed ? "packed frames" : "varint frames");
+    const int port = free_port(3 + 10 * packed);
+    const std::string robot = dir + "/robot.ply";
+    const std::string cmd = listen_then(bin + " receive --source udp://127.0.0.1:" + std::to_string(port) + " --key " + dir +
+                                            "/a.key --out " + robot + " --idle-ms 1500 --stats >" + dir + "/rx.json", dir + "/rx.err",
+                                        bin + " run --source pcap:" + data("sspf_clean.pcap") +
+                                            " --speed 0 --target-keep 0.2 --sink udp://127.0.0.1:" + std::to_string(port) + " --key " +
+                                            dir + "/a.key --stats" + (packed ? "" : " --frame-coding varint") + " >" + dir + "/tx.json");
+    ASSERT_EQ(std::system(cmd.c_str()), 0);
+    const std::string tx = slurp(dir + "/tx.json"), rx = slurp(dir + "/rx.json");
+    EXPECT_GT(field_in(tx, "sink", "frames"), 0) << tx;
+    EXPECT_EQ(field(rx, "accepted"), field_in(tx, "sink", "frames")) << rx;
+    EXPECT_EQ(field(rx, "points"), field(tx, "points_out"));
+    EXPECT_EQ(field(rx, "forged") + field(rx, "replayed") + field(rx, "key_mismatch") + field(rx, "lost") + field(rx, "unknown_kind"), 0);
+    bpp[packed] = field(tx, "bytes_per_point");
+    std::string err;
+    auto rd = seamstream::io::CloudReader::open(robot, &err);
+    ASSERT_TRUE(rd) << err;
+    EXPECT_EQ(static_cast<double>(rd->info().points), field(tx, "points_out"));
+  }
+  // By hand from the varint format: each point is three LEB128 offsets of 0.01 mm quanta from its
+  // cell's minimum; at this scan's 1.7 mm cells an offset is below 1.28 mm (one byte) most of the
+  // time and two bytes otherwise, so 3..6 bytes a point plus a few bytes a cell. Measured 3.9.
+  EXPECT_GT(bpp[0], 3.3);
+  EXPECT_LT(bpp[0], 4.5);
+  // Packed: the goal (<= 2.0 bytes a point at 0.01 mm), and at most 55% of the varint
+  // frames' bytes for the same points. Measured 1.67.
+  EXPECT_LE(bpp[1], 2.0);
+  EXPECT_LT(bpp[1], 0.55 * bpp[0]);
   // The wrong key: a clear error and a non-zero exit, not silence.
   const int port2 = free_port(4);
   const std::string bad = listen_then(bin + " receive --source udp://127.0.0.1:" + std::to_string(port2) + " --key " + dir +

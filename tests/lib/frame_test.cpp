@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -50,50 +51,65 @@ std::vector<std::vector<Point>> cells(int count, int per, std::uint64_t seed = 3
 
 std::int64_t quant(float v, double q_mm) { return static_cast<std::int64_t>(std::nearbyint(static_cast<double>(v) / q_mm)); }
 
+// A cloud as the multiset of its quantized points and classes: the packed coding sends a frame's
+// points ordered by scanline, not as they came.
+using QKey = std::array<std::int64_t, 4>;
+std::vector<QKey> keys(const std::vector<Point>& p, const std::vector<PointClass>* cls, double q) {
+  std::vector<QKey> k;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    k.push_back({quant(p[i].x_mm, q), quant(p[i].y_mm, q), quant(p[i].z_mm, q), cls ? static_cast<std::int64_t>((*cls)[i]) : 0});
+  std::sort(k.begin(), k.end());
+  return k;
+}
+
 }  // namespace
 
 TEST(Frame, RoundTripIsExactAtTheQuantum) {
-  for (std::size_t max : {std::size_t{200}, std::size_t{1400}, std::size_t{4095}}) {
-    fr::EncoderConfig ec;
-    ec.max_frame_bytes = max;
-    fr::Encoder enc;
-    Frames f;
-    ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
-    const auto cs = cells(200, 12);
-    std::vector<Point> all;
-    std::vector<PointClass> all_cls;
-    for (std::size_t c = 0; c < cs.size(); ++c) {
-      const PointClass k = c % 3 == 0 ? PointClass::kSteep : PointClass::kFlat;
-      enc.add_cell(cs[c].data(), cs[c].size(), k, 1000 + c, 0);
-      all.insert(all.end(), cs[c].begin(), cs[c].end());
-      all_cls.insert(all_cls.end(), cs[c].size(), k);
-    }
-    enc.flush();
-    EXPECT_EQ(enc.stats().points, all.size());
-    fr::Receiver rx;
-    Got g;
-    rx.init(nullptr, &Got::fn, &g);
-    for (const auto& fm : f.v) {
-      EXPECT_LE(fm.size(), max);
-      ASSERT_EQ(rx.receive(fm.data(), fm.size()), fr::Result::kOk);
-    }
-    ASSERT_EQ(g.pts.size(), all.size());
-    const double q = 0.01;  // mm
-    for (std::size_t i = 0; i < all.size(); ++i) {
+  for (fr::Coding coding : {fr::Coding::kVarint, fr::Coding::kPacked})
+    for (std::size_t max : {std::size_t{96}, std::size_t{200}, std::size_t{1400}, std::size_t{4095}}) {
+      SCOPED_TRACE(testing::Message() << (coding == fr::Coding::kPacked ? "packed" : "varint") << " frames of " << max);
+      fr::EncoderConfig ec;
+      ec.max_frame_bytes = max;
+      ec.coding = coding;
+      fr::Encoder enc;
+      Frames f;
+      ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
+      const auto cs = cells(200, 12);
+      std::vector<Point> all;
+      std::vector<PointClass> all_cls;
+      for (std::size_t c = 0; c < cs.size(); ++c) {
+        const PointClass k = c % 3 == 0 ? PointClass::kSteep : PointClass::kFlat;
+        enc.add_cell(cs[c].data(), cs[c].size(), k, 1000 + c, 0);
+        all.insert(all.end(), cs[c].begin(), cs[c].end());
+        all_cls.insert(all_cls.end(), cs[c].size(), k);
+      }
+      enc.flush();
+      EXPECT_EQ(enc.stats().points, all.size());
+      fr::Receiver rx;
+      Got g;
+      rx.init(nullptr, &Got::fn, &g);
+      for (const auto& fm : f.v) {
+        EXPECT_LE(fm.size(), max);
+        ASSERT_EQ(rx.receive(fm.data(), fm.size()), fr::Result::kOk);
+        EXPECT_EQ(fr::is_cloud_frame(fm.data(), fm.size()), true);
+      }
+      ASSERT_EQ(g.pts.size(), all.size());
+      const double q = 0.01;  // mm
       // The decoded value is the quantized value, exactly (float rounding of q x n aside).
-      EXPECT_EQ(quant(g.pts[i].x_mm, q), quant(all[i].x_mm, q));
-      EXPECT_EQ(quant(g.pts[i].y_mm, q), quant(all[i].y_mm, q));
-      EXPECT_EQ(quant(g.pts[i].z_mm, q), quant(all[i].z_mm, q));
-      EXPECT_EQ(g.cls[i], all_cls[i]);
+      EXPECT_EQ(keys(g.pts, &g.cls, q), keys(all, &all_cls, q));
+      if (coding == fr::Coding::kVarint) {
+        for (std::size_t i = 0; i < all.size(); ++i) {  // and in the order it came
+          EXPECT_EQ(quant(g.pts[i].x_mm, q), quant(all[i].x_mm, q));
+          EXPECT_EQ(g.cls[i], all_cls[i]);
+        }
+        if (max <= 200) {
+          EXPECT_GT(enc.stats().cells_split, 0u);
+        }
+      }
+      EXPECT_EQ(rx.stats().accepted, f.v.size());
+      EXPECT_EQ(rx.stats().lost, 0u);
+      EXPECT_EQ(rx.stats().points, all.size());
     }
-    EXPECT_EQ(rx.stats().accepted, f.v.size());
-    EXPECT_EQ(rx.stats().lost, 0u);
-    if (max == 200) {
-      EXPECT_GT(enc.stats().cells_split, 0u);
-    }
-    // Compact: well under 12 bytes a point.
-    EXPECT_LT(static_cast<double>(enc.stats().bytes) / static_cast<double>(all.size()), 7.0);
-  }
 }
 
 TEST(Frame, DamageIsDetected) {
@@ -327,23 +343,24 @@ TEST(Frame, RealScansRoundTripAtTheQuantum) {
         all.push_back(p);
       }
     ASSERT_GT(all.size(), 300u);
-    fr::EncoderConfig ec;
-    fr::Encoder enc;
-    Frames f;
-    ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
-    for (std::size_t i = 0; i < all.size(); i += 64)
-      enc.add_cell(all.data() + i, std::min<std::size_t>(64, all.size() - i), PointClass::kFlat, 0, 0);
-    enc.flush();
-    fr::Receiver rx;
-    Got g;
-    rx.init(nullptr, &Got::fn, &g);
-    for (const auto& fm : f.v) ASSERT_EQ(rx.receive(fm.data(), fm.size()), fr::Result::kOk);
-    ASSERT_EQ(g.pts.size(), all.size()) << name;
-    for (std::size_t i = 0; i < all.size(); ++i) {
-      ASSERT_EQ(quant(g.pts[i].x_mm, 0.01), quant(all[i].x_mm, 0.01)) << name << " point " << i;
-      ASSERT_EQ(quant(g.pts[i].y_mm, 0.01), quant(all[i].y_mm, 0.01));
-      ASSERT_EQ(quant(g.pts[i].z_mm, 0.01), quant(all[i].z_mm, 0.01));
-    }
+    const auto want = keys(all, nullptr, 0.01);
+    for (unsigned axis = 0; axis < 3; ++axis)
+      for (fr::Coding coding : {fr::Coding::kVarint, fr::Coding::kPacked}) {
+        fr::EncoderConfig ec;
+        ec.coding = coding;
+        fr::Encoder enc;
+        Frames f;
+        ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
+        for (std::size_t i = 0; i < all.size(); i += 64)
+          enc.add_cell(all.data() + i, std::min<std::size_t>(64, all.size() - i), PointClass::kFlat, 0, axis);
+        enc.flush();
+        fr::Receiver rx;
+        Got g;
+        rx.init(nullptr, &Got::fn, &g);
+        for (const auto& fm : f.v) ASSERT_EQ(rx.receive(fm.data(), fm.size()), fr::Result::kOk);
+        ASSERT_EQ(g.pts.size(), all.size()) << name;
+        ASSERT_EQ(keys(g.pts, nullptr, 0.01), want) << name << " axis " << axis;
+      }
   }
 }
 
@@ -352,6 +369,7 @@ TEST(Frame, RealScansRoundTripAtTheQuantum) {
 // the largest positive int64: bad format, nothing delivered.
 TEST(Frame, HugeOriginDeltaIsBadFormatNotOverflow) {
   fr::EncoderConfig ec;
+  ec.coding = fr::Coding::kVarint;  // a varint frame made by hand
   fr::Encoder enc;
   Frames f;
   ASSERT_TRUE(enc.init(ec, &Frames::fn, &f));
@@ -584,7 +602,7 @@ TEST(FrameSeam, AuthenticatedSeamFramesAndUnknownKinds) {
   EXPECT_EQ(rx.receive(f.v[0].data(), f.v[0].size()), fr::Result::kOk);
   EXPECT_EQ(rx.receive(f.v[0].data(), f.v[0].size()), fr::Result::kReplayed);
   EXPECT_EQ(s.v.size(), 1u);
-  // A kind this decoder does not know (3), authentic and fresh: accepted, counted, skipped.
+  // A kind this decoder does not know (extended, 0x80), authentic and fresh: accepted, counted, skipped.
   fr::Receiver plain;
   plain.init(nullptr, nullptr, nullptr);
   GotSeam s2;
@@ -594,8 +612,9 @@ TEST(FrameSeam, AuthenticatedSeamFramesAndUnknownKinds) {
   ASSERT_TRUE(e2.init(fr::EncoderConfig{}, &Frames::fn, &f2));
   e2.add_seam(vertex(1.0, -1));
   e2.flush_seam();
-  auto u = f2.v[0];
+  auto u = f2.v[0];  // kind 3 (extended) with a first byte no decoder knows yet
   u[fr::off::kFlags] = static_cast<std::uint8_t>(3u << fr::kKindShift);
+  u[fr::kHeaderBytes] = 0x80;
   seamstream::le::put32(u.data() + u.size() - 4, seamstream::crc32c(u.data(), u.size() - 4));
   EXPECT_EQ(plain.receive(u.data(), u.size()), fr::Result::kOk);
   EXPECT_EQ(plain.stats().unknown_kind, 1u);

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <initializer_list>
@@ -81,7 +82,70 @@ bool Encoder::init(const EncoderConfig& cfg, FrameFn fn, void* ctx) noexcept {
   fv_ = (static_cast<std::uint64_t>(cfg.scan_id) << 32) | 1u;
   inv_q_mm_ = 1e6 / static_cast<double>(cfg.quantum_nm);
   len_ = 0;
+  npend_ = 0;
+  want_ = packed_room() / 2;  // about 2 bytes a point, until a full frame tells better
   return true;
+}
+
+std::size_t Encoder::packed_room() const noexcept {
+  return cfg_.max_frame_bytes - kHeaderBytes - 1 - kCrcBytes - (cfg_.mac ? kMacBytes : 0);
+}
+
+// Packed coding: the cell's points wait with the others until a frame's worth is there.
+void Encoder::add_packed(const std::int32_t (*q)[3], std::size_t k, PointClass cls, unsigned travel_axis) noexcept {
+  const unsigned axis = travel_axis < 3 ? travel_axis : 0;
+  if (npend_ != 0 && axis != pend_axis_)
+    while (npend_ != 0) emit_packed();
+  pend_axis_ = axis;
+  for (std::size_t j = 0; j < k; ++j) {
+    pend_[npend_++] = packed::QPoint{{q[j][0], q[j][1], q[j][2]}, static_cast<std::uint8_t>(cls == PointClass::kSteep ? 1 : 0)};
+    if (npend_ >= want_ || npend_ == kPending) emit_packed();
+  }
+}
+
+// One packed frame from the pending points, ordered by scanline (then as they came): as many as
+// fit; the rest wait for the next frame.
+void Encoder::emit_packed() noexcept {
+  if (npend_ == 0) return;
+  const unsigned ta = pend_axis_;
+  for (std::size_t i = 0; i < npend_; ++i) order_[i] = static_cast<std::uint16_t>(i);
+  std::sort(order_, order_ + npend_, [&](std::uint16_t a, std::uint16_t b) {
+    return pend_[a].q[ta] != pend_[b].q[ta] ? pend_[a].q[ta] < pend_[b].q[ta] : a < b;
+  });
+  const std::size_t room = packed_room();
+  packed::Encoder e;
+  e.start(&model_, buf_ + kHeaderBytes + 1, room, ta);
+  std::size_t n = 0, runs = 0;
+  std::int64_t tmin = INT64_MAX, tmax = INT64_MIN;
+  std::uint8_t prev = 0;
+  while (n < npend_ && n < 65535) {
+    packed::QPoint& p = pend_[order_[n]];
+    if (!e.put(p)) break;
+    if (n == 0 || p.cls != prev) ++runs;
+    prev = p.cls;
+    tmin = p.q[ta] < tmin ? p.q[ta] : tmin;
+    tmax = p.q[ta] > tmax ? p.q[ta] : tmax;
+    p.cls = static_cast<std::uint8_t>(p.cls | 0x80u);  // sent
+    ++n;
+  }
+  if (n == 0) {  // cannot happen (init keeps room for a point at its longest); never loop on it
+    st_.points_unrepresentable += npend_;
+    npend_ = 0;
+    return;
+  }
+  const std::size_t coded = e.finish();
+  if (n < npend_) {  // a full frame: how many points the next one should wait for
+    const std::size_t w = n * room / (coded > 0 ? coded : 1) + n / 32 + 2;
+    want_ = w < kPending ? w : kPending;
+  }
+  std::size_t len = kHeaderBytes + 1 + coded;
+  buf_[kHeaderBytes] = static_cast<std::uint8_t>(ta);
+  seal(buf_, len, Kind::kExtended, static_cast<std::uint16_t>(runs), static_cast<std::uint16_t>(n), ts_, tmin, tmax);
+  st_.points += n;
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < npend_; ++i)
+    if ((pend_[i].cls & 0x80u) == 0) pend_[k++] = pend_[i];
+  npend_ = k;
 }
 
 void Encoder::start() noexcept {
@@ -162,6 +226,11 @@ void Encoder::add_cell(const Point* pts, std::size_t n, PointClass cls, std::uin
       else ++st_.points_unrepresentable;
     }
     i += consumed;
+    if (cfg_.coding == Coding::kPacked) {
+      ts_ = timestamp_ns > ts_ ? timestamp_ns : ts_;
+      add_packed(q, k, cls, travel_axis);
+      continue;
+    }
     std::size_t done = 0;
     while (done < k) {
       if (len_ == 0) start();
@@ -208,7 +277,10 @@ void Encoder::add_cell(const Point* pts, std::size_t n, PointClass cls, std::uin
   }
 }
 
-void Encoder::flush() noexcept { finish(); }
+void Encoder::flush() noexcept {
+  while (npend_ != 0) emit_packed();
+  finish();
+}
 
 // -- Seam records ---------------------------------------------------------------------------------
 
@@ -333,6 +405,12 @@ void Encoder::heartbeat(std::uint64_t timestamp_ns, double travel_mm) noexcept {
   seal(b, len, Kind::kHeartbeat, 0, 0, timestamp_ns, t, t);
 }
 
+bool is_cloud_frame(const std::uint8_t* f, std::size_t len) noexcept {
+  if (len <= kHeaderBytes) return false;
+  const auto kind = static_cast<Kind>((f[off::kFlags] & kKindMask) >> kKindShift);
+  return kind == Kind::kCloud || (kind == Kind::kExtended && f[kHeaderBytes] <= kExtPackedCloudLast);
+}
+
 Result peek(const std::uint8_t* d, std::size_t len, FrameHeader* h) noexcept {
   if (d == nullptr || len < kHeaderBytes + kCrcBytes) return Result::kTooShort;
   if (std::memcmp(d, kMagic, 4) != 0) return Result::kBadMagic;
@@ -433,6 +511,15 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
       (void)decode_cells(h, body, end, true);
       st_.points += h.points;
       break;
+    case Kind::kExtended:
+      if (body == end || *body > kExtPackedCloudLast) {
+        ++st_.unknown_kind;  // an extended kind to come
+        break;
+      }
+      if (!decode_packed(h, body, end, false)) return count(Result::kBadFormat);
+      (void)decode_packed(h, body, end, true);
+      st_.points += h.points;
+      break;
     case Kind::kSeam:
       if (!decode_seam(h, body, end, false)) return count(Result::kBadFormat);
       (void)decode_seam(h, body, end, true);
@@ -509,6 +596,39 @@ bool Receiver::decode_cells(const FrameHeader& h, const std::uint8_t* p, const s
     points += n;
   }
   return cells == h.cells && points == h.points;
+}
+
+// A packed cloud: the travel axis, then the range code of h.points points (proto/packed.hpp); the
+// points go out in runs of one class, h.cells runs.
+bool Receiver::decode_packed(const FrameHeader& h, const std::uint8_t* p, const std::uint8_t* end, bool deliver) noexcept {
+  if (end - p < 1 || *p > kExtPackedCloudLast || h.points == 0) return false;
+  const unsigned axis = *p++;
+  const double q_mm = static_cast<double>(h.quantum_nm) * 1e-6;
+  packed::Decoder dec;
+  dec.start(&model_, p, static_cast<std::size_t>(end - p), axis);
+  constexpr std::size_t kBatch = 32;  // points per callback: 640 bytes of stack
+  Point out[kBatch];
+  std::size_t k = 0;
+  std::uint32_t runs = 0;
+  std::uint8_t cls = 0;
+  auto hand_on = [&] {
+    if (deliver && k != 0 && fn_) fn_(ctx_, h, out, k, cls ? PointClass::kSteep : PointClass::kFlat);
+    k = 0;
+  };
+  for (std::uint32_t j = 0; j < h.points; ++j) {
+    packed::QPoint q;
+    if (!dec.next(&q)) return false;
+    if (j == 0 || q.cls != cls) {
+      hand_on();
+      cls = q.cls;
+      ++runs;
+    }
+    out[k++] = Point{static_cast<float>(static_cast<double>(q.q[0]) * q_mm), static_cast<float>(static_cast<double>(q.q[1]) * q_mm),
+                     static_cast<float>(static_cast<double>(q.q[2]) * q_mm), 0.0f, 0};
+    if (k == kBatch) hand_on();
+  }
+  hand_on();
+  return dec.done() && runs == h.cells;
 }
 
 bool Receiver::decode_seam(const FrameHeader& h, const std::uint8_t* p, const std::uint8_t* end, bool deliver) noexcept {

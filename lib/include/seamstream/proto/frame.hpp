@@ -16,6 +16,7 @@
 #include <cstdint>
 
 #include "seamstream/core/types.hpp"
+#include "seamstream/proto/packed.hpp"
 #include "seamstream/seam/tracker.hpp"
 
 namespace seamstream::proto::frame {
@@ -30,7 +31,15 @@ inline constexpr std::uint8_t kFlagAuthenticated = 1u << 0;
 /// Bits 1-2 of the flags: what the payload holds. A decoder skips (and counts) a kind it does not
 /// know after its checks: new kinds keep the version (docs/robot_link.md, "Versions").
 inline constexpr std::uint8_t kKindShift = 1, kKindMask = 3u << kKindShift;
-enum class Kind : std::uint8_t { kCloud = 0, kSeam = 1, kHeartbeat = 2, kReserved = 3 };
+/// Kind 3 is extended: the payload's first byte says what follows. 0-2: a packed cloud (the points
+/// range-coded along their scanlines, proto/packed.hpp, about half the bytes of kCloud's varints),
+/// the byte being its travel axis; 3-255 are for kinds to come (skipped and counted as unknown).
+enum class Kind : std::uint8_t { kCloud = 0, kSeam = 1, kHeartbeat = 2, kExtended = 3 };
+inline constexpr std::uint8_t kExtPackedCloudLast = 2;
+/// True for a frame of reduced points, in either coding (the sink queues these behind seam frames).
+bool is_cloud_frame(const std::uint8_t* frame, std::size_t len) noexcept;
+/// How the encoder codes cloud frames.
+enum class Coding : std::uint8_t { kVarint = 0, kPacked = 1 };
 inline constexpr std::size_t kMaxSeamFrame = 4096;  ///< seam frames stay this small (ISO-TP, CAN FD)
 inline constexpr std::size_t kMinSeamFrame = 192;   ///< seam frames need max_frame_bytes of at least this
 
@@ -54,6 +63,7 @@ struct EncoderConfig {
   std::size_t max_frame_bytes = 1400; ///< one UDP datagram; up to kMaxFrame (ISO-TP: any)
   std::uint32_t scan_id = 0;           ///< the sender's start counter: the freshness value's high bits
   const Mac* mac = nullptr;           ///< null: no authentication
+  Coding coding = Coding::kPacked;     ///< kVarint for a robot whose decoder predates kind 3
 };
 
 struct EncoderStats {
@@ -93,6 +103,9 @@ class Encoder {
  private:
   void start() noexcept;
   void finish() noexcept;
+  void add_packed(const std::int32_t (*q)[3], std::size_t k, PointClass cls, unsigned travel_axis) noexcept;
+  void emit_packed() noexcept;
+  std::size_t packed_room() const noexcept;
   void seal(std::uint8_t* b, std::size_t& len, Kind kind, std::uint16_t records, std::uint16_t points, std::uint64_t ts,
             std::int64_t tmin_q, std::int64_t tmax_q) noexcept;
   EncoderConfig cfg_{};
@@ -113,6 +126,13 @@ class Encoder {
   std::uint64_t sprev_ts_ = 0, sts_ = 0;
   std::uint8_t buf_[kMaxFrame];
   std::uint8_t sbuf_[kMaxSeamFrame];
+  // Packed coding: the points waiting for a frame (ordered by scanline when it is coded).
+  static constexpr std::size_t kPending = 2048;
+  packed::QPoint pend_[kPending];
+  std::uint16_t order_[kPending];
+  std::size_t npend_ = 0, want_ = 0;
+  unsigned pend_axis_ = 0;
+  packed::Model model_;
 };
 
 /// The compact unit vector of a seam record: octahedral, two int16 (about 0.003 degrees).
@@ -187,6 +207,7 @@ class Receiver {
   Result check(const std::uint8_t* d, std::size_t len, FrameHeader* h, std::size_t* payload_end) noexcept;
   bool decode_cells(const FrameHeader& h, const std::uint8_t* p, const std::uint8_t* end, bool deliver) noexcept;
   bool decode_seam(const FrameHeader& h, const std::uint8_t* p, const std::uint8_t* end, bool deliver) noexcept;
+  bool decode_packed(const FrameHeader& h, const std::uint8_t* p, const std::uint8_t* end, bool deliver) noexcept;
   // Anti-replay window (as IPsec's, RFC 4303): bit i set when last_fv_ - i was accepted.
   static constexpr std::uint64_t kWindow = 256;
   bool seen(std::uint64_t back) const noexcept;
@@ -198,6 +219,7 @@ class Receiver {
   void* ctx_ = nullptr;
   SeamFn seam_fn_ = nullptr;
   void* seam_ctx_ = nullptr;
+  packed::Model model_;
   ReceiverStats st_{};
   std::uint64_t last_fv_ = 0;    // authenticated: the last accepted freshness value (0: none yet)
   std::uint64_t last_plain_ = 0; // insecure: the last sequence seen, for the `lost` count only
