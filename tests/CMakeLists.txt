@@ -10,6 +10,7 @@ add_executable(seamstream_tests
   lib/table2_test.cpp
   lib/proto_test.cpp
   lib/frame_test.cpp
+  lib/packed_test.cpp
   lib/laser_line_test.cpp
   lib/camera_test.cpp
   lib/reduce_test.cpp

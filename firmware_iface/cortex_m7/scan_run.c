@@ -5,7 +5,7 @@
 #include "seamstream/seamstream.h"
 #include "seamstream/seamstream_seam.h"
 
-#define SS_ARENA_BYTES (640u * 1024u)
+#define SS_ARENA_BYTES (704u * 1024u)
 #define SCAN_PROFILES 120u
 
 static unsigned char g_arena[SS_ARENA_BYTES] __attribute__((aligned(16)));
@@ -109,6 +109,7 @@ int scan_run(scan_result* r) {
   cfg.frame_bytes = 1024;
   if (ss_required_bytes(&cfg, &bud) > sizeof g_arena) return r->status = 1;
   if (ss_init(g_arena, sizeof g_arena, &cfg, &bud, &s) != SS_OK) return r->status = 2;
+  if (ss_set_frame_coding(s, SS_FRAME_PACKED) != SS_OK) return r->status = 9; /* the range coder, bit for bit */
   for (k = 0; k < SCAN_PROFILES; ++k) {
     scan_c_profile(k, g_line);
     h.sequence = k;

@@ -25,6 +25,7 @@ struct ss_instance {
   ss_out_point* out;
   std::size_t out_cap, out_head, out_count;
   fr::Encoder* enc;
+  fr::EncoderConfig enc_cfg;   // as ss_init set it up (ss_set_frame_coding changes the coding)
   std::uint8_t* frames;        // output_frames slots of (4-byte length + frame_bytes)
   std::size_t frame_cap, frame_slot, frame_head, frame_count;
   std::uint64_t frames_dropped;
@@ -190,7 +191,9 @@ ss_status ss_init(void* mem, size_t len, const ss_config* c, const ss_budget* b,
     fr::EncoderConfig ec;
     ec.max_frame_bytes = c->frame_bytes;
     ec.quantum_nm = c->quantum_nm;
+    ec.coding = fr::Coding::kVarint;  // what every SSRF v2 decoder reads; ss_set_frame_coding for packed
     if (!s->enc->init(ec, &on_frame, s)) return SS_ERR_ARGUMENT;
+    s->enc_cfg = ec;
     s->frames = l.frames;
     s->frame_cap = b->output_frames;
     s->frame_slot = 4 + c->frame_bytes;
@@ -198,6 +201,15 @@ ss_status ss_init(void* mem, size_t len, const ss_config* c, const ss_budget* b,
   s->magic = kMagic;
   *out = s;
   return SS_OK;
+}
+
+ss_status ss_set_frame_coding(ss_instance* s, ss_frame_coding coding) {
+  if (!valid(s) || s->enc == nullptr) return SS_ERR_STATE;
+  if (coding != SS_FRAME_VARINT && coding != SS_FRAME_PACKED) return SS_ERR_ARGUMENT;
+  if (s->stage->stats().points_in != 0 || s->enc->stats().frames != 0) return SS_ERR_STATE;
+  fr::EncoderConfig ec = s->enc_cfg;
+  ec.coding = coding == SS_FRAME_PACKED ? fr::Coding::kPacked : fr::Coding::kVarint;
+  return s->enc->init(ec, &on_frame, s) ? SS_OK : SS_ERR_ARGUMENT;
 }
 
 ss_status ss_push(ss_instance* s, const ss_scanline_header* h, const ss_point* pts, size_t n) {

@@ -30,11 +30,72 @@ static void on_rx_seam(void* ctx, const ss_seam_vertex* v, uint32_t seq) {
   (void)seq;
   if (g_rx_n < 256) g_rx[g_rx_n++] = *v;
 }
+static size_t g_rx_points, g_rx_steep;
 static void on_rx_points(void* ctx, const ss_rx_point* p, size_t n, uint32_t seq) {
+  size_t i;
   (void)ctx;
-  (void)p;
-  (void)n;
   (void)seq;
+  g_rx_points += n;
+  for (i = 0; i < n; ++i) g_rx_steep += p[i].steep;
+}
+
+/* The same scan in varint and in packed frames (0.4): the robot's decoder gets every kept point
+ * either way; packed frames are kind 3 and smaller. Returns the frames' bytes. */
+static uint64_t coded_scan(int packed) {
+  ss_config cfg;
+  ss_budget bud;
+  ss_instance* s;
+  ss_rx* rx;
+  ss_stats st;
+  ss_scanline_header h;
+  ss_point line[SCAN_C_POINTS];
+  ss_out_point out[64];
+  static uint8_t frame[2048];
+  size_t len, kept = 0, n, steep = 0, i;
+  int k, kinds_ok = 1;
+  ss_default_config(&cfg);
+  ss_default_budget(&bud);
+  cfg.frames = 1;
+  bud.output_frames = 64; /* what a flush may emit at once */
+  memset(&h, 0, sizeof h);
+  CHECK(ss_required_bytes(&cfg, &bud) <= sizeof link_mem);
+  CHECK(ss_init(link_mem, sizeof link_mem, &cfg, &bud, &s) == SS_OK);
+  CHECK(ss_set_frame_coding(s, (ss_frame_coding)7) == SS_ERR_ARGUMENT);
+  if (packed) CHECK(ss_set_frame_coding(s, SS_FRAME_PACKED) == SS_OK);
+  CHECK(ss_rx_init(rx_mem, sizeof rx_mem, NULL, on_rx_points, NULL, &rx) == SS_RX_OK);
+  g_rx_points = g_rx_steep = 0;
+  for (k = 0; k <= 200; ++k) {
+    ss_status r;
+    if (k < 200) {
+      scan_c_profile(k, line);
+      h.sequence = (uint32_t)k;
+      while ((r = ss_push(s, &h, line, SCAN_C_POINTS)) == SS_ERR_OUTPUT_FULL)
+        while ((n = ss_poll_points(s, out, 64)) != 0)
+          for (i = 0, kept += n; i < n; ++i) steep += out[i].steep;
+      CHECK(r == SS_OK);
+      if (k == 0) CHECK(ss_set_frame_coding(s, SS_FRAME_VARINT) == SS_ERR_STATE); /* too late: points came in */
+    } else {
+      while ((r = ss_flush(s)) == SS_ERR_OUTPUT_FULL)
+        while ((n = ss_poll_points(s, out, 64)) != 0)
+          for (i = 0, kept += n; i < n; ++i) steep += out[i].steep;
+      CHECK(r == SS_OK);
+    }
+    while ((n = ss_poll_points(s, out, 64)) != 0) {
+      kept += n;
+      for (i = 0; i < n; ++i) steep += out[i].steep;
+    }
+    while (ss_poll_frame(s, frame, sizeof frame, &len) == SS_OK) {
+      CHECK(ss_rx_frame(rx, frame, len) == SS_RX_OK);
+      if (((frame[5] >> 1) & 3) != (packed ? 3 : 0)) kinds_ok = 0;
+    }
+  }
+  ss_get_stats(s, &st);
+  CHECK(kinds_ok);
+  CHECK(st.frames_dropped == 0);
+  CHECK(kept == st.kept_flat + st.kept_steep && kept > 1000);
+  CHECK(g_rx_points == kept);
+  CHECK(g_rx_steep == steep);
+  return st.frame_bytes;
 }
 
 static float fabs_(float v) { return v < 0 ? -v : v; }
@@ -235,6 +296,11 @@ int main(void) {
     CHECK(st.frames_queued == 7); /* one was polled above */
   }
   seam_abi();
+  {
+    const uint64_t varint = coded_scan(0), packed = coded_scan(1);
+    CHECK(packed > 0 && (double)packed < 0.7 * (double)varint);
+    printf("frames: varint %llu bytes, packed %llu\n", (unsigned long long)varint, (unsigned long long)packed);
+  }
   if (failures == 0) printf("1 passed, 0 failed\n");
   return failures == 0 ? 0 : 1;
 }

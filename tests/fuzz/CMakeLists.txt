@@ -18,7 +18,7 @@ endfunction()
 fuzz_target(fuzz_ingest fuzz_ingest.cpp ${src}/core/crc32c.cpp ${src}/proto/profile.cpp ${src}/proto/reassembler.cpp
             ${src}/proto/ingest.cpp ${src}/proto/vlp16.cpp)
 # SSRF robot-link frames through the receiver (CRC fixed up by the target, so the fuzzer reaches the payload).
-fuzz_target(fuzz_frame fuzz_frame.cpp ${src}/core/crc32c.cpp ${src}/proto/frame.cpp)
+fuzz_target(fuzz_frame fuzz_frame.cpp ${src}/core/crc32c.cpp ${src}/proto/frame.cpp ${src}/proto/packed.cpp)
 # Cloud files through every reader (PLY, PCD incl. binary_compressed, XYZ).
 find_path(LZF_INCLUDE_DIR lzf.h PATH_SUFFIXES liblzf REQUIRED)
 find_library(LZF_LIBRARY lzf REQUIRED)

@@ -1,7 +1,8 @@
 // Writes seed corpora for the fuzz targets.
 //   make_corpus CAPTURE.pcap OUTDIR   fuzz_ingest: each seed holds the datagrams of one profile in
 //                                     the fuzzer's length-prefixed framing
-//   make_corpus --frames OUTDIR       fuzz_frame: frames the encoder writes for a few small cells
+//   make_corpus --frames OUTDIR       fuzz_frame: frames the encoder writes for a few small cells (varint
+//                                     and packed cloud frames, seam frames, a heartbeat)
 //                                     (the first byte picks the plain or the authenticating receiver)
 //   make_corpus --clouds OUTDIR       fuzz_cloud: small files of every format the readers take (the
 //                                     first byte picks the extension: 0 .ply, 1 .pcd, 2 .xyz)
@@ -25,27 +26,44 @@ int frames(const std::string& dir) {
     std::string dir;
     int files = 0;
   } out{dir};
+  auto write = [](void* c, const std::uint8_t* d, std::size_t n) {
+    auto* o = static_cast<Out*>(c);
+    const std::string path = o->dir + "/frame" + std::to_string(o->files);
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    if (!f) return;
+    const std::uint8_t mode = static_cast<std::uint8_t>(o->files++ & 1);
+    std::fwrite(&mode, 1, 1, f);
+    std::fwrite(d, 1, n, f);
+    std::fclose(f);
+  };
+  // Cloud frames in both codings: cells of a few points, and scanlines (points of one travel
+  // coordinate along a bent profile) as the packed coder sees them from a scan.
+  for (fr::Coding coding : {fr::Coding::kVarint, fr::Coding::kPacked}) {
+    fr::EncoderConfig ec;
+    ec.max_frame_bytes = 300;
+    ec.coding = coding;
+    fr::Encoder enc;
+    if (!enc.init(ec, write, &out)) return 1;
+    for (int c = 0; c < 12; ++c) {
+      seamstream::Point p[8];
+      for (int i = 0; i < 8; ++i)
+        p[i] = {static_cast<float>(c) * 1.7f + 0.2f * static_cast<float>(i), -3.0f + 0.1f * static_cast<float>(i * c), 0.5f, 0, 0};
+      enc.add_cell(p, 8, c % 3 ? seamstream::PointClass::kFlat : seamstream::PointClass::kSteep, 1000u * static_cast<unsigned>(c), 0);
+    }
+    for (int line = 0; line < 6; ++line) {
+      seamstream::Point p[16];
+      for (int i = 0; i < 16; ++i) {
+        const float u = 0.4f * static_cast<float>(i);
+        p[i] = {0.25f * static_cast<float>(line), u < 3.0f ? u : 3.0f, u < 3.0f ? 0.01f * static_cast<float>(i % 3) : u - 3.0f, 0, 0};
+      }
+      enc.add_cell(p, 16, line % 2 ? seamstream::PointClass::kFlat : seamstream::PointClass::kSteep, 5000u, 0);
+    }
+    enc.flush();
+  }
   fr::EncoderConfig ec;
   ec.max_frame_bytes = 300;
   fr::Encoder enc;
-  if (!enc.init(ec, [](void* c, const std::uint8_t* d, std::size_t n) {
-        auto* o = static_cast<Out*>(c);
-        const std::string path = o->dir + "/frame" + std::to_string(o->files);
-        std::FILE* f = std::fopen(path.c_str(), "wb");
-        if (!f) return;
-        const std::uint8_t mode = static_cast<std::uint8_t>(o->files++ & 1);
-        std::fwrite(&mode, 1, 1, f);
-        std::fwrite(d, 1, n, f);
-        std::fclose(f);
-      }, &out))
-    return 1;
-  for (int c = 0; c < 12; ++c) {
-    seamstream::Point p[8];
-    for (int i = 0; i < 8; ++i)
-      p[i] = {static_cast<float>(c) * 1.7f + 0.2f * static_cast<float>(i), -3.0f + 0.1f * static_cast<float>(i * c), 0.5f, 0, 0};
-    enc.add_cell(p, 8, c % 3 ? seamstream::PointClass::kFlat : seamstream::PointClass::kSteep, 1000u * static_cast<unsigned>(c), 0);
-  }
-  enc.flush();
+  if (!enc.init(ec, write, &out)) return 1;
   // Seam frames (with and without geometry) and a heartbeat: seeds for the seam decoder.
   for (int k = 0; k < 6; ++k) {
     seamstream::seam::SeamVertex v;

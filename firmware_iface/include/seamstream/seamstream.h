@@ -26,7 +26,7 @@ extern "C" {
 #endif
 
 #define SS_VERSION_MAJOR 0
-#define SS_VERSION_MINOR 3
+#define SS_VERSION_MINOR 4
 #define SS_VERSION_PATCH 0
 
 typedef enum {
@@ -142,6 +142,15 @@ ss_status ss_poll_frame(ss_instance* s, uint8_t* buf, size_t cap, size_t* len);
 /* End of scan: every live cell is finished and the last frame closed (the output queue must have
  * room: see ss_push). O(live points). The instance then accepts the next scan. */
 ss_status ss_flush(ss_instance* s);
+
+/* Since 0.4: how cloud frames are coded (docs/robot_link.md). SS_FRAME_VARINT, the default, is read
+ * by every SSRF v2 decoder; SS_FRAME_PACKED (kind 3: range-coded along the scanlines, about half the
+ * bytes) by decoders from seamstream 0.4 on. Call it after ss_init and before the first ss_push:
+ * SS_ERR_STATE when frames are off or points have come in, SS_ERR_ARGUMENT for another value. Packed
+ * frames wait for a frame's worth of points (up to 2,048) and sort them by scanline: ss_push's work
+ * grows by O(n log n) in the points a frame holds, once a frame. O(1) itself. */
+typedef enum { SS_FRAME_VARINT = 0, SS_FRAME_PACKED = 1 } ss_frame_coding;
+ss_status ss_set_frame_coding(ss_instance* s, ss_frame_coding coding);
 
 /* The counters (points_in = kept + represented + rejected + live, always). O(1). */
 void ss_get_stats(const ss_instance* s, ss_stats* out);

@@ -95,17 +95,17 @@ std::size_t Encoder::packed_room() const noexcept {
 void Encoder::add_packed(const std::int32_t (*q)[3], std::size_t k, PointClass cls, unsigned travel_axis) noexcept {
   const unsigned axis = travel_axis < 3 ? travel_axis : 0;
   if (npend_ != 0 && axis != pend_axis_)
-    while (npend_ != 0) emit_packed();
+    while (npend_ != 0) emit_packed(true);
   pend_axis_ = axis;
   for (std::size_t j = 0; j < k; ++j) {
     pend_[npend_++] = packed::QPoint{{q[j][0], q[j][1], q[j][2]}, static_cast<std::uint8_t>(cls == PointClass::kSteep ? 1 : 0)};
-    if (npend_ >= want_ || npend_ == kPending) emit_packed();
+    if (npend_ >= want_ || npend_ == kPending) emit_packed(false);
   }
 }
 
 // One packed frame from the pending points, ordered by scanline (then as they came): as many as
 // fit; the rest wait for the next frame.
-void Encoder::emit_packed() noexcept {
+void Encoder::emit_packed(bool force) noexcept {
   if (npend_ == 0) return;
   const unsigned ta = pend_axis_;
   for (std::size_t i = 0; i < npend_; ++i) order_[i] = static_cast<std::uint16_t>(i);
@@ -113,7 +113,7 @@ void Encoder::emit_packed() noexcept {
     return pend_[a].q[ta] != pend_[b].q[ta] ? pend_[a].q[ta] < pend_[b].q[ta] : a < b;
   });
   const std::size_t room = packed_room();
-  packed::Encoder e;
+  packed::Encoder& e = coder_;
   e.start(&model_, buf_ + kHeaderBytes + 1, room, ta);
   std::size_t n = 0, runs = 0;
   std::int64_t tmin = INT64_MAX, tmax = INT64_MIN;
@@ -134,9 +134,14 @@ void Encoder::emit_packed() noexcept {
     return;
   }
   const std::size_t coded = e.finish();
-  if (n < npend_) {  // a full frame: how many points the next one should wait for
+  {  // how many points the next frame should wait for: as many as this one's bytes a point fill it
     const std::size_t w = n * room / (coded > 0 ? coded : 1) + n / 32 + 2;
     want_ = w < kPending ? w : kPending;
+  }
+  if (!force && n == npend_ && npend_ < kPending && coded + room / 32 < room) {
+    // Everything fit with room to spare (the first frame's guess was low): wait for more points.
+    for (std::size_t i = 0; i < npend_; ++i) pend_[i].cls = static_cast<std::uint8_t>(pend_[i].cls & 1u);
+    return;
   }
   std::size_t len = kHeaderBytes + 1 + coded;
   buf_[kHeaderBytes] = static_cast<std::uint8_t>(ta);
@@ -278,7 +283,7 @@ void Encoder::add_cell(const Point* pts, std::size_t n, PointClass cls, std::uin
 }
 
 void Encoder::flush() noexcept {
-  while (npend_ != 0) emit_packed();
+  while (npend_ != 0) emit_packed(true);
   finish();
 }
 

@@ -165,7 +165,8 @@ void Encoder::value(Model::Value& m, std::uint64_t v) noexcept {
 
 bool Encoder::put(const QPoint& p) noexcept {
   // Taken back whole if it does not fit: the coder's state, the history and the touched models.
-  const std::uint64_t low = low_, cache_size = cache_size_;
+  const std::uint64_t low = low_;
+  const std::size_t cache_size = cache_size_;
   const std::uint32_t range = range_;
   const std::uint8_t cache = cache_, prev_cls = prev_cls_;
   const std::size_t pos = pos_;

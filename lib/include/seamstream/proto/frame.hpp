@@ -104,7 +104,7 @@ class Encoder {
   void start() noexcept;
   void finish() noexcept;
   void add_packed(const std::int32_t (*q)[3], std::size_t k, PointClass cls, unsigned travel_axis) noexcept;
-  void emit_packed() noexcept;
+  void emit_packed(bool force) noexcept;
   std::size_t packed_room() const noexcept;
   void seal(std::uint8_t* b, std::size_t& len, Kind kind, std::uint16_t records, std::uint16_t points, std::uint64_t ts,
             std::int64_t tmin_q, std::int64_t tmax_q) noexcept;
@@ -133,6 +133,7 @@ class Encoder {
   std::size_t npend_ = 0, want_ = 0;
   unsigned pend_axis_ = 0;
   packed::Model model_;
+  packed::Encoder coder_;  // here, not on the stack (its undo log)
 };
 
 /// The compact unit vector of a seam record: octahedral, two int16 (about 0.003 degrees).

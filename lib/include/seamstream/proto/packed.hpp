@@ -72,7 +72,8 @@ class Encoder {
   std::uint8_t* out_ = nullptr;
   std::size_t cap_ = 0, pos_ = 0, n_ = 0;
   unsigned ta_ = 0, a0_ = 1, a1_ = 2;
-  std::uint64_t low_ = 0, cache_size_ = 1;
+  std::uint64_t low_ = 0;
+  std::size_t cache_size_ = 1;  // bytes held back for a carry: at most the frame
   std::uint32_t range_ = 0;
   std::uint8_t cache_ = 0;
   bool first_byte_ = true, overflow_ = false;

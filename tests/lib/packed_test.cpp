@@ -1,0 +1,229 @@
+// The packed point coder (proto/packed.hpp) on its own: exact round trips for any int32 points at
+// any room, the take-back of a point that does not fit, and truncated codes refused.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "seamstream/core/rng.hpp"
+#include "seamstream/host/harness.hpp"
+#include "seamstream/host/sim.hpp"
+#include "seamstream/proto/frame.hpp"
+#include "seamstream/proto/packed.hpp"
+
+namespace pk = seamstream::proto::packed;
+namespace fr = seamstream::proto::frame;
+
+namespace {
+
+constexpr std::int32_t kMax = 2147483647;
+
+std::int32_t clamp32(double v) {
+  return v > kMax ? kMax : v < -kMax ? -kMax : static_cast<std::int32_t>(v);
+}
+
+// Clouds of several shapes: scanlines along a bent profile, uniform noise over the whole int32
+// range, extremes only, one point repeated.
+std::vector<pk::QPoint> cloud(int shape, std::size_t n, std::uint64_t seed) {
+  seamstream::Rng r(seed);
+  std::vector<pk::QPoint> v;
+  for (std::size_t i = 0; i < n; ++i) {
+    pk::QPoint p{{0, 0, 0}, static_cast<std::uint8_t>(r.uniform() < 0.2f ? 1 : 0)};
+    switch (shape) {
+      case 0: {  // scanlines: t steps of 25, a flange then a web
+        const auto line = static_cast<std::int32_t>(i / 40), k = static_cast<std::int32_t>(i % 40);
+        p.q[0] = 25 * line;
+        p.q[1] = k < 25 ? 30 * k + static_cast<std::int32_t>(r.uniform() * 9) : 750 + static_cast<std::int32_t>(r.uniform() * 5);
+        p.q[2] = k < 25 ? static_cast<std::int32_t>(r.uniform() * 5) : 40 * (k - 25);
+        break;
+      }
+      case 1:
+        for (auto& q : p.q) q = clamp32((static_cast<double>(r.uniform()) * 2.0 - 1.0) * kMax);
+        break;
+      case 2:
+        for (auto& q : p.q) q = r.uniform() < 0.5f ? kMax : -kMax;
+        break;
+      default:
+        p.q[0] = -7;
+        p.q[1] = 123456;
+        p.q[2] = 0;
+        break;
+    }
+    v.push_back(p);
+  }
+  return v;
+}
+
+// Codes as many points as fit in `cap` bytes; decodes them again; returns how many went.
+std::size_t round_trip(const std::vector<pk::QPoint>& pts, std::size_t cap, unsigned axis) {
+  pk::Model m, md;
+  pk::Encoder e;
+  std::vector<std::uint8_t> buf(cap + 64, 0xA5);
+  e.start(&m, buf.data(), cap, axis);
+  std::size_t n = 0;
+  while (n < pts.size() && e.put(pts[n])) ++n;
+  const std::size_t len = e.finish();
+  EXPECT_LE(len, cap);
+  for (std::size_t i = cap; i < buf.size(); ++i) EXPECT_EQ(buf[i], 0xA5) << "wrote past the room at " << i;
+  pk::Decoder d;
+  d.start(&md, buf.data(), len, axis);
+  for (std::size_t i = 0; i < n; ++i) {
+    pk::QPoint q{};
+    EXPECT_TRUE(d.next(&q)) << "point " << i;
+    EXPECT_EQ(std::memcmp(q.q, pts[i].q, sizeof q.q), 0) << "point " << i;
+    EXPECT_EQ(q.cls, pts[i].cls) << "point " << i;
+  }
+  EXPECT_TRUE(d.done()) << "the code ends where its bytes end";
+  return n;
+}
+
+}  // namespace
+
+TEST(Packed, RoundTripsAnyPointsAtAnyRoom) {
+  for (int shape = 0; shape < 4; ++shape)
+    for (unsigned axis = 0; axis < 3; ++axis)
+      for (std::size_t cap : {std::size_t{16}, std::size_t{43}, std::size_t{200}, std::size_t{1355}, std::size_t{60000}}) {
+        SCOPED_TRACE(testing::Message() << "shape " << shape << " axis " << axis << " room " << cap);
+        const auto pts = cloud(shape, 3000, 11 + static_cast<std::uint64_t>(shape));
+        const std::size_t n = round_trip(pts, cap, axis);
+        if (cap >= 43) {
+          EXPECT_GE(n, 1u);  // a frame's smallest room (96-byte frames, MAC) holds a point at its longest
+        }
+        if (cap == 60000) {
+          EXPECT_EQ(n, pts.size());
+        }
+      }
+}
+
+TEST(Packed, APointThatDoesNotFitIsTakenBackWhole) {
+  // A far point refused near the end of the room, then small steps that still fit: what was
+  // accepted decodes exactly, so the refused point left no trace in the models or the coder.
+  auto pts = cloud(0, 400, 5);
+  pk::Model m, md;
+  pk::Encoder e;
+  std::uint8_t buf[300];
+  e.start(&m, buf, sizeof buf, 0);
+  std::vector<pk::QPoint> sent;
+  std::size_t refused = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    pk::QPoint far{{kMax, -kMax, kMax}, 1};
+    if (i % 7 == 3 && !e.put(far)) ++refused;
+    else if (i % 7 == 3) sent.push_back(far);
+    if (e.put(pts[i])) sent.push_back(pts[i]);
+  }
+  EXPECT_GT(refused, 0u);
+  const std::size_t len = e.finish();
+  pk::Decoder d;
+  d.start(&md, buf, len, 0);
+  for (const auto& p : sent) {
+    pk::QPoint q{};
+    ASSERT_TRUE(d.next(&q));
+    ASSERT_EQ(std::memcmp(q.q, p.q, sizeof q.q), 0);
+    ASSERT_EQ(q.cls, p.cls);
+  }
+  EXPECT_TRUE(d.done());
+}
+
+TEST(Packed, TruncatedOrExtendedCodesAreRefused) {
+  const auto pts = cloud(0, 500, 9);
+  pk::Model m, md;
+  pk::Encoder e;
+  std::vector<std::uint8_t> buf(4000);
+  e.start(&m, buf.data(), buf.size(), 0);
+  std::size_t n = 0;
+  while (n < pts.size() && e.put(pts[n])) ++n;
+  ASSERT_EQ(n, pts.size());
+  const std::size_t len = e.finish();
+  for (std::size_t cut : {len - 1, len / 2, std::size_t{3}}) {
+    pk::Decoder d;
+    d.start(&md, buf.data(), cut, 0);
+    bool ok = true;
+    for (std::size_t i = 0; i < n && ok; ++i) {
+      pk::QPoint q{};
+      ok = d.next(&q);
+    }
+    EXPECT_FALSE(ok && d.done()) << "cut at " << cut << " of " << len;
+  }
+  pk::Decoder d;  // one byte more than the code: bytes left over
+  d.start(&md, buf.data(), len + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    pk::QPoint q{};
+    ASSERT_TRUE(d.next(&q));
+  }
+  EXPECT_FALSE(d.done());
+}
+
+TEST(Packed, FramesAreFilledToTheByte) {
+  // A point that does not fit goes to the next frame: every frame but the last is full to within
+  // the few bytes of one point.
+  fr::EncoderConfig ec;
+  ec.max_frame_bytes = 1400;
+  fr::Encoder enc;
+  struct Sizes {
+    std::vector<std::size_t> v;
+  } sz;
+  ASSERT_TRUE(enc.init(ec, [](void* c, const std::uint8_t*, std::size_t n) { static_cast<Sizes*>(c)->v.push_back(n); }, &sz));
+  const auto pts = cloud(0, 20000, 3);
+  std::vector<seamstream::Point> cell;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    cell.push_back({static_cast<float>(pts[i].q[0]) * 0.01f, static_cast<float>(pts[i].q[1]) * 0.01f,
+                    static_cast<float>(pts[i].q[2]) * 0.01f, 0, 0});
+    if (cell.size() == 40) {
+      enc.add_cell(cell.data(), cell.size(), seamstream::PointClass::kFlat, 0, 0);
+      cell.clear();
+    }
+  }
+  enc.flush();
+  ASSERT_GT(sz.v.size(), 3u);
+  for (std::size_t i = 0; i + 1 < sz.v.size(); ++i) {
+    EXPECT_LE(sz.v[i], 1400u);
+    EXPECT_GE(sz.v[i], 1400u - 12u) << "frame " << i;
+  }
+  EXPECT_EQ(enc.stats().points, pts.size());
+}
+
+TEST(Packed, TheDefaultScanAt15PercentTakesAtMostTwoBytesAPoint) {
+  // The goal, on the simulator's default scan (500 mm, two sensors, 800-point profiles)
+  // reduced to 15%: <= 2.0 bytes a point at 0.01 mm in 1400-byte UDP frames, headers and CRC
+  // included (measured 1.76). The varint frames of the same points, by hand from their format:
+  // three one- or two-byte offsets a point plus a few bytes a cell, 3.3..4.5 (measured 3.83).
+  struct Ctx {
+    fr::Encoder enc[2];
+    std::uint64_t bytes[2] = {0, 0};
+    std::uint64_t points = 0;
+  } x;
+  for (int c = 0; c < 2; ++c) {
+    fr::EncoderConfig ec;
+    ec.coding = c ? fr::Coding::kPacked : fr::Coding::kVarint;
+    ASSERT_TRUE(x.enc[c].init(ec, nullptr, nullptr));
+  }
+  seamstream::Config cfg;
+  cfg.target_keep = 0.15f;
+  std::string err;
+  auto h = seamstream::Harness::make(
+      cfg, seamstream::Budget{}, &err,
+      [](void* ctx, const seamstream::Point* p, std::size_t n, const seamstream::CellInfo& cell) {
+        auto* c = static_cast<Ctx*>(ctx);
+        c->points += n;
+        for (auto& e : c->enc) e.add_cell(p, n, cell.cls, 0, 0);
+      },
+      &x);
+  ASSERT_TRUE(h) << err;
+  seamstream::ProfileSim sim{seamstream::SimConfig{}};
+  std::vector<seamstream::Point> buf(sim.max_points());
+  seamstream::Scanline l;
+  while (sim.next(buf.data(), &l)) ASSERT_EQ(h->stage().push(l), seamstream::Status::kOk);
+  ASSERT_EQ(h->stage().flush(), seamstream::Status::kOk);
+  for (auto& e : x.enc) e.flush();
+  ASSERT_GT(x.points, 400000u);
+  const double varint = static_cast<double>(x.enc[0].stats().bytes) / static_cast<double>(x.points);
+  const double packed = static_cast<double>(x.enc[1].stats().bytes) / static_cast<double>(x.points);
+  EXPECT_EQ(x.enc[1].stats().points, x.points);
+  EXPECT_GT(varint, 3.3);
+  EXPECT_LT(varint, 4.5);
+  EXPECT_LE(packed, 2.0);
+  RecordProperty("packed_bytes_per_point", std::to_string(packed));
+  std::printf("default scan at 15%%: packed %.3f, varint %.3f bytes a point\n", packed, varint);
+}
