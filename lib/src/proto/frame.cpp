@@ -108,10 +108,25 @@ void Encoder::add_packed(const std::int32_t (*q)[3], std::size_t k, PointClass c
 void Encoder::emit_packed(bool force) noexcept {
   if (npend_ == 0) return;
   const unsigned ta = pend_axis_;
-  for (std::size_t i = 0; i < npend_; ++i) order_[i] = static_cast<std::uint16_t>(i);
-  std::sort(order_, order_ + npend_, [&](std::uint16_t a, std::uint16_t b) {
-    return pend_[a].q[ta] != pend_[b].q[ta] ? pend_[a].q[ta] < pend_[b].q[ta] : a < b;
-  });
+  // Ordered by t, then as they came: one 32-bit key a point, (t - t_min) above the index, when
+  // the waiting points span less than 2^21 quanta of travel (21 m at 0.01 mm); else compared
+  // through the points.
+  std::int64_t t0 = INT64_MAX, t1 = INT64_MIN;
+  for (std::size_t i = 0; i < npend_; ++i) {
+    t0 = pend_[i].q[ta] < t0 ? pend_[i].q[ta] : t0;
+    t1 = pend_[i].q[ta] > t1 ? pend_[i].q[ta] : t1;
+  }
+  static_assert(kPending <= 2048, "the index takes 11 bits of a key");
+  if (t1 - t0 < (std::int64_t{1} << 21)) {
+    for (std::size_t i = 0; i < npend_; ++i) order_[i] = static_cast<std::uint32_t>((pend_[i].q[ta] - t0) << 11) | static_cast<std::uint32_t>(i);
+    std::sort(order_, order_ + npend_);
+    for (std::size_t i = 0; i < npend_; ++i) order_[i] &= 0x7FFu;
+  } else {
+    for (std::size_t i = 0; i < npend_; ++i) order_[i] = static_cast<std::uint32_t>(i);
+    std::sort(order_, order_ + npend_, [&](std::uint32_t a, std::uint32_t b) {
+      return pend_[a].q[ta] != pend_[b].q[ta] ? pend_[a].q[ta] < pend_[b].q[ta] : a < b;
+    });
+  }
   const std::size_t room = packed_room();
   packed::Encoder& e = coder_;
   e.start(&model_, buf_ + kHeaderBytes + 1, room, ta);

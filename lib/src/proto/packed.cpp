@@ -17,12 +17,7 @@ void reset_value(Model::Value& v) noexcept {
 }
 
 inline unsigned bit_length(std::uint64_t v) noexcept {
-  unsigned n = 0;
-  while (v != 0) {
-    ++n;
-    v >>= 1;
-  }
-  return n;
+  return v == 0 ? 0u : 64u - static_cast<unsigned>(__builtin_clzll(v));  // CLZ on every target
 }
 inline std::uint64_t magnitude(std::int64_t v) noexcept {
   return v < 0 ? static_cast<std::uint64_t>(-(v + 1)) + 1u : static_cast<std::uint64_t>(v);
@@ -119,17 +114,17 @@ void Encoder::shift_low() noexcept {
 }
 
 void Encoder::bit(std::uint16_t& p, unsigned b) noexcept {
-  if (nundo_ < kUndo) undo_[nundo_] = Undo{&p, p};
-  ++nundo_;
-  const std::uint32_t bound = (range_ >> kProbBits) * p;
-  if (b == 0) {
-    range_ = bound;
-    p = static_cast<std::uint16_t>(p + (((1u << kProbBits) - p) >> kAdapt));
-  } else {
-    low_ += bound;
-    range_ -= bound;
-    p = static_cast<std::uint16_t>(p - (p >> kAdapt));
+  if (logging_) {
+    if (nundo_ < kUndo) undo_[nundo_] = Undo{&p, p};
+    ++nundo_;
   }
+  // Branch-free: the bit is data, a branch on it would be mispredicted half the time.
+  const std::uint32_t bound = (range_ >> kProbBits) * p;
+  const std::uint32_t one = 0u - (b & 1u);  // all ones for a 1
+  low_ += bound & one;
+  range_ = (bound & ~one) | ((range_ - bound) & one);
+  const unsigned up = p + (((1u << kProbBits) - p) >> kAdapt), down = p - (p >> kAdapt);
+  p = static_cast<std::uint16_t>((up & ~one) | (down & one));
   while (range_ < kTop) {
     range_ <<= 8;
     shift_low();
@@ -164,7 +159,15 @@ void Encoder::value(Model::Value& m, std::uint64_t v) noexcept {
 }
 
 bool Encoder::put(const QPoint& p) noexcept {
-  // Taken back whole if it does not fit: the coder's state, the history and the touched models.
+  if (size_after_finish() + kWorstPoint <= cap_) {  // it fits whatever it costs: nothing to take back
+    logging_ = false;
+    code(p);
+    ++n_;
+    return true;
+  }
+  // Near the end: taken back whole if it does not fit (the coder's state, the history and the
+  // models it touched).
+  logging_ = true;
   const std::uint64_t low = low_;
   const std::size_t cache_size = cache_size_;
   const std::uint32_t range = range_;
@@ -173,7 +176,25 @@ bool Encoder::put(const QPoint& p) noexcept {
   const bool first_byte = first_byte_;
   const History h = h_;
   nundo_ = 0;
+  code(p);
+  if (!overflow_ && nundo_ <= kUndo && size_after_finish() <= cap_) {
+    ++n_;
+    return true;
+  }
+  for (std::size_t i = (nundo_ < kUndo ? nundo_ : kUndo); i-- > 0;) *undo_[i].p = undo_[i].v;
+  low_ = low;
+  cache_size_ = cache_size;
+  range_ = range;
+  cache_ = cache;
+  prev_cls_ = prev_cls;
+  pos_ = pos;
+  first_byte_ = first_byte;
+  overflow_ = false;
+  h_ = h;
+  return false;
+}
 
+void Encoder::code(const QPoint& p) noexcept {
   const std::int64_t q[3] = {p.q[ta_], p.q[a0_], p.q[a1_]};  // travel, then the two across axes
   if (!h_.any) {
     for (int k = 0; k < 3; ++k) {
@@ -220,22 +241,6 @@ bool Encoder::put(const QPoint& p) noexcept {
     h_.p2[k] = h_.p1[k];
     h_.p1[k] = q[k];
   }
-
-  if (!overflow_ && nundo_ <= kUndo && size_after_finish() <= cap_) {
-    ++n_;
-    return true;
-  }
-  for (std::size_t i = (nundo_ < kUndo ? nundo_ : kUndo); i-- > 0;) *undo_[i].p = undo_[i].v;
-  low_ = low;
-  cache_size_ = cache_size;
-  range_ = range;
-  cache_ = cache;
-  prev_cls_ = prev_cls;
-  pos_ = pos;
-  first_byte_ = first_byte;
-  overflow_ = false;
-  h_ = h;
-  return false;
 }
 
 std::size_t Encoder::finish() noexcept {
@@ -281,17 +286,12 @@ void Decoder::normalize() noexcept {
 
 unsigned Decoder::bit(std::uint16_t& p) noexcept {
   const std::uint32_t bound = (range_ >> kProbBits) * p;
-  unsigned b;
-  if (code_ < bound) {
-    range_ = bound;
-    p = static_cast<std::uint16_t>(p + (((1u << kProbBits) - p) >> kAdapt));
-    b = 0;
-  } else {
-    code_ -= bound;
-    range_ -= bound;
-    p = static_cast<std::uint16_t>(p - (p >> kAdapt));
-    b = 1;
-  }
+  const unsigned b = code_ >= bound ? 1u : 0u;
+  const std::uint32_t one = 0u - b;
+  code_ -= bound & one;
+  range_ = (bound & ~one) | ((range_ - bound) & one);
+  const unsigned up = p + (((1u << kProbBits) - p) >> kAdapt), down = p - (p >> kAdapt);
+  p = static_cast<std::uint16_t>((up & ~one) | (down & one));
   normalize();
   return b;
 }

@@ -129,7 +129,7 @@ class Encoder {
   // Packed coding: the points waiting for a frame (ordered by scanline when it is coded).
   static constexpr std::size_t kPending = 2048;
   packed::QPoint pend_[kPending];
-  std::uint16_t order_[kPending];
+  std::uint32_t order_[kPending];
   std::size_t npend_ = 0, want_ = 0;
   unsigned pend_axis_ = 0;
   packed::Model model_;

@@ -61,6 +61,7 @@ class Encoder {
     std::uint16_t* p;
     std::uint16_t v;
   };
+  void code(const QPoint& p) noexcept;
   void bit(std::uint16_t& p, unsigned b) noexcept;
   void direct(std::uint64_t v, unsigned nbits) noexcept;
   void value(Model::Value& m, std::uint64_t v) noexcept;
@@ -78,7 +79,11 @@ class Encoder {
   std::uint8_t cache_ = 0;
   bool first_byte_ = true, overflow_ = false;
   History h_{};
-  static constexpr std::size_t kUndo = 48;  // adaptive bits a point touches: at most 30
+  static constexpr std::size_t kUndo = 48;  // adaptive bits a point touches: at most 29
+  // A point's longest code: 29 adaptive bits of at most 8.1 bits each (probabilities stay within
+  // [15, 4081] / 4096) and 90 direct bits, 41 bytes, with room for the coder's last bytes.
+  static constexpr std::size_t kWorstPoint = 64;
+  bool logging_ = false;
   Undo undo_[kUndo];
   std::size_t nundo_ = 0;
   std::uint8_t prev_cls_ = 0;
