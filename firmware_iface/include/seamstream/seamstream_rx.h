@@ -73,9 +73,10 @@ size_t ss_rx_memory_bytes(void);
 /* Places an instance in mem. mac: NULL for unauthenticated links (the MAC context must outlive rx). */
 ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out);
 
-/* One frame (one UDP datagram or one ISO-TP message). O(len), no allocation; data is read during
- * the call only. Worst stack on Cortex-M7: about 0.9 KB plus the points callback
- * (scripts/stack_usage.py). */
+/* One frame (one UDP datagram or one ISO-TP message), varint or packed cloud (0.4), seam or
+ * heartbeat. O(len), no allocation; data is read during the call only. A packed frame costs about
+ * 0.1 us a point on x86-64 (it is decoded twice: checked whole, then handed on). Worst stack on
+ * Cortex-M7: about 1.2 KB plus the points callback (scripts/stack_usage.py). */
 ss_rx_result ss_rx_frame(ss_rx* rx, const uint8_t* data, size_t len);
 
 void ss_rx_get_stats(const ss_rx* rx, ss_rx_stats* out);
