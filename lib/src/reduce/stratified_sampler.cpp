@@ -18,17 +18,27 @@ constexpr float kCarryLimit = 1.0f;  // rounding debt carried to the next cell, 
 template <float Point::*U, float Point::*V>
 void StratifiedSampler::assign(const Point* in, std::uint32_t n, const Grid& g) noexcept {
   const float iu = 1.0f / g.su, iv = 1.0f / g.sv;
+  // Points come along their scanlines, so runs of them fall in one stratum: its best is kept in
+  // registers while the run lasts (a store and a reload per point would chain the iterations).
+  std::uint32_t cur = 0;
+  Stratum s = strata_[0];
   for (std::uint32_t i = 0; i < n; ++i) {
     const float u = in[i].*U - g.u0, v = in[i].*V - g.v0;
     const std::uint32_t cu = std::min(static_cast<std::uint32_t>(std::max(u * iu, 0.0f)), g.mu - 1);
     const std::uint32_t cv = std::min(static_cast<std::uint32_t>(std::max(v * iv, 0.0f)), g.mv - 1);
-    Stratum& s = strata_[cu * g.mv + cv];
+    const std::uint32_t k = cu * g.mv + cv;
+    if (k != cur) {
+      strata_[cur] = s;
+      cur = k;
+      s = strata_[k];
+    }
     const float du = u - s.cu, dv = v - s.cv;
     const float d = du * du + dv * dv;
     const bool better = d < s.best;
     s.best = better ? d : s.best;
     s.index = better ? i : s.index;
   }
+  strata_[cur] = s;
 }
 
 void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
