@@ -2,7 +2,9 @@
 # Runs the Cortex-M7 image under QEMU (machine mps2-an500, a Cortex-M7 board; semihosting for its
 # output and exit code) and checks its results against the host build of the same work on the same
 # embedded scan: points in, kept, represented, rejected, frames and their bytes, and CRC-32Cs of
-# every reduced point and every frame must be identical.
+# every reduced point and every frame must be identical. QEMU runs with -icount shift=0 (one
+# nanosecond of virtual time an instruction), so the image's SysTick counts instructions: its second
+# line is what a profile costs on the Cortex-M7, in instructions (QEMU counts no cycles).
 #   scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu.elf build/bin/seamstream_m7_reference
 set -euo pipefail
 elf=${1:?seamstream_m7_qemu.elf}
@@ -14,13 +16,15 @@ fi
 out=$(mktemp)
 trap 'rm -f "$out"' EXIT
 # The semihosting console goes to a file chardev (with -nographic it would share QEMU's stdio).
-timeout 300 qemu-system-arm -M mps2-an500 -display none -monitor none -serial none \
+timeout 300 qemu-system-arm -M mps2-an500 -icount shift=0 -display none -monitor none -serial none \
   -chardev file,id=sh,path="$out" -semihosting-config enable=on,target=native,chardev=sh -kernel "$elf"
-m7=$(cat "$out")
+m7=$(grep '^seamstream-m7: ' "$out" || true)
+cost=$(grep '^seamstream-m7-cost: ' "$out" || true)
 host=$("$ref")
 echo "Cortex-M7 (QEMU mps2-an500): $m7"
 echo "host build:                  $host"
-if [ "$m7" != "$host" ]; then
+echo "Cortex-M7 cost (instructions a ${SCAN_POINTS:-400}-point profile): ${cost#seamstream-m7-cost: }"
+if [ -z "$m7" ] || [ "$m7" != "$host" ]; then
   echo "check_m7_qemu: the Cortex-M7 image and the host build disagree" >&2
   exit 1
 fi

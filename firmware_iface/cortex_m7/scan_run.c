@@ -86,7 +86,16 @@ static void drain_seam(ss_seam* sm, ss_instance* s, scan_result* r) {
   }
 }
 
-int scan_run(scan_result* r) {
+static uint64_t since(const scan_cost* c, uint32_t t0) { return c ? (uint64_t)((c->clock() - t0) & c->mask) : 0u; }
+static uint32_t clock_now(const scan_cost* c) { return c ? c->clock() : 0u; }
+static void account(uint64_t d, uint64_t* total, uint64_t* max) {
+  *total += d;
+  if (d > *max) *max = d;
+}
+
+int scan_run(scan_result* r) { return scan_run_timed(r, 0); }
+
+int scan_run_timed(scan_result* r, scan_cost* c) {
   ss_config cfg;
   ss_budget bud;
   ss_instance* s;
@@ -115,11 +124,20 @@ int scan_run(scan_result* r) {
     h.sequence = k;
     h.travel_mm = 0.25 * k;
     h.timestamp_ns = 1000000ull * k;
-    if (ss_seam_push(sm, &h, g_line, SCAN_C_POINTS) != 0) return r->status = 8;
-    drain_seam(sm, s, r);
-    while ((e = ss_push(s, &h, g_line, SCAN_C_POINTS)) == SS_ERR_OUTPUT_FULL) drain(s, r);
-    if (e != SS_OK) return r->status = 3;
-    drain(s, r);
+    {
+      uint32_t t0 = clock_now(c);
+      if (ss_seam_push(sm, &h, g_line, SCAN_C_POINTS) != 0) return r->status = 8;
+      drain_seam(sm, s, r);
+      if (c) account(since(c, t0), &c->seam_total, &c->seam_max);
+      t0 = clock_now(c);
+      while ((e = ss_push(s, &h, g_line, SCAN_C_POINTS)) == SS_ERR_OUTPUT_FULL) drain(s, r);
+      if (e != SS_OK) return r->status = 3;
+      drain(s, r);
+      if (c) {
+        account(since(c, t0), &c->core_total, &c->core_max);
+        ++c->profiles;
+      }
+    }
   }
   (void)ss_seam_flush(sm);
   drain_seam(sm, s, r);

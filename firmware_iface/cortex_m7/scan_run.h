@@ -16,8 +16,19 @@ typedef struct {
   int status;          /* 0, or the step that failed */
 } scan_result;
 
+/* What a profile costs, measured with a clock the image supplies (QEMU: SysTick under -icount). */
+typedef struct {
+  uint32_t (*clock)(void); /* a counter that goes up, modulo mask + 1 */
+  uint32_t mask;
+  uint64_t seam_total, seam_max;   /* ss_seam_push and the vertices it completes, sent */
+  uint64_t core_total, core_max;   /* ss_push and what it emits: points polled, frames coded and polled */
+  uint64_t profiles;
+} scan_cost;
+
 /* Runs the scan; 0 on success. */
 int scan_run(scan_result* r);
+/* The same, timing every profile's two stages into c. */
+int scan_run_timed(scan_result* r, scan_cost* c);
 
 /* r as one line of text (NUL-terminated) in out[0, cap), the same on every platform. */
 void scan_format(const scan_result* r, char* out, unsigned cap);
