@@ -64,7 +64,9 @@ if(NOT SEAMSTREAM_BARE_METAL)
   set_target_properties(seamstream_sim PROPERTIES EXPORT_NAME sim)
   install(TARGETS seamstream_sim EXPORT seamstreamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 
-  add_library(seamstream_host STATIC src/host/metrics.cpp src/host/harness.cpp src/host/sim_wire.cpp src/host/seam_eval.cpp)
-  target_link_libraries(seamstream_host PUBLIC seamstream_core seamstream_sim)
+  add_library(seamstream_host STATIC src/host/metrics.cpp src/host/harness.cpp src/host/sim_wire.cpp src/host/seam_eval.cpp
+              src/host/filters.cpp)
+  find_package(nanoflann REQUIRED)  # libnanoflann-dev (scripts/setup.sh): the whole-cloud filters' k-d tree
+  target_link_libraries(seamstream_host PUBLIC seamstream_core seamstream_sim PRIVATE nanoflann::nanoflann)
   target_compile_options(seamstream_host PRIVATE ${SEAMSTREAM_STRICT_WARNINGS})
 endif()

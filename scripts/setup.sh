@@ -14,6 +14,7 @@ packages=(
   nlohmann-json3-dev     # the CLI's JSON
   libcli11-dev           # the CLI's options
   libpng-dev             # the CLI's pictures
+  libnanoflann-dev       # k-d tree of the whole-cloud filters (host/filters)
   libusb-1.0-0-dev       # USB profilers (drivers/usb_source)
   libumockdev-dev umockdev  # the emulated USB device the USB tests run libusb against
   tshark                 # the Wireshark dissector test

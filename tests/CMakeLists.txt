@@ -11,6 +11,7 @@ add_executable(seamstream_tests
   lib/proto_test.cpp
   lib/frame_test.cpp
   lib/packed_test.cpp
+  lib/filters_test.cpp
   lib/laser_line_test.cpp
   lib/camera_test.cpp
   lib/reduce_test.cpp
@@ -49,6 +50,17 @@ target_link_libraries(seamstream_cli_test PRIVATE seamstream_cloudio seamstream_
 target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
                            SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>" SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(seamstream_cli_test seamstream)
+# PCL as the filters' oracle where it is installed (scripts/bench_peers.sh installs it); without
+# it the test that needs it says so and skips.
+find_package(PCL 1.13 QUIET COMPONENTS common io filters kdtree search)
+if(PCL_FOUND)
+  add_executable(seamstream_pcl_filters peers/pcl_filters.cpp)
+  target_include_directories(seamstream_pcl_filters SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_link_libraries(seamstream_pcl_filters PRIVATE ${PCL_LIBRARIES})
+  target_compile_definitions(seamstream_pcl_filters PRIVATE ${PCL_DEFINITIONS})
+  add_dependencies(seamstream_cli_test seamstream_pcl_filters)
+  target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_PCL_FILTERS="$<TARGET_FILE:seamstream_pcl_filters>")
+endif()
 gtest_discover_tests(seamstream_cli_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 if(SEAMSTREAM_BENCH)

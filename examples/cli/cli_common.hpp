@@ -116,6 +116,7 @@ Command add_bench_line(CLI::App& app);
 Command add_calibrate_plane(CLI::App& app);
 Command add_usb_list(CLI::App& app);
 Command add_seam(CLI::App& app);
+Command add_filter(CLI::App& app);
 
 /// simplify's work, also behind run --source file:CLOUD.
 struct SimplifyOptions {

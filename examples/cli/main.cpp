@@ -21,6 +21,9 @@ usage:
                                          the weld seam of a cloud (a scan, or one simplify reduced):
                                          root, toes, legs, torch direction every S mm a side, as CSV
                                          (docs/seam.md)
+  seamstream filter IN OUT [--pass-through AXIS:MIN:MAX]... [--sor K:MULT] [--voxel LEAF[:nearest]] [--units mm|m] [--stats]
+                                         paper 003's filters on a whole cloud, as PCL's: pass-through,
+                                         statistical outlier removal, voxel grid (docs/filters.md)
   seamstream sim OUT.ply [--truth-seam FILE.csv] [sim options]
                                          write a simulated T-profile scan (label, sensor, profile
                                          properties per point), and its true seam
@@ -113,7 +116,7 @@ int main(int argc, char** argv) {
   std::vector<Command> cmds = {add_simplify(app), add_run(app),   add_record(app), add_receive(app),
                                add_keygen(app),   add_bench_link(app), add_sim(app), add_demo(app),
                                add_table2(app),   add_bench_memory(app), add_laser_line(app),
-                               add_bench_line(app), add_calibrate_plane(app), add_usb_list(app), add_seam(app)};
+                               add_bench_line(app), add_calibrate_plane(app), add_usb_list(app), add_seam(app), add_filter(app)};
   bool known = false;
   for (const Command& c : cmds) known = known || c.app->get_name() == first;
   if (!known) die("unknown command '" + first + "' (see 'seamstream help')");

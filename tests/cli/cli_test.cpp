@@ -1371,3 +1371,57 @@ TEST(CliSeam, RunTransformMovesCloudAndSeamIntoTheRobotFrame) {
   for (std::size_t i = 0; i < sa.size(); ++i)
     if (sa[i].at("joints") != "0") EXPECT_NEAR(num(sb[i], "x"), 100 - num(sa[i], "y"), 2e-4);
 }
+
+// The whole-cloud filters keep what PCL 1.13's keep, on PCL's own scans read by PCL itself
+// (tests/peers/pcl_filters.cpp, built where PCL is installed: scripts/bench_peers.sh installs it).
+TEST(Cli, FilterKeepsWhatPclKeeps) {
+#ifndef SEAMSTREAM_PCL_FILTERS
+  GTEST_SKIP() << "PCL 1.13 is not installed (libpcl-dev; scripts/bench_peers.sh installs it): no oracle to compare with";
+#else
+  const std::string dir = tmpdir().string();
+  struct Case {
+    const char* file;
+    const char* axis;
+    const char *lo, *hi, *k, *mult, *leaf;
+  };
+  for (const Case& c : {Case{"table_scene_mug_stereo_textured.pcd", "z", "0.5", "1.2", "50", "1.0", "0.01"},
+                        Case{"table_scene_mug_stereo_textured.pcd", "x", "-0.2", "0.1", "10", "0.2", "0.0037"},
+                        Case{"bun0.pcd", "y", "0.05", "0.15", "20", "2.0", "0.005"},
+                        Case{"bun0.pcd", "x", "-0.1", "0", "8", "0.5", "0.003"}}) {
+    SCOPED_TRACE(std::string(c.file) + " " + c.axis + ":" + c.lo + ":" + c.hi + " K " + c.k + " x" + c.mult + " leaf " + c.leaf);
+    const std::string pcl = dir + "/pcl.json";
+    ASSERT_EQ(std::system((std::string(SEAMSTREAM_PCL_FILTERS) + " " + data(c.file) + " " + c.axis + " " + c.lo + " " + c.hi + " " +
+                           c.k + " " + c.mult + " " + c.leaf + " >" + pcl).c_str()),
+              0);
+    const std::string want = slurp(pcl);
+    const std::string in = data(c.file), out = dir + "/filtered.ply";
+    const Result p = run("filter " + in + " " + out + " --units m --quiet --stats --pass-through " + c.axis + ":" + c.lo + ":" + c.hi);
+    const Result s = run("filter " + in + " " + out + " --units m --quiet --stats --sor " + c.k + ":" + c.mult);
+    const Result v = run("filter " + in + " " + out + " --units m --quiet --stats --voxel " + c.leaf);
+    const Result n = run("filter " + in + " " + out + " --units m --quiet --stats --voxel " + std::string(c.leaf) + ":nearest");
+    ASSERT_EQ(p.code + s.code + v.code + n.code, 0) << p.err << s.err << v.err << n.err;
+    EXPECT_EQ(field(p.out, "points_out"), field(want, "pass_through")) << want;
+    // PCL passes NaN points through its outlier removal (as distance 0); ours drops them.
+    EXPECT_EQ(field(s.out, "points_out"), field(want, "sor_finite")) << want;
+    EXPECT_EQ(field(v.out, "points_out"), field(want, "voxel")) << want;
+    EXPECT_EQ(field(n.out, "points_out"), field(want, "voxel")) << "the improved grid keeps one point a voxel too";
+    for (const Result* r : {&p, &s, &v, &n}) EXPECT_NE(r->out.find("\"balanced\":true"), std::string::npos) << r->out;
+  }
+#endif
+}
+
+TEST(Cli, FilterRefusesWhatItCannotDo) {
+  const std::string dir = tmpdir().string();
+  Result r = run("filter " + data("bun0.pcd") + " " + dir + "/f.ply --units m --sor 400:1");  // bun0 has 397 points
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("more than K = 400"), std::string::npos) << r.err;
+  r = run("filter " + data("bun0.pcd") + " " + dir + "/f.ply --units m --voxel 0.0000001");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("too small"), std::string::npos) << r.err;
+  r = run("filter " + data("bun0.pcd") + " " + dir + "/f.ply --pass-through w:0:1");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.err.find("AXIS:MIN:MAX"), std::string::npos) << r.err;
+  r = run("filter " + data("table_scene_mug_stereo_textured.pcd") + " " + dir + "/f.ply --units m --voxel 0.01");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.err.find("NaN or infinite"), std::string::npos) << "the dropped NaN points are said: " << r.err;
+}

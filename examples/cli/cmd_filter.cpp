@@ -1,0 +1,136 @@
+// seamstream filter IN OUT [--pass-through AXIS:MIN:MAX]... [--sor K:MULT] [--voxel LEAF[:nearest]]
+//                         [--units mm|m] [--stats]
+// Paper 003's filters on a whole cloud (host/filters.hpp), in the order pass-through, outlier
+// removal, voxel grid: each keeps what PCL 1.13's filter of the same name and parameters keeps
+// (docs/filters.md). Lengths on the command line are in the file's unit (--units).
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "cli_common.hpp"
+#include "seamstream/drivers/cloud_io.hpp"
+#include "seamstream/host/filters.hpp"
+
+namespace cli {
+namespace {
+
+struct FilterOptions {
+  std::string in, out, units = "mm", sor, voxel;
+  std::vector<std::string> pass;
+  bool stats = false, quiet = false;
+};
+
+// "AXIS:MIN:MAX", "K:MULT", "LEAF[:nearest]": parsed, or a message naming the option.
+ss::filters::Limit parse_limit(const std::string& s) {
+  ss::filters::Limit l;
+  const auto a = s.find(':'), b = s.find(':', a == std::string::npos ? a : a + 1);
+  if (a != 1 || b == std::string::npos || (s[0] != 'x' && s[0] != 'y' && s[0] != 'z'))
+    die("--pass-through takes AXIS:MIN:MAX with AXIS x, y or z (got '" + s + "')");
+  l.axis = s[0] == 'x' ? 0u : s[0] == 'y' ? 1u : 2u;
+  try {
+    l.lo = std::stof(s.substr(a + 1, b - a - 1));
+    l.hi = std::stof(s.substr(b + 1));
+  } catch (...) {
+    die("--pass-through: MIN and MAX must be numbers (got '" + s + "')");
+  }
+  if (!(l.lo <= l.hi)) die("--pass-through: MIN must not be above MAX (got '" + s + "')");
+  return l;
+}
+
+int filter(const FilterOptions& o) {
+  std::string err;
+  if (same_file(o.in, o.out)) die("filter: OUT is IN; write elsewhere", 1);
+  std::vector<ss::filters::Limit> limits;
+  for (const auto& p : o.pass) limits.push_back(parse_limit(p));
+  unsigned sor_k = 0;
+  double sor_mult = 0;
+  if (!o.sor.empty()) {
+    const auto c = o.sor.find(':');
+    try {
+      sor_k = static_cast<unsigned>(std::stoul(o.sor.substr(0, c)));
+      sor_mult = c == std::string::npos ? 1.0 : std::stod(o.sor.substr(c + 1));
+    } catch (...) {
+      die("--sor takes K:MULT, e.g. 50:1.0 (got '" + o.sor + "')");
+    }
+    if (sor_k == 0 || sor_k > 1000) die("--sor: K must be 1..1000");
+  }
+  float leaf = 0;
+  bool nearest = false;
+  if (!o.voxel.empty()) {
+    const auto c = o.voxel.find(':');
+    nearest = c != std::string::npos && o.voxel.substr(c + 1) == "nearest";
+    if (c != std::string::npos && !nearest) die("--voxel takes LEAF or LEAF:nearest (got '" + o.voxel + "')");
+    try {
+      leaf = std::stof(o.voxel.substr(0, c));
+    } catch (...) {
+      die("--voxel: LEAF must be a length (got '" + o.voxel + "')");
+    }
+  }
+  auto reader = ss::io::CloudReader::open(o.in, &err);
+  if (!reader) die(err, 1);
+  std::vector<ss::Point> pts, batch(65536);
+  Progress progress(!o.quiet);
+  for (long got; (got = reader->read(batch.data(), nullptr, batch.size(), &err)) != 0;) {
+    if (got < 0) die(err, 1);
+    pts.insert(pts.end(), batch.begin(), batch.begin() + got);
+    progress.update(reader->file_size() ? static_cast<double>(reader->position()) / static_cast<double>(reader->file_size()) : 0.0,
+                    pts.size());
+  }
+  progress.done();
+  const auto t0 = Clock::now();
+  ss::filters::Counts c;
+  nlohmann::json steps = nlohmann::json::array();
+  std::vector<ss::Point> cur = ss::filters::pass_through(pts, limits, &c);  // drops NaN even with no limit
+  steps.push_back({{"filter", "pass-through"}, {"limits", limits.size()}, {"out", cur.size()}});
+  double threshold = 0;
+  if (sor_k != 0) {
+    std::vector<ss::Point> next;
+    ss::filters::Counts sc;
+    if (!ss::filters::statistical_outliers(cur, sor_k, sor_mult, &next, &sc, &threshold, &err)) die("filter: " + err, 1);
+    c.outliers += sc.outliers;
+    cur.swap(next);
+    steps.push_back({{"filter", "statistical-outliers"}, {"k", sor_k}, {"mult", sor_mult}, {"threshold", threshold}, {"out", cur.size()}});
+  }
+  if (leaf > 0) {
+    std::vector<ss::Point> next;
+    ss::filters::Counts vc;
+    if (!ss::filters::voxel_grid(cur, leaf, nearest, &next, &vc, &err)) die("filter: " + err, 1);
+    c.merged += vc.merged;
+    cur.swap(next);
+    steps.push_back({{"filter", nearest ? "voxel-grid-nearest" : "voxel-grid"}, {"leaf", leaf}, {"out", cur.size()}});
+  }
+  c.out = cur.size();
+  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  auto w = ss::io::CloudWriter::create(o.out, {}, &err, false);
+  if (!w || !w->write(cur.data(), nullptr, nullptr, cur.size(), &err) || !w->close(&err)) die(err, 1);
+  if (c.nonfinite > 0 && !o.quiet)
+    std::fprintf(stderr, "seamstream: filter: %zu of %zu points had NaN or infinite coordinates and were dropped\n", c.nonfinite, c.in);
+  if (o.stats) {
+    const nlohmann::json j = {{"points_in", c.in}, {"points_out", c.out}, {"rejected", {{"nonfinite", c.nonfinite}, {"pass_through", c.outside},
+                              {"outliers", c.outliers}}}, {"merged", c.merged}, {"balanced", c.balanced()}, {"steps", steps},
+                              {"seconds", seconds}, {"units", o.units}};
+    std::printf("%s\n", j.dump().c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+
+Command add_filter(CLI::App& app) {
+  auto o = std::make_shared<FilterOptions>();
+  CLI::App* c = app.add_subcommand("filter", "paper 003's filters on a whole cloud: pass-through, outlier removal, voxel grid (as PCL's)");
+  c->add_option("IN", o->in, "the cloud (any format simplify reads)")->required();
+  c->add_option("OUT", o->out, "the filtered cloud (.ply, .pcd, .xyz)")->required();
+  c->add_option("--pass-through", o->pass, "AXIS:MIN:MAX, keep MIN <= AXIS <= MAX (repeatable: every limit applies)");
+  c->add_option("--sor", o->sor, "K:MULT, statistical outlier removal: a point whose mean distance to its K nearest is above "
+                "mean + MULT x standard deviation goes");
+  c->add_option("--voxel", o->voxel, "LEAF[:nearest], one point a voxel of side LEAF: the centroid, or the original point nearest it");
+  c->add_option("--units", o->units, "length unit of the file and of every length given here")
+      ->check(CLI::IsMember({"mm", "m"}))->capture_default_str();
+  c->add_flag("--stats", o->stats, "print the counts as JSON on stdout");
+  c->add_flag("--quiet", o->quiet, "no progress line, no warnings");
+  return {c, [o] { return filter(*o); }};
+}
+
+}  // namespace cli

@@ -1,0 +1,188 @@
+// Whole-cloud filters. See host/filters.hpp and docs/filters.md.
+#include "seamstream/host/filters.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include <nanoflann.hpp>
+
+namespace seamstream::filters {
+
+namespace {
+
+bool finite(const Point& p) { return std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm); }
+float coord(const Point& p, unsigned a) { return a == 0 ? p.x_mm : a == 1 ? p.y_mm : p.z_mm; }
+
+// The finite points as nanoflann's dataset.
+struct Cloud {
+  const std::vector<Point>* pts;
+  std::size_t kdtree_get_point_count() const { return pts->size(); }
+  float kdtree_get_pt(std::size_t i, std::size_t d) const { return coord((*pts)[i], static_cast<unsigned>(d)); }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const {
+    return false;
+  }
+};
+using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Cloud>, Cloud, 3, std::uint32_t>;
+
+}  // namespace
+
+std::vector<Point> pass_through(const std::vector<Point>& in, const std::vector<Limit>& limits, Counts* c) {
+  std::vector<Point> out;
+  out.reserve(in.size());
+  c->in += in.size();
+  for (const Point& p : in) {
+    if (!finite(p)) {
+      ++c->nonfinite;
+      continue;
+    }
+    bool keep = true;
+    for (const Limit& l : limits) {
+      const float v = coord(p, l.axis);
+      keep = keep && !(v < l.lo || v > l.hi);
+    }
+    if (keep) out.push_back(p);
+    else ++c->outside;
+  }
+  c->out += out.size();
+  return out;
+}
+
+bool statistical_outliers(const std::vector<Point>& in, unsigned k, double mult, std::vector<Point>* out, Counts* c,
+                          double* threshold, std::string* err) {
+  std::vector<Point> pts;
+  pts.reserve(in.size());
+  for (const Point& p : in)
+    if (finite(p)) pts.push_back(p);
+  if (k == 0 || pts.size() <= k) {
+    *err = "statistical outlier removal needs more than K = " + std::to_string(k) + " finite points; the cloud has " +
+           std::to_string(pts.size());
+    return false;
+  }
+  c->in += in.size();
+  c->nonfinite += in.size() - pts.size();
+  const Cloud cloud{&pts};
+  const Tree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(15));
+  // Each point's mean distance to its k nearest others: the search returns the point itself
+  // first, at distance 0 (or a duplicate of it, also at 0), as PCL's does. Squared distances in
+  // float, their roots summed in double, the mean stored as float: PCL's arithmetic.
+  std::vector<float> mean_d(pts.size());
+  std::vector<std::uint32_t> idx(k + 1);
+  std::vector<float> d2(k + 1);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const float q[3] = {pts[i].x_mm, pts[i].y_mm, pts[i].z_mm};
+    const std::size_t got = tree.knnSearch(q, k + 1, idx.data(), d2.data());
+    double sum = 0;
+    for (std::size_t j = 1; j < got; ++j) sum += std::sqrt(static_cast<double>(d2[j]));
+    mean_d[i] = static_cast<float>(sum / static_cast<double>(k));
+  }
+  double sum = 0, sq = 0;
+  for (float d : mean_d) {
+    sum += static_cast<double>(d);
+    sq += static_cast<double>(d * d);  // the product in float, as PCL
+  }
+  const double n = static_cast<double>(mean_d.size());
+  const double mean = sum / n, var = (sq - sum * sum / n) / (n - 1.0);
+  *threshold = mean + mult * std::sqrt(var);
+  out->clear();
+  out->reserve(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (static_cast<double>(mean_d[i]) > *threshold) ++c->outliers;
+    else out->push_back(pts[i]);
+  }
+  c->out += out->size();
+  return true;
+}
+
+bool voxel_grid(const std::vector<Point>& in, float leaf, bool nearest, std::vector<Point>* out, Counts* c,
+                std::string* err) {
+  if (!(leaf > 0.0f) || !std::isfinite(leaf)) {
+    *err = "the voxel leaf must be a positive length";
+    return false;
+  }
+  c->in += in.size();
+  std::vector<Point> pts;
+  pts.reserve(in.size());
+  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
+  float hi[3] = {-lo[0], -lo[0], -lo[0]};
+  for (const Point& p : in) {
+    if (!finite(p)) {
+      ++c->nonfinite;
+      continue;
+    }
+    pts.push_back(p);
+    for (unsigned a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], coord(p, a));
+      hi[a] = std::max(hi[a], coord(p, a));
+    }
+  }
+  out->clear();
+  if (pts.empty()) return true;
+  // PCL's arithmetic: the inverse leaf in float, indices floor(x * inverse) in float.
+  const float inv = 1.0f / leaf;
+  std::int64_t span = 1;
+  std::int32_t min_b[3], div[3];
+  for (unsigned a = 0; a < 3; ++a) {
+    const std::int64_t d = static_cast<std::int64_t>((hi[a] - lo[a]) * inv) + 1;
+    span *= d;
+    if (span > static_cast<std::int64_t>(std::numeric_limits<std::int32_t>::max())) {
+      *err = "the voxel leaf is too small for this cloud: more than 2^31 voxels (PCL returns such a cloud unfiltered)";
+      return false;
+    }
+    min_b[a] = static_cast<std::int32_t>(std::floor(lo[a] * inv));
+    div[a] = static_cast<std::int32_t>(std::floor(hi[a] * inv)) - min_b[a] + 1;
+  }
+  struct Keyed {
+    std::uint32_t key, i;
+  };
+  std::vector<Keyed> keys(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    std::int64_t ijk[3];
+    for (unsigned a = 0; a < 3; ++a)
+      ijk[a] = static_cast<std::int64_t>(std::floor(coord(pts[i], a) * inv) - static_cast<float>(min_b[a]));
+    keys[i] = {static_cast<std::uint32_t>(ijk[0] + ijk[1] * div[0] + ijk[2] * div[0] * div[1]), static_cast<std::uint32_t>(i)};
+  }
+  std::sort(keys.begin(), keys.end(), [](const Keyed& a, const Keyed& b) { return a.key != b.key ? a.key < b.key : a.i < b.i; });
+  for (std::size_t s = 0; s < keys.size();) {
+    std::size_t e = s;
+    double m[3] = {0, 0, 0};
+    while (e < keys.size() && keys[e].key == keys[s].key) {
+      const Point& p = pts[keys[e].i];
+      m[0] += static_cast<double>(p.x_mm);
+      m[1] += static_cast<double>(p.y_mm);
+      m[2] += static_cast<double>(p.z_mm);
+      ++e;
+    }
+    const double cnt = static_cast<double>(e - s);
+    for (double& v : m) v /= cnt;
+    if (nearest) {  // the first point nearest the centroid, in input order
+      std::size_t best = keys[s].i;
+      double bd = std::numeric_limits<double>::max();
+      for (std::size_t j = s; j < e; ++j) {
+        const Point& p = pts[keys[j].i];
+        const double dx = static_cast<double>(p.x_mm) - m[0], dy = static_cast<double>(p.y_mm) - m[1],
+                     dz = static_cast<double>(p.z_mm) - m[2];
+        const double d = dx * dx + dy * dy + dz * dz;
+        if (d < bd) {
+          bd = d;
+          best = keys[j].i;
+        }
+      }
+      out->push_back(pts[best]);
+    } else {
+      Point p = pts[keys[s].i];
+      p.x_mm = static_cast<float>(m[0]);
+      p.y_mm = static_cast<float>(m[1]);
+      p.z_mm = static_cast<float>(m[2]);
+      out->push_back(p);
+    }
+    c->merged += e - s - 1;
+    s = e;
+  }
+  c->out += out->size();
+  return true;
+}
+
+}  // namespace seamstream::filters
