@@ -6,6 +6,7 @@
 #   reduce/    the samplers (random, sub-cube gravity/box) and the keep-rate controller
 #   proto/     wire formats: SSPF profiles in, SSRF frames out, ISO-TP, VLP-16
 #   optics/    camera + line-laser profilers: the stripe's sub-pixel row per column, triangulation
+#   filter/    paper 003's filters in the stream: pass-through limits, outliers on the scan grid
 #   seam/      the weld seam: the T-joint in each profile (plate lines, root, toes, legs), the seam along travel
 #   simplifier.cpp: the one place that orchestrates the stages
 #   host/      simulator, metrics, harness: never compiled for bare metal
@@ -38,7 +39,8 @@ add_library(seamstream_core STATIC
   src/optics/laser_line.cpp
   src/optics/camera.cpp
   src/seam/joint.cpp
-  src/seam/tracker.cpp)
+  src/seam/tracker.cpp
+  src/filter/stream_filter.cpp)
 target_include_directories(seamstream_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 # Eigen is header-only and used only inside the .cpp files: consumers of the installed library need nothing.

@@ -12,6 +12,7 @@ add_executable(seamstream_tests
   lib/frame_test.cpp
   lib/packed_test.cpp
   lib/filters_test.cpp
+  lib/stream_filter_test.cpp
   lib/laser_line_test.cpp
   lib/camera_test.cpp
   lib/reduce_test.cpp

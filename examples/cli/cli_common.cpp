@@ -145,6 +145,82 @@ void print_stats_json(std::FILE* o, const ss::Stats& s, const ss::Derived& d, co
   std::fprintf(o, "%s\n", j.dump().c_str());
 }
 
+ss::filters::Limit parse_limit(const std::string& s) {
+  ss::filters::Limit l;
+  const auto a = s.find(':'), b = a == std::string::npos ? a : s.find(':', a + 1);
+  if (a != 1 || b == std::string::npos || (s[0] != 'x' && s[0] != 'y' && s[0] != 'z'))
+    die("--pass-through takes AXIS:MIN:MAX with AXIS x, y or z (got '" + s + "')");
+  l.axis = s[0] == 'x' ? 0u : s[0] == 'y' ? 1u : 2u;
+  try {
+    l.lo = std::stof(s.substr(a + 1, b - a - 1));
+    l.hi = std::stof(s.substr(b + 1));
+  } catch (...) {
+    die("--pass-through: MIN and MAX must be numbers (got '" + s + "')");
+  }
+  if (!(l.lo <= l.hi)) die("--pass-through: MIN must not be above MAX (got '" + s + "')");
+  return l;
+}
+
+void parse_sor(const std::string& s, unsigned* k, double* mult) {
+  const auto c = s.find(':');
+  try {
+    *k = static_cast<unsigned>(std::stoul(s.substr(0, c)));
+    *mult = c == std::string::npos ? 1.0 : std::stod(s.substr(c + 1));
+  } catch (...) {
+    die("--sor takes K:MULT, e.g. 50:1.0 (got '" + s + "')");
+  }
+  if (*k == 0 || !(*mult >= 0) || !std::isfinite(*mult)) die("--sor: K must be at least 1 and MULT a number >= 0 (got '" + s + "')");
+}
+
+void add_stream_filter_options(CLI::App* app, StreamFilterOptions* o) {
+  app->add_option("--pass-through", o->pass, "AXIS:MIN:MAX in the stream, in mm: keep MIN <= AXIS <= MAX (repeatable, up to 6)");
+  app->add_option("--sor", o->sor, "K:MULT in the stream: statistical outlier removal, neighbours from the scan grid "
+                  "(K up to 64; docs/filters.md)");
+}
+
+StreamFilterStage::StreamFilterStage(const StreamFilterOptions& o, std::uint32_t max_scanline) {
+  if (o.pass.empty() && o.sor.empty()) return;
+  ss::filter::StreamFilterConfig cfg;
+  if (o.pass.size() > ss::filter::StreamFilterConfig::kMaxLimits) die("--pass-through: at most 6 limits in the stream");
+  for (const auto& p : o.pass) {
+    const ss::filters::Limit l = parse_limit(p);
+    cfg.limits[cfg.n_limits++] = {static_cast<std::uint8_t>(l.axis), l.lo, l.hi};
+  }
+  if (!o.sor.empty()) {
+    unsigned k;
+    double mult;
+    parse_sor(o.sor, &k, &mult);
+    if (k > 64) die("--sor: K is at most 64 in the stream (seamstream filter takes more, on a whole cloud)");
+    cfg.sor_k = k;
+    cfg.sor_mult = static_cast<float>(mult);
+  }
+  cfg.max_scanline = max_scanline;
+  cfg.max_sensors = 8;
+  const std::size_t need = ss::filter::StreamFilter::required_bytes(cfg);
+  mem_.resize(need + 16);
+  void* m = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(mem_.data()) + 15) / 16 * 16);
+  if (need == 0 || !f_.init(m, need, cfg, [](void* c, const ss::Scanline& l) { (*static_cast<StreamFilterStage*>(c)->next_)(l); }, this))
+    die("the stream filter's options are not usable");
+  active_ = true;
+}
+
+void StreamFilterStage::push(const ss::Scanline& l, const std::function<void(const ss::Scanline&)>& next) {
+  next_ = &next;
+  f_.push(l);
+}
+
+void StreamFilterStage::flush(const std::function<void(const ss::Scanline&)>& next) {
+  next_ = &next;
+  f_.flush();
+}
+
+nlohmann::json StreamFilterStage::stats() const {
+  if (!active_) return nlohmann::json::object();
+  const auto& s = f_.stats();
+  return {{"filters", {{"in", s.in}, {"out", s.out}, {"outside_limits", s.outside}, {"outliers", s.outliers}, {"untested", s.untested},
+                       {"distance_mean", s.mean}, {"distance_stddev", s.stddev}, {"balanced", s.balanced()}}}};
+}
+
 bool same_file(const std::string& a, const std::string& b) {
   struct stat sa {}, sb {};
   return stat(a.c_str(), &sa) == 0 && stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;

@@ -16,6 +16,8 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "seamstream/filter/stream_filter.hpp"
+#include "seamstream/host/filters.hpp"
 #include "seamstream/host/harness.hpp"
 #include "seamstream/host/sim.hpp"
 #include "seamstream/simplifier.hpp"
@@ -53,6 +55,37 @@ struct StageOptions {
   ss::Config config() const;
 };
 void add_stage_options(CLI::App* app, StageOptions* s);
+
+/// "AXIS:MIN:MAX" of --pass-through; dies with the option's form on anything else.
+ss::filters::Limit parse_limit(const std::string& s);
+/// "K:MULT" of --sor (MULT 1 when left out); dies on anything else.
+void parse_sor(const std::string& s, unsigned* k, double* mult);
+
+/// Paper 003's filters in the stream, in front of the stage (simplify, run): --pass-through and
+/// --sor, the scan grid's outlier test (filter/stream_filter.hpp).
+struct StreamFilterOptions {
+  std::vector<std::string> pass;
+  std::string sor;
+};
+void add_stream_filter_options(CLI::App* app, StreamFilterOptions* o);
+
+/// The stream filter the options ask for, its memory with it; inactive when none was asked for.
+/// push() hands each filtered scanline to `next` (after flush(), the one held back).
+class StreamFilterStage {
+ public:
+  StreamFilterStage(const StreamFilterOptions& o, std::uint32_t max_scanline);
+  bool active() const { return active_; }
+  void push(const ss::Scanline& l, const std::function<void(const ss::Scanline&)>& next);
+  void flush(const std::function<void(const ss::Scanline&)>& next);
+  /// {"filters": {...}} for the --stats JSON (an empty object when inactive).
+  nlohmann::json stats() const;
+
+ private:
+  bool active_ = false;
+  std::vector<unsigned char> mem_;
+  ss::filter::StreamFilter f_;
+  const std::function<void(const ss::Scanline&)>* next_ = nullptr;
+};
 
 /// A command: its CLI11 subcommand and what runs when it was given.
 struct Command {
@@ -122,6 +155,7 @@ Command add_filter(CLI::App& app);
 struct SimplifyOptions {
   std::string in, out, units = "mm", picture;
   StageOptions stage;
+  StreamFilterOptions filt;
   double slice_mm = 0;
   bool stats = false, quiet = false;
   /// run --source file: --sink: every finished cell also goes here (in millimetres), and finish()

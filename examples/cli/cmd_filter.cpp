@@ -21,23 +21,6 @@ struct FilterOptions {
   bool stats = false, quiet = false;
 };
 
-// "AXIS:MIN:MAX", "K:MULT", "LEAF[:nearest]": parsed, or a message naming the option.
-ss::filters::Limit parse_limit(const std::string& s) {
-  ss::filters::Limit l;
-  const auto a = s.find(':'), b = s.find(':', a == std::string::npos ? a : a + 1);
-  if (a != 1 || b == std::string::npos || (s[0] != 'x' && s[0] != 'y' && s[0] != 'z'))
-    die("--pass-through takes AXIS:MIN:MAX with AXIS x, y or z (got '" + s + "')");
-  l.axis = s[0] == 'x' ? 0u : s[0] == 'y' ? 1u : 2u;
-  try {
-    l.lo = std::stof(s.substr(a + 1, b - a - 1));
-    l.hi = std::stof(s.substr(b + 1));
-  } catch (...) {
-    die("--pass-through: MIN and MAX must be numbers (got '" + s + "')");
-  }
-  if (!(l.lo <= l.hi)) die("--pass-through: MIN must not be above MAX (got '" + s + "')");
-  return l;
-}
-
 int filter(const FilterOptions& o) {
   std::string err;
   if (same_file(o.in, o.out)) die("filter: OUT is IN; write elsewhere", 1);
@@ -45,16 +28,7 @@ int filter(const FilterOptions& o) {
   for (const auto& p : o.pass) limits.push_back(parse_limit(p));
   unsigned sor_k = 0;
   double sor_mult = 0;
-  if (!o.sor.empty()) {
-    const auto c = o.sor.find(':');
-    try {
-      sor_k = static_cast<unsigned>(std::stoul(o.sor.substr(0, c)));
-      sor_mult = c == std::string::npos ? 1.0 : std::stod(o.sor.substr(c + 1));
-    } catch (...) {
-      die("--sor takes K:MULT, e.g. 50:1.0 (got '" + o.sor + "')");
-    }
-    if (sor_k == 0 || sor_k > 1000) die("--sor: K must be 1..1000");
-  }
+  if (!o.sor.empty()) parse_sor(o.sor, &sor_k, &sor_mult);
   float leaf = 0;
   bool nearest = false;
   if (!o.voxel.empty()) {

@@ -25,6 +25,7 @@ struct UdpTransport : dr::FrameTransport {
 
 struct Pipeline {
   ss::Simplifier* stage = nullptr;
+  std::unique_ptr<StreamFilterStage> filter;  // --pass-through, --sor: in front of the stage
   pr::frame::Encoder* enc = nullptr;
   dr::FrameSink* sink = nullptr;
   std::unique_ptr<pr::LinkController> ctl;  // with --budget-bps: steers the keep rate
@@ -127,8 +128,9 @@ struct Pipeline {
     }
     if (enc) entered.add(stage->stats().points_in, mono_ns());
     const auto t0 = Clock::now();
-    if (seam) seam->profile(l.points, l.count, l.header.timestamp_ns);
-    (void)stage->push(l);
+    if (seam) seam->profile(l.points, l.count, l.header.timestamp_ns);  // the raw profile
+    if (filter && filter->active()) filter->push(l, [this](const ss::Scanline& f) { (void)stage->push(f); });
+    else (void)stage->push(l);
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     ++profiles;
     last_travel_mm = l.header.travel_mm;
@@ -175,6 +177,7 @@ namespace {
 struct RunOptions {
   ListenOptions listen;
   StageOptions stage;
+  StreamFilterOptions filt;
   std::string out, raw_out, scanner, sink, key, state, frame_coding = "packed";
   bool insecure = false;
   double speed = 1, budget_bps = 0, quantum_mm = 0.01;
@@ -648,6 +651,7 @@ int run_file(const RunOptions& o) {
   so.in = o.listen.source.substr(5);
   so.out = o.out.empty() ? "/dev/null" : o.out;
   so.stage = o.stage;
+  so.filt = o.filt;
   so.stats = o.stats;
   so.quiet = o.quiet;
   if (!o.raw_out.empty()) die("--raw-out goes with udp:// and pcap: (a file is its own raw cloud)");
@@ -688,6 +692,7 @@ int run(const RunOptions& o) {
   auto harness = ss::Harness::make(cfg, ss::Budget{}, &err, &Pipeline::on_emit, &pl);
   if (!harness) die(err);
   pl.stage = &harness->stage();
+  pl.filter = std::make_unique<StreamFilterStage>(o.filt, std::max<std::uint32_t>(ss::Budget{}.max_scanline, o.ring_points));
   if (!o.out.empty()) {
     pl.writer = ss::io::CloudWriter::create(o.out, {{"intensity", {'F', 4}, 0}, {"tag", {'U', 4}, 4}}, &err);
     if (!pl.writer) die(err, 1);
@@ -731,6 +736,7 @@ int run(const RunOptions& o) {
   else die("--source: '" + src + "' is not udp://ADDR:PORT, usb:VID:PID, pcap:FILE, usbcap:FILE, frames:DIR, v4l2:DEVICE or file:CLOUD");
   {
     const auto t0 = Clock::now();
+    if (pl.filter && pl.filter->active()) pl.filter->flush([&](const ss::Scanline& f) { (void)pl.stage->push(f); });
     (void)pl.stage->flush();
     pl.seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     pl.drain();
@@ -753,6 +759,7 @@ int run(const RunOptions& o) {
   if (pl.writer && !pl.writer->close(&err)) die(err, 1);
   if (pl.raw && !pl.raw->close(&err)) die(err, 1);
   if (!pl.stage->stats().balanced()) die("internal error: the counters do not add up", 3);
+  if (pl.filter) extra.update(pl.filter->stats());
   if (o.stats) print_stats_json(stdout, pl.stage->stats(), pl.stage->derived(), cfg, pl.seconds, pl.stage->state_bytes(), extra);
   return 0;
 }
@@ -765,6 +772,7 @@ Command add_run(CLI::App& app) {
                      "udp://ADDR:PORT, usb:VID:PID[,serial=S] (a USB profiler), pcap:FILE, usbcap:FILE (a USB dump), frames:DIR[?calib=FILE] (camera frames), "
                      "v4l2:/dev/videoN?calib=FILE[&format=GREY] (a camera) or file:CLOUD");
   add_stage_options(c, &o->stage);
+  add_stream_filter_options(c, &o->filt);
   c->add_option("--out", o->out, "the reduced cloud (.ply or .pcd)");
   c->add_option("--raw-out", o->raw_out, "every decoded point as it reached the core (.ply or .pcd; udp:// and pcap:)");
   c->add_flag("--stats", o->stats, "the counters (the driver's too) as JSON on stdout");

@@ -163,22 +163,28 @@ struct Input {
 
 struct Pipeline {
   std::unique_ptr<ss::Harness> harness;
+  std::unique_ptr<StreamFilterStage> filter;  // --pass-through, --sor: in front of the stage
   double seconds = 0;
   Output* out = nullptr;
 
+  void stage_push(const ss::Scanline& l) {
+    (void)harness->stage().push(l);
+    out->drain();
+    if (out->failed) die(out->err, 1);
+  }
   void push(const ss::Point* p, std::size_t n, std::uint32_t seq) {
     ss::Scanline l;
     l.header.sequence = seq;
     l.points = p;
     l.count = n;
     const auto t0 = Clock::now();
-    (void)harness->stage().push(l);
+    if (filter && filter->active()) filter->push(l, [this](const ss::Scanline& f) { stage_push(f); });
+    else stage_push(l);
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
-    out->drain();
-    if (out->failed) die(out->err, 1);
   }
   void flush() {
     const auto t0 = Clock::now();
+    if (filter && filter->active()) filter->flush([this](const ss::Scanline& f) { stage_push(f); });
     (void)harness->stage().flush();
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     out->drain();
@@ -191,6 +197,7 @@ Pipeline make_pipeline(const ss::Config& cfg, const ss::Budget& bud, Output* out
   p.harness = ss::Harness::make(cfg, bud, &err, &Output::on_emit, out);
   if (!p.harness) die(err);
   p.out = out;
+  p.filter = std::make_unique<StreamFilterStage>(out->opts->filt, bud.max_scanline);
   return p;
 }
 
@@ -307,6 +314,7 @@ void print_stats(const Pipeline& pl, const ss::Config& cfg, const ss::io::CloudI
   const ss::Simplifier& st = pl.harness->stage();
   nlohmann::json j = stats_json(st.stats(), st.derived(), cfg, pl.seconds, st.state_bytes());
   if (extra.is_object()) j.update(extra);
+  if (pl.filter) j.update(pl.filter->stats());
   j["input_format"] = ss::io::format_name(info.format);
   j["travel_axis"] = axis_name(ch.axis);
   j["travel_axis_source"] = ch.source;
@@ -327,6 +335,7 @@ Command add_simplify(CLI::App& app) {
   c->add_option("IN", o->in, "input cloud")->required();
   c->add_option("OUT", o->out, "output cloud (.ply, or .pcd)")->required();
   add_stage_options(c, &o->stage);
+  add_stream_filter_options(c, &o->filt);
   c->add_option("--slice-mm", o->slice_mm, "slice thickness when the file has no scanlines; 0: about sqrt(N) slices")
       ->check(zero_or_within(1e-3, 1e6));
   c->add_option("--units", o->units, "length unit of the file (the core works in mm; OUT is written back in it)")

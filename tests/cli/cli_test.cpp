@@ -1425,3 +1425,37 @@ TEST(Cli, FilterRefusesWhatItCannotDo) {
   EXPECT_EQ(r.code, 0);
   EXPECT_NE(r.err.find("NaN or infinite"), std::string::npos) << "the dropped NaN points are said: " << r.err;
 }
+
+// The stream's filters in front of the simplifier: the counters add up to the file's points, the
+// pass-through count is the file's own (counted here), and spurious returns go as outliers.
+TEST(Cli, StreamFiltersCountWhatTheyTake) {
+  const std::string dir = tmpdir().string(), scan = dir + "/spurious.ply";
+  ASSERT_EQ(run("sim " + scan + " --length-mm 60 --outlier 0.01 --seed 5").code, 0);
+  std::string err;
+  auto rd = seamstream::io::CloudReader::open(scan, &err);
+  ASSERT_TRUE(rd) << err;
+  std::vector<seamstream::Point> buf(65536);
+  double total = 0, outside = 0;
+  for (long n; (n = rd->read(buf.data(), nullptr, buf.size(), &err)) > 0;)
+    for (long i = 0; i < n; ++i) {
+      ++total;
+      const float z = buf[static_cast<std::size_t>(i)].z_mm;
+      outside += z < -5.0f || z > 60.0f;  // NaN is not outside: it goes on and is counted there
+    }
+  for (const char* cmd : {"simplify", "run"}) {
+    SCOPED_TRACE(cmd);
+    const std::string args = std::string(cmd) == "run" ? "run --source file:" + scan + " --out " + dir + "/k.ply"
+                                                       : "simplify " + scan + " " + dir + "/k.ply";
+    const Result r = run(args + " --target-keep 0.15 --sor 10:1 --pass-through z:-5:60 --stats");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const double in = field_in(r.out, "filters", "in"), out = field_in(r.out, "filters", "out");
+    EXPECT_EQ(in, total);
+    EXPECT_EQ(field_in(r.out, "filters", "outside_limits"), outside);
+    EXPECT_GT(outside, 0);
+    EXPECT_EQ(out, field(r.out, "points_in")) << "what the filters pass is what the stage takes in";
+    EXPECT_EQ(in, out + field_in(r.out, "filters", "outside_limits") + field_in(r.out, "filters", "outliers"));
+    EXPECT_GT(field_in(r.out, "filters", "outliers"), 0.005 * total) << "1% of the returns are spurious";
+    EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos);
+  }
+  EXPECT_NE(run("simplify " + scan + " " + dir + "/k.ply --sor 65:1").err.find("at most 64"), std::string::npos);
+}
