@@ -55,24 +55,29 @@ int filter(const FilterOptions& o) {
   const auto t0 = Clock::now();
   ss::filters::Counts c;
   nlohmann::json steps = nlohmann::json::array();
+  auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+  auto ts = Clock::now();
   std::vector<ss::Point> cur = ss::filters::pass_through(pts, limits, &c);  // drops NaN even with no limit
-  steps.push_back({{"filter", "pass-through"}, {"limits", limits.size()}, {"out", cur.size()}});
+  steps.push_back({{"filter", "pass-through"}, {"limits", limits.size()}, {"out", cur.size()}, {"seconds", since(ts)}});
   double threshold = 0;
   if (sor_k != 0) {
+    ts = Clock::now();
     std::vector<ss::Point> next;
     ss::filters::Counts sc;
     if (!ss::filters::statistical_outliers(cur, sor_k, sor_mult, &next, &sc, &threshold, &err)) die("filter: " + err, 1);
     c.outliers += sc.outliers;
     cur.swap(next);
-    steps.push_back({{"filter", "statistical-outliers"}, {"k", sor_k}, {"mult", sor_mult}, {"threshold", threshold}, {"out", cur.size()}});
+    steps.push_back({{"filter", "statistical-outliers"}, {"k", sor_k}, {"mult", sor_mult}, {"threshold", threshold}, {"out", cur.size()},
+                     {"seconds", since(ts)}});
   }
   if (leaf > 0) {
+    ts = Clock::now();
     std::vector<ss::Point> next;
     ss::filters::Counts vc;
     if (!ss::filters::voxel_grid(cur, leaf, nearest, &next, &vc, &err)) die("filter: " + err, 1);
     c.merged += vc.merged;
     cur.swap(next);
-    steps.push_back({{"filter", nearest ? "voxel-grid-nearest" : "voxel-grid"}, {"leaf", leaf}, {"out", cur.size()}});
+    steps.push_back({{"filter", nearest ? "voxel-grid-nearest" : "voxel-grid"}, {"leaf", leaf}, {"out", cur.size()}, {"seconds", since(ts)}});
   }
   c.out = cur.size();
   const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();

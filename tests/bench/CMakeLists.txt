@@ -1,5 +1,5 @@
 find_package(benchmark REQUIRED)
-add_executable(seamstream_bench bench_pipeline.cpp bench_laser_line.cpp bench_frames.cpp bench_seam.cpp bench_link.cpp)
+add_executable(seamstream_bench bench_pipeline.cpp bench_laser_line.cpp bench_frames.cpp bench_seam.cpp bench_link.cpp bench_filters.cpp)
 target_link_libraries(seamstream_bench PRIVATE seamstream_host seamstream_cloudio benchmark::benchmark)
 target_compile_options(seamstream_bench PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <initializer_list>
 
 #include "seamstream/core/arena.hpp"
 
@@ -149,24 +150,28 @@ float StreamFilter::mean_distance(const Line* lines[3], const Point& p, std::uin
   const std::uint32_t w = k / 2 + 2;
   float best[kMaxK];
   unsigned found = 0;
-  for (int li = 0; li < 3; ++li) {
+  auto consider = [&](const Point& o) {
+    if (!is_finite(o)) return;
+    const float dx = p.x_mm - o.x_mm, dy = p.y_mm - o.y_mm, dz = p.z_mm - o.z_mm;
+    const float d2 = dx * dx + dy * dy + dz * dz;
+    if (found == k && !(d2 < best[k - 1])) return;
+    unsigned at = found < k ? found++ : k - 1;  // insertion into the sorted k best
+    while (at > 0 && best[at - 1] > d2) {
+      best[at] = best[at - 1];
+      --at;
+    }
+    best[at] = d2;
+  };
+  // Outward from the point's place, its own line first: the candidates come nearly in the order
+  // of their distance, so most insertions go at the end or not at all.
+  for (int li : {1, 0, 2}) {
     const Line* L = lines[li];
     if (L == nullptr || L->n == 0) continue;
     const std::uint32_t j = L->n == n ? i : static_cast<std::uint32_t>(static_cast<std::uint64_t>(i) * L->n / n);
-    const std::uint32_t a = j > w ? j - w : 0, b = j + w + 1 < L->n ? j + w + 1 : L->n;
-    for (std::uint32_t q = a; q < b; ++q) {
-      if (li == 1 && q == i) continue;  // the point itself
-      const Point& o = L->pts[q];
-      if (!is_finite(o)) continue;
-      const float dx = p.x_mm - o.x_mm, dy = p.y_mm - o.y_mm, dz = p.z_mm - o.z_mm;
-      const float d2 = dx * dx + dy * dy + dz * dz;
-      if (found == k && !(d2 < best[k - 1])) continue;
-      unsigned at = found < k ? found++ : k - 1;  // insertion into the sorted k best
-      while (at > 0 && best[at - 1] > d2) {
-        best[at] = best[at - 1];
-        --at;
-      }
-      best[at] = d2;
+    if (li != 1) consider(L->pts[j < L->n ? j : L->n - 1]);
+    for (std::uint32_t d = 1; d <= w; ++d) {
+      if (j >= d) consider(L->pts[j - d]);
+      if (j + d < L->n) consider(L->pts[j + d]);
     }
   }
   *full = found == k;
