@@ -133,7 +133,8 @@ void Encoder::emit_packed(bool force) noexcept {
   std::size_t n = 0, runs = 0;
   std::int64_t tmin = INT64_MAX, tmax = INT64_MIN;
   std::uint8_t prev = 0;
-  while (n < npend_ && n < 65535) {
+  static_assert(kPending <= 65535, "a frame's point count is 16 bits");
+  while (n < npend_) {
     packed::QPoint& p = pend_[order_[n]];
     if (!e.put(p)) break;
     if (n == 0 || p.cls != prev) ++runs;
