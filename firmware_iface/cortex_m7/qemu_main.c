@@ -48,7 +48,7 @@ static char* put_s(char* o, const char* s) {
 
 int main(void) {
   scan_result r;
-  scan_cost c = {systick_up, 0xFFFFFFu, 0, 0, 0, 0, 0};
+  scan_cost c = {systick_up, 0xFFFFFFu, 0, 0, 0, 0, 0, 0, 0};
   SYST_RVR = 0xFFFFFFu;
   SYST_CVR = 0u;
   SYST_CSR = 5u; /* enabled, processor clock, no interrupt */
@@ -76,6 +76,10 @@ int main(void) {
     o = put_u64(o, c.core_total * 2000000u / k / p);
     o = put_s(o, " core_instructions_max=");
     o = put_u64(o, c.core_max * 2000000u / k);
+    o = put_s(o, " filter_instructions_mean=");
+    o = put_u64(o, c.filter_total * 2000000u / k / p);
+    o = put_s(o, " filter_instructions_max=");
+    o = put_u64(o, c.filter_max * 2000000u / k);
     o = put_s(o, "\n");
     *o = 0;
     (void)semihost(SYS_WRITE0, g_text);

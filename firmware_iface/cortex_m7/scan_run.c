@@ -3,6 +3,7 @@
 
 #include "../../examples/c_api/scan_c.h"
 #include "seamstream/seamstream.h"
+#include "seamstream/seamstream_filter.h"
 #include "seamstream/seamstream_seam.h"
 
 #define SS_ARENA_BYTES (704u * 1024u)
@@ -15,6 +16,8 @@ static uint8_t g_frame[1100];
 #define SEAM_ARENA_BYTES (24u * 1024u)
 static unsigned char g_seam_arena[SEAM_ARENA_BYTES] __attribute__((aligned(16)));
 static ss_seam_vertex g_vertex[8];
+#define FILTER_ARENA_BYTES (40u * 1024u)
+static unsigned char g_filter_arena[FILTER_ARENA_BYTES] __attribute__((aligned(16)));
 
 /* Bitwise CRC-32C (reflected 0x82F63B78), kept apart from the library's own table-driven one. */
 static uint32_t crc_add(uint32_t crc, const uint8_t* d, unsigned n) {
@@ -95,6 +98,20 @@ static void account(uint64_t d, uint64_t* total, uint64_t* max) {
 
 int scan_run(scan_result* r) { return scan_run_timed(r, 0); }
 
+static void on_filtered(void* ctx, const ss_scanline_header* h, const ss_point* p, size_t n) {
+  scan_result* r = (scan_result*)ctx;
+  size_t i;
+  uint8_t rec[12];
+  (void)h;
+  for (i = 0; i < n; ++i) {
+    put_u32(rec, float_bits(p[i].x_mm));
+    put_u32(rec + 4, float_bits(p[i].y_mm));
+    put_u32(rec + 8, float_bits(p[i].z_mm));
+    r->crc_filter = crc_add(r->crc_filter, rec, 12);
+  }
+  r->filtered += n;
+}
+
 int scan_run_timed(scan_result* r, scan_cost* c) {
   ss_config cfg;
   ss_budget bud;
@@ -105,6 +122,9 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
   ss_status e;
   ss_seam_config sc;
   ss_seam* sm;
+  ss_filter_config fc;
+  ss_filter* flt;
+  ss_filter_stats fst;
   *r = (scan_result){0};
   ss_seam_default_config(&sc);
   sc.max_points = SCAN_C_POINTS;
@@ -112,6 +132,12 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
   sc.queue = 8;
   if (ss_seam_required_bytes(&sc) > sizeof g_seam_arena) return r->status = 6;
   if (ss_seam_init(g_seam_arena, sizeof g_seam_arena, &sc, &sm) != 0) return r->status = 7;
+  ss_filter_default_config(&fc);
+  fc.sor_k = 8;
+  fc.sor_mult = 1.0f;
+  fc.max_scanline = SCAN_C_POINTS;
+  if (ss_filter_required_bytes(&fc) > sizeof g_filter_arena) return r->status = 10;
+  if (ss_filter_init(g_filter_arena, sizeof g_filter_arena, &fc, on_filtered, r, &flt) != SS_OK) return r->status = 11;
   ss_default_config(&cfg);
   ss_default_budget(&bud);
   cfg.frames = 1;
@@ -137,10 +163,17 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
         account(since(c, t0), &c->core_total, &c->core_max);
         ++c->profiles;
       }
+      t0 = clock_now(c);
+      if (ss_filter_push(flt, &h, g_line, SCAN_C_POINTS) != SS_OK) return r->status = 12;
+      if (c) account(since(c, t0), &c->filter_total, &c->filter_max);
     }
   }
   (void)ss_seam_flush(sm);
   drain_seam(sm, s, r);
+  (void)ss_filter_flush(flt);
+  ss_filter_get_stats(flt, &fst);
+  r->outliers = fst.outliers;
+  if (fst.in != fst.out + fst.outside + fst.outliers || fst.out != r->filtered) return r->status = 13;
   while ((e = ss_flush(s)) == SS_ERR_OUTPUT_FULL) drain(s, r);
   if (e != SS_OK) return r->status = 4;
   drain(s, r);
@@ -199,6 +232,12 @@ void scan_format(const scan_result* r, char* o, unsigned cap) {
   a = put_dec(o, a, cap, r->seam_vertices);
   a = put_str(o, a, cap, " crc_seam=");
   a = put_hex(o, a, cap, r->crc_seam);
+  a = put_str(o, a, cap, " filtered=");
+  a = put_dec(o, a, cap, r->filtered);
+  a = put_str(o, a, cap, " outliers=");
+  a = put_dec(o, a, cap, r->outliers);
+  a = put_str(o, a, cap, " crc_filter=");
+  a = put_hex(o, a, cap, r->crc_filter);
   a = put_str(o, a, cap, " balanced=");
   a = put_dec(o, a, cap, r->balanced);
   a = put_str(o, a, cap, " status=");

@@ -13,6 +13,8 @@ typedef struct {
   uint32_t balanced;   /* 1: in = kept + represented + rejected, and every kept point was polled */
   uint64_t seam_vertices;  /* the seam stage (seamstream_seam.h) on the same profiles */
   uint32_t crc_seam;   /* CRC-32C over every vertex: side, events, travel, root, legs (IEEE bits) */
+  uint64_t filtered, outliers; /* the stream filters (seamstream_filter.h) on the same profiles: points out, outliers */
+  uint32_t crc_filter; /* CRC-32C over every point the filters let through: x, y, z (IEEE bits) */
   int status;          /* 0, or the step that failed */
 } scan_result;
 
@@ -22,6 +24,7 @@ typedef struct {
   uint32_t mask;
   uint64_t seam_total, seam_max;   /* ss_seam_push and the vertices it completes, sent */
   uint64_t core_total, core_max;   /* ss_push and what it emits: points polled, frames coded and polled */
+  uint64_t filter_total, filter_max; /* ss_filter_push: the outlier test (K 8) on the scan grid */
   uint64_t profiles;
 } scan_cost;
 

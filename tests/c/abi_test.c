@@ -6,6 +6,7 @@
 #include "../../examples/c_api/scan_c.h"
 #include "seamstream/seamstream.h"
 #include "seamstream/seamstream_rx.h"
+#include "seamstream/seamstream_filter.h"
 #include "seamstream/seamstream_seam.h"
 
 static int failures;
@@ -37,6 +38,65 @@ static void on_rx_points(void* ctx, const ss_rx_point* p, size_t n, uint32_t seq
   (void)seq;
   g_rx_points += n;
   for (i = 0; i < n; ++i) g_rx_steep += p[i].steep;
+}
+
+/* The stream filters (0.4): a spike on every profile is an outlier, a limit cuts the web's top;
+ * what comes out is what the counters say. */
+static size_t g_filtered, g_filtered_lines;
+static float g_filtered_zmax;
+static void on_filtered(void* ctx, const ss_scanline_header* h, const ss_point* p, size_t n) {
+  size_t i;
+  (void)ctx;
+  (void)h;
+  g_filtered += n;
+  ++g_filtered_lines;
+  for (i = 0; i < n; ++i)
+    if (p[i].z_mm > g_filtered_zmax) g_filtered_zmax = p[i].z_mm;
+}
+static unsigned char filter_mem[1 << 16] __attribute__((aligned(16)));
+static void filter_abi(void) {
+  ss_filter_config c;
+  ss_filter* f;
+  ss_filter_stats st;
+  ss_scanline_header h;
+  ss_point line[SCAN_C_POINTS];
+  unsigned k, i, above = 0;
+  ss_filter_default_config(&c);
+  c.max_scanline = SCAN_C_POINTS;
+  c.sor_k = 8;
+  c.sor_mult = 1.0f;
+  c.limits[0].axis = 2;
+  c.limits[0].lo = -1.0f;
+  c.limits[0].hi = 30.0f;
+  c.n_limits = 1;
+  CHECK(ss_filter_required_bytes(&c) > 0 && ss_filter_required_bytes(&c) <= sizeof filter_mem);
+  CHECK(ss_filter_init(filter_mem + 8, sizeof filter_mem - 8, &c, on_filtered, NULL, &f) == SS_ERR_MISALIGNED);
+  CHECK(ss_filter_init(filter_mem, 64, &c, on_filtered, NULL, &f) == SS_ERR_TOO_SMALL);
+  c.sor_k = 65;
+  CHECK(ss_filter_required_bytes(&c) == 0);
+  CHECK(ss_filter_init(filter_mem, sizeof filter_mem, &c, on_filtered, NULL, &f) == SS_ERR_ARGUMENT);
+  c.sor_k = 8;
+  CHECK(ss_filter_init(filter_mem, sizeof filter_mem, &c, on_filtered, NULL, &f) == SS_OK);
+  CHECK(ss_filter_push(NULL, &h, line, 1) == SS_ERR_STATE);
+  memset(&h, 0, sizeof h);
+  for (k = 0; k < 100; ++k) {
+    scan_c_profile(k, line);
+    line[100].z_mm += 3.0f; /* a spike 3 mm above the flange */
+    for (i = 0; i < SCAN_C_POINTS; ++i) above += line[i].z_mm > 30.0f;
+    h.sequence = k;
+    CHECK(ss_filter_push(f, &h, line, SCAN_C_POINTS) == SS_OK);
+  }
+  CHECK(ss_filter_flush(f) == SS_OK);
+  ss_filter_get_stats(f, &st);
+  CHECK(st.in == 100u * SCAN_C_POINTS);
+  CHECK(st.in == st.out + st.outside + st.outliers);
+  CHECK(st.out == g_filtered && g_filtered_lines == 100);
+  CHECK(st.outside == above && above > 0); /* counted here, point by point */
+  CHECK(st.outliers >= 100);               /* every spike */
+  CHECK(st.outliers < 200);                /* and hardly anything else */
+  CHECK(g_filtered_zmax <= 30.0f);
+  printf("filter: %llu in, %llu outside the limit, %llu outliers\n", (unsigned long long)st.in, (unsigned long long)st.outside,
+         (unsigned long long)st.outliers);
 }
 
 /* The same scan in varint and in packed frames (0.4): the robot's decoder gets every kept point
@@ -296,6 +356,7 @@ int main(void) {
     CHECK(st.frames_queued == 7); /* one was polled above */
   }
   seam_abi();
+  filter_abi();
   {
     const uint64_t varint = coded_scan(0), packed = coded_scan(1);
     CHECK(packed > 0 && (double)packed < 0.7 * (double)varint);
