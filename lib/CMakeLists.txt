@@ -54,7 +54,7 @@ add_library(seamstream::core ALIAS seamstream_core)
 set_target_properties(seamstream_core PROPERTIES EXPORT_NAME core)
 install(TARGETS seamstream_core EXPORT seamstreamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/seamstream DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
-        PATTERN "metrics.hpp" EXCLUDE PATTERN "harness.hpp" EXCLUDE)
+        PATTERN "metrics.hpp" EXCLUDE PATTERN "harness.hpp" EXCLUDE PATTERN "filters.hpp" EXCLUDE)
 
 if(NOT SEAMSTREAM_BARE_METAL)
   # host/: the simulator (streaming and allocation-free itself, installed as seamstream::sim) and the
@@ -66,9 +66,15 @@ if(NOT SEAMSTREAM_BARE_METAL)
   set_target_properties(seamstream_sim PROPERTIES EXPORT_NAME sim)
   install(TARGETS seamstream_sim EXPORT seamstreamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 
-  add_library(seamstream_host STATIC src/host/metrics.cpp src/host/harness.cpp src/host/sim_wire.cpp src/host/seam_eval.cpp
-              src/host/filters.cpp)
-  find_package(nanoflann REQUIRED)  # libnanoflann-dev (scripts/setup.sh): the whole-cloud filters' k-d tree
-  target_link_libraries(seamstream_host PUBLIC seamstream_core seamstream_sim PRIVATE nanoflann::nanoflann)
+  add_library(seamstream_host STATIC src/host/metrics.cpp src/host/harness.cpp src/host/sim_wire.cpp src/host/seam_eval.cpp)
+  target_link_libraries(seamstream_host PUBLIC seamstream_core seamstream_sim)
   target_compile_options(seamstream_host PRIVATE ${SEAMSTREAM_STRICT_WARNINGS})
+  if(SEAMSTREAM_HOST)
+    # The whole-cloud filters (host/filters.hpp): the CLI's and the tests', not the cross-built
+    # tests' (a cross sysroot has no nanoflann).
+    find_package(nanoflann REQUIRED)  # libnanoflann-dev (scripts/setup.sh): their k-d tree
+    add_library(seamstream_filters STATIC src/host/filters.cpp)
+    target_link_libraries(seamstream_filters PUBLIC seamstream_core PRIVATE nanoflann::nanoflann)
+    target_compile_options(seamstream_filters PRIVATE ${SEAMSTREAM_STRICT_WARNINGS})
+  endif()
 endif()

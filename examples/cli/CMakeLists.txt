@@ -5,6 +5,6 @@ add_executable(seamstream main.cpp cli_common.cpp cmd_simplify.cpp cmd_sim.cpp c
 find_package(PNG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 2 REQUIRED)
-target_link_libraries(seamstream PRIVATE seamstream_host seamstream_cloudio seamstream_net seamstream_usb seamstream_auth Threads::Threads
+target_link_libraries(seamstream PRIVATE seamstream_host seamstream_filters seamstream_cloudio seamstream_net seamstream_usb seamstream_auth Threads::Threads
                       PNG::PNG nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(seamstream PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
