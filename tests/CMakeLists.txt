@@ -54,7 +54,12 @@ add_dependencies(seamstream_cli_test seamstream)
 # PCL as the filters' oracle where it is installed (scripts/bench_peers.sh installs it); without
 # it the test that needs it says so and skips.
 find_package(PCL 1.13 QUIET COMPONENTS common io filters kdtree search)
-if(PCL_FOUND)
+if(PCL_FOUND AND SEAMSTREAM_SANITIZE)
+  # Eigen assumes malloc is not aligned enough under ASan and frees with its own header, PCL's
+  # libraries (built without it) allocate with plain malloc: they cannot share a cloud.
+  target_compile_definitions(seamstream_cli_test PRIVATE
+    SEAMSTREAM_PCL_SKIP="PCL's libraries and a sanitizer build disagree on Eigen's allocation; the release build runs the PCL oracle")
+elseif(PCL_FOUND)
   add_executable(seamstream_pcl_filters peers/pcl_filters.cpp)
   target_include_directories(seamstream_pcl_filters SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
   target_link_libraries(seamstream_pcl_filters PRIVATE ${PCL_LIBRARIES})

@@ -1375,7 +1375,9 @@ TEST(CliSeam, RunTransformMovesCloudAndSeamIntoTheRobotFrame) {
 // The whole-cloud filters keep what PCL 1.13's keep, on PCL's own scans read by PCL itself
 // (tests/peers/pcl_filters.cpp, built where PCL is installed: scripts/bench_peers.sh installs it).
 TEST(Cli, FilterKeepsWhatPclKeeps) {
-#ifndef SEAMSTREAM_PCL_FILTERS
+#if defined(SEAMSTREAM_PCL_SKIP)
+  GTEST_SKIP() << SEAMSTREAM_PCL_SKIP;
+#elif !defined(SEAMSTREAM_PCL_FILTERS)
   GTEST_SKIP() << "PCL 1.13 is not installed (libpcl-dev; scripts/bench_peers.sh installs it): no oracle to compare with";
 #else
   const std::string dir = tmpdir().string();
