@@ -57,8 +57,7 @@ find_package(PCL 1.13 QUIET COMPONENTS common io filters kdtree search)
 if(PCL_FOUND AND SEAMSTREAM_SANITIZE)
   # Eigen assumes malloc is not aligned enough under ASan and frees with its own header, PCL's
   # libraries (built without it) allocate with plain malloc: they cannot share a cloud.
-  target_compile_definitions(seamstream_cli_test PRIVATE
-    SEAMSTREAM_PCL_SKIP="PCL's libraries and a sanitizer build disagree on Eigen's allocation; the release build runs the PCL oracle")
+  target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_PCL_SKIP=1)
 elseif(PCL_FOUND)
   add_executable(seamstream_pcl_filters peers/pcl_filters.cpp)
   target_include_directories(seamstream_pcl_filters SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})

@@ -1376,7 +1376,8 @@ TEST(CliSeam, RunTransformMovesCloudAndSeamIntoTheRobotFrame) {
 // (tests/peers/pcl_filters.cpp, built where PCL is installed: scripts/bench_peers.sh installs it).
 TEST(Cli, FilterKeepsWhatPclKeeps) {
 #if defined(SEAMSTREAM_PCL_SKIP)
-  GTEST_SKIP() << SEAMSTREAM_PCL_SKIP;
+  GTEST_SKIP() << "a sanitizer build: Eigen frees with its own header under ASan, PCL's libraries allocate with plain malloc, so "
+                  "they cannot share a cloud; the release build runs the PCL oracle";
 #elif !defined(SEAMSTREAM_PCL_FILTERS)
   GTEST_SKIP() << "PCL 1.13 is not installed (libpcl-dev; scripts/bench_peers.sh installs it): no oracle to compare with";
 #else
