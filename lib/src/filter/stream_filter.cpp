@@ -58,49 +58,35 @@ bool StreamFilter::inside(const Point& p) const noexcept {
   return true;
 }
 
+// The limits only, and out at once in pieces of max_scanline (counted untested when the outlier
+// test is on but cannot judge this line).
+void StreamFilter::pass_on(const Scanline& l, bool untested) noexcept {
+  std::uint32_t k = 0;
+  auto hand_on = [&] {
+    if (k == 0) return;
+    st_.out += k;
+    if (untested) st_.untested += k;
+    if (fn_) fn_(ctx_, Scanline{l.header, out_, k});
+    k = 0;
+  };
+  for (std::size_t i = 0; i < l.count; ++i) {
+    if (!inside(l.points[i])) {
+      ++st_.outside;
+      continue;
+    }
+    out_[k++] = l.points[i];
+    if (k == cfg_.max_scanline) hand_on();
+  }
+  hand_on();
+}
+
 void StreamFilter::push(const Scanline& l) noexcept {
   st_.in += l.count;
-  if (cfg_.sor_k == 0) {  // pass-through only: out at once, in pieces of max_scanline
-    std::uint32_t k = 0;
-    for (std::size_t i = 0; i < l.count; ++i) {
-      if (!inside(l.points[i])) {
-        ++st_.outside;
-        continue;
-      }
-      out_[k++] = l.points[i];
-      if (k == cfg_.max_scanline) {
-        st_.out += k;
-        if (fn_) fn_(ctx_, Scanline{l.header, out_, k});
-        k = 0;
-      }
-    }
-    st_.out += k;
-    if (fn_ && k != 0) fn_(ctx_, Scanline{l.header, out_, k});
-    return;
-  }
   // Into the sensor's ring (what passes the limits), the newest at head_; what does not fit, and
   // the lines of a sensor beyond max_sensors, go through untested at once.
   const std::uint32_t sensor = l.header.sensor_id;
-  if (sensor >= cfg_.max_sensors) {
-    std::uint32_t k = 0;
-    for (std::size_t i = 0; i < l.count; ++i) {
-      if (!inside(l.points[i])) {
-        ++st_.outside;
-        continue;
-      }
-      out_[k++] = l.points[i];
-      if (k == cfg_.max_scanline) {
-        st_.untested += k;
-        st_.out += k;
-        if (fn_) fn_(ctx_, Scanline{l.header, out_, k});
-        k = 0;
-      }
-    }
-    if (k != 0) {
-      st_.untested += k;
-      st_.out += k;
-      if (fn_) fn_(ctx_, Scanline{l.header, out_, k});
-    }
+  if (cfg_.sor_k == 0 || sensor >= cfg_.max_sensors) {
+    pass_on(l, cfg_.sor_k != 0);
     return;
   }
   Line* ring = ring_[sensor];

@@ -73,6 +73,7 @@ class StreamFilter {
   };
   void decide(const Line* prev, Line& cur, const Line* next) noexcept;
   bool inside(const Point& p) const noexcept;
+  void pass_on(const Scanline& l, bool untested) noexcept;
   float mean_distance(const Line* lines[3], const Point& p, std::uint32_t i, std::uint32_t n, bool* full) const noexcept;
   StreamFilterConfig cfg_{};
   LineFn fn_ = nullptr;
