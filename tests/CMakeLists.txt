@@ -12,6 +12,7 @@ add_executable(seamstream_tests
   lib/frame_test.cpp
   lib/packed_test.cpp
   lib/filters_test.cpp
+  lib/registration_test.cpp
   lib/stream_filter_test.cpp
   lib/laser_line_test.cpp
   lib/camera_test.cpp
@@ -31,7 +32,7 @@ add_executable(seamstream_tests
   drivers/usb_real_test.cpp
   drivers/usbmon_test.cpp)
 target_include_directories(seamstream_tests PRIVATE lib)
-target_link_libraries(seamstream_tests PRIVATE seamstream_host seamstream_filters seamstream_cloudio seamstream_net seamstream_usb seamstream_auth GTest::gtest_main)
+target_link_libraries(seamstream_tests PRIVATE seamstream_host seamstream_inspect seamstream_cloudio seamstream_net seamstream_usb seamstream_auth GTest::gtest_main)
 target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
                            SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            SEAMSTREAM_RX_C_TEST="$<TARGET_FILE:seamstream_rx_c_test>")
@@ -53,7 +54,7 @@ target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_TEST_DATA="${S
 add_dependencies(seamstream_cli_test seamstream)
 # PCL as the filters' oracle where it is installed (scripts/bench_peers.sh installs it); without
 # it the test that needs it says so and skips.
-find_package(PCL 1.13 QUIET COMPONENTS common io filters kdtree search)
+find_package(PCL 1.13 QUIET COMPONENTS common io filters kdtree search features registration)
 if(PCL_FOUND AND SEAMSTREAM_SANITIZE)
   # Eigen assumes malloc is not aligned enough under ASan and frees with its own header, PCL's
   # libraries (built without it) allocate with plain malloc: they cannot share a cloud.
@@ -63,8 +64,13 @@ elseif(PCL_FOUND)
   target_include_directories(seamstream_pcl_filters SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
   target_link_libraries(seamstream_pcl_filters PRIVATE ${PCL_LIBRARIES})
   target_compile_definitions(seamstream_pcl_filters PRIVATE ${PCL_DEFINITIONS})
-  add_dependencies(seamstream_cli_test seamstream_pcl_filters)
-  target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_PCL_FILTERS="$<TARGET_FILE:seamstream_pcl_filters>")
+  add_executable(seamstream_pcl_register peers/pcl_register.cpp)
+  target_include_directories(seamstream_pcl_register SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_link_libraries(seamstream_pcl_register PRIVATE ${PCL_LIBRARIES})
+  target_compile_definitions(seamstream_pcl_register PRIVATE ${PCL_DEFINITIONS})
+  add_dependencies(seamstream_cli_test seamstream_pcl_filters seamstream_pcl_register)
+  target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_PCL_FILTERS="$<TARGET_FILE:seamstream_pcl_filters>"
+                             SEAMSTREAM_PCL_REGISTER="$<TARGET_FILE:seamstream_pcl_register>")
 endif()
 gtest_discover_tests(seamstream_cli_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 

@@ -703,6 +703,7 @@ std::unique_ptr<CloudWriter> CloudWriter::create(const std::string& path, const 
   w->with_class_ = with_class;
   w->path_ = path;
   w->pcd_ = ends_with(path, ".pcd");
+  w->xyz_ = ends_with(path, ".xyz");
   struct stat st {};
   const bool special = ::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode);
   if (!special) w->tmp_ = path + ".tmp." + std::to_string(::getpid());
@@ -715,7 +716,9 @@ std::unique_ptr<CloudWriter> CloudWriter::create(const std::string& path, const 
   w->extras_ = extras;
   for (const Property& p : extras) w->stride_ += p.type.size;
   // Counts are written as fixed-width fields and patched at close.
-  if (w->pcd_) {
+  if (w->xyz_) {
+    // Text, "x y z" a line, no header: the coordinates only.
+  } else if (w->pcd_) {
     std::string fields = "x y z", size = "4 4 4", type = "F F F", count = "1 1 1";
     if (with_class) {
       fields += " class";
@@ -754,6 +757,18 @@ CloudWriter::~CloudWriter() {
 
 bool CloudWriter::write(const Point* pts, const std::uint8_t* cls, const unsigned char* extras, std::size_t n,
                         std::string* err) {
+  if (xyz_) {
+    bool ok = true;
+    for (std::size_t i = 0; i < n && ok; ++i)  // %.9g: a float's every digit, so it reads back bit for bit
+      ok = std::fprintf(f_, "%.9g %.9g %.9g\n", static_cast<double>(pts[i].x_mm), static_cast<double>(pts[i].y_mm),
+                        static_cast<double>(pts[i].z_mm)) > 0;
+    if (!ok) {
+      if (err) *err = path_ + ": write failed: " + std::strerror(errno);
+      return false;
+    }
+    count_ += n;
+    return true;
+  }
   const std::size_t head = with_class_ ? 13 : 12;
   const std::size_t rec = head + stride_;
   buf_.resize(rec * n);
@@ -779,7 +794,7 @@ bool CloudWriter::close(std::string* err) {
   if (!f_) return true;
   char num[16];
   std::snprintf(num, sizeof num, "%012llu", static_cast<unsigned long long>(count_));
-  bool ok = std::fseek(f_, count_pos_, SEEK_SET) == 0 && std::fwrite(num, 1, 12, f_) == 12;
+  bool ok = xyz_ || (std::fseek(f_, count_pos_, SEEK_SET) == 0 && std::fwrite(num, 1, 12, f_) == 12);
   if (pcd_) ok = ok && std::fseek(f_, width_pos_, SEEK_SET) == 0 && std::fwrite(num, 1, 12, f_) == 12;
   ok = std::fflush(f_) == 0 && ok;
   ok = (!tmp_.empty() ? ::fsync(fileno(f_)) == 0 : true) && ok;

@@ -5,6 +5,8 @@
 
 #include <sstream>
 
+#include "seamstream/drivers/cloud_io.hpp"
+
 namespace cli {
 
 namespace {
@@ -224,6 +226,22 @@ nlohmann::json StreamFilterStage::stats() const {
 bool same_file(const std::string& a, const std::string& b) {
   struct stat sa {}, sb {};
   return stat(a.c_str(), &sa) == 0 && stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}
+
+std::vector<ss::Point> read_whole_cloud(const std::string& path, bool quiet) {
+  std::string err;
+  auto reader = ss::io::CloudReader::open(path, &err);
+  if (!reader) die(err, 1);
+  std::vector<ss::Point> pts, batch(65536);
+  Progress progress(!quiet);
+  for (long got; (got = reader->read(batch.data(), nullptr, batch.size(), &err)) != 0;) {
+    if (got < 0) die(err, 1);
+    pts.insert(pts.end(), batch.begin(), batch.begin() + got);
+    progress.update(reader->file_size() ? static_cast<double>(reader->position()) / static_cast<double>(reader->file_size()) : 0.0,
+                    pts.size());
+  }
+  progress.done();
+  return pts;
 }
 
 }  // namespace cli

@@ -133,6 +133,10 @@ void print_stats_json(std::FILE* o, const ss::Stats& s, const ss::Derived& d, co
 /// True when both paths name the same existing file (also through links).
 bool same_file(const std::string& a, const std::string& b);
 
+/// Every point of a cloud file (any format simplify reads), with a progress line; dies with the
+/// reader's message on an error.
+std::vector<ss::Point> read_whole_cloud(const std::string& path, bool quiet);
+
 /// The commands, one file each (cmd_NAME.cpp): each adds its subcommand and options to `app`.
 Command add_simplify(CLI::App& app);
 Command add_sim(CLI::App& app);  // sim OUT, and sim --udp (cmd_sim_udp.cpp)
@@ -150,6 +154,7 @@ Command add_calibrate_plane(CLI::App& app);
 Command add_usb_list(CLI::App& app);
 Command add_seam(CLI::App& app);
 Command add_filter(CLI::App& app);
+Command add_register(CLI::App& app);
 
 /// simplify's work, also behind run --source file:CLOUD.
 struct SimplifyOptions {

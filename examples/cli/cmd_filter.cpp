@@ -41,17 +41,7 @@ int filter(const FilterOptions& o) {
       die("--voxel: LEAF must be a length (got '" + o.voxel + "')");
     }
   }
-  auto reader = ss::io::CloudReader::open(o.in, &err);
-  if (!reader) die(err, 1);
-  std::vector<ss::Point> pts, batch(65536);
-  Progress progress(!o.quiet);
-  for (long got; (got = reader->read(batch.data(), nullptr, batch.size(), &err)) != 0;) {
-    if (got < 0) die(err, 1);
-    pts.insert(pts.end(), batch.begin(), batch.begin() + got);
-    progress.update(reader->file_size() ? static_cast<double>(reader->position()) / static_cast<double>(reader->file_size()) : 0.0,
-                    pts.size());
-  }
-  progress.done();
+  const std::vector<ss::Point> pts = read_whole_cloud(o.in, o.quiet);
   const auto t0 = Clock::now();
   ss::filters::Counts c;
   nlohmann::json steps = nlohmann::json::array();

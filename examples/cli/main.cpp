@@ -116,7 +116,7 @@ int main(int argc, char** argv) {
   std::vector<Command> cmds = {add_simplify(app), add_run(app),   add_record(app), add_receive(app),
                                add_keygen(app),   add_bench_link(app), add_sim(app), add_demo(app),
                                add_table2(app),   add_bench_memory(app), add_laser_line(app),
-                               add_bench_line(app), add_calibrate_plane(app), add_usb_list(app), add_seam(app), add_filter(app)};
+                               add_bench_line(app), add_calibrate_plane(app), add_usb_list(app), add_seam(app), add_filter(app), add_register(app)};
   bool known = false;
   for (const Command& c : cmds) known = known || c.app->get_name() == first;
   if (!known) die("unknown command '" + first + "' (see 'seamstream help')");

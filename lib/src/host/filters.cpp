@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <limits>
 
-#include <nanoflann.hpp>
+#include "kdtree.hpp"
 
 namespace seamstream::filters {
 
@@ -15,17 +15,6 @@ namespace {
 bool finite(const Point& p) { return std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm); }
 float coord(const Point& p, unsigned a) { return a == 0 ? p.x_mm : a == 1 ? p.y_mm : p.z_mm; }
 
-// The finite points as nanoflann's dataset.
-struct Cloud {
-  const std::vector<Point>* pts;
-  std::size_t kdtree_get_point_count() const { return pts->size(); }
-  float kdtree_get_pt(std::size_t i, std::size_t d) const { return coord((*pts)[i], static_cast<unsigned>(d)); }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const {
-    return false;
-  }
-};
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Cloud>, Cloud, 3, std::uint32_t>;
 
 }  // namespace
 
@@ -63,8 +52,7 @@ bool statistical_outliers(const std::vector<Point>& in, unsigned k, double mult,
   }
   c->in += in.size();
   c->nonfinite += in.size() - pts.size();
-  const Cloud cloud{&pts};
-  const Tree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(15));
+  const host::KdTree tree(pts);
   // Each point's mean distance to its k nearest others: the search returns the point itself
   // first, at distance 0 (or a duplicate of it, also at 0), as PCL's does. Squared distances in
   // float, their roots summed in double, the mean stored as float: PCL's arithmetic.
@@ -73,7 +61,7 @@ bool statistical_outliers(const std::vector<Point>& in, unsigned k, double mult,
   std::vector<float> d2(k + 1);
   for (std::size_t i = 0; i < pts.size(); ++i) {
     const float q[3] = {pts[i].x_mm, pts[i].y_mm, pts[i].z_mm};
-    const std::size_t got = tree.knnSearch(q, k + 1, idx.data(), d2.data());
+    const std::size_t got = tree.knn(q, k + 1, idx.data(), d2.data());
     double sum = 0;
     for (std::size_t j = 1; j < got; ++j) sum += std::sqrt(static_cast<double>(d2[j]));
     mean_d[i] = static_cast<float>(sum / static_cast<double>(k));

@@ -73,7 +73,8 @@ double extra_value(const unsigned char* record, const Property& p);
 class CloudWriter {
  public:
   /// Binary PLY, or binary PCD when the name ends in ".pcd". Properties: x y z (float), class
-  /// (uchar), then the given extras with their types.
+  /// (uchar), then the given extras with their types. A name ending in ".xyz" gets text, "x y z"
+  /// a line, the coordinates only (no class, no extras).
   static std::unique_ptr<CloudWriter> create(const std::string& path, const std::vector<Property>& extras,
                                              std::string* err, bool with_class = true);
   ~CloudWriter();
@@ -91,6 +92,7 @@ class CloudWriter {
   CloudWriter() = default;
   std::FILE* f_ = nullptr;
   bool pcd_ = false;
+  bool xyz_ = false;
   bool with_class_ = true;
   std::string path_;
   std::string tmp_;  // where the points go until close(); empty: written in place
