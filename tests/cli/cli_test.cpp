@@ -1462,3 +1462,154 @@ TEST(Cli, StreamFiltersCountWhatTheyTake) {
   }
   EXPECT_NE(run("simplify " + scan + " " + dir + "/k.ply --sor 65:1").err.find("at most 64"), std::string::npos);
 }
+
+namespace {
+
+// The first 16 numbers after "transform": in a JSON line (ours nests rows, PCL's oracle is flat).
+std::array<double, 16> transform_in(const std::string& json) {
+  std::array<double, 16> t{};
+  const auto at = json.find("\"transform\":");
+  if (at == std::string::npos) return t;
+  const std::string rest = json.substr(at + 12);
+  const std::regex num("-?[0-9][0-9.eE+-]*");
+  auto it = std::sregex_iterator(rest.begin(), rest.end(), num);
+  for (std::size_t i = 0; i < 16 && it != std::sregex_iterator(); ++i, ++it) t[i] = std::stod(it->str());
+  return t;
+}
+
+std::vector<seamstream::Point> read_points(const std::string& path) {
+  std::string err;
+  auto rd = seamstream::io::CloudReader::open(path, &err);
+  std::vector<seamstream::Point> pts, batch(4096);
+  if (!rd) return pts;
+  for (long got; (got = rd->read(batch.data(), nullptr, batch.size(), &err)) > 0;) pts.insert(pts.end(), batch.begin(), batch.begin() + got);
+  return pts;
+}
+
+// Writes pts turned by `deg` about z and then x through `c`, moved by (dx, dy, dz), scaled by `scale`.
+void write_moved(const std::vector<seamstream::Point>& pts, const std::string& path, double deg, const double c[3], const double d[3],
+                 double scale) {
+  const double a = deg * 3.14159265358979323846 / 180.0, ca = std::cos(a), sa = std::sin(a);
+  std::vector<seamstream::Point> out;
+  for (const auto& p : pts) {
+    if (!std::isfinite(p.x_mm) || !std::isfinite(p.y_mm) || !std::isfinite(p.z_mm)) continue;
+    const double x = p.x_mm - c[0], y = p.y_mm - c[1], z = p.z_mm - c[2];
+    const double x1 = ca * x - sa * y, y1 = sa * x + ca * y, z1 = z;      // about z
+    const double y2 = ca * y1 - sa * z1, z2 = sa * y1 + ca * z1;          // about x
+    seamstream::Point q = p;
+    q.x_mm = static_cast<float>(scale * (x1 + c[0] + d[0]));
+    q.y_mm = static_cast<float>(scale * (y2 + c[1] + d[1]));
+    q.z_mm = static_cast<float>(scale * (z2 + c[2] + d[2]));
+    out.push_back(q);
+  }
+  std::string err;
+  auto w = seamstream::io::CloudWriter::create(path, {}, &err, false);
+  ASSERT_TRUE(w && w->write(out.data(), nullptr, nullptr, out.size(), &err) && w->close(&err)) << err;
+}
+
+}  // namespace
+
+TEST(Cli, RegisterIcpAgreesWithPcl) {
+#if defined(SEAMSTREAM_PCL_SKIP)
+  GTEST_SKIP() << "a sanitizer build: Eigen frees with its own header under ASan, PCL's libraries allocate with plain malloc, so "
+                  "they cannot share a cloud; the release build runs the PCL oracle";
+#elif !defined(SEAMSTREAM_PCL_REGISTER)
+  GTEST_SKIP() << "PCL 1.13 is not installed (libpcl-dev; scripts/bench_peers.sh installs it): no oracle to compare with";
+#else
+  // PCL's IterativeClosestPoint and ours from the same start, on the same files, with the same
+  // correspondence distance, run until their steps stop: the same fixed point, to 1e-5 in every
+  // entry of the matrix (PCL's float transforms gather about 2e-7 of rounding an iteration).
+  const std::string dir = tmpdir().string();
+  const std::string scan = dir + "/plate.ply";
+  ASSERT_EQ(run("sim " + scan + " --length-mm 200 --step-mm 1 --points-per-profile 300 --tack-every-mm 70 --tack-leg-mm 9 "
+                "--tack-length-mm 15 --weld-leg-mm 0 --seed 5").code, 0);
+  std::vector<seamstream::Point> plate;
+  {
+    const auto all = read_points(scan);
+    for (std::size_t i = 0; i < all.size(); i += 5) plate.push_back(all[i]);
+  }
+  struct Case {
+    const char* name;
+    std::vector<seamstream::Point> pts;
+    double scale, deg, c[3], d[3];
+    const char* max_distance;
+  };
+  const std::vector<Case> cases = {
+      {"bun0", read_points(data("bun0.pcd")), 1.0, 8.0, {-0.03, 0.1, 0.03}, {0.01, -0.005, 0.008}, "0.05"},
+      // The plate in metres, as PCL's scans are: 3 degrees and a few millimetres off.
+      {"plate", plate, 0.001, 3.0, {100, 0, 20}, {2, -3, 1.5}, "0.01"}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    ASSERT_GT(c.pts.size(), 300u);
+    const std::string tgt = dir + "/target.pcd", src = dir + "/source.pcd";
+    const double none[3] = {0, 0, 0};
+    write_moved(c.pts, tgt, 0, none, none, c.scale);
+    write_moved(c.pts, src, c.deg, c.c, c.d, c.scale);
+    const std::string ref = dir + "/pcl.json";
+    ASSERT_EQ(std::system((std::string(SEAMSTREAM_PCL_REGISTER) + " " + src + " " + tgt + " " + c.max_distance + " 200 >" + ref).c_str()), 0);
+    const std::string want = slurp(ref);
+    const Result r = run("register " + src + " " + tgt + " --method icp --units m --fine-leaf 0 --max-distance " + c.max_distance +
+                         " --max-iterations 200 --stats --quiet");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto a = transform_in(r.out), b = transform_in(want);
+    double worst = 0;
+    for (int i = 0; i < 16; ++i) worst = std::max(worst, std::fabs(a[i] - b[i]));
+    std::printf("%s: ours %.4f s (%d iterations), PCL %.4f s, largest difference %.2e\n", c.name, field_in(r.out, "seconds", "fine"),
+                static_cast<int>(field(r.out, "iterations")), field(want, "seconds"), worst);
+    EXPECT_LT(worst, 1e-5) << r.out << "\n" << want;
+    EXPECT_GT(field(r.out, "fitness"), 0.9) << r.out;
+  }
+#endif
+}
+
+TEST(Cli, RegisterWritesItsTransformAndRefusesWhatItCannotTrust) {
+  const std::string dir = tmpdir().string();
+  const std::string scan = dir + "/plate.ply", moved = dir + "/moved.ply", t = dir + "/T.txt", aligned = dir + "/aligned.xyz";
+  ASSERT_EQ(run("sim " + scan + " --length-mm 150 --step-mm 2 --points-per-profile 200 --noise-mm 0 --dropout 0 --outlier 0 "
+                "--tack-every-mm 60 --tack-leg-mm 9 --tack-length-mm 15 --weld-leg-mm 0").code, 0);
+  const auto plate = read_points(scan);
+  const double c[3] = {75, 0, 10}, d[3] = {4, -6, 3};
+  write_moved(plate, moved, 12.0, c, d, 1.0);
+  std::filesystem::remove(t);
+  const Result r = run("register " + moved + " " + scan + " --out " + t + " --aligned " + aligned + " --quiet --stats");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // T.txt: four rows of four numbers, the last 0 0 0 1, the same matrix as the stats.
+  std::ifstream f(t);
+  std::array<double, 16> m{};
+  for (double& x : m) ASSERT_TRUE(f >> x);
+  const auto s = transform_in(r.out);
+  for (int i = 0; i < 16; ++i) EXPECT_NEAR(m[i], s[i], 1e-9) << i;
+  EXPECT_EQ(m[12], 0);
+  EXPECT_EQ(m[15], 1);
+  // The aligned SOURCE lies on the scan it was moved from: point i onto point i.
+  const auto back = read_points(aligned);
+  ASSERT_EQ(back.size(), plate.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < plate.size(); ++i)
+    worst = std::max(worst, static_cast<double>(std::hypot(back[i].x_mm - plate[i].x_mm, back[i].y_mm - plate[i].y_mm, back[i].z_mm - plate[i].z_mm)));
+  EXPECT_LT(worst, 0.01) << r.out;
+  // A cloud far from the other, fine stage only: exit 3, the fitness said, no transform written.
+  std::filesystem::remove(t);
+  const double far[3] = {400, 0, 0};
+  write_moved(plate, moved, 0, c, far, 1.0);
+  const Result no = run("register " + moved + " " + scan + " --method icp --out " + t);
+  EXPECT_EQ(no.code, 3) << no.err;
+  EXPECT_NE(no.err.find("did not converge: only 0.0% of SOURCE"), std::string::npos) << no.err;
+  EXPECT_FALSE(std::filesystem::exists(t));
+  // All on a line: no rotation about it. Too few points. A file that is not there.
+  {
+    std::ofstream l(dir + "/line.xyz");
+    for (int i = 0; i < 50; ++i) l << i << " " << 2 * i << " " << 3 * i << "\n";
+  }
+  const Result line = run("register " + dir + "/line.xyz " + scan);
+  EXPECT_EQ(line.code, 1);
+  EXPECT_NE(line.err.find("SOURCE's points all lie on a line"), std::string::npos) << line.err;
+  {
+    std::ofstream l(dir + "/few.xyz");
+    for (int i = 0; i < 5; ++i) l << i << " " << i * i << " 1\n";
+  }
+  const Result few = run("register " + scan + " " + dir + "/few.xyz");
+  EXPECT_EQ(few.code, 1);
+  EXPECT_NE(few.err.find("TARGET has 5 finite points"), std::string::npos) << few.err;
+  EXPECT_EQ(run("register " + dir + "/none.ply " + scan).code, 1);
+}

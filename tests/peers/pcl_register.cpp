@@ -28,7 +28,7 @@ int main(int argc, char** argv) {
   icp.setMaximumIterations(std::atoi(argv[4]));
   // Stop when a step no longer moves in float (PCL's transforms are float: every further step
   // adds its rounding, about 2e-7 an iteration, so "never stop" drifts away from the answer).
-  icp.setTransformationEpsilon(1e-16);
+  icp.setTransformationEpsilon(1e-14);  // squared: a step under 1e-7 of the unit (0.1 um in metres)
   icp.setTransformationRotationEpsilon(1.0 - 1e-12);
   icp.setEuclideanFitnessEpsilon(-1.0);
   icp.getConvergeCriteria()->setAbsoluteMSE(0.0);
