@@ -54,7 +54,7 @@ add_library(seamstream::core ALIAS seamstream_core)
 set_target_properties(seamstream_core PROPERTIES EXPORT_NAME core)
 install(TARGETS seamstream_core EXPORT seamstreamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/seamstream DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
-        PATTERN "metrics.hpp" EXCLUDE PATTERN "harness.hpp" EXCLUDE PATTERN "filters.hpp" EXCLUDE PATTERN "registration.hpp" EXCLUDE)
+        PATTERN "metrics.hpp" EXCLUDE PATTERN "harness.hpp" EXCLUDE PATTERN "filters.hpp" EXCLUDE PATTERN "registration.hpp" EXCLUDE PATTERN "inspect.hpp" EXCLUDE)
 
 if(NOT SEAMSTREAM_BARE_METAL)
   # host/: the simulator (streaming and allocation-free itself, installed as seamstream::sim) and the
@@ -70,11 +70,11 @@ if(NOT SEAMSTREAM_BARE_METAL)
   target_link_libraries(seamstream_host PUBLIC seamstream_core seamstream_sim)
   target_compile_options(seamstream_host PRIVATE ${SEAMSTREAM_STRICT_WARNINGS})
   if(SEAMSTREAM_HOST)
-    # Paper 003's whole-cloud pipeline (host/filters.hpp, host/registration.hpp): the CLI's and the
+    # Paper 003's whole-cloud pipeline (host/filters, registration, inspect): the CLI's and the
     # tests', not the cross-built tests' (a cross sysroot has no nanoflann). Eigen in full here:
     # host code, never the scanner's.
     find_package(nanoflann REQUIRED)  # libnanoflann-dev (scripts/setup.sh): their k-d tree
-    add_library(seamstream_inspect STATIC src/host/kdtree.cpp src/host/filters.cpp src/host/registration.cpp)
+    add_library(seamstream_inspect STATIC src/host/kdtree.cpp src/host/filters.cpp src/host/registration.cpp src/host/inspect.cpp)
     set_source_files_properties(src/host/kdtree.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)  # see the file
     target_link_libraries(seamstream_inspect PUBLIC seamstream_core Eigen3::Eigen PRIVATE nanoflann::nanoflann)
     target_compile_options(seamstream_inspect PRIVATE ${SEAMSTREAM_STRICT_WARNINGS})

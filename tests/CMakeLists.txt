@@ -13,6 +13,7 @@ add_executable(seamstream_tests
   lib/packed_test.cpp
   lib/filters_test.cpp
   lib/registration_test.cpp
+  lib/inspect_test.cpp
   lib/stream_filter_test.cpp
   lib/laser_line_test.cpp
   lib/camera_test.cpp
