@@ -6,6 +6,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "seamstream/seam/joint.hpp"
 #include "seamstream/seam/tracker.hpp"
@@ -36,6 +37,33 @@ class SeamStage {
 /// The seam CSV: a header row, then a row a vertex (coordinates in the file's unit: times from_mm).
 void write_seam_header(std::FILE* f);
 void write_seam_row(std::FILE* f, const seamstream::seam::SeamVertex& v, float from_mm = 1.0f);
+
+/// What seam and inspect read a cloud file's seam with (the seam command's options, docs/seam.md).
+struct SeamFileOptions {
+  std::string in, travel_axis, up, units = "mm", transform;
+  double slice_mm = 0;
+  seamstream::seam::TrackerConfig tc;
+  seamstream::seam::JointConfig jc;
+  bool quiet = false;
+};
+/// The seam of a whole file: its finite points (millimetres), the seam vertices, and the counts
+/// seam --stats prints.
+struct SeamFileRun {
+  std::vector<seamstream::seam::SeamVertex> vertices;
+  std::vector<seamstream::Point> points;
+  std::uint64_t points_in = 0, nonfinite = 0, profiles = 0, with_joint = 0, joints = 0;
+  bool slices = false, organized = false;
+  double slice = 0;
+  unsigned travel_axis = 0;
+  std::string axis_source;
+  seamstream::seam::TrackerStats stats;
+  double extract_seconds = 0;
+  seamstream::seam::TrackerConfig tc;
+};
+/// Reads the file whole, groups it into profiles (its scanlines, or slices), and runs the seam
+/// stage over them; dies with the reader's message on a bad file.
+SeamFileRun seam_of_file(const SeamFileOptions& o);
+const char* axis_name(unsigned a);
 
 /// A 4 x 4 rigid transform from a text file (16 numbers, row-major, '#' comments); dies naming
 /// what is wrong.
