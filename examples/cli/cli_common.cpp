@@ -40,7 +40,9 @@ void add_sim_options(CLI::App* app, ss::SimConfig* c) {
   auto* g = app;
   g->add_option("--length-mm", c->length_mm, "plate length along travel")->check(within(1, 1e5))->capture_default_str();
   g->add_option("--flange-width-mm", c->flange_width_mm, "flange plate width")->check(within(20, 5000))->capture_default_str();
+  g->add_option("--flange-thickness-mm", c->flange_thickness_mm, "flange plate thickness")->check(within(1, 500))->capture_default_str();
   g->add_option("--web-height-mm", c->web_height_mm, "web plate height")->check(within(10, 2000))->capture_default_str();
+  g->add_option("--web-thickness-mm", c->web_thickness_mm, "web plate thickness")->check(within(1, 500))->capture_default_str();
   g->add_option("--weld-leg-mm", c->weld_leg_mm, "fillet weld leg; 0: an open joint (no bead)")->check(zero_or_within(0.5, 50))
       ->capture_default_str();
   g->add_option("--convexity-mm", c->weld_convexity_mm, "bead bulge over the chord")->check(within(-5, 10))->capture_default_str();

@@ -155,6 +155,7 @@ Command add_usb_list(CLI::App& app);
 Command add_seam(CLI::App& app);
 Command add_filter(CLI::App& app);
 Command add_register(CLI::App& app);
+Command add_inspect(CLI::App& app);
 
 /// simplify's work, also behind run --source file:CLOUD.
 struct SimplifyOptions {

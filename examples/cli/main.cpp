@@ -91,7 +91,8 @@ simplify options:
   --quiet            no progress line
 
 sim options:
-  --length-mm --flange-width-mm --web-height-mm --weld-leg-mm --convexity-mm --step-mm
+  --length-mm --flange-width-mm --flange-thickness-mm --web-height-mm --web-thickness-mm --weld-leg-mm
+  --convexity-mm --step-mm
   --points-per-profile N --sensors 1|2 --noise-mm --dropout --outlier --tilt-deg --warp-mm
   --sensor-tilt-deg --standoff-mm --seed N
   --root-gap-mm --tack-every-mm --tack-length-mm --tack-leg-mm --spatter-per-m --mirror-returns (weld seam cases)
@@ -116,7 +117,7 @@ int main(int argc, char** argv) {
   std::vector<Command> cmds = {add_simplify(app), add_run(app),   add_record(app), add_receive(app),
                                add_keygen(app),   add_bench_link(app), add_sim(app), add_demo(app),
                                add_table2(app),   add_bench_memory(app), add_laser_line(app),
-                               add_bench_line(app), add_calibrate_plane(app), add_usb_list(app), add_seam(app), add_filter(app), add_register(app)};
+                               add_bench_line(app), add_calibrate_plane(app), add_usb_list(app), add_seam(app), add_filter(app), add_register(app), add_inspect(app)};
   bool known = false;
   for (const Command& c : cmds) known = known || c.app->get_name() == first;
   if (!known) die("unknown command '" + first + "' (see 'seamstream help')");

@@ -15,6 +15,25 @@
 
 #include "seamstream/core/types.hpp"
 
+// Robust bounds of n points (0.2% .. 99.8% a coordinate, 3% padding) so a few outliers do not
+// shrink the plate; coord(i, a) is point i's coordinate a. Unchanged for no points.
+template <class Coord>
+void robust_bounds(std::size_t n, Coord coord, float lo[3], float hi[3]) {
+  if (n == 0) return;
+  std::vector<float> v(n);
+  for (int a = 0; a < 3; ++a) {
+    for (std::size_t i = 0; i < n; ++i) v[i] = coord(i, a);
+    const std::size_t k0 = n / 500, k1 = n - 1 - n / 500;
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(k0), v.end());
+    lo[a] = v[k0];
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(k1), v.end());
+    hi[a] = v[k1];
+    const float pad = 0.03f * (hi[a] - lo[a]);
+    lo[a] -= pad;
+    hi[a] += pad;
+  }
+}
+
 class Picture {
  public:
   void add(const seamstream::Point& p, std::uint8_t cls) {
@@ -25,22 +44,8 @@ class Picture {
   bool write(const std::string& path, std::string* err) const {
     const int w = 1400, h = 520, left = 900;
     std::vector<std::uint8_t> img(static_cast<std::size_t>(w * h * 3), 255);
-    // Robust bounds (0.2% .. 99.8% per axis) so a few outliers do not shrink the plate.
     float lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1};
-    if (!pts_.empty()) {
-      std::vector<float> v(pts_.size());
-      for (int a = 0; a < 3; ++a) {
-        for (std::size_t i = 0; i < pts_.size(); ++i) v[i] = a == 0 ? pts_[i].x : a == 1 ? pts_[i].y : pts_[i].z;
-        const std::size_t k0 = pts_.size() / 500, k1 = pts_.size() - 1 - pts_.size() / 500;
-        std::nth_element(v.begin(), v.begin() + static_cast<long>(k0), v.end());
-        lo[a] = v[k0];
-        std::nth_element(v.begin(), v.begin() + static_cast<long>(k1), v.end());
-        hi[a] = v[k1];
-        const float pad = 0.03f * (hi[a] - lo[a]);
-        lo[a] -= pad;
-        hi[a] += pad;
-      }
-    }
+    robust_bounds(pts_.size(), [&](std::size_t i, int a) { return a == 0 ? pts_[i].x : a == 1 ? pts_[i].y : pts_[i].z; }, lo, hi);
     // The cross-section shows a thin slab in the middle of the travel range.
     const float mid = 0.5f * (lo[0] + hi[0]), half = 0.01f * (hi[0] - lo[0]) + 0.5f;
     auto plot = [&](int x0, int y0, int pw, int ph, float u0, float u1, float v0, float v1, float u, float v, std::uint8_t c) {
@@ -68,7 +73,6 @@ class Picture {
     return write_png(path, img, w, h, err);
   }
 
- private:
   // libpng's simplified API: one call, 8-bit RGB, written to the path.
   static bool write_png(const std::string& path, const std::vector<std::uint8_t>& rgb, int w, int h, std::string* err) {
     png_image img{};
@@ -83,6 +87,8 @@ class Picture {
     }
     return true;
   }
+
+ private:
   struct P {
     float x, y, z;
     std::uint8_t c;

@@ -1613,3 +1613,44 @@ TEST(Cli, RegisterWritesItsTransformAndRefusesWhatItCannotTrust) {
   EXPECT_NE(few.err.find("TARGET has 5 finite points"), std::string::npos) << few.err;
   EXPECT_EQ(run("register " + dir + "/none.ply " + scan).code, 1);
 }
+
+TEST(Cli, InspectMeasuresTheScannedPlateAgainstItsDrawing) {
+  // A plate built 0.3-0.5 mm off its drawing, scanned tilted: inspect registers the scan onto the
+  // drawing's nominal and measures it; each dimension within 0.1 mm of the simulator's truth.
+  const std::string dir = tmpdir().string();
+  const std::string scan = dir + "/plate.ply", dev = dir + "/dev.ply", rep = dir + "/report.json", png = dir + "/dev.png";
+  // 800 points a profile and sensor (0.25 mm apart on the plates at this standoff): the seam stage's
+  // legs are biased short by about half a point spacing (0.11 mm at 400 points, 0.015 at 800).
+  ASSERT_EQ(run("sim " + scan + " --length-mm 120 --step-mm 1 --points-per-profile 800 --standoff-mm 300 --flange-width-mm 120.5 "
+                "--flange-thickness-mm 12.2 --web-height-mm 80.4 --web-thickness-mm 10.3 --weld-leg-mm 6.3 --tilt-deg 1.5 --warp-mm 0")
+                .code,
+            0);
+  const Result r = run("inspect " + scan + " --nominal tprofile:flange_width=120 --out " + dev + " --report " + rep + " --picture " + png);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string report = std::regex_replace(slurp(rep), std::regex(":\\s+"), ":");
+  EXPECT_NE(report.find("\"balanced\":true"), std::string::npos) << report;
+  const std::map<std::string, double> truth = {{"web_height", 80.4},         {"web_thickness", 10.3},         {"flange_width", 120.5},
+                                                {"weld_leg_flange_left", 6.3}, {"weld_leg_web_left", 6.3},      {"weld_leg_flange_right", 6.3},
+                                                {"weld_leg_web_right", 6.3},   {"web_perpendicularity_left", 0}, {"web_perpendicularity_right", 0}};
+  for (const auto& [name, want] : truth) {
+    const auto at = report.find("\"name\":\"" + name + "\"");
+    ASSERT_NE(at, std::string::npos) << name;
+    // The object around the name: from its '{' to its '}'.
+    const std::string obj = report.substr(report.rfind('{', at), report.find('}', at) - report.rfind('{', at));
+    EXPECT_NEAR(field(obj, "measured"), want, 0.1) << name << ": " << obj;
+  }
+  EXPECT_NE(report.find("\"bound\":\"lower\""), std::string::npos) << "the flange's thickness is a lower bound";
+  EXPECT_NE(r.err.find("web_height"), std::string::npos) << r.err;
+  // The deviations PLY: every inspected point with its deviation; the picture is a PNG.
+  const auto pts = read_points(dev);
+  EXPECT_EQ(static_cast<double>(pts.size()), field(report, "points_inspected"));
+  EXPECT_NE(slurp(dev).find("property float deviation"), std::string::npos);
+  EXPECT_EQ(slurp(png).substr(1, 3), "PNG");
+  // A nominal that is not this plate: the scan does not land on it.
+  const Result wrong = run("inspect " + scan + " --nominal " + data("bun0.pcd") + " --method icp --out " + dev + " --report " + rep);
+  EXPECT_EQ(wrong.code, 3) << wrong.err;
+  EXPECT_NE(wrong.err.find("did not register onto the nominal"), std::string::npos) << wrong.err;
+  const Result bad = run("inspect " + scan + " --nominal tprofile:web_hieght=80 --out " + dev + " --report " + rep);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("unknown key 'web_hieght'"), std::string::npos) << bad.err;
+}

@@ -99,6 +99,13 @@ TEST(Inspect, DimensionsOfARegisteredScanMatchTheSimulatorsTruth) {
     ASSERT_TRUE(d.ok) << d.name << ": " << d.why;
     std::printf("%-28s nominal %7.3f measured %8.4f truth %7.3f error %+.4f (%zu points)\n", d.name.c_str(), d.nominal, d.measured,
                 truth.at(d.name), d.measured - truth.at(d.name), d.points);
+    if (d.lower_bound) {
+      // Only as far down as the fans reach: never more than the truth (and the noise).
+      EXPECT_EQ(d.name, "flange_thickness");
+      EXPECT_LE(d.measured, truth.at(d.name) + 0.05);
+      EXPECT_GT(d.measured, truth.at(d.name) - 0.5);
+      continue;
+    }
     EXPECT_NEAR(d.measured, truth.at(d.name), d.name.rfind("web_perp", 0) == 0 ? 0.05 : 0.1) << d.name;
   }
   std::vector<float> dev;

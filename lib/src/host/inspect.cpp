@@ -201,17 +201,15 @@ std::vector<Point> nominal_cloud(const TProfile& t, double spacing, double x0, d
   return out;
 }
 
-Deviations deviations(const std::vector<Point>& reg, const TProfile& t, std::vector<float>* dev) {
+Deviations summarise(const std::vector<float>& dev) {
   Deviations d;
-  dev->assign(reg.size(), std::nanf(""));
   std::vector<double> a;
-  a.reserve(reg.size());
+  a.reserve(dev.size());
   double sum = 0, sq = 0;
   std::size_t within = 0;
-  for (std::size_t i = 0; i < reg.size(); ++i) {
-    if (!finite(reg[i])) continue;
-    const double v = signed_distance(t, reg[i].y_mm, reg[i].z_mm);
-    (*dev)[i] = float(v);
+  for (float f : dev) {
+    if (!std::isfinite(f)) continue;
+    const double v = f;
     sum += v;
     sq += v * v;
     a.push_back(std::fabs(v));
@@ -226,6 +224,13 @@ Deviations deviations(const std::vector<Point>& reg, const TProfile& t, std::vec
   d.p95_abs = quantile(a, 0.95);
   d.within_0_3 = double(within) / n;
   return d;
+}
+
+Deviations deviations(const std::vector<Point>& reg, const TProfile& t, std::vector<float>* dev) {
+  dev->assign(reg.size(), std::nanf(""));
+  for (std::size_t i = 0; i < reg.size(); ++i)
+    if (finite(reg[i])) (*dev)[i] = float(signed_distance(t, reg[i].y_mm, reg[i].z_mm));
+  return summarise(*dev);
 }
 
 std::vector<Dimension> dimensions(const std::vector<Point>& reg, const TProfile& t) {
@@ -293,9 +298,11 @@ std::vector<Dimension> dimensions(const std::vector<Point>& reg, const TProfile&
     for (int s = 0; s < 2; ++s)
       for (const auto& q : edge[s]) depth.push_back(up.dot(f.c - q));
     const bool ok_t = have_top && depth.size() >= 20;
-    // The edge face's lowest points (its 99.5% quantile below the top plane: a stray point does not count).
+    // The edge face's lowest points seen (its 99.5% quantile below the top plane: a stray point
+    // does not count): the bottom edge itself only when the fan reaches it, so a lower bound.
     add("flange_thickness", t.flange_thickness, ok_t, quantile(depth, 0.995), depth.size(),
         "the scan does not reach an edge of the flange");
+    out.back().lower_bound = true;
   }
   return out;
 }

@@ -113,6 +113,19 @@ Point apply(const Transform& t, const Point& p) {
   return o;
 }
 
+std::vector<float> distances(const std::vector<Point>& pts, const std::vector<Point>& to_in) {
+  std::vector<float> d(pts.size(), std::nanf(""));
+  const std::vector<Point> to = finite_only(to_in);
+  if (to.empty()) return d;
+  const host::KdTree tree(to);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (!finite(pts[i])) continue;
+    const float q[3] = {pts[i].x_mm, pts[i].y_mm, pts[i].z_mm};
+    d[i] = std::sqrt(tree.nearest(q).second);
+  }
+  return d;
+}
+
 double rotation_deg(const Transform& t) { return angle_between(Transform::Identity(), t) * 180.0 / kPi; }
 
 double resolution(const std::vector<Point>& in) {

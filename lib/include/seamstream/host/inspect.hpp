@@ -38,6 +38,7 @@ struct Dimension {
   double nominal = 0, measured = 0;
   bool ok = false;
   std::size_t points = 0;  ///< the points the measurement rests on
+  bool lower_bound = false; ///< the scan sees only part of it: the true size is at least `measured`
   std::string why;
 };
 
@@ -47,13 +48,17 @@ struct Deviations {
   double within_0_3 = 0;  ///< share of points within +-0.3 mm (paper 003's tolerance)
 };
 
+/// The summary of deviations (NaN entries left out).
+Deviations summarise(const std::vector<float>& dev);
+
 /// Each point's signed deviation (in `dev`, one a point; NaN for a non-finite point) and their summary.
 Deviations deviations(const std::vector<Point>& registered, const TProfile& t, std::vector<float>* dev);
 
 /// Dimensions from planes fitted to the registered scan's own points, each plate face taken where
 /// it lies within 2 mm of its nominal place and 2 mm clear of edges and beads: web height (flange
 /// top plane to the web's top, near the web) and thickness (between its two face planes), flange
-/// width (between its edge planes) and thickness (its top plane to the edges' lowest points), web
+/// width (between its edge planes) and thickness (its top plane to the lowest points seen on its
+/// edges: a lower bound, as a scanner above sees an edge face only as far down as its fan reaches), web
 /// perpendicularity (each face plane's angle to the flange plane, in degrees off 90).
 std::vector<Dimension> dimensions(const std::vector<Point>& registered, const TProfile& t);
 

@@ -144,6 +144,9 @@ struct RegisterResult {
 bool register_clouds(const std::vector<Point>& src, const std::vector<Point>& tgt, const RegisterOptions& o,
                      RegisterResult* r, std::string* err);
 
+/// Each point's distance to the nearest point of `to` (NaN for a non-finite point).
+std::vector<float> distances(const std::vector<Point>& pts, const std::vector<Point>& to);
+
 /// R p + t.
 Point apply(const Transform& t, const Point& p);
 /// The rotation angle of t in degrees and the length of its translation.
