@@ -112,6 +112,13 @@ int inspect(const InspectOptions& o) {
   ro.method = o.method == "icp" ? ss::reg::Method::kIcp
               : o.method == "point-to-plane" ? ss::reg::Method::kPointToPlane
                                              : ss::reg::Method::kSacIaIcp;
+  if (analytic) {
+    // The T-profile turned half round about its vertical axis through its middle is itself.
+    ss::reg::Transform half = ss::reg::Transform::Identity();
+    half(0, 0) = half(1, 1) = -1;
+    half(0, 3) = t.length;
+    ro.symmetries.push_back(half);
+  }
   ss::reg::RegisterResult r;
   if (!ss::reg::register_clouds(scan, nominal, ro, &r, &err)) die("inspect: " + err, 1);
   if (r.fine.fitness < o.min_fitness)

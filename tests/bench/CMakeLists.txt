@@ -14,3 +14,9 @@ if(SEAMSTREAM_PEERS)
   target_link_libraries(seamstream_peers PRIVATE seamstream_host seamstream_cloudio ${PCL_LIBRARIES} nlohmann_json::nlohmann_json)
   target_compile_definitions(seamstream_peers PRIVATE ${PCL_DEFINITIONS})
 endif()
+
+# Registration's accuracy over the simulator's range and paper 003's iteration tables
+# (scripts/bench_register.sh): a plain program, not Google Benchmark (each case is seconds long).
+add_executable(seamstream_bench_register bench_register.cpp)
+target_link_libraries(seamstream_bench_register PRIVATE seamstream_inspect seamstream_sim seamstream_cloudio)
+target_compile_options(seamstream_bench_register PRIVATE ${SEAMSTREAM_HOST_WARNINGS})

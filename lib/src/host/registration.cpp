@@ -335,13 +335,15 @@ Transform rigid_fit(const std::vector<Eigen::Vector3d>& src, const std::vector<E
   return t;
 }
 
-IcpResult icp(const std::vector<Point>& src_in, const std::vector<Point>& tgt, const Transform& guess, const IcpParams& p,
-              const std::vector<Eigen::Vector3f>* tn) {
+namespace {
+
+// ICP against a target whose tree is built already (the registration calls it many times).
+IcpResult icp_on(const host::KdTree& tree, const std::vector<Point>& src_in, const std::vector<Point>& tgt, const Transform& guess,
+                 const IcpParams& p, const std::vector<Eigen::Vector3f>* tn) {
   IcpResult r;
   r.transform = guess;
   const std::vector<Point> src = finite_only(src_in);
   if (src.empty() || tgt.empty()) return r;
-  const host::KdTree tree(tgt);
   const float max_d2 = float(p.max_distance * p.max_distance);
   std::vector<Eigen::Vector3d> a, b;
   std::vector<std::uint32_t> bi;
@@ -430,6 +432,15 @@ IcpResult icp(const std::vector<Point>& src_in, const std::vector<Point>& tgt, c
   return r;
 }
 
+}  // namespace
+
+IcpResult icp(const std::vector<Point>& src, const std::vector<Point>& tgt, const Transform& guess, const IcpParams& p,
+              const std::vector<Eigen::Vector3f>* tn) {
+  if (tgt.empty()) return icp_on(host::KdTree(tgt), src, tgt, guess, p, tn);
+  const host::KdTree tree(tgt);
+  return icp_on(tree, src, tgt, guess, p, tn);
+}
+
 std::vector<Hypothesis> sac_ia(const std::vector<Point>& src, const std::vector<std::uint32_t>& keys,
                                const std::vector<Fpfh>& sf, const std::vector<Point>& tgt, const std::vector<Fpfh>& tf,
                                const std::vector<Point>& scoring, const SacIaParams& p) {
@@ -505,6 +516,22 @@ std::vector<Hypothesis> sac_ia(const std::vector<Point>& src, const std::vector<
 
 namespace {
 
+// The mean of min(d, tau)^2 over pts moved by t, d the distance to the nearest target point's
+// tangent plane (to the point itself beyond tau): the fit of the surfaces, not of the target's
+// sampling grid.
+double truncated(const host::KdTree& tree, const std::vector<Point>& tgt, const std::vector<Eigen::Vector3f>& tn,
+                 const std::vector<Point>& pts, const Transform& t, double tau) {
+  double e = 0;
+  for (const Point& p : pts) {
+    const Point q = apply(t, p);
+    const float qf[3] = {q.x_mm, q.y_mm, q.z_mm};
+    const auto [j, d2] = tree.nearest(qf);
+    const double plane = tn[j].cast<double>().dot(vecd(q) - vecd(tgt[j]));
+    e += double(d2) > tau * tau ? tau * tau : plane * plane;
+  }
+  return pts.empty() ? 0.0 : e / double(pts.size());
+}
+
 // A pose's score: the mean squared distance, a point without a partner within d counted at d.
 double score(const IcpResult& r, double d) { return r.fitness * r.rmse * r.rmse + (1.0 - r.fitness) * d * d; }
 
@@ -518,10 +545,10 @@ struct Settled {
   bool weak = false, slid = false;
   double span_source = 0, span_target = 0;
 };
-Settled settle(const std::vector<Point>& src, const std::vector<Point>& tgt, const Transform& guess, const IcpParams& p,
-               const std::vector<Eigen::Vector3f>* tn) {
+Settled settle(const host::KdTree& tree, const std::vector<Point>& src, const std::vector<Point>& tgt, const Transform& guess,
+               const IcpParams& p, const std::vector<Eigen::Vector3f>* tn) {
   Settled s;
-  s.icp = icp(src, tgt, guess, p, tn);
+  s.icp = icp_on(tree, src, tgt, guess, p, tn);
   if (!p.point_to_plane || s.icp.weak_axis.squaredNorm() == 0) return s;
   s.weak = s.icp.weakest < 1e-3;
   const Eigen::Vector3d ax = s.icp.weak_axis;
@@ -544,7 +571,7 @@ Settled settle(const std::vector<Point>& src, const std::vector<Point>& tgt, con
   if (!(std::fabs(s.span_source - s.span_target) < 0.02 * s.span_target)) return s;
   Transform slide = Transform::Identity();
   slide.topRightCorner<3, 1>() = ax * (0.5 * (tlo + thi) - 0.5 * (slo + shi));
-  IcpResult b = icp(src, tgt, slide * s.icp.transform, p, tn);
+  IcpResult b = icp_on(tree, src, tgt, slide * s.icp.transform, p, tn);
   b.iterations += s.icp.iterations;
   if (score(b, p.max_distance) <= score(s.icp, p.max_distance)) {
     s.icp = b;
@@ -580,8 +607,37 @@ bool register_clouds(const std::vector<Point>& src_in, const std::vector<Point>&
   r->fine_leaf = o.fine_leaf >= 0 ? o.fine_leaf : std::max(r->resolution, r->coarse_leaf / 5.0);
   const double L = r->coarse_leaf;
   r->feature_radius = 5.0 * L;
-  std::vector<std::pair<Transform, double>> guesses;  // (pose, its coarse error), for the fine stage
   const auto t0 = Clock::now();
+  // The fine stage's clouds: SOURCE thinned, TARGET whole with its normals.
+  const std::vector<Point> fs = voxel(src, r->fine_leaf);
+  IcpParams fp;
+  fp.max_iterations = o.max_iterations;
+  // After the coarse stage the fine one minimises the distance to the target's tangent planes:
+  // point-to-point pairs on an extrusion sampled on a grid lock in at whole grid steps along it.
+  fp.point_to_plane = o.method != Method::kIcp;
+  // Converged when a step turns less than 1e-7 rad and moves less than 1e-6 of the target's size
+  // (0.3 um on a 300 mm plate): far below any scan's noise, above what noisy pairs jitter by.
+  fp.rotation_epsilon = 1e-7;
+  fp.translation_epsilon = 1e-6 * diag;
+  std::vector<Eigen::Vector3f> tn;
+  if (fp.point_to_plane || o.method == Method::kSacIaIcp) tn = normals(tgt, 10);
+  const host::KdTree ttree(tgt);
+  auto fine_from = [&](const Transform& from, double* distance) {
+    Settled f;
+    if (o.max_distance > 0) {
+      *distance = fp.max_distance = o.max_distance;
+      return settle(ttree, fs, tgt, from, fp, &tn);
+    }
+    // From the data: first within the coarse grid's reach, then within a few spacings of the result.
+    IcpParams p = fp;
+    p.max_distance = 2.0 * L;
+    const IcpResult first = icp_on(ttree, fs, tgt, from, p, &tn);
+    *distance = p.max_distance = std::max(3.0 * std::max(r->resolution, r->fine_leaf), 3.0 * first.rmse);
+    f = settle(ttree, fs, tgt, first.transform, p, &tn);
+    f.icp.iterations += first.iterations;
+    return f;
+  };
+  Transform guess = Transform::Identity();
   if (o.method == Method::kSacIaIcp) {
     const std::vector<Point> cs = voxel(src, L), ct = voxel(tgt, L);
     r->coarse_source = cs.size();
@@ -604,107 +660,74 @@ bool register_clouds(const std::vector<Point>& src_in, const std::vector<Point>&
     sp.max_correspondence_distance = 2.0 * L;
     sp.seed = o.seed;
     const std::vector<Point> scoring = spread_sample(cs, 1000);
-    const std::vector<Hypothesis> hyp = sac_ia(cs, keys, sf, ct, tf, scoring, sp);
-    if (hyp.empty()) {
+    std::vector<Hypothesis> hyp = sac_ia(cs, keys, sf, ct, tf, scoring, sp);
+    // SOURCE where it is, too: a scan already near its nominal (a calibrated cell) keeps its pose
+    // when nothing fits better.
+    hyp.push_back({Transform::Identity(), 0.0});
+    if (hyp.size() < 2) {
       *err = "the coarse alignment found no hypothesis (too few distinct keypoints in SOURCE)";
       return false;
     }
     // Each hypothesis refined on the coarse clouds (point to plane, and the slide along an
-    // extrusion), scored by the same Huber error.
+    // extrusion), then probed at full resolution (5,000 of the fine source's points, point to
+    // plane within two coarse leaves) and scored by score(): a symmetric part's turned twin fits
+    // the coarse grid about as well as the pose, not the whole target.
     IcpParams cp;
     cp.point_to_plane = true;
     cp.max_distance = 2.0 * L;
     cp.max_iterations = 30;
     cp.rotation_epsilon = 1e-6;
     cp.translation_epsilon = 1e-4 * L;
-    struct Refined {
-      Transform t;
-      double error, coarse_error;
-    };
-    std::vector<Refined> ref;
+    IcpParams pp = fp;
+    pp.point_to_plane = true;
+    pp.max_distance = 2.0 * L;
+    pp.max_iterations = 30;
+    pp.rotation_epsilon = 1e-6;
+    pp.translation_epsilon = 1e-5 * diag;
+    const std::vector<Point> probe = spread_sample(fs, 5000);
     const host::KdTree ctree(ct);
+    // Scored by the truncated squared distance to the target's tangent planes (at three fine
+    // spacings): a stray return costs every pose the same, so only the fit of the surfaces
+    // tells them apart.
+    const double tau = 3.0 * std::max(r->resolution, r->fine_leaf);
+    struct Probed {
+      Transform t;
+      double score, coarse_error;
+    };
+    std::vector<Probed> pr;
+    auto distinct = [&](const Transform& a, const Transform& b) {
+      return angle_between(a, b) > 10.0 * kPi / 180.0 || (a.topRightCorner<3, 1>() - b.topRightCorner<3, 1>()).norm() > 5.0 * L;
+    };
     for (const Hypothesis& h : hyp) {
-      const IcpResult ir = settle(scoring, ct, h.transform, cp, &nt).icp;
-      double e = 0;
-      for (const Point& s : scoring) {
-        const Point q = apply(ir.transform, s);
-        const float qf[3] = {q.x_mm, q.y_mm, q.z_mm};
-        e += huber(std::sqrt(double(ctree.nearest(qf).second)), sp.max_correspondence_distance);
-      }
-      ref.push_back({ir.transform, e / double(scoring.size()), h.error});
+      const Transform c = settle(ctree, scoring, ct, h.transform, cp, &nt).icp.transform;
+      bool seen = false;
+      for (const Probed& q : pr) seen = seen || !distinct(q.t, c);
+      if (seen) continue;
+      const Settled f = settle(ttree, probe, tgt, c, pp, &tn);
+      pr.push_back({f.icp.transform, truncated(ttree, tgt, tn, probe, f.icp.transform, tau), h.error});
     }
-    std::sort(ref.begin(), ref.end(), [](const Refined& x, const Refined& y) { return x.error < y.error; });
-    // The best, and the distinct poses that fit the coarse clouds within 25% of it (at most two:
-    // a symmetric part's turned twin fits the coarse grid about as well): the fine stage tells
-    // them apart, or says it cannot.
-    std::vector<std::size_t> rivals{0};
-    for (std::size_t i = 1; i < ref.size() && rivals.size() < 3; ++i) {
-      bool distinct = true;
-      for (std::size_t j : rivals)
-        distinct = distinct && (angle_between(ref[i].t, ref[j].t) > 10.0 * kPi / 180.0 ||
-                                (ref[i].t.topRightCorner<3, 1>() - ref[j].t.topRightCorner<3, 1>()).norm() > 5.0 * L);
-      if (distinct && ref[i].error <= 1.25 * ref[0].error) rivals.push_back(i);
+    std::sort(pr.begin(), pr.end(), [](const Probed& x, const Probed& y) { return x.score < y.score; });
+    // Of poses that fit within 5% of the best (a view that fits more than one way), the smallest rotation.
+    std::size_t win = 0;
+    for (std::size_t i = 1; i < pr.size(); ++i) {
+      if (!distinct(pr[i].t, pr[0].t) || pr[i].score > 1.05 * pr[0].score + 1e-12 * L * L) continue;
+      r->ambiguous = true;
+      if (rotation_deg(pr[i].t) < rotation_deg(pr[win].t)) win = i;
     }
-    for (std::size_t i : rivals) guesses.push_back({ref[i].t, ref[i].coarse_error});
-  } else {
-    guesses.push_back({Transform::Identity(), 0.0});
+    guess = pr[win].t;
+    r->coarse_error = pr[win].coarse_error;
+    r->hypotheses = unsigned(pr.size());
   }
   const auto t1 = Clock::now();
   r->seconds_coarse = std::chrono::duration<double>(t1 - t0).count();
-  const std::vector<Point> fs = voxel(src, r->fine_leaf);
-  IcpParams fp;
-  fp.max_iterations = o.max_iterations;
-  // After the coarse stage the fine one minimises the distance to the target's tangent planes:
-  // point-to-point pairs on an extrusion sampled on a grid lock in at whole grid steps along it.
-  fp.point_to_plane = o.method != Method::kIcp;
-  fp.rotation_epsilon = 1e-9;
-  fp.translation_epsilon = 1e-9 * diag;
-  std::vector<Eigen::Vector3f> tn;
-  if (fp.point_to_plane) tn = normals(tgt, 10);
-  auto fine_from = [&](const Transform& guess, double* distance) {
-    Settled f;
-    if (o.max_distance > 0) {
-      *distance = fp.max_distance = o.max_distance;
-      return settle(fs, tgt, guess, fp, &tn);
-    }
-    // From the data: first within the coarse grid's reach, then within a few spacings of the result.
-    IcpParams p = fp;
-    p.max_distance = 2.0 * L;
-    const IcpResult first = icp(fs, tgt, guess, p, &tn);
-    *distance = p.max_distance = std::max(3.0 * std::max(r->resolution, r->fine_leaf), 3.0 * first.rmse);
-    f = settle(fs, tgt, first.transform, p, &tn);
-    f.icp.iterations += first.iterations;
-    return f;
-  };
-  Settled fine;
-  std::size_t win = 0;
-  double best = 0;
-  std::vector<std::pair<double, Transform>> scored;
-  for (std::size_t i = 0; i < guesses.size(); ++i) {
-    double d = 0;
-    Settled f = fine_from(guesses[i].first, &d);
-    const double sc = score(f.icp, d);
-    scored.push_back({sc, f.icp.transform});
-    if (i == 0 || sc < best) {
-      best = sc;
-      win = i;
-      fine = f;
-      r->fine_distance = d;
-    }
-  }
-  // Poses that fit within 5% of each other (a part symmetric under a turn): the smaller rotation.
-  for (std::size_t i = 0; i < scored.size(); ++i) {
-    if (i == win || scored[i].first > 1.05 * best + 1e-12 * r->fine_distance * r->fine_distance) continue;
+  Settled fine = fine_from(guess, &r->fine_distance);
+  // A symmetric target: the pose's images under its symmetries fit alike; the smallest rotation.
+  for (const Transform& sym : o.symmetries) {
+    const Transform image = sym * fine.icp.transform;
+    if (rotation_deg(image) + 1e-6 >= rotation_deg(fine.icp.transform)) continue;
     r->ambiguous = true;
-    if (rotation_deg(scored[i].second) < rotation_deg(fine.icp.transform)) {
-      double d = 0;
-      fine = fine_from(guesses[i].first, &d);
-      r->fine_distance = d;
-      win = i;
-    }
+    fine = fine_from(image, &r->fine_distance);
   }
-  r->coarse_error = guesses[win].second;
-  r->hypotheses = unsigned(guesses.size());
   r->fine = fine.icp;
   r->weak = fine.weak;
   r->slid = fine.slid;

@@ -121,6 +121,10 @@ struct RegisterOptions {
   double max_distance = 0;     ///< ICP's correspondence distance (0: from the data)
   unsigned max_iterations = 100;
   std::uint64_t seed = 1;
+  /// Rigid motions that map TARGET onto itself (a symmetric nominal: a T-profile turned half
+  /// round about its vertical axis). Every one fits as well as the pose found, so of the pose and
+  /// its images the one with the smallest rotation is taken, and `ambiguous` says so.
+  std::vector<Transform> symmetries;
 };
 struct RegisterResult {
   Transform transform = Transform::Identity();
@@ -129,7 +133,7 @@ struct RegisterResult {
   double fine_distance = 0;    ///< ICP's correspondence distance in its last pass
   std::size_t source_points = 0, target_points = 0, coarse_source = 0, coarse_target = 0;
   std::size_t keypoints = 0;   ///< ISS keypoints of the coarse source
-  unsigned hypotheses = 0;     ///< poses the fine stage refined (the coarse stage's best and its close rivals)
+  unsigned hypotheses = 0;     ///< distinct coarse poses probed at full resolution
   bool ambiguous = false;      ///< another pose fitted as well (a symmetric part): the smaller rotation won
   double coarse_error = 0;     ///< the winning hypothesis' Huber error before refinement
   /// Along an axis the shapes hardly fix (weakest below 1e-3), SOURCE is slid so that its extent
