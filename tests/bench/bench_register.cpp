@@ -1,7 +1,8 @@
 // Registration figures (scripts/bench_register.sh; README "Registration and inspection"):
 //   seamstream_bench_register range       accuracy of sac-ia+icp over the simulator's range, scan onto the nominal
 //   seamstream_bench_register iterations  paper 003's Table 5 and 6 shape: error and time against iterations
-//   seamstream_bench_register pair DIR    writes DIR/source.pcd and DIR/target.pcd (metres) for the PCL timing
+//   seamstream_bench_register pair DIR [BUNNY.pcd]  writes DIR/source.pcd and DIR/target.pcd (metres), and
+//                                         the bunny and a moved copy, for the time against PCL
 // Every case is a simulated scan (tilt and warp 0, so its frame is the nominal's: the truth is the
 // transform the bench applies), turned and moved at random by up to 30 degrees and 50 mm.
 #include <algorithm>
@@ -210,7 +211,16 @@ bool write_pcd_m(const std::vector<ss::Point>& pts, const std::string& path) {
   return w && w->write(m.data(), nullptr, nullptr, m.size(), &err) && w->close(&err);
 }
 
-int pair(const std::string& dir) {
+std::vector<ss::Point> read_cloud(const std::string& path) {
+  std::string err;
+  std::vector<ss::Point> pts, batch(4096);
+  auto rd = ss::io::CloudReader::open(path, &err);
+  if (!rd) return pts;
+  for (long got; (got = rd->read(batch.data(), nullptr, batch.size(), &err)) > 0;) pts.insert(pts.end(), batch.begin(), batch.begin() + got);
+  return pts;
+}
+
+int pair(const std::string& dir, const char* bunny) {
   // A plate scan thinned to every 4th point and a second scan of it (another seed), 5 degrees and
   // 8 mm apart: ICP's case, both in metres as PCL's data.
   ss::SimConfig a = base(), b = base();
@@ -222,7 +232,21 @@ int pair(const std::string& dir) {
   reg::Transform off = reg::Transform::Identity();
   off.topLeftCorner<3, 3>() = Eigen::AngleAxisd(5.0 * kPi / 180.0, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
   off.topRightCorner<3, 1>() = Eigen::Vector3d(5, -4, 4.5);
-  return write_pcd_m(moved(s, off), dir + "/source.pcd") && write_pcd_m(t, dir + "/target.pcd") ? 0 : 1;
+  bool ok = write_pcd_m(moved(s, off), dir + "/source.pcd") && write_pcd_m(t, dir + "/target.pcd");
+  if (bunny) {
+    // PCL's bunny (metres already) and itself 8 degrees and 1 cm away.
+    const auto b = read_cloud(bunny);
+    reg::Transform bt = reg::Transform::Identity();
+    bt.topLeftCorner<3, 3>() = Eigen::AngleAxisd(8.0 * kPi / 180.0, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+    bt.topRightCorner<3, 1>() = Eigen::Vector3d(0.01, -0.005, 0.008);
+    std::string err;
+    for (int k = 0; k < 2 && ok; ++k) {
+      const auto pts = k ? b : moved(b, bt);
+      auto w = ss::io::CloudWriter::create(dir + (k ? "/bun_target.pcd" : "/bun_source.pcd"), {}, &err, false);
+      ok = w && w->write(pts.data(), nullptr, nullptr, pts.size(), &err) && w->close(&err);
+    }
+  }
+  return ok ? 0 : 1;
 }
 
 }  // namespace
@@ -230,7 +254,7 @@ int pair(const std::string& dir) {
 int main(int argc, char** argv) {
   if (argc >= 2 && !std::strcmp(argv[1], "range")) return range();
   if (argc >= 2 && !std::strcmp(argv[1], "iterations")) return iterations();
-  if (argc >= 3 && !std::strcmp(argv[1], "pair")) return pair(argv[2]);
-  std::fprintf(stderr, "usage: %s range | iterations | pair DIR\n", argv[0]);
+  if (argc >= 3 && !std::strcmp(argv[1], "pair")) return pair(argv[2], argc >= 4 ? argv[3] : nullptr);
+  std::fprintf(stderr, "usage: %s range | iterations | pair DIR [BUNNY.pcd]\n", argv[0]);
   return 2;
 }
