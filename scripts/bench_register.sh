@@ -3,12 +3,13 @@
 #   1. sac-ia+icp's accuracy over the simulator's range, scans turned and moved at random onto the nominal;
 #   2. paper 003's Tables 5 and 6 shape: error and time against the iteration count;
 #   3. ICP's time against PCL 1.13's IterativeClosestPoint, the same files and settings, best of 3;
-#   4. inspect's dimensions against the simulator's truth over a range of plates and scanners.
+#   4. inspect's dimensions against the simulator's truth over a range of plates and scanners;
+#   5. paper 003's Table 4: the improved voxel grid's reduction on a cloud like the paper's.
 # Installs libpcl-dev if it is missing (a benchmark and test dependency only, never of lib/).
-#   bash scripts/bench_register.sh [range] [iterations] [pcl] [inspect]   (default: all four)
+#   bash scripts/bench_register.sh [range] [iterations] [pcl] [inspect] [table4]   (default: all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-parts=${*:-range iterations pcl inspect}
+parts=${*:-range iterations pcl inspect table4}
 if [[ " $parts " == *" pcl "* ]] && ! dpkg-query -W -f='${Status}' libpcl-dev 2>/dev/null | grep -q "install ok installed"; then
   SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
   echo "bench_register: installing libpcl-dev (benchmark only)" >&2
@@ -71,8 +72,8 @@ if [[ " $parts " == *" inspect "* ]]; then
     "sensors at 30 deg|--noise-mm 0.02 --tilt-deg 0.5 --warp-mm 0 --sensor-tilt-deg 30"
   )
   truth="--flange-width-mm 120.5 --flange-thickness-mm 12.2 --web-height-mm 80.4 --web-thickness-mm 10.3 --weld-leg-mm 6.3"
-  echo "| case | web height | web thickness | flange width | flange thickness (lower bound) | legs (worst of 4) | perpendicularity | deviation rms | seconds |"
-  echo "|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+  echo "| case | web height | web thickness | flange width | flange thickness (lower bound) | legs (worst of 4) | perpendicularity | deviation rms (within 1 mm) | beyond 1 mm | seconds |"
+  echo "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
   for c in "${cases[@]}"; do
     name=${c%%|*}; opts=${c#*|}
     # shellcheck disable=SC2086
@@ -91,7 +92,18 @@ legs = "n/a" if None in legs else f"{max(legs, key=lambda v: abs(v - 6.3)) - 6.3
 perp = [d[n]["measured"] for n in d if n.startswith("web_perp")]
 perp = "n/a" if None in perp else f"{max(perp, key=abs):+.4f}"
 print(f"| {name} | {err('web_height', 80.4)} | {err('web_thickness', 10.3)} | {err('flange_width', 120.5)} | "
-      f"{err('flange_thickness', 12.2)} | {legs} | {perp} | {rep['deviation_mm']['rms']:.3f} | {rep['seconds']:.1f} |")
+      f"{err('flange_thickness', 12.2)} | {legs} | {perp} | {rep['deviation_mm']['rms_within_1']:.3f} | {rep['deviation_mm']['beyond_1'] / rep['points_inspected']:.2%} | {rep['seconds']:.1f} |")
 PY
+  done
+fi
+
+if [[ " $parts " == *" table4 "* ]]; then
+  echo; echo "## 5. paper 003's Table 4: 17,617 -> 3,359 points (80.9%) with a 1.3 mm grid; here a plate crop of about as many points 0.57 mm apart"; echo
+  $bin sim "$tmp/t4.ply" --length-mm 22.8 --step-mm 0.57 --points-per-profile 220 --outlier 0 --dropout 0 >/dev/null 2>&1
+  echo "| grid | points in | points out | reduction |"
+  echo "|---|---:|---:|---:|"
+  for g in 1.3 1.3:nearest; do
+    $bin filter "$tmp/t4.ply" "$tmp/t4_out.ply" --voxel "$g" --stats |
+      python3 -c "import json, sys; d = json.load(sys.stdin); print(f\"| $g | {d['points_in']:,} | {d['points_out']:,} | {1 - d['points_out'] / d['points_in']:.1%} |\")"
   done
 fi

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Regenerates every figure in the README, each into build/figures/NAME.txt (and prints them).
-#   bash scripts/figures.sh            everything (about 15 minutes on the 2-core machine)
+#   bash scripts/figures.sh            everything (about 25 minutes on the 2-core machine)
 #   bash scripts/figures.sh --quick    the same without the loopback ingest runs and the 3-minute soak
 #   bash scripts/figures.sh NAME...    only these (table2 range bench callgrind memory bytes link
-#                                      latency replay ingest soak line usb size stack m7 mug peers picture seam)
+#                                      latency replay ingest soak line usb size stack m7 mug peers picture seam
+#                                      filters register)
 # Needs the Release build in build/ (bash scripts/test.sh, or cmake -S . -B build && cmake --build build),
 # build-m7/ for the Cortex-M7 figures, and installs PCL for the peer figures (scripts/bench_peers.sh).
 set -euo pipefail
@@ -16,7 +17,7 @@ names=()
 for a in "$@"; do
   if [ "$a" = "--quick" ]; then quick=1; else names+=("$a"); fi
 done
-[ ${#names[@]} -eq 0 ] && names=(table2 range bench callgrind memory bytes link latency replay ingest soak line usb size stack m7 mug peers picture seam)
+[ ${#names[@]} -eq 0 ] && names=(table2 range bench callgrind memory bytes link latency replay ingest soak line usb size stack m7 mug peers picture seam filters register)
 cmake --build build -j"$(nproc)" --target seamstream seamstream_bench seamstream_usb_bench seamstream_tests seamstream_cli_test seamstream_m7_reference >/dev/null
 source scripts/listen.sh
 
@@ -139,6 +140,8 @@ figure_mug() {
     python3 -c "import json,sys; d=json.load(sys.stdin); print({k: d[k] for k in ['points_in','points_out','kept_flat','kept_steep','represented','rejected','balanced','cell_mm','travel_axis','travel_axis_source']})"
 }
 figure_peers() { echo "\$ bash scripts/bench_peers.sh"; bash scripts/bench_peers.sh 2>/dev/null | grep -v Leaf; }
+figure_filters() { echo "\$ bash scripts/bench_filters.sh"; bash scripts/bench_filters.sh 2>/dev/null; }
+figure_register() { echo "\$ bash scripts/bench_register.sh"; bash scripts/bench_register.sh 2>/dev/null; }
 figure_picture() { echo "\$ $bin demo --picture docs/demo.png --no-error"; $bin demo --picture docs/demo.png --no-error | tail -3; }
 
 for n in "${names[@]}"; do fig "$n"; done

@@ -175,15 +175,17 @@ int inspect(const InspectOptions& o) {
                         {"rotation_deg", ss::reg::rotation_deg(r.transform)}, {"translation_mm", r.transform.topRightCorner<3, 1>().norm()},
                         {"ambiguous", r.ambiguous}, {"weak_axis_slid", r.slid}, {"unconstrained", loose}, {"transform", tr}}},
       {"deviation_mm", {{"signed", analytic}, {"mean", ds.mean}, {"rms", ds.rms}, {"p95_abs", ds.p95_abs}, {"max_abs", ds.max_abs},
-                        {"within_0.3", ds.within_0_3}, {"picture_scale", clip}}},
+                        {"within_0.3", ds.within_0_3}, {"beyond_1", ds.beyond_1}, {"rms_within_1", ds.rms_within_1},
+                        {"picture_scale", clip}}},
       {"dimensions_mm", dims_json(dims)},
       {"seam_vertices", seam.vertices.size()},
       {"seconds", std::chrono::duration<double>(Clock::now() - t0).count()}};
   std::ofstream f(o.report);
   if (!(f << rep.dump(2) << "\n") || !f.flush()) die("inspect: cannot write " + o.report, 1);
   if (!o.quiet) {
-    std::fprintf(stderr, "seamstream: inspect: %zu points, deviation rms %.3f mm, 95%% within %.3f mm, largest %.3f mm; %.1f%% within "
-                 "+-0.3 mm%s\n", placed.size(), ds.rms, ds.p95_abs, ds.max_abs, 100.0 * ds.within_0_3,
+    std::fprintf(stderr, "seamstream: inspect: %zu points, deviation rms %.3f mm (%.3f without the %zu beyond 1 mm), 95%% within %.3f mm, "
+                 "largest %.3f mm; %.1f%% within +-0.3 mm%s\n", placed.size(), ds.rms, ds.rms_within_1, ds.beyond_1, ds.p95_abs, ds.max_abs,
+                 100.0 * ds.within_0_3,
                  o.picture.empty() ? "" : (", picture at full colour from +-" + std::to_string(clip).substr(0, 5) + " mm").c_str());
     for (const auto& d : dims) {
       if (d.ok)

@@ -205,7 +205,7 @@ Deviations summarise(const std::vector<float>& dev) {
   Deviations d;
   std::vector<double> a;
   a.reserve(dev.size());
-  double sum = 0, sq = 0;
+  double sum = 0, sq = 0, sq1 = 0;
   std::size_t within = 0;
   for (float f : dev) {
     if (!std::isfinite(f)) continue;
@@ -214,6 +214,8 @@ Deviations summarise(const std::vector<float>& dev) {
     sq += v * v;
     a.push_back(std::fabs(v));
     within += std::fabs(v) <= 0.3;
+    if (std::fabs(v) > 1.0) ++d.beyond_1;
+    else sq1 += v * v;
   }
   d.points = a.size();
   if (a.empty()) return d;
@@ -223,6 +225,7 @@ Deviations summarise(const std::vector<float>& dev) {
   d.max_abs = *std::max_element(a.begin(), a.end());
   d.p95_abs = quantile(a, 0.95);
   d.within_0_3 = double(within) / n;
+  d.rms_within_1 = d.points > d.beyond_1 ? std::sqrt(sq1 / double(d.points - d.beyond_1)) : 0.0;
   return d;
 }
 

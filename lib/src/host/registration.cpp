@@ -43,7 +43,7 @@ struct Eig3 {
 };
 Eig3 eig3(const Eigen::Matrix3d& m) {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(m);  // ascending
-  const Eigen::Vector3d l = es.eigenvalues();
+  const Eigen::Vector3d& l = es.eigenvalues();
   return {l(2), l(1), l(0), es.eigenvectors().col(0)};
 }
 
@@ -202,7 +202,7 @@ std::vector<std::uint32_t> iss_keypoints(const std::vector<Point>& pts, const Is
     }
     const Eig3 e = eig3(s / wsum);
     l3[i] = e.l3;
-    candidate[i] = e.l1 > 0 && e.l2 > 0 && e.l2 / e.l1 < p.gamma21 && e.l3 / e.l2 < p.gamma32 && e.l3 > p.min_l3 * e.l1;
+    candidate[i] = (e.l1 > 0 && e.l2 > 0 && e.l2 / e.l1 < p.gamma21 && e.l3 / e.l2 < p.gamma32 && e.l3 > p.min_l3 * e.l1) ? 1 : 0;
   }
   const float rn = float(p.nonmax_radius > 0 ? p.nonmax_radius : p.salient_radius);
   for (std::size_t i = 0; i < pts.size(); ++i) {
@@ -211,7 +211,7 @@ std::vector<std::uint32_t> iss_keypoints(const std::vector<Point>& pts, const Is
     tree.radius(q, rn, &nb);
     bool is_max = true;
     for (const auto& [j, d2] : nb)
-      if (j != i && (l3[j] > l3[i] || (l3[j] == l3[i] && j < i))) {  // ties: the first point wins
+      if (j != i && (l3[j] > l3[i] || (j < i && l3[j] == l3[i]))) {  // ties: the first point wins
         is_max = false;
         break;
       }
@@ -284,8 +284,8 @@ std::vector<Fpfh> fpfh(const std::vector<Point>& pts, const std::vector<Eigen::V
       float f[4];
       pair_features(vec(pts[i]), nrm[i], vec(pts[j]), nrm[j], f);
       h[std::size_t(bin(f[0], -kPi / 2, kPi / 2))] += inc;
-      h[std::size_t(kBins + bin(f[1], -1, 1))] += inc;
-      h[std::size_t(2 * kBins + bin(f[2], 0, 1))] += inc;
+      h[std::size_t(kBins) + std::size_t(bin(f[1], -1, 1))] += inc;
+      h[std::size_t(2 * kBins) + std::size_t(bin(f[2], 0, 1))] += inc;
     }
     spfh[i] = h;
   }
@@ -302,10 +302,11 @@ std::vector<Fpfh> fpfh(const std::vector<Point>& pts, const std::vector<Eigen::V
     Fpfh& h = out[a];
     for (int s = 0; s < 3; ++s) {
       double sum = 0;
-      for (int b = 0; b < kBins; ++b) sum += acc[std::size_t(s * kBins + b)];
+      const std::size_t base = std::size_t(s) * std::size_t(kBins);
+      for (std::size_t b = 0; b < std::size_t(kBins); ++b) sum += acc[base + b];
       const double k = sum > 0 ? 100.0 / sum : 0.0;
-      for (int b = 0; b < kBins; ++b) {
-        const std::size_t x = std::size_t(s * kBins + b);
+      for (std::size_t b = 0; b < std::size_t(kBins); ++b) {
+        const std::size_t x = base + b;
         h[x] = float(acc[x] * k) + spfh[i][x];
       }
     }

@@ -45,7 +45,9 @@ struct Dimension {
 struct Deviations {
   std::size_t points = 0;
   double mean = 0, rms = 0, p95_abs = 0, max_abs = 0;
-  double within_0_3 = 0;  ///< share of points within +-0.3 mm (paper 003's tolerance)
+  double within_0_3 = 0;       ///< share of points within +-0.3 mm (paper 003's tolerance)
+  std::size_t beyond_1 = 0;    ///< points more than 1 mm off: stray returns, spatter, real defects
+  double rms_within_1 = 0;     ///< the RMS of the rest: the surface's own deviation
 };
 
 /// The summary of deviations (NaN entries left out).
