@@ -19,6 +19,7 @@
 #include "seamstream/filter/stream_filter.hpp"
 #include "seamstream/host/filters.hpp"
 #include "seamstream/host/harness.hpp"
+#include "seamstream/host/registration.hpp"
 #include "seamstream/host/sim.hpp"
 #include "seamstream/simplifier.hpp"
 
@@ -155,6 +156,10 @@ Command add_usb_list(CLI::App& app);
 Command add_seam(CLI::App& app);
 Command add_filter(CLI::App& app);
 Command add_register(CLI::App& app);
+/// register's and inspect's JSON: the directions point to plane left alone ("rx" .. "tz"), and a
+/// transform as four rows (cmd_register.cpp).
+nlohmann::json unconstrained_json(unsigned bits);
+nlohmann::json transform_json(const seamstream::reg::Transform& t);
 Command add_inspect(CLI::App& app);
 
 /// simplify's work, also behind run --source file:CLOUD.

@@ -154,12 +154,7 @@ int inspect(const InspectOptions& o) {
   }
   const double clip = std::max(0.3, ds.p95_abs);
   if (!o.picture.empty() && !DeviationPicture::write(o.picture, placed, dev, clip, &err)) die(err, 1);
-  static const char* kAxes[6] = {"rx", "ry", "rz", "tx", "ty", "tz"};
-  nlohmann::json loose = nlohmann::json::array();
-  for (unsigned k = 0; k < 6; ++k)
-    if (r.fine.unconstrained & (1u << k)) loose.push_back(kAxes[k]);
-  nlohmann::json tr = nlohmann::json::array();
-  for (int i = 0; i < 4; ++i) tr.push_back({r.transform(i, 0), r.transform(i, 1), r.transform(i, 2), r.transform(i, 3)});
+  const nlohmann::json loose = unconstrained_json(r.fine.unconstrained), tr = transform_json(r.transform);
   nlohmann::json rep = {
       {"scan", o.scan},
       {"points_in", seam.points_in},

@@ -37,13 +37,26 @@ std::string matrix_text(const ss::reg::Transform& t) {
   return s;
 }
 
-nlohmann::json result_json(const ss::reg::RegisterResult& r, const RegisterCliOptions& o) {
+}  // namespace
+
+nlohmann::json unconstrained_json(unsigned bits) {
   static const char* kAxes[6] = {"rx", "ry", "rz", "tx", "ty", "tz"};
   nlohmann::json loose = nlohmann::json::array();
   for (unsigned k = 0; k < 6; ++k)
-    if (r.fine.unconstrained & (1u << k)) loose.push_back(kAxes[k]);
-  nlohmann::json t = nlohmann::json::array();
-  for (int i = 0; i < 4; ++i) t.push_back({r.transform(i, 0), r.transform(i, 1), r.transform(i, 2), r.transform(i, 3)});
+    if (bits & (1u << k)) loose.push_back(kAxes[k]);
+  return loose;
+}
+
+nlohmann::json transform_json(const ss::reg::Transform& t) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int i = 0; i < 4; ++i) rows.push_back({t(i, 0), t(i, 1), t(i, 2), t(i, 3)});
+  return rows;
+}
+
+namespace {
+
+nlohmann::json result_json(const ss::reg::RegisterResult& r, const RegisterCliOptions& o) {
+  const nlohmann::json loose = unconstrained_json(r.fine.unconstrained), t = transform_json(r.transform);
   nlohmann::json j = {{"method", o.method}, {"units", o.units}, {"source_points", r.source_points}, {"target_points", r.target_points},
                       {"fitness", r.fine.fitness}, {"rmse", r.fine.rmse}, {"iterations", r.fine.iterations},
                       {"converged", r.fine.converged}, {"correspondence_distance", r.fine_distance}, {"resolution", r.resolution},
