@@ -71,12 +71,14 @@ void add_sim_options(CLI::App* app, ss::SimConfig* c) {
 }
 
 void add_stage_options(CLI::App* app, StageOptions* s) {
-  app->add_option("--mode", s->mode, "method (octree is the paper's)")
-      ->check(CLI::IsMember({"octree", "bbox", "random", "gravity", "curvature"}))->capture_default_str();
-  app->add_option("--cell-mm", s->c.cell_mm, "cell side d0; 0: derived from the point spacing")
-      ->check(zero_or_within(0.05, 1000))->capture_default_str();
-  app->add_option("--sub-mm", s->c.sub_mm, "sub-cube side of the gravity centres; 0: derived per cell")
-      ->check(zero_or_within(0.01, 1000))->capture_default_str();
+  s->mode_opt = app->add_option("--mode", s->mode, "method (octree is the paper's)")
+                    ->check(CLI::IsMember({"octree", "bbox", "random", "gravity", "curvature"}))->capture_default_str();
+  s->cell_opt = app->add_option("--cell-mm", s->c.cell_mm, "cell side d0; 0: derived from the point spacing")
+                    ->check(zero_or_within(0.05, 1000))->capture_default_str();
+  s->sub_opt = app->add_option("--sub-mm", s->c.sub_mm, "sub-cube side of the gravity centres; 0: derived per cell")
+                   ->check(zero_or_within(0.01, 1000))->capture_default_str();
+  app->add_option("--voxel", s->voxel, "LEAF:nearest, paper 003's improved voxel grid in the stream: a cell of side LEAF mm keeps its "
+                  "original point nearest its points' mean (--mode gravity --cell-mm LEAF --sub-mm LEAF)");
   app->add_option("--flat-keep", s->c.flat_keep, "keep rate in flat cells")->check(within(0, 1))->capture_default_str();
   app->add_option("--steep-keep", s->c.steep_keep, "fraction a steep cell keeps when --sub-mm is not given")
       ->check(within(1e-6, 1))->capture_default_str();
@@ -97,6 +99,20 @@ void add_stage_options(CLI::App* app, StageOptions* s) {
 ss::Config StageOptions::config() const {
   ss::Config k = c;
   if (!ss::parse_mode(mode.c_str(), &k.mode)) die("--mode: '" + mode + "' is not a method");
+  if (!voxel.empty()) {
+    // The improved voxel grid is the gravity mode with one sub-cube a cell: the point nearest the
+    // cell's mean. A centroid is not an original point: the stream keeps originals only.
+    const auto colon = voxel.find(':');
+    if (colon == std::string::npos || voxel.substr(colon + 1) != "nearest")
+      die("--voxel takes LEAF:nearest in the stream (it keeps original points only; centroids: seamstream filter --voxel LEAF)");
+    char* end = nullptr;
+    const double leaf = std::strtod(voxel.c_str(), &end);
+    if (end != voxel.c_str() + colon || !(leaf >= 0.05 && leaf <= 1000)) die("--voxel: LEAF must be a length within 0.05..1000 mm (got '" + voxel + "')");
+    for (const CLI::Option* opt : {mode_opt, cell_opt, sub_opt, target_keep_opt})
+      if (opt != nullptr && opt->count() > 0) die("--voxel sets the mode, the cell and the rate: leave out " + opt->get_name());
+    k.mode = ss::Mode::kGravity;
+    k.cell_mm = k.sub_mm = static_cast<float>(leaf);
+  }
   k.dilate = dilate == "full" ? ss::Dilate::kFull : dilate == "none" ? ss::Dilate::kNone : ss::Dilate::kCrossSection;
   k.threshold_mode = threshold_mode == "mean" ? ss::ThresholdMode::kMean : k.threshold_mode;
   k.travel_axis = static_cast<std::uint8_t>(travel_axis == "y" ? 1 : travel_axis == "z" ? 2 : 0);

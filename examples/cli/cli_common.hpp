@@ -47,10 +47,14 @@ void add_sim_options(CLI::App* app, ss::SimConfig* c);
 struct StageOptions {
   ss::Config c;
   std::string mode = "octree", dilate = "cross", threshold_mode = "auto", travel_axis = "x";
+  std::string voxel;  ///< --voxel LEAF:nearest: the improved voxel grid (gravity mode, one sub-cube a cell)
   double target_keep = 0;
   bool no_floor = false;
   CLI::Option* travel_axis_opt = nullptr;
   CLI::Option* target_keep_opt = nullptr;
+  CLI::Option* mode_opt = nullptr;
+  CLI::Option* cell_opt = nullptr;
+  CLI::Option* sub_opt = nullptr;
   bool axis_given() const { return travel_axis_opt != nullptr && travel_axis_opt->count() > 0; }
   /// The stage's configuration from the parsed options.
   ss::Config config() const;

@@ -12,7 +12,9 @@
 #include <map>
 #include <fstream>
 #include <regex>
+#include <set>
 #include <sstream>
+#include <tuple>
 #include <string>
 
 #include "seamstream/core/bytes.hpp"
@@ -1653,4 +1655,34 @@ TEST(Cli, InspectMeasuresTheScannedPlateAgainstItsDrawing) {
   const Result bad = run("inspect " + scan + " --nominal tprofile:web_hieght=80 --out " + dev + " --report " + rep);
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.err.find("unknown key 'web_hieght'"), std::string::npos) << bad.err;
+}
+
+TEST(Cli, TheStreamsVoxelGridIsTheImprovedGrid) {
+  // simplify --voxel LEAF:nearest keeps one original point a cell, as filter --voxel LEAF:nearest
+  // does on the whole cloud; the counts differ by the grids' phase only (the stream's grid is the
+  // core's, the whole cloud's starts at its minimum): over four phases of a 1 mm grid this scan
+  // gives 29,223-31,938 cells, so within 10%.
+  const std::string dir = tmpdir().string();
+  const std::string scan = dir + "/scan.ply", s = dir + "/stream.ply", w = dir + "/whole.ply";
+  ASSERT_EQ(run("sim " + scan + " --length-mm 100").code, 0);
+  const Result st = run("simplify " + scan + " " + s + " --voxel 1:nearest --stats --quiet");
+  ASSERT_EQ(st.code, 0) << st.err;
+  const Result wh = run("filter " + scan + " " + w + " --voxel 1:nearest --stats --quiet");
+  ASSERT_EQ(wh.code, 0) << wh.err;
+  const double kept = field(st.out, "kept_flat") + field(st.out, "kept_steep"), whole = field(wh.out, "points_out");
+  EXPECT_NEAR(kept / whole, 1.0, 0.10) << kept << " against " << whole;
+  EXPECT_NE(st.out.find("\"balanced\":true"), std::string::npos);
+  EXPECT_NE(st.out.find("\"mode\":\"gravity\""), std::string::npos);
+  // Original points only: every kept point is one of the scan's.
+  std::set<std::tuple<float, float, float>> in;
+  for (const auto& p : read_points(scan)) in.insert({p.x_mm, p.y_mm, p.z_mm});
+  std::size_t foreign = 0;
+  for (const auto& p : read_points(s)) foreign += in.count({p.x_mm, p.y_mm, p.z_mm}) == 0;
+  EXPECT_EQ(foreign, 0u);
+  const Result centroid = run("simplify " + scan + " " + s + " --voxel 1");
+  EXPECT_EQ(centroid.code, 2);
+  EXPECT_NE(centroid.err.find("keeps original points only"), std::string::npos) << centroid.err;
+  const Result both = run("simplify " + scan + " " + s + " --voxel 1:nearest --target-keep 0.1");
+  EXPECT_EQ(both.code, 2);
+  EXPECT_NE(both.err.find("leave out --target-keep"), std::string::npos) << both.err;
 }
