@@ -1,5 +1,6 @@
 // Registration figures (scripts/bench_register.sh; README "Registration and inspection"):
-//   seamstream_bench_register range       accuracy of sac-ia+icp over the simulator's range, scan onto the nominal
+//   seamstream_bench_register range [NAME [TRIALS]] accuracy of sac-ia+icp over the simulator's range, scan onto the nominal
+//                                         [TRIALS] (NAME: only the cases whose name contains it; 3 trials)
 //   seamstream_bench_register iterations  paper 003's Table 5 and 6 shape: error and time against iterations
 //   seamstream_bench_register pair DIR [BUNNY.pcd]  writes DIR/source.pcd and DIR/target.pcd (metres), and
 //                                         the bunny and a moved copy, for the time against PCL
@@ -9,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -99,7 +101,7 @@ ss::SimConfig base() {
   return sc;
 }
 
-int range() {
+int range(const char* only, int trials) {
   struct Case {
     const char* name;
     ss::SimConfig sc;
@@ -119,17 +121,17 @@ int range() {
   add("large weld, flat fillet", [](ss::SimConfig& s) { s.weld_leg_mm = 10, s.weld_convexity_mm = 0; });
   add("tall thin web, 2000 pts", [](ss::SimConfig& s) { s.web_height_mm = 150, s.web_thickness_mm = 6, s.points_per_profile = 2000, s.length_mm = 100; });
   add("sensors at 30 deg, 1% outliers", [](ss::SimConfig& s) { s.sensor_tilt_deg = 30, s.outlier = 0.01f; });
-  std::printf("| case | points | trials | worst rotation error (deg) | worst point error (mm) | worst fitness | ambiguous | seconds (mean) |\n");
-  std::printf("|---|---|---|---|---|---|---|---|\n");
+  std::printf("| case | points | trials | wrong (> 1 deg) | worst rotation error (deg) | worst point error (mm) | worst fitness | ambiguous | seconds (mean) |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
   ss::Rng rng(2026);
   double all_deg = 0, all_mm = 0;
   for (const Case& c : cases) {
+    if (only && !std::strstr(c.name, only)) continue;
     const auto scan = scan_of(c.sc);
     const auto t = nominal_of(c.sc);
     const auto nominal = ss::inspect::nominal_cloud(t, 0.5, 0, t.length);
     double wdeg = 0, wmm = 0, wfit = 1, secs = 0;
-    int amb = 0;
-    const int trials = 3;
+    int amb = 0, bad = 0;
     for (int k = 0; k < trials; ++k) {
       const reg::Transform tr = random_transform(rng, centroid(scan));
       reg::RegisterResult r;
@@ -151,12 +153,13 @@ int range() {
       wmm = std::max(wmm, mm);
       wfit = std::min(wfit, r.fine.fitness);
       amb += r.ambiguous;
+      bad += deg > 1.0;
       std::fprintf(stderr, "\r%s: trial %d of %d", c.name, k + 1, trials);
     }
     std::fprintf(stderr, "\r%60s\r", "");
     all_deg = std::max(all_deg, wdeg);
     all_mm = std::max(all_mm, wmm);
-    std::printf("| %s | %zu | %d | %.4f | %.3f | %.4f | %d | %.2f |\n", c.name, scan.size(), trials, wdeg, wmm, wfit, amb, secs / trials);
+    std::printf("| %s | %zu | %d | %d | %.4f | %.3f | %.4f | %d | %.2f |\n", c.name, scan.size(), trials, bad, wdeg, wmm, wfit, amb, secs / trials);
   }
   std::printf("\nworst over the range: %.4f deg, %.3f mm\n", all_deg, all_mm);
   return 0;
@@ -252,7 +255,7 @@ int pair(const std::string& dir, const char* bunny) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc >= 2 && !std::strcmp(argv[1], "range")) return range();
+  if (argc >= 2 && !std::strcmp(argv[1], "range")) return range(argc >= 3 && argv[2][0] ? argv[2] : nullptr, argc >= 4 ? std::atoi(argv[3]) : 3);
   if (argc >= 2 && !std::strcmp(argv[1], "iterations")) return iterations();
   if (argc >= 3 && !std::strcmp(argv[1], "pair")) return pair(argv[2], argc >= 4 ? argv[3] : nullptr);
   std::fprintf(stderr, "usage: %s range | iterations | pair DIR [BUNNY.pcd]\n", argv[0]);
