@@ -671,8 +671,8 @@ bool register_clouds(const std::vector<Point>& src_in, const std::vector<Point>&
     }
     // Each hypothesis refined on the coarse clouds (point to plane, and the slide along an
     // extrusion), then probed at full resolution (5,000 of the fine source's points, point to
-    // plane within two coarse leaves) and scored by score(): a symmetric part's turned twin fits
-    // the coarse grid about as well as the pose, not the whole target.
+    // plane within two coarse leaves) and scored by truncated(): a symmetric part's turned twin
+    // fits the coarse grid about as well as the pose, not the whole target.
     IcpParams cp;
     cp.point_to_plane = true;
     cp.max_distance = 2.0 * L;
