@@ -437,7 +437,11 @@ IcpResult icp_on(const host::KdTree& tree, const std::vector<Point>& src_in, con
 
 IcpResult icp(const std::vector<Point>& src, const std::vector<Point>& tgt, const Transform& guess, const IcpParams& p,
               const std::vector<Eigen::Vector3f>* tn) {
-  if (tgt.empty()) return icp_on(host::KdTree(tgt), src, tgt, guess, p, tn);
+  if (tgt.empty()) {  // nothing to align onto: the guess, with no correspondence
+    IcpResult r;
+    r.transform = guess;
+    return r;
+  }
   const host::KdTree tree(tgt);
   return icp_on(tree, src, tgt, guess, p, tn);
 }
