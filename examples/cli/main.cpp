@@ -24,6 +24,12 @@ usage:
   seamstream filter IN OUT [--pass-through AXIS:MIN:MAX]... [--sor K:MULT] [--voxel LEAF[:nearest]] [--units mm|m] [--stats]
                                          paper 003's filters on a whole cloud, as PCL's: pass-through,
                                          statistical outlier removal, voxel grid (docs/filters.md)
+  seamstream register SOURCE TARGET [--method icp|point-to-plane|sac-ia+icp] [--out T.txt] [--stats]
+                                         the rigid transform taking SOURCE onto TARGET: ISS + FPFH +
+                                         SAC-IA, then ICP (docs/registration.md)
+  seamstream inspect SCAN --nominal tprofile:KEY=VALUE,... --out dev.ply --report r.json [--picture P.png]
+                                         a scan against the drawn plate: deviations, dimensions
+                                         (docs/inspection.md)
   seamstream sim OUT.ply [--truth-seam FILE.csv] [sim options]
                                          write a simulated T-profile scan (label, sensor, profile
                                          properties per point), and its true seam
