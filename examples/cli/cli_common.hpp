@@ -164,6 +164,9 @@ Command add_register(CLI::App& app);
 /// transform as four rows (cmd_register.cpp).
 nlohmann::json unconstrained_json(unsigned bits);
 nlohmann::json transform_json(const seamstream::reg::Transform& t);
+/// register's and inspect's --method: the option (icp, point-to-plane, sac-ia+icp) and its value.
+void add_method_option(CLI::App* c, std::string* method, const std::string& help);
+seamstream::reg::Method method_of(const std::string& name);
 Command add_inspect(CLI::App& app);
 
 /// simplify's work, also behind run --source file:CLOUD.

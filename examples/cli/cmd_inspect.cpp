@@ -109,9 +109,7 @@ int inspect(const InspectOptions& o) {
       for (auto& p : nominal) p.x_mm *= 1000, p.y_mm *= 1000, p.z_mm *= 1000;
   }
   ss::reg::RegisterOptions ro;
-  ro.method = o.method == "icp" ? ss::reg::Method::kIcp
-              : o.method == "point-to-plane" ? ss::reg::Method::kPointToPlane
-                                             : ss::reg::Method::kSacIaIcp;
+  ro.method = method_of(o.method);
   if (analytic) {
     // The T-profile turned half round about its vertical axis through its middle is itself.
     ss::reg::Transform half = ss::reg::Transform::Identity();
@@ -205,8 +203,7 @@ Command add_inspect(CLI::App& app) {
   c->add_option("--out", o->out, "deviations.ply: the registered scan with each point's deviation (mm)")->required();
   c->add_option("--report", o->report, "report.json: registration, deviation summary, dimensions against the nominal")->required();
   c->add_option("--picture", o->picture, "deviations.png: the deviations in colour, top view and cross-section");
-  c->add_option("--method", o->method, "registration: sac-ia+icp (any pose), icp or point-to-plane (the scan already near the nominal)")
-      ->check(CLI::IsMember({"icp", "point-to-plane", "sac-ia+icp"}))->capture_default_str();
+  add_method_option(c, &o->method, "registration: sac-ia+icp (any pose), icp or point-to-plane (the scan already near the nominal)");
   c->add_option("--units", o->units, "length unit of the files (the nominal's KEYs are mm)")->check(CLI::IsMember({"mm", "m"}))
       ->capture_default_str();
   c->add_option("--min-fitness", o->min_fitness, "below this share of the scan on the nominal: exit 3")->check(CLI::Range(0.0, 1.0))

@@ -47,6 +47,14 @@ nlohmann::json unconstrained_json(unsigned bits) {
   return loose;
 }
 
+ss::reg::Method method_of(const std::string& name) {
+  return name == "icp" ? ss::reg::Method::kIcp : name == "point-to-plane" ? ss::reg::Method::kPointToPlane : ss::reg::Method::kSacIaIcp;
+}
+
+void add_method_option(CLI::App* c, std::string* method, const std::string& help) {
+  c->add_option("--method", *method, help)->check(CLI::IsMember({"icp", "point-to-plane", "sac-ia+icp"}))->capture_default_str();
+}
+
 nlohmann::json transform_json(const ss::reg::Transform& t) {
   nlohmann::json rows = nlohmann::json::array();
   for (int i = 0; i < 4; ++i) rows.push_back({t(i, 0), t(i, 1), t(i, 2), t(i, 3)});
@@ -76,9 +84,7 @@ nlohmann::json result_json(const ss::reg::RegisterResult& r, const RegisterCliOp
 int register_cmd(const RegisterCliOptions& o) {
   const std::vector<ss::Point> src = read_whole_cloud(o.source, o.quiet), tgt = read_whole_cloud(o.target, o.quiet);
   ss::reg::RegisterOptions ro;
-  ro.method = o.method == "icp" ? ss::reg::Method::kIcp
-              : o.method == "point-to-plane" ? ss::reg::Method::kPointToPlane
-                                             : ss::reg::Method::kSacIaIcp;
+  ro.method = method_of(o.method);
   ro.max_distance = o.max_distance;
   ro.fine_leaf = o.fine_leaf;
   ro.max_iterations = o.max_iterations;
@@ -132,8 +138,7 @@ Command add_register(CLI::App& app) {
   CLI::App* c = app.add_subcommand("register", "the rigid transform taking one cloud onto another (ISS + FPFH + SAC-IA, then ICP)");
   c->add_option("SOURCE", o->source, "the cloud to move (any format simplify reads)")->required();
   c->add_option("TARGET", o->target, "the cloud it is moved onto: a scan, or the nominal plate")->required();
-  c->add_option("--method", o->method, "sac-ia+icp: coarse then fine, for any pose; icp, point-to-plane: fine only, from where SOURCE is")
-      ->check(CLI::IsMember({"icp", "point-to-plane", "sac-ia+icp"}))->capture_default_str();
+  add_method_option(c, &o->method, "sac-ia+icp: coarse then fine, for any pose; icp, point-to-plane: fine only, from where SOURCE is");
   c->add_option("--units", o->units, "length unit of the files and of every length given here")
       ->check(CLI::IsMember({"mm", "m"}))->capture_default_str();
   c->add_option("--out", o->out, "T.txt: the 4 x 4 transform, row-major, one row a line (default: stdout)");
