@@ -3,6 +3,7 @@
 #   window/    octree codes and the live cell window (table, slabs, age FIFO)
 #   calibrate/ cell size from the first scanlines (spacing, travel step, range noise)
 #   classify/  per-cell quadric fit and the adaptive curvature threshold
+#   feature/   paper 002: edge, valley-ridge and potential feature points over scan neighbourhoods
 #   reduce/    the samplers (random, sub-cube gravity/box) and the keep-rate controller
 #   proto/     wire formats: SSPF profiles in, SSRF frames out, ISO-TP, VLP-16
 #   optics/    camera + line-laser profilers: the stripe's sub-pixel row per column, triangulation
@@ -22,6 +23,7 @@ add_library(seamstream_core STATIC
   src/classify/cell_curvature.cpp
   src/classify/neighbourhood.cpp
   src/classify/threshold.cpp
+  src/feature/feature_scan.cpp
   src/reduce/random_sampler.cpp
   src/reduce/stratified_sampler.cpp
   src/reduce/subcube_reducer.cpp

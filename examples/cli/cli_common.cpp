@@ -71,8 +71,8 @@ void add_sim_options(CLI::App* app, ss::SimConfig* c) {
 }
 
 void add_stage_options(CLI::App* app, StageOptions* s) {
-  s->mode_opt = app->add_option("--mode", s->mode, "method (octree is the paper's)")
-                    ->check(CLI::IsMember({"octree", "bbox", "random", "gravity", "curvature"}))->capture_default_str();
+  s->mode_opt = app->add_option("--mode", s->mode, "method: octree (paper 000), feature (paper 002), or a Table 2 rival")
+                    ->check(CLI::IsMember({"octree", "bbox", "random", "gravity", "curvature", "feature"}))->capture_default_str();
   s->cell_opt = app->add_option("--cell-mm", s->c.cell_mm, "cell side d0; 0: derived from the point spacing")
                     ->check(zero_or_within(0.05, 1000))->capture_default_str();
   s->sub_opt = app->add_option("--sub-mm", s->c.sub_mm, "sub-cube side of the gravity centres; 0: derived per cell")
@@ -89,6 +89,15 @@ void add_stage_options(CLI::App* app, StageOptions* s) {
       ->check(CLI::IsMember({"cross", "full", "none"}))->capture_default_str();
   s->target_keep_opt = app->add_option("--target-keep", s->target_keep, "adapt the rates so the kept fraction converges on F")
                            ->check(within(0.0001, 1));
+  app->add_option("--feature-reach-mm", s->c.feature_reach_mm,
+                  "--mode feature: neighbourhood reach; 0: derived (2 x line spacing or half the noise cell; a quarter cell on slices)")
+      ->check(zero_or_within(0.001, 1000))->capture_default_str();
+  app->add_option("--feature-edge-sigma", s->c.feature_edge_sigma, "--mode feature: edge points lie this many deviations over the mean edge coefficient (paper: 2)")
+      ->check(within(0, 100))->capture_default_str();
+  app->add_option("--feature-ridge", s->c.feature_ridge, "--mode feature: valley-ridge points' |k| over this x the mean (paper's C_T, 1.1..5)")
+      ->check(within(0, 1000))->capture_default_str();
+  app->add_option("--feature-potential", s->c.feature_potential, "--mode feature: potential points' share of steep gradients over this (paper's T_g)")
+      ->check(within(0, 1))->capture_default_str();
   app->add_flag("--no-floor", s->no_floor, "let a flat cell asked for no point keep none (the paper's random sampling)");
   app->add_option("--seed", s->c.seed, "seed of the random sampling")->check(within(0, 9007199254740992.0, true))
       ->capture_default_str();
@@ -155,6 +164,16 @@ nlohmann::json stats_json(const ss::Stats& s, const ss::Derived& d, const ss::Co
                    {"oversize_scanlines", s.scanlines_oversize}};
   j["peak_live_cells"] = s.peak_live_cells;
   j["peak_live_points"] = s.peak_live_points;
+  if (c.mode == ss::Mode::kFeature) {
+    j["feature"] = {{"neighbourhood", d.feature_source == 1 ? "grid" : "scanlines"},
+                    {"reach_mm", d.feature_reach_mm},
+                    {"stride", d.feature_stride},
+                    {"edge", s.features_edge},
+                    {"ridge", s.features_ridge},
+                    {"potential", s.features_potential},
+                    {"edge_threshold", d.feature_edge_threshold},
+                    {"ridge_threshold", d.feature_ridge_threshold}};
+  }
   return j;
 }
 

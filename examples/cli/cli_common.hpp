@@ -205,7 +205,7 @@ int sim_frames(const std::string& dir, const ss::SimConfig& sc, std::uint32_t wi
                const FrameLook& look);
 
 /// Table 2 helpers (cmd_table2.cpp), shared with the demo.
-std::vector<ss::MethodResult> table2(const ss::SimConfig& sc, float target, bool with_error);
+std::vector<ss::MethodResult> table2(const ss::SimConfig& sc, float target, bool with_error, const ss::Config& base = ss::Config{});
 void print_table2(const std::vector<ss::MethodResult>& rows, bool with_error);
 
 }  // namespace cli

@@ -17,6 +17,7 @@
 #include "picture.hpp"
 #include "seamstream/calibrate/travel_axis.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
+#include "seamstream/feature/feature_scan.hpp"
 #include "seamstream/host/harness.hpp"
 
 namespace cli {
@@ -201,8 +202,10 @@ Pipeline make_pipeline(const ss::Config& cfg, const ss::Budget& bud, Output* out
   return p;
 }
 
-// Sorts the whole cloud along the travel axis and pushes it as slices of `slice_mm`.
-void push_slices(Pipeline& pl, std::vector<ss::Point>& all, unsigned axis, double slice_mm, std::size_t max_line) {
+// Sorts the whole cloud along the travel axis and pushes it as slices of `slice_mm` (0: about
+// sqrt(N) slices, or a quarter as many when `thick`: the feature mode's neighbourhoods reach into
+// the slices either side only, so a slice must be about as thick as a neighbourhood is wide).
+void push_slices(Pipeline& pl, std::vector<ss::Point>& all, unsigned axis, double slice_mm, std::size_t max_line, bool thick) {
   const unsigned across = axis == 0 ? 1 : 0;
   // NaN points sort last and go in as their own scanlines (they are rejected and counted).
   std::stable_sort(all.begin(), all.end(), [&](const ss::Point& p, const ss::Point& q) {
@@ -215,7 +218,7 @@ void push_slices(Pipeline& pl, std::vector<ss::Point>& all, unsigned axis, doubl
   while (finite < all.size() && !std::isnan(coord(all[finite], axis))) ++finite;
   if (!(slice_mm > 0) && finite > 1) {
     const double extent = static_cast<double>(coord(all[finite - 1], axis) - coord(all[0], axis));
-    slice_mm = extent / std::max(1.0, std::sqrt(static_cast<double>(finite)));  // ~sqrt(N) points a slice
+    slice_mm = (thick ? 4.0 : 1.0) * extent / std::max(1.0, std::sqrt(static_cast<double>(finite)));  // ~sqrt(N) points a slice
   }
   if (!(slice_mm > 0)) slice_mm = 1.0;
   std::uint32_t seq = 0;
@@ -380,11 +383,15 @@ int simplify_file(const SimplifyOptions& o) {
   ch.slice = slice_mm > 0 || !(info.organized || info.scan_property >= 0);
   ss::Budget bud;
   if (info.organized) bud.max_scanline = static_cast<std::uint32_t>(std::max<std::size_t>(info.width, 1024));
+  const bool feature = cfg.mode == ss::Mode::kFeature;
+  if (feature && !info.organized) bud.max_scanline = 8192;  // its line rings are 13 x this a sensor
   Pipeline pl;
   std::vector<ss::Point> all;
   if (!ch.slice) {
     // Extras come back from a ring by ordinal: bound how long a cell may live so none is overwritten.
-    cfg.max_cell_age_points = static_cast<std::uint32_t>(kRing - (bud.calib_points + 2u * bud.max_scanline + 4096));
+    // (The feature scan holds 3 lines a sensor ring before the window sees them.)
+    const std::uint32_t held_lines = 2u + (feature ? ss::feature::ring_lines(bud.feature_line_stride) * bud.feature_rings : 0u);
+    cfg.max_cell_age_points = static_cast<std::uint32_t>(kRing - (bud.calib_points + held_lines * bud.max_scanline + 4096));
     if (info.extras_stride) out.ring.resize(kRing * info.extras_stride);
     if (!stream_lines(in, cfg, bud, ch, all, &pl)) {
       ch.slice = true;
@@ -406,8 +413,9 @@ int simplify_file(const SimplifyOptions& o) {
       ch.source = "sliced";
       cfg.travel_axis = static_cast<std::uint8_t>(ch.axis);
     }
+    cfg.feature_grid = true;  // slices have no scanline structure: the feature mode's neighbours from a grid
     pl = make_pipeline(cfg, bud, &out);
-    push_slices(pl, all, ch.axis, slice_mm, bud.max_scanline);
+    push_slices(pl, all, ch.axis, slice_mm, bud.max_scanline, feature);
   }
   pl.flush();
   progress.done();

@@ -45,12 +45,15 @@ void print_table2(const std::vector<ss::MethodResult>& rows, bool with_error) {
   std::printf("\n");
 }
 
-std::vector<ss::MethodResult> table2(const ss::SimConfig& sc, float target, bool with_error) {
+std::vector<ss::MethodResult> table2(const ss::SimConfig& sc, float target, bool with_error, const ss::Config& base) {
   std::vector<ss::MethodResult> rows;
   for (ss::Mode m : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
-                     ss::Mode::kCurvatureSampling}) {
+                     ss::Mode::kCurvatureSampling, ss::Mode::kFeature}) {
     std::fprintf(stderr, "seamstream: running %s...\n", ss::mode_name(m));
-    rows.push_back(ss::run_method_on_sim(sc, m, target, with_error));
+    ss::Config cfg = base;
+    cfg.mode = m;
+    cfg.target_keep = target;
+    rows.push_back(ss::run_config_on_sim(sc, cfg, with_error));
   }
   return rows;
 }
@@ -60,16 +63,24 @@ Command add_table2(CLI::App& app) {
     ss::SimConfig sc;
     double target = 0.15;
     bool error = false;
+    ss::Config base;  // the feature column's thresholds
   };
   auto o = std::make_shared<Options>();
-  CLI::App* c = app.add_subcommand("table2", "the paper's Table 2 on the simulator: five methods at one keep rate");
+  CLI::App* c = app.add_subcommand("table2", "the paper's Table 2 on the simulator: six methods (paper 000's five and paper 002's) at one keep rate");
   add_sim_options(c, &o->sc);
   c->add_option("--target-keep", o->target, "the keep rate of every method")->check(within(0.0001, 1))->capture_default_str();
   c->add_flag("--error", o->error, "add the error columns (distance to the nearest kept point)");
+  c->add_option("--feature-reach-mm", o->base.feature_reach_mm, "the feature column's neighbourhood reach (0: derived)")->check(zero_or_within(0.001, 1000));
+  c->add_option("--feature-edge-sigma", o->base.feature_edge_sigma, "the feature column's edge test")->check(within(0, 100))->capture_default_str();
+  c->add_option("--feature-ridge", o->base.feature_ridge, "the feature column's C_T")->check(within(0, 1000))->capture_default_str();
+  c->add_option("--feature-potential", o->base.feature_potential, "the feature column's T_g")->check(within(0, 1))->capture_default_str();
+  c->add_option("--flat-share", o->base.flat_share, "every column's guaranteed share of the target for flat (non-feature) points")
+      ->check(within(0, 1))->capture_default_str();
   return {c, [o] {
-            const auto rows = table2(o->sc, static_cast<float>(o->target), o->error);
+            const auto rows = table2(o->sc, static_cast<float>(o->target), o->error, o->base);
             print_table2(rows, o->error);
             std::printf("octree / bbox weld-zone retention: %.2fx\n", rows[0].weld.rate() / std::max(1e-9, rows[1].weld.rate()));
+            std::printf("feature / bbox weld-zone retention: %.2fx\n", rows[5].weld.rate() / std::max(1e-9, rows[1].weld.rate()));
             return 0;
           }};
 }

@@ -24,6 +24,7 @@
 #include "seamstream/classify/curvature.hpp"
 #include "seamstream/classify/neighbourhood.hpp"
 #include "seamstream/classify/threshold.hpp"
+#include "seamstream/feature/feature_scan.hpp"
 #include "seamstream/reduce/random_sampler.hpp"
 #include "seamstream/reduce/rate_control.hpp"
 #include "seamstream/reduce/stratified_sampler.hpp"
@@ -40,6 +41,7 @@ const char* mode_name(Mode m) noexcept {
     case Mode::kRandom: return "random";
     case Mode::kGravity: return "gravity";
     case Mode::kCurvatureSampling: return "curvature";
+    case Mode::kFeature: return "feature";
   }
   return "unknown";
 }
@@ -47,7 +49,7 @@ const char* mode_name(Mode m) noexcept {
 bool parse_mode(const char* s, Mode* out) noexcept {
   if (s == nullptr || out == nullptr) return false;
   for (Mode m : {Mode::kOctreeCurvature, Mode::kBoundingBox, Mode::kRandom, Mode::kGravity,
-                 Mode::kCurvatureSampling}) {
+                 Mode::kCurvatureSampling, Mode::kFeature}) {
     if (std::strcmp(s, mode_name(m)) == 0) {
       *out = m;
       return true;
@@ -72,6 +74,7 @@ struct Stages {
   reduce::RandomSampler rnd;
   reduce::StratifiedSampler strat;
   reduce::SubCubeReducer sub;
+  feature::FeatureScan feat;  // Mode::kFeature only
   Point* scratch = nullptr;
   Point* out = nullptr;
   FitPatch* patch = nullptr;  // the curvature fit's points (off the stack)
@@ -86,6 +89,9 @@ struct Stages {
     rnd.layout(a, b.points_per_cell);
     strat.layout(a, b.points_per_cell);
     sub.layout(a, b.points_per_cell);
+    if (cfg.mode == Mode::kFeature)
+      feat.layout(a, b.max_scanline, b.feature_rings, b.feature_line_stride,
+                  cfg.feature_grid ? feature::Source::kGrid : feature::Source::kScanlines);
   }
 };
 
@@ -109,11 +115,63 @@ struct Simplifier::Impl : Stages {
   std::uint64_t classified_cells = 0, classified_points = 0;  // how dense the scan's cells are
   bool busy = false;                  // inside push() or flush(): re-entry is refused
 
+  bool features() const { return cfg.mode == Mode::kFeature; }
+
   void sync() {
-    st.live_points = win.live_points() + held;
+    st.live_points = win.live_points() + held + (features() ? feat.held() : 0u);
     st.peak_live_points = std::max(st.peak_live_points, st.live_points);
     st.peak_live_cells = win.peak_live();
     st.floor_cells = strat.floor_cells();
+    if (features()) {
+      const feature::Counts& fc = feat.counts();
+      st.features_edge = fc.edge;
+      st.features_ridge = fc.ridge;
+      st.features_potential = fc.potential;
+      dv.feature_edge_threshold = feat.edge_threshold();
+      dv.feature_ridge_threshold = feat.ridge_threshold();
+    }
+  }
+
+  // The feature scan's reach and stride, from what calibration measured (or the given cell).
+  void set_feature_scale() {
+    if (!features()) return;
+    float reach = cfg.feature_reach_mm;
+    if (!(reach > 0.0f)) {
+      // The octree rule's noise floor for a 10-neighbour fit: its |k| on a noisy plane reads about
+      // kFeatureNoise sigma / reach^2 (median; measured, tests/lib/feature_test.cpp), a third of
+      // the feature curvature at this reach.
+      const float noise_reach = cfg.feature_curvature > 0.0f && dv.noise_mm > 0.0f
+                                    ? std::sqrt(3.0f * feature::kNoiseCurvature * dv.noise_mm / cfg.feature_curvature)
+                                    : 0.0f;
+      reach = cfg.feature_grid ? 0.25f * dv.cell_mm : std::max(2.0f * dv.line_spacing_mm, noise_reach);
+      if (!(reach > 0.0f)) reach = 0.25f * dv.cell_mm;
+      reach = std::min(reach, 4.0f * dv.cell_mm);
+    }
+    feat.set_scale(reach, cfg.feature_grid ? 0.0f : dv.line_spacing_mm, dv.travel_step_mm);
+    dv.feature_source = static_cast<std::uint8_t>(feat.source());
+    dv.feature_reach_mm = feat.reach_mm();
+    dv.feature_stride = feat.stride();
+  }
+
+  // A line into the stage: through the feature scan first in Mode::kFeature (which hands back an
+  // older line, its feature points first), straight into the window otherwise.
+  void ingest(std::uint32_t sensor, const Point* pts, std::size_t n) {
+    if (!features()) {
+      place_line(pts, n);
+      return;
+    }
+    place_released(feat.push(sensor, pts, n, &st.rejected_nonfinite));
+  }
+
+  void place_released(const feature::Released& r) {
+    if (r.n == 0) {
+      sync();
+      return;
+    }
+    win.set_feature_cells(true);
+    place_line(r.pts, r.features);
+    win.set_feature_cells(false);
+    place_line(r.pts + r.features, r.n - r.features);
   }
 
   // -- Geometry -----------------------------------------------------------------------------------
@@ -204,6 +262,7 @@ struct Simplifier::Impl : Stages {
   void classify_cell(std::uint32_t id) {
     window::Cell& c = win.cell(id);
     c.marks.classified = 1;
+    c.marks.own_steep = (c.code & octree::kFeatureBit) != 0 ? 1 : 0;  // Mode::kFeature's feature cells
     if (!needs_curvature()) return;
     classify::CellCurvature r;
     ++classified_cells;
@@ -261,7 +320,7 @@ struct Simplifier::Impl : Stages {
     double corner[3];
     win.corner(c, corner);
     const std::uint32_t n = win.release(id, scratch);
-    CellInfo info{c.code, c.ti, c.marks.curvature, c.marks.threshold, PointClass::kFlat, c.seen, c.born};
+    CellInfo info{c.code & ~octree::kFeatureBit, c.ti, c.marks.curvature, c.marks.threshold, PointClass::kFlat, c.seen, c.born};
     const std::uint32_t kept = reduce(c, corner, n, &info);
     const bool steep = info.cls == PointClass::kSteep;
     if (steep) {
@@ -306,6 +365,22 @@ struct Simplifier::Impl : Stages {
         const float mean = thr.count() != 0 ? thr.running_mean() : h;
         info->cls = (h > c.marks.threshold && c.marks.threshold > 0.0f) ? PointClass::kSteep : PointClass::kFlat;
         return rnd.sample(scratch, n, mean > 0.0f ? base * h / mean : base, out);
+      }
+      case Mode::kFeature: {
+        // Paper 002, Step 4: feature cells keep every point (unless a target leaves no room: then
+        // what it leaves, stratified); the other points are sampled evenly over their cells.
+        const bool feat_cell = c.marks.own_steep != 0;
+        info->cls = feat_cell ? PointClass::kSteep : PointClass::kFlat;
+        reduce::Rates r{cfg.flat_keep, 1.0f};
+        if (target) r = rate.octree_rates(1.0f);
+        dv.flat_rate = std::clamp(r.flat, 0.0f, 1.0f);
+        dv.steep_rate = r.steep;
+        if (!feat_cell) return strat.sample(scratch, n, r.flat, out);
+        if (r.steep >= 1.0f) {
+          std::memcpy(out, scratch, sizeof(Point) * n);
+          return n;
+        }
+        return strat.sample(scratch, n, r.steep, out);
       }
       case Mode::kOctreeCurvature:
       default: {
@@ -401,11 +476,12 @@ struct Simplifier::Impl : Stages {
     dv.noise_mm = r.noise_mm;
     dv.noise_cell_mm = r.noise_cell_mm;
     set_cell(r.cell_mm);
+    set_feature_scale();
     // Replay what was held, line by line, through the normal path.
     for (std::uint32_t l = 0; l < cal.held_lines(); ++l) {
       const std::uint32_t n = cal.line_count(l);
       held -= n;
-      place_line(cal.line_points(l), n);
+      ingest(cal.line_sensor(l), cal.line_points(l), n);
       finish_aged();
       finish_due(kQuotaPerPoint * static_cast<std::int64_t>(n) + 1);
     }
@@ -421,10 +497,10 @@ struct Simplifier::Impl : Stages {
       sync();
       if (!cal.ready(cfg.calib_scanlines)) return;
       calibrate();
-      if (used < n) place_line(line.points + used, n - used);  // the rest of the line that did not fit
+      if (used < n) ingest(line.header.sensor_id, line.points + used, n - used);  // the rest of the line that did not fit
       return;
     }
-    place_line(line.points, n);
+    ingest(line.header.sensor_id, line.points, n);
     finish_aged();
     finish_due(kQuotaPerPoint * static_cast<std::int64_t>(n) + 1);
   }
@@ -438,6 +514,9 @@ std::size_t Simplifier::required_bytes(const Config& cfg, const Budget& b) noexc
       b.live_cells > (1u << 28) || b.window_points > (1u << 30) || b.max_scanline == 0)
     return 0;
   if (cfg.cell_mm <= 0.0f && b.calib_points == 0) return 0;
+  if (cfg.mode == Mode::kFeature && (b.feature_rings == 0 || b.feature_rings > 64 || b.max_scanline > (1u << 20) ||
+                                    b.feature_line_stride == 0 || b.feature_line_stride > 16))
+    return 0;
   Stages scratch_copy;
   ArenaLayout a;
   (void)a.take<Simplifier>(1);
@@ -457,7 +536,12 @@ Simplifier* Simplifier::create(const Config& cfg, const Budget& b, void* arena, 
                        cfg.travel_axis > 2 || !(cfg.points_per_cell >= 1.0f) || !(cfg.threshold >= 0.0f) ||
                        !(cfg.margin_mm >= 0.0f) || cfg.calib_scanlines == 0 ||
                        !(cfg.flat_share >= 0.0f && cfg.flat_share <= 1.0f) ||
-                       (cfg.cell_mm > 0.0f && cfg.cell_mm < 1e-6f);
+                       (cfg.cell_mm > 0.0f && cfg.cell_mm < 1e-6f) ||
+                       !(cfg.feature_reach_mm >= 0.0f && cfg.feature_reach_mm <= 1e9f) ||
+                       !(cfg.feature_edge_sigma >= 0.0f && cfg.feature_edge_sigma <= 100.0f) ||
+                       !(cfg.feature_ridge >= 0.0f && cfg.feature_ridge <= 1000.0f) ||
+                       !(cfg.feature_potential >= 0.0f && cfg.feature_potential <= 1.0f) ||
+                       !(cfg.feature_flat_share >= 0.0f && cfg.feature_flat_share <= 1.0f);
   if (need == 0 || bad_cfg || arena == nullptr) {
     *status = Status::kBadArgument;
     return nullptr;
@@ -489,10 +573,16 @@ Simplifier* Simplifier::create(const Config& cfg, const Budget& b, void* arena, 
   im->rnd.seed(cfg.seed);
   im->strat.seed(cfg.seed);
   im->strat.set_floor(cfg.cell_floor);
-  im->rate.set_flat_share(cfg.flat_share);
+  im->rate.set_flat_share(cfg.mode == Mode::kFeature ? cfg.feature_flat_share : cfg.flat_share);
   im->sub.init();
   im->rate.set_target(cfg.target_keep);
-  if (cfg.cell_mm > 0.0f) im->set_cell(cfg.cell_mm);
+  if (cfg.mode == Mode::kFeature)
+    im->feat.init(feature::Rule{cfg.feature_edge_sigma, cfg.feature_ridge, cfg.feature_potential},
+                  cfg.feature_grid ? feature::Source::kGrid : feature::Source::kScanlines);
+  if (cfg.cell_mm > 0.0f) {
+    im->set_cell(cfg.cell_mm);
+    im->set_feature_scale();
+  }
   *status = Status::kOk;
   return self;
 }
@@ -540,6 +630,9 @@ Status Simplifier::flush() noexcept {
   if (m.busy) return Status::kBadState;
   Busy guard(m.busy);
   if (!m.dv.calibrated && m.cal.held_lines() != 0) m.calibrate();
+  if (m.features()) {
+    for (feature::Released r; (r = m.feat.drain()).n != 0;) m.place_released(r);
+  }
   if (m.dv.calibrated) m.finish_all();
   m.win.reset_front();
   m.win.clear_ages();
@@ -554,7 +647,8 @@ std::size_t Simplifier::state_bytes() const noexcept { return impl_->bytes_in_us
 
 bool Simplifier::self_check() const noexcept {
   const Impl& m = *impl_;
-  return m.st.balanced() && m.win.self_check() && m.st.live_points == m.win.live_points() + m.held &&
+  return m.st.balanced() && m.win.self_check() &&
+         m.st.live_points == m.win.live_points() + m.held + (m.features() ? m.feat.held() : 0u) &&
          m.held == (m.dv.calibrated ? 0u : m.cal.held_points());
 }
 

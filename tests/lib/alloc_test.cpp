@@ -106,7 +106,7 @@ void stream_armed(const ss::Config& cfg, float length_mm, const char* what) {
 
 TEST(ZeroAllocation, StreamingAMillionPointsAllocatesNothing) {
   for (ss::Mode mode : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
-                        ss::Mode::kCurvatureSampling}) {
+                        ss::Mode::kCurvatureSampling, ss::Mode::kFeature}) {
     ss::Config cfg;
     cfg.mode = mode;
     cfg.target_keep = 0.15f;
@@ -131,6 +131,12 @@ TEST(ZeroAllocation, EveryOptionOfTheStageAllocatesNothing) {
   p.max_cell_age_points = 20000;
   p.target_keep = 0.147f;
   stream_armed(p, 40.0f, "paper constants, latency bound");
+  ss::Config f;
+  f.mode = ss::Mode::kFeature;
+  stream_armed(f, 40.0f, "feature mode, no target");
+  f.feature_grid = true;
+  f.target_keep = 0.15f;
+  stream_armed(f, 40.0f, "feature mode on a grid, target");
 }
 
 extern "C" {

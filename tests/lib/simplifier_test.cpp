@@ -93,7 +93,7 @@ TEST(Simplifier, RejectsBadBudgetsAndArenas) {
 TEST(Simplifier, CountersAddUpInEveryMode) {
   const auto scan = make_scan(short_sim());
   for (ss::Mode m : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
-                     ss::Mode::kCurvatureSampling}) {
+                     ss::Mode::kCurvatureSampling, ss::Mode::kFeature}) {
     for (float target : {0.0f, 0.15f}) {
       ss::Config cfg;
       cfg.mode = m;
@@ -184,7 +184,7 @@ TEST(Simplifier, FlatCellsKeepTheirRateAndSteepCellsAreDenser) {
 TEST(Simplifier, TargetKeepConvergesInEveryMode) {
   const auto scan = make_scan(short_sim(120));
   for (ss::Mode m : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
-                     ss::Mode::kCurvatureSampling}) {
+                     ss::Mode::kCurvatureSampling, ss::Mode::kFeature}) {
     for (float target : {0.05f, 0.15f, 0.4f}) {
       ss::Config cfg;
       cfg.mode = m;

@@ -23,9 +23,10 @@ enum class Mode : std::uint8_t {
   kRandom,               ///< every cell: random sampling
   kGravity,              ///< every cell: the point nearest the mean of each sub-cube (regional gravity)
   kCurvatureSampling,    ///< every cell: random sampling at a rate proportional to its curvature
+  kFeature,              ///< paper 002: every edge, valley-ridge and potential feature point, the rest sampled
 };
 const char* mode_name(Mode m) noexcept;
-/// Parses "octree", "bbox", "random", "gravity", "curvature"; false when unknown.
+/// Parses "octree", "bbox", "random", "gravity", "curvature", "feature"; false when unknown.
 bool parse_mode(const char* s, Mode* out) noexcept;
 
 /// Which neighbours of a steep cell are treated as steep too.
@@ -86,6 +87,20 @@ struct Config {
   std::uint32_t max_cell_age_points = 0;
   /// Scanlines inspected to derive cell_mm when it is 0.
   std::uint32_t calib_scanlines = 16;
+
+  // -- Mode::kFeature (paper 002; feature/feature_scan.hpp) --
+  /// Neighbourhoods from a hash grid over each slice and the slices either side, for clouds with
+  /// no scanline structure that are pushed as slices; false: from the scanlines themselves.
+  bool feature_grid = false;
+  /// Neighbourhood reach. 0: derived, max(2 x line spacing, the noise cell) on scanlines (at most
+  /// a cell), a quarter of the cell on a grid.
+  float feature_reach_mm = 0.0f;
+  float feature_edge_sigma = 2.0f;      ///< edge: F_p > mean + this x deviation (paper Eq. 2: 2)
+  float feature_ridge = 3.0f;           ///< valley-ridge: |k| > this x mean |k| (paper's C_T, 1.1..5)
+  float feature_potential = 0.5f;       ///< potential: g_i > this x U_i (paper's T_g, 0..1)
+  /// With a target: the share of it the non-feature points are guaranteed (flat_share's role in
+  /// this mode; 0.5 keeps the mean surface error at the octree mode's over the simulator's range).
+  float feature_flat_share = 0.5f;
 };
 
 /// Capacities fixed at start-up. required_bytes() turns them into a byte count.
@@ -96,6 +111,11 @@ struct Budget {
   std::uint32_t calib_points = 16384;   ///< points held while cell_mm is derived (0 when cell_mm given)
   std::uint32_t travel_slabs = 1024;    ///< cells along the travel axis the window spans (power of 2)
   std::uint32_t max_scanline = 65536;   ///< points in one pushed scanline
+  /// Mode::kFeature: line rings (sensor_id modulo this), each of (3 feature_line_stride + 1) x
+  /// max_scanline points of 84 bytes (a point, its scores and neighbour list); the largest line
+  /// stride q a neighbourhood may span along travel. Other modes: nothing.
+  std::uint32_t feature_rings = 2;
+  std::uint32_t feature_line_stride = 4;
 };
 
 /// Counters. points_in == kept_flat + kept_steep + represented + rejected_total() + live_points,
@@ -123,6 +143,11 @@ struct Stats {
   std::uint64_t front_jumps = 0;          ///< scan front moved past the whole window at once
   std::uint64_t peak_live_cells = 0;
   std::uint64_t peak_live_points = 0;
+  /// Mode::kFeature: points found by each test (a point counts under its first: edge, valley-ridge,
+  /// potential); all go to feature cells, which keep every one unless a target leaves no room.
+  std::uint64_t features_edge = 0;
+  std::uint64_t features_ridge = 0;
+  std::uint64_t features_potential = 0;
 
   std::uint64_t rejected_total() const noexcept {
     return rejected_nonfinite + rejected_outside + rejected_late + rejected_budget;
@@ -160,7 +185,14 @@ struct Derived {
   float curvature_mean = 0.0f;
   float curvature_median = 0.0f;
   float flat_rate = 0.0f;          ///< current flat keep rate
-  float steep_rate = 0.0f;         ///< current steep keep target
+  float steep_rate = 0.0f;         ///< current steep keep target (Mode::kFeature: of feature cells)
+  /// Mode::kFeature: the neighbourhood used (feature::Source: 0 scanlines, 1 grid), its reach and
+  /// stride along a line, and the edge and valley-ridge thresholds in force.
+  std::uint8_t feature_source = 0;
+  float feature_reach_mm = 0.0f;
+  std::uint32_t feature_stride = 0;
+  float feature_edge_threshold = 0.0f;
+  float feature_ridge_threshold = 0.0f;
 };
 
 class Simplifier {

@@ -24,6 +24,7 @@ void Calibrator::layout(ArenaLayout& a, std::uint32_t calib_points) noexcept {
   cap_ = calib_points;
   pts_ = a.take<Point>(calib_points);
   starts_ = a.take<std::uint32_t>(calib_points != 0 ? kMaxLines + 1 : 1);
+  sensors_ = a.take<std::uint32_t>(calib_points != 0 ? kMaxLines : 1);
   const bool on = calib_points != 0;
   spacing_ = a.take<float>(on ? kSamples : 0);
   noise_ = a.take<float>(on ? kSamples : 0);
@@ -43,6 +44,7 @@ std::size_t Calibrator::take(const Scanline& line, std::size_t n, std::uint64_t*
     pts_[n_++] = p;
   }
   if (n_ > start || i < n) {
+    sensors_[lines_] = line.header.sensor_id;
     starts_[++lines_] = n_;
     sample_line(pts_ + start, n_ - start, line.header.sensor_id);
   }

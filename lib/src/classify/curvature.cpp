@@ -1,6 +1,7 @@
 #include "seamstream/classify/curvature.hpp"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
 #include "seamstream/core/lanes.hpp"
@@ -196,13 +197,17 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
   const float g = 1.0f + fu * fu + fv * fv;
   const float h = ((1.0f + fv * fv) * fuu - 2.0f * fu * fv * fuv + (1.0f + fu * fu) * fvv) /
                   (2.0f * g * std::sqrt(g));
+  // Gaussian curvature of the graph surface; the principal curvatures are H +- sqrt(H^2 - K).
+  const float k_gauss = (fuu * fvv - fuv * fuv) / (g * g);
+  const float spread = std::sqrt(std::max(h * h - k_gauss, 0.0f));
   // Back to the caller's length unit: curvature scales as 1 / length.
   r.mean_curvature = std::fabs(h) * inv_len;
+  r.max_curvature = (std::fabs(h) + spread) * inv_len;
   r.normal[0] = nrm.x();
   r.normal[1] = nrm.y();
   r.normal[2] = nrm.z();
-  r.valid = std::isfinite(r.mean_curvature);
-  if (!r.valid) r.mean_curvature = 0.0f;
+  r.valid = std::isfinite(r.mean_curvature) && std::isfinite(r.max_curvature);
+  if (!r.valid) r.mean_curvature = r.max_curvature = 0.0f;
   return r;
 }
 

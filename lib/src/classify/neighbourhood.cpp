@@ -1,6 +1,7 @@
 // A sparse cell's neighbourhood. See neighbourhood.hpp.
 #include "seamstream/classify/neighbourhood.hpp"
 
+#include "seamstream/classify/nearest_k.hpp"
 #include "seamstream/window/octree.hpp"
 
 namespace seamstream::classify {
@@ -21,10 +22,8 @@ std::uint32_t gather_neighbourhood(window::CellWindow& win, std::uint32_t id, Po
     cy *= inv;
     cz *= inv;
   }
-  // The max nearest so far, with the index of the farthest of them (replaced first).
-  float dist[64];
-  if (max > 64) max = 64;
-  std::uint32_t n = 0, far = 0;
+  // The max nearest so far.
+  NearestK<64> near(max);
   for (int di = -1; di <= 1; ++di)
     for (int dj = -1; dj <= 1; ++dj)
       for (int dk = -1; dk <= 1; ++dk) {
@@ -40,21 +39,11 @@ std::uint32_t gather_neighbourhood(window::CellWindow& win, std::uint32_t id, Po
         for (std::uint32_t i = 0; i < v.size(); ++i) {
           const Point& p = v[i];
           const float dx = p.x_mm - cx, dy = p.y_mm - cy, dz = p.z_mm - cz;
-          const float d = dx * dx + dy * dy + dz * dz;
-          if (n < max) {
-            out[n] = p;
-            dist[n] = d;
-            if (d > dist[far]) far = n;
-            ++n;
-            continue;
-          }
-          if (d >= dist[far]) continue;
-          out[far] = p;
-          dist[far] = d;
-          for (std::uint32_t k = 0; k < n; ++k) far = dist[k] > dist[far] ? k : far;
+          const std::uint32_t slot = near.offer(dx * dx + dy * dy + dz * dz);
+          if (slot != near.kRejected) out[slot] = p;
         }
       }
-  return n;
+  return near.size();
 }
 
 }  // namespace seamstream::classify

@@ -293,10 +293,17 @@ void CellWindow::squeeze(const Point& p, PlaceCounters& k) noexcept {
   }
 }
 
+void CellWindow::set_feature_cells(bool on) noexcept {
+  const std::uint64_t bit = on ? octree::kFeatureBit : 0;
+  if (bit != code_bit_) cache_ = kNone;  // the cached box is a cell of the other kind
+  code_bit_ = bit;
+}
+
 // Opens (finds or creates) the cell and makes it the cached one; false when the pool is empty.
 bool CellWindow::open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born) noexcept {
   const std::uint64_t code = octree::encode(static_cast<std::uint32_t>(static_cast<std::uint64_t>(ti)),
-                                            static_cast<std::uint32_t>(cj), static_cast<std::uint32_t>(ck));
+                                            static_cast<std::uint32_t>(cj), static_cast<std::uint32_t>(ck)) |
+                             code_bit_;
   std::uint32_t id = lookup(code);
   if (id == kNone) id = create(code, ti, cj, ck, born);
   if (id == kNone) return false;

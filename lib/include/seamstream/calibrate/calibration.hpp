@@ -48,6 +48,7 @@ class Calibrator {
   /// Held scanline l: its points (valid until clear()).
   const Point* line_points(std::uint32_t l) const noexcept { return pts_ + starts_[l]; }
   std::uint32_t line_count(std::uint32_t l) const noexcept { return starts_[l + 1] - starts_[l]; }
+  std::uint32_t line_sensor(std::uint32_t l) const noexcept { return sensors_[l]; }
   void clear() noexcept;
 
  private:
@@ -60,6 +61,7 @@ class Calibrator {
   Point* pts_ = nullptr;
   std::uint32_t cap_ = 0, n_ = 0;
   std::uint32_t* starts_ = nullptr;  // lines_ + 1 entries
+  std::uint32_t* sensors_ = nullptr; // the sensor of each held line
   std::uint32_t lines_ = 0;
   unsigned ax_t_ = 0;
   float* spacing_ = nullptr;   // kSamples each, in the arena

@@ -13,6 +13,9 @@ namespace seamstream {
 
 struct CurvatureResult {
   float mean_curvature = 0.0f;  ///< |H| at the centre point, 1/length unit; 0 when !valid
+  /// The larger principal curvature's magnitude, |H| + sqrt(H^2 - K) (K the Gaussian curvature):
+  /// paper 002's valley-ridge measure. 0 when !valid.
+  float max_curvature = 0.0f;
   float normal[3] = {0, 0, 1};  ///< unit normal of the PCA frame (smallest-variance axis)
   bool valid = false;           ///< false when fewer than 6 points or a degenerate fit
 };

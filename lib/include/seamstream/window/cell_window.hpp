@@ -138,6 +138,9 @@ class CellWindow {
   std::uint32_t live() const noexcept { return live_; }
   std::uint32_t peak_live() const noexcept { return peak_live_; }
   std::uint64_t live_points() const noexcept { return live_points_; }
+  /// Points placed from now on go to the feature cells of their cubes (codes with
+  /// octree::kFeatureBit), or back to the plain ones. O(1).
+  void set_feature_cells(bool on) noexcept;
   /// Live cell with this code, or kNone. O(1) expected.
   std::uint32_t lookup(std::uint64_t code) const noexcept;
   /// Places points into cells from `points_in` on (the born stamp of new cells). Stops early when
@@ -207,6 +210,8 @@ class CellWindow {
 
   bool front_init_ = false;
   std::int64_t front_ = 0, base_ = 0, closed_ = 0;
+
+  std::uint64_t code_bit_ = 0;  // octree::kFeatureBit while feature points are placed
 
   // The cell the last point went to, and its box (travel, first cross, second cross).
   std::uint32_t cache_ = kNone;

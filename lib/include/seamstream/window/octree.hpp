@@ -40,6 +40,10 @@ constexpr std::uint64_t encode(std::uint32_t i, std::uint32_t j, std::uint32_t k
   return spread3(i) | (spread3(j) << 1) | (spread3(k) << 2);
 }
 
+/// The bit above the 63 of a code: set on the cells that hold feature points only (Mode::kFeature),
+/// so a feature point and a plain point of the same cube live in cells of their own.
+inline constexpr std::uint64_t kFeatureBit = std::uint64_t{1} << 63;
+
 struct Index3 {
   std::uint32_t i, j, k;
 };
