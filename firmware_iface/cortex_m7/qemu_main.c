@@ -18,7 +18,7 @@ static uint32_t semihost(uint32_t op, const void* arg) {
 #define SYS_EXIT_EXTENDED 0x20u
 #define ADP_STOPPED_APPLICATION_EXIT 0x20026u
 
-static char g_text[400];
+static char g_text[640];
 
 /* SysTick, counting down at the processor clock; read as a counter that goes up. Under QEMU's
  * -icount shift=0 the virtual clock advances one nanosecond an instruction, so its ticks count
@@ -48,7 +48,7 @@ static char* put_s(char* o, const char* s) {
 
 int main(void) {
   scan_result r;
-  scan_cost c = {systick_up, 0xFFFFFFu, 0, 0, 0, 0, 0, 0, 0};
+  scan_cost c = {systick_up, 0xFFFFFFu, 0, 0, 0, 0, 0, 0, 0, 0, 0};
   SYST_RVR = 0xFFFFFFu;
   SYST_CVR = 0u;
   SYST_CSR = 5u; /* enabled, processor clock, no interrupt */
@@ -80,6 +80,12 @@ int main(void) {
     o = put_u64(o, c.filter_total * 2000000u / k / p);
     o = put_s(o, " filter_instructions_max=");
     o = put_u64(o, c.filter_max * 2000000u / k);
+    o = put_s(o, " feature_instructions_mean=");
+    o = put_u64(o, c.feature_total * 2000000u / k / p);
+    o = put_s(o, " feature_instructions_max=");
+    o = put_u64(o, c.feature_max * 2000000u / k);
+    o = put_s(o, " feature_instance_bytes=");
+    o = put_u64(o, r.feature_bytes);
     o = put_s(o, "\n");
     *o = 0;
     (void)semihost(SYS_WRITE0, g_text);

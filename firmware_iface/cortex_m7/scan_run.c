@@ -66,6 +66,45 @@ static void drain(ss_instance* s, scan_result* r) {
   }
 }
 
+/* The feature instance's points: CRC-32C over x, y, z and class. */
+static void drain_feature(ss_instance* s, scan_result* r) {
+  size_t n, i;
+  uint8_t rec[13];
+  while ((n = ss_poll_points(s, g_out, 64)) != 0) {
+    for (i = 0; i < n; ++i) {
+      put_u32(rec, float_bits(g_out[i].p.x_mm));
+      put_u32(rec + 4, float_bits(g_out[i].p.y_mm));
+      put_u32(rec + 8, float_bits(g_out[i].p.z_mm));
+      rec[12] = g_out[i].steep;
+      r->crc_feature = crc_add(r->crc_feature, rec, 13);
+      r->feature_points += g_out[i].steep;
+    }
+    r->feature_kept += n;
+  }
+}
+
+/* Paper 002's feature mode (SS_MODE_FEATURE) on one sensor's profiles: one line ring, line stride
+ * up to 2, the profile's points a line; the reach given (scan_c's noise is a sawtooth). It runs
+ * after the octree pass, in the same arena: a 1 MiB part holds one instance or the other. */
+static ss_instance* feature_init(scan_result* r) {
+  ss_config cfg;
+  ss_budget bud;
+  ss_instance* s;
+  ss_default_config(&cfg);
+  ss_default_budget(&bud);
+  cfg.mode = SS_MODE_FEATURE;
+  cfg.target_keep = 0.15f;
+  cfg.feature_reach_mm = 2.0f;
+  bud.max_scanline = SCAN_C_POINTS;
+  bud.window_points = 4096; /* half the default window: the line rings take the room */
+  bud.live_cells = 256;
+  bud.output_points = bud.window_points + bud.feature_rings * (3u * bud.feature_line_stride + 1u) * bud.max_scanline +
+                      bud.max_scanline;
+  r->feature_bytes = ss_required_bytes(&cfg, &bud);
+  if (r->feature_bytes == 0 || r->feature_bytes > sizeof g_arena) return 0;
+  return ss_init(g_arena, sizeof g_arena, &cfg, &bud, &s) == SS_OK ? s : 0;
+}
+
 static void drain_seam(ss_seam* sm, ss_instance* s, scan_result* r) {
   size_t n, i;
   uint8_t rec[34];
@@ -125,6 +164,7 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
   ss_filter_config fc;
   ss_filter* flt;
   ss_filter_stats fst;
+  ss_instance* fs;
   *r = (scan_result){0};
   ss_seam_default_config(&sc);
   sc.max_points = SCAN_C_POINTS;
@@ -166,6 +206,7 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
       t0 = clock_now(c);
       if (ss_filter_push(flt, &h, g_line, SCAN_C_POINTS) != SS_OK) return r->status = 12;
       if (c) account(since(c, t0), &c->filter_total, &c->filter_max);
+
     }
   }
   (void)ss_seam_flush(sm);
@@ -183,7 +224,28 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
   r->represented = st.represented;
   r->rejected = st.rejected_nonfinite + st.rejected_outside + st.rejected_late + st.rejected_budget;
   r->balanced = r->points_in == r->kept + r->represented + r->rejected && r->polled == r->kept;
-  return r->balanced ? 0 : (r->status = 5);
+  if (!r->balanced) return r->status = 5;
+  /* The second pass: the feature mode, in the arena the octree instance is done with. */
+  if ((fs = feature_init(r)) == 0) return r->status = 14;
+  for (k = 0; k < SCAN_PROFILES; ++k) {
+    uint32_t t0;
+    scan_c_profile(k, g_line);
+    h.sequence = k;
+    h.travel_mm = 0.25 * k;
+    h.timestamp_ns = 1000000ull * k;
+    t0 = clock_now(c);
+    if (ss_push(fs, &h, g_line, SCAN_C_POINTS) != SS_OK) return r->status = 15;
+    drain_feature(fs, r);
+    if (c) account(since(c, t0), &c->feature_total, &c->feature_max);
+  }
+  if (ss_flush(fs) != SS_OK) return r->status = 16;
+  drain_feature(fs, r);
+  ss_get_stats(fs, &st);
+  if (st.points_in != st.kept_flat + st.kept_steep + st.represented + st.rejected_nonfinite + st.rejected_outside +
+                          st.rejected_late + st.rejected_budget ||
+      r->feature_kept != st.kept_flat + st.kept_steep || r->feature_points != st.kept_steep)
+    return r->status = 17;
+  return 0;
 }
 
 /* No printf on bare metal: a small writer of decimal and hex fields. */
@@ -238,6 +300,12 @@ void scan_format(const scan_result* r, char* o, unsigned cap) {
   a = put_dec(o, a, cap, r->outliers);
   a = put_str(o, a, cap, " crc_filter=");
   a = put_hex(o, a, cap, r->crc_filter);
+  a = put_str(o, a, cap, " feature_kept=");
+  a = put_dec(o, a, cap, r->feature_kept);
+  a = put_str(o, a, cap, " feature_points=");
+  a = put_dec(o, a, cap, r->feature_points);
+  a = put_str(o, a, cap, " crc_feature=");
+  a = put_hex(o, a, cap, r->crc_feature);
   a = put_str(o, a, cap, " balanced=");
   a = put_dec(o, a, cap, r->balanced);
   a = put_str(o, a, cap, " status=");

@@ -15,6 +15,9 @@ typedef struct {
   uint32_t crc_seam;   /* CRC-32C over every vertex: side, events, travel, root, legs (IEEE bits) */
   uint64_t filtered, outliers; /* the stream filters (seamstream_filter.h) on the same profiles: points out, outliers */
   uint32_t crc_filter; /* CRC-32C over every point the filters let through: x, y, z (IEEE bits) */
+  uint64_t feature_kept, feature_points; /* SS_MODE_FEATURE on the same profiles: points kept, of them feature points */
+  uint32_t crc_feature; /* CRC-32C over every point it kept: x, y, z (IEEE bits), class */
+  uint64_t feature_bytes; /* its instance's memory (ss_required_bytes; not in scan_format: pointers differ by target) */
   int status;          /* 0, or the step that failed */
 } scan_result;
 
@@ -25,6 +28,7 @@ typedef struct {
   uint64_t seam_total, seam_max;   /* ss_seam_push and the vertices it completes, sent */
   uint64_t core_total, core_max;   /* ss_push and what it emits: points polled, frames coded and polled */
   uint64_t filter_total, filter_max; /* ss_filter_push: the outlier test (K 8) on the scan grid */
+  uint64_t feature_total, feature_max; /* ss_push of a SS_MODE_FEATURE instance and what it emits, polled */
   uint64_t profiles;
 } scan_cost;
 

@@ -37,7 +37,7 @@ namespace {
 
 bool to_cpp(const ss_config* c, const ss_budget* b, ss::Config* cfg, ss::Budget* bud) {
   if (c == nullptr || b == nullptr) return false;
-  if (static_cast<unsigned>(c->mode) > 4u) return false;
+  if (static_cast<unsigned>(c->mode) > 5u) return false;
   cfg->mode = static_cast<ss::Mode>(c->mode);
   cfg->cell_mm = c->cell_mm;
   cfg->sub_mm = c->sub_mm;
@@ -49,16 +49,28 @@ bool to_cpp(const ss_config* c, const ss_budget* b, ss::Config* cfg, ss::Budget*
   cfg->seed = c->seed;
   cfg->travel_axis = c->travel_axis;
   cfg->max_cell_age_points = c->max_cell_age_points;
+  cfg->feature_grid = c->feature_grid != 0;
+  cfg->feature_reach_mm = c->feature_reach_mm;
+  cfg->feature_edge_sigma = c->feature_edge_sigma;
+  cfg->feature_ridge = c->feature_ridge;
+  cfg->feature_potential = c->feature_potential;
+  cfg->feature_flat_share = c->feature_flat_share;
   bud->live_cells = b->live_cells;
   bud->points_per_cell = b->points_per_cell;
   bud->window_points = b->window_points;
   bud->calib_points = b->calib_points;
   bud->travel_slabs = b->travel_slabs;
   bud->max_scanline = b->max_scanline;
+  bud->feature_rings = b->feature_rings;
+  bud->feature_line_stride = b->feature_line_stride;
   // The output queue must take, when empty, everything a push may emit (every live point, which is
-  // at most the window or the calibration buffer, plus one scanline), or ss_push would refuse
-  // forever.
-  const std::uint64_t live_max = b->window_points > b->calib_points ? b->window_points : b->calib_points;
+  // at most the window (and the feature mode's rings) or the calibration buffer, plus one
+  // scanline), or ss_push would refuse forever.
+  const std::uint64_t rings = cfg->mode == ss::Mode::kFeature
+                                  ? std::uint64_t{b->feature_rings} * (3u * std::uint64_t{b->feature_line_stride} + 1u) * b->max_scanline
+                                  : 0u;
+  const std::uint64_t held = b->window_points + rings;
+  const std::uint64_t live_max = held > b->calib_points ? held : b->calib_points;
   if (b->output_points < live_max + b->max_scanline) return false;
   if (c->frames && (c->frame_bytes < 96 || c->frame_bytes > 65535 || c->quantum_nm == 0 || b->output_frames == 0)) return false;
   return true;
@@ -139,6 +151,12 @@ void ss_default_config(ss_config* c) {
   c->frames = 0;
   c->frame_bytes = 1024;
   c->quantum_nm = 10000;
+  c->feature_grid = 0;
+  c->feature_reach_mm = d.feature_reach_mm;
+  c->feature_edge_sigma = d.feature_edge_sigma;
+  c->feature_ridge = d.feature_ridge;
+  c->feature_potential = d.feature_potential;
+  c->feature_flat_share = d.feature_flat_share;
 }
 
 void ss_default_budget(ss_budget* b) {
@@ -151,6 +169,8 @@ void ss_default_budget(ss_budget* b) {
   b->max_scanline = 1024;
   b->output_points = b->window_points + b->max_scanline;
   b->output_frames = 8;
+  b->feature_rings = 1;
+  b->feature_line_stride = 2;
 }
 
 size_t ss_required_bytes(const ss_config* c, const ss_budget* b) {
@@ -295,6 +315,10 @@ void ss_get_stats(const ss_instance* s, ss_stats* o) {
   o->frames_dropped = s->frames_dropped;
   o->cells_sparse = t.cells_sparse;
   o->floor_cells = t.floor_cells;
+  o->features_edge = t.features_edge;
+  o->features_ridge = t.features_ridge;
+  o->features_potential = t.features_potential;
+  o->feature_reach_mm = s->stage->derived().feature_reach_mm;
   o->cell_mm = s->stage->derived().cell_mm;
   o->threshold = s->stage->derived().threshold;
 }

@@ -240,6 +240,79 @@ static void seam_abi(void) {
   }
 }
 
+/* SS_MODE_FEATURE (0.5) on scan_c's 200 profiles, one sensor: the fillet (radius 5 mm, y in
+ * [-5, 0], z in [0, 5]) and its two toes are the scan's only shape, and its ends (the flange's
+ * edge at y = -30, the web's top, the first and last profiles) its only boundary; so every feature
+ * point lies within a reach of those, and the feature cells keep every feature point (no target). The output queue must also
+ * take the line rings. */
+static void feature_abi(void) {
+  ss_config cfg;
+  ss_budget bud;
+  ss_instance* s;
+  ss_stats st;
+  ss_scanline_header h;
+  ss_point line[SCAN_C_POINTS];
+  ss_out_point out[64];
+  size_t n, i, kept = 0, steep = 0, stray = 0;
+  unsigned k;
+  ss_status r;
+  uint64_t rings;
+  float margin = 0.0f;
+  ss_default_config(&cfg);
+  ss_default_budget(&bud);
+  cfg.mode = SS_MODE_FEATURE;
+  cfg.flat_keep = 0.1f;
+  /* scan_c's "noise" is a sawtooth, a ramp along the line that second differences cannot see, so
+   * the derived reach would be the 2-spacing floor (0.3 mm) and every tooth a crease: given. */
+  cfg.feature_reach_mm = 2.0f;
+  bud.max_scanline = SCAN_C_POINTS;
+  rings = (uint64_t)bud.feature_rings * (3u * bud.feature_line_stride + 1u) * bud.max_scanline;
+  bud.output_points = (uint32_t)(bud.window_points + rings + bud.max_scanline - 1u);
+  CHECK(ss_required_bytes(&cfg, &bud) == 0); /* one point short of the rings' room */
+  bud.output_points += 1u;
+  CHECK(ss_required_bytes(&cfg, &bud) > 0 && ss_required_bytes(&cfg, &bud) <= sizeof link_mem);
+  cfg.feature_potential = 1.5f;
+  CHECK(ss_init(link_mem, sizeof link_mem, &cfg, &bud, &s) == SS_ERR_ARGUMENT);
+  cfg.feature_potential = 0.5f;
+  CHECK(ss_init(link_mem, sizeof link_mem, &cfg, &bud, &s) == SS_OK);
+  memset(&h, 0, sizeof h);
+  for (k = 0; k <= 200; ++k) {
+    if (k < 200) {
+      scan_c_profile(k, line);
+      h.sequence = k;
+      while ((r = ss_push(s, &h, line, SCAN_C_POINTS)) == SS_ERR_OUTPUT_FULL) CHECK(0);
+      CHECK(r == SS_OK);
+    } else {
+      CHECK(ss_flush(s) == SS_OK);
+    }
+    ss_get_stats(s, &st);
+    margin = 2.0f * st.feature_reach_mm + 0.5f; /* a potential point neighbours a valley-ridge point */
+    while ((n = ss_poll_points(s, out, 64)) != 0)
+      for (i = 0, kept += n; i < n; ++i) {
+        const float x = out[i].p.x_mm, y = out[i].p.y_mm, z = out[i].p.z_mm;
+        const int near_fillet = y > -5.0f - margin && z < 5.0f + margin;
+        const int near_end = y < -30.0f + margin || z > 5.0f + (60.0f - 32.85398f) - margin || x < margin ||
+                             x > 0.25f * 199.0f - margin;
+        steep += out[i].steep;
+        if (out[i].steep && !near_fillet && !near_end) ++stray;
+      }
+  }
+  ss_get_stats(s, &st);
+  CHECK(st.points_in == st.kept_flat + st.kept_steep + st.represented + st.rejected_nonfinite + st.rejected_outside +
+                            st.rejected_late + st.rejected_budget + st.live_points);
+  CHECK(st.live_points == 0);
+  CHECK(kept == st.kept_flat + st.kept_steep);
+  CHECK(st.features_ridge > 0 && st.features_edge > 0);
+  CHECK(st.kept_steep == st.features_edge + st.features_ridge + st.features_potential);
+  CHECK(steep == st.kept_steep);
+  CHECK(stray == 0);
+  CHECK(st.feature_reach_mm == 2.0f);
+  printf("feature: %llu in, %llu kept (%llu feature points: %llu edge, %llu valley-ridge, %llu potential; reach %.2f mm)\n",
+         (unsigned long long)st.points_in, (unsigned long long)kept, (unsigned long long)st.kept_steep,
+         (unsigned long long)st.features_edge, (unsigned long long)st.features_ridge, (unsigned long long)st.features_potential,
+         (double)st.feature_reach_mm);
+}
+
 int main(void) {
   ss_config cfg;
   ss_budget bud;
@@ -357,6 +430,7 @@ int main(void) {
   }
   seam_abi();
   filter_abi();
+  feature_abi();
   {
     const uint64_t varint = coded_scan(0), packed = coded_scan(1);
     CHECK(packed > 0 && (double)packed < 0.7 * (double)varint);

@@ -6,7 +6,7 @@
 
 int main(void) {
   scan_result r;
-  char text[400];
+  char text[640];
   const int status = scan_run(&r);
   scan_format(&r, text, sizeof text);
   printf("seamstream-m7: %s", text);

@@ -26,7 +26,7 @@ extern "C" {
 #endif
 
 #define SS_VERSION_MAJOR 0
-#define SS_VERSION_MINOR 4
+#define SS_VERSION_MINOR 5
 #define SS_VERSION_PATCH 0
 
 typedef enum {
@@ -40,7 +40,9 @@ typedef enum {
   SS_ERR_BUFFER = 7         /* the caller's buffer is too small for the next frame */
 } ss_status;
 
-typedef enum { SS_MODE_OCTREE = 0, SS_MODE_BBOX, SS_MODE_RANDOM, SS_MODE_GRAVITY, SS_MODE_CURVATURE } ss_mode;
+/* SS_MODE_FEATURE (since 0.5): paper 002, every edge, valley-ridge and potential feature point kept
+ * and the rest sampled (docs/algorithm.md, "The feature mode"); the feature_* fields below. */
+typedef enum { SS_MODE_OCTREE = 0, SS_MODE_BBOX, SS_MODE_RANDOM, SS_MODE_GRAVITY, SS_MODE_CURVATURE, SS_MODE_FEATURE } ss_mode;
 
 typedef struct {
   ss_mode mode;
@@ -58,6 +60,14 @@ typedef struct {
   int frames;             /* 1: encode frames; 0: points only */
   uint32_t frame_bytes;   /* largest frame (96..65535) */
   uint32_t quantum_nm;    /* 10000 = 0.01 mm */
+  /* Since 0.5, SS_MODE_FEATURE only (ss_default_config sets the paper's values). */
+  int feature_grid;             /* 1: neighbours from a grid over each pushed slice and the two beside it
+                                   (clouds with no scanline structure); 0: from the scanlines */
+  float feature_reach_mm;       /* neighbourhood reach; 0: derived from spacing and noise */
+  float feature_edge_sigma;     /* edge: F_p over mean + this x deviation (2) */
+  float feature_ridge;          /* valley-ridge: |k| over this x mean |k| (C_T, 3) */
+  float feature_potential;      /* potential: steep-gradient share over this (T_g, 0.5) */
+  float feature_flat_share;     /* with a target: the share non-feature points are guaranteed (0.5) */
 } ss_config;
 
 typedef struct {
@@ -69,6 +79,11 @@ typedef struct {
   uint32_t max_scanline;
   uint32_t output_points; /* reduced points queued for ss_poll_points */
   uint32_t output_frames; /* frames queued for ss_poll_frame (when frames are on) */
+  /* Since 0.5, SS_MODE_FEATURE only: line rings (sensor_id modulo this) of (3 x feature_line_stride
+   * + 1) lines of max_scanline points, 76 bytes a point; the output queue must then also take
+   * them: output_points >= max(window_points + ring points, calib_points) + max_scanline. */
+  uint32_t feature_rings;
+  uint32_t feature_line_stride;
 } ss_budget;
 
 typedef struct {
@@ -100,19 +115,23 @@ typedef struct {
   uint64_t frames_dropped;  /* frames overwritten in a full frame queue (poll faster, or more output_frames) */
   uint64_t cells_sparse;    /* cells with too few points for a curvature fit (reduced as flat) */
   uint64_t floor_cells;     /* flat cells that kept one point only because no cell keeps none */
+  /* since 0.5: SS_MODE_FEATURE's feature points by test (a point under its first) */
+  uint64_t features_edge, features_ridge, features_potential;
+  float feature_reach_mm;   /* the neighbourhood reach in force (derived or given) */
 } ss_stats;
 
 void ss_default_config(ss_config* cfg);
 /* A small budget for a microcontroller: 512 cells, 8192 window points, an output queue that can
- * always take what a push emits (window + one scanline); about 0.5 MB in all. O(1). */
+ * always take what a push emits (window + one scanline); about 0.5 MB in all. SS_MODE_FEATURE adds
+ * its line rings (1 ring, line stride 2: 7 x 1024 points, 0.5 MB; set output_points to match). O(1). */
 void ss_default_budget(ss_budget* bud);
 
 typedef struct ss_instance ss_instance;
 
 /* Every call below: no allocation, no exception, no global state (instances are independent).
  * Worst stack on Cortex-M7 (-Os, measured by scripts/stack_usage.py from GCC's call graphs, and
- * checked in the test command): ss_push and ss_flush 2.0 KB, ss_init 0.9 KB, ss_required_bytes
- * 0.8 KB, the rest under 64 bytes. */
+ * checked in the test command): ss_push and ss_flush 2.1 KB (SS_MODE_FEATURE's per-point fit; 2.0 KB
+ * in the other modes), ss_init 1.1 KB, ss_required_bytes 1.0 KB, the rest under 64 bytes. */
 
 /* Bytes an instance needs, 0 when the configuration or budget is invalid (among others: an output
  * queue smaller than max(window_points, calib_points) + max_scanline, which could refuse every

@@ -52,7 +52,7 @@ void FeatureScan::layout(ArenaLayout& a, std::uint32_t line_points, std::uint32_
   cap_ = line_points;
   n_rings_ = rings;
   src_ = src;
-  max_q_ = src == Source::kGrid ? 1 : std::max(max_q, 1u);
+  max_q_ = src == Source::kGrid ? 1u : std::max<std::uint32_t>(max_q, 1u);
   n_lines_ = ring_lines(max_q_);
   const std::size_t total = static_cast<std::size_t>(rings) * n_lines_ * line_points;
   pts_ = a.take<Point>(total);
