@@ -414,6 +414,9 @@ int simplify_file(const SimplifyOptions& o) {
       cfg.travel_axis = static_cast<std::uint8_t>(ch.axis);
     }
     cfg.feature_grid = true;  // slices have no scanline structure: the feature mode's neighbours from a grid
+    // Along a slice there is no range noise to measure (second differences of points sorted by one
+    // coordinate are the surface's shape): the feature mode's cell, and so its reach, from spacing.
+    if (feature) cfg.feature_curvature = 0.0f;
     pl = make_pipeline(cfg, bud, &out);
     push_slices(pl, all, ch.axis, slice_mm, bud.max_scanline, feature);
   }

@@ -168,10 +168,13 @@ struct Simplifier::Impl : Stages {
       sync();
       return;
     }
+    // The front from the whole line: its feature points' trailing edge alone would run ahead of the
+    // rest and close slabs the rest still falls in.
+    advance_to(r.pts, r.n);
     win.set_feature_cells(true);
-    place_line(r.pts, r.features);
+    place_points(r.pts, r.features);
     win.set_feature_cells(false);
-    place_line(r.pts + r.features, r.n - r.features);
+    place_points(r.pts + r.features, r.n - r.features);
   }
 
   // -- Geometry -----------------------------------------------------------------------------------
@@ -213,6 +216,12 @@ struct Simplifier::Impl : Stages {
 
   // -- Placing ------------------------------------------------------------------------------------
   void place_line(const Point* pts, std::size_t n) {
+    advance_to(pts, n);
+    place_points(pts, n);
+  }
+
+  // Moves the scan front to the trailing edge of a line (and sets the cross volume on the first).
+  void advance_to(const Point* pts, std::size_t n) {
     if (!win.has_volume()) set_volume(pts, n);
     // Trailing edge of this scanline along the travel axis. NaN compares false and is skipped;
     // the select compiles to a branch-free minss.
@@ -236,6 +245,9 @@ struct Simplifier::Impl : Stages {
       win.rebase(win.front() - margin_cells);
       ++st.front_jumps;
     }
+  }
+
+  void place_points(const Point* pts, std::size_t n) {
     window::PlaceCounters k;
     for (std::size_t i = 0; i < n;) {
       const window::PlaceResult r = win.place(pts + i, n - i, st.points_in, k);

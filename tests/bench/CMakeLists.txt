@@ -20,3 +20,9 @@ endif()
 add_executable(seamstream_bench_register bench_register.cpp)
 target_link_libraries(seamstream_bench_register PRIVATE seamstream_inspect seamstream_sim seamstream_cloudio)
 target_compile_options(seamstream_bench_register PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+
+# Paper 002's error tables (scripts/bench_feature.sh): every method through the CLI, measured
+# against the original cloud.
+add_executable(seamstream_bench_feature bench_feature.cpp)
+target_link_libraries(seamstream_bench_feature PRIVATE seamstream_host seamstream_cloudio)
+target_compile_options(seamstream_bench_feature PRIVATE ${SEAMSTREAM_HOST_WARNINGS})

@@ -7,11 +7,13 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <set>
 #include <vector>
 
 #include "seamstream/classify/curvature.hpp"
+#include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/feature/feature_scan.hpp"
 #include "seamstream/host/harness.hpp"
 #include "seamstream/simplifier.hpp"
@@ -288,6 +290,45 @@ TEST(FeatureMode, MeetsTheTargetKeepRate) {
   ss::Mode m;
   ASSERT_TRUE(ss::parse_mode("feature", &m));
   EXPECT_EQ(m, ss::Mode::kFeature);
+}
+
+// A real stereo scan (PCL's mug, rows as scanlines, travel along y as the CLI detects it): rows of
+// a camera frame are not straight across travel, and a row's feature points need not reach as far
+// back as the rest of it. The front must follow the whole row: placed from its feature points
+// alone, it ran ahead and 832 points came in late.
+TEST(FeatureMode, ARealStereoScanLosesNothingLate) {
+  std::string err;
+  auto r = ss::io::CloudReader::open((std::filesystem::path(SEAMSTREAM_TEST_DATA) / "table_scene_mug_stereo_textured.pcd").string(), &err);
+  ASSERT_TRUE(r) << err;
+  const std::size_t w = r->info().width;
+  ss::Config cfg;
+  cfg.mode = ss::Mode::kFeature;
+  cfg.travel_axis = 1;
+  cfg.target_keep = 0.2f;
+  ss::Budget bud;
+  bud.max_scanline = static_cast<std::uint32_t>(w);
+  auto h = ss::Harness::make(cfg, bud, &err);
+  ASSERT_TRUE(h) << err;
+  std::vector<ss::Point> row(w);
+  std::vector<unsigned char> ex(w * std::max<std::size_t>(r->info().extras_stride, 1));
+  for (long n; (n = r->read(row.data(), ex.data(), w, &err)) > 0;) {
+    for (auto& p : row) {
+      p.x_mm *= 1000.0f;
+      p.y_mm *= 1000.0f;
+      p.z_mm *= 1000.0f;
+    }
+    ss::Scanline l;
+    l.points = row.data();
+    l.count = static_cast<std::size_t>(n);
+    ASSERT_EQ(h->stage().push(l), ss::Status::kOk);
+  }
+  ASSERT_EQ(h->stage().flush(), ss::Status::kOk);
+  const ss::Stats& st = h->stage().stats();
+  EXPECT_EQ(st.points_in, 307200u);
+  EXPECT_EQ(st.rejected_late, 0u);
+  EXPECT_EQ(st.rejected_outside, 0u);
+  EXPECT_TRUE(st.balanced());
+  EXPECT_GT(st.features_edge + st.features_ridge + st.features_potential, 0u);
 }
 
 }  // namespace
