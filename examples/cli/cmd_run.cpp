@@ -689,7 +689,11 @@ int run(const RunOptions& o) {
   }
   Pipeline pl;
   std::string err;
-  auto harness = ss::Harness::make(cfg, ss::Budget{}, &err, &Pipeline::on_emit, &pl);
+  ss::Budget bud;
+  // The feature mode's line rings hold 13 lines of max_scanline points a sensor: profiles of up to
+  // 8,192 points (longer ones are cut there, counted as oversize) keep them at 16 MB.
+  if (cfg.mode == ss::Mode::kFeature) bud.max_scanline = 8192;
+  auto harness = ss::Harness::make(cfg, bud, &err, &Pipeline::on_emit, &pl);
   if (!harness) die(err);
   pl.stage = &harness->stage();
   pl.filter = std::make_unique<StreamFilterStage>(o.filt, std::max<std::uint32_t>(ss::Budget{}.max_scanline, o.ring_points));

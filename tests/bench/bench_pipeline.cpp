@@ -50,6 +50,7 @@ void run_pipeline(benchmark::State& state, ss::Mode mode, float target) {
   cfg.mode = mode;
   cfg.target_keep = target;
   ss::Budget bud;
+  if (mode == ss::Mode::kFeature) bud.max_scanline = 4096;  // its line rings: 13 lines of this a sensor
   const std::size_t need = ss::Simplifier::required_bytes(cfg, bud);
   std::unique_ptr<unsigned char[]> raw(new unsigned char[need + 64]);
   void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.get()) + 63) / 64 * 64);
@@ -92,6 +93,7 @@ void BM_Pipeline_BoundingBox_Target15(benchmark::State& s) { run_pipeline(s, ss:
 void BM_Pipeline_Random_Target15(benchmark::State& s) { run_pipeline(s, ss::Mode::kRandom, 0.15f); }
 void BM_Pipeline_Gravity_Target15(benchmark::State& s) { run_pipeline(s, ss::Mode::kGravity, 0.15f); }
 void BM_Pipeline_Curvature_Target15(benchmark::State& s) { run_pipeline(s, ss::Mode::kCurvatureSampling, 0.15f); }
+void BM_Pipeline_Feature_Target15(benchmark::State& s) { run_pipeline(s, ss::Mode::kFeature, 0.15f); }
 
 }  // namespace
 
@@ -101,5 +103,6 @@ BENCHMARK(BM_Pipeline_BoundingBox_Target15)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Pipeline_Random_Target15)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Pipeline_Gravity_Target15)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Pipeline_Curvature_Target15)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Pipeline_Feature_Target15)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();
