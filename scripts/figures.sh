@@ -4,7 +4,7 @@
 #   bash scripts/figures.sh --quick    the same without the loopback ingest runs and the 3-minute soak
 #   bash scripts/figures.sh NAME...    only these (table2 range bench callgrind memory bytes link
 #                                      latency replay ingest soak line usb size stack m7 mug peers picture seam
-#                                      filters register)
+#                                      filters register feature)
 # Needs the Release build in build/ (bash scripts/test.sh, or cmake -S . -B build && cmake --build build),
 # build-m7/ for the Cortex-M7 figures, and installs PCL for the peer figures (scripts/bench_peers.sh).
 set -euo pipefail
@@ -17,7 +17,7 @@ names=()
 for a in "$@"; do
   if [ "$a" = "--quick" ]; then quick=1; else names+=("$a"); fi
 done
-[ ${#names[@]} -eq 0 ] && names=(table2 range bench callgrind memory bytes link latency replay ingest soak line usb size stack m7 mug peers picture seam filters register)
+[ ${#names[@]} -eq 0 ] && names=(table2 range bench callgrind memory bytes link latency replay ingest soak line usb size stack m7 mug peers picture seam filters register feature)
 cmake --build build -j"$(nproc)" --target seamstream seamstream_bench seamstream_usb_bench seamstream_tests seamstream_cli_test seamstream_m7_reference >/dev/null
 source scripts/listen.sh
 
@@ -142,6 +142,7 @@ figure_mug() {
 figure_peers() { echo "\$ bash scripts/bench_peers.sh"; bash scripts/bench_peers.sh 2>/dev/null | grep -v Leaf; }
 figure_filters() { echo "\$ bash scripts/bench_filters.sh"; bash scripts/bench_filters.sh 2>/dev/null; }
 figure_register() { echo "\$ bash scripts/bench_register.sh"; bash scripts/bench_register.sh 2>/dev/null; }
+figure_feature() { echo "\$ bash scripts/bench_feature.sh"; bash scripts/bench_feature.sh 2>/dev/null; }
 figure_picture() { echo "\$ $bin demo --picture docs/demo.png --no-error"; $bin demo --picture docs/demo.png --no-error | tail -3; }
 
 for n in "${names[@]}"; do fig "$n"; done

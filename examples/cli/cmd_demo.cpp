@@ -102,13 +102,15 @@ int demo(const DemoOptions& o) {
   }
   h.reset();
 
-  // 2. The paper's Table 2: all five methods at the same reduction rate.
-  std::printf("Table 2 on this scan: five methods at the same reduction rate (target 15%%):\n");
+  // 2. The paper's Table 2: all six methods (paper 000's five and paper 002's) at the same reduction rate.
+  std::printf("Table 2 on this scan: six methods at the same reduction rate (target 15%%):\n");
   const bool with_error = !o.no_error;
   const auto rows = table2(sc, 0.15f, with_error);
   print_table2(rows, with_error);
   std::printf("octree-curvature retains %.2fx the weld-zone fraction of the bounding-box method (paper: 30.31%% vs 10.61%%, 2.86x)\n",
               rows[0].weld.rate() / std::max(1e-9, rows[1].weld.rate()));
+  std::printf("paper 002's feature mode retains %.2fx (docs/algorithm.md, \"The feature mode\")\n",
+              rows[5].weld.rate() / std::max(1e-9, rows[1].weld.rate()));
 
   // 3. The weld seam, from the raw profiles and from the cloud kept at 15%, against the truth.
   std::printf("\nthe weld seam (docs/seam.md), against the simulator's true seam:\n");

@@ -75,7 +75,8 @@ usage:
   seamstream COMMAND --help              the command's options, each with its range and default
 
 simplify options:
-  --mode octree|bbox|random|gravity|curvature   method (default octree, the paper's)
+  --mode octree|bbox|random|gravity|curvature|feature   method (default octree, paper 000's;
+                     feature: paper 002's edge, valley-ridge and potential feature points kept)
   --cell-mm F        cell side d0 (default: derived from the point spacing)
   --sub-mm F         sub-cube side s of the gravity centres (default: derived per cell)
   --flat-keep F      random keep rate in flat cells (default 0.5)
@@ -87,6 +88,9 @@ simplify options:
   --target-keep F    adapt the rates so the kept fraction converges on F
   --no-floor         let a flat cell asked for no point keep none (the paper's random sampling);
                      by default every cell that received points keeps at least one (no holes)
+  --feature-reach-mm F, --feature-edge-sigma F, --feature-ridge F, --feature-potential F
+                     --mode feature: the neighbourhood reach (default derived), and the paper's
+                     edge (2), valley-ridge C_T (3) and potential T_g (0.5) thresholds
   --seed N           seed of the random sampling (default 1)
   --travel-axis x|y|z  axis the scanner moves along (default x)
   --slice-mm F       slice thickness when the file has no scanlines (default: about sqrt(N) slices)

@@ -219,6 +219,46 @@ TEST(Cli, UnstructuredCloudIsSliced) {
   EXPECT_EQ(field(o.out, "points_out") + field(o.out, "represented") + field(o.out, "total"), 1);
 }
 
+// Paper 002's mode as a user runs it: a scan streams with scanline neighbourhoods, PCL's bunny
+// (no scanlines) is sliced and gets a grid; the counters add up, the target holds, every feature
+// point is kept when the target leaves room, and the weld zone beats the bounding box's.
+TEST(Cli, FeatureModeOnAScanAndOnACloudWithoutScanlines) {
+  const std::string scan = (tmpdir() / "fscan.ply").string(), out = (tmpdir() / "fout.ply").string();
+  ASSERT_EQ(run("sim " + scan + " --length-mm 60 --quiet").code, 0);
+  const Result r = run("simplify " + scan + " " + out + " --mode feature --target-keep 0.15 --stats --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"neighbourhood\":\"scanlines\""), std::string::npos) << r.out;
+  EXPECT_NEAR(field(r.out, "points_out") / field(r.out, "points_in"), 0.15, 0.01);
+  const double features = field_in(r.out, "feature", "edge") + field_in(r.out, "feature", "ridge") +
+                          field_in(r.out, "feature", "potential");
+  EXPECT_GT(features, 0);
+  EXPECT_LE(field(r.out, "kept_steep"), features);
+  const Result box = run("simplify " + scan + " " + out + ".bbox.ply --mode bbox --target-keep 0.15 --stats --quiet");
+  ASSERT_EQ(box.code, 0) << box.err;
+  // Measured 2.97x on this 60 mm plate (its first and last profiles are edges, 3% of its points);
+  // 3.72x on the range test's 120 mm one.
+  EXPECT_GE(field(r.out, "weld_retention"), 2.8 * field(box.out, "weld_retention")) << r.out;
+  // A generous target leaves room for every feature point: the feature cells keep them all.
+  const Result all = run("simplify " + scan + " " + out + " --mode feature --target-keep 0.5 --stats --quiet");
+  ASSERT_EQ(all.code, 0) << all.err;
+  EXPECT_EQ(field(all.out, "kept_steep"), field_in(all.out, "feature", "edge") + field_in(all.out, "feature", "ridge") +
+                                              field_in(all.out, "feature", "potential"));
+  const Result b = run("simplify " + data("bunny_npm.ply") + " " + out + " --mode feature --stats --quiet");
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_EQ(field(b.out, "points_in"), 1839);
+  EXPECT_NE(b.out.find("\"neighbourhood\":\"grid\""), std::string::npos) << b.out;
+  EXPECT_NE(b.out.find("\"scanlines_from\":\"slices\""), std::string::npos) << b.out;
+  EXPECT_NE(b.out.find("\"balanced\":true"), std::string::npos) << b.out;
+  EXPECT_GT(field_in(b.out, "feature", "ridge"), 0);
+  // The thresholds are the user's: no valley-ridge point over 1000 x the mean.
+  const Result none = run("simplify " + data("bunny_npm.ply") + " " + out + " --mode feature --feature-ridge 1000 --stats --quiet");
+  ASSERT_EQ(none.code, 0) << none.err;
+  EXPECT_EQ(field_in(none.out, "feature", "ridge"), 0);
+  EXPECT_EQ(field_in(none.out, "feature", "potential"), 0);  // no valley-ridge point, nothing around one
+  EXPECT_NE(run("simplify " + scan + " " + out + " --mode feature --feature-potential 2").code, 0);
+}
+
 TEST(Cli, MalformedInputFailsWithAMessage) {
   std::ifstream i(data("table_scene_mug_stereo_textured.pcd"), std::ios::binary);
   std::string mug((std::istreambuf_iterator<char>(i)), {});
