@@ -66,9 +66,11 @@ bool to_cpp(const ss_config* c, const ss_budget* b, ss::Config* cfg, ss::Budget*
   // The output queue must take, when empty, everything a push may emit (every live point, which is
   // at most the window (and the feature mode's rings) or the calibration buffer, plus one
   // scanline), or ss_push would refuse forever.
-  const std::uint64_t rings = cfg->mode == ss::Mode::kFeature
-                                  ? std::uint64_t{b->feature_rings} * (3u * std::uint64_t{b->feature_line_stride} + 1u) * b->max_scanline
-                                  : 0u;
+  std::uint64_t rings = 0;
+  if (cfg->mode == ss::Mode::kFeature) {
+    const std::uint64_t lines = 3u * static_cast<std::uint64_t>(b->feature_line_stride) + 1u;
+    rings = lines * b->feature_rings * b->max_scanline;
+  }
   const std::uint64_t held = b->window_points + rings;
   const std::uint64_t live_max = held > b->calib_points ? held : b->calib_points;
   if (b->output_points < live_max + b->max_scanline) return false;

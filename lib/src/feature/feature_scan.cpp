@@ -349,7 +349,7 @@ void FeatureScan::score_point(std::uint32_t at, const std::uint32_t* nb, std::ui
     const Point& o = pts_[nb[i]];
     const float dx = o.x_mm - p.x_mm, dy = o.y_mm - p.y_mm, dz = o.z_mm - p.z_mm;
     const float d = std::sqrt(dx * dx + dy * dy + dz * dz);
-    bend += std::fabs(dx * fit.normal[0] + dy * fit.normal[1] + dz * fit.normal[2]) / d;
+    if (d > 0.0f) bend += std::fabs(dx * fit.normal[0] + dy * fit.normal[1] + dz * fit.normal[2]) / d;
   }
   a.bend = bend / fm;
 }
@@ -400,15 +400,17 @@ void FeatureScan::gradient_line(std::uint32_t r, std::uint64_t line) noexcept {
     const Attr& v = attr_[base + i];
     if ((v.marks & kMarkRidge) == 0) continue;
     const std::uint32_t* nb = nbr_ + static_cast<std::size_t>(base + i) * kNeighbours;
-    float grad[kNeighbours];
+    const std::uint32_t nn = v.nn;
+    const float bend = v.bend;
+    float grad[kNeighbours] = {};
     float mean = 0;
-    for (std::uint32_t k = 0; k < v.nn; ++k) {
+    for (std::uint32_t k = 0; k < nn; ++k) {
       const float d = std::sqrt(dist2(pts_[nb[k]], pts_[base + i]));
-      grad[k] = std::fabs(v.bend - attr_[nb[k]].bend) / d;
+      grad[k] = d > 0.0f ? std::fabs(bend - attr_[nb[k]].bend) / d : 0.0f;  // a duplicate point: no slope
       mean += grad[k];
     }
-    mean /= static_cast<float>(v.nn);
-    for (std::uint32_t k = 0; k < v.nn; ++k) {
+    mean /= static_cast<float>(nn);
+    for (std::uint32_t k = 0; k < nn; ++k) {
       Attr& o = attr_[nb[k]];
       if (o.u == 255) continue;  // saturated: the share stays what it was
       ++o.u;
