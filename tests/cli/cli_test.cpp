@@ -257,6 +257,12 @@ TEST(Cli, FeatureModeOnAScanAndOnACloudWithoutScanlines) {
   EXPECT_EQ(field_in(none.out, "feature", "ridge"), 0);
   EXPECT_EQ(field_in(none.out, "feature", "potential"), 0);  // no valley-ridge point, nothing around one
   EXPECT_NE(run("simplify " + scan + " " + out + " --mode feature --feature-potential 2").code, 0);
+  // run: a recorded capture streams as scanlines.
+  const Result live = run("run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --mode feature --stats");
+  ASSERT_EQ(live.code, 0) << live.err;
+  EXPECT_NE(live.out.find("\"balanced\":true"), std::string::npos) << live.out;
+  EXPECT_NE(live.out.find("\"neighbourhood\":\"scanlines\""), std::string::npos) << live.out;
+  EXPECT_GT(field_in(live.out, "feature", "ridge"), 0);
 }
 
 TEST(Cli, MalformedInputFailsWithAMessage) {
