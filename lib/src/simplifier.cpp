@@ -137,9 +137,9 @@ struct Simplifier::Impl : Stages {
     if (!features()) return;
     float reach = cfg.feature_reach_mm;
     if (!(reach > 0.0f)) {
-      // The octree rule's noise floor for a 10-neighbour fit: its |k| on a noisy plane reads about
-      // kFeatureNoise sigma / reach^2 (median; measured, tests/lib/feature_test.cpp), a third of
-      // the feature curvature at this reach.
+      // The octree rule's noise floor for the scan neighbourhood's fit: its |k| on a noisy plane
+      // reads about feature::kNoiseCurvature sigma / reach^2, a third of the feature curvature at
+      // this reach (FeatureScan.AtTheDerivedReachNoiseReadsAThirdOfTheFeatureCurvature).
       const float noise_reach = cfg.feature_curvature > 0.0f && dv.noise_mm > 0.0f
                                     ? std::sqrt(3.0f * feature::kNoiseCurvature * dv.noise_mm / cfg.feature_curvature)
                                     : 0.0f;

@@ -152,6 +152,27 @@ TEST(FeatureScan, ARoofsCreaseIsItsValleyRidgeLineAndItsFlanksArePotential) {
   EXPECT_GT(s.fs.counts().potential, 0u);
 }
 
+// The reach rule (Simplifier: reach = sqrt(3 x kNoiseCurvature x sigma / feature curvature)): on a
+// plane with Gaussian range noise and the simulator's sampling (0.17 mm along a line, 0.25 mm
+// lines), the fit's |k| reads kNoiseCurvature sigma / R^2 at its median (9: measured on the
+// simulator's plates, a third of the feature curvature), and about 13 sigma / R^2 at its mean
+// (its tail), which this checks: measured 13.2.
+TEST(FeatureScan, AtTheDerivedReachNoiseReadsAThirdOfTheFeatureCurvature) {
+  const float sigma = 0.02f, kappa = 0.05f, spacing = 0.17f, step = 0.25f;
+  const float reach = std::sqrt(3.0f * sf::kNoiseCurvature * sigma / kappa);
+  Scan s(1024, 1, 4, sf::Source::kScanlines);
+  s.fs.set_scale(reach, spacing, step);
+  ss::Rng rng(11);
+  Sink k;
+  push_grid(s.fs, k, 200, 400, step, spacing, [&](float, float) { return sigma * static_cast<float>(rng.normal()); });
+  k.drain(s.fs);
+  const double c = static_cast<double>(s.fs.mean_curvature()) * static_cast<double>(reach * reach) / static_cast<double>(sigma);
+  std::printf("reach %.2f mm, stride %u, line stride %u: mean |k| = %.1f sigma / R^2\n", static_cast<double>(reach),
+              s.fs.stride(), s.fs.line_stride(), c);
+  EXPECT_GT(c, 11.5);
+  EXPECT_LT(c, 15.0);
+}
+
 TEST(FeatureScan, NoPotentialPointWhenTheShareMustExceedOne) {
   sf::Rule rule;
   rule.potential_share = 1.0f;  // g > U never holds

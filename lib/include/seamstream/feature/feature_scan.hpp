@@ -100,6 +100,8 @@ class FeatureScan {
   /// Thresholds in force: m_F + edge_sigma sigma_F, and C_T mean |k|.
   float edge_threshold() const noexcept;
   float ridge_threshold() const noexcept;
+  /// The running mean of |k| over the fitted points (the prior's clean samples included).
+  float mean_curvature() const noexcept { return k_n_ > 0 ? static_cast<float>(k_sum_ / k_n_) : 0.0f; }
 
  private:
   struct Attr {
