@@ -9,6 +9,7 @@ add_executable(seamstream_core_tests ${dir}/lib/octree_test.cpp ${dir}/lib/curva
                ${dir}/lib/table2_test.cpp ${dir}/lib/proto_test.cpp ${dir}/lib/laser_line_test.cpp ${dir}/lib/reduce_test.cpp
                ${dir}/lib/usb_stream_test.cpp ${dir}/lib/seam_test.cpp ${dir}/lib/packed_test.cpp)
 target_include_directories(seamstream_core_tests PRIVATE ${dir}/lib)
+target_compile_definitions(seamstream_core_tests PRIVATE SEAMSTREAM_CROSS=1)  # lighter figure tests under qemu
 target_link_libraries(seamstream_core_tests PRIVATE seamstream_host gtest_main)
 gtest_discover_tests(seamstream_core_tests DISCOVERY_TIMEOUT 300 PROPERTIES TIMEOUT 1200)
 

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <ostream>
+#include <string>
 
 #include "seamstream/host/harness.hpp"
 
@@ -108,7 +109,12 @@ TEST_P(Table2, OctreeKeepsThreeTimesTheWeldZoneOfBoundingBox) {
   EXPECT_TRUE(box.stats.balanced());
 
   // Paper 002's method (issue #14): at least three times the bounding box's weld-zone retention,
-  // and a mean surface error below the octree method's.
+  // and a mean surface error below the octree method's. Under qemu (the cross-built tests) on three
+  // scans only: all 23 cost each ARM stage four minutes; the host and the sanitizers run them all.
+#ifdef SEAMSTREAM_CROSS
+  const std::string name = c.name;
+  if (name != "default" && name != "one sensor" && name != "heavy warp") return;
+#endif
   const auto fea = ss::run_method_on_sim(c.sc, ss::Mode::kFeature, 0.15f, true);
   EXPECT_NEAR(fea.reduction_rate, 0.15, 0.01) << c.name;
   const double fratio = fea.weld.rate() / box.weld.rate();
