@@ -46,28 +46,9 @@ static uint32_t float_bits(float f) {
   return x.u;
 }
 
-static void drain(ss_instance* s, scan_result* r) {
-  size_t n, i, len;
-  uint8_t rec[13];
-  while ((n = ss_poll_points(s, g_out, 64)) != 0) {
-    for (i = 0; i < n; ++i) {
-      put_u32(rec, float_bits(g_out[i].p.x_mm));
-      put_u32(rec + 4, float_bits(g_out[i].p.y_mm));
-      put_u32(rec + 8, float_bits(g_out[i].p.z_mm));
-      rec[12] = g_out[i].steep;
-      r->crc_points = crc_add(r->crc_points, rec, 13);
-    }
-    r->polled += n;
-  }
-  while (ss_poll_frame(s, g_frame, sizeof g_frame, &len) == SS_OK) {
-    r->crc_frames = crc_add(r->crc_frames, g_frame, (unsigned)len);
-    r->frame_bytes += len;
-    ++r->frames;
-  }
-}
-
-/* The feature instance's points: CRC-32C over x, y, z and class. */
-static void drain_feature(ss_instance* s, scan_result* r) {
+/* Every point the instance has ready: CRC-32C over x, y, z and class into *crc; how many into
+ * *polled and, of them, how many from steep cells into *steep. */
+static void poll_points(ss_instance* s, uint32_t* crc, uint64_t* polled, uint64_t* steep) {
   size_t n, i;
   uint8_t rec[13];
   while ((n = ss_poll_points(s, g_out, 64)) != 0) {
@@ -76,12 +57,26 @@ static void drain_feature(ss_instance* s, scan_result* r) {
       put_u32(rec + 4, float_bits(g_out[i].p.y_mm));
       put_u32(rec + 8, float_bits(g_out[i].p.z_mm));
       rec[12] = g_out[i].steep;
-      r->crc_feature = crc_add(r->crc_feature, rec, 13);
-      r->feature_points += g_out[i].steep;
+      *crc = crc_add(*crc, rec, 13);
+      *steep += g_out[i].steep;
     }
-    r->feature_kept += n;
+    *polled += n;
   }
 }
+
+static void drain(ss_instance* s, scan_result* r) {
+  size_t len;
+  uint64_t steep = 0;
+  poll_points(s, &r->crc_points, &r->polled, &steep);
+  while (ss_poll_frame(s, g_frame, sizeof g_frame, &len) == SS_OK) {
+    r->crc_frames = crc_add(r->crc_frames, g_frame, (unsigned)len);
+    r->frame_bytes += len;
+    ++r->frames;
+  }
+}
+
+/* The feature instance's points. */
+static void drain_feature(ss_instance* s, scan_result* r) { poll_points(s, &r->crc_feature, &r->feature_kept, &r->feature_points); }
 
 /* Paper 002's feature mode (SS_MODE_FEATURE) on one sensor's profiles: one line ring, line stride
  * up to 2, the profile's points a line; the reach given (scan_c's noise is a sawtooth). It runs
