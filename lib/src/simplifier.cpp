@@ -274,7 +274,7 @@ struct Simplifier::Impl : Stages {
   void classify_cell(std::uint32_t id) {
     window::Cell& c = win.cell(id);
     c.marks.classified = 1;
-    c.marks.own_steep = (c.code & octree::kFeatureBit) != 0 ? 1 : 0;  // Mode::kFeature's feature cells
+    c.marks.own_steep = (c.key & octree::kFeatureBit) != 0 ? 1 : 0;  // Mode::kFeature's feature cells
     if (!needs_curvature()) return;
     classify::CellCurvature r;
     ++classified_cells;
@@ -319,9 +319,7 @@ struct Simplifier::Impl : Stages {
           if (di == 0 && dj == 0 && dk == 0) continue;
           const std::int64_t nj = c.cj + dj, nk = c.ck + dk;
           if (nj < 0 || nk < 0 || nj >= win.cross_cells(0) || nk >= win.cross_cells(1)) continue;
-          const std::uint64_t code = octree::encode(static_cast<std::uint32_t>(static_cast<std::uint64_t>(c.ti + di)),
-                                                    static_cast<std::uint32_t>(nj), static_cast<std::uint32_t>(nk));
-          const std::uint32_t n = win.lookup(code);
+          const std::uint32_t n = win.find(c.ti + di, nj, nk);
           if (n != kNone) win.cell(n).marks.flagged = 1;
         }
   }
@@ -332,7 +330,7 @@ struct Simplifier::Impl : Stages {
     double corner[3];
     win.corner(c, corner);
     const std::uint32_t n = win.release(id, scratch);
-    CellInfo info{c.code & ~octree::kFeatureBit, c.ti, c.marks.curvature, c.marks.threshold, PointClass::kFlat, c.seen, c.born};
+    CellInfo info{window::CellWindow::code(c) & ~octree::kFeatureBit, c.ti, c.marks.curvature, c.marks.threshold, PointClass::kFlat, c.seen, c.born};
     const std::uint32_t kept = reduce(c, corner, n, &info);
     const bool steep = info.cls == PointClass::kSteep;
     if (steep) {

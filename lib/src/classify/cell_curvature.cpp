@@ -20,20 +20,31 @@ std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
   const Point& o = get(0u);
   const float ox = o.x_mm, oy = o.y_mm, oz = o.z_mm;
   constexpr float kFar = 1e30f;
-  for (std::size_t b = 0; b < FitPatch::kBlocks; ++b) {
+  // Whole blocks: the full ones without a per-lane test, each built in registers and stored as a
+  // vector (lane-by-lane stores read back as a vector stall the load).
+  const std::uint32_t full = m / kLanes;
+  for (std::uint32_t b = 0; b < full; ++b) {
+    const Point &p0 = get(b * kLanes), &p1 = get(b * kLanes + 1), &p2 = get(b * kLanes + 2), &p3 = get(b * kLanes + 3);
+    q.x[b] = F4{p0.x_mm, p1.x_mm, p2.x_mm, p3.x_mm} - ox;
+    q.y[b] = F4{p0.y_mm, p1.y_mm, p2.y_mm, p3.y_mm} - oy;
+    q.z[b] = F4{p0.z_mm, p1.z_mm, p2.z_mm, p3.z_mm} - oz;
+    q.live[b] = splat(1.0f);
+  }
+  for (std::size_t b = full; b < FitPatch::kBlocks; ++b) {
+    F4 x = splat(kFar), y = splat(kFar), z = splat(kFar), live = splat(0.0f);
     for (int l = 0; l < kLanes; ++l) {
       const auto k = static_cast<std::uint32_t>(b * kLanes + static_cast<std::size_t>(l));
-      if (k >= m) {
-        q.x[b][l] = q.y[b][l] = q.z[b][l] = kFar;
-        q.live[b][l] = 0.0f;
-        continue;
-      }
+      if (k >= m) break;
       const Point& p = get(k);
-      q.x[b][l] = p.x_mm - ox;
-      q.y[b][l] = p.y_mm - oy;
-      q.z[b][l] = p.z_mm - oz;
-      q.live[b][l] = 1.0f;
+      x[l] = p.x_mm - ox;
+      y[l] = p.y_mm - oy;
+      z[l] = p.z_mm - oz;
+      live[l] = 1.0f;
     }
+    q.x[b] = x;
+    q.y[b] = y;
+    q.z[b] = z;
+    q.live[b] = live;
   }
   const std::size_t blocks = q.blocks();
   F4 sx = splat(0), sy = splat(0), sz = splat(0);
@@ -43,7 +54,8 @@ std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
     sz += q.z[b] * q.live[b];
   }
   const float inv = 1.0f / static_cast<float>(m);
-  const F4 mx = splat(lane_sum(sx) * inv), my = splat(lane_sum(sy) * inv), mz = splat(lane_sum(sz) * inv);
+  const F4 sums = lane_sums(sx, sy, sz, splat(0));
+  const F4 mx = splat(sums[0] * inv), my = splat(sums[1] * inv), mz = splat(sums[2] * inv);
   // Per lane the first nearest (strict <), then across lanes the nearest, lower index on a tie.
   F4 best = splat(std::numeric_limits<float>::infinity());
   F4 at = splat(0);

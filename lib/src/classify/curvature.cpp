@@ -29,17 +29,24 @@ bool solve_spd6(const Eigen::Matrix<float, 6, 6>& a, const Eigen::Matrix<float, 
       }
     }
   }
-  float y[6] = {};
+  // Both substitutions unrolled too: the solution stays in registers (the loops' indexed stack
+  // accesses cost more than the arithmetic). Same operations in the same order.
+  float y[6] = {}, r[6] = {};
+#pragma GCC unroll 6
   for (int i = 0; i < 6; ++i) {
     float s = b(i);
+#pragma GCC unroll 6
     for (int k = 0; k < i; ++k) s -= l[i][k] * y[k];
     y[i] = s / l[i][i];
   }
+#pragma GCC unroll 6
   for (int i = 5; i >= 0; --i) {
     float s = y[i];
-    for (int k = i + 1; k < 6; ++k) s -= l[k][i] * (*x)(k);
-    (*x)(i) = s / l[i][i];
+#pragma GCC unroll 6
+    for (int k = i + 1; k < 6; ++k) s -= l[k][i] * r[k];
+    r[i] = s / l[i][i];
   }
+  for (int i = 0; i < 6; ++i) (*x)(i) = r[i];
   return x->allFinite();
 }
 }  // namespace
@@ -83,7 +90,8 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
     az += qz[b];
   }
   const float inv_m = 1.0f / static_cast<float>(m);
-  const float mx = lane_sum(ax) * inv_m, my = lane_sum(ay) * inv_m, mz = lane_sum(az) * inv_m;
+  const F4 a3 = lane_sums(ax, ay, az, splat(0));
+  const float mx = a3[0] * inv_m, my = a3[1] * inv_m, mz = a3[2] * inv_m;
 
   // PCA frame of the fit points. The normal starts as the least-squares plane normal solved along
   // the best-conditioned axis (no eigen-solver, no trigonometry) and is refined to the PCA normal
@@ -98,8 +106,9 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
     vyz += dy * dz;
     vzz += dz * dz;
   }
-  const float xx = lane_sum(vxx), xy = lane_sum(vxy), xz = lane_sum(vxz);
-  const float yy = lane_sum(vyy), yz = lane_sum(vyz), zz = lane_sum(vzz);
+  const F4 c0 = lane_sums(vxx, vxy, vxz, vyy), c1 = lane_sums(vyz, vzz, splat(0), splat(0));
+  const float xx = c0[0], xy = c0[1], xz = c0[2];
+  const float yy = c0[3], yz = c1[0], zz = c1[1];
   const float scale = xx + yy + zz;
   if (!(scale > 0.0f) || !std::isfinite(scale)) return r;
   const float det_x = yy * zz - yz * yz, det_y = xx * zz - xz * xz, det_z = xx * yy - xy * xy;
@@ -170,12 +179,15 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
     x11 += w * uv;
     x02 += w * vv;
   }
-  const float s00 = static_cast<float>(m), s10 = lane_sum(v10), s01 = lane_sum(v01), s20 = lane_sum(v20);
-  const float s11 = lane_sum(v11), s02 = lane_sum(v02), s30 = lane_sum(v30), s21 = lane_sum(v21);
-  const float s12 = lane_sum(v12), s03 = lane_sum(v03), s40 = lane_sum(v40), s31 = lane_sum(v31);
-  const float s22 = lane_sum(v22), s13 = lane_sum(v13), s04 = lane_sum(v04);
-  const float w00 = lane_sum(x00), w10 = lane_sum(x10), w01 = lane_sum(x01), w20 = lane_sum(x20);
-  const float w11 = lane_sum(x11), w02 = lane_sum(x02);
+  const F4 m0 = lane_sums(v10, v01, v20, v11), m1 = lane_sums(v02, v30, v21, v12);
+  const F4 m2 = lane_sums(v03, v40, v31, v22), m3 = lane_sums(v13, v04, x00, x10);
+  const F4 m4 = lane_sums(x01, x20, x11, x02);
+  const float s00 = static_cast<float>(m), s10 = m0[0], s01 = m0[1], s20 = m0[2];
+  const float s11 = m0[3], s02 = m1[0], s30 = m1[1], s21 = m1[2];
+  const float s12 = m1[3], s03 = m2[0], s40 = m2[1], s31 = m2[2];
+  const float s22 = m2[3], s13 = m3[0], s04 = m3[1];
+  const float w00 = m3[2], w10 = m3[3], w01 = m4[0], w20 = m4[1];
+  const float w11 = m4[2], w02 = m4[3];
   // Rows/columns ordered (u^2, uv, v^2, u, v, 1).
   Eigen::Matrix<float, 6, 6> ata;
   ata << s40, s31, s22, s30, s21, s20,

@@ -2,7 +2,6 @@
 #include "seamstream/classify/neighbourhood.hpp"
 
 #include "seamstream/classify/nearest_k.hpp"
-#include "seamstream/window/octree.hpp"
 
 namespace seamstream::classify {
 
@@ -32,8 +31,7 @@ std::uint32_t gather_neighbourhood(window::CellWindow& win, std::uint32_t id, Po
         const std::uint32_t nb =
             (di == 0 && dj == 0 && dk == 0)
                 ? id
-                : win.lookup(octree::encode(static_cast<std::uint32_t>(static_cast<std::uint64_t>(c.ti + di)),
-                                            static_cast<std::uint32_t>(nj), static_cast<std::uint32_t>(nk)));
+                : win.find(c.ti + di, nj, nk);
         if (nb == window::kNone) continue;
         const window::CellPoints v = win.points(nb);
         for (std::uint32_t i = 0; i < v.size(); ++i) {

@@ -88,11 +88,12 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   while (mu * mv > cap_) mv > 1 ? --mv : --mu;
   const std::uint32_t cells = mu * mv;
   const Grid g{lo[au], lo[av], eu / static_cast<float>(mu), ev / static_cast<float>(mv), mu, mv};
-  for (std::uint32_t s = 0; s < cells; ++s) {
-    const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
-    const std::uint32_t row = s / mv, col = s % mv;  // the stratum's place in the grid
-    strata_[s] = Stratum{std::numeric_limits<float>::max(), 0, (static_cast<float>(row) + ju) * g.su,
-                         (static_cast<float>(col) + jv) * g.sv};
+  for (std::uint32_t row = 0, s = 0; row < mu; ++row) {  // stratum s = row mv + col, in that order
+    for (std::uint32_t col = 0; col < mv; ++col, ++s) {
+      const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
+      strata_[s] = Stratum{std::numeric_limits<float>::max(), 0, (static_cast<float>(row) + ju) * g.su,
+                           (static_cast<float>(col) + jv) * g.sv};
+    }
   }
   switch (thin) {
     case 0: assign<&Point::y_mm, &Point::z_mm>(in, n, g); break;

@@ -118,32 +118,38 @@ void CellWindow::reset_front() noexcept {
 
 // -- Cell table -----------------------------------------------------------------------------------
 
-std::uint32_t CellWindow::hash_slot(std::uint64_t code) const noexcept {
-  return static_cast<std::uint32_t>(mix64(code)) & hash_mask_;
+std::uint64_t CellWindow::code(const Cell& c) noexcept {
+  return octree::encode(static_cast<std::uint32_t>(static_cast<std::uint64_t>(c.ti)), static_cast<std::uint32_t>(c.cj),
+                        static_cast<std::uint32_t>(c.ck)) |
+         (c.key & octree::kFeatureBit);
 }
 
-std::uint32_t CellWindow::lookup(std::uint64_t code) const noexcept {
-  for (std::uint32_t s = hash_slot(code);; s = (s + 1) & hash_mask_) {
+std::uint32_t CellWindow::hash_slot(std::uint64_t key) const noexcept {
+  return static_cast<std::uint32_t>(mix64(key)) & hash_mask_;
+}
+
+std::uint32_t CellWindow::lookup(std::uint64_t key) const noexcept {
+  for (std::uint32_t s = hash_slot(key);; s = (s + 1) & hash_mask_) {
     const std::uint32_t id = hash_[s];
     if (id == kNone) return kNone;
-    if (cells_[id].code == code) return id;
+    if (cells_[id].key == key) return id;
   }
 }
 
 void CellWindow::hash_insert(std::uint32_t id) noexcept {
-  std::uint32_t s = hash_slot(cells_[id].code);
+  std::uint32_t s = hash_slot(cells_[id].key);
   while (hash_[s] != kNone) s = (s + 1) & hash_mask_;
   hash_[s] = id;
 }
 
 // Backward-shift deletion keeps linear probing tombstone-free.
-void CellWindow::hash_erase(std::uint64_t code) noexcept {
-  std::uint32_t s = hash_slot(code);
-  while (hash_[s] != kNone && cells_[hash_[s]].code != code) s = (s + 1) & hash_mask_;
+void CellWindow::hash_erase(std::uint64_t key) noexcept {
+  std::uint32_t s = hash_slot(key);
+  while (hash_[s] != kNone && cells_[hash_[s]].key != key) s = (s + 1) & hash_mask_;
   if (hash_[s] == kNone) return;
   std::uint32_t hole = s;
   for (std::uint32_t j = (hole + 1) & hash_mask_; hash_[j] != kNone; j = (j + 1) & hash_mask_) {
-    const std::uint32_t home = hash_slot(cells_[hash_[j]].code);
+    const std::uint32_t home = hash_slot(cells_[hash_[j]].key);
     // Move j into the hole unless its home lies cyclically in (hole, j].
     const bool stays = (hole <= j) ? (home > hole && home <= j) : (home > hole || home <= j);
     if (!stays) {
@@ -154,7 +160,7 @@ void CellWindow::hash_erase(std::uint64_t code) noexcept {
   hash_[hole] = kNone;
 }
 
-std::uint32_t CellWindow::create(std::uint64_t code, std::int64_t ti, std::int32_t cj, std::int32_t ck,
+std::uint32_t CellWindow::create(std::uint64_t key, std::int64_t ti, std::int32_t cj, std::int32_t ck,
                                  std::uint64_t born) noexcept {
   if (free_cell_ == kNone || free_chunk_ == kNone) return kNone;
   const std::uint32_t id = free_cell_;
@@ -163,7 +169,7 @@ std::uint32_t CellWindow::create(std::uint64_t code, std::int64_t ti, std::int32
   const std::uint32_t k = free_chunk_;
   free_chunk_ = chunks_[k].next;
   chunks_[k].next = kNone;
-  c.code = code;
+  c.key = key;
   c.ti = ti;
   c.cj = cj;
   c.ck = ck;
@@ -199,13 +205,16 @@ std::uint32_t CellWindow::release(std::uint32_t id, Point* dst) noexcept {
   else slab_head_[slot(c.ti)] = c.next;
   if (c.next != kNone) cells_[c.next].prev = c.prev;
   else slab_tail_[slot(c.ti)] = c.prev;
-  hash_erase(c.code);
+  hash_erase(c.key);
   if (cache_ == id) cache_ = kNone;
   // Points out, chunks back to the pool.
   std::uint32_t n = 0;
   for (std::uint32_t k = c.head; k != kNone;) {
     const std::uint32_t take = std::min(kChunkPoints, c.count - n);
-    std::memcpy(dst + n, chunks_[k].pts, sizeof(Point) * take);
+    // A full chunk is a fixed-size copy (vector moves); a variable size compiles to rep movs, whose
+    // start-up cost was most of release()'s time.
+    if (take == kChunkPoints) std::memcpy(dst + n, chunks_[k].pts, sizeof(chunks_[k].pts));
+    else std::memcpy(dst + n, chunks_[k].pts, sizeof(Point) * take);
     n += take;
     const std::uint32_t nx = chunks_[k].next;
     chunks_[k].next = free_chunk_;
@@ -301,11 +310,9 @@ void CellWindow::set_feature_cells(bool on) noexcept {
 
 // Opens (finds or creates) the cell and makes it the cached one; false when the pool is empty.
 bool CellWindow::open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born) noexcept {
-  const std::uint64_t code = octree::encode(static_cast<std::uint32_t>(static_cast<std::uint64_t>(ti)),
-                                            static_cast<std::uint32_t>(cj), static_cast<std::uint32_t>(ck)) |
-                             code_bit_;
-  std::uint32_t id = lookup(code);
-  if (id == kNone) id = create(code, ti, cj, ck, born);
+  const std::uint64_t key = cell_key(ti, cj, ck) | code_bit_;
+  std::uint32_t id = lookup(key);
+  if (id == kNone) id = create(key, ti, cj, ck, born);
   if (id == kNone) return false;
   cache_ = id;
   cache_ti_ = ti;
@@ -355,14 +362,52 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     lo0 = cache_lo_[0], lo1 = cache_lo_[1], lo2 = cache_lo_[2];
     hi0 = cache_hi_[0], hi1 = cache_hi_[1], hi2 = cache_hi_[2];
   };
-  if (cache_ != kNone) load_box();
+  // A run of points into the cached cell is stored through a local slot pointer; the cell's counts
+  // are written back when the run ends (kept in the Cell, each point's count update would wait on
+  // the previous point's store). `room` is what the current chunk takes before append() must
+  // link a new one (or the cell is full).
+  Point* slot = nullptr;
+  std::uint32_t room = 0, run = 0;
+  const auto end_run = [&] {
+    if (run != 0) {
+      Cell& c = cells_[cache_];
+      c.count += run;
+      c.seen += run;
+      run = 0;
+    }
+    room = 0;
+  };
+  const auto begin_run = [&] {
+    const Cell& c = cells_[cache_];
+    const std::uint32_t in_chunk = c.count % kChunkPoints;
+    if (c.count >= bud_.points_per_cell || (in_chunk == 0 && c.count != 0)) return;  // append() links or squeezes
+    slot = &chunks_[c.tail].pts[in_chunk];
+    room = std::min(kChunkPoints - in_chunk, bud_.points_per_cell - c.count);
+  };
+  // Stores p in the cached cell: through the run, or by append() when the chunk is full.
+  const auto store = [&](const Point& p) {
+    if (room != 0) {
+      *slot++ = p;
+      --room;
+      ++run;
+      return true;
+    }
+    end_run();
+    if (!append(p, k)) return false;
+    begin_run();
+    return true;
+  };
+  if (cache_ != kNone) {
+    load_box();
+    begin_run();
+  }
   for (std::size_t i = 0; i < n; ++i) {
     const Point& p = pts[i];
     // Fast path: inside the box of the cell the previous point went to (consecutive points of a
     // scanline mostly share a cell). NaN fails every comparison and takes the full path.
     const float pt = coord<T>(p), pb = coord<B>(p), pc = coord<C>(p);
     if (pt >= lo0 && pt < hi0 && pb >= lo1 && pb < hi1 && pc >= lo2 && pc < hi2) {
-      if (!append(p, k)) return PlaceResult{i, true, cache_};
+      if (!store(p)) return PlaceResult{i, true, cache_};
       continue;
     }
     if (!is_finite(p)) {
@@ -383,11 +428,14 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     const std::int64_t ti = base_ + static_cast<std::int64_t>(rt);
     const std::int32_t cj = static_cast<std::int32_t>(rb), ck = static_cast<std::int32_t>(rc);
     if (cache_ == kNone || ti != cache_ti_ || cj != cache_cj_ || ck != cache_ck_) {
+      if (cache_ != kNone) end_run();
       if (!open_cell(ti, cj, ck, points_in)) return PlaceResult{i, true, kNone};
       load_box();
+      begin_run();
     }
-    if (!append(p, k)) return PlaceResult{i, true, cache_};
+    if (!store(p)) return PlaceResult{i, true, cache_};
   }
+  if (cache_ != kNone) end_run();
   return PlaceResult{n, false, kNone};
 }
 
@@ -403,7 +451,7 @@ bool CellWindow::self_check() const noexcept {
       if (c.prev != prev) return false;
       if (c.next == kNone && slab_tail_[s] != id) return false;
       if (slot(c.ti) != s) return false;
-      if (lookup(c.code) != id) return false;
+      if (lookup(c.key) != id) return false;
       if (c.count > bud_.points_per_cell || c.count > c.seen) return false;
       if (c.ti < base_ || c.ti >= base_ + static_cast<std::int64_t>(bud_.travel_slabs)) return false;
       stored += c.count;

@@ -1,5 +1,6 @@
-// The cell window: the live sub-cubes of side d0 around the scan front, keyed by octree code, in
-// fixed-capacity tables (paper 000, Eqs. 1-5, made incremental).
+// The cell window: the live sub-cubes of side d0 around the scan front, in fixed-capacity tables
+// keyed by cell index (paper 000, Eqs. 1-5, made incremental; a cell gets its octree code when it
+// leaves).
 //
 // It knows nothing of classification or reduction. It places points into cells (rejecting and
 // counting what cannot be placed), tracks the scan front, hands out the slabs of cells that are
@@ -40,7 +41,7 @@ struct CellMarks {
 };
 
 struct Cell {
-  std::uint64_t code;
+  std::uint64_t key;          ///< cell_key(ti, cj, ck), with octree::kFeatureBit on feature cells
   std::int64_t ti;            ///< travel index
   std::uint64_t born;         ///< points_in when its first point arrived
   std::uint32_t head, tail;   ///< chunk list
@@ -51,6 +52,16 @@ struct Cell {
   std::int32_t cj, ck;        ///< cross indices
   CellMarks marks;
 };
+
+/// The hash key of cell (ti, cj, ck): the low 21 bits of each index side by side (travel on top),
+/// the same cells as the octree code tells apart (octree::encode keeps the same bits), at a few
+/// instructions instead of the code's bit interleaving, which the per-point path paid every time a
+/// scanline entered a cell.
+constexpr std::uint64_t cell_key(std::int64_t ti, std::int64_t cj, std::int64_t ck) noexcept {
+  constexpr std::uint64_t m = (std::uint64_t{1} << 21) - 1u;
+  return (static_cast<std::uint64_t>(ti) & m) << 42 | (static_cast<std::uint64_t>(cj) & m) << 21 |
+         (static_cast<std::uint64_t>(ck) & m);
+}
 
 /// The capacities the window takes from the Budget.
 struct WindowBudget {
@@ -141,8 +152,13 @@ class CellWindow {
   /// Points placed from now on go to the feature cells of their cubes (codes with
   /// octree::kFeatureBit), or back to the plain ones. O(1).
   void set_feature_cells(bool on) noexcept;
-  /// Live cell with this code, or kNone. O(1) expected.
-  std::uint32_t lookup(std::uint64_t code) const noexcept;
+  /// Live cell with this key (cell_key, with octree::kFeatureBit for a feature cell), or kNone.
+  /// O(1) expected.
+  std::uint32_t lookup(std::uint64_t key) const noexcept;
+  /// Live plain cell (ti, cj, ck), or kNone.
+  std::uint32_t find(std::int64_t ti, std::int64_t cj, std::int64_t ck) const noexcept { return lookup(cell_key(ti, cj, ck)); }
+  /// The cell's octree code (paper 000, Eq. 5), with octree::kFeatureBit on a feature cell.
+  static std::uint64_t code(const Cell& c) noexcept;
   /// Places points into cells from `points_in` on (the born stamp of new cells). Stops early when
   /// a cell or chunk is needed and its pool is empty. O(n).
   PlaceResult place(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
@@ -171,10 +187,10 @@ class CellWindow {
   std::uint32_t slot(std::int64_t ti) const noexcept {
     return static_cast<std::uint32_t>(static_cast<std::uint64_t>(ti) & (bud_.travel_slabs - 1u));
   }
-  std::uint32_t hash_slot(std::uint64_t code) const noexcept;
+  std::uint32_t hash_slot(std::uint64_t key) const noexcept;
   void hash_insert(std::uint32_t id) noexcept;
-  void hash_erase(std::uint64_t code) noexcept;
-  std::uint32_t create(std::uint64_t code, std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born) noexcept;
+  void hash_erase(std::uint64_t key) noexcept;
+  std::uint32_t create(std::uint64_t key, std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born) noexcept;
   void push_age(std::uint32_t id) noexcept;
   template <unsigned T>
   PlaceResult place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
