@@ -6,11 +6,49 @@
 #include <cstring>
 #include <limits>
 
+#include "seamstream/core/lanes.hpp"
+
 
 namespace seamstream::reduce {
 
 namespace {
 constexpr float kCarryLimit = 1.0f;  // rounding debt carried to the next cell, at most one point
+
+F4 load_xyzi(const Point& p) noexcept {
+  F4 v;
+  std::memcpy(&v, &p, sizeof v);  // x, y, z and intensity: the first 16 bytes of a Point
+  return v;
+}
+
+// Per axis the least and greatest coordinate of in[0, n), n >= 1. Four independent pairs of
+// accumulators: a single pair waits on each min/max's latency, point after point. Minimum and
+// maximum do not depend on the order, so the box is the one a plain loop finds.
+void bounding_box(const Point* in, std::uint32_t n, float lo[3], float hi[3]) noexcept {
+  F4 l[4], h[4];
+  for (auto& a : l) a = load_xyzi(in[0]);
+  for (auto& a : h) a = l[0];
+  std::uint32_t i = 1;
+  for (; i + 4 <= n; i += 4) {
+    for (std::uint32_t j = 0; j < 4; ++j) {
+      const F4 v = load_xyzi(in[i + j]);
+      l[j] = v < l[j] ? v : l[j];
+      h[j] = v > h[j] ? v : h[j];
+    }
+  }
+  for (; i < n; ++i) {
+    const F4 v = load_xyzi(in[i]);
+    l[0] = v < l[0] ? v : l[0];
+    h[0] = v > h[0] ? v : h[0];
+  }
+  for (std::uint32_t j = 1; j < 4; ++j) {
+    l[0] = l[j] < l[0] ? l[j] : l[0];
+    h[0] = h[j] > h[0] ? h[j] : h[0];
+  }
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = l[0][a];
+    hi[a] = h[0][a];
+  }
+}
 }  // namespace
 
 // Each point to its stratum; the stratum keeps the point nearest its spot. U and V are the two
@@ -66,15 +104,8 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
     return n;
   }
   // Bounding box: the strata lie across its two widest axes (a flat patch is thin along the third).
-  float lo[3] = {in[0].x_mm, in[0].y_mm, in[0].z_mm}, hi[3] = {lo[0], lo[1], lo[2]};
-  for (std::uint32_t i = 1; i < n; ++i) {
-    lo[0] = std::min(lo[0], in[i].x_mm);
-    hi[0] = std::max(hi[0], in[i].x_mm);
-    lo[1] = std::min(lo[1], in[i].y_mm);
-    hi[1] = std::max(hi[1], in[i].y_mm);
-    lo[2] = std::min(lo[2], in[i].z_mm);
-    hi[2] = std::max(hi[2], in[i].z_mm);
-  }
+  float lo[3], hi[3];
+  bounding_box(in, n, lo, hi);
   const float ext[3] = {hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]};
   unsigned thin = 0;
   for (unsigned a = 1; a < 3; ++a) thin = ext[a] < ext[thin] ? a : thin;
