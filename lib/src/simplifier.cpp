@@ -220,16 +220,30 @@ struct Simplifier::Impl : Stages {
     place_points(pts, n);
   }
 
+  // The least coordinate A of pts[0, n) that is not NaN (float max when none). Four independent
+  // minima (a single one waits on each select's latency, point after point); the least value does
+  // not depend on the order.
+  template <float Point::*A>
+  static float least(const Point* pts, std::size_t n) {
+    float m[4];
+    for (float& v : m) v = std::numeric_limits<float>::max();
+    std::size_t i = 0;
+    for (; i + 4 <= n; i += 4)
+      for (std::size_t j = 0; j < 4; ++j) m[j] = pts[i + j].*A < m[j] ? pts[i + j].*A : m[j];
+    for (; i < n; ++i) m[0] = pts[i].*A < m[0] ? pts[i].*A : m[0];
+    const float a = m[1] < m[0] ? m[1] : m[0], b = m[3] < m[2] ? m[3] : m[2];
+    return b < a ? b : a;
+  }
+
   // Moves the scan front to the trailing edge of a line (and sets the cross volume on the first).
   void advance_to(const Point* pts, std::size_t n) {
     if (!win.has_volume()) set_volume(pts, n);
-    // Trailing edge of this scanline along the travel axis. NaN compares false and is skipped;
-    // the select compiles to a branch-free minss.
-    float tmin = std::numeric_limits<float>::max();
+    // Trailing edge of this scanline along the travel axis. NaN compares false and is skipped.
+    float tmin;
     switch (win.travel_axis()) {
-      case 0: for (std::size_t i = 0; i < n; ++i) tmin = pts[i].x_mm < tmin ? pts[i].x_mm : tmin; break;
-      case 1: for (std::size_t i = 0; i < n; ++i) tmin = pts[i].y_mm < tmin ? pts[i].y_mm : tmin; break;
-      default: for (std::size_t i = 0; i < n; ++i) tmin = pts[i].z_mm < tmin ? pts[i].z_mm : tmin; break;
+      case 0: tmin = least<&Point::x_mm>(pts, n); break;
+      case 1: tmin = least<&Point::y_mm>(pts, n); break;
+      default: tmin = least<&Point::z_mm>(pts, n); break;
     }
     if (tmin == -std::numeric_limits<float>::infinity()) {  // rare: skip -inf coordinates
       tmin = std::numeric_limits<float>::max();
