@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "seamstream/core/hash.hpp"
+#include "seamstream/core/lanes.hpp"
 #include "seamstream/window/octree.hpp"
 
 namespace seamstream::window {
@@ -19,6 +20,26 @@ inline float coord(const Point& p) {
   if constexpr (T == 0) return p.x_mm;
   else if constexpr (T == 1) return p.y_mm;
   else return p.z_mm;
+}
+
+// One chunk's points, 16 bytes at a time through vector registers. Unrolled by hand: a loop would
+// be turned back into a memcpy call.
+inline void copy_chunk(Point* dst, const Point* src) noexcept {
+  constexpr std::size_t kBytes = sizeof(Point) * kChunkPoints;
+  static_assert(kBytes % 64 == 0, "a chunk is a whole number of 64-byte blocks");
+  auto* d = reinterpret_cast<unsigned char*>(dst);
+  const auto* s = reinterpret_cast<const unsigned char*>(src);
+  for (std::size_t o = 0; o < kBytes; o += 64) {
+    F4 a, b, c, e;
+    std::memcpy(&a, s + o, 16);
+    std::memcpy(&b, s + o + 16, 16);
+    std::memcpy(&c, s + o + 32, 16);
+    std::memcpy(&e, s + o + 48, 16);
+    std::memcpy(d + o, &a, 16);
+    std::memcpy(d + o + 16, &b, 16);
+    std::memcpy(d + o + 32, &c, 16);
+    std::memcpy(d + o + 48, &e, 16);
+  }
 }
 
 }  // namespace
@@ -211,9 +232,9 @@ std::uint32_t CellWindow::release(std::uint32_t id, Point* dst) noexcept {
   std::uint32_t n = 0;
   for (std::uint32_t k = c.head; k != kNone;) {
     const std::uint32_t take = std::min(kChunkPoints, c.count - n);
-    // A full chunk is a fixed-size copy (vector moves); a variable size compiles to rep movs, whose
-    // start-up cost was most of release()'s time.
-    if (take == kChunkPoints) std::memcpy(dst + n, chunks_[k].pts, sizeof(chunks_[k].pts));
+    // A full chunk goes by 16-byte moves: memcpy of a few hundred bytes compiles to rep movs,
+    // whose start-up cost was most of release()'s time.
+    if (take == kChunkPoints) copy_chunk(dst + n, chunks_[k].pts);
     else std::memcpy(dst + n, chunks_[k].pts, sizeof(Point) * take);
     n += take;
     const std::uint32_t nx = chunks_[k].next;
