@@ -385,34 +385,29 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
   };
   // A run of points into the cached cell is stored through a local slot pointer; the cell's counts
   // are written back when the run ends (kept in the Cell, each point's count update would wait on
-  // the previous point's store). `room` is what the current chunk takes before append() must
-  // link a new one (or the cell is full).
+  // the previous point's store). [slot, slot_end) is what the current chunk takes before append()
+  // must link a new one (or the cell is full).
+  Point* run_begin = nullptr;
   Point* slot = nullptr;
-  std::uint32_t room = 0, run = 0;
+  Point* slot_end = nullptr;
   const auto end_run = [&] {
+    const auto run = static_cast<std::uint32_t>(slot - run_begin);
     if (run != 0) {
       Cell& c = cells_[cache_];
       c.count += run;
       c.seen += run;
-      run = 0;
     }
-    room = 0;
+    run_begin = slot = slot_end = nullptr;
   };
   const auto begin_run = [&] {
     const Cell& c = cells_[cache_];
     const std::uint32_t in_chunk = c.count % kChunkPoints;
     if (c.count >= bud_.points_per_cell || (in_chunk == 0 && c.count != 0)) return;  // append() links or squeezes
-    slot = &chunks_[c.tail].pts[in_chunk];
-    room = std::min(kChunkPoints - in_chunk, bud_.points_per_cell - c.count);
+    run_begin = slot = &chunks_[c.tail].pts[in_chunk];
+    slot_end = slot + std::min(kChunkPoints - in_chunk, bud_.points_per_cell - c.count);
   };
-  // Stores p in the cached cell: through the run, or by append() when the chunk is full.
-  const auto store = [&](const Point& p) {
-    if (room != 0) {
-      *slot++ = p;
-      --room;
-      ++run;
-      return true;
-    }
+  // The end of a chunk's room: append() links a new chunk (or squeezes a full cell).
+  const auto store_slow = [&](const Point& p) {
     end_run();
     if (!append(p, k)) return false;
     begin_run();
@@ -428,7 +423,11 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     // scanline mostly share a cell). NaN fails every comparison and takes the full path.
     const float pt = coord<T>(p), pb = coord<B>(p), pc = coord<C>(p);
     if (pt >= lo0 && pt < hi0 && pb >= lo1 && pb < hi1 && pc >= lo2 && pc < hi2) {
-      if (!store(p)) return PlaceResult{i, true, cache_};
+      if (slot != slot_end) {
+        *slot++ = p;
+        continue;
+      }
+      if (!store_slow(p)) return PlaceResult{i, true, cache_};
       continue;
     }
     if (!is_finite(p)) {
@@ -454,7 +453,11 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
       load_box();
       begin_run();
     }
-    if (!store(p)) return PlaceResult{i, true, cache_};
+    if (slot != slot_end) {
+      *slot++ = p;
+      continue;
+    }
+    if (!store_slow(p)) return PlaceResult{i, true, cache_};
   }
   if (cache_ != kNone) end_run();
   return PlaceResult{n, false, kNone};
