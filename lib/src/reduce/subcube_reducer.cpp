@@ -3,9 +3,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "seamstream/core/hash.hpp"
+#include "seamstream/core/lanes.hpp"
 
 namespace seamstream::reduce {
 
@@ -95,6 +97,32 @@ std::uint32_t SubCubeReducer::occupied(const Point* in, std::uint32_t n, const S
   return assign(n, g);
 }
 
+// point_slot_[i] = (a m + b) m + c for every point, a, b, c as sub_axis() gives them: clamping in
+// float before the truncation gives the same integers (m - 1 < 1024 is exact; NaN and values <= 0
+// go to 0 in both). Four points a step, the rest one by one.
+void SubCubeReducer::direct_slots(std::uint32_t n, float scale, std::uint32_t m) noexcept {
+  typedef std::int32_t I4 __attribute__((vector_size(16)));  // NOLINT(modernize-use-using): attribute syntax
+  const float* lx = local_;
+  const float* ly = local_ + cap_;
+  const float* lz = local_ + 2 * std::size_t{cap_};
+  const F4 sc = splat(scale), zero = splat(0.0f), top = splat(static_cast<float>(m - 1));
+  const auto index = [&](const float* l) {
+    F4 v;
+    std::memcpy(&v, l, sizeof v);
+    v = v * sc;
+    v = v > zero ? v : zero;
+    v = v < top ? v : top;
+    return __builtin_convertvector(v, I4);
+  };
+  const auto mi = static_cast<std::int32_t>(m);
+  std::uint32_t i = 0;
+  for (; i + 4 <= n; i += 4) {
+    const I4 h = (index(lx + i) * mi + index(ly + i)) * mi + index(lz + i);
+    std::memcpy(point_slot_ + i, &h, sizeof h);
+  }
+  for (; i < n; ++i) point_slot_[i] = (sub_axis(lx[i], scale, m) * m + sub_axis(ly[i], scale, m)) * m + sub_axis(lz[i], scale, m);
+}
+
 // Each point to its sub-cube. While m^3 sub-cubes fit the table, a sub-cube's slot is its index
 // (a m + b) m + c: no hashing, no probing; finer grids hash the packed key.
 std::uint32_t SubCubeReducer::assign(std::uint32_t n, const SubGrid& g) noexcept {
@@ -110,19 +138,22 @@ std::uint32_t SubCubeReducer::assign(std::uint32_t n, const SubGrid& g) noexcept
   const float* lz = local_ + 2 * std::size_t{cap_};
   std::uint32_t used = 0;
   const bool direct = std::uint64_t{m} * m * m <= std::uint64_t{mask_} + 1;
-  for (std::uint32_t i = 0; i < n; ++i) {
-    const std::uint32_t a = sub_axis(lx[i], scale, m), b = sub_axis(ly[i], scale, m), c = sub_axis(lz[i], scale, m);
-    const std::uint32_t key = (a << 20) | (b << 10) | c;
-    if (direct) {
-      const std::uint32_t h = (a * m + b) * m + c;
-      SubCube& s = subs_[h];
+  if (direct) {
+    // The indices first, four points at a time (no stores to the table in between), then the
+    // table: a sub-cube opens where its first point lands.
+    direct_slots(n, scale, m);
+    for (std::uint32_t i = 0; i < n; ++i) {
+      SubCube& s = subs_[point_slot_[i]];
       if (s.stamp != stamp) {
-        s = SubCube{0, 0, 0, 0, std::numeric_limits<float>::max(), 0, stamp, key};
+        const std::uint32_t a = sub_axis(lx[i], scale, m), b = sub_axis(ly[i], scale, m), c = sub_axis(lz[i], scale, m);
+        s = SubCube{0, 0, 0, 0, std::numeric_limits<float>::max(), 0, stamp, (a << 20) | (b << 10) | c};
         ++used;
       }
-      point_slot_[i] = h;
-    } else {
-      point_slot_[i] = slot(key, stamp, &used);
+    }
+  } else {
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const std::uint32_t a = sub_axis(lx[i], scale, m), b = sub_axis(ly[i], scale, m), c = sub_axis(lz[i], scale, m);
+      point_slot_[i] = slot((a << 20) | (b << 10) | c, stamp, &used);
     }
   }
   assigned_n_ = n;

@@ -57,6 +57,7 @@ class SubCubeReducer {
   std::uint32_t slot(std::uint32_t key, std::uint32_t stamp, std::uint32_t* used) noexcept;
   void localise(const Point* in, std::uint32_t n, const double corner[3]) noexcept;
   std::uint32_t assign(std::uint32_t n, const SubGrid& g) noexcept;
+  void direct_slots(std::uint32_t n, float scale, std::uint32_t m) noexcept;
 
   SubCube* subs_ = nullptr;
   std::uint32_t mask_ = 0;
