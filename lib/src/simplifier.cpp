@@ -228,8 +228,10 @@ struct Simplifier::Impl : Stages {
     float m[4];
     for (float& v : m) v = std::numeric_limits<float>::max();
     std::size_t i = 0;
-    for (; i + 4 <= n; i += 4)
+    for (; i + 4 <= n; i += 4) {
+      if (i + 64 < n) __builtin_prefetch(pts + i + 64);  // the first pass over a new line: ask ahead
       for (std::size_t j = 0; j < 4; ++j) m[j] = pts[i + j].*A < m[j] ? pts[i + j].*A : m[j];
+    }
     for (; i < n; ++i) m[0] = pts[i].*A < m[0] ? pts[i].*A : m[0];
     const float a = m[1] < m[0] ? m[1] : m[0], b = m[3] < m[2] ? m[3] : m[2];
     return b < a ? b : a;
