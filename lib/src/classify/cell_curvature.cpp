@@ -25,9 +25,11 @@ std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
   const std::uint32_t full = m / kLanes;
   for (std::uint32_t b = 0; b < full; ++b) {
     const Point &p0 = get(b * kLanes), &p1 = get(b * kLanes + 1), &p2 = get(b * kLanes + 2), &p3 = get(b * kLanes + 3);
-    q.x[b] = F4{p0.x_mm, p1.x_mm, p2.x_mm, p3.x_mm} - ox;
-    q.y[b] = F4{p0.y_mm, p1.y_mm, p2.y_mm, p3.y_mm} - oy;
-    q.z[b] = F4{p0.z_mm, p1.z_mm, p2.z_mm, p3.z_mm} - oz;
+    const F4 x{p0.x_mm, p1.x_mm, p2.x_mm, p3.x_mm}, y{p0.y_mm, p1.y_mm, p2.y_mm, p3.y_mm};
+    const F4 z{p0.z_mm, p1.z_mm, p2.z_mm, p3.z_mm};
+    q.x[b] = x - ox;
+    q.y[b] = y - oy;
+    q.z[b] = z - oz;
     q.live[b] = splat(1.0f);
   }
   for (std::size_t b = full; b < FitPatch::kBlocks; ++b) {
