@@ -24,6 +24,7 @@
 #include "seamstream/classify/curvature.hpp"
 #include "seamstream/classify/neighbourhood.hpp"
 #include "seamstream/classify/threshold.hpp"
+#include "seamstream/core/lanes.hpp"
 #include "seamstream/feature/feature_scan.hpp"
 #include "seamstream/reduce/random_sampler.hpp"
 #include "seamstream/reduce/rate_control.hpp"
@@ -225,6 +226,11 @@ struct Simplifier::Impl : Stages {
   // not depend on the order.
   template <float Point::*A>
   static float least(const Point* pts, std::size_t n) {
+    if constexpr (!kVectorUnit) {  // an in-order core gains nothing from the extra minima
+      float t = std::numeric_limits<float>::max();
+      for (std::size_t i = 0; i < n; ++i) t = pts[i].*A < t ? pts[i].*A : t;
+      return t;
+    }
     float m[4];
     for (float& v : m) v = std::numeric_limits<float>::max();
     std::size_t i = 0;

@@ -24,6 +24,20 @@ F4 load_xyzi(const Point& p) noexcept {
 // accumulators: a single pair waits on each min/max's latency, point after point. Minimum and
 // maximum do not depend on the order, so the box is the one a plain loop finds.
 void bounding_box(const Point* in, std::uint32_t n, float lo[3], float hi[3]) noexcept {
+  if constexpr (!kVectorUnit) {
+    lo[0] = hi[0] = in[0].x_mm;
+    lo[1] = hi[1] = in[0].y_mm;
+    lo[2] = hi[2] = in[0].z_mm;
+    for (std::uint32_t i = 1; i < n; ++i) {
+      lo[0] = std::min(lo[0], in[i].x_mm);
+      hi[0] = std::max(hi[0], in[i].x_mm);
+      lo[1] = std::min(lo[1], in[i].y_mm);
+      hi[1] = std::max(hi[1], in[i].y_mm);
+      lo[2] = std::min(lo[2], in[i].z_mm);
+      hi[2] = std::max(hi[2], in[i].z_mm);
+    }
+    return;
+  }
   F4 l[4], h[4];
   for (auto& a : l) a = load_xyzi(in[0]);
   for (auto& a : h) a = l[0];

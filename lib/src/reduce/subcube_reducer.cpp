@@ -138,7 +138,7 @@ std::uint32_t SubCubeReducer::assign(std::uint32_t n, const SubGrid& g) noexcept
   const float* lz = local_ + 2 * std::size_t{cap_};
   std::uint32_t used = 0;
   const bool direct = std::uint64_t{m} * m * m <= std::uint64_t{mask_} + 1;
-  if (direct) {
+  if (direct && kVectorUnit) {
     // The indices first, four points at a time (no stores to the table in between), then the
     // table: a sub-cube opens where its first point lands.
     direct_slots(n, scale, m);
@@ -153,7 +153,18 @@ std::uint32_t SubCubeReducer::assign(std::uint32_t n, const SubGrid& g) noexcept
   } else {
     for (std::uint32_t i = 0; i < n; ++i) {
       const std::uint32_t a = sub_axis(lx[i], scale, m), b = sub_axis(ly[i], scale, m), c = sub_axis(lz[i], scale, m);
-      point_slot_[i] = slot((a << 20) | (b << 10) | c, stamp, &used);
+      const std::uint32_t key = (a << 20) | (b << 10) | c;
+      if (direct) {
+        const std::uint32_t h = (a * m + b) * m + c;
+        SubCube& s = subs_[h];
+        if (s.stamp != stamp) {
+          s = SubCube{0, 0, 0, 0, std::numeric_limits<float>::max(), 0, stamp, key};
+          ++used;
+        }
+        point_slot_[i] = h;
+      } else {
+        point_slot_[i] = slot(key, stamp, &used);
+      }
     }
   }
   assigned_n_ = n;

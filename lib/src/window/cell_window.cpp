@@ -234,7 +234,7 @@ std::uint32_t CellWindow::release(std::uint32_t id, Point* dst) noexcept {
     const std::uint32_t take = std::min(kChunkPoints, c.count - n);
     // A full chunk goes by 16-byte moves: memcpy of a few hundred bytes compiles to rep movs,
     // whose start-up cost was most of release()'s time.
-    if (take == kChunkPoints) copy_chunk(dst + n, chunks_[k].pts);
+    if (kVectorUnit && take == kChunkPoints) copy_chunk(dst + n, chunks_[k].pts);
     else std::memcpy(dst + n, chunks_[k].pts, sizeof(Point) * take);
     n += take;
     const std::uint32_t nx = chunks_[k].next;

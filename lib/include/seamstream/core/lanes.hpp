@@ -12,6 +12,14 @@ typedef float F4 __attribute__((vector_size(16)));  // NOLINT(modernize-use-usin
 
 inline constexpr int kLanes = 4;
 
+/// Whether F4 maps to a vector unit (SSE2, NEON). Without one (Cortex-M7) each lane is a scalar
+/// register, and the few loops that go wide only to break a latency chain keep their plain form.
+#if defined(__SSE2__) || defined(__ARM_NEON)
+inline constexpr bool kVectorUnit = true;
+#else
+inline constexpr bool kVectorUnit = false;
+#endif
+
 /// (a0 + a1) + (a2 + a3): a fixed order.
 inline float lane_sum(F4 a) noexcept { return (a[0] + a[1]) + (a[2] + a[3]); }
 
