@@ -20,20 +20,10 @@ std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
   const Point& o = get(0u);
   const float ox = o.x_mm, oy = o.y_mm, oz = o.z_mm;
   constexpr float kFar = 1e30f;
-  // Whole blocks: the full ones without a per-lane test, each built in registers and stored as a
-  // vector (lane-by-lane stores read back as a vector stall the load).
-  const std::uint32_t full = m / kLanes;
-  for (std::uint32_t b = 0; b < full; ++b) {
-    const Point &p0 = get(b * kLanes), &p1 = get(b * kLanes + 1), &p2 = get(b * kLanes + 2), &p3 = get(b * kLanes + 3);
-    const F4 x{p0.x_mm, p1.x_mm, p2.x_mm, p3.x_mm}, y{p0.y_mm, p1.y_mm, p2.y_mm, p3.y_mm};
-    const F4 z{p0.z_mm, p1.z_mm, p2.z_mm, p3.z_mm};
-    q.x[b] = x - ox;
-    q.y[b] = y - oy;
-    q.z[b] = z - oz;
-    q.live[b] = splat(1.0f);
-  }
-  for (std::size_t b = full; b < FitPatch::kBlocks; ++b) {
-    F4 x = splat(kFar), y = splat(kFar), z = splat(kFar), live = splat(0.0f);
+  // Block b of the patch into x, y, z, live (the padding lanes far away, not live).
+  const auto fill = [&](std::size_t b, F4& x, F4& y, F4& z, F4& live) {
+    x = y = z = splat(kFar);
+    live = splat(0.0f);
     for (int l = 0; l < kLanes; ++l) {
       const auto k = static_cast<std::uint32_t>(b * kLanes + static_cast<std::size_t>(l));
       if (k >= m) break;
@@ -43,10 +33,31 @@ std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
       z[l] = p.z_mm - oz;
       live[l] = 1.0f;
     }
-    q.x[b] = x;
-    q.y[b] = y;
-    q.z[b] = z;
-    q.live[b] = live;
+  };
+  if constexpr (kVectorUnit) {
+    // Built in registers and stored as vectors (lane-by-lane stores read back as a vector stall
+    // the load); the full blocks without a per-lane test.
+    const std::uint32_t full = m / kLanes;
+    for (std::uint32_t b = 0; b < full; ++b) {
+      const Point &p0 = get(b * kLanes), &p1 = get(b * kLanes + 1), &p2 = get(b * kLanes + 2), &p3 = get(b * kLanes + 3);
+      const F4 x{p0.x_mm, p1.x_mm, p2.x_mm, p3.x_mm}, y{p0.y_mm, p1.y_mm, p2.y_mm, p3.y_mm};
+      const F4 z{p0.z_mm, p1.z_mm, p2.z_mm, p3.z_mm};
+      q.x[b] = x - ox;
+      q.y[b] = y - oy;
+      q.z[b] = z - oz;
+      q.live[b] = splat(1.0f);
+    }
+    for (std::size_t b = full; b < FitPatch::kBlocks; ++b) {
+      F4 x, y, z, live;
+      fill(b, x, y, z, live);
+      q.x[b] = x;
+      q.y[b] = y;
+      q.z[b] = z;
+      q.live[b] = live;
+    }
+  } else {
+    // No vector registers: straight to the patch (a block in locals would be a stack copy).
+    for (std::size_t b = 0; b < FitPatch::kBlocks; ++b) fill(b, q.x[b], q.y[b], q.z[b], q.live[b]);
   }
   const std::size_t blocks = q.blocks();
   F4 sx = splat(0), sy = splat(0), sz = splat(0);

@@ -25,7 +25,8 @@ inline float lane_sum(F4 a) noexcept { return (a[0] + a[1]) + (a[2] + a[3]); }
 
 /// {lane_sum(a), lane_sum(b), lane_sum(c), lane_sum(d)}, bit for bit, by a 4 x 4 transpose: three
 /// additions for four sums instead of three shuffles and three additions for each.
-inline F4 lane_sums(F4 a, F4 b, F4 c, F4 d) noexcept {
+[[gnu::always_inline]] inline F4 lane_sums(F4 a, F4 b, F4 c, F4 d) noexcept {
+  if constexpr (!kVectorUnit) return F4{lane_sum(a), lane_sum(b), lane_sum(c), lane_sum(d)};
   const F4 ab_lo = __builtin_shufflevector(a, b, 0, 4, 1, 5), ab_hi = __builtin_shufflevector(a, b, 2, 6, 3, 7);
   const F4 cd_lo = __builtin_shufflevector(c, d, 0, 4, 1, 5), cd_hi = __builtin_shufflevector(c, d, 2, 6, 3, 7);
   const F4 l0 = __builtin_shufflevector(ab_lo, cd_lo, 0, 1, 4, 5), l1 = __builtin_shufflevector(ab_lo, cd_lo, 2, 3, 6, 7);
