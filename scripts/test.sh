@@ -24,7 +24,12 @@ cppcheck --enable=warning,performance,portability --std=c++20 --inline-suppr --q
 t1b=$(date +%s)
 
 echo "== ASan + UBSan build and tests"
+# -O1 -g1 (line tables: enough for the reports' stack traces): the build took 740 s at -O2 -g and 351 s
+# so, the tests 219 and 215 s. GCC 12 at -O1 warns maybe-uninitialized inside libstdc++'s std::regex
+# (tests only); the warning gate is the release build.
+asan_flags="-O1 -g1 -DNDEBUG -Wno-maybe-uninitialized"
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSEAMSTREAM_SANITIZE=address,undefined \
+  -DCMAKE_C_FLAGS_RELWITHDEBINFO="$asan_flags" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$asan_flags" \
   -DSEAMSTREAM_BENCH=OFF >/dev/null
 cmake --build build-asan -j"$jobs"
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
