@@ -141,12 +141,13 @@ std::uint32_t SubCubeReducer::assign(std::uint32_t n, const SubGrid& g) noexcept
   if (direct && kVectorUnit) {
     // The indices first, four points at a time (no stores to the table in between), then the
     // table: a sub-cube opens where its first point lands.
+    // A direct sub-cube needs no key: its slot is its index, and reduce() takes a box centre
+    // from the point's own indices (the same for every point of the sub-cube).
     direct_slots(n, scale, m);
     for (std::uint32_t i = 0; i < n; ++i) {
       SubCube& s = subs_[point_slot_[i]];
       if (s.stamp != stamp) {
-        const std::uint32_t a = sub_axis(lx[i], scale, m), b = sub_axis(ly[i], scale, m), c = sub_axis(lz[i], scale, m);
-        s = SubCube{0, 0, 0, 0, std::numeric_limits<float>::max(), 0, stamp, (a << 20) | (b << 10) | c};
+        s = SubCube{0, 0, 0, 0, std::numeric_limits<float>::max(), 0, stamp, kNoKey};
         ++used;
       }
     }
@@ -168,6 +169,7 @@ std::uint32_t SubCubeReducer::assign(std::uint32_t n, const SubGrid& g) noexcept
     }
   }
   assigned_n_ = n;
+  assigned_keyed_ = !(direct && kVectorUnit);
   assigned_side_ = g.side_mm;
   assigned_m_ = m;
   assigned_used_ = used;
@@ -225,14 +227,24 @@ std::uint32_t SubCubeReducer::reduce(const Point* in, std::uint32_t n, const Sub
       ++s.count;
     }
   }
+  const bool keyed = assigned_keyed_;
+  const float scale = 1.0f / g.side_mm;
   for (std::uint32_t i = 0; i < n; ++i) {
     SubCube& s = subs_[point_slot_[i]];
     float cx, cy, cz;
     if (pick == SubPick::kBoxCentre) {
-      cx = box_centre(s.key >> 20, g.side_mm, g.cell_mm);
-      cy = box_centre((s.key >> 10) & 1023u, g.side_mm, g.cell_mm);
-      cz = box_centre(s.key & 1023u, g.side_mm, g.cell_mm);
+      const std::uint32_t m = g.divisions;
+      const std::uint32_t a = keyed ? s.key >> 20 : sub_axis(lx[i], scale, m);
+      const std::uint32_t b = keyed ? (s.key >> 10) & 1023u : sub_axis(ly[i], scale, m);
+      const std::uint32_t c = keyed ? s.key & 1023u : sub_axis(lz[i], scale, m);
+      cx = box_centre(a, g.side_mm, g.cell_mm);
+      cy = box_centre(b, g.side_mm, g.cell_mm);
+      cz = box_centre(c, g.side_mm, g.cell_mm);
     } else {
+      if (s.count == 1) {  // alone: its own mean (the sums are its coordinates, d = 0)
+        s.best_i = i;
+        continue;
+      }
       const float inv = 1.0f / static_cast<float>(s.count);
       cx = s.sx * inv;
       cy = s.sy * inv;

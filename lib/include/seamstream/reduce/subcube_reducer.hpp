@@ -69,6 +69,8 @@ class SubCubeReducer {
   std::uint32_t local_n_ = 0;
   // The last assignment still in point_slot_: its grid and the occupied count.
   bool assigned_ = false;
+  bool assigned_keyed_ = false;  // its sub-cubes hold their keys (not so in the direct vector pass)
+  static constexpr std::uint32_t kNoKey = 0xFFFFFFFFu;
   std::uint32_t assigned_n_ = 0, assigned_used_ = 0;
   float assigned_side_ = 0.0f;
   std::uint32_t assigned_m_ = 0;
