@@ -233,22 +233,37 @@ std::uint32_t SubCubeReducer::reduce(const Point* in, std::uint32_t n, const Sub
     SubCube& s = subs_[point_slot_[i]];
     float cx, cy, cz;
     if (pick == SubPick::kBoxCentre) {
-      const std::uint32_t m = g.divisions;
-      const std::uint32_t a = keyed ? s.key >> 20 : sub_axis(lx[i], scale, m);
-      const std::uint32_t b = keyed ? (s.key >> 10) & 1023u : sub_axis(ly[i], scale, m);
-      const std::uint32_t c = keyed ? s.key & 1023u : sub_axis(lz[i], scale, m);
-      cx = box_centre(a, g.side_mm, g.cell_mm);
-      cy = box_centre(b, g.side_mm, g.cell_mm);
-      cz = box_centre(c, g.side_mm, g.cell_mm);
+      // The centre once per sub-cube, at its first point (the sums, unused here, hold it).
+      if (s.count == 0) {
+        const std::uint32_t m = g.divisions;
+        const std::uint32_t a = keyed ? s.key >> 20 : sub_axis(lx[i], scale, m);
+        const std::uint32_t b = keyed ? (s.key >> 10) & 1023u : sub_axis(ly[i], scale, m);
+        const std::uint32_t c = keyed ? s.key & 1023u : sub_axis(lz[i], scale, m);
+        s.sx = box_centre(a, g.side_mm, g.cell_mm);
+        s.sy = box_centre(b, g.side_mm, g.cell_mm);
+        s.sz = box_centre(c, g.side_mm, g.cell_mm);
+        s.count = 1;
+      }
+      cx = s.sx;
+      cy = s.sy;
+      cz = s.sz;
     } else {
       if (s.count == 1) {  // alone: its own mean (the sums are its coordinates, d = 0)
         s.best_i = i;
         continue;
       }
-      const float inv = 1.0f / static_cast<float>(s.count);
-      cx = s.sx * inv;
-      cy = s.sy * inv;
-      cz = s.sz * inv;
+      // The mean once per sub-cube, at its first point: the sums become the mean and the count
+      // 0 (no visited sub-cube has 0 points).
+      if (s.count != 0) {
+        const float inv = 1.0f / static_cast<float>(s.count);
+        s.sx *= inv;
+        s.sy *= inv;
+        s.sz *= inv;
+        s.count = 0;
+      }
+      cx = s.sx;
+      cy = s.sy;
+      cz = s.sz;
     }
     const float dx = lx[i] - cx, dy = ly[i] - cy, dz = lz[i] - cz;
     const float d = dx * dx + dy * dy + dz * dz;
