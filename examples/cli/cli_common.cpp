@@ -130,6 +130,32 @@ ss::Config StageOptions::config() const {
   return k;
 }
 
+// Loss the user must hear about: more than 1% of the finite input rejected as late or outside.
+void warn_on_loss(const ss::Stats& s, const std::string& what, const std::string& hint) {
+  const std::uint64_t finite = s.points_in - s.rejected_nonfinite;
+  const std::uint64_t lost = s.rejected_late + s.rejected_outside;
+  if (finite == 0 || static_cast<double>(lost) <= 0.01 * static_cast<double>(finite)) return;
+  std::fprintf(stderr,
+               "seamstream: warning: %s: %llu of %llu points (%.1f%%) were rejected (%llu late, %llu outside the working "
+               "volume) %s\n",
+               what.c_str(), static_cast<unsigned long long>(lost), static_cast<unsigned long long>(finite),
+               100.0 * static_cast<double>(lost) / static_cast<double>(finite),
+               static_cast<unsigned long long>(s.rejected_late), static_cast<unsigned long long>(s.rejected_outside), hint.c_str());
+}
+
+// A target below one point per cell cannot be met: every cell that received points keeps one.
+void warn_on_floor(const ss::Stats& s, float target, const std::string& path) {
+  const std::uint64_t finite = s.points_in - s.rejected_total();
+  if (target <= 0.0f || finite == 0 || s.floor_cells == 0) return;
+  const double kept = static_cast<double>(s.kept()) / static_cast<double>(finite);
+  if (kept <= 1.1 * static_cast<double>(target)) return;
+  std::fprintf(stderr,
+               "seamstream: warning: %s: --target-keep %.3g is below the floor of one point per cell: kept %.3g "
+               "(%llu cells kept one point only because no cell keeps none); larger cells (--cell-mm, or none to derive "
+               "it) lower the floor\n",
+               path.c_str(), static_cast<double>(target), kept, static_cast<unsigned long long>(s.floor_cells));
+}
+
 nlohmann::json stats_json(const ss::Stats& s, const ss::Derived& d, const ss::Config& c, double seconds,
                           std::size_t state_bytes) {
   const double in = static_cast<double>(s.points_in);

@@ -128,6 +128,11 @@ class Progress {
 };
 
 /// The stage's counters and derived figures as one JSON object (the --stats output).
+/// More than 1% of the finite input rejected as late or outside: said on stderr, with `hint` (what to
+/// try) after the counts. `what` names the input.
+void warn_on_loss(const ss::Stats& s, const std::string& what, const std::string& hint);
+/// A --target-keep the cell floor kept well above: said on stderr.
+void warn_on_floor(const ss::Stats& s, float target, const std::string& path);
 nlohmann::json stats_json(const ss::Stats& s, const ss::Derived& d, const ss::Config& c, double seconds,
                           std::size_t state_bytes);
 

@@ -763,6 +763,13 @@ int run(const RunOptions& o) {
   if (pl.writer && !pl.writer->close(&err)) die(err, 1);
   if (pl.raw && !pl.raw->close(&err)) die(err, 1);
   if (!pl.stage->stats().balanced()) die("internal error: the counters do not add up", 3);
+  // A stream's travel axis is not detected (the core needs it before the first scanline): a scan
+  // that does not advance along it loses points as late, and the user must hear it.
+  warn_on_loss(pl.stage->stats(), src,
+               std::string("with the scanner taken to move along ") + "xyz"[cfg.travel_axis] +
+                   "; give the axis it moves along with --travel-axis x|y|z; a sensor that does not travel (a spinning lidar, a "
+                   "camera frame) is better recorded with --raw-out FILE and reduced by `seamstream simplify FILE OUT --slice-mm S`");
+  warn_on_floor(pl.stage->stats(), cfg.target_keep, src);
   if (pl.filter) extra.update(pl.filter->stats());
   if (o.stats) print_stats_json(stdout, pl.stage->stats(), pl.stage->derived(), cfg, pl.seconds, pl.stage->state_bytes(), extra);
   return 0;
@@ -776,6 +783,7 @@ Command add_run(CLI::App& app) {
                      "udp://ADDR:PORT, usb:VID:PID[,serial=S] (a USB profiler), pcap:FILE, usbcap:FILE (a USB dump), frames:DIR[?calib=FILE] (camera frames), "
                      "v4l2:/dev/videoN?calib=FILE[&format=GREY] (a camera) or file:CLOUD");
   add_stage_options(c, &o->stage);
+  o->stage.travel_axis_opt->description("axis the scanner moves along (default: x; detected from the cloud for file:)");
   add_stream_filter_options(c, &o->filt);
   c->add_option("--out", o->out, "the reduced cloud (.ply or .pcd)");
   c->add_option("--raw-out", o->raw_out, "every decoded point as it reached the core (.ply or .pcd; udp:// and pcap:)");

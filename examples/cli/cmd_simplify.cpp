@@ -252,32 +252,6 @@ unsigned longest_axis(const std::vector<ss::Point>& all) {
 
 const char* axis_name(unsigned a) { return a == 0 ? "x" : a == 1 ? "y" : "z"; }
 
-// Loss the user must hear about: more than 1% of the finite input rejected as late or outside.
-void warn_on_loss(const ss::Stats& s, const std::string& path, const std::string& how) {
-  const std::uint64_t finite = s.points_in - s.rejected_nonfinite;
-  const std::uint64_t lost = s.rejected_late + s.rejected_outside;
-  if (finite == 0 || static_cast<double>(lost) <= 0.01 * static_cast<double>(finite)) return;
-  std::fprintf(stderr,
-               "seamstream: warning: %s: %llu of %llu points (%.1f%%) were rejected (%llu late, %llu outside the working "
-               "volume) with the scanlines taken as %s; try --travel-axis x|y|z, or --slice-mm to cut the cloud into slices\n",
-               path.c_str(), static_cast<unsigned long long>(lost), static_cast<unsigned long long>(finite),
-               100.0 * static_cast<double>(lost) / static_cast<double>(finite),
-               static_cast<unsigned long long>(s.rejected_late), static_cast<unsigned long long>(s.rejected_outside), how.c_str());
-}
-
-// A target below one point per cell cannot be met: every cell that received points keeps one.
-void warn_on_floor(const ss::Stats& s, float target, const std::string& path) {
-  const std::uint64_t finite = s.points_in - s.rejected_total();
-  if (target <= 0.0f || finite == 0 || s.floor_cells == 0) return;
-  const double kept = static_cast<double>(s.kept()) / static_cast<double>(finite);
-  if (kept <= 1.1 * static_cast<double>(target)) return;
-  std::fprintf(stderr,
-               "seamstream: warning: %s: --target-keep %.3g is below the floor of one point per cell: kept %.3g "
-               "(%llu cells kept one point only because no cell keeps none); larger cells (--cell-mm, or none to derive "
-               "it) lower the floor\n",
-               path.c_str(), static_cast<double>(target), kept, static_cast<unsigned long long>(s.floor_cells));
-}
-
 struct Choice {
   bool slice = false;
   unsigned axis = 0;
@@ -427,7 +401,8 @@ int simplify_file(const SimplifyOptions& o) {
   if (pic && !pic->write(o.picture, &err)) die(err, 1);
   const ss::Stats& s = pl.harness->stage().stats();
   if (!s.balanced()) die("internal error: the counters do not add up", 3);
-  warn_on_loss(s, o.in, std::string(ch.slice ? "slices" : "scanlines") + " along " + axis_name(ch.axis));
+  warn_on_loss(s, o.in, std::string("with the ") + (ch.slice ? "slices" : "scanlines") + " taken along " + axis_name(ch.axis) +
+                           "; try --travel-axis x|y|z, or --slice-mm to cut the cloud into slices");
   warn_on_floor(s, cfg.target_keep, o.in);
   const nlohmann::json extra = o.finish ? o.finish() : nlohmann::json();
   if (o.stats) print_stats(pl, cfg, info, out, ch, extra);

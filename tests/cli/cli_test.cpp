@@ -63,6 +63,13 @@ double field_in(const std::string& json, const std::string& object, const std::s
   return at == std::string::npos ? std::nan("") : field(json.substr(at), name);
 }
 
+// A string field of the JSON.
+std::string text_field(const std::string& json, const std::string& name) {
+  std::smatch m;
+  const std::regex re("\"" + name + "\":\"([^\"]*)\"");
+  return std::regex_search(json, m, re) ? std::string(m[1]) : std::string();
+}
+
 std::string data(const char* n) { return (fs::path(SEAMSTREAM_TEST_DATA) / n).string(); }
 
 // A shell line that starts `listener` (its stderr to `err`), waits until it says it is listening
@@ -305,6 +312,7 @@ TEST(Cli, RunReplaysADamagedCaptureWithItsCounters) {
   EXPECT_EQ(field(r.out, "profiles_incomplete"), 1);
   EXPECT_EQ(field(r.out, "points_in"), 79 * 800);
   EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos);
+  EXPECT_EQ(r.err.find("were rejected"), std::string::npos) << r.err;  // a scan along x loses nothing
   const Result s = run("run --source pcap:" + data("sspf_stray.pcap") + " --speed 0 --stats --scanner 127.0.0.1:0");
   ASSERT_EQ(s.code, 0) << s.err;
   EXPECT_EQ(field(s.out, "stray"), 6);
@@ -319,6 +327,14 @@ TEST(Cli, RunDecodesTheVelodyneCapture) {
   EXPECT_EQ(field(r.out, "scanlines"), 84 * 24);
   EXPECT_EQ(field(r.out, "points_in"), 84 * 24 * 16);
   EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos);
+  // A spinning lidar does not advance along x, the stream's default travel axis: about half of its
+  // returns arrive behind the front. Counting that is not enough: it is said on stderr, with the ways
+  // out (the axis; or the recorded cloud through simplify's slices, checked below on --raw-out's file).
+  const double finite = field(r.out, "points_in") - field(r.out, "nonfinite");
+  EXPECT_GT(field_in(r.out, "rejected", "late") + field_in(r.out, "rejected", "outside"), 0.01 * finite);
+  EXPECT_NE(r.err.find("warning: pcap:"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--travel-axis"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--slice-mm"), std::string::npos) << r.err;
   // --raw-out: the unreduced decoded cloud, every return in order, against the manual's decoder.
   std::string err;
   auto rd = seamstream::io::CloudReader::open(raw, &err);
@@ -339,6 +355,13 @@ TEST(Cli, RunDecodesTheVelodyneCapture) {
   ::pclose(py);
   EXPECT_EQ(n, 84u * 24u * 16u);
   EXPECT_EQ(same, n);
+  // The way out the warning names: the recorded cloud cut into slices loses no return, and says nothing.
+  const Result sl = run("simplify " + raw + " " + (tmpdir() / "vlp_sliced.ply").string() + " --cell-mm 50 --slice-mm 100 --stats --quiet");
+  ASSERT_EQ(sl.code, 0) << sl.err;
+  EXPECT_EQ(text_field(sl.out, "travel_axis_source"), "sliced");
+  EXPECT_EQ(field_in(sl.out, "rejected", "late") + field_in(sl.out, "rejected", "outside"), 0);
+  EXPECT_EQ(field(sl.out, "points_in") - field_in(sl.out, "rejected", "nonfinite"), finite);
+  EXPECT_EQ(sl.err.find("warning"), std::string::npos) << sl.err;
 }
 
 TEST(Cli, EmulatorRecorderAndLiveReceiverOverLoopback) {
@@ -533,12 +556,6 @@ void permute_cloud(const std::string& in, const std::string& out, int p0, int p1
     ASSERT_TRUE(w->write(pts.data(), nullptr, ex.data(), static_cast<std::size_t>(n), &err)) << err;
   }
   ASSERT_TRUE(w->close(&err)) << err;
-}
-
-std::string text_field(const std::string& json, const std::string& name) {
-  std::smatch m;
-  const std::regex re("\"" + name + "\":\"([^\"]*)\"");
-  return std::regex_search(json, m, re) ? std::string(m[1]) : std::string();
 }
 
 }  // namespace
