@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "seamstream/drivers/cloud_io.hpp"
+#include "seamstream/reduce/rate_control.hpp"
 
 namespace cli {
 
@@ -143,17 +144,43 @@ void warn_on_loss(const ss::Stats& s, const std::string& what, const std::string
                static_cast<unsigned long long>(s.rejected_late), static_cast<unsigned long long>(s.rejected_outside), hint.c_str());
 }
 
-// A target below one point per cell cannot be met: every cell that received points keeps one.
-void warn_on_floor(const ss::Stats& s, float target, const std::string& path) {
+// A target below one point per cell cannot be met: every cell that received points keeps one. A
+// target missed for another reason (the input ended before the rate control settled) is said too.
+void warn_on_target(const ss::Stats& s, float target, const std::string& path) {
   const std::uint64_t finite = s.points_in - s.rejected_total();
-  if (target <= 0.0f || finite == 0 || s.floor_cells == 0) return;
+  if (target <= 0.0f || finite == 0) return;
   const double kept = static_cast<double>(s.kept()) / static_cast<double>(finite);
-  if (kept <= 1.1 * static_cast<double>(target)) return;
+  const auto t = static_cast<double>(target);
+  if (s.floor_cells != 0 && kept > 1.1 * t) {
+    std::fprintf(stderr,
+                 "seamstream: warning: %s: --target-keep %.3g is below the floor of one point per cell: kept %.3g "
+                 "(%llu cells kept one point only because no cell keeps none); larger cells (--cell-mm, or none to derive "
+                 "it) lower the floor\n",
+                 path.c_str(), t, kept, static_cast<unsigned long long>(s.floor_cells));
+    return;
+  }
+  if (kept >= 0.8 * t && kept <= 1.2 * t) return;
+  const double horizon = static_cast<double>(ss::reduce::RateController::kHorizonPoints);
+  std::string why;
+  if (static_cast<double>(finite) < 4.0 * horizon)
+    why = ": the rate control pays an error back over about " + std::to_string(static_cast<int>(horizon)) +
+          " points, and this input had " + std::to_string(finite);
+  std::fprintf(stderr, "seamstream: warning: %s: kept %.3g of the points against --target-keep %.3g%s\n", path.c_str(), kept, t,
+               why.c_str());
+}
+
+// Points thinned because their cell was full are represented, not lost, but the kept fraction is
+// then not the one asked for: more than 5% of the finite input so is said, with the usual causes.
+void warn_on_full_cells(const ss::Stats& s, float cell_mm, std::uint32_t cell_points, const std::string& path,
+                        const char* hint) {
+  const std::uint64_t finite = s.points_in - s.rejected_total();
+  if (finite == 0 || static_cast<double>(s.cell_overflow_points) <= 0.05 * static_cast<double>(finite)) return;
   std::fprintf(stderr,
-               "seamstream: warning: %s: --target-keep %.3g is below the floor of one point per cell: kept %.3g "
-               "(%llu cells kept one point only because no cell keeps none); larger cells (--cell-mm, or none to derive "
-               "it) lower the floor\n",
-               path.c_str(), static_cast<double>(target), kept, static_cast<unsigned long long>(s.floor_cells));
+               "seamstream: warning: %s: %llu of %llu points (%.1f%%) were thinned because their cell was full (cells of "
+               "%.4g, %u points at most); %s\n",
+               path.c_str(), static_cast<unsigned long long>(s.cell_overflow_points), static_cast<unsigned long long>(finite),
+               100.0 * static_cast<double>(s.cell_overflow_points) / static_cast<double>(finite), static_cast<double>(cell_mm),
+               cell_points, hint);
 }
 
 nlohmann::json stats_json(const ss::Stats& s, const ss::Derived& d, const ss::Config& c, double seconds,

@@ -769,7 +769,8 @@ int run(const RunOptions& o) {
                std::string("with the scanner taken to move along ") + "xyz"[cfg.travel_axis] +
                    "; give the axis it moves along with --travel-axis x|y|z; a sensor that does not travel (a spinning lidar, a "
                    "camera frame) is better recorded with --raw-out FILE and reduced by `seamstream simplify FILE OUT --slice-mm S`");
-  warn_on_floor(pl.stage->stats(), cfg.target_keep, src);
+  warn_on_target(pl.stage->stats(), cfg.target_keep, src);
+  warn_on_full_cells(pl.stage->stats(), pl.stage->derived().cell_mm, bud.points_per_cell, src, "try a smaller --cell-mm");
   if (pl.filter) extra.update(pl.filter->stats());
   if (o.stats) print_stats_json(stdout, pl.stage->stats(), pl.stage->derived(), cfg, pl.seconds, pl.stage->state_bytes(), extra);
   return 0;

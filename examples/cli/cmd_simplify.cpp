@@ -403,7 +403,9 @@ int simplify_file(const SimplifyOptions& o) {
   if (!s.balanced()) die("internal error: the counters do not add up", 3);
   warn_on_loss(s, o.in, std::string("with the ") + (ch.slice ? "slices" : "scanlines") + " taken along " + axis_name(ch.axis) +
                            "; try --travel-axis x|y|z, or --slice-mm to cut the cloud into slices");
-  warn_on_floor(s, cfg.target_keep, o.in);
+  warn_on_target(s, cfg.target_keep, o.in);
+  warn_on_full_cells(s, pl.harness->stage().derived().cell_mm, bud.points_per_cell, o.in,
+                     "try a smaller --cell-mm, or --units m if the file is in metres");
   const nlohmann::json extra = o.finish ? o.finish() : nlohmann::json();
   if (o.stats) print_stats(pl, cfg, info, out, ch, extra);
   return 0;

@@ -591,6 +591,30 @@ TEST(Cli, TravelAxisIsDetectedFromHowScanlinesAdvance) {
   EXPECT_NE(bad.err.find("--travel-axis"), std::string::npos) << bad.err;
 }
 
+// A kept fraction far from the one asked for is said on stderr with its cause, on real scans: PCL's
+// 397-point bunny ends before the rate control settles; PCL's mug scan is in metres, read as mm its
+// derived cells hold most of the scene and overflow. Given its unit, the mug keeps 15% and nothing is said.
+TEST(Cli, AMissedTargetIsSaidWithItsCause) {
+  const std::string out = (tmpdir() / "target_out.ply").string();
+  const Result bun = run("simplify " + data("bun0.pcd") + " " + out + " --target-keep 0.15 --stats --quiet");
+  ASSERT_EQ(bun.code, 0) << bun.err;
+  EXPECT_LT(field(bun.out, "keep_rate"), 0.8 * 0.15);
+  EXPECT_NE(bun.err.find("against --target-keep 0.15"), std::string::npos) << bun.err;
+  EXPECT_NE(bun.err.find("this input had 397"), std::string::npos) << bun.err;
+  const std::string mug = data("table_scene_mug_stereo_textured.pcd");
+  const Result mm = run("simplify " + mug + " " + out + " --target-keep 0.15 --stats --quiet");
+  ASSERT_EQ(mm.code, 0) << mm.err;
+  const double finite = field(mm.out, "points_in") - field_in(mm.out, "rejected", "total");
+  EXPECT_GT(field_in(mm.out, "degraded", "cell_overflow_points"), 0.05 * finite);
+  EXPECT_NE(mm.err.find("against --target-keep 0.15"), std::string::npos) << mm.err;
+  EXPECT_NE(mm.err.find("because their cell was full"), std::string::npos) << mm.err;
+  EXPECT_NE(mm.err.find("--units m"), std::string::npos) << mm.err;
+  const Result m = run("simplify " + mug + " " + out + " --target-keep 0.15 --units m --stats --quiet");
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_NEAR(static_cast<double>(field(m.out, "points_out")) / finite, 0.15, 0.15 * 0.2);
+  EXPECT_EQ(m.err.find("warning"), std::string::npos) << m.err;
+}
+
 // Rows that do not advance like a scan's (here: a scan's lines written in shuffled order) are cut into slices instead, and say so.
 TEST(Cli, RowsThatDoNotAdvanceAreSliced) {
   const std::string scan = (tmpdir() / "shuffle_scan.ply").string();

@@ -6,7 +6,7 @@
 namespace seamstream::reduce {
 
 namespace {
-constexpr float kHorizon = 8192.0f;     // points over which a rate error is paid back
+constexpr float kHorizon = RateController::kHorizonPoints;
 // Flat cells are guaranteed flat_share_ of the target rate (Config::flat_share, 0.4 by default), so
 // the plate never starves; steep cells take the rest of the budget, up to their own keep rate. 0.4
 // is the largest share that keeps the weld-zone ratio over the simulator's range

@@ -14,6 +14,10 @@ struct Rates {
 
 class RateController {
  public:
+  /// Points over which a rate error is paid back: a cloud much shorter than this ends before the
+  /// kept fraction has settled on the target.
+  static constexpr float kHorizonPoints = 8192.0f;
+
   /// 0 turns the target off. A new target starts the error integral afresh.
   void set_target(float target) noexcept;
   /// The share of the target flat cells are guaranteed (0..1).
