@@ -40,12 +40,34 @@ const Scan& scan_2m() {
   return s;
 }
 
+// The second scan: 0.25 mm between points along a profile and between profiles (520 points
+// a profile), another seed, 2.1 M points; not a scan the defaults were tuned on.
+const Scan& scan_grid025() {
+  static Scan s = [] {
+    Scan r;
+    ss::SimConfig sc;
+    sc.points_per_profile = 520;
+    sc.travel_step_mm = 0.25f;
+    sc.seed = 1234;
+    ss::ProfileSim sim(sc);
+    r.points.resize(sim.scanlines() * sim.max_points());
+    std::size_t off = 0;
+    ss::Scanline l;
+    while (sim.next(r.points.data() + off, &l)) {
+      r.lines.push_back(l);
+      off += l.count;
+    }
+    r.points.resize(off);
+    return r;
+  }();
+  return s;
+}
+
 void count_emit(void* ctx, const ss::Point*, std::size_t n, const ss::CellInfo&) {
   *static_cast<std::uint64_t*>(ctx) += n;
 }
 
-void run_pipeline(benchmark::State& state, ss::Mode mode, float target) {
-  const Scan& scan = scan_2m();
+void run_pipeline(benchmark::State& state, ss::Mode mode, float target, const Scan& scan = scan_2m()) {
   ss::Config cfg;
   cfg.mode = mode;
   cfg.target_keep = target;
@@ -89,6 +111,9 @@ void run_pipeline(benchmark::State& state, ss::Mode mode, float target) {
 
 void BM_Pipeline_Octree(benchmark::State& s) { run_pipeline(s, ss::Mode::kOctreeCurvature, 0.0f); }
 void BM_Pipeline_Octree_Target15(benchmark::State& s) { run_pipeline(s, ss::Mode::kOctreeCurvature, 0.15f); }
+void BM_Pipeline_Octree_Target15_Grid025(benchmark::State& s) {
+  run_pipeline(s, ss::Mode::kOctreeCurvature, 0.15f, scan_grid025());
+}
 void BM_Pipeline_BoundingBox_Target15(benchmark::State& s) { run_pipeline(s, ss::Mode::kBoundingBox, 0.15f); }
 void BM_Pipeline_Random_Target15(benchmark::State& s) { run_pipeline(s, ss::Mode::kRandom, 0.15f); }
 void BM_Pipeline_Gravity_Target15(benchmark::State& s) { run_pipeline(s, ss::Mode::kGravity, 0.15f); }
@@ -99,6 +124,7 @@ void BM_Pipeline_Feature_Target15(benchmark::State& s) { run_pipeline(s, ss::Mod
 
 BENCHMARK(BM_Pipeline_Octree)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Pipeline_Octree_Target15)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Pipeline_Octree_Target15_Grid025)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Pipeline_BoundingBox_Target15)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Pipeline_Random_Target15)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Pipeline_Gravity_Target15)->Unit(benchmark::kMillisecond);
