@@ -127,7 +127,6 @@ class Progress {
   Clock::time_point last_{};
 };
 
-/// The stage's counters and derived figures as one JSON object (the --stats output).
 /// More than 1% of the finite input rejected as late or outside: said on stderr, with `hint` (what to
 /// try) after the counts. `what` names the input.
 void warn_on_loss(const ss::Stats& s, const std::string& what, const std::string& hint);
@@ -136,6 +135,7 @@ void warn_on_target(const ss::Stats& s, float target, const std::string& path);
 /// More than 5% of the finite input thinned in full cells: said on stderr, with `hint` (what to try).
 void warn_on_full_cells(const ss::Stats& s, float cell_mm, std::uint32_t cell_points, const std::string& path,
                         const char* hint);
+/// The stage's counters and derived figures as one JSON object (the --stats output).
 nlohmann::json stats_json(const ss::Stats& s, const ss::Derived& d, const ss::Config& c, double seconds,
                           std::size_t state_bytes);
 
