@@ -20,22 +20,27 @@ struct Scan {
   std::vector<ss::Scanline> lines;
 };
 
+// Every scanline of a simulated scan, back to back.
+Scan make_scan(const ss::SimConfig& sc) {
+  Scan r;
+  ss::ProfileSim sim(sc);
+  r.points.resize(sim.scanlines() * sim.max_points());
+  std::size_t off = 0;
+  ss::Scanline l;
+  while (sim.next(r.points.data() + off, &l)) {
+    r.lines.push_back(l);
+    off += l.count;
+  }
+  r.points.resize(off);
+  return r;
+}
+
 // The simulator's default scan, shortened to about 2 million points.
 const Scan& scan_2m() {
-  static Scan s = [] {
-    Scan r;
+  static const Scan s = [] {
     ss::SimConfig sc;
     sc.length_mm = 312.0f;
-    ss::ProfileSim sim(sc);
-    r.points.resize(sim.scanlines() * sim.max_points());
-    std::size_t off = 0;
-    ss::Scanline l;
-    while (sim.next(r.points.data() + off, &l)) {
-      r.lines.push_back(l);
-      off += l.count;
-    }
-    r.points.resize(off);
-    return r;
+    return make_scan(sc);
   }();
   return s;
 }
@@ -43,22 +48,12 @@ const Scan& scan_2m() {
 // The second scan: 0.25 mm between points along a profile and between profiles (520 points
 // a profile), another seed, 2.1 M points; not a scan the defaults were tuned on.
 const Scan& scan_grid025() {
-  static Scan s = [] {
-    Scan r;
+  static const Scan s = [] {
     ss::SimConfig sc;
     sc.points_per_profile = 520;
     sc.travel_step_mm = 0.25f;
     sc.seed = 1234;
-    ss::ProfileSim sim(sc);
-    r.points.resize(sim.scanlines() * sim.max_points());
-    std::size_t off = 0;
-    ss::Scanline l;
-    while (sim.next(r.points.data() + off, &l)) {
-      r.lines.push_back(l);
-      off += l.count;
-    }
-    r.points.resize(off);
-    return r;
+    return make_scan(sc);
   }();
   return s;
 }
