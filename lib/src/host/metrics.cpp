@@ -59,19 +59,19 @@ GeometricError geometric_error(const std::vector<Point>& input, const std::vecto
   };
   std::size_t slots = 16;
   while (slots < 2 * grid.size()) slots *= 2;
-  const std::size_t mask = slots - 1;
+  const std::uint64_t mask = slots - 1;
   constexpr std::uint64_t kEmpty = ~std::uint64_t{0};  // key_of() never makes it (3 x 21 bits)
   std::vector<Run> runs(slots, Run{kEmpty, 0, 0});
   for (std::size_t b = 0; b < grid.size();) {
     std::size_t end = b + 1;
     while (end < grid.size() && grid[end].key == grid[b].key) ++end;
-    std::size_t h = static_cast<std::size_t>(mix64(grid[b].key)) & mask;
+    std::uint64_t h = mix64(grid[b].key) & mask;
     while (runs[h].key != kEmpty) h = (h + 1) & mask;
     runs[h] = Run{grid[b].key, static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(end)};
     b = end;
   }
   const auto run_of = [&](std::uint64_t key) -> const Run* {
-    for (std::size_t h = static_cast<std::size_t>(mix64(key)) & mask;; h = (h + 1) & mask) {
+    for (std::uint64_t h = mix64(key) & mask;; h = (h + 1) & mask) {
       if (runs[h].key == key) return &runs[h];
       if (runs[h].key == kEmpty) return nullptr;
     }
