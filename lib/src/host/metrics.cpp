@@ -4,8 +4,6 @@
 #include <cmath>
 #include <limits>
 
-#include "seamstream/core/hash.hpp"
-
 namespace seamstream {
 
 namespace {
@@ -50,45 +48,10 @@ GeometricError geometric_error(const std::vector<Point>& input, const std::vecto
                     p.x_mm, p.y_mm, p.z_mm});
   }
   std::sort(grid.begin(), grid.end(), [](const Keyed& a, const Keyed& b) { return a.key < b.key; });
-  // Each occupied grid cell's run [begin, end) of `grid`, in an open-addressing table: a lookup is a
-  // probe or two (a binary search over the whole grid for each of a shell's 27+ cells was most of
-  // the time of every error figure).
-  struct Run {
-    std::uint64_t key;
-    std::uint32_t begin, end;
-  };
-  std::size_t slots = 16;
-  while (slots < 2 * grid.size()) slots *= 2;
-  const std::uint64_t mask = slots - 1;
-  constexpr std::uint64_t kEmpty = ~std::uint64_t{0};  // key_of() never makes it (3 x 21 bits)
-  std::vector<Run> runs(slots, Run{kEmpty, 0, 0});
-  for (std::size_t b = 0; b < grid.size();) {
-    std::size_t end = b + 1;
-    while (end < grid.size() && grid[end].key == grid[b].key) ++end;
-    std::uint64_t h = mix64(grid[b].key) & mask;
-    while (runs[h].key != kEmpty) h = (h + 1) & mask;
-    runs[h] = Run{grid[b].key, static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(end)};
-    b = end;
-  }
-  const auto run_of = [&](std::uint64_t key) -> const Run* {
-    for (std::uint64_t h = mix64(key) & mask;; h = (h + 1) & mask) {
-      if (runs[h].key == key) return &runs[h];
-      if (runs[h].key == kEmpty) return nullptr;
-    }
-  };
   double sum = 0, sum2 = 0, mx = 0;
   std::size_t n = 0;
   for (const Point& q : input) {
     if (!std::isfinite(q.x_mm) || !std::isfinite(q.y_mm) || !std::isfinite(q.z_mm)) continue;
-    const double qv[3] = {static_cast<double>(q.x_mm) - static_cast<double>(lo[0]), static_cast<double>(q.y_mm) - static_cast<double>(lo[1]),
-                          static_cast<double>(q.z_mm) - static_cast<double>(lo[2])};
-    // Squared distance along axis a from q to grid cell c, which lies d cells from q's own.
-    const auto gap2 = [&](int a, std::int64_t c, std::int64_t d) {
-      if (d == 0) return 0.0;
-      const double edge = static_cast<double>(d < 0 ? c + 1 : c) * g;
-      const double gap = std::max(std::fabs(qv[a] - edge) - 1e-6 * g, 0.0);
-      return gap * gap;
-    };
     const std::int64_t ci = static_cast<std::int64_t>(std::floor(static_cast<double>(q.x_mm - lo[0]) * inv));
     const std::int64_t cj = static_cast<std::int64_t>(std::floor(static_cast<double>(q.y_mm - lo[1]) * inv));
     const std::int64_t ck = static_cast<std::int64_t>(std::floor(static_cast<double>(q.z_mm - lo[2]) * inv));
@@ -103,16 +66,11 @@ GeometricError geometric_error(const std::vector<Point>& input, const std::vecto
         for (std::int64_t dj = -r; dj <= r; ++dj)
           for (std::int64_t dk = -r; dk <= r; ++dk) {
             if (std::max({std::llabs(di), std::llabs(dj), std::llabs(dk)}) != r) continue;
-            // A cell whose box is farther than the best so far holds no nearer point (the gap is
-            // shrunk by a hair so a point rounded onto the cell's edge is never skipped).
-            if (best < std::numeric_limits<double>::max() &&
-                gap2(0, ci + di, di) + gap2(1, cj + dj, dj) + gap2(2, ck + dk, dk) > best)
-              continue;
-            const Run* run = run_of(key_of(ci + di, cj + dj, ck + dk));
-            if (run == nullptr) continue;
-            for (std::uint32_t i = run->begin; i < run->end; ++i) {
-              const Keyed& k = grid[i];
-              const double dx = k.x - q.x_mm, dy = k.y - q.y_mm, dz = k.z - q.z_mm;
+            const std::uint64_t key = key_of(ci + di, cj + dj, ck + dk);
+            auto it = std::lower_bound(grid.begin(), grid.end(), key,
+                                       [](const Keyed& a, std::uint64_t k) { return a.key < k; });
+            for (; it != grid.end() && it->key == key; ++it) {
+              const double dx = it->x - q.x_mm, dy = it->y - q.y_mm, dz = it->z - q.z_mm;
               best = std::min(best, dx * dx + dy * dy + dz * dz);
             }
           }
