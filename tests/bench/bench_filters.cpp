@@ -9,31 +9,20 @@
 
 #include "seamstream/filter/stream_filter.hpp"
 #include "seamstream/host/sim.hpp"
+#include "sim_scan.hpp"
 
 namespace ss = seamstream;
 
 namespace {
 
-struct Lines {
-  std::vector<ss::Point> pts;
-  std::vector<ss::Scanline> lines;
-};
+using Lines = bench::SimScan;
 
 const Lines& scan() {
   static const Lines s = [] {
-    Lines r;
     ss::SimConfig sc;
     sc.length_mm = 100;
     sc.outlier = 0.01f;
-    ss::ProfileSim sim(sc);
-    r.pts.resize(sim.scanlines() * sim.max_points());
-    std::size_t off = 0;
-    ss::Scanline l;
-    while (sim.next(r.pts.data() + off, &l)) {
-      r.lines.push_back(l);
-      off += l.count;
-    }
-    return r;
+    return bench::sim_scan(sc);
   }();
   return s;
 }

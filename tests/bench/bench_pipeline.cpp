@@ -10,37 +10,20 @@
 #include "seamstream/host/harness.hpp"
 #include "seamstream/host/sim.hpp"
 #include "seamstream/simplifier.hpp"
+#include "sim_scan.hpp"
 
 namespace ss = seamstream;
 
 namespace {
 
-struct Scan {
-  std::vector<ss::Point> points;
-  std::vector<ss::Scanline> lines;
-};
-
-// Every scanline of a simulated scan, back to back.
-Scan make_scan(const ss::SimConfig& sc) {
-  Scan r;
-  ss::ProfileSim sim(sc);
-  r.points.resize(sim.scanlines() * sim.max_points());
-  std::size_t off = 0;
-  ss::Scanline l;
-  while (sim.next(r.points.data() + off, &l)) {
-    r.lines.push_back(l);
-    off += l.count;
-  }
-  r.points.resize(off);
-  return r;
-}
+using Scan = bench::SimScan;
 
 // The simulator's default scan, shortened to about 2 million points.
 const Scan& scan_2m() {
   static const Scan s = [] {
     ss::SimConfig sc;
     sc.length_mm = 312.0f;
-    return make_scan(sc);
+    return bench::sim_scan(sc);
   }();
   return s;
 }
@@ -53,7 +36,7 @@ const Scan& scan_grid025() {
     sc.points_per_profile = 520;
     sc.travel_step_mm = 0.25f;
     sc.seed = 1234;
-    return make_scan(sc);
+    return bench::sim_scan(sc);
   }();
   return s;
 }

@@ -10,15 +10,13 @@
 #include "seamstream/host/sim.hpp"
 #include "seamstream/seam/joint.hpp"
 #include "seamstream/seam/tracker.hpp"
+#include "sim_scan.hpp"
 
 namespace ss = seamstream;
 
 namespace {
 
-struct Profiles {
-  std::vector<ss::Point> points;
-  std::vector<ss::Scanline> lines;
-};
+using Profiles = bench::SimScan;
 
 const Profiles& profiles(float noise_mm) {
   static Profiles p[2];
@@ -27,14 +25,7 @@ const Profiles& profiles(float noise_mm) {
     ss::SimConfig sc;
     sc.length_mm = 100.0f;
     sc.range_noise_mm = noise_mm;
-    ss::ProfileSim sim(sc);
-    r.points.resize(sim.scanlines() * sim.max_points());
-    std::size_t off = 0;
-    ss::Scanline l;
-    while (sim.next(r.points.data() + off, &l)) {
-      r.lines.push_back(l);
-      off += l.count;
-    }
+    r = bench::sim_scan(sc);
   }
   return r;
 }
