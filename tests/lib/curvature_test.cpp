@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -170,14 +171,51 @@ TEST(TravelAxis, OneSensorTwoInterleavedSensorsAndAFrame) {
 #include "seamstream/classify/cell_curvature.hpp"
 
 TEST(Curvature, SteppedPicksAreTheFormula) {
-  // fit_picks steps floor((2k + 1) n / 2m) without dividing; the formula itself is the reference.
+  // fit_picks steps fit_pick's formula without dividing; the formula is the reference for the
+  // stepping, and every pick lies in its own run of indices, [k n / m, (k + 1) n / m).
   std::uint32_t idx[seamstream::kFitPoints];
   for (std::uint32_t n = 1; n <= 5000; ++n) {
     for (std::uint32_t m = 1; m <= seamstream::kFitPoints && m <= n; ++m) {
       seamstream::fit_picks(m, n, idx);
-      for (std::uint32_t k = 0; k < m; ++k) ASSERT_EQ(idx[k], seamstream::fit_pick(k, m, n)) << n << " " << m << " " << k;
+      for (std::uint32_t k = 0; k < m; ++k) {
+        ASSERT_EQ(idx[k], seamstream::fit_pick(k, m, n)) << n << " " << m << " " << k;
+        ASSERT_GE(idx[k], k * n / m) << n << " " << m << " " << k;
+        ASSERT_LT(idx[k], (k + 1) * n / m) << n << " " << m << " " << k;
+      }
     }
   }
+  // By hand, 270 points in 30 runs of 9: u_k = (32768 + 40503 k) mod 65536 = 32768, 7735, 48238,
+  // 23205, 63708; the pick is 9 k + floor(9 u_k / 65536) = 4, 9 + 1, 18 + 6, 27 + 3, 36 + 8.
+  seamstream::fit_picks(30, 270, idx);
+  const std::uint32_t want[5] = {4, 10, 24, 30, 44};
+  for (int k = 0; k < 5; ++k) EXPECT_EQ(idx[k], want[k]) << k;
+}
+
+TEST(Curvature, PicksDoNotAliasWithTheLineLength) {
+  // A noisy plane stored line after line, 9 points a line and 30 lines: 270 points, so each of
+  // the 30 picks' runs is one line long. Picks at a fixed place in their run (the runs' middles,
+  // before) all fall on the lines' fifth point, one line of points along the travel, and the
+  // quadric over it reads the noise as curvature: a 3 mm cell at 0.33 x 0.1 mm (the simulator's
+  // sparse-lines scan at 80 points a cell) read 44% of its cells as steep: there every one of these
+  // 20 patches read 0.08-0.27 /mm. Flat means every patch under the 0.05 /mm feature curvature (a
+  // weld bead of 10 mm radius) and the median under a third of it, the calibration's own margin
+  // (measured: at most 0.018, median 0.006).
+  seamstream::Rng rng(21);
+  std::vector<float> h;
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<Point> v;
+    for (int line = 0; line < 30; ++line)
+      for (int i = 0; i < 9; ++i) {
+        const float x = 0.1f * static_cast<float>(line), y = 0.333f * static_cast<float>(i);
+        v.push_back({x, y, 0.2f * x + 0.1f * y + 0.02f * static_cast<float>(rng.normal()), 0, 0});
+      }
+    const auto res = fit_mean_curvature(v.data(), v.size(), 135);
+    ASSERT_TRUE(res.valid) << trial;
+    EXPECT_LT(res.mean_curvature, 0.05f) << trial;
+    h.push_back(res.mean_curvature);
+  }
+  std::nth_element(h.begin(), h.begin() + 10, h.end());
+  EXPECT_LT(h[10], 0.05f / 3);
 }
 
 namespace {

@@ -114,9 +114,9 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
 CellCurvature cell_curvature(const window::CellPoints& pts, FitPatch& q) noexcept {
   const std::uint32_t n = pts.size();
   if (n < 6) return CellCurvature{};
-  // Up to kFitPoints points spread evenly over the cell's points (which are stored in scan order,
-  // so evenly over its scanlines); their mean stands for the cell's gravity centre and the fit is
-  // centred on the sample point nearest it. O(30), whatever the cell holds.
+  // Up to kFitPoints points spread over the cell's points (stored in scan order): one from each of
+  // kFitPoints equal runs, at a place that moves from run to run (fit_pick). Their mean stands for
+  // the cell's gravity centre and the fit is centred on the sample point nearest it. O(30), whatever the cell holds.
   const std::uint32_t m = std::min<std::uint32_t>(n, static_cast<std::uint32_t>(kFitPoints));
   std::uint32_t k_centre;
   if (m == n) {

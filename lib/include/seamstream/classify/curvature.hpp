@@ -36,23 +36,35 @@ struct FitPatch {
 /// centre point (which is one of the patch's points).
 CurvatureResult fit_centred(const FitPatch& q) noexcept;
 
-/// Index of the k-th of m fit points spread evenly over [0, n).
+/// The fit points: [0, n) cut into m equal runs of indices, and from run k the point at fraction
+/// u_k of it, where u_k = frac(1/2 + k / golden ratio) (a Kronecker sequence, in 16-bit fixed point).
+/// The cell's points are stored scanline after scanline, so a run is a piece of a line or a few
+/// lines; a fixed fraction (the runs' middles) picks the same place on every line whenever a run is
+/// as long as a line, and the fit then sees one line of points along the travel, a degenerate
+/// patch (on one scan of the range a 3 mm cell of 9-point lines read 44% of the cells as steep).
+/// The sequence moves each pick to another place in its run, so the picks cover the cell whatever
+/// the line length. Increasing, and within [0, n) for m <= n.
+inline constexpr std::uint32_t kFitPickStart = 0x8000u;  // u_0 = 1/2
+inline constexpr std::uint32_t kFitPickStep = 40503u;    // 2^16 / golden ratio, rounded
 inline std::size_t fit_pick(std::size_t k, std::size_t m, std::size_t n) noexcept {
-  return (2 * k + 1) * n / (2 * m);
+  const std::size_t run = n / m;
+  const std::size_t u = (kFitPickStart + k * kFitPickStep) & 0xFFFFu;
+  return k * n / m + ((u * run) >> 16);
 }
 
-/// fit_pick(k, m, n) for every k < m into idx[0, m), stepped exactly: the numerator's quotient and
-/// remainder by 2m advance by those of 2n, so no division a pick. n < 2^31.
+/// fit_pick(k, m, n) for every k < m into idx[0, m), stepped exactly: the run starts' quotient and
+/// remainder by m advance by those of n, so no division a pick. m <= n.
 inline void fit_picks(std::uint32_t m, std::uint32_t n, std::uint32_t* idx) noexcept {
   if (m == 0) return;
-  const std::uint32_t den = 2 * m, dq = (2 * n) / den, dr = (2 * n) % den;
-  std::uint32_t q = n / den, r = n % den;
+  const std::uint32_t run = n / m, dr = n % m;
+  std::uint32_t q = 0, r = 0, u = kFitPickStart;
   for (std::uint32_t k = 0; k < m; ++k) {
-    idx[k] = q;
-    q += dq;
+    idx[k] = q + static_cast<std::uint32_t>((std::uint64_t{u} * run) >> 16);
+    u = (u + kFitPickStep) & 0xFFFFu;
+    q += run;
     r += dr;
-    if (r >= den) {
-      r -= den;
+    if (r >= m) {
+      r -= m;
       ++q;
     }
   }
@@ -61,7 +73,7 @@ inline void fit_picks(std::uint32_t m, std::uint32_t n, std::uint32_t* idx) noex
 /// Fits w = a u^2 + b uv + c v^2 + d u + e v + f over the points in the PCA frame centred on
 /// pts[centre], and returns |H| of that graph surface at (0, 0):
 ///   H = ((1 + fv^2) fuu - 2 fu fv fuv + (1 + fu^2) fvv) / (2 (1 + fu^2 + fv^2)^(3/2)).
-/// Uses at most kFitPoints points, chosen evenly over [0, n) (the centre always among them).
+/// Uses at most kFitPoints points, fit_pick's over [0, n) (the centre always among them).
 /// Cost: O(min(n, 30)) plus a fixed 3x3 eigen-decomposition and a 6x6 solve. No allocation.
 CurvatureResult fit_mean_curvature(const Point* pts, std::size_t n, std::size_t centre) noexcept;
 
