@@ -151,7 +151,10 @@ void warn_on_target(const ss::Stats& s, float target, const std::string& path) {
   if (target <= 0.0f || finite == 0) return;
   const double kept = static_cast<double>(s.kept()) / static_cast<double>(finite);
   const auto t = static_cast<double>(target);
-  if (s.floor_cells != 0 && kept > 1.1 * t) {
+  // The floor explains an excess only when its cells are most of it (each kept one point more than
+  // it was asked for, at most): PCL's 397-point bunny kept 43% with 2 floor cells.
+  const double excess = static_cast<double>(s.kept()) - t * static_cast<double>(finite);
+  if (s.floor_cells != 0 && kept > 1.1 * t && 2.0 * static_cast<double>(s.floor_cells) >= excess) {
     std::fprintf(stderr,
                  "seamstream: warning: %s: --target-keep %.3g is below the floor of one point per cell: kept %.3g "
                  "(%llu cells kept one point only because no cell keeps none); larger cells (--cell-mm, or none to derive "

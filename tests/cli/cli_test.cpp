@@ -161,9 +161,10 @@ TEST(Cli, SimThenSimplifyCarriesLabelsAndReportsRetention) {
   EXPECT_EQ(field(r.out, "points_out"), field(r.out, "kept_flat") + field(r.out, "kept_steep"));
   EXPECT_EQ(in, kept + field(r.out, "represented") + field(r.out, "total"));
   // The weld zone against the bounding-box method on the same file at the same keep rate (the
-  // issue's goal: >= 3x); measured 0.66 against 0.17.
+  // issue's goal: >= 3x); measured 0.75 against 0.15 (0.66 against 0.17 with 64 points a cell and
+  // the fit's picks at their runs' middles, before session 11).
   const double weld = field(r.out, "weld_retention");
-  EXPECT_NEAR(weld, 0.66, 0.05);
+  EXPECT_NEAR(weld, 0.75, 0.05);
   const Result box = run("simplify " + scan + " " + out + ".bbox.ply --mode bbox --target-keep 0.15 --stats --quiet");
   ASSERT_EQ(box.code, 0) << box.err;
   EXPECT_GE(weld, 3.0 * field(box.out, "weld_retention")) << box.out;
@@ -598,8 +599,11 @@ TEST(Cli, AMissedTargetIsSaidWithItsCause) {
   const std::string out = (tmpdir() / "target_out.ply").string();
   const Result bun = run("simplify " + data("bun0.pcd") + " " + out + " --target-keep 0.15 --stats --quiet");
   ASSERT_EQ(bun.code, 0) << bun.err;
-  EXPECT_LT(field(bun.out, "keep_rate"), 0.8 * 0.15);
+  // Off by more than the warning's 20% either way (7% with 64 points a cell, 43% with 90, with 2
+  // floor cells: too few to be the cause, so the floor is not named).
+  EXPECT_GT(std::abs(field(bun.out, "keep_rate") - 0.15), 0.2 * 0.15);
   EXPECT_NE(bun.err.find("against --target-keep 0.15"), std::string::npos) << bun.err;
+  EXPECT_EQ(bun.err.find("below the floor"), std::string::npos) << bun.err;
   EXPECT_NE(bun.err.find("this input had 397"), std::string::npos) << bun.err;
   const std::string mug = data("table_scene_mug_stereo_textured.pcd");
   const Result mm = run("simplify " + mug + " " + out + " --target-keep 0.15 --stats --quiet");

@@ -153,3 +153,65 @@ TEST(SubCubeReducer, ChooseThenReduceIsReduceOnTheChosenGrid) {
     EXPECT_EQ(check(buf, tags(out, k2), fixed, rd::SubPick::kGravity), "");
   }
 }
+
+#include "seamstream/reduce/stratified_sampler.hpp"
+
+namespace {
+struct Sampler {
+  std::vector<unsigned char> mem;
+  rd::StratifiedSampler s;
+  explicit Sampler(std::uint32_t cap) {
+    ss::ArenaLayout count;
+    s.layout(count, cap);
+    mem.resize(count.bytes() + ss::kArenaAlignment);
+    auto base = reinterpret_cast<std::uintptr_t>(mem.data());
+    base = (base + ss::kArenaAlignment - 1) / ss::kArenaAlignment * ss::kArenaAlignment;
+    ss::ArenaLayout lay(reinterpret_cast<void*>(base));
+    s.layout(lay, cap);
+  }
+};
+}  // namespace
+
+TEST(StratifiedSampler, EveryQuadrantOfAFullPatchKeepsOnePoint) {
+  // A flat 12 x 12 patch stored line after line, asked for 4 of its 144 points: a 2 x 2 grid of
+  // strata (the box is square), so one kept point in each quadrant, original and in input order.
+  Sampler smp(1024);
+  std::vector<ss::Point> v, out(144);
+  for (std::uint32_t line = 0; line < 12; ++line)
+    for (std::uint32_t i = 0; i < 12; ++i)
+      v.push_back({0.25f * static_cast<float>(line), 0.25f * static_cast<float>(i), 5.0f, 0.0f, line * 12 + i});
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    smp.s.seed(seed);
+    const std::uint32_t k = smp.s.sample(v.data(), 144, 4.0f / 144.0f, out.data());
+    ASSERT_EQ(k, 4u) << seed;
+    int quadrants = 0;
+    for (std::uint32_t j = 0; j < k; ++j) {
+      const ss::Point& p = v[out[j].tag];
+      EXPECT_EQ(p.x_mm, out[j].x_mm);
+      EXPECT_EQ(p.y_mm, out[j].y_mm);
+      if (j > 0) {
+        EXPECT_LT(out[j - 1].tag, out[j].tag);
+      }
+      quadrants |= 1 << ((p.x_mm > 1.4f ? 2 : 0) + (p.y_mm > 1.4f ? 1 : 0));
+    }
+    EXPECT_EQ(quadrants, 15) << seed;
+  }
+}
+
+TEST(StratifiedSampler, AStratumOfOddIndicesOnlyStillKeepsOne) {
+  // 32 points alternating between x in [0, 1) (even indices) and x in [3, 4) (odd), asked for 2:
+  // two strata side by side along x, the second holding odd indices only. The first look at every
+  // second point misses it; it must still keep one (and the first stratum one).
+  Sampler smp(1024);
+  ss::Rng rng(5);
+  std::vector<ss::Point> v, out(32);
+  for (std::uint32_t i = 0; i < 32; ++i) {
+    const float x = (i % 2 == 0 ? 0.0f : 3.0f) + static_cast<float>(rng.uniform());
+    v.push_back({x, static_cast<float>(rng.uniform()), 0.0f, 0.0f, i});
+  }
+  const std::uint32_t k = smp.s.sample(v.data(), 32, 2.0f / 32.0f, out.data());
+  ASSERT_EQ(k, 2u);
+  EXPECT_EQ(out[0].tag % 2 + out[1].tag % 2, 1u);  // one of each half
+  EXPECT_LT(std::min(out[0].x_mm, out[1].x_mm), 1.0f);
+  EXPECT_GE(std::max(out[0].x_mm, out[1].x_mm), 3.0f);
+}

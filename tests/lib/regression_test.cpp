@@ -95,7 +95,7 @@ TEST(Regression, FullCellsDoNotSkewTheKeepRate) {
   ss::Config cfg;
   cfg.target_keep = 0.15f;
   ss::Budget bud;
-  bud.points_per_cell = 24;  // cells hold ~64 points: most overflow
+  bud.points_per_cell = 24;  // cells hold ~90 points: most overflow
   Owned o(cfg, bud, nullptr, nullptr);
   ASSERT_NE(o.s, nullptr);
   for (const auto& l : scan.lines) ASSERT_EQ(o.s->push(l), ss::Status::kOk);

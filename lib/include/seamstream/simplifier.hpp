@@ -44,7 +44,7 @@ struct Config {
   /// Cell side d0. 0: derived from the first scanlines so that a cell holds about
   /// points_per_cell points (paper: 4 mm at 0.6 mm spacing).
   float cell_mm = 0.0f;
-  float points_per_cell = 64.0f;
+  float points_per_cell = 90.0f;
   /// Smallest mean curvature (1/length) the classification must resolve above sensor noise: the
   /// derived cell grows with the measured range noise so noise reads below a third of it.
   /// Default 0.05/mm: a weld bead of 10 mm radius. 0: spacing alone decides.

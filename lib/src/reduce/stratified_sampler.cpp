@@ -13,6 +13,12 @@ namespace seamstream::reduce {
 
 namespace {
 constexpr float kCarryLimit = 1.0f;  // rounding debt carried to the next cell, at most one point
+// A cell with at least this many points a stratum looks first at every second point only: a
+// stratum's nearest point to its spot among half its (8 or more) points is as good a sample of it,
+// and the pass costs half. A stratum left empty (its points all at odd indices: a sliver, a narrow
+// stratum across lines of even length) sends a second pass over the other half, after which every
+// stratum holds the nearest of all its points, as a single pass would.
+constexpr std::uint32_t kStridedPerStratum = 8;
 
 F4 load_xyzi(const Point& p) noexcept {
   F4 v;
@@ -68,13 +74,14 @@ void bounding_box(const Point* in, std::uint32_t n, float lo[3], float hi[3]) no
 // Each point to its stratum; the stratum keeps the point nearest its spot. U and V are the two
 // axes across the patch, fixed at compile time so the loop has no per-point axis selection.
 template <float Point::*U, float Point::*V>
-void StratifiedSampler::assign(const Point* in, std::uint32_t n, const Grid& g) noexcept {
+void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step,
+                               const Grid& g) noexcept {
   const float iu = 1.0f / g.su, iv = 1.0f / g.sv;
   // Points come along their scanlines, so runs of them fall in one stratum: its best is kept in
   // registers while the run lasts (a store and a reload per point would chain the iterations).
   std::uint32_t cur = 0;
   Stratum s = strata_[0];
-  for (std::uint32_t i = 0; i < n; ++i) {
+  for (std::uint32_t i = first; i < n; i += step) {
     const float u = in[i].*U - g.u0, v = in[i].*V - g.v0;
     const std::uint32_t cu = std::min(static_cast<std::uint32_t>(std::max(u * iu, 0.0f)), g.mu - 1);
     const std::uint32_t cv = std::min(static_cast<std::uint32_t>(std::max(v * iv, 0.0f)), g.mv - 1);
@@ -140,10 +147,20 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
                            (static_cast<float>(col) + jv) * g.sv};
     }
   }
-  switch (thin) {
-    case 0: assign<&Point::y_mm, &Point::z_mm>(in, n, g); break;
-    case 1: assign<&Point::x_mm, &Point::z_mm>(in, n, g); break;
-    default: assign<&Point::x_mm, &Point::y_mm>(in, n, g); break;
+  auto pass = [&](std::uint32_t first, std::uint32_t step) {
+    switch (thin) {
+      case 0: assign<&Point::y_mm, &Point::z_mm>(in, n, first, step, g); break;
+      case 1: assign<&Point::x_mm, &Point::z_mm>(in, n, first, step, g); break;
+      default: assign<&Point::x_mm, &Point::y_mm>(in, n, first, step, g); break;
+    }
+  };
+  if (n >= kStridedPerStratum * cells) {
+    pass(0, 2);
+    std::uint32_t filled = 0;
+    for (std::uint32_t s = 0; s < cells; ++s) filled += strata_[s].best != std::numeric_limits<float>::max() ? 1u : 0u;
+    if (filled < cells) pass(1, 2);
+  } else {
+    pass(0, 1);
   }
   // Emit in input order.
   const std::uint32_t words = (n + 63) / 64;

@@ -29,7 +29,8 @@ class StratifiedSampler {
   void set_floor(bool on) noexcept { floor_ = on; }
 
   /// Keeps about r n points of in[0, n) (at least one when n > 0) into out, in input order.
-  /// Two passes over the points, no hashing. Returns how many.
+  /// A pass over the points for their box, and one over every second point for the strata (over
+  /// the rest too when a stratum is left empty). No hashing. Returns how many.
   std::uint32_t sample(const Point* in, std::uint32_t n, float r, Point* out) noexcept;
 
   /// Cells that kept one point only because no cell keeps none (the floor), since start.
@@ -46,7 +47,7 @@ class StratifiedSampler {
     std::uint32_t mu, mv;
   };
   template <float Point::*U, float Point::*V>
-  void assign(const Point* in, std::uint32_t n, const Grid& g) noexcept;
+  void assign(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
 
   Stratum* strata_ = nullptr;
   std::uint64_t* bits_ = nullptr;
