@@ -54,21 +54,27 @@ std::vector<Case> cases() {
   { auto s = base(); s.range_noise_mm = 0.005f; v.push_back({"low noise", s}); }
   { auto s = base(); s.range_noise_mm = 0.08f; v.push_back({"high noise", s, 3.0, 2.0, 1.5, 2.2}); }
   { auto s = base(); s.sensors = 1; v.push_back({"one sensor", s, 3.0, 2.0, 1.5, 3.0, 1.08}); }
-  // Lines 0.5 mm apart with points 0.08 mm apart along them: a cell holds three lines, and the
-  // X
+  // Lines 0.5 mm apart with points 0.08 mm apart along them: a cell holds three lines, and a flat
+  // cell's few kept points cannot sit on all three (mean error 1.53x on x86-64, 1.51x on aarch64).
   { auto s = base(); s.points_per_profile = 1600; s.travel_step_mm = 0.5f; v.push_back({"dense lines, sparse steps", s, 3.0, 2.0, 1.9}); }
-  { auto s = base(); s.points_per_profile = 400; s.travel_step_mm = 0.1f; v.push_back({"sparse lines, dense steps", s}); }
+  // Points 0.33 mm apart along lines 0.1 mm apart: the web's face, seen at a slant, lies within a
+  // few hundredths of a millimetre of a cell boundary across it and (as the kept points around the
+  // largest hole show) splits into two layers of cells, one of them a sliver of a few points that
+  // keeps one or two, so a patch of the face is up to half a cell from a kept point. Where the
+  // boundary falls depends on the noise: the maximum measured 1.55x on x86-64 and 2.55x on aarch64
+  // (1.46 mm, a 3.2 mm cell; 2.22x on x86-64 with 64-point cells).
+  { auto s = base(); s.points_per_profile = 400; s.travel_step_mm = 0.1f; v.push_back({"sparse lines, dense steps", s, 3.0, 2.7}); }
   { auto s = base(); s.flange_width_mm = 400.0f; s.web_height_mm = 150.0f; s.flange_thickness_mm = 20.0f; v.push_back({"large plate", s}); }
   // A 100 mm flange: its edges and the web's top edges are steep too, and with dilation they take
-  // 60% of the steep points (measured ratio 2.50 on x86-64, 2.32 on aarch64, whose libm gives the
-  // simulator other noise).
+  // most of the steep points (measured ratio 3.05 on x86-64, 3.06 on aarch64, whose libm gives the
+  // simulator other noise; 2.50 and 2.32 with 64-point cells).
   { auto s = base(); s.flange_width_mm = 100.0f; s.web_height_mm = 40.0f; s.web_thickness_mm = 6.0f; v.push_back({"small plate", s, 2.2, 2.0, 1.5, 1.1}); }
   { auto s = base(); s.sensor_tilt_deg = 30.0f; s.fan_deg = 30.0f; v.push_back({"steep sensors", s}); }
   { auto s = base(); s.sensor_tilt_deg = 60.0f; s.standoff_mm = 250.0f; v.push_back({"shallow sensors", s, 3.0, 2.0, 1.5, 2.1}); }
   { auto s = base(); s.tilt_deg = 3.0f; s.warp_mm = 2.0f; v.push_back({"tilted and warped", s}); }
   { auto s = base(); s.outlier = 0.01f; s.dropout = 0.05f; v.push_back({"dirty", s, 3.0, 2.0, 1.5, 2.2}); }
-  // A 120 mm flange seen by one noisy sensor: the same edge effect, milder (3.22 on x86-64, 2.94
-  // on aarch64).
+  // A 120 mm flange seen by one noisy sensor: the same edge effect, milder (2.94 on x86-64, 2.93
+  // on aarch64; 3.22 and 2.94 before the fit's picks moved within their runs).
   { auto s = base(); s.flange_width_mm = 120.0f; s.range_noise_mm = 0.06f; s.sensors = 1; v.push_back({"small noisy one sensor", s, 2.8, 2.0, 1.5, 2.0}); }
   { auto s = base(); s.weld_leg_mm = 8.0f; s.weld_convexity_mm = 0.0f; s.tilt_deg = 2.0f; s.points_per_profile = 1200; v.push_back({"flat fillet tilted dense", s}); }
   { auto s = base(); s.seed = 99; s.length_mm = 200.0f; s.travel_step_mm = 0.4f; v.push_back({"other seed longer", s}); }
