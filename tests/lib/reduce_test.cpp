@@ -13,6 +13,7 @@
 
 #include "seamstream/core/arena.hpp"
 #include "seamstream/core/rng.hpp"
+#include "seamstream/reduce/stratified_sampler.hpp"
 #include "seamstream/reduce/subcube_reducer.hpp"
 
 namespace ss = seamstream;
@@ -20,19 +21,31 @@ namespace rd = seamstream::reduce;
 
 namespace {
 
+// Lays `obj` out in an arena of its own size, 16-aligned inside `mem`.
+template <class T>
+void lay_out(T& obj, std::uint32_t cap, std::vector<unsigned char>& mem) {
+  ss::ArenaLayout count;
+  obj.layout(count, cap);
+  mem.resize(count.bytes() + ss::kArenaAlignment);
+  auto base = reinterpret_cast<std::uintptr_t>(mem.data());
+  base = (base + ss::kArenaAlignment - 1) / ss::kArenaAlignment * ss::kArenaAlignment;
+  ss::ArenaLayout lay(reinterpret_cast<void*>(base));
+  obj.layout(lay, cap);
+}
+
 struct Reducer {
   std::vector<unsigned char> mem;
   rd::SubCubeReducer r;
   explicit Reducer(std::uint32_t cap) {
-    ss::ArenaLayout count;
-    r.layout(count, cap);
-    mem.resize(count.bytes() + ss::kArenaAlignment);
-    auto base = reinterpret_cast<std::uintptr_t>(mem.data());
-    base = (base + ss::kArenaAlignment - 1) / ss::kArenaAlignment * ss::kArenaAlignment;
-    ss::ArenaLayout lay(reinterpret_cast<void*>(base));
-    r.layout(lay, cap);
+    lay_out(r, cap, mem);
     r.init();
   }
+};
+
+struct Sampler {
+  std::vector<unsigned char> mem;
+  rd::StratifiedSampler s;
+  explicit Sampler(std::uint32_t cap) { lay_out(s, cap, mem); }
 };
 
 // Points on a wavy sheet through a cell of side 2 mm at a far corner (a long scan's coordinates),
@@ -153,24 +166,6 @@ TEST(SubCubeReducer, ChooseThenReduceIsReduceOnTheChosenGrid) {
     EXPECT_EQ(check(buf, tags(out, k2), fixed, rd::SubPick::kGravity), "");
   }
 }
-
-#include "seamstream/reduce/stratified_sampler.hpp"
-
-namespace {
-struct Sampler {
-  std::vector<unsigned char> mem;
-  rd::StratifiedSampler s;
-  explicit Sampler(std::uint32_t cap) {
-    ss::ArenaLayout count;
-    s.layout(count, cap);
-    mem.resize(count.bytes() + ss::kArenaAlignment);
-    auto base = reinterpret_cast<std::uintptr_t>(mem.data());
-    base = (base + ss::kArenaAlignment - 1) / ss::kArenaAlignment * ss::kArenaAlignment;
-    ss::ArenaLayout lay(reinterpret_cast<void*>(base));
-    s.layout(lay, cap);
-  }
-};
-}  // namespace
 
 TEST(StratifiedSampler, EveryQuadrantOfAFullPatchKeepsOnePoint) {
   // A flat 12 x 12 patch stored line after line, asked for 4 of its 144 points: a 2 x 2 grid of
