@@ -47,9 +47,8 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept;
 inline constexpr std::uint32_t kFitPickStart = 0x8000u;  // u_0 = 1/2
 inline constexpr std::uint32_t kFitPickStep = 40503u;    // 2^16 / golden ratio, rounded
 inline std::size_t fit_pick(std::size_t k, std::size_t m, std::size_t n) noexcept {
-  const std::size_t run = n / m;
-  const std::size_t u = (kFitPickStart + k * kFitPickStep) & 0xFFFFu;
-  return k * n / m + ((u * run) >> 16);
+  const std::uint64_t run = n / m, u = (kFitPickStart + k * kFitPickStep) & 0xFFFFu;
+  return k * n / m + static_cast<std::size_t>((u * run) >> 16);
 }
 
 /// fit_pick(k, m, n) for every k < m into idx[0, m), stepped exactly: the run starts' quotient and
@@ -59,7 +58,8 @@ inline void fit_picks(std::uint32_t m, std::uint32_t n, std::uint32_t* idx) noex
   const std::uint32_t run = n / m, dr = n % m;
   std::uint32_t q = 0, r = 0, u = kFitPickStart;
   for (std::uint32_t k = 0; k < m; ++k) {
-    idx[k] = q + static_cast<std::uint32_t>((std::uint64_t{u} * run) >> 16);
+    const std::uint64_t offset = (static_cast<std::uint64_t>(u) * run) >> 16;  // < run
+    idx[k] = q + static_cast<std::uint32_t>(offset);
     u = (u + kFitPickStep) & 0xFFFFu;
     q += run;
     r += dr;
