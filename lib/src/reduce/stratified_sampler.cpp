@@ -19,6 +19,7 @@ constexpr float kCarryLimit = 1.0f;  // rounding debt carried to the next cell, 
 // stratum across lines of even length) sends a second pass over the other half, after which every
 // stratum holds the nearest of all its points, as a single pass would.
 constexpr std::uint32_t kStridedPerStratum = 8;
+constexpr float kEmpty = std::numeric_limits<float>::max();  // a stratum's best before any point
 
 F4 load_xyzi(const Point& p) noexcept {
   F4 v;
@@ -143,7 +144,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   for (std::uint32_t row = 0, s = 0; row < mu; ++row) {  // stratum s = row mv + col, in that order
     for (std::uint32_t col = 0; col < mv; ++col, ++s) {
       const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
-      strata_[s] = Stratum{std::numeric_limits<float>::max(), 0, (static_cast<float>(row) + ju) * g.su,
+      strata_[s] = Stratum{kEmpty, 0, (static_cast<float>(row) + ju) * g.su,
                            (static_cast<float>(col) + jv) * g.sv};
     }
   }
@@ -157,7 +158,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   if (n >= kStridedPerStratum * cells) {
     pass(0, 2);
     std::uint32_t filled = 0;
-    for (std::uint32_t s = 0; s < cells; ++s) filled += strata_[s].best != std::numeric_limits<float>::max() ? 1u : 0u;
+    for (std::uint32_t s = 0; s < cells; ++s) filled += strata_[s].best != kEmpty ? 1u : 0u;
     if (filled < cells) pass(1, 2);
   } else {
     pass(0, 1);
@@ -166,7 +167,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   const std::uint32_t words = (n + 63) / 64;
   for (std::uint32_t w = 0; w < words; ++w) bits_[w] = 0;
   for (std::uint32_t s = 0; s < cells; ++s)
-    if (strata_[s].best != std::numeric_limits<float>::max()) bits_[strata_[s].index >> 6] |= std::uint64_t{1} << (strata_[s].index & 63u);
+    if (strata_[s].best != kEmpty) bits_[strata_[s].index >> 6] |= std::uint64_t{1} << (strata_[s].index & 63u);
   std::uint32_t kept = 0;
   for (std::uint32_t w = 0; w < words; ++w)
     for (std::uint64_t b = bits_[w]; b != 0; b &= b - 1) out[kept++] = in[w * 64 + static_cast<unsigned>(__builtin_ctzll(b))];
