@@ -13,6 +13,7 @@
 
 #include "seamstream/core/arena.hpp"
 #include "seamstream/core/rng.hpp"
+#include "seamstream/core/rounding.hpp"
 #include "seamstream/reduce/stratified_sampler.hpp"
 #include "seamstream/reduce/subcube_reducer.hpp"
 
@@ -209,4 +210,20 @@ TEST(StratifiedSampler, AStratumOfOddIndicesOnlyStillKeepsOne) {
   EXPECT_EQ(out[0].tag % 2 + out[1].tag % 2, 1u);  // one of each half
   EXPECT_LT(std::min(out[0].x_mm, out[1].x_mm), 1.0f);
   EXPECT_GE(std::max(out[0].x_mm, out[1].x_mm), 3.0f);
+}
+
+// The samplers' rounding of counts and divisions against std::round: every half, its two float
+// neighbours and a spread of other values up to 4096; NaN and the negatives give 0.
+TEST(Rounding, RoundCountIsStdRound) {
+  for (int h = 0; h <= 8192; ++h) {
+    const float half = static_cast<float>(h) * 0.5f;
+    for (const float x : {std::nextafter(half, -1.0f), half, std::nextafter(half, 1e9f), half + 0.2f, half + 0.37f}) {
+      if (x < 0.0f) continue;
+      ASSERT_EQ(ss::round_count(x), static_cast<std::uint32_t>(std::round(x))) << x;
+    }
+  }
+  EXPECT_EQ(ss::round_count(std::nanf("")), 0u);
+  EXPECT_EQ(ss::round_count(-0.7f), 0u);
+  EXPECT_EQ(ss::round_count(0.5f), 1u);
+  EXPECT_EQ(ss::round_count(0.49999997f), 0u);
 }

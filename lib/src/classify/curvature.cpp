@@ -10,41 +10,48 @@ namespace seamstream {
 
 namespace {
 
-// Cholesky solve of a symmetric positive definite 6x6 system, unrolled by the compiler;
-// false when the matrix is not positive definite or the result is not finite.
+// Solve of a symmetric positive definite 6x6 system by A = L D L^T (L unit lower triangular),
+// unrolled by the compiler; false when the matrix is not positive definite or the result is not
+// finite. Against a Cholesky factor it takes no square root and six divisions instead of 27: each
+// pivot's reciprocal once, then products (the square roots and divisions lie on the critical path
+// of a solve that is otherwise a dozen dependent multiply-adds deep).
 bool solve_spd6(const Eigen::Matrix<float, 6, 6>& a, const Eigen::Matrix<float, 6, 1>& b,
                 Eigen::Matrix<float, 6, 1>* x) noexcept {
-  float l[6][6] = {};
+  // The 15 entries below the diagonal, packed row after row (no stack for the unused upper half
+  // on a target whose registers do not hold them all: the Cortex-M7's ss_push worst case).
+  constexpr auto at = [](int i, int j) { return i * (i - 1) / 2 + j; };
+  float l[15] = {};     // L
+  float e[15] = {};     // L D: e(i, k) = l(i, k) d[k]
+  float inv_d[6] = {};  // 1 / d[k]
 #pragma GCC unroll 6
   for (int i = 0; i < 6; ++i) {
 #pragma GCC unroll 6
-    for (int j = 0; j <= i; ++j) {
+    for (int j = 0; j < i; ++j) {
       float s = a(i, j);
-      for (int k = 0; k < j; ++k) s -= l[i][k] * l[j][k];
-      if (i == j) {
-        if (!(s > 0.0f)) return false;
-        l[i][i] = std::sqrt(s);
-      } else {
-        l[i][j] = s / l[j][j];
-      }
+      for (int k = 0; k < j; ++k) s -= e[at(i, k)] * l[at(j, k)];
+      e[at(i, j)] = s;
+      l[at(i, j)] = s * inv_d[j];
     }
+    float d = a(i, i);
+    for (int k = 0; k < i; ++k) d -= e[at(i, k)] * l[at(i, k)];
+    if (!(d > 0.0f)) return false;  // d[i] is the square of Cholesky's pivot: the same test
+    inv_d[i] = 1.0f / d;
   }
-  // Both substitutions unrolled too: the solution stays in registers (the loops' indexed stack
-  // accesses cost more than the arithmetic). Same operations in the same order.
+  // L y = b, then L^T r = D^-1 y; both unrolled, so the solution stays in registers.
   float y[6] = {}, r[6] = {};
 #pragma GCC unroll 6
   for (int i = 0; i < 6; ++i) {
     float s = b(i);
 #pragma GCC unroll 6
-    for (int k = 0; k < i; ++k) s -= l[i][k] * y[k];
-    y[i] = s / l[i][i];
+    for (int k = 0; k < i; ++k) s -= l[at(i, k)] * y[k];
+    y[i] = s;
   }
 #pragma GCC unroll 6
   for (int i = 5; i >= 0; --i) {
-    float s = y[i];
+    float s = y[i] * inv_d[i];
 #pragma GCC unroll 6
-    for (int k = i + 1; k < 6; ++k) s -= l[k][i] * r[k];
-    r[i] = s / l[i][i];
+    for (int k = i + 1; k < 6; ++k) s -= l[at(k, i)] * r[k];
+    r[i] = s;
   }
   for (int i = 0; i < 6; ++i) (*x)(i) = r[i];
   return x->allFinite();

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "seamstream/core/lanes.hpp"
+#include "seamstream/core/rounding.hpp"
 
 
 namespace seamstream::reduce {
@@ -111,7 +112,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   if (n == 0) return 0;
   r = std::clamp(r, 0.0f, 1.0f);
   const float want = r * static_cast<float>(n) + carry_;
-  std::uint32_t k = want > 0.5f ? static_cast<std::uint32_t>(std::lround(want)) : 0u;
+  std::uint32_t k = want > 0.5f ? round_count(want) : 0u;
   if (k == 0) {
     if (!floor_) {
       carry_ = std::clamp(want, -kCarryLimit, kCarryLimit);
@@ -135,9 +136,9 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   const float eu = std::max(ext[au], 1e-6f), ev = std::max(ext[av], 1e-6f);
   // m_u x m_v close to k, shaped like the box.
   const float fk = static_cast<float>(k);
-  std::uint32_t mu = static_cast<std::uint32_t>(std::max(1.0f, std::round(std::sqrt(fk * eu / ev))));
+  std::uint32_t mu = std::max<std::uint32_t>(1u, round_count(std::sqrt(fk * eu / ev)));
   mu = std::min(mu, k);
-  std::uint32_t mv = static_cast<std::uint32_t>(std::max(1.0f, std::round(fk / static_cast<float>(mu))));
+  std::uint32_t mv = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(mu)));
   while (mu * mv > cap_) mv > 1 ? --mv : --mu;
   const std::uint32_t cells = mu * mv;
   const Grid g{lo[au], lo[av], eu / static_cast<float>(mu), ev / static_cast<float>(mv), mu, mv};

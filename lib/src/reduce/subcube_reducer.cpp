@@ -8,6 +8,7 @@
 
 #include "seamstream/core/hash.hpp"
 #include "seamstream/core/lanes.hpp"
+#include "seamstream/core/rounding.hpp"
 
 namespace seamstream::reduce {
 
@@ -181,7 +182,7 @@ SubGrid SubCubeReducer::choose(const Point* in, std::uint32_t n, const double co
   const float want = std::clamp(r, 0.0f, 1.0f) * static_cast<float>(n);
   if (want <= 1.0f) return grid_of_divisions(corner, cell_mm, 1);
   localise(in, n, corner);
-  float mf = std::clamp(std::round(std::sqrt(want)), 1.0f, static_cast<float>(kMaxDivisions));
+  float mf = std::clamp(static_cast<float>(round_count(std::sqrt(want))), 1.0f, static_cast<float>(kMaxDivisions));
   std::uint32_t best_m = 1;
   float best_err = std::numeric_limits<float>::max();
   std::uint32_t tried[5] = {0, 0, 0, 0, 0};
@@ -200,7 +201,7 @@ SubGrid SubCubeReducer::choose(const Point* in, std::uint32_t n, const double co
     if (err <= 0.05f * want) break;
     float next = mf * std::sqrt(want / static_cast<float>(occ));
     if (std::fabs(next - mf) < 1.0f) next = static_cast<float>(occ) < want ? mf + 1.0f : mf - 1.0f;
-    mf = std::clamp(std::round(next), 1.0f, static_cast<float>(kMaxDivisions));
+    mf = std::clamp(static_cast<float>(round_count(next)), 1.0f, static_cast<float>(kMaxDivisions));
   }
   return grid_of_divisions(corner, cell_mm, best_m);
 }
