@@ -21,7 +21,7 @@ namespace {
 struct Case {
   const char* name;
   ss::SimConfig sc;
-  // The bounds; the two cases that miss them carry their own, with the reason below.
+  // The bounds; the cases that miss them carry their own, with the reason beside them.
   double min_ratio = 3.0;      // weld-zone retention, octree / bounding box
   double max_max_ratio = 2.0;  // surface error max, octree / bounding box
   double max_mean_ratio = 1.5; // surface error mean, octree / bounding box
@@ -42,21 +42,22 @@ std::vector<Case> cases() {
     return s;
   };
   v.push_back({"default", base()});
-  // The feature mode below the goals (measured on x86-64 in the comment, bound ~10% under):
-  // a small weld is nearly all feature points, so it takes budget from the plate (mean error 1.05x
-  // the octree's); a large bead's face is too gently curved to be a valley-ridge point (2.81x);
-  // noise, dirt and grazing views make edges and false ridges on the plate (high noise 2.49x,
-  // dirty 2.47x, shallow sensors 2.34x, one noisy sensor 2.28x); a coarse profiler's few points a
-  // weld (2.60x); a small plate's own edges are edges, and the paper keeps every one (1.25x).
-  { auto s = base(); s.weld_leg_mm = 3.0f; s.weld_convexity_mm = 0.5f; v.push_back({"small weld", s, 3.0, 2.0, 1.5, 3.0, 1.10}); }
-  { auto s = base(); s.weld_leg_mm = 10.0f; s.weld_convexity_mm = 2.0f; v.push_back({"large weld", s, 3.0, 2.0, 1.5, 2.5}); }
+  // The feature mode below the goals (measured on x86-64 in session 12 in the comment,
+  // bound 5-10% under; armhf measures the same, and the cross-built tests run the feature mode on
+  // three scans only): noise and dirt make edges and false ridges on the plate (high noise 2.32x,
+  // dirty 2.83x, one noisy sensor 2.35x); a small plate's own edges are edges, and the paper keeps
+  // every one (1.48x). The scans that once needed bounds of their own and now meet the issue's
+  // (small weld's mean 1.03x the octree's, large weld 3.29x, shallow sensors 3.02x, coarse profiler
+  // 3.40x) are held to the issue's.
+  { auto s = base(); s.weld_leg_mm = 3.0f; s.weld_convexity_mm = 0.5f; v.push_back({"small weld", s}); }
+  { auto s = base(); s.weld_leg_mm = 10.0f; s.weld_convexity_mm = 2.0f; v.push_back({"large weld", s}); }
   { auto s = base(); s.weld_convexity_mm = 0.0f; v.push_back({"flat fillet", s}); }
   { auto s = base(); s.range_noise_mm = 0.005f; v.push_back({"low noise", s}); }
   { auto s = base(); s.range_noise_mm = 0.08f; v.push_back({"high noise", s, 3.0, 2.0, 1.5, 2.2}); }
-  { auto s = base(); s.sensors = 1; v.push_back({"one sensor", s, 3.0, 2.0, 1.5, 3.0, 1.08}); }
+  { auto s = base(); s.sensors = 1; v.push_back({"one sensor", s}); }
   // Lines 0.5 mm apart with points 0.08 mm apart along them: a cell holds three lines, and a flat
   // cell's few kept points cannot sit on all three (mean error 1.53x on x86-64, 1.51x on aarch64).
-  { auto s = base(); s.points_per_profile = 1600; s.travel_step_mm = 0.5f; v.push_back({"dense lines, sparse steps", s, 3.0, 2.0, 1.9}); }
+  { auto s = base(); s.points_per_profile = 1600; s.travel_step_mm = 0.5f; v.push_back({"dense lines, sparse steps", s, 3.0, 2.0, 1.6}); }
   // Points 0.33 mm apart along lines 0.1 mm apart: the web's face, seen at a slant, lies within a
   // few hundredths of a millimetre of a cell boundary across it and (as the kept points around the
   // largest hole show) splits into two layers of cells, one of them a sliver of a few points that
@@ -66,23 +67,24 @@ std::vector<Case> cases() {
   { auto s = base(); s.points_per_profile = 400; s.travel_step_mm = 0.1f; v.push_back({"sparse lines, dense steps", s, 3.0, 2.7}); }
   { auto s = base(); s.flange_width_mm = 400.0f; s.web_height_mm = 150.0f; s.flange_thickness_mm = 20.0f; v.push_back({"large plate", s}); }
   // A 100 mm flange: its edges and the web's top edges are steep too, and with dilation they take
-  // most of the steep points (measured ratio 3.05 on x86-64, 3.06 on aarch64, whose libm gives the
-  // simulator other noise; 2.50 and 2.32 with 64-point cells).
-  { auto s = base(); s.flange_width_mm = 100.0f; s.web_height_mm = 40.0f; s.web_thickness_mm = 6.0f; v.push_back({"small plate", s, 2.2, 2.0, 1.5, 1.1}); }
+  // most of the steep points; it meets the 3x just (3.05 on x86-64, 3.06 on aarch64, whose
+  // libm gives the simulator other noise; 2.50 and 2.32 with 64-point cells).
+  { auto s = base(); s.flange_width_mm = 100.0f; s.web_height_mm = 40.0f; s.web_thickness_mm = 6.0f; v.push_back({"small plate", s, 3.0, 2.0, 1.5, 1.35}); }
   { auto s = base(); s.sensor_tilt_deg = 30.0f; s.fan_deg = 30.0f; v.push_back({"steep sensors", s}); }
-  { auto s = base(); s.sensor_tilt_deg = 60.0f; s.standoff_mm = 250.0f; v.push_back({"shallow sensors", s, 3.0, 2.0, 1.5, 2.1}); }
+  { auto s = base(); s.sensor_tilt_deg = 60.0f; s.standoff_mm = 250.0f; v.push_back({"shallow sensors", s}); }
   { auto s = base(); s.tilt_deg = 3.0f; s.warp_mm = 2.0f; v.push_back({"tilted and warped", s}); }
-  { auto s = base(); s.outlier = 0.01f; s.dropout = 0.05f; v.push_back({"dirty", s, 3.0, 2.0, 1.5, 2.2}); }
+  { auto s = base(); s.outlier = 0.01f; s.dropout = 0.05f; v.push_back({"dirty", s, 3.0, 2.0, 1.5, 2.55}); }
   // A 120 mm flange seen by one noisy sensor: the same edge effect, milder (2.94 on x86-64, 2.93
   // on aarch64; 3.22 and 2.94 before the fit's picks moved within their runs).
-  { auto s = base(); s.flange_width_mm = 120.0f; s.range_noise_mm = 0.06f; s.sensors = 1; v.push_back({"small noisy one sensor", s, 2.8, 2.0, 1.5, 2.0}); }
+  { auto s = base(); s.flange_width_mm = 120.0f; s.range_noise_mm = 0.06f; s.sensors = 1; v.push_back({"small noisy one sensor", s, 2.8, 2.0, 1.5, 2.15}); }
   { auto s = base(); s.weld_leg_mm = 8.0f; s.weld_convexity_mm = 0.0f; s.tilt_deg = 2.0f; s.points_per_profile = 1200; v.push_back({"flat fillet tilted dense", s}); }
   { auto s = base(); s.seed = 99; s.length_mm = 200.0f; s.travel_step_mm = 0.4f; v.push_back({"other seed longer", s}); }
   // Outside the range the defaults were tuned on: other seeds, 0.25 mm line spacing with square
   // sampling, a coarse profiler, a thin web, heavy warp.
   { auto s = base(); s.seed = 1234; s.points_per_profile = 520; s.travel_step_mm = 0.25f; v.push_back({"square 0.25 mm grid", s}); }
+  // (Its feature mode's mean error is 1.053x the octree's: a tie, within 6%.)
   { auto s = base(); s.seed = 4321; s.points_per_profile = 520; s.sensors = 1; s.range_noise_mm = 0.04f; v.push_back({"square grid one sensor", s, 3.0, 2.0, 1.5, 3.0, 1.06}); }
-  { auto s = base(); s.seed = 55; s.points_per_profile = 300; s.travel_step_mm = 0.6f; s.weld_leg_mm = 5.0f; v.push_back({"coarse profiler", s, 3.0, 2.0, 1.5, 2.3}); }
+  { auto s = base(); s.seed = 55; s.points_per_profile = 300; s.travel_step_mm = 0.6f; s.weld_leg_mm = 5.0f; v.push_back({"coarse profiler", s}); }
   { auto s = base(); s.seed = 77; s.web_thickness_mm = 4.0f; s.web_height_mm = 120.0f; s.weld_leg_mm = 4.0f; v.push_back({"thin tall web", s}); }
   { auto s = base(); s.seed = 3; s.warp_mm = 5.0f; s.tilt_deg = 5.0f; s.range_noise_mm = 0.03f; v.push_back({"heavy warp", s}); }
   return v;
