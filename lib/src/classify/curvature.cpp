@@ -17,23 +17,23 @@ namespace {
 // of a solve that is otherwise a dozen dependent multiply-adds deep).
 bool solve_spd6(const Eigen::Matrix<float, 6, 6>& a, const Eigen::Matrix<float, 6, 1>& b,
                 Eigen::Matrix<float, 6, 1>* x) noexcept {
-  // The 15 entries below the diagonal, packed row after row (no stack for the unused upper half
+  // L's 15 entries below the diagonal, packed row after row (no stack for the unused upper half
   // on a target whose registers do not hold them all: the Cortex-M7's ss_push worst case).
   constexpr auto at = [](int i, int j) { return i * (i - 1) / 2 + j; };
-  float l[15] = {};     // L
-  float e[15] = {};     // L D: e(i, k) = l(i, k) d[k]
+  float l[15] = {};
   float inv_d[6] = {};  // 1 / d[k]
 #pragma GCC unroll 6
   for (int i = 0; i < 6; ++i) {
+    float e[6] = {};  // row i of L D, e[k] = l(i, k) d[k]: only this row's are ever read again
 #pragma GCC unroll 6
     for (int j = 0; j < i; ++j) {
       float s = a(i, j);
-      for (int k = 0; k < j; ++k) s -= e[at(i, k)] * l[at(j, k)];
-      e[at(i, j)] = s;
+      for (int k = 0; k < j; ++k) s -= e[k] * l[at(j, k)];
+      e[j] = s;
       l[at(i, j)] = s * inv_d[j];
     }
     float d = a(i, i);
-    for (int k = 0; k < i; ++k) d -= e[at(i, k)] * l[at(i, k)];
+    for (int k = 0; k < i; ++k) d -= e[k] * l[at(i, k)];
     if (!(d > 0.0f)) return false;  // d[i] is the square of Cholesky's pivot: the same test
     inv_d[i] = 1.0f / d;
   }
