@@ -507,6 +507,7 @@ struct Simplifier::Impl : Stages {
     dv.travel_step_mm = r.travel_step_mm;
     dv.noise_mm = r.noise_mm;
     dv.noise_cell_mm = r.noise_cell_mm;
+    strat.set_travel(cfg.travel_axis, std::min(r.travel_step_mm, r.cell_mm));
     set_cell(r.cell_mm);
     set_feature_scale();
     // Replay what was held, line by line, through the normal path.

@@ -212,6 +212,52 @@ TEST(StratifiedSampler, AStratumOfOddIndicesOnlyStillKeepsOne) {
   EXPECT_GE(std::max(out[0].x_mm, out[1].x_mm), 3.0f);
 }
 
+TEST(StratifiedSampler, StrataRowsFallOnTheScanlines) {
+  // Three scanlines 0.5 mm apart along travel (x), 20 points 0.08 mm apart on each, asked for 9.
+  // The points' box is 1.0 x 1.52 mm, but the lines stand for bands 0.5 mm wide: 1.5 x 1.52. Over
+  // the bands the grid is 3 x 3 (round(sqrt(9 x 1.5 / 1.52)) = 3 rows), one row on each line, and
+  // every line keeps three points. Over the bare box it would be 2 x 5 (round(sqrt(9 / 1.52)) = 2
+  // rows for three lines, ten points): one line's points all half a line or more from a kept one.
+  Sampler smp(1024);
+  std::vector<ss::Point> v, out(60);
+  for (std::uint32_t line = 0; line < 3; ++line)
+    for (std::uint32_t i = 0; i < 20; ++i)
+      v.push_back({0.5f * static_cast<float>(line), 0.08f * static_cast<float>(i), 2.0f, 0.0f, line * 20 + i});
+  smp.s.set_travel(0, 0.5f);
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    smp.s.seed(seed);
+    const std::uint32_t k = smp.s.sample(v.data(), 60, 9.0f / 60.0f, out.data());
+    ASSERT_EQ(k, 9u) << seed;
+    int per_line[3] = {0, 0, 0};
+    for (std::uint32_t j = 0; j < k; ++j) ++per_line[out[j].tag / 20];
+    EXPECT_EQ(per_line[0], 3) << seed;
+    EXPECT_EQ(per_line[1], 3) << seed;
+    EXPECT_EQ(per_line[2], 3) << seed;
+  }
+}
+
+TEST(StratifiedSampler, APatchCoveringHalfItsBoxStillKeepsAboutK) {
+  // A slanted face cut by a cell boundary covers a triangle of its box. 41 x 41 points on a
+  // 0.025 mm grid over the unit square, those with u + v <= 1 (861), asked for 16: a 4 x 4 grid of
+  // strata, of which the 13 with row + col <= 4 hold points (a stratum's corner (row/4, col/4) is a
+  // point when row + col = 4), so 13 kept where 16 were asked, two or more short. Once more with
+  // round(16 x 16 / 13) = 20 strata, 4 x 5 (round(sqrt 20) = 4 rows, 20 / 4 = 5 columns): stratum
+  // (row, col) holds a point when row / 4 + col / 5 <= 1, which 5 + 4 + 3 + 2 = 14 do.
+  Sampler smp(1024);
+  std::vector<ss::Point> v;
+  for (std::uint32_t i = 0; i <= 40; ++i)
+    for (std::uint32_t j = 0; i + j <= 40; ++j)
+      v.push_back({0.025f * static_cast<float>(i), 0.025f * static_cast<float>(j), 1.0f, 0.0f,
+                   static_cast<std::uint32_t>(v.size())});
+  ASSERT_EQ(v.size(), 861u);
+  std::vector<ss::Point> out(v.size());
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    smp.s.seed(seed);
+    const std::uint32_t k = smp.s.sample(v.data(), 861, 16.0f / 861.0f, out.data());
+    EXPECT_EQ(k, 14u) << seed;
+  }
+}
+
 // The samplers' rounding of counts and divisions against std::round: every half, its two float
 // neighbours and a spread of other values up to 4096; NaN and the negatives give 0.
 TEST(Rounding, RoundCountIsStdRound) {

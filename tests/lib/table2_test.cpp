@@ -55,16 +55,19 @@ std::vector<Case> cases() {
   { auto s = base(); s.range_noise_mm = 0.005f; v.push_back({"low noise", s}); }
   { auto s = base(); s.range_noise_mm = 0.08f; v.push_back({"high noise", s, 3.0, 2.0, 1.5, 2.2}); }
   { auto s = base(); s.sensors = 1; v.push_back({"one sensor", s}); }
-  // Lines 0.5 mm apart with points 0.08 mm apart along them: a cell holds three lines, and a flat
-  // cell's few kept points cannot sit on all three (mean error 1.53x on x86-64, 1.51x on aarch64).
-  { auto s = base(); s.points_per_profile = 1600; s.travel_step_mm = 0.5f; v.push_back({"dense lines, sparse steps", s, 3.0, 2.0, 1.6}); }
+  // Lines 0.5 mm apart with points 0.08 mm apart along them: a cell holds three lines. With the
+  // strata over the points' box (two lines' gaps, not three lines' bands) a flat cell's rows fell
+  // between lines and the mean error measured 1.53x on x86-64 (1.51x on aarch64); over the bands
+  // (the strata's travel padding) 1.47x.
+  { auto s = base(); s.points_per_profile = 1600; s.travel_step_mm = 0.5f; v.push_back({"dense lines, sparse steps", s}); }
   // Points 0.33 mm apart along lines 0.1 mm apart: the web's face, seen at a slant, lies within a
   // few hundredths of a millimetre of a cell boundary across it and (as the kept points around the
   // largest hole show) splits into two layers of cells, one of them a sliver of a few points that
   // keeps one or two, so a patch of the face is up to half a cell from a kept point. Where the
   // boundary falls depends on the noise: the maximum measured 1.55x on x86-64 and 2.55x on aarch64
-  // (1.46 mm, a 3.2 mm cell; 2.22x on x86-64 with 64-point cells).
-  { auto s = base(); s.points_per_profile = 400; s.travel_step_mm = 0.1f; v.push_back({"sparse lines, dense steps", s, 3.0, 2.7}); }
+  // (1.46 mm, a 3.2 mm cell; 2.22x on x86-64 with 64-point cells). Since a cell whose points cover
+  // part of its box is stratified once more, finer (session 13): 1.48x and 2.24x.
+  { auto s = base(); s.points_per_profile = 400; s.travel_step_mm = 0.1f; v.push_back({"sparse lines, dense steps", s, 3.0, 2.35}); }
   { auto s = base(); s.flange_width_mm = 400.0f; s.web_height_mm = 150.0f; s.flange_thickness_mm = 20.0f; v.push_back({"large plate", s}); }
   // A 100 mm flange: its edges and the web's top edges are steep too, and with dilation they take
   // most of the steep points; it meets the 3x just (3.05 on x86-64, 3.06 on aarch64, whose
@@ -82,8 +85,9 @@ std::vector<Case> cases() {
   // Outside the range the defaults were tuned on: other seeds, 0.25 mm line spacing with square
   // sampling, a coarse profiler, a thin web, heavy warp.
   { auto s = base(); s.seed = 1234; s.points_per_profile = 520; s.travel_step_mm = 0.25f; v.push_back({"square 0.25 mm grid", s}); }
-  // (Its feature mode's mean error is 1.053x the octree's: a tie, within 6%.)
-  { auto s = base(); s.seed = 4321; s.points_per_profile = 520; s.sensors = 1; s.range_noise_mm = 0.04f; v.push_back({"square grid one sensor", s, 3.0, 2.0, 1.5, 3.0, 1.06}); }
+  // (Its feature mode's mean error is 1.061x the octree's, a tie within 7%: 1.053x before the
+  // octree's strata covered the lines' bands, which lowered the octree's own mean by 0.8%.)
+  { auto s = base(); s.seed = 4321; s.points_per_profile = 520; s.sensors = 1; s.range_noise_mm = 0.04f; v.push_back({"square grid one sensor", s, 3.0, 2.0, 1.5, 3.0, 1.07}); }
   { auto s = base(); s.seed = 55; s.points_per_profile = 300; s.travel_step_mm = 0.6f; s.weld_leg_mm = 5.0f; v.push_back({"coarse profiler", s}); }
   { auto s = base(); s.seed = 77; s.web_thickness_mm = 4.0f; s.web_height_mm = 120.0f; s.weld_leg_mm = 4.0f; v.push_back({"thin tall web", s}); }
   { auto s = base(); s.seed = 3; s.warp_mm = 5.0f; s.tilt_deg = 5.0f; s.range_noise_mm = 0.03f; v.push_back({"heavy warp", s}); }

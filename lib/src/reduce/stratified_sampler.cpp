@@ -129,40 +129,68 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   // Bounding box: the strata lie across its two widest axes (a flat patch is thin along the third).
   float lo[3], hi[3];
   bounding_box(in, n, lo, hi);
-  const float ext[3] = {hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]};
+  float ext[3] = {hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]};
   unsigned thin = 0;
   for (unsigned a = 1; a < 3; ++a) thin = ext[a] < ext[thin] ? a : thin;
+  // Along the travel axis the points lie on scanlines a travel step apart, and each line stands for
+  // a band a step wide: the points' box is a step shorter than what they cover. Its strata are laid
+  // over the band (half a step more at each end), so their rows fall on the lines.
+  if (travel_ != thin) {
+    lo[travel_] -= 0.5f * travel_pad_;
+    ext[travel_] += travel_pad_;
+  }
   const unsigned au = thin == 0 ? 1u : 0u, av = thin == 2 ? 1u : 2u;
   const float eu = std::max(ext[au], 1e-6f), ev = std::max(ext[av], 1e-6f);
-  // m_u x m_v close to k, shaped like the box.
-  const float fk = static_cast<float>(k);
-  std::uint32_t mu = std::max<std::uint32_t>(1u, round_count(std::sqrt(fk * eu / ev)));
-  mu = std::min(mu, k);
-  std::uint32_t mv = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(mu)));
-  while (mu * mv > cap_) mv > 1 ? --mv : --mu;
-  const std::uint32_t cells = mu * mv;
-  const Grid g{lo[au], lo[av], eu / static_cast<float>(mu), ev / static_cast<float>(mv), mu, mv};
-  for (std::uint32_t row = 0, s = 0; row < mu; ++row) {  // stratum s = row mv + col, in that order
-    for (std::uint32_t col = 0; col < mv; ++col, ++s) {
-      const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
-      strata_[s] = Stratum{kEmpty, 0, (static_cast<float>(row) + ju) * g.su,
-                           (static_cast<float>(col) + jv) * g.sv};
+  // m_u x m_v close to `want_cells`, shaped like the box; each point to its stratum. Returns the
+  // strata (cells) and how many of them hold a point (filled).
+  std::uint32_t cells = 0;
+  const auto stratify = [&](std::uint32_t want_cells) {
+    const float fk = static_cast<float>(want_cells);
+    std::uint32_t mu = std::max<std::uint32_t>(1u, round_count(std::sqrt(fk * eu / ev)));
+    mu = std::min(mu, want_cells);
+    std::uint32_t mv = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(mu)));
+    while (mu * mv > cap_) mv > 1 ? --mv : --mu;
+    cells = mu * mv;
+    const Grid g{lo[au], lo[av], eu / static_cast<float>(mu), ev / static_cast<float>(mv), mu, mv};
+    for (std::uint32_t row = 0, s = 0; row < mu; ++row) {  // stratum s = row mv + col, in that order
+      for (std::uint32_t col = 0; col < mv; ++col, ++s) {
+        const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
+        strata_[s] = Stratum{kEmpty, 0, (static_cast<float>(row) + ju) * g.su,
+                             (static_cast<float>(col) + jv) * g.sv};
+      }
     }
-  }
-  auto pass = [&](std::uint32_t first, std::uint32_t step) {
-    switch (thin) {
-      case 0: assign<&Point::y_mm, &Point::z_mm>(in, n, first, step, g); break;
-      case 1: assign<&Point::x_mm, &Point::z_mm>(in, n, first, step, g); break;
-      default: assign<&Point::x_mm, &Point::y_mm>(in, n, first, step, g); break;
+    const auto pass = [&](std::uint32_t first, std::uint32_t step) {
+      switch (thin) {
+        case 0: assign<&Point::y_mm, &Point::z_mm>(in, n, first, step, g); break;
+        case 1: assign<&Point::x_mm, &Point::z_mm>(in, n, first, step, g); break;
+        default: assign<&Point::x_mm, &Point::y_mm>(in, n, first, step, g); break;
+      }
+    };
+    const auto count_filled = [&] {
+      std::uint32_t f = 0;
+      for (std::uint32_t s = 0; s < cells; ++s) f += strata_[s].best != kEmpty ? 1u : 0u;
+      return f;
+    };
+    if (n >= kStridedPerStratum * cells) {
+      pass(0, 2);
+      const std::uint32_t f = count_filled();
+      if (f == cells) return f;
+      pass(1, 2);
+    } else {
+      pass(0, 1);
     }
+    return count_filled();
   };
-  if (n >= kStridedPerStratum * cells) {
-    pass(0, 2);
-    std::uint32_t filled = 0;
-    for (std::uint32_t s = 0; s < cells; ++s) filled += strata_[s].best != kEmpty ? 1u : 0u;
-    if (filled < cells) pass(1, 2);
-  } else {
-    pass(0, 1);
+  const std::uint32_t filled = stratify(k);
+  // The points cover part of their box only (a cell cut by the plate's edge, a slanted face split
+  // between two cells along a diagonal): the empty strata keep nothing, and the part covered would
+  // keep fewer points an area than the rest of the plate. When two or more short, once more with
+  // as many strata more as were empty, so the part covered holds about k. (One short is left to the
+  // carry: a second try for it too re-ran the strata of one flat cell in seven, 2.8% of the
+  // pipeline's instructions, for no better error.)
+  if (filled + 1 < k) {
+    const std::uint64_t grown = (static_cast<std::uint64_t>(k) * cells + filled / 2) / filled;
+    stratify(static_cast<std::uint32_t>(std::min<std::uint64_t>(grown, n)));
   }
   // Emit in input order.
   const std::uint32_t words = (n + 63) / 64;

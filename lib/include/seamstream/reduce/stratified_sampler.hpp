@@ -7,7 +7,10 @@
 // the far side farther from a kept point than it need be (on one scan of the range test the surface
 // error's maximum went from 2.16x to 1.70x the bounding-box method's). No cell that received points
 // keeps none (unless the floor is off). The count's rounding carries over to the next cell, so the
-// kept count tracks the rate over many small cells.
+// kept count tracks the rate over many small cells. Along the travel axis the strata cover the
+// scanlines' bands, half a step beyond the outer lines (set_travel), so their rows fall on lines;
+// when two or more strata more than asked for are empty (the points cover part of their box) the
+// cell is stratified once more, finer by as many as were empty.
 //
 // This replaces paper 000's plain random sampling in flat cells: random draws leave holes of a
 // cell or more on the flat plate when the rate is low; strata cannot.
@@ -30,8 +33,16 @@ class StratifiedSampler {
 
   /// Keeps about r n points of in[0, n) (at least one when n > 0) into out, in input order.
   /// A pass over the points for their box, and one over every second point for the strata (over
-  /// the rest too when a stratum is left empty). No hashing. Returns how many.
+  /// the rest too when a stratum is left empty; and the strata once more, finer, when two or more
+  /// are left empty). No hashing. Returns how many.
   std::uint32_t sample(const Point* in, std::uint32_t n, float r, Point* out) noexcept;
+
+  /// The travel axis and the scanlines' step along it (0: points not on lines): the strata cover
+  /// half a step more than the points' box at each end along that axis (their lines' bands).
+  void set_travel(unsigned axis, float step_mm) noexcept {
+    travel_ = axis < 3 ? axis : 0u;
+    travel_pad_ = step_mm > 0.0f ? step_mm : 0.0f;
+  }
 
   /// Cells that kept one point only because no cell keeps none (the floor), since start.
   std::uint64_t floor_cells() const noexcept { return floor_cells_; }
@@ -53,6 +64,8 @@ class StratifiedSampler {
   std::uint64_t* bits_ = nullptr;
   std::uint32_t cap_ = 0;
   float carry_ = 0.0f;
+  float travel_pad_ = 0.0f;
+  unsigned travel_ = 0;
   std::uint64_t floor_cells_ = 0;
   Rng rng_{1};
   bool floor_ = true;
