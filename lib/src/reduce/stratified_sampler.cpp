@@ -21,6 +21,9 @@ constexpr float kCarryLimit = 1.0f;  // rounding debt carried to the next cell, 
 // stratum holds the nearest of all its points, as a single pass would.
 constexpr std::uint32_t kStridedPerStratum = 8;
 constexpr float kEmpty = std::numeric_limits<float>::max();  // a stratum's best before any point
+// Points a stratum averages at least, for its strata left empty to mean a part of the box the points
+// do not cover (and not chance).
+constexpr std::uint32_t kCoveredPerStratum = 4;
 
 F4 load_xyzi(const Point& p) noexcept {
   F4 v;
@@ -187,8 +190,11 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   // keep fewer points an area than the rest of the plate. When two or more short, once more with
   // as many strata more as were empty, so the part covered holds about k. (One short is left to the
   // carry: a second try for it too re-ran the strata of one flat cell in seven, 2.8% of the
-  // pipeline's instructions, for no better error.)
-  if (filled + 1 < k) {
+  // pipeline's instructions, for no better error.) Only where the strata average four points or
+  // more: with fewer, strata are empty by chance on a covered patch too (two points a stratum leave
+  // about one in eight empty), and a second try there cost the default configuration (half a flat
+  // cell's points kept) 8% more instructions a point for nothing.
+  if (filled + 1 < k && n >= kCoveredPerStratum * cells) {
     const std::uint64_t grown = (static_cast<std::uint64_t>(k) * cells + filled / 2) / filled;
     stratify(static_cast<std::uint32_t>(std::min<std::uint64_t>(grown, n)));
   }
