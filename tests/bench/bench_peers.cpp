@@ -41,6 +41,7 @@ struct Cloud {
   std::string name;
   std::vector<ss::Point> pts;          // every slot, NaN included, in scan order
   std::vector<std::size_t> line_start;  // scanline boundaries (size lines + 1)
+  std::vector<ss::ScanlineHeader> headers;  // each line's header (sensor, sequence, ...); empty: defaults
   std::vector<ss::Point> weld;          // ground-truth weld-zone points (simulator only)
 };
 
@@ -65,6 +66,7 @@ Cloud from_sim(const ss::SimConfig& sc, const std::string& name) {
   while (sim.next(c.pts.data() + off, &l)) {
     off += l.count;
     c.line_start.push_back(off);
+    c.headers.push_back(l.header);  // the sensor id: calibration measures each sensor's travel step
   }
   c.pts.resize(off);
   return c;
@@ -159,6 +161,7 @@ nlohmann::json run(const Cloud& c, float target, int repeat) {
     const auto t0 = Clock::now();
     for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) {
       ss::Scanline s;
+      if (l < c.headers.size()) s.header = c.headers[l];
       s.points = c.pts.data() + c.line_start[l];
       s.count = c.line_start[l + 1] - c.line_start[l];
       (void)h->stage().push(s);
