@@ -1,7 +1,8 @@
 // seamstream simplify IN OUT [options]: a cloud file through the pipeline.
 //
 // Scanlines come from the file's own structure (the rows of an organized cloud, or runs of a
-// profile/scanline property), in file order, streamed in fixed memory; the travel axis is
+// profile/scanline property, each line's sensor from a sensor/sensor_id property), in file order,
+// streamed in fixed memory; the travel axis is
 // detected from how the first scanlines advance unless --travel-axis gives it. A file with no
 // scanlines, rows that do not advance like a scan's (a camera frame), or --slice-mm, is read
 // whole, sorted along the travel axis and cut into slices.
@@ -91,6 +92,8 @@ struct Input {
   std::vector<unsigned char> ex;
   std::size_t have = 0, at = 0;  // points in the batch, next to hand out
   Progress* progress = nullptr;
+  int sensor_prop = -1;           // index in extras of a 'sensor' / 'sensor_id' property, or -1
+  std::uint32_t line_sensor = 0;  // the sensor of the line next_line() returned last
 
   // The next batch; false at the end of the file. Dies on a read error.
   bool fill(std::size_t batch) {
@@ -121,8 +124,15 @@ struct Input {
     ++ordinal;
   }
 
-  // The next scanline (a row, or a run of equal scan-property value, at most `max` points);
-  // false at the end.
+  // The sensor of the point at `at` in the batch (0 without a sensor property).
+  std::uint32_t sensor_at(std::size_t i) const {
+    if (sensor_prop < 0) return 0;
+    const double v = ss::io::extra_value(ex.data() + i * info->extras_stride, info->extras[static_cast<std::size_t>(sensor_prop)]);
+    return v >= 0.0 && v < 4294967296.0 ? static_cast<std::uint32_t>(v) : 0u;
+  }
+
+  // The next scanline (a row, or a run of equal scan-property value and sensor, at most `max`
+  // points; its sensor in line_sensor); false at the end.
   bool next_line(std::vector<ss::Point>& line, std::size_t max) {
     line.clear();
     if (info->organized) {
@@ -136,8 +146,10 @@ struct Input {
     for (;;) {
       if (at == have && !fill(4096)) return !line.empty();
       const double v = ss::io::extra_value(ex.data() + at * info->extras_stride, sp);
-      if (!line.empty() && (v != cur || line.size() >= max)) return true;
+      const std::uint32_t sensor = sensor_at(at);
+      if (!line.empty() && (v != cur || sensor != line_sensor || line.size() >= max)) return true;
       cur = v;
+      line_sensor = sensor;
       tag_ring(at);
       line.push_back(pts[at++]);
     }
@@ -173,9 +185,10 @@ struct Pipeline {
     out->drain();
     if (out->failed) die(out->err, 1);
   }
-  void push(const ss::Point* p, std::size_t n, std::uint32_t seq) {
+  void push(const ss::Point* p, std::size_t n, std::uint32_t seq, std::uint32_t sensor = 0) {
     ss::Scanline l;
     l.header.sequence = seq;
+    l.header.sensor_id = sensor;
     l.points = p;
     l.count = n;
     const auto t0 = Clock::now();
@@ -263,12 +276,14 @@ struct Choice {
 bool stream_lines(Input& in, ss::Config& cfg, const ss::Budget& bud, Choice& ch, std::vector<ss::Point>& held,
                   Pipeline* pl_out) {
   std::vector<std::vector<ss::Point>> first;
+  std::vector<std::uint32_t> first_sensor;
   std::vector<ss::Point> line;
   if (ch.source != "given") {
     ss::calibrate::TravelAxisDetector det;
     while (first.size() < kDetectLines && in.next_line(line, bud.max_scanline)) {
       det.add(line.data(), line.size());
       first.push_back(line);
+      first_sensor.push_back(in.line_sensor);
     }
     const auto v = det.verdict();
     if (v.decided && !v.advances) {
@@ -281,8 +296,8 @@ bool stream_lines(Input& in, ss::Config& cfg, const ss::Budget& bud, Choice& ch,
   }
   *pl_out = make_pipeline(cfg, bud, in.out);
   std::uint32_t seq = 0;
-  for (const auto& l : first) pl_out->push(l.data(), l.size(), seq++);
-  while (in.next_line(line, bud.max_scanline)) pl_out->push(line.data(), line.size(), seq++);
+  for (std::size_t k = 0; k < first.size(); ++k) pl_out->push(first[k].data(), first[k].size(), seq++, first_sensor[k]);
+  while (in.next_line(line, bud.max_scanline)) pl_out->push(line.data(), line.size(), seq++, in.line_sensor);
   return true;
 }
 
@@ -296,6 +311,11 @@ void print_stats(const Pipeline& pl, const ss::Config& cfg, const ss::io::CloudI
   j["travel_axis"] = axis_name(ch.axis);
   j["travel_axis_source"] = ch.source;
   j["scanlines_from"] = ch.slice ? "slices" : info.organized ? "rows" : "property";
+  // Each scanline's sensor (calibration measures each sensor's travel step; the feature mode keeps
+  // a ring of lines a sensor) from a 'sensor' or 'sensor_id' property; without one, every line is sensor 0.
+  bool sensor_prop = false;
+  for (const auto& e : info.extras) sensor_prop = sensor_prop || e.name == "sensor" || e.name == "sensor_id";
+  j["sensors_from"] = sensor_prop && !ch.slice && !info.organized ? "property" : "none";
   if (out.label_prop >= 0) {
     j["weld_in"] = out.weld_in;
     j["weld_kept"] = out.weld_kept;
@@ -344,6 +364,7 @@ int simplify_file(const SimplifyOptions& o) {
             std::to_string(kMaxExtrasBytes), 1);
   for (std::size_t i = 0; i < info.extras.size(); ++i)
     if (info.extras[i].name == "label") out.label_prop = static_cast<int>(i);
+    else if (info.extras[i].name == "sensor" || info.extras[i].name == "sensor_id") in.sensor_prop = static_cast<int>(i);
   out.writer = ss::io::CloudWriter::create(o.out, info.extras, &err);
   if (!out.writer) die(err, 1);
   std::unique_ptr<Picture> pic;

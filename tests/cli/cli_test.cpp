@@ -21,6 +21,7 @@
 #include "seamstream/core/crc32c.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/drivers/pcap_io.hpp"
+#include "seamstream/host/sim.hpp"
 #include "seamstream/drivers/udp.hpp"
 
 namespace fs = std::filesystem;
@@ -244,9 +245,11 @@ TEST(Cli, FeatureModeOnAScanAndOnACloudWithoutScanlines) {
   EXPECT_LE(field(r.out, "kept_steep"), features);
   const Result box = run("simplify " + scan + " " + out + ".bbox.ply --mode bbox --target-keep 0.15 --stats --quiet");
   ASSERT_EQ(box.code, 0) << box.err;
-  // Measured 2.97x on this 60 mm plate (its first and last profiles are edges, 3% of its points);
-  // 3.72x on the range test's 120 mm one.
-  EXPECT_GE(field(r.out, "weld_retention"), 2.8 * field(box.out, "weld_retention")) << r.out;
+  // Measured 4.43x on this 60 mm plate (its first and last profiles are edges, 3% of its points);
+  // 2.97x while simplify gave every line sensor 0, so that the feature scan's line rings mixed the two
+  // sensors' lines (the 'sensor' property now reaches the core).
+  EXPECT_NE(r.out.find("\"sensors_from\":\"property\""), std::string::npos) << r.out;
+  EXPECT_GE(field(r.out, "weld_retention"), 4.0 * field(box.out, "weld_retention")) << r.out;
   // A generous target leaves room for every feature point: the feature cells keep them all.
   const Result all = run("simplify " + scan + " " + out + " --mode feature --target-keep 0.5 --stats --quiet");
   ASSERT_EQ(all.code, 0) << all.err;
@@ -1531,13 +1534,24 @@ TEST(Cli, StreamFiltersCountWhatTheyTake) {
   auto rd = seamstream::io::CloudReader::open(scan, &err);
   ASSERT_TRUE(rd) << err;
   std::vector<seamstream::Point> buf(65536);
-  double total = 0, outside = 0;
-  for (long n; (n = rd->read(buf.data(), nullptr, buf.size(), &err)) > 0;)
+  const seamstream::io::CloudInfo& info = rd->info();
+  int label = -1;
+  for (std::size_t i = 0; i < info.extras.size(); ++i)
+    if (info.extras[i].name == "label") label = static_cast<int>(i);
+  ASSERT_GE(label, 0);
+  std::vector<unsigned char> ex(buf.size() * info.extras_stride);
+  double total = 0, outside = 0, spurious_inside = 0;
+  for (long n; (n = rd->read(buf.data(), ex.data(), buf.size(), &err)) > 0;)
     for (long i = 0; i < n; ++i) {
       ++total;
       const float z = buf[static_cast<std::size_t>(i)].z_mm;
-      outside += z < -5.0f || z > 60.0f;  // NaN is not outside: it goes on and is counted there
+      const bool out_z = z < -5.0f || z > 60.0f;  // NaN is not outside: it goes on and is counted there
+      outside += out_z;
+      const double lab = seamstream::io::extra_value(ex.data() + static_cast<std::size_t>(i) * info.extras_stride,
+                                                     info.extras[static_cast<std::size_t>(label)]);
+      spurious_inside += !out_z && lab == static_cast<double>(seamstream::SimLabel::kOutlier);
     }
+  ASSERT_GT(spurious_inside, 0);
   for (const char* cmd : {"simplify", "run"}) {
     SCOPED_TRACE(cmd);
     const std::string args = std::string(cmd) == "run" ? "run --source file:" + scan + " --out " + dir + "/k.ply"
@@ -1550,7 +1564,10 @@ TEST(Cli, StreamFiltersCountWhatTheyTake) {
     EXPECT_GT(outside, 0);
     EXPECT_EQ(out, field(r.out, "points_in")) << "what the filters pass is what the stage takes in";
     EXPECT_EQ(in, out + field_in(r.out, "filters", "outside_limits") + field_in(r.out, "filters", "outliers"));
-    EXPECT_GT(field_in(r.out, "filters", "outliers"), 0.005 * total) << "1% of the returns are spurious";
+    // The simulator's spurious returns within the limits (its label 4, counted above: 1,861): the
+    // filter takes about as many (1,834). While simplify gave every line sensor 0, the two sensors'
+    // lines shared one ring, the mean neighbour distance doubled and it took 4,787.
+    EXPECT_NEAR(field_in(r.out, "filters", "outliers"), spurious_inside, 0.1 * spurious_inside);
     EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos);
   }
   EXPECT_NE(run("simplify " + scan + " " + dir + "/k.ply --sor 65:1").err.find("at most 64"), std::string::npos);
