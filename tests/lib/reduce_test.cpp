@@ -168,14 +168,25 @@ TEST(SubCubeReducer, ChooseThenReduceIsReduceOnTheChosenGrid) {
   }
 }
 
+namespace {
+// A flat patch at height z stored line after line: `lines` scanlines `line_step` apart along x, each
+// of `per_line` points `point_step` apart along y, tagged with their index.
+std::vector<ss::Point> scanlines_patch(std::uint32_t lines, std::uint32_t per_line, float line_step, float point_step,
+                                       float z) {
+  std::vector<ss::Point> v;
+  for (std::uint32_t line = 0; line < lines; ++line)
+    for (std::uint32_t i = 0; i < per_line; ++i)
+      v.push_back({line_step * static_cast<float>(line), point_step * static_cast<float>(i), z, 0.0f, line * per_line + i});
+  return v;
+}
+}  // namespace
+
 TEST(StratifiedSampler, EveryQuadrantOfAFullPatchKeepsOnePoint) {
   // A flat 12 x 12 patch stored line after line, asked for 4 of its 144 points: a 2 x 2 grid of
   // strata (the box is square), so one kept point in each quadrant, original and in input order.
   Sampler smp(1024);
-  std::vector<ss::Point> v, out(144);
-  for (std::uint32_t line = 0; line < 12; ++line)
-    for (std::uint32_t i = 0; i < 12; ++i)
-      v.push_back({0.25f * static_cast<float>(line), 0.25f * static_cast<float>(i), 5.0f, 0.0f, line * 12 + i});
+  const std::vector<ss::Point> v = scanlines_patch(12, 12, 0.25f, 0.25f, 5.0f);
+  std::vector<ss::Point> out(144);
   for (std::uint64_t seed = 1; seed <= 20; ++seed) {
     smp.s.seed(seed);
     const std::uint32_t k = smp.s.sample(v.data(), 144, 4.0f / 144.0f, out.data());
@@ -219,10 +230,8 @@ TEST(StratifiedSampler, StrataRowsFallOnTheScanlines) {
   // every line keeps three points. Over the bare box it would be 2 x 5 (round(sqrt(9 / 1.52)) = 2
   // rows for three lines, ten points): one line's points all half a line or more from a kept one.
   Sampler smp(1024);
-  std::vector<ss::Point> v, out(60);
-  for (std::uint32_t line = 0; line < 3; ++line)
-    for (std::uint32_t i = 0; i < 20; ++i)
-      v.push_back({0.5f * static_cast<float>(line), 0.08f * static_cast<float>(i), 2.0f, 0.0f, line * 20 + i});
+  const std::vector<ss::Point> v = scanlines_patch(3, 20, 0.5f, 0.08f, 2.0f);
+  std::vector<ss::Point> out(60);
   smp.s.set_travel(0, 0.5f);
   for (std::uint64_t seed = 1; seed <= 20; ++seed) {
     smp.s.seed(seed);
