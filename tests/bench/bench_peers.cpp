@@ -66,7 +66,7 @@ Cloud from_sim(const ss::SimConfig& sc, const std::string& name) {
   while (sim.next(c.pts.data() + off, &l)) {
     off += l.count;
     c.line_start.push_back(off);
-    c.headers.push_back(l.header);  // the sensor id: calibration measures each sensor's travel step
+    c.headers.push_back(l.header);  // as a scanner would send them: the sensor id, the sequence
   }
   c.pts.resize(off);
   return c;
