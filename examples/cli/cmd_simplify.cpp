@@ -269,6 +269,7 @@ struct Choice {
   bool slice = false;
   unsigned axis = 0;
   std::string source;  // given, detected, sliced
+  bool sensors = false;  // each scanline's sensor from a sensor/sensor_id property
 };
 
 // Streams the file's scanlines; the first ones decide the travel axis unless it was given. Falls
@@ -311,11 +312,9 @@ void print_stats(const Pipeline& pl, const ss::Config& cfg, const ss::io::CloudI
   j["travel_axis"] = axis_name(ch.axis);
   j["travel_axis_source"] = ch.source;
   j["scanlines_from"] = ch.slice ? "slices" : info.organized ? "rows" : "property";
-  // Each scanline's sensor (calibration measures each sensor's travel step; the feature mode keeps
-  // a ring of lines a sensor) from a 'sensor' or 'sensor_id' property; without one, every line is sensor 0.
-  bool sensor_prop = false;
-  for (const auto& e : info.extras) sensor_prop = sensor_prop || e.name == "sensor" || e.name == "sensor_id";
-  j["sensors_from"] = sensor_prop && !ch.slice && !info.organized ? "property" : "none";
+  // Each scanline's sensor (calibration measures each sensor's travel step; the feature mode and the
+  // stream filter keep a ring of lines a sensor); without a sensor property, every line is sensor 0.
+  j["sensors_from"] = ch.sensors && !ch.slice ? "property" : "none";
   if (out.label_prop >= 0) {
     j["weld_in"] = out.weld_in;
     j["weld_kept"] = out.weld_kept;
@@ -376,6 +375,7 @@ int simplify_file(const SimplifyOptions& o) {
   ch.axis = cfg.travel_axis;
   ch.source = o.stage.axis_given() ? "given" : "default";
   ch.slice = slice_mm > 0 || !(info.organized || info.scan_property >= 0);
+  ch.sensors = in.sensor_prop >= 0 && !info.organized;  // rows: one sensor's frame
   ss::Budget bud;
   if (info.organized) bud.max_scanline = static_cast<std::uint32_t>(std::max<std::size_t>(info.width, 1024));
   const bool feature = cfg.mode == ss::Mode::kFeature;
