@@ -97,6 +97,9 @@ typedef struct {
 } ss_out_point;
 
 typedef struct {
+  /* sensor_id: which sensor took the line. Give each sensor (profiler) its own: calibration measures
+   * each sensor's travel step, and the feature mode keeps a ring of lines a sensor; two sensors'
+   * interleaved lines sent as one sensor's share a ring (their neighbourhoods mix). */
   uint32_t sensor_id, sequence;
   uint64_t timestamp_ns;
   double travel_mm;
