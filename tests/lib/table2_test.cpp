@@ -62,8 +62,8 @@ std::vector<Case> cases() {
   { auto s = base(); s.points_per_profile = 1600; s.travel_step_mm = 0.5f; v.push_back({"dense lines, sparse steps", s}); }
   // Points 0.33 mm apart along lines 0.1 mm apart: the web's face, seen at a slant, lies within a
   // few hundredths of a millimetre of a cell boundary across it and (as the kept points around the
-  // largest hole show) splits into two layers of cells, one of them a sliver of a few points that
-  // keeps one or two, so a patch of the face is up to half a cell from a kept point. Where the
+  // largest hole show) splits into two layers of cells, each covering a triangle of its box, whose
+  // empty strata kept nothing, so a patch of the face is up to half a cell from a kept point. Where the
   // boundary falls depends on the noise: the maximum measured 1.55x on x86-64 and 2.55x on aarch64
   // (1.46 mm, a 3.2 mm cell; 2.22x on x86-64 with 64-point cells). Since a cell whose points cover
   // part of its box is stratified once more, finer (session 13): 1.48x and 2.24x.

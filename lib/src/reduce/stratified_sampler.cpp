@@ -111,6 +111,47 @@ void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcep
   bits_ = a.take<std::uint64_t>((max_points + 63) / 64);
 }
 
+void StratifiedSampler::pass(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step,
+                             const Grid& g) noexcept {
+  switch (thin) {
+    case 0: assign<&Point::y_mm, &Point::z_mm>(in, n, first, step, g); break;
+    case 1: assign<&Point::x_mm, &Point::z_mm>(in, n, first, step, g); break;
+    default: assign<&Point::x_mm, &Point::y_mm>(in, n, first, step, g); break;
+  }
+}
+
+std::uint32_t StratifiedSampler::filled(std::uint32_t cells) const noexcept {
+  std::uint32_t f = 0;
+  for (std::uint32_t s = 0; s < cells; ++s) f += strata_[s].best != kEmpty ? 1u : 0u;
+  return f;
+}
+
+std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, const Patch& p, std::uint32_t want,
+                                          std::uint32_t* cells) noexcept {
+  const float fk = static_cast<float>(want);
+  std::uint32_t mu = std::max<std::uint32_t>(1u, round_count(std::sqrt(fk * p.eu / p.ev)));
+  mu = std::min(mu, want);
+  std::uint32_t mv = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(mu)));
+  while (mu * mv > cap_) mv > 1 ? --mv : --mu;
+  const std::uint32_t m = *cells = mu * mv;
+  const Grid g{p.u0, p.v0, p.eu / static_cast<float>(mu), p.ev / static_cast<float>(mv), mu, mv};
+  for (std::uint32_t row = 0, s = 0; row < mu; ++row) {  // stratum s = row mv + col, in that order
+    for (std::uint32_t col = 0; col < mv; ++col, ++s) {
+      const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
+      strata_[s] = Stratum{kEmpty, 0, (static_cast<float>(row) + ju) * g.su, (static_cast<float>(col) + jv) * g.sv};
+    }
+  }
+  if (n < kStridedPerStratum * m) {
+    pass(in, n, p.thin, 0, 1, g);
+    return filled(m);
+  }
+  pass(in, n, p.thin, 0, 2, g);
+  const std::uint32_t f = filled(m);
+  if (f == m) return f;
+  pass(in, n, p.thin, 1, 2, g);
+  return filled(m);
+}
+
 std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float r, Point* out) noexcept {
   if (n == 0) return 0;
   r = std::clamp(r, 0.0f, 1.0f);
@@ -143,48 +184,9 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
     ext[travel_] += travel_pad_;
   }
   const unsigned au = thin == 0 ? 1u : 0u, av = thin == 2 ? 1u : 2u;
-  const float eu = std::max(ext[au], 1e-6f), ev = std::max(ext[av], 1e-6f);
-  // m_u x m_v close to `want_cells`, shaped like the box; each point to its stratum. Returns the
-  // strata (cells) and how many of them hold a point (filled).
+  const Patch patch{thin, lo[au], lo[av], std::max(ext[au], 1e-6f), std::max(ext[av], 1e-6f)};
   std::uint32_t cells = 0;
-  const auto stratify = [&](std::uint32_t want_cells) {
-    const float fk = static_cast<float>(want_cells);
-    std::uint32_t mu = std::max<std::uint32_t>(1u, round_count(std::sqrt(fk * eu / ev)));
-    mu = std::min(mu, want_cells);
-    std::uint32_t mv = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(mu)));
-    while (mu * mv > cap_) mv > 1 ? --mv : --mu;
-    cells = mu * mv;
-    const Grid g{lo[au], lo[av], eu / static_cast<float>(mu), ev / static_cast<float>(mv), mu, mv};
-    for (std::uint32_t row = 0, s = 0; row < mu; ++row) {  // stratum s = row mv + col, in that order
-      for (std::uint32_t col = 0; col < mv; ++col, ++s) {
-        const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
-        strata_[s] = Stratum{kEmpty, 0, (static_cast<float>(row) + ju) * g.su,
-                             (static_cast<float>(col) + jv) * g.sv};
-      }
-    }
-    const auto pass = [&](std::uint32_t first, std::uint32_t step) {
-      switch (thin) {
-        case 0: assign<&Point::y_mm, &Point::z_mm>(in, n, first, step, g); break;
-        case 1: assign<&Point::x_mm, &Point::z_mm>(in, n, first, step, g); break;
-        default: assign<&Point::x_mm, &Point::y_mm>(in, n, first, step, g); break;
-      }
-    };
-    const auto count_filled = [&] {
-      std::uint32_t f = 0;
-      for (std::uint32_t s = 0; s < cells; ++s) f += strata_[s].best != kEmpty ? 1u : 0u;
-      return f;
-    };
-    if (n >= kStridedPerStratum * cells) {
-      pass(0, 2);
-      const std::uint32_t f = count_filled();
-      if (f == cells) return f;
-      pass(1, 2);
-    } else {
-      pass(0, 1);
-    }
-    return count_filled();
-  };
-  const std::uint32_t filled = stratify(k);
+  const std::uint32_t occupied = stratify(in, n, patch, k, &cells);
   // The points cover part of their box only (a cell cut by the plate's edge, a slanted face split
   // between two cells along a diagonal): the empty strata keep nothing, and the part covered would
   // keep fewer points an area than the rest of the plate. When two or more short, once more with
@@ -194,9 +196,9 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   // more: with fewer, strata are empty by chance on a covered patch too (two points a stratum leave
   // about one in eight empty), and a second try there cost the default configuration (half a flat
   // cell's points kept) 8% more instructions a point for nothing.
-  if (filled + 1 < k && n >= kCoveredPerStratum * cells) {
-    const std::uint64_t grown = (static_cast<std::uint64_t>(k) * cells + filled / 2) / filled;
-    stratify(static_cast<std::uint32_t>(std::min<std::uint64_t>(grown, n)));
+  if (occupied + 1 < k && n >= kCoveredPerStratum * cells) {
+    const std::uint64_t grown = (static_cast<std::uint64_t>(k) * cells + occupied / 2) / occupied;
+    stratify(in, n, patch, static_cast<std::uint32_t>(std::min<std::uint64_t>(grown, n)), &cells);
   }
   // Emit in input order.
   const std::uint32_t words = (n + 63) / 64;

@@ -57,8 +57,22 @@ class StratifiedSampler {
     float u0, v0, su, sv;
     std::uint32_t mu, mv;
   };
+  // The strata's frame: the two widest axes of the points' box (thin: the third), its corner and
+  // extents along them.
+  struct Patch {
+    unsigned thin;
+    float u0, v0, eu, ev;
+  };
   template <float Point::*U, float Point::*V>
   void assign(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
+  // assign() over the two axes other than `thin`.
+  void pass(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
+  // Strata [0, cells) that hold a point.
+  std::uint32_t filled(std::uint32_t cells) const noexcept;
+  // About `want` strata (m_u x m_v, shaped like the patch; *cells of them), each point of in[0, n)
+  // to its own (every second point first when they average 8 or more, the rest only when a
+  // stratum is left empty). Returns how many hold a point.
+  std::uint32_t stratify(const Point* in, std::uint32_t n, const Patch& p, std::uint32_t want, std::uint32_t* cells) noexcept;
 
   Stratum* strata_ = nullptr;
   std::uint64_t* bits_ = nullptr;
