@@ -327,23 +327,45 @@ struct Simplifier::Impl : Stages {
     const float t = thr.threshold();
     c.marks.curvature = h;
     c.marks.threshold = t;
-    c.marks.own_steep = (cfg.mode == Mode::kOctreeCurvature && h > 0.0f && t > 0.0f && h > t) ? 1 : 0;
-    if (c.marks.own_steep && cfg.dilate != Dilate::kNone) flag_neighbours(c);
+    // Over the threshold, or over its follow fraction beside a steep cell of the slab behind
+    // (classify::kFollowThreshold). Either marks the cells it touches in the slab ahead.
+    const bool over = h > t;
+    const bool follows = c.marks.follows == window::kFollows && h > classify::kFollowThreshold * t;
+    c.marks.own_steep = (cfg.mode == Mode::kOctreeCurvature && h > 0.0f && t > 0.0f && (over || follows)) ? 1 : 0;
+    if (!c.marks.own_steep) return;
+    if (!over) c.marks.follows = window::kFollowed;
+    mark_followers(c);
+    if (cfg.dilate != Dilate::kNone) flag_neighbours(c);
   }
 
-  // Marks the live neighbours of a steep cell: the 8 around it in its own cross-section slab, or
-  // all 26 (paper 000, Section 3: (i +- 1, j +- 1, k +- 1)).
-  void flag_neighbours(const window::Cell& c) {
-    const int span = cfg.dilate == Dilate::kFull ? 1 : 0;
-    for (int di = -span; di <= span; ++di)
+  // Calls f on each live cell (ti + di, cj + dj, ck + dk), di in [di0, di1], dj and dk in [-1, 1],
+  // but the cell itself.
+  template <class F>
+  void each_neighbour(const window::Cell& c, int di0, int di1, F f) {
+    for (int di = di0; di <= di1; ++di)
       for (int dj = -1; dj <= 1; ++dj)
         for (int dk = -1; dk <= 1; ++dk) {
           if (di == 0 && dj == 0 && dk == 0) continue;
           const std::int64_t nj = c.cj + dj, nk = c.ck + dk;
           if (nj < 0 || nk < 0 || nj >= win.cross_cells(0) || nk >= win.cross_cells(1)) continue;
           const std::uint32_t n = win.find(c.ti + di, nj, nk);
-          if (n != kNone) win.cell(n).marks.flagged = 1;
+          if (n != kNone) f(win.cell(n).marks);
         }
+  }
+
+  // Marks the live neighbours of a steep cell: the 8 around it in its own cross-section slab, or
+  // all 26 (paper 000, Section 3: (i +- 1, j +- 1, k +- 1)).
+  void flag_neighbours(const window::Cell& c) {
+    const int span = cfg.dilate == Dilate::kFull ? 1 : 0;
+    each_neighbour(c, -span, span, [](window::CellMarks& m) { m.flagged = 1; });
+  }
+
+  // Marks the live cells of the next slab that touch a steep cell (the 9 of (ti + 1, j +- 1,
+  // k +- 1)): the seam goes on there.
+  void mark_followers(const window::Cell& c) {
+    each_neighbour(c, 1, 1, [](window::CellMarks& m) {
+      if (m.follows == 0) m.follows = window::kFollows;
+    });
   }
 
   void reduce_cell(std::uint32_t id) {
@@ -363,7 +385,9 @@ struct Simplifier::Impl : Stages {
       ++st.cells_flat;
     }
     st.represented += n - kept;
-    rate.finished(c.seen, kept, steep && c.marks.own_steep, steep && !c.marks.own_steep);
+    // The rate control's own-steep share: the cells at the steep rate (reduce()'s `full`).
+    const bool full = steep && c.marks.own_steep && c.marks.follows != window::kFollowed;
+    rate.finished(c.seen, kept, full, steep && !full);
     sync();
     if (kept != 0 && emit != nullptr) emit(emit_ctx, out, kept, info);
   }
@@ -423,9 +447,11 @@ struct Simplifier::Impl : Stages {
         dv.flat_rate = std::clamp(r.flat, 0.0f, 1.0f);
         dv.steep_rate = r.steep;
         if (!steep) return strat.sample(scratch, n, r.flat, out);
-        // A cell steep only by dilation (a bead's flat face, or the plate beside an edge) keeps the
-        // mean of the two rates: the budget goes first to the cells whose own curvature is steep.
-        const float rs = c.marks.own_steep ? r.steep : 0.5f * (r.flat + r.steep);
+        // A cell steep only by dilation (a bead's flat face, or the plate beside an edge) or by the
+        // follow threshold keeps the mean of the two rates: the budget goes first to the cells
+        // whose own curvature is over the threshold.
+        const bool full = c.marks.own_steep && c.marks.follows != window::kFollowed;
+        const float rs = full ? r.steep : 0.5f * (r.flat + r.steep);
         return sub.reduce(scratch, n, grid(rs), reduce::SubPick::kGravity, out);
       }
     }

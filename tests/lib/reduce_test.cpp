@@ -267,6 +267,35 @@ TEST(StratifiedSampler, APatchCoveringHalfItsBoxStillKeepsAboutK) {
   }
 }
 
+TEST(StratifiedSampler, AStrayPointDoesNotTurnAFaceOnItsSide) {
+  // A web's face in the x-z plane, 12 lines 0.25 mm apart along x of 12 points 0.25 mm apart along z
+  // (2.75 mm a side), and one stray return 2.9 mm off it along y, at (1.4, 2.9, 1.4): the box is
+  // longer along y than along x or z. Asked for 4 of the 145: the face is thin along y (its points'
+  // spread along y is 2.9 / sqrt(145) = 0.24 mm, along x and z 2.75 / sqrt(12) = 0.79 mm), so 2 x 2
+  // strata over x and z, one face point in each quadrant (the stray point, 0.32 mm or more from
+  // its stratum's spot, loses to the face point within 0.18 mm of it). Over the box's thin axis
+  // (x or z), one row of the strata would lie beside the face, holding the stray point alone.
+  Sampler smp(1024);
+  std::vector<ss::Point> v;
+  for (std::uint32_t line = 0; line < 12; ++line)
+    for (std::uint32_t i = 0; i < 12; ++i)
+      v.push_back({0.25f * static_cast<float>(line), 0.0f, 0.25f * static_cast<float>(i), 0.0f,
+                   static_cast<std::uint32_t>(v.size())});
+  v.push_back({1.4f, 2.9f, 1.4f, 0.0f, static_cast<std::uint32_t>(v.size())});
+  std::vector<ss::Point> out(v.size());
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    smp.s.seed(seed);
+    const std::uint32_t k = smp.s.sample(v.data(), 145, 4.0f / 145.0f, out.data());
+    ASSERT_EQ(k, 4u) << seed;
+    int quadrants = 0;
+    for (std::uint32_t j = 0; j < k; ++j) {
+      EXPECT_EQ(out[j].y_mm, 0.0f) << seed;
+      quadrants |= 1 << ((out[j].x_mm > 1.4f ? 2 : 0) + (out[j].z_mm > 1.4f ? 1 : 0));
+    }
+    EXPECT_EQ(quadrants, 15) << seed;
+  }
+}
+
 // The samplers' rounding of counts and divisions against std::round: every half, its two float
 // neighbours and a spread of other values up to 4096; NaN and the negatives give 0.
 TEST(Rounding, RoundCountIsStdRound) {

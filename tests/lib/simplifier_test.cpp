@@ -425,3 +425,62 @@ TEST(Simplifier, SelfCheckHoldsMidStream) {
   }
   ASSERT_EQ(h->stage().flush(), ss::Status::kOk);
 }
+
+// A weld seam runs along the travel: every slab it crosses holds a steep cell on it. On a noisy
+// scan the seam's cells sit near the threshold (the kink of the bead's toe near a cell boundary
+// curves a cell's fit less), and before the follow threshold (classify::kFollowThreshold) whole
+// slabs of the seam came out flat: 3 of 41 on the small noisy one-sensor plate, where the weld kept
+// 8% of its points against about 50% in the slabs beside them.
+TEST(Simplifier, TheWeldSeamIsSteepInEverySlab) {
+  struct Named {
+    const char* name;
+    ss::SimConfig sc;
+  };
+  std::vector<Named> scans;
+  {
+    ss::SimConfig s = short_sim(120.0f);
+    s.flange_width_mm = 120.0f;
+    s.range_noise_mm = 0.06f;
+    s.sensors = 1;
+    scans.push_back({"small noisy one sensor", s});
+  }
+  {
+    ss::SimConfig s = short_sim(120.0f);
+    s.seed = 3;
+    s.warp_mm = 5.0f;
+    s.tilt_deg = 5.0f;
+    s.range_noise_mm = 0.03f;
+    scans.push_back({"heavy warp", s});
+  }
+  scans.push_back({"default", short_sim(120.0f)});
+  for (const Named& n : scans) {
+    const auto scan = make_scan(n.sc);
+    ss::Config cfg;
+    cfg.target_keep = 0.15f;
+    struct Slabs {
+      std::set<std::int64_t> weld, steep;
+    } slabs;
+    std::string err;
+    auto h = ss::Harness::make(
+        cfg, ss::budget_for_sim(n.sc), &err,
+        [](void* c, const ss::Point* pts, std::size_t k, const ss::CellInfo& cell) {
+          auto* s = static_cast<Slabs*>(c);
+          for (std::size_t i = 0; i < k; ++i) {
+            if (ss::sim_label(pts[i].tag) != ss::SimLabel::kWeld) continue;
+            s->weld.insert(cell.travel_index);
+            if (cell.cls == ss::PointClass::kSteep) s->steep.insert(cell.travel_index);
+          }
+        },
+        &slabs);
+    ASSERT_TRUE(h) << err;
+    stream(*h, scan);
+    ASSERT_GT(slabs.weld.size(), 30u) << n.name;
+    // The two end slabs are cut short by the scan's start and end (a few lines of seam each).
+    const std::int64_t first = *slabs.weld.begin(), last = *slabs.weld.rbegin();
+    std::string gaps;
+    for (std::int64_t t : slabs.weld)
+      if (t != first && t != last && slabs.steep.count(t) == 0) gaps += " " + std::to_string(t);
+    EXPECT_TRUE(gaps.empty()) << n.name << ": slabs of the seam with no steep cell:" << gaps << " of "
+                              << slabs.weld.size();
+  }
+}

@@ -3,6 +3,11 @@
 // method, across the simulator's range of plates, welds, noise and scanner layouts, without paying
 // for it with holes in the flat plate: its surface error stays within 2x the bounding-box method's
 // maximum and 1.5x its mean (issue #8; the bounding-box method is the uniform-grid reference).
+//
+// The figures differ by platform: the core is built with -ffp-contract=off and keeps the same points
+// everywhere, but the simulator is not, and aarch64's compiler fuses its multiply-adds, so the same
+// seed gives another noise there, a second sample of every scan (an x86-64 build with
+// CMAKE_CXX_FLAGS="-mfma -Wno-array-bounds" measures aarch64's figures exactly).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -28,7 +33,7 @@ struct Case {
   double feature_min_ratio = 3.0;          // weld-zone retention, feature / bounding box
   // Surface error mean, feature / octree: the issue's goal is "below"; the two tie within a few per
   // cent on most scans, and the octree's own mean moves by up to 5% with the simulator's noise
-  // (another libm: on aarch64 flat fillet measured 1.01x and thin tall web 1.02x, 0.96x and 0.99x on
+  // (another rounding: on aarch64 flat fillet measured 1.01x and thin tall web 1.02x, 0.96x and 0.99x on
   // x86-64), so the bound is a tie within 5%.
   double feature_max_mean_vs_octree = 1.05;
 };
@@ -61,25 +66,27 @@ std::vector<Case> cases() {
   // (the strata's travel padding) 1.47x.
   { auto s = base(); s.points_per_profile = 1600; s.travel_step_mm = 0.5f; v.push_back({"dense lines, sparse steps", s}); }
   // Points 0.33 mm apart along lines 0.1 mm apart: the web's face, seen at a slant, lies within a
-  // few hundredths of a millimetre of a cell boundary across it and (as the kept points around the
-  // largest hole show) splits into two layers of cells, each covering a triangle of its box, whose
-  // empty strata kept nothing, so a patch of the face is up to half a cell from a kept point. Where the
-  // boundary falls depends on the noise: the maximum measured 1.55x on x86-64 and 2.55x on aarch64
-  // (1.46 mm, a 3.2 mm cell; 2.22x on x86-64 with 64-point cells). Since a cell whose points cover
-  // part of its box is stratified once more, finer (session 13): 1.48x and 2.24x.
-  { auto s = base(); s.points_per_profile = 400; s.travel_step_mm = 0.1f; v.push_back({"sparse lines, dense steps", s, 3.0, 2.35}); }
+  // few hundredths of a millimetre of a cell boundary across it and splits into two layers of
+  // cells, each covering a triangle of its box (session 13 stratifies such a cell once more, finer).
+  // Its worst hole on aarch64 (2.55x, then 2.24x and 2.33x) was a cell of that face holding one stray
+  // return 2.9 mm off it: the points' box a cube, the strata laid across the face's thickness and
+  // the stray point, so its 265 points kept 9, on one edge. The thin axis is now the points' least
+  // spread when the box does not tell (session 14): 1.57x on x86-64, 1.62x on aarch64.
+  { auto s = base(); s.points_per_profile = 400; s.travel_step_mm = 0.1f; v.push_back({"sparse lines, dense steps", s}); }
   { auto s = base(); s.flange_width_mm = 400.0f; s.web_height_mm = 150.0f; s.flange_thickness_mm = 20.0f; v.push_back({"large plate", s}); }
   // A 100 mm flange: its edges and the web's top edges are steep too, and with dilation they take
-  // most of the steep points; it meets the issue's 3x just (3.05 on x86-64, 3.06 on aarch64, whose
-  // libm gives the simulator other noise; 2.50 and 2.32 with 64-point cells).
+  // most of the steep points; it meets the issue's 3x just (3.04 on x86-64, 3.05 on aarch64, where
+  // the simulator's noise rounds otherwise; 2.50 and 2.32 with 64-point cells).
   { auto s = base(); s.flange_width_mm = 100.0f; s.web_height_mm = 40.0f; s.web_thickness_mm = 6.0f; v.push_back({"small plate", s, 3.0, 2.0, 1.5, 1.35}); }
   { auto s = base(); s.sensor_tilt_deg = 30.0f; s.fan_deg = 30.0f; v.push_back({"steep sensors", s}); }
   { auto s = base(); s.sensor_tilt_deg = 60.0f; s.standoff_mm = 250.0f; v.push_back({"shallow sensors", s}); }
   { auto s = base(); s.tilt_deg = 3.0f; s.warp_mm = 2.0f; v.push_back({"tilted and warped", s}); }
   { auto s = base(); s.outlier = 0.01f; s.dropout = 0.05f; v.push_back({"dirty", s, 3.0, 2.0, 1.5, 2.55}); }
-  // A 120 mm flange seen by one noisy sensor: the same edge effect, milder (2.94 on x86-64, 2.93
-  // on aarch64; 3.22 and 2.94 before the fit's picks moved within their runs).
-  { auto s = base(); s.flange_width_mm = 120.0f; s.range_noise_mm = 0.06f; s.sensors = 1; v.push_back({"small noisy one sensor", s, 2.8, 2.0, 1.5, 2.15}); }
+  // A 120 mm flange seen by one noisy sensor: the same edge effect, milder, and noise enough that
+  // the seam's cells sit near the threshold: whole slabs of it came out flat (2.94 on x86-64, 2.92
+  // on aarch64) until a cell beside a steep one in the slab behind became steep from 0.8 of the
+  // threshold (classify::kFollowThreshold, session 14): 3.17 and 3.13.
+  { auto s = base(); s.flange_width_mm = 120.0f; s.range_noise_mm = 0.06f; s.sensors = 1; v.push_back({"small noisy one sensor", s, 3.0, 2.0, 1.5, 2.15}); }
   { auto s = base(); s.weld_leg_mm = 8.0f; s.weld_convexity_mm = 0.0f; s.tilt_deg = 2.0f; s.points_per_profile = 1200; v.push_back({"flat fillet tilted dense", s}); }
   { auto s = base(); s.seed = 99; s.length_mm = 200.0f; s.travel_step_mm = 0.4f; v.push_back({"other seed longer", s}); }
   // Outside the range the defaults were tuned on: other seeds, 0.25 mm line spacing with square

@@ -24,6 +24,8 @@ constexpr float kEmpty = std::numeric_limits<float>::max();  // a stratum's best
 // Points a stratum averages at least, for its strata left empty to mean a part of the box the points
 // do not cover (and not chance).
 constexpr std::uint32_t kCoveredPerStratum = 4;
+// A box this much shorter along an axis than along the next is a patch thin along it.
+constexpr float kClearlyThin = 0.5f;
 
 F4 load_xyzi(const Point& p) noexcept {
   F4 v;
@@ -73,6 +75,37 @@ void bounding_box(const Point* in, std::uint32_t n, float lo[3], float hi[3]) no
     lo[a] = l[0][a];
     hi[a] = h[0][a];
   }
+}
+// The axis a patch is thin along: the box's shortest, unless it is not much shorter than the next
+// (a stray return a cell away from a face makes the face's box a cube). Then the axis along which
+// the points spread least: a single stray point moves a variance by its squared distance over n,
+// the box by all of it. The second pass runs on such cells only.
+unsigned thin_axis(const Point* in, std::uint32_t n, const float lo[3], const float ext[3]) noexcept {
+  unsigned thin = 0;
+  for (unsigned a = 1; a < 3; ++a) thin = ext[a] < ext[thin] ? a : thin;
+  float next = std::numeric_limits<float>::max();
+  for (unsigned a = 0; a < 3; ++a)
+    if (a != thin) next = std::min(next, ext[a]);
+  if (ext[thin] < kClearlyThin * next) return thin;
+  // Moments about the box's corner (a few millimetres: no cancellation worth a double).
+  float s[3] = {0, 0, 0}, q[3] = {0, 0, 0};
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const float d[3] = {in[i].x_mm - lo[0], in[i].y_mm - lo[1], in[i].z_mm - lo[2]};
+    for (int a = 0; a < 3; ++a) {
+      s[a] += d[a];
+      q[a] += d[a] * d[a];
+    }
+  }
+  const float inv = 1.0f / static_cast<float>(n);
+  float best = std::numeric_limits<float>::max();
+  for (unsigned a = 0; a < 3; ++a) {
+    const float m = s[a] * inv, var = q[a] * inv - m * m;
+    if (var < best) {
+      best = var;
+      thin = a;
+    }
+  }
+  return thin;
 }
 }  // namespace
 
@@ -174,8 +207,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   float lo[3], hi[3];
   bounding_box(in, n, lo, hi);
   float ext[3] = {hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]};
-  unsigned thin = 0;
-  for (unsigned a = 1; a < 3; ++a) thin = ext[a] < ext[thin] ? a : thin;
+  const unsigned thin = thin_axis(in, n, lo, ext);
   // Along the travel axis the points lie on scanlines a travel step apart, and each line stands for
   // a band a step wide: the points' box is a step shorter than what they cover. Its strata are laid
   // over the band (half a step more at each end), so their rows fall on the lines.

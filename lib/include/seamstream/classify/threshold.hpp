@@ -11,6 +11,13 @@ enum class ThresholdRule : std::uint8_t {
   kMean,        ///< factor x running mean (paper 000, Eq. 11, streaming)
 };
 
+/// Hysteresis along the travel axis: a weld seam or an edge runs along the travel, and a cell on
+/// it whose curvature falls just under the threshold (where the seam's kink lies near a cell
+/// boundary, or noise) would leave a slab-long gap in it. A cell beside one that was steep in the
+/// slab behind is steep from this fraction of the threshold (Canny's low threshold, one-sided
+/// because the stream classifies slab after slab).
+inline constexpr float kFollowThreshold = 0.8f;
+
 class CurvatureThreshold {
  public:
   /// The rule and its factor (0 means 1).

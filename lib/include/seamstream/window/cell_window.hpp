@@ -31,13 +31,16 @@ struct Chunk {
 
 /// What the stages after the window write about a cell; zeroed when the cell is born, never read
 /// by the window.
+enum : std::uint8_t { kFollows = 1, kFollowed = 2 };  // CellMarks::follows
+
 struct CellMarks {
   float curvature;            ///< |H| once classified (0 when not computed)
   float threshold;            ///< threshold in force when it was classified
   std::uint8_t classified;
-  std::uint8_t own_steep;     ///< its own curvature was over the threshold
+  std::uint8_t own_steep;     ///< its own curvature was over the threshold (or the follow threshold)
   std::uint8_t flagged;       ///< a neighbour was steep (dilation)
-  std::uint8_t pad;
+  std::uint8_t follows;       ///< kFollows: a steep cell of the slab behind touches it; kFollowed:
+                              ///< it is steep by classify::kFollowThreshold only
 };
 
 struct Cell {
