@@ -368,6 +368,10 @@ struct Simplifier::Impl : Stages {
     });
   }
 
+  // A steep cell keeps the steep rate when its own curvature is over the threshold; steep by
+  // dilation or by the follow threshold only, the mean of the flat and steep rates.
+  static bool at_steep_rate(const window::CellMarks& m) { return m.own_steep && m.follows != window::kFollowed; }
+
   void reduce_cell(std::uint32_t id) {
     if (cls_cursor == id) cls_cursor = kNone;
     const window::Cell c = win.cell(id);  // a copy: release() recycles the cell
@@ -385,8 +389,8 @@ struct Simplifier::Impl : Stages {
       ++st.cells_flat;
     }
     st.represented += n - kept;
-    // The rate control's own-steep share: the cells at the steep rate (reduce()'s `full`).
-    const bool full = steep && c.marks.own_steep && c.marks.follows != window::kFollowed;
+    // The rate control's own-steep share: the cells reduced at the steep rate.
+    const bool full = steep && at_steep_rate(c.marks);
     rate.finished(c.seen, kept, full, steep && !full);
     sync();
     if (kept != 0 && emit != nullptr) emit(emit_ctx, out, kept, info);
@@ -450,8 +454,7 @@ struct Simplifier::Impl : Stages {
         // A cell steep only by dilation (a bead's flat face, or the plate beside an edge) or by the
         // follow threshold keeps the mean of the two rates: the budget goes first to the cells
         // whose own curvature is over the threshold.
-        const bool full = c.marks.own_steep && c.marks.follows != window::kFollowed;
-        const float rs = full ? r.steep : 0.5f * (r.flat + r.steep);
+        const float rs = at_steep_rate(c.marks) ? r.steep : 0.5f * (r.flat + r.steep);
         return sub.reduce(scratch, n, grid(rs), reduce::SubPick::kGravity, out);
       }
     }

@@ -29,10 +29,10 @@ struct Chunk {
   std::uint32_t next;
 };
 
-/// What the stages after the window write about a cell; zeroed when the cell is born, never read
-/// by the window.
 enum : std::uint8_t { kFollows = 1, kFollowed = 2 };  // CellMarks::follows
 
+/// What the stages after the window write about a cell; zeroed when the cell is born, never read
+/// by the window.
 struct CellMarks {
   float curvature;            ///< |H| once classified (0 when not computed)
   float threshold;            ///< threshold in force when it was classified
