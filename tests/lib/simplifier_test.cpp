@@ -18,9 +18,10 @@ using ss::test::short_sim;
 
 namespace {
 
-std::unique_ptr<ss::Harness> harness(const ss::Config& cfg, const ss::Budget& bud = ss::Budget{}) {
+std::unique_ptr<ss::Harness> harness(const ss::Config& cfg, const ss::Budget& bud = ss::Budget{},
+                                     ss::EmitFn emit = nullptr, void* emit_ctx = nullptr) {
   std::string err;
-  auto h = ss::Harness::make(cfg, bud, &err);
+  auto h = ss::Harness::make(cfg, bud, &err, emit, emit_ctx);
   EXPECT_TRUE(h) << err;
   return h;
 }
@@ -460,9 +461,8 @@ TEST(Simplifier, TheWeldSeamIsSteepInEverySlab) {
     struct Slabs {
       std::set<std::int64_t> weld, steep;
     } slabs;
-    std::string err;
-    auto h = ss::Harness::make(
-        cfg, ss::budget_for_sim(n.sc), &err,
+    auto h = harness(
+        cfg, ss::budget_for_sim(n.sc),
         [](void* c, const ss::Point* pts, std::size_t k, const ss::CellInfo& cell) {
           auto* s = static_cast<Slabs*>(c);
           for (std::size_t i = 0; i < k; ++i) {
@@ -472,7 +472,7 @@ TEST(Simplifier, TheWeldSeamIsSteepInEverySlab) {
           }
         },
         &slabs);
-    ASSERT_TRUE(h) << err;
+    ASSERT_TRUE(h) << n.name;
     stream(*h, scan);
     ASSERT_GT(slabs.weld.size(), 30u) << n.name;
     // The two end slabs are cut short by the scan's start and end (a few lines of seam each).

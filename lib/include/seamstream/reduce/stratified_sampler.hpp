@@ -57,8 +57,8 @@ class StratifiedSampler {
     float u0, v0, su, sv;
     std::uint32_t mu, mv;
   };
-  // The strata's frame: the two widest axes of the points' box (thin: the third), its corner and
-  // extents along them.
+  // The strata's frame: the two axes across the patch (thin: the third, its thickness; see
+  // thin_axis in the .cpp), the box's corner and extents along them.
   struct Patch {
     unsigned thin;
     float u0, v0, eu, ev;
