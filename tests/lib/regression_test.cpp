@@ -177,6 +177,53 @@ TEST(Regression, CrossVolumeKeepsItsLastPartialCell) {
   EXPECT_EQ(o.s->stats().kept() + o.s->stats().represented, 2u);
 }
 
+// Session 15: the index path scaled a point's offset from the cross volume's origin by 1 / d0
+// rounded to float, while the cells' boxes (what a point is tested against while it stays in a
+// cell) are whole multiples of d0 from that origin. With the origin 10^6 cells away, as the
+// Simplifier centres its volume, the two disagreed by up to 0.03 cell at d0 = 3 mm, and points in
+// that strip beside a cell side went to the neighbouring cell. Expected cell: floor((y - min) / d0)
+// in double (y + 3e6 is exact, the division correctly rounded).
+TEST(Regression, EveryPointLandsInTheCellThatHoldsIt) {
+  ss::Config cfg;
+  cfg.mode = ss::Mode::kRandom;
+  cfg.flat_keep = 1.0f;  // every point comes back out, with its cell
+  cfg.cell_mm = 3.0f;    // 1 / 3 is inexact in float (and in double)
+  cfg.cross_min_mm[0] = cfg.cross_min_mm[1] = -3.0e6f;  // 2 x 10^6 cells wide, under 2^21
+  cfg.cross_max_mm[0] = cfg.cross_max_mm[1] = 3.0e6f;
+  struct Ctx {
+    std::size_t points = 0, wrong = 0;
+  } ctx;
+  Owned o(cfg, ss::Budget{},
+          [](void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
+            auto* x = static_cast<Ctx*>(c);
+            const auto ix = ss::octree::decode(cell.code);
+            for (std::size_t i = 0; i < n; ++i) {
+              const double cj = std::floor((static_cast<double>(p[i].y_mm) + 3.0e6) / 3.0);
+              const double ck = std::floor((static_cast<double>(p[i].z_mm) + 3.0e6) / 3.0);
+              x->wrong += cj != static_cast<double>(ix.j) || ck != static_cast<double>(ix.k);
+            }
+            x->points += n;
+          },
+          &ctx);
+  ASSERT_NE(o.s, nullptr);
+  // Lines 1 mm apart along y over four cells, every second one backwards (a strip is entered from
+  // either side), points 0.01 mm apart: a few in every strip beside a cell side; 900 points a
+  // cell, under Budget::points_per_cell (none subsampled away).
+  std::vector<ss::Point> line(1200);
+  std::size_t in = 0;
+  for (int i = 0; i < 12; ++i) {
+    for (std::size_t j = 0; j < line.size(); ++j) {
+      const std::size_t at = i % 2 == 0 ? j : line.size() - 1 - j;  // both ways across each side
+      line[j] = {1.0f * static_cast<float>(i), 0.005f + 0.01f * static_cast<float>(at), 1.5f, 0, 0};
+    }
+    ASSERT_EQ(o.s->push({{}, line.data(), line.size()}), ss::Status::kOk);
+    in += line.size();
+  }
+  ASSERT_EQ(o.s->flush(), ss::Status::kOk);
+  EXPECT_EQ(ctx.points, in);
+  EXPECT_EQ(ctx.wrong, 0u) << "of " << ctx.points << " points";
+}
+
 // Bug 6: --sub-mm 3 in a 4 mm cell made one division (round(4 / 3) = 1), a 4 mm sub-cube; the
 // paper's sub-cube is 3 mm, so a 4 mm cell holds a 3 mm and a 1 mm part per axis.
 TEST(Regression, SubCubeSideIsTheOneAskedFor) {

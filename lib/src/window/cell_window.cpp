@@ -79,6 +79,7 @@ void CellWindow::init(std::uint64_t seed) noexcept {
 void CellWindow::set_cell(float d0, unsigned travel_axis) noexcept {
   d0_ = d0;
   inv_d0_ = 1.0f / d0;
+  inv_d0d_ = 1.0 / static_cast<double>(d0);
   ax_t_ = travel_axis;
   ax_b_ = (travel_axis + 1u) % 3u;
   ax_c_ = (travel_axis + 2u) % 3u;
@@ -86,10 +87,11 @@ void CellWindow::set_cell(float d0, unsigned travel_axis) noexcept {
 }
 
 void CellWindow::set_cross_volume(const double lo[2], const double hi[2]) noexcept {
-  const double d = static_cast<double>(d0_);
   for (int a = 0; a < 2; ++a) {
     cross_lo_[a] = lo[a];
-    const double span = std::min((hi[a] - lo[a]) / d, static_cast<double>(octree::kAxisMask) + 1.0);
+    // Scaled by the same reciprocal as the points (place_loop), so a point at max scales to the
+    // span exactly and is outside, and rounding (monotone) keeps every point below max inside.
+    const double span = std::min((hi[a] - lo[a]) * inv_d0d_, static_cast<double>(octree::kAxisMask) + 1.0);
     cross_span_[a] = span > 0.0 ? span : 0.0;
     cross_cells_[a] = static_cast<std::int64_t>(std::ceil(cross_span_[a]));
   }
@@ -198,6 +200,8 @@ std::uint32_t CellWindow::create(std::uint64_t key, std::int64_t ti, std::int32_
   c.head = c.tail = k;
   c.count = c.seen = 0;
   c.marks = CellMarks{};
+  set_box(c);
+  c.succ = kNone;
   // Append at the slab's tail, so a walk over the slab sees late-born cells.
   std::uint32_t& t = slab_tail_[slot(ti)];
   c.prev = t;
@@ -244,6 +248,10 @@ std::uint32_t CellWindow::release(std::uint32_t id, Point* dst) noexcept {
   }
   live_points_ -= n;
   ++c.gen;
+  // An empty box: a cell that still names this one its successor never places a point here.
+  c.lo[0] = 1.0f;
+  c.hi[0] = 0.0f;
+  c.succ = kNone;
   c.prev = kNone;
   c.next = free_cell_;
   free_cell_ = id;
@@ -329,26 +337,39 @@ void CellWindow::set_feature_cells(bool on) noexcept {
   code_bit_ = bit;
 }
 
-// Opens (finds or creates) the cell and makes it the cached one; false when the pool is empty.
-bool CellWindow::open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born) noexcept {
+// The box place_loop compares, in the order (travel, first cross, second cross); the cross sides
+// stop at the volume's end, so a box test never takes a point outside it.
+void CellWindow::set_box(Cell& c) const noexcept {
+  const double d = static_cast<double>(d0_);
+  const double lb = cross_lo_[0] + static_cast<double>(c.cj) * d, lc = cross_lo_[1] + static_cast<double>(c.ck) * d;
+  c.lo[0] = static_cast<float>(static_cast<double>(c.ti) * d);
+  c.hi[0] = static_cast<float>(static_cast<double>(c.ti + 1) * d);
+  c.lo[1] = static_cast<float>(lb);
+  c.hi[1] = static_cast<float>(std::min(lb + d, cross_lo_[0] + cross_span_[0] * d));
+  c.lo[2] = static_cast<float>(lc);
+  c.hi[2] = static_cast<float>(std::min(lc + d, cross_lo_[1] + cross_span_[1] * d));
+}
+
+void CellWindow::use_cell(std::uint32_t id) noexcept {
+  const Cell& c = cells_[id];
+  cache_ = id;
+  cache_ti_ = c.ti;
+  cache_cj_ = c.cj;
+  cache_ck_ = c.ck;
+  for (int a = 0; a < 3; ++a) {
+    cache_lo_[a] = c.lo[a];
+    cache_hi_[a] = c.hi[a];
+  }
+}
+
+bool CellWindow::open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born,
+                           std::uint32_t from) noexcept {
   const std::uint64_t key = cell_key(ti, cj, ck) | code_bit_;
   std::uint32_t id = lookup(key);
   if (id == kNone) id = create(key, ti, cj, ck, born);
   if (id == kNone) return false;
-  cache_ = id;
-  cache_ti_ = ti;
-  cache_cj_ = cj;
-  cache_ck_ = ck;
-  // The cell's box in the order (travel, first cross, second cross) place_axis compares; the
-  // cross sides stop at the volume's end, so the fast path never takes a point outside it.
-  const double d = static_cast<double>(d0_);
-  const double lb = cross_lo_[0] + static_cast<double>(cj) * d, lc = cross_lo_[1] + static_cast<double>(ck) * d;
-  cache_lo_[0] = static_cast<float>(static_cast<double>(ti) * d);
-  cache_hi_[0] = static_cast<float>(static_cast<double>(ti + 1) * d);
-  cache_lo_[1] = static_cast<float>(lb);
-  cache_hi_[1] = static_cast<float>(std::min(lb + d, cross_lo_[0] + cross_span_[0] * d));
-  cache_lo_[2] = static_cast<float>(lc);
-  cache_hi_[2] = static_cast<float>(std::min(lc + d, cross_lo_[1] + cross_span_[1] * d));
+  if (from != kNone && from != id) cells_[from].succ = id;
+  use_cell(id);
   return true;
 }
 
@@ -370,7 +391,7 @@ template <unsigned T>
 PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept {
   constexpr unsigned B = T == 0 ? 1 : 0;
   constexpr unsigned C = T == 2 ? 1 : 2;
-  const double inv = static_cast<double>(inv_d0_);
+  const double inv = inv_d0d_;
   const double t0 = static_cast<double>(base_);
   const double late = static_cast<double>(closed_ - base_);
   const double span = static_cast<double>(bud_.travel_slabs);
@@ -430,6 +451,30 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
       if (!store_slow(p)) return PlaceResult{i, true, cache_};
       continue;
     }
+    // Leaving the cached cell, the point mostly enters the cell the previous line's point leaving
+    // it entered (its successor): that cell's box first, the index path and the hash table only
+    // when the point is not in it. Any live cell whose box holds the point is the one the index
+    // path finds (up to the boxes' rounding to float, as on the fast path), unless its slab is
+    // closed or it is a cell of the other kind.
+    if (cache_ != kNone) {
+      const std::uint32_t s = cells_[cache_].succ;
+      if (s != kNone) {
+        const Cell& c = cells_[s];
+        if (pt >= c.lo[0] && pt < c.hi[0] && pb >= c.lo[1] && pb < c.hi[1] && pc >= c.lo[2] && pc < c.hi[2] &&
+            c.ti >= closed_ && (c.key & octree::kFeatureBit) == code_bit_) {
+          end_run();
+          use_cell(s);
+          load_box();
+          begin_run();
+          if (slot != slot_end) {
+            *slot++ = p;
+            continue;
+          }
+          if (!store_slow(p)) return PlaceResult{i, true, cache_};
+          continue;
+        }
+      }
+    }
     if (!is_finite(p)) {
       ++k.nonfinite;
       continue;
@@ -448,8 +493,9 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     const std::int64_t ti = base_ + static_cast<std::int64_t>(rt);
     const std::int32_t cj = static_cast<std::int32_t>(rb), ck = static_cast<std::int32_t>(rc);
     if (cache_ == kNone || ti != cache_ti_ || cj != cache_cj_ || ck != cache_ck_) {
+      const std::uint32_t from = cache_;
       if (cache_ != kNone) end_run();
-      if (!open_cell(ti, cj, ck, points_in)) return PlaceResult{i, true, kNone};
+      if (!open_cell(ti, cj, ck, points_in, from)) return PlaceResult{i, true, kNone};
       load_box();
       begin_run();
     }

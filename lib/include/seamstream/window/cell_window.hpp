@@ -54,6 +54,12 @@ struct Cell {
   std::uint32_t gen;          ///< incremented when the cell is released (age FIFO validity)
   std::int32_t cj, ck;        ///< cross indices
   CellMarks marks;
+  /// The cell's box in float (travel, first cross, second cross; the cross sides stop at the
+  /// volume's end), as the placing tests a point against it; empty (lo > hi) once released.
+  float lo[3], hi[3];
+  /// The cell a point leaving this one went to last (kNone: none yet). Consecutive scanlines cross
+  /// the same cells in the same order, so it is where the next line's point leaving it goes too.
+  std::uint32_t succ;
 };
 
 /// The hash key of cell (ti, cj, ck): the low 21 bits of each index side by side (travel on top),
@@ -199,7 +205,13 @@ class CellWindow {
   PlaceResult place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
   template <unsigned T>
   PlaceResult place_axis(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
-  bool open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born) noexcept;
+  /// Finds or creates cell (ti, cj, ck) and makes it the cached one, the successor of `from`
+  /// (kNone: none); false when the pool is empty.
+  bool open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born, std::uint32_t from) noexcept;
+  /// Makes live cell id the cached one (its box into cache_lo_ / cache_hi_).
+  void use_cell(std::uint32_t id) noexcept;
+  /// The float box of a new cell (Cell::lo, Cell::hi).
+  void set_box(Cell& c) const noexcept;
   /// Stores p in the cached cell; false when a chunk is needed and none is free.
   bool append(const Point& p, PlaceCounters& k) noexcept;
 
@@ -221,6 +233,10 @@ class CellWindow {
   Rng rng_{1};   // reservoir sampling in full cells
 
   float d0_ = 0.0f, inv_d0_ = 0.0f;
+  // 1 / d0 in double, for the cross indices: their origin lies 2^20 cells off the scan, where the
+  // float reciprocal's rounding moved the index path's cell sides by up to 0.06 cell from the
+  // boxes the placing tests (session 15).
+  double inv_d0d_ = 0.0;
   unsigned ax_t_ = 0, ax_b_ = 1, ax_c_ = 2;
   double cross_lo_[2] = {0, 0};
   double cross_span_[2] = {0, 0};        // (hi - lo) / d0: the exact limit of the scaled coordinate
