@@ -600,12 +600,14 @@ TEST(Cli, TravelAxisIsDetectedFromHowScanlinesAdvance) {
 // derived cells hold most of the scene and overflow. Given its unit, the mug keeps 15% and nothing is said.
 TEST(Cli, AMissedTargetIsSaidWithItsCause) {
   const std::string out = (tmpdir() / "target_out.ply").string();
-  const Result bun = run("simplify " + data("bun0.pcd") + " " + out + " --target-keep 0.15 --stats --quiet");
+  // 397 points, too few for the rate control to pay its error back: off by more than the
+  // warning's 20% either way (at 0.15: 7% with 64 points a cell, 43% with 90, 18% since the cells'
+  // sides are exact (session 15); at 0.04 32%, with one floor cell: too few to be the cause, so
+  // the floor is not named).
+  const Result bun = run("simplify " + data("bun0.pcd") + " " + out + " --target-keep 0.04 --stats --quiet");
   ASSERT_EQ(bun.code, 0) << bun.err;
-  // Off by more than the warning's 20% either way (7% with 64 points a cell, 43% with 90, with 2
-  // floor cells: too few to be the cause, so the floor is not named).
-  EXPECT_GT(std::abs(field(bun.out, "keep_rate") - 0.15), 0.2 * 0.15);
-  EXPECT_NE(bun.err.find("against --target-keep 0.15"), std::string::npos) << bun.err;
+  EXPECT_GT(std::abs(field(bun.out, "keep_rate") - 0.04), 0.2 * 0.04);
+  EXPECT_NE(bun.err.find("against --target-keep 0.04"), std::string::npos) << bun.err;
   EXPECT_EQ(bun.err.find("below the floor"), std::string::npos) << bun.err;
   EXPECT_NE(bun.err.find("this input had 397"), std::string::npos) << bun.err;
   const std::string mug = data("table_scene_mug_stereo_textured.pcd");
