@@ -333,7 +333,6 @@ struct Simplifier::Impl : Stages {
     const bool follows = c.marks.follows == window::kFollows && h > classify::kFollowThreshold * t;
     c.marks.own_steep = (cfg.mode == Mode::kOctreeCurvature && h > 0.0f && t > 0.0f && (over || follows)) ? 1 : 0;
     if (!c.marks.own_steep) return;
-    if (!over) c.marks.follows = window::kFollowed;
     mark_followers(c);
     if (cfg.dilate != Dilate::kNone) flag_neighbours(c);
   }
@@ -368,9 +367,12 @@ struct Simplifier::Impl : Stages {
     });
   }
 
-  // A steep cell keeps the steep rate when its own curvature is over the threshold; steep by
-  // dilation or by the follow threshold only, the mean of the flat and steep rates.
-  static bool at_steep_rate(const window::CellMarks& m) { return m.own_steep && m.follows != window::kFollowed; }
+  // A steep cell keeps the steep rate when its own curvature is over the threshold (or the follow
+  // threshold); steep by dilation only, RateController::dilated_mix of the way from the flat rate.
+  static bool at_steep_rate(const window::CellMarks& m) { return m.own_steep != 0; }
+  static float dilated_mix(const window::CellMarks& m) {
+    return reduce::RateController::dilated_mix(m.curvature, m.threshold);
+  }
 
   void reduce_cell(std::uint32_t id) {
     if (cls_cursor == id) cls_cursor = kNone;
@@ -391,7 +393,7 @@ struct Simplifier::Impl : Stages {
     st.represented += n - kept;
     // The rate control's own-steep share: the cells reduced at the steep rate.
     const bool full = steep && at_steep_rate(c.marks);
-    rate.finished(c.seen, kept, full, steep && !full);
+    rate.finished(c.seen, kept, full, steep && !full, dilated_mix(c.marks));
     sync();
     if (kept != 0 && emit != nullptr) emit(emit_ctx, out, kept, info);
   }
@@ -451,10 +453,10 @@ struct Simplifier::Impl : Stages {
         dv.flat_rate = std::clamp(r.flat, 0.0f, 1.0f);
         dv.steep_rate = r.steep;
         if (!steep) return strat.sample(scratch, n, r.flat, out);
-        // A cell steep only by dilation (a bead's flat face, or the plate beside an edge) or by the
-        // follow threshold keeps the mean of the two rates: the budget goes first to the cells
-        // whose own curvature is over the threshold.
-        const float rs = at_steep_rate(c.marks) ? r.steep : 0.5f * (r.flat + r.steep);
+        // A cell steep only by dilation (a bead's flat face, or the plate beside an edge) keeps the
+        // share of the way from the flat to the steep rate its own curvature earns: the budget goes
+        // first to the cells whose own curvature is over the threshold, then to those near it.
+        const float rs = at_steep_rate(c.marks) ? r.steep : r.flat + dilated_mix(c.marks) * (r.steep - r.flat);
         return sub.reduce(scratch, n, grid(rs), reduce::SubPick::kGravity, out);
       }
     }

@@ -162,10 +162,11 @@ TEST(Cli, SimThenSimplifyCarriesLabelsAndReportsRetention) {
   EXPECT_EQ(field(r.out, "points_out"), field(r.out, "kept_flat") + field(r.out, "kept_steep"));
   EXPECT_EQ(in, kept + field(r.out, "represented") + field(r.out, "total"));
   // The weld zone against the bounding-box method on the same file at the same keep rate (the
-  // issue's goal: >= 3x); measured 0.75 against 0.15 (0.66 against 0.17 with 64 points a cell and
-  // the fit's picks at their runs' middles, before session 11).
+  // issue's goal: >= 3x); measured 0.81 against 0.13 (0.75 before session 15's rates for cells
+  // steep by the follow threshold or by dilation; 0.66 against 0.17 with 64 points a cell and the
+  // fit's picks at their runs' middles, before session 11).
   const double weld = field(r.out, "weld_retention");
-  EXPECT_NEAR(weld, 0.75, 0.05);
+  EXPECT_NEAR(weld, 0.81, 0.05);
   const Result box = run("simplify " + scan + " " + out + ".bbox.ply --mode bbox --target-keep 0.15 --stats --quiet");
   ASSERT_EQ(box.code, 0) << box.err;
   EXPECT_GE(weld, 3.0 * field(box.out, "weld_retention")) << box.out;
@@ -595,21 +596,24 @@ TEST(Cli, TravelAxisIsDetectedFromHowScanlinesAdvance) {
   EXPECT_NE(bad.err.find("--travel-axis"), std::string::npos) << bad.err;
 }
 
-// A kept fraction far from the one asked for is said on stderr with its cause, on real scans: PCL's
-// 397-point bunny ends before the rate control settles; PCL's mug scan is in metres, read as mm its
+// A kept fraction far from the one asked for is said on stderr with its cause: a scan that ends
+// before the rate control settles; PCL's mug scan is in metres, read as mm its
 // derived cells hold most of the scene and overflow. Given its unit, the mug keeps 15% and nothing is said.
 TEST(Cli, AMissedTargetIsSaidWithItsCause) {
   const std::string out = (tmpdir() / "target_out.ply").string();
-  // 397 points, too few for the rate control to pay its error back: off by more than the
-  // warning's 20% either way (at 0.15: 7% with 64 points a cell, 43% with 90, 18% since the cells'
-  // sides are exact (session 15); at 0.04 32%, with one floor cell: too few to be the cause, so
-  // the floor is not named).
-  const Result bun = run("simplify " + data("bun0.pcd") + " " + out + " --target-keep 0.04 --stats --quiet");
-  ASSERT_EQ(bun.code, 0) << bun.err;
-  EXPECT_GT(std::abs(field(bun.out, "keep_rate") - 0.04), 0.2 * 0.04);
-  EXPECT_NE(bun.err.find("against --target-keep 0.04"), std::string::npos) << bun.err;
-  EXPECT_EQ(bun.err.find("below the floor"), std::string::npos) << bun.err;
-  EXPECT_NE(bun.err.find("this input had 397"), std::string::npos) << bun.err;
+  // A scan too short for the rate control to pay its error back (2 mm of 60-point profiles, about
+  // 1,070 finite points against its 8,192-point horizon): off by more than the warning's 20% (0.25
+  // kept, with one floor cell: too few to be the cause, so the floor is not named). bun0.pcd (397
+  // points) was this case until session 15's rates met its target within 12%.
+  const std::string tiny = (tmpdir() / "tiny_scan.ply").string();
+  ASSERT_EQ(run("sim " + tiny + " --length-mm 2 --points-per-profile 60 --quiet").code, 0);
+  const Result small = run("simplify " + tiny + " " + out + " --target-keep 0.15 --stats --quiet");
+  ASSERT_EQ(small.code, 0) << small.err;
+  EXPECT_GT(std::abs(field(small.out, "keep_rate") - 0.15), 0.2 * 0.15);
+  EXPECT_NE(small.err.find("against --target-keep 0.15"), std::string::npos) << small.err;
+  EXPECT_EQ(small.err.find("below the floor"), std::string::npos) << small.err;
+  const auto tiny_finite = static_cast<long>(field(small.out, "points_in") - field_in(small.out, "rejected", "total"));
+  EXPECT_NE(small.err.find("this input had " + std::to_string(tiny_finite)), std::string::npos) << small.err;
   const std::string mug = data("table_scene_mug_stereo_textured.pcd");
   const Result mm = run("simplify " + mug + " " + out + " --target-keep 0.15 --stats --quiet");
   ASSERT_EQ(mm.code, 0) << mm.err;

@@ -14,6 +14,7 @@
 #include "seamstream/core/arena.hpp"
 #include "seamstream/core/rng.hpp"
 #include "seamstream/core/rounding.hpp"
+#include "seamstream/reduce/rate_control.hpp"
 #include "seamstream/reduce/stratified_sampler.hpp"
 #include "seamstream/reduce/subcube_reducer.hpp"
 
@@ -298,6 +299,37 @@ TEST(StratifiedSampler, AStrayPointDoesNotTurnAFaceOnItsSide) {
 
 // The samplers' rounding of counts and divisions against std::round: every half, its two float
 // neighbours and a spread of other values up to 4096; NaN and the negatives give 0.
+// The rates spend the target exactly when every cell keeps its rate: a hand-written budget over
+// flat points at the flat rate, own-steep points at the steep rate and each dilated cell's points
+// at flat + mix (steep - flat). Two dilated cells of different mixes (their points 1/256-exact).
+TEST(RateController, TheRatesSpendTheTargetWithEachDilatedCellsMix) {
+  rd::RateController rc;
+  rc.set_target(0.15f);
+  rc.set_flat_share(0.4f);
+  // 7,000 flat, 2,000 own steep, 512 dilated at mix 0.25 and 512 at mix 0.5 (a mean of neither 0.5
+  // nor kDilatedMix); every cell kept its
+  // share of the target, so the error integral is zero.
+  const auto cell = [&](std::uint32_t n, bool own, bool dil, float mix) {
+    rc.finished(n, static_cast<std::uint32_t>(0.15f * static_cast<float>(n) + 0.5f), own, dil, mix);
+  };
+  for (int i = 0; i < 70; ++i) cell(100, false, false, 0.0f);
+  for (int i = 0; i < 20; ++i) cell(100, true, false, 0.0f);
+  cell(512, false, true, 0.25f);
+  cell(512, false, true, 0.5f);
+  const float total = 10024.0f;
+  ASSERT_NEAR(rc.corrected(), 0.15f, 1e-4f);
+  const rd::Rates r = rc.octree_rates(0.9f);
+  EXPECT_NEAR(r.flat, 0.4f * 0.15f, 1e-5f);  // the steep cells have room: the plate keeps its share
+  const float spent = (7000.0f * r.flat + 2000.0f * r.steep + 512.0f * (r.flat + 0.25f * (r.steep - r.flat)) +
+                       512.0f * (r.flat + 0.5f * (r.steep - r.flat))) / total;
+  EXPECT_NEAR(spent, 0.15f, 1e-4f);
+  // A dilated cell's mix: its curvature's share of the threshold, between kDilatedMix and 1.
+  EXPECT_EQ(rd::RateController::dilated_mix(0.0f, 0.08f), rd::RateController::kDilatedMix);
+  EXPECT_FLOAT_EQ(rd::RateController::dilated_mix(0.06f, 0.08f), 0.75f);
+  EXPECT_EQ(rd::RateController::dilated_mix(0.2f, 0.08f), 1.0f);
+  EXPECT_EQ(rd::RateController::dilated_mix(0.05f, 0.0f), rd::RateController::kDilatedMix);
+}
+
 TEST(Rounding, RoundCountIsStdRound) {
   for (int h = 0; h <= 8192; ++h) {
     const float half = static_cast<float>(h) * 0.5f;

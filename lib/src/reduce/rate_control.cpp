@@ -28,20 +28,24 @@ float RateController::steep_share() const noexcept {
 
 Rates RateController::octree_rates(float steep_keep) const noexcept {
   const float phi = steep_share();
-  // Of the steep share, the part steep only by dilation keeps (flat + steep) / 2.
-  const float phi_d = points_ > 1000 ? static_cast<float>(dilated_points_) / static_cast<float>(points_) : 0.0f;
+  // Of the steep share, the part steep only by dilation (phi_d) keeps flat + mix (steep - flat):
+  // phi_m of the points at the steep rate, phi_d - phi_m at the flat one.
+  const bool known = points_ > 1000;
+  const float inv_points = known ? 1.0f / static_cast<float>(points_) : 0.0f;
+  const float phi_d = static_cast<float>(dilated_points_) * inv_points;
+  const float phi_m = static_cast<float>(dilated_mix_) / kMixOne * inv_points;
   const float phi_o = phi - phi_d;
   const float corr = corrected() - target_;
   const float flat_min = flat_share_ * target_;
   Rates r;
   r.flat = flat_min;
-  const float room = target_ - flat_min * (1.0f - phi) - 0.5f * flat_min * phi_d;  // for the steep rate
-  const float weight = phi_o + 0.5f * phi_d;
+  const float room = target_ - flat_min * (1.0f - phi) - flat_min * (phi_d - phi_m);  // for the steep rate
+  const float weight = phi_o + phi_m;
   r.steep = weight > 1e-3f ? std::min(steep_keep, room / weight) : steep_keep;
   r.steep = std::max(r.steep, flat_min);
   // What the steep cells cannot take at their cap goes to the flat cells.
-  const float steep_spent = r.steep * weight + 0.5f * flat_min * phi_d;
-  r.flat = std::max((target_ - steep_spent) / std::max(1.0f - phi + 0.5f * phi_d, 1e-3f), flat_min);
+  const float steep_spent = r.steep * weight + flat_min * (phi_d - phi_m);
+  r.flat = std::max((target_ - steep_spent) / std::max(1.0f - phi + (phi_d - phi_m), 1e-3f), flat_min);
   // A positive correction (kept too few) goes to the steep cells up to their cap, the rest to the
   // flat cells; a negative one to the flat cells while they stay above their share, the rest to
   // the steep cells. Steep amounts are scaled by (1 - phi) / phi so the loop gain stays the same.

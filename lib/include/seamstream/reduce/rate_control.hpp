@@ -17,6 +17,16 @@ class RateController {
   /// Points over which a rate error is paid back: a cloud much shorter than this ends before the
   /// kept fraction has settled on the target.
   static constexpr float kHorizonPoints = 8192.0f;
+  /// A cell steep only by dilation keeps flat + mix (steep - flat), its mix the share of the
+  /// threshold its own curvature reaches (dilated_mix), at least kDilatedMix: the plate beside an
+  /// edge keeps little more than the plate, a bead's face that nearly made the threshold nearly
+  /// the steep rate. The mean of the two rates (0.5 for every such cell) until session 15.
+  static constexpr float kDilatedMix = 0.25f;
+  /// The mix of a cell steep by dilation only, of curvature h under threshold t. O(1).
+  static float dilated_mix(float h, float t) noexcept {
+    const float m = t > 0.0f && h > 0.0f ? h / t : 0.0f;
+    return m < kDilatedMix ? kDilatedMix : (m > 1.0f ? 1.0f : m);
+  }
 
   /// 0 turns the target off. A new target starts the error integral afresh.
   void set_target(float target) noexcept;
@@ -26,12 +36,15 @@ class RateController {
   bool active() const noexcept { return target_ > 0.0f; }
 
   /// Records one finished cell: the points it received, kept, and whether it was reduced as steep
-  /// by its own curvature (own) or only because a neighbour marked it (dilated).
-  void finished(std::uint32_t received, std::uint32_t kept, bool own, bool dilated) noexcept {
+  /// by its own curvature (own) or only because a neighbour marked it (dilated, at rate mix).
+  void finished(std::uint32_t received, std::uint32_t kept, bool own, bool dilated, float mix) noexcept {
     points_ += received;
     kept_ += kept;
     if (own) steep_points_ += received;
-    if (dilated) dilated_points_ += received;
+    if (dilated) {
+      dilated_points_ += received;
+      dilated_mix_ += static_cast<std::uint64_t>(received) * static_cast<std::uint64_t>(mix * kMixOne + 0.5f);
+    }
   }
 
   /// The target plus the correction that pays back the error so far. O(1).
@@ -40,13 +53,16 @@ class RateController {
   float steep_share() const noexcept;
   /// Rates of the octree-curvature method: flat cells are guaranteed flat_share of the target,
   /// steep cells take the rest of the budget up to steep_keep (cells steep by dilation only keep
-  /// the mean of the two rates, and the split accounts for them); both carry the correction. O(1).
+  /// their mix of the way between the two rates, and the split accounts for them); both carry the
+  /// correction. O(1).
   Rates octree_rates(float steep_keep) const noexcept;
 
  private:
   float target_ = 0.0f;
   float flat_share_ = 0.4f;
+  static constexpr float kMixOne = 256.0f;  // dilated_mix_ in 1/256 (integer sums: the same on every target)
   std::uint64_t points_ = 0, kept_ = 0, steep_points_ = 0, dilated_points_ = 0;
+  std::uint64_t dilated_mix_ = 0;  // sum of received x mix x kMixOne over the cells steep by dilation only
 };
 
 }  // namespace seamstream::reduce

@@ -29,7 +29,7 @@ struct Chunk {
   std::uint32_t next;
 };
 
-enum : std::uint8_t { kFollows = 1, kFollowed = 2 };  // CellMarks::follows
+enum : std::uint8_t { kFollows = 1 };  // CellMarks::follows
 
 /// What the stages after the window write about a cell; zeroed when the cell is born, never read
 /// by the window.
@@ -39,8 +39,8 @@ struct CellMarks {
   std::uint8_t classified;
   std::uint8_t own_steep;     ///< its own curvature was over the threshold (or the follow threshold)
   std::uint8_t flagged;       ///< a neighbour was steep (dilation)
-  std::uint8_t follows;       ///< kFollows: a steep cell of the slab behind touches it; kFollowed:
-                              ///< it is steep by classify::kFollowThreshold only
+  std::uint8_t follows;       ///< kFollows: a steep cell of the slab behind touches it (it is steep
+                              ///< from classify::kFollowThreshold of the threshold)
 };
 
 struct Cell {
