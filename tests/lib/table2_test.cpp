@@ -75,8 +75,9 @@ std::vector<Case> cases() {
   { auto s = base(); s.points_per_profile = 400; s.travel_step_mm = 0.1f; v.push_back({"sparse lines, dense steps", s}); }
   { auto s = base(); s.flange_width_mm = 400.0f; s.web_height_mm = 150.0f; s.flange_thickness_mm = 20.0f; v.push_back({"large plate", s}); }
   // A 100 mm flange: its edges and the web's top edges are steep too, and with dilation they take
-  // most of the steep points; it meets the 3x just (3.04 on x86-64, 3.05 on aarch64, where
-  // the simulator's noise rounds otherwise; 2.50 and 2.32 with 64-point cells).
+  // most of the steep points; it met the 3x just (3.04 on x86-64, 3.05 on aarch64, where
+  // the simulator's noise rounds otherwise; 2.50 and 2.32 with 64-point cells), and 3.39 on both
+  // since the cells steep by dilation only keep their curvature's share of the steep rate (session 15).
   { auto s = base(); s.flange_width_mm = 100.0f; s.web_height_mm = 40.0f; s.web_thickness_mm = 6.0f; v.push_back({"small plate", s, 3.0, 2.0, 1.5, 1.35}); }
   { auto s = base(); s.sensor_tilt_deg = 30.0f; s.fan_deg = 30.0f; v.push_back({"steep sensors", s}); }
   { auto s = base(); s.sensor_tilt_deg = 60.0f; s.standoff_mm = 250.0f; v.push_back({"shallow sensors", s}); }
@@ -85,7 +86,10 @@ std::vector<Case> cases() {
   // A 120 mm flange seen by one noisy sensor: the same edge effect, milder, and noise enough that
   // the seam's cells sit near the threshold: whole slabs of it came out flat (2.94 on x86-64, 2.92
   // on aarch64) until a cell beside a steep one in the slab behind became steep from 0.8 of the
-  // threshold (classify::kFollowThreshold, session 14): 3.17 and 3.13.
+  // threshold (classify::kFollowThreshold, session 14): 3.17 and 3.13. Exact cell sides (session 15)
+  // moved a few points a cell and it fell to 3.02 and 2.97: at the margin, whichever way the noise
+  // falls. Such cells at the steep rate, and the cells steep by dilation only at their curvature's
+  // share of it: 3.34 and 3.21.
   { auto s = base(); s.flange_width_mm = 120.0f; s.range_noise_mm = 0.06f; s.sensors = 1; v.push_back({"small noisy one sensor", s, 3.0, 2.0, 1.5, 2.15}); }
   { auto s = base(); s.weld_leg_mm = 8.0f; s.weld_convexity_mm = 0.0f; s.tilt_deg = 2.0f; s.points_per_profile = 1200; v.push_back({"flat fillet tilted dense", s}); }
   { auto s = base(); s.seed = 99; s.length_mm = 200.0f; s.travel_step_mm = 0.4f; v.push_back({"other seed longer", s}); }
