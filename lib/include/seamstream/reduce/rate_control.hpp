@@ -4,6 +4,8 @@
 
 #include <cstdint>
 
+#include "seamstream/core/rounding.hpp"
+
 namespace seamstream::reduce {
 
 /// Rates for one cell of the octree-curvature method.
@@ -43,7 +45,7 @@ class RateController {
     if (own) steep_points_ += received;
     if (dilated) {
       dilated_points_ += received;
-      dilated_mix_ += static_cast<std::uint64_t>(received) * static_cast<std::uint64_t>(mix * kMixOne + 0.5f);
+      dilated_mix_ += static_cast<std::uint64_t>(received) * round_count(mix * kMixOne);
     }
   }
 
