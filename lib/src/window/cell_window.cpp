@@ -131,7 +131,7 @@ void CellWindow::rebase(std::int64_t ti) noexcept {
 
 void CellWindow::set_closed(std::int64_t t) noexcept {
   closed_ = t;
-  if (cache_ != kNone && cache_ti_ < t) cache_ = kNone;  // its slab is now late
+  if (cache_ != kNone && cells_[cache_].ti < t) cache_ = kNone;  // its slab is now late
 }
 
 void CellWindow::reset_front() noexcept {
@@ -350,18 +350,6 @@ void CellWindow::set_box(Cell& c) const noexcept {
   c.hi[2] = static_cast<float>(std::min(lc + d, cross_lo_[1] + cross_span_[1] * d));
 }
 
-void CellWindow::use_cell(std::uint32_t id) noexcept {
-  const Cell& c = cells_[id];
-  cache_ = id;
-  cache_ti_ = c.ti;
-  cache_cj_ = c.cj;
-  cache_ck_ = c.ck;
-  for (int a = 0; a < 3; ++a) {
-    cache_lo_[a] = c.lo[a];
-    cache_hi_[a] = c.hi[a];
-  }
-}
-
 bool CellWindow::open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born,
                            std::uint32_t from) noexcept {
   const std::uint64_t key = cell_key(ti, cj, ck) | code_bit_;
@@ -369,7 +357,7 @@ bool CellWindow::open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, st
   if (id == kNone) id = create(key, ti, cj, ck, born);
   if (id == kNone) return false;
   if (from != kNone && from != id) cells_[from].succ = id;
-  use_cell(id);
+  cache_ = id;
   return true;
 }
 
@@ -401,8 +389,9 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
   // With no cached cell the box is empty (lo > hi) and every point takes the full path.
   float lo0 = 1.0f, lo1 = 1.0f, lo2 = 1.0f, hi0 = 0.0f, hi1 = 0.0f, hi2 = 0.0f;
   const auto load_box = [&] {
-    lo0 = cache_lo_[0], lo1 = cache_lo_[1], lo2 = cache_lo_[2];
-    hi0 = cache_hi_[0], hi1 = cache_hi_[1], hi2 = cache_hi_[2];
+    const Cell& c = cells_[cache_];
+    lo0 = c.lo[0], lo1 = c.lo[1], lo2 = c.lo[2];
+    hi0 = c.hi[0], hi1 = c.hi[1], hi2 = c.hi[2];
   };
   // A run of points into the cached cell is stored through a local slot pointer; the cell's counts
   // are written back when the run ends (kept in the Cell, each point's count update would wait on
@@ -434,6 +423,14 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     begin_run();
     return true;
   };
+  // p into the cached cell: false when a chunk is needed and none is free.
+  const auto put = [&](const Point& p) {
+    if (slot != slot_end) {
+      *slot++ = p;
+      return true;
+    }
+    return store_slow(p);
+  };
   if (cache_ != kNone) {
     load_box();
     begin_run();
@@ -444,11 +441,7 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     // scanline mostly share a cell). NaN fails every comparison and takes the full path.
     const float pt = coord<T>(p), pb = coord<B>(p), pc = coord<C>(p);
     if (pt >= lo0 && pt < hi0 && pb >= lo1 && pb < hi1 && pc >= lo2 && pc < hi2) {
-      if (slot != slot_end) {
-        *slot++ = p;
-        continue;
-      }
-      if (!store_slow(p)) return PlaceResult{i, true, cache_};
+      if (!put(p)) return PlaceResult{i, true, cache_};
       continue;
     }
     // Leaving the cached cell, the point mostly enters the cell the previous line's point leaving
@@ -463,14 +456,10 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
         if (pt >= c.lo[0] && pt < c.hi[0] && pb >= c.lo[1] && pb < c.hi[1] && pc >= c.lo[2] && pc < c.hi[2] &&
             c.ti >= closed_ && (c.key & octree::kFeatureBit) == code_bit_) {
           end_run();
-          use_cell(s);
+          cache_ = s;
           load_box();
           begin_run();
-          if (slot != slot_end) {
-            *slot++ = p;
-            continue;
-          }
-          if (!store_slow(p)) return PlaceResult{i, true, cache_};
+          if (!put(p)) return PlaceResult{i, true, cache_};
           continue;
         }
       }
@@ -492,18 +481,14 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     }
     const std::int64_t ti = base_ + static_cast<std::int64_t>(rt);
     const std::int32_t cj = static_cast<std::int32_t>(rb), ck = static_cast<std::int32_t>(rc);
-    if (cache_ == kNone || ti != cache_ti_ || cj != cache_cj_ || ck != cache_ck_) {
+    if (cache_ == kNone || ti != cells_[cache_].ti || cj != cells_[cache_].cj || ck != cells_[cache_].ck) {
       const std::uint32_t from = cache_;
       if (cache_ != kNone) end_run();
       if (!open_cell(ti, cj, ck, points_in, from)) return PlaceResult{i, true, kNone};
       load_box();
       begin_run();
     }
-    if (slot != slot_end) {
-      *slot++ = p;
-      continue;
-    }
-    if (!store_slow(p)) return PlaceResult{i, true, cache_};
+    if (!put(p)) return PlaceResult{i, true, cache_};
   }
   if (cache_ != kNone) end_run();
   return PlaceResult{n, false, kNone};

@@ -208,8 +208,6 @@ class CellWindow {
   /// Finds or creates cell (ti, cj, ck) and makes it the cached one, the successor of `from`
   /// (kNone: none); false when the pool is empty.
   bool open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born, std::uint32_t from) noexcept;
-  /// Makes live cell id the cached one (its box into cache_lo_ / cache_hi_).
-  void use_cell(std::uint32_t id) noexcept;
   /// The float box of a new cell (Cell::lo, Cell::hi).
   void set_box(Cell& c) const noexcept;
   /// Stores p in the cached cell; false when a chunk is needed and none is free.
@@ -248,11 +246,8 @@ class CellWindow {
 
   std::uint64_t code_bit_ = 0;  // octree::kFeatureBit while feature points are placed
 
-  // The cell the last point went to, and its box (travel, first cross, second cross).
+  // The cell the last point went to (its indices and box are the Cell's).
   std::uint32_t cache_ = kNone;
-  std::int64_t cache_ti_ = 0;
-  std::int32_t cache_cj_ = 0, cache_ck_ = 0;
-  float cache_lo_[3] = {0, 0, 0}, cache_hi_[3] = {0, 0, 0};
 };
 
 }  // namespace seamstream::window
