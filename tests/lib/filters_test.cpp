@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <set>
 #include <string>
 #include <tuple>
@@ -109,6 +110,50 @@ TEST(Filters, VoxelGridCountsByHand) {
   std::string err;
   EXPECT_FALSE(sf::voxel_grid({{0, 0, 0, 0, 0}, {1e6f, 1e6f, 1e6f, 0, 0}}, 1e-3f, false, &out, &c, &err));
   EXPECT_NE(err.find("2^31"), std::string::npos);
+}
+
+TEST(Filters, VoxelGridKeepsTheFirstOfEqualPointsAcrossAWideCloud) {
+  // 3,000 voxels of 1 mm scattered over a 400 mm cube (keys up to 6.4e7: three passes of the sort),
+  // each holding its centre c twice (tags in the order they appear) and c +- d, with d in 1/64 mm so
+  // every sum is exact: the centroid is c, both copies are nearest, and the first in input order must
+  // be kept. The points are shuffled over the whole cloud with NaNs between them. Expected values are
+  // the construction's, not the filter's.
+  seamstream::Rng r(4242);
+  std::set<std::tuple<int, int, int>> cells;
+  while (cells.size() < 3000) cells.insert({static_cast<int>(r.below(400)), static_cast<int>(r.below(400)), static_cast<int>(r.below(400))});
+  std::vector<Point> pts;
+  for (const auto& [i, j, k] : cells) {
+    const float cx = static_cast<float>(i) + 0.5f, cy = static_cast<float>(j) + 0.5f, cz = static_cast<float>(k) + 0.5f;
+    const float d[3] = {static_cast<float>(r.below(19)) / 64.0f, static_cast<float>(r.below(19)) / 64.0f, static_cast<float>(r.below(19)) / 64.0f};
+    pts.push_back({cx, cy, cz, 0, 0});
+    pts.push_back({cx, cy, cz, 0, 0});
+    pts.push_back({cx + d[0], cy + d[1], cz + d[2], 0, 0});
+    pts.push_back({cx - d[0], cy - d[1], cz - d[2], 0, 0});
+  }
+  for (std::size_t n = 0; n < 500; ++n) pts.push_back({NAN, 1, 1, 0, 0});
+  for (std::size_t i = pts.size() - 1; i > 0; --i) std::swap(pts[i], pts[r.below(static_cast<std::uint32_t>(i + 1))]);
+  for (std::size_t i = 0; i < pts.size(); ++i) pts[i].tag = static_cast<std::uint32_t>(i);  // input order
+  std::map<std::tuple<float, float, float>, std::uint32_t> first;  // each centre's first tag
+  for (const Point& p : pts)
+    if (std::isfinite(p.x_mm) && std::fmod(p.x_mm, 1.0f) == 0.5f && std::fmod(p.y_mm, 1.0f) == 0.5f &&
+        std::fmod(p.z_mm, 1.0f) == 0.5f)
+      first.insert({key(p), p.tag});  // keeps the first insertion
+  for (bool nearest : {false, true}) {
+    std::vector<Point> out;
+    sf::Counts c;
+    std::string err;
+    ASSERT_TRUE(sf::voxel_grid(pts, 1.0f, nearest, &out, &c, &err)) << err;
+    ASSERT_EQ(out.size(), 3000u);
+    EXPECT_EQ(c.nonfinite, 500u);
+    EXPECT_EQ(c.merged, 3u * 3000u);
+    EXPECT_TRUE(c.balanced());
+    std::size_t wrong = 0;
+    for (const Point& p : out) {
+      const auto it = first.find(key(p));
+      if (it == first.end() || (nearest && p.tag != it->second)) ++wrong;
+    }
+    EXPECT_EQ(wrong, 0u) << (nearest ? "nearest" : "centroid");
+  }
 }
 
 TEST(Filters, PassThroughKeepsBothEnds) {

@@ -15,6 +15,35 @@ namespace {
 bool finite(const Point& p) { return std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm); }
 float coord(const Point& p, unsigned a) { return a == 0 ? p.x_mm : a == 1 ? p.y_mm : p.z_mm; }
 
+struct Keyed {
+  std::uint32_t key, i;  // voxel key, index of the point in the input
+};
+
+// Sorts by key, equal keys in the order given: a least-significant-digit radix sort in as few passes
+// of at most 12 bits as the largest key needs (two up to 2^24 voxels, three beyond), the digits
+// split evenly between them. Each pass is stable, so on keys given in index order the result is the
+// order by (key, index) a comparison sort gives.
+void radix_sort(std::vector<Keyed>& v, std::uint32_t max_key) {
+  unsigned bits = 0;
+  while (bits < 32 && (max_key >> bits) != 0) ++bits;
+  if (bits == 0) return;  // one voxel
+  const unsigned passes = (bits + 11) / 12, width = (bits + passes - 1) / passes;
+  const std::uint32_t mask = (1u << width) - 1;
+  std::vector<Keyed> tmp(v.size());
+  std::vector<std::size_t> start(std::size_t{1} << width);
+  for (unsigned pass = 0, shift = 0; pass < passes; ++pass, shift += width) {
+    std::fill(start.begin(), start.end(), 0);
+    for (const Keyed& k : v) ++start[(k.key >> shift) & mask];
+    std::size_t sum = 0;
+    for (std::size_t& s : start) {
+      const std::size_t n = s;
+      s = sum;
+      sum += n;
+    }
+    for (const Keyed& k : v) tmp[start[(k.key >> shift) & mask]++] = k;
+    v.swap(tmp);
+  }
+}
 
 }  // namespace
 
@@ -90,24 +119,27 @@ bool voxel_grid(const std::vector<Point>& in, float leaf, bool nearest, std::vec
     *err = "the voxel leaf must be a positive length";
     return false;
   }
+  if (in.size() > std::numeric_limits<std::uint32_t>::max()) {
+    *err = "the voxel grid takes at most 2^32 - 1 points at once";
+    return false;
+  }
   c->in += in.size();
-  std::vector<Point> pts;
-  pts.reserve(in.size());
   float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
   float hi[3] = {-lo[0], -lo[0], -lo[0]};
+  std::size_t finite_n = 0;
   for (const Point& p : in) {
     if (!finite(p)) {
       ++c->nonfinite;
       continue;
     }
-    pts.push_back(p);
+    ++finite_n;
     for (unsigned a = 0; a < 3; ++a) {
       lo[a] = std::min(lo[a], coord(p, a));
       hi[a] = std::max(hi[a], coord(p, a));
     }
   }
   out->clear();
-  if (pts.empty()) return true;
+  if (finite_n == 0) return true;
   // PCL's arithmetic: the inverse leaf in float, indices floor(x * inverse) in float.
   const float inv = 1.0f / leaf;
   std::int64_t span = 1;
@@ -122,22 +154,26 @@ bool voxel_grid(const std::vector<Point>& in, float leaf, bool nearest, std::vec
     min_b[a] = static_cast<std::int32_t>(std::floor(lo[a] * inv));
     div[a] = static_cast<std::int32_t>(std::floor(hi[a] * inv)) - min_b[a] + 1;
   }
-  struct Keyed {
-    std::uint32_t key, i;
-  };
-  std::vector<Keyed> keys(pts.size());
-  for (std::size_t i = 0; i < pts.size(); ++i) {
+  // Keys of the finite points, each with its index into `in` (in input order, so the stable sort
+  // keeps a voxel's points in input order).
+  std::vector<Keyed> keys;
+  keys.reserve(finite_n);
+  std::uint32_t max_key = 0;
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    if (!finite(in[i])) continue;
     std::int64_t ijk[3];
     for (unsigned a = 0; a < 3; ++a)
-      ijk[a] = static_cast<std::int64_t>(std::floor(coord(pts[i], a) * inv) - static_cast<float>(min_b[a]));
-    keys[i] = {static_cast<std::uint32_t>(ijk[0] + ijk[1] * div[0] + ijk[2] * div[0] * div[1]), static_cast<std::uint32_t>(i)};
+      ijk[a] = static_cast<std::int64_t>(std::floor(coord(in[i], a) * inv) - static_cast<float>(min_b[a]));
+    const auto key = static_cast<std::uint32_t>(ijk[0] + ijk[1] * div[0] + ijk[2] * div[0] * div[1]);
+    keys.push_back({key, static_cast<std::uint32_t>(i)});
+    max_key = std::max(max_key, key);
   }
-  std::sort(keys.begin(), keys.end(), [](const Keyed& a, const Keyed& b) { return a.key != b.key ? a.key < b.key : a.i < b.i; });
+  radix_sort(keys, max_key);
   for (std::size_t s = 0; s < keys.size();) {
     std::size_t e = s;
     double m[3] = {0, 0, 0};
     while (e < keys.size() && keys[e].key == keys[s].key) {
-      const Point& p = pts[keys[e].i];
+      const Point& p = in[keys[e].i];
       m[0] += static_cast<double>(p.x_mm);
       m[1] += static_cast<double>(p.y_mm);
       m[2] += static_cast<double>(p.z_mm);
@@ -149,7 +185,7 @@ bool voxel_grid(const std::vector<Point>& in, float leaf, bool nearest, std::vec
       std::size_t best = keys[s].i;
       double bd = std::numeric_limits<double>::max();
       for (std::size_t j = s; j < e; ++j) {
-        const Point& p = pts[keys[j].i];
+        const Point& p = in[keys[j].i];
         const double dx = static_cast<double>(p.x_mm) - m[0], dy = static_cast<double>(p.y_mm) - m[1],
                      dz = static_cast<double>(p.z_mm) - m[2];
         const double d = dx * dx + dy * dy + dz * dz;
@@ -158,9 +194,9 @@ bool voxel_grid(const std::vector<Point>& in, float leaf, bool nearest, std::vec
           best = keys[j].i;
         }
       }
-      out->push_back(pts[best]);
+      out->push_back(in[best]);
     } else {
-      Point p = pts[keys[s].i];
+      Point p = in[keys[s].i];
       p.x_mm = static_cast<float>(m[0]);
       p.y_mm = static_cast<float>(m[1]);
       p.z_mm = static_cast<float>(m[2]);
