@@ -1,15 +1,11 @@
 #!/usr/bin/env bash
 # The whole-cloud filters (seamstream filter) against PCL 1.13's on the same PCD files, in one run:
 # the points each keeps (they must agree) and the time each takes, the best of 3, one thread.
-# Installs libpcl-dev if it is missing (a benchmark and test dependency only, never of lib/).
+# Installs libpcl-dev if it is missing (scripts/setup.sh --pcl; a benchmark and test dependency only, never of lib/).
 #   bash scripts/bench_filters.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if ! dpkg-query -W -f='${Status}' libpcl-dev 2>/dev/null | grep -q "install ok installed"; then
-  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
-  echo "bench_filters: installing libpcl-dev (benchmark only)" >&2
-  $SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends libpcl-dev >/dev/null
-fi
+bash scripts/setup.sh --pcl >&2
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)" --target seamstream seamstream_pcl_filters >/dev/null
 bin=build/bin/seamstream

@@ -1,15 +1,11 @@
 #!/usr/bin/env bash
 # seamstream against PCL 1.13 (VoxelGrid at the same keep rate, UniformSampling, NormalEstimation
 # k = 20) on the same clouds in the same process, one thread, the computation alone.
-# Installs libpcl-dev if it is missing (a benchmark dependency only, never of lib/).
+# Installs libpcl-dev if it is missing (scripts/setup.sh --pcl; a benchmark dependency only, never of lib/).
 #   bash scripts/bench_peers.sh [--quick]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if ! dpkg-query -W -f='${Status}' libpcl-dev 2>/dev/null | grep -q "install ok installed"; then
-  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
-  echo "bench_peers: installing libpcl-dev (benchmark only)" >&2
-  $SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends libpcl-dev >/dev/null
-fi
+bash scripts/setup.sh --pcl >&2
 cmake -S . -B build-peers -DCMAKE_BUILD_TYPE=Release -DSEAMSTREAM_PEERS=ON -DSEAMSTREAM_TESTS=ON >/dev/null
 cmake --build build-peers -j"$(nproc)" --target seamstream_peers >&2
 p=build-peers/bin/seamstream_peers

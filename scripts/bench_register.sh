@@ -5,16 +5,12 @@
 #   3. ICP's time against PCL 1.13's IterativeClosestPoint, the same files and settings, best of 3;
 #   4. inspect's dimensions against the simulator's truth over a range of plates and scanners;
 #   5. paper 003's Table 4: the improved voxel grid's reduction on a cloud like the paper's.
-# Installs libpcl-dev if it is missing (a benchmark and test dependency only, never of lib/).
+# Installs libpcl-dev if it is missing (scripts/setup.sh --pcl; a benchmark and test dependency only, never of lib/).
 #   bash scripts/bench_register.sh [range] [iterations] [pcl] [inspect] [table4]   (default: all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 parts=${*:-range iterations pcl inspect table4}
-if [[ " $parts " == *" pcl "* ]] && ! dpkg-query -W -f='${Status}' libpcl-dev 2>/dev/null | grep -q "install ok installed"; then
-  SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
-  echo "bench_register: installing libpcl-dev (benchmark only)" >&2
-  $SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends libpcl-dev >/dev/null
-fi
+if [[ " $parts " == *" pcl "* ]]; then bash scripts/setup.sh --pcl >&2; fi
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 targets="seamstream seamstream_bench_register"
 [[ " $parts " == *" pcl "* ]] && targets="$targets seamstream_pcl_register"

@@ -24,10 +24,16 @@ packages=(
 
 # --cross: also the cross compilers and qemu-user for the ARM targets (toolchains/), and
 # qemu-system-arm for the Cortex-M7 image (machine mps2-an500).
-if [ "${1:-}" = "--cross" ]; then
-  packages+=(g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user gcc-arm-none-eabi libnewlib-arm-none-eabi
-            libstdc++-arm-none-eabi-newlib qemu-system-arm)
-fi
+# --pcl: also PCL 1.13, the oracle of the filter and ICP tests and the peer benchmarks' rival (about
+# 800 packages, 80 s on the 2-core VM; never a dependency of lib/ or firmware_iface/).
+for a in "$@"; do
+  case $a in
+    --cross) packages+=(g++-aarch64-linux-gnu g++-arm-linux-gnueabihf qemu-user gcc-arm-none-eabi libnewlib-arm-none-eabi
+                        libstdc++-arm-none-eabi-newlib qemu-system-arm) ;;
+    --pcl) packages+=(libpcl-dev) ;;
+    *) echo "setup: unknown option $a (--cross, --pcl)" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${packages[@]}"; do

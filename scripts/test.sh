@@ -4,7 +4,8 @@
 #   2. The same tests under AddressSanitizer + UndefinedBehaviorSanitizer.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh --cross
+# PCL too: the filter and ICP tests compare with it (they skip, saying so, where it is absent).
+bash scripts/setup.sh --cross --pcl
 jobs="$(nproc)"
 t0=$(date +%s)
 

@@ -1481,7 +1481,7 @@ TEST(Cli, FilterKeepsWhatPclKeeps) {
   GTEST_SKIP() << "a sanitizer build: Eigen frees with its own header under ASan, PCL's libraries allocate with plain malloc, so "
                   "they cannot share a cloud; the release build runs the PCL oracle";
 #elif !defined(SEAMSTREAM_PCL_FILTERS)
-  GTEST_SKIP() << "PCL 1.13 is not installed (libpcl-dev; scripts/bench_peers.sh installs it): no oracle to compare with";
+  GTEST_SKIP() << "PCL 1.13 is not installed (libpcl-dev; scripts/setup.sh --pcl, which the test command runs, installs it): no oracle to compare with";
 #else
   const std::string dir = tmpdir().string();
   struct Case {
@@ -1630,7 +1630,7 @@ TEST(Cli, RegisterIcpAgreesWithPcl) {
   GTEST_SKIP() << "a sanitizer build: Eigen frees with its own header under ASan, PCL's libraries allocate with plain malloc, so "
                   "they cannot share a cloud; the release build runs the PCL oracle";
 #elif !defined(SEAMSTREAM_PCL_REGISTER)
-  GTEST_SKIP() << "PCL 1.13 is not installed (libpcl-dev; scripts/bench_peers.sh installs it): no oracle to compare with";
+  GTEST_SKIP() << "PCL 1.13 is not installed (libpcl-dev; scripts/setup.sh --pcl, which the test command runs, installs it): no oracle to compare with";
 #else
   // PCL's IterativeClosestPoint and ours from the same start, on the same files, with the same
   // correspondence distance, run until their steps stop: the same fixed point, to 1e-5 in every
