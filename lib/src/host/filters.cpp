@@ -2,6 +2,7 @@
 #include "seamstream/host/filters.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -24,8 +25,7 @@ struct Keyed {
 // split evenly between them. Each pass is stable, so on keys given in index order the result is the
 // order by (key, index) a comparison sort gives.
 void radix_sort(std::vector<Keyed>& v, std::uint32_t max_key) {
-  unsigned bits = 0;
-  while (bits < 32 && (max_key >> bits) != 0) ++bits;
+  const auto bits = static_cast<unsigned>(std::bit_width(max_key));
   if (bits == 0) return;  // one voxel
   const unsigned passes = (bits + 11) / 12, width = (bits + passes - 1) / passes;
   const std::uint32_t mask = (1u << width) - 1;
