@@ -8,3 +8,6 @@ find_package(CLI11 2 REQUIRED)
 target_link_libraries(seamstream PRIVATE seamstream_host seamstream_inspect seamstream_cloudio seamstream_net seamstream_usb seamstream_auth Threads::Threads
                       PNG::PNG nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(seamstream PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+# CLI11 2.1 (Debian 12's) is header-only and defines its validators in every file that includes it: 4.5 s a
+# file at -O2 and 9 s under the sanitizers, for 25 files. Two batches compile it twice instead (one a core).
+set_target_properties(seamstream PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 13)

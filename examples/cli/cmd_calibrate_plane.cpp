@@ -14,12 +14,12 @@ namespace cli {
 namespace {
 namespace op = seamstream::optics;
 
-struct Options {
+struct PlaneOptions {
   std::string calib, out;
   std::vector<std::string> targets;
 };
 
-int calibrate_plane(const Options& o) {
+int calibrate_plane(const PlaneOptions& o) {
   std::string err;
   ss::drivers::Calibration cal;
   if (!ss::drivers::read_calibration(o.calib, &cal, &err)) die(err, 1);
@@ -86,7 +86,7 @@ int calibrate_plane(const Options& o) {
 }  // namespace
 
 Command add_calibrate_plane(CLI::App& app) {
-  auto o = std::make_shared<Options>();
+  auto o = std::make_shared<PlaneOptions>();
   CLI::App* c = app.add_subcommand("calibrate-plane", "the laser plane from frames of a flat target at known heights");
   c->add_option("--calib", o->calib, "the camera's calibration (intrinsics and camera-to-scanner pose)")->required();
   c->add_option("--target", o->targets, "DIR:HEIGHT_MM: a directory of PGM frames of the target at that height (3 or more)")

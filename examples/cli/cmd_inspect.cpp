@@ -95,7 +95,7 @@ int inspect(const InspectOptions& o) {
     if (!given_length && !scan.empty()) {
       // As long as the scan along its travel axis (its 0.1% .. 99.9%).
       std::vector<float> v;
-      for (const auto& p : scan) v.push_back(seam.travel_axis == 0 ? p.x_mm : seam.travel_axis == 1 ? p.y_mm : p.z_mm);
+      for (const auto& p : scan) v.push_back(ss::coord(p, seam.travel_axis));
       const std::size_t k = v.size() / 1000;
       std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
       const float lo = v[k];

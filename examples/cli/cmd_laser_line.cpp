@@ -10,13 +10,13 @@ namespace cli {
 namespace {
 namespace op = seamstream::optics;
 
-struct Options {
+struct LineOptions {
   std::string frame, out, method = "cog";
   std::uint32_t min_peak = 0, repeat = 1;
   bool stats = false;
 };
 
-int laser_line(const Options& o) {
+int laser_line(const LineOptions& o) {
   const Pgm pgm = read_pgm(o.frame);
   op::LineConfig cfg = op::line_config_for(pgm.maxval);
   if (!op::parse_method(o.method.c_str(), &cfg.method)) die("--method: '" + o.method + "' is not cog, br4 or gauss");
@@ -51,7 +51,7 @@ int laser_line(const Options& o) {
 }  // namespace
 
 Command add_laser_line(CLI::App& app) {
-  auto o = std::make_shared<Options>();
+  auto o = std::make_shared<LineOptions>();
   CLI::App* c = app.add_subcommand("laser-line", "the laser stripe's sub-pixel row per column of a camera frame (PGM), as CSV");
   c->add_option("FRAME", o->frame, "8- or 16-bit binary PGM")->required();
   c->add_option("--method", o->method, "centre of gravity, Blais-Rioux 4th order, or 3-point Gaussian")

@@ -24,7 +24,7 @@ struct RecordOptions {
 };
 
 // One frame as PGM: YUYV's luma, 16-bit for Y10/Y12/Y16. False on a write error.
-bool write_frame(const std::string& path, const seamstream::optics::Image& img, std::uint32_t max_value,
+bool write_recorded_frame(const std::string& path, const seamstream::optics::Image& img, std::uint32_t max_value,
                  std::vector<std::uint8_t>& px) {
   const std::size_t bpp = img.bytes_per_pixel == 2 ? 2 : 1;
   px.resize(std::size_t{img.width} * img.height * bpp);
@@ -64,7 +64,7 @@ int record_camera(const RecordOptions& o, const std::string& spec) {
       auto* x = static_cast<Ctx*>(c);
       char name[32];
       std::snprintf(name, sizeof name, "frame_%08llu.pgm", static_cast<unsigned long long>(x->n));
-      if (!write_frame(x->o->out + "/" + name, img, x->max, x->px)) x->failed = true;
+      if (!write_recorded_frame(x->o->out + "/" + name, img, x->max, x->px)) x->failed = true;
       *x->index << name << "," << seq << "," << ts << "\n";
       ++x->n;
     }, &ctx, &end);

@@ -23,7 +23,7 @@ struct UdpTransport : dr::FrameTransport {
   bool send(const std::uint8_t* f, std::size_t n) override { return tx->send(f, n); }
 };
 
-struct Pipeline {
+struct LivePipeline {
   ss::Simplifier* stage = nullptr;
   std::unique_ptr<StreamFilterStage> filter;  // --pass-through, --sor: in front of the stage
   pr::frame::Encoder* enc = nullptr;
@@ -55,7 +55,7 @@ struct Pipeline {
     if (now - last_frame_ns >= kHeartbeatNs) enc->heartbeat(now, last_travel_mm);
   }
   static void on_frame(void* c, const std::uint8_t* f, std::size_t n) {
-    auto* x = static_cast<Pipeline*>(c);
+    auto* x = static_cast<LivePipeline*>(c);
     x->last_frame_ns = mono_ns();
     if (!x->state_path.empty() && (x->enc->freshness() >> 32) > x->persisted_id) {
       x->persisted_id = x->enc->freshness() >> 32;
@@ -81,7 +81,7 @@ struct Pipeline {
   std::vector<float> xf;          // --transform: the hand-eye result, applied to what leaves
   std::vector<ss::Point> moved;
   static void on_emit(void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
-    auto* x = static_cast<Pipeline*>(c);
+    auto* x = static_cast<LivePipeline*>(c);
     if (!x->xf.empty()) {
       const float* m = x->xf.data();
       x->moved.assign(p, p + n);
@@ -207,7 +207,7 @@ struct RobotLink {
 
 // The sender's scan id: its start counter, persisted beside the key and raised before any frame
 // goes, so every run's freshness values lie above the last run's (docs/robot_link.md).
-std::uint32_t next_scan_id(const std::string& state, Pipeline& pl) {
+std::uint32_t next_scan_id(const std::string& state, LivePipeline& pl) {
   std::string err;
   std::uint64_t last = 0;
   if (!dr::FreshnessFile::read(state, &last, &err)) die(err, 1);
@@ -219,7 +219,7 @@ std::uint32_t next_scan_id(const std::string& state, Pipeline& pl) {
   return static_cast<std::uint32_t>(id);
 }
 
-void open_link(const RunOptions& o, Pipeline& pl, RobotLink& link) {
+void open_link(const RunOptions& o, LivePipeline& pl, RobotLink& link) {
   std::string err;
   if (o.sink.empty()) {
     if (!o.key.empty() || o.budget_bps > 0 || o.insecure || o.frame_bytes > 0 || o.frame_coding != "packed")
@@ -267,19 +267,19 @@ void open_link(const RunOptions& o, Pipeline& pl, RobotLink& link) {
     const double payload_share = is_can ? 1024.0 / pr::isotp_wire_bytes(1024, icfg.tx_dl) : 1400.0 / 1466.0;
     pl.ctl = std::make_unique<pr::LinkController>(o.budget_bps / 8.0 * payload_share);
   }
-  if (!link.enc->init(ec, &Pipeline::on_frame, &pl)) die("--frame-bytes must be 96..65535 and --quantum-mm positive");
+  if (!link.enc->init(ec, &LivePipeline::on_frame, &pl)) die("--frame-bytes must be 96..65535 and --quantum-mm positive");
   pl.sink = link.sink.get();
 }
 
 // A capture replayed at its recorded timing (times --speed; 0: as fast as possible); VLP-16 packets
 // decoded, SSPF ones reassembled. Returns the driver's counters.
-nlohmann::json replay_pcap(const RunOptions& o, const std::string& file, Reassembly& r, Pipeline& pl) {
+nlohmann::json replay_pcap(const RunOptions& o, const std::string& file, Reassembly& r, LivePipeline& pl) {
   std::string err;
   auto rd = dr::PcapReader::open(file, &err);
   if (!rd) die(err, 1);
   pr::Reassembler* re = pr::Reassembler::create(
       r.cfg, ss::align_up(r.mem.data(), 16), r.mem.size() - 16,
-      [](void* c, const ss::Scanline& l) { static_cast<Pipeline*>(c)->push(l); }, &pl);
+      [](void* c, const ss::Scanline& l) { static_cast<LivePipeline*>(c)->push(l); }, &pl);
   pr::Ingest ingest(re, r.scanner);
   const double speed = o.speed;  // 0: as fast as possible
   std::uint64_t first_ts = 0, t0 = mono_ns(), vlp_packets = 0, vlp_bad = 0, position_packets = 0;
@@ -297,7 +297,7 @@ nlohmann::json replay_pcap(const RunOptions& o, const std::string& file, Reassem
       ++vlp_packets;
       pr::vlp16::PacketInfo info;
       if (pr::vlp16::decode(dg.data, dg.len, &vlp_seq, &info,
-                            [](void* c, const ss::Scanline& l) { static_cast<Pipeline*>(c)->push(l); }, &pl) !=
+                            [](void* c, const ss::Scanline& l) { static_cast<LivePipeline*>(c)->push(l); }, &pl) !=
           pr::vlp16::Result::kOk)
         ++vlp_bad;
       continue;
@@ -350,14 +350,14 @@ nlohmann::json camera_json(const dr::FrameProfiler& fp, std::uint64_t frames, co
 
 // A USB packet dump (record --source usb:, or tcpdump -i usbmonN): the bulk IN transfers' bytes
 // through the deframer and the same ingest as a live USB profiler, paced at --speed.
-nlohmann::json replay_usbcap(const RunOptions& o, const std::string& file, Reassembly& r, Pipeline& pl) {
+nlohmann::json replay_usbcap(const RunOptions& o, const std::string& file, Reassembly& r, LivePipeline& pl) {
   pr::Reassembler* re = pr::Reassembler::create(
       r.cfg, ss::align_up(r.mem.data(), 16), r.mem.size() - 16,
-      [](void* c, const ss::Scanline& l) { static_cast<Pipeline*>(c)->push(l); }, &pl);
+      [](void* c, const ss::Scanline& l) { static_cast<LivePipeline*>(c)->push(l); }, &pl);
   pr::Ingest ingest(re, r.scanner);
   struct Ctx {
     pr::Ingest* ingest;
-    Pipeline* pl;
+    LivePipeline* pl;
     double speed;
     std::uint64_t first = 0, t0 = 0, now = 0;
   } ctx{&ingest, &pl, o.speed, 0, mono_ns()};
@@ -397,7 +397,7 @@ nlohmann::json replay_usbcap(const RunOptions& o, const std::string& file, Reass
 
 // Camera frames (PGM) of a line-laser profiler, in name order, one scanline a frame
 // (drivers::FrameProfiler), the travel from the calibration (drivers::FrameTravel).
-nlohmann::json replay_frames(const std::string& spec, Pipeline& pl) {
+nlohmann::json replay_frames(const std::string& spec, LivePipeline& pl) {
   const CameraSpec cs = camera_spec("frames:", spec, false);
   std::string err;
   dr::Calibration cal;
@@ -444,7 +444,7 @@ nlohmann::json replay_frames(const std::string& spec, Pipeline& pl) {
 
 // A V4L2 camera, live: frames until --seconds, --idle-ms without a frame, Ctrl-C, or the end of
 // the stream (unplugged: said, exit 1 after the files are written).
-nlohmann::json capture_v4l2(const RunOptions& o, const std::string& spec, Pipeline& pl) {
+nlohmann::json capture_v4l2(const RunOptions& o, const std::string& spec, LivePipeline& pl) {
   const CameraSpec cs = camera_spec("v4l2:", spec, true);
   std::string err;
   dr::Calibration cal;
@@ -455,7 +455,7 @@ nlohmann::json capture_v4l2(const RunOptions& o, const std::string& spec, Pipeli
   fp.set_origin(su.origin_x, su.origin_y);
   struct Ctx {
     dr::FrameProfiler* fp;
-    Pipeline* pl;
+    LivePipeline* pl;
     std::uint32_t max;
     dr::FrameTravel travel;
   } ctx{&fp, &pl, cam->max_value(), dr::FrameTravel(cal)};
@@ -482,7 +482,7 @@ nlohmann::json capture_v4l2(const RunOptions& o, const std::string& spec, Pipeli
 // this thread simplifies. poll(ingest, err): > 0 data came, 0 none, < 0 the source ended (said).
 // Returns the driver's counters and the ring's; *rx_cpu_ns the receiving thread's CPU.
 template <class Poll>
-nlohmann::json receive_threaded(const RunOptions& o, Reassembly& r, Pipeline& pl, Poll poll, std::uint64_t* rx_cpu_ns) {
+nlohmann::json receive_threaded(const RunOptions& o, Reassembly& r, LivePipeline& pl, Poll poll, std::uint64_t* rx_cpu_ns) {
   std::size_t slots = 1;
   while (slots < static_cast<std::size_t>(o.ring)) slots <<= 1;
   dr::ScanlineRing ring(slots, static_cast<std::size_t>(o.ring_points));
@@ -551,7 +551,7 @@ nlohmann::json receive_threaded(const RunOptions& o, Reassembly& r, Pipeline& pl
   return extra;
 }
 
-nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reassembly& r, Pipeline& pl) {
+nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reassembly& r, LivePipeline& pl) {
   std::string err;
   const dr::UdpReceiverConfig rc = receiver_config(o.listen, spec);
   auto rx = dr::UdpReceiver::open(rc, &err);
@@ -571,7 +571,7 @@ nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reasse
 
 
 // A USB profiler (docs/usb_protocol.md): records' datagrams into the same ingest as UDP's.
-nlohmann::json receive_usb(const RunOptions& o, const std::string& spec, Reassembly& r, Pipeline& pl) {
+nlohmann::json receive_usb(const RunOptions& o, const std::string& spec, Reassembly& r, LivePipeline& pl) {
   std::string err;
   auto src = dr::UsbSource::open(usb_config(spec), &err);
   if (!src) die(err, 1);
@@ -602,7 +602,7 @@ nlohmann::json receive_usb(const RunOptions& o, const std::string& spec, Reassem
 }
 
 // End of scan on the link: the last frame out, the queue drained (at most about 2 s), its counters.
-nlohmann::json close_link(RobotLink& link, Pipeline& pl) {
+nlohmann::json close_link(RobotLink& link, LivePipeline& pl) {
   auto& enc = link.enc;
   auto& sink = link.sink;
   enc->flush();
@@ -655,7 +655,7 @@ int run_file(const RunOptions& o) {
   so.stats = o.stats;
   so.quiet = o.quiet;
   if (!o.raw_out.empty()) die("--raw-out goes with udp:// and pcap: (a file is its own raw cloud)");
-  Pipeline pl;
+  LivePipeline pl;
   RobotLink link;
   open_link(o, pl, link);
   if (!link.enc) return simplify_file(so);
@@ -687,13 +687,13 @@ int run(const RunOptions& o) {
     cfg.flat_share = kLinkFlatShare;
     cfg.cell_floor = false;
   }
-  Pipeline pl;
+  LivePipeline pl;
   std::string err;
   ss::Budget bud;
   // The feature mode's line rings hold 13 lines of max_scanline points a sensor: profiles of up to
   // 8,192 points (longer ones are cut there, counted as oversize) keep them at 16 MB.
   if (cfg.mode == ss::Mode::kFeature) bud.max_scanline = 8192;
-  auto harness = ss::Harness::make(cfg, bud, &err, &Pipeline::on_emit, &pl);
+  auto harness = ss::Harness::make(cfg, bud, &err, &LivePipeline::on_emit, &pl);
   if (!harness) die(err);
   pl.stage = &harness->stage();
   pl.filter = std::make_unique<StreamFilterStage>(o.filt, std::max<std::uint32_t>(ss::Budget{}.max_scanline, o.ring_points));

@@ -150,7 +150,7 @@ void render(const ss::drivers::Calibration& cal, const std::vector<ss::Point>& p
 }
 
 // The rendered frame at its bit depth: 8-bit PGM, or 16-bit (maxval 4095 or 65535).
-bool write_frame(const std::string& path, std::uint32_t w, std::uint32_t h, const FrameLook& look, const std::vector<float>& img,
+bool write_simulated_frame(const std::string& path, std::uint32_t w, std::uint32_t h, const FrameLook& look, const std::vector<float>& img,
                  std::vector<std::uint8_t>& px) {
   const std::size_t bpp = look.bits == 8 ? 1 : 2;
   px.resize(bpp * img.size());
@@ -178,7 +178,7 @@ int sim_flat_frames(const std::string& dir, const ss::SimConfig& sc, std::uint32
     render(cal, prof, 0.0, w, h, look, rng, img, truth);
     char name[32];
     std::snprintf(name, sizeof name, "/frame_%05u.pgm", k);
-    if (!write_frame(dir + name, w, h, look, img, px)) die(dir + name + ": write failed", 1);
+    if (!write_simulated_frame(dir + name, w, h, look, img, px)) die(dir + name + ": write failed", 1);
   }
   std::string err;
   if (!ss::drivers::write_calibration(dir + "/calib.yml", cal, &err)) die(err, 1);
@@ -217,7 +217,7 @@ int sim_frames(const std::string& dir, const ss::SimConfig& base, std::uint32_t 
     render(cal, prof, l.header.travel_mm, w, h, look, rng, img, truth);
     char name[32];
     std::snprintf(name, sizeof name, "/frame_%05u.pgm", k);
-    if (!write_frame(dir + name, w, h, look, img, px)) die(dir + name + ": write failed", 1);
+    if (!write_simulated_frame(dir + name, w, h, look, img, px)) die(dir + name + ": write failed", 1);
     for (std::uint32_t c = 0; c < w; ++c)
       if (truth[c].crossings > 0)
         std::fprintf(tf, "%u,%u,%.4f,%.4f,%.4f,%.4f,%d\n", k, c, truth[c].row, static_cast<double>(truth[c].p.x_mm),

@@ -30,7 +30,6 @@ constexpr std::size_t kDetectLines = 64;
 constexpr std::size_t kMaxWholePoints = std::size_t{1} << 26;  // slice mode holds the cloud: 67 M points, 1 GiB
 constexpr std::size_t kMaxExtrasBytes = 128;        // extra properties carried a point (the ring: 256 MiB at most)
 
-float coord(const ss::Point& p, unsigned a) { return a == 0 ? p.x_mm : a == 1 ? p.y_mm : p.z_mm; }
 
 // What the stage emits, joined with the input's extras and written out.
 struct Output {
@@ -174,7 +173,7 @@ struct Input {
   }
 };
 
-struct Pipeline {
+struct SimplifyPipeline {
   std::unique_ptr<ss::Harness> harness;
   std::unique_ptr<StreamFilterStage> filter;  // --pass-through, --sor: in front of the stage
   double seconds = 0;
@@ -205,9 +204,9 @@ struct Pipeline {
   }
 };
 
-Pipeline make_pipeline(const ss::Config& cfg, const ss::Budget& bud, Output* out) {
+SimplifyPipeline make_pipeline(const ss::Config& cfg, const ss::Budget& bud, Output* out) {
   std::string err;
-  Pipeline p;
+  SimplifyPipeline p;
   p.harness = ss::Harness::make(cfg, bud, &err, &Output::on_emit, out);
   if (!p.harness) die(err);
   p.out = out;
@@ -218,7 +217,7 @@ Pipeline make_pipeline(const ss::Config& cfg, const ss::Budget& bud, Output* out
 // Sorts the whole cloud along the travel axis and pushes it as slices of `slice_mm` (0: about
 // sqrt(N) slices, or a quarter as many when `thick`: the feature mode's neighbourhoods reach into
 // the slices either side only, so a slice must be about as thick as a neighbourhood is wide).
-void push_slices(Pipeline& pl, std::vector<ss::Point>& all, unsigned axis, double slice_mm, std::size_t max_line, bool thick) {
+void push_slices(SimplifyPipeline& pl, std::vector<ss::Point>& all, unsigned axis, double slice_mm, std::size_t max_line, bool thick) {
   const unsigned across = axis == 0 ? 1 : 0;
   // NaN points sort last and go in as their own scanlines (they are rejected and counted).
   std::stable_sort(all.begin(), all.end(), [&](const ss::Point& p, const ss::Point& q) {
@@ -275,7 +274,7 @@ struct Choice {
 // Streams the file's scanlines; the first ones decide the travel axis unless it was given. Falls
 // back to slicing (returns false, with the lines read so far in `held`) when they do not advance.
 bool stream_lines(Input& in, ss::Config& cfg, const ss::Budget& bud, Choice& ch, std::vector<ss::Point>& held,
-                  Pipeline* pl_out) {
+                  SimplifyPipeline* pl_out) {
   std::vector<std::vector<ss::Point>> first;
   std::vector<std::uint32_t> first_sensor;
   std::vector<ss::Point> line;
@@ -302,7 +301,7 @@ bool stream_lines(Input& in, ss::Config& cfg, const ss::Budget& bud, Choice& ch,
   return true;
 }
 
-void print_stats(const Pipeline& pl, const ss::Config& cfg, const ss::io::CloudInfo& info, const Output& out, const Choice& ch,
+void print_stats(const SimplifyPipeline& pl, const ss::Config& cfg, const ss::io::CloudInfo& info, const Output& out, const Choice& ch,
                  const nlohmann::json& extra) {
   const ss::Simplifier& st = pl.harness->stage();
   nlohmann::json j = stats_json(st.stats(), st.derived(), cfg, pl.seconds, st.state_bytes());
@@ -380,7 +379,7 @@ int simplify_file(const SimplifyOptions& o) {
   if (info.organized) bud.max_scanline = static_cast<std::uint32_t>(std::max<std::size_t>(info.width, 1024));
   const bool feature = cfg.mode == ss::Mode::kFeature;
   if (feature && !info.organized) bud.max_scanline = 8192;  // its line rings are 13 x this a sensor
-  Pipeline pl;
+  SimplifyPipeline pl;
   std::vector<ss::Point> all;
   if (!ch.slice) {
     // Extras come back from a ring by ordinal: bound how long a cell may live so none is overwritten.

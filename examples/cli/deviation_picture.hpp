@@ -22,7 +22,7 @@ class DeviationPicture {
     const int w = 1400, h = 560, left = 900, plot_h = 500;
     std::vector<std::uint8_t> img(static_cast<std::size_t>(w * h * 3), 255);
     float lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1};
-    robust_bounds(pts.size(), [&](std::size_t i, int a) { return a == 0 ? pts[i].x_mm : a == 1 ? pts[i].y_mm : pts[i].z_mm; }, lo, hi);
+    robust_bounds(pts.size(), [&](std::size_t i, int a) { return seamstream::coord(pts[i], static_cast<unsigned>(a)); }, lo, hi);
     const double mid = 0.5 * double(lo[0] + hi[0]), half = 0.01 * double(hi[0] - lo[0]) + 0.5;
     auto plot = [&](int x0, int pw, double u0, double u1, double v0, double v1, double u, double v, const std::uint8_t* c) {
       const double sc = std::min((pw - 20) / std::max(u1 - u0, 1e-6), (plot_h - 20) / std::max(v1 - v0, 1e-6));

@@ -100,7 +100,6 @@ constexpr std::size_t kMaxPoints = std::size_t{1} << 26;  // the file is read wh
 
 
 unsigned axis_of(char c) { return c == 'x' ? 0u : c == 'y' ? 1u : 2u; }
-float coord(const ss::Point& p, unsigned a) { return a == 0 ? p.x_mm : a == 1 ? p.y_mm : p.z_mm; }
 
 // The profile plane's up direction from "--up [-]AXIS" (a cross axis).
 void set_up(const std::string& up, unsigned travel, ss::seam::JointConfig& jc) {

@@ -64,7 +64,6 @@ namespace {
 using window::kNone;
 constexpr std::int64_t kQuotaPerPoint = 3;  // finishing work per pushed point: classify + reduce + slack
 
-inline float axis(const Point& p, unsigned a) { return a == 0 ? p.x_mm : (a == 1 ? p.y_mm : p.z_mm); }
 bool is_pow2(std::uint32_t v) { return v != 0 && (v & (v - 1)) == 0; }
 
 // The stages that own arena memory. required_bytes() lays out a scratch copy, create() the
@@ -195,8 +194,8 @@ struct Simplifier::Impl : Stages {
     std::size_t k = 0;
     for (std::size_t i = 0; i < n; ++i) {
       if (!is_finite(pts[i])) continue;
-      sb += static_cast<double>(axis(pts[i], ab));
-      sc += static_cast<double>(axis(pts[i], ac));
+      sb += static_cast<double>(coord(pts[i], ab));
+      sc += static_cast<double>(coord(pts[i], ac));
       ++k;
     }
     if (k == 0) return;
@@ -256,7 +255,7 @@ struct Simplifier::Impl : Stages {
     if (tmin == -std::numeric_limits<float>::infinity()) {  // rare: skip -inf coordinates
       tmin = std::numeric_limits<float>::max();
       for (std::size_t i = 0; i < n; ++i) {
-        const float t = axis(pts[i], win.travel_axis());
+        const float t = coord(pts[i], win.travel_axis());
         if (t < tmin && t > -std::numeric_limits<float>::max()) tmin = t;
       }
     }

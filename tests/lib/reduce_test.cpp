@@ -74,7 +74,7 @@ std::string check(const std::vector<ss::Point>& v, const std::vector<std::uint32
                   rd::SubPick pick) {
   using Key = std::tuple<int, int, int>;
   const auto local = [&](const ss::Point& p, int a) {
-    const double c = a == 0 ? p.x_mm : (a == 1 ? p.y_mm : p.z_mm);
+    const double c = static_cast<double>(ss::coord(p, static_cast<unsigned>(a)));
     return static_cast<double>(static_cast<float>(c - g.corner[a]));
   };
   const auto key = [&](const ss::Point& p) {

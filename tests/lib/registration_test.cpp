@@ -180,7 +180,7 @@ TEST(Registration, IssKeypointsSitOnTheCubesEdgesAndCorners) {
     // Distance to the nearest edge: the second smallest of the distances to the six faces.
     float d[3];
     for (int a = 0; a < 3; ++a) {
-      const float c = a == 0 ? p.x_mm : a == 1 ? p.y_mm : p.z_mm;
+      const float c = seamstream::coord(p, static_cast<unsigned>(a));
       d[a] = std::min(c, 20.0f - c);
     }
     std::sort(d, d + 3);

@@ -10,7 +10,6 @@ namespace {
 
 constexpr float kNoiseCurvature = 2.3f;  // |H| of a noisy plane ~ kNoiseCurvature sigma / L^2
 
-inline float axis(const Point& p, unsigned a) { return a == 0 ? p.x_mm : (a == 1 ? p.y_mm : p.z_mm); }
 
 float median_of(float* v, std::uint32_t n) {
   if (n == 0) return 0.0f;
@@ -58,7 +57,7 @@ bool Calibrator::ready(std::uint32_t want_lines) const noexcept {
 void Calibrator::sample_line(const Point* pts, std::uint32_t n, std::uint32_t sensor) noexcept {
   double tsum = 0;
   for (std::uint32_t i = 0; i < n; ++i) {
-    tsum += static_cast<double>(axis(pts[i], ax_t_));
+    tsum += static_cast<double>(coord(pts[i], ax_t_));
     if (i >= 2 && noise_n_ < kSamples) {
       // Second difference: how far the middle of three neighbours is from their chord's midpoint.
       const float ex = pts[i - 1].x_mm - 0.5f * (pts[i - 2].x_mm + pts[i].x_mm);

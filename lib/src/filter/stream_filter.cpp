@@ -11,7 +11,6 @@ namespace seamstream::filter {
 
 namespace {
 constexpr unsigned kMaxK = 64;
-inline float coord(const Point& p, unsigned a) { return a == 0 ? p.x_mm : a == 1 ? p.y_mm : p.z_mm; }
 }  // namespace
 
 std::size_t StreamFilter::required_bytes(const StreamFilterConfig& cfg) noexcept {

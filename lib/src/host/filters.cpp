@@ -14,7 +14,6 @@ namespace seamstream::filters {
 namespace {
 
 bool finite(const Point& p) { return std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm); }
-float coord(const Point& p, unsigned a) { return a == 0 ? p.x_mm : a == 1 ? p.y_mm : p.z_mm; }
 
 struct Keyed {
   std::uint32_t key, i;  // voxel key, index of the point in the input

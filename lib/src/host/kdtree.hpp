@@ -48,8 +48,7 @@ class KdTree {
     const std::vector<Point>* pts;
     std::size_t kdtree_get_point_count() const { return pts->size(); }
     float kdtree_get_pt(std::size_t i, std::size_t d) const {
-      const Point& p = (*pts)[i];
-      return d == 0 ? p.x_mm : d == 1 ? p.y_mm : p.z_mm;
+      return coord((*pts)[i], static_cast<unsigned>(d));
     }
     template <class Box>
     bool kdtree_get_bbox(Box&) const {

@@ -19,6 +19,11 @@ struct Point {
 };
 static_assert(sizeof(Point) == 20, "Point is a 20-byte record");
 
+/// A point's coordinate on axis 0 (x), 1 (y) or 2 (z), in mm.
+constexpr float coord(const Point& p, unsigned axis) noexcept {
+  return axis == 0 ? p.x_mm : (axis == 1 ? p.y_mm : p.z_mm);
+}
+
 /// Per-scanline header. One laser profile, one row of an organized cloud, or one lidar firing.
 struct ScanlineHeader {
   std::uint32_t sensor_id = 0;
