@@ -10,4 +10,8 @@ target_link_libraries(seamstream PRIVATE seamstream_host seamstream_inspect seam
 target_compile_options(seamstream PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 # CLI11 2.1 (Debian 12's) is header-only and defines its validators in every file that includes it: 4.5 s a
 # file at -O2 and 9 s under the sanitizers, for 25 files. Two batches compile it twice instead (one a core).
-set_target_properties(seamstream PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 13)
+# Editing one command then recompiles its batch: -DSEAMSTREAM_CLI_UNITY=OFF for file-by-file builds.
+option(SEAMSTREAM_CLI_UNITY "Build the seamstream tool as two unity files (CLI11 parsed twice, not 25 times)" ON)
+if(SEAMSTREAM_CLI_UNITY)
+  set_target_properties(seamstream PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 13)
+endif()
