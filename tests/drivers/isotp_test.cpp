@@ -360,6 +360,55 @@ TEST(IsoTp, TheSenderWaitsForFlowControlAfterEachBlockAndKeepsSTmin) {
   }
 }
 
+// STmin's encodings, from ISO 15765-2's table for the flow control's third byte: 0x00-0x7F are
+// milliseconds, 0xF1-0xF9 are 100-900 microseconds, and every other value is reserved, which a sender
+// must read as the longest, 127 ms. The sender is driven alone on a 10 us clock with a flow control
+// made by hand, so each gap between its consecutive frames is STmin to within the clock's step (the
+// rig above moves 1 ms a round, too coarse for the microsecond range).
+TEST(IsoTp, TheSenderReadsEverySTminEncodingAsTheStandardDefinesIt) {
+  struct Case {
+    std::uint8_t raw;
+    std::uint64_t us;
+  };
+  const Case cases[] = {{0x00, 0},      {0x01, 1000},   {0x7F, 127000}, {0xF1, 100},    {0xF5, 500},
+                        {0xF9, 900},    {0x80, 127000}, {0xF0, 127000}, {0xFA, 127000}, {0xFF, 127000}};
+  constexpr std::uint64_t kStep = 10;
+  for (const Case& k : cases) {
+    const pi::Config c = classic();
+    struct Sent {
+      const std::uint64_t* now;
+      std::vector<std::uint64_t> cf_at;
+    };
+    std::uint64_t now = 0;
+    Sent sent{&now, {}};
+    pi::Sender tx;
+    tx.init(c, [](void* x, const pi::CanFrame& f) {
+      auto* s = static_cast<Sent*>(x);
+      if ((f.data[0] >> 4) == 2) s->cf_at.push_back(*s->now);
+      return true;
+    }, &sent);
+    const auto m = message(60);  // FF (6 bytes) + 8 CF
+    ASSERT_TRUE(tx.send(m.data(), m.size(), now));
+    pi::CanFrame fc;
+    fc.id = c.rx_id;
+    fc.len = 3;
+    fc.data[0] = 0x30;  // flow control, clear to send
+    fc.data[1] = 0;     // no further flow control
+    fc.data[2] = k.raw;
+    tx.on_frame(fc, now);
+    while (tx.busy() && now < 2000000) {
+      now += kStep;
+      tx.poll(now);
+    }
+    ASSERT_EQ(sent.cf_at.size(), 8u) << "STmin byte 0x" << std::hex << int(k.raw);
+    for (std::size_t i = 1; i < sent.cf_at.size(); ++i) {
+      const std::uint64_t gap = sent.cf_at[i] - sent.cf_at[i - 1];
+      EXPECT_GE(gap, k.us) << "STmin byte 0x" << std::hex << int(k.raw) << std::dec << ", CF " << i;
+      EXPECT_LE(gap, k.us + kStep) << "STmin byte 0x" << std::hex << int(k.raw) << std::dec << ", CF " << i;
+    }
+  }
+}
+
 namespace {
 // A signal of the DBC, Motorola (big endian) bit numbering: start is the MSB's bit, byte * 8 + bit.
 struct DbcSignal {
