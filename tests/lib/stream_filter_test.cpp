@@ -3,6 +3,7 @@
 // are labelled) and against the whole-cloud form (host/filters.hpp).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <set>
@@ -113,7 +114,8 @@ TEST(StreamFilter, OutliersOnTheScanGridFindTheSimulatorsSpuriousReturns) {
       EXPECT_EQ(st.in, all.size());
       EXPECT_EQ(out.lines, lines);
       std::set<std::tuple<float, float, float>> kept;
-      for (const Point& p : out.pts) kept.insert(key(p));
+      for (const Point& p : out.pts)  // the finite ones: a NaN key breaks the set's ordering
+        if (std::isfinite(p.y_mm) && std::isfinite(p.z_mm)) kept.insert(key(p));
       std::vector<Point> whole;
       seamstream::filters::Counts wc;
       double thr = 0;
@@ -138,17 +140,144 @@ TEST(StreamFilter, OutliersOnTheScanGridFindTheSimulatorsSpuriousReturns) {
       }
       const double recall = static_cast<double>(caught) / static_cast<double>(spurious);
       const double recall_whole = static_cast<double>(caught_whole) / static_cast<double>(spurious);
-      std::printf("stream outliers: %zu spurious, caught %.3f (whole cloud %.3f), good points lost %.4f, agreement %.4f\n", spurious,
+      std::printf("stream outliers: %zu spurious, caught %.3f (whole cloud %.3f), good points lost %.5f, agreement %.5f\n", spurious,
                   recall, recall_whole, static_cast<double>(good_lost) / static_cast<double>(good),
                   static_cast<double>(agree) / static_cast<double>(finite));
       ASSERT_GT(spurious, 100u);
       // A spurious return lies off the surface, far from its grid neighbours: the scan grid
-      // catches about as many as the whole cloud's k-d tree (measured 0.967-0.981 against
+      // catches as many as the whole cloud's k-d tree or more (measured 0.989-0.992 against
       // 0.976-0.985; with the two sensors' lines taken as neighbours of each other it was 0.91,
-      // and 0.7% of the good points went), and the two keep the same points but for 0.03%.
-      EXPECT_GE(recall, 0.95);
-      EXPECT_GE(recall, recall_whole - 0.02);
-      EXPECT_LE(static_cast<double>(good_lost) / static_cast<double>(good), 0.001);
-      EXPECT_GE(static_cast<double>(agree) / static_cast<double>(finite), 0.999);
+      // and 0.7% of the good points went), loses no good point, and the two keep the same points
+      // but for 0.009-0.014%. (Until session 17 the kept set held the scans' NaN points as keys,
+      // whose ordering NaN breaks, and read 0.967-0.981 and 0.03%.)
+      EXPECT_GE(recall, 0.98);
+      EXPECT_GE(recall, recall_whole);
+      EXPECT_LE(static_cast<double>(good_lost) / static_cast<double>(good), 0.0001);
+      EXPECT_GE(static_cast<double>(agree) / static_cast<double>(finite), 0.9998);
     }
+}
+
+namespace {
+
+// The outlier rule of docs/filters.md, written out plainly for a reference: each sensor's lines in
+// order; a line is decided when its sensor's next line comes (or at the end, with no next line);
+// a point's candidates are the points of its own line within K / 2 + 2 places of it and those of the
+// previous and next lines within K / 2 + 2 places of its scaled place; its K nearest finite ones
+// give the mean distance (squared distances in float, their roots summed in double, nearest first,
+// the mean kept as a float, as the whole-cloud form does it after PCL); a point with fewer than K is
+// untested. The running mean and deviation (Welford, each mean beyond ten times the running mean
+// entering as ten times it once 100 are in) take the whole line in before it is judged.
+// Two sensors' scans of the same plate can return the same coordinates: the whole record is the key.
+using Whole = std::tuple<float, float, float, float, std::uint32_t>;
+Whole whole(const Point& p) { return {p.x_mm, p.y_mm, p.z_mm, p.intensity, p.tag}; }
+
+bool finite(const Point& p) { return std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm); }
+
+struct ReferenceOutliers {
+  unsigned k;
+  double mult;
+  std::size_t outliers = 0, untested = 0;
+  std::multiset<Whole> removed;
+  double count = 0, mean = 0, m2 = 0;
+
+  void decide(const std::vector<Point>* prev, const std::vector<Point>& cur, const std::vector<Point>* next) {
+    const std::size_t w = k / 2 + 2, n = cur.size();
+    std::vector<float> dist(n, -1.0f);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Point& p = cur[i];
+      if (!finite(p)) continue;
+      std::vector<float> d2;
+      const auto add = [&](const std::vector<Point>& line, std::size_t place, bool own) {
+        const std::size_t lo = place >= w ? place - w : 0, hi = std::min(line.size() - 1, place + w);
+        for (std::size_t j = lo; j <= hi; ++j) {
+          const Point& o = line[j];
+          if ((own && j == place) || !finite(o)) continue;
+          const float dx = p.x_mm - o.x_mm, dy = p.y_mm - o.y_mm, dz = p.z_mm - o.z_mm;
+          d2.push_back(dx * dx + dy * dy + dz * dz);
+        }
+      };
+      add(cur, i, true);
+      for (const std::vector<Point>* other : {prev, next})
+        if (other != nullptr && !other->empty()) add(*other, i * other->size() / n, false);
+      if (d2.size() < k) {
+        ++untested;
+        continue;
+      }
+      std::sort(d2.begin(), d2.end());
+      double s = 0;
+      for (unsigned q = 0; q < k; ++q) s += std::sqrt(static_cast<double>(d2[q]));
+      dist[i] = static_cast<float>(s / k);
+      const double v = count > 100 && dist[i] > 10 * mean ? 10 * mean : static_cast<double>(dist[i]);
+      count += 1;
+      const double delta = v - mean;
+      mean += delta / count;
+      m2 += delta * (v - mean);
+    }
+    const double threshold = mean + mult * (count > 1 ? std::sqrt(m2 / (count - 1)) : 0.0);
+    for (std::size_t i = 0; i < n; ++i)
+      if (dist[i] >= 0 && count > 1 && dist[i] > threshold) {
+        ++outliers;
+        removed.insert(whole(cur[i]));
+      }
+  }
+};
+
+}  // namespace
+
+// The filter keeps exactly what its documented rule keeps (ReferenceOutliers above), point for point,
+// on scans with spurious returns, one sensor and two, at two K and two MULT: the labelled-returns test
+// above allows a few per cent either way and let a threshold 10% too wide pass.
+TEST(StreamFilter, OutliersAreExactlyWhatTheDocumentedRuleRemoves) {
+  for (unsigned sensors : {1u, 2u})
+    for (unsigned k : {5u, 10u})
+      for (float mult : {1.0f, 2.0f}) {
+        SCOPED_TRACE(testing::Message() << sensors << " sensors, K " << k << ", MULT " << mult);
+        seamstream::SimConfig sc;
+        sc.length_mm = 40;
+        sc.outlier = 0.01f;
+        sc.sensors = sensors;
+        sc.seed = 5 + k;
+        seamstream::ProfileSim sim(sc);
+        sf::StreamFilterConfig cfg;
+        cfg.sor_k = k;
+        cfg.sor_mult = mult;
+        Out out;
+        Filter f(cfg, &out);
+        ASSERT_TRUE(f.ok);
+        ReferenceOutliers ref;
+        ref.k = k;
+        ref.mult = static_cast<double>(mult);
+        std::vector<Point> buf(sim.max_points());
+        std::vector<std::vector<Point>> held(sensors), before(sensors);
+        std::vector<bool> have(sensors, false), have_before(sensors, false);
+        seamstream::Scanline l;
+        while (sim.next(buf.data(), &l)) {
+          f.f.push(l);
+          const unsigned s = l.header.sensor_id;
+          ASSERT_LT(s, sensors);
+          std::vector<Point> line(l.points, l.points + l.count);
+          if (have[s]) {
+            ref.decide(have_before[s] ? &before[s] : nullptr, held[s], &line);
+            before[s] = held[s];
+            have_before[s] = true;
+          }
+          held[s] = line;
+          have[s] = true;
+        }
+        f.f.flush();
+        for (unsigned s = 0; s < sensors; ++s)
+          if (have[s]) ref.decide(have_before[s] ? &before[s] : nullptr, held[s], nullptr);
+        const auto& st = f.f.stats();
+        EXPECT_TRUE(st.balanced());
+        ASSERT_GT(ref.outliers, 20u);
+        EXPECT_EQ(st.outliers, ref.outliers);
+        EXPECT_EQ(st.untested, ref.untested);
+        std::multiset<Whole> kept;  // the finite ones: NaN breaks a set's ordering
+        for (const Point& p : out.pts)
+          if (finite(p)) kept.insert(whole(p));
+        std::size_t wrong = 0;
+        for (const auto& r : ref.removed) wrong += kept.count(r);
+        EXPECT_EQ(wrong, 0u) << "points the rule removes that the filter kept";
+        EXPECT_EQ(out.pts.size() + ref.outliers, st.in);
+      }
 }
