@@ -10,7 +10,6 @@ namespace {
 
 constexpr float kNoiseCurvature = 2.3f;  // |H| of a noisy plane ~ kNoiseCurvature sigma / L^2
 
-
 float median_of(float* v, std::uint32_t n) {
   if (n == 0) return 0.0f;
   std::nth_element(v, v + n / 2, v + n);

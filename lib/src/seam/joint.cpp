@@ -14,7 +14,6 @@ constexpr float kPi = 3.14159265358979f;
 constexpr float kMinPairMm = 4.0f;  // the two points of a line hypothesis at least this far apart
 constexpr float kToeFitMm = 0.4f;  // the bead's end continued from its last 0.4 mm (best of 0.4, 0.6, 1.0 over the bead shapes)
 
-
 // tan on [0, 40 degrees] from the Taylor series of sin and cos: only +, * and /, so every platform
 // (glibc, newlib on the Cortex-M7) computes the same bits, and the firmware's seam is the host's.
 float tan_deterministic(float a) {
