@@ -115,7 +115,7 @@ TEST(StreamFilter, OutliersOnTheScanGridFindTheSimulatorsSpuriousReturns) {
       EXPECT_EQ(out.lines, lines);
       std::set<std::tuple<float, float, float>> kept;
       for (const Point& p : out.pts)  // the finite ones: a NaN key breaks the set's ordering
-        if (std::isfinite(p.y_mm) && std::isfinite(p.z_mm)) kept.insert(key(p));
+        if (seamstream::is_finite(p)) kept.insert(key(p));
       std::vector<Point> whole;
       seamstream::filters::Counts wc;
       double thr = 0;
@@ -171,8 +171,6 @@ namespace {
 using Whole = std::tuple<float, float, float, float, std::uint32_t>;
 Whole whole(const Point& p) { return {p.x_mm, p.y_mm, p.z_mm, p.intensity, p.tag}; }
 
-bool finite(const Point& p) { return std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm); }
-
 struct ReferenceOutliers {
   unsigned k;
   double mult;
@@ -185,13 +183,13 @@ struct ReferenceOutliers {
     std::vector<float> dist(n, -1.0f);
     for (std::size_t i = 0; i < n; ++i) {
       const Point& p = cur[i];
-      if (!finite(p)) continue;
+      if (!seamstream::is_finite(p)) continue;
       std::vector<float> d2;
       const auto add = [&](const std::vector<Point>& line, std::size_t place, bool own) {
         const std::size_t lo = place >= w ? place - w : 0, hi = std::min(line.size() - 1, place + w);
         for (std::size_t j = lo; j <= hi; ++j) {
           const Point& o = line[j];
-          if ((own && j == place) || !finite(o)) continue;
+          if ((own && j == place) || !seamstream::is_finite(o)) continue;
           const float dx = p.x_mm - o.x_mm, dy = p.y_mm - o.y_mm, dz = p.z_mm - o.z_mm;
           d2.push_back(dx * dx + dy * dy + dz * dz);
         }
@@ -274,7 +272,7 @@ TEST(StreamFilter, OutliersAreExactlyWhatTheDocumentedRuleRemoves) {
         EXPECT_EQ(st.untested, ref.untested);
         std::multiset<Whole> kept;  // the finite ones: NaN breaks a set's ordering
         for (const Point& p : out.pts)
-          if (finite(p)) kept.insert(whole(p));
+          if (seamstream::is_finite(p)) kept.insert(whole(p));
         std::size_t wrong = 0;
         for (const auto& r : ref.removed) wrong += kept.count(r);
         EXPECT_EQ(wrong, 0u) << "points the rule removes that the filter kept";
