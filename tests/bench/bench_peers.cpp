@@ -114,7 +114,7 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const Cloud& c) {
   auto pc = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   pc->reserve(c.pts.size());
   for (const auto& p : c.pts)
-    if (std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm)) pc->push_back({p.x_mm, p.y_mm, p.z_mm});
+    if (ss::is_finite(p)) pc->push_back({p.x_mm, p.y_mm, p.z_mm});
   return pc;
 }
 

@@ -67,7 +67,7 @@ Eigen::Vector3d centroid(const std::vector<Point>& pts) {
 std::vector<Point> finite(const std::vector<Point>& in) {
   std::vector<Point> out;
   for (const Point& p : in)
-    if (std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm)) out.push_back(p);  // a dropout keeps its x
+    if (seamstream::is_finite(p)) out.push_back(p);  // a dropout keeps its x
   return out;
 }
 

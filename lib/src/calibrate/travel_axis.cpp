@@ -12,7 +12,7 @@ void TravelAxisDetector::add(const Point* pts, std::size_t n) noexcept {
   std::size_t k = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const Point& p = pts[i];
-    if (!(std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm))) continue;
+    if (!is_finite(p)) continue;
     s[0] += static_cast<double>(p.x_mm);
     s[1] += static_cast<double>(p.y_mm);
     s[2] += static_cast<double>(p.z_mm);

@@ -13,7 +13,6 @@ namespace seamstream::filters {
 
 namespace {
 
-bool finite(const Point& p) { return std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm); }
 
 struct Keyed {
   std::uint32_t key, i;  // voxel key, index of the point in the input
@@ -51,7 +50,7 @@ std::vector<Point> pass_through(const std::vector<Point>& in, const std::vector<
   out.reserve(in.size());
   c->in += in.size();
   for (const Point& p : in) {
-    if (!finite(p)) {
+    if (!is_finite(p)) {
       ++c->nonfinite;
       continue;
     }
@@ -72,7 +71,7 @@ bool statistical_outliers(const std::vector<Point>& in, unsigned k, double mult,
   std::vector<Point> pts;
   pts.reserve(in.size());
   for (const Point& p : in)
-    if (finite(p)) pts.push_back(p);
+    if (is_finite(p)) pts.push_back(p);
   if (k == 0 || pts.size() <= k) {
     *err = "statistical outlier removal needs more than K = " + std::to_string(k) + " finite points; the cloud has " +
            std::to_string(pts.size());
@@ -127,7 +126,7 @@ bool voxel_grid(const std::vector<Point>& in, float leaf, bool nearest, std::vec
   float hi[3] = {-lo[0], -lo[0], -lo[0]};
   std::size_t finite_n = 0;
   for (const Point& p : in) {
-    if (!finite(p)) {
+    if (!is_finite(p)) {
       ++c->nonfinite;
       continue;
     }
@@ -159,7 +158,7 @@ bool voxel_grid(const std::vector<Point>& in, float leaf, bool nearest, std::vec
   keys.reserve(finite_n);
   std::uint32_t max_key = 0;
   for (std::size_t i = 0; i < in.size(); ++i) {
-    if (!finite(in[i])) continue;
+    if (!is_finite(in[i])) continue;
     std::int64_t ijk[3];
     for (unsigned a = 0; a < 3; ++a)
       ijk[a] = static_cast<std::int64_t>(std::floor(coord(in[i], a) * inv) - static_cast<float>(min_b[a]));

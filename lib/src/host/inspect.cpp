@@ -82,7 +82,6 @@ double quantile(std::vector<double> v, double q) {
   return v[k];
 }
 
-bool finite(const Point& p) { return std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm); }
 
 }  // namespace
 
@@ -232,7 +231,7 @@ Deviations summarise(const std::vector<float>& dev) {
 Deviations deviations(const std::vector<Point>& reg, const TProfile& t, std::vector<float>* dev) {
   dev->assign(reg.size(), std::nanf(""));
   for (std::size_t i = 0; i < reg.size(); ++i)
-    if (finite(reg[i])) (*dev)[i] = float(signed_distance(t, reg[i].y_mm, reg[i].z_mm));
+    if (is_finite(reg[i])) (*dev)[i] = float(signed_distance(t, reg[i].y_mm, reg[i].z_mm));
   return summarise(*dev);
 }
 
@@ -241,7 +240,7 @@ std::vector<Dimension> dimensions(const std::vector<Point>& reg, const TProfile&
   const double hw = 0.5 * t.flange_width, htw = 0.5 * t.web_thickness, leg = t.weld_leg;
   std::vector<Eigen::Vector3d> top, face[2], web_top, edge[2];
   for (const Point& p : reg) {
-    if (!finite(p)) continue;
+    if (!is_finite(p)) continue;
     const double y = p.y_mm, z = p.z_mm, ay = std::fabs(y);
     const Eigen::Vector3d q(p.x_mm, y, z);
     const int s = y > 0 ? 1 : 0;

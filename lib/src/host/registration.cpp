@@ -26,13 +26,12 @@ constexpr double kWeak = 1e-9;
 
 Eigen::Vector3f vec(const Point& p) { return {p.x_mm, p.y_mm, p.z_mm}; }
 Eigen::Vector3d vecd(const Point& p) { return {double(p.x_mm), double(p.y_mm), double(p.z_mm)}; }
-bool finite(const Point& p) { return std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm); }
 
 std::vector<Point> finite_only(const std::vector<Point>& in) {
   std::vector<Point> out;
   out.reserve(in.size());
   for (const Point& p : in)
-    if (finite(p)) out.push_back(p);
+    if (is_finite(p)) out.push_back(p);
   return out;
 }
 
@@ -119,7 +118,7 @@ std::vector<float> distances(const std::vector<Point>& pts, const std::vector<Po
   if (to.empty()) return d;
   const host::KdTree tree(to);
   for (std::size_t i = 0; i < pts.size(); ++i) {
-    if (!finite(pts[i])) continue;
+    if (!is_finite(pts[i])) continue;
     const float q[3] = {pts[i].x_mm, pts[i].y_mm, pts[i].z_mm};
     d[i] = std::sqrt(tree.nearest(q).second);
   }
@@ -561,7 +560,7 @@ Settled settle(const host::KdTree& tree, const std::vector<Point>& src, const st
     std::vector<double> v;
     v.reserve(pts.size());
     for (const Point& q : pts)
-      if (finite(q)) v.push_back(ax.dot(vecd(apply(t, q))));
+      if (is_finite(q)) v.push_back(ax.dot(vecd(apply(t, q))));
     const std::size_t k = v.size() / 1000;
     std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(k), v.end());
     *lo = v[k];
