@@ -24,6 +24,7 @@ add_executable(seamstream_tests
   drivers/cloud_io_test.cpp
   drivers/mug_replay_test.cpp
   drivers/capture_replay_test.cpp
+  drivers/pcap_reader_test.cpp
   drivers/udp_test.cpp
   drivers/vlp16_test.cpp
   drivers/isotp_test.cpp

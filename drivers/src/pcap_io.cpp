@@ -19,6 +19,7 @@ struct PcapReader::Frag {
   std::uint64_t first_ts = 0;
   std::size_t total = 0;        // payload length once the last fragment arrived (0: unknown)
   std::size_t covered = 0;      // payload bytes received
+  std::uint32_t count = 0;      // fragments taken into this slot (repeats included)
   std::vector<std::uint8_t> data;
   std::vector<std::uint8_t> have;  // per 8-byte unit
 };
@@ -50,15 +51,28 @@ PcapReader::~PcapReader() {
   if (pcap_) pcap_close(static_cast<pcap_t*>(pcap_));
 }
 
+// At the end of the capture: the fragments of datagrams that never completed.
+void PcapReader::drop_incomplete() {
+  for (Frag& f : frags_)
+    if (f.used) {
+      st_.ip_fragments_dropped += f.count;
+      f.used = false;
+    }
+}
+
 bool PcapReader::next(Datagram* out, std::string* err) {
   auto* p = static_cast<pcap_t*>(pcap_);
   for (;;) {
     pcap_pkthdr* h = nullptr;
     const u_char* d = nullptr;
     const int r = pcap_next_ex(p, &h, &d);
-    if (r == PCAP_ERROR_BREAK) return false;
+    if (r == PCAP_ERROR_BREAK) {
+      drop_incomplete();
+      return false;
+    }
     if (r < 0) {
       if (err) *err = std::string("pcap: ") + pcap_geterr(p);
+      drop_incomplete();
       return false;
     }
     if (r == 0) continue;
@@ -120,11 +134,17 @@ bool PcapReader::handle_ipv4(const std::uint8_t* ip, std::size_t len, std::uint6
   std::size_t plen = total - ihl;
   if (more || frag_off != 0) {
     ++st_.ip_fragments;
+    // RFC 791: every fragment but the last carries a multiple of 8 bytes, and none reaches past
+    // 64 KiB. Refused before it can take (or evict) a slot.
+    if (frag_off + plen > 65535 || (more && plen % 8 != 0)) {
+      ++st_.ip_fragments_bad;
+      return false;
+    }
     const std::uint16_t id = le::be16(ip + 4);
     // Expire stale reassemblies first.
     for (Frag& f : frags_)
       if (f.used && ts - f.first_ts > kFragTimeoutNs) {
-        st_.ip_fragments_dropped += 1;
+        st_.ip_fragments_dropped += f.count;
         f.used = false;
       }
     Frag* slot = nullptr;
@@ -139,7 +159,7 @@ bool PcapReader::handle_ipv4(const std::uint8_t* ip, std::size_t len, std::uint6
       if (slot == nullptr) {  // all busy: drop the oldest
         slot = &*std::min_element(frags_.begin(), frags_.end(),
                                   [](const Frag& a, const Frag& b) { return a.first_ts < b.first_ts; });
-        ++st_.ip_fragments_dropped;
+        st_.ip_fragments_dropped += slot->count;
       }
       slot->used = true;
       slot->src = src;
@@ -148,13 +168,11 @@ bool PcapReader::handle_ipv4(const std::uint8_t* ip, std::size_t len, std::uint6
       slot->first_ts = ts;
       slot->total = 0;
       slot->covered = 0;
+      slot->count = 0;
       slot->data.assign(65536, 0);
       slot->have.assign(65536 / 8, 0);
     }
-    if (frag_off + plen > 65535 || (more && plen % 8 != 0)) {
-      ++st_.truncated;
-      return false;
-    }
+    ++slot->count;
     for (std::size_t u = frag_off / 8; u < (frag_off + plen + 7) / 8; ++u) {
       if (!slot->have[u]) {
         slot->have[u] = 1;
@@ -167,6 +185,7 @@ bool PcapReader::handle_ipv4(const std::uint8_t* ip, std::size_t len, std::uint6
     if (slot->total == 0 || slot->covered < slot->total) return false;
     slot->used = false;
     ++st_.ip_reassembled;
+    st_.ip_fragments_used += slot->count;
     whole_.assign(slot->data.begin(), slot->data.begin() + static_cast<long>(slot->total));
     payload = whole_.data();
     plen = slot->total;

@@ -169,6 +169,52 @@ nlohmann::json driver_json(const pr::IngestStats& in, const pr::ReassemblyStats&
             {"points_missing", r.points_missing}}}};
 }
 
+// What the scanner sent and the pipeline never got whole, said on stderr (the counters alone are
+// only in --stats): profiles lost or cut short in transit, datagrams refused as damaged, and, for
+// a capture, frames cut short and IPv4 fragments never reassembled. Duplicates, reordering and
+// datagrams from other sources lose nothing and are not mentioned.
+void warn_transport_loss(const std::string& source, const pr::IngestStats& in, const pr::ReassemblyStats& r,
+                         const dr::PcapReadStats* pcap = nullptr) {
+  std::string what;
+  // `text` names one; its "~" becomes "s" for any other count.
+  const auto add = [&](std::uint64_t n, const char* text) {
+    if (n == 0) return;
+    std::string t = text;
+    const auto at = t.find('~');
+    if (at != std::string::npos) t.replace(at, 1, n == 1 ? "" : "s");
+    what += (what.empty() ? "" : ", ") + std::to_string(n) + " " + t;
+  };
+  add(r.profiles_lost, "profile~ lost (never arrived)");
+  add(r.profiles_incomplete_dropped, "incomplete profile~ dropped");
+  add(r.profiles_incomplete_delivered, "incomplete profile~ delivered with gaps");
+  add(r.profiles_evicted, "incomplete profile~ evicted (slot table full)");
+  if (r.points_missing != 0) what += " (" + std::to_string(r.points_missing) + " points missing)";
+  add(r.fragments_late, "fragment~ too late (over 64 profiles behind)");
+  add(r.fragments_inconsistent + r.fragments_bad_sensor + r.fragments_oversize, "fragment~ refused (inconsistent, unknown sensor or oversize)");
+  add(in.rejected(), "datagram~ refused as damaged");
+  if (in.rejected() != 0) {
+    std::string why;
+    const auto part = [&](std::uint64_t n, const char* text) {
+      if (n != 0) why += (why.empty() ? "" : ", ") + std::to_string(n) + " " + text;
+    };
+    part(in.too_short, "too short");
+    part(in.bad_magic, "bad magic");
+    part(in.bad_version, "bad version");
+    part(in.bad_crc, "bad CRC");
+    part(in.bad_encoding, "bad encoding");
+    part(in.bad_count, "bad count");
+    part(in.bad_length, "bad length");
+    what += " (" + why + ")";
+  }
+  if (pcap != nullptr) {
+    add(pcap->truncated, "capture frame~ cut short or with lying headers");
+    add(pcap->ip_fragments_dropped, "IPv4 fragment~ never reassembled");
+    add(pcap->ip_fragments_bad, "IPv4 fragment~ against RFC 791");
+  }
+  if (what.empty()) return;
+  std::fprintf(stderr, "seamstream: warning: %s: %s; --stats lists every counter\n", source.c_str(), what.c_str());
+}
+
 }  // namespace
 
 
@@ -310,10 +356,12 @@ nlohmann::json replay_pcap(const RunOptions& o, const std::string& file, Reassem
   ingest.flush();
   const double wall = std::chrono::duration<double>(Clock::now() - wall0).count();
   const auto& ps = rd->stats();
+  warn_transport_loss("pcap:" + file, ingest.stats(), ingest.reassembly(), &ps);
   nlohmann::json extra = driver_json(ingest.stats(), ingest.reassembly());
   extra["pcap"] = {{"frames", ps.frames}, {"not_ipv4", ps.not_ipv4}, {"not_udp", ps.not_udp},
                    {"truncated", ps.truncated}, {"ip_length_wrong", ps.ip_length_wrong}, {"ip_fragments", ps.ip_fragments},
-                   {"ip_reassembled", ps.ip_reassembled}, {"ip_fragments_dropped", ps.ip_fragments_dropped},
+                   {"ip_reassembled", ps.ip_reassembled}, {"ip_fragments_used", ps.ip_fragments_used},
+                   {"ip_fragments_dropped", ps.ip_fragments_dropped}, {"ip_fragments_bad", ps.ip_fragments_bad},
                    {"datagrams", ps.datagrams}, {"vlp16_packets", vlp_packets}, {"vlp16_bad", vlp_bad},
                    {"position_packets", position_packets}, {"wall_seconds", wall},
                    {"profiles_per_s", wall > 0 ? static_cast<double>(pl.profiles) / wall : 0.0}};
@@ -388,6 +436,7 @@ nlohmann::json replay_usbcap(const RunOptions& o, const std::string& file, Reass
   if (ds.records_lost + ds.resyncs != 0)
     std::fprintf(stderr, "seamstream: warning: usbcap: %llu records lost, %llu resynchronisations in the capture\n",
                  static_cast<unsigned long long>(ds.records_lost), static_cast<unsigned long long>(ds.resyncs));
+  warn_transport_loss("usbcap:" + file, ingest.stats(), ingest.reassembly());
   nlohmann::json extra = driver_json(ingest.stats(), ingest.reassembly());
   extra["usbcap"] = {{"frames", st.frames}, {"bulk_in", st.bulk_in}, {"other", st.other}, {"short_frames", st.short_frames},
                      {"records", ds.records}, {"resyncs", ds.resyncs}, {"crc_errors", ds.crc_errors},
@@ -482,7 +531,8 @@ nlohmann::json capture_v4l2(const RunOptions& o, const std::string& spec, LivePi
 // this thread simplifies. poll(ingest, err): > 0 data came, 0 none, < 0 the source ended (said).
 // Returns the driver's counters and the ring's; *rx_cpu_ns the receiving thread's CPU.
 template <class Poll>
-nlohmann::json receive_threaded(const RunOptions& o, Reassembly& r, LivePipeline& pl, Poll poll, std::uint64_t* rx_cpu_ns) {
+nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, Reassembly& r, LivePipeline& pl, Poll poll,
+                                std::uint64_t* rx_cpu_ns) {
   std::size_t slots = 1;
   while (slots < static_cast<std::size_t>(o.ring)) slots <<= 1;
   dr::ScanlineRing ring(slots, static_cast<std::size_t>(o.ring_points));
@@ -543,6 +593,7 @@ nlohmann::json receive_threaded(const RunOptions& o, Reassembly& r, LivePipeline
   if (!end.empty()) std::fprintf(stderr, "seamstream: warning: the source ended: %s\n", end.c_str());
   warn_ring_drops(rxc.ring_full, rxc.ring_full_points, rxc.too_long, rxc.too_long_points);
   const double pts = static_cast<double>(ingest.reassembly().points_delivered);
+  warn_transport_loss(source, ingest.stats(), ingest.reassembly());
   nlohmann::json extra = driver_json(ingest.stats(), ingest.reassembly());
   extra["ring"] = {{"ring_full", rxc.ring_full}, {"ring_full_points", rxc.ring_full_points}, {"too_long_for_ring", rxc.too_long},
                    {"too_long_points", rxc.too_long_points},
@@ -558,7 +609,7 @@ nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reasse
   if (!rx) die(err, 1);
   std::fprintf(stderr, "seamstream: receiving on udp://%s\n", spec.c_str());
   std::uint64_t cpu = 0;
-  nlohmann::json extra = receive_threaded(o, r, pl, [&](pr::Ingest& ingest, std::string* end) {
+  nlohmann::json extra = receive_threaded(o, "udp://" + spec, r, pl, [&](pr::Ingest& ingest, std::string* end) {
     return rx->poll(20, [](void* c, std::uint32_t ip, std::uint16_t port, const std::uint8_t* d, std::size_t len,
                            std::uint64_t rx_ns) { static_cast<pr::Ingest*>(c)->datagram(ip, port, d, len, rx_ns); },
                     &ingest, end);
@@ -579,7 +630,7 @@ nlohmann::json receive_usb(const RunOptions& o, const std::string& spec, Reassem
   std::fprintf(stderr, "seamstream: receiving on usb:%04x:%04x (bus %u device %u, serial %s, %u transfers of %zu bytes in flight)\n",
                in.vid, in.pid, in.bus, in.address, in.serial.c_str(), src->transfers(), src->transfer_bytes());
   std::uint64_t cpu = 0;
-  nlohmann::json extra = receive_threaded(o, r, pl, [&](pr::Ingest& ingest, std::string* end) {
+  nlohmann::json extra = receive_threaded(o, "usb:" + spec, r, pl, [&](pr::Ingest& ingest, std::string* end) {
     return src->poll(20, [](void* c, const pr::usb::RecordHeader&, const std::uint8_t* d, std::size_t len) {
       // The wall clock, as the UDP receiver's kernel timestamps and the ingest's tick are.
       timespec rt{};

@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
   if (argc != 2) return 2;
   if (ss_rx_memory_bytes() > sizeof mem) return 3;
   if (ss_rx_init(mem + 1, sizeof mem - 1, NULL, on_points, NULL, &rx) != SS_RX_MISALIGNED) return 4;
+  /* 16-byte alignment (the header's "alignment 16"), not just a word's. */
+  if (ss_rx_init(mem + 8, sizeof mem - 8, NULL, on_points, NULL, &rx) != SS_RX_MISALIGNED) return 4;
   if (ss_rx_init(mem, 8, NULL, on_points, NULL, &rx) != SS_RX_BUFFER_TOO_SMALL) return 5;
   if (ss_rx_init(mem, sizeof mem, NULL, on_points, NULL, &rx) != SS_RX_OK) return 6;
   f = fopen(argv[1], "rb");

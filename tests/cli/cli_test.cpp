@@ -318,9 +318,62 @@ TEST(Cli, RunReplaysADamagedCaptureWithItsCounters) {
   EXPECT_EQ(field(r.out, "points_in"), 79 * 800);
   EXPECT_NE(r.out.find("\"balanced\":true"), std::string::npos);
   EXPECT_EQ(r.err.find("were rejected"), std::string::npos) << r.err;  // a scan along x loses nothing
+  // What never arrived whole is said on stderr too, not only in --stats.
+  EXPECT_NE(r.err.find("warning: pcap:"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("2 profiles lost (never arrived), 1 incomplete profile dropped (" +
+                       std::to_string(static_cast<long>(field(r.out, "points_missing"))) + " points missing)"),
+            std::string::npos)
+      << r.err;
   const Result s = run("run --source pcap:" + data("sspf_stray.pcap") + " --speed 0 --stats --scanner 127.0.0.1:0");
   ASSERT_EQ(s.code, 0) << s.err;
   EXPECT_EQ(field(s.out, "stray"), 6);
+  EXPECT_EQ(s.err.find("warning"), std::string::npos) << s.err;  // another source's datagrams lose nothing of ours
+  const Result crc = run("run --source pcap:" + data("sspf_bad_crc.pcap") + " --speed 0 --stats");
+  ASSERT_EQ(crc.code, 0) << crc.err;
+  EXPECT_EQ(field(crc.out, "bad_crc"), 1);
+  EXPECT_NE(crc.err.find("1 datagram refused as damaged (1 bad CRC)"), std::string::npos) << crc.err;
+  for (const char* clean : {"sspf_clean.pcap", "sspf_duplicated.pcap", "sspf_reordered.pcap", "sspf_ip_fragments.pcap"}) {
+    const Result c = run("run --source pcap:" + data(clean) + " --speed 0");
+    ASSERT_EQ(c.code, 0) << c.err;
+    EXPECT_EQ(c.err.find("warning"), std::string::npos) << clean << ": " << c.err;  // nothing lost: nothing said
+  }
+}
+
+namespace {
+// An organized scan along x (200 rows of 100 points, 0.5 mm apart, a ridge in the middle) with
+// `ahead` points moved 1 km ahead of the scan (outside the working volume) and `behind` points
+// moved 500 mm behind it (late), from row 20 on.
+std::string moved_points_scan(const std::string& name, int ahead, int behind) {
+  const std::string path = (tmpdir() / name).string();
+  std::ofstream f(path);
+  f << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 100\nHEIGHT 200\n"
+       "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 20000\nDATA ascii\n";
+  int k = 0;
+  for (int l = 0; l < 200; ++l)
+    for (int j = 0; j < 100; ++j) {
+      double x = 0.5 * l;
+      if (l >= 20 && j % 5 == 0 && k < ahead + behind) x = k++ < ahead ? 1.0e6 : -500.0;
+      f << x << " " << 0.5 * j << " " << (j >= 45 && j < 55 ? 2.0 : 0.0) + 0.001 * ((l * 7 + j * 3) % 10) << "\n";
+    }
+  return path;
+}
+}  // namespace
+
+TEST(Cli, MoreThanOnePercentRejectedIsSaidOnStderr) {
+  // The rule (docs: "more than 1% of the finite input ends as late or outside"), on both sides of it.
+  const std::string out = (tmpdir() / "moved.ply").string();
+  const Result over = run("simplify " + moved_points_scan("ahead240.pcd", 240, 0) + " " + out + " --stats");
+  ASSERT_EQ(over.code, 0) << over.err;
+  EXPECT_EQ(field_in(over.out, "rejected", "outside"), 240);
+  EXPECT_NE(over.err.find("240 of 20000 points (1.2%) were rejected (0 late, 240 outside"), std::string::npos) << over.err;
+  const Result under = run("simplify " + moved_points_scan("ahead160.pcd", 160, 0) + " " + out + " --stats");
+  ASSERT_EQ(under.code, 0) << under.err;
+  EXPECT_EQ(field_in(under.out, "rejected", "outside"), 160);
+  EXPECT_EQ(under.err.find("were rejected"), std::string::npos) << under.err;
+  const Result late = run("simplify " + moved_points_scan("behind120.pcd", 120, 120) + " " + out + " --stats");
+  ASSERT_EQ(late.code, 0) << late.err;
+  EXPECT_EQ(field_in(late.out, "rejected", "late"), 120);
+  EXPECT_NE(late.err.find("240 of 20000 points (1.2%) were rejected (120 late, 120 outside"), std::string::npos) << late.err;
 }
 
 TEST(Cli, RunDecodesTheVelodyneCapture) {

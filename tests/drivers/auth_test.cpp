@@ -4,9 +4,11 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "seamstream/drivers/auth.hpp"
 
@@ -90,6 +92,11 @@ TEST(KeyFiles, LoadingRefusesOpenModesSymlinksAndWeakKeys) {
   std::uint8_t k[32];
   for (int i = 0; i < 32; ++i) k[i] = static_cast<std::uint8_t>((i * 97 + 13) % 251);
   EXPECT_FALSE(dr::Key::weak(k));
+  // The rule's edge: 9 distinct byte values of 32 are weak, 10 are not.
+  for (int i = 0; i < 32; ++i) k[i] = static_cast<std::uint8_t>(0x30 + i % 9);
+  EXPECT_TRUE(dr::Key::weak(k));
+  for (int i = 0; i < 32; ++i) k[i] = static_cast<std::uint8_t>(0x30 + i % 10);
+  EXPECT_FALSE(dr::Key::weak(k));
 }
 
 TEST(Freshness, TheStateFileRoundTripsAtomicallyAndRefusesDamage) {
@@ -115,4 +122,61 @@ TEST(Freshness, TheStateFileRoundTripsAtomicallyAndRefusesDamage) {
   EXPECT_FALSE(dr::FreshnessFile::read(p.string(), &v, &err));
   EXPECT_NE(err.find("chmod 600"), std::string::npos) << err;
   EXPECT_EQ(dr::FreshnessFile::beside("/etc/robot/link.key", true), "/etc/robot/link.key.tx-state");
+}
+
+// The authenticator and the key check as docs/robot_link.md defines them, so a robot's own
+// implementation interoperates. The expected bytes come from another implementation, Python 3's
+// hmac/hashlib (OpenSSL), for the key 00 01 .. 1f:
+//   hmac.new(key, msg + ((7 << 32) | 41).to_bytes(8, 'little'), hashlib.sha256).digest()[:8]
+//     = d6 23 71 cb cf fa 21 bd
+//   hashlib.blake2b(b"seamstream key check v1", digest_size=16, key=key).digest()[:2] = 54 ef
+TEST(Authenticator, TheMacAndTheKeyCheckAreTheDocumentedHmacAndBlake2b) {
+  std::uint8_t key[32];
+  for (int i = 0; i < 32; ++i) key[i] = static_cast<std::uint8_t>(i);
+  const auto k = dr::Key::from_bytes(key);
+  ASSERT_TRUE(k);
+  const seamstream::proto::frame::Mac& mac = k->mac();
+  EXPECT_EQ(mac.key_check, 0xEF54u);  // the first two bytes, little endian
+  const std::string msg = "SSRF seamstream MAC test vector, 48 bytes long!!";
+  ASSERT_EQ(msg.size(), 48u);
+  std::uint8_t out[8];
+  mac.compute(mac.ctx, reinterpret_cast<const std::uint8_t*>(msg.data()), msg.size(), (7ull << 32) | 41u, out);
+  const std::uint8_t want[8] = {0xd6, 0x23, 0x71, 0xcb, 0xcf, 0xfa, 0x21, 0xbd};
+  EXPECT_EQ(std::vector<std::uint8_t>(out, out + 8), std::vector<std::uint8_t>(want, want + 8));
+
+  // In a frame: the MAC is over the bytes before it, with the freshness the header states
+  // (scan id << 32 | sequence), and sits just before the 4-byte CRC; the header carries the key check.
+  namespace fr = seamstream::proto::frame;
+  struct Sink {
+    std::vector<std::vector<std::uint8_t>> v;
+    static void fn(void* c, const std::uint8_t* d, std::size_t n) { static_cast<Sink*>(c)->v.emplace_back(d, d + n); }
+  } sink;
+  fr::EncoderConfig ec;
+  ec.mac = &mac;
+  ec.scan_id = 7;
+  fr::Encoder enc;
+  ASSERT_TRUE(enc.init(ec, &Sink::fn, &sink));
+  std::vector<seamstream::Point> pts;
+  for (int i = 0; i < 20; ++i) pts.push_back({100.0f + 0.3f * float(i), 5.0f, 2.0f + 0.1f * float(i), 0.0f, 0});
+  enc.add_cell(pts.data(), pts.size(), seamstream::PointClass::kSteep, 0, 0);
+  enc.flush();
+  enc.add_cell(pts.data(), pts.size(), seamstream::PointClass::kFlat, 0, 0);
+  enc.flush();
+  ASSERT_EQ(sink.v.size(), 2u);
+  for (const auto& f : sink.v) {
+    ASSERT_GT(f.size(), fr::kHeaderBytes + fr::kMacBytes + fr::kCrcBytes);
+    EXPECT_EQ(f[fr::off::kFlags] & fr::kFlagAuthenticated, fr::kFlagAuthenticated);
+    EXPECT_EQ(f[fr::off::kKeyCheck] | (f[fr::off::kKeyCheck + 1] << 8), 0xEF54);
+    auto le32 = [&](std::size_t o) {
+      return std::uint32_t{f[o]} | std::uint32_t{f[o + 1]} << 8 | std::uint32_t{f[o + 2]} << 16 | std::uint32_t{f[o + 3]} << 24;
+    };
+    EXPECT_EQ(le32(fr::off::kScanId), 7u);
+    const std::uint64_t fresh = (std::uint64_t{le32(fr::off::kScanId)} << 32) | le32(fr::off::kSequence);
+    const std::size_t mac_at = f.size() - fr::kCrcBytes - fr::kMacBytes;
+    mac.compute(mac.ctx, f.data(), mac_at, fresh, out);
+    EXPECT_EQ(std::vector<std::uint8_t>(out, out + 8), std::vector<std::uint8_t>(f.begin() + long(mac_at), f.begin() + long(mac_at + 8)));
+  }
+  // Each frame its own sequence, so its own freshness.
+  EXPECT_FALSE(std::equal(sink.v[0].begin() + fr::off::kSequence, sink.v[0].begin() + fr::off::kSequence + 4,
+                          sink.v[1].begin() + fr::off::kSequence));
 }

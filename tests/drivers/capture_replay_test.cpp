@@ -196,7 +196,8 @@ TEST(CaptureReplay, IpFragmentsReassembled) {
   const Replay r = replay("sspf_ip_fragments.pcap");
   EXPECT_EQ(r.pcap.ip_reassembled, 328u);
   EXPECT_GT(r.pcap.ip_fragments, 328u);
-  EXPECT_EQ(r.pcap.ip_fragments_dropped, 0u);
+  EXPECT_EQ(r.pcap.ip_fragments_dropped + r.pcap.ip_fragments_bad, 0u);
+  EXPECT_EQ(r.pcap.ip_fragments_used, r.pcap.ip_fragments);  // every fragment went into a datagram
   expect_clean_reassembly(r, 82);
 }
 

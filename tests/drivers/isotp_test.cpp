@@ -3,6 +3,7 @@
 // WAIT storms and overflow. A real AF_CAN socket is tried too, and skipped where the kernel lacks it.
 #include <gtest/gtest.h>
 #include <sys/socket.h>
+#include <unistd.h>
 
 #include <cstring>
 #include <fstream>
@@ -292,6 +293,68 @@ TEST(IsoTp, KernelFrameStructsKeepTheirSizes) {
   EXPECT_EQ(pi::fd_length(9), 12);
   EXPECT_EQ(pi::fd_length(33), 48);
   EXPECT_EQ(pi::fd_length(65), 64);
+}
+
+TEST(IsoTp, TheSocketWritesAndReadsLinuxFramesWithTheirIdFlags) {
+  // linux/can.h: can_id bit 31 (0x80000000) marks a 29-bit id, bit 29 (0x20000000) an error frame;
+  // a classic frame is 16 bytes (CAN_MTU), an FD frame 72 (CANFD_MTU) with bit 0 of its flags the
+  // bit-rate switch. The values are the kernel's documented ones, written out here.
+  int sv[2];
+  ASSERT_EQ(socketpair(AF_UNIX, SOCK_SEQPACKET, 0, sv), 0);
+  auto s = dr::CanSocket::adopt(sv[0], true);
+  const int peer = sv[1];
+  std::uint8_t raw[80];
+  pi::CanFrame f;
+  f.id = 0x18DAF110;  // needs 29 bits
+  f.len = 8;
+  for (int i = 0; i < 8; ++i) f.data[i] = static_cast<std::uint8_t>(0xA0 + i);
+  ASSERT_TRUE(s->write(f));
+  ASSERT_EQ(::read(peer, raw, sizeof raw), 16);
+  std::uint32_t id;
+  std::memcpy(&id, raw, 4);
+  EXPECT_EQ(id, 0x80000000u | 0x18DAF110u);
+  EXPECT_EQ(raw[4], 8);
+  EXPECT_EQ(raw[8], 0xA0);
+  EXPECT_EQ(raw[15], 0xA7);
+  f.id = 0x6A0;  // 11 bits: no flag
+  ASSERT_TRUE(s->write(f));
+  ASSERT_EQ(::read(peer, raw, sizeof raw), 16);
+  std::memcpy(&id, raw, 4);
+  EXPECT_EQ(id, 0x6A0u);
+  f.fd = f.brs = true;
+  f.len = 64;
+  ASSERT_TRUE(s->write(f));
+  ASSERT_EQ(::read(peer, raw, sizeof raw), 72);
+  EXPECT_EQ(raw[4], 64);
+  EXPECT_EQ(raw[5] & 0x01, 0x01);  // CANFD_BRS
+  f.brs = false;
+  ASSERT_TRUE(s->write(f));
+  ASSERT_EQ(::read(peer, raw, sizeof raw), 72);
+  EXPECT_EQ(raw[5] & 0x01, 0x00);
+  // And back: a 29-bit id loses its flag, an 11-bit one stays as it is, an error frame is counted.
+  std::memset(raw, 0, sizeof raw);
+  id = 0x80000000u | 0x12345u;
+  std::memcpy(raw, &id, 4);
+  raw[4] = 3;
+  raw[8] = 0x55;
+  ASSERT_EQ(::write(peer, raw, 16), 16);
+  id = 0x20000000u | 0x40u;  // an error frame: bus off (CAN_ERR_BUSOFF)
+  std::memcpy(raw, &id, 4);
+  ASSERT_EQ(::write(peer, raw, 16), 16);
+  id = 0x123u;
+  std::memcpy(raw, &id, 4);
+  ASSERT_EQ(::write(peer, raw, 16), 16);
+  pi::CanFrame g;
+  ASSERT_TRUE(s->read(&g, 100));
+  EXPECT_EQ(g.id, 0x12345u);
+  EXPECT_EQ(g.len, 3);
+  EXPECT_EQ(g.data[0], 0x55);
+  EXPECT_FALSE(g.fd);
+  ASSERT_TRUE(s->read(&g, 100));  // the error frame is skipped, and counted
+  EXPECT_EQ(g.id, 0x123u);
+  EXPECT_EQ(s->stats().error_frames, 1u);
+  EXPECT_EQ(s->stats().bus_off, 1u);
+  ::close(peer);
 }
 
 TEST(IsoTp, RealAfCanSocket) {

@@ -115,6 +115,34 @@ TEST(UdpReceiver, RealLoopbackSocket) {
   EXPECT_EQ(r.ring.size(), 20u);
 }
 
+TEST(UdpReceiver, DatagramsTheKernelDroppedAreCountedExactly) {
+  // A receive buffer far too small, 300 datagrams sent before anything is read: the kernel keeps a
+  // few and drops the rest. SO_RXQ_OVFL hands the socket's drop count over with each datagram
+  // queued, so one more datagram after the drain carries the final count; received + dropped must
+  // then be exactly what was sent.
+  dr::UdpReceiverConfig rc;
+  rc.bind = {0x7F000001, 0};
+  rc.rcvbuf_bytes = 4096;
+  std::string err;
+  auto rx = dr::UdpReceiver::open(rc, &err);
+  ASSERT_TRUE(rx) << err;
+  auto tx = dr::UdpSender::open({0x7F000001, rx->local_port()}, &err);
+  ASSERT_TRUE(tx) << err;
+  const std::vector<std::uint8_t> d(1000, 7);
+  std::uint64_t sent = 0;
+  for (int k = 0; k < 300; ++k) sent += tx->send(d.data(), d.size()) ? 1 : 0;
+  const auto noop = [](void*, std::uint32_t, std::uint16_t, const std::uint8_t*, std::size_t, std::uint64_t) {};
+  while (rx->poll(50, noop, nullptr, &err) > 0) {
+  }
+  ASSERT_TRUE(tx->send(d.data(), d.size()));
+  ++sent;
+  for (int i = 0; i < 20 && rx->poll(50, noop, nullptr, &err) == 0; ++i) {
+  }
+  EXPECT_TRUE(err.empty()) << err;
+  EXPECT_GT(rx->stats().kernel_drops, 100u);  // the buffer holds a handful of them
+  EXPECT_EQ(rx->stats().datagrams + rx->stats().kernel_drops, sent);
+}
+
 TEST(UdpReceiver, EndpointsParse) {
   pr::Endpoint e;
   std::string err;

@@ -148,6 +148,23 @@ TEST(Usb, ZeroLengthPacketsAndTimeoutsAreCountedAndNothingIsLost) {
   EXPECT_EQ(r.st.stream.records_lost + r.st.stream.resyncs, 0u);
 }
 
+TEST(Usb, ASourceGivesUpOnlyAfterThatManyFailuresInARow) {
+  // 25 empty transfers, each followed by one with data: more failures than give_up_after (20), but
+  // never 20 in a row, so the stream goes on and nothing is lost.
+  std::vector<F> alternate;
+  for (int k = 0; k < 25; ++k) alternate.insert(alternate.end(), {F::kZeroLength, F::kNone});
+  const Outcome r = run_with(alternate, 4096);
+  EXPECT_GE(r.end, 0) << r.err;
+  EXPECT_EQ(r.got.payloads.size(), scan().wire.dgs.size()) << r.err;
+  EXPECT_EQ(r.st.zero_length, 25u);
+  // A device that only ever answers with empty transfers: the 20th in a row ends the stream, saying why.
+  const Outcome dead = run_with(std::vector<F>(1000, F::kZeroLength), 4096);
+  EXPECT_LT(dead.end, 0);
+  EXPECT_TRUE(dead.got.payloads.empty());
+  EXPECT_NE(dead.err.find(" transfers in a row brought no data"), std::string::npos) << dead.err;
+  EXPECT_NE(dead.err.find("giving up"), std::string::npos) << dead.err;
+}
+
 TEST(Usb, AnOverflowOrATruncatedTransferLosesOnlyItsRecordsAndSaysHowMany) {
   for (const F f : {F::kOverflow, F::kTruncate}) {
     const Outcome r = run_with({F::kNone, F::kNone, F::kNone, F::kNone, F::kNone, f}, 4096);
@@ -204,6 +221,42 @@ TEST(Usb, TheSameDeviceComingBackIsAttachedAgain) {
   EXPECT_EQ(src->stats().reconnects, 1u) << src->waiting();
   EXPECT_GT(g.payloads.size(), before);
   EXPECT_EQ(g.seqs.back(), scan().wire.dgs.size() - 1);  // to the end of the scan
+}
+
+TEST(Usb, AReplugThatRestartsTheStreamAtARecordLosesOnlyTheRecordItCut) {
+  // A real profiler that comes back after a power cycle starts at a record, not where its bytes
+  // stopped. The record cut by the unplug is gone and counted; what follows parses at once, with
+  // no resynchronisation (the half record from before must not be glued to the new stream).
+  usbemu::Device dev;
+  dev.stream = scan().records;
+  dev.faults = {F::kNone, F::kNone, F::kGone};
+  dev.chunk = 4096;  // 8,192 bytes before the unplug: inside a record (each is 20 + 1,496 + 4 or so)
+  dev.plug();
+  std::string err;
+  auto src = dr::UsbSource::open(config(dev), &err);
+  ASSERT_TRUE(src) << err;
+  Got g;
+  for (int i = 0; i < 50; ++i) ASSERT_GE(src->poll(10, &Got::on, &g, &err), 0) << err;
+  dev.unplug();
+  for (int i = 0; i < 20; ++i) ASSERT_GE(src->poll(10, &Got::on, &g, &err), 0) << err;
+  const std::size_t before = g.payloads.size();
+  std::size_t next = 0, boundary = 0;  // the first record starting at or after the cut, and its offset
+  {
+    const std::lock_guard<std::mutex> l(dev.mu);
+    while (next < scan().wire.dgs.size() && boundary < dev.at)
+      boundary += pr::usb::kHeader + scan().wire.dgs[next++].len + pr::usb::kTrailer;
+    ASSERT_GT(boundary, dev.at);  // the unplug cut a record
+    dev.at = boundary;
+  }
+  ASSERT_EQ(before, next - 1);  // every record before the cut one came
+  dev.faults.clear();
+  dev.plug();
+  drain(*src, g, scan().wire.dgs.size() - 1, &err);
+  EXPECT_EQ(src->stats().reconnects, 1u) << src->waiting();
+  ASSERT_EQ(g.payloads.size(), scan().wire.dgs.size() - 1) << err;
+  for (std::size_t k = before; k < g.payloads.size(); ++k) EXPECT_EQ(g.seqs[k], k + 1);  // from the one after the cut
+  EXPECT_EQ(src->stats().stream.resyncs + src->stats().stream.crc_errors, 0u);
+  EXPECT_EQ(src->stats().stream.records_lost, 1u);  // the cut one
 }
 
 TEST(Usb, ADeviceWithoutTheEndpointOrWithGarbageIsRefusedByName) {

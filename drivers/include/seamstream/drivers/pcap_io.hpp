@@ -26,9 +26,13 @@ struct PcapReadStats {
   std::uint64_t not_udp = 0;
   std::uint64_t truncated = 0;         ///< captured shorter than the packet, or headers that lie
   std::uint64_t ip_length_wrong = 0;   ///< IPv4 total length past the frame, UDP length sound: accepted
+  /// IPv4 fragments: once the capture has been read to its end, every one is used, dropped or bad:
+  /// ip_fragments = ip_fragments_used + ip_fragments_dropped + ip_fragments_bad.
   std::uint64_t ip_fragments = 0;
-  std::uint64_t ip_reassembled = 0;    ///< datagrams rebuilt from fragments
-  std::uint64_t ip_fragments_dropped = 0;  ///< fragments of datagrams never completed
+  std::uint64_t ip_reassembled = 0;        ///< datagrams rebuilt from fragments
+  std::uint64_t ip_fragments_used = 0;     ///< fragments of those datagrams
+  std::uint64_t ip_fragments_dropped = 0;  ///< of datagrams never completed: expired (30 s), evicted, or at the end
+  std::uint64_t ip_fragments_bad = 0;      ///< against RFC 791: past 64 KiB, or not the last and not 8-byte units
   std::uint64_t datagrams = 0;         ///< UDP datagrams delivered
 };
 
@@ -45,6 +49,7 @@ class PcapReader {
   PcapReader() = default;
   struct Frag;
   bool handle_ipv4(const std::uint8_t* ip, std::size_t len, std::uint64_t ts, Datagram* out);
+  void drop_incomplete();
   void* pcap_ = nullptr;
   PcapReadStats st_;
   std::vector<std::uint8_t> whole_;
