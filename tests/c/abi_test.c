@@ -76,6 +76,18 @@ static void filter_abi(void) {
   CHECK(ss_filter_required_bytes(&c) == 0);
   CHECK(ss_filter_init(filter_mem, sizeof filter_mem, &c, on_filtered, NULL, &f) == SS_ERR_ARGUMENT);
   c.sor_k = 8;
+  /* Six limits fit the struct's array, a seventh does not (and is never read). */
+  for (i = 1; i < 6; ++i) {
+    c.limits[i].axis = i % 3;
+    c.limits[i].lo = -1e6f;
+    c.limits[i].hi = 1e6f;
+  }
+  c.n_limits = 6;
+  CHECK(ss_filter_required_bytes(&c) > 0);
+  c.n_limits = 7;
+  CHECK(ss_filter_required_bytes(&c) == 0);
+  CHECK(ss_filter_init(filter_mem, sizeof filter_mem, &c, on_filtered, NULL, &f) == SS_ERR_ARGUMENT);
+  c.n_limits = 1;
   CHECK(ss_filter_init(filter_mem, sizeof filter_mem, &c, on_filtered, NULL, &f) == SS_OK);
   CHECK(ss_filter_push(NULL, &h, line, 1) == SS_ERR_STATE);
   memset(&h, 0, sizeof h);
@@ -216,6 +228,25 @@ static void seam_abi(void) {
     CHECK(fabs_(all[i].root[2] - 0.015f) < 0.02f);
   }
   CHECK((all[0].events & SS_SEAM_START) != 0 && (all[got - 1].events & SS_SEAM_END) != 0);
+
+  /* Nobody polls a queue of 8: the 50 vertices leave the newest 8 (42..49 mm, the end among them), and
+   * the 42 overwritten are counted. */
+  ss_seam_default_config(&c);
+  c.queue = 8;
+  CHECK(ss_seam_init(seam_mem, sizeof seam_mem, &c, &sm) == SS_OK);
+  for (k = 0; k < 200; ++k) {
+    scan_c_profile(k, line);
+    h.sequence = k;
+    h.timestamp_ns = 1000000ull * k;
+    CHECK(ss_seam_push(sm, &h, line, SCAN_C_POINTS) == SS_OK);
+  }
+  CHECK(ss_seam_flush(sm) == SS_OK);
+  n = ss_seam_poll(sm, v, 64);
+  ss_seam_get_stats(sm, &st);
+  CHECK(n == 8 && st.vertices == 50 && st.vertices_dropped == 42);
+  for (i = 0; i < n; ++i) CHECK(fabs_((float)v[i].travel_mm - (float)(42 + i)) < 1e-4f);
+  CHECK((v[7].events & SS_SEAM_END) != 0);
+  CHECK(ss_seam_poll(sm, v, 64) == 0);
 
   /* To the robot: seam frames from an instance with frames on, decoded by the C receiver. */
   ss_default_config(&cfg);

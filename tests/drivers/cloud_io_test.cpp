@@ -231,6 +231,12 @@ TEST(CloudIo, MalformedFilesGiveClearErrors) {
   write_file(t4, "ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty float x\nproperty float y\n"
                  "property float z\nend_header\n" + std::string(50, '\0'));
   EXPECT_NE(open_error(t4).find("truncated"), std::string::npos) << open_error(t4);
+  {  // found at open, from the header and the file size, before a single point is read
+    std::string err;
+    EXPECT_EQ(io::CloudReader::open(t4.string(), &err), nullptr);
+    EXPECT_NE(err.find("the header declares 10 points (120 bytes), the file holds 50 bytes after the header"), std::string::npos)
+        << err;
+  }
   // No z.
   const auto t5 = tmp("noz.ply");
   write_file(t5, "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n");

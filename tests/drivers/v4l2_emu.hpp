@@ -35,6 +35,10 @@ struct Camera {
   // What the camera offers beyond the basics.
   bool can_crop = false, scales_crop = false, has_frame_interval = false, takes_userptr = false;
   bool has_exposure = false, has_gain = false;
+  // Row layout: drivers may pad each row ("bytesperline ... width times bytes per pixel or a larger
+  // value required by the hardware"); an old one may leave bytesperline 0 for tightly packed rows.
+  std::uint32_t row_pad = 0;
+  bool reports_no_stride = false;
   v4l2_rect crop{0, 0, 0, 0};  // width 0: none (the whole sensor)
   v4l2_fract interval{1, 30};
   std::int32_t exposure = 100, gain = 8, exposure_auto = V4L2_EXPOSURE_APERTURE_PRIORITY;
@@ -56,6 +60,7 @@ struct Camera {
     if (memfd >= 0) ::close(memfd);
   }
   std::uint32_t bpp() const { return fourcc == V4L2_PIX_FMT_GREY ? 1u : 2u; }
+  std::uint32_t stride() const { return out_w() * bpp() + row_pad; }
   // A camera that scales its crop to the sensor's size keeps the format (scales_crop): frames of a
   // scaled crop are not emulated, only that the format does not shrink.
   std::uint32_t out_w() const { return crop.width && !scales_crop ? crop.width : width; }
@@ -92,8 +97,8 @@ struct Camera {
         f->fmt.pix.pixelformat = fourcc;
         f->fmt.pix.width = out_w();
         f->fmt.pix.height = out_h();
-        f->fmt.pix.bytesperline = out_w() * bpp();
-        f->fmt.pix.sizeimage = out_w() * out_h() * bpp();
+        f->fmt.pix.bytesperline = reports_no_stride ? 0 : stride();
+        f->fmt.pix.sizeimage = stride() * out_h();
         return 0;
       }
       case VIDIOC_G_SELECTION: {
@@ -153,12 +158,12 @@ struct Camera {
           memory = V4L2_MEMORY_USERPTR;
           nbufs = r->count;
           user.assign(nbufs, 0);
-          buf_bytes = std::size_t{out_w()} * out_h() * bpp();
+          buf_bytes = std::size_t{stride()} * out_h();
           return 0;
         }
         if (r->memory != V4L2_MEMORY_MMAP) return fail(EINVAL);
         nbufs = r->count;
-        buf_bytes = (std::size_t{out_w()} * out_h() * bpp() + 4095) / 4096 * 4096;
+        buf_bytes = (std::size_t{stride()} * out_h() + 4095) / 4096 * 4096;
         memfd = ::memfd_create("v4l2-emu", 0);
         if (memfd < 0 || ::ftruncate(memfd, static_cast<off_t>(buf_bytes * nbufs)) != 0) return fail(ENOMEM);
         mem = static_cast<std::uint8_t*>(::mmap(nullptr, buf_bytes * nbufs, PROT_READ | PROT_WRITE, MAP_SHARED, memfd, 0));
@@ -214,7 +219,8 @@ struct Camera {
     const std::uint32_t y0 = crop.width ? static_cast<std::uint32_t>(crop.top) : 0u;
     for (std::uint32_t r = 0; r < out_h(); ++r) {
       const std::uint8_t* row = src.data() + std::size_t{r + y0} * width + x0;
-      std::uint8_t* d = dst + std::size_t{r} * out_w() * bpp();
+      std::uint8_t* d = dst + std::size_t{r} * stride();
+      std::fill(d + std::size_t{out_w()} * bpp(), d + stride(), std::uint8_t{255});  // padding: bright, never a laser line
       for (std::uint32_t c = 0; c < out_w(); ++c) {
         if (fourcc == V4L2_PIX_FMT_YUYV) {
           d[2 * c] = row[c];
@@ -230,7 +236,7 @@ struct Camera {
     b->type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     b->memory = memory;
     if (memory == V4L2_MEMORY_USERPTR) b->m.userptr = user[i];
-    b->bytesused = static_cast<std::uint32_t>(std::size_t{out_w()} * out_h() * bpp());
+    b->bytesused = static_cast<std::uint32_t>(std::size_t{stride()} * out_h());
     b->sequence = sequence++;
     b->timestamp.tv_sec = static_cast<long>(b->sequence / 100);
     b->timestamp.tv_usec = static_cast<long>(b->sequence % 100) * 10000;

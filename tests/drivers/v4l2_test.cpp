@@ -104,6 +104,43 @@ TEST(V4l2, CapturedFramesGiveTheSameScanlinesAsTheFramesThemselves) {
   }
 }
 
+TEST(V4l2, PaddedRowsAndAStrideOfZeroGiveTheSameScanlines) {
+  // A driver that pads its rows (bytesperline over width x bytes a pixel; the padding here is
+  // bright, so reading it as pixels would move the line) and one that reports bytesperline 0 for
+  // tightly packed rows: both give the scanlines of the frames themselves.
+  const auto frames = stripe_frames(6);
+  struct Layout {
+    std::uint32_t fourcc, pad;
+    bool no_stride;
+  };
+  for (const Layout lay : {Layout{V4L2_PIX_FMT_GREY, 24, false}, Layout{V4L2_PIX_FMT_YUYV, 64, false},
+                           Layout{V4L2_PIX_FMT_GREY, 0, true}, Layout{V4L2_PIX_FMT_YUYV, 0, true}}) {
+    emu::Camera cam;
+    cam.formats = {lay.fourcc};
+    cam.width = kW;
+    cam.height = kH;
+    cam.frames = frames;
+    cam.row_pad = lay.pad;
+    cam.reports_no_stride = lay.no_stride;
+    std::string err;
+    dr::V4l2Config vc;
+    vc.device = cam.path;
+    auto cap = dr::V4l2Capture::open(vc, cam.calls(), &err);
+    ASSERT_TRUE(cap) << err;
+    dr::FrameProfiler live(calibration(), kW), direct(calibration(), kW);
+    Sink s{&live, {}, {}};
+    std::string end;
+    drain(*cap, s, &end);
+    ASSERT_EQ(s.lines.size(), frames.size());
+    for (std::size_t k = 0; k < frames.size(); ++k) {
+      const op::Image img{frames[k].data(), kW, kH, kW, 1, 1};
+      const seamstream::Scanline& l = direct.profile(img, static_cast<std::uint32_t>(k), 0, 0.5 * static_cast<double>(k), 255);
+      EXPECT_TRUE(same(s.lines[k], std::vector<seamstream::Point>(l.points, l.points + l.count)))
+          << dr::fourcc_name(lay.fourcc) << " pad " << lay.pad << " stride 0: " << lay.no_stride << ", frame " << k;
+    }
+  }
+}
+
 TEST(V4l2, FaultsAreCountedAndTheStreamSurvivesOrEndsClearly) {
   emu::Camera cam;
   cam.width = kW;

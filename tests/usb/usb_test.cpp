@@ -200,21 +200,30 @@ TEST(Usb, ADeviceThatGoesAwayEndsTheStreamClearly) {
   src.reset();  // returns: no hang, nothing freed in flight (ASan would say)
 }
 
-TEST(Usb, TheSameDeviceComingBackIsAttachedAgain) {
-  usbemu::Device dev;
+namespace {
+// The device streams two transfers of 4,096 bytes (the second 8,192 bytes end inside a record),
+// goes away at the third, and stays away for 20 polls of the source.
+void stream_then_unplug(usbemu::Device& dev, std::unique_ptr<dr::UsbSource>* src, Got* g, std::string* err) {
   dev.stream = scan().records;
   dev.faults = {F::kNone, F::kNone, F::kGone};
   dev.chunk = 4096;
   dev.plug();
-  std::string err;
-  auto src = dr::UsbSource::open(config(dev), &err);
-  ASSERT_TRUE(src) << err;
+  *src = dr::UsbSource::open(config(dev), err);
+  ASSERT_TRUE(*src) << *err;
+  for (int i = 0; i < 50; ++i) ASSERT_GE((*src)->poll(10, &Got::on, g, err), 0) << *err;
+  dev.unplug();
+  for (int i = 0; i < 20; ++i) ASSERT_GE((*src)->poll(10, &Got::on, g, err), 0) << *err;
+}
+}  // namespace
+
+TEST(Usb, TheSameDeviceComingBackIsAttachedAgain) {
+  usbemu::Device dev;
+  std::unique_ptr<dr::UsbSource> src;
   Got g;
-  for (int i = 0; i < 50; ++i) ASSERT_GE(src->poll(10, &Got::on, &g, &err), 0) << err;
+  std::string err;
+  ASSERT_NO_FATAL_FAILURE(stream_then_unplug(dev, &src, &g, &err));
   const std::size_t before = g.payloads.size();
   EXPECT_LT(before, scan().wire.dgs.size());
-  dev.unplug();
-  for (int i = 0; i < 20; ++i) ASSERT_GE(src->poll(10, &Got::on, &g, &err), 0) << err;
   dev.faults.clear();
   dev.plug();  // back, with the rest of the scan
   drain(*src, g, scan().wire.dgs.size(), &err);
@@ -228,17 +237,10 @@ TEST(Usb, AReplugThatRestartsTheStreamAtARecordLosesOnlyTheRecordItCut) {
   // stopped. The record cut by the unplug is gone and counted; what follows parses at once, with
   // no resynchronisation (the half record from before must not be glued to the new stream).
   usbemu::Device dev;
-  dev.stream = scan().records;
-  dev.faults = {F::kNone, F::kNone, F::kGone};
-  dev.chunk = 4096;  // 8,192 bytes before the unplug: inside a record (each is 20 + 1,496 + 4 or so)
-  dev.plug();
-  std::string err;
-  auto src = dr::UsbSource::open(config(dev), &err);
-  ASSERT_TRUE(src) << err;
+  std::unique_ptr<dr::UsbSource> src;
   Got g;
-  for (int i = 0; i < 50; ++i) ASSERT_GE(src->poll(10, &Got::on, &g, &err), 0) << err;
-  dev.unplug();
-  for (int i = 0; i < 20; ++i) ASSERT_GE(src->poll(10, &Got::on, &g, &err), 0) << err;
+  std::string err;
+  ASSERT_NO_FATAL_FAILURE(stream_then_unplug(dev, &src, &g, &err));
   const std::size_t before = g.payloads.size();
   std::size_t next = 0, boundary = 0;  // the first record starting at or after the cut, and its offset
   {
