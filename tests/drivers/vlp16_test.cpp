@@ -223,6 +223,39 @@ TEST(Vlp16, DualReturnPacketsPairTheirBlocks) {
   EXPECT_EQ(vlp::decode(p.data(), p.size(), &seq, nullptr, nullptr, nullptr), vlp::Result::kBadDualPair);
 }
 
+TEST(Vlp16, AzimuthsInterpolatedPastNorthWrapToZero) {
+  // Strongest-return packet, block 0 at 359.95 degrees, block 1 at 0.15 (0.20 a block, across
+  // north). Block 0's second firing sequence starts 55.296 us in: 359.95 + 0.20 x 55.296 / 110.592
+  // = 360.05, which is 0.05 degrees; every scanline's azimuth (its travel) lies in [0, 360).
+  std::vector<std::uint8_t> p(vlp::kPacketBytes, 0);
+  for (int b = 0; b < 12; ++b) put_block(p, b, static_cast<std::uint16_t>((35995 + 20 * b) % 36000));
+  put_return(p, 0, 16, 5000, 10);  // laser 0 of the second sequence: 10 m
+  p[1204] = 0x37;                  // strongest return
+  p[1205] = 0x22;                  // VLP-16
+  struct Got {
+    std::vector<double> az;
+    std::vector<Point> first;
+  } got;
+  std::uint32_t seq = 0;
+  ASSERT_EQ(vlp::decode(p.data(), p.size(), &seq, nullptr,
+                        [](void* c, const Scanline& l) {
+                          auto* g = static_cast<Got*>(c);
+                          g->az.push_back(l.header.travel_mm);
+                          g->first.push_back(l.points[0]);
+                        },
+                        &got),
+            vlp::Result::kOk);
+  ASSERT_EQ(got.az.size(), 24u);
+  EXPECT_NEAR(got.az[0], 359.95, 1e-9);
+  EXPECT_NEAR(got.az[1], 0.05, 1e-9);
+  for (double a : got.az) EXPECT_TRUE(a >= 0.0 && a < 360.0) << a;
+  // The point itself, at 0.05 degrees, laser 0 (-15 degrees): x = 10000 cos 15 sin 0.05 = 8.429,
+  // y = 10000 cos 15 cos 0.05 = 9659.254, z = -10000 sin 15 = -2588.190.
+  EXPECT_NEAR(got.first[1].x_mm, 8.429, 0.01);
+  EXPECT_NEAR(got.first[1].y_mm, 9659.254, 0.01);
+  EXPECT_NEAR(got.first[1].z_mm, -2588.190, 0.01);
+}
+
 TEST(Vlp16, BadPacketsAreRefused) {
   std::vector<std::uint8_t> p(vlp::kPacketBytes, 0);
   std::uint32_t seq = 0;

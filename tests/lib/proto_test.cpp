@@ -222,6 +222,24 @@ TEST(Reassembler, LostDuplicatedReorderedLate) {
   EXPECT_EQ(st.fragments_late, 5u);  // all five fragments of the late profile
 }
 
+TEST(Reassembler, JumpsAndTheWindowsEdgeAreCountedByHand) {
+  // Sequences 0-9, then 200: 10..199 never came, 190 lost, though the jump is wider than the
+  // 64-profile window. Then the window's edge: 200 - 63 = 137 is still inside (a late arrival of a
+  // lost one: reordered, and no longer lost), 200 - 64 = 136 is out (late, its 5 fragments dropped).
+  Rig g;
+  for (std::uint32_t s = 0; s < 10; ++s) for (auto& d : seq_profile(s)) g.feed(d);
+  for (auto& d : seq_profile(200)) g.feed(d);
+  for (auto& d : seq_profile(137)) g.feed(d);
+  for (auto& d : seq_profile(136)) g.feed(d);
+  g.r->flush();
+  const auto& st = g.r->stats();
+  EXPECT_EQ(st.profiles_complete, 12u);  // 0-9, 200, 137
+  EXPECT_EQ(st.profiles_reordered, 1u);   // 137
+  EXPECT_EQ(st.fragments_late, 5u);       // 136
+  // 10..199 is 190 sequence numbers; 137 came after all: 189 lost.
+  EXPECT_EQ(st.profiles_lost, 189u);
+}
+
 TEST(Reassembler, SequenceWrapAround) {
   Rig g;
   for (std::uint32_t k = 0; k < 20; ++k)

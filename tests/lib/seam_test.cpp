@@ -298,6 +298,42 @@ TEST(SeamTracker, TrackingLostAndFoundAgain) {
   EXPECT_EQ(t.tr.stats().lost, 1u);
 }
 
+TEST(SeamTracker, LostIsSaidForEveryHoleTheWindowCannotBridgeOverLostMm) {
+  // Joints every 0.25 mm, none between 40 mm and 40 + hole. Vertices smooth over 6 mm (3 a side),
+  // so a hole of up to about 6 mm still gives every vertex joints; past that a vertex finds none,
+  // and as the hole is over lost_mm (5 mm) tracking is lost, once. The verdict must grow with the
+  // hole: the tracker once judged it at the vertex it happened to skip to, and missed holes of
+  // 6-8.5 mm and 9.25 mm.
+  for (const float hole : {4.0f, 5.0f, 5.5f, 6.0f, 6.5f, 7.0f, 8.0f, 8.5f, 9.25f, 11.0f, 20.0f}) {
+    Tracker t;
+    for (int i = 0; i <= 400; ++i) {
+      const float x = 0.25f * static_cast<float>(i);
+      if (x > 40.0f && x < 40.0f + hole) continue;
+      t.tr.add(line_joint(x), 0);
+    }
+    t.tr.flush();
+    EXPECT_EQ(t.tr.stats().lost, hole >= 6.0f ? 1u : 0u) << "hole " << hole;
+  }
+}
+
+TEST(SeamTracker, AGapIsAnEventOverGapLimitMmOnly) {
+  // An open joint (no bead) whose root gap is `g` over 10 mm of a 50 mm seam, 0.2 mm elsewhere;
+  // gap_limit_mm is 1 mm.
+  for (const float g : {0.95f, 1.05f, 1.4f}) {
+    Tracker t;
+    for (int i = 0; i <= 200; ++i) {
+      Joint j = line_joint(0.25f * static_cast<float>(i), 0.0f);
+      j.root_gap_mm = (i >= 80 && i < 120) ? g : 0.2f;
+      t.tr.add(j, 0);
+    }
+    t.tr.flush();
+    int events = 0;
+    for (const auto& v : t.out) events += (v.events & ss::seam::kSeamGap) != 0;
+    EXPECT_EQ(events != 0, g > 1.0f) << g;
+    EXPECT_EQ(t.tr.stats().gaps, static_cast<std::uint64_t>(events));
+  }
+}
+
 TEST(SeamTracker, TackWeldIsAnEvent) {
   Tracker t;
   for (int i = 0; i <= 400; ++i) {

@@ -134,7 +134,17 @@ void SeamTracker::emit_due(Side& s, int side, float newest) noexcept {
       ++s.next_k;
       continue;
     }
-    if (s.started && !s.lost && tk - s.last_good > cfg_.lost_mm) {
+    // The first joint past this vertex's window: where the hole in the joints ends, if it does.
+    float ahead = 1e30f;
+    for (std::uint32_t i = 0; i < s.count; ++i) {
+      const Meas& m = s.ring[(s.head + i) % cfg_.capacity];
+      if (m.t > tk + half && m.t < ahead) ahead = m.t;
+    }
+    // Lost: no usable joint over lost_mm of travel, judged on the hole itself (from the last joint
+    // a vertex used to the next joint there is), so the verdict does not depend on where the
+    // vertex grid falls in the hole; before the hole ends, on the vertex reached.
+    const float hole_end = ahead < 1e29f ? ahead : newest;
+    if (s.started && !s.lost && (tk - s.last_good > cfg_.lost_mm || hole_end - s.last_good > cfg_.lost_mm)) {
       SeamVertex l;
       l.side = static_cast<std::int8_t>(side);
       l.events = kSeamLost;
@@ -146,11 +156,6 @@ void SeamTracker::emit_due(Side& s, int side, float newest) noexcept {
       output(l);
     }
     // Skip to the first vertex with joints in its window (a gap in the scan costs no work a step).
-    float ahead = 1e30f;
-    for (std::uint32_t i = 0; i < s.count; ++i) {
-      const Meas& m = s.ring[(s.head + i) % cfg_.capacity];
-      if (m.t > tk + half && m.t < ahead) ahead = m.t;
-    }
     std::int64_t k = s.next_k + 1;
     if (ahead < 1e29f) k = std::max(k, static_cast<std::int64_t>(std::ceil((ahead - half) / step)));
     else k = std::max(k, static_cast<std::int64_t>(std::ceil((newest - half) / step)));

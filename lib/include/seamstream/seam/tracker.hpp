@@ -12,8 +12,9 @@
 //
 // Events (bits of SeamVertex::events): the first vertex of a side starts its seam; flush() ends
 // it; a vertex whose mean leg is tack_leg_mm over the seam's running leg is in a tack weld; an
-// open joint's root gap over gap_limit_mm is a gap; a side with no usable joint for lost_mm of
-// travel emits one vertex flagged lost (with no geometry) and starts again when joints return.
+// open joint's root gap over gap_limit_mm is a gap; where a vertex finds too few joints and the hole
+// in the usable joints is over lost_mm of travel, the side emits one vertex flagged lost (with no
+// geometry) and starts again when joints return.
 //
 // Works whichever way the scan travels (the sign is taken from the first joints half a step
 // apart; up to 32 joints wait for it). Bounded work:
