@@ -203,62 +203,62 @@ TEST(Usb, ADeviceThatGoesAwayEndsTheStreamClearly) {
 namespace {
 // The device streams two transfers of 4,096 bytes (the second 8,192 bytes end inside a record),
 // goes away at the third, and stays away for 20 polls of the source.
-void stream_then_unplug(usbemu::Device& dev, std::unique_ptr<dr::UsbSource>* src, Got* g, std::string* err) {
-  dev.stream = scan().records;
-  dev.faults = {F::kNone, F::kNone, F::kGone};
-  dev.chunk = 4096;
-  dev.plug();
-  *src = dr::UsbSource::open(config(dev), err);
-  ASSERT_TRUE(*src) << *err;
-  for (int i = 0; i < 50; ++i) ASSERT_GE((*src)->poll(10, &Got::on, g, err), 0) << *err;
-  dev.unplug();
-  for (int i = 0; i < 20; ++i) ASSERT_GE((*src)->poll(10, &Got::on, g, err), 0) << *err;
-}
-}  // namespace
-
-TEST(Usb, TheSameDeviceComingBackIsAttachedAgain) {
-  usbemu::Device dev;
+struct Unplugged {
+  usbemu::Device dev;  // outlives the source
   std::unique_ptr<dr::UsbSource> src;
   Got g;
   std::string err;
-  ASSERT_NO_FATAL_FAILURE(stream_then_unplug(dev, &src, &g, &err));
-  const std::size_t before = g.payloads.size();
+  void stream_then_unplug() {
+    dev.stream = scan().records;
+    dev.faults = {F::kNone, F::kNone, F::kGone};
+    dev.chunk = 4096;
+    dev.plug();
+    src = dr::UsbSource::open(config(dev), &err);
+    ASSERT_TRUE(src) << err;
+    for (int i = 0; i < 50; ++i) ASSERT_GE(src->poll(10, &Got::on, &g, &err), 0) << err;
+    dev.unplug();
+    for (int i = 0; i < 20; ++i) ASSERT_GE(src->poll(10, &Got::on, &g, &err), 0) << err;
+  }
+};
+}  // namespace
+
+TEST(Usb, TheSameDeviceComingBackIsAttachedAgain) {
+  Unplugged u;
+  ASSERT_NO_FATAL_FAILURE(u.stream_then_unplug());
+  const std::size_t before = u.g.payloads.size();
   EXPECT_LT(before, scan().wire.dgs.size());
-  dev.faults.clear();
-  dev.plug();  // back, with the rest of the scan
-  drain(*src, g, scan().wire.dgs.size(), &err);
-  EXPECT_EQ(src->stats().reconnects, 1u) << src->waiting();
-  EXPECT_GT(g.payloads.size(), before);
-  EXPECT_EQ(g.seqs.back(), scan().wire.dgs.size() - 1);  // to the end of the scan
+  u.dev.faults.clear();
+  u.dev.plug();  // back, with the rest of the scan
+  drain(*u.src, u.g, scan().wire.dgs.size(), &u.err);
+  EXPECT_EQ(u.src->stats().reconnects, 1u) << u.src->waiting();
+  EXPECT_GT(u.g.payloads.size(), before);
+  EXPECT_EQ(u.g.seqs.back(), scan().wire.dgs.size() - 1);  // to the end of the scan
 }
 
 TEST(Usb, AReplugThatRestartsTheStreamAtARecordLosesOnlyTheRecordItCut) {
   // A real profiler that comes back after a power cycle starts at a record, not where its bytes
   // stopped. The record cut by the unplug is gone and counted; what follows parses at once, with
   // no resynchronisation (the half record from before must not be glued to the new stream).
-  usbemu::Device dev;
-  std::unique_ptr<dr::UsbSource> src;
-  Got g;
-  std::string err;
-  ASSERT_NO_FATAL_FAILURE(stream_then_unplug(dev, &src, &g, &err));
-  const std::size_t before = g.payloads.size();
+  Unplugged u;
+  ASSERT_NO_FATAL_FAILURE(u.stream_then_unplug());
+  const std::size_t before = u.g.payloads.size();
   std::size_t next = 0, boundary = 0;  // the first record starting at or after the cut, and its offset
   {
-    const std::lock_guard<std::mutex> l(dev.mu);
-    while (next < scan().wire.dgs.size() && boundary < dev.at)
+    const std::lock_guard<std::mutex> l(u.dev.mu);
+    while (next < scan().wire.dgs.size() && boundary < u.dev.at)
       boundary += pr::usb::kHeader + scan().wire.dgs[next++].len + pr::usb::kTrailer;
-    ASSERT_GT(boundary, dev.at);  // the unplug cut a record
-    dev.at = boundary;
+    ASSERT_GT(boundary, u.dev.at);  // the unplug cut a record
+    u.dev.at = boundary;
   }
   ASSERT_EQ(before, next - 1);  // every record before the cut one came
-  dev.faults.clear();
-  dev.plug();
-  drain(*src, g, scan().wire.dgs.size() - 1, &err);
-  EXPECT_EQ(src->stats().reconnects, 1u) << src->waiting();
-  ASSERT_EQ(g.payloads.size(), scan().wire.dgs.size() - 1) << err;
-  for (std::size_t k = before; k < g.payloads.size(); ++k) EXPECT_EQ(g.seqs[k], k + 1);  // from the one after the cut
-  EXPECT_EQ(src->stats().stream.resyncs + src->stats().stream.crc_errors, 0u);
-  EXPECT_EQ(src->stats().stream.records_lost, 1u);  // the cut one
+  u.dev.faults.clear();
+  u.dev.plug();
+  drain(*u.src, u.g, scan().wire.dgs.size() - 1, &u.err);
+  EXPECT_EQ(u.src->stats().reconnects, 1u) << u.src->waiting();
+  ASSERT_EQ(u.g.payloads.size(), scan().wire.dgs.size() - 1) << u.err;
+  for (std::size_t k = before; k < u.g.payloads.size(); ++k) EXPECT_EQ(u.g.seqs[k], k + 1);  // from the one after the cut
+  EXPECT_EQ(u.src->stats().stream.resyncs + u.src->stats().stream.crc_errors, 0u);
+  EXPECT_EQ(u.src->stats().stream.records_lost, 1u);  // the cut one
 }
 
 TEST(Usb, ADeviceWithoutTheEndpointOrWithGarbageIsRefusedByName) {
