@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <initializer_list>
 #include <filesystem>
@@ -98,6 +99,8 @@ Bytes whole(const std::vector<std::uint16_t>& tags, std::uint16_t port, const st
 
 // Bytes [from, to) of the UDP datagram as one IPv4 fragment.
 Bytes fragment(const Bytes& u, std::uint16_t id, std::size_t from, std::size_t to, bool more) {
+  EXPECT_LE(to, u.size());
+  to = std::min(to, u.size());
   Bytes f = ethernet({});
   ipv4(&f, id, more, static_cast<std::uint32_t>(from / 8), to - from);
   f.insert(f.end(), u.begin() + static_cast<long>(from), u.begin() + static_cast<long>(to));
@@ -148,12 +151,14 @@ TEST(PcapReader, FragmentsFollowRfc791AndEveryOneIsAccountedFor) {
   c.frame(10, fragment(a, 11, 0, 24, true));
   // B: a first fragment of 20 bytes with more to come is against RFC 791 (not 8-byte units): refused,
   // so B never completes; its last fragment stays alone and is dropped at the end of the capture.
-  const Bytes b = udp(3002, "datagram B: its first fragment is bad..");
+  const Bytes b = udp(3002, "datagram B: its first fragment is bad...");
+  ASSERT_EQ(b.size(), 48u);
   c.frame(11, fragment(b, 12, 0, 20, true));
   c.frame(11, fragment(b, 12, 24, 48, false));
   // C: its second half comes 31 s after the first, past the 30 s reassembly timeout: the stale half
   // is dropped when the late one arrives, and the late one alone at the end.
-  const Bytes d = udp(3003, "datagram C: its halves are 31 s apart..");
+  const Bytes d = udp(3003, "datagram C: its halves are 31 s apart...");
+  ASSERT_EQ(d.size(), 48u);
   c.frame(12, fragment(d, 13, 0, 24, true));
   c.frame(43, fragment(d, 13, 24, 48, false));
   // D: whole again, after all that.
