@@ -51,10 +51,11 @@ PcapReader::~PcapReader() {
   if (pcap_) pcap_close(static_cast<pcap_t*>(pcap_));
 }
 
-// At the end of the capture: the fragments of datagrams that never completed.
-void PcapReader::drop_incomplete() {
+// Gives up the reassemblies at least max_age old at `now` (max_age 0: every one, at the end of the
+// capture): their fragments are dropped, and counted.
+void PcapReader::drop_incomplete(std::uint64_t now, std::uint64_t max_age) {
   for (Frag& f : frags_)
-    if (f.used) {
+    if (f.used && now - f.first_ts >= max_age) {
       st_.ip_fragments_dropped += f.count;
       f.used = false;
     }
@@ -67,12 +68,12 @@ bool PcapReader::next(Datagram* out, std::string* err) {
     const u_char* d = nullptr;
     const int r = pcap_next_ex(p, &h, &d);
     if (r == PCAP_ERROR_BREAK) {
-      drop_incomplete();
+      drop_incomplete(0, 0);
       return false;
     }
     if (r < 0) {
       if (err) *err = std::string("pcap: ") + pcap_geterr(p);
-      drop_incomplete();
+      drop_incomplete(0, 0);
       return false;
     }
     if (r == 0) continue;
@@ -141,12 +142,7 @@ bool PcapReader::handle_ipv4(const std::uint8_t* ip, std::size_t len, std::uint6
       return false;
     }
     const std::uint16_t id = le::be16(ip + 4);
-    // Expire stale reassemblies first.
-    for (Frag& f : frags_)
-      if (f.used && ts - f.first_ts > kFragTimeoutNs) {
-        st_.ip_fragments_dropped += f.count;
-        f.used = false;
-      }
+    drop_incomplete(ts, kFragTimeoutNs + 1);  // stale reassemblies first
     Frag* slot = nullptr;
     for (Frag& f : frags_)
       if (f.used && f.src == src && f.dst == dst && f.id == id) slot = &f;

@@ -175,15 +175,16 @@ nlohmann::json driver_json(const pr::IngestStats& in, const pr::ReassemblyStats&
 // datagrams from other sources lose nothing and are not mentioned.
 void warn_transport_loss(const std::string& source, const pr::IngestStats& in, const pr::ReassemblyStats& r,
                          const dr::PcapReadStats* pcap = nullptr) {
-  std::string what;
-  // `text` names one; its "~" becomes "s" for any other count.
-  const auto add = [&](std::uint64_t n, const char* text) {
+  // Appends "N text" to a comma-separated list when N is not 0; a "~" in `text` becomes "s" unless N is 1.
+  const auto append = [](std::string* list, std::uint64_t n, const char* text) {
     if (n == 0) return;
     std::string t = text;
     const auto at = t.find('~');
     if (at != std::string::npos) t.replace(at, 1, n == 1 ? "" : "s");
-    what += (what.empty() ? "" : ", ") + std::to_string(n) + " " + t;
+    *list += (list->empty() ? "" : ", ") + std::to_string(n) + " " + t;
   };
+  std::string what;
+  const auto add = [&](std::uint64_t n, const char* text) { append(&what, n, text); };
   add(r.profiles_lost, "profile~ lost (never arrived)");
   add(r.profiles_incomplete_dropped, "incomplete profile~ dropped");
   add(r.profiles_incomplete_delivered, "incomplete profile~ delivered with gaps");
@@ -194,9 +195,7 @@ void warn_transport_loss(const std::string& source, const pr::IngestStats& in, c
   add(in.rejected(), "datagram~ refused as damaged");
   if (in.rejected() != 0) {
     std::string why;
-    const auto part = [&](std::uint64_t n, const char* text) {
-      if (n != 0) why += (why.empty() ? "" : ", ") + std::to_string(n) + " " + text;
-    };
+    const auto part = [&](std::uint64_t n, const char* text) { append(&why, n, text); };
     part(in.too_short, "too short");
     part(in.bad_magic, "bad magic");
     part(in.bad_version, "bad version");

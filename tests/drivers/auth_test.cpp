@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "seamstream/core/bytes.hpp"
 #include "seamstream/drivers/auth.hpp"
 
 namespace dr = seamstream::drivers;
@@ -167,9 +168,7 @@ TEST(Authenticator, TheMacAndTheKeyCheckAreTheDocumentedHmacAndBlake2b) {
     ASSERT_GT(f.size(), fr::kHeaderBytes + fr::kMacBytes + fr::kCrcBytes);
     EXPECT_EQ(f[fr::off::kFlags] & fr::kFlagAuthenticated, fr::kFlagAuthenticated);
     EXPECT_EQ(f[fr::off::kKeyCheck] | (f[fr::off::kKeyCheck + 1] << 8), 0xEF54);
-    auto le32 = [&](std::size_t o) {
-      return std::uint32_t{f[o]} | std::uint32_t{f[o + 1]} << 8 | std::uint32_t{f[o + 2]} << 16 | std::uint32_t{f[o + 3]} << 24;
-    };
+    const auto le32 = [&](std::size_t o) { return seamstream::le::u32(f.data() + o); };
     EXPECT_EQ(le32(fr::off::kScanId), 7u);
     const std::uint64_t fresh = (std::uint64_t{le32(fr::off::kScanId)} << 32) | le32(fr::off::kSequence);
     const std::size_t mac_at = f.size() - fr::kCrcBytes - fr::kMacBytes;

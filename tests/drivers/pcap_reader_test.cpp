@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "seamstream/core/bytes.hpp"
 #include "seamstream/drivers/pcap_io.hpp"
 
 namespace dr = seamstream::drivers;
@@ -26,7 +27,10 @@ void put(Bytes* b, std::initializer_list<std::uint32_t> v) {
   b->resize(at + v.size());
   for (std::uint32_t x : v) (*b)[at++] = static_cast<std::uint8_t>(x);
 }
-void le32(Bytes* b, std::uint32_t v) { put(b, {v & 0xFF, (v >> 8) & 0xFF, (v >> 16) & 0xFF, v >> 24}); }
+void le32(Bytes* b, std::uint32_t v) {
+  b->resize(b->size() + 4);
+  seamstream::le::put32(b->data() + b->size() - 4, v);
+}
 void be16(Bytes* b, std::uint32_t v) { put(b, {(v >> 8) & 0xFF, v & 0xFF}); }
 
 // A classic pcap file: the 24-byte global header (magic a1b2c3d4 written little endian, version

@@ -49,7 +49,7 @@ class PcapReader {
   PcapReader() = default;
   struct Frag;
   bool handle_ipv4(const std::uint8_t* ip, std::size_t len, std::uint64_t ts, Datagram* out);
-  void drop_incomplete();
+  void drop_incomplete(std::uint64_t now, std::uint64_t max_age);
   void* pcap_ = nullptr;
   PcapReadStats st_;
   std::vector<std::uint8_t> whole_;
