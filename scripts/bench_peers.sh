@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # seamstream against PCL 1.13 (VoxelGrid at the same keep rate, UniformSampling, NormalEstimation
-# k = 20) on the same clouds in the same process, one thread, the computation alone.
+# k = 20) on the same clouds in the same process, one thread, the computation alone; and the cell
+# window's floor: the same window with random sampling (no fit, no sub-cubes) against VoxelGrid.
 # Installs libpcl-dev if it is missing (scripts/setup.sh --pcl; a benchmark dependency only, never of lib/).
 #   bash scripts/bench_peers.sh [--quick]
 set -euo pipefail

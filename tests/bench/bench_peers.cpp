@@ -3,11 +3,12 @@
 // same leaf) and NormalEstimation (k = 20, the per-point work a curvature method would do with a
 // k-d tree). PCL is a benchmark dependency only; scripts/bench_peers.sh installs it.
 //
-//   seamstream_peers CLOUD [--units m] [--target-keep 0.15] [--repeat 3]
+//   seamstream_peers CLOUD [--units m] [--target-keep 0.15] [--repeat 3] [--seamstream-only] [--mode octree]
 //   seamstream_peers --sim [sim overrides: length=, points=, step=, seed=, sensors=, noise=]
 //
 // Prints one JSON object per cloud: points, seamstream's time and keep, each peer's time, and the
 // ratios. Times are the best of --repeat runs of the computation alone (no file I/O).
+// --seamstream-only skips the peers (for a profiler: perf record ... --seamstream-only --repeat 50).
 #include <pcl/features/normal_3d.h>
 #include <pcl/filters/uniform_sampling.h>
 #include <pcl/filters/voxel_grid.h>
@@ -138,8 +139,32 @@ float leaf_for(const pcl::PointCloud<pcl::PointXYZ>::Ptr& pc, std::size_t want) 
   return std::sqrt(lo * hi);
 }
 
-nlohmann::json run(const Cloud& c, float target, int repeat) {
+// Best of `repeat` runs of the pipeline alone (the arena is set up at start-up, outside the timing).
+double time_pipeline(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, int repeat, std::uint64_t* kept) {
+  double best = 1e30;
+  for (int r = 0; r < repeat; ++r) {
+    std::string err;
+    auto h = ss::Harness::make(cfg, bud, &err, [](void* k, const ss::Point*, std::size_t n, const ss::CellInfo&) {
+      *static_cast<std::uint64_t*>(k) += n;
+    }, kept);
+    *kept = 0;
+    const auto t0 = Clock::now();
+    for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) {
+      ss::Scanline s;
+      if (l < c.headers.size()) s.header = c.headers[l];
+      s.points = c.pts.data() + c.line_start[l];
+      s.count = c.line_start[l + 1] - c.line_start[l];
+      (void)h->stage().push(s);
+    }
+    (void)h->stage().flush();
+    best = std::min(best, std::chrono::duration<double>(Clock::now() - t0).count());
+  }
+  return best;
+}
+
+nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstream, ss::Mode mode) {
   ss::Config cfg;
+  cfg.mode = mode;
   cfg.target_keep = target;
   // The travel axis from how the first scanlines advance, as `seamstream simplify` finds it.
   ss::calibrate::TravelAxisDetector det;
@@ -150,25 +175,22 @@ nlohmann::json run(const Cloud& c, float target, int repeat) {
   std::size_t longest = 0;
   for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) longest = std::max(longest, c.line_start[l + 1] - c.line_start[l]);
   bud.max_scanline = static_cast<std::uint32_t>(std::max<std::size_t>(longest, 1024));
-  std::uint64_t kept = 0;
-  double t_ss = 1e30;  // the pipeline alone: the arena is set up once at start-up, outside the timing
-  for (int r = 0; r < repeat; ++r) {
-    std::string err;
-    auto h = ss::Harness::make(cfg, bud, &err, [](void* k, const ss::Point*, std::size_t n, const ss::CellInfo&) {
-      *static_cast<std::uint64_t*>(k) += n;
-    }, &kept);
-    kept = 0;
-    const auto t0 = Clock::now();
-    for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) {
-      ss::Scanline s;
-      if (l < c.headers.size()) s.header = c.headers[l];
-      s.points = c.pts.data() + c.line_start[l];
-      s.count = c.line_start[l + 1] - c.line_start[l];
-      (void)h->stage().push(s);
-    }
-    (void)h->stage().flush();
-    t_ss = std::min(t_ss, std::chrono::duration<double>(Clock::now() - t0).count());
-  }
+  std::uint64_t kept = 0, kept_random = 0;
+  const double t_ss = time_pipeline(c, cfg, bud, repeat, &kept);
+  // The same cell window with the cheapest reduction there is (random sampling, no fit, no
+  // sub-cubes): what the window itself costs, the floor under any method run through it.
+  ss::Config floor_cfg = cfg;
+  floor_cfg.mode = ss::Mode::kRandom;
+  const double t_floor = only_seamstream ? 0.0 : time_pipeline(c, floor_cfg, bud, repeat, &kept_random);
+  const double n = static_cast<double>(c.pts.size());
+  nlohmann::json j;
+  j["cloud"] = c.name;
+  j["points"] = c.pts.size();
+  j["scanlines"] = c.line_start.size() - 1;
+  j["travel_axis"] = cfg.travel_axis;
+  j["mode"] = ss::mode_name(mode);
+  j["seamstream"] = {{"seconds", t_ss}, {"mpts_per_s", n / t_ss / 1e6}, {"kept", kept}};
+  if (only_seamstream) return j;  // for a profiler: no PCL in the samples
   auto pc = to_pcl(c);
   const float leaf = leaf_for(pc, kept);
   std::size_t vg_kept = 0, us_kept = 0;
@@ -189,15 +211,9 @@ nlohmann::json run(const Cloud& c, float target, int repeat) {
     pcl::PointCloud<pcl::Normal> normals;
     ne.compute(normals);
   });
-  const double n = static_cast<double>(c.pts.size());
-  nlohmann::json j;
-  j["cloud"] = c.name;
-  j["points"] = c.pts.size();
   j["finite_points"] = pc->size();
-  j["scanlines"] = c.line_start.size() - 1;
-  j["travel_axis"] = cfg.travel_axis;
-  j["seamstream"] = {{"seconds", t_ss}, {"mpts_per_s", n / t_ss / 1e6}, {"kept", kept}};
   j["pcl_voxel_grid"] = {{"seconds", t_vg}, {"leaf_mm", leaf}, {"kept", vg_kept}, {"ratio", t_vg / t_ss}};
+  j["window_floor"] = {{"mode", "random"}, {"seconds", t_floor}, {"kept", kept_random}, {"voxel_grid_ratio", t_vg / t_floor}};
   j["pcl_uniform_sampling"] = {{"seconds", t_us}, {"kept", us_kept}, {"ratio", t_us / t_ss}};
   j["pcl_normal_estimation_k20"] = {{"seconds", t_ne}, {"ratio", t_ne / t_ss}};
   return j;
@@ -212,7 +228,8 @@ int main(int argc, char** argv) {
   std::vector<Cloud> clouds;
   std::vector<std::string> files;  // read once every option is known (--units may follow them)
   ss::SimConfig sc;
-  bool sim = false;
+  bool sim = false, only = false;
+  ss::Mode mode = ss::Mode::kOctreeCurvature;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto val = [&](const std::string& key) { return std::stod(a.substr(key.size())); };
@@ -220,6 +237,13 @@ int main(int argc, char** argv) {
     else if (a == "--target-keep" && i + 1 < args.size()) target = std::stof(args[++i]);
     else if (a == "--repeat" && i + 1 < args.size()) repeat = std::stoi(args[++i]);
     else if (a == "--sim") sim = true;
+    else if (a == "--seamstream-only") only = true;
+    else if (a == "--mode" && i + 1 < args.size()) {
+      if (!ss::parse_mode(args[++i].c_str(), &mode)) {
+        std::fprintf(stderr, "seamstream_peers: unknown mode %s\n", args[i].c_str());
+        return 2;
+      }
+    }
     else if (a.rfind("length=", 0) == 0) sc.length_mm = static_cast<float>(val("length="));
     else if (a.rfind("points=", 0) == 0) sc.points_per_profile = static_cast<std::uint32_t>(val("points="));
     else if (a.rfind("step=", 0) == 0) sc.travel_step_mm = static_cast<float>(val("step="));
@@ -244,6 +268,6 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: seamstream_peers CLOUD... [--units m] [--target-keep F] | --sim [length= points= step= seed= sensors= noise= warp=]\n");
     return 2;
   }
-  for (const auto& c : clouds) std::printf("%s\n", run(c, target, repeat).dump().c_str());
+  for (const auto& c : clouds) std::printf("%s\n", run(c, target, repeat, only, mode).dump().c_str());
   return 0;
 }
