@@ -5,6 +5,7 @@ set(SEAMSTREAM_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
 add_executable(seamstream_tests
   lib/octree_test.cpp
   lib/curvature_test.cpp
+  lib/calibration_test.cpp
   lib/feature_test.cpp
   lib/simplifier_test.cpp
   lib/regression_test.cpp

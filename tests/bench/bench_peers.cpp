@@ -11,6 +11,7 @@
 // --seamstream-only skips the peers (for a profiler: perf record ... --seamstream-only --repeat 50).
 #include <pcl/features/normal_3d.h>
 #include <pcl/filters/uniform_sampling.h>
+#include <pcl/common/common.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
@@ -128,9 +129,21 @@ std::size_t voxel_keep(const pcl::PointCloud<pcl::PointXYZ>::Ptr& pc, float leaf
   return out.size();
 }
 
-// Leaf at which VoxelGrid keeps `want` points (bisection on log leaf).
+// Leaf at which VoxelGrid keeps `want` points (bisection on log leaf). The search starts at the
+// finest leaf whose voxel count fits VoxelGrid's int32 indices (below it VoxelGrid warns and copies
+// its input, which keeps more than `want` as a too-fine leaf would).
 float leaf_for(const pcl::PointCloud<pcl::PointXYZ>::Ptr& pc, std::size_t want) {
-  float lo = 0.01f, hi = 50.0f;
+  pcl::PointXYZ mn, mx;
+  pcl::getMinMax3D(*pc, mn, mx);
+  const double ext[3] = {mx.x - mn.x, mx.y - mn.y, mx.z - mn.z};
+  const auto voxels = [&](double l) { return (ext[0] / l + 2) * (ext[1] / l + 2) * (ext[2] / l + 2); };
+  double fine = 1e-4, coarse = 50.0;  // voxels(fine) may overflow, voxels(coarse) does not
+  for (int i = 0; i < 60; ++i) {
+    const double mid = std::sqrt(fine * coarse);
+    if (voxels(mid) > 2147483647.0) fine = mid;
+    else coarse = mid;
+  }
+  float lo = std::max(0.01f, static_cast<float>(coarse)), hi = 50.0f;
   for (int i = 0; i < 30; ++i) {
     const float mid = std::sqrt(lo * hi);
     if (voxel_keep(pc, mid) > want) lo = mid;

@@ -29,11 +29,7 @@ struct Scan {
   std::vector<unsigned char> mem;
   sf::FeatureScan fs;
   Scan(std::uint32_t line_points, std::uint32_t rings, std::uint32_t max_q, sf::Source src, const sf::Rule& rule = {}) {
-    ss::ArenaLayout count;
-    fs.layout(count, line_points, rings, max_q, src);
-    mem.resize(count.bytes() + ss::kArenaAlignment);
-    ss::ArenaLayout place(ss::align_up(mem.data(), ss::kArenaAlignment));
-    fs.layout(place, line_points, rings, max_q, src);
+    ss::test::lay_out(fs, mem, line_points, rings, max_q, src);
     fs.init(rule, src);
   }
 };
@@ -174,15 +170,38 @@ TEST(FeatureScan, AtTheDerivedReachNoiseReadsAThirdOfTheFeatureCurvature) {
 }
 
 TEST(FeatureScan, NoPotentialPointWhenTheShareMustExceedOne) {
-  sf::Rule rule;
-  rule.potential_share = 1.0f;  // g > U never holds
-  Scan s(128, 1, 2, sf::Source::kScanlines, rule);
-  s.fs.set_scale(1.0f, 0.25f, 0.5f);
+  // A roof's crease across the lines and one along a line (where the flank points q lines away
+  // are above the mean gradient of every valley-ridge point they neighbour: g = U).
+  for (const bool along : {false, true}) {
+    SCOPED_TRACE(along ? "crease along a line" : "crease across the lines");
+    sf::Rule rule;
+    rule.potential_share = 1.0f;  // g > U never holds
+    Scan s(128, 1, 2, sf::Source::kScanlines, rule);
+    s.fs.set_scale(1.0f, 0.25f, 0.5f);
+    Sink k;
+    push_grid(s.fs, k, 30, 81, 0.5f, 0.25f, [&](float x, float y) { return -0.5f * std::fabs(along ? x - 7.5f : y); });
+    k.drain(s.fs);
+    EXPECT_GT(s.fs.counts().ridge, 0u);
+    EXPECT_EQ(s.fs.counts().potential, 0u);
+  }
+}
+
+TEST(FeatureScan, LinesFartherApartThanTheReachAreStillNeighbours) {
+  // Reach 1 mm, lines 3 mm apart (q = 1): the fit takes s and 2s along the line (stride 2) and
+  // three points of each adjacent line, 3 mm off whatever the reach. By hand on a 12 x 40 plane:
+  // every point of an inner line has 2 + 2 x 2 or more; on the first and last lines the two
+  // points at each end have 2 along the line and 2 on their one neighbour line, under the fit's
+  // 5: 8 points without a fit. Gated at twice the reach, no point would have more than 4.
+  Scan s(64, 1, 2, sf::Source::kScanlines);
+  s.fs.set_scale(1.0f, 0.25f, 3.0f);
+  ASSERT_EQ(s.fs.stride(), 2u);
+  ASSERT_EQ(s.fs.line_stride(), 1u);
   Sink k;
-  push_grid(s.fs, k, 30, 81, 0.5f, 0.25f, [](float, float y) { return -0.5f * std::fabs(y); });
+  push_grid(s.fs, k, 12, 40, 3.0f, 0.25f, [](float, float) { return 0.0f; });
   k.drain(s.fs);
-  EXPECT_GT(s.fs.counts().ridge, 0u);
-  EXPECT_EQ(s.fs.counts().potential, 0u);
+  EXPECT_EQ(k.pts.size(), 480u);
+  EXPECT_EQ(s.fs.counts().no_fit, 8u);
+  EXPECT_EQ(s.fs.counts().scored, 480u);
 }
 
 TEST(FeatureScan, LinesLeaveThreeLineStridesLateInOrderAndNothingIsLost) {

@@ -17,29 +17,20 @@
 #include "seamstream/reduce/rate_control.hpp"
 #include "seamstream/reduce/stratified_sampler.hpp"
 #include "seamstream/reduce/subcube_reducer.hpp"
+#include "test_util.hpp"
 
 namespace ss = seamstream;
 namespace rd = seamstream::reduce;
 
 namespace {
 
-// Lays `obj` out in an arena of its own size, 16-aligned inside `mem`.
-template <class T>
-void lay_out(T& obj, std::uint32_t cap, std::vector<unsigned char>& mem) {
-  ss::ArenaLayout count;
-  obj.layout(count, cap);
-  mem.resize(count.bytes() + ss::kArenaAlignment);
-  auto base = reinterpret_cast<std::uintptr_t>(mem.data());
-  base = (base + ss::kArenaAlignment - 1) / ss::kArenaAlignment * ss::kArenaAlignment;
-  ss::ArenaLayout lay(reinterpret_cast<void*>(base));
-  obj.layout(lay, cap);
-}
+using seamstream::test::lay_out;
 
 struct Reducer {
   std::vector<unsigned char> mem;
   rd::SubCubeReducer r;
   explicit Reducer(std::uint32_t cap) {
-    lay_out(r, cap, mem);
+    lay_out(r, mem, cap);
     r.init();
   }
 };
@@ -47,7 +38,7 @@ struct Reducer {
 struct Sampler {
   std::vector<unsigned char> mem;
   rd::StratifiedSampler s;
-  explicit Sampler(std::uint32_t cap) { lay_out(s, cap, mem); }
+  explicit Sampler(std::uint32_t cap) { lay_out(s, mem, cap); }
 };
 
 // Points on a wavy sheet through a cell of side 2 mm at a far corner (a long scan's coordinates),

@@ -15,6 +15,7 @@
 #include "seamstream/host/sim.hpp"
 #include "seamstream/seam/joint.hpp"
 #include "seamstream/seam/tracker.hpp"
+#include "test_util.hpp"
 
 namespace ss = seamstream;
 using ss::seam::Joint;
@@ -30,11 +31,7 @@ struct Extractor {
   std::vector<unsigned char> mem;
   JointExtractor ex;
   explicit Extractor(std::uint32_t cap, JointConfig c = {}) {
-    ss::ArenaLayout count;
-    ex.layout(count, cap);
-    mem.resize(count.bytes() + ss::kArenaAlignment);
-    ss::ArenaLayout a(ss::align_up(mem.data(), ss::kArenaAlignment));
-    ex.layout(a, cap);
+    ss::test::lay_out(ex, mem, cap);
     EXPECT_EQ(ex.configure(c), ss::Status::kOk);
   }
 };
@@ -205,11 +202,7 @@ struct Tracker {
   SeamTracker tr;
   std::vector<SeamVertex> out;
   explicit Tracker(TrackerConfig c = {}) {
-    ss::ArenaLayout count;
-    tr.layout(count, c.capacity);
-    mem.resize(count.bytes() + ss::kArenaAlignment);
-    ss::ArenaLayout a(ss::align_up(mem.data(), ss::kArenaAlignment));
-    tr.layout(a, c.capacity);
+    ss::test::lay_out(tr, mem, c.capacity);
     EXPECT_EQ(tr.configure(c, &Tracker::on, this), ss::Status::kOk);
   }
   static void on(void* ctx, const SeamVertex& v) { static_cast<Tracker*>(ctx)->out.push_back(v); }

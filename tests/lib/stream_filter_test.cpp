@@ -66,6 +66,54 @@ TEST(StreamFilter, PassThroughByHand) {
   EXPECT_TRUE(f.f.stats().balanced());
 }
 
+TEST(StreamFilter, WhatTheOutlierTestCannotJudgeGoesThroughCountedAsUntested) {
+  // K 4, 1 sigma, lines of at most 8 points, one sensor. Line A: 12 points 1 mm apart on a line;
+  // the 8 that fit are held for the test, the other 4 go out at once, untested. Line B comes from
+  // sensor 3, which has no ring: all 5 of its points go out at once, untested. At the flush A's 8
+  // are judged on their own line (within k / 2 + 2 = 4 places): by hand their mean distances to
+  // their 4 nearest are 2.5, 1.75, 1.5, 1.5, 1.5, 1.5, 1.75, 2.5, mean 1.8125 and sample deviation
+  // 0.438, so the threshold is 2.251 and the two ends are outliers.
+  sf::StreamFilterConfig cfg;
+  cfg.sor_k = 4;
+  cfg.sor_mult = 1.0f;
+  cfg.max_scanline = 8;
+  cfg.max_sensors = 1;
+  Out out;
+  Filter f(cfg, &out);
+  ASSERT_TRUE(f.ok);
+  std::vector<Point> a(12), b(5);
+  for (std::size_t i = 0; i < a.size(); ++i) a[i] = Point{static_cast<float>(i), 0, 0, 0, static_cast<std::uint32_t>(i)};
+  for (std::size_t i = 0; i < b.size(); ++i) b[i] = Point{static_cast<float>(i), 50, 0, 0, static_cast<std::uint32_t>(100 + i)};
+  seamstream::Scanline l;
+  l.points = a.data();
+  l.count = a.size();
+  f.f.push(l);
+  EXPECT_EQ(f.f.stats().out, 4u);
+  EXPECT_EQ(f.f.stats().untested, 4u);
+  ASSERT_EQ(out.pts.size(), 4u);
+  EXPECT_EQ(out.pts[0].tag, 8u);  // the 4 that did not fit: the line's last
+  l.header.sensor_id = 3;
+  l.points = b.data();
+  l.count = b.size();
+  f.f.push(l);
+  EXPECT_EQ(f.f.stats().out, 9u);
+  EXPECT_EQ(f.f.stats().untested, 9u);
+  f.f.flush();
+  const auto& st = f.f.stats();
+  EXPECT_EQ(st.in, 17u);
+  EXPECT_EQ(st.outliers, 2u);
+  EXPECT_EQ(st.untested, 9u);
+  EXPECT_EQ(st.out, 15u);
+  EXPECT_NEAR(st.mean, 1.8125, 1e-6);
+  EXPECT_NEAR(st.stddev, std::sqrt(1.34375 / 7.0), 1e-6);
+  EXPECT_TRUE(st.balanced());
+  std::set<std::uint32_t> tags;
+  for (const Point& p : out.pts) tags.insert(p.tag);
+  EXPECT_EQ(tags.count(0u), 0u);
+  EXPECT_EQ(tags.count(7u), 0u);
+  EXPECT_EQ(tags.size(), 15u);
+}
+
 TEST(StreamFilter, RejectsUnusableConfigurations) {
   sf::StreamFilterConfig cfg;
   cfg.sor_k = 65;

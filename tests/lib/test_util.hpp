@@ -3,10 +3,22 @@
 
 #include <vector>
 
+#include "seamstream/core/arena.hpp"
 #include "seamstream/host/harness.hpp"
 #include "seamstream/host/sim.hpp"
 
 namespace seamstream::test {
+
+/// Lays `obj` out twice, as the core's stages are (count the bytes, then place them), in `mem`,
+/// 16-byte aligned: obj.layout(ArenaLayout&, args...).
+template <class T, class... Args>
+void lay_out(T& obj, std::vector<unsigned char>& mem, Args... args) {
+  ArenaLayout count;
+  obj.layout(count, args...);
+  mem.resize(count.bytes() + kArenaAlignment);
+  ArenaLayout place(align_up(mem.data(), kArenaAlignment));
+  obj.layout(place, args...);
+}
 
 struct Scan {
   std::vector<Point> points;
