@@ -4,14 +4,16 @@
 // k-d tree). PCL is a benchmark dependency only; scripts/bench_peers.sh installs it.
 //
 //   seamstream_peers CLOUD [--units m] [--target-keep 0.15] [--repeat 3] [--seamstream-only] [--mode octree]
-//   seamstream_peers --sim [sim overrides: length=, points=, step=, seed=, sensors=, noise=]
+//   seamstream_peers --sim [sim overrides: length=, points=, step=, seed=, sensors=, noise=, warp=]
 //
 // Prints one JSON object per cloud: points, seamstream's time and keep, each peer's time, and the
 // ratios. Times are the best of --repeat runs of the computation alone (no file I/O).
-// --seamstream-only skips the peers (for a profiler: perf record ... --seamstream-only --repeat 50).
+// window_floor: the same cell window in random mode against the same VoxelGrid (what the window
+// itself costs). --seamstream-only skips the peers and the floor (for a profiler: perf record ...
+// --seamstream-only --repeat 200); --mode times another Table 2 method in seamstream's place.
+#include <pcl/common/common.h>
 #include <pcl/features/normal_3d.h>
 #include <pcl/filters/uniform_sampling.h>
-#include <pcl/common/common.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
@@ -278,7 +280,8 @@ int main(int argc, char** argv) {
     clouds.push_back(from_sim(sc, name));
   }
   if (clouds.empty()) {
-    std::fprintf(stderr, "usage: seamstream_peers CLOUD... [--units m] [--target-keep F] | --sim [length= points= step= seed= sensors= noise= warp=]\n");
+    std::fprintf(stderr, "usage: seamstream_peers CLOUD... [--units m] [--target-keep F] [--repeat N] [--seamstream-only] [--mode M]"
+                         " | --sim [length= points= step= seed= sensors= noise= warp=]\n");
     return 2;
   }
   for (const auto& c : clouds) std::printf("%s\n", run(c, target, repeat, only, mode).dump().c_str());
