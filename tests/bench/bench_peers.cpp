@@ -18,6 +18,8 @@
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -25,6 +27,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -237,6 +240,12 @@ nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstrea
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Every allocation from the heap, and the heap kept: PCL's repeated runs reuse memory instead of
+  // page-faulting fresh mappings in each (glibc maps blocks over its adaptive threshold, and PCL's
+  // index vector of a 2 M point cloud is one: its time moved by 1.6x with what ran before it).
+  // seamstream allocates nothing while it is timed.
+  mallopt(M_MMAP_MAX, 0);
+  mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
   std::vector<std::string> args(argv + 1, argv + argc);
   float target = 0.15f, to_mm = 1.0f;
   int repeat = 3;
