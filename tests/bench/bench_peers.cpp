@@ -29,6 +29,7 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -134,26 +135,28 @@ std::size_t voxel_keep(const pcl::PointCloud<pcl::PointXYZ>::Ptr& pc, float leaf
   return out.size();
 }
 
-// Leaf at which VoxelGrid keeps `want` points (bisection on log leaf). The search starts at the
-// finest leaf whose voxel count fits VoxelGrid's int32 indices (below it VoxelGrid warns and copies
-// its input, which keeps more than `want` as a too-fine leaf would).
+// Bisection on log l: narrows [lo, hi] for `steps` steps around where too_fine(l) turns false.
+template <class T, class TooFine>
+std::pair<T, T> log_bisect(T lo, T hi, int steps, TooFine too_fine) {
+  for (int i = 0; i < steps; ++i) {
+    const T mid = std::sqrt(lo * hi);
+    (too_fine(mid) ? lo : hi) = mid;
+  }
+  return {lo, hi};
+}
+
+// Leaf at which VoxelGrid keeps `want` points. The search starts at the finest leaf whose voxel
+// count fits VoxelGrid's int32 indices (below it VoxelGrid warns and copies its input, which keeps
+// more than `want` as a too-fine leaf would).
 float leaf_for(const pcl::PointCloud<pcl::PointXYZ>::Ptr& pc, std::size_t want) {
   pcl::PointXYZ mn, mx;
   pcl::getMinMax3D(*pc, mn, mx);
   const double ext[3] = {mx.x - mn.x, mx.y - mn.y, mx.z - mn.z};
-  const auto voxels = [&](double l) { return (ext[0] / l + 2) * (ext[1] / l + 2) * (ext[2] / l + 2); };
-  double fine = 1e-4, coarse = 50.0;  // voxels(fine) may overflow, voxels(coarse) does not
-  for (int i = 0; i < 60; ++i) {
-    const double mid = std::sqrt(fine * coarse);
-    if (voxels(mid) > 2147483647.0) fine = mid;
-    else coarse = mid;
-  }
-  float lo = std::max(0.01f, static_cast<float>(coarse)), hi = 50.0f;
-  for (int i = 0; i < 30; ++i) {
-    const float mid = std::sqrt(lo * hi);
-    if (voxel_keep(pc, mid) > want) lo = mid;
-    else hi = mid;
-  }
+  const double fits = log_bisect(1e-4, 50.0, 60, [&](double l) {
+    return (ext[0] / l + 2) * (ext[1] / l + 2) * (ext[2] / l + 2) > 2147483647.0;
+  }).second;
+  const auto [lo, hi] = log_bisect(std::max(0.01f, static_cast<float>(fits)), 50.0f, 30,
+                                   [&](float l) { return voxel_keep(pc, l) > want; });
   return std::sqrt(lo * hi);
 }
 
