@@ -1,30 +1,62 @@
-# drivers/: everything that touches the OS. Host-side; may allocate at open time.
+# drivers/: everything that touches the OS, one folder a driver, each its own static library
+# (seamstream_drv_<folder>) with its headers under <folder>/include/seamstream/drivers/. Host-side;
+# they may allocate at open time, never per scanline.
+#   udp/     UDP sockets (SSPF in, SSRF out) and the receive thread's scanline ring
+#   pcap/    capture files: pcap(ng) of SSPF / VLP-16 datagrams, usbmon captures of the USB protocol
+#   v4l2/    V4L2 cameras (camera + line-laser profilers)
+#   usb/     USB profilers over libusb-1.0 (docs/usb_protocol.md)
+#   can/     SocketCAN, ISO-TP and CAN FD to the robot
+#   cloud/   cloud files: PLY, PCD (incl. binary_compressed), XYZ
+#   frames/  camera frame files (PGM)
+#   calib/   camera calibration files (OpenCV YAML)
+#   auth/    the robot link's keys (libsodium)
+#   camera/  frames to profiles (extraction and triangulation per frame)
+#   sink/    the robot link's frame queue, budget and transports
 find_package(PkgConfig REQUIRED)
 find_package(liblzf CONFIG QUIET)
 find_path(LZF_INCLUDE_DIR lzf.h PATH_SUFFIXES liblzf REQUIRED)
 find_library(LZF_LIBRARY lzf REQUIRED)
-
-add_library(seamstream_cloudio STATIC src/cloud_io.cpp src/calib_io.cpp src/frame_profiler.cpp src/pgm_io.cpp)
-target_include_directories(seamstream_cloudio PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${LZF_INCLUDE_DIR})
-target_link_libraries(seamstream_cloudio PUBLIC seamstream_core PRIVATE ${LZF_LIBRARY})
-target_compile_options(seamstream_cloudio PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
-
 find_path(PCAP_INCLUDE_DIR pcap/pcap.h REQUIRED)
 find_library(PCAP_LIBRARY pcap REQUIRED)
-add_library(seamstream_net STATIC src/udp.cpp src/pcap_io.cpp src/usbmon_io.cpp src/frame_sink.cpp src/socketcan.cpp src/can_link.cpp src/v4l2_capture.cpp)
-target_include_directories(seamstream_net PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include PRIVATE ${PCAP_INCLUDE_DIR})
-target_link_libraries(seamstream_net PUBLIC seamstream_core PRIVATE ${PCAP_LIBRARY})
-target_compile_options(seamstream_net PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
-
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
-add_library(seamstream_auth STATIC src/auth.cpp)
-target_include_directories(seamstream_auth PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(seamstream_auth PUBLIC seamstream_core PRIVATE PkgConfig::SODIUM)
-target_compile_options(seamstream_auth PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
-
-# USB profilers (libusb-1.0): drivers/usb_source.hpp, docs/usb_protocol.md.
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
-add_library(seamstream_usb STATIC src/usb_source.cpp)
-target_include_directories(seamstream_usb PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(seamstream_usb PUBLIC seamstream_core PRIVATE PkgConfig::LIBUSB)
-target_compile_options(seamstream_usb PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+
+# seamstream_driver(FOLDER SOURCES... [DEPS targets...]): one driver's library.
+function(seamstream_driver folder)
+  cmake_parse_arguments(D "" "" "SOURCES;DEPS" ${ARGN})
+  set(t seamstream_drv_${folder})
+  add_library(${t} STATIC ${D_SOURCES})
+  target_include_directories(${t} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/include)
+  target_link_libraries(${t} PUBLIC seamstream_core ${D_DEPS})
+  target_compile_options(${t} PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+endfunction()
+
+seamstream_driver(calib SOURCES calib/calib_io.cpp)
+seamstream_driver(cloud SOURCES cloud/cloud_io.cpp)
+target_include_directories(seamstream_drv_cloud PRIVATE ${LZF_INCLUDE_DIR})
+target_link_libraries(seamstream_drv_cloud PRIVATE ${LZF_LIBRARY})
+seamstream_driver(frames SOURCES frames/pgm_io.cpp)
+seamstream_driver(camera SOURCES camera/frame_profiler.cpp DEPS seamstream_drv_calib)
+seamstream_driver(udp SOURCES udp/udp.cpp)
+seamstream_driver(pcap SOURCES pcap/pcap_io.cpp pcap/usbmon_io.cpp)
+target_include_directories(seamstream_drv_pcap PRIVATE ${PCAP_INCLUDE_DIR})
+target_link_libraries(seamstream_drv_pcap PRIVATE ${PCAP_LIBRARY})
+seamstream_driver(sink SOURCES sink/frame_sink.cpp)
+seamstream_driver(can SOURCES can/socketcan.cpp can/can_link.cpp DEPS seamstream_drv_sink)
+seamstream_driver(v4l2 SOURCES v4l2/v4l2_capture.cpp)
+seamstream_driver(auth SOURCES auth/auth.cpp)
+target_link_libraries(seamstream_drv_auth PRIVATE PkgConfig::SODIUM)
+seamstream_driver(usb SOURCES usb/usb_source.cpp)
+target_link_libraries(seamstream_drv_usb PRIVATE PkgConfig::LIBUSB)
+
+# The groups the CLI, the tests and the benchmarks link.
+add_library(seamstream_cloudio INTERFACE)
+target_link_libraries(seamstream_cloudio INTERFACE seamstream_drv_cloud seamstream_drv_calib seamstream_drv_frames
+                      seamstream_drv_camera)
+add_library(seamstream_net INTERFACE)
+target_link_libraries(seamstream_net INTERFACE seamstream_drv_udp seamstream_drv_pcap seamstream_drv_sink
+                      seamstream_drv_can seamstream_drv_v4l2)
+add_library(seamstream_auth INTERFACE)
+target_link_libraries(seamstream_auth INTERFACE seamstream_drv_auth)
+add_library(seamstream_usb INTERFACE)
+target_link_libraries(seamstream_usb INTERFACE seamstream_drv_usb)

@@ -5,10 +5,12 @@
 #   classify/  per-cell quadric fit and the adaptive curvature threshold
 #   feature/   paper 002: edge, valley-ridge and potential feature points over scan neighbourhoods
 #   reduce/    the samplers (random, sub-cube gravity/box) and the keep-rate controller
-#   proto/     wire formats: SSPF profiles in, SSRF frames out, ISO-TP, VLP-16
+#   proto/in/  what comes in: SSPF profiles and their reassembly, the VLP-16, the USB byte stream, ingest
+#   proto/out/ what goes out: SSRF frames, the packed cloud coder, ISO-TP, the link's authentication
 #   optics/    camera + line-laser profilers: the stripe's sub-pixel row per column, triangulation
 #   filter/    paper 003's filters in the stream: pass-through limits, outliers on the scan grid
-#   seam/      the weld seam: the T-joint in each profile (plate lines, root, toes, legs), the seam along travel
+#   seam/      the weld seam: the T-joint in each profile (plate lines, root, toes, legs), the seam along travel;
+#              seam/vertex.hpp the vertex it hands on (plain data: the wire formats depend on no algorithm)
 #   simplifier.cpp: the one place that orchestrates the stages
 #   host/      simulator, metrics, harness: never compiled for bare metal
 # Pure C++, no OS calls, no heap after init, no exceptions, no RTTI.
@@ -29,18 +31,19 @@ add_library(seamstream_core STATIC
   src/reduce/subcube_reducer.cpp
   src/reduce/rate_control.cpp
   src/simplifier.cpp
-  src/proto/profile.cpp
-  src/proto/reassembler.cpp
-  src/proto/vlp16.cpp
-  src/proto/ingest.cpp
-  src/proto/frame.cpp
-  src/proto/packed.cpp
-  src/proto/isotp.cpp
-  src/proto/link.cpp
-  src/proto/usb_stream.cpp
+  src/proto/in/profile.cpp
+  src/proto/in/reassembler.cpp
+  src/proto/in/vlp16.cpp
+  src/proto/in/ingest.cpp
+  src/proto/out/frame.cpp
+  src/proto/out/packed.cpp
+  src/proto/out/isotp.cpp
+  src/proto/out/link.cpp
+  src/proto/in/usb_stream.cpp
   src/optics/laser_line.cpp
   src/optics/camera.cpp
   src/seam/joint.cpp
+  src/seam/vertex.cpp
   src/seam/tracker.cpp
   src/filter/stream_filter.cpp)
 target_include_directories(seamstream_core PUBLIC

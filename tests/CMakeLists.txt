@@ -111,8 +111,8 @@ if(NOT SEAMSTREAM_SANITIZE)
 endif()
 
 # The emulated camera behind a device node, for the CLI binary itself (tests/drivers/v4l2_shim.cpp).
-add_library(seamstream_v4l2_shim SHARED drivers/v4l2_shim.cpp ${PROJECT_SOURCE_DIR}/drivers/src/pgm_io.cpp)
-target_include_directories(seamstream_v4l2_shim PRIVATE ${PROJECT_SOURCE_DIR}/drivers/include ${PROJECT_SOURCE_DIR}/lib/include)
+add_library(seamstream_v4l2_shim SHARED drivers/v4l2_shim.cpp ${PROJECT_SOURCE_DIR}/drivers/frames/pgm_io.cpp)
+target_include_directories(seamstream_v4l2_shim PRIVATE ${PROJECT_SOURCE_DIR}/drivers/frames/include ${PROJECT_SOURCE_DIR}/drivers/v4l2/include ${PROJECT_SOURCE_DIR}/lib/include)
 target_link_libraries(seamstream_v4l2_shim PRIVATE dl)
 add_dependencies(seamstream_cli_test seamstream_v4l2_shim)
 target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_V4L2_SHIM="$<TARGET_FILE:seamstream_v4l2_shim>")
@@ -136,10 +136,11 @@ if(UMOCKDEV_FOUND)
   endif()
   # The same device inside the CLI binary (LD_PRELOAD after libumockdev-preload), for the CLI tests.
   add_library(seamstream_usb_shim SHARED usb/usb_shim.cpp ${PROJECT_SOURCE_DIR}/lib/src/host/sim_wire.cpp
-              ${PROJECT_SOURCE_DIR}/lib/src/host/sim.cpp ${PROJECT_SOURCE_DIR}/lib/src/proto/usb_stream.cpp
-              ${PROJECT_SOURCE_DIR}/lib/src/proto/profile.cpp ${PROJECT_SOURCE_DIR}/lib/src/core/crc32c.cpp ${PROJECT_SOURCE_DIR}/lib/src/core/rng.cpp
-              ${PROJECT_SOURCE_DIR}/drivers/src/usb_source.cpp ${PROJECT_SOURCE_DIR}/drivers/src/pcap_io.cpp)
-  target_include_directories(seamstream_usb_shim PRIVATE ${PROJECT_SOURCE_DIR}/lib/include ${PROJECT_SOURCE_DIR}/drivers/include)
+              ${PROJECT_SOURCE_DIR}/lib/src/host/sim.cpp ${PROJECT_SOURCE_DIR}/lib/src/proto/in/usb_stream.cpp
+              ${PROJECT_SOURCE_DIR}/lib/src/proto/in/profile.cpp ${PROJECT_SOURCE_DIR}/lib/src/core/crc32c.cpp ${PROJECT_SOURCE_DIR}/lib/src/core/rng.cpp
+              ${PROJECT_SOURCE_DIR}/drivers/usb/usb_source.cpp ${PROJECT_SOURCE_DIR}/drivers/pcap/pcap_io.cpp)
+  target_include_directories(seamstream_usb_shim PRIVATE ${PROJECT_SOURCE_DIR}/lib/include ${PROJECT_SOURCE_DIR}/drivers/usb/include
+                             ${PROJECT_SOURCE_DIR}/drivers/pcap/include)
   target_link_libraries(seamstream_usb_shim PRIVATE PkgConfig::UMOCKDEV PkgConfig::TEST_LIBUSB pcap)
   add_dependencies(seamstream_cli_test seamstream_usb_shim)
   target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_USB_SHIM="$<TARGET_FILE:seamstream_usb_shim>")

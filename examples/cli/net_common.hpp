@@ -19,15 +19,15 @@
 #include "seamstream/drivers/can_link.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/drivers/frame_sink.hpp"
-#include "seamstream/proto/frame.hpp"
+#include "seamstream/proto/out/frame.hpp"
 #include "seamstream/drivers/pcap_io.hpp"
 #include "seamstream/drivers/scanline_ring.hpp"
 #include "seamstream/drivers/udp.hpp"
 #include "seamstream/drivers/usb_source.hpp"
 #include "seamstream/host/harness.hpp"
-#include "seamstream/proto/ingest.hpp"
-#include "seamstream/proto/link.hpp"
-#include "seamstream/proto/vlp16.hpp"
+#include "seamstream/proto/in/ingest.hpp"
+#include "seamstream/proto/out/link.hpp"
+#include "seamstream/proto/in/vlp16.hpp"
 
 namespace cli {
 

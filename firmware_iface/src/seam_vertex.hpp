@@ -4,7 +4,7 @@
 
 #include <cstring>
 
-#include "seamstream/seam/tracker.hpp"
+#include "seamstream/seam/vertex.hpp"
 #include "seamstream/seamstream_seam.h"
 
 namespace seamstream::cabi {

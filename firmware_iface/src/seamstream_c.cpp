@@ -6,7 +6,7 @@
 #include <cstring>
 #include <new>
 
-#include "seamstream/proto/frame.hpp"
+#include "seamstream/proto/out/frame.hpp"
 #include "seamstream/simplifier.hpp"
 #include "seam_vertex.hpp"
 

@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <new>
 
-#include "seamstream/proto/frame.hpp"
+#include "seamstream/proto/out/frame.hpp"
 #include "seam_vertex.hpp"
 
 namespace fr = seamstream::proto::frame;

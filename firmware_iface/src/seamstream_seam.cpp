@@ -5,7 +5,7 @@
 #include <new>
 
 #include "seamstream/core/arena.hpp"
-#include "seamstream/proto/frame.hpp"
+#include "seamstream/proto/out/frame.hpp"
 #include "seamstream/seam/joint.hpp"
 #include "seamstream/seam/tracker.hpp"
 #include "seam_vertex.hpp"

@@ -10,7 +10,7 @@
 
 #include "seamstream/host/harness.hpp"
 #include "seamstream/host/sim.hpp"
-#include "seamstream/proto/frame.hpp"
+#include "seamstream/proto/out/frame.hpp"
 
 namespace ss = seamstream;
 namespace fr = seamstream::proto::frame;

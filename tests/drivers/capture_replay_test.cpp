@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "seamstream/drivers/pcap_io.hpp"
-#include "seamstream/proto/ingest.hpp"
+#include "seamstream/proto/in/ingest.hpp"
 #include "seamstream/host/sim.hpp"
 #include "seamstream/simplifier.hpp"
 

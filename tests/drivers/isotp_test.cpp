@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "seamstream/drivers/socketcan.hpp"
-#include "seamstream/proto/isotp.hpp"
-#include "seamstream/proto/link.hpp"
+#include "seamstream/proto/out/isotp.hpp"
+#include "seamstream/proto/out/link.hpp"
 
 namespace pi = seamstream::proto::isotp;
 namespace dr = seamstream::drivers;

@@ -15,7 +15,7 @@
 #include "seamstream/drivers/can_link.hpp"
 #include "seamstream/drivers/frame_sink.hpp"
 #include "seamstream/drivers/udp.hpp"
-#include "seamstream/proto/frame.hpp"
+#include "seamstream/proto/out/frame.hpp"
 #include "seamstream/core/rng.hpp"
 
 namespace dr = seamstream::drivers;

@@ -7,7 +7,7 @@
 
 #include "seamstream/drivers/scanline_ring.hpp"
 #include "seamstream/drivers/udp.hpp"
-#include "seamstream/proto/ingest.hpp"
+#include "seamstream/proto/in/ingest.hpp"
 
 namespace dr = seamstream::drivers;
 namespace pr = seamstream::proto;

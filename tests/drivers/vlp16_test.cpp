@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "seamstream/drivers/pcap_io.hpp"
-#include "seamstream/proto/vlp16.hpp"
+#include "seamstream/proto/in/vlp16.hpp"
 
 namespace dr = seamstream::drivers;
 namespace vlp = seamstream::proto::vlp16;

@@ -15,13 +15,13 @@ function(fuzz_target name)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
 endfunction()
 # SSPF packets through the parser and the reassembler.
-fuzz_target(fuzz_ingest fuzz_ingest.cpp ${src}/core/crc32c.cpp ${src}/proto/profile.cpp ${src}/proto/reassembler.cpp
-            ${src}/proto/ingest.cpp ${src}/proto/vlp16.cpp)
+fuzz_target(fuzz_ingest fuzz_ingest.cpp ${src}/core/crc32c.cpp ${src}/proto/in/profile.cpp ${src}/proto/in/reassembler.cpp
+            ${src}/proto/in/ingest.cpp ${src}/proto/in/vlp16.cpp)
 # SSRF robot-link frames through the receiver (CRC fixed up by the target, so the fuzzer reaches the payload).
-fuzz_target(fuzz_frame fuzz_frame.cpp ${src}/core/crc32c.cpp ${src}/proto/frame.cpp ${src}/proto/packed.cpp)
+fuzz_target(fuzz_frame fuzz_frame.cpp ${src}/core/crc32c.cpp ${src}/proto/out/frame.cpp ${src}/proto/out/packed.cpp)
 # Cloud files through every reader (PLY, PCD incl. binary_compressed, XYZ).
 find_path(LZF_INCLUDE_DIR lzf.h PATH_SUFFIXES liblzf REQUIRED)
 find_library(LZF_LIBRARY lzf REQUIRED)
-fuzz_target(fuzz_cloud fuzz_cloud.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../../drivers/src/cloud_io.cpp)
-target_include_directories(fuzz_cloud PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../drivers/include ${LZF_INCLUDE_DIR})
+fuzz_target(fuzz_cloud fuzz_cloud.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../../drivers/cloud/cloud_io.cpp)
+target_include_directories(fuzz_cloud PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../drivers/cloud/include ${LZF_INCLUDE_DIR})
 target_link_libraries(fuzz_cloud PRIVATE ${LZF_LIBRARY})

@@ -9,7 +9,7 @@
 
 #include "seamstream/core/bytes.hpp"
 #include "seamstream/core/crc32c.hpp"
-#include "seamstream/proto/frame.hpp"
+#include "seamstream/proto/out/frame.hpp"
 
 namespace fr = seamstream::proto::frame;
 

@@ -5,10 +5,10 @@
 #include <cstdint>
 #include <vector>
 
-#include "seamstream/proto/ingest.hpp"
-#include "seamstream/proto/profile.hpp"
-#include "seamstream/proto/reassembler.hpp"
-#include "seamstream/proto/vlp16.hpp"
+#include "seamstream/proto/in/ingest.hpp"
+#include "seamstream/proto/in/profile.hpp"
+#include "seamstream/proto/in/reassembler.hpp"
+#include "seamstream/proto/in/vlp16.hpp"
 
 namespace pr = seamstream::proto;
 

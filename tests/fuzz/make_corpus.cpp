@@ -17,7 +17,7 @@
 
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/drivers/pcap_io.hpp"
-#include "seamstream/proto/frame.hpp"
+#include "seamstream/proto/out/frame.hpp"
 
 namespace {
 int frames(const std::string& dir) {

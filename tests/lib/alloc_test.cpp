@@ -10,11 +10,11 @@
 #include <vector>
 
 #include "seamstream/host/sim.hpp"
-#include "seamstream/proto/frame.hpp"
-#include "seamstream/proto/ingest.hpp"
-#include "seamstream/proto/isotp.hpp"
-#include "seamstream/proto/profile.hpp"
-#include "seamstream/proto/reassembler.hpp"
+#include "seamstream/proto/out/frame.hpp"
+#include "seamstream/proto/in/ingest.hpp"
+#include "seamstream/proto/out/isotp.hpp"
+#include "seamstream/proto/in/profile.hpp"
+#include "seamstream/proto/in/reassembler.hpp"
 #include "seamstream/simplifier.hpp"
 
 extern "C" void* __libc_malloc(std::size_t);

@@ -13,7 +13,7 @@
 #include "seamstream/core/crc32c.hpp"
 #include "seamstream/drivers/auth.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
-#include "seamstream/proto/frame.hpp"
+#include "seamstream/proto/out/frame.hpp"
 #include "seamstream/core/rng.hpp"
 
 namespace fr = seamstream::proto::frame;

@@ -1,4 +1,4 @@
-// The packed point coder (proto/packed.hpp) on its own: exact round trips for any int32 points at
+// The packed point coder (proto/out/packed.hpp) on its own: exact round trips for any int32 points at
 // any room, the take-back of a point that does not fit, and truncated codes refused.
 #include <gtest/gtest.h>
 
@@ -10,8 +10,8 @@
 #include "seamstream/core/rng.hpp"
 #include "seamstream/host/harness.hpp"
 #include "seamstream/host/sim.hpp"
-#include "seamstream/proto/frame.hpp"
-#include "seamstream/proto/packed.hpp"
+#include "seamstream/proto/out/frame.hpp"
+#include "seamstream/proto/out/packed.hpp"
 
 namespace pk = seamstream::proto::packed;
 namespace fr = seamstream::proto::frame;

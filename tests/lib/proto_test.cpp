@@ -6,9 +6,9 @@
 
 #include "seamstream/core/bytes.hpp"
 #include "seamstream/core/crc32c.hpp"
-#include "seamstream/proto/ingest.hpp"
-#include "seamstream/proto/profile.hpp"
-#include "seamstream/proto/reassembler.hpp"
+#include "seamstream/proto/in/ingest.hpp"
+#include "seamstream/proto/in/profile.hpp"
+#include "seamstream/proto/in/reassembler.hpp"
 
 namespace pr = seamstream::proto;
 using seamstream::Point;

@@ -1,7 +1,7 @@
 // The USB byte stream (proto/usb_stream): records laid out as docs/usb_protocol.md's table says,
 // checked byte by byte with a CRC-32C computed here bit by bit from its polynomial; deframed in any
 // slicing; a broken stream resynchronised with every byte accounted for.
-#include "seamstream/proto/usb_stream.hpp"
+#include "seamstream/proto/in/usb_stream.hpp"
 
 #include <gtest/gtest.h>
 

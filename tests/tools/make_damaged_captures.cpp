@@ -11,7 +11,7 @@
 #include "seamstream/core/bytes.hpp"
 #include "seamstream/core/crc32c.hpp"
 #include "seamstream/drivers/pcap_io.hpp"
-#include "seamstream/proto/profile.hpp"
+#include "seamstream/proto/in/profile.hpp"
 
 namespace dr = seamstream::drivers;
 namespace pr = seamstream::proto;

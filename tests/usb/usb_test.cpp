@@ -9,8 +9,8 @@
 
 #include "seamstream/core/arena.hpp"
 #include "seamstream/host/sim_wire.hpp"
-#include "seamstream/proto/ingest.hpp"
-#include "seamstream/proto/reassembler.hpp"
+#include "seamstream/proto/in/ingest.hpp"
+#include "seamstream/proto/in/reassembler.hpp"
 #include "seamstream/simplifier.hpp"
 #include "usb_emu.hpp"
 

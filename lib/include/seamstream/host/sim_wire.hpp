@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "seamstream/host/sim.hpp"
-#include "seamstream/proto/profile.hpp"
+#include "seamstream/proto/in/profile.hpp"
 
 namespace seamstream {
 

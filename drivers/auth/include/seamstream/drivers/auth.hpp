@@ -1,0 +1,56 @@
+// Pre-shared keys for the robot link, with libsodium's HMAC-SHA-256 truncated to 8 bytes as the
+// SecOC-style MAC of proto/out/frame.hpp.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "seamstream/proto/out/frame.hpp"
+
+namespace seamstream::drivers {
+
+class Key {
+ public:
+  /// A key file holds 32 bytes: raw, or as 64 hex digits (whitespace ignored). Refused, null with
+  /// *err set: a file group or others may read or write (chmod 600 it), a symlink, anything but a
+  /// regular file, and a weak key (fewer than 10 distinct byte values: all zero, a repeated
+  /// pattern, a typed phrase; a random key has about 25).
+  static std::unique_ptr<Key> load(const std::string& path, std::string* err);
+  static std::unique_ptr<Key> from_bytes(const std::uint8_t* key32);
+  /// True when the 32 bytes are too regular to be a key (see load()).
+  static bool weak(const std::uint8_t* key32);
+  /// Writes a fresh random key as hex (for `seamstream keygen`), mode 0600. An existing file (or a
+  /// symlink) is refused unless `overwrite`, and then replaced by a rename, never written through.
+  /// A failed write (a full disk) leaves no file and says why.
+  static bool generate(const std::string& path, bool overwrite, std::string* err);
+
+  const proto::frame::Mac& mac() const { return mac_; }
+
+ private:
+  Key() = default;
+  static void compute(void* ctx, const std::uint8_t* data, std::size_t len, std::uint64_t freshness,
+                      std::uint8_t out[proto::frame::kMacBytes]);
+  std::array<std::uint8_t, 32> key_{};
+  proto::frame::Mac mac_{};
+};
+
+/// Persisted freshness for the robot link (SecOC's "freshness value manager"), in a small text
+/// file beside the key: the sender keeps its start counter (the scan id, raised at each start
+/// before any frame goes), the receiver the last freshness value it accepted. Written through a
+/// temporary file, fsync and rename, so a crash leaves the old value or the new, never a torn one.
+class FreshnessFile {
+ public:
+  /// Reads `path`: 0 when it does not exist; false with *err when it is unreadable, malformed, or
+  /// writable by group or others.
+  static bool read(const std::string& path, std::uint64_t* value, std::string* err);
+  /// Replaces `path` with `value` atomically (mode 0600). False with *err (the disk is full, ...).
+  static bool write(const std::string& path, std::uint64_t value, std::string* err);
+  /// Where a key's state lives by default: KEY.tx-state (sender) or KEY.rx-state (receiver).
+  static std::string beside(const std::string& key_path, bool sender) {
+    return key_path + (sender ? ".tx-state" : ".rx-state");
+  }
+};
+
+}  // namespace seamstream::drivers

@@ -1,0 +1,401 @@
+#include "seamstream/proto/out/packed.hpp"
+
+namespace seamstream::proto::packed {
+
+namespace {
+
+constexpr unsigned kProbBits = 12, kAdapt = 4;
+constexpr std::uint16_t kHalf = 1u << (kProbBits - 1);
+constexpr std::uint32_t kTop = 1u << 24;
+constexpr std::int64_t kLimit = 2147483647;  // coordinates stay within int32
+constexpr std::int64_t kPredictMax = std::int64_t{1} << 20;  // products below stay far inside int64
+
+void reset_value(Model::Value& v) noexcept {
+  for (std::uint16_t& p : v.len) p = kHalf;
+  for (std::uint16_t& p : v.m1) p = kHalf;
+  for (auto& pp : v.m2) pp[0] = pp[1] = kHalf;
+}
+
+inline unsigned bit_length(std::uint64_t v) noexcept {
+  return v == 0 ? 0u : 64u - static_cast<unsigned>(__builtin_clzll(v));  // CLZ on every target
+}
+inline std::uint64_t magnitude(std::int64_t v) noexcept {
+  return v < 0 ? static_cast<std::uint64_t>(-(v + 1)) + 1u : static_cast<std::uint64_t>(v);
+}
+inline unsigned along_ctx(unsigned len) noexcept { return len <= 5 ? 0u : len <= 8 ? 1u : 2u; }
+inline unsigned perp_ctx(unsigned len) noexcept { return len <= 4 ? 0u : len <= 6 ? 1u : len <= 8 ? 2u : 3u; }
+
+// The same-scanline prediction, shared by both sides: the scanline's direction at its last point
+// (the step between its last two points, or the last direction seen when the scanline has only
+// one point yet), its dominant axis a and that axis' sign.
+struct Direction {
+  std::int64_t d[2];
+  unsigned a, b;
+  std::int64_t sign;
+};
+inline Direction direction(const std::int64_t d0, const std::int64_t d1) noexcept {
+  Direction r{{d0, d1}, 0, 1, 1};
+  const std::uint64_t m0 = magnitude(d0), m1 = magnitude(d1);
+  if (m1 > m0) {
+    r.a = 1;
+    r.b = 0;
+  }
+  r.sign = r.d[r.a] < 0 ? -1 : 1;
+  return r;
+}
+// The across part's prediction from the along part: the straight continuation of the scanline.
+inline std::int64_t across_prediction(const Direction& dir, std::int64_t step_a) noexcept {
+  const std::int64_t da = dir.d[dir.a], db = dir.d[dir.b];
+  if (da == 0 || step_a >= kPredictMax || step_a <= -kPredictMax || db >= kPredictMax || db <= -kPredictMax) return 0;
+  return step_a * db / da;  // |step_a * db| < 2^40
+}
+
+}  // namespace
+
+void Model::reset() noexcept {
+  for (Value& v : first) reset_value(v);
+  reset_value(line_dt);
+  for (Value& v : line_u) reset_value(v);
+  for (Value& v : along) reset_value(v);
+  for (Value& v : perp) reset_value(v);
+  new_line[0] = new_line[1] = cls[0] = cls[1] = kHalf;
+  sign_dt = kHalf;
+  sign_line[0] = sign_line[1] = kHalf;
+  for (std::uint16_t& p : sign_along) p = kHalf;
+  for (std::uint16_t& p : sign_perp) p = kHalf;
+}
+
+// -- Encoder ----------------------------------------------------------------------------------------
+
+void Encoder::start(Model* m, std::uint8_t* out, std::size_t cap, unsigned travel_axis) noexcept {
+  m_ = m;
+  m_->reset();
+  out_ = out;
+  cap_ = cap;
+  pos_ = n_ = 0;
+  ta_ = travel_axis < 3 ? travel_axis : 0;
+  a0_ = ta_ == 0 ? 1u : 0u;
+  a1_ = ta_ == 2 ? 1u : 2u;
+  low_ = 0;
+  range_ = 0xFFFFFFFFu;
+  cache_ = 0;
+  cache_size_ = 1;
+  first_byte_ = true;
+  overflow_ = false;
+  h_ = History{};
+  h_.last_dir[0] = 1;
+  h_.last_dir[1] = 0;
+  prev_cls_ = 0;
+  nundo_ = 0;
+}
+
+void Encoder::out(std::uint8_t b) noexcept {
+  if (first_byte_) {  // the range coder's first byte is always 0: not sent
+    first_byte_ = false;
+    return;
+  }
+  if (pos_ < cap_) out_[pos_] = b;
+  else overflow_ = true;
+  ++pos_;
+}
+
+void Encoder::shift_low() noexcept {
+  if (static_cast<std::uint32_t>(low_) < 0xFF000000u || (low_ >> 32) != 0) {
+    const std::uint8_t carry = static_cast<std::uint8_t>(low_ >> 32);
+    std::uint8_t b = cache_;
+    do {
+      out(static_cast<std::uint8_t>(b + carry));
+      b = 0xFF;
+    } while (--cache_size_ != 0);
+    cache_ = static_cast<std::uint8_t>(low_ >> 24);
+  }
+  ++cache_size_;
+  low_ = (low_ & 0x00FFFFFFu) << 8;
+}
+
+void Encoder::bit(std::uint16_t& p, unsigned b) noexcept {
+  if (logging_) {
+    if (nundo_ < kUndo) undo_[nundo_] = Undo{&p, p};
+    ++nundo_;
+  }
+  // Branch-free: the bit is data, a branch on it would be mispredicted half the time.
+  const std::uint32_t bound = (range_ >> kProbBits) * p;
+  const std::uint32_t one = 0u - (b & 1u);  // all ones for a 1
+  low_ += bound & one;
+  range_ = (bound & ~one) | ((range_ - bound) & one);
+  const unsigned up = p + (((1u << kProbBits) - p) >> kAdapt), down = p - (p >> kAdapt);
+  p = static_cast<std::uint16_t>((up & ~one) | (down & one));
+  while (range_ < kTop) {
+    range_ <<= 8;
+    shift_low();
+  }
+}
+
+void Encoder::direct(std::uint64_t v, unsigned nbits) noexcept {
+  while (nbits-- > 0) {
+    range_ >>= 1;
+    if ((v >> nbits) & 1u) low_ += range_;
+    while (range_ < kTop) {
+      range_ <<= 8;
+      shift_low();
+    }
+  }
+}
+
+void Encoder::value(Model::Value& m, std::uint64_t v) noexcept {
+  const unsigned n = bit_length(v);  // 0 .. 33 for the values coded here
+  unsigned node = 1;
+  for (int i = 5; i >= 0; --i) {
+    const unsigned b = (n >> i) & 1u;
+    bit(m.len[node], b);
+    node = node * 2 + b;
+  }
+  if (n < 2) return;
+  const unsigned t1 = static_cast<unsigned>(v >> (n - 2)) & 1u;
+  bit(m.m1[n], t1);
+  if (n < 3) return;
+  bit(m.m2[n][t1], static_cast<unsigned>(v >> (n - 3)) & 1u);
+  direct(v, n - 3);
+}
+
+bool Encoder::put(const QPoint& p) noexcept {
+  if (size_after_finish() + kWorstPoint <= cap_) {  // it fits whatever it costs: nothing to take back
+    logging_ = false;
+    code(p);
+    ++n_;
+    return true;
+  }
+  // Near the end: taken back whole if it does not fit (the coder's state, the history and the
+  // models it touched).
+  logging_ = true;
+  const std::uint64_t low = low_;
+  const std::size_t cache_size = cache_size_;
+  const std::uint32_t range = range_;
+  const std::uint8_t cache = cache_, prev_cls = prev_cls_;
+  const std::size_t pos = pos_;
+  const bool first_byte = first_byte_;
+  const History h = h_;
+  nundo_ = 0;
+  code(p);
+  if (!overflow_ && nundo_ <= kUndo && size_after_finish() <= cap_) {
+    ++n_;
+    return true;
+  }
+  for (std::size_t i = (nundo_ < kUndo ? nundo_ : kUndo); i-- > 0;) *undo_[i].p = undo_[i].v;
+  low_ = low;
+  cache_size_ = cache_size;
+  range_ = range;
+  cache_ = cache;
+  prev_cls_ = prev_cls;
+  pos_ = pos;
+  first_byte_ = first_byte;
+  overflow_ = false;
+  h_ = h;
+  return false;
+}
+
+void Encoder::code(const QPoint& p) noexcept {
+  const std::int64_t q[3] = {p.q[ta_], p.q[a0_], p.q[a1_]};  // travel, then the two across axes
+  if (!h_.any) {
+    for (int k = 0; k < 3; ++k) {
+      value(m_->first[k], magnitude(q[k]) * 2u + (q[k] < 0 ? 1u : 0u));
+      h_.line0[k] = q[k];
+    }
+    h_.any = true;
+    h_.p2_on_line = false;
+  } else {
+    const std::int64_t dt = q[0] - h_.p1[0];
+    const unsigned nl = dt != 0 ? 1u : 0u;
+    bit(m_->new_line[h_.p2_on_line ? 1 : 0], nl);
+    if (nl) {
+      value(m_->line_dt, magnitude(dt) - 1u);
+      bit(m_->sign_dt, dt < 0 ? 1u : 0u);
+      for (int k = 0; k < 2; ++k) {
+        const std::int64_t du = q[1 + k] - h_.line0[1 + k];
+        value(m_->line_u[k], magnitude(du));
+        if (du != 0) bit(m_->sign_line[k], du < 0 ? 1u : 0u);
+      }
+      for (int k = 0; k < 3; ++k) h_.line0[k] = q[k];
+      h_.p2_on_line = false;
+    } else {
+      const Direction dir = h_.p2_on_line ? direction(h_.p1[1] - h_.p2[1], h_.p1[2] - h_.p2[2])
+                                          : direction(h_.last_dir[0], h_.last_dir[1]);
+      const std::int64_t s[2] = {q[1] - h_.p1[1], q[2] - h_.p1[2]};
+      const std::int64_t along = s[dir.a] * dir.sign;
+      const unsigned ac = h_.along_ctx;
+      value(m_->along[ac], magnitude(along));
+      if (along != 0) bit(m_->sign_along[ac], along < 0 ? 1u : 0u);
+      const std::int64_t perp = s[dir.b] - across_prediction(dir, s[dir.a]);
+      const unsigned alen = bit_length(magnitude(along)), pc = perp_ctx(alen);
+      value(m_->perp[pc], magnitude(perp));
+      if (perp != 0) bit(m_->sign_perp[pc], perp < 0 ? 1u : 0u);
+      h_.along_ctx = along_ctx(alen);
+      h_.last_dir[0] = s[0];
+      h_.last_dir[1] = s[1];
+      h_.p2_on_line = true;
+    }
+  }
+  bit(m_->cls[prev_cls_], p.cls & 1u);
+  prev_cls_ = static_cast<std::uint8_t>(p.cls & 1u);
+  for (int k = 0; k < 3; ++k) {
+    h_.p2[k] = h_.p1[k];
+    h_.p1[k] = q[k];
+  }
+}
+
+std::size_t Encoder::finish() noexcept {
+  for (int i = 0; i < 5; ++i) shift_low();
+  return pos_;  // put() kept it within cap
+}
+
+// -- Decoder ----------------------------------------------------------------------------------------
+
+void Decoder::start(Model* m, const std::uint8_t* in, std::size_t len, unsigned travel_axis) noexcept {
+  m_ = m;
+  m_->reset();
+  in_ = in;
+  len_ = len;
+  pos_ = 0;
+  bad_ = false;
+  ta_ = travel_axis < 3 ? travel_axis : 0;
+  a0_ = ta_ == 0 ? 1u : 0u;
+  a1_ = ta_ == 2 ? 1u : 2u;
+  range_ = 0xFFFFFFFFu;
+  code_ = 0;
+  for (int i = 0; i < 4; ++i) {
+    code_ <<= 8;
+    if (pos_ < len_) code_ |= in_[pos_];
+    else bad_ = true;
+    ++pos_;
+  }
+  h_ = History{};
+  h_.last_dir[0] = 1;
+  h_.last_dir[1] = 0;
+  prev_cls_ = 0;
+}
+
+void Decoder::normalize() noexcept {
+  while (range_ < kTop) {
+    range_ <<= 8;
+    code_ <<= 8;
+    if (pos_ < len_) code_ |= in_[pos_];
+    else bad_ = true;  // a code never reads past its end
+    ++pos_;
+  }
+}
+
+unsigned Decoder::bit(std::uint16_t& p) noexcept {
+  const std::uint32_t bound = (range_ >> kProbBits) * p;
+  const unsigned b = code_ >= bound ? 1u : 0u;
+  const std::uint32_t one = 0u - b;
+  code_ -= bound & one;
+  range_ = (bound & ~one) | ((range_ - bound) & one);
+  const unsigned up = p + (((1u << kProbBits) - p) >> kAdapt), down = p - (p >> kAdapt);
+  p = static_cast<std::uint16_t>((up & ~one) | (down & one));
+  normalize();
+  return b;
+}
+
+std::uint64_t Decoder::direct(unsigned nbits) noexcept {
+  std::uint64_t v = 0;
+  while (nbits-- > 0) {
+    range_ >>= 1;
+    unsigned b = 0;
+    if (code_ >= range_) {
+      code_ -= range_;
+      b = 1;
+    }
+    v = (v << 1) | b;
+    normalize();
+  }
+  return v;
+}
+
+bool Decoder::value(Model::Value& m, std::uint64_t* v) noexcept {
+  unsigned node = 1;
+  for (int i = 0; i < 6; ++i) node = node * 2 + bit(m.len[node]);
+  const unsigned n = node - 64;
+  if (n > 33) {  // no coded value is that long
+    bad_ = true;
+    return false;
+  }
+  if (n < 2) {
+    *v = n;
+    return true;
+  }
+  const unsigned t1 = bit(m.m1[n]);
+  std::uint64_t r = 2u | t1;
+  if (n >= 3) {
+    r = (r << 1) | bit(m.m2[n][t1]);
+    r = (r << (n - 3)) | direct(n - 3);
+  }
+  *v = r;
+  return true;
+}
+
+bool Decoder::next(QPoint* out) noexcept {
+  if (bad_) return false;
+  std::int64_t q[3];
+  std::uint64_t v;
+  auto signed_of = [](std::uint64_t mag, unsigned neg) {
+    return neg ? -static_cast<std::int64_t>(mag) : static_cast<std::int64_t>(mag);  // mag < 2^34
+  };
+  if (!h_.any) {
+    for (int k = 0; k < 3; ++k) {
+      if (!value(m_->first[k], &v)) return false;
+      q[k] = signed_of(v >> 1, static_cast<unsigned>(v & 1u));
+      h_.line0[k] = q[k];
+    }
+    h_.any = true;
+    h_.p2_on_line = false;
+  } else {
+    const unsigned nl = bit(m_->new_line[h_.p2_on_line ? 1 : 0]);
+    if (nl) {
+      if (!value(m_->line_dt, &v)) return false;
+      q[0] = h_.p1[0] + signed_of(v + 1u, bit(m_->sign_dt));
+      for (int k = 0; k < 2; ++k) {
+        if (!value(m_->line_u[k], &v)) return false;
+        q[1 + k] = h_.line0[1 + k] + (v != 0 ? signed_of(v, bit(m_->sign_line[k])) : 0);
+      }
+      for (int k = 0; k < 3; ++k) h_.line0[k] = q[k];
+      h_.p2_on_line = false;
+    } else {
+      const Direction dir = h_.p2_on_line ? direction(h_.p1[1] - h_.p2[1], h_.p1[2] - h_.p2[2])
+                                          : direction(h_.last_dir[0], h_.last_dir[1]);
+      const unsigned ac = h_.along_ctx;
+      if (!value(m_->along[ac], &v)) return false;
+      const std::int64_t along = v != 0 ? signed_of(v, bit(m_->sign_along[ac])) : 0;
+      const unsigned alen = bit_length(v), pc = perp_ctx(alen);
+      std::int64_t s[2];
+      s[dir.a] = along * dir.sign;
+      if (!value(m_->perp[pc], &v)) return false;
+      const std::int64_t perp = v != 0 ? signed_of(v, bit(m_->sign_perp[pc])) : 0;
+      s[dir.b] = perp + across_prediction(dir, s[dir.a]);
+      q[0] = h_.p1[0];
+      q[1] = h_.p1[1] + s[0];
+      q[2] = h_.p1[2] + s[1];
+      h_.along_ctx = along_ctx(alen);
+      h_.last_dir[0] = s[0];
+      h_.last_dir[1] = s[1];
+      h_.p2_on_line = true;
+    }
+  }
+  const unsigned c = bit(m_->cls[prev_cls_]);
+  prev_cls_ = static_cast<std::uint8_t>(c);
+  for (int k = 0; k < 3; ++k) {
+    if (q[k] > kLimit || q[k] < -kLimit) {
+      bad_ = true;
+      return false;
+    }
+    h_.p2[k] = h_.p1[k];
+    h_.p1[k] = q[k];
+  }
+  if (bad_) return false;
+  out->q[ta_] = static_cast<std::int32_t>(q[0]);
+  out->q[a0_] = static_cast<std::int32_t>(q[1]);
+  out->q[a1_] = static_cast<std::int32_t>(q[2]);
+  out->cls = static_cast<std::uint8_t>(c);
+  return true;
+}
+
+}  // namespace seamstream::proto::packed
