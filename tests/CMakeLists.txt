@@ -88,6 +88,10 @@ endif()
 # Regenerates the damaged captures from the clean one (their contents are stated in the tool).
 add_executable(make_damaged_captures tools/make_damaged_captures.cpp)
 target_link_libraries(make_damaged_captures PRIVATE seamstream_net)
+# An independent camera + line-laser frame renderer (written from the physical description alone, std only):
+# frames, calib.yml and truth.csv to judge the laser-line extraction by (tools/README_render.md).
+add_executable(render_frames tools/render_frames.cpp)
+add_test(NAME render_frames_self_check COMMAND render_frames --out ${CMAKE_CURRENT_BINARY_DIR}/render_check --frames 3 --self-check)
 add_executable(make_fuzz_corpus fuzz/make_corpus.cpp)
 target_link_libraries(make_fuzz_corpus PRIVATE seamstream_net seamstream_cloudio ${LZF_LIBRARY})
 target_include_directories(make_fuzz_corpus PRIVATE ${LZF_INCLUDE_DIR})
