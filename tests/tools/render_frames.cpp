@@ -792,7 +792,9 @@ int self_check(const Options& o, const Camera& cam, const Part& part) {
         return 1;
       }
     } else {
-      img = stripes(o, cam, cols);
+      Options quiet = o;
+      quiet.reflection = 0;
+      img = stripes(quiet, cam, cols);
     }
     for (int c = 0; c < W; ++c) {
       const TruthRow& t = truth[static_cast<std::size_t>(f) * static_cast<std::size_t>(W) + static_cast<std::size_t>(c)];
@@ -802,15 +804,15 @@ int self_check(const Options& o, const Camera& cam, const Part& part) {
       for (const Hit& h : cols[static_cast<std::size_t>(c)].hits) drawn += (h.lit && h.seen) ? 1 : 0;
       if (drawn != 1) continue;
       double cg;
-      if (column_cog(img, W, H, c, 0.01, true, cg)) worst_wide = std::max(worst_wide, std::fabs(cg - t.row));
+      if (column_cog(img, W, H, c, clean_run ? 0.0 : 1e-6, true, cg)) worst_wide = std::max(worst_wide, std::fabs(cg - t.row));
       if (column_cog(img, W, H, c, 0.5, true, cg)) worst_half = std::max(worst_half, std::fabs(cg - t.row));
       if (column_cog(img, W, H, c, 0.5, false, cg)) worst_half_thr = std::max(worst_half_thr, std::fabs(cg - t.row));
       ++cols_checked;
     }
   }
-  std::printf("self-check 2 (%s): %zu columns: centre of gravity over the stripe (pixels > 1%% of the column's "
-              "peak) max |error| %.3g px (gate 0.05)\n",
-              clean_run ? "frames on disk" : "frames re-rendered without noise or ambient", cols_checked, worst_wide);
+  std::printf("self-check 2 (%s): %zu columns: centre of gravity over the stripe (pixels > 1e-6 of the column's peak, or > 0 DN on disk) "
+              "max |error| %.3g px (gate 0.05)\n",
+              clean_run ? "frames on disk" : "frames re-rendered without noise, ambient or reflection", cols_checked, worst_wide);
   std::printf("  for information, pixels > 50%% of the peak: plain weights %.3g px, weights less the threshold %.3g px "
               "(the window's truncation bias of the estimator, not the renderer's)\n",
               worst_half, worst_half_thr);
