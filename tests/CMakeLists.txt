@@ -152,3 +152,9 @@ elseif(SEAMSTREAM_USB_TESTS)
   message(FATAL_ERROR "umockdev-1.0 not found: bash scripts/setup.sh installs it (libumockdev-dev umockdev), "
                       "or configure with -DSEAMSTREAM_USB_TESTS=OFF to build without the USB tests")
 endif()
+# The laser-line extractor judged against render_frames' truth over a sweep of lighting and geometry
+# (tests/tools/laser_truth_sweep.sh; frames rendered at test time into the build directory).
+add_executable(laser_truth tools/laser_truth.cpp)
+target_link_libraries(laser_truth PRIVATE seamstream_core)
+add_test(NAME laser_line_truth_sweep
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tools/laser_truth_sweep.sh $<TARGET_FILE_DIR:render_frames> ${CMAKE_CURRENT_BINARY_DIR}/laser_truth)
