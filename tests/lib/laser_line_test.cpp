@@ -111,9 +111,9 @@ TEST(LaserLine, ASecondStripeIsFlaggedAndWeakOrFloodedColumnsAreInvalid) {
   // A reflection 60 rows lower in columns 0..49: 85% as bright.
   for (std::uint32_t c = 0; c < 50; ++c)
     for (std::uint32_t r = 100; r < 120; ++r) f.add(c, r, 170.0 * std::exp(-0.5 * std::pow((r - 110.0) / 1.5, 2)), 255.0);
-  // Columns 90..99: ambient flood (60 rows at 150), no stripe to speak of.
+  // Columns 90..99: a flood of light (60 rows at 150 around the stripe), no stripe to speak of.
   for (std::uint32_t c = 90; c < 100; ++c)
-    for (std::uint32_t r = 0; r < 160; ++r) f.add(c, r, 150.0, 255.0);
+    for (std::uint32_t r = 20; r < 80; ++r) f.add(c, r, 150.0, 255.0);
   Extractor x(100);
   std::vector<op::LinePoint> out(100);
   op::LineConfig cfg;
@@ -218,6 +218,133 @@ TEST(LaserLine, TheVectorKernelsGiveTheReferencesResultsBitForBit) {
           ASSERT_EQ(a[c].flags, b[c].flags) << w << " col " << c;
         }
       }
+    }
+  }
+}
+
+namespace {
+// A camera's background: `ambient` DN with a +-10% gradient down the rows, plus Gaussian noise of
+// `noise` DN (seeded), added to every pixel of f, clipped at sat.
+void light(Frame& f, double ambient, double noise, double sat, std::uint64_t seed) {
+  seamstream::Rng rng(seed);
+  for (std::uint32_t r = 0; r < f.h; ++r)
+    for (std::uint32_t c = 0; c < f.w; ++c) {
+      const double grad = 1.0 + 0.2 * (static_cast<double>(r) / (f.h - 1) - 0.5);
+      f.add(c, r, std::max(0.0, ambient * grad + noise * rng.normal()), sat);
+    }
+}
+}  // namespace
+
+// The ambient light and the black level under the stripe: the rows are taken over the column's
+// background, so a bright cell does not pull them toward the column's middle, and a stripe that
+// fades into it (its end) gives invalid columns, not gross rows. Measured before the background
+// was subtracted: rows up to 60 px off at an ambient of 30 DN (every column), the faded end valid.
+TEST(LaserLine, AStripeOverAmbientLightOrABlackLevelKeepsItsRowAndItsFadedEndIsInvalid) {
+  for (const int bytes : {1, 2}) {
+    const double scale = bytes == 1 ? 1.0 : 16.0, sat = bytes == 1 ? 255.0 : 4095.0;
+    Frame f(300, 240, bytes);
+    // Columns 0..199 a full stripe (160 DN at 8 bits), 200..299 fading to nothing by column 299.
+    for (std::uint32_t c = 0; c < 300; ++c) {
+      f.truth[c] = 60.0 + 0.4 * c + 2.0 * std::sin(0.07 * c);
+      const double amp = (c < 200 ? 160.0 : 160.0 * (299 - c) / 99.0) * scale;
+      for (std::uint32_t r = 0; r < f.h; ++r) {
+        const double d = (static_cast<double>(r) - f.truth[c]) / 2.0;
+        if (std::fabs(d) < 6) f.add(c, r, amp * std::exp(-0.5 * d * d), sat);
+      }
+    }
+    light(f, bytes == 1 ? 30.0 : 224.0 + 640.0, 1.5 * scale, sat, 7);
+    Extractor x(300);
+    std::vector<op::LinePoint> out(300);
+    op::LineConfig cfg = op::line_config_for(static_cast<std::uint32_t>(sat));
+    ASSERT_TRUE(x.e->extract(f.image(), cfg, out.data()));
+    double worst = 0;
+    int valid_end = 0;
+    for (std::uint32_t c = 0; c < 300; ++c) {
+      if (c < 200) {
+        EXPECT_TRUE(out[c].valid) << bytes << " " << c;
+      }
+      if (!out[c].valid) continue;
+      worst = std::max(worst, std::fabs(out[c].row - f.truth[c]));
+      valid_end += c >= 200;
+    }
+    EXPECT_LT(worst, 0.15) << bytes;
+    // The end: valid while the stripe stands min_peak (40/255 of full scale) over the background.
+    EXPECT_GT(valid_end, 60) << bytes;
+    EXPECT_LT(valid_end, 80) << bytes;
+    for (std::uint32_t c = 290; c < 300; ++c) EXPECT_FALSE(out[c].valid) << bytes << " " << c;
+  }
+}
+
+// The noise gate: a peak min_peak over the background but fewer than k_sigma noise sigmas is no
+// stripe (kLineLowContrast); k_sigma 0 turns the gate off. Off by one decimal of sigma either way.
+TEST(LaserLine, APeakNotKSigmaOverTheColumnsNoiseIsInvalid) {
+  Frame f(200, 200, 1);
+  f.stripe([](std::uint32_t) { return 100.4; }, 100.0, 2.0, 255.0);
+  light(f, 60.0, 8.0, 255.0, 3);  // sigma 8 DN (+ the gradient's spread): 6 sigmas is ~50 DN
+  Extractor x(200);
+  std::vector<op::LinePoint> out(200);
+  op::LineConfig cfg;
+  cfg.k_sigma = 40.0f;  // 320 DN: far more than the stripe's height
+  ASSERT_TRUE(x.e->extract(f.image(), cfg, out.data()));
+  for (std::uint32_t c = 0; c < 200; ++c) {
+    EXPECT_FALSE(out[c].valid) << c;
+    EXPECT_TRUE(out[c].flags & op::kLineLowContrast) << c;
+    EXPECT_NEAR(out[c].background, 60.0, 10.0) << c;  // 16 samples of sigma 8 (+-6 gradient)
+  }
+  EXPECT_EQ(x.e->stats().low_contrast, 200u);
+  cfg.k_sigma = 6.0f;
+  ASSERT_TRUE(x.e->extract(f.image(), cfg, out.data()));
+  for (std::uint32_t c = 0; c < 200; ++c) {
+    EXPECT_TRUE(out[c].valid) << c;
+    EXPECT_NEAR(out[c].row, 100.4, 1.2) << c;  // 10 sigmas: noise-limited, ~2 sigma / height px RMS
+  }
+  // A column of noise alone (no stripe): its brightest pixel is ~3-4 sigmas over the median.
+  Frame n(200, 200, 1);
+  light(n, 60.0, 8.0, 255.0, 4);
+  ASSERT_TRUE(x.e->extract(n.image(), cfg, out.data()));
+  for (std::uint32_t c = 0; c < 200; ++c) EXPECT_FALSE(out[c].valid) << c;  // min_peak 40 and 6 sigmas
+  // The sigma gate alone (min_peak 1): a sigma from 5 x 16 samples is within ~20%, so a rare
+  // column's noise passes 6 sigmas (1 of 200 here); none passes 8.
+  cfg.min_peak = 1;
+  ASSERT_TRUE(x.e->extract(n.image(), cfg, out.data()));
+  int noise_valid = 0;
+  for (std::uint32_t c = 0; c < 200; ++c) noise_valid += out[c].valid;
+  EXPECT_LE(noise_valid, 2);
+  cfg.k_sigma = 8.0f;
+  ASSERT_TRUE(x.e->extract(n.image(), cfg, out.data()));
+  for (std::uint32_t c = 0; c < 200; ++c) EXPECT_FALSE(out[c].valid) << c;
+  cfg.k_sigma = 0.0f;
+  ASSERT_TRUE(x.e->extract(n.image(), cfg, out.data()));
+  int valid = 0;
+  for (std::uint32_t c = 0; c < 200; ++c) valid += out[c].valid;
+  EXPECT_EQ(valid, 200);  // without the gate every noise column is a "stripe"
+}
+
+// A flat top below saturation (a wide beam, a defocused stripe, quantisation): the derivative and
+// Gaussian estimators centre it, not its first row. Measured before: br4 at the first maximum,
+// 1.0-1.5 px off.
+TEST(LaserLine, AFlatTopBelowSaturationIsCentredByEveryMethod) {
+  Frame f(40, 80, 1);
+  for (std::uint32_t c = 0; c < 40; ++c) {
+    const std::uint32_t len = 2 + c % 4;  // 2..5 equal top rows
+    const std::uint32_t first = 30 + c % 3;
+    f.truth[c] = first + 0.5 * (len - 1);
+    for (std::uint32_t r = 0; r < len; ++r) f.add(c, first + r, 180.0, 255.0);
+    for (std::uint32_t k = 1; k <= 4; ++k) {
+      const double v = 180.0 * std::exp(-0.5 * k * k / 2.25);
+      f.add(c, first - k, v, 255.0);
+      f.add(c, first + len - 1 + k, v, 255.0);
+    }
+  }
+  Extractor x(40);
+  std::vector<op::LinePoint> out(40);
+  for (op::LineMethod m : {op::LineMethod::kCentreOfGravity, op::LineMethod::kBlaisRioux4, op::LineMethod::kGauss3}) {
+    op::LineConfig cfg;
+    cfg.method = m;
+    ASSERT_TRUE(x.e->extract(f.image(), cfg, out.data()));
+    for (std::uint32_t c = 0; c < 40; ++c) {
+      ASSERT_TRUE(out[c].valid) << c;
+      EXPECT_NEAR(out[c].row, f.truth[c], 0.05) << op::method_name(m) << " column " << c;
     }
   }
 }

@@ -1,10 +1,11 @@
-// laser_truth DIR [--method cog|br4|gauss] [--min-peak DN] [--max-err PX] [--min-share S]
+// laser_truth DIR [--method cog|br4|gauss] [--min-peak DN] [--k-sigma K] [--max-err PX] [--min-share S]
 // Runs the laser-line extractor over a directory written by render_frames (frame_*.pgm in name order,
 // truth.csv) and judges every column against the renderer's truth:
 //   * every column returned valid must have a truth row within --max-err px (default 0.5) of the
 //     returned row, whatever the truth's reason (ok, faded, shadow, occluded, off_image); a valid
 //     column where the truth has no row ("none") is a gross point;
-//   * of the truth-valid ("ok") columns, at least --min-share (default 0) must be returned valid.
+//   * of the truth-valid ("ok") columns, at least --min-share (default 0) must be returned valid;
+//   * columns flagged as a double stripe are counted apart (at most 0.5% of the valid ones).
 // Prints one line of figures (worst error and where, shares, counts by reason); exit 1 when a rule
 // fails, 2 on bad input. Shares no code with render_frames; the extractor is the library's.
 #include <algorithm>
@@ -92,15 +93,16 @@ std::vector<std::string> frames_in(const std::string& dir) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) fail("usage: laser_truth DIR [--method M] [--min-peak DN] [--max-err PX] [--min-share S]");
+  if (argc < 2) fail("usage: laser_truth DIR [--method M] [--min-peak DN] [--k-sigma K] [--max-err PX] [--min-share S]");
   const std::string dir = argv[1];
   std::string method = "cog";
-  double max_err = 0.5, min_share = 0.0;
+  double max_err = 0.5, min_share = 0.0, k_sigma = -1.0;
   long min_peak = -1;
   for (int i = 2; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
     if (k == "--method") method = v;
     else if (k == "--min-peak") min_peak = std::atol(v.c_str());
+    else if (k == "--k-sigma") k_sigma = std::atof(v.c_str());
     else if (k == "--max-err") max_err = std::atof(v.c_str());
     else if (k == "--min-share") min_share = std::atof(v.c_str());
     else fail("unknown option " + k);
@@ -110,13 +112,14 @@ int main(int argc, char** argv) {
   if (files.empty()) fail(dir + ": no frame_*.pgm");
   double worst = 0.0;
   std::string worst_at = "-";
-  long truth_valid = 0, found_of_valid = 0, returned = 0, bad = 0, gross = 0;
+  long doubles = 0, truth_valid = 0, found_of_valid = 0, returned = 0, bad = 0, gross = 0;
   std::map<std::string, long> valid_by_reason;
   for (std::size_t fi = 0; fi < files.size(); ++fi) {
     const Pgm p = read_pgm(files[fi]);
     op::LineConfig cfg = op::line_config_for(p.maxval);
     if (!op::parse_method(method.c_str(), &cfg.method)) fail("bad --method " + method);
     if (min_peak >= 0) cfg.min_peak = static_cast<std::uint16_t>(min_peak);
+    if (k_sigma >= 0) cfg.k_sigma = static_cast<float>(k_sigma);
     std::vector<unsigned char> mem(op::LineExtractor::required_bytes(p.w) + 16);
     op::LineExtractor* x = op::LineExtractor::create(p.w, seamstream::align_up(mem.data(), 16), mem.size() - 16);
     const std::uint8_t bpp = p.maxval > 255 ? 2 : 1;
@@ -132,9 +135,21 @@ int main(int argc, char** argv) {
       if (!out[c].valid) continue;
       ++returned;
       ++valid_by_reason[t.reason];
+      // A flagged double stripe: two lit surface points in one column (an occlusion edge); the
+      // extractor keeps the stronger, the truth the one nearest the camera. Counted apart.
+      if ((out[c].flags & op::kLineDoublePeak) != 0) {
+        ++doubles;
+        continue;
+      }
       const double err = t.has_row ? std::fabs(static_cast<double>(out[c].row) - t.row) : INFINITY;
       if (!t.has_row) ++gross;
-      if (err > max_err) ++bad;
+      if (err > max_err) {
+        ++bad;
+        if (std::getenv("LASER_TRUTH_DUMP") != nullptr)
+          std::printf("  frame %zu col %u: row %.3f truth %.3f (%s) peak %u bg %u width %u flags %u\n", fi, c,
+                      static_cast<double>(out[c].row), t.row, t.reason.c_str(), out[c].peak, out[c].background, out[c].width,
+                      out[c].flags);
+      }
       if (err > worst || (std::isinf(err) && !std::isinf(worst))) {
         worst = err;
         worst_at = "frame " + std::to_string(fi) + " col " + std::to_string(c) + " (" + t.reason + ")";
@@ -145,9 +160,9 @@ int main(int argc, char** argv) {
   std::printf("%s: %s frames %zu, truth-valid %ld, of them returned valid %ld (%.2f%%), returned valid %ld [", dir.c_str(),
               method.c_str(), files.size(), truth_valid, found_of_valid, 100.0 * share, returned);
   for (const auto& [r, n] : valid_by_reason) std::printf(" %s %ld", r.c_str(), n);
-  std::printf(" ], worst valid-row error %.4f px at %s, over %.2f px %ld, no truth row %ld\n", worst, worst_at.c_str(), max_err,
-              bad, gross);
-  const bool ok = bad == 0 && share >= min_share;
-  if (!ok) std::printf("FAIL: %s\n", bad ? "valid rows beyond the error bound" : "too few truth-valid columns returned valid");
+  std::printf(" ], worst valid-row error %.4f px at %s, over %.2f px %ld, no truth row %ld, flagged double stripes %ld\n", worst,
+              worst_at.c_str(), max_err, bad, gross, doubles);
+  const bool ok = bad == 0 && share >= min_share && doubles * 200 <= returned;  // doubles: at most 0.5%
+  if (!ok) std::printf("FAIL: %s\n", bad ? "valid rows beyond the error bound" : share < min_share ? "too few truth-valid columns returned valid" : "too many double stripes");
   return ok ? 0 : 1;
 }

@@ -6,6 +6,7 @@
 #include <new>
 #include <type_traits>
 
+
 namespace seamstream::optics {
 
 namespace {
@@ -20,6 +21,9 @@ struct Px16 {
     return static_cast<std::uint16_t>(row[at_byte] | (row[at_byte + 1] << 8));
   }
 };
+std::uint32_t guard_rows(const LineConfig& cfg) noexcept {
+  return cfg.guard ? cfg.guard : (cfg.max_width / 2u > 4u ? cfg.max_width / 2u : 4u);
+}
 }  // namespace
 
 const char* method_name(LineMethod m) noexcept {
@@ -55,6 +59,9 @@ std::size_t LineExtractor::required_bytes(std::uint32_t max_width) noexcept {
   (void)a.take<std::uint16_t>(max_width);
   (void)a.take<std::uint16_t>(max_width);
   (void)a.take<std::uint16_t>(max_width);
+  (void)a.take<std::uint16_t>(std::size_t{max_width} * kBackgroundRows);
+  (void)a.take<float>(max_width);
+  (void)a.take<float>(max_width);
   return a.bytes();
 }
 
@@ -67,6 +74,9 @@ LineExtractor* LineExtractor::create(std::uint32_t max_width, void* arena, std::
   e->peak_ = a.take<std::uint16_t>(max_width);
   e->at_ = a.take<std::uint16_t>(max_width);
   e->second_ = a.take<std::uint16_t>(max_width);
+  e->samples_ = a.take<std::uint16_t>(std::size_t{max_width} * kBackgroundRows);
+  e->spread_ = a.take<float>(max_width);
+  e->sigma_ = a.take<float>(max_width);
   return e;
 }
 
@@ -193,7 +203,7 @@ static void scan_rows_from(const Image& img, std::uint32_t from, std::uint32_t g
 
 template <typename Px>
 void LineExtractor::passes(const Image& img, const LineConfig& cfg) noexcept {
-  const std::uint32_t guard = cfg.guard ? cfg.guard : (cfg.max_width / 2u > 4u ? cfg.max_width / 2u : 4u);
+  const std::uint32_t guard = guard_rows(cfg);
   kernel_ = "scalar";
   if (img.pixel_step == 1) {
     std::uint32_t done = 0;
@@ -222,79 +232,196 @@ void LineExtractor::passes(const Image& img, const LineConfig& cfg) noexcept {
   }
 }
 
+// The background: kBackgroundRows rows sampled evenly down the image (row-major copies), then
+// sorted per column by Batcher's odd-even merge network, one compare-exchange of two whole sample
+// rows at a time (branch-free over contiguous columns, so the compiler vectorises it).
+namespace {
+inline void compare_exchange(std::uint16_t* __restrict a, std::uint16_t* __restrict b, std::uint32_t n) noexcept {
+  for (std::uint32_t c = 0; c < n; ++c) {
+    const std::uint16_t x = a[c], y = b[c];
+    a[c] = x < y ? x : y;
+    b[c] = x < y ? y : x;
+  }
+}
+}  // namespace
+
+namespace {
+// A column's background level and noise sigma from its sorted samples: the median, and the darker
+// half's spread (a stripe or a reflection only ever adds light, so the lower quartile is clean).
+inline float median_of(const std::uint16_t* s, std::size_t stride, std::uint32_t c) noexcept {
+  constexpr std::size_t n = LineExtractor::kBackgroundRows;
+  return 0.5f * (static_cast<float>(s[(n / 2 - 1) * stride + c]) + static_cast<float>(s[(n / 2) * stride + c]));
+}
+inline float spread_of(const std::uint16_t* s, std::size_t stride, std::uint32_t c) noexcept {
+  constexpr std::size_t n = LineExtractor::kBackgroundRows;
+  const float q1 = 0.5f * (static_cast<float>(s[(n / 4 - 1) * stride + c]) + static_cast<float>(s[(n / 4) * stride + c]));
+  return (median_of(s, stride, c) - q1) / 0.6745f;
+}
+inline float median5(float a, float b, float c, float d, float e) noexcept {
+  // The middle two of the first four, then the fifth clamped between them.
+  const float f = a < b ? a : b, g = a < b ? b : a, h = c < d ? c : d, i = c < d ? d : c;  // f<=g, h<=i
+  const float j = f > h ? f : h, k = g < i ? g : i;  // drop the smallest and the largest of the four
+  const float lo = j < k ? j : k, hi = j < k ? k : j;
+  return e < lo ? lo : (e > hi ? hi : e);
+}
+}  // namespace
+
+template <typename Px>
+void LineExtractor::background(const Image& img) noexcept {
+  constexpr std::uint32_t n = kBackgroundRows;
+  const std::uint32_t w = img.width, step = img.pixel_step;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const std::uint32_t r = static_cast<std::uint32_t>((std::uint64_t{2} * i + 1) * img.height / (2 * n));
+    const std::uint8_t* row = img.data + std::size_t{r} * img.row_bytes;
+    std::uint16_t* s = samples_ + std::size_t{i} * cap_;
+    if (step == 1) {
+      for (std::uint32_t c = 0; c < w; ++c) s[c] = Px::at(row, c, 1);
+    } else {
+      for (std::uint32_t c = 0; c < w; ++c) s[c] = Px::at(row, c, step);
+    }
+  }
+  for (std::uint32_t p = 1; p < n; p <<= 1)
+    for (std::uint32_t k = p; k >= 1; k >>= 1)
+      for (std::uint32_t j = k % p; j + k < n; j += 2 * k)
+        for (std::uint32_t i = 0; i < k && i + j + k < n; ++i)
+          if ((i + j) / (2 * p) == (i + j + k) / (2 * p))
+            compare_exchange(samples_ + std::size_t{i + j} * cap_, samples_ + std::size_t{i + j + k} * cap_, w);
+  // Sixteen samples give a sigma within ~40%; the median of five neighbouring columns' spreads
+  // (80 samples, the ambient changing little from column to column) within ~20%.
+  for (std::uint32_t c = 0; c < w; ++c) spread_[c] = spread_of(samples_, cap_, c);
+  for (std::uint32_t c = 0; c < w; ++c) {
+    const std::uint32_t m = w < 5 ? 0 : (c < 2 ? 2 : (c + 2 >= w ? w - 3 : c));
+    const float s5 = w < 5 ? spread_[c]
+                           : median5(spread_[m - 2], spread_[m - 1], spread_[m], spread_[m + 1], spread_[m + 2]);
+    sigma_[c] = s5 > 0.5f ? s5 : 0.5f;
+  }
+}
+
+
+namespace {
+template <typename Px>
+float pixel(const Image& img, std::uint32_t c, std::int64_t r) noexcept {
+  if (r < 0 || r >= static_cast<std::int64_t>(img.height)) return 0.0f;
+  return static_cast<float>(Px::at(img.data + static_cast<std::size_t>(r) * img.row_bytes, c, img.pixel_step));
+}
+
+struct Run {
+  std::int64_t r0, top, lo, hi;  // the peak's first and last row, the run at or above half its height
+  std::uint32_t guard;
+};
+
+// The centre of gravity of (I - t) over the contiguous run of pixels above t around the peak: the
+// window adapts to the stripe, and the threshold keeps the truncation bias small (a sampled
+// Gaussian: 0.02 px at 10%, 0.08 px at half the peak). Beyond the half-height run the window also
+// stops where the intensity rises again (the flank of a neighbouring stripe, or the noise floor)
+// and guard rows from the peak.
+template <typename Px>
+float cog_row(const Image& img, std::uint32_t c, const Run& k, float t, float fallback) noexcept {
+  const auto g = static_cast<std::int64_t>(k.guard);
+  const std::int64_t first = k.r0 - g > 0 ? k.r0 - g : 0;
+  const std::int64_t last = k.top + g < static_cast<std::int64_t>(img.height) - 1 ? k.top + g : static_cast<std::int64_t>(img.height) - 1;
+  std::int64_t a = k.r0, b = k.top;
+  float va = pixel<Px>(img, c, a), vb = pixel<Px>(img, c, b);
+  while (a > first) {
+    const float v = pixel<Px>(img, c, a - 1);
+    if (v <= t || (a <= k.lo && v > va)) break;
+    --a;
+    va = v;
+  }
+  while (b < last) {
+    const float v = pixel<Px>(img, c, b + 1);
+    if (v <= t || (b >= k.hi && v > vb)) break;
+    ++b;
+    vb = v;
+  }
+  // At most one row more on one side than on the other: a neighbouring stripe (a reflection a few
+  // rows off) lifts one flank above the threshold for longer, and would pull the centre toward it.
+  const std::int64_t below = k.r0 - a, above = b - k.top;
+  if (below > above + 1) a = k.r0 - (above + 1);
+  if (above > below + 1) b = k.top + below + 1;
+  double sw = 0, swr = 0;
+  for (std::int64_t r = a; r <= b; ++r) {
+    const double wgt = static_cast<double>(pixel<Px>(img, c, r) - t);
+    if (wgt <= 0.0) continue;
+    sw += wgt;
+    swr += wgt * static_cast<double>(r);
+  }
+  return sw > 0 ? static_cast<float>(swr / sw) : fallback;
+}
+
+// Blais-Rioux: g(i) = I(i-2) + I(i-1) - I(i+1) - I(i+2) rises through zero at the centre (negative
+// before it, where the brighter rows lie ahead); the crossing lies within a row of the top
+// [r0, top]. None there (a flat top too wide for the filter): the top's middle.
+template <typename Px>
+float br4_row(const Image& img, std::uint32_t c, std::int64_t r0, std::int64_t top, float centre) noexcept {
+  auto g = [&](std::int64_t i) {
+    return pixel<Px>(img, c, i - 2) + pixel<Px>(img, c, i - 1) - pixel<Px>(img, c, i + 1) - pixel<Px>(img, c, i + 2);
+  };
+  if (top - r0 >= 3) return centre;
+  for (std::int64_t i = r0 - 1; i <= top; ++i) {
+    const float g0 = g(i), g1 = g(i + 1);
+    if (g0 <= 0.0f && g1 > 0.0f) return static_cast<float>(i) + g0 / (g0 - g1);
+  }
+  return centre;
+}
+}  // namespace
+
 template <typename Px>
 LinePoint LineExtractor::column(const Image& img, const LineConfig& cfg, std::uint32_t c) const noexcept {
   LinePoint o;
   const std::uint32_t h = img.height, step = img.pixel_step;
+  const auto hh = static_cast<std::int64_t>(h);
   auto I = [&](std::int64_t r) -> float {
-    if (r < 0 || r >= static_cast<std::int64_t>(h)) return 0.0f;
+    if (r < 0 || r >= hh) return 0.0f;
     return static_cast<float>(Px::at(img.data + static_cast<std::size_t>(r) * img.row_bytes, c, step));
   };
   const std::uint16_t p = peak_[c];
+  const float b = median_of(samples_, cap_, c), sigma = sigma_[c], height = static_cast<float>(p) - b;
   o.peak = p;
-  if (p < cfg.min_peak || p == 0) {
+  o.background = static_cast<std::uint16_t>(b + 0.5f);
+  if (p == 0 || height < static_cast<float>(cfg.min_peak)) {
     o.flags |= kLineTooWeak;
     return o;
   }
-  if (static_cast<float>(second_[c]) >= cfg.second_ratio * static_cast<float>(p)) o.flags |= kLineDoublePeak;
-  // The run at or above half the peak around it: the stripe's width, and the CoG window.
-  const float half = 0.5f * static_cast<float>(p);
+  if (height < cfg.k_sigma * sigma) {
+    o.flags |= kLineLowContrast;
+    return o;
+  }
+  if (static_cast<float>(second_[c]) - b >= cfg.second_ratio * height) o.flags |= kLineDoublePeak;
+  // The run at or above half the peak's height around it: the stripe's width, and the CoG window.
+  const float half = b + 0.5f * height;
   const auto r0 = static_cast<std::int64_t>(at_[c]);
   std::int64_t lo = r0, hi = r0;
   while (lo > 0 && I(lo - 1) >= half) --lo;
-  while (hi + 1 < static_cast<std::int64_t>(h) && I(hi + 1) >= half) ++hi;
+  while (hi + 1 < hh && I(hi + 1) >= half) ++hi;
   const std::int64_t width = hi - lo + 1;
   o.width = static_cast<std::uint16_t>(width > 65535 ? 65535 : width);
   if (width > cfg.max_width) {
     o.flags |= kLineTooWide;
     return o;
   }
-  // A clipped top: centre on the plateau (its first row is where pass 1 stopped).
-  float centre = static_cast<float>(r0);
+  // The top: a clipped one is centred on its plateau (its first row is where pass 1 stopped); a
+  // flat one below saturation is where the derivative and Gaussian fits need help.
   std::int64_t top = r0;
-  if (p >= cfg.saturation) {
-    while (top + 1 < static_cast<std::int64_t>(h) && I(top + 1) >= static_cast<float>(cfg.saturation)) ++top;
-    centre = 0.5f * static_cast<float>(r0 + top);
-    o.flags |= kLineSaturated;
-  }
+  while (top + 1 < hh && I(top + 1) >= static_cast<float>(p)) ++top;
+  const float centre = 0.5f * static_cast<float>(r0 + top);
+  if (p >= cfg.saturation) o.flags |= kLineSaturated;
   const bool clipped = (o.flags & kLineSaturated) != 0;
   if (cfg.method == LineMethod::kCentreOfGravity || clipped) {
-    // Weights above a low threshold (cog_threshold of the peak), over the contiguous run of pixels
-    // above it around the peak: the window adapts to the stripe, and the threshold keeps the
-    // truncation bias small (a sampled Gaussian: 0.02 px at 10%, 0.08 px at half the peak).
-    const float t = cfg.cog_threshold * static_cast<float>(p);
-    std::int64_t a = r0, b = top;
-    while (a > 0 && I(a - 1) > t) --a;
-    while (b + 1 < static_cast<std::int64_t>(h) && I(b + 1) > t) ++b;
-    double sw = 0, swr = 0;
-    for (std::int64_t r = a; r <= b; ++r) {
-      const double wgt = static_cast<double>(I(r) - t);
-      if (wgt <= 0.0) continue;
-      sw += wgt;
-      swr += wgt * static_cast<double>(r);
-    }
-    o.row = sw > 0 ? static_cast<float>(swr / sw) : centre;  // a clipped stripe: CoG whatever the method
+    const float t = b + std::max(cfg.cog_threshold * height, 2.0f * sigma);
+    o.row = cog_row<Px>(img, c, Run{r0, top, lo, hi, guard_rows(cfg)}, t < half ? t : half, centre);
   } else if (cfg.method == LineMethod::kGauss3) {
-    const float a = I(r0 - 1), b = I(r0), d = I(r0 + 1);
-    if (a > 0.0f && d > 0.0f && b > 0.0f) {
-      const float la = std::log(a), lb = std::log(b), ld = std::log(d);
+    o.row = centre;
+    // Two equal top rows are a sampled Gaussian centred between them (the fit gives r0 + 0.5);
+    // three or more are a flat top, centred on its middle.
+    const float a = I(r0 - 1) - b, m = I(r0) - b, d = I(r0 + 1) - b;
+    if (top - r0 < 2 && a > 0.0f && d > 0.0f && m > 0.0f) {
+      const float la = std::log(a), lb = std::log(m), ld = std::log(d);
       const float den = la - 2.0f * lb + ld;
-      o.row = den < 0.0f ? static_cast<float>(r0) + 0.5f * (la - ld) / den : static_cast<float>(r0);
-    } else {
-      o.row = static_cast<float>(r0);
+      if (den < 0.0f) o.row = static_cast<float>(r0) + 0.5f * (la - ld) / den;
     }
   } else {
-    // Blais-Rioux: g(i) = I(i-2) + I(i-1) - I(i+1) - I(i+2) rises through zero at the centre
-    // (negative before it, where the brighter rows lie ahead); the crossing lies within a row of r0.
-    auto g = [&](std::int64_t i) { return I(i - 2) + I(i - 1) - I(i + 1) - I(i + 2); };
-    o.row = static_cast<float>(r0);
-    for (std::int64_t i = r0 - 1; i <= r0; ++i) {
-      const float g0 = g(i), g1 = g(i + 1);
-      if (g0 <= 0.0f && g1 > 0.0f) {
-        o.row = static_cast<float>(i) + g0 / (g0 - g1);
-        break;
-      }
-    }
+    o.row = br4_row<Px>(img, c, r0, top, centre);
   }
   o.valid = !((o.flags & kLineDoublePeak) != 0 && cfg.double_peak == DoublePeak::kReject);
   return o;
@@ -305,8 +432,13 @@ bool LineExtractor::extract(const Image& img, const LineConfig& cfg, LinePoint* 
     return false;
   if ((img.bytes_per_pixel != 1 && img.bytes_per_pixel != 2) || img.pixel_step == 0) return false;
   if (img.row_bytes < std::size_t{img.width} * img.bytes_per_pixel * img.pixel_step) return false;
-  if (img.bytes_per_pixel == 1) passes<Px8>(img, cfg);
-  else passes<Px16>(img, cfg);
+  if (img.bytes_per_pixel == 1) {
+    passes<Px8>(img, cfg);
+    background<Px8>(img);
+  } else {
+    passes<Px16>(img, cfg);
+    background<Px16>(img);
+  }
   for (std::uint32_t c = 0; c < img.width; ++c) {
     const LinePoint o = img.bytes_per_pixel == 1 ? column<Px8>(img, cfg, c) : column<Px16>(img, cfg, c);
     out[c] = o;
@@ -316,6 +448,7 @@ bool LineExtractor::extract(const Image& img, const LineConfig& cfg, LinePoint* 
     st_.double_peak += (o.flags & kLineDoublePeak) != 0;
     st_.too_wide += (o.flags & kLineTooWide) != 0;
     st_.too_weak += (o.flags & kLineTooWeak) != 0;
+    st_.low_contrast += (o.flags & kLineLowContrast) != 0;
   }
   return true;
 }
