@@ -1066,11 +1066,12 @@ TEST(Cli, CameraFramesTriangulateToTheSimulatedProfile) {
     double rms, p99, max, min_saturated, min_double;
   } looks[] = {
       {"--speckle 0 --reflection 0", 0.008, 0.020, 0.15, 0, 0},  // measured 0.0060, 0.0148, 0.109
-      {"", 0.021, 0.055, 0.16, 1, 0},                            // measured 0.0161, 0.0422, 0.120; 30 clipped
+      {"", 0.021, 0.055, 0.16, 1, 0},  // measured 0.0179, 0.0474, 0.120 (0.0161, 0.0422 before the background); 30 clipped
       {"--frame-bits 12 --stripe-peak 1.5", 0.019, 0.05, 0.15, 14000, 0},  // 0.0145, 0.0378, 0.114; all clipped
-      // The reflection as bright as 0.6 of the stripe: 135 columns see two peaks, and keep the
-      // stronger (the direct one: the figures stay those of the default look).
-      {"--reflection 0.6", 0.021, 0.055, 0.16, 1, 100},
+      // The reflection as bright as 0.6 of the stripe: 93 columns see two peaks (the ratio taken
+      // over the background since 2026-12-24; 135 on raw values), and keep the stronger (the direct
+      // one: the figures stay those of the default look).
+      {"--reflection 0.6", 0.021, 0.055, 0.16, 1, 70},
   };
   for (const Look& l : looks) {
     std::string out;

@@ -334,11 +334,12 @@ float cog_row(const Image& img, std::uint32_t c, const Run& k, float t, float fa
     ++b;
     vb = v;
   }
-  // At most one row more on one side than on the other: a neighbouring stripe (a reflection a few
-  // rows off) lifts one flank above the threshold for longer, and would pull the centre toward it.
+  // At most two rows more on one side than on the other: a neighbouring stripe (a reflection a few
+  // rows off) lifts one flank above the threshold for longer, and would pull the centre toward it
+  // (one row would cut speckled flanks too: p99 +25% on the simulator's default look).
   const std::int64_t below = k.r0 - a, above = b - k.top;
-  if (below > above + 1) a = k.r0 - (above + 1);
-  if (above > below + 1) b = k.top + below + 1;
+  if (below > above + 2) a = k.r0 - (above + 2);
+  if (above > below + 2) b = k.top + below + 2;
   double sw = 0, swr = 0;
   for (std::int64_t r = a; r <= b; ++r) {
     const double wgt = static_cast<double>(pixel<Px>(img, c, r) - t);

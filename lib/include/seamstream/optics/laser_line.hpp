@@ -14,7 +14,9 @@
 //   kCentreOfGravity  the mean weighted by (intensity - threshold) over the run of pixels above the
 //                     threshold around the peak, the threshold cog_threshold of the peak's height
 //                     over the background (at least 2 sigmas over it); the run stops where the
-//                     intensity rises again (a neighbouring stripe) and within guard rows;
+//                     intensity rises again (a neighbouring stripe), within guard rows, and at
+//                     most two rows longer on one side (a reflection 3 sigmas off and 0.4 as bright
+//                     still pulls it by up to 1.1 px: br4 and gauss stay within 0.3 px there);
 //   kBlaisRioux4      the zero crossing of the 4th-order filtered derivative
 //                     g(i) = I(i-2) + I(i-1) - I(i+1) - I(i+2) (Blais and Rioux, 1986);
 //   kGauss3           the vertex of the parabola through the logarithms of the peak and its two
