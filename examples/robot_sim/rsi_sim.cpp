@@ -50,6 +50,7 @@ const char* kUsage =
 
 std::string num(double v) {
   char b[48];
+  if (std::fabs(v) < 5e-5) v = 0.0;  // no "-0.0000"
   std::snprintf(b, sizeof b, "%.4f", v);
   return b;
 }
@@ -62,7 +63,7 @@ std::string pose_attrs(const V3& p, const std::array<double, 3>& abc) {
 class Rsi : public Protocol {
  public:
   Rsi(const Options& o, bool relative, std::string sen_type)
-      : o_(o), relative_(relative), sen_type_(std::move(sen_type)), abc_(o.frame.kuka_abc()), rng_(12345) {}
+      : relative_(relative), sen_type_(std::move(sen_type)), abc_(o.frame.kuka_abc()), rng_(12345) {}
 
   std::string name() const override { return relative_ ? "kuka_rsi/relative" : "kuka_rsi/absolute"; }
 
@@ -160,7 +161,6 @@ class Rsi : public Protocol {
 
  private:
   static constexpr uint64_t kGarbageIpoc = 999999999ull;
-  const Options& o_;
   bool relative_;
   std::string sen_type_;
   std::array<double, 3> abc_;
