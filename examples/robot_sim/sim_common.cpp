@@ -37,7 +37,7 @@ std::array<double, 3> PathFrame::kuka_abc() const {
     a = std::atan2(-r01, r11);
     c = 0.0;
   }
-  return {a * kRadToDeg, b * kRadToDeg, c * kRadToDeg};
+  return {a * kRadToDeg + 0.0, b * kRadToDeg + 0.0, c * kRadToDeg + 0.0};  // + 0.0: no negative zeros
 }
 
 std::array<double, 4> PathFrame::quaternion() const {
