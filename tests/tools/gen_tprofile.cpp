@@ -590,9 +590,11 @@ int self_check(const Config& cfg, const Part& part, const Scan& scan) {
           V2 d = ray_dir(j * scan.dalpha);
           int label = -1;
           double t = cast(sec, s, o, d, &label);
-          double tend = std::isfinite(t) ? t - 1e-3 : 2 * norm(o) + cfg.flange_width;
+          // The part lies within this radius of the scanner-frame origin: march from where the ray may reach it.
+          double reach = cfg.flange_width / 2 + cfg.web_height + cfg.flange_thickness + std::abs(s.zoff) + 1;
+          double tend = std::isfinite(t) ? t - 1e-3 : norm(o) + reach;
           ++occl_tested;
-          for (double u = 1; u < tend; u += 0.05) {
+          for (double u = std::max(1.0, norm(o) - reach); u < tend; u += 0.05) {
             if (inside(part, s, Part::to_local(s, o + u * d))) {
               ++occl_bad;
               break;
