@@ -673,6 +673,32 @@ int self_check(const Config& cfg, const Part& part, const Scan& scan) {
       prev = scan.pts[k].profile;
     }
   }
+  // Noise: along the ray (the measured point, the noiseless one and the sensor are collinear), zero mean,
+  // standard deviation --noise; and deterministic for the seed (a second run gives the same points).
+  {
+    double sum = 0, sum2 = 0, worst_perp = 0;
+    for (const Point& p : scan.pts) {
+      V2 o = scan.origins[p.sensor];
+      V2 h{p.ty, p.tz}, m{p.y, p.z};
+      V2 d = (1.0 / norm(h - o)) * (h - o);
+      double along = dot(m - h, d);
+      worst_perp = std::max(worst_perp, std::abs(cross(d, m - h)));
+      sum += along;
+      sum2 += along * along;
+    }
+    double n = static_cast<double>(scan.pts.size());
+    double mean = sum / n, sd = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
+    std::cerr << "self-check: range noise mean " << mean << " sd " << sd << " (asked " << cfg.noise << ")\n";
+    if (worst_perp > 1e-9) fail("noise not along the ray");
+    if (cfg.noise == 0 && sd != 0) fail("noise without --noise");
+    if (cfg.noise > 0 && (std::abs(sd / cfg.noise - 1) > 0.05 || std::abs(mean) > 5 * cfg.noise / std::sqrt(n)))
+      fail("noise statistics off");
+    Scan again = generate(cfg, part);
+    bool same = again.pts.size() == scan.pts.size();
+    for (std::size_t k = 0; same && k < scan.pts.size(); ++k)
+      same = again.pts[k].y == scan.pts[k].y && again.pts[k].z == scan.pts[k].z;
+    if (!same) fail("a second run with the same seed differs");
+  }
   // Every profile has points.
   {
     std::vector<std::size_t> count(scan.profiles, 0);
