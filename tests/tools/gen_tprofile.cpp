@@ -642,14 +642,18 @@ int self_check(const Config& cfg, const Part& part, const Scan& scan) {
 
   // (4) profile indices in the written file strictly increase by one (from 0 to the last profile), and
   // the file holds the points as generated.
-  if (!cfg.no_profile) {
+  {
     auto rb = read_ply(cfg.out);
     if (!rb || rb->size() != scan.pts.size()) {
       fail("read-back of " + cfg.out + " failed or has a different count");
     } else {
       std::uint32_t prev = 0;
       for (std::size_t k = 0; k < rb->size(); ++k) {
-        const ReadPt& q = (*rb)[k];
+        ReadPt q = (*rb)[k];
+        if (cfg.no_profile) {  // no indices in the file: the generated ones stand in for them
+          q.profile = scan.pts[k].profile;
+          q.sensor = scan.pts[k].sensor;
+        }
         if (k == 0 && q.profile != 0) fail("first profile is not 0");
         if (k > 0 && q.profile != prev && q.profile != prev + 1) fail("profile index jumps at point " + std::to_string(k));
         prev = q.profile;
@@ -666,12 +670,14 @@ int self_check(const Config& cfg, const Part& part, const Scan& scan) {
           break;
         }
     }
-  } else {
-    std::uint32_t prev = 0;
-    for (std::size_t k = 1; k < scan.pts.size(); ++k) {
-      if (scan.pts[k].profile != prev && scan.pts[k].profile != prev + 1) fail("profile index jumps");
-      prev = scan.pts[k].profile;
-    }
+  }
+  if (!cfg.truth_surface.empty()) {
+    auto rb = read_ply(cfg.truth_surface);
+    bool ok = rb && rb->size() == scan.pts.size();
+    for (std::size_t k = 0; ok && k < scan.pts.size(); ++k)
+      ok = (*rb)[k].x == static_cast<float>(scan.pts[k].x) && (*rb)[k].y == static_cast<float>(scan.pts[k].ty) &&
+           (*rb)[k].z == static_cast<float>(scan.pts[k].tz) && (cfg.no_profile || (*rb)[k].profile == scan.pts[k].profile);
+    if (!ok) fail("read-back of the truth surface differs");
   }
   // Noise: along the ray (the measured point, the noiseless one and the sensor are collinear), zero mean,
   // standard deviation --noise; and deterministic for the seed (a second run gives the same points).
