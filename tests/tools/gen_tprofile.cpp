@@ -404,7 +404,7 @@ Scan generate(const Config& cfg, const Part& part) {
       long j0 = static_cast<long>(std::floor(amin / scan.dalpha)) - 2;
       long j1 = static_cast<long>(std::ceil(amax / scan.dalpha)) + 2;
       for (long j = j0; j <= j1; ++j) {
-        V2 d = ray_dir(j * scan.dalpha);
+        V2 d = ray_dir(static_cast<double>(j) * scan.dalpha);
         int label = -1;
         double t = cast(sec, s, o, d, &label);
         if (!std::isfinite(t)) continue;
@@ -419,7 +419,7 @@ Scan generate(const Config& cfg, const Part& part) {
   // Truth seam, every 0.5 mm of travel, side -1 then +1.
   long nrows = static_cast<long>(std::floor(cfg.length / 0.5 + 1e-9));
   for (long r = 0; r <= nrows; ++r) {
-    double x = r * 0.5;
+    double x = static_cast<double>(r) * 0.5;
     Slice s = part.slice(x);
     for (int side : {-1, 1}) {
       V2 root{s.yc + side * s.half, 0};
@@ -587,7 +587,7 @@ int self_check(const Config& cfg, const Part& part, const Scan& scan) {
       for (std::size_t si = 0; si < scan.origins.size(); ++si) {
         V2 o = scan.origins[si];
         for (long j = -2000; j <= 2000; j += 7) {
-          V2 d = ray_dir(j * scan.dalpha);
+          V2 d = ray_dir(static_cast<double>(j) * scan.dalpha);
           int label = -1;
           double t = cast(sec, s, o, d, &label);
           // The part lies within this radius of the scanner-frame origin: march from where the ray may reach it.
