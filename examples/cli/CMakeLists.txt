@@ -1,6 +1,8 @@
 # The seamstream tool: one file per command.
 add_executable(seamstream main.cpp cli_common.cpp cmd_simplify.cpp cmd_sim.cpp cmd_demo.cpp cmd_table2.cpp
-               cmd_bench_memory.cpp net_common.cpp cmd_record.cpp camera_common.cpp cmd_usb_list.cpp cmd_sim_udp.cpp cmd_run.cpp cmd_bench_link.cpp
+               cmd_bench_memory.cpp net_common.cpp cmd_record.cpp camera_common.cpp cmd_usb_list.cpp cmd_sim_udp.cpp cmd_run.cpp run_pipeline.cpp run_link.cpp run_sources.cpp
+               run_source_udp.cpp run_source_usb.cpp run_source_pcap.cpp run_source_usbcap.cpp run_source_frames.cpp
+               run_source_v4l2.cpp cmd_bench_link.cpp
                cmd_receive.cpp cmd_keygen.cpp cmd_laser_line.cpp cmd_sim_frames.cpp cmd_bench_line.cpp cmd_calibrate_plane.cpp cmd_seam.cpp seam_common.cpp cmd_filter.cpp cmd_register.cpp cmd_inspect.cpp)
 find_package(PNG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -13,5 +15,5 @@ target_compile_options(seamstream PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 # Editing one command then recompiles its batch: -DSEAMSTREAM_CLI_UNITY=OFF for file-by-file builds.
 option(SEAMSTREAM_CLI_UNITY "Build the seamstream tool as two unity files (CLI11 parsed twice, not 25 times)" ON)
 if(SEAMSTREAM_CLI_UNITY)
-  set_target_properties(seamstream PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 13)
+  set_target_properties(seamstream PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 18)
 endif()

@@ -1,0 +1,193 @@
+// What `seamstream run` is made of: its options, the live pipeline a source feeds (scanline in,
+// reduced cloud, seam and robot-link frames out), and the counters and warnings every source shares.
+// The sources are in run_sources.hpp, the robot link in run_link.hpp.
+#pragma once
+
+#include <cstdio>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "net_common.hpp"
+#include "seam_common.hpp"
+#include "seamstream/drivers/frame_profiler.hpp"
+
+namespace cli {
+
+struct RunOptions {
+  ListenOptions listen;
+  StageOptions stage;
+  StreamFilterOptions filt;
+  std::string out, raw_out, scanner, sink, key, state, frame_coding = "packed";
+  bool insecure = false;
+  double speed = 1, budget_bps = 0, quantum_mm = 0.01;
+  std::uint32_t ring = 4096, ring_points = 2048, frame_bytes = 0, queue = 256;
+  bool stats = false, quiet = false, deliver_incomplete = false;
+  bool seam = false;
+  std::string seam_out, transform;
+  ss::seam::TrackerConfig seam_tc;
+};
+
+// What both sources need to reassemble SSPF profiles.
+struct Reassembly {
+  pr::ReassemblyConfig cfg;
+  std::vector<unsigned char> mem;
+  pr::Endpoint scanner;
+};
+
+/// The scanline consumer every source feeds: stream filters, the simplifier, the seam stage, the
+/// writers and the robot link's encoder and sink.
+struct LivePipeline {
+  ss::Simplifier* stage = nullptr;
+  std::unique_ptr<StreamFilterStage> filter;  // --pass-through, --sor: in front of the stage
+  pr::frame::Encoder* enc = nullptr;
+  dr::FrameSink* sink = nullptr;
+  std::unique_ptr<pr::LinkController> ctl;  // with --budget-bps: steers the keep rate
+  std::uint64_t line_ts = 0, frames_seen = 0;
+  // Latency, scanline in to frame out, in fixed memory (a live run may last for days).
+  PushTimes entered;
+  std::uint64_t oldest_in_frame = UINT64_MAX;
+  LatencyHistogram latency_us;
+  // With a key: the start counter on disk, raised again before a frame of a new scan id goes
+  // (the sequence wrapped after 2^32 frames).
+  std::string state_path;
+  std::uint64_t persisted_id = 0;
+  // --seam: the seam of the raw profiles, to the robot in seam frames and to --seam-out.
+  std::unique_ptr<SeamStage> seam;
+  std::FILE* seam_csv = nullptr;
+  std::uint64_t last_frame_ns = 0;
+  double last_travel_mm = 0;
+  static constexpr std::uint64_t kHeartbeatNs = 100000000;  // a frame at least every 100 ms
+  // Each seam vertex, as the tracker gives it (in the robot's base frame with --transform): to the
+  // link's encoder, to --seam-out, then to every consumer in `vertex_consumers`.
+  void on_vertex(const ss::seam::SeamVertex& v) {
+    if (enc) enc->add_seam(v);
+    if (seam_csv) write_seam_row(seam_csv, v);
+    for (const auto& consume : vertex_consumers) consume(v);
+  }
+  // The place for a per-vertex consumer of the seam (a robot correction interface, say): called in
+  // the simplifying thread, once a vertex, in order; it must not block.
+  std::vector<std::function<void(const ss::seam::SeamVertex&)>> vertex_consumers;
+  // The link is never silent for longer than kHeartbeatNs: a quiet scanner from a dead one.
+  void tick(std::uint64_t now) {
+    if (!enc) return;
+    if (last_frame_ns == 0) last_frame_ns = now;
+    if (now - last_frame_ns >= kHeartbeatNs) enc->heartbeat(now, last_travel_mm);
+  }
+  static void on_frame(void* c, const std::uint8_t* f, std::size_t n) {
+    auto* x = static_cast<LivePipeline*>(c);
+    x->last_frame_ns = mono_ns();
+    if (!x->state_path.empty() && (x->enc->freshness() >> 32) > x->persisted_id) {
+      x->persisted_id = x->enc->freshness() >> 32;
+      if (!dr::FreshnessFile::write(x->state_path, x->persisted_id, &x->err)) x->failed = true;
+    }
+    const std::uint64_t now = mono_ns();
+    if (x->oldest_in_frame != UINT64_MAX) x->latency_us.add(static_cast<double>(now - x->oldest_in_frame) * 1e-3);
+    // Seam frames and heartbeats go before queued cloud frames (pr::frame::Kind in flags bits 1-2).
+    const bool cloud = pr::frame::is_cloud_frame(f, n);
+    if (cloud) x->oldest_in_frame = UINT64_MAX;
+    x->sink->offer(f, n, now, !cloud);
+  }
+  unsigned travel_axis = 0;
+  std::unique_ptr<ss::io::CloudWriter> writer;
+  std::vector<ss::Point> out;
+  std::vector<std::uint8_t> cls;
+  std::vector<unsigned char> ex;
+  double seconds = 0;
+  std::uint64_t profiles = 0;
+  std::string err;
+  bool failed = false;
+
+  std::vector<float> xf;          // --transform: the hand-eye result, applied to what leaves
+  std::vector<ss::Point> moved;
+  static void on_emit(void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
+    auto* x = static_cast<LivePipeline*>(c);
+    if (!x->xf.empty()) {
+      const float* m = x->xf.data();
+      x->moved.assign(p, p + n);
+      for (ss::Point& q : x->moved) {
+        const float a = q.x_mm, b = q.y_mm, d = q.z_mm;
+        q.x_mm = m[0] * a + m[1] * b + m[2] * d + m[3];
+        q.y_mm = m[4] * a + m[5] * b + m[6] * d + m[7];
+        q.z_mm = m[8] * a + m[9] * b + m[10] * d + m[11];
+      }
+      p = x->moved.data();
+    }
+    if (x->enc) {
+      // The push that brought the cell's first point.
+      x->oldest_in_frame = std::min(x->oldest_in_frame, x->entered.at(cell.born));
+      x->enc->add_cell(p, n, cell.cls, x->line_ts, x->travel_axis);
+    }
+    if (!x->writer) return;
+    x->out.insert(x->out.end(), p, p + n);
+    x->cls.insert(x->cls.end(), n, static_cast<std::uint8_t>(cell.cls));
+  }
+  std::unique_ptr<ss::io::CloudWriter> raw;  // --raw-out: every decoded point, before the core
+  std::vector<unsigned char> raw_ex;
+  void write_raw(const ss::Scanline& l) {
+    raw_ex.resize(l.count * 12);
+    for (std::size_t i = 0; i < l.count; ++i) {
+      const std::uint32_t line = l.header.sequence;
+      std::memcpy(raw_ex.data() + i * 12, &l.points[i].intensity, 4);
+      std::memcpy(raw_ex.data() + i * 12 + 4, &l.points[i].tag, 4);
+      std::memcpy(raw_ex.data() + i * 12 + 8, &line, 4);
+    }
+    if (!raw->write(l.points, nullptr, raw_ex.data(), l.count, &err)) failed = true;
+  }
+  void push(const ss::Scanline& l) {
+    if (raw && !failed) write_raw(l);
+    line_ts = l.header.timestamp_ns;
+    if (ctl) {
+      ctl->input(l.count, mono_ns());
+      ctl->backlog(sink->queued() * 1024);
+      if (enc->stats().frames != frames_seen) {
+        frames_seen = enc->stats().frames;
+        ctl->output(static_cast<std::size_t>(enc->stats().bytes), static_cast<std::size_t>(enc->stats().points));
+      }
+      stage->set_target_keep(ctl->target());
+    }
+    if (enc) entered.add(stage->stats().points_in, mono_ns());
+    const auto t0 = Clock::now();
+    if (seam) seam->profile(l.points, l.count, l.header.timestamp_ns);  // the raw profile
+    if (filter && filter->active()) filter->push(l, [this](const ss::Scanline& f) { (void)stage->push(f); });
+    else (void)stage->push(l);
+    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    ++profiles;
+    last_travel_mm = l.header.travel_mm;
+    drain();
+    if (enc && seam) enc->flush_seam();  // a vertex waits for nothing
+    if (sink) {
+      tick(mono_ns());
+      sink->pump(mono_ns());
+    }
+  }
+  void drain() {
+    if (out.empty()) return;
+    if (writer && !failed) {
+      ex.resize(out.size() * 8);
+      for (std::size_t i = 0; i < out.size(); ++i) {
+        std::memcpy(ex.data() + i * 8, &out[i].intensity, 4);
+        std::memcpy(ex.data() + i * 8 + 4, &out[i].tag, 4);
+      }
+      if (!writer->write(out.data(), cls.data(), ex.data(), out.size(), &err)) failed = true;
+    }
+    out.clear();
+    cls.clear();
+  }
+};
+
+/// The driver's counters (ingest and reassembly) as `run --stats` prints them.
+nlohmann::json driver_json(const pr::IngestStats& in, const pr::ReassemblyStats& r);
+/// What the scanner sent and the pipeline never got whole, said on stderr.
+void warn_transport_loss(const std::string& source, const pr::IngestStats& in, const pr::ReassemblyStats& r,
+                         const dr::PcapReadStats* pcap = nullptr);
+/// Profiles dropped between the receiving and the simplifying thread: said on stderr.
+void warn_ring_drops(std::uint64_t ring_full, std::uint64_t ring_full_points, std::uint64_t too_long,
+                     std::uint64_t too_long_points);
+/// A camera source's counters.
+nlohmann::json camera_json(const dr::FrameProfiler& fp, std::uint64_t frames, const std::string& calib);
+/// CPU time of the calling thread, ns.
+std::uint64_t thread_cpu_ns();
+
+}  // namespace cli
