@@ -23,11 +23,21 @@ std::uint32_t spec_uint(const std::string& where, const std::string& key, const 
     die(where + ": " + key + " must be a whole number 0.." + std::to_string(hi) + ", not '" + v + "'");
   return static_cast<std::uint32_t>(x);
 }
+double spec_real(const std::string& where, const std::string& key, const std::string& v, double lo, double hi, const char* range) {
+  char* end = nullptr;
+  errno = 0;
+  const double x = std::strtod(v.c_str(), &end);
+  if (v.empty() || end == nullptr || *end != '\0' || errno != 0 || !(x >= lo && x <= hi))
+    die(where + ": " + key + " must be a number " + range + ", not '" + v + "'");
+  return x;
+}
+const char* const kLineKeys = "method=cog|br4|gauss, min_peak=DN, k_sigma=K, threshold=F";
 void camera_option(CameraSpec& c, const std::string& where, const std::string& kv, bool camera) {
   const auto eq = kv.find('=');
   const std::string key = kv.substr(0, eq), v = eq == std::string::npos ? std::string() : kv.substr(eq + 1);
   if (key == "calib") return void(c.calib = v);
-  if (!camera) die(where + ": '" + kv + "' is not calib=FILE");
+  if (line_option(c.line, where, key, v)) return;
+  if (!camera) die(where + ": '" + kv + "' is not calib=FILE or " + kLineKeys);
   if (key == "format") return void(c.format = v);
   if (key == "roi") {
     std::uint32_t r[4];
@@ -49,9 +59,26 @@ void camera_option(CameraSpec& c, const std::string& where, const std::string& k
   if (key == "exposure") return void(c.exposure = static_cast<std::int32_t>(spec_uint(where, "exposure", v, 1u << 30)));
   if (key == "gain") return void(c.gain = static_cast<std::int32_t>(spec_uint(where, "gain", v, 1u << 30)));
   if (key == "memory" && (v == "mmap" || v == "userptr")) return void(c.userptr = v == "userptr");
-  die(where + ": '" + kv + "' is not calib=FILE, format=FOURCC, roi=X,Y,W,H, fps=N, exposure=N (100 us), gain=N or memory=mmap|userptr");
+  die(where + ": '" + kv + "' is not calib=FILE, format=FOURCC, roi=X,Y,W,H, fps=N, exposure=N (100 us), gain=N, memory=mmap|userptr or " +
+      kLineKeys);
 }
 }  // namespace
+
+bool line_option(dr::LineChoice& ch, const std::string& where, const std::string& key, const std::string& v) {
+  if (key == "method") {
+    if (!seamstream::optics::parse_method(v.c_str(), &ch.method)) die(where + ": method must be cog, br4 or gauss, not '" + v + "'");
+  } else if (key == "min_peak") {
+    ch.min_peak = spec_uint(where, key, v, 65535);
+    if (ch.min_peak == 0) die(where + ": min_peak must be at least 1 (DN over the background)");
+  } else if (key == "k_sigma") {
+    ch.k_sigma = static_cast<float>(spec_real(where, key, v, 0.0, 1000.0, "0..1000"));
+  } else if (key == "threshold") {
+    ch.cog_threshold = static_cast<float>(spec_real(where, key, v, 0.0, 0.49, "0..0.49 (a share of the peak's height)"));
+  } else {
+    return false;
+  }
+  return true;
+}
 
 CameraSpec camera_spec(const std::string& scheme, const std::string& spec, bool camera, bool required_calib) {
   CameraSpec c;

@@ -4,6 +4,7 @@
 
 #include "cli_common.hpp"
 #include "pgm.hpp"
+#include "seamstream/drivers/frame_profiler.hpp"
 #include "seamstream/optics/laser_line.hpp"
 
 namespace cli {
@@ -13,14 +14,18 @@ namespace op = seamstream::optics;
 struct LineOptions {
   std::string frame, out, method = "cog";
   std::uint32_t min_peak = 0, repeat = 1;
+  float k_sigma = -1.0f, threshold = -1.0f;
   bool stats = false;
 };
 
 int laser_line(const LineOptions& o) {
   const Pgm pgm = read_pgm(o.frame);
-  op::LineConfig cfg = op::line_config_for(pgm.maxval);
-  if (!op::parse_method(o.method.c_str(), &cfg.method)) die("--method: '" + o.method + "' is not cog, br4 or gauss");
-  if (o.min_peak) cfg.min_peak = static_cast<std::uint16_t>(std::min<std::uint32_t>(o.min_peak, 65535));
+  seamstream::drivers::LineChoice ch;  // the same choices as run --source frames:DIR?method=..
+  if (!op::parse_method(o.method.c_str(), &ch.method)) die("--method: '" + o.method + "' is not cog, br4 or gauss");
+  ch.min_peak = o.min_peak;
+  ch.k_sigma = o.k_sigma;
+  ch.cog_threshold = o.threshold;
+  const op::LineConfig cfg = seamstream::drivers::line_config(ch, pgm.maxval);
   std::vector<unsigned char> mem(op::LineExtractor::required_bytes(pgm.width) + 16);
   op::LineExtractor* x = op::LineExtractor::create(pgm.width, ss::align_up(mem.data(), 16), mem.size() - 16);
   if (x == nullptr) die("internal error: no line extractor", 3);
@@ -39,9 +44,14 @@ int laser_line(const LineOptions& o) {
                  line[c].flags);
   if (f != stdout && std::fclose(f) != 0) die(o.out + ": write failed", 1);
   if (o.stats) {
-    std::uint64_t valid = 0;
-    for (const auto& p : line) valid += p.valid;
-    const nlohmann::json j = {{"columns", pgm.width}, {"rows", pgm.height}, {"valid", valid}, {"method", o.method},
+    std::uint64_t valid = 0, weak = 0, low = 0;
+    for (const auto& p : line) {
+      valid += p.valid;
+      weak += (p.flags & op::kLineTooWeak) != 0;
+      low += (p.flags & op::kLineLowContrast) != 0;
+    }
+    const nlohmann::json j = {{"columns", pgm.width}, {"rows", pgm.height}, {"valid", valid}, {"too_weak", weak},
+                              {"low_contrast", low}, {"method", o.method},
                               {"repeat", o.repeat}, {"seconds", seconds},
                               {"mpix_per_s", seconds > 0 ? static_cast<double>(pgm.width) * pgm.height * o.repeat / seconds / 1e6 : 0.0}};
     std::fprintf(o.out.empty() ? stderr : stdout, "%s\n", j.dump().c_str());
@@ -56,8 +66,13 @@ Command add_laser_line(CLI::App& app) {
   c->add_option("FRAME", o->frame, "8- or 16-bit binary PGM")->required();
   c->add_option("--method", o->method, "centre of gravity, Blais-Rioux 4th order, or 3-point Gaussian")
       ->check(CLI::IsMember({"cog", "br4", "gauss"}))->capture_default_str();
-  c->add_option("--min-peak", o->min_peak, "weaker columns are invalid (default: 40/255 of the PGM's maxval)")
+  c->add_option("--min-peak", o->min_peak,
+                "a peak less than this over its column's background (DN) is invalid (default: 40/255 of the PGM's maxval)")
       ->check(within(1, 65535, true));
+  c->add_option("--k-sigma", o->k_sigma, "a peak less than this many noise sigmas over its column's background is invalid (default 6; 0: off)")
+      ->check(CLI::Range(0.0f, 1000.0f));
+  c->add_option("--threshold", o->threshold, "cog: weights above this share of the peak's height over the background (default 0.1)")
+      ->check(CLI::Range(0.0f, 0.49f));
   c->add_option("--out", o->out, "the CSV file (default: stdout)");
   c->add_option("--repeat", o->repeat, "extractions of the frame held in memory, for --stats' timing")
       ->check(within(1, 1000000, true))->capture_default_str();

@@ -46,6 +46,7 @@ nlohmann::json replay_frames(const std::string& spec, LivePipeline& pl) {
     if (!fp) {
       fp = std::make_unique<dr::FrameProfiler>(cal, std::max<std::uint32_t>(f.width, 1));
       fp->set_origin(origin[0], origin[1]);
+      fp->set_line_choice(cs.line);
     }
     const std::uint8_t bpp = f.maxval > 255 ? 2 : 1;
     const ss::optics::Image img{f.data.data(), f.width, f.height, std::size_t{f.width} * bpp, bpp, 1};

@@ -19,6 +19,7 @@ nlohmann::json capture_v4l2(const RunOptions& o, const std::string& spec, LivePi
   const dr::V4l2Setup& su = cam->setup();
   dr::FrameProfiler fp(cal, cam->width());
   fp.set_origin(su.origin_x, su.origin_y);
+  fp.set_line_choice(cs.line);
   struct Ctx {
     dr::FrameProfiler* fp;
     LivePipeline* pl;

@@ -1091,6 +1091,41 @@ TEST(Cli, CameraFramesTriangulateToTheSimulatedProfile) {
   }
 }
 
+// run chooses the laser-line method and gates as laser-line does: frames:DIR?method=..&min_peak=..
+// &k_sigma=..&threshold=.. (v4l2: the same keys). The choice reaches the extractor (a min_peak
+// above the stripe leaves no valid column; the stats name the method) and a bad value names its key.
+TEST(Cli, RunTakesTheLaserLineMethodAndGatesAsSourceOptions) {
+  const std::string dir = (tmpdir() / "frames_choice").string(), raw = (tmpdir() / "choice.ply").string();
+  fs::remove_all(dir);
+  ASSERT_EQ(run("sim --frames " + dir + " --length-mm 2 --seed 3").code, 0);
+  Result r = run("run --source 'frames:" + dir + "?method=br4&k_sigma=8&threshold=0.2' --stats --raw-out " + raw);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"method\":\"br4\""), std::string::npos) << r.out;
+  const double valid = field_in(r.out, "frames", "valid");
+  r = run("run --source frames:" + dir + " --stats --raw-out " + raw);
+  EXPECT_NE(r.out.find("\"method\":\"cog\""), std::string::npos) << r.out;
+  EXPECT_NEAR(valid, field_in(r.out, "frames", "valid"), 0.02 * valid);  // the same stripe found
+  r = run("run --source 'frames:" + dir + "?min_peak=65535' --stats --raw-out " + raw);
+  EXPECT_EQ(field_in(r.out, "frames", "valid"), 0) << r.out;
+  EXPECT_EQ(field_in(r.out, "frames", "too_weak"), field_in(r.out, "frames", "columns"));
+  for (const char* bad : {"method=fast", "min_peak=0", "k_sigma=-1", "threshold=0.7", "exposure=5"}) {
+    r = run("run --source 'frames:" + dir + "?" + bad + "' --raw-out " + raw);
+    EXPECT_EQ(r.code, 2) << bad;
+    const std::string key = std::string(bad).substr(0, std::string(bad).find('='));
+    EXPECT_NE(r.err.find(key), std::string::npos) << bad << ": " << r.err;
+  }
+  // laser-line takes the same gates as flags.
+  std::string frame;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".pgm") frame = e.path().string();
+  r = run("laser-line " + frame + " --stats");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_GT(field(r.err, "valid"), 100) << r.err;
+  r = run("laser-line " + frame + " --k-sigma 1000 --stats");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("\"valid\":0"), std::string::npos) << r.err;
+}
+
 // calibrate-plane on simulated frames of a flat target at three heights, starting from a calibration
 // whose laser plane is wrong by 3 degrees and 4 mm: the fit recovers the plane the frames were
 // rendered with (the simulator's calib.yml).

@@ -39,6 +39,18 @@ class FrameTravel {
   std::uint64_t ts0_ = 0, frames_ = 0;
 };
 
+/// What a user chose of the laser-line extraction (`run --source frames:DIR?method=..&min_peak=..`,
+/// `laser-line --method ..`); the rest, and whatever is left unset, from optics::line_config_for()
+/// of the frames' depth.
+struct LineChoice {
+  optics::LineMethod method = optics::LineMethod::kCentreOfGravity;
+  std::uint32_t min_peak = 0;   ///< DN over the background; 0: 40/255 of full scale
+  float k_sigma = -1.0f;        ///< < 0: the default (6)
+  float cog_threshold = -1.0f;  ///< < 0: the default (0.1)
+};
+/// The configuration for samples up to max_value with the choice applied.
+optics::LineConfig line_config(const LineChoice& ch, std::uint32_t max_value) noexcept;
+
 class FrameProfiler {
  public:
   FrameProfiler(const Calibration& cal, std::uint32_t max_width);
@@ -53,6 +65,8 @@ class FrameProfiler {
     origin_x_ = x;
     origin_y_ = static_cast<double>(y);
   }
+  void set_line_choice(const LineChoice& ch) noexcept { choice_ = ch; }
+  const LineChoice& line_choice() const noexcept { return choice_; }
   const optics::LineStats& lines() const noexcept { return x_->stats(); }
   std::uint64_t triangulation_failed() const noexcept { return failed_; }
   std::uint64_t frames_refused() const noexcept { return refused_; }
@@ -60,6 +74,7 @@ class FrameProfiler {
 
  private:
   Calibration cal_;
+  LineChoice choice_{};
   std::vector<unsigned char> mem_;
   optics::LineExtractor* x_ = nullptr;
   std::vector<optics::LinePoint> line_;
