@@ -1,6 +1,7 @@
 // OpenCV-style calibration YAML. See calib_io.hpp.
 #include "seamstream/drivers/calib_io.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstdio>
@@ -11,9 +12,13 @@
 namespace seamstream::drivers {
 
 namespace {
-// The numbers of KEY's `data: [ ... ]` (an !!opencv-matrix), or of a scalar `KEY: value`.
-bool numbers(const std::string& text, const std::string& key, std::vector<double>* out, std::string* why) {
+// The numbers of KEY's `data: [ ... ]` (an !!opencv-matrix, its rows and cols into *rows, *cols,
+// and their product checked against the data), or of a scalar `KEY: value` (*rows = *cols = 0).
+bool numbers(const std::string& text, const std::string& key, std::vector<double>* out, std::string* why, int* rows = nullptr,
+             int* cols = nullptr) {
   out->clear();
+  if (rows != nullptr) *rows = 0;
+  if (cols != nullptr) *cols = 0;
   std::size_t at = 0;
   for (;;) {
     at = text.find(key + ":", at);
@@ -41,6 +46,17 @@ bool numbers(const std::string& text, const std::string& key, std::vector<double
     *why = "'" + key + "' has no data: [ ... ]";
     return false;
   }
+  // rows: and cols: between the key and its data (OpenCV writes both).
+  int dim[2] = {-1, -1};
+  const char* names[2] = {"rows:", "cols:"};
+  for (int i = 0; i < 2; ++i) {
+    const std::size_t f = text.find(names[i], at);
+    if (f != std::string::npos && f < data) dim[i] = std::atoi(text.c_str() + f + 5);
+  }
+  if (dim[0] < 1 || dim[1] < 1) {
+    *why = "'" + key + "' has no rows: and cols: (an !!opencv-matrix gives both)";
+    return false;
+  }
   std::string body = text.substr(open + 1, close - open - 1);
   for (char& ch : body)
     if (ch == ',') ch = ' ';
@@ -64,6 +80,69 @@ bool numbers(const std::string& text, const std::string& key, std::vector<double
     }
     out->push_back(v);
   }
+  if (out->size() != static_cast<std::size_t>(dim[0]) * static_cast<std::size_t>(dim[1])) {
+    *why = "'" + key + "' says rows " + std::to_string(dim[0]) + " x cols " + std::to_string(dim[1]) + " but its data has " +
+           std::to_string(out->size()) + " values";
+    return false;
+  }
+  for (std::size_t i = 0; i < out->size(); ++i)
+    if (!std::isfinite((*out)[i])) {
+      *why = "'" + key + "': value " + std::to_string(i + 1) + " of " + std::to_string(out->size()) + " is not finite (nan or inf)";
+      return false;
+    }
+  if (rows != nullptr) *rows = dim[0];
+  if (cols != nullptr) *cols = dim[1];
+  return true;
+}
+
+// KEY, an !!opencv-matrix of `rows x cols` (either way round when one of them is 1: OpenCV writes
+// vectors as 1 x N or N x 1); for the distortion any of OpenCV's lengths (4, 5, 8, 12, 14).
+bool matrix(const std::string& text, const char* key, int rows, int cols, std::vector<double>* out, std::string* why) {
+  int r = 0, c = 0;
+  if (!numbers(text, key, out, why, &r, &c)) return false;
+  const bool vector = rows == 1 || cols == 1;
+  const int n = r * c;
+  bool ok;
+  if (rows == 1 && cols == 0) ok = (r == 1 || c == 1) && (n == 4 || n == 5 || n == 8 || n == 12 || n == 14);
+  else ok = (r == rows && c == cols) || (vector && (r == 1 || c == 1) && n == rows * cols);
+  if (!ok) {
+    *why = "'" + std::string(key) + "' is " + std::to_string(r) + " x " + std::to_string(c) + ", not " +
+           (cols == 0 ? std::string("1 x 4, 5, 8, 12 or 14") : std::to_string(rows) + " x " + std::to_string(cols));
+    return false;
+  }
+  return true;
+}
+
+// Where the pose puts the laser plane: it must be the scanner's x = 0 (each frame's travel is added
+// to x). Empty when it is (within 0.01 degrees and 0.001 mm), else the figures.
+std::string plane_in_scanner(const optics::LaserGeometry& g) {
+  double ns[3];
+  for (int r = 0; r < 3; ++r) ns[r] = g.R[3 * r] * g.plane[0] + g.R[3 * r + 1] * g.plane[1] + g.R[3 * r + 2] * g.plane[2];
+  const double off = g.plane[3] - (ns[0] * g.t[0] + ns[1] * g.t[1] + ns[2] * g.t[2]);  // n_s . P + off = 0
+  const double tilt = std::acos(std::min(1.0, std::fabs(ns[0]))) * 180.0 / 3.14159265358979323846;
+  const double at = ns[0] != 0 ? -off / ns[0] : INFINITY;  // where the plane crosses the x axis
+  if (tilt <= 0.01 && std::fabs(at) <= 0.001) return {};
+  char b[200];
+  std::snprintf(b, sizeof b, "the pose puts the laser plane %.3g degrees off the scanner's x = 0 and at x = %.4g mm (each point's x is its travel plus that)",
+                tilt, at);
+  return b;
+}
+
+// The pose's rotation must be one (orthonormal, det +1) and its last row 0 0 0 1.
+bool pose_ok(const std::vector<double>& p, std::string* why) {
+  double worst = std::fabs(p[12]) + std::fabs(p[13]) + std::fabs(p[14]) + std::fabs(p[15] - 1.0);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      double d = 0;
+      for (int k = 0; k < 3; ++k) d += p[static_cast<std::size_t>(4 * i + k)] * p[static_cast<std::size_t>(4 * j + k)];
+      worst = std::max(worst, std::fabs(d - (i == j ? 1.0 : 0.0)));
+    }
+  const double det = p[0] * (p[5] * p[10] - p[6] * p[9]) - p[1] * (p[4] * p[10] - p[6] * p[8]) + p[2] * (p[4] * p[9] - p[5] * p[8]);
+  if (worst > 1e-6 || det < 0) {
+    *why = "'camera_to_scanner' is not a rotation and translation (R R^T off I by " + std::to_string(worst) + ", det " +
+           std::to_string(det) + "; last row 0 0 0 1)";
+    return false;
+  }
   return true;
 }
 }  // namespace
@@ -75,20 +154,14 @@ bool read_calibration(const std::string& path, Calibration* c, std::string* err)
     return false;
   }
   const std::string text((std::istreambuf_iterator<char>(in)), {});
-  std::vector<double> k, d, plane, pose, w, h;
+  std::vector<double> k, d, plane, pose;
   std::string why;
-  if (!numbers(text, "camera_matrix", &k, &why) || k.size() != 9 || !numbers(text, "distortion_coefficients", &d, &why) ||
-      d.size() < 4 || !numbers(text, "laser_plane", &plane, &why) || plane.size() != 4 ||
-      !numbers(text, "camera_to_scanner", &pose, &why) || pose.size() != 16) {
-    *err = path + ": " + (why.empty() ? std::string("a matrix has the wrong number of values") : why);
+  if (!matrix(text, "camera_matrix", 3, 3, &k, &why) || !matrix(text, "distortion_coefficients", 1, 0, &d, &why) ||
+      !matrix(text, "laser_plane", 1, 4, &plane, &why) || !matrix(text, "camera_to_scanner", 4, 4, &pose, &why) ||
+      !pose_ok(pose, &why)) {
+    *err = path + ": " + why;
     return false;
   }
-  for (const std::vector<double>* v : {&k, &d, &plane, &pose})
-    for (double x : *v)
-      if (!std::isfinite(x)) {
-        *err = path + ": a calibration value is not finite (nan or inf)";
-        return false;
-      }
   optics::LaserGeometry& g = c->geometry;
   g.camera.fx = k[0];
   g.camera.cx = k[2];
@@ -110,20 +183,27 @@ bool read_calibration(const std::string& path, Calibration* c, std::string* err)
     g.t[r] = pose[4 * r + 3];
   }
   // The travel: one way of the three.
-  auto scalar = [&](const char* key) {
-    std::vector<double> v;
-    std::string ignored;
-    return numbers(text, key, &v, &ignored) && !v.empty() ? v[0] : 0.0;
-  };
-  c->travel_mm_per_frame = scalar("travel_mm_per_frame");
-  c->travel_speed_mm_s = scalar("travel_speed_mm_s");
-  c->encoder_mm_per_count = scalar("encoder_mm_per_count");
-  c->encoder_counts_per_frame = scalar("encoder_counts_per_frame");
-  for (double v : {c->travel_mm_per_frame, c->travel_speed_mm_s, c->encoder_mm_per_count, c->encoder_counts_per_frame})
-    if (!std::isfinite(v)) {
-      *err = path + ": a travel value is not finite (nan or inf)";
+  // A scalar key: absent (*v 0), or a finite number; anything else refused with its name.
+  auto scalar = [&](const char* key, double* v) {
+    std::vector<double> x;
+    std::string w2;
+    *v = 0.0;
+    if (text.find(std::string(key) + ":") == std::string::npos) return true;
+    if (!numbers(text, key, &x, &w2) || x.size() != 1 || !std::isfinite(x[0])) {
+      why = w2.empty() || w2.rfind("no '", 0) == 0 ? "'" + std::string(key) + "' is not a finite number" : w2;
       return false;
     }
+    *v = x[0];
+    return true;
+  };
+  const bool has_step = text.find("travel_mm_per_frame:") != std::string::npos,
+             has_speed = text.find("travel_speed_mm_s:") != std::string::npos;
+  if (!scalar("travel_mm_per_frame", &c->travel_mm_per_frame) || !scalar("travel_speed_mm_s", &c->travel_speed_mm_s) ||
+      !scalar("encoder_mm_per_count", &c->encoder_mm_per_count) ||
+      !scalar("encoder_counts_per_frame", &c->encoder_counts_per_frame)) {
+    *err = path + ": " + why;
+    return false;
+  }
   const bool by_encoder = c->encoder_mm_per_count != 0 || c->encoder_counts_per_frame != 0;
   if (by_encoder && (c->encoder_mm_per_count == 0 || c->encoder_counts_per_frame == 0)) {
     *err = path + ": encoder_mm_per_count and encoder_counts_per_frame go together";
@@ -133,9 +213,38 @@ bool read_calibration(const std::string& path, Calibration* c, std::string* err)
     *err = path + ": give the travel one way: travel_mm_per_frame, the encoder's two keys, or travel_speed_mm_s";
     return false;
   }
+  if (!has_step && !has_speed && !by_encoder) {
+    *err = path + ": no travel: give travel_mm_per_frame (mm, negative for a scan that runs backwards, 0 for a scanner that "
+                  "does not move), the encoder's encoder_mm_per_count and encoder_counts_per_frame, or travel_speed_mm_s";
+    return false;
+  }
   if (by_encoder) c->travel_mm_per_frame = c->encoder_mm_per_count * c->encoder_counts_per_frame;
-  c->image_width = numbers(text, "image_width", &w, &why) && !w.empty() ? static_cast<int>(w[0]) : 0;
-  c->image_height = numbers(text, "image_height", &h, &why) && !h.empty() ? static_cast<int>(h[0]) : 0;
+  double iw = 0, ih = 0;
+  if (!scalar("image_width", &iw) || !scalar("image_height", &ih)) {
+    *err = path + ": " + why;
+    return false;
+  }
+  if (iw < 0 || ih < 0 || iw > 65536 || ih > 65536 || iw != std::floor(iw) || ih != std::floor(ih)) {
+    *err = path + ": image_width and image_height must be whole numbers of pixels 0..65536";
+    return false;
+  }
+  c->image_width = static_cast<int>(iw);
+  c->image_height = static_cast<int>(ih);
+  c->warning = plane_in_scanner(g);
+  return true;
+}
+
+bool check_frame_size(const Calibration& c, std::uint32_t width, std::uint32_t height, std::uint32_t origin_x,
+                      std::uint32_t origin_y, std::string* err) {
+  if (c.image_width <= 0 || c.image_height <= 0) return true;  // not given: nothing to check
+  const auto w = static_cast<std::uint64_t>(c.image_width), h = static_cast<std::uint64_t>(c.image_height);
+  if (std::uint64_t{width} + origin_x > w || std::uint64_t{height} + origin_y > h) {
+    *err = "a frame of " + std::to_string(width) + " x " + std::to_string(height) + " px" +
+           (origin_x || origin_y ? " at " + std::to_string(origin_x) + "," + std::to_string(origin_y) : std::string()) +
+           " does not fit the calibration's image_width x image_height, " + std::to_string(w) + " x " + std::to_string(h) +
+           ": the calibration is of another camera or mode";
+    return false;
+  }
   return true;
 }
 

@@ -87,7 +87,8 @@ nlohmann::json camera_json(const dr::FrameProfiler& fp, std::uint64_t frames, co
   return {{"frames", frames}, {"columns", st.columns}, {"valid", st.valid}, {"saturated", st.saturated},
           {"double_peak", st.double_peak}, {"too_wide", st.too_wide}, {"too_weak", st.too_weak}, {"low_contrast", st.low_contrast},
           {"method", ss::optics::method_name(fp.line_choice().method)},
-          {"triangulation_failed", fp.triangulation_failed()}, {"frames_refused", fp.frames_refused()}, {"calibration", calib}};
+          {"triangulation_failed", fp.triangulation_failed()}, {"frames_refused", fp.frames_refused()}, {"calibration", calib},
+          {"calibration_warning", fp.calibration().warning}};
 }
 
 }  // namespace cli

@@ -18,6 +18,7 @@ nlohmann::json replay_frames(const std::string& spec, LivePipeline& pl) {
   std::string err;
   dr::Calibration cal;
   if (!dr::read_calibration(cs.calib, &cal, &err)) die(err, 1);
+  if (!cal.warning.empty()) std::fprintf(stderr, "seamstream: warning: %s: %s\n", cs.calib.c_str(), cal.warning.c_str());
   const std::vector<std::string> names = pgm_files(cs.path);
   if (names.empty()) die("--source frames:" + cs.path + ": no .pgm frames there", 1);
   // A recorded session (record --source v4l2:) says where its frames sit on the sensor, and each
@@ -43,6 +44,7 @@ nlohmann::json replay_frames(const std::string& spec, LivePipeline& pl) {
   std::unique_ptr<dr::FrameProfiler> fp;
   for (std::size_t k = 0; k < names.size() && !g_stop; ++k) {
     const Pgm f = read_pgm(names[k]);
+    if (!dr::check_frame_size(cal, f.width, f.height, origin[0], origin[1], &err)) die(names[k] + ": " + err + " (" + cs.calib + ")", 1);
     if (!fp) {
       fp = std::make_unique<dr::FrameProfiler>(cal, std::max<std::uint32_t>(f.width, 1));
       fp->set_origin(origin[0], origin[1]);

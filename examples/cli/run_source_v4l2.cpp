@@ -17,6 +17,9 @@ nlohmann::json capture_v4l2(const RunOptions& o, const std::string& spec, LivePi
   if (!dr::read_calibration(cs.calib, &cal, &err)) die(err, 1);
   auto cam = open_camera(cs);
   const dr::V4l2Setup& su = cam->setup();
+  if (!cal.warning.empty()) std::fprintf(stderr, "seamstream: warning: %s: %s\n", cs.calib.c_str(), cal.warning.c_str());
+  if (!dr::check_frame_size(cal, cam->width(), cam->height(), su.origin_x, su.origin_y, &err))
+    die("v4l2:" + cs.path + ": " + err + " (" + cs.calib + ")", 1);
   dr::FrameProfiler fp(cal, cam->width());
   fp.set_origin(su.origin_x, su.origin_y);
   fp.set_line_choice(cs.line);

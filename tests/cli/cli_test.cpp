@@ -1126,6 +1126,32 @@ TEST(Cli, RunTakesTheLaserLineMethodAndGatesAsSourceOptions) {
   EXPECT_NE(r.err.find("\"valid\":0"), std::string::npos) << r.err;
 }
 
+// The calibration against the frames: frames wider than its image_width x image_height are
+// refused with both sizes named (another camera's calibration); a file without a travel key is
+// refused (it used to put every profile at x = 0).
+TEST(Cli, FramesAreCheckedAgainstTheirCalibration) {
+  const std::string dir = (tmpdir() / "frames_size").string(), raw = (tmpdir() / "size.ply").string();
+  fs::remove_all(dir);
+  ASSERT_EQ(run("sim --frames " + dir + " --length-mm 1 --seed 3").code, 0);
+  ASSERT_EQ(run("run --source frames:" + dir + " --raw-out " + raw).code, 0);
+  std::string cal = slurp(dir + "/calib.yml");
+  const auto at = cal.find("image_width: ");
+  ASSERT_NE(at, std::string::npos);
+  const std::string small = cal.substr(0, at) + "image_width: 100" + cal.substr(cal.find('\n', at));
+  { std::ofstream(dir + "/calib.yml") << small; }
+  Result r = run("run --source frames:" + dir + " --raw-out " + raw);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("does not fit the calibration's image_width x image_height"), std::string::npos) << r.err;
+  std::string none = cal;
+  const auto tr = none.find("travel_mm_per_frame");
+  ASSERT_NE(tr, std::string::npos);
+  none.erase(tr, none.find('\n', tr) - tr);
+  { std::ofstream(dir + "/calib.yml") << none; }
+  r = run("run --source frames:" + dir + " --raw-out " + raw);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("no travel"), std::string::npos) << r.err;
+}
+
 // calibrate-plane on simulated frames of a flat target at three heights, starting from a calibration
 // whose laser plane is wrong by 3 degrees and 4 mm: the fit recovers the plane the frames were
 // rendered with (the simulator's calib.yml).

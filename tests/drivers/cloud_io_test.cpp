@@ -429,6 +429,68 @@ TEST(Calibration, TheTravelComesOneWayOfThree) {
   EXPECT_NE(err.find("go together"), std::string::npos) << err;
 }
 
+// What a calibration file can get wrong, each refused with the key named: no travel at all (the
+// docs say so; it used to put every profile at x = 0), a matrix whose rows x cols disagree with its
+// data or its key's shape, a value that is not finite, a pose that is no rotation; image_width x
+// image_height checked against the frames; a pose that does not put the laser plane at x = 0 said
+// with the figures. Measured before 2026-12-24: the first five accepted or refused without a name.
+TEST(Calibration, ABadFileIsRefusedWithItsKeyNamed) {
+  const std::string k = "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1000., 0., 640., 0., 1000., 360., 0., 0., 1. ]\n";
+  const std::string dist = "distortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ 0., 0., 0., 0., 0. ]\n";
+  // The plane y = 0 in the camera frame; the pose turns camera y into scanner x: the plane is x = 0.
+  const std::string plane = "laser_plane: !!opencv-matrix\n   rows: 1\n   cols: 4\n   dt: d\n   data: [ 0., 1., 0., 0. ]\n";
+  const std::string pose = "camera_to_scanner: !!opencv-matrix\n   rows: 4\n   cols: 4\n   dt: d\n"
+                           "   data: [ 0., 1., 0., 0., 1., 0., 0., 0., 0., 0., -1., 300., 0., 0., 0., 1. ]\n";
+  const std::string head = "%YAML:1.0\nimage_width: 640\nimage_height: 480\n";
+  const auto p = tmp("bad_calib.yml");
+  seamstream::drivers::Calibration c;
+  std::string err;
+  auto refused = [&](const std::string& text, const std::string& says) {
+    write_file(p, text);
+    err.clear();
+    const bool ok = seamstream::drivers::read_calibration(p.string(), &c, &err);
+    EXPECT_FALSE(ok) << says;
+    EXPECT_NE(err.find(says), std::string::npos) << "'" << err << "' does not say '" << says << "'";
+  };
+  write_file(p, head + k + dist + plane + pose + "travel_mm_per_frame: -0.25\n");
+  ASSERT_TRUE(seamstream::drivers::read_calibration(p.string(), &c, &err)) << err;
+  EXPECT_EQ(c.warning, "");
+  EXPECT_DOUBLE_EQ(c.travel_mm_per_frame, -0.25);  // a scan that runs backwards is a scan
+  refused(head + k + dist + plane + pose, "no travel");
+  write_file(p, head + k + dist + plane + pose + "travel_mm_per_frame: 0\n");  // said: a scanner that does not move
+  EXPECT_TRUE(seamstream::drivers::read_calibration(p.string(), &c, &err)) << err;
+  refused(head + k + dist + plane + pose + "travel_mm_per_frame: fast\n", "'travel_mm_per_frame'");
+  std::string t = plane;
+  t.replace(t.find("rows: 1"), 7, "rows: 2");  // 2 x 4 with 4 values
+  refused(head + k + dist + t + pose + "travel_mm_per_frame: 1\n", "'laser_plane' says rows 2 x cols 4 but its data has 4 values");
+  t = plane;
+  t.replace(t.find("0., 1., 0., 0."), 14, "0., 1., 0., 0., 0., 0., 0., 0., 9.");  // 9 values for 1 x 4
+  refused(head + k + dist + t + pose + "travel_mm_per_frame: 1\n", "'laser_plane' says rows 1 x cols 4 but its data has 9 values");
+  t = "laser_plane: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 0., 1., 0., 0., 0., 0., 0., 0., 0. ]\n";
+  refused(head + k + dist + t + pose + "travel_mm_per_frame: 1\n", "'laser_plane' is 3 x 3, not 1 x 4");
+  t = dist;
+  t.replace(t.find("0., 0., 0., 0., 0."), 19, "0., .Nan, 0., 0., 0.");
+  refused(head + k + t + plane + pose + "travel_mm_per_frame: 1\n", "'distortion_coefficients': value 2 of 5 is not finite");
+  t = pose;
+  t.replace(t.find("0., 0., -1., 300."), 17, "0., 0., -2., 300.");
+  refused(head + k + dist + plane + t + "travel_mm_per_frame: 1\n", "'camera_to_scanner' is not a rotation");
+  refused("%YAML:1.0\nimage_width: wide\n" + k + dist + plane + pose + "travel_mm_per_frame: 1\n", "'image_width'");
+  // The frames against image_width x image_height (a crop at its origin must fit too).
+  write_file(p, head + k + dist + plane + pose + "travel_mm_per_frame: 1\n");
+  ASSERT_TRUE(seamstream::drivers::read_calibration(p.string(), &c, &err)) << err;
+  EXPECT_TRUE(seamstream::drivers::check_frame_size(c, 640, 480, 0, 0, &err));
+  EXPECT_TRUE(seamstream::drivers::check_frame_size(c, 320, 200, 320, 280, &err));
+  EXPECT_FALSE(seamstream::drivers::check_frame_size(c, 800, 480, 0, 0, &err));
+  EXPECT_NE(err.find("640 x 480"), std::string::npos) << err;
+  EXPECT_FALSE(seamstream::drivers::check_frame_size(c, 320, 200, 321, 0, &err));
+  // A laser plane 2 mm from the camera's y = 0: through the pose, x = 2 mm, said with the figure.
+  t = plane;
+  t.replace(t.find("0., 1., 0., 0."), 14, "0., 1., 0., -2.");
+  write_file(p, head + k + dist + t + pose + "travel_mm_per_frame: 1\n");
+  ASSERT_TRUE(seamstream::drivers::read_calibration(p.string(), &c, &err)) << err;
+  EXPECT_NE(c.warning.find("at x = 2 mm"), std::string::npos) << c.warning;
+}
+
 TEST(Calibration, AFramesTravelFollowsItsSequenceNumberOrItsTimestamp) {
   seamstream::drivers::Calibration c;
   c.travel_mm_per_frame = 0.5;
