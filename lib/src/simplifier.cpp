@@ -66,6 +66,12 @@ constexpr std::int64_t kQuotaPerPoint = 3;  // finishing work per pushed point: 
 
 bool is_pow2(std::uint32_t v) { return v != 0 && (v & (v - 1)) == 0; }
 
+// A backwards pass runs mirrored: the travel coordinate negated in, and back out.
+inline void negate_travel(Point& p, unsigned axis) noexcept {
+  float& v = axis == 0 ? p.x_mm : (axis == 1 ? p.y_mm : p.z_mm);
+  v = -v;
+}
+
 // The stages that own arena memory. required_bytes() lays out a scratch copy, create() the
 // instance's own (Impl derives from it): one layout function for both.
 struct Stages {
@@ -77,6 +83,7 @@ struct Stages {
   feature::FeatureScan feat;  // Mode::kFeature only
   Point* scratch = nullptr;
   Point* out = nullptr;
+  Point* mirrored = nullptr;  // a scanline of a backwards pass, its travel coordinate negated
   FitPatch* patch = nullptr;  // the curvature fit's points (off the stack)
 
   void lay(ArenaLayout& a, const Config& cfg, const Budget& b) {
@@ -85,6 +92,7 @@ struct Stages {
     cal.layout(a, b.calib_points);
     scratch = a.take<Point>(b.points_per_cell);
     out = a.take<Point>(b.points_per_cell);
+    mirrored = a.take<Point>(b.max_scanline);
     patch = a.take<FitPatch>(1);
     rnd.layout(a, b.points_per_cell);
     strat.layout(a, b.points_per_cell);
@@ -114,6 +122,13 @@ struct Simplifier::Impl : Stages {
   std::uint64_t held = 0;             // calibration points not yet placed in the window
   std::uint64_t classified_cells = 0, classified_points = 0;  // how dense the scan's cells are
   bool busy = false;                  // inside push() or flush(): re-entry is refused
+  // The pass's direction along the travel axis: 0 undecided (placed as +1), +1 or -1 (a backwards
+  // pass runs mirrored: its travel coordinate negated on the way in and back on the way out), from
+  // the lines of the pass's first sensor (ref_sensor): where its last line was, the furthest it got.
+  float dir = 0.0f;
+  std::uint32_t ref_sensor = 0;
+  bool has_ref = false;
+  double ref_last = 0.0, ref_furthest = 0.0;
 
   bool features() const { return cfg.mode == Mode::kFeature; }
 
@@ -394,6 +409,10 @@ struct Simplifier::Impl : Stages {
     const bool full = steep && at_steep_rate(c.marks);
     rate.finished(c.seen, kept, full, steep && !full, dilated_mix(c.marks));
     sync();
+    if (dir < 0.0f) {  // a backwards pass: the points and the cell back where they were
+      for (std::uint32_t i = 0; i < kept; ++i) negate_travel(out[i], cfg.travel_axis);
+      info.travel_index = -info.travel_index - 1;
+    }
     if (kept != 0 && emit != nullptr) emit(emit_ctx, out, kept, info);
   }
 
@@ -553,6 +572,95 @@ struct Simplifier::Impl : Stages {
     sync();
   }
 
+  // Ends the pass: everything held or live finished (flush() without its reset of the direction).
+  void end_pass() {
+    if (!dv.calibrated && cal.held_lines() != 0) calibrate();
+    if (features()) {
+      for (feature::Released r; (r = feat.drain()).n != 0;) place_released(r);
+    }
+    if (dv.calibrated) finish_all();
+    win.reset_front();
+    win.clear_ages();
+    sync();
+  }
+
+  // Where a line lies along the travel: the median of up to 15 of its finite points, evenly spread
+  // (a few stray points far off do not move it); false when it has none.
+  bool line_travel(const Point* pts, std::size_t n, double* m) const {
+    constexpr std::size_t kProbe = 15;
+    float v[kProbe];
+    std::size_t k = 0;
+    const std::size_t stride = n > kProbe ? n / kProbe : 1;
+    for (std::size_t i = 0; i < n && k < kProbe; i += stride) {
+      if (!is_finite(pts[i])) continue;
+      float t = coord(pts[i], cfg.travel_axis);
+      std::size_t j = k++;
+      for (; j > 0 && v[j - 1] > t; --j) v[j] = v[j - 1];  // insertion: at most 15
+      v[j] = t;
+    }
+    if (k == 0) return false;
+    *m = static_cast<double>(v[k / 2]);
+    return true;
+  }
+
+  // The direction of the scan from the pass's first sensor: its second line at another place
+  // decides it (backwards: the lines held for calibration are mirrored in place, or the first
+  // line's cells finished, a pass of one line); a line of it behind the furthest it got by more
+  // than half a cell is a reversal: the pass ends, the next runs the other way (counted). Before
+  // the cell is known (the calibration's first lines) a reversal is not looked for.
+  void follow_direction(const Scanline& line, std::size_t n) {
+    double m;
+    if (!line_travel(line.points, n, &m)) return;
+    if (!has_ref) {
+      has_ref = true;
+      ref_sensor = line.header.sensor_id;
+      ref_last = ref_furthest = m;
+      return;
+    }
+    if (line.header.sensor_id != ref_sensor) return;
+    if (dir == 0.0f) {
+      if (m == ref_last) return;
+      dir = m > ref_last ? 1.0f : -1.0f;
+      if (dir < 0.0f) {
+        if (!dv.calibrated) {
+          cal.mirror_travel();
+        } else {
+          dir = 0.0f;  // the first line's cells were placed as +1: finished as such
+          end_pass();
+          dir = -1.0f;
+        }
+      }
+      ref_last = ref_furthest = m;
+      return;
+    }
+    const double u = static_cast<double>(dir) * m;
+    // Half a cell: a line of the same sensor does not jitter that much, and a return pass's first
+    // lines within it still fall in the open slabs (the margin), so none of them is late.
+    const double tol = dv.calibrated ? 0.5 * static_cast<double>(dv.cell_mm) : -1.0;
+    if (tol > 0.0 && u < static_cast<double>(dir) * ref_furthest - tol) {
+      end_pass();
+      dir = -dir;
+      ++st.reversals;
+      ref_furthest = m;
+    } else if (u > static_cast<double>(dir) * ref_furthest) {
+      ref_furthest = m;
+    }
+    ref_last = m;
+  }
+
+  // A line of a backwards pass into the stage mirrored (a copy: the caller's points are const).
+  void push_directed(const Scanline& line, std::size_t n) {
+    follow_direction(line, n);
+    if (!(dir < 0.0f)) return push_line(line, n);
+    for (std::size_t i = 0; i < n; ++i) {
+      mirrored[i] = line.points[i];
+      negate_travel(mirrored[i], cfg.travel_axis);
+    }
+    Scanline copy = line;
+    copy.points = mirrored;
+    push_line(copy, n);
+  }
+
   void push_line(const Scanline& line, std::size_t n) {
     if (!dv.calibrated) {
       const std::size_t used = cal.take(line, n, &st.rejected_nonfinite);
@@ -674,7 +782,7 @@ Status Simplifier::push(const Scanline& line) noexcept {
     m.st.rejected_budget += n - m.bud.max_scanline;
     n = m.bud.max_scanline;
   }
-  m.push_line(line, n);
+  m.push_directed(line, n);
   return Status::kOk;
 }
 
@@ -692,14 +800,9 @@ Status Simplifier::flush() noexcept {
   Impl& m = *impl_;
   if (m.busy) return Status::kBadState;
   Busy guard(m.busy);
-  if (!m.dv.calibrated && m.cal.held_lines() != 0) m.calibrate();
-  if (m.features()) {
-    for (feature::Released r; (r = m.feat.drain()).n != 0;) m.place_released(r);
-  }
-  if (m.dv.calibrated) m.finish_all();
-  m.win.reset_front();
-  m.win.clear_ages();
-  m.sync();
+  m.end_pass();
+  m.dir = 0.0f;  // a new scan decides its own direction
+  m.has_ref = false;
   return Status::kOk;
 }
 

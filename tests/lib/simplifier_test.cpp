@@ -274,9 +274,14 @@ TEST(Simplifier, BadCoordinatesAreCountedNotTrusted) {
     for (int i = 0; i < 50; ++i) line.push_back({static_cast<float>(k), static_cast<float>(i) - 25.0f, 0, 0, 0});
     ASSERT_EQ(h->stage().push({{}, line.data(), line.size()}), ss::Status::kOk);
   }
-  ss::Point late{0.5f, 0, 0, 0, 0};
-  ASSERT_EQ(h->stage().push({{}, &late, 1}), ss::Status::kOk);
+  // A point far behind the front in a line at the front: late. (A whole line behind it is a
+  // return pass: Simplifier.AReversalFinishesThePassAndStartsTheNextTheOtherWay.)
+  std::vector<ss::Point> line;
+  for (int i = 0; i < 50; ++i) line.push_back({41.0f, static_cast<float>(i) - 25.0f, 0, 0, 0});
+  line.push_back({0.5f, 0, 0, 0, 0});
+  ASSERT_EQ(h->stage().push({{}, line.data(), line.size()}), ss::Status::kOk);
   EXPECT_EQ(s.rejected_late, 1u);
+  EXPECT_EQ(s.reversals, 0u);
   ASSERT_EQ(h->stage().flush(), ss::Status::kOk);
   EXPECT_TRUE(s.balanced());
   EXPECT_TRUE(h->stage().self_check());
@@ -482,5 +487,57 @@ TEST(Simplifier, TheWeldSeamIsSteepInEverySlab) {
       if (t != first && t != last && slabs.steep.count(t) == 0) gaps += " " + std::to_string(t);
     EXPECT_TRUE(gaps.empty()) << n.name << ": slabs of the seam with no steep cell:" << gaps << " of "
                               << slabs.weld.size();
+  }
+}
+
+// A scanner that moves backwards (travel decreasing: a return pass) is a scan like any other: the
+// pass runs mirrored, so the reduced cloud is the forward scan's mirrored point for point, and
+// nothing is lost as late (before 2026-12-24: 77.5% of such a scan's points were, warned).
+TEST(Simplifier, ABackwardsScanIsTheForwardScanMirrored) {
+  const auto fwd = make_scan(short_sim());
+  ss::test::Scan back = fwd;
+  for (auto& p : back.points) p.x_mm = -p.x_mm;
+  for (auto& l : back.lines) l.points = back.points.data() + (l.points - fwd.points.data());  // its own copy
+  ss::Config cfg;
+  cfg.target_keep = 0.2f;
+  auto a = harness(cfg);
+  stream(*a, fwd);
+  auto b = harness(cfg);
+  stream(*b, back);
+  EXPECT_EQ(b->stage().stats().rejected_late, 0u);
+  EXPECT_EQ(b->stage().stats().rejected_late, a->stage().stats().rejected_late);
+  EXPECT_EQ(b->stage().stats().kept(), a->stage().stats().kept());
+  EXPECT_EQ(b->stage().stats().reversals, 0u);
+  std::multiset<std::tuple<float, float, float, std::uint32_t>> ka, kb;
+  for (const auto& p : a->kept) ka.insert({-p.x_mm, p.y_mm, p.z_mm, p.tag});
+  for (const auto& p : b->kept) kb.insert(key(p));
+  EXPECT_TRUE(ka == kb) << "the backwards scan's kept points are not the forward scan's mirrored";
+  // A given cell (no calibration: the first line is placed before the direction is known) too.
+  cfg.cell_mm = 4.0f;
+  auto c = harness(cfg);
+  stream(*c, back);
+  EXPECT_EQ(c->stage().stats().rejected_late, 0u);
+  EXPECT_EQ(c->stage().stats().reversals, 0u);
+}
+
+// There and back: the reversal finishes the first pass and starts the second the other way
+// (counted), nothing late, every kept point an input point.
+TEST(Simplifier, AReversalFinishesThePassAndStartsTheNextTheOtherWay) {
+  const auto fwd = make_scan(short_sim());
+  ss::test::Scan both = fwd;
+  for (std::size_t i = fwd.lines.size(); i-- > 0;) both.lines.push_back(fwd.lines[i]);  // the same lines, back
+  for (const int given_cell : {0, 1}) {
+    ss::Config cfg;
+    cfg.target_keep = 0.2f;
+    if (given_cell) cfg.cell_mm = 4.0f;
+    auto h = harness(cfg);
+    stream(*h, both);
+    const ss::Stats& st = h->stage().stats();
+    EXPECT_EQ(st.reversals, 1u) << given_cell;
+    EXPECT_EQ(st.rejected_late, 0u) << given_cell;
+    EXPECT_NEAR(static_cast<double>(st.kept()) / static_cast<double>(st.points_in - st.rejected_total()), 0.2, 0.05);
+    std::set<std::tuple<float, float, float, std::uint32_t>> in;
+    for (const auto& p : fwd.points) in.insert(key(p));
+    for (const auto& p : h->kept) EXPECT_TRUE(in.count(key(p)) != 0) << "not an input point";
   }
 }

@@ -141,6 +141,7 @@ struct Stats {
   std::uint64_t aged_finishes = 0;        ///< cells finished by max_cell_age_points
   std::uint64_t cell_overflow_points = 0; ///< points subsampled away inside a full cell (in represented)
   std::uint64_t front_jumps = 0;          ///< scan front moved past the whole window at once
+  std::uint64_t reversals = 0;            ///< the travel turned back (a return pass): the pass was finished, the next runs the other way
   std::uint64_t peak_live_cells = 0;
   std::uint64_t peak_live_points = 0;
   /// Mode::kFeature: points found by each test (a point counts under its first: edge, valley-ridge,

@@ -81,6 +81,14 @@ void Calibrator::sample_line(const Point* pts, std::uint32_t n, std::uint32_t se
   last_travel_[s] = t;
 }
 
+void Calibrator::mirror_travel() noexcept {
+  for (std::uint32_t i = 0; i < n_; ++i) {
+    float& v = ax_t_ == 0 ? pts_[i].x_mm : (ax_t_ == 1 ? pts_[i].y_mm : pts_[i].z_mm);
+    v = -v;
+  }
+  for (float& t : last_travel_) t = -t;  // the steps are distances: unchanged
+}
+
 CalibResult Calibrator::derive(const CalibRule& rule) noexcept {
   CalibResult r;
   const float su = median_of(spacing_, spacing_n_);

@@ -50,6 +50,9 @@ class Calibrator {
   std::uint32_t line_count(std::uint32_t l) const noexcept { return starts_[l + 1] - starts_[l]; }
   std::uint32_t line_sensor(std::uint32_t l) const noexcept { return sensors_[l]; }
   void clear() noexcept;
+  /// Negates the travel coordinate of what is held and measured (a scan found to run backwards
+  /// runs mirrored). O(held points).
+  void mirror_travel() noexcept;
 
  private:
   void sample_line(const Point* pts, std::uint32_t n, std::uint32_t sensor) noexcept;
