@@ -133,6 +133,9 @@ ss::Config StageOptions::config() const {
 
 // Loss the user must hear about: more than 1% of the finite input rejected as late or outside.
 void warn_on_loss(const ss::Stats& s, const std::string& what, const std::string& hint) {
+  if (s.reversals != 0)
+    std::fprintf(stderr, "seamstream: %s: the travel turned back %llu time%s: each return pass was reduced as a pass of its own\n",
+                 what.c_str(), static_cast<unsigned long long>(s.reversals), s.reversals == 1 ? "" : "s");
   const std::uint64_t finite = s.points_in - s.rejected_nonfinite;
   const std::uint64_t lost = s.rejected_late + s.rejected_outside;
   if (finite == 0 || static_cast<double>(lost) <= 0.01 * static_cast<double>(finite)) return;
@@ -213,6 +216,7 @@ nlohmann::json stats_json(const ss::Stats& s, const ss::Derived& d, const ss::Co
   j["steep_rate"] = d.steep_rate;
   j["floor_cells"] = s.floor_cells;
   j["scanlines"] = s.scanlines;
+  j["reversals"] = s.reversals;  // return passes: each finished the pass before it (nothing late)
   j["cells"] = {{"flat", s.cells_flat}, {"steep", s.cells_steep}, {"sparse", s.cells_sparse},
                 {"neighbourhood_fits", s.cells_neighbourhood}};
   j["degraded"] = {{"forced_finishes", s.forced_finishes}, {"aged_finishes", s.aged_finishes},
