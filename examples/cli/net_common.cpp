@@ -34,21 +34,19 @@ double LatencyHistogram::quantile(double q) const {
 }
 
 void PushTimes::add(std::uint64_t points_before, std::uint64_t t_ns) {
-  ring_[(head_ + count_) % kCap] = {points_before, t_ns};
-  if (count_ < kCap) ++count_;
-  else head_ = (head_ + 1) % kCap;
+  (void)ring_.push_overwrite({points_before, t_ns});
 }
 
 std::uint64_t PushTimes::at(std::uint64_t points) const {
-  if (count_ == 0) return UINT64_MAX;
+  if (ring_.empty()) return UINT64_MAX;
   // The entries are in increasing point order: binary search for the last one <= points.
-  std::size_t lo = 0, hi = count_;
+  std::size_t lo = 0, hi = ring_.size();
   while (lo < hi) {
     const std::size_t mid = (lo + hi) / 2;
-    if (ring_[(head_ + mid) % kCap].first <= points) lo = mid + 1;
+    if (ring_.at(mid).first <= points) lo = mid + 1;
     else hi = mid;
   }
-  return ring_[(head_ + (lo == 0 ? 0 : lo - 1)) % kCap].second;
+  return ring_.at(lo == 0 ? 0 : lo - 1).second;
 }
 
 std::uint64_t mono_ns() {

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "cli_common.hpp"
+#include "seamstream/core/ring.hpp"
 #include "seamstream/drivers/auth.hpp"
 #include "seamstream/drivers/can_link.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
@@ -64,8 +65,8 @@ class PushTimes {
   std::uint64_t at(std::uint64_t points) const;
 
  private:
-  std::vector<std::pair<std::uint64_t, std::uint64_t>> ring_ = std::vector<std::pair<std::uint64_t, std::uint64_t>>(kCap);
-  std::size_t head_ = 0, count_ = 0;
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> mem_ = std::vector<std::pair<std::uint64_t, std::uint64_t>>(kCap);
+  seamstream::Ring<std::pair<std::uint64_t, std::uint64_t>> ring_{mem_.data(), mem_.size()};
 };
 
 /// Set by SIGINT / SIGTERM once catch_signals() ran: the commands stop cleanly and write their files.

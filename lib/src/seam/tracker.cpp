@@ -7,7 +7,7 @@
 namespace seamstream::seam {
 
 void SeamTracker::layout(ArenaLayout& a, std::uint32_t capacity) noexcept {
-  for (Side& s : sides_) s.ring = a.take<Meas>(capacity);
+  for (Side& s : sides_) s.store = a.take<Meas>(capacity);
   scratch_ = a.take<float>(capacity);
   use_ = a.take<std::uint8_t>(capacity);
   hold_ = a.take<Joint>(kHold);
@@ -85,14 +85,9 @@ void SeamTracker::place(const Joint& j, std::uint64_t timestamp_ns) noexcept {
     s.next_k = static_cast<std::int64_t>(std::ceil((m.t - 0.5f * cfg_.step_mm) / cfg_.step_mm));
     s.have_k = true;
   }
-  if (s.count == cfg_.capacity) {
-    const Meas& old = s.ring[s.head];
-    if (old.t >= static_cast<float>(s.next_k) * cfg_.step_mm - half) ++st_.joints_overwritten;
-    s.head = (s.head + 1) % cfg_.capacity;
-    --s.count;
-  }
-  s.ring[(s.head + s.count) % cfg_.capacity] = m;
-  ++s.count;
+  const Meas* oldest = s.meas.full() ? s.meas.peek() : nullptr;  // the one this joint pushes out
+  if (oldest != nullptr && oldest->t >= static_cast<float>(s.next_k) * cfg_.step_mm - half) ++st_.joints_overwritten;
+  (void)s.meas.push_overwrite(m);
   emit_due(s, j.side > 0 ? 1 : -1, m.t);
 }
 
@@ -102,10 +97,7 @@ void SeamTracker::emit_due(Side& s, int side, float newest) noexcept {
     const float tk = static_cast<float>(s.next_k) * step;
     if (newest < tk + half) return;
     // Joints no vertex from here on needs leave the ring.
-    while (s.count != 0 && s.ring[s.head].t < tk - half) {
-      s.head = (s.head + 1) % cfg_.capacity;
-      --s.count;
-    }
+    for (const Meas* m = s.meas.peek(); m != nullptr && m->t < tk - half; m = s.meas.peek()) (void)s.meas.pop();
     SeamVertex v;
     if (vertex(s, side, s.next_k, v)) {
       if (!s.started) v.events |= kSeamStart;
@@ -117,8 +109,8 @@ void SeamTracker::emit_due(Side& s, int side, float newest) noexcept {
     }
     // The first joint past this vertex's window: where the hole in the joints ends, if it does.
     float ahead = 1e30f;
-    for (std::uint32_t i = 0; i < s.count; ++i) {
-      const Meas& m = s.ring[(s.head + i) % cfg_.capacity];
+    for (std::uint32_t i = 0; i < s.meas.size(); ++i) {
+      const Meas& m = s.meas.at(i);
       if (m.t > tk + half && m.t < ahead) ahead = m.t;
     }
     // Lost: no usable joint over lost_mm of travel, judged on the hole itself (from the last joint
@@ -171,8 +163,8 @@ struct LineFit {
 bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noexcept {
   const float half = 0.5f * cfg_.window_mm, tk = static_cast<float>(k) * cfg_.step_mm;
   std::uint32_t n = 0;
-  for (std::uint32_t i = 0; i < s.count; ++i) {
-    const Meas& m = s.ring[(s.head + i) % cfg_.capacity];
+  for (std::uint32_t i = 0; i < s.meas.size(); ++i) {
+    const Meas& m = s.meas.at(i);
     use_[i] = (std::fabs(m.t - tk) <= half && m.quality >= cfg_.min_quality) ? 1 : 0;
     n += use_[i];
   }
@@ -180,9 +172,9 @@ bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noe
   float au = 0, bu = 0, av = 0, bv = 0;
   auto fit_root = [&] {
     LineFit fu, fv;
-    for (std::uint32_t i = 0; i < s.count; ++i) {
+    for (std::uint32_t i = 0; i < s.meas.size(); ++i) {
       if (!use_[i]) continue;
-      const Meas& m = s.ring[(s.head + i) % cfg_.capacity];
+      const Meas& m = s.meas.at(i);
       fu.add(static_cast<double>(m.t - tk), static_cast<double>(m.root[0]));
       fv.add(static_cast<double>(m.t - tk), static_cast<double>(m.root[1]));
     }
@@ -198,23 +190,23 @@ bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noe
   float mu = 0, mv = 0;
   {
     std::uint32_t r = 0;
-    for (std::uint32_t i = 0; i < s.count; ++i)
-      if (use_[i]) scratch_[r++] = s.ring[(s.head + i) % cfg_.capacity].root[0];
+    for (std::uint32_t i = 0; i < s.meas.size(); ++i)
+      if (use_[i]) scratch_[r++] = s.meas.at(i).root[0];
     mu = median(r);
     r = 0;
-    for (std::uint32_t i = 0; i < s.count; ++i)
-      if (use_[i]) scratch_[r++] = s.ring[(s.head + i) % cfg_.capacity].root[1];
+    for (std::uint32_t i = 0; i < s.meas.size(); ++i)
+      if (use_[i]) scratch_[r++] = s.meas.at(i).root[1];
     mv = median(r);
   }
   std::uint32_t kept = n;
   // Drops the joints whose residual is over max(outlier_mm, 3 MAD); returns how many.
   auto reject = [&](auto resid) {
     std::uint32_t r = 0, dropped = 0;
-    for (std::uint32_t i = 0; i < s.count; ++i)
-      if (use_[i]) scratch_[r++] = resid(s.ring[(s.head + i) % cfg_.capacity]);
+    for (std::uint32_t i = 0; i < s.meas.size(); ++i)
+      if (use_[i]) scratch_[r++] = resid(s.meas.at(i));
     const float lim = std::max(cfg_.outlier_mm, 3.0f * 1.4826f * median(r));
-    for (std::uint32_t i = 0; i < s.count; ++i) {
-      if (use_[i] && resid(s.ring[(s.head + i) % cfg_.capacity]) > lim) {
+    for (std::uint32_t i = 0; i < s.meas.size(); ++i) {
+      if (use_[i] && resid(s.meas.at(i)) > lim) {
         use_[i] = 0;
         ++dropped;
       }
@@ -235,9 +227,9 @@ bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noe
   // The bead's regime: the joints whose leg is near the window's median leg (at a tack's end the
   // window holds two beads; the toes and legs follow the majority, so the edge stays sharp).
   std::uint32_t r = 0;
-  for (std::uint32_t i = 0; i < s.count; ++i) {
+  for (std::uint32_t i = 0; i < s.meas.size(); ++i) {
     if (!use_[i]) continue;
-    const Meas& m = s.ring[(s.head + i) % cfg_.capacity];
+    const Meas& m = s.meas.at(i);
     scratch_[r++] = 0.5f * (m.leg_f + m.leg_w);
   }
   const float leg_med = median(r);
@@ -249,9 +241,9 @@ bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noe
   std::uint32_t ngap = 0, nbead = 0;
   std::uint64_t ts = 0;
   float best_dt = 1e30f;
-  for (std::uint32_t i = 0; i < s.count; ++i) {
+  for (std::uint32_t i = 0; i < s.meas.size(); ++i) {
     if (!use_[i]) continue;
-    const Meas& m = s.ring[(s.head + i) % cfg_.capacity];
+    const Meas& m = s.meas.at(i);
     const double dt = static_cast<double>(m.t - tk);
     for (int a = 0; a < 2; ++a) {
       nf[a] += static_cast<double>(m.nf[a]);
@@ -359,9 +351,9 @@ void SeamTracker::flush() noexcept {
   for (int si = 0; si < 2; ++si) {
     Side& s = sides_[si];
     const int side = si == 1 ? 1 : -1;
-    if (s.count != 0) {
+    if (!s.meas.empty()) {
       float newest = -1e30f;
-      for (std::uint32_t i = 0; i < s.count; ++i) newest = std::max(newest, s.ring[(s.head + i) % cfg_.capacity].t);
+      for (std::uint32_t i = 0; i < s.meas.size(); ++i) newest = std::max(newest, s.meas.at(i).t);
       // Every vertex whose window reaches the last joint, the last one flagged end.
       SeamVertex pend;
       bool have = false;
@@ -386,9 +378,7 @@ void SeamTracker::flush() noexcept {
         output(e);
       }
     }
-    Meas* ring = s.ring;
-    s = Side{};
-    s.ring = ring;
+    s.restart(cfg_.capacity);
   }
   sign_ = 0;
   have_first_ = false;

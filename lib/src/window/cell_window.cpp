@@ -56,7 +56,7 @@ void CellWindow::layout(ArenaLayout& a, const WindowBudget& b) noexcept {
   chunk_tab_ = a.take<std::uint32_t>((b.points_per_cell + kChunkPoints - 1) / kChunkPoints);
   slab_head_ = a.take<std::uint32_t>(b.travel_slabs);
   slab_tail_ = a.take<std::uint32_t>(b.travel_slabs);
-  ages_ = a.take<AgeEntry>(age_cap_);
+  ages_.reset(a.take<AgeEntry>(age_cap_), age_cap_);
 }
 
 void CellWindow::init(std::uint64_t seed) noexcept {
@@ -264,25 +264,23 @@ std::uint32_t CellWindow::release(std::uint32_t id, Point* dst) noexcept {
 // Entries of released cells stay until they reach the head; when the FIFO is full they are
 // squeezed out (at most live_cells entries are alive, so at least half the capacity frees up).
 void CellWindow::push_age(std::uint32_t id) noexcept {
-  if (age_count_ == age_cap_) {
-    std::uint32_t kept = 0;
-    for (std::uint32_t i = 0; i < age_count_; ++i) {
-      const AgeEntry e = ages_[(age_head_ + i) % age_cap_];
-      if (cells_[e.id].gen == e.gen && e.id != id) ages_[(age_head_ + kept++) % age_cap_] = e;
+  if (ages_.full()) {
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < ages_.size(); ++i) {
+      const AgeEntry e = ages_.at(i);
+      if (cells_[e.id].gen == e.gen && e.id != id) ages_.at(kept++) = e;
     }
-    age_count_ = kept;
+    ages_.truncate(kept);
   }
-  ages_[(age_head_ + age_count_) % age_cap_] = AgeEntry{id, cells_[id].gen};
-  ++age_count_;
+  (void)ages_.push(AgeEntry{id, cells_[id].gen});  // room: at most live_cells of 2 * live_cells entries are alive
 }
 
 std::uint32_t CellWindow::pop_aged(std::uint64_t born_before) noexcept {
-  while (age_count_ != 0) {
-    const AgeEntry e = ages_[age_head_];
+  for (const AgeEntry* head = ages_.peek(); head != nullptr; head = ages_.peek()) {
+    const AgeEntry e = *head;
     const bool alive = cells_[e.id].gen == e.gen;
     if (alive && cells_[e.id].born >= born_before) return kNone;
-    age_head_ = (age_head_ + 1) % age_cap_;
-    --age_count_;
+    (void)ages_.pop();
     if (alive) return e.id;
   }
   return kNone;
@@ -516,7 +514,7 @@ bool CellWindow::self_check() const noexcept {
     }
   }
   if (live != live_ || stored != live_points_) return false;
-  if (age_count_ > age_cap_) return false;
+  if (ages_.size() > age_cap_) return false;
   std::uint32_t in_hash = 0;
   for (std::uint32_t s = 0; s <= hash_mask_; ++s) in_hash += hash_[s] != kNone;
   return in_hash == live;

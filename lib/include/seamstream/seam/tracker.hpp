@@ -25,6 +25,7 @@
 #include <cstdint>
 
 #include "seamstream/core/arena.hpp"
+#include "seamstream/core/ring.hpp"
 #include "seamstream/core/types.hpp"
 #include "seamstream/seam/joint.hpp"
 #include "seamstream/seam/vertex.hpp"
@@ -80,13 +81,20 @@ class SeamTracker {
     float leg_f, leg_w, conv, gap, quality;
   };
   struct Side {
-    Meas* ring = nullptr;
-    std::uint32_t head = 0, count = 0;  // oldest at head
+    Meas* store = nullptr;  // layout()'s room for `capacity` joints
+    Ring<Meas> meas;        // the joints a vertex may still need, oldest first
     std::int64_t next_k = 0;
     bool have_k = false, started = false, lost = false;
     float last_good = 0;   // travel of the newest usable joint
     float leg_base = 0;    // running leg (outside tacks)
     bool have_base = false;
+    /// Empty, as before the first joint, over `capacity` of the store.
+    void restart(std::uint32_t capacity) noexcept {
+      meas.reset(store, capacity);
+      next_k = 0;
+      have_k = started = lost = have_base = false;
+      last_good = leg_base = 0;
+    }
   };
   void place(const Joint& j, std::uint64_t timestamp_ns) noexcept;
   void release_held() noexcept;

@@ -12,6 +12,7 @@
 #include <cstdint>
 
 #include "seamstream/core/arena.hpp"
+#include "seamstream/core/ring.hpp"
 #include "seamstream/core/rng.hpp"
 #include "seamstream/core/types.hpp"
 
@@ -184,7 +185,7 @@ class CellWindow {
   /// The oldest live cell born before `born_before`, removed from the FIFO; kNone when none.
   /// Amortised O(1).
   std::uint32_t pop_aged(std::uint64_t born_before) noexcept;
-  void clear_ages() noexcept { age_head_ = age_count_ = 0; }
+  void clear_ages() noexcept { ages_.clear(); }
 
   /// Checks the tables' invariants (for tests). O(capacity).
   bool self_check() const noexcept;
@@ -226,8 +227,8 @@ class CellWindow {
   std::uint32_t* chunk_tab_ = nullptr;   // one cell's chunk ids, for CellPoints
   std::uint32_t* slab_head_ = nullptr;
   std::uint32_t* slab_tail_ = nullptr;
-  AgeEntry* ages_ = nullptr;
-  std::uint32_t age_cap_ = 0, age_head_ = 0, age_count_ = 0;
+  Ring<AgeEntry> ages_;  // cells in the order they were born, for the age limit
+  std::uint32_t age_cap_ = 0;
   Rng rng_{1};   // reservoir sampling in full cells
 
   float d0_ = 0.0f, inv_d0_ = 0.0f;

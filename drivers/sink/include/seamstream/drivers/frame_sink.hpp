@@ -9,6 +9,8 @@
 #include <memory>
 #include <vector>
 
+#include "seamstream/core/ring.hpp"
+
 namespace seamstream::drivers {
 
 /// Sliding one-second window of bytes sent, in the caller's clock (ns).
@@ -30,8 +32,8 @@ class WindowLimiter {
     std::uint64_t t;
     std::size_t bytes;
   };
-  std::vector<Entry> ring_ = std::vector<Entry>(65536);
-  std::size_t head_ = 0, count_ = 0;
+  std::vector<Entry> mem_ = std::vector<Entry>(65536);
+  Ring<Entry> sent_{mem_.data(), mem_.size()};  // what went in the last second, oldest first
   std::uint64_t in_window_ = 0, peak_ = 0;
 };
 
@@ -63,15 +65,19 @@ class FrameSink {
   void offer(const std::uint8_t* frame, std::size_t len, std::uint64_t now_ns, bool urgent = false);
   /// Sends what the budget and the transport allow now.
   void pump(std::uint64_t now_ns);
-  std::size_t queued() const { return q_[0].count + q_[1].count; }
+  std::size_t queued() const { return q_[0].frames.size() + q_[1].frames.size(); }
   const SinkStats& stats() const { return st_; }
   const WindowLimiter& limiter() const { return lim_; }
 
  private:
+  struct Frame {
+    std::uint8_t* bytes = nullptr;  // this slot's max_frame_bytes, fixed at construction
+    std::size_t len = 0;
+  };
   struct Queue {
-    std::size_t cap = 0, head = 0, count = 0;
     std::vector<std::uint8_t> buf;
-    std::vector<std::size_t> len;
+    std::vector<Frame> slots;
+    Ring<Frame> frames;
   };
   FrameTransport* t_;
   std::size_t max_;

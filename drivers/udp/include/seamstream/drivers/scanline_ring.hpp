@@ -4,12 +4,12 @@
 // caller): the receive path must never wait on the core.
 #pragma once
 
-#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <memory>
 
+#include "seamstream/core/ring.hpp"
 #include "seamstream/core/types.hpp"
 
 namespace seamstream::drivers {
@@ -18,44 +18,47 @@ class ScanlineRing {
  public:
   /// `slots` must be a power of two; each slot holds up to `max_points` points.
   ScanlineRing(std::size_t slots, std::size_t max_points)
-      : slots_(slots), max_points_(max_points), headers_(new ScanlineHeader[slots]), counts_(new std::size_t[slots]),
-        points_(new Point[slots * max_points]) {}
+      : max_points_(max_points), slots_(new Slot[slots]), points_(new Point[slots * max_points]) {
+    for (std::size_t i = 0; i < slots; ++i) slots_[i].points = points_.get() + i * max_points;
+    ring_.reset(slots_.get(), slots);
+  }
 
   /// Producer side. Copies the scanline in; false when the ring is full or the line too long.
   bool try_push(const Scanline& l) noexcept {
     if (l.count > max_points_) return false;
-    const std::size_t head = head_.load(std::memory_order_relaxed);
-    if (head - tail_.load(std::memory_order_acquire) >= slots_) return false;
-    const std::size_t i = head & (slots_ - 1);
-    headers_[i] = l.header;
-    counts_[i] = l.count;
-    if (l.count) std::memcpy(points_.get() + i * max_points_, l.points, sizeof(Point) * l.count);
-    head_.store(head + 1, std::memory_order_release);
+    Slot* s = ring_.push_slot();
+    if (s == nullptr) return false;
+    s->header = l.header;
+    s->count = l.count;
+    if (l.count) std::memcpy(s->points, l.points, sizeof(Point) * l.count);
+    ring_.commit();
     return true;
   }
 
   /// Consumer side. A view of the oldest scanline, valid until pop(); false when empty.
   bool front(Scanline* out) const noexcept {
-    const std::size_t tail = tail_.load(std::memory_order_relaxed);
-    if (tail == head_.load(std::memory_order_acquire)) return false;
-    const std::size_t i = tail & (slots_ - 1);
-    out->header = headers_[i];
-    out->points = points_.get() + i * max_points_;
-    out->count = counts_[i];
+    const Slot* s = ring_.peek();
+    if (s == nullptr) return false;
+    out->header = s->header;
+    out->points = s->points;
+    out->count = s->count;
     return true;
   }
-  void pop() noexcept { tail_.store(tail_.load(std::memory_order_relaxed) + 1, std::memory_order_release); }
+  void pop() noexcept { (void)ring_.pop(); }
 
-  std::size_t size() const noexcept { return head_.load(std::memory_order_acquire) - tail_.load(std::memory_order_acquire); }
-  std::size_t capacity() const noexcept { return slots_; }
+  std::size_t size() const noexcept { return ring_.size(); }
+  std::size_t capacity() const noexcept { return ring_.capacity(); }
 
  private:
-  const std::size_t slots_, max_points_;
-  std::unique_ptr<ScanlineHeader[]> headers_;
-  std::unique_ptr<std::size_t[]> counts_;
+  struct Slot {
+    ScanlineHeader header;
+    std::size_t count = 0;
+    Point* points = nullptr;  // this slot's max_points points, fixed at construction
+  };
+  const std::size_t max_points_;
+  std::unique_ptr<Slot[]> slots_;
   std::unique_ptr<Point[]> points_;
-  alignas(64) std::atomic<std::size_t> head_{0};
-  alignas(64) std::atomic<std::size_t> tail_{0};
+  Ring<Slot, ring::Spsc> ring_;
 };
 
 }  // namespace seamstream::drivers
