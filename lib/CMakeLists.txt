@@ -12,6 +12,7 @@
 #   seam/      the weld seam: the T-joint in each profile (plate lines, root, toes, legs), the seam along travel;
 #              seam/vertex.hpp the vertex it hands on (plain data: the wire formats depend on no algorithm)
 #   simplifier.cpp: the one place that orchestrates the stages
+#   pipeline/  the scanner side composed once: stream filter, simplifier, seam stage, encoder, point and frame queues
 #   host/      simulator, metrics, harness: never compiled for bare metal
 # Pure C++, no OS calls, no heap after init, no exceptions, no RTTI.
 add_library(seamstream_core STATIC
@@ -45,7 +46,9 @@ add_library(seamstream_core STATIC
   src/seam/joint.cpp
   src/seam/vertex.cpp
   src/seam/tracker.cpp
-  src/filter/stream_filter.cpp)
+  src/filter/stream_filter.cpp
+  src/pipeline/seam_stage.cpp
+  src/pipeline/pipeline.cpp)
 target_include_directories(seamstream_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 # Eigen is header-only and used only inside the .cpp files: consumers of the installed library need nothing.

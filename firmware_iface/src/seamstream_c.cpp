@@ -6,6 +6,7 @@
 #include <cstring>
 #include <new>
 
+#include "seamstream/pipeline/pipeline.hpp"
 #include "seamstream/proto/out/frame.hpp"
 #include "seamstream/simplifier.hpp"
 #include "seam_vertex.hpp"
@@ -13,6 +14,7 @@
 namespace ss = seamstream;
 
 namespace fr = seamstream::proto::frame;
+namespace pl = seamstream::pipeline;
 
 namespace {
 constexpr std::uint32_t kMagic = 0x53534331u;  // "SSC1"
@@ -20,17 +22,7 @@ constexpr std::uint32_t kMagic = 0x53534331u;  // "SSC1"
 
 struct ss_instance {
   std::uint32_t magic;
-  ss::Simplifier* stage;
-  ss::Config cfg;
-  ss_out_point* out;
-  std::size_t out_cap, out_head, out_count;
-  fr::Encoder* enc;
-  fr::EncoderConfig enc_cfg;   // as ss_init set it up (ss_set_frame_coding changes the coding)
-  std::uint8_t* frames;        // output_frames slots of (4-byte length + frame_bytes)
-  std::size_t frame_cap, frame_slot, frame_head, frame_count;
-  std::uint64_t frames_dropped;
-  std::uint64_t line_ts;
-  std::size_t max_scanline;
+  pl::Pipeline* pipe;  // the simplifier, the encoder, the point and frame queues (pipeline/pipeline.hpp)
 };
 
 namespace {
@@ -78,55 +70,26 @@ bool to_cpp(const ss_config* c, const ss_budget* b, ss::Config* cfg, ss::Budget*
   return true;
 }
 
-struct Layout {
-  unsigned char* stage;
-  ss_out_point* out;
-  void* enc;
-  std::uint8_t* frames;
-  std::size_t total;
-};
-
-// One layout for ss_required_bytes and ss_init: with a null base it only counts.
-Layout layout(void* base, const ss_config* c, const ss_budget* b, std::size_t stage_bytes) {
-  ss::ArenaLayout a(base);
-  Layout l{};
-  (void)a.take<ss_instance>(1);
-  l.stage = a.take<unsigned char>(stage_bytes);
-  l.out = a.take<ss_out_point>(b->output_points);
+// The pipeline's configuration from the C one (to_cpp() accepted it).
+void to_pipeline(const ss_config* c, const ss_budget* b, const ss::Config& cfg, const ss::Budget& bud,
+                 pl::PipelineConfig* pc, pl::PipelineBudget* pb) {
+  pc->core = cfg;
+  pb->core = bud;
+  pb->output_points = b->output_points;
   if (c->frames) {
-    l.enc = a.take<fr::Encoder>(1);
-    l.frames = a.take<std::uint8_t>(static_cast<std::size_t>(b->output_frames) * (4 + c->frame_bytes));
+    pc->frames = true;
+    pc->encoder.max_frame_bytes = c->frame_bytes;
+    pc->encoder.quantum_nm = c->quantum_nm;
+    pc->encoder.coding = fr::Coding::kVarint;  // what every SSRF v2 decoder reads; ss_set_frame_coding for packed
+    pb->output_frames = b->output_frames;
   }
-  l.total = a.bytes();
-  return l;
 }
 
-void on_frame(void* ctx, const std::uint8_t* f, std::size_t n) {
-  auto* s = static_cast<ss_instance*>(ctx);
-  if (s->frame_count == s->frame_cap) {  // full: the oldest frame goes (counted)
-    s->frame_head = (s->frame_head + 1) % s->frame_cap;
-    --s->frame_count;
-    ++s->frames_dropped;
-  }
-  std::uint8_t* slot = s->frames + ((s->frame_head + s->frame_count) % s->frame_cap) * s->frame_slot;
-  const std::uint32_t len = static_cast<std::uint32_t>(n);
-  std::memcpy(slot, &len, 4);
-  std::memcpy(slot + 4, f, n);
-  ++s->frame_count;
-}
-
-void on_cell(void* ctx, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
-  auto* s = static_cast<ss_instance*>(ctx);
-  const std::uint8_t steep = cell.cls == ss::PointClass::kSteep ? 1 : 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    // ss_push made sure of the room; this guard never drops in a correct build.
-    if (s->out_count == s->out_cap) break;
-    ss_out_point& o = s->out[(s->out_head + s->out_count) % s->out_cap];
-    o.p = ss_point{p[i].x_mm, p[i].y_mm, p[i].z_mm, p[i].intensity, p[i].tag};
-    o.steep = steep;
-    ++s->out_count;
-  }
-  if (s->enc) s->enc->add_cell(p, n, cell.cls, s->line_ts, s->cfg.travel_axis);
+// The instance, then the pipeline in the rest of the arena.
+std::size_t instance_bytes() {
+  ss::ArenaLayout a;
+  (void)a.take<ss_instance>(1);
+  return a.bytes();
 }
 
 bool valid(const ss_instance* s) { return s != nullptr && s->magic == kMagic; }
@@ -179,9 +142,11 @@ size_t ss_required_bytes(const ss_config* c, const ss_budget* b) {
   ss::Config cfg;
   ss::Budget bud;
   if (!to_cpp(c, b, &cfg, &bud)) return 0;
-  const std::size_t stage = ss::Simplifier::required_bytes(cfg, bud);
-  if (stage == 0) return 0;
-  return layout(nullptr, c, b, stage).total;
+  pl::PipelineConfig pc;
+  pl::PipelineBudget pb;
+  to_pipeline(c, b, cfg, bud, &pc, &pb);
+  const std::size_t pipe = pl::Pipeline::required_bytes(pc, pb);
+  return pipe == 0 ? 0 : instance_bytes() + pipe;
 }
 
 ss_status ss_init(void* mem, size_t len, const ss_config* c, const ss_budget* b, ss_instance** out) {
@@ -189,58 +154,36 @@ ss_status ss_init(void* mem, size_t len, const ss_config* c, const ss_budget* b,
   ss::Config cfg;
   ss::Budget bud;
   if (!to_cpp(c, b, &cfg, &bud)) return SS_ERR_ARGUMENT;
-  const std::size_t stage_bytes = ss::Simplifier::required_bytes(cfg, bud);
-  if (stage_bytes == 0) return SS_ERR_ARGUMENT;
+  pl::PipelineConfig pc;
+  pl::PipelineBudget pb;
+  to_pipeline(c, b, cfg, bud, &pc, &pb);
+  const std::size_t pipe = pl::Pipeline::required_bytes(pc, pb);
+  if (pipe == 0) return SS_ERR_ARGUMENT;
   if (!ss::arena_aligned(mem)) return SS_ERR_MISALIGNED;
-  const Layout l = layout(mem, c, b, stage_bytes);
-  if (len < l.total) return SS_ERR_TOO_SMALL;
+  const std::size_t head = instance_bytes();
+  if (len < head + pipe) return SS_ERR_TOO_SMALL;
   auto* s = new (mem) ss_instance();
   s->magic = 0;
-  s->cfg = cfg;
-  s->out = l.out;
-  s->out_cap = b->output_points;
-  s->out_head = s->out_count = 0;
-  s->enc = nullptr;
-  s->frame_cap = s->frame_head = s->frame_count = 0;
-  s->frames_dropped = 0;
-  s->line_ts = 0;
-  s->max_scanline = b->max_scanline;
   ss::Status st;
-  s->stage = ss::Simplifier::create(cfg, bud, l.stage, stage_bytes, &on_cell, s, &st);
-  if (s->stage == nullptr) return st == ss::Status::kMisaligned ? SS_ERR_MISALIGNED : SS_ERR_ARGUMENT;
-  if (c->frames) {
-    s->enc = new (l.enc) fr::Encoder();
-    fr::EncoderConfig ec;
-    ec.max_frame_bytes = c->frame_bytes;
-    ec.quantum_nm = c->quantum_nm;
-    ec.coding = fr::Coding::kVarint;  // what every SSRF v2 decoder reads; ss_set_frame_coding for packed
-    if (!s->enc->init(ec, &on_frame, s)) return SS_ERR_ARGUMENT;
-    s->enc_cfg = ec;
-    s->frames = l.frames;
-    s->frame_cap = b->output_frames;
-    s->frame_slot = 4 + c->frame_bytes;
-  }
+  s->pipe = pl::Pipeline::create(pc, pb, static_cast<unsigned char*>(mem) + head, len - head, pl::PipelineHooks{}, &st);
+  if (s->pipe == nullptr) return st == ss::Status::kMisaligned ? SS_ERR_MISALIGNED : SS_ERR_ARGUMENT;
   s->magic = kMagic;
   *out = s;
   return SS_OK;
 }
 
 ss_status ss_set_frame_coding(ss_instance* s, ss_frame_coding coding) {
-  if (!valid(s) || s->enc == nullptr) return SS_ERR_STATE;
+  if (!valid(s) || s->pipe->encoder() == nullptr) return SS_ERR_STATE;
   if (coding != SS_FRAME_VARINT && coding != SS_FRAME_PACKED) return SS_ERR_ARGUMENT;
-  if (s->stage->stats().points_in != 0 || s->enc->stats().frames != 0) return SS_ERR_STATE;
-  fr::EncoderConfig ec = s->enc_cfg;
+  if (s->pipe->simplifier().stats().points_in != 0 || s->pipe->encoder()->stats().frames != 0) return SS_ERR_STATE;
+  fr::EncoderConfig ec = s->pipe->encoder_config();
   ec.coding = coding == SS_FRAME_PACKED ? fr::Coding::kPacked : fr::Coding::kVarint;
-  return s->enc->init(ec, &on_frame, s) ? SS_OK : SS_ERR_ARGUMENT;
+  return s->pipe->reconfigure_encoder(ec) ? SS_OK : SS_ERR_ARGUMENT;
 }
 
 ss_status ss_push(ss_instance* s, const ss_scanline_header* h, const ss_point* pts, size_t n) {
   if (!valid(s)) return SS_ERR_STATE;
   if (h == nullptr || (n != 0 && pts == nullptr)) return SS_ERR_ARGUMENT;
-  // Everything live plus this line could leave in this call (budget pressure finishes cells early);
-  // points beyond max_scanline are rejected by the core, so they never leave.
-  const std::size_t placed = n < s->max_scanline ? n : s->max_scanline;
-  if (s->stage->stats().live_points + placed > s->out_cap - s->out_count) return SS_ERR_OUTPUT_FULL;
   static_assert(sizeof(ss_point) == sizeof(ss::Point), "ss_point mirrors seamstream::Point");
   ss::Scanline l;
   l.header.sensor_id = h->sensor_id;
@@ -250,48 +193,43 @@ ss_status ss_push(ss_instance* s, const ss_scanline_header* h, const ss_point* p
   l.header.flags = h->flags;
   l.points = reinterpret_cast<const ss::Point*>(pts);  // same layout, checked above
   l.count = n;
-  s->line_ts = h->timestamp_ns;
-  return s->stage->push(l) == ss::Status::kOk ? SS_OK : SS_ERR_ARGUMENT;
+  // Everything live plus this line could leave in this call (budget pressure finishes cells
+  // early): the pipeline refuses the push while its point queue lacks that room.
+  const ss::Status st = s->pipe->push(l);
+  if (st == ss::Status::kOutputFull) return SS_ERR_OUTPUT_FULL;
+  return st == ss::Status::kOk ? SS_OK : SS_ERR_ARGUMENT;
 }
 
 size_t ss_poll_points(ss_instance* s, ss_out_point* out, size_t max) {
   if (!valid(s) || out == nullptr) return 0;
   std::size_t n = 0;
-  while (n < max && s->out_count != 0) {
-    out[n++] = s->out[s->out_head];
-    s->out_head = (s->out_head + 1) % s->out_cap;
-    --s->out_count;
+  pl::OutPoint o;
+  while (n < max && s->pipe->poll_points(&o, 1) == 1) {
+    out[n].p = ss_point{o.p.x_mm, o.p.y_mm, o.p.z_mm, o.p.intensity, o.p.tag};
+    out[n++].steep = o.steep;
   }
   return n;
 }
 
 ss_status ss_poll_frame(ss_instance* s, uint8_t* buf, size_t cap, size_t* len) {
   if (!valid(s)) return SS_ERR_STATE;
-  if (s->enc == nullptr) return SS_ERR_STATE;
+  if (s->pipe->encoder() == nullptr) return SS_ERR_STATE;
   if (buf == nullptr || len == nullptr) return SS_ERR_ARGUMENT;
-  if (s->frame_count == 0) return SS_ERR_EMPTY;
-  const std::uint8_t* slot = s->frames + s->frame_head * s->frame_slot;
-  std::uint32_t n;
-  std::memcpy(&n, slot, 4);
-  if (n > cap) return SS_ERR_BUFFER;
-  std::memcpy(buf, slot + 4, n);
-  *len = n;
-  s->frame_head = (s->frame_head + 1) % s->frame_cap;
-  --s->frame_count;
-  return SS_OK;
+  const ss::Status st = s->pipe->poll_frame(buf, cap, len);
+  if (st == ss::Status::kEmpty) return SS_ERR_EMPTY;
+  return st == ss::Status::kOk ? SS_OK : SS_ERR_BUFFER;
 }
 
 ss_status ss_flush(ss_instance* s) {
   if (!valid(s)) return SS_ERR_STATE;
-  if (s->stage->stats().live_points > s->out_cap - s->out_count) return SS_ERR_OUTPUT_FULL;
-  (void)s->stage->flush();
-  if (s->enc) s->enc->flush();
-  return SS_OK;
+  return s->pipe->flush() == ss::Status::kOutputFull ? SS_ERR_OUTPUT_FULL : SS_OK;
 }
 
 void ss_get_stats(const ss_instance* s, ss_stats* o) {
   if (!valid(s) || o == nullptr) return;
-  const ss::Stats& t = s->stage->stats();
+  const ss::Simplifier& core = s->pipe->simplifier();
+  const ss::Stats& t = core.stats();
+  const pl::PipelineStats& ps = s->pipe->stats();
   *o = ss_stats{};
   o->points_in = t.points_in;
   o->kept_flat = t.kept_flat;
@@ -308,30 +246,28 @@ void ss_get_stats(const ss_instance* s, ss_stats* o) {
   o->forced_finishes = t.forced_finishes;
   o->aged_finishes = t.aged_finishes;
   o->cell_overflow_points = t.cell_overflow_points;
-  o->points_queued = s->out_count;
-  if (s->enc) {
-    o->frames = s->enc->stats().frames;
-    o->frame_bytes = s->enc->stats().bytes;
+  o->points_queued = ps.points_queued;
+  if (const fr::Encoder* enc = s->pipe->encoder()) {
+    o->frames = enc->stats().frames;
+    o->frame_bytes = enc->stats().bytes;
   }
-  o->frames_queued = s->frame_count;
-  o->frames_dropped = s->frames_dropped;
+  o->frames_queued = ps.frames_queued;
+  o->frames_dropped = ps.frames_dropped;
   o->cells_sparse = t.cells_sparse;
   o->floor_cells = t.floor_cells;
   o->features_edge = t.features_edge;
   o->features_ridge = t.features_ridge;
   o->features_potential = t.features_potential;
-  o->feature_reach_mm = s->stage->derived().feature_reach_mm;
-  o->cell_mm = s->stage->derived().cell_mm;
-  o->threshold = s->stage->derived().threshold;
+  o->feature_reach_mm = core.derived().feature_reach_mm;
+  o->cell_mm = core.derived().cell_mm;
+  o->threshold = core.derived().threshold;
 }
 
 ss_status ss_send_seam(ss_instance* s, const ss_seam_vertex* v) {
   if (!valid(s)) return SS_ERR_STATE;
-  if (s->enc == nullptr) return SS_ERR_STATE;
+  if (s->pipe->encoder() == nullptr) return SS_ERR_STATE;
   if (v == nullptr) return SS_ERR_ARGUMENT;
-  const ss::seam::SeamVertex x = seamstream::cabi::from_c(*v);
-  s->enc->add_seam(x);
-  s->enc->flush_seam();
+  s->pipe->send_seam(seamstream::cabi::from_c(*v));
   return SS_OK;
 }
 

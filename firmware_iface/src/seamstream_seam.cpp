@@ -8,6 +8,8 @@
 #include "seamstream/proto/out/frame.hpp"
 #include "seamstream/seam/joint.hpp"
 #include "seamstream/seam/tracker.hpp"
+#include "seamstream/core/ring.hpp"
+#include "seamstream/pipeline/seam_stage.hpp"
 #include "seam_vertex.hpp"
 
 namespace ss = seamstream;
@@ -33,22 +35,33 @@ bool to_cpp(const ss_seam_config* c, ss::seam::JointConfig* jc, ss::seam::Tracke
 
 struct ss_seam {
   std::uint32_t magic;
-  ss::seam::JointExtractor ex;
-  ss::seam::SeamTracker tr;
-  ss_seam_vertex* queue;
-  std::size_t cap, head, count;
-  ss_seam_stats st;
+  seamstream::pipeline::SeamStage* stage;  // the joint extractor and the tracker (pipeline/seam_stage.hpp)
+  ss::Ring<ss_seam_vertex> queue;         // vertices until ss_seam_poll; full: the oldest goes (counted)
+  std::uint64_t vertices_dropped;
   static void on_vertex(void* ctx, const ss::seam::SeamVertex& v) {
     auto* s = static_cast<ss_seam*>(ctx);
-    if (s->count == s->cap) {  // full: the oldest goes (counted)
-      s->head = (s->head + 1) % s->cap;
-      --s->count;
-      ++s->st.vertices_dropped;
-    }
-    s->queue[(s->head + s->count) % s->cap] = seamstream::cabi::to_c(v);
-    ++s->count;
+    if (s->queue.push_overwrite(seamstream::cabi::to_c(v))) ++s->vertices_dropped;
   }
 };
+
+namespace {
+
+seamstream::pipeline::SeamStageConfig stage_config(const ss_seam_config* c) {
+  seamstream::pipeline::SeamStageConfig sc;
+  (void)to_cpp(c, &sc.joint, &sc.tracker);
+  sc.max_points = c->max_points;
+  return sc;
+}
+
+// The instance and its queue, then the stage.
+std::size_t head_bytes(const ss_seam_config* c) {
+  ss::ArenaLayout a;
+  (void)a.take<ss_seam>(1);
+  (void)a.take<ss_seam_vertex>(c->queue);
+  return a.bytes();
+}
+
+}  // namespace
 
 extern "C" {
 
@@ -68,14 +81,8 @@ size_t ss_seam_required_bytes(const ss_seam_config* c) {
   ss::seam::JointConfig jc;
   ss::seam::TrackerConfig tc;
   if (!to_cpp(c, &jc, &tc)) return 0;
-  ss::ArenaLayout a;
-  (void)a.take<ss_seam>(1);
-  (void)a.take<ss_seam_vertex>(c->queue);
-  ss::seam::JointExtractor ex;
-  ss::seam::SeamTracker tr;
-  ex.layout(a, c->max_points);
-  tr.layout(a, c->capacity);
-  return a.bytes();
+  const std::size_t stage = seamstream::pipeline::SeamStage::required_bytes(stage_config(c));
+  return stage == 0 ? 0 : head_bytes(c) + stage;
 }
 
 int ss_seam_init(void* mem, size_t len, const ss_seam_config* c, ss_seam** out) {
@@ -84,19 +91,15 @@ int ss_seam_init(void* mem, size_t len, const ss_seam_config* c, ss_seam** out) 
   if (need == 0) return SS_ERR_ARGUMENT;
   if (!ss::arena_aligned(mem)) return SS_ERR_MISALIGNED;
   if (len < need) return SS_ERR_TOO_SMALL;
-  ss::seam::JointConfig jc;
-  ss::seam::TrackerConfig tc;
-  (void)to_cpp(c, &jc, &tc);
   ss::ArenaLayout a(mem);
   auto* s = new (a.take<ss_seam>(1)) ss_seam();
-  s->queue = a.take<ss_seam_vertex>(c->queue);
-  s->cap = c->queue;
-  s->head = s->count = 0;
-  s->st = ss_seam_stats{};
-  s->ex.layout(a, c->max_points);
-  s->tr.layout(a, c->capacity);
-  if (s->ex.configure(jc) != ss::Status::kOk || s->tr.configure(tc, &ss_seam::on_vertex, s) != ss::Status::kOk)
-    return SS_ERR_ARGUMENT;
+  s->queue.reset(a.take<ss_seam_vertex>(c->queue), c->queue);
+  s->vertices_dropped = 0;
+  const std::size_t head = head_bytes(c);
+  ss::Status st;
+  s->stage = seamstream::pipeline::SeamStage::create(stage_config(c), static_cast<unsigned char*>(mem) + head, len - head,
+                                                     &ss_seam::on_vertex, s, &st);
+  if (s->stage == nullptr) return SS_ERR_ARGUMENT;
   s->magic = kSeamMagic;
   *out = s;
   return SS_OK;
@@ -105,37 +108,32 @@ int ss_seam_init(void* mem, size_t len, const ss_seam_config* c, ss_seam** out) 
 int ss_seam_push(ss_seam* s, const ss_scanline_header* h, const ss_point* pts, size_t n) {
   if (s == nullptr || s->magic != kSeamMagic || h == nullptr || (n != 0 && pts == nullptr)) return SS_ERR_ARGUMENT;
   static_assert(sizeof(ss_point) == sizeof(ss::Point), "ss_point mirrors seamstream::Point");
-  ss::seam::Joint j[ss::seam::JointExtractor::kMaxJoints];
-  const std::uint64_t before = s->ex.truncated();
-  const int k = s->ex.extract(reinterpret_cast<const ss::Point*>(pts), n, j);
-  s->st.points_truncated += s->ex.truncated() - before;
-  ++s->st.profiles;
-  s->st.profiles_with_joint += k > 0 ? 1u : 0u;
-  for (int i = 0; i < k; ++i) s->tr.add(j[i], h->timestamp_ns);
+  (void)s->stage->profile(reinterpret_cast<const ss::Point*>(pts), n, h->timestamp_ns);
   return SS_OK;
 }
 
 size_t ss_seam_poll(ss_seam* s, ss_seam_vertex* out, size_t max) {
   if (s == nullptr || s->magic != kSeamMagic || out == nullptr) return 0;
   std::size_t n = 0;
-  while (n < max && s->count != 0) {
-    out[n++] = s->queue[s->head];
-    s->head = (s->head + 1) % s->cap;
-    --s->count;
-  }
+  while (n < max && s->queue.pop(out + n)) ++n;
   return n;
 }
 
 int ss_seam_flush(ss_seam* s) {
   if (s == nullptr || s->magic != kSeamMagic) return SS_ERR_ARGUMENT;
-  s->tr.flush();
+  s->stage->flush();
   return SS_OK;
 }
 
 void ss_seam_get_stats(const ss_seam* s, ss_seam_stats* o) {
   if (s == nullptr || s->magic != kSeamMagic || o == nullptr) return;
-  const ss::seam::TrackerStats& t = s->tr.stats();
-  *o = s->st;
+  const ss::seam::TrackerStats& t = s->stage->tracker_stats();
+  const seamstream::pipeline::SeamStageStats& ps = s->stage->stats();
+  *o = ss_seam_stats{};
+  o->profiles = ps.profiles;
+  o->profiles_with_joint = ps.profiles_with_joint;
+  o->points_truncated = ps.points_truncated;
+  o->vertices_dropped = s->vertices_dropped;
   o->joints = t.joints;
   o->joints_low_quality = t.joints_low_quality;
   o->joints_outliers = t.joints_outliers;

@@ -10,6 +10,8 @@ const char* status_name(Status s) noexcept {
     case Status::kBufferTooSmall: return "buffer too small";
     case Status::kMisaligned: return "misaligned buffer";
     case Status::kBadState: return "bad state";
+    case Status::kOutputFull: return "output queue full";
+    case Status::kEmpty: return "empty";
   }
   return "unknown";
 }

@@ -56,6 +56,8 @@ enum class Status : std::uint8_t {
   kBufferTooSmall,   ///< the memory handed in is smaller than required_bytes()
   kMisaligned,       ///< the memory handed in is not aligned to kArenaAlignment
   kBadState,         ///< call out of order (push after finish, ...)
+  kOutputFull,       ///< an output queue lacks the room the call may fill: poll first
+  kEmpty,            ///< nothing to poll
 };
 
 /// Human-readable name of a status code (static storage).
