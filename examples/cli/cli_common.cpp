@@ -273,8 +273,8 @@ void add_stream_filter_options(CLI::App* app, StreamFilterOptions* o) {
                   "(K up to 64; docs/filters.md)");
 }
 
-StreamFilterStage::StreamFilterStage(const StreamFilterOptions& o, std::uint32_t max_scanline) {
-  if (o.pass.empty() && o.sor.empty()) return;
+bool stream_filter_config(const StreamFilterOptions& o, std::uint32_t max_scanline, ss::filter::StreamFilterConfig* out) {
+  if (o.pass.empty() && o.sor.empty()) return false;
   ss::filter::StreamFilterConfig cfg;
   if (o.pass.size() > ss::filter::StreamFilterConfig::kMaxLimits) die("--pass-through: at most 6 limits in the stream");
   for (const auto& p : o.pass) {
@@ -291,6 +291,19 @@ StreamFilterStage::StreamFilterStage(const StreamFilterOptions& o, std::uint32_t
   }
   cfg.max_scanline = max_scanline;
   cfg.max_sensors = 8;
+  if (ss::filter::StreamFilter::required_bytes(cfg) == 0) die("the stream filter's options are not usable");
+  *out = cfg;
+  return true;
+}
+
+nlohmann::json stream_filter_json(const ss::filter::StreamFilterStats& s) {
+  return {{"filters", {{"in", s.in}, {"out", s.out}, {"outside_limits", s.outside}, {"outliers", s.outliers}, {"untested", s.untested},
+                       {"distance_mean", s.mean}, {"distance_stddev", s.stddev}, {"balanced", s.balanced()}}}};
+}
+
+StreamFilterStage::StreamFilterStage(const StreamFilterOptions& o, std::uint32_t max_scanline) {
+  ss::filter::StreamFilterConfig cfg;
+  if (!stream_filter_config(o, max_scanline, &cfg)) return;
   const std::size_t need = ss::filter::StreamFilter::required_bytes(cfg);
   mem_.resize(need + 16);
   void* m = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(mem_.data()) + 15) / 16 * 16);
@@ -311,9 +324,7 @@ void StreamFilterStage::flush(const std::function<void(const ss::Scanline&)>& ne
 
 nlohmann::json StreamFilterStage::stats() const {
   if (!active_) return nlohmann::json::object();
-  const auto& s = f_.stats();
-  return {{"filters", {{"in", s.in}, {"out", s.out}, {"outside_limits", s.outside}, {"outliers", s.outliers}, {"untested", s.untested},
-                       {"distance_mean", s.mean}, {"distance_stddev", s.stddev}, {"balanced", s.balanced()}}}};
+  return stream_filter_json(f_.stats());
 }
 
 bool same_file(const std::string& a, const std::string& b) {

@@ -76,6 +76,12 @@ void add_stream_filter_options(CLI::App* app, StreamFilterOptions* o);
 
 /// The stream filter the options ask for, its memory with it; inactive when none was asked for.
 /// push() hands each filtered scanline to `next` (after flush(), the one held back).
+/// The stream filter's configuration from the options; false when no filter was asked for. Dies on
+/// an unusable one.
+bool stream_filter_config(const StreamFilterOptions& o, std::uint32_t max_scanline, ss::filter::StreamFilterConfig* out);
+/// {"filters": {...}} for the --stats JSON.
+nlohmann::json stream_filter_json(const ss::filter::StreamFilterStats& s);
+
 class StreamFilterStage {
  public:
   StreamFilterStage(const StreamFilterOptions& o, std::uint32_t max_scanline);

@@ -26,9 +26,9 @@ int run_file(const RunOptions& o) {
   RobotLink link;
   open_link(o, pl, link);
   if (!link.enc) return simplify_file(so);
-  pl.travel_axis = so.stage.c.travel_axis;
+  const unsigned travel_axis = so.stage.c.travel_axis;
   so.also_emit = [&](const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
-    pl.enc->add_cell(p, n, cell.cls, mono_ns(), pl.travel_axis);
+    pl.enc->add_cell(p, n, cell.cls, mono_ns(), travel_axis);
     for (;;) {
       pl.sink->pump(mono_ns());
       if (pl.sink->queued() + 1 < o.queue) break;
@@ -45,14 +45,9 @@ int run_file(const RunOptions& o) {
   return simplify_file(so);
 }
 
-// --seam: the seam stage over the raw profiles, its vertices to the pipeline's consumers.
-void open_seam(const RunOptions& o, const ss::Config& cfg, LivePipeline& pl) {
-  ss::seam::JointConfig jc;
-  jc.travel_axis = cfg.travel_axis;
-  ss::seam::TrackerConfig tc = o.seam_tc;
-  tc.travel_axis = cfg.travel_axis;
-  pl.seam = std::make_unique<SeamStage>(jc, tc, 65536, [&pl](const ss::seam::SeamVertex& v) { pl.on_vertex(v); });
-  if (!pl.xf.empty()) pl.seam->set_transform(pl.xf.data());
+// --seam: --seam-out opened; the seam stage itself is the pipeline's.
+void open_seam(const RunOptions& o, LivePipeline& pl) {
+  pl.seam = true;
   if (!o.seam_out.empty()) {
     pl.seam_csv = std::fopen(o.seam_out.c_str(), "w");
     if (pl.seam_csv == nullptr) die("run: cannot write --seam-out " + o.seam_out, 1);
@@ -60,19 +55,58 @@ void open_seam(const RunOptions& o, const ss::Config& cfg, LivePipeline& pl) {
   }
 }
 
-// End of scan for the seam: the last vertices out, --seam-out closed, the counters.
-nlohmann::json close_seam(const RunOptions& o, RobotLink& link, LivePipeline& pl) {
-  pl.seam->flush();
-  if (link.enc) link.enc->flush_seam();
-  const auto& ts = pl.seam->stats();
-  nlohmann::json j = {{"profiles", pl.seam->profiles}, {"profiles_with_joint", pl.seam->with_joint}, {"joints", ts.joints},
+// lib's pipeline for the run, in pl.arena: the stream filter, the simplifier, the seam stage and
+// the link's encoder as the options ask; what leaves goes to pl's hooks.
+void make_pipeline(const RunOptions& o, const ss::Config& cfg, const ss::Budget& bud, RobotLink& link, LivePipeline& pl) {
+  ss::pipeline::PipelineConfig pc;
+  ss::pipeline::PipelineBudget pb;
+  pc.core = cfg;
+  pb.core = bud;
+  pc.filter = stream_filter_config(o.filt, std::max<std::uint32_t>(ss::Budget{}.max_scanline, o.ring_points), &pc.filter_cfg);
+  if (pl.seam) {
+    pc.seam = true;
+    pc.seam_cfg.joint.travel_axis = cfg.travel_axis;
+    pc.seam_cfg.tracker = o.seam_tc;
+    pc.seam_cfg.tracker.travel_axis = cfg.travel_axis;
+    pc.seam_cfg.max_points = 65536;
+  }
+  if (link.enc) {
+    pc.frames = true;
+    pc.encoder = link.ec;
+  }
+  if (!pl.xf.empty()) pc.transform = pl.xf.data();
+  const std::size_t need = ss::pipeline::Pipeline::required_bytes(pc, pb);
+  if (need == 0) die("the stream filter's or the seam's options are not usable");
+  pl.arena.resize(need + ss::kArenaAlignment);
+  ss::pipeline::PipelineHooks hooks;
+  hooks.on_points = &LivePipeline::on_emit;
+  hooks.on_frame = &LivePipeline::on_frame;
+  hooks.on_vertex = &LivePipeline::on_vertex;
+  hooks.ctx = &pl;
+  hooks.now_ns = &mono_ns;
+  ss::Status st;
+  ss::pipeline::SeamStagePart part;
+  pl.pipe = ss::pipeline::Pipeline::create(pc, pb, ss::align_up(pl.arena.data(), ss::kArenaAlignment), need, hooks, &st, &part);
+  if (pl.pipe == nullptr && part == ss::pipeline::SeamStagePart::kTracker) die("seam: --window-mm must be at least --seam-step-mm");
+  if (pl.pipe == nullptr && part == ss::pipeline::SeamStagePart::kJoint) die("seam: the joint options are out of range");
+  if (pl.pipe == nullptr) die(std::string("configuration rejected: ") + ss::status_name(st));
+  pl.stage = &pl.pipe->simplifier();
+  if (link.enc) use_encoder(link, pl, pl.pipe->encoder());
+}
+
+// End of scan for the seam (the pipeline's flush sent its last vertices): --seam-out closed, the counters.
+nlohmann::json close_seam(const RunOptions& o, LivePipeline& pl) {
+  const ss::pipeline::SeamStage& seam = *pl.pipe->seam();
+  const auto& ts = seam.tracker_stats();
+  const std::uint64_t profiles = seam.stats().profiles;
+  nlohmann::json j = {{"profiles", profiles}, {"profiles_with_joint", seam.stats().profiles_with_joint}, {"joints", ts.joints},
                       {"vertices", ts.vertices}, {"lost", ts.lost}, {"tacks", ts.tacks}, {"gaps", ts.gaps},
                       {"joints_outliers", ts.joints_outliers},
-                      {"extract_us_per_profile", pl.seam->profiles ? 1e6 * pl.seam->extract_seconds / static_cast<double>(pl.seam->profiles) : 0.0}};
+                      {"extract_us_per_profile", profiles ? 1e-3 * static_cast<double>(pl.pipe->stats().seam_ns) / static_cast<double>(profiles) : 0.0}};
   if (pl.seam_csv && std::fclose(pl.seam_csv) != 0) die("run: cannot write --seam-out " + o.seam_out, 1);
   if (ts.vertices == 0)
     std::fprintf(stderr, "seamstream: warning: --seam: no T-joint in %llu profiles: no seam vertices sent\n",
-                 static_cast<unsigned long long>(pl.seam->profiles));
+                 static_cast<unsigned long long>(profiles));
   return j;
 }
 
@@ -91,10 +125,8 @@ int run(const RunOptions& o) {
   // The feature mode's line rings hold 13 lines of max_scanline points a sensor: profiles of up to
   // 8,192 points (longer ones are cut there, counted as oversize) keep them at 16 MB.
   if (cfg.mode == ss::Mode::kFeature) bud.max_scanline = 8192;
-  auto harness = ss::Harness::make(cfg, bud, &err, &LivePipeline::on_emit, &pl);
-  if (!harness) die(err);
-  pl.stage = &harness->stage();
-  pl.filter = std::make_unique<StreamFilterStage>(o.filt, std::max<std::uint32_t>(ss::Budget{}.max_scanline, o.ring_points));
+  if (ss::Simplifier::required_bytes(cfg, bud) == 0)
+    die("invalid budget (zero capacity, travel_slabs not a power of two, or points_per_cell > window_points)");
   if (!o.out.empty()) {
     pl.writer = ss::io::CloudWriter::create(o.out, {{"intensity", {'F', 4}, 0}, {"tag", {'U', 4}, 4}}, &err);
     if (!pl.writer) die(err, 1);
@@ -107,9 +139,9 @@ int run(const RunOptions& o) {
   }
   RobotLink link;
   open_link(o, pl, link);
-  pl.travel_axis = cfg.travel_axis;
   if (!o.transform.empty()) pl.xf = read_transform(o.transform, "run");
-  if (o.seam || !o.seam_out.empty()) open_seam(o, cfg, pl);
+  if (o.seam || !o.seam_out.empty()) open_seam(o, pl);
+  make_pipeline(o, cfg, bud, link, pl);
 
   Reassembly r;
   r.cfg.deliver_incomplete = o.deliver_incomplete;
@@ -122,12 +154,11 @@ int run(const RunOptions& o) {
   extra = source->run(src.substr(std::strlen(source->prefix)), SourceContext{o, r, pl});
   {
     const auto t0 = Clock::now();
-    if (pl.filter && pl.filter->active()) pl.filter->flush([&](const ss::Scanline& f) { (void)pl.stage->push(f); });
-    (void)pl.stage->flush();
+    (void)pl.pipe->flush();  // no point queue: never kOutputFull
     pl.seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     pl.drain();
   }
-  if (pl.seam) extra["seam"] = close_seam(o, link, pl);
+  if (pl.seam) extra["seam"] = close_seam(o, pl);
   if (link.enc) extra["sink"] = close_link(link, pl);
   if (pl.failed) die(pl.err, 1);
   if (pl.writer && !pl.writer->close(&err)) die(err, 1);
@@ -141,7 +172,7 @@ int run(const RunOptions& o) {
                    "camera frame) is better recorded with --raw-out FILE and reduced by `seamstream simplify FILE OUT --slice-mm S`");
   warn_on_target(pl.stage->stats(), cfg.target_keep, src);
   warn_on_full_cells(pl.stage->stats(), pl.stage->derived().cell_mm, bud.points_per_cell, src, "try a smaller --cell-mm");
-  if (pl.filter) extra.update(pl.filter->stats());
+  if (const ss::filter::StreamFilter* f = pl.pipe->stream_filter()) extra.update(stream_filter_json(f->stats()));
   if (o.stats) print_stats_json(stdout, pl.stage->stats(), pl.stage->derived(), cfg, pl.seconds, pl.stage->state_bytes(), extra);
   return 0;
 }

@@ -60,8 +60,8 @@ void open_link(const RunOptions& o, LivePipeline& pl, RobotLink& link) {
   ec.quantum_nm = static_cast<std::uint32_t>(std::llround(o.quantum_mm * 1e6));
   ec.coding = o.frame_coding == "varint" ? pr::frame::Coding::kVarint : pr::frame::Coding::kPacked;
   ec.mac = link.key ? &link.key->mac() : nullptr;
-  link.enc = std::make_unique<pr::frame::Encoder>();
-  pl.enc = link.enc.get();
+  link.own_enc = std::make_unique<pr::frame::Encoder>();
+  link.enc = pl.enc = link.own_enc.get();
   // Insecure frames carry the time in seconds as their scan id: nothing is checked against it.
   ec.scan_id = link.key ? next_scan_id(o.state.empty() ? dr::FreshnessFile::beside(o.key, true) : o.state, pl)
                         : static_cast<std::uint32_t>(std::time(nullptr));
@@ -72,12 +72,18 @@ void open_link(const RunOptions& o, LivePipeline& pl, RobotLink& link) {
     pl.ctl = std::make_unique<pr::LinkController>(o.budget_bps / 8.0 * payload_share);
   }
   if (!link.enc->init(ec, &LivePipeline::on_frame, &pl)) die("--frame-bytes must be 96..65535 and --quantum-mm positive");
+  link.ec = ec;
   pl.sink = link.sink.get();
+}
+
+void use_encoder(RobotLink& link, LivePipeline& pl, pr::frame::Encoder* enc) {
+  link.enc = pl.enc = enc;
+  link.own_enc.reset();
 }
 
 // End of scan on the link: the last frame out, the queue drained (at most about 2 s), its counters.
 nlohmann::json close_link(RobotLink& link, LivePipeline& pl) {
-  auto& enc = link.enc;
+  pr::frame::Encoder* enc = link.enc;
   auto& sink = link.sink;
   enc->flush();
   for (int i = 0; i < 2000 && sink->queued() != 0; ++i) {  // drain, at most about 2 s

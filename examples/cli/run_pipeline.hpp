@@ -12,6 +12,7 @@
 #include "net_common.hpp"
 #include "seam_common.hpp"
 #include "seamstream/drivers/frame_profiler.hpp"
+#include "seamstream/pipeline/pipeline.hpp"
 
 namespace cli {
 
@@ -39,12 +40,15 @@ struct Reassembly {
 /// The scanline consumer every source feeds: stream filters, the simplifier, the seam stage, the
 /// writers and the robot link's encoder and sink.
 struct LivePipeline {
-  ss::Simplifier* stage = nullptr;
-  std::unique_ptr<StreamFilterStage> filter;  // --pass-through, --sor: in front of the stage
-  pr::frame::Encoder* enc = nullptr;
+  // lib's scanner-side pipeline (pipeline/pipeline.hpp): stream filter, simplifier, seam stage,
+  // encoder, in `arena`; what leaves goes to on_emit, on_frame and on_vertex.
+  std::vector<unsigned char> arena;
+  ss::pipeline::Pipeline* pipe = nullptr;
+  ss::Simplifier* stage = nullptr;   // pipe's
+  pr::frame::Encoder* enc = nullptr;  // pipe's, with --sink
   dr::FrameSink* sink = nullptr;
   std::unique_ptr<pr::LinkController> ctl;  // with --budget-bps: steers the keep rate
-  std::uint64_t line_ts = 0, frames_seen = 0;
+  std::uint64_t frames_seen = 0;
   // Latency, scanline in to frame out, in fixed memory (a live run may last for days).
   PushTimes entered;
   std::uint64_t oldest_in_frame = UINT64_MAX;
@@ -53,18 +57,18 @@ struct LivePipeline {
   // (the sequence wrapped after 2^32 frames).
   std::string state_path;
   std::uint64_t persisted_id = 0;
-  // --seam: the seam of the raw profiles, to the robot in seam frames and to --seam-out.
-  std::unique_ptr<SeamStage> seam;
+  // --seam: the seam of the raw profiles (pipe's seam stage), to the robot in seam frames and to --seam-out.
+  bool seam = false;
   std::FILE* seam_csv = nullptr;
   std::uint64_t last_frame_ns = 0;
   double last_travel_mm = 0;
   static constexpr std::uint64_t kHeartbeatNs = 100000000;  // a frame at least every 100 ms
-  // Each seam vertex, as the tracker gives it (in the robot's base frame with --transform): to the
-  // link's encoder, to --seam-out, then to every consumer in `vertex_consumers`.
-  void on_vertex(const ss::seam::SeamVertex& v) {
-    if (enc) enc->add_seam(v);
-    if (seam_csv) write_seam_row(seam_csv, v);
-    for (const auto& consume : vertex_consumers) consume(v);
+  // Each seam vertex, as the tracker gives it (in the robot's base frame with --transform), after
+  // the link's encoder took it: to --seam-out, then to every consumer in `vertex_consumers`.
+  static void on_vertex(void* c, const ss::seam::SeamVertex& v) {
+    auto* x = static_cast<LivePipeline*>(c);
+    if (x->seam_csv) write_seam_row(x->seam_csv, v);
+    for (const auto& consume : x->vertex_consumers) consume(v);
   }
   // The place for a per-vertex consumer of the seam (a robot correction interface, say): called in
   // the simplifying thread, once a vertex, in order; it must not block.
@@ -89,7 +93,6 @@ struct LivePipeline {
     if (cloud) x->oldest_in_frame = UINT64_MAX;
     x->sink->offer(f, n, now, !cloud);
   }
-  unsigned travel_axis = 0;
   std::unique_ptr<ss::io::CloudWriter> writer;
   std::vector<ss::Point> out;
   std::vector<std::uint8_t> cls;
@@ -99,26 +102,12 @@ struct LivePipeline {
   std::string err;
   bool failed = false;
 
-  std::vector<float> xf;          // --transform: the hand-eye result, applied to what leaves
-  std::vector<ss::Point> moved;
+  std::vector<float> xf;          // --transform: the hand-eye result, applied by pipe to what leaves
+  // A finished cell's points (transformed), before pipe's encoder takes them.
   static void on_emit(void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
     auto* x = static_cast<LivePipeline*>(c);
-    if (!x->xf.empty()) {
-      const float* m = x->xf.data();
-      x->moved.assign(p, p + n);
-      for (ss::Point& q : x->moved) {
-        const float a = q.x_mm, b = q.y_mm, d = q.z_mm;
-        q.x_mm = m[0] * a + m[1] * b + m[2] * d + m[3];
-        q.y_mm = m[4] * a + m[5] * b + m[6] * d + m[7];
-        q.z_mm = m[8] * a + m[9] * b + m[10] * d + m[11];
-      }
-      p = x->moved.data();
-    }
-    if (x->enc) {
-      // The push that brought the cell's first point.
-      x->oldest_in_frame = std::min(x->oldest_in_frame, x->entered.at(cell.born));
-      x->enc->add_cell(p, n, cell.cls, x->line_ts, x->travel_axis);
-    }
+    // The push that brought the cell's first point.
+    if (x->enc) x->oldest_in_frame = std::min(x->oldest_in_frame, x->entered.at(cell.born));
     if (!x->writer) return;
     x->out.insert(x->out.end(), p, p + n);
     x->cls.insert(x->cls.end(), n, static_cast<std::uint8_t>(cell.cls));
@@ -137,7 +126,6 @@ struct LivePipeline {
   }
   void push(const ss::Scanline& l) {
     if (raw && !failed) write_raw(l);
-    line_ts = l.header.timestamp_ns;
     if (ctl) {
       ctl->input(l.count, mono_ns());
       ctl->backlog(sink->queued() * 1024);
@@ -149,14 +137,12 @@ struct LivePipeline {
     }
     if (enc) entered.add(stage->stats().points_in, mono_ns());
     const auto t0 = Clock::now();
-    if (seam) seam->profile(l.points, l.count, l.header.timestamp_ns);  // the raw profile
-    if (filter && filter->active()) filter->push(l, [this](const ss::Scanline& f) { (void)stage->push(f); });
-    else (void)stage->push(l);
-    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    const std::uint64_t seam0 = pipe->stats().seam_ns;
+    (void)pipe->push(l);  // no point queue: never kOutputFull
+    seconds += std::chrono::duration<double>(Clock::now() - t0).count() - 1e-9 * static_cast<double>(pipe->stats().seam_ns - seam0);
     ++profiles;
     last_travel_mm = l.header.travel_mm;
     drain();
-    if (enc && seam) enc->flush_seam();  // a vertex waits for nothing
     if (sink) {
       tick(mono_ns());
       sink->pump(mono_ns());

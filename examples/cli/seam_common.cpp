@@ -17,27 +17,25 @@ namespace cli {
 SeamStage::SeamStage(const ss::seam::JointConfig& jc, const ss::seam::TrackerConfig& tc, std::uint32_t max_points,
                      std::function<void(const ss::seam::SeamVertex&)> on_vertex)
     : out_(std::move(on_vertex)) {
-  ss::ArenaLayout count;
-  ex_.layout(count, max_points);
-  tr_.layout(count, tc.capacity);
-  mem_.reset(new unsigned char[count.bytes() + ss::kArenaAlignment]);
-  ss::ArenaLayout lay(ss::align_up(mem_.get(), ss::kArenaAlignment));
-  ex_.layout(lay, max_points);
-  tr_.layout(lay, tc.capacity);
-  if (ex_.configure(jc) != ss::Status::kOk) die("seam: the joint options are out of range");
-  if (tr_.configure(tc, &SeamStage::on, this) != ss::Status::kOk) die("seam: --window-mm must be at least --seam-step-mm");
+  const ss::pipeline::SeamStageConfig sc{jc, tc, max_points};
+  const std::size_t need = ss::pipeline::SeamStage::required_bytes(sc);
+  mem_.reset(new unsigned char[need + ss::kArenaAlignment]);
+  ss::Status st;
+  ss::pipeline::SeamStagePart part;
+  stage_ = ss::pipeline::SeamStage::create(sc, ss::align_up(mem_.get(), ss::kArenaAlignment), need, &SeamStage::on, this, &st,
+                                           &part);
+  if (stage_ == nullptr && part == ss::pipeline::SeamStagePart::kTracker) die("seam: --window-mm must be at least --seam-step-mm");
+  if (stage_ == nullptr) die("seam: the joint options are out of range");
 }
 
 void SeamStage::on(void* ctx, const ss::seam::SeamVertex& v) { static_cast<SeamStage*>(ctx)->out_(v); }
 
 int SeamStage::profile(const ss::Point* pts, std::size_t n, std::uint64_t timestamp_ns) {
-  ss::seam::Joint jt[ss::seam::JointExtractor::kMaxJoints];
   const auto t0 = Clock::now();
-  const int k = ex_.extract(pts, n, jt);
+  const int k = stage_->profile(pts, n, timestamp_ns);
   extract_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
   ++profiles;
   with_joint += k > 0 ? 1u : 0u;
-  for (int q = 0; q < k; ++q) tr_.add(jt[q], timestamp_ns);
   return k;
 }
 

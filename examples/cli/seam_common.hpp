@@ -8,29 +8,29 @@
 #include <string>
 #include <vector>
 
+#include "seamstream/pipeline/seam_stage.hpp"
 #include "seamstream/seam/joint.hpp"
 #include "seamstream/seam/tracker.hpp"
 
 namespace cli {
 
-/// The joint extractor and the seam tracker over one arena; vertices go to `on_vertex`.
+/// lib's seam stage (pipeline/seam_stage.hpp) in memory of its own; vertices go to `on_vertex`.
 class SeamStage {
  public:
   SeamStage(const seamstream::seam::JointConfig& jc, const seamstream::seam::TrackerConfig& tc, std::uint32_t max_points,
             std::function<void(const seamstream::seam::SeamVertex&)> on_vertex);
   /// One profile; returns how many joints it gave.
   int profile(const seamstream::Point* pts, std::size_t n, std::uint64_t timestamp_ns);
-  void flush() { tr_.flush(); }
-  void set_transform(const float* m16) { tr_.set_transform(m16); }
-  const seamstream::seam::TrackerStats& stats() const { return tr_.stats(); }
+  void flush() { stage_->flush(); }
+  void set_transform(const float* m16) { stage_->set_transform(m16); }
+  const seamstream::seam::TrackerStats& stats() const { return stage_->tracker_stats(); }
   std::uint64_t profiles = 0, with_joint = 0;
   double extract_seconds = 0;
 
  private:
   static void on(void* ctx, const seamstream::seam::SeamVertex& v);
   std::unique_ptr<unsigned char[]> mem_;
-  seamstream::seam::JointExtractor ex_;
-  seamstream::seam::SeamTracker tr_;
+  seamstream::pipeline::SeamStage* stage_ = nullptr;  // in mem_
   std::function<void(const seamstream::seam::SeamVertex&)> out_;
 };
 

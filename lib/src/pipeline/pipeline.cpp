@@ -108,7 +108,11 @@ bool Pipeline::room_for(std::size_t incoming) const noexcept {
 Status Pipeline::push(const Scanline& line) noexcept {
   if (!room_for(line.count)) return Status::kOutputFull;
   line_ts_ = line.header.timestamp_ns;
-  if (seam_) (void)seam_->profile(line.points, line.count, line.header.timestamp_ns);  // the raw profile
+  if (seam_) {  // the raw profile
+    const std::uint64_t t0 = hooks_.now_ns ? hooks_.now_ns() : 0;
+    (void)seam_->profile(line.points, line.count, line.header.timestamp_ns);
+    if (hooks_.now_ns) st_.seam_ns += hooks_.now_ns() - t0;
+  }
   core_status_ = Status::kOk;
   if (filter_) filter_->push(line);
   else core_push(line);

@@ -57,12 +57,15 @@ struct PipelineHooks {
   /// A seam vertex, after the encoder took it (the per-vertex consumers' place).
   seam::SeamTracker::EmitFn on_vertex = nullptr;
   void* ctx = nullptr;
+  /// A monotonic clock (ns), to time the seam stage (stats().seam_ns); null: not timed.
+  std::uint64_t (*now_ns)() = nullptr;
 };
 
 struct PipelineStats {
   std::uint64_t frames_dropped = 0;  ///< frames the full frame queue lost (the oldest went)
   std::uint64_t points_dropped = 0;  ///< points the full point queue refused (none when push said kOutputFull in time)
   std::size_t points_queued = 0, frames_queued = 0;
+  std::uint64_t seam_ns = 0;  ///< time in the seam stage, by PipelineHooks::now_ns
 };
 
 class Pipeline {
