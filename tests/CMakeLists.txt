@@ -23,6 +23,7 @@ add_executable(seamstream_tests
   lib/usb_stream_test.cpp
   lib/seam_test.cpp
   lib/ring_test.cpp
+  lib/pipeline_test.cpp
   drivers/cloud_io_test.cpp
   drivers/mug_replay_test.cpp
   drivers/capture_replay_test.cpp

@@ -7,40 +7,33 @@
 
 #include "seamstream/core/arena.hpp"
 #include "seamstream/host/harness.hpp"
+#include "seamstream/pipeline/seam_stage.hpp"
 
 namespace seamstream {
 
 namespace {
+// lib's seam stage (pipeline/seam_stage.hpp) in memory of its own, its vertices collected.
 struct Stage {
   std::unique_ptr<unsigned char[]> mem;
-  seam::JointExtractor ex;
-  seam::SeamTracker tr;
+  pipeline::SeamStage* stage = nullptr;
+  Status status = Status::kOk;  // why the stage refused the options, when it did
   std::vector<seam::SeamVertex> out;
   double ns = 0;
   std::uint64_t profiles = 0, joints = 0;
 
   Stage(const SeamEvalOptions& o, std::uint32_t max_points) {
-    ArenaLayout count;
-    ex.layout(count, max_points);
-    tr.layout(count, o.tracker.capacity);
-    mem.reset(new unsigned char[count.bytes() + kArenaAlignment]);
-    ArenaLayout a(align_up(mem.get(), kArenaAlignment));
-    ex.layout(a, max_points);
-    tr.layout(a, o.tracker.capacity);
-    (void)ex.configure(o.joint);
-    (void)tr.configure(o.tracker, &Stage::on_vertex, this);
+    const pipeline::SeamStageConfig sc{o.joint, o.tracker, max_points};
+    const std::size_t need = pipeline::SeamStage::required_bytes(sc);
+    mem.reset(new unsigned char[need + kArenaAlignment]);
+    stage = pipeline::SeamStage::create(sc, align_up(mem.get(), kArenaAlignment), need, &Stage::on_vertex, this, &status);
   }
   static void on_vertex(void* ctx, const seam::SeamVertex& v) { static_cast<Stage*>(ctx)->out.push_back(v); }
   void profile(const Point* p, std::size_t n, std::uint64_t ts) {
-    seam::Joint j[seam::JointExtractor::kMaxJoints];
     const auto t0 = std::chrono::steady_clock::now();
-    const int k = ex.extract(p, n, j);
+    const int k = stage->profile(p, n, ts);
     ns += std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
     ++profiles;
-    for (int i = 0; i < k; ++i) {
-      ++joints;
-      tr.add(j[i], ts);
-    }
+    joints += static_cast<std::uint64_t>(k);
   }
 };
 }  // namespace
@@ -51,6 +44,10 @@ SeamEval evaluate_seam(const SimConfig& sc, const SeamEvalOptions& o) {
   SeamEval r;
   std::uint32_t max_points = static_cast<std::uint32_t>(sim.max_points());
   Stage st(o, std::max<std::uint32_t>(max_points, 1));
+  if (st.stage == nullptr) {
+    r.status = st.status;
+    return r;
+  }
   Scanline line;
   if (o.target_keep > 0.0f) {
     // The robot side: the kept cloud, pooled into slices along travel (the tag carries the
@@ -79,20 +76,24 @@ SeamEval evaluate_seam(const SimConfig& sc, const SeamEvalOptions& o) {
     auto key = [&](const Point& p) { return 2 * static_cast<long>(std::floor(p.x_mm / slice)) + static_cast<long>(p.tag % sc.sensors); };
     std::stable_sort(kept.begin(), kept.end(), [&](const Point& a, const Point& b) { return key(a) < key(b); });
     Stage pooled(o, static_cast<std::uint32_t>(std::max<std::size_t>(kept.size(), 1)));
+    if (pooled.stage == nullptr) {
+      r.status = pooled.status;
+      return r;
+    }
     for (std::size_t i = 0; i < kept.size();) {
       std::size_t j = i;
       while (j < kept.size() && key(kept[j]) == key(kept[i])) ++j;
       pooled.profile(kept.data() + i, j - i, stamps[kept[(i + j) / 2].tag]);
       i = j;
     }
-    pooled.tr.flush();
+    pooled.stage->flush();
     st.out = std::move(pooled.out);
     st.profiles = pooled.profiles;
     st.joints = pooled.joints;
     st.ns = pooled.ns;
   } else {
     while (sim.next(buf.data(), &line)) st.profile(line.points, line.count, line.header.timestamp_ns);
-    st.tr.flush();
+    st.stage->flush();
   }
 
   r.profiles = st.profiles;

@@ -24,6 +24,7 @@ struct SeamEvalOptions {
 };
 
 struct SeamEval {
+  Status status = Status::kOk;  ///< not kOk: the seam stage refused the options (nothing else is set)
   std::uint64_t profiles = 0, joints = 0, vertices = 0;
   double root_rms_mm = 0, root_max_mm = 0;
   double toe_rms_mm = 0, toe_max_mm = 0;  ///< both toes
@@ -34,7 +35,7 @@ struct SeamEval {
   std::uint64_t tack_vertices = 0, tack_true = 0, tack_found = 0;  ///< tack events, true tacks, both
   std::uint64_t lost = 0;
   double kept_rate = 1.0;           ///< points kept (from the reduced cloud)
-  double extract_ns_per_profile = 0;  ///< the extractor alone, on this machine
+  double extract_ns_per_profile = 0;  ///< the seam stage (extractor and tracker), on this machine
   double coverage() const {
     const std::uint64_t e = expected[0] + expected[1];
     return e ? static_cast<double>(covered[0] + covered[1]) / static_cast<double>(e) : 0.0;
