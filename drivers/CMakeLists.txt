@@ -10,8 +10,8 @@
 #   frames/  camera frame files (PGM)
 #   calib/   camera calibration files (OpenCV YAML)
 #   auth/    the robot link's keys (libsodium)
-#   camera/  frames to profiles (extraction and triangulation per frame)
-#   sink/    the robot link's frame queue, budget and transports
+#   camera/  frames to profiles: lib's optics/frame_profiler from a calibration file, in memory of its own
+#   sink/    the robot link's frame queue, budget and transport interface: lib's pipeline/frame_queue, owned
 find_package(PkgConfig REQUIRED)
 find_package(liblzf CONFIG QUIET)
 find_path(LZF_INCLUDE_DIR lzf.h PATH_SUFFIXES liblzf REQUIRED)
@@ -41,7 +41,10 @@ seamstream_driver(udp SOURCES udp/udp.cpp)
 seamstream_driver(pcap SOURCES pcap/pcap_io.cpp pcap/usbmon_io.cpp)
 target_include_directories(seamstream_drv_pcap PRIVATE ${PCAP_INCLUDE_DIR})
 target_link_libraries(seamstream_drv_pcap PRIVATE ${PCAP_LIBRARY})
-seamstream_driver(sink SOURCES sink/frame_sink.cpp)
+# sink/: lib's frame queue (pipeline/frame_queue.hpp) in memory of its own, header-only.
+add_library(seamstream_drv_sink INTERFACE)
+target_include_directories(seamstream_drv_sink INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/sink/include)
+target_link_libraries(seamstream_drv_sink INTERFACE seamstream_core)
 seamstream_driver(can SOURCES can/socketcan.cpp can/can_link.cpp DEPS seamstream_drv_sink)
 seamstream_driver(v4l2 SOURCES v4l2/v4l2_capture.cpp)
 seamstream_driver(auth SOURCES auth/auth.cpp)

@@ -43,12 +43,14 @@ add_library(seamstream_core STATIC
   src/proto/in/usb_stream.cpp
   src/optics/laser_line.cpp
   src/optics/camera.cpp
+  src/optics/frame_profiler.cpp
   src/seam/joint.cpp
   src/seam/vertex.cpp
   src/seam/tracker.cpp
   src/filter/stream_filter.cpp
   src/pipeline/seam_stage.cpp
-  src/pipeline/pipeline.cpp)
+  src/pipeline/pipeline.cpp
+  src/pipeline/frame_queue.cpp)
 target_include_directories(seamstream_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 # Eigen is header-only and used only inside the .cpp files: consumers of the installed library need nothing.

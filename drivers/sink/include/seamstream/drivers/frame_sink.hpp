@@ -1,89 +1,57 @@
-// Sending reduced-cloud frames without ever blocking the pipeline: a bounded queue of frames
-// (memory fixed at construction; when it is full the oldest frame is dropped and counted), an
-// optional link budget (never more than budget bytes in any one-second window), and a
-// transport that either takes a frame now or says it is busy.
+// The robot link's frame queue, budget and transport interface: lib's (pipeline/frame_queue.hpp)
+// in memory of their own, for the host's sinks (UDP, ISO-TP on CAN).
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
-#include <memory>
 #include <vector>
 
-#include "seamstream/core/ring.hpp"
+#include "seamstream/core/arena.hpp"
+#include "seamstream/pipeline/frame_queue.hpp"
 
 namespace seamstream::drivers {
 
-/// Sliding one-second window of bytes sent, in the caller's clock (ns).
-class WindowLimiter {
+using pipeline::FrameTransport;
+using pipeline::SinkStats;
+
+/// pipeline::WindowLimiter with its window's memory.
+class WindowLimiter : public pipeline::WindowLimiter {
  public:
-  explicit WindowLimiter(double budget_bytes_per_s = 0) : budget_(budget_bytes_per_s) {}
-  bool enabled() const { return budget_ > 0; }
-  /// Whether `bytes` more may go at `now_ns` without the last second exceeding the budget.
-  bool allows(std::uint64_t now_ns, std::size_t bytes);
-  void sent(std::uint64_t now_ns, std::size_t bytes);
-  /// Largest number of bytes seen in any one-second window so far.
-  std::uint64_t peak_window_bytes() const { return peak_; }
-  double budget() const { return budget_; }
+  explicit WindowLimiter(double budget_bytes_per_s = 0) : mem_(kEntries) { init(budget_bytes_per_s, mem_.data()); }
 
  private:
-  void expire(std::uint64_t now_ns);
-  double budget_;
-  struct Entry {
-    std::uint64_t t;
-    std::size_t bytes;
-  };
-  std::vector<Entry> mem_ = std::vector<Entry>(65536);
-  Ring<Entry> sent_{mem_.data(), mem_.size()};  // what went in the last second, oldest first
-  std::uint64_t in_window_ = 0, peak_ = 0;
+  std::vector<Entry> mem_;
 };
 
-/// A transport: returns true when it took the frame, false when busy (retry later).
-class FrameTransport {
- public:
-  virtual ~FrameTransport() = default;
-  virtual bool send(const std::uint8_t* frame, std::size_t len) = 0;
-  /// Lets a stateful transport (ISO-TP) read its peer's frames and move on; called by pump().
-  virtual void service() {}
-};
-
-struct SinkStats {
-  std::uint64_t frames_offered = 0, frames_sent = 0, bytes_sent = 0;
-  std::uint64_t dropped = 0;   ///< oldest frames dropped from a full queue
-  std::uint64_t retried = 0;   ///< sends the transport refused and the queue kept for later
-  std::uint64_t queue_peak = 0;
-  std::uint64_t urgent_sent = 0;   ///< of frames_sent, urgent ones
-};
-
+/// pipeline::FrameQueue with its memory.
 class FrameSink {
  public:
-  /// Urgent frames wait in a queue of their own, this long.
-  static constexpr std::size_t kUrgentFrames = 32;
-  FrameSink(FrameTransport* t, std::size_t queue_frames, std::size_t max_frame_bytes, double budget_bytes_per_s = 0);
-  /// Queues a frame (dropping the oldest of its queue when full) and pumps. Never blocks. Urgent
-  /// frames (seam frames, heartbeats) go before every queued ordinary one: under a tight budget
-  /// the cloud waits, the seam does not (the receiver's window accepts the overtaken frames).
-  void offer(const std::uint8_t* frame, std::size_t len, std::uint64_t now_ns, bool urgent = false);
-  /// Sends what the budget and the transport allow now.
-  void pump(std::uint64_t now_ns);
-  std::size_t queued() const { return q_[0].frames.size() + q_[1].frames.size(); }
-  const SinkStats& stats() const { return st_; }
-  const WindowLimiter& limiter() const { return lim_; }
+  static constexpr std::size_t kUrgentFrames = pipeline::FrameQueue::kUrgentFrames;
+  FrameSink(FrameTransport* t, std::size_t queue_frames, std::size_t max_frame_bytes, double budget_bytes_per_s = 0)
+      : mem_(pipeline::FrameQueue::required_bytes(queue_frames, max_frame_bytes) + kArenaAlignment) {
+    Status st;
+    q_ = pipeline::FrameQueue::create(t, queue_frames, max_frame_bytes, budget_bytes_per_s, align_up(mem_.data(), kArenaAlignment),
+                                      mem_.size() - kArenaAlignment, &st);
+  }
+  /// pipeline::FrameQueue::offer; a sink that could not be made (no transport, max_frame_bytes 0)
+  /// counts every frame as dropped.
+  void offer(const std::uint8_t* frame, std::size_t len, std::uint64_t now_ns, bool urgent = false) {
+    if (q_) return q_->offer(frame, len, now_ns, urgent);
+    ++none_.frames_offered;
+    ++none_.dropped;
+  }
+  void pump(std::uint64_t now_ns) {
+    if (q_) q_->pump(now_ns);
+  }
+  std::size_t queued() const { return q_ ? q_->queued() : 0; }
+  const SinkStats& stats() const { return q_ ? q_->stats() : none_; }
+  const pipeline::WindowLimiter& limiter() const { return q_ ? q_->limiter() : no_limit_; }
 
  private:
-  struct Frame {
-    std::uint8_t* bytes = nullptr;  // this slot's max_frame_bytes, fixed at construction
-    std::size_t len = 0;
-  };
-  struct Queue {
-    std::vector<std::uint8_t> buf;
-    std::vector<Frame> slots;
-    Ring<Frame> frames;
-  };
-  FrameTransport* t_;
-  std::size_t max_;
-  Queue q_[2];  // 0: urgent, 1: ordinary
-  WindowLimiter lim_;
-  SinkStats st_;
+  std::vector<unsigned char> mem_;
+  pipeline::FrameQueue* q_ = nullptr;
+  SinkStats none_;
+  pipeline::WindowLimiter no_limit_;
 };
 
 }  // namespace seamstream::drivers
