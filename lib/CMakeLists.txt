@@ -64,7 +64,8 @@ add_library(seamstream::core ALIAS seamstream_core)
 set_target_properties(seamstream_core PROPERTIES EXPORT_NAME core)
 install(TARGETS seamstream_core EXPORT seamstreamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/seamstream DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
-        PATTERN "metrics.hpp" EXCLUDE PATTERN "harness.hpp" EXCLUDE PATTERN "filters.hpp" EXCLUDE PATTERN "registration.hpp" EXCLUDE PATTERN "inspect.hpp" EXCLUDE)
+        PATTERN "metrics.hpp" EXCLUDE PATTERN "harness.hpp" EXCLUDE PATTERN "filters.hpp" EXCLUDE PATTERN "registration.hpp" EXCLUDE PATTERN "inspect.hpp" EXCLUDE
+        PATTERN "seam_eval.hpp" EXCLUDE PATTERN "sim_wire.hpp" EXCLUDE)  # seamstream_host, not installed
 
 if(NOT SEAMSTREAM_BARE_METAL)
   # host/: the simulator (streaming and allocation-free itself, installed as seamstream::sim) and the

@@ -111,6 +111,12 @@ target_compile_options(seamstream_rx_c_test PRIVATE -Wall -Wextra -pedantic)
 target_link_libraries(seamstream_rx_c_test PRIVATE seamstream_rx)
 
 # The core's C ABI, from C99: its own test program (ctest runs it), and the C example.
+# The host build of the Cortex-M7 image's work: scripts/check_m7_qemu.sh compares the two.
+add_executable(seamstream_m7_reference c/m7_reference.c ${PROJECT_SOURCE_DIR}/firmware_iface/cortex_m7/scan_run.c)
+set_target_properties(seamstream_m7_reference PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF LINKER_LANGUAGE CXX)
+target_compile_options(seamstream_m7_reference PRIVATE -Wall -Wextra -ffp-contract=off)
+target_link_libraries(seamstream_m7_reference PRIVATE seamstream_c)
+
 add_executable(seamstream_abi_test c/abi_test.c)
 set_target_properties(seamstream_abi_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON LINKER_LANGUAGE CXX)
 target_compile_options(seamstream_abi_test PRIVATE -Wall -Wextra -pedantic)

@@ -1,7 +1,7 @@
 /* See scan_run.h. */
 #include "scan_run.h"
 
-#include "../../examples/c_api/scan_c.h"
+#include "scan_c.h"
 #include "seamstream/seamstream.h"
 #include "seamstream/seamstream_filter.h"
 #include "seamstream/seamstream_seam.h"

@@ -1,5 +1,5 @@
 /* The firmware's work, shared by the images and the host reference (tests/c/m7_reference.c): the
- * embedded scan (examples/c_api/scan_c.h) through the C API, reduced points, robot-link frames and
+ * embedded scan (scan_c.h) through the C API, reduced points, robot-link frames and
  * seam vertices polled, and a fingerprint of everything that came out. No heap, no stdio. */
 #ifndef SEAMSTREAM_SCAN_RUN_H
 #define SEAMSTREAM_SCAN_RUN_H

@@ -3,7 +3,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "../../examples/c_api/scan_c.h"
+#include "../../firmware_iface/cortex_m7/scan_c.h"
 #include "seamstream/seamstream.h"
 #include "seamstream/seamstream_rx.h"
 #include "seamstream/seamstream_filter.h"

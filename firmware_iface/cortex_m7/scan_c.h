@@ -1,4 +1,4 @@
-/* A small embedded scan for C examples and the firmware image: a flat plate with a 90-degree
+/* A small embedded scan for the firmware image, its host reference, the ABI test and the C example: a flat plate with a 90-degree
  * web and a round fillet between them, as laser profiles across the travel axis x. */
 #ifndef SEAMSTREAM_SCAN_C_H
 #define SEAMSTREAM_SCAN_C_H
