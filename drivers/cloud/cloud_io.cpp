@@ -301,9 +301,10 @@ class CompressedPcdReader : public FileReader {
   }
 };
 
-std::uint64_t size_of(const std::string& path) {
+// The size of an open regular file; 0 for anything else (a FIFO, a pipe, a device: no size to trust).
+std::uint64_t size_of(std::FILE* f) {
   struct stat st {};
-  return ::stat(path.c_str(), &st) == 0 ? static_cast<std::uint64_t>(st.st_size) : 0;
+  return ::fstat(fileno(f), &st) == 0 && S_ISREG(st.st_mode) ? static_cast<std::uint64_t>(st.st_size) : 0;
 }
 
 bool ends_with(const std::string& s, const char* suf) {
@@ -318,6 +319,7 @@ bool ends_with(const std::string& s, const char* suf) {
 constexpr std::uint64_t kMaxPoints = 0xFFFFFFFFull;
 constexpr std::size_t kMaxFields = 256;         // properties / values a point
 constexpr std::size_t kMaxRecordBytes = 4096;   // bytes a binary point record
+constexpr std::uint64_t kMaxCompressedPayload = std::uint64_t{1} << 30;  // binary_compressed, decompressed whole
 
 // True (with *err set) when a binary body of `points` records of `record` bytes, starting at
 // `header_end`, does not fit in a file of `fsize` bytes (0: size unknown, not checked).
@@ -334,6 +336,69 @@ bool binary_too_short(const std::string& path, std::size_t points, std::size_t r
   *err = path + ": truncated binary data: the header declares " + std::to_string(points) + " points (" +
          std::to_string(need - header_end) + " bytes), the file holds " + std::to_string(fsize - header_end) +
          " bytes after the header";
+  return true;
+}
+
+// True (with *err set) when `points` ascii points of `values` values each cannot fit in the
+// `fsize - header_end` bytes after the header (0: size unknown, not checked): a value takes at least
+// two bytes, a digit and a separator, so a header cannot claim more points than its file holds.
+bool ascii_too_short(const std::string& path, std::size_t points, std::size_t values, std::uint64_t header_end,
+                     std::uint64_t fsize, std::string* err) {
+  if (fsize == 0 || points == 0) return false;
+  const std::uint64_t body = fsize > header_end ? fsize - header_end : 0;
+  const std::uint64_t need = 2ull * values * points - 1;  // < 2 x 256 x 2^32: no wrap
+  if (body >= need) return false;
+  *err = path + ": truncated: the header declares " + std::to_string(points) + " points of " + std::to_string(values) +
+         " values (at least " + std::to_string(need) + " bytes of text), the file holds " + std::to_string(body) +
+         " bytes after the header";
+  return true;
+}
+
+// Reads n bytes into *out, growing it with what arrives (a pipe or FIFO has no size to check
+// first, so memory follows the bytes read, never the count asked for). False when the file ends
+// first (*out holds what came).
+bool read_growing(std::FILE* f, std::size_t n, std::vector<unsigned char>* out) {
+  out->clear();
+  constexpr std::size_t kPiece = std::size_t{1} << 20;
+  while (out->size() < n) {
+    const std::size_t have = out->size(), piece = std::min(n - have, kPiece);
+    if (out->capacity() < have + piece) out->reserve(std::min(n, std::max(have + piece, 2 * have)));
+    out->resize(have + piece);
+    const std::size_t got = std::fread(out->data() + have, 1, piece, f);
+    out->resize(have + got);
+    if (got != piece) return false;
+  }
+  return true;
+}
+
+// binary_compressed's size words against the header, the file and LZF's limits (before anything
+// is allocated for them).
+bool compressed_sizes_ok(const std::string& path, std::uint32_t csize, std::uint32_t usize, std::size_t record,
+                         std::size_t points, std::uint64_t pos, std::uint64_t fsize, std::string* err) {
+  const std::uint64_t expect = static_cast<std::uint64_t>(record) * points;  // < 2^32 x 2^12: no wrap
+  if (usize != expect) {
+    *err = path + ": binary_compressed payload would hold " + std::to_string(usize) + " bytes, but " +
+           std::to_string(points) + " points of " + std::to_string(record) + " bytes need " + std::to_string(expect);
+    return false;
+  }
+  if (usize > kMaxCompressedPayload) {
+    *err = path + ": a binary_compressed payload of " + std::to_string(usize) + " bytes; it is decompressed whole, " +
+           "and at most " + std::to_string(kMaxCompressedPayload) + " bytes are (write the cloud as binary to stream it)";
+    return false;
+  }
+  if (fsize != 0 && pos + 8 + csize > fsize) {
+    *err = path + ": truncated binary_compressed data: " + std::to_string(csize) + " compressed bytes declared, " +
+           std::to_string(fsize - pos - 8) + " present";
+    return false;
+  }
+  // LZF expands at most 88 times (a 3-byte back reference stands for up to 264 bytes), and a
+  // literal run of up to 32 bytes costs one byte more: a payload outside both is refused.
+  if (static_cast<std::uint64_t>(usize) > 88ull * csize + 8 ||
+      static_cast<std::uint64_t>(csize) > static_cast<std::uint64_t>(usize) + usize / 16 + 16) {
+    *err = path + ": binary_compressed data claims " + std::to_string(usize) + " bytes from " + std::to_string(csize) +
+           " compressed (LZF expands at most 88 times and grows by at most 1/32)";
+    return false;
+  }
   return true;
 }
 
@@ -434,124 +499,128 @@ std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std
   r->info_.format = r->ascii_ ? Format::kPlyAscii : Format::kPlyBinary;
   r->info_.width = r->info_.points;
   if (!r->ascii_ && binary_too_short(path, r->info_.points, r->record_, r->pos_, fsize, err)) return nullptr;
+  if (r->ascii_ && ascii_too_short(path, r->info_.points, r->record_, r->pos_, fsize, err)) return nullptr;
   return r;
 }
 
-std::unique_ptr<CloudReader> open_pcd(const std::string& path, std::FILE* f, std::string* err,
-                                      std::uint64_t fsize) {
-  std::unique_ptr<FileReader> r = std::make_unique<FileReader>();
-  r->f_ = f;
-  r->path_ = path;
+// The PCD header's lines, as read (nothing checked yet).
+struct PcdHeader {
   std::vector<std::string> names, types;
   std::vector<int> sizes, counts;
   long long width = -1, height = 1, points = -1;
   std::string data;
+};
+
+bool read_pcd_header(FileReader* r, PcdHeader* h, std::string* err) {
   for (int guard = 0; guard < 1000; ++guard) {
     if (!r->getline(err)) {
-      if (err && err->empty()) *err = path + ": the PCD header has no DATA line";
-      return nullptr;
+      if (err && err->empty()) *err = r->path_ + ": the PCD header has no DATA line";
+      return false;
     }
     std::istringstream ls(r->line_);
     std::string kw;
     ls >> kw;
     if (kw.empty() || kw[0] == '#') continue;
     std::string v;
-    if (kw == "FIELDS") while (ls >> v) names.push_back(v);
-    else if (kw == "SIZE") { int x; while (ls >> x) sizes.push_back(x); }
-    else if (kw == "TYPE") while (ls >> v) types.push_back(v);
-    else if (kw == "COUNT") { int x; while (ls >> x) counts.push_back(x); }
-    else if (kw == "WIDTH") ls >> width;
-    else if (kw == "HEIGHT") ls >> height;
-    else if (kw == "POINTS") ls >> points;
-    else if (kw == "DATA") { ls >> data; break; }
+    if (kw == "FIELDS") while (ls >> v) h->names.push_back(v);
+    else if (kw == "SIZE") { int x; while (ls >> x) h->sizes.push_back(x); }
+    else if (kw == "TYPE") while (ls >> v) h->types.push_back(v);
+    else if (kw == "COUNT") { int x; while (ls >> x) h->counts.push_back(x); }
+    else if (kw == "WIDTH") ls >> h->width;
+    else if (kw == "HEIGHT") ls >> h->height;
+    else if (kw == "POINTS") ls >> h->points;
+    else if (kw == "DATA") { ls >> h->data; return true; }
   }
-  if (counts.empty()) counts.assign(names.size(), 1);
-  if (names.empty() || sizes.size() != names.size() || types.size() != names.size() || counts.size() != names.size()) {
+  *err = r->path_ + ": the PCD header has no DATA line in its first 1000 lines";
+  return false;
+}
+
+// WIDTH, HEIGHT and POINTS agree and stay in range.
+bool check_pcd_size(const std::string& path, PcdHeader* h, std::string* err) {
+  if (h->counts.empty()) h->counts.assign(h->names.size(), 1);
+  if (h->names.empty() || h->sizes.size() != h->names.size() || h->types.size() != h->names.size() ||
+      h->counts.size() != h->names.size()) {
     *err = path + ": the PCD header's FIELDS, SIZE, TYPE and COUNT lines do not match";
-    return nullptr;
+    return false;
   }
   const auto max = static_cast<long long>(kMaxPoints);
   long long wh = 0;
-  if (width < 0 || height < 1 || width > max || height > max || __builtin_mul_overflow(width, height, &wh) || wh > max) {
+  if (h->width < 0 || h->height < 1 || h->width > max || h->height > max || __builtin_mul_overflow(h->width, h->height, &wh) ||
+      wh > max) {
     *err = path + ": the PCD header has no valid WIDTH/HEIGHT (WIDTH x HEIGHT must be 0.." + std::to_string(kMaxPoints) + ")";
-    return nullptr;
+    return false;
   }
-  if (points < 0) points = wh;
-  if (points != wh) {
-    *err = path + ": the PCD header lies about its size: POINTS " + std::to_string(points) + " but WIDTH x HEIGHT = " +
+  if (h->points < 0) h->points = wh;
+  if (h->points != wh) {
+    *err = path + ": the PCD header lies about its size: POINTS " + std::to_string(h->points) + " but WIDTH x HEIGHT = " +
            std::to_string(wh);
-    return nullptr;
+    return false;
   }
-  if (names.size() > kMaxFields) {
+  if (h->names.size() > kMaxFields) {
     *err = path + ": more than " + std::to_string(kMaxFields) + " fields";
-    return nullptr;
+    return false;
   }
+  return true;
+}
+
+// The fields become slots; the binary record's length in *record.
+bool pcd_fields(FileReader* r, const PcdHeader& h, std::size_t* record, std::string* err) {
+  const std::string& path = r->path_;
   std::size_t offset = 0;
-  for (std::size_t i = 0; i < names.size(); ++i) {
+  for (std::size_t i = 0; i < h.names.size(); ++i) {
     // SIZE is checked before it is narrowed: a SIZE of 260 must not pass as 4 (it did).
-    if (sizes[i] != 1 && sizes[i] != 2 && sizes[i] != 4 && sizes[i] != 8) {
-      *err = path + ": field '" + names[i] + "' has SIZE " + std::to_string(sizes[i]) + " (1, 2, 4 or 8)";
-      return nullptr;
+    if (h.sizes[i] != 1 && h.sizes[i] != 2 && h.sizes[i] != 4 && h.sizes[i] != 8) {
+      *err = path + ": field '" + h.names[i] + "' has SIZE " + std::to_string(h.sizes[i]) + " (1, 2, 4 or 8)";
+      return false;
     }
-    if (counts[i] < 1 || counts[i] > static_cast<int>(kMaxRecordBytes)) {
-      *err = path + ": field '" + names[i] + "' has COUNT " + std::to_string(counts[i]) + " (1.." +
+    if (h.counts[i] < 1 || h.counts[i] > static_cast<int>(kMaxRecordBytes)) {
+      *err = path + ": field '" + h.names[i] + "' has COUNT " + std::to_string(h.counts[i]) + " (1.." +
              std::to_string(kMaxRecordBytes) + ")";
-      return nullptr;
+      return false;
     }
-    ScalarType t{types[i].empty() ? 'F' : types[i][0], static_cast<std::uint8_t>(sizes[i])};
+    ScalarType t{h.types[i].empty() ? 'F' : h.types[i][0], static_cast<std::uint8_t>(h.sizes[i])};
     const bool ok_type = (t.kind == 'F' && (t.size == 4 || t.size == 8)) ||
                          ((t.kind == 'I' || t.kind == 'U') && (t.size == 1 || t.size == 2 || t.size == 4 || t.size == 8));
-    if (!ok_type || counts[i] < 1) {
-      *err = path + ": field '" + names[i] + "' has an unsupported type " + types[i] + std::to_string(sizes[i]);
-      return nullptr;
+    if (!ok_type) {
+      *err = path + ": field '" + h.names[i] + "' has an unsupported type " + h.types[i] + std::to_string(h.sizes[i]);
+      return false;
     }
-    const bool scalar = counts[i] == 1;
-    if (scalar) {
-      r->add_property(names[i], t, data == "ascii" ? 0 : offset, true);
-    } else {
-      r->add_property(names[i], t, offset, false);
-    }
-    offset += static_cast<std::size_t>(t.size) * static_cast<std::size_t>(counts[i]);
+    r->add_property(h.names[i], t, h.data == "ascii" ? 0 : offset, h.counts[i] == 1);
+    offset += static_cast<std::size_t>(t.size) * static_cast<std::size_t>(h.counts[i]);
     if (offset > kMaxRecordBytes) {
       *err = path + ": a point record of more than " + std::to_string(kMaxRecordBytes) + " bytes";
-      return nullptr;
+      return false;
     }
   }
   if (!r->has_xyz()) {
     *err = path + ": the PCD fields have no x, y and z";
-    return nullptr;
+    return false;
   }
-  r->info_.points = static_cast<std::size_t>(points);
-  r->info_.width = static_cast<std::size_t>(width);
-  r->info_.height = static_cast<std::size_t>(height);
-  r->info_.organized = height > 1;
-  r->record_ = offset;
-  if (data == "ascii") {
-    // Token index of each slot: one token per value, COUNT values per field.
-    std::size_t tok = 0, k = 0;
-    for (std::size_t i = 0; i < names.size(); ++i) {
-      r->slots_[k].src = tok;
-      tok += static_cast<std::size_t>(counts[i]);
-      ++k;
-    }
-    if (tok > kMaxFields) {
-      *err = path + ": more than " + std::to_string(kMaxFields) + " values a point";
-      return nullptr;
-    }
-    r->record_ = tok;
-    r->ascii_ = true;
-    r->info_.format = Format::kPcdAscii;
-    return r;
+  *record = offset;
+  return true;
+}
+
+// DATA ascii: token index of each slot, one token per value, COUNT values per field.
+bool pcd_ascii(FileReader* r, const PcdHeader& h, std::uint64_t fsize, std::string* err) {
+  std::size_t tok = 0;
+  for (std::size_t i = 0; i < h.names.size(); ++i) {
+    r->slots_[i].src = tok;
+    tok += static_cast<std::size_t>(h.counts[i]);
   }
-  if (data == "binary") {
-    r->info_.format = Format::kPcdBinary;
-    if (binary_too_short(path, r->info_.points, offset, r->pos_, fsize, err)) return nullptr;
-    return r;
+  if (tok > kMaxFields) {
+    *err = r->path_ + ": more than " + std::to_string(kMaxFields) + " values a point";
+    return false;
   }
-  if (data != "binary_compressed") {
-    *err = path + ": PCD DATA '" + data + "' is not supported (ascii, binary, binary_compressed are)";
-    return nullptr;
-  }
+  r->record_ = tok;
+  r->ascii_ = true;
+  r->info_.format = Format::kPcdAscii;
+  return !ascii_too_short(r->path_, r->info_.points, tok, r->pos_, fsize, err);
+}
+
+// DATA binary_compressed: the size words, then the LZF block, read and decompressed whole.
+std::unique_ptr<CloudReader> pcd_compressed(std::unique_ptr<FileReader> r, const PcdHeader& h, std::uint64_t fsize,
+                                            std::string* err) {
+  const std::string& path = r->path_;
   auto c = std::make_unique<CompressedPcdReader>();
   c->f_ = r->f_;
   r->f_ = nullptr;
@@ -569,35 +638,12 @@ std::unique_ptr<CloudReader> open_pcd(const std::string& path, std::FILE* f, std
   std::uint32_t csize, usize;
   std::memcpy(&csize, sz, 4);
   std::memcpy(&usize, sz + 4, 4);
-  const std::uint64_t expect = static_cast<std::uint64_t>(offset) * c->info_.points;  // < 2^32 x 2^12: no wrap
-  if (usize != expect) {
-    *err = path + ": binary_compressed payload would hold " + std::to_string(usize) + " bytes, but " +
-           std::to_string(points) + " points of " + std::to_string(offset) + " bytes need " + std::to_string(expect);
-    return nullptr;
-  }
-  if (fsize != 0 && c->pos_ + 8 + csize > fsize) {
-    *err = path + ": truncated binary_compressed data: " + std::to_string(csize) + " compressed bytes declared, " +
-           std::to_string(fsize - c->pos_ - 8) + " present";
-    return nullptr;
-  }
-  // LZF expands at most 88 times (a 3-byte back reference stands for up to 264 bytes): a payload
-  // that claims more is refused before anything is allocated for it.
-  if (static_cast<std::uint64_t>(usize) > 88ull * csize + 8) {
-    *err = path + ": binary_compressed data claims " + std::to_string(usize) + " bytes from " + std::to_string(csize) +
-           " compressed (LZF expands at most 88 times)";
-    return nullptr;
-  }
-  // Read in pieces, so memory follows what really arrives (a FIFO has no size to check first).
+  if (!compressed_sizes_ok(path, csize, usize, c->record_, c->info_.points, c->pos_, fsize, err)) return nullptr;
   std::vector<unsigned char> comp;
-  for (std::size_t have = 0; have < csize;) {
-    const std::size_t piece = std::min<std::size_t>(csize - have, std::size_t{1} << 20);
-    comp.resize(have + piece);
-    const std::size_t got = std::fread(comp.data() + have, 1, piece, c->f_);
-    have += got;
-    if (got != piece) {
-      *err = path + ": truncated binary_compressed data (" + std::to_string(have) + " of " + std::to_string(csize) + " bytes)";
-      return nullptr;
-    }
+  if (!read_growing(c->f_, csize, &comp)) {
+    *err = path + ": truncated binary_compressed data (" + std::to_string(comp.size()) + " of " + std::to_string(csize) +
+           " bytes)";
+    return nullptr;
   }
   c->pos_ += 8 + csize;
   c->data_.resize(usize);
@@ -609,17 +655,41 @@ std::unique_ptr<CloudReader> open_pcd(const std::string& path, std::FILE* f, std
       return nullptr;
     }
   }
-  // Field-major: field i's column starts at N * (sum of earlier fields' size x count).
+  // Field-major: field i's column starts at N * (sum of earlier fields' size x count). Only scalar
+  // slots are gathered; a COUNT > 1 slot keeps its first element's bytes (skipped anyway).
   std::size_t col = 0;
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < names.size(); ++i) {
+  for (std::size_t i = 0; i < h.names.size(); ++i) {
     c->field_base_.push_back(col);
-    ++k;
-    col += static_cast<std::size_t>(sizes[i]) * static_cast<std::size_t>(counts[i]) * c->info_.points;
+    col += static_cast<std::size_t>(h.sizes[i]) * static_cast<std::size_t>(h.counts[i]) * c->info_.points;
   }
-  (void)k;
-  // Only scalar slots are gathered; a COUNT > 1 slot keeps its first element's bytes (skipped anyway).
   return c;
+}
+
+std::unique_ptr<CloudReader> open_pcd(const std::string& path, std::FILE* f, std::string* err,
+                                      std::uint64_t fsize) {
+  std::unique_ptr<FileReader> r = std::make_unique<FileReader>();
+  r->f_ = f;
+  r->path_ = path;
+  PcdHeader h;
+  std::size_t record = 0;
+  if (!read_pcd_header(r.get(), &h, err) || !check_pcd_size(path, &h, err) || !pcd_fields(r.get(), h, &record, err))
+    return nullptr;
+  r->info_.points = static_cast<std::size_t>(h.points);
+  r->info_.width = static_cast<std::size_t>(h.width);
+  r->info_.height = static_cast<std::size_t>(h.height);
+  r->info_.organized = h.height > 1;
+  r->record_ = record;
+  if (h.data == "ascii") return pcd_ascii(r.get(), h, fsize, err) ? std::move(r) : nullptr;
+  if (h.data == "binary") {
+    r->info_.format = Format::kPcdBinary;
+    if (binary_too_short(path, r->info_.points, record, r->pos_, fsize, err)) return nullptr;
+    return r;
+  }
+  if (h.data != "binary_compressed") {
+    *err = path + ": PCD DATA '" + h.data + "' is not supported (ascii, binary, binary_compressed are)";
+    return nullptr;
+  }
+  return pcd_compressed(std::move(r), h, fsize, err);
 }
 
 std::unique_ptr<CloudReader> open_xyz(const std::string& path, std::FILE* f, std::string* err) {
@@ -667,7 +737,7 @@ std::unique_ptr<CloudReader> CloudReader::open(const std::string& path, std::str
     *err = path + ": cannot open: " + std::strerror(errno);
     return nullptr;
   }
-  const std::uint64_t fsize = size_of(path);
+  const std::uint64_t fsize = size_of(f);
   char magic[4] = {0, 0, 0, 0};
   const std::size_t got = std::fread(magic, 1, 3, f);
   std::rewind(f);

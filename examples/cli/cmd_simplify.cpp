@@ -28,6 +28,7 @@ constexpr std::size_t kRingBits = 21;  // extras kept for the newest 2^21 input 
 constexpr std::size_t kRing = std::size_t{1} << kRingBits;
 constexpr std::size_t kDetectLines = 64;
 constexpr std::size_t kMaxWholePoints = std::size_t{1} << 26;  // slice mode holds the cloud: 67 M points, 1 GiB
+constexpr std::size_t kMaxRowPoints = std::size_t{1} << 20;  // an organized cloud's row (WIDTH): the stage's line budget
 constexpr std::size_t kMaxExtrasBytes = 128;        // extra properties carried a point (the ring: 256 MiB at most)
 
 
@@ -134,11 +135,12 @@ struct Input {
   // points; its sensor in line_sensor); false at the end.
   bool next_line(std::vector<ss::Point>& line, std::size_t max) {
     line.clear();
-    if (info->organized) {
-      if (!fill(info->width)) return false;
-      for (std::size_t i = 0; i < have; ++i) tag_ring(i);
-      line.assign(pts.begin(), pts.begin() + static_cast<long>(have));
-      return true;
+    if (info->organized) {  // a row, read in pieces: memory follows the points that arrive, not WIDTH
+      while (line.size() < info->width && fill(std::min<std::size_t>(info->width - line.size(), 65536))) {
+        for (std::size_t i = 0; i < have; ++i) tag_ring(i);
+        line.insert(line.end(), pts.begin(), pts.begin() + static_cast<long>(have));
+      }
+      return !line.empty();
     }
     const ss::io::Property& sp = info->extras[static_cast<std::size_t>(info->scan_property)];
     double cur = std::nan("");
@@ -376,6 +378,9 @@ int simplify_file(const SimplifyOptions& o) {
   ch.slice = slice_mm > 0 || !(info.organized || info.scan_property >= 0);
   ch.sensors = in.sensor_prop >= 0 && !info.organized;  // rows: one sensor's frame
   ss::Budget bud;
+  if (info.organized && info.width > kMaxRowPoints)
+    die(o.in + ": rows of " + std::to_string(info.width) + " points (WIDTH); simplify streams organized rows of at most " +
+            std::to_string(kMaxRowPoints), 1);
   if (info.organized) bud.max_scanline = static_cast<std::uint32_t>(std::max<std::size_t>(info.width, 1024));
   const bool feature = cfg.mode == ss::Mode::kFeature;
   if (feature && !info.organized) bud.max_scanline = 8192;  // its line rings are 13 x this a sensor
@@ -385,7 +390,11 @@ int simplify_file(const SimplifyOptions& o) {
     // Extras come back from a ring by ordinal: bound how long a cell may live so none is overwritten.
     // (The feature scan holds 3 lines a sensor ring before the window sees them.)
     const std::uint32_t held_lines = 2u + (feature ? ss::feature::ring_lines(bud.feature_line_stride) * bud.feature_rings : 0u);
-    cfg.max_cell_age_points = static_cast<std::uint32_t>(kRing - (bud.calib_points + held_lines * bud.max_scanline + 4096));
+    const std::uint64_t held = bud.calib_points + std::uint64_t{held_lines} * bud.max_scanline + 4096;
+    if (held * 2 > kRing)  // the ring must outlive the lines the stage holds, with room for the cells' age
+      die(o.in + ": rows of " + std::to_string(bud.max_scanline) + " points are too wide to stream (" + std::to_string(held_lines) +
+              " held rows must fit half of a ring of " + std::to_string(kRing) + " points); give --slice-mm to cut slices", 1);
+    cfg.max_cell_age_points = static_cast<std::uint32_t>(kRing - held);
     if (info.extras_stride) out.ring.resize(kRing * info.extras_stride);
     if (!stream_lines(in, cfg, bud, ch, all, &pl)) {
       ch.slice = true;

@@ -2,6 +2,11 @@
 // XYZ text. Readers stream point by point (PCD binary_compressed, stored field by field, is read
 // whole); writers stream and patch the point count at close.
 //
+// Memory follows the bytes read, never a header's claim: a regular file's header may not declare
+// more points than its size can hold (binary: a record a point; text: two bytes a value), a pipe's
+// or FIFO's count is trusted only as the data arrives, and a binary_compressed payload, which is
+// decompressed whole, is read in growing pieces and capped at 1 GiB uncompressed.
+//
 // Every scalar property besides x, y, z is carried as an opaque per-point record ("extras")
 // whose layout is the input's own binary types, so a reduction can write them back unchanged.
 #pragma once

@@ -1,0 +1,171 @@
+// The CLI against hostile input: headers that lie about their size, outputs that name an input,
+// state and key files that are not what they claim, numbers in odd spellings. Each test runs the
+// tool as a user does and reads its exit status, its stderr and, where memory is the point, its
+// peak resident size (the child's own ru_maxrss from wait4).
+#include <gtest/gtest.h>
+#include <fcntl.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Ran {
+  int code = -1;
+  std::string out, err;
+  long peak_kb = 0;  // the tool's peak resident set
+};
+
+fs::path dir() {
+  static const fs::path d = [] {
+    fs::path p = fs::temp_directory_path() / ("seamstream_trust_" + std::to_string(::getpid()));
+    fs::create_directories(p);
+    return p;
+  }();
+  return d;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream i(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(i), {});
+}
+
+// Runs `seamstream ARGS` (through sh, which execs it, so wait4's usage is the tool's own).
+Ran cli(const std::string& args) {
+  const fs::path o = dir() / "stdout", e = dir() / "stderr";
+  const std::string cmd = "exec " + std::string(SEAMSTREAM_CLI) + " " + args + " >" + o.string() + " 2>" + e.string();
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::signal(SIGPIPE, SIG_DFL);  // the tool as a shell starts it
+    ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  int st = 0;
+  struct rusage ru {};
+  ::wait4(pid, &st, 0, &ru);
+  Ran r;
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  r.out = slurp(o);
+  r.err = slurp(e);
+  r.peak_kb = ru.ru_maxrss;
+  return r;
+}
+
+void put(const fs::path& p, const std::string& bytes) {
+  std::ofstream f(p, std::ios::binary | std::ios::trunc);
+  f << bytes;
+}
+
+std::string pcd_header(unsigned long long width, unsigned long long height, const std::string& data) {
+  return "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " + std::to_string(width) + "\nHEIGHT " +
+         std::to_string(height) + "\nPOINTS " + std::to_string(width * height) + "\nDATA " + data + "\n";
+}
+
+// A FIFO at `p` fed `head` then `zeros` zero bytes by a thread (joined by the returned object).
+struct Fifo {
+  std::thread t;
+  Fifo(const fs::path& p, std::string head, std::size_t zeros) {
+    ::signal(SIGPIPE, SIG_IGN);  // a reader that gives up early must not end the test: EPIPE instead
+    fs::remove(p);
+    EXPECT_EQ(::mkfifo(p.c_str(), 0600), 0);
+    t = std::thread([p, head, zeros] {
+      const int fd = ::open(p.c_str(), O_WRONLY);
+      if (fd < 0) return;
+      (void)!::write(fd, head.data(), head.size());
+      std::string z(65536, '\0');
+      for (std::size_t left = zeros; left > 0;) {
+        const std::size_t n = std::min(left, z.size());
+        if (::write(fd, z.data(), n) <= 0) break;  // the reader gave up: EPIPE
+        left -= n;
+      }
+      ::close(fd);
+    });
+  }
+  ~Fifo() { t.join(); }
+};
+
+constexpr long kSmallKb = 64 * 1024;  // what a refused or tiny input may cost: 64 MiB
+
+}  // namespace
+
+// ---- 1. Memory follows the data read, never a header's claim ----------------------------------
+
+TEST(Trust, AnOrganizedHeaderClaimingBillionsIsRefusedInSmallMemory) {
+  put(dir() / "org.pcd", pcd_header(2147483647ull, 2, "ascii") + "1 2 3\n");
+  put(dir() / "org4.pcd", pcd_header(400000000ull, 2, "ascii") + "1 2 3\n");
+  put(dir() / "orgb.pcd", pcd_header(100000000ull, 2, "binary") + std::string(1200, '\0'));
+  for (const char* f : {"org.pcd", "org4.pcd", "orgb.pcd"})
+    for (const std::string cmd : {"simplify", "filter"}) {
+      const Ran r = cli(cmd + " " + (dir() / f).string() + " " + (dir() / "o.ply").string());
+      EXPECT_EQ(r.code, 1) << cmd << " " << f << ": " << r.err;
+      EXPECT_NE(r.err.find("truncated"), std::string::npos) << r.err;
+      EXPECT_LT(r.peak_kb, kSmallKb) << cmd << " " << f;
+    }
+}
+
+TEST(Trust, AnOrganizedHeaderFromAFifoCostsWhatArrives) {
+  // WIDTH 2^31 - 1 from a FIFO (no size to check): refused as too wide a row, not allocated.
+  {
+    Fifo fifo(dir() / "wide.pcd", pcd_header(2147483647ull, 2, "binary"), 12 * 100000);
+    const Ran r = cli("simplify " + (dir() / "wide.pcd").string() + " " + (dir() / "o.ply").string());
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_LT(r.peak_kb, kSmallKb);
+  }
+  // Rows of 200,000 from a FIFO that ends after 1 MB: the rows are read in pieces.
+  {
+    Fifo fifo(dir() / "rows.pcd", pcd_header(200000ull, 1000, "binary"), 1000000);
+    const Ran r = cli("seam " + (dir() / "rows.pcd").string() + " --out " + (dir() / "o.csv").string());
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_NE(r.err.find("truncated"), std::string::npos) << r.err;
+    EXPECT_LT(r.peak_kb, kSmallKb);
+  }
+}
+
+TEST(Trust, ACompressedHeaderFromAFifoCostsWhatArrives) {
+  // 40 M points (480 MB declared, 520 MB of compressed bytes allowed) over a FIFO that ends after 8 MB.
+  const std::uint32_t usize = 12u * 40000000u, csize = usize + 1000;
+  std::string h = pcd_header(40000000ull, 1, "binary_compressed");
+  h.append(reinterpret_cast<const char*>(&csize), 4).append(reinterpret_cast<const char*>(&usize), 4);
+  {
+    Fifo fifo(dir() / "comp.pcd", h, 8u << 20);
+    const Ran r = cli("filter " + (dir() / "comp.pcd").string() + " " + (dir() / "o.ply").string());
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_NE(r.err.find("truncated binary_compressed"), std::string::npos) << r.err;
+    EXPECT_LT(r.peak_kb, kSmallKb);
+  }
+  // More than the whole-payload cap: refused before a byte of it is read.
+  std::string big = pcd_header(200000000ull, 1, "binary_compressed");
+  const std::uint32_t bu = 12u * 200000000u, bc = bu / 2;
+  big.append(reinterpret_cast<const char*>(&bc), 4).append(reinterpret_cast<const char*>(&bu), 4);
+  {
+    Fifo fifo(dir() / "big.pcd", big, 1u << 20);
+    const Ran r = cli("filter " + (dir() / "big.pcd").string() + " " + (dir() / "o.ply").string());
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_NE(r.err.find("decompressed whole"), std::string::npos) << r.err;
+    EXPECT_LT(r.peak_kb, kSmallKb);
+  }
+}
+
+TEST(Trust, BinaryHeadersOverZerosCostWhatArrives) {
+  // 2^32 - 1 points declared, 24 MB of zeros from a FIFO: memory follows the 2 M points read.
+  const std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex 4294967295\nproperty float x\n"
+                          "property float y\nproperty float z\nend_header\n";
+  for (const std::string& head : {pcd_header(4294967295ull, 1, "binary"), ply}) {
+    Fifo fifo(dir() / "zeros.pcd", head, 24u << 20);
+    const Ran r = cli("filter " + (dir() / "zeros.pcd").string() + " " + (dir() / "o.ply").string());
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_NE(r.err.find("truncated"), std::string::npos) << r.err;
+    EXPECT_LT(r.peak_kb, 160 * 1024);  // 2 M points of 20 bytes, twice while the vector grows, + the tool
+  }
+}
