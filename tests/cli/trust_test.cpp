@@ -169,3 +169,19 @@ TEST(Trust, BinaryHeadersOverZerosCostWhatArrives) {
     EXPECT_LT(r.peak_kb, 160 * 1024);  // 2 M points of 20 bytes, twice while the vector grows, + the tool
   }
 }
+
+// ---- 2. A voxel leaf whose count overflows ------------------------------------------------------
+
+TEST(Trust, FilterRefusesAVoxelLeafTooSmallForItsCloud) {
+  std::string txt;
+  for (int i = 0; i < 2000; ++i) txt += std::to_string(i % 50) + " " + std::to_string(i / 50) + " " + std::to_string(i % 7) + "\n";
+  put(dir() / "c.xyz", txt);
+  for (const char* leaf : {"1e-30", "1e-20", "1e-10"}) {
+    const Ran r = cli("filter " + (dir() / "c.xyz").string() + " " + (dir() / "v.ply").string() + " --voxel " + leaf + " --quiet");
+    EXPECT_EQ(r.code, 1) << leaf << ": " << r.err;
+    EXPECT_NE(r.err.find("too small"), std::string::npos) << leaf << ": " << r.err;
+  }
+  const Ran ok = cli("filter " + (dir() / "c.xyz").string() + " " + (dir() / "v.ply").string() + " --voxel 5 --stats --quiet");
+  EXPECT_EQ(ok.code, 0) << ok.err;
+  EXPECT_NE(ok.out.find("\"points_out\":"), std::string::npos);
+}

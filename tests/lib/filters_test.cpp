@@ -112,6 +112,27 @@ TEST(Filters, VoxelGridCountsByHand) {
   EXPECT_NE(err.find("2^31"), std::string::npos);
 }
 
+TEST(Filters, VoxelGridRefusesALeafWhoseCountOverflowsAnyInteger) {
+  // 1e-30 made (hi - lo) / leaf about 1e33: converted to int64 it wrapped and one voxel came out of
+  // 128,303 points. 1e-40 is a denormal, its inverse infinite. A small leaf far from the origin has a
+  // small span but indices beyond 2^31.
+  const std::vector<Point> pts = {{0, 0, 0, 0, 0}, {1000, 50, 3, 0, 0}, {-200, 10, 7, 0, 0}};
+  for (float leaf : {1e-30f, 1e-40f, 1e-20f, 1e-10f}) {
+    std::vector<Point> out;
+    sf::Counts c;
+    std::string err;
+    EXPECT_FALSE(sf::voxel_grid(pts, leaf, false, &out, &c, &err)) << leaf << ": " << out.size() << " points out";
+    EXPECT_NE(err.find("2^31"), std::string::npos) << leaf;
+  }
+  const std::vector<Point> far = {{1e9f, 1e9f, 1e9f, 0, 0}, {1e9f + 64, 1e9f, 1e9f, 0, 0}};
+  std::vector<Point> out;
+  sf::Counts c;
+  std::string err;
+  EXPECT_FALSE(sf::voxel_grid(far, 0.25f, false, &out, &c, &err)) << out.size() << " points out";
+  EXPECT_TRUE(sf::voxel_grid(far, 1e6f, false, &out, &c, &err)) << err;
+  EXPECT_EQ(out.size(), 1u);
+}
+
 TEST(Filters, VoxelGridKeepsTheFirstOfEqualPointsAcrossAWideCloud) {
   // 3,000 voxels of 1 mm scattered over a 400 mm cube (keys up to 6.4e7: three passes of the sort),
   // each holding its centre c twice (tags in the order they appear) and c +- d, with d in 1/64 mm so

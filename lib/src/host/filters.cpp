@@ -139,18 +139,29 @@ bool voxel_grid(const std::vector<Point>& in, float leaf, bool nearest, std::vec
   out->clear();
   if (finite_n == 0) return true;
   // PCL's arithmetic: the inverse leaf in float, indices floor(x * inverse) in float.
+  // The counts are judged in double before anything is converted to an integer: a float product
+  // beyond int64's range (a leaf of 1e-30) converted to a negative count and passed (it did), and an
+  // infinite inverse times a zero extent is NaN. Every index, not only the span, must fit 31 bits.
   const float inv = 1.0f / leaf;
-  std::int64_t span = 1;
+  constexpr double kMaxVoxels = static_cast<double>(std::numeric_limits<std::int32_t>::max());
+  double span = 1;
   std::int32_t min_b[3], div[3];
   for (unsigned a = 0; a < 3; ++a) {
-    const std::int64_t d = static_cast<std::int64_t>((hi[a] - lo[a]) * inv) + 1;
+    const double d = std::floor(static_cast<double>((hi[a] - lo[a]) * inv)) + 1.0;
+    const double b_lo = std::floor(static_cast<double>(lo[a] * inv)), b_hi = std::floor(static_cast<double>(hi[a] * inv));
     span *= d;
-    if (span > static_cast<std::int64_t>(std::numeric_limits<std::int32_t>::max())) {
-      *err = "the voxel leaf is too small for this cloud: more than 2^31 voxels (PCL returns such a cloud unfiltered)";
+    if (!std::isfinite(inv) || !(span <= kMaxVoxels) || !(std::fabs(b_lo) <= kMaxVoxels) || !(std::fabs(b_hi) <= kMaxVoxels) ||
+        !(b_hi - b_lo + 1.0 <= kMaxVoxels)) {
+      *err = "the voxel leaf is too small for this cloud: more than 2^31 voxels, or a voxel index beyond 2^31 "
+             "(PCL returns such a cloud unfiltered)";
       return false;
     }
-    min_b[a] = static_cast<std::int32_t>(std::floor(lo[a] * inv));
-    div[a] = static_cast<std::int32_t>(std::floor(hi[a] * inv)) - min_b[a] + 1;
+    min_b[a] = static_cast<std::int32_t>(b_lo);
+    div[a] = static_cast<std::int32_t>(b_hi) - min_b[a] + 1;
+  }
+  if (static_cast<double>(div[0]) * div[1] * div[2] > kMaxVoxels) {
+    *err = "the voxel leaf is too small for this cloud: more than 2^31 voxels (PCL returns such a cloud unfiltered)";
+    return false;
   }
   // Keys of the finite points, each with its index into `in` (in input order, so the stable sort
   // keeps a voxel's points in input order).
