@@ -3,6 +3,7 @@
 
 #include <sys/stat.h>
 
+#include <filesystem>
 #include <sstream>
 
 #include "seamstream/drivers/cloud_io.hpp"
@@ -319,6 +320,42 @@ nlohmann::json StreamFilterStage::stats() const {
 bool same_file(const std::string& a, const std::string& b) {
   struct stat sa {}, sb {};
   return stat(a.c_str(), &sa) == 0 && stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}
+
+namespace {
+
+// One file under two names: the same inode when both exist, else the same canonical path.
+bool one_file(const std::string& a, const std::string& b) {
+  struct stat sa {}, sb {};
+  const bool ea = ::stat(a.c_str(), &sa) == 0, eb = ::stat(b.c_str(), &sb) == 0;
+  if (ea && S_ISCHR(sa.st_mode)) return false;
+  if (ea && eb) return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+  std::error_code ec1, ec2;
+  const auto ca = std::filesystem::weakly_canonical(a, ec1), cb = std::filesystem::weakly_canonical(b, ec2);
+  return !ec1 && !ec2 && ca == cb;
+}
+
+}  // namespace
+
+void refuse_outputs_over_inputs(const char* command, const std::vector<NamedFile>& inputs, const std::vector<NamedFile>& outputs) {
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    const NamedFile& o = outputs[i];
+    if (o.path.empty()) continue;
+    for (const NamedFile& in : inputs)
+      if (!in.path.empty() && one_file(in.path, o.path))
+        die(std::string(command) + ": " + o.option + " " + o.path + " is the input " + in.option + " " + in.path +
+                "; writing it would destroy the input: write elsewhere", 1);
+    for (std::size_t j = 0; j < i; ++j)
+      if (!outputs[j].path.empty() && one_file(outputs[j].path, o.path))
+        die(std::string(command) + ": " + o.option + " and " + outputs[j].option + " both name " + o.path +
+                "; one would overwrite the other: give each output its own file", 1);
+  }
+}
+
+std::string source_file(const std::string& source) {
+  for (const char* p : {"pcap:", "usbcap:", "file:"})
+    if (source.rfind(p, 0) == 0) return source.substr(std::strlen(p));
+  return {};
 }
 
 std::vector<ss::Point> read_whole_cloud(const std::string& path, bool quiet) {

@@ -146,6 +146,20 @@ void print_stats_json(std::FILE* o, const ss::Stats& s, const ss::Derived& d, co
 /// True when both paths name the same existing file (also through links).
 bool same_file(const std::string& a, const std::string& b);
 
+/// A named file of a command line: the option that gave it ("IN", "--out") and its path (empty:
+/// not given, skipped).
+struct NamedFile {
+  std::string option, path;
+};
+/// The rule every command follows before it opens an output: no output names an input, and no two
+/// outputs name one file. Two names are one file when both exist and have one st_dev/st_ino (a
+/// hard link, a symbolic link, another spelling), or when their canonical paths agree. Character
+/// devices (/dev/null, a terminal) are exempt. Dies with exit 1 naming both options otherwise,
+/// before anything is written, so the input is untouched.
+void refuse_outputs_over_inputs(const char* command, const std::vector<NamedFile>& inputs, const std::vector<NamedFile>& outputs);
+/// The file a --source names (pcap:F, usbcap:F, file:F), or "" for a live or directory source.
+std::string source_file(const std::string& source);
+
 /// Every point of a cloud file (any format simplify reads), with a progress line; dies with the
 /// reader's message on an error.
 std::vector<ss::Point> read_whole_cloud(const std::string& path, bool quiet);

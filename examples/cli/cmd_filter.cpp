@@ -23,7 +23,7 @@ struct FilterOptions {
 
 int filter(const FilterOptions& o) {
   std::string err;
-  if (same_file(o.in, o.out)) die("filter: OUT is IN; write elsewhere", 1);
+  refuse_outputs_over_inputs("filter", {{"IN", o.in}}, {{"OUT", o.out}});
   std::vector<ss::filters::Limit> limits;
   for (const auto& p : o.pass) limits.push_back(parse_limit(p));
   unsigned sor_k = 0;

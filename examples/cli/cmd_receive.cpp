@@ -107,6 +107,8 @@ int receive(const ReceiveOptions& o) {
     die("receive needs --key FILE (the sender's), or --insecure to accept unauthenticated frames anyone can forge");
   std::string err;
   Ctx ctx;
+  const std::string state = o.key.empty() ? o.state : o.state.empty() ? dr::FreshnessFile::beside(o.key, false) : o.state;
+  refuse_outputs_over_inputs("receive", {{"--key", o.key}, {"--state", state}}, {{"--out", o.out}, {"--seam-out", o.seam_out}});
   std::unique_ptr<dr::Key> key;
   if (!o.key.empty()) {
     key = dr::Key::load(o.key, &err);

@@ -730,6 +730,8 @@ int run_file(const RunOptions& o) {
 
 int run(const RunOptions& o) {
   const std::string& src = o.listen.source;
+  refuse_outputs_over_inputs("run", {{"--source", source_file(src)}, {"--key", o.key}, {"--transform", o.transform}, {"--state", o.state}},
+                             {{"--out", o.out}, {"--raw-out", o.raw_out}, {"--seam-out", o.seam_out}});
   if (src.rfind("file:", 0) == 0) return run_file(o);
   ss::Config cfg = o.stage.config();
   if (o.budget_bps > 0) {

@@ -25,6 +25,7 @@ struct SeamOptions {
 
 int seam_file(const SeamOptions& so) {
   const SeamFileOptions& o = so.file;
+  refuse_outputs_over_inputs("seam", {{"IN", o.in}, {"--transform", o.transform}}, {{"--out", so.out}});
   SeamFileRun run = seam_of_file(o);
   const float to_mm = o.units == "m" ? 1000.0f : 1.0f;
   const std::vector<ss::seam::SeamVertex>& all = run.vertices;

@@ -344,7 +344,7 @@ Command add_simplify(CLI::App& app) {
 }
 
 int simplify_file(const SimplifyOptions& o) {
-  if (same_file(o.in, o.out)) die("simplify: OUT is the same file as IN; that would destroy the input");
+  refuse_outputs_over_inputs("simplify", {{"IN", o.in}}, {{"OUT", o.out}, {"--picture", o.picture}});
   ss::Config cfg = o.stage.config();
   const double slice_mm = o.slice_mm;
   std::string err;

@@ -95,6 +95,8 @@ struct Fifo {
   ~Fifo() { t.join(); }
 };
 
+std::string data(const char* n) { return (fs::path(SEAMSTREAM_TEST_DATA) / n).string(); }
+
 constexpr long kSmallKb = 64 * 1024;  // what a refused or tiny input may cost: 64 MiB
 
 }  // namespace
@@ -184,4 +186,41 @@ TEST(Trust, FilterRefusesAVoxelLeafTooSmallForItsCloud) {
   const Ran ok = cli("filter " + (dir() / "c.xyz").string() + " " + (dir() / "v.ply").string() + " --voxel 5 --stats --quiet");
   EXPECT_EQ(ok.code, 0) << ok.err;
   EXPECT_NE(ok.out.find("\"points_out\":"), std::string::npos);
+}
+
+// ---- 3. No command destroys its input -----------------------------------------------------------
+
+TEST(Trust, NoCommandWritesOverItsInput) {
+  const fs::path d = dir() / "same";
+  fs::create_directories(d / "sub");
+  fs::copy_file(data("bun0.pcd"), d / "c.pcd", fs::copy_options::overwrite_existing);
+  fs::copy_file(data("sspf_clean.pcap"), d / "c.pcap", fs::copy_options::overwrite_existing);
+  fs::remove(d / "hard.pcd");
+  fs::create_hard_link(d / "c.pcd", d / "hard.pcd");
+  fs::remove(d / "sym.pcd");
+  fs::create_symlink(d / "c.pcd", d / "sym.pcd");
+  const std::string pcd = slurp(d / "c.pcd"), pcap = slurp(d / "c.pcap");
+  const std::string c = (d / "c.pcd").string(), other = (d / "sub" / ".." / "c.pcd").string();
+  const std::string p = (d / "c.pcap").string();
+  const std::vector<std::string> lines = {
+      "simplify " + c + " " + c, "simplify " + c + " " + other, "simplify " + c + " " + (d / "hard.pcd").string(),
+      "simplify " + c + " " + (d / "sym.pcd").string(), "simplify " + c + " " + (d / "o.ply").string() + " --picture " + c,
+      "filter " + c + " " + other, "filter " + (d / "sym.pcd").string() + " " + (d / "hard.pcd").string(),
+      "seam " + c + " --out " + c, "seam " + c + " --out " + (d / "hard.pcd").string(),
+      "run --source file:" + c + " --out " + other + " --quiet", "run --source pcap:" + p + " --out " + p + " --quiet",
+      "run --source pcap:" + p + " --raw-out " + (d / "sub" / ".." / "c.pcap").string() + " --quiet",
+      "run --source pcap:" + p + " --out " + (d / "o.ply").string() + " --raw-out " + (d / "o.ply").string() + " --quiet",
+      "run --source pcap:" + p + " --out " + (d / "o.ply").string() + " --seam-out " + p + " --quiet",
+  };
+  for (const std::string& l : lines) {
+    const Ran r = cli(l);
+    EXPECT_EQ(r.code, 1) << l << "\n" << r.err;
+    EXPECT_TRUE(r.err.find("destroy the input") != std::string::npos || r.err.find("overwrite the other") != std::string::npos)
+        << l << "\n" << r.err;
+    EXPECT_EQ(slurp(d / "c.pcd"), pcd) << l;
+    EXPECT_EQ(slurp(d / "c.pcap"), pcap) << l;
+  }
+  // Distinct files are written as ever, and /dev/null stays a place to send two outputs.
+  EXPECT_EQ(cli("simplify " + c + " " + (d / "o.ply").string() + " --quiet").code, 0);
+  EXPECT_EQ(cli("run --source pcap:" + p + " --out /dev/null --raw-out /dev/null --quiet").code, 0);
 }
