@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cctype>
+#include <charconv>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -46,6 +47,16 @@ void Key::compute(void* ctx, const std::uint8_t* data, std::size_t len, std::uin
   sodium_memzero(full, sizeof full);
 }
 
+void Key::state_mac(const std::string& text, std::uint8_t out[16]) const {
+  // A subkey of its own (keyed BLAKE2b of a label under the link key), so the state's MAC and the
+  // frames' never share a key.
+  static const char kLabel[] = "seamstream state mac v2";
+  std::uint8_t sub[32];
+  crypto_generichash(sub, sizeof sub, reinterpret_cast<const unsigned char*>(kLabel), sizeof kLabel - 1, key_.data(), key_.size());
+  crypto_generichash(out, 16, reinterpret_cast<const unsigned char*>(text.data()), text.size(), sub, sizeof sub);
+  sodium_memzero(sub, sizeof sub);
+}
+
 bool Key::weak(const std::uint8_t* key32) {
   bool seen[256] = {};
   int distinct = 0;
@@ -60,9 +71,12 @@ bool Key::weak(const std::uint8_t* key32) {
 namespace {
 std::string errno_text() { return std::strerror(errno); }
 
-// Reads a small regular file that only its owner may touch; false with *err otherwise.
+// Reads a small regular file that only its owner may touch; false with *err otherwise. Opened
+// non-blocking, so a FIFO in its place is refused at once instead of waiting for a writer; a
+// secret must have one name (a hard link elsewhere is a copy nobody guards); a state file must
+// belong to the user reading it.
 bool read_private(const std::string& path, const char* what, std::string* out, std::string* err, bool secret) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) {
     if (err) *err = path + ": cannot open the " + what + ": " + (errno == ELOOP ? "it is a symlink" : errno_text());
     return false;
@@ -71,6 +85,17 @@ bool read_private(const std::string& path, const char* what, std::string* out, s
   if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
     ::close(fd);
     if (err) *err = path + ": the " + what + " is not a regular file";
+    return false;
+  }
+  if (secret && st.st_nlink != 1) {
+    ::close(fd);
+    if (err) *err = path + ": the " + what + " has " + std::to_string(st.st_nlink) + " hard links; a key must have one name (copy it)";
+    return false;
+  }
+  if (!secret && st.st_uid != ::geteuid()) {
+    ::close(fd);
+    if (err) *err = path + ": the " + what + " belongs to user " + std::to_string(st.st_uid) + ", not to this user (" +
+                    std::to_string(::geteuid()) + "): it is not this receiver's own";
     return false;
   }
   const mode_t open_to = secret ? (S_IRWXG | S_IRWXO) : (S_IWGRP | S_IWOTH);
@@ -202,24 +227,85 @@ bool Key::generate(const std::string& path, bool overwrite, std::string* err) {
   return ok;
 }
 
-bool FreshnessFile::read(const std::string& path, std::uint64_t* value, std::string* err) {
+namespace {
+
+// The value field: decimal digits only (no sign, no space, no leading zero), within 64 bits, and
+// leaving the sender a scan id to go on with (a high half of 2^32 - 1 would refuse every frame).
+bool parse_value(const std::string& s, std::size_t* at, std::uint64_t* v) {
+  std::size_t e = *at;
+  while (e < s.size() && s[e] >= '0' && s[e] <= '9') ++e;
+  if (e == *at || e - *at > 20 || (s[*at] == '0' && e - *at > 1)) return false;
+  const auto r = std::from_chars(s.data() + *at, s.data() + e, *v);
+  if (r.ec != std::errc() || r.ptr != s.data() + e || (*v >> 32) >= 0xFFFFFFFFull) return false;
+  *at = e;
+  return true;
+}
+
+std::string hex16(const std::uint8_t* b) {
+  char h[33];
+  sodium_bin2hex(h, sizeof h, b, 16);
+  return h;
+}
+
+// The state file's directory exists, and nobody but its owner (this user or root) can replace
+// names in it (a sticky directory, /tmp, is safe: others cannot rename over our file).
+bool state_dir_ok(const std::string& path, std::string* err) {
+  const auto slash = path.rfind('/');
+  const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  struct stat st {};
+  if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+    if (err) *err = path + ": the freshness state's directory " + dir + " does not exist";
+    return false;
+  }
+  const bool others_write = (st.st_mode & (S_IWGRP | S_IWOTH)) != 0 && (st.st_mode & S_ISVTX) == 0;
+  if (others_write || (st.st_uid != ::geteuid() && st.st_uid != 0)) {
+    if (err) *err = path + ": the freshness state's directory " + dir + " can be changed by another user; keep the state where only this user writes";
+    return false;
+  }
+  return true;
+}
+
+constexpr char kV1[] = "seamstream freshness v1 ";
+constexpr char kV2[] = "seamstream freshness v2 ";
+
+}  // namespace
+
+bool FreshnessFile::read(const std::string& path, std::uint64_t* value, std::string* err, const Key* mac_key) {
   *value = 0;
+  if (!state_dir_ok(path, err)) return false;
   struct stat st {};
   if (lstat(path.c_str(), &st) != 0 && errno == ENOENT) return true;
   std::string s;
   if (!read_private(path, "freshness state", &s, err, false)) return false;
-  unsigned long long v = 0;
-  char tail = 0;
-  if (std::sscanf(s.c_str(), "seamstream freshness v1 %llu%c", &v, &tail) < 1 || (tail != 0 && tail != '\n')) {
-    if (err) *err = path + ": not a seamstream freshness state (delete it only if both ends are re-keyed)";
+  const std::string& head = mac_key ? kV2 : kV1;
+  std::size_t at = head.size();
+  std::uint64_t v = 0;
+  bool ok = s.compare(0, head.size(), head) == 0 && parse_value(s, &at, &v);
+  if (ok && mac_key) {
+    std::uint8_t mac[16];
+    mac_key->state_mac(s.substr(0, at), mac);
+    ok = s.size() > at && s[at] == ' ' && s.compare(at + 1, 32, hex16(mac)) == 0 && (at += 33, true);
+    if (!ok && err) {
+      *err = path + ": the freshness state does not match this link key (tampered with, or another link's)";
+      return false;
+    }
+  }
+  ok = ok && s.size() == at + 1 && s[at] == '\n';
+  if (!ok) {
+    if (err) *err = path + ": not a seamstream freshness state (" + (mac_key ? "v2: digits, then its MAC" : "v1: digits") +
+                    "); delete it only if both ends are re-keyed";
     return false;
   }
   *value = v;
   return true;
 }
 
-bool FreshnessFile::write(const std::string& path, std::uint64_t value, std::string* err) {
-  return write_private(path, "seamstream freshness v1 " + std::to_string(value) + "\n", true, err);
+bool FreshnessFile::write(const std::string& path, std::uint64_t value, std::string* err, const Key* mac_key) {
+  if (!mac_key) return write_private(path, kV1 + std::to_string(value) + "\n", true, err);
+  const std::string text = kV2 + std::to_string(value);
+  std::uint8_t mac[16];
+  mac_key->state_mac(text, mac);
+  return write_private(path, text + " " + hex16(mac) + "\n", true, err);
 }
 
 }  // namespace seamstream::drivers

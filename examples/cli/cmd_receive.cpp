@@ -33,7 +33,14 @@ struct Ctx {
   bool failed = false;
   std::string err;
   std::string state_path;           // with a key: the last accepted freshness value, on disk
-  std::uint64_t persisted = 0, persisted_at = 0;
+  const dr::Key* key = nullptr;     // the state's MAC key
+  std::uint64_t persisted = 0;
+  std::uint64_t seen = 0, unsaved = 0, unsaved_since = 0;  // accepted progress not yet on disk: frames, since when
+
+  // The replay window after a SIGKILL: at most this many accepted frames, or this long of them,
+  // whichever is less, are not on disk (docs/robot_link.md).
+  static constexpr std::uint64_t kSaveFrames = 100;
+  static constexpr std::uint64_t kSaveNs = 500000000ull;
 
   static void on_points(void* c, const pr::frame::FrameHeader&, const ss::Point* p, std::size_t n, ss::PointClass k) {
     auto* x = static_cast<Ctx*>(c);
@@ -50,21 +57,29 @@ struct Ctx {
     pr::frame::FrameHeader h;
     if (pr::frame::peek(d, len, &h) == pr::frame::Result::kOk) x->seen_key_check = h.key_check;
     (void)x->fr.receive(d, len);
+    x->note_progress();
     x->persist(false);
   }
   static void on_datagram(void* c, std::uint32_t, std::uint16_t, const std::uint8_t* d, std::size_t len, std::uint64_t) {
     on_frame(c, d, len);
   }
+  void note_progress() {
+    const std::uint64_t fv = fr.freshness();
+    if (fv == seen) return;
+    seen = fv;
+    if (unsaved++ == 0) unsaved_since = mono_ns();
+  }
   // A new scan id is written at once (an earlier run can then never come back, whatever happens
-  // next); progress within a run once a second, and at the end.
+  // next); progress within a run when kSaveFrames frames or kSaveNs of them are unsaved (checked
+  // on every frame and on the listen loop's idle ticks, so a run's tail is saved without a next
+  // frame), and at the end.
   void persist(bool now) {
     const std::uint64_t fv = fr.freshness();
     if (state_path.empty() || fv == persisted || failed) return;
-    const std::uint64_t t = mono_ns();
-    if (!now && (fv >> 32) == (persisted >> 32) && t - persisted_at < 1000000000ull) return;
-    if (!dr::FreshnessFile::write(state_path, fv, &err)) failed = true;
+    if (!now && (fv >> 32) == (persisted >> 32) && unsaved < kSaveFrames && mono_ns() - unsaved_since < kSaveNs) return;
+    if (!dr::FreshnessFile::write(state_path, fv, &err, key)) failed = true;
     persisted = fv;
-    persisted_at = t;
+    unsaved = 0;
   }
 };
 
@@ -113,8 +128,12 @@ int receive(const ReceiveOptions& o) {
   if (!o.key.empty()) {
     key = dr::Key::load(o.key, &err);
     if (!key) die(err, 1);
-    ctx.state_path = o.state.empty() ? dr::FreshnessFile::beside(o.key, false) : o.state;
-    if (!dr::FreshnessFile::read(ctx.state_path, &ctx.persisted, &err)) die(err, 1);
+    ctx.state_path = state;
+    ctx.key = key.get();
+    if (!dr::FreshnessFile::read(ctx.state_path, &ctx.persisted, &err, ctx.key)) die(err, 1);
+    // Written back at once: a state that cannot be written is refused now, not at the first frame.
+    if (!dr::FreshnessFile::write(ctx.state_path, ctx.persisted, &err, ctx.key)) die(err, 1);
+    ctx.seen = ctx.persisted;
   }
   if (!o.out.empty()) {
     ctx.w = ss::io::CloudWriter::create(o.out, {}, &err);
@@ -147,6 +166,7 @@ int receive(const ReceiveOptions& o) {
   listen_loop(o.listen, [&] {
     const int got = is_can ? can_rx->poll(20) : rx->poll(20, &Ctx::on_datagram, &ctx, &err);
     if (got < 0) die(err, 1);
+    ctx.persist(false);  // the idle tick: a run's tail is saved though no frame follows
     return got;
   }, [&] { return ctx.failed; });
   return finish(o, ctx, key.get(), rx.get());

@@ -3,7 +3,10 @@
 // tool as a user does and reads its exit status, its stderr and, where memory is the point, its
 // peak resident size (the child's own ru_maxrss from wait4).
 #include <gtest/gtest.h>
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -16,6 +19,7 @@
 #include <fstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 namespace fs = std::filesystem;
 
@@ -223,4 +227,188 @@ TEST(Trust, NoCommandWritesOverItsInput) {
   // Distinct files are written as ever, and /dev/null stays a place to send two outputs.
   EXPECT_EQ(cli("simplify " + c + " " + (d / "o.ply").string() + " --quiet").code, 0);
   EXPECT_EQ(cli("run --source pcap:" + p + " --out /dev/null --raw-out /dev/null --quiet").code, 0);
+}
+
+// ---- 4. The receiver's freshness state --------------------------------------------------------
+
+namespace {
+
+int port_for(int offset) { return 20000 + (::getpid() * 13 + offset) % 9000; }
+
+// Starts `seamstream ARGS` in the background (stdout, stderr to files); waits until it says
+// "receiving on" (at most 10 s). Returns its pid, or -1 when it ended first (its stderr says why).
+pid_t start(const std::string& args, const fs::path& out, const fs::path& err) {
+  fs::remove(err);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::signal(SIGPIPE, SIG_DFL);
+    const std::string cmd = "exec " + std::string(SEAMSTREAM_CLI) + " " + args + " >" + out.string() + " 2>" + err.string();
+    ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  for (int i = 0; i < 500; ++i) {
+    if (slurp(err).find("receiving on") != std::string::npos) return pid;
+    int st = 0;
+    if (::waitpid(pid, &st, WNOHANG) == pid) return -1;
+    ::usleep(20000);
+  }
+  return pid;
+}
+
+int finish(pid_t pid) {
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : WIFSIGNALED(st) ? 128 + WTERMSIG(st) : -1;
+}
+
+std::string json_field(const std::string& j, const std::string& name) {
+  const auto at = j.find("\"" + name + "\":");
+  if (at == std::string::npos) return "";
+  const auto b = at + name.size() + 3;
+  return j.substr(b, j.find_first_of(",}", b) - b);
+}
+
+// A key and a capture of one authenticated run (sspf_clean.pcap reduced, sent to a recorder).
+struct Link {
+  fs::path d, key, cap;
+  long frames = 0;
+};
+const Link& recorded_link() {
+  static const Link l = [] {
+    Link k;
+    k.d = dir() / "link";
+    fs::create_directories(k.d);
+    k.key = k.d / "link.key";
+    k.cap = k.d / "run.pcap";
+    fs::remove(k.key);
+    EXPECT_EQ(cli("keygen " + k.key.string()).code, 0);
+    const int p = port_for(1);
+    const pid_t rec = start("record --source udp://127.0.0.1:" + std::to_string(p) + " --out " + k.cap.string() + " --idle-ms 1500",
+                            k.d / "rec.out", k.d / "rec.err");
+    EXPECT_GT(rec, 0) << slurp(k.d / "rec.err");
+    const Ran r = cli("run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --target-keep 0.2 --key " + k.key.string() +
+                      " --sink udp://127.0.0.1:" + std::to_string(p) + " --stats");
+    EXPECT_EQ(r.code, 0) << r.err;
+    EXPECT_EQ(finish(rec), 0) << slurp(k.d / "rec.err");
+    const auto s = r.out.find("\"sink\":");
+    k.frames = s == std::string::npos ? 0 : std::stol(json_field(r.out.substr(s), "frames"));
+    return k;
+  }();
+  return l;
+}
+
+// Sends every datagram of the capture to 127.0.0.1:port (as an attacker replaying a recording),
+// through `seamstream run`-free means: the capture's UDP payloads, read with the pcap format's
+// fixed offsets (Ethernet/IPv4/UDP, as `record` writes them).
+std::size_t replay(const fs::path& cap, int port) {
+  const std::string b = slurp(cap);
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(static_cast<std::uint16_t>(port));
+  to.sin_addr.s_addr = htonl(0x7F000001);
+  std::size_t n = 0;
+  for (std::size_t at = 24; at + 16 <= b.size();) {
+    std::uint32_t incl = 0;
+    std::memcpy(&incl, b.data() + at + 8, 4);
+    const std::size_t pkt = at + 16;
+    if (pkt + incl > b.size()) break;
+    const auto* p = reinterpret_cast<const unsigned char*>(b.data() + pkt);
+    const std::size_t ihl = (p[14] & 0x0F) * 4u, udp = 14 + ihl, payload = udp + 8;
+    if (incl > payload && ::sendto(fd, p + payload, incl - payload, 0, reinterpret_cast<sockaddr*>(&to), sizeof to) > 0) ++n;
+    ::usleep(200);
+    at = pkt + incl;
+  }
+  ::close(fd);
+  return n;
+}
+
+}  // namespace
+
+TEST(Trust, TheReplayWindowAfterASigkillIsBounded) {
+  const Link& l = recorded_link();
+  ASSERT_GT(l.frames, 10);
+  const fs::path st = l.d / "kill.rx-state";
+  fs::remove(st);
+  const int q = port_for(2);
+  const std::string rx = "receive --source udp://127.0.0.1:" + std::to_string(q) + " --key " + l.key.string() + " --state " +
+                         st.string() + " --idle-ms 3000 --stats";
+  // Run 1 reaches the robot; 1.5 s later the robot is killed (SIGKILL: no chance to save).
+  const pid_t r1 = start(rx, l.d / "k1.json", l.d / "k1.err");
+  ASSERT_GT(r1, 0) << slurp(l.d / "k1.err");
+  EXPECT_EQ(replay(l.cap, q), static_cast<std::size_t>(l.frames));
+  ::usleep(1500000);
+  ::kill(r1, SIGKILL);
+  EXPECT_EQ(finish(r1), 128 + SIGKILL);
+  // The recording again, to the restarted robot: nothing of run 1 may be taken.
+  const pid_t r2 = start(rx, l.d / "k2.json", l.d / "k2.err");
+  ASSERT_GT(r2, 0) << slurp(l.d / "k2.err");
+  replay(l.cap, q);
+  EXPECT_EQ(finish(r2), 0) << slurp(l.d / "k2.err");
+  const std::string j = slurp(l.d / "k2.json");
+  EXPECT_EQ(json_field(j, "accepted"), "0") << j;
+  EXPECT_EQ(json_field(j, "replayed"), std::to_string(l.frames)) << j;
+  // Killed while the frames still arrive (no idle tick yet): at most 100 frames come back.
+  fs::remove(st);
+  const pid_t r3 = start(rx, l.d / "k3.json", l.d / "k3.err");
+  ASSERT_GT(r3, 0);
+  replay(l.cap, q);
+  ::kill(r3, SIGKILL);
+  finish(r3);
+  const pid_t r4 = start(rx, l.d / "k4.json", l.d / "k4.err");
+  ASSERT_GT(r4, 0);
+  replay(l.cap, q);
+  EXPECT_EQ(finish(r4), 0);
+  const std::string j4 = slurp(l.d / "k4.json");
+  EXPECT_LE(std::stol(json_field(j4, "accepted")), 100) << j4;
+}
+
+TEST(Trust, AStateFileThatIsNotTheReceiversOwnIsRefusedAtStart) {
+  const Link& l = recorded_link();
+  const fs::path st = l.d / "own.rx-state";
+  fs::remove(st);
+  const int q = port_for(3);
+  const std::string rx = "receive --source udp://127.0.0.1:" + std::to_string(q) + " --key " + l.key.string() + " --idle-ms 300 --state ";
+  // A genuine state: written at start, with its MAC.
+  ASSERT_EQ(cli(rx + st.string()).code, 0);
+  const std::string good = slurp(st);
+  ASSERT_EQ(good.rfind("seamstream freshness v2 0 ", 0), 0u) << good;
+  ASSERT_EQ(cli(rx + st.string()).code, 0);
+  const std::string mac = good.substr(good.rfind(' ') + 1);
+  const std::vector<std::string> bad = {
+      "seamstream freshness v1 -1\n", "seamstream freshness v1 18446744073709551615\n", "seamstream freshness v2 -1 " + mac,
+      "seamstream freshness v2 +0 " + mac, "seamstream freshness v2 00 " + mac, "seamstream freshness v2 1 " + mac,
+      "seamstream freshness v2 18446744073709551615 " + mac, "seamstream freshness v2 184467440737095516150 " + mac,
+      "seamstream freshness v2 0 " + mac + "x", "seamstream freshness v2 0 " + mac.substr(0, 31) + "\n", good + "\n"};
+  for (const std::string& b : bad) {
+    put(st, b);
+    ::chmod(st.c_str(), 0600);
+    const Ran r = cli(rx + st.string());
+    EXPECT_EQ(r.code, 1) << b << r.err;
+    EXPECT_EQ(r.err.find("receiving on"), std::string::npos) << b;
+    EXPECT_TRUE(!r.err.empty() && r.err.back() == '\n') << r.err;
+  }
+  // Another user's file, a group-writable directory, a missing directory: refused before listening.
+  put(st, good);
+  ::chmod(st.c_str(), 0600);
+  if (::geteuid() == 0) {
+    ASSERT_EQ(::chown(st.c_str(), 4321, 4321), 0);
+    const Ran r = cli(rx + st.string());
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_NE(r.err.find("not this receiver's own"), std::string::npos) << r.err;
+    ASSERT_EQ(::chown(st.c_str(), 0, 0), 0);
+  }
+  const fs::path open_dir = l.d / "open";
+  fs::create_directories(open_dir);
+  ::chmod(open_dir.c_str(), 0777);
+  const Ran o = cli(rx + (open_dir / "s").string());
+  EXPECT_EQ(o.code, 1) << o.err;
+  EXPECT_NE(o.err.find("another user"), std::string::npos) << o.err;
+  const Ran m = cli(rx + (l.d / "no" / "such" / "dir" / "s").string());
+  EXPECT_EQ(m.code, 1) << m.err;
+  EXPECT_NE(m.err.find("does not exist"), std::string::npos) << m.err;
+  EXPECT_EQ(m.err.find("receiving on"), std::string::npos) << m.err;
+  // The genuine file still works.
+  put(st, good);
+  EXPECT_EQ(cli(rx + st.string()).code, 0);
 }

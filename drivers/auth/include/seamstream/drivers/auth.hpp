@@ -27,6 +27,9 @@ class Key {
   static bool generate(const std::string& path, bool overwrite, std::string* err);
 
   const proto::frame::Mac& mac() const { return mac_; }
+  /// 16 bytes of keyed BLAKE2b over `text`, under a subkey derived from this key for the state
+  /// files (FreshnessFile), so a state cannot be planted or edited without the link key.
+  void state_mac(const std::string& text, std::uint8_t out[16]) const;
 
  private:
   Key() = default;
@@ -42,11 +45,16 @@ class Key {
 /// temporary file, fsync and rename, so a crash leaves the old value or the new, never a torn one.
 class FreshnessFile {
  public:
-  /// Reads `path`: 0 when it does not exist; false with *err when it is unreadable, malformed, or
-  /// writable by group or others.
-  static bool read(const std::string& path, std::uint64_t* value, std::string* err);
-  /// Replaces `path` with `value` atomically (mode 0600). False with *err (the disk is full, ...).
-  static bool write(const std::string& path, std::uint64_t value, std::string* err);
+  /// Reads `path`: 0 when it does not exist; false with *err when it is unreadable, malformed,
+  /// not owned by this user, writable by group or others, in a directory that is missing or that
+  /// another user may change, or (with `mac_key`) when its MAC does not verify. The value is
+  /// decimal digits only, within 64 bits, its high half (the scan id) below 2^32 - 1. With a key
+  /// the file reads "seamstream freshness v2 VALUE MAC" (MAC: 32 hex digits, Key::state_mac of
+  /// the text before it); without, "seamstream freshness v1 VALUE". One line, nothing after it.
+  static bool read(const std::string& path, std::uint64_t* value, std::string* err, const Key* mac_key = nullptr);
+  /// Replaces `path` with `value` atomically (mode 0600), v2 with its MAC when `mac_key` is given.
+  /// False with *err (the disk is full, ...).
+  static bool write(const std::string& path, std::uint64_t value, std::string* err, const Key* mac_key = nullptr);
   /// Where a key's state lives by default: KEY.tx-state (sender) or KEY.rx-state (receiver).
   static std::string beside(const std::string& key_path, bool sender) {
     return key_path + (sender ? ".tx-state" : ".rx-state");
