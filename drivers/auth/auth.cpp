@@ -58,14 +58,27 @@ void Key::state_mac(const std::string& text, std::uint8_t out[16]) const {
 }
 
 bool Key::weak(const std::uint8_t* key32) {
-  bool seen[256] = {};
-  int distinct = 0;
-  for (int i = 0; i < 32; ++i)
+  // Three signs of a key that was typed or counted rather than drawn (auth.hpp). For 32 random
+  // bytes each is far out of reach: fewer than 10 distinct values or differences below 1e-20,
+  // all printable (95/256)^32 = 1.6e-14.
+  bool seen[256] = {}, step[256] = {};
+  int distinct = 0, steps = 0;
+  bool printable = true;
+  for (int i = 0; i < 32; ++i) {
     if (!seen[key32[i]]) {
       seen[key32[i]] = true;
       ++distinct;
     }
-  return distinct < 10;
+    printable = printable && key32[i] >= 0x20 && key32[i] <= 0x7e;
+    if (i > 0) {
+      const auto d = static_cast<std::uint8_t>(key32[i] - key32[i - 1]);
+      if (!step[d]) {
+        step[d] = true;
+        ++steps;
+      }
+    }
+  }
+  return distinct < 10 || steps < 10 || printable;
 }
 
 namespace {

@@ -219,6 +219,32 @@ SimplifyPipeline make_pipeline(const ss::Config& cfg, const ss::Budget& bud, Out
 // Sorts the whole cloud along the travel axis and pushes it as slices of `slice_mm` (0: about
 // sqrt(N) slices, or a quarter as many when `thick`: the feature mode's neighbourhoods reach into
 // the slices either side only, so a slice must be about as thick as a neighbourhood is wide).
+// A cloud's extent along one axis from robust statistics: the central 98% of its values (1st to
+// 99th percentile) stretched to 100%, so one stray point a kilometre away changes nothing. `sorted`
+// holds the finite values in order. The points beyond the central span by more than the span
+// itself are counted in *far.
+double robust_extent(const std::vector<float>& sorted, std::size_t* far) {
+  const std::size_t n = sorted.size();
+  *far = 0;
+  if (n < 2) return 0.0;
+  const std::size_t cut = n / 100;
+  const double lo = static_cast<double>(sorted[cut]), hi = static_cast<double>(sorted[n - 1 - cut]);
+  const double extent = n >= 100 ? (hi - lo) / 0.98 : hi - lo;
+  for (float v : sorted) *far += static_cast<double>(v) < lo - extent || static_cast<double>(v) > hi + extent;
+  return extent;
+}
+
+// The finite values of one coordinate, sorted (at most 2^20 of them, evenly picked, for a large cloud).
+std::vector<float> sorted_coords(const std::vector<ss::Point>& all, unsigned axis) {
+  const std::size_t step = std::max<std::size_t>(1, all.size() >> 20);
+  std::vector<float> v;
+  v.reserve(all.size() / step + 1);
+  for (std::size_t i = 0; i < all.size(); i += step)
+    if (std::isfinite(coord(all[i], axis))) v.push_back(coord(all[i], axis));
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
 void push_slices(SimplifyPipeline& pl, std::vector<ss::Point>& all, unsigned axis, double slice_mm, std::size_t max_line, bool thick) {
   const unsigned across = axis == 0 ? 1 : 0;
   // NaN points sort last and go in as their own scanlines (they are rejected and counted).
@@ -231,8 +257,13 @@ void push_slices(SimplifyPipeline& pl, std::vector<ss::Point>& all, unsigned axi
   std::size_t finite = 0;
   while (finite < all.size() && !std::isnan(coord(all[finite], axis))) ++finite;
   if (!(slice_mm > 0) && finite > 1) {
-    const double extent = static_cast<double>(coord(all[finite - 1], axis) - coord(all[0], axis));
+    std::size_t far = 0;
+    const double extent = robust_extent(sorted_coords(all, axis), &far);
     slice_mm = (thick ? 4.0 : 1.0) * extent / std::max(1.0, std::sqrt(static_cast<double>(finite)));  // ~sqrt(N) points a slice
+    if (far > 0)
+      std::fprintf(stderr, "seamstream: %zu point%s far outside the cloud along %s (beyond its central 98%% by more than its "
+                   "extent, %.4g): the slices' thickness comes from the central 98%%\n", far, far == 1 ? " lies" : "s lie",
+                   axis == 0 ? "x" : axis == 1 ? "y" : "z", extent);
   }
   if (!(slice_mm > 0)) slice_mm = 1.0;
   std::uint32_t seq = 0;
@@ -248,19 +279,15 @@ void push_slices(SimplifyPipeline& pl, std::vector<ss::Point>& all, unsigned axi
   for (std::size_t k = finite; k < all.size(); k += max_line) pl.push(all.data() + k, std::min(max_line, all.size() - k), seq++);
 }
 
-// The axis along which a cloud extends furthest (slicing without --travel-axis).
+// The axis along which a cloud extends furthest (slicing without --travel-axis), by robust extent.
 unsigned longest_axis(const std::vector<ss::Point>& all) {
-  float lo[3] = {1e30f, 1e30f, 1e30f}, hi[3] = {-1e30f, -1e30f, -1e30f};
-  for (const auto& p : all)
-    for (unsigned a = 0; a < 3; ++a) {
-      const float v = coord(p, a);
-      if (std::isfinite(v)) {
-        lo[a] = std::min(lo[a], v);
-        hi[a] = std::max(hi[a], v);
-      }
-    }
+  double ext[3];
+  for (unsigned a = 0; a < 3; ++a) {
+    std::size_t far = 0;
+    ext[a] = robust_extent(sorted_coords(all, a), &far);
+  }
   unsigned best = 0;
-  for (unsigned a = 1; a < 3; ++a) best = hi[a] - lo[a] > hi[best] - lo[best] ? a : best;
+  for (unsigned a = 1; a < 3; ++a) best = ext[a] > ext[best] ? a : best;
   return best;
 }
 

@@ -12,6 +12,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -411,4 +412,56 @@ TEST(Trust, AStateFileThatIsNotTheReceiversOwnIsRefusedAtStart) {
   // The genuine file still works.
   put(st, good);
   EXPECT_EQ(cli(rx + st.string()).code, 0);
+}
+
+// ---- 5. Keys, and a cell derived from robust statistics ---------------------------------------
+
+TEST(Trust, AFifoKeyIsRefusedAtOnceAndAKeyMustHaveOneName) {
+  const fs::path d = dir() / "keys";
+  fs::create_directories(d);
+  fs::remove(d / "fifo.key");
+  ASSERT_EQ(::mkfifo((d / "fifo.key").c_str(), 0600), 0);
+  const std::string rx = "receive --source udp://127.0.0.1:" + std::to_string(port_for(4)) + " --idle-ms 200 --key ";
+  const auto t0 = std::chrono::steady_clock::now();
+  const Ran f = cli(rx + (d / "fifo.key").string());  // blocked forever in open() before
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(5));
+  EXPECT_EQ(f.code, 1) << f.err;
+  EXPECT_NE(f.err.find("not a regular file"), std::string::npos) << f.err;
+  fs::remove(d / "a.key");
+  fs::remove(d / "b.key");
+  ASSERT_EQ(cli("keygen " + (d / "a.key").string()).code, 0);
+  EXPECT_EQ(cli(rx + (d / "a.key").string()).code, 0);
+  fs::create_hard_link(d / "a.key", d / "b.key");
+  const Ran h = cli(rx + (d / "b.key").string());
+  EXPECT_EQ(h.code, 1) << h.err;
+  EXPECT_NE(h.err.find("hard links"), std::string::npos) << h.err;
+  // Typed and counted keys: a phrase of 32 printable bytes, the bytes 00..1f.
+  put(d / "phrase.key", "Correct horse battery staple 42!");
+  std::string counted;
+  for (int i = 0; i < 32; ++i) counted += static_cast<char>(i);
+  put(d / "counted.key", counted);
+  for (const char* k : {"phrase.key", "counted.key"}) {
+    ::chmod((d / k).c_str(), 0600);
+    const Ran r = cli(rx + (d / k).string());
+    EXPECT_EQ(r.code, 1) << k << ": " << r.err;
+    EXPECT_NE(r.err.find("weak key"), std::string::npos) << r.err;
+  }
+}
+
+TEST(Trust, OneFarPointDoesNotChangeTheDerivedCell) {
+  // A 200 x 50 mm plate at 1 mm, as text (no scanlines: sliced), with and without one point at 1e9 mm.
+  std::string txt;
+  for (int i = 0; i < 200; ++i)
+    for (int j = 0; j < 50; ++j) txt += std::to_string(i + 0.01 * (j % 7)) + " " + std::to_string(j) + " " + std::to_string(0.02 * ((i * j) % 5)) + "\n";
+  put(dir() / "plate.xyz", txt);
+  put(dir() / "plate_far.xyz", txt + "1e9 10 0\n");
+  const Ran a = cli("simplify " + (dir() / "plate.xyz").string() + " " + (dir() / "p.ply").string() + " --stats --quiet");
+  const Ran b = cli("simplify " + (dir() / "plate_far.xyz").string() + " " + (dir() / "q.ply").string() + " --stats --quiet");
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  const double ca = std::stod(json_field(a.out, "cell_mm")), cb = std::stod(json_field(b.out, "cell_mm"));
+  EXPECT_NEAR(cb, ca, 0.05 * ca) << a.out << "\n" << b.out;
+  EXPECT_EQ(json_field(b.out, "travel_axis"), json_field(a.out, "travel_axis"));
+  EXPECT_NE(b.err.find("1 point lies far outside the cloud"), std::string::npos) << b.err;
+  EXPECT_EQ(a.err.find("far outside"), std::string::npos) << a.err;
 }

@@ -1,6 +1,8 @@
 // Key files and the persisted freshness of the robot link (drivers/auth.hpp): what the trust
 // review found (keys written 0644, overwritten, through symlinks; 0666 and all-zero keys taken).
 #include <gtest/gtest.h>
+#include <chrono>
+#include <random>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -69,7 +71,7 @@ TEST(KeyFiles, AGeneratedKeyIsPrivateAndNeverOverwrittenOrFollowed) {
 
 TEST(KeyFiles, LoadingRefusesOpenModesSymlinksAndWeakKeys) {
   const fs::path d = scratch("load");
-  const std::string good = "8f1c3a5e7b9d0f2143658798badcfe1032547698badcfe1032547698ba0c1d2e\n";
+  const std::string good = "ce353da1a28fdae5701ce45c302f337a1a8f24af444bf4c38e7420e50c3784a1\n";
   std::string err;
   put(d / "open.key", good, 0644);
   EXPECT_FALSE(dr::Key::load((d / "open.key").string(), &err));
@@ -89,15 +91,47 @@ TEST(KeyFiles, LoadingRefusesOpenModesSymlinksAndWeakKeys) {
   EXPECT_FALSE(dr::Key::load((d / "pattern.key").string(), &err));
   put(d / "phrase.key", "passwordpasswordpasswordpassword", 0600);  // 32 raw bytes, 7 distinct
   EXPECT_FALSE(dr::Key::load((d / "phrase.key").string(), &err));
-  // A random key has about 25 distinct bytes of 32; the weakness rule is far from it.
+  // A random key has about 25 distinct bytes of 32 and 29 distinct steps; the rule is far from it.
   std::uint8_t k[32];
-  for (int i = 0; i < 32; ++i) k[i] = static_cast<std::uint8_t>((i * 97 + 13) % 251);
-  EXPECT_FALSE(dr::Key::weak(k));
-  // The rule's edge: 9 distinct byte values of 32 are weak, 10 are not.
-  for (int i = 0; i < 32; ++i) k[i] = static_cast<std::uint8_t>(0x30 + i % 9);
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 10000; ++trial) {
+    for (auto& b : k) b = static_cast<std::uint8_t>(rng());
+    ASSERT_FALSE(dr::Key::weak(k)) << trial;
+  }
+  // The rule's edges: 9 distinct byte values of 32 are weak, 10 are not (values 0x80 + j^2, whose
+  // 10 steps differ, none printable).
+  for (int i = 0; i < 32; ++i) k[i] = static_cast<std::uint8_t>(0x80 + (i % 9) * (i % 9));
   EXPECT_TRUE(dr::Key::weak(k));
-  for (int i = 0; i < 32; ++i) k[i] = static_cast<std::uint8_t>(0x30 + i % 10);
+  for (int i = 0; i < 32; ++i) k[i] = static_cast<std::uint8_t>(0x80 + (i % 10) * (i % 10));
   EXPECT_FALSE(dr::Key::weak(k));
+  // Counted: 00 01 .. 1f (32 distinct values, one step), a stride of 97.
+  for (int i = 0; i < 32; ++i) k[i] = static_cast<std::uint8_t>(i);
+  EXPECT_TRUE(dr::Key::weak(k));
+  for (int i = 0; i < 32; ++i) k[i] = static_cast<std::uint8_t>((i * 97 + 13) % 256);
+  EXPECT_TRUE(dr::Key::weak(k));
+  // Typed: 32 printable bytes of a phrase, 20 distinct values among them.
+  const char phrase[] = "Correct horse battery staple 42!";
+  std::memcpy(k, phrase, 32);
+  EXPECT_TRUE(dr::Key::weak(k));
+  k[5] = 0x90;  // one byte outside printable text, and the rest varied enough: not weak
+  EXPECT_FALSE(dr::Key::weak(k));
+}
+
+TEST(KeyFiles, AFifoOrAHardLinkedKeyIsRefusedAtOnce) {
+  const fs::path d = scratch("fifo");
+  const std::string good = "ce353da1a28fdae5701ce45c302f337a1a8f24af444bf4c38e7420e50c3784a1\n";
+  std::string err;
+  ASSERT_EQ(::mkfifo((d / "fifo.key").c_str(), 0600), 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_FALSE(dr::Key::load((d / "fifo.key").string(), &err));  // blocked in open() before, forever
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1));
+  EXPECT_NE(err.find("not a regular file"), std::string::npos) << err;
+  put(d / "one.key", good, 0600);
+  EXPECT_TRUE(dr::Key::load((d / "one.key").string(), &err)) << err;
+  fs::create_hard_link(d / "one.key", d / "two.key");
+  EXPECT_FALSE(dr::Key::load((d / "two.key").string(), &err));
+  EXPECT_NE(err.find("hard links"), std::string::npos) << err;
+  EXPECT_FALSE(dr::Key::load((d / "one.key").string(), &err));
 }
 
 TEST(Freshness, TheStateFileRoundTripsAtomicallyAndRefusesDamage) {

@@ -14,12 +14,16 @@ namespace seamstream::drivers {
 class Key {
  public:
   /// A key file holds 32 bytes: raw, or as 64 hex digits (whitespace ignored). Refused, null with
-  /// *err set: a file group or others may read or write (chmod 600 it), a symlink, anything but a
-  /// regular file, and a weak key (fewer than 10 distinct byte values: all zero, a repeated
-  /// pattern, a typed phrase; a random key has about 25).
+  /// *err set: a file group or others may read or write (chmod 600 it), a symlink, a file with
+  /// more than one hard link, anything but a regular file (a FIFO is refused at once, never waited
+  /// on), and a weak key (weak()).
   static std::unique_ptr<Key> load(const std::string& path, std::string* err);
   static std::unique_ptr<Key> from_bytes(const std::uint8_t* key32);
-  /// True when the 32 bytes are too regular to be a key (see load()).
+  /// True when the 32 bytes were typed or counted, not drawn: fewer than 10 distinct byte values
+  /// (all zero, a repeated pattern), fewer than 10 distinct steps between neighbours mod 256 (00 01
+  /// .. 1f, any stride, a repeated run), or every byte printable ASCII 0x20..0x7e (a phrase). A
+  /// random key has about 25 distinct values and 29 distinct steps, and is all printable once in
+  /// 6 x 10^13.
   static bool weak(const std::uint8_t* key32);
   /// Writes a fresh random key as hex (for `seamstream keygen`), mode 0600. An existing file (or a
   /// symlink) is refused unless `overwrite`, and then replaced by a rename, never written through.
