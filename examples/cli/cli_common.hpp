@@ -28,8 +28,24 @@ using Clock = std::chrono::steady_clock;
 
 namespace cli {
 
+/// True while a progress line (Progress, below) is on the terminal without its end.
+inline bool& progress_line_open() {
+  static bool open = false;
+  return open;
+}
+
+/// Every message ends its line: an open progress line is ended first, the message's own trailing
+/// newlines and spaces are dropped, and exactly one newline follows it.
+inline void say(const std::string& msg) {
+  if (progress_line_open()) std::fputc('\n', stderr);
+  progress_line_open() = false;
+  std::size_t n = msg.size();
+  while (n > 0 && (msg[n - 1] == '\n' || msg[n - 1] == '\r' || msg[n - 1] == ' ')) --n;
+  std::fprintf(stderr, "seamstream: %.*s\n", static_cast<int>(n), msg.c_str());
+}
+
 [[noreturn]] inline void die(const std::string& msg, int code = 2) {
-  std::fprintf(stderr, "seamstream: %s\n", msg.c_str());
+  say(msg);
   std::exit(code);
 }
 
@@ -116,9 +132,11 @@ class Progress {
     std::fprintf(stderr, "\rseamstream: %5.1f%%  %.2f M points", 100.0 * fraction, static_cast<double>(points) / 1e6);
     std::fflush(stderr);
     shown_ = true;
+    progress_line_open() = true;
   }
   void done() {
     if (shown_) std::fprintf(stderr, "\r%60s\r", "");
+    progress_line_open() = false;
   }
 
  private:

@@ -18,6 +18,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -464,4 +465,36 @@ TEST(Trust, OneFarPointDoesNotChangeTheDerivedCell) {
   EXPECT_EQ(json_field(b.out, "travel_axis"), json_field(a.out, "travel_axis"));
   EXPECT_NE(b.err.find("1 point lies far outside the cloud"), std::string::npos) << b.err;
   EXPECT_EQ(a.err.find("far outside"), std::string::npos) << a.err;
+}
+
+// ---- 6. Every message ends its line -----------------------------------------------------------
+
+TEST(Trust, EveryMessageEndsItsLine) {
+  const Link& l = recorded_link();
+  const fs::path bad = l.d / "bad.rx-state";
+  put(bad, "seamstream freshness v1 -1\n");
+  ::chmod(bad.c_str(), 0600);
+  const std::string c = (dir() / "c.xyz").string();
+  put(c, "1 2 3\n4 5 6\n7 8 9\n");
+  const std::vector<std::string> lines = {
+      "receive --source udp://127.0.0.1:" + std::to_string(port_for(5)) + " --key " + l.key.string() + " --state " + bad.string(),
+      "receive --source udp://127.0.0.1:" + std::to_string(port_for(5)) + " --key " + (dir() / "none.key").string(),
+      "filter " + c + " " + c,
+      "filter " + c + " " + (dir() / "v.ply").string() + " --voxel 1e-30",
+      "simplify " + (dir() / "missing.ply").string() + " " + (dir() / "o.ply").string(),
+      "seam " + (dir() / "org.pcd").string() + " --out " + (dir() / "o.csv").string(),
+      "frobnicate",
+      "keygen " + l.key.string(),
+  };
+  for (const std::string& line : lines) {
+    const Ran r = cli(line);
+    EXPECT_NE(r.code, 0) << line;
+    ASSERT_FALSE(r.err.empty()) << line;
+    EXPECT_EQ(r.err.back(), '\n') << line << ": " << r.err;
+    std::istringstream s(r.err);
+    for (std::string one; std::getline(s, one);) {
+      EXPECT_EQ(one.rfind("seamstream: ", 0), 0u) << line << ": " << one;
+      EXPECT_EQ(one.find("seamstream: ", 1), std::string::npos) << "two messages on one line: " << one;
+    }
+  }
 }
