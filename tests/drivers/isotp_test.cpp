@@ -1,8 +1,9 @@
 // ISO-TP over SocketCAN frames: sender and receiver run over socketpair(AF_UNIX, SOCK_SEQPACKET)
 // carrying the kernel's struct can_frame / canfd_frame, with lost frames, wrong sequence numbers,
-// WAIT storms and overflow. A real AF_CAN socket is tried too, and skipped where the kernel lacks it.
+// WAIT storms and overflow. Where the kernel has AF_CAN and a vcan0, a real ISO-TP exchange runs over it; elsewhere it skips, saying which.
 #include <gtest/gtest.h>
 #include <sys/socket.h>
+#include <cerrno>
 #include <unistd.h>
 
 #include <cstring>
@@ -13,6 +14,7 @@
 #include <linux/can.h>
 #include <vector>
 
+#include "seamstream/drivers/can_link.hpp"
 #include "seamstream/drivers/socketcan.hpp"
 #include "seamstream/proto/out/isotp.hpp"
 #include "seamstream/proto/out/link.hpp"
@@ -357,14 +359,41 @@ TEST(IsoTp, TheSocketWritesAndReadsLinuxFramesWithTheirIdFlags) {
   ::close(peer);
 }
 
-TEST(IsoTp, RealAfCanSocket) {
+// A real ISO-TP exchange over the kernel's SocketCAN where the machine has it: two raw sockets on
+// vcan0, the scanner side's IsoTpTransport sending a 300-byte message (first frame, flow control,
+// consecutive frames) and the robot side's IsoTpMessageReceiver taking it whole. Skips, with the
+// reason, only where the kernel has no AF_CAN or there is no vcan0; once both exist, any socket
+// error fails the test.
+TEST(IsoTp, RealAfCanSocketCarriesAMessage) {
+  const int probe = ::socket(PF_CAN, SOCK_RAW, CAN_RAW);
+  if (probe < 0 && errno == EAFNOSUPPORT) GTEST_SKIP() << "this kernel has no AF_CAN (SocketCAN): no real CAN exchange here";
+  ASSERT_GE(probe, 0) << "socket(PF_CAN): " << std::strerror(errno);
+  ::close(probe);
+  if (!std::ifstream("/sys/class/net/vcan0/ifindex"))
+    GTEST_SKIP() << "AF_CAN is here but no vcan0 (ip link add dev vcan0 type vcan && ip link set up vcan0)";
   std::string err;
-  auto s = dr::CanSocket::open("vcan0", false, &err);
-  if (!s) GTEST_SKIP() << "no real CAN here: " << err << " (the kernel needs AF_CAN and a vcan0 interface)";
-  pi::CanFrame f;
-  f.id = 0x123;
-  f.len = 2;
-  EXPECT_TRUE(s->write(f));
+  auto a = dr::CanSocket::open("vcan0", false, &err);
+  ASSERT_TRUE(a) << err;
+  auto b = dr::CanSocket::open("vcan0", false, &err);
+  ASSERT_TRUE(b) << err;
+  const pi::Config cfg = classic();
+  pi::Config rc = cfg;
+  std::swap(rc.tx_id, rc.rx_id);
+  std::vector<std::vector<std::uint8_t>> got;
+  dr::IsoTpTransport tx(std::move(a), cfg);
+  dr::IsoTpMessageReceiver rx(std::move(b), rc, 4096, [](void* x, const std::uint8_t* m, std::size_t n) {
+    static_cast<std::vector<std::vector<std::uint8_t>>*>(x)->emplace_back(m, m + n);
+  }, &got);
+  const auto m = message(300);
+  ASSERT_TRUE(tx.send(m.data(), m.size()));
+  for (int i = 0; i < 2000 && got.empty(); ++i) {
+    tx.service();
+    rx.poll(1);
+  }
+  ASSERT_EQ(got.size(), 1u) << "sent " << tx.can().tx << " frames, refused " << tx.can().tx_refused
+                            << "; received " << rx.can().rx;
+  EXPECT_EQ(got[0], m);
+  EXPECT_EQ(tx.can().tx_refused, 0u);
 }
 
 // The sender's own behaviour on the wire (a sender that ignored the block size or STmin passed

@@ -203,6 +203,7 @@ TEST(V4l2, AFormatTheCameraRefusesOrLacksIsAClearError) {
 }
 
 // A real camera where the kernel has one (vivid, or a USB camera); this machine has no /dev/video*.
+// Skips only when there is no device node; a node that does not open or stream fails.
 TEST(V4l2, ARealDeviceStreams) {
   std::string dev;
   for (int i = 0; i < 8 && dev.empty(); ++i)
@@ -212,7 +213,7 @@ TEST(V4l2, ARealDeviceStreams) {
   vc.device = dev;
   std::string err;
   auto cap = dr::V4l2Capture::open(vc, dr::real_v4l2_calls(), &err);
-  if (!cap) GTEST_SKIP() << dev << ": " << err;
+  ASSERT_TRUE(cap) << dev << " exists but did not open: " << err;  // a device found that fails is a failure
   int got = 0;
   for (int i = 0; i < 50 && got < 3; ++i) got += cap->next(200, nullptr, nullptr, &err) > 0;
   EXPECT_EQ(got, 3) << err;

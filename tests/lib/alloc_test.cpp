@@ -1,15 +1,20 @@
-// Zero heap allocations after init: global operator new and malloc are replaced by counting
-// versions, and streaming a million points through the stage must not call them.
+// Zero heap allocations after init: global operator new (plain and aligned) and malloc, calloc,
+// realloc, aligned_alloc, posix_memalign and memalign are replaced by counting versions, and
+// streaming through the stage, the C ABIs (core, seam, stream filters, robot side) and laser-line
+// extraction must not call them.
 // Built without sanitizers (they interpose malloc themselves).
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <new>
 #include <vector>
 
 #include "seamstream/host/sim.hpp"
+#include "seamstream/optics/laser_line.hpp"
 #include "seamstream/proto/out/frame.hpp"
 #include "seamstream/proto/in/ingest.hpp"
 #include "seamstream/proto/out/isotp.hpp"
@@ -21,6 +26,7 @@ extern "C" void* __libc_malloc(std::size_t);
 extern "C" void* __libc_calloc(std::size_t, std::size_t);
 extern "C" void* __libc_realloc(void*, std::size_t);
 extern "C" void __libc_free(void*);
+extern "C" void* __libc_memalign(std::size_t, std::size_t);
 
 namespace {
 std::atomic<bool> g_armed{false};
@@ -43,6 +49,22 @@ extern "C" void* realloc(void* p, std::size_t n) {
   return __libc_realloc(p, n);
 }
 extern "C" void free(void* p) { __libc_free(p); }
+extern "C" void* aligned_alloc(std::size_t a, std::size_t n) {
+  note();
+  return __libc_memalign(a, n);
+}
+extern "C" void* memalign(std::size_t a, std::size_t n) {
+  note();
+  return __libc_memalign(a, n);
+}
+extern "C" int posix_memalign(void** out, std::size_t a, std::size_t n) {
+  note();
+  if (a < sizeof(void*) || (a & (a - 1)) != 0) return EINVAL;
+  void* p = __libc_memalign(a, n);
+  if (!p) return ENOMEM;
+  *out = p;
+  return 0;
+}
 
 void* operator new(std::size_t n) {
   note();
@@ -55,6 +77,17 @@ void operator delete(void* p) noexcept { __libc_free(p); }
 void operator delete[](void* p) noexcept { __libc_free(p); }
 void operator delete(void* p, std::size_t) noexcept { __libc_free(p); }
 void operator delete[](void* p, std::size_t) noexcept { __libc_free(p); }
+void* operator new(std::size_t n, std::align_val_t a) {
+  note();
+  void* p = __libc_memalign(static_cast<std::size_t>(a), n ? n : 1);
+  if (!p) std::abort();
+  return p;
+}
+void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
+void operator delete(void* p, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
 
 namespace ss = seamstream;
 
@@ -67,10 +100,22 @@ TEST(ZeroAllocation, CountersWork) {
   g_armed = true;
   void* p = std::malloc(16);
   auto* q = new int(3);
+  struct alignas(64) Wide {
+    float v[16];
+  };
+  auto* w = new Wide();  // operator new(size_t, align_val_t)
+  void* a = std::aligned_alloc(64, 128);
+  void* m = nullptr;
+  const int pm = posix_memalign(&m, 64, 128);
   g_armed = false;
   std::free(p);
   delete q;
-  EXPECT_EQ(g_allocs.load(), 2) << "the counting replacements are not in effect";
+  delete w;
+  std::free(a);
+  std::free(m);
+  EXPECT_EQ(pm, 0);
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(w) % 64, 0u);
+  EXPECT_EQ(g_allocs.load(), 5) << "the counting replacements are not all in effect";
 }
 
 namespace {
@@ -141,7 +186,162 @@ TEST(ZeroAllocation, EveryOptionOfTheStageAllocatesNothing) {
 
 extern "C" {
 #include "seamstream/seamstream.h"
+#include "seamstream/seamstream_filter.h"
 #include "seamstream/seamstream_rx.h"
+#include "seamstream/seamstream_seam.h"
+}
+
+namespace {
+void* align16(std::vector<unsigned char>& raw) {
+  return reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+}
+// The simulator's scan as the C ABI's scanlines, made before the counters are armed.
+struct CScan {
+  std::vector<ss_scanline_header> headers;
+  std::vector<std::vector<ss_point>> lines;
+  explicit CScan(float length_mm, float outlier = 0.0f) {
+    ss::SimConfig sc;
+    sc.length_mm = length_mm;
+    sc.outlier = outlier;
+    ss::ProfileSim sim(sc);
+    std::vector<ss::Point> buf(sim.max_points());
+    ss::Scanline l;
+    while (sim.next(buf.data(), &l)) {
+      std::vector<ss_point> line(l.count);
+      for (std::size_t i = 0; i < l.count; ++i)
+        line[i] = ss_point{buf[i].x_mm, buf[i].y_mm, buf[i].z_mm, buf[i].intensity, buf[i].tag};
+      headers.push_back(ss_scanline_header{l.header.sensor_id, l.header.sequence, l.header.timestamp_ns,
+                                           l.header.travel_mm, 0});
+      lines.push_back(std::move(line));
+    }
+  }
+};
+}  // namespace
+
+// The seam stage's C ABI (init, push, poll, flush) and its vertices onto the robot link
+// (ss_send_seam, polled frames decoded by the robot side): nothing allocates from ss_seam_init on.
+TEST(ZeroAllocation, TheSeamCApiAllocatesNothing) {
+  const CScan scan(60.0f);
+  ss_seam_config sc;
+  ss_seam_default_config(&sc);
+  std::vector<unsigned char> seam_raw(ss_seam_required_bytes(&sc) + 16);
+  ss_config cfg;
+  ss_budget bud;
+  ss_default_config(&cfg);
+  ss_default_budget(&bud);
+  cfg.frames = 1;
+  std::vector<unsigned char> raw(ss_required_bytes(&cfg, &bud) + 16);
+  static unsigned char rx_mem[SS_RX_MEMORY_BYTES] __attribute__((aligned(16)));
+  std::vector<ss_seam_vertex> v(64);
+  std::vector<std::uint8_t> frame(65536);
+  std::uint64_t vertices = 0, rx_vertices = 0;
+  ss_seam* sm = nullptr;
+  ss_instance* s = nullptr;
+  ss_rx* rx = nullptr;
+  g_allocs = 0;
+  g_armed = true;
+  ASSERT_EQ(ss_seam_init(align16(seam_raw), seam_raw.size() - 16, &sc, &sm), SS_OK);
+  ASSERT_EQ(ss_init(align16(raw), raw.size() - 16, &cfg, &bud, &s), SS_OK);
+  ASSERT_EQ(ss_rx_init(rx_mem, sizeof rx_mem, nullptr, [](void*, const ss_rx_point*, size_t, uint32_t) {}, nullptr, &rx),
+            SS_RX_OK);
+  ss_rx_set_seam_callback(rx, [](void* c, const ss_seam_vertex*, uint32_t) { ++*static_cast<std::uint64_t*>(c); },
+                          &rx_vertices);
+  auto send = [&] {
+    std::size_t n, len;
+    while ((n = ss_seam_poll(sm, v.data(), v.size())) != 0)
+      for (std::size_t i = 0; i < n; ++i) {
+        ++vertices;
+        ASSERT_EQ(ss_send_seam(s, &v[i]), SS_OK);
+        while (ss_poll_frame(s, frame.data(), frame.size(), &len) == SS_OK) (void)ss_rx_frame(rx, frame.data(), len);
+      }
+  };
+  for (std::size_t k = 0; k < scan.lines.size(); ++k) {
+    ASSERT_EQ(ss_seam_push(sm, &scan.headers[k], scan.lines[k].data(), scan.lines[k].size()), SS_OK);
+    send();
+  }
+  ASSERT_EQ(ss_seam_flush(sm), SS_OK);
+  send();
+  while (ss_flush(s) == SS_ERR_OUTPUT_FULL) {
+    std::size_t len;
+    while (ss_poll_frame(s, frame.data(), frame.size(), &len) == SS_OK) (void)ss_rx_frame(rx, frame.data(), len);
+  }
+  std::size_t len;
+  while (ss_poll_frame(s, frame.data(), frame.size(), &len) == SS_OK) (void)ss_rx_frame(rx, frame.data(), len);
+  g_armed = false;
+  EXPECT_EQ(g_allocs.load(), 0) << "the seam C ABI allocated";
+  EXPECT_GT(vertices, 50u);  // a vertex every mm a side over most of 60 mm
+  EXPECT_EQ(rx_vertices, vertices);
+}
+
+// Paper 003's stream filters through their C ABI: pass-through limits and the outlier test on the
+// scan grid, on a scan with 1% spurious returns.
+TEST(ZeroAllocation, TheFilterCApiAllocatesNothing) {
+  const CScan scan(40.0f, 0.01f);
+  ss_filter_config fc;
+  ss_filter_default_config(&fc);
+  fc.limits[0] = ss_limit{2, -5.0f, 100.0f};
+  fc.n_limits = 1;
+  fc.sor_k = 10;
+  fc.sor_mult = 1.0f;
+  std::size_t longest = 0;
+  for (const auto& l : scan.lines) longest = std::max(longest, l.size());
+  fc.max_scanline = static_cast<std::uint32_t>(longest);
+  std::vector<unsigned char> raw(ss_filter_required_bytes(&fc) + 16);
+  ASSERT_GT(raw.size(), 16u);
+  std::uint64_t passed = 0;
+  ss_filter* f = nullptr;
+  g_allocs = 0;
+  g_armed = true;
+  ASSERT_EQ(ss_filter_init(align16(raw), raw.size() - 16, &fc, [](void* c, const ss_scanline_header*, const ss_point*,
+                                                                  size_t n) { *static_cast<std::uint64_t*>(c) += n; },
+                           &passed, &f), SS_OK);
+  for (std::size_t k = 0; k < scan.lines.size(); ++k)
+    ASSERT_EQ(ss_filter_push(f, &scan.headers[k], scan.lines[k].data(), scan.lines[k].size()), SS_OK);
+  ASSERT_EQ(ss_filter_flush(f), SS_OK);
+  g_armed = false;
+  EXPECT_EQ(g_allocs.load(), 0) << "the filter C ABI allocated";
+  ss_filter_stats st;
+  ss_filter_get_stats(f, &st);
+  EXPECT_GT(st.outliers, 0u);
+  EXPECT_EQ(st.in, st.out + st.outside + st.outliers);
+  EXPECT_EQ(passed, st.out);
+}
+
+// Laser-line extraction, every method on both kernels, 8- and 16-bit frames with a clipped stripe.
+TEST(ZeroAllocation, LaserLineExtractionAllocatesNothing) {
+  namespace op = ss::optics;
+  constexpr std::uint32_t kW = 640, kH = 128;
+  std::vector<std::uint8_t> f8(kW * kH);
+  std::vector<std::uint16_t> f16(kW * kH);
+  for (std::uint32_t c = 0; c < kW; ++c)
+    for (std::uint32_t r = 0; r < kH; ++r) {
+      const double centre = 40.0 + 0.05 * c, d = (r - centre) / 2.0;
+      const double v = 300.0 * std::exp(-0.5 * d * d);
+      f8[r * kW + c] = static_cast<std::uint8_t>(std::min(255.0, v));
+      f16[r * kW + c] = static_cast<std::uint16_t>(std::min(4095.0, 14.0 * v));
+    }
+  std::vector<unsigned char> raw(op::LineExtractor::required_bytes(kW) + 64);
+  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 63) / 64 * 64);
+  std::vector<op::LinePoint> out(kW);
+  std::uint64_t valid = 0;
+  g_allocs = 0;
+  g_armed = true;
+  op::LineExtractor* x = op::LineExtractor::create(kW, arena, raw.size() - 64);
+  ASSERT_NE(x, nullptr);
+  for (const op::LineMethod m : {op::LineMethod::kCentreOfGravity, op::LineMethod::kBlaisRioux4, op::LineMethod::kGauss3})
+    for (const op::LineKernel k : {op::LineKernel::kScalar, op::LineKernel::kVector, op::LineKernel::kAuto})
+      for (int bits : {8, 12}) {
+        op::LineConfig lc = op::line_config_for(bits == 8 ? 255u : 4095u);
+        lc.method = m;
+        lc.kernel = k;
+        const op::Image img = bits == 8 ? op::Image{f8.data(), kW, kH, kW, 1, 1}
+                                        : op::Image{reinterpret_cast<const std::uint8_t*>(f16.data()), kW, kH, kW * 2, 2, 1};
+        ASSERT_TRUE(x->extract(img, lc, out.data()));
+        for (const auto& p : out) valid += p.valid;
+      }
+  g_armed = false;
+  EXPECT_EQ(g_allocs.load(), 0) << "laser-line extraction allocated";
+  EXPECT_GT(valid, 9u * 2u * kW / 2u);  // most columns of every run found the stripe
 }
 
 // The C ABI, scanner side with frames on and the robot side decoding them: from ss_init and
