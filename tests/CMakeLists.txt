@@ -10,6 +10,7 @@ add_executable(seamstream_tests
   lib/simplifier_test.cpp
   lib/regression_test.cpp
   lib/table2_test.cpp
+  lib/metrics_test.cpp
   lib/proto_test.cpp
   lib/frame_test.cpp
   lib/packed_test.cpp
