@@ -179,6 +179,21 @@ TEST(LaserLine, TheVectorKernelsGiveTheReferencesResultsBitForBit) {
   // Random frames full of ties (values from a small set, so many rows share a column's peak), two
   // stripes, clipping; widths around every block size (8 and 16 lanes) and a camera's 1280; 8- and
   // 16-bit. The scalar reference and the default kernel must agree in every field of every column.
+  // A target without a vector kernel (armhf: its toolchain builds without NEON) would compare the
+  // reference with itself: the test skips there, saying so; x86-64 and aarch64 must run a vector kernel.
+  {
+    std::vector<std::uint8_t> probe(16 * 8, 0);
+    Extractor x(16);
+    std::vector<op::LinePoint> out(16);
+    op::LineConfig cfg = op::line_config_for(255);
+    ASSERT_TRUE(x.e->extract(op::Image{probe.data(), 16, 8, 16, 1, 1}, cfg, out.data()));
+#if defined(__x86_64__) || defined(__aarch64__)
+    ASSERT_STRNE(x.e->kernel(), "scalar") << "x86-64 and aarch64 have a vector kernel";
+#else
+    if (std::strcmp(x.e->kernel(), "scalar") == 0)
+      GTEST_SKIP() << "this target has no vector kernel (the default is the scalar reference): nothing to compare";
+#endif
+  }
   seamstream::Rng rng(77);
   for (const std::uint32_t w : {1u, 7u, 8u, 9u, 15u, 16u, 17u, 31u, 33u, 100u, 1280u}) {
     for (const std::uint8_t bpp : {std::uint8_t{1}, std::uint8_t{2}}) {
@@ -207,9 +222,7 @@ TEST(LaserLine, TheVectorKernelsGiveTheReferencesResultsBitForBit) {
         EXPECT_STREQ(ref.e->kernel(), "scalar");
         cfg.kernel = op::LineKernel::kAuto;
         ASSERT_TRUE(vec.e->extract(im, cfg, b.data()));
-#if defined(__x86_64__) || defined(__aarch64__)
         EXPECT_STRNE(vec.e->kernel(), "scalar");
-#endif
         for (std::uint32_t c = 0; c < w; ++c) {
           ASSERT_EQ(std::memcmp(&a[c].row, &b[c].row, sizeof(float)), 0) << w << " " << int(bpp) << " col " << c;
           ASSERT_EQ(a[c].peak, b[c].peak) << w << " col " << c;

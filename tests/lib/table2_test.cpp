@@ -13,11 +13,17 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <map>
+#include <utility>
+#include <vector>
 #include <ostream>
 #include <string>
 
 #include "seamstream/host/harness.hpp"
+#include "seamstream/host/sim.hpp"
+#include "seamstream/simplifier.hpp"
 
 namespace ss = seamstream;
 
@@ -126,8 +132,6 @@ TEST_P(Table2, OctreeKeepsThreeTimesTheWeldZoneOfBoundingBox) {
   EXPECT_GE(ratio, c.min_ratio) << c.name;
   EXPECT_LE(max_ratio, c.max_max_ratio) << c.name;
   EXPECT_LE(mean_ratio, c.max_mean_ratio) << c.name;
-  // Every finished cell that received points kept at least one.
-  EXPECT_GE(oct.points_out, oct.stats.cells_flat + oct.stats.cells_steep) << c.name;
   EXPECT_TRUE(oct.stats.balanced());
   EXPECT_TRUE(box.stats.balanced());
 
@@ -167,12 +171,72 @@ TEST(Table2Methods, AllSixAtEqualReduction) {
     const auto r = ss::run_method_on_sim(sc, m, 0.15f, true);
     rates[k++] = r.reduction_rate;
     EXPECT_NEAR(r.reduction_rate, 0.15, 0.01) << ss::mode_name(m);
-    EXPECT_GT(r.error.points, 0u);
-    EXPECT_GE(r.error.max_mm, r.error.rms_mm);
-    EXPECT_GE(r.error.rms_mm, r.error.mean_mm);
-    EXPECT_GT(r.error.mean_mm, 0.0);
+    // Every measured point is measured, and the surface errors stay within bounds that a hole in the
+    // plate breaks: on this 100 mm scan (2026-12-24, x86-64) the methods measure 0.65-0.98 mm at the
+    // maximum and 0.21-0.28 mm mean; curvature sampling, which thins flat regions by curvature alone,
+    // 2.77 mm and 0.336 mm (docs/performance.md, Table 2).
+    EXPECT_EQ(r.error.points, r.points_in) << ss::mode_name(m);
+    EXPECT_LT(r.error_surface.max_mm, m == ss::Mode::kCurvatureSampling ? 4.0 : 1.5) << ss::mode_name(m);
+    EXPECT_LT(r.error_surface.mean_mm, 0.45) << ss::mode_name(m);
+    EXPECT_GT(r.error_surface.mean_mm, 0.05) << ss::mode_name(m);  // 15% kept cannot be near-lossless
+    std::printf("[%s] kept %.2f%%, surface error max %.3f mm, mean %.4f mm\n", ss::mode_name(m), 100 * r.reduction_rate,
+                r.error_surface.max_mm, r.error_surface.mean_mm);
   }
   (void)rates;
+}
+
+namespace {
+// Streams the simulator's scan through `cfg` and counts the finished cells that kept no point.
+struct CellCount {
+  std::uint64_t cells = 0, kept_none = 0, kept = 0, stat_cells = 0;
+};
+CellCount count_cells(const ss::SimConfig& sc, const ss::Config& cfg) {
+  ss::ProfileSim sim(sc);
+  const ss::Budget bud = ss::budget_for_sim(sc);
+  std::vector<unsigned char> raw(ss::Simplifier::required_bytes(cfg, bud) + 16);
+  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+  std::map<std::pair<std::uint64_t, std::int64_t>, std::uint64_t> kept;  // per cell: points kept
+  ss::Status st;
+  ss::Simplifier* s = ss::Simplifier::create(cfg, bud, arena, raw.size() - 16, [](void* c, const ss::Point*, std::size_t n,
+                                                                                const ss::CellInfo& cell) {
+    (*static_cast<decltype(kept)*>(c))[{cell.code, cell.travel_index}] += n;
+  }, &kept, &st);
+  CellCount r;
+  if (s == nullptr) return r;
+  std::vector<ss::Point> buf(sim.max_points());
+  ss::Scanline l;
+  while (sim.next(buf.data(), &l)) (void)s->push(l);
+  (void)s->flush();
+  r.stat_cells = s->stats().cells_flat + s->stats().cells_steep;
+  for (const auto& [cell, n] : kept) {
+    ++r.cells;
+    r.kept += n;
+    r.kept_none += n == 0;
+  }
+  return r;
+}
+}  // namespace
+
+// No holes at any keep rate: at 2% kept, below one point a cell for the plate's flat cells, every
+// finished cell that received points keeps one (the floor). The same scan without the floor
+// (cfg.cell_floor = false, the paper's random sampling) leaves cells empty: the check can fail.
+TEST(Table2Floor, EveryCellThatReceivedPointsKeepsOneAtAnyRate) {
+  ss::SimConfig sc;
+  sc.length_mm = 60.0f;
+  ss::Config cfg;
+  cfg.target_keep = 0.02f;
+  const CellCount floor = count_cells(sc, cfg);
+  ASSERT_GT(floor.stat_cells, 100u);
+  // Each finished cell is one key: cells that kept nothing are reported with no points, or not at all.
+  EXPECT_EQ(floor.kept_none, 0u);
+  EXPECT_EQ(floor.cells, floor.stat_cells) << "a finished cell kept no point";
+  cfg.cell_floor = false;
+  const CellCount none = count_cells(sc, cfg);
+  EXPECT_LT(none.cells - none.kept_none, none.stat_cells) << "without the floor some cells keep nothing at 2%";
+  std::printf("[floor] %llu cells, all kept >= 1 (%llu points); without the floor %llu of %llu kept none\n",
+              static_cast<unsigned long long>(floor.stat_cells), static_cast<unsigned long long>(floor.kept),
+              static_cast<unsigned long long>(none.stat_cells - (none.cells - none.kept_none)),
+              static_cast<unsigned long long>(none.stat_cells));
 }
 
 // Issue #8, part 7: the paper's own conditions. Paper 000 scanned about 37,734 points of plate,
