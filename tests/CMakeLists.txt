@@ -115,6 +115,12 @@ if(NOT SEAMSTREAM_SANITIZE)
   add_test(NAME Package.InstallAndConsume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/check_install.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 endif()
 
+# Every program scripts/test.sh and scripts/demo.sh run (and the toolchains and tests start) comes
+# from a package scripts/setup.sh installs, or from Debian's essential set.
+find_package(Python3 COMPONENTS Interpreter)
+add_test(NAME Setup.InstallsEveryProgramTheCommandsRun
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_setup_covers_tools.py ${PROJECT_SOURCE_DIR})
+
 # The emulated camera behind a device node, for the CLI binary itself (tests/drivers/v4l2_shim.cpp).
 add_library(seamstream_v4l2_shim SHARED drivers/v4l2_shim.cpp ${PROJECT_SOURCE_DIR}/drivers/frames/pgm_io.cpp)
 target_include_directories(seamstream_v4l2_shim PRIVATE ${PROJECT_SOURCE_DIR}/drivers/frames/include ${PROJECT_SOURCE_DIR}/drivers/v4l2/include ${PROJECT_SOURCE_DIR}/lib/include)
