@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
-# Installs every Debian package the build and the tests need. Idempotent: installs only what is
+# Installs every Debian package the build, the two commands (scripts/demo.sh, scripts/test.sh) and
+# scripts/figures.sh need; the test Setup.InstallsEveryProgramTheCommandsRun checks that every program
+# they run comes from one of these (or from Debian's essential set). Idempotent: installs only what is
 # missing, and runs apt-get update only then. Run as root (or with sudo available).
 set -euo pipefail
 
 packages=(
-  cmake g++ make pkg-config python3-minimal
+  cmake g++ make pkg-config
+  python3                # stack_usage.py, the tests' independent decoders, tests/tools/check_setup_covers_tools.py
   libeigen3-dev          # fixed-size matrices in the core
   liblzf-dev             # PCL's binary_compressed PCD
   libgtest-dev           # tests
@@ -20,6 +23,9 @@ packages=(
   tshark                 # the Wireshark dissector test
   draco                  # bytes-per-point comparison (draco_encoder)
   clang libclang-rt-14-dev  # libFuzzer targets
+  clang-tidy             # the test command's static analysis (.clang-tidy)
+  cppcheck               # the test command's static analysis
+  valgrind               # figures.sh callgrind: instructions a point
 )
 
 # --cross: also the cross compilers and qemu-user for the ARM targets (toolchains/), and
