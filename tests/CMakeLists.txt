@@ -45,6 +45,11 @@ target_compile_options(seamstream_tests PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 # The stream filter's reference rule must round as lib/ does (built without fused multiply-adds), or a
 # build for FMA hardware would move its distances by an ulp from the filter's.
 set_source_files_properties(lib/stream_filter_test.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# The sanitizer build runs a representative subset of the simulator's range (tests/lib/table2_test.cpp);
+# the release build runs all of it.
+if(SEAMSTREAM_SANITIZE)
+  target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_RANGE_SUBSET=1)
+endif()
 gtest_discover_tests(seamstream_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 add_dependencies(seamstream_tests seamstream_rx_c_test)
 

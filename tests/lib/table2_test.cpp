@@ -115,8 +115,25 @@ std::vector<Case> cases() {
 
 class Table2 : public ::testing::TestWithParam<Case> {};
 
+#if defined(SEAMSTREAM_CROSS) || defined(SEAMSTREAM_RANGE_SUBSET)
+// The scans the cross-built tests (under qemu) and the sanitizer build run, both methods on each:
+// the default; one sensor; the range's worst weld ratio (flat fillet tilted dense); its smallest
+// margin, where one noisy sensor meets a small plate's edges (small noisy one sensor), also one of the
+// feature mode's four scans below 3x. Under qemu a scan costs about a minute, the whole range each
+// ARM stage four to five; the release build runs all 23 (docs/testing.md).
+bool in_range_subset(const std::string& name) {
+  for (const char* n : {"default", "one sensor", "flat fillet tilted dense", "small noisy one sensor"})
+    if (name == n) return true;
+  return false;
+}
+#endif
+
 TEST_P(Table2, OctreeKeepsThreeTimesTheWeldZoneOfBoundingBox) {
   const Case& c = GetParam();
+#if defined(SEAMSTREAM_CROSS) || defined(SEAMSTREAM_RANGE_SUBSET)
+  if (!in_range_subset(c.name))
+    GTEST_SKIP() << "the cross and sanitizer builds run a representative subset of the range; the release build runs all 23";
+#endif
   const auto oct = ss::run_method_on_sim(c.sc, ss::Mode::kOctreeCurvature, 0.15f, true);
   const auto box = ss::run_method_on_sim(c.sc, ss::Mode::kBoundingBox, 0.15f, true);
   ASSERT_GT(oct.weld.in, 0u);
@@ -136,12 +153,7 @@ TEST_P(Table2, OctreeKeepsThreeTimesTheWeldZoneOfBoundingBox) {
   EXPECT_TRUE(box.stats.balanced());
 
   // Paper 002's method (issue #14): at least three times the bounding box's weld-zone retention,
-  // and a mean surface error below the octree method's. Under qemu (the cross-built tests) on three
-  // scans only: all 23 cost each ARM stage four minutes; the host and the sanitizers run them all.
-#ifdef SEAMSTREAM_CROSS
-  const std::string name = c.name;
-  if (name != "default" && name != "one sensor" && name != "heavy warp") return;
-#endif
+  // and a mean surface error below the octree method's.
   const auto fea = ss::run_method_on_sim(c.sc, ss::Mode::kFeature, 0.15f, true);
   EXPECT_NEAR(fea.reduction_rate, 0.15, 0.01) << c.name;
   const double fratio = fea.weld.rate() / box.weld.rate();
@@ -163,7 +175,11 @@ INSTANTIATE_TEST_SUITE_P(SimulatorRange, Table2, ::testing::ValuesIn(cases()),
 
 TEST(Table2Methods, AllSixAtEqualReduction) {
   ss::SimConfig sc;
+#ifdef SEAMSTREAM_CROSS
+  sc.length_mm = 60.0f;  // under qemu: the feature mode and six error measures cost five minutes at 100 mm
+#else
   sc.length_mm = 100.0f;
+#endif
   double rates[6];
   int k = 0;
   for (ss::Mode m : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
