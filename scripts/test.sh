@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Command (2) of the README: set up, build and run every test.
-#   1. Release build, warnings as errors in lib/, all tests (the zero-allocation test included).
-#   2. The same tests under AddressSanitizer + UndefinedBehaviorSanitizer.
+# Its stages, their time and what skips where: docs/testing.md.
+#   release build and every test; static analysis; the tests under ASan + UBSan; libFuzzer;
+#   the core's tests for aarch64 and armhf under qemu-user; the Cortex-M7 images under qemu-system-arm.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # PCL too: the filter and ICP tests compare with it (they skip, saying so, where it is absent).
+t00=$(date +%s)
 bash scripts/setup.sh --cross --pcl
 jobs="$(nproc)"
 t0=$(date +%s)
@@ -55,9 +57,16 @@ for t in ingest frame cloud; do rm -rf "build-fuzz/corpus-$t" && mkdir -p "build
 build/bin/make_fuzz_corpus tests/data/sspf_clean.pcap build-fuzz/corpus-ingest
 build/bin/make_fuzz_corpus --frames build-fuzz/corpus-frame
 build/bin/make_fuzz_corpus --clouds build-fuzz/corpus-cloud
-fuzz_run fuzz_ingest -max_total_time=40 -print_final_stats=1 build-fuzz/corpus-ingest
-fuzz_run fuzz_frame -max_total_time=30 -dict=tests/fuzz/frame.dict -print_final_stats=1 build-fuzz/corpus-frame
-fuzz_run fuzz_cloud -max_total_time=30 -dict=tests/fuzz/cloud.dict -print_final_stats=1 build-fuzz/corpus-cloud
+# Each fuzzer is one process on one core: two lanes side by side, the same time each target gets.
+fuzz_run fuzz_ingest -max_total_time=40 -print_final_stats=1 build-fuzz/corpus-ingest &
+lane_a=$!
+{ fuzz_run fuzz_frame -max_total_time=30 -dict=tests/fuzz/frame.dict -print_final_stats=1 build-fuzz/corpus-frame &&
+  fuzz_run fuzz_cloud -max_total_time=30 -dict=tests/fuzz/cloud.dict -print_final_stats=1 build-fuzz/corpus-cloud; } &
+lane_b=$!
+fuzz_ok=1
+wait "$lane_a" || fuzz_ok=0
+wait "$lane_b" || fuzz_ok=0
+[ "$fuzz_ok" -eq 1 ] || { echo "fuzz: a target failed (above)" >&2; exit 1; }
 t3=$(date +%s)
 
 # The core's tests cross-built for an ARM Linux target and run under qemu-user.
@@ -89,4 +98,4 @@ bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu.elf build/bin/seam
 python3 scripts/stack_usage.py build-m7 --max 2304
 t5=$(date +%s)
 
-echo "== timing: release $((t1 - t0)) s, static analysis $((t1b - t1)) s, sanitizers $((t2 - t1b)) s, fuzz $((t3 - t2)) s, aarch64 $((t4 - t3)) s, armhf $((t4b - t4)) s, cortex-m7 $((t5 - t4b)) s"
+echo "== timing: setup $((t0 - t00)) s, release $((t1 - t0)) s, static analysis $((t1b - t1)) s, sanitizers $((t2 - t1b)) s, fuzz $((t3 - t2)) s, aarch64 $((t4 - t3)) s, armhf $((t4b - t4)) s, cortex-m7 $((t5 - t4b)) s; total $((t5 - t00)) s"
