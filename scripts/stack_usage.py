@@ -7,9 +7,21 @@ Reads every .ci file (VCG call graphs with each function's static frame size) un
 joins them into one call graph and prints, for every ss_* function, the deepest chain of frames
 below it. Calls through a function pointer (__indirect_call) are resolved to the library's own
 callbacks, which are the only ones it installs; the user's callbacks (ss_rx_points_fn, and the
-MAC) run on top of the figure printed. A recursive or dynamic-sized frame is reported as such.
-Exit status 1 when an entry point's worst case is over --max (default: no limit).
+MAC) run on top of the figure printed.
+
+Nothing is counted as 0 for want of information. Functions the call graphs name but do not size
+(newlib's memcpy, libgcc's __aeabi_* helpers, libm) are sized from the linked image
+(BUILD_DIR/bin/seamstream_m7_qemu.elf, disassembled with arm-none-eabi-objdump): every push, vpush and
+sub sp in the function's body added up (an upper bound when they sit on different paths), plus the
+worst of the functions it branches to; a function the images leave out is taken from the toolchain's
+libc.a, libm.a and libgcc.a for this CPU. An indirect call is resolved to the library's callbacks
+its caller installs (the frame encoder's on_frame, the simplifier's and the receiver's on_cell). A complete-object constructor (C1) takes its base-object
+twin's (C2) frame. The gate fails (exit 1), naming the function, on any of: a function reached from
+an entry point with no size from either source, recursion, a frame of dynamic size without a bound,
+no entry point found at all (an object built without -fcallgraph-info, e.g. from a compiler cache),
+or an entry point's worst case over --max.
 """
+import subprocess
 import os
 import re
 import sys
@@ -19,6 +31,11 @@ EDGE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
 SIZE = re.compile(r"(\d+) bytes \((static|dynamic|dynamic,bounded)\)")
 # The callbacks the library itself passes as function pointers (mangled-name fragments).
 OWN_CALLBACKS = ["on_cell", "on_frame", "stand_in"]
+# Recursion the gate accepts, with its depth bound and the reason; any other recursion fails it.
+RECURSION = {
+    "__introsort_loop": (22, "std::sort over the frame encoder's pending points, at most Encoder::kPending = 2048 "
+                             "(lib/src/proto/out/frame.cpp): libstdc++ bounds introsort's depth by 2 log2(n) = 22"),
+}
 
 
 def key(title):
@@ -30,6 +47,7 @@ def key(title):
 
 
 def load(build):
+    load.sized = set()
     frames, edges, names, dynamic = {}, {}, {}, set()
     files = {}
     for root, _, names_in_dir in os.walk(build):
@@ -44,9 +62,10 @@ def load(build):
                     files.setdefault(k, parts[1].split(":", 1)[0])  # where it is defined
                 m = SIZE.search(label)
                 if m:
+                    load.sized.add(k)
                     frames[k] = int(m.group(1))
                     names[k] = label.split("\\n")[0]
-                    if m.group(2) != "static":
+                    if m.group(2) == "dynamic":  # "dynamic,bounded": the size given is its bound
                         dynamic.add(k)
                 else:
                     frames.setdefault(k, 0)
@@ -56,6 +75,47 @@ def load(build):
     return frames, edges, names, dynamic, files
 
 
+def elf_frames(elf):
+    """Stack bytes of each function in an ARM image, from its disassembly, and what it branches to."""
+    out = subprocess.run(["arm-none-eabi-objdump", "-d", "--no-show-raw-insn", elf], capture_output=True, text=True,
+                         check=True).stdout
+    sizes, calls, cur = {}, {}, None
+    for line in out.splitlines():
+        m = re.match(r"^[0-9a-f]+ <([^>]+)>:$", line)
+        if m:
+            cur = m.group(1)
+            sizes[cur], calls[cur] = 0, set()
+            continue
+        if cur is None or "\t" not in line:
+            continue
+        ins = line.split("\t", 1)[1]
+        m = re.match(r"(push(?:\.w)?|stmdb(?:\.w)?\s+sp!,)\s*\{([^}]*)\}", ins) or re.match(r"(push(?:\.w)?)\s+\{([^}]*)\}", ins)
+        if m:
+            n = 0
+            for r in m.group(2).split(","):
+                r = r.strip()
+                a = re.match(r"r(\d+)-r(\d+)", r)
+                n += int(a.group(2)) - int(a.group(1)) + 1 if a else 1
+            sizes[cur] += 4 * n
+        m = re.match(r"vpush\s+\{([^}]*)\}", ins)
+        if m:
+            for r in m.group(1).split(","):
+                a = re.match(r"\s*([ds])(\d+)(?:-[ds](\d+))?", r)
+                if a:
+                    cnt = int(a.group(3)) - int(a.group(2)) + 1 if a.group(3) else 1
+                    sizes[cur] += cnt * (8 if a.group(1) == "d" else 4)
+        m = re.match(r"sub(?:\.w|w)?\s+sp,\s*(?:sp,\s*)?#(\d+)", ins)
+        if m:
+            sizes[cur] += int(m.group(1))
+        m = re.search(r"\[sp,\s*#-(\d+)\]!", ins)  # str / strd / vstr with sp written back
+        if m:
+            sizes[cur] += int(m.group(1))
+        m = re.match(r"(?:bl|blx|b\.w|b)\s+[0-9a-f]+ <([^>+]+)>", ins)
+        if m and m.group(1) != cur:
+            calls[cur].add(m.group(1))
+    return sizes, calls
+
+
 def main():
     if len(sys.argv) < 2:
         print(__doc__)
@@ -63,28 +123,89 @@ def main():
     build = sys.argv[1]
     limit = int(sys.argv[sys.argv.index("--max") + 1]) if "--max" in sys.argv else None
     frames, edges, names, dynamic, files = load(build)
+    sized = set(load.sized)
+    esizes, ecalls, images = {}, {}, []
+    # The images first, then the toolchain's own libraries for this CPU (what an application that
+    # links an entry point the images leave out, such as the robot side's, would get).
+    libs = []
+    for lib in ("libc.a", "libm.a", "libgcc.a"):
+        r = subprocess.run(["arm-none-eabi-gcc", "-mcpu=cortex-m7", "-mfpu=fpv5-d16", "-mfloat-abi=hard", "-mthumb",
+                            "-print-file-name=" + lib], capture_output=True, text=True)
+        if r.returncode == 0 and os.path.isabs(r.stdout.strip()):
+            libs.append(r.stdout.strip())
+    for elf in [os.path.join(build, "bin", i) for i in ("seamstream_m7_qemu.elf", "seamstream_m7_firmware.elf")] + libs:
+        if os.path.exists(elf):
+            a, b = elf_frames(elf)
+            for k, v in a.items():
+                if elf in libs and k in esizes:
+                    continue  # the linked image's copy decides
+                esizes[k] = max(esizes.get(k, 0), v)
+                ecalls.setdefault(k, set()).update(b[k])
+            images.append(elf)
+    elf = " or ".join(images) or os.path.join(build, "bin", "*.elf")
+    problems = []
     memo, busy = {}, set()
     callbacks = []
+
+    def external(name, seen=()):
+        """Worst stack of a function known only from the image."""
+        if name in seen:
+            problems.append("recursion in the image: " + " > ".join(seen + (name,)))
+            return 0
+        return esizes[name] + max([external(c, seen + (name,)) for c in ecalls.get(name, ()) if c in esizes] or [0])
+
+    def own(k):
+        """The frame of k: its call graph's size, its C2 twin's, or the image's; else a problem."""
+        if k in sized:
+            return frames[k]
+        if "C1E" in k and k.replace("C1E", "C2E") in sized:
+            return frames[k.replace("C1E", "C2E")]
+        if k in esizes:
+            return None  # sized with its callees by external()
+        problems.append("no stack size for " + k + " (not in the call graphs, not in " + elf + ")")
+        return 0
+
+    def callbacks_of(k):
+        """The library's callbacks an indirect call in k can reach: the frame encoder calls its frame
+        callback (on_frame), the simplifier and the receiver their point callbacks (on_cell)."""
+        want = "on_frame" if "Encoder" in k else "on_cell" if ("Simplifier" in k or "Receiver" in k) else ""
+        return [t for t in callbacks if want in t]
 
     def worst(k):
         if k in memo:
             return memo[k]
         if k in busy:
+            problems.append("recursion through " + k)
             return (0, [k + " (recursion)"])
+        if k in dynamic:
+            problems.append("a frame of dynamic size in " + names.get(k, k))
+        f = own(k)
+        if f is None:
+            memo[k] = (external(k), [k + " (image)"])
+            return memo[k]
         busy.add(k)
+        depth = next((b[0] for pat, b in RECURSION.items() if pat in k), 1)
         best = (0, [])
         for d in edges.get(k, ()):
-            targets = callbacks if "__indirect_call" in d else [d]
+            indirect = "__indirect_call" in d
+            # An indirect call does not re-enter a function already on the chain: the C ABI refuses
+            # re-entry from its callbacks (SS_ERR_STATE), so such a target is not this call's.
+            targets = [t for t in callbacks_of(k) if t not in busy] if indirect else [d]
             for t in targets:
+                if t == k and depth > 1:
+                    continue  # bounded self-recursion: counted as depth frames below
                 w = worst(t)
                 if w[0] > best[0]:
                     best = w
         busy.discard(k)
-        memo[k] = (frames.get(k, 0) + best[0], [k] + best[1])
+        memo[k] = (f * depth + best[0], [k if depth == 1 else "%s x%d" % (k, depth)] + best[1])
         return memo[k]
 
     entries = sorted(k for k in frames if re.match(r"^ss_\w+$", k))
     over = False
+    if not entries:
+        problems.append("no C ABI entry point in the call graphs under " + build +
+                        " (built without -fcallgraph-info, or from a compiler cache that keeps no .ci files?)")
     print("%-24s %8s  deepest chain" % ("entry point", "bytes"))
     for e in entries:
         # An entry point's indirect calls reach the callbacks of its own file (the C ABI installs
@@ -92,12 +213,18 @@ def main():
         callbacks[:] = [k for k in frames if files.get(k) == files.get(e) and any(c in k for c in OWN_CALLBACKS)]
         memo.clear()
         total, chain = worst(e)
-        shown = " > ".join("%s %d" % (names.get(c, c).split("(")[0].split(" ")[-1].replace("seamstream::", ""), frames.get(c, 0))
-                           for c in chain[:12])
-        flag = " (a frame of dynamic size)" if any(c in dynamic for c in chain) else ""
-        print("%-24s %8d  %s%s" % (e, total, shown, flag))
-        over = over or (limit is not None and total > limit)
-    return 1 if over else 0
+        def label(c):
+            base = re.sub(r" (\(image\)|x\d+)$", "", c)
+            n = names.get(base, base).split("(")[0].split(" ")[-1].replace("seamstream::", "")
+            size = frames[base] if base in sized else external(base) if base in esizes else 0
+            return "%s %d%s" % (n, size, c[len(base):])
+        shown = " > ".join(label(c) for c in chain[:16])
+        print("%-24s %8d  %s" % (e, total, shown))
+        if limit is not None and total > limit:
+            problems.append("%s: %d bytes, over --max %d" % (e, total, limit))
+    for p in sorted(set(problems)):
+        print("stack_usage: " + p, file=sys.stderr)
+    return 1 if problems else 0
 
 
 if __name__ == "__main__":
