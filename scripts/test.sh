@@ -94,8 +94,10 @@ bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_firmware.elf
 bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_qemu.elf
 # The image runs: under qemu-system-arm (mps2-an500, a Cortex-M7), its results checked against the host build.
 bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu.elf build/bin/seamstream_m7_reference
-# Worst-case stack of every C ABI call, from GCC's call graphs; the header states these figures.
-python3 scripts/stack_usage.py build-m7 --max 2304
+# Worst-case stack of every C ABI call, from GCC's call graphs and the images' disassembly (nothing
+# counted as 0; recursion only at a stated bound); the headers state these figures. 3.5 KiB: ss_push's
+# 3,492 B with the packed coder's std::sort at its depth bound (2026-12-24).
+python3 scripts/stack_usage.py build-m7 --max 3584
 t5=$(date +%s)
 
 echo "== timing: setup $((t0 - t00)) s, release $((t1 - t0)) s, static analysis $((t1b - t1)) s, sanitizers $((t2 - t1b)) s, fuzz $((t3 - t2)) s, aarch64 $((t4 - t3)) s, armhf $((t4b - t4)) s, cortex-m7 $((t5 - t4b)) s; total $((t5 - t00)) s"

@@ -133,8 +133,9 @@ typedef struct ss_instance ss_instance;
 
 /* Every call below: no allocation, no exception, no global state (instances are independent).
  * Worst stack on Cortex-M7 (-Os, measured by scripts/stack_usage.py from GCC's call graphs, and
- * checked in the test command): ss_push and ss_flush 2.1 KB (SS_MODE_FEATURE's per-point fit; 2.0 KB
- * in the other modes), ss_init 1.1 KB, ss_required_bytes 1.0 KB, the rest under 64 bytes. */
+ * checked in the test command): ss_push 3.5 KB and ss_flush 3.4 KB (with frames on: the packed coder's
+ * std::sort at its depth bound, 22 levels of 80 B), ss_init 1.1 KB, ss_required_bytes 1.0 KB, the rest
+ * under 100 bytes. */
 
 /* Bytes an instance needs, 0 when the configuration or budget is invalid (among others: an output
  * queue smaller than max(window_points, calib_points) + max_scanline, which could refuse every

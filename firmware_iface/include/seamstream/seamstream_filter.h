@@ -13,7 +13,7 @@
  *   ss_filter_flush(f);                                           // end of scan: the lines held back
  *
  * Since 0.4 (only additions: seamstream.h's version rule). Every call: no allocation, no exception,
- * no global state. Worst stack on the Cortex-M7: ss_filter_push 640 B, ss_filter_flush 528 B, plus the
+ * no global state. Worst stack on the Cortex-M7: ss_filter_push 672 B, ss_filter_flush 560 B, plus the
  * callback (scripts/stack_usage.py).
  */
 #ifndef SEAMSTREAM_FILTER_H
