@@ -175,8 +175,11 @@ INSTANTIATE_TEST_SUITE_P(SimulatorRange, Table2, ::testing::ValuesIn(cases()),
 
 TEST(Table2Methods, AllSixAtEqualReduction) {
   ss::SimConfig sc;
-#ifdef SEAMSTREAM_CROSS
-  sc.length_mm = 60.0f;  // under qemu: the feature mode and six error measures cost five minutes at 100 mm
+#if defined(SEAMSTREAM_CROSS) || defined(SEAMSTREAM_RANGE_SUBSET)
+  // Under qemu and the sanitizers: the feature mode and six error measures cost five minutes of the
+  // aarch64 stage at 100 mm; the bounds hold at 60 mm too (x86-64, 2026-12-24: 0.65-1.00 mm max, curvature
+  // sampling 2.60 mm; 0.21-0.28 mm mean, 0.342 mm).
+  sc.length_mm = 60.0f;
 #else
   sc.length_mm = 100.0f;
 #endif
