@@ -10,6 +10,7 @@ add_executable(seamstream_tests
   lib/simplifier_test.cpp
   lib/regression_test.cpp
   lib/table2_test.cpp
+  lib/metrics_test.cpp
   lib/proto_test.cpp
   lib/frame_test.cpp
   lib/packed_test.cpp
@@ -46,6 +47,11 @@ target_compile_options(seamstream_tests PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 # The stream filter's reference rule must round as lib/ does (built without fused multiply-adds), or a
 # build for FMA hardware would move its distances by an ulp from the filter's.
 set_source_files_properties(lib/stream_filter_test.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# The sanitizer build runs a representative subset of the simulator's range (tests/lib/table2_test.cpp);
+# the release build runs all of it.
+if(SEAMSTREAM_SANITIZE)
+  target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_RANGE_SUBSET=1)
+endif()
 gtest_discover_tests(seamstream_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 add_dependencies(seamstream_tests seamstream_rx_c_test)
 
@@ -127,6 +133,12 @@ add_test(NAME CAbi.Example COMMAND seamstream_c_example)
 if(NOT SEAMSTREAM_SANITIZE)
   add_test(NAME Package.InstallAndConsume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/check_install.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 endif()
+
+# Every program scripts/test.sh and scripts/demo.sh run (and the toolchains and tests start) comes
+# from a package scripts/setup.sh installs, or from Debian's essential set.
+find_package(Python3 COMPONENTS Interpreter)
+add_test(NAME Setup.InstallsEveryProgramTheCommandsRun
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_setup_covers_tools.py ${PROJECT_SOURCE_DIR})
 
 # The emulated camera behind a device node, for the CLI binary itself (tests/drivers/v4l2_shim.cpp).
 add_library(seamstream_v4l2_shim SHARED drivers/v4l2_shim.cpp ${PROJECT_SOURCE_DIR}/drivers/frames/pgm_io.cpp)
