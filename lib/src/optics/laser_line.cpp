@@ -52,6 +52,15 @@ LineConfig line_config_for(std::uint32_t max_value) noexcept {
   return c;
 }
 
+LineConfig line_config(const LineChoice& ch, std::uint32_t max_value) noexcept {
+  LineConfig lc = line_config_for(max_value);
+  lc.method = ch.method;
+  if (ch.min_peak != 0) lc.min_peak = static_cast<std::uint16_t>(ch.min_peak < 65535u ? ch.min_peak : 65535u);
+  if (ch.k_sigma >= 0.0f) lc.k_sigma = ch.k_sigma;
+  if (ch.cog_threshold >= 0.0f) lc.cog_threshold = ch.cog_threshold;
+  return lc;
+}
+
 std::size_t LineExtractor::required_bytes(std::uint32_t max_width) noexcept {
   if (max_width == 0 || max_width > 65536) return 0;
   ArenaLayout a;

@@ -77,6 +77,17 @@ struct LineConfig {
 /// full scale, min_peak at 40/255 of it (over the background).
 LineConfig line_config_for(std::uint32_t max_value) noexcept;
 
+/// What a user chose of the extraction (`run --source frames:DIR?method=..&min_peak=..`,
+/// `laser-line --method ..`); the rest, and whatever is left unset, from line_config_for().
+struct LineChoice {
+  LineMethod method = LineMethod::kCentreOfGravity;
+  std::uint32_t min_peak = 0;   ///< DN over the background; 0: 40/255 of full scale
+  float k_sigma = -1.0f;        ///< < 0: the default (6)
+  float cog_threshold = -1.0f;  ///< < 0: the default (0.1)
+};
+/// line_config_for(max_value) with the choice applied.
+LineConfig line_config(const LineChoice& ch, std::uint32_t max_value) noexcept;
+
 enum LineFlags : std::uint8_t {
   kLineSaturated = 1u << 0,   ///< the peak was clipped; centred on its plateau
   kLineDoublePeak = 1u << 1,  ///< a second stripe of comparable strength in the column
