@@ -162,9 +162,9 @@ TEST(Cli, SimThenSimplifyCarriesLabelsAndReportsRetention) {
   EXPECT_EQ(field(r.out, "points_out"), field(r.out, "kept_flat") + field(r.out, "kept_steep"));
   EXPECT_EQ(in, kept + field(r.out, "represented") + field(r.out, "total"));
   // The weld zone against the bounding-box method on the same file at the same keep rate (the
-  // issue's goal: >= 3x); measured 0.81 against 0.13 (0.75 before session 15's rates for cells
+  // issue's goal: >= 3x); measured 0.81 against 0.13 (0.75 before the 2026-12-22 (cb89077) build's rates for cells
   // steep by the follow threshold or by dilation; 0.66 against 0.17 with 64 points a cell and the
-  // fit's picks at their runs' middles, before session 11).
+  // fit's picks at their runs' middles, before 2026-12-21 (8366585)).
   const double weld = field(r.out, "weld_retention");
   EXPECT_NEAR(weld, 0.81, 0.05);
   const Result box = run("simplify " + scan + " " + out + ".bbox.ply --mode bbox --target-keep 0.15 --stats --quiet");
@@ -657,7 +657,7 @@ TEST(Cli, AMissedTargetIsSaidWithItsCause) {
   // A scan too short for the rate control to pay its error back (2 mm of 60-point profiles, about
   // 1,070 finite points against its 8,192-point horizon): off by more than the warning's 20% (0.25
   // kept, with one floor cell: too few to be the cause, so the floor is not named). bun0.pcd (397
-  // points) was this case until session 15's rates met its target within 12%.
+  // points) was this case until the 2026-12-22 (cb89077) build's rates met its target within 12%.
   const std::string tiny = (tmpdir() / "tiny_scan.ply").string();
   ASSERT_EQ(run("sim " + tiny + " --length-mm 2 --points-per-profile 60 --quiet").code, 0);
   const Result small = run("simplify " + tiny + " " + out + " --target-keep 0.15 --stats --quiet");
@@ -1138,7 +1138,7 @@ std::string camera_env(const std::string& frames, const std::string& offers, con
 }
 
 // The binary, unchanged, captures from a camera (V4L2 through glibc's open, ioctl, mmap, poll) and
-// gives the very file the same frames give from disk; a recorded session replays the same.
+// gives the very file the same frames give from disk; a recording replays the same.
 TEST(Cli, TheBinaryCapturesFromACameraAsFromItsFramesAndRecordsAReplayableSession) {
   const std::string dir = (tmpdir() / "cam_frames").string(), rec = (tmpdir() / "cam_rec").string();
   const std::string a = (tmpdir() / "cam_a.ply").string(), b = (tmpdir() / "cam_b.ply").string();
@@ -1182,7 +1182,7 @@ TEST(Cli, TheBinaryCapturesFromACameraAsFromItsFramesAndRecordsAReplayableSessio
 }
 
 // Frames the camera drops or flags: counted and said, the frames after them at their own travel
-// (sequence number times the step: a gap stays a gap), and the recorded session replays the same.
+// (sequence number times the step: a gap stays a gap), and the recording replays the same.
 TEST(Cli, FramesTheCameraLosesLeaveTheirGapInTheScan) {
   const std::string dir = (tmpdir() / "gap_frames").string(), rec = (tmpdir() / "gap_rec").string();
   const std::string a = (tmpdir() / "gap_a.ply").string(), b = (tmpdir() / "gap_b.ply").string();

@@ -177,7 +177,7 @@ TEST(Regression, CrossVolumeKeepsItsLastPartialCell) {
   EXPECT_EQ(o.s->stats().kept() + o.s->stats().represented, 2u);
 }
 
-// Session 15: the index path scaled a point's offset from the cross volume's origin by 1 / d0
+// On 2026-12-22 (cb89077): the index path scaled a point's offset from the cross volume's origin by 1 / d0
 // rounded to float, while the cells' boxes (what a point is tested against while it stays in a
 // cell) are whole multiples of d0 from that origin. With the origin 10^6 cells away, as the
 // Simplifier centres its volume, the two disagreed by up to 0.03 cell at d0 = 3 mm, and points in

@@ -196,7 +196,7 @@ TEST(StreamFilter, OutliersOnTheScanGridFindTheSimulatorsSpuriousReturns) {
       // catches as many as the whole cloud's k-d tree or more (measured 0.989-0.992 against
       // 0.976-0.985; with the two sensors' lines taken as neighbours of each other it was 0.91,
       // and 0.7% of the good points went), loses no good point, and the two keep the same points
-      // but for 0.009-0.014%. (Until session 17 the kept set held the scans' NaN points as keys,
+      // but for 0.009-0.014%. (Until 2026-12-22 (3798e34) the kept set held the scans' NaN points as keys,
       // whose ordering NaN breaks, and read 0.967-0.981 and 0.03%.)
       EXPECT_GE(recall, 0.98);
       EXPECT_GE(recall, recall_whole);

@@ -53,7 +53,7 @@ std::vector<Case> cases() {
     return s;
   };
   v.push_back({"default", base()});
-  // The feature mode below the goals (measured on x86-64 in session 12 in the comment,
+  // The feature mode below the goals (measured on x86-64 on 2026-12-21 (a32006a) in the comment,
   // bound 5-10% under; armhf measures the same, and the cross-built tests run the feature mode on
   // three scans only): noise and dirt make edges and false ridges on the plate (high noise 2.32x,
   // dirty 2.83x, one noisy sensor 2.35x); a small plate's own edges are edges, and the paper keeps
@@ -73,17 +73,17 @@ std::vector<Case> cases() {
   { auto s = base(); s.points_per_profile = 1600; s.travel_step_mm = 0.5f; v.push_back({"dense lines, sparse steps", s}); }
   // Points 0.33 mm apart along lines 0.1 mm apart: the web's face, seen at a slant, lies within a
   // few hundredths of a millimetre of a cell boundary across it and splits into two layers of
-  // cells, each covering a triangle of its box (session 13 stratifies such a cell once more, finer).
+  // cells, each covering a triangle of its box (since 2026-12-21, ac3c4ee, such a cell is stratified once more, finer).
   // Its worst hole on aarch64 (2.55x, then 2.24x and 2.33x) was a cell of that face holding one stray
   // return 2.9 mm off it: the points' box a cube, the strata laid across the face's thickness and
   // the stray point, so its 265 points kept 9, on one edge. The thin axis is now the points' least
-  // spread when the box does not tell (session 14): 1.57x on x86-64, 1.62x on aarch64.
+  // spread when the box does not tell (2026-12-21 (d7b58a9)): 1.57x on x86-64, 1.62x on aarch64.
   { auto s = base(); s.points_per_profile = 400; s.travel_step_mm = 0.1f; v.push_back({"sparse lines, dense steps", s}); }
   { auto s = base(); s.flange_width_mm = 400.0f; s.web_height_mm = 150.0f; s.flange_thickness_mm = 20.0f; v.push_back({"large plate", s}); }
   // A 100 mm flange: its edges and the web's top edges are steep too, and with dilation they take
   // most of the steep points; it met the 3x just (3.04 on x86-64, 3.05 on aarch64, where
   // the simulator's noise rounds otherwise; 2.50 and 2.32 with 64-point cells), and 3.39 on both
-  // since the cells steep by dilation only keep their curvature's share of the steep rate (session 15).
+  // since the cells steep by dilation only keep their curvature's share of the steep rate (2026-12-22 (cb89077)).
   { auto s = base(); s.flange_width_mm = 100.0f; s.web_height_mm = 40.0f; s.web_thickness_mm = 6.0f; v.push_back({"small plate", s, 3.0, 2.0, 1.5, 1.35}); }
   { auto s = base(); s.sensor_tilt_deg = 30.0f; s.fan_deg = 30.0f; v.push_back({"steep sensors", s}); }
   { auto s = base(); s.sensor_tilt_deg = 60.0f; s.standoff_mm = 250.0f; v.push_back({"shallow sensors", s}); }
@@ -92,7 +92,7 @@ std::vector<Case> cases() {
   // A 120 mm flange seen by one noisy sensor: the same edge effect, milder, and noise enough that
   // the seam's cells sit near the threshold: whole slabs of it came out flat (2.94 on x86-64, 2.92
   // on aarch64) until a cell beside a steep one in the slab behind became steep from 0.8 of the
-  // threshold (classify::kFollowThreshold, session 14): 3.17 and 3.13. Exact cell sides (session 15)
+  // threshold (classify::kFollowThreshold, 2026-12-21 (d7b58a9)): 3.17 and 3.13. Exact cell sides (2026-12-22 (cb89077))
   // moved a few points a cell and it fell to 3.02 and 2.97: at the margin, whichever way the noise
   // falls. Such cells at the steep rate, and the cells steep by dilation only at their curvature's
   // share of it: 3.34 and 3.21.
