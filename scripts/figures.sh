@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Regenerates every figure in the README, each into build/figures/NAME.txt (and prints them).
+# Regenerates every figure of docs/performance.md (and the README's headline table), each into
+# build/figures/NAME.txt with its command line, the machine and the date (and prints them).
 #   bash scripts/figures.sh            everything (about 25 minutes on the 2-core machine)
 #   bash scripts/figures.sh --quick    the same without the loopback ingest runs and the 3-minute soak
 #   bash scripts/figures.sh NAME...    only these (table2 range bench callgrind memory bytes link
