@@ -12,6 +12,7 @@
 #   seam/      the weld seam: the T-joint in each profile (plate lines, root, toes, legs), the seam along travel;
 #              seam/vertex.hpp the vertex it hands on (plain data: the wire formats depend on no algorithm)
 #   simplifier.cpp: the one place that orchestrates the stages
+#   pipeline/  the scanner side composed once: stream filter, simplifier, seam stage, encoder, point and frame queues
 #   host/      simulator, metrics, harness: never compiled for bare metal
 # Pure C++, no OS calls, no heap after init, no exceptions, no RTTI.
 add_library(seamstream_core STATIC
@@ -42,10 +43,14 @@ add_library(seamstream_core STATIC
   src/proto/in/usb_stream.cpp
   src/optics/laser_line.cpp
   src/optics/camera.cpp
+  src/optics/frame_profiler.cpp
   src/seam/joint.cpp
   src/seam/vertex.cpp
   src/seam/tracker.cpp
-  src/filter/stream_filter.cpp)
+  src/filter/stream_filter.cpp
+  src/pipeline/seam_stage.cpp
+  src/pipeline/pipeline.cpp
+  src/pipeline/frame_queue.cpp)
 target_include_directories(seamstream_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 # Eigen is header-only and used only inside the .cpp files: consumers of the installed library need nothing.
@@ -59,7 +64,8 @@ add_library(seamstream::core ALIAS seamstream_core)
 set_target_properties(seamstream_core PROPERTIES EXPORT_NAME core)
 install(TARGETS seamstream_core EXPORT seamstreamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/seamstream DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
-        PATTERN "metrics.hpp" EXCLUDE PATTERN "harness.hpp" EXCLUDE PATTERN "filters.hpp" EXCLUDE PATTERN "registration.hpp" EXCLUDE PATTERN "inspect.hpp" EXCLUDE)
+        PATTERN "metrics.hpp" EXCLUDE PATTERN "harness.hpp" EXCLUDE PATTERN "filters.hpp" EXCLUDE PATTERN "registration.hpp" EXCLUDE PATTERN "inspect.hpp" EXCLUDE
+        PATTERN "seam_eval.hpp" EXCLUDE PATTERN "sim_wire.hpp" EXCLUDE)  # seamstream_host, not installed
 
 if(NOT SEAMSTREAM_BARE_METAL)
   # host/: the simulator (streaming and allocation-free itself, installed as seamstream::sim) and the

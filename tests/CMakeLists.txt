@@ -24,6 +24,7 @@ add_executable(seamstream_tests
   lib/usb_stream_test.cpp
   lib/seam_test.cpp
   lib/ring_test.cpp
+  lib/pipeline_test.cpp
   drivers/cloud_io_test.cpp
   drivers/mug_replay_test.cpp
   drivers/capture_replay_test.cpp
@@ -61,7 +62,7 @@ if(NOT SEAMSTREAM_SANITIZE)
   gtest_discover_tests(seamstream_alloc_test DISCOVERY_TIMEOUT 60)
 endif()
 
-add_executable(seamstream_cli_test cli/cli_test.cpp)
+add_executable(seamstream_cli_test cli/cli_test.cpp cli/trust_test.cpp)
 target_link_libraries(seamstream_cli_test PRIVATE seamstream_cloudio seamstream_net GTest::gtest_main)
 target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
                            SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>" SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -116,6 +117,12 @@ target_compile_options(seamstream_rx_c_test PRIVATE -Wall -Wextra -pedantic)
 target_link_libraries(seamstream_rx_c_test PRIVATE seamstream_rx)
 
 # The core's C ABI, from C99: its own test program (ctest runs it), and the C example.
+# The host build of the Cortex-M7 image's work: scripts/check_m7_qemu.sh compares the two.
+add_executable(seamstream_m7_reference c/m7_reference.c ${PROJECT_SOURCE_DIR}/firmware_iface/cortex_m7/scan_run.c)
+set_target_properties(seamstream_m7_reference PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF LINKER_LANGUAGE CXX)
+target_compile_options(seamstream_m7_reference PRIVATE -Wall -Wextra -ffp-contract=off)
+target_link_libraries(seamstream_m7_reference PRIVATE seamstream_c)
+
 add_executable(seamstream_abi_test c/abi_test.c)
 set_target_properties(seamstream_abi_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON LINKER_LANGUAGE CXX)
 target_compile_options(seamstream_abi_test PRIVATE -Wall -Wextra -pedantic)
