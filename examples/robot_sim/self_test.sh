@@ -37,7 +37,9 @@ run() {
 }
 
 # 1. RSI relative: a constant RKorr.Y of 0.1 mm moves the TCP 0.1 mm a cycle, K+1 cycles after each answer.
-run rel rsi "--y 0.1" --mode relative --cycles 200 --time-scale 4 --lag 2
+# RSI at its real 4 ms cycle: at --time-scale 4 (a 1 ms window) a loaded machine (ctest -j2 beside
+# compiler jobs) made answers late and failed the answer count.
+run rel rsi "--y 0.1" --mode relative --cycles 200 --time-scale 1 --lag 2
 [ "$(cat "$T/rel.rc")" = 0 ] || fail "relative: status $(cat "$T/rel.rc")"
 answers=$(jget "$T/rel.json" answers)
 [ "$answers" -ge 180 ] && ok "relative: $answers of 200 answered in time" || fail "relative: only $answers answers"
@@ -51,7 +53,7 @@ awk -F, 'NR == 2 { first = $2 } NR > 2 && $2 - prev != 4 { bad = 1 } { prev = $2
   && ok "relative: IPOC grows by 4 ms" || fail "relative: IPOC step"
 
 # 2. RSI absolute: a constant RKorr.Y of 1 mm holds the TCP 1 mm off the path.
-run abs rsi "--y 1.0" --mode absolute --cycles 100 --time-scale 4 --lag 1
+run abs rsi "--y 1.0" --mode absolute --cycles 100 --time-scale 1 --lag 1
 near "$(jvec "$T/abs.json" final_tcp 1)" 1.0 && ok "absolute: TCP stays at y = 1" || fail "absolute: final y $(jvec "$T/abs.json" final_tcp 1)"
 
 # 3. EGM path correction: pathCorr y = +1 (path y = tool z x travel x = -Y base for travel +X, tool down), z = +0.5 (along the tool, -Z base).
@@ -68,7 +70,7 @@ for ms in 24 48 120; do
 done
 
 # 4. Faults: garbage of every kind, a second robot address, a restart on another port, a silent stretch.
-run garb rsi "" --cycles 200 --time-scale 4 --garbage-every 5 --second-source-every 20 --restart-at 100 --silent-at 150 --silent-for 10
+run garb rsi "" --cycles 200 --time-scale 1 --garbage-every 5 --second-source-every 20 --restart-at 100 --silent-at 150 --silent-for 10
 g=$(grep -o '"garbage_sent": {[^}]*}' "$T/garb.json" | grep -o '[0-9]*' | awk '{ s += $1 } END { print s }')
 kinds=$(grep -o '"garbage_sent": {[^}]*}' "$T/garb.json" | grep -o ': [1-9][0-9]*' | wc -l)
 [ "$kinds" = 5 ] && ok "garbage: all 5 kinds sent ($g datagrams)" || fail "garbage: $kinds kinds sent"
