@@ -12,6 +12,7 @@
 #   auth/    the robot link's keys (libsodium)
 #   camera/  frames to profiles (extraction and triangulation per frame)
 #   sink/    the robot link's frame queue, budget and transports
+#   genicam/ GigE Vision and USB3 Vision cameras and 3-D profilers (Aravis)
 find_package(PkgConfig REQUIRED)
 find_package(liblzf CONFIG QUIET)
 find_path(LZF_INCLUDE_DIR lzf.h PATH_SUFFIXES liblzf REQUIRED)
@@ -60,3 +61,8 @@ add_library(seamstream_auth INTERFACE)
 target_link_libraries(seamstream_auth INTERFACE seamstream_drv_auth)
 add_library(seamstream_usb INTERFACE)
 target_link_libraries(seamstream_usb INTERFACE seamstream_drv_usb)
+# genicam/: GigE Vision and USB3 Vision cameras and 3-D profilers through Aravis 0.8 (docs/genicam.md).
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
+seamstream_driver(genicam SOURCES genicam/genicam_source.cpp genicam/genicam_lines.cpp)
+target_link_libraries(seamstream_drv_genicam PRIVATE PkgConfig::ARAVIS)
+target_link_libraries(seamstream_net INTERFACE seamstream_drv_genicam)

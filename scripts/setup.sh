@@ -17,6 +17,7 @@ packages=(
   libnanoflann-dev       # k-d tree of the whole-cloud filters (host/filters)
   libusb-1.0-0-dev       # USB profilers (drivers/usb_source)
   libumockdev-dev umockdev  # the emulated USB device the USB tests run libusb against
+  libaravis-dev aravis-tools  # GigE Vision / USB3 Vision cameras (drivers/genicam) and the fake camera the tests run
   tshark                 # the Wireshark dissector test
   draco                  # bytes-per-point comparison (draco_encoder)
   clang libclang-rt-14-dev  # libFuzzer targets
