@@ -1,6 +1,6 @@
 # The seamstream tool: one file per command.
 add_executable(seamstream main.cpp cli_common.cpp cmd_simplify.cpp cmd_sim.cpp cmd_demo.cpp cmd_table2.cpp
-               cmd_bench_memory.cpp net_common.cpp cmd_record.cpp camera_common.cpp cmd_usb_list.cpp cmd_sim_udp.cpp cmd_run.cpp cmd_bench_link.cpp
+               cmd_bench_memory.cpp net_common.cpp cmd_record.cpp camera_common.cpp cmd_usb_list.cpp cmd_genicam_list.cpp source_genicam.cpp cmd_sim_udp.cpp cmd_run.cpp cmd_bench_link.cpp
                cmd_receive.cpp cmd_keygen.cpp cmd_laser_line.cpp cmd_sim_frames.cpp cmd_bench_line.cpp cmd_calibrate_plane.cpp cmd_seam.cpp seam_common.cpp cmd_filter.cpp cmd_register.cpp cmd_inspect.cpp)
 find_package(PNG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

@@ -165,6 +165,7 @@ Command add_laser_line(CLI::App& app);
 Command add_bench_line(CLI::App& app);
 Command add_calibrate_plane(CLI::App& app);
 Command add_usb_list(CLI::App& app);
+Command add_genicam_list(CLI::App& app);
 Command add_seam(CLI::App& app);
 Command add_filter(CLI::App& app);
 Command add_register(CLI::App& app);

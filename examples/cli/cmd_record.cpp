@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "camera_common.hpp"
+#include "source_genicam.hpp"
 #include "seamstream/drivers/pgm_io.hpp"
 #include "seamstream/drivers/usb_source.hpp"
 #include "seamstream/drivers/usbmon_io.hpp"
@@ -21,6 +22,7 @@ struct RecordOptions {
   ListenOptions listen;
   std::string out;
   std::uint64_t count = 0;
+  bool stats = false;
 };
 
 // One frame as PGM: YUYV's luma, 16-bit for Y10/Y12/Y16. False on a write error.
@@ -125,6 +127,7 @@ int record_usb(const RecordOptions& o, const std::string& spec) {
 int record(const RecordOptions& o) {
   if (o.listen.source.rfind("v4l2:", 0) == 0) return record_camera(o, o.listen.source.substr(5));
   if (o.listen.source.rfind("usb:", 0) == 0) return record_usb(o, o.listen.source.substr(4));
+  if (is_genicam_source(o.listen.source)) return record_genicam(o.listen, o.out, o.count, o.stats);
   const std::string spec = strip(o.listen.source, "udp://");
   if (spec.empty()) die("record needs --source udp://ADDR:PORT");
   const dr::UdpReceiverConfig rc = receiver_config(o.listen, spec);
@@ -182,6 +185,7 @@ Command add_record(CLI::App& app) {
   c->add_option("--out", o->out, "the pcap file (udp), or the directory of frames (v4l2)")->required();
   c->add_option("--count", o->count, "stop after N datagrams or frames; 0: no limit")->check(zero_or_within(1, 1e15, true))
       ->capture_default_str();
+  c->add_flag("--stats", o->stats, "gige:/u3v:: the source's counters as JSON on stdout");
   return {c, [o] { return record(*o); }};
 }
 

@@ -9,6 +9,7 @@
 #include <map>
 
 #include "camera_common.hpp"
+#include "source_genicam.hpp"
 #include "seamstream/drivers/usb_source.hpp"
 #include "seamstream/drivers/usbmon_io.hpp"
 #include "seamstream/drivers/v4l2_capture.hpp"
@@ -787,7 +788,8 @@ int run(const RunOptions& o) {
   else if (src.rfind("usb:", 0) == 0) extra = receive_usb(o, src.substr(4), r, pl);
   else if (src.rfind("frames:", 0) == 0) extra = replay_frames(src.substr(7), pl);
   else if (src.rfind("v4l2:", 0) == 0) extra = capture_v4l2(o, src.substr(5), pl);
-  else die("--source: '" + src + "' is not udp://ADDR:PORT, usb:VID:PID, pcap:FILE, usbcap:FILE, frames:DIR, v4l2:DEVICE or file:CLOUD");
+  else if (is_genicam_source(src)) extra = run_genicam(o.listen, [&pl](const ss::Scanline& l) { return pl.push(l), !pl.failed; });
+  else die("--source: '" + src + "' is not udp://ADDR:PORT, usb:VID:PID, pcap:FILE, usbcap:FILE, frames:DIR, v4l2:DEVICE, gige:ADDRESS, u3v:NAME or file:CLOUD");
   {
     const auto t0 = Clock::now();
     if (pl.filter && pl.filter->active()) pl.filter->flush([&](const ss::Scanline& f) { (void)pl.stage->push(f); });

@@ -42,7 +42,8 @@ usage:
   seamstream record --source udp://ADDR:PORT --out FILE.pcap [--seconds S] [--count N] [--idle-ms MS]
                                          record datagrams into a classic pcap file
   seamstream usb-list [--device VID:PID]  the USB profilers attached and their descriptions
-  seamstream run --source udp://ADDR:PORT | usb:VID:PID[,serial=S] | pcap:FILE | frames:DIR | v4l2:/dev/videoN?calib=FILE | file:CLOUD
+  seamstream genicam-list                the GigE Vision / USB3 Vision cameras Aravis finds (docs/genicam.md)
+  seamstream run --source udp://ADDR:PORT | usb:VID:PID[,serial=S] | pcap:FILE | frames:DIR | v4l2:/dev/videoN?calib=FILE | gige:ADDR|u3v:NAME[?calib=FILE&...] | file:CLOUD
                  [--out FILE.ply] [--raw-out FILE.ply] [--stats]
                  [--speed X] [--seconds S] [--idle-ms MS] [--scanner IP:PORT] [--deliver-incomplete]
                                          live, replayed (paced at X times the recorded timing, 0 for
@@ -127,7 +128,7 @@ int main(int argc, char** argv) {
   std::vector<Command> cmds = {add_simplify(app), add_run(app),   add_record(app), add_receive(app),
                                add_keygen(app),   add_bench_link(app), add_sim(app), add_demo(app),
                                add_table2(app),   add_bench_memory(app), add_laser_line(app),
-                               add_bench_line(app), add_calibrate_plane(app), add_usb_list(app), add_seam(app), add_filter(app), add_register(app), add_inspect(app)};
+                               add_bench_line(app), add_calibrate_plane(app), add_usb_list(app), add_genicam_list(app), add_seam(app), add_filter(app), add_register(app), add_inspect(app)};
   bool known = false;
   for (const Command& c : cmds) known = known || c.app->get_name() == first;
   if (!known) die("unknown command '" + first + "' (see 'seamstream help')");
