@@ -91,22 +91,30 @@ std::uint32_t genicam_max_value(std::uint32_t pf) noexcept {
 }
 
 std::uint64_t FrameIdTracker::next(std::uint64_t id, bool sixteen_bit, std::uint64_t* index) noexcept {
+  if (started_) ++index_;  // the next place, unless the id says otherwise below
+  started_ = true;
+  *index = index_;
+  if (id == 0) {
+    // No id: a buffer whose leader never came (Aravis leaves its id 0). It takes the next id's place.
+    if (have_last_) last_ = sixteen_bit ? last_ % 65535 + 1 : last_ + 1;
+    return 0;
+  }
   std::uint64_t lost = 0;
-  if (started_) {
+  if (have_last_) {
     std::uint64_t step;
-    if (sixteen_bit) {
-      // 1..65535 in a ring of 65535 (0 is never sent): the step from the last id, 1 for the next.
-      step = ((id - 1) + 65535 - ((last_ - 1) % 65535)) % 65535;
-      if (step == 0) step = 65535;  // the same id again: a full turn is the only reading left
-    } else {
-      step = id > last_ ? id - last_ : 1;  // 64-bit ids do not wrap; a repeat or a step back is not a loss
+    if (sixteen_bit) step = ((id - 1) + 65535 - ((last_ - 1) % 65535)) % 65535;  // 1..65535 in a ring of 65535
+    else step = id > last_ ? id - last_ : 0;  // 64-bit ids do not wrap
+    if (step == 0) {  // the same id again (or a step back): a duplicate, not a loss, and no new place
+      --index_;
+      *index = index_;
+      return 0;
     }
     lost = step - 1;
-    index_ += step;
+    index_ += lost;
+    *index = index_;
   }
-  started_ = true;
+  have_last_ = true;
   last_ = id;
-  *index = index_;
   return lost;
 }
 
@@ -116,7 +124,8 @@ struct GenicamSource::Impl {
   std::atomic<bool> control_lost{false};
   bool gige = false;
   // The stream's statistics, by the index Aravis gives them (-1: the stream has none of that name).
-  int i_missing = -1, i_resent = -1, i_received = -1, i_underruns = -1;
+  int i_missing = -1, i_resent = -1, i_received = -1, i_underruns = -1, i_duplicated = -1, i_ignored = -1;
+  bool stopped = false;
   ~Impl() {
     if (cam != nullptr && stream != nullptr) {
       GError* e = nullptr;
@@ -132,6 +141,8 @@ struct GenicamSource::Impl {
 namespace {
 
 using Impl = GenicamSource::Impl;
+// IPv4 + UDP + GVSP headers of a standard-id packet: a packet's payload is the packet size less these.
+constexpr std::uint32_t kGvspOverhead = 36;
 
 void note(GenicamSetup& su, const std::string& s) { su.notes.push_back(s); }
 
@@ -298,6 +309,13 @@ void read_scan3d(ArvCamera* cam, GenicamSetup& su) {
   }
 }
 
+// A buffer back to the stream, its frame id cleared: Aravis sets the id from the frame's leader
+// only, so a frame whose leader was lost would otherwise carry the buffer's previous id.
+void requeue(ArvStream* s, ArvBuffer* b) {
+  arv_buffer_set_frame_id(b, 0);
+  arv_stream_push_buffer(s, b);
+}
+
 void on_control_lost(ArvDevice*, gpointer p) { static_cast<Impl*>(p)->control_lost = true; }
 
 // GevSCPSPacketSize (GigE Vision): packet_size, or the largest the path to the camera carries.
@@ -334,12 +352,14 @@ bool start_stream(Impl& im, const GenicamConfig& cfg, std::vector<std::uint8_t>&
     if (std::strcmp(n, "n_resent_packets") == 0) im.i_resent = k;
     if (std::strcmp(n, "n_received_packets") == 0) im.i_received = k;
     if (std::strcmp(n, "n_underruns") == 0) im.i_underruns = k;
+    if (std::strcmp(n, "n_duplicated_packets") == 0) im.i_duplicated = k;
+    if (std::strcmp(n, "n_ignored_packets") == 0) im.i_ignored = k;
   }
   const std::size_t stride = (std::size_t{su.payload} + 63) & ~std::size_t{63};
   const std::uint32_t nb = std::max<std::uint32_t>(cfg.buffers, 2);
   pool.assign(stride * nb, 0);
   for (std::uint32_t i = 0; i < nb; ++i)
-    arv_stream_push_buffer(im.stream, arv_buffer_new_full(su.payload, pool.data() + stride * i, nullptr, nullptr));
+    arv_stream_push_buffer(im.stream, arv_buffer_new_full(su.payload, pool.data() + stride * i, pool.data() + stride * i, nullptr));
   arv_camera_set_acquisition_mode(im.cam, ARV_ACQUISITION_MODE_CONTINUOUS, &e);
   if (e != nullptr) note(su, "AcquisitionMode Continuous: " + take(&e));
   arv_camera_start_acquisition(im.cam, &e);
@@ -383,8 +403,20 @@ std::unique_ptr<GenicamSource> GenicamSource::open(const GenicamConfig& cfg, std
 
 GenicamSource::~GenicamSource() = default;
 
+// Ids, incompleteness and the counters of one buffer; false when it is dropped (incomplete, not passed).
+bool GenicamSource::account(void* buffer, GenicamFrame* f) {
+  auto* b = static_cast<ArvBuffer*>(buffer);
+  f->frame_id = arv_buffer_get_frame_id(b);
+  f->incomplete = arv_buffer_get_status(b) != ARV_BUFFER_STATUS_SUCCESS;
+  st_.frames_lost += ids_.next(f->frame_id, impl_->gige && f->frame_id <= 65535, &f->frame_index);
+  ++accounted_;
+  if (f->incomplete) ++st_.frames_incomplete;
+  return !f->incomplete || pass_;
+}
+
 int GenicamSource::next(int timeout_ms, GenicamFrameFn fn, void* ctx, std::string* err) {
   Impl& im = *impl_;
+  if (im.stopped) return *err = "stopped", -1;
   ArvBuffer* b = arv_stream_timeout_pop_buffer(im.stream, static_cast<guint64>(timeout_ms > 0 ? timeout_ms : 0) * 1000);
   if (b == nullptr) {
     ++st_.timeouts;
@@ -395,12 +427,8 @@ int GenicamSource::next(int timeout_ms, GenicamFrameFn fn, void* ctx, std::strin
     return 0;
   }
   GenicamFrame f;
-  f.frame_id = arv_buffer_get_frame_id(b);
-  f.incomplete = arv_buffer_get_status(b) != ARV_BUFFER_STATUS_SUCCESS;
-  st_.frames_lost += ids_.next(f.frame_id, im.gige && f.frame_id <= 65535, &f.frame_index);
-  if (f.incomplete) ++st_.frames_incomplete;
-  if (f.incomplete && !pass_) {
-    arv_stream_push_buffer(im.stream, b);
+  if (!account(b, &f)) {
+    requeue(im.stream, b);
     return 0;
   }
   if (f.incomplete) ++st_.frames_incomplete_passed;
@@ -409,33 +437,71 @@ int GenicamSource::next(int timeout_ms, GenicamFrameFn fn, void* ctx, std::strin
   f.raw = static_cast<const std::uint8_t*>(arv_buffer_get_data(b, &n));
   f.raw_bytes = n;
   f.has_chunks = arv_buffer_has_chunks(b);
-  if (arv_buffer_get_payload_type(b) == ARV_BUFFER_PAYLOAD_TYPE_IMAGE || f.has_chunks) {
+  if (!f.incomplete && (arv_buffer_get_payload_type(b) == ARV_BUFFER_PAYLOAD_TYPE_IMAGE || f.has_chunks)) {
     size_t m = 0;
     f.data = static_cast<const std::uint8_t*>(arv_buffer_get_image_data(b, &m));
     f.bytes = m;
-  }
-  if (f.data == nullptr) {
-    f.data = f.raw;
-    f.bytes = f.raw_bytes;
   }
   f.width = static_cast<std::uint32_t>(std::max(0, arv_buffer_get_image_width(b)));
   f.height = static_cast<std::uint32_t>(std::max(0, arv_buffer_get_image_height(b)));
   f.x = static_cast<std::uint32_t>(std::max(0, arv_buffer_get_image_x(b)));
   f.y = static_cast<std::uint32_t>(std::max(0, arv_buffer_get_image_y(b)));
   f.pixel_format = static_cast<std::uint32_t>(arv_buffer_get_image_pixel_format(b));
+  if (f.data == nullptr || f.incomplete) {
+    // Incomplete: the whole buffer of our pool as it stands (the missing packets' bytes are stale),
+    // with the region streaming when the leader was lost.
+    f.raw = f.data = static_cast<const std::uint8_t*>(arv_buffer_get_user_data(b));
+    f.raw_bytes = f.bytes = setup_.payload;
+    if (f.width == 0 || f.height == 0 || f.pixel_format == 0) {
+      f.width = setup_.width;
+      f.height = setup_.height;
+      f.x = setup_.x;
+      f.y = setup_.y;
+      f.pixel_format = setup_.pixel_format_value;
+    }
+  }
   f.timestamp_ns = arv_buffer_get_timestamp(b);
   f.system_ns = arv_buffer_get_system_timestamp(b);
   fn(ctx, f);
-  arv_stream_push_buffer(im.stream, b);
+  requeue(im.stream, b);
   return 1;
+}
+
+void GenicamSource::stop() {
+  Impl& im = *impl_;
+  if (im.stopped) return;
+  im.stopped = true;
+  GError* e = nullptr;
+  arv_camera_stop_acquisition(im.cam, &e);
+  g_clear_error(&e);
+  // The frames in flight close within the stream's frame retention (100 ms by default): counted,
+  // not handed on.
+  while (ArvBuffer* b = arv_stream_timeout_pop_buffer(im.stream, 300000)) {
+    GenicamFrame f;
+    if (account(b, &f)) ++st_.frames_at_stop;
+    requeue(im.stream, b);
+  }
 }
 
 GenicamStats GenicamSource::stats() {
   GenicamStats s = st_;
-  s.packets_missing = impl_->info(impl_->i_missing);
-  s.packets_resent = impl_->info(impl_->i_resent);
-  s.packets_received = impl_->info(impl_->i_received);
-  s.underruns = impl_->info(impl_->i_underruns);
+  const Impl& im = *impl_;
+  s.packets_after_gap = im.info(im.i_missing);
+  s.packets_resent = im.info(im.i_resent);
+  s.packets_received = im.info(im.i_received);
+  s.underruns = im.info(im.i_underruns);
+  if (im.gige && setup_.packet_size > kGvspOverhead) {
+    // Every frame the ids account for (delivered, incomplete, lost, closed at stop) has this many
+    // packets: the leader, the data, the trailer. What did not come is missing. Aravis's own
+    // n_missing_packets counts the packets after a frame's first gap instead (packets_after_gap).
+    const std::uint64_t data = setup_.payload_packets = (setup_.payload + setup_.packet_size - kGvspOverhead - 1) /
+                                                        (setup_.packet_size - kGvspOverhead);
+    const std::uint64_t expected = (accounted_ + s.frames_lost) * (data + 2);
+    const std::uint64_t got = s.packets_received - std::min(s.packets_received, im.info(im.i_duplicated) + im.info(im.i_ignored));
+    s.packets_missing = expected > got ? expected - got : 0;
+  } else {
+    s.packets_missing = s.packets_after_gap;
+  }
   return s;
 }
 

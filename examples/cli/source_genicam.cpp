@@ -114,6 +114,7 @@ std::unique_ptr<dr::GenicamSource> open_genicam(const GenicamSpec& g) {
 
 // The source's loss, said on stderr (a lossy run still exits 0), and the counters.
 nlohmann::json finish(const GenicamSpec& g, dr::GenicamSource& src, const std::string& end) {
+  src.stop();
   const dr::GenicamStats s = src.stats();
   if (!end.empty()) std::fprintf(stderr, "seamstream: warning: %s: the source ended: %s\n", g.where.c_str(), end.c_str());
   if (s.frames_lost + s.frames_incomplete + s.packets_missing + s.underruns != 0)
@@ -127,7 +128,7 @@ nlohmann::json finish(const GenicamSpec& g, dr::GenicamSource& src, const std::s
   const dr::GenicamSetup& su = src.setup();
   return {{"frames", s.frames}, {"frames_incomplete", s.frames_incomplete}, {"frames_incomplete_passed", s.frames_incomplete_passed},
           {"frames_lost", s.frames_lost}, {"packets_missing", s.packets_missing}, {"packets_resent", s.packets_resent},
-          {"packets_received", s.packets_received}, {"underruns", s.underruns}, {"timeouts", s.timeouts}, {"ended", end},
+          {"packets_received", s.packets_received}, {"packets_after_gap", s.packets_after_gap}, {"frames_at_stop", s.frames_at_stop}, {"underruns", s.underruns}, {"timeouts", s.timeouts}, {"ended", end},
           {"pixel_format", su.pixel_format}, {"region", {su.x, su.y, su.width, su.height}}, {"fps", su.fps},
           {"packet_size", su.packet_size}, {"pool_bytes", src.pool_bytes()}, {"transport", su.transport},
           {"device", su.vendor + " " + su.model + " " + su.serial}, {"notes", su.notes}};

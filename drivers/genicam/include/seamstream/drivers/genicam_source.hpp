@@ -57,6 +57,7 @@ struct GenicamSetup {
   std::uint32_t x = 0, y = 0, width = 0, height = 0;
   std::uint32_t sensor_width = 0, sensor_height = 0;
   std::uint32_t payload = 0, packet_size = 0;
+  std::uint64_t payload_packets = 0;    ///< data packets a frame takes (GigE Vision)
   double fps = 0.0, exposure_us = 0.0, gain = 0.0;
   Scan3dAxis a, b, c;             ///< Scan3d scale/offset per coordinate (3-D formats)
   bool has_invalid = false;       ///< Scan3dInvalidDataFlag / a Scan3dInvalidDataValue feature
@@ -69,7 +70,11 @@ struct GenicamStats {
   std::uint64_t frames_incomplete = 0;    ///< buffers with status != SUCCESS (dropped unless passed)
   std::uint64_t frames_incomplete_passed = 0;
   std::uint64_t frames_lost = 0;          ///< frame ids skipped
-  std::uint64_t packets_missing = 0;      ///< the stream's n_missing_packets
+  std::uint64_t frames_at_stop = 0;       ///< complete frames in flight when stop() ran (not handed on)
+  /// Packets that never came: every accounted frame's packets (leader, data, trailer) less those
+  /// received (GigE Vision; a frame lost whole counts all of its packets).
+  std::uint64_t packets_missing = 0;
+  std::uint64_t packets_after_gap = 0;    ///< Aravis's n_missing_packets: a frame's packets after its first gap
   std::uint64_t packets_resent = 0;       ///< the stream's n_resent_packets
   std::uint64_t packets_received = 0;     ///< the stream's n_received_packets
   std::uint64_t underruns = 0;            ///< the stream found no free buffer (the pool was short)
@@ -108,7 +113,7 @@ class FrameIdTracker {
   std::uint64_t next(std::uint64_t id, bool sixteen_bit, std::uint64_t* index) noexcept;
 
  private:
-  bool started_ = false;
+  bool started_ = false, have_last_ = false;
   std::uint64_t last_ = 0, index_ = 0;
 };
 
@@ -123,6 +128,8 @@ class GenicamSource {
   /// Waits up to timeout_ms for the next frame and hands it to fn. 1: a frame; 0: none (timeout, an
   /// incomplete buffer dropped); -1: the stream ended (*err says why).
   int next(int timeout_ms, GenicamFrameFn fn, void* ctx, std::string* err);
+  /// Stops acquisition and counts the frames still in flight (call before the final stats()).
+  void stop();
   /// The counters, the stream's packet statistics read now.
   GenicamStats stats();
   const GenicamSetup& setup() const { return setup_; }
@@ -133,12 +140,14 @@ class GenicamSource {
 
  private:
   GenicamSource() = default;
+  bool account(void* buffer, GenicamFrame* f);
   std::unique_ptr<Impl> impl_;
   std::vector<std::uint8_t> pool_;
   GenicamSetup setup_;
   GenicamStats st_{};
   FrameIdTracker ids_;
   bool pass_ = false;
+  std::uint64_t accounted_ = 0;  // buffers popped (delivered, dropped, at stop)
 };
 
 struct GenicamDeviceInfo {
