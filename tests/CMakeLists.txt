@@ -80,6 +80,7 @@ elseif(PCL_FOUND)
                              SEAMSTREAM_PCL_REGISTER="$<TARGET_FILE:seamstream_pcl_register>")
 endif()
 gtest_discover_tests(seamstream_cli_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+add_subdirectory(genicam)  # the GenICam source against Aravis's fake camera (tests/genicam)
 
 if(SEAMSTREAM_BENCH)
   add_subdirectory(bench)

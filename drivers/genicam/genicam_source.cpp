@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -125,15 +126,28 @@ struct GenicamSource::Impl {
   bool gige = false;
   // The stream's statistics, by the index Aravis gives them (-1: the stream has none of that name).
   int i_missing = -1, i_resent = -1, i_received = -1, i_underruns = -1, i_duplicated = -1, i_ignored = -1;
-  bool stopped = false;
+  bool stopped = false, lost = false;
   ~Impl() {
-    if (cam != nullptr && stream != nullptr) {
+    if (cam != nullptr && stream != nullptr && !stopped && !lost) {
       GError* e = nullptr;
       arv_camera_stop_acquisition(cam, &e);
       g_clear_error(&e);
     }
     if (stream != nullptr) g_object_unref(stream);
     if (cam != nullptr) g_object_unref(cam);
+  }
+  // Silent for 2 s: is the camera still there? A register read (the bootstrap's first word; Aravis
+  // retries it) answers, at most once every 2 s. A triggered camera waiting for its trigger answers.
+  std::chrono::steady_clock::time_point last_frame = std::chrono::steady_clock::now(), last_probe = last_frame;
+  bool answers() {
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_frame < std::chrono::seconds(2) || now - last_probe < std::chrono::seconds(2)) return true;
+    last_probe = now;
+    GError* e = nullptr;
+    guint32 v = 0;
+    const bool ok = arv_device_read_register(arv_camera_get_device(cam), 0, &v, &e) && e == nullptr;
+    g_clear_error(&e);
+    return ok;
   }
   std::uint64_t info(int i) const { return i < 0 ? 0 : arv_stream_get_info_uint64(stream, static_cast<guint>(i)); }
 };
@@ -420,12 +434,14 @@ int GenicamSource::next(int timeout_ms, GenicamFrameFn fn, void* ctx, std::strin
   ArvBuffer* b = arv_stream_timeout_pop_buffer(im.stream, static_cast<guint64>(timeout_ms > 0 ? timeout_ms : 0) * 1000);
   if (b == nullptr) {
     ++st_.timeouts;
-    if (im.control_lost) {
+    if (im.control_lost || !im.answers()) {
+      im.lost = true;  // no stop command to a camera that does not answer (each would wait out its retries)
       *err = "the camera stopped answering (GenICam control lost: unplugged, powered off or its link down)";
       return -1;
     }
     return 0;
   }
+  im.last_frame = std::chrono::steady_clock::now();
   GenicamFrame f;
   if (!account(b, &f)) {
     requeue(im.stream, b);
@@ -471,9 +487,11 @@ void GenicamSource::stop() {
   Impl& im = *impl_;
   if (im.stopped) return;
   im.stopped = true;
-  GError* e = nullptr;
-  arv_camera_stop_acquisition(im.cam, &e);
-  g_clear_error(&e);
+  if (!im.lost) {
+    GError* e = nullptr;
+    arv_camera_stop_acquisition(im.cam, &e);
+    g_clear_error(&e);
+  }
   // The frames in flight close within the stream's frame retention (100 ms by default): counted,
   // not handed on.
   while (ArvBuffer* b = arv_stream_timeout_pop_buffer(im.stream, 300000)) {
