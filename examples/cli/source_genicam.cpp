@@ -15,6 +15,7 @@
 
 #include "camera_common.hpp"
 #include "cli_common.hpp"
+#include "run_sources.hpp"
 #include "seamstream/drivers/calib_io.hpp"
 #include "seamstream/drivers/frame_profiler.hpp"
 #include "seamstream/drivers/genicam_lines.hpp"
@@ -279,4 +280,18 @@ int record_genicam(const ListenOptions& listen, const std::string& out, std::uin
   return end.empty() ? 0 : 1;
 }
 
+}  // namespace cli
+
+// `run`'s registration (run_sources.hpp): the same source under each prefix.
+
+namespace cli {
+namespace {
+nlohmann::json run_genicam_source(const std::string&, const SourceContext& c) {
+  LivePipeline& pl = c.pl;
+  return run_genicam(c.o.listen, [&pl](const ss::Scanline& l) { return pl.push(l), !pl.failed; });
+}
+}  // namespace
+extern const SourceAdapter kGigeSource{"gige:", "gige:ADDRESS|NAME[?calib=FILE&...]", run_genicam_source};
+extern const SourceAdapter kU3vSource{"u3v:", "u3v:NAME[?...]", run_genicam_source};
+extern const SourceAdapter kGenicamSource{"genicam:", "genicam:NAME[?...]", run_genicam_source};
 }  // namespace cli
