@@ -252,8 +252,10 @@ TEST(GenicamChunks, FoundFromTheEndAndBrokenLayoutsRefused) {
   ASSERT_TRUE(dr::find_chunk(b.data(), b.size(), 0, true, &d, &len));
   EXPECT_EQ(d, b.data());
   EXPECT_FALSE(dr::find_chunk(b.data(), b.size(), 0x7777, true, &d, &len));
-  // A length reaching before the buffer: not a chunk layout.
+  // A length reaching before the buffer (by 4 bytes, or far): not a chunk layout.
   std::vector<std::uint8_t> bad = b;
+  bad[bad.size() - 1] = static_cast<std::uint8_t>(bad.size() - 4);
+  EXPECT_FALSE(dr::find_chunk(bad.data(), bad.size(), 0xABCD0001, true, &d, &len));
   bad[bad.size() - 1] = 200;
   EXPECT_FALSE(dr::find_chunk(bad.data(), bad.size(), 0x1234, true, &d, &len));
   // Little-endian (USB3 Vision) reads the same layout with the other byte order.
