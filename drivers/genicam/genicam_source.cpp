@@ -478,6 +478,8 @@ int GenicamSource::next(int timeout_ms, GenicamFrameFn fn, void* ctx, std::strin
   }
   f.timestamp_ns = arv_buffer_get_timestamp(b);
   f.system_ns = arv_buffer_get_system_timestamp(b);
+  if (st_.first_ns == 0) st_.first_ns = f.system_ns;
+  st_.last_ns = f.system_ns;
   fn(ctx, f);
   requeue(im.stream, b);
   return 1;

@@ -129,7 +129,8 @@ nlohmann::json finish(const GenicamSpec& g, dr::GenicamSource& src, const std::s
   const dr::GenicamSetup& su = src.setup();
   return {{"frames", s.frames}, {"frames_incomplete", s.frames_incomplete}, {"frames_incomplete_passed", s.frames_incomplete_passed},
           {"frames_lost", s.frames_lost}, {"packets_missing", s.packets_missing}, {"packets_resent", s.packets_resent},
-          {"packets_received", s.packets_received}, {"packets_after_gap", s.packets_after_gap}, {"frames_at_stop", s.frames_at_stop}, {"underruns", s.underruns}, {"timeouts", s.timeouts}, {"ended", end},
+          {"packets_received", s.packets_received}, {"packets_after_gap", s.packets_after_gap}, {"frames_at_stop", s.frames_at_stop}, {"underruns", s.underruns}, {"timeouts", s.timeouts},
+          {"frames_per_s", s.last_ns > s.first_ns ? 1e9 * static_cast<double>(s.frames + s.frames_incomplete_passed - 1) / static_cast<double>(s.last_ns - s.first_ns) : 0.0}, {"ended", end},
           {"pixel_format", su.pixel_format}, {"region", {su.x, su.y, su.width, su.height}}, {"fps", su.fps},
           {"packet_size", su.packet_size}, {"pool_bytes", src.pool_bytes()}, {"transport", su.transport},
           {"device", su.vendor + " " + su.model + " " + su.serial}, {"notes", su.notes}};

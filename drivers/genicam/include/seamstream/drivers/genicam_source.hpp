@@ -79,6 +79,7 @@ struct GenicamStats {
   std::uint64_t packets_received = 0;     ///< the stream's n_received_packets
   std::uint64_t underruns = 0;            ///< the stream found no free buffer (the pool was short)
   std::uint64_t timeouts = 0;             ///< next() calls that saw no frame
+  std::uint64_t first_ns = 0, last_ns = 0;  ///< host reception times of the first and last frame handed on
 };
 
 /// A delivered frame: its bytes (valid during the call), size, format and device ids.
