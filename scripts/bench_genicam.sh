@@ -5,14 +5,14 @@
 # laser-line extraction, triangulation and the core), each against a fresh fake camera in the same
 # run. Prints one Markdown row a rate and client: frames/s received and extracted, loss, CPU per frame.
 #
-#   scripts/bench_genicam.sh [SECONDS]        (default 5 s a case; BUILD=build, RATES="100 300 1000",
+#   scripts/bench_genicam.sh [SECONDS]        (default 8 s a case; BUILD=build, RATES="100 300 1000",
 #                                              PACKET_SIZE=N to set GevSCPSPacketSize, default automatic)
 #
 # The fake camera is a process of its own on the same 2 cores: its CPU is not in the figures, but it
 # competes with the client for them. Loopback only: nothing leaves 127.0.0.1.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-SECS=${1:-5}
+SECS=${1:-8}
 BUILD=${BUILD:-build}
 RATES=${RATES:-100 300 1000}
 CLI=$BUILD/bin/seamstream
@@ -49,8 +49,10 @@ user, sys_ = map(float, open(sys.argv[2]).read().split()[-2:])
 get = lambda k: int(re.search(r"%s\s*=\s*(\d+)" % k, out).group(1)) if re.search(r"%s\s*=\s*(\d+)" % k, out) else 0
 ps = re.search(r"gv packet size\s*=\s*(\d+)", out)
 done = get("n_completed_buffers")
-# Its once-a-second "N frames/s" lines, the first (connection) and last (cut) left out: the median.
-rates = sorted(float(r) for r in re.findall(r"^(\d+) frames/s", out, re.M)[1:-1]) or [0.0]
+# Its once-a-second "N frames/s" lines, the first (connection) and last (cut short) left out where
+# there are more than two: the median.
+lines = [float(r) for r in re.findall(r"^(\d+) frames/s", out, re.M)]
+rates = sorted(lines[1:-1] if len(lines) > 2 else lines) or [0.0]
 print("| arv-camera-test-0.8 | %s | %s | %.1f | - | %d | %d | %.3f |" % (sys.argv[3], ps.group(1) if ps else "?", rates[len(rates) // 2],
       get("n_failures"), get("n_missing_packets"), 1e3 * (user + sys_) / max(done, 1)))
 EOF
