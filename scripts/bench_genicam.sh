@@ -51,7 +51,7 @@ ps = re.search(r"gv packet size\s*=\s*(\d+)", out)
 done = get("n_completed_buffers")
 # Its once-a-second "N frames/s" lines, the first (connection) and last (cut short) left out where
 # there are more than two: the median.
-lines = [float(r) for r in re.findall(r"^(\d+) frames/s", out, re.M)]
+lines = [float(r) for r in re.findall(r"^\s*(\d+) frames/s", out, re.M)]
 rates = sorted(lines[1:-1] if len(lines) > 2 else lines) or [0.0]
 print("| arv-camera-test-0.8 | %s | %s | %.1f | - | %d | %d | %.3f |" % (sys.argv[3], ps.group(1) if ps else "?", rates[len(rates) // 2],
       get("n_failures"), get("n_missing_packets"), 1e3 * (user + sys_) / max(done, 1)))

@@ -514,8 +514,8 @@ GenicamStats GenicamSource::stats() {
     // Every frame the ids account for (delivered, incomplete, lost, closed at stop) has this many
     // packets: the leader, the data, the trailer. What did not come is missing. Aravis's own
     // n_missing_packets counts the packets after a frame's first gap instead (packets_after_gap).
-    const std::uint64_t data = setup_.payload_packets = (setup_.payload + setup_.packet_size - kGvspOverhead - 1) /
-                                                        (setup_.packet_size - kGvspOverhead);
+    const std::uint64_t data = (std::uint64_t{setup_.payload} + setup_.packet_size - kGvspOverhead - 1) /
+                               (setup_.packet_size - kGvspOverhead);
     const std::uint64_t expected = (accounted_ + s.frames_lost) * (data + 2);
     const std::uint64_t got = s.packets_received - std::min(s.packets_received, im.info(im.i_duplicated) + im.info(im.i_ignored));
     s.packets_missing = expected > got ? expected - got : 0;

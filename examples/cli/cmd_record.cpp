@@ -2,7 +2,8 @@
 // seamstream record --source v4l2:DEVICE[?...] --out DIR: camera frames as PGM (8-bit, or 16-bit
 // for Y10/Y12/Y16), their sequence numbers and timestamps in DIR/frames.csv (with the region's
 // origin on the sensor), the calibration copied to DIR/calib.yml when given: a captured session
-// that replays through `run --source frames:DIR` exactly as it ran.
+// that replays through `run --source frames:DIR` exactly as it ran. gige:/u3v: (source_genicam.cpp) the same,
+// with the device timestamps and frame ids.
 #include <sys/stat.h>
 
 #include <cstdio>
@@ -181,7 +182,8 @@ int record(const RecordOptions& o) {
 Command add_record(CLI::App& app) {
   auto o = std::make_shared<RecordOptions>();
   CLI::App* c = app.add_subcommand("record", "record datagrams into a classic pcap file, or camera frames into a directory");
-  add_listen_options(c, &o->listen, "udp://ADDR:PORT to listen on, usb:VID:PID[,serial=S] (to pcapng, usbmon), or v4l2:DEVICE[?calib=FILE&...] (the run options)");
+  add_listen_options(c, &o->listen, "udp://ADDR:PORT to listen on, usb:VID:PID[,serial=S] (to pcapng, usbmon), v4l2:DEVICE[?calib=FILE&...] "
+                     "or gige:ADDRESS|u3v:NAME[?calib=FILE&...] (the run options; docs/genicam.md)");
   c->add_option("--out", o->out, "the pcap file (udp), or the directory of frames (v4l2)")->required();
   c->add_option("--count", o->count, "stop after N datagrams or frames; 0: no limit")->check(zero_or_within(1, 1e15, true))
       ->capture_default_str();

@@ -41,6 +41,8 @@ usage:
                                          at a real-time profile rate (per sensor)
   seamstream record --source udp://ADDR:PORT --out FILE.pcap [--seconds S] [--count N] [--idle-ms MS]
                                          record datagrams into a classic pcap file
+  seamstream record --source v4l2:DEV|gige:ADDR|u3v:NAME[?calib=FILE&...] --out DIR [--count N] [--stats]
+                                         camera frames into a directory frames:DIR replays
   seamstream usb-list [--device VID:PID]  the USB profilers attached and their descriptions
   seamstream genicam-list                the GigE Vision / USB3 Vision cameras Aravis finds (docs/genicam.md)
   seamstream run --source udp://ADDR:PORT | usb:VID:PID[,serial=S] | pcap:FILE | frames:DIR | v4l2:/dev/videoN?calib=FILE | gige:ADDR|u3v:NAME[?calib=FILE&...] | file:CLOUD

@@ -321,7 +321,9 @@ TEST(GenicamFake, GigeAndFramesGiveTheSameCloudByteForByte) {
   {
     FakeCamera fc;
     REQUIRE_RUNNING(fc);
-    ASSERT_EQ(cli("record --source '" + q + "' --out " + d + "/rec --stats", &out, &err), 0) << err;
+    // record's own --count (the query's count= is the same for it).
+    const std::string rq = q.substr(0, q.find("&count="));
+    ASSERT_EQ(cli("record --source '" + rq + "' --count 200 --out " + d + "/rec --stats", &out, &err), 0) << err;
     const auto j = stats_json(out);
     ASSERT_FALSE(j.is_discarded()) << out;
     EXPECT_EQ(j["genicam"]["frames_written"], 200);

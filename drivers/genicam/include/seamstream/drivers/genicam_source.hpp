@@ -57,7 +57,6 @@ struct GenicamSetup {
   std::uint32_t x = 0, y = 0, width = 0, height = 0;
   std::uint32_t sensor_width = 0, sensor_height = 0;
   std::uint32_t payload = 0, packet_size = 0;
-  std::uint64_t payload_packets = 0;    ///< data packets a frame takes (GigE Vision)
   double fps = 0.0, exposure_us = 0.0, gain = 0.0;
   Scan3dAxis a, b, c;             ///< Scan3d scale/offset per coordinate (3-D formats)
   bool has_invalid = false;       ///< Scan3dInvalidDataFlag / a Scan3dInvalidDataValue feature
