@@ -35,8 +35,8 @@ start_fake() {  # a fresh camera (no controller left from the case before), up w
 }
 stop_fake() { kill "$fake" 2>/dev/null || true; wait "$fake" 2>/dev/null || true; fake=; }
 
-echo "| client | requested fps | packet size | received fps | extracted fps | frames incomplete | packets missing | CPU ms/frame |"
-echo "|---|---|---|---|---|---|---|---|"
+echo "| client | requested fps | packet size | received fps | extracted fps | frames incomplete | frames lost | underruns | packets missing | CPU ms/frame |"
+echo "|---|---|---|---|---|---|---|---|---|---|"
 for rate in $RATES; do
   start_fake "A$rate$$"
   /usr/bin/time -f "%U %S" -o "$tmp/time" timeout -s INT "$SECS" stdbuf -oL \
@@ -53,8 +53,8 @@ done = get("n_completed_buffers")
 # there are more than two: the median.
 lines = [float(r) for r in re.findall(r"^\s*(\d+) frames/s", out, re.M)]
 rates = sorted(lines[1:-1] if len(lines) > 2 else lines) or [0.0]
-print("| arv-camera-test-0.8 | %s | %s | %.1f | - | %d | %d | %.3f |" % (sys.argv[3], ps.group(1) if ps else "?", rates[len(rates) // 2],
-      get("n_failures"), get("n_missing_packets"), 1e3 * (user + sys_) / max(done, 1)))
+print("| arv-camera-test-0.8 | %s | %s | %.1f | - | %d | %d | %d | %d | %.3f |" % (sys.argv[3], ps.group(1) if ps else "?", rates[len(rates) // 2],
+      get("n_failures"), get("n_missing_frames"), get("n_underruns"), get("n_missing_packets"), 1e3 * (user + sys_) / max(done, 1)))
 EOF
   start_fake "S$rate$$"
   /usr/bin/time -f "%U %S %e" -o "$tmp/time" "$CLI" run --source \
@@ -69,9 +69,9 @@ user, sys_, wall = map(float, open(sys.argv[2]).read().split()[-3:])
 got = g["frames"] + g["frames_incomplete"]
 # Received: between the first and the last frame's arrival; extracted: the same frames, every one
 # through the laser-line path (the run reads no faster than it extracts).
-print("| seamstream run | %s | %d | %.1f | %.1f | %d | %d | %.3f |" % (sys.argv[3], g["packet_size"], g["frames_per_s"],
+print("| seamstream run | %s | %d | %.1f | %.1f | %d | %d | %d | %d | %.3f |" % (sys.argv[3], g["packet_size"], g["frames_per_s"],
       g["frames_per_s"] * f["frames"] / max(g["frames"], 1),
-      g["frames_incomplete"], g["packets_missing"], 1e3 * (user + sys_) / max(got, 1)))
+      g["frames_incomplete"], g["frames_lost"], g["underruns"], g["packets_missing"], 1e3 * (user + sys_) / max(got, 1)))
 EOF
 done
 echo

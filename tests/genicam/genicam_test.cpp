@@ -405,6 +405,55 @@ TEST(GenicamFake, PacketLossEveryMissingPacketAndIncompleteFrameCounted) {
   EXPECT_NE(err.find("incomplete (dropped)"), std::string::npos) << err;
 }
 
+// incomplete=pass: the damaged frames recorded too, each flagged in frames.csv, as many as counted.
+TEST(GenicamFake, IncompleteFramesPassedAreFlaggedInFramesCsv) {
+  FakeProcess fp("-r 10");
+  ASSERT_TRUE(fp.up) << "arv-fake-gv-camera-0.8 did not answer on lo; its log: " << slurp(fp.log);
+  const std::string d = tmpdir();
+  std::string out, err;
+  ASSERT_EQ(cli("record --source 'gige:127.0.0.1?roi=0,0,640,128&fps=100&incomplete=pass' --count 100 --out " + d + "/rec --stats", &out,
+                &err),
+            0)
+      << err;
+  const auto j = stats_json(out);
+  ASSERT_FALSE(j.is_discarded()) << out;
+  std::ifstream csv(d + "/rec/frames.csv");
+  std::string line;
+  std::uint64_t rows = 0, flagged = 0;
+  while (std::getline(csv, line)) {
+    char name[64];
+    unsigned seq, id, inc;
+    unsigned long long ts;
+    if (std::sscanf(line.c_str(), "%63[^,],%u,%llu,%u,%u", name, &seq, &ts, &id, &inc) != 5) continue;
+    ++rows;
+    flagged += inc;
+  }
+  EXPECT_EQ(rows, 100u);
+  EXPECT_GT(flagged, 10u) << "1% packet loss damages most 63-packet frames";
+  EXPECT_EQ(flagged, j["genicam"]["frames_incomplete_passed"].get<std::uint64_t>());
+  EXPECT_EQ(j["genicam"]["frames_written"], 100);
+  EXPECT_NE(err.find("incomplete (passed on, flagged)"), std::string::npos) << err;
+}
+
+// A value the camera refuses is said by its GenICam name; the stream runs at the camera's own.
+TEST(GenicamFake, RefusedFeatureSaidByItsName) {
+  FakeCamera fc;
+  REQUIRE_RUNNING(fc);
+  dr::GenicamConfig c;
+  c.transport = dr::GenicamTransport::kGigE;
+  c.device = "127.0.0.1";
+  c.exposure_us = 1.0;  // the fake camera's ExposureTimeAbs is 10 us .. 10 s
+  c.width = 64;
+  c.height = 64;
+  std::string err;
+  auto s = dr::GenicamSource::open(c, &err);
+  ASSERT_NE(s, nullptr) << err;
+  std::string notes;
+  for (const auto& n : s->setup().notes) notes += n + "\n";
+  EXPECT_NE(notes.find("ExposureTime 1.000000 us: refused"), std::string::npos) << notes;
+  EXPECT_GE(s->setup().exposure_us, 10.0);
+}
+
 // The camera killed mid-stream: the run ends by itself (control lost), says so, keeps what came.
 TEST(GenicamFake, CameraKilledMidStreamEndsClearlyWithoutHanging) {
   FakeProcess fp;
