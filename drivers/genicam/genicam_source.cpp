@@ -495,10 +495,13 @@ void GenicamSource::stop() {
     g_clear_error(&e);
   }
   // The frames in flight close within the stream's frame retention (100 ms by default): counted,
-  // not handed on.
-  while (ArvBuffer* b = arv_stream_timeout_pop_buffer(im.stream, 300000)) {
+  // not handed on. At most 1 s: a camera that did not stop is not waited for.
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+  while (std::chrono::steady_clock::now() < until) {
+    ArvBuffer* b = arv_stream_timeout_pop_buffer(im.stream, 300000);
+    if (b == nullptr) break;
     GenicamFrame f;
-    if (account(b, &f)) ++st_.frames_at_stop;
+    if (account(b, &f) && !f.incomplete) ++st_.frames_at_stop;
     requeue(im.stream, b);
   }
 }
