@@ -5,8 +5,8 @@ of a package setup lists (g++ brings gcc-12, which owns cc; clang brings clang-1
 
 The programs are found, not listed by hand: the words in command position of scripts/test.sh,
 scripts/demo.sh and every script they (or ctest's add_test lines) run with bash, source or python3;
-the compilers and emulators the toolchain files name; and the programs the tests start through
-std::system / popen (a string literal that begins with a program on PATH). Each is looked up on PATH
+the compilers and emulators the toolchain files name; the programs CMake looks up with find_program;
+and the programs the tests start through std::system / popen (a string literal that begins with a program on PATH). Each is looked up on PATH
 and its package found with dpkg -S. A program that is not on PATH, or whose package setup does not
 install and Debian does not make essential, is a failure, named with its package.
 
@@ -165,6 +165,20 @@ def test_programs():
     return progs
 
 
+def cmake_programs():
+    """Programs the build looks up with find_program (the tests start them by the path it finds)."""
+    progs = set()
+    for d, _, files in os.walk(root):
+        if "/build" in d or "/.git" in d:
+            continue
+        for f in files:
+            if f == "CMakeLists.txt" or f.endswith(".cmake"):
+                t = open(os.path.join(d, f), errors="replace").read()
+                for m in re.finditer(r"find_program\(\s*\w+\s+(?:NAMES\s+)?([\w.+-]+)", t):
+                    progs.add(m.group(1))
+    return progs
+
+
 def owners(path):
     found = set()
     # usrmerge: /usr/bin/bash is /bin/bash to dpkg.
@@ -191,7 +205,7 @@ def main():
     # owns cc, clang brings clang-14, gcc-arm-none-eabi its binutils.
     deps = set().union(*(depends(p) for p in pkgs))
     sprogs, scripts = all_script_programs()
-    progs = sprogs | toolchain_programs() | test_programs()
+    progs = sprogs | toolchain_programs() | test_programs() | cmake_programs()
     bad = []
     for prog in sorted(progs):
         where = shutil.which(prog, path=DEBIAN_PATH)
