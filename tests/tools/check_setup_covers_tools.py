@@ -179,19 +179,25 @@ def cmake_programs():
     return progs
 
 
-def owners(path):
-    found = set()
-    # usrmerge: /usr/bin/bash is /bin/bash to dpkg.
-    for p in {path, re.sub(r"^/usr/(s?bin)/", r"/\1/", path)}:
-        r = subprocess.run(["dpkg", "-S", p], capture_output=True, text=True)
-        if r.returncode == 0:
-            found |= {q.strip().split(":")[0] for line in r.stdout.splitlines() for q in line.split(": ", 1)[0].split(",")}
+def owners_of(paths):
+    """dpkg -S for every path at once: {path: packages}. usrmerge: /usr/bin/bash is /bin/bash to dpkg."""
+    alias = {}
+    for p in paths:
+        alias[p] = p
+        alias.setdefault(re.sub(r"^/usr/(s?bin)/", r"/\1/", p), p)
+    r = subprocess.run(["dpkg", "-S"] + sorted(alias), capture_output=True, text=True)
+    found = {p: set() for p in paths}
+    for line in r.stdout.splitlines():
+        pkgs, _, path = line.partition(": ")
+        if path.strip() in alias:
+            found[alias[path.strip()]] |= {q.strip().split(":")[0] for q in pkgs.split(",")}
     return found
 
 
-def depends(pkg):
-    r = subprocess.run(["dpkg-query", "-W", "-f=${Depends},${Pre-Depends}", pkg], capture_output=True, text=True)
-    return {d.strip().split()[0].split(":")[0] for alt in r.stdout.split(",") for d in alt.split("|") if d.strip()}
+def depends_of(pkgs):
+    r = subprocess.run(["dpkg-query", "-W", "-f=${Depends},${Pre-Depends}\n"] + sorted(pkgs), capture_output=True, text=True)
+    return {d.strip().split()[0].split(":")[0] for alt in r.stdout.replace("\n", ",").split(",") for d in alt.split("|")
+            if d.strip()}
 
 
 def essential(pkg):
@@ -203,20 +209,23 @@ def main():
     pkgs = setup_packages()
     # A listed package's direct dependencies count as listed: g++ brings the versioned gcc-12 that
     # owns cc, clang brings clang-14, gcc-arm-none-eabi its binutils.
-    deps = set().union(*(depends(p) for p in pkgs))
+    deps = depends_of(pkgs)
     sprogs, scripts = all_script_programs()
     progs = sprogs | toolchain_programs() | test_programs() | cmake_programs()
     bad = []
+    where = {prog: shutil.which(prog, path=DEBIAN_PATH) for prog in progs}
+    paths = {w for w in where.values() if w} | {os.path.realpath(w) for w in where.values() if w}
+    own = owners_of(paths)
     for prog in sorted(progs):
-        where = shutil.which(prog, path=DEBIAN_PATH)
-        if not where:
+        w = where[prog]
+        if not w:
             bad.append(f"{prog}: not on PATH (which package installs it? add it to scripts/setup.sh)")
             continue
-        cands = owners(where) | owners(os.path.realpath(where))
         # /usr/bin/X may be a symlink to /etc/alternatives: the real file's package counts too.
+        cands = own.get(w, set()) | own.get(os.path.realpath(w), set())
         ok = [p for p in cands if p in pkgs or p in deps or essential(p)]
         if not ok:
-            bad.append(f"{prog} ({where}): package {', '.join(sorted(cands)) or '(none found)'} is neither in "
+            bad.append(f"{prog} ({w}): package {', '.join(sorted(cands)) or '(none found)'} is neither in "
                        "scripts/setup.sh nor essential")
     print(f"check_setup: {len(progs)} programs from {len(scripts)} scripts, the toolchains and the tests; "
           f"setup lists {len(pkgs)} packages")
