@@ -26,3 +26,10 @@ target_compile_options(seamstream_bench_register PRIVATE ${SEAMSTREAM_HOST_WARNI
 add_executable(seamstream_bench_feature bench_feature.cpp)
 target_link_libraries(seamstream_bench_feature PRIVATE seamstream_host seamstream_cloudio)
 target_compile_options(seamstream_bench_feature PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+
+# Camera frames to reduced cloud with the frames from Aravis's fake GigE Vision camera on the loopback
+# interface, in this process (bench_genicam_frames.cpp; docs/genicam.md's throughput section).
+pkg_check_modules(ARAVIS_BENCH REQUIRED IMPORTED_TARGET aravis-0.8)
+add_executable(seamstream_bench_genicam bench_genicam_frames.cpp)
+target_link_libraries(seamstream_bench_genicam PRIVATE seamstream_drv_genicam seamstream_host seamstream_cloudio PkgConfig::ARAVIS_BENCH benchmark::benchmark)
+target_compile_options(seamstream_bench_genicam PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
