@@ -45,6 +45,7 @@ add_library(seamstream_core STATIC
   src/seam/joint.cpp
   src/seam/vertex.cpp
   src/seam/tracker.cpp
+  src/robot/correction.cpp
   src/filter/stream_filter.cpp)
 target_include_directories(seamstream_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)

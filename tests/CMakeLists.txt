@@ -22,6 +22,7 @@ add_executable(seamstream_tests
   lib/reduce_test.cpp
   lib/usb_stream_test.cpp
   lib/seam_test.cpp
+  robot/correction_test.cpp
   drivers/cloud_io_test.cpp
   drivers/mug_replay_test.cpp
   drivers/capture_replay_test.cpp
