@@ -60,3 +60,15 @@ add_library(seamstream_auth INTERFACE)
 target_link_libraries(seamstream_auth INTERFACE seamstream_drv_auth)
 add_library(seamstream_usb INTERFACE)
 target_link_libraries(seamstream_usb INTERFACE seamstream_drv_usb)
+
+# robot/: the robot controller's own real-time interfaces (KUKA RSI over pugixml, ABB EGM over
+# libprotobuf with drivers/robot/egm.proto), answering with lib/'s correction stage.
+find_package(pugixml REQUIRED)
+find_package(Protobuf REQUIRED)
+protobuf_generate_cpp(SEAMSTREAM_EGM_SRCS SEAMSTREAM_EGM_HDRS robot/egm.proto)
+seamstream_driver(robot SOURCES robot/robot_spec.cpp robot/rsi_codec.cpp robot/egm_codec.cpp robot/robot_server.cpp
+                  ${SEAMSTREAM_EGM_SRCS})
+target_include_directories(seamstream_drv_robot PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(seamstream_drv_robot PRIVATE pugixml protobuf::libprotobuf-lite Threads::Threads)
+# The generated code is not held to the project's warnings.
+set_source_files_properties(${SEAMSTREAM_EGM_SRCS} PROPERTIES COMPILE_OPTIONS "-w")

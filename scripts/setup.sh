@@ -16,6 +16,9 @@ packages=(
   libpng-dev             # the CLI's pictures
   libnanoflann-dev       # k-d tree of the whole-cloud filters (host/filters)
   libusb-1.0-0-dev       # USB profilers (drivers/usb_source)
+  libpugixml-dev         # KUKA RSI's XML (drivers/robot, the robot simulators)
+  libprotobuf-dev        # ABB EGM's messages (drivers/robot, the robot simulators)
+  protobuf-compiler      # egm.proto to C++ (drivers/robot, the robot simulators)
   libumockdev-dev umockdev  # the emulated USB device the USB tests run libusb against
   tshark                 # the Wireshark dissector test
   draco                  # bytes-per-point comparison (draco_encoder)

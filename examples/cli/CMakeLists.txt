@@ -1,11 +1,11 @@
 # The seamstream tool: one file per command.
 add_executable(seamstream main.cpp cli_common.cpp cmd_simplify.cpp cmd_sim.cpp cmd_demo.cpp cmd_table2.cpp
                cmd_bench_memory.cpp net_common.cpp cmd_record.cpp camera_common.cpp cmd_usb_list.cpp cmd_sim_udp.cpp cmd_run.cpp cmd_bench_link.cpp
-               cmd_receive.cpp cmd_keygen.cpp cmd_laser_line.cpp cmd_sim_frames.cpp cmd_bench_line.cpp cmd_calibrate_plane.cpp cmd_seam.cpp seam_common.cpp cmd_filter.cpp cmd_register.cpp cmd_inspect.cpp)
+               cmd_receive.cpp cmd_keygen.cpp cmd_laser_line.cpp cmd_sim_frames.cpp cmd_bench_line.cpp cmd_calibrate_plane.cpp cmd_seam.cpp seam_common.cpp run_robot.cpp cmd_filter.cpp cmd_register.cpp cmd_inspect.cpp)
 find_package(PNG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 2 REQUIRED)
-target_link_libraries(seamstream PRIVATE seamstream_host seamstream_inspect seamstream_cloudio seamstream_net seamstream_usb seamstream_auth Threads::Threads
+target_link_libraries(seamstream PRIVATE seamstream_host seamstream_inspect seamstream_cloudio seamstream_net seamstream_usb seamstream_auth seamstream_drv_robot Threads::Threads
                       PNG::PNG nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(seamstream PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 # CLI11 2.1 (Debian 12's) is header-only and defines its validators in every file that includes it: 4.5 s a

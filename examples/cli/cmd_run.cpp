@@ -1,6 +1,7 @@
 // seamstream run --source udp://|pcap:|file: [--sink udp://|can:]: scanlines through the pipeline,
 // the reduced cloud to a file and to the robot.
 #include "net_common.hpp"
+#include "run_robot.hpp"
 #include "seam_common.hpp"
 #include "pgm.hpp"
 #include "seamstream/drivers/calib_io.hpp"
@@ -44,7 +45,9 @@ struct LivePipeline {
   std::uint64_t last_frame_ns = 0;
   double last_travel_mm = 0;
   static constexpr std::uint64_t kHeartbeatNs = 100000000;  // a frame at least every 100 ms
+  RobotRun* robot = nullptr;  // --robot: the robot's own interface
   void on_vertex(const ss::seam::SeamVertex& v) {
+    if (robot) robot->vertex(v);
     if (enc) enc->add_seam(v);
     if (seam_csv) write_seam_row(seam_csv, v);
   }
@@ -231,6 +234,7 @@ struct RunOptions {
   bool seam = false;
   std::string seam_out, transform;
   ss::seam::TrackerConfig seam_tc;
+  RobotRunOptions robot;
 };
 
 // What both sources need to reassemble SSPF profiles.
@@ -697,6 +701,15 @@ nlohmann::json close_link(RobotLink& link, LivePipeline& pl) {
 // robot. A file has no deadline, so the link sets the pace: when the sink's queue is full the
 // reader waits for it (with --budget-bps, at the budget) and nothing is dropped.
 int run_file(const RunOptions& o) {
+  if (!o.robot.spec.empty()) {
+    SeamFileOptions so;
+    so.in = o.listen.source.substr(5);
+    if (o.stage.axis_given()) so.travel_axis = o.stage.travel_axis;
+    so.transform = o.transform;
+    so.tc = o.seam_tc;
+    so.quiet = o.quiet;
+    return run_file_robot(o.robot, so, o.stats);
+  }
   SimplifyOptions so;
   so.in = o.listen.source.substr(5);
   so.out = o.out.empty() ? "/dev/null" : o.out;
@@ -774,6 +787,12 @@ int run(const RunOptions& o) {
       write_seam_header(pl.seam_csv);
     }
   }
+  std::unique_ptr<RobotRun> robot;
+  if (!o.robot.spec.empty()) {
+    if (!pl.seam) die("--robot needs --seam: the correction follows the seam");
+    robot = std::make_unique<RobotRun>(o.robot);
+    pl.robot = robot.get();
+  }
 
   Reassembly r;
   r.cfg.deliver_incomplete = o.deliver_incomplete;
@@ -808,6 +827,7 @@ int run(const RunOptions& o) {
       std::fprintf(stderr, "seamstream: warning: --seam: no T-joint in %llu profiles: no seam vertices sent\n",
                    static_cast<unsigned long long>(pl.seam->profiles));
   }
+  if (robot) extra["robot"] = robot->finish();
   if (link.enc) extra["sink"] = close_link(link, pl);
   if (pl.failed) die(pl.err, 1);
   if (pl.writer && !pl.writer->close(&err)) die(err, 1);
@@ -869,8 +889,13 @@ Command add_run(CLI::App& app) {
                 "the seam leave in the robot's base frame");
   c->add_option("--seam-step-mm", o->seam_tc.step_mm, "a seam vertex every this much travel and side")->check(within(0.01, 1000))
       ->capture_default_str();
+  add_robot_options(c, &o->robot);
   return {c, [o] {
-            if ((o->seam || !o->seam_out.empty() || !o->transform.empty()) && o->listen.source.rfind("file:", 0) == 0)
+            if (o->listen.source.rfind("file:", 0) == 0 && !o->robot.spec.empty()) {
+              if (!o->seam) die("--robot needs --seam: the correction follows the seam");
+              if (!o->seam_out.empty() || !o->out.empty() || !o->sink.empty())
+                die("run --source file: --robot serves the robot from the file's seam: --seam-out, --out and --sink go without --robot (or use 'seamstream seam')");
+            } else if ((o->seam || !o->seam_out.empty() || !o->transform.empty()) && o->listen.source.rfind("file:", 0) == 0)
               die("--seam, --seam-out and --transform go with live and replayed sources; for a file use 'seamstream seam'");
             return run(*o);
           }};
