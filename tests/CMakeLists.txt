@@ -153,3 +153,17 @@ elseif(SEAMSTREAM_USB_TESTS)
   message(FATAL_ERROR "umockdev-1.0 not found: bash scripts/setup.sh installs it (libumockdev-dev umockdev), "
                       "or configure with -DSEAMSTREAM_USB_TESTS=OFF to build without the USB tests")
 endif()
+
+# tests/robot: the robot interfaces. The closed loops run `seamstream run --robot` against the robot
+# simulators of examples/robot_sim (an independent implementation of the controllers' side).
+if(TARGET seamstream_rsi_sim AND TARGET seamstream_egm_sim)
+  add_executable(seamstream_robot_loop_test robot/closed_loop_test.cpp robot/faults_test.cpp)
+  find_package(nlohmann_json 3 REQUIRED)
+  target_link_libraries(seamstream_robot_loop_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_compile_options(seamstream_robot_loop_test PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+  target_compile_definitions(seamstream_robot_loop_test PRIVATE SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>"
+                             SEAMSTREAM_RSI_SIM="$<TARGET_FILE:seamstream_rsi_sim>" SEAMSTREAM_EGM_SIM="$<TARGET_FILE:seamstream_egm_sim>"
+                             SEAMSTREAM_LOOP_DIR="${CMAKE_CURRENT_BINARY_DIR}/robot_loop")
+  add_dependencies(seamstream_robot_loop_test seamstream seamstream_rsi_sim seamstream_egm_sim)
+  gtest_discover_tests(seamstream_robot_loop_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+endif()

@@ -3,6 +3,8 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <poll.h>
+#include <pthread.h>
+#include <sched.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -172,6 +174,14 @@ void RobotServer::stop() {
 
 void RobotServer::start() {
   impl_->th = std::thread([this] { loop(); });
+  // The robot's deadline is the cycle (4 ms): the answering thread runs before the pipeline's when it
+  // may (SCHED_FIFO needs CAP_SYS_NICE or an rtprio limit); otherwise it says so and runs as it is.
+  sched_param sp{};
+  sp.sched_priority = 20;
+  const int rc = pthread_setschedparam(impl_->th.native_handle(), SCHED_FIFO, &sp);
+  if (rc != 0)
+    std::fprintf(stderr, "seamstream: robot: no real-time priority for the answering thread (%s): answers may be late "
+                 "on a loaded host\n", std::strerror(rc));
 }
 
 void RobotServer::loop() {

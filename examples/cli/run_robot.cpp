@@ -32,8 +32,9 @@ RobotRun::RobotRun(const RobotRunOptions& o) : o_(o) {
   srv_ = dr::RobotServer::open(spec, &err);
   if (!srv_) die(err, 1);
   srv_->start();
-  std::fprintf(stderr, "seamstream: robot: listening on %s (side %d, %s)\n", o.spec.c_str(), spec.cc.side,
-               spec.cc.mode == rb::CorrMode::kRelative ? "relative" : "absolute");
+  std::fprintf(stderr, "seamstream: robot: listening on %u.%u.%u.%u:%u (%s, side %d, %s)\n", spec.ip >> 24, (spec.ip >> 16) & 255u,
+               (spec.ip >> 8) & 255u, spec.ip & 255u, srv_->port(), spec.kind == dr::RobotSpec::Kind::kRsi ? "RSI" : "EGM",
+               spec.cc.side, spec.cc.mode == rb::CorrMode::kRelative ? "relative" : "absolute");
 }
 
 RobotRun::~RobotRun() = default;
@@ -91,6 +92,7 @@ int run_file_robot(const RobotRunOptions& o, const SeamFileOptions& so, bool sta
   RobotRun robot(o);
   const SeamFileRun run = seam_of_file(so);
   for (const auto& v : run.vertices) robot.vertex(v);
+  std::fprintf(stderr, "seamstream: robot: %zu seam vertices from %s\n", run.vertices.size(), so.in.c_str());
   if (run.vertices.empty()) std::fprintf(stderr, "seamstream: warning: --robot: no seam in %s: the correction stays 0\n", so.in.c_str());
   nlohmann::json j;
   j["robot"] = robot.finish();
