@@ -152,8 +152,10 @@ void CorrectionStage::estimate_lag() noexcept {
   double second = -1;
   for (int k = 0; k <= kMaxLag; ++k)
     if (k != best && (second < 0 || cost[k] < second)) second = cost[k];
-  // (2 um)^2: below that the totals did not move enough to tell one lag from another.
-  if (excite < 4e-6 || second < 4 * cost[best] || cost[best] > 0.25 * excite) return;
+  // (2 um)^2: below that the totals did not move enough to tell one lag from another. The runner-up
+  // must have seen the totals' moves (lags that tie, none of them shown yet, tell nothing), the best
+  // must be clearly better.
+  if (excite < 4e-6 || second < 0.25 * excite || second < 4 * cost[best] || cost[best] > 0.25 * excite) return;
   if (best != lag_) {
     if (lag_ >= 0) ++st_.lag_changes;
     lag_ = best;
@@ -166,19 +168,23 @@ bool CorrectionStage::motion(double d[3], double* step) const noexcept {
   const int k = lag_ < 0 ? 0 : lag_;
   const double* pn = p_[static_cast<std::size_t>(n_) & (kHist - 1)];
   const double* tn = total_at(n_ - 1 - k);
-  for (std::int64_t m = 1; m < kHist && n_ - m >= first_; ++m) {
+  // The longest baseline up to kBaselineMm (a straight path's direction is the better for it; one
+  // step of the totals read with the wrong lag moves it the less), at least min_motion_mm.
+  bool found = false;
+  // T(n-m-1-k) must still be in the ring: m + 1 + k < kHist.
+  for (std::int64_t m = 1; m + 2 + kMaxLag < kHist && n_ - m >= first_; ++m) {
     const double* pm = p_[static_cast<std::size_t>(n_ - m) & (kHist - 1)];
     const double* tm = total_at(n_ - m - 1 - k);
     double v[3];
     for (int i = 0; i < 3; ++i) v[i] = (pn[i] - tn[i]) - (pm[i] - tm[i]);
     const double len = norm(v);
-    if (len >= static_cast<double>(cfg_.min_motion_mm)) {
-      for (int i = 0; i < 3; ++i) d[i] = v[i] / len;
-      *step = len / static_cast<double>(m);
-      return true;
-    }
+    if (len < static_cast<double>(cfg_.min_motion_mm)) continue;
+    if (found && len > kBaselineMm) break;
+    for (int i = 0; i < 3; ++i) d[i] = v[i] / len;
+    *step = len / static_cast<double>(m);
+    found = true;
   }
-  return false;
+  return found;
 }
 
 double CorrectionStage::round_to(double v, double q) noexcept { return q > 0 ? std::round(v / q) * q : v; }

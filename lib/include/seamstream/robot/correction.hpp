@@ -9,7 +9,7 @@
 //     after cycle j, the sum of what was sent. Until the lag is known, one correction step is sent and
 //     then held until p shows it.
 //  2. The programmed position is q(n) = p(n) - T(n-1-K); the direction of motion d and the step per
-//     cycle come from its history (at least min_motion_mm back).
+//     cycle come from its history (at least min_motion_mm back, up to 10 mm when the history has it).
 //  3. The aim point: the seam point of the chosen side whose projection on d equals where the TCP
 //     will be when this cycle's correction shows, q(n)·d + (K + 1) x step, interpolated linearly
 //     between the two vertices around it; plus torch_offset_mm along their torch direction and
@@ -136,7 +136,8 @@ class CorrectionStage {
     std::uint64_t ts;
     bool break_before;  // the seam was lost between this vertex and the one before it
   };
-  static constexpr int kHist = 32;  // power of two, > kLagWindow + kMaxLag + 3
+  static constexpr int kHist = 64;  // power of two, > kLagWindow + kMaxLag + 3
+  static constexpr double kBaselineMm = 10.0;  // longest history the direction of motion is taken over
   CorrectionStage() = default;
   bool lookup(double s, const double d[3], std::uint64_t now, double aim[3], std::uint32_t* age, CycleState* why) const noexcept;
   std::uint32_t find(double s, const double d[3], double sign) const noexcept;
