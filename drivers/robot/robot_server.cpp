@@ -90,6 +90,7 @@ struct RobotServer::Impl {
   std::vector<seam::SeamVertex> batch = std::vector<seam::SeamVertex>(VertexQueue::kCap);
   alignas(16) unsigned char rx[65536 + 1];
   alignas(16) unsigned char tx[1024];
+  char note[160] = {};  // what to say on stderr once the answer is out (never before it)
 };
 
 std::unique_ptr<RobotServer> RobotServer::open(const RobotSpec& spec, std::string* err) {
@@ -212,6 +213,10 @@ void RobotServer::loop() {
         }
       if (rx == 0) rx = clock_ns(CLOCK_REALTIME);
       datagram(static_cast<std::size_t>(n), ntohl(src.sin_addr.s_addr), ntohs(src.sin_port), rx);
+      if (m.note[0] != '\0') {
+        std::fputs(m.note, stderr);
+        m.note[0] = '\0';
+      }
     }
   }
 }
@@ -224,19 +229,18 @@ bool RobotServer::from_robot(std::uint32_t ip, std::uint16_t port, std::uint64_t
     m.have_robot = true;
     m.robot_ip = ip;
     m.robot_port = port;
-    std::fprintf(stderr, "seamstream: robot: %s at %s\n", spec_.kind == RobotSpec::Kind::kRsi ? "RSI" : "EGM",
-                 addr_string(ip, port).c_str());
+    std::snprintf(m.note, sizeof m.note, "seamstream: robot: %s at %s\n", spec_.kind == RobotSpec::Kind::kRsi ? "RSI" : "EGM",
+                  addr_string(ip, port).c_str());
     return true;
   }
   if (ip == m.robot_ip && port == m.robot_port) return true;
   const double pause_us = static_cast<double>(now - m.robot_last_ns) * 1e-3;
   if (ip == m.robot_ip && m.interval_us > 0 && pause_us >= 0.5 * m.interval_us) {
-    std::fprintf(stderr, "seamstream: robot: restarted from %s (was port %u): going on\n", addr_string(ip, port).c_str(),
-                 m.robot_port);
+    std::snprintf(m.note, sizeof m.note, "seamstream: robot: restarted from %s (was port %u): going on\n",
+                  addr_string(ip, port).c_str(), m.robot_port);
     m.robot_port = port;
     ++st_.restarts;
     m.stage->resync();
-    m.have_counter = false;
     return true;
   }
   ++st_.foreign;
@@ -311,7 +315,8 @@ void RobotServer::watch_silence(std::uint64_t now) {
   Impl& m = *impl_;
   if (!m.have_robot || m.silent) return;
   const double quiet_us = static_cast<double>(now - m.robot_last_ns) * 1e-3;
-  const double limit_us = std::max(100000.0, 10 * m.interval_us);
+  // Five cycles without a datagram (at least 10 ms): the robot is silent.
+  const double limit_us = std::max(10000.0, 5 * m.interval_us);
   if (quiet_us < limit_us) return;
   m.silent = true;
   ++st_.silences;
@@ -339,10 +344,9 @@ void RobotServer::datagram(std::size_t n, std::uint32_t ip, std::uint16_t port, 
   if (m.robot_last_ns != 0) {
     const double gap_us = static_cast<double>(now - m.robot_last_ns) * 1e-3;
     if (m.silent) {
-      std::fprintf(stderr, "seamstream: robot: back after %.0f ms: going on\n", gap_us * 1e-3);
+      std::snprintf(m.note, sizeof m.note, "seamstream: robot: back after %.0f ms: going on\n", gap_us * 1e-3);
       m.silent = false;
       m.stage->resync();
-      m.have_counter = false;
     } else {
       m.interval_us = m.interval_us == 0 ? gap_us : 0.9 * m.interval_us + 0.1 * gap_us;
     }

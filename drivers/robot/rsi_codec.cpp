@@ -47,7 +47,10 @@ void pool_free(void* p) {
 }
 void install_pool() {
   static std::once_flag once;
-  std::call_once(once, [] { pugi::set_memory_management_functions(pool_alloc, pool_free); });
+  std::call_once(once, [] {
+    std::memset(g_pool.mem, 0, Pool::kBytes);  // its pages touched now, not on the robot's first cycle
+    pugi::set_memory_management_functions(pool_alloc, pool_free);
+  });
 }
 
 bool number(const char* s, double* v) {

@@ -124,3 +124,75 @@ inline bool make_once(const std::string& path, const std::string& cmd) {
 }
 
 }  // namespace loop
+
+namespace loop {
+
+/// One closed loop: seamstream run --robot URL on `scan` through `xf`, the simulator `sim_argv`
+/// (its --sensor, --start, --truth, --log added) against it.
+struct Loop {
+  std::string dir, tag, scan;  // scan: path without .ply / .csv
+  M4 xf = identity();
+  int side = -1;
+  std::string url;             // rsi://127.0.0.1:0?... or egm://...
+  std::vector<std::string> sim_argv;
+  double offset_y = 1.5, offset_z = 1.0;  // the robot's start off the seam
+  nlohmann::json sim, run;
+  int sim_rc = -1, run_rc = -1;
+  std::string run_err, sim_err;
+};
+
+inline void run_loop(Loop& l) {
+  const std::string w = l.dir + "/" + l.tag;
+  write_transform(w + ".xf", l.xf);
+  std::array<double, 3> first{};
+  write_truth(l.scan + ".csv", l.side, l.xf, w + ".truth.csv", &first);
+  const pid_t ss = spawn({SEAMSTREAM_CLI, "run", "--source", "file:" + l.scan + ".ply", "--seam", "--transform", w + ".xf",
+                          "--robot", l.url, "--robot-idle-ms", "400", "--stats", "--quiet"},
+                         w + ".run.json", w + ".run.err");
+  ASSERT_GT(ss, 0);
+  const int port = port_of(wait_line(w + ".run.err", "listening on", 20));
+  ASSERT_GT(port, 0) << read_file(w + ".run.err");
+  ASSERT_FALSE(wait_line(w + ".run.err", "seam vertices from", 60).empty()) << read_file(w + ".run.err");
+  char start[96];
+  std::snprintf(start, sizeof start, "%.4f,%.4f,%.4f", first[0], first[1] + l.offset_y, first[2] + l.offset_z);
+  // The simulated controller runs real-time as a controller does (chrt), so that a loaded host's
+  // scheduling does not make its own deadlines late.
+  std::vector<std::string> a = {"/usr/bin/chrt", "-f", "10"};
+  a.insert(a.end(), l.sim_argv.begin(), l.sim_argv.end());
+  for (const std::string& x : {std::string("--sensor"), "127.0.0.1:" + std::to_string(port), std::string("--start"),
+                               std::string(start), std::string("--dir"), std::string("1,0,0"), std::string("--truth"),
+                               w + ".truth.csv", std::string("--settle-mm"), std::string("20"), std::string("--log"),
+                               w + ".robot.csv"})
+    a.push_back(x);
+  const pid_t sim = spawn(a, w + ".sim.json", w + ".sim.err");
+  ASSERT_GT(sim, 0);
+  l.sim_rc = wait_exit(sim);
+  l.run_rc = wait_exit(ss);
+  l.sim_err = read_file(w + ".sim.err");
+  l.run_err = read_file(w + ".run.err");
+  l.sim = nlohmann::json::parse(read_file(w + ".sim.json"), nullptr, false);
+  l.run = nlohmann::json::parse(read_file(w + ".run.json"), nullptr, false);
+  ASSERT_FALSE(l.sim.is_discarded()) << l.sim_err;
+  ASSERT_FALSE(l.run.is_discarded()) << l.run_err;
+}
+
+}  // namespace loop
+
+namespace loop {
+
+inline const std::string kDir = SEAMSTREAM_LOOP_DIR;
+
+// The scans, made once: 125 mm of T-joint (two sensors, one a weld side), plain and tacked.
+inline void scans() {
+  ASSERT_EQ(std::system(("mkdir -p " + kDir).c_str()), 0);
+  const std::string sim = std::string(SEAMSTREAM_CLI) + " sim --length-mm 125 --points-per-profile 400 --quiet ";
+  for (const char* n : {"plain", "tack"}) {
+    const std::string base = kDir + "/" + n;
+    const std::string extra = std::string(n) == "tack" ? "--tack-every-mm 25 --seed 11 " : "--seed 5 ";
+    ASSERT_TRUE(loop::make_once(base + ".ply", "cd " + kDir + " && " + sim + extra + "--truth-seam " + base + ".tmp.csv " + base +
+                                                   ".tmp.ply > /dev/null && mv " + base + ".tmp.csv " + base + ".csv && mv " +
+                                                   base + ".tmp.ply " + base + ".ply"));
+  }
+}
+
+}  // namespace loop
