@@ -65,6 +65,15 @@ target_link_libraries(seamstream_usb INTERFACE seamstream_drv_usb)
 # libprotobuf with drivers/robot/egm.proto), answering with lib/'s correction stage.
 find_package(pugixml REQUIRED)
 find_package(Protobuf REQUIRED)
+# Seen by every directory that links seamstream_drv_robot (its static library carries them as link-only).
+foreach(t pugixml protobuf::libprotobuf-lite protobuf::libprotobuf)
+  if(TARGET ${t})
+    get_target_property(imported_global ${t} IMPORTED_GLOBAL)
+    if(NOT imported_global)
+      set_target_properties(${t} PROPERTIES IMPORTED_GLOBAL TRUE)
+    endif()
+  endif()
+endforeach()
 protobuf_generate_cpp(SEAMSTREAM_EGM_SRCS SEAMSTREAM_EGM_HDRS robot/egm.proto)
 seamstream_driver(robot SOURCES robot/robot_spec.cpp robot/rsi_codec.cpp robot/egm_codec.cpp robot/robot_server.cpp
                   ${SEAMSTREAM_EGM_SRCS})

@@ -24,6 +24,7 @@ add_executable(seamstream_tests
   lib/seam_test.cpp
   lib/ring_test.cpp
   robot/correction_test.cpp
+  robot/codec_test.cpp
   drivers/cloud_io_test.cpp
   drivers/mug_replay_test.cpp
   drivers/capture_replay_test.cpp
@@ -38,7 +39,9 @@ add_executable(seamstream_tests
   drivers/usb_real_test.cpp
   drivers/usbmon_test.cpp)
 target_include_directories(seamstream_tests PRIVATE lib)
-target_link_libraries(seamstream_tests PRIVATE seamstream_host seamstream_inspect seamstream_cloudio seamstream_net seamstream_usb seamstream_auth GTest::gtest_main)
+target_link_libraries(seamstream_tests PRIVATE seamstream_host seamstream_inspect seamstream_cloudio seamstream_net seamstream_usb seamstream_auth seamstream_drv_robot protobuf::libprotobuf-lite GTest::gtest_main)
+# The robot driver's generated egm.pb.h, for its codec tests.
+target_include_directories(seamstream_tests PRIVATE ${CMAKE_BINARY_DIR}/drivers)
 target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
                            SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            SEAMSTREAM_RX_C_TEST="$<TARGET_FILE:seamstream_rx_c_test>")
@@ -173,4 +176,18 @@ if(TARGET seamstream_rsi_sim AND TARGET seamstream_egm_sim)
                              SEAMSTREAM_LOOP_DIR="${CMAKE_CURRENT_BINARY_DIR}/robot_loop")
   add_dependencies(seamstream_robot_loop_test seamstream seamstream_rsi_sim seamstream_egm_sim)
   gtest_discover_tests(seamstream_robot_loop_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+endif()
+
+# The robot correction's C ABI from C99, running the Cortex-M7 image's workload on the host.
+add_executable(seamstream_robot_c_test robot/robot_c_test.c ${PROJECT_SOURCE_DIR}/firmware_iface/cortex_m7/robot_run.c)
+set_target_properties(seamstream_robot_c_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON LINKER_LANGUAGE CXX)
+target_compile_options(seamstream_robot_c_test PRIVATE -Wall -Wextra -pedantic)
+target_include_directories(seamstream_robot_c_test PRIVATE ${PROJECT_SOURCE_DIR}/firmware_iface/cortex_m7)
+target_link_libraries(seamstream_robot_c_test PRIVATE seamstream_robot_c m)
+add_test(NAME CAbi.Robot COMMAND seamstream_robot_c_test)
+if(NOT SEAMSTREAM_SANITIZE)
+  add_executable(seamstream_robot_alloc_test robot/robot_alloc_test.cpp)
+  target_link_libraries(seamstream_robot_alloc_test PRIVATE seamstream_drv_robot protobuf::libprotobuf-lite GTest::gtest_main)
+  target_include_directories(seamstream_robot_alloc_test PRIVATE ${CMAKE_BINARY_DIR}/drivers)
+  gtest_discover_tests(seamstream_robot_alloc_test DISCOVERY_TIMEOUT 60)
 endif()

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# The robot correction (firmware_iface/include/seamstream/seamstream_robot.h) on the Cortex-M7:
+# runs the QEMU image (mps2-an500, -icount shift=0: SysTick counts instructions) and compares its
+# result line with the host's run of the same workload (tests/robot/robot_c_test.c); prints the cost
+# in instructions a cycle.
+#   scripts/check_m7_robot_qemu.sh build-m7/bin/seamstream_m7_robot_qemu.elf build/bin/seamstream_robot_c_test
+set -euo pipefail
+elf=${1:?seamstream_m7_robot_qemu.elf}
+host_bin=${2:?seamstream_robot_c_test}
+command -v qemu-system-arm >/dev/null || { echo "check_m7_robot_qemu: qemu-system-arm is missing (scripts/setup.sh --cross)" >&2; exit 1; }
+out=$(mktemp)
+trap 'rm -f "$out"' EXIT
+timeout 300 qemu-system-arm -M mps2-an500 -icount shift=0 -display none -monitor none -serial none \
+  -chardev file,id=sh,path="$out" -semihosting-config enable=on,target=native,chardev=sh -kernel "$elf"
+m7=$(grep '^seamstream-m7-robot: ' "$out" || true)
+cost=$(grep '^seamstream-m7-robot-cost: ' "$out" || true)
+host=$("$host_bin" | grep '^seamstream-m7-robot: ' || true)
+echo "Cortex-M7 (QEMU mps2-an500): ${m7#seamstream-m7-robot: }"
+echo "host build:                  ${host#seamstream-m7-robot: }"
+echo "Cortex-M7 cost: ${cost#seamstream-m7-robot-cost: }"
+if [ -z "$m7" ] || [ "$m7" != "$host" ]; then
+  echo "check_m7_robot_qemu: the Cortex-M7 image and the host build disagree" >&2
+  exit 1
+fi
+echo "check_m7_robot_qemu: identical"
