@@ -191,3 +191,9 @@ if(NOT SEAMSTREAM_SANITIZE)
   target_include_directories(seamstream_robot_alloc_test PRIVATE ${CMAKE_BINARY_DIR}/drivers)
   gtest_discover_tests(seamstream_robot_alloc_test DISCOVERY_TIMEOUT 60)
 endif()
+# The answer time with the scan processed in the same process at 2,000 profiles a second: 1,000
+# RSI cycles (scripts/bench_robot.sh runs 10,000): p99 <= 1 ms, max < 4 ms, no late answer.
+if(TARGET seamstream_rsi_sim)
+  add_test(NAME robot_answer_time COMMAND env CYCLES=1000 bash ${PROJECT_SOURCE_DIR}/scripts/bench_robot.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(robot_answer_time PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+endif()

@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# The robot interface's answer time with the scan processed in the same process: `seamstream sim
+# --udp` streams a T-joint scan at 2,000 profiles a second (one sensor, 400 points a profile) into
+# `seamstream run --source udp:// --seam --robot rsi://`, and seamstream_rsi_sim (real-time priority,
+# as a controller is) runs CYCLES 4 ms cycles against it while the scan goes on. Prints seamstream's
+# robot counters (answer time from the receive timestamp to sendto: p50/p99/max) and the robot's.
+#   scripts/bench_robot.sh [BUILD_DIR]         CYCLES=10000 by default; MODE=relative|absolute
+# Exit 1 when the answer time misses p99 <= 1 ms or max < 4 ms, or an answer was late or missing.
+set -euo pipefail
+build=${1:-build}
+cycles=${CYCLES:-10000}
+mode=${MODE:-relative}
+ss=$build/bin/seamstream
+rsi=$build/bin/seamstream_rsi_sim
+python3 -c 'import json' 2>/dev/null || { echo "bench_robot: needs python3 with its json module" >&2; exit 2; }
+for b in "$ss" "$rsi"; do [ -x "$b" ] || { echo "bench_robot: $b missing (cmake --build $build --target seamstream seamstream_rsi_sim)" >&2; exit 2; }; done
+t=$(mktemp -d)
+pids=()
+trap 'for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; [ -n "${KEEP:-}" ] || rm -rf "$t"' EXIT
+# The robot covers 0.2 mm a cycle (50 mm/s); the scan runs at 0.025 mm a profile x 2,000 a second =
+# 50 mm/s too, 100 mm ahead of the robot (started 2 s later), so seamstream extracts the seam all along.
+len=$(awk -v c="$cycles" 'BEGIN { printf "%d", 0.2 * c + 150 }')
+scan_port=$(( 40000 + RANDOM % 20000 ))
+"$ss" run --source "udp://127.0.0.1:$scan_port" --idle-ms 4000 --seam --robot "rsi://127.0.0.1:0?side=1&mode=$mode" \
+  --robot-idle-ms 1000 --stats --quiet > "$t/run.json" 2> "$t/run.err" &
+pids+=($!)
+run_pid=$!
+port=""
+for _ in $(seq 100); do
+  port=$(sed -n 's/.*listening on 127\.0\.0\.1:\([0-9]*\).*/\1/p' "$t/run.err" | head -1)
+  [ -n "$port" ] && break
+  sleep 0.05
+done
+[ -n "$port" ] || { cat "$t/run.err" >&2; exit 2; }
+# The scanner emulator starts once the scan's socket is bound (a datagram refused before that makes
+# its socket report every later one refused too).
+for _ in $(seq 100); do grep -q "receiving on udp://" "$t/run.err" && break; sleep 0.05; done
+"$ss" sim --udp "127.0.0.1:$scan_port" --rate 2000 --sensors 1 --length-mm "$len" --step-mm 0.025 \
+  --points-per-profile 400 --quiet > "$t/scan.out" 2> "$t/scan.err" &
+pids+=($!)
+sleep 2
+# The seam (side 1) lies near y = +5, z = 0 of the scan's frame (no --transform: base = scan).
+chrt -f 10 "$rsi" --sensor "127.0.0.1:$port" --mode "$mode" --start 0,6.5,1 --dir 1,0,0 --speed 50 --cycles "$cycles" \
+  --lag 2 > "$t/sim.json" 2> "$t/sim.err" || true
+wait "$run_pid" || true
+echo "== files: $t"
+echo "== $(date -u +%FT%TZ), $(nproc) CPUs, $(uname -r); $cycles RSI cycles (4 ms), scan at 2,000 profiles/s"
+echo "== seamstream run --robot (robot counters):"
+python3 - "$t/run.json" "$t/sim.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+s = json.load(open(sys.argv[2]))
+rb = r["robot"]
+print(json.dumps({k: rb[k] for k in ("cycles", "answers", "answer_us", "late", "malformed", "held", "tracking", "lag_cycles",
+                                      "largest_correction_mm", "balanced")}, indent=None))
+print("seam:", json.dumps({k: r["seam"][k] for k in ("profiles", "vertices", "extract_us_per_profile")}))
+print("robot simulator: cycles %d, answers %d, late %d, stale %d, status %d" % (s["cycles"], s["answers"], s["late"], s["stale"], s["status"]))
+a = rb["answer_us"]
+ok = a["p99"] <= 1000 and a["max"] < 4000 and rb["late"] == 0 and s["late"] == 0 and rb["answers"] == s["sent"]
+print("bench_robot: p99 %.0f us, max %.0f us: %s" % (a["p99"], a["max"], "ok" if ok else "MISSED"))
+sys.exit(0 if ok else 1)
+PY
