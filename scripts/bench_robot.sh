@@ -20,8 +20,12 @@ trap 'for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; [ -n "${KEE
 # The robot covers 0.2 mm a cycle (50 mm/s); the scan runs at 0.025 mm a profile x 2,000 a second =
 # 50 mm/s too, 100 mm ahead of the robot (started 2 s later), so seamstream extracts the seam all along.
 len=$(awk -v c="$cycles" 'BEGIN { printf "%d", 0.2 * c + 150 }')
-scan_port=$(( 40000 + RANDOM % 20000 ))
-"$ss" run --source "udp://127.0.0.1:$scan_port" --idle-ms 4000 --seam --robot "rsi://127.0.0.1:0?side=1&mode=$mode" \
+# A port free now (the kernel's choice), not a guess that may be another program's.
+# The scan's source ends after idle_ms without a profile, counted from the start: the scanner emulator
+# lays out the whole plate first (about 5-10 ms a millimetre on a loaded 2-core host).
+idle_ms=$(( 20000 + len * 10 ))
+scan_port=$(python3 -c 'import socket; s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+"$ss" run --source "udp://127.0.0.1:$scan_port" --idle-ms "$idle_ms" --seam --robot "rsi://127.0.0.1:0?side=1&mode=$mode" \
   --robot-idle-ms 1000 --stats --quiet > "$t/run.json" 2> "$t/run.err" &
 pids+=($!)
 run_pid=$!
@@ -38,6 +42,10 @@ for _ in $(seq 100); do grep -q "receiving on udp://" "$t/run.err" && break; sle
 "$ss" sim --udp "127.0.0.1:$scan_port" --rate 2000 --sensors 1 --length-mm "$len" --step-mm 0.025 \
   --points-per-profile 400 --quiet > "$t/scan.out" 2> "$t/scan.err" &
 pids+=($!)
+# The simulator lays out the whole scan before its first profile (about 10 s for 2 m): the robot
+# starts 2 s (100 mm) after the first seam vertex.
+for _ in $(seq 1200); do grep -q "first seam vertex" "$t/run.err" && break; sleep 0.05; done
+grep -q "first seam vertex" "$t/run.err" || { echo "bench_robot: no seam vertex from the scan" >&2; cat "$t/run.err" "$t/scan.err" >&2; exit 2; }
 sleep 2
 # The seam (side 1) lies near y = +5, z = 0 of the scan's frame (no --transform: base = scan).
 chrt -f 10 "$rsi" --sensor "127.0.0.1:$port" --mode "$mode" --start 0,6.5,1 --dir 1,0,0 --speed 50 --cycles "$cycles" \
@@ -56,7 +64,11 @@ print(json.dumps({k: rb[k] for k in ("cycles", "answers", "answer_us", "late", "
 print("seam:", json.dumps({k: r["seam"][k] for k in ("profiles", "vertices", "extract_us_per_profile")}))
 print("robot simulator: cycles %d, answers %d, late %d, stale %d, status %d" % (s["cycles"], s["answers"], s["late"], s["stale"], s["status"]))
 a = rb["answer_us"]
-ok = a["p99"] <= 1000 and a["max"] < 4000 and rb["late"] == 0 and s["late"] == 0 and rb["answers"] == s["sent"]
+# The scan must have been processed and the robot tracked it, or the figure is not the one asked for.
+# seamstream's own clock decides late; the simulator's count (its receive after its next cycle
+# began) also holds the host's scheduling of the simulator itself: at most 1 in 1,000.
+ok = (a["p99"] <= 1000 and a["max"] < 4000 and rb["late"] == 0 and s["late"] * 1000 <= s["cycles"] and rb["answers"] == s["sent"]
+      and r["seam"]["profiles"] > 0 and rb["tracking"] > 0.9 * rb["cycles"])
 print("bench_robot: p99 %.0f us, max %.0f us: %s" % (a["p99"], a["max"], "ok" if ok else "MISSED"))
 sys.exit(0 if ok else 1)
 PY

@@ -34,14 +34,15 @@ std::string addr_string(std::uint32_t ip, std::uint16_t port) {
   return b;
 }
 
-// Vertices from the pipeline's thread to the robot's: a fixed ring under a mutex.
+// Vertices from the pipeline's thread to the robot's: a fixed single-producer single-consumer ring
+// without a lock (the real-time thread never waits for the pipeline's); a vertex that finds it full is
+// dropped and counted.
 struct VertexQueue {
-  static constexpr std::uint32_t kCap = 8192;
+  static constexpr std::uint32_t kCap = 8192;  // a power of two
   std::vector<seam::SeamVertex> ring = std::vector<seam::SeamVertex>(kCap);
-  std::uint32_t head = 0, count = 0;
-  bool ended = false;
-  std::uint64_t dropped = 0;
-  std::mutex mu;
+  std::atomic<std::uint32_t> head{0}, tail{0};  // written by the consumer, the producer
+  std::atomic<bool> ended{false};
+  std::atomic<std::uint64_t> dropped{0};
 };
 
 }  // namespace
@@ -76,8 +77,8 @@ struct RobotServer::Impl {
   std::unique_ptr<EgmCodec> egm;
   VertexQueue q;
   // The vertices' clock: sensor time minus monotonic time at their arrival (the newest vertex's).
-  std::int64_t clock_offset_ns = 0;
-  bool have_offset = false;
+  std::atomic<std::int64_t> clock_offset_ns{0};
+  bool have_offset = false;  // the producer's
   // The robot's address and its cycle.
   std::uint32_t robot_ip = 0;
   std::uint16_t robot_port = 0;
@@ -87,7 +88,6 @@ struct RobotServer::Impl {
   double interval_us = 0;   // the robot's datagram interval, smoothed
   std::uint32_t egm_seqno = 0;
   std::uint64_t t0_ns = 0;
-  std::vector<seam::SeamVertex> batch = std::vector<seam::SeamVertex>(VertexQueue::kCap);
   alignas(16) unsigned char rx[65536 + 1];
   alignas(16) unsigned char tx[1024];
   char note[160] = {};  // what to say on stderr once the answer is out (never before it)
@@ -138,24 +138,21 @@ int RobotServer::lag() const noexcept { return impl_->stage->lag(); }
 
 void RobotServer::push_vertex(const seam::SeamVertex& v) noexcept {
   VertexQueue& q = impl_->q;
-  std::lock_guard<std::mutex> lock(q.mu);
-  if (q.count == VertexQueue::kCap) {
-    q.head = (q.head + 1) % VertexQueue::kCap;
-    --q.count;
-    ++q.dropped;
-  }
-  q.ring[(q.head + q.count) % VertexQueue::kCap] = v;
-  ++q.count;
   // The vertices' clock against ours, at the newest vertex's arrival.
   const auto off = static_cast<std::int64_t>(v.timestamp_ns) - static_cast<std::int64_t>(mono_ns());
-  if (!impl_->have_offset || off > impl_->clock_offset_ns) impl_->clock_offset_ns = off;
+  if (!impl_->have_offset || off > impl_->clock_offset_ns.load(std::memory_order_relaxed))
+    impl_->clock_offset_ns.store(off, std::memory_order_relaxed);
   impl_->have_offset = true;
+  const std::uint32_t t = q.tail.load(std::memory_order_relaxed);
+  if (t - q.head.load(std::memory_order_acquire) == VertexQueue::kCap) {
+    q.dropped.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  q.ring[t & (VertexQueue::kCap - 1)] = v;
+  q.tail.store(t + 1, std::memory_order_release);
 }
 
-void RobotServer::end_of_source() noexcept {
-  std::lock_guard<std::mutex> lock(impl_->q.mu);
-  impl_->q.ended = true;
-}
+void RobotServer::end_of_source() noexcept { impl_->q.ended.store(true, std::memory_order_release); }
 
 void RobotServer::wait_idle(std::uint32_t idle_ms, const std::atomic<bool>* stop_flag) {
   for (;;) {
@@ -169,8 +166,7 @@ void RobotServer::stop() {
   if (!impl_ || !impl_->th.joinable()) return;
   impl_->stop = true;
   impl_->th.join();
-  std::lock_guard<std::mutex> lock(impl_->q.mu);
-  st_.queue_dropped = impl_->q.dropped;
+  st_.queue_dropped = impl_->q.dropped.load();
 }
 
 void RobotServer::start() {
@@ -268,20 +264,14 @@ void RobotServer::counter(std::uint64_t value, std::uint64_t one_cycle) {
 
 void RobotServer::correct(const double tcp[3], robot::CycleOut* out) {
   Impl& m = *impl_;
-  std::uint32_t n = 0;
-  bool ended = false;
-  std::int64_t offset = 0;
-  {
-    std::lock_guard<std::mutex> lock(m.q.mu);
-    for (; m.q.count != 0; --m.q.count, ++n) {
-      m.batch[n] = m.q.ring[m.q.head];
-      m.q.head = (m.q.head + 1) % VertexQueue::kCap;
-    }
-    ended = m.q.ended;
-    offset = m.clock_offset_ns;
-  }
-  for (std::uint32_t i = 0; i < n; ++i) m.stage->push_vertex(m.batch[i]);
+  // ended read before the vertices: a source that ended has queued its last vertex already.
+  const bool ended = m.q.ended.load(std::memory_order_acquire);
+  const std::uint32_t t = m.q.tail.load(std::memory_order_acquire);
+  std::uint32_t h = m.q.head.load(std::memory_order_relaxed), n = 0;
+  for (; h != t; ++h, ++n) m.stage->push_vertex(m.q.ring[h & (VertexQueue::kCap - 1)]);
+  m.q.head.store(h, std::memory_order_release);
   if (ended && n == 0) m.stage->end_of_source();
+  const std::int64_t offset = m.clock_offset_ns.load(std::memory_order_relaxed);
   robot::CycleIn in;
   std::memcpy(in.tcp_mm, tcp, sizeof in.tcp_mm);
   const std::int64_t now = static_cast<std::int64_t>(mono_ns()) + offset;

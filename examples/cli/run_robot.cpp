@@ -39,7 +39,14 @@ RobotRun::RobotRun(const RobotRunOptions& o) : o_(o) {
 
 RobotRun::~RobotRun() = default;
 
-void RobotRun::vertex(const seamstream::seam::SeamVertex& v) { srv_->push_vertex(v); }
+void RobotRun::vertex(const seamstream::seam::SeamVertex& v) {
+  if (!first_vertex_ && v.joints != 0) {
+    first_vertex_ = true;
+    std::fprintf(stderr, "seamstream: robot: first seam vertex (side %d, root %.3f %.3f %.3f)\n", v.side, static_cast<double>(v.root[0]),
+                 static_cast<double>(v.root[1]), static_cast<double>(v.root[2]));
+  }
+  srv_->push_vertex(v);
+}
 
 namespace {
 

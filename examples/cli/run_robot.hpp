@@ -39,6 +39,7 @@ class RobotRun {
  private:
   RobotRunOptions o_;
   std::unique_ptr<seamstream::drivers::RobotServer> srv_;
+  bool first_vertex_ = false;
 };
 
 /// run --source file: --robot: the file's seam (seam_of_file, with --transform), every vertex to the
