@@ -305,8 +305,9 @@ void RobotServer::watch_silence(std::uint64_t now) {
   Impl& m = *impl_;
   if (!m.have_robot || m.silent) return;
   const double quiet_us = static_cast<double>(now - m.robot_last_ns) * 1e-3;
-  // Five cycles without a datagram (at least 10 ms): the robot is silent.
-  const double limit_us = std::max(10000.0, 5 * m.interval_us);
+  // Five cycles without a datagram (at least 10 ms): the robot is silent. Before its cycle is known
+  // (one datagram so far), a second.
+  const double limit_us = m.interval_us > 0 ? std::max(10000.0, 5 * m.interval_us) : 1e6;
   if (quiet_us < limit_us) return;
   m.silent = true;
   ++st_.silences;
