@@ -267,6 +267,36 @@ TEST(Correction, HoldsByReasonAndRamps) {
   }
 }
 
+// A lost vertex between two vertices 1 mm apart (closer than max_gap_mm): the seam is still lost
+// between them, and only there; a side's new start (after its lost vertex) breaks it the same way.
+TEST(Correction, LostVertexBreaksTheSeamEvenWhenClose) {
+  rb::CorrectionConfig c;
+  c.lag_cycles = 0;
+  c.mode = rb::CorrMode::kAbsolute;
+  c.max_step_mm = 5;
+  Stage s(c);
+  for (int x = 0; x <= 20; ++x) {
+    if (x == 6) {
+      sm::SeamVertex lost;
+      lost.side = -1;
+      lost.events = sm::kSeamLost;
+      s->push_vertex(lost);
+    }
+    sm::SeamVertex v = vtx(x + 0.1, 1, 0);
+    if (x == 12) v.events = sm::kSeamStart;  // tracking started again without a lost vertex seen
+    s->push_vertex(v);
+  }
+  Robot r;
+  r.mode = c.mode;
+  for (int n = 0; n < 90; ++n) {
+    const double x_aim = static_cast<double>(n + 1) * 0.2;
+    const rb::CycleOut o = r.run(s.s);
+    if (n < 3 || x_aim < 0.1) continue;
+    const bool lost = (x_aim > 5.1 && x_aim < 6.1) || (x_aim > 11.1 && x_aim < 12.1);
+    EXPECT_EQ(o.state, lost ? rb::CycleState::kLost : rb::CycleState::kTracking) << "aim x " << x_aim;
+  }
+}
+
 // EGM's age: now - the older vertex's time; older than max_age_ms: lost, counted stale.
 TEST(Correction, AgeAndStaleVertices) {
   rb::CorrectionConfig c;
