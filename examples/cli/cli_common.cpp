@@ -3,6 +3,7 @@
 
 #include <sys/stat.h>
 
+#include <filesystem>
 #include <sstream>
 
 #include "seamstream/drivers/cloud_io.hpp"
@@ -273,8 +274,8 @@ void add_stream_filter_options(CLI::App* app, StreamFilterOptions* o) {
                   "(K up to 64; docs/filters.md)");
 }
 
-StreamFilterStage::StreamFilterStage(const StreamFilterOptions& o, std::uint32_t max_scanline) {
-  if (o.pass.empty() && o.sor.empty()) return;
+bool stream_filter_config(const StreamFilterOptions& o, std::uint32_t max_scanline, ss::filter::StreamFilterConfig* out) {
+  if (o.pass.empty() && o.sor.empty()) return false;
   ss::filter::StreamFilterConfig cfg;
   if (o.pass.size() > ss::filter::StreamFilterConfig::kMaxLimits) die("--pass-through: at most 6 limits in the stream");
   for (const auto& p : o.pass) {
@@ -291,6 +292,19 @@ StreamFilterStage::StreamFilterStage(const StreamFilterOptions& o, std::uint32_t
   }
   cfg.max_scanline = max_scanline;
   cfg.max_sensors = 8;
+  if (ss::filter::StreamFilter::required_bytes(cfg) == 0) die("the stream filter's options are not usable");
+  *out = cfg;
+  return true;
+}
+
+nlohmann::json stream_filter_json(const ss::filter::StreamFilterStats& s) {
+  return {{"filters", {{"in", s.in}, {"out", s.out}, {"outside_limits", s.outside}, {"outliers", s.outliers}, {"untested", s.untested},
+                       {"distance_mean", s.mean}, {"distance_stddev", s.stddev}, {"balanced", s.balanced()}}}};
+}
+
+StreamFilterStage::StreamFilterStage(const StreamFilterOptions& o, std::uint32_t max_scanline) {
+  ss::filter::StreamFilterConfig cfg;
+  if (!stream_filter_config(o, max_scanline, &cfg)) return;
   const std::size_t need = ss::filter::StreamFilter::required_bytes(cfg);
   mem_.resize(need + 16);
   void* m = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(mem_.data()) + 15) / 16 * 16);
@@ -311,14 +325,48 @@ void StreamFilterStage::flush(const std::function<void(const ss::Scanline&)>& ne
 
 nlohmann::json StreamFilterStage::stats() const {
   if (!active_) return nlohmann::json::object();
-  const auto& s = f_.stats();
-  return {{"filters", {{"in", s.in}, {"out", s.out}, {"outside_limits", s.outside}, {"outliers", s.outliers}, {"untested", s.untested},
-                       {"distance_mean", s.mean}, {"distance_stddev", s.stddev}, {"balanced", s.balanced()}}}};
+  return stream_filter_json(f_.stats());
 }
 
 bool same_file(const std::string& a, const std::string& b) {
   struct stat sa {}, sb {};
   return stat(a.c_str(), &sa) == 0 && stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}
+
+namespace {
+
+// One file under two names: the same inode when both exist, else the same canonical path.
+bool one_file(const std::string& a, const std::string& b) {
+  struct stat sa {}, sb {};
+  const bool ea = ::stat(a.c_str(), &sa) == 0, eb = ::stat(b.c_str(), &sb) == 0;
+  if (ea && S_ISCHR(sa.st_mode)) return false;
+  if (ea && eb) return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+  std::error_code ec1, ec2;
+  const auto ca = std::filesystem::weakly_canonical(a, ec1), cb = std::filesystem::weakly_canonical(b, ec2);
+  return !ec1 && !ec2 && ca == cb;
+}
+
+}  // namespace
+
+void refuse_outputs_over_inputs(const char* command, const std::vector<NamedFile>& inputs, const std::vector<NamedFile>& outputs) {
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    const NamedFile& o = outputs[i];
+    if (o.path.empty()) continue;
+    for (const NamedFile& in : inputs)
+      if (!in.path.empty() && one_file(in.path, o.path))
+        die(std::string(command) + ": " + o.option + " " + o.path + " is the input " + in.option + " " + in.path +
+                "; writing it would destroy the input: write elsewhere", 1);
+    for (std::size_t j = 0; j < i; ++j)
+      if (!outputs[j].path.empty() && one_file(outputs[j].path, o.path))
+        die(std::string(command) + ": " + o.option + " and " + outputs[j].option + " both name " + o.path +
+                "; one would overwrite the other: give each output its own file", 1);
+  }
+}
+
+std::string source_file(const std::string& source) {
+  for (const char* p : {"pcap:", "usbcap:", "file:"})
+    if (source.rfind(p, 0) == 0) return source.substr(std::strlen(p));
+  return {};
 }
 
 std::vector<ss::Point> read_whole_cloud(const std::string& path, bool quiet) {
