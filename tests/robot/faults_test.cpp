@@ -4,6 +4,8 @@
 // starting again). Every bad datagram counted by its reason, none answered, the loop on the seam.
 #include "loop_util.hpp"
 
+#include <fstream>
+
 namespace {
 
 std::int64_t garbage(const nlohmann::json& sim, const char* kind) {
@@ -96,6 +98,62 @@ TEST(RobotFaults, EgmGarbageSecondRobotSilenceRestart) {
   EXPECT_EQ(r["malformed_by_reason"]["empty"].get<std::int64_t>(), garbage(s, "empty"));
   EXPECT_EQ(r["malformed_by_reason"]["oversize"].get<std::int64_t>(), garbage(s, "oversize"));
   EXPECT_EQ(r["cycles"].get<std::int64_t>(), s["sent"].get<std::int64_t>());
+}
+
+}  // namespace
+
+namespace {
+
+// config=FILE end to end: the ETHERNET XML's SENTYPE against a controller that drops any other Type.
+TEST(RobotConfig, SenTypeFromTheEthernetXml) {
+  loop::Loop l = base("Config_Rsi");
+  const std::string xml = loop::kDir + "/SeamTrack.xml";
+  {
+    std::ofstream f(xml);
+    f << "<ROOT><CONFIG><IP_NUMBER>127.0.0.1</IP_NUMBER><PORT>49152</PORT><SENTYPE>SeamTrack</SENTYPE>"
+         "<ONLYSEND>FALSE</ONLYSEND></CONFIG><SEND><ELEMENTS><ELEMENT TAG=\"DEF_RIst\" TYPE=\"DOUBLE\" INDX=\"INTERNAL\"/>"
+         "</ELEMENTS></SEND><RECEIVE><ELEMENTS><ELEMENT TAG=\"RKorr.X\" TYPE=\"DOUBLE\" INDX=\"1\" HOLDON=\"1\"/>"
+         "<ELEMENT TAG=\"RKorr.Y\" TYPE=\"DOUBLE\" INDX=\"2\" HOLDON=\"1\"/><ELEMENT TAG=\"RKorr.Z\" TYPE=\"DOUBLE\" INDX=\"3\" HOLDON=\"1\"/>"
+         "</ELEMENTS></RECEIVE></ROOT>";
+  }
+  l.url = "rsi://127.0.0.1:0?side=-1&config=" + xml;
+  l.sim_argv = {SEAMSTREAM_RSI_SIM, "--sen-type", "SeamTrack", "--speed", "50", "--length", "100", "--lag", "1",
+                "--time-scale", "2"};
+  loop::run_loop(l);
+  if (HasFatalFailure()) return;
+  EXPECT_EQ(l.sim_rc, 0) << l.sim_err;
+  EXPECT_EQ(l.sim["dropped"].get<int>(), 0);
+  EXPECT_LE(l.sim["truth"]["rms_mm"].get<double>(), 0.1);
+  EXPECT_LE(l.sim["truth"]["max_mm"].get<double>(), 0.3);
+}
+
+// What run says about a wrong --robot, and that it says it before anything runs.
+TEST(RobotCli, BadRobotSpecsSayWhy) {
+  loop::scans();
+  const std::string scan = "file:" + loop::kDir + "/plain.ply";
+  const std::string out = loop::kDir + "/cli.out", err = loop::kDir + "/cli.err";
+  struct Bad {
+    std::vector<std::string> extra;
+    const char* says;
+  };
+  const Bad bad[] = {
+      {{"--seam", "--robot", "tcp://127.0.0.1:1"}, "not rsi://"},
+      {{"--robot", "rsi://127.0.0.1:0"}, "needs --seam"},
+      {{"--seam", "--robot", "rsi://127.0.0.1:0?side=3"}, "side=3"},
+      {{"--seam", "--robot", "egm://127.0.0.1:0?mode=relative"}, "absolute"},
+      {{"--seam", "--robot", "rsi://127.0.0.1:0?config=/nonexistent.xml"}, "cannot read"},
+      {{"--seam", "--robot", "rsi://127.0.0.1:0?speed=3"}, "unknown key"},
+  };
+  for (const Bad& b : bad) {
+    std::vector<std::string> a = {SEAMSTREAM_CLI, "run", "--source", scan};
+    a.insert(a.end(), b.extra.begin(), b.extra.end());
+    const pid_t p = loop::spawn(a, out, err);
+    ASSERT_GT(p, 0);
+    const int rc = loop::wait_exit(p);
+    const std::string e = loop::read_file(err);
+    EXPECT_NE(rc, 0) << b.says;
+    EXPECT_NE(e.find(b.says), std::string::npos) << e;
+  }
 }
 
 }  // namespace
