@@ -12,6 +12,7 @@
 #   auth/    the robot link's keys (libsodium)
 #   camera/  frames to profiles: lib's optics/frame_profiler from a calibration file, in memory of its own
 #   sink/    the robot link's frame queue, budget and transport interface: lib's pipeline/frame_queue, owned
+#   genicam/ GigE Vision and USB3 Vision cameras and 3-D profilers (Aravis)
 find_package(PkgConfig REQUIRED)
 find_package(liblzf CONFIG QUIET)
 find_path(LZF_INCLUDE_DIR lzf.h PATH_SUFFIXES liblzf REQUIRED)
@@ -63,6 +64,11 @@ add_library(seamstream_auth INTERFACE)
 target_link_libraries(seamstream_auth INTERFACE seamstream_drv_auth)
 add_library(seamstream_usb INTERFACE)
 target_link_libraries(seamstream_usb INTERFACE seamstream_drv_usb)
+# genicam/: GigE Vision and USB3 Vision cameras and 3-D profilers through Aravis 0.8 (docs/genicam.md).
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
+seamstream_driver(genicam SOURCES genicam/genicam_source.cpp genicam/genicam_lines.cpp)
+target_link_libraries(seamstream_drv_genicam PRIVATE PkgConfig::ARAVIS)
+target_link_libraries(seamstream_net INTERFACE seamstream_drv_genicam)
 
 # robot/: the robot controller's own real-time interfaces (KUKA RSI over pugixml, ABB EGM over
 # libprotobuf with drivers/robot/egm.proto), answering with lib/'s correction stage.

@@ -23,6 +23,7 @@ packages=(
   libprotobuf-dev        # ABB EGM's messages (drivers/robot, the robot simulators)
   protobuf-compiler      # egm.proto to C++ (drivers/robot, the robot simulators)
   libumockdev-dev umockdev  # the emulated USB device the USB tests run libusb against
+  libaravis-dev aravis-tools  # GigE Vision / USB3 Vision cameras (drivers/genicam) and the fake camera the tests run
   tshark                 # the Wireshark dissector test
   draco                  # bytes-per-point comparison (draco_encoder)
   clang libclang-rt-14-dev  # libFuzzer targets
