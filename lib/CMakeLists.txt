@@ -47,6 +47,7 @@ add_library(seamstream_core STATIC
   src/seam/joint.cpp
   src/seam/vertex.cpp
   src/seam/tracker.cpp
+  src/robot/correction.cpp
   src/filter/stream_filter.cpp
   src/pipeline/seam_stage.cpp
   src/pipeline/pipeline.cpp
