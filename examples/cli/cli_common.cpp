@@ -11,6 +11,43 @@
 
 namespace cli {
 
+bool parse_real(const std::string& s, double* x) {
+  std::size_t i = 0;
+  const auto digits = [&] {
+    const std::size_t b = i;
+    while (i < s.size() && s[i] >= '0' && s[i] <= '9') ++i;
+    return i - b;
+  };
+  if (i < s.size() && s[i] == '-') ++i;
+  std::size_t n = digits();
+  if (i < s.size() && s[i] == '.') {
+    ++i;
+    n += digits();
+  }
+  if (n == 0) return false;
+  if (i < s.size() && (s[i] == 'e' || s[i] == 'E')) {
+    ++i;
+    if (i < s.size() && (s[i] == '+' || s[i] == '-')) ++i;
+    if (digits() == 0) return false;
+  }
+  if (i != s.size()) return false;
+  char* end = nullptr;
+  *x = std::strtod(s.c_str(), &end);
+  return end == s.c_str() + s.size() && std::isfinite(*x);
+}
+
+bool parse_count(const std::string& s, std::uint64_t max, std::uint64_t* v) {
+  if (s.empty() || s.size() > 20 || (s[0] == '0' && s.size() > 1)) return false;
+  std::uint64_t x = 0;
+  for (char c : s) {
+    if (c < '0' || c > '9') return false;
+    if (x > (max - static_cast<std::uint64_t>(c - '0')) / 10) return false;
+    x = x * 10 + static_cast<std::uint64_t>(c - '0');
+  }
+  *v = x;
+  return true;
+}
+
 namespace {
 std::string show(double x) {
   if (x == std::floor(x) && std::fabs(x) < 1e16) return std::to_string(static_cast<long long>(x));
@@ -24,9 +61,8 @@ CLI::Validator range_validator(double lo, double hi, bool integer, bool zero) {
                            (zero ? " (or 0)" : "");
   return CLI::Validator(
       [=](std::string& s) -> std::string {
-        char* end = nullptr;
-        const double x = std::strtod(s.c_str(), &end);
-        const bool number = !s.empty() && end == s.c_str() + s.size() && std::isfinite(x);
+        double x = 0;
+        const bool number = parse_real(s, &x);
         if (number && zero && x == 0.0) return {};
         if (!number || x < lo || x > hi || (integer && x != std::floor(x))) return "'" + s + "' is not " + what;
         return {};
@@ -116,9 +152,8 @@ ss::Config StageOptions::config() const {
     const auto colon = voxel.find(':');
     if (colon == std::string::npos || voxel.substr(colon + 1) != "nearest")
       die("--voxel takes LEAF:nearest in the stream (it keeps original points only; centroids: seamstream filter --voxel LEAF)");
-    char* end = nullptr;
-    const double leaf = std::strtod(voxel.c_str(), &end);
-    if (end != voxel.c_str() + colon || !(leaf >= 0.05 && leaf <= 1000)) die("--voxel: LEAF must be a length within 0.05..1000 mm (got '" + voxel + "')");
+    double leaf = 0;
+    if (!parse_real(voxel.substr(0, colon), &leaf) || !(leaf >= 0.05 && leaf <= 1000)) die("--voxel: LEAF must be a length within 0.05..1000 mm (got '" + voxel + "')");
     for (const CLI::Option* opt : {mode_opt, cell_opt, sub_opt, target_keep_opt})
       if (opt != nullptr && opt->count() > 0) die("--voxel sets the mode, the cell and the rate: leave out " + opt->get_name());
     k.mode = ss::Mode::kGravity;
@@ -247,25 +282,23 @@ ss::filters::Limit parse_limit(const std::string& s) {
   if (a != 1 || b == std::string::npos || (s[0] != 'x' && s[0] != 'y' && s[0] != 'z'))
     die("--pass-through takes AXIS:MIN:MAX with AXIS x, y or z (got '" + s + "')");
   l.axis = s[0] == 'x' ? 0u : s[0] == 'y' ? 1u : 2u;
-  try {
-    l.lo = std::stof(s.substr(a + 1, b - a - 1));
-    l.hi = std::stof(s.substr(b + 1));
-  } catch (...) {
+  double lo = 0, hi = 0;
+  if (!parse_real(s.substr(a + 1, b - a - 1), &lo) || !parse_real(s.substr(b + 1), &hi) || std::fabs(lo) > 3e38 || std::fabs(hi) > 3e38)
     die("--pass-through: MIN and MAX must be numbers (got '" + s + "')");
-  }
+  l.lo = static_cast<float>(lo);
+  l.hi = static_cast<float>(hi);
   if (!(l.lo <= l.hi)) die("--pass-through: MIN must not be above MAX (got '" + s + "')");
   return l;
 }
 
 void parse_sor(const std::string& s, unsigned* k, double* mult) {
   const auto c = s.find(':');
-  try {
-    *k = static_cast<unsigned>(std::stoul(s.substr(0, c)));
-    *mult = c == std::string::npos ? 1.0 : std::stod(s.substr(c + 1));
-  } catch (...) {
-    die("--sor takes K:MULT, e.g. 50:1.0 (got '" + s + "')");
-  }
-  if (*k == 0 || !(*mult >= 0) || !std::isfinite(*mult)) die("--sor: K must be at least 1 and MULT a number >= 0 (got '" + s + "')");
+  std::uint64_t kk = 0;
+  *mult = 1.0;
+  if (!parse_count(s.substr(0, c), kMaxSorK, &kk) || (c != std::string::npos && !parse_real(s.substr(c + 1), mult)))
+    die("--sor takes K:MULT, K an integer within 1.." + std::to_string(kMaxSorK) + " and MULT a number >= 0, e.g. 50:1.0 (got '" + s + "')");
+  *k = static_cast<unsigned>(kk);
+  if (*k == 0 || !(*mult >= 0)) die("--sor: K must be within 1.." + std::to_string(kMaxSorK) + " and MULT a number >= 0 (got '" + s + "')");
 }
 
 void add_stream_filter_options(CLI::App* app, StreamFilterOptions* o) {

@@ -49,6 +49,16 @@ inline void say(const std::string& msg) {
   std::exit(code);
 }
 
+/// The one number grammar of the command line, for every option and every field inside one
+/// (K:MULT, AXIS:MIN:MAX, LEAF, a port): an optional '-', decimal digits with an optional fraction,
+/// an optional exponent (e or E, an optional sign, digits). Not accepted, unlike strtod or stoul:
+/// hexadecimal (0x10), inf, nan, a leading '+' or space, anything after the number.
+bool parse_real(const std::string& s, double* x);
+/// Decimal digits only, no sign, no leading zero (but "0" itself), at most `max`.
+bool parse_count(const std::string& s, std::uint64_t max, std::uint64_t* v);
+/// filter --sor's largest K: the whole-cloud search grows with N x K (K = 100,000 ran for minutes).
+constexpr unsigned kMaxSorK = 1000;
+
 /// A numeric option's documented range: a finite number within [lo, hi], an integer when `integer`.
 /// Checked on the text before CLI11 converts it (so "-1" never wraps into an unsigned field), shown
 /// in --help, and named in the one-line error (exit 2).

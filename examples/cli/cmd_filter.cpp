@@ -35,11 +35,10 @@ int filter(const FilterOptions& o) {
     const auto c = o.voxel.find(':');
     nearest = c != std::string::npos && o.voxel.substr(c + 1) == "nearest";
     if (c != std::string::npos && !nearest) die("--voxel takes LEAF or LEAF:nearest (got '" + o.voxel + "')");
-    try {
-      leaf = std::stof(o.voxel.substr(0, c));
-    } catch (...) {
-      die("--voxel: LEAF must be a length (got '" + o.voxel + "')");
-    }
+    double l = 0;
+    if (!parse_real(o.voxel.substr(0, c), &l) || !(l > 0) || l > 3e38) die("--voxel: LEAF must be a positive length (got '" + o.voxel + "')");
+    leaf = static_cast<float>(l);
+    if (!(leaf > 0)) die("--voxel: LEAF " + o.voxel + " is below the smallest float; the voxel grid works in float (as PCL's)");
   }
   const std::vector<ss::Point> pts = read_whole_cloud(o.in, o.quiet);
   const auto t0 = Clock::now();
@@ -93,7 +92,7 @@ Command add_filter(CLI::App& app) {
   c->add_option("OUT", o->out, "the filtered cloud (.ply, .pcd, .xyz)")->required();
   c->add_option("--pass-through", o->pass, "AXIS:MIN:MAX, keep MIN <= AXIS <= MAX (repeatable: every limit applies)");
   c->add_option("--sor", o->sor, "K:MULT, statistical outlier removal: a point whose mean distance to its K nearest is above "
-                "mean + MULT x standard deviation goes");
+                "mean + MULT x standard deviation goes (K within 1..1000)");
   c->add_option("--voxel", o->voxel, "LEAF[:nearest], one point a voxel of side LEAF: the centroid, or the original point nearest it");
   c->add_option("--units", o->units, "length unit of the file and of every length given here")
       ->check(CLI::IsMember({"mm", "m"}))->capture_default_str();

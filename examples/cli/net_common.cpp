@@ -80,10 +80,24 @@ void add_listen_options(CLI::App* app, ListenOptions* o, const char* source_help
       ->capture_default_str();
 }
 
+bool strict_endpoint(const std::string& spec, std::string* err) {
+  const auto colon = spec.rfind(':');
+  std::uint64_t port = 0;
+  if (colon == std::string::npos || colon == 0) {
+    *err = "'" + spec + "' is not ADDR:PORT (give the address: 0.0.0.0 listens on every interface)";
+    return false;
+  }
+  if (!parse_count(spec.substr(colon + 1), 65535, &port)) {
+    *err = "'" + spec.substr(colon + 1) + "' is not a UDP port (decimal digits, 0..65535, no sign or leading zero)";
+    return false;
+  }
+  return true;
+}
+
 dr::UdpReceiverConfig receiver_config(const ListenOptions& o, const std::string& spec) {
   dr::UdpReceiverConfig rc;
   std::string err;
-  if (!dr::parse_endpoint(spec, &rc.bind, &err)) die("--source: " + err);
+  if (!strict_endpoint(spec, &err) || !dr::parse_endpoint(spec, &rc.bind, &err)) die("--source: " + err);
   rc.rcvbuf_bytes = static_cast<int>(o.rcvbuf);
   return rc;
 }

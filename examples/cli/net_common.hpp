@@ -76,6 +76,10 @@ std::uint64_t mono_ns();
 /// Sleeps until the monotonic time t (ns): sleep while far, spin the last 50 us.
 void wait_until(std::uint64_t t);
 /// The options of a command that listens: --source, how long, the socket's receive buffer.
+/// ADDR:PORT as the command line takes it: an address given (0.0.0.0 for every interface), the port
+/// in parse_count's grammar (":047960", ":+47960" refused). False with *err.
+bool strict_endpoint(const std::string& spec, std::string* err);
+
 struct ListenOptions {
   std::string source;
   double seconds = 0, idle_ms = 0;

@@ -498,3 +498,43 @@ TEST(Trust, EveryMessageEndsItsLine) {
     }
   }
 }
+
+// ---- 7. One number grammar; --sor's K bounded ---------------------------------------------------
+
+TEST(Trust, NumbersHaveOneStrictGrammarAndSorKABound) {
+  const std::string c = (dir() / "n.xyz").string();
+  std::string txt;
+  for (int i = 0; i < 1200; ++i) txt += std::to_string(i % 40) + " " + std::to_string(i / 40) + " 0\n";
+  put(c, txt);
+  const std::string o = (dir() / "n.ply").string();
+  const std::string rx = "receive --insecure --idle-ms 100 --source udp://";
+  const std::vector<std::pair<std::string, std::string>> refused = {
+      {"simplify " + c + " " + o + " --cell-mm 0x10", "--cell-mm"},
+      {"simplify " + c + " " + o + " --cell-mm +5", "--cell-mm"},
+      {"simplify " + c + " " + o + " --cell-mm ' 5'", "--cell-mm"},
+      {"simplify " + c + " " + o + " --cell-mm inf", "--cell-mm"},
+      {"filter " + c + " " + o + " --sor 100000:1", "1..1000"},
+      {"filter " + c + " " + o + " --sor 0x10:1", "--sor"},
+      {"filter " + c + " " + o + " --sor 10:0x1", "--sor"},
+      {"filter " + c + " " + o + " --sor +10:1", "--sor"},
+      {"filter " + c + " " + o + " --pass-through x:0x0:5", "--pass-through"},
+      {"filter " + c + " " + o + " --voxel 0x1", "--voxel"},
+      {rx + ":" + std::to_string(port_for(6)), "not ADDR:PORT"},
+      {rx + "127.0.0.1:0" + std::to_string(port_for(6)), "not a UDP port"},
+      {rx + "127.0.0.1:+" + std::to_string(port_for(6)), "not a UDP port"},
+      {rx + "127.0.0.1:65536", "not a UDP port"},
+  };
+  for (const auto& [line, says] : refused) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const Ran r = cli(line);
+    EXPECT_EQ(r.code, 2) << line << ": " << r.err;
+    EXPECT_NE(r.err.find(says), std::string::npos) << line << ": " << r.err;
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(5)) << line;
+  }
+  for (const std::string& line : {"simplify " + c + " " + o + " --cell-mm 5 --quiet", "simplify " + c + " " + o + " --cell-mm 5e0 --quiet",
+                                  "filter " + c + " " + o + " --sor 1000:1.5 --quiet", "filter " + c + " " + o + " --pass-through x:-1.5:5e1 --quiet",
+                                  rx + "127.0.0.1:" + std::to_string(port_for(6))}) {
+    const Ran r = cli(line);
+    EXPECT_EQ(r.code, 0) << line << ": " << r.err;
+  }
+}
