@@ -5,6 +5,7 @@
 #include <time.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 
 #include "seamstream/core/bytes.hpp"
@@ -232,9 +233,15 @@ bool UsbSource::submit(libusb_transfer* t) {
   return false;
 }
 
+void UsbSource::tell(const std::string& line) const {
+  if (cfg_.say != nullptr) cfg_.say(cfg_.say_ctx, line);
+  else std::fprintf(stderr, "seamstream: usb: %s\n", line.c_str());
+}
+
 void UsbSource::on_record(void* c, const proto::usb::RecordHeader& h, const std::uint8_t* p, std::size_t n) {
   auto* s = static_cast<UsbSource*>(c);
   ++s->got_;
+  s->st_.record_bytes += proto::usb::kHeader + n + proto::usb::kTrailer;
   if (s->fn_ != nullptr) s->fn_(s->fn_ctx_, h, p, n);
 }
 
@@ -242,40 +249,53 @@ void UsbSource::on_transfer(libusb_transfer* t) {
   auto* s = static_cast<UsbSource*>(t->user_data);
   --s->in_flight_;
   bool again = true;
+  const auto n = static_cast<std::size_t>(std::max(t->actual_length, 0));
+  s->st_.bytes += n;
+  // libusb's actual_length is valid whatever the status: a transfer split into several URBs can
+  // end in STALL or ERROR after some of them brought bytes. Those bytes are the stream's (the
+  // deframer checks each record's CRC), except an overflow's (the device sent more than asked:
+  // their order is not to be trusted) and a cancelled transfer's (stopping, or the device gone).
+  const auto keep = [&] {
+    if (n == 0) return;
+    if (s->tap_ != nullptr) s->tap_(s->tap_ctx_, t->buffer, n, 0);
+    s->deframer_.push(t->buffer, n);
+  };
   switch (t->status) {
     case LIBUSB_TRANSFER_COMPLETED:
     case LIBUSB_TRANSFER_TIMED_OUT:  // a timed-out transfer may still have brought bytes
       ++s->st_.transfers;
-      if (t->status == LIBUSB_TRANSFER_TIMED_OUT) ++s->st_.timeouts;
-      s->st_.bytes += static_cast<std::uint64_t>(t->actual_length);
-      if (t->actual_length == 0) {
-        if (t->status == LIBUSB_TRANSFER_COMPLETED) ++s->st_.zero_length;
+      if (t->status == LIBUSB_TRANSFER_TIMED_OUT) ++s->st_.timeouts;  // a paused line: not a failure
+      if (n == 0 && t->status == LIBUSB_TRANSFER_COMPLETED) {
+        ++s->st_.zero_length;
         ++s->failed_in_row_;
-      } else {
-        s->failed_in_row_ = 0;
-        if (s->tap_ != nullptr) s->tap_(s->tap_ctx_, t->buffer, static_cast<std::size_t>(t->actual_length), 0);
-        s->deframer_.push(t->buffer, static_cast<std::size_t>(t->actual_length));
       }
+      if (n != 0) s->failed_in_row_ = 0;
+      keep();
       break;
     case LIBUSB_TRANSFER_OVERFLOW:  // the device sent more than the buffer: its bytes are not trusted
       ++s->st_.overflows;
       ++s->failed_in_row_;
+      s->st_.bytes_dropped += n;
       break;
-    case LIBUSB_TRANSFER_STALL:  // cleared in poll(), outside the callback, then resubmitted
+    case LIBUSB_TRANSFER_STALL:  // its bytes kept; cleared in poll(), outside the callback, then resubmitted
       ++s->st_.stalls;
+      keep();
       s->stalled_.push_back(t);
       again = false;
       break;
     case LIBUSB_TRANSFER_NO_DEVICE:
+      s->st_.bytes_dropped += n;
       s->gone_ = true;
       again = false;
       break;
     case LIBUSB_TRANSFER_CANCELLED:
+      s->st_.bytes_dropped += n;
       again = false;
       break;
     default:  // LIBUSB_TRANSFER_ERROR
       ++s->st_.errors;
       ++s->failed_in_row_;
+      keep();
       break;
   }
   if (again && s->submit(t)) ++s->st_.resubmits;
@@ -292,8 +312,20 @@ int UsbSource::poll(int timeout_ms, UsbRecordFn fn, void* ctx, std::string* err)
       arrived_ = false;
       next_look_ns_ = now + 250000000ull;
       std::string why;
-      if (attach(&why)) ++st_.reconnects;
-      else ended_ = why;  // the last reason it could not attach again
+      if (attach(&why)) {
+        ++st_.reconnects;
+        tell("the device is back after " + std::to_string((now - gone_since_ns_) / 1000000ull) + " ms (reconnect " +
+             std::to_string(st_.reconnects) + ")");
+        return 0;
+      }
+      ended_ = why;  // the last reason it could not attach again
+    }
+    if (cfg_.reconnect_give_up_ms != 0 && now - gone_since_ns_ >= std::uint64_t{cfg_.reconnect_give_up_ms} * 1000000ull) {
+      ++st_.reconnect_give_ups;
+      *err = "the device went away and did not come back within " + std::to_string(cfg_.reconnect_give_up_ms) + " ms (" +
+             ended_ + "): giving up";
+      ended_ = *err;
+      return -1;
     }
     timeval shortly{0, static_cast<suseconds_t>(std::min(timeout_ms, 50)) * 1000};
     (void)libusb_handle_events_timeout_completed(ctx_, &shortly, nullptr);
@@ -309,17 +341,25 @@ int UsbSource::poll(int timeout_ms, UsbRecordFn fn, void* ctx, std::string* err)
   if (gone_) {
     detach();
     deframer_.reset();
+    ++st_.gone;
+    gone_since_ns_ = mono_ns();
     if (!cfg_.reconnect) {
-      *err = "the device was unplugged (LIBUSB_TRANSFER_NO_DEVICE)";
+      *err = "the device was unplugged (LIBUSB_TRANSFER_NO_DEVICE); reconnect is off";
+      ended_ = *err;
       return -1;
     }
-    next_look_ns_ = mono_ns() + 250000000ull;
+    tell("the device went away; waiting " +
+         (cfg_.reconnect_give_up_ms ? "up to " + std::to_string(cfg_.reconnect_give_up_ms) + " ms" : std::string("for ever")) +
+         " for it to come back");
+    ended_ = "went away";
+    next_look_ns_ = gone_since_ns_ + 250000000ull;
     return got_ != 0 ? 1 : 0;
   }
   if (failed_in_row_ >= cfg_.give_up_after) {
-    *err = std::to_string(failed_in_row_) + " transfers in a row brought no data or failed (" + std::to_string(st_.timeouts) +
-           " timeouts, " + std::to_string(st_.overflows) + " overflows, " + std::to_string(st_.errors) +
-           " errors): is the device streaming? giving up";
+    *err = std::to_string(failed_in_row_) + " transfers in a row brought no data or failed (" + std::to_string(st_.zero_length) +
+           " zero-length, " + std::to_string(st_.overflows) + " overflows, " + std::to_string(st_.errors) +
+           " errors; timeouts do not count): is the device streaming? giving up";
+    ended_ = *err;
     return -1;
   }
   return got_ != 0 ? 1 : 0;
@@ -355,6 +395,8 @@ UsbSource::~UsbSource() {
 UsbStats UsbSource::stats() const {
   UsbStats s = st_;
   s.stream = deframer_.stats();
+  // What the deframer holds: pushed, not in a record, not skipped (the start of the next record).
+  s.bytes_held = s.stream.bytes - s.record_bytes - s.stream.bytes_skipped;
   return s;
 }
 
@@ -385,8 +427,13 @@ std::vector<UsbDeviceInfo> usb_list(std::uint16_t vid, std::uint16_t pid, std::s
       inf.product = string_of(h, dd.iProduct);
       std::uint8_t raw[64];
       const int got = libusb_control_transfer(h, kVendorIn, kUsbGetInfo, 0, 0, raw, sizeof raw, 500);
-      if (got > 0) (void)parse_usb_info(raw, static_cast<std::size_t>(got), &inf);
+      inf.described = got > 0 && parse_usb_info(raw, static_cast<std::size_t>(got), &inf);
+      if (!inf.described)
+        inf.why = got < 0 ? "GET_INFO failed: " + usb_error(got)
+                          : "its GET_INFO answer (" + std::to_string(got) + " bytes) is not a seamstream description";
       libusb_close(h);
+    } else {
+      inf.why = "cannot open it (a udev rule giving access?)";
     }
     out.push_back(inf);
   }

@@ -21,7 +21,7 @@ int run_file(const RunOptions& o) {
   so.filt = o.filt;
   so.stats = o.stats;
   so.quiet = o.quiet;
-  if (!o.raw_out.empty()) die("--raw-out goes with udp:// and pcap: (a file is its own raw cloud)");
+  if (!o.raw_out.empty()) die("--raw-out goes with a live or recorded source, udp://, usb:, pcap:, usbcap:, frames: or v4l2: (a file is its own raw cloud)");
   LivePipeline pl;
   RobotLink link;
   open_link(o, pl, link);
@@ -190,7 +190,7 @@ Command add_run(CLI::App& app) {
   o->stage.travel_axis_opt->description("axis the scanner moves along (default: x; detected from the cloud for file:)");
   add_stream_filter_options(c, &o->filt);
   c->add_option("--out", o->out, "the reduced cloud (.ply or .pcd)");
-  c->add_option("--raw-out", o->raw_out, "every decoded point as it reached the core (.ply or .pcd; udp:// and pcap:)");
+  c->add_option("--raw-out", o->raw_out, "every decoded point as it reached the core (.ply or .pcd; every source but file:, which is its own raw cloud)");
   c->add_flag("--stats", o->stats, "the counters (the driver's too) as JSON on stdout");
   c->add_flag("--quiet", o->quiet, "no progress line");
   c->add_option("--speed", o->speed, "replay pace, times the recorded timing; 0: as fast as possible")

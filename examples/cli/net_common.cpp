@@ -130,9 +130,25 @@ dr::UsbSourceConfig usb_config(const std::string& spec) {
   char tail = 0;
   if (std::sscanf(ids.c_str(), "%x:%x%c", &vid, &pid, &tail) != 2 || vid > 0xFFFF || pid > 0xFFFF)
     die("--source usb:" + spec + ": give the device as usb:VID:PID in hex (usb:1209:5353), optionally ,serial=S");
-  if (!rest.empty()) {
-    if (rest.rfind("serial=", 0) != 0) die("--source usb:" + spec + ": '" + rest + "' is not serial=S");
-    c.serial = rest.substr(7);
+  // ,KEY=VALUE settings (docs/usb_protocol.md): serial=S, timeout-ms=N, give-up=N, reconnect=off|MS.
+  for (std::size_t at = 0; !rest.empty() && at <= rest.size();) {
+    const auto end = std::min(rest.find(',', at), rest.size());
+    const std::string kv = rest.substr(at, end - at), key = kv.substr(0, kv.find('=')),
+                      val = kv.find('=') == std::string::npos ? "" : kv.substr(kv.find('=') + 1);
+    std::uint64_t n = 0;
+    const auto number = [&](std::uint64_t lo, std::uint64_t hi) {
+      if (!parse_count(val, hi, &n) || n < lo)
+        die("--source usb:" + spec + ": " + key + "=" + val + " is not an integer within " + std::to_string(lo) + ".." + std::to_string(hi));
+      return static_cast<std::uint32_t>(n);
+    };
+    if (key == "serial" && kv.size() > 7) c.serial = val;
+    else if (key == "timeout-ms") c.timeout_ms = number(10, 600000);
+    else if (key == "give-up") c.give_up_after = number(1, 1000000);
+    else if (key == "reconnect" && val == "off") c.reconnect = false;
+    else if (key == "reconnect") c.reconnect_give_up_ms = number(0, 86400000);
+    else
+      die("--source usb:" + spec + ": '" + kv + "' is not serial=S, timeout-ms=N, give-up=N or reconnect=off|MS");
+    at = end + 1;
   }
   c.vid = static_cast<std::uint16_t>(vid);
   c.pid = static_cast<std::uint16_t>(pid);

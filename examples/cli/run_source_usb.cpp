@@ -30,11 +30,15 @@ nlohmann::json receive_usb(const RunOptions& o, const std::string& spec, Reassem
                   {"stalls", st.stalls}, {"overflows", st.overflows}, {"errors", st.errors}, {"resubmits", st.resubmits},
                   {"reconnects", st.reconnects}, {"records", st.stream.records}, {"resyncs", st.stream.resyncs},
                   {"crc_errors", st.stream.crc_errors}, {"records_lost", st.stream.records_lost},
-                  {"bytes_skipped", st.stream.bytes_skipped}, {"pool_bytes", src->pool_bytes()}};
-  if (st.stream.records_lost + st.stream.resyncs + st.overflows != 0)
-    std::fprintf(stderr, "seamstream: warning: usb: %llu records lost, %llu resynchronisations, %llu overflows\n",
+                  {"bytes_skipped", st.stream.bytes_skipped}, {"pool_bytes", src->pool_bytes()}, {"gone", st.gone},
+                  {"reconnect_give_ups", st.reconnect_give_ups}, {"bytes_dropped", st.bytes_dropped}, {"record_bytes", st.record_bytes},
+                  {"bytes_held", st.bytes_held}, {"ended", src->waiting()}, {"balanced", st.balanced()}};
+  if (st.stream.records_lost + st.stream.resyncs + st.overflows + st.bytes_dropped + st.bytes_held != 0)
+    std::fprintf(stderr, "seamstream: warning: usb: %llu records lost, %llu resynchronisations, %llu overflows, %llu bytes dropped, "
+                 "%llu bytes of an unfinished record held at the end\n",
                  static_cast<unsigned long long>(st.stream.records_lost), static_cast<unsigned long long>(st.stream.resyncs),
-                 static_cast<unsigned long long>(st.overflows));
+                 static_cast<unsigned long long>(st.overflows), static_cast<unsigned long long>(st.bytes_dropped),
+                 static_cast<unsigned long long>(st.bytes_held));
   return extra;
 }
 

@@ -23,7 +23,9 @@
 
 namespace usbemu {
 
-enum class Fault { kNone, kStall, kOverflow, kZeroLength, kTimeout, kTruncate, kGone };
+// kHalt: the endpoint halts after part of this URB's bytes came (they are in actual_length, the
+// status EPIPE), and every bulk URB fails with EPIPE, no bytes, until the host's CLEAR_HALT.
+enum class Fault { kNone, kStall, kOverflow, kZeroLength, kTimeout, kTruncate, kGone, kHalt };
 
 struct Device {
   std::uint16_t vid = 0x1209, pid = 0x5353;  // pid.codes' open-source vendor ID, a test product
@@ -40,7 +42,7 @@ struct Device {
   std::mutex mu;
   std::size_t at = 0;
   int bulk_reaps = 0, clear_halts = 0, discards = 0, disconnect_claims = 0;
-  bool started = false, stopped = false, gone = false;
+  bool started = false, stopped = false, gone = false, halted = false;
   std::uint32_t rate_set = 0;
 
   UMockdevTestbed* tb = nullptr;
@@ -157,6 +159,11 @@ struct Device {
     const Fault f = bulk_reaps < static_cast<int>(faults.size()) ? faults[static_cast<std::size_t>(bulk_reaps)] : Fault::kNone;
     const std::size_t room = chunk != 0 ? std::min<std::size_t>(chunk, static_cast<std::size_t>(u->buffer_length))
                                         : static_cast<std::size_t>(u->buffer_length);
+    if (halted) {  // no bytes until CLEAR_HALT, and no scripted fault used up
+      u->status = -EPIPE;
+      u->actual_length = 0;
+      return true;
+    }
     if (f == Fault::kNone && at >= stream.size()) return false;  // no data: libusb times it out
     ++bulk_reaps;
     u->status = 0;
@@ -170,6 +177,15 @@ struct Device {
       case Fault::kZeroLength: return true;
       case Fault::kTimeout: held.push_back(umockdev_ioctl_data_ref(d)); return false;
       case Fault::kGone: u->status = -ENODEV; gone = true; return true;
+      case Fault::kHalt: {
+        const std::size_t n = std::min(room, stream.size() - at) / 3;
+        std::memcpy(u->buffer, stream.data() + at, n);
+        u->actual_length = static_cast<int>(n);
+        at += n;
+        u->status = -EPIPE;
+        halted = true;
+        return true;
+      }
       case Fault::kTruncate: {  // half the transfer's bytes arrive, the other half is lost
         const std::size_t n = std::min(room, stream.size() - at);
         std::memcpy(u->buffer, stream.data() + at, n / 2);
@@ -204,7 +220,10 @@ struct Device {
         umockdev_ioctl_client_complete(c, 0, 0);
         return TRUE;
       }
-      case USBDEVFS_CLEAR_HALT: ++dev->clear_halts; [[fallthrough]];
+      case USBDEVFS_CLEAR_HALT:
+        ++dev->clear_halts;
+        dev->halted = false;
+        [[fallthrough]];
       case USBDEVFS_DISCONNECT_CLAIM:  // claim, detaching a kernel driver (libusb's auto-detach)
         if (req == USBDEVFS_DISCONNECT_CLAIM) ++dev->disconnect_claims;
         [[fallthrough]];

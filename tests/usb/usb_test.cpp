@@ -2,6 +2,7 @@
 // libusb, its usbfs backend answered by umockdev in this process. The simulator's profiles go out as
 // records, several to a transfer; faults are scripted per transfer.
 #include <gtest/gtest.h>
+#include <chrono>
 
 #include <cstring>
 #include <memory>
@@ -125,6 +126,9 @@ Outcome run_with(std::vector<usbemu::Fault> faults, std::size_t chunk = 0) {
   src.reset();
   r.clear_halts = dev.clear_halts;
   r.discards = dev.discards;
+  EXPECT_TRUE(r.st.balanced()) << "bytes " << r.st.bytes << " pushed " << r.st.stream.bytes << " dropped " << r.st.bytes_dropped
+                               << " in records " << r.st.record_bytes << " skipped " << r.st.stream.bytes_skipped << " held "
+                               << r.st.bytes_held;
   EXPECT_TRUE(dev.flying.empty() && dev.held.empty());  // nothing left in flight after the source is gone
   return r;
 }
@@ -363,4 +367,86 @@ TEST(Usb, TheSimulatorsScanThroughTheDeviceGivesTheUdpPathsCloudBitForBit) {
   ASSERT_GT(via_udp.out.size(), 1000u);
   ASSERT_EQ(via_usb.out.size(), via_udp.out.size());
   EXPECT_EQ(std::memcmp(via_usb.out.data(), via_udp.out.data(), via_udp.out.size() * sizeof(ss::Point)), 0);
+}
+
+TEST(Usb, AHaltedEndpointLosesNothingEvenWithBytesInTheStallingTransfer) {
+  // The endpoint halts a third of the way into a transfer and stays halted (every transfer in
+  // flight fails, no bytes) until CLEAR_HALT. The stalling transfer's bytes count: nothing lost,
+  // in any of eight runs (one run in about eight lost a profile before they were kept).
+  for (int run = 0; run < 8; ++run) {
+    const Outcome r = run_with({F::kNone, F::kNone, F::kNone, F::kHalt}, 4096);
+    ASSERT_EQ(r.got.payloads.size(), scan().wire.dgs.size()) << "run " << run << ": " << r.err;
+    EXPECT_GE(r.st.stalls, 1u);
+    EXPECT_GE(r.clear_halts, 1);
+    EXPECT_EQ(r.st.stream.records_lost + r.st.stream.resyncs, 0u) << "run " << run;
+  }
+}
+
+TEST(Usb, TimeoutsOfAPausedLineDoNotEndTheStream) {
+  // The scan, then 1.5 s of nothing with 50 ms transfer timeouts and give-up after 5 failures: the
+  // pause times out every transfer many times over and the stream goes on.
+  usbemu::Device dev;
+  dev.stream = scan().records;
+  dev.chunk = 4096;
+  dev.plug();
+  dr::UsbSourceConfig c = config(dev);
+  c.timeout_ms = 50;
+  c.give_up_after = 5;
+  std::string err;
+  auto src = dr::UsbSource::open(c, &err);
+  ASSERT_TRUE(src) << err;
+  Got g;
+  for (const auto t0 = std::chrono::steady_clock::now(); std::chrono::steady_clock::now() - t0 < std::chrono::milliseconds(1500);)
+    ASSERT_GE(src->poll(10, &Got::on, &g, &err), 0) << err << " after " << src->stats().timeouts << " timeouts";
+  EXPECT_EQ(g.payloads.size(), scan().wire.dgs.size());
+  EXPECT_GT(src->stats().timeouts, 5u);
+  EXPECT_TRUE(src->stats().balanced());
+  EXPECT_EQ(src->stats().bytes_held, 0u);
+}
+
+TEST(Usb, ADeviceGoneForGoodIsSaidCountedAndGivenUp) {
+  usbemu::Device dev;
+  dev.stream = scan().records;
+  dev.faults = {F::kNone, F::kGone};
+  dev.chunk = 4096;
+  dev.plug();
+  dr::UsbSourceConfig c = config(dev);
+  c.reconnect_give_up_ms = 600;
+  std::vector<std::string> said;
+  c.say = [](void* ctx, const std::string& l) { static_cast<std::vector<std::string>*>(ctx)->push_back(l); };
+  c.say_ctx = &said;
+  std::string err;
+  auto src = dr::UsbSource::open(c, &err);
+  ASSERT_TRUE(src) << err;
+  dev.unplug();
+  Got g;
+  const auto t0 = std::chrono::steady_clock::now();
+  int r = 0;
+  for (int i = 0; i < 500 && (r = src->poll(10, &Got::on, &g, &err)) >= 0; ++i) {
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r, -1);
+  EXPECT_GT(s, 0.5);
+  EXPECT_LT(s, 3.0);
+  EXPECT_NE(err.find("did not come back within 600 ms"), std::string::npos) << err;
+  const dr::UsbStats st = src->stats();
+  EXPECT_EQ(st.gone, 1u);
+  EXPECT_EQ(st.reconnect_give_ups, 1u);
+  EXPECT_EQ(src->waiting(), err);
+  ASSERT_FALSE(said.empty());
+  EXPECT_NE(said[0].find("went away"), std::string::npos) << said[0];
+  EXPECT_TRUE(st.balanced());
+}
+
+TEST(Usb, UsbListNamesADeviceThatIsNotAProfilerAsNotOne) {
+  usbemu::Device dev;
+  dev.garbage_info = true;
+  dev.plug();
+  std::string err;
+  const auto list = dr::usb_list(dev.vid, dev.pid, &err);
+  ASSERT_EQ(list.size(), 1u) << err;
+  EXPECT_FALSE(list[0].described);
+  EXPECT_NE(list[0].why.find("not a seamstream description"), std::string::npos) << list[0].why;
+  usbemu::Device good;
+  good.plug();
 }

@@ -41,6 +41,8 @@ struct UsbDeviceInfo {
   std::uint32_t profile_rate_mhz = 0;    ///< profiles a second x 1000
   std::uint16_t max_packet = 0;          ///< wMaxPacketSize of the bulk IN endpoint
   std::uint8_t endpoint = 0;
+  bool described = false;                ///< GET_INFO answered with a seamstream description
+  std::string why;                       ///< usb_list: why it is not described ("" when it is)
 };
 
 /// Parses a GET_INFO answer ("SSUI", version 1); false when it is not one.
@@ -53,15 +55,32 @@ struct UsbSourceConfig {
   std::string serial;                 ///< empty: the first match
   std::uint32_t profile_rate_mhz = 0; ///< 0: the device's; else SET_RATE before START
   std::uint32_t transfer_ms = 10, in_flight_ms = 200, max_transfers = 32;
-  std::uint32_t give_up_after = 100;  ///< transfers in a row with no data or an error
-  std::uint32_t timeout_ms = 1000;    ///< a transfer's timeout
-  bool reconnect = true;
+  /// Transfers in a row that failed (an error, an overflow, a zero-length answer) before the stream
+  /// ends. A timeout is not a failure: a line that pauses is normal, and a paused line only times out.
+  std::uint32_t give_up_after = 100;
+  std::uint32_t timeout_ms = 1000;    ///< a transfer's timeout (its bytes are kept; it is resubmitted)
+  bool reconnect = true;              ///< wait for the device to come back after it went away
+  /// With reconnect: how long to wait for it before the stream ends (0: for ever).
+  std::uint32_t reconnect_give_up_ms = 10000;
+  /// Where the source says what happens to the device (went away, came back, given up): one line,
+  /// no newline. Null: stderr, as "seamstream: usb: ...".
+  void (*say)(void* ctx, const std::string& line) = nullptr;
+  void* say_ctx = nullptr;
 };
 
 struct UsbStats {
   std::uint64_t transfers = 0, bytes = 0, zero_length = 0, timeouts = 0, stalls = 0, overflows = 0, errors = 0;
   std::uint64_t resubmits = 0, reconnects = 0;
+  std::uint64_t gone = 0;             ///< times the device went away
+  std::uint64_t reconnect_give_ups = 0;  ///< 1 when it did not come back within reconnect_give_up_ms
+  std::uint64_t bytes_dropped = 0;    ///< came in an overflowed or cancelled transfer: not trusted, not parsed
+  std::uint64_t record_bytes = 0;     ///< in delivered records (header, payload and CRC)
+  std::uint64_t bytes_held = 0;       ///< in the deframer, the start of a record not yet complete
   proto::usb::DeframerStats stream;   ///< resynchronisations, CRC errors, lost records, skipped bytes
+  /// Every byte that came is in a delivered record, skipped, held, or dropped.
+  bool balanced() const {
+    return bytes == stream.bytes + bytes_dropped && stream.bytes == record_bytes + stream.bytes_skipped + bytes_held;
+  }
 };
 
 /// Every transfer that brought bytes, as it came (for the packet dump: record --source usb:).
@@ -115,7 +134,8 @@ class UsbSource {
   int in_flight_ = 0, hotplug_ = 0, iface_ = 0;
   bool gone_ = false, arrived_ = false, stopping_ = false;
   std::uint32_t failed_in_row_ = 0;
-  std::uint64_t next_look_ns_ = 0, got_ = 0;
+  std::uint64_t next_look_ns_ = 0, got_ = 0, gone_since_ns_ = 0;
+  void tell(const std::string& line) const;
   UsbStats st_{};
   proto::usb::Deframer deframer_{&UsbSource::on_record, this};
   UsbTapFn tap_ = nullptr;
