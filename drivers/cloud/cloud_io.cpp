@@ -381,11 +381,6 @@ bool compressed_sizes_ok(const std::string& path, std::uint32_t csize, std::uint
            std::to_string(points) + " points of " + std::to_string(record) + " bytes need " + std::to_string(expect);
     return false;
   }
-  if (usize > kMaxCompressedPayload) {
-    *err = path + ": a binary_compressed payload of " + std::to_string(usize) + " bytes; it is decompressed whole, " +
-           "and at most " + std::to_string(kMaxCompressedPayload) + " bytes are (write the cloud as binary to stream it)";
-    return false;
-  }
   if (fsize != 0 && pos + 8 + csize > fsize) {
     *err = path + ": truncated binary_compressed data: " + std::to_string(csize) + " compressed bytes declared, " +
            std::to_string(fsize - pos - 8) + " present";
@@ -397,6 +392,11 @@ bool compressed_sizes_ok(const std::string& path, std::uint32_t csize, std::uint
       static_cast<std::uint64_t>(csize) > static_cast<std::uint64_t>(usize) + usize / 16 + 16) {
     *err = path + ": binary_compressed data claims " + std::to_string(usize) + " bytes from " + std::to_string(csize) +
            " compressed (LZF expands at most 88 times and grows by at most 1/32)";
+    return false;
+  }
+  if (usize > kMaxCompressedPayload) {
+    *err = path + ": a binary_compressed payload of " + std::to_string(usize) + " bytes; it is decompressed whole, " +
+           "and at most " + std::to_string(kMaxCompressedPayload) + " bytes are (write the cloud as binary to stream it)";
     return false;
   }
   return true;

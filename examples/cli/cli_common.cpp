@@ -387,12 +387,12 @@ void refuse_outputs_over_inputs(const char* command, const std::vector<NamedFile
     if (o.path.empty()) continue;
     for (const NamedFile& in : inputs)
       if (!in.path.empty() && one_file(in.path, o.path))
-        die(std::string(command) + ": " + o.option + " " + o.path + " is the input " + in.option + " " + in.path +
-                "; writing it would destroy the input: write elsewhere", 1);
+        die(std::string(command) + ": " + o.option + " " + o.path + " is the same file as the input " + in.option + " " + in.path +
+                "; writing it would destroy the input: write elsewhere", 2);
     for (std::size_t j = 0; j < i; ++j)
       if (!outputs[j].path.empty() && one_file(outputs[j].path, o.path))
         die(std::string(command) + ": " + o.option + " and " + outputs[j].option + " both name " + o.path +
-                "; one would overwrite the other: give each output its own file", 1);
+                "; one would overwrite the other: give each output its own file", 2);
   }
 }
 

@@ -188,7 +188,7 @@ struct NamedFile {
 /// The rule every command follows before it opens an output: no output names an input, and no two
 /// outputs name one file. Two names are one file when both exist and have one st_dev/st_ino (a
 /// hard link, a symbolic link, another spelling), or when their canonical paths agree. Character
-/// devices (/dev/null, a terminal) are exempt. Dies with exit 1 naming both options otherwise,
+/// devices (/dev/null, a terminal) are exempt. Dies with exit 2 (a bad command line) naming both options otherwise,
 /// before anything is written, so the input is untouched.
 void refuse_outputs_over_inputs(const char* command, const std::vector<NamedFile>& inputs, const std::vector<NamedFile>& outputs);
 /// The file a --source names (pcap:F, usbcap:F, file:F), or "" for a live or directory source.

@@ -220,7 +220,7 @@ TEST(Trust, NoCommandWritesOverItsInput) {
   };
   for (const std::string& l : lines) {
     const Ran r = cli(l);
-    EXPECT_EQ(r.code, 1) << l << "\n" << r.err;
+    EXPECT_EQ(r.code, 2) << l << "\n" << r.err;
     EXPECT_TRUE(r.err.find("destroy the input") != std::string::npos || r.err.find("overwrite the other") != std::string::npos)
         << l << "\n" << r.err;
     EXPECT_EQ(slurp(d / "c.pcd"), pcd) << l;
@@ -537,4 +537,20 @@ TEST(Trust, NumbersHaveOneStrictGrammarAndSorKABound) {
     const Ran r = cli(line);
     EXPECT_EQ(r.code, 0) << line << ": " << r.err;
   }
+}
+
+// ---- 8. The usb: source's settings ------------------------------------------------------------
+
+TEST(Trust, TheUsbSourcesSettingsAreParsedStrictly) {
+  for (const char* bad : {"usb:1209:5353,timeout-ms=0x10", "usb:1209:5353,timeout-ms=5", "usb:1209:5353,give-up=0",
+                          "usb:1209:5353,give-up=+3", "usb:1209:5353,reconnect=maybe", "usb:1209:5353,reconnect=010",
+                          "usb:1209:5353,speed=9"}) {
+    const Ran r = cli(std::string("run --source ") + bad + " --quiet");
+    EXPECT_EQ(r.code, 2) << bad << ": " << r.err;
+    EXPECT_NE(r.err.find("--source usb:"), std::string::npos) << bad << ": " << r.err;
+  }
+  // Well formed: it gets as far as looking for the device (none here: exit 1, said by name).
+  const Ran ok = cli("run --source usb:1209:5353,serial=X,timeout-ms=5000,give-up=10,reconnect=off --quiet");
+  EXPECT_EQ(ok.code, 1) << ok.err;
+  EXPECT_NE(ok.err.find("usb:1209:5353"), std::string::npos) << ok.err;
 }
