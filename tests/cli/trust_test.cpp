@@ -288,8 +288,9 @@ const Link& recorded_link() {
     const pid_t rec = start("record --source udp://127.0.0.1:" + std::to_string(p) + " --out " + k.cap.string() + " --idle-ms 1500",
                             k.d / "rec.out", k.d / "rec.err");
     EXPECT_GT(rec, 0) << slurp(k.d / "rec.err");
-    const Ran r = cli("run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --target-keep 0.2 --key " + k.key.string() +
-                      " --sink udp://127.0.0.1:" + std::to_string(p) + " --stats");
+    // Frames of 200 bytes: about 210 of them, more than the 100-frame bound of the replay window.
+    const Ran r = cli("run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --target-keep 0.2 --frame-bytes 200 --key " +
+                      k.key.string() + " --sink udp://127.0.0.1:" + std::to_string(p) + " --stats");
     EXPECT_EQ(r.code, 0) << r.err;
     EXPECT_EQ(finish(rec), 0) << slurp(k.d / "rec.err");
     const auto s = r.out.find("\"sink\":");
@@ -329,7 +330,7 @@ std::size_t replay(const fs::path& cap, int port) {
 
 TEST(Trust, TheReplayWindowAfterASigkillIsBounded) {
   const Link& l = recorded_link();
-  ASSERT_GT(l.frames, 10);
+  ASSERT_GT(l.frames, 150);
   const fs::path st = l.d / "kill.rx-state";
   fs::remove(st);
   const int q = port_for(2);
@@ -350,19 +351,24 @@ TEST(Trust, TheReplayWindowAfterASigkillIsBounded) {
   const std::string j = slurp(l.d / "k2.json");
   EXPECT_EQ(json_field(j, "accepted"), "0") << j;
   EXPECT_EQ(json_field(j, "replayed"), std::to_string(l.frames)) << j;
-  // Killed while the frames still arrive (no idle tick yet): at most 100 frames come back.
+  // Killed the moment the last frame is sent (the run took well under half a second, so only the
+  // 100-frame rule saved progress): at most 99 frames come back.
   fs::remove(st);
   const pid_t r3 = start(rx, l.d / "k3.json", l.d / "k3.err");
   ASSERT_GT(r3, 0);
+  const auto t0 = std::chrono::steady_clock::now();
   replay(l.cap, q);
+  ::usleep(20000);  // the last datagrams read
   ::kill(r3, SIGKILL);
   finish(r3);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(500));
   const pid_t r4 = start(rx, l.d / "k4.json", l.d / "k4.err");
   ASSERT_GT(r4, 0);
   replay(l.cap, q);
   EXPECT_EQ(finish(r4), 0);
   const std::string j4 = slurp(l.d / "k4.json");
-  EXPECT_LE(std::stol(json_field(j4, "accepted")), 100) << j4;
+  EXPECT_LE(std::stol(json_field(j4, "accepted")), 99) << j4;
+  EXPECT_EQ(std::stol(json_field(j4, "accepted")) + std::stol(json_field(j4, "replayed")), l.frames) << j4;
 }
 
 TEST(Trust, AStateFileThatIsNotTheReceiversOwnIsRefusedAtStart) {
