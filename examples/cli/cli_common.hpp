@@ -49,6 +49,16 @@ inline void say(const std::string& msg) {
   std::exit(code);
 }
 
+/// The one number grammar of the command line, for every option and every field inside one
+/// (K:MULT, AXIS:MIN:MAX, LEAF, a port): an optional '-', decimal digits with an optional fraction,
+/// an optional exponent (e or E, an optional sign, digits). Not accepted, unlike strtod or stoul:
+/// hexadecimal (0x10), inf, nan, a leading '+' or space, anything after the number.
+bool parse_real(const std::string& s, double* x);
+/// Decimal digits only, no sign, no leading zero (but "0" itself), at most `max`.
+bool parse_count(const std::string& s, std::uint64_t max, std::uint64_t* v);
+/// filter --sor's largest K: the whole-cloud search grows with N x K (K = 100,000 ran for minutes).
+constexpr unsigned kMaxSorK = 1000;
+
 /// A numeric option's documented range: a finite number within [lo, hi], an integer when `integer`.
 /// Checked on the text before CLI11 converts it (so "-1" never wraps into an unsigned field), shown
 /// in --help, and named in the one-line error (exit 2).
@@ -178,7 +188,7 @@ struct NamedFile {
 /// The rule every command follows before it opens an output: no output names an input, and no two
 /// outputs name one file. Two names are one file when both exist and have one st_dev/st_ino (a
 /// hard link, a symbolic link, another spelling), or when their canonical paths agree. Character
-/// devices (/dev/null, a terminal) are exempt. Dies with exit 1 naming both options otherwise,
+/// devices (/dev/null, a terminal) are exempt. Dies with exit 2 (a bad command line) naming both options otherwise,
 /// before anything is written, so the input is untouched.
 void refuse_outputs_over_inputs(const char* command, const std::vector<NamedFile>& inputs, const std::vector<NamedFile>& outputs);
 /// The file a --source names (pcap:F, usbcap:F, file:F), or "" for a live or directory source.
