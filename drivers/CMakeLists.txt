@@ -69,3 +69,24 @@ pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 seamstream_driver(genicam SOURCES genicam/genicam_source.cpp genicam/genicam_lines.cpp)
 target_link_libraries(seamstream_drv_genicam PRIVATE PkgConfig::ARAVIS)
 target_link_libraries(seamstream_net INTERFACE seamstream_drv_genicam)
+
+# robot/: the robot controller's own real-time interfaces (KUKA RSI over pugixml, ABB EGM over
+# libprotobuf with drivers/robot/egm.proto), answering with lib/'s correction stage.
+find_package(pugixml REQUIRED)
+find_package(Protobuf REQUIRED)
+# Seen by every directory that links seamstream_drv_robot (its static library carries them as link-only).
+foreach(t pugixml protobuf::libprotobuf-lite protobuf::libprotobuf)
+  if(TARGET ${t})
+    get_target_property(imported_global ${t} IMPORTED_GLOBAL)
+    if(NOT imported_global)
+      set_target_properties(${t} PROPERTIES IMPORTED_GLOBAL TRUE)
+    endif()
+  endif()
+endforeach()
+protobuf_generate_cpp(SEAMSTREAM_EGM_SRCS SEAMSTREAM_EGM_HDRS robot/egm.proto)
+seamstream_driver(robot SOURCES robot/robot_spec.cpp robot/rsi_codec.cpp robot/egm_codec.cpp robot/robot_server.cpp
+                  ${SEAMSTREAM_EGM_SRCS})
+target_include_directories(seamstream_drv_robot PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(seamstream_drv_robot PRIVATE pugixml protobuf::libprotobuf-lite Threads::Threads)
+# The generated code is not held to the project's warnings.
+set_source_files_properties(${SEAMSTREAM_EGM_SRCS} PROPERTIES COMPILE_OPTIONS "-w")

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "net_common.hpp"
+#include "run_robot.hpp"
 #include "seam_common.hpp"
 #include "seamstream/drivers/frame_profiler.hpp"
 #include "seamstream/pipeline/pipeline.hpp"
@@ -28,6 +29,7 @@ struct RunOptions {
   bool seam = false;
   std::string seam_out, transform;
   ss::seam::TrackerConfig seam_tc;
+  RobotRunOptions robot;  // --robot, --robot-idle-ms (run_robot.hpp)
 };
 
 // What both sources need to reassemble SSPF profiles.
