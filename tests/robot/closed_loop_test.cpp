@@ -3,6 +3,8 @@
 // plate (the seam drifts 5 mm sideways over 100 mm), a ramp of 1 mm rise over 5 mm of travel, a
 // tacked plate. After the first 20 mm of travel the TCP must stay on the true root within 0.1 mm RMS
 // and 0.3 mm max (the simulator's own measure), at lags 0, 2 and 5, on both sides.
+#include <cstdlib>
+
 #include "loop_util.hpp"
 
 namespace {
@@ -118,12 +120,31 @@ TEST(EgmLagConfigured, Egm120msAt20mmPerSecond) {
   }
 }
 
+// The full matrix (every cycle time x scan x side x lag: 90 loops, about 2 s each, one at a time)
+// with SEAMSTREAM_ROBOT_FULL_MATRIX=1 (docs/testing.md; all 90 passed on 2026-12-24). By default a
+// covering subset, so the test command keeps its time: every lag with every scan and with both sides
+// for each interface and cycle time, each scan with both sides (27 loops).
+bool full_matrix() {
+  const char* e = std::getenv("SEAMSTREAM_ROBOT_FULL_MATRIX");
+  return e != nullptr && e[0] == '1';
+}
+
 std::vector<Case> cases(If i, std::vector<int> cycles) {
+  const Geo geos[] = {Geo::kYaw, Geo::kRamp, Geo::kTack};
+  const int lags[] = {0, 2, 5};
   std::vector<Case> v;
-  for (int cy : cycles)
-    for (Geo g : {Geo::kYaw, Geo::kRamp, Geo::kTack})
+  for (std::size_t ci = 0; ci < cycles.size(); ++ci)
+    for (std::size_t gi = 0; gi < 3; ++gi)
       for (int side : {-1, 1})
-        for (int lag : {0, 2, 5}) v.push_back({i, cy, g, side, lag});
+        for (std::size_t li = 0; li < 3; ++li) {
+          if (!full_matrix()) {
+            // One side per (scan, lag), alternating; with one cycle time every (scan, lag) pair runs,
+            // with several (EGM) each cycle time takes one scan per lag, a different one each.
+            if ((gi + li) % 2 != (side < 0 ? 0u : 1u)) continue;
+            if (cycles.size() > 1 && (ci + li) % 3 != gi) continue;
+          }
+          v.push_back({i, cycles[ci], geos[gi], side, lags[li]});
+        }
   return v;
 }
 
