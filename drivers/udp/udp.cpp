@@ -21,10 +21,15 @@ bool parse_endpoint(const std::string& s, proto::Endpoint* out, std::string* err
     return false;
   }
   const std::string host = s.substr(0, colon), port = s.substr(colon + 1);
-  char* end = nullptr;
-  const long p = std::strtol(port.c_str(), &end, 10);
-  if (port.empty() || *end != '\0' || p < 0 || p > 65535) {
-    if (err) *err = "'" + port + "' is not a UDP port";
+  // Decimal digits only: no sign, no space, no leading zero (":047960" and ":+47960" are no ports).
+  long p = 0;
+  bool digits = !port.empty() && port.size() <= 5 && (port.size() == 1 || port[0] != '0');
+  for (const char c : port) {
+    if (c < '0' || c > '9') digits = false;
+    else p = p * 10 + (c - '0');
+  }
+  if (!digits || p > 65535) {
+    if (err) *err = "'" + port + "' is not a UDP port (decimal digits, 0..65535, no sign or leading zero)";
     return false;
   }
   in_addr a{};

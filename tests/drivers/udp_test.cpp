@@ -154,6 +154,13 @@ TEST(UdpReceiver, EndpointsParse) {
   EXPECT_FALSE(dr::parse_endpoint("127.0.0.1:99999", &e, &err));
   EXPECT_TRUE(dr::parse_endpoint(":9000", &e, &err));
   EXPECT_EQ(e.ip, 0u);
+  // Every caller (--sink, --scanner, sim --udp) takes the port as decimal digits only.
+  for (const char* bad : {"127.0.0.1:047960", "127.0.0.1:+47960", "127.0.0.1: 4796", "127.0.0.1:4796 ", "127.0.0.1:0x10",
+                          "127.0.0.1:", "127.0.0.1:-1", "127.0.0.1:655350"})
+    EXPECT_FALSE(dr::parse_endpoint(bad, &e, &err)) << bad;
+  EXPECT_NE(err.find("no sign or leading zero"), std::string::npos) << err;
+  ASSERT_TRUE(dr::parse_endpoint("127.0.0.1:0", &e, &err));
+  EXPECT_EQ(e.port, 0);
 }
 
 TEST(ScanlineRing, FullRingRefusesInsteadOfBlocking) {
