@@ -166,7 +166,7 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
   sc.capacity = 48;
   sc.queue = 8;
   if (ss_seam_required_bytes(&sc) > sizeof g_seam_arena) return r->status = 6;
-  if (ss_seam_init(g_seam_arena, sizeof g_seam_arena, &sc, &sm) != 0) return r->status = 7;
+  if (ss_seam_create(g_seam_arena, sizeof g_seam_arena, &sc, &sm) != SS_OK) return r->status = 7;
   ss_filter_default_config(&fc);
   fc.sor_k = 8;
   fc.sor_mult = 1.0f;
@@ -187,7 +187,7 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
     h.timestamp_ns = 1000000ull * k;
     {
       uint32_t t0 = clock_now(c);
-      if (ss_seam_push(sm, &h, g_line, SCAN_C_POINTS) != 0) return r->status = 8;
+      if (ss_seam_push_line(sm, &h, g_line, SCAN_C_POINTS) != SS_OK) return r->status = 8;
       drain_seam(sm, s, r);
       if (c) account(since(c, t0), &c->seam_total, &c->seam_max);
       t0 = clock_now(c);
@@ -204,7 +204,7 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
 
     }
   }
-  (void)ss_seam_flush(sm);
+  (void)ss_seam_finish(sm);
   drain_seam(sm, s, r);
   (void)ss_filter_flush(flt);
   ss_filter_get_stats(flt, &fst);

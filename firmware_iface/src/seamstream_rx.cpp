@@ -1,3 +1,5 @@
+// The deprecated calls are defined here: no warning for their own definitions.
+#define SEAMSTREAM_NO_DEPRECATED_WARNINGS
 // C ABI over proto::frame::Receiver.
 #include "seamstream/seamstream_rx.h"
 
@@ -49,7 +51,8 @@ void on_seam(void* c, const fr::FrameHeader& h, const seamstream::seam::SeamVert
 
 extern "C" {
 
-size_t ss_rx_memory_bytes(void) { return (sizeof(ss_rx) + 15) / 16 * 16; }
+size_t ss_rx_required_bytes(void) { return (sizeof(ss_rx) + 15) / 16 * 16; }
+size_t ss_rx_memory_bytes(void) { return ss_rx_required_bytes(); }
 
 ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out) {
   if (mem == nullptr || out == nullptr || (mac != nullptr && mac->compute == nullptr)) return SS_RX_BAD_ARGUMENT;

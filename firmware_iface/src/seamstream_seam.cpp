@@ -1,3 +1,5 @@
+// The deprecated calls are defined here: no warning for their own definitions.
+#define SEAMSTREAM_NO_DEPRECATED_WARNINGS
 // The C ABI of the seam stage (seamstream_seam.h) over lib/seam/, and ss_send_seam.
 #include "seamstream/seamstream_seam.h"
 
@@ -85,7 +87,7 @@ size_t ss_seam_required_bytes(const ss_seam_config* c) {
   return stage == 0 ? 0 : head_bytes(c) + stage;
 }
 
-int ss_seam_init(void* mem, size_t len, const ss_seam_config* c, ss_seam** out) {
+ss_status ss_seam_create(void* mem, size_t len, const ss_seam_config* c, ss_seam** out) {
   if (mem == nullptr || out == nullptr) return SS_ERR_ARGUMENT;
   const std::size_t need = ss_seam_required_bytes(c);
   if (need == 0) return SS_ERR_ARGUMENT;
@@ -105,11 +107,19 @@ int ss_seam_init(void* mem, size_t len, const ss_seam_config* c, ss_seam** out) 
   return SS_OK;
 }
 
-int ss_seam_push(ss_seam* s, const ss_scanline_header* h, const ss_point* pts, size_t n) {
-  if (s == nullptr || s->magic != kSeamMagic || h == nullptr || (n != 0 && pts == nullptr)) return SS_ERR_ARGUMENT;
+ss_status ss_seam_push_line(ss_seam* s, const ss_scanline_header* h, const ss_point* pts, size_t n) {
+  if (s == nullptr || s->magic != kSeamMagic) return SS_ERR_STATE;
+  if (h == nullptr || (n != 0 && pts == nullptr)) return SS_ERR_ARGUMENT;
   static_assert(sizeof(ss_point) == sizeof(ss::Point), "ss_point mirrors seamstream::Point");
   (void)s->stage->profile(reinterpret_cast<const ss::Point*>(pts), n, h->timestamp_ns);
   return SS_OK;
+}
+
+int ss_seam_init(void* mem, size_t len, const ss_seam_config* c, ss_seam** out) { return ss_seam_create(mem, len, c, out); }
+
+int ss_seam_push(ss_seam* s, const ss_scanline_header* h, const ss_point* pts, size_t n) {
+  const ss_status st = ss_seam_push_line(s, h, pts, n);
+  return st == SS_ERR_STATE ? SS_ERR_ARGUMENT : st;  // 0.3's code for a bad handle
 }
 
 size_t ss_seam_poll(ss_seam* s, ss_seam_vertex* out, size_t max) {
@@ -119,10 +129,15 @@ size_t ss_seam_poll(ss_seam* s, ss_seam_vertex* out, size_t max) {
   return n;
 }
 
-int ss_seam_flush(ss_seam* s) {
-  if (s == nullptr || s->magic != kSeamMagic) return SS_ERR_ARGUMENT;
+ss_status ss_seam_finish(ss_seam* s) {
+  if (s == nullptr || s->magic != kSeamMagic) return SS_ERR_STATE;
   s->stage->flush();
   return SS_OK;
+}
+
+int ss_seam_flush(ss_seam* s) {
+  const ss_status st = ss_seam_finish(s);
+  return st == SS_ERR_STATE ? SS_ERR_ARGUMENT : st;  // 0.3's code for a bad handle
 }
 
 void ss_seam_get_stats(const ss_seam* s, ss_seam_stats* o) {

@@ -3,6 +3,9 @@
 #include <stdio.h>
 #include <string.h>
 
+/* The calls deprecated in 0.6 are still tested here, their assertions unchanged. */
+#define SEAMSTREAM_NO_DEPRECATED_WARNINGS
+
 #include "../../firmware_iface/cortex_m7/scan_c.h"
 #include "seamstream/seamstream.h"
 #include "seamstream/seamstream_rx.h"
@@ -247,6 +250,41 @@ static void seam_abi(void) {
   for (i = 0; i < n; ++i) CHECK(fabs_((float)v[i].travel_mm - (float)(42 + i)) < 1e-4f);
   CHECK((v[7].events & SS_SEAM_END) != 0);
   CHECK(ss_seam_poll(sm, v, 64) == 0);
+
+  /* Since 0.6: the same stage through the ss_status calls, the same vertices; a bad handle is
+   * SS_ERR_STATE, as from ss_push and ss_filter_push (the deprecated calls keep SS_ERR_ARGUMENT). */
+  {
+    static ss_seam_vertex again[128];
+    size_t got2 = 0;
+    ss_seam_default_config(&c);
+    CHECK(ss_seam_create(seam_mem + 8, sizeof seam_mem - 8, &c, &sm) == SS_ERR_MISALIGNED);
+    CHECK(ss_seam_create(seam_mem, need - 16, &c, &sm) == SS_ERR_TOO_SMALL);
+    CHECK(ss_seam_create(NULL, sizeof seam_mem, &c, &sm) == SS_ERR_ARGUMENT);
+    c.queue = 0;
+    CHECK(ss_seam_create(seam_mem, sizeof seam_mem, &c, &sm) == SS_ERR_ARGUMENT);
+    ss_seam_default_config(&c);
+    CHECK(ss_seam_create(seam_mem, sizeof seam_mem, &c, &sm) == SS_OK);
+    CHECK(ss_seam_push_line(NULL, &h, line, SCAN_C_POINTS) == SS_ERR_STATE);
+    CHECK(ss_push(NULL, &h, line, SCAN_C_POINTS) == SS_ERR_STATE);
+    CHECK(ss_filter_push(NULL, &h, line, SCAN_C_POINTS) == SS_ERR_STATE);
+    CHECK(ss_seam_push(NULL, &h, line, SCAN_C_POINTS) == SS_ERR_ARGUMENT);
+    CHECK(ss_seam_push_line(sm, NULL, line, SCAN_C_POINTS) == SS_ERR_ARGUMENT);
+    CHECK(ss_seam_finish(NULL) == SS_ERR_STATE);
+    CHECK(ss_seam_flush(NULL) == SS_ERR_ARGUMENT);
+    for (k = 0; k < 200; ++k) {
+      scan_c_profile(k, line);
+      h.sequence = k;
+      h.timestamp_ns = 1000000ull * k;
+      CHECK(ss_seam_push_line(sm, &h, line, SCAN_C_POINTS) == SS_OK);
+      while ((n = ss_seam_poll(sm, v, 64)) != 0)
+        for (i = 0; i < n && got2 < 128; ++i) again[got2++] = v[i];
+    }
+    CHECK(ss_seam_finish(sm) == SS_OK);
+    while ((n = ss_seam_poll(sm, v, 64)) != 0)
+      for (i = 0; i < n && got2 < 128; ++i) again[got2++] = v[i];
+    CHECK(got2 == got && memcmp(again, all, got * sizeof all[0]) == 0);
+    CHECK(ss_rx_required_bytes() > 0 && ss_rx_required_bytes() == ss_rx_memory_bytes());
+  }
 
   /* To the robot: seam frames from an instance with frames on, decoded by the C receiver. */
   ss_default_config(&cfg);

@@ -23,7 +23,7 @@ int main(int argc, char** argv) {
   FILE* f;
   unsigned char lenb[2];
   if (argc != 2) return 2;
-  if (ss_rx_memory_bytes() > sizeof mem) return 3;
+  if (ss_rx_required_bytes() > sizeof mem) return 3;
   if (ss_rx_init(mem + 1, sizeof mem - 1, NULL, on_points, NULL, &rx) != SS_RX_MISALIGNED) return 4;
   /* 16-byte alignment (the header's "alignment 16"), not just a word's. */
   if (ss_rx_init(mem + 8, sizeof mem - 8, NULL, on_points, NULL, &rx) != SS_RX_MISALIGNED) return 4;

@@ -29,6 +29,14 @@ extern "C" {
 #define SS_VERSION_MINOR 5
 #define SS_VERSION_PATCH 0
 
+/* A call kept for one minor version beside its replacement: the compiler says so (GCC, Clang)
+ * unless SEAMSTREAM_NO_DEPRECATED_WARNINGS is defined before the header. */
+#if defined(SEAMSTREAM_NO_DEPRECATED_WARNINGS) || !(defined(__GNUC__) || defined(__clang__))
+#define SS_DEPRECATED(replacement)
+#else
+#define SS_DEPRECATED(replacement) __attribute__((deprecated("use " replacement)))
+#endif
+
 typedef enum {
   SS_OK = 0,
   SS_ERR_ARGUMENT = 1,      /* a NULL pointer, a nonsensical option */

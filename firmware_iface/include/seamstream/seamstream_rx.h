@@ -4,7 +4,7 @@
  * (SecOC-style truncated MAC and freshness), rejects replays, and hands the decoded points of each
  * cell to a callback. The instance lives in caller memory; nothing is allocated.
  *
- *   static unsigned char mem[SS_RX_MEMORY_BYTES] __attribute__((aligned(16)));  // >= ss_rx_memory_bytes()
+ *   static unsigned char mem[SS_RX_MEMORY_BYTES] __attribute__((aligned(16)));  // >= ss_rx_required_bytes()
  *   ss_rx* rx;
  *   if (ss_rx_init(mem, sizeof mem, NULL, on_points, ctx, &rx) != SS_RX_OK) ...
  *   ss_rx_frame(rx, datagram, len);                  // returns an ss_rx_result
@@ -24,7 +24,7 @@ extern "C" {
 typedef struct ss_rx ss_rx;
 
 /* Memory an instance needs at most, on every target (a compile-time constant for static buffers;
- * ss_rx_memory_bytes() gives the exact figure). */
+ * ss_rx_required_bytes() gives the exact figure). */
 #define SS_RX_MEMORY_BYTES 8192u
 
 /* Result of one frame (and status of init). */
@@ -67,8 +67,10 @@ typedef struct {
   uint64_t key_mismatch, forged, replayed, not_authenticated, lost;
 } ss_rx_stats;
 
-/* Bytes an instance needs (alignment 16). */
-size_t ss_rx_memory_bytes(void);
+/* Bytes an instance needs (alignment 16), as every *_required_bytes() call. Since 0.6. */
+size_t ss_rx_required_bytes(void);
+/* Deprecated since 0.6 (removed in 0.7): the same figure. */
+SS_DEPRECATED("ss_rx_required_bytes") size_t ss_rx_memory_bytes(void);
 
 /* Places an instance in mem. mac: NULL for unauthenticated links (the MAC context must outlive rx). */
 ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out);

@@ -7,8 +7,8 @@
  *
  *   ss_seam_config c; ss_seam_default_config(&c);
  *   static unsigned char mem[...] __attribute__((aligned(16)));   // >= ss_seam_required_bytes(&c)
- *   ss_seam* s; ss_seam_init(mem, sizeof mem, &c, &s);
- *   ss_seam_push(s, &header, points, n);                          // one profile
+ *   ss_seam* s; ss_seam_create(mem, sizeof mem, &c, &s);         // SS_OK
+ *   ss_seam_push_line(s, &header, points, n);                     // one profile
  *   while (ss_seam_poll(s, &v, 1)) ...                            // its vertices, when due
  *
  * Versions (SS_VERSION_* in seamstream.h): within a major version no struct or function of an
@@ -77,16 +77,26 @@ typedef struct ss_seam ss_seam;
 void ss_seam_default_config(ss_seam_config* c);
 /* Bytes an instance needs; 0 when the configuration is invalid. O(1). */
 size_t ss_seam_required_bytes(const ss_seam_config* c);
-/* Places an instance in [mem, mem + len) (16-byte aligned, len >= ss_seam_required_bytes()).
- * Returns 0 (SS_OK), 1 (bad argument), 2 (too small) or 3 (misaligned), as ss_status. O(1). */
-int ss_seam_init(void* mem, size_t len, const ss_seam_config* c, ss_seam** out);
+/* Places an instance in [mem, mem + len) (16-byte aligned, len >= ss_seam_required_bytes()):
+ * SS_OK, SS_ERR_ARGUMENT (NULL, an invalid configuration), SS_ERR_TOO_SMALL, SS_ERR_MISALIGNED.
+ * O(1). Since 0.6; as ss_init() and ss_filter_init(). */
+ss_status ss_seam_create(void* mem, size_t len, const ss_seam_config* c, ss_seam** out);
 /* One profile. Bounded work: O(min(n, max_points)) with RANSAC on at most 64 points a hypothesis,
- * plus O(capacity) per vertex it completes. Returns 0, or 1 for a NULL argument. */
-int ss_seam_push(ss_seam* s, const ss_scanline_header* h, const ss_point* pts, size_t n);
+ * plus O(capacity) per vertex it completes. SS_OK; SS_ERR_STATE for a handle that is not an
+ * initialised instance (as every other call), SS_ERR_ARGUMENT for a NULL header or points. Since 0.6. */
+ss_status ss_seam_push_line(ss_seam* s, const ss_scanline_header* h, const ss_point* pts, size_t n);
+/* End of scan: the remaining vertices (the last flagged end) are queued. SS_OK, or SS_ERR_STATE
+ * for a bad handle. Since 0.6. */
+ss_status ss_seam_finish(ss_seam* s);
+
+/* Deprecated since 0.6 (removed in 0.7), their behaviour unchanged: ss_seam_init() returns what
+ * ss_seam_create() does as an int; ss_seam_push() returns 0, or 1 (SS_ERR_ARGUMENT) for a NULL
+ * argument or a bad handle; ss_seam_flush() returns 0, or 1 for a bad handle. */
+SS_DEPRECATED("ss_seam_create") int ss_seam_init(void* mem, size_t len, const ss_seam_config* c, ss_seam** out);
+SS_DEPRECATED("ss_seam_push_line") int ss_seam_push(ss_seam* s, const ss_scanline_header* h, const ss_point* pts, size_t n);
 /* Up to max vertices into out, oldest first; returns how many. O(max). */
 size_t ss_seam_poll(ss_seam* s, ss_seam_vertex* out, size_t max);
-/* End of scan: the remaining vertices (the last flagged end) are queued. */
-int ss_seam_flush(ss_seam* s);
+SS_DEPRECATED("ss_seam_finish") int ss_seam_flush(ss_seam* s);
 void ss_seam_get_stats(const ss_seam* s, ss_seam_stats* out);
 
 /* Puts one vertex on the robot link of an instance made with frames on (ss_config.frames): it goes
