@@ -180,13 +180,10 @@ bool intersect(float anu, float anv, float ad, float bnu, float bnv, float bd, f
 }
 }  // namespace
 
-// One side of the joint: the web face `w` over the flange `f`. False when it is not a joint.
-bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
-  float root[2];
-  if (!intersect(f.nu, f.nv, f.d, w.nu, w.nv, w.d, root)) return false;
-  const float band = cfg_.band_mm, reach = cfg_.max_leg_mm;
-  // Every pass below looks at the points near the root only: copied once into the local arrays,
-  // which stand in for the profile's until this returns.
+// The points near the root, copied into the local arrays (every pass of joint_of looks at those
+// only); returns how many.
+std::uint32_t JointExtractor::gather_near(const float root[2]) noexcept {
+  const float reach = cfg_.max_leg_mm;
   const float r2max = (cfg_.window_mm + reach + 1.0f) * (cfg_.window_mm + reach + 1.0f);
   std::uint32_t lm = 0;
   for (std::uint32_t i = 0; i < m_; ++i) {
@@ -196,6 +193,217 @@ bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
     lv_[lm] = v_[i];
     ++lm;
   }
+  return lm;
+}
+
+// The air side: the side of the face with more flange points near the root (the web's own
+// material hides the flange on the other side for its thickness and the far bead); the plates'
+// directions from the root into it. False when the sides tie.
+bool JointExtractor::orient(Corner& c) const noexcept {
+  const float band = cfg_.band_mm, reach = cfg_.max_leg_mm;
+  const Line& f = c.f;
+  const float tf0[2] = {f.nv, -f.nu};
+  std::uint32_t pos = 0, neg = 0;
+  for (std::uint32_t i = 0; i < m_; ++i) {
+    if (!(std::fabs(dist(f, i)) < band)) continue;
+    const float a = (u_[i] - c.root[0]) * tf0[0] + (v_[i] - c.root[1]) * tf0[1];
+    pos += (a > 0.0f && a <= reach) ? 1u : 0u;
+    neg += (a < 0.0f && a >= -reach) ? 1u : 0u;
+  }
+  if (pos == neg) return false;
+  c.sgn = pos > neg ? 1.0f : -1.0f;
+  c.tf[0] = c.sgn * tf0[0];
+  c.tf[1] = c.sgn * tf0[1];
+  Line& w = c.w;
+  if (w.nu * c.tf[0] + w.nv * c.tf[1] < 0) {  // the web's normal into the air, toward the flange points
+    w.nu = -w.nu;
+    w.nv = -w.nv;
+    w.d = -w.d;
+  }
+  c.tw[0] = -w.nv;
+  c.tw[1] = w.nu;
+  if (c.tw[0] * f.nu + c.tw[1] * f.nv < 0) {
+    c.tw[0] = -c.tw[0];
+    c.tw[1] = -c.tw[1];
+  }
+  return true;
+}
+
+// The plates refitted on their points within the window, from lo_f / lo_w along each plate from
+// the root; the root and the directions follow the lines. False when the lines no longer meet.
+bool JointExtractor::refit_corner(Corner& c, float lo_f, float lo_w, float b) const noexcept {
+  Line nf = c.f, nw = c.w;
+  float rf = 0, rw = 0;
+  std::uint32_t af = 0, aw = 0;
+  const bool okf = refit(nf, b, c.root, c.tf, lo_f, lo_f + cfg_.window_mm, &rf, &af);
+  const bool okw = refit(nw, b, c.root, c.tw, lo_w, lo_w + cfg_.window_mm, &rw, &aw);
+  if (okf && af >= 3) c.f = nf, c.rss_f = rf, c.kf = af;
+  if (okw && aw >= 3) c.w = nw, c.rss_w = rw, c.kw = aw;
+  float r2[2];
+  if (!intersect(c.f.nu, c.f.nv, c.f.d, c.w.nu, c.w.nv, c.w.d, r2)) return false;
+  c.root[0] = r2[0];
+  c.root[1] = r2[1];
+  c.tf[0] = c.sgn * c.f.nv;
+  c.tf[1] = -c.sgn * c.f.nu;
+  c.tw[0] = -c.w.nv;
+  c.tw[1] = c.w.nu;
+  if (c.tw[0] * c.f.nu + c.tw[1] * c.f.nv < 0) {
+    c.tw[0] = -c.tw[0];
+    c.tw[1] = -c.tw[1];
+  }
+  return true;
+}
+
+// The noise of the last refit, and the band (4 sigma, within [0.04 mm, band_mm]) it gives.
+void JointExtractor::update_noise(Corner& c) const noexcept {
+  const std::uint32_t dof = c.kf + c.kw > 4 ? c.kf + c.kw - 4 : 1;
+  c.sigma = std::sqrt((c.rss_f + c.rss_w) / static_cast<float>(dof));
+  c.tau = std::clamp(4.0f * c.sigma, 0.04f, cfg_.band_mm);
+}
+
+// A toe: along the plate from the root, the bead ends where at least 0.5 mm of plate follows with
+// no bead point in it (spatter farther out is not the bead). *found: a bead was there.
+float JointExtractor::toe(const Corner& c, bool flange, bool* found) noexcept {
+  const float reach = cfg_.max_leg_mm, tau = c.tau;
+  const float bw = std::max(reach / static_cast<float>(kBins), 0.1f);
+  for (std::uint32_t b = 0; b < kBins; ++b) bins_[b] = Bin{0, 0, -1.0f, 1e30f};
+  const Line& own = flange ? c.f : c.w;
+  const float* t = flange ? c.tf : c.tw;
+  for (std::uint32_t i = 0; i < m_; ++i) {
+    const float du = u_[i] - c.root[0], dv = v_[i] - c.root[1];
+    const float a = du * t[0] + dv * t[1];
+    if (!(a >= 0.0f && a < reach)) continue;
+    const auto b = std::min(kBins - 1, static_cast<std::uint32_t>(a / bw));
+    const float hf = dist(c.f, i), hw = dist(c.w, i);
+    const float h_own = dist(own, i);
+    if (hf > tau && hw > tau && hf < reach && hw < reach && hf + hw < 1.5f * reach) {
+      ++bins_[b].bead;
+      bins_[b].bead_max = std::max(bins_[b].bead_max, a);
+    } else if (std::fabs(h_own) <= tau) {
+      ++bins_[b].plate;
+      bins_[b].plate_min = std::min(bins_[b].plate_min, a);
+    }
+  }
+  const std::uint32_t need = std::max<std::uint32_t>(1, static_cast<std::uint32_t>(std::ceil(0.5f / bw)));
+  float last_bead = -1.0f;
+  std::uint32_t run = 0, run_start = kBins;
+  for (std::uint32_t b = 0; b < kBins; ++b) {
+    if (bins_[b].bead != 0) {
+      last_bead = bins_[b].bead_max;
+      run = 0;
+      run_start = kBins;
+    } else if (bins_[b].plate != 0) {
+      if (run == 0) run_start = b;
+      if (++run >= need) break;
+    }
+  }
+  *found = last_bead >= 0.0f;
+  if (!*found) return 0.0f;
+  const float next = (run_start < kBins && bins_[run_start].plate_min < 1e29f) ? bins_[run_start].plate_min : last_bead;
+  return toe_end(c, t, own, last_bead, next);
+}
+
+// Where the bead's last kToeFitMm, continued as a line, meets the plate (a shallow bead's end
+// hides in the noise band), else halfway between the outermost bead point and the first plate
+// point.
+float JointExtractor::toe_end(const Corner& c, const float* t, const Line& own, float last_bead, float next) const noexcept {
+  const float reach = cfg_.max_leg_mm, tau = c.tau;
+  double s1 = 0, sa = 0, sh = 0, saa = 0, sah = 0;
+  for (std::uint32_t i = 0; i < m_; ++i) {
+    const float du = u_[i] - c.root[0], dv = v_[i] - c.root[1];
+    const float a = du * t[0] + dv * t[1];
+    if (!(a >= last_bead - kToeFitMm && a <= last_bead)) continue;
+    const float hf = dist(c.f, i), hw = dist(c.w, i);
+    if (!(hf > tau && hw > tau && hf < reach && hw < reach)) continue;
+    const double h = static_cast<double>(dist(own, i));
+    s1 += 1;
+    sa += static_cast<double>(a);
+    sh += h;
+    saa += static_cast<double>(a) * static_cast<double>(a);
+    sah += static_cast<double>(a) * h;
+  }
+  const double den = s1 * saa - sa * sa;
+  if (s1 >= 3 && den > 1e-9) {
+    const double slope = (s1 * sah - sa * sh) / den;
+    if (slope < -0.05) {
+      const double k = (sh - slope * sa) / s1;  // h = k + slope a
+      const float a0 = static_cast<float>(-k / slope);
+      // A steep end (over 45 degrees) meets the plate before its first point; a shallow one can
+      // run on inside the noise band beyond it, up to a millimetre.
+      const float bound = slope < -1.0 ? std::max(next, last_bead + 0.05f) : last_bead + 1.0f;
+      if (a0 >= last_bead && a0 <= bound) return a0;
+    }
+  }
+  return 0.5f * (last_bead + next);
+}
+
+// A bead between the toes: the toes and legs, its points' distance from the toe chord (the
+// convexity), and how much of the chord they cover.
+void JointExtractor::describe_bead(const Corner& c, float toe_a, float toe_b, Joint& j) const noexcept {
+  const float* root = c.root;
+  const float tau = c.tau;
+  j.toe_flange[0] = root[0] + toe_a * c.tf[0];
+  j.toe_flange[1] = root[1] + toe_a * c.tf[1];
+  j.toe_web[0] = root[0] + toe_b * c.tw[0];
+  j.toe_web[1] = root[1] + toe_b * c.tw[1];
+  j.leg_flange_mm = toe_a;
+  j.leg_web_mm = toe_b;
+  j.root_gap_mm = std::nanf("");
+  const float cu = j.toe_web[0] - j.toe_flange[0], cv = j.toe_web[1] - j.toe_flange[1];
+  const float cl = std::sqrt(cu * cu + cv * cv);
+  float nu = cv / cl, nv = -cu / cl;                                 // chord normal, away from the root
+  if ((j.toe_flange[0] - root[0]) * nu + (j.toe_flange[1] - root[1]) * nv < 0) nu = -nu, nv = -nv;
+  std::uint32_t occupied[kChordBins] = {};
+  float hi = 0.0f, lo = 0.0f;
+  std::uint32_t nb = 0;
+  for (std::uint32_t i = 0; i < m_; ++i) {
+    const float du = u_[i] - root[0], dv = v_[i] - root[1];
+    const float a = du * c.tf[0] + dv * c.tf[1], b = du * c.tw[0] + dv * c.tw[1];
+    const float hf = dist(c.f, i), hw = dist(c.w, i);
+    if (!(hf > tau && hw > tau && a < toe_a && b < toe_b)) continue;
+    const float pu = u_[i] - j.toe_flange[0], pv = v_[i] - j.toe_flange[1];
+    const float s = (pu * cu + pv * cv) / (cl * cl);
+    if (s < 0.0f || s > 1.0f) continue;
+    const float h = pu * nu + pv * nv;
+    hi = std::max(hi, h);
+    lo = std::min(lo, h);
+    occupied[std::min(kChordBins - 1, static_cast<std::uint32_t>(s * kChordBins))] = 1;
+    ++nb;
+  }
+  j.bead_points = nb;
+  j.convexity_mm = hi >= -lo ? hi : lo;
+  std::uint32_t occ = 0;
+  for (std::uint32_t b : occupied) occ += b;
+  const float cover = static_cast<float>(occ) / static_cast<float>(kChordBins);
+  j.bead_cover = cover;
+  if (cover < 0.75f) j.reasons |= kReasonOcclusion;
+}
+
+// No bead: the toes at the root, and the web face's lowest point off the flange: the gap under an
+// open joint (one under the inlier band reads 0: the face's points there are the flange's too).
+void JointExtractor::describe_gap(const Corner& c, Joint& j) const noexcept {
+  const float* root = c.root;
+  j.toe_flange[0] = j.toe_web[0] = root[0];
+  j.toe_flange[1] = j.toe_web[1] = root[1];
+  j.reasons |= kReasonNoBead;
+  float low = 1e30f;
+  for (std::uint32_t i = 0; i < m_; ++i) {
+    if (!(std::fabs(dist(c.w, i)) <= c.tau) || !(dist(c.f, i) > c.tau)) continue;
+    const float b = (u_[i] - root[0]) * c.tw[0] + (v_[i] - root[1]) * c.tw[1];
+    if (b < cfg_.window_mm) low = std::min(low, b);
+  }
+  j.root_gap_mm = low < 1e29f && low > cfg_.band_mm ? low : 0.0f;
+}
+
+// One side of the joint: the web face `w` over the flange `f`. False when it is not a joint.
+bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
+  Corner c{};
+  c.f = f;
+  c.w = w;
+  if (!intersect(f.nu, f.nv, f.d, w.nu, w.nv, w.d, c.root)) return false;
+  const float band = cfg_.band_mm;
+  // Every pass below looks at the points near the root only: the local arrays stand in for the
+  // profile's until this returns.
   struct Local {
     JointExtractor& x;
     float *u, *v;
@@ -212,213 +420,39 @@ bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
     }
     Local(const Local&) = delete;
     Local& operator=(const Local&) = delete;
-  } local(*this, lm);
-  // The air side: the side of the face with more flange points near the root (the web's own
-  // material hides the flange on the other side for its thickness and the far bead).
-  const float tf0[2] = {f.nv, -f.nu};
-  std::uint32_t pos = 0, neg = 0;
-  for (std::uint32_t i = 0; i < m_; ++i) {
-    if (!(std::fabs(dist(f, i)) < band)) continue;
-    const float a = (u_[i] - root[0]) * tf0[0] + (v_[i] - root[1]) * tf0[1];
-    pos += (a > 0.0f && a <= reach) ? 1u : 0u;
-    neg += (a < 0.0f && a >= -reach) ? 1u : 0u;
-  }
-  if (pos == neg) return false;
-  const float sgn = pos > neg ? 1.0f : -1.0f;
-  float tf[2] = {sgn * tf0[0], sgn * tf0[1]};
-  if (w.nu * tf[0] + w.nv * tf[1] < 0) {  // the web's normal into the air, toward the flange points
-    w.nu = -w.nu;
-    w.nv = -w.nv;
-    w.d = -w.d;
-  }
-  float tw[2] = {-w.nv, w.nu};
-  if (tw[0] * f.nu + tw[1] * f.nv < 0) {
-    tw[0] = -tw[0];
-    tw[1] = -tw[1];
-  }
-  // The plates refitted on their points within the window, from lo_f / lo_w along each plate
-  // from the root; the root and the directions follow the lines.
-  float rss_f = 0, rss_w = 0;
-  std::uint32_t kf = 0, kw = 0;
-  auto fit = [&](float lo_f, float lo_w, float b) {
-    Line nf = f, nw = w;
-    float rf = 0, rw = 0;
-    std::uint32_t af = 0, aw = 0;
-    const bool okf = refit(nf, b, root, tf, lo_f, lo_f + cfg_.window_mm, &rf, &af);
-    const bool okw = refit(nw, b, root, tw, lo_w, lo_w + cfg_.window_mm, &rw, &aw);
-    if (okf && af >= 3) f = nf, rss_f = rf, kf = af;
-    if (okw && aw >= 3) w = nw, rss_w = rw, kw = aw;
-    float r2[2];
-    if (!intersect(f.nu, f.nv, f.d, w.nu, w.nv, w.d, r2)) return false;
-    root[0] = r2[0];
-    root[1] = r2[1];
-    tf[0] = sgn * f.nv;
-    tf[1] = -sgn * f.nu;
-    tw[0] = -w.nv;
-    tw[1] = w.nu;
-    if (tw[0] * f.nu + tw[1] * f.nv < 0) {
-      tw[0] = -tw[0];
-      tw[1] = -tw[1];
-    }
-    return true;
-  };
+  } local(*this, gather_near(c.root));
+  if (!orient(c)) return false;
   // From a band's width off the corner: a point there is on both lines.
   for (int pass = 0; pass < 2; ++pass)
-    if (!fit(band, band, band)) return false;
-  auto noise = [&] {
-    const std::uint32_t dof = kf + kw > 4 ? kf + kw - 4 : 1;
-    return std::sqrt((rss_f + rss_w) / static_cast<float>(dof));
-  };
-  float sigma = noise();
-  float tau = std::clamp(4.0f * sigma, 0.04f, band);
-
-  // Toes: along each plate from the root, the bead ends where at least 0.5 mm of plate follows
-  // with no bead point in it (spatter farther out is not the bead).
-  const float bw = std::max(reach / static_cast<float>(kBins), 0.1f);
-  auto toe = [&](bool flange, bool* found) {
-    for (std::uint32_t b = 0; b < kBins; ++b) bins_[b] = Bin{0, 0, -1.0f, 1e30f};
-    const Line& own = flange ? f : w;
-    const float* t = flange ? tf : tw;
-    for (std::uint32_t i = 0; i < m_; ++i) {
-      const float du = u_[i] - root[0], dv = v_[i] - root[1];
-      const float a = du * t[0] + dv * t[1];
-      if (!(a >= 0.0f && a < reach)) continue;
-      const auto b = std::min(kBins - 1, static_cast<std::uint32_t>(a / bw));
-      const float hf = dist(f, i), hw = dist(w, i);
-      const float h_own = dist(own, i);
-      if (hf > tau && hw > tau && hf < reach && hw < reach && hf + hw < 1.5f * reach) {
-        ++bins_[b].bead;
-        bins_[b].bead_max = std::max(bins_[b].bead_max, a);
-      } else if (std::fabs(h_own) <= tau) {
-        ++bins_[b].plate;
-        bins_[b].plate_min = std::min(bins_[b].plate_min, a);
-      }
-    }
-    const std::uint32_t need = std::max<std::uint32_t>(1, static_cast<std::uint32_t>(std::ceil(0.5f / bw)));
-    float last_bead = -1.0f;
-    std::uint32_t run = 0, run_start = kBins;
-    for (std::uint32_t b = 0; b < kBins; ++b) {
-      if (bins_[b].bead != 0) {
-        last_bead = bins_[b].bead_max;
-        run = 0;
-        run_start = kBins;
-      } else if (bins_[b].plate != 0) {
-        if (run == 0) run_start = b;
-        if (++run >= need) break;
-      }
-    }
-    *found = last_bead >= 0.0f;
-    if (!*found) return 0.0f;
-    const float next = (run_start < kBins && bins_[run_start].plate_min < 1e29f) ? bins_[run_start].plate_min : last_bead;
-    // Where the bead's last kToeFitMm, continued as a line, meets the plate (a shallow bead's end
-    // hides in the noise band), else halfway between the outermost bead point and the first plate
-    // point.
-    double s1 = 0, sa = 0, sh = 0, saa = 0, sah = 0;
-    for (std::uint32_t i = 0; i < m_; ++i) {
-      const float du = u_[i] - root[0], dv = v_[i] - root[1];
-      const float a = du * t[0] + dv * t[1];
-      if (!(a >= last_bead - kToeFitMm && a <= last_bead)) continue;
-      const float hf = dist(f, i), hw = dist(w, i);
-      if (!(hf > tau && hw > tau && hf < reach && hw < reach)) continue;
-      const double h = static_cast<double>(dist(own, i));
-      s1 += 1;
-      sa += static_cast<double>(a);
-      sh += h;
-      saa += static_cast<double>(a) * static_cast<double>(a);
-      sah += static_cast<double>(a) * h;
-    }
-    const double den = s1 * saa - sa * sa;
-    if (s1 >= 3 && den > 1e-9) {
-      const double slope = (s1 * sah - sa * sh) / den;
-      if (slope < -0.05) {
-        const double c = (sh - slope * sa) / s1;  // h = c + slope a
-        const float a0 = static_cast<float>(-c / slope);
-        // A steep end (over 45 degrees) meets the plate before its first point; a shallow one can
-        // run on inside the noise band beyond it, up to a millimetre.
-        const float bound = slope < -1.0 ? std::max(next, last_bead + 0.05f) : last_bead + 1.0f;
-        if (a0 >= last_bead && a0 <= bound) return a0;
-      }
-    }
-    return 0.5f * (last_bead + next);
-  };
+    if (!refit_corner(c, band, band, band)) return false;
+  update_noise(c);
   bool bead_f = false, bead_w = false;
-  float toe_a = toe(true, &bead_f);
-  float toe_b = toe(false, &bead_w);
+  float toe_a = toe(c, true, &bead_f);
+  float toe_b = toe(c, false, &bead_w);
   bool bead = bead_f && bead_w;
   if (bead) {
     // Once more on the plates beyond the toes only, in the noise's band: the bead's shallow end
     // near a toe no longer pulls the lines (and the root) toward it.
-    if (!fit(toe_a + 0.3f, toe_b + 0.3f, std::min(band, std::max(tau, 0.06f)))) return false;
-    sigma = noise();
-    tau = std::clamp(4.0f * sigma, 0.04f, band);
-    toe_a = toe(true, &bead_f);
-    toe_b = toe(false, &bead_w);
+    if (!refit_corner(c, toe_a + 0.3f, toe_b + 0.3f, std::min(band, std::max(c.tau, 0.06f)))) return false;
+    update_noise(c);
+    toe_a = toe(c, true, &bead_f);
+    toe_b = toe(c, false, &bead_w);
     bead = bead_f && bead_w;
   }
-
   j = Joint{};
   j.reasons = 0;
-  j.flange_points = kf;
-  j.web_points = kw;
-  j.noise_mm = sigma;
-  if (bead) {
-    j.toe_flange[0] = root[0] + toe_a * tf[0];
-    j.toe_flange[1] = root[1] + toe_a * tf[1];
-    j.toe_web[0] = root[0] + toe_b * tw[0];
-    j.toe_web[1] = root[1] + toe_b * tw[1];
-    j.leg_flange_mm = toe_a;
-    j.leg_web_mm = toe_b;
-    j.root_gap_mm = std::nanf("");
-    // The bead: its points' distance from the toe chord, and how much of the chord they cover.
-    const float cu = j.toe_web[0] - j.toe_flange[0], cv = j.toe_web[1] - j.toe_flange[1];
-    const float cl = std::sqrt(cu * cu + cv * cv);
-    float nu = cv / cl, nv = -cu / cl;                                 // chord normal, away from the root
-    if ((j.toe_flange[0] - root[0]) * nu + (j.toe_flange[1] - root[1]) * nv < 0) nu = -nu, nv = -nv;
-    std::uint32_t occupied[kChordBins] = {};
-    float hi = 0.0f, lo = 0.0f;
-    std::uint32_t nb = 0;
-    for (std::uint32_t i = 0; i < m_; ++i) {
-      const float du = u_[i] - root[0], dv = v_[i] - root[1];
-      const float a = du * tf[0] + dv * tf[1], b = du * tw[0] + dv * tw[1];
-      const float hf = dist(f, i), hw = dist(w, i);
-      if (!(hf > tau && hw > tau && a < toe_a && b < toe_b)) continue;
-      const float pu = u_[i] - j.toe_flange[0], pv = v_[i] - j.toe_flange[1];
-      const float s = (pu * cu + pv * cv) / (cl * cl);
-      if (s < 0.0f || s > 1.0f) continue;
-      const float h = pu * nu + pv * nv;
-      hi = std::max(hi, h);
-      lo = std::min(lo, h);
-      occupied[std::min(kChordBins - 1, static_cast<std::uint32_t>(s * kChordBins))] = 1;
-      ++nb;
-    }
-    j.bead_points = nb;
-    j.convexity_mm = hi >= -lo ? hi : lo;
-    std::uint32_t occ = 0;
-    for (std::uint32_t b : occupied) occ += b;
-    const float cover = static_cast<float>(occ) / static_cast<float>(kChordBins);
-    j.bead_cover = cover;
-    if (cover < 0.75f) j.reasons |= kReasonOcclusion;
-  } else {
-    j.toe_flange[0] = j.toe_web[0] = root[0];
-    j.toe_flange[1] = j.toe_web[1] = root[1];
-    j.reasons |= kReasonNoBead;
-    // The web face's lowest point off the flange: the gap under an open joint (one under the
-    // inlier band reads 0: the face's points there are the flange's too).
-    float low = 1e30f;
-    for (std::uint32_t i = 0; i < m_; ++i) {
-      if (!(std::fabs(dist(w, i)) <= tau) || !(dist(f, i) > tau)) continue;
-      const float b = (u_[i] - root[0]) * tw[0] + (v_[i] - root[1]) * tw[1];
-      if (b < cfg_.window_mm) low = std::min(low, b);
-    }
-    j.root_gap_mm = low < 1e29f && low > band ? low : 0.0f;
-  }
-  j.root[0] = root[0];
-  j.root[1] = root[1];
-  j.n_flange[0] = f.nu;
-  j.n_flange[1] = f.nv;
-  j.n_web[0] = w.nu;
-  j.n_web[1] = w.nv;
-  j.side = static_cast<std::int8_t>(w.nu > 0 ? 1 : -1);
+  j.flange_points = c.kf;
+  j.web_points = c.kw;
+  j.noise_mm = c.sigma;
+  if (bead) describe_bead(c, toe_a, toe_b, j);
+  else describe_gap(c, j);
+  j.root[0] = c.root[0];
+  j.root[1] = c.root[1];
+  j.n_flange[0] = c.f.nu;
+  j.n_flange[1] = c.f.nv;
+  j.n_web[0] = c.w.nu;
+  j.n_web[1] = c.w.nv;
+  j.side = static_cast<std::int8_t>(c.w.nu > 0 ? 1 : -1);
   return true;
 }
 

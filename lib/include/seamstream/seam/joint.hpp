@@ -102,6 +102,24 @@ class JointExtractor {
   bool refit(Line& l, float band, const float* root, const float* dir, float lo, float hi, float* rss,
              std::uint32_t* k) const noexcept;
   bool joint_of(Line f, Line w, Joint& j) noexcept;
+  // joint_of's steps, over the corner it works on.
+  struct Corner {
+    Line f, w;                  // the flange and the web
+    float root[2];
+    float tf[2], tw[2];         // along each plate from the root, into the air side
+    float sgn;                  // which side of the flange is the air
+    float rss_f, rss_w;         // the last refit's residuals and points
+    std::uint32_t kf, kw;
+    float sigma, tau;           // the noise, and the band it gives
+  };
+  std::uint32_t gather_near(const float root[2]) noexcept;
+  bool orient(Corner& c) const noexcept;
+  bool refit_corner(Corner& c, float lo_f, float lo_w, float band) const noexcept;
+  void update_noise(Corner& c) const noexcept;
+  float toe(const Corner& c, bool flange, bool* found) noexcept;
+  float toe_end(const Corner& c, const float* t, const Line& own, float last_bead, float next) const noexcept;
+  void describe_bead(const Corner& c, float toe_a, float toe_b, Joint& j) const noexcept;
+  void describe_gap(const Corner& c, Joint& j) const noexcept;
 
   float* u_ = nullptr;
   float* v_ = nullptr;
