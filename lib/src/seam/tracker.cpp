@@ -160,109 +160,135 @@ struct LineFit {
 };
 }  // namespace
 
-bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noexcept {
-  const float half = 0.5f * cfg_.window_mm, tk = static_cast<float>(k) * cfg_.step_mm;
+// The sums a vertex is made of, over the window's kept joints.
+struct SeamTracker::VertexSums {
+  LineFit tf[2], tw[2];
+  double nf[2] = {0, 0}, nw[2] = {0, 0}, leg_f = 0, leg_w = 0, conv = 0, gap = 0, q = 0;
+  std::uint32_t ngap = 0, nbead = 0;
+  std::uint64_t ts = 0;
+};
+
+// Marks (use_) the joints in the window around tk good enough to use; returns how many.
+std::uint32_t SeamTracker::select(const Side& s, float tk) noexcept {
+  const float half = 0.5f * cfg_.window_mm;
   std::uint32_t n = 0;
   for (std::uint32_t i = 0; i < s.meas.size(); ++i) {
     const Meas& m = s.meas.at(i);
     use_[i] = (std::fabs(m.t - tk) <= half && m.quality >= cfg_.min_quality) ? 1 : 0;
     n += use_[i];
   }
-  if (n < 3) return false;
-  float au = 0, bu = 0, av = 0, bv = 0;
-  auto fit_root = [&] {
-    LineFit fu, fv;
-    for (std::uint32_t i = 0; i < s.meas.size(); ++i) {
-      if (!use_[i]) continue;
-      const Meas& m = s.meas.at(i);
-      fu.add(static_cast<double>(m.t - tk), static_cast<double>(m.root[0]));
-      fv.add(static_cast<double>(m.t - tk), static_cast<double>(m.root[1]));
-    }
-    fu.solve(&au, &bu);
-    fv.solve(&av, &bv);
-  };
-  // Outliers twice: first around the window's median root (a gross outlier cannot pull a
-  // median), then around the line fitted on the rest.
-  auto median = [&](std::uint32_t r) {
-    std::nth_element(scratch_, scratch_ + r / 2, scratch_ + r);
-    return scratch_[r / 2];
-  };
-  float mu = 0, mv = 0;
-  {
-    std::uint32_t r = 0;
-    for (std::uint32_t i = 0; i < s.meas.size(); ++i)
-      if (use_[i]) scratch_[r++] = s.meas.at(i).root[0];
-    mu = median(r);
-    r = 0;
-    for (std::uint32_t i = 0; i < s.meas.size(); ++i)
-      if (use_[i]) scratch_[r++] = s.meas.at(i).root[1];
-    mv = median(r);
+  return n;
+}
+
+// The median of scratch_[0, r) (reorders them).
+float SeamTracker::median(std::uint32_t r) noexcept {
+  std::nth_element(scratch_, scratch_ + r / 2, scratch_ + r);
+  return scratch_[r / 2];
+}
+
+// The root line along travel through the joints in use.
+SeamTracker::RootLine SeamTracker::fit_root(const Side& s, float tk) const noexcept {
+  LineFit fu, fv;
+  for (std::uint32_t i = 0; i < s.meas.size(); ++i) {
+    if (!use_[i]) continue;
+    const Meas& m = s.meas.at(i);
+    fu.add(static_cast<double>(m.t - tk), static_cast<double>(m.root[0]));
+    fv.add(static_cast<double>(m.t - tk), static_cast<double>(m.root[1]));
   }
-  std::uint32_t kept = n;
-  // Drops the joints whose residual is over max(outlier_mm, 3 MAD); returns how many.
-  auto reject = [&](auto resid) {
-    std::uint32_t r = 0, dropped = 0;
-    for (std::uint32_t i = 0; i < s.meas.size(); ++i)
-      if (use_[i]) scratch_[r++] = resid(s.meas.at(i));
-    const float lim = std::max(cfg_.outlier_mm, 3.0f * 1.4826f * median(r));
-    for (std::uint32_t i = 0; i < s.meas.size(); ++i) {
-      if (use_[i] && resid(s.meas.at(i)) > lim) {
-        use_[i] = 0;
-        ++dropped;
-      }
+  RootLine l;
+  fu.solve(&l.au, &l.bu);
+  fv.solve(&l.av, &l.bv);
+  return l;
+}
+
+// Drops the joints whose residual is over max(outlier_mm, 3 MAD); returns how many.
+template <class Resid>
+std::uint32_t SeamTracker::reject(const Side& s, Resid resid) noexcept {
+  std::uint32_t r = 0, dropped = 0;
+  for (std::uint32_t i = 0; i < s.meas.size(); ++i)
+    if (use_[i]) scratch_[r++] = resid(s.meas.at(i));
+  const float lim = std::max(cfg_.outlier_mm, 3.0f * 1.4826f * median(r));
+  for (std::uint32_t i = 0; i < s.meas.size(); ++i) {
+    if (use_[i] && resid(s.meas.at(i)) > lim) {
+      use_[i] = 0;
+      ++dropped;
     }
-    st_.joints_outliers += dropped;
-    return dropped;
-  };
-  kept -= reject([&](const Meas& m) { return norm2(m.root[0] - mu, m.root[1] - mv); });
+  }
+  st_.joints_outliers += dropped;
+  return dropped;
+}
+
+// Outliers twice: first around the window's median root (a gross outlier cannot pull a median),
+// then around the line fitted on the rest; the root line on what is left. False when fewer than
+// three joints are.
+bool SeamTracker::robust_root(const Side& s, float tk, std::uint32_t n, RootLine* line, std::uint32_t* kept_out) noexcept {
+  std::uint32_t r = 0;
+  for (std::uint32_t i = 0; i < s.meas.size(); ++i)
+    if (use_[i]) scratch_[r++] = s.meas.at(i).root[0];
+  const float mu = median(r);
+  r = 0;
+  for (std::uint32_t i = 0; i < s.meas.size(); ++i)
+    if (use_[i]) scratch_[r++] = s.meas.at(i).root[1];
+  const float mv = median(r);
+  std::uint32_t kept = n;
+  kept -= reject(s, [&](const Meas& m) { return norm2(m.root[0] - mu, m.root[1] - mv); });
   if (kept < 3) return false;
-  fit_root();
-  kept -= reject([&](const Meas& m) {
+  const RootLine l = fit_root(s, tk);
+  kept -= reject(s, [&](const Meas& m) {
     const float dt = m.t - tk;
-    return norm2(m.root[0] - (au + bu * dt), m.root[1] - (av + bv * dt));
+    return norm2(m.root[0] - (l.au + l.bu * dt), m.root[1] - (l.av + l.bv * dt));
   });
   if (kept < 3) return false;
-  fit_root();
+  *line = fit_root(s, tk);
+  *kept_out = kept;
+  return true;
+}
 
-  // The bead's regime: the joints whose leg is near the window's median leg (at a tack's end the
-  // window holds two beads; the toes and legs follow the majority, so the edge stays sharp).
+// The bead's regime: the joints whose leg is near the window's median leg (at a tack's end the
+// window holds two beads; the toes and legs follow the majority, so the edge stays sharp).
+void SeamTracker::leg_regime(const Side& s, float* leg_med, float* leg_lim) noexcept {
   std::uint32_t r = 0;
   for (std::uint32_t i = 0; i < s.meas.size(); ++i) {
     if (!use_[i]) continue;
     const Meas& m = s.meas.at(i);
     scratch_[r++] = 0.5f * (m.leg_f + m.leg_w);
   }
-  const float leg_med = median(r);
-  for (std::uint32_t i = 0; i < r; ++i) scratch_[i] = std::fabs(scratch_[i] - leg_med);
-  const float leg_lim = std::max(cfg_.outlier_mm, 3.0f * 1.4826f * median(r));
+  *leg_med = median(r);
+  for (std::uint32_t i = 0; i < r; ++i) scratch_[i] = std::fabs(scratch_[i] - *leg_med);
+  *leg_lim = std::max(cfg_.outlier_mm, 3.0f * 1.4826f * median(r));
+}
 
-  LineFit tf[2], tw[2];
-  double nf[2] = {0, 0}, nw[2] = {0, 0}, leg_f = 0, leg_w = 0, conv = 0, gap = 0, q = 0;
-  std::uint32_t ngap = 0, nbead = 0;
-  std::uint64_t ts = 0;
+// The kept joints' normals, gap, quality and time stamp; the toes and legs of those in the bead's
+// regime.
+void SeamTracker::accumulate(Side& s, float tk, float leg_med, float leg_lim, VertexSums& x) const noexcept {
   float best_dt = 1e30f;
   for (std::uint32_t i = 0; i < s.meas.size(); ++i) {
     if (!use_[i]) continue;
     const Meas& m = s.meas.at(i);
     const double dt = static_cast<double>(m.t - tk);
     for (int a = 0; a < 2; ++a) {
-      nf[a] += static_cast<double>(m.nf[a]);
-      nw[a] += static_cast<double>(m.nw[a]);
+      x.nf[a] += static_cast<double>(m.nf[a]);
+      x.nw[a] += static_cast<double>(m.nw[a]);
     }
-    if (std::isfinite(m.gap)) gap += static_cast<double>(m.gap), ++ngap;
-    q += static_cast<double>(m.quality);
-    if (std::fabs(m.t - tk) < best_dt) best_dt = std::fabs(m.t - tk), ts = m.ts;
+    if (std::isfinite(m.gap)) x.gap += static_cast<double>(m.gap), ++x.ngap;
+    x.q += static_cast<double>(m.quality);
+    if (std::fabs(m.t - tk) < best_dt) best_dt = std::fabs(m.t - tk), x.ts = m.ts;
     s.last_good = std::max(s.last_good, m.t);
     if (std::fabs(0.5f * (m.leg_f + m.leg_w) - leg_med) > leg_lim) continue;
     for (int a = 0; a < 2; ++a) {
-      tf[a].add(dt, static_cast<double>(m.toe_f[a]));
-      tw[a].add(dt, static_cast<double>(m.toe_w[a]));
+      x.tf[a].add(dt, static_cast<double>(m.toe_f[a]));
+      x.tw[a].add(dt, static_cast<double>(m.toe_w[a]));
     }
-    leg_f += static_cast<double>(m.leg_f);
-    leg_w += static_cast<double>(m.leg_w);
-    conv += static_cast<double>(m.conv);
-    ++nbead;
+    x.leg_f += static_cast<double>(m.leg_f);
+    x.leg_w += static_cast<double>(m.leg_w);
+    x.conv += static_cast<double>(m.conv);
+    ++x.nbead;
   }
+}
+
+// The vertex from the sums: root, toes, torch direction, tangent, legs, convexity, gap, quality.
+void SeamTracker::compose(const VertexSums& x, const RootLine& rl, int side, float tk, std::uint32_t kept, std::uint32_t n,
+                          SeamVertex& out) const noexcept {
   const double inv = 1.0 / kept;
   const unsigned ta = cfg_.travel_axis, ua = ta == 0 ? 1u : 0u, va = ta == 2 ? 1u : 2u;
   const float travel = to_travel(tk);
@@ -275,18 +301,18 @@ bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noe
   out.side = static_cast<std::int8_t>(side);
   out.joints = static_cast<std::uint16_t>(std::min<std::uint32_t>(kept, 65535));
   out.travel_mm = static_cast<double>(travel);
-  out.timestamp_ns = ts;
-  put(out.root, au, av);
+  out.timestamp_ns = x.ts;
+  put(out.root, rl.au, rl.av);
   float a0, b0, a1, b1;
-  tf[0].solve(&a0, &b0);
-  tf[1].solve(&a1, &b1);
+  x.tf[0].solve(&a0, &b0);
+  x.tf[1].solve(&a1, &b1);
   put(out.toe_flange, a0, a1);
-  tw[0].solve(&a0, &b0);
-  tw[1].solve(&a1, &b1);
+  x.tw[0].solve(&a0, &b0);
+  x.tw[1].solve(&a1, &b1);
   put(out.toe_web, a0, a1);
   // Torch direction: the bisector of the two plates' mean normals.
-  const double lf = std::sqrt(nf[0] * nf[0] + nf[1] * nf[1]), lw = std::sqrt(nw[0] * nw[0] + nw[1] * nw[1]);
-  double du = nf[0] / lf + nw[0] / lw, dv = nf[1] / lf + nw[1] / lw;
+  const double lf = std::sqrt(x.nf[0] * x.nf[0] + x.nf[1] * x.nf[1]), lw = std::sqrt(x.nw[0] * x.nw[0] + x.nw[1] * x.nw[1]);
+  double du = x.nf[0] / lf + x.nw[0] / lw, dv = x.nf[1] / lf + x.nw[1] / lw;
   const double ld = std::sqrt(du * du + dv * dv);
   float d3[3];
   d3[ta] = 0.0f;
@@ -294,17 +320,20 @@ bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noe
   d3[va] = static_cast<float>(dv / ld);
   std::memcpy(out.dir, d3, sizeof d3);
   const float sg = sign_ < 0 ? -1.0f : 1.0f;
-  const float tl = std::sqrt(1.0f + bu * bu + bv * bv);
+  const float tl = std::sqrt(1.0f + rl.bu * rl.bu + rl.bv * rl.bv);
   out.tangent[ta] = sg / tl;
-  out.tangent[ua] = bu / tl;
-  out.tangent[va] = bv / tl;
-  const double inb = 1.0 / nbead;  // at least the median joint
-  out.leg_flange_mm = static_cast<float>(leg_f * inb);
-  out.leg_web_mm = static_cast<float>(leg_w * inb);
-  out.convexity_mm = static_cast<float>(conv * inb);
-  out.root_gap_mm = ngap ? static_cast<float>(gap / ngap) : std::nanf("");
-  out.quality = static_cast<float>(q * inv * kept / n);
+  out.tangent[ua] = rl.bu / tl;
+  out.tangent[va] = rl.bv / tl;
+  const double inb = 1.0 / x.nbead;  // at least the median joint
+  out.leg_flange_mm = static_cast<float>(x.leg_f * inb);
+  out.leg_web_mm = static_cast<float>(x.leg_w * inb);
+  out.convexity_mm = static_cast<float>(x.conv * inb);
+  out.root_gap_mm = x.ngap ? static_cast<float>(x.gap / x.ngap) : std::nanf("");
+  out.quality = static_cast<float>(x.q * inv * kept / n);
+}
 
+// A tack (the leg well over the running leg) and an open root, as events.
+void SeamTracker::flag_events(Side& s, SeamVertex& out) noexcept {
   const float leg = 0.5f * (out.leg_flange_mm + out.leg_web_mm);
   if (s.have_base && leg > s.leg_base + cfg_.tack_leg_mm) {
     out.events |= kSeamTack;
@@ -313,10 +342,25 @@ bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noe
     s.leg_base = s.have_base ? s.leg_base + 0.1f * (leg - s.leg_base) : leg;
     s.have_base = true;
   }
-  if (ngap && out.root_gap_mm > cfg_.gap_limit_mm) {
+  if (!std::isnan(out.root_gap_mm) && out.root_gap_mm > cfg_.gap_limit_mm) {  // NaN: no joint had a gap
     out.events |= kSeamGap;
     ++st_.gaps;
   }
+}
+
+bool SeamTracker::vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noexcept {
+  const float tk = static_cast<float>(k) * cfg_.step_mm;
+  const std::uint32_t n = select(s, tk);
+  if (n < 3) return false;
+  RootLine rl;
+  std::uint32_t kept = 0;
+  if (!robust_root(s, tk, n, &rl, &kept)) return false;
+  float leg_med = 0, leg_lim = 0;
+  leg_regime(s, &leg_med, &leg_lim);
+  VertexSums sums;
+  accumulate(s, tk, leg_med, leg_lim, sums);
+  compose(sums, rl, side, tk, kept, n, out);
+  flag_events(s, out);
   ++st_.vertices;
   return true;
 }

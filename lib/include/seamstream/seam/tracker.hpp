@@ -100,6 +100,22 @@ class SeamTracker {
   void release_held() noexcept;
   void emit_due(Side& s, int side, float newest) noexcept;
   bool vertex(Side& s, int side, std::int64_t k, SeamVertex& out) noexcept;
+  // vertex()'s steps.
+  struct RootLine {
+    float au = 0, bu = 0, av = 0, bv = 0;  // root = (au + bu dt, av + bv dt) at dt along travel
+  };
+  struct VertexSums;
+  std::uint32_t select(const Side& s, float tk) noexcept;
+  float median(std::uint32_t r) noexcept;
+  RootLine fit_root(const Side& s, float tk) const noexcept;
+  template <class Resid>
+  std::uint32_t reject(const Side& s, Resid resid) noexcept;
+  bool robust_root(const Side& s, float tk, std::uint32_t n, RootLine* line, std::uint32_t* kept) noexcept;
+  void leg_regime(const Side& s, float* leg_med, float* leg_lim) noexcept;
+  void accumulate(Side& s, float tk, float leg_med, float leg_lim, VertexSums& sums) const noexcept;
+  void compose(const VertexSums& sums, const RootLine& rl, int side, float tk, std::uint32_t kept, std::uint32_t n,
+               SeamVertex& out) const noexcept;
+  void flag_events(Side& s, SeamVertex& out) noexcept;
   void output(SeamVertex& v) noexcept;
   float to_travel(float t) const noexcept { return sign_ < 0 ? -t : t; }
 
