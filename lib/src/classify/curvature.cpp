@@ -85,10 +85,15 @@ CurvatureResult fit_mean_curvature(const Point* pts, std::size_t n, std::size_t 
   return fit_centred(q);
 }
 
-CurvatureResult fit_centred(const FitPatch& q) noexcept {
-  CurvatureResult r;
+namespace {
+
+// The fit points' second moments about their mean.
+struct Moments2 {
+  float xx, xy, xz, yy, yz, zz;
+};
+
+Moments2 covariance(const FitPatch& q) noexcept {
   const std::size_t m = q.m, blocks = q.blocks();
-  if (m < 6 || m > kFitPoints) return r;
   const F4 *qx = q.x, *qy = q.y, *qz = q.z, *live = q.live;
   F4 ax = splat(0), ay = splat(0), az = splat(0);
   for (std::size_t b = 0; b < blocks; ++b) {
@@ -99,10 +104,6 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
   const float inv_m = 1.0f / static_cast<float>(m);
   const F4 a3 = lane_sums(ax, ay, az, splat(0));
   const float mx = a3[0] * inv_m, my = a3[1] * inv_m, mz = a3[2] * inv_m;
-
-  // PCA frame of the fit points. The normal starts as the least-squares plane normal solved along
-  // the best-conditioned axis (no eigen-solver, no trigonometry) and is refined to the PCA normal
-  // below. The in-plane axes are any orthonormal pair: H does not depend on them.
   F4 vxx = splat(0), vxy = splat(0), vxz = splat(0), vyy = splat(0), vyz = splat(0), vzz = splat(0);
   for (std::size_t b = 0; b < blocks; ++b) {
     const F4 dx = (qx[b] - mx) * live[b], dy = (qy[b] - my) * live[b], dz = (qz[b] - mz) * live[b];
@@ -114,10 +115,14 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
     vzz += dz * dz;
   }
   const F4 c0 = lane_sums(vxx, vxy, vxz, vyy), c1 = lane_sums(vyz, vzz, splat(0), splat(0));
-  const float xx = c0[0], xy = c0[1], xz = c0[2];
-  const float yy = c0[3], yz = c1[0], zz = c1[1];
-  const float scale = xx + yy + zz;
-  if (!(scale > 0.0f) || !std::isfinite(scale)) return r;
+  return Moments2{c0[0], c0[1], c0[2], c0[3], c1[0], c1[1]};
+}
+
+// PCA frame of the fit points. The normal starts as the least-squares plane normal solved along
+// the best-conditioned axis (no eigen-solver, no trigonometry) and is refined to the PCA normal.
+// The in-plane axes are any orthonormal pair: H does not depend on them. False for collinear points.
+bool pca_frame(const Moments2& c, Eigen::Vector3f* normal, Eigen::Vector3f* eu, Eigen::Vector3f* ev) noexcept {
+  const float xx = c.xx, xy = c.xy, xz = c.xz, yy = c.yy, yz = c.yz, zz = c.zz;
   const float det_x = yy * zz - yz * yz, det_y = xx * zz - xz * xz, det_z = xx * yy - xy * xy;
   Eigen::Vector3f nrm;
   if (det_x >= det_y && det_x >= det_z) {
@@ -128,7 +133,7 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
     nrm = Eigen::Vector3f(xy * yz - xz * yy, xy * xz - yz * xx, det_z);
   }
   const float nlen = nrm.norm();
-  if (!(nlen > 0.0f) || !std::isfinite(nlen)) return r;  // collinear points: no surface
+  if (!(nlen > 0.0f) || !std::isfinite(nlen)) return false;  // collinear points: no surface
   nrm /= nlen;
   // Refine to the PCA normal (the covariance's smallest-eigenvalue eigenvector) by inverse
   // iteration with the adjugate: it converges by the ratio of the two smallest eigenvalues per
@@ -144,15 +149,20 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
     nrm = nx / l2;
   }
   const Eigen::Vector3f helper = std::fabs(nrm.x()) < 0.9f ? Eigen::Vector3f(1, 0, 0) : Eigen::Vector3f(0, 1, 0);
-  const Eigen::Vector3f eu = nrm.cross(helper).normalized();
-  const Eigen::Vector3f ev = nrm.cross(eu);
+  *eu = nrm.cross(helper).normalized();
+  *ev = nrm.cross(*eu);
+  *normal = nrm;
+  return true;
+}
 
-  // Normal equations of the 6-parameter quadric w = a u^2 + b uv + c v^2 + d u + e v + f, in a
-  // unit-free frame (divide by the RMS radius). A^T A only holds 15 distinct moments
-  // S(u^i v^j), i + j <= 4, so those are summed instead of 36 products per point. A padding lane
-  // sits at the centre (u = v = w = 0) and adds nothing; S(1) is the point count.
-  const float len = std::sqrt(scale / static_cast<float>(m));
-  const float inv_len = 1.0f / len;
+// The 6-parameter quadric w = a u^2 + b uv + c v^2 + d u + e v + f in the frame, unit-free
+// (lengths times inv_len), by its normal equations. A^T A only holds 15 distinct moments
+// S(u^i v^j), i + j <= 4, so those are summed instead of 36 products per point. A padding lane
+// sits at the centre (u = v = w = 0) and adds nothing; S(1) is the point count.
+bool fit_quadric(const FitPatch& q, const Eigen::Vector3f& nrm, const Eigen::Vector3f& eu, const Eigen::Vector3f& ev,
+                 float inv_len, Eigen::Matrix<float, 6, 1>* coef) noexcept {
+  const std::size_t m = q.m, blocks = q.blocks();
+  const F4 *qx = q.x, *qy = q.y, *qz = q.z;
   F4 v10 = splat(0), v01 = splat(0), v20 = splat(0), v11 = splat(0), v02 = splat(0), v30 = splat(0);
   F4 v21 = splat(0), v12 = splat(0), v03 = splat(0), v40 = splat(0), v31 = splat(0), v22 = splat(0);
   F4 v13 = splat(0), v04 = splat(0);
@@ -208,9 +218,11 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
   // A tiny ridge keeps a degenerate (collinear) patch from blowing up; it is far below the
   // diagonal of any well-spread patch.
   ata.diagonal().array() += 1e-6f * (ata.trace() + 1.0f);
-  Eigen::Matrix<float, 6, 1> coef;
-  if (!solve_spd6(ata, atb, &coef)) return r;
+  return solve_spd6(ata, atb, coef);
+}
 
+// Mean and largest principal curvature of the quadric at the centre, in the caller's unit.
+void curvature_of(const Eigen::Matrix<float, 6, 1>& coef, float inv_len, const Eigen::Vector3f& nrm, CurvatureResult* r) noexcept {
   const float fuu = 2.0f * coef(0), fuv = coef(1), fvv = 2.0f * coef(2);
   const float fu = coef(3), fv = coef(4);
   const float g = 1.0f + fu * fu + fv * fv;
@@ -220,13 +232,31 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
   const float k_gauss = (fuu * fvv - fuv * fuv) / (g * g);
   const float spread = std::sqrt(std::max(h * h - k_gauss, 0.0f));
   // Back to the caller's length unit: curvature scales as 1 / length.
-  r.mean_curvature = std::fabs(h) * inv_len;
-  r.max_curvature = (std::fabs(h) + spread) * inv_len;
-  r.normal[0] = nrm.x();
-  r.normal[1] = nrm.y();
-  r.normal[2] = nrm.z();
-  r.valid = std::isfinite(r.mean_curvature) && std::isfinite(r.max_curvature);
-  if (!r.valid) r.mean_curvature = r.max_curvature = 0.0f;
+  r->mean_curvature = std::fabs(h) * inv_len;
+  r->max_curvature = (std::fabs(h) + spread) * inv_len;
+  r->normal[0] = nrm.x();
+  r->normal[1] = nrm.y();
+  r->normal[2] = nrm.z();
+  r->valid = std::isfinite(r->mean_curvature) && std::isfinite(r->max_curvature);
+  if (!r->valid) r->mean_curvature = r->max_curvature = 0.0f;
+}
+
+}  // namespace
+
+CurvatureResult fit_centred(const FitPatch& q) noexcept {
+  CurvatureResult r;
+  const std::size_t m = q.m;
+  if (m < 6 || m > kFitPoints) return r;
+  const Moments2 c = covariance(q);
+  const float scale = c.xx + c.yy + c.zz;
+  if (!(scale > 0.0f) || !std::isfinite(scale)) return r;
+  Eigen::Vector3f nrm, eu, ev;
+  if (!pca_frame(c, &nrm, &eu, &ev)) return r;
+  const float len = std::sqrt(scale / static_cast<float>(m));
+  const float inv_len = 1.0f / len;
+  Eigen::Matrix<float, 6, 1> coef;
+  if (!fit_quadric(q, nrm, eu, ev, inv_len, &coef)) return r;
+  curvature_of(coef, inv_len, nrm, &r);
   return r;
 }
 
