@@ -584,6 +584,130 @@ Settled settle(const host::KdTree& tree, const std::vector<Point>& src, const st
   return s;
 }
 
+// Refuses a cloud a rigid transform cannot be found from: too few points, or all on a line.
+bool usable_cloud(const std::vector<Point>& c, const char* name, std::string* err) {
+  if (c.size() < 10) {
+    *err = std::string(name) + " has " + std::to_string(c.size()) + " finite points: a rigid transform needs at least 10";
+    return false;
+  }
+  const Eig3 e = spread(c);
+  if (!(e.l2 > 1e-12 * e.l1)) {
+    *err = std::string(name) + "'s points all lie on a line: it does not determine a rotation about that line";
+    return false;
+  }
+  return true;
+}
+
+// The fine stage: the thinned SOURCE onto the whole TARGET (with its normals) from a pose.
+struct FineStage {
+  const host::KdTree& tree;
+  const std::vector<Point>& fs;
+  const std::vector<Point>& tgt;
+  const std::vector<Eigen::Vector3f>& tn;
+  IcpParams fp;
+  double max_distance, resolution, fine_leaf, coarse_leaf;
+  Settled from(const Transform& start, double* distance) const {
+    IcpParams p = fp;
+    if (max_distance > 0) {
+      *distance = p.max_distance = max_distance;
+      return settle(tree, fs, tgt, start, p, &tn);
+    }
+    // From the data: first within the coarse grid's reach, then within a few spacings of the result.
+    p.max_distance = 2.0 * coarse_leaf;
+    const IcpResult first = icp_on(tree, fs, tgt, start, p, &tn);
+    *distance = p.max_distance = std::max(3.0 * std::max(resolution, fine_leaf), 3.0 * first.rmse);
+    Settled f = settle(tree, fs, tgt, first.transform, p, &tn);
+    f.icp.iterations += first.iterations;
+    return f;
+  }
+};
+
+// SAC-IA's hypotheses: ISS keypoints of the coarse SOURCE (every point when too few), FPFH
+// features of both coarse clouds, and SOURCE where it is.
+std::vector<Hypothesis> coarse_hypotheses(const std::vector<Point>& cs, const std::vector<Point>& ct,
+                                          const std::vector<Eigen::Vector3f>& ns, const std::vector<Eigen::Vector3f>& nt,
+                                          const std::vector<Point>& scoring, const RegisterOptions& o, double diag,
+                                          RegisterResult* r) {
+  const double L = r->coarse_leaf;
+  IssParams ip;
+  ip.salient_radius = 3.0 * L;
+  ip.nonmax_radius = 2.0 * L;
+  std::vector<std::uint32_t> keys = iss_keypoints(cs, ip);
+  if (keys.size() < 20) {  // too few corners to sample from: every point is a candidate
+    keys.resize(cs.size());
+    std::iota(keys.begin(), keys.end(), 0u);
+  }
+  r->keypoints = keys.size();
+  std::vector<std::uint32_t> all(ct.size());
+  std::iota(all.begin(), all.end(), 0u);
+  const std::vector<Fpfh> sf = fpfh(cs, ns, r->feature_radius, keys), tf = fpfh(ct, nt, r->feature_radius, all);
+  SacIaParams sp;
+  sp.min_sample_distance = 0.1 * diag;
+  sp.max_correspondence_distance = 2.0 * L;
+  sp.seed = o.seed;
+  std::vector<Hypothesis> hyp = sac_ia(cs, keys, sf, ct, tf, scoring, sp);
+  // SOURCE where it is, too: a scan already near its nominal (a calibrated cell) keeps its pose
+  // when nothing fits better.
+  hyp.push_back({Transform::Identity(), 0.0});
+  return hyp;
+}
+
+// Each hypothesis refined on the coarse clouds (point to plane, and the slide along an
+// extrusion), then probed at full resolution (5,000 of the fine source's points, point to plane
+// within two coarse leaves) and scored by truncated(): a symmetric part's turned twin fits the
+// coarse grid about as well as the pose, not the whole target. Returns the pose to start the fine
+// stage from.
+Transform pick_hypothesis(const std::vector<Hypothesis>& hyp, const std::vector<Point>& ct,
+                          const std::vector<Eigen::Vector3f>& nt, const std::vector<Point>& scoring, const FineStage& fine,
+                          double diag, RegisterResult* r) {
+  const double L = r->coarse_leaf;
+  IcpParams cp;
+  cp.point_to_plane = true;
+  cp.max_distance = 2.0 * L;
+  cp.max_iterations = 30;
+  cp.rotation_epsilon = 1e-6;
+  cp.translation_epsilon = 1e-4 * L;
+  IcpParams pp = fine.fp;
+  pp.point_to_plane = true;
+  pp.max_distance = 2.0 * L;
+  pp.max_iterations = 30;
+  pp.rotation_epsilon = 1e-6;
+  pp.translation_epsilon = 1e-5 * diag;
+  const std::vector<Point> probe = spread_sample(fine.fs, 5000);
+  const host::KdTree ctree(ct);
+  // Scored by the truncated squared distance to the target's tangent planes (at three fine
+  // spacings): a stray return costs every pose the same, so only the fit of the surfaces
+  // tells them apart.
+  const double tau = 3.0 * std::max(r->resolution, r->fine_leaf);
+  struct Probed {
+    Transform t;
+    double score, coarse_error;
+  };
+  std::vector<Probed> pr;
+  auto distinct = [&](const Transform& a, const Transform& b) {
+    return angle_between(a, b) > 10.0 * kPi / 180.0 || (a.topRightCorner<3, 1>() - b.topRightCorner<3, 1>()).norm() > 5.0 * L;
+  };
+  for (const Hypothesis& h : hyp) {
+    const Transform c = settle(ctree, scoring, ct, h.transform, cp, &nt).icp.transform;
+    bool seen = false;
+    for (const Probed& q : pr) seen = seen || !distinct(q.t, c);
+    if (seen) continue;
+    const Settled f = settle(fine.tree, probe, fine.tgt, c, pp, &fine.tn);
+    pr.push_back({f.icp.transform, truncated(fine.tree, fine.tgt, fine.tn, probe, f.icp.transform, tau), h.error});
+  }
+  std::sort(pr.begin(), pr.end(), [](const Probed& x, const Probed& y) { return x.score < y.score; });
+  // Of poses that fit within 5% of the best (a view that fits more than one way), the smallest rotation.
+  std::size_t win = 0;
+  for (std::size_t i = 1; i < pr.size(); ++i) {
+    if (!distinct(pr[i].t, pr[0].t) || pr[i].score > 1.05 * pr[0].score + 1e-12 * L * L) continue;
+    r->ambiguous = true;
+    if (rotation_deg(pr[i].t) < rotation_deg(pr[win].t)) win = i;
+  }
+  r->coarse_error = pr[win].coarse_error;
+  r->hypotheses = unsigned(pr.size());
+  return pr[win].t;
+}
+
 }  // namespace
 
 bool register_clouds(const std::vector<Point>& src_in, const std::vector<Point>& tgt_in, const RegisterOptions& o,
@@ -592,18 +716,7 @@ bool register_clouds(const std::vector<Point>& src_in, const std::vector<Point>&
   const std::vector<Point> src = finite_only(src_in), tgt = finite_only(tgt_in);
   r->source_points = src.size();
   r->target_points = tgt.size();
-  for (const auto* c : {&src, &tgt}) {
-    const char* name = c == &src ? "SOURCE" : "TARGET";
-    if (c->size() < 10) {
-      *err = std::string(name) + " has " + std::to_string(c->size()) + " finite points: a rigid transform needs at least 10";
-      return false;
-    }
-    const Eig3 e = spread(*c);
-    if (!(e.l2 > 1e-12 * e.l1)) {
-      *err = std::string(name) + "'s points all lie on a line: it does not determine a rotation about that line";
-      return false;
-    }
-  }
+  if (!usable_cloud(src, "SOURCE", err) || !usable_cloud(tgt, "TARGET", err)) return false;
   r->resolution = resolution(tgt);
   const double diag = diagonal(tgt);
   // The coarse stage's grid: about 100 voxels across the target, never finer than twice its spacing.
@@ -626,117 +739,36 @@ bool register_clouds(const std::vector<Point>& src_in, const std::vector<Point>&
   std::vector<Eigen::Vector3f> tn;
   if (fp.point_to_plane || o.method == Method::kSacIaIcp) tn = normals(tgt, 10);
   const host::KdTree ttree(tgt);
-  auto fine_from = [&](const Transform& from, double* distance) {
-    Settled f;
-    if (o.max_distance > 0) {
-      *distance = fp.max_distance = o.max_distance;
-      return settle(ttree, fs, tgt, from, fp, &tn);
-    }
-    // From the data: first within the coarse grid's reach, then within a few spacings of the result.
-    IcpParams p = fp;
-    p.max_distance = 2.0 * L;
-    const IcpResult first = icp_on(ttree, fs, tgt, from, p, &tn);
-    *distance = p.max_distance = std::max(3.0 * std::max(r->resolution, r->fine_leaf), 3.0 * first.rmse);
-    f = settle(ttree, fs, tgt, first.transform, p, &tn);
-    f.icp.iterations += first.iterations;
-    return f;
-  };
+  const FineStage fine{ttree, fs, tgt, tn, fp, o.max_distance, r->resolution, r->fine_leaf, L};
   Transform guess = Transform::Identity();
   if (o.method == Method::kSacIaIcp) {
     const std::vector<Point> cs = voxel(src, L), ct = voxel(tgt, L);
     r->coarse_source = cs.size();
     r->coarse_target = ct.size();
     const std::vector<Eigen::Vector3f> ns = normals(cs, 10), nt = normals(ct, 10);
-    IssParams ip;
-    ip.salient_radius = 3.0 * L;
-    ip.nonmax_radius = 2.0 * L;
-    std::vector<std::uint32_t> keys = iss_keypoints(cs, ip);
-    if (keys.size() < 20) {  // too few corners to sample from: every point is a candidate
-      keys.resize(cs.size());
-      std::iota(keys.begin(), keys.end(), 0u);
-    }
-    r->keypoints = keys.size();
-    std::vector<std::uint32_t> all(ct.size());
-    std::iota(all.begin(), all.end(), 0u);
-    const std::vector<Fpfh> sf = fpfh(cs, ns, r->feature_radius, keys), tf = fpfh(ct, nt, r->feature_radius, all);
-    SacIaParams sp;
-    sp.min_sample_distance = 0.1 * diag;
-    sp.max_correspondence_distance = 2.0 * L;
-    sp.seed = o.seed;
     const std::vector<Point> scoring = spread_sample(cs, 1000);
-    std::vector<Hypothesis> hyp = sac_ia(cs, keys, sf, ct, tf, scoring, sp);
-    // SOURCE where it is, too: a scan already near its nominal (a calibrated cell) keeps its pose
-    // when nothing fits better.
-    hyp.push_back({Transform::Identity(), 0.0});
+    const std::vector<Hypothesis> hyp = coarse_hypotheses(cs, ct, ns, nt, scoring, o, diag, r);
     if (hyp.size() < 2) {
       *err = "the coarse alignment found no hypothesis (too few distinct keypoints in SOURCE)";
       return false;
     }
-    // Each hypothesis refined on the coarse clouds (point to plane, and the slide along an
-    // extrusion), then probed at full resolution (5,000 of the fine source's points, point to
-    // plane within two coarse leaves) and scored by truncated(): a symmetric part's turned twin
-    // fits the coarse grid about as well as the pose, not the whole target.
-    IcpParams cp;
-    cp.point_to_plane = true;
-    cp.max_distance = 2.0 * L;
-    cp.max_iterations = 30;
-    cp.rotation_epsilon = 1e-6;
-    cp.translation_epsilon = 1e-4 * L;
-    IcpParams pp = fp;
-    pp.point_to_plane = true;
-    pp.max_distance = 2.0 * L;
-    pp.max_iterations = 30;
-    pp.rotation_epsilon = 1e-6;
-    pp.translation_epsilon = 1e-5 * diag;
-    const std::vector<Point> probe = spread_sample(fs, 5000);
-    const host::KdTree ctree(ct);
-    // Scored by the truncated squared distance to the target's tangent planes (at three fine
-    // spacings): a stray return costs every pose the same, so only the fit of the surfaces
-    // tells them apart.
-    const double tau = 3.0 * std::max(r->resolution, r->fine_leaf);
-    struct Probed {
-      Transform t;
-      double score, coarse_error;
-    };
-    std::vector<Probed> pr;
-    auto distinct = [&](const Transform& a, const Transform& b) {
-      return angle_between(a, b) > 10.0 * kPi / 180.0 || (a.topRightCorner<3, 1>() - b.topRightCorner<3, 1>()).norm() > 5.0 * L;
-    };
-    for (const Hypothesis& h : hyp) {
-      const Transform c = settle(ctree, scoring, ct, h.transform, cp, &nt).icp.transform;
-      bool seen = false;
-      for (const Probed& q : pr) seen = seen || !distinct(q.t, c);
-      if (seen) continue;
-      const Settled f = settle(ttree, probe, tgt, c, pp, &tn);
-      pr.push_back({f.icp.transform, truncated(ttree, tgt, tn, probe, f.icp.transform, tau), h.error});
-    }
-    std::sort(pr.begin(), pr.end(), [](const Probed& x, const Probed& y) { return x.score < y.score; });
-    // Of poses that fit within 5% of the best (a view that fits more than one way), the smallest rotation.
-    std::size_t win = 0;
-    for (std::size_t i = 1; i < pr.size(); ++i) {
-      if (!distinct(pr[i].t, pr[0].t) || pr[i].score > 1.05 * pr[0].score + 1e-12 * L * L) continue;
-      r->ambiguous = true;
-      if (rotation_deg(pr[i].t) < rotation_deg(pr[win].t)) win = i;
-    }
-    guess = pr[win].t;
-    r->coarse_error = pr[win].coarse_error;
-    r->hypotheses = unsigned(pr.size());
+    guess = pick_hypothesis(hyp, ct, nt, scoring, fine, diag, r);
   }
   const auto t1 = Clock::now();
   r->seconds_coarse = std::chrono::duration<double>(t1 - t0).count();
-  Settled fine = fine_from(guess, &r->fine_distance);
+  Settled best = fine.from(guess, &r->fine_distance);
   // A symmetric target: the pose's images under its symmetries fit alike; the smallest rotation.
   for (const Transform& sym : o.symmetries) {
-    const Transform image = sym * fine.icp.transform;
-    if (rotation_deg(image) + 1e-6 >= rotation_deg(fine.icp.transform)) continue;
+    const Transform image = sym * best.icp.transform;
+    if (rotation_deg(image) + 1e-6 >= rotation_deg(best.icp.transform)) continue;
     r->ambiguous = true;
-    fine = fine_from(image, &r->fine_distance);
+    best = fine.from(image, &r->fine_distance);
   }
-  r->fine = fine.icp;
-  r->weak = fine.weak;
-  r->slid = fine.slid;
-  r->span_source = fine.span_source;
-  r->span_target = fine.span_target;
+  r->fine = best.icp;
+  r->weak = best.weak;
+  r->slid = best.slid;
+  r->span_source = best.span_source;
+  r->span_target = best.span_target;
   r->transform = r->fine.transform;
   r->seconds_fine = std::chrono::duration<double>(Clock::now() - t1).count();
   return true;
