@@ -28,8 +28,24 @@ using Clock = std::chrono::steady_clock;
 
 namespace cli {
 
+/// True while a progress line (Progress, below) is on the terminal without its end.
+inline bool& progress_line_open() {
+  static bool open = false;
+  return open;
+}
+
+/// Every message ends its line: an open progress line is ended first, the message's own trailing
+/// newlines and spaces are dropped, and exactly one newline follows it.
+inline void say(const std::string& msg) {
+  if (progress_line_open()) std::fputc('\n', stderr);
+  progress_line_open() = false;
+  std::size_t n = msg.size();
+  while (n > 0 && (msg[n - 1] == '\n' || msg[n - 1] == '\r' || msg[n - 1] == ' ')) --n;
+  std::fprintf(stderr, "seamstream: %.*s\n", static_cast<int>(n), msg.c_str());
+}
+
 [[noreturn]] inline void die(const std::string& msg, int code = 2) {
-  std::fprintf(stderr, "seamstream: %s\n", msg.c_str());
+  say(msg);
   std::exit(code);
 }
 
@@ -122,9 +138,11 @@ class Progress {
     std::fprintf(stderr, "\rseamstream: %5.1f%%  %.2f M points", 100.0 * fraction, static_cast<double>(points) / 1e6);
     std::fflush(stderr);
     shown_ = true;
+    progress_line_open() = true;
   }
   void done() {
     if (shown_) std::fprintf(stderr, "\r%60s\r", "");
+    progress_line_open() = false;
   }
 
  private:
@@ -151,6 +169,20 @@ void print_stats_json(std::FILE* o, const ss::Stats& s, const ss::Derived& d, co
 
 /// True when both paths name the same existing file (also through links).
 bool same_file(const std::string& a, const std::string& b);
+
+/// A named file of a command line: the option that gave it ("IN", "--out") and its path (empty:
+/// not given, skipped).
+struct NamedFile {
+  std::string option, path;
+};
+/// The rule every command follows before it opens an output: no output names an input, and no two
+/// outputs name one file. Two names are one file when both exist and have one st_dev/st_ino (a
+/// hard link, a symbolic link, another spelling), or when their canonical paths agree. Character
+/// devices (/dev/null, a terminal) are exempt. Dies with exit 1 naming both options otherwise,
+/// before anything is written, so the input is untouched.
+void refuse_outputs_over_inputs(const char* command, const std::vector<NamedFile>& inputs, const std::vector<NamedFile>& outputs);
+/// The file a --source names (pcap:F, usbcap:F, file:F), or "" for a live or directory source.
+std::string source_file(const std::string& source);
 
 /// Every point of a cloud file (any format simplify reads), with a progress line; dies with the
 /// reader's message on an error.
