@@ -7,7 +7,7 @@ include(GoogleTest)
 set(dir ${CMAKE_CURRENT_SOURCE_DIR}/..)
 add_executable(seamstream_core_tests ${dir}/lib/octree_test.cpp ${dir}/lib/curvature_test.cpp ${dir}/lib/simplifier_test.cpp ${dir}/lib/regression_test.cpp
                ${dir}/lib/table2_test.cpp ${dir}/lib/proto_test.cpp ${dir}/lib/laser_line_test.cpp ${dir}/lib/reduce_test.cpp
-               ${dir}/lib/usb_stream_test.cpp ${dir}/lib/seam_test.cpp ${dir}/lib/packed_test.cpp)
+               ${dir}/lib/usb_stream_test.cpp ${dir}/lib/seam_test.cpp ${dir}/lib/packed_test.cpp ${dir}/lib/ring_test.cpp)
 target_include_directories(seamstream_core_tests PRIVATE ${dir}/lib)
 target_compile_definitions(seamstream_core_tests PRIVATE SEAMSTREAM_CROSS=1)  # lighter figure tests under qemu
 target_link_libraries(seamstream_core_tests PRIVATE seamstream_host gtest_main)
