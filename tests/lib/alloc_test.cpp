@@ -240,7 +240,7 @@ TEST(ZeroAllocation, TheSeamCApiAllocatesNothing) {
   ss_rx* rx = nullptr;
   g_allocs = 0;
   g_armed = true;
-  ASSERT_EQ(ss_seam_init(align16(seam_raw), seam_raw.size() - 16, &sc, &sm), SS_OK);
+  ASSERT_EQ(ss_seam_create(align16(seam_raw), seam_raw.size() - 16, &sc, &sm), SS_OK);
   ASSERT_EQ(ss_init(align16(raw), raw.size() - 16, &cfg, &bud, &s), SS_OK);
   ASSERT_EQ(ss_rx_init(rx_mem, sizeof rx_mem, nullptr, [](void*, const ss_rx_point*, size_t, uint32_t) {}, nullptr, &rx),
             SS_RX_OK);
@@ -256,10 +256,10 @@ TEST(ZeroAllocation, TheSeamCApiAllocatesNothing) {
       }
   };
   for (std::size_t k = 0; k < scan.lines.size(); ++k) {
-    ASSERT_EQ(ss_seam_push(sm, &scan.headers[k], scan.lines[k].data(), scan.lines[k].size()), SS_OK);
+    ASSERT_EQ(ss_seam_push_line(sm, &scan.headers[k], scan.lines[k].data(), scan.lines[k].size()), SS_OK);
     send();
   }
-  ASSERT_EQ(ss_seam_flush(sm), SS_OK);
+  ASSERT_EQ(ss_seam_finish(sm), SS_OK);
   send();
   while (ss_flush(s) == SS_ERR_OUTPUT_FULL) {
     std::size_t len;
