@@ -39,7 +39,8 @@ struct SourceAdapter {
   X(kPcapSource)                  \
   X(kUsbcapSource)                \
   X(kFramesSource)                \
-  X(kV4l2Source)
+  X(kV4l2Source)                  \
+  X(kGigeSource) X(kU3vSource) X(kGenicamSource)
 
 #define SEAMSTREAM_DECLARE_SOURCE(name) extern const SourceAdapter name;
 SEAMSTREAM_RUN_SOURCES(SEAMSTREAM_DECLARE_SOURCE)
