@@ -456,12 +456,9 @@ bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
   return true;
 }
 
-int JointExtractor::extract(const Point* pts, std::size_t n, Joint out[kMaxJoints]) noexcept {
-  if (pts == nullptr || out == nullptr || cap_ == 0) return 0;
-  if (n > cap_) {
-    truncated_ += n - cap_;
-    n = cap_;
-  }
+// The profile's finite points into the frame where up is +v (u_, v_, m_); *travel_mm their mean
+// travel. False when too few for two plates.
+bool JointExtractor::load(const Point* pts, std::size_t n, float* travel_mm) noexcept {
   const unsigned ta = cfg_.travel_axis, ua = ta == 0 ? 1u : 0u, va = ta == 2 ? 1u : 2u;
   m_ = 0;
   double travel = 0;
@@ -474,18 +471,22 @@ int JointExtractor::extract(const Point* pts, std::size_t n, Joint out[kMaxJoint
     travel += static_cast<double>(coord(pts[i], ta));
     ++m_;
   }
-  if (m_ < 2 * cfg_.min_plate_points) return 0;
-  const float travel_mm = static_cast<float>(travel / m_);
+  if (m_ < 2 * cfg_.min_plate_points) return false;
+  *travel_mm = static_cast<float>(travel / m_);
+  return true;
+}
 
-  // The flange: the best horizontal line over all points.
+// The flange (the best horizontal line over all points) and the web's faces (vertical lines among
+// the points above it: one, or two when the other face shows behind the first). Returns how many
+// faces (0: no joint).
+int JointExtractor::find_faces(Line* flange, Line faces[2]) noexcept {
   for (std::uint32_t i = 0; i < m_; ++i) idx_[i] = i;
   Line f = ransac(true, m_, nullptr);
   if (f.inliers < cfg_.min_plate_points) return 0;
   float rss = 0;
   std::uint32_t kf = 0;
   (void)refit(f, cfg_.band_mm, nullptr, nullptr, 0, 0, &rss, &kf);
-
-  // The web faces: vertical lines among the points above the flange.
+  *flange = f;
   std::uint32_t k = 0;
   for (std::uint32_t i = 0; i < m_; ++i)
     if (dist(f, i) > cfg_.band_mm) idx_[k++] = i;
@@ -493,7 +494,7 @@ int JointExtractor::extract(const Point* pts, std::size_t n, Joint out[kMaxJoint
   if (w1.inliers < cfg_.min_plate_points) return 0;
   std::uint32_t kw = 0;
   (void)refit(w1, cfg_.band_mm, nullptr, nullptr, 0, 0, &rss, &kw);
-  Line faces[2] = {w1, w1};
+  faces[0] = faces[1] = w1;
   int nfaces = 1;
   // The web's other face can only be behind this one: on the side of it away from the flange
   // points next to it (its air side). A profile that sees one fillet has next to nothing there.
@@ -517,7 +518,51 @@ int JointExtractor::extract(const Point* pts, std::size_t n, Joint out[kMaxJoint
     (void)refit(w2, cfg_.band_mm, nullptr, nullptr, 0, 0, &rss, &kw);
     faces[nfaces++] = w2;
   }
+  return nfaces;
+}
 
+// A joint's quality and reasons, and its geometry back from the up-is-+v frame to the profile's (u, v).
+void JointExtractor::rate(Joint& j, float travel_mm) const noexcept {
+  float q = 1.0f;
+  if (j.flange_points < cfg_.min_plate_points || j.web_points < cfg_.min_plate_points) {
+    j.reasons |= kReasonFewPoints;
+    q *= 0.3f;
+  }
+  if (j.noise_mm > 0.15f) {
+    j.reasons |= kReasonResidual;
+    q *= 0.15f / j.noise_mm;
+  }
+  const float c = std::fabs(j.n_flange[0] * j.n_web[0] + j.n_flange[1] * j.n_web[1]);
+  if (c > 0.1736f) {  // sin 10 degrees
+    j.reasons |= kReasonAngle;
+    q *= 0.5f;
+  }
+  if (j.reasons & kReasonOcclusion) q *= j.bead_cover;
+  j.quality = q;
+  j.travel_mm = travel_mm;
+  auto back = [&](float* p) {
+    const float a = p[0], b = p[1];
+    p[0] = a * cv_ + b * cu_;
+    p[1] = -a * cu_ + b * cv_;
+  };
+  back(j.root);
+  back(j.toe_flange);
+  back(j.toe_web);
+  back(j.n_flange);
+  back(j.n_web);
+}
+
+int JointExtractor::extract(const Point* pts, std::size_t n, Joint out[kMaxJoints]) noexcept {
+  if (pts == nullptr || out == nullptr || cap_ == 0) return 0;
+  if (n > cap_) {
+    truncated_ += n - cap_;
+    n = cap_;
+  }
+  float travel_mm = 0;
+  if (!load(pts, n, &travel_mm)) return 0;
+  Line f{};
+  Line faces[2];
+  const int nfaces = find_faces(&f, faces);
   int found = 0;
   for (int fi = 0; fi < nfaces; ++fi) {
     Joint j;
@@ -532,37 +577,7 @@ int JointExtractor::extract(const Point* pts, std::size_t n, Joint out[kMaxJoint
     }
     out[found++] = j;
   }
-  // Quality, and back from the up-is-+v frame to the profile's (u, v).
-  for (int i = 0; i < found; ++i) {
-    Joint& j = out[i];
-    float q = 1.0f;
-    if (j.flange_points < cfg_.min_plate_points || j.web_points < cfg_.min_plate_points) {
-      j.reasons |= kReasonFewPoints;
-      q *= 0.3f;
-    }
-    if (j.noise_mm > 0.15f) {
-      j.reasons |= kReasonResidual;
-      q *= 0.15f / j.noise_mm;
-    }
-    const float c = std::fabs(j.n_flange[0] * j.n_web[0] + j.n_flange[1] * j.n_web[1]);
-    if (c > 0.1736f) {  // sin 10 degrees
-      j.reasons |= kReasonAngle;
-      q *= 0.5f;
-    }
-    if (j.reasons & kReasonOcclusion) q *= j.bead_cover;
-    j.quality = q;
-    j.travel_mm = travel_mm;
-    auto back = [&](float* p) {
-      const float a = p[0], b = p[1];
-      p[0] = a * cv_ + b * cu_;
-      p[1] = -a * cu_ + b * cv_;
-    };
-    back(j.root);
-    back(j.toe_flange);
-    back(j.toe_web);
-    back(j.n_flange);
-    back(j.n_web);
-  }
+  for (int i = 0; i < found; ++i) rate(out[i], travel_mm);
   return found;
 }
 

@@ -113,6 +113,9 @@ class JointExtractor {
     float sigma, tau;           // the noise, and the band it gives
   };
   std::uint32_t gather_near(const float root[2]) noexcept;
+  bool load(const Point* pts, std::size_t n, float* travel_mm) noexcept;
+  int find_faces(Line* flange, Line faces[2]) noexcept;
+  void rate(Joint& j, float travel_mm) const noexcept;
   bool orient(Corner& c) const noexcept;
   bool refit_corner(Corner& c, float lo_f, float lo_w, float band) const noexcept;
   void update_noise(Corner& c) const noexcept;
