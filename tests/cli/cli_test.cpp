@@ -162,9 +162,9 @@ TEST(Cli, SimThenSimplifyCarriesLabelsAndReportsRetention) {
   EXPECT_EQ(field(r.out, "points_out"), field(r.out, "kept_flat") + field(r.out, "kept_steep"));
   EXPECT_EQ(in, kept + field(r.out, "represented") + field(r.out, "total"));
   // The weld zone against the bounding-box method on the same file at the same keep rate (the
-  // issue's goal: >= 3x); measured 0.81 against 0.13 (0.75 before session 15's rates for cells
+  // issue's goal: >= 3x); measured 0.81 against 0.13 (0.75 before the 2026-12-22 (cb89077) build's rates for cells
   // steep by the follow threshold or by dilation; 0.66 against 0.17 with 64 points a cell and the
-  // fit's picks at their runs' middles, before session 11).
+  // fit's picks at their runs' middles, before 2026-12-21 (8366585)).
   const double weld = field(r.out, "weld_retention");
   EXPECT_NEAR(weld, 0.81, 0.05);
   const Result box = run("simplify " + scan + " " + out + ".bbox.ply --mode bbox --target-keep 0.15 --stats --quiet");
@@ -657,7 +657,7 @@ TEST(Cli, AMissedTargetIsSaidWithItsCause) {
   // A scan too short for the rate control to pay its error back (2 mm of 60-point profiles, about
   // 1,070 finite points against its 8,192-point horizon): off by more than the warning's 20% (0.25
   // kept, with one floor cell: too few to be the cause, so the floor is not named). bun0.pcd (397
-  // points) was this case until session 15's rates met its target within 12%.
+  // points) was this case until the 2026-12-22 (cb89077) build's rates met its target within 12%.
   const std::string tiny = (tmpdir() / "tiny_scan.ply").string();
   ASSERT_EQ(run("sim " + tiny + " --length-mm 2 --points-per-profile 60 --quiet").code, 0);
   const Result small = run("simplify " + tiny + " " + out + " --target-keep 0.15 --stats --quiet");
@@ -1066,11 +1066,12 @@ TEST(Cli, CameraFramesTriangulateToTheSimulatedProfile) {
     double rms, p99, max, min_saturated, min_double;
   } looks[] = {
       {"--speckle 0 --reflection 0", 0.008, 0.020, 0.15, 0, 0},  // measured 0.0060, 0.0148, 0.109
-      {"", 0.021, 0.055, 0.16, 1, 0},                            // measured 0.0161, 0.0422, 0.120; 30 clipped
+      {"", 0.021, 0.055, 0.16, 1, 0},  // measured 0.0179, 0.0474, 0.120 (0.0161, 0.0422 before the background); 30 clipped
       {"--frame-bits 12 --stripe-peak 1.5", 0.019, 0.05, 0.15, 14000, 0},  // 0.0145, 0.0378, 0.114; all clipped
-      // The reflection as bright as 0.6 of the stripe: 135 columns see two peaks, and keep the
-      // stronger (the direct one: the figures stay those of the default look).
-      {"--reflection 0.6", 0.021, 0.055, 0.16, 1, 100},
+      // The reflection as bright as 0.6 of the stripe: 93 columns see two peaks (the ratio taken
+      // over the background since 2026-12-24; 135 on raw values), and keep the stronger (the direct
+      // one: the figures stay those of the default look).
+      {"--reflection 0.6", 0.021, 0.055, 0.16, 1, 70},
   };
   for (const Look& l : looks) {
     std::string out;
@@ -1088,6 +1089,67 @@ TEST(Cli, CameraFramesTriangulateToTheSimulatedProfile) {
     EXPECT_GE(field_in(out, "frames", "saturated"), l.min_saturated) << l.args;
     EXPECT_GE(field_in(out, "frames", "double_peak"), l.min_double) << l.args;
   }
+}
+
+// run chooses the laser-line method and gates as laser-line does: frames:DIR?method=..&min_peak=..
+// &k_sigma=..&threshold=.. (v4l2: the same keys). The choice reaches the extractor (a min_peak
+// above the stripe leaves no valid column; the stats name the method) and a bad value names its key.
+TEST(Cli, RunTakesTheLaserLineMethodAndGatesAsSourceOptions) {
+  const std::string dir = (tmpdir() / "frames_choice").string(), raw = (tmpdir() / "choice.ply").string();
+  fs::remove_all(dir);
+  ASSERT_EQ(run("sim --frames " + dir + " --length-mm 2 --seed 3").code, 0);
+  Result r = run("run --source 'frames:" + dir + "?method=br4&k_sigma=8&threshold=0.2' --stats --raw-out " + raw);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"method\":\"br4\""), std::string::npos) << r.out;
+  const double valid = field_in(r.out, "frames", "valid");
+  r = run("run --source frames:" + dir + " --stats --raw-out " + raw);
+  EXPECT_NE(r.out.find("\"method\":\"cog\""), std::string::npos) << r.out;
+  EXPECT_NEAR(valid, field_in(r.out, "frames", "valid"), 0.02 * valid);  // the same stripe found
+  r = run("run --source 'frames:" + dir + "?min_peak=65535' --stats --raw-out " + raw);
+  EXPECT_EQ(field_in(r.out, "frames", "valid"), 0) << r.out;
+  EXPECT_EQ(field_in(r.out, "frames", "too_weak"), field_in(r.out, "frames", "columns"));
+  for (const char* bad : {"method=fast", "min_peak=0", "k_sigma=-1", "threshold=0.7", "exposure=5"}) {
+    r = run("run --source 'frames:" + dir + "?" + bad + "' --raw-out " + raw);
+    EXPECT_EQ(r.code, 2) << bad;
+    const std::string key = std::string(bad).substr(0, std::string(bad).find('='));
+    EXPECT_NE(r.err.find(key), std::string::npos) << bad << ": " << r.err;
+  }
+  // laser-line takes the same gates as flags.
+  std::string frame;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().extension() == ".pgm") frame = e.path().string();
+  r = run("laser-line " + frame + " --stats");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_GT(field(r.err, "valid"), 100) << r.err;
+  r = run("laser-line " + frame + " --k-sigma 1000 --stats");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("\"valid\":0"), std::string::npos) << r.err;
+}
+
+// The calibration against the frames: frames wider than its image_width x image_height are
+// refused with both sizes named (another camera's calibration); a file without a travel key is
+// refused (it used to put every profile at x = 0).
+TEST(Cli, FramesAreCheckedAgainstTheirCalibration) {
+  const std::string dir = (tmpdir() / "frames_size").string(), raw = (tmpdir() / "size.ply").string();
+  fs::remove_all(dir);
+  ASSERT_EQ(run("sim --frames " + dir + " --length-mm 1 --seed 3").code, 0);
+  ASSERT_EQ(run("run --source frames:" + dir + " --raw-out " + raw).code, 0);
+  std::string cal = slurp(dir + "/calib.yml");
+  const auto at = cal.find("image_width: ");
+  ASSERT_NE(at, std::string::npos);
+  const std::string small = cal.substr(0, at) + "image_width: 100" + cal.substr(cal.find('\n', at));
+  { std::ofstream(dir + "/calib.yml") << small; }
+  Result r = run("run --source frames:" + dir + " --raw-out " + raw);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("does not fit the calibration's image_width x image_height"), std::string::npos) << r.err;
+  std::string none = cal;
+  const auto tr = none.find("travel_mm_per_frame");
+  ASSERT_NE(tr, std::string::npos);
+  none.erase(tr, none.find('\n', tr) - tr);
+  { std::ofstream(dir + "/calib.yml") << none; }
+  r = run("run --source frames:" + dir + " --raw-out " + raw);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("no travel"), std::string::npos) << r.err;
 }
 
 // calibrate-plane on simulated frames of a flat target at three heights, starting from a calibration
@@ -1138,7 +1200,7 @@ std::string camera_env(const std::string& frames, const std::string& offers, con
 }
 
 // The binary, unchanged, captures from a camera (V4L2 through glibc's open, ioctl, mmap, poll) and
-// gives the very file the same frames give from disk; a recorded session replays the same.
+// gives the very file the same frames give from disk; a recording replays the same.
 TEST(Cli, TheBinaryCapturesFromACameraAsFromItsFramesAndRecordsAReplayableSession) {
   const std::string dir = (tmpdir() / "cam_frames").string(), rec = (tmpdir() / "cam_rec").string();
   const std::string a = (tmpdir() / "cam_a.ply").string(), b = (tmpdir() / "cam_b.ply").string();
@@ -1182,7 +1244,7 @@ TEST(Cli, TheBinaryCapturesFromACameraAsFromItsFramesAndRecordsAReplayableSessio
 }
 
 // Frames the camera drops or flags: counted and said, the frames after them at their own travel
-// (sequence number times the step: a gap stays a gap), and the recorded session replays the same.
+// (sequence number times the step: a gap stays a gap), and the recording replays the same.
 TEST(Cli, FramesTheCameraLosesLeaveTheirGapInTheScan) {
   const std::string dir = (tmpdir() / "gap_frames").string(), rec = (tmpdir() / "gap_rec").string();
   const std::string a = (tmpdir() / "gap_a.ply").string(), b = (tmpdir() / "gap_b.ply").string();

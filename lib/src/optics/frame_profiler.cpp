@@ -54,7 +54,7 @@ FrameProfiler* FrameProfiler::create(const LaserGeometry& geometry, std::uint32_
 
 const Scanline& FrameProfiler::profile(const Image& img, std::uint32_t sequence, std::uint64_t timestamp_ns,
                                        double travel_mm, std::uint32_t max_value) noexcept {
-  const LineConfig lc = line_config_for(max_value);
+  const LineConfig lc = line_config(choice_, max_value);
   std::size_t n = 0;
   if (x_->extract(img, lc, line_)) {
     for (std::uint32_t c = 0; c < img.width; ++c) {

@@ -57,6 +57,9 @@ class FrameProfiler {
     origin_x_ = x;
     origin_y_ = static_cast<double>(y);
   }
+  /// The extraction's method and gates (default: line_config_for() of each frame's depth).
+  void set_line_choice(const LineChoice& ch) noexcept { choice_ = ch; }
+  const LineChoice& line_choice() const noexcept { return choice_; }
   const LineStats& lines() const noexcept { return x_->stats(); }
   std::uint64_t triangulation_failed() const noexcept { return failed_; }
   std::uint64_t frames_refused() const noexcept { return refused_; }
@@ -65,6 +68,7 @@ class FrameProfiler {
  private:
   FrameProfiler() = default;
   LaserGeometry geo_{};
+  LineChoice choice_{};
   LineExtractor* x_ = nullptr;
   LinePoint* line_ = nullptr;  // max_width of them
   Point* pts_ = nullptr;       // max_width of them

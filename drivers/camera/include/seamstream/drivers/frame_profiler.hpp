@@ -18,6 +18,10 @@ class FrameTravel : public optics::FrameTravel {
   explicit FrameTravel(const Calibration& c) : optics::FrameTravel(c.travel_mm_per_frame, c.travel_speed_mm_s) {}
 };
 
+/// The extraction's method and gates a user chose (optics::LineChoice, optics::line_config()).
+using LineChoice = optics::LineChoice;
+using optics::line_config;
+
 class FrameProfiler {
  public:
   FrameProfiler(const Calibration& cal, std::uint32_t max_width);
@@ -27,6 +31,11 @@ class FrameProfiler {
   void set_origin(std::uint32_t x, std::uint32_t y) noexcept {
     if (p_) p_->set_origin(x, y);
   }
+  void set_line_choice(const LineChoice& ch) noexcept {
+    choice_ = ch;
+    if (p_) p_->set_line_choice(ch);
+  }
+  const LineChoice& line_choice() const noexcept { return choice_; }
   const optics::LineStats& lines() const noexcept { return p_ ? p_->lines() : none_; }
   std::uint64_t triangulation_failed() const noexcept { return p_ ? p_->triangulation_failed() : 0; }
   std::uint64_t frames_refused() const noexcept { return p_ ? p_->frames_refused() : refused_; }
@@ -34,6 +43,7 @@ class FrameProfiler {
 
  private:
   Calibration cal_;
+  LineChoice choice_{};
   std::vector<unsigned char> mem_;
   optics::FrameProfiler* p_ = nullptr;
   optics::LineStats none_{};
