@@ -30,7 +30,8 @@ NODE = re.compile(r'node: \{ title: "([^"]+)" label: "([^"]*)"')
 EDGE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
 SIZE = re.compile(r"(\d+) bytes \((static|dynamic|dynamic,bounded)\)")
 # The callbacks the library itself passes as function pointers (mangled-name fragments).
-OWN_CALLBACKS = ["on_cell", "on_frame", "stand_in"]
+OWN_CALLBACKS = ["on_cell", "on_frame", "on_filtered", "on_vertex", "stand_in"]
+PIPELINE_FILE = "pipeline/pipeline.cpp"
 # Recursion the gate accepts, with its depth bound and the reason; any other recursion fails it.
 RECURSION = {
     "__introsort_loop": (22, "std::sort over the frame encoder's pending points, at most Encoder::kPending = 2048 "
@@ -168,7 +169,10 @@ def main():
     def callbacks_of(k):
         """The library's callbacks an indirect call in k can reach: the frame encoder calls its frame
         callback (on_frame), the simplifier and the receiver their point callbacks (on_cell)."""
-        want = "on_frame" if "Encoder" in k else "on_cell" if ("Simplifier" in k or "Receiver" in k) else ""
+        if "Pipeline" in k and "on_" in k:
+            return []  # the pipeline's hooks are the user's callbacks (the C ABI installs none)
+        want = ("on_frame" if "Encoder" in k else "on_cell" if ("Simplifier" in k or "Receiver" in k) else
+                "on_vertex" if "SeamTracker" in k else "on_filtered" if "StreamFilter" in k else "")
         return [t for t in callbacks if want in t]
 
     def worst(k):
@@ -210,7 +214,12 @@ def main():
     for e in entries:
         # An entry point's indirect calls reach the callbacks of its own file (the C ABI installs
         # them: seamstream_c.cpp's on_cell and on_frame, seamstream_rx.cpp's on_cell).
-        callbacks[:] = [k for k in frames if files.get(k) == files.get(e) and any(c in k for c in OWN_CALLBACKS)]
+        # The C ABI's instance is lib's pipeline (lib/src/pipeline/pipeline.cpp): its callbacks are
+        # what the simplifier, the stream filter, the seam tracker and the encoder call there.
+        pipeline_user = (files.get(e) or "").endswith("seamstream_c.cpp")
+        callbacks[:] = [k for k in frames if (files.get(k) == files.get(e) or
+                                              (pipeline_user and (files.get(k) or "").endswith(PIPELINE_FILE)))
+                        and any(c in k for c in OWN_CALLBACKS)]
         memo.clear()
         total, chain = worst(e)
         def label(c):

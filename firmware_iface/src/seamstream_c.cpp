@@ -195,7 +195,7 @@ ss_status ss_push(ss_instance* s, const ss_scanline_header* h, const ss_point* p
   l.count = n;
   // Everything live plus this line could leave in this call (budget pressure finishes cells
   // early): the pipeline refuses the push while its point queue lacks that room.
-  const ss::Status st = s->pipe->push(l);
+  const ss::Status st = s->pipe->push_unfiltered(l);  // the C ABI's pipeline has no stream filter
   if (st == ss::Status::kOutputFull) return SS_ERR_OUTPUT_FULL;
   return st == ss::Status::kOk ? SS_OK : SS_ERR_ARGUMENT;
 }
@@ -222,7 +222,7 @@ ss_status ss_poll_frame(ss_instance* s, uint8_t* buf, size_t cap, size_t* len) {
 
 ss_status ss_flush(ss_instance* s) {
   if (!valid(s)) return SS_ERR_STATE;
-  return s->pipe->flush() == ss::Status::kOutputFull ? SS_ERR_OUTPUT_FULL : SS_OK;
+  return s->pipe->flush_unfiltered() == ss::Status::kOutputFull ? SS_ERR_OUTPUT_FULL : SS_OK;
 }
 
 void ss_get_stats(const ss_instance* s, ss_stats* o) {

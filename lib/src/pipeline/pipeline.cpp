@@ -105,7 +105,8 @@ bool Pipeline::room_for(std::size_t incoming) const noexcept {
   return core_->stats().live_points + placed <= points_.capacity() - points_.size();
 }
 
-Status Pipeline::push(const Scanline& line) noexcept {
+template <bool kFiltered>
+Status Pipeline::push_as(const Scanline& line) noexcept {
   if (!room_for(line.count)) return Status::kOutputFull;
   line_ts_ = line.header.timestamp_ns;
   if (seam_) {  // the raw profile
@@ -114,16 +115,17 @@ Status Pipeline::push(const Scanline& line) noexcept {
     if (hooks_.now_ns) st_.seam_ns += hooks_.now_ns() - t0;
   }
   core_status_ = Status::kOk;
-  if (filter_) filter_->push(line);
+  if constexpr (kFiltered) filter_->push(line);
   else core_push(line);
   if (enc_ && seam_) enc_->flush_seam();  // a vertex waits for nothing
   return core_status_;
 }
 
-Status Pipeline::flush() noexcept {
+template <bool kFiltered>
+Status Pipeline::flush_as() noexcept {
   if (!room_for(0)) return Status::kOutputFull;
   core_status_ = Status::kOk;
-  if (filter_) filter_->flush();
+  if constexpr (kFiltered) filter_->flush();
   const Status st = core_->flush();
   if (seam_) {
     seam_->flush();
@@ -133,6 +135,13 @@ Status Pipeline::flush() noexcept {
   return core_status_ != Status::kOk ? core_status_ : st;
 }
 
+Status Pipeline::push(const Scanline& line) noexcept { return filter_ ? push_as<true>(line) : push_as<false>(line); }
+Status Pipeline::flush() noexcept { return filter_ ? flush_as<true>() : flush_as<false>(); }
+Status Pipeline::push_unfiltered(const Scanline& line) noexcept {
+  return filter_ ? Status::kBadState : push_as<false>(line);
+}
+Status Pipeline::flush_unfiltered() noexcept { return filter_ ? Status::kBadState : flush_as<false>(); }
+
 void Pipeline::core_push(const Scanline& line) noexcept {
   const Status st = core_->push(line);
   if (st != Status::kOk) core_status_ = st;
@@ -140,7 +149,8 @@ void Pipeline::core_push(const Scanline& line) noexcept {
 
 void Pipeline::on_filtered(void* ctx, const Scanline& line) noexcept { static_cast<Pipeline*>(ctx)->core_push(line); }
 
-// The simplifier-to-encoder hand-off: a finished cell's points, transformed, to the hook, the
+// The simplifier-to-encoder hand-off, the only one: a finished cell's points, transformed when a
+// transform is set (in pieces of at most points_per_cell: a cell holds no more), to the hook, the
 // point queue and the encoder.
 void Pipeline::on_cell(void* ctx, const Point* pts, std::size_t n, const CellInfo& cell) noexcept {
   auto* s = static_cast<Pipeline*>(ctx);
@@ -148,7 +158,7 @@ void Pipeline::on_cell(void* ctx, const Point* pts, std::size_t n, const CellInf
     std::size_t k = n;
     const Point* p = pts;
     if (s->have_xf_) {
-      k = n < s->moved_cap_ ? n : s->moved_cap_;  // a cell holds at most points_per_cell
+      k = n < s->moved_cap_ ? n : s->moved_cap_;
       const float* m = s->xf_;
       for (std::size_t i = 0; i < k; ++i) {
         Point q = pts[i];

@@ -84,6 +84,10 @@ class Pipeline {
   /// The end of the scan: the filter's held line, every live cell, the seam's last vertices, the
   /// last frame. kOutputFull as push.
   [[nodiscard]] Status flush() noexcept;
+  /// push() and flush() of a pipeline made without the stream filter (the C ABI's): the same work
+  /// with none of the filter's frames on the stack. kBadState when the pipeline has the filter.
+  [[nodiscard]] Status push_unfiltered(const Scanline& line) noexcept;
+  [[nodiscard]] Status flush_unfiltered() noexcept;
 
   /// Up to `max` reduced points, oldest first; returns how many.
   std::size_t poll_points(OutPoint* out, std::size_t max) noexcept;
@@ -116,6 +120,10 @@ class Pipeline {
   Pipeline() = default;
   static bool lay(const PipelineConfig& cfg, const PipelineBudget& budget, void* base, Parts* out) noexcept;
   bool room_for(std::size_t incoming) const noexcept;
+  template <bool kFiltered>
+  Status push_as(const Scanline& line) noexcept;
+  template <bool kFiltered>
+  Status flush_as() noexcept;
   void core_push(const Scanline& line) noexcept;
   static void on_cell(void* ctx, const Point* pts, std::size_t n, const CellInfo& cell) noexcept;
   static void on_filtered(void* ctx, const Scanline& line) noexcept;
