@@ -418,6 +418,16 @@ TEST(Pipeline, CreateRefusesWhatItCannotRun) {
   pc = pipeline_cfg(o, 1024);
   EXPECT_NE(pl::Pipeline::create(pc, pb, base, need, {}, &st), nullptr);
   EXPECT_EQ(st, ss::Status::kOk);
+  // The C ABI's unfiltered push and flush refuse a pipeline with the stream filter (they would skip it).
+  pc.filter = true;
+  pc.filter_cfg.sor_k = 8;
+  std::vector<unsigned char> fmem(pl::Pipeline::required_bytes(pc, pb) + ss::kArenaAlignment);
+  pl::Pipeline* f = pl::Pipeline::create(pc, pb, ss::align_up(fmem.data(), ss::kArenaAlignment), fmem.size() - ss::kArenaAlignment, {}, &st);
+  ASSERT_NE(f, nullptr) << ss::status_name(st);
+  const ss::Scanline empty{};
+  EXPECT_EQ(f->push_unfiltered(empty), ss::Status::kBadState);
+  EXPECT_EQ(f->flush_unfiltered(), ss::Status::kBadState);
+  EXPECT_EQ(f->push(empty), ss::Status::kOk);
 }
 
 // host/seam_eval no longer discards the stage's configure status.
