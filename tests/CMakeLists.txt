@@ -25,6 +25,8 @@ add_executable(seamstream_tests
   lib/seam_test.cpp
   lib/ring_test.cpp
   lib/pipeline_test.cpp
+  robot/correction_test.cpp
+  robot/codec_test.cpp
   drivers/cloud_io_test.cpp
   drivers/mug_replay_test.cpp
   drivers/capture_replay_test.cpp
@@ -39,7 +41,9 @@ add_executable(seamstream_tests
   drivers/usb_real_test.cpp
   drivers/usbmon_test.cpp)
 target_include_directories(seamstream_tests PRIVATE lib)
-target_link_libraries(seamstream_tests PRIVATE seamstream_host seamstream_inspect seamstream_cloudio seamstream_net seamstream_usb seamstream_auth GTest::gtest_main)
+target_link_libraries(seamstream_tests PRIVATE seamstream_host seamstream_inspect seamstream_cloudio seamstream_net seamstream_usb seamstream_auth seamstream_drv_robot protobuf::libprotobuf-lite GTest::gtest_main)
+# The robot driver's generated egm.pb.h, for its codec tests.
+target_include_directories(seamstream_tests PRIVATE ${CMAKE_BINARY_DIR}/drivers)
 target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
                            SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            SEAMSTREAM_RX_C_TEST="$<TARGET_FILE:seamstream_rx_c_test>")
@@ -185,3 +189,37 @@ add_executable(laser_truth tools/laser_truth.cpp)
 target_link_libraries(laser_truth PRIVATE seamstream_core)
 add_test(NAME laser_line_truth_sweep
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/tools/laser_truth_sweep.sh $<TARGET_FILE_DIR:render_frames> ${CMAKE_CURRENT_BINARY_DIR}/laser_truth)
+
+# tests/robot: the robot interfaces. The closed loops run `seamstream run --robot` against the robot
+# simulators of examples/robot_sim (an independent implementation of the controllers' side).
+if(TARGET seamstream_rsi_sim AND TARGET seamstream_egm_sim)
+  add_executable(seamstream_robot_loop_test robot/closed_loop_test.cpp robot/faults_test.cpp)
+  find_package(nlohmann_json 3 REQUIRED)
+  target_link_libraries(seamstream_robot_loop_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_compile_options(seamstream_robot_loop_test PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+  target_compile_definitions(seamstream_robot_loop_test PRIVATE SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>"
+                             SEAMSTREAM_RSI_SIM="$<TARGET_FILE:seamstream_rsi_sim>" SEAMSTREAM_EGM_SIM="$<TARGET_FILE:seamstream_egm_sim>"
+                             SEAMSTREAM_LOOP_DIR="${CMAKE_CURRENT_BINARY_DIR}/robot_loop")
+  add_dependencies(seamstream_robot_loop_test seamstream seamstream_rsi_sim seamstream_egm_sim)
+  gtest_discover_tests(seamstream_robot_loop_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+endif()
+
+# The robot correction's C ABI from C99, running the Cortex-M7 image's workload on the host.
+add_executable(seamstream_robot_c_test robot/robot_c_test.c ${PROJECT_SOURCE_DIR}/firmware_iface/cortex_m7/robot_run.c)
+set_target_properties(seamstream_robot_c_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON LINKER_LANGUAGE CXX)
+target_compile_options(seamstream_robot_c_test PRIVATE -Wall -Wextra -pedantic)
+target_include_directories(seamstream_robot_c_test PRIVATE ${PROJECT_SOURCE_DIR}/firmware_iface/cortex_m7)
+target_link_libraries(seamstream_robot_c_test PRIVATE seamstream_robot_c m)
+add_test(NAME CAbi.Robot COMMAND seamstream_robot_c_test)
+if(NOT SEAMSTREAM_SANITIZE)
+  add_executable(seamstream_robot_alloc_test robot/robot_alloc_test.cpp)
+  target_link_libraries(seamstream_robot_alloc_test PRIVATE seamstream_drv_robot protobuf::libprotobuf-lite GTest::gtest_main)
+  target_include_directories(seamstream_robot_alloc_test PRIVATE ${CMAKE_BINARY_DIR}/drivers)
+  gtest_discover_tests(seamstream_robot_alloc_test DISCOVERY_TIMEOUT 60)
+endif()
+# The answer time with the scan processed in the same process at 2,000 profiles a second: 1,000
+# RSI cycles (scripts/bench_robot.sh runs 10,000): p99 <= 1 ms, max < 4 ms, no late answer.
+if(TARGET seamstream_rsi_sim)
+  add_test(NAME robot_answer_time COMMAND env CYCLES=1000 bash ${PROJECT_SOURCE_DIR}/scripts/bench_robot.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(robot_answer_time PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+endif()

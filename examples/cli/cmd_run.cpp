@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "run_link.hpp"
+#include "run_robot.hpp"
 #include "run_sources.hpp"
 
 namespace cli {
@@ -14,6 +15,15 @@ namespace {
 // robot. A file has no deadline, so the link sets the pace: when the sink's queue is full the
 // reader waits for it (with --budget-bps, at the budget) and nothing is dropped.
 int run_file(const RunOptions& o) {
+  if (!o.robot.spec.empty()) {
+    SeamFileOptions so;
+    so.in = o.listen.source.substr(5);
+    if (o.stage.axis_given()) so.travel_axis = o.stage.travel_axis;
+    so.transform = o.transform;
+    so.tc = o.seam_tc;
+    so.quiet = o.quiet;
+    return run_file_robot(o.robot, so, o.stats);
+  }
   SimplifyOptions so;
   so.in = o.listen.source.substr(5);
   so.out = o.out.empty() ? "/dev/null" : o.out;
@@ -21,7 +31,7 @@ int run_file(const RunOptions& o) {
   so.filt = o.filt;
   so.stats = o.stats;
   so.quiet = o.quiet;
-  if (!o.raw_out.empty()) die("--raw-out goes with udp:// and pcap: (a file is its own raw cloud)");
+  if (!o.raw_out.empty()) die("--raw-out goes with a live or recorded source, udp://, usb:, pcap:, usbcap:, frames: or v4l2: (a file is its own raw cloud)");
   LivePipeline pl;
   RobotLink link;
   open_link(o, pl, link);
@@ -144,6 +154,12 @@ int run(const RunOptions& o) {
   if (!o.transform.empty()) pl.xf = read_transform(o.transform, "run");
   if (o.seam || !o.seam_out.empty()) open_seam(o, pl);
   make_pipeline(o, cfg, bud, link, pl);
+  std::unique_ptr<RobotRun> robot;
+  if (!o.robot.spec.empty()) {
+    if (!pl.seam) die("--robot needs --seam: the correction follows the seam");
+    robot = std::make_unique<RobotRun>(o.robot);
+    pl.vertex_consumers.push_back([r = robot.get()](const ss::seam::SeamVertex& v) { r->vertex(v); });
+  }
 
   Reassembly r;
   r.cfg.deliver_incomplete = o.deliver_incomplete;
@@ -161,6 +177,7 @@ int run(const RunOptions& o) {
     pl.drain();
   }
   if (pl.seam) extra["seam"] = close_seam(o, pl);
+  if (robot) extra["robot"] = robot->finish();
   if (link.enc) extra["sink"] = close_link(link, pl);
   if (pl.failed) die(pl.err, 1);
   if (pl.writer && !pl.writer->close(&err)) die(err, 1);
@@ -190,7 +207,7 @@ Command add_run(CLI::App& app) {
   o->stage.travel_axis_opt->description("axis the scanner moves along (default: x; detected from the cloud for file:)");
   add_stream_filter_options(c, &o->filt);
   c->add_option("--out", o->out, "the reduced cloud (.ply or .pcd)");
-  c->add_option("--raw-out", o->raw_out, "every decoded point as it reached the core (.ply or .pcd; udp:// and pcap:)");
+  c->add_option("--raw-out", o->raw_out, "every decoded point as it reached the core (.ply or .pcd; every source but file:, which is its own raw cloud)");
   c->add_flag("--stats", o->stats, "the counters (the driver's too) as JSON on stdout");
   c->add_flag("--quiet", o->quiet, "no progress line");
   c->add_option("--speed", o->speed, "replay pace, times the recorded timing; 0: as fast as possible")
@@ -222,8 +239,13 @@ Command add_run(CLI::App& app) {
                 "the seam leave in the robot's base frame");
   c->add_option("--seam-step-mm", o->seam_tc.step_mm, "a seam vertex every this much travel and side")->check(within(0.01, 1000))
       ->capture_default_str();
+  add_robot_options(c, &o->robot);
   return {c, [o] {
-            if ((o->seam || !o->seam_out.empty() || !o->transform.empty()) && o->listen.source.rfind("file:", 0) == 0)
+            if (o->listen.source.rfind("file:", 0) == 0 && !o->robot.spec.empty()) {
+              if (!o->seam) die("--robot needs --seam: the correction follows the seam");
+              if (!o->seam_out.empty() || !o->out.empty() || !o->sink.empty())
+                die("run --source file: --robot serves the robot from the file's seam: --seam-out, --out and --sink go without --robot (or use 'seamstream seam')");
+            } else if ((o->seam || !o->seam_out.empty() || !o->transform.empty()) && o->listen.source.rfind("file:", 0) == 0)
               die("--seam, --seam-out and --transform go with live and replayed sources; for a file use 'seamstream seam'");
             return run(*o);
           }};

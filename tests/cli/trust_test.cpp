@@ -220,7 +220,7 @@ TEST(Trust, NoCommandWritesOverItsInput) {
   };
   for (const std::string& l : lines) {
     const Ran r = cli(l);
-    EXPECT_EQ(r.code, 1) << l << "\n" << r.err;
+    EXPECT_EQ(r.code, 2) << l << "\n" << r.err;
     EXPECT_TRUE(r.err.find("destroy the input") != std::string::npos || r.err.find("overwrite the other") != std::string::npos)
         << l << "\n" << r.err;
     EXPECT_EQ(slurp(d / "c.pcd"), pcd) << l;
@@ -288,8 +288,9 @@ const Link& recorded_link() {
     const pid_t rec = start("record --source udp://127.0.0.1:" + std::to_string(p) + " --out " + k.cap.string() + " --idle-ms 1500",
                             k.d / "rec.out", k.d / "rec.err");
     EXPECT_GT(rec, 0) << slurp(k.d / "rec.err");
-    const Ran r = cli("run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --target-keep 0.2 --key " + k.key.string() +
-                      " --sink udp://127.0.0.1:" + std::to_string(p) + " --stats");
+    // Frames of 200 bytes: about 210 of them, more than the 100-frame bound of the replay window.
+    const Ran r = cli("run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --target-keep 0.2 --frame-bytes 200 --key " +
+                      k.key.string() + " --sink udp://127.0.0.1:" + std::to_string(p) + " --stats");
     EXPECT_EQ(r.code, 0) << r.err;
     EXPECT_EQ(finish(rec), 0) << slurp(k.d / "rec.err");
     const auto s = r.out.find("\"sink\":");
@@ -329,7 +330,7 @@ std::size_t replay(const fs::path& cap, int port) {
 
 TEST(Trust, TheReplayWindowAfterASigkillIsBounded) {
   const Link& l = recorded_link();
-  ASSERT_GT(l.frames, 10);
+  ASSERT_GT(l.frames, 150);
   const fs::path st = l.d / "kill.rx-state";
   fs::remove(st);
   const int q = port_for(2);
@@ -350,19 +351,24 @@ TEST(Trust, TheReplayWindowAfterASigkillIsBounded) {
   const std::string j = slurp(l.d / "k2.json");
   EXPECT_EQ(json_field(j, "accepted"), "0") << j;
   EXPECT_EQ(json_field(j, "replayed"), std::to_string(l.frames)) << j;
-  // Killed while the frames still arrive (no idle tick yet): at most 100 frames come back.
+  // Killed the moment the last frame is sent (the run took well under half a second, so only the
+  // 100-frame rule saved progress): at most 99 frames come back.
   fs::remove(st);
   const pid_t r3 = start(rx, l.d / "k3.json", l.d / "k3.err");
   ASSERT_GT(r3, 0);
+  const auto t0 = std::chrono::steady_clock::now();
   replay(l.cap, q);
+  ::usleep(20000);  // the last datagrams read
   ::kill(r3, SIGKILL);
   finish(r3);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(500));
   const pid_t r4 = start(rx, l.d / "k4.json", l.d / "k4.err");
   ASSERT_GT(r4, 0);
   replay(l.cap, q);
   EXPECT_EQ(finish(r4), 0);
   const std::string j4 = slurp(l.d / "k4.json");
-  EXPECT_LE(std::stol(json_field(j4, "accepted")), 100) << j4;
+  EXPECT_LE(std::stol(json_field(j4, "accepted")), 99) << j4;
+  EXPECT_EQ(std::stol(json_field(j4, "accepted")) + std::stol(json_field(j4, "replayed")), l.frames) << j4;
 }
 
 TEST(Trust, AStateFileThatIsNotTheReceiversOwnIsRefusedAtStart) {
@@ -497,4 +503,60 @@ TEST(Trust, EveryMessageEndsItsLine) {
       EXPECT_EQ(one.find("seamstream: ", 1), std::string::npos) << "two messages on one line: " << one;
     }
   }
+}
+
+// ---- 7. One number grammar; --sor's K bounded ---------------------------------------------------
+
+TEST(Trust, NumbersHaveOneStrictGrammarAndSorKABound) {
+  const std::string c = (dir() / "n.xyz").string();
+  std::string txt;
+  for (int i = 0; i < 1200; ++i) txt += std::to_string(i % 40) + " " + std::to_string(i / 40) + " 0\n";
+  put(c, txt);
+  const std::string o = (dir() / "n.ply").string();
+  const std::string rx = "receive --insecure --idle-ms 100 --source udp://";
+  const std::vector<std::pair<std::string, std::string>> refused = {
+      {"simplify " + c + " " + o + " --cell-mm 0x10", "--cell-mm"},
+      {"simplify " + c + " " + o + " --cell-mm +5", "--cell-mm"},
+      {"simplify " + c + " " + o + " --cell-mm ' 5'", "--cell-mm"},
+      {"simplify " + c + " " + o + " --cell-mm inf", "--cell-mm"},
+      {"filter " + c + " " + o + " --sor 100000:1", "1..1000"},
+      {"filter " + c + " " + o + " --sor 0x10:1", "--sor"},
+      {"filter " + c + " " + o + " --sor 10:0x1", "--sor"},
+      {"filter " + c + " " + o + " --sor +10:1", "--sor"},
+      {"filter " + c + " " + o + " --pass-through x:0x0:5", "--pass-through"},
+      {"filter " + c + " " + o + " --voxel 0x1", "--voxel"},
+      {rx + ":" + std::to_string(port_for(6)), "not ADDR:PORT"},
+      {rx + "127.0.0.1:0" + std::to_string(port_for(6)), "not a UDP port"},
+      {rx + "127.0.0.1:+" + std::to_string(port_for(6)), "not a UDP port"},
+      {rx + "127.0.0.1:65536", "not a UDP port"},
+  };
+  for (const auto& [line, says] : refused) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const Ran r = cli(line);
+    EXPECT_EQ(r.code, 2) << line << ": " << r.err;
+    EXPECT_NE(r.err.find(says), std::string::npos) << line << ": " << r.err;
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(5)) << line;
+  }
+  for (const std::string& line : {"simplify " + c + " " + o + " --cell-mm 5 --quiet", "simplify " + c + " " + o + " --cell-mm 5e0 --quiet",
+                                  "filter " + c + " " + o + " --sor 1000:1.5 --quiet", "filter " + c + " " + o + " --pass-through x:-1.5:5e1 --quiet",
+                                  rx + "127.0.0.1:" + std::to_string(port_for(6))}) {
+    const Ran r = cli(line);
+    EXPECT_EQ(r.code, 0) << line << ": " << r.err;
+  }
+}
+
+// ---- 8. The usb: source's settings ------------------------------------------------------------
+
+TEST(Trust, TheUsbSourcesSettingsAreParsedStrictly) {
+  for (const char* bad : {"usb:1209:5353,timeout-ms=0x10", "usb:1209:5353,timeout-ms=5", "usb:1209:5353,give-up=0",
+                          "usb:1209:5353,give-up=+3", "usb:1209:5353,reconnect=maybe", "usb:1209:5353,reconnect=010",
+                          "usb:1209:5353,speed=9"}) {
+    const Ran r = cli(std::string("run --source ") + bad + " --quiet");
+    EXPECT_EQ(r.code, 2) << bad << ": " << r.err;
+    EXPECT_NE(r.err.find("--source usb:"), std::string::npos) << bad << ": " << r.err;
+  }
+  // Well formed: it gets as far as looking for the device (none here: exit 1, said by name).
+  const Ran ok = cli("run --source usb:1209:5353,serial=X,timeout-ms=5000,give-up=10,reconnect=off --quiet");
+  EXPECT_EQ(ok.code, 1) << ok.err;
+  EXPECT_NE(ok.err.find("usb:1209:5353"), std::string::npos) << ok.err;
 }
