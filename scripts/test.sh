@@ -94,6 +94,8 @@ bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_firmware.elf
 bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_qemu.elf
 # The image runs: under qemu-system-arm (mps2-an500, a Cortex-M7), its results checked against the host build.
 bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu.elf build/bin/seamstream_m7_reference
+# The robot correction stage (seamstream_robot.h) on the same core, against the host's run of its workload.
+bash scripts/check_m7_robot_qemu.sh build-m7/bin/seamstream_m7_robot_qemu.elf build/bin/seamstream_robot_c_test
 # Worst-case stack of every C ABI call, from GCC's call graphs and the images' disassembly (nothing
 # counted as 0; recursion only at a stated bound); the headers state these figures. 3.5 KiB: ss_push's
 # 3,492 B with the packed coder's std::sort at its depth bound (2026-12-24).
