@@ -31,11 +31,17 @@ EDGE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
 SIZE = re.compile(r"(\d+) bytes \((static|dynamic|dynamic,bounded)\)")
 # The callbacks the library itself passes as function pointers (mangled-name fragments).
 OWN_CALLBACKS = ["on_cell", "on_frame", "stand_in"]
-# Recursion the gate accepts, with its depth bound and the reason; any other recursion fails it.
+# Recursion the gate accepts, with the number of frames it can stack and the reason; any other
+# recursion fails it.
 RECURSION = {
-    "__introsort_loop": (22, "std::sort over the frame encoder's pending points, at most Encoder::kPending = 2048 "
-                             "(lib/src/proto/out/frame.cpp): libstdc++ bounds introsort's depth by 2 log2(n) = 22"),
+    # libstdc++'s std::sort calls __introsort_loop(first, last, 2 * __lg(n)); each level recurses with
+    # the limit one less and the call that finds it at 0 falls back to heap sort, so a limit of 22
+    # stacks 22 + 1 = 23 frames.
+    "__introsort_loop": (22 + 1, "std::sort over the frame encoder's pending points, at most Encoder::kPending = "
+                                 "2048 (lib/src/proto/out/frame.cpp): libstdc++ starts introsort at a depth limit "
+                                 "of 2 log2(n) = 22 and recurses down to 0, 23 frames"),
 }
+
 
 
 def key(title):
