@@ -6,18 +6,25 @@
 Reads every .ci file (VCG call graphs with each function's static frame size) under BUILD_DIR,
 joins them into one call graph and prints, for every ss_* function, the deepest chain of frames
 below it. Calls through a function pointer (__indirect_call) are resolved to the library's own
-callbacks, which are the only ones it installs; the user's callbacks (ss_rx_points_fn, and the
-MAC) run on top of the figure printed.
+callbacks, which are the only ones it installs (those of the entry point's file and, for
+seamstream_c.cpp, of lib's Pipeline); the user's callbacks (ss_rx_points_fn, ss_filter_line_fn, and
+the MAC) run on top of the figure printed. An indirect call that resolves to none of them fails the
+gate unless its caller is in NO_TARGET, which names each such caller with the reason (Pipeline's
+PipelineHooks, which the C ABI leaves empty; ss_filter's thunk to the user's ss_filter_line_fn).
 
 Nothing is counted as 0 for want of information. Functions the call graphs name but do not size
 (newlib's memcpy, libgcc's __aeabi_* helpers, libm) are sized from the linked image
 (BUILD_DIR/bin/seamstream_m7_qemu.elf, disassembled with arm-none-eabi-objdump): every push, vpush and
 sub sp in the function's body added up (an upper bound when they sit on different paths), plus the
 worst of the functions it branches to; a function the images leave out is taken from the toolchain's
-libc.a, libm.a and libgcc.a for this CPU. An indirect call is resolved to the library's callbacks
+libc.a, libm.a and libgcc.a for this CPU. Such a function fails the gate when it branches to a
+function in none of them or calls through a register (blx rN, bx rN other than a return), which the
+disassembly cannot follow, unless IMAGE_INDIRECT names it with the reason (it names none: on the
+2026-12-24 image no function reached this way calls through a register). An indirect call is resolved to the library's callbacks
 its caller installs (the frame encoder's on_frame, the simplifier's and the receiver's on_cell). A complete-object constructor (C1) takes its base-object
 twin's (C2) frame. The gate fails (exit 1), naming the function, on any of: a function reached from
-an entry point with no size from either source, recursion, a frame of dynamic size without a bound,
+an entry point with no size from either source, an image function's branch to an unknown function or
+call through a register, an indirect call that reaches no callback, recursion, a frame of dynamic size without a bound,
 no entry point found at all (an object built without -fcallgraph-info, e.g. from a compiler cache),
 or an entry point's worst case over --max.
 """
@@ -30,7 +37,20 @@ NODE = re.compile(r'node: \{ title: "([^"]+)" label: "([^"]*)"')
 EDGE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
 SIZE = re.compile(r"(\d+) bytes \((static|dynamic|dynamic,bounded)\)")
 # The callbacks the library itself passes as function pointers (mangled-name fragments).
-OWN_CALLBACKS = ["on_cell", "on_frame", "stand_in"]
+OWN_CALLBACKS = ["on_cell", "on_frame", "on_filtered", "on_vertex", "on_line", "stand_in"]
+# Where the library defines the callbacks an entry point's calls reach besides its own file: ss_*
+# of seamstream_c.cpp compose lib's Pipeline, which installs its own (lib/src/pipeline/pipeline.cpp:
+# the simplifier's on_cell, the encoder's on_frame, the stream filter's on_filtered, the seam stage's
+# on_vertex).
+CALLBACK_FILES = {"seamstream_c.cpp": ["lib/src/pipeline/pipeline.cpp"]}
+# Callers whose indirect calls reach no callback of the library, with the reason; an indirect call
+# anywhere else that resolves to no callback fails the gate (it would be counted as 0).
+NO_TARGET = {
+    "seamstream::pipeline::Pipeline::": "Pipeline's own indirect calls are its PipelineHooks (now_ns, on_points, "
+                                        "on_vertex, on_frame; lib/src/pipeline/pipeline.cpp): the C ABI passes "
+                                        "PipelineHooks{} (firmware_iface/src/seamstream_c.cpp), so none is called",
+    "ss_filter::on_line": "the user's ss_filter_line_fn, which runs on top of the figure (seamstream_filter.h)",
+}
 # Recursion the gate accepts, with the number of frames it can stack and the reason; any other
 # recursion fails it.
 RECURSION = {
@@ -42,6 +62,10 @@ RECURSION = {
                                  "of 2 log2(n) = 22 and recurses down to 0, 23 frames"),
 }
 
+# Functions known only from the disassembly that call through a register, with why the gate accepts
+# them; any other such function fails it.
+IMAGE_INDIRECT = {
+}
 
 
 def key(title):
@@ -82,10 +106,12 @@ def load(build):
 
 
 def elf_frames(elf):
-    """Stack bytes of each function in an ARM image, from its disassembly, and what it branches to."""
+    """Stack bytes of each function in an ARM image, from its disassembly, what it branches to, and
+    its calls through a register (blx rN, bx rN other than a return), which the disassembly cannot follow."""
     out = subprocess.run(["arm-none-eabi-objdump", "-d", "--no-show-raw-insn", elf], capture_output=True, text=True,
                          check=True).stdout
     sizes, calls, cur = {}, {}, None
+    indirect = {}
     for line in out.splitlines():
         m = re.match(r"^[0-9a-f]+ <([^>]+)>:$", line)
         if m:
@@ -119,7 +145,10 @@ def elf_frames(elf):
         m = re.match(r"(?:bl|blx|b\.w|b)\s+[0-9a-f]+ <([^>+]+)>", ins)
         if m and m.group(1) != cur:
             calls[cur].add(m.group(1))
-    return sizes, calls
+        m = re.match(r"(blx|bx)\s+(r\d+|ip|sl|fp)\b", ins)  # a call or tail call through a register
+        if m:
+            indirect.setdefault(cur, set()).add(m.group(1) + " " + m.group(2))
+    return sizes, calls, indirect
 
 
 def main():
@@ -130,7 +159,7 @@ def main():
     limit = int(sys.argv[sys.argv.index("--max") + 1]) if "--max" in sys.argv else None
     frames, edges, names, dynamic, files = load(build)
     sized = set(load.sized)
-    esizes, ecalls, images = {}, {}, []
+    esizes, ecalls, eindirect, images = {}, {}, {}, []
     # The images first, then the toolchain's own libraries for this CPU (what an application that
     # links an entry point the images leave out, such as the robot side's, would get).
     libs = []
@@ -141,12 +170,13 @@ def main():
             libs.append(r.stdout.strip())
     for elf in [os.path.join(build, "bin", i) for i in ("seamstream_m7_qemu.elf", "seamstream_m7_firmware.elf")] + libs:
         if os.path.exists(elf):
-            a, b = elf_frames(elf)
+            a, b, c = elf_frames(elf)
             for k, v in a.items():
                 if elf in libs and k in esizes:
                     continue  # the linked image's copy decides
                 esizes[k] = max(esizes.get(k, 0), v)
                 ecalls.setdefault(k, set()).update(b[k])
+                eindirect.setdefault(k, set()).update(c.get(k, ()))
             images.append(elf)
     elf = " or ".join(images) or os.path.join(build, "bin", "*.elf")
     problems = []
@@ -158,6 +188,12 @@ def main():
         if name in seen:
             problems.append("recursion in the image: " + " > ".join(seen + (name,)))
             return 0
+        if eindirect.get(name) and name not in IMAGE_INDIRECT:
+            problems.append("%s calls through a register (%s), which the disassembly cannot follow" %
+                            (name, ", ".join(sorted(eindirect[name]))))
+        for c in ecalls.get(name, ()):
+            if c not in esizes:
+                problems.append("%s branches to %s, which is in no image or library" % (name, c))
         return esizes[name] + max([external(c, seen + (name,)) for c in ecalls.get(name, ()) if c in esizes] or [0])
 
     def own(k):
@@ -174,7 +210,11 @@ def main():
     def callbacks_of(k):
         """The library's callbacks an indirect call in k can reach: the frame encoder calls its frame
         callback (on_frame), the simplifier and the receiver their point callbacks (on_cell)."""
-        want = "on_frame" if "Encoder" in k else "on_cell" if ("Simplifier" in k or "Receiver" in k) else ""
+        if any(p in names.get(k, k) for p in NO_TARGET):
+            return []
+        want = ("on_frame" if "Encoder" in k else "on_cell" if ("Simplifier" in k or "Receiver" in k) else
+                ("on_filtered" if "Pipeline" in " ".join(callbacks) else "on_line") if "StreamFilter" in k else "on_vertex" if ("SeamTracker" in k or "SeamStage" in k)
+                else "")
         return [t for t in callbacks if want in t]
 
     def worst(k):
@@ -197,6 +237,8 @@ def main():
             # An indirect call does not re-enter a function already on the chain: the C ABI refuses
             # re-entry from its callbacks (SS_ERR_STATE), so such a target is not this call's.
             targets = [t for t in callbacks_of(k) if t not in busy] if indirect else [d]
+            if indirect and not callbacks_of(k) and not any(p in names.get(k, k) for p in NO_TARGET):
+                problems.append("an indirect call in %s reaches none of the library's callbacks" % names.get(k, k))
             for t in targets:
                 if t == k and depth > 1:
                     continue  # bounded self-recursion: counted as depth frames below
@@ -216,7 +258,10 @@ def main():
     for e in entries:
         # An entry point's indirect calls reach the callbacks of its own file (the C ABI installs
         # them: seamstream_c.cpp's on_cell and on_frame, seamstream_rx.cpp's on_cell).
-        callbacks[:] = [k for k in frames if files.get(k) == files.get(e) and any(c in k for c in OWN_CALLBACKS)]
+        more = [f for src, fs in CALLBACK_FILES.items() if files.get(e, "").endswith(src) for f in fs]
+        callbacks[:] = [k for k in frames if (files.get(k) == files.get(e) or
+                                              any(files.get(k, "").endswith(f) for f in more))
+                        and any(c in k for c in OWN_CALLBACKS)]
         memo.clear()
         total, chain = worst(e)
         def label(c):
@@ -224,7 +269,7 @@ def main():
             n = names.get(base, base).split("(")[0].split(" ")[-1].replace("seamstream::", "")
             size = frames[base] if base in sized else external(base) if base in esizes else 0
             return "%s %d%s" % (n, size, c[len(base):])
-        shown = " > ".join(label(c) for c in chain[:16])
+        shown = " > ".join(label(c) for c in chain[:32])
         print("%-24s %8d  %s" % (e, total, shown))
         if limit is not None and total > limit:
             problems.append("%s: %d bytes, over --max %d" % (e, total, limit))

@@ -95,9 +95,11 @@ bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_qemu.elf
 # The image runs: under qemu-system-arm (mps2-an500, a Cortex-M7), its results checked against the host build.
 bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu.elf build/bin/seamstream_m7_reference
 # Worst-case stack of every C ABI call, from GCC's call graphs and the images' disassembly (nothing
-# counted as 0; recursion only at a stated bound); the headers state these figures. 3.5 KiB: ss_push's
-# 3,492 B with the packed coder's std::sort at its depth bound (2026-12-24).
-python3 scripts/stack_usage.py build-m7 --max 3584
+# counted as 0; recursion only at a stated bound); the headers state these figures. 4 KiB: measured
+# 2026-12-24, ss_push 3,988 B and ss_flush 3,852 B (the stream filter into the simplifier's calibration
+# replay, a finished cell into the packed coder, its std::sort at 23 frames), over the 3,584 B gate
+# this replaced once the chain through lib's Pipeline callbacks was counted (it had been dropped).
+python3 scripts/stack_usage.py build-m7 --max 4096
 t5=$(date +%s)
 
 echo "== timing: setup $((t0 - t00)) s, release $((t1 - t0)) s, static analysis $((t1b - t1)) s, sanitizers $((t2 - t1b)) s, fuzz $((t3 - t2)) s, aarch64 $((t4 - t3)) s, armhf $((t4b - t4)) s, cortex-m7 $((t5 - t4b)) s; total $((t5 - t00)) s"

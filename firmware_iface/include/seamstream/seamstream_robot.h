@@ -20,7 +20,7 @@
  * 200-vertex seam, a robot 2 cycles late, 1,000 cycles): ss_robot_cycle 29,100 instructions a cycle on
  * average, 29,600 at most (the lag estimate over 6 lags x 24 cycles in doubles is most of it: about
  * 75 us at 400 MHz, 2% of RSI's 4 ms); ss_robot_push_vertex 216 on average, 240 at most.
- * Worst stack on the Cortex-M7 (MinSizeRel, scripts/stack_usage.py build-m7): ss_robot_cycle 488 bytes,
+ * Worst stack on the Cortex-M7 (MinSizeRel, scripts/stack_usage.py build-m7): ss_robot_cycle 512 bytes,
  * ss_robot_init 160, ss_robot_push_vertex 144, ss_robot_required_bytes 96, the rest under 24.
  * Memory (ss_robot_required_bytes on a 64-bit host): 3,456 bytes + 64 a vertex of vertex_capacity:
  * 19,840 bytes for 256 vertices (the image's), 265,600 with the default 4,096.
