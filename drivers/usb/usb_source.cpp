@@ -410,17 +410,25 @@ std::vector<UsbDeviceInfo> usb_list(std::uint16_t vid, std::uint16_t pid, std::s
   }
   libusb_device** list = nullptr;
   const ssize_t n = libusb_get_device_list(ctx, &list);
+  if (n < 0) *err = "libusb_get_device_list: " + usb_error(static_cast<int>(n)) + " (no device could be listed)";
   for (ssize_t i = 0; i < n; ++i) {
     libusb_device_descriptor dd{};
     if (libusb_get_device_descriptor(list[i], &dd) != 0) continue;
     if ((vid != 0 || pid != 0) && (dd.idVendor != vid || dd.idProduct != pid)) continue;
     UsbDeviceInfo inf;
-    int iface = 0;
-    if (!find_endpoint(list[i], &iface, &inf.endpoint, &inf.max_packet)) continue;
     inf.vid = dd.idVendor;
     inf.pid = dd.idProduct;
     inf.bus = libusb_get_bus_number(list[i]);
     inf.address = libusb_get_device_address(list[i]);
+    int iface = 0;
+    if (!find_endpoint(list[i], &iface, &inf.endpoint, &inf.max_packet)) {
+      // Listing everything (no VID:PID), most devices are not profilers: left out. A device of the
+      // VID:PID asked for is listed, as unusable, rather than omitted without a word.
+      if (vid == 0 && pid == 0) continue;
+      inf.why = "no bulk IN endpoint on a vendor interface: not usable as a profiler";
+      out.push_back(inf);
+      continue;
+    }
     libusb_device_handle* h = nullptr;
     if (libusb_open(list[i], &h) == 0) {
       inf.serial = string_of(h, dd.iSerialNumber);

@@ -438,6 +438,19 @@ TEST(Usb, ADeviceGoneForGoodIsSaidCountedAndGivenUp) {
   EXPECT_TRUE(st.balanced());
 }
 
+TEST(Usb, UsbListNamesADeviceWithoutTheEndpointAsUnusable) {
+  usbemu::Device dev;
+  dev.bulk_endpoint = false;
+  dev.plug();
+  std::string err;
+  const auto list = dr::usb_list(dev.vid, dev.pid, &err);
+  EXPECT_TRUE(err.empty()) << err;
+  ASSERT_EQ(list.size(), 1u) << "a device of the VID:PID asked for, without the endpoint, must be listed";
+  EXPECT_FALSE(list[0].described);
+  EXPECT_EQ(list[0].vid, dev.vid);
+  EXPECT_NE(list[0].why.find("no bulk IN endpoint"), std::string::npos) << list[0].why;
+}
+
 TEST(Usb, UsbListNamesADeviceThatIsNotAProfilerAsNotOne) {
   usbemu::Device dev;
   dev.garbage_info = true;

@@ -146,7 +146,9 @@ class UsbSource {
 };
 
 /// The devices that match vid:pid (0:0 for every device of the protocol's class 0xFF interface),
-/// with their descriptions where they can be opened (for `seamstream usb-list`).
+/// with their descriptions where they can be opened (for `seamstream usb-list`). A device of the
+/// vid:pid asked for that has no bulk IN endpoint is listed, not described, with why; *err is set
+/// when libusb cannot start or cannot list the devices (the list is then empty).
 std::vector<UsbDeviceInfo> usb_list(std::uint16_t vid, std::uint16_t pid, std::string* err);
 
 }  // namespace seamstream::drivers
