@@ -1,7 +1,7 @@
 // seamstream record --source udp://ADDR:PORT --out FILE.pcap: datagrams into a classic pcap file.
 // seamstream record --source v4l2:DEVICE[?...] --out DIR: camera frames as PGM (8-bit, or 16-bit
 // for Y10/Y12/Y16), their sequence numbers and timestamps in DIR/frames.csv (with the region's
-// origin on the sensor), the calibration copied to DIR/calib.yml when given: a captured session
+// origin on the sensor), the calibration copied to DIR/calib.yml when given: a recording
 // that replays through `run --source frames:DIR` exactly as it ran. gige:/u3v: (source_genicam.cpp) the same,
 // with the device timestamps and frame ids.
 #include <sys/stat.h>

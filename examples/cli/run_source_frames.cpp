@@ -21,7 +21,7 @@ nlohmann::json replay_frames(const std::string& spec, LivePipeline& pl) {
   if (!cal.warning.empty()) std::fprintf(stderr, "seamstream: warning: %s: %s\n", cs.calib.c_str(), cal.warning.c_str());
   const std::vector<std::string> names = pgm_files(cs.path);
   if (names.empty()) die("--source frames:" + cs.path + ": no .pgm frames there", 1);
-  // A recorded session (record --source v4l2:) says where its frames sit on the sensor, and each
+  // A recording (record --source v4l2:) says where its frames sit on the sensor, and each
   // frame's sequence number and timestamp.
   std::uint32_t origin[2] = {0, 0};
   std::map<std::string, std::pair<std::uint32_t, std::uint64_t>> when;

@@ -15,7 +15,7 @@ enum class ThresholdRule : std::uint8_t {
 /// it whose curvature falls just under the threshold (where the seam's kink lies near a cell
 /// boundary, or noise) would leave a slab-long gap in it. A cell beside one that was steep in the
 /// slab behind is steep from this fraction of the threshold (Canny's low threshold, one-sided
-/// because the stream classifies slab after slab). 0.8 until session 15: with the exact cells and
+/// because the stream classifies slab after slab). 0.8 until 25bea86 (2026-12-22): with the exact cells and
 /// aarch64's simulator noise the small noisy plate's seam had two slabs with no steep cell at 0.8.
 inline constexpr float kFollowThreshold = 0.7f;
 

@@ -22,7 +22,7 @@ class RateController {
   /// A cell steep only by dilation keeps flat + mix (steep - flat), its mix the share of the
   /// threshold its own curvature reaches (dilated_mix), at least kDilatedMix: the plate beside an
   /// edge keeps little more than the plate, a bead's face that nearly made the threshold nearly
-  /// the steep rate. The mean of the two rates (0.5 for every such cell) until session 15.
+  /// the steep rate. The mean of the two rates (0.5 for every such cell) until cb89077 (2026-12-22).
   static constexpr float kDilatedMix = 0.25f;
   /// The mix of a cell steep by dilation only, of curvature h under threshold t. O(1).
   static float dilated_mix(float h, float t) noexcept {

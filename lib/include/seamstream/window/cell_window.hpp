@@ -234,7 +234,7 @@ class CellWindow {
   float d0_ = 0.0f, inv_d0_ = 0.0f;
   // 1 / d0 in double, for the cross indices: their origin lies 2^20 cells off the scan, where the
   // float reciprocal's rounding moved the index path's cell sides by up to 1/16 of a cell from the
-  // boxes the placing tests (session 15).
+  // boxes the placing tests (until 3146a8e, 2026-12-22).
   double inv_d0d_ = 0.0;
   unsigned ax_t_ = 0, ax_b_ = 1, ax_c_ = 2;
   double cross_lo_[2] = {0, 0};
