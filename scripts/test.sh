@@ -96,9 +96,9 @@ bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_qemu.elf
 bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu.elf build/bin/seamstream_m7_reference
 # Worst-case stack of every C ABI call, from GCC's call graphs and the images' disassembly (nothing
 # counted as 0; recursion only at a stated bound); the headers state these figures. 4 KiB: measured
-# 2026-12-24, ss_push 3,988 B and ss_flush 3,852 B (the stream filter into the simplifier's calibration
-# replay, a finished cell into the packed coder, its std::sort at 23 frames), over the 3,584 B gate
-# this replaced once the chain through lib's Pipeline callbacks was counted (it had been dropped).
+# 2026-12-24 (after main's 04160b6), ss_push 3,780 B and ss_flush 3,588 B (the simplifier's calibration
+# replay, a finished cell through Pipeline's on_cell into the packed coder, its std::sort at 23 frames),
+# over the 3,584 B gate this replaced once the chain through lib's Pipeline callbacks was counted.
 python3 scripts/stack_usage.py build-m7 --max 4096
 t5=$(date +%s)
 

@@ -69,7 +69,7 @@ typedef struct {
 typedef struct ss_seam ss_seam;
 
 /* Every call: no allocation, no exception, no global state. Worst stack on Cortex-M7 (-Os,
- * scripts/stack_usage.py): ss_seam_push 1.2 KB, ss_seam_flush 1.3 KB, ss_seam_init 1.5 KB,
+ * scripts/stack_usage.py): ss_seam_push 1.3 KB, ss_seam_flush 1.3 KB, ss_seam_init 1.5 KB,
  * ss_send_seam 0.4 KB, the rest under 0.7 KB. Memory (ss_seam_required_bytes on a 64-bit host;
  * less on 32 bits): 22.6 KB for 400-point profiles, 48 joints a side and 8 queued vertices (the
  * firmware image's configuration), 74.6 KB with the defaults (2048 points, 128 joints, 64). */
