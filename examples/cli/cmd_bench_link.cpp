@@ -35,8 +35,8 @@ struct LinkRun {
       double wire;
       std::size_t points, weld;
     };
-    std::vector<Q> queue;
-    std::size_t qhead = 0;
+    std::array<Q, 64> slots{};
+    ss::Ring<Q> queue{slots.data(), slots.size()};  // bounded: when full the oldest frame goes
     double t_free = 0, queued_wire = 0;
     dr::WindowLimiter limiter{0};
     std::uint64_t line_ts = 0;
@@ -50,12 +50,8 @@ struct LinkRun {
       const std::size_t weld = x->frame_weld;
       const double wire = x->run->tx_dl ? pr::isotp_wire_bytes(n, x->run->tx_dl) : static_cast<double>(n + 66);
       x->ctl.output(n, h.points);
-      if (x->queue.size() - x->qhead >= 64) {  // bounded queue: the oldest frame goes
-        x->queued_wire -= x->queue[x->qhead].wire;
-        ++x->qhead;
-        ++x->res->dropped;
-      }
-      x->queue.push_back({wire, h.points, weld});
+      if (x->queue.full()) x->queued_wire -= x->queue.peek()->wire;
+      if (x->queue.push_overwrite({wire, h.points, weld})) ++x->res->dropped;
       x->queued_wire += wire;
       ++x->res->frames;
     }
@@ -83,8 +79,8 @@ struct LinkRun {
     // within the budget (the one-second window of drivers/frame_sink.hpp).
     void pump(double t) {
       const double budget = run->budget_Bps;
-      while (qhead < queue.size()) {
-        const auto& q = queue[qhead];
+      while (const Q* head = queue.peek()) {
+        const Q& q = *head;
         const auto now = static_cast<std::uint64_t>(t * 1e9);
         if (budget > 0 && !limiter.allows(now, static_cast<std::size_t>(q.wire + 0.5))) break;
         limiter.sent(now, static_cast<std::size_t>(q.wire + 0.5));
@@ -93,14 +89,14 @@ struct LinkRun {
         res->delivered += q.points;
         res->weld_delivered += q.weld;
         queued_wire -= q.wire;
-        ++qhead;
+        (void)queue.pop();
       }
     }
   };
 
   Result go() {
     Result res;
-    Ctx ctx{this, &res, pr::frame::Encoder{}, pr::LinkController(0), {}, {}, 0, {}, 0, 0, 0, dr::WindowLimiter(budget_Bps), 0};
+    Ctx ctx{.run = this, .res = &res, .enc = {}, .weld_at = {}, .rx = {}, .limiter = dr::WindowLimiter(budget_Bps)};
     ctx.rx.init(nullptr, &Ctx::on_points, &ctx);
     // The controller sees payload bytes; the link is counted in wire bytes (ISO-TP framing, CAN
     // bits): its budget is the payload share of the wire.
@@ -141,7 +137,7 @@ struct LinkRun {
     ctx.enc.flush();
     double t_end = t + 1.0 / profile_rate;
     ctx.pump(t_end);
-    while (ctx.qhead < ctx.queue.size()) {  // the link drains what is queued, a millisecond at a time
+    while (!ctx.queue.empty()) {  // the link drains what is queued, a millisecond at a time
       t_end += 0.001;
       ctx.pump(t_end);
     }
