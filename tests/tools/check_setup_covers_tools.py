@@ -6,7 +6,7 @@ of a package setup lists (g++ brings gcc-12, which owns cc; clang brings clang-1
 The programs are found, not listed by hand: the words in command position of scripts/test.sh,
 scripts/demo.sh and every script they (or ctest's add_test lines) run with bash, source or python3;
 the compilers and emulators the toolchain files name; the programs CMake looks up with find_program;
-and the programs the tests start through std::system / popen (a string literal that begins with a program on PATH). Each is looked up on PATH
+and the programs the tests start through std::system / popen (the first word of the command each one opens, installed here or not). Each is looked up on PATH
 and its package found with dpkg -S. A program that is not on PATH, or whose package setup does not
 install and Debian does not make essential, is a failure, named with its package.
 
@@ -146,8 +146,12 @@ def toolchain_programs():
 
 
 def test_programs():
-    """Programs the tests start: on the lines that call std::system or popen, the first word of each
-    string literal and of each shell segment in it (`command -v X` counts X)."""
+    """Programs the tests start: on the lines that call std::system or popen, the first word of the
+    string literal that opens the command (`system("X ..."`, `system(("X " + ...`) and of each shell
+    segment after a separator in any literal (`command -v X` counts X). A literal that continues a
+    command (`" -r " + cap`, a CLI subcommand passed to a helper, popen's "r") opens nothing. They are
+    kept whether or not they are installed here: one setup.sh does not list must be reported on a
+    machine that lacks it (not on PATH) as well as on one that has it (by its package)."""
     progs = set()
     for d, _, files in os.walk(os.path.join(root, "tests")):
         for f in files:
@@ -156,11 +160,13 @@ def test_programs():
             for line in open(os.path.join(d, f), errors="replace"):
                 if "system(" not in line and "popen(" not in line:
                     continue
-                for lit in re.findall(r'"((?:[^"\\]|\\.)*)"', line):
-                    lit = re.sub(r"command -v\s+", "", lit)
-                    for seg in re.split(r"\|\||&&|[|;&(]|\$\(", lit):
+                for m in re.finditer(r'"((?:[^"\\]|\\.)*)"', line):
+                    opens = re.search(r"(?:system|popen)\(\s*\(*\s*$", line[:m.start()]) is not None
+                    lit = re.sub(r"command -v\s+", "|", m.group(1))
+                    segs = re.split(r"\|\||&&|[|;&(]|\$\(", lit)
+                    for seg in segs if opens else segs[1:]:
                         w = seg.split()[0] if seg.split() else ""
-                        if re.match(r"^[a-z][\w+.-]*$", w) and w not in KEYWORDS and shutil.which(w, path=DEBIAN_PATH):
+                        if re.match(r"^[a-z][\w+.-]*$", w) and w not in KEYWORDS:
                             progs.add(w)
     return progs
 
