@@ -54,8 +54,8 @@ std::vector<Case> cases() {
   };
   v.push_back({"default", base()});
   // The feature mode below the goals (measured on x86-64 on 2026-12-21 (a32006a) in the comment,
-  // bound 5-10% under; armhf measures the same, and the cross-built tests run the feature mode on
-  // three scans only): noise and dirt make edges and false ridges on the plate (high noise 2.32x,
+  // bound 5-10% under; armhf measures the same, and the cross-built tests run both methods on the
+  // four scans of the subset below only): noise and dirt make edges and false ridges on the plate (high noise 2.32x,
   // dirty 2.83x, one noisy sensor 2.35x); a small plate's own edges are edges, and the paper keeps
   // every one (1.48x). The scans that once needed bounds of their own and now meet the issue's
   // (small weld's mean 1.03x the octree's, large weld 3.29x, shallow sensors 3.02x, coarse profiler
@@ -193,7 +193,8 @@ TEST(Table2Methods, AllSixAtEqualReduction) {
     // Every measured point is measured, and the surface errors stay within bounds that a hole in the
     // plate breaks: on this 100 mm scan (2026-12-24, x86-64) the methods measure 0.65-0.98 mm at the
     // maximum and 0.21-0.28 mm mean; curvature sampling, which thins flat regions by curvature alone,
-    // 2.77 mm and 0.336 mm (docs/performance.md, Table 2).
+    // 2.77 mm and 0.336 mm (this test's own figures; docs/performance.md's Table 2 is the default
+    // scan at its full 500 mm and measures other ones).
     EXPECT_EQ(r.error.points, r.points_in) << ss::mode_name(m);
     EXPECT_LT(r.error_surface.max_mm, m == ss::Mode::kCurvatureSampling ? 4.0 : 1.5) << ss::mode_name(m);
     EXPECT_LT(r.error_surface.mean_mm, 0.45) << ss::mode_name(m);
