@@ -89,7 +89,9 @@ g=$(grep -o '"garbage_sent": {[^}]*}' "$T/egmgarb.json" | grep -o '[0-9]*' | awk
   || fail "egm garbage: responder saw $(jget "$T/egmgarb.resp" invalid) malformed of $g"
 
 # 5. A wrong Sen Type is dropped; the robot stops after --max-late consecutive late cycles with status 3.
-run type rsi "--type Other --y 0.1" --cycles 100 --time-scale 4 --max-late 10
+# At its real 4 ms cycle like the other RSI cases: at --time-scale 4 (1 ms) a loaded machine made the
+# 10th answer late, so one fewer was dropped (dropped = 9).
+run type rsi "--type Other --y 0.1" --cycles 100 --time-scale 1 --max-late 10
 [ "$(cat "$T/type.rc")" = 3 ] && [ "$(jget "$T/type.json" dropped)" = 10 ] && near "$(jvec "$T/type.json" final_tcp 1)" 0 \
   && ok "wrong Sen Type: dropped, stopped with status 3 after 10 late" || fail "wrong Sen Type: rc $(cat "$T/type.rc"), dropped $(jget "$T/type.json" dropped)"
 [ "$(jget "$T/type.resp" max_delay)" = 9 ] && ok "Delay counted 0..9" || fail "Delay max $(jget "$T/type.resp" max_delay)"
