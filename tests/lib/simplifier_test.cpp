@@ -536,6 +536,14 @@ TEST(Simplifier, AReversalFinishesThePassAndStartsTheNextTheOtherWay) {
     EXPECT_EQ(st.reversals, 1u) << given_cell;
     EXPECT_EQ(st.rejected_late, 0u) << given_cell;
     EXPECT_NEAR(static_cast<double>(st.kept()) / static_cast<double>(st.points_in - st.rejected_total()), 0.2, 0.05);
+    // The return pass is kept, not lost under another counter: against the forward pass alone, twice
+    // the points in, twice the rejections (whatever their counter) and about twice the kept.
+    auto one = harness(cfg);
+    stream(*one, fwd);
+    const ss::Stats& f1 = one->stage().stats();
+    EXPECT_EQ(st.points_in, 2 * f1.points_in) << given_cell;
+    EXPECT_EQ(st.rejected_total(), 2 * f1.rejected_total()) << given_cell;
+    EXPECT_NEAR(static_cast<double>(st.kept()) / static_cast<double>(f1.kept()), 2.0, 0.2) << given_cell;
     std::set<std::tuple<float, float, float, std::uint32_t>> in;
     for (const auto& p : fwd.points) in.insert(key(p));
     for (const auto& p : h->kept) EXPECT_TRUE(in.count(key(p)) != 0) << "not an input point";
