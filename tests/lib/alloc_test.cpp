@@ -261,10 +261,12 @@ TEST(ZeroAllocation, TheSeamCApiAllocatesNothing) {
   }
   ASSERT_EQ(ss_seam_flush(sm), SS_OK);
   send();
-  while (ss_flush(s) == SS_ERR_OUTPUT_FULL) {
+  ss_status fl;
+  while ((fl = ss_flush(s)) == SS_ERR_OUTPUT_FULL) {
     std::size_t len;
     while (ss_poll_frame(s, frame.data(), frame.size(), &len) == SS_OK) (void)ss_rx_frame(rx, frame.data(), len);
   }
+  ASSERT_EQ(fl, SS_OK);
   std::size_t len;
   while (ss_poll_frame(s, frame.data(), frame.size(), &len) == SS_OK) (void)ss_rx_frame(rx, frame.data(), len);
   g_armed = false;
@@ -386,10 +388,14 @@ TEST(ZeroAllocation, TheCApiBothSidesAllocateNothing) {
     for (std::size_t i = 0; i < l.count; ++i)
       line[i] = ss_point{buf[i].x_mm, buf[i].y_mm, buf[i].z_mm, buf[i].intensity, buf[i].tag};
     h.sequence = l.header.sequence;
-    while (ss_push(s, &h, line.data(), l.count) == SS_ERR_OUTPUT_FULL) drain();
+    ss_status ps;
+    while ((ps = ss_push(s, &h, line.data(), l.count)) == SS_ERR_OUTPUT_FULL) drain();
+    ASSERT_EQ(ps, SS_OK);
     drain();
   }
-  while (ss_flush(s) == SS_ERR_OUTPUT_FULL) drain();
+  ss_status fl;
+  while ((fl = ss_flush(s)) == SS_ERR_OUTPUT_FULL) drain();
+  ASSERT_EQ(fl, SS_OK);
   drain();
   g_armed = false;
   EXPECT_EQ(g_allocs.load(), 0) << "the C ABI allocated";
