@@ -9,6 +9,7 @@
 // Prints one line of figures (worst error and where, shares, counts by reason); exit 1 when a rule
 // fails, 2 on bad input. Shares no code with render_frames; the extractor is the library's.
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -78,6 +79,15 @@ std::map<std::pair<int, int>, Truth> read_truth(const std::string& path) {
   return t;
 }
 
+// An option's value: the whole string a number, or exit 2 naming it.
+double number(const std::string& opt, const std::string& v) {
+  char* end = nullptr;
+  errno = 0;
+  const double x = std::strtod(v.c_str(), &end);
+  if (v.empty() || end != v.c_str() + v.size() || errno != 0 || !std::isfinite(x)) fail(opt + " " + v + ": not a number");
+  return x;
+}
+
 std::vector<std::string> frames_in(const std::string& dir) {
   std::vector<std::string> v;
   DIR* d = opendir(dir.c_str());
@@ -98,13 +108,19 @@ int main(int argc, char** argv) {
   std::string method = "cog";
   double max_err = 0.5, min_share = 0.0, k_sigma = -1.0;
   long min_peak = -1;
-  for (int i = 2; i + 1 < argc; i += 2) {
-    const std::string k = argv[i], v = argv[i + 1];
+  for (int i = 2; i < argc; i += 2) {
+    const std::string k = argv[i];
+    if (i + 1 >= argc) fail("option " + k + " has no value");
+    const std::string v = argv[i + 1];
     if (k == "--method") method = v;
-    else if (k == "--min-peak") min_peak = std::atol(v.c_str());
-    else if (k == "--k-sigma") k_sigma = std::atof(v.c_str());
-    else if (k == "--max-err") max_err = std::atof(v.c_str());
-    else if (k == "--min-share") min_share = std::atof(v.c_str());
+    else if (k == "--min-peak") {
+      const double mp = number(k, v);
+      if (mp != std::floor(mp) || mp < 0 || mp > 65535) fail(k + " " + v + ": not a count of DN 0..65535");
+      min_peak = static_cast<long>(mp);
+    }
+    else if (k == "--k-sigma") k_sigma = number(k, v);
+    else if (k == "--max-err") max_err = number(k, v);
+    else if (k == "--min-share") min_share = number(k, v);
     else fail("unknown option " + k);
   }
   const auto truth = read_truth(dir + "/truth.csv");
@@ -156,13 +172,20 @@ int main(int argc, char** argv) {
       }
     }
   }
-  const double share = truth_valid ? static_cast<double>(found_of_valid) / static_cast<double>(truth_valid) : 1.0;
+  const double share = truth_valid ? static_cast<double>(found_of_valid) / static_cast<double>(truth_valid) : 0.0;
   std::printf("%s: %s frames %zu, truth-valid %ld, of them returned valid %ld (%.2f%%), returned valid %ld [", dir.c_str(),
               method.c_str(), files.size(), truth_valid, found_of_valid, 100.0 * share, returned);
   for (const auto& [r, n] : valid_by_reason) std::printf(" %s %ld", r.c_str(), n);
   std::printf(" ], worst valid-row error %.4f px at %s, over %.2f px %ld, no truth row %ld, flagged double stripes %ld\n", worst,
               worst_at.c_str(), max_err, bad, gross, doubles);
-  const bool ok = bad == 0 && share >= min_share && doubles * 200 <= returned;  // doubles: at most 0.5%
-  if (!ok) std::printf("FAIL: %s\n", bad ? "valid rows beyond the error bound" : share < min_share ? "too few truth-valid columns returned valid" : "too many double stripes");
+  // A set with no truth-valid column, or from which nothing came back, proves nothing: a failure.
+  const char* why = truth_valid == 0 ? "the truth has no valid column (nothing to judge)"
+                    : returned == 0  ? "the extractor returned no valid column"
+                    : bad != 0       ? "valid rows beyond the error bound"
+                    : share < min_share ? "too few truth-valid columns returned valid"
+                    : doubles * 200 > returned ? "too many double stripes"  // doubles: at most 0.5%
+                                               : nullptr;
+  const bool ok = why == nullptr;
+  if (!ok) std::printf("FAIL: %s\n", why);
   return ok ? 0 : 1;
 }
