@@ -6,6 +6,7 @@
 #include <arv.h>
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -60,10 +61,15 @@ int cli(const std::string& args, std::string* out = nullptr, std::string* err = 
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
+// A child in its own process group that dies with this process: a test ctest kills at its timeout
+// must not leave a fake camera holding 127.0.0.1:3956 for every later GenICam test. (The signal
+// comes when the forking thread ends: the tests fork from gtest's main thread, which ends with the process.)
 pid_t spawn(const std::string& cmd) {
+  const pid_t parent = getpid();
   const pid_t p = fork();
   if (p == 0) {
     setpgid(0, 0);
+    if (prctl(PR_SET_PDEATHSIG, SIGKILL) != 0 || getppid() != parent) _exit(127);  // the parent died before prctl
     execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
