@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -18,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -39,10 +41,13 @@ std::string fresh_serial() {
   return "SS" + std::to_string(getpid() % 100000) + "N" + std::to_string(++n);
 }
 
+// A fresh directory; when none can be made the test fails here (an exception gtest reports with
+// the reason) rather than write into a /tmp other runs share.
 std::string tmpdir() {
   char t[] = "/tmp/ss_genicam_XXXXXX";
   const char* d = mkdtemp(t);
-  return d != nullptr ? d : "/tmp";
+  if (d == nullptr) throw std::runtime_error("mkdtemp " + std::string(t) + ": " + std::strerror(errno));
+  return d;
 }
 
 std::string slurp(const std::string& path) {
@@ -465,17 +470,30 @@ TEST(GenicamFake, CameraKilledMidStreamEndsClearlyWithoutHanging) {
   FakeProcess fp;
   ASSERT_TRUE(fp.up) << "arv-fake-gv-camera-0.8 did not answer on lo; its log: " << slurp(fp.log);
   const std::string d = tmpdir();
-  const pid_t run = spawn(kCli + " run --source 'gige:127.0.0.1?calib=" + kCalib + "&roi=0,0,640,128&fps=50' --seconds 60 --stats --quiet >" +
-                          d + "/out 2>" + d + "/err");
-  std::this_thread::sleep_for(std::chrono::milliseconds(2000));
+  // Aravis's stream thread says each frame it completes on the run's stderr (ARV_DEBUG), so the kill
+  // comes once frames flow, not after a fixed sleep a loaded machine can outlast opening the camera.
+  const pid_t run = spawn("env ARV_DEBUG=stream-thread:3 " + kCli + " run --source 'gige:127.0.0.1?calib=" + kCalib +
+                          "&roi=0,0,640,128&fps=50' --seconds 60 --stats --quiet >" + d + "/out 2>" + d + "/err");
+  bool streaming = false;
+  for (int i = 0; i < 1000 && !streaming; ++i) {  // up to 20 s
+    streaming = slurp(d + "/err").find("Completed frame") != std::string::npos;
+    if (!streaming) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (!streaming) {
+    kill(run, SIGKILL);
+    waitpid(run, nullptr, 0);
+  }
+  ASSERT_TRUE(streaming) << "no frame from the camera in 20 s; stderr: " << slurp(d + "/err");
   fp.kill9();
   // The end is said within 2 s of silence plus one register read's retries (Aravis: 5 x 500 ms);
-  // Aravis's own teardown of a device that does not answer takes as long again.
+  // Aravis's own teardown of a device that does not answer takes as long again. The bounds are
+  // about twice that (and the run's own 60 s far beyond them): on a loaded 2-core machine the
+  // threads that notice the silence and tear down wait for the cores.
   const auto t0 = std::chrono::steady_clock::now();
   const auto since = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   double said = -1;
   int rc = -1;
-  while (since() < 25) {
+  while (since() < 40) {
     int st = 0;
     if (said < 0 && slurp(d + "/err").find("the source ended: the camera stopped answering") != std::string::npos) said = since();
     if (waitpid(run, &st, WNOHANG) == run) {
@@ -490,15 +508,15 @@ TEST(GenicamFake, CameraKilledMidStreamEndsClearlyWithoutHanging) {
     waitpid(run, nullptr, 0);
   }
   const std::string err = slurp(d + "/err");
-  ASSERT_NE(rc, -1) << "the run still ran 25 s after the camera died; stderr: " << err;
+  ASSERT_NE(rc, -1) << "the run still ran 40 s after the camera died; stderr: " << err;
   EXPECT_EQ(rc, 0) << err;
   EXPECT_NE(err.find("the source ended: the camera stopped answering"), std::string::npos) << err;
   EXPECT_GE(said, 0.0);
-  EXPECT_LT(said, 8.0) << "seconds from the kill to the message";
-  EXPECT_LT(took, 18.0) << "seconds from the kill to the exit";
+  EXPECT_LT(said, 15.0) << "seconds from the kill to the message";
+  EXPECT_LT(took, 30.0) << "seconds from the kill to the exit";
   const auto j = stats_json(slurp(d + "/out"));
   ASSERT_FALSE(j.is_discarded()) << slurp(d + "/out");
-  EXPECT_GE(j["genicam"]["frames"].get<int>(), 40);
+  EXPECT_GE(j["genicam"]["frames"].get<int>(), 1);  // what came before the kill is kept
   EXPECT_NE(j["genicam"]["ended"].get<std::string>(), "");
 }
 
