@@ -29,6 +29,14 @@ extern "C" {
 #define SS_VERSION_MINOR 5
 #define SS_VERSION_PATCH 0
 
+/* A call kept for one minor version beside its replacement: the compiler says so (GCC, Clang)
+ * unless SEAMSTREAM_NO_DEPRECATED_WARNINGS is defined before the header. */
+#if defined(SEAMSTREAM_NO_DEPRECATED_WARNINGS) || !(defined(__GNUC__) || defined(__clang__))
+#define SS_DEPRECATED(replacement)
+#else
+#define SS_DEPRECATED(replacement) __attribute__((deprecated("use " replacement)))
+#endif
+
 typedef enum {
   SS_OK = 0,
   SS_ERR_ARGUMENT = 1,      /* a NULL pointer, a nonsensical option */
@@ -133,9 +141,10 @@ typedef struct ss_instance ss_instance;
 
 /* Every call below: no allocation, no exception, no global state (instances are independent).
  * Worst stack on Cortex-M7 (-Os, measured by scripts/stack_usage.py from GCC's call graphs, and
- * checked in the test command): ss_push 3.5 KB and ss_flush 3.4 KB (with frames on: the packed coder's
- * std::sort at its depth bound, 22 levels of 80 B), ss_init 1.1 KB, ss_required_bytes 1.0 KB, the rest
- * under 100 bytes. */
+ * checked in the test command, 2026-12-24): ss_push 3.7 KB (3,780 B) and ss_flush 3.5 KB (3,588 B)
+ * (the simplifier's calibration replay, a finished cell into the packed frame coder, its std::sort
+ * at its depth bound, 23 frames of 80 B), ss_init 2.1 KB, ss_required_bytes 1.5 KB, the rest under
+ * 100 bytes. */
 
 /* Bytes an instance needs, 0 when the configuration or budget is invalid (among others: an output
  * queue smaller than max(window_points, calib_points) + max_scanline, which could refuse every
