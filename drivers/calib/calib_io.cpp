@@ -117,7 +117,7 @@ bool matrix(const std::string& text, const char* key, int rows, int cols, std::v
 // to x). Empty when it is (within 0.01 degrees and 0.001 mm), else the figures.
 std::string plane_in_scanner(const optics::LaserGeometry& g) {
   double ns[3];
-  for (int r = 0; r < 3; ++r) ns[r] = g.R[3 * r] * g.plane[0] + g.R[3 * r + 1] * g.plane[1] + g.R[3 * r + 2] * g.plane[2];
+  for (std::size_t r = 0; r < 3; ++r) ns[r] = g.R[3 * r] * g.plane[0] + g.R[3 * r + 1] * g.plane[1] + g.R[3 * r + 2] * g.plane[2];
   const double off = g.plane[3] - (ns[0] * g.t[0] + ns[1] * g.t[1] + ns[2] * g.t[2]);  // n_s . P + off = 0
   const double tilt = std::acos(std::min(1.0, std::fabs(ns[0]))) * 180.0 / 3.14159265358979323846;
   const double at = ns[0] != 0 ? -off / ns[0] : INFINITY;  // where the plane crosses the x axis
@@ -131,10 +131,10 @@ std::string plane_in_scanner(const optics::LaserGeometry& g) {
 // The pose's rotation must be one (orthonormal, det +1) and its last row 0 0 0 1.
 bool pose_ok(const std::vector<double>& p, std::string* why) {
   double worst = std::fabs(p[12]) + std::fabs(p[13]) + std::fabs(p[14]) + std::fabs(p[15] - 1.0);
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) {
+  for (std::size_t i = 0; i < 3; ++i)
+    for (std::size_t j = 0; j < 3; ++j) {
       double d = 0;
-      for (int k = 0; k < 3; ++k) d += p[static_cast<std::size_t>(4 * i + k)] * p[static_cast<std::size_t>(4 * j + k)];
+      for (std::size_t k = 0; k < 3; ++k) d += p[4 * i + k] * p[4 * j + k];
       worst = std::max(worst, std::fabs(d - (i == j ? 1.0 : 0.0)));
     }
   const double det = p[0] * (p[5] * p[10] - p[6] * p[9]) - p[1] * (p[4] * p[10] - p[6] * p[8]) + p[2] * (p[4] * p[9] - p[5] * p[8]);

@@ -95,8 +95,8 @@ const Scanline& Scan3dLines::row(const GenicamFrame& f, std::uint32_t r) noexcep
       p.z_mm = static_cast<float>(c.offset + c.scale * raw);
       p.x_mm = static_cast<float>(travel);
     } else {
-      float v[3];
-      std::memcpy(v, f.data + (std::size_t{r} * f.width + col) * 12, 12);
+      float v[3] = {0, 0, 0};
+      std::memcpy(v, f.data + (std::size_t{r} * f.width + col) * 12, sizeof v);
       invalid = !std::isfinite(v[2]) || (cfg_.has_invalid && static_cast<double>(v[2]) == cfg_.invalid_value);
       p.y_mm = static_cast<float>(a.present ? a.offset + a.scale * v[0] : v[0]);
       p.x_mm = static_cast<float>(travel + (b.present ? b.offset + b.scale * v[1] : v[1]));

@@ -116,9 +116,9 @@ bool parse_robot_spec(const std::string& s, RobotSpec* out, std::string* err) {
       const auto amp = query.find('&', at);
       const std::string kv = query.substr(at, amp == std::string::npos ? std::string::npos : amp - at);
       const auto eq = kv.find('=');
-      if (kv.empty() || eq == std::string::npos) return *err = "--robot '" + s + "': '" + kv + "' is not key=value", false;
+      if (kv.empty() || eq == std::string::npos) return err->assign("--robot '").append(s).append("': '").append(kv).append("' is not key=value"), false;
       std::string why;
-      if (!apply(&r, kv.substr(0, eq), kv.substr(eq + 1), &why)) return *err = "--robot '" + s + "': " + why, false;
+      if (!apply(&r, kv.substr(0, eq), kv.substr(eq + 1), &why)) return err->assign("--robot '").append(s).append("': ").append(why), false;
       if (amp == std::string::npos) break;
       at = amp + 1;
     }

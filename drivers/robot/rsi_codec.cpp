@@ -20,7 +20,7 @@ namespace {
 // pool. A bump allocator that starts again whenever every block has been given back (one document
 // at a time: the codec's reused document frees its pages when it loads the next datagram).
 struct Pool {
-  static constexpr std::size_t kBytes = 512 * 1024;
+  static constexpr std::size_t kBytes = std::size_t{512} * 1024;
   alignas(16) unsigned char mem[kBytes];
   std::size_t used = 0, live = 0;
   std::uint64_t failures = 0;
@@ -122,11 +122,11 @@ bool load_rsi_config(const std::string& path, RsiConfig* cfg, std::string* err) 
     const std::string tag = e.attribute("TAG").value();
     const auto dot = tag.find('.');
     if (dot == std::string::npos || dot == 0 || dot + 1 == tag.size())
-      return *err = path + ": RECEIVE element '" + tag + "' is not ELEMENT.ATTRIBUTE (seamstream sends one correction element)", false;
+      return err->assign(path).append(": RECEIVE element '").append(tag).append("' is not ELEMENT.ATTRIBUTE (seamstream sends one correction element)"), false;
     const std::string el = tag.substr(0, dot), at = tag.substr(dot + 1);
     if (!c.corr_element.empty() && el != c.corr_element)
-      return *err = path + ": RECEIVE names '" + el + "' beside '" + c.corr_element +
-                    "': seamstream sends the correction element only", false;
+      return err->assign(path).append(": RECEIVE names '").append(el).append("' beside '").append(c.corr_element)
+                 .append("': seamstream sends the correction element only"), false;
     c.corr_element = el;
     c.corr_attrs.push_back(at);
   }

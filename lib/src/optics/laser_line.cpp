@@ -258,12 +258,12 @@ namespace {
 // A column's background level and noise sigma from its sorted samples: the median, and the darker
 // half's spread (a stripe or a reflection only ever adds light, so the lower quartile is clean).
 inline float median_of(const std::uint16_t* s, std::size_t stride, std::uint32_t c) noexcept {
-  constexpr std::size_t n = LineExtractor::kBackgroundRows;
-  return 0.5f * (static_cast<float>(s[(n / 2 - 1) * stride + c]) + static_cast<float>(s[(n / 2) * stride + c]));
+  constexpr std::size_t lo = LineExtractor::kBackgroundRows / 2 - 1, hi = lo + 1;  // the middle two rows
+  return 0.5f * (static_cast<float>(s[lo * stride + c]) + static_cast<float>(s[hi * stride + c]));
 }
 inline float spread_of(const std::uint16_t* s, std::size_t stride, std::uint32_t c) noexcept {
-  constexpr std::size_t n = LineExtractor::kBackgroundRows;
-  const float q1 = 0.5f * (static_cast<float>(s[(n / 4 - 1) * stride + c]) + static_cast<float>(s[(n / 4) * stride + c]));
+  constexpr std::size_t lo = LineExtractor::kBackgroundRows / 4 - 1, hi = lo + 1;  // the lower quartile's two rows
+  const float q1 = 0.5f * (static_cast<float>(s[lo * stride + c]) + static_cast<float>(s[hi * stride + c]));
   return (median_of(s, stride, c) - q1) / 0.6745f;
 }
 inline float median5(float a, float b, float c, float d, float e) noexcept {
@@ -280,7 +280,8 @@ void LineExtractor::background(const Image& img) noexcept {
   constexpr std::uint32_t n = kBackgroundRows;
   const std::uint32_t w = img.width, step = img.pixel_step;
   for (std::uint32_t i = 0; i < n; ++i) {
-    const std::uint32_t r = static_cast<std::uint32_t>((std::uint64_t{2} * i + 1) * img.height / (2 * n));
+    const std::uint64_t at = std::uint64_t{2} * i + 1, rows = std::uint64_t{2} * n;  // the middle of stripe i of n
+    const std::uint32_t r = static_cast<std::uint32_t>(at * img.height / rows);
     const std::uint8_t* row = img.data + std::size_t{r} * img.row_bytes;
     std::uint16_t* s = samples_ + std::size_t{i} * cap_;
     if (step == 1) {
@@ -388,7 +389,7 @@ LinePoint LineExtractor::column(const Image& img, const LineConfig& cfg, std::ui
   const std::uint16_t p = peak_[c];
   const float b = median_of(samples_, cap_, c), sigma = sigma_[c], height = static_cast<float>(p) - b;
   o.peak = p;
-  o.background = static_cast<std::uint16_t>(b + 0.5f);
+  o.background = static_cast<std::uint16_t>(std::lround(b));  // b is a median of integers: .0 or .5
   if (p == 0 || height < static_cast<float>(cfg.min_peak)) {
     o.flags |= kLineTooWeak;
     return o;

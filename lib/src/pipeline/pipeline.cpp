@@ -68,10 +68,13 @@ Pipeline* Pipeline::create(const PipelineConfig& cfg, const PipelineBudget& budg
   s->points_.reset(p.points, budget.output_points);
   s->core_ = Simplifier::create(cfg.core, budget.core, p.core, p.core_bytes, &Pipeline::on_cell, s, &st);
   if (s->core_ == nullptr) return nullptr;
-  if (cfg.filter && !(s->filter_ = new (p.filter_obj) filter::StreamFilter())
-                         ->init(p.filter, p.filter_bytes, cfg.filter_cfg, &Pipeline::on_filtered, s))
-    return st = Status::kBadArgument, nullptr;
+  if (cfg.filter) {
+    if (p.filter_obj == nullptr) return st = Status::kBadArgument, nullptr;  // lay() gave it no room
+    s->filter_ = new (p.filter_obj) filter::StreamFilter();
+    if (!s->filter_->init(p.filter, p.filter_bytes, cfg.filter_cfg, &Pipeline::on_filtered, s)) return st = Status::kBadArgument, nullptr;
+  }
   if (cfg.frames) {
+    if (budget.output_frames > 0 && p.frames == nullptr) return st = Status::kBadArgument, nullptr;  // lay() gave them no room
     for (std::size_t i = 0; i < budget.output_frames; ++i) p.frames[i] = Frame{p.frame_bytes + i * cfg.encoder.max_frame_bytes, 0};
     s->frames_.reset(p.frames, budget.output_frames);
     s->enc_ = new (p.enc) fr::Encoder();

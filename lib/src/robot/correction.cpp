@@ -69,7 +69,7 @@ CorrectionStage* CorrectionStage::create(const CorrectionConfig& cfg, void* aren
   auto* s = new (a.take<CorrectionStage>(1)) CorrectionStage();
   s->cfg_ = cfg;
   s->ring_ = a.take<Vtx>(cfg.vertex_capacity);
-  s->lag_ = cfg.lag_cycles;
+  s->lag_ = cfg.lag_cycles < 0 ? -1 : static_cast<int>(static_cast<std::uint8_t>(cfg.lag_cycles));  // -1: estimated
   st = Status::kOk;
   return s;
 }

@@ -129,6 +129,7 @@ class Ring {
   T& at(std::size_t i) noexcept
     requires(!Policy::kConcurrent)
   {
+    // NOLINTNEXTLINE(clang-analyzer-core.uninitialized.UndefReturn): i < size() is the precondition, and size() is 0 without storage
     return data_[slot(advance(read_, i))];
   }
   const T& at(std::size_t i) const noexcept
