@@ -839,6 +839,7 @@ bool CloudWriter::write(const Point* pts, const std::uint8_t* cls, const unsigne
     count_ += n;
     return true;
   }
+  if (n == 0) return true;  // nothing to write (and no buffer to hand fwrite)
   const std::size_t head = with_class_ ? 13 : 12;
   const std::size_t rec = head + stride_;
   buf_.resize(rec * n);

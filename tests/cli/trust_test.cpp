@@ -103,7 +103,12 @@ struct Fifo {
 
 std::string data(const char* n) { return (fs::path(SEAMSTREAM_TEST_DATA) / n).string(); }
 
+#if defined(__SANITIZE_ADDRESS__)
+// ASan's shadow memory and quarantine add to the child's peak: 84 MB measured for a FIFO's 8 MB.
+constexpr long kSmallKb = 256 * 1024;
+#else
 constexpr long kSmallKb = 64 * 1024;  // what a refused or tiny input may cost: 64 MiB
+#endif
 
 }  // namespace
 
