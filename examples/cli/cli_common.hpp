@@ -21,6 +21,7 @@
 #include "seamstream/host/harness.hpp"
 #include "seamstream/host/registration.hpp"
 #include "seamstream/host/sim.hpp"
+#include "seamstream/proto/out/frame.hpp"
 #include "seamstream/simplifier.hpp"
 
 namespace ss = seamstream;
@@ -233,9 +234,14 @@ struct SimplifyOptions {
   StreamFilterOptions filt;
   double slice_mm = 0;
   bool stats = false, quiet = false;
-  /// run --source file: --sink: every finished cell also goes here (in millimetres), and finish()
-  /// runs at the end, before the counters are printed; its JSON object is added to them.
-  std::function<void(const ss::Point*, std::size_t, const ss::CellInfo&)> also_emit;
+  /// run --source file: --sink: lib's pipeline also encodes the robot link's frames with *frames,
+  /// every scanline stamped by now_ns(); each frame goes to on_frame, and on_encoder is told the
+  /// pipeline's encoder once it exists. finish() runs at the end, before the counters are printed;
+  /// its JSON object is added to them.
+  const ss::proto::frame::EncoderConfig* frames = nullptr;
+  std::uint64_t (*now_ns)() = nullptr;
+  std::function<void(const std::uint8_t*, std::size_t)> on_frame;
+  std::function<void(ss::proto::frame::Encoder*)> on_encoder;
   std::function<nlohmann::json()> finish;
 };
 int simplify_file(const SimplifyOptions& o);

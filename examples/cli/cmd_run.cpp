@@ -36,14 +36,17 @@ int run_file(const RunOptions& o) {
   RobotLink link;
   open_link(o, pl, link);
   if (!link.enc) return simplify_file(so);
-  const unsigned travel_axis = so.stage.c.travel_axis;
-  so.also_emit = [&](const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
-    pl.enc->add_cell(p, n, cell.cls, mono_ns(), travel_axis);
-    for (;;) {
+  // lib's pipeline encodes the cells (simplify_file's make_pipeline); its encoder is the link's.
+  so.frames = &link.ec;
+  so.now_ns = &mono_ns;
+  so.on_encoder = [&](pr::frame::Encoder* enc) { use_encoder(link, pl, enc); };
+  so.on_frame = [&](const std::uint8_t* f, std::size_t n) {
+    for (;;) {  // room in the sink's queue before the frame goes in
       pl.sink->pump(mono_ns());
       if (pl.sink->queued() + 1 < o.queue) break;
       std::this_thread::sleep_for(std::chrono::microseconds(200));  // the link's pace, not a race
     }
+    LivePipeline::on_frame(&pl, f, n);
     if (pl.failed) die(pl.err, 1);
   };
   so.finish = [&] {

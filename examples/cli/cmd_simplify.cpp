@@ -19,7 +19,7 @@
 #include "seamstream/calibrate/travel_axis.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/feature/feature_scan.hpp"
-#include "seamstream/host/harness.hpp"
+#include "seamstream/pipeline/pipeline.hpp"
 
 namespace cli {
 namespace {
@@ -51,10 +51,12 @@ struct Output {
   const SimplifyOptions* opts = nullptr;
   static void on_emit(void* ctx, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
     auto* o = static_cast<Output*>(ctx);
-    if (o->opts->also_emit) o->opts->also_emit(p, n, cell);
     o->pts.insert(o->pts.end(), p, p + n);
     o->cls.insert(o->cls.end(), n, static_cast<std::uint8_t>(cell.cls));
   }
+
+  // The pipeline's robot-link frames (run --source file: --sink).
+  static void on_frame(void* ctx, const std::uint8_t* f, std::size_t n) { static_cast<Output*>(ctx)->opts->on_frame(f, n); }
 
   bool is_weld(const unsigned char* rec) const {
     return label_prop >= 0 &&
@@ -175,14 +177,19 @@ struct Input {
   }
 };
 
+// lib's pipeline (pipeline/pipeline.hpp) in its own arena: the simplifier, and with
+// SimplifyOptions::frames the robot link's encoder; the stream filters in front of it are the CLI's.
 struct SimplifyPipeline {
-  std::unique_ptr<ss::Harness> harness;
+  std::vector<unsigned char> arena;
+  ss::pipeline::Pipeline* pipe = nullptr;
   std::unique_ptr<StreamFilterStage> filter;  // --pass-through, --sor: in front of the stage
   double seconds = 0;
   Output* out = nullptr;
 
+  ss::Simplifier& stage() { return pipe->simplifier(); }
+  const ss::Simplifier& stage() const { return pipe->simplifier(); }
   void stage_push(const ss::Scanline& l) {
-    (void)harness->stage().push(l);
+    (void)pipe->push(l);  // no point queue: never kOutputFull
     out->drain();
     if (out->failed) die(out->err, 1);
   }
@@ -190,6 +197,7 @@ struct SimplifyPipeline {
     ss::Scanline l;
     l.header.sequence = seq;
     l.header.sensor_id = sensor;
+    if (out->opts->now_ns) l.header.timestamp_ns = out->opts->now_ns();  // the frames' time stamps
     l.points = p;
     l.count = n;
     const auto t0 = Clock::now();
@@ -200,19 +208,36 @@ struct SimplifyPipeline {
   void flush() {
     const auto t0 = Clock::now();
     if (filter && filter->active()) filter->flush([this](const ss::Scanline& f) { stage_push(f); });
-    (void)harness->stage().flush();
+    (void)pipe->flush();  // the last cells, and with frames the last frame
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     out->drain();
   }
 };
 
 SimplifyPipeline make_pipeline(const ss::Config& cfg, const ss::Budget& bud, Output* out) {
-  std::string err;
+  const SimplifyOptions& o = *out->opts;
+  ss::pipeline::PipelineConfig pc;
+  ss::pipeline::PipelineBudget pb;
+  pc.core = cfg;
+  pb.core = bud;
+  if (o.frames) {
+    pc.frames = true;
+    pc.encoder = *o.frames;
+  }
+  const std::size_t need = ss::pipeline::Pipeline::required_bytes(pc, pb);
+  if (need == 0) die("invalid budget (zero capacity, travel_slabs not a power of two, or points_per_cell > window_points)");
   SimplifyPipeline p;
-  p.harness = ss::Harness::make(cfg, bud, &err, &Output::on_emit, out);
-  if (!p.harness) die(err);
+  p.arena.resize(need + ss::kArenaAlignment);
+  ss::pipeline::PipelineHooks hooks;
+  hooks.on_points = &Output::on_emit;
+  if (o.frames) hooks.on_frame = &Output::on_frame;
+  hooks.ctx = out;
+  ss::Status st;
+  p.pipe = ss::pipeline::Pipeline::create(pc, pb, ss::align_up(p.arena.data(), ss::kArenaAlignment), need, hooks, &st);
+  if (p.pipe == nullptr) die(std::string("configuration rejected: ") + ss::status_name(st));
+  if (o.on_encoder) o.on_encoder(p.pipe->encoder());
   p.out = out;
-  p.filter = std::make_unique<StreamFilterStage>(out->opts->filt, bud.max_scanline);
+  p.filter = std::make_unique<StreamFilterStage>(o.filt, bud.max_scanline);
   return p;
 }
 
@@ -332,7 +357,7 @@ bool stream_lines(Input& in, ss::Config& cfg, const ss::Budget& bud, Choice& ch,
 
 void print_stats(const SimplifyPipeline& pl, const ss::Config& cfg, const ss::io::CloudInfo& info, const Output& out, const Choice& ch,
                  const nlohmann::json& extra) {
-  const ss::Simplifier& st = pl.harness->stage();
+  const ss::Simplifier& st = pl.stage();
   nlohmann::json j = stats_json(st.stats(), st.derived(), cfg, pl.seconds, st.state_bytes());
   if (extra.is_object()) j.update(extra);
   if (pl.filter) j.update(pl.filter->stats());
@@ -455,12 +480,12 @@ int simplify_file(const SimplifyOptions& o) {
   if (out.failed) die(out.err, 1);
   if (!out.writer->close(&err)) die(err, 1);
   if (pic && !pic->write(o.picture, &err)) die(err, 1);
-  const ss::Stats& s = pl.harness->stage().stats();
+  const ss::Stats& s = pl.stage().stats();
   if (!s.balanced()) die("internal error: the counters do not add up", 3);
   warn_on_loss(s, o.in, std::string("with the ") + (ch.slice ? "slices" : "scanlines") + " taken along " + axis_name(ch.axis) +
                            "; try --travel-axis x|y|z, or --slice-mm to cut the cloud into slices");
   warn_on_target(s, cfg.target_keep, o.in);
-  warn_on_full_cells(s, pl.harness->stage().derived().cell_mm, bud.points_per_cell, o.in,
+  warn_on_full_cells(s, pl.stage().derived().cell_mm, bud.points_per_cell, o.in,
                      "try a smaller --cell-mm, or --units m if the file is in metres");
   const nlohmann::json extra = o.finish ? o.finish() : nlohmann::json();
   if (o.stats) print_stats(pl, cfg, info, out, ch, extra);

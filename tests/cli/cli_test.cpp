@@ -965,7 +965,7 @@ TEST(Cli, RunFromAFileSendsTheReducedCloudToTheRobot) {
   start_listener(bin + " receive --source udp://127.0.0.1:" + std::to_string(port) + " --key " + key +
                      " --idle-ms 1500 --stats >" + dir + "/file_rx.json", dir + "/file_rx.err");
   const Result tx = run("run --source file:" + scan + " --target-keep 0.15 --queue 16 --sink udp://127.0.0.1:" +
-                        std::to_string(port) + " --key " + key + " --stats --quiet");
+                        std::to_string(port) + " --key " + key + " --out " + dir + "/file_run.ply --stats --quiet");
   ASSERT_EQ(tx.code, 0) << tx.err;
   ASSERT_EQ(listener_code(dir + "/file_rx.err"), 0);
   const std::string rx = slurp(dir + "/file_rx.json");
@@ -973,6 +973,12 @@ TEST(Cli, RunFromAFileSendsTheReducedCloudToTheRobot) {
   EXPECT_EQ(field_in(tx.out, "sink", "dropped"), 0) << tx.out;
   EXPECT_EQ(field(rx, "accepted"), field_in(tx.out, "sink", "frames")) << rx;
   EXPECT_EQ(field(rx, "points"), field(tx.out, "points_out")) << rx;
+  EXPECT_EQ(field_in(tx.out, "sink", "points"), field(tx.out, "points_out")) << tx.out;
+  // The encoder is lib's pipeline's, beside the simplifier: the cloud written is simplify's, byte for byte.
+  ASSERT_EQ(run("simplify " + scan + " " + dir + "/file_simplify.ply --target-keep 0.15 --quiet").code, 0);
+  const std::string ran = slurp(dir + "/file_run.ply");
+  EXPECT_GT(ran.size(), 1000u);
+  EXPECT_TRUE(ran == slurp(dir + "/file_simplify.ply")) << "run --source file: --sink wrote another cloud than simplify";
 }
 
 // laser-line on a 16-bit PGM the test writes itself, its stripe centre known per column.
