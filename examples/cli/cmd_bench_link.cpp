@@ -4,6 +4,8 @@
 #include <array>
 #include <map>
 
+#include "seamstream/pipeline/pipeline.hpp"
+
 namespace cli {
 
 namespace {
@@ -24,7 +26,6 @@ struct LinkRun {
   struct Ctx {
     LinkRun* run;
     Result* res;
-    pr::frame::Encoder enc;
     pr::LinkController ctl{0};
     // The weld points handed to the encoder, by quantized position: a packed frame orders its
     // points by scanline, so a frame's weld points are found by decoding it.
@@ -39,7 +40,6 @@ struct LinkRun {
     ss::Ring<Q> queue{slots.data(), slots.size()};  // bounded: when full the oldest frame goes
     double t_free = 0, queued_wire = 0;
     dr::WindowLimiter limiter{0};
-    std::uint64_t line_ts = 0;
 
     static void on_frame(void* c, const std::uint8_t* f, std::size_t n) {
       auto* x = static_cast<Ctx*>(c);
@@ -55,12 +55,12 @@ struct LinkRun {
       x->queued_wire += wire;
       ++x->res->frames;
     }
-    static void on_emit(void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
+    // A finished cell's points, before the pipeline's encoder takes them.
+    static void on_emit(void* c, const ss::Point* p, std::size_t n, const ss::CellInfo&) {
       auto* x = static_cast<Ctx*>(c);
       x->res->kept += n;
       for (std::size_t i = 0; i < n; ++i)
         if (ss::sim_label(p[i].tag) == ss::SimLabel::kWeld) ++x->weld_at[quantized(p[i])];
-      x->enc.add_cell(p, n, cell.cls, x->line_ts, 0);
     }
     static std::array<std::int64_t, 3> quantized(const ss::Point& p) {  // the frames' 0.01 mm
       return {static_cast<std::int64_t>(std::nearbyint(static_cast<double>(p.x_mm) * 100.0)), static_cast<std::int64_t>(std::nearbyint(static_cast<double>(p.y_mm) * 100.0)),
@@ -96,25 +96,34 @@ struct LinkRun {
 
   Result go() {
     Result res;
-    Ctx ctx{.run = this, .res = &res, .enc = {}, .weld_at = {}, .rx = {}, .limiter = dr::WindowLimiter(budget_Bps)};
+    Ctx ctx{.run = this, .res = &res, .weld_at = {}, .rx = {}, .limiter = dr::WindowLimiter(budget_Bps)};
     ctx.rx.init(nullptr, &Ctx::on_points, &ctx);
     // The controller sees payload bytes; the link is counted in wire bytes (ISO-TP framing, CAN
     // bits): its budget is the payload share of the wire.
     const double payload_share = tx_dl ? 1024.0 / pr::isotp_wire_bytes(1024, tx_dl) : 1400.0 / 1466.0;
     ctx.ctl = pr::LinkController(budget_Bps * payload_share);
-    pr::frame::EncoderConfig ec;
-    ec.max_frame_bytes = frame_bytes;
-    ec.coding = coding;
-    if (!ctx.enc.init(ec, &Ctx::on_frame, &ctx)) die("bad frame size");
-    std::string err;
-    ss::Config lcfg;
+    // lib's pipeline: the simplifier and the encoder, its frames to the modelled link.
+    ss::pipeline::PipelineConfig pc;
+    ss::pipeline::PipelineBudget pb;
+    pc.frames = true;
+    pc.encoder.max_frame_bytes = frame_bytes;
+    pc.encoder.coding = coding;
     if (budget_Bps > 0) {  // as run --budget-bps does
-      lcfg.flat_share = kLinkFlatShare;
-      lcfg.cell_floor = false;
+      pc.core.flat_share = kLinkFlatShare;
+      pc.core.cell_floor = false;
     }
-    auto harness = ss::Harness::make(lcfg, ss::Budget{}, &err, &Ctx::on_emit, &ctx);
-    if (!harness) die(err);
-    ss::Simplifier* s = &harness->stage();
+    const std::size_t need = ss::pipeline::Pipeline::required_bytes(pc, pb);
+    if (need == 0) die("bad frame size");
+    std::vector<unsigned char> arena(need + ss::kArenaAlignment);
+    ss::pipeline::PipelineHooks hooks;
+    hooks.on_points = &Ctx::on_emit;
+    hooks.on_frame = &Ctx::on_frame;
+    hooks.ctx = &ctx;
+    ss::Status st;
+    ss::pipeline::Pipeline* pipe =
+        ss::pipeline::Pipeline::create(pc, pb, ss::align_up(arena.data(), ss::kArenaAlignment), need, hooks, &st);
+    if (pipe == nullptr) die(std::string("configuration rejected: ") + ss::status_name(st));
+    ss::Simplifier* s = &pipe->simplifier();
     ss::ProfileSim sim(sc);
     std::vector<ss::Point> buf(sim.max_points());
     ss::Scanline l;
@@ -122,7 +131,6 @@ struct LinkRun {
     while (sim.next(buf.data(), &l)) {
       t = static_cast<double>(l.header.sequence / sc.sensors) / profile_rate;
       l.header.timestamp_ns = static_cast<std::uint64_t>(t * 1e9);
-      ctx.line_ts = l.header.timestamp_ns;
       for (std::size_t i = 0; i < l.count; ++i) res.weld_in += ss::sim_label(buf[i].tag) == ss::SimLabel::kWeld;
       res.points_in += l.count;
       if (budget_Bps > 0) {
@@ -130,11 +138,10 @@ struct LinkRun {
         ctx.ctl.backlog(static_cast<std::size_t>(ctx.queued_wire));
         s->set_target_keep(ctx.ctl.target());
       }
-      (void)s->push(l);
+      (void)pipe->push(l);  // no point queue: never kOutputFull
       ctx.pump(t);
     }
-    (void)s->flush();
-    ctx.enc.flush();
+    (void)pipe->flush();  // the last cells and the last frame
     double t_end = t + 1.0 / profile_rate;
     ctx.pump(t_end);
     while (!ctx.queue.empty()) {  // the link drains what is queued, a millisecond at a time
