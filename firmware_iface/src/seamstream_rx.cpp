@@ -54,6 +54,15 @@ extern "C" {
 size_t ss_rx_required_bytes(void) { return (sizeof(ss_rx) + 15) / 16 * 16; }
 size_t ss_rx_memory_bytes(void) { return ss_rx_required_bytes(); }
 
+ss_status ss_rx_create(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out) {
+  switch (ss_rx_init(mem, len, mac, fn, ctx, out)) {
+    case SS_RX_OK: return SS_OK;
+    case SS_RX_MISALIGNED: return SS_ERR_MISALIGNED;
+    case SS_RX_BUFFER_TOO_SMALL: return SS_ERR_TOO_SMALL;
+    default: return SS_ERR_ARGUMENT;  // SS_RX_BAD_ARGUMENT, the only other result init gives
+  }
+}
+
 ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out) {
   if (mem == nullptr || out == nullptr || (mac != nullptr && mac->compute == nullptr)) return SS_RX_BAD_ARGUMENT;
   if (reinterpret_cast<std::uintptr_t>(mem) % 16 != 0) return SS_RX_MISALIGNED;

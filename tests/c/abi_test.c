@@ -284,6 +284,30 @@ static void seam_abi(void) {
       for (i = 0; i < n && got2 < 128; ++i) again[got2++] = v[i];
     CHECK(got2 == got && memcmp(again, all, got * sizeof all[0]) == 0);
     CHECK(ss_rx_required_bytes() > 0 && ss_rx_required_bytes() == ss_rx_memory_bytes());
+    /* Since 0.6: ss_rx_create, the receiver's start as an ss_status, refusing what ss_rx_init
+     * refuses (its results unchanged), and its instance decodes. */
+    {
+      static const uint8_t junk[3] = {1, 2, 3};
+      ss_rx_mac no_compute;
+      ss_rx_stats rs;
+      no_compute.compute = NULL;
+      no_compute.ctx = NULL;
+      no_compute.key_check = 0;
+      CHECK(ss_rx_init(rx_mem + 8, sizeof rx_mem - 8, NULL, on_rx_points, NULL, &rx) == SS_RX_MISALIGNED);
+      CHECK(ss_rx_create(rx_mem + 8, sizeof rx_mem - 8, NULL, on_rx_points, NULL, &rx) == SS_ERR_MISALIGNED);
+      CHECK(ss_rx_init(rx_mem, ss_rx_required_bytes() - 16, NULL, on_rx_points, NULL, &rx) == SS_RX_BUFFER_TOO_SMALL);
+      CHECK(ss_rx_create(rx_mem, ss_rx_required_bytes() - 16, NULL, on_rx_points, NULL, &rx) == SS_ERR_TOO_SMALL);
+      CHECK(ss_rx_init(NULL, sizeof rx_mem, NULL, on_rx_points, NULL, &rx) == SS_RX_BAD_ARGUMENT);
+      CHECK(ss_rx_create(NULL, sizeof rx_mem, NULL, on_rx_points, NULL, &rx) == SS_ERR_ARGUMENT);
+      CHECK(ss_rx_create(rx_mem, sizeof rx_mem, NULL, on_rx_points, NULL, NULL) == SS_ERR_ARGUMENT);
+      CHECK(ss_rx_init(rx_mem, sizeof rx_mem, &no_compute, on_rx_points, NULL, &rx) == SS_RX_BAD_ARGUMENT);
+      CHECK(ss_rx_create(rx_mem, sizeof rx_mem, &no_compute, on_rx_points, NULL, &rx) == SS_ERR_ARGUMENT);
+      rx = NULL;
+      CHECK(ss_rx_create(rx_mem, ss_rx_required_bytes(), NULL, on_rx_points, NULL, &rx) == SS_OK && rx != NULL);
+      CHECK(ss_rx_frame(rx, junk, sizeof junk) == SS_RX_TOO_SHORT);
+      ss_rx_get_stats(rx, &rs);
+      CHECK(rs.frames == 1 && rs.too_short == 1 && rs.accepted == 0);
+    }
   }
 
   /* To the robot: seam frames from an instance with frames on, decoded by the C receiver. */

@@ -24,11 +24,11 @@ int main(int argc, char** argv) {
   unsigned char lenb[2];
   if (argc != 2) return 2;
   if (ss_rx_required_bytes() > sizeof mem) return 3;
-  if (ss_rx_init(mem + 1, sizeof mem - 1, NULL, on_points, NULL, &rx) != SS_RX_MISALIGNED) return 4;
+  if (ss_rx_create(mem + 1, sizeof mem - 1, NULL, on_points, NULL, &rx) != SS_ERR_MISALIGNED) return 4;
   /* 16-byte alignment (the header's "alignment 16"), not just a word's. */
-  if (ss_rx_init(mem + 8, sizeof mem - 8, NULL, on_points, NULL, &rx) != SS_RX_MISALIGNED) return 4;
-  if (ss_rx_init(mem, 8, NULL, on_points, NULL, &rx) != SS_RX_BUFFER_TOO_SMALL) return 5;
-  if (ss_rx_init(mem, sizeof mem, NULL, on_points, NULL, &rx) != SS_RX_OK) return 6;
+  if (ss_rx_create(mem + 8, sizeof mem - 8, NULL, on_points, NULL, &rx) != SS_ERR_MISALIGNED) return 4;
+  if (ss_rx_create(mem, 8, NULL, on_points, NULL, &rx) != SS_ERR_TOO_SMALL) return 5;
+  if (ss_rx_create(mem, sizeof mem, NULL, on_points, NULL, &rx) != SS_OK) return 6;
   f = fopen(argv[1], "rb");
   if (f == NULL) return 7;
   while (fread(lenb, 1, 2, f) == 2) {

@@ -242,8 +242,8 @@ TEST(ZeroAllocation, TheSeamCApiAllocatesNothing) {
   g_armed = true;
   ASSERT_EQ(ss_seam_create(align16(seam_raw), seam_raw.size() - 16, &sc, &sm), SS_OK);
   ASSERT_EQ(ss_init(align16(raw), raw.size() - 16, &cfg, &bud, &s), SS_OK);
-  ASSERT_EQ(ss_rx_init(rx_mem, sizeof rx_mem, nullptr, [](void*, const ss_rx_point*, size_t, uint32_t) {}, nullptr, &rx),
-            SS_RX_OK);
+  ASSERT_EQ(ss_rx_create(rx_mem, sizeof rx_mem, nullptr, [](void*, const ss_rx_point*, size_t, uint32_t) {}, nullptr, &rx),
+            SS_OK);
   ss_rx_set_seam_callback(rx, [](void* c, const ss_seam_vertex*, uint32_t) { ++*static_cast<std::uint64_t*>(c); },
                           &rx_vertices);
   auto send = [&] {
@@ -347,7 +347,7 @@ TEST(ZeroAllocation, LaserLineExtractionAllocatesNothing) {
 }
 
 // The C ABI, scanner side with frames on and the robot side decoding them: from ss_init and
-// ss_rx_init on, nothing allocates.
+// ss_rx_create on, nothing allocates.
 TEST(ZeroAllocation, TheCApiBothSidesAllocateNothing) {
   ss_config cfg;
   ss_budget bud;
@@ -371,9 +371,9 @@ TEST(ZeroAllocation, TheCApiBothSidesAllocateNothing) {
   g_allocs = 0;
   g_armed = true;
   ASSERT_EQ(ss_init(mem, raw.size() - 16, &cfg, &bud, &s), SS_OK);
-  ASSERT_EQ(ss_rx_init(rx_mem, sizeof rx_mem, nullptr, [](void* c, const ss_rx_point*, size_t n, uint32_t) {
+  ASSERT_EQ(ss_rx_create(rx_mem, sizeof rx_mem, nullptr, [](void* c, const ss_rx_point*, size_t n, uint32_t) {
               *static_cast<std::uint64_t*>(c) += n;
-            }, &rx_points, &rx), SS_RX_OK);
+            }, &rx_points, &rx), SS_OK);
   ss::Scanline l;
   ss_scanline_header h{0, 0, 0, 0.0, 0};
   auto drain = [&] {

@@ -6,7 +6,7 @@
  *
  *   static unsigned char mem[SS_RX_MEMORY_BYTES] __attribute__((aligned(16)));  // >= ss_rx_required_bytes()
  *   ss_rx* rx;
- *   if (ss_rx_init(mem, sizeof mem, NULL, on_points, ctx, &rx) != SS_RX_OK) ...
+ *   if (ss_rx_create(mem, sizeof mem, NULL, on_points, ctx, &rx) != SS_OK) ...
  *   ss_rx_frame(rx, datagram, len);                  // returns an ss_rx_result
  */
 #ifndef SEAMSTREAM_RX_H
@@ -27,7 +27,7 @@ typedef struct ss_rx ss_rx;
  * ss_rx_required_bytes() gives the exact figure). */
 #define SS_RX_MEMORY_BYTES 8192u
 
-/* Result of one frame (and status of init). */
+/* Result of one frame (and of the deprecated ss_rx_init()). */
 typedef enum {
   SS_RX_OK = 0,
   SS_RX_TOO_SHORT = 1,
@@ -72,8 +72,14 @@ size_t ss_rx_required_bytes(void);
 /* Deprecated since 0.6 (removed in 0.7): the same figure. */
 SS_DEPRECATED("ss_rx_required_bytes") size_t ss_rx_memory_bytes(void);
 
-/* Places an instance in mem. mac: NULL for unauthenticated links (the MAC context must outlive rx). */
-ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out);
+/* Places an instance in mem (16-byte aligned, at least ss_rx_required_bytes()). mac: NULL for
+ * unauthenticated links (the MAC context must outlive rx). SS_OK; SS_ERR_ARGUMENT for a NULL mem or
+ * out, or a mac without its compute function; SS_ERR_MISALIGNED; SS_ERR_TOO_SMALL. O(1). Since 0.6;
+ * as ss_init() and ss_seam_create(). */
+ss_status ss_rx_create(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out);
+/* Deprecated since 0.6 (removed in 0.7), its behaviour unchanged: ss_rx_create() with the result as
+ * an ss_rx_result (SS_RX_OK, SS_RX_BAD_ARGUMENT, SS_RX_MISALIGNED, SS_RX_BUFFER_TOO_SMALL). */
+SS_DEPRECATED("ss_rx_create") ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out);
 
 /* One frame (one UDP datagram or one ISO-TP message), varint or packed cloud (0.4), seam or
  * heartbeat. O(len), no allocation; data is read during the call only. A packed frame costs about
@@ -86,7 +92,7 @@ void ss_rx_get_stats(const ss_rx* rx, ss_rx_stats* out);
 /* Freshness across restarts (authenticated links). The freshness value of a frame is its scan id
  * (the sender's start counter) << 32 | its sequence; a frame is accepted only when its value is
  * above the last accepted one. Persist ss_rx_freshness() (in flash, say every second and before
- * a controlled shutdown) and give it back to ss_rx_set_freshness_floor() after ss_rx_init(), so a
+ * a controlled shutdown) and give it back to ss_rx_set_freshness_floor() after ss_rx_create(), so a
  * replay of anything accepted before the restart is rejected. O(1). */
 uint64_t ss_rx_freshness(const ss_rx* rx);
 void ss_rx_set_freshness_floor(ss_rx* rx, uint64_t freshness);
