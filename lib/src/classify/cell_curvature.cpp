@@ -11,11 +11,10 @@ namespace seamstream::classify {
 
 namespace {
 
-// Gathers point `idx(k)` for k < m into the patch relative to the first of them, finds the one
-// nearest the patch's mean (its index k: the first such on ties) and moves the patch's origin onto
-// it. The padding lanes sit far away while the nearest is sought and end at the origin.
+// Points `get(k)` for k < m into the patch relative to the first of them; the padding lanes far
+// away and not live.
 template <class Get>
-std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
+[[gnu::always_inline]] inline void gather(FitPatch& q, std::uint32_t m, Get& get) noexcept {
   q.m = m;
   const Point& o = get(0u);
   const float ox = o.x_mm, oy = o.y_mm, oz = o.z_mm;
@@ -59,6 +58,10 @@ std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
     // No vector registers: straight to the patch (a block in locals would be a stack copy).
     for (std::size_t b = 0; b < FitPatch::kBlocks; ++b) fill(b, q.x[b], q.y[b], q.z[b], q.live[b]);
   }
+}
+
+// The index of the point nearest the patch's mean (the first such on ties).
+[[gnu::always_inline]] inline std::uint32_t nearest_to_mean(const FitPatch& q, std::uint32_t m) noexcept {
   const std::size_t blocks = q.blocks();
   F4 sx = splat(0), sy = splat(0), sz = splat(0);
   for (std::size_t b = 0; b < blocks; ++b) {
@@ -89,6 +92,11 @@ std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
       centre = k;
     }
   }
+  return centre;
+}
+
+// The patch's origin onto its point `centre`; the padding lanes end at the origin.
+[[gnu::always_inline]] inline void recentre(FitPatch& q, std::uint32_t centre) noexcept {
   const float cx = q.x[centre / kLanes][centre % kLanes], cy = q.y[centre / kLanes][centre % kLanes],
               cz = q.z[centre / kLanes][centre % kLanes];
   for (std::size_t b = 0; b < FitPatch::kBlocks; ++b) {
@@ -96,6 +104,17 @@ std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
     q.y[b] = (q.y[b] - cy) * q.live[b];
     q.z[b] = (q.z[b] - cz) * q.live[b];
   }
+}
+
+// Gathers point `idx(k)` for k < m into the patch relative to the first of them, finds the one
+// nearest the patch's mean (its index k: the first such on ties) and moves the patch's origin onto
+// it. The padding lanes sit far away while the nearest is sought and end at the origin. The three
+// steps are forced inline: the hot loop's code as it was in one function.
+template <class Get>
+std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
+  gather(q, m, get);
+  const std::uint32_t centre = nearest_to_mean(q, m);
+  recentre(q, centre);
   return centre;
 }
 

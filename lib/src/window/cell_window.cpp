@@ -373,6 +373,66 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
   return r;
 }
 
+// place_loop's state of a run of points into the cached cell. The cached cell's box is in
+// members (locals once inlined: the point stores cannot make the compiler reload it); with no
+// cached cell the box is empty (lo > hi) and every point takes the full path. A run is stored
+// through a slot pointer and the cell's counts are written back when the run ends (kept in the
+// Cell, each point's count update would wait on the previous point's store). [slot, slot_end) is
+// what the current chunk takes before append() must link a new one (or the cell is full). Every
+// member is forced inline: the hot loop's code as it was with these as lambdas in it.
+struct CellWindow::PlaceRun {
+  CellWindow& w;
+  PlaceCounters& k;
+  float lo0 = 1.0f, lo1 = 1.0f, lo2 = 1.0f, hi0 = 0.0f, hi1 = 0.0f, hi2 = 0.0f;
+  Point* run_begin = nullptr;
+  Point* slot = nullptr;
+  Point* slot_end = nullptr;
+
+  [[gnu::always_inline]] void load_box() noexcept {
+    const Cell& c = w.cells_[w.cache_];
+    lo0 = c.lo[0], lo1 = c.lo[1], lo2 = c.lo[2];
+    hi0 = c.hi[0], hi1 = c.hi[1], hi2 = c.hi[2];
+  }
+  [[gnu::always_inline]] void end_run() noexcept {
+    const auto run = static_cast<std::uint32_t>(slot - run_begin);
+    if (run != 0) {
+      Cell& c = w.cells_[w.cache_];
+      c.count += run;
+      c.seen += run;
+    }
+    run_begin = slot = slot_end = nullptr;
+  }
+  [[gnu::always_inline]] void begin_run() noexcept {
+    const Cell& c = w.cells_[w.cache_];
+    const std::uint32_t in_chunk = c.count % kChunkPoints;
+    if (c.count >= w.bud_.points_per_cell || (in_chunk == 0 && c.count != 0)) return;  // append() links or squeezes
+    run_begin = slot = &w.chunks_[c.tail].pts[in_chunk];
+    slot_end = slot + std::min(kChunkPoints - in_chunk, w.bud_.points_per_cell - c.count);
+  }
+  // The end of a chunk's room: append() links a new chunk (or squeezes a full cell).
+  [[gnu::always_inline]] bool store_slow(const Point& p) noexcept {
+    end_run();
+    if (!w.append(p, k)) return false;
+    begin_run();
+    return true;
+  }
+  // p into the cached cell: false when a chunk is needed and none is free.
+  [[gnu::always_inline]] bool put(const Point& p) noexcept {
+    if (slot != slot_end) {
+      *slot++ = p;
+      return true;
+    }
+    return store_slow(p);
+  }
+  // The cached cell becomes `id`: the run so far ended, the new box and run begun.
+  [[gnu::always_inline]] void switch_to(std::uint32_t id) noexcept {
+    end_run();
+    w.cache_ = id;
+    load_box();
+    begin_run();
+  }
+};
+
 template <unsigned T>
 PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept {
   constexpr unsigned B = T == 0 ? 1 : 0;
@@ -383,63 +443,18 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
   const double span = static_cast<double>(bud_.travel_slabs);
   const double b0 = cross_lo_[0], c0 = cross_lo_[1];
   const double nb = cross_span_[0], nc = cross_span_[1];
-  // The cached cell's box in locals: the point stores below cannot make the compiler reload it.
-  // With no cached cell the box is empty (lo > hi) and every point takes the full path.
-  float lo0 = 1.0f, lo1 = 1.0f, lo2 = 1.0f, hi0 = 0.0f, hi1 = 0.0f, hi2 = 0.0f;
-  const auto load_box = [&] {
-    const Cell& c = cells_[cache_];
-    lo0 = c.lo[0], lo1 = c.lo[1], lo2 = c.lo[2];
-    hi0 = c.hi[0], hi1 = c.hi[1], hi2 = c.hi[2];
-  };
-  // A run of points into the cached cell is stored through a local slot pointer; the cell's counts
-  // are written back when the run ends (kept in the Cell, each point's count update would wait on
-  // the previous point's store). [slot, slot_end) is what the current chunk takes before append()
-  // must link a new one (or the cell is full).
-  Point* run_begin = nullptr;
-  Point* slot = nullptr;
-  Point* slot_end = nullptr;
-  const auto end_run = [&] {
-    const auto run = static_cast<std::uint32_t>(slot - run_begin);
-    if (run != 0) {
-      Cell& c = cells_[cache_];
-      c.count += run;
-      c.seen += run;
-    }
-    run_begin = slot = slot_end = nullptr;
-  };
-  const auto begin_run = [&] {
-    const Cell& c = cells_[cache_];
-    const std::uint32_t in_chunk = c.count % kChunkPoints;
-    if (c.count >= bud_.points_per_cell || (in_chunk == 0 && c.count != 0)) return;  // append() links or squeezes
-    run_begin = slot = &chunks_[c.tail].pts[in_chunk];
-    slot_end = slot + std::min(kChunkPoints - in_chunk, bud_.points_per_cell - c.count);
-  };
-  // The end of a chunk's room: append() links a new chunk (or squeezes a full cell).
-  const auto store_slow = [&](const Point& p) {
-    end_run();
-    if (!append(p, k)) return false;
-    begin_run();
-    return true;
-  };
-  // p into the cached cell: false when a chunk is needed and none is free.
-  const auto put = [&](const Point& p) {
-    if (slot != slot_end) {
-      *slot++ = p;
-      return true;
-    }
-    return store_slow(p);
-  };
+  PlaceRun r{*this, k};
   if (cache_ != kNone) {
-    load_box();
-    begin_run();
+    r.load_box();
+    r.begin_run();
   }
   for (std::size_t i = 0; i < n; ++i) {
     const Point& p = pts[i];
     // Fast path: inside the box of the cell the previous point went to (consecutive points of a
     // scanline mostly share a cell). NaN fails every comparison and takes the full path.
     const float pt = coord<T>(p), pb = coord<B>(p), pc = coord<C>(p);
-    if (pt >= lo0 && pt < hi0 && pb >= lo1 && pb < hi1 && pc >= lo2 && pc < hi2) {
-      if (!put(p)) return PlaceResult{i, true, cache_};
+    if (pt >= r.lo0 && pt < r.hi0 && pb >= r.lo1 && pb < r.hi1 && pc >= r.lo2 && pc < r.hi2) {
+      if (!r.put(p)) return PlaceResult{i, true, cache_};
       continue;
     }
     // Leaving the cached cell, the point mostly enters the cell the previous line's point leaving
@@ -453,11 +468,8 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
         const Cell& c = cells_[s];
         if (pt >= c.lo[0] && pt < c.hi[0] && pb >= c.lo[1] && pb < c.hi[1] && pc >= c.lo[2] && pc < c.hi[2] &&
             c.ti >= closed_ && (c.key & octree::kFeatureBit) == code_bit_) {
-          end_run();
-          cache_ = s;
-          load_box();
-          begin_run();
-          if (!put(p)) return PlaceResult{i, true, cache_};
+          r.switch_to(s);
+          if (!r.put(p)) return PlaceResult{i, true, cache_};
           continue;
         }
       }
@@ -481,14 +493,14 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     const std::int32_t cj = static_cast<std::int32_t>(rb), ck = static_cast<std::int32_t>(rc);
     if (cache_ == kNone || ti != cells_[cache_].ti || cj != cells_[cache_].cj || ck != cells_[cache_].ck) {
       const std::uint32_t from = cache_;
-      if (cache_ != kNone) end_run();
+      if (cache_ != kNone) r.end_run();
       if (!open_cell(ti, cj, ck, points_in, from)) return PlaceResult{i, true, kNone};
-      load_box();
-      begin_run();
+      r.load_box();
+      r.begin_run();
     }
-    if (!put(p)) return PlaceResult{i, true, cache_};
+    if (!r.put(p)) return PlaceResult{i, true, cache_};
   }
-  if (cache_ != kNone) end_run();
+  if (cache_ != kNone) r.end_run();
   return PlaceResult{n, false, kNone};
 }
 
