@@ -485,50 +485,42 @@ void Receiver::slide(std::uint64_t by) noexcept {
   }
 }
 
-Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
-  ++st_.frames;
-  FrameHeader h;
-  Result r = peek(d, len, &h);
-  auto count = [&](Result x) {
-    switch (x) {
-      case Result::kTooShort: ++st_.too_short; break;
-      case Result::kBadMagic: ++st_.bad_magic; break;
-      case Result::kBadVersion: ++st_.bad_version; break;
-      case Result::kBadCrc: ++st_.bad_crc; break;
-      case Result::kBadFormat: ++st_.bad_format; break;
-      case Result::kKeyMismatch: ++st_.key_mismatch; break;
-      case Result::kForged: ++st_.forged; break;
-      case Result::kReplayed: ++st_.replayed; break;
-      case Result::kUnexpectedAuth: ++st_.unexpected_auth; break;
-      case Result::kOk: break;
-    }
-    return x;
-  };
-  if (r != Result::kOk) return count(r);
-  const bool authed = (h.flags & kFlagAuthenticated) != 0;
-  const std::size_t payload_end = len - kCrcBytes - (authed ? kMacBytes : 0);
-  // Freshness: the scan id (the sender's start counter) above the frame sequence.
-  const std::uint64_t fv = (static_cast<std::uint64_t>(h.scan_id) << 32) | h.sequence;
-  if (mac_ != nullptr) {
-    if (!authed) return count(Result::kUnexpectedAuth);
-    if (h.key_check != mac_->key_check) return count(Result::kKeyMismatch);
-    std::uint8_t m[kMacBytes];
-    mac_->compute(mac_->ctx, d, payload_end, fv, m);
-    if (!constant_time_equal(m, d + payload_end, kMacBytes)) return count(Result::kForged);
-    // Authentic, but accepted before (the window remembers the last kWindow values below the
-    // newest), or older than the window, or not above what was accepted before a restart: a
-    // replay, also of an earlier run's frames, whose scan id is lower.
-    if (fv == 0 || (fv <= last_fv_ && (last_fv_ - fv >= kWindow || seen(last_fv_ - fv)))) return count(Result::kReplayed);
-  } else if (authed) {
-    return count(Result::kKeyMismatch);  // an authenticated link, and no key here
+Result Receiver::count(Result x) noexcept {
+  switch (x) {
+    case Result::kTooShort: ++st_.too_short; break;
+    case Result::kBadMagic: ++st_.bad_magic; break;
+    case Result::kBadVersion: ++st_.bad_version; break;
+    case Result::kBadCrc: ++st_.bad_crc; break;
+    case Result::kBadFormat: ++st_.bad_format; break;
+    case Result::kKeyMismatch: ++st_.key_mismatch; break;
+    case Result::kForged: ++st_.forged; break;
+    case Result::kReplayed: ++st_.replayed; break;
+    case Result::kUnexpectedAuth: ++st_.unexpected_auth; break;
+    case Result::kOk: break;
   }
-  // Decode (after authentication: nothing unauthenticated is parsed further), twice: validate
-  // everything first, so a malformed frame delivers nothing.
-  const std::uint8_t* body = d + kHeaderBytes;
-  const std::uint8_t* end = d + payload_end;
+  return x;
+}
+
+Result Receiver::authenticate(const FrameHeader& h, const std::uint8_t* d, std::size_t payload_end, std::uint64_t fv) noexcept {
+  const bool authed = (h.flags & kFlagAuthenticated) != 0;
+  if (mac_ == nullptr) return authed ? Result::kKeyMismatch : Result::kOk;  // an authenticated link, and no key here
+  if (!authed) return Result::kUnexpectedAuth;
+  if (h.key_check != mac_->key_check) return Result::kKeyMismatch;
+  std::uint8_t m[kMacBytes];
+  mac_->compute(mac_->ctx, d, payload_end, fv, m);
+  if (!constant_time_equal(m, d + payload_end, kMacBytes)) return Result::kForged;
+  // Authentic, but accepted before (the window remembers the last kWindow values below the
+  // newest), or older than the window, or not above what was accepted before a restart: a
+  // replay, also of an earlier run's frames, whose scan id is lower.
+  if (fv == 0 || (fv <= last_fv_ && (last_fv_ - fv >= kWindow || seen(last_fv_ - fv)))) return Result::kReplayed;
+  return Result::kOk;
+}
+
+// Twice: everything validated first, so a malformed frame delivers nothing.
+bool Receiver::decode_body(const FrameHeader& h, const std::uint8_t* body, const std::uint8_t* end) noexcept {
   switch (h.kind) {
     case Kind::kCloud:
-      if (!decode_cells(h, body, end, false)) return count(Result::kBadFormat);
+      if (!decode_cells(h, body, end, false)) return false;
       (void)decode_cells(h, body, end, true);
       st_.points += h.points;
       break;
@@ -537,24 +529,28 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
         ++st_.unknown_kind;  // an extended kind to come
         break;
       }
-      if (!decode_packed(h, body, end, false)) return count(Result::kBadFormat);
+      if (!decode_packed(h, body, end, false)) return false;
       (void)decode_packed(h, body, end, true);
       st_.points += h.points;
       break;
     case Kind::kSeam:
-      if (!decode_seam(h, body, end, false)) return count(Result::kBadFormat);
+      if (!decode_seam(h, body, end, false)) return false;
       (void)decode_seam(h, body, end, true);
       ++st_.seam_frames;
       st_.seam_vertices += h.cells;
       break;
     case Kind::kHeartbeat:
-      if (body != end || h.cells != 0 || h.points != 0) return count(Result::kBadFormat);
+      if (body != end || h.cells != 0 || h.points != 0) return false;
       ++st_.heartbeats;
       break;
     default:
       ++st_.unknown_kind;  // authentic and fresh, but not for this decoder: skipped
       break;
   }
+  return true;
+}
+
+void Receiver::accept(std::uint64_t fv) noexcept {
   if (mac_ != nullptr) {
     // Frames skipped within one run (a late one, overtaken by a seam frame, is found again); a new
     // run (scan id) starts its count afresh.
@@ -573,6 +569,22 @@ Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
     if (fv > last_plain_) last_plain_ = fv;
   }
   ++st_.accepted;
+}
+
+Result Receiver::receive(const std::uint8_t* d, std::size_t len) noexcept {
+  ++st_.frames;
+  FrameHeader h;
+  const Result r = peek(d, len, &h);
+  if (r != Result::kOk) return count(r);
+  const bool authed = (h.flags & kFlagAuthenticated) != 0;
+  const std::size_t payload_end = len - kCrcBytes - (authed ? kMacBytes : 0);
+  // Freshness: the scan id (the sender's start counter) above the frame sequence.
+  const std::uint64_t fv = (static_cast<std::uint64_t>(h.scan_id) << 32) | h.sequence;
+  const Result a = authenticate(h, d, payload_end, fv);
+  if (a != Result::kOk) return count(a);
+  // Decoded after authentication: nothing unauthenticated is parsed further.
+  if (!decode_body(h, d + kHeaderBytes, d + payload_end)) return count(Result::kBadFormat);
+  accept(fv);
   return Result::kOk;
 }
 

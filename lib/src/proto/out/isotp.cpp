@@ -226,104 +226,107 @@ void Receiver::on_frame(const CanFrame& f, std::uint64_t now) noexcept {
     return;
   }
   const std::uint8_t pci = f.data[0] >> 4;
-  if (pci == 0) {  // single frame
-    std::size_t len = f.data[0] & 0x0F, at = 1;
-    if (len == 0) {  // CAN FD escape
-      if (f.len < 2) {
-        ++st_.bad_frames;
-        return;
-      }
-      len = f.data[1];
-      at = 2;
-      if (len <= 7 && !f.fd) {
-        ++st_.bad_frames;
-        return;
-      }
-    }
-    if (len == 0 || at + len > f.len) {
-      ++st_.bad_frames;
-      return;
-    }
-    if (active_) {
-      ++st_.unexpected;  // a new message interrupts the one in progress
-      active_ = false;
-    }
-    if (len > cap_) {
-      ++st_.overflows;
-      return;
-    }
-    std::memcpy(buf_, f.data + at, len);
-    ++st_.messages;
-    if (fn_) fn_(fn_ctx_, buf_, len);
-    return;
-  }
-  if (pci == 1) {  // first frame
-    if (f.len < 8) {
-      ++st_.bad_frames;
-      return;
-    }
-    std::size_t len = (static_cast<std::size_t>(f.data[0] & 0x0F) << 8) | f.data[1], at = 2;
-    if (len == 0) {
-      len = static_cast<std::size_t>(f.data[2]) << 24 | static_cast<std::size_t>(f.data[3]) << 16 |
-            static_cast<std::size_t>(f.data[4]) << 8 | f.data[5];
-      at = 6;
-      if (len <= 4095) {
-        ++st_.bad_frames;
-        return;
-      }
-    }
-    if (len <= static_cast<std::size_t>(f.len) - at) {  // would have fitted a single frame
-      ++st_.bad_frames;
-      return;
-    }
-    if (active_) {
-      ++st_.unexpected;
-      active_ = false;
-    }
-    if (len > cap_) {
-      ++st_.overflows;
-      flow_control(2, now);
-      return;
-    }
-    len_ = len;
-    got_ = f.len - at;
-    std::memcpy(buf_, f.data + at, got_);
-    sn_ = 1;
-    block_left_ = cfg_.block_size;
-    active_ = true;
-    deadline_us_ = now + cfg_.n_cr_us;
-    flow_control(0, now);
-    return;
-  }
-  if (pci == 2) {  // consecutive frame
-    if (!active_) {
-      ++st_.unexpected;
-      return;
-    }
-    if ((f.data[0] & 0x0F) != sn_) {
-      ++st_.wrong_sn;
-      active_ = false;  // ISO 15765-2: abort the reception
-      return;
-    }
-    const std::size_t n = len_ - got_ < static_cast<std::size_t>(f.len - 1) ? len_ - got_ : static_cast<std::size_t>(f.len - 1);
-    std::memcpy(buf_ + got_, f.data + 1, n);
-    got_ += n;
-    sn_ = static_cast<std::uint8_t>((sn_ + 1) & 0x0F);
-    deadline_us_ = now + cfg_.n_cr_us;
-    if (got_ == len_) {
-      active_ = false;
-      ++st_.messages;
-      if (fn_) fn_(fn_ctx_, buf_, len_);
-      return;
-    }
-    if (cfg_.block_size != 0 && --block_left_ == 0) {
-      block_left_ = cfg_.block_size;
-      flow_control(0, now);
-    }
-    return;
-  }
+  if (pci == 0) return on_single(f);
+  if (pci == 1) return on_first(f, now);
+  if (pci == 2) return on_consecutive(f, now);
   if (pci == 3) return;  // flow control: for a sender, not for us
   ++st_.bad_frames;
+}
+
+void Receiver::on_single(const CanFrame& f) noexcept {
+  std::size_t len = f.data[0] & 0x0F, at = 1;
+  if (len == 0) {  // CAN FD escape
+    if (f.len < 2) {
+      ++st_.bad_frames;
+      return;
+    }
+    len = f.data[1];
+    at = 2;
+    if (len <= 7 && !f.fd) {
+      ++st_.bad_frames;
+      return;
+    }
+  }
+  if (len == 0 || at + len > f.len) {
+    ++st_.bad_frames;
+    return;
+  }
+  if (active_) {
+    ++st_.unexpected;  // a new message interrupts the one in progress
+    active_ = false;
+  }
+  if (len > cap_) {
+    ++st_.overflows;
+    return;
+  }
+  std::memcpy(buf_, f.data + at, len);
+  ++st_.messages;
+  if (fn_) fn_(fn_ctx_, buf_, len);
+}
+
+void Receiver::on_first(const CanFrame& f, std::uint64_t now) noexcept {
+  if (f.len < 8) {
+    ++st_.bad_frames;
+    return;
+  }
+  std::size_t len = (static_cast<std::size_t>(f.data[0] & 0x0F) << 8) | f.data[1], at = 2;
+  if (len == 0) {
+    len = static_cast<std::size_t>(f.data[2]) << 24 | static_cast<std::size_t>(f.data[3]) << 16 |
+          static_cast<std::size_t>(f.data[4]) << 8 | f.data[5];
+    at = 6;
+    if (len <= 4095) {
+      ++st_.bad_frames;
+      return;
+    }
+  }
+  if (len <= static_cast<std::size_t>(f.len) - at) {  // would have fitted a single frame
+    ++st_.bad_frames;
+    return;
+  }
+  if (active_) {
+    ++st_.unexpected;
+    active_ = false;
+  }
+  if (len > cap_) {
+    ++st_.overflows;
+    flow_control(2, now);
+    return;
+  }
+  len_ = len;
+  got_ = f.len - at;
+  std::memcpy(buf_, f.data + at, got_);
+  sn_ = 1;
+  block_left_ = cfg_.block_size;
+  active_ = true;
+  deadline_us_ = now + cfg_.n_cr_us;
+  flow_control(0, now);
+}
+
+void Receiver::on_consecutive(const CanFrame& f, std::uint64_t now) noexcept {
+  if (!active_) {
+    ++st_.unexpected;
+    return;
+  }
+  if ((f.data[0] & 0x0F) != sn_) {
+    ++st_.wrong_sn;
+    active_ = false;  // ISO 15765-2: abort the reception
+    return;
+  }
+  const std::size_t n = len_ - got_ < static_cast<std::size_t>(f.len - 1) ? len_ - got_ : static_cast<std::size_t>(f.len - 1);
+  std::memcpy(buf_ + got_, f.data + 1, n);
+  got_ += n;
+  sn_ = static_cast<std::uint8_t>((sn_ + 1) & 0x0F);
+  deadline_us_ = now + cfg_.n_cr_us;
+  if (got_ == len_) {
+    active_ = false;
+    ++st_.messages;
+    if (fn_) fn_(fn_ctx_, buf_, len_);
+    return;
+  }
+  if (cfg_.block_size != 0 && --block_left_ == 0) {
+    block_left_ = cfg_.block_size;
+    flow_control(0, now);
+  }
 }
 
 void Receiver::poll(std::uint64_t now) noexcept {

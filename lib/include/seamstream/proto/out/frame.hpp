@@ -214,6 +214,13 @@ class Receiver {
   bool seen(std::uint64_t back) const noexcept;
   void mark(std::uint64_t back) noexcept;
   void slide(std::uint64_t by) noexcept;
+  // receive()'s steps: a refusal counted (and returned); the MAC and the freshness checked (kOk
+  // or the refusal); the body decoded by its kind (false: malformed, nothing delivered); the
+  // accepted frame's freshness value into the replay window and the loss count.
+  Result count(Result r) noexcept;
+  Result authenticate(const FrameHeader& h, const std::uint8_t* d, std::size_t payload_end, std::uint64_t fv) noexcept;
+  bool decode_body(const FrameHeader& h, const std::uint8_t* body, const std::uint8_t* end) noexcept;
+  void accept(std::uint64_t fv) noexcept;
   std::uint64_t window_[kWindow / 64] = {};
   const Mac* mac_ = nullptr;
   CellFn fn_ = nullptr;

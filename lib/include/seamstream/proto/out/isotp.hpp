@@ -113,6 +113,10 @@ class Receiver {
 
  private:
   void flow_control(std::uint8_t status, std::uint64_t now_us) noexcept;
+  // on_frame's three kinds of frame, by their PCI (f.len already checked in 1..64).
+  void on_single(const CanFrame& f) noexcept;
+  void on_first(const CanFrame& f, std::uint64_t now_us) noexcept;
+  void on_consecutive(const CanFrame& f, std::uint64_t now_us) noexcept;
   Config cfg_{};
   std::uint8_t* buf_ = nullptr;
   std::size_t cap_ = 0, len_ = 0, got_ = 0;
