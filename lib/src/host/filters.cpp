@@ -111,19 +111,13 @@ bool statistical_outliers(const std::vector<Point>& in, unsigned k, double mult,
   return true;
 }
 
-bool voxel_grid(const std::vector<Point>& in, float leaf, bool nearest, std::vector<Point>* out, Counts* c,
-                std::string* err) {
-  if (!(leaf > 0.0f) || !std::isfinite(leaf)) {
-    *err = "the voxel leaf must be a positive length";
-    return false;
+namespace {
+// The bounds of the finite points of `in` (their count returned; the others counted in c).
+std::size_t finite_bounds(const std::vector<Point>& in, float lo[3], float hi[3], Counts* c) {
+  for (unsigned a = 0; a < 3; ++a) {
+    lo[a] = std::numeric_limits<float>::max();
+    hi[a] = -std::numeric_limits<float>::max();
   }
-  if (in.size() > std::numeric_limits<std::uint32_t>::max()) {
-    *err = "the voxel grid takes at most 2^32 - 1 points at once";
-    return false;
-  }
-  c->in += in.size();
-  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(), std::numeric_limits<float>::max()};
-  float hi[3] = {-lo[0], -lo[0], -lo[0]};
   std::size_t finite_n = 0;
   for (const Point& p : in) {
     if (!is_finite(p)) {
@@ -136,16 +130,17 @@ bool voxel_grid(const std::vector<Point>& in, float leaf, bool nearest, std::vec
       hi[a] = std::max(hi[a], coord(p, a));
     }
   }
-  out->clear();
-  if (finite_n == 0) return true;
-  // PCL's arithmetic: the inverse leaf in float, indices floor(x * inverse) in float.
-  // The counts are judged in double before anything is converted to an integer: a float product
-  // beyond int64's range (a leaf of 1e-30) converted to a negative count and passed (it did), and an
-  // infinite inverse times a zero extent is NaN. Every index, not only the span, must fit 31 bits.
-  const float inv = 1.0f / leaf;
+  return finite_n;
+}
+
+// The grid over [lo, hi] at the inverse leaf `inv`: its first index and its size per axis.
+// PCL's arithmetic: the inverse leaf in float, indices floor(x * inverse) in float.
+// The counts are judged in double before anything is converted to an integer: a float product
+// beyond int64's range (a leaf of 1e-30) converted to a negative count and passed (it did), and an
+// infinite inverse times a zero extent is NaN. Every index, not only the span, must fit 31 bits.
+bool voxel_layout(const float lo[3], const float hi[3], float inv, std::int32_t min_b[3], std::int32_t div[3], std::string* err) {
   constexpr double kMaxVoxels = static_cast<double>(std::numeric_limits<std::int32_t>::max());
   double span = 1;
-  std::int32_t min_b[3], div[3];
   for (unsigned a = 0; a < 3; ++a) {
     const double d = std::floor(static_cast<double>((hi[a] - lo[a]) * inv)) + 1.0;
     const double b_lo = std::floor(static_cast<double>(lo[a] * inv)), b_hi = std::floor(static_cast<double>(hi[a] * inv));
@@ -163,6 +158,62 @@ bool voxel_grid(const std::vector<Point>& in, float leaf, bool nearest, std::vec
     *err = "the voxel leaf is too small for this cloud: more than 2^31 voxels (PCL returns such a cloud unfiltered)";
     return false;
   }
+  return true;
+}
+
+// The point a voxel, keys[s, e), leaves: its centroid (the first point's other fields), or with
+// `nearest` the first point nearest the centroid, in input order.
+Point voxel_point(const std::vector<Point>& in, const std::vector<Keyed>& keys, std::size_t s, std::size_t e, bool nearest) {
+  double m[3] = {0, 0, 0};
+  for (std::size_t j = s; j < e; ++j) {
+    const Point& p = in[keys[j].i];
+    m[0] += static_cast<double>(p.x_mm);
+    m[1] += static_cast<double>(p.y_mm);
+    m[2] += static_cast<double>(p.z_mm);
+  }
+  const double cnt = static_cast<double>(e - s);
+  for (double& v : m) v /= cnt;
+  if (nearest) {
+    std::size_t best = keys[s].i;
+    double bd = std::numeric_limits<double>::max();
+    for (std::size_t j = s; j < e; ++j) {
+      const Point& p = in[keys[j].i];
+      const double dx = static_cast<double>(p.x_mm) - m[0], dy = static_cast<double>(p.y_mm) - m[1],
+                   dz = static_cast<double>(p.z_mm) - m[2];
+      const double d = dx * dx + dy * dy + dz * dz;
+      if (d < bd) {
+        bd = d;
+        best = keys[j].i;
+      }
+    }
+    return in[best];
+  }
+  Point p = in[keys[s].i];
+  p.x_mm = static_cast<float>(m[0]);
+  p.y_mm = static_cast<float>(m[1]);
+  p.z_mm = static_cast<float>(m[2]);
+  return p;
+}
+}  // namespace
+
+bool voxel_grid(const std::vector<Point>& in, float leaf, bool nearest, std::vector<Point>* out, Counts* c,
+                std::string* err) {
+  if (!(leaf > 0.0f) || !std::isfinite(leaf)) {
+    *err = "the voxel leaf must be a positive length";
+    return false;
+  }
+  if (in.size() > std::numeric_limits<std::uint32_t>::max()) {
+    *err = "the voxel grid takes at most 2^32 - 1 points at once";
+    return false;
+  }
+  c->in += in.size();
+  float lo[3], hi[3];
+  const std::size_t finite_n = finite_bounds(in, lo, hi, c);
+  out->clear();
+  if (finite_n == 0) return true;
+  const float inv = 1.0f / leaf;
+  std::int32_t min_b[3], div[3];
+  if (!voxel_layout(lo, hi, inv, min_b, div, err)) return false;
   // Keys of the finite points, each with its index into `in` (in input order, so the stable sort
   // keeps a voxel's points in input order).
   std::vector<Keyed> keys;
@@ -180,37 +231,8 @@ bool voxel_grid(const std::vector<Point>& in, float leaf, bool nearest, std::vec
   radix_sort(keys, max_key);
   for (std::size_t s = 0; s < keys.size();) {
     std::size_t e = s;
-    double m[3] = {0, 0, 0};
-    while (e < keys.size() && keys[e].key == keys[s].key) {
-      const Point& p = in[keys[e].i];
-      m[0] += static_cast<double>(p.x_mm);
-      m[1] += static_cast<double>(p.y_mm);
-      m[2] += static_cast<double>(p.z_mm);
-      ++e;
-    }
-    const double cnt = static_cast<double>(e - s);
-    for (double& v : m) v /= cnt;
-    if (nearest) {  // the first point nearest the centroid, in input order
-      std::size_t best = keys[s].i;
-      double bd = std::numeric_limits<double>::max();
-      for (std::size_t j = s; j < e; ++j) {
-        const Point& p = in[keys[j].i];
-        const double dx = static_cast<double>(p.x_mm) - m[0], dy = static_cast<double>(p.y_mm) - m[1],
-                     dz = static_cast<double>(p.z_mm) - m[2];
-        const double d = dx * dx + dy * dy + dz * dz;
-        if (d < bd) {
-          bd = d;
-          best = keys[j].i;
-        }
-      }
-      out->push_back(in[best]);
-    } else {
-      Point p = in[keys[s].i];
-      p.x_mm = static_cast<float>(m[0]);
-      p.y_mm = static_cast<float>(m[1]);
-      p.z_mm = static_cast<float>(m[2]);
-      out->push_back(p);
-    }
+    while (e < keys.size() && keys[e].key == keys[s].key) ++e;
+    out->push_back(voxel_point(in, keys, s, e, nearest));
     c->merged += e - s - 1;
     s = e;
   }

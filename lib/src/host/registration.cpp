@@ -337,6 +337,55 @@ Transform rigid_fit(const std::vector<Eigen::Vector3d>& src, const std::vector<E
 
 namespace {
 
+// One point-to-plane step for the pairs (a[i], b[i]), b[i] the target point bi[i] with normal
+// tn[bi[i]]; the directions it leaves free into r (unconstrained, weakest, weak_axis).
+Transform point_to_plane_step(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b,
+                              const std::vector<std::uint32_t>& bi, const std::vector<Eigen::Vector3f>& tn, IcpResult* r) {
+  // Linearised point to plane (Low 2004): residual n.(q + w x (q - c) + t - b), unknowns (w, t),
+  // turning about the pairs' centroid c, w scaled by their spread l so that the six unknowns
+  // weigh alike and their eigenvalues compare.
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& q : a) c += q;
+  c /= double(a.size());
+  double l2 = 0;
+  for (const Eigen::Vector3d& q : a) l2 += (q - c).squaredNorm();
+  const double l = std::max(std::sqrt(l2 / double(a.size())), 1e-12);
+  Eigen::Matrix<double, 6, 6> ata = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> atb = Eigen::Matrix<double, 6, 1>::Zero();
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const Eigen::Vector3d n = tn[bi[i]].cast<double>();
+    Eigen::Matrix<double, 6, 1> row;
+    row << (a[i] - c).cross(n) / l, n;
+    ata += row * row.transpose();
+    atb -= row * n.dot(a[i] - b[i]);
+  }
+  // Directions the planes do not fix (eigenvalues below kWeak of the largest: an extrusion.s
+  // length) stay where they are, and are reported.
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(ata);
+  const double top = es.eigenvalues()(5);
+  Eigen::Matrix<double, 6, 1> x = Eigen::Matrix<double, 6, 1>::Zero();
+  r->unconstrained = 0;
+  r->weakest = top > 0 ? es.eigenvalues()(0) / top : 0.0;
+  const Eigen::Vector3d wt = es.eigenvectors().col(0).tail<3>();
+  r->weak_axis = wt.squaredNorm() > 0.5 ? Eigen::Vector3d(wt.normalized()) : Eigen::Vector3d::Zero();
+  for (int k = 0; k < 6; ++k) {
+    const double ev = es.eigenvalues()(k);
+    const auto v = es.eigenvectors().col(k);
+    if (ev > kWeak * top) {
+      x += v * (v.dot(atb) / ev);
+    } else {
+      int axis = 0;
+      v.cwiseAbs().maxCoeff(&axis);
+      r->unconstrained |= 1u << axis;
+    }
+  }
+  const Eigen::Matrix3d rot = rotation(x.head<3>() / l);
+  Transform step = Transform::Identity();
+  step.topLeftCorner<3, 3>() = rot;
+  step.topRightCorner<3, 1>() = c - rot * c + x.tail<3>();
+  return step;
+}
+
 // ICP against a target whose tree is built already (the registration calls it many times).
 IcpResult icp_on(const host::KdTree& tree, const std::vector<Point>& src_in, const std::vector<Point>& tgt, const Transform& guess,
                  const IcpParams& p, const std::vector<Eigen::Vector3f>* tn) {
@@ -374,47 +423,7 @@ IcpResult icp_on(const host::KdTree& tree, const std::vector<Point>& src_in, con
     if (!p.point_to_plane || !tn) {
       step = rigid_fit(a, b);
     } else {
-      // Linearised point to plane (Low 2004): residual n.(q + w x (q - c) + t - b), unknowns (w, t),
-      // turning about the pairs' centroid c, w scaled by their spread l so that the six unknowns
-      // weigh alike and their eigenvalues compare.
-      Eigen::Vector3d c = Eigen::Vector3d::Zero();
-      for (const Eigen::Vector3d& q : a) c += q;
-      c /= double(a.size());
-      double l2 = 0;
-      for (const Eigen::Vector3d& q : a) l2 += (q - c).squaredNorm();
-      const double l = std::max(std::sqrt(l2 / double(a.size())), 1e-12);
-      Eigen::Matrix<double, 6, 6> ata = Eigen::Matrix<double, 6, 6>::Zero();
-      Eigen::Matrix<double, 6, 1> atb = Eigen::Matrix<double, 6, 1>::Zero();
-      for (std::size_t i = 0; i < a.size(); ++i) {
-        const Eigen::Vector3d n = (*tn)[bi[i]].cast<double>();
-        Eigen::Matrix<double, 6, 1> row;
-        row << (a[i] - c).cross(n) / l, n;
-        ata += row * row.transpose();
-        atb -= row * n.dot(a[i] - b[i]);
-      }
-      // Directions the planes do not fix (eigenvalues below kWeak of the largest: an extrusion.s
-      // length) stay where they are, and are reported.
-      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(ata);
-      const double top = es.eigenvalues()(5);
-      Eigen::Matrix<double, 6, 1> x = Eigen::Matrix<double, 6, 1>::Zero();
-      r.unconstrained = 0;
-      r.weakest = top > 0 ? es.eigenvalues()(0) / top : 0.0;
-      const Eigen::Vector3d wt = es.eigenvectors().col(0).tail<3>();
-      r.weak_axis = wt.squaredNorm() > 0.5 ? Eigen::Vector3d(wt.normalized()) : Eigen::Vector3d::Zero();
-      for (int k = 0; k < 6; ++k) {
-        const double ev = es.eigenvalues()(k);
-        const auto v = es.eigenvectors().col(k);
-        if (ev > kWeak * top) {
-          x += v * (v.dot(atb) / ev);
-        } else {
-          int axis = 0;
-          v.cwiseAbs().maxCoeff(&axis);
-          r.unconstrained |= 1u << axis;
-        }
-      }
-      const Eigen::Matrix3d rot = rotation(x.head<3>() / l);
-      step.topLeftCorner<3, 3>() = rot;
-      step.topRightCorner<3, 1>() = c - rot * c + x.tail<3>();
+      step = point_to_plane_step(a, b, bi, *tn, &r);
     }
     r.transform = step * r.transform;
     const double turn = angle_between(Transform::Identity(), step), move = step.topRightCorner<3, 1>().norm();

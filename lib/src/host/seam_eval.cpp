@@ -38,71 +38,62 @@ struct Stage {
 };
 }  // namespace
 
-SeamEval evaluate_seam(const SimConfig& sc, const SeamEvalOptions& o) {
-  ProfileSim sim(sc);
+namespace {
+// The robot side: the kept cloud, pooled into slices along travel (the tag carries the profile's
+// index, for its time stamp), through a seam stage of its own; its vertices and counts into st.
+// False (r.status set when the stage refused) when it could not run.
+bool run_on_kept_cloud(ProfileSim& sim, const SimConfig& sc, const SeamEvalOptions& o, Stage& st, SeamEval& r) {
   std::vector<Point> buf(sim.max_points());
-  SeamEval r;
-  std::uint32_t max_points = static_cast<std::uint32_t>(sim.max_points());
-  Stage st(o, std::max<std::uint32_t>(max_points, 1));
-  if (st.stage == nullptr) {
-    r.status = st.status;
-    return r;
-  }
   Scanline line;
-  if (o.target_keep > 0.0f) {
-    // The robot side: the kept cloud, pooled into slices along travel (the tag carries the
-    // profile's index, for its time stamp).
-    Config cfg;
-    cfg.target_keep = o.target_keep;
-    Budget bud;
-    std::string err;
-    auto h = Harness::make(cfg, bud, &err);
-    if (!h) return r;
-    std::vector<std::uint64_t> stamps;
-    std::uint64_t in = 0;
-    for (std::uint32_t idx = 0; sim.next(buf.data(), &line); ++idx) {
-      for (std::size_t i = 0; i < line.count; ++i) {
-        buf[i].tag = idx;
-        in += is_finite(buf[i]) ? 1u : 0u;
-      }
-      stamps.push_back(line.header.timestamp_ns);
-      (void)h->stage().push(line);
+  Config cfg;
+  cfg.target_keep = o.target_keep;
+  Budget bud;
+  std::string err;
+  auto h = Harness::make(cfg, bud, &err);
+  if (!h) return false;
+  std::vector<std::uint64_t> stamps;
+  std::uint64_t in = 0;
+  for (std::uint32_t idx = 0; sim.next(buf.data(), &line); ++idx) {
+    for (std::size_t i = 0; i < line.count; ++i) {
+      buf[i].tag = idx;
+      in += is_finite(buf[i]) ? 1u : 0u;
     }
-    (void)h->stage().flush();
-    std::vector<Point> kept = h->kept;
-    r.kept_rate = in ? static_cast<double>(kept.size()) / static_cast<double>(in) : 0.0;
-    const float slice = o.slice_mm > 0.0f ? o.slice_mm : sc.travel_step_mm;
-    // One group a slice and sensor (as a file's 'sensor' property splits them).
-    auto key = [&](const Point& p) { return 2 * static_cast<long>(std::floor(p.x_mm / slice)) + static_cast<long>(p.tag % sc.sensors); };
-    std::stable_sort(kept.begin(), kept.end(), [&](const Point& a, const Point& b) { return key(a) < key(b); });
-    Stage pooled(o, static_cast<std::uint32_t>(std::max<std::size_t>(kept.size(), 1)));
-    if (pooled.stage == nullptr) {
-      r.status = pooled.status;
-      return r;
-    }
-    for (std::size_t i = 0; i < kept.size();) {
-      std::size_t j = i;
-      while (j < kept.size() && key(kept[j]) == key(kept[i])) ++j;
-      pooled.profile(kept.data() + i, j - i, stamps[kept[(i + j) / 2].tag]);
-      i = j;
-    }
-    pooled.stage->flush();
-    st.out = std::move(pooled.out);
-    st.profiles = pooled.profiles;
-    st.joints = pooled.joints;
-    st.ns = pooled.ns;
-  } else {
-    while (sim.next(buf.data(), &line)) st.profile(line.points, line.count, line.header.timestamp_ns);
-    st.stage->flush();
+    stamps.push_back(line.header.timestamp_ns);
+    (void)h->stage().push(line);
   }
+  (void)h->stage().flush();
+  std::vector<Point> kept = h->kept;
+  r.kept_rate = in ? static_cast<double>(kept.size()) / static_cast<double>(in) : 0.0;
+  const float slice = o.slice_mm > 0.0f ? o.slice_mm : sc.travel_step_mm;
+  // One group a slice and sensor (as a file's 'sensor' property splits them).
+  auto key = [&](const Point& p) { return 2 * static_cast<long>(std::floor(p.x_mm / slice)) + static_cast<long>(p.tag % sc.sensors); };
+  std::stable_sort(kept.begin(), kept.end(), [&](const Point& a, const Point& b) { return key(a) < key(b); });
+  Stage pooled(o, static_cast<std::uint32_t>(std::max<std::size_t>(kept.size(), 1)));
+  if (pooled.stage == nullptr) {
+    r.status = pooled.status;
+    return false;
+  }
+  for (std::size_t i = 0; i < kept.size();) {
+    std::size_t j = i;
+    while (j < kept.size() && key(kept[j]) == key(kept[i])) ++j;
+    pooled.profile(kept.data() + i, j - i, stamps[kept[(i + j) / 2].tag]);
+    i = j;
+  }
+  pooled.stage->flush();
+  st.out = std::move(pooled.out);
+  st.profiles = pooled.profiles;
+  st.joints = pooled.joints;
+  st.ns = pooled.ns;
+  return true;
+}
 
-  r.profiles = st.profiles;
-  r.joints = st.joints;
-  r.extract_ns_per_profile = st.profiles ? st.ns / static_cast<double>(st.profiles) : 0.0;
+// The vertices against the simulator's truth: errors, coverage, tacks, and the vertices expected.
+void score(const ProfileSim& sim, const SimConfig& sc, const SeamEvalOptions& o, const std::vector<seam::SeamVertex>& out,
+           SeamEval& r) {
   const unsigned ta = o.tracker.travel_axis, ua = ta == 0 ? 1u : 0u, va = ta == 2 ? 1u : 2u;
   double sr = 0, stoe = 0, sleg = 0;
   std::uint64_t n = 0;
-  for (const auto& v : st.out) {
+  for (const auto& v : out) {
     if (v.events & seam::kSeamLost) ++r.lost;
     if (v.joints == 0) continue;
     ++r.vertices;
@@ -133,6 +124,30 @@ SeamEval evaluate_seam(const SimConfig& sc, const SeamEvalOptions& o) {
   const std::uint64_t per_side = static_cast<std::uint64_t>(std::floor(len / static_cast<double>(o.tracker.step_mm))) + 1;
   r.expected[1] = per_side;
   r.expected[0] = sc.sensors >= 2 ? per_side : 0;
+}
+}  // namespace
+
+SeamEval evaluate_seam(const SimConfig& sc, const SeamEvalOptions& o) {
+  ProfileSim sim(sc);
+  SeamEval r;
+  std::uint32_t max_points = static_cast<std::uint32_t>(sim.max_points());
+  Stage st(o, std::max<std::uint32_t>(max_points, 1));
+  if (st.stage == nullptr) {
+    r.status = st.status;
+    return r;
+  }
+  if (o.target_keep > 0.0f) {
+    if (!run_on_kept_cloud(sim, sc, o, st, r)) return r;
+  } else {
+    std::vector<Point> buf(sim.max_points());
+    Scanline line;
+    while (sim.next(buf.data(), &line)) st.profile(line.points, line.count, line.header.timestamp_ns);
+    st.stage->flush();
+  }
+  r.profiles = st.profiles;
+  r.joints = st.joints;
+  r.extract_ns_per_profile = st.profiles ? st.ns / static_cast<double>(st.profiles) : 0.0;
+  score(sim, sc, o, st.out, r);
   r.seam = std::move(st.out);
   return r;
 }
