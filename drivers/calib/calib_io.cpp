@@ -145,6 +145,89 @@ bool pose_ok(const std::vector<double>& p, std::string* why) {
   }
   return true;
 }
+
+// A scalar key: absent (*v 0), or a finite number; anything else refused with its name.
+bool scalar(const std::string& text, const char* key, double* v, std::string* why) {
+  std::vector<double> x;
+  std::string w2;
+  *v = 0.0;
+  if (text.find(std::string(key) + ":") == std::string::npos) return true;
+  if (!numbers(text, key, &x, &w2) || x.size() != 1 || !std::isfinite(x[0])) {
+    *why = w2.empty() || w2.rfind("no '", 0) == 0 ? "'" + std::string(key) + "' is not a finite number" : w2;
+    return false;
+  }
+  *v = x[0];
+  return true;
+}
+
+// The camera, its distortion, the laser plane and the camera's pose in the scanner, into g.
+bool read_geometry(const std::string& text, optics::LaserGeometry* g, std::string* why) {
+  std::vector<double> k, d, plane, pose;
+  if (!matrix(text, "camera_matrix", 3, 3, &k, why) || !matrix(text, "distortion_coefficients", 1, 0, &d, why) ||
+      !matrix(text, "laser_plane", 1, 4, &plane, why) || !matrix(text, "camera_to_scanner", 4, 4, &pose, why) ||
+      !pose_ok(pose, why))
+    return false;
+  g->camera.fx = k[0];
+  g->camera.cx = k[2];
+  g->camera.fy = k[4];
+  g->camera.cy = k[5];
+  g->camera.k1 = d[0];
+  g->camera.k2 = d[1];
+  g->camera.p1 = d[2];
+  g->camera.p2 = d[3];
+  g->camera.k3 = d.size() > 4 ? d[4] : 0.0;
+  const double n = std::sqrt(plane[0] * plane[0] + plane[1] * plane[1] + plane[2] * plane[2]);
+  if (!(n > 0) || !(k[0] > 0) || !(k[4] > 0)) {
+    *why = "the laser plane's normal or the focal length is zero";
+    return false;
+  }
+  for (int i = 0; i < 4; ++i) g->plane[i] = plane[static_cast<std::size_t>(i)] / n;
+  for (std::size_t r = 0; r < 3; ++r) {
+    for (std::size_t col = 0; col < 3; ++col) g->R[3 * r + col] = pose[4 * r + col];
+    g->t[r] = pose[4 * r + 3];
+  }
+  return true;
+}
+
+// The travel: one way of the three (a step a frame, an encoder's two keys, or a speed).
+bool read_travel(const std::string& text, Calibration* c, std::string* why) {
+  const bool has_step = text.find("travel_mm_per_frame:") != std::string::npos,
+             has_speed = text.find("travel_speed_mm_s:") != std::string::npos;
+  if (!scalar(text, "travel_mm_per_frame", &c->travel_mm_per_frame, why) ||
+      !scalar(text, "travel_speed_mm_s", &c->travel_speed_mm_s, why) ||
+      !scalar(text, "encoder_mm_per_count", &c->encoder_mm_per_count, why) ||
+      !scalar(text, "encoder_counts_per_frame", &c->encoder_counts_per_frame, why))
+    return false;
+  const bool by_encoder = c->encoder_mm_per_count != 0 || c->encoder_counts_per_frame != 0;
+  if (by_encoder && (c->encoder_mm_per_count == 0 || c->encoder_counts_per_frame == 0)) {
+    *why = "encoder_mm_per_count and encoder_counts_per_frame go together";
+    return false;
+  }
+  if ((c->travel_mm_per_frame != 0) + (c->travel_speed_mm_s != 0) + by_encoder > 1) {
+    *why = "give the travel one way: travel_mm_per_frame, the encoder's two keys, or travel_speed_mm_s";
+    return false;
+  }
+  if (!has_step && !has_speed && !by_encoder) {
+    *why = "no travel: give travel_mm_per_frame (mm, negative for a scan that runs backwards, 0 for a scanner that "
+           "does not move), the encoder's encoder_mm_per_count and encoder_counts_per_frame, or travel_speed_mm_s";
+    return false;
+  }
+  if (by_encoder) c->travel_mm_per_frame = c->encoder_mm_per_count * c->encoder_counts_per_frame;
+  return true;
+}
+
+// The image size the calibration was made at (0 x 0: not given).
+bool read_image_size(const std::string& text, Calibration* c, std::string* why) {
+  double iw = 0, ih = 0;
+  if (!scalar(text, "image_width", &iw, why) || !scalar(text, "image_height", &ih, why)) return false;
+  if (iw < 0 || ih < 0 || iw > 65536 || ih > 65536 || iw != std::floor(iw) || ih != std::floor(ih)) {
+    *why = "image_width and image_height must be whole numbers of pixels 0..65536";
+    return false;
+  }
+  c->image_width = static_cast<int>(iw);
+  c->image_height = static_cast<int>(ih);
+  return true;
+}
 }  // namespace
 
 bool read_calibration(const std::string& path, Calibration* c, std::string* err) {
@@ -154,83 +237,12 @@ bool read_calibration(const std::string& path, Calibration* c, std::string* err)
     return false;
   }
   const std::string text((std::istreambuf_iterator<char>(in)), {});
-  std::vector<double> k, d, plane, pose;
   std::string why;
-  if (!matrix(text, "camera_matrix", 3, 3, &k, &why) || !matrix(text, "distortion_coefficients", 1, 0, &d, &why) ||
-      !matrix(text, "laser_plane", 1, 4, &plane, &why) || !matrix(text, "camera_to_scanner", 4, 4, &pose, &why) ||
-      !pose_ok(pose, &why)) {
+  if (!read_geometry(text, &c->geometry, &why) || !read_travel(text, c, &why) || !read_image_size(text, c, &why)) {
     *err = path + ": " + why;
     return false;
   }
-  optics::LaserGeometry& g = c->geometry;
-  g.camera.fx = k[0];
-  g.camera.cx = k[2];
-  g.camera.fy = k[4];
-  g.camera.cy = k[5];
-  g.camera.k1 = d[0];
-  g.camera.k2 = d[1];
-  g.camera.p1 = d[2];
-  g.camera.p2 = d[3];
-  g.camera.k3 = d.size() > 4 ? d[4] : 0.0;
-  const double n = std::sqrt(plane[0] * plane[0] + plane[1] * plane[1] + plane[2] * plane[2]);
-  if (!(n > 0) || !(k[0] > 0) || !(k[4] > 0)) {
-    *err = path + ": the laser plane's normal or the focal length is zero";
-    return false;
-  }
-  for (int i = 0; i < 4; ++i) g.plane[i] = plane[static_cast<std::size_t>(i)] / n;
-  for (std::size_t r = 0; r < 3; ++r) {
-    for (std::size_t col = 0; col < 3; ++col) g.R[3 * r + col] = pose[4 * r + col];
-    g.t[r] = pose[4 * r + 3];
-  }
-  // The travel: one way of the three.
-  // A scalar key: absent (*v 0), or a finite number; anything else refused with its name.
-  auto scalar = [&](const char* key, double* v) {
-    std::vector<double> x;
-    std::string w2;
-    *v = 0.0;
-    if (text.find(std::string(key) + ":") == std::string::npos) return true;
-    if (!numbers(text, key, &x, &w2) || x.size() != 1 || !std::isfinite(x[0])) {
-      why = w2.empty() || w2.rfind("no '", 0) == 0 ? "'" + std::string(key) + "' is not a finite number" : w2;
-      return false;
-    }
-    *v = x[0];
-    return true;
-  };
-  const bool has_step = text.find("travel_mm_per_frame:") != std::string::npos,
-             has_speed = text.find("travel_speed_mm_s:") != std::string::npos;
-  if (!scalar("travel_mm_per_frame", &c->travel_mm_per_frame) || !scalar("travel_speed_mm_s", &c->travel_speed_mm_s) ||
-      !scalar("encoder_mm_per_count", &c->encoder_mm_per_count) ||
-      !scalar("encoder_counts_per_frame", &c->encoder_counts_per_frame)) {
-    *err = path + ": " + why;
-    return false;
-  }
-  const bool by_encoder = c->encoder_mm_per_count != 0 || c->encoder_counts_per_frame != 0;
-  if (by_encoder && (c->encoder_mm_per_count == 0 || c->encoder_counts_per_frame == 0)) {
-    *err = path + ": encoder_mm_per_count and encoder_counts_per_frame go together";
-    return false;
-  }
-  if ((c->travel_mm_per_frame != 0) + (c->travel_speed_mm_s != 0) + by_encoder > 1) {
-    *err = path + ": give the travel one way: travel_mm_per_frame, the encoder's two keys, or travel_speed_mm_s";
-    return false;
-  }
-  if (!has_step && !has_speed && !by_encoder) {
-    *err = path + ": no travel: give travel_mm_per_frame (mm, negative for a scan that runs backwards, 0 for a scanner that "
-                  "does not move), the encoder's encoder_mm_per_count and encoder_counts_per_frame, or travel_speed_mm_s";
-    return false;
-  }
-  if (by_encoder) c->travel_mm_per_frame = c->encoder_mm_per_count * c->encoder_counts_per_frame;
-  double iw = 0, ih = 0;
-  if (!scalar("image_width", &iw) || !scalar("image_height", &ih)) {
-    *err = path + ": " + why;
-    return false;
-  }
-  if (iw < 0 || ih < 0 || iw > 65536 || ih > 65536 || iw != std::floor(iw) || ih != std::floor(ih)) {
-    *err = path + ": image_width and image_height must be whole numbers of pixels 0..65536";
-    return false;
-  }
-  c->image_width = static_cast<int>(iw);
-  c->image_height = static_cast<int>(ih);
-  c->warning = plane_in_scanner(g);
+  c->warning = plane_in_scanner(c->geometry);
   return true;
 }
 

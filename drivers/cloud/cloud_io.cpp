@@ -402,13 +402,87 @@ bool compressed_sizes_ok(const std::string& path, std::uint32_t csize, std::uint
   return true;
 }
 
+// What open_ply has read of a PLY header so far.
+struct PlyHeader {
+  bool in_vertex = false, seen_vertex = false, format_ok = false;
+  std::size_t offset = 0, token = 0;  // the vertex record's bytes (binary) or fields (ascii) so far
+};
+
+// A header's "format" line, "element" line and vertex "property" line: false with *err on a bad one.
+bool ply_format(FileReader* r, const std::string& path, std::istringstream& ls, PlyHeader* h, std::string* err) {
+  if (h->format_ok || h->token != 0) {
+    *err = path + ": the PLY format line must come once, before the elements";
+    return false;
+  }
+  std::string fmt;
+  ls >> fmt;
+  if (fmt == "ascii") r->ascii_ = true;
+  else if (fmt == "binary_little_endian") r->ascii_ = false;
+  else {
+    *err = path;
+    *err += ": PLY format '" + fmt + "' is not supported (ascii and binary_little_endian are)";
+    return false;
+  }
+  h->format_ok = true;
+  return true;
+}
+
+bool ply_element(FileReader* r, const std::string& path, std::istringstream& ls, PlyHeader* h, std::string* err) {
+  std::string name;
+  long long count = -1;
+  ls >> name >> count;
+  if (name != "vertex") {
+    if (!h->seen_vertex) {
+      *err = path;
+      *err += ": element '" + name + "' comes before the vertex element; vertices must come first";
+      return false;
+    }
+    h->in_vertex = false;
+    return true;
+  }
+  if (h->seen_vertex) {
+    *err = path + ": the PLY header has two vertex elements";
+    return false;
+  }
+  if (count < 0 || static_cast<unsigned long long>(count) > kMaxPoints) {
+    *err = path + ": the vertex element has no valid count (0.." + std::to_string(kMaxPoints) + ")";
+    return false;
+  }
+  h->in_vertex = true;
+  h->seen_vertex = true;
+  r->info_.points = static_cast<std::size_t>(count);
+  return true;
+}
+
+bool ply_property(FileReader* r, const std::string& path, std::istringstream& ls, PlyHeader* h, std::string* err) {
+  std::string type, name;
+  ls >> type;
+  if (type == "list") {
+    *err = path + ": list properties in the vertex element are not supported";
+    return false;
+  }
+  ls >> name;
+  ScalarType t;
+  if (!ply_type(type, &t)) {
+    *err = path;
+    *err += ": unknown PLY property type '" + type + "'";
+    return false;
+  }
+  r->add_property(name, t, r->ascii_ ? h->token : h->offset, true);
+  h->offset += t.size;
+  ++h->token;
+  if (h->token > kMaxFields) {
+    *err = path + ": more than " + std::to_string(kMaxFields) + " vertex properties";
+    return false;
+  }
+  return true;
+}
+
 std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std::string* err, std::uint64_t fsize) {
   auto r = std::make_unique<FileReader>();
   r->f_ = f;
   r->path_ = path;
-  std::string line;
-  bool in_vertex = false, seen_vertex = false, format_ok = false;
-  std::size_t offset = 0, token = 0;
+  PlyHeader h;
   for (int guard = 0; guard < 10000; ++guard) {
     if (!r->getline(err)) {
       if (err && err->empty()) *err = path + ": the PLY header has no end_header line";
@@ -418,68 +492,12 @@ std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std
     std::string kw;
     ls >> kw;
     if (kw == "end_header") break;
-    if (kw == "format") {
-      if (format_ok || token != 0) {
-        *err = path + ": the PLY format line must come once, before the elements";
-        return nullptr;
-      }
-      std::string fmt;
-      ls >> fmt;
-      if (fmt == "ascii") r->ascii_ = true;
-      else if (fmt == "binary_little_endian") r->ascii_ = false;
-      else {
-        *err = path;
-        *err += ": PLY format '" + fmt + "' is not supported (ascii and binary_little_endian are)";
-        return nullptr;
-      }
-      format_ok = true;
-    } else if (kw == "element") {
-      std::string name;
-      long long count = -1;
-      ls >> name >> count;
-      if (name == "vertex") {
-        if (seen_vertex) {
-          *err = path + ": the PLY header has two vertex elements";
-          return nullptr;
-        }
-        if (count < 0 || static_cast<unsigned long long>(count) > kMaxPoints) {
-          *err = path + ": the vertex element has no valid count (0.." + std::to_string(kMaxPoints) + ")";
-          return nullptr;
-        }
-        in_vertex = true;
-        seen_vertex = true;
-        r->info_.points = static_cast<std::size_t>(count);
-      } else {
-        if (!seen_vertex) {
-          *err = path;
-          *err += ": element '" + name + "' comes before the vertex element; vertices must come first";
-          return nullptr;
-        }
-        in_vertex = false;
-      }
-    } else if (kw == "property" && in_vertex) {
-      std::string type, name;
-      ls >> type;
-      if (type == "list") {
-        *err = path + ": list properties in the vertex element are not supported";
-        return nullptr;
-      }
-      ls >> name;
-      ScalarType t;
-      if (!ply_type(type, &t)) {
-        *err = path;
-        *err += ": unknown PLY property type '" + type + "'";
-        return nullptr;
-      }
-      r->add_property(name, t, r->ascii_ ? token : offset, true);
-      offset += t.size;
-      ++token;
-      if (token > kMaxFields) {
-        *err = path + ": more than " + std::to_string(kMaxFields) + " vertex properties";
-        return nullptr;
-      }
-    }
+    if (kw == "format" && !ply_format(r.get(), path, ls, &h, err)) return nullptr;
+    if (kw == "element" && !ply_element(r.get(), path, ls, &h, err)) return nullptr;
+    if (kw == "property" && h.in_vertex && !ply_property(r.get(), path, ls, &h, err)) return nullptr;
   }
+  const bool format_ok = h.format_ok, seen_vertex = h.seen_vertex;
+  const std::size_t offset = h.offset, token = h.token;
   if (!format_ok || !seen_vertex) {
     *err = path + ": not a valid PLY header (no format line or no vertex element)";
     return nullptr;

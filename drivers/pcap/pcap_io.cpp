@@ -129,63 +129,9 @@ bool PcapReader::handle_ipv4(const std::uint8_t* ip, std::size_t len, std::uint6
   }
   const std::uint32_t src = le::be32(ip + 12), dst = le::be32(ip + 16);
   const std::uint16_t frag = le::be16(ip + 6);
-  const bool more = (frag & 0x2000) != 0;
-  const std::size_t frag_off = static_cast<std::size_t>(frag & 0x1FFF) * 8;
   const std::uint8_t* payload = ip + ihl;
   std::size_t plen = total - ihl;
-  if (more || frag_off != 0) {
-    ++st_.ip_fragments;
-    // RFC 791: every fragment but the last carries a multiple of 8 bytes, and none reaches past
-    // 64 KiB. Refused before it can take (or evict) a slot.
-    if (frag_off + plen > 65535 || (more && plen % 8 != 0)) {
-      ++st_.ip_fragments_bad;
-      return false;
-    }
-    const std::uint16_t id = le::be16(ip + 4);
-    drop_incomplete(ts, kFragTimeoutNs + 1);  // stale reassemblies first
-    Frag* slot = nullptr;
-    for (Frag& f : frags_)
-      if (f.used && f.src == src && f.dst == dst && f.id == id) slot = &f;
-    if (slot == nullptr) {
-      for (Frag& f : frags_)
-        if (!f.used) {
-          slot = &f;
-          break;
-        }
-      if (slot == nullptr) {  // all busy: drop the oldest
-        slot = &*std::min_element(frags_.begin(), frags_.end(),
-                                  [](const Frag& a, const Frag& b) { return a.first_ts < b.first_ts; });
-        st_.ip_fragments_dropped += slot->count;
-      }
-      slot->used = true;
-      slot->src = src;
-      slot->dst = dst;
-      slot->id = id;
-      slot->first_ts = ts;
-      slot->total = 0;
-      slot->covered = 0;
-      slot->count = 0;
-      slot->data.assign(65536, 0);
-      slot->have.assign(65536 / 8, 0);
-    }
-    ++slot->count;
-    for (std::size_t u = frag_off / 8; u < (frag_off + plen + 7) / 8; ++u) {
-      if (!slot->have[u]) {
-        slot->have[u] = 1;
-        const std::size_t lo = u * 8, hi = std::min(lo + 8, frag_off + plen);
-        slot->covered += hi - lo;
-      }
-    }
-    std::memcpy(slot->data.data() + frag_off, payload, plen);
-    if (!more) slot->total = frag_off + plen;
-    if (slot->total == 0 || slot->covered < slot->total) return false;
-    slot->used = false;
-    ++st_.ip_reassembled;
-    st_.ip_fragments_used += slot->count;
-    whole_.assign(slot->data.begin(), slot->data.begin() + static_cast<long>(slot->total));
-    payload = whole_.data();
-    plen = slot->total;
-  }
+  if (((frag & 0x2000) != 0 || (frag & 0x1FFF) != 0) && !add_fragment(ip, ihl, ts, &payload, &plen)) return false;
   if (plen < 8) {
     ++st_.truncated;
     return false;
@@ -204,6 +150,69 @@ bool PcapReader::handle_ipv4(const std::uint8_t* ip, std::size_t len, std::uint6
   out->len = ulen - 8;
   ++st_.datagrams;
   return true;
+}
+
+bool PcapReader::add_fragment(const std::uint8_t* ip, std::size_t ihl, std::uint64_t ts, const std::uint8_t** payload,
+                              std::size_t* plen_io) {
+  const std::uint16_t frag = le::be16(ip + 6);
+  const bool more = (frag & 0x2000) != 0;
+  const std::size_t frag_off = static_cast<std::size_t>(frag & 0x1FFF) * 8;
+  const std::size_t plen = *plen_io;
+  ++st_.ip_fragments;
+  // RFC 791: every fragment but the last carries a multiple of 8 bytes, and none reaches past
+  // 64 KiB. Refused before it can take (or evict) a slot.
+  if (frag_off + plen > 65535 || (more && plen % 8 != 0)) {
+    ++st_.ip_fragments_bad;
+    return false;
+  }
+  drop_incomplete(ts, kFragTimeoutNs + 1);  // stale reassemblies first
+  Frag* slot = fragment_slot(le::be32(ip + 12), le::be32(ip + 16), le::be16(ip + 4), ts);
+  ++slot->count;
+  for (std::size_t u = frag_off / 8; u < (frag_off + plen + 7) / 8; ++u) {
+    if (!slot->have[u]) {
+      slot->have[u] = 1;
+      const std::size_t lo = u * 8, hi = std::min(lo + 8, frag_off + plen);
+      slot->covered += hi - lo;
+    }
+  }
+  std::memcpy(slot->data.data() + frag_off, ip + ihl, plen);
+  if (!more) slot->total = frag_off + plen;
+  if (slot->total == 0 || slot->covered < slot->total) return false;
+  slot->used = false;
+  ++st_.ip_reassembled;
+  st_.ip_fragments_used += slot->count;
+  whole_.assign(slot->data.begin(), slot->data.begin() + static_cast<long>(slot->total));
+  *payload = whole_.data();
+  *plen_io = slot->total;
+  return true;
+}
+
+PcapReader::Frag* PcapReader::fragment_slot(std::uint32_t src, std::uint32_t dst, std::uint16_t id, std::uint64_t ts) {
+  Frag* slot = nullptr;
+  for (Frag& f : frags_)
+    if (f.used && f.src == src && f.dst == dst && f.id == id) slot = &f;
+  if (slot != nullptr) return slot;
+  for (Frag& f : frags_)
+    if (!f.used) {
+      slot = &f;
+      break;
+    }
+  if (slot == nullptr) {  // all busy: drop the oldest
+    slot = &*std::min_element(frags_.begin(), frags_.end(),
+                              [](const Frag& a, const Frag& b) { return a.first_ts < b.first_ts; });
+    st_.ip_fragments_dropped += slot->count;
+  }
+  slot->used = true;
+  slot->src = src;
+  slot->dst = dst;
+  slot->id = id;
+  slot->first_ts = ts;
+  slot->total = 0;
+  slot->covered = 0;
+  slot->count = 0;
+  slot->data.assign(65536, 0);
+  slot->have.assign(65536 / 8, 0);
+  return slot;
 }
 
 std::unique_ptr<PcapWriter> PcapWriter::create(const std::string& path, std::string* err) {

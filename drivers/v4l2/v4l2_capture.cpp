@@ -78,13 +78,31 @@ std::unique_ptr<V4l2Capture> V4l2Capture::open(const V4l2Config& cfg, const V4l2
     *err = dev + ": " + reinterpret_cast<const char*>(cap.card) + " cannot stream video capture";
     return nullptr;
   }
-  // The format: the one asked for, or the first the device offers in our order of preference.
+  std::uint32_t want = 0;
+  std::size_t image_bytes = 0;
+  if (!c->choose_format(cfg, &want, err) || !c->set_format(cfg, want, &image_bytes, err)) return nullptr;
+  if ((cfg.roi.width != 0 || cfg.roi.height != 0) && !c->crop(cfg.roi, &image_bytes, err)) return nullptr;
+  if (cfg.fps > 0.0) c->frame_rate(cfg.fps);
+  if (cfg.exposure >= 0) {
+    v4l2_control manual{V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL};
+    (void)k.ioctl(k.ctx, c->fd_, VIDIOC_S_CTRL, &manual);  // where there is an auto mode to leave
+    if (!c->control(V4L2_CID_EXPOSURE_ABSOLUTE, "exposure", cfg.exposure, err)) return nullptr;
+  }
+  if (cfg.gain >= 0 && !c->control(V4L2_CID_GAIN, "gain", cfg.gain, err)) return nullptr;
+  if (!c->buffers(cfg.buffers, cfg.userptr, image_bytes, err)) return nullptr;
+  if (!c->restart(err)) return nullptr;
+  return c;
+}
+
+bool V4l2Capture::choose_format(const V4l2Config& cfg, std::uint32_t* want_out, std::string* err) {
+  const V4l2Calls& k = k_;
+  const std::string& dev = cfg.device;
   std::vector<std::uint32_t> offered;
   for (std::uint32_t i = 0;; ++i) {
     v4l2_fmtdesc d{};
     d.index = i;
     d.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    if (k.ioctl(k.ctx, c->fd_, VIDIOC_ENUM_FMT, &d) != 0) break;
+    if (k.ioctl(k.ctx, fd_, VIDIOC_ENUM_FMT, &d) != 0) break;
     offered.push_back(d.pixelformat);
   }
   std::uint32_t want = cfg.fourcc;
@@ -100,45 +118,42 @@ std::unique_ptr<V4l2Capture> V4l2Capture::open(const V4l2Config& cfg, const V4l2
     for (std::uint32_t o : offered) list += (list.empty() ? "" : ", ") + fourcc_name(o);
     *err = dev + ": no usable format (" + (want ? fourcc_name(want) + " asked; " : std::string()) + "the device offers " +
            (list.empty() ? std::string("none") : list) + "; seamstream takes GREY, Y10, Y12, Y16, YUYV)";
-    return nullptr;
+    return false;
   }
+  *want_out = want;
+  return true;
+}
+
+bool V4l2Capture::set_format(const V4l2Config& cfg, std::uint32_t want, std::size_t* image_bytes, std::string* err) {
+  const V4l2Calls& k = k_;
+  const std::string& dev = cfg.device;
   v4l2_format f{};
   f.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  if (k.ioctl(k.ctx, c->fd_, VIDIOC_G_FMT, &f) != 0) {
+  if (k.ioctl(k.ctx, fd_, VIDIOC_G_FMT, &f) != 0) {
     *err = dev + ": " + why("VIDIOC_G_FMT");
-    return nullptr;
+    return false;
   }
   f.fmt.pix.pixelformat = want;
   if (cfg.width) f.fmt.pix.width = cfg.width;
   if (cfg.height) f.fmt.pix.height = cfg.height;
   f.fmt.pix.field = V4L2_FIELD_NONE;
-  if (k.ioctl(k.ctx, c->fd_, VIDIOC_S_FMT, &f) != 0) {
+  if (k.ioctl(k.ctx, fd_, VIDIOC_S_FMT, &f) != 0) {
     *err = dev + ": the device refused " + fourcc_name(want) + " (" + why("VIDIOC_S_FMT") + ")";
-    return nullptr;
+    return false;
   }
   if (f.fmt.pix.pixelformat != want) {
     *err = dev + ": asked for " + fourcc_name(want) + ", the device chose " + fourcc_name(f.fmt.pix.pixelformat);
-    return nullptr;
+    return false;
   }
-  c->width_ = f.fmt.pix.width;
-  c->height_ = f.fmt.pix.height;
-  c->row_bytes_ = f.fmt.pix.bytesperline;
-  c->fourcc_ = want;
-  c->dev_ = dev;
+  width_ = f.fmt.pix.width;
+  height_ = f.fmt.pix.height;
+  row_bytes_ = f.fmt.pix.bytesperline;
+  fourcc_ = want;
+  dev_ = dev;
   const std::uint32_t bpp = (want == V4L2_PIX_FMT_GREY) ? 1u : 2u;  // YUYV: 2 bytes a pixel, luma first
-  if (c->row_bytes_ < c->width_ * bpp) c->row_bytes_ = c->width_ * bpp;
-  std::size_t image_bytes = std::max<std::size_t>(f.fmt.pix.sizeimage, std::size_t{c->row_bytes_} * c->height_);
-  if ((cfg.roi.width != 0 || cfg.roi.height != 0) && !c->crop(cfg.roi, &image_bytes, err)) return nullptr;
-  if (cfg.fps > 0.0) c->frame_rate(cfg.fps);
-  if (cfg.exposure >= 0) {
-    v4l2_control manual{V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL};
-    (void)k.ioctl(k.ctx, c->fd_, VIDIOC_S_CTRL, &manual);  // where there is an auto mode to leave
-    if (!c->control(V4L2_CID_EXPOSURE_ABSOLUTE, "exposure", cfg.exposure, err)) return nullptr;
-  }
-  if (cfg.gain >= 0 && !c->control(V4L2_CID_GAIN, "gain", cfg.gain, err)) return nullptr;
-  if (!c->buffers(cfg.buffers, cfg.userptr, image_bytes, err)) return nullptr;
-  if (!c->restart(err)) return nullptr;
-  return c;
+  if (row_bytes_ < width_ * bpp) row_bytes_ = width_ * bpp;
+  *image_bytes = std::max<std::size_t>(f.fmt.pix.sizeimage, std::size_t{row_bytes_} * height_);
+  return true;
 }
 
 // The device's crop rectangle where it has one (it may adjust it: the one it keeps is said), else

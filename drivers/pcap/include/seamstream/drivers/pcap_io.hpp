@@ -49,6 +49,11 @@ class PcapReader {
   PcapReader() = default;
   struct Frag;
   bool handle_ipv4(const std::uint8_t* ip, std::size_t len, std::uint64_t ts, Datagram* out);
+  // handle_ipv4's fragments: one into its reassembly (true with *payload, *plen the whole datagram
+  // once every byte is in), and the reassembly a fragment belongs to (a fresh one, the oldest
+  // evicted when all are busy).
+  bool add_fragment(const std::uint8_t* ip, std::size_t ihl, std::uint64_t ts, const std::uint8_t** payload, std::size_t* plen);
+  Frag* fragment_slot(std::uint32_t src, std::uint32_t dst, std::uint16_t id, std::uint64_t ts);
   void drop_incomplete(std::uint64_t now, std::uint64_t max_age);
   void* pcap_ = nullptr;
   PcapReadStats st_;

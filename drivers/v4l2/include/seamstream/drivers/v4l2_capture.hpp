@@ -99,6 +99,11 @@ class V4l2Capture {
   V4l2Capture() = default;
   bool restart(std::string* err);
   bool crop(const V4l2Roi& roi, std::size_t* image_bytes, std::string* err);
+  // open()'s format steps: the pixel format (the one asked for, or the first the device offers
+  // in our order of preference), then set with the size asked for: the geometry kept and the
+  // bytes an image takes.
+  bool choose_format(const V4l2Config& cfg, std::uint32_t* want, std::string* err);
+  bool set_format(const V4l2Config& cfg, std::uint32_t want, std::size_t* image_bytes, std::string* err);
   void frame_rate(double fps);
   bool control(std::uint32_t id, const char* name, std::int32_t value, std::string* err);
   bool buffers(std::uint32_t count, bool userptr, std::size_t image_bytes, std::string* err);
