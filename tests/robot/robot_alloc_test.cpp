@@ -1,5 +1,5 @@
 // The robot interfaces' cycle path allocates nothing: global operator new and malloc are replaced by
-// counting versions; RSI and EGM datagrams, good and bad (garbage, truncated, unknown fields,
+// counting versions (tests/alloc_counter.hpp); RSI and EGM datagrams, good and bad (garbage, truncated, unknown fields,
 // oversize), go through the codecs and through a running RobotServer over loopback while armed.
 // Built without sanitizers (they interpose malloc themselves).
 #include <arpa/inet.h>
@@ -21,44 +21,7 @@
 #include "egm.pb.h"
 #include "seamstream/drivers/robot_codec.hpp"
 #include "seamstream/drivers/robot_server.hpp"
-
-extern "C" void* __libc_malloc(std::size_t);
-extern "C" void* __libc_calloc(std::size_t, std::size_t);
-extern "C" void* __libc_realloc(void*, std::size_t);
-extern "C" void __libc_free(void*);
-
-namespace {
-std::atomic<bool> g_armed{false};
-std::atomic<long> g_allocs{0};
-inline void note() {
-  if (g_armed.load(std::memory_order_relaxed)) g_allocs.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-extern "C" void* malloc(std::size_t n) {
-  note();
-  return __libc_malloc(n);
-}
-extern "C" void* calloc(std::size_t a, std::size_t b) {
-  note();
-  return __libc_calloc(a, b);
-}
-extern "C" void* realloc(void* p, std::size_t n) {
-  note();
-  return __libc_realloc(p, n);
-}
-extern "C" void free(void* p) { __libc_free(p); }
-void* operator new(std::size_t n) {
-  note();
-  void* p = __libc_malloc(n ? n : 1);
-  if (!p) std::abort();
-  return p;
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { __libc_free(p); }
-void operator delete[](void* p) noexcept { __libc_free(p); }
-void operator delete(void* p, std::size_t) noexcept { __libc_free(p); }
-void operator delete[](void* p, std::size_t) noexcept { __libc_free(p); }
+#include "../alloc_counter.hpp"
 
 namespace dr = seamstream::drivers;
 
