@@ -9,15 +9,11 @@
 set -euo pipefail
 elf=${1:?seamstream_m7_qemu.elf}
 ref=${2:?seamstream_m7_reference}
-if ! command -v qemu-system-arm >/dev/null; then
-  echo "check_m7_qemu: qemu-system-arm is missing (scripts/setup.sh --cross installs it)" >&2
-  exit 1
-fi
+# shellcheck source=scripts/m7_qemu.sh
+. "$(dirname "$0")/m7_qemu.sh"
 out=$(mktemp)
 trap 'rm -f "$out"' EXIT
-# The semihosting console goes to a file chardev (with -nographic it would share QEMU's stdio).
-timeout 300 qemu-system-arm -M mps2-an500 -icount shift=0 -display none -monitor none -serial none \
-  -chardev file,id=sh,path="$out" -semihosting-config enable=on,target=native,chardev=sh -kernel "$elf"
+m7_qemu_run check_m7_qemu "$elf" "$out"
 m7=$(grep '^seamstream-m7: ' "$out" || true)
 cost=$(grep '^seamstream-m7-cost: ' "$out" || true)
 host=$("$ref")

@@ -7,11 +7,11 @@
 set -euo pipefail
 elf=${1:?seamstream_m7_robot_qemu.elf}
 host_bin=${2:?seamstream_robot_c_test}
-command -v qemu-system-arm >/dev/null || { echo "check_m7_robot_qemu: qemu-system-arm is missing (scripts/setup.sh --cross)" >&2; exit 1; }
+# shellcheck source=scripts/m7_qemu.sh
+. "$(dirname "$0")/m7_qemu.sh"
 out=$(mktemp)
 trap 'rm -f "$out"' EXIT
-timeout 300 qemu-system-arm -M mps2-an500 -icount shift=0 -display none -monitor none -serial none \
-  -chardev file,id=sh,path="$out" -semihosting-config enable=on,target=native,chardev=sh -kernel "$elf"
+m7_qemu_run check_m7_robot_qemu "$elf" "$out"
 m7=$(grep '^seamstream-m7-robot: ' "$out" || true)
 cost=$(grep '^seamstream-m7-robot-cost: ' "$out" || true)
 host=$("$host_bin" | grep '^seamstream-m7-robot: ' || true)
