@@ -50,6 +50,9 @@ sleep 2
 # The seam (side 1) lies near y = +5, z = 0 of the scan's frame (no --transform: base = scan).
 chrt -f 10 "$rsi" --sensor "127.0.0.1:$port" --mode "$mode" --start 0,6.5,1 --dir 1,0,0 --speed 50 --cycles "$cycles" \
   --lag 2 > "$t/sim.json" 2> "$t/sim.err" || true
+# The robot is done: the scan's source stops on SIGINT as on its idle time (which allows for the
+# emulator's slow start), and seamstream writes its counters.
+kill -INT "$run_pid" 2>/dev/null || true
 wait "$run_pid" || true
 echo "== files: $t"
 echo "== $(date -u +%FT%TZ), $(nproc) CPUs, $(uname -r); $cycles RSI cycles (4 ms), scan at 2,000 profiles/s"

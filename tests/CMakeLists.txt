@@ -201,7 +201,9 @@ if(TARGET seamstream_rsi_sim AND TARGET seamstream_egm_sim)
                              SEAMSTREAM_RSI_SIM="$<TARGET_FILE:seamstream_rsi_sim>" SEAMSTREAM_EGM_SIM="$<TARGET_FILE:seamstream_egm_sim>"
                              SEAMSTREAM_LOOP_DIR="${CMAKE_CURRENT_BINARY_DIR}/robot_loop")
   add_dependencies(seamstream_robot_loop_test seamstream seamstream_rsi_sim seamstream_egm_sim)
-  gtest_discover_tests(seamstream_robot_loop_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+  # One loop at a time (RESOURCE_LOCK), beside the other tests: a loop is mostly the controller's
+  # real-time cycles (2 s of 15 a 9-loop suite is CPU), and its simulator runs at real-time priority.
+  gtest_discover_tests(seamstream_robot_loop_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RESOURCE_LOCK robot_loop)
 endif()
 
 # The robot correction's C ABI from C99, running the Cortex-M7 image's workload on the host.

@@ -5,9 +5,11 @@
 // analytic seam (SimSeamTruth) for scans with noise, dropouts, outliers, spatter, tacks and gaps.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "seamstream/core/arena.hpp"
@@ -413,8 +415,20 @@ const Case kCases[] = {
     {"sparse: 300 points a profile, 0.5 mm", [](ss::SimConfig& c) { c.points_per_profile = 300, c.travel_step_mm = 0.5f; }},
 };
 
-TEST(SeamSimulator, RootAndToesAgainstTheTruthOverTheRange) {
-  for (const Case& k : kCases) {
+// One ctest entry a scan, so that they run side by side.
+class SeamRange : public ::testing::TestWithParam<Case> {};
+
+TEST_P(SeamRange, RootAndToesAgainstTheTruth) {
+  const Case& k = GetParam();
+#if defined(SEAMSTREAM_CROSS)
+  // Under qemu a scan costs about 5 s: four scans (two layouts, a gap with tacks, tilt with warp) guard
+  // that the extractor runs there as on the host; the release build runs all 13.
+  bool in_subset = false;
+  for (const char* n : {"default", "seed 11, one sensor", "open joint, gap 1.5, tacks", "tilted 5 deg, warp 2 mm"})
+    in_subset = in_subset || std::string(k.name) == n;
+  if (!in_subset) GTEST_SKIP() << "the cross builds run 4 of the 13 scans; the release build runs all";
+#endif
+  {
     ss::SimConfig c;
     c.length_mm = 200.0f;
     k.set(c);
@@ -456,6 +470,14 @@ TEST(SeamSimulator, RootAndToesAgainstTheTruthOverTheRange) {
     }
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(SeamSimulator, SeamRange, ::testing::ValuesIn(kCases),
+                         [](const ::testing::TestParamInfo<Case>& i) {
+                           std::string n = i.param.name;
+                           for (char& ch : n)
+                             if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+                           return n;
+                         });
 
 TEST(SeamSimulator, FromTheReducedCloudAtFifteenPercent) {
   ss::SimConfig c;

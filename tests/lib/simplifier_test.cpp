@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <memory>
@@ -187,6 +188,14 @@ TEST(Simplifier, TargetKeepConvergesInEveryMode) {
   for (ss::Mode m : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
                      ss::Mode::kCurvatureSampling, ss::Mode::kFeature}) {
     for (float target : {0.05f, 0.15f, 0.4f}) {
+#if defined(SEAMSTREAM_CROSS)
+      // Under qemu (about 2.5 s a run): every mode at 15%, the whole 5-40% span for the octree method;
+      // the host runs all 18.
+      if (target != 0.15f && m != ss::Mode::kOctreeCurvature) {
+        std::printf("[cross] %s at %.2f: not run under qemu (the host runs it)\n", ss::mode_name(m), static_cast<double>(target));
+        continue;
+      }
+#endif
       ss::Config cfg;
       cfg.mode = m;
       cfg.target_keep = target;

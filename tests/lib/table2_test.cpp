@@ -115,12 +115,21 @@ std::vector<Case> cases() {
 
 class Table2 : public ::testing::TestWithParam<Case> {};
 
-#if defined(SEAMSTREAM_CROSS) || defined(SEAMSTREAM_RANGE_SUBSET)
-// The scans the cross-built tests (under qemu) and the sanitizer build run, both methods on each:
-// the default; one sensor; the range's worst weld ratio (flat fillet tilted dense); its smallest
-// margin, where one noisy sensor meets a small plate's edges (small noisy one sensor), also one of the
-// feature mode's four scans below 3x. Under qemu a scan costs about a minute, the whole range each
-// ARM stage four to five; the release build runs all 23 (docs/testing.md).
+#if defined(SEAMSTREAM_CROSS)
+// The scans the cross-built tests run under qemu, both methods on each: the default (two sensors, the
+// headline figure) and the range's smallest margin, where one noisy sensor meets a small plate's edges
+// (small noisy one sensor), also one of the feature mode's four scans below 3x. Under qemu a scan costs
+// 30-60 s; the ARM stages guard that the core runs there as on the host (the range's figures on
+// aarch64's own noise are measured in full by the -mfma host build, docs/testing.md).
+bool in_range_subset(const std::string& name) {
+  for (const char* n : {"default", "small noisy one sensor"})
+    if (name == n) return true;
+  return false;
+}
+#elif defined(SEAMSTREAM_RANGE_SUBSET)
+// The scans the sanitizer build runs, both methods on each: the default; one sensor; the range's worst
+// weld ratio (flat fillet tilted dense); its smallest margin (small noisy one sensor). Every code path
+// the 23 take; the release build runs all 23 (docs/testing.md).
 bool in_range_subset(const std::string& name) {
   for (const char* n : {"default", "one sensor", "flat fillet tilted dense", "small noisy one sensor"})
     if (name == n) return true;
@@ -132,7 +141,7 @@ TEST_P(Table2, OctreeKeepsThreeTimesTheWeldZoneOfBoundingBox) {
   const Case& c = GetParam();
 #if defined(SEAMSTREAM_CROSS) || defined(SEAMSTREAM_RANGE_SUBSET)
   if (!in_range_subset(c.name))
-    GTEST_SKIP() << "the cross and sanitizer builds run a representative subset of the range; the release build runs all 23";
+    GTEST_SKIP() << "the cross and sanitizer builds run a representative subset of the range (2 and 4 scans); the release build runs all 23";
 #endif
   const auto oct = ss::run_method_on_sim(c.sc, ss::Mode::kOctreeCurvature, 0.15f, true);
   const auto box = ss::run_method_on_sim(c.sc, ss::Mode::kBoundingBox, 0.15f, true);
