@@ -378,8 +378,15 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
 // cached cell the box is empty (lo > hi) and every point takes the full path. A run is stored
 // through a slot pointer and the cell's counts are written back when the run ends (kept in the
 // Cell, each point's count update would wait on the previous point's store). [slot, slot_end) is
-// what the current chunk takes before append() must link a new one (or the cell is full). Every
-// member is forced inline: the hot loop's code as it was with these as lambdas in it.
+// what the current chunk takes before append() must link a new one (or the cell is full). Its
+// members were lambdas in place_loop: built for speed they are forced inline (the loop's code as
+// with the lambdas: plain inline members compile to another schedule), built for size (-Os, the
+// M7 image) they are left to the compiler, which keeps the larger out of line as it did the lambdas.
+#if defined(__OPTIMIZE_SIZE__)
+#define SS_PLACE_INLINE
+#else
+#define SS_PLACE_INLINE [[gnu::always_inline]]
+#endif
 struct CellWindow::PlaceRun {
   CellWindow& w;
   PlaceCounters& k;
@@ -388,12 +395,12 @@ struct CellWindow::PlaceRun {
   Point* slot = nullptr;
   Point* slot_end = nullptr;
 
-  [[gnu::always_inline]] void load_box() noexcept {
+  SS_PLACE_INLINE void load_box() noexcept {
     const Cell& c = w.cells_[w.cache_];
     lo0 = c.lo[0], lo1 = c.lo[1], lo2 = c.lo[2];
     hi0 = c.hi[0], hi1 = c.hi[1], hi2 = c.hi[2];
   }
-  [[gnu::always_inline]] void end_run() noexcept {
+  SS_PLACE_INLINE void end_run() noexcept {
     const auto run = static_cast<std::uint32_t>(slot - run_begin);
     if (run != 0) {
       Cell& c = w.cells_[w.cache_];
@@ -402,7 +409,7 @@ struct CellWindow::PlaceRun {
     }
     run_begin = slot = slot_end = nullptr;
   }
-  [[gnu::always_inline]] void begin_run() noexcept {
+  SS_PLACE_INLINE void begin_run() noexcept {
     const Cell& c = w.cells_[w.cache_];
     const std::uint32_t in_chunk = c.count % kChunkPoints;
     if (c.count >= w.bud_.points_per_cell || (in_chunk == 0 && c.count != 0)) return;  // append() links or squeezes
@@ -410,14 +417,14 @@ struct CellWindow::PlaceRun {
     slot_end = slot + std::min(kChunkPoints - in_chunk, w.bud_.points_per_cell - c.count);
   }
   // The end of a chunk's room: append() links a new chunk (or squeezes a full cell).
-  [[gnu::always_inline]] bool store_slow(const Point& p) noexcept {
+  SS_PLACE_INLINE bool store_slow(const Point& p) noexcept {
     end_run();
     if (!w.append(p, k)) return false;
     begin_run();
     return true;
   }
   // p into the cached cell: false when a chunk is needed and none is free.
-  [[gnu::always_inline]] bool put(const Point& p) noexcept {
+  SS_PLACE_INLINE bool put(const Point& p) noexcept {
     if (slot != slot_end) {
       *slot++ = p;
       return true;
@@ -425,13 +432,14 @@ struct CellWindow::PlaceRun {
     return store_slow(p);
   }
   // The cached cell becomes `id`: the run so far ended, the new box and run begun.
-  [[gnu::always_inline]] void switch_to(std::uint32_t id) noexcept {
+  SS_PLACE_INLINE void switch_to(std::uint32_t id) noexcept {
     end_run();
     w.cache_ = id;
     load_box();
     begin_run();
   }
 };
+#undef SS_PLACE_INLINE
 
 template <unsigned T>
 PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept {
