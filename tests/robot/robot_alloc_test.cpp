@@ -76,6 +76,19 @@ std::vector<std::string> garbage(const std::string& good) {
   return g;
 }
 
+// The counter is in effect in this binary (a zero below means nothing allocated, not nothing counted).
+TEST(RobotAlloc, CounterCountsInThisBinary) {
+  g_allocs = 0;
+  g_armed = true;
+  void* p = std::malloc(16);
+  auto* q = new std::string(64, 'x');  // a heap buffer: past the small-string room
+  g_armed = false;
+  std::free(p);
+  EXPECT_EQ(q->size(), 64u);
+  delete q;
+  EXPECT_GE(g_allocs.load(), 2) << "the counting replacements are not in effect";
+}
+
 TEST(RobotAlloc, RsiCodecNoAllocation) {
   dr::RsiCodec c{dr::RsiConfig{}};
   const std::string good = rob(4096000, 812.3);
