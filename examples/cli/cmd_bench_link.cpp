@@ -114,14 +114,14 @@ struct LinkRun {
     }
     const std::size_t need = ss::pipeline::Pipeline::required_bytes(pc, pb);
     if (need == 0) die("bad frame size");
-    std::vector<unsigned char> arena(need + ss::kArenaAlignment);
+    const std::unique_ptr<unsigned char[]> arena(new unsigned char[need + ss::kArenaAlignment]);  // not zeroed
     ss::pipeline::PipelineHooks hooks;
     hooks.on_points = &Ctx::on_emit;
     hooks.on_frame = &Ctx::on_frame;
     hooks.ctx = &ctx;
     ss::Status st;
     ss::pipeline::Pipeline* pipe =
-        ss::pipeline::Pipeline::create(pc, pb, ss::align_up(arena.data(), ss::kArenaAlignment), need, hooks, &st);
+        ss::pipeline::Pipeline::create(pc, pb, ss::align_up(arena.get(), ss::kArenaAlignment), need, hooks, &st);
     if (pipe == nullptr) die(std::string("configuration rejected: ") + ss::status_name(st));
     ss::Simplifier* s = &pipe->simplifier();
     ss::ProfileSim sim(sc);

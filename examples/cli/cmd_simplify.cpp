@@ -180,7 +180,7 @@ struct Input {
 // lib's pipeline (pipeline/pipeline.hpp) in its own arena: the simplifier, and with
 // SimplifyOptions::frames the robot link's encoder; the stream filters in front of it are the CLI's.
 struct SimplifyPipeline {
-  std::vector<unsigned char> arena;
+  std::unique_ptr<unsigned char[]> arena;  // not zeroed, as the Harness's was not (megabytes a run)
   ss::pipeline::Pipeline* pipe = nullptr;
   std::unique_ptr<StreamFilterStage> filter;  // --pass-through, --sor: in front of the stage
   double seconds = 0;
@@ -227,13 +227,13 @@ SimplifyPipeline make_pipeline(const ss::Config& cfg, const ss::Budget& bud, Out
   const std::size_t need = ss::pipeline::Pipeline::required_bytes(pc, pb);
   if (need == 0) die("invalid budget (zero capacity, travel_slabs not a power of two, or points_per_cell > window_points)");
   SimplifyPipeline p;
-  p.arena.resize(need + ss::kArenaAlignment);
+  p.arena.reset(new unsigned char[need + ss::kArenaAlignment]);
   ss::pipeline::PipelineHooks hooks;
   hooks.on_points = &Output::on_emit;
   if (o.frames) hooks.on_frame = &Output::on_frame;
   hooks.ctx = out;
   ss::Status st;
-  p.pipe = ss::pipeline::Pipeline::create(pc, pb, ss::align_up(p.arena.data(), ss::kArenaAlignment), need, hooks, &st);
+  p.pipe = ss::pipeline::Pipeline::create(pc, pb, ss::align_up(p.arena.get(), ss::kArenaAlignment), need, hooks, &st);
   if (p.pipe == nullptr) die(std::string("configuration rejected: ") + ss::status_name(st));
   if (o.on_encoder) o.on_encoder(p.pipe->encoder());
   p.out = out;
