@@ -48,9 +48,17 @@ target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAM
                            SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            SEAMSTREAM_RX_C_TEST="$<TARGET_FILE:seamstream_rx_c_test>")
 target_compile_options(seamstream_tests PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+# GoogleTest, Eigen and the standard headers most tests include, parsed once for the 37 files.
+target_precompile_headers(seamstream_tests PRIVATE <gtest/gtest.h> <Eigen/Core> <algorithm> <cmath> <cstdio> <cstring>
+                          <filesystem> <fstream> <map> <memory> <string> <vector>)
+# GCC 12 then inlines std::string's copies into three tests and warns of a 2^63-byte memcpy inside
+# libstdc++ (its known false positive, GCC bug 105329 and its kin); the tests' own warnings stay on.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(seamstream_tests PRIVATE -Wno-array-bounds -Wno-stringop-overflow)
+endif()
 # The stream filter's reference rule must round as lib/ does (built without fused multiply-adds), or a
 # build for FMA hardware would move its distances by an ulp from the filter's.
-set_source_files_properties(lib/stream_filter_test.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+set_source_files_properties(lib/stream_filter_test.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off SKIP_PRECOMPILE_HEADERS ON)
 # The sanitizer build runs a representative subset of the simulator's range (tests/lib/table2_test.cpp);
 # the release build runs all of it.
 if(SEAMSTREAM_SANITIZE)
