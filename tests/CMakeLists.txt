@@ -211,7 +211,9 @@ if(TARGET seamstream_rsi_sim AND TARGET seamstream_egm_sim)
   add_dependencies(seamstream_robot_loop_test seamstream seamstream_rsi_sim seamstream_egm_sim)
   # One loop at a time (RESOURCE_LOCK), beside the other tests: a loop is mostly the controller's
   # real-time cycles (2 s of 15 a 9-loop suite is CPU), and its simulator runs at real-time priority.
-  gtest_discover_tests(seamstream_robot_loop_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RESOURCE_LOCK robot_loop)
+  # COST: a fresh build has no timing history, so ctest is told to start this one-at-a-time chain
+  # (about a minute) first instead of leaving it as the run's tail.
+  gtest_discover_tests(seamstream_robot_loop_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RESOURCE_LOCK robot_loop COST 100)
 endif()
 
 # The robot correction's C ABI from C99, running the Cortex-M7 image's workload on the host.
