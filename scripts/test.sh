@@ -22,7 +22,7 @@ t1=$(date +%s)
 echo "== static analysis: clang-tidy (.clang-tidy) and cppcheck over lib/, firmware_iface/, drivers/, at zero findings"
 find lib/src firmware_iface/src drivers -name '*.cpp' -print0 |
   xargs -0 -n 4 -P "$jobs" clang-tidy -p build --quiet 2>/dev/null
-cppcheck --enable=warning,performance,portability --std=c++20 --inline-suppr --quiet --error-exitcode=1 \
+cppcheck -j "$jobs" --enable=warning,performance,portability --std=c++20 --inline-suppr --quiet --error-exitcode=1 \
   -I lib/include $(printf -- '-I %s ' drivers/*/include) -I firmware_iface/include lib/src firmware_iface/src drivers
 t1b=$(date +%s)
 
