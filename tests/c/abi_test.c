@@ -425,7 +425,12 @@ int main(void) {
   need = ss_required_bytes(&cfg, &bud);
   CHECK(need > 0 && need <= sizeof mem);
   CHECK(ss_version_number() == ((SS_VERSION_MAJOR << 16) | (SS_VERSION_MINOR << 8) | SS_VERSION_PATCH));
-  CHECK(strstr(ss_version(), "seamstream") != NULL);
+  {
+    /* The string names the same ABI version as the numbers (it once said 0.3.0 at ABI 0.6). */
+    char want[48];
+    snprintf(want, sizeof want, "seamstream C ABI %d.%d.%d", SS_VERSION_MAJOR, SS_VERSION_MINOR, SS_VERSION_PATCH);
+    CHECK(strcmp(ss_version(), want) == 0);
+  }
 
   /* Bad arguments. */
   CHECK(ss_required_bytes(NULL, &bud) == 0);
