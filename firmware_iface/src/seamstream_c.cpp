@@ -271,7 +271,12 @@ ss_status ss_send_seam(ss_instance* s, const ss_seam_vertex* v) {
   return SS_OK;
 }
 
-const char* ss_version(void) { return "seamstream 0.3.0"; }
+#define SS_STR2(x) #x
+#define SS_STR(x) SS_STR2(x)
+// The C ABI's version, from the same macros as ss_version_number (the library's own is CMake's project version).
+const char* ss_version(void) {
+  return "seamstream C ABI " SS_STR(SS_VERSION_MAJOR) "." SS_STR(SS_VERSION_MINOR) "." SS_STR(SS_VERSION_PATCH);
+}
 uint32_t ss_version_number(void) { return (SS_VERSION_MAJOR << 16) | (SS_VERSION_MINOR << 8) | SS_VERSION_PATCH; }
 
 const char* ss_status_name(ss_status st) {

@@ -187,7 +187,7 @@ ss_status ss_set_frame_coding(ss_instance* s, ss_frame_coding coding);
 /* The counters (points_in = kept + represented + rejected + live, always). O(1). */
 void ss_get_stats(const ss_instance* s, ss_stats* out);
 
-const char* ss_version(void);
+const char* ss_version(void);      /* "seamstream C ABI MAJOR.MINOR.PATCH", SS_VERSION_* as text */
 uint32_t ss_version_number(void); /* major << 16 | minor << 8 | patch */
 const char* ss_status_name(ss_status st);
 
