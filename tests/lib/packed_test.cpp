@@ -211,13 +211,21 @@ TEST(Packed, TheDefaultScanAt15PercentTakesAtMostTwoBytesAPoint) {
       },
       &x);
   ASSERT_TRUE(h) << err;
-  seamstream::ProfileSim sim{seamstream::SimConfig{}};
+  seamstream::SimConfig sc;
+#if defined(SEAMSTREAM_CROSS)
+  // Under qemu the first 150 mm of it (the 500 mm scan costs a minute there); the host runs all of it.
+  sc.length_mm = 150.0f;
+  const std::uint64_t min_points = 120000;
+#else
+  const std::uint64_t min_points = 400000;
+#endif
+  seamstream::ProfileSim sim{sc};
   std::vector<seamstream::Point> buf(sim.max_points());
   seamstream::Scanline l;
   while (sim.next(buf.data(), &l)) ASSERT_EQ(h->stage().push(l), seamstream::Status::kOk);
   ASSERT_EQ(h->stage().flush(), seamstream::Status::kOk);
   for (auto& e : x.enc) e.flush();
-  ASSERT_GT(x.points, 400000u);
+  ASSERT_GT(x.points, min_points);
   const double varint = static_cast<double>(x.enc[0].stats().bytes) / static_cast<double>(x.points);
   const double packed = static_cast<double>(x.enc[1].stats().bytes) / static_cast<double>(x.points);
   EXPECT_EQ(x.enc[1].stats().points, x.points);

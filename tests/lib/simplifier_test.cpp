@@ -97,6 +97,13 @@ TEST(Simplifier, CountersAddUpInEveryMode) {
   for (ss::Mode m : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
                      ss::Mode::kCurvatureSampling, ss::Mode::kFeature}) {
     for (float target : {0.0f, 0.15f}) {
+#if defined(SEAMSTREAM_CROSS)
+      // Under qemu every mode at its own rate and the octree method's at 15% (7 of the 12 runs).
+      if (target != 0.0f && m != ss::Mode::kOctreeCurvature) {
+        std::printf("[cross] %s at 15%%: not run under qemu (the host runs it)\n", ss::mode_name(m));
+        continue;
+      }
+#endif
       ss::Config cfg;
       cfg.mode = m;
       cfg.target_keep = target;

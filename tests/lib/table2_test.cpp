@@ -116,13 +116,13 @@ std::vector<Case> cases() {
 class Table2 : public ::testing::TestWithParam<Case> {};
 
 #if defined(SEAMSTREAM_CROSS)
-// The scans the cross-built tests run under qemu, both methods on each: the default (two sensors, the
-// headline figure) and the range's smallest margin, where one noisy sensor meets a small plate's edges
-// (small noisy one sensor), also one of the feature mode's four scans below 3x. Under qemu a scan costs
-// 30-60 s; the ARM stages guard that the core runs there as on the host (the range's figures on
+// The scan the cross-built tests run under qemu, both methods on it: the range's smallest margin, where
+// one noisy sensor meets a small plate's edges (small noisy one sensor), also one of the feature mode's
+// four scans below 3x; the default scan's methods run there in Table2Methods below. Under qemu a scan
+// costs 30-60 s; the ARM stages guard that the core runs there as on the host (the range's figures on
 // aarch64's own noise are measured in full by the -mfma host build, docs/testing.md).
 bool in_range_subset(const std::string& name) {
-  for (const char* n : {"default", "small noisy one sensor"})
+  for (const char* n : {"small noisy one sensor"})
     if (name == n) return true;
   return false;
 }
@@ -141,7 +141,7 @@ TEST_P(Table2, OctreeKeepsThreeTimesTheWeldZoneOfBoundingBox) {
   const Case& c = GetParam();
 #if defined(SEAMSTREAM_CROSS) || defined(SEAMSTREAM_RANGE_SUBSET)
   if (!in_range_subset(c.name))
-    GTEST_SKIP() << "the cross and sanitizer builds run a representative subset of the range (2 and 4 scans); the release build runs all 23";
+    GTEST_SKIP() << "the cross and sanitizer builds run a representative subset of the range (1 and 4 scans); the release build runs all 23";
 #endif
   const auto oct = ss::run_method_on_sim(c.sc, ss::Mode::kOctreeCurvature, 0.15f, true);
   const auto box = ss::run_method_on_sim(c.sc, ss::Mode::kBoundingBox, 0.15f, true);
@@ -184,9 +184,13 @@ INSTANTIATE_TEST_SUITE_P(SimulatorRange, Table2, ::testing::ValuesIn(cases()),
 
 TEST(Table2Methods, AllSixAtEqualReduction) {
   ss::SimConfig sc;
-#if defined(SEAMSTREAM_CROSS) || defined(SEAMSTREAM_RANGE_SUBSET)
-  // Under qemu and the sanitizers: the feature mode and six error measures cost five minutes of the
-  // aarch64 stage at 100 mm; the bounds hold at 60 mm too (x86-64, 2026-12-24: 0.65-1.00 mm max, curvature
+#if defined(SEAMSTREAM_CROSS)
+  // Under qemu the feature mode and six error measures cost five minutes of the aarch64 stage at
+  // 100 mm, a minute at 60: 40 mm there (x86-64's build of the cross tests, 2026-12-24: 0.64-1.07 mm
+  // max, curvature sampling 2.15 mm; 0.21-0.28 mm mean, 0.344 mm).
+  sc.length_mm = 40.0f;
+#elif defined(SEAMSTREAM_RANGE_SUBSET)
+  // Under the sanitizers: the bounds hold at 60 mm too (x86-64, 2026-12-24: 0.65-1.00 mm max, curvature
   // sampling 2.60 mm; 0.21-0.28 mm mean, 0.342 mm).
   sc.length_mm = 60.0f;
 #else
