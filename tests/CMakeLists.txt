@@ -69,8 +69,9 @@ endif()
 add_executable(seamstream_cli_test cli/cli_test.cpp cli/trust_test.cpp)
 target_link_libraries(seamstream_cli_test PRIVATE seamstream_cloudio seamstream_net GTest::gtest_main)
 target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
-                           SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>" SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(seamstream_cli_test seamstream)
+                           SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>" SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           SEAMSTREAM_GEN_TPROFILE="$<TARGET_FILE:gen_tprofile>")
+add_dependencies(seamstream_cli_test seamstream gen_tprofile)
 # PCL as the filters' oracle where it is installed (scripts/bench_peers.sh installs it); without
 # it the test that needs it says so and skips.
 find_package(PCL 1.13 QUIET COMPONENTS common io filters kdtree search features registration)

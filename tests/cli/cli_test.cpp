@@ -1477,6 +1477,94 @@ TEST(CliSeam, TransformPutsTheSeamInTheRobotFrame) {
   EXPECT_NE(r.err.find("not a rigid transform"), std::string::npos) << r.err;
 }
 
+namespace {
+
+// A seam CSV against gen_tprofile's truth seam (tests/tools/README_gen_tprofile.md): the root's
+// distance in the profile plane over the vertices of the sides the scan sees, the coverage of each
+// seen side on the vertex grid (every mm of the truth's travel), vertices on a side it cannot see,
+// and vertices flagged tack where the truth has no tack.
+struct IndependentSeamError {
+  double root_rms = 0, root_max = 0, coverage[2] = {0, 0};
+  std::size_t matched = 0, unseen = 0, invented_tacks = 0;
+};
+
+IndependentSeamError against_gen_truth(const std::string& seam, const std::string& truth, bool sees_plus_side) {
+  std::map<std::pair<int, long>, std::map<std::string, std::string>> t;
+  double lo = 1e30, hi = -1e30;
+  for (const auto& r : read_csv(truth)) {
+    t[{static_cast<int>(num(r, "side")), std::lround(num(r, "travel_mm") * 1000)}] = r;
+    lo = std::min(lo, num(r, "travel_mm"));
+    hi = std::max(hi, num(r, "travel_mm"));
+  }
+  IndependentSeamError e;
+  std::set<std::pair<int, long>> have;
+  for (const auto& r : read_csv(seam)) {
+    if (num(r, "joints") == 0) continue;
+    const int side = static_cast<int>(num(r, "side"));
+    if (side > 0 && !sees_plus_side) {
+      ++e.unseen;
+      continue;
+    }
+    const long at = std::lround(num(r, "travel_mm") * 1000);
+    const auto it = t.find({side, at});
+    if (it == t.end()) continue;
+    const double d = std::hypot(num(r, "y") - num(it->second, "root_y"), num(r, "z") - num(it->second, "root_z"));
+    e.root_rms += d * d;
+    e.root_max = std::max(e.root_max, d);
+    ++e.matched;
+    have.insert({side, at});
+    if (r.at("event").find("tack") != std::string::npos && it->second.at("tack") != "1") ++e.invented_tacks;
+  }
+  if (e.matched) e.root_rms = std::sqrt(e.root_rms / static_cast<double>(e.matched));
+  for (int s = 0; s < 2; ++s) {
+    std::size_t grid = 0, hit = 0;
+    for (long mm = std::lround(std::ceil(lo)); mm <= std::lround(std::floor(hi)); ++mm, ++grid)
+      hit += have.count({s == 0 ? -1 : 1, mm * 1000});
+    e.coverage[s] = grid ? static_cast<double>(hit) / static_cast<double>(grid) : 0.0;
+  }
+  return e;
+}
+
+}  // namespace
+
+// The robot's side on scans from the independent generator (tests/tools/gen_tprofile, never tuned
+// on): the cloud simplify kept at 15% carries each point's profile and sensor; the seam from it holds
+// the raw stream's goals (root <= 0.05 mm rms, coverage >= 99% a side seen), invents no tack, and
+// gives no vertex on the side a single sensor cannot see. Three scans of the range in
+// scripts/bench_seam_reduced.sh (docs/performance.md): two sensors, 0.5 mm lines, tilted 8 degrees
+// away from the second sensor; two sensors, a flat bead on 0.3 mm lines and rays; one sensor, a
+// concave 10 mm bead, yaw, drift and tilt on 0.4 mm lines.
+TEST(CliSeam, ReducedCloudOfIndependentScansHoldsTheRawGoals) {
+  const struct {
+    const char* name;
+    const char* gen;
+    bool two_sensors;
+  } scans[] = {
+      {"tilt", "--sensors 2 --line-spacing 0.5 --noise 0.05 --point-spacing 0.3 --leg 6 --sag 0.9 --tilt-deg -8", true},
+      {"flat", "--sensors 2 --line-spacing 0.3 --noise 0.02 --point-spacing 0.3 --bead flat --leg 6 --seed 5", true},
+      {"concave", "--sensors 1 --line-spacing 0.4 --noise 0.02 --point-spacing 0.3 --bead concave --leg 10 --sag 1.29 "
+                  "--tilt-deg -3 --yaw-deg -6 --drift-mm 3", false},
+  };
+  for (const auto& s : scans) {
+    const std::string base = (tmpdir() / (std::string("gen_") + s.name)).string();
+    const std::string gen = std::string(SEAMSTREAM_GEN_TPROFILE) + " --out " + base + ".ply --truth-seam " + base +
+                            "_truth.csv --length 200 " + s.gen + " >/dev/null 2>&1";
+    ASSERT_EQ(std::system(gen.c_str()), 0) << gen;
+    ASSERT_EQ(run("simplify " + base + ".ply " + base + "_red.ply --target-keep 0.15 --quiet").code, 0);
+    const Result r = run("seam " + base + "_red.ply --out " + base + "_seam.csv --stats --quiet");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const IndependentSeamError e = against_gen_truth(base + "_seam.csv", base + "_truth.csv", s.two_sensors);
+    std::printf("[seam, reduced 15%%, gen_tprofile %s] root rms %.4f max %.3f mm, coverage %.1f%% / %.1f%%, tacks invented %zu\n",
+                s.name, e.root_rms, e.root_max, 100 * e.coverage[0], 100 * e.coverage[1], e.invented_tacks);
+    EXPECT_LE(e.root_rms, 0.05) << s.name;
+    EXPECT_GE(e.coverage[0], 0.99) << s.name;
+    if (s.two_sensors) EXPECT_GE(e.coverage[1], 0.99) << s.name;
+    EXPECT_EQ(e.unseen, 0u) << s.name;  // one sensor: the far fillet is hidden, nothing is invented there
+    EXPECT_EQ(e.invented_tacks, 0u) << s.name;
+    EXPECT_EQ(field(r.out, "tacks"), 0) << s.name;
+  }
+}
+
 TEST(CliSeam, NoTJointNoSeamAndSaysSo) {
   const std::string csv = (tmpdir() / "seam_none.csv").string();
   for (const std::string& in : {data("bun0.pcd"), data("table_scene_mug_stereo_textured.pcd") + " --units m"}) {
