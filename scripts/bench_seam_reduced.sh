@@ -46,7 +46,7 @@ what="reduced to $keep"
 [ $raw = 1 ] && what="raw"
 [ -n "$noprof" ] && what="$what, no profile property"
 echo "# seam from the $what cloud; $length mm scans; $(date -u +%Y-%m-%d)"
-printf "%-28s %8s %8s %8s %7s %7s %6s %7s %6s\n" scan root_rms root_max toe_rms cov_-1 cov_+1 inv_tk tacks other
+printf "%-28s %8s %8s %8s %7s %7s %6s %5s %7s %6s\n" scan root_rms root_max toe_rms cov_-1 cov_+1 inv_tk edge tacks other
 for s in "${scans[@]}"; do
   IFS='|' read -r name sides opts <<<"$s"
   case " $opts " in *" --noise "*) ;; *) opts="$opts --noise 0.02" ;; esac

@@ -57,6 +57,12 @@ int seam_file(const SeamOptions& so) {
     j["profiles"] = profiles;
     j["profiles_from"] = slices ? "slices" : info_organized ? "rows" : "property";
     if (slices) j["slice_mm"] = slice;
+    j["pooled"] = run.pooled;
+    if (run.pooled) {
+      j["pool_mm"] = run.pool_mm;
+      j["profiles_pooled_wider"] = run.pooled_wider;
+      j["joints_off_track"] = run.off_track;
+    }
     j["travel_axis"] = axis_name(ta);
     j["travel_axis_source"] = axis_source;
     j["profiles_with_joint"] = with_joint;
@@ -109,6 +115,9 @@ Command add_seam(CLI::App& app) {
       ->check(within(0.02, 10000))->capture_default_str();
   c->add_option("--slice-mm", o->file.slice_mm, "pool the points in slices this thick (default: profiles when the file has them; "
                 "slices of the seam step for a reduced cloud or one without scanlines)")->check(zero_or_within(1e-3, 1e4));
+  c->add_option("--pool-mm", o->file.pool_mm, "a reduced cloud's profile pools its sensor's neighbours within this much travel, "
+                "moved along the seam into its plane (default: from half the seam step, widened by that while a joint is short of "
+                "plate points or its bead has holes, up to half --window-mm)")->check(zero_or_within(1e-3, 1e3));
   c->add_option("--travel-axis", o->file.travel_axis, "axis the scanner moves along (default: the cloud's longest)")
       ->check(CLI::IsMember({"x", "y", "z"}));
   c->add_option("--up", o->file.up, "the flange's outward normal: a cross axis, with - for its negative (default z; y when z is the travel axis)")

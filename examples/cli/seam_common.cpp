@@ -1,6 +1,7 @@
 #include "seam_common.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -36,6 +37,17 @@ int SeamStage::profile(const ss::Point* pts, std::size_t n, std::uint64_t timest
   extract_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
   ++profiles;
   with_joint += k > 0 ? 1u : 0u;
+  return k;
+}
+
+int SeamStage::joints(const ss::Point* pts, std::size_t n, ss::seam::Joint* out, bool counted) {
+  const auto t0 = Clock::now();
+  const int k = stage_->joints(pts, n, out);
+  extract_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+  if (counted) {
+    ++profiles;
+    with_joint += k > 0 ? 1u : 0u;
+  }
   return k;
 }
 
@@ -112,6 +124,227 @@ void set_up(const std::string& up, unsigned travel, ss::seam::JointConfig& jc) {
 }  // namespace
 
 const char* axis_name(unsigned a) { return a == 0 ? "x" : a == 1 ? "y" : "z"; }
+
+namespace {
+
+// One scanline of one sensor in the file: its points order[begin, end) and its travel (their mean).
+struct Scanline {
+  std::size_t begin, end;
+  double travel;
+  int sensor;
+};
+
+void set_coord(ss::Point& p, unsigned axis, float v) { (axis == 0 ? p.x_mm : axis == 1 ? p.y_mm : p.z_mm) = v; }
+
+// A reduced cloud keeps a few of each profile's plate points (the plates are flat: 15% keeps about
+// 6% of them): a profile alone is short of points for its plate lines, its bead has holes. Its joint
+// comes from its sensor's neighbouring profiles pooled: each one's points moved along the seam (the
+// root's slope in travel, from a first pass) into the profile's own plane, so a yawed, drifting or
+// warped seam does not blur the lines, and the joint stands at the profile's own travel.
+class ProfilePool {
+ public:
+  ProfilePool(const std::vector<ss::Point>& pts, const std::vector<std::size_t>& order, std::vector<Scanline> lines, unsigned ta)
+      : pts_(pts), order_(order), lines_(std::move(lines)), ta_(ta), ua_(ta == 0 ? 1u : 0u), va_(ta == 2 ? 1u : 2u) {
+    int sensors = 0;
+    for (const Scanline& l : lines_) sensors = std::max(sensors, l.sensor + 1);
+    by_sensor_.resize(static_cast<std::size_t>(sensors));
+    for (std::size_t i = 0; i < lines_.size(); ++i) by_sensor_[static_cast<std::size_t>(lines_[i].sensor)].push_back(i);
+    rank_.resize(lines_.size());
+    for (auto& v : by_sensor_) {
+      std::stable_sort(v.begin(), v.end(), [&](std::size_t a, std::size_t b) { return lines_[a].travel < lines_[b].travel; });
+      for (std::size_t r = 0; r < v.size(); ++r) rank_[v[r]] = r;
+    }
+  }
+  const std::vector<Scanline>& lines() const { return lines_; }
+
+  // Calls f(j) for every line j of line i's sensor within h of its travel.
+  template <class F>
+  void each_near(std::size_t i, double h, F f) const {
+    const auto& v = by_sensor_[static_cast<std::size_t>(lines_[i].sensor)];
+    const double t = lines_[i].travel;
+    for (std::size_t r = rank_[i] + 1; r-- > 0 && lines_[v[r]].travel >= t - h;) f(v[r]);
+    for (std::size_t r = rank_[i] + 1; r < v.size() && lines_[v[r]].travel <= t + h; ++r) f(v[r]);
+  }
+  // The most points a pool within h holds.
+  std::size_t largest(double h) const {
+    std::size_t most = 1;
+    for (std::size_t i = 0; i < lines_.size(); ++i) {
+      std::size_t n = 0;
+      each_near(i, h, [&](std::size_t j) { n += lines_[j].end - lines_[j].begin; });
+      most = std::max(most, n);
+    }
+    return most;
+  }
+  // Line i's pool within h: every point moved by (du, dv) per mm of travel into line i's plane.
+  void pool(std::size_t i, double h, double du, double dv, std::vector<ss::Point>& out) const {
+    out.clear();
+    const double t = lines_[i].travel;
+    each_near(i, h, [&](std::size_t j) {
+      const double dt = t - lines_[j].travel;
+      for (std::size_t k = lines_[j].begin; k < lines_[j].end; ++k) {
+        ss::Point p = pts_[order_[k]];
+        set_coord(p, ta_, static_cast<float>(t));
+        set_coord(p, ua_, static_cast<float>(static_cast<double>(coord(p, ua_)) + du * dt));
+        set_coord(p, va_, static_cast<float>(static_cast<double>(coord(p, va_)) + dv * dt));
+        out.push_back(p);
+      }
+    });
+  }
+
+ private:
+  const std::vector<ss::Point>& pts_;
+  const std::vector<std::size_t>& order_;
+  std::vector<Scanline> lines_;
+  std::vector<std::vector<std::size_t>> by_sensor_;  // line indices of each sensor, by travel
+  std::vector<std::size_t> rank_;                    // a line's place in its sensor's list
+  unsigned ta_, ua_, va_;
+};
+
+// A first pass's joints of each line.
+struct LineJoints {
+  ss::seam::Joint j[ss::seam::JointExtractor::kMaxJoints];
+  int n = 0;
+};
+
+constexpr double kSlopeReachMm = 5.0;  // the seam's track at a profile: a line through the roots within this
+constexpr double kMaxSlope = 0.577;    // tan 30 degrees: a steeper track is no seam (two clusters of roots)
+constexpr double kGateMm = 1.0;        // a joint this far off the track is not the seam's
+
+// The first pass's seam near line i, per side: a line in travel through the usable roots of the
+// same sensor within kSlopeReachMm. Robust as the tracker is: the roots beyond max(0.25 mm, 3 MAD)
+// of their median dropped first (a bead's steep flank taken for the web gives a second cluster;
+// a median stays in the larger), then those beyond it from the line, and the line refitted.
+struct Track {
+  bool ok[2] = {false, false};
+  double u[2] = {0, 0}, v[2] = {0, 0};  // the root at line i's travel
+  double du = 0, dv = 0;                // the motion per mm of travel (the sides' slopes by their roots)
+};
+
+struct Roots {
+  std::vector<std::array<double, 3>> r;  // dt, u, v
+  std::vector<char> use;
+  double au = 0, av = 0, bu = 0, bv = 0;
+  double dist(std::size_t k, bool line) const {
+    const auto& x = r[k];
+    return std::hypot(x[1] - au - (line ? bu * x[0] : 0.0), x[2] - av - (line ? bv * x[0] : 0.0));
+  }
+  std::size_t drop(bool line) {
+    std::vector<double> res;
+    for (std::size_t k = 0; k < r.size(); ++k)
+      if (use[k]) res.push_back(dist(k, line));
+    if (res.empty()) return 0;
+    std::nth_element(res.begin(), res.begin() + static_cast<std::ptrdiff_t>(res.size() / 2), res.end());
+    const double lim = std::max(0.25, 3 * 1.4826 * res[res.size() / 2]);
+    std::size_t kept = 0;
+    for (std::size_t k = 0; k < r.size(); ++k) kept += (use[k] = use[k] && dist(k, line) <= lim) ? 1u : 0u;
+    return kept;
+  }
+  bool fit() {
+    double s = 0, st = 0, stt = 0, su = 0, stu = 0, sv = 0, stv = 0;
+    for (std::size_t k = 0; k < r.size(); ++k) {
+      if (!use[k]) continue;
+      const auto& x = r[k];
+      s += 1, st += x[0], stt += x[0] * x[0], su += x[1], stu += x[0] * x[1], sv += x[2], stv += x[0] * x[2];
+    }
+    const double den = s * stt - st * st;
+    if (s < 3 || !(den > 1e-9 * s * s)) return false;
+    bu = (s * stu - st * su) / den, bv = (s * stv - st * sv) / den;
+    au = (su - bu * st) / s, av = (sv - bv * st) / s;
+    return true;
+  }
+};
+
+Track seam_track(const ProfilePool& pool, const std::vector<LineJoints>& first, std::size_t i, float min_quality) {
+  Track tr;
+  double wsum = 0, su = 0, sv = 0;
+  for (int si = 0; si < 2; ++si) {
+    Roots ro;
+    pool.each_near(i, kSlopeReachMm, [&](std::size_t k) {
+      for (int q = 0; q < first[k].n; ++q) {
+        const ss::seam::Joint& j = first[k].j[q];
+        if ((j.side > 0) == (si == 1) && j.quality >= min_quality)
+          ro.r.push_back({pool.lines()[k].travel - pool.lines()[i].travel, static_cast<double>(j.root[0]), static_cast<double>(j.root[1])});
+      }
+    });
+    if (ro.r.size() < 3) continue;
+    ro.use.assign(ro.r.size(), 1);
+    std::vector<double> cu, cv;
+    for (const auto& x : ro.r) cu.push_back(x[1]), cv.push_back(x[2]);
+    std::nth_element(cu.begin(), cu.begin() + static_cast<std::ptrdiff_t>(cu.size() / 2), cu.end());
+    std::nth_element(cv.begin(), cv.begin() + static_cast<std::ptrdiff_t>(cv.size() / 2), cv.end());
+    ro.au = cu[cu.size() / 2], ro.av = cv[cv.size() / 2];
+    if (ro.drop(false) < 3 || !ro.fit() || ro.drop(true) < 3 || !ro.fit()) continue;
+    if (std::hypot(ro.bu, ro.bv) > kMaxSlope) continue;
+    tr.ok[si] = true;
+    tr.u[si] = ro.au, tr.v[si] = ro.av;
+    std::size_t kept = 0;
+    for (char c : ro.use) kept += c ? 1u : 0u;
+    const double w = static_cast<double>(kept);
+    wsum += w, su += w * ro.bu, sv += w * ro.bv;
+  }
+  if (wsum > 0) tr.du = su / wsum, tr.dv = sv / wsum;
+  return tr;
+}
+
+// Drops the joints more than kGateMm off the first pass's track of their side (where it has one).
+int gate(const Track& tr, ss::seam::Joint* j, int n) {
+  int m = 0;
+  for (int k = 0; k < n; ++k) {
+    const int si = j[k].side > 0 ? 1 : 0;
+    if (tr.ok[si] && std::hypot(static_cast<double>(j[k].root[0]) - tr.u[si], static_cast<double>(j[k].root[1]) - tr.v[si]) > kGateMm)
+      continue;
+    j[m++] = j[k];
+  }
+  return m;
+}
+
+// A joint short of plate points or with holes in its bead: a wider pool may do better.
+bool wants_more(const ss::seam::Joint* j, int n) {
+  if (n == 0) return true;
+  for (int q = 0; q < n; ++q)
+    if (j[q].reasons & (ss::seam::kReasonFewPoints | ss::seam::kReasonOcclusion)) return true;
+  return false;
+}
+
+// The seam of a reduced cloud's profiles: a first pass of every line pooled within h0 as it lies,
+// then each line's joints from its pool moved along the seam, widened by h0 at a time up to hmax
+// while a joint is short of points or has holes (the first clean one, else the best total
+// quality); a joint more than kGateMm off the first pass's track of its side is not the seam's
+// (*off_track counts them at h0). The joints go to the tracker in the lines' order. Returns the
+// widest window a profile used.
+double seam_of_pools(const ProfilePool& pool, double h0, double hmax, float min_quality, SeamStage& stage, std::uint64_t* joints,
+                     std::uint64_t* wider, std::uint64_t* off_track) {
+  const auto& lines = pool.lines();
+  std::vector<LineJoints> first(lines.size());
+  std::vector<ss::Point> group;
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    pool.pool(i, h0, 0.0, 0.0, group);
+    first[i].n = stage.joints(group.data(), group.size(), first[i].j, false);
+  }
+  double widest = h0;
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const Track tr = seam_track(pool, first, i, min_quality);
+    const double du = tr.du, dv = tr.dv;
+    LineJoints best, cand;
+    double best_q = -1;
+    for (double h = h0; h <= hmax + 1e-9; h += h0) {
+      pool.pool(i, h, du, dv, group);
+      const int found = stage.joints(group.data(), group.size(), cand.j, h == h0);
+      cand.n = gate(tr, cand.j, found);
+      if (h == h0) *off_track += static_cast<std::uint64_t>(found - cand.n);
+      double q = 0;
+      for (int k = 0; k < cand.n; ++k) q += static_cast<double>(cand.j[k].quality);
+      if (q > best_q) best = cand, best_q = q, widest = std::max(widest, h);
+      if (!wants_more(cand.j, cand.n)) break;
+      if (h == h0) ++*wider;
+    }
+    for (int k = 0; k < best.n; ++k) stage.track(best.j[k]);
+    *joints += static_cast<std::uint64_t>(best.n);
+  }
+  return widest;
+}
+
+}  // namespace
 
 SeamFileRun seam_of_file(const SeamFileOptions& o) {
   SeamFileRun run;
@@ -204,19 +437,13 @@ SeamFileRun seam_of_file(const SeamFileOptions& o) {
       axis_source = "longest";
     }
   }
-  const bool slices = o.slice_mm > 0 || !scanlines || class_prop >= 0;
+  const bool slices = o.slice_mm > 0 || !scanlines;
   const double slice = o.slice_mm > 0 ? o.slice_mm : static_cast<double>(o.tc.step_mm);  // mm, as the points
   if (slices) {
     for (std::size_t i = 0; i < pts.size(); ++i) key_profile[i] = std::floor(static_cast<double>(coord(pts[i], ta)) / slice);
     sort_groups();
   }
-  std::size_t largest = 1;
-  for (std::size_t i = 0; i < order.size();) {
-    const std::size_t j = group_end(i);
-    largest = std::max(largest, j - i);
-    i = j;
-  }
-
+  const bool pooled = !slices && class_prop >= 0;  // a reduced cloud with profiles
   ss::seam::JointConfig jc = o.jc;
   jc.travel_axis = static_cast<std::uint8_t>(ta);
   if (!o.up.empty()) {
@@ -227,6 +454,23 @@ SeamFileRun seam_of_file(const SeamFileOptions& o) {
   }
   ss::seam::TrackerConfig tc = o.tc;
   tc.travel_axis = static_cast<std::uint8_t>(ta);
+  // The groups: one a profile (or slice), or a reduced cloud's profiles to pool.
+  std::vector<Scanline> lines;
+  for (std::size_t i = 0; i < order.size();) {
+    const std::size_t j = group_end(i);
+    double t = 0;
+    for (std::size_t k = i; k < j; ++k) t += static_cast<double>(coord(pts[order[k]], ta));
+    lines.push_back({i, j, t / static_cast<double>(j - i), key_sensor[order[i]]});
+    i = j;
+  }
+  const ProfilePool pool(pts, order, std::move(lines), ta);
+  // Pools: from half a seam step (the slices' thickness, centred) up to half the tracker's window.
+  const double h0 = o.pool_mm > 0 ? o.pool_mm : 0.5 * static_cast<double>(tc.step_mm);
+  const double hmax = o.pool_mm > 0 ? o.pool_mm : std::max(h0, 0.5 * static_cast<double>(tc.window_mm));
+  std::size_t largest = 1;
+  for (const Scanline& l : pool.lines()) largest = std::max(largest, l.end - l.begin);
+  if (pooled) largest = pool.largest(hmax);
+
   std::vector<ss::seam::SeamVertex> all;
   SeamStage stage(jc, tc, static_cast<std::uint32_t>(largest), [&](const ss::seam::SeamVertex& v) { all.push_back(v); });
   std::vector<float> xf;
@@ -234,16 +478,19 @@ SeamFileRun seam_of_file(const SeamFileOptions& o) {
     xf = read_transform(o.transform, "seam");
     stage.set_transform(xf.data());
   }
-  std::vector<ss::Point> group;
   std::uint64_t joints = 0;
-  for (std::size_t i = 0; i < order.size();) {
-    const std::size_t j = group_end(i);
-    group.clear();
-    for (std::size_t k = i; k < j; ++k) group.push_back(pts[order[k]]);
-    joints += static_cast<std::uint64_t>(stage.profile(group.data(), group.size(), 0));
-    i = j;
+  if (pooled) {
+    run.pool_mm = seam_of_pools(pool, h0, hmax, tc.min_quality, stage, &joints, &run.pooled_wider, &run.off_track);
+  } else {
+    std::vector<ss::Point> group;
+    for (const Scanline& l : pool.lines()) {
+      group.clear();
+      for (std::size_t k = l.begin; k < l.end; ++k) group.push_back(pts[order[k]]);
+      joints += static_cast<std::uint64_t>(stage.profile(group.data(), group.size(), 0));
+    }
   }
   stage.flush();
+  run.pooled = pooled;
   run.vertices = std::move(all);
   run.points = std::move(pts);
   run.points_in = points_in;

@@ -21,6 +21,10 @@ class SeamStage {
             std::function<void(const seamstream::seam::SeamVertex&)> on_vertex);
   /// One profile; returns how many joints it gave.
   int profile(const seamstream::Point* pts, std::size_t n, std::uint64_t timestamp_ns);
+  /// A candidate point set's joints, not tracked (counted as a profile only when `counted`), and one
+  /// joint to the tracker: the seam of a reduced cloud picks among pooled profiles.
+  int joints(const seamstream::Point* pts, std::size_t n, seamstream::seam::Joint* out, bool counted);
+  void track(const seamstream::seam::Joint& j) { stage_->track(j, 0); }
   void flush() { stage_->flush(); }
   void set_transform(const float* m16) { stage_->set_transform(m16); }
   const seamstream::seam::TrackerStats& stats() const { return stage_->tracker_stats(); }
@@ -42,6 +46,7 @@ void write_seam_row(std::FILE* f, const seamstream::seam::SeamVertex& v, float f
 struct SeamFileOptions {
   std::string in, travel_axis, up, units = "mm", transform;
   double slice_mm = 0;
+  double pool_mm = 0;  ///< 0: derived (a reduced cloud with profiles); otherwise this window's half-width, fixed
   seamstream::seam::TrackerConfig tc;
   seamstream::seam::JointConfig jc;
   bool quiet = false;
@@ -54,6 +59,12 @@ struct SeamFileRun {
   std::uint64_t points_in = 0, nonfinite = 0, profiles = 0, with_joint = 0, joints = 0;
   bool slices = false, organized = false;
   double slice = 0;
+  /// A reduced cloud with profiles: each profile's joint from its neighbours within pool_mm of it
+  /// (the widest a profile needed), moved along the seam into its plane; pooled_wider: how many
+  /// needed more than the narrowest window; off_track: joints more than 1 mm off the seam's track.
+  bool pooled = false;
+  double pool_mm = 0;
+  std::uint64_t pooled_wider = 0, off_track = 0;
   unsigned travel_axis = 0;
   std::string axis_source;
   seamstream::seam::TrackerStats stats;

@@ -1433,13 +1433,14 @@ TEST(CliSeam, ScanAndReducedCloudAgainstTheSimulatorsTruth) {
   for (const auto& row : read_csv(csv)) tacks += row.at("event").find("tack") != std::string::npos;
   EXPECT_GT(tacks, 0);
 
-  // The robot side: the cloud simplify kept at 15%, pooled in 1 mm slices. (Without tacks: a slice
-  // across a tack's end holds both beads, and its vertex a leg between them, 1 mm off the truth.)
+  // The robot side: the cloud simplify kept at 15%, each profile pooled with its neighbours. (Without
+  // tacks: a pool across a tack's end holds both beads, and the tack's end moves by up to the pool.)
   ASSERT_EQ(run("sim " + scan + " --length-mm 150 --truth-seam " + truth + " --quiet").code, 0);
   ASSERT_EQ(run("simplify " + scan + " " + red + " --target-keep 0.15 --quiet").code, 0);
   r = run("seam " + red + " --out " + csv + " --stats --quiet");
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("\"profiles_from\":\"slices\""), std::string::npos);
+  EXPECT_NE(r.out.find("\"profiles_from\":\"property\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"pooled\":true"), std::string::npos) << r.out;
   e = against_truth(csv, truth);
   std::printf("[seam, reduced 15%%] root rms %.4f toe rms %.4f mm over %zu of %zu\n", e.root_rms, e.toe_rms, e.matched, e.truth);
   EXPECT_GE(static_cast<double>(e.matched), 0.99 * static_cast<double>(e.truth));

@@ -42,17 +42,24 @@ SeamStage* SeamStage::create(const SeamStageConfig& cfg, void* arena, std::size_
   return s;
 }
 
-int SeamStage::profile(const Point* pts, std::size_t n, std::uint64_t timestamp_ns) noexcept {
-  seam::Joint j[seam::JointExtractor::kMaxJoints];
+int SeamStage::joints(const Point* pts, std::size_t n, seam::Joint out[seam::JointExtractor::kMaxJoints]) noexcept {
   const std::uint64_t before = ex_.truncated();
-  const int k = ex_.extract(pts, n, j);
+  const int k = ex_.extract(pts, n, out);
   st_.points_truncated += ex_.truncated() - before;
   ++st_.profiles;
   st_.profiles_with_joint += k > 0 ? 1u : 0u;
-  for (int i = 0; i < k; ++i) {
-    ++st_.joints;
-    tr_.add(j[i], timestamp_ns);
-  }
+  return k;
+}
+
+void SeamStage::track(const seam::Joint& j, std::uint64_t timestamp_ns) noexcept {
+  ++st_.joints;
+  tr_.add(j, timestamp_ns);
+}
+
+int SeamStage::profile(const Point* pts, std::size_t n, std::uint64_t timestamp_ns) noexcept {
+  seam::Joint j[seam::JointExtractor::kMaxJoints];
+  const int k = joints(pts, n, j);
+  for (int i = 0; i < k; ++i) track(j[i], timestamp_ns);
   return k;
 }
 

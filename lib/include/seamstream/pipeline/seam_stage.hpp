@@ -41,6 +41,11 @@ class SeamStage {
 
   /// One raw profile: its joints to the tracker. Returns how many joints it gave (0..2).
   int profile(const Point* pts, std::size_t n, std::uint64_t timestamp_ns) noexcept;
+  /// profile()'s two halves, for a caller that chooses among a profile's candidate point sets (the
+  /// seam of a reduced cloud pools neighbouring profiles): the joints of `pts` into out[] (counted as
+  /// a profile; nothing goes to the tracker), and one joint to the tracker.
+  int joints(const Point* pts, std::size_t n, seam::Joint out[seam::JointExtractor::kMaxJoints]) noexcept;
+  void track(const seam::Joint& j, std::uint64_t timestamp_ns) noexcept;
   /// The vertices still due (the end of the scan), then ready for a new one.
   void flush() noexcept { tr_.flush(); }
   /// A 4 x 4 row-major rigid transform applied to every vertex (null: none).
