@@ -346,6 +346,25 @@ TEST(SeamTracker, TackWeldIsAnEvent) {
   }
 }
 
+// A stretch of wrong joints (a bead's flank taken for the web: an open joint, leg 0) once pulled
+// the running leg down; the running leg was frozen while the leg stood over it, so the true 6 mm
+// bead read as one tack for the rest of the scan (188 tack vertices on a gen_tprofile scan without
+// tacks). A leg over the running leg for longer than max_tack_mm is the bead's size, not a tack.
+TEST(SeamTracker, ALegOverTheRunningLegForLongerThanATackIsTheBeadNotATack) {
+  Tracker t;
+  for (int i = 0; i <= 800; ++i) {
+    const float x = 0.25f * static_cast<float>(i);
+    t.tr.add(line_joint(x, (x >= 20.0f && x < 40.0f) ? 0.0f : 6.0f), 0);
+  }
+  t.tr.flush();
+  int tacks = 0;
+  double last_tack = -1;
+  for (const auto& v : t.out)
+    if (v.events & ss::seam::kSeamTack) ++tacks, last_tack = v.travel_mm;
+  EXPECT_LE(last_tack, 40.0 + 3.0 + t.tr.config().max_tack_mm) << tacks << " tack vertices";
+  EXPECT_EQ(t.tr.stats().tacks, static_cast<std::uint64_t>(tacks));
+}
+
 TEST(SeamTracker, ScanTravellingBackwards) {
   Tracker t;
   for (int i = 0; i <= 100; ++i) t.tr.add(line_joint(25.0f - 0.25f * static_cast<float>(i)), 0);

@@ -18,7 +18,7 @@ void SeamTracker::layout(ArenaLayout& a, std::uint32_t capacity) noexcept {
 Status SeamTracker::configure(const TrackerConfig& c, EmitFn emit, void* ctx) noexcept {
   if (c.travel_axis > 2 || !(c.step_mm >= 0.01f && c.step_mm <= 1e4f) || !(c.window_mm >= c.step_mm && c.window_mm <= 1e4f) ||
       !(c.min_quality >= 0.0f && c.min_quality <= 1.0f) || !(c.outlier_mm > 0.0f) || !(c.tack_leg_mm > 0.0f) ||
-      !(c.gap_limit_mm > 0.0f) || !(c.lost_mm > 0.0f) || c.capacity < 4 || c.capacity > cap_)
+      !(c.gap_limit_mm > 0.0f) || !(c.lost_mm > 0.0f) || !(c.max_tack_mm > 0.0f) || c.capacity < 4 || c.capacity > cap_)
     return Status::kBadArgument;
   cfg_ = c;
   emit_ = emit;

@@ -11,7 +11,8 @@
 // two plates' normals.
 //
 // Events (bits of SeamVertex::events): the first vertex of a side starts its seam; flush() ends
-// it; a vertex whose mean leg is tack_leg_mm over the seam's running leg is in a tack weld; an
+// it; a vertex whose mean leg is tack_leg_mm over the seam's running leg is in a tack weld (for at
+// most max_tack_mm: a leg over it for longer is the bead's, and the running leg takes it); an
 // open joint's root gap over gap_limit_mm is a gap; where a vertex finds too few joints and the hole
 // in the usable joints is over lost_mm of travel, the side emits one vertex flagged lost (with no
 // geometry) and starts again when joints return.
@@ -39,6 +40,7 @@ struct TrackerConfig {
   float min_quality = 0.3f;       ///< joints below this quality are not used
   float outlier_mm = 0.25f;       ///< a root at most this far off the fit is never an outlier
   float tack_leg_mm = 1.0f;       ///< a leg this much over the seam's running leg: a tack weld
+  float max_tack_mm = 30.0f;      ///< over the running leg for longer than this: the bead's size, the running leg takes it
   float gap_limit_mm = 1.0f;      ///< an open joint's root gap over this: a gap event
   float lost_mm = 5.0f;           ///< no usable joint over this much travel: tracking lost
   std::uint32_t capacity = 128;   ///< joints held per side (the window's count at the densest spacing, and more)
@@ -88,12 +90,14 @@ class SeamTracker {
     float last_good = 0;   // travel of the newest usable joint
     float leg_base = 0;    // running leg (outside tacks)
     bool have_base = false;
+    bool in_tack = false;  // the vertices since tack_from stood over the running leg
+    float tack_from = 0;
     /// Empty, as before the first joint, over `capacity` of the store.
     void restart(std::uint32_t capacity) noexcept {
       meas.reset(store, capacity);
       next_k = 0;
-      have_k = started = lost = have_base = false;
-      last_good = leg_base = 0;
+      have_k = started = lost = have_base = in_tack = false;
+      last_good = leg_base = tack_from = 0;
     }
   };
   void place(const Joint& j, std::uint64_t timestamp_ns) noexcept;
