@@ -332,10 +332,18 @@ void SeamTracker::compose(const VertexSums& x, const RootLine& rl, int side, flo
   out.quality = static_cast<float>(x.q * inv * kept / n);
 }
 
-// A tack (the leg well over the running leg) and an open root, as events.
+// A tack (the leg well over the running leg, for at most max_tack_mm: longer, it is the bead's
+// size, and the running leg takes it) and an open root, as events.
 void SeamTracker::flag_events(Side& s, SeamVertex& out) noexcept {
   const float leg = 0.5f * (out.leg_flange_mm + out.leg_web_mm);
-  if (s.have_base && leg > s.leg_base + cfg_.tack_leg_mm) {
+  const float at = static_cast<float>(out.travel_mm);
+  const bool over = s.have_base && leg > s.leg_base + cfg_.tack_leg_mm;
+  if (over && !s.in_tack) s.tack_from = at;
+  s.in_tack = over;
+  if (over && std::fabs(at - s.tack_from) > cfg_.max_tack_mm) {
+    s.leg_base = leg;
+    s.in_tack = false;
+  } else if (over) {
     out.events |= kSeamTack;
     ++st_.tacks;
   } else {
