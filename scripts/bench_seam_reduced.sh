@@ -5,11 +5,15 @@
 # -> scripts/seam_vs_truth.py. Prints a table, worst root RMS first. docs/performance.md has the figures.
 #
 # usage: bash scripts/bench_seam_reduced.sh [--raw] [--no-profile] [--keep 0.15] [--length 200] [--build build]
+#                                           [--seam-args "..."]
 #   --raw         the seam of the raw scan instead (no simplify)
-#   --no-profile  the scans written without the profile/sensor properties (seam slices them)
+#   --no-profile  the scans written without the profile/sensor properties (simplify and seam slice them;
+#                 give --length over the flange's 200 mm width, or the longest axis is not the travel)
+#   --seam-args   more options for seamstream seam (e.g. "--slice-mm 1": the seam of the same reduced
+#                 points without the profile index)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-build=build keep=0.15 length=200 raw=0 noprof=""
+build=build keep=0.15 length=200 raw=0 noprof="" seam_args=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --raw) raw=1 ;;
@@ -17,6 +21,7 @@ while [ $# -gt 0 ]; do
     --keep) keep="$2"; shift ;;
     --length) length="$2"; shift ;;
     --build) build="$2"; shift ;;
+    --seam-args) seam_args="$2"; shift ;;
     *) echo "bench_seam_reduced.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -45,6 +50,7 @@ scans=(
 what="reduced to $keep"
 [ $raw = 1 ] && what="raw"
 [ -n "$noprof" ] && what="$what, no profile property"
+[ -n "$seam_args" ] && what="$what, seam $seam_args"
 echo "# seam from the $what cloud; $length mm scans; $(date -u +%Y-%m-%d)"
 printf "%-28s %8s %8s %8s %7s %7s %6s %5s %7s %6s\n" scan root_rms root_max toe_rms cov_-1 cov_+1 inv_tk edge tacks other
 for s in "${scans[@]}"; do
@@ -57,6 +63,7 @@ for s in "${scans[@]}"; do
     "$bin" simplify "$in" "$dir/${name}_red.ply" --target-keep "$keep" --quiet
     in="$dir/${name}_red.ply"
   fi
-  "$bin" seam "$in" --out "$dir/$name.seam.csv" --quiet || true
+  # shellcheck disable=SC2086
+  "$bin" seam "$in" --out "$dir/$name.seam.csv" --quiet $seam_args || true
   python3 scripts/seam_vs_truth.py "$dir/$name.seam.csv" "$dir/$name.csv" --sides="$sides" --label "$name"
 done | sort -k2,2 -g -r

@@ -3,9 +3,10 @@
 // Profiles come from the file's structure: the runs of a 'profile' / 'scanline' property (split
 // by a 'sensor' property when there is one) or the rows of an organized cloud. A cloud written by
 // simplify (it has a 'class' property) keeps too few points of each profile's plates for a profile
-// alone: its points are pooled in slices of --slice-mm along the travel axis (default: the seam
-// step), as is any cloud without scanlines. Each profile goes through the joint extractor, the
-// joints through the seam tracker (lib/seam/); the vertices are written as CSV.
+// alone: each profile pools its sensor's neighbours, moved along the seam into its plane
+// (--pool-mm; docs/seam.md). A cloud without scanlines is cut in slices of --slice-mm along the
+// travel axis (default: the seam step). The joints go through the seam tracker (lib/seam/); the
+// vertices are written as CSV.
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -113,8 +114,8 @@ Command add_seam(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--window-mm", o->file.tc.window_mm, "joints within half of it smooth a vertex (the latency)")
       ->check(within(0.02, 10000))->capture_default_str();
-  c->add_option("--slice-mm", o->file.slice_mm, "pool the points in slices this thick (default: profiles when the file has them; "
-                "slices of the seam step for a reduced cloud or one without scanlines)")->check(zero_or_within(1e-3, 1e4));
+  c->add_option("--slice-mm", o->file.slice_mm, "pool the points in slices this thick (default: profiles when the file has them, a reduced "
+                "cloud's pooled with their neighbours, --pool-mm; slices of the seam step for a cloud without scanlines)")->check(zero_or_within(1e-3, 1e4));
   c->add_option("--pool-mm", o->file.pool_mm, "a reduced cloud's profile pools its sensor's neighbours within this much travel, "
                 "moved along the seam into its plane (default: from half the seam step, widened by that while a joint is short of "
                 "plate points or its bead has holes, up to half --window-mm)")->check(zero_or_within(1e-3, 1e3));

@@ -175,14 +175,15 @@ class ProfilePool {
     }
     return most;
   }
-  // Line i's pool within h: every point moved by (du, dv) per mm of travel into line i's plane.
+  // Line i's pool within h: every point moved by (du, dv) per mm of travel from its own travel into
+  // line i's plane (a slice's points lie at many).
   void pool(std::size_t i, double h, double du, double dv, std::vector<ss::Point>& out) const {
     out.clear();
     const double t = lines_[i].travel;
     each_near(i, h, [&](std::size_t j) {
-      const double dt = t - lines_[j].travel;
       for (std::size_t k = lines_[j].begin; k < lines_[j].end; ++k) {
         ss::Point p = pts_[order_[k]];
+        const double dt = t - static_cast<double>(coord(p, ta_));
         set_coord(p, ta_, static_cast<float>(t));
         set_coord(p, ua_, static_cast<float>(static_cast<double>(coord(p, ua_)) + du * dt));
         set_coord(p, va_, static_cast<float>(static_cast<double>(coord(p, va_)) + dv * dt));
@@ -444,6 +445,7 @@ SeamFileRun seam_of_file(const SeamFileOptions& o) {
     sort_groups();
   }
   const bool pooled = !slices && class_prop >= 0;  // a reduced cloud with profiles
+  const bool tracked = pooled || slices;            // not the raw profiles: their joints stand alone
   ss::seam::JointConfig jc = o.jc;
   jc.travel_axis = static_cast<std::uint8_t>(ta);
   if (!o.up.empty()) {
@@ -481,6 +483,11 @@ SeamFileRun seam_of_file(const SeamFileOptions& o) {
   std::uint64_t joints = 0;
   if (pooled) {
     run.pool_mm = seam_of_pools(pool, h0, hmax, tc.min_quality, stage, &joints, &run.pooled_wider, &run.off_track);
+  } else if (tracked) {
+    // Slices: each one alone, its points moved along the seam into its mean travel's plane, and its
+    // joints gated by the first pass's track.
+    std::uint64_t none = 0;
+    (void)seam_of_pools(pool, 1e-6, 1e-6, tc.min_quality, stage, &joints, &none, &run.off_track);
   } else {
     std::vector<ss::Point> group;
     for (const Scanline& l : pool.lines()) {
