@@ -165,6 +165,11 @@ class ProfilePool {
     for (std::size_t r = rank_[i] + 1; r-- > 0 && lines_[v[r]].travel >= t - h;) f(v[r]);
     for (std::size_t r = rank_[i] + 1; r < v.size() && lines_[v[r]].travel <= t + h; ++r) f(v[r]);
   }
+  // Line i's points as they lie.
+  void points_of(std::size_t i, std::vector<ss::Point>& out) const {
+    out.clear();
+    for (std::size_t k = lines_[i].begin; k < lines_[i].end; ++k) out.push_back(pts_[order_[k]]);
+  }
   // The most points a pool within h holds.
   std::size_t largest(double h) const {
     std::size_t most = 1;
@@ -345,28 +350,72 @@ double seam_of_pools(const ProfilePool& pool, double h0, double hmax, float min_
   return widest;
 }
 
-}  // namespace
+// The seam stage over the groups: a reduced cloud's profiles pooled, slices alone moved and gated
+// (seam_of_pools), raw profiles as they lie; the vertices and counts into run.
+void run_stage(const SeamFileOptions& o, const ProfilePool& pool, const ss::seam::JointConfig& jc, const ss::seam::TrackerConfig& tc,
+               bool pooled, bool tracked, SeamFileRun& run) {
+  // Pools: from half a seam step (the slices' thickness, centred) up to half the tracker's window.
+  const double h0 = o.pool_mm > 0 ? o.pool_mm : 0.5 * static_cast<double>(tc.step_mm);
+  const double hmax = o.pool_mm > 0 ? o.pool_mm : std::max(h0, 0.5 * static_cast<double>(tc.window_mm));
+  std::size_t largest = 1;
+  for (const Scanline& l : pool.lines()) largest = std::max(largest, l.end - l.begin);
+  if (pooled) largest = pool.largest(hmax);
+  SeamStage stage(jc, tc, static_cast<std::uint32_t>(largest), [&](const ss::seam::SeamVertex& v) { run.vertices.push_back(v); });
+  std::vector<float> xf;
+  if (!o.transform.empty()) {
+    xf = read_transform(o.transform, "seam");
+    stage.set_transform(xf.data());
+  }
+  std::uint64_t joints = 0;
+  if (pooled) {
+    run.pool_mm = seam_of_pools(pool, h0, hmax, tc.min_quality, stage, &joints, &run.pooled_wider, &run.off_track);
+  } else if (tracked) {
+    // Slices: each one alone, its points moved along the seam into its mean travel's plane, and its
+    // joints gated by the first pass's track.
+    std::uint64_t none = 0;
+    (void)seam_of_pools(pool, 1e-6, 1e-6, tc.min_quality, stage, &joints, &none, &run.off_track);
+  } else {
+    std::vector<ss::Point> group;
+    for (std::size_t i = 0; i < pool.lines().size(); ++i) {
+      pool.points_of(i, group);
+      joints += static_cast<std::uint64_t>(stage.profile(group.data(), group.size(), 0));
+    }
+  }
+  stage.flush();
+  run.profiles = stage.profiles;
+  run.with_joint = stage.with_joint;
+  run.joints = joints;
+  run.stats = stage.stats();
+  run.extract_seconds = stage.extract_seconds;
+}
 
-SeamFileRun seam_of_file(const SeamFileOptions& o) {
-  SeamFileRun run;
+// The file, whole: its finite points in millimetres and their group key (profile, sensor).
+struct FilePoints {
+  std::vector<ss::Point> pts;
+  std::vector<double> key_profile;
+  std::vector<int> key_sensor;
+  std::uint64_t nonfinite = 0;
+  int class_prop = -1;  // a 'class' property: simplify wrote the cloud
+  bool scanlines = false, organized = false;
+};
+
+FilePoints read_points(const SeamFileOptions& o) {
+  FilePoints fp;
   std::string err;
   auto reader = ss::io::CloudReader::open(o.in, &err);
   if (!reader) die(err, 1);
   const ss::io::CloudInfo& info = reader->info();
   const float to_mm = o.units == "m" ? 1000.0f : 1.0f;
-  int sensor_prop = -1, class_prop = -1;
+  int sensor_prop = -1;
   for (std::size_t i = 0; i < info.extras.size(); ++i) {
     if (info.extras[i].name == "sensor") sensor_prop = static_cast<int>(i);
-    if (info.extras[i].name == "class") class_prop = static_cast<int>(i);
+    if (info.extras[i].name == "class") fp.class_prop = static_cast<int>(i);
   }
-  // The file, whole: points and their group key (profile, sensor).
+  fp.scanlines = info.scan_property >= 0 || info.organized;
+  fp.organized = info.organized;
   Progress progress(!o.quiet);
-  std::vector<ss::Point> pts;
-  std::vector<double> key_profile;
-  std::vector<int> key_sensor;
   std::vector<ss::Point> batch(65536);
   std::vector<unsigned char> ex(65536 * std::max<std::size_t>(info.extras_stride, 1));
-  std::uint64_t nonfinite = 0;
   for (std::size_t row = 0;;) {
     const long got = reader->read(batch.data(), info.extras_stride ? ex.data() : nullptr, batch.size(), &err);
     if (got < 0) die(err, 1);
@@ -377,24 +426,37 @@ SeamFileRun seam_of_file(const SeamFileOptions& o) {
       p.y_mm *= to_mm;
       p.z_mm *= to_mm;
       if (!ss::is_finite(p)) {
-        ++nonfinite;
+        ++fp.nonfinite;
         continue;
       }
       const unsigned char* rec = ex.data() + static_cast<std::size_t>(i) * info.extras_stride;
-      pts.push_back(p);
-      key_profile.push_back(info.scan_property >= 0
-                                ? ss::io::extra_value(rec, info.extras[static_cast<std::size_t>(info.scan_property)])
-                                : info.organized ? static_cast<double>(row / std::max<std::size_t>(info.width, 1)) : 0.0);
-      key_sensor.push_back(sensor_prop >= 0 ? static_cast<int>(ss::io::extra_value(rec, info.extras[static_cast<std::size_t>(sensor_prop)])) : 0);
+      fp.pts.push_back(p);
+      fp.key_profile.push_back(info.scan_property >= 0
+                                   ? ss::io::extra_value(rec, info.extras[static_cast<std::size_t>(info.scan_property)])
+                                   : info.organized ? static_cast<double>(row / std::max<std::size_t>(info.width, 1)) : 0.0);
+      fp.key_sensor.push_back(sensor_prop >= 0 ? static_cast<int>(ss::io::extra_value(rec, info.extras[static_cast<std::size_t>(sensor_prop)])) : 0);
     }
-    if (pts.size() > kMaxPoints) die(o.in + ": more than " + std::to_string(kMaxPoints) + " points; seam reads the file whole", 1);
+    if (fp.pts.size() > kMaxPoints) die(o.in + ": more than " + std::to_string(kMaxPoints) + " points; seam reads the file whole", 1);
     progress.update(reader->file_size() ? static_cast<double>(reader->position()) / static_cast<double>(reader->file_size()) : 0.0,
-                    pts.size());
+                    fp.pts.size());
   }
   progress.done();
+  return fp;
+}
+
+}  // namespace
+
+SeamFileRun seam_of_file(const SeamFileOptions& o) {
+  SeamFileRun run;
+  FilePoints fp = read_points(o);
+  std::vector<ss::Point>& pts = fp.pts;
+  std::vector<double>& key_profile = fp.key_profile;
+  const std::vector<int>& key_sensor = fp.key_sensor;
+  const std::uint64_t nonfinite = fp.nonfinite;
+  const int class_prop = fp.class_prop;
   const std::uint64_t points_in = pts.size() + nonfinite;
 
-  const bool scanlines = info.scan_property >= 0 || info.organized;
+  const bool scanlines = fp.scanlines;
   // Groups in the order of their key (profile or slice, then sensor).
   std::vector<std::size_t> order(pts.size());
   auto sort_groups = [&] {
@@ -466,52 +528,16 @@ SeamFileRun seam_of_file(const SeamFileOptions& o) {
     i = j;
   }
   const ProfilePool pool(pts, order, std::move(lines), ta);
-  // Pools: from half a seam step (the slices' thickness, centred) up to half the tracker's window.
-  const double h0 = o.pool_mm > 0 ? o.pool_mm : 0.5 * static_cast<double>(tc.step_mm);
-  const double hmax = o.pool_mm > 0 ? o.pool_mm : std::max(h0, 0.5 * static_cast<double>(tc.window_mm));
-  std::size_t largest = 1;
-  for (const Scanline& l : pool.lines()) largest = std::max(largest, l.end - l.begin);
-  if (pooled) largest = pool.largest(hmax);
-
-  std::vector<ss::seam::SeamVertex> all;
-  SeamStage stage(jc, tc, static_cast<std::uint32_t>(largest), [&](const ss::seam::SeamVertex& v) { all.push_back(v); });
-  std::vector<float> xf;
-  if (!o.transform.empty()) {
-    xf = read_transform(o.transform, "seam");
-    stage.set_transform(xf.data());
-  }
-  std::uint64_t joints = 0;
-  if (pooled) {
-    run.pool_mm = seam_of_pools(pool, h0, hmax, tc.min_quality, stage, &joints, &run.pooled_wider, &run.off_track);
-  } else if (tracked) {
-    // Slices: each one alone, its points moved along the seam into its mean travel's plane, and its
-    // joints gated by the first pass's track.
-    std::uint64_t none = 0;
-    (void)seam_of_pools(pool, 1e-6, 1e-6, tc.min_quality, stage, &joints, &none, &run.off_track);
-  } else {
-    std::vector<ss::Point> group;
-    for (const Scanline& l : pool.lines()) {
-      group.clear();
-      for (std::size_t k = l.begin; k < l.end; ++k) group.push_back(pts[order[k]]);
-      joints += static_cast<std::uint64_t>(stage.profile(group.data(), group.size(), 0));
-    }
-  }
-  stage.flush();
+  run_stage(o, pool, jc, tc, pooled, tracked, run);
   run.pooled = pooled;
-  run.vertices = std::move(all);
   run.points = std::move(pts);
   run.points_in = points_in;
   run.nonfinite = nonfinite;
-  run.profiles = stage.profiles;
-  run.with_joint = stage.with_joint;
-  run.joints = joints;
   run.slices = slices;
-  run.organized = info.organized;
+  run.organized = fp.organized;
   run.slice = slice;
   run.travel_axis = ta;
   run.axis_source = axis_source;
-  run.stats = stage.stats();
-  run.extract_seconds = stage.extract_seconds;
   run.tc = tc;
   return run;
 }
