@@ -80,7 +80,7 @@ std::vector<std::string> garbage(const std::string& good) {
 TEST(RobotAlloc, CounterCountsInThisBinary) {
   g_allocs = 0;
   g_armed = true;
-  void* p = std::malloc(16);
+  void* volatile p = std::malloc(16);  // volatile: the pair cannot be elided as unused
   auto* q = new std::string(64, 'x');  // a heap buffer: past the small-string room
   g_armed = false;
   std::free(p);
