@@ -357,11 +357,22 @@ TEST(SeamTracker, ALegOverTheRunningLegForLongerThanATackIsTheBeadNotATack) {
     t.tr.add(line_joint(x, (x >= 20.0f && x < 40.0f) ? 0.0f : 6.0f), 0);
   }
   t.tr.flush();
-  int tacks = 0;
+  // The bead is recognised max_tack_mm after the wrong stretch ends (plus half the 6 mm window):
+  // vertices before the stretch and past that point, none of the latter a tack.
+  const double recognised = 40.0 + 3.0 + t.tr.config().max_tack_mm;
+  int tacks = 0, before = 0, after = 0, tacks_after = 0;
   double last_tack = -1;
-  for (const auto& v : t.out)
-    if (v.events & ss::seam::kSeamTack) ++tacks, last_tack = v.travel_mm;
-  EXPECT_LE(last_tack, 40.0 + 3.0 + t.tr.config().max_tack_mm) << tacks << " tack vertices";
+  for (const auto& v : t.out) {
+    if (v.joints == 0) continue;
+    const bool tack = (v.events & ss::seam::kSeamTack) != 0;
+    if (tack) ++tacks, last_tack = v.travel_mm;
+    before += v.travel_mm < 20.0 - 3.0 ? 1 : 0;
+    if (v.travel_mm > recognised) ++after, tacks_after += tack ? 1 : 0;
+  }
+  EXPECT_LE(last_tack, recognised) << tacks << " tack vertices";
+  EXPECT_GE(before, 15);                      // travel 0..16: 17 vertices
+  EXPECT_GE(after, 125);                      // travel 74..200: 127 vertices
+  EXPECT_EQ(tacks_after, 0);
   EXPECT_EQ(t.tr.stats().tacks, static_cast<std::uint64_t>(tacks));
 }
 
