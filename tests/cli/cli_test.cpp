@@ -1387,7 +1387,7 @@ double num(const std::map<std::string, std::string>& r, const std::string& k) {
 
 struct SeamError {
   double root_rms = 0, toe_rms = 0;
-  std::size_t matched = 0, truth = 0;
+  std::size_t matched = 0, truth = 0, unmatched = 0;  // unmatched: vertices with no truth row at their side and travel
 };
 
 // The seam's vertices against the simulator's truth rows, matched by side and travel.
@@ -1399,7 +1399,10 @@ SeamError against_truth(const std::string& seam, const std::string& truth) {
   for (const auto& r : read_csv(seam)) {
     if (num(r, "joints") == 0) continue;
     const auto it = t.find({static_cast<int>(num(r, "side")), std::lround(num(r, "travel_mm") * 1000)});
-    if (it == t.end()) continue;
+    if (it == t.end()) {
+      ++e.unmatched;
+      continue;
+    }
     const auto& q = it->second;
     e.root_rms += std::pow(num(r, "y") - num(q, "y"), 2) + std::pow(num(r, "z") - num(q, "z"), 2);
     e.toe_rms += 0.5 * (std::pow(num(r, "toe_flange_y") - num(q, "toe_flange_y"), 2) +
@@ -1433,6 +1436,7 @@ TEST(CliSeam, ScanAndReducedCloudAgainstTheSimulatorsTruth) {
   SeamError e = against_truth(csv, truth);
   std::printf("[seam, scan] root rms %.4f toe rms %.4f mm over %zu of %zu\n", e.root_rms, e.toe_rms, e.matched, e.truth);
   EXPECT_EQ(e.matched, e.truth);
+  EXPECT_EQ(e.unmatched, 0u);  // every vertex on the truth's 1 mm grid: none left out of the error
   EXPECT_LT(e.root_rms, 0.025);
   EXPECT_LT(e.toe_rms, 0.05);
   int tacks = 0;
@@ -1450,6 +1454,7 @@ TEST(CliSeam, ScanAndReducedCloudAgainstTheSimulatorsTruth) {
   e = against_truth(csv, truth);
   std::printf("[seam, reduced 15%%] root rms %.4f toe rms %.4f mm over %zu of %zu\n", e.root_rms, e.toe_rms, e.matched, e.truth);
   EXPECT_GE(static_cast<double>(e.matched), 0.99 * static_cast<double>(e.truth));
+  EXPECT_EQ(e.unmatched, 0u);
   EXPECT_LT(e.root_rms, 0.025);
   EXPECT_LT(e.toe_rms, 0.05);
 }
@@ -1492,7 +1497,7 @@ namespace {
 // and vertices flagged tack where the truth has no tack.
 struct IndependentSeamError {
   double root_rms = 0, root_max = 0, coverage[2] = {0, 0};
-  std::size_t matched = 0, unseen = 0, invented_tacks = 0;
+  std::size_t matched = 0, unseen = 0, invented_tacks = 0, unmatched = 0;  // unmatched: no truth row at the vertex's side and travel
 };
 
 IndependentSeamError against_gen_truth(const std::string& seam, const std::string& truth, bool sees_plus_side) {
@@ -1514,7 +1519,10 @@ IndependentSeamError against_gen_truth(const std::string& seam, const std::strin
     }
     const long at = std::lround(num(r, "travel_mm") * 1000);
     const auto it = t.find({side, at});
-    if (it == t.end()) continue;
+    if (it == t.end()) {
+      ++e.unmatched;
+      continue;
+    }
     const double d = std::hypot(num(r, "y") - num(it->second, "root_y"), num(r, "z") - num(it->second, "root_z"));
     e.root_rms += d * d;
     e.root_max = std::max(e.root_max, d);
@@ -1566,6 +1574,7 @@ TEST(CliSeam, ReducedCloudOfIndependentScansHoldsTheRawGoals) {
     EXPECT_LE(e.root_rms, 0.05) << s.name;
     EXPECT_GE(e.coverage[0], 0.99) << s.name;
     if (s.two_sensors) EXPECT_GE(e.coverage[1], 0.99) << s.name;
+    EXPECT_EQ(e.unmatched, 0u) << s.name;  // every vertex on the truth's grid: none left out of the error
     EXPECT_EQ(e.unseen, 0u) << s.name;  // one sensor: the far fillet is hidden, nothing is invented there
     EXPECT_EQ(e.invented_tacks, 0u) << s.name;
     EXPECT_EQ(field(r.out, "tacks"), 0) << s.name;
@@ -1581,6 +1590,55 @@ TEST(CliSeam, NoTJointNoSeamAndSaysSo) {
     EXPECT_EQ(field(r.out, "vertices"), 0);
     const auto rows = read_csv(csv);
     EXPECT_TRUE(rows.empty());  // the header only: nothing invented
+  }
+}
+
+// The 'sensor' property indexes each sensor's profiles: an id outside 0..255, or not a whole number,
+// is refused naming the file and the value (it was an unchecked index: -1 out of range, 1e9 a 24 GB
+// vector, NaN a cast with no defined result).
+TEST(CliSeam, SensorIdOutsideItsRangeIsRefused) {
+  const std::string csv = (tmpdir() / "seam_sensor.csv").string();
+  for (const char* id : {"-1", "1e9", "2.5", "nan", "256"}) {
+    const std::string ply = (tmpdir() / "seam_sensor.ply").string();
+    {
+      std::ofstream f(ply);
+      f << "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+           "property float profile\nproperty float sensor\nend_header\n";
+      f << "0 0 0 0 0\n0 1 0 0 0\n1 0 0 1 " << id << "\n1 1 0 1 0\n";
+    }
+    const Result r = run("seam " + ply + " --out " + csv + " --quiet");
+    EXPECT_EQ(r.code, 1) << id << ": " << r.err;
+    EXPECT_NE(r.err.find("sensor"), std::string::npos) << id << ": " << r.err;
+    EXPECT_NE(r.err.find(ply), std::string::npos) << id << ": " << r.err;
+    EXPECT_NE(r.err.find("0..255"), std::string::npos) << id << ": " << r.err;
+  }
+}
+
+// The counters say what their names say and add up: every profile (or slice) has a joint or has none;
+// a gated run (pooled, or sliced) says how many joints it dropped off the track; --pool-mm fixes the
+// pool, so no profile is pooled wider.
+TEST(CliSeam, SeamCountersAddUp) {
+  const std::string scan = (tmpdir() / "seam_cnt.ply").string(), red = (tmpdir() / "seam_cnt_red.ply").string();
+  const std::string csv = (tmpdir() / "seam_cnt.csv").string();
+  ASSERT_EQ(run("sim " + scan + " --length-mm 40 --quiet").code, 0);
+  ASSERT_EQ(run("simplify " + scan + " " + red + " --target-keep 0.15 --quiet").code, 0);
+  for (const std::string& args : {scan, scan + " --slice-mm 1", red, red + " --pool-mm 0.5"}) {
+    const Result r = run("seam " + args + " --out " + csv + " --stats --quiet");
+    ASSERT_EQ(r.code, 0) << args << ": " << r.err;
+    const double profiles = field(r.out, "profiles"), with = field(r.out, "profiles_with_joint"),
+                 without = field(r.out, "profiles_without_joint");
+    EXPECT_GT(profiles, 0) << args;
+    EXPECT_EQ(profiles, with + without) << args << ": " << r.out;
+    EXPECT_GT(with, 0.9 * profiles) << args;
+    const bool gated = args != scan;
+    EXPECT_EQ(!std::isnan(field(r.out, "joints_off_track")), gated) << args << ": " << r.out;
+    if (args.find("--pool-mm") != std::string::npos) {
+      EXPECT_EQ(field(r.out, "profiles_pooled_wider"), 0) << r.out;
+      EXPECT_EQ(field(r.out, "pool_mm"), 0.5) << r.out;
+    } else if (args == red) {
+      EXPECT_GT(field(r.out, "profiles_pooled_wider"), 0) << r.out;  // 15% kept: most profiles widen
+      EXPECT_LE(field(r.out, "profiles_pooled_wider"), profiles) << r.out;
+    }
   }
 }
 
