@@ -1620,7 +1620,11 @@ TEST(CliSeam, SensorIdOutsideItsRangeIsRefused) {
 TEST(CliSeam, SeamCountersAddUp) {
   const std::string scan = (tmpdir() / "seam_cnt.ply").string(), red = (tmpdir() / "seam_cnt_red.ply").string();
   const std::string csv = (tmpdir() / "seam_cnt.csv").string();
-  ASSERT_EQ(run("sim " + scan + " --length-mm 40 --quiet").code, 0);
+  // gen_tprofile's tilted two-sensor scan on 0.5 mm lines: at 15% kept most profiles widen their pool
+  // (119 of 162 on 2026-12-24; the simulator's denser scan widens none).
+  const std::string gen = std::string(SEAMSTREAM_GEN_TPROFILE) + " --out " + scan + " --length 40 --sensors 2 --line-spacing 0.5 "
+                          "--noise 0.05 --point-spacing 0.3 --leg 6 --sag 0.9 --tilt-deg -8 >/dev/null 2>&1";
+  ASSERT_EQ(std::system(gen.c_str()), 0) << gen;
   ASSERT_EQ(run("simplify " + scan + " " + red + " --target-keep 0.15 --quiet").code, 0);
   for (const std::string& args : {scan, scan + " --slice-mm 1", red, red + " --pool-mm 0.5"}) {
     const Result r = run("seam " + args + " --out " + csv + " --stats --quiet");
@@ -1636,7 +1640,7 @@ TEST(CliSeam, SeamCountersAddUp) {
       EXPECT_EQ(field(r.out, "profiles_pooled_wider"), 0) << r.out;
       EXPECT_EQ(field(r.out, "pool_mm"), 0.5) << r.out;
     } else if (args == red) {
-      EXPECT_GT(field(r.out, "profiles_pooled_wider"), 0) << r.out;  // 15% kept: most profiles widen
+      EXPECT_GT(field(r.out, "profiles_pooled_wider"), 0.5 * profiles) << r.out;
       EXPECT_LE(field(r.out, "profiles_pooled_wider"), profiles) << r.out;
     }
   }
