@@ -107,6 +107,7 @@ std::vector<float> read_transform(const std::string& path, const char* who) {
 
 namespace {
 constexpr std::size_t kMaxPoints = std::size_t{1} << 26;  // the file is read whole: 67 M points
+constexpr double kMaxSensor = 255;  // a 'sensor' id: a whole number within 0..255 (it indexes each sensor's profiles)
 
 
 unsigned axis_of(char c) { return c == 'x' ? 0u : c == 'y' ? 1u : 2u; }
@@ -145,7 +146,7 @@ class ProfilePool {
  public:
   ProfilePool(const std::vector<ss::Point>& pts, const std::vector<std::size_t>& order, std::vector<Scanline> lines, unsigned ta)
       : pts_(pts), order_(order), lines_(std::move(lines)), ta_(ta), ua_(ta == 0 ? 1u : 0u), va_(ta == 2 ? 1u : 2u) {
-    int sensors = 0;
+    int sensors = 0;  // the ids are within 0..kMaxSensor (sensor_id)
     for (const Scanline& l : lines_) sensors = std::max(sensors, l.sensor + 1);
     by_sensor_.resize(static_cast<std::size_t>(sensors));
     for (std::size_t i = 0; i < lines_.size(); ++i) by_sensor_[static_cast<std::size_t>(lines_[i].sensor)].push_back(i);
@@ -399,6 +400,17 @@ struct FilePoints {
   bool scanlines = false, organized = false;
 };
 
+// A point's 'sensor' value as an index: a whole number within 0..kMaxSensor, else the file is refused.
+int sensor_id(const std::string& file, std::size_t row, double v) {
+  if (!(v >= 0 && v <= kMaxSensor && v == std::floor(v))) {
+    std::ostringstream s;
+    s << v;
+    die("seam: " + file + ": point " + std::to_string(row) + ": sensor " + s.str() + " is not a sensor id (a whole number within 0.." +
+        std::to_string(static_cast<int>(kMaxSensor)) + ")", 1);
+  }
+  return static_cast<int>(v);
+}
+
 FilePoints read_points(const SeamFileOptions& o) {
   FilePoints fp;
   std::string err;
@@ -434,7 +446,7 @@ FilePoints read_points(const SeamFileOptions& o) {
       fp.key_profile.push_back(info.scan_property >= 0
                                    ? ss::io::extra_value(rec, info.extras[static_cast<std::size_t>(info.scan_property)])
                                    : info.organized ? static_cast<double>(row / std::max<std::size_t>(info.width, 1)) : 0.0);
-      fp.key_sensor.push_back(sensor_prop >= 0 ? static_cast<int>(ss::io::extra_value(rec, info.extras[static_cast<std::size_t>(sensor_prop)])) : 0);
+      fp.key_sensor.push_back(sensor_prop >= 0 ? sensor_id(o.in, row, ss::io::extra_value(rec, info.extras[static_cast<std::size_t>(sensor_prop)])) : 0);
     }
     if (fp.pts.size() > kMaxPoints) die(o.in + ": more than " + std::to_string(kMaxPoints) + " points; seam reads the file whole", 1);
     progress.update(reader->file_size() ? static_cast<double>(reader->position()) / static_cast<double>(reader->file_size()) : 0.0,
