@@ -62,11 +62,12 @@ int seam_file(const SeamOptions& so) {
     if (run.pooled) {
       j["pool_mm"] = run.pool_mm;
       j["profiles_pooled_wider"] = run.pooled_wider;
-      j["joints_off_track"] = run.off_track;
     }
+    if (run.gated) j["joints_off_track"] = run.off_track;
     j["travel_axis"] = axis_name(ta);
     j["travel_axis_source"] = axis_source;
     j["profiles_with_joint"] = with_joint;
+    j["profiles_without_joint"] = run.without_joint;
     j["joints"] = joints;
     j["joints_low_quality"] = ts.joints_low_quality;
     j["joints_outliers"] = ts.joints_outliers;
@@ -96,6 +97,9 @@ int seam_file(const SeamOptions& so) {
                  static_cast<unsigned long long>(ts.vertices), static_cast<unsigned long long>(per_side[0]),
                  static_cast<unsigned long long>(per_side[1]), static_cast<unsigned long long>(with_joint),
                  static_cast<unsigned long long>(profiles), so.out.c_str());
+  if (run.off_track != 0)
+    std::fprintf(stderr, "seamstream: seam: %llu joints more than 1 mm off the seam's track dropped (another face or a bead's "
+                 "flank taken for a plate)\n", static_cast<unsigned long long>(run.off_track));
   if (ts.joints_overwritten != 0)
     std::fprintf(stderr, "seamstream: warning: seam: %llu joints were pushed out of the tracker's ring before their vertices; "
                  "the profiles are denser than --capacity allows over --window-mm\n",

@@ -35,20 +35,20 @@ int SeamStage::profile(const ss::Point* pts, std::size_t n, std::uint64_t timest
   const auto t0 = Clock::now();
   const int k = stage_->profile(pts, n, timestamp_ns);
   extract_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
-  ++profiles;
-  with_joint += k > 0 ? 1u : 0u;
+  count_profile(k);
   return k;
 }
 
-int SeamStage::joints(const ss::Point* pts, std::size_t n, ss::seam::Joint* out, bool counted) {
+int SeamStage::joints(const ss::Point* pts, std::size_t n, ss::seam::Joint* out) {
   const auto t0 = Clock::now();
   const int k = stage_->joints(pts, n, out);
   extract_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
-  if (counted) {
-    ++profiles;
-    with_joint += k > 0 ? 1u : 0u;
-  }
   return k;
+}
+
+void SeamStage::count_profile(int joints) {
+  ++profiles;
+  (joints > 0 ? with_joint : without_joint) += 1;
 }
 
 constexpr const char* kHeader =
@@ -315,10 +315,12 @@ bool wants_more(const ss::seam::Joint* j, int n) {
 
 // The seam of a reduced cloud's profiles: a first pass of every line pooled within h0 as it lies,
 // then each line's joints from its pool moved along the seam, widened by h0 at a time up to hmax
-// while a joint is short of points or has holes (the first clean one, else the best total
-// quality); a joint more than kGateMm off the first pass's track of its side is not the seam's
-// (*off_track counts them at h0). The joints go to the tracker in the lines' order. Returns the
-// widest window a profile used.
+// while a joint is short of points or has holes (a clean candidate, every joint without
+// kReasonFewPoints or kReasonOcclusion, ends the widening): the best total quality; a joint more
+// than kGateMm off the first pass's track of its side is not the seam's. The chosen candidate's
+// joints go to the tracker in the lines' order, and the line is counted from it: a profile with or
+// without a joint (stage), its joints (*joints), those the gate dropped from it (*off_track), and
+// whether a window wider than h0 was tried (*wider). Returns the widest window a chosen one used.
 double seam_of_pools(const ProfilePool& pool, double h0, double hmax, float min_quality, SeamStage& stage, std::uint64_t* joints,
                      std::uint64_t* wider, std::uint64_t* off_track) {
   const auto& lines = pool.lines();
@@ -326,27 +328,33 @@ double seam_of_pools(const ProfilePool& pool, double h0, double hmax, float min_
   std::vector<ss::Point> group;
   for (std::size_t i = 0; i < lines.size(); ++i) {
     pool.pool(i, h0, 0.0, 0.0, group);
-    first[i].n = stage.joints(group.data(), group.size(), first[i].j, false);
+    first[i].n = stage.joints(group.data(), group.size(), first[i].j);
   }
   double widest = h0;
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const Track tr = seam_track(pool, first, i, min_quality);
     const double du = tr.du, dv = tr.dv;
     LineJoints best, cand;
-    double best_q = -1;
+    double best_q = -1, best_h = h0;
+    int best_off = 0;
+    bool widened = false;
     for (double h = h0; h <= hmax + 1e-9; h += h0) {
+      widened = widened || h > h0;
       pool.pool(i, h, du, dv, group);
-      const int found = stage.joints(group.data(), group.size(), cand.j, h == h0);
+      const int found = stage.joints(group.data(), group.size(), cand.j);
       cand.n = gate(tr, cand.j, found);
-      if (h == h0) *off_track += static_cast<std::uint64_t>(found - cand.n);
+      const bool clean = !wants_more(cand.j, cand.n);
       double q = 0;
       for (int k = 0; k < cand.n; ++k) q += static_cast<double>(cand.j[k].quality);
-      if (q > best_q) best = cand, best_q = q, widest = std::max(widest, h);
-      if (!wants_more(cand.j, cand.n)) break;
-      if (h == h0) ++*wider;
+      if (q > best_q) best = cand, best_q = q, best_h = h, best_off = found - cand.n;
+      if (clean) break;
     }
+    widest = std::max(widest, best_h);
     for (int k = 0; k < best.n; ++k) stage.track(best.j[k]);
+    stage.count_profile(best.n);
     *joints += static_cast<std::uint64_t>(best.n);
+    *off_track += static_cast<std::uint64_t>(best_off);
+    *wider += widened ? 1u : 0u;
   }
   return widest;
 }
@@ -385,6 +393,7 @@ void run_stage(const SeamFileOptions& o, const ProfilePool& pool, const ss::seam
   stage.flush();
   run.profiles = stage.profiles;
   run.with_joint = stage.with_joint;
+  run.without_joint = stage.without_joint;
   run.joints = joints;
   run.stats = stage.stats();
   run.extract_seconds = stage.extract_seconds;
@@ -542,6 +551,7 @@ SeamFileRun seam_of_file(const SeamFileOptions& o) {
   const ProfilePool pool(pts, order, std::move(lines), ta);
   run_stage(o, pool, jc, tc, pooled, tracked, run);
   run.pooled = pooled;
+  run.gated = tracked;
   run.points = std::move(pts);
   run.points_in = points_in;
   run.nonfinite = nonfinite;

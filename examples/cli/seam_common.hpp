@@ -21,14 +21,16 @@ class SeamStage {
             std::function<void(const seamstream::seam::SeamVertex&)> on_vertex);
   /// One profile; returns how many joints it gave.
   int profile(const seamstream::Point* pts, std::size_t n, std::uint64_t timestamp_ns);
-  /// A candidate point set's joints, not tracked (counted as a profile only when `counted`), and one
-  /// joint to the tracker: the seam of a reduced cloud picks among pooled profiles.
-  int joints(const seamstream::Point* pts, std::size_t n, seamstream::seam::Joint* out, bool counted);
+  /// A candidate point set's joints, neither tracked nor counted, and one joint to the tracker: the
+  /// seam of a reduced cloud picks among pooled profiles, then counts the profile (count_profile).
+  int joints(const seamstream::Point* pts, std::size_t n, seamstream::seam::Joint* out);
+  /// One profile counted: with a joint when `joints` > 0, else without (profile() counts its own).
+  void count_profile(int joints);
   void track(const seamstream::seam::Joint& j) { stage_->track(j, 0); }
   void flush() { stage_->flush(); }
   void set_transform(const float* m16) { stage_->set_transform(m16); }
   const seamstream::seam::TrackerStats& stats() const { return stage_->tracker_stats(); }
-  std::uint64_t profiles = 0, with_joint = 0;
+  std::uint64_t profiles = 0, with_joint = 0, without_joint = 0;  // profiles == with_joint + without_joint
   double extract_seconds = 0;
 
  private:
@@ -56,13 +58,15 @@ struct SeamFileOptions {
 struct SeamFileRun {
   std::vector<seamstream::seam::SeamVertex> vertices;
   std::vector<seamstream::Point> points;
-  std::uint64_t points_in = 0, nonfinite = 0, profiles = 0, with_joint = 0, joints = 0;
+  std::uint64_t points_in = 0, nonfinite = 0, profiles = 0, with_joint = 0, without_joint = 0, joints = 0;
   bool slices = false, organized = false;
   double slice = 0;
   /// A reduced cloud with profiles: each profile's joint from its neighbours within pool_mm of it
-  /// (the widest a profile needed), moved along the seam into its plane; pooled_wider: how many
-  /// needed more than the narrowest window; off_track: joints more than 1 mm off the seam's track.
-  bool pooled = false;
+  /// (the widest a chosen joint came from), moved along the seam into its plane; pooled_wider: the
+  /// profiles that tried a wider window than the narrowest (never with --pool-mm). gated (pooled,
+  /// or slices): off_track counts the joints of the chosen candidates more than 1 mm off the seam's
+  /// track, dropped.
+  bool pooled = false, gated = false;
   double pool_mm = 0;
   std::uint64_t pooled_wider = 0, off_track = 0;
   unsigned travel_axis = 0;

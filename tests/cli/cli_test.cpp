@@ -1588,6 +1588,9 @@ TEST(CliSeam, NoTJointNoSeamAndSaysSo) {
     EXPECT_EQ(r.code, 1) << in;
     EXPECT_NE(r.err.find("no T-joint"), std::string::npos) << r.err;
     EXPECT_EQ(field(r.out, "vertices"), 0);
+    EXPECT_GT(field(r.out, "profiles"), 0) << in;  // slices: a cloud without scanlines
+    EXPECT_EQ(field(r.out, "profiles_without_joint"), field(r.out, "profiles")) << r.out;
+    EXPECT_EQ(field(r.out, "profiles_with_joint"), 0) << r.out;
     const auto rows = read_csv(csv);
     EXPECT_TRUE(rows.empty());  // the header only: nothing invented
   }
