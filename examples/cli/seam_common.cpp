@@ -315,8 +315,8 @@ bool wants_more(const ss::seam::Joint* j, int n) {
 
 // The seam of a reduced cloud's profiles: a first pass of every line pooled within h0 as it lies,
 // then each line's joints from its pool moved along the seam, widened by h0 at a time up to hmax
-// while a joint is short of points or has holes (a clean candidate, every joint without
-// kReasonFewPoints or kReasonOcclusion, ends the widening): the best total quality; a joint more
+// while a joint is short of points or has holes: the first clean candidate (every joint without
+// kReasonFewPoints or kReasonOcclusion), else the best total quality of all tried; a joint more
 // than kGateMm off the first pass's track of its side is not the seam's. The chosen candidate's
 // joints go to the tracker in the lines' order, and the line is counted from it: a profile with or
 // without a joint (stage), its joints (*joints), those the gate dropped from it (*off_track), and
@@ -346,7 +346,7 @@ double seam_of_pools(const ProfilePool& pool, double h0, double hmax, float min_
       const bool clean = !wants_more(cand.j, cand.n);
       double q = 0;
       for (int k = 0; k < cand.n; ++k) q += static_cast<double>(cand.j[k].quality);
-      if (q > best_q) best = cand, best_q = q, best_h = h, best_off = found - cand.n;
+      if (clean || q > best_q) best = cand, best_q = q, best_h = h, best_off = found - cand.n;
       if (clean) break;
     }
     widest = std::max(widest, best_h);
