@@ -138,7 +138,9 @@ Command add_seam(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--tack-leg-mm", o->file.tc.tack_leg_mm, "a leg this much over the running leg is a tack weld")->check(within(0.01, 100))
       ->capture_default_str();
-  c->add_option("--max-tack-mm", o->file.tc.max_tack_mm, "a leg over the running leg for longer than this is the bead's size, not a tack")
+  c->add_option("--max-tack-mm", o->file.tc.max_tack_mm, "a leg over the running leg for longer than this is the bead's size, not a tack "
+                "(vertices are flagged as they come: the first this-much of such a stretch stays flagged, and a real tack "
+                "longer than this is flagged for its first this-much only)")
       ->check(within(0.1, 1e5))->capture_default_str();
   c->add_option("--gap-limit-mm", o->file.tc.gap_limit_mm, "an open joint's root gap over this is a gap event")->check(within(0.01, 100))
       ->capture_default_str();
