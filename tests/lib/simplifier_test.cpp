@@ -8,8 +8,11 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <initializer_list>
 #include <set>
+#include <string>
 #include <tuple>
+#include <vector>
 
 #include "test_util.hpp"
 
@@ -92,33 +95,49 @@ TEST(Simplifier, RejectsBadBudgetsAndArenas) {
   EXPECT_EQ(s->push(l), ss::Status::kBadArgument);
 }
 
-TEST(Simplifier, CountersAddUpInEveryMode) {
-  const auto scan = make_scan(short_sim());
-  for (ss::Mode m : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
-                     ss::Mode::kCurvatureSampling, ss::Mode::kFeature}) {
-    for (float target : {0.0f, 0.15f}) {
-#if defined(SEAMSTREAM_CROSS)
-      // Under qemu every mode at its own rate and the octree method's at 15% (7 of the 12 runs).
-      if (target != 0.0f && m != ss::Mode::kOctreeCurvature) {
-        std::printf("[cross] %s at 15%%: not run under qemu (the host runs it)\n", ss::mode_name(m));
-        continue;
-      }
-#endif
-      ss::Config cfg;
-      cfg.mode = m;
-      cfg.target_keep = target;
-      auto h = harness(cfg);
-      stream(*h, scan);
-      const auto& s = h->stage().stats();
-      EXPECT_EQ(s.points_in, scan.points.size());
-      EXPECT_EQ(s.kept(), h->kept.size()) << ss::mode_name(m);
-      std::size_t nan = 0;
-      for (const auto& p : scan.points) nan += std::isnan(p.y_mm);
-      EXPECT_EQ(s.rejected_nonfinite, nan);
-      EXPECT_GT(s.kept(), 0u);
-    }
-  }
+// One ctest entry a (mode, target), so that a build that runs a subset says which it skips.
+namespace {
+struct ModeTarget {
+  ss::Mode mode;
+  float target;
+};
+std::string mode_target_name(const ::testing::TestParamInfo<ModeTarget>& i) {
+  return std::string(ss::mode_name(i.param.mode)) + "_" + std::to_string(static_cast<int>(i.param.target * 100 + 0.5f));
 }
+std::vector<ModeTarget> mode_targets(std::initializer_list<float> targets) {
+  std::vector<ModeTarget> v;
+  for (ss::Mode m : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
+                     ss::Mode::kCurvatureSampling, ss::Mode::kFeature})
+    for (float t : targets) v.push_back({m, t});
+  return v;
+}
+}  // namespace
+
+class CountersAddUp : public ::testing::TestWithParam<ModeTarget> {};
+
+TEST_P(CountersAddUp, InEveryMode) {
+  const ss::Mode m = GetParam().mode;
+  const float target = GetParam().target;
+#if defined(SEAMSTREAM_CROSS)
+  if (target != 0.0f && m != ss::Mode::kOctreeCurvature)
+    GTEST_SKIP() << "under qemu every mode at its own rate and the octree at 15% (7 of 12); the host runs all";
+#endif
+  static const auto scan = make_scan(short_sim());
+  ss::Config cfg;
+  cfg.mode = m;
+  cfg.target_keep = target;
+  auto h = harness(cfg);
+  stream(*h, scan);
+  const auto& s = h->stage().stats();
+  EXPECT_EQ(s.points_in, scan.points.size());
+  EXPECT_EQ(s.kept(), h->kept.size()) << ss::mode_name(m);
+  std::size_t nan = 0;
+  for (const auto& p : scan.points) nan += std::isnan(p.y_mm);
+  EXPECT_EQ(s.rejected_nonfinite, nan);
+  EXPECT_GT(s.kept(), 0u);
+}
+
+INSTANTIATE_TEST_SUITE_P(Simplifier, CountersAddUp, ::testing::ValuesIn(mode_targets({0.0f, 0.15f})), mode_target_name);
 
 TEST(Simplifier, OutputsAreOriginalPointsOnceEach) {
   const auto scan = make_scan(short_sim());
@@ -190,29 +209,28 @@ TEST(Simplifier, FlatCellsKeepTheirRateAndSteepCellsAreDenser) {
   EXPECT_GT(sr, fr + 0.2) << "steep regions must end up denser than flat ones";
 }
 
-TEST(Simplifier, TargetKeepConvergesInEveryMode) {
-  const auto scan = make_scan(short_sim(120));
-  for (ss::Mode m : {ss::Mode::kOctreeCurvature, ss::Mode::kBoundingBox, ss::Mode::kRandom, ss::Mode::kGravity,
-                     ss::Mode::kCurvatureSampling, ss::Mode::kFeature}) {
-    for (float target : {0.05f, 0.15f, 0.4f}) {
+class TargetKeepConverges : public ::testing::TestWithParam<ModeTarget> {};
+
+TEST_P(TargetKeepConverges, InEveryMode) {
+  const ss::Mode m = GetParam().mode;
+  const float target = GetParam().target;
 #if defined(SEAMSTREAM_CROSS)
-      // Under qemu (about 2.5 s a run): every mode at 15%, the whole 5-40% span for the octree method;
-      // the host runs all 18.
-      if (target != 0.15f && m != ss::Mode::kOctreeCurvature) {
-        std::printf("[cross] %s at %.2f: not run under qemu (the host runs it)\n", ss::mode_name(m), static_cast<double>(target));
-        continue;
-      }
+  // Under qemu (about 2.5 s a run): every mode at 15%, the whole 5-40% span for the octree method.
+  if (target != 0.15f && m != ss::Mode::kOctreeCurvature)
+    GTEST_SKIP() << "under qemu every mode at 15% and the octree at 5, 15 and 40% (8 of 18); the host runs all";
 #endif
-      ss::Config cfg;
-      cfg.mode = m;
-      cfg.target_keep = target;
-      auto h = harness(cfg);
-      stream(*h, scan);
-      const double rate = static_cast<double>(h->kept.size()) / static_cast<double>(scan.points.size());
-      EXPECT_NEAR(rate, target, 0.01 + 0.05 * target) << ss::mode_name(m) << " target " << target;
-    }
-  }
+  static const auto scan = make_scan(short_sim(120));
+  ss::Config cfg;
+  cfg.mode = m;
+  cfg.target_keep = target;
+  auto h = harness(cfg);
+  stream(*h, scan);
+  const double rate = static_cast<double>(h->kept.size()) / static_cast<double>(scan.points.size());
+  EXPECT_NEAR(rate, target, 0.01 + 0.05 * target) << ss::mode_name(m) << " target " << target;
 }
+
+INSTANTIATE_TEST_SUITE_P(Simplifier, TargetKeepConverges, ::testing::ValuesIn(mode_targets({0.05f, 0.15f, 0.4f})),
+                         mode_target_name);
 
 TEST(Simplifier, PaperConstantsAreReachable) {
   const auto scan = make_scan(short_sim());
