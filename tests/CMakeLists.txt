@@ -66,7 +66,7 @@ if(NOT SEAMSTREAM_SANITIZE)
   gtest_discover_tests(seamstream_alloc_test DISCOVERY_TIMEOUT 60)
 endif()
 
-add_executable(seamstream_cli_test cli/cli_test.cpp cli/trust_test.cpp)
+add_executable(seamstream_cli_test cli/cli_test.cpp cli/trust_test.cpp cli/units_test.cpp)
 target_link_libraries(seamstream_cli_test PRIVATE seamstream_cloudio seamstream_net GTest::gtest_main)
 target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
                            SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>" SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
