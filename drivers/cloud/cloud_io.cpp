@@ -3,11 +3,13 @@
 #include <lzf.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <regex>
 #include <sstream>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -418,6 +420,11 @@ std::unique_ptr<CloudReader> open_ply(const std::string& path, std::FILE* f, std
     std::string kw;
     ls >> kw;
     if (kw == "end_header") break;
+    if (kw == "comment") {
+      const std::string u = unit_in_comment(r->line_);
+      if (!u.empty()) r->info_.units = u;
+      continue;
+    }
     if (kw == "format") {
       if (format_ok || token != 0) {
         *err = path + ": the PLY format line must come once, before the elements";
@@ -509,6 +516,7 @@ struct PcdHeader {
   std::vector<int> sizes, counts;
   long long width = -1, height = 1, points = -1;
   std::string data;
+  std::string units;  // named by a '#' comment line
 };
 
 bool read_pcd_header(FileReader* r, PcdHeader* h, std::string* err) {
@@ -520,6 +528,10 @@ bool read_pcd_header(FileReader* r, PcdHeader* h, std::string* err) {
     std::istringstream ls(r->line_);
     std::string kw;
     ls >> kw;
+    if (!kw.empty() && kw[0] == '#') {
+      const std::string u = unit_in_comment(r->line_);
+      if (!u.empty()) h->units = u;
+    }
     if (kw.empty() || kw[0] == '#') continue;
     std::string v;
     if (kw == "FIELDS") while (ls >> v) h->names.push_back(v);
@@ -678,6 +690,7 @@ std::unique_ptr<CloudReader> open_pcd(const std::string& path, std::FILE* f, std
   r->info_.width = static_cast<std::size_t>(h.width);
   r->info_.height = static_cast<std::size_t>(h.height);
   r->info_.organized = h.height > 1;
+  r->info_.units = h.units;
   r->record_ = record;
   if (h.data == "ascii") return pcd_ascii(r.get(), h, fsize, err) ? std::move(r) : nullptr;
   if (h.data == "binary") {
@@ -728,6 +741,16 @@ std::unique_ptr<CloudReader> open_xyz(const std::string& path, std::FILE* f, std
 
 double extra_value(const unsigned char* record, const Property& p) { return load(record + p.offset, p.type); }
 
+std::string unit_in_comment(const std::string& comment) {
+  std::string c(comment);
+  for (char& ch : c) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  static const std::regex re(R"((^|[^a-z])units?\s*[:=]?\s*(mm|millimet(re|er)s?|m|met(re|er)s?)([^a-z]|$))");
+  std::smatch m;
+  if (!std::regex_search(c, m, re)) return {};
+  const std::string u = m[2].str();
+  return u == "mm" || u.rfind("milli", 0) == 0 ? "mm" : "m";
+}
+
 std::unique_ptr<CloudReader> CloudReader::open(const std::string& path, std::string* err) {
   std::string dummy;
   if (err == nullptr) err = &dummy;
@@ -768,7 +791,7 @@ std::unique_ptr<CloudReader> CloudReader::open(const std::string& path, std::str
 // -----------------------------------------------------------------------------------------------
 
 std::unique_ptr<CloudWriter> CloudWriter::create(const std::string& path, const std::vector<Property>& extras,
-                                                 std::string* err, bool with_class) {
+                                                 std::string* err, bool with_class, const std::string& units) {
   auto w = std::unique_ptr<CloudWriter>(new CloudWriter());
   w->with_class_ = with_class;
   w->path_ = path;
@@ -802,7 +825,9 @@ std::unique_ptr<CloudWriter> CloudWriter::create(const std::string& path, const 
       type += std::string(" ") + p.type.kind;
       count += " 1";
     }
-    std::fprintf(w->f_, "# .PCD v0.7 - Point Cloud Data file format (written by seamstream)\nVERSION 0.7\n");
+    std::fprintf(w->f_, "# .PCD v0.7 - Point Cloud Data file format (written by seamstream)\n");
+    if (!units.empty()) std::fprintf(w->f_, "# units %s\n", units.c_str());
+    std::fprintf(w->f_, "VERSION 0.7\n");
     std::fprintf(w->f_, "FIELDS %s\nSIZE %s\nTYPE %s\nCOUNT %s\n", fields.c_str(), size.c_str(), type.c_str(), count.c_str());
     std::fprintf(w->f_, "WIDTH ");
     w->width_pos_ = std::ftell(w->f_);
@@ -810,7 +835,9 @@ std::unique_ptr<CloudWriter> CloudWriter::create(const std::string& path, const 
     w->count_pos_ = std::ftell(w->f_);
     std::fprintf(w->f_, "%012d\nDATA binary\n", 0);
   } else {
-    std::fprintf(w->f_, "ply\nformat binary_little_endian 1.0\ncomment written by seamstream\nelement vertex ");
+    std::fprintf(w->f_, "ply\nformat binary_little_endian 1.0\ncomment written by seamstream\n");
+    if (!units.empty()) std::fprintf(w->f_, "comment units %s\n", units.c_str());
+    std::fprintf(w->f_, "element vertex ");
     w->count_pos_ = std::ftell(w->f_);
     std::fprintf(w->f_, "%012d\nproperty float x\nproperty float y\nproperty float z\n", 0);
     if (with_class) std::fprintf(w->f_, "property uchar class\n");

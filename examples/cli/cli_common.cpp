@@ -3,6 +3,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <sstream>
 
@@ -420,6 +421,85 @@ std::vector<ss::Point> read_whole_cloud(const std::string& path, bool quiet) {
   }
   progress.done();
   return pts;
+}
+
+namespace {
+
+// The largest robust extent over the three axes of the first 65,536 finite points of a regular
+// file (the central 98% stretched to 100%), or -1 when the file cannot be read again (a pipe).
+double leading_extent(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return -1.0;
+  std::string err;
+  auto reader = ss::io::CloudReader::open(path, &err);
+  if (!reader) return -1.0;
+  std::vector<ss::Point> pts(65536);
+  std::vector<float> v[3];
+  for (std::size_t have = 0; have < pts.size();) {
+    const long got = reader->read(pts.data(), nullptr, pts.size() - have, &err);
+    if (got <= 0) break;
+    for (long i = 0; i < got; ++i)
+      if (ss::is_finite(pts[static_cast<std::size_t>(i)]))
+        for (unsigned a = 0; a < 3; ++a) v[a].push_back(coord(pts[static_cast<std::size_t>(i)], a));
+    have += static_cast<std::size_t>(got);
+  }
+  double best = 0.0;
+  for (auto& a : v) {
+    if (a.size() < 2) continue;
+    std::sort(a.begin(), a.end());
+    const std::size_t cut = a.size() / 100;
+    best = std::max(best, static_cast<double>(a[a.size() - 1 - cut] - a[cut]) / (a.size() >= 100 ? 0.98 : 1.0));
+  }
+  return best;
+}
+
+}  // namespace
+
+CloudUnits cloud_units(const std::string& given, const std::string& path, const ss::io::CloudInfo& info) {
+  CloudUnits u;
+  const bool pcd = info.format == ss::io::Format::kPcdAscii || info.format == ss::io::Format::kPcdBinary ||
+                   info.format == ss::io::Format::kPcdCompressed;
+  if (given == "mm" || given == "m") {
+    u.name = given;
+    u.from = "given";
+    u.why = "given by --units";
+  } else if (!info.units.empty()) {
+    u.name = info.units;
+    u.from = "header";
+    u.why = "its header says so";
+  } else if (pcd) {
+    const double extent = leading_extent(path);
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.4g", extent);
+    if (extent > kPcdMmExtent) {
+      u.name = "mm";
+      u.from = "extent";
+      u.why = std::string("a PCD file without a unit in its header, but it spans ") + buf + " units: more than 50 m is no depth camera's";
+    } else {
+      u.name = "m";
+      u.from = "pcd";
+      u.why = extent < 0 ? "a PCD file without a unit in its header: PCL's convention (not a regular file: its extent was not checked)"
+                         : std::string("a PCD file without a unit in its header, spanning ") + buf + " units: PCL's convention";
+    }
+  } else {
+    u.name = "mm";
+    u.from = info.format == ss::io::Format::kXyz ? "xyz" : "ply";
+    u.why = std::string("a ") + (u.from == "xyz" ? "XYZ" : "PLY") + " file without a unit in its header: seamstream's convention";
+  }
+  u.to_mm = u.name == "m" ? 1000.0f : 1.0f;
+  return u;
+}
+
+void say_units(const std::string& path, const CloudUnits& u) {
+  const std::string other = u.name == "m" ? "mm" : "m";
+  say("seamstream: " + path + ": lengths in " + (u.name == "m" ? "metres" : "mm") + " (" + u.why + ")" +
+      (u.from == "given" ? std::string() : "; --units " + other + " if not"));
+}
+
+CLI::Option* add_units_option(CLI::App* c, std::string* units, const std::string& help) {
+  return c->add_option("--units", *units, help + "; auto: a unit in the file's header, else PCD metres (PCL's convention) unless "
+                                               "it spans over 50 units, PLY and XYZ mm")
+      ->check(CLI::IsMember({"auto", "mm", "m"}))->capture_default_str();
 }
 
 }  // namespace cli

@@ -16,6 +16,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/filter/stream_filter.hpp"
 #include "seamstream/host/filters.hpp"
 #include "seamstream/host/harness.hpp"
@@ -198,6 +199,24 @@ std::string source_file(const std::string& source);
 /// reader's message on an error.
 std::vector<ss::Point> read_whole_cloud(const std::string& path, bool quiet);
 
+/// The length unit of a cloud file (docs/cli.md, "Units"): --units when given ("mm", "m"; "auto"
+/// or empty: not given); else a unit a header comment names (CloudInfo::units); else the format's
+/// convention: PCD metres (PCL's, which its grabbers and tools write), unless the first 65,536
+/// points span more than kPcdMmExtent units along an axis (the central 98% stretched to 100%: no
+/// depth camera sees 50 m, so such a file is in mm); PLY and XYZ mm (the project's own).
+struct CloudUnits {
+  std::string name = "mm";  ///< "mm" or "m"
+  std::string from;         ///< given, header, extent, pcd, ply, xyz
+  float to_mm = 1.0f;
+  std::string why;          ///< the reason, for the stderr line
+};
+constexpr double kPcdMmExtent = 50.0;
+CloudUnits cloud_units(const std::string& given, const std::string& path, const ss::io::CloudInfo& info);
+/// "seamstream: PATH: lengths in metres (why); --units mm if not" on stderr.
+void say_units(const std::string& path, const CloudUnits& u);
+/// The option every cloud command shares: --units auto|mm|m, default auto.
+CLI::Option* add_units_option(CLI::App* c, std::string* units, const std::string& help);
+
 /// The commands, one file each (cmd_NAME.cpp): each adds its subcommand and options to `app`.
 Command add_simplify(CLI::App& app);
 Command add_sim(CLI::App& app);  // sim OUT, and sim --udp (cmd_sim_udp.cpp)
@@ -228,7 +247,7 @@ Command add_inspect(CLI::App& app);
 
 /// simplify's work, also behind run --source file:CLOUD.
 struct SimplifyOptions {
-  std::string in, out, units = "mm", picture;
+  std::string in, out, units = "auto", picture;
   StageOptions stage;
   StreamFilterOptions filt;
   double slice_mm = 0;

@@ -331,12 +331,14 @@ bool stream_lines(Input& in, ss::Config& cfg, const ss::Budget& bud, Choice& ch,
 }
 
 void print_stats(const SimplifyPipeline& pl, const ss::Config& cfg, const ss::io::CloudInfo& info, const Output& out, const Choice& ch,
-                 const nlohmann::json& extra) {
+                 const CloudUnits& units, const nlohmann::json& extra) {
   const ss::Simplifier& st = pl.harness->stage();
   nlohmann::json j = stats_json(st.stats(), st.derived(), cfg, pl.seconds, st.state_bytes());
   if (extra.is_object()) j.update(extra);
   if (pl.filter) j.update(pl.filter->stats());
   j["input_format"] = ss::io::format_name(info.format);
+  j["units"] = units.name;  // of the file (and OUT); the counters' lengths are mm
+  j["units_from"] = units.from;
   j["travel_axis"] = axis_name(ch.axis);
   j["travel_axis_source"] = ch.source;
   j["scanlines_from"] = ch.slice ? "slices" : info.organized ? "rows" : "property";
@@ -362,8 +364,7 @@ Command add_simplify(CLI::App& app) {
   add_stream_filter_options(c, &o->filt);
   c->add_option("--slice-mm", o->slice_mm, "slice thickness when the file has no scanlines; 0: about sqrt(N) slices")
       ->check(zero_or_within(1e-3, 1e6));
-  c->add_option("--units", o->units, "length unit of the file (the core works in mm; OUT is written back in it)")
-      ->check(CLI::IsMember({"mm", "m"}))->capture_default_str();
+  add_units_option(c, &o->units, "length unit of the file (the core works in mm; OUT is written back in it)");
   c->add_flag("--stats", o->stats, "one JSON object with the counters on stdout");
   c->add_option("--picture", o->picture, "a top view of the kept points (PNG: blue flat, red steep)");
   c->add_flag("--quiet", o->quiet, "no progress line");
@@ -384,7 +385,9 @@ int simplify_file(const SimplifyOptions& o) {
   out.opts = &o;
   out.info = in.info = &info;
   in.out = &out;
-  in.to_mm = o.units == "m" ? 1000.0f : 1.0f;
+  const CloudUnits units = cloud_units(o.units, o.in, info);
+  say_units(o.in, units);
+  in.to_mm = units.to_mm;
   out.from_mm = 1.0f / in.to_mm;
   if (info.extras_stride > kMaxExtrasBytes)
     die(o.in + ": " + std::to_string(info.extras_stride) + " bytes of extra properties a point; simplify carries at most " +
@@ -392,7 +395,7 @@ int simplify_file(const SimplifyOptions& o) {
   for (std::size_t i = 0; i < info.extras.size(); ++i)
     if (info.extras[i].name == "label") out.label_prop = static_cast<int>(i);
     else if (info.extras[i].name == "sensor" || info.extras[i].name == "sensor_id") in.sensor_prop = static_cast<int>(i);
-  out.writer = ss::io::CloudWriter::create(o.out, info.extras, &err);
+  out.writer = ss::io::CloudWriter::create(o.out, info.extras, &err, true, units.name);
   if (!out.writer) die(err, 1);
   std::unique_ptr<Picture> pic;
   if (!o.picture.empty()) out.picture = (pic = std::make_unique<Picture>()).get();
@@ -463,7 +466,7 @@ int simplify_file(const SimplifyOptions& o) {
   warn_on_full_cells(s, pl.harness->stage().derived().cell_mm, bud.points_per_cell, o.in,
                      "try a smaller --cell-mm, or --units m if the file is in metres");
   const nlohmann::json extra = o.finish ? o.finish() : nlohmann::json();
-  if (o.stats) print_stats(pl, cfg, info, out, ch, extra);
+  if (o.stats) print_stats(pl, cfg, info, out, ch, units, extra);
   return 0;
 }
 

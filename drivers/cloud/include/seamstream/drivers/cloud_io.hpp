@@ -48,7 +48,14 @@ struct CloudInfo {
   int scan_property = -1;        ///< index in extras of a 'profile' / 'scanline' property, or -1
   int intensity_property = -1;   ///< index in extras of 'intensity', or -1
   std::vector<std::string> skipped;  ///< non-scalar properties not carried (PCD COUNT > 1)
+  /// "mm" or "m" when a header comment names the unit (PCD "# units mm", PLY "comment units m";
+  /// see unit_in_comment), else empty: the file does not say.
+  std::string units;
 };
+
+/// The length unit a header comment names: "units" or "unit", an optional ':' or '=', then mm /
+/// millimetre(s) / millimeter(s) or m / metre(s) / meter(s), in any case. "mm", "m", or empty.
+std::string unit_in_comment(const std::string& comment);
 
 class CloudReader {
  public:
@@ -79,9 +86,11 @@ class CloudWriter {
  public:
   /// Binary PLY, or binary PCD when the name ends in ".pcd". Properties: x y z (float), class
   /// (uchar), then the given extras with their types. A name ending in ".xyz" gets text, "x y z"
-  /// a line, the coordinates only (no class, no extras).
+  /// a line, the coordinates only (no class, no extras). `units` (the unit of the coordinates
+  /// written, "mm" or "m"; empty: not said) goes into the header as a comment ("# units mm",
+  /// "comment units mm") that CloudReader reads back into CloudInfo::units.
   static std::unique_ptr<CloudWriter> create(const std::string& path, const std::vector<Property>& extras,
-                                             std::string* err, bool with_class = true);
+                                             std::string* err, bool with_class = true, const std::string& units = "mm");
   ~CloudWriter();
   /// Appends points; extras may be null when there are no extras.
   bool write(const Point* pts, const std::uint8_t* cls, const unsigned char* extras, std::size_t n,
