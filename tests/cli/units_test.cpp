@@ -6,6 +6,8 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -87,6 +89,95 @@ std::string sphere_pcd(const std::string& name, double r, const std::string& com
   return path;
 }
 
+
+// A 640 x 480 frame as PCL's OpenNI grabber writes one: metres, the camera's frame (x right, y
+// down, z forward), a pinhole of focal 525 px, x and y from the pixel and the measured depth, NaN
+// where nothing was measured; written as binary PCD without a unit. The scene: a wall 3.2 m away,
+// a floor, a table top with a box and a cylinder on it, a shelf close to the camera at the top
+// left (depth jumps in the first rows), depth noise growing with the square of the range, and
+// scattered invalid pixels.
+void write_camera_frame(const std::string& path, std::uint64_t seed) {
+  const int w = 640, h = 480;
+  const double f = 525.0, cx = 319.5, cy = 239.5;
+  std::uint64_t s = seed;
+  auto uni = [&s] {
+    s = s * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(s >> 11) * (1.0 / 9007199254740992.0);
+  };
+  std::ofstream o(path, std::ios::binary);
+  o << "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z rgba\nSIZE 4 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\n"
+       "WIDTH 640\nHEIGHT 480\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 307200\nDATA binary\n";
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const double a = (u - cx) / f, b = (v - cy) / f;  // the ray (a, b, 1)
+      double z = 3.2;                                    // the wall
+      auto hit = [&z](double t) { if (t > 0.0 && t < z) z = t; };
+      if (b > 0.0) hit(0.9 / b);                                     // the floor, 0.9 m below the camera
+      if (b > 0.0) { const double t = 0.3 / b; if (t > 0.8 && t < 1.8 && std::fabs(a * t) < 0.6) hit(t); }  // the table top
+      { const double t = 1.0; if (a * t > -0.25 && a * t < 0.05 && b * t > 0.05 && b * t < 0.3) hit(t); }  // the box's face
+      {  // a cylinder of radius 0.06 m standing at x = 0.25, z = 1.3, from y = 0.15 to 0.3
+        const double A = a * a + 1.0, B = -2.0 * (a * 0.25 + 1.3), C = 0.25 * 0.25 + 1.3 * 1.3 - 0.06 * 0.06;
+        const double d = B * B - 4.0 * A * C;
+        if (d >= 0.0) { const double t = (-B - std::sqrt(d)) / (2.0 * A); if (b * t > 0.15 && b * t < 0.3) hit(t); }
+      }
+      { const double t = 0.7; if (a * t < -0.25 && b * t < -0.12) hit(t); }  // the shelf, top left
+      const double g = (uni() + uni() + uni() + uni() - 2.0) * std::sqrt(3.0);  // about unit variance
+      z += g * 1.5e-3 * z * z;
+      const bool valid = uni() > 0.05 && z < 4.0;
+      const float p[3] = {valid ? static_cast<float>(a * z) : nan, valid ? static_cast<float>(b * z) : nan,
+                          valid ? static_cast<float>(z) : nan};
+      const std::uint32_t rgba = 0xff808080u;
+      o.write(reinterpret_cast<const char*>(p), sizeof p);
+      o.write(reinterpret_cast<const char*>(&rgba), sizeof rgba);
+    }
+}
+
+// The organized form of a simulated scan: one row a profile (the simulator's PLY carries each
+// point's profile and sensor; sensor 0's profiles are kept, each exactly `per` points), mm, said
+// in the header.
+std::string organized_scan(const std::string& name, const std::string& sim_args, std::size_t per) {
+  const std::string ply = (tmpdir() / (name + ".ply")).string(), pcd = (tmpdir() / (name + ".pcd")).string();
+  if (run("sim " + ply + " --sensors 1 --points-per-profile " + std::to_string(per) + " --quiet " + sim_args).code != 0) return {};
+  std::ifstream in(ply, std::ios::binary);
+  std::string line;
+  std::size_t n = 0, stride = 0, props = 0;
+  while (std::getline(in, line) && line != "end_header") {
+    if (line.rfind("element vertex ", 0) == 0) n = std::stoul(line.substr(15));
+    if (line.rfind("property ", 0) == 0) {
+      const std::string t = line.substr(9, line.find(' ', 9) - 9);
+      stride += t == "float" || t == "int" || t == "uint" ? 4 : t == "double" ? 8 : t == "ushort" || t == "short" ? 2 : 1;
+      ++props;
+    }
+  }
+  std::vector<char> rec(stride);
+  std::vector<float> xyz;
+  for (std::size_t i = 0; i < n && in.read(rec.data(), static_cast<long>(stride)); ++i) {
+    float p[3];
+    std::memcpy(p, rec.data(), sizeof p);  // x y z come first
+    xyz.insert(xyz.end(), p, p + 3);
+  }
+  const std::size_t rows = xyz.size() / 3 / per;
+  std::ofstream o(pcd, std::ios::binary);
+  o << "# .PCD v0.7\n# units mm\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " << per << "\nHEIGHT " << rows
+    << "\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << rows * per << "\nDATA binary\n";
+  o.write(reinterpret_cast<const char*>(xyz.data()), static_cast<long>(rows * per * 3 * sizeof(float)));
+  return props >= 3 ? pcd : std::string();
+}
+
+// simplify with default options on one cloud: at most 1% of its finite points lost, its unit and
+// how its scanlines were cut said on stderr and in --stats.
+void expect_at_most_one_percent_lost(const std::string& in, const std::string& what) {
+  const Result r = run("simplify " + in + " " + (tmpdir() / "frame_out.ply").string() + " --stats --quiet");
+  ASSERT_EQ(r.code, 0) << what << ": " << r.err;
+  const Loss l = loss_of(r.out);
+  EXPECT_GT(l.finite, 0) << what;
+  EXPECT_LE(l.share(), 0.01) << what << ": " << l.lost << " of " << l.finite << " finite points lost; " << r.err;
+  EXPECT_FALSE(text_field(r.out, "units").empty()) << what;
+  EXPECT_FALSE(text_field(r.out, "scanlines_from").empty()) << what;
+  EXPECT_NE(r.err.find("lengths in "), std::string::npos) << what << ": " << r.err;
+  EXPECT_NE(r.err.find("scanlines: "), std::string::npos) << what << ": " << r.err;
+}
 }  // namespace
 
 // PCL's mug scan (tests/data, metres, no unit in its header) with default options: read as
@@ -164,4 +255,57 @@ TEST(Units, WrittenFilesSayTheirUnit) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(text_field(r.out, "units"), "m");
   EXPECT_EQ(text_field(r.out, "units_from"), "header");
+}
+
+// A camera frame (organized, a pinhole's rays, metres; write_camera_frame) is no scan: its rows
+// fan out from the camera, so no axis has them advance the way a scanner's profiles do, and its
+// neighbour along a column is a pixel away, not a travel step. With default options it loses at
+// most 1% of its finite points. Before 2026-12-24 its rows were streamed along a "detected" y:
+// 0.7% late, 9.0% thinned in cells sized from the rows' centroid steps (9.7% lost).
+TEST(OrganizedFrames, CameraFramesLoseAtMostOnePercent) {
+  for (std::uint64_t seed : {1u, 7u}) {
+    const std::string path = (tmpdir() / ("frame_" + std::to_string(seed) + ".pcd")).string();
+    write_camera_frame(path, seed);
+    expect_at_most_one_percent_lost(path, path);
+    const Result r = run("simplify " + path + " " + (tmpdir() / "frame_out.ply").string() + " --stats --quiet");
+    EXPECT_EQ(text_field(r.out, "scanlines_from"), "slices") << r.err;
+    EXPECT_NE(r.err.find("a camera frame"), std::string::npos) << r.err;
+  }
+  expect_at_most_one_percent_lost(data("table_scene_mug_stereo_textured.pcd"), "the mug");
+}
+
+// What is a scan stays one: a simulated scan organized one row a profile (flat, tilted and warped,
+// its travel step 0.1 to 0.5 mm) still streams row by row along its detected travel axis.
+TEST(OrganizedFrames, OrganizedScansStillStreamByRows) {
+  const struct {
+    const char* args;
+  } cases[] = {{"--length-mm 40 --step-mm 0.25"}, {"--length-mm 40 --step-mm 0.1 --tilt-deg 8 --warp-mm 2"},
+               {"--length-mm 60 --step-mm 0.5 --noise-mm 0.05"}};
+  int k = 0;
+  for (const auto& c : cases) {
+    const std::string pcd = organized_scan("organized_scan" + std::to_string(k++), c.args, 400);
+    ASSERT_FALSE(pcd.empty()) << c.args;
+    const Result r = run("simplify " + pcd + " " + (tmpdir() / "scan_out.ply").string() + " --stats --quiet");
+    ASSERT_EQ(r.code, 0) << c.args << ": " << r.err;
+    EXPECT_EQ(text_field(r.out, "scanlines_from"), "rows") << c.args << ": " << r.err;
+    EXPECT_EQ(text_field(r.out, "travel_axis_source"), "detected") << c.args;
+    EXPECT_LE(loss_of(r.out).share(), 0.01) << c.args << ": " << r.err;
+    EXPECT_NE(r.err.find("scanlines: rows"), std::string::npos) << c.args << ": " << r.err;
+  }
+}
+
+// PCL's own test scans (test/*.pcd of github.com/PointCloudLibrary/pcl: milk_cartoon_all_small_clorox,
+// office1, five_people, the grabber sequences...), kept out of the repository: every .pcd file in
+// the folder SEAMSTREAM_PCL_SCANS names, each held to the rule above.
+TEST(OrganizedFrames, PclTestScansInAFolderLoseAtMostOnePercent) {
+  const char* dir = std::getenv("SEAMSTREAM_PCL_SCANS");
+  if (dir == nullptr || !fs::is_directory(dir))
+    GTEST_SKIP() << "SEAMSTREAM_PCL_SCANS does not name a folder of PCL's test scans (git show HEAD:test/office1.pcd ...)";
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (e.path().extension() != ".pcd") continue;
+    expect_at_most_one_percent_lost(e.path().string(), e.path().filename().string());
+    ++n;
+  }
+  if (n == 0) GTEST_SKIP() << dir << " holds no .pcd file";
 }
