@@ -14,6 +14,7 @@
 #include <limits>
 #include <regex>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -269,6 +270,7 @@ TEST(OrganizedFrames, CameraFramesLoseAtMostOnePercent) {
     expect_at_most_one_percent_lost(path, path);
     const Result r = run("simplify " + path + " " + (tmpdir() / "frame_out.ply").string() + " --stats --quiet");
     EXPECT_EQ(text_field(r.out, "scanlines_from"), "slices") << r.err;
+    EXPECT_EQ(field(r.out, "points_in"), 640 * 480) << "every pixel once";
     EXPECT_NE(r.err.find("a camera frame"), std::string::npos) << r.err;
   }
   expect_at_most_one_percent_lost(data("table_scene_mug_stereo_textured.pcd"), "the mug");
@@ -308,4 +310,29 @@ TEST(OrganizedFrames, PclTestScansInAFolderLoseAtMostOnePercent) {
     ++n;
   }
   if (n == 0) GTEST_SKIP() << dir << " holds no .pcd file";
+}
+
+// Rows found not to be a scan's (here an organized scan's rows in shuffled order, mm) go into the
+// slices once each: the last row read while deciding used to go in a second time (20,100 points in
+// from 20,000).
+TEST(OrganizedFrames, RowsThatDoNotAdvanceGoInOnce) {
+  const std::string path = (tmpdir() / "shuffled_rows.pcd").string();
+  {
+    std::ofstream f(path);
+    f << "# .PCD v0.7\n# units mm\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 100\nHEIGHT 200\n"
+         "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 20000\nDATA ascii\n";
+    std::vector<int> order(200);
+    for (int i = 0; i < 200; ++i) order[static_cast<std::size_t>(i)] = i;
+    std::uint64_t x = 12345;  // a seeded Fisher-Yates shuffle (LCG)
+    for (std::size_t i = order.size() - 1; i > 0; --i) {
+      x = x * 6364136223846793005ull + 1442695040888963407ull;
+      std::swap(order[i], order[static_cast<std::size_t>((x >> 33) % (i + 1))]);
+    }
+    for (int l : order)
+      for (int j = 0; j < 100; ++j) f << 0.5 * l << " " << 0.5 * j << " " << (j >= 45 && j < 55 ? 2.0 : 0.0) << "\n";
+  }
+  const Result r = run("simplify " + path + " " + (tmpdir() / "once.ply").string() + " --stats --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(text_field(r.out, "scanlines_from"), "slices") << r.err;
+  EXPECT_EQ(field(r.out, "points_in"), 20000);
 }
