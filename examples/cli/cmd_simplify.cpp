@@ -139,6 +139,7 @@ struct Input {
       while (line.size() < info->width && fill(std::min<std::size_t>(info->width - line.size(), 65536))) {
         for (std::size_t i = 0; i < have; ++i) tag_ring(i);
         line.insert(line.end(), pts.begin(), pts.begin() + static_cast<long>(have));
+        at = have;  // consumed: read_rest() must not take the batch again
       }
       return !line.empty();
     }
