@@ -492,7 +492,7 @@ CloudUnits cloud_units(const std::string& given, const std::string& path, const 
 
 void say_units(const std::string& path, const CloudUnits& u) {
   const std::string other = u.name == "m" ? "mm" : "m";
-  say("seamstream: " + path + ": lengths in " + (u.name == "m" ? "metres" : "mm") + " (" + u.why + ")" +
+  say(path + ": lengths in " + (u.name == "m" ? "metres" : "mm") + " (" + u.why + ")" +
       (u.from == "given" ? std::string() : "; --units " + other + " if not"));
 }
 

@@ -4,8 +4,10 @@
 // profile/scanline property, each line's sensor from a sensor/sensor_id property), in file order,
 // streamed in fixed memory; the travel axis is
 // detected from how the first scanlines advance unless --travel-axis gives it. A file with no
-// scanlines, rows that do not advance like a scan's (a camera frame), or --slice-mm, is read
-// whole, sorted along the travel axis and cut into slices.
+// scanlines, rows that do not advance like a scan's, an organized camera frame (its points a
+// pinhole's rays: camera_frame), or --slice-mm, is read whole, sorted along the travel axis and
+// cut into slices; an organized cloud's cell then comes from its grid (grid_cell). The file's unit
+// follows cloud_units (cli_common.hpp); both choices are said on stderr and in --stats.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -16,6 +18,7 @@
 
 #include "cli_common.hpp"
 #include "picture.hpp"
+#include "seamstream/calibrate/calibration.hpp"
 #include "seamstream/calibrate/travel_axis.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/feature/feature_scan.hpp"
@@ -246,7 +249,8 @@ std::vector<float> sorted_coords(const std::vector<ss::Point>& all, unsigned axi
   return v;
 }
 
-void push_slices(SimplifyPipeline& pl, std::vector<ss::Point>& all, unsigned axis, double slice_mm, std::size_t max_line, bool thick) {
+// Returns the thickness used.
+double push_slices(SimplifyPipeline& pl, std::vector<ss::Point>& all, unsigned axis, double slice_mm, std::size_t max_line, bool thick) {
   const unsigned across = axis == 0 ? 1 : 0;
   // NaN points sort last and go in as their own scanlines (they are rejected and counted).
   std::stable_sort(all.begin(), all.end(), [&](const ss::Point& p, const ss::Point& q) {
@@ -278,6 +282,7 @@ void push_slices(SimplifyPipeline& pl, std::vector<ss::Point>& all, unsigned axi
     i = j;
   }
   for (std::size_t k = finite; k < all.size(); k += max_line) pl.push(all.data() + k, std::min(max_line, all.size() - k), seq++);
+  return slice_mm;
 }
 
 // The axis along which a cloud extends furthest (slicing without --travel-axis), by robust extent.
@@ -299,7 +304,117 @@ struct Choice {
   unsigned axis = 0;
   std::string source;  // given, detected, sliced
   bool sensors = false;  // each scanline's sensor from a sensor/sensor_id property
+  bool camera = false;   // an organized cloud found to be a camera frame (camera_frame)
+  std::string why;       // why the cloud is sliced, when it is
+  double slice_mm = 0;   // the slices' thickness, when sliced
+  ss::calibrate::CalibResult grid;  // an organized cloud's cell from its grid, when sliced (grid.cell_mm > 0)
+  bool grid_capped = false;         // ... made smaller so the densest part fits a cell
 };
+
+// Medians and the 90th percentile of samples (sorted in place).
+float quantile(std::vector<float>& v, double q) {
+  if (v.empty()) return 0.0f;
+  const auto k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
+  return v[k];
+}
+
+// A camera frame (a depth camera's or a stereo pair's organized cloud, in the camera's frame) told
+// from a scan by its geometry: the points are a pinhole's rays, so x/z is fixed down each column and
+// y/z along each row, to 1% of the pixel pitch for 90% of neighbours, and all lie in front of the
+// camera (z > 0). A scanner's profiles, stacked as rows, are not: their points sit on a moving laser
+// plane. `rows` are the first rows, NaN slots included, so a column is an index.
+bool camera_frame(const std::vector<std::vector<ss::Point>>& rows, std::string* why) {
+  std::vector<float> u_along, u_down, v_along, v_down;
+  std::size_t finite = 0, front = 0;
+  for (std::size_t r = 0; r < rows.size(); ++r)
+    for (std::size_t c = 0; c < rows[r].size(); ++c) {
+      const ss::Point& p = rows[r][c];
+      if (!ss::is_finite(p)) continue;
+      ++finite;
+      front += p.z_mm > 0.0f;
+      if (r + 1 >= rows.size() || c + 1 >= rows[r].size() || c >= rows[r + 1].size()) continue;
+      const ss::Point &n = rows[r][c + 1], &q = rows[r + 1][c];
+      if (!ss::is_finite(n) || !ss::is_finite(q) || !(p.z_mm > 0.0f) || !(n.z_mm > 0.0f) || !(q.z_mm > 0.0f)) continue;
+      const float pu = p.x_mm / p.z_mm, pv = p.y_mm / p.z_mm;
+      u_along.push_back(std::fabs(n.x_mm / n.z_mm - pu));
+      v_along.push_back(std::fabs(n.y_mm / n.z_mm - pv));
+      u_down.push_back(std::fabs(q.x_mm / q.z_mm - pu));
+      v_down.push_back(std::fabs(q.y_mm / q.z_mm - pv));
+    }
+  if (u_along.size() < 1000 || front < finite - finite / 20) return false;
+  const float u_pitch = quantile(u_along, 0.5), v_pitch = quantile(v_down, 0.5);
+  const float u_off = quantile(u_down, 0.9), v_off = quantile(v_along, 0.9);
+  if (!(u_pitch > 0.0f && v_pitch > 0.0f && u_off <= 0.01f * u_pitch && v_off <= 0.01f * v_pitch)) return false;
+  char buf[200];
+  std::snprintf(buf, sizeof buf, "a camera frame (its points are a pinhole's rays: x/z fixed down each column, y/z along each row, "
+                "to %.2g%% of the pixel pitch %.3g)", 100.0 * static_cast<double>(std::max(u_off / u_pitch, v_off / v_pitch)),
+                static_cast<double>(u_pitch));
+  *why = buf;
+  return true;
+}
+
+// The cell of an organized cloud from its own grid: the spacing along its rows, the spacing
+// between them (a point and the one below it), the range noise from second differences along
+// rows, through the calibration's rule. Sliced, its slices have no such structure to measure.
+// In a camera frame the spacing is taken across the ray (the camera at the origin): range noise,
+// which lies along the ray, would otherwise read as spacing and grow the cells past what they hold
+// where the scene is near.
+ss::calibrate::CalibResult grid_cell(const std::vector<ss::Point>& all, std::size_t width, const ss::Config& cfg, bool camera,
+                                     std::uint32_t cell_points, bool* capped) {
+  std::vector<float> su, sv, noise;
+  const std::size_t step = std::max<std::size_t>(1, all.size() >> 18);
+  auto dist = [camera](const ss::Point& a, const ss::Point& b) {
+    float dx = a.x_mm - b.x_mm, dy = a.y_mm - b.y_mm, dz = a.z_mm - b.z_mm;
+    const float r2 = a.x_mm * a.x_mm + a.y_mm * a.y_mm + a.z_mm * a.z_mm;
+    if (camera && r2 > 0.0f) {  // drop the component along the ray through a
+      const float t = (dx * a.x_mm + dy * a.y_mm + dz * a.z_mm) / r2;
+      dx -= t * a.x_mm;
+      dy -= t * a.y_mm;
+      dz -= t * a.z_mm;
+    }
+    return std::sqrt(dx * dx + dy * dy + dz * dz);
+  };
+  for (std::size_t i = 0; i < all.size(); i += step) {
+    const ss::Point& p = all[i];
+    if (!ss::is_finite(p)) continue;
+    const bool right = i % width + 1 < width && ss::is_finite(all[i + 1]);
+    if (right && dist(p, all[i + 1]) > 0.0f) su.push_back(dist(p, all[i + 1]));
+    if (i + width < all.size() && ss::is_finite(all[i + width]) && dist(p, all[i + width]) > 0.0f) sv.push_back(dist(p, all[i + width]));
+    if (right && i % width > 0 && ss::is_finite(all[i - 1])) {
+      const ss::Point &a = all[i - 1], &b = all[i + 1];
+      const float ex = p.x_mm - 0.5f * (a.x_mm + b.x_mm), ey = p.y_mm - 0.5f * (a.y_mm + b.y_mm), ez = p.z_mm - 0.5f * (a.z_mm + b.z_mm);
+      noise.push_back(std::sqrt(ex * ex + ey * ey + ez * ez));
+    }
+  }
+  // The median second difference is 0.826 sigma for Gaussian noise along the ray (calibration.cpp).
+  ss::calibrate::CalibResult r = ss::calibrate::cell_rule(quantile(su, 0.5), quantile(sv, 0.5), quantile(noise, 0.5) / 0.826f,
+                                                          {cfg.points_per_cell, cfg.feature_curvature});
+  // A frame's density varies with the square of the range (a shelf at 0.7 m, a wall at 3 m: 20x):
+  // the cell is no larger than its densest 1% fills to half of what a cell holds, so no cell
+  // overflows and thins points unseen.
+  const float dense = quantile(su, 0.01) * quantile(sv, 0.01);
+  const float cap = std::sqrt(0.5f * static_cast<float>(cell_points) * dense);
+  if (dense > 0.0f && cap < r.cell_mm) {
+    r.cell_mm = cap;
+    if (capped) *capped = true;
+  }
+  return r;
+}
+
+// A cloud to slice, read whole (`all`, in file order): the axis along which it extends furthest
+// unless --travel-axis gave one; an organized cloud's cell from its grid unless --cell-mm gave one.
+void choose_slicing(Choice& ch, ss::Config& cfg, const ss::io::CloudInfo& info, const std::vector<ss::Point>& all, std::uint32_t cell_points) {
+  if (ch.source != "given") {
+    ch.axis = longest_axis(all);
+    ch.source = "sliced";
+    cfg.travel_axis = static_cast<std::uint8_t>(ch.axis);
+  }
+  if (info.organized && !(cfg.cell_mm > 0.0f) && info.width > 1 && all.size() == info.width * info.height) {
+    ch.grid = grid_cell(all, info.width, cfg, ch.camera, cell_points, &ch.grid_capped);
+    if (ch.grid.cell_mm > 0.0f) cfg.cell_mm = ch.grid.cell_mm;
+  }
+}
 
 // Streams the file's scanlines; the first ones decide the travel axis unless it was given. Falls
 // back to slicing (returns false, with the lines read so far in `held`) when they do not advance.
@@ -316,7 +431,9 @@ bool stream_lines(Input& in, ss::Config& cfg, const ss::Budget& bud, Choice& ch,
       first_sensor.push_back(in.line_sensor);
     }
     const auto v = det.verdict();
-    if (v.decided && !v.advances) {
+    ch.camera = in.info->organized && camera_frame(first, &ch.why);
+    if (ch.camera || (v.decided && !v.advances)) {
+      if (!ch.camera) ch.why = "the scanlines do not advance like a scan's";
       for (const auto& l : first) held.insert(held.end(), l.begin(), l.end());
       return false;
     }
@@ -331,6 +448,27 @@ bool stream_lines(Input& in, ss::Config& cfg, const ss::Budget& bud, Choice& ch,
   return true;
 }
 
+// How the cloud was cut into scanlines, and along which axis, on stderr.
+void say_scanlines(const std::string& path, const ss::io::CloudInfo& info, const Choice& ch, const ss::Stats& s) {
+  char buf[160];
+  if (ch.slice) {
+    std::snprintf(buf, sizeof buf, "%llu slices along %s, %.4g mm thick", static_cast<unsigned long long>(s.scanlines), axis_name(ch.axis),
+                  ch.slice_mm);
+    std::string msg = std::string(buf) + (ch.source == "given" ? " (--travel-axis)" : " (its longest axis)");
+    if (ch.grid.cell_mm > 0.0f) {
+      std::snprintf(buf, sizeof buf, "; cells of %.4g mm from its grid (%.3g mm along rows, %.3g mm between them, noise %.3g mm%s)",
+                    static_cast<double>(ch.grid.cell_mm), static_cast<double>(ch.grid.line_spacing_mm),
+                    static_cast<double>(ch.grid.travel_step_mm), static_cast<double>(ch.grid.noise_mm),
+                    ch.grid_capped ? "; smaller, so its densest part fits a cell" : "");
+      msg += buf;
+    }
+    say(path + ": scanlines: " + msg);
+    return;
+  }
+  say(path + ": scanlines: " + (info.organized ? std::string("rows") : "runs of its '" + info.extras[static_cast<std::size_t>(info.scan_property)].name + "' property") +
+      ", travel along " + axis_name(ch.axis) + " (" + ch.source + ")");
+}
+
 void print_stats(const SimplifyPipeline& pl, const ss::Config& cfg, const ss::io::CloudInfo& info, const Output& out, const Choice& ch,
                  const CloudUnits& units, const nlohmann::json& extra) {
   const ss::Simplifier& st = pl.harness->stage();
@@ -343,6 +481,11 @@ void print_stats(const SimplifyPipeline& pl, const ss::Config& cfg, const ss::io
   j["travel_axis"] = axis_name(ch.axis);
   j["travel_axis_source"] = ch.source;
   j["scanlines_from"] = ch.slice ? "slices" : info.organized ? "rows" : "property";
+  if (ch.slice) j["slice_mm"] = ch.slice_mm;
+  if (info.organized) j["camera_frame"] = ch.camera;
+  if (ch.grid.cell_mm > 0.0f)
+    j["grid"] = {{"cell_mm", ch.grid.cell_mm}, {"row_spacing_mm", ch.grid.line_spacing_mm}, {"between_rows_mm", ch.grid.travel_step_mm},
+                 {"noise_mm", ch.grid.noise_mm}, {"capped_by_density", ch.grid_capped}};
   // Each scanline's sensor (calibration measures each sensor's travel step; the feature mode and the
   // stream filter keep a ring of lines a sensor); without a sensor property, every line is sensor 0.
   j["sensors_from"] = ch.sensors && !ch.slice ? "property" : "none";
@@ -429,8 +572,7 @@ int simplify_file(const SimplifyOptions& o) {
     if (info.extras_stride) out.ring.resize(kRing * info.extras_stride);
     if (!stream_lines(in, cfg, bud, ch, all, &pl)) {
       ch.slice = true;
-      std::fprintf(stderr, "seamstream: %s: the scanlines do not advance like a scan's (a camera frame?): cutting the cloud into slices\n",
-                   o.in.c_str());
+      say(o.in + ": " + ch.why + ": cutting the cloud into slices");
       // The ring holds the extras of what was read: move them to ordinal order.
       std::vector<unsigned char> ex_all(in.ordinal * info.extras_stride);
       for (std::uint64_t k = 0; k < in.ordinal && info.extras_stride; ++k)
@@ -442,17 +584,13 @@ int simplify_file(const SimplifyOptions& o) {
     cfg.max_cell_age_points = 0;
     in.read_rest(all, out.ring);
     out.whole = true;
-    if (ch.source != "given") {
-      ch.axis = longest_axis(all);
-      ch.source = "sliced";
-      cfg.travel_axis = static_cast<std::uint8_t>(ch.axis);
-    }
+    choose_slicing(ch, cfg, info, all, bud.points_per_cell);
     cfg.feature_grid = true;  // slices have no scanline structure: the feature mode's neighbours from a grid
     // Along a slice there is no range noise to measure (second differences of points sorted by one
     // coordinate are the surface's shape): the feature mode's cell, and so its reach, from spacing.
     if (feature) cfg.feature_curvature = 0.0f;
     pl = make_pipeline(cfg, bud, &out);
-    push_slices(pl, all, ch.axis, slice_mm, bud.max_scanline, feature);
+    ch.slice_mm = push_slices(pl, all, ch.axis, slice_mm, bud.max_scanline, feature);
   }
   pl.flush();
   progress.done();
@@ -461,6 +599,7 @@ int simplify_file(const SimplifyOptions& o) {
   if (pic && !pic->write(o.picture, &err)) die(err, 1);
   const ss::Stats& s = pl.harness->stage().stats();
   if (!s.balanced()) die("internal error: the counters do not add up", 3);
+  say_scanlines(o.in, info, ch, s);
   warn_on_loss(s, o.in, std::string("with the ") + (ch.slice ? "slices" : "scanlines") + " taken along " + axis_name(ch.axis) +
                            "; try --travel-axis x|y|z, or --slice-mm to cut the cloud into slices");
   warn_on_target(s, cfg.target_keep, o.in);

@@ -651,8 +651,9 @@ TEST(Cli, TravelAxisIsDetectedFromHowScanlinesAdvance) {
 
 // A kept fraction far from the one asked for is said on stderr with its cause: a scan that ends
 // before the rate control settles; PCL's mug scan is in metres, read as mm (--units mm; since
-// 2026-12-24 a PCD without a unit is read as metres) its derived cells hold most of the scene and
-// overflow. In its unit, the mug keeps 15% and nothing is said.
+// 2026-12-24 a PCD without a unit is read as metres) and streamed by rows (--travel-axis y; by
+// default it is sliced as the camera frame it is, its cells from its grid) its derived cells hold
+// most of the scene and overflow. In its unit, the mug keeps 15% and nothing is said.
 TEST(Cli, AMissedTargetIsSaidWithItsCause) {
   const std::string out = (tmpdir() / "target_out.ply").string();
   // A scan too short for the rate control to pay its error back (2 mm of 60-point profiles, about
@@ -669,7 +670,7 @@ TEST(Cli, AMissedTargetIsSaidWithItsCause) {
   const auto tiny_finite = static_cast<long>(field(small.out, "points_in") - field_in(small.out, "rejected", "total"));
   EXPECT_NE(small.err.find("this input had " + std::to_string(tiny_finite)), std::string::npos) << small.err;
   const std::string mug = data("table_scene_mug_stereo_textured.pcd");
-  const Result mm = run("simplify " + mug + " " + out + " --target-keep 0.15 --units mm --stats --quiet");
+  const Result mm = run("simplify " + mug + " " + out + " --target-keep 0.15 --units mm --travel-axis y --stats --quiet");
   ASSERT_EQ(mm.code, 0) << mm.err;
   const double finite = field(mm.out, "points_in") - field_in(mm.out, "rejected", "total");
   EXPECT_GT(field_in(mm.out, "degraded", "cell_overflow_points"), 0.05 * finite);

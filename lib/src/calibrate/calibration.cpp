@@ -89,15 +89,10 @@ void Calibrator::mirror_travel() noexcept {
   for (float& t : last_travel_) t = -t;  // the steps are distances: unchanged
 }
 
-CalibResult Calibrator::derive(const CalibRule& rule) noexcept {
+CalibResult cell_rule(float su, float sv, float sigma, const CalibRule& rule) noexcept {
   CalibResult r;
-  const float su = median_of(spacing_, spacing_n_);
-  const float sv = median_of(steps_, steps_n_);
   r.line_spacing_mm = su;
   r.travel_step_mm = sv;
-  // Range noise: the median second difference along a line is 0.826 sigma for Gaussian noise
-  // along the ray (half-normal of 1.5 sigma^2).
-  const float sigma = median_of(noise_, noise_n_) / 0.826f;
   r.noise_mm = sigma;
   float cell = 1.0f;
   if (su > 0.0f) {
@@ -116,6 +111,15 @@ CalibResult Calibrator::derive(const CalibRule& rule) noexcept {
   }
   r.cell_mm = cell;
   return r;
+}
+
+CalibResult Calibrator::derive(const CalibRule& rule) noexcept {
+  const float su = median_of(spacing_, spacing_n_);
+  const float sv = median_of(steps_, steps_n_);
+  // Range noise: the median second difference along a line is 0.826 sigma for Gaussian noise
+  // along the ray (half-normal of 1.5 sigma^2).
+  const float sigma = median_of(noise_, noise_n_) / 0.826f;
+  return cell_rule(su, sv, sigma, rule);
 }
 
 void Calibrator::clear() noexcept {

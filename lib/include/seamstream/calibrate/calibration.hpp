@@ -26,6 +26,12 @@ struct CalibRule {
   float feature_curvature;  ///< smallest |H| to resolve above noise (0: spacing alone)
 };
 
+/// The cell-size rule on measured figures: su the spacing along a line, sv the step between lines
+/// (0: unknown, taken as su), sigma the range noise (0: none). Calibrator::derive applies it to
+/// what it measured; a host that knows its cloud's grid (an organized frame's rows and columns)
+/// applies it to that. No allocation.
+CalibResult cell_rule(float su, float sv, float sigma, const CalibRule& rule) noexcept;
+
 class Calibrator {
  public:
   static constexpr std::uint32_t kMaxLines = 1024;
