@@ -96,8 +96,8 @@ std::string sphere_pcd(const std::string& name, double r, const std::string& com
 // where nothing was measured; written as binary PCD without a unit. The scene: a wall 3.2 m away,
 // a floor, a table top with a box and a cylinder on it, a shelf close to the camera at the top
 // left (depth jumps in the first rows), depth noise growing with the square of the range, and
-// scattered invalid pixels.
-void write_camera_frame(const std::string& path, std::uint64_t seed) {
+// scattered invalid pixels. `noise`: the depth noise's sigma over the square of the range (1/m).
+void write_camera_frame(const std::string& path, std::uint64_t seed, double noise = 1.5e-3) {
   const int w = 640, h = 480;
   const double f = 525.0, cx = 319.5, cy = 239.5;
   std::uint64_t s = seed;
@@ -124,7 +124,7 @@ void write_camera_frame(const std::string& path, std::uint64_t seed) {
       }
       { const double t = 0.7; if (a * t < -0.25 && b * t < -0.12) hit(t); }  // the shelf, top left
       const double g = (uni() + uni() + uni() + uni() - 2.0) * std::sqrt(3.0);  // about unit variance
-      z += g * 1.5e-3 * z * z;
+      z += g * noise * z * z;
       const bool valid = uni() > 0.05 && z < 4.0;
       const float p[3] = {valid ? static_cast<float>(a * z) : nan, valid ? static_cast<float>(b * z) : nan,
                           valid ? static_cast<float>(z) : nan};
@@ -335,4 +335,22 @@ TEST(OrganizedFrames, RowsThatDoNotAdvanceGoInOnce) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(text_field(r.out, "scanlines_from"), "slices") << r.err;
   EXPECT_EQ(field(r.out, "points_in"), 20000);
+}
+
+// A camera frame's cell comes from its grid, the spacing measured across the ray: range noise does
+// not read as spacing. The same scene with range noise (sigma 1.5e-3 z^2, 8.6 mm by its second
+// differences) and without gives spacings within 5% (along the ray they were 9.8 mm and 5.5 mm).
+TEST(OrganizedFrames, CameraGridSpacingIsAcrossTheRay) {
+  const std::string noisy = (tmpdir() / "frame_noisy.pcd").string(), clean = (tmpdir() / "frame_clean.pcd").string();
+  write_camera_frame(noisy, 5);
+  write_camera_frame(clean, 5, 0.0);
+  const Result a = run("simplify " + noisy + " " + (tmpdir() / "grid_out.ply").string() + " --stats --quiet");
+  const Result b = run("simplify " + clean + " " + (tmpdir() / "grid_out.ply").string() + " --stats --quiet");
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  const auto grid = [](const std::string& j) { const auto at = j.find("\"grid\":"); return at == std::string::npos ? std::string() : j.substr(at); };
+  const double sa = field(grid(a.out), "row_spacing_mm"), sb = field(grid(b.out), "row_spacing_mm");
+  EXPECT_GT(field(grid(a.out), "noise_mm"), 10 * field(grid(b.out), "noise_mm"));
+  EXPECT_NEAR(sa, sb, 0.05 * sb) << a.err << b.err;
+  EXPECT_NEAR(field(grid(a.out), "between_rows_mm"), field(grid(b.out), "between_rows_mm"), 0.05 * sb);
 }
