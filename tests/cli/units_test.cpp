@@ -354,3 +354,18 @@ TEST(OrganizedFrames, CameraGridSpacingIsAcrossTheRay) {
   EXPECT_NEAR(sa, sb, 0.05 * sb) << a.err << b.err;
   EXPECT_NEAR(field(grid(a.out), "between_rows_mm"), field(grid(b.out), "between_rows_mm"), 0.05 * sb);
 }
+
+// filter, register and inspect write their clouds in the files' unit (--units): the unit their
+// header comment says is that one, not mm whatever the data.
+TEST(Units, FilterAndRegisterOutputsSayTheFilesUnit) {
+  const std::string f = (tmpdir() / "filtered.pcd").string(), a = (tmpdir() / "aligned.ply").string();
+  Result r = run("filter " + data("table_scene_mug_stereo_textured.pcd") + " " + f + " --units m --voxel 0.01 --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(slurp(f).find("\n# units m\n"), std::string::npos);
+  r = run("register " + data("bun0.pcd") + " " + data("bun0.pcd") + " --method icp --units m --fine-leaf 0 --aligned " + a + " --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(slurp(a).find("\ncomment units m\n"), std::string::npos);
+  r = run("filter " + data("bun0.pcd") + " " + f + " --units mm --voxel 0.01 --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(slurp(f).find("\n# units mm\n"), std::string::npos);
+}
