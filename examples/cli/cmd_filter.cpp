@@ -70,7 +70,7 @@ int filter(const FilterOptions& o) {
   }
   c.out = cur.size();
   const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  auto w = ss::io::CloudWriter::create(o.out, {}, &err, false);
+  auto w = ss::io::CloudWriter::create(o.out, {}, &err, false, o.units);  // written in the file's unit
   if (!w || !w->write(cur.data(), nullptr, nullptr, cur.size(), &err) || !w->close(&err)) die(err, 1);
   if (c.nonfinite > 0 && !o.quiet)
     std::fprintf(stderr, "seamstream: filter: %zu of %zu points had NaN or infinite coordinates and were dropped\n", c.nonfinite, c.in);

@@ -147,7 +147,7 @@ int inspect(const InspectOptions& o) {
     props[0].name = "deviation";
     std::vector<unsigned char> ex(4 * pts.size());
     std::memcpy(ex.data(), dev.data(), ex.size());
-    auto w = ss::io::CloudWriter::create(o.out, props, &err, false);
+    auto w = ss::io::CloudWriter::create(o.out, props, &err, false, o.units);  // in the files' unit (from_mm)
     if (!w || !w->write(pts.data(), nullptr, ex.data(), pts.size(), &err) || !w->close(&err)) die(err, 1);
   }
   const double clip = std::max(0.3, ds.p95_abs);

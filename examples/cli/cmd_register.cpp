@@ -125,7 +125,7 @@ int register_cmd(const RegisterCliOptions& o) {
   if (!o.aligned.empty()) {
     std::vector<ss::Point> moved(src.size());
     for (std::size_t i = 0; i < src.size(); ++i) moved[i] = ss::reg::apply(r.transform, src[i]);
-    auto w = ss::io::CloudWriter::create(o.aligned, {}, &err, false);
+    auto w = ss::io::CloudWriter::create(o.aligned, {}, &err, false, o.units);  // in the files' unit
     if (!w || !w->write(moved.data(), nullptr, nullptr, moved.size(), &err) || !w->close(&err)) die(err, 1);
   }
   return 0;
