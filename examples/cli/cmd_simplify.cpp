@@ -429,7 +429,8 @@ ss::calibrate::CalibResult grid_cell(const std::vector<ss::Point>& all, std::siz
 
 // A cloud to slice, read whole (`all`, in file order): the axis along which it extends furthest
 // unless --travel-axis gave one; an organized cloud's cell from its grid unless --cell-mm gave one.
-void choose_slicing(Choice& ch, ss::Config& cfg, const ss::io::CloudInfo& info, const std::vector<ss::Point>& all, std::uint32_t cell_points) {
+void choose_slicing(Choice& ch, ss::Config& cfg, const ss::io::CloudInfo& info, const std::vector<ss::Point>& all,
+                    std::uint32_t cell_points) {
   if (ch.source != "given") {
     ch.axis = longest_axis(all);
     ch.source = "sliced";
@@ -490,8 +491,9 @@ void say_scanlines(const std::string& path, const ss::io::CloudInfo& info, const
     say(path + ": scanlines: " + msg);
     return;
   }
-  say(path + ": scanlines: " + (info.organized ? std::string("rows") : "runs of its '" + info.extras[static_cast<std::size_t>(info.scan_property)].name + "' property") +
-      ", travel along " + axis_name(ch.axis) + " (" + ch.source + ")");
+  const std::string lines = info.organized ? std::string("rows")
+                                            : "runs of its '" + info.extras[static_cast<std::size_t>(info.scan_property)].name + "' property";
+  say(path + ": scanlines: " + lines + ", travel along " + axis_name(ch.axis) + " (" + ch.source + ")");
 }
 
 void print_stats(const SimplifyPipeline& pl, const ss::Config& cfg, const ss::io::CloudInfo& info, const Output& out, const Choice& ch,
