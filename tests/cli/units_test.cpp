@@ -369,3 +369,18 @@ TEST(Units, FilterAndRegisterOutputsSayTheFilesUnit) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(slurp(f).find("\n# units mm\n"), std::string::npos);
 }
+
+// --slice-mm on a camera frame: still told a camera frame, its grid spacing across the ray (the
+// same figure as without --slice-mm).
+TEST(OrganizedFrames, SliceMmKeepsTheCameraFramesGrid) {
+  const std::string noisy = (tmpdir() / "frame_slice.pcd").string();
+  write_camera_frame(noisy, 9);
+  const Result a = run("simplify " + noisy + " " + (tmpdir() / "grid_out.ply").string() + " --stats --quiet");
+  const Result b = run("simplify " + noisy + " " + (tmpdir() / "grid_out.ply").string() + " --slice-mm 5 --stats --quiet");
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  const auto grid = [](const std::string& j) { const auto at = j.find("\"grid\":"); return at == std::string::npos ? std::string() : j.substr(at); };
+  EXPECT_NE(b.out.find("\"camera_frame\":true"), std::string::npos) << b.out;
+  EXPECT_NEAR(field(grid(b.out), "row_spacing_mm"), field(grid(a.out), "row_spacing_mm"), 1e-3);
+  EXPECT_EQ(field(b.out, "slice_mm"), 5);
+}
