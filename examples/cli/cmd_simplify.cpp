@@ -437,6 +437,13 @@ void choose_slicing(Choice& ch, ss::Config& cfg, const ss::io::CloudInfo& info, 
     cfg.travel_axis = static_cast<std::uint8_t>(ch.axis);
   }
   if (info.organized && !(cfg.cell_mm > 0.0f) && info.width > 1 && all.size() == info.width * info.height) {
+    if (!ch.camera) {  // --slice-mm: no row was looked at yet; the first rows decide, as when streaming
+      std::vector<std::vector<ss::Point>> first;
+      for (std::size_t r = 0; r < std::min<std::size_t>(info.height, kDetectLines); ++r)
+        first.emplace_back(all.begin() + static_cast<long>(r * info.width), all.begin() + static_cast<long>((r + 1) * info.width));
+      std::string why;
+      ch.camera = camera_frame(first, &why);
+    }
     ch.grid = grid_cell(all, info.width, cfg, ch.camera, cell_points, &ch.grid_capped);
     if (ch.grid.cell_mm > 0.0f) cfg.cell_mm = ch.grid.cell_mm;
   }
