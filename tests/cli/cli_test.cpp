@@ -23,40 +23,19 @@
 #include "seamstream/drivers/pcap_io.hpp"
 #include "seamstream/host/sim.hpp"
 #include "seamstream/drivers/udp.hpp"
+#include "cli_util.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
+using cli_util::field;
+using cli_util::Result;
 
-fs::path tmpdir() {
-  fs::path d = fs::temp_directory_path() / ("seamstream_cli_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
+fs::path tmpdir() { return cli_util::test_dir("seamstream_cli"); }
 
 // env: assignments put before the command ("A=1 B=2 "), for the emulated camera's shim.
-Result run(const std::string& args, const std::string& env = "") {
-  const fs::path o = tmpdir() / "stdout", e = tmpdir() / "stderr";
-  const std::string cmd = env + std::string(SEAMSTREAM_CLI) + " " + args + " >" + o.string() + " 2>" + e.string();
-  const int st = std::system(cmd.c_str());
-  auto slurp = [](const fs::path& p) {
-    std::ifstream i(p);
-    return std::string(std::istreambuf_iterator<char>(i), {});
-  };
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(o), slurp(e)};
-}
-
-double field(const std::string& json, const std::string& name) {
-  std::smatch m;
-  const std::regex re("\"" + name + "\":(-?[0-9.eE+-]+)");
-  if (!std::regex_search(json, m, re)) return std::nan("");
-  return std::stod(m[1]);
-}
+Result run(const std::string& args, const std::string& env = "") { return cli_util::run_cli(tmpdir(), args, env); }
 
 // A field inside one named object of the JSON ("sink", "driver", ...).
 double field_in(const std::string& json, const std::string& object, const std::string& name) {

@@ -17,39 +17,19 @@
 #include <utility>
 #include <vector>
 
+#include "cli_util.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
+using cli_util::field;
+using cli_util::Result;
+using cli_util::slurp;
 
-fs::path tmpdir() {
-  fs::path d = fs::temp_directory_path() / ("seamstream_units_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
+fs::path tmpdir() { return cli_util::test_dir("seamstream_units"); }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream i(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(i), {});
-}
-
-Result run(const std::string& args) {
-  const fs::path o = tmpdir() / "stdout", e = tmpdir() / "stderr";
-  const std::string cmd = std::string(SEAMSTREAM_CLI) + " " + args + " >" + o.string() + " 2>" + e.string();
-  const int st = std::system(cmd.c_str());
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(o), slurp(e)};
-}
-
-double field(const std::string& json, const std::string& name) {
-  std::smatch m;
-  const std::regex re("\"" + name + "\":(-?[0-9.eE+-]+)");
-  if (!std::regex_search(json, m, re)) return std::nan("");
-  return std::stod(m[1]);
-}
+Result run(const std::string& args) { return cli_util::run_cli(tmpdir(), args); }
 
 std::string text_field(const std::string& json, const std::string& name) {
   std::smatch m;
