@@ -1,0 +1,87 @@
+// A one-producer, one-consumer channel of records, each carrying a run of points, over storage the
+// caller gives: the hand-over between two threads (or two cores) of the split simplifier. The
+// records go through a Ring<Rec, ring::Spsc>; their points through a circular pool of points whose
+// positions count up (64 bits, never wrapping in practice) so free room is one subtraction. A run
+// never wraps around the pool's end: when it would, the producer skips the tail (counted as used
+// until the consumer passes it), so the consumer always reads one contiguous array.
+//
+// Ordering: the producer writes the points, then commits the record (release); the consumer sees
+// the record (acquire) and so its points; after consuming it publishes how far the pool is free
+// (release) and pops the record, so the producer reuses a point only after the consumer is done.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+
+#include "seamstream/core/ring.hpp"
+#include "seamstream/core/types.hpp"
+
+namespace seamstream {
+
+/// Rec must have the fields `std::uint64_t start` and `std::uint32_t count` (set by the channel).
+template <class Rec>
+class PointChannel {
+ public:
+  PointChannel() = default;
+  PointChannel(const PointChannel&) = delete;
+  PointChannel& operator=(const PointChannel&) = delete;
+
+  /// Takes storage for `records` records and `points` points; empties the channel. Not concurrent
+  /// with anything.
+  void reset(Rec* recs, std::size_t records, Point* pool, std::size_t points) noexcept {
+    recs_.reset(recs, records);
+    pool_ = pool;
+    cap_ = pool != nullptr ? points : 0;
+    write_ = 0;
+    read_.store(0, std::memory_order_relaxed);
+  }
+  std::size_t point_capacity() const noexcept { return cap_; }
+
+  // ---- producer ----
+  /// Room for a record with `n` points: where to write them (non-null even for n == 0), or null
+  /// when the records or the pool are full (or n exceeds the pool). O(1).
+  Point* reserve(std::size_t n) noexcept {
+    if (n > cap_ || recs_.push_slot() == nullptr) return nullptr;
+    const std::uint64_t used = write_ - read_.load(std::memory_order_acquire);
+    const std::size_t pos = cap_ ? static_cast<std::size_t>(write_ % cap_) : 0;
+    const std::size_t skip = pos + n > cap_ ? cap_ - pos : 0;
+    if (used + skip + n > cap_) return nullptr;
+    start_ = write_ + skip;
+    return cap_ ? pool_ + (skip ? 0 : pos) : empty_;
+  }
+  /// Publishes `r` with the `n` points written where reserve(n) said (the same n). O(1).
+  void commit(Rec r, std::size_t n) noexcept {
+    r.start = start_;
+    r.count = static_cast<std::uint32_t>(n);
+    *recs_.push_slot() = r;
+    write_ = start_ + n;
+    recs_.commit();
+  }
+
+  // ---- consumer ----
+  /// The oldest record and its points (*pts), or null when none is published. O(1).
+  const Rec* peek(const Point** pts) noexcept {
+    const Rec* r = recs_.peek();
+    if (r != nullptr) *pts = cap_ ? pool_ + static_cast<std::size_t>(r->start % cap_) : empty_;
+    return r;
+  }
+  /// Frees the oldest record and its points. O(1).
+  void pop() noexcept {
+    const Rec* r = recs_.peek();
+    if (r == nullptr) return;
+    read_.store(r->start + r->count, std::memory_order_release);
+    (void)recs_.pop();
+  }
+
+ private:
+  Ring<Rec, ring::Spsc> recs_;
+  Point* pool_ = nullptr;
+  std::size_t cap_ = 0;
+  Point empty_[1] = {};
+  std::uint64_t write_ = 0;  // producer's: the position after the last committed run
+  std::uint64_t start_ = 0;  // producer's: where the reserved run begins
+  alignas(64) std::atomic<std::uint64_t> read_{0};  // consumer's: every position before it is free
+};
+
+}  // namespace seamstream

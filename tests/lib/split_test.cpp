@@ -1,0 +1,436 @@
+// The split simplifier (issue #38, section 2): one Simplifier a lane, scanlines split by sensor,
+// the lanes' cells merged in input order. Checked against an independent reference (one plain
+// Simplifier a sensor, fed in input order, flushed in lane order), under real threads with a
+// random-delay hook at every hand-over, on one core, with channels small enough to fill, and
+// against the quality bounds of the Table2 tests (weld retention, surface error, the floor,
+// distinct original points).
+#include <gtest/gtest.h>
+
+#include <sched.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <random>
+#include <thread>
+#include <tuple>
+#include <vector>
+
+#include "seamstream/host/harness.hpp"
+#include "seamstream/host/metrics.hpp"
+#include "seamstream/host/sim.hpp"
+#include "seamstream/simplifier.hpp"
+#include "seamstream/split_simplifier.hpp"
+
+namespace ss = seamstream;
+
+namespace {
+
+struct Scan {
+  std::vector<ss::Point> points;
+  std::vector<ss::Scanline> lines;
+};
+
+Scan make_scan(const ss::SimConfig& sc) {
+  Scan r;
+  ss::ProfileSim sim(sc);
+  r.points.resize(sim.scanlines() * sim.max_points());
+  std::size_t off = 0;
+  ss::Scanline l;
+  while (sim.next(r.points.data() + off, &l)) {
+    r.lines.push_back(l);
+    off += l.count;
+  }
+  r.points.resize(off);
+  return r;
+}
+
+const Scan& short_scan() {
+  static const Scan s = [] {
+    ss::SimConfig sc;
+    sc.length_mm = 120.0f;
+    return make_scan(sc);
+  }();
+  return s;
+}
+
+// What came out, in order.
+struct Out {
+  std::vector<ss::Point> pts;
+  std::vector<std::uint8_t> cls;
+  std::vector<std::tuple<std::uint32_t, std::uint64_t, std::int64_t, std::uint32_t>> cells;  // lane, code, travel, n
+  const ss::SplitSimplifier* split = nullptr;
+  std::uint32_t lane = 0;  // for the reference
+};
+
+void on_emit(void* ctx, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
+  auto* o = static_cast<Out*>(ctx);
+  o->pts.insert(o->pts.end(), p, p + n);
+  o->cls.insert(o->cls.end(), n, static_cast<std::uint8_t>(cell.cls));
+  const std::uint32_t lane = o->split ? o->split->emitting_lane() : o->lane;
+  o->cells.emplace_back(lane, cell.code, cell.travel_index, static_cast<std::uint32_t>(n));
+}
+
+bool same(const Out& a, const Out& b) {
+  return a.pts.size() == b.pts.size() && a.cls == b.cls && a.cells == b.cells &&
+         (a.pts.empty() || std::memcmp(a.pts.data(), b.pts.data(), a.pts.size() * sizeof(ss::Point)) == 0);
+}
+
+ss::Budget budget() {
+  ss::Budget b;
+  b.max_scanline = 4096;
+  return b;
+}
+
+// The reference: one plain Simplifier a lane (sensor % lanes), scanlines in input order, then
+// each lane flushed in lane order.
+Out reference(const Scan& scan, const ss::Config& cfg, std::uint32_t lanes, std::vector<ss::Stats>* stats = nullptr) {
+  Out out;
+  std::vector<std::unique_ptr<ss::Harness>> h;
+  for (std::uint32_t i = 0; i < lanes; ++i) {
+    std::string err;
+    h.push_back(ss::Harness::make(cfg, budget(), &err, on_emit, &out));
+  }
+  for (const ss::Scanline& l : scan.lines) {
+    out.lane = l.header.sensor_id % lanes;
+    (void)h[out.lane]->stage().push(l);
+  }
+  for (std::uint32_t i = 0; i < lanes; ++i) {
+    out.lane = i;
+    (void)h[i]->stage().flush();
+    if (stats) stats->push_back(h[i]->stage().stats());
+  }
+  return out;
+}
+
+struct Split {
+  std::vector<unsigned char> raw;
+  ss::SplitSimplifier* s = nullptr;
+};
+
+Split make_split(const ss::Config& cfg, const ss::SplitBudget& sb, Out* out, const ss::SplitHooks& hooks = {}) {
+  Split r;
+  const std::size_t need = ss::SplitSimplifier::required_bytes(cfg, budget(), sb);
+  EXPECT_GT(need, 0u);
+  r.raw.resize(need + ss::kArenaAlignment);
+  ss::Status st = ss::Status::kOk;
+  r.s = ss::SplitSimplifier::create(cfg, budget(), sb, ss::align_up(r.raw.data(), ss::kArenaAlignment), need, on_emit,
+                                    out, hooks, &st);
+  EXPECT_NE(r.s, nullptr) << ss::status_name(st);
+  out->split = r.s;
+  return r;
+}
+
+// Every part from one thread: push until full, then step every lane and poll.
+void drive_one_thread(ss::SplitSimplifier* s, const Scan& scan) {
+  const auto turn = [s] {
+    for (std::uint32_t i = 0; i < s->lanes(); ++i) (void)s->step(i);
+    (void)s->poll();
+  };
+  for (const ss::Scanline& l : scan.lines)
+    while (s->push(l) == ss::Status::kOutputFull) turn();
+  while (s->finish() == ss::Status::kOutputFull) turn();
+  while (!s->done()) turn();
+}
+
+// The caller's threads: this one pushes and merges, one thread a lane.
+void drive_threads(ss::SplitSimplifier* s, const Scan& scan) {
+  std::atomic<bool> stop{false};
+  std::vector<std::thread> t;
+  for (std::uint32_t i = 0; i < s->lanes(); ++i)
+    t.emplace_back([s, i, &stop] {
+      for (;;) {
+        if (s->step(i) == ss::Status::kOk) continue;
+        if (stop.load()) return;
+        std::this_thread::yield();
+      }
+    });
+  for (const ss::Scanline& l : scan.lines)
+    while (s->push(l) == ss::Status::kOutputFull)
+      if (s->poll() == ss::Status::kEmpty) std::this_thread::yield();
+  while (s->finish() == ss::Status::kOutputFull) (void)s->poll();
+  while (!s->done())
+    if (s->poll() == ss::Status::kEmpty) std::this_thread::yield();
+  stop = true;
+  for (auto& x : t) x.join();
+}
+
+// A random sleep at one hand-over in eight, each thread with its own generator.
+struct Delay {
+  std::uint64_t seed = 1;
+  std::atomic<std::uint64_t> calls{0}, slept{0};
+  static void hook(void* ctx, ss::SplitPoint, std::uint32_t lane) {
+    auto* d = static_cast<Delay*>(ctx);
+    thread_local std::mt19937_64 rng;
+    thread_local std::uint64_t seeded = 0;
+    if (seeded != d->seed + 1) {
+      rng.seed(d->seed * 1000003u + lane * 7919u + std::hash<std::thread::id>{}(std::this_thread::get_id()));
+      seeded = d->seed + 1;
+    }
+    d->calls.fetch_add(1, std::memory_order_relaxed);
+    if ((rng() & 7u) != 0) return;
+    d->slept.fetch_add(1, std::memory_order_relaxed);
+    std::this_thread::sleep_for(std::chrono::microseconds(rng() % 40));
+  }
+  static void wait(void*, std::uint32_t) { std::this_thread::yield(); }
+};
+
+ss::Config octree15() {
+  ss::Config cfg;
+  cfg.target_keep = 0.15f;
+  return cfg;
+}
+
+}  // namespace
+
+TEST(SplitSimplifier, OneLaneIsTheSimplifier) {
+  const Scan& scan = short_scan();
+  const ss::Config cfg = octree15();
+  std::vector<ss::Stats> ref_stats;
+  const Out ref = reference(scan, cfg, 1, &ref_stats);
+  ss::SplitBudget sb;
+  sb.lanes = 1;
+  Out out;
+  Split sp = make_split(cfg, sb, &out);
+  ASSERT_NE(sp.s, nullptr);
+  drive_one_thread(sp.s, scan);
+  ASSERT_GT(ref.pts.size(), 10000u);
+  EXPECT_TRUE(same(out, ref)) << out.pts.size() << " points against " << ref.pts.size();
+  const ss::Stats st = sp.s->total_stats();
+  EXPECT_EQ(st.points_in, ref_stats[0].points_in);
+  EXPECT_EQ(st.kept(), ref_stats[0].kept());
+  EXPECT_TRUE(st.balanced());
+}
+
+TEST(SplitSimplifier, TwoLanesAreOneSimplifierASensorMergedInLineOrder) {
+  const Scan& scan = short_scan();
+  const ss::Config cfg = octree15();
+  std::vector<ss::Stats> ref_stats;
+  const Out ref = reference(scan, cfg, 2, &ref_stats);
+  Out out;
+  Split sp = make_split(cfg, ss::SplitBudget{}, &out);
+  ASSERT_NE(sp.s, nullptr);
+  drive_one_thread(sp.s, scan);
+  EXPECT_TRUE(same(out, ref)) << out.pts.size() << " points against " << ref.pts.size();
+  for (std::uint32_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(sp.s->stats(i).points_in, ref_stats[i].points_in);
+    EXPECT_GT(sp.s->stats(i).points_in, 0u) << "lane " << i << " received nothing";
+  }
+  EXPECT_TRUE(sp.s->total_stats().balanced());
+  EXPECT_EQ(sp.s->total_stats().live_points, 0u);
+}
+
+// Channels of a few lines and cells: push refuses and lanes wait on the merger again and again;
+// the output is the same as with room to spare, and nothing is lost.
+TEST(SplitSimplifier, SmallChannelsLoseNothing) {
+  const Scan& scan = short_scan();
+  const ss::Config cfg = octree15();
+  const Out ref = reference(scan, cfg, 2);
+  ss::SplitBudget sb;
+  sb.in_lines = 2;
+  sb.in_points = 4096;
+  sb.out_cells = 3;
+  sb.out_points = 1024;
+  Out out;
+  Split sp = make_split(cfg, sb, &out);
+  ASSERT_NE(sp.s, nullptr);
+  drive_one_thread(sp.s, scan);
+  EXPECT_TRUE(same(out, ref));
+  EXPECT_TRUE(sp.s->total_stats().balanced());
+}
+
+TEST(SplitSimplifier, SameOutputWhateverTheTiming) {
+  const Scan& scan = short_scan();
+  const ss::Config cfg = octree15();
+  const Out ref = reference(scan, cfg, 2);
+  ss::SplitBudget sb;
+  sb.in_lines = 4;
+  sb.out_cells = 16;
+  sb.out_points = 2048;
+  for (std::uint64_t seed : {1u, 2u}) {
+    Delay d;
+    d.seed = seed;
+    ss::SplitHooks hooks;
+    hooks.hook = &Delay::hook;
+    hooks.wait = &Delay::wait;
+    hooks.ctx = &d;
+    Out out;
+    Split sp = make_split(cfg, sb, &out, hooks);
+    ASSERT_NE(sp.s, nullptr);
+    drive_threads(sp.s, scan);
+    EXPECT_TRUE(same(out, ref)) << "seed " << seed << ": " << out.pts.size() << " points against " << ref.pts.size();
+    EXPECT_GT(d.slept.load(), 100u) << "the hook delayed too few hand-overs to shake the timing";
+    std::printf("[timing %llu] %llu hand-overs, %llu delayed\n", static_cast<unsigned long long>(seed),
+                static_cast<unsigned long long>(d.calls.load()), static_cast<unsigned long long>(d.slept.load()));
+  }
+}
+
+// The threads on one core (what `taskset -c 0` does): each runs only when another yields.
+TEST(SplitSimplifier, SameOutputOnOneCore) {
+  cpu_set_t old_set, one;
+  ASSERT_EQ(sched_getaffinity(0, sizeof old_set, &old_set), 0);
+  CPU_ZERO(&one);
+  int first = 0;
+  while (first < CPU_SETSIZE && !CPU_ISSET(first, &old_set)) ++first;
+  CPU_SET(first, &one);
+  ASSERT_EQ(sched_setaffinity(0, sizeof one, &one), 0);
+  const Scan& scan = short_scan();
+  const ss::Config cfg = octree15();
+  const Out ref = reference(scan, cfg, 2);
+  ss::SplitBudget sb;
+  sb.in_lines = 4;
+  sb.out_cells = 16;
+  sb.out_points = 2048;
+  Out out;
+  ss::SplitHooks hooks;
+  hooks.wait = &Delay::wait;
+  Split sp = make_split(cfg, sb, &out, hooks);
+  drive_threads(sp.s, scan);  // threads inherit the one-core mask
+  ASSERT_EQ(sched_setaffinity(0, sizeof old_set, &old_set), 0);
+  EXPECT_TRUE(same(out, ref));
+}
+
+TEST(SplitSimplifier, RefusesWhatItCannotHold) {
+  ss::SplitBudget sb;
+  sb.in_points = 100;  // under Budget::max_scanline
+  EXPECT_EQ(ss::SplitSimplifier::required_bytes(octree15(), budget(), sb), 0u);
+  sb = {};
+  sb.out_points = 10;  // under Budget::points_per_cell
+  EXPECT_EQ(ss::SplitSimplifier::required_bytes(octree15(), budget(), sb), 0u);
+  sb = {};
+  sb.lanes = 0;
+  EXPECT_EQ(ss::SplitSimplifier::required_bytes(octree15(), budget(), sb), 0u);
+  sb = {};
+  Out out;
+  Split sp = make_split(octree15(), sb, &out);
+  ASSERT_NE(sp.s, nullptr);
+  std::vector<ss::Point> big(sb.in_points + 1, ss::Point{1, 2, 3, 0, 0});
+  ss::Scanline l;
+  l.points = big.data();
+  l.count = big.size();
+  EXPECT_EQ(sp.s->push(l), ss::Status::kBadArgument);
+  EXPECT_EQ(sp.s->lines_refused(), 1u);
+  EXPECT_EQ(sp.s->points_refused(), big.size());
+  l.points = nullptr;
+  l.count = 3;
+  EXPECT_EQ(sp.s->push(l), ss::Status::kBadArgument);
+  EXPECT_EQ(sp.s->step(2), ss::Status::kBadArgument);
+  ASSERT_EQ(sp.s->finish(), ss::Status::kOk);
+  l.points = big.data();
+  l.count = 1;
+  EXPECT_EQ(sp.s->push(l), ss::Status::kBadState) << "a push between finish() and the end of the merge";
+}
+
+namespace {
+
+struct SplitRun {
+  std::vector<ss::Point> all, kept;
+  std::map<std::tuple<std::uint32_t, std::uint64_t, std::int64_t>, std::uint64_t> cells;
+  ss::Stats stats;
+};
+
+SplitRun run_split(const ss::SimConfig& sc, const ss::Config& cfg) {
+  SplitRun r;
+  Scan scan = make_scan(sc);
+  Out out;
+  Split sp = make_split(cfg, ss::SplitBudget{}, &out, ss::SplitHooks{&Delay::wait, nullptr, nullptr});
+  if (sp.s == nullptr) return r;
+  drive_threads(sp.s, scan);
+  r.stats = sp.s->total_stats();
+  r.all = std::move(scan.points);
+  r.kept = std::move(out.pts);
+  for (const auto& [lane, code, travel, n] : out.cells) r.cells[{lane, code, travel}] += n;
+  return r;
+}
+
+struct Rec {
+  unsigned char b[sizeof(ss::Point)];
+  bool operator<(const Rec& o) const { return std::memcmp(b, o.b, sizeof b) < 0; }
+};
+std::vector<Rec> records(const std::vector<ss::Point>& p) {
+  std::vector<Rec> v(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) std::memcpy(v[i].b, &p[i], sizeof(ss::Point));
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
+struct QualityCase {
+  const char* name;
+  ss::SimConfig sc;
+};
+std::vector<QualityCase> quality_cases() {
+  auto base = [] {
+    ss::SimConfig s;
+    s.length_mm = 120.0f;
+    return s;
+  };
+  std::vector<QualityCase> v;
+  v.push_back({"default", base()});
+  { auto s = base(); s.seed = 1234; s.points_per_profile = 520; s.travel_step_mm = 0.25f; v.push_back({"square_025_grid", s}); }
+  { auto s = base(); s.tilt_deg = 3.0f; s.warp_mm = 2.0f; v.push_back({"tilted_and_warped", s}); }
+  { auto s = base(); s.seed = 3; s.warp_mm = 5.0f; s.tilt_deg = 5.0f; s.range_noise_mm = 0.03f; v.push_back({"heavy_warp", s}); }
+  return v;
+}
+
+}  // namespace
+
+class SplitQuality : public ::testing::TestWithParam<QualityCase> {};
+
+// Table2's bounds with two lanes: weld retention >= 3x the bounding box's (one thread), surface
+// error max <= 2x and mean <= 1.5x, the keep at 15%; kept points are distinct original points.
+TEST_P(SplitQuality, TwoLanesHoldTheTable2Bounds) {
+  const QualityCase& c = GetParam();
+  const SplitRun oct = run_split(c.sc, octree15());
+  const auto box = ss::run_method_on_sim(c.sc, ss::Mode::kBoundingBox, 0.15f, true);
+  ASSERT_GT(oct.kept.size(), 1000u);
+  std::size_t measured = 0, weld_in = 0, weld_kept = 0;
+  std::vector<ss::Point> surface;
+  for (const ss::Point& p : oct.all) {
+    measured += ss::is_finite(p);
+    weld_in += ss::sim_label(p.tag) == ss::SimLabel::kWeld;
+    if (ss::sim_label(p.tag) != ss::SimLabel::kOutlier) surface.push_back(p);
+  }
+  for (const ss::Point& p : oct.kept) weld_kept += ss::sim_label(p.tag) == ss::SimLabel::kWeld;
+  const double keep = static_cast<double>(oct.kept.size()) / static_cast<double>(measured);
+  const double ratio = (static_cast<double>(weld_kept) / static_cast<double>(weld_in)) / box.weld.rate();
+  const ss::GeometricError err = ss::geometric_error(surface, oct.kept);
+  const double max_ratio = err.max_mm / box.error_surface.max_mm, mean_ratio = err.mean_mm / box.error_surface.mean_mm;
+  std::printf("[%s, 2 lanes] keep %.4f, weld ratio %.2f, surface error max %.3f mm (%.2fx), mean %.4f mm (%.2fx)\n", c.name,
+              keep, ratio, err.max_mm, max_ratio, err.mean_mm, mean_ratio);
+  EXPECT_NEAR(keep, 0.15, 0.01);
+  EXPECT_GE(ratio, 3.0);
+  EXPECT_LE(max_ratio, 2.0);
+  EXPECT_LE(mean_ratio, 1.5);
+  EXPECT_TRUE(oct.stats.balanced());
+  const std::vector<Rec> in = records(oct.all), out = records(oct.kept);
+  EXPECT_TRUE(std::adjacent_find(out.begin(), out.end(), [](const Rec& a, const Rec& b) { return !(a < b) && !(b < a); }) ==
+              out.end()) << "a point kept twice";
+  EXPECT_TRUE(std::includes(in.begin(), in.end(), out.begin(), out.end())) << "a kept point is not an input point";
+}
+
+INSTANTIATE_TEST_SUITE_P(SimulatorRange, SplitQuality, ::testing::ValuesIn(quality_cases()),
+                         [](const ::testing::TestParamInfo<QualityCase>& i) { return std::string(i.param.name); });
+
+// Table2Floor with two lanes: at 2% kept every finished cell of every lane keeps a point; without
+// the floor some keep none (the check can fail).
+TEST(SplitQualityFloor, EveryCellOfEveryLaneKeepsOne) {
+  ss::SimConfig sc;
+  sc.length_mm = 60.0f;
+  ss::Config cfg;
+  cfg.target_keep = 0.02f;
+  const SplitRun r = run_split(sc, cfg);
+  const std::uint64_t stat_cells = r.stats.cells_flat + r.stats.cells_steep;
+  ASSERT_GT(stat_cells, 100u);
+  std::uint64_t none = 0;
+  for (const auto& [k, n] : r.cells) none += n == 0;
+  EXPECT_EQ(none, 0u);
+  EXPECT_EQ(r.cells.size(), stat_cells);
+  cfg.cell_floor = false;
+  const SplitRun off = run_split(sc, cfg);
+  std::uint64_t off_none = 0;
+  for (const auto& [k, n] : off.cells) off_none += n == 0;
+  EXPECT_LT(off.cells.size() - off_none, off.stats.cells_flat + off.stats.cells_steep);
+}
