@@ -32,6 +32,7 @@ add_library(seamstream_core STATIC
   src/reduce/subcube_reducer.cpp
   src/reduce/rate_control.cpp
   src/simplifier.cpp
+  src/split_simplifier.cpp
   src/proto/in/profile.cpp
   src/proto/in/reassembler.cpp
   src/proto/in/vlp16.cpp

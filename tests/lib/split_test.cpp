@@ -223,6 +223,17 @@ TEST(SplitSimplifier, TwoLanesAreOneSimplifierASensorMergedInLineOrder) {
   EXPECT_EQ(sp.s->total_stats().live_points, 0u);
 }
 
+// One thread playing a lane and the merger: while the lane's output is full, its wait hook merges.
+struct PollWait {
+  ss::SplitSimplifier* s = nullptr;
+  std::uint64_t waits = 0;
+  static void wait(void* ctx, std::uint32_t) {
+    auto* w = static_cast<PollWait*>(ctx);
+    ++w->waits;
+    (void)w->s->poll();
+  }
+};
+
 // Channels of a few lines and cells: push refuses and lanes wait on the merger again and again;
 // the output is the same as with room to spare, and nothing is lost.
 TEST(SplitSimplifier, SmallChannelsLoseNothing) {
@@ -235,10 +246,13 @@ TEST(SplitSimplifier, SmallChannelsLoseNothing) {
   sb.out_cells = 3;
   sb.out_points = 1024;
   Out out;
-  Split sp = make_split(cfg, sb, &out);
+  PollWait pw;
+  Split sp = make_split(cfg, sb, &out, ss::SplitHooks{&PollWait::wait, nullptr, &pw});
   ASSERT_NE(sp.s, nullptr);
+  pw.s = sp.s;
   drive_one_thread(sp.s, scan);
   EXPECT_TRUE(same(out, ref));
+  EXPECT_GT(pw.waits, 100u) << "the output channel never filled";
   EXPECT_TRUE(sp.s->total_stats().balanced());
 }
 

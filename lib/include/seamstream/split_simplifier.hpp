@@ -46,7 +46,8 @@ enum class SplitPoint : std::uint8_t {
 };
 
 /// Optional calls at the hand-overs. `wait` is called by a lane thread while its output channel
-/// is full (the merger is behind); null: spin. `hook` is a test seam, called at every SplitPoint;
+/// is full (the merger is behind); null: spin. A thread that is both a lane and the merger must
+/// merge here (call poll()), or its step would wait for itself. `hook` is a test seam, called at every SplitPoint;
 /// null: none. Both are called from the thread of the part that reaches the point.
 struct SplitHooks {
   void (*wait)(void* ctx, std::uint32_t lane) = nullptr;

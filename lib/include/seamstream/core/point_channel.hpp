@@ -34,6 +34,7 @@ class PointChannel {
     pool_ = pool;
     cap_ = pool != nullptr ? points : 0;
     write_ = 0;
+    slot_ = nullptr;
     read_.store(0, std::memory_order_relaxed);
   }
   std::size_t point_capacity() const noexcept { return cap_; }
@@ -42,19 +43,26 @@ class PointChannel {
   /// Room for a record with `n` points: where to write them (non-null even for n == 0), or null
   /// when the records or the pool are full (or n exceeds the pool). O(1).
   Point* reserve(std::size_t n) noexcept {
-    if (n > cap_ || recs_.push_slot() == nullptr) return nullptr;
+    slot_ = n > cap_ ? nullptr : recs_.push_slot();
+    if (slot_ == nullptr) return nullptr;
     const std::uint64_t used = write_ - read_.load(std::memory_order_acquire);
     const std::size_t pos = cap_ ? static_cast<std::size_t>(write_ % cap_) : 0;
     const std::size_t skip = pos + n > cap_ ? cap_ - pos : 0;
-    if (used + skip + n > cap_) return nullptr;
+    if (used + skip + n > cap_) {
+      slot_ = nullptr;
+      return nullptr;
+    }
     start_ = write_ + skip;
     return cap_ ? pool_ + (skip ? 0 : pos) : empty_;
   }
-  /// Publishes `r` with the `n` points written where reserve(n) said (the same n). O(1).
+  /// Publishes `r` with the `n` points written where reserve(n) said (the same n; nothing without
+  /// a successful reserve). O(1).
   void commit(Rec r, std::size_t n) noexcept {
+    if (slot_ == nullptr) return;
     r.start = start_;
     r.count = static_cast<std::uint32_t>(n);
-    *recs_.push_slot() = r;
+    *slot_ = r;
+    slot_ = nullptr;
     write_ = start_ + n;
     recs_.commit();
   }
@@ -81,6 +89,7 @@ class PointChannel {
   Point empty_[1] = {};
   std::uint64_t write_ = 0;  // producer's: the position after the last committed run
   std::uint64_t start_ = 0;  // producer's: where the reserved run begins
+  Rec* slot_ = nullptr;      // producer's: the record reserve() found room for
   alignas(64) std::atomic<std::uint64_t> read_{0};  // consumer's: every position before it is free
 };
 
