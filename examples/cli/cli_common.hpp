@@ -232,6 +232,7 @@ struct SimplifyOptions {
   StageOptions stage;
   StreamFilterOptions filt;
   double slice_mm = 0;
+  std::uint32_t threads = 1;  ///< --threads: lanes of the split simplifier (1: the Simplifier itself)
   bool stats = false, quiet = false;
   /// run --source file: --sink: every finished cell also goes here (in millimetres), and finish()
   /// runs at the end, before the counters are printed; its JSON object is added to them.

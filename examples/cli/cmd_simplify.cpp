@@ -20,6 +20,7 @@
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/feature/feature_scan.hpp"
 #include "seamstream/host/harness.hpp"
+#include "split_stage.hpp"
 
 namespace cli {
 namespace {
@@ -46,9 +47,14 @@ struct Output {
   int label_prop = -1;
   float from_mm = 1.0f;  // back to the file's unit
   std::uint64_t weld_in = 0, weld_kept = 0;
+  double wall_seconds = 0;
   Picture* picture = nullptr;
 
   const SimplifyOptions* opts = nullptr;
+  // --threads N: the lanes finish cells in their own time, so a point's extras are checked to be
+  // still in the ring (ordinals read so far less the point's own, below kRing).
+  const std::uint64_t* read_ordinal = nullptr;
+  std::uint64_t stale = 0;
   static void on_emit(void* ctx, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
     auto* o = static_cast<Output*>(ctx);
     if (o->opts->also_emit) o->opts->also_emit(p, n, cell);
@@ -66,6 +72,7 @@ struct Output {
     const std::size_t stride = info->extras_stride;
     ex.resize(pts.size() * stride);
     for (std::size_t i = 0; i < pts.size(); ++i) {
+      if (read_ordinal && !whole && static_cast<std::uint32_t>(*read_ordinal - pts[i].tag) >= kRing) ++stale;
       const std::size_t slot = whole ? pts[i].tag : (pts[i].tag & (kRing - 1));
       if (stride) std::memcpy(ex.data() + i * stride, ring.data() + slot * stride, stride);
       weld_kept += is_weld(ex.data() + i * stride);
@@ -177,15 +184,21 @@ struct Input {
 
 struct SimplifyPipeline {
   std::unique_ptr<ss::Harness> harness;
+  std::unique_ptr<SplitStage> split;          // --threads N > 1: instead of the harness's stage
   std::unique_ptr<StreamFilterStage> filter;  // --pass-through, --sor: in front of the stage
   double seconds = 0;
   Output* out = nullptr;
 
   void stage_push(const ss::Scanline& l) {
-    (void)harness->stage().push(l);
+    if (split) split->push(l, [this] { out->drain(); });
+    else (void)harness->stage().push(l);
     out->drain();
     if (out->failed) die(out->err, 1);
   }
+  ss::Stats stats() const { return split ? split->split().total_stats() : harness->stage().stats(); }
+  const ss::Derived& derived() const { return split ? split->split().derived(0) : harness->stage().derived(); }
+  std::size_t state_bytes() const { return split ? split->split().state_bytes() : harness->stage().state_bytes(); }
+  double stage_seconds() const { return split ? split->seconds() : seconds; }
   void push(const ss::Point* p, std::size_t n, std::uint32_t seq, std::uint32_t sensor = 0) {
     ss::Scanline l;
     l.header.sequence = seq;
@@ -200,7 +213,8 @@ struct SimplifyPipeline {
   void flush() {
     const auto t0 = Clock::now();
     if (filter && filter->active()) filter->flush([this](const ss::Scanline& f) { stage_push(f); });
-    (void)harness->stage().flush();
+    if (split) split->flush([this] { out->drain(); });
+    else (void)harness->stage().flush();
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     out->drain();
   }
@@ -209,8 +223,13 @@ struct SimplifyPipeline {
 SimplifyPipeline make_pipeline(const ss::Config& cfg, const ss::Budget& bud, Output* out) {
   std::string err;
   SimplifyPipeline p;
-  p.harness = ss::Harness::make(cfg, bud, &err, &Output::on_emit, out);
-  if (!p.harness) die(err);
+  if (out->opts->threads > 1) {
+    p.split = SplitStage::make(cfg, bud, out->opts->threads, &Output::on_emit, out, &err);
+    if (!p.split) die(err);
+  } else {
+    p.harness = ss::Harness::make(cfg, bud, &err, &Output::on_emit, out);
+    if (!p.harness) die(err);
+  }
   p.out = out;
   p.filter = std::make_unique<StreamFilterStage>(out->opts->filt, bud.max_scanline);
   return p;
@@ -332,8 +351,16 @@ bool stream_lines(Input& in, ss::Config& cfg, const ss::Budget& bud, Choice& ch,
 
 void print_stats(const SimplifyPipeline& pl, const ss::Config& cfg, const ss::io::CloudInfo& info, const Output& out, const Choice& ch,
                  const nlohmann::json& extra) {
-  const ss::Simplifier& st = pl.harness->stage();
-  nlohmann::json j = stats_json(st.stats(), st.derived(), cfg, pl.seconds, st.state_bytes());
+  nlohmann::json j = stats_json(pl.stats(), pl.derived(), cfg, pl.stage_seconds(), pl.state_bytes());
+  j["threads"] = out.opts->threads;
+  j["wall_seconds"] = out.wall_seconds;  // the streaming loop, file I/O included
+  if (pl.split) {
+    nlohmann::json lanes = nlohmann::json::array();
+    for (std::uint32_t i = 0; i < pl.split->split().lanes(); ++i)
+      lanes.push_back({{"points_in", pl.split->split().stats(i).points_in}, {"busy_seconds", pl.split->lane_seconds(i)}});
+    j["lanes"] = lanes;
+    j["merge_seconds"] = pl.split->main_seconds();
+  }
   if (extra.is_object()) j.update(extra);
   if (pl.filter) j.update(pl.filter->stats());
   j["input_format"] = ss::io::format_name(info.format);
@@ -364,6 +391,8 @@ Command add_simplify(CLI::App& app) {
       ->check(zero_or_within(1e-3, 1e6));
   c->add_option("--units", o->units, "length unit of the file (the core works in mm; OUT is written back in it)")
       ->check(CLI::IsMember({"mm", "m"}))->capture_default_str();
+  c->add_option("--threads", o->threads, "threads for the stage: scanlines split by sensor (sensor % N), one simplifier a "
+                 "thread, merged in input order; 1: one simplifier on this thread")->check(CLI::Range(1u, 16u))->capture_default_str();
   c->add_flag("--stats", o->stats, "one JSON object with the counters on stdout");
   c->add_option("--picture", o->picture, "a top view of the kept points (PNG: blue flat, red steep)");
   c->add_flag("--quiet", o->quiet, "no progress line");
@@ -413,15 +442,19 @@ int simplify_file(const SimplifyOptions& o) {
   if (feature && !info.organized) bud.max_scanline = 8192;  // its line rings are 13 x this a sensor
   SimplifyPipeline pl;
   std::vector<ss::Point> all;
+  const auto wall0 = Clock::now();
   if (!ch.slice) {
     // Extras come back from a ring by ordinal: bound how long a cell may live so none is overwritten.
     // (The feature scan holds 3 lines a sensor ring before the window sees them.)
     const std::uint32_t held_lines = 2u + (feature ? ss::feature::ring_lines(bud.feature_line_stride) * bud.feature_rings : 0u);
-    const std::uint64_t held = bud.calib_points + std::uint64_t{held_lines} * bud.max_scanline + 4096;
+    // --threads: two lines more in each lane's input, and a lane's cell age counts its own points only.
+    const std::uint64_t held = bud.calib_points + std::uint64_t{held_lines} * bud.max_scanline + 4096 +
+                               (o.threads > 1 ? std::uint64_t{o.threads} * 2 * bud.max_scanline : 0);
     if (held * 2 > kRing)  // the ring must outlive the lines the stage holds, with room for the cells' age
       die(o.in + ": rows of " + std::to_string(bud.max_scanline) + " points are too wide to stream (" + std::to_string(held_lines) +
               " held rows must fit half of a ring of " + std::to_string(kRing) + " points); give --slice-mm to cut slices", 1);
-    cfg.max_cell_age_points = static_cast<std::uint32_t>(kRing - held);
+    cfg.max_cell_age_points = static_cast<std::uint32_t>((kRing - held) / o.threads);
+    if (o.threads > 1) out.read_ordinal = &in.ordinal;
     if (info.extras_stride) out.ring.resize(kRing * info.extras_stride);
     if (!stream_lines(in, cfg, bud, ch, all, &pl)) {
       ch.slice = true;
@@ -451,16 +484,24 @@ int simplify_file(const SimplifyOptions& o) {
     push_slices(pl, all, ch.axis, slice_mm, bud.max_scanline, feature);
   }
   pl.flush();
+  out.wall_seconds = std::chrono::duration<double>(Clock::now() - wall0).count();
   progress.done();
+  if (out.stale)
+    die(o.in + ": " + std::to_string(out.stale) + " kept points came out after their extra properties left the ring (--threads " +
+            std::to_string(o.threads) + " with sensors streaming at very different rates?); the output is wrong: use --threads 1", 1);
   if (out.failed) die(out.err, 1);
   if (!out.writer->close(&err)) die(err, 1);
   if (pic && !pic->write(o.picture, &err)) die(err, 1);
-  const ss::Stats& s = pl.harness->stage().stats();
+  const ss::Stats s = pl.stats();
+  if (pl.split && pl.split->split().lines_refused())
+    std::fprintf(stderr, "seamstream: %s: %llu scanlines (%llu points) too long for the lanes' input were dropped\n", o.in.c_str(),
+                 static_cast<unsigned long long>(pl.split->split().lines_refused()),
+                 static_cast<unsigned long long>(pl.split->split().points_refused()));
   if (!s.balanced()) die("internal error: the counters do not add up", 3);
   warn_on_loss(s, o.in, std::string("with the ") + (ch.slice ? "slices" : "scanlines") + " taken along " + axis_name(ch.axis) +
                            "; try --travel-axis x|y|z, or --slice-mm to cut the cloud into slices");
   warn_on_target(s, cfg.target_keep, o.in);
-  warn_on_full_cells(s, pl.harness->stage().derived().cell_mm, bud.points_per_cell, o.in,
+  warn_on_full_cells(s, pl.derived().cell_mm, bud.points_per_cell, o.in,
                      "try a smaller --cell-mm, or --units m if the file is in metres");
   const nlohmann::json extra = o.finish ? o.finish() : nlohmann::json();
   if (o.stats) print_stats(pl, cfg, info, out, ch, extra);

@@ -69,6 +69,7 @@ struct SplitState {
   bool merging = false;
   std::uint32_t emitting_lane = 0;
   std::uint64_t lines_refused = 0, points_refused = 0;
+  std::uint64_t merged = 0;
   std::size_t bytes = 0;
 
   void hook(SplitPoint p, std::uint32_t lane) const noexcept {
@@ -291,6 +292,7 @@ Status SplitSimplifier::poll() noexcept {
       m.hook(SplitPoint::kPolled, *lane);
     } else {
       if (r->kind == OutKind::kEndScan && m.scans_left > 0) --m.scans_left;
+      ++m.merged;
       (void)m.order.pop();
     }
     l.out.pop();
@@ -302,6 +304,7 @@ Status SplitSimplifier::poll() noexcept {
 bool SplitSimplifier::done() const noexcept {
   return impl_->finishing && impl_->finish_sent == impl_->n && impl_->scans_left == 0;
 }
+std::uint64_t SplitSimplifier::merged_inputs() const noexcept { return impl_->merged; }
 std::uint32_t SplitSimplifier::emitting_lane() const noexcept { return impl_->emitting_lane; }
 std::uint32_t SplitSimplifier::lanes() const noexcept { return impl_->n; }
 const Stats& SplitSimplifier::stats(std::uint32_t lane) const noexcept {

@@ -92,6 +92,9 @@ class SplitSimplifier {
   /// True after finish() once the merge has passed every lane's end of scan (then the counters of
   /// every lane are final and readable, and a new scan may be pushed).
   bool done() const noexcept;
+  /// Inputs (scanlines, then each lane's end of scan) whose cells the merge has handed on, since
+  /// create(); the scanlines are merged in push order, so this tells how far behind the merge is.
+  std::uint64_t merged_inputs() const noexcept;
   /// The lane of the cell being handed to emit (read it inside the emit callback).
   std::uint32_t emitting_lane() const noexcept;
 

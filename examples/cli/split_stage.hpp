@@ -1,0 +1,120 @@
+// --threads N: the SplitSimplifier of lib/ with N lanes (scanlines split by sensor), one std::thread
+// a lane stepping it, the calling thread pushing and merging (docs/algorithm.md, "More than one core").
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "seamstream/split_simplifier.hpp"
+
+namespace cli {
+
+class SplitStage {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  /// Null and *err set when the budget is refused. Starts the lane threads.
+  static std::unique_ptr<SplitStage> make(const ss::Config& cfg, const ss::Budget& bud, std::uint32_t lanes, ss::EmitFn emit,
+                                          void* ctx, std::string* err) {
+    auto s = std::unique_ptr<SplitStage>(new SplitStage());
+    ss::SplitBudget sb;
+    sb.lanes = lanes;
+    sb.in_points = 2 * bud.max_scanline;  // two of the longest lines in flight a lane
+    sb.in_lines = 64;
+    sb.out_points = std::max<std::uint32_t>(65536, bud.points_per_cell);
+    const std::size_t need = ss::SplitSimplifier::required_bytes(cfg, bud, sb);
+    if (need == 0) {
+      *err = "--threads: the budget is refused";
+      return nullptr;
+    }
+    s->raw_.reset(new unsigned char[need + ss::kArenaAlignment]);
+    ss::Status st = ss::Status::kOk;
+    s->split_ = ss::SplitSimplifier::create(cfg, bud, sb, ss::align_up(s->raw_.get(), ss::kArenaAlignment), need, emit, ctx,
+                                            ss::SplitHooks{&SplitStage::wait, nullptr, nullptr}, &st);
+    if (s->split_ == nullptr) {
+      *err = std::string("--threads: configuration rejected: ") + ss::status_name(st);
+      return nullptr;
+    }
+    s->busy_.reset(new std::atomic<double>[lanes]);
+    for (std::uint32_t i = 0; i < lanes; ++i) s->busy_[i] = 0.0;
+    for (std::uint32_t i = 0; i < lanes; ++i) s->threads_.emplace_back([p = s.get(), i] { p->lane(i); });
+    return s;
+  }
+  ~SplitStage() { stop(); }
+
+  /// Pushes one scanline, merging (drain after each merge) while the lane's input is full.
+  template <class Drain>
+  void push(const ss::Scanline& l, Drain&& drain) {
+    const auto t0 = Clock::now();
+    while (split_->push(l) == ss::Status::kOutputFull) {
+      if (split_->poll() == ss::Status::kEmpty) std::this_thread::yield();
+      drain();
+    }
+    (void)split_->poll();
+    main_ += std::chrono::duration<double>(Clock::now() - t0).count();
+    drain();
+  }
+  /// Ends the scan: every lane flushes, the merge runs to its end; the threads stop.
+  template <class Drain>
+  void flush(Drain&& drain) {
+    const auto t0 = Clock::now();
+    while (split_->finish() == ss::Status::kOutputFull) {
+      (void)split_->poll();
+      drain();
+    }
+    while (!split_->done()) {
+      if (split_->poll() == ss::Status::kEmpty) std::this_thread::yield();
+      drain();
+    }
+    main_ += std::chrono::duration<double>(Clock::now() - t0).count();
+    stop();
+  }
+
+  const ss::SplitSimplifier& split() const { return *split_; }
+  /// The pipeline's time: the busiest thread's wall clock inside the stage's calls (a lane's
+  /// steps, or this thread's pushes and merges), file I/O excluded.
+  double seconds() const {
+    double s = main_;
+    for (std::uint32_t i = 0; i < split_->lanes(); ++i) s = std::max(s, busy_[i].load());
+    return s;
+  }
+  double lane_seconds(std::uint32_t i) const { return busy_[i].load(); }
+  double main_seconds() const { return main_; }
+
+ private:
+  SplitStage() = default;
+  static void wait(void*, std::uint32_t) { std::this_thread::yield(); }
+  void lane(std::uint32_t i) {
+    double busy = 0;
+    for (unsigned idle = 0;;) {
+      const auto t0 = Clock::now();
+      if (split_->step(i) == ss::Status::kOk) {
+        busy += std::chrono::duration<double>(Clock::now() - t0).count();
+        idle = 0;
+        continue;
+      }
+      if (stop_.load(std::memory_order_acquire)) break;
+      if (++idle > 64) std::this_thread::yield();
+    }
+    busy_[i] = busy;
+  }
+  void stop() {
+    stop_.store(true, std::memory_order_release);
+    for (auto& t : threads_)
+      if (t.joinable()) t.join();
+  }
+
+  std::unique_ptr<unsigned char[]> raw_;
+  ss::SplitSimplifier* split_ = nullptr;
+  std::unique_ptr<std::atomic<double>[]> busy_;
+  std::vector<std::thread> threads_;
+  std::atomic<bool> stop_{false};
+  double main_ = 0;
+};
+
+}  // namespace cli
