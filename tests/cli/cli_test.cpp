@@ -1915,3 +1915,59 @@ TEST(Cli, TheStreamsVoxelGridIsTheImprovedGrid) {
   EXPECT_EQ(both.code, 2);
   EXPECT_NE(both.err.find("leave out --target-keep"), std::string::npos) << both.err;
 }
+
+namespace {
+// Every record of a cloud (coordinates and extra properties, bytes), sorted; `skip_first` drops the
+// first extra property (the output's class, which the input has not).
+std::vector<std::string> cloud_records(const std::string& path, bool skip_first) {
+  std::string err;
+  auto rd = seamstream::io::CloudReader::open(path, &err);
+  EXPECT_TRUE(rd) << err;
+  std::vector<std::string> v;
+  if (!rd) return v;
+  const std::size_t stride = rd->info().extras_stride;
+  const std::size_t skip = skip_first && !rd->info().extras.empty() ? rd->info().extras[1].offset : 0;
+  std::vector<seamstream::Point> p(4096);
+  std::vector<unsigned char> ex(4096 * std::max<std::size_t>(stride, 1));
+  for (long n; (n = rd->read(p.data(), ex.data(), p.size(), &err)) > 0;)
+    for (long i = 0; i < n; ++i) {
+      std::string r(reinterpret_cast<const char*>(&p[static_cast<std::size_t>(i)]), 12);
+      r.append(reinterpret_cast<const char*>(ex.data() + static_cast<std::size_t>(i) * stride + skip), stride - skip);
+      v.push_back(r);
+    }
+  std::sort(v.begin(), v.end());
+  return v;
+}
+}  // namespace
+
+// --threads (issue #38, section 2): 1 is the default bit for bit; 2 gives the same file twice,
+// also with every thread on one core, keeps distinct original points, and holds the weld zone.
+TEST(Cli, SimplifyThreadsDeterministicAndDefaultUnchanged) {
+  const std::string d = tmpdir().string(), scan = d + "/thr_scan.ply";
+  ASSERT_EQ(run("sim " + scan + " --length-mm 60 --quiet").code, 0);
+  const Result a = run("simplify " + scan + " " + d + "/thr_a.ply --target-keep 0.15 --quiet");
+  const Result b = run("simplify " + scan + " " + d + "/thr_b.ply --target-keep 0.15 --quiet --threads 1");
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_EQ(slurp(d + "/thr_a.ply"), slurp(d + "/thr_b.ply")) << "--threads 1 differs from no flag";
+  const Result t1 = run("simplify " + scan + " " + d + "/thr_t1.ply --target-keep 0.15 --quiet --threads 2 --stats");
+  const Result t2 = run("simplify " + scan + " " + d + "/thr_t2.ply --target-keep 0.15 --quiet --threads 2", "taskset -c 0 ");
+  ASSERT_EQ(t1.code, 0) << t1.err;
+  ASSERT_EQ(t2.code, 0) << t2.err;
+  const std::string o1 = slurp(d + "/thr_t1.ply");
+  EXPECT_GT(o1.size(), 100000u);
+  EXPECT_EQ(o1, slurp(d + "/thr_t2.ply")) << "--threads 2 differs between two runs (the second on one core)";
+  EXPECT_NE(t1.out.find("\"balanced\":true"), std::string::npos) << t1.out;
+  EXPECT_EQ(field(t1.out, "threads"), 2);
+  const double in = field(t1.out, "points_in");
+  EXPECT_EQ(in, 2.0 * 800 * 241);
+  EXPECT_NEAR(field(t1.out, "points_out") / in, 0.15, 0.01);
+  const Result box = run("simplify " + scan + " " + d + "/thr_box.ply --mode bbox --target-keep 0.15 --stats --quiet");
+  ASSERT_EQ(box.code, 0) << box.err;
+  EXPECT_GE(field(t1.out, "weld_retention"), 3.0 * field(box.out, "weld_retention")) << t1.out;
+  // Distinct original points: every output record is an input record, none twice.
+  const std::vector<std::string> inr = cloud_records(scan, false), outr = cloud_records(d + "/thr_t1.ply", true);
+  EXPECT_EQ(static_cast<double>(outr.size()), field(t1.out, "points_out"));
+  EXPECT_TRUE(std::adjacent_find(outr.begin(), outr.end()) == outr.end()) << "a point kept twice";
+  EXPECT_TRUE(std::includes(inr.begin(), inr.end(), outr.begin(), outr.end())) << "a kept point is not an input point";
+}
