@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <new>
+#include <thread>
 #include <vector>
 
 #include "seamstream/host/sim.hpp"
@@ -21,6 +22,7 @@
 #include "seamstream/proto/in/profile.hpp"
 #include "seamstream/proto/in/reassembler.hpp"
 #include "seamstream/simplifier.hpp"
+#include "seamstream/split_simplifier.hpp"
 
 extern "C" void* __libc_malloc(std::size_t);
 extern "C" void* __libc_calloc(std::size_t, std::size_t);
@@ -157,6 +159,60 @@ TEST(ZeroAllocation, StreamingAMillionPointsAllocatesNothing) {
     cfg.target_keep = 0.15f;
     stream_armed(cfg, 160.0f, ss::mode_name(mode));  // 2 sensors x 800 points x 641 profiles = 1.03 M points
   }
+}
+
+// The split simplifier (issue #38, section 2) with its lanes on two threads started before the
+// counters are armed: create, push, step, poll and finish allocate nothing, the hand-over included.
+TEST(ZeroAllocation, TheSplitSimplifierOnTwoThreadsAllocatesNothing) {
+  ss::SimConfig sc;
+  sc.length_mm = 160.0f;
+  ss::ProfileSim sim(sc);
+  ss::Config cfg;
+  cfg.target_keep = 0.15f;
+  ss::Budget bud;
+  ss::SplitBudget sb;
+  sb.in_lines = 16;  // channels that fill: the full and empty paths run too
+  sb.out_cells = 256;
+  std::vector<unsigned char> raw(ss::SplitSimplifier::required_bytes(cfg, bud, sb) + 16);
+  std::vector<ss::Point> buf(sim.max_points());
+  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+  std::atomic<ss::SplitSimplifier*> split{nullptr};
+  std::atomic<bool> stop{false};
+  std::vector<std::thread> lanes;
+  for (std::uint32_t i = 0; i < 2; ++i)
+    lanes.emplace_back([&, i] {
+      while (!stop.load()) {
+        ss::SplitSimplifier* s = split.load();
+        if (s == nullptr || s->step(i) == ss::Status::kEmpty) std::this_thread::yield();
+      }
+    });
+  std::uint64_t kept = 0, in = 0;
+  ss::Status st;
+  g_allocs = 0;
+  g_armed = true;
+  ss::SplitSimplifier* s = ss::SplitSimplifier::create(cfg, bud, sb, arena, raw.size() - 16, sink, &kept,
+                                                       ss::SplitHooks{}, &st);
+  split = s;
+  ss::Scanline l;
+  while (s && sim.next(buf.data(), &l)) {
+    while (s->push(l) == ss::Status::kOutputFull)
+      if (s->poll() == ss::Status::kEmpty) std::this_thread::yield();
+    in += l.count;
+  }
+  if (s) {
+    while (s->finish() == ss::Status::kOutputFull) (void)s->poll();
+    while (!s->done())
+      if (s->poll() == ss::Status::kEmpty) std::this_thread::yield();
+  }
+  g_armed = false;
+  stop = true;
+  for (auto& t : lanes) t.join();
+  ASSERT_NE(s, nullptr);
+  EXPECT_EQ(g_allocs.load(), 0) << "the split simplifier allocated";
+  EXPECT_GT(kept, 0u);
+  EXPECT_GE(in, 1000000u);
+  EXPECT_TRUE(s->total_stats().balanced());
+  EXPECT_EQ(s->total_stats().points_in, in);
 }
 
 // Every other road through the stage: no target, the other dilations, the paper's mean threshold,
