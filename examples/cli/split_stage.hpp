@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <memory>
 #include <string>
 #include <thread>
@@ -34,8 +35,15 @@ class SplitStage {
     }
     s->raw_.reset(new unsigned char[need + ss::kArenaAlignment]);
     ss::Status st = ss::Status::kOk;
+    ss::SplitHooks hooks{&SplitStage::wait, nullptr, nullptr};
+    // A test seam: SEAMSTREAM_TEST_SPLIT_DELAY=SEED sleeps 0-40 us at one hand-over in four, at random.
+    if (const char* seed = std::getenv("SEAMSTREAM_TEST_SPLIT_DELAY")) {
+      s->delay_seed_ = std::strtoull(seed, nullptr, 10) + 1;
+      hooks.hook = &SplitStage::delay;
+      hooks.ctx = s.get();
+    }
     s->split_ = ss::SplitSimplifier::create(cfg, bud, sb, ss::align_up(s->raw_.get(), ss::kArenaAlignment), need, emit, ctx,
-                                            ss::SplitHooks{&SplitStage::wait, nullptr, nullptr}, &st);
+                                            hooks, &st);
     if (s->split_ == nullptr) {
       *err = std::string("--threads: configuration rejected: ") + ss::status_name(st);
       return nullptr;
@@ -89,6 +97,14 @@ class SplitStage {
  private:
   SplitStage() = default;
   static void wait(void*, std::uint32_t) { std::this_thread::yield(); }
+  static void delay(void* ctx, ss::SplitPoint, std::uint32_t lane) {
+    thread_local std::uint64_t x = 0;
+    if (x == 0) x = static_cast<SplitStage*>(ctx)->delay_seed_ * 0x9E3779B97F4A7C15ull + lane + 1;
+    x ^= x << 13;
+    x ^= x >> 7;
+    x ^= x << 17;
+    if ((x & 3u) == 0) std::this_thread::sleep_for(std::chrono::microseconds((x >> 8) % 40));
+  }
   void lane(std::uint32_t i) {
     double busy = 0;
     for (unsigned idle = 0;;) {
@@ -115,6 +131,7 @@ class SplitStage {
   std::vector<std::thread> threads_;
   std::atomic<bool> stop_{false};
   double main_ = 0;
+  std::uint64_t delay_seed_ = 0;
 };
 
 }  // namespace cli

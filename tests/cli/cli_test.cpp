@@ -1949,14 +1949,19 @@ TEST(Cli, SimplifyThreadsDeterministicAndDefaultUnchanged) {
   const Result b = run("simplify " + scan + " " + d + "/thr_b.ply --target-keep 0.15 --quiet --threads 1");
   ASSERT_EQ(a.code, 0) << a.err;
   ASSERT_EQ(b.code, 0) << b.err;
-  EXPECT_EQ(slurp(d + "/thr_a.ply"), slurp(d + "/thr_b.ply")) << "--threads 1 differs from no flag";
+  EXPECT_TRUE(slurp(d + "/thr_a.ply") == slurp(d + "/thr_b.ply")) << "--threads 1 differs from no flag";
   const Result t1 = run("simplify " + scan + " " + d + "/thr_t1.ply --target-keep 0.15 --quiet --threads 2 --stats");
   const Result t2 = run("simplify " + scan + " " + d + "/thr_t2.ply --target-keep 0.15 --quiet --threads 2", "taskset -c 0 ");
+  // The CLI's test seam: random sleeps at the hand-overs between the threads.
+  const Result t3 = run("simplify " + scan + " " + d + "/thr_t3.ply --target-keep 0.15 --quiet --threads 2",
+                        "SEAMSTREAM_TEST_SPLIT_DELAY=7 ");
   ASSERT_EQ(t1.code, 0) << t1.err;
   ASSERT_EQ(t2.code, 0) << t2.err;
+  ASSERT_EQ(t3.code, 0) << t3.err;
   const std::string o1 = slurp(d + "/thr_t1.ply");
   EXPECT_GT(o1.size(), 100000u);
-  EXPECT_EQ(o1, slurp(d + "/thr_t2.ply")) << "--threads 2 differs between two runs (the second on one core)";
+  EXPECT_TRUE(o1 == slurp(d + "/thr_t2.ply")) << "--threads 2 differs between two runs (the second on one core)";
+  EXPECT_TRUE(o1 == slurp(d + "/thr_t3.ply")) << "--threads 2 differs under random delays at the hand-overs";
   EXPECT_NE(t1.out.find("\"balanced\":true"), std::string::npos) << t1.out;
   EXPECT_EQ(field(t1.out, "threads"), 2);
   const double in = field(t1.out, "points_in");
