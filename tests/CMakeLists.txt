@@ -49,9 +49,17 @@ target_compile_definitions(seamstream_tests PRIVATE SEAMSTREAM_TEST_DATA="${SEAM
                            SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            SEAMSTREAM_RX_C_TEST="$<TARGET_FILE:seamstream_rx_c_test>")
 target_compile_options(seamstream_tests PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+# GoogleTest, Eigen and the standard headers most tests include, parsed once for the 37 files.
+target_precompile_headers(seamstream_tests PRIVATE <gtest/gtest.h> <Eigen/Core> <algorithm> <cmath> <cstdio> <cstring>
+                          <filesystem> <fstream> <map> <memory> <string> <vector>)
+# GCC 12 then inlines std::string's copies into three tests and warns of a 2^63-byte memcpy inside
+# libstdc++ (its known false positive, GCC bug 105329 and its kin); the tests' own warnings stay on.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(seamstream_tests PRIVATE -Wno-array-bounds -Wno-stringop-overflow)
+endif()
 # The stream filter's reference rule must round as lib/ does (built without fused multiply-adds), or a
 # build for FMA hardware would move its distances by an ulp from the filter's.
-set_source_files_properties(lib/stream_filter_test.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+set_source_files_properties(lib/stream_filter_test.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off SKIP_PRECOMPILE_HEADERS ON)
 # The sanitizer build runs a representative subset of the simulator's range (tests/lib/table2_test.cpp);
 # the release build runs all of it.
 if(SEAMSTREAM_SANITIZE)
@@ -202,7 +210,11 @@ if(TARGET seamstream_rsi_sim AND TARGET seamstream_egm_sim)
                              SEAMSTREAM_RSI_SIM="$<TARGET_FILE:seamstream_rsi_sim>" SEAMSTREAM_EGM_SIM="$<TARGET_FILE:seamstream_egm_sim>"
                              SEAMSTREAM_LOOP_DIR="${CMAKE_CURRENT_BINARY_DIR}/robot_loop")
   add_dependencies(seamstream_robot_loop_test seamstream seamstream_rsi_sim seamstream_egm_sim)
-  gtest_discover_tests(seamstream_robot_loop_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+  # One loop at a time (RESOURCE_LOCK), beside the other tests: a loop is mostly the controller's
+  # real-time cycles (2 s of 15 a 9-loop suite is CPU), and its simulator runs at real-time priority.
+  # COST: a fresh build has no timing history, so ctest is told to start this one-at-a-time chain
+  # (about a minute) first instead of leaving it as the run's tail.
+  gtest_discover_tests(seamstream_robot_loop_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 RESOURCE_LOCK robot_loop COST 100)
 endif()
 
 # The robot correction's C ABI from C99, running the Cortex-M7 image's workload on the host.
