@@ -20,6 +20,8 @@ struct InRec {
   std::uint32_t count;
   InKind kind;
   ScanlineHeader header;
+  const Point* borrowed;  // push_borrowed: the caller's points (count of them), none in the pool
+  std::uint32_t borrowed_count;
 };
 
 struct OutRec {
@@ -90,6 +92,8 @@ struct SplitState {
     if (cell != nullptr) r.cell = *cell;
     l.out.commit(r, count);
   }
+
+  Status push(const Scanline& line, bool borrow) noexcept;
 
   static void on_emit(void* ctx, const Point* pts, std::size_t n, const CellInfo& cell) {
     auto* l = static_cast<SplitLane*>(ctx);
@@ -204,8 +208,11 @@ SplitSimplifier* SplitSimplifier::create(const Config& cfg, const Budget& budget
   return self;
 }
 
-Status SplitSimplifier::push(const Scanline& line) noexcept {
-  Impl& m = *impl_;
+Status SplitSimplifier::push(const Scanline& line) noexcept { return impl_->push(line, false); }
+Status SplitSimplifier::push_borrowed(const Scanline& line) noexcept { return impl_->push(line, true); }
+
+Status SplitState::push(const Scanline& line, bool borrow) noexcept {
+  SplitState& m = *this;
   if (m.merging) return Status::kBadState;
   if (m.finishing) {
     if (m.scans_left != 0 || m.finish_sent != m.n) return Status::kBadState;
@@ -219,13 +226,16 @@ Status SplitSimplifier::push(const Scanline& line) noexcept {
   const std::uint32_t lane = line.header.sensor_id % m.n;
   SplitLane& l = m.lanes[lane];
   if (m.order.full()) return Status::kOutputFull;
-  Point* dst = l.in.reserve(line.count);
+  const std::size_t copied = borrow ? 0 : line.count;
+  Point* dst = l.in.reserve(copied);
   if (dst == nullptr) return Status::kOutputFull;
-  if (line.count) std::memcpy(dst, line.points, line.count * sizeof(Point));
+  if (copied) std::memcpy(dst, line.points, copied * sizeof(Point));
   InRec r{};
   r.kind = InKind::kLine;
   r.header = line.header;
-  l.in.commit(r, line.count);
+  r.borrowed = borrow ? line.points : nullptr;
+  r.borrowed_count = borrow ? static_cast<std::uint32_t>(line.count) : 0;
+  l.in.commit(r, copied);
   (void)m.order.push(static_cast<std::uint8_t>(lane));
   m.hook(SplitPoint::kPushed, lane);
   return Status::kOk;
@@ -263,8 +273,8 @@ Status SplitSimplifier::step(std::uint32_t lane) noexcept {
   if (r->kind == InKind::kLine) {
     Scanline s;
     s.header = r->header;
-    s.points = pts;
-    s.count = r->count;
+    s.points = r->borrowed != nullptr ? r->borrowed : pts;
+    s.count = r->borrowed != nullptr ? r->borrowed_count : r->count;
     (void)l.sim->push(s);  // the only refusals (null points, re-entry) cannot happen here
   } else {
     (void)l.sim->flush();

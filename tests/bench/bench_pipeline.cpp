@@ -130,7 +130,7 @@ struct MergeWait {
   }
 };
 
-void run_split(benchmark::State& state, const Scan& scan) {
+void run_split(benchmark::State& state, const Scan& scan, bool borrow = false) {
   // -2: the two lanes stepped on this thread alone (the split's own cost, without a second core).
   const bool serial = state.range(0) < 0;
   const auto threads = static_cast<std::uint32_t>(serial ? -state.range(0) : state.range(0));
@@ -196,7 +196,7 @@ void run_split(benchmark::State& state, const Scan& scan) {
       };
       for (std::size_t k = 0; k < scan.lines.size(); ++k) {
         pushed[k] = std::chrono::steady_clock::now();
-        while (sp->push(scan.lines[k]) == ss::Status::kOutputFull) {
+        while ((borrow ? sp->push_borrowed(scan.lines[k]) : sp->push(scan.lines[k])) == ss::Status::kOutputFull) {
           bool stepped = sp->step(0) == ss::Status::kOk;
           for (std::uint32_t i = 1; serial && i < threads; ++i) stepped |= sp->step(i) == ss::Status::kOk;
           merge();
@@ -235,11 +235,16 @@ void run_split(benchmark::State& state, const Scan& scan) {
 
 void BM_Split_Octree_Target15(benchmark::State& s) { run_split(s, scan_2m()); }
 void BM_Split_Octree_Target15_Grid025(benchmark::State& s) { run_split(s, scan_grid025()); }
+// push_borrowed: the lanes read the scan in memory, the pushing thread copies nothing.
+void BM_Split_Octree_Target15_Borrowed(benchmark::State& s) { run_split(s, scan_2m(), true); }
+void BM_Split_Octree_Target15_Grid025_Borrowed(benchmark::State& s) { run_split(s, scan_grid025(), true); }
 
 }  // namespace
 
 BENCHMARK(BM_Split_Octree_Target15)->Arg(1)->Arg(-2)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Split_Octree_Target15_Grid025)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Split_Octree_Target15_Borrowed)->Arg(-2)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Split_Octree_Target15_Grid025_Borrowed)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 BENCHMARK(BM_Pipeline_Octree)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Pipeline_Octree_Target15)->Unit(benchmark::kMillisecond)->MinTime(2.0);

@@ -125,13 +125,13 @@ Split make_split(const ss::Config& cfg, const ss::SplitBudget& sb, Out* out, con
 }
 
 // Every part from one thread: push until full, then step every lane and poll.
-void drive_one_thread(ss::SplitSimplifier* s, const Scan& scan) {
+void drive_one_thread(ss::SplitSimplifier* s, const Scan& scan, bool borrow = false) {
   const auto turn = [s] {
     for (std::uint32_t i = 0; i < s->lanes(); ++i) (void)s->step(i);
     (void)s->poll();
   };
   for (const ss::Scanline& l : scan.lines)
-    while (s->push(l) == ss::Status::kOutputFull) turn();
+    while ((borrow ? s->push_borrowed(l) : s->push(l)) == ss::Status::kOutputFull) turn();
   while (s->finish() == ss::Status::kOutputFull) turn();
   while (!s->done()) turn();
 }
@@ -233,6 +233,21 @@ struct PollWait {
     (void)w->s->poll();
   }
 };
+
+// push_borrowed: the lanes read the scan where it lies (the pool is never used); the same output.
+TEST(SplitSimplifier, BorrowedScanlinesGiveTheSameOutput) {
+  const Scan& scan = short_scan();
+  const ss::Config cfg = octree15();
+  const Out ref = reference(scan, cfg, 2);
+  ss::SplitBudget sb;
+  sb.in_lines = 8;
+  Out out;
+  Split sp = make_split(cfg, sb, &out);
+  ASSERT_NE(sp.s, nullptr);
+  drive_one_thread(sp.s, scan, true);
+  EXPECT_TRUE(same(out, ref)) << out.pts.size() << " points against " << ref.pts.size();
+  EXPECT_EQ(sp.s->merged_inputs(), scan.lines.size() + 2);  // every line and both ends of scan
+}
 
 // Channels of a few lines and cells: push refuses and lanes wait on the merger again and again;
 // the output is the same as with room to spare, and nothing is lost.

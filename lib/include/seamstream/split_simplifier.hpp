@@ -76,6 +76,10 @@ class SplitSimplifier {
   /// kBadArgument: points null with a count, or more points than SplitBudget::in_points (counted
   /// in lines_refused, its points in points_refused). kBadState: after finish() until the merge is done.
   [[nodiscard]] Status push(const Scanline& line) noexcept;
+  /// push() without the copy: the lane reads line.points where they are, so they must stay
+  /// unchanged until merged_inputs() has passed this scanline (the caller's own buffers, e.g. a
+  /// scan in memory or DMA buffers released in merge order). O(1). Statuses as push().
+  [[nodiscard]] Status push_borrowed(const Scanline& line) noexcept;
   /// Ends the scan: every lane flushes after its last scanline. kOutputFull: retry after poll().
   [[nodiscard]] Status finish() noexcept;
 
