@@ -31,6 +31,7 @@ int run_file(const RunOptions& o) {
   so.filt = o.filt;
   so.stats = o.stats;
   so.quiet = o.quiet;
+  so.threads = o.threads;
   if (!o.raw_out.empty()) die("--raw-out goes with a live or recorded source, udp://, usb:, pcap:, usbcap:, frames: or v4l2: (a file is its own raw cloud)");
   LivePipeline pl;
   RobotLink link;
@@ -125,6 +126,8 @@ int run(const RunOptions& o) {
   refuse_outputs_over_inputs("run", {{"--source", source_file(src)}, {"--key", o.key}, {"--transform", o.transform}, {"--state", o.state}},
                              {{"--out", o.out}, {"--raw-out", o.raw_out}, {"--seam-out", o.seam_out}});
   if (src.rfind("file:", 0) == 0) return run_file(o);
+  if (o.threads > 1)
+    die("--threads " + std::to_string(o.threads) + " goes with --source file: only for now (the live sources run the stage on one thread)");
   ss::Config cfg = o.stage.config();
   if (o.budget_bps > 0) {
     // A link budget is hard: the weld first, and below one point per cell the plate may thin out.
@@ -208,6 +211,8 @@ Command add_run(CLI::App& app) {
   add_stream_filter_options(c, &o->filt);
   c->add_option("--out", o->out, "the reduced cloud (.ply or .pcd)");
   c->add_option("--raw-out", o->raw_out, "every decoded point as it reached the core (.ply or .pcd; every source but file:, which is its own raw cloud)");
+  c->add_option("--threads", o->threads, "--source file: threads for the stage, scanlines split by sensor (as simplify --threads)")
+      ->check(CLI::Range(1u, 16u))->capture_default_str();
   c->add_flag("--stats", o->stats, "the counters (the driver's too) as JSON on stdout");
   c->add_flag("--quiet", o->quiet, "no progress line");
   c->add_option("--speed", o->speed, "replay pace, times the recorded timing; 0: as fast as possible")

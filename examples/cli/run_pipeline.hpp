@@ -27,6 +27,7 @@ struct RunOptions {
   std::uint32_t ring = 4096, ring_points = 2048, frame_bytes = 0, queue = 256;
   bool stats = false, quiet = false, deliver_incomplete = false;
   bool seam = false;
+  std::uint32_t threads = 1;  // --threads: --source file only (simplify_file's split)
   std::string seam_out, transform;
   ss::seam::TrackerConfig seam_tc;
   RobotRunOptions robot;  // --robot, --robot-idle-ms (run_robot.hpp)

@@ -1962,6 +1962,13 @@ TEST(Cli, SimplifyThreadsDeterministicAndDefaultUnchanged) {
   EXPECT_GT(o1.size(), 100000u);
   EXPECT_TRUE(o1 == slurp(d + "/thr_t2.ply")) << "--threads 2 differs between two runs (the second on one core)";
   EXPECT_TRUE(o1 == slurp(d + "/thr_t3.ply")) << "--threads 2 differs under random delays at the hand-overs";
+  // run --source file: takes --threads through the same path; the live sources refuse it, said.
+  const Result rf = run("run --source file:" + scan + " --out " + d + "/thr_run.ply --target-keep 0.15 --quiet --threads 2");
+  ASSERT_EQ(rf.code, 0) << rf.err;
+  EXPECT_TRUE(o1 == slurp(d + "/thr_run.ply")) << "run --source file --threads 2 differs from simplify --threads 2";
+  const Result ru = run("run --source udp://127.0.0.1:47999 --threads 2 --quiet");
+  EXPECT_EQ(ru.code, 2);
+  EXPECT_NE(ru.err.find("--threads"), std::string::npos) << ru.err;
   EXPECT_NE(t1.out.find("\"balanced\":true"), std::string::npos) << t1.out;
   EXPECT_EQ(field(t1.out, "threads"), 2);
   const double in = field(t1.out, "points_in");
