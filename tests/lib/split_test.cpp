@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cstring>
 #include <map>
+#include <ostream>
 #include <memory>
 #include <random>
 #include <thread>
@@ -390,6 +391,7 @@ struct QualityCase {
   const char* name;
   ss::SimConfig sc;
 };
+void PrintTo(const QualityCase& c, std::ostream* os) { *os << c.name; }
 std::vector<QualityCase> quality_cases() {
   auto base = [] {
     ss::SimConfig s;
