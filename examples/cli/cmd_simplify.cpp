@@ -19,7 +19,7 @@
 #include "seamstream/calibrate/travel_axis.hpp"
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/feature/feature_scan.hpp"
-#include "seamstream/host/harness.hpp"
+#include "seamstream/pipeline/pipeline.hpp"
 #include "split_stage.hpp"
 
 namespace cli {
@@ -57,10 +57,12 @@ struct Output {
   std::uint64_t stale = 0;
   static void on_emit(void* ctx, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
     auto* o = static_cast<Output*>(ctx);
-    if (o->opts->also_emit) o->opts->also_emit(p, n, cell);
     o->pts.insert(o->pts.end(), p, p + n);
     o->cls.insert(o->cls.end(), n, static_cast<std::uint8_t>(cell.cls));
   }
+
+  // The pipeline's robot-link frames (run --source file: --sink).
+  static void on_frame(void* ctx, const std::uint8_t* f, std::size_t n) { static_cast<Output*>(ctx)->opts->on_frame(f, n); }
 
   bool is_weld(const unsigned char* rec) const {
     return label_prop >= 0 &&
@@ -182,27 +184,33 @@ struct Input {
   }
 };
 
+// lib's pipeline (pipeline/pipeline.hpp) in its own arena: the simplifier, and with
+// SimplifyOptions::frames the robot link's encoder; the stream filters in front of it are the CLI's.
 struct SimplifyPipeline {
-  std::unique_ptr<ss::Harness> harness;
-  std::unique_ptr<SplitStage> split;          // --threads N > 1: instead of the harness's stage
+  std::unique_ptr<unsigned char[]> arena;  // not zeroed, as the Harness's was not (megabytes a run)
+  ss::pipeline::Pipeline* pipe = nullptr;
+  std::unique_ptr<SplitStage> split;          // --threads N > 1: instead of the pipeline
   std::unique_ptr<StreamFilterStage> filter;  // --pass-through, --sor: in front of the stage
   double seconds = 0;
   Output* out = nullptr;
 
+  ss::Simplifier& stage() { return pipe->simplifier(); }
+  const ss::Simplifier& stage() const { return pipe->simplifier(); }
   void stage_push(const ss::Scanline& l) {
     if (split) split->push(l, [this] { out->drain(); });
-    else (void)harness->stage().push(l);
+    else (void)pipe->push(l);  // no point queue: never kOutputFull
     out->drain();
     if (out->failed) die(out->err, 1);
   }
-  ss::Stats stats() const { return split ? split->split().total_stats() : harness->stage().stats(); }
-  const ss::Derived& derived() const { return split ? split->split().derived(0) : harness->stage().derived(); }
-  std::size_t state_bytes() const { return split ? split->split().state_bytes() : harness->stage().state_bytes(); }
+  ss::Stats stats() const { return split ? split->split().total_stats() : pipe->simplifier().stats(); }
+  const ss::Derived& derived() const { return split ? split->split().derived(0) : pipe->simplifier().derived(); }
+  std::size_t state_bytes() const { return split ? split->split().state_bytes() : pipe->simplifier().state_bytes(); }
   double stage_seconds() const { return split ? split->seconds() : seconds; }
   void push(const ss::Point* p, std::size_t n, std::uint32_t seq, std::uint32_t sensor = 0) {
     ss::Scanline l;
     l.header.sequence = seq;
     l.header.sensor_id = sensor;
+    if (out->opts->now_ns) l.header.timestamp_ns = out->opts->now_ns();  // the frames' time stamps
     l.points = p;
     l.count = n;
     const auto t0 = Clock::now();
@@ -214,24 +222,45 @@ struct SimplifyPipeline {
     const auto t0 = Clock::now();
     if (filter && filter->active()) filter->flush([this](const ss::Scanline& f) { stage_push(f); });
     if (split) split->flush([this] { out->drain(); });
-    else (void)harness->stage().flush();
+    else (void)pipe->flush();  // the last cells, and with frames the last frame
     seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     out->drain();
   }
 };
 
 SimplifyPipeline make_pipeline(const ss::Config& cfg, const ss::Budget& bud, Output* out) {
-  std::string err;
-  SimplifyPipeline p;
-  if (out->opts->threads > 1) {
-    p.split = SplitStage::make(cfg, bud, out->opts->threads, &Output::on_emit, out, &err);
-    if (!p.split) die(err);
-  } else {
-    p.harness = ss::Harness::make(cfg, bud, &err, &Output::on_emit, out);
-    if (!p.harness) die(err);
+  const SimplifyOptions& o = *out->opts;
+  ss::pipeline::PipelineConfig pc;
+  ss::pipeline::PipelineBudget pb;
+  pc.core = cfg;
+  pb.core = bud;
+  if (o.frames) {
+    pc.frames = true;
+    pc.encoder = *o.frames;
   }
+  const std::size_t need = ss::pipeline::Pipeline::required_bytes(pc, pb);
+  if (need == 0) die("invalid budget (zero capacity, travel_slabs not a power of two, or points_per_cell > window_points)");
+  SimplifyPipeline p;
+  if (o.threads > 1) {
+    if (o.frames) die("--threads " + std::to_string(o.threads) + " does not go with --sink yet (the encoder runs on one thread): use --threads 1");
+    std::string err;
+    p.split = SplitStage::make(cfg, bud, o.threads, &Output::on_emit, out, &err);
+    if (!p.split) die(err);
+    p.out = out;
+    p.filter = std::make_unique<StreamFilterStage>(o.filt, bud.max_scanline);
+    return p;
+  }
+  p.arena.reset(new unsigned char[need + ss::kArenaAlignment]);
+  ss::pipeline::PipelineHooks hooks;
+  hooks.on_points = &Output::on_emit;
+  if (o.frames) hooks.on_frame = &Output::on_frame;
+  hooks.ctx = out;
+  ss::Status st;
+  p.pipe = ss::pipeline::Pipeline::create(pc, pb, ss::align_up(p.arena.get(), ss::kArenaAlignment), need, hooks, &st);
+  if (p.pipe == nullptr) die(std::string("configuration rejected: ") + ss::status_name(st));
+  if (o.on_encoder) o.on_encoder(p.pipe->encoder());
   p.out = out;
-  p.filter = std::make_unique<StreamFilterStage>(out->opts->filt, bud.max_scanline);
+  p.filter = std::make_unique<StreamFilterStage>(o.filt, bud.max_scanline);
   return p;
 }
 
