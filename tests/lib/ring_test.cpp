@@ -163,3 +163,121 @@ TEST(Ring, SpscTwoThreadStress) {
     EXPECT_TRUE(r.empty());
   }
 }
+
+// PointChannel (core/point_channel.hpp), the split simplifier's hand-over: runs never wrap around
+// the pool's end (the tail is skipped and counted as used until the consumer passes it), room is
+// refused rather than overwritten, and a producer and a consumer thread see every run whole and in order.
+#include <thread>
+
+#include "seamstream/core/point_channel.hpp"
+
+namespace ss = seamstream;
+
+namespace {
+struct RunRec {
+  std::uint64_t start;
+  std::uint32_t count;
+  std::uint32_t seq;
+};
+}  // namespace
+
+TEST(PointChannel, RunsSkipTheTailAndRoomIsRefused) {
+  std::vector<RunRec> recs(4);
+  std::vector<ss::Point> pool(10);
+  ss::PointChannel<RunRec> ch;
+  ch.reset(recs.data(), recs.size(), pool.data(), pool.size());
+  EXPECT_EQ(ch.reserve(11), nullptr) << "a run longer than the pool";
+  ss::Point* p = ch.reserve(6);
+  ASSERT_EQ(p, pool.data());
+  for (int i = 0; i < 6; ++i) p[i].tag = static_cast<std::uint32_t>(100 + i);
+  ch.commit(RunRec{0, 0, 1}, 6);
+  EXPECT_EQ(ch.reserve(6), nullptr) << "6 + 6 points in a pool of 10";
+  ss::Point* q = ch.reserve(4);  // fits the tail exactly
+  ASSERT_EQ(q, pool.data() + 6);
+  for (int i = 0; i < 4; ++i) q[i].tag = static_cast<std::uint32_t>(200 + i);
+  ch.commit(RunRec{0, 0, 2}, 4);
+  const ss::Point* got = nullptr;
+  const RunRec* r = ch.peek(&got);
+  ASSERT_NE(r, nullptr);
+  EXPECT_EQ(r->seq, 1u);
+  EXPECT_EQ(r->count, 6u);
+  EXPECT_EQ(got[5].tag, 105u);
+  ch.pop();
+  ss::Point* w = ch.reserve(5);  // the pool's front is free again (positions 0-5 consumed)
+  ASSERT_EQ(w, pool.data());
+  for (int i = 0; i < 5; ++i) w[i].tag = static_cast<std::uint32_t>(300 + i);
+  ch.commit(RunRec{0, 0, 3}, 5);
+  r = ch.peek(&got);
+  ASSERT_NE(r, nullptr);
+  EXPECT_EQ(r->seq, 2u);
+  EXPECT_EQ(got[0].tag, 200u);
+  EXPECT_EQ(got[3].tag, 203u);
+  ch.pop();
+  // Now 5 used at the front, read at 10: a run of 4 at position 5 fits without a skip; one of 6 does not.
+  EXPECT_EQ(ch.reserve(6), nullptr);
+  r = ch.peek(&got);
+  ASSERT_NE(r, nullptr);
+  EXPECT_EQ(r->seq, 3u);
+  EXPECT_EQ(got[4].tag, 304u);
+  ch.pop();
+  EXPECT_EQ(ch.peek(&got), nullptr);
+}
+
+// An empty channel takes any run up to the pool's size, wherever its write position stands: a run
+// longer than the free tail and than the position once waited for ever (push kOutputFull for good).
+TEST(PointChannel, AnEmptyChannelTakesAnyRunThatFitsThePool) {
+  std::vector<RunRec> recs(4);
+  std::vector<ss::Point> pool(10);
+  ss::PointChannel<RunRec> ch;
+  ch.reset(recs.data(), recs.size(), pool.data(), pool.size());
+  ASSERT_NE(ch.reserve(5), nullptr);
+  ch.commit(RunRec{0, 0, 1}, 5);
+  const ss::Point* got = nullptr;
+  ASSERT_NE(ch.peek(&got), nullptr);
+  ch.pop();
+  ss::Point* p = ch.reserve(6);  // position 5, tail of 5: from the front
+  ASSERT_EQ(p, pool.data());
+  for (int i = 0; i < 6; ++i) p[i].tag = static_cast<std::uint32_t>(600 + i);
+  ch.commit(RunRec{0, 0, 2}, 6);
+  EXPECT_EQ(ch.reserve(1), nullptr) << "the skipped tail counts until the run is consumed";
+  const RunRec* r = ch.peek(&got);
+  ASSERT_NE(r, nullptr);
+  EXPECT_EQ(got, pool.data());
+  EXPECT_EQ(got[5].tag, 605u);
+  ch.pop();
+  EXPECT_EQ(ch.reserve(10), pool.data()) << "empty again: the whole pool, from the front";
+}
+
+TEST(PointChannel, TwoThreadsSeeEveryRunWholeAndInOrder) {
+  std::vector<RunRec> recs(8);
+  std::vector<ss::Point> pool(1000);
+  ss::PointChannel<RunRec> ch;
+  ch.reset(recs.data(), recs.size(), pool.data(), pool.size());
+  constexpr std::uint32_t kRuns = 20000;
+  std::thread producer([&] {
+    std::uint32_t x = 12345;
+    for (std::uint32_t k = 0; k < kRuns; ++k) {
+      x = x * 1103515245u + 12345u;
+      const std::size_t n = (x >> 16) % 400;  // 0..399 points, often past the pool's end
+      ss::Point* p;
+      while ((p = ch.reserve(n)) == nullptr) std::this_thread::yield();
+      for (std::size_t i = 0; i < n; ++i) p[i].tag = k * 1000u + static_cast<std::uint32_t>(i);
+      ch.commit(RunRec{0, 0, k}, n);
+    }
+  });
+  std::uint32_t bad = 0;
+  for (std::uint32_t k = 0; k < kRuns;) {
+    const ss::Point* got = nullptr;
+    const RunRec* r = ch.peek(&got);
+    if (r == nullptr) {
+      std::this_thread::yield();
+      continue;
+    }
+    bad += r->seq != k;
+    for (std::uint32_t i = 0; i < r->count; ++i) bad += got[i].tag != k * 1000u + i;
+    ch.pop();
+    ++k;
+  }
+  producer.join();
+  EXPECT_EQ(bad, 0u);
+}
