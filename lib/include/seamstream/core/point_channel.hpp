@@ -48,7 +48,9 @@ class PointChannel {
     const std::uint64_t used = write_ - read_.load(std::memory_order_acquire);
     const std::size_t pos = cap_ ? static_cast<std::size_t>(write_ % cap_) : 0;
     const std::size_t skip = pos + n > cap_ ? cap_ - pos : 0;
-    if (used + skip + n > cap_) {
+    // Empty, any run up to the pool fits from the front (the skipped tail counts as used until the
+    // consumer passes the run, so the next reserve waits for that).
+    if (used + skip + n > cap_ && used != 0) {
       slot_ = nullptr;
       return nullptr;
     }
