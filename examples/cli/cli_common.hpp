@@ -252,6 +252,7 @@ struct SimplifyOptions {
   StageOptions stage;
   StreamFilterOptions filt;
   double slice_mm = 0;
+  std::uint32_t threads = 1;  ///< --threads: lanes of the split simplifier (1: the Simplifier itself)
   bool stats = false, quiet = false;
   /// run --source file: --sink: lib's pipeline also encodes the robot link's frames with *frames,
   /// every scanline stamped by now_ns(); each frame goes to on_frame, and on_encoder is told the
