@@ -25,6 +25,7 @@ add_executable(seamstream_tests
   lib/seam_test.cpp
   lib/ring_test.cpp
   lib/pipeline_test.cpp
+  lib/split_test.cpp
   robot/correction_test.cpp
   robot/codec_test.cpp
   drivers/cloud_io_test.cpp
@@ -74,7 +75,7 @@ if(NOT SEAMSTREAM_SANITIZE)
   gtest_discover_tests(seamstream_alloc_test DISCOVERY_TIMEOUT 60)
 endif()
 
-add_executable(seamstream_cli_test cli/cli_test.cpp cli/trust_test.cpp)
+add_executable(seamstream_cli_test cli/cli_test.cpp cli/trust_test.cpp cli/units_test.cpp)
 target_link_libraries(seamstream_cli_test PRIVATE seamstream_cloudio seamstream_net GTest::gtest_main)
 target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
                            SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>" SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

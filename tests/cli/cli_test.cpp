@@ -23,40 +23,19 @@
 #include "seamstream/drivers/pcap_io.hpp"
 #include "seamstream/host/sim.hpp"
 #include "seamstream/drivers/udp.hpp"
+#include "cli_util.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
+using cli_util::field;
+using cli_util::Result;
 
-fs::path tmpdir() {
-  fs::path d = fs::temp_directory_path() / ("seamstream_cli_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
+fs::path tmpdir() { return cli_util::test_dir("seamstream_cli"); }
 
 // env: assignments put before the command ("A=1 B=2 "), for the emulated camera's shim.
-Result run(const std::string& args, const std::string& env = "") {
-  const fs::path o = tmpdir() / "stdout", e = tmpdir() / "stderr";
-  const std::string cmd = env + std::string(SEAMSTREAM_CLI) + " " + args + " >" + o.string() + " 2>" + e.string();
-  const int st = std::system(cmd.c_str());
-  auto slurp = [](const fs::path& p) {
-    std::ifstream i(p);
-    return std::string(std::istreambuf_iterator<char>(i), {});
-  };
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(o), slurp(e)};
-}
-
-double field(const std::string& json, const std::string& name) {
-  std::smatch m;
-  const std::regex re("\"" + name + "\":(-?[0-9.eE+-]+)");
-  if (!std::regex_search(json, m, re)) return std::nan("");
-  return std::stod(m[1]);
-}
+Result run(const std::string& args, const std::string& env = "") { return cli_util::run_cli(tmpdir(), args, env); }
 
 // A field inside one named object of the JSON ("sink", "driver", ...).
 double field_in(const std::string& json, const std::string& object, const std::string& name) {
@@ -650,8 +629,10 @@ TEST(Cli, TravelAxisIsDetectedFromHowScanlinesAdvance) {
 }
 
 // A kept fraction far from the one asked for is said on stderr with its cause: a scan that ends
-// before the rate control settles; PCL's mug scan is in metres, read as mm its
-// derived cells hold most of the scene and overflow. Given its unit, the mug keeps 15% and nothing is said.
+// before the rate control settles; PCL's mug scan is in metres, read as mm (--units mm; since
+// 2026-12-24 a PCD without a unit is read as metres) and streamed by rows (--travel-axis y; by
+// default it is sliced as the camera frame it is, its cells from its grid) its derived cells hold
+// most of the scene and overflow. In its unit, the mug keeps 15% and nothing is said.
 TEST(Cli, AMissedTargetIsSaidWithItsCause) {
   const std::string out = (tmpdir() / "target_out.ply").string();
   // A scan too short for the rate control to pay its error back (2 mm of 60-point profiles, about
@@ -668,7 +649,7 @@ TEST(Cli, AMissedTargetIsSaidWithItsCause) {
   const auto tiny_finite = static_cast<long>(field(small.out, "points_in") - field_in(small.out, "rejected", "total"));
   EXPECT_NE(small.err.find("this input had " + std::to_string(tiny_finite)), std::string::npos) << small.err;
   const std::string mug = data("table_scene_mug_stereo_textured.pcd");
-  const Result mm = run("simplify " + mug + " " + out + " --target-keep 0.15 --stats --quiet");
+  const Result mm = run("simplify " + mug + " " + out + " --target-keep 0.15 --units mm --travel-axis y --stats --quiet");
   ASSERT_EQ(mm.code, 0) << mm.err;
   const double finite = field(mm.out, "points_in") - field_in(mm.out, "rejected", "total");
   EXPECT_GT(field_in(mm.out, "degraded", "cell_overflow_points"), 0.05 * finite);
@@ -2074,4 +2055,72 @@ TEST(Cli, TheStreamsVoxelGridIsTheImprovedGrid) {
   const Result both = run("simplify " + scan + " " + s + " --voxel 1:nearest --target-keep 0.1");
   EXPECT_EQ(both.code, 2);
   EXPECT_NE(both.err.find("leave out --target-keep"), std::string::npos) << both.err;
+}
+
+namespace {
+// Every record of a cloud (coordinates and extra properties, bytes), sorted; `skip_first` drops the
+// first extra property (the output's class, which the input has not).
+std::vector<std::string> cloud_records(const std::string& path, bool skip_first) {
+  std::string err;
+  auto rd = seamstream::io::CloudReader::open(path, &err);
+  EXPECT_TRUE(rd) << err;
+  std::vector<std::string> v;
+  if (!rd) return v;
+  const std::size_t stride = rd->info().extras_stride;
+  const std::size_t skip = skip_first && !rd->info().extras.empty() ? rd->info().extras[1].offset : 0;
+  std::vector<seamstream::Point> p(4096);
+  std::vector<unsigned char> ex(4096 * std::max<std::size_t>(stride, 1));
+  for (long n; (n = rd->read(p.data(), ex.data(), p.size(), &err)) > 0;)
+    for (long i = 0; i < n; ++i) {
+      std::string r(reinterpret_cast<const char*>(&p[static_cast<std::size_t>(i)]), 12);
+      r.append(reinterpret_cast<const char*>(ex.data() + static_cast<std::size_t>(i) * stride + skip), stride - skip);
+      v.push_back(r);
+    }
+  std::sort(v.begin(), v.end());
+  return v;
+}
+}  // namespace
+
+// --threads (issue #38, section 2): 1 is the default bit for bit; 2 gives the same file twice,
+// also with every thread on one core, keeps distinct original points, and holds the weld zone.
+TEST(Cli, SimplifyThreadsDeterministicAndDefaultUnchanged) {
+  const std::string d = tmpdir().string(), scan = d + "/thr_scan.ply";
+  ASSERT_EQ(run("sim " + scan + " --length-mm 60 --quiet").code, 0);
+  const Result a = run("simplify " + scan + " " + d + "/thr_a.ply --target-keep 0.15 --quiet");
+  const Result b = run("simplify " + scan + " " + d + "/thr_b.ply --target-keep 0.15 --quiet --threads 1");
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_TRUE(slurp(d + "/thr_a.ply") == slurp(d + "/thr_b.ply")) << "--threads 1 differs from no flag";
+  const Result t1 = run("simplify " + scan + " " + d + "/thr_t1.ply --target-keep 0.15 --quiet --threads 2 --stats");
+  const Result t2 = run("simplify " + scan + " " + d + "/thr_t2.ply --target-keep 0.15 --quiet --threads 2", "taskset -c 0 ");
+  // The CLI's test seam: random sleeps at the hand-overs between the threads.
+  const Result t3 = run("simplify " + scan + " " + d + "/thr_t3.ply --target-keep 0.15 --quiet --threads 2",
+                        "SEAMSTREAM_TEST_SPLIT_DELAY=7 ");
+  ASSERT_EQ(t1.code, 0) << t1.err;
+  ASSERT_EQ(t2.code, 0) << t2.err;
+  ASSERT_EQ(t3.code, 0) << t3.err;
+  const std::string o1 = slurp(d + "/thr_t1.ply");
+  EXPECT_GT(o1.size(), 100000u);
+  EXPECT_TRUE(o1 == slurp(d + "/thr_t2.ply")) << "--threads 2 differs between two runs (the second on one core)";
+  EXPECT_TRUE(o1 == slurp(d + "/thr_t3.ply")) << "--threads 2 differs under random delays at the hand-overs";
+  // run --source file: takes --threads through the same path; the live sources refuse it, said.
+  const Result rf = run("run --source file:" + scan + " --out " + d + "/thr_run.ply --target-keep 0.15 --quiet --threads 2");
+  ASSERT_EQ(rf.code, 0) << rf.err;
+  EXPECT_TRUE(o1 == slurp(d + "/thr_run.ply")) << "run --source file --threads 2 differs from simplify --threads 2";
+  const Result ru = run("run --source udp://127.0.0.1:47999 --threads 2 --quiet");
+  EXPECT_EQ(ru.code, 2);
+  EXPECT_NE(ru.err.find("--threads"), std::string::npos) << ru.err;
+  EXPECT_NE(t1.out.find("\"balanced\":true"), std::string::npos) << t1.out;
+  EXPECT_EQ(field(t1.out, "threads"), 2);
+  const double in = field(t1.out, "points_in");
+  EXPECT_EQ(in, 2.0 * 800 * 241);
+  EXPECT_NEAR(field(t1.out, "points_out") / in, 0.15, 0.01);
+  const Result box = run("simplify " + scan + " " + d + "/thr_box.ply --mode bbox --target-keep 0.15 --stats --quiet");
+  ASSERT_EQ(box.code, 0) << box.err;
+  EXPECT_GE(field(t1.out, "weld_retention"), 3.0 * field(box.out, "weld_retention")) << t1.out;
+  // Distinct original points: every output record is an input record, none twice.
+  const std::vector<std::string> inr = cloud_records(scan, false), outr = cloud_records(d + "/thr_t1.ply", true);
+  EXPECT_EQ(static_cast<double>(outr.size()), field(t1.out, "points_out"));
+  EXPECT_TRUE(std::adjacent_find(outr.begin(), outr.end()) == outr.end()) << "a point kept twice";
+  EXPECT_TRUE(std::includes(inr.begin(), inr.end(), outr.begin(), outr.end())) << "a kept point is not an input point";
 }
