@@ -15,6 +15,10 @@ jget() { grep -o "\"$2\": [^,}]*" "$1" | head -1 | sed 's/^[^:]*: //'; }
 jvec() { grep -o "\"$2\": \[[^]]*\]" "$1" | head -1 | sed 's/.*\[//; s/\]//' | cut -d, -f$(($3 + 1)) | tr -d ' '; }
 near() { awk -v a="$1" -v b="$2" -v t="${3:-1e-6}" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(d <= t) }'; }
 
+# The simulator and the stand-in sensor at real-time priority where the machine allows it (as the closed-loop
+# tests run the simulator): a loaded host (ctest beside compiler jobs) otherwise makes 4 ms answers late.
+rt=()
+chrt -f 10 true 2>/dev/null && rt=(chrt -f 10)
 # run NAME PROTO "RESPONDER ARGS" SIM ARGS...: the simulator's JSON in $T/NAME.json, its status in $T/NAME.rc,
 # the responder's JSON line in $T/NAME.resp.
 run() {
@@ -23,7 +27,7 @@ run() {
   local sim=$RSI
   [ "$proto" = egm ] && sim=$EGM
   # shellcheck disable=SC2086
-  "$RESP" --proto "$proto" $rargs --idle-exit-ms 500 > "$T/$name.resp" &
+  "${rt[@]}" "$RESP" --proto "$proto" $rargs --idle-exit-ms 500 > "$T/$name.resp" &
   local rpid=$!
   local port=""
   for _ in $(seq 50); do
@@ -31,7 +35,7 @@ run() {
     [ -n "$port" ] && break
     sleep 0.05
   done
-  "$sim" --sensor "127.0.0.1:$port" --log "$T/$name.csv" "$@" > "$T/$name.json"
+  "${rt[@]}" "$sim" --sensor "127.0.0.1:$port" --log "$T/$name.csv" "$@" > "$T/$name.json"
   echo $? > "$T/$name.rc"
   wait "$rpid"
 }

@@ -74,6 +74,13 @@ def script_commands(path, seen):
     progs, scripts = set(), set()
     for m in re.finditer(r"(?:bash|source|python3|\.)\s+((?:scripts|tests)/[\w./-]+\.(?:sh|py))", text):
         scripts.add(os.path.join(root, m.group(1)))
+    # A library sourced from beside the script (. "$(dirname "$0")/lib.sh"): its functions are this
+    # script's commands, and the programs they run are checked with it.
+    for m in re.finditer(r"(?:^|[\s;])(?:source|\.)\s+\"?\$\(dirname \"\$0\"\)/([\w.-]+\.sh)\"?", text, re.M):
+        lib = os.path.join(os.path.dirname(path), m.group(1))
+        scripts.add(lib)
+        if os.path.exists(lib):
+            funcs |= set(re.findall(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*\(\)", open(lib).read(), re.M))
     joined = re.sub(r"\\\n", " ", text)
     # Compilers given to cmake; a cmake configure also runs make (its default generator), cc and c++.
     progs.update(re.findall(r"-DCMAKE_(?:C|CXX)_COMPILER=([\w+.-]+)", joined))
