@@ -25,29 +25,15 @@
 #include "seamstream/host/sim.hpp"
 #include "seamstream/simplifier.hpp"
 #include "seamstream/split_simplifier.hpp"
+#include "../bench/sim_scan.hpp"
 
 namespace ss = seamstream;
 
 namespace {
 
-struct Scan {
-  std::vector<ss::Point> points;
-  std::vector<ss::Scanline> lines;
-};
-
-Scan make_scan(const ss::SimConfig& sc) {
-  Scan r;
-  ss::ProfileSim sim(sc);
-  r.points.resize(sim.scanlines() * sim.max_points());
-  std::size_t off = 0;
-  ss::Scanline l;
-  while (sim.next(r.points.data() + off, &l)) {
-    r.lines.push_back(l);
-    off += l.count;
-  }
-  r.points.resize(off);
-  return r;
-}
+// A simulated scan's scanlines back to back (the benchmarks' own helper).
+using Scan = bench::SimScan;
+Scan make_scan(const ss::SimConfig& sc) { return bench::sim_scan(sc); }
 
 const Scan& short_scan() {
   static const Scan s = [] {
