@@ -772,7 +772,10 @@ namespace {
 void start_listener(const std::string& cmd, const std::string& err) {
   fs::remove(err + ".code");
   fs::remove(err);
-  ASSERT_EQ(std::system(("(" + cmd + " 2>" + err + "; echo $? >" + err + ".code) &").c_str()), 0);
+  // The code is written beside ERR.code and renamed onto it, so that listener_code never reads the
+  // file between its creation and the write (an empty read was taken for a listener that never ended).
+  ASSERT_EQ(std::system(("(" + cmd + " 2>" + err + "; echo $? >" + err + ".code.tmp; mv " + err + ".code.tmp " + err +
+                         ".code) &").c_str()), 0);
   for (int i = 0; i < 500 && slurp(err).find("receiving on") == std::string::npos; ++i) usleep(20000);
   ASSERT_NE(slurp(err).find("receiving on"), std::string::npos) << slurp(err);
 }
