@@ -5,7 +5,7 @@ target_link_libraries(seamstream_rx PUBLIC seamstream_core)
 target_compile_options(seamstream_rx PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fno-exceptions -fno-rtti)
 add_library(seamstream::rx ALIAS seamstream_rx)
 
-add_library(seamstream_c STATIC src/seamstream_c.cpp src/seamstream_seam.cpp src/seamstream_filter.cpp)
+add_library(seamstream_c STATIC src/seamstream_c.cpp src/seamstream_seam.cpp src/seamstream_filter.cpp src/seamstream_split.cpp)
 target_include_directories(seamstream_c PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(seamstream_c PUBLIC seamstream_core)
 target_compile_options(seamstream_c PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fno-exceptions -fno-rtti)
@@ -22,7 +22,8 @@ install(TARGETS seamstream_robot_c EXPORT seamstreamTargets ARCHIVE DESTINATION 
 install(FILES include/seamstream/seamstream_robot.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/seamstream)
 
 install(TARGETS seamstream_c seamstream_rx EXPORT seamstreamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(FILES include/seamstream/seamstream.h include/seamstream/seamstream_rx.h include/seamstream/seamstream_seam.h include/seamstream/seamstream_filter.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/seamstream)
+install(FILES include/seamstream/seamstream.h include/seamstream/seamstream_rx.h include/seamstream/seamstream_seam.h include/seamstream/seamstream_filter.h
+              include/seamstream/seamstream_split.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/seamstream)
 
 if(SEAMSTREAM_BARE_METAL)
   # The minimal Cortex-M7 firmware image (toolchains/arm-none-eabi-cortex-m7.cmake).

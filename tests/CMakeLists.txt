@@ -143,6 +143,19 @@ set_target_properties(seamstream_abi_test PROPERTIES C_STANDARD 99 C_STANDARD_RE
 target_compile_options(seamstream_abi_test PRIVATE -Wall -Wextra -pedantic)
 target_link_libraries(seamstream_abi_test PRIVATE seamstream_c seamstream_rx m)
 add_test(NAME CAbi.Core COMMAND seamstream_abi_test)
+# The two-core C ABI (seamstream_split.h) from C99 with two POSIX threads; its allocation counter
+# (tests/alloc_counter.hpp) cannot coexist with a sanitizer's interposition, and is left out there.
+find_package(Threads REQUIRED)
+if(SEAMSTREAM_SANITIZE)
+  add_executable(seamstream_split_c_test c/split_test.c)
+  target_compile_definitions(seamstream_split_c_test PRIVATE SPLIT_NO_ALLOC_COUNTER=1)
+else()
+  add_executable(seamstream_split_c_test c/split_test.c c/split_alloc.cpp)
+endif()
+set_target_properties(seamstream_split_c_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON LINKER_LANGUAGE CXX)
+target_compile_options(seamstream_split_c_test PRIVATE $<$<COMPILE_LANGUAGE:C>:-Wall -Wextra -pedantic>)
+target_link_libraries(seamstream_split_c_test PRIVATE seamstream_c Threads::Threads m)
+add_test(NAME CAbi.Split COMMAND seamstream_split_c_test)
 add_test(NAME CAbi.Example COMMAND seamstream_c_example)
 # The installed libraries of a sanitizer build need the sanitizer runtime to link: checked in the plain build.
 if(NOT SEAMSTREAM_SANITIZE)

@@ -26,7 +26,7 @@ extern "C" {
 #endif
 
 #define SS_VERSION_MAJOR 0
-#define SS_VERSION_MINOR 6
+#define SS_VERSION_MINOR 7
 #define SS_VERSION_PATCH 0
 
 /* A call kept for one minor version beside its replacement: the compiler says so (GCC, Clang)
