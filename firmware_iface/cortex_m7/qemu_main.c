@@ -6,11 +6,11 @@
 #include "qemu_io.h"
 #include "scan_run.h"
 
-static char g_text[640];
+static char g_text[960];
 
 int main(void) {
   scan_result r;
-  scan_cost c = {qemu_systick_up, 0xFFFFFFu, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+  scan_cost c = {qemu_systick_up, 0xFFFFFFu, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
   qemu_systick_start();
   const uint64_t cal_ticks = qemu_calibration_ticks();
   const int status = scan_run_timed(&r, &c);
@@ -41,6 +41,14 @@ int main(void) {
     o = qemu_put_u64(o, c.feature_total * 2000000u / k / p);
     o = qemu_put(o, " feature_instructions_max=");
     o = qemu_put_u64(o, c.feature_max * 2000000u / k);
+    o = qemu_put(o, " split_push_instructions_mean=");
+    o = qemu_put_u64(o, c.split_push_total * 2000000u / k / p);
+    o = qemu_put(o, " split_push_instructions_max=");
+    o = qemu_put_u64(o, c.split_push_max * 2000000u / k);
+    o = qemu_put(o, " split_step_instructions_mean=");
+    o = qemu_put_u64(o, c.split_step_total * 2000000u / k / p);
+    o = qemu_put(o, " split_step_instructions_max=");
+    o = qemu_put_u64(o, c.split_step_max * 2000000u / k);
     o = qemu_put(o, " feature_instance_bytes=");
     o = qemu_put_u64(o, r.feature_bytes);
     o = qemu_put(o, "\n");

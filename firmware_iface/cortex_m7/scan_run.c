@@ -5,8 +5,9 @@
 #include "seamstream/seamstream.h"
 #include "seamstream/seamstream_filter.h"
 #include "seamstream/seamstream_seam.h"
+#include "seamstream/seamstream_split.h"
 
-#define SS_ARENA_BYTES (704u * 1024u)
+#define SS_ARENA_BYTES (784u * 1024u) /* the split pass: an instance (696 KB) and its ring (80 KB) */
 #define SCAN_PROFILES 120u
 
 static unsigned char g_arena[SS_ARENA_BYTES] __attribute__((aligned(16)));
@@ -132,6 +133,54 @@ static void account(uint64_t d, uint64_t* total, uint64_t* max) {
 
 int scan_run(scan_result* r) { return scan_run_timed(r, 0); }
 
+/* The third pass: the octree scan of the first through the two-core ABI (seamstream_split.h), in
+ * the arena the feature pass is done with. One core here (QEMU's board has one), so the loop plays
+ * both: core 0's ss_split_push, then core 1's ss_split_step and its polls; the points must be the
+ * first pass's, bit for bit (its frames differ: the first pass's carry the seam's vertices too;
+ * tests/c/split_test.c compares frames byte for byte). Timed apart: the hand-over on core 0 (ss_split_push) and
+ * core 1's step with its polls (the first pass's ss_push with its polls, plus taking the entry). */
+static int split_pass(scan_result* r, scan_cost* c) {
+  ss_config cfg;
+  ss_budget bud;
+  ss_split_budget sb;
+  ss_split* sp;
+  ss_scanline_header h = {0, 0, 0, 0.0, 0};
+  scan_result o = {0};
+  unsigned k;
+  ss_status e;
+  ss_default_config(&cfg);
+  ss_default_budget(&bud);
+  cfg.frames = 1;
+  cfg.frame_bytes = 1024;
+  ss_split_default_budget(&bud, &sb);
+  if (ss_split_required_bytes(&cfg, &bud, &sb) > sizeof g_arena) return 18;
+  if (ss_split_init(g_arena, sizeof g_arena, &cfg, &bud, &sb, &sp) != SS_OK) return 19;
+  if (ss_set_frame_coding(ss_split_instance(sp), SS_FRAME_PACKED) != SS_OK) return 20;
+  for (k = 0; k <= SCAN_PROFILES; ++k) {
+    uint32_t t0 = clock_now(c);
+    if (k < SCAN_PROFILES) {
+      scan_c_profile(k, g_line);
+      h.sequence = k;
+      h.travel_mm = 0.25 * k;
+      h.timestamp_ns = 1000000ull * k;
+      t0 = clock_now(c);
+      e = ss_split_push(sp, &h, g_line, SCAN_C_POINTS);
+    } else {
+      e = ss_split_flush(sp);
+    }
+    if (c) account(since(c, t0), &c->split_push_total, &c->split_push_max);
+    if (e != SS_OK) return 21; /* a ring of 4 lines, stepped after every push: never full */
+    t0 = clock_now(c);
+    while ((e = ss_split_step(sp)) == SS_ERR_OUTPUT_FULL) drain(ss_split_instance(sp), &o);
+    if (e != SS_OK) return 22;
+    drain(ss_split_instance(sp), &o);
+    if (c && k < SCAN_PROFILES) account(since(c, t0), &c->split_step_total, &c->split_step_max);
+  }
+  if (o.polled != r->polled) return 23;
+  if (o.crc_points != r->crc_points) return 24;
+  return 0;
+}
+
 static void on_filtered(void* ctx, const ss_scanline_header* h, const ss_point* p, size_t n) {
   scan_result* r = (scan_result*)ctx;
   size_t i;
@@ -240,6 +289,10 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
                           st.rejected_late + st.rejected_budget ||
       r->feature_kept != st.kept_flat + st.kept_steep || r->feature_points != st.kept_steep)
     return r->status = 17;
+  {
+    const int split_status = split_pass(r, c);
+    if (split_status != 0) return r->status = split_status;
+  }
   return 0;
 }
 

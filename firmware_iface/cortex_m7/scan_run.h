@@ -29,6 +29,8 @@ typedef struct {
   uint64_t core_total, core_max;   /* ss_push and what it emits: points polled, frames coded and polled */
   uint64_t filter_total, filter_max; /* ss_filter_push: the outlier test (K 8) on the scan grid */
   uint64_t feature_total, feature_max; /* ss_push of a SS_MODE_FEATURE instance and what it emits, polled */
+  uint64_t split_push_total, split_push_max; /* ss_split_push (seamstream_split.h): core 0's hand-over of a profile */
+  uint64_t split_step_total, split_step_max; /* ss_split_step and what it emits, polled: core 1's work a profile */
   uint64_t profiles;
 } scan_cost;
 
