@@ -42,7 +42,9 @@ OWN_CALLBACKS = ["on_cell", "on_frame", "on_filtered", "on_vertex", "on_line", "
 # of seamstream_c.cpp compose lib's Pipeline, which installs its own (lib/src/pipeline/pipeline.cpp:
 # the simplifier's on_cell, the encoder's on_frame, the stream filter's on_filtered, the seam stage's
 # on_vertex).
-CALLBACK_FILES = {"seamstream_c.cpp": ["lib/src/pipeline/pipeline.cpp"]}
+# ss_split_* of seamstream_split.cpp (the two-core ABI) drive an ss_instance, so they reach the same.
+CALLBACK_FILES = {"seamstream_c.cpp": ["lib/src/pipeline/pipeline.cpp"],
+                  "seamstream_split.cpp": ["lib/src/pipeline/pipeline.cpp"]}
 # Callers whose indirect calls reach no callback of the library, with the reason; an indirect call
 # anywhere else that resolves to no callback fails the gate (it would be counted as 0).
 NO_TARGET = {
@@ -88,9 +90,16 @@ def load(build):
             for title, label in NODE.findall(text):
                 k = key(title)
                 parts = label.split("\\n")
-                if len(parts) > 1 and ":" in parts[1]:
-                    files.setdefault(k, parts[1].split(":", 1)[0])  # where it is defined
                 m = SIZE.search(label)
+                if len(parts) > 1 and ":" in parts[1]:
+                    # Where it is defined: a sized node is the definition; an unsized one (a call to
+                    # a function defined elsewhere) names its declaration's header, taken only
+                    # until the definition is read (seamstream_split.cpp's .ci names ss_push's
+                    # declaration in seamstream.h, which claimed ss_push's file when read first).
+                    if m:
+                        files[k] = parts[1].split(":", 1)[0]
+                    else:
+                        files.setdefault(k, parts[1].split(":", 1)[0])
                 if m:
                     load.sized.add(k)
                     frames[k] = int(m.group(1))

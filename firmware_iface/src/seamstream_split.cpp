@@ -23,7 +23,7 @@ constexpr std::uint32_t kMaxRingPoints = 1u << 30;
 enum class Kind : std::uint32_t { kLine = 0, kFlush };
 
 struct Entry {
-  std::uint64_t start;  // set by the channel
+  std::uint32_t start;  // set by the channel
   std::uint32_t count;  // set by the channel
   Kind kind;
   ss_scanline_header header;
@@ -36,6 +36,8 @@ struct alignas(64) Core0Counts {
 struct alignas(64) Core1Counts {
   std::uint64_t lines_stepped = 0, flushes_stepped = 0, step_output_full = 0;
 };
+
+static_assert(kMaxRingPoints == ss::PointChannel<Entry>::kMaxPoints, "the ring's pool limit is the channel's");
 
 bool valid_budget(const ss_budget* bud, const ss_split_budget* sb) {
   return bud != nullptr && sb != nullptr && sb->ring_lines >= 1 && sb->ring_lines <= kMaxRingLines &&

@@ -16,7 +16,7 @@ enum class InKind : std::uint8_t { kLine = 0, kFinish };
 enum class OutKind : std::uint8_t { kCell = 0, kEndLine, kEndScan };
 
 struct InRec {
-  std::uint64_t start;
+  std::uint32_t start;
   std::uint32_t count;
   InKind kind;
   ScanlineHeader header;
@@ -25,7 +25,7 @@ struct InRec {
 };
 
 struct OutRec {
-  std::uint64_t start;
+  std::uint32_t start;
   std::uint32_t count;
   OutKind kind;
   CellInfo cell;
@@ -133,7 +133,8 @@ struct Layout {
 bool valid(const Config& cfg, const Budget& b, const SplitBudget& s, std::size_t* sim_bytes) noexcept {
   *sim_bytes = Simplifier::required_bytes(cfg, b);
   return *sim_bytes != 0 && s.lanes >= 1 && s.lanes <= kMaxLanes && s.in_lines >= 1 && s.out_cells >= 1 &&
-         s.in_points >= b.max_scanline && s.out_points >= b.points_per_cell && s.out_points >= 1;
+         s.in_points >= b.max_scanline && s.out_points >= b.points_per_cell && s.out_points >= 1 &&
+         s.in_points <= PointChannel<InRec>::kMaxPoints && s.out_points <= PointChannel<OutRec>::kMaxPoints;
 }
 
 Layout lay_out(void* base, std::size_t sim_bytes, const SplitBudget& s) noexcept {

@@ -175,7 +175,7 @@ namespace ss = seamstream;
 
 namespace {
 struct RunRec {
-  std::uint64_t start;
+  std::uint32_t start;
   std::uint32_t count;
   std::uint32_t seq;
 };

@@ -59,7 +59,7 @@ class SplitSimplifier {
  public:
   /// Bytes the arena must have: the lanes' Simplifiers and channels. 0 when a budget is invalid
   /// (Simplifier::required_bytes is 0, lanes outside 1..16, in_points < max_scanline, out_points <
-  /// points_per_cell, a zero record capacity).
+  /// points_per_cell, a point capacity over 2^30, a zero record capacity).
   [[nodiscard]] static std::size_t required_bytes(const Config& cfg, const Budget& budget,
                                                   const SplitBudget& split) noexcept;
 
