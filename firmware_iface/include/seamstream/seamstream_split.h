@@ -40,11 +40,14 @@
  * have data caches that do not snoop each other (e.g. a Cortex-M7 beside a Cortex-M4), place it in
  * a region both see uncached (MPU), or the ring's stores stay in one core's cache.
  *
- * Cost, measured (docs/performance.md, "Two cores"): core 0 copies the points (ss_split_push: about
- * 5 instructions a point on x86-64, plus some 100 a line); core 1 pays ss_push's cost plus about
- * 40 instructions a line to take the entry. Worst stack on Cortex-M7 (scripts/stack_usage.py,
- * 2026-12-24): ss_split_push and ss_split_flush under 100 bytes; ss_split_step ss_push's or
- * ss_flush's, plus its own frame.
+ * Cost, measured 2026-12-24 (docs/performance.md, "Two cores"): core 0's hand-over, ss_split_push,
+ * is a copy of the points and the entry: 4,487 instructions a 400-point profile on the Cortex-M7
+ * (11.2 a point, QEMU's count), 922 on x86-64 (2.3 a point, callgrind, g++ 12 -O3); core 1's
+ * ss_split_step costs ss_push's (or ss_flush's) work plus 78 instructions an entry on x86-64 (on
+ * the Cortex-M7 within the run-to-run difference of ss_push's own figure, 730,000 a profile). The
+ * ring: 20 bytes a point and 48 an entry (80 KB for ss_split_default_budget's 4 x 1,024 points).
+ * Worst stack on Cortex-M7 (scripts/stack_usage.py): ss_split_push and ss_split_flush 148 B,
+ * ss_split_step 3,796 B (ss_push's 3,780 B and its own 16), ss_split_init 2,196 B.
  *
  * Threads: each call below is made from one core (thread) only, the one named; ss_split_instance's
  * instance belongs to core 1. ss_split_get_stats reads both cores' counters: call it while neither
