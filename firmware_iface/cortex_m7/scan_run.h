@@ -25,7 +25,7 @@ typedef struct {
 typedef struct {
   uint32_t (*clock)(void); /* a counter that goes up, modulo mask + 1 */
   uint32_t mask;
-  uint64_t seam_total, seam_max;   /* ss_seam_push and the vertices it completes, sent */
+  uint64_t seam_total, seam_max;   /* ss_seam_push_line and the vertices it completes, sent */
   uint64_t core_total, core_max;   /* ss_push and what it emits: points polled, frames coded and polled */
   uint64_t filter_total, filter_max; /* ss_filter_push: the outlier test (K 8) on the scan grid */
   uint64_t feature_total, feature_max; /* ss_push of a SS_MODE_FEATURE instance and what it emits, polled */

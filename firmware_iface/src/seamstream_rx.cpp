@@ -52,21 +52,11 @@ void on_seam(void* c, const fr::FrameHeader& h, const seamstream::seam::SeamVert
 extern "C" {
 
 size_t ss_rx_required_bytes(void) { return (sizeof(ss_rx) + 15) / 16 * 16; }
-size_t ss_rx_memory_bytes(void) { return ss_rx_required_bytes(); }
 
 ss_status ss_rx_create(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out) {
-  switch (ss_rx_init(mem, len, mac, fn, ctx, out)) {
-    case SS_RX_OK: return SS_OK;
-    case SS_RX_MISALIGNED: return SS_ERR_MISALIGNED;
-    case SS_RX_BUFFER_TOO_SMALL: return SS_ERR_TOO_SMALL;
-    default: return SS_ERR_ARGUMENT;  // SS_RX_BAD_ARGUMENT, the only other result init gives
-  }
-}
-
-ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out) {
-  if (mem == nullptr || out == nullptr || (mac != nullptr && mac->compute == nullptr)) return SS_RX_BAD_ARGUMENT;
-  if (reinterpret_cast<std::uintptr_t>(mem) % 16 != 0) return SS_RX_MISALIGNED;
-  if (len < sizeof(ss_rx)) return SS_RX_BUFFER_TOO_SMALL;
+  if (mem == nullptr || out == nullptr || (mac != nullptr && mac->compute == nullptr)) return SS_ERR_ARGUMENT;
+  if (reinterpret_cast<std::uintptr_t>(mem) % 16 != 0) return SS_ERR_MISALIGNED;
+  if (len < sizeof(ss_rx)) return SS_ERR_TOO_SMALL;
   auto* s = new (mem) ss_rx();
   s->has_mac = mac != nullptr;
   if (mac) {
@@ -79,7 +69,7 @@ ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_point
   s->rx.init(s->has_mac ? &s->mac : nullptr, &on_cell, s);
   s->rx.set_seam_callback(&on_seam, s);
   *out = s;
-  return SS_RX_OK;
+  return SS_OK;
 }
 
 ss_rx_result ss_rx_frame(ss_rx* rx, const uint8_t* data, size_t len) {

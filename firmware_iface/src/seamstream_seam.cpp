@@ -115,13 +115,6 @@ ss_status ss_seam_push_line(ss_seam* s, const ss_scanline_header* h, const ss_po
   return SS_OK;
 }
 
-int ss_seam_init(void* mem, size_t len, const ss_seam_config* c, ss_seam** out) { return ss_seam_create(mem, len, c, out); }
-
-int ss_seam_push(ss_seam* s, const ss_scanline_header* h, const ss_point* pts, size_t n) {
-  const ss_status st = ss_seam_push_line(s, h, pts, n);
-  return st == SS_ERR_STATE ? SS_ERR_ARGUMENT : st;  // 0.3's code for a bad handle
-}
-
 size_t ss_seam_poll(ss_seam* s, ss_seam_vertex* out, size_t max) {
   if (s == nullptr || s->magic != kSeamMagic || out == nullptr) return 0;
   std::size_t n = 0;
@@ -133,11 +126,6 @@ ss_status ss_seam_finish(ss_seam* s) {
   if (s == nullptr || s->magic != kSeamMagic) return SS_ERR_STATE;
   s->stage->flush();
   return SS_OK;
-}
-
-int ss_seam_flush(ss_seam* s) {
-  const ss_status st = ss_seam_finish(s);
-  return st == SS_ERR_STATE ? SS_ERR_ARGUMENT : st;  // 0.3's code for a bad handle
 }
 
 void ss_seam_get_stats(const ss_seam* s, ss_seam_stats* o) {

@@ -3,9 +3,6 @@
 #include <stdio.h>
 #include <string.h>
 
-/* The calls deprecated in 0.6 are still tested here, their assertions unchanged. */
-#define SEAMSTREAM_NO_DEPRECATED_WARNINGS
-
 #include "../../firmware_iface/cortex_m7/scan_c.h"
 #include "seamstream/seamstream.h"
 #include "seamstream/seamstream_rx.h"
@@ -137,7 +134,7 @@ static uint64_t coded_scan(int packed) {
   CHECK(ss_init(link_mem, sizeof link_mem, &cfg, &bud, &s) == SS_OK);
   CHECK(ss_set_frame_coding(s, (ss_frame_coding)7) == SS_ERR_ARGUMENT);
   if (packed) CHECK(ss_set_frame_coding(s, SS_FRAME_PACKED) == SS_OK);
-  CHECK(ss_rx_init(rx_mem, sizeof rx_mem, NULL, on_rx_points, NULL, &rx) == SS_RX_OK);
+  CHECK(ss_rx_create(rx_mem, sizeof rx_mem, NULL, on_rx_points, NULL, &rx) == SS_OK);
   g_rx_points = g_rx_steep = 0;
   for (k = 0; k <= 200; ++k) {
     ss_status r;
@@ -202,22 +199,28 @@ static void seam_abi(void) {
   CHECK(ss_seam_required_bytes(NULL) == 0);
   need = ss_seam_required_bytes(&c);
   CHECK(need > 0 && need <= sizeof seam_mem);
-  CHECK(ss_seam_init(seam_mem + 8, sizeof seam_mem - 8, &c, &sm) == SS_ERR_MISALIGNED);
-  CHECK(ss_seam_init(seam_mem, need - 16, &c, &sm) == SS_ERR_TOO_SMALL);
+  CHECK(ss_seam_create(seam_mem + 8, sizeof seam_mem - 8, &c, &sm) == SS_ERR_MISALIGNED);
+  CHECK(ss_seam_create(seam_mem, need - 16, &c, &sm) == SS_ERR_TOO_SMALL);
+  CHECK(ss_seam_create(NULL, sizeof seam_mem, &c, &sm) == SS_ERR_ARGUMENT);
   c.queue = 0;
-  CHECK(ss_seam_init(seam_mem, sizeof seam_mem, &c, &sm) == SS_ERR_ARGUMENT);
+  CHECK(ss_seam_create(seam_mem, sizeof seam_mem, &c, &sm) == SS_ERR_ARGUMENT);
   ss_seam_default_config(&c);
-  CHECK(ss_seam_init(seam_mem, sizeof seam_mem, &c, &sm) == SS_OK);
-  CHECK(ss_seam_push(NULL, &h, line, SCAN_C_POINTS) == SS_ERR_ARGUMENT);
+  CHECK(ss_seam_create(seam_mem, sizeof seam_mem, &c, &sm) == SS_OK);
+  /* A bad handle is SS_ERR_STATE, as from ss_push and ss_filter_push. */
+  CHECK(ss_seam_push_line(NULL, &h, line, SCAN_C_POINTS) == SS_ERR_STATE);
+  CHECK(ss_push(NULL, &h, line, SCAN_C_POINTS) == SS_ERR_STATE);
+  CHECK(ss_filter_push(NULL, &h, line, SCAN_C_POINTS) == SS_ERR_STATE);
+  CHECK(ss_seam_push_line(sm, NULL, line, SCAN_C_POINTS) == SS_ERR_ARGUMENT);
+  CHECK(ss_seam_finish(NULL) == SS_ERR_STATE);
   for (k = 0; k < 200; ++k) {
     scan_c_profile(k, line);
     h.sequence = k;
     h.timestamp_ns = 1000000ull * k;
-    CHECK(ss_seam_push(sm, &h, line, SCAN_C_POINTS) == SS_OK);
+    CHECK(ss_seam_push_line(sm, &h, line, SCAN_C_POINTS) == SS_OK);
     while ((n = ss_seam_poll(sm, v, 64)) != 0)
       for (i = 0; i < n && got < 128; ++i) all[got++] = v[i];
   }
-  CHECK(ss_seam_flush(sm) == SS_OK);
+  CHECK(ss_seam_finish(sm) == SS_OK);
   while ((n = ss_seam_poll(sm, v, 64)) != 0)
     for (i = 0; i < n && got < 128; ++i) all[got++] = v[i];
   ss_seam_get_stats(sm, &st);
@@ -236,14 +239,14 @@ static void seam_abi(void) {
    * the 42 overwritten are counted. */
   ss_seam_default_config(&c);
   c.queue = 8;
-  CHECK(ss_seam_init(seam_mem, sizeof seam_mem, &c, &sm) == SS_OK);
+  CHECK(ss_seam_create(seam_mem, sizeof seam_mem, &c, &sm) == SS_OK);
   for (k = 0; k < 200; ++k) {
     scan_c_profile(k, line);
     h.sequence = k;
     h.timestamp_ns = 1000000ull * k;
-    CHECK(ss_seam_push(sm, &h, line, SCAN_C_POINTS) == SS_OK);
+    CHECK(ss_seam_push_line(sm, &h, line, SCAN_C_POINTS) == SS_OK);
   }
-  CHECK(ss_seam_flush(sm) == SS_OK);
+  CHECK(ss_seam_finish(sm) == SS_OK);
   n = ss_seam_poll(sm, v, 64);
   ss_seam_get_stats(sm, &st);
   CHECK(n == 8 && st.vertices == 50 && st.vertices_dropped == 42);
@@ -251,63 +254,26 @@ static void seam_abi(void) {
   CHECK((v[7].events & SS_SEAM_END) != 0);
   CHECK(ss_seam_poll(sm, v, 64) == 0);
 
-  /* Since 0.6: the same stage through the ss_status calls, the same vertices; a bad handle is
-   * SS_ERR_STATE, as from ss_push and ss_filter_push (the deprecated calls keep SS_ERR_ARGUMENT). */
+  /* The receiver's start (ss_rx_create, since 0.6; ss_rx_init was removed in 0.7): what it refuses,
+   * and its instance decodes. */
+  CHECK(ss_rx_required_bytes() > 0 && ss_rx_required_bytes() <= sizeof rx_mem);
   {
-    static ss_seam_vertex again[128];
-    size_t got2 = 0;
-    ss_seam_default_config(&c);
-    CHECK(ss_seam_create(seam_mem + 8, sizeof seam_mem - 8, &c, &sm) == SS_ERR_MISALIGNED);
-    CHECK(ss_seam_create(seam_mem, need - 16, &c, &sm) == SS_ERR_TOO_SMALL);
-    CHECK(ss_seam_create(NULL, sizeof seam_mem, &c, &sm) == SS_ERR_ARGUMENT);
-    c.queue = 0;
-    CHECK(ss_seam_create(seam_mem, sizeof seam_mem, &c, &sm) == SS_ERR_ARGUMENT);
-    ss_seam_default_config(&c);
-    CHECK(ss_seam_create(seam_mem, sizeof seam_mem, &c, &sm) == SS_OK);
-    CHECK(ss_seam_push_line(NULL, &h, line, SCAN_C_POINTS) == SS_ERR_STATE);
-    CHECK(ss_push(NULL, &h, line, SCAN_C_POINTS) == SS_ERR_STATE);
-    CHECK(ss_filter_push(NULL, &h, line, SCAN_C_POINTS) == SS_ERR_STATE);
-    CHECK(ss_seam_push(NULL, &h, line, SCAN_C_POINTS) == SS_ERR_ARGUMENT);
-    CHECK(ss_seam_push_line(sm, NULL, line, SCAN_C_POINTS) == SS_ERR_ARGUMENT);
-    CHECK(ss_seam_finish(NULL) == SS_ERR_STATE);
-    CHECK(ss_seam_flush(NULL) == SS_ERR_ARGUMENT);
-    for (k = 0; k < 200; ++k) {
-      scan_c_profile(k, line);
-      h.sequence = k;
-      h.timestamp_ns = 1000000ull * k;
-      CHECK(ss_seam_push_line(sm, &h, line, SCAN_C_POINTS) == SS_OK);
-      while ((n = ss_seam_poll(sm, v, 64)) != 0)
-        for (i = 0; i < n && got2 < 128; ++i) again[got2++] = v[i];
-    }
-    CHECK(ss_seam_finish(sm) == SS_OK);
-    while ((n = ss_seam_poll(sm, v, 64)) != 0)
-      for (i = 0; i < n && got2 < 128; ++i) again[got2++] = v[i];
-    CHECK(got2 == got && memcmp(again, all, got * sizeof all[0]) == 0);
-    CHECK(ss_rx_required_bytes() > 0 && ss_rx_required_bytes() == ss_rx_memory_bytes());
-    /* Since 0.6: ss_rx_create, the receiver's start as an ss_status, refusing what ss_rx_init
-     * refuses (its results unchanged), and its instance decodes. */
-    {
-      static const uint8_t junk[3] = {1, 2, 3};
-      ss_rx_mac no_compute;
-      ss_rx_stats rs;
-      no_compute.compute = NULL;
-      no_compute.ctx = NULL;
-      no_compute.key_check = 0;
-      CHECK(ss_rx_init(rx_mem + 8, sizeof rx_mem - 8, NULL, on_rx_points, NULL, &rx) == SS_RX_MISALIGNED);
-      CHECK(ss_rx_create(rx_mem + 8, sizeof rx_mem - 8, NULL, on_rx_points, NULL, &rx) == SS_ERR_MISALIGNED);
-      CHECK(ss_rx_init(rx_mem, ss_rx_required_bytes() - 16, NULL, on_rx_points, NULL, &rx) == SS_RX_BUFFER_TOO_SMALL);
-      CHECK(ss_rx_create(rx_mem, ss_rx_required_bytes() - 16, NULL, on_rx_points, NULL, &rx) == SS_ERR_TOO_SMALL);
-      CHECK(ss_rx_init(NULL, sizeof rx_mem, NULL, on_rx_points, NULL, &rx) == SS_RX_BAD_ARGUMENT);
-      CHECK(ss_rx_create(NULL, sizeof rx_mem, NULL, on_rx_points, NULL, &rx) == SS_ERR_ARGUMENT);
-      CHECK(ss_rx_create(rx_mem, sizeof rx_mem, NULL, on_rx_points, NULL, NULL) == SS_ERR_ARGUMENT);
-      CHECK(ss_rx_init(rx_mem, sizeof rx_mem, &no_compute, on_rx_points, NULL, &rx) == SS_RX_BAD_ARGUMENT);
-      CHECK(ss_rx_create(rx_mem, sizeof rx_mem, &no_compute, on_rx_points, NULL, &rx) == SS_ERR_ARGUMENT);
-      rx = NULL;
-      CHECK(ss_rx_create(rx_mem, ss_rx_required_bytes(), NULL, on_rx_points, NULL, &rx) == SS_OK && rx != NULL);
-      CHECK(ss_rx_frame(rx, junk, sizeof junk) == SS_RX_TOO_SHORT);
-      ss_rx_get_stats(rx, &rs);
-      CHECK(rs.frames == 1 && rs.too_short == 1 && rs.accepted == 0);
-    }
+    static const uint8_t junk[3] = {1, 2, 3};
+    ss_rx_mac no_compute;
+    ss_rx_stats rs;
+    no_compute.compute = NULL;
+    no_compute.ctx = NULL;
+    no_compute.key_check = 0;
+    CHECK(ss_rx_create(rx_mem + 8, sizeof rx_mem - 8, NULL, on_rx_points, NULL, &rx) == SS_ERR_MISALIGNED);
+    CHECK(ss_rx_create(rx_mem, ss_rx_required_bytes() - 16, NULL, on_rx_points, NULL, &rx) == SS_ERR_TOO_SMALL);
+    CHECK(ss_rx_create(NULL, sizeof rx_mem, NULL, on_rx_points, NULL, &rx) == SS_ERR_ARGUMENT);
+    CHECK(ss_rx_create(rx_mem, sizeof rx_mem, NULL, on_rx_points, NULL, NULL) == SS_ERR_ARGUMENT);
+    CHECK(ss_rx_create(rx_mem, sizeof rx_mem, &no_compute, on_rx_points, NULL, &rx) == SS_ERR_ARGUMENT);
+    rx = NULL;
+    CHECK(ss_rx_create(rx_mem, ss_rx_required_bytes(), NULL, on_rx_points, NULL, &rx) == SS_OK && rx != NULL);
+    CHECK(ss_rx_frame(rx, junk, sizeof junk) == SS_RX_TOO_SHORT);
+    ss_rx_get_stats(rx, &rs);
+    CHECK(rs.frames == 1 && rs.too_short == 1 && rs.accepted == 0);
   }
 
   /* To the robot: seam frames from an instance with frames on, decoded by the C receiver. */
@@ -316,7 +282,7 @@ static void seam_abi(void) {
   cfg.frames = 1;
   CHECK(ss_init(link_mem, sizeof link_mem, &cfg, &bud, &s) == SS_OK);
   CHECK(ss_init(mem, sizeof mem, &cfg, &bud, NULL) == SS_ERR_ARGUMENT);
-  CHECK(ss_rx_init(rx_mem, sizeof rx_mem, NULL, on_rx_points, NULL, &rx) == SS_RX_OK);
+  CHECK(ss_rx_create(rx_mem, sizeof rx_mem, NULL, on_rx_points, NULL, &rx) == SS_OK);
   ss_rx_set_seam_callback(rx, on_rx_seam, NULL);
   CHECK(ss_send_seam(s, NULL) == SS_ERR_ARGUMENT);
   for (i = 0; i < got; ++i) {

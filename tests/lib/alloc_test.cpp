@@ -209,8 +209,8 @@ struct CScan {
 };
 }  // namespace
 
-// The seam stage's C ABI (init, push, poll, flush) and its vertices onto the robot link
-// (ss_send_seam, polled frames decoded by the robot side): nothing allocates from ss_seam_init on.
+// The seam stage's C ABI (create, push_line, poll, finish) and its vertices onto the robot link
+// (ss_send_seam, polled frames decoded by the robot side): nothing allocates from ss_seam_create on.
 TEST(ZeroAllocation, TheSeamCApiAllocatesNothing) {
   const CScan scan(60.0f);
   ss_seam_config sc;

@@ -40,8 +40,8 @@ typedef enum {
   SS_RX_REPLAYED = 8,
   SS_RX_NOT_AUTHENTICATED = 9,
   SS_RX_BAD_ARGUMENT = 100,
-  SS_RX_BUFFER_TOO_SMALL = 101,
-  SS_RX_MISALIGNED = 102
+  SS_RX_BUFFER_TOO_SMALL = 101, /* ss_rx_init's (removed in 0.7); no call returns it since */
+  SS_RX_MISALIGNED = 102        /* the same */
 } ss_rx_result;
 
 /* A decoded point: millimetres, and the class of the cell that kept it (0 flat, 1 steep). */
@@ -69,17 +69,14 @@ typedef struct {
 
 /* Bytes an instance needs (alignment 16), as every *_required_bytes() call. Since 0.6. */
 size_t ss_rx_required_bytes(void);
-/* Deprecated since 0.6 (removed in 0.7): the same figure. */
-SS_DEPRECATED("ss_rx_required_bytes") size_t ss_rx_memory_bytes(void);
+/* ss_rx_memory_bytes (deprecated in 0.6) was removed in 0.7: ss_rx_required_bytes. */
 
 /* Places an instance in mem (16-byte aligned, at least ss_rx_required_bytes()). mac: NULL for
  * unauthenticated links (the MAC context must outlive rx). SS_OK; SS_ERR_ARGUMENT for a NULL mem or
  * out, or a mac without its compute function; SS_ERR_MISALIGNED; SS_ERR_TOO_SMALL. O(1). Since 0.6;
  * as ss_init() and ss_seam_create(). */
 ss_status ss_rx_create(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out);
-/* Deprecated since 0.6 (removed in 0.7), its behaviour unchanged: ss_rx_create() with the result as
- * an ss_rx_result (SS_RX_OK, SS_RX_BAD_ARGUMENT, SS_RX_MISALIGNED, SS_RX_BUFFER_TOO_SMALL). */
-SS_DEPRECATED("ss_rx_create") ss_rx_result ss_rx_init(void* mem, size_t len, const ss_rx_mac* mac, ss_rx_points_fn fn, void* ctx, ss_rx** out);
+/* ss_rx_init (deprecated in 0.6) was removed in 0.7: ss_rx_create. */
 
 /* One frame (one UDP datagram or one ISO-TP message), varint or packed cloud (0.4), seam or
  * heartbeat. O(len), no allocation; data is read during the call only. A packed frame costs about

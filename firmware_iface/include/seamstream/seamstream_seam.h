@@ -89,14 +89,10 @@ ss_status ss_seam_push_line(ss_seam* s, const ss_scanline_header* h, const ss_po
  * for a bad handle. Since 0.6. */
 ss_status ss_seam_finish(ss_seam* s);
 
-/* Deprecated since 0.6 (removed in 0.7), their behaviour unchanged: ss_seam_init() returns what
- * ss_seam_create() does as an int; ss_seam_push() returns 0, or 1 (SS_ERR_ARGUMENT) for a NULL
- * argument or a bad handle; ss_seam_flush() returns 0, or 1 for a bad handle. */
-SS_DEPRECATED("ss_seam_create") int ss_seam_init(void* mem, size_t len, const ss_seam_config* c, ss_seam** out);
-SS_DEPRECATED("ss_seam_push_line") int ss_seam_push(ss_seam* s, const ss_scanline_header* h, const ss_point* pts, size_t n);
+/* ss_seam_init, ss_seam_push and ss_seam_flush (deprecated in 0.6) were removed in 0.7: ss_seam_create,
+ * ss_seam_push_line and ss_seam_finish. */
 /* Up to max vertices into out, oldest first; returns how many. O(max). */
 size_t ss_seam_poll(ss_seam* s, ss_seam_vertex* out, size_t max);
-SS_DEPRECATED("ss_seam_finish") int ss_seam_flush(ss_seam* s);
 void ss_seam_get_stats(const ss_seam* s, ss_seam_stats* out);
 
 /* Puts one vertex on the robot link of an instance made with frames on (ss_config.frames): it goes
