@@ -156,6 +156,7 @@ set_target_properties(seamstream_split_c_test PROPERTIES C_STANDARD 99 C_STANDAR
 target_compile_options(seamstream_split_c_test PRIVATE $<$<COMPILE_LANGUAGE:C>:-Wall -Wextra -pedantic>)
 target_link_libraries(seamstream_split_c_test PRIVATE seamstream_c Threads::Threads m)
 add_test(NAME CAbi.Split COMMAND seamstream_split_c_test)
+set_tests_properties(CAbi.Split PROPERTIES TIMEOUT 120)
 add_test(NAME CAbi.Example COMMAND seamstream_c_example)
 # The installed libraries of a sanitizer build need the sanitizer runtime to link: checked in the plain build.
 if(NOT SEAMSTREAM_SANITIZE)

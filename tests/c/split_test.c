@@ -138,6 +138,12 @@ static void nap(unsigned* seed, unsigned delay_us) {
   nanosleep(&t, NULL);
 }
 
+static double now_s(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
 static void* core0(void* arg) {
   core0_args* a = (core0_args*)arg;
   ss_scanline_header h;
@@ -175,6 +181,7 @@ static void two_cores(sink* o, uint32_t ring_lines, uint32_t ring_points, unsign
   unsigned seed1 = seed ^ 0x9e3779b9u;
   const uint64_t want = (uint64_t)SCANS * (LINES + 1u);
   uint64_t done = 0;
+  double last;
   ss_status st;
   setup(&c, &b);
   sb.ring_lines = ring_lines;
@@ -193,11 +200,21 @@ static void two_cores(sink* o, uint32_t ring_lines, uint32_t ring_points, unsign
   }
   split_alloc_arm(1);
   pthread_barrier_wait(&start);
+  last = now_s();
   while (done < want) {
     nap(&seed1, delay_us);
     st = ss_split_step(sp);
-    if (st == SS_OK) ++done;
-    else CHECK(st == SS_ERR_EMPTY || st == SS_ERR_OUTPUT_FULL);
+    if (st == SS_OK) {
+      ++done;
+      last = now_s();
+    } else {
+      CHECK(st == SS_ERR_EMPTY || st == SS_ERR_OUTPUT_FULL);
+      if (now_s() - last > 20.0) { /* an entry lost on the way: say so rather than wait for ever */
+        fprintf(stderr, "core 1: no entry for 20 s, %llu of %llu taken\n", (unsigned long long)done,
+                (unsigned long long)want);
+        exit(1);
+      }
+    }
     drain(ss_split_instance(sp), o);
   }
   pthread_join(t, NULL);
