@@ -1,6 +1,6 @@
 // C ABI over two cores (seamstream_split.h): core 0 copies scanlines into a PointChannel (an SPSC
-// ring of entries and a pool of points, 32-bit atomics only) in the caller's memory, core 1 takes
-// them through an ss_instance.
+// ring of entries and a pool of points; no atomic wider than 32 bits on a 32-bit target) in the
+// caller's memory, core 1 takes them through an ss_instance.
 #include "seamstream/seamstream_split.h"
 
 #include <atomic>

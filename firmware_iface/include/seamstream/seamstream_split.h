@@ -30,8 +30,9 @@
  * entry in the ring and returns SS_ERR_OUTPUT_FULL (poll, then step again), counted in
  * step_output_full; the ring then fills and core 0 sees the back-pressure.
  *
- * Memory ordering: the ring's two indices (the entries' write and read counts) and the pool's read
- * position are 32-bit atomics, each written by one core only: core 0 writes the points and the
+ * Memory ordering: the ring's two indices (the entries' write and read counts, size_t: 32 bits on
+ * a Cortex-M7) and the pool's read position (32 bits everywhere) are atomics, each written by one
+ * core only: core 0 writes the points and the
  * entry, then publishes the write index with a release store (DMB; STR on Cortex-M7); core 1 reads
  * it with an acquire load (LDR; DMB), so it sees the entry and its points whole; it publishes the
  * read index and the pool position with release stores after it is done with an entry, and core 0
