@@ -3,6 +3,11 @@ add_executable(seamstream_bench bench_pipeline.cpp bench_laser_line.cpp bench_fr
 target_link_libraries(seamstream_bench PRIVATE seamstream_host seamstream_cloudio benchmark::benchmark)
 target_compile_options(seamstream_bench PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 
+# The two-core C ABI's hand-over alone (a scanline through the PointChannel, no reduction behind it).
+add_executable(seamstream_bench_handover bench_handover.cpp)
+target_link_libraries(seamstream_bench_handover PRIVATE seamstream_core benchmark::benchmark Threads::Threads)
+target_compile_options(seamstream_bench_handover PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+
 # The peer comparison against PCL (scripts/bench_peers.sh). PCL is a benchmark dependency only:
 # built when -DSEAMSTREAM_PEERS=ON and PCL is installed.
 option(SEAMSTREAM_PEERS "Build the PCL peer benchmark (needs libpcl-dev)" OFF)

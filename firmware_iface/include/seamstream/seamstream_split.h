@@ -111,7 +111,9 @@ ss_status ss_split_flush(ss_split* sp);
 /* Core 1. The oldest ring entry through the instance: ss_push for a scanline, ss_flush for an end
  * of scan. SS_OK: one done (its ring space freed); SS_ERR_EMPTY: the ring is empty;
  * SS_ERR_OUTPUT_FULL: the instance's output queue is full, the entry stays (counted in
- * step_output_full): poll the instance, then step again. Cost: ss_push's or ss_flush's. */
+ * step_output_full): poll the instance, then step again. Any other status is ss_push's or
+ * ss_flush's own for the entry, which is then consumed (none occurs with the entries
+ * ss_split_push and ss_split_flush make). Cost: ss_push's or ss_flush's. */
 ss_status ss_split_step(ss_split* sp);
 
 /* Core 1's instance, for ss_poll_points, ss_poll_frame, ss_set_frame_coding (before the first
