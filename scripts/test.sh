@@ -11,20 +11,70 @@ bash scripts/setup.sh --cross --pcl
 jobs="$(nproc)"
 t0=$(date +%s)
 
+# Work that only needs the CPU runs beside the tests at SCHED_IDLE, on the cycles the tests leave idle
+# (their robot loops, fake camera, restarts and timeouts wait on the clock: 45% of the two cores in the
+# release ctest, 27% in the sanitizers'), so it never takes a core from a test that times itself.
+# beside NAME FUNCTION: starts FUNCTION in the background at SCHED_IDLE, its output in build-logs/NAME.log;
+# joined by `joined NAME`, which prints the log and fails the command when the work failed.
+mkdir -p build-logs
+trap 'kill $(jobs -p) 2>/dev/null || true' EXIT  # a failing stage ends what runs beside it
+beside() {
+  local name=$1 fn=$2
+  ( chrt --idle --pid 0 "$BASHPID"; "$fn" ) >"build-logs/$name.log" 2>&1 &
+  eval "beside_pid_$name=$!"
+  eval "beside_t_$name=$(date +%s)"
+}
+joined() {  # NAME: waits for it; prints its log; its wait beyond the foreground work in joined_wait
+  local name=$1 pid t rc=0 t_wait
+  eval "pid=\$beside_pid_$name; t=\$beside_t_$name"
+  t_wait=$(date +%s)
+  wait "$pid" || rc=$?
+  joined_wait=$(($(date +%s) - t_wait))
+  cat "build-logs/$name.log"
+  echo "   ($name beside the tests: $(($(date +%s) - t)) s, $joined_wait s of it after them)"
+  [ "$rc" -eq 0 ] || { echo "test: $name failed (exit $rc; build-logs/$name.log)" >&2; exit 1; }
+}
+
+static_analysis() {
+  echo "== static analysis: clang-tidy (.clang-tidy) and cppcheck over lib/, firmware_iface/, drivers/, at zero findings"
+  local rc=0
+  find lib/src firmware_iface/src drivers -name '*.cpp' -print0 |
+    xargs -0 -n 4 -P "$jobs" clang-tidy -p build --quiet 2>/dev/null || { rc=1; echo "static analysis: clang-tidy found the above"; }
+  cppcheck -j "$jobs" --enable=warning,performance,portability --std=c++20 --inline-suppr --quiet --error-exitcode=1 \
+    -I lib/include $(printf -- '-I %s ' drivers/*/include) -I firmware_iface/include lib/src firmware_iface/src drivers ||
+    { rc=1; echo "static analysis: cppcheck found the above"; }
+  return "$rc"
+}
+
 echo "== release build and tests"
 # Tests and benchmarks ON explicitly: the demo's build (scripts/demo.sh) configures the same build/ with
 # the tests off, and the cache would keep that.
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DSEAMSTREAM_TESTS=ON -DSEAMSTREAM_BENCH=ON >/dev/null
 cmake --build build -j"$jobs"
+t1a=$(date +%s)
+# clang-tidy reads build/compile_commands.json and the headers the build generated (egm.pb.h).
+beside static static_analysis
 (cd build && ctest -j"$jobs" --output-on-failure)
 t1=$(date +%s)
-
-echo "== static analysis: clang-tidy (.clang-tidy) and cppcheck over lib/, firmware_iface/, drivers/, at zero findings"
-find lib/src firmware_iface/src drivers -name '*.cpp' -print0 |
-  xargs -0 -n 4 -P "$jobs" clang-tidy -p build --quiet 2>/dev/null
-cppcheck -j "$jobs" --enable=warning,performance,portability --std=c++20 --inline-suppr --quiet --error-exitcode=1 \
-  -I lib/include $(printf -- '-I %s ' drivers/*/include) -I firmware_iface/include lib/src firmware_iface/src drivers
+joined static
 t1b=$(date +%s)
+
+# The builds the later stages need, while the sanitizers' tests run (each its own configure and build).
+later_builds() {
+  echo "== builds for the later stages: libFuzzer targets, aarch64, armhf, Cortex-M7"
+  cmake -S tests/fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release >/dev/null
+  cmake --build build-fuzz -j"$jobs"
+  # The core's tests cross-built for an ARM Linux target, run under qemu-user below.
+  local n
+  for n in aarch64:aarch64-linux-gnu armhf:arm-linux-gnueabihf; do
+    cmake -S . -B "build-${n%%:*}" -DCMAKE_TOOLCHAIN_FILE="toolchains/${n#*:}.cmake" -DCMAKE_BUILD_TYPE=Release \
+      -DSEAMSTREAM_HOST=OFF -DSEAMSTREAM_CROSS_TESTS=ON >/dev/null
+    cmake --build "build-${n%%:*}" -j"$jobs"
+  done
+  cmake -S . -B build-m7 -DCMAKE_TOOLCHAIN_FILE=toolchains/arm-none-eabi-cortex-m7.cmake -DCMAKE_BUILD_TYPE=MinSizeRel \
+    -DSEAMSTREAM_HOST=OFF >/dev/null
+  cmake --build build-m7 -j"$jobs"
+}
 
 echo "== ASan + UBSan build and tests"
 # -O1 -g1 (line tables: enough for the reports' stack traces): the build took 740 s at -O2 -g and 351 s
@@ -35,13 +85,15 @@ cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSEAMSTREAM_SANITIZE
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="$asan_flags" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$asan_flags" \
   -DSEAMSTREAM_BENCH=OFF >/dev/null
 cmake --build build-asan -j"$jobs"
+t2a=$(date +%s)
+beside later later_builds
 (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest -j"$jobs" --output-on-failure)
 t2=$(date +%s)
+joined later
+t2b=$(date +%s)
 
 echo "== fuzz: libFuzzer + ASan + UBSan on seed corpora: packet parser and reassembler 40 s, robot-link receiver 30 s, cloud readers 30 s"
-cmake -S tests/fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build build-fuzz -j"$jobs"
 # A target's last lines on success; its crash report (and the input, under build-fuzz/) on failure.
 fuzz_run() {  # NAME ARGS...
   local name=$1
@@ -69,26 +121,15 @@ wait "$lane_b" || fuzz_ok=0
 [ "$fuzz_ok" -eq 1 ] || { echo "fuzz: a target failed (above)" >&2; exit 1; }
 t3=$(date +%s)
 
-# The core's tests cross-built for an ARM Linux target and run under qemu-user.
-cross_tests() {  # NAME TOOLCHAIN
-  cmake -S . -B "build-$1" -DCMAKE_TOOLCHAIN_FILE="toolchains/$2.cmake" -DCMAKE_BUILD_TYPE=Release \
-    -DSEAMSTREAM_HOST=OFF -DSEAMSTREAM_CROSS_TESTS=ON >/dev/null
-  cmake --build "build-$1" -j"$jobs"
-  (cd "build-$1" && ctest -j"$jobs" --output-on-failure)
-}
-
 echo "== aarch64: cross-built core tests under qemu-aarch64"
-cross_tests aarch64 aarch64-linux-gnu
+(cd build-aarch64 && ctest -j"$jobs" --output-on-failure)
 t4=$(date +%s)
 
 echo "== armhf: the same tests, 32-bit, under qemu-arm"
-cross_tests armhf arm-linux-gnueabihf
+(cd build-armhf && ctest -j"$jobs" --output-on-failure)
 t4b=$(date +%s)
 
 echo "== Cortex-M7: bare-metal library and firmware images, the QEMU one run and checked against the host"
-cmake -S . -B build-m7 -DCMAKE_TOOLCHAIN_FILE=toolchains/arm-none-eabi-cortex-m7.cmake -DCMAKE_BUILD_TYPE=MinSizeRel \
-  -DSEAMSTREAM_HOST=OFF >/dev/null
-cmake --build build-m7 -j"$jobs"
 bash scripts/check_firmware.sh --self-test
 bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_firmware.elf
 bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_qemu.elf
@@ -104,4 +145,4 @@ bash scripts/check_m7_robot_qemu.sh build-m7/bin/seamstream_m7_robot_qemu.elf bu
 python3 scripts/stack_usage.py build-m7 --max 4096
 t5=$(date +%s)
 
-echo "== timing: setup $((t0 - t00)) s, release $((t1 - t0)) s, static analysis $((t1b - t1)) s, sanitizers $((t2 - t1b)) s, fuzz $((t3 - t2)) s, aarch64 $((t4 - t3)) s, armhf $((t4b - t4)) s, cortex-m7 $((t5 - t4b)) s; total $((t5 - t00)) s"
+echo "== timing: setup $((t0 - t00)) s, release build $((t1a - t0)) s, release tests $((t1 - t1a)) s, static analysis after them $((t1b - t1)) s, sanitizer build $((t2a - t1b)) s, sanitizer tests $((t2 - t2a)) s, later builds after them $((t2b - t2)) s, fuzz $((t3 - t2b)) s, aarch64 tests $((t4 - t3)) s, armhf tests $((t4b - t4)) s, cortex-m7 checks $((t5 - t4b)) s; total $((t5 - t00)) s"

@@ -76,6 +76,9 @@ if(NOT SEAMSTREAM_SANITIZE)
 endif()
 
 add_executable(seamstream_cli_test cli/cli_test.cpp cli/trust_test.cpp cli/units_test.cpp)
+# The CLI tests start the binary and read its text and files: none of their own code is hot, and at
+# -O3 cli_test.cpp was the slowest file of the release build (31 s of CPU; -O1 after -O3 wins).
+target_compile_options(seamstream_cli_test PRIVATE -O1)
 target_link_libraries(seamstream_cli_test PRIVATE seamstream_cloudio seamstream_net GTest::gtest_main)
 target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
                            SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>" SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
