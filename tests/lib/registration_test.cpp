@@ -233,6 +233,33 @@ TEST(Registration, ANoisyScanRegistersOntoTheNominalWithinTheNoise) {
   }
 }
 
+// The same over 20 random turns and 20 SAC-IA seeds: the coarse stage's draws differ with the
+// seed and with the compiler's rounding, so one lucky pair of trials proves nothing (clang 14 at -O1
+// took the T-profile's flipped pose in trial 1 above, 180 degrees off with an rmse of 0.37 mm).
+TEST(Registration, ANoisyScanRegistersOverManyTurnsAndSeeds) {
+  const auto target = finite(seamstream::test::make_scan(tacked(0, 7)).points);
+  const auto scan = finite(seamstream::test::make_scan(tacked(0.05f, 23)).points);
+  seamstream::Rng rng(12);
+  int bad = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    const reg::Transform t = random_transform(rng, 30, 50, centroid(scan));
+    reg::RegisterOptions o;
+    o.seed = std::uint64_t(trial) + 100;
+    reg::RegisterResult r;
+    std::string err;
+    ASSERT_TRUE(reg::register_clouds(moved(scan, t), target, o, &r, &err)) << err;
+    const Error e = error_of(r.transform, t, scan);
+    const bool ok = e.deg <= 0.01 && e.mm <= 0.025 && std::fabs(r.fine.rmse - 0.05) <= 0.01;
+    bad += ok ? 0 : 1;
+    std::printf("noisy seed %d: turned %.1f deg: error %.2e deg, %.3f mm, rmse %.3f mm%s\n", trial, reg::rotation_deg(t), e.deg, e.mm,
+                r.fine.rmse, ok ? "" : "  FAIL");
+    EXPECT_LE(e.deg, 0.01) << trial;
+    EXPECT_LE(e.mm, 0.025) << trial;
+    EXPECT_NEAR(r.fine.rmse, 0.05, 0.01) << trial;
+  }
+  EXPECT_EQ(bad, 0);
+}
+
 TEST(Registration, IcpFromNearbyConvergesBothWays) {
   const auto target = finite(seamstream::test::make_scan(tacked(0, 7)).points);
   seamstream::Rng rng(4);
@@ -252,6 +279,37 @@ TEST(Registration, IcpFromNearbyConvergesBothWays) {
     EXPECT_LE(e.deg, 0.01) << int(m);
     EXPECT_LE(e.mm, 0.01) << int(m);
   }
+}
+
+// Both ICP forms from 20 random nearby poses (up to 2 degrees and 3 mm, as above): point to point
+// on a plate sampled on a grid has a fixed point a profile step (2 mm) along the plate, and from
+// the test above clang 14 at -O1 ended in it (1.99 mm off, steps of 1e-17 rad: converged).
+TEST(Registration, IcpFromNearbyConvergesFromManyPoses) {
+  const auto target = finite(seamstream::test::make_scan(tacked(0, 7)).points);
+  seamstream::Rng rng(40);
+  int bad = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    const reg::Transform t = random_transform(rng, 2, 3, centroid(target));
+    const std::vector<Point> source = moved(target, t);
+    for (reg::Method m : {reg::Method::kIcp, reg::Method::kPointToPlane}) {
+      reg::RegisterOptions o;
+      o.method = m;
+      o.fine_leaf = 0;
+      o.max_distance = 10;
+      o.max_iterations = 300;
+      reg::RegisterResult r;
+      std::string err;
+      ASSERT_TRUE(reg::register_clouds(source, target, o, &r, &err)) << err;
+      const Error e = error_of(r.transform, t, target);
+      const bool ok = e.deg <= 0.01 && e.mm <= 0.01;
+      bad += ok ? 0 : 1;
+      std::printf("pose %d method %d from %.2f deg: error %.2e deg, %.2e mm in %u iterations%s\n", trial, int(m), reg::rotation_deg(t),
+                  e.deg, e.mm, r.fine.iterations, ok ? "" : "  FAIL");
+      EXPECT_LE(e.deg, 0.01) << trial << " method " << int(m);
+      EXPECT_LE(e.mm, 0.01) << trial << " method " << int(m);
+    }
+  }
+  EXPECT_EQ(bad, 0);
 }
 
 TEST(Registration, AnExtrusionSaysWhichWayItSlides) {
