@@ -433,6 +433,9 @@ IcpResult icp_on(const host::KdTree& tree, const std::vector<Point>& src_in, con
     }
   }
   correspond(r.transform);
+  // Point to point with the target's normals at hand: the same measure of what the planes fix,
+  // at the final pairs (the step itself is not taken), so that settle() can see an extrusion.
+  if (!p.point_to_plane && tn && a.size() >= 3) (void)point_to_plane_step(a, b, bi, *tn, &r);
   r.correspondences = a.size();
   r.fitness = double(a.size()) / double(src.size());
   double sum = 0;
@@ -548,11 +551,13 @@ double truncated(const host::KdTree& tree, const std::vector<Point>& tgt, const 
 // A pose's score: the mean squared distance, a point without a partner within d counted at d.
 double score(const IcpResult& r, double d) { return r.fitness * r.rmse * r.rmse + (1.0 - r.fitness) * d * d; }
 
-// ICP; then, point to plane, the slide along the least-fixed direction (when that is mostly a
-// translation: an extrusion's length) that matches the two clouds' extents, when they span the
-// same stretch along it (within 2%; 0.1% and 99.9% quantiles, so a stray point does not move
-// them), ICP again, and the better of the two by score(). `weak`: the planes fix that direction
-// hardly at all (below 1e-3 of the best-fixed one), so only the ends can.
+// ICP; then, given the target's normals, the slide along the least-fixed direction (when that is
+// mostly a translation: an extrusion's length) that matches the two clouds' extents, when they
+// span the same stretch along it (within 2%; 0.1% and 99.9% quantiles, so a stray point does not
+// move them), ICP again, and the better of the two by score(). `weak`: the planes fix that
+// direction hardly at all (below 1e-3 of the best-fixed one), so only the ends can. Point to point
+// needs the slide as much: on a grid-sampled extrusion its pairs lock in a whole sampling step
+// along it, a fixed point (1.99 mm off, steps of 1e-17 rad, from half of 20 poses 2 degrees off).
 struct Settled {
   IcpResult icp;
   bool weak = false, slid = false;
@@ -562,7 +567,7 @@ Settled settle(const host::KdTree& tree, const std::vector<Point>& src, const st
                const IcpParams& p, const std::vector<Eigen::Vector3f>* tn) {
   Settled s;
   s.icp = icp_on(tree, src, tgt, guess, p, tn);
-  if (!p.point_to_plane || s.icp.weak_axis.squaredNorm() == 0) return s;
+  if (!tn || s.icp.weak_axis.squaredNorm() == 0) return s;
   s.weak = s.icp.weakest < 1e-3;
   const Eigen::Vector3d ax = s.icp.weak_axis;
   auto extent = [&](const std::vector<Point>& pts, const Transform& t, double* lo, double* hi) {
@@ -746,7 +751,8 @@ bool register_clouds(const std::vector<Point>& src_in, const std::vector<Point>&
   fp.rotation_epsilon = 1e-7;
   fp.translation_epsilon = 1e-6 * diag;
   std::vector<Eigen::Vector3f> tn;
-  if (fp.point_to_plane || o.method == Method::kSacIaIcp) tn = normals(tgt, 10);
+  // Every method: point to point uses them only to find the direction an extrusion slides along.
+  tn = normals(tgt, 10);
   const host::KdTree ttree(tgt);
   const FineStage fine{ttree, fs, tgt, tn, fp, o.max_distance, r->resolution, r->fine_leaf, L};
   Transform guess = Transform::Identity();
