@@ -233,29 +233,33 @@ TEST(Registration, ANoisyScanRegistersOntoTheNominalWithinTheNoise) {
   }
 }
 
-// The same over 20 random turns and 20 SAC-IA seeds: the coarse stage's draws differ with the
-// seed and with the compiler's rounding, so one lucky pair of trials proves nothing (clang 14 at -O1
-// took the T-profile's flipped pose in trial 1 above, 180 degrees off with an rmse of 0.37 mm).
+// The same over 20 cases: the turn of trial 1 above with SAC-IA seeds 1 to 10, and 10 other
+// random turns with seeds of their own. The coarse stage's draws differ with the seed and with the
+// compiler's rounding, so one lucky pair of trials proves nothing: clang 14 at -O1 took the
+// T-profile's flipped pose in trial 1 above (seed 1), 180 degrees off with an rmse of 0.37 mm.
 TEST(Registration, ANoisyScanRegistersOverManyTurnsAndSeeds) {
   const auto target = finite(seamstream::test::make_scan(tacked(0, 7)).points);
   const auto scan = finite(seamstream::test::make_scan(tacked(0.05f, 23)).points);
+  seamstream::Rng first(11);
+  (void)random_transform(first, 30, 50, centroid(scan));
+  const reg::Transform trial1 = random_transform(first, 30, 50, centroid(scan));
   seamstream::Rng rng(12);
   int bad = 0;
-  for (int trial = 0; trial < 20; ++trial) {
-    const reg::Transform t = random_transform(rng, 30, 50, centroid(scan));
+  for (int c = 0; c < 20; ++c) {
+    const reg::Transform t = c < 10 ? trial1 : random_transform(rng, 30, 50, centroid(scan));
     reg::RegisterOptions o;
-    o.seed = std::uint64_t(trial) + 100;
+    o.seed = c < 10 ? std::uint64_t(c) + 1 : std::uint64_t(c) + 100;
     reg::RegisterResult r;
     std::string err;
     ASSERT_TRUE(reg::register_clouds(moved(scan, t), target, o, &r, &err)) << err;
     const Error e = error_of(r.transform, t, scan);
     const bool ok = e.deg <= 0.01 && e.mm <= 0.025 && std::fabs(r.fine.rmse - 0.05) <= 0.01;
     bad += ok ? 0 : 1;
-    std::printf("noisy seed %d: turned %.1f deg: error %.2e deg, %.3f mm, rmse %.3f mm%s\n", trial, reg::rotation_deg(t), e.deg, e.mm,
-                r.fine.rmse, ok ? "" : "  FAIL");
-    EXPECT_LE(e.deg, 0.01) << trial;
-    EXPECT_LE(e.mm, 0.025) << trial;
-    EXPECT_NEAR(r.fine.rmse, 0.05, 0.01) << trial;
+    std::printf("noisy case %d (seed %llu): turned %.1f deg: error %.2e deg, %.3f mm, rmse %.3f mm, %u poses probed%s\n", c,
+                static_cast<unsigned long long>(o.seed), reg::rotation_deg(t), e.deg, e.mm, r.fine.rmse, r.hypotheses, ok ? "" : "  FAIL");
+    EXPECT_LE(e.deg, 0.01) << c;
+    EXPECT_LE(e.mm, 0.025) << c;
+    EXPECT_NEAR(r.fine.rmse, 0.05, 0.01) << c;
   }
   EXPECT_EQ(bad, 0);
 }
