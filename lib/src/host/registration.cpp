@@ -681,6 +681,8 @@ Transform pick_hypothesis(const std::vector<Hypothesis>& hyp, const std::vector<
   cp.max_iterations = 30;
   cp.rotation_epsilon = 1e-6;
   cp.translation_epsilon = 1e-4 * L;
+  IcpParams wide = cp;
+  wide.max_distance = r->feature_radius;
   IcpParams pp = fine.fp;
   pp.point_to_plane = true;
   pp.max_distance = 2.0 * L;
@@ -702,7 +704,9 @@ Transform pick_hypothesis(const std::vector<Hypothesis>& hyp, const std::vector<
     return angle_between(a, b) > 10.0 * kPi / 180.0 || (a.topRightCorner<3, 1>() - b.topRightCorner<3, 1>()).norm() > 5.0 * L;
   };
   for (const Hypothesis& h : hyp) {
-    const Transform c = settle(ctree, scoring, ct, h.transform, cp, &nt).icp.transform;
+    // First within the feature radius, then within 2 L: a hypothesis a few leaves off across a
+    // plate pairs the plate alone within 2 L, and the web it would need is out of reach.
+    const Transform c = settle(ctree, scoring, ct, icp_on(ctree, scoring, ct, h.transform, wide, &nt).transform, cp, &nt).icp.transform;
     bool seen = false;
     for (const Probed& q : pr) seen = seen || !distinct(q.t, c);
     if (seen) continue;
