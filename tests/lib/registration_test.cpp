@@ -233,10 +233,11 @@ TEST(Registration, ANoisyScanRegistersOntoTheNominalWithinTheNoise) {
   }
 }
 
-// The same over 20 cases: the turn of trial 1 above with SAC-IA seeds 1 to 10, and 10 other
-// random turns with seeds of their own. The coarse stage's draws differ with the seed and with the
-// compiler's rounding, so one lucky pair of trials proves nothing: clang 14 at -O1 took the
-// T-profile's flipped pose in trial 1 above (seed 1), 180 degrees off with an rmse of 0.37 mm.
+// The same over 20 cases (6 in the sanitizer build): the turn of trial 1 above with SAC-IA seeds
+// 1 to 10, and 10 other random turns with seeds of their own. The coarse stage's draws differ with
+// the seed and with the compiler's rounding, so one lucky pair of trials proves nothing: clang 14
+// at -O1 took the T-profile's flipped pose in trial 1 above (seed 1), 180 degrees off with an rmse
+// of 0.37 mm.
 TEST(Registration, ANoisyScanRegistersOverManyTurnsAndSeeds) {
   const auto target = finite(seamstream::test::make_scan(tacked(0, 7)).points);
   const auto scan = finite(seamstream::test::make_scan(tacked(0.05f, 23)).points);
@@ -247,6 +248,9 @@ TEST(Registration, ANoisyScanRegistersOverManyTurnsAndSeeds) {
   int bad = 0;
   for (int c = 0; c < 20; ++c) {
     const reg::Transform t = c < 10 ? trial1 : random_transform(rng, 30, 50, centroid(scan));
+#if defined(SEAMSTREAM_RANGE_SUBSET)
+    if (c % 10 >= 3) continue;  // the sanitizer build: 3 of each kind (about 12 s a case there)
+#endif
     reg::RegisterOptions o;
     o.seed = c < 10 ? std::uint64_t(c) + 1 : std::uint64_t(c) + 100;
     reg::RegisterResult r;
@@ -285,15 +289,19 @@ TEST(Registration, IcpFromNearbyConvergesBothWays) {
   }
 }
 
-// Both ICP forms from 20 random nearby poses (up to 2 degrees and 3 mm, as above): point to point
-// on a plate sampled on a grid has a fixed point a profile step (2 mm) along the plate, and from
-// the test above clang 14 at -O1 ended in it (1.99 mm off, steps of 1e-17 rad: converged).
+// Both ICP forms from 20 random nearby poses (8 in the sanitizer build; up to 2 degrees and 3 mm,
+// as above): point to point on a plate sampled on a grid has a fixed point a profile step (2 mm)
+// along the plate, and from the test above clang 14 at -O1 ended in it (1.99 mm off, steps of
+// 1e-17 rad: converged).
 TEST(Registration, IcpFromNearbyConvergesFromManyPoses) {
   const auto target = finite(seamstream::test::make_scan(tacked(0, 7)).points);
   seamstream::Rng rng(40);
   int bad = 0;
   for (int trial = 0; trial < 20; ++trial) {
     const reg::Transform t = random_transform(rng, 2, 3, centroid(target));
+#if defined(SEAMSTREAM_RANGE_SUBSET)
+    if (trial >= 8) break;  // the sanitizer build: the first 8 (4 of them locked before the slide)
+#endif
     const std::vector<Point> source = moved(target, t);
     for (reg::Method m : {reg::Method::kIcp, reg::Method::kPointToPlane}) {
       reg::RegisterOptions o;
