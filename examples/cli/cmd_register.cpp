@@ -71,9 +71,10 @@ nlohmann::json result_json(const ss::reg::RegisterResult& r, const RegisterCliOp
                       {"fine_leaf", r.fine_leaf}, {"rotation_deg", ss::reg::rotation_deg(r.transform)},
                       {"translation", r.transform.topRightCorner<3, 1>().norm()}, {"unconstrained", loose}, {"weakest", r.fine.weakest}, {"transform", t},
                       {"seconds", {{"coarse", r.seconds_coarse}, {"fine", r.seconds_fine}}}};
-  if (r.weak)
+  if (r.weak || r.slid)
     j["slide"] = {{"axis", {r.fine.weak_axis.x(), r.fine.weak_axis.y(), r.fine.weak_axis.z()}}, {"by_extent", r.slid},
-                  {"span_source", r.span_source}, {"span_target", r.span_target}};
+                  {"span_source", r.span_source}, {"span_target", r.span_target},
+                  {"unslid_transform", transform_json(r.unslid)}, {"unslid_rmse", r.unslid_rmse}};
   if (o.method == "sac-ia+icp")
     j["coarse"] = {{"leaf", r.coarse_leaf}, {"feature_radius", r.feature_radius}, {"source_points", r.coarse_source},
                    {"target_points", r.coarse_target}, {"keypoints", r.keypoints}, {"hypotheses", r.hypotheses},

@@ -1840,12 +1840,14 @@ TEST(Cli, StreamFiltersCountWhatTheyTake) {
 
 namespace {
 
-// The first 16 numbers after "transform": in a JSON line (ours nests rows, PCL's oracle is flat).
-std::array<double, 16> transform_in(const std::string& json) {
+// The first 16 numbers after "transform": (or another key) in a JSON line (ours nests rows, PCL's
+// oracle is flat).
+std::array<double, 16> transform_in(const std::string& json, const std::string& key = "transform") {
   std::array<double, 16> t{};
-  const auto at = json.find("\"transform\":");
+  const std::string quoted = "\"" + key + "\":";
+  const auto at = json.find(quoted);
   if (at == std::string::npos) return t;
-  const std::string rest = json.substr(at + 12);
+  const std::string rest = json.substr(at + quoted.size());
   const std::regex num("-?[0-9][0-9.eE+-]*");
   auto it = std::sregex_iterator(rest.begin(), rest.end(), num);
   for (std::size_t i = 0; i < 16 && it != std::sregex_iterator(); ++i, ++it) t[i] = std::stod(it->str());
@@ -1926,7 +1928,15 @@ TEST(Cli, RegisterIcpAgreesWithPcl) {
     const Result r = run("register " + src + " " + tgt + " --method icp --units m --fine-leaf 0 --max-distance " + c.max_distance +
                          " --max-iterations 200 --stats --quiet");
     ASSERT_EQ(r.code, 0) << r.err;
-    const auto a = transform_in(r.out), b = transform_in(want);
+    // After ICP ours slides along an extrusion by the clouds' extents and keeps the better fit
+    // (docs/registration.md); PCL does not. So PCL is compared with our ICP's own fixed point
+    // before the slide, and a slide must fit at least as well as PCL's result.
+    const bool slid = r.out.find("\"by_extent\":true") != std::string::npos;
+    const auto a = transform_in(r.out, slid ? "unslid_transform" : "transform"), b = transform_in(want);
+    if (slid) {
+      std::printf("%s: slid by the ends: rmse %.3g against PCL's %.3g\n", c.name, field(r.out, "rmse"), std::sqrt(field(want, "fitness_score")));
+      EXPECT_LE(field(r.out, "rmse"), std::sqrt(field(want, "fitness_score")) + 1e-9) << r.out;
+    }
     double worst = 0;
     for (int i = 0; i < 16; ++i) worst = std::max(worst, std::fabs(a[i] - b[i]));
     std::printf("%s: ours %.4f s (%d iterations), PCL %.4f s, largest difference %.2e\n", c.name, field_in(r.out, "seconds", "fine"),

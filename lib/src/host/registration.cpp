@@ -559,14 +559,14 @@ double score(const IcpResult& r, double d) { return r.fitness * r.rmse * r.rmse 
 // needs the slide as much: on a grid-sampled extrusion its pairs lock in a whole sampling step
 // along it, a fixed point (1.99 mm off, steps of 1e-17 rad, from half of 20 poses 2 degrees off).
 struct Settled {
-  IcpResult icp;
+  IcpResult icp, unslid;
   bool weak = false, slid = false;
   double span_source = 0, span_target = 0;
 };
 Settled settle(const host::KdTree& tree, const std::vector<Point>& src, const std::vector<Point>& tgt, const Transform& guess,
                const IcpParams& p, const std::vector<Eigen::Vector3f>* tn) {
   Settled s;
-  s.icp = icp_on(tree, src, tgt, guess, p, tn);
+  s.icp = s.unslid = icp_on(tree, src, tgt, guess, p, tn);
   if (!tn || s.icp.weak_axis.squaredNorm() == 0) return s;
   s.weak = s.icp.weakest < 1e-3;
   const Eigen::Vector3d ax = s.icp.weak_axis;
@@ -788,6 +788,8 @@ bool register_clouds(const std::vector<Point>& src_in, const std::vector<Point>&
   r->slid = best.slid;
   r->span_source = best.span_source;
   r->span_target = best.span_target;
+  r->unslid = best.unslid.transform;
+  r->unslid_rmse = best.unslid.rmse;
   r->transform = r->fine.transform;
   r->seconds_fine = std::chrono::duration<double>(Clock::now() - t1).count();
   return true;

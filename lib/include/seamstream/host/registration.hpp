@@ -141,6 +141,10 @@ struct RegisterResult {
   /// the position along it stays where ICP left it and `slid` is false.
   bool weak = false, slid = false;
   double span_source = 0, span_target = 0;
+  /// The fine ICP's own fixed point before that slide, and its RMSE (the same as `transform` and
+  /// `fine.rmse` when not slid): what a plain ICP, PCL's, ends at from the same start.
+  Transform unslid = Transform::Identity();
+  double unslid_rmse = 0;
   double seconds_coarse = 0, seconds_fine = 0;
 };
 /// The transform taking `src` onto `tgt` by `o.method`; NaN points are ignored. False with *err
