@@ -131,8 +131,18 @@ static uint64_t coded_scan(int packed) {
   bud.output_frames = 64; /* what a flush may emit at once */
   memset(&h, 0, sizeof h);
   CHECK(ss_required_bytes(&cfg, &bud) <= sizeof link_mem);
+  /* Any int where the ABI says ss_mode or ss_frame_coding is refused (C lets a caller put one there). */
+  {
+    ss_config bad = cfg;
+    ss_instance* none = NULL;
+    bad.mode = (ss_mode)99;
+    CHECK(ss_init(link_mem, sizeof link_mem, &bad, &bud, &none) == SS_ERR_ARGUMENT && none == NULL);
+    bad.mode = (ss_mode)-1;
+    CHECK(ss_init(link_mem, sizeof link_mem, &bad, &bud, &none) == SS_ERR_ARGUMENT && none == NULL);
+  }
   CHECK(ss_init(link_mem, sizeof link_mem, &cfg, &bud, &s) == SS_OK);
   CHECK(ss_set_frame_coding(s, (ss_frame_coding)7) == SS_ERR_ARGUMENT);
+  CHECK(ss_set_frame_coding(s, (ss_frame_coding)-3) == SS_ERR_ARGUMENT);
   if (packed) CHECK(ss_set_frame_coding(s, SS_FRAME_PACKED) == SS_OK);
   CHECK(ss_rx_create(rx_mem, sizeof rx_mem, NULL, on_rx_points, NULL, &rx) == SS_OK);
   g_rx_points = g_rx_steep = 0;
