@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstring>
 #include <new>
+#include <type_traits>
 
 #include "seamstream/pipeline/pipeline.hpp"
 #include "seamstream/proto/out/frame.hpp"
@@ -27,10 +28,22 @@ struct ss_instance {
 
 namespace {
 
+// A C caller may put any int where the ABI says ss_mode or ss_frame_coding; C++ may not read an enum
+// outside its enumerators' range (undefined: clang's -fsanitize=enum stops there). So the checks read
+// the integer that is there, from the enum's bytes, before anything reads it as the enum.
+template <class E>
+long long enum_value(const E& e) {
+  std::underlying_type_t<E> v;
+  static_assert(sizeof v == sizeof e);
+  std::memcpy(&v, &e, sizeof v);
+  return static_cast<long long>(v);
+}
+
 bool to_cpp(const ss_config* c, const ss_budget* b, ss::Config* cfg, ss::Budget* bud) {
   if (c == nullptr || b == nullptr) return false;
-  if (static_cast<unsigned>(c->mode) > 5u) return false;
-  cfg->mode = static_cast<ss::Mode>(c->mode);
+  const long long mode = enum_value(c->mode);
+  if (mode < SS_MODE_OCTREE || mode > SS_MODE_FEATURE) return false;
+  cfg->mode = static_cast<ss::Mode>(mode);
   cfg->cell_mm = c->cell_mm;
   cfg->sub_mm = c->sub_mm;
   cfg->flat_keep = c->flat_keep;
@@ -174,7 +187,8 @@ ss_status ss_init(void* mem, size_t len, const ss_config* c, const ss_budget* b,
 
 ss_status ss_set_frame_coding(ss_instance* s, ss_frame_coding coding) {
   if (!valid(s) || s->pipe->encoder() == nullptr) return SS_ERR_STATE;
-  if (coding != SS_FRAME_VARINT && coding != SS_FRAME_PACKED) return SS_ERR_ARGUMENT;
+  const long long code = enum_value(coding);
+  if (code != SS_FRAME_VARINT && code != SS_FRAME_PACKED) return SS_ERR_ARGUMENT;
   if (s->pipe->simplifier().stats().points_in != 0 || s->pipe->encoder()->stats().frames != 0) return SS_ERR_STATE;
   fr::EncoderConfig ec = s->pipe->encoder_config();
   ec.coding = coding == SS_FRAME_PACKED ? fr::Coding::kPacked : fr::Coding::kVarint;
