@@ -76,9 +76,6 @@ if(NOT SEAMSTREAM_SANITIZE)
 endif()
 
 add_executable(seamstream_cli_test cli/cli_test.cpp cli/trust_test.cpp cli/units_test.cpp)
-# The CLI tests start the binary and read its text and files: none of their own code is hot, and at
-# -O3 cli_test.cpp was the slowest file of the release build (31 s of CPU; -O1 after -O3 wins).
-target_compile_options(seamstream_cli_test PRIVATE -O1)
 target_link_libraries(seamstream_cli_test PRIVATE seamstream_cloudio seamstream_net GTest::gtest_main)
 target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_TEST_DATA="${SEAMSTREAM_TEST_DATA}"
                            SEAMSTREAM_CLI="$<TARGET_FILE:seamstream>" SEAMSTREAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -254,3 +251,19 @@ if(TARGET seamstream_rsi_sim)
   add_test(NAME robot_answer_time COMMAND env CYCLES=1000 bash ${PROJECT_SOURCE_DIR}/scripts/bench_robot.sh ${CMAKE_BINARY_DIR})
   set_tests_properties(robot_answer_time PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 endif()
+
+# The test programs that start processes and simulators, open sockets and emulated devices and read
+# what comes back: none of their own code is hot (what they test is built as everywhere else), and
+# their GoogleTest bodies were the builds' slowest files (cli_test.cpp 31 s of CPU at -O3, 45 s under
+# the sanitizers at -O1). They compile at -O1 in the release build and -O0 in the sanitizer build (the
+# last -O wins).
+if(SEAMSTREAM_SANITIZE)
+  set(seamstream_light_opt -O0)
+else()
+  set(seamstream_light_opt -O1)
+endif()
+foreach(t seamstream_cli_test seamstream_genicam_test seamstream_robot_loop_test seamstream_usb_test)
+  if(TARGET ${t})
+    target_compile_options(${t} PRIVATE ${seamstream_light_opt})
+  endif()
+endforeach()
