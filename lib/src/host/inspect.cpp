@@ -208,7 +208,7 @@ Deviations summarise(const std::vector<float>& dev) {
   std::size_t within = 0;
   for (float f : dev) {
     if (!std::isfinite(f)) continue;
-    const double v = f;
+    const double v = static_cast<double>(f);
     sum += v;
     sq += v * v;
     a.push_back(std::fabs(v));
@@ -231,7 +231,7 @@ Deviations summarise(const std::vector<float>& dev) {
 Deviations deviations(const std::vector<Point>& reg, const TProfile& t, std::vector<float>* dev) {
   dev->assign(reg.size(), std::nanf(""));
   for (std::size_t i = 0; i < reg.size(); ++i)
-    if (is_finite(reg[i])) (*dev)[i] = float(signed_distance(t, reg[i].y_mm, reg[i].z_mm));
+    if (is_finite(reg[i])) (*dev)[i] = float(signed_distance(t, static_cast<double>(reg[i].y_mm), static_cast<double>(reg[i].z_mm)));
   return summarise(*dev);
 }
 
@@ -241,8 +241,8 @@ std::vector<Dimension> dimensions(const std::vector<Point>& reg, const TProfile&
   std::vector<Eigen::Vector3d> top, face[2], web_top, edge[2];
   for (const Point& p : reg) {
     if (!is_finite(p)) continue;
-    const double y = p.y_mm, z = p.z_mm, ay = std::fabs(y);
-    const Eigen::Vector3d q(p.x_mm, y, z);
+    const double y = static_cast<double>(p.y_mm), z = static_cast<double>(p.z_mm), ay = std::fabs(y);
+    const Eigen::Vector3d q(static_cast<double>(p.x_mm), y, z);
     const int s = y > 0 ? 1 : 0;
     // The flange top near the web (a warped plate bends away from it): the 40 mm beyond the toe.
     if (std::fabs(z) < gate && ay > htw + leg + margin && ay < std::min(hw - margin, htw + leg + margin + 40)) top.push_back(q);

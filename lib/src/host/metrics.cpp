@@ -70,14 +70,16 @@ GeometricError geometric_error(const std::vector<Point>& input, const std::vecto
             auto it = std::lower_bound(grid.begin(), grid.end(), key,
                                        [](const Keyed& a, std::uint64_t k) { return a.key < k; });
             for (; it != grid.end() && it->key == key; ++it) {
-              const double dx = it->x - q.x_mm, dy = it->y - q.y_mm, dz = it->z - q.z_mm;
+              const double dx = static_cast<double>(it->x - q.x_mm), dy = static_cast<double>(it->y - q.y_mm),
+                           dz = static_cast<double>(it->z - q.z_mm);
               best = std::min(best, dx * dx + dy * dy + dz * dz);
             }
           }
     }
     if (best == std::numeric_limits<double>::max() || best > (24.0 * g) * (24.0 * g)) {
       for (const Keyed& k : grid) {  // far from everything kept: exhaustive
-        const double dx = k.x - q.x_mm, dy = k.y - q.y_mm, dz = k.z - q.z_mm;
+        const double dx = static_cast<double>(k.x - q.x_mm), dy = static_cast<double>(k.y - q.y_mm),
+                     dz = static_cast<double>(k.z - q.z_mm);
         best = std::min(best, dx * dx + dy * dy + dz * dz);
       }
     }

@@ -98,9 +98,9 @@ void score(const ProfileSim& sim, const SimConfig& sc, const SeamEvalOptions& o,
     if (v.joints == 0) continue;
     ++r.vertices;
     const SimSeamTruth t = sim.seam_truth(static_cast<float>(v.travel_mm), v.side);
-    const double dr = std::hypot(v.root[ua] - t.root[0], v.root[va] - t.root[1]);
-    const double df = std::hypot(v.toe_flange[ua] - t.toe_flange[0], v.toe_flange[va] - t.toe_flange[1]);
-    const double dw = std::hypot(v.toe_web[ua] - t.toe_web[0], v.toe_web[va] - t.toe_web[1]);
+    const double dr = static_cast<double>(std::hypot(v.root[ua] - t.root[0], v.root[va] - t.root[1]));
+    const double df = static_cast<double>(std::hypot(v.toe_flange[ua] - t.toe_flange[0], v.toe_flange[va] - t.toe_flange[1]));
+    const double dw = static_cast<double>(std::hypot(v.toe_web[ua] - t.toe_web[0], v.toe_web[va] - t.toe_web[1]));
     sr += dr * dr;
     stoe += 0.5 * (df * df + dw * dw);
     sleg += 0.5 * (std::pow(v.leg_flange_mm - t.leg_mm, 2) + std::pow(v.leg_web_mm - t.leg_mm, 2));

@@ -253,7 +253,7 @@ bool ProfileSim::next(Point* buf, Scanline* out) noexcept {
   out->header.sensor_id = sensor;
   out->header.sequence = static_cast<std::uint32_t>(line_ - 1);
   out->header.timestamp_ns = static_cast<std::uint64_t>(step) * 100000ull;  // 10 kHz profile rate
-  out->header.travel_mm = x;
+  out->header.travel_mm = static_cast<double>(x);
   out->header.flags = 0;
   out->points = buf;
   out->count = n;

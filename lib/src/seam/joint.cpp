@@ -135,7 +135,7 @@ bool JointExtractor::refit(Line& l, float band, const float* root, const float* 
       const float t = (u_[i] - root[0]) * dir[0] + (v_[i] - root[1]) * dir[1];
       if (t < lo || t > hi) continue;
     }
-    const double u = u_[i], v = v_[i];
+    const double u = static_cast<double>(u_[i]), v = static_cast<double>(v_[i]);
     su += u;
     sv += v;
     suu += u * u;
