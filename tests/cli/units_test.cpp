@@ -116,8 +116,8 @@ void write_camera_frame(const std::string& path, std::uint64_t seed, double nois
 
 // The organized form of a simulated scan: one row a profile (the simulator's PLY carries each
 // point's profile and sensor; sensor 0's profiles are kept, each exactly `per` points), mm, said
-// in the header.
-std::string organized_scan(const std::string& name, const std::string& sim_args, std::size_t per) {
+// in the header; with `metres`, in metres and saying nothing (PCL's convention).
+std::string organized_scan(const std::string& name, const std::string& sim_args, std::size_t per, bool metres = false) {
   const std::string ply = (tmpdir() / (name + ".ply")).string(), pcd = (tmpdir() / (name + ".pcd")).string();
   if (run("sim " + ply + " --sensors 1 --points-per-profile " + std::to_string(per) + " --quiet " + sim_args).code != 0) return {};
   std::ifstream in(ply, std::ios::binary);
@@ -136,11 +136,13 @@ std::string organized_scan(const std::string& name, const std::string& sim_args,
   for (std::size_t i = 0; i < n && in.read(rec.data(), static_cast<long>(stride)); ++i) {
     float p[3];
     std::memcpy(p, rec.data(), sizeof p);  // x y z come first
+    if (metres)
+      for (float& c : p) c *= 1e-3f;
     xyz.insert(xyz.end(), p, p + 3);
   }
   const std::size_t rows = xyz.size() / 3 / per;
   std::ofstream o(pcd, std::ios::binary);
-  o << "# .PCD v0.7\n# units mm\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " << per << "\nHEIGHT " << rows
+  o << "# .PCD v0.7\n" << (metres ? "" : "# units mm\n") << "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " << per << "\nHEIGHT " << rows
     << "\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << rows * per << "\nDATA binary\n";
   o.write(reinterpret_cast<const char*>(xyz.data()), static_cast<long>(rows * per * 3 * sizeof(float)));
   return props >= 3 ? pcd : std::string();
@@ -363,4 +365,45 @@ TEST(OrganizedFrames, SliceMmKeepsTheCameraFramesGrid) {
   EXPECT_NE(b.out.find("\"camera_frame\":true"), std::string::npos) << b.out;
   EXPECT_NEAR(field(grid(b.out), "row_spacing_mm"), field(grid(a.out), "row_spacing_mm"), 1e-3);
   EXPECT_EQ(field(b.out, "slice_mm"), 5);
+}
+
+// seam follows the unit rule simplify does (--units auto, the default): a PCD in metres that says
+// nothing is PCL's, read as metres, said on stderr and in --stats, its CSV in metres; the same seam
+// as --units m gives, and as the scan in mm gives (before 2026-12-24 seam read every file as mm
+// unless told: this scan's 0.2 m plate was a 0.2 mm one, and no joint was found).
+TEST(Units, SeamReadsAPclCloudInMetresByTheSameRule) {
+  const std::string mm = organized_scan("seam_units_mm", "--length-mm 40", 400);
+  const std::string m = organized_scan("seam_units_m", "--length-mm 40", 400, true);
+  ASSERT_FALSE(mm.empty());
+  ASSERT_FALSE(m.empty());
+  const std::string a = (tmpdir() / "seam_auto.csv").string(), b = (tmpdir() / "seam_given.csv").string(),
+                    c = (tmpdir() / "seam_mm.csv").string();
+  Result r = run("seam " + m + " --out " + a + " --stats --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(text_field(r.out, "units"), "m");
+  EXPECT_EQ(text_field(r.out, "units_from"), "pcd");
+  EXPECT_NE(r.err.find("lengths in metres"), std::string::npos) << r.err;
+  ASSERT_EQ(run("seam " + m + " --units m --out " + b + " --quiet").code, 0);
+  EXPECT_EQ(slurp(a), slurp(b));
+  r = run("seam " + mm + " --out " + c + " --stats --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(text_field(r.out, "units_from"), "header");
+  // Row by row the metre CSV's roots are the mm one's over 1000 (to the printed digits; travel_mm is mm in both).
+  std::istringstream in_m(slurp(a)), in_mm(slurp(c));
+  std::string lm, lmm;
+  std::size_t rows = 0;
+  std::getline(in_m, lm);
+  std::getline(in_mm, lmm);
+  while (std::getline(in_m, lm) && std::getline(in_mm, lmm)) {
+    std::istringstream fm(lm), fmm(lmm);
+    std::string vm, vmm;
+    std::size_t col = 0;
+    while (std::getline(fm, vm, ',') && std::getline(fmm, vmm, ',')) {
+      if (col >= 3 && col <= 5 && !vm.empty() && !vmm.empty())  // the root's x, y, z; printed to 0.1 um and 0.1 mm
+        EXPECT_NEAR(std::stod(vm) * 1000.0, std::stod(vmm), 0.06) << "row " << rows << " col " << col;
+      ++col;
+    }
+    ++rows;
+  }
+  EXPECT_GE(rows, 38u) << "a vertex every mm of 40 mm on the side its one sensor sees";
 }
