@@ -81,6 +81,7 @@ int inspect(const InspectOptions& o) {
   SeamFileOptions so;
   so.in = o.scan;
   so.units = o.units;
+  so.say_units = false;  // inspect's files share its own --units (mm unless given)
   so.quiet = o.quiet;
   const SeamFileRun seam = seam_of_file(so);
   const std::vector<ss::Point>& scan = seam.points;

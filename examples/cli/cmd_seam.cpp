@@ -1,4 +1,4 @@
-// seamstream seam IN [--out seam.csv] [--seam-step-mm S] [--stats]: the weld seam of a cloud file.
+// seamstream seam IN [--out seam.csv] [--seam-step-mm S] [--units auto|mm|m] [--stats]: the weld seam of a cloud file.
 //
 // Profiles come from the file's structure: the runs of a 'profile' / 'scanline' property (split
 // by a 'sensor' property when there is one) or the rows of an organized cloud. A cloud written by
@@ -28,7 +28,7 @@ int seam_file(const SeamOptions& so) {
   const SeamFileOptions& o = so.file;
   refuse_outputs_over_inputs("seam", {{"IN", o.in}, {"--transform", o.transform}}, {{"--out", so.out}});
   SeamFileRun run = seam_of_file(o);
-  const float to_mm = o.units == "m" ? 1000.0f : 1.0f;
+  const float to_mm = run.units.to_mm;
   const std::vector<ss::seam::SeamVertex>& all = run.vertices;
   const auto& info_organized = run.organized;
   const bool slices = run.slices;
@@ -56,6 +56,8 @@ int seam_file(const SeamOptions& so) {
     j["points_in"] = points_in;
     j["points_nonfinite"] = nonfinite;
     j["profiles"] = profiles;
+    j["units"] = run.units.name;  // of the file and the CSV; the stats' lengths are mm
+    j["units_from"] = run.units.from;
     j["profiles_from"] = slices ? "slices" : info_organized ? "rows" : "property";
     if (slices) j["slice_mm"] = slice;
     j["pooled"] = run.pooled;
@@ -127,8 +129,7 @@ Command add_seam(CLI::App& app) {
       ->check(CLI::IsMember({"x", "y", "z"}));
   c->add_option("--up", o->file.up, "the flange's outward normal: a cross axis, with - for its negative (default z; y when z is the travel axis)")
       ->check(CLI::IsMember({"x", "y", "z", "-x", "-y", "-z"}));
-  c->add_option("--units", o->file.units, "length unit of the file (the CSV is written in it; legs in mm)")
-      ->check(CLI::IsMember({"mm", "m"}))->capture_default_str();
+  add_units_option(c, &o->file.units, "length unit of the file (the CSV is written in it; legs in mm)");
   c->add_option("--transform", o->file.transform, "FILE: a 4 x 4 rigid transform (row-major) applied to every vertex: the hand-eye result, "
                 "so the seam arrives in the robot's base frame");
   c->add_option("--band-mm", o->file.jc.band_mm, "inlier band of a plate line")->check(within(0.005, 100))->capture_default_str();

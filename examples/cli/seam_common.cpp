@@ -407,6 +407,7 @@ struct FilePoints {
   std::uint64_t nonfinite = 0;
   int class_prop = -1;  // a 'class' property: simplify wrote the cloud
   bool scanlines = false, organized = false;
+  CloudUnits units;
 };
 
 // A point's 'sensor' value as an index: a whole number within 0..kMaxSensor, else the file is refused.
@@ -426,7 +427,9 @@ FilePoints read_points(const SeamFileOptions& o) {
   auto reader = ss::io::CloudReader::open(o.in, &err);
   if (!reader) die(err, 1);
   const ss::io::CloudInfo& info = reader->info();
-  const float to_mm = o.units == "m" ? 1000.0f : 1.0f;
+  fp.units = cloud_units(o.units, o.in, info);
+  if (o.say_units) say_units(o.in, fp.units);
+  const float to_mm = fp.units.to_mm;
   int sensor_prop = -1;
   for (std::size_t i = 0; i < info.extras.size(); ++i) {
     if (info.extras[i].name == "sensor") sensor_prop = static_cast<int>(i);
@@ -560,6 +563,7 @@ SeamFileRun seam_of_file(const SeamFileOptions& o) {
   run.slice = slice;
   run.travel_axis = ta;
   run.axis_source = axis_source;
+  run.units = fp.units;
   run.tc = tc;
   return run;
 }

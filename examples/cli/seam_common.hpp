@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_common.hpp"
 #include "seamstream/pipeline/seam_stage.hpp"
 #include "seamstream/seam/joint.hpp"
 #include "seamstream/seam/tracker.hpp"
@@ -46,18 +47,21 @@ void write_seam_row(std::FILE* f, const seamstream::seam::SeamVertex& v, float f
 
 /// What seam and inspect read a cloud file's seam with (the seam command's options, docs/seam.md).
 struct SeamFileOptions {
-  std::string in, travel_axis, up, units = "mm", transform;
+  /// auto (cloud_units: a header's unit, else PCD metres unless over 50 units, PLY/XYZ mm), mm or m.
+  std::string in, travel_axis, up, units = "auto", transform;
   double slice_mm = 0;
   double pool_mm = 0;  ///< 0: derived (a reduced cloud with profiles); otherwise this window's half-width, fixed
   seamstream::seam::TrackerConfig tc;
   seamstream::seam::JointConfig jc;
   bool quiet = false;
+  bool say_units = true;  ///< the unit chosen said on stderr (inspect says its own)
 };
 /// The seam of a whole file: its finite points (millimetres), the seam vertices, and the counts
 /// seam --stats prints.
 struct SeamFileRun {
   std::vector<seamstream::seam::SeamVertex> vertices;
   std::vector<seamstream::Point> points;
+  CloudUnits units;  ///< the file's unit and why (the points are in mm)
   std::uint64_t points_in = 0, nonfinite = 0, profiles = 0, with_joint = 0, without_joint = 0, joints = 0;
   bool slices = false, organized = false;
   double slice = 0;
