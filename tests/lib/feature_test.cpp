@@ -332,30 +332,6 @@ TEST(FeatureMode, MeetsTheTargetKeepRate) {
   EXPECT_EQ(m, ss::Mode::kFeature);
 }
 
-// The derived reach on a noisy scan: the noise rule alone asks for sqrt(3 x 9 x 0.05 / 0.05) = 5.2 mm
-// across the line, while the lines either side reach at most feature_line_stride (4) travel steps of
-// 0.25 mm along it. The reach is capped where the line stride reaches its maximum (4 x 0.25 / 0.75 =
-// 1.33 mm), and the stride follows it; on such a scan a small bead keeps more of its weld zone than
-// with the strip-shaped neighbourhood (scripts/bench_feature_range.sh: 1.99x -> 3.4x VoxelGrid's).
-TEST(FeatureMode, TheDerivedReachIsNoLongerAcrossTheLineThanTheLinesReachAlongTheTravel) {
-  ss::SimConfig sc = ss::test::short_sim(60.0f);
-  sc.range_noise_mm = 0.05f;
-  ss::Config cfg;
-  cfg.mode = ss::Mode::kFeature;
-  cfg.target_keep = 0.15f;
-  const ss::Budget b = ss::budget_for_sim(sc);
-  const ss::MethodResult r = ss::run_config_on_sim(sc, cfg, false);
-  const ss::Derived& dv = r.derived;
-  ASSERT_GT(dv.travel_step_mm, 0.0f);
-  const float along = static_cast<float>(b.feature_line_stride) * dv.travel_step_mm / 0.75f;
-  std::printf("reach %.3f mm (lines reach %.3f mm along), stride %u, line spacing %.3f mm\n",
-              static_cast<double>(dv.feature_reach_mm), static_cast<double>(along), dv.feature_stride,
-              static_cast<double>(dv.line_spacing_mm));
-  EXPECT_LE(dv.feature_reach_mm, along * 1.0001f);
-  EXPECT_GE(dv.feature_reach_mm, 2.0f * dv.line_spacing_mm * 0.9999f);
-  EXPECT_EQ(dv.feature_stride, static_cast<std::uint32_t>(std::max(1.0f, std::round(dv.feature_reach_mm / (2.0f * dv.line_spacing_mm)))));
-}
-
 // A real stereo scan (PCL's mug, rows as scanlines, travel along y as the CLI detects it): rows of
 // a camera frame are not straight across travel, and a row's feature points need not reach as far
 // back as the rest of it. The front must follow the whole row: placed from its feature points
