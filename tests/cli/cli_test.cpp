@@ -256,6 +256,30 @@ TEST(Cli, FeatureModeOnAScanAndOnACloudWithoutScanlines) {
   EXPECT_GT(field_in(live.out, "feature", "ridge"), 0);
 }
 
+// The feature mode's budget split is the user's (--feature-flat-share, Config::feature_flat_share): on a
+// gen_tprofile scan whose feature points (the bead, the web's top, the flange's ends) outnumber half of
+// the target, a smaller guaranteed share for the other points keeps more feature points at the same
+// target (docs/algorithm.md: the trade between weld-zone retention and surface error).
+TEST(Cli, FeatureModeTakesTheBudgetSplitBetweenFeatureAndOtherPoints) {
+  const std::string scan = (tmpdir() / "feat_share.ply").string(), out = (tmpdir() / "feat_share_red.ply").string();
+  const std::string gen = std::string(SEAMSTREAM_GEN_TPROFILE) + " --out " + scan +
+                          " --length 60 --sensors 2 --noise 0.02 >/dev/null 2>&1";
+  ASSERT_EQ(std::system(gen.c_str()), 0) << gen;
+  const std::string base = "simplify " + scan + " " + out + " --mode feature --target-keep 0.147 --stats --quiet";
+  const Result half = run(base);
+  ASSERT_EQ(half.code, 0) << half.err;
+  const Result less = run(base + " --feature-flat-share 0.3");
+  ASSERT_EQ(less.code, 0) << less.err;
+  const double features = field_in(half.out, "feature", "edge") + field_in(half.out, "feature", "ridge") +
+                          field_in(half.out, "feature", "potential");
+  const double kept = field(half.out, "points_out");
+  ASSERT_GT(features, 0.5 * kept) << half.out;  // the split binds: feature cells are stratified
+  EXPECT_NEAR(field(less.out, "points_out"), kept, 0.01 * kept);
+  EXPECT_GT(field(less.out, "kept_steep"), 1.2 * field(half.out, "kept_steep")) << less.out;
+  EXPECT_LE(field(less.out, "kept_steep"), features);
+  EXPECT_NE(run(base + " --feature-flat-share 1.5").code, 0);
+}
+
 TEST(Cli, MalformedInputFailsWithAMessage) {
   std::ifstream i(data("table_scene_mug_stereo_textured.pcd"), std::ios::binary);
   std::string mug((std::istreambuf_iterator<char>(i)), {});
