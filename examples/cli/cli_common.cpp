@@ -137,6 +137,9 @@ void add_stage_options(CLI::App* app, StageOptions* s) {
       ->check(within(0, 1000))->capture_default_str();
   app->add_option("--feature-potential", s->c.feature_potential, "--mode feature: potential points' share of steep gradients over this (paper's T_g)")
       ->check(within(0, 1))->capture_default_str();
+  app->add_option("--feature-flat-share", s->c.feature_flat_share,
+                  "--mode feature with a target: the share of it the non-feature points are guaranteed (less: more weld zone, more surface error)")
+      ->check(within(0, 1))->capture_default_str();
   app->add_flag("--no-floor", s->no_floor, "let a flat cell asked for no point keep none (the paper's random sampling)");
   app->add_option("--seed", s->c.seed, "seed of the random sampling")->check(within(0, 9007199254740992.0, true))
       ->capture_default_str();

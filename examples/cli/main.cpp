@@ -94,6 +94,9 @@ simplify options:
   --feature-reach-mm F, --feature-edge-sigma F, --feature-ridge F, --feature-potential F
                      --mode feature: the neighbourhood reach (default derived), and the paper's
                      edge (2), valley-ridge C_T (3) and potential T_g (0.5) thresholds
+  --feature-flat-share F
+                     --mode feature with a target: the share of it the non-feature points are
+                     guaranteed (0.5; less keeps more of the weld zone for more surface error)
   --seed N           seed of the random sampling (default 1)
   --travel-axis x|y|z  axis the scanner moves along (default x)
   --slice-mm F       slice thickness when the file has no scanlines (default: about sqrt(N) slices)
