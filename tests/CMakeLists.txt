@@ -148,6 +148,20 @@ set_target_properties(seamstream_abi_test PROPERTIES C_STANDARD 99 C_STANDARD_RE
 target_compile_options(seamstream_abi_test PRIVATE -Wall -Wextra -pedantic)
 target_link_libraries(seamstream_abi_test PRIVATE seamstream_c seamstream_rx m)
 add_test(NAME CAbi.Core COMMAND seamstream_abi_test)
+# The two-core C ABI (seamstream_split.h) from C99 with two POSIX threads; its allocation counter
+# (tests/alloc_counter.hpp) cannot coexist with a sanitizer's interposition, and is left out there.
+find_package(Threads REQUIRED)
+if(SEAMSTREAM_SANITIZE)
+  add_executable(seamstream_split_c_test c/split_test.c)
+  target_compile_definitions(seamstream_split_c_test PRIVATE SPLIT_NO_ALLOC_COUNTER=1)
+else()
+  add_executable(seamstream_split_c_test c/split_test.c c/split_alloc.cpp)
+endif()
+set_target_properties(seamstream_split_c_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON LINKER_LANGUAGE CXX)
+target_compile_options(seamstream_split_c_test PRIVATE $<$<COMPILE_LANGUAGE:C>:-Wall -Wextra -pedantic>)
+target_link_libraries(seamstream_split_c_test PRIVATE seamstream_c Threads::Threads m)
+add_test(NAME CAbi.Split COMMAND seamstream_split_c_test)
+set_tests_properties(CAbi.Split PROPERTIES TIMEOUT 120)
 add_test(NAME CAbi.Example COMMAND seamstream_c_example)
 # The installed libraries of a sanitizer build need the sanitizer runtime to link: checked in the plain build.
 if(NOT SEAMSTREAM_SANITIZE)
@@ -242,3 +256,19 @@ if(TARGET seamstream_rsi_sim)
   add_test(NAME robot_answer_time COMMAND env CYCLES=1000 bash ${PROJECT_SOURCE_DIR}/scripts/bench_robot.sh ${CMAKE_BINARY_DIR})
   set_tests_properties(robot_answer_time PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 endif()
+
+# The test programs that start processes and simulators, open sockets and emulated devices and read
+# what comes back: none of their own code is hot (what they test is built as everywhere else), and
+# their GoogleTest bodies were the builds' slowest files (cli_test.cpp 31 s of CPU at -O3, 45 s under
+# the sanitizers at -O1). They compile at -O1 in the release build and -O0 in the sanitizer build (the
+# last -O wins).
+if(SEAMSTREAM_SANITIZE)
+  set(seamstream_light_opt -O0)
+else()
+  set(seamstream_light_opt -O1)
+endif()
+foreach(t seamstream_cli_test seamstream_genicam_test seamstream_robot_loop_test seamstream_usb_test)
+  if(TARGET ${t})
+    target_compile_options(${t} PRIVATE ${seamstream_light_opt})
+  endif()
+endforeach()
