@@ -97,6 +97,11 @@ elseif(PCL_FOUND)
   target_include_directories(seamstream_pcl_register SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
   target_link_libraries(seamstream_pcl_register PRIVATE ${PCL_LIBRARIES})
   target_compile_definitions(seamstream_pcl_register PRIVATE ${PCL_DEFINITIONS})
+  # The flat plate's holes against VoxelGrid on gen_tprofile scans (scripts/bench_holes.sh).
+  add_executable(seamstream_hole_bench peers/hole_bench.cpp)
+  target_include_directories(seamstream_hole_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_link_libraries(seamstream_hole_bench PRIVATE ${PCL_LIBRARIES})
+  target_compile_definitions(seamstream_hole_bench PRIVATE ${PCL_DEFINITIONS})
   add_dependencies(seamstream_cli_test seamstream_pcl_filters seamstream_pcl_register)
   target_compile_definitions(seamstream_cli_test PRIVATE SEAMSTREAM_PCL_FILTERS="$<TARGET_FILE:seamstream_pcl_filters>"
                              SEAMSTREAM_PCL_REGISTER="$<TARGET_FILE:seamstream_pcl_register>")

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# The octree method's (default mode's) surface-error holes against PCL 1.13's VoxelGrid at equal keep,
+# on gen_tprofile scans (tests/tools/README_gen_tprofile.md) over a range wider than the simulator's
+# defaults: line spacing 0.1-0.5 mm, noise 0-0.05 mm, one and two sensors, tilt, yaw, warp, concave,
+# convex and flat beads. Per scan: gen_tprofile -> seamstream simplify (default mode, --target-keep)
+# -> seamstream_hole_bench (tests/peers/hole_bench.cpp: VoxelGrid with the leaf searched to the same
+# count; weld-zone retention ratio, surface error max and mean ratios, distinct original points, the
+# worst hole's place). Ends with the worst case of each column; exit 1 when a goal is missed
+# (retention >= 3x, max <= 2x, mean <= 1.5x, distinct originals).
+#   bash scripts/bench_holes.sh [--keep 0.147] [--length 200] [--build build] [--seed 1]
+# Needs: cmake --build build --target seamstream gen_tprofile seamstream_hole_bench
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=build keep=0.147 length=200 seed=1
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --keep) keep="$2"; shift ;;
+    --length) length="$2"; shift ;;
+    --build) build="$2"; shift ;;
+    --seed) seed="$2"; shift ;;
+    *) echo "bench_holes.sh: unknown option $1" >&2; exit 2 ;;
+  esac
+  shift
+done
+gen=$build/bin/gen_tprofile bin=$build/bin/seamstream hb=$build/bin/seamstream_hole_bench
+for x in "$gen" "$bin" "$hb"; do
+  [ -x "$x" ] || { echo "build $(basename "$x") first (cmake --build $build --target $(basename "$x"))" >&2; exit 2; }
+done
+dir=$(mktemp -d)
+trap 'rm -rf "$dir"' EXIT
+# name | convex sag (mm, 0 for concave and flat) | gen_tprofile options
+scans=(
+  "two_0.25_n0.02|0.8|--sensors 2 --noise 0.02"
+  "one_tilt5_yaw3|0.8|--sensors 1 --tilt-deg 5 --yaw-deg 3 --noise 0.03"
+  "one_concave_warp2|0|--sensors 1 --bead concave --warp-mm 2 --noise 0.02"
+  "two_dense_0.1|0.8|--sensors 2 --line-spacing 0.1 --noise 0.01"
+  "two_0.5_n0.05_tilt-8|0.9|--sensors 2 --line-spacing 0.5 --noise 0.05 --point-spacing 0.3 --sag 0.9 --tilt-deg -8"
+  "two_flat_0.3|0|--sensors 2 --line-spacing 0.3 --point-spacing 0.3 --bead flat --noise 0.02 --seed 5"
+  "one_concave10_yaw-6_0.4|0|--sensors 1 --line-spacing 0.4 --point-spacing 0.3 --bead concave --leg 10 --sag 1.29 --tilt-deg -3 --yaw-deg -6 --noise 0.02"
+  "one_0.5_concave_n0.05|0|--sensors 1 --line-spacing 0.5 --bead concave --noise 0.05"
+  "two_convex_warp3_n0|0.8|--sensors 2 --warp-mm 3 --noise 0 --yaw-deg 2"
+  "one_0.15_convex_n0.04|1.0|--sensors 1 --line-spacing 0.15 --sag 1.0 --noise 0.04 --seed 9"
+)
+echo "# octree (default) at --target-keep $keep against PCL VoxelGrid at equal keep; $length mm scans; $(date -u +%Y-%m-%d)"
+printf "%-26s %8s %7s %6s %6s %6s %7s %7s  %s\n" scan points keep% weld_x max_x mean_x max_mm vg_max "worst (x,y,z; weld; spacings; points over vg max)"
+worst_w=1e9 worst_max=0 worst_mean=0 fail=0
+for s in "${scans[@]}"; do
+  IFS='|' read -r name sag opts <<<"$s"
+  # shellcheck disable=SC2086
+  "$gen" --out "$dir/$name.ply" --truth-seam "$dir/$name.csv" --length "$length" $opts >/dev/null 2>&1
+  "$bin" simplify "$dir/$name.ply" "$dir/$name.kept.ply" --target-keep "$keep" --seed "$seed" --quiet 2>"$dir/err" >/dev/null \
+    || { cat "$dir/err" >&2; exit 1; }
+  j=$("$hb" "$dir/$name.ply" "$dir/$name.csv" "$dir/$name.kept.ply" "$sag") || { echo "$name: $j" >&2; fail=1; }
+  read -r pts kept w mx mn mxmm vgmx wx wy wz ww wsp far < <(python3 -c '
+import json,sys; j=json.loads(sys.argv[1]); w=j["worst"]
+print(j["points"], j["kept"], j["weld_ratio"], j["max_ratio"], j["mean_ratio"], j["max_mm"], j["voxel_max_mm"],
+      w["x"], w["y"], w["z"], w["weld"], w["spacings"], w["points_over_voxel_max"])' "$j")
+  printf "%-26s %8s %7.2f %6.2f %6.2f %6.2f %7.3f %7.3f  (%s,%s,%s w%s %s sp, %s pts)\n" "$name" "$pts" \
+    "$(python3 -c "print(100*$kept/$pts)")" "$w" "$mx" "$mn" "$mxmm" "$vgmx" "$wx" "$wy" "$wz" "$ww" "$wsp" "$far"
+  read -r worst_w worst_max worst_mean < <(python3 -c "print(min($worst_w,$w), max($worst_max,$mx), max($worst_mean,$mn))")
+done
+echo "# worst: weld retention ${worst_w}x VoxelGrid, surface error max ${worst_max}x, mean ${worst_mean}x"
+python3 -c "import sys; sys.exit(0 if $worst_w >= 3 and $worst_max <= 2 and $worst_mean <= 1.5 else 1)" || fail=1
+exit $fail
