@@ -583,3 +583,52 @@ TEST(Simplifier, AReversalFinishesThePassAndStartsTheNextTheOtherWay) {
     for (const auto& p : h->kept) EXPECT_TRUE(in.count(key(p)) != 0) << "not an input point";
   }
 }
+
+// A plate's end face seen edge-on (rows 1.1 mm apart against the plate's 0.2 mm spacing, as
+// gen_tprofile's flange ends are; scripts/bench_holes.sh found the range's worst holes there, 3.9x
+// VoxelGrid's maximum surface error): a flat cell there holds few points for its area, and asked by
+// its count alone kept one or two points for a whole cell. Its points must lie as near a kept point
+// as the plate's do (the octree method keeps flat cells' points by area as well as by count).
+TEST(Simplifier, ASparseEndFaceKeepsPointsAsCloseAsThePlate) {
+  std::vector<ss::Point> pts;
+  std::vector<std::size_t> start;
+  constexpr int kLines = 200, kAcross = 201, kFace = 9;
+  for (int i = 0; i < kLines; ++i) {
+    start.push_back(pts.size());
+    const float x = 0.25f * static_cast<float>(i);
+    for (int j = 0; j < kAcross; ++j) pts.push_back({x, -20.0f + 0.2f * static_cast<float>(j), 0.0f, 1.0f, 0});
+    for (int j = 1; j <= kFace; ++j) pts.push_back({x, 20.0f, -1.1f * static_cast<float>(j), 1.0f, 1});
+  }
+  start.push_back(pts.size());
+  ss::Config cfg;
+  cfg.target_keep = 0.147f;
+  auto h = harness(cfg);
+  for (std::size_t l = 0; l + 1 < start.size(); ++l) {
+    ss::Scanline s;
+    s.header.sequence = static_cast<std::uint32_t>(l);
+    s.points = pts.data() + start[l];
+    s.count = start[l + 1] - start[l];
+    ASSERT_EQ(h->stage().push(s), ss::Status::kOk);
+  }
+  ASSERT_EQ(h->stage().flush(), ss::Status::kOk);
+  ASSERT_FALSE(h->kept.empty());
+  auto nearest = [&](const ss::Point& p) {
+    float best = std::numeric_limits<float>::max();
+    for (const auto& q : h->kept) {
+      const float dx = p.x_mm - q.x_mm, dy = p.y_mm - q.y_mm, dz = p.z_mm - q.z_mm;
+      best = std::min(best, dx * dx + dy * dy + dz * dz);
+    }
+    return std::sqrt(best);
+  };
+  float plate = 0.0f, face = 0.0f;
+  for (std::size_t i = 0; i < pts.size(); i += 3) {
+    const ss::Point& p = pts[i];
+    if (p.x_mm < 3.0f || p.x_mm > 46.0f) continue;  // the scan's two ends: a cell cut short
+    if (p.tag == 1) face = std::max(face, nearest(p));
+    else if (std::fabs(p.y_mm) < 17.0f) plate = std::max(plate, nearest(p));
+  }
+  std::printf("[end face] kept %zu of %zu, max error: plate %.3f mm, end face %.3f mm\n", h->kept.size(), pts.size(),
+              static_cast<double>(plate), static_cast<double>(face));
+  EXPECT_GT(plate, 0.0f);
+  EXPECT_LE(face, 1.5f * plate);
+}
