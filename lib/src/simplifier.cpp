@@ -126,6 +126,10 @@ struct Simplifier::Impl : Stages {
   // pass runs mirrored: its travel coordinate negated on the way in and back on the way out), from
   // the lines of the pass's first sensor (ref_sensor): where its last line was, the furthest it got.
   float dir = 0.0f;
+  // The area a point stands for at the scan's nominal density (calibration's line spacing x travel
+  // step): under a target the octree method's flat cells keep points by area too
+  // (StratifiedSampler::set_point_area; docs/algorithm.md, "never empty").
+  float point_area = 0.0f;
   std::uint32_t ref_sensor = 0;
   bool has_ref = false;
   double ref_last = 0.0, ref_furthest = 0.0;
@@ -470,7 +474,10 @@ struct Simplifier::Impl : Stages {
         if (target) r = rate.octree_rates(cfg.steep_keep);
         dv.flat_rate = std::clamp(r.flat, 0.0f, 1.0f);
         dv.steep_rate = r.steep;
-        if (!steep) return strat.sample(scratch, n, r.flat, out);
+        if (!steep) {
+          strat.set_point_area(target ? point_area : 0.0f);  // a rate asked for alone is kept as asked
+          return strat.sample(scratch, n, r.flat, out);
+        }
         // A cell steep only by dilation (a bead's flat face, or the plate beside an edge) keeps the
         // share of the way from the flat to the steep rate its own curvature earns: the budget goes
         // first to the cells whose own curvature is over the threshold, then to those near it.
@@ -557,6 +564,7 @@ struct Simplifier::Impl : Stages {
     dv.noise_mm = r.noise_mm;
     dv.noise_cell_mm = r.noise_cell_mm;
     strat.set_travel(cfg.travel_axis, std::min(r.travel_step_mm, r.cell_mm));
+    point_area = r.line_spacing_mm * std::min(r.travel_step_mm, r.cell_mm);
     set_cell(r.cell_mm);
     set_feature_scale();
     // Replay what was held, line by line, through the normal path.

@@ -110,11 +110,13 @@ unsigned thin_axis(const Point* in, std::uint32_t n, const float lo[3], const fl
 }  // namespace
 
 // Each point to its stratum; the stratum keeps the point nearest its spot. U and V are the two
-// axes across the patch, fixed at compile time so the loop has no per-point axis selection.
-template <float Point::*U, float Point::*V>
+// axes across the patch, W its thickness, fixed at compile time so the loop has no per-point axis
+// selection; Layered: the strata are stacked in layers along W too (a cell of two faces at an
+// angle), else W is not read.
+template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
 void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step,
                                const Grid& g) noexcept {
-  const float iu = 1.0f / g.su, iv = 1.0f / g.sv;
+  const float iu = 1.0f / g.su, iv = 1.0f / g.sv, iw = Layered ? 1.0f / g.sw : 0.0f;
   // Points come along their scanlines, so runs of them fall in one stratum: its best is kept in
   // registers while the run lasts (a store and a reload per point would chain the iterations).
   std::uint32_t cur = 0;
@@ -123,14 +125,20 @@ void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t f
     const float u = in[i].*U - g.u0, v = in[i].*V - g.v0;
     const std::uint32_t cu = std::min(static_cast<std::uint32_t>(std::max(u * iu, 0.0f)), g.mu - 1);
     const std::uint32_t cv = std::min(static_cast<std::uint32_t>(std::max(v * iv, 0.0f)), g.mv - 1);
-    const std::uint32_t k = cu * g.mv + cv;
+    std::uint32_t k = cu * g.mv + cv;
+    float w = 0.0f;
+    if constexpr (Layered) {
+      w = in[i].*W - g.w0;
+      k = k * g.mw + std::min(static_cast<std::uint32_t>(std::max(w * iw, 0.0f)), g.mw - 1);
+    }
     if (k != cur) {
       strata_[cur] = s;
       cur = k;
       s = strata_[k];
     }
     const float du = u - s.cu, dv = v - s.cv;
-    const float d = du * du + dv * dv;
+    float d = du * du + dv * dv;
+    if constexpr (Layered) d += (w - s.cw) * (w - s.cw);
     const bool better = d < s.best;
     s.best = better ? d : s.best;
     s.index = better ? i : s.index;
@@ -146,10 +154,14 @@ void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcep
 
 void StratifiedSampler::pass(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step,
                              const Grid& g) noexcept {
-  switch (thin) {
-    case 0: assign<&Point::y_mm, &Point::z_mm>(in, n, first, step, g); break;
-    case 1: assign<&Point::x_mm, &Point::z_mm>(in, n, first, step, g); break;
-    default: assign<&Point::x_mm, &Point::y_mm>(in, n, first, step, g); break;
+  const bool layered = g.mw > 1;
+  switch (thin + (layered ? 3u : 0u)) {
+    case 0: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, false>(in, n, first, step, g); break;
+    case 1: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, false>(in, n, first, step, g); break;
+    case 2: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, false>(in, n, first, step, g); break;
+    case 3: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, true>(in, n, first, step, g); break;
+    case 4: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, true>(in, n, first, step, g); break;
+    default: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, true>(in, n, first, step, g); break;
   }
 }
 
@@ -166,13 +178,22 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
   mu = std::min(mu, want);
   std::uint32_t mv = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(mu)));
   while (mu * mv > cap_) mv > 1 ? --mv : --mu;
-  const std::uint32_t m = *cells = mu * mv;
-  const Grid g{p.u0, p.v0, p.eu / static_cast<float>(mu), p.ev / static_cast<float>(mv), mu, mv};
-  for (std::uint32_t row = 0, s = 0; row < mu; ++row) {  // stratum s = row mv + col, in that order
-    for (std::uint32_t col = 0; col < mv; ++col, ++s) {
-      const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
-      strata_[s] = Stratum{kEmpty, 0, (static_cast<float>(row) + ju) * g.su, (static_cast<float>(col) + jv) * g.sv};
-    }
+  const float su = p.eu / static_cast<float>(mu), sv = p.ev / static_cast<float>(mv);
+  // Layers along the thickness, as thick as the strata are wide, when the patch is that thick
+  // (set_point_area only): the points of two faces at an angle (a plate's top and its end face
+  // in one cell) would otherwise fall in the same strata, and one face keep nothing.
+  std::uint32_t mw = 1;
+  if (point_area_ > 0.0f) {
+    const std::uint32_t layers = round_count(p.ew / std::sqrt(su * sv));
+    mw = std::clamp<std::uint32_t>(layers, 1u, std::max<std::uint32_t>(1u, cap_ / (mu * mv)));
+  }
+  const std::uint32_t m = *cells = mu * mv * mw;
+  const Grid g{p.u0, p.v0, p.w0, su, sv, p.ew / static_cast<float>(mw), mu, mv, mw};
+  for (std::uint32_t s = 0; s < m; ++s) {  // stratum s = (row mv + col) mw + layer, in that order
+    const std::uint32_t layer = s % mw, col = (s / mw) % mv, row = s / (mw * mv);
+    const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
+    const float cw = mw > 1 ? (static_cast<float>(layer) + 0.5f) * g.sw : 0.0f;
+    strata_[s] = Stratum{kEmpty, 0, (static_cast<float>(row) + ju) * g.su, (static_cast<float>(col) + jv) * g.sv, cw};
   }
   if (n < kStridedPerStratum * m) {
     pass(in, n, p.thin, 0, 1, g);
@@ -185,10 +206,16 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
   return filled(m);
 }
 
+std::uint32_t StratifiedSampler::keep_all(const Point* in, std::uint32_t n, float want, Point* out) noexcept {
+  carry_ = std::clamp(want - static_cast<float>(n), -kCarryLimit, kCarryLimit);
+  std::memcpy(out, in, sizeof(Point) * n);
+  return n;
+}
+
 std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float r, Point* out) noexcept {
   if (n == 0) return 0;
   r = std::clamp(r, 0.0f, 1.0f);
-  const float want = r * static_cast<float>(n) + carry_;
+  float want = r * static_cast<float>(n) + carry_;
   std::uint32_t k = want > 0.5f ? round_count(want) : 0u;
   if (k == 0) {
     if (!floor_) {
@@ -198,11 +225,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
     k = 1;
     ++floor_cells_;
   }
-  if (k >= n) {
-    carry_ = std::clamp(want - static_cast<float>(n), -kCarryLimit, kCarryLimit);
-    std::memcpy(out, in, sizeof(Point) * n);
-    return n;
-  }
+  if (k >= n) return keep_all(in, n, want, out);
   // Bounding box: the strata lie across its two widest axes (a flat patch is thin along the third).
   float lo[3], hi[3];
   bounding_box(in, n, lo, hi);
@@ -216,7 +239,21 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
     ext[travel_] += travel_pad_;
   }
   const unsigned au = thin == 0 ? 1u : 0u, av = thin == 2 ? 1u : 2u;
-  const Patch patch{thin, lo[au], lo[av], std::max(ext[au], 1e-6f), std::max(ext[av], 1e-6f)};
+  const Patch patch{thin, lo[au], lo[av], lo[thin], std::max(ext[au], 1e-6f), std::max(ext[av], 1e-6f), ext[thin]};
+  // As many points an area as a patch of the nominal density keeps (set_point_area), and along a
+  // strip (one or two rows of points: a plate's end face seen edge-on) as many a length as the
+  // plate's strata are long: a sparse patch asked by its count alone keeps strata wider than the
+  // plate's, and holes of several spacings. The nominal stratum side s0 = sqrt(area / r).
+  if (point_area_ > 0.0f && r > 0.0f) {
+    const float by_area = r * patch.eu * patch.ev / point_area_;
+    const float by_length = std::max(patch.eu, patch.ev) * std::sqrt(r / point_area_);
+    const float by_extent = std::max(by_area, by_length);
+    if (by_extent > want) {
+      want = by_extent;
+      k = std::max(k, round_count(want));  // never below the floor's one point
+      if (k >= n) return keep_all(in, n, want, out);
+    }
+  }
   std::uint32_t cells = 0;
   const std::uint32_t occupied = stratify(in, n, patch, k, &cells);
   // The points cover part of their box only (a cell cut by the plate's edge, a slanted face split
@@ -228,7 +265,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   // more: with fewer, strata are empty by chance on a covered patch too (two points a stratum leave
   // about one in eight empty), and a second try there cost the default configuration (half a flat
   // cell's points kept) 8% more instructions a point for nothing.
-  if (occupied + 1 < k && n >= kCoveredPerStratum * cells) {
+  if (occupied + 1 < k && n >= kCoveredPerStratum * cells && cells <= k) {
     const std::uint64_t grown = (static_cast<std::uint64_t>(k) * cells + occupied / 2) / occupied;
     stratify(in, n, patch, static_cast<std::uint32_t>(std::min<std::uint64_t>(grown, n)), &cells);
   }

@@ -44,6 +44,13 @@ class StratifiedSampler {
     travel_pad_ = step_mm > 0.0f ? step_mm : 0.0f;
   }
 
+  /// The area a point stands for at the scan's nominal density (line spacing x travel step, mm^2;
+  /// 0: off, the default). When set, a cell keeps at least r x (its strata's area / this) points:
+  /// a patch seen sparser than the nominal density (a face seen at a grazing angle, a plate's end
+  /// face) keeps as many points an area as the plate, not as many a point (kept points at most about
+  /// one flat stratum apart wherever points are).
+  void set_point_area(float mm2) noexcept { point_area_ = mm2 > 0.0f ? mm2 : 0.0f; }
+
   /// Cells that kept one point only because no cell keeps none (the floor), since start.
   std::uint64_t floor_cells() const noexcept { return floor_cells_; }
 
@@ -51,19 +58,19 @@ class StratifiedSampler {
   struct Stratum {
     float best;
     std::uint32_t index;
-    float cu, cv;  // the spot the stratum keeps the point nearest to
+    float cu, cv, cw;  // the spot the stratum keeps the point nearest to (cw: layered grids only)
   };
   struct Grid {
-    float u0, v0, su, sv;
-    std::uint32_t mu, mv;
+    float u0, v0, w0, su, sv, sw;
+    std::uint32_t mu, mv, mw;  // mw: layers along the thickness (1: none)
   };
   // The strata's frame: the two axes across the patch (thin: the third, its thickness; see
   // thin_axis in the .cpp), the box's corner and extents along them.
   struct Patch {
     unsigned thin;
-    float u0, v0, eu, ev;
+    float u0, v0, w0, eu, ev, ew;
   };
-  template <float Point::*U, float Point::*V>
+  template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
   void assign(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
   // assign() over the two axes other than `thin`.
   void pass(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
@@ -74,11 +81,15 @@ class StratifiedSampler {
   // stratum is left empty). Returns how many hold a point.
   std::uint32_t stratify(const Point* in, std::uint32_t n, const Patch& p, std::uint32_t want, std::uint32_t* cells) noexcept;
 
+  // Every point kept (asked for n or more); the carry from `want`.
+  std::uint32_t keep_all(const Point* in, std::uint32_t n, float want, Point* out) noexcept;
+
   Stratum* strata_ = nullptr;
   std::uint64_t* bits_ = nullptr;
   std::uint32_t cap_ = 0;
   float carry_ = 0.0f;
   float travel_pad_ = 0.0f;
+  float point_area_ = 0.0f;
   unsigned travel_ = 0;
   std::uint64_t floor_cells_ = 0;
   Rng rng_{1};
