@@ -7,22 +7,24 @@
 # count; weld-zone retention ratio, surface error max and mean ratios, distinct original points, the
 # worst hole's place). Ends with the worst case of each column; exit 1 when a goal is missed
 # (retention >= 3x, max <= 2x, mean <= 1.5x, distinct originals).
-#   bash scripts/bench_holes.sh [--keep 0.147] [--length 200] [--build build] [--seed 1]
+#   bash scripts/bench_holes.sh [--keep 0.147] [--length 200] [--build build] [--seed 1] [--bin SEAMSTREAM]
 # Needs: cmake --build build --target seamstream gen_tprofile seamstream_hole_bench
 set -euo pipefail
 cd "$(dirname "$0")/.."
-build=build keep=0.147 length=200 seed=1
+build=build keep=0.147 length=200 seed=1 bin=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --keep) keep="$2"; shift ;;
     --length) length="$2"; shift ;;
     --build) build="$2"; shift ;;
     --seed) seed="$2"; shift ;;
+    --bin) bin="$2"; shift ;;
     *) echo "bench_holes.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
 done
-gen=$build/bin/gen_tprofile bin=$build/bin/seamstream hb=$build/bin/seamstream_hole_bench
+gen=$build/bin/gen_tprofile hb=$build/bin/seamstream_hole_bench
+[ -n "$bin" ] || bin=$build/bin/seamstream
 for x in "$gen" "$bin" "$hb"; do
   [ -x "$x" ] || { echo "build $(basename "$x") first (cmake --build $build --target $(basename "$x"))" >&2; exit 2; }
 done
