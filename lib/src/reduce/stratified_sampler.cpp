@@ -177,6 +177,23 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
   std::uint32_t mu = std::max<std::uint32_t>(1u, round_count(std::sqrt(fk * p.eu / p.ev)));
   mu = std::min(mu, want);
   std::uint32_t mv = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(mu)));
+  if (point_area_ > 0.0f) {
+    // Of the two grids about the box's shape, the one whose strata have the shorter diagonal (the
+    // farthest a point can be from its stratum's kept point): 2 x 2 over two rows of a strip, not
+    // 3 x 1 with both rows in every stratum.
+    const float x = std::sqrt(fk * p.eu / p.ev);
+    float best = std::numeric_limits<float>::max();
+    for (std::uint32_t c : {static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(x) + 1u}) {
+      const std::uint32_t u = std::clamp<std::uint32_t>(c, 1u, want);
+      const std::uint32_t v = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(u)));
+      const float du = p.eu / static_cast<float>(u), dv = p.ev / static_cast<float>(v);
+      if (du * du + dv * dv < best) {
+        best = du * du + dv * dv;
+        mu = u;
+        mv = v;
+      }
+    }
+  }
   while (mu * mv > cap_) mv > 1 ? --mv : --mu;
   const float su = p.eu / static_cast<float>(mu), sv = p.ev / static_cast<float>(mv);
   // Layers along the thickness, as thick as the strata are wide, when the patch is that thick
