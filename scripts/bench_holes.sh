@@ -61,6 +61,19 @@ print(j["points"], j["kept"], j["weld_ratio"], j["max_ratio"], j["mean_ratio"], 
     "$(python3 -c "print(100*$kept/$pts)")" "$w" "$mx" "$mn" "$mxmm" "$vgmx" "$wx" "$wy" "$wz" "$ww" "$wsp" "$far"
   read -r worst_w worst_max worst_mean < <(python3 -c "print(min($worst_w,$w), max($worst_max,$mx), max($worst_mean,$mn))")
 done
+# PCL's real scans (no weld zone: the surface error only; metres in, so the millimetre columns are metres).
+for pcd in tests/data/table_scene_mug_stereo_textured.pcd tests/data/bun0.pcd; do
+  name=$(basename "$pcd" .pcd)
+  "$bin" simplify "$pcd" "$dir/$name.kept.ply" --target-keep "$keep" --seed "$seed" --quiet 2>"$dir/err" >/dev/null \
+    || { cat "$dir/err" >&2; exit 1; }
+  j=$("$hb" "$pcd" - "$dir/$name.kept.ply" 0) || { echo "$name: $j" >&2; fail=1; }
+  read -r pts kept mx mn mxmm vgmx < <(python3 -c '
+import json,sys; j=json.loads(sys.argv[1])
+print(j["points"], j["kept"], j["max_ratio"], j["mean_ratio"], j["max_mm"], j["voxel_max_mm"])' "$j")
+  printf "%-26s %8s %7.2f %6s %6.2f %6.2f %7.4f %7.4f  (real scan, m)\n" "$name" "$pts" \
+    "$(python3 -c "print(100*$kept/$pts)")" "-" "$mx" "$mn" "$mxmm" "$vgmx"
+  read -r worst_max worst_mean < <(python3 -c "print(max($worst_max,$mx), max($worst_mean,$mn))")
+done
 echo "# worst: weld retention ${worst_w}x VoxelGrid, surface error max ${worst_max}x, mean ${worst_mean}x"
 python3 -c "import sys; sys.exit(0 if $worst_w >= 3 and $worst_max <= 2 and $worst_mean <= 1.5 else 1)" || fail=1
 exit $fail

@@ -13,7 +13,7 @@
 // of either side, in the profile plane at the point's travel (the truth rows interpolated): the
 // bead and the plate within about 1 mm of its toes, as the simulator's weld label (sim.hpp,
 // weld_zone_margin_mm). VoxelGrid's centroids are labelled by the same rule.
-//   seamstream_hole_bench SCAN.ply SEAM.csv KEPT.ply CONVEX_SAG_MM
+//   seamstream_hole_bench SCAN.ply|SCAN.pcd SEAM.csv|- KEPT.ply CONVEX_SAG_MM   (-: no weld zone)
 // One line of JSON on stdout. Reads binary little-endian or ASCII PLY with float x, y, z.
 #include <algorithm>
 #include <cmath>
@@ -24,10 +24,10 @@
 #include <map>
 #include <sstream>
 #include <string>
-#include <tuple>
 #include <vector>
 
 #include <pcl/filters/voxel_grid.h>
+#include <pcl/io/pcd_io.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
 
@@ -46,6 +46,23 @@ std::size_t type_size(const std::string& t) {
   if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
   if (t == "double" || t == "float64") return 8;
   die("unknown PLY type " + t);
+}
+
+Cloud::Ptr read_ply(const std::string& path);
+
+// A cloud: PCD through PCL's reader, else PLY; finite points only.
+Cloud::Ptr read_cloud(const std::string& path) {
+  Cloud::Ptr c;
+  if (path.size() > 4 && path.compare(path.size() - 4, 4, ".pcd") == 0) {
+    c = std::make_shared<Cloud>();
+    if (pcl::io::loadPCDFile(path, *c) != 0) die("cannot read " + path);
+  } else {
+    c = read_ply(path);
+  }
+  auto f = std::make_shared<Cloud>();
+  for (const auto& p : *c)
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) f->push_back(p);
+  return f;
 }
 
 Cloud::Ptr read_ply(const std::string& path) {
@@ -111,6 +128,7 @@ struct Row {
 };
 
 std::map<int, std::vector<Row>> read_seam(const std::string& path) {
+  if (path == "-") return {};  // no seam: no weld zone (a real scan)
   std::ifstream f(path);
   if (!f) die("cannot open " + path);
   std::string line;
@@ -230,18 +248,25 @@ int main(int argc, char** argv) {
     return 2;
   }
   pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
-  const Cloud::Ptr in = read_ply(argv[1]), kept = read_ply(argv[3]);
+  const Cloud::Ptr in = read_cloud(argv[1]), kept = read_cloud(argv[3]);
   const WeldZone zone{read_seam(argv[2]), 1.0 + std::max(0.0, std::strtod(argv[4], nullptr))};
   if (kept->empty()) die("nothing kept");
-  // Distinct original points: each kept point an exact copy of an input point, none twice.
-  std::map<std::tuple<float, float, float>, int> orig;
-  for (const auto& p : *in) ++orig[{p.x, p.y, p.z}];
+  // Distinct original points: each kept point an input point (its nearest input point at the same
+  // place, up to the float rounding of a unit's conversion: a PCD in metres goes through the core in
+  // millimetres and back), and no input point kept twice.
   std::size_t not_orig = 0, dup = 0;
-  std::map<std::tuple<float, float, float>, int> seen;
-  for (const auto& p : *kept) {
-    const auto key = std::make_tuple(p.x, p.y, p.z);
-    if (orig.find(key) == orig.end()) ++not_orig;
-    if (++seen[key] > orig[key]) ++dup;
+  {
+    pcl::KdTreeFLANN<pcl::PointXYZ> kin;
+    kin.setInputCloud(in);
+    std::vector<int> ix(1);
+    std::vector<float> dd(1);
+    std::vector<char> used(in->size(), 0);
+    for (const auto& p : *kept) {
+      kin.nearestKSearch(p, 1, ix, dd);
+      const double tol = 1e-6 * (std::fabs(p.x) + std::fabs(p.y) + std::fabs(p.z)) + 1e-12;
+      if (std::sqrt(static_cast<double>(dd[0])) > tol) ++not_orig;
+      else if (used[static_cast<std::size_t>(ix[0])]++) ++dup;
+    }
   }
   Cloud::Ptr vg(new Cloud);
   const float leaf = leaf_for(in, kept->size());
