@@ -206,11 +206,18 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
   }
   const std::uint32_t m = *cells = mu * mv * mw;
   const Grid g{p.u0, p.v0, p.w0, su, sv, p.ew / static_cast<float>(mw), mu, mv, mw};
-  for (std::uint32_t s = 0; s < m; ++s) {  // stratum s = (row mv + col) mw + layer, in that order
-    const std::uint32_t layer = s % mw, col = (s / mw) % mv, row = s / (mw * mv);
-    const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
-    const float cw = mw > 1 ? (static_cast<float>(layer) + 0.5f) * g.sw : 0.0f;
-    strata_[s] = Stratum{kEmpty, 0, (static_cast<float>(row) + ju) * g.su, (static_cast<float>(col) + jv) * g.sv, cw};
+  for (std::uint32_t row = 0, s = 0; row < mu; ++row) {  // stratum s = (row mv + col) mw + layer, in that order
+    for (std::uint32_t col = 0; col < mv; ++col, ++s) {
+      const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
+      strata_[s] = Stratum{kEmpty, 0, (static_cast<float>(row) + ju) * g.su, (static_cast<float>(col) + jv) * g.sv, 0.0f};
+    }
+  }
+  if (mw > 1) {  // layered (rare): each stratum mw times, a spot in the middle of each layer
+    for (std::uint32_t c = m / mw; c-- > 0;)
+      for (std::uint32_t layer = mw; layer-- > 0;) {
+        strata_[c * mw + layer] = strata_[c];
+        strata_[c * mw + layer].cw = (static_cast<float>(layer) + 0.5f) * g.sw;
+      }
   }
   if (n < kStridedPerStratum * m) {
     pass(in, n, p.thin, 0, 1, g);
