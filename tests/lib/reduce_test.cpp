@@ -288,6 +288,69 @@ TEST(StratifiedSampler, AStrayPointDoesNotTurnAFaceOnItsSide) {
   }
 }
 
+// set_point_area: a strip of one row (a plate's end face seen edge-on in one cell: one point a
+// scanline, 13 lines 0.25 mm apart, 3.25 mm with the lines' bands) at a rate of 0.06 asks for one
+// point by its count (0.8 rounds to 1), which leaves its ends 1.6 mm bare. The scan's nominal density
+// (0.2 mm x 0.25 mm a point) makes the plate's strata s0 = sqrt(0.05 / 0.06) = 0.91 mm a side, so the
+// strip keeps a point about every s0 of its length: no point of it farther than s0 from a kept one.
+TEST(StratifiedSampler, AStripKeepsAPointEveryPlateStratumOfItsLength) {
+  Sampler smp(1024);
+  std::vector<ss::Point> v;
+  for (std::uint32_t line = 0; line < 13; ++line)
+    v.push_back({0.25f * static_cast<float>(line), 0.0f, 0.003f * static_cast<float>(line % 3), 0.0f, line});
+  std::vector<ss::Point> out(v.size());
+  smp.s.set_travel(0, 0.25f);
+  smp.s.set_point_area(0.2f * 0.25f);
+  const float r = 0.06f, s0 = std::sqrt(0.05f / r);
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    smp.s.seed(seed);
+    const std::uint32_t k = smp.s.sample(v.data(), 13, r, out.data());
+    ASSERT_GE(k, 3u) << seed;
+    float worst = 0.0f;
+    for (const auto& p : v) {
+      float best = 1e9f;
+      for (std::uint32_t j = 0; j < k; ++j) best = std::min(best, std::fabs(p.x_mm - out[j].x_mm));
+      worst = std::max(worst, best);
+    }
+    EXPECT_LE(worst, s0) << seed;
+  }
+}
+
+// set_point_area: a plate's top (z = 0, 11 x 11 points 0.25 mm apart) and its end face (x = 2.5,
+// z down to -2.5, 11 x 11) in one cell: as thick (2.5 mm) as its strata are wide, so it is
+// stratified in layers along z, and the end face keeps points of its own: none of its points farther
+// than 1.5 plate strata from a kept one. In one layer the top's strata hold the face's points too,
+// and the face keeps a point only where it wins a stratum from the top.
+TEST(StratifiedSampler, TwoFacesInACellKeepPointsOnBoth) {
+  Sampler smp(1024);
+  std::vector<ss::Point> v;
+  for (std::uint32_t i = 0; i < 11; ++i)
+    for (std::uint32_t j = 0; j < 11; ++j)
+      v.push_back({0.25f * static_cast<float>(i), 0.25f * static_cast<float>(j), 0.0f, 0.0f, 0});
+  for (std::uint32_t i = 0; i < 11; ++i)
+    for (std::uint32_t j = 1; j <= 10; ++j)
+      v.push_back({2.5f, 0.25f * static_cast<float>(i), -0.25f * static_cast<float>(j), 0.0f, 1});
+  const auto n = static_cast<std::uint32_t>(v.size());
+  std::vector<ss::Point> out(n);
+  smp.s.set_point_area(0.25f * 0.25f);
+  const float r = 0.06f, s0 = std::sqrt(0.0625f / r);
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    smp.s.seed(seed);
+    const std::uint32_t k = smp.s.sample(v.data(), n, r, out.data());
+    float worst = 0.0f;
+    for (const auto& p : v) {
+      if (p.tag != 1) continue;
+      float best = 1e9f;
+      for (std::uint32_t j = 0; j < k; ++j) {
+        const float dx = p.x_mm - out[j].x_mm, dy = p.y_mm - out[j].y_mm, dz = p.z_mm - out[j].z_mm;
+        best = std::min(best, std::sqrt(dx * dx + dy * dy + dz * dz));
+      }
+      worst = std::max(worst, best);
+    }
+    EXPECT_LE(worst, 1.5f * s0) << seed << " kept " << k;
+  }
+}
+
 // The samplers' rounding of counts and divisions against std::round: every half, its two float
 // neighbours and a spread of other values up to 4096; NaN and the negatives give 0.
 // The rates spend the target exactly when every cell keeps its rate: a hand-written budget over
