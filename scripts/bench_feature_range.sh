@@ -23,6 +23,8 @@ while [ $# -gt 0 ]; do
   esac
   shift
 done
+# The weld peer is bench-only (not in the default build): built here, with what it compares.
+cmake --build "$build" -j"$(nproc)" --target gen_tprofile seamstream seamstream_pcl_weld >/dev/null
 gen=$build/bin/gen_tprofile bin=$build/bin/seamstream weld=$build/bin/seamstream_pcl_weld
 for t in "$gen" "$bin" "$weld"; do
   [ -x "$t" ] || { echo "build gen_tprofile, seamstream and seamstream_pcl_weld first (cmake --build $build --target gen_tprofile seamstream seamstream_pcl_weld; the last needs PCL)" >&2; exit 2; }
