@@ -222,8 +222,8 @@ struct Simplifier::Impl : Stages {
     double lo[2], hi[2];
     for (int a = 0; a < 2; ++a) {
       if (cfg.cross_min_mm[a] <= cfg.cross_max_mm[a]) {
-        lo[a] = cfg.cross_min_mm[a];
-        hi[a] = cfg.cross_max_mm[a];
+        lo[a] = static_cast<double>(cfg.cross_min_mm[a]);
+        hi[a] = static_cast<double>(cfg.cross_max_mm[a]);
       } else {
         const double c = (a == 0 ? sb : sc) / static_cast<double>(k);
         lo[a] = c - half;
