@@ -9,14 +9,7 @@
 #include "seamstream/seamstream_filter.h"
 #include "seamstream/seamstream_seam.h"
 
-static int failures;
-#define CHECK(c)                                                   \
-  do {                                                             \
-    if (!(c)) {                                                    \
-      fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #c); \
-      ++failures;                                                  \
-    }                                                              \
-  } while (0)
+#include "check.h"
 
 static unsigned char mem[1 << 20] __attribute__((aligned(16)));
 static unsigned char seam_mem[1 << 18] __attribute__((aligned(16)));

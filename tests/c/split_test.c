@@ -24,14 +24,7 @@ void split_alloc_arm(int on);
 long split_alloc_count(void);
 #endif
 
-static int failures;
-#define CHECK(c)                                                            \
-  do {                                                                      \
-    if (!(c)) {                                                             \
-      fprintf(stderr, "%s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #c); \
-      ++failures;                                                           \
-    }                                                                       \
-  } while (0)
+#include "check.h"
 
 #define LINES 240  /* a scan: 240 profiles of 400 points, two sensors alternating */
 #define SCANS 2    /* two scans, each ended by a flush */
