@@ -256,6 +256,34 @@ TEST(Cli, FeatureModeOnAScanAndOnACloudWithoutScanlines) {
   EXPECT_GT(field_in(live.out, "feature", "ridge"), 0);
 }
 
+// The feature mode's budget split is the user's (--feature-flat-share, Config::feature_flat_share): on a
+// gen_tprofile scan whose feature points (the bead, the web's top, the flange's ends) outnumber half of
+// the target, a smaller guaranteed share for the other points keeps more feature points at the same
+// target (docs/algorithm.md: the trade between weld-zone retention and surface error).
+TEST(Cli, FeatureModeTakesTheBudgetSplitBetweenFeatureAndOtherPoints) {
+  const std::string scan = (tmpdir() / "feat_share.ply").string(), out = (tmpdir() / "feat_share_red.ply").string();
+  const std::string gen = std::string(SEAMSTREAM_GEN_TPROFILE) + " --out " + scan +
+                          " --length 60 --sensors 2 --noise 0.02 >/dev/null 2>&1";
+  ASSERT_EQ(std::system(gen.c_str()), 0) << gen;
+  const std::string base = "simplify " + scan + " " + out + " --mode feature --target-keep 0.147 --stats --quiet";
+  const Result half = run(base);
+  ASSERT_EQ(half.code, 0) << half.err;
+  const Result less = run(base + " --feature-flat-share 0.3");
+  ASSERT_EQ(less.code, 0) << less.err;
+  const double features = field_in(half.out, "feature", "edge") + field_in(half.out, "feature", "ridge") +
+                          field_in(half.out, "feature", "potential");
+  const double kept = field(half.out, "points_out");
+  ASSERT_GT(features, 0.5 * kept) << half.out;  // the split binds: feature cells are stratified
+  EXPECT_NEAR(field(less.out, "points_out"), kept, 0.01 * kept);
+  // The other points get the guaranteed share (the rate control's floor), the feature cells the rest:
+  // 34,805 -> 41,289 feature points kept on 2026-12-24.
+  EXPECT_NEAR(field(half.out, "flat_rate"), 0.5 * 0.147, 1e-4) << half.out;
+  EXPECT_NEAR(field(less.out, "flat_rate"), 0.3 * 0.147, 1e-4) << less.out;
+  EXPECT_GT(field(less.out, "kept_steep"), 1.1 * field(half.out, "kept_steep")) << less.out;
+  EXPECT_LE(field(less.out, "kept_steep"), features);
+  EXPECT_NE(run(base + " --feature-flat-share 1.5").code, 0);
+}
+
 TEST(Cli, MalformedInputFailsWithAMessage) {
   std::ifstream i(data("table_scene_mug_stereo_textured.pcd"), std::ios::binary);
   std::string mug((std::istreambuf_iterator<char>(i)), {});
@@ -1607,8 +1635,9 @@ TEST(CliSeam, SensorIdOutsideItsRangeIsRefused) {
 TEST(CliSeam, SeamCountersAddUp) {
   const std::string scan = (tmpdir() / "seam_cnt.ply").string(), red = (tmpdir() / "seam_cnt_red.ply").string();
   const std::string csv = (tmpdir() / "seam_cnt.csv").string();
-  // gen_tprofile's tilted two-sensor scan on 0.5 mm lines: at 15% kept most profiles widen their pool
-  // (119 of 162 on 2026-12-24; the simulator's denser scan widens none).
+  // gen_tprofile's tilted two-sensor scan on 0.5 mm lines: at 15% kept many profiles widen their pool
+  // (119 of 162 at 1442c92; 81 at 11bdae9, whose flat cells keep points by area; the simulator's
+  // denser scan widens none), so the wider pools' counters are exercised.
   const std::string gen = std::string(SEAMSTREAM_GEN_TPROFILE) + " --out " + scan + " --length 40 --sensors 2 --line-spacing 0.5 "
                           "--noise 0.05 --point-spacing 0.3 --leg 6 --sag 0.9 --tilt-deg -8 >/dev/null 2>&1";
   ASSERT_EQ(std::system(gen.c_str()), 0) << gen;
@@ -1627,7 +1656,7 @@ TEST(CliSeam, SeamCountersAddUp) {
       EXPECT_EQ(field(r.out, "profiles_pooled_wider"), 0) << r.out;
       EXPECT_EQ(field(r.out, "pool_mm"), 0.5) << r.out;
     } else if (args == red) {
-      EXPECT_GT(field(r.out, "profiles_pooled_wider"), 0.5 * profiles) << r.out;
+      EXPECT_GT(field(r.out, "profiles_pooled_wider"), 0.25 * profiles) << r.out;
       EXPECT_LE(field(r.out, "profiles_pooled_wider"), profiles) << r.out;
     }
   }
