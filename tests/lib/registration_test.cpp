@@ -233,6 +233,41 @@ TEST(Registration, ANoisyScanRegistersOntoTheNominalWithinTheNoise) {
   }
 }
 
+// The same over 20 cases (6 in the sanitizer build): the turn of trial 1 above with SAC-IA seeds
+// 1 to 10, and 10 other random turns with seeds of their own. The coarse stage's draws differ with
+// the seed and with the compiler's rounding, so one lucky pair of trials proves nothing: clang 14
+// at -O1 took the T-profile's flipped pose in trial 1 above (seed 1), 180 degrees off with an rmse
+// of 0.37 mm.
+TEST(Registration, ANoisyScanRegistersOverManyTurnsAndSeeds) {
+  const auto target = finite(seamstream::test::make_scan(tacked(0, 7)).points);
+  const auto scan = finite(seamstream::test::make_scan(tacked(0.05f, 23)).points);
+  seamstream::Rng first(11);
+  (void)random_transform(first, 30, 50, centroid(scan));
+  const reg::Transform trial1 = random_transform(first, 30, 50, centroid(scan));
+  seamstream::Rng rng(12);
+  int bad = 0;
+  for (int c = 0; c < 20; ++c) {
+    const reg::Transform t = c < 10 ? trial1 : random_transform(rng, 30, 50, centroid(scan));
+#if defined(SEAMSTREAM_RANGE_SUBSET)
+    if (c % 10 >= 3) continue;  // the sanitizer build: 3 of each kind (about 12 s a case there)
+#endif
+    reg::RegisterOptions o;
+    o.seed = c < 10 ? std::uint64_t(c) + 1 : std::uint64_t(c) + 100;
+    reg::RegisterResult r;
+    std::string err;
+    ASSERT_TRUE(reg::register_clouds(moved(scan, t), target, o, &r, &err)) << err;
+    const Error e = error_of(r.transform, t, scan);
+    const bool ok = e.deg <= 0.01 && e.mm <= 0.025 && std::fabs(r.fine.rmse - 0.05) <= 0.01;
+    bad += ok ? 0 : 1;
+    std::printf("noisy case %d (seed %llu): turned %.1f deg: error %.2e deg, %.3f mm, rmse %.3f mm, %u poses probed%s\n", c,
+                static_cast<unsigned long long>(o.seed), reg::rotation_deg(t), e.deg, e.mm, r.fine.rmse, r.hypotheses, ok ? "" : "  FAIL");
+    EXPECT_LE(e.deg, 0.01) << c;
+    EXPECT_LE(e.mm, 0.025) << c;
+    EXPECT_NEAR(r.fine.rmse, 0.05, 0.01) << c;
+  }
+  EXPECT_EQ(bad, 0);
+}
+
 TEST(Registration, IcpFromNearbyConvergesBothWays) {
   const auto target = finite(seamstream::test::make_scan(tacked(0, 7)).points);
   seamstream::Rng rng(4);
@@ -252,6 +287,41 @@ TEST(Registration, IcpFromNearbyConvergesBothWays) {
     EXPECT_LE(e.deg, 0.01) << int(m);
     EXPECT_LE(e.mm, 0.01) << int(m);
   }
+}
+
+// Both ICP forms from 20 random nearby poses (8 in the sanitizer build; up to 2 degrees and 3 mm,
+// as above): point to point on a plate sampled on a grid has a fixed point a profile step (2 mm)
+// along the plate, and from the test above clang 14 at -O1 ended in it (1.99 mm off, steps of
+// 1e-17 rad: converged).
+TEST(Registration, IcpFromNearbyConvergesFromManyPoses) {
+  const auto target = finite(seamstream::test::make_scan(tacked(0, 7)).points);
+  seamstream::Rng rng(40);
+  int bad = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    const reg::Transform t = random_transform(rng, 2, 3, centroid(target));
+#if defined(SEAMSTREAM_RANGE_SUBSET)
+    if (trial >= 8) break;  // the sanitizer build: the first 8 (4 of them locked before the slide)
+#endif
+    const std::vector<Point> source = moved(target, t);
+    for (reg::Method m : {reg::Method::kIcp, reg::Method::kPointToPlane}) {
+      reg::RegisterOptions o;
+      o.method = m;
+      o.fine_leaf = 0;
+      o.max_distance = 10;
+      o.max_iterations = 300;
+      reg::RegisterResult r;
+      std::string err;
+      ASSERT_TRUE(reg::register_clouds(source, target, o, &r, &err)) << err;
+      const Error e = error_of(r.transform, t, target);
+      const bool ok = e.deg <= 0.01 && e.mm <= 0.01;
+      bad += ok ? 0 : 1;
+      std::printf("pose %d method %d from %.2f deg: error %.2e deg, %.2e mm in %u iterations%s\n", trial, int(m), reg::rotation_deg(t),
+                  e.deg, e.mm, r.fine.iterations, ok ? "" : "  FAIL");
+      EXPECT_LE(e.deg, 0.01) << trial << " method " << int(m);
+      EXPECT_LE(e.mm, 0.01) << trial << " method " << int(m);
+    }
+  }
+  EXPECT_EQ(bad, 0);
 }
 
 TEST(Registration, AnExtrusionSaysWhichWayItSlides) {

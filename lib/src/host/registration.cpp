@@ -433,6 +433,9 @@ IcpResult icp_on(const host::KdTree& tree, const std::vector<Point>& src_in, con
     }
   }
   correspond(r.transform);
+  // Point to point with the target's normals at hand: the same measure of what the planes fix,
+  // at the final pairs (the step itself is not taken), so that settle() can see an extrusion.
+  if (!p.point_to_plane && tn && a.size() >= 3) (void)point_to_plane_step(a, b, bi, *tn, &r);
   r.correspondences = a.size();
   r.fitness = double(a.size()) / double(src.size());
   double sum = 0;
@@ -548,21 +551,23 @@ double truncated(const host::KdTree& tree, const std::vector<Point>& tgt, const 
 // A pose's score: the mean squared distance, a point without a partner within d counted at d.
 double score(const IcpResult& r, double d) { return r.fitness * r.rmse * r.rmse + (1.0 - r.fitness) * d * d; }
 
-// ICP; then, point to plane, the slide along the least-fixed direction (when that is mostly a
-// translation: an extrusion's length) that matches the two clouds' extents, when they span the
-// same stretch along it (within 2%; 0.1% and 99.9% quantiles, so a stray point does not move
-// them), ICP again, and the better of the two by score(). `weak`: the planes fix that direction
-// hardly at all (below 1e-3 of the best-fixed one), so only the ends can.
+// ICP; then, given the target's normals, the slide along the least-fixed direction (when that is
+// mostly a translation: an extrusion's length) that matches the two clouds' extents, when they
+// span the same stretch along it (within 2%; 0.1% and 99.9% quantiles, so a stray point does not
+// move them), ICP again, and the better of the two by score(). `weak`: the planes fix that
+// direction hardly at all (below 1e-3 of the best-fixed one), so only the ends can. Point to point
+// needs the slide as much: on a grid-sampled extrusion its pairs lock in a whole sampling step
+// along it, a fixed point (1.99 mm off, steps of 1e-17 rad, from half of 20 poses 2 degrees off).
 struct Settled {
-  IcpResult icp;
+  IcpResult icp, unslid;
   bool weak = false, slid = false;
   double span_source = 0, span_target = 0;
 };
 Settled settle(const host::KdTree& tree, const std::vector<Point>& src, const std::vector<Point>& tgt, const Transform& guess,
                const IcpParams& p, const std::vector<Eigen::Vector3f>* tn) {
   Settled s;
-  s.icp = icp_on(tree, src, tgt, guess, p, tn);
-  if (!p.point_to_plane || s.icp.weak_axis.squaredNorm() == 0) return s;
+  s.icp = s.unslid = icp_on(tree, src, tgt, guess, p, tn);
+  if (!tn || s.icp.weak_axis.squaredNorm() == 0) return s;
   s.weak = s.icp.weakest < 1e-3;
   const Eigen::Vector3d ax = s.icp.weak_axis;
   auto extent = [&](const std::vector<Point>& pts, const Transform& t, double* lo, double* hi) {
@@ -676,6 +681,8 @@ Transform pick_hypothesis(const std::vector<Hypothesis>& hyp, const std::vector<
   cp.max_iterations = 30;
   cp.rotation_epsilon = 1e-6;
   cp.translation_epsilon = 1e-4 * L;
+  IcpParams wide = cp;
+  wide.max_distance = r->feature_radius;
   IcpParams pp = fine.fp;
   pp.point_to_plane = true;
   pp.max_distance = 2.0 * L;
@@ -697,7 +704,9 @@ Transform pick_hypothesis(const std::vector<Hypothesis>& hyp, const std::vector<
     return angle_between(a, b) > 10.0 * kPi / 180.0 || (a.topRightCorner<3, 1>() - b.topRightCorner<3, 1>()).norm() > 5.0 * L;
   };
   for (const Hypothesis& h : hyp) {
-    const Transform c = settle(ctree, scoring, ct, h.transform, cp, &nt).icp.transform;
+    // First within the feature radius, then within 2 L: a hypothesis a few leaves off across a
+    // plate pairs the plate alone within 2 L, and the web it would need is out of reach.
+    const Transform c = settle(ctree, scoring, ct, icp_on(ctree, scoring, ct, h.transform, wide, &nt).transform, cp, &nt).icp.transform;
     bool seen = false;
     for (const Probed& q : pr) seen = seen || !distinct(q.t, c);
     if (seen) continue;
@@ -746,7 +755,8 @@ bool register_clouds(const std::vector<Point>& src_in, const std::vector<Point>&
   fp.rotation_epsilon = 1e-7;
   fp.translation_epsilon = 1e-6 * diag;
   std::vector<Eigen::Vector3f> tn;
-  if (fp.point_to_plane || o.method == Method::kSacIaIcp) tn = normals(tgt, 10);
+  // Every method: point to point uses them only to find the direction an extrusion slides along.
+  tn = normals(tgt, 10);
   const host::KdTree ttree(tgt);
   const FineStage fine{ttree, fs, tgt, tn, fp, o.max_distance, r->resolution, r->fine_leaf, L};
   Transform guess = Transform::Identity();
@@ -778,6 +788,8 @@ bool register_clouds(const std::vector<Point>& src_in, const std::vector<Point>&
   r->slid = best.slid;
   r->span_source = best.span_source;
   r->span_target = best.span_target;
+  r->unslid = best.unslid.transform;
+  r->unslid_rmse = best.unslid.rmse;
   r->transform = r->fine.transform;
   r->seconds_fine = std::chrono::duration<double>(Clock::now() - t1).count();
   return true;
