@@ -249,7 +249,9 @@ TEST(Registration, ANoisyScanRegistersOverManyTurnsAndSeeds) {
   for (int c = 0; c < 20; ++c) {
     const reg::Transform t = c < 10 ? trial1 : random_transform(rng, 30, 50, centroid(scan));
 #if defined(SEAMSTREAM_RANGE_SUBSET)
-    if (c % 10 >= 3) continue;  // the sanitizer build: 3 of each kind (about 12 s a case there)
+    // The sanitizer build: trial 1's turn with SAC-IA seed 1 (the case clang 14 flipped before the wider
+    // coarse reach) and one other turn (about 12 s a case there; the release build runs all 20).
+    if (c != 0 && c != 10) continue;
 #endif
     reg::RegisterOptions o;
     o.seed = c < 10 ? std::uint64_t(c) + 1 : std::uint64_t(c) + 100;
@@ -300,7 +302,7 @@ TEST(Registration, IcpFromNearbyConvergesFromManyPoses) {
   for (int trial = 0; trial < 20; ++trial) {
     const reg::Transform t = random_transform(rng, 2, 3, centroid(target));
 #if defined(SEAMSTREAM_RANGE_SUBSET)
-    if (trial >= 8) break;  // the sanitizer build: the first 8 (4 of them locked before the slide)
+    if (trial >= 4) break;  // the sanitizer build: the first 4 (the release build runs all 20)
 #endif
     const std::vector<Point> source = moved(target, t);
     for (reg::Method m : {reg::Method::kIcp, reg::Method::kPointToPlane}) {

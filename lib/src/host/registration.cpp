@@ -282,9 +282,9 @@ std::vector<Fpfh> fpfh(const std::vector<Point>& pts, const std::vector<Eigen::V
       if (j == i) continue;
       float f[4];
       pair_features(vec(pts[i]), nrm[i], vec(pts[j]), nrm[j], f);
-      h[std::size_t(bin(f[0], -kPi / 2, kPi / 2))] += inc;
-      h[std::size_t(kBins) + std::size_t(bin(f[1], -1, 1))] += inc;
-      h[std::size_t(2 * kBins) + std::size_t(bin(f[2], 0, 1))] += inc;
+      h[std::size_t(bin(static_cast<double>(f[0]), -kPi / 2, kPi / 2))] += inc;
+      h[std::size_t(kBins) + std::size_t(bin(static_cast<double>(f[1]), -1, 1))] += inc;
+      h[std::size_t(2 * kBins) + std::size_t(bin(static_cast<double>(f[2]), 0, 1))] += inc;
     }
     spfh[i] = h;
   }
