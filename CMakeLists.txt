@@ -29,8 +29,11 @@ set(SEAMSTREAM_STRICT_WARNINGS -Wall -Wextra -Wconversion -Wsign-conversion -Wsh
 if(SEAMSTREAM_WERROR)
   list(APPEND SEAMSTREAM_STRICT_WARNINGS -Werror)
 endif()
-# -Wno-restrict: GCC 12 false positive in std::string concatenation (GCC bug 105329); clang has no such option.
-set(SEAMSTREAM_HOST_WARNINGS -Wall -Wextra -Wconversion $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
+# -Wno-restrict: GCC 12 false positive in std::string concatenation (GCC bug 105329); clang has no such
+# option. clang's -Wconversion includes -Wsign-conversion, GCC's does not in C++: host code gets the same
+# set from both (lib/ and firmware_iface/ have -Wsign-conversion on under both, SEAMSTREAM_STRICT_WARNINGS).
+set(SEAMSTREAM_HOST_WARNINGS -Wall -Wextra -Wconversion $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>
+    $<$<CXX_COMPILER_ID:Clang>:-Wno-sign-conversion>)
 
 option(SEAMSTREAM_CROSS_TESTS "Build the core's unit tests for a cross target (run under qemu-user)" OFF)
 if(SEAMSTREAM_BARE_METAL)

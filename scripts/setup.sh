@@ -26,7 +26,7 @@ packages=(
   libaravis-dev aravis-tools  # GigE Vision / USB3 Vision cameras (drivers/genicam) and the fake camera the tests run
   tshark                 # the Wireshark dissector test
   draco                  # bytes-per-point comparison (draco_encoder)
-  clang libclang-rt-14-dev  # libFuzzer targets
+  clang libclang-rt-14-dev  # the sanitizer build (ASan + UBSan) and the libFuzzer targets
   clang-tidy             # the test command's static analysis (.clang-tidy)
   cppcheck               # the test command's static analysis
   valgrind               # figures.sh callgrind: instructions a point

@@ -110,6 +110,10 @@ TEST(UdpReceiver, RealLoopbackSocket) {
   int got = 0;
   for (int i = 0; i < 50 && ingest.stats().datagrams < sent; ++i) got += rx->poll(50, &Rx::on_datagram, &ingest, &err);
   EXPECT_EQ(ingest.stats().accepted, sent);
+  // poll's count: every datagram sent, the truncated one too when it was read before the loop ended
+  // (a socket error, -1, would leave it short).
+  EXPECT_GE(got, static_cast<int>(sent));
+  EXPECT_LE(got, static_cast<int>(sent) + 1);
   EXPECT_EQ(rx->stats().truncated, 1u);
   EXPECT_EQ(ingest.reassembly().profiles_complete, 20u);
   EXPECT_EQ(r.ring.size(), 20u);
