@@ -76,12 +76,14 @@ later_builds() {
   cmake --build build-m7 -j"$jobs"
 }
 
-echo "== ASan + UBSan build and tests"
-# -O1 -g1 (line tables: enough for the reports' stack traces): the build took 740 s at -O2 -g and 351 s
-# so, the tests 219 and 215 s. GCC 12 at -O1 warns maybe-uninitialized inside libstdc++'s std::regex
-# (tests only); the warning gate is the release build.
-asan_flags="-O1 -g1 -DNDEBUG -Wno-maybe-uninitialized"
-cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSEAMSTREAM_SANITIZE=address,undefined \
+echo "== ASan + UBSan build (clang) and tests"
+# clang 14, so a second compiler builds the whole tree (lib/ and firmware_iface/ at zero warnings under
+# both) and its UBSan checks what GCC's cannot: an enum loaded outside its range (-fsanitize=enum found
+# the C ABI reading a caller's ss_mode so, 52fe4db), and the registration's dependence on rounding.
+# -O1 -g1: line tables, enough for the reports' stack traces (GCC's build took 740 s at -O2 -g).
+asan_flags="-O1 -g1 -DNDEBUG"
+cmake -S . -B build-asan -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSEAMSTREAM_SANITIZE=address,undefined \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="$asan_flags" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$asan_flags" \
   -DSEAMSTREAM_BENCH=OFF >/dev/null
 cmake --build build-asan -j"$jobs"
