@@ -270,16 +270,22 @@ TEST(Registration, ANoisyScanRegistersOverManyTurnsAndSeeds) {
   EXPECT_EQ(bad, 0);
 }
 
+// ICP alone (no coarse stage) on the full-resolution clouds, as the nearby-pose tests run it.
+static reg::RegisterOptions nearby_icp(reg::Method m) {
+  reg::RegisterOptions o;
+  o.method = m;
+  o.fine_leaf = 0;
+  o.max_distance = 10;
+  o.max_iterations = 300;
+  return o;
+}
+
 TEST(Registration, IcpFromNearbyConvergesBothWays) {
   const auto target = finite(seamstream::test::make_scan(tacked(0, 7)).points);
   seamstream::Rng rng(4);
   const reg::Transform t = random_transform(rng, 2, 3, centroid(target));
   for (reg::Method m : {reg::Method::kIcp, reg::Method::kPointToPlane}) {
-    reg::RegisterOptions o;
-    o.method = m;
-    o.fine_leaf = 0;
-    o.max_distance = 10;
-    o.max_iterations = 300;
+    const reg::RegisterOptions o = nearby_icp(m);
     reg::RegisterResult r;
     std::string err;
     ASSERT_TRUE(reg::register_clouds(moved(target, t), target, o, &r, &err)) << err;
@@ -291,7 +297,7 @@ TEST(Registration, IcpFromNearbyConvergesBothWays) {
   }
 }
 
-// Both ICP forms from 20 random nearby poses (8 in the sanitizer build; up to 2 degrees and 3 mm,
+// Both ICP forms from 20 random nearby poses (4 in the sanitizer build; up to 2 degrees and 3 mm,
 // as above): point to point on a plate sampled on a grid has a fixed point a profile step (2 mm)
 // along the plate, and from the test above clang 14 at -O1 ended in it (1.99 mm off, steps of
 // 1e-17 rad: converged).
@@ -306,11 +312,7 @@ TEST(Registration, IcpFromNearbyConvergesFromManyPoses) {
 #endif
     const std::vector<Point> source = moved(target, t);
     for (reg::Method m : {reg::Method::kIcp, reg::Method::kPointToPlane}) {
-      reg::RegisterOptions o;
-      o.method = m;
-      o.fine_leaf = 0;
-      o.max_distance = 10;
-      o.max_iterations = 300;
+      const reg::RegisterOptions o = nearby_icp(m);
       reg::RegisterResult r;
       std::string err;
       ASSERT_TRUE(reg::register_clouds(source, target, o, &r, &err)) << err;
