@@ -8,6 +8,7 @@
 #include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
+#include <linux/sock_diag.h>
 
 #include <cstring>
 #include <ctime>
@@ -135,6 +136,14 @@ std::uint16_t UdpReceiver::local_port() const {
   return ntohs(a.sin_port);
 }
 
+// The receive queue's memory now (SO_MEMINFO), the peak kept: what the buffer had to hold.
+void UdpReceiver::sample_queue() {
+  std::uint32_t mem[SK_MEMINFO_VARS] = {};
+  socklen_t len = sizeof mem;
+  if (getsockopt(fd_, SOL_SOCKET, SO_MEMINFO, mem, &len) != 0 || len < sizeof(std::uint32_t) * (SK_MEMINFO_RMEM_ALLOC + 1)) return;
+  if (mem[SK_MEMINFO_RMEM_ALLOC] > st_.rcvbuf_peak) st_.rcvbuf_peak = mem[SK_MEMINFO_RMEM_ALLOC];
+}
+
 int UdpReceiver::poll(int timeout_ms, DatagramFn fn, void* ctx, std::string* err) {
   pollfd p{fd_, POLLIN, 0};
   const int pr = ::poll(&p, 1, timeout_ms);
@@ -144,6 +153,7 @@ int UdpReceiver::poll(int timeout_ms, DatagramFn fn, void* ctx, std::string* err
     return -1;
   }
   if (pr == 0) return 0;
+  sample_queue();
   auto* msgs = reinterpret_cast<mmsghdr*>(msgs_.data());
   auto* iovs = reinterpret_cast<iovec*>(iovs_.data());
   auto* addrs = reinterpret_cast<sockaddr_in*>(addrs_.data());

@@ -108,15 +108,48 @@ void make_pipeline(const RunOptions& o, const ss::Config& cfg, const ss::Budget&
   if (link.enc) use_encoder(link, pl, pl.pipe->encoder());
 }
 
+// --threads N > 1: the stream filter, the split reduction and the seam stage (LivePipeline's
+// split members) instead of lib's pipeline. The seam stage stays on the stage thread, ahead of the
+// split: it reads each raw profile of every sensor in input order (the tracker pairs the two
+// sides' joints across sensors), as lib's pipeline does with one thread, so its vertices are those
+// of --threads 1 bit for bit; it costs a few us a profile, about what the push and merge leave idle
+// on this thread while the lanes reduce.
+void make_split_pipeline(const RunOptions& o, const ss::Config& cfg, const ss::Budget& bud, LivePipeline& pl) {
+  std::string err;
+  // Lines come at the sensor's pace: an idle lane sleeps 20 us rather than spin on the cores the
+  // receiving thread needs.
+  pl.split = SplitStage::make(cfg, bud, o.threads, &LivePipeline::on_split_emit, &pl, &err, 20);
+  if (!pl.split) die(err);
+  pl.filter = std::make_unique<StreamFilterStage>(o.filt, std::max<std::uint32_t>(bud.max_scanline, o.ring_points));
+  if (!pl.xf.empty()) pl.moved.resize(std::max<std::uint32_t>(bud.points_per_cell, 4096));
+  if (!pl.seam) return;
+  ss::pipeline::SeamStageConfig sc;
+  sc.joint.travel_axis = cfg.travel_axis;
+  sc.tracker = o.seam_tc;
+  sc.tracker.travel_axis = cfg.travel_axis;
+  sc.max_points = 65536;
+  const std::size_t need = ss::pipeline::SeamStage::required_bytes(sc);
+  if (need == 0) die("the seam's options are not usable");
+  pl.seam_arena.resize(need + ss::kArenaAlignment);
+  ss::Status st;
+  ss::pipeline::SeamStagePart part;
+  pl.seam_stage = ss::pipeline::SeamStage::create(sc, ss::align_up(pl.seam_arena.data(), ss::kArenaAlignment), need,
+                                                  &LivePipeline::on_vertex, &pl, &st, &part);
+  if (pl.seam_stage == nullptr && part == ss::pipeline::SeamStagePart::kTracker) die("seam: --window-mm must be at least --seam-step-mm");
+  if (pl.seam_stage == nullptr && part == ss::pipeline::SeamStagePart::kJoint) die("seam: the joint options are out of range");
+  if (pl.seam_stage == nullptr) die(std::string("seam: configuration rejected: ") + ss::status_name(st));
+  if (!pl.xf.empty()) pl.seam_stage->set_transform(pl.xf.data());
+}
+
 // End of scan for the seam (the pipeline's flush sent its last vertices): --seam-out closed, the counters.
 nlohmann::json close_seam(const RunOptions& o, LivePipeline& pl) {
-  const ss::pipeline::SeamStage& seam = *pl.pipe->seam();
+  const ss::pipeline::SeamStage& seam = *pl.seam_of();
   const auto& ts = seam.tracker_stats();
   const std::uint64_t profiles = seam.stats().profiles;
   nlohmann::json j = {{"profiles", profiles}, {"profiles_with_joint", seam.stats().profiles_with_joint}, {"joints", ts.joints},
                       {"vertices", ts.vertices}, {"lost", ts.lost}, {"tacks", ts.tacks}, {"gaps", ts.gaps},
                       {"joints_outliers", ts.joints_outliers},
-                      {"extract_us_per_profile", profiles ? 1e-3 * static_cast<double>(pl.pipe->stats().seam_ns) / static_cast<double>(profiles) : 0.0}};
+                      {"extract_us_per_profile", profiles ? 1e-3 * static_cast<double>(pl.seam_time_ns()) / static_cast<double>(profiles) : 0.0}};
   if (pl.seam_csv && std::fclose(pl.seam_csv) != 0) die("run: cannot write --seam-out " + o.seam_out, 1);
   if (ts.vertices == 0)
     std::fprintf(stderr, "seamstream: warning: --seam: no T-joint in %llu profiles: no seam vertices sent\n",
@@ -124,13 +157,26 @@ nlohmann::json close_seam(const RunOptions& o, LivePipeline& pl) {
   return j;
 }
 
+// --threads N > 1: the split's own counters; scanlines it refused (longer than a lane's input) said on stderr.
+nlohmann::json split_json(const LivePipeline& pl) {
+  const ss::SplitSimplifier& sp = pl.split->split();
+  if (sp.lines_refused() != 0)
+    std::fprintf(stderr, "seamstream: warning: --threads: %llu profiles (%llu points) were longer than a lane's input and dropped\n",
+                 static_cast<unsigned long long>(sp.lines_refused()), static_cast<unsigned long long>(sp.points_refused()));
+  nlohmann::json lanes = nlohmann::json::array();
+  for (std::uint32_t i = 0; i < sp.lanes(); ++i)
+    lanes.push_back({{"points_in", sp.stats(i).points_in}, {"kept", sp.stats(i).kept_flat + sp.stats(i).kept_steep}, {"busy_s", pl.split->lane_seconds(i)}});
+  return {{"threads", {{"lanes", lanes}, {"lines_refused", sp.lines_refused()}, {"points_refused", sp.points_refused()},
+                       {"stage_thread_busy_s", pl.split->main_seconds()}}}};
+}
+
 int run(const RunOptions& o) {
   const std::string& src = o.listen.source;
   refuse_outputs_over_inputs("run", {{"--source", source_file(src)}, {"--key", o.key}, {"--transform", o.transform}, {"--state", o.state}},
                              {{"--out", o.out}, {"--raw-out", o.raw_out}, {"--seam-out", o.seam_out}});
   if (src.rfind("file:", 0) == 0) return run_file(o);
-  if (o.threads > 1)
-    die("--threads " + std::to_string(o.threads) + " goes with --source file: only for now (the live sources run the stage on one thread)");
+  if (o.threads > 1 && !o.sink.empty())
+    die("--threads " + std::to_string(o.threads) + " does not go with --sink yet (the encoder runs on one thread): use --threads 1");
   ss::Config cfg = o.stage.config();
   if (o.budget_bps > 0) {
     // A link budget is hard: the weld first, and below one point per cell the plate may thin out.
@@ -159,7 +205,8 @@ int run(const RunOptions& o) {
   open_link(o, pl, link);
   if (!o.transform.empty()) pl.xf = read_transform(o.transform, "run");
   if (o.seam || !o.seam_out.empty()) open_seam(o, pl);
-  make_pipeline(o, cfg, bud, link, pl);
+  if (o.threads > 1) make_split_pipeline(o, cfg, bud, pl);
+  else make_pipeline(o, cfg, bud, link, pl);
   std::unique_ptr<RobotRun> robot;
   if (!o.robot.spec.empty()) {
     if (!pl.seam) die("--robot needs --seam: the correction follows the seam");
@@ -176,29 +223,27 @@ int run(const RunOptions& o) {
   const SourceAdapter* source = find_source(src);
   if (source == nullptr) die("--source: '" + src + "' is not " + source_forms() + " or file:CLOUD");
   extra = source->run(src.substr(std::strlen(source->prefix)), SourceContext{o, r, pl});
-  {
-    const auto t0 = Clock::now();
-    (void)pl.pipe->flush();  // no point queue: never kOutputFull
-    pl.seconds += std::chrono::duration<double>(Clock::now() - t0).count();
-    pl.drain();
-  }
+  pl.flush();
+  if (pl.split) extra.update(split_json(pl));
   if (pl.seam) extra["seam"] = close_seam(o, pl);
   if (robot) extra["robot"] = robot->finish();
   if (link.enc) extra["sink"] = close_link(link, pl);
   if (pl.failed) die(pl.err, 1);
   if (pl.writer && !pl.writer->close(&err)) die(err, 1);
   if (pl.raw && !pl.raw->close(&err)) die(err, 1);
-  if (!pl.stage->stats().balanced()) die("internal error: the counters do not add up", 3);
+  const ss::Stats stats = pl.stage_stats();
+  if (!stats.balanced()) die("internal error: the counters do not add up", 3);
   // A stream's travel axis is not detected (the core needs it before the first scanline): a scan
   // that does not advance along it loses points as late, and the user must hear it.
-  warn_on_loss(pl.stage->stats(), src,
+  warn_on_loss(stats, src,
                std::string("with the scanner taken to move along ") + "xyz"[cfg.travel_axis] +
                    "; give the axis it moves along with --travel-axis x|y|z; a sensor that does not travel (a spinning lidar, a "
                    "camera frame) is better recorded with --raw-out FILE and reduced by `seamstream simplify FILE OUT --slice-mm S`");
-  warn_on_target(pl.stage->stats(), cfg.target_keep, src);
-  warn_on_full_cells(pl.stage->stats(), pl.stage->derived().cell_mm, bud.points_per_cell, src, "try a smaller --cell-mm");
-  if (const ss::filter::StreamFilter* f = pl.pipe->stream_filter()) extra.update(stream_filter_json(f->stats()));
-  if (o.stats) print_stats_json(stdout, pl.stage->stats(), pl.stage->derived(), cfg, pl.seconds, pl.stage->state_bytes(), extra);
+  warn_on_target(stats, cfg.target_keep, src);
+  warn_on_full_cells(stats, pl.stage_derived().cell_mm, bud.points_per_cell, src, "try a smaller --cell-mm");
+  if (pl.split) extra.update(pl.filter->stats());
+  else if (const ss::filter::StreamFilter* f = pl.pipe->stream_filter()) extra.update(stream_filter_json(f->stats()));
+  if (o.stats) print_stats_json(stdout, stats, pl.stage_derived(), cfg, pl.stage_seconds(), pl.stage_bytes(), extra);
   return 0;
 }
 }  // namespace
@@ -214,7 +259,7 @@ Command add_run(CLI::App& app) {
   add_stream_filter_options(c, &o->filt);
   c->add_option("--out", o->out, "the reduced cloud (.ply or .pcd)");
   c->add_option("--raw-out", o->raw_out, "every decoded point as it reached the core (.ply or .pcd; every source but file:, which is its own raw cloud)");
-  c->add_option("--threads", o->threads, "--source file: threads for the stage, scanlines split by sensor (as simplify --threads)")
+  c->add_option("--threads", o->threads, "threads for the reduction, scanlines split by sensor (as simplify --threads); a live source's seam stays on the stage thread; not with --sink yet")
       ->check(CLI::Range(1u, 16u))->capture_default_str();
   c->add_flag("--stats", o->stats, "the counters (the driver's too) as JSON on stdout");
   c->add_flag("--quiet", o->quiet, "no progress line");

@@ -14,6 +14,7 @@
 #include "seam_common.hpp"
 #include "seamstream/drivers/frame_profiler.hpp"
 #include "seamstream/pipeline/pipeline.hpp"
+#include "split_stage.hpp"
 
 namespace cli {
 
@@ -27,7 +28,7 @@ struct RunOptions {
   std::uint32_t ring = 4096, ring_points = 2048, frame_bytes = 0, queue = 256;
   bool stats = false, quiet = false, deliver_incomplete = false;
   bool seam = false;
-  std::uint32_t threads = 1;  // --threads: --source file only (simplify_file's split)
+  std::uint32_t threads = 1;  // --threads: the stage split by sensor (SplitStage; file: simplify_file's)
   std::string seam_out, transform;
   ss::seam::TrackerConfig seam_tc;
   RobotRunOptions robot;  // --robot, --robot-idle-ms (run_robot.hpp)
@@ -127,8 +128,68 @@ struct LivePipeline {
     }
     if (!raw->write(l.points, nullptr, raw_ex.data(), l.count, &err)) failed = true;
   }
+  // --threads N > 1 (a live or replayed source): instead of pipe, the stream filter (CLI's), the
+  // reduction split by sensor over N lane threads (SplitStage) and the seam stage, on this thread, on
+  // the raw profiles in input order, as pipe's is (docs/algorithm.md, "More than one core").
+  std::unique_ptr<StreamFilterStage> filter;
+  std::unique_ptr<SplitStage> split;
+  std::vector<unsigned char> seam_arena;
+  ss::pipeline::SeamStage* seam_stage = nullptr;
+  std::uint64_t seam_ns = 0;
+  std::vector<ss::Point> moved;  // --transform with split: a cell's points in the robot's frame (sized once)
+  static void on_split_emit(void* c, const ss::Point* p, std::size_t n, const ss::CellInfo& cell) {
+    auto* x = static_cast<LivePipeline*>(c);
+    if (x->xf.empty()) return on_emit(c, p, n, cell);
+    for (std::size_t at = 0; at < n;) {  // in pieces of moved's size, as pipe's on_cell does
+      const std::size_t k = std::min(n - at, x->moved.size());
+      const float* m = x->xf.data();
+      for (std::size_t i = 0; i < k; ++i) {
+        ss::Point q = p[at + i];
+        const float a = q.x_mm, b = q.y_mm, d = q.z_mm;
+        q.x_mm = m[0] * a + m[1] * b + m[2] * d + m[3];
+        q.y_mm = m[4] * a + m[5] * b + m[6] * d + m[7];
+        q.z_mm = m[8] * a + m[9] * b + m[10] * d + m[11];
+        x->moved[i] = q;
+      }
+      on_emit(c, x->moved.data(), k, cell);
+      at += k;
+    }
+  }
+  void push_split(const ss::Scanline& l) {
+    if (seam_stage) {
+      const std::uint64_t t0 = mono_ns();
+      (void)seam_stage->profile(l.points, l.count, l.header.timestamp_ns);
+      seam_ns += mono_ns() - t0;
+    }
+    if (filter->active()) filter->push(l, [this](const ss::Scanline& f) { split->push(f, [this] { drain(); }); });
+    else split->push(l, [this] { drain(); });
+    ++profiles;
+    last_travel_mm = l.header.travel_mm;
+    drain();
+  }
+  /// The end of the scan: the filter's held line, every lane's cells, the seam's last vertices.
+  void flush() {
+    const auto t0 = Clock::now();
+    if (split) {
+      if (filter->active()) filter->flush([this](const ss::Scanline& f) { split->push(f, [this] { drain(); }); });
+      split->flush([this] { drain(); });
+      if (seam_stage) seam_stage->flush();
+    } else {
+      (void)pipe->flush();  // no point queue: never kOutputFull
+      seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    }
+    drain();
+  }
+  // The stage's counters, whichever runs it (split: every lane's added, after flush()).
+  ss::Stats stage_stats() const { return split ? split->split().total_stats() : stage->stats(); }
+  const ss::Derived& stage_derived() const { return split ? split->split().derived(0) : stage->derived(); }
+  std::size_t stage_bytes() const { return split ? split->split().state_bytes() : stage->state_bytes(); }
+  double stage_seconds() const { return split ? split->seconds() : seconds; }
+  const ss::pipeline::SeamStage* seam_of() const { return split ? seam_stage : pipe->seam(); }
+  std::uint64_t seam_time_ns() const { return split ? seam_ns : pipe->stats().seam_ns; }
   void push(const ss::Scanline& l) {
     if (raw && !failed) write_raw(l);
+    if (split) return push_split(l);
     if (ctl) {
       ctl->input(l.count, mono_ns());
       ctl->backlog(sink->queued() * 1024);

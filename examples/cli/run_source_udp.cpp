@@ -18,7 +18,7 @@ nlohmann::json receive_live(const RunOptions& o, const std::string& spec, Reasse
                     &ingest, end);
   }, &cpu);
   extra["udp"] = {{"calls", rx->stats().calls}, {"datagrams", rx->stats().datagrams}, {"truncated", rx->stats().truncated},
-                  {"kernel_drops", rx->stats().kernel_drops}, {"rcvbuf_granted", rx->stats().rcvbuf_granted}};
+                  {"kernel_drops", rx->stats().kernel_drops}, {"rcvbuf_granted", rx->stats().rcvbuf_granted}, {"rcvbuf_peak", rx->stats().rcvbuf_peak}};
   for (const auto& [k, v] : extra["ring"].items()) extra["udp"][k] = v;  // where they have always been
   return extra;
 }

@@ -19,10 +19,13 @@ class SplitStage {
  public:
   using Clock = std::chrono::steady_clock;
 
-  /// Null and *err set when the budget is refused. Starts the lane threads.
+  /// Null and *err set when the budget is refused. Starts the lane threads. A lane with nothing to
+  /// do spins, then yields; with idle_sleep_us (a live source, whose lines come at the sensor's
+  /// pace, on cores shared with the receiving thread) it sleeps that long after 1,024 empty steps.
   static std::unique_ptr<SplitStage> make(const ss::Config& cfg, const ss::Budget& bud, std::uint32_t lanes, ss::EmitFn emit,
-                                          void* ctx, std::string* err) {
+                                          void* ctx, std::string* err, unsigned idle_sleep_us = 0) {
     auto s = std::unique_ptr<SplitStage>(new SplitStage());
+    s->idle_sleep_us_ = idle_sleep_us;
     ss::SplitBudget sb;
     sb.lanes = lanes;
     sb.in_points = 2 * bud.max_scanline;  // two of the longest lines in flight a lane
@@ -115,7 +118,9 @@ class SplitStage {
         continue;
       }
       if (stop_.load(std::memory_order_acquire)) break;
-      if (++idle > 64) std::this_thread::yield();
+      if (++idle <= 64) continue;
+      if (idle_sleep_us_ != 0 && idle > 1024) std::this_thread::sleep_for(std::chrono::microseconds(idle_sleep_us_));
+      else std::this_thread::yield();
     }
     busy_[i] = busy;
   }
@@ -132,6 +137,7 @@ class SplitStage {
   std::atomic<bool> stop_{false};
   double main_ = 0;
   std::uint64_t delay_seed_ = 0;
+  unsigned idle_sleep_us_ = 0;
 };
 
 }  // namespace cli

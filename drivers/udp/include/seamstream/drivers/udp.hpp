@@ -32,6 +32,10 @@ struct UdpReceiverStats {
   std::uint64_t truncated = 0;        ///< larger than max_datagram (MSG_TRUNC)
   std::uint64_t kernel_drops = 0;     ///< SO_RXQ_OVFL: dropped by the kernel, receive buffer full
   int rcvbuf_granted = 0;             ///< what SO_RCVBUF reads back
+  /// The fullest the receive queue was seen, bytes as the kernel charges them against
+  /// rcvbuf_granted (SO_MEMINFO's rmem_alloc, datagram overhead included), sampled at each poll()
+  /// that found data, before draining: a lower bound of the true peak. 0 where SO_MEMINFO is missing.
+  std::uint64_t rcvbuf_peak = 0;
 };
 
 /// Called for each datagram: source (host order), payload, kernel receive time in ns (CLOCK_REALTIME).
@@ -57,6 +61,7 @@ class UdpReceiver {
  private:
   UdpReceiver() = default;
   void prepare();
+  void sample_queue();
   int fd_ = -1;
   UdpReceiverConfig cfg_;
   UdpReceiverStats st_;
