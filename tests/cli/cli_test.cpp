@@ -2149,9 +2149,10 @@ TEST(Cli, SimplifyThreadsDeterministicAndDefaultUnchanged) {
   const Result rf = run("run --source file:" + scan + " --out " + d + "/thr_run.ply --target-keep 0.15 --quiet --threads 2");
   ASSERT_EQ(rf.code, 0) << rf.err;
   EXPECT_TRUE(o1 == slurp(d + "/thr_run.ply")) << "run --source file --threads 2 differs from simplify --threads 2";
-  const Result ru = run("run --source udp://127.0.0.1:47999 --threads 2 --quiet");
+  // The live sources take --threads too (CliRun.Threads* below); with --sink it is refused, said.
+  const Result ru = run("run --source udp://127.0.0.1:47999 --threads 2 --quiet --insecure --sink udp://127.0.0.1:47998");
   EXPECT_EQ(ru.code, 2);
-  EXPECT_NE(ru.err.find("--threads"), std::string::npos) << ru.err;
+  EXPECT_NE(ru.err.find("--threads 2 does not go with --sink"), std::string::npos) << ru.err;
   EXPECT_NE(t1.out.find("\"balanced\":true"), std::string::npos) << t1.out;
   EXPECT_EQ(field(t1.out, "threads"), 2);
   const double in = field(t1.out, "points_in");
@@ -2165,4 +2166,90 @@ TEST(Cli, SimplifyThreadsDeterministicAndDefaultUnchanged) {
   EXPECT_EQ(static_cast<double>(outr.size()), field(t1.out, "points_out"));
   EXPECT_TRUE(std::adjacent_find(outr.begin(), outr.end()) == outr.end()) << "a point kept twice";
   EXPECT_TRUE(std::includes(inr.begin(), inr.end(), outr.begin(), outr.end())) << "a kept point is not an input point";
+}
+
+// run --threads 2 on a live or replayed source (issue #38, section 3): the reduction split by
+// sensor, the seam stage on the stage thread. The seam's reference is --threads 1 (the same stage
+// on the same raw profiles in the same order: bit for bit); the kept points' is the split itself
+// under other timing (every thread on one core, random sleeps at the hand-overs), since two lanes
+// keep other points than one simplifier does (lib's SplitSimplifier tests hold each lane to a
+// Simplifier of its own). The counters add up: every point delivered is in a lane, every kept
+// point came out of one.
+TEST(CliRun, ThreadsReplayedSeamAsOneThreadKeptPointsDeterministic) {
+  const std::string d = tmpdir().string();
+  const std::string base = "run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --target-keep 0.15 --quiet --stats";
+  const auto go = [&](const std::string& tag, const std::string& flags, const std::string& prefix = "") {
+    return run(base + " --out " + d + "/rt_" + tag + ".ply --seam-out " + d + "/rt_" + tag + ".csv " + flags, prefix);
+  };
+  const Result one = go("one", "--threads 1"), two = go("two", "--threads 2");
+  const Result core = go("core", "--threads 2", "taskset -c 0 ");
+  const Result shaken = go("shaken", "--threads 2", "SEAMSTREAM_TEST_SPLIT_DELAY=11 ");
+  for (const Result* r : {&one, &two, &core, &shaken}) {
+    ASSERT_EQ(r->code, 0) << r->err;
+    EXPECT_EQ(r->err.find("warning"), std::string::npos) << r->err;
+  }
+  const std::string seam = slurp(d + "/rt_one.csv"), kept = slurp(d + "/rt_two.ply");
+  EXPECT_GT(std::count(seam.begin(), seam.end(), '\n'), 20) << "the capture's seam has vertices";
+  EXPECT_GT(kept.size(), 100000u);
+  for (const char* t : {"two", "core", "shaken"}) {
+    SCOPED_TRACE(t);
+    EXPECT_TRUE(seam == slurp(d + "/rt_" + std::string(t) + ".csv")) << "--threads 2's seam differs from --threads 1's";
+    EXPECT_TRUE(kept == slurp(d + "/rt_" + std::string(t) + ".ply")) << "--threads 2's kept points differ with the timing";
+  }
+  // The counters: 82 profiles of 800 points, all to the core; split over two lanes, one a sensor.
+  EXPECT_EQ(field(two.out, "points_in"), 82 * 800);
+  EXPECT_EQ(field(two.out, "points_in"), field(one.out, "points_in"));
+  EXPECT_NE(two.out.find("\"balanced\":true"), std::string::npos) << two.out;
+  const std::regex lane("\"kept\":([0-9]+),\"points_in\":([0-9]+)");
+  double lane_in = 0, lane_kept = 0;
+  int lanes = 0;
+  for (std::sregex_iterator it(two.out.begin(), two.out.end(), lane), end; it != end; ++it, ++lanes) {
+    lane_kept += std::stod((*it)[1]);
+    lane_in += std::stod((*it)[2]);
+    EXPECT_EQ(std::stod((*it)[2]), 41 * 800) << "a lane takes one sensor's 41 profiles";
+  }
+  EXPECT_EQ(lanes, 2) << two.out;
+  EXPECT_EQ(lane_in, field(two.out, "points_in"));
+  EXPECT_EQ(lane_kept, field(two.out, "points_out"));
+  EXPECT_EQ(field(two.out, "lines_refused"), 0);
+  EXPECT_NEAR(field(two.out, "points_out") / field(two.out, "points_in"), 0.15, 0.02);
+  EXPECT_EQ(field_in(two.out, "seam", "vertices"), field_in(one.out, "seam", "vertices"));
+}
+
+// The live path itself: the emulator's stream received over loopback by run --threads 2 --seam
+// gives what the same stream recorded (seamstream record) and replayed gives, kept points byte for
+// byte and the seam but for its receive times; no profile lost (checked, not assumed).
+TEST(CliRun, ThreadsLiveUdpSameAsItsRecordingReplayed) {
+  const std::string bin = SEAMSTREAM_CLI, d = tmpdir().string();
+  const int port = free_port(71);
+  const std::string send = " sim --udp 127.0.0.1:" + std::to_string(port) + " --rate 2000 --length-mm 20 2>/dev/null";
+  const std::string rec = listen_then(bin + " record --source udp://127.0.0.1:" + std::to_string(port) + " --out " + d +
+                                          "/lu.pcap --idle-ms 1500", d + "/lu_rec.err", bin + send);
+  ASSERT_EQ(std::system(rec.c_str()), 0);
+  const std::string opts = " --threads 2 --target-keep 0.15 --quiet --stats";
+  const std::string live = listen_then(bin + " run --source udp://127.0.0.1:" + std::to_string(port) + " --idle-ms 1500" + opts +
+                                           " --out " + d + "/lu_live.ply --seam-out " + d + "/lu_live.csv >" + d + "/lu_live.json",
+                                       d + "/lu_live.err", bin + send);
+  ASSERT_EQ(std::system(live.c_str()), 0);
+  ASSERT_EQ(slurp(d + "/lu_live.err.code"), "0\n") << slurp(d + "/lu_live.err");
+  const std::string lj = slurp(d + "/lu_live.json");
+  ASSERT_EQ(field(lj, "profiles_complete"), 2 * 81) << lj;  // 81 travel steps over 20 mm, two sensors
+  ASSERT_EQ(field(lj, "lost") + field(lj, "kernel_drops") + field(lj, "ring_full"), 0) << lj;
+  const Result rp = run("run --source pcap:" + d + "/lu.pcap --speed 0" + opts + " --out " + d + "/lu_rp.ply --seam-out " + d + "/lu_rp.csv");
+  ASSERT_EQ(rp.code, 0) << rp.err;
+  EXPECT_EQ(field(rp.out, "points_in"), field(lj, "points_in"));
+  EXPECT_TRUE(slurp(d + "/lu_live.ply") == slurp(d + "/lu_rp.ply")) << "live and replayed kept points differ";
+  // The seam rows but for timestamp_ns (third column): the receive times differ between the sends.
+  const auto no_time = [](const std::string& csv) {
+    std::string o;
+    std::istringstream in(csv);
+    for (std::string line; std::getline(in, line);) {
+      const auto b = line.find(',', line.find(',') + 1), c = line.find(',', b + 1);
+      o += line.substr(0, b) + line.substr(c) + "\n";
+    }
+    return o;
+  };
+  const std::string ls = no_time(slurp(d + "/lu_live.csv"));
+  EXPECT_GT(std::count(ls.begin(), ls.end(), '\n'), 20);
+  EXPECT_TRUE(ls == no_time(slurp(d + "/lu_rp.csv"))) << "live and replayed seams differ";
 }

@@ -147,6 +147,35 @@ TEST(UdpReceiver, DatagramsTheKernelDroppedAreCountedExactly) {
   EXPECT_EQ(rx->stats().datagrams + rx->stats().kernel_drops, sent);
 }
 
+TEST(UdpReceiver, FullestQueueSeenIsMeasured) {
+  // 40 datagrams of 1,000 bytes queued before the first poll: the queue the first poll finds holds
+  // all of them, each charged at its payload and more (the kernel's per-datagram overhead), and
+  // within what the buffer granted; nothing read later raises the peak past that.
+  dr::UdpReceiverConfig rc;
+  rc.bind = {0x7F000001, 0};
+  rc.rcvbuf_bytes = 1 << 20;
+  std::string err;
+  auto rx = dr::UdpReceiver::open(rc, &err);
+  ASSERT_TRUE(rx) << err;
+  EXPECT_EQ(rx->stats().rcvbuf_peak, 0u);
+  auto tx = dr::UdpSender::open({0x7F000001, rx->local_port()}, &err);
+  ASSERT_TRUE(tx) << err;
+  const std::vector<std::uint8_t> d(1000, 7);
+  for (int k = 0; k < 40; ++k) ASSERT_TRUE(tx->send(d.data(), d.size()));
+  const auto noop = [](void*, std::uint32_t, std::uint16_t, const std::uint8_t*, std::size_t, std::uint64_t) {};
+  int got = 0;
+  for (int i = 0; i < 20 && got < 40; ++i) got += rx->poll(50, noop, nullptr, &err);
+  ASSERT_EQ(got, 40) << err;
+  EXPECT_GE(rx->stats().rcvbuf_peak, 40u * 1000u);
+  EXPECT_LE(rx->stats().rcvbuf_peak, static_cast<std::uint64_t>(rx->stats().rcvbuf_granted));
+  EXPECT_EQ(rx->stats().kernel_drops, 0u);
+  const std::uint64_t peak = rx->stats().rcvbuf_peak;
+  ASSERT_TRUE(tx->send(d.data(), d.size()));  // one alone: a smaller queue, the peak stays
+  for (int i = 0; i < 20 && rx->poll(50, noop, nullptr, &err) == 0; ++i) {
+  }
+  EXPECT_EQ(rx->stats().rcvbuf_peak, peak);
+}
+
 TEST(UdpReceiver, EndpointsParse) {
   pr::Endpoint e;
   std::string err;
