@@ -2175,9 +2175,16 @@ TEST(Cli, SimplifyThreadsDeterministicAndDefaultUnchanged) {
 // keep other points than one simplifier does (lib's SplitSimplifier tests hold each lane to a
 // Simplifier of its own). The counters add up: every point delivered is in a lane, every kept
 // point came out of one.
+// The capture: the emulator's default scan over 60 mm (241 travel steps, 482 profiles) recorded over
+// loopback; replayed at full speed it fills the lanes' inputs (64 lines), so the hand-over waits.
 TEST(CliRun, ThreadsReplayedSeamAsOneThreadKeptPointsDeterministic) {
-  const std::string d = tmpdir().string();
-  const std::string base = "run --source pcap:" + data("sspf_clean.pcap") + " --speed 0 --target-keep 0.15 --quiet --stats";
+  const std::string bin = SEAMSTREAM_CLI, d = tmpdir().string(), cap = d + "/rt.pcap";
+  const int port = free_port(83);
+  const std::string rec = listen_then(bin + " record --source udp://127.0.0.1:" + std::to_string(port) + " --out " + cap +
+                                          " --idle-ms 1500", d + "/rt_rec.err",
+                                      bin + " sim --udp 127.0.0.1:" + std::to_string(port) + " --rate 4000 --length-mm 60 2>/dev/null");
+  ASSERT_EQ(std::system(rec.c_str()), 0);
+  const std::string base = "run --source pcap:" + cap + " --speed 0 --target-keep 0.15 --quiet --stats";
   const auto go = [&](const std::string& tag, const std::string& flags, const std::string& prefix = "") {
     return run(base + " --out " + d + "/rt_" + tag + ".ply --seam-out " + d + "/rt_" + tag + ".csv " + flags, prefix);
   };
@@ -2188,7 +2195,20 @@ TEST(CliRun, ThreadsReplayedSeamAsOneThreadKeptPointsDeterministic) {
     ASSERT_EQ(r->code, 0) << r->err;
     EXPECT_EQ(r->err.find("warning"), std::string::npos) << r->err;
   }
+  // Without the seam the stage thread outruns the lanes: their inputs fill and the hand-over waits.
+  const auto bare = [&](const std::string& tag, const std::string& prefix) {
+    return run(base + " --out " + d + "/rt_" + tag + ".ply --threads 2", prefix);
+  };
+  const Result fast = bare("fast", ""), fast_core = bare("fast_core", "taskset -c 0 ");
+  const Result fast_shaken = bare("fast_shaken", "SEAMSTREAM_TEST_SPLIT_DELAY=5 ");
+  for (const Result* r : {&fast, &fast_core, &fast_shaken}) {
+    ASSERT_EQ(r->code, 0) << r->err;
+    EXPECT_EQ(field(r->out, "points_in"), 482 * 800) << "scanlines lost between the threads";
+  }
+  EXPECT_TRUE(slurp(d + "/rt_fast.ply") == slurp(d + "/rt_fast_core.ply")) << "--threads 2 differs on one core";
+  EXPECT_TRUE(slurp(d + "/rt_fast.ply") == slurp(d + "/rt_fast_shaken.ply")) << "--threads 2 differs under random delays";
   const std::string seam = slurp(d + "/rt_one.csv"), kept = slurp(d + "/rt_two.ply");
+  EXPECT_TRUE(kept == slurp(d + "/rt_fast.ply")) << "the seam stage changed the kept points";
   EXPECT_GT(std::count(seam.begin(), seam.end(), '\n'), 20) << "the capture's seam has vertices";
   EXPECT_GT(kept.size(), 100000u);
   for (const char* t : {"two", "core", "shaken"}) {
@@ -2196,8 +2216,9 @@ TEST(CliRun, ThreadsReplayedSeamAsOneThreadKeptPointsDeterministic) {
     EXPECT_TRUE(seam == slurp(d + "/rt_" + std::string(t) + ".csv")) << "--threads 2's seam differs from --threads 1's";
     EXPECT_TRUE(kept == slurp(d + "/rt_" + std::string(t) + ".ply")) << "--threads 2's kept points differ with the timing";
   }
-  // The counters: 82 profiles of 800 points, all to the core; split over two lanes, one a sensor.
-  EXPECT_EQ(field(two.out, "points_in"), 82 * 800);
+  // The counters: 482 profiles of 800 points, all to the core; split over two lanes, one a sensor.
+  ASSERT_EQ(field(two.out, "profiles_complete"), 482) << "the recording lost profiles";
+  EXPECT_EQ(field(two.out, "points_in"), 482 * 800);
   EXPECT_EQ(field(two.out, "points_in"), field(one.out, "points_in"));
   EXPECT_NE(two.out.find("\"balanced\":true"), std::string::npos) << two.out;
   const std::regex lane("\"kept\":([0-9]+),\"points_in\":([0-9]+)");
@@ -2206,7 +2227,7 @@ TEST(CliRun, ThreadsReplayedSeamAsOneThreadKeptPointsDeterministic) {
   for (std::sregex_iterator it(two.out.begin(), two.out.end(), lane), end; it != end; ++it, ++lanes) {
     lane_kept += std::stod((*it)[1]);
     lane_in += std::stod((*it)[2]);
-    EXPECT_EQ(std::stod((*it)[2]), 41 * 800) << "a lane takes one sensor's 41 profiles";
+    EXPECT_EQ(std::stod((*it)[2]), 241 * 800) << "a lane takes one sensor's 241 profiles";
   }
   EXPECT_EQ(lanes, 2) << two.out;
   EXPECT_EQ(lane_in, field(two.out, "points_in"));
