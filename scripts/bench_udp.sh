@@ -13,6 +13,8 @@
 #     --search LO HI  bisect [LO, HI] to the highest rate with zero loss over SECONDS
 #     --step S        the search's resolution, steps a second (default 250)
 #
+# The receiver ends 8 s after the last datagram (its idle time counts from its start, and the
+# emulator's encoding of one pass of 1,280-point profiles up front takes seconds on a loaded VM).
 # Each run prints one JSON line: the rate asked and achieved by the sender, every loss counter
 # (profiles lost or incomplete in reassembly, kernel drops for a full receive buffer, profiles
 # dropped for a full ring before the stage, lines the split refused, datagrams the sender's kernel
@@ -49,7 +51,7 @@ one_run() {
   out=$(mktemp) err=$(mktemp) sim_err=$(mktemp)
   # One pass of the default scan is 2001 steps; loop it for the duration.
   local loops=$(( (rate * seconds + 2000) / 2001 ))
-  local args=(run --source "udp://127.0.0.1:$port" --idle-ms 3000 --stats --quiet --target-keep 0.15 --threads "$threads")
+  local args=(run --source "udp://127.0.0.1:$port" --idle-ms 8000 --stats --quiet --target-keep 0.15 --threads "$threads")
   ((seam)) && args+=(--seam)
   [[ -n $rcvbuf ]] && args+=(--rcvbuf "$rcvbuf")
   load=$(cut -d' ' -f1-3 /proc/loadavg)
@@ -70,6 +72,7 @@ split = d.get("threads", {})
 losses = {"lost": dr["lost"], "incomplete": dr["profiles_incomplete"], "evicted": dr["evicted"], "kernel_drops": u["kernel_drops"],
           "ring_full": u["ring_full"], "too_long_for_ring": u["too_long_for_ring"], "lines_refused": split.get("lines_refused", 0),
           "sender_refused": refused}
+if dr["profiles_complete"] == 0: print("bench_udp.sh: the receiver got nothing (it ended before the sender began?)", file=sys.stderr)
 zero = all(v == 0 for v in losses.values()) and dr["profiles_complete"] == sent and achieved >= 0.99 * rate
 r = {"rate_steps_per_s": rate, "achieved_steps_per_s": achieved, "seconds_sent": round(sent / 2 / achieved, 1) if achieved else 0,
      "points_per_profile": pts, "mpts_per_s_offered": 2 * rate * pts / 1e6, "threads": threads, "seam": seam,
