@@ -69,7 +69,7 @@ achieved = float(re.search(r"([0-9.]+) travel steps a second achieved", sim).gro
 m = re.search(r"sent (\d+) profiles in (\d+) datagrams .* \((\d+) refused by the kernel\)", sim)
 sent, refused = int(m.group(1)), int(m.group(3))
 split = d.get("threads", {})
-losses = {"lost": dr["lost"], "incomplete": dr["profiles_incomplete"], "evicted": dr["evicted"], "kernel_drops": u["kernel_drops"],
+losses = {"lost": dr["lost"], "incomplete": dr["profiles_incomplete"], "evicted": dr["evicted"], "late": dr["late"], "kernel_drops": u["kernel_drops"],
           "ring_full": u["ring_full"], "too_long_for_ring": u["too_long_for_ring"], "lines_refused": split.get("lines_refused", 0),
           "sender_refused": refused}
 if dr["profiles_complete"] == 0: print("bench_udp.sh: the receiver got nothing (it ended before the sender began?)", file=sys.stderr)

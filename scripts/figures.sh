@@ -90,7 +90,9 @@ figure_latency() {
 }
 figure_ingest() {
   [ $quick -eq 1 ] && { echo "(skipped: --quick)"; return; }
-  for r in 6000 8000 10000; do echo "\$ bash scripts/bench_udp.sh $r 60 1280"; bash scripts/bench_udp.sh $r 60 1280; done
+  # bench_udp.sh exits 1 when a run lost anything: the figure is its line, not the exit code.
+  for r in 6000 8000 10000; do echo "\$ bash scripts/bench_udp.sh $r 60 1280"; bash scripts/bench_udp.sh $r 60 1280 || true; done
+  echo "\$ bash scripts/bench_udp.sh --seam --threads 2 1500 60 1280"; bash scripts/bench_udp.sh --seam --threads 2 1500 60 1280 || true
 }
 figure_soak() {
   [ $quick -eq 1 ] && { echo "(skipped: --quick)"; return; }
