@@ -451,12 +451,13 @@ class SeamRange : public ::testing::TestWithParam<Case> {};
 TEST_P(SeamRange, RootAndToesAgainstTheTruth) {
   const Case& k = GetParam();
 #if defined(SEAMSTREAM_CROSS)
-  // Under qemu a scan costs about 5 s: four scans (two layouts, a gap with tacks, tilt with warp) guard
-  // that the extractor runs there as on the host; the release build runs all 13.
+  // Under qemu a scan costs 2.5-5 s: two scans (the other scanner layout; a gap with tacks) guard that the
+  // extractor runs there as on the host (SeamSimulator.FromTheReducedCloudAtFifteenPercent runs the
+  // default scan there); the release build runs all 13.
   bool in_subset = false;
-  for (const char* n : {"default", "seed 11, one sensor", "open joint, gap 1.5, tacks", "tilted 5 deg, warp 2 mm"})
+  for (const char* n : {"seed 11, one sensor", "open joint, gap 1.5, tacks"})
     in_subset = in_subset || std::string(k.name) == n;
-  if (!in_subset) GTEST_SKIP() << "the cross builds run 4 of the 13 scans; the release build runs all";
+  if (!in_subset) GTEST_SKIP() << "the cross builds run 2 of the 13 scans; the release build runs all";
 #endif
   {
     ss::SimConfig c;

@@ -215,9 +215,10 @@ TEST_P(TargetKeepConverges, InEveryMode) {
   const ss::Mode m = GetParam().mode;
   const float target = GetParam().target;
 #if defined(SEAMSTREAM_CROSS)
-  // Under qemu (about 2.5 s a run): every mode at 15%, the whole 5-40% span for the octree method.
-  if (target != 0.15f && m != ss::Mode::kOctreeCurvature)
-    GTEST_SKIP() << "under qemu every mode at 15% and the octree at 5, 15 and 40% (8 of 18); the host runs all";
+  // Under qemu (about 2.5 s a run, the feature mode 7-16 s): every mode but the feature mode at 15%, the
+  // whole 5-40% span for the octree method; the feature mode runs there in CountersAddUp and Table2Methods.
+  if ((target != 0.15f && m != ss::Mode::kOctreeCurvature) || m == ss::Mode::kFeature)
+    GTEST_SKIP() << "under qemu every mode but the feature mode at 15% and the octree at 5, 15 and 40% (7 of 18); the host runs all";
 #endif
   static const auto scan = make_scan(short_sim(120));
   ss::Config cfg;

@@ -186,9 +186,10 @@ TEST(Table2Methods, AllSixAtEqualReduction) {
   ss::SimConfig sc;
 #if defined(SEAMSTREAM_CROSS)
   // Under qemu the feature mode and six error measures cost five minutes of the aarch64 stage at
-  // 100 mm, a minute at 60: 40 mm there (x86-64's build of the cross tests, 2026-12-24: 0.64-1.07 mm
-  // max, curvature sampling 2.15 mm; 0.21-0.28 mm mean, 0.344 mm).
-  sc.length_mm = 40.0f;
+  // 100 mm, a minute at 60, 25-44 s at 40: 30 mm there (x86-64's build of the cross tests, 2026-12-24:
+  // 0.63-0.98 mm max, curvature sampling 2.29 mm; 0.21-0.28 mm mean, 0.340 mm; 1.70 s of CPU against
+  // 2.46 at 40 mm).
+  sc.length_mm = 30.0f;
 #elif defined(SEAMSTREAM_RANGE_SUBSET)
   // Under the sanitizers: the bounds hold at 60 mm too (x86-64, 2026-12-24: 0.65-1.00 mm max, curvature
   // sampling 2.60 mm; 0.21-0.28 mm mean, 0.342 mm).
