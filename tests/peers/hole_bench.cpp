@@ -14,13 +14,19 @@
 // bead and the plate within about 1 mm of its toes, as the simulator's weld label (sim.hpp,
 // weld_zone_margin_mm). VoxelGrid's centroids are labelled by the same rule.
 //   seamstream_hole_bench SCAN.ply|SCAN.pcd SEAM.csv|- KEPT.ply CONVEX_SAG_MM   (-: no weld zone)
+// With --time (scripts/bench_user.sh): VoxelGrid alone, as a user would time it in its own process:
+// the leaf searched to KEPT points as above, then REPEAT runs of the filter (setInputCloud, the leaf,
+// filter into a fresh cloud; file I/O and the search excluded), each timed by the wall clock; the median.
+//   seamstream_hole_bench --time SCAN.ply|SCAN.pcd KEPT [REPEAT=3]
 // One line of JSON on stdout. Reads binary little-endian or ASCII PLY with float x, y, z.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <chrono>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <string>
@@ -30,6 +36,8 @@
 #include <pcl/io/pcd_io.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
+
+#include <malloc.h>
 
 namespace {
 
@@ -240,11 +248,44 @@ Err error(const Cloud& in, const Cloud::Ptr& kept, double limit) {
   return e;
 }
 
+// --time: VoxelGrid's wall clock at the leaf that keeps `want` points, the median of `repeat` runs.
+int time_voxel(const std::string& path, std::size_t want, int repeat) {
+  // The heap kept, as in tests/bench/bench_peers.cpp: the repeated runs reuse PCL's memory instead of
+  // page-faulting fresh mappings in each (the leaf search has run VoxelGrid some 40 times before).
+  mallopt(M_MMAP_MAX, 0);
+  mallopt(M_TRIM_THRESHOLD, std::numeric_limits<int>::max());
+  const Cloud::Ptr in = read_cloud(path);
+  if (in->empty()) die(path + ": no finite point");
+  const float leaf = leaf_for(in, want);
+  std::vector<double> t;
+  std::size_t kept = 0;
+  for (int r = 0; r < repeat; ++r) {
+    Cloud out;
+    const auto t0 = std::chrono::steady_clock::now();
+    kept = voxel(in, leaf, &out);
+    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::vector<double> s = t;
+  std::sort(s.begin(), s.end());
+  const double med = s[s.size() / 2];
+  std::printf("{\"points\":%zu,\"want\":%zu,\"voxel_kept\":%zu,\"leaf_mm\":%.5f,\"seconds\":%.6f,\"mpts_per_s\":%.3f,\"runs\":[",
+              in->size(), want, kept, static_cast<double>(leaf), med, static_cast<double>(in->size()) / med / 1e6);
+  for (std::size_t i = 0; i < t.size(); ++i) std::printf("%s%.6f", i ? "," : "", t[i]);
+  std::printf("]}\n");
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 4 && std::strcmp(argv[1], "--time") == 0) {
+    pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
+    const long want = std::strtol(argv[3], nullptr, 10), repeat = argc > 4 ? std::strtol(argv[4], nullptr, 10) : 3;
+    if (want <= 0 || repeat <= 0 || repeat > 100) die("--time SCAN KEPT [REPEAT]: KEPT > 0, REPEAT in 1..100");
+    return time_voxel(argv[2], static_cast<std::size_t>(want), static_cast<int>(repeat));
+  }
   if (argc != 5) {
-    std::fprintf(stderr, "usage: %s SCAN.ply SEAM.csv KEPT.ply CONVEX_SAG_MM\n", argv[0]);
+    std::fprintf(stderr, "usage: %s SCAN.ply SEAM.csv KEPT.ply CONVEX_SAG_MM | --time SCAN.ply KEPT [REPEAT]\n", argv[0]);
     return 2;
   }
   pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
