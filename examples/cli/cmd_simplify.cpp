@@ -534,7 +534,8 @@ void print_stats(const SimplifyPipeline& pl, const ss::Config& cfg, const ss::io
   if (pl.split) {
     nlohmann::json lanes = nlohmann::json::array();
     for (std::uint32_t i = 0; i < pl.split->split().lanes(); ++i)
-      lanes.push_back({{"lane_points_in", pl.split->split().stats(i).points_in}, {"busy_seconds", pl.split->lane_seconds(i)}});
+      lanes.push_back({{"lane_points_in", pl.split->split().stats(i).points_in}, {"busy_seconds", pl.split->lane_seconds(i)},
+                       {"cpu_seconds", pl.split->lane_cpu_seconds(i)}});
     j["lanes"] = lanes;
     j["merge_seconds"] = pl.split->main_seconds();
   }

@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <time.h>
 #include <vector>
 
 #include "seamstream/split_simplifier.hpp"
@@ -49,7 +50,8 @@ class SplitStage {
       return nullptr;
     }
     s->busy_.reset(new std::atomic<double>[lanes]);
-    for (std::uint32_t i = 0; i < lanes; ++i) s->busy_[i] = 0.0;
+    s->cpu_.reset(new std::atomic<double>[lanes]);
+    for (std::uint32_t i = 0; i < lanes; ++i) s->busy_[i] = s->cpu_[i] = 0.0;
     for (std::uint32_t i = 0; i < lanes; ++i) s->threads_.emplace_back([p = s.get(), i] { p->lane(i); });
     return s;
   }
@@ -92,6 +94,8 @@ class SplitStage {
     return s;
   }
   double lane_seconds(std::uint32_t i) const { return busy_[i].load(); }
+  /// A lane thread's CPU time inside the steps that did work (what the lane itself cost).
+  double lane_cpu_seconds(std::uint32_t i) const { return cpu_[i].load(); }
   double main_seconds() const { return main_; }
 
  private:
@@ -105,11 +109,18 @@ class SplitStage {
     x ^= x << 17;
     if ((x & 3u) == 0) std::this_thread::sleep_for(std::chrono::microseconds((x >> 8) % 40));
   }
+  static double thread_cpu() {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_nsec) * 1e-9;
+  }
   void lane(std::uint32_t i) {
-    double busy = 0;
+    double busy = 0, cpu = 0;
     for (unsigned idle = 0;;) {
       const auto t0 = Clock::now();
+      const double c0 = thread_cpu();
       if (split_->step(i) == ss::Status::kOk) {
+        cpu += thread_cpu() - c0;
         busy += std::chrono::duration<double>(Clock::now() - t0).count();
         idle = 0;
         continue;
@@ -118,6 +129,7 @@ class SplitStage {
       if (++idle > 64) std::this_thread::yield();
     }
     busy_[i] = busy;
+    cpu_[i] = cpu;
   }
   void stop() {
     stop_.store(true, std::memory_order_release);
@@ -127,7 +139,7 @@ class SplitStage {
 
   std::unique_ptr<unsigned char[]> raw_;
   ss::SplitSimplifier* split_ = nullptr;
-  std::unique_ptr<std::atomic<double>[]> busy_;
+  std::unique_ptr<std::atomic<double>[]> busy_, cpu_;
   std::vector<std::thread> threads_;
   std::atomic<bool> stop_{false};
   double main_ = 0;

@@ -2166,3 +2166,29 @@ TEST(Cli, SimplifyThreadsDeterministicAndDefaultUnchanged) {
   EXPECT_TRUE(std::adjacent_find(outr.begin(), outr.end()) == outr.end()) << "a point kept twice";
   EXPECT_TRUE(std::includes(inr.begin(), inr.end(), outr.begin(), outr.end())) << "a kept point is not an input point";
 }
+
+// --stats `seconds` with --threads 2 is the pipeline's wall clock (file I/O excluded): with every thread
+// on one core the lanes take turns, so it cannot be less than the CPU time the lanes spent in their
+// steps (it was the busiest thread's time alone, about half of it, and claimed twice the throughput
+// of one thread on one core); and no more than the command's wall clock.
+TEST(Cli, SimplifyThreadsSecondsAreWallClockOnOneCore) {
+  const std::string d = tmpdir().string(), scan = d + "/thr1c_scan.ply";
+  ASSERT_EQ(run("sim " + scan + " --length-mm 120 --quiet").code, 0);
+  for (const char* threads : {"1", "2"}) {
+    const Result r = run("simplify " + scan + " " + d + "/thr1c_out.ply --target-keep 0.15 --quiet --stats --threads " + threads,
+                         "taskset -c 0 ");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const double secs = field(r.out, "seconds"), wall = field(r.out, "wall_seconds");
+    EXPECT_GT(secs, 0.0) << r.out;
+    EXPECT_LE(secs, wall) << "the stage's seconds exceed the command's wall clock: " << r.out;
+    if (std::string(threads) == "1") continue;
+    double cpu = 0;
+    int lanes = 0;
+    const std::regex re("\"cpu_seconds\":([0-9.eE+-]+)");
+    for (auto it = std::sregex_iterator(r.out.begin(), r.out.end(), re); it != std::sregex_iterator(); ++it, ++lanes)
+      cpu += std::stod((*it)[1]);
+    ASSERT_EQ(lanes, 2) << r.out;
+    EXPECT_GT(cpu, 0.0) << r.out;
+    EXPECT_GE(secs, 0.9 * cpu) << "on one core the two lanes' " << cpu << " s of CPU took at least as long: " << r.out;
+  }
+}
