@@ -23,6 +23,7 @@
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/feature/feature_scan.hpp"
 #include "seamstream/pipeline/pipeline.hpp"
+#include "busy_clock.hpp"
 #include "split_stage.hpp"
 
 namespace cli {
@@ -195,21 +196,30 @@ struct SimplifyPipeline {
   ss::pipeline::Pipeline* pipe = nullptr;
   std::unique_ptr<SplitStage> split;          // --threads N > 1: instead of the pipeline
   std::unique_ptr<StreamFilterStage> filter;  // --pass-through, --sor: in front of the stage
-  double seconds = 0;
+  // --stats `seconds`: the wall clock in which this thread was inside push/flush (writing the output
+  // excluded) or a lane was in a step that did work; on the heap, as the lanes keep its address.
+  std::unique_ptr<BusyClock> busy = std::make_unique<BusyClock>();
+  Clock::time_point piece{};  // the start of this thread's current busy piece
   Output* out = nullptr;
 
   ss::Simplifier& stage() { return pipe->simplifier(); }
   const ss::Simplifier& stage() const { return pipe->simplifier(); }
-  void stage_push(const ss::Scanline& l) {
-    if (split) split->push(l, [this] { out->drain(); });
-    else (void)pipe->push(l);  // no point queue: never kOutputFull
+  // Writes what was kept, outside the busy clock (file I/O).
+  void drain() {
+    busy->add(piece, Clock::now());
     out->drain();
+    piece = Clock::now();
+  }
+  void stage_push(const ss::Scanline& l) {
+    if (split) split->push(l, [this] { drain(); });
+    else (void)pipe->push(l);  // no point queue: never kOutputFull
+    drain();
     if (out->failed) die(out->err, 1);
   }
   ss::Stats stats() const { return split ? split->split().total_stats() : pipe->simplifier().stats(); }
   const ss::Derived& derived() const { return split ? split->split().derived(0) : pipe->simplifier().derived(); }
   std::size_t state_bytes() const { return split ? split->split().state_bytes() : pipe->simplifier().state_bytes(); }
-  double stage_seconds() const { return split ? split->seconds() : seconds; }
+  double stage_seconds() const { return busy->seconds(); }
   void push(const ss::Point* p, std::size_t n, std::uint32_t seq, std::uint32_t sensor = 0) {
     ss::Scanline l;
     l.header.sequence = seq;
@@ -217,18 +227,17 @@ struct SimplifyPipeline {
     if (out->opts->now_ns) l.header.timestamp_ns = out->opts->now_ns();  // the frames' time stamps
     l.points = p;
     l.count = n;
-    const auto t0 = Clock::now();
+    piece = Clock::now();
     if (filter && filter->active()) filter->push(l, [this](const ss::Scanline& f) { stage_push(f); });
     else stage_push(l);
-    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    busy->add(piece, Clock::now());
   }
   void flush() {
-    const auto t0 = Clock::now();
+    piece = Clock::now();
     if (filter && filter->active()) filter->flush([this](const ss::Scanline& f) { stage_push(f); });
-    if (split) split->flush([this] { out->drain(); });
+    if (split) split->flush([this] { drain(); });
     else (void)pipe->flush();  // the last cells, and with frames the last frame
-    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
-    out->drain();
+    drain();
   }
 };
 
@@ -248,7 +257,7 @@ SimplifyPipeline make_pipeline(const ss::Config& cfg, const ss::Budget& bud, Out
   if (o.threads > 1) {
     if (o.frames) die("--threads " + std::to_string(o.threads) + " does not go with --sink yet (the encoder runs on one thread): use --threads 1");
     std::string err;
-    p.split = SplitStage::make(cfg, bud, o.threads, &Output::on_emit, out, &err);
+    p.split = SplitStage::make(cfg, bud, o.threads, &Output::on_emit, out, p.busy.get(), &err);
     if (!p.split) die(err);
     p.out = out;
     p.filter = std::make_unique<StreamFilterStage>(o.filt, bud.max_scanline);

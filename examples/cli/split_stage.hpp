@@ -12,6 +12,7 @@
 #include <time.h>
 #include <vector>
 
+#include "busy_clock.hpp"
 #include "seamstream/split_simplifier.hpp"
 
 namespace cli {
@@ -22,8 +23,9 @@ class SplitStage {
 
   /// Null and *err set when the budget is refused. Starts the lane threads.
   static std::unique_ptr<SplitStage> make(const ss::Config& cfg, const ss::Budget& bud, std::uint32_t lanes, ss::EmitFn emit,
-                                          void* ctx, std::string* err) {
+                                          void* ctx, BusyClock* busy, std::string* err) {
     auto s = std::unique_ptr<SplitStage>(new SplitStage());
+    s->clock_ = busy;
     ss::SplitBudget sb;
     sb.lanes = lanes;
     sb.in_points = 2 * bud.max_scanline;  // two of the longest lines in flight a lane
@@ -86,13 +88,9 @@ class SplitStage {
   }
 
   const ss::SplitSimplifier& split() const { return *split_; }
-  /// The pipeline's time: the busiest thread's wall clock inside the stage's calls (a lane's
-  /// steps, or this thread's pushes and merges), file I/O excluded.
-  double seconds() const {
-    double s = main_;
-    for (std::uint32_t i = 0; i < split_->lanes(); ++i) s = std::max(s, busy_[i].load());
-    return s;
-  }
+  /// The pipeline's time is the BusyClock's (the union of every thread's busy intervals); these are
+  /// each thread's own: a lane's wall clock in its steps that did work, and this thread's in push and
+  /// flush (with its waits for a full lane).
   double lane_seconds(std::uint32_t i) const { return busy_[i].load(); }
   /// A lane thread's CPU time inside the steps that did work (what the lane itself cost).
   double lane_cpu_seconds(std::uint32_t i) const { return cpu_[i].load(); }
@@ -121,7 +119,9 @@ class SplitStage {
       const double c0 = thread_cpu();
       if (split_->step(i) == ss::Status::kOk) {
         cpu += thread_cpu() - c0;
-        busy += std::chrono::duration<double>(Clock::now() - t0).count();
+        const auto t1 = Clock::now();
+        busy += std::chrono::duration<double>(t1 - t0).count();
+        if (clock_ != nullptr) clock_->add(t0, t1);
         idle = 0;
         continue;
       }
@@ -139,6 +139,7 @@ class SplitStage {
 
   std::unique_ptr<unsigned char[]> raw_;
   ss::SplitSimplifier* split_ = nullptr;
+  BusyClock* clock_ = nullptr;
   std::unique_ptr<std::atomic<double>[]> busy_, cpu_;
   std::vector<std::thread> threads_;
   std::atomic<bool> stop_{false};
