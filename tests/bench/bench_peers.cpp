@@ -3,13 +3,17 @@
 // same leaf) and NormalEstimation (k = 20, the per-point work a curvature method would do with a
 // k-d tree). PCL is a benchmark dependency only; scripts/bench_peers.sh installs it.
 //
-//   seamstream_peers CLOUD [--units m] [--target-keep 0.15] [--repeat 3] [--seamstream-only] [--mode octree]
+//   seamstream_peers CLOUD [--units m] [--target-keep 0.15] [--repeat 3] [--seamstream-only] [--mode octree] [--threads 2|1]
 //   seamstream_peers --sim [sim overrides: length=, points=, step=, seed=, sensors=, noise=, warp=]
 //
 // Prints one JSON object per cloud: points, seamstream's time and keep, each peer's time, and the
 // ratios. Times are the best of --repeat runs of the computation alone (no file I/O).
 // window_floor: the same cell window in random mode against the same VoxelGrid (what the window
-// itself costs). --seamstream-only skips the peers and the floor (for a profiler: perf record ...
+// itself costs). seamstream_threads2 (clouds of two or more sensors; --threads 1 leaves it out): the
+// SplitSimplifier of lib/ with two lanes (scanlines by sensor), this thread pushing (copies; the
+// `_borrowed` row: push_borrowed, the lanes read the cloud in memory), stepping lane 0 and merging, a
+// second thread stepping lane 1, wall clock from the first push to the merge's end, best of --repeat,
+// with its ratio to the one-thread time of the same run. --seamstream-only skips the peers and the floor (for a profiler: perf record ...
 // --seamstream-only --repeat 200); --mode times another Table 2 method in seamstream's place.
 #include <pcl/common/common.h>
 #include <pcl/features/normal_3d.h>
@@ -21,6 +25,7 @@
 #include <malloc.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -29,6 +34,7 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -39,6 +45,7 @@
 #include "seamstream/host/harness.hpp"
 #include "seamstream/host/metrics.hpp"
 #include "seamstream/host/sim.hpp"
+#include "seamstream/split_simplifier.hpp"
 
 namespace ss = seamstream;
 using Clock = std::chrono::steady_clock;
@@ -183,7 +190,84 @@ double time_pipeline(const Cloud& c, const ss::Config& cfg, const ss::Budget& bu
   return best;
 }
 
-nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstream, ss::Mode mode) {
+// The sensors the cloud's scanlines carry.
+std::size_t sensor_count(const Cloud& c) {
+  std::vector<std::uint32_t> ids;
+  for (const auto& h : c.headers)
+    if (std::find(ids.begin(), ids.end(), h.sensor_id) == ids.end()) ids.push_back(h.sensor_id);
+  return ids.size();
+}
+
+struct MergeWait {
+  ss::SplitSimplifier* s = nullptr;
+  // Lane 0 is stepped by the merging thread: a full output there is emptied by merging.
+  static void wait(void* ctx, std::uint32_t lane) {
+    if (lane == 0) (void)static_cast<MergeWait*>(ctx)->s->poll();
+    else std::this_thread::yield();
+  }
+};
+
+// Best of `repeat` runs of a two-lane SplitSimplifier on two threads (the arena and create outside
+// the timing; the second thread is started inside it, as a caller starting a scan would).
+double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, int repeat, bool borrow, std::uint64_t* kept) {
+  ss::SplitBudget sb;
+  sb.lanes = 2;
+  sb.in_lines = 256;
+  sb.in_points = std::max<std::uint32_t>(65536, 2 * bud.max_scanline);
+  const std::size_t need = ss::SplitSimplifier::required_bytes(cfg, bud, sb);
+  if (need == 0) {
+    std::fprintf(stderr, "seamstream_peers: the split's budget is refused\n");
+    std::exit(1);
+  }
+  std::vector<unsigned char> raw(need + ss::kArenaAlignment);
+  void* arena = ss::align_up(raw.data(), ss::kArenaAlignment);
+  double best = 1e30;
+  for (int r = 0; r < repeat; ++r) {
+    *kept = 0;
+    MergeWait mw;
+    ss::Status st = ss::Status::kOk;
+    ss::SplitSimplifier* sp = ss::SplitSimplifier::create(cfg, bud, sb, arena, need, [](void* k, const ss::Point*, std::size_t n, const ss::CellInfo&) {
+      *static_cast<std::uint64_t*>(k) += n;
+    }, kept, ss::SplitHooks{&MergeWait::wait, nullptr, &mw}, &st);
+    if (sp == nullptr) {
+      std::fprintf(stderr, "seamstream_peers: SplitSimplifier::create: %s\n", ss::status_name(st));
+      std::exit(1);
+    }
+    mw.s = sp;
+    std::atomic<bool> stop{false};
+    const auto t0 = Clock::now();
+    std::thread helper([sp, &stop] {
+      for (unsigned idle = 0; !stop.load(std::memory_order_relaxed);)
+        if (sp->step(1) == ss::Status::kOk) idle = 0;
+        else if (++idle > 64) std::this_thread::yield();
+    });
+    for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) {
+      ss::Scanline s;
+      if (l < c.headers.size()) s.header = c.headers[l];
+      s.points = c.pts.data() + c.line_start[l];
+      s.count = c.line_start[l + 1] - c.line_start[l];
+      while ((borrow ? sp->push_borrowed(s) : sp->push(s)) == ss::Status::kOutputFull) {
+        const bool stepped = sp->step(0) == ss::Status::kOk;
+        (void)sp->poll();
+        if (!stepped) std::this_thread::yield();  // lane 1 is behind: let it run
+      }
+      while (sp->step(0) == ss::Status::kOk) {}
+      (void)sp->poll();
+    }
+    while (sp->finish() == ss::Status::kOutputFull) (void)sp->poll();
+    while (!sp->done()) {
+      if (sp->step(0) == ss::Status::kEmpty) std::this_thread::yield();
+      (void)sp->poll();
+    }
+    const double t = std::chrono::duration<double>(Clock::now() - t0).count();
+    stop = true;
+    helper.join();
+    best = std::min(best, t);
+  }
+  return best;
+}
+
+nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstream, ss::Mode mode, std::uint32_t threads) {
   ss::Config cfg;
   cfg.mode = mode;
   cfg.target_keep = target;
@@ -211,6 +295,15 @@ nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstrea
   j["travel_axis"] = cfg.travel_axis;
   j["mode"] = ss::mode_name(mode);
   j["seamstream"] = {{"seconds", t_ss}, {"mpts_per_s", n / t_ss / 1e6}, {"kept", kept}};
+  double t_sp = 0, t_spb = 0;
+  std::uint64_t kept_sp = 0, kept_spb = 0;
+  j["sensors"] = sensor_count(c);
+  if (threads > 1 && sensor_count(c) > 1) {
+    t_sp = time_split(c, cfg, bud, repeat, false, &kept_sp);
+    t_spb = time_split(c, cfg, bud, repeat, true, &kept_spb);
+    j["seamstream_threads2"] = {{"seconds", t_sp}, {"mpts_per_s", n / t_sp / 1e6}, {"kept", kept_sp}, {"ratio_to_1thread", t_ss / t_sp}};
+    j["seamstream_threads2_borrowed"] = {{"seconds", t_spb}, {"mpts_per_s", n / t_spb / 1e6}, {"kept", kept_spb}, {"ratio_to_1thread", t_ss / t_spb}};
+  }
   if (only_seamstream) return j;  // for a profiler: no PCL in the samples
   auto pc = to_pcl(c);
   const float leaf = leaf_for(pc, kept);
@@ -234,6 +327,10 @@ nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstrea
   });
   j["finite_points"] = pc->size();
   j["pcl_voxel_grid"] = {{"seconds", t_vg}, {"leaf_mm", leaf}, {"kept", vg_kept}, {"ratio", t_vg / t_ss}};
+  if (t_sp > 0) {
+    j["seamstream_threads2"]["voxel_grid_ratio"] = t_vg / t_sp;
+    j["seamstream_threads2_borrowed"]["voxel_grid_ratio"] = t_vg / t_spb;
+  }
   j["window_floor"] = {{"mode", "random"}, {"seconds", t_floor}, {"kept", kept_random}, {"voxel_grid_ratio", t_vg / t_floor}};
   j["pcl_uniform_sampling"] = {{"seconds", t_us}, {"kept", us_kept}, {"ratio", t_us / t_ss}};
   j["pcl_normal_estimation_k20"] = {{"seconds", t_ne}, {"ratio", t_ne / t_ss}};
@@ -257,12 +354,14 @@ int main(int argc, char** argv) {
   ss::SimConfig sc;
   bool sim = false, only = false;
   ss::Mode mode = ss::Mode::kOctreeCurvature;
+  std::uint32_t threads = 2;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto val = [&](const std::string& key) { return std::stod(a.substr(key.size())); };
     if (a == "--units" && i + 1 < args.size()) to_mm = args[++i] == "m" ? 1000.0f : 1.0f;
     else if (a == "--target-keep" && i + 1 < args.size()) target = std::stof(args[++i]);
     else if (a == "--repeat" && i + 1 < args.size()) repeat = std::stoi(args[++i]);
+    else if (a == "--threads" && i + 1 < args.size()) threads = static_cast<std::uint32_t>(std::stoul(args[++i]));
     else if (a == "--sim") sim = true;
     else if (a == "--seamstream-only") only = true;
     else if (a == "--mode" && i + 1 < args.size()) {
@@ -292,10 +391,10 @@ int main(int argc, char** argv) {
     clouds.push_back(from_sim(sc, name));
   }
   if (clouds.empty()) {
-    std::fprintf(stderr, "usage: seamstream_peers CLOUD... [--units m] [--target-keep F] [--repeat N] [--seamstream-only] [--mode M]"
+    std::fprintf(stderr, "usage: seamstream_peers CLOUD... [--units m] [--target-keep F] [--repeat N] [--seamstream-only] [--mode M] [--threads 2|1]"
                          " | --sim [length= points= step= seed= sensors= noise= warp=]\n");
     return 2;
   }
-  for (const auto& c : clouds) std::printf("%s\n", run(c, target, repeat, only, mode).dump().c_str());
+  for (const auto& c : clouds) std::printf("%s\n", run(c, target, repeat, only, mode, threads).dump().c_str());
   return 0;
 }
