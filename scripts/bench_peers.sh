@@ -4,7 +4,9 @@
 # window's floor: the same window with random sampling (no fit, no sub-cubes) against VoxelGrid.
 # On clouds of two sensors also the two-thread SplitSimplifier (two lanes by sensor, this thread pushing,
 # stepping lane 0 and merging, a second thread stepping lane 1; wall clock, best of 3) with its ratio to
-# one thread. After each cloud's JSON line a '#' line: the 1-minute load average before it and the figures.
+# one thread, and the one thread's CPU time over the busier thread's busy CPU time (its CPU less its
+# yields: what two free cores would give, where the wall clock waits for a loaded machine's scheduler).
+# After each cloud's JSON line a '#' line: the 1-minute load average before it and the figures.
 # Installs libpcl-dev if it is missing (scripts/setup.sh --pcl; a benchmark dependency only, never of lib/).
 #   bash scripts/bench_peers.sh [--quick]
 set -euo pipefail
@@ -26,7 +28,7 @@ j = json.loads(sys.argv[1]); t1 = j["seamstream"]
 s = "# load %s: %s, %d points: 1 thread %.1f Mpts/s" % (sys.argv[2], j["cloud"], j["points"], t1["mpts_per_s"])
 for k, name in (("seamstream_threads2", "2 threads"), ("seamstream_threads2_borrowed", "2 threads borrowed")):
     if k in j:
-        s += "; %s %.1f Mpts/s (%.2fx 1 thread)" % (name, j[k]["mpts_per_s"], j[k]["ratio_to_1thread"])
+        s += "; %s %.1f Mpts/s (%.2fx 1 thread; busier thread CPU %.2fx)" % (name, j[k]["mpts_per_s"], j[k]["ratio_to_1thread"], j[k]["cpu_ratio_to_1thread"])
 if "pcl_voxel_grid" in j:
     s += "; VoxelGrid %.2fx" % j["pcl_voxel_grid"]["ratio"]
     s += "".join(" (2 threads %.2fx)" % j[k]["voxel_grid_ratio"] for k in ("seamstream_threads2",) if k in j)

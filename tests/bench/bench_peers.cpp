@@ -23,6 +23,7 @@
 #include <pcl/search/kdtree.h>
 
 #include <malloc.h>
+#include <time.h>
 
 #include <algorithm>
 #include <atomic>
@@ -167,9 +168,25 @@ float leaf_for(const pcl::PointCloud<pcl::PointXYZ>::Ptr& pc, std::size_t want) 
   return std::sqrt(lo * hi);
 }
 
+// This thread's CPU time, and the part of it spent yielding to the other thread (idle): on a shared
+// machine the wall clock waits for the scheduler, a thread's busy CPU time does not.
+double thread_cpu() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_nsec) * 1e-9;
+}
+thread_local double t_idle = 0;
+void idle_yield() {
+  const double c0 = thread_cpu();
+  std::this_thread::yield();
+  t_idle += thread_cpu() - c0;
+}
+
 // Best of `repeat` runs of the pipeline alone (the arena is set up at start-up, outside the timing).
-double time_pipeline(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, int repeat, std::uint64_t* kept) {
+double time_pipeline(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, int repeat, std::uint64_t* kept,
+                     double* best_cpu = nullptr) {
   double best = 1e30;
+  if (best_cpu) *best_cpu = 1e30;
   for (int r = 0; r < repeat; ++r) {
     std::string err;
     auto h = ss::Harness::make(cfg, bud, &err, [](void* k, const ss::Point*, std::size_t n, const ss::CellInfo&) {
@@ -177,6 +194,7 @@ double time_pipeline(const Cloud& c, const ss::Config& cfg, const ss::Budget& bu
     }, kept);
     *kept = 0;
     const auto t0 = Clock::now();
+    const double c0 = thread_cpu();
     for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) {
       ss::Scanline s;
       if (l < c.headers.size()) s.header = c.headers[l];
@@ -185,6 +203,7 @@ double time_pipeline(const Cloud& c, const ss::Config& cfg, const ss::Budget& bu
       (void)h->stage().push(s);
     }
     (void)h->stage().flush();
+    if (best_cpu) *best_cpu = std::min(*best_cpu, thread_cpu() - c0);
     best = std::min(best, std::chrono::duration<double>(Clock::now() - t0).count());
   }
   return best;
@@ -203,13 +222,16 @@ struct MergeWait {
   // Lane 0 is stepped by the merging thread: a full output there is emptied by merging.
   static void wait(void* ctx, std::uint32_t lane) {
     if (lane == 0) (void)static_cast<MergeWait*>(ctx)->s->poll();
-    else std::this_thread::yield();
+    else idle_yield();
   }
 };
 
 // Best of `repeat` runs of a two-lane SplitSimplifier on two threads (the arena and create outside
 // the timing; the second thread is started inside it, as a caller starting a scan would).
-double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, int repeat, bool borrow, std::uint64_t* kept) {
+// *busier_cpu: the least over the runs of the busier thread's busy CPU time (its CPU time less its yields).
+double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, int repeat, bool borrow, std::uint64_t* kept,
+                  double* busier_cpu) {
+  *busier_cpu = 1e30;
   ss::SplitBudget sb;
   sb.lanes = 2;
   sb.in_lines = 256;
@@ -235,11 +257,17 @@ double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, 
     }
     mw.s = sp;
     std::atomic<bool> stop{false};
+    double helper_cpu = 0;
     const auto t0 = Clock::now();
-    std::thread helper([sp, &stop] {
+    const double c0 = thread_cpu();
+    t_idle = 0;
+    std::thread helper([sp, &stop, &helper_cpu] {
+      const double h0 = thread_cpu();
+      t_idle = 0;
       for (unsigned idle = 0; !stop.load(std::memory_order_relaxed);)
         if (sp->step(1) == ss::Status::kOk) idle = 0;
-        else if (++idle > 64) std::this_thread::yield();
+        else if (++idle > 64) idle_yield();
+      helper_cpu = thread_cpu() - h0 - t_idle;
     });
     for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) {
       ss::Scanline s;
@@ -249,20 +277,22 @@ double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, 
       while ((borrow ? sp->push_borrowed(s) : sp->push(s)) == ss::Status::kOutputFull) {
         const bool stepped = sp->step(0) == ss::Status::kOk;
         (void)sp->poll();
-        if (!stepped) std::this_thread::yield();  // lane 1 is behind: let it run
+        if (!stepped) idle_yield();  // lane 1 is behind: let it run
       }
       while (sp->step(0) == ss::Status::kOk) {}
       (void)sp->poll();
     }
     while (sp->finish() == ss::Status::kOutputFull) (void)sp->poll();
     while (!sp->done()) {
-      if (sp->step(0) == ss::Status::kEmpty) std::this_thread::yield();
+      if (sp->step(0) == ss::Status::kEmpty) idle_yield();
       (void)sp->poll();
     }
     const double t = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double main_cpu = thread_cpu() - c0 - t_idle;
     stop = true;
     helper.join();
     best = std::min(best, t);
+    *busier_cpu = std::min(*busier_cpu, std::max(main_cpu, helper_cpu));
   }
   return best;
 }
@@ -281,7 +311,8 @@ nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstrea
   for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) longest = std::max(longest, c.line_start[l + 1] - c.line_start[l]);
   bud.max_scanline = static_cast<std::uint32_t>(std::max<std::size_t>(longest, 1024));
   std::uint64_t kept = 0, kept_random = 0;
-  const double t_ss = time_pipeline(c, cfg, bud, repeat, &kept);
+  double cpu_ss = 0;
+  const double t_ss = time_pipeline(c, cfg, bud, repeat, &kept, &cpu_ss);
   // The same cell window with the cheapest reduction there is (random sampling, no fit, no
   // sub-cubes): what the window itself costs, the floor under any method run through it.
   ss::Config floor_cfg = cfg;
@@ -294,15 +325,19 @@ nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstrea
   j["scanlines"] = c.line_start.size() - 1;
   j["travel_axis"] = cfg.travel_axis;
   j["mode"] = ss::mode_name(mode);
-  j["seamstream"] = {{"seconds", t_ss}, {"mpts_per_s", n / t_ss / 1e6}, {"kept", kept}};
+  j["seamstream"] = {{"seconds", t_ss}, {"mpts_per_s", n / t_ss / 1e6}, {"kept", kept}, {"cpu_seconds", cpu_ss}};
   double t_sp = 0, t_spb = 0;
   std::uint64_t kept_sp = 0, kept_spb = 0;
   j["sensors"] = sensor_count(c);
   if (threads > 1 && sensor_count(c) > 1) {
-    t_sp = time_split(c, cfg, bud, repeat, false, &kept_sp);
-    t_spb = time_split(c, cfg, bud, repeat, true, &kept_spb);
-    j["seamstream_threads2"] = {{"seconds", t_sp}, {"mpts_per_s", n / t_sp / 1e6}, {"kept", kept_sp}, {"ratio_to_1thread", t_ss / t_sp}};
-    j["seamstream_threads2_borrowed"] = {{"seconds", t_spb}, {"mpts_per_s", n / t_spb / 1e6}, {"kept", kept_spb}, {"ratio_to_1thread", t_ss / t_spb}};
+    double cpu_sp = 0, cpu_spb = 0;
+    t_sp = time_split(c, cfg, bud, repeat, false, &kept_sp, &cpu_sp);
+    t_spb = time_split(c, cfg, bud, repeat, true, &kept_spb, &cpu_spb);
+    // cpu_ratio_to_1thread: the one thread's CPU time over the busier thread's (what two free cores would give).
+    j["seamstream_threads2"] = {{"seconds", t_sp}, {"mpts_per_s", n / t_sp / 1e6}, {"kept", kept_sp}, {"ratio_to_1thread", t_ss / t_sp},
+                                {"busier_cpu_seconds", cpu_sp}, {"cpu_ratio_to_1thread", cpu_ss / cpu_sp}};
+    j["seamstream_threads2_borrowed"] = {{"seconds", t_spb}, {"mpts_per_s", n / t_spb / 1e6}, {"kept", kept_spb}, {"ratio_to_1thread", t_ss / t_spb},
+                                         {"busier_cpu_seconds", cpu_spb}, {"cpu_ratio_to_1thread", cpu_ss / cpu_spb}};
   }
   if (only_seamstream) return j;  // for a profiler: no PCL in the samples
   auto pc = to_pcl(c);
