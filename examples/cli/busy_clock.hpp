@@ -12,7 +12,16 @@
 #include <mutex>
 #include <utility>
 
+#include <time.h>
+
 namespace cli {
+
+/// This thread's CPU time, seconds (a system call: about 0.1-0.2 us).
+inline double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_nsec) * 1e-9;
+}
 
 class BusyClock {
  public:

@@ -200,6 +200,7 @@ struct SimplifyPipeline {
   // excluded) or a lane was in a step that did work; on the heap, as the lanes keep its address.
   std::unique_ptr<BusyClock> busy = std::make_unique<BusyClock>();
   Clock::time_point piece{};  // the start of this thread's current busy piece
+  double cpu = 0;             // one thread: its CPU time in the Simplifier's push and flush
   Output* out = nullptr;
 
   ss::Simplifier& stage() { return pipe->simplifier(); }
@@ -212,7 +213,11 @@ struct SimplifyPipeline {
   }
   void stage_push(const ss::Scanline& l) {
     if (split) split->push(l, [this] { drain(); });
-    else (void)pipe->push(l);  // no point queue: never kOutputFull
+    else {
+      const double c0 = thread_cpu_seconds();
+      (void)pipe->push(l);  // no point queue: never kOutputFull
+      cpu += thread_cpu_seconds() - c0;
+    }
     drain();
     if (out->failed) die(out->err, 1);
   }
@@ -220,6 +225,13 @@ struct SimplifyPipeline {
   const ss::Derived& derived() const { return split ? split->split().derived(0) : pipe->simplifier().derived(); }
   std::size_t state_bytes() const { return split ? split->split().state_bytes() : pipe->simplifier().state_bytes(); }
   double stage_seconds() const { return busy->seconds(); }
+  /// The CPU time of the stage's work: one thread's in push/flush, or the lanes' in their steps, added.
+  double stage_cpu_seconds() const {
+    if (!split) return cpu;
+    double s = 0;
+    for (std::uint32_t i = 0; i < split->split().lanes(); ++i) s += split->lane_cpu_seconds(i);
+    return s;
+  }
   void push(const ss::Point* p, std::size_t n, std::uint32_t seq, std::uint32_t sensor = 0) {
     ss::Scanline l;
     l.header.sequence = seq;
@@ -236,7 +248,11 @@ struct SimplifyPipeline {
     piece = Clock::now();
     if (filter && filter->active()) filter->flush([this](const ss::Scanline& f) { stage_push(f); });
     if (split) split->flush([this] { drain(); });
-    else (void)pipe->flush();  // the last cells, and with frames the last frame
+    else {
+      const double c0 = thread_cpu_seconds();
+      (void)pipe->flush();  // the last cells, and with frames the last frame
+      cpu += thread_cpu_seconds() - c0;
+    }
     drain();
   }
 };
@@ -539,6 +555,9 @@ void print_stats(const SimplifyPipeline& pl, const ss::Config& cfg, const ss::io
                  const CloudUnits& units, const nlohmann::json& extra) {
   nlohmann::json j = stats_json(pl.stats(), pl.derived(), cfg, pl.stage_seconds(), pl.state_bytes());
   j["threads"] = out.opts->threads;
+  // CPU time of the stage's work (threads 1: in push/flush; N: the lanes' steps, added), what a loaded
+  // machine's scheduler does not stretch as it stretches `seconds`.
+  j["stage_cpu_seconds"] = pl.stage_cpu_seconds();
   j["wall_seconds"] = out.wall_seconds;  // the streaming loop, file I/O included
   if (pl.split) {
     nlohmann::json lanes = nlohmann::json::array();

@@ -9,7 +9,6 @@
 #include <memory>
 #include <string>
 #include <thread>
-#include <time.h>
 #include <vector>
 
 #include "busy_clock.hpp"
@@ -107,18 +106,13 @@ class SplitStage {
     x ^= x << 17;
     if ((x & 3u) == 0) std::this_thread::sleep_for(std::chrono::microseconds((x >> 8) % 40));
   }
-  static double thread_cpu() {
-    timespec t{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-    return static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_nsec) * 1e-9;
-  }
   void lane(std::uint32_t i) {
     double busy = 0, cpu = 0;
     for (unsigned idle = 0;;) {
       const auto t0 = Clock::now();
-      const double c0 = thread_cpu();
+      const double c0 = thread_cpu_seconds();
       if (split_->step(i) == ss::Status::kOk) {
-        cpu += thread_cpu() - c0;
+        cpu += thread_cpu_seconds() - c0;
         const auto t1 = Clock::now();
         busy += std::chrono::duration<double>(t1 - t0).count();
         if (clock_ != nullptr) clock_->add(t0, t1);

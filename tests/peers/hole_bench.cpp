@@ -16,7 +16,8 @@
 //   seamstream_hole_bench SCAN.ply|SCAN.pcd SEAM.csv|- KEPT.ply CONVEX_SAG_MM   (-: no weld zone)
 // With --time (scripts/bench_user.sh): VoxelGrid alone, as a user would time it in its own process:
 // the leaf searched to KEPT points as above, then REPEAT runs of the filter (setInputCloud, the leaf,
-// filter into a fresh cloud; file I/O and the search excluded), each timed by the wall clock; the median.
+// filter into a fresh cloud; file I/O and the search excluded), each timed by the wall clock and by
+// this thread's CPU time (VoxelGrid runs on one thread); the medians.
 //   seamstream_hole_bench --time SCAN.ply|SCAN.pcd KEPT [REPEAT=3]
 // One line of JSON on stdout. Reads binary little-endian or ASCII PLY with float x, y, z.
 #include <algorithm>
@@ -38,6 +39,7 @@
 #include <pcl/point_types.h>
 
 #include <malloc.h>
+#include <time.h>
 
 namespace {
 
@@ -257,19 +259,30 @@ int time_voxel(const std::string& path, std::size_t want, int repeat) {
   const Cloud::Ptr in = read_cloud(path);
   if (in->empty()) die(path + ": no finite point");
   const float leaf = leaf_for(in, want);
-  std::vector<double> t;
+  std::vector<double> t, cpu;
   std::size_t kept = 0;
+  const auto thread_cpu = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
+  };
   for (int r = 0; r < repeat; ++r) {
     Cloud out;
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = thread_cpu();
     kept = voxel(in, leaf, &out);
+    cpu.push_back(thread_cpu() - c0);
     t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
-  std::vector<double> s = t;
-  std::sort(s.begin(), s.end());
-  const double med = s[s.size() / 2];
-  std::printf("{\"points\":%zu,\"want\":%zu,\"voxel_kept\":%zu,\"leaf_mm\":%.5f,\"seconds\":%.6f,\"mpts_per_s\":%.3f,\"runs\":[",
-              in->size(), want, kept, static_cast<double>(leaf), med, static_cast<double>(in->size()) / med / 1e6);
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  const double med = median(t), med_cpu = median(cpu);
+  const double n = static_cast<double>(in->size());
+  std::printf("{\"points\":%zu,\"want\":%zu,\"voxel_kept\":%zu,\"leaf_mm\":%.5f,\"seconds\":%.6f,\"mpts_per_s\":%.3f,"
+              "\"cpu_seconds\":%.6f,\"cpu_mpts_per_s\":%.3f,\"runs\":[",
+              in->size(), want, kept, static_cast<double>(leaf), med, n / med / 1e6, med_cpu, n / med_cpu / 1e6);
   for (std::size_t i = 0; i < t.size(); ++i) std::printf("%s%.6f", i ? "," : "", t[i]);
   std::printf("]}\n");
   return 0;
