@@ -24,6 +24,7 @@
 #include "seamstream/host/sim.hpp"
 #include "seamstream/drivers/udp.hpp"
 #include "cli_util.hpp"
+#include "../../examples/cli/busy_clock.hpp"
 
 namespace fs = std::filesystem;
 
@@ -2165,6 +2166,32 @@ TEST(Cli, SimplifyThreadsDeterministicAndDefaultUnchanged) {
   EXPECT_EQ(static_cast<double>(outr.size()), field(t1.out, "points_out"));
   EXPECT_TRUE(std::adjacent_find(outr.begin(), outr.end()) == outr.end()) << "a point kept twice";
   EXPECT_TRUE(std::includes(inr.begin(), inr.end(), outr.begin(), outr.end())) << "a kept point is not an input point";
+}
+
+// The busy clock under `--stats seconds`: the union of the threads' intervals, whatever order they are
+// added in (a short step inside a long preempted one comes in first), each stretch counted once.
+TEST(Cli, BusyClockIsTheUnionOfIntervals) {
+  using C = cli::BusyClock::Clock;
+  const auto at = [](int ms) { return C::time_point{} + std::chrono::milliseconds(ms); };
+  cli::BusyClock b;
+  b.add(at(2), at(3));
+  b.add(at(0), at(10));  // contains the first
+  EXPECT_NEAR(b.seconds(), 0.010, 1e-9);
+  b.add(at(20), at(25));
+  b.add(at(22), at(30));  // overlaps the last
+  b.add(at(5), at(21));   // bridges the two
+  EXPECT_NEAR(b.seconds(), 0.030, 1e-9);
+  b.add(at(40), at(40));  // empty
+  b.add(at(50), at(45));  // reversed
+  EXPECT_NEAR(b.seconds(), 0.030, 1e-9);
+  // More pieces than it keeps: the oldest are counted and dropped; an interval over them adds nothing twice.
+  for (int k = 0; k < 5000; ++k) b.add(at(100 + 2 * k), at(101 + 2 * k));
+  EXPECT_NEAR(b.seconds(), 0.030 + 5.000, 1e-9);
+  b.add(at(0), at(30));
+  b.add(at(100), at(101));
+  EXPECT_NEAR(b.seconds(), 5.030, 1e-9);
+  b.add(at(10099), at(10102));  // the last piece [10098, 10099] grows to 10102
+  EXPECT_NEAR(b.seconds(), 5.033, 1e-9);
 }
 
 // --stats `seconds` with --threads 2 is the pipeline's wall clock (file I/O excluded): with every thread
