@@ -118,7 +118,7 @@ void make_split_pipeline(const RunOptions& o, const ss::Config& cfg, const ss::B
   std::string err;
   // Lines come at the sensor's pace: an idle lane sleeps 20 us rather than spin on the cores the
   // receiving thread needs.
-  pl.split = SplitStage::make(cfg, bud, o.threads, &LivePipeline::on_split_emit, &pl, &err, 20);
+  pl.split = SplitStage::make(cfg, bud, o.threads, &LivePipeline::on_split_emit, &pl, pl.busy.get(), &err, 20);
   if (!pl.split) die(err);
   pl.filter = std::make_unique<StreamFilterStage>(o.filt, std::max<std::uint32_t>(bud.max_scanline, o.ring_points));
   if (!pl.xf.empty()) pl.moved.resize(std::max<std::uint32_t>(bud.points_per_cell, 4096));

@@ -23,6 +23,7 @@
 #include "seamstream/drivers/cloud_io.hpp"
 #include "seamstream/feature/feature_scan.hpp"
 #include "seamstream/pipeline/pipeline.hpp"
+#include "busy_clock.hpp"
 #include "split_stage.hpp"
 
 namespace cli {
@@ -195,21 +196,42 @@ struct SimplifyPipeline {
   ss::pipeline::Pipeline* pipe = nullptr;
   std::unique_ptr<SplitStage> split;          // --threads N > 1: instead of the pipeline
   std::unique_ptr<StreamFilterStage> filter;  // --pass-through, --sor: in front of the stage
-  double seconds = 0;
+  // --stats `seconds`: the wall clock in which this thread was inside push/flush (writing the output
+  // excluded) or a lane was in a step that did work; on the heap, as the lanes keep its address.
+  std::unique_ptr<BusyClock> busy = std::make_unique<BusyClock>();
+  Clock::time_point piece{};  // the start of this thread's current busy piece
+  double cpu = 0;             // one thread: its CPU time in the Simplifier's push and flush
   Output* out = nullptr;
 
   ss::Simplifier& stage() { return pipe->simplifier(); }
   const ss::Simplifier& stage() const { return pipe->simplifier(); }
-  void stage_push(const ss::Scanline& l) {
-    if (split) split->push(l, [this] { out->drain(); });
-    else (void)pipe->push(l);  // no point queue: never kOutputFull
+  // Writes what was kept, outside the busy clock (file I/O).
+  void drain() {
+    busy->add(piece, Clock::now());
     out->drain();
+    piece = Clock::now();
+  }
+  void stage_push(const ss::Scanline& l) {
+    if (split) split->push(l, [this] { drain(); });
+    else {
+      const double c0 = thread_cpu_seconds();
+      (void)pipe->push(l);  // no point queue: never kOutputFull
+      cpu += thread_cpu_seconds() - c0;
+    }
+    drain();
     if (out->failed) die(out->err, 1);
   }
   ss::Stats stats() const { return split ? split->split().total_stats() : pipe->simplifier().stats(); }
   const ss::Derived& derived() const { return split ? split->split().derived(0) : pipe->simplifier().derived(); }
   std::size_t state_bytes() const { return split ? split->split().state_bytes() : pipe->simplifier().state_bytes(); }
-  double stage_seconds() const { return split ? split->seconds() : seconds; }
+  double stage_seconds() const { return busy->seconds(); }
+  /// The CPU time of the stage's work: one thread's in push/flush, or the lanes' in their steps, added.
+  double stage_cpu_seconds() const {
+    if (!split) return cpu;
+    double s = 0;
+    for (std::uint32_t i = 0; i < split->split().lanes(); ++i) s += split->lane_cpu_seconds(i);
+    return s;
+  }
   void push(const ss::Point* p, std::size_t n, std::uint32_t seq, std::uint32_t sensor = 0) {
     ss::Scanline l;
     l.header.sequence = seq;
@@ -217,18 +239,21 @@ struct SimplifyPipeline {
     if (out->opts->now_ns) l.header.timestamp_ns = out->opts->now_ns();  // the frames' time stamps
     l.points = p;
     l.count = n;
-    const auto t0 = Clock::now();
+    piece = Clock::now();
     if (filter && filter->active()) filter->push(l, [this](const ss::Scanline& f) { stage_push(f); });
     else stage_push(l);
-    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    busy->add(piece, Clock::now());
   }
   void flush() {
-    const auto t0 = Clock::now();
+    piece = Clock::now();
     if (filter && filter->active()) filter->flush([this](const ss::Scanline& f) { stage_push(f); });
-    if (split) split->flush([this] { out->drain(); });
-    else (void)pipe->flush();  // the last cells, and with frames the last frame
-    seconds += std::chrono::duration<double>(Clock::now() - t0).count();
-    out->drain();
+    if (split) split->flush([this] { drain(); });
+    else {
+      const double c0 = thread_cpu_seconds();
+      (void)pipe->flush();  // the last cells, and with frames the last frame
+      cpu += thread_cpu_seconds() - c0;
+    }
+    drain();
   }
 };
 
@@ -248,7 +273,7 @@ SimplifyPipeline make_pipeline(const ss::Config& cfg, const ss::Budget& bud, Out
   if (o.threads > 1) {
     if (o.frames) die("--threads " + std::to_string(o.threads) + " does not go with --sink yet (the encoder runs on one thread): use --threads 1");
     std::string err;
-    p.split = SplitStage::make(cfg, bud, o.threads, &Output::on_emit, out, &err);
+    p.split = SplitStage::make(cfg, bud, o.threads, &Output::on_emit, out, p.busy.get(), &err);
     if (!p.split) die(err);
     p.out = out;
     p.filter = std::make_unique<StreamFilterStage>(o.filt, bud.max_scanline);
@@ -530,11 +555,15 @@ void print_stats(const SimplifyPipeline& pl, const ss::Config& cfg, const ss::io
                  const CloudUnits& units, const nlohmann::json& extra) {
   nlohmann::json j = stats_json(pl.stats(), pl.derived(), cfg, pl.stage_seconds(), pl.state_bytes());
   j["threads"] = out.opts->threads;
+  // CPU time of the stage's work (threads 1: in push/flush; N: the lanes' steps, added), what a loaded
+  // machine's scheduler does not stretch as it stretches `seconds`.
+  j["stage_cpu_seconds"] = pl.stage_cpu_seconds();
   j["wall_seconds"] = out.wall_seconds;  // the streaming loop, file I/O included
   if (pl.split) {
     nlohmann::json lanes = nlohmann::json::array();
     for (std::uint32_t i = 0; i < pl.split->split().lanes(); ++i)
-      lanes.push_back({{"lane_points_in", pl.split->split().stats(i).points_in}, {"busy_seconds", pl.split->lane_seconds(i)}});
+      lanes.push_back({{"lane_points_in", pl.split->split().stats(i).points_in}, {"busy_seconds", pl.split->lane_seconds(i)},
+                       {"cpu_seconds", pl.split->lane_cpu_seconds(i)}});
     j["lanes"] = lanes;
     j["merge_seconds"] = pl.split->main_seconds();
   }

@@ -133,6 +133,7 @@ struct LivePipeline {
   // the raw profiles in input order, as pipe's is (docs/algorithm.md, "More than one core").
   std::unique_ptr<StreamFilterStage> filter;
   std::unique_ptr<SplitStage> split;
+  std::unique_ptr<BusyClock> busy = std::make_unique<BusyClock>();  // with split: the union of the lanes' busy intervals
   std::vector<unsigned char> seam_arena;
   ss::pipeline::SeamStage* seam_stage = nullptr;
   std::uint64_t seam_ns = 0;
@@ -184,7 +185,7 @@ struct LivePipeline {
   ss::Stats stage_stats() const { return split ? split->split().total_stats() : stage->stats(); }
   const ss::Derived& stage_derived() const { return split ? split->split().derived(0) : stage->derived(); }
   std::size_t stage_bytes() const { return split ? split->split().state_bytes() : stage->state_bytes(); }
-  double stage_seconds() const { return split ? split->seconds() : seconds; }
+  double stage_seconds() const { return split ? busy->seconds() : seconds; }
   const ss::pipeline::SeamStage* seam_of() const { return split ? seam_stage : pipe->seam(); }
   std::uint64_t seam_time_ns() const { return split ? seam_ns : pipe->stats().seam_ns; }
   void push(const ss::Scanline& l) {

@@ -11,6 +11,7 @@
 #include <thread>
 #include <vector>
 
+#include "busy_clock.hpp"
 #include "seamstream/split_simplifier.hpp"
 
 namespace cli {
@@ -23,8 +24,9 @@ class SplitStage {
   /// do spins, then yields; with idle_sleep_us (a live source, whose lines come at the sensor's
   /// pace, on cores shared with the receiving thread) it sleeps that long after 1,024 empty steps.
   static std::unique_ptr<SplitStage> make(const ss::Config& cfg, const ss::Budget& bud, std::uint32_t lanes, ss::EmitFn emit,
-                                          void* ctx, std::string* err, unsigned idle_sleep_us = 0) {
+                                          void* ctx, BusyClock* busy, std::string* err, unsigned idle_sleep_us = 0) {
     auto s = std::unique_ptr<SplitStage>(new SplitStage());
+    s->clock_ = busy;
     s->idle_sleep_us_ = idle_sleep_us;
     ss::SplitBudget sb;
     sb.lanes = lanes;
@@ -52,7 +54,8 @@ class SplitStage {
       return nullptr;
     }
     s->busy_.reset(new std::atomic<double>[lanes]);
-    for (std::uint32_t i = 0; i < lanes; ++i) s->busy_[i] = 0.0;
+    s->cpu_.reset(new std::atomic<double>[lanes]);
+    for (std::uint32_t i = 0; i < lanes; ++i) s->busy_[i] = s->cpu_[i] = 0.0;
     for (std::uint32_t i = 0; i < lanes; ++i) s->threads_.emplace_back([p = s.get(), i] { p->lane(i); });
     return s;
   }
@@ -87,14 +90,12 @@ class SplitStage {
   }
 
   const ss::SplitSimplifier& split() const { return *split_; }
-  /// The pipeline's time: the busiest thread's wall clock inside the stage's calls (a lane's
-  /// steps, or this thread's pushes and merges), file I/O excluded.
-  double seconds() const {
-    double s = main_;
-    for (std::uint32_t i = 0; i < split_->lanes(); ++i) s = std::max(s, busy_[i].load());
-    return s;
-  }
+  /// The pipeline's time is the BusyClock's (the union of every thread's busy intervals); these are
+  /// each thread's own: a lane's wall clock in its steps that did work, and this thread's in push and
+  /// flush (with its waits for a full lane).
   double lane_seconds(std::uint32_t i) const { return busy_[i].load(); }
+  /// A lane thread's CPU time inside the steps that did work (what the lane itself cost).
+  double lane_cpu_seconds(std::uint32_t i) const { return cpu_[i].load(); }
   double main_seconds() const { return main_; }
 
  private:
@@ -109,11 +110,15 @@ class SplitStage {
     if ((x & 3u) == 0) std::this_thread::sleep_for(std::chrono::microseconds((x >> 8) % 40));
   }
   void lane(std::uint32_t i) {
-    double busy = 0;
+    double busy = 0, cpu = 0;
     for (unsigned idle = 0;;) {
       const auto t0 = Clock::now();
+      const double c0 = thread_cpu_seconds();
       if (split_->step(i) == ss::Status::kOk) {
-        busy += std::chrono::duration<double>(Clock::now() - t0).count();
+        cpu += thread_cpu_seconds() - c0;
+        const auto t1 = Clock::now();
+        busy += std::chrono::duration<double>(t1 - t0).count();
+        if (clock_ != nullptr) clock_->add(t0, t1);
         idle = 0;
         continue;
       }
@@ -123,6 +128,7 @@ class SplitStage {
       else std::this_thread::yield();
     }
     busy_[i] = busy;
+    cpu_[i] = cpu;
   }
   void stop() {
     stop_.store(true, std::memory_order_release);
@@ -132,7 +138,8 @@ class SplitStage {
 
   std::unique_ptr<unsigned char[]> raw_;
   ss::SplitSimplifier* split_ = nullptr;
-  std::unique_ptr<std::atomic<double>[]> busy_;
+  BusyClock* clock_ = nullptr;
+  std::unique_ptr<std::atomic<double>[]> busy_, cpu_;
   std::vector<std::thread> threads_;
   std::atomic<bool> stop_{false};
   double main_ = 0;

@@ -3,13 +3,17 @@
 // same leaf) and NormalEstimation (k = 20, the per-point work a curvature method would do with a
 // k-d tree). PCL is a benchmark dependency only; scripts/bench_peers.sh installs it.
 //
-//   seamstream_peers CLOUD [--units m] [--target-keep 0.15] [--repeat 3] [--seamstream-only] [--mode octree]
+//   seamstream_peers CLOUD [--units m] [--target-keep 0.15] [--repeat 3] [--seamstream-only] [--mode octree] [--threads 2|1]
 //   seamstream_peers --sim [sim overrides: length=, points=, step=, seed=, sensors=, noise=, warp=]
 //
 // Prints one JSON object per cloud: points, seamstream's time and keep, each peer's time, and the
 // ratios. Times are the best of --repeat runs of the computation alone (no file I/O).
 // window_floor: the same cell window in random mode against the same VoxelGrid (what the window
-// itself costs). --seamstream-only skips the peers and the floor (for a profiler: perf record ...
+// itself costs). seamstream_threads2 (clouds of two or more sensors; --threads 1 leaves it out): the
+// SplitSimplifier of lib/ with two lanes (scanlines by sensor), this thread pushing (copies; the
+// `_borrowed` row: push_borrowed, the lanes read the cloud in memory), stepping lane 0 and merging, a
+// second thread stepping lane 1, wall clock from the first push to the merge's end, best of --repeat,
+// with its ratio to the one-thread time of the same run. --seamstream-only skips the peers and the floor (for a profiler: perf record ...
 // --seamstream-only --repeat 200); --mode times another Table 2 method in seamstream's place.
 #include <pcl/common/common.h>
 #include <pcl/features/normal_3d.h>
@@ -19,8 +23,10 @@
 #include <pcl/search/kdtree.h>
 
 #include <malloc.h>
+#include <time.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -29,6 +35,7 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -39,6 +46,7 @@
 #include "seamstream/host/harness.hpp"
 #include "seamstream/host/metrics.hpp"
 #include "seamstream/host/sim.hpp"
+#include "seamstream/split_simplifier.hpp"
 
 namespace ss = seamstream;
 using Clock = std::chrono::steady_clock;
@@ -160,9 +168,25 @@ float leaf_for(const pcl::PointCloud<pcl::PointXYZ>::Ptr& pc, std::size_t want) 
   return std::sqrt(lo * hi);
 }
 
+// This thread's CPU time, and the part of it spent yielding to the other thread (idle): on a shared
+// machine the wall clock waits for the scheduler, a thread's busy CPU time does not.
+double thread_cpu() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_nsec) * 1e-9;
+}
+thread_local double t_idle = 0;
+void idle_yield() {
+  const double c0 = thread_cpu();
+  std::this_thread::yield();
+  t_idle += thread_cpu() - c0;
+}
+
 // Best of `repeat` runs of the pipeline alone (the arena is set up at start-up, outside the timing).
-double time_pipeline(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, int repeat, std::uint64_t* kept) {
+double time_pipeline(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, int repeat, std::uint64_t* kept,
+                     double* best_cpu = nullptr) {
   double best = 1e30;
+  if (best_cpu) *best_cpu = 1e30;
   for (int r = 0; r < repeat; ++r) {
     std::string err;
     auto h = ss::Harness::make(cfg, bud, &err, [](void* k, const ss::Point*, std::size_t n, const ss::CellInfo&) {
@@ -170,6 +194,7 @@ double time_pipeline(const Cloud& c, const ss::Config& cfg, const ss::Budget& bu
     }, kept);
     *kept = 0;
     const auto t0 = Clock::now();
+    const double c0 = thread_cpu();
     for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) {
       ss::Scanline s;
       if (l < c.headers.size()) s.header = c.headers[l];
@@ -178,12 +203,101 @@ double time_pipeline(const Cloud& c, const ss::Config& cfg, const ss::Budget& bu
       (void)h->stage().push(s);
     }
     (void)h->stage().flush();
+    if (best_cpu) *best_cpu = std::min(*best_cpu, thread_cpu() - c0);
     best = std::min(best, std::chrono::duration<double>(Clock::now() - t0).count());
   }
   return best;
 }
 
-nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstream, ss::Mode mode) {
+// The sensors the cloud's scanlines carry.
+std::size_t sensor_count(const Cloud& c) {
+  std::vector<std::uint32_t> ids;
+  for (const auto& h : c.headers)
+    if (std::find(ids.begin(), ids.end(), h.sensor_id) == ids.end()) ids.push_back(h.sensor_id);
+  return ids.size();
+}
+
+struct MergeWait {
+  ss::SplitSimplifier* s = nullptr;
+  // Lane 0 is stepped by the merging thread: a full output there is emptied by merging.
+  static void wait(void* ctx, std::uint32_t lane) {
+    if (lane == 0) (void)static_cast<MergeWait*>(ctx)->s->poll();
+    else idle_yield();
+  }
+};
+
+// Best of `repeat` runs of a two-lane SplitSimplifier on two threads (the arena and create outside
+// the timing; the second thread is started inside it, as a caller starting a scan would).
+// *busier_cpu: the least over the runs of the busier thread's busy CPU time (its CPU time less its yields).
+double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, int repeat, bool borrow, std::uint64_t* kept,
+                  double* busier_cpu) {
+  *busier_cpu = 1e30;
+  ss::SplitBudget sb;
+  sb.lanes = 2;
+  sb.in_lines = 256;
+  sb.in_points = std::max<std::uint32_t>(65536, 2 * bud.max_scanline);
+  const std::size_t need = ss::SplitSimplifier::required_bytes(cfg, bud, sb);
+  if (need == 0) {
+    std::fprintf(stderr, "seamstream_peers: the split's budget is refused\n");
+    std::exit(1);
+  }
+  std::vector<unsigned char> raw(need + ss::kArenaAlignment);
+  void* arena = ss::align_up(raw.data(), ss::kArenaAlignment);
+  double best = 1e30;
+  for (int r = 0; r < repeat; ++r) {
+    *kept = 0;
+    MergeWait mw;
+    ss::Status st = ss::Status::kOk;
+    ss::SplitSimplifier* sp = ss::SplitSimplifier::create(cfg, bud, sb, arena, need, [](void* k, const ss::Point*, std::size_t n, const ss::CellInfo&) {
+      *static_cast<std::uint64_t*>(k) += n;
+    }, kept, ss::SplitHooks{&MergeWait::wait, nullptr, &mw}, &st);
+    if (sp == nullptr) {
+      std::fprintf(stderr, "seamstream_peers: SplitSimplifier::create: %s\n", ss::status_name(st));
+      std::exit(1);
+    }
+    mw.s = sp;
+    std::atomic<bool> stop{false};
+    double helper_cpu = 0;
+    const auto t0 = Clock::now();
+    const double c0 = thread_cpu();
+    t_idle = 0;
+    std::thread helper([sp, &stop, &helper_cpu] {
+      const double h0 = thread_cpu();
+      t_idle = 0;
+      for (unsigned idle = 0; !stop.load(std::memory_order_relaxed);)
+        if (sp->step(1) == ss::Status::kOk) idle = 0;
+        else if (++idle > 64) idle_yield();
+      helper_cpu = thread_cpu() - h0 - t_idle;
+    });
+    for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) {
+      ss::Scanline s;
+      if (l < c.headers.size()) s.header = c.headers[l];
+      s.points = c.pts.data() + c.line_start[l];
+      s.count = c.line_start[l + 1] - c.line_start[l];
+      while ((borrow ? sp->push_borrowed(s) : sp->push(s)) == ss::Status::kOutputFull) {
+        const bool stepped = sp->step(0) == ss::Status::kOk;
+        (void)sp->poll();
+        if (!stepped) idle_yield();  // lane 1 is behind: let it run
+      }
+      while (sp->step(0) == ss::Status::kOk) {}
+      (void)sp->poll();
+    }
+    while (sp->finish() == ss::Status::kOutputFull) (void)sp->poll();
+    while (!sp->done()) {
+      if (sp->step(0) == ss::Status::kEmpty) idle_yield();
+      (void)sp->poll();
+    }
+    const double t = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double main_cpu = thread_cpu() - c0 - t_idle;
+    stop = true;
+    helper.join();
+    best = std::min(best, t);
+    *busier_cpu = std::min(*busier_cpu, std::max(main_cpu, helper_cpu));
+  }
+  return best;
+}
+
+nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstream, ss::Mode mode, std::uint32_t threads) {
   ss::Config cfg;
   cfg.mode = mode;
   cfg.target_keep = target;
@@ -197,7 +311,8 @@ nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstrea
   for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) longest = std::max(longest, c.line_start[l + 1] - c.line_start[l]);
   bud.max_scanline = static_cast<std::uint32_t>(std::max<std::size_t>(longest, 1024));
   std::uint64_t kept = 0, kept_random = 0;
-  const double t_ss = time_pipeline(c, cfg, bud, repeat, &kept);
+  double cpu_ss = 0;
+  const double t_ss = time_pipeline(c, cfg, bud, repeat, &kept, &cpu_ss);
   // The same cell window with the cheapest reduction there is (random sampling, no fit, no
   // sub-cubes): what the window itself costs, the floor under any method run through it.
   ss::Config floor_cfg = cfg;
@@ -210,7 +325,20 @@ nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstrea
   j["scanlines"] = c.line_start.size() - 1;
   j["travel_axis"] = cfg.travel_axis;
   j["mode"] = ss::mode_name(mode);
-  j["seamstream"] = {{"seconds", t_ss}, {"mpts_per_s", n / t_ss / 1e6}, {"kept", kept}};
+  j["seamstream"] = {{"seconds", t_ss}, {"mpts_per_s", n / t_ss / 1e6}, {"kept", kept}, {"cpu_seconds", cpu_ss}};
+  double t_sp = 0, t_spb = 0;
+  std::uint64_t kept_sp = 0, kept_spb = 0;
+  j["sensors"] = sensor_count(c);
+  if (threads > 1 && sensor_count(c) > 1) {
+    double cpu_sp = 0, cpu_spb = 0;
+    t_sp = time_split(c, cfg, bud, repeat, false, &kept_sp, &cpu_sp);
+    t_spb = time_split(c, cfg, bud, repeat, true, &kept_spb, &cpu_spb);
+    // cpu_ratio_to_1thread: the one thread's CPU time over the busier thread's (what two free cores would give).
+    j["seamstream_threads2"] = {{"seconds", t_sp}, {"mpts_per_s", n / t_sp / 1e6}, {"kept", kept_sp}, {"ratio_to_1thread", t_ss / t_sp},
+                                {"busier_cpu_seconds", cpu_sp}, {"cpu_ratio_to_1thread", cpu_ss / cpu_sp}};
+    j["seamstream_threads2_borrowed"] = {{"seconds", t_spb}, {"mpts_per_s", n / t_spb / 1e6}, {"kept", kept_spb}, {"ratio_to_1thread", t_ss / t_spb},
+                                         {"busier_cpu_seconds", cpu_spb}, {"cpu_ratio_to_1thread", cpu_ss / cpu_spb}};
+  }
   if (only_seamstream) return j;  // for a profiler: no PCL in the samples
   auto pc = to_pcl(c);
   const float leaf = leaf_for(pc, kept);
@@ -234,6 +362,10 @@ nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstrea
   });
   j["finite_points"] = pc->size();
   j["pcl_voxel_grid"] = {{"seconds", t_vg}, {"leaf_mm", leaf}, {"kept", vg_kept}, {"ratio", t_vg / t_ss}};
+  if (t_sp > 0) {
+    j["seamstream_threads2"]["voxel_grid_ratio"] = t_vg / t_sp;
+    j["seamstream_threads2_borrowed"]["voxel_grid_ratio"] = t_vg / t_spb;
+  }
   j["window_floor"] = {{"mode", "random"}, {"seconds", t_floor}, {"kept", kept_random}, {"voxel_grid_ratio", t_vg / t_floor}};
   j["pcl_uniform_sampling"] = {{"seconds", t_us}, {"kept", us_kept}, {"ratio", t_us / t_ss}};
   j["pcl_normal_estimation_k20"] = {{"seconds", t_ne}, {"ratio", t_ne / t_ss}};
@@ -257,12 +389,14 @@ int main(int argc, char** argv) {
   ss::SimConfig sc;
   bool sim = false, only = false;
   ss::Mode mode = ss::Mode::kOctreeCurvature;
+  std::uint32_t threads = 2;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto val = [&](const std::string& key) { return std::stod(a.substr(key.size())); };
     if (a == "--units" && i + 1 < args.size()) to_mm = args[++i] == "m" ? 1000.0f : 1.0f;
     else if (a == "--target-keep" && i + 1 < args.size()) target = std::stof(args[++i]);
     else if (a == "--repeat" && i + 1 < args.size()) repeat = std::stoi(args[++i]);
+    else if (a == "--threads" && i + 1 < args.size()) threads = static_cast<std::uint32_t>(std::stoul(args[++i]));
     else if (a == "--sim") sim = true;
     else if (a == "--seamstream-only") only = true;
     else if (a == "--mode" && i + 1 < args.size()) {
@@ -292,10 +426,10 @@ int main(int argc, char** argv) {
     clouds.push_back(from_sim(sc, name));
   }
   if (clouds.empty()) {
-    std::fprintf(stderr, "usage: seamstream_peers CLOUD... [--units m] [--target-keep F] [--repeat N] [--seamstream-only] [--mode M]"
+    std::fprintf(stderr, "usage: seamstream_peers CLOUD... [--units m] [--target-keep F] [--repeat N] [--seamstream-only] [--mode M] [--threads 2|1]"
                          " | --sim [length= points= step= seed= sensors= noise= warp=]\n");
     return 2;
   }
-  for (const auto& c : clouds) std::printf("%s\n", run(c, target, repeat, only, mode).dump().c_str());
+  for (const auto& c : clouds) std::printf("%s\n", run(c, target, repeat, only, mode, threads).dump().c_str());
   return 0;
 }

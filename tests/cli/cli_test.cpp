@@ -24,6 +24,7 @@
 #include "seamstream/host/sim.hpp"
 #include "seamstream/drivers/udp.hpp"
 #include "cli_util.hpp"
+#include "../../examples/cli/busy_clock.hpp"
 
 namespace fs = std::filesystem;
 
@@ -2273,4 +2274,56 @@ TEST(CliRun, ThreadsLiveUdpSameAsItsRecordingReplayed) {
   const std::string ls = no_time(slurp(d + "/lu_live.csv"));
   EXPECT_GT(std::count(ls.begin(), ls.end(), '\n'), 20);
   EXPECT_TRUE(ls == no_time(slurp(d + "/lu_rp.csv"))) << "live and replayed seams differ";
+}
+
+// The busy clock under `--stats seconds`: the union of the threads' intervals, whatever order they are
+// added in (a short step inside a long preempted one comes in first), each stretch counted once.
+TEST(Cli, BusyClockIsTheUnionOfIntervals) {
+  using C = cli::BusyClock::Clock;
+  const auto at = [](int ms) { return C::time_point{} + std::chrono::milliseconds(ms); };
+  cli::BusyClock b;
+  b.add(at(2), at(3));
+  b.add(at(0), at(10));  // contains the first
+  EXPECT_NEAR(b.seconds(), 0.010, 1e-9);
+  b.add(at(20), at(25));
+  b.add(at(22), at(30));  // overlaps the last
+  b.add(at(5), at(21));   // bridges the two
+  EXPECT_NEAR(b.seconds(), 0.030, 1e-9);
+  b.add(at(40), at(40));  // empty
+  b.add(at(50), at(45));  // reversed
+  EXPECT_NEAR(b.seconds(), 0.030, 1e-9);
+  // More pieces than it keeps: the oldest are counted and dropped; an interval over them adds nothing twice.
+  for (int k = 0; k < 5000; ++k) b.add(at(100 + 2 * k), at(101 + 2 * k));
+  EXPECT_NEAR(b.seconds(), 0.030 + 5.000, 1e-9);
+  b.add(at(0), at(30));
+  b.add(at(100), at(101));
+  EXPECT_NEAR(b.seconds(), 5.030, 1e-9);
+  b.add(at(10099), at(10102));  // the last piece [10098, 10099] grows to 10102
+  EXPECT_NEAR(b.seconds(), 5.033, 1e-9);
+}
+
+// --stats `seconds` with --threads 2 is the pipeline's wall clock (file I/O excluded): with every thread
+// on one core the lanes take turns, so it cannot be less than the CPU time the lanes spent in their
+// steps (it was the busiest thread's time alone, about half of it, and claimed twice the throughput
+// of one thread on one core); and no more than the command's wall clock.
+TEST(Cli, SimplifyThreadsSecondsAreWallClockOnOneCore) {
+  const std::string d = tmpdir().string(), scan = d + "/thr1c_scan.ply";
+  ASSERT_EQ(run("sim " + scan + " --length-mm 120 --quiet").code, 0);
+  for (const char* threads : {"1", "2"}) {
+    const Result r = run("simplify " + scan + " " + d + "/thr1c_out.ply --target-keep 0.15 --quiet --stats --threads " + threads,
+                         "taskset -c 0 ");
+    ASSERT_EQ(r.code, 0) << r.err;
+    const double secs = field(r.out, "seconds"), wall = field(r.out, "wall_seconds");
+    EXPECT_GT(secs, 0.0) << r.out;
+    EXPECT_LE(secs, wall) << "the stage's seconds exceed the command's wall clock: " << r.out;
+    if (std::string(threads) == "1") continue;
+    double cpu = 0;
+    int lanes = 0;
+    const std::regex re("\"cpu_seconds\":([0-9.eE+-]+)");
+    for (auto it = std::sregex_iterator(r.out.begin(), r.out.end(), re); it != std::sregex_iterator(); ++it, ++lanes)
+      cpu += std::stod((*it)[1]);
+    ASSERT_EQ(lanes, 2) << r.out;
+    EXPECT_GT(cpu, 0.0) << r.out;
+    EXPECT_GE(secs, 0.9 * cpu) << "on one core the two lanes' " << cpu << " s of CPU took at least as long: " << r.out;
+  }
 }
