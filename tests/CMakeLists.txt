@@ -26,6 +26,7 @@ add_executable(seamstream_tests
   lib/ring_test.cpp
   lib/pipeline_test.cpp
   lib/split_test.cpp
+  lib/flat_stream_test.cpp
   robot/correction_test.cpp
   robot/codec_test.cpp
   drivers/cloud_io_test.cpp

@@ -140,6 +140,11 @@ void add_stage_options(CLI::App* app, StageOptions* s) {
   app->add_option("--feature-flat-share", s->c.feature_flat_share,
                   "--mode feature with a target: the share of it the non-feature points are guaranteed (less: more weld zone, more surface error)")
       ->check(within(0, 1))->capture_default_str();
+  app->add_flag("--flat-stream", s->c.flat_stream,
+                "octree mode: cells predicted flat by the cell behind them store only a share of their points (checked at their finish)");
+  app->add_option("--flat-stream-slack", s->c.flat_stream_slack,
+                  "--flat-stream: a predicted-flat cell stores this many times the share its cell behind kept")
+      ->check(within(1, 1000))->capture_default_str();
   app->add_flag("--no-floor", s->no_floor, "let a flat cell asked for no point keep none (the paper's random sampling)");
   app->add_option("--seed", s->c.seed, "seed of the random sampling")->check(within(0, 9007199254740992.0, true))
       ->capture_default_str();
@@ -260,7 +265,8 @@ nlohmann::json stats_json(const ss::Stats& s, const ss::Derived& d, const ss::Co
   j["cells"] = {{"flat", s.cells_flat}, {"steep", s.cells_steep}, {"sparse", s.cells_sparse},
                 {"neighbourhood_fits", s.cells_neighbourhood}};
   j["degraded"] = {{"forced_finishes", s.forced_finishes}, {"aged_finishes", s.aged_finishes},
-                   {"cell_overflow_points", s.cell_overflow_points}, {"front_jumps", s.front_jumps},
+                   {"cell_overflow_points", s.cell_overflow_points},
+                   {"thinned_points", s.thinned_points}, {"cells_thinned", s.cells_thinned}, {"thinned_steep", s.thinned_steep}, {"front_jumps", s.front_jumps},
                    {"oversize_scanlines", s.scanlines_oversize}};
   j["peak_live_cells"] = s.peak_live_cells;
   j["peak_live_points"] = s.peak_live_points;

@@ -18,6 +18,8 @@ void discard(void* ctx, const ss::Point*, std::size_t n, const ss::CellInfo&) { 
 struct MemoryOptions {
   ss::SimConfig sc;
   double scale = 1, target = 0;
+  bool flat_stream = false;
+  std::string mode = "octree";
 };
 
 int bench_memory(const MemoryOptions& o) {
@@ -27,6 +29,8 @@ int bench_memory(const MemoryOptions& o) {
   ss::ProfileSim sim(sc);
   ss::Config cfg;
   cfg.target_keep = static_cast<float>(o.target);
+  cfg.flat_stream = o.flat_stream;
+  if (!ss::parse_mode(o.mode.c_str(), &cfg.mode)) die("--mode: '" + o.mode + "' is not a method");
   const ss::Budget bud = ss::budget_for_sim(sc);
   std::uint64_t kept = 0;
   std::string err;
@@ -39,7 +43,9 @@ int bench_memory(const MemoryOptions& o) {
   while (sim.next(buf.data(), &l)) (void)s->push(l);
   (void)s->flush();
   const nlohmann::json j = {{"scale", scale}, {"points_in", s->stats().points_in}, {"points_out", kept},
-                            {"state_bytes", need}, {"peak_rss_mib", peak_rss_mib()}, {"balanced", s->stats().balanced()}};
+                            {"state_bytes", need}, {"peak_rss_mib", peak_rss_mib()}, {"balanced", s->stats().balanced()},
+                            {"peak_live_points", s->stats().peak_live_points}, {"thinned_points", s->stats().thinned_points},
+                            {"cells_thinned", s->stats().cells_thinned}, {"thinned_steep", s->stats().thinned_steep}};
   std::printf("%s\n", j.dump().c_str());
   return 0;
 }
@@ -50,6 +56,9 @@ Command add_bench_memory(CLI::App& app) {
   CLI::App* c = app.add_subcommand("bench-memory", "stream a scan N times the default length, not stored; print the peak RSS");
   c->add_option("--scale", o->scale, "scan length, times --length-mm")->check(within(0.01, 10000))->capture_default_str();
   c->add_option("--target-keep", o->target, "target keep rate; 0: off")->check(zero_or_within(0.0001, 1))->capture_default_str();
+  c->add_flag("--flat-stream", o->flat_stream, "octree mode: predicted-flat cells store a share of their points (Config::flat_stream)");
+  c->add_option("--mode", o->mode, "method (random: the window's floor)")
+      ->check(CLI::IsMember({"octree", "bbox", "random", "gravity", "curvature", "feature"}))->capture_default_str();
   add_sim_options(c, &o->sc);
   return {c, [o] { return bench_memory(*o); }};
 }

@@ -74,6 +74,16 @@ inline void negate_travel(Point& p, unsigned axis) noexcept {
 
 // The stages that own arena memory. required_bytes() lays out a scratch copy, create() the
 // instance's own (Impl derives from it): one layout function for both.
+// Thinning hints (Config::flat_stream): one a cross cell of the scan's section, direct-mapped,
+// twice the live cells rounded up to a power of two (a section holds far fewer cells than the
+// window's slabs together); none without the switch or in another mode.
+std::uint32_t hint_slots(const Config& cfg, const Budget& b) {
+  if (!cfg.flat_stream || cfg.mode != Mode::kOctreeCurvature) return 0;
+  std::uint32_t s = 64;
+  while (s < 2u * b.live_cells && s < (1u << 28)) s <<= 1;
+  return s;
+}
+
 struct Stages {
   window::CellWindow win;
   calibrate::Calibrator cal;
@@ -88,7 +98,7 @@ struct Stages {
 
   void lay(ArenaLayout& a, const Config& cfg, const Budget& b) {
     win.layout(a, window::WindowBudget{b.live_cells, b.points_per_cell, b.window_points, b.travel_slabs,
-                                       cfg.max_cell_age_points != 0});
+                                       cfg.max_cell_age_points != 0, hint_slots(cfg, b)});
     cal.layout(a, b.calib_points);
     scratch = a.take<Point>(b.points_per_cell);
     out = a.take<Point>(b.points_per_cell);
@@ -301,8 +311,9 @@ struct Simplifier::Impl : Stages {
     st.rejected_nonfinite += k.nonfinite;
     st.rejected_outside += k.outside;
     st.rejected_late += k.late;
-    st.represented += k.subsampled;
+    st.represented += k.subsampled + k.thinned;
     st.cell_overflow_points += k.subsampled;
+    st.thinned_points += k.thinned;
     sync();
   }
 
@@ -318,7 +329,7 @@ struct Simplifier::Impl : Stages {
     if (!needs_curvature()) return;
     classify::CellCurvature r;
     ++classified_cells;
-    classified_points += c.count;
+    classified_points += c.thin_q != 0 ? c.seen : c.count;  // a thinned cell's density is what it received
     // A sparse scan (cells of a dozen points or fewer on average, as at the paper's density): a cell
     // too sparse for a fit of its own is fitted over its neighbourhood (paper 000's k neighbours).
     // On a dense scan the few sparse cells are edges and slivers, and stay unfitted (flat).
@@ -409,6 +420,11 @@ struct Simplifier::Impl : Stages {
       ++st.cells_flat;
     }
     st.represented += n - kept;
+    if (c.thin_q != 0) {
+      ++st.cells_thinned;
+      st.thinned_steep += steep ? 1u : 0u;
+    }
+    if (win.thinning()) set_hint(c, steep, kept);
     // The rate control's own-steep share: the cells reduced at the steep rate.
     const bool full = steep && at_steep_rate(c.marks);
     rate.finished(c.seen, kept, full, steep && !full, dilated_mix(c.marks));
@@ -418,6 +434,21 @@ struct Simplifier::Impl : Stages {
       info.travel_index = -info.travel_index - 1;
     }
     if (kept != 0 && emit != nullptr) emit(emit_ctx, out, kept, info);
+  }
+
+  // Config::flat_stream: what the cells born next at this cell's cross indices store. A steep one
+  // (own curvature, dilation or follow) asks them to store all; a flat one a share of slack x what
+  // it kept a point (its kept share as the rate control and the area rule made it), at least
+  // enough points for a fit (kFitPoints + a quarter), and all when that is most of them anyway.
+  void set_hint(const window::Cell& c, bool steep, std::uint32_t kept) {
+    std::uint32_t q = 0;
+    if (!steep && c.seen != 0 && (c.key & octree::kFeatureBit) == 0) {
+      const float seen = static_cast<float>(c.seen);
+      const float share = std::max(cfg.flat_stream_slack * static_cast<float>(kept) / seen,
+                                   1.25f * static_cast<float>(kFitPoints) / seen);
+      q = share < 0.75f ? static_cast<std::uint32_t>(share * static_cast<float>(window::kThinOne)) : 0u;
+    }
+    win.set_hint(c.ti, c.cj, c.ck, q);
   }
 
   // Out of order (budget, age): classify if not yet done, then reduce.
@@ -432,6 +463,10 @@ struct Simplifier::Impl : Stages {
     const bool target = rate.active();
     const float base = target ? rate.corrected() : cfg.flat_keep;
     const float d0 = win.cell_mm();
+    // A thinned cell (Config::flat_stream) stored n of the c.seen points it received: its rates,
+    // shares of what it received, are asked of what it stored (all of them at most).
+    const float thin_scale = c.thin_q != 0 && n != 0 ? static_cast<float>(c.seen) / static_cast<float>(n) : 1.0f;
+    auto of_stored = [thin_scale](float r) { return thin_scale == 1.0f ? r : std::min(1.0f, r * thin_scale); };
     auto grid = [&](float r) {
       return (!target && cfg.sub_mm > 0.0f) ? reduce::SubCubeReducer::grid_of_side(corner, d0, cfg.sub_mm)
                                             : sub.choose(scratch, n, corner, d0, r);
@@ -476,13 +511,13 @@ struct Simplifier::Impl : Stages {
         dv.steep_rate = r.steep;
         if (!steep) {
           strat.set_point_area(target ? point_area : 0.0f);  // a rate asked for alone is kept as asked
-          return strat.sample(scratch, n, r.flat, out);
+          return strat.sample(scratch, n, of_stored(r.flat), out);
         }
         // A cell steep only by dilation (a bead's flat face, or the plate beside an edge) keeps the
         // share of the way from the flat to the steep rate its own curvature earns: the budget goes
         // first to the cells whose own curvature is over the threshold, then to those near it.
         const float rs = at_steep_rate(c.marks) ? r.steep : r.flat + dilated_mix(c.marks) * (r.steep - r.flat);
-        return sub.reduce(scratch, n, grid(rs), reduce::SubPick::kGravity, out);
+        return sub.reduce(scratch, n, grid(of_stored(rs)), reduce::SubPick::kGravity, out);
       }
     }
   }
@@ -720,7 +755,8 @@ Simplifier* Simplifier::create(const Config& cfg, const Budget& b, void* arena, 
                        !(cfg.feature_edge_sigma >= 0.0f && cfg.feature_edge_sigma <= 100.0f) ||
                        !(cfg.feature_ridge >= 0.0f && cfg.feature_ridge <= 1000.0f) ||
                        !(cfg.feature_potential >= 0.0f && cfg.feature_potential <= 1.0f) ||
-                       !(cfg.feature_flat_share >= 0.0f && cfg.feature_flat_share <= 1.0f);
+                       !(cfg.feature_flat_share >= 0.0f && cfg.feature_flat_share <= 1.0f) ||
+                       !(cfg.flat_stream_slack >= 1.0f && cfg.flat_stream_slack <= 1000.0f);
   if (need == 0 || bad_cfg || arena == nullptr) {
     *status = Status::kBadArgument;
     return nullptr;

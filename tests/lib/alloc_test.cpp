@@ -94,6 +94,10 @@ TEST(ZeroAllocation, StreamingAMillionPointsAllocatesNothing) {
     cfg.target_keep = 0.15f;
     stream_armed(cfg, 160.0f, ss::mode_name(mode));  // 2 sensors x 800 points x 641 profiles = 1.03 M points
   }
+  ss::Config cfg;  // cells predicted flat sampled on the fly (Config::flat_stream): the hints' table too
+  cfg.target_keep = 0.15f;
+  cfg.flat_stream = true;
+  stream_armed(cfg, 160.0f, "octree --flat-stream");
 }
 
 // The split simplifier (issue #38, section 2) with its lanes on two threads started before the

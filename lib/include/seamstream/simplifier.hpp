@@ -72,6 +72,14 @@ struct Config {
   /// Every finished cell that received points keeps at least one (no holes). false: a flat cell
   /// asked for no point keeps none, for a hard budget (a link) below one point per cell.
   bool cell_floor = true;
+  /// Mode::kOctreeCurvature: flat cells sampled on the fly (docs/algorithm.md, "Flat cells on the
+  /// fly"). A new cell whose cross cell (same cross indices) finished flat within the last few slabs
+  /// stores only about flat_stream_slack x the share of points that cell kept (at least a fit's
+  /// worth), evenly along its scanlines; at its finish it is fitted and classified as any cell, and
+  /// reduced from what it stored: stratified when flat, gravity centres when it proves steep
+  /// (counted, Stats::thinned_steep). false (default): every point of every cell is stored.
+  bool flat_stream = false;
+  float flat_stream_slack = 4.0f;
   std::uint64_t seed = 1;
   /// Axis the scanner travels along: 0 x, 1 y, 2 z.
   std::uint8_t travel_axis = 0;
@@ -140,6 +148,9 @@ struct Stats {
   std::uint64_t forced_finishes = 0;      ///< cells finished early because the cell or point pool was full
   std::uint64_t aged_finishes = 0;        ///< cells finished by max_cell_age_points
   std::uint64_t cell_overflow_points = 0; ///< points subsampled away inside a full cell (in represented)
+  std::uint64_t thinned_points = 0;       ///< Config::flat_stream: points of thinned cells not stored (in represented)
+  std::uint64_t cells_thinned = 0;        ///< Config::flat_stream: cells predicted flat (stored a share of their points)
+  std::uint64_t thinned_steep = 0;        ///< of cells_thinned: proved steep at their finish (reduced as steep)
   std::uint64_t front_jumps = 0;          ///< scan front moved past the whole window at once
   std::uint64_t reversals = 0;            ///< the travel turned back (a return pass): the pass was finished, the next runs the other way
   std::uint64_t peak_live_cells = 0;

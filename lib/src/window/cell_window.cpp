@@ -57,6 +57,8 @@ void CellWindow::layout(ArenaLayout& a, const WindowBudget& b) noexcept {
   slab_head_ = a.take<std::uint32_t>(b.travel_slabs);
   slab_tail_ = a.take<std::uint32_t>(b.travel_slabs);
   ages_.reset(a.take<AgeEntry>(age_cap_), age_cap_);
+  hint_mask_ = b.hint_slots != 0 ? b.hint_slots - 1u : 0u;
+  hints_ = b.hint_slots != 0 ? a.take<Hint>(b.hint_slots) : nullptr;
 }
 
 void CellWindow::init(std::uint64_t seed) noexcept {
@@ -72,6 +74,7 @@ void CellWindow::init(std::uint64_t seed) noexcept {
   free_chunk_ = 0;
   std::fill(slab_head_, slab_head_ + bud_.travel_slabs, kNone);
   std::fill(slab_tail_, slab_tail_ + bud_.travel_slabs, kNone);
+  if (hints_ != nullptr) std::fill(hints_, hints_ + hint_mask_ + 1, Hint{std::numeric_limits<std::int64_t>::min(), 0, 0, 0, 0});
 }
 
 // -- Geometry -------------------------------------------------------------------------------------
@@ -151,6 +154,15 @@ std::uint32_t CellWindow::hash_slot(std::uint64_t key) const noexcept {
   return static_cast<std::uint32_t>(mix64(key)) & hash_mask_;
 }
 
+std::uint32_t CellWindow::hint_slot(std::int32_t cj, std::int32_t ck) const noexcept {
+  return static_cast<std::uint32_t>(mix64(cell_key(0, cj, ck))) & hint_mask_;
+}
+
+void CellWindow::set_hint(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint32_t q) noexcept {
+  if (hints_ == nullptr) return;
+  hints_[hint_slot(cj, ck)] = Hint{ti, cj, ck, q >= kThinOne ? 0u : q, 0};
+}
+
 std::uint32_t CellWindow::lookup(std::uint64_t key) const noexcept {
   for (std::uint32_t s = hash_slot(key);; s = (s + 1) & hash_mask_) {
     const std::uint32_t id = hash_[s];
@@ -202,6 +214,17 @@ std::uint32_t CellWindow::create(std::uint64_t key, std::int64_t ti, std::int32_
   c.marks = CellMarks{};
   set_box(c);
   c.succ = kNone;
+  c.thin_q = 0;
+  c.thin_acc = 0;
+  if (hints_ != nullptr) {
+    // The hint of the cell of the same cross indices finished last, when it lies a few slabs behind
+    // (a stale one, from before a front jump or of another pass, is ignored).
+    const Hint& h = hints_[hint_slot(cj, ck)];
+    if (h.cj == cj && h.ck == ck && h.ti < ti && ti - h.ti <= kHintReach && (key & octree::kFeatureBit) == 0) {
+      c.thin_q = h.q;
+      c.thin_acc = static_cast<std::uint32_t>(mix64(key)) & (kThinOne - 1u);  // each cell its own phase
+    }
+  }
   // Append at the slab's tail, so a walk over the slab sees late-born cells.
   std::uint32_t& t = slab_tail_[slot(ti)];
   c.prev = t;
@@ -365,10 +388,10 @@ bool CellWindow::open_cell(std::int64_t ti, std::int32_t cj, std::int32_t ck, st
 template <unsigned T>
 PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept {
   // Stored points are added to live_points_ once at the end (every placed point is stored,
-  // subsampled or rejected).
-  const std::uint64_t rejected0 = k.nonfinite + k.outside + k.late, sub0 = k.subsampled;
-  const PlaceResult r = place_loop<T>(pts, n, points_in, k);
-  const std::uint64_t stored = r.done - (k.nonfinite + k.outside + k.late - rejected0) - (k.subsampled - sub0);
+  // subsampled, thinned or rejected).
+  const std::uint64_t rejected0 = k.nonfinite + k.outside + k.late, sub0 = k.subsampled + k.thinned;
+  const PlaceResult r = hints_ != nullptr ? place_loop<T, true>(pts, n, points_in, k) : place_loop<T, false>(pts, n, points_in, k);
+  const std::uint64_t stored = r.done - (k.nonfinite + k.outside + k.late - rejected0) - (k.subsampled + k.thinned - sub0);
   live_points_ += stored;
   return r;
 }
@@ -387,6 +410,7 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
 #else
 #define SS_PLACE_INLINE [[gnu::always_inline]]
 #endif
+template <bool Thin>
 struct CellWindow::PlaceRun {
   CellWindow& w;
   PlaceCounters& k;
@@ -394,15 +418,34 @@ struct CellWindow::PlaceRun {
   Point* run_begin = nullptr;
   Point* slot = nullptr;
   Point* slot_end = nullptr;
+  // Thin only: the cached cell's thinning step and phase (Cell::thin_q, thin_acc), and the points
+  // of the run not stored.
+  std::uint32_t q = 0, acc = 0, skipped = 0;
 
   SS_PLACE_INLINE void load_box() noexcept {
     const Cell& c = w.cells_[w.cache_];
     lo0 = c.lo[0], lo1 = c.lo[1], lo2 = c.lo[2];
     hi0 = c.hi[0], hi1 = c.hi[1], hi2 = c.hi[2];
+    if constexpr (Thin) {
+      q = c.thin_q;
+      // Each entry into the cell (mostly a new scanline) moves the phase by the golden ratio, so a
+      // line whose points in the cell are a multiple of 1 / q does not store the same columns as
+      // the line before it.
+      acc = (c.thin_acc + 40503u) & (kThinOne - 1u);
+    }
   }
   SS_PLACE_INLINE void end_run() noexcept {
     const auto run = static_cast<std::uint32_t>(slot - run_begin);
-    if (run != 0) {
+    if constexpr (Thin) {
+      if (w.cache_ != kNone) {
+        Cell& c = w.cells_[w.cache_];
+        c.count += run;
+        c.seen += run + skipped;
+        c.thin_acc = acc;
+        k.thinned += skipped;
+        skipped = 0;
+      }
+    } else if (run != 0) {
       Cell& c = w.cells_[w.cache_];
       c.count += run;
       c.seen += run;
@@ -423,8 +466,19 @@ struct CellWindow::PlaceRun {
     begin_run();
     return true;
   }
-  // p into the cached cell: false when a chunk is needed and none is free.
+  // p into the cached cell: false when a chunk is needed and none is free. A thinned cell stores
+  // q / kThinOne of its points, evenly along the run (the phase carries over), and counts the rest.
   SS_PLACE_INLINE bool put(const Point& p) noexcept {
+    if constexpr (Thin) {
+      if (q != 0) {
+        acc += q;
+        if (acc < kThinOne) {
+          ++skipped;
+          return true;
+        }
+        acc -= kThinOne;
+      }
+    }
     if (slot != slot_end) {
       *slot++ = p;
       return true;
@@ -441,7 +495,7 @@ struct CellWindow::PlaceRun {
 };
 #undef SS_PLACE_INLINE
 
-template <unsigned T>
+template <unsigned T, bool Thin>
 PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept {
   constexpr unsigned B = T == 0 ? 1 : 0;
   constexpr unsigned C = T == 2 ? 1 : 2;
@@ -451,7 +505,7 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
   const double span = static_cast<double>(bud_.travel_slabs);
   const double b0 = cross_lo_[0], c0 = cross_lo_[1];
   const double nb = cross_span_[0], nc = cross_span_[1];
-  PlaceRun r{*this, k};
+  PlaceRun<Thin> r{*this, k};
   if (cache_ != kNone) {
     r.load_box();
     r.begin_run();

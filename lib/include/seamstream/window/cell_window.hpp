@@ -61,7 +61,23 @@ struct Cell {
   /// The cell a point leaving this one went to last (kNone: none yet). Consecutive scanlines cross
   /// the same cells in the same order, so it is where the next line's point leaving it goes too.
   std::uint32_t succ;
+  /// Thinning (Config::flat_stream): the share of received points stored, in 1/65536 (0: every
+  /// point is stored), from the hint of its cross cell (set_hint); thin_acc is the running phase.
+  std::uint32_t thin_q;
+  std::uint32_t thin_acc;
 };
+
+/// A hint for the cells born later at cross indices (cj, ck): store only q/65536 of their points
+/// (0: all). Written by the stages after the window when a cell of (cj, ck) is finished; a new cell
+/// takes it when the hint's cell lies at most kHintReach slabs behind it.
+struct Hint {
+  std::int64_t ti;
+  std::int32_t cj, ck;
+  std::uint32_t q;
+  std::uint32_t pad;
+};
+inline constexpr std::int64_t kHintReach = 4;
+inline constexpr std::uint32_t kThinOne = 65536;
 
 /// The hash key of cell (ti, cj, ck): the low 21 bits of each index side by side (travel on top),
 /// the same cells as the octree code tells apart (octree::encode keeps the same bits), at a few
@@ -80,6 +96,7 @@ struct WindowBudget {
   std::uint32_t window_points;
   std::uint32_t travel_slabs;   ///< power of two, at most kMaxSlabs
   bool ages;                    ///< keep the age FIFO (max_cell_age_points > 0)
+  std::uint32_t hint_slots = 0; ///< thinning hints (power of two; 0: no thinning)
 };
 
 /// Rejections the window counts while placing (added to, never reset).
@@ -88,6 +105,7 @@ struct PlaceCounters {
   std::uint64_t outside = 0;
   std::uint64_t late = 0;
   std::uint64_t subsampled = 0;    ///< points dropped by the reservoir of a full cell (represented)
+  std::uint64_t thinned = 0;       ///< points of thinned cells not stored (represented)
 };
 
 /// Why place() stopped before the end.
@@ -181,6 +199,13 @@ class CellWindow {
   /// and returns the number copied. O(points).
   std::uint32_t release(std::uint32_t id, Point* dst) noexcept;
 
+  // -- Thinning hints (Config::flat_stream) ------------------------------------------------------
+  /// Cells born from now on at (cj, ck) within kHintReach slabs after ti store q/kThinOne of their
+  /// points (q 0 or >= kThinOne: all). Direct-mapped: a later hint of another cross cell in the same
+  /// slot replaces it. No-op without hint slots. O(1).
+  void set_hint(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint32_t q) noexcept;
+  bool thinning() const noexcept { return hints_ != nullptr; }
+
   // -- Age FIFO (latency bound) ------------------------------------------------------------------
   /// The oldest live cell born before `born_before`, removed from the FIFO; kNone when none.
   /// Amortised O(1).
@@ -198,12 +223,14 @@ class CellWindow {
     return static_cast<std::uint32_t>(static_cast<std::uint64_t>(ti) & (bud_.travel_slabs - 1u));
   }
   std::uint32_t hash_slot(std::uint64_t key) const noexcept;
+  std::uint32_t hint_slot(std::int32_t cj, std::int32_t ck) const noexcept;
   void hash_insert(std::uint32_t id) noexcept;
   void hash_erase(std::uint64_t key) noexcept;
   std::uint32_t create(std::uint64_t key, std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born) noexcept;
   void push_age(std::uint32_t id) noexcept;
+  template <bool Thin>
   struct PlaceRun;  // place_loop's run of points into the cached cell (cell_window.cpp)
-  template <unsigned T>
+  template <unsigned T, bool Thin>
   PlaceResult place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
   template <unsigned T>
   PlaceResult place_axis(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
@@ -228,6 +255,8 @@ class CellWindow {
   std::uint32_t* chunk_tab_ = nullptr;   // one cell's chunk ids, for CellPoints
   std::uint32_t* slab_head_ = nullptr;
   std::uint32_t* slab_tail_ = nullptr;
+  Hint* hints_ = nullptr;
+  std::uint32_t hint_mask_ = 0;
   Ring<AgeEntry> ages_;  // cells in the order they were born, for the age limit
   std::uint32_t age_cap_ = 0;
   Rng rng_{1};   // reservoir sampling in full cells
