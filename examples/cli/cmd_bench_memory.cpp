@@ -19,6 +19,7 @@ struct MemoryOptions {
   ss::SimConfig sc;
   double scale = 1, target = 0;
   bool flat_stream = false;
+  double flat_stream_slack = 4.0;
   std::string mode = "octree";
 };
 
@@ -30,6 +31,7 @@ int bench_memory(const MemoryOptions& o) {
   ss::Config cfg;
   cfg.target_keep = static_cast<float>(o.target);
   cfg.flat_stream = o.flat_stream;
+  cfg.flat_stream_slack = static_cast<float>(o.flat_stream_slack);
   if (!ss::parse_mode(o.mode.c_str(), &cfg.mode)) die("--mode: '" + o.mode + "' is not a method");
   const ss::Budget bud = ss::budget_for_sim(sc);
   std::uint64_t kept = 0;
@@ -40,11 +42,17 @@ int bench_memory(const MemoryOptions& o) {
   const std::size_t need = s->state_bytes();
   std::vector<ss::Point> buf(sim.max_points());
   ss::Scanline l;
-  while (sim.next(buf.data(), &l)) (void)s->push(l);
+  // The most points stored in the window once the calibration's buffer and its replay are behind
+  // (from the 8 x calib_scanlines-th line on): what the window itself holds.
+  std::uint64_t window_peak = 0;
+  while (sim.next(buf.data(), &l)) {
+    (void)s->push(l);
+    if (s->stats().scanlines > 8u * cfg.calib_scanlines) window_peak = std::max(window_peak, s->stats().live_points);
+  }
   (void)s->flush();
   const nlohmann::json j = {{"scale", scale}, {"points_in", s->stats().points_in}, {"points_out", kept},
                             {"state_bytes", need}, {"peak_rss_mib", peak_rss_mib()}, {"balanced", s->stats().balanced()},
-                            {"peak_live_points", s->stats().peak_live_points}, {"thinned_points", s->stats().thinned_points},
+                            {"peak_live_points", s->stats().peak_live_points}, {"window_peak_points", window_peak}, {"thinned_points", s->stats().thinned_points},
                             {"cells_thinned", s->stats().cells_thinned}, {"thinned_steep", s->stats().thinned_steep}};
   std::printf("%s\n", j.dump().c_str());
   return 0;
@@ -57,6 +65,8 @@ Command add_bench_memory(CLI::App& app) {
   c->add_option("--scale", o->scale, "scan length, times --length-mm")->check(within(0.01, 10000))->capture_default_str();
   c->add_option("--target-keep", o->target, "target keep rate; 0: off")->check(zero_or_within(0.0001, 1))->capture_default_str();
   c->add_flag("--flat-stream", o->flat_stream, "octree mode: predicted-flat cells store a share of their points (Config::flat_stream)");
+  c->add_option("--flat-stream-slack", o->flat_stream_slack, "--flat-stream: a predicted-flat cell stores this many times its cell behind's kept share")
+      ->check(within(1, 1000))->capture_default_str();
   c->add_option("--mode", o->mode, "method (random: the window's floor)")
       ->check(CLI::IsMember({"octree", "bbox", "random", "gravity", "curvature", "feature"}))->capture_default_str();
   add_sim_options(c, &o->sc);

@@ -84,6 +84,9 @@ simplify options:
   --sub-mm F         sub-cube side s of the gravity centres (default: derived per cell)
   --flat-keep F      random keep rate in flat cells (default 0.5)
   --steep-keep F     fraction a steep cell keeps when --sub-mm is not given (default 0.9)
+  --flat-stream      octree: a cell whose cell behind finished flat stores only a share of its
+                     points, checked at its finish (docs/algorithm.md, "Flat cells on the fly")
+  --flat-stream-slack F   that share: F x what the cell behind kept a point (default 4)
   --threshold F      curvature threshold factor (default 1.0)
   --threshold-mode auto|mean   reference: 4.5 x running median (auto) or the running mean (paper)
   --dilate cross|full|none     neighbours a steep cell makes steep: 8 in its cross-section

@@ -510,7 +510,10 @@ struct Simplifier::Impl : Stages {
         dv.flat_rate = std::clamp(r.flat, 0.0f, 1.0f);
         dv.steep_rate = r.steep;
         if (!steep) {
-          strat.set_point_area(target ? point_area : 0.0f);  // a rate asked for alone is kept as asked
+          // A rate asked for alone is kept as asked. A thinned cell's rate is scaled to what it
+          // stored, and the area a point stands for with it: by area and by length it is asked what
+          // the cell would be asked with every point stored.
+          strat.set_point_area(target ? point_area * thin_scale : 0.0f);
           return strat.sample(scratch, n, of_stored(r.flat), out);
         }
         // A cell steep only by dilation (a bead's flat face, or the plate beside an edge) keeps the
