@@ -170,6 +170,8 @@ TEST(FlatStream, CountersAddUpAndTheWindowStoresFewerPoints) {
   EXPECT_LE(on_st.thinned_points, on_st.represented);
   EXPECT_GT(on_st.cells_thinned, 0u);
   EXPECT_EQ(on_st.kept(), on.kept.size());
+  // Every finished cell kept a point (the floor), the thinned ones too, however few points they got.
+  EXPECT_EQ(on.cells.size(), on_st.cells_flat + on_st.cells_steep) << "a finished cell kept no point";
   // The kept fraction still converges on the target.
   EXPECT_NEAR(static_cast<double>(on_st.kept()) / static_cast<double>(on_st.points_in), 0.15, 0.01);
   EXPECT_LT(on_peak, off_peak * 7 / 10) << "most points stored " << on_peak << " against " << off_peak;

@@ -14,6 +14,8 @@ namespace seamstream::window {
 
 namespace {
 
+// A thinned cell's phase step at each entry (a new scanline, mostly): 1 / golden ratio of kThinOne.
+constexpr std::uint32_t kGoldenStep = 40503u;
 
 template <unsigned T>
 inline float coord(const Point& p) {
@@ -221,8 +223,10 @@ std::uint32_t CellWindow::create(std::uint64_t key, std::int64_t ti, std::int32_
     // (a stale one, from before a front jump or of another pass, is ignored).
     const Hint& h = hints_[hint_slot(cj, ck)];
     if (h.cj == cj && h.ck == ck && h.ti < ti && ti - h.ti <= kHintReach && (key & octree::kFeatureBit) == 0) {
+      // The phase makes the first point stored (load_box steps it by kGoldenStep, put() adds q before
+      // the test): a cell that received points keeps one (Config::cell_floor), however few it gets.
       c.thin_q = h.q;
-      c.thin_acc = static_cast<std::uint32_t>(mix64(key)) & (kThinOne - 1u);  // each cell its own phase
+      c.thin_acc = (2u * kThinOne - h.q - kGoldenStep) & (kThinOne - 1u);
     }
   }
   // Append at the slab's tail, so a walk over the slab sees late-born cells.
@@ -431,7 +435,7 @@ struct CellWindow::PlaceRun {
       // Each entry into the cell (mostly a new scanline) moves the phase by the golden ratio, so a
       // line whose points in the cell are a multiple of 1 / q does not store the same columns as
       // the line before it.
-      acc = (c.thin_acc + 40503u) & (kThinOne - 1u);
+      acc = (c.thin_acc + kGoldenStep) & (kThinOne - 1u);
     }
   }
   SS_PLACE_INLINE void end_run() noexcept {
