@@ -280,3 +280,11 @@ foreach(t seamstream_cli_test seamstream_genicam_test seamstream_robot_loop_test
     target_compile_options(${t} PRIVATE ${seamstream_light_opt})
   endif()
 endforeach()
+# seamstream_tests' own code (GoogleTest bodies, the test scans, brute-force references) is not what
+# it measures: lib/ and drivers/ are built as everywhere else. In the release build it compiles at
+# -O1: at -O3 the target took 144 CPU-seconds to build against 88, and its tests ran no faster (165
+# against 157 CPU-seconds; 2026-12-24, the 2-core VM, without ccache). The sanitizer build keeps -O1
+# there too: at -O0 its tests took twice the CPU (476 against 231 seconds).
+if(NOT SEAMSTREAM_SANITIZE)
+  target_compile_options(seamstream_tests PRIVATE -O1)
+endif()
