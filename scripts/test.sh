@@ -38,8 +38,14 @@ joined() {  # NAME: waits for it; prints its log; its wait beyond the foreground
 static_analysis() {
   echo "== static analysis: clang-tidy (.clang-tidy) and cppcheck over lib/, firmware_iface/, drivers/, at zero findings"
   local rc=0
-  find lib/src firmware_iface/src drivers -name '*.cpp' -print0 |
+  # The core (lib/ but its host tools, firmware_iface/: what ships in firmware) gets the analyzer's
+  # full depth; the host side (lib/src/host, drivers/) its shallow mode (less inlining between
+  # functions): about half the CPU there (126 against 242 CPU-seconds), 2026-12-24.
+  find lib/src firmware_iface/src -path lib/src/host -prune -o -name '*.cpp' -print0 |
     xargs -0 -n 4 -P "$jobs" clang-tidy -p build --quiet 2>/dev/null || { rc=1; echo "static analysis: clang-tidy found the above"; }
+  find lib/src/host drivers -name '*.cpp' -print0 |
+    xargs -0 -n 4 -P "$jobs" clang-tidy -p build --quiet --extra-arg=-Xclang --extra-arg=-analyzer-config \
+      --extra-arg=-Xclang --extra-arg=mode=shallow 2>/dev/null || { rc=1; echo "static analysis: clang-tidy found the above"; }
   cppcheck -j "$jobs" --enable=warning,performance,portability --std=c++20 --inline-suppr --quiet --error-exitcode=1 \
     -I lib/include $(printf -- '-I %s ' drivers/*/include) -I firmware_iface/include lib/src firmware_iface/src drivers ||
     { rc=1; echo "static analysis: cppcheck found the above"; }
