@@ -157,7 +157,7 @@ void RobotServer::end_of_source() noexcept { impl_->q.ended.store(true, std::mem
 void RobotServer::wait_idle(std::uint32_t idle_ms, const std::atomic<bool>* stop_flag) {
   for (;;) {
     if (stop_flag != nullptr && stop_flag->load()) return;
-    if (impl_->seen.load() && mono_ns() - impl_->last_rx_ns.load() >= static_cast<std::uint64_t>(idle_ms) * 1000000ull) return;
+    if (impl_->seen.load() && silent_for(mono_ns(), impl_->last_rx_ns.load(), static_cast<std::uint64_t>(idle_ms) * 1000000ull)) return;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
 }

@@ -192,4 +192,13 @@ TEST(RobotSpec, ParsesAndRefuses) {
   }
 }
 
+// A datagram stored between the idle check's reading of the clock and of the last datagram's time
+// is later than "now": not a silence (the unsigned difference wrapped to 584 years, and `run` ended
+// its answers to a robot still cycling: a closed loop under the sanitizers, 100 late answers).
+TEST(RobotServer, ADatagramAfterTheClockReadIsNotASilence) {
+  EXPECT_FALSE(dr::silent_for(1000, 1001, 400));
+  EXPECT_FALSE(dr::silent_for(1000, 700, 400));
+  EXPECT_TRUE(dr::silent_for(1100, 700, 400));
+}
+
 }  // namespace
