@@ -157,7 +157,13 @@ void RobotServer::end_of_source() noexcept { impl_->q.ended.store(true, std::mem
 void RobotServer::wait_idle(std::uint32_t idle_ms, const std::atomic<bool>* stop_flag) {
   for (;;) {
     if (stop_flag != nullptr && stop_flag->load()) return;
-    if (impl_->seen.load() && silent_for(mono_ns(), impl_->last_rx_ns.load(), static_cast<std::uint64_t>(idle_ms) * 1000000ull)) return;
+    // In this order: seen (stored after the first datagram's time), the last datagram's time, then
+    // the clock (the operands of one expression are unsequenced); a datagram stored after the load
+    // is then never "later than now".
+    if (impl_->seen.load()) {
+      const std::uint64_t last = impl_->last_rx_ns.load();
+      if (silent_for(mono_ns(), last, static_cast<std::uint64_t>(idle_ms) * 1000000ull)) return;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
 }

@@ -67,7 +67,7 @@ struct RobotStats {
 /// Whether the robot has been silent for idle_ns at now_ns, its last datagram at last_ns (both
 /// CLOCK_MONOTONIC). The answering thread may store a last_ns later than a now_ns read just before.
 inline bool silent_for(std::uint64_t now_ns, std::uint64_t last_ns, std::uint64_t idle_ns) {
-  return now_ns - last_ns >= idle_ns;
+  return now_ns > last_ns && now_ns - last_ns >= idle_ns;
 }
 
 class RobotServer {
