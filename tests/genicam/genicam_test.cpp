@@ -4,6 +4,7 @@
 // (arv-fake-gv-camera-0.8, for packet loss with its drop log and for killing it mid-stream). The CLI
 // runs as a subprocess. A fake camera that cannot start is a failure with the reason, never a skip.
 #include <arv.h>
+#include <execinfo.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/prctl.h>
@@ -30,6 +31,25 @@
 namespace dr = seamstream::drivers;
 
 namespace {
+
+// A crash here prints its stack (the process's own and Aravis's threads share it): one test of this
+// file crashed once on a fresh clone (2026-12-24, RegionBeyondTheSensorClampedAndSaid at 0.24 s) and
+// did not again in 140 runs, so the next one must say where. The signal is raised again: ctest sees it.
+void print_stack_and_die(int sig) {
+  void* frames[64];
+  const int n = backtrace(frames, 64);
+  static const char kHead[] = "genicam_test: fatal signal; stack:\n";
+  (void)!write(2, kHead, sizeof kHead - 1);
+  backtrace_symbols_fd(frames, n, 2);
+  signal(sig, SIG_DFL);
+  raise(sig);
+}
+const bool kStackOnCrash = [] {
+  signal(SIGSEGV, print_stack_and_die);
+  signal(SIGBUS, print_stack_and_die);
+  signal(SIGABRT, print_stack_and_die);
+  return true;
+}();
 
 const std::string kCli = SEAMSTREAM_CLI;
 const std::string kData = std::string(SEAMSTREAM_TEST_DATA) + "/genicam";
