@@ -144,14 +144,7 @@ struct LivePipeline {
     for (std::size_t at = 0; at < n;) {  // in pieces of moved's size, as pipe's on_cell does
       const std::size_t k = std::min(n - at, x->moved.size());
       const float* m = x->xf.data();
-      for (std::size_t i = 0; i < k; ++i) {
-        ss::Point q = p[at + i];
-        const float a = q.x_mm, b = q.y_mm, d = q.z_mm;
-        q.x_mm = m[0] * a + m[1] * b + m[2] * d + m[3];
-        q.y_mm = m[4] * a + m[5] * b + m[6] * d + m[7];
-        q.z_mm = m[8] * a + m[9] * b + m[10] * d + m[11];
-        x->moved[i] = q;
-      }
+      for (std::size_t i = 0; i < k; ++i) x->moved[i] = ss::pipeline::transformed(m, p[at + i]);
       on_emit(c, x->moved.data(), k, cell);
       at += k;
     }

@@ -163,14 +163,7 @@ void Pipeline::on_cell(void* ctx, const Point* pts, std::size_t n, const CellInf
     if (s->have_xf_) {
       k = n < s->moved_cap_ ? n : s->moved_cap_;
       const float* m = s->xf_;
-      for (std::size_t i = 0; i < k; ++i) {
-        Point q = pts[i];
-        const float a = q.x_mm, b = q.y_mm, d = q.z_mm;
-        q.x_mm = m[0] * a + m[1] * b + m[2] * d + m[3];
-        q.y_mm = m[4] * a + m[5] * b + m[6] * d + m[7];
-        q.z_mm = m[8] * a + m[9] * b + m[10] * d + m[11];
-        s->moved_[i] = q;
-      }
+      for (std::size_t i = 0; i < k; ++i) s->moved_[i] = transformed(m, pts[i]);
       p = s->moved_;
     }
     if (s->hooks_.on_points) s->hooks_.on_points(s->hooks_.ctx, p, k, cell);

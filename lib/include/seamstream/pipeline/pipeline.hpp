@@ -23,6 +23,15 @@
 
 namespace seamstream::pipeline {
 
+/// A point through a 4 x 4 row-major rigid transform (PipelineConfig::transform's layout).
+inline Point transformed(const float* m, Point q) noexcept {
+  const float a = q.x_mm, b = q.y_mm, d = q.z_mm;
+  q.x_mm = m[0] * a + m[1] * b + m[2] * d + m[3];
+  q.y_mm = m[4] * a + m[5] * b + m[6] * d + m[7];
+  q.z_mm = m[8] * a + m[9] * b + m[10] * d + m[11];
+  return q;
+}
+
 struct PipelineConfig {
   Config core{};                          ///< the simplifier's
   bool filter = false;                    ///< the stream filter in front of the simplifier
