@@ -16,6 +16,10 @@ option(SEAMSTREAM_HOST "Build host parts: drivers, CLI, tests, benchmarks" ON)
 option(SEAMSTREAM_TESTS "Build the tests" ON)
 option(SEAMSTREAM_BENCH "Build the benchmarks" ON)
 option(SEAMSTREAM_WERROR "Treat warnings as errors in lib/ and firmware_iface/" ON)
+# Config::flat_stream's thinning (docs/algorithm.md, "Flat cells on the fly"). OFF compiles it out of
+# lib/ (its share of the flash: docs/c_abi.md): asking for it is then refused (Status::kBadArgument,
+# SS_ERR_ARGUMENT), never ignored. Default ON, on every target.
+option(SEAMSTREAM_FLAT_STREAM "Build Config::flat_stream (cells predicted flat thinned on the fly)" ON)
 set(SEAMSTREAM_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined")
 
 if(SEAMSTREAM_SANITIZE)

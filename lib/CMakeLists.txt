@@ -62,6 +62,8 @@ target_link_libraries(seamstream_core PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen>)
 target_compile_options(seamstream_core PRIVATE ${SEAMSTREAM_STRICT_WARNINGS} -fno-exceptions -fno-rtti -fno-math-errno -ffp-contract=off)
 # Eigen: fixed-size types only, never touch the heap.
 target_compile_definitions(seamstream_core PRIVATE EIGEN_NO_MALLOC EIGEN_NO_DEBUG)
+# Read in lib/src only (Simplifier::flat_stream_built() tells the rest): no header changes with it.
+target_compile_definitions(seamstream_core PRIVATE SEAMSTREAM_FLAT_STREAM=$<BOOL:${SEAMSTREAM_FLAT_STREAM}>)
 add_library(seamstream::core ALIAS seamstream_core)
 set_target_properties(seamstream_core PROPERTIES EXPORT_NAME core)
 install(TARGETS seamstream_core EXPORT seamstreamTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

@@ -60,6 +60,14 @@ bool to_cpp(const ss_config* c, const ss_budget* b, ss::Config* cfg, ss::Budget*
   cfg->feature_ridge = c->feature_ridge;
   cfg->feature_potential = c->feature_potential;
   cfg->feature_flat_share = c->feature_flat_share;
+  // flat_stream (since 0.8): refused when on and not built or with a slack outside [1, 1000] (NaN
+  // too); when off the slack is not read (a 0.7 caller's zeroed field), the C++ default goes in.
+  cfg->flat_stream = c->flat_stream != 0;
+  if (cfg->flat_stream) {
+    if (!ss::Simplifier::flat_stream_built()) return false;
+    if (!(c->flat_stream_slack >= 1.0f && c->flat_stream_slack <= 1000.0f)) return false;
+    cfg->flat_stream_slack = c->flat_stream_slack;
+  }
   bud->live_cells = b->live_cells;
   bud->points_per_cell = b->points_per_cell;
   bud->window_points = b->window_points;
@@ -135,6 +143,8 @@ void ss_default_config(ss_config* c) {
   c->feature_ridge = d.feature_ridge;
   c->feature_potential = d.feature_potential;
   c->feature_flat_share = d.feature_flat_share;
+  c->flat_stream = 0;
+  c->flat_stream_slack = d.flat_stream_slack;
 }
 
 void ss_default_budget(ss_budget* b) {
@@ -275,6 +285,10 @@ void ss_get_stats(const ss_instance* s, ss_stats* o) {
   o->feature_reach_mm = core.derived().feature_reach_mm;
   o->cell_mm = core.derived().cell_mm;
   o->threshold = core.derived().threshold;
+  o->thinned_points = t.thinned_points;
+  o->cells_thinned = t.cells_thinned;
+  o->thinned_steep = t.thinned_steep;
+  o->peak_live_points = t.peak_live_points;
 }
 
 ss_status ss_send_seam(ss_instance* s, const ss_seam_vertex* v) {
@@ -284,6 +298,8 @@ ss_status ss_send_seam(ss_instance* s, const ss_seam_vertex* v) {
   s->pipe->send_seam(seamstream::cabi::from_c(*v));
   return SS_OK;
 }
+
+int ss_flat_stream_built(void) { return ss::Simplifier::flat_stream_built() ? 1 : 0; }
 
 #define SS_STR2(x) #x
 #define SS_STR(x) SS_STR2(x)

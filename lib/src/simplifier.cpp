@@ -62,6 +62,11 @@ bool parse_mode(const char* s, Mode* out) noexcept {
 namespace {
 
 using window::kNone;
+// Config::flat_stream's thinning built (CMake SEAMSTREAM_FLAT_STREAM; window/cell_window.cpp reads it too).
+#ifndef SEAMSTREAM_FLAT_STREAM
+#define SEAMSTREAM_FLAT_STREAM 1
+#endif
+constexpr bool kThinBuilt = SEAMSTREAM_FLAT_STREAM != 0;
 constexpr std::int64_t kQuotaPerPoint = 3;  // finishing work per pushed point: classify + reduce + slack
 
 bool is_pow2(std::uint32_t v) { return v != 0 && (v & (v - 1)) == 0; }
@@ -78,7 +83,7 @@ inline void negate_travel(Point& p, unsigned axis) noexcept {
 // twice the live cells rounded up to a power of two (a section holds far fewer cells than the
 // window's slabs together); none without the switch or in another mode.
 std::uint32_t hint_slots(const Config& cfg, const Budget& b) {
-  if (!cfg.flat_stream || cfg.mode != Mode::kOctreeCurvature) return 0;
+  if (!kThinBuilt || !cfg.flat_stream || cfg.mode != Mode::kOctreeCurvature) return 0;
   std::uint32_t s = 64;
   while (s < 2u * b.live_cells && s < (1u << 28)) s <<= 1;
   return s;
@@ -424,7 +429,7 @@ struct Simplifier::Impl : Stages {
       ++st.cells_thinned;
       st.thinned_steep += steep ? 1u : 0u;
     }
-    if (win.thinning()) set_hint(c, steep, kept);
+    if (kThinBuilt && win.thinning()) set_hint(c, steep, kept);
     // The rate control's own-steep share: the cells reduced at the steep rate.
     const bool full = steep && at_steep_rate(c.marks);
     rate.finished(c.seen, kept, full, steep && !full, dilated_mix(c.marks));
@@ -465,7 +470,7 @@ struct Simplifier::Impl : Stages {
     const float d0 = win.cell_mm();
     // A thinned cell (Config::flat_stream) stored n of the c.seen points it received: its rates,
     // shares of what it received, are asked of what it stored (all of them at most).
-    const float thin_scale = c.thin_q != 0 && n != 0 ? static_cast<float>(c.seen) / static_cast<float>(n) : 1.0f;
+    const float thin_scale = kThinBuilt && c.thin_q != 0 && n != 0 ? static_cast<float>(c.seen) / static_cast<float>(n) : 1.0f;
     auto of_stored = [thin_scale](float r) { return thin_scale == 1.0f ? r : std::min(1.0f, r * thin_scale); };
     auto grid = [&](float r) {
       return (!target && cfg.sub_mm > 0.0f) ? reduce::SubCubeReducer::grid_of_side(corner, d0, cfg.sub_mm)
@@ -731,6 +736,7 @@ std::size_t Simplifier::required_bytes(const Config& cfg, const Budget& b) noexc
       b.live_cells > (1u << 28) || b.window_points > (1u << 30) || b.max_scanline == 0)
     return 0;
   if (cfg.cell_mm <= 0.0f && b.calib_points == 0) return 0;
+  if (cfg.flat_stream && !kThinBuilt) return 0;  // compiled out (SEAMSTREAM_FLAT_STREAM=OFF): refused, not ignored
   if (cfg.mode == Mode::kFeature && (b.feature_rings == 0 || b.feature_rings > 64 || b.max_scanline > (1u << 20) ||
                                     b.feature_line_stride == 0 || b.feature_line_stride > 16))
     return 0;
@@ -741,6 +747,8 @@ std::size_t Simplifier::required_bytes(const Config& cfg, const Budget& b) noexc
   scratch_copy.lay(a, cfg, b);
   return a.bytes();
 }
+
+bool Simplifier::flat_stream_built() noexcept { return kThinBuilt; }
 
 Simplifier* Simplifier::create(const Config& cfg, const Budget& b, void* arena, std::size_t bytes,
                                EmitFn emit, void* emit_ctx, Status* status) noexcept {

@@ -26,7 +26,7 @@ extern "C" {
 #endif
 
 #define SS_VERSION_MAJOR 0
-#define SS_VERSION_MINOR 7
+#define SS_VERSION_MINOR 8
 #define SS_VERSION_PATCH 0
 
 /* A call kept for one minor version beside its replacement: the compiler says so (GCC, Clang)
@@ -76,6 +76,18 @@ typedef struct {
   float feature_ridge;          /* valley-ridge: |k| over this x mean |k| (C_T, 3) */
   float feature_potential;      /* potential: steep-gradient share over this (T_g, 0.5) */
   float feature_flat_share;     /* with a target: the share non-feature points are guaranteed (0.5) */
+  /* Since 0.8, SS_MODE_OCTREE only (the other modes ignore it, as the C++ Config does): flat cells
+   * sampled on the fly (docs/algorithm.md, "Flat cells on the fly"; docs/c_abi.md, "Flat cells on
+   * the fly"). A cell whose cross cell behind it finished flat stores only about flat_stream_slack x
+   * the share that cell kept (at least a fit's worth), is still classified at its finish, and is
+   * reduced as steep from what it stored if it proves steep. The window's stored points about halve
+   * (budget window_points can shrink); the instance takes a hint table of 24 B a slot, slots the
+   * power of two >= 2 x live_cells (at least 64): 24,576 B with ss_default_budget. Off by default.
+   * Refused (ss_required_bytes 0, SS_ERR_ARGUMENT) when on and the library was built without it
+   * (ss_flat_stream_built() 0), or when on with flat_stream_slack not in [1, 1000] (NaN too); when
+   * off, flat_stream_slack is not read. */
+  int flat_stream;              /* 1: on; 0: off (ss_default_config) */
+  float flat_stream_slack;      /* stored share over the cell behind's kept share (4) */
 } ss_config;
 
 typedef struct {
@@ -129,6 +141,12 @@ typedef struct {
   /* since 0.5: SS_MODE_FEATURE's feature points by test (a point under its first) */
   uint64_t features_edge, features_ridge, features_potential;
   float feature_reach_mm;   /* the neighbourhood reach in force (derived or given) */
+  /* since 0.8: flat_stream's thinning (0 when it is off) and the window's high-water mark */
+  uint64_t thinned_points;  /* points of thinned cells not stored (counted in represented) */
+  uint64_t cells_thinned;   /* cells predicted flat that stored a share of their points */
+  uint64_t thinned_steep;   /* of cells_thinned: proved steep at their finish (reduced as steep) */
+  uint64_t peak_live_points; /* most points stored at once (window and calibration buffer): what
+                                budget window_points must hold */
 } ss_stats;
 
 void ss_default_config(ss_config* cfg);
@@ -186,6 +204,10 @@ ss_status ss_set_frame_coding(ss_instance* s, ss_frame_coding coding);
 
 /* The counters (points_in = kept + represented + rejected + live, always). O(1). */
 void ss_get_stats(const ss_instance* s, ss_stats* out);
+
+/* Since 0.8: 1 when the library was built with flat_stream (CMake SEAMSTREAM_FLAT_STREAM, ON by
+ * default), 0 when it was compiled out (a smaller image: docs/c_abi.md). O(1). */
+int ss_flat_stream_built(void);
 
 const char* ss_version(void);      /* "seamstream C ABI MAJOR.MINOR.PATCH", SS_VERSION_* as text */
 uint32_t ss_version_number(void); /* major << 16 | minor << 8 | patch */

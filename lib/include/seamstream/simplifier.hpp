@@ -78,6 +78,9 @@ struct Config {
   /// worth), evenly along its scanlines; at its finish it is fitted and classified as any cell, and
   /// reduced from what it stored: stratified when flat, gravity centres when it proves steep
   /// (counted, Stats::thinned_steep). false (default): every point of every cell is stored.
+  /// Built only with the CMake option SEAMSTREAM_FLAT_STREAM (ON by default; Simplifier::
+  /// flat_stream_built()): without it, true is refused (required_bytes 0, create kBadArgument).
+  /// flat_stream_slack: in [1, 1000], checked whether flat_stream is on or not.
   bool flat_stream = false;
   float flat_stream_slack = 4.0f;
   std::uint64_t seed = 1;
@@ -211,8 +214,11 @@ class Simplifier {
  public:
   /// Bytes the arena must have for this config and budget; 0 when the budget is invalid
   /// (zero capacities, travel_slabs not a power of two or over 2^21 (the octree code's travel
-  /// bits), points_per_cell > window_points).
+  /// bits), points_per_cell > window_points), or Config::flat_stream asked for and not built.
   [[nodiscard]] static std::size_t required_bytes(const Config& cfg, const Budget& budget) noexcept;
+
+  /// Whether Config::flat_stream was built (CMake SEAMSTREAM_FLAT_STREAM); false: asking for it is refused.
+  [[nodiscard]] static bool flat_stream_built() noexcept;
 
   /// Places an instance in [arena, arena + bytes). Returns null and sets *status on a bad config,
   /// a too small or misaligned arena. emit is called for every finished cell. O(capacity) to clear

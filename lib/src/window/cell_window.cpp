@@ -14,6 +14,13 @@ namespace seamstream::window {
 
 namespace {
 
+// Config::flat_stream's thinning built (CMake SEAMSTREAM_FLAT_STREAM): without it no hint table is
+// laid out (Simplifier refuses the option) and the thinning loops are not compiled.
+#ifndef SEAMSTREAM_FLAT_STREAM
+#define SEAMSTREAM_FLAT_STREAM 1
+#endif
+constexpr bool kThinBuilt = SEAMSTREAM_FLAT_STREAM != 0;
+
 // A thinned cell's phase step at each entry (a new scanline, mostly): 1 / golden ratio of kThinOne.
 constexpr std::uint32_t kGoldenStep = 40503u;
 
@@ -161,7 +168,7 @@ std::uint32_t CellWindow::hint_slot(std::int32_t cj, std::int32_t ck) const noex
 }
 
 void CellWindow::set_hint(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint32_t q) noexcept {
-  if (hints_ == nullptr) return;
+  if (!kThinBuilt || hints_ == nullptr) return;
   hints_[hint_slot(cj, ck)] = Hint{ti, cj, ck, q >= kThinOne ? 0u : q, 0};
 }
 
@@ -218,7 +225,7 @@ std::uint32_t CellWindow::create(std::uint64_t key, std::int64_t ti, std::int32_
   c.succ = kNone;
   c.thin_q = 0;
   c.thin_acc = 0;
-  if (hints_ != nullptr) {
+  if (kThinBuilt && hints_ != nullptr) {
     // The hint of the cell of the same cross indices finished last, when it lies a few slabs behind
     // (a stale one, from before a front jump or of another pass, is ignored).
     const Hint& h = hints_[hint_slot(cj, ck)];
@@ -394,7 +401,12 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
   // Stored points are added to live_points_ once at the end (every placed point is stored,
   // subsampled, thinned or rejected).
   const std::uint64_t rejected0 = k.nonfinite + k.outside + k.late, sub0 = k.subsampled + k.thinned;
-  const PlaceResult r = hints_ != nullptr ? place_loop<T, true>(pts, n, points_in, k) : place_loop<T, false>(pts, n, points_in, k);
+  PlaceResult r{};
+  if constexpr (kThinBuilt) {
+    r = hints_ != nullptr ? place_loop<T, true>(pts, n, points_in, k) : place_loop<T, false>(pts, n, points_in, k);
+  } else {
+    r = place_loop<T, false>(pts, n, points_in, k);
+  }
   const std::uint64_t stored = r.done - (k.nonfinite + k.outside + k.late - rejected0) - (k.subsampled + k.thinned - sub0);
   live_points_ += stored;
   return r;
