@@ -156,6 +156,10 @@ set_target_properties(seamstream_abi_test PROPERTIES C_STANDARD 99 C_STANDARD_RE
 target_compile_options(seamstream_abi_test PRIVATE -Wall -Wextra -pedantic)
 target_link_libraries(seamstream_abi_test PRIVATE seamstream_c seamstream_rx m)
 add_test(NAME CAbi.Core COMMAND seamstream_abi_test)
+# The C ABI's flat_stream against the C++ Simplifier on the same scans (byte for byte).
+add_executable(seamstream_abi_flat_test c/flat_stream_test.cpp)
+target_link_libraries(seamstream_abi_flat_test PRIVATE seamstream_c seamstream_sim GTest::gtest_main)
+add_test(NAME CAbi.FlatStream COMMAND seamstream_abi_flat_test)
 # The two-core C ABI (seamstream_split.h) from C99 with two POSIX threads; its allocation counter
 # (tests/alloc_counter.hpp) cannot coexist with a sanitizer's interposition, and is left out there.
 find_package(Threads REQUIRED)

@@ -375,6 +375,114 @@ static void feature_abi(void) {
          (double)st.feature_reach_mm);
 }
 
+/* flat_stream (0.8): the scan with and without it, the same target. Returns the stats of the run. */
+static unsigned char flat_mem[4 << 20] __attribute__((aligned(16)));
+/* *late_peak: the most points stored after a push in the scan's second half (the peak is the
+ * window's start, before any cell behind has finished: the same with and without). */
+static void flat_run(int on, ss_stats* st, size_t* polled, uint64_t* late_peak) {
+  ss_config cfg;
+  ss_budget bud;
+  ss_instance* s = NULL;
+  ss_scanline_header h;
+  ss_point line[SCAN_C_POINTS];
+  ss_out_point out[64];
+  size_t n;
+  unsigned k;
+  ss_status r;
+  ss_default_config(&cfg);
+  ss_default_budget(&bud);
+  cfg.target_keep = 0.15f;
+  cfg.cell_mm = 4.0f; /* no calibration buffer: the peak is the window's (a derived cell's would be the buffer's) */
+  cfg.flat_stream = on;
+  /* A window that holds the scan's need, so the peak is what the cells stored, not the budget. */
+  bud.window_points = 24576;
+  bud.live_cells = 1024;
+  bud.output_points = bud.window_points + bud.max_scanline;
+  CHECK(ss_required_bytes(&cfg, &bud) > 0 && ss_required_bytes(&cfg, &bud) <= sizeof flat_mem);
+  *polled = 0;
+  *late_peak = 0;
+  memset(&h, 0, sizeof h);
+  memset(st, 0, sizeof *st);
+  CHECK(ss_init(flat_mem, sizeof flat_mem, &cfg, &bud, &s) == SS_OK);
+  if (s == NULL) return;
+  for (k = 0; k < 200; ++k) {
+    scan_c_profile(k, line);
+    h.sequence = k;
+    while ((r = ss_push(s, &h, line, SCAN_C_POINTS)) == SS_ERR_OUTPUT_FULL)
+      while ((n = ss_poll_points(s, out, 64)) != 0) *polled += n;
+    CHECK(r == SS_OK);
+    while ((n = ss_poll_points(s, out, 64)) != 0) *polled += n;
+    ss_get_stats(s, st);
+    if (k >= 100 && st->live_points > *late_peak) *late_peak = st->live_points;
+  }
+  while ((r = ss_flush(s)) == SS_ERR_OUTPUT_FULL)
+    while ((n = ss_poll_points(s, out, 64)) != 0) *polled += n;
+  CHECK(r == SS_OK);
+  while ((n = ss_poll_points(s, out, 64)) != 0) *polled += n;
+  ss_get_stats(s, st);
+}
+
+static void flat_stream_abi(void) {
+  ss_config cfg;
+  ss_budget bud;
+  ss_instance* s = NULL;
+  ss_stats on, off;
+  size_t polled_on, polled_off, need_off, need_on;
+  uint64_t late_on, late_off;
+  const float bad[] = {0.0f, -1.0f, 0.999f, 1000.5f};
+  unsigned i;
+  volatile float zero = 0.0f;
+  ss_default_config(&cfg);
+  ss_default_budget(&bud);
+  CHECK(cfg.flat_stream == 0 && cfg.flat_stream_slack == 4.0f); /* off, Config::flat_stream_slack's 4 */
+  need_off = ss_required_bytes(&cfg, &bud);
+  cfg.flat_stream = 1;
+  need_on = ss_required_bytes(&cfg, &bud);
+  if (!ss_flat_stream_built()) {
+    /* Compiled out (SEAMSTREAM_FLAT_STREAM=OFF): refused, never ignored; off still runs. */
+    printf("flat_stream: not built, refused\n");
+    CHECK(need_on == 0);
+    CHECK(ss_init(link_mem, sizeof link_mem, &cfg, &bud, &s) == SS_ERR_ARGUMENT);
+    flat_run(0, &off, &polled_off, &late_off);
+    CHECK(off.points_in == 200u * SCAN_C_POINTS && polled_off == off.kept_flat + off.kept_steep);
+    return;
+  }
+  /* The hint table: 24 B a slot, 1,024 slots (the power of two >= 2 x 512 live cells). */
+  CHECK(need_on == need_off + 24u * 1024u);
+  for (i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
+    cfg.flat_stream_slack = bad[i];
+    CHECK(ss_required_bytes(&cfg, &bud) == 0);
+    CHECK(ss_init(link_mem, sizeof link_mem, &cfg, &bud, &s) == SS_ERR_ARGUMENT);
+  }
+  cfg.flat_stream_slack = zero / zero; /* NaN */
+  CHECK(ss_required_bytes(&cfg, &bud) == 0);
+  CHECK(ss_init(link_mem, sizeof link_mem, &cfg, &bud, &s) == SS_ERR_ARGUMENT);
+  cfg.flat_stream = 0; /* off: the slack is not read (a 0.7 caller's zeroed field) */
+  CHECK(ss_required_bytes(&cfg, &bud) == need_off);
+  CHECK(ss_init(link_mem, sizeof link_mem, &cfg, &bud, &s) == SS_OK);
+
+  flat_run(0, &off, &polled_off, &late_off);
+  flat_run(1, &on, &polled_on, &late_on);
+  CHECK(off.thinned_points == 0 && off.cells_thinned == 0);
+  CHECK(on.points_in == 200u * SCAN_C_POINTS && on.live_points == 0);
+  CHECK(on.points_in == on.kept_flat + on.kept_steep + on.represented + on.rejected_nonfinite + on.rejected_outside +
+                            on.rejected_late + on.rejected_budget);
+  CHECK(polled_on == on.kept_flat + on.kept_steep);
+  CHECK(on.cells_thinned > 0 && on.thinned_points > 0);
+  CHECK(on.thinned_points + on.cell_overflow_points <= on.represented); /* not stored, so represented */
+  CHECK(on.thinned_steep <= on.cells_thinned);
+  CHECK(on.kept_steep > 0);
+  CHECK(on.peak_live_points > 0 && on.peak_live_points <= off.peak_live_points);
+  CHECK(late_on > 0 && 4 * late_on < 3 * late_off); /* the window stores under 3/4 of its points */
+  CHECK(on.forced_finishes == 0 && off.forced_finishes == 0); /* the window was never full */
+  printf("flat_stream: stored points, second half's peak %llu (off %llu), the scan's %llu (off %llu), %llu cells thinned (%llu proved steep), %llu points not stored; "
+         "kept %llu (off %llu); %llu bytes (off %llu)\n",
+         (unsigned long long)late_on, (unsigned long long)late_off, (unsigned long long)on.peak_live_points,
+         (unsigned long long)off.peak_live_points, (unsigned long long)on.cells_thinned, (unsigned long long)on.thinned_steep, (unsigned long long)on.thinned_points,
+         (unsigned long long)polled_on, (unsigned long long)polled_off, (unsigned long long)need_on,
+         (unsigned long long)need_off);
+}
+
 int main(void) {
   ss_config cfg;
   ss_budget bud;
@@ -498,6 +606,7 @@ int main(void) {
   seam_abi();
   filter_abi();
   feature_abi();
+  flat_stream_abi();
   {
     const uint64_t varint = coded_scan(0), packed = coded_scan(1);
     CHECK(packed > 0 && (double)packed < 0.7 * (double)varint);

@@ -394,7 +394,7 @@ int main(void) {
   sink ref;
   unsigned k;
   for (k = 0; k < LINES; ++k) scan_c_profile(k, scan[k]);
-  CHECK(strcmp(ss_version(), "seamstream C ABI 0.7.0") == 0 && SS_VERSION_MINOR == 7);
+  CHECK(strcmp(ss_version(), "seamstream C ABI 0.8.0") == 0 && SS_VERSION_MINOR == 8);
   ref.buf = (unsigned char*)malloc(OUT_CAP);
   ref.len = 0;
   ref.points = ref.frames = 0;

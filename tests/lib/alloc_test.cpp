@@ -550,3 +550,42 @@ TEST(ZeroAllocation, IngestFramesAndIsoTpAllocateNothing) {
   EXPECT_EQ(w.robot_points, kept);
   EXPECT_TRUE(w.stage->stats().balanced());
 }
+
+// The C ABI with flat_stream on (0.8): its hint table is in the arena, so ss_init, ss_push, ss_poll_points
+// and ss_flush allocate nothing either.
+TEST(ZeroAllocation, TheCApiWithFlatStreamAllocatesNothing) {
+  if (!ss_flat_stream_built()) GTEST_SKIP() << "built without flat_stream";
+  ss_config cfg;
+  ss_budget bud;
+  ss_default_config(&cfg);
+  ss_default_budget(&bud);
+  cfg.target_keep = 0.15f;
+  cfg.flat_stream = 1;
+  std::vector<unsigned char> raw(ss_required_bytes(&cfg, &bud) + 16);
+  const CScan scan(60.0f);
+  std::vector<ss_out_point> out(256);
+  std::uint64_t polled = 0;
+  ss_instance* s = nullptr;
+  auto drain = [&] {
+    size_t n;
+    while ((n = ss_poll_points(s, out.data(), out.size())) != 0) polled += n;
+  };
+  g_allocs = 0;
+  g_armed = true;
+  const ss_status init = ss_init(align16(raw), raw.size() - 16, &cfg, &bud, &s);
+  for (std::size_t k = 0; init == SS_OK && k < scan.lines.size(); ++k) {
+    while (ss_push(s, &scan.headers[k], scan.lines[k].data(), scan.lines[k].size()) == SS_ERR_OUTPUT_FULL) drain();
+    drain();
+  }
+  if (init == SS_OK) {
+    while (ss_flush(s) == SS_ERR_OUTPUT_FULL) drain();
+    drain();
+  }
+  g_armed = false;
+  ASSERT_EQ(init, SS_OK);
+  EXPECT_EQ(g_allocs.load(), 0) << "the C ABI with flat_stream allocated";
+  ss_stats st;
+  ss_get_stats(s, &st);
+  EXPECT_GT(st.cells_thinned, 0u);  // the thinning ran
+  EXPECT_EQ(polled, st.kept_flat + st.kept_steep);
+}
