@@ -10,7 +10,7 @@ static char g_text[960];
 
 int main(void) {
   scan_result r;
-  scan_cost c = {qemu_systick_up, 0xFFFFFFu, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+  scan_cost c = {qemu_systick_up, 0xFFFFFFu, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
   qemu_systick_start();
   const uint64_t cal_ticks = qemu_calibration_ticks();
   const int status = scan_run_timed(&r, &c);
@@ -49,6 +49,14 @@ int main(void) {
     o = qemu_put_u64(o, c.split_step_total * 2000000u / k / p);
     o = qemu_put(o, " split_step_instructions_max=");
     o = qemu_put_u64(o, c.split_step_max * 2000000u / k);
+    o = qemu_put(o, " target_instructions_mean=");
+    o = qemu_put_u64(o, c.target_total * 2000000u / k / p);
+    o = qemu_put(o, " target_instructions_max=");
+    o = qemu_put_u64(o, c.target_max * 2000000u / k);
+    o = qemu_put(o, " flat_stream_instructions_mean=");
+    o = qemu_put_u64(o, c.flat_total * 2000000u / k / p);
+    o = qemu_put(o, " flat_stream_instructions_max=");
+    o = qemu_put_u64(o, c.flat_max * 2000000u / k);
     o = qemu_put(o, " feature_instance_bytes=");
     o = qemu_put_u64(o, r.feature_bytes);
     o = qemu_put(o, "\n");

@@ -181,6 +181,66 @@ static int split_pass(scan_result* r, scan_cost* c) {
   return 0;
 }
 
+/* The fourth and fifth passes: the first pass's configuration with a target of 15% (frames on,
+ * packed; no seam vertices sent), flat_stream off and then on (C ABI 0.8), in the same arena: the
+ * points kept, a CRC-32C over them, the most points stored after a profile of the scan's second
+ * half, and with it on the points not stored. Built without flat_stream, ss_init must refuse it
+ * (SS_ERR_ARGUMENT) and the fifth pass ends there. */
+static int target_pass(scan_result* r, scan_cost* c, int flat) {
+  ss_config cfg;
+  ss_budget bud;
+  ss_instance* s;
+  ss_stats st;
+  ss_scanline_header h = {0, 0, 0, 0.0, 0};
+  scan_result o = {0};
+  uint64_t late = 0;
+  unsigned k;
+  ss_status e;
+  ss_default_config(&cfg);
+  ss_default_budget(&bud);
+  cfg.frames = 1;
+  cfg.frame_bytes = 1024;
+  cfg.target_keep = 0.15f;
+  cfg.flat_stream = flat;
+  if (flat && !r->flat_built) return ss_init(g_arena, sizeof g_arena, &cfg, &bud, &s) == SS_ERR_ARGUMENT ? 0 : 25;
+  if (ss_required_bytes(&cfg, &bud) > sizeof g_arena) return 26;
+  if (ss_init(g_arena, sizeof g_arena, &cfg, &bud, &s) != SS_OK) return 27;
+  if (ss_set_frame_coding(s, SS_FRAME_PACKED) != SS_OK) return 28;
+  for (k = 0; k <= SCAN_PROFILES; ++k) {
+    const uint32_t t0 = clock_now(c);
+    if (k < SCAN_PROFILES) {
+      scan_c_profile(k, g_line);
+      h.sequence = k;
+      h.travel_mm = 0.25 * k;
+      h.timestamp_ns = 1000000ull * k;
+      while ((e = ss_push(s, &h, g_line, SCAN_C_POINTS)) == SS_ERR_OUTPUT_FULL) drain(s, &o);
+    } else {
+      while ((e = ss_flush(s)) == SS_ERR_OUTPUT_FULL) drain(s, &o);
+    }
+    if (e != SS_OK) return 29;
+    drain(s, &o);
+    if (c && k < SCAN_PROFILES)
+      account(since(c, t0), flat ? &c->flat_total : &c->target_total, flat ? &c->flat_max : &c->target_max);
+    ss_get_stats(s, &st); /* untimed */
+    if (k >= SCAN_PROFILES / 2 && k < SCAN_PROFILES && st.live_points > late) late = st.live_points;
+  }
+  if (st.points_in != st.kept_flat + st.kept_steep + st.represented + st.rejected_nonfinite + st.rejected_outside +
+                          st.rejected_late + st.rejected_budget ||
+      o.polled != st.kept_flat + st.kept_steep || st.thinned_points > st.represented || (flat != 0) != (st.thinned_points != 0))
+    return 30;
+  if (flat) {
+    r->flat_kept = o.polled;
+    r->crc_flat = o.crc_points;
+    r->flat_thinned = st.thinned_points;
+    r->stored_late_on = late;
+  } else {
+    r->target_kept = o.polled;
+    r->crc_target = o.crc_points;
+    r->stored_late_off = late;
+  }
+  return 0;
+}
+
 static void on_filtered(void* ctx, const ss_scanline_header* h, const ss_point* p, size_t n) {
   scan_result* r = (scan_result*)ctx;
   size_t i;
@@ -293,6 +353,12 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
     const int split_status = split_pass(r, c);
     if (split_status != 0) return r->status = split_status;
   }
+  r->flat_built = (uint32_t)ss_flat_stream_built();
+  {
+    int pass_status = target_pass(r, c, 0);
+    if (pass_status == 0) pass_status = target_pass(r, c, 1);
+    if (pass_status != 0) return r->status = pass_status;
+  }
   return 0;
 }
 
@@ -354,6 +420,22 @@ void scan_format(const scan_result* r, char* o, unsigned cap) {
   a = put_dec(o, a, cap, r->feature_points);
   a = put_str(o, a, cap, " crc_feature=");
   a = put_hex(o, a, cap, r->crc_feature);
+  a = put_str(o, a, cap, " target_kept=");
+  a = put_dec(o, a, cap, r->target_kept);
+  a = put_str(o, a, cap, " crc_target=");
+  a = put_hex(o, a, cap, r->crc_target);
+  a = put_str(o, a, cap, " flat_built=");
+  a = put_dec(o, a, cap, r->flat_built);
+  a = put_str(o, a, cap, " flat_kept=");
+  a = put_dec(o, a, cap, r->flat_kept);
+  a = put_str(o, a, cap, " flat_thinned=");
+  a = put_dec(o, a, cap, r->flat_thinned);
+  a = put_str(o, a, cap, " crc_flat=");
+  a = put_hex(o, a, cap, r->crc_flat);
+  a = put_str(o, a, cap, " stored_late=");
+  a = put_dec(o, a, cap, r->stored_late_on);
+  a = put_str(o, a, cap, "/");
+  a = put_dec(o, a, cap, r->stored_late_off);
   a = put_str(o, a, cap, " balanced=");
   a = put_dec(o, a, cap, r->balanced);
   a = put_str(o, a, cap, " status=");

@@ -18,6 +18,15 @@ typedef struct {
   uint64_t feature_kept, feature_points; /* SS_MODE_FEATURE on the same profiles: points kept, of them feature points */
   uint32_t crc_feature; /* CRC-32C over every point it kept: x, y, z (IEEE bits), class */
   uint64_t feature_bytes; /* its instance's memory (ss_required_bytes; not in scan_format: pointers differ by target) */
+  /* The octree pass again with a 15% target, flat_stream off (target_*) and on (flat_*, C ABI 0.8,
+   * when the library has it: ss_flat_stream_built, else flat_built=0 and the pass checks that it is
+   * refused): points kept, CRC-32C over them as crc_points, the points not stored, and the most
+   * points stored after a profile of the scan's second half, on and off. */
+  uint64_t target_kept;
+  uint32_t crc_target;
+  uint32_t flat_built;
+  uint64_t flat_kept, flat_thinned, stored_late_on, stored_late_off;
+  uint32_t crc_flat;
   int status;          /* 0, or the step that failed */
 } scan_result;
 
@@ -31,6 +40,8 @@ typedef struct {
   uint64_t feature_total, feature_max; /* ss_push of a SS_MODE_FEATURE instance and what it emits, polled */
   uint64_t split_push_total, split_push_max; /* ss_split_push (seamstream_split.h): core 0's hand-over of a profile */
   uint64_t split_step_total, split_step_max; /* ss_split_step and what it emits, polled: core 1's work a profile */
+  uint64_t target_total, target_max; /* ss_push with a 15% target and what it emits, polled (frames on) */
+  uint64_t flat_total, flat_max;   /* the same with flat_stream on */
   uint64_t profiles;
 } scan_cost;
 
