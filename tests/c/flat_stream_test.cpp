@@ -210,3 +210,41 @@ TEST(CAbiFlatStream, RequiredBytesGrowByTheCppHintTable) {
     EXPECT_EQ(c_on - c_off, cpp_on - cpp_off_b) << cells << " live cells";
   }
 }
+
+// Either build: with flat_stream built it is accepted; compiled out (cmake -DSEAMSTREAM_FLAT_STREAM=OFF)
+// asking for it is refused by the C++ create (kBadArgument, required_bytes 0) and the C ABI
+// (SS_ERR_ARGUMENT, ss_required_bytes 0), never ignored; off is accepted in both.
+TEST(CAbiFlatStream, AskedForItIsAcceptedOnlyWhenBuilt) {
+  const bool built = ss::Simplifier::flat_stream_built();
+  EXPECT_EQ(ss_flat_stream_built(), built ? 1 : 0);
+  ss_config c;
+  ss::Config cpp;
+  configs(0.15f, 4.0f, &c, &cpp);
+  const ss::Budget bud = c_default_budget();
+  ss::Config cpp_off = cpp;
+  cpp_off.flat_stream = false;
+  const std::size_t off_bytes = ss::Simplifier::required_bytes(cpp_off, bud);
+  ASSERT_GT(off_bytes, 0u);
+  std::vector<unsigned char> raw(off_bytes + 64 * 1024 + 16);
+  ss::Status st = ss::Status::kOk;
+  ss::Simplifier* s = ss::Simplifier::create(cpp, bud, align16(raw), raw.size() - 16, nullptr, nullptr, &st);
+  ss_budget b;
+  ss_default_budget(&b);
+  std::vector<unsigned char> craw(ss_required_bytes(&c, &b) + (built ? 16 : 4 << 20));
+  ss_instance* inst = nullptr;
+  const ss_status cs = ss_init(align16(craw), craw.size() - 16, &c, &b, &inst);
+  if (built) {
+    EXPECT_NE(s, nullptr) << ss::status_name(st);
+    EXPECT_GT(ss::Simplifier::required_bytes(cpp, bud), off_bytes);
+    EXPECT_EQ(cs, SS_OK);
+  } else {
+    EXPECT_EQ(s, nullptr);
+    EXPECT_EQ(st, ss::Status::kBadArgument);
+    EXPECT_EQ(ss::Simplifier::required_bytes(cpp, bud), 0u);
+    EXPECT_EQ(ss_required_bytes(&c, &b), 0u);
+    EXPECT_EQ(cs, SS_ERR_ARGUMENT);
+  }
+  EXPECT_NE(ss::Simplifier::create(cpp_off, bud, align16(raw), raw.size() - 16, nullptr, nullptr, &st), nullptr);
+  c.flat_stream = 0;
+  EXPECT_EQ(ss_init(align16(craw), craw.size() - 16, &c, &b, &inst), SS_OK);
+}
