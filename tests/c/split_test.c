@@ -376,6 +376,21 @@ static void bad_arguments(void) {
   CHECK(ss_split_required_bytes(&c, &b, &sb) == 0);
   b.output_points = b.window_points + b.max_scanline;
   need = ss_split_required_bytes(&c, &b, &sb);
+  /* flat_stream (0.8) through ss_init: its hint table counted, a bad slack refused. */
+  {
+    const size_t inst_off = ss_required_bytes(&c, &b);
+    c.flat_stream = 1;
+    if (ss_flat_stream_built()) {
+      CHECK(ss_required_bytes(&c, &b) > inst_off);
+      CHECK(ss_split_required_bytes(&c, &b, &sb) == need + (ss_required_bytes(&c, &b) - inst_off));
+      c.flat_stream_slack = 0.0f;
+    }
+  }
+  CHECK(ss_split_required_bytes(&c, &b, &sb) == 0); /* a slack of 0, or not built */
+  CHECK(ss_split_init(mem, sizeof mem, &c, &b, &sb, &sp) == SS_ERR_ARGUMENT);
+  setup(&c, &b);
+  b.output_points = b.window_points + b.max_scanline;
+  CHECK(ss_split_required_bytes(&c, &b, &sb) == need);
   CHECK(ss_split_init(mem + 8, sizeof mem - 8, &c, &b, &sb, &sp) == SS_ERR_MISALIGNED);
   CHECK(ss_split_init(mem, need - 16, &c, &b, &sb, &sp) == SS_ERR_TOO_SMALL);
   CHECK(ss_split_init(mem, need, &c, &b, &sb, &sp) == SS_OK);
