@@ -155,6 +155,8 @@ void add_stage_options(CLI::App* app, StageOptions* s) {
 ss::Config StageOptions::config() const {
   ss::Config k = c;
   if (!ss::parse_mode(mode.c_str(), &k.mode)) die("--mode: '" + mode + "' is not a method");
+  if (k.flat_stream && !ss::Simplifier::flat_stream_built())
+    die("--flat-stream: this build has no flat_stream (configured with SEAMSTREAM_FLAT_STREAM=OFF)");
   if (!voxel.empty()) {
     // The improved voxel grid is the gravity mode with one sub-cube a cell: the point nearest the
     // cell's mean. A centroid is not an original point: the stream keeps originals only.

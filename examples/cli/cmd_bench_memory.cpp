@@ -33,6 +33,8 @@ int bench_memory(const MemoryOptions& o) {
   cfg.flat_stream = o.flat_stream;
   cfg.flat_stream_slack = static_cast<float>(o.flat_stream_slack);
   if (!ss::parse_mode(o.mode.c_str(), &cfg.mode)) die("--mode: '" + o.mode + "' is not a method");
+  if (cfg.flat_stream && !ss::Simplifier::flat_stream_built())
+    die("--flat-stream: this build has no flat_stream (configured with SEAMSTREAM_FLAT_STREAM=OFF)");
   const ss::Budget bud = ss::budget_for_sim(sc);
   std::uint64_t kept = 0;
   std::string err;

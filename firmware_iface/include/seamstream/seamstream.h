@@ -145,8 +145,9 @@ typedef struct {
   uint64_t thinned_points;  /* points of thinned cells not stored (counted in represented) */
   uint64_t cells_thinned;   /* cells predicted flat that stored a share of their points */
   uint64_t thinned_steep;   /* of cells_thinned: proved steep at their finish (reduced as steep) */
-  uint64_t peak_live_points; /* most points stored at once (window and calibration buffer): what
-                                budget window_points must hold */
+  uint64_t peak_live_points; /* most points stored at once, window and calibration buffer together
+                                (with a derived cell_mm the scan's start, calibration and its replay,
+                                sets it; flat_stream lowers what the window holds after that) */
 } ss_stats;
 
 void ss_default_config(ss_config* cfg);
