@@ -48,7 +48,7 @@
  * the Cortex-M7 within the run-to-run difference of ss_push's own figure, 730,000 a profile). The
  * ring: 20 bytes a point and 48 an entry (80 KB for ss_split_default_budget's 4 x 1,024 points).
  * Worst stack on Cortex-M7 (scripts/stack_usage.py): ss_split_push and ss_split_flush 148 B,
- * ss_split_step 3,812 B (ss_push's 3,796 B and its own 16), ss_split_init 2,196 B.
+ * ss_split_step 3,836 B (ss_push's 3,820 B and its own 16; 2026-12-25), ss_split_init 2,196 B.
  *
  * Threads: each call below is made from one core (thread) only, the one named; ss_split_instance's
  * instance belongs to core 1. ss_split_get_stats reads both cores' counters: call it while neither
