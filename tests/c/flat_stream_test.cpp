@@ -3,6 +3,7 @@
 // Simplifier::required_bytes does. ctest runs it as CAbi.FlatStream.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <vector>
