@@ -26,7 +26,7 @@ extern "C" {
 #endif
 
 #define SS_VERSION_MAJOR 0
-#define SS_VERSION_MINOR 7
+#define SS_VERSION_MINOR 8
 #define SS_VERSION_PATCH 0
 
 /* A call kept for one minor version beside its replacement: the compiler says so (GCC, Clang)
@@ -76,6 +76,18 @@ typedef struct {
   float feature_ridge;          /* valley-ridge: |k| over this x mean |k| (C_T, 3) */
   float feature_potential;      /* potential: steep-gradient share over this (T_g, 0.5) */
   float feature_flat_share;     /* with a target: the share non-feature points are guaranteed (0.5) */
+  /* Since 0.8, SS_MODE_OCTREE only (the other modes ignore it, as the C++ Config does): flat cells
+   * sampled on the fly (docs/algorithm.md, "Flat cells on the fly"; docs/c_abi.md, "Flat cells on
+   * the fly"). A cell whose cross cell behind it finished flat stores only about flat_stream_slack x
+   * the share that cell kept (at least a fit's worth), is still classified at its finish, and is
+   * reduced as steep from what it stored if it proves steep. The window's stored points about halve
+   * (budget window_points can shrink); the instance takes a hint table of 24 B a slot, slots the
+   * power of two >= 2 x live_cells (at least 64): 24,576 B with ss_default_budget. Off by default.
+   * Refused (ss_required_bytes 0, SS_ERR_ARGUMENT) when on and the library was built without it
+   * (ss_flat_stream_built() 0), or when on with flat_stream_slack not in [1, 1000] (NaN too); when
+   * off, flat_stream_slack is not read. */
+  int flat_stream;              /* 1: on; 0: off (ss_default_config) */
+  float flat_stream_slack;      /* stored share over the cell behind's kept share (4) */
 } ss_config;
 
 typedef struct {
@@ -129,6 +141,13 @@ typedef struct {
   /* since 0.5: SS_MODE_FEATURE's feature points by test (a point under its first) */
   uint64_t features_edge, features_ridge, features_potential;
   float feature_reach_mm;   /* the neighbourhood reach in force (derived or given) */
+  /* since 0.8: flat_stream's thinning (0 when it is off) and the window's high-water mark */
+  uint64_t thinned_points;  /* points of thinned cells not stored (counted in represented) */
+  uint64_t cells_thinned;   /* cells predicted flat that stored a share of their points */
+  uint64_t thinned_steep;   /* of cells_thinned: proved steep at their finish (reduced as steep) */
+  uint64_t peak_live_points; /* most points stored at once, window and calibration buffer together
+                                (with a derived cell_mm the scan's start, calibration and its replay,
+                                sets it; flat_stream lowers what the window holds after that) */
 } ss_stats;
 
 void ss_default_config(ss_config* cfg);
@@ -141,10 +160,10 @@ typedef struct ss_instance ss_instance;
 
 /* Every call below: no allocation, no exception, no global state (instances are independent).
  * Worst stack on Cortex-M7 (-Os, measured by scripts/stack_usage.py from GCC's call graphs, and
- * checked in the test command, 2026-12-24): ss_push 3.7 KB (3,796 B) and ss_flush 3.5 KB (3,604 B)
- * (the simplifier's calibration replay, a finished cell into the packed frame coder, its std::sort
- * at its depth bound, 23 frames of 80 B), ss_init 2.1 KB, ss_required_bytes 1.5 KB, the rest under
- * 100 bytes. */
+ * checked in the test command; 2026-12-25, at 6cb1762 and with C ABI 0.8 alike): ss_push 3.7 KB
+ * (3,820 B) and ss_flush 3.5 KB (3,628 B) (the simplifier's calibration replay, a finished cell
+ * into the packed frame coder, its std::sort at its depth bound, 23 frames of 80 B), ss_init 2.1 KB,
+ * ss_required_bytes 1.5 KB, the rest under 100 bytes. */
 
 /* Bytes an instance needs, 0 when the configuration or budget is invalid (among others: an output
  * queue smaller than max(window_points, calib_points) + max_scanline, which could refuse every
@@ -186,6 +205,10 @@ ss_status ss_set_frame_coding(ss_instance* s, ss_frame_coding coding);
 
 /* The counters (points_in = kept + represented + rejected + live, always). O(1). */
 void ss_get_stats(const ss_instance* s, ss_stats* out);
+
+/* Since 0.8: 1 when the library was built with flat_stream (CMake SEAMSTREAM_FLAT_STREAM, ON by
+ * default), 0 when it was compiled out (a smaller image: docs/c_abi.md). O(1). */
+int ss_flat_stream_built(void);
 
 const char* ss_version(void);      /* "seamstream C ABI MAJOR.MINOR.PATCH", SS_VERSION_* as text */
 uint32_t ss_version_number(void); /* major << 16 | minor << 8 | patch */
