@@ -26,6 +26,16 @@ if(SEAMSTREAM_SANITIZE)
   add_compile_options(-fsanitize=${SEAMSTREAM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${SEAMSTREAM_SANITIZE})
 endif()
+# The independent test peers (tests/tools' generators, examples/robot_sim's controllers: std, protobuf and
+# pugixml only, none of seamstream's code) run uninstrumented in a sanitizer build: the sanitizers are for
+# seamstream's code and the tests that drive it; the peers' own checks run in the release build. Under
+# ASan the T-profile generator's two self-checks took 16.5 s against 3.9 (2026-12-25).
+function(seamstream_unsanitized target)
+  if(SEAMSTREAM_SANITIZE)
+    target_compile_options(${target} PRIVATE -fno-sanitize=all)
+    target_link_options(${target} PRIVATE -fno-sanitize=all)
+  endif()
+endfunction()
 
 # Strict warnings for the code we ship into firmware.
 set(SEAMSTREAM_STRICT_WARNINGS -Wall -Wextra -Wconversion -Wsign-conversion -Wshadow -Wdouble-promotion

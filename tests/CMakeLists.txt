@@ -127,10 +127,12 @@ target_link_libraries(make_damaged_captures PRIVATE seamstream_net)
 # An independent camera + line-laser frame renderer (written from the physical description alone, std only):
 # frames, calib.yml and truth.csv to judge the laser-line extraction by (tools/README_render.md).
 add_executable(render_frames tools/render_frames.cpp)
+seamstream_unsanitized(render_frames)
 add_test(NAME render_frames_self_check COMMAND render_frames --out ${CMAKE_CURRENT_BINARY_DIR}/render_check --frames 3 --self-check)
 # An independent T-profile line-scanner cloud generator (written from the geometry alone, std only): PLY
 # clouds with true occlusion, the true seam and the noiseless surface (tools/README_gen_tprofile.md).
 add_executable(gen_tprofile tools/gen_tprofile.cpp)
+seamstream_unsanitized(gen_tprofile)
 add_test(NAME gen_tprofile_self_check COMMAND gen_tprofile --out ${CMAKE_CURRENT_BINARY_DIR}/gen_check.ply --length 20 --self-check)
 add_test(NAME gen_tprofile_self_check_disturbed COMMAND gen_tprofile --out ${CMAKE_CURRENT_BINARY_DIR}/gen_check_disturbed.ply --length 20
          --sensors 1 --yaw-deg 3 --tilt-deg 5 --bead concave --warp-mm 2 --noise 0.05 --self-check)

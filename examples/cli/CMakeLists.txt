@@ -11,9 +11,11 @@ target_link_libraries(seamstream PRIVATE seamstream_host seamstream_inspect seam
                       PNG::PNG nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(seamstream PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 # CLI11 2.1 (Debian 12's) is header-only and defines its validators in every file that includes it: 4.5 s a
-# file at -O2 and 9 s under the sanitizers, for 25 files. Two batches compile it twice instead (one a core).
+# file at -O2 and 9 s under the sanitizers, for 25 files. Two batches compile it twice instead (one a core;
+# 19 files a batch for the 37: at 18 the 37th was a third batch, 13.6 CPU-s at -O3 and 21.7 under the
+# sanitizers for one file, 2026-12-25).
 # Editing one command then recompiles its batch: -DSEAMSTREAM_CLI_UNITY=OFF for file-by-file builds.
 option(SEAMSTREAM_CLI_UNITY "Build the seamstream tool as two unity files (CLI11 parsed twice, not 25 times)" ON)
 if(SEAMSTREAM_CLI_UNITY)
-  set_target_properties(seamstream PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 18)
+  set_target_properties(seamstream PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 19)
 endif()

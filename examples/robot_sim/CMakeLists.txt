@@ -35,6 +35,10 @@ add_executable(robot_sim_test_responder test_responder.cpp)
 target_compile_options(robot_sim_test_responder PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
 target_link_libraries(robot_sim_test_responder PRIVATE robot_sim_egm_proto ${ROBOT_SIM_PUGIXML})
 
+foreach(t robot_sim_egm_proto robot_sim_common seamstream_rsi_sim seamstream_egm_sim robot_sim_test_responder)
+  seamstream_unsanitized(${t})  # a peer (the top CMakeLists.txt says why)
+endforeach()
+
 if(SEAMSTREAM_TESTS)
   enable_testing()
   add_test(NAME robot_sim_self_test

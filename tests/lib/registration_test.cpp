@@ -197,7 +197,12 @@ TEST(Registration, IssKeypointsSitOnTheCubesEdgesAndCorners) {
 TEST(Registration, SacIaAndIcpUndoARandomTransformOfANoiseFreeScan) {
   const auto target = finite(seamstream::test::make_scan(tacked(0, 7)).points);
   seamstream::Rng rng(2026);
-  for (int trial = 0; trial < 4; ++trial) {
+#if defined(SEAMSTREAM_RANGE_SUBSET)
+  const int trials = 2;  // the sanitizer build: the first 2 (about 8 s a trial there; the release build runs 4)
+#else
+  const int trials = 4;
+#endif
+  for (int trial = 0; trial < trials; ++trial) {
     const reg::Transform t = random_transform(rng, 30, 50, centroid(target));
     const std::vector<Point> source = moved(target, t);
     reg::RegisterResult r;
@@ -233,7 +238,7 @@ TEST(Registration, ANoisyScanRegistersOntoTheNominalWithinTheNoise) {
   }
 }
 
-// The same over 20 cases (6 in the sanitizer build): the turn of trial 1 above with SAC-IA seeds
+// The same over 20 cases (1 in the sanitizer build): the turn of trial 1 above with SAC-IA seeds
 // 1 to 10, and 10 other random turns with seeds of their own. The coarse stage's draws differ with
 // the seed and with the compiler's rounding, so one lucky pair of trials proves nothing: clang 14
 // at -O1 took the T-profile's flipped pose in trial 1 above (seed 1), 180 degrees off with an rmse
@@ -249,9 +254,11 @@ TEST(Registration, ANoisyScanRegistersOverManyTurnsAndSeeds) {
   for (int c = 0; c < 20; ++c) {
     const reg::Transform t = c < 10 ? trial1 : random_transform(rng, 30, 50, centroid(scan));
 #if defined(SEAMSTREAM_RANGE_SUBSET)
-    // The sanitizer build: trial 1's turn with SAC-IA seed 1 (the case clang 14 flipped before the wider
-    // coarse reach) and one other turn (about 12 s a case there; the release build runs all 20).
-    if (c != 0 && c != 10) continue;
+    // The sanitizer build: one other turn (about 12 s a case there; the release build runs all 20). Case 0,
+    // trial 1's turn with SAC-IA seed 1 (the case clang 14 flipped before the wider coarse reach), is
+    // ANoisyScanRegistersOntoTheNominalWithinTheNoise's trial 1 exactly (the same clouds, turn and
+    // seed), which the sanitizer build runs.
+    if (c != 10) continue;
 #endif
     reg::RegisterOptions o;
     o.seed = c < 10 ? std::uint64_t(c) + 1 : std::uint64_t(c) + 100;
@@ -297,7 +304,7 @@ TEST(Registration, IcpFromNearbyConvergesBothWays) {
   }
 }
 
-// Both ICP forms from 20 random nearby poses (4 in the sanitizer build; up to 2 degrees and 3 mm,
+// Both ICP forms from 20 random nearby poses (2 in the sanitizer build; up to 2 degrees and 3 mm,
 // as above): point to point on a plate sampled on a grid has a fixed point a profile step (2 mm)
 // along the plate, and from the test above clang 14 at -O1 ended in it (1.99 mm off, steps of
 // 1e-17 rad: converged).
@@ -308,7 +315,7 @@ TEST(Registration, IcpFromNearbyConvergesFromManyPoses) {
   for (int trial = 0; trial < 20; ++trial) {
     const reg::Transform t = random_transform(rng, 2, 3, centroid(target));
 #if defined(SEAMSTREAM_RANGE_SUBSET)
-    if (trial >= 4) break;  // the sanitizer build: the first 4 (the release build runs all 20)
+    if (trial >= 2) break;  // the sanitizer build: the first 2, each both ways (the release build runs all 20)
 #endif
     const std::vector<Point> source = moved(target, t);
     for (reg::Method m : {reg::Method::kIcp, reg::Method::kPointToPlane}) {

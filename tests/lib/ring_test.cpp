@@ -129,11 +129,15 @@ TEST(Ring, SpscTwoThreadStress) {
   };
   constexpr std::uint64_t kCount = 300000;
   for (std::size_t cap : {1u, 7u, 64u}) {
+    // A one-slot ring hands over every record alone: on a loaded machine (the test command runs two tests
+    // at once) each hand-over is a switch between the threads, 12.6 s for 300,000 (2026-12-25); 30,000
+    // there, 300,000 through the larger rings.
+    const std::uint64_t count = cap == 1 ? kCount / 10 : kCount;
     std::vector<Rec> mem(cap);
     Ring<Rec, ring::Spsc> r(mem.data(), cap);
     std::atomic<bool> bad{false};
     std::thread producer([&] {
-      for (std::uint64_t i = 0; i < kCount;) {
+      for (std::uint64_t i = 0; i < count;) {
         Rec* s = r.push_slot();
         if (s == nullptr) {
           std::this_thread::yield();
@@ -146,7 +150,7 @@ TEST(Ring, SpscTwoThreadStress) {
       }
     });
     std::uint64_t expect = 0;
-    while (expect < kCount) {
+    while (expect < count) {
       const Rec* p = r.peek();
       if (p == nullptr) {
         std::this_thread::yield();

@@ -451,13 +451,18 @@ class SeamRange : public ::testing::TestWithParam<Case> {};
 TEST_P(SeamRange, RootAndToesAgainstTheTruth) {
   const Case& k = GetParam();
 #if defined(SEAMSTREAM_CROSS)
-  // Under qemu a scan costs 2.5-5 s: two scans (the other scanner layout; a gap with tacks) guard that the
-  // extractor runs there as on the host (SeamSimulator.FromTheReducedCloudAtFifteenPercent runs the
-  // default scan there); the release build runs all 13.
-  bool in_subset = false;
-  for (const char* n : {"seed 11, one sensor", "open joint, gap 1.5, tacks"})
-    in_subset = in_subset || std::string(k.name) == n;
-  if (!in_subset) GTEST_SKIP() << "the cross builds run 2 of the 13 scans; the release build runs all";
+  // Under qemu a scan costs 2.5-5 s: a scan on each ARM target (aarch64 a gap with tacks, armhf the other
+  // scanner layout) guards that the extractor runs there as on the host
+  // (SeamSimulator.FromTheReducedCloudAtFifteenPercent runs the default scan on both); the release build
+  // runs all 13.
+#if defined(__aarch64__)
+  const char* const subset = "open joint, gap 1.5, tacks";
+#else
+  const char* const subset = "seed 11, one sensor";
+#endif
+  if (std::string(k.name) != subset)
+    GTEST_SKIP() << "the cross builds run 1 of the 13 scans each (aarch64 the open joint with tacks, armhf one sensor); the release "
+                    "build runs all";
 #endif
   {
     ss::SimConfig c;

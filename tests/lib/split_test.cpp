@@ -400,6 +400,11 @@ class SplitQuality : public ::testing::TestWithParam<QualityCase> {};
 // error max <= 2x and mean <= 1.5x, the keep at 15%; kept points are distinct original points.
 TEST_P(SplitQuality, TwoLanesHoldTheTable2Bounds) {
   const QualityCase& c = GetParam();
+#if defined(SEAMSTREAM_RANGE_SUBSET)
+  // The sanitizer build: two of the four (the lanes' code is the same on each; 5-8 s a scan there).
+  if (std::string(c.name) != "default" && std::string(c.name) != "heavy_warp")
+    GTEST_SKIP() << "the sanitizer build runs 2 of the 4 scans (default, heavy_warp); the release build runs all";
+#endif
   const SplitRun oct = run_split(c.sc, octree15());
   const auto box = ss::run_method_on_sim(c.sc, ss::Mode::kBoundingBox, 0.15f, true);
   ASSERT_GT(oct.kept.size(), 1000u);

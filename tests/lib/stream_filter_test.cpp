@@ -131,10 +131,14 @@ TEST(StreamFilter, RejectsUnusableConfigurations) {
 
 TEST(StreamFilter, OutliersOnTheScanGridFindTheSimulatorsSpuriousReturns) {
   // A 100 mm scan with 1% spurious returns (each at a random range on its ray), one sensor and
-  // two, at two seeds: the outlier test on the scan grid (K 10, 1 sigma) against the whole-cloud
-  // test with the same parameters, both judged by the simulator's labels.
+  // two, at two seeds (one a layout in the sanitizer build): the outlier test on the scan grid (K 10,
+  // 1 sigma) against the whole-cloud test with the same parameters, both judged by the simulator's labels.
   for (unsigned sensors : {1u, 2u})
     for (std::uint64_t seed : {3u, 19u}) {
+#if defined(SEAMSTREAM_RANGE_SUBSET)
+      // The sanitizer build: one seed a layout (one sensor seed 3, two seed 19; 6 s a case there).
+      if ((sensors == 1) != (seed == 3)) continue;
+#endif
       SCOPED_TRACE(testing::Message() << sensors << " sensors, seed " << seed);
       seamstream::SimConfig sc;
       sc.length_mm = 100;

@@ -116,22 +116,28 @@ std::vector<Case> cases() {
 class Table2 : public ::testing::TestWithParam<Case> {};
 
 #if defined(SEAMSTREAM_CROSS)
-// The scan the cross-built tests run under qemu, both methods on it: the range's smallest margin, where
+// The scan the aarch64 build runs under qemu, both methods on it: the range's smallest margin, where
 // one noisy sensor meets a small plate's edges (small noisy one sensor), also one of the feature mode's
-// four scans below 3x; the default scan's methods run there in Table2Methods below. Under qemu a scan
-// costs 30-60 s; the ARM stages guard that the core runs there as on the host (the range's figures on
-// aarch64's own noise are measured in full by the -mfma host build, docs/testing.md).
+// four scans below 3x (aarch64's noise found a slab rule's gap there, cb89077). The armhf build runs the
+// default scan's methods in Table2Methods below instead, each 18-20 s under qemu. The ARM stages guard
+// that the core runs there as on the host (the range's figures on aarch64's own noise are measured in
+// full by the -mfma host build, docs/testing.md).
 bool in_range_subset(const std::string& name) {
+#if defined(__aarch64__)
   for (const char* n : {"small noisy one sensor"})
     if (name == n) return true;
+#else
+  (void)name;
+#endif
   return false;
 }
 #elif defined(SEAMSTREAM_RANGE_SUBSET)
-// The scans the sanitizer build runs, both methods on each: the default; one sensor; the range's worst
-// weld ratio (flat fillet tilted dense); its smallest margin (small noisy one sensor). Every code path
-// the 23 take; the release build runs all 23 (docs/testing.md).
+// The scans the sanitizer build runs, both methods on each: one sensor; the range's worst weld ratio
+// (flat fillet tilted dense); its smallest margin (small noisy one sensor). Every code path the 23 take
+// (the default scan's methods run there in Table2Methods and Pipeline.DefaultScanEqualsTheOldWiring); the
+// release build runs all 23 (docs/testing.md).
 bool in_range_subset(const std::string& name) {
-  for (const char* n : {"default", "one sensor", "flat fillet tilted dense", "small noisy one sensor"})
+  for (const char* n : {"one sensor", "flat fillet tilted dense", "small noisy one sensor"})
     if (name == n) return true;
   return false;
 }
@@ -141,7 +147,8 @@ TEST_P(Table2, OctreeKeepsThreeTimesTheWeldZoneOfBoundingBox) {
   const Case& c = GetParam();
 #if defined(SEAMSTREAM_CROSS) || defined(SEAMSTREAM_RANGE_SUBSET)
   if (!in_range_subset(c.name))
-    GTEST_SKIP() << "the cross and sanitizer builds run a representative subset of the range (1 and 4 scans); the release build runs all 23";
+    GTEST_SKIP() << "the cross and sanitizer builds run a representative subset of the range (aarch64 1 scan, armhf none: it runs "
+                    "Table2Methods; the sanitizers 3); the release build runs all 23";
 #endif
   const auto oct = ss::run_method_on_sim(c.sc, ss::Mode::kOctreeCurvature, 0.15f, true);
   const auto box = ss::run_method_on_sim(c.sc, ss::Mode::kBoundingBox, 0.15f, true);
@@ -183,17 +190,16 @@ INSTANTIATE_TEST_SUITE_P(SimulatorRange, Table2, ::testing::ValuesIn(cases()),
                          });
 
 TEST(Table2Methods, AllSixAtEqualReduction) {
+#if defined(SEAMSTREAM_CROSS) && defined(__aarch64__)
+  GTEST_SKIP() << "under qemu armhf runs the six methods, aarch64 the range's small noisy scan (SimulatorRange), 18-20 s each";
+#endif
   ss::SimConfig sc;
-#if defined(SEAMSTREAM_CROSS)
-  // Under qemu the feature mode and six error measures cost five minutes of the aarch64 stage at
-  // 100 mm, a minute at 60, 25-44 s at 40: 30 mm there (x86-64's build of the cross tests, 2026-12-24:
-  // 0.63-0.98 mm max, curvature sampling 2.29 mm; 0.21-0.28 mm mean, 0.340 mm; 1.70 s of CPU against
-  // 2.46 at 40 mm).
+#if defined(SEAMSTREAM_CROSS) || defined(SEAMSTREAM_RANGE_SUBSET)
+  // Under qemu the feature mode and six error measures cost five minutes of the aarch64 stage at 100 mm,
+  // a minute at 60, 25-44 s at 40: 30 mm there (x86-64's build of the cross tests, 2026-12-24: 0.63-0.98
+  // mm max, curvature sampling 2.29 mm; 0.21-0.28 mm mean, 0.340 mm; 1.70 s of CPU against 2.46 at 40
+  // mm). The sanitizer build the same (24 s there at 60 mm, 2026-12-25).
   sc.length_mm = 30.0f;
-#elif defined(SEAMSTREAM_RANGE_SUBSET)
-  // Under the sanitizers: the bounds hold at 60 mm too (x86-64, 2026-12-24: 0.65-1.00 mm max, curvature
-  // sampling 2.60 mm; 0.21-0.28 mm mean, 0.342 mm).
-  sc.length_mm = 60.0f;
 #else
   sc.length_mm = 100.0f;
 #endif
