@@ -18,8 +18,9 @@ struct GeometricError {
   std::size_t points = 0;
 };
 
-/// Nearest-neighbour distances from every finite point of `input` to `kept`, with a uniform grid
-/// over `kept`. O((|input| + |kept|) log |kept|).
+/// Nearest-neighbour distances from every finite point of `input` to `kept` (exact: the brute force's
+/// distances and sums, GeometricError.GridSearchEqualsBruteForce), with a uniform grid over `kept` and
+/// the input taken cell by cell. O(|input| log |input| + |kept| log |kept|) on a surface.
 GeometricError geometric_error(const std::vector<Point>& input, const std::vector<Point>& kept);
 
 struct Retention {
