@@ -38,12 +38,14 @@ joined() {  # NAME: waits for it; prints its log; its wait beyond the foreground
 static_analysis() {
   echo "== static analysis: clang-tidy (.clang-tidy) and cppcheck over lib/, firmware_iface/, drivers/, at zero findings"
   local rc=0
-  # The core (lib/ but its host tools, firmware_iface/: what ships in firmware) gets the analyzer's
-  # full depth; the host side (lib/src/host, drivers/) its shallow mode (less inlining between
-  # functions): about half the CPU there (126 against 242 CPU-seconds), 2026-12-24.
-  find lib/src firmware_iface/src -path lib/src/host -prune -o -name '*.cpp' -print0 |
+  # The analyzer's full depth where bytes from outside arrive in firmware: the wire and file formats
+  # (lib/src/proto), the C ABI's entry points (firmware_iface/src) and lib/src/core; its shallow mode
+  # (less inlining between functions) on the rest of the core's arithmetic and on the host side
+  # (lib/src/host, drivers/): about a third of the CPU there (the core's numeric files 119 against
+  # about 45 CPU-seconds; the host side 126 against 242), 2026-12-25.
+  find lib/src/proto lib/src/core firmware_iface/src -name '*.cpp' -print0 |
     xargs -0 -n 4 -P "$jobs" clang-tidy -p build --quiet 2>/dev/null || { rc=1; echo "static analysis: clang-tidy found the above"; }
-  find lib/src/host drivers -name '*.cpp' -print0 |
+  find lib/src drivers \( -path lib/src/proto -o -path lib/src/core \) -prune -o -name '*.cpp' -print0 |
     xargs -0 -n 4 -P "$jobs" clang-tidy -p build --quiet --extra-arg=-Xclang --extra-arg=-analyzer-config \
       --extra-arg=-Xclang --extra-arg=mode=shallow 2>/dev/null || { rc=1; echo "static analysis: clang-tidy found the above"; }
   cppcheck -j "$jobs" --enable=warning,performance,portability --std=c++20 --inline-suppr --quiet --error-exitcode=1 \

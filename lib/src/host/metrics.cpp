@@ -35,7 +35,7 @@ class Grid {
     mask_ = n - 1;
     for (std::size_t b = 0, e; b < pts_.size(); b = e) {
       for (e = b + 1; e < pts_.size() && pts_[e].key == pts_[b].key;) ++e;
-      std::size_t s = mix(pts_[b].key) & mask_;
+      std::size_t s = static_cast<std::size_t>(mix(pts_[b].key) & mask_);
       while (slots_[s].key != kEmpty) s = (s + 1) & mask_;
       slots_[s] = Slot{pts_[b].key, b, e};
     }
@@ -45,7 +45,7 @@ class Grid {
   }
   // The kept points of cell `key`: [first, last).
   const Keyed* find(std::uint64_t key, const Keyed** last) const {
-    for (std::size_t s = mix(key) & mask_;; s = (s + 1) & mask_) {
+    for (std::size_t s = static_cast<std::size_t>(mix(key) & mask_);; s = (s + 1) & mask_) {
       if (slots_[s].key == key) {
         *last = pts_.data() + slots_[s].end;
         return pts_.data() + slots_[s].begin;
