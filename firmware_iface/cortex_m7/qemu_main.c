@@ -25,38 +25,25 @@ int main(void) {
     o = qemu_put_u64(o, c.profiles);
     o = qemu_put(o, " calibration_ticks=");
     o = qemu_put_u64(o, cal_ticks);
-    o = qemu_put(o, " seam_instructions_mean=");
-    o = qemu_put_u64(o, c.seam_total * 2000000u / k / p);
-    o = qemu_put(o, " seam_instructions_max=");
-    o = qemu_put_u64(o, c.seam_max * 2000000u / k);
-    o = qemu_put(o, " core_instructions_mean=");
-    o = qemu_put_u64(o, c.core_total * 2000000u / k / p);
-    o = qemu_put(o, " core_instructions_max=");
-    o = qemu_put_u64(o, c.core_max * 2000000u / k);
-    o = qemu_put(o, " filter_instructions_mean=");
-    o = qemu_put_u64(o, c.filter_total * 2000000u / k / p);
-    o = qemu_put(o, " filter_instructions_max=");
-    o = qemu_put_u64(o, c.filter_max * 2000000u / k);
-    o = qemu_put(o, " feature_instructions_mean=");
-    o = qemu_put_u64(o, c.feature_total * 2000000u / k / p);
-    o = qemu_put(o, " feature_instructions_max=");
-    o = qemu_put_u64(o, c.feature_max * 2000000u / k);
-    o = qemu_put(o, " split_push_instructions_mean=");
-    o = qemu_put_u64(o, c.split_push_total * 2000000u / k / p);
-    o = qemu_put(o, " split_push_instructions_max=");
-    o = qemu_put_u64(o, c.split_push_max * 2000000u / k);
-    o = qemu_put(o, " split_step_instructions_mean=");
-    o = qemu_put_u64(o, c.split_step_total * 2000000u / k / p);
-    o = qemu_put(o, " split_step_instructions_max=");
-    o = qemu_put_u64(o, c.split_step_max * 2000000u / k);
-    o = qemu_put(o, " target_instructions_mean=");
-    o = qemu_put_u64(o, c.target_total * 2000000u / k / p);
-    o = qemu_put(o, " target_instructions_max=");
-    o = qemu_put_u64(o, c.target_max * 2000000u / k);
-    o = qemu_put(o, " flat_stream_instructions_mean=");
-    o = qemu_put_u64(o, c.flat_total * 2000000u / k / p);
-    o = qemu_put(o, " flat_stream_instructions_max=");
-    o = qemu_put_u64(o, c.flat_max * 2000000u / k);
+    const struct {
+      const char *mean, *max;
+      uint64_t total, most;
+    } rows[] = {
+        {" seam_instructions_mean=", " seam_instructions_max=", c.seam_total, c.seam_max},
+        {" core_instructions_mean=", " core_instructions_max=", c.core_total, c.core_max},
+        {" filter_instructions_mean=", " filter_instructions_max=", c.filter_total, c.filter_max},
+        {" feature_instructions_mean=", " feature_instructions_max=", c.feature_total, c.feature_max},
+        {" split_push_instructions_mean=", " split_push_instructions_max=", c.split_push_total, c.split_push_max},
+        {" split_step_instructions_mean=", " split_step_instructions_max=", c.split_step_total, c.split_step_max},
+        {" target_instructions_mean=", " target_instructions_max=", c.target_total, c.target_max},
+        {" flat_stream_instructions_mean=", " flat_stream_instructions_max=", c.flat_total, c.flat_max}};
+    unsigned i;
+    for (i = 0; i < sizeof rows / sizeof rows[0]; ++i) {
+      o = qemu_put(o, rows[i].mean);
+      o = qemu_put_u64(o, rows[i].total * 2000000u / k / p);
+      o = qemu_put(o, rows[i].max);
+      o = qemu_put_u64(o, rows[i].most * 2000000u / k);
+    }
     o = qemu_put(o, " feature_instance_bytes=");
     o = qemu_put_u64(o, r.feature_bytes);
     o = qemu_put(o, "\n");
