@@ -1,5 +1,6 @@
 #include "seamstream/split_simplifier.hpp"
 
+#include <atomic>
 #include <cstring>
 #include <new>
 
@@ -55,7 +56,14 @@ struct SplitLane {
   Simplifier* sim = nullptr;
   SplitState* owner = nullptr;
   std::uint32_t index = 0;
+  bool merge_waiting = false;  // the claimer's: the stepping thread is the merger (merges while out is full)
+  // Who steps the lane: 0 free, 1 claimed. exchange(1, acquire) takes it, store(0, release) gives it
+  // back, so everything one owner did to sim, in's consumer end and out's producer end happens
+  // before the next owner's step. On its own line: the two stepping threads write it, not the channels.
+  alignas(64) std::atomic<std::uint32_t> claim{0};
 };
+
+static_assert(std::atomic<std::uint32_t>::is_always_lock_free, "the lane claim needs a lock-free 32-bit atomic");
 
 struct SplitState {
   SplitBudget sb;
@@ -82,10 +90,11 @@ struct SplitState {
     else relax();
   }
 
-  // Lane thread: one record into the lane's output, waiting for room.
+  // Lane thread: one record into the lane's output, waiting for room (a merger's step merges meanwhile).
   void put(SplitLane& l, OutKind kind, const CellInfo* cell, const Point* pts, std::size_t count) noexcept {
     Point* dst;
-    while ((dst = l.out.reserve(count)) == nullptr) wait(l.index);
+    while ((dst = l.out.reserve(count)) == nullptr)
+      if (!l.merge_waiting || merge() != Status::kOk) wait(l.index);
     if (count) std::memcpy(dst, pts, count * sizeof(Point));
     OutRec r{};
     r.kind = kind;
@@ -94,6 +103,12 @@ struct SplitState {
   }
 
   Status push(const Scanline& line, bool borrow) noexcept;
+  Status merge() noexcept;
+  bool try_claim(SplitLane& l) noexcept {
+    return l.claim.load(std::memory_order_relaxed) == 0 && l.claim.exchange(1, std::memory_order_acquire) == 0;
+  }
+  static void unclaim(SplitLane& l) noexcept { l.claim.store(0, std::memory_order_release); }
+  Status step_claimed(SplitLane& l, bool merger) noexcept;
 
   static void on_emit(void* ctx, const Point* pts, std::size_t n, const CellInfo& cell) {
     auto* l = static_cast<SplitLane*>(ctx);
@@ -266,10 +281,42 @@ Status SplitSimplifier::step(std::uint32_t lane) noexcept {
   Impl& m = *impl_;
   if (lane >= m.n) return Status::kBadArgument;
   SplitLane& l = m.lanes[lane];
-  m.hook(SplitPoint::kStepIn, lane);
+  if (!m.try_claim(l)) return Status::kEmpty;  // another thread is stepping it
+  const Status st = m.step_claimed(l, false);
+  SplitState::unclaim(l);
+  return st;
+}
+
+Status SplitSimplifier::step_any(StepAs as, std::uint32_t* stepped) noexcept {
+  Impl& m = *impl_;
+  const bool merger = as == StepAs::kMerger;
+  std::uint32_t first = 0;
+  if (merger) {
+    (void)m.merge();  // what is ready goes first, so the merge's next input is one not stepped yet
+    if (const std::uint8_t* front = m.order.peek()) first = *front;  // the lane the merge waits for
+  }
+  for (std::uint32_t k = 0; k < m.n; ++k) {
+    const std::uint32_t i = (first + k) % m.n;
+    SplitLane& l = m.lanes[i];
+    if (!m.try_claim(l)) continue;
+    const Status st = m.step_claimed(l, merger);
+    SplitState::unclaim(l);
+    if (st == Status::kOk) {
+      if (stepped != nullptr) *stepped = i;
+      return st;
+    }
+  }
+  return Status::kEmpty;
+}
+
+// The caller holds l's claim.
+Status SplitState::step_claimed(SplitLane& l, bool merger) noexcept {
+  SplitState& m = *this;
+  m.hook(SplitPoint::kStepIn, l.index);
   const Point* pts = nullptr;
   const InRec* r = l.in.peek(&pts);
   if (r == nullptr) return Status::kEmpty;
+  l.merge_waiting = merger;
   OutKind end = OutKind::kEndLine;
   if (r->kind == InKind::kLine) {
     Scanline s;
@@ -286,8 +333,10 @@ Status SplitSimplifier::step(std::uint32_t lane) noexcept {
   return Status::kOk;
 }
 
-Status SplitSimplifier::poll() noexcept {
-  Impl& m = *impl_;
+Status SplitSimplifier::poll() noexcept { return impl_->merge(); }
+
+Status SplitState::merge() noexcept {
+  SplitState& m = *this;
   if (m.merging) return Status::kBadState;
   m.merging = true;
   bool any = false;

@@ -4,14 +4,25 @@
 //
 // The library creates no threads. The caller owns them and calls, from each:
 //   producer thread  push() scanlines (copied into the lane's input channel), finish() at the end
-//   lane thread(s)   step(lane): one scanline (or the end of scan) through that lane's Simplifier;
-//                    its finished cells go into the lane's output channel
+//   lane thread(s)   step(lane) or step_any(): one scanline (or the end of scan) through a lane's
+//                    Simplifier; its finished cells go into the lane's output channel
 //   merger thread    poll(): the lanes' cells, in the order of the scanlines that finished them,
 //                    to the emit callback
-// One thread may play several parts (the producer and merger must then be the same thread, and a
-// lane thread may also be one of them); each part is one thread at a time. Hand-over between them
-// through fixed SPSC channels (core/point_channel.hpp) in the caller's arena: no allocation, no
-// lock, no OS call.
+// The producer and the merger are one thread at a time each (if both are played, by the same
+// thread). Any thread may step: a lane is claimed for the step (below), so two threads never step
+// the same lane at once, and the balanced drive of two cores is: thread A pushes and polls and,
+// when push() says full, calls step_any(StepAs::kMerger); thread B calls step_any() in a loop.
+// Hand-over between them through fixed SPSC channels (core/point_channel.hpp) in the caller's
+// arena: no allocation, no lock that blocks, no OS call.
+//
+// Memory ordering of the claim. Each lane has a 32-bit atomic claim word (0 free, 1 held). A step
+// takes it with exchange(1, acquire) (after a relaxed load saw 0, so a busy lane costs no write)
+// and gives it back with store(0, release) after the step's last write. So the lane's Simplifier,
+// its input channel's consumer end and its output channel's producer end are touched by one thread
+// at a time, and all a step did happens before the next step of that lane, whichever thread takes
+// it (release/acquire on the claim word); the channels' own release/acquire pairs order the lane
+// against the producer and the merger, as with one thread a lane. A step that finds its lane held
+// does not wait: step() returns kEmpty, step_any() tries the next lane.
 //
 // Deterministic: every lane sees its sensors' scanlines in input order, so its output is the same
 // whatever the timing, and the merge takes, for each scanline pushed (then for each lane's end of
@@ -45,14 +56,21 @@ enum class SplitPoint : std::uint8_t {
   kPolled,       ///< merger: a cell handed to emit
 };
 
-/// Optional calls at the hand-overs. `wait` is called by a lane thread while its output channel
-/// is full (the merger is behind); null: spin. A thread that is both a lane and the merger must
-/// merge here (call poll()), or its step would wait for itself. `hook` is a test seam, called at every SplitPoint;
+/// Optional calls at the hand-overs. `wait` is called by a stepping thread while its lane's output
+/// channel is full (the merger is behind); null: spin. A thread that is both a lane and the merger
+/// must merge here (call poll()), or its step would wait for itself; a step_any(StepAs::kMerger)
+/// merges by itself first and calls `wait` only when nothing was ready to merge. `hook` is a test seam, called at every SplitPoint;
 /// null: none. Both are called from the thread of the part that reaches the point.
 struct SplitHooks {
   void (*wait)(void* ctx, std::uint32_t lane) = nullptr;
   void (*hook)(void* ctx, SplitPoint where, std::uint32_t lane) = nullptr;
   void* ctx = nullptr;
+};
+
+/// Who calls step_any(): a thread that only steps, or the merger (which also pushes).
+enum class StepAs : std::uint8_t {
+  kLane = 0,  ///< lanes from lane 0 up; waits (hooks.wait) while the output is full
+  kMerger,    ///< polls first, then the lane of the merge's next input first; merges while the output is full
 };
 
 class SplitSimplifier {
@@ -84,10 +102,18 @@ class SplitSimplifier {
   [[nodiscard]] Status finish() noexcept;
 
   // ---- lane thread ----
-  /// One input of `lane` through its Simplifier: kOk when it did one, kEmpty when there was none.
-  /// Cost: the Simplifier's push (or flush); while the output channel is full it waits (hooks.wait)
-  /// for the merger. kBadArgument: lane out of range.
+  /// One input of `lane` through its Simplifier: kOk when it did one, kEmpty when there was none
+  /// or another thread holds the lane. Cost: the Simplifier's push (or flush) and two atomic
+  /// operations on the claim; while the output channel is full it waits (hooks.wait) for the
+  /// merger. kBadArgument: lane out of range. Safe from any thread, beside step_any().
   [[nodiscard]] Status step(std::uint32_t lane) noexcept;
+  /// One input of whichever lane is free and has one: kOk (and *stepped = the lane, if not null),
+  /// kEmpty when no free lane had input. kLane tries lanes 0, 1, ...; kMerger (the producer and
+  /// merger thread only) first polls, then tries the lane whose input the merge waits for, so a
+  /// merger stepping alone never waits on a lane nobody steps, and merges (poll()) instead of
+  /// waiting while its lane's output is full. Which thread steps a lane changes nothing in the
+  /// output. Cost: step()'s, plus a claim attempt a lane tried (a relaxed load when held).
+  [[nodiscard]] Status step_any(StepAs as = StepAs::kLane, std::uint32_t* stepped = nullptr) noexcept;
 
   // ---- merger ----
   /// Hands every cell that is ready, in merge order, to emit. kOk when it handed at least one or
@@ -103,7 +129,8 @@ class SplitSimplifier {
   std::uint32_t emitting_lane() const noexcept;
 
   std::uint32_t lanes() const noexcept;
-  /// A lane's counters and derived parameters: read them from that lane's thread, or after done().
+  /// A lane's counters and derived parameters: read them after done() (or from the lane's only
+  /// stepping thread, when one thread steps it).
   const Stats& stats(std::uint32_t lane) const noexcept;
   const Derived& derived(std::uint32_t lane) const noexcept;
   /// Every lane's counters added (peaks too: a bound of the simultaneous peak); after done().
