@@ -2,8 +2,9 @@
 # seamstream against PCL 1.13 (VoxelGrid at the same keep rate, UniformSampling, NormalEstimation
 # k = 20) on the same clouds in the same process, one thread, the computation alone; and the cell
 # window's floor: the same window with random sampling (no fit, no sub-cubes) against VoxelGrid.
-# On clouds of two sensors also the two-thread SplitSimplifier (two lanes by sensor, this thread pushing,
-# stepping lane 0 and merging, a second thread stepping lane 1; wall clock, best of 3) with its ratio to
+# On clouds of two sensors also the two-thread SplitSimplifier (two lanes by sensor, this thread pushing
+# and merging and stepping whichever lane is free when a push finds its input full, a second thread
+# stepping whichever lane is free; wall clock, best of 3) with its ratio to
 # one thread, and the one thread's CPU time over the busier thread's busy CPU time (its CPU less its
 # yields: what two free cores would give, where the wall clock waits for a loaded machine's scheduler).
 # After each cloud's JSON line a '#' line: the 1-minute load average before it and the figures.

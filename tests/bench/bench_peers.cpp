@@ -11,8 +11,9 @@
 // window_floor: the same cell window in random mode against the same VoxelGrid (what the window
 // itself costs). seamstream_threads2 (clouds of two or more sensors; --threads 1 leaves it out): the
 // SplitSimplifier of lib/ with two lanes (scanlines by sensor), this thread pushing (copies; the
-// `_borrowed` row: push_borrowed, the lanes read the cloud in memory), stepping lane 0 and merging, a
-// second thread stepping lane 1, wall clock from the first push to the merge's end, best of --repeat,
+// `_borrowed` row: push_borrowed, the lanes read the cloud in memory) and merging and, when its
+// push finds a lane's input full, stepping whichever lane is free (step_any), a second thread
+// stepping whichever lane is free, wall clock from the first push to the merge's end, best of --repeat,
 // with its ratio to the one-thread time of the same run. --seamstream-only skips the peers and the floor (for a profiler: perf record ...
 // --seamstream-only --repeat 200); --mode times another Table 2 method in seamstream's place.
 #include <pcl/common/common.h>
@@ -217,17 +218,13 @@ std::size_t sensor_count(const Cloud& c) {
   return ids.size();
 }
 
-struct MergeWait {
-  ss::SplitSimplifier* s = nullptr;
-  // Lane 0 is stepped by the merging thread: a full output there is emptied by merging.
-  static void wait(void* ctx, std::uint32_t lane) {
-    if (lane == 0) (void)static_cast<MergeWait*>(ctx)->s->poll();
-    else idle_yield();
-  }
-};
+// A stepping thread whose lane's output is full: the merger is behind (a merger's step merges by itself).
+void wait_yield(void*, std::uint32_t) { idle_yield(); }
 
 // Best of `repeat` runs of a two-lane SplitSimplifier on two threads (the arena and create outside
-// the timing; the second thread is started inside it, as a caller starting a scan would).
+// the timing; the second thread is started inside it, as a caller starting a scan would), the
+// balanced drive: this thread pushes and merges and, when a push finds its lane's input full, steps
+// whichever lane is free (step_any as the merger); the second thread steps whichever lane is free.
 // *busier_cpu: the least over the runs of the busier thread's busy CPU time (its CPU time less its yields).
 double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, int repeat, bool borrow, std::uint64_t* kept,
                   double* busier_cpu) {
@@ -246,16 +243,14 @@ double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, 
   double best = 1e30;
   for (int r = 0; r < repeat; ++r) {
     *kept = 0;
-    MergeWait mw;
     ss::Status st = ss::Status::kOk;
     ss::SplitSimplifier* sp = ss::SplitSimplifier::create(cfg, bud, sb, arena, need, [](void* k, const ss::Point*, std::size_t n, const ss::CellInfo&) {
       *static_cast<std::uint64_t*>(k) += n;
-    }, kept, ss::SplitHooks{&MergeWait::wait, nullptr, &mw}, &st);
+    }, kept, ss::SplitHooks{&wait_yield, nullptr, nullptr}, &st);
     if (sp == nullptr) {
       std::fprintf(stderr, "seamstream_peers: SplitSimplifier::create: %s\n", ss::status_name(st));
       std::exit(1);
     }
-    mw.s = sp;
     std::atomic<bool> stop{false};
     double helper_cpu = 0;
     const auto t0 = Clock::now();
@@ -265,28 +260,24 @@ double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, 
       const double h0 = thread_cpu();
       t_idle = 0;
       for (unsigned idle = 0; !stop.load(std::memory_order_relaxed);)
-        if (sp->step(1) == ss::Status::kOk) idle = 0;
+        if (sp->step_any() == ss::Status::kOk) idle = 0;
         else if (++idle > 64) idle_yield();
       helper_cpu = thread_cpu() - h0 - t_idle;
     });
+    // The lanes are both held (or empty): let the other thread run.
+    const auto help = [sp] {
+      if (sp->step_any(ss::StepAs::kMerger) == ss::Status::kEmpty && sp->poll() == ss::Status::kEmpty) idle_yield();
+    };
     for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) {
       ss::Scanline s;
       if (l < c.headers.size()) s.header = c.headers[l];
       s.points = c.pts.data() + c.line_start[l];
       s.count = c.line_start[l + 1] - c.line_start[l];
-      while ((borrow ? sp->push_borrowed(s) : sp->push(s)) == ss::Status::kOutputFull) {
-        const bool stepped = sp->step(0) == ss::Status::kOk;
-        (void)sp->poll();
-        if (!stepped) idle_yield();  // lane 1 is behind: let it run
-      }
-      while (sp->step(0) == ss::Status::kOk) {}
+      while ((borrow ? sp->push_borrowed(s) : sp->push(s)) == ss::Status::kOutputFull) help();
       (void)sp->poll();
     }
-    while (sp->finish() == ss::Status::kOutputFull) (void)sp->poll();
-    while (!sp->done()) {
-      if (sp->step(0) == ss::Status::kEmpty) idle_yield();
-      (void)sp->poll();
-    }
+    while (sp->finish() == ss::Status::kOutputFull) help();
+    while (!sp->done()) help();
     const double t = std::chrono::duration<double>(Clock::now() - t0).count();
     const double main_cpu = thread_cpu() - c0 - t_idle;
     stop = true;
