@@ -81,6 +81,7 @@ struct SplitState {
   std::uint64_t lines_refused = 0, points_refused = 0;
   std::uint64_t merged = 0;
   std::size_t bytes = 0;
+  std::atomic<std::uint32_t> next_lane{0};  // step_any(kLane)'s first lane, round robin (relaxed: a hint)
 
   void hook(SplitPoint p, std::uint32_t lane) const noexcept {
     if (hooks.hook != nullptr) hooks.hook(hooks.ctx, p, lane);
@@ -291,7 +292,9 @@ Status SplitSimplifier::step_any(StepAs as, std::uint32_t* stepped) noexcept {
   Impl& m = *impl_;
   const bool merger = as == StepAs::kMerger;
   std::uint32_t first = 0;
-  if (merger) {
+  if (!merger) {
+    first = m.next_lane.fetch_add(1, std::memory_order_relaxed) % m.n;
+  } else {
     (void)m.merge();  // what is ready goes first, so the merge's next input is one not stepped yet
     if (const std::uint8_t* front = m.order.peek()) first = *front;  // the lane the merge waits for
   }

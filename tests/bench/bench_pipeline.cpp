@@ -104,8 +104,9 @@ void BM_Pipeline_Curvature_Target15(benchmark::State& s) { run_pipeline(s, ss::M
 void BM_Pipeline_Feature_Target15(benchmark::State& s) { run_pipeline(s, ss::Mode::kFeature, 0.15f); }
 
 // Issue #38, section 2: the two-sensor scans over threads, wall clock (UseRealTime). threads 1: the
-// plain Simplifier on this thread; 2: a SplitSimplifier of two lanes (by sensor), this thread
-// pushing, stepping lane 0 and merging, a second thread stepping lane 1 (the library creates none).
+// plain Simplifier on this thread; 2: a SplitSimplifier of two lanes (by sensor), the balanced
+// drive: this thread pushing and merging and, when a push is full, stepping whichever lane is free
+// (step_any as the merger), a second thread stepping whichever lane is free (the library creates none).
 // line_p99_us: from a scanline's push to the merge of the cells it finished (threads 1: its push).
 std::int64_t thread_cpu_ns() {
   timespec t{};
@@ -121,14 +122,8 @@ void idle_yield() {
   t_idle_ns += thread_cpu_ns() - c0;
 }
 
-struct MergeWait {
-  ss::SplitSimplifier* s = nullptr;
-  bool serial = false;
-  static void wait(void* ctx, std::uint32_t lane) {
-    if (lane == 0 || static_cast<MergeWait*>(ctx)->serial) (void)static_cast<MergeWait*>(ctx)->s->poll();  // this thread is the merger
-    else idle_yield();
-  }
-};
+// A stepping thread whose lane's output is full: the merger is behind (a merger's step merges by itself).
+void wait_yield(void*, std::uint32_t) { idle_yield(); }
 
 void run_split(benchmark::State& state, const Scan& scan, bool borrow = false) {
   // -2: the two lanes stepped on this thread alone (the split's own cost, without a second core).
@@ -154,17 +149,14 @@ void run_split(benchmark::State& state, const Scan& scan, bool borrow = false) {
     lat_ns.clear();
     kept = 0;
     ss::Status st;
-    MergeWait mw;
     ss::Simplifier* one = nullptr;
     ss::SplitSimplifier* sp = nullptr;
     if (threads == 1) one = ss::Simplifier::create(cfg, bud, arena, need, count_emit, &kept, &st);
-    else sp = ss::SplitSimplifier::create(cfg, bud, sb, arena, need, count_emit, &kept, ss::SplitHooks{&MergeWait::wait, nullptr, &mw}, &st);
+    else sp = ss::SplitSimplifier::create(cfg, bud, sb, arena, need, count_emit, &kept, ss::SplitHooks{&wait_yield, nullptr, nullptr}, &st);
     if (one == nullptr && sp == nullptr) {
       state.SkipWithError("create failed");
       return;
     }
-    mw.s = sp;
-    mw.serial = serial;
     std::atomic<bool> stop{false};
     std::vector<std::thread> helpers;
     state.ResumeTiming();
@@ -179,11 +171,11 @@ void run_split(benchmark::State& state, const Scan& scan, bool borrow = false) {
       benchmark::DoNotOptimize(one->flush());
     } else {
       for (std::uint32_t i = 1; i < threads && !serial; ++i)
-        helpers.emplace_back([sp, i, &stop, &helper_cpu_ns] {
+        helpers.emplace_back([sp, &stop, &helper_cpu_ns] {
           const std::int64_t c0 = thread_cpu_ns();
           t_idle_ns = 0;
           for (unsigned idle = 0; !stop.load(std::memory_order_relaxed);)
-            if (sp->step(i) == ss::Status::kOk) idle = 0;
+            if (sp->step_any() == ss::Status::kOk) idle = 0;
             else if (++idle > 64) idle_yield();
           helper_cpu_ns.fetch_add(thread_cpu_ns() - c0 - t_idle_ns);
         });
@@ -194,25 +186,19 @@ void run_split(benchmark::State& state, const Scan& scan, bool borrow = false) {
         for (const std::size_t m = std::min<std::size_t>(sp->merged_inputs(), scan.lines.size()); merged < m; ++merged)
           lat_ns.push_back(std::chrono::duration<double, std::nano>(now - pushed[merged]).count());
       };
+      // Both lanes held by the other thread (or empty): let it run (alone, -2, this thread steps them all).
+      const auto help = [&] {
+        const bool stepped = sp->step_any(ss::StepAs::kMerger) == ss::Status::kOk;
+        merge();
+        if (!stepped && !serial) idle_yield();
+      };
       for (std::size_t k = 0; k < scan.lines.size(); ++k) {
         pushed[k] = std::chrono::steady_clock::now();
-        while ((borrow ? sp->push_borrowed(scan.lines[k]) : sp->push(scan.lines[k])) == ss::Status::kOutputFull) {
-          bool stepped = sp->step(0) == ss::Status::kOk;
-          for (std::uint32_t i = 1; serial && i < threads; ++i) stepped |= sp->step(i) == ss::Status::kOk;
-          merge();
-          if (!stepped) idle_yield();  // lane 1 is behind: let it run
-        }
-        while (sp->step(0) == ss::Status::kOk) {}
-        for (std::uint32_t i = 1; serial && i < threads; ++i)
-          while (sp->step(i) == ss::Status::kOk) {}
+        while ((borrow ? sp->push_borrowed(scan.lines[k]) : sp->push(scan.lines[k])) == ss::Status::kOutputFull) help();
         merge();
       }
-      while (sp->finish() == ss::Status::kOutputFull) merge();
-      while (!sp->done()) {
-        for (std::uint32_t i = 1; serial && i < threads; ++i) (void)sp->step(i);
-        if (sp->step(0) == ss::Status::kEmpty && !serial) idle_yield();
-        merge();
-      }
+      while (sp->finish() == ss::Status::kOutputFull) help();
+      while (!sp->done()) help();
       stop = true;
       for (auto& h : helpers) h.join();
     }

@@ -154,6 +154,67 @@ TEST(ZeroAllocation, TheSplitSimplifierOnTwoThreadsAllocatesNothing) {
   EXPECT_EQ(s->total_stats().points_in, in);
 }
 
+// The balanced drive (step_any): this thread pushes, merges and steps any free lane as the merger
+// when a push is full; a second thread started before the counters are armed steps any free lane.
+// The claims, both kinds of step_any and the merger's merge-while-full allocate nothing.
+TEST(ZeroAllocation, TheSplitSimplifiersBalancedDriveAllocatesNothing) {
+  ss::SimConfig sc;
+  sc.length_mm = 160.0f;
+  ss::ProfileSim sim(sc);
+  ss::Config cfg;
+  cfg.target_keep = 0.15f;
+  ss::Budget bud;
+  ss::SplitBudget sb;
+  sb.in_lines = 16;  // channels that fill: the full and empty paths run too
+  sb.out_cells = 64;
+  std::vector<unsigned char> raw(ss::SplitSimplifier::required_bytes(cfg, bud, sb) + 16);
+  std::vector<ss::Point> buf(sim.max_points());
+  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+  std::atomic<ss::SplitSimplifier*> split{nullptr};
+  std::atomic<bool> stop{false};
+  std::atomic<std::uint64_t> other_steps{0};
+  std::uint64_t own_steps = 0;
+  std::thread other([&] {
+    while (!stop.load()) {
+      ss::SplitSimplifier* s = split.load();
+      if (s != nullptr && s->step_any() == ss::Status::kOk) other_steps.fetch_add(1, std::memory_order_relaxed);
+      else std::this_thread::yield();
+    }
+  });
+  std::uint64_t kept = 0, in = 0;
+  ss::Status st;
+  g_allocs = 0;
+  g_armed = true;
+  ss::SplitSimplifier* s = ss::SplitSimplifier::create(cfg, bud, sb, arena, raw.size() - 16, sink, &kept,
+                                                       ss::SplitHooks{}, &st);
+  split = s;
+  const auto help = [&] {
+    if (s->step_any(ss::StepAs::kMerger) == ss::Status::kOk) ++own_steps;
+    else if (s->poll() == ss::Status::kEmpty) std::this_thread::yield();
+  };
+  ss::Scanline l;
+  while (s && sim.next(buf.data(), &l)) {
+    while (s->push(l) == ss::Status::kOutputFull) help();
+    (void)s->poll();
+    in += l.count;
+  }
+  if (s) {
+    while (s->finish() == ss::Status::kOutputFull) help();
+    while (!s->done()) help();
+  }
+  g_armed = false;
+  stop = true;
+  other.join();
+  ASSERT_NE(s, nullptr);
+  EXPECT_EQ(g_allocs.load(), 0) << "the balanced drive allocated";
+  EXPECT_GT(kept, 0u);
+  EXPECT_GE(in, 1000000u);
+  EXPECT_GT(own_steps, 0u) << "the merger never stepped: step_any(kMerger) not covered";
+  EXPECT_GT(other_steps.load(), 0u) << "the second thread never stepped: step_any(kLane) not covered";
+  EXPECT_TRUE(s->total_stats().balanced());
+  EXPECT_EQ(s->total_stats().points_in, in);
+}
+
 // Every other road through the stage: no target, the other dilations, the paper's mean threshold,
 // no floor, given cell and sub-cube sides, a latency bound, the sparse (neighbourhood) fits.
 TEST(ZeroAllocation, EveryOptionOfTheStageAllocatesNothing) {

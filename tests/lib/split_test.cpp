@@ -309,6 +309,194 @@ TEST(SplitSimplifier, SameOutputOnOneCore) {
   EXPECT_TRUE(same(out, ref));
 }
 
+// ---- The balanced drive: any thread steps any free lane (step_any) ----
+
+// Which thread this is in drive_balanced: 0 the pusher and merger, 1 the second thread.
+thread_local int t_role = 0;
+
+// The hooks of the balanced drive's tests: a lane's owner noted at kStepIn (the step holds the
+// lane's claim from there) and checked at every kCellOut of that step, so two threads inside one
+// lane at once are seen; optionally Delay's random sleeps, and a long sleep of the second thread
+// at each kStepIn (holding the lane it claimed).
+struct Owners {
+  Delay* random = nullptr;
+  int slow_role = -1;  // this thread sleeps slow_us at every kStepIn
+  int slow_us = 0;
+  std::atomic<int> owner[2] = {-1, -1};
+  std::atomic<std::uint64_t> overlaps{0};
+  static void hook(void* ctx, ss::SplitPoint where, std::uint32_t lane) {
+    auto* o = static_cast<Owners*>(ctx);
+    if (where == ss::SplitPoint::kStepIn) o->owner[lane].store(t_role);
+    if (where == ss::SplitPoint::kCellOut && o->owner[lane].load() != t_role) o->overlaps.fetch_add(1);
+    if (o->random != nullptr) Delay::hook(o->random, where, lane);
+    if (where == ss::SplitPoint::kStepIn && t_role == o->slow_role)
+      std::this_thread::sleep_for(std::chrono::microseconds(o->slow_us));
+    if (where == ss::SplitPoint::kStepIn) o->owner[lane].store(t_role);  // again: the sleep let others in
+  }
+};
+
+// Steps a thread made, per lane.
+struct StepCounts {
+  std::uint64_t by[2][2] = {{0, 0}, {0, 0}};  // [role][lane]
+};
+
+// This thread pushes and merges and, when a push is full, steps any free lane as the merger; a
+// second thread steps any free lane.
+void drive_balanced(ss::SplitSimplifier* s, const Scan& scan, StepCounts* n) {
+  std::atomic<bool> stop{false};
+  std::thread other([s, n, &stop] {
+    t_role = 1;
+    for (;;) {
+      std::uint32_t lane = 0;
+      if (s->step_any(ss::StepAs::kLane, &lane) == ss::Status::kOk) {
+        ++n->by[1][lane];
+        continue;
+      }
+      if (stop.load()) return;
+      std::this_thread::yield();
+    }
+  });
+  t_role = 0;
+  const auto help = [s, n] {
+    std::uint32_t lane = 0;
+    if (s->step_any(ss::StepAs::kMerger, &lane) == ss::Status::kOk) ++n->by[0][lane];
+    else if (s->poll() == ss::Status::kEmpty) std::this_thread::yield();
+  };
+  for (const ss::Scanline& l : scan.lines) {
+    while (s->push(l) == ss::Status::kOutputFull) help();
+    (void)s->poll();
+  }
+  while (s->finish() == ss::Status::kOutputFull) help();
+  while (!s->done()) help();
+  stop = true;
+  other.join();
+}
+
+ss::SplitBudget small_channels() {
+  ss::SplitBudget sb;
+  sb.in_lines = 4;
+  sb.out_cells = 16;
+  sb.out_points = 2048;
+  return sb;
+}
+
+// Both threads step both lanes (whichever is free), under random delays at every hand-over: the
+// output is the reference's, bit for bit, and no lane is ever inside two steps at once.
+TEST(SplitSimplifier, BalancedDriveIsTheReferenceWhateverTheTiming) {
+  const Scan& scan = short_scan();
+  const ss::Config cfg = octree15();
+  const Out ref = reference(scan, cfg, 2);
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    Delay d;
+    d.seed = seed;
+    Owners o;
+    o.random = &d;
+    Out out;
+    Split sp = make_split(cfg, small_channels(), &out, ss::SplitHooks{&Delay::wait, &Owners::hook, &o});
+    ASSERT_NE(sp.s, nullptr);
+    StepCounts n;
+    drive_balanced(sp.s, scan, &n);
+    EXPECT_TRUE(same(out, ref)) << "seed " << seed << ": " << out.pts.size() << " points against " << ref.pts.size();
+    EXPECT_EQ(o.overlaps.load(), 0u) << "seed " << seed << ": a lane was stepped by two threads at once";
+    EXPECT_GT(d.slept.load(), 100u) << "the hook delayed too few hand-overs to shake the timing";
+    const std::uint64_t steps = n.by[0][0] + n.by[0][1] + n.by[1][0] + n.by[1][1];
+    EXPECT_EQ(steps, scan.lines.size() + 2) << "every scanline and each lane's end of scan stepped once";
+    EXPECT_GT(n.by[0][0] + n.by[0][1], 0u) << "the merger thread never stepped";
+    EXPECT_GT(n.by[1][0] + n.by[1][1], 0u) << "the second thread never stepped";
+    std::printf("[balanced %llu] steps: merger %llu + %llu, second %llu + %llu (lane 0 + lane 1)\n",
+                static_cast<unsigned long long>(seed), static_cast<unsigned long long>(n.by[0][0]),
+                static_cast<unsigned long long>(n.by[0][1]), static_cast<unsigned long long>(n.by[1][0]),
+                static_cast<unsigned long long>(n.by[1][1]));
+  }
+}
+
+// The second thread held up inside each of its steps (1 ms, holding the lane it claimed): the
+// merger steps both lanes, the lane the other holds being left to it, and the output is the reference's.
+TEST(SplitSimplifier, BalancedDriveLeavesBothLanesToTheFreeThread) {
+  const Scan& scan = short_scan();
+  const ss::Config cfg = octree15();
+  const Out ref = reference(scan, cfg, 2);
+  Owners o;
+  o.slow_role = 1;
+  o.slow_us = 1000;
+  Out out;
+  Split sp = make_split(cfg, small_channels(), &out, ss::SplitHooks{&Delay::wait, &Owners::hook, &o});
+  ASSERT_NE(sp.s, nullptr);
+  StepCounts n;
+  drive_balanced(sp.s, scan, &n);
+  EXPECT_TRUE(same(out, ref)) << out.pts.size() << " points against " << ref.pts.size();
+  EXPECT_EQ(o.overlaps.load(), 0u) << "a lane was stepped by two threads at once";
+  EXPECT_GT(n.by[0][0], 0u) << "the merger never stepped lane 0";
+  EXPECT_GT(n.by[0][1], 0u) << "the merger never stepped lane 1";
+  EXPECT_GT(n.by[1][0] + n.by[1][1], 0u) << "the slow thread never stepped";
+  EXPECT_GT(n.by[0][0] + n.by[0][1], n.by[1][0] + n.by[1][1]) << "the free thread should do most steps";
+  std::printf("[slow second thread] steps: merger %llu + %llu, second %llu + %llu (lane 0 + lane 1)\n",
+              static_cast<unsigned long long>(n.by[0][0]), static_cast<unsigned long long>(n.by[0][1]),
+              static_cast<unsigned long long>(n.by[1][0]), static_cast<unsigned long long>(n.by[1][1]));
+}
+
+// The balanced drive on one core (what `taskset -c 0` does): each thread runs only when the other
+// yields or is preempted, mid-step too.
+TEST(SplitSimplifier, BalancedDriveOnOneCore) {
+  cpu_set_t old_set, one;
+  ASSERT_EQ(sched_getaffinity(0, sizeof old_set, &old_set), 0);
+  CPU_ZERO(&one);
+  int first = 0;
+  while (first < CPU_SETSIZE && !CPU_ISSET(first, &old_set)) ++first;
+  CPU_SET(first, &one);
+  ASSERT_EQ(sched_setaffinity(0, sizeof one, &one), 0);
+  const Scan& scan = short_scan();
+  const ss::Config cfg = octree15();
+  const Out ref = reference(scan, cfg, 2);
+  Owners o;
+  Out out;
+  Split sp = make_split(cfg, small_channels(), &out, ss::SplitHooks{&Delay::wait, &Owners::hook, &o});
+  StepCounts n;
+  drive_balanced(sp.s, scan, &n);  // the second thread inherits the one-core mask
+  ASSERT_EQ(sched_setaffinity(0, sizeof old_set, &old_set), 0);
+  EXPECT_TRUE(same(out, ref));
+  EXPECT_EQ(o.overlaps.load(), 0u);
+  EXPECT_EQ(n.by[0][0] + n.by[0][1] + n.by[1][0] + n.by[1][1], scan.lines.size() + 2);
+}
+
+// A wait that gives up: a merger stepping alone whose step waited this long would never finish.
+struct GiveUp {
+  std::uint64_t waits = 0;
+  static void wait(void* ctx, std::uint32_t) {
+    if (++static_cast<GiveUp*>(ctx)->waits > 10000000u) {
+      std::fprintf(stderr, "split_test: a step waited 10^7 times for a merge nobody can make\n");
+      std::abort();
+    }
+  }
+};
+
+// step_any as the merger with no other thread, channels small enough to fill: it polls first and
+// steps the lane the merge waits for, so it never waits on itself; the output is the reference's.
+TEST(SplitSimplifier, StepAnyAsTheMergerAloneIsTheReference) {
+  const Scan& scan = short_scan();
+  const ss::Config cfg = octree15();
+  const Out ref = reference(scan, cfg, 2);
+  ss::SplitBudget sb = small_channels();
+  sb.out_cells = 4;
+  GiveUp g;
+  Out out;
+  Split sp = make_split(cfg, sb, &out, ss::SplitHooks{&GiveUp::wait, nullptr, &g});
+  ASSERT_NE(sp.s, nullptr);
+  std::uint64_t steps = 0, full = 0;
+  const auto help = [&] {
+    ++full;
+    if (sp.s->step_any(ss::StepAs::kMerger) == ss::Status::kOk) ++steps;
+    else (void)sp.s->poll();
+  };
+  for (const ss::Scanline& l : scan.lines)
+    while (sp.s->push(l) == ss::Status::kOutputFull) help();
+  while (sp.s->finish() == ss::Status::kOutputFull) help();
+  while (!sp.s->done() && full < 10 * scan.lines.size()) help();
+  EXPECT_TRUE(sp.s->done());
+  EXPECT_TRUE(same(out, ref)) << out.pts.size() << " points against " << ref.pts.size();
+  EXPECT_EQ(steps, scan.lines.size() + 2);
+}
+
 TEST(SplitSimplifier, RefusesWhatItCannotHold) {
   ss::SplitBudget sb;
   sb.in_points = 100;  // under Budget::max_scanline

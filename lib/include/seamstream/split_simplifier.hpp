@@ -69,7 +69,7 @@ struct SplitHooks {
 
 /// Who calls step_any(): a thread that only steps, or the merger (which also pushes).
 enum class StepAs : std::uint8_t {
-  kLane = 0,  ///< lanes from lane 0 up; waits (hooks.wait) while the output is full
+  kLane = 0,  ///< lanes round robin (each call starts one lane on); waits (hooks.wait) while the output is full
   kMerger,    ///< polls first, then the lane of the merge's next input first; merges while the output is full
 };
 
@@ -108,7 +108,8 @@ class SplitSimplifier {
   /// merger. kBadArgument: lane out of range. Safe from any thread, beside step_any().
   [[nodiscard]] Status step(std::uint32_t lane) noexcept;
   /// One input of whichever lane is free and has one: kOk (and *stepped = the lane, if not null),
-  /// kEmpty when no free lane had input. kLane tries lanes 0, 1, ...; kMerger (the producer and
+  /// kEmpty when no free lane had input. kLane tries every lane, each call from the next one
+  /// (a relaxed counter: a thread held in one lane's step leaves the others to the rest); kMerger (the producer and
   /// merger thread only) first polls, then tries the lane whose input the merge waits for, so a
   /// merger stepping alone never waits on a lane nobody steps, and merges (poll()) instead of
   /// waiting while its lane's output is full. Which thread steps a lane changes nothing in the
