@@ -335,6 +335,21 @@ struct Owners {
   }
 };
 
+// A drive that loses or doubles an input never reaches done() (or waits forever in a step for a
+// merge that cannot come): past this deadline it says so and aborts, a failure rather than a hang.
+std::atomic<std::int64_t> g_deadline_ns{0};
+void check_deadline() {
+  const std::int64_t now = std::chrono::steady_clock::now().time_since_epoch().count();
+  if (g_deadline_ns.load(std::memory_order_relaxed) != 0 && now > g_deadline_ns.load(std::memory_order_relaxed)) {
+    std::fprintf(stderr, "split_test: the balanced drive did not finish in 20 s (an input lost or stepped twice, or a step waiting on a merge nobody makes)\n");
+    std::abort();
+  }
+}
+void deadline_wait(void*, std::uint32_t) {
+  check_deadline();
+  std::this_thread::yield();
+}
+
 // Steps a thread made, per lane.
 struct StepCounts {
   std::uint64_t by[2][2] = {{0, 0}, {0, 0}};  // [role][lane]
@@ -343,6 +358,7 @@ struct StepCounts {
 // This thread pushes and merges and, when a push is full, steps any free lane as the merger; a
 // second thread steps any free lane.
 void drive_balanced(ss::SplitSimplifier* s, const Scan& scan, StepCounts* n) {
+  g_deadline_ns = (std::chrono::steady_clock::now() + std::chrono::seconds(20)).time_since_epoch().count();
   std::atomic<bool> stop{false};
   std::thread other([s, n, &stop] {
     t_role = 1;
@@ -353,11 +369,13 @@ void drive_balanced(ss::SplitSimplifier* s, const Scan& scan, StepCounts* n) {
         continue;
       }
       if (stop.load()) return;
+      check_deadline();
       std::this_thread::yield();
     }
   });
   t_role = 0;
   const auto help = [s, n] {
+    check_deadline();
     std::uint32_t lane = 0;
     if (s->step_any(ss::StepAs::kMerger, &lane) == ss::Status::kOk) ++n->by[0][lane];
     else if (s->poll() == ss::Status::kEmpty) std::this_thread::yield();
@@ -370,6 +388,7 @@ void drive_balanced(ss::SplitSimplifier* s, const Scan& scan, StepCounts* n) {
   while (!s->done()) help();
   stop = true;
   other.join();
+  g_deadline_ns = 0;
 }
 
 ss::SplitBudget small_channels() {
@@ -392,7 +411,7 @@ TEST(SplitSimplifier, BalancedDriveIsTheReferenceWhateverTheTiming) {
     Owners o;
     o.random = &d;
     Out out;
-    Split sp = make_split(cfg, small_channels(), &out, ss::SplitHooks{&Delay::wait, &Owners::hook, &o});
+    Split sp = make_split(cfg, small_channels(), &out, ss::SplitHooks{&deadline_wait, &Owners::hook, &o});
     ASSERT_NE(sp.s, nullptr);
     StepCounts n;
     drive_balanced(sp.s, scan, &n);
@@ -420,7 +439,7 @@ TEST(SplitSimplifier, BalancedDriveLeavesBothLanesToTheFreeThread) {
   o.slow_role = 1;
   o.slow_us = 1000;
   Out out;
-  Split sp = make_split(cfg, small_channels(), &out, ss::SplitHooks{&Delay::wait, &Owners::hook, &o});
+  Split sp = make_split(cfg, small_channels(), &out, ss::SplitHooks{&deadline_wait, &Owners::hook, &o});
   ASSERT_NE(sp.s, nullptr);
   StepCounts n;
   drive_balanced(sp.s, scan, &n);
@@ -450,7 +469,7 @@ TEST(SplitSimplifier, BalancedDriveOnOneCore) {
   const Out ref = reference(scan, cfg, 2);
   Owners o;
   Out out;
-  Split sp = make_split(cfg, small_channels(), &out, ss::SplitHooks{&Delay::wait, &Owners::hook, &o});
+  Split sp = make_split(cfg, small_channels(), &out, ss::SplitHooks{&deadline_wait, &Owners::hook, &o});
   StepCounts n;
   drive_balanced(sp.s, scan, &n);  // the second thread inherits the one-core mask
   ASSERT_EQ(sched_setaffinity(0, sizeof old_set, &old_set), 0);
