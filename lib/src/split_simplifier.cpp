@@ -81,7 +81,8 @@ struct SplitState {
   std::uint64_t lines_refused = 0, points_refused = 0;
   std::uint64_t merged = 0;
   std::size_t bytes = 0;
-  std::atomic<std::uint32_t> next_lane{0};  // step_any(kLane)'s first lane, round robin (relaxed: a hint)
+  // step_any(kLane)'s first lane, round robin (relaxed: a hint); on its own line, away from the merger's fields.
+  alignas(64) std::atomic<std::uint32_t> next_lane{0};
 
   void hook(SplitPoint p, std::uint32_t lane) const noexcept {
     if (hooks.hook != nullptr) hooks.hook(hooks.ctx, p, lane);
@@ -133,7 +134,7 @@ namespace {
 
 struct Layout {
   unsigned char* self;
-  unsigned char* impl;
+  void* impl;
   SplitLane* lanes;
   unsigned char* sims[kMaxLanes];
   InRec* in_recs[kMaxLanes];
@@ -158,7 +159,7 @@ Layout lay_out(void* base, std::size_t sim_bytes, const SplitBudget& s) noexcept
   Layout L{};
   L.sim_bytes = sim_bytes;
   L.self = a.take<unsigned char>(sizeof(SplitSimplifier));
-  L.impl = a.take<unsigned char>(sizeof(SplitState));
+  L.impl = take_aligned<SplitState>(a, 1);  // its own alignment (the round-robin counter's line)
   L.lanes = take_aligned<SplitLane>(a, s.lanes);
   for (std::uint32_t i = 0; i < s.lanes; ++i) {
     L.sims[i] = a.take<unsigned char>(sim_bytes);

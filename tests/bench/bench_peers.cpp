@@ -225,10 +225,11 @@ void wait_yield(void*, std::uint32_t) { idle_yield(); }
 // the timing; the second thread is started inside it, as a caller starting a scan would), the
 // balanced drive: this thread pushes and merges and, when a push finds its lane's input full, steps
 // whichever lane is free (step_any as the merger); the second thread steps whichever lane is free.
-// *busier_cpu: the least over the runs of the busier thread's busy CPU time (its CPU time less its yields).
+// *busier_cpu: the least over the runs of the busier thread's busy CPU time (its CPU time less its yields);
+// *both_cpu: the least over the runs of the two threads' busy CPU time added (the work the split did).
 double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, int repeat, bool borrow, std::uint64_t* kept,
-                  double* busier_cpu) {
-  *busier_cpu = 1e30;
+                  double* busier_cpu, double* both_cpu) {
+  *busier_cpu = *both_cpu = 1e30;
   ss::SplitBudget sb;
   sb.lanes = 2;
   sb.in_lines = 256;
@@ -284,6 +285,7 @@ double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, 
     helper.join();
     best = std::min(best, t);
     *busier_cpu = std::min(*busier_cpu, std::max(main_cpu, helper_cpu));
+    *both_cpu = std::min(*both_cpu, main_cpu + helper_cpu);
   }
   return best;
 }
@@ -321,14 +323,18 @@ nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstrea
   std::uint64_t kept_sp = 0, kept_spb = 0;
   j["sensors"] = sensor_count(c);
   if (threads > 1 && sensor_count(c) > 1) {
-    double cpu_sp = 0, cpu_spb = 0;
-    t_sp = time_split(c, cfg, bud, repeat, false, &kept_sp, &cpu_sp);
-    t_spb = time_split(c, cfg, bud, repeat, true, &kept_spb, &cpu_spb);
+    double cpu_sp = 0, cpu_spb = 0, both_sp = 0, both_spb = 0;
+    t_sp = time_split(c, cfg, bud, repeat, false, &kept_sp, &cpu_sp, &both_sp);
+    t_spb = time_split(c, cfg, bud, repeat, true, &kept_spb, &cpu_spb, &both_spb);
     // cpu_ratio_to_1thread: the one thread's CPU time over the busier thread's (what two free cores would give).
+    // both_cpu_ratio_to_1thread: both threads' busy CPU over the one thread's (the split's extra work and the
+    // cores slowing each other); 2 / it bounds cpu_ratio_to_1thread even with perfectly shared work.
     j["seamstream_threads2"] = {{"seconds", t_sp}, {"mpts_per_s", n / t_sp / 1e6}, {"kept", kept_sp}, {"ratio_to_1thread", t_ss / t_sp},
-                                {"busier_cpu_seconds", cpu_sp}, {"cpu_ratio_to_1thread", cpu_ss / cpu_sp}};
+                                {"busier_cpu_seconds", cpu_sp}, {"cpu_ratio_to_1thread", cpu_ss / cpu_sp},
+                                {"both_cpu_seconds", both_sp}, {"both_cpu_ratio_to_1thread", both_sp / cpu_ss}};
     j["seamstream_threads2_borrowed"] = {{"seconds", t_spb}, {"mpts_per_s", n / t_spb / 1e6}, {"kept", kept_spb}, {"ratio_to_1thread", t_ss / t_spb},
-                                         {"busier_cpu_seconds", cpu_spb}, {"cpu_ratio_to_1thread", cpu_ss / cpu_spb}};
+                                         {"busier_cpu_seconds", cpu_spb}, {"cpu_ratio_to_1thread", cpu_ss / cpu_spb},
+                                         {"both_cpu_seconds", both_spb}, {"both_cpu_ratio_to_1thread", both_spb / cpu_ss}};
   }
   if (only_seamstream) return j;  // for a profiler: no PCL in the samples
   auto pc = to_pcl(c);
