@@ -194,6 +194,45 @@ TEST(Registration, IssKeypointsSitOnTheCubesEdgesAndCorners) {
   }
 }
 
+// SAC-IA stops scoring a hypothesis once it cannot be kept: the same hypotheses, to the bit, as
+// scoring every one to the end.
+TEST(Registration, SacIaPruningKeepsExactlyWhatFullScoringKeeps) {
+  const auto scan = finite(seamstream::test::make_scan(tacked(0.02f, 3)).points);
+  std::vector<Point> tgt;
+  for (std::size_t i = 0; i < scan.size(); i += 29) tgt.push_back(scan[i]);
+  seamstream::Rng rng(9);
+  const std::vector<Point> src = moved(tgt, random_transform(rng, 30, 50, centroid(tgt)));
+  std::vector<std::uint32_t> keys, all;
+  for (std::uint32_t i = 0; i < tgt.size(); ++i) all.push_back(i);
+  const auto ft = reg::fpfh(tgt, reg::normals(tgt, 10), 8.0, all);
+  // The source is the target moved, point for point: its descriptors are the target's, so of each
+  // keypoint's 2 most similar target points one is its own (a good draw) and one is not (a bad one).
+  std::vector<reg::Fpfh> fs;
+  for (std::uint32_t i = 0; i < src.size(); i += 17) {
+    keys.push_back(i);
+    fs.push_back(ft[i]);
+  }
+  reg::SacIaParams p;
+  p.min_sample_distance = 10.0;
+  p.max_correspondence_distance = 2.0;
+  p.k_correspondences = 2;
+  p.max_iterations = 300;
+  for (unsigned keep : {1u, 3u, 8u}) {
+    p.keep = keep;
+    p.prune = true;
+    const auto pruned = reg::sac_ia(src, keys, fs, tgt, ft, src, p);
+    p.prune = false;
+    const auto full = reg::sac_ia(src, keys, fs, tgt, ft, src, p);
+    ASSERT_EQ(pruned.size(), full.size()) << keep;
+    ASSERT_EQ(full.size(), keep);
+    EXPECT_LT(full[0].error, 0.01) << "the draw of three good pairs is among them";
+    for (std::size_t i = 0; i < full.size(); ++i) {
+      EXPECT_EQ(pruned[i].error, full[i].error) << keep << " " << i;
+      EXPECT_TRUE(pruned[i].transform == full[i].transform) << keep << " " << i;
+    }
+  }
+}
+
 TEST(Registration, SacIaAndIcpUndoARandomTransformOfANoiseFreeScan) {
   const auto target = finite(seamstream::test::make_scan(tacked(0, 7)).points);
   seamstream::Rng rng(2026);

@@ -484,14 +484,19 @@ std::vector<Hypothesis> sac_ia(const std::vector<Point>& src, const std::vector<
   Rng rng(p.seed);
   std::vector<std::size_t> pick;
   std::vector<Eigen::Vector3d> a, b;
-  auto score = [&](const Transform& t) {
+  // The mean Huber error of t; abandoned (+inf) once it cannot come below `bound`, which is all a
+  // hypothesis's error is compared with: the terms are not negative, so the sum only grows, and a
+  // hypothesis scored to the end gets the same error to the bit as without the bound.
+  const double n_scoring = double(scoring.size());
+  auto score = [&](const Transform& t, double bound) {
     double e = 0;
-    for (const Point& s : scoring) {
-      const Point q = apply(t, s);
+    for (std::size_t i = 0; i < scoring.size(); ++i) {
+      const Point q = apply(t, scoring[i]);
       const float qf[3] = {q.x_mm, q.y_mm, q.z_mm};
       e += huber(std::sqrt(double(tree.nearest(qf).second)), m);
+      if ((i & 63) == 63 && e / n_scoring >= bound) return std::numeric_limits<double>::infinity();
     }
-    return e / double(scoring.size());
+    return e / n_scoring;
   };
   for (unsigned it = 0; it < p.max_iterations; ++it) {
     // Samples far enough apart (PCL gives up on the distance after as many tries as keypoints).
@@ -511,12 +516,20 @@ std::vector<Hypothesis> sac_ia(const std::vector<Point>& src, const std::vector<
       b.push_back(vecd(tgt[similar[q * k + rng.below(std::uint32_t(k))]]));
     }
     const Hypothesis h{rigid_fit(a, b), 0.0};
-    const double e = score(h.transform);
     // Keep the best `keep` that differ from each other; a better one replaces its near twin.
     auto twin = std::find_if(best.begin(), best.end(), [&](const Hypothesis& x) {
       return angle_between(x.transform, h.transform) < 10.0 * kPi / 180.0 &&
              (x.transform.topRightCorner<3, 1>() - h.transform.topRightCorner<3, 1>()).norm() < 5.0 * m;
     });
+    // The error it must beat to be kept (strictly, as below); none while there is room.
+    double bound = std::numeric_limits<double>::infinity();
+    if (!p.prune) {
+    } else if (twin != best.end()) {
+      bound = twin->error;
+    } else if (best.size() >= p.keep) {
+      bound = std::max_element(best.begin(), best.end(), [](const Hypothesis& x, const Hypothesis& y) { return x.error < y.error; })->error;
+    }
+    const double e = score(h.transform, bound);
     if (twin != best.end()) {
       if (e < twin->error) *twin = {h.transform, e};
     } else if (best.size() < p.keep) {

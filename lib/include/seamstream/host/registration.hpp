@@ -102,6 +102,9 @@ struct SacIaParams {
   double max_correspondence_distance = 0;
   unsigned samples = 3, k_correspondences = 10, max_iterations = 1000, keep = 8;
   std::uint64_t seed = 1;
+  /// Stop scoring a hypothesis once its error cannot beat the one it would replace (the result is the
+  /// same to the bit; false scores every one to the end, the reference a test compares with).
+  bool prune = true;
 };
 struct Hypothesis {
   Transform transform = Transform::Identity();
