@@ -103,7 +103,7 @@ t2=$(date +%s)
 joined later
 t2b=$(date +%s)
 
-echo "== fuzz: libFuzzer + ASan + UBSan on seed corpora: packet parser and reassembler 40 s, robot-link receiver 30 s, cloud readers 30 s"
+echo "== fuzz: libFuzzer + ASan + UBSan on seed corpora: packet parser and reassembler 50 s, robot-link receiver 25 s, cloud readers 25 s"
 # A target's last lines on success; its crash report (and the input, under build-fuzz/) on failure.
 fuzz_run() {  # NAME ARGS...
   local name=$1
@@ -119,11 +119,12 @@ for t in ingest frame cloud; do rm -rf "build-fuzz/corpus-$t" && mkdir -p "build
 build/bin/make_fuzz_corpus tests/data/sspf_clean.pcap build-fuzz/corpus-ingest
 build/bin/make_fuzz_corpus --frames build-fuzz/corpus-frame
 build/bin/make_fuzz_corpus --clouds build-fuzz/corpus-cloud
-# Each fuzzer is one process on one core: two lanes side by side, the same time each target gets.
-fuzz_run fuzz_ingest -max_total_time=40 -print_final_stats=1 build-fuzz/corpus-ingest &
+# Each fuzzer is one process on one core: two lanes side by side of 50 s each (the packet parser, the
+# widest input, in one; the other two after each other).
+fuzz_run fuzz_ingest -max_total_time=50 -print_final_stats=1 build-fuzz/corpus-ingest &
 lane_a=$!
-{ fuzz_run fuzz_frame -max_total_time=30 -dict=tests/fuzz/frame.dict -print_final_stats=1 build-fuzz/corpus-frame &&
-  fuzz_run fuzz_cloud -max_total_time=30 -dict=tests/fuzz/cloud.dict -print_final_stats=1 build-fuzz/corpus-cloud; } &
+{ fuzz_run fuzz_frame -max_total_time=25 -dict=tests/fuzz/frame.dict -print_final_stats=1 build-fuzz/corpus-frame &&
+  fuzz_run fuzz_cloud -max_total_time=25 -dict=tests/fuzz/cloud.dict -print_final_stats=1 build-fuzz/corpus-cloud; } &
 lane_b=$!
 fuzz_ok=1
 wait "$lane_a" || fuzz_ok=0
