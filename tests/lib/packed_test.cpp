@@ -12,6 +12,7 @@
 #include "seamstream/host/sim.hpp"
 #include "seamstream/proto/out/frame.hpp"
 #include "seamstream/proto/out/packed.hpp"
+#include "cross_split.hpp"
 
 namespace pk = seamstream::proto::packed;
 namespace fr = seamstream::proto::frame;
@@ -185,6 +186,7 @@ TEST(Packed, FramesAreFilledToTheByte) {
 }
 
 TEST(Packed, TheDefaultScanAt15PercentTakesAtMostTwoBytesAPoint) {
+  SEAMSTREAM_CROSS_ARMHF_ONLY();
   // The goal, on the simulator's default scan (500 mm, two sensors, 800-point profiles)
   // reduced to 15%: <= 2.0 bytes a point at 0.01 mm in 1400-byte UDP frames, headers and CRC
   // included (measured 1.76). The varint frames of the same points, by hand from their format:

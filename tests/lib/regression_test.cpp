@@ -14,6 +14,7 @@
 #include "seamstream/simplifier.hpp"
 #include "seamstream/window/octree.hpp"
 #include "test_util.hpp"
+#include "cross_split.hpp"
 
 namespace ss = seamstream;
 using ss::test::make_scan;
@@ -71,6 +72,7 @@ std::size_t flat_neighbours_of_steep(const std::map<CellKey, CellRecord>& cells,
 // Bug 1: with --dilate full, a slab was reduced before the slab after it was classified, so the
 // cells behind a steep cell came out flat.
 TEST(Regression, DilateFullMarksNeighboursInTheNextSlabBeforeReducing) {
+  SEAMSTREAM_CROSS_AARCH64_ONLY();
   const auto scan = make_scan(short_sim(80.0f));
   for (ss::Dilate d : {ss::Dilate::kFull, ss::Dilate::kCrossSection}) {
     ss::Config cfg;
@@ -91,6 +93,7 @@ TEST(Regression, DilateFullMarksNeighboursInTheNextSlabBeforeReducing) {
 // Bug 2: points subsampled away inside a full cell were counted twice by the keep-rate controller
 // (once on arrival, once in the cell's received count), so the kept rate overshot the target.
 TEST(Regression, FullCellsDoNotSkewTheKeepRate) {
+  SEAMSTREAM_CROSS_ARMHF_ONLY();
   const auto scan = make_scan(short_sim(120.0f));
   ss::Config cfg;
   cfg.target_keep = 0.15f;

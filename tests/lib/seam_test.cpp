@@ -18,6 +18,7 @@
 #include "seamstream/seam/joint.hpp"
 #include "seamstream/seam/tracker.hpp"
 #include "test_util.hpp"
+#include "cross_split.hpp"
 
 namespace ss = seamstream;
 using ss::seam::Joint;
@@ -516,6 +517,7 @@ INSTANTIATE_TEST_SUITE_P(SeamSimulator, SeamRange, ::testing::ValuesIn(kCases),
                          });
 
 TEST(SeamSimulator, FromTheReducedCloudAtFifteenPercent) {
+  SEAMSTREAM_CROSS_AARCH64_ONLY();
   ss::SimConfig c;
   c.length_mm = 200.0f;
   ss::SeamEvalOptions o;

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "test_util.hpp"
+#include "cross_split.hpp"
 
 namespace ss = seamstream;
 using ss::test::make_scan;
@@ -122,6 +123,7 @@ TEST_P(CountersAddUp, InEveryMode) {
   if (target != 0.0f && m != ss::Mode::kOctreeCurvature)
     GTEST_SKIP() << "under qemu every mode at its own rate and the octree at 15% (7 of 12); the host runs all";
 #endif
+  if (m == ss::Mode::kFeature) SEAMSTREAM_CROSS_ARMHF_ONLY();  // 7-8 s under qemu
   static const auto scan = make_scan(short_sim());
   ss::Config cfg;
   cfg.mode = m;
@@ -219,6 +221,9 @@ TEST_P(TargetKeepConverges, InEveryMode) {
   // whole 5-40% span for the octree method; the feature mode runs there in CountersAddUp and Table2Methods.
   if ((target != 0.15f && m != ss::Mode::kOctreeCurvature) || m == ss::Mode::kFeature)
     GTEST_SKIP() << "under qemu every mode but the feature mode at 15% and the octree at 5, 15 and 40% (7 of 18); the host runs all";
+  // Of those, armhf every mode at 15% (5), aarch64 the octree's 5-40% span (3).
+  if (target != 0.15f) SEAMSTREAM_CROSS_AARCH64_ONLY();
+  if (m != ss::Mode::kOctreeCurvature) SEAMSTREAM_CROSS_ARMHF_ONLY();
 #endif
   static const auto scan = make_scan(short_sim(120));
   ss::Config cfg;
@@ -473,6 +478,7 @@ TEST(Simplifier, SelfCheckHoldsMidStream) {
 // slabs of the seam came out flat: 3 of 41 on the small noisy one-sensor plate, where the weld kept
 // 8% of its points against about 50% in the slabs beside them.
 TEST(Simplifier, TheWeldSeamIsSteepInEverySlab) {
+  SEAMSTREAM_CROSS_AARCH64_ONLY();
   struct Named {
     const char* name;
     ss::SimConfig sc;
@@ -558,6 +564,7 @@ TEST(Simplifier, ABackwardsScanIsTheForwardScanMirrored) {
 // There and back: the reversal finishes the first pass and starts the second the other way
 // (counted), nothing late, every kept point an input point.
 TEST(Simplifier, AReversalFinishesThePassAndStartsTheNextTheOtherWay) {
+  SEAMSTREAM_CROSS_AARCH64_ONLY();
   const auto fwd = make_scan(short_sim());
   ss::test::Scan both = fwd;
   for (std::size_t i = fwd.lines.size(); i-- > 0;) both.lines.push_back(fwd.lines[i]);  // the same lines, back

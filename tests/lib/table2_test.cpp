@@ -24,6 +24,7 @@
 #include "seamstream/host/harness.hpp"
 #include "seamstream/host/sim.hpp"
 #include "seamstream/simplifier.hpp"
+#include "cross_split.hpp"
 
 namespace ss = seamstream;
 
@@ -261,6 +262,7 @@ CellCount count_cells(const ss::SimConfig& sc, const ss::Config& cfg) {
 // finished cell that received points keeps one (the floor). The same scan without the floor
 // (cfg.cell_floor = false, the paper's random sampling) leaves cells empty: the check can fail.
 TEST(Table2Floor, EveryCellThatReceivedPointsKeepsOneAtAnyRate) {
+  SEAMSTREAM_CROSS_ARMHF_ONLY();
   ss::SimConfig sc;
   sc.length_mm = 60.0f;
   ss::Config cfg;
