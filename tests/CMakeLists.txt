@@ -1,5 +1,11 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
+if(SEAMSTREAM_SANITIZE)
+  # The test programs' own code without line tables under the sanitizers (lib/, drivers/ and the CLI keep
+  # scripts/test.sh's -g1): a report still names the test's functions and gives the library's lines, and
+  # these files compile about 11% faster (clang 14: 182 CPU-seconds of them, 2026-12-25).
+  add_compile_options(-g0)
+endif()
 set(SEAMSTREAM_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
 
 add_executable(seamstream_tests
