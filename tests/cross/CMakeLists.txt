@@ -3,6 +3,9 @@
 set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
 set(BUILD_GMOCK OFF CACHE BOOL "" FORCE)
 add_subdirectory(/usr/src/googletest ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
+# GoogleTest itself at -O1: its speed does not show under qemu, its -O2 build was 14 CPU-seconds a target.
+target_compile_options(gtest PRIVATE -O1)
+target_compile_options(gtest_main PRIVATE -O1)
 include(GoogleTest)
 set(dir ${CMAKE_CURRENT_SOURCE_DIR}/..)
 add_executable(seamstream_core_tests ${dir}/lib/octree_test.cpp ${dir}/lib/curvature_test.cpp ${dir}/lib/simplifier_test.cpp ${dir}/lib/regression_test.cpp
