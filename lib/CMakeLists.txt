@@ -90,7 +90,12 @@ if(NOT SEAMSTREAM_BARE_METAL)
     # host code, never the scanner's.
     find_package(nanoflann REQUIRED)  # libnanoflann-dev (scripts/setup.sh): their k-d tree
     add_library(seamstream_inspect STATIC src/host/kdtree.cpp src/host/filters.cpp src/host/registration.cpp src/host/inspect.cpp)
-    set_source_files_properties(src/host/kdtree.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)  # see the file
+    # See the file; under the sanitizers nanoflann's searches uninstrumented (the file says why).
+    set(kdtree_options -Wno-null-dereference)
+    if(SEAMSTREAM_SANITIZE)
+      list(APPEND kdtree_options -fno-sanitize=all)
+    endif()
+    set_source_files_properties(src/host/kdtree.cpp PROPERTIES COMPILE_OPTIONS "${kdtree_options}")
     target_link_libraries(seamstream_inspect PUBLIC seamstream_core Eigen3::Eigen PRIVATE nanoflann::nanoflann)
     target_compile_options(seamstream_inspect PRIVATE ${SEAMSTREAM_STRICT_WARNINGS})
   endif()
