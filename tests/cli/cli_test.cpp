@@ -2087,10 +2087,12 @@ TEST(Cli, TheStreamsVoxelGridIsTheImprovedGrid) {
   EXPECT_NE(st.out.find("\"balanced\":true"), std::string::npos);
   EXPECT_NE(st.out.find("\"mode\":\"gravity\""), std::string::npos);
   // Original points only: every kept point is one of the scan's.
-  std::set<std::tuple<float, float, float>> in;
-  for (const auto& p : read_points(scan)) in.insert({p.x_mm, p.y_mm, p.z_mm});
+  std::vector<std::tuple<float, float, float>> in;  // the finite ones, sorted (NaN has no order)
+  for (const auto& p : read_points(scan))
+    if (std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm)) in.emplace_back(p.x_mm, p.y_mm, p.z_mm);
+  std::sort(in.begin(), in.end());
   std::size_t foreign = 0;
-  for (const auto& p : read_points(s)) foreign += in.count({p.x_mm, p.y_mm, p.z_mm}) == 0;
+  for (const auto& p : read_points(s)) foreign += !std::binary_search(in.begin(), in.end(), std::make_tuple(p.x_mm, p.y_mm, p.z_mm));
   EXPECT_EQ(foreign, 0u);
   const Result centroid = run("simplify " + scan + " " + s + " --voxel 1");
   EXPECT_EQ(centroid.code, 2);
