@@ -975,8 +975,10 @@ TEST(Cli, RunFromAFileSendsTheReducedCloudToTheRobot) {
   ASSERT_EQ(run("keygen " + key).code, 0);
   ASSERT_EQ(run("sim " + scan + " --length-mm 40 --quiet").code, 0);
   const int port = free_port(16);
+  // --idle-ms counts from the start: 4 s, so that a loaded machine's slow start of the sender (ASan, two
+  // other tests) does not end the receiver before the first frame (1.5 s did once, 2026-12-25).
   start_listener(bin + " receive --source udp://127.0.0.1:" + std::to_string(port) + " --key " + key +
-                     " --idle-ms 1500 --stats >" + dir + "/file_rx.json", dir + "/file_rx.err");
+                     " --idle-ms 4000 --stats >" + dir + "/file_rx.json", dir + "/file_rx.err");
   const Result tx = run("run --source file:" + scan + " --target-keep 0.15 --queue 16 --sink udp://127.0.0.1:" +
                         std::to_string(port) + " --key " + key + " --out " + dir + "/file_run.ply --stats --quiet");
   ASSERT_EQ(tx.code, 0) << tx.err;
