@@ -975,8 +975,10 @@ TEST(Cli, RunFromAFileSendsTheReducedCloudToTheRobot) {
   ASSERT_EQ(run("keygen " + key).code, 0);
   ASSERT_EQ(run("sim " + scan + " --length-mm 40 --quiet").code, 0);
   const int port = free_port(16);
+  // --idle-ms counts from the start: 4 s, so that a loaded machine's slow start of the sender (ASan, two
+  // other tests) does not end the receiver before the first frame (1.5 s did once, 2026-12-25).
   start_listener(bin + " receive --source udp://127.0.0.1:" + std::to_string(port) + " --key " + key +
-                     " --idle-ms 1500 --stats >" + dir + "/file_rx.json", dir + "/file_rx.err");
+                     " --idle-ms 4000 --stats >" + dir + "/file_rx.json", dir + "/file_rx.err");
   const Result tx = run("run --source file:" + scan + " --target-keep 0.15 --queue 16 --sink udp://127.0.0.1:" +
                         std::to_string(port) + " --key " + key + " --out " + dir + "/file_run.ply --stats --quiet");
   ASSERT_EQ(tx.code, 0) << tx.err;
@@ -2087,10 +2089,12 @@ TEST(Cli, TheStreamsVoxelGridIsTheImprovedGrid) {
   EXPECT_NE(st.out.find("\"balanced\":true"), std::string::npos);
   EXPECT_NE(st.out.find("\"mode\":\"gravity\""), std::string::npos);
   // Original points only: every kept point is one of the scan's.
-  std::set<std::tuple<float, float, float>> in;
-  for (const auto& p : read_points(scan)) in.insert({p.x_mm, p.y_mm, p.z_mm});
+  std::vector<std::tuple<float, float, float>> in;  // the finite ones, sorted (NaN has no order)
+  for (const auto& p : read_points(scan))
+    if (std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm)) in.emplace_back(p.x_mm, p.y_mm, p.z_mm);
+  std::sort(in.begin(), in.end());
   std::size_t foreign = 0;
-  for (const auto& p : read_points(s)) foreign += in.count({p.x_mm, p.y_mm, p.z_mm}) == 0;
+  for (const auto& p : read_points(s)) foreign += !std::binary_search(in.begin(), in.end(), std::make_tuple(p.x_mm, p.y_mm, p.z_mm));
   EXPECT_EQ(foreign, 0u);
   const Result centroid = run("simplify " + scan + " " + s + " --voxel 1");
   EXPECT_EQ(centroid.code, 2);
