@@ -270,8 +270,20 @@ Options defaults() {
 
 }  // namespace
 
+// The default scan; under the sanitizers its first 200 mm (the same paths: 8.5 of the stage's seconds
+// for the whole 500 mm; the release build runs all of it).
+namespace {
+ss::SimConfig default_or_subset() {
+  ss::SimConfig c;
+#if defined(SEAMSTREAM_RANGE_SUBSET)
+  c.length_mm = 200.0f;
+#endif
+  return c;
+}
+}  // namespace
+
 TEST(Pipeline, DefaultScanEqualsTheOldWiring) {
-  const Scan scan = sim_scan(ss::SimConfig{});
+  const Scan scan = sim_scan(default_or_subset());
   Options o = defaults();
   expect_same(old_path(o, scan), new_path(o, scan), "cloud only");
   o.seam = true;
@@ -281,7 +293,7 @@ TEST(Pipeline, DefaultScanEqualsTheOldWiring) {
 }
 
 TEST(Pipeline, FilterTransformAndVarintEqualTheOldWiring) {
-  const Scan scan = sim_scan(ss::SimConfig{});
+  const Scan scan = sim_scan(default_or_subset());
   Options o = defaults();
   o.seam = o.filter = o.transform = true;
   o.filter_cfg.limits[0] = {2, -100.0f, 100.0f};
