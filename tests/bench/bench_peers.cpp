@@ -11,8 +11,9 @@
 // window_floor: the same cell window in random mode against the same VoxelGrid (what the window
 // itself costs). seamstream_threads2 (clouds of two or more sensors; --threads 1 leaves it out): the
 // SplitSimplifier of lib/ with two lanes (scanlines by sensor), this thread pushing (copies; the
-// `_borrowed` row: push_borrowed, the lanes read the cloud in memory), stepping lane 0 and merging, a
-// second thread stepping lane 1, wall clock from the first push to the merge's end, best of --repeat,
+// `_borrowed` row: push_borrowed, the lanes read the cloud in memory) and merging and, when its
+// push finds a lane's input full, stepping whichever lane is free (step_any), a second thread
+// stepping whichever lane is free, wall clock from the first push to the merge's end, best of --repeat,
 // with its ratio to the one-thread time of the same run. --seamstream-only skips the peers and the floor (for a profiler: perf record ...
 // --seamstream-only --repeat 200); --mode times another Table 2 method in seamstream's place.
 #include <pcl/common/common.h>
@@ -217,21 +218,18 @@ std::size_t sensor_count(const Cloud& c) {
   return ids.size();
 }
 
-struct MergeWait {
-  ss::SplitSimplifier* s = nullptr;
-  // Lane 0 is stepped by the merging thread: a full output there is emptied by merging.
-  static void wait(void* ctx, std::uint32_t lane) {
-    if (lane == 0) (void)static_cast<MergeWait*>(ctx)->s->poll();
-    else idle_yield();
-  }
-};
+// A stepping thread whose lane's output is full: the merger is behind (a merger's step merges by itself).
+void wait_yield(void*, std::uint32_t) { idle_yield(); }
 
 // Best of `repeat` runs of a two-lane SplitSimplifier on two threads (the arena and create outside
-// the timing; the second thread is started inside it, as a caller starting a scan would).
-// *busier_cpu: the least over the runs of the busier thread's busy CPU time (its CPU time less its yields).
+// the timing; the second thread is started inside it, as a caller starting a scan would), the
+// balanced drive: this thread pushes and merges and, when a push finds its lane's input full, steps
+// whichever lane is free (step_any as the merger); the second thread steps whichever lane is free.
+// *busier_cpu: the least over the runs of the busier thread's busy CPU time (its CPU time less its yields);
+// *both_cpu: the least over the runs of the two threads' busy CPU time added (the work the split did).
 double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, int repeat, bool borrow, std::uint64_t* kept,
-                  double* busier_cpu) {
-  *busier_cpu = 1e30;
+                  double* busier_cpu, double* both_cpu) {
+  *busier_cpu = *both_cpu = 1e30;
   ss::SplitBudget sb;
   sb.lanes = 2;
   sb.in_lines = 256;
@@ -246,16 +244,14 @@ double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, 
   double best = 1e30;
   for (int r = 0; r < repeat; ++r) {
     *kept = 0;
-    MergeWait mw;
     ss::Status st = ss::Status::kOk;
     ss::SplitSimplifier* sp = ss::SplitSimplifier::create(cfg, bud, sb, arena, need, [](void* k, const ss::Point*, std::size_t n, const ss::CellInfo&) {
       *static_cast<std::uint64_t*>(k) += n;
-    }, kept, ss::SplitHooks{&MergeWait::wait, nullptr, &mw}, &st);
+    }, kept, ss::SplitHooks{&wait_yield, nullptr, nullptr}, &st);
     if (sp == nullptr) {
       std::fprintf(stderr, "seamstream_peers: SplitSimplifier::create: %s\n", ss::status_name(st));
       std::exit(1);
     }
-    mw.s = sp;
     std::atomic<bool> stop{false};
     double helper_cpu = 0;
     const auto t0 = Clock::now();
@@ -265,34 +261,31 @@ double time_split(const Cloud& c, const ss::Config& cfg, const ss::Budget& bud, 
       const double h0 = thread_cpu();
       t_idle = 0;
       for (unsigned idle = 0; !stop.load(std::memory_order_relaxed);)
-        if (sp->step(1) == ss::Status::kOk) idle = 0;
+        if (sp->step_any() == ss::Status::kOk) idle = 0;
         else if (++idle > 64) idle_yield();
       helper_cpu = thread_cpu() - h0 - t_idle;
     });
+    // The lanes are both held (or empty): let the other thread run.
+    const auto help = [sp] {
+      if (sp->step_any(ss::StepAs::kMerger) == ss::Status::kEmpty && sp->poll() == ss::Status::kEmpty) idle_yield();
+    };
     for (std::size_t l = 0; l + 1 < c.line_start.size(); ++l) {
       ss::Scanline s;
       if (l < c.headers.size()) s.header = c.headers[l];
       s.points = c.pts.data() + c.line_start[l];
       s.count = c.line_start[l + 1] - c.line_start[l];
-      while ((borrow ? sp->push_borrowed(s) : sp->push(s)) == ss::Status::kOutputFull) {
-        const bool stepped = sp->step(0) == ss::Status::kOk;
-        (void)sp->poll();
-        if (!stepped) idle_yield();  // lane 1 is behind: let it run
-      }
-      while (sp->step(0) == ss::Status::kOk) {}
+      while ((borrow ? sp->push_borrowed(s) : sp->push(s)) == ss::Status::kOutputFull) help();
       (void)sp->poll();
     }
-    while (sp->finish() == ss::Status::kOutputFull) (void)sp->poll();
-    while (!sp->done()) {
-      if (sp->step(0) == ss::Status::kEmpty) idle_yield();
-      (void)sp->poll();
-    }
+    while (sp->finish() == ss::Status::kOutputFull) help();
+    while (!sp->done()) help();
     const double t = std::chrono::duration<double>(Clock::now() - t0).count();
     const double main_cpu = thread_cpu() - c0 - t_idle;
     stop = true;
     helper.join();
     best = std::min(best, t);
     *busier_cpu = std::min(*busier_cpu, std::max(main_cpu, helper_cpu));
+    *both_cpu = std::min(*both_cpu, main_cpu + helper_cpu);
   }
   return best;
 }
@@ -330,14 +323,18 @@ nlohmann::json run(const Cloud& c, float target, int repeat, bool only_seamstrea
   std::uint64_t kept_sp = 0, kept_spb = 0;
   j["sensors"] = sensor_count(c);
   if (threads > 1 && sensor_count(c) > 1) {
-    double cpu_sp = 0, cpu_spb = 0;
-    t_sp = time_split(c, cfg, bud, repeat, false, &kept_sp, &cpu_sp);
-    t_spb = time_split(c, cfg, bud, repeat, true, &kept_spb, &cpu_spb);
+    double cpu_sp = 0, cpu_spb = 0, both_sp = 0, both_spb = 0;
+    t_sp = time_split(c, cfg, bud, repeat, false, &kept_sp, &cpu_sp, &both_sp);
+    t_spb = time_split(c, cfg, bud, repeat, true, &kept_spb, &cpu_spb, &both_spb);
     // cpu_ratio_to_1thread: the one thread's CPU time over the busier thread's (what two free cores would give).
+    // both_cpu_ratio_to_1thread: both threads' busy CPU over the one thread's (the split's extra work and the
+    // cores slowing each other); 2 / it bounds cpu_ratio_to_1thread even with perfectly shared work.
     j["seamstream_threads2"] = {{"seconds", t_sp}, {"mpts_per_s", n / t_sp / 1e6}, {"kept", kept_sp}, {"ratio_to_1thread", t_ss / t_sp},
-                                {"busier_cpu_seconds", cpu_sp}, {"cpu_ratio_to_1thread", cpu_ss / cpu_sp}};
+                                {"busier_cpu_seconds", cpu_sp}, {"cpu_ratio_to_1thread", cpu_ss / cpu_sp},
+                                {"both_cpu_seconds", both_sp}, {"both_cpu_ratio_to_1thread", both_sp / cpu_ss}};
     j["seamstream_threads2_borrowed"] = {{"seconds", t_spb}, {"mpts_per_s", n / t_spb / 1e6}, {"kept", kept_spb}, {"ratio_to_1thread", t_ss / t_spb},
-                                         {"busier_cpu_seconds", cpu_spb}, {"cpu_ratio_to_1thread", cpu_ss / cpu_spb}};
+                                         {"busier_cpu_seconds", cpu_spb}, {"cpu_ratio_to_1thread", cpu_ss / cpu_spb},
+                                         {"both_cpu_seconds", both_spb}, {"both_cpu_ratio_to_1thread", both_spb / cpu_ss}};
   }
   if (only_seamstream) return j;  // for a profiler: no PCL in the samples
   auto pc = to_pcl(c);
