@@ -66,7 +66,17 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
 endif()
 # The stream filter's reference rule must round as lib/ does (built without fused multiply-adds), or a
 # build for FMA hardware would move its distances by an ulp from the filter's.
-set_source_files_properties(lib/stream_filter_test.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off SKIP_PRECOMPILE_HEADERS ON)
+set_source_files_properties(lib/stream_filter_test.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off SKIP_PRECOMPILE_HEADERS ON
+                            SKIP_UNITY_BUILD_INCLUSION ON)
+# The 38 files in batches of 6, each batch one compile (GoogleTest's and Eigen's templates instantiated
+# once a batch): 84.6 -> 61.0 CPU-seconds from cold in the release build, 121.7 -> 88.4 (with the robot
+# loops' two files) in clang's sanitizer build (2026-12-25). The files share a batch's anonymous
+# namespace, so a test file's helpers need names of their own. Editing one test recompiles its batch:
+# -DSEAMSTREAM_TESTS_UNITY=OFF builds file by file.
+option(SEAMSTREAM_TESTS_UNITY "Build seamstream_tests in unity batches of 6" ON)
+if(SEAMSTREAM_TESTS_UNITY)
+  set_target_properties(seamstream_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
+endif()
 # The sanitizer build runs a representative subset of the simulator's range (tests/lib/table2_test.cpp);
 # the release build runs all of it.
 if(SEAMSTREAM_SANITIZE)
@@ -243,6 +253,9 @@ add_test(NAME laser_line_truth_sweep
 # simulators of examples/robot_sim (an independent implementation of the controllers' side).
 if(TARGET seamstream_rsi_sim AND TARGET seamstream_egm_sim)
   add_executable(seamstream_robot_loop_test robot/closed_loop_test.cpp robot/faults_test.cpp)
+  if(SEAMSTREAM_TESTS_UNITY)
+    set_target_properties(seamstream_robot_loop_test PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 2)
+  endif()
   find_package(nlohmann_json 3 REQUIRED)
   target_link_libraries(seamstream_robot_loop_test PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
   target_compile_options(seamstream_robot_loop_test PRIVATE ${SEAMSTREAM_HOST_WARNINGS})

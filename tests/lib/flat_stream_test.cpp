@@ -22,13 +22,13 @@ struct Cell {
   float x, y;  // the mean of its kept points
 };
 
-struct Out {
+struct FlatOut {
   std::vector<ss::Point> kept;
   std::map<std::uint64_t, Cell> cells;  // by octree code
 };
 
 void collect(void* ctx, const ss::Point* pts, std::size_t n, const ss::CellInfo& c) {
-  auto* o = static_cast<Out*>(ctx);
+  auto* o = static_cast<FlatOut*>(ctx);
   o->kept.insert(o->kept.end(), pts, pts + n);
   float x = 0.0f, y = 0.0f;
   for (std::size_t i = 0; i < n; ++i) {
@@ -88,9 +88,9 @@ ss::Config groove_config(bool on) {
 // Streams the scan; *window_peak: the most points stored in the window after any push from the
 // 8 x calib_scanlines-th on (the first pushes' peak is the calibration's buffer and its replay, the
 // same with and without the switch).
-Out run(const ss::Config& cfg, const ss::test::Scan& scan, ss::Stats* stats, bool check_each = false,
+FlatOut run(const ss::Config& cfg, const ss::test::Scan& scan, ss::Stats* stats, bool check_each = false,
         std::uint64_t* window_peak = nullptr) {
-  Out o;
+  FlatOut o;
   std::string err;
   auto h = ss::Harness::make(cfg, ss::Budget{}, &err, collect, &o);
   EXPECT_TRUE(h) << err;
@@ -126,8 +126,8 @@ float nearest_sq(const std::vector<ss::Point>& kept, const ss::Point& p) {
 TEST(FlatStream, APredictedFlatCellThatProvesSteepComesOutSteep) {
   const ss::test::Scan scan = groove_scan();
   ss::Stats on_st, off_st;
-  const Out on = run(groove_config(true), scan, &on_st, true);
-  const Out off = run(groove_config(false), scan, &off_st);
+  const FlatOut on = run(groove_config(true), scan, &on_st, true);
+  const FlatOut off = run(groove_config(false), scan, &off_st);
   EXPECT_GT(on_st.cells_thinned, 0u);
   EXPECT_GE(on_st.thinned_steep, 3u) << "the groove's first cells were not predicted flat";
   EXPECT_EQ(off_st.thinned_steep, 0u);
@@ -163,7 +163,7 @@ TEST(FlatStream, CountersAddUpAndTheWindowStoresFewerPoints) {
   std::uint64_t off_peak = 0, on_peak = 0;
   (void)run(cfg, scan, &off_st, false, &off_peak);
   cfg.flat_stream = true;
-  const Out on = run(cfg, scan, &on_st, true, &on_peak);
+  const FlatOut on = run(cfg, scan, &on_st, true, &on_peak);
   EXPECT_TRUE(on_st.balanced());
   EXPECT_EQ(on_st.live_points, 0u);
   EXPECT_GT(on_st.thinned_points, on_st.points_in / 4) << "most of the plate should be thinned";
@@ -187,10 +187,10 @@ TEST(FlatStream, WhenNoCellIsThinnedTheOutputIsTheDefaults) {
   ss::Config cfg;
   cfg.target_keep = 0.15f;
   ss::Stats a_st, b_st;
-  const Out a = run(cfg, scan, &a_st);
+  const FlatOut a = run(cfg, scan, &a_st);
   cfg.flat_stream = true;
   cfg.flat_stream_slack = 1000.0f;
-  const Out b = run(cfg, scan, &b_st);
+  const FlatOut b = run(cfg, scan, &b_st);
   EXPECT_EQ(b_st.cells_thinned, 0u);
   ASSERT_EQ(a.kept.size(), b.kept.size());
   for (std::size_t i = 0; i < a.kept.size(); ++i) {

@@ -32,11 +32,11 @@ namespace ss = seamstream;
 namespace {
 
 // A simulated scan's scanlines back to back (the benchmarks' own helper).
-using Scan = bench::SimScan;
-Scan make_scan(const ss::SimConfig& sc) { return bench::sim_scan(sc); }
+using LaneScan = bench::SimScan;
+LaneScan make_scan(const ss::SimConfig& sc) { return bench::sim_scan(sc); }
 
-const Scan& short_scan() {
-  static const Scan s = [] {
+const LaneScan& short_scan() {
+  static const LaneScan s = [] {
     ss::SimConfig sc;
     sc.length_mm = 120.0f;
     return make_scan(sc);
@@ -74,7 +74,7 @@ ss::Budget budget() {
 
 // The reference: one plain Simplifier a lane (sensor % lanes), scanlines in input order, then
 // each lane flushed in lane order.
-Out reference(const Scan& scan, const ss::Config& cfg, std::uint32_t lanes, std::vector<ss::Stats>* stats = nullptr) {
+Out reference(const LaneScan& scan, const ss::Config& cfg, std::uint32_t lanes, std::vector<ss::Stats>* stats = nullptr) {
   Out out;
   std::vector<std::unique_ptr<ss::Harness>> h;
   for (std::uint32_t i = 0; i < lanes; ++i) {
@@ -112,7 +112,7 @@ Split make_split(const ss::Config& cfg, const ss::SplitBudget& sb, Out* out, con
 }
 
 // Every part from one thread: push until full, then step every lane and poll.
-void drive_one_thread(ss::SplitSimplifier* s, const Scan& scan, bool borrow = false) {
+void drive_one_thread(ss::SplitSimplifier* s, const LaneScan& scan, bool borrow = false) {
   const auto turn = [s] {
     for (std::uint32_t i = 0; i < s->lanes(); ++i) (void)s->step(i);
     (void)s->poll();
@@ -124,7 +124,7 @@ void drive_one_thread(ss::SplitSimplifier* s, const Scan& scan, bool borrow = fa
 }
 
 // The caller's threads: this one pushes and merges, one thread a lane.
-void drive_threads(ss::SplitSimplifier* s, const Scan& scan) {
+void drive_threads(ss::SplitSimplifier* s, const LaneScan& scan) {
   std::atomic<bool> stop{false};
   std::vector<std::thread> t;
   for (std::uint32_t i = 0; i < s->lanes(); ++i)
@@ -174,7 +174,7 @@ ss::Config octree15() {
 }  // namespace
 
 TEST(SplitSimplifier, OneLaneIsTheSimplifier) {
-  const Scan& scan = short_scan();
+  const LaneScan& scan = short_scan();
   const ss::Config cfg = octree15();
   std::vector<ss::Stats> ref_stats;
   const Out ref = reference(scan, cfg, 1, &ref_stats);
@@ -193,7 +193,7 @@ TEST(SplitSimplifier, OneLaneIsTheSimplifier) {
 }
 
 TEST(SplitSimplifier, TwoLanesAreOneSimplifierASensorMergedInLineOrder) {
-  const Scan& scan = short_scan();
+  const LaneScan& scan = short_scan();
   const ss::Config cfg = octree15();
   std::vector<ss::Stats> ref_stats;
   const Out ref = reference(scan, cfg, 2, &ref_stats);
@@ -223,7 +223,7 @@ struct PollWait {
 
 // push_borrowed: the lanes read the scan where it lies (the pool is never used); the same output.
 TEST(SplitSimplifier, BorrowedScanlinesGiveTheSameOutput) {
-  const Scan& scan = short_scan();
+  const LaneScan& scan = short_scan();
   const ss::Config cfg = octree15();
   const Out ref = reference(scan, cfg, 2);
   ss::SplitBudget sb;
@@ -239,7 +239,7 @@ TEST(SplitSimplifier, BorrowedScanlinesGiveTheSameOutput) {
 // Channels of a few lines and cells: push refuses and lanes wait on the merger again and again;
 // the output is the same as with room to spare, and nothing is lost.
 TEST(SplitSimplifier, SmallChannelsLoseNothing) {
-  const Scan& scan = short_scan();
+  const LaneScan& scan = short_scan();
   const ss::Config cfg = octree15();
   const Out ref = reference(scan, cfg, 2);
   ss::SplitBudget sb;
@@ -259,7 +259,7 @@ TEST(SplitSimplifier, SmallChannelsLoseNothing) {
 }
 
 TEST(SplitSimplifier, SameOutputWhateverTheTiming) {
-  const Scan& scan = short_scan();
+  const LaneScan& scan = short_scan();
   const ss::Config cfg = octree15();
   const Out ref = reference(scan, cfg, 2);
   ss::SplitBudget sb;
@@ -293,7 +293,7 @@ TEST(SplitSimplifier, SameOutputOnOneCore) {
   while (first < CPU_SETSIZE && !CPU_ISSET(first, &old_set)) ++first;
   CPU_SET(first, &one);
   ASSERT_EQ(sched_setaffinity(0, sizeof one, &one), 0);
-  const Scan& scan = short_scan();
+  const LaneScan& scan = short_scan();
   const ss::Config cfg = octree15();
   const Out ref = reference(scan, cfg, 2);
   ss::SplitBudget sb;
@@ -357,7 +357,7 @@ struct StepCounts {
 
 // This thread pushes and merges and, when a push is full, steps any free lane as the merger; a
 // second thread steps any free lane.
-void drive_balanced(ss::SplitSimplifier* s, const Scan& scan, StepCounts* n) {
+void drive_balanced(ss::SplitSimplifier* s, const LaneScan& scan, StepCounts* n) {
   g_deadline_ns = (std::chrono::steady_clock::now() + std::chrono::seconds(20)).time_since_epoch().count();
   std::atomic<bool> stop{false};
   std::thread other([s, n, &stop] {
@@ -402,7 +402,7 @@ ss::SplitBudget small_channels() {
 // Both threads step both lanes (whichever is free), under random delays at every hand-over: the
 // output is the reference's, bit for bit, and no lane is ever inside two steps at once.
 TEST(SplitSimplifier, BalancedDriveIsTheReferenceWhateverTheTiming) {
-  const Scan& scan = short_scan();
+  const LaneScan& scan = short_scan();
   const ss::Config cfg = octree15();
   const Out ref = reference(scan, cfg, 2);
   for (std::uint64_t seed : {1u, 2u, 3u}) {
@@ -432,7 +432,7 @@ TEST(SplitSimplifier, BalancedDriveIsTheReferenceWhateverTheTiming) {
 // The second thread held up inside each of its steps (1 ms, holding the lane it claimed): the
 // merger steps both lanes, the lane the other holds being left to it, and the output is the reference's.
 TEST(SplitSimplifier, BalancedDriveLeavesBothLanesToTheFreeThread) {
-  const Scan& scan = short_scan();
+  const LaneScan& scan = short_scan();
   const ss::Config cfg = octree15();
   const Out ref = reference(scan, cfg, 2);
   Owners o;
@@ -464,7 +464,7 @@ TEST(SplitSimplifier, BalancedDriveOnOneCore) {
   while (first < CPU_SETSIZE && !CPU_ISSET(first, &old_set)) ++first;
   CPU_SET(first, &one);
   ASSERT_EQ(sched_setaffinity(0, sizeof one, &one), 0);
-  const Scan& scan = short_scan();
+  const LaneScan& scan = short_scan();
   const ss::Config cfg = octree15();
   const Out ref = reference(scan, cfg, 2);
   Owners o;
@@ -492,7 +492,7 @@ struct GiveUp {
 // step_any as the merger with no other thread, channels small enough to fill: it polls first and
 // steps the lane the merge waits for, so it never waits on itself; the output is the reference's.
 TEST(SplitSimplifier, StepAnyAsTheMergerAloneIsTheReference) {
-  const Scan& scan = short_scan();
+  const LaneScan& scan = short_scan();
   const ss::Config cfg = octree15();
   const Out ref = reference(scan, cfg, 2);
   ss::SplitBudget sb = small_channels();
@@ -557,7 +557,7 @@ struct SplitRun {
 
 SplitRun run_split(const ss::SimConfig& sc, const ss::Config& cfg) {
   SplitRun r;
-  Scan scan = make_scan(sc);
+  LaneScan scan = make_scan(sc);
   Out out;
   Split sp = make_split(cfg, ss::SplitBudget{}, &out, ss::SplitHooks{&Delay::wait, nullptr, nullptr});
   if (sp.s == nullptr) return r;
