@@ -76,6 +76,11 @@ set_source_files_properties(lib/stream_filter_test.cpp PROPERTIES COMPILE_OPTION
 option(SEAMSTREAM_TESTS_UNITY "Build seamstream_tests in unity batches of 6" ON)
 if(SEAMSTREAM_TESTS_UNITY)
   set_target_properties(seamstream_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 6)
+  # GCC takes a batch's included .cpp files for headers and warns that their test fixtures use the
+  # file's anonymous namespace (-Wsubobject-linkage), which is right for a .cpp file.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(seamstream_tests PRIVATE -Wno-subobject-linkage)
+  endif()
 endif()
 # The sanitizer build runs a representative subset of the simulator's range (tests/lib/table2_test.cpp);
 # the release build runs all of it.

@@ -100,21 +100,44 @@ TEST(ZeroAllocation, StreamingAMillionPointsAllocatesNothing) {
   stream_armed(cfg, 160.0f, "octree --flat-stream");
 }
 
+namespace {
+// A split simplifier's set-up for the two-thread tests: 160 mm of the default scan at 15%, input
+// channels of 16 lines that fill (the full and empty paths run too), the arena 16-byte aligned.
+struct SplitRig {
+  explicit SplitRig(std::uint32_t out_cells) : sim(scan()) {
+    cfg.target_keep = 0.15f;
+    sb.in_lines = 16;
+    sb.out_cells = out_cells;
+    raw.resize(ss::SplitSimplifier::required_bytes(cfg, bud, sb) + 16);
+    buf.resize(sim.max_points());
+    arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+  }
+  static ss::SimConfig scan() {
+    ss::SimConfig sc;
+    sc.length_mm = 160.0f;
+    return sc;
+  }
+  // Every point of the scan went in and the counters add up.
+  void expect_whole_scan(const ss::SplitSimplifier& s, std::uint64_t kept, std::uint64_t in) const {
+    EXPECT_GT(kept, 0u);
+    EXPECT_GE(in, 1000000u);
+    EXPECT_TRUE(s.total_stats().balanced());
+    EXPECT_EQ(s.total_stats().points_in, in);
+  }
+  ss::ProfileSim sim;
+  ss::Config cfg;
+  ss::Budget bud;
+  ss::SplitBudget sb;
+  std::vector<unsigned char> raw;
+  std::vector<ss::Point> buf;
+  void* arena = nullptr;
+};
+}  // namespace
+
 // The split simplifier (issue #38, section 2) with its lanes on two threads started before the
 // counters are armed: create, push, step, poll and finish allocate nothing, the hand-over included.
 TEST(ZeroAllocation, TheSplitSimplifierOnTwoThreadsAllocatesNothing) {
-  ss::SimConfig sc;
-  sc.length_mm = 160.0f;
-  ss::ProfileSim sim(sc);
-  ss::Config cfg;
-  cfg.target_keep = 0.15f;
-  ss::Budget bud;
-  ss::SplitBudget sb;
-  sb.in_lines = 16;  // channels that fill: the full and empty paths run too
-  sb.out_cells = 256;
-  std::vector<unsigned char> raw(ss::SplitSimplifier::required_bytes(cfg, bud, sb) + 16);
-  std::vector<ss::Point> buf(sim.max_points());
-  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+  SplitRig r(256);
   std::atomic<ss::SplitSimplifier*> split{nullptr};
   std::atomic<bool> stop{false};
   std::vector<std::thread> lanes;
@@ -129,11 +152,11 @@ TEST(ZeroAllocation, TheSplitSimplifierOnTwoThreadsAllocatesNothing) {
   ss::Status st;
   g_allocs = 0;
   g_armed = true;
-  ss::SplitSimplifier* s = ss::SplitSimplifier::create(cfg, bud, sb, arena, raw.size() - 16, sink, &kept,
+  ss::SplitSimplifier* s = ss::SplitSimplifier::create(r.cfg, r.bud, r.sb, r.arena, r.raw.size() - 16, sink, &kept,
                                                        ss::SplitHooks{}, &st);
   split = s;
   ss::Scanline l;
-  while (s && sim.next(buf.data(), &l)) {
+  while (s && r.sim.next(r.buf.data(), &l)) {
     while (s->push(l) == ss::Status::kOutputFull)
       if (s->poll() == ss::Status::kEmpty) std::this_thread::yield();
     in += l.count;
@@ -148,28 +171,14 @@ TEST(ZeroAllocation, TheSplitSimplifierOnTwoThreadsAllocatesNothing) {
   for (auto& t : lanes) t.join();
   ASSERT_NE(s, nullptr);
   EXPECT_EQ(g_allocs.load(), 0) << "the split simplifier allocated";
-  EXPECT_GT(kept, 0u);
-  EXPECT_GE(in, 1000000u);
-  EXPECT_TRUE(s->total_stats().balanced());
-  EXPECT_EQ(s->total_stats().points_in, in);
+  r.expect_whole_scan(*s, kept, in);
 }
 
 // The balanced drive (step_any): this thread pushes, merges and steps any free lane as the merger
 // when a push is full; a second thread started before the counters are armed steps any free lane.
 // The claims, both kinds of step_any and the merger's merge-while-full allocate nothing.
 TEST(ZeroAllocation, TheSplitSimplifiersBalancedDriveAllocatesNothing) {
-  ss::SimConfig sc;
-  sc.length_mm = 160.0f;
-  ss::ProfileSim sim(sc);
-  ss::Config cfg;
-  cfg.target_keep = 0.15f;
-  ss::Budget bud;
-  ss::SplitBudget sb;
-  sb.in_lines = 16;  // channels that fill: the full and empty paths run too
-  sb.out_cells = 64;
-  std::vector<unsigned char> raw(ss::SplitSimplifier::required_bytes(cfg, bud, sb) + 16);
-  std::vector<ss::Point> buf(sim.max_points());
-  void* arena = reinterpret_cast<void*>((reinterpret_cast<std::uintptr_t>(raw.data()) + 15) / 16 * 16);
+  SplitRig r(64);
   std::atomic<ss::SplitSimplifier*> split{nullptr};
   std::atomic<bool> stop{false};
   std::atomic<std::uint64_t> other_steps{0};
@@ -185,7 +194,7 @@ TEST(ZeroAllocation, TheSplitSimplifiersBalancedDriveAllocatesNothing) {
   ss::Status st;
   g_allocs = 0;
   g_armed = true;
-  ss::SplitSimplifier* s = ss::SplitSimplifier::create(cfg, bud, sb, arena, raw.size() - 16, sink, &kept,
+  ss::SplitSimplifier* s = ss::SplitSimplifier::create(r.cfg, r.bud, r.sb, r.arena, r.raw.size() - 16, sink, &kept,
                                                        ss::SplitHooks{}, &st);
   split = s;
   const auto help = [&] {
@@ -193,7 +202,7 @@ TEST(ZeroAllocation, TheSplitSimplifiersBalancedDriveAllocatesNothing) {
     else if (s->poll() == ss::Status::kEmpty) std::this_thread::yield();
   };
   ss::Scanline l;
-  while (s && sim.next(buf.data(), &l)) {
+  while (s && r.sim.next(r.buf.data(), &l)) {
     while (s->push(l) == ss::Status::kOutputFull) help();
     (void)s->poll();
     in += l.count;
@@ -207,12 +216,9 @@ TEST(ZeroAllocation, TheSplitSimplifiersBalancedDriveAllocatesNothing) {
   other.join();
   ASSERT_NE(s, nullptr);
   EXPECT_EQ(g_allocs.load(), 0) << "the balanced drive allocated";
-  EXPECT_GT(kept, 0u);
-  EXPECT_GE(in, 1000000u);
+  r.expect_whole_scan(*s, kept, in);
   EXPECT_GT(own_steps, 0u) << "the merger never stepped: step_any(kMerger) not covered";
   EXPECT_GT(other_steps.load(), 0u) << "the second thread never stepped: step_any(kLane) not covered";
-  EXPECT_TRUE(s->total_stats().balanced());
-  EXPECT_EQ(s->total_stats().points_in, in);
 }
 
 // Every other road through the stage: no target, the other dilations, the paper's mean threshold,

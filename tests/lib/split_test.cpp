@@ -284,15 +284,24 @@ TEST(SplitSimplifier, SameOutputWhateverTheTiming) {
   }
 }
 
-// The threads on one core (what `taskset -c 0` does): each runs only when another yields.
-TEST(SplitSimplifier, SameOutputOnOneCore) {
-  cpu_set_t old_set, one;
-  ASSERT_EQ(sched_getaffinity(0, sizeof old_set, &old_set), 0);
+namespace {
+// This thread (and the threads it starts) on the first core it may run on, as `taskset -c 0` does;
+// *old_set gets the affinity to restore.
+void pin_to_first_core(cpu_set_t* old_set) {
+  ASSERT_EQ(sched_getaffinity(0, sizeof *old_set, old_set), 0);
+  cpu_set_t one;
   CPU_ZERO(&one);
   int first = 0;
-  while (first < CPU_SETSIZE && !CPU_ISSET(first, &old_set)) ++first;
+  while (first < CPU_SETSIZE && !CPU_ISSET(first, old_set)) ++first;
   CPU_SET(first, &one);
   ASSERT_EQ(sched_setaffinity(0, sizeof one, &one), 0);
+}
+}  // namespace
+
+// The threads on one core (what `taskset -c 0` does): each runs only when another yields.
+TEST(SplitSimplifier, SameOutputOnOneCore) {
+  cpu_set_t old_set;
+  ASSERT_NO_FATAL_FAILURE(pin_to_first_core(&old_set));
   const LaneScan& scan = short_scan();
   const ss::Config cfg = octree15();
   const Out ref = reference(scan, cfg, 2);
@@ -457,13 +466,8 @@ TEST(SplitSimplifier, BalancedDriveLeavesBothLanesToTheFreeThread) {
 // The balanced drive on one core (what `taskset -c 0` does): each thread runs only when the other
 // yields or is preempted, mid-step too.
 TEST(SplitSimplifier, BalancedDriveOnOneCore) {
-  cpu_set_t old_set, one;
-  ASSERT_EQ(sched_getaffinity(0, sizeof old_set, &old_set), 0);
-  CPU_ZERO(&one);
-  int first = 0;
-  while (first < CPU_SETSIZE && !CPU_ISSET(first, &old_set)) ++first;
-  CPU_SET(first, &one);
-  ASSERT_EQ(sched_setaffinity(0, sizeof one, &one), 0);
+  cpu_set_t old_set;
+  ASSERT_NO_FATAL_FAILURE(pin_to_first_core(&old_set));
   const LaneScan& scan = short_scan();
   const ss::Config cfg = octree15();
   const Out ref = reference(scan, cfg, 2);
