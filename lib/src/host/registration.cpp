@@ -521,16 +521,22 @@ std::vector<Hypothesis> sac_ia(const std::vector<Point>& src, const std::vector<
       return angle_between(x.transform, h.transform) < 10.0 * kPi / 180.0 &&
              (x.transform.topRightCorner<3, 1>() - h.transform.topRightCorner<3, 1>()).norm() < 5.0 * m;
     });
-    // The one it would replace, and so the error it must beat (strictly, as below); none while there is room.
-    auto replaced = twin;
-    if (replaced == best.end() && best.size() >= p.keep)
-      replaced = std::max_element(best.begin(), best.end(), [](const Hypothesis& x, const Hypothesis& y) { return x.error < y.error; });
-    const bool bounded = p.prune && replaced != best.end();
-    const double e = score(h.transform, bounded ? replaced->error : std::numeric_limits<double>::infinity());
-    if (replaced == best.end()) {
+    // The error it must beat to be kept (strictly, as below); none while there is room.
+    double bound = std::numeric_limits<double>::infinity();
+    if (!p.prune) {
+    } else if (twin != best.end()) {
+      bound = twin->error;
+    } else if (best.size() >= p.keep) {
+      bound = std::max_element(best.begin(), best.end(), [](const Hypothesis& x, const Hypothesis& y) { return x.error < y.error; })->error;
+    }
+    const double e = score(h.transform, bound);
+    if (twin != best.end()) {
+      if (e < twin->error) *twin = {h.transform, e};
+    } else if (best.size() < p.keep) {
       best.push_back({h.transform, e});
-    } else if (e < replaced->error) {
-      *replaced = {h.transform, e};
+    } else {
+      auto worst = std::max_element(best.begin(), best.end(), [](const Hypothesis& x, const Hypothesis& y) { return x.error < y.error; });
+      if (e < worst->error) *worst = {h.transform, e};
     }
   }
   std::sort(best.begin(), best.end(), [](const Hypothesis& x, const Hypothesis& y) { return x.error < y.error; });
