@@ -38,3 +38,8 @@ pkg_check_modules(ARAVIS_BENCH REQUIRED IMPORTED_TARGET aravis-0.8)
 add_executable(seamstream_bench_genicam bench_genicam_frames.cpp)
 target_link_libraries(seamstream_bench_genicam PRIVATE seamstream_drv_genicam seamstream_host seamstream_cloudio PkgConfig::ARAVIS_BENCH benchmark::benchmark)
 target_compile_options(seamstream_bench_genicam PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
+
+# The seam stage's instructions a profile (callgrind) and its results' CRCs (docs/algorithm.md).
+add_executable(seamstream_seam_cost seam_cost.cpp)
+target_link_libraries(seamstream_seam_cost PRIVATE seamstream_host)
+target_compile_options(seamstream_seam_cost PRIVATE ${SEAMSTREAM_HOST_WARNINGS})
