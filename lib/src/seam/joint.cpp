@@ -25,8 +25,7 @@ float tan_deterministic(float a) {
 }  // namespace
 
 struct JointExtractor::Bin {
-  std::uint32_t bead, plate;
-  float bead_max, plate_min;
+  float bead_max, plate_min;  // -1: no bead point; 1e30: no plate point
 };
 
 void JointExtractor::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
@@ -35,7 +34,7 @@ void JointExtractor::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
   lu_ = a.take<float>(max_points);
   lv_ = a.take<float>(max_points);
   idx_ = a.take<std::uint32_t>(max_points);
-  bins_ = a.take<Bin>(kBins);
+  bins_ = a.take<Bin>(2 * kBins);  // the flange's, then the web's
   cap_ = max_points;
 }
 
@@ -261,60 +260,75 @@ void JointExtractor::update_noise(Corner& c) const noexcept {
   c.tau = std::clamp(4.0f * c.sigma, 0.04f, cfg_.band_mm);
 }
 
-// A toe: along the plate from the root, the bead ends where at least 0.5 mm of plate follows with
-// no bead point in it (spatter farther out is not the bead). *found: a bead was there.
-float JointExtractor::toe(const Corner& c, bool flange, bool* found) noexcept {
+// Both toes in one pass over the points near the root (toe_at[0] along the flange, toe_at[1] along the
+// web): along each plate from the root, the bead ends where at least 0.5 mm of plate follows with
+// no bead point in it (spatter farther out is not the bead). found[]: a bead was there. The
+// points off both plates (the bead's candidates) go to idx_[0, *nb) for toe_end, in order.
+void JointExtractor::toes(const Corner& c, float toe_at[2], bool found[2]) noexcept {
   const float reach = cfg_.max_leg_mm, tau = c.tau;
   const float bw = std::max(reach / static_cast<float>(kBins), 0.1f);
-  for (std::uint32_t b = 0; b < kBins; ++b) bins_[b] = Bin{0, 0, -1.0f, 1e30f};
-  const Line& own = flange ? c.f : c.w;
-  const float* t = flange ? c.tf : c.tw;
+  Bin* const bf = bins_;
+  Bin* const bwb = bins_ + kBins;
+  for (std::uint32_t b = 0; b < 2 * kBins; ++b) bins_[b] = Bin{-1.0f, 1e30f};
+  std::uint32_t nb = 0;
+  auto put = [&](Bin* bins, float a, bool bead, float h_own) {
+    if (!(a >= 0.0f && a < reach)) return;
+    if (bead) {
+      Bin& x = bins[std::min(kBins - 1, static_cast<std::uint32_t>(a / bw))];
+      x.bead_max = std::max(x.bead_max, a);
+    } else if (std::fabs(h_own) <= tau) {
+      Bin& x = bins[std::min(kBins - 1, static_cast<std::uint32_t>(a / bw))];
+      x.plate_min = std::min(x.plate_min, a);
+    }
+  };
   for (std::uint32_t i = 0; i < m_; ++i) {
     const float du = u_[i] - c.root[0], dv = v_[i] - c.root[1];
-    const float a = du * t[0] + dv * t[1];
-    if (!(a >= 0.0f && a < reach)) continue;
-    const auto b = std::min(kBins - 1, static_cast<std::uint32_t>(a / bw));
+    const float af = du * c.tf[0] + dv * c.tf[1], aw = du * c.tw[0] + dv * c.tw[1];
     const float hf = dist(c.f, i), hw = dist(c.w, i);
-    const float h_own = dist(own, i);
-    if (hf > tau && hw > tau && hf < reach && hw < reach && hf + hw < 1.5f * reach) {
-      ++bins_[b].bead;
-      bins_[b].bead_max = std::max(bins_[b].bead_max, a);
-    } else if (std::fabs(h_own) <= tau) {
-      ++bins_[b].plate;
-      bins_[b].plate_min = std::min(bins_[b].plate_min, a);
-    }
+    const bool off = hf > tau && hw > tau && hf < reach && hw < reach;  // toe_end's candidates
+    if (off) idx_[nb++] = i;
+    const bool bead = off && hf + hw < 1.5f * reach;
+    put(bf, af, bead, hf);
+    put(bwb, aw, bead, hw);
   }
+  toe_at[0] = toe_of(c, bf, true, nb, &found[0]);
+  toe_at[1] = toe_of(c, bwb, false, nb, &found[1]);
+}
+
+// One plate's toe from its bins (a bin holds a bead point when bead_max >= 0, a plate point when
+// plate_min < 1e30).
+float JointExtractor::toe_of(const Corner& c, const Bin* bins, bool flange, std::uint32_t nb, bool* found) const noexcept {
+  const float bw = std::max(cfg_.max_leg_mm / static_cast<float>(kBins), 0.1f);
   const std::uint32_t need = std::max<std::uint32_t>(1, static_cast<std::uint32_t>(std::ceil(0.5f / bw)));
   float last_bead = -1.0f;
   std::uint32_t run = 0, run_start = kBins;
   for (std::uint32_t b = 0; b < kBins; ++b) {
-    if (bins_[b].bead != 0) {
-      last_bead = bins_[b].bead_max;
+    if (bins[b].bead_max >= 0.0f) {
+      last_bead = bins[b].bead_max;
       run = 0;
       run_start = kBins;
-    } else if (bins_[b].plate != 0) {
+    } else if (bins[b].plate_min < 1e30f) {
       if (run == 0) run_start = b;
       if (++run >= need) break;
     }
   }
   *found = last_bead >= 0.0f;
   if (!*found) return 0.0f;
-  const float next = (run_start < kBins && bins_[run_start].plate_min < 1e29f) ? bins_[run_start].plate_min : last_bead;
-  return toe_end(c, t, own, last_bead, next);
+  const float next = (run_start < kBins && bins[run_start].plate_min < 1e29f) ? bins[run_start].plate_min : last_bead;
+  return toe_end(c, flange ? c.tf : c.tw, flange ? c.f : c.w, last_bead, next, nb);
 }
 
 // Where the bead's last kToeFitMm, continued as a line, meets the plate (a shallow bead's end
 // hides in the noise band), else halfway between the outermost bead point and the first plate
-// point.
-float JointExtractor::toe_end(const Corner& c, const float* t, const Line& own, float last_bead, float next) const noexcept {
-  const float reach = cfg_.max_leg_mm, tau = c.tau;
+// point. Over the points off both plates, idx_[0, nb) (toes()).
+float JointExtractor::toe_end(const Corner& c, const float* t, const Line& own, float last_bead, float next,
+                              std::uint32_t nb) const noexcept {
   double s1 = 0, sa = 0, sh = 0, saa = 0, sah = 0;
-  for (std::uint32_t i = 0; i < m_; ++i) {
+  for (std::uint32_t q = 0; q < nb; ++q) {
+    const std::uint32_t i = idx_[q];
     const float du = u_[i] - c.root[0], dv = v_[i] - c.root[1];
     const float a = du * t[0] + dv * t[1];
     if (!(a >= last_bead - kToeFitMm && a <= last_bead)) continue;
-    const float hf = dist(c.f, i), hw = dist(c.w, i);
-    if (!(hf > tau && hw > tau && hf < reach && hw < reach)) continue;
     const double h = static_cast<double>(dist(own, i));
     s1 += 1;
     sa += static_cast<double>(a);
@@ -426,25 +440,24 @@ bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
   for (int pass = 0; pass < 2; ++pass)
     if (!refit_corner(c, band, band, band)) return false;
   update_noise(c);
-  bool bead_f = false, bead_w = false;
-  float toe_a = toe(c, true, &bead_f);
-  float toe_b = toe(c, false, &bead_w);
-  bool bead = bead_f && bead_w;
+  float toe_at[2];
+  bool found[2];
+  toes(c, toe_at, found);
+  bool bead = found[0] && found[1];
   if (bead) {
     // Once more on the plates beyond the toes only, in the noise's band: the bead's shallow end
     // near a toe no longer pulls the lines (and the root) toward it.
-    if (!refit_corner(c, toe_a + 0.3f, toe_b + 0.3f, std::min(band, std::max(c.tau, 0.06f)))) return false;
+    if (!refit_corner(c, toe_at[0] + 0.3f, toe_at[1] + 0.3f, std::min(band, std::max(c.tau, 0.06f)))) return false;
     update_noise(c);
-    toe_a = toe(c, true, &bead_f);
-    toe_b = toe(c, false, &bead_w);
-    bead = bead_f && bead_w;
+    toes(c, toe_at, found);
+    bead = found[0] && found[1];
   }
   j = Joint{};
   j.reasons = 0;
   j.flange_points = c.kf;
   j.web_points = c.kw;
   j.noise_mm = c.sigma;
-  if (bead) describe_bead(c, toe_a, toe_b, j);
+  if (bead) describe_bead(c, toe_at[0], toe_at[1], j);
   else describe_gap(c, j);
   j.root[0] = c.root[0];
   j.root[1] = c.root[1];

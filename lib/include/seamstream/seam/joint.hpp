@@ -119,8 +119,10 @@ class JointExtractor {
   bool orient(Corner& c) const noexcept;
   bool refit_corner(Corner& c, float lo_f, float lo_w, float band) const noexcept;
   void update_noise(Corner& c) const noexcept;
-  float toe(const Corner& c, bool flange, bool* found) noexcept;
-  float toe_end(const Corner& c, const float* t, const Line& own, float last_bead, float next) const noexcept;
+  void toes(const Corner& c, float toe_at[2], bool found[2]) noexcept;
+  float toe_of(const Corner& c, const Bin* bins, bool flange, std::uint32_t nb, bool* found) const noexcept;
+  float toe_end(const Corner& c, const float* t, const Line& own, float last_bead, float next,
+                std::uint32_t nb) const noexcept;
   void describe_bead(const Corner& c, float toe_a, float toe_b, Joint& j) const noexcept;
   void describe_gap(const Corner& c, Joint& j) const noexcept;
 
