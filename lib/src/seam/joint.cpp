@@ -122,19 +122,12 @@ JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, co
   return best;
 }
 
-// Total least squares over the points within `band` of l whose coordinate along dir from root is
-// in [lo, hi] (no root: every inlier). Keeps the normal's orientation. False with fewer than 3.
-bool JointExtractor::refit(Line& l, float band, const float* root, const float* dir, float lo, float hi, float* rss,
-                           std::uint32_t* k) const noexcept {
+// A line fit's sums, in the order the points come (the same order, the same bits).
+struct JointExtractor::Sums {
   double su = 0, sv = 0, suu = 0, svv = 0, suv = 0;
   std::uint32_t n = 0;
-  for (std::uint32_t i = 0; i < m_; ++i) {
-    if (!(std::fabs(dist(l, i)) < band)) continue;
-    if (root != nullptr) {
-      const float t = (u_[i] - root[0]) * dir[0] + (v_[i] - root[1]) * dir[1];
-      if (t < lo || t > hi) continue;
-    }
-    const double u = static_cast<double>(u_[i]), v = static_cast<double>(v_[i]);
+  void add(float uf, float vf) noexcept {
+    const double u = static_cast<double>(uf), v = static_cast<double>(vf);
     su += u;
     sv += v;
     suu += u * u;
@@ -142,10 +135,24 @@ bool JointExtractor::refit(Line& l, float band, const float* root, const float* 
     suv += u * v;
     ++n;
   }
-  *k = n;
+};
+
+// Total least squares over the points within `band` of l. Keeps the normal's orientation. False
+// with fewer than 3.
+bool JointExtractor::refit(Line& l, float band, float* rss, std::uint32_t* k) const noexcept {
+  Sums s;
+  for (std::uint32_t i = 0; i < m_; ++i)
+    if (std::fabs(dist(l, i)) < band) s.add(u_[i], v_[i]);
+  *k = s.n;
+  return solve(l, s, rss);
+}
+
+// The line of a fit's sums into l (its normal's orientation kept), and its residual sum of squares.
+bool JointExtractor::solve(Line& l, const Sums& s, float* rss) noexcept {
+  const std::uint32_t n = s.n;
   if (n < 3) return false;
-  const double mu = su / n, mv = sv / n;
-  const double cuu = suu / n - mu * mu, cvv = svv / n - mv * mv, cuv = suv / n - mu * mv;
+  const double mu = s.su / n, mv = s.sv / n;
+  const double cuu = s.suu / n - mu * mu, cvv = s.svv / n - mv * mv, cuv = s.suv / n - mu * mv;
   // The normal is the eigenvector of the smaller eigenvalue of [[cuu, cuv], [cuv, cvv]].
   const double tr = cuu + cvv, det = cuu * cvv - cuv * cuv;
   const double lmin = 0.5 * tr - std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
@@ -229,15 +236,26 @@ bool JointExtractor::orient(Corner& c) const noexcept {
 }
 
 // The plates refitted on their points within the window, from lo_f / lo_w along each plate from
-// the root; the root and the directions follow the lines. False when the lines no longer meet.
+// the root, both in one pass (each plate's points: within b of its line, their coordinate along
+// it from the root in [lo, lo + window_mm]); the root and the directions follow the lines. False
+// when the lines no longer meet.
 bool JointExtractor::refit_corner(Corner& c, float lo_f, float lo_w, float b) const noexcept {
   Line nf = c.f, nw = c.w;
+  const float hi_f = lo_f + cfg_.window_mm, hi_w = lo_w + cfg_.window_mm;
+  Sums sf, sw;
+  for (std::uint32_t i = 0; i < m_; ++i) {
+    if (std::fabs(dist(nf, i)) < b) {
+      const float t = (u_[i] - c.root[0]) * c.tf[0] + (v_[i] - c.root[1]) * c.tf[1];
+      if (!(t < lo_f || t > hi_f)) sf.add(u_[i], v_[i]);
+    }
+    if (std::fabs(dist(nw, i)) < b) {
+      const float t = (u_[i] - c.root[0]) * c.tw[0] + (v_[i] - c.root[1]) * c.tw[1];
+      if (!(t < lo_w || t > hi_w)) sw.add(u_[i], v_[i]);
+    }
+  }
   float rf = 0, rw = 0;
-  std::uint32_t af = 0, aw = 0;
-  const bool okf = refit(nf, b, c.root, c.tf, lo_f, lo_f + cfg_.window_mm, &rf, &af);
-  const bool okw = refit(nw, b, c.root, c.tw, lo_w, lo_w + cfg_.window_mm, &rw, &aw);
-  if (okf && af >= 3) c.f = nf, c.rss_f = rf, c.kf = af;
-  if (okw && aw >= 3) c.w = nw, c.rss_w = rw, c.kw = aw;
+  if (solve(nf, sf, &rf)) c.f = nf, c.rss_f = rf, c.kf = sf.n;
+  if (solve(nw, sw, &rw)) c.w = nw, c.rss_w = rw, c.kw = sw.n;
   float r2[2];
   if (!intersect(c.f.nu, c.f.nv, c.f.d, c.w.nu, c.w.nv, c.w.d, r2)) return false;
   c.root[0] = r2[0];
@@ -498,7 +516,7 @@ int JointExtractor::find_faces(Line* flange, Line faces[2]) noexcept {
   if (f.inliers < cfg_.min_plate_points) return 0;
   float rss = 0;
   std::uint32_t kf = 0;
-  (void)refit(f, cfg_.band_mm, nullptr, nullptr, 0, 0, &rss, &kf);
+  (void)refit(f, cfg_.band_mm, &rss, &kf);
   *flange = f;
   std::uint32_t k = 0;
   for (std::uint32_t i = 0; i < m_; ++i)
@@ -506,7 +524,7 @@ int JointExtractor::find_faces(Line* flange, Line faces[2]) noexcept {
   Line w1 = ransac(false, k, nullptr);
   if (w1.inliers < cfg_.min_plate_points) return 0;
   std::uint32_t kw = 0;
-  (void)refit(w1, cfg_.band_mm, nullptr, nullptr, 0, 0, &rss, &kw);
+  (void)refit(w1, cfg_.band_mm, &rss, &kw);
   faces[0] = faces[1] = w1;
   int nfaces = 1;
   // The web's other face can only be behind this one: on the side of it away from the flange
@@ -528,7 +546,7 @@ int JointExtractor::find_faces(Line* flange, Line faces[2]) noexcept {
     if (behind * dist(w1, idx_[i]) > 1.0f) idx_[k2++] = idx_[i];
   Line w2 = ransac(false, k2, &w1);
   if (w2.inliers >= cfg_.min_plate_points && std::fabs(w2.d - w1.d * (w2.nu * w1.nu + w2.nv * w1.nv)) > 1.0f) {
-    (void)refit(w2, cfg_.band_mm, nullptr, nullptr, 0, 0, &rss, &kw);
+    (void)refit(w2, cfg_.band_mm, &rss, &kw);
     faces[nfaces++] = w2;
   }
   return nfaces;

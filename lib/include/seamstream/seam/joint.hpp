@@ -99,8 +99,9 @@ class JointExtractor {
   Line ransac(bool horizontal, std::uint32_t k, const Line* par) noexcept;
   std::uint32_t count(const Line& l, float band, std::uint32_t k, std::uint32_t stride) const noexcept;
   std::uint64_t score(const Line& l, std::uint32_t k, std::uint32_t stride) const noexcept;
-  bool refit(Line& l, float band, const float* root, const float* dir, float lo, float hi, float* rss,
-             std::uint32_t* k) const noexcept;
+  struct Sums;
+  bool refit(Line& l, float band, float* rss, std::uint32_t* k) const noexcept;
+  static bool solve(Line& l, const Sums& s, float* rss) noexcept;
   bool joint_of(Line f, Line w, Joint& j) noexcept;
   // joint_of's steps, over the corner it works on.
   struct Corner {
