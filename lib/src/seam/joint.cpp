@@ -60,34 +60,60 @@ std::uint32_t JointExtractor::count(const Line& l, float band, std::uint32_t k, 
   return c;
 }
 
+namespace {
+// floor(t) & 511, as (std::int64_t)std::floor(t) & 511 gives it, without the 64-bit conversion
+// and the libm call where |t| < 2^30 (an int32 holds it, and there (float)q is t's own value when
+// t is not exactly q's): every target, the same bins.
+inline std::uint32_t bin512(float t) {
+  if (std::fabs(t) < 1073741824.0f) {
+    auto q = static_cast<std::int32_t>(t);  // toward zero
+    if (static_cast<float>(q) > t) --q;     // a negative t with a fraction: one lower
+    return static_cast<std::uint32_t>(q) & 511u;
+  }
+  return static_cast<std::uint32_t>(static_cast<std::int64_t>(std::floor(t)) & 511);
+}
+}  // namespace
+
 // A hypothesis's score: how much length of the line its inliers cover (half-millimetre bins over
 // 256 mm, wrapping), then how many there are. A plate is long; the steep flank of a densely kept
-// bead holds many points on a short stretch, and must not win over a sparser plate.
-std::uint64_t JointExtractor::score(const Line& l, std::uint32_t k, std::uint32_t stride) const noexcept {
+// bead holds many points on a short stretch, and must not win over a sparser plate. Over the
+// candidates sampled into lu_, lv_[0, n) (ransac()). 0 as soon as the score cannot exceed `beat`
+// (even were every point left an inlier in a bin of its own): the caller keeps only a higher one.
+std::uint64_t JointExtractor::score(const Line& l, std::uint32_t n, std::uint64_t beat) const noexcept {
   std::uint64_t bits[8] = {};
-  std::uint32_t c = 0;
+  std::uint32_t c = 0, covered = 0;
   const float tu = -l.nv, tv = l.nu;  // along the line
-  for (std::uint32_t i = 0; i < k; i += stride) {
-    const std::uint32_t p = idx_[i];
-    if (!(std::fabs(dist(l, p)) < cfg_.band_mm)) continue;
+  const float band = cfg_.band_mm;
+  for (std::uint32_t i = 0; i < n; ++i) {
+    if ((i & 7) == 0) {
+      const std::uint64_t rest = n - i;
+      if ((((covered + rest) << 32) | (c + rest)) <= beat) return 0;
+    }
+    const float u = lu_[i], v = lv_[i];
+    if (!(std::fabs(l.nu * u + l.nv * v - l.d) < band)) continue;
     ++c;
-    const float t = 2.0f * (u_[p] * tu + v_[p] * tv);  // half millimetres
-    const auto b = static_cast<std::uint32_t>(static_cast<std::int64_t>(std::floor(t)) & 511);
-    bits[b >> 6] |= std::uint64_t{1} << (b & 63);
+    const std::uint32_t b = bin512(2.0f * (u * tu + v * tv));  // half millimetres
+    const std::uint64_t bit = std::uint64_t{1} << (b & 63);
+    covered += (bits[b >> 6] & bit) == 0 ? 1u : 0u;
+    bits[b >> 6] |= bit;
   }
-  std::uint32_t covered = 0;
-  for (std::uint64_t w : bits) covered += static_cast<std::uint32_t>(__builtin_popcountll(w));
   return (std::uint64_t{covered} << 32) | c;
 }
 
 // The best line through two of the candidates idx_[0, k): horizontal (within the gate of the u
-// axis) or vertical; parallel to *par within 5 degrees when given. inliers = 0: none found.
-JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, const Line* par) noexcept {
+// axis) or vertical; parallel to *par within 5 degrees when given. inliers = 0: none found; else
+// how many candidates are within band_mm of it (with count_inliers false: 1, the caller counts).
+JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, const Line* par, bool count_inliers) noexcept {
   Line best{0, 1, 0, 0};
   if (k < cfg_.min_plate_points) return best;
   const std::uint32_t stride = std::max<std::uint32_t>(1, k / kScoreSample);
   const std::uint32_t scored = (k + stride - 1) / stride;  // candidates a hypothesis is scored on
   const float sampled = static_cast<float>(scored);
+  // The scored candidates side by side (lu_, lv_ serve joint_of() only, later).
+  for (std::uint32_t i = 0, j = 0; i < k; i += stride, ++j) {
+    lu_[j] = u_[idx_[i]];
+    lv_[j] = v_[idx_[i]];
+  }
   std::uint64_t best_score = 0;
   // Adaptive: stop once a better line than the best would have been drawn with 99% odds (the
   // best's inlier share w: the n with (1 - w^2)^n <= 0.01), never before kMinHypotheses.
@@ -106,7 +132,7 @@ JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, co
     }
     if (par != nullptr && l.nu * par->nu + l.nv * par->nv < 0.9962f) continue;  // cos 5 degrees
     l.d = l.nu * u_[a] + l.nv * v_[a];
-    const std::uint64_t s = score(l, k, stride);
+    const std::uint64_t s = score(l, scored, best_score);
     if (s > best_score) {
       best_score = s;
       best = l;
@@ -118,7 +144,7 @@ JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, co
       needed = std::clamp(n, std::min(kMinHypotheses, cfg_.hypotheses), cfg_.hypotheses);
     }
   }
-  if (best_score != 0) best.inliers = count(best, cfg_.band_mm, k, 1);
+  if (best_score != 0) best.inliers = count_inliers ? count(best, cfg_.band_mm, k, 1) : 1;
   return best;
 }
 
@@ -512,16 +538,19 @@ bool JointExtractor::load(const Point* pts, std::size_t n, float* travel_mm) noe
 // faces (0: no joint).
 int JointExtractor::find_faces(Line* flange, Line faces[2]) noexcept {
   for (std::uint32_t i = 0; i < m_; ++i) idx_[i] = i;
-  Line f = ransac(true, m_, nullptr);
-  if (f.inliers < cfg_.min_plate_points) return 0;
+  Line f = ransac(true, m_, nullptr, false);
+  if (f.inliers == 0) return 0;
   float rss = 0;
   std::uint32_t kf = 0;
+  // The refit's points are the line's inliers among all (the candidates here): their count first.
   (void)refit(f, cfg_.band_mm, &rss, &kf);
+  f.inliers = kf;
+  if (f.inliers < cfg_.min_plate_points) return 0;
   *flange = f;
   std::uint32_t k = 0;
   for (std::uint32_t i = 0; i < m_; ++i)
     if (dist(f, i) > cfg_.band_mm) idx_[k++] = i;
-  Line w1 = ransac(false, k, nullptr);
+  Line w1 = ransac(false, k, nullptr, true);
   if (w1.inliers < cfg_.min_plate_points) return 0;
   std::uint32_t kw = 0;
   (void)refit(w1, cfg_.band_mm, &rss, &kw);
@@ -544,7 +573,7 @@ int JointExtractor::find_faces(Line* flange, Line faces[2]) noexcept {
   std::uint32_t k2 = 0;
   for (std::uint32_t i = 0; i < k && behind != 0.0f; ++i)
     if (behind * dist(w1, idx_[i]) > 1.0f) idx_[k2++] = idx_[i];
-  Line w2 = ransac(false, k2, &w1);
+  Line w2 = ransac(false, k2, &w1, true);
   if (w2.inliers >= cfg_.min_plate_points && std::fabs(w2.d - w1.d * (w2.nu * w1.nu + w2.nv * w1.nv)) > 1.0f) {
     (void)refit(w2, cfg_.band_mm, &rss, &kw);
     faces[nfaces++] = w2;

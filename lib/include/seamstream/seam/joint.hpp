@@ -96,9 +96,9 @@ class JointExtractor {
   };
   struct Bin;
   float dist(const Line& l, std::uint32_t i) const noexcept { return l.nu * u_[i] + l.nv * v_[i] - l.d; }
-  Line ransac(bool horizontal, std::uint32_t k, const Line* par) noexcept;
+  Line ransac(bool horizontal, std::uint32_t k, const Line* par, bool count_inliers) noexcept;
   std::uint32_t count(const Line& l, float band, std::uint32_t k, std::uint32_t stride) const noexcept;
-  std::uint64_t score(const Line& l, std::uint32_t k, std::uint32_t stride) const noexcept;
+  std::uint64_t score(const Line& l, std::uint32_t n, std::uint64_t beat) const noexcept;
   struct Sums;
   bool refit(Line& l, float band, float* rss, std::uint32_t* k) const noexcept;
   static bool solve(Line& l, const Sums& s, float* rss) noexcept;
