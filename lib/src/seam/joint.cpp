@@ -307,8 +307,9 @@ void JointExtractor::update_noise(Corner& c) const noexcept {
 // Both toes in one pass over the points near the root (toe_at[0] along the flange, toe_at[1] along the
 // web): along each plate from the root, the bead ends where at least 0.5 mm of plate follows with
 // no bead point in it (spatter farther out is not the bead). found[]: a bead was there. The
-// points off both plates (the bead's candidates) go to idx_[0, *nb) for toe_end, in order.
-void JointExtractor::toes(const Corner& c, float toe_at[2], bool found[2]) noexcept {
+// points off both plates (the bead's candidates) go to idx_[0, n) in order, for toe_end and
+// describe_bead; returns n.
+std::uint32_t JointExtractor::toes(const Corner& c, float toe_at[2], bool found[2]) noexcept {
   const float reach = cfg_.max_leg_mm, tau = c.tau;
   const float bw = std::max(reach / static_cast<float>(kBins), 0.1f);
   Bin* const bf = bins_;
@@ -329,14 +330,15 @@ void JointExtractor::toes(const Corner& c, float toe_at[2], bool found[2]) noexc
     const float du = u_[i] - c.root[0], dv = v_[i] - c.root[1];
     const float af = du * c.tf[0] + dv * c.tf[1], aw = du * c.tw[0] + dv * c.tw[1];
     const float hf = dist(c.f, i), hw = dist(c.w, i);
-    const bool off = hf > tau && hw > tau && hf < reach && hw < reach;  // toe_end's candidates
+    const bool off = hf > tau && hw > tau;  // toe_end's and describe_bead's candidates
     if (off) idx_[nb++] = i;
-    const bool bead = off && hf + hw < 1.5f * reach;
+    const bool bead = off && hf < reach && hw < reach && hf + hw < 1.5f * reach;
     put(bf, af, bead, hf);
     put(bwb, aw, bead, hw);
   }
   toe_at[0] = toe_of(c, bf, true, nb, &found[0]);
   toe_at[1] = toe_of(c, bwb, false, nb, &found[1]);
+  return nb;
 }
 
 // One plate's toe from its bins (a bin holds a bead point when bead_max >= 0, a plate point when
@@ -364,15 +366,18 @@ float JointExtractor::toe_of(const Corner& c, const Bin* bins, bool flange, std:
 
 // Where the bead's last kToeFitMm, continued as a line, meets the plate (a shallow bead's end
 // hides in the noise band), else halfway between the outermost bead point and the first plate
-// point. Over the points off both plates, idx_[0, nb) (toes()).
+// point. Over the points off both plates, idx_[0, nb) (toes()), those within reach of both.
 float JointExtractor::toe_end(const Corner& c, const float* t, const Line& own, float last_bead, float next,
                               std::uint32_t nb) const noexcept {
+  const float reach = cfg_.max_leg_mm;
   double s1 = 0, sa = 0, sh = 0, saa = 0, sah = 0;
   for (std::uint32_t q = 0; q < nb; ++q) {
     const std::uint32_t i = idx_[q];
     const float du = u_[i] - c.root[0], dv = v_[i] - c.root[1];
     const float a = du * t[0] + dv * t[1];
     if (!(a >= last_bead - kToeFitMm && a <= last_bead)) continue;
+    const float hf = dist(c.f, i), hw = dist(c.w, i);
+    if (!(hf < reach && hw < reach)) continue;
     const double h = static_cast<double>(dist(own, i));
     s1 += 1;
     sa += static_cast<double>(a);
@@ -396,10 +401,10 @@ float JointExtractor::toe_end(const Corner& c, const float* t, const Line& own, 
 }
 
 // A bead between the toes: the toes and legs, its points' distance from the toe chord (the
-// convexity), and how much of the chord they cover.
-void JointExtractor::describe_bead(const Corner& c, float toe_a, float toe_b, Joint& j) const noexcept {
+// convexity), and how much of the chord they cover. Over the points off both plates (toes()'s
+// idx_[0, n_off), from the same corner).
+void JointExtractor::describe_bead(const Corner& c, float toe_a, float toe_b, std::uint32_t n_off, Joint& j) const noexcept {
   const float* root = c.root;
-  const float tau = c.tau;
   j.toe_flange[0] = root[0] + toe_a * c.tf[0];
   j.toe_flange[1] = root[1] + toe_a * c.tf[1];
   j.toe_web[0] = root[0] + toe_b * c.tw[0];
@@ -414,11 +419,11 @@ void JointExtractor::describe_bead(const Corner& c, float toe_a, float toe_b, Jo
   std::uint32_t occupied[kChordBins] = {};
   float hi = 0.0f, lo = 0.0f;
   std::uint32_t nb = 0;
-  for (std::uint32_t i = 0; i < m_; ++i) {
+  for (std::uint32_t q = 0; q < n_off; ++q) {  // the points off both plates (toes(), with this c)
+    const std::uint32_t i = idx_[q];
     const float du = u_[i] - root[0], dv = v_[i] - root[1];
     const float a = du * c.tf[0] + dv * c.tf[1], b = du * c.tw[0] + dv * c.tw[1];
-    const float hf = dist(c.f, i), hw = dist(c.w, i);
-    if (!(hf > tau && hw > tau && a < toe_a && b < toe_b)) continue;
+    if (!(a < toe_a && b < toe_b)) continue;
     const float pu = u_[i] - j.toe_flange[0], pv = v_[i] - j.toe_flange[1];
     const float s = (pu * cu + pv * cv) / (cl * cl);
     if (s < 0.0f || s > 1.0f) continue;
@@ -486,14 +491,14 @@ bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
   update_noise(c);
   float toe_at[2];
   bool found[2];
-  toes(c, toe_at, found);
+  std::uint32_t n_off = toes(c, toe_at, found);
   bool bead = found[0] && found[1];
   if (bead) {
     // Once more on the plates beyond the toes only, in the noise's band: the bead's shallow end
     // near a toe no longer pulls the lines (and the root) toward it.
     if (!refit_corner(c, toe_at[0] + 0.3f, toe_at[1] + 0.3f, std::min(band, std::max(c.tau, 0.06f)))) return false;
     update_noise(c);
-    toes(c, toe_at, found);
+    n_off = toes(c, toe_at, found);
     bead = found[0] && found[1];
   }
   j = Joint{};
@@ -501,7 +506,7 @@ bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
   j.flange_points = c.kf;
   j.web_points = c.kw;
   j.noise_mm = c.sigma;
-  if (bead) describe_bead(c, toe_at[0], toe_at[1], j);
+  if (bead) describe_bead(c, toe_at[0], toe_at[1], n_off, j);
   else describe_gap(c, j);
   j.root[0] = c.root[0];
   j.root[1] = c.root[1];
@@ -516,28 +521,41 @@ bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
 // The profile's finite points into the frame where up is +v (u_, v_, m_); *travel_mm their mean
 // travel. False when too few for two plates.
 bool JointExtractor::load(const Point* pts, std::size_t n, float* travel_mm) noexcept {
-  const unsigned ta = cfg_.travel_axis, ua = ta == 0 ? 1u : 0u, va = ta == 2 ? 1u : 2u;
-  m_ = 0;
   double travel = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!is_finite(pts[i])) continue;
-    const float u = coord(pts[i], ua), v = coord(pts[i], va);
-    // Into the frame where up is +v.
-    u_[m_] = u * cv_ - v * cu_;
-    v_[m_] = u * cu_ + v * cv_;
-    travel += static_cast<double>(coord(pts[i], ta));
-    ++m_;
+  switch (cfg_.travel_axis) {
+    case 0: travel = load_axes<0, 1, 2>(pts, n); break;
+    case 1: travel = load_axes<1, 0, 2>(pts, n); break;
+    default: travel = load_axes<2, 0, 1>(pts, n); break;
   }
   if (m_ < 2 * cfg_.min_plate_points) return false;
   *travel_mm = static_cast<float>(travel / m_);
   return true;
 }
 
+// load()'s pass for one travel axis (ta; u and v the others, in order): u_, v_, idx_ = 0, 1, ...
+// (find_faces' first candidates: every point), m_; returns the travel coordinates' sum.
+template <unsigned Ta, unsigned Ua, unsigned Va>
+double JointExtractor::load_axes(const Point* pts, std::size_t n) noexcept {
+  std::uint32_t m = 0;
+  double travel = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!is_finite(pts[i])) continue;
+    const float u = coord(pts[i], Ua), v = coord(pts[i], Va);
+    // Into the frame where up is +v.
+    u_[m] = u * cv_ - v * cu_;
+    v_[m] = u * cu_ + v * cv_;
+    idx_[m] = m;
+    travel += static_cast<double>(coord(pts[i], Ta));
+    ++m;
+  }
+  m_ = m;
+  return travel;
+}
+
 // The flange (the best horizontal line over all points) and the web's faces (vertical lines among
 // the points above it: one, or two when the other face shows behind the first). Returns how many
 // faces (0: no joint).
 int JointExtractor::find_faces(Line* flange, Line faces[2]) noexcept {
-  for (std::uint32_t i = 0; i < m_; ++i) idx_[i] = i;
   Line f = ransac(true, m_, nullptr, false);
   if (f.inliers == 0) return 0;
   float rss = 0;

@@ -115,16 +115,18 @@ class JointExtractor {
   };
   std::uint32_t gather_near(const float root[2]) noexcept;
   bool load(const Point* pts, std::size_t n, float* travel_mm) noexcept;
+  template <unsigned Ta, unsigned Ua, unsigned Va>
+  double load_axes(const Point* pts, std::size_t n) noexcept;
   int find_faces(Line* flange, Line faces[2]) noexcept;
   void rate(Joint& j, float travel_mm) const noexcept;
   bool orient(Corner& c) const noexcept;
   bool refit_corner(Corner& c, float lo_f, float lo_w, float band) const noexcept;
   void update_noise(Corner& c) const noexcept;
-  void toes(const Corner& c, float toe_at[2], bool found[2]) noexcept;
+  std::uint32_t toes(const Corner& c, float toe_at[2], bool found[2]) noexcept;
   float toe_of(const Corner& c, const Bin* bins, bool flange, std::uint32_t nb, bool* found) const noexcept;
   float toe_end(const Corner& c, const float* t, const Line& own, float last_bead, float next,
                 std::uint32_t nb) const noexcept;
-  void describe_bead(const Corner& c, float toe_a, float toe_b, Joint& j) const noexcept;
+  void describe_bead(const Corner& c, float toe_a, float toe_b, std::uint32_t n_off, Joint& j) const noexcept;
   void describe_gap(const Corner& c, Joint& j) const noexcept;
 
   float* u_ = nullptr;
