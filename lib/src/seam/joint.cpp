@@ -218,11 +218,17 @@ std::uint32_t JointExtractor::gather_near(const float root[2]) noexcept {
   const float reach = cfg_.max_leg_mm;
   const float r2max = (cfg_.window_mm + reach + 1.0f) * (cfg_.window_mm + reach + 1.0f);
   std::uint32_t lm = 0;
-  for (std::uint32_t i = 0; i < m_; ++i) {
-    const float du = u_[i] - root[0], dv = v_[i] - root[1];
+  const float r0 = root[0], r1 = root[1];  // root may be read again after each store, else
+  const float* const u = u_;
+  const float* const v = v_;
+  float* const lu = lu_;
+  float* const lv = lv_;
+  const std::uint32_t m = m_;
+  for (std::uint32_t i = 0; i < m; ++i) {
+    const float du = u[i] - r0, dv = v[i] - r1;
     if (du * du + dv * dv > r2max) continue;
-    lu_[lm] = u_[i];
-    lv_[lm] = v_[i];
+    lu[lm] = u[i];
+    lv[lm] = v[i];
     ++lm;
   }
   return lm;
@@ -326,12 +332,20 @@ std::uint32_t JointExtractor::toes(const Corner& c, float toe_at[2], bool found[
       x.plate_min = std::min(x.plate_min, a);
     }
   };
-  for (std::uint32_t i = 0; i < m_; ++i) {
-    const float du = u_[i] - c.root[0], dv = v_[i] - c.root[1];
-    const float af = du * c.tf[0] + dv * c.tf[1], aw = du * c.tw[0] + dv * c.tw[1];
-    const float hf = dist(c.f, i), hw = dist(c.w, i);
+  // The corner's values in locals: the bins' stores could alias c's floats, and each would be
+  // loaded again a point.
+  const Line f = c.f, w = c.w;
+  const float r0 = c.root[0], r1 = c.root[1], tf0 = c.tf[0], tf1 = c.tf[1], tw0 = c.tw[0], tw1 = c.tw[1];
+  const float* const u = u_;
+  const float* const v = v_;
+  std::uint32_t* const idx = idx_;
+  const std::uint32_t m = m_;
+  for (std::uint32_t i = 0; i < m; ++i) {
+    const float du = u[i] - r0, dv = v[i] - r1;
+    const float af = du * tf0 + dv * tf1, aw = du * tw0 + dv * tw1;
+    const float hf = line_dist(f, u[i], v[i]), hw = line_dist(w, u[i], v[i]);
     const bool off = hf > tau && hw > tau;  // toe_end's and describe_bead's candidates
-    if (off) idx_[nb++] = i;
+    if (off) idx[nb++] = i;
     const bool bead = off && hf < reach && hw < reach && hf + hw < 1.5f * reach;
     put(bf, af, bead, hf);
     put(bwb, aw, bead, hw);
@@ -538,13 +552,17 @@ template <unsigned Ta, unsigned Ua, unsigned Va>
 double JointExtractor::load_axes(const Point* pts, std::size_t n) noexcept {
   std::uint32_t m = 0;
   double travel = 0;
+  const float cu = cu_, cv = cv_;  // in locals: the stores below could alias the members
+  float* const uo = u_;
+  float* const vo = v_;
+  std::uint32_t* const idx = idx_;
   for (std::size_t i = 0; i < n; ++i) {
     if (!is_finite(pts[i])) continue;
     const float u = coord(pts[i], Ua), v = coord(pts[i], Va);
     // Into the frame where up is +v.
-    u_[m] = u * cv_ - v * cu_;
-    v_[m] = u * cu_ + v * cv_;
-    idx_[m] = m;
+    uo[m] = u * cv - v * cu;
+    vo[m] = u * cu + v * cv;
+    idx[m] = m;
     travel += static_cast<double>(coord(pts[i], Ta));
     ++m;
   }
