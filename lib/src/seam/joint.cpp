@@ -213,12 +213,15 @@ bool intersect(float anu, float anv, float ad, float bnu, float bnv, float bd, f
 }  // namespace
 
 // The points near the root, copied into the local arrays (every pass of joint_of looks at those
-// only); returns how many.
-std::uint32_t JointExtractor::gather_near(const float root[2]) noexcept {
-  const float reach = cfg_.max_leg_mm;
+// only); returns how many. In the same pass, orient()'s count: side[0] (side[1]) the flange
+// points among them within max_leg_mm of the root on the +tf (-tf) side, tf = (f.nv, -f.nu).
+std::uint32_t JointExtractor::gather_near(const Corner& c, std::uint32_t side[2]) noexcept {
+  const float reach = cfg_.max_leg_mm, band = cfg_.band_mm;
   const float r2max = (cfg_.window_mm + reach + 1.0f) * (cfg_.window_mm + reach + 1.0f);
-  std::uint32_t lm = 0;
-  const float r0 = root[0], r1 = root[1];  // root may be read again after each store, else
+  std::uint32_t lm = 0, pos = 0, neg = 0;
+  const Line f = c.f;
+  const float tf0 = f.nv, tf1 = -f.nu;
+  const float r0 = c.root[0], r1 = c.root[1];  // in locals: the stores could alias them
   const float* const u = u_;
   const float* const v = v_;
   float* const lu = lu_;
@@ -230,24 +233,22 @@ std::uint32_t JointExtractor::gather_near(const float root[2]) noexcept {
     lu[lm] = u[i];
     lv[lm] = v[i];
     ++lm;
+    if (!(std::fabs(line_dist(f, u[i], v[i])) < band)) continue;
+    const float a = du * tf0 + dv * tf1;
+    pos += (a > 0.0f && a <= reach) ? 1u : 0u;
+    neg += (a < 0.0f && a >= -reach) ? 1u : 0u;
   }
+  side[0] = pos;
+  side[1] = neg;
   return lm;
 }
 
 // The air side: the side of the face with more flange points near the root (the web's own
 // material hides the flange on the other side for its thickness and the far bead); the plates'
-// directions from the root into it. False when the sides tie.
-bool JointExtractor::orient(Corner& c) const noexcept {
-  const float band = cfg_.band_mm, reach = cfg_.max_leg_mm;
+// directions from the root into it. False when the sides tie. pos, neg: gather_near()'s count.
+bool JointExtractor::orient(Corner& c, std::uint32_t pos, std::uint32_t neg) const noexcept {
   const Line& f = c.f;
   const float tf0[2] = {f.nv, -f.nu};
-  std::uint32_t pos = 0, neg = 0;
-  for (std::uint32_t i = 0; i < m_; ++i) {
-    if (!(std::fabs(dist(f, i)) < band)) continue;
-    const float a = (u_[i] - c.root[0]) * tf0[0] + (v_[i] - c.root[1]) * tf0[1];
-    pos += (a > 0.0f && a <= reach) ? 1u : 0u;
-    neg += (a < 0.0f && a >= -reach) ? 1u : 0u;
-  }
   if (pos == neg) return false;
   c.sgn = pos > neg ? 1.0f : -1.0f;
   c.tf[0] = c.sgn * tf0[0];
@@ -497,8 +498,10 @@ bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
     }
     Local(const Local&) = delete;
     Local& operator=(const Local&) = delete;
-  } local(*this, gather_near(c.root));
-  if (!orient(c)) return false;
+  };
+  std::uint32_t side[2];
+  const Local local(*this, gather_near(c, side));
+  if (!orient(c, side[0], side[1])) return false;
   // From a band's width off the corner: a point there is on both lines.
   for (int pass = 0; pass < 2; ++pass)
     if (!refit_corner(c, band, band, band)) return false;

@@ -114,13 +114,13 @@ class JointExtractor {
     std::uint32_t kf, kw;
     float sigma, tau;           // the noise, and the band it gives
   };
-  std::uint32_t gather_near(const float root[2]) noexcept;
+  std::uint32_t gather_near(const Corner& c, std::uint32_t side[2]) noexcept;
   bool load(const Point* pts, std::size_t n, float* travel_mm) noexcept;
   template <unsigned Ta, unsigned Ua, unsigned Va>
   double load_axes(const Point* pts, std::size_t n) noexcept;
   int find_faces(Line* flange, Line faces[2]) noexcept;
   void rate(Joint& j, float travel_mm) const noexcept;
-  bool orient(Corner& c) const noexcept;
+  bool orient(Corner& c, std::uint32_t pos, std::uint32_t neg) const noexcept;
   bool refit_corner(Corner& c, float lo_f, float lo_w, float band) const noexcept;
   void update_noise(Corner& c) const noexcept;
   std::uint32_t toes(const Corner& c, float toe_at[2], bool found[2]) noexcept;
