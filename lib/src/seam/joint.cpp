@@ -586,9 +586,14 @@ int JointExtractor::find_faces(Line* flange, Line faces[2]) noexcept {
   f.inliers = kf;
   if (f.inliers < cfg_.min_plate_points) return 0;
   *flange = f;
-  std::uint32_t k = 0;
-  for (std::uint32_t i = 0; i < m_; ++i)
-    if (dist(f, i) > cfg_.band_mm) idx_[k++] = i;
+  // The web's candidates (above the flange's band) to idx_[0, k); the flange's band, for `behind`
+  // below, to idx_[top, m_) (the two sets are apart: d > band against |d| < band).
+  std::uint32_t k = 0, top = m_;
+  for (std::uint32_t i = 0; i < m_; ++i) {
+    const float d = dist(f, i);
+    if (d > cfg_.band_mm) idx_[k++] = i;
+    else if (std::fabs(d) < cfg_.band_mm) idx_[--top] = i;
+  }
   Line w1 = ransac(false, k, nullptr, true);
   if (w1.inliers < cfg_.min_plate_points) return 0;
   std::uint32_t kw = 0;
@@ -601,9 +606,8 @@ int JointExtractor::find_faces(Line* flange, Line faces[2]) noexcept {
   float behind = 0.0f;  // the sign of dist(w1, .) on the material side
   if (intersect(f.nu, f.nv, f.d, w1.nu, w1.nv, w1.d, root1)) {
     std::uint32_t pos = 0, neg = 0;
-    for (std::uint32_t i = 0; i < m_; ++i) {
-      if (!(std::fabs(dist(f, i)) < cfg_.band_mm)) continue;
-      const float d = dist(w1, i);
+    for (std::uint32_t q = top; q < m_; ++q) {  // ransac() and refit() leave idx_ as it was
+      const float d = dist(w1, idx_[q]);
       pos += (d > 0.0f && d <= cfg_.max_leg_mm) ? 1u : 0u;
       neg += (d < 0.0f && d >= -cfg_.max_leg_mm) ? 1u : 0u;
     }
