@@ -12,6 +12,7 @@ constexpr std::uint32_t kBins = 128;         // toe search: bins along a plate f
 constexpr std::uint32_t kChordBins = 16;     // occlusion: bins along the toe chord
 constexpr float kPi = 3.14159265358979f;
 constexpr float kMinPairMm = 4.0f;  // the two points of a line hypothesis at least this far apart
+constexpr float kInnerMarginMm = 2.0f;  // refit_corner's inner list: this much past the window and band
 constexpr float kToeFitMm = 0.4f;  // the bead's end continued from its last 0.4 mm (best of 0.4, 0.6, 1.0 over the bead shapes)
 
 // tan on [0, 40 degrees] from the Taylor series of sin and cos: only +, * and /, so every platform
@@ -214,8 +215,11 @@ bool intersect(float anu, float anv, float ad, float bnu, float bnv, float bd, f
 
 // The points near the root, copied into the local arrays (every pass of joint_of looks at those
 // only); returns how many. In the same pass, orient()'s count: side[0] (side[1]) the flange
-// points among them within max_leg_mm of the root on the +tf (-tf) side, tf = (f.nv, -f.nu).
-std::uint32_t JointExtractor::gather_near(const Corner& c, std::uint32_t side[2]) noexcept {
+// points among them within max_leg_mm of the root on the +tf (-tf) side, tf = (f.nv, -f.nu). And
+// the inner list for refit_corner: idx_[0, c.n_inner), the local points within c.inner_mm =
+// window_mm + band_mm + kInnerMarginMm of the root (0: none, where the coordinates are so large
+// that a float's rounding could reach the margin's slack).
+std::uint32_t JointExtractor::gather_near(Corner& c, std::uint32_t side[2]) noexcept {
   const float reach = cfg_.max_leg_mm, band = cfg_.band_mm;
   const float r2max = (cfg_.window_mm + reach + 1.0f) * (cfg_.window_mm + reach + 1.0f);
   std::uint32_t lm = 0, pos = 0, neg = 0;
@@ -227,9 +231,14 @@ std::uint32_t JointExtractor::gather_near(const Corner& c, std::uint32_t side[2]
   float* const lu = lu_;
   float* const lv = lv_;
   const std::uint32_t m = m_;
+  const float rin = cfg_.window_mm + band + kInnerMarginMm, r2in = rin * rin;
+  std::uint32_t* const inner = idx_;
+  std::uint32_t n_inner = 0;
   for (std::uint32_t i = 0; i < m; ++i) {
     const float du = u[i] - r0, dv = v[i] - r1;
-    if (du * du + dv * dv > r2max) continue;
+    const float r2 = du * du + dv * dv;
+    if (r2 > r2max) continue;
+    if (r2 <= r2in) inner[n_inner++] = lm;
     lu[lm] = u[i];
     lv[lm] = v[i];
     ++lm;
@@ -240,6 +249,10 @@ std::uint32_t JointExtractor::gather_near(const Corner& c, std::uint32_t side[2]
   }
   side[0] = pos;
   side[1] = neg;
+  c.r0[0] = r0;
+  c.r0[1] = r1;
+  c.n_inner = n_inner;
+  c.inner_mm = std::fabs(r0) < 1e4f && std::fabs(r1) < 1e4f ? rin : 0.0f;
   return lm;
 }
 
@@ -276,7 +289,7 @@ bool JointExtractor::refit_corner(Corner& c, float lo_f, float lo_w, float b) co
   Line nf = c.f, nw = c.w;
   const float hi_f = lo_f + cfg_.window_mm, hi_w = lo_w + cfg_.window_mm;
   Sums sf, sw;
-  for (std::uint32_t i = 0; i < m_; ++i) {
+  auto visit = [&](std::uint32_t i) {
     if (std::fabs(dist(nf, i)) < b) {
       const float t = (u_[i] - c.root[0]) * c.tf[0] + (v_[i] - c.root[1]) * c.tf[1];
       if (!(t < lo_f || t > hi_f)) sf.add(u_[i], v_[i]);
@@ -285,6 +298,18 @@ bool JointExtractor::refit_corner(Corner& c, float lo_f, float lo_w, float b) co
       const float t = (u_[i] - c.root[0]) * c.tw[0] + (v_[i] - c.root[1]) * c.tw[1];
       if (!(t < lo_w || t > hi_w)) sw.add(u_[i], v_[i]);
     }
+  };
+  // A point either fit takes is within b of its line (which passes through the root) and within
+  // [lo, hi] along it: within sqrt(b^2 + max(|lo|, |hi|)^2) <= max(|lo|, |hi|) + b of the root,
+  // and so within that plus the root's move since gather_near of the root there: on the inner list
+  // when that (with 0.05 mm for rounding) is within its radius. The list keeps the points' order,
+  // so the sums are the same bits as over every point.
+  const float du0 = c.root[0] - c.r0[0], dv0 = c.root[1] - c.r0[1];
+  const float span = std::max(std::max(std::fabs(lo_f), std::fabs(hi_f)), std::max(std::fabs(lo_w), std::fabs(hi_w)));
+  if (c.inner_mm > 0.0f && span + b + std::sqrt(du0 * du0 + dv0 * dv0) + 0.05f <= c.inner_mm) {
+    for (std::uint32_t q = 0; q < c.n_inner; ++q) visit(idx_[q]);
+  } else {
+    for (std::uint32_t i = 0; i < m_; ++i) visit(i);
   }
   float rf = 0, rw = 0;
   if (solve(nf, sf, &rf)) c.f = nf, c.rss_f = rf, c.kf = sf.n;
@@ -509,6 +534,7 @@ bool JointExtractor::joint_of(Line f, Line w, Joint& j) noexcept {
   float toe_at[2];
   bool found[2];
   std::uint32_t n_off = toes(c, toe_at, found);
+  c.inner_mm = 0.0f;  // toes() wrote its own list over the inner one
   bool bead = found[0] && found[1];
   if (bead) {
     // Once more on the plates beyond the toes only, in the noise's band: the bead's shallow end

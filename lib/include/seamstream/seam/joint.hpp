@@ -113,8 +113,11 @@ class JointExtractor {
     float rss_f, rss_w;         // the last refit's residuals and points
     std::uint32_t kf, kw;
     float sigma, tau;           // the noise, and the band it gives
+    float r0[2];                // the root gather_near() was around
+    float inner_mm;             // its inner list's radius (0: no list)
+    std::uint32_t n_inner;
   };
-  std::uint32_t gather_near(const Corner& c, std::uint32_t side[2]) noexcept;
+  std::uint32_t gather_near(Corner& c, std::uint32_t side[2]) noexcept;
   bool load(const Point* pts, std::size_t n, float* travel_mm) noexcept;
   template <unsigned Ta, unsigned Ua, unsigned Va>
   double load_axes(const Point* pts, std::size_t n) noexcept;
