@@ -8,7 +8,7 @@
 //     build/bin/seamstream_seam_cost --points-per-profile 1280
 // Options (each takes a value): --length-mm, --points-per-profile, --sensors, --noise-mm, --tilt-deg,
 // --warp-mm, --weld-leg-mm, --convexity-mm, --root-gap-mm, --tack-every-mm, --spatter-per-m,
-// --reflection, --step-mm, --seed.
+// --tack-leg-mm, --reflection, --step-mm, --dropout, --outlier, --seed.
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -68,6 +68,9 @@ bool option(ss::SimConfig& sc, const std::string& k, const char* val) {
   else if (k == "--spatter-per-m") sc.spatter_per_m = f;
   else if (k == "--reflection") sc.reflection = f;
   else if (k == "--step-mm") sc.travel_step_mm = f;
+  else if (k == "--tack-leg-mm") sc.tack_leg_mm = f;
+  else if (k == "--dropout") sc.dropout = f;
+  else if (k == "--outlier") sc.outlier = f;
   else if (k == "--seed") sc.seed = std::strtoull(val, nullptr, 10);
   else return false;
   return true;
