@@ -19,6 +19,7 @@
 #include "seamstream/seam/tracker.hpp"
 #include "test_util.hpp"
 #include "cross_split.hpp"
+#include "seam_crc.hpp"
 
 namespace ss = seamstream;
 using ss::seam::Joint;
@@ -183,6 +184,61 @@ TEST(SeamJoint, PointsPastTheCapacityAreCountedNotRead) {
   Joint j[2];
   (void)e.ex.extract(p.data(), p.size(), j);
   EXPECT_EQ(e.ex.truncated(), p.size() - 100);
+}
+
+// The seam stage's results, bit for bit, as 99875ba (2026-12-25) gave them, before its cost was
+// cut (docs/algorithm.md, "The seam stage's cost"): a change there must keep every joint's and
+// every vertex's bits. The CRCs are of the simulator's scans through the stage (the simulator's
+// points must stay as they are too: a change to it changes these, and says so here).
+TEST(SeamJoint, SameBitsAsBeforeTheCostCut) {
+#if defined(SEAMSTREAM_CROSS)
+  GTEST_SKIP() << "the simulator's points come from the C library's sin and cos, whose last bits differ on other targets; "
+                  "the Cortex-M7 check (scripts/check_m7_qemu.sh, crc_seam) compares the seam across targets";
+#else
+  struct Scan {
+    const char* name;
+    void (*set)(ss::SimConfig&);
+    std::uint32_t crc_joints, crc_vertices;
+    std::uint64_t joints, vertices;
+  };
+  const Scan scans[] = {
+      {"default, 1,280 points", [](ss::SimConfig&) {}, 0xe5100997u, 0x812eca24u, 322, 82},
+      {"open joint, gap 1.5, tacks",
+       [](ss::SimConfig& c) { c.weld_leg_mm = 0.0f, c.root_gap_mm = 1.5f, c.tack_every_mm = 20.0f, c.seed = 6; },
+       0x6f5c7f7cu, 0xce847759u, 322, 82},
+      {"one sensor, tilt, warp, spatter, reflections",
+       [](ss::SimConfig& c) {
+         c.sensors = 1, c.tilt_deg = 5.0f, c.warp_mm = 2.0f, c.spatter_per_m = 2000.0f, c.reflection = 0.05f, c.seed = 11;
+       },
+       0xce71a5e9u, 0x83ee28d9u, 161, 41},
+      {"300 points, 0.5 mm, dropouts 20%, outliers 2%",
+       [](ss::SimConfig& c) {
+         c.points_per_profile = 300, c.travel_step_mm = 0.5f, c.dropout = 0.2f, c.outlier = 0.02f, c.seed = 3;
+       },
+       0x9e8ca950u, 0x182e71bau, 162, 82},
+  };
+  for (const Scan& k : scans) {
+    ss::SimConfig c;
+    c.length_mm = 40.0f;
+    c.points_per_profile = 1280;
+    k.set(c);
+    ss::ProfileSim sim(c);
+    std::vector<ss::Point> pts(sim.scanlines() * sim.max_points());
+    std::vector<ss::Scanline> lines;
+    std::size_t off = 0;
+    ss::Scanline l;
+    while (sim.next(pts.data() + off, &l)) {
+      lines.push_back(l);
+      off += l.count;
+    }
+    const ss::test::SeamCrcs r = ss::test::seam_crcs(lines.data(), lines.size());
+    ASSERT_TRUE(r.ok) << k.name;
+    EXPECT_EQ(r.joints, k.joints) << k.name;
+    EXPECT_EQ(r.vertices, k.vertices) << k.name;
+    EXPECT_EQ(r.crc_joints, k.crc_joints) << k.name << ": the joints' bits changed";
+    EXPECT_EQ(r.crc_vertices, k.crc_vertices) << k.name << ": the vertices' bits changed";
+  }
+#endif
 }
 
 TEST(SeamJoint, RejectsNonsenseConfiguration) {
