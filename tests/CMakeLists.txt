@@ -173,6 +173,12 @@ add_executable(seamstream_m7_reference c/m7_reference.c ${PROJECT_SOURCE_DIR}/fi
 set_target_properties(seamstream_m7_reference PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF LINKER_LANGUAGE CXX)
 target_compile_options(seamstream_m7_reference PRIVATE -Wall -Wextra -ffp-contract=off)
 target_link_libraries(seamstream_m7_reference PRIVATE seamstream_c)
+# The same work on 1,280-point profiles (a 3-D profiler's line), against seamstream_m7_qemu_1280.
+add_executable(seamstream_m7_reference_1280 c/m7_reference.c ${PROJECT_SOURCE_DIR}/firmware_iface/cortex_m7/scan_run.c)
+set_target_properties(seamstream_m7_reference_1280 PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF LINKER_LANGUAGE CXX)
+target_compile_definitions(seamstream_m7_reference_1280 PRIVATE SCAN_C_POINTS=1280)
+target_compile_options(seamstream_m7_reference_1280 PRIVATE -Wall -Wextra -ffp-contract=off)
+target_link_libraries(seamstream_m7_reference_1280 PRIVATE seamstream_c)
 
 add_executable(seamstream_abi_test c/abi_test.c)
 set_target_properties(seamstream_abi_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON LINKER_LANGUAGE CXX)

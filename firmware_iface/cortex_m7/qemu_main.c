@@ -10,7 +10,7 @@ static char g_text[960];
 
 int main(void) {
   scan_result r;
-  scan_cost c = {qemu_systick_up, 0xFFFFFFu, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+  scan_cost c = {qemu_systick_up, 0xFFFFFFu, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
   qemu_systick_start();
   const uint64_t cal_ticks = qemu_calibration_ticks();
   const int status = scan_run_timed(&r, &c);
@@ -44,6 +44,8 @@ int main(void) {
       o = qemu_put(o, rows[i].max);
       o = qemu_put_u64(o, rows[i].most * 2000000u / k);
     }
+    o = qemu_put(o, " check_instructions_total=");
+    o = qemu_put_u64(o, c.check_total * 2000000u / k);
     o = qemu_put(o, " feature_instance_bytes=");
     o = qemu_put_u64(o, r.feature_bytes);
     o = qemu_put(o, "\n");

@@ -5,7 +5,9 @@
 
 #include "seamstream/seamstream.h"
 
-#define SCAN_C_POINTS 400
+#ifndef SCAN_C_POINTS
+#define SCAN_C_POINTS 400 /* points a profile; the 1,280-point images build with -DSCAN_C_POINTS=1280 */
+#endif
 
 /* sin and cos on [0, pi/2] by their Taylor series in float: the same bits from every C library
  * (newlib's sinf and glibc's may differ in the last place), so the firmware image and the host

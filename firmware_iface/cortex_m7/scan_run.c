@@ -7,18 +7,33 @@
 #include "seamstream/seamstream_seam.h"
 #include "seamstream/seamstream_split.h"
 
+#if SCAN_C_POINTS <= 400
 #define SS_ARENA_BYTES (784u * 1024u) /* the split pass: an instance (696 KB) and its ring (80 KB) */
+#define SEAM_ARENA_BYTES (24u * 1024u)
+#define FILTER_ARENA_BYTES (40u * 1024u)
+#else /* longer profiles (QEMU's board has 4 MiB of RAM; the firmware image stays at 400 points) */
+#define SS_ARENA_BYTES (2048u * 1024u)
+#define SEAM_ARENA_BYTES (96u * 1024u)
+#define FILTER_ARENA_BYTES (128u * 1024u)
+#endif
 #define SCAN_PROFILES 120u
 
 static unsigned char g_arena[SS_ARENA_BYTES] __attribute__((aligned(16)));
 static ss_point g_line[SCAN_C_POINTS];
 static ss_out_point g_out[64];
 static uint8_t g_frame[1100];
-#define SEAM_ARENA_BYTES (24u * 1024u)
 static unsigned char g_seam_arena[SEAM_ARENA_BYTES] __attribute__((aligned(16)));
 static ss_seam_vertex g_vertex[8];
-#define FILTER_ARENA_BYTES (40u * 1024u)
 static unsigned char g_filter_arena[FILTER_ARENA_BYTES] __attribute__((aligned(16)));
+
+/* The default budget, its scanline widened to the profile where the profile is longer (1,280). */
+static void scan_budget(ss_budget* bud) {
+  ss_default_budget(bud);
+  if (bud->max_scanline < SCAN_C_POINTS) {
+    bud->max_scanline = SCAN_C_POINTS;
+    bud->output_points = bud->window_points + bud->max_scanline;
+  }
+}
 
 /* Bitwise CRC-32C (reflected 0x82F63B78), kept apart from the library's own table-driven one. */
 static uint32_t crc_add(uint32_t crc, const uint8_t* d, unsigned n) {
@@ -47,12 +62,41 @@ static uint32_t float_bits(float f) {
   return x.u;
 }
 
+static uint64_t since(const scan_cost* c, uint32_t t0) { return c ? (uint64_t)((c->clock() - t0) & c->mask) : 0u; }
+static uint32_t clock_now(const scan_cost* c) { return c ? c->clock() : 0u; }
+
+/* The check's own work, the bitwise CRC-32Cs over what came out (about 43 instructions a byte on the
+ * Cortex-M7, 13 bytes a polled point), is not the library's: it is clocked around each batch into g_check_ticks
+ * (and scan_cost.check_total) and taken off the stage it ran inside. What stays in a stage: the
+ * library's calls (ss_push, ss_poll_points, ss_poll_frame, ...) and the loop that calls them. */
+static scan_cost* g_cost;
+static uint64_t g_check_ticks;
+static uint32_t check_start(void) { return clock_now(g_cost); }
+static void check_stop(uint32_t t0) { g_check_ticks += since(g_cost, t0); }
+
+typedef struct {
+  uint32_t t0;
+  uint64_t check0;
+} stage_clock;
+static stage_clock stage_start(const scan_cost* c) {
+  stage_clock s;
+  s.check0 = g_check_ticks;
+  s.t0 = clock_now(c);
+  return s;
+}
+/* The ticks since s, less the check's inside them. */
+static uint64_t stage_ticks(const scan_cost* c, stage_clock s) {
+  const uint64_t all = since(c, s.t0), check = g_check_ticks - s.check0;
+  return all > check ? all - check : 0u;
+}
+
 /* Every point the instance has ready: CRC-32C over x, y, z and class into *crc; how many into
  * *polled and, of them, how many from steep cells into *steep. */
 static void poll_points(ss_instance* s, uint32_t* crc, uint64_t* polled, uint64_t* steep) {
   size_t n, i;
   uint8_t rec[13];
   while ((n = ss_poll_points(s, g_out, 64)) != 0) {
+    const uint32_t t0 = check_start();
     for (i = 0; i < n; ++i) {
       put_u32(rec, float_bits(g_out[i].p.x_mm));
       put_u32(rec + 4, float_bits(g_out[i].p.y_mm));
@@ -61,6 +105,7 @@ static void poll_points(ss_instance* s, uint32_t* crc, uint64_t* polled, uint64_
       *crc = crc_add(*crc, rec, 13);
       *steep += g_out[i].steep;
     }
+    check_stop(t0);
     *polled += n;
   }
 }
@@ -70,7 +115,9 @@ static void drain(ss_instance* s, scan_result* r) {
   uint64_t steep = 0;
   poll_points(s, &r->crc_points, &r->polled, &steep);
   while (ss_poll_frame(s, g_frame, sizeof g_frame, &len) == SS_OK) {
+    const uint32_t t0 = check_start();
     r->crc_frames = crc_add(r->crc_frames, g_frame, (unsigned)len);
+    check_stop(t0);
     r->frame_bytes += len;
     ++r->frames;
   }
@@ -87,7 +134,7 @@ static ss_instance* feature_init(scan_result* r) {
   ss_budget bud;
   ss_instance* s;
   ss_default_config(&cfg);
-  ss_default_budget(&bud);
+  scan_budget(&bud);
   cfg.mode = SS_MODE_FEATURE;
   cfg.target_keep = 0.15f;
   cfg.feature_reach_mm = 2.0f;
@@ -107,6 +154,7 @@ static void drain_seam(ss_seam* sm, ss_instance* s, scan_result* r) {
   while ((n = ss_seam_poll(sm, g_vertex, 8)) != 0) {
     for (i = 0; i < n; ++i) {
       const ss_seam_vertex* v = &g_vertex[i];
+      const uint32_t t0 = check_start();
       rec[0] = (uint8_t)v->side;
       rec[1] = v->events;
       put_u32(rec + 2, float_bits((float)v->travel_mm));
@@ -118,14 +166,13 @@ static void drain_seam(ss_seam* sm, ss_instance* s, scan_result* r) {
       put_u32(rec + 26, float_bits(v->dir[1]));
       put_u32(rec + 30, float_bits(v->quality));
       r->crc_seam = crc_add(r->crc_seam, rec, 34);
+      check_stop(t0);
       (void)ss_send_seam(s, v); /* to the robot with the cloud's frames */
     }
     r->seam_vertices += n;
   }
 }
 
-static uint64_t since(const scan_cost* c, uint32_t t0) { return c ? (uint64_t)((c->clock() - t0) & c->mask) : 0u; }
-static uint32_t clock_now(const scan_cost* c) { return c ? c->clock() : 0u; }
 static void account(uint64_t d, uint64_t* total, uint64_t* max) {
   *total += d;
   if (d > *max) *max = d;
@@ -149,7 +196,7 @@ static int split_pass(scan_result* r, scan_cost* c) {
   unsigned k;
   ss_status e;
   ss_default_config(&cfg);
-  ss_default_budget(&bud);
+  scan_budget(&bud);
   cfg.frames = 1;
   cfg.frame_bytes = 1024;
   ss_split_default_budget(&bud, &sb);
@@ -157,24 +204,24 @@ static int split_pass(scan_result* r, scan_cost* c) {
   if (ss_split_init(g_arena, sizeof g_arena, &cfg, &bud, &sb, &sp) != SS_OK) return 19;
   if (ss_set_frame_coding(ss_split_instance(sp), SS_FRAME_PACKED) != SS_OK) return 20;
   for (k = 0; k <= SCAN_PROFILES; ++k) {
-    uint32_t t0 = clock_now(c);
+    stage_clock t0 = stage_start(c);
     if (k < SCAN_PROFILES) {
       scan_c_profile(k, g_line);
       h.sequence = k;
       h.travel_mm = 0.25 * k;
       h.timestamp_ns = 1000000ull * k;
-      t0 = clock_now(c);
+      t0 = stage_start(c);
       e = ss_split_push(sp, &h, g_line, SCAN_C_POINTS);
     } else {
       e = ss_split_flush(sp);
     }
-    if (c) account(since(c, t0), &c->split_push_total, &c->split_push_max);
+    if (c) account(stage_ticks(c, t0), &c->split_push_total, &c->split_push_max);
     if (e != SS_OK) return 21; /* a ring of 4 lines, stepped after every push: never full */
-    t0 = clock_now(c);
+    t0 = stage_start(c);
     while ((e = ss_split_step(sp)) == SS_ERR_OUTPUT_FULL) drain(ss_split_instance(sp), &o);
     if (e != SS_OK) return 22;
     drain(ss_split_instance(sp), &o);
-    if (c && k < SCAN_PROFILES) account(since(c, t0), &c->split_step_total, &c->split_step_max);
+    if (c && k < SCAN_PROFILES) account(stage_ticks(c, t0), &c->split_step_total, &c->split_step_max);
   }
   if (o.polled != r->polled) return 23;
   if (o.crc_points != r->crc_points) return 24;
@@ -197,7 +244,7 @@ static int target_pass(scan_result* r, scan_cost* c, int flat) {
   unsigned k;
   ss_status e;
   ss_default_config(&cfg);
-  ss_default_budget(&bud);
+  scan_budget(&bud);
   cfg.frames = 1;
   cfg.frame_bytes = 1024;
   cfg.target_keep = 0.15f;
@@ -207,7 +254,7 @@ static int target_pass(scan_result* r, scan_cost* c, int flat) {
   if (ss_init(g_arena, sizeof g_arena, &cfg, &bud, &s) != SS_OK) return 27;
   if (ss_set_frame_coding(s, SS_FRAME_PACKED) != SS_OK) return 28;
   for (k = 0; k <= SCAN_PROFILES; ++k) {
-    const uint32_t t0 = clock_now(c);
+    const stage_clock t0 = stage_start(c);
     if (k < SCAN_PROFILES) {
       scan_c_profile(k, g_line);
       h.sequence = k;
@@ -220,7 +267,7 @@ static int target_pass(scan_result* r, scan_cost* c, int flat) {
     if (e != SS_OK) return 29;
     drain(s, &o);
     if (c && k < SCAN_PROFILES)
-      account(since(c, t0), flat ? &c->flat_total : &c->target_total, flat ? &c->flat_max : &c->target_max);
+      account(stage_ticks(c, t0), flat ? &c->flat_total : &c->target_total, flat ? &c->flat_max : &c->target_max);
     ss_get_stats(s, &st); /* untimed */
     if (k >= SCAN_PROFILES / 2 && k < SCAN_PROFILES && st.live_points > late) late = st.live_points;
   }
@@ -245,6 +292,7 @@ static void on_filtered(void* ctx, const ss_scanline_header* h, const ss_point* 
   scan_result* r = (scan_result*)ctx;
   size_t i;
   uint8_t rec[12];
+  const uint32_t t0 = check_start();
   (void)h;
   for (i = 0; i < n; ++i) {
     put_u32(rec, float_bits(p[i].x_mm));
@@ -252,6 +300,7 @@ static void on_filtered(void* ctx, const ss_scanline_header* h, const ss_point* 
     put_u32(rec + 8, float_bits(p[i].z_mm));
     r->crc_filter = crc_add(r->crc_filter, rec, 12);
   }
+  check_stop(t0);
   r->filtered += n;
 }
 
@@ -270,6 +319,8 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
   ss_filter_stats fst;
   ss_instance* fs;
   *r = (scan_result){0};
+  g_cost = c;
+  g_check_ticks = 0;
   ss_seam_default_config(&sc);
   sc.max_points = SCAN_C_POINTS;
   sc.capacity = 48;
@@ -283,7 +334,7 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
   if (ss_filter_required_bytes(&fc) > sizeof g_filter_arena) return r->status = 10;
   if (ss_filter_init(g_filter_arena, sizeof g_filter_arena, &fc, on_filtered, r, &flt) != SS_OK) return r->status = 11;
   ss_default_config(&cfg);
-  ss_default_budget(&bud);
+  scan_budget(&bud);
   cfg.frames = 1;
   cfg.frame_bytes = 1024;
   if (ss_required_bytes(&cfg, &bud) > sizeof g_arena) return r->status = 1;
@@ -295,21 +346,21 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
     h.travel_mm = 0.25 * k;
     h.timestamp_ns = 1000000ull * k;
     {
-      uint32_t t0 = clock_now(c);
+      stage_clock t0 = stage_start(c);
       if (ss_seam_push_line(sm, &h, g_line, SCAN_C_POINTS) != SS_OK) return r->status = 8;
       drain_seam(sm, s, r);
-      if (c) account(since(c, t0), &c->seam_total, &c->seam_max);
-      t0 = clock_now(c);
+      if (c) account(stage_ticks(c, t0), &c->seam_total, &c->seam_max);
+      t0 = stage_start(c);
       while ((e = ss_push(s, &h, g_line, SCAN_C_POINTS)) == SS_ERR_OUTPUT_FULL) drain(s, r);
       if (e != SS_OK) return r->status = 3;
       drain(s, r);
       if (c) {
-        account(since(c, t0), &c->core_total, &c->core_max);
+        account(stage_ticks(c, t0), &c->core_total, &c->core_max);
         ++c->profiles;
       }
-      t0 = clock_now(c);
+      t0 = stage_start(c);
       if (ss_filter_push(flt, &h, g_line, SCAN_C_POINTS) != SS_OK) return r->status = 12;
-      if (c) account(since(c, t0), &c->filter_total, &c->filter_max);
+      if (c) account(stage_ticks(c, t0), &c->filter_total, &c->filter_max);
 
     }
   }
@@ -332,15 +383,15 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
   /* The second pass: the feature mode, in the arena the octree instance is done with. */
   if ((fs = feature_init(r)) == 0) return r->status = 14;
   for (k = 0; k < SCAN_PROFILES; ++k) {
-    uint32_t t0;
+    stage_clock t0;
     scan_c_profile(k, g_line);
     h.sequence = k;
     h.travel_mm = 0.25 * k;
     h.timestamp_ns = 1000000ull * k;
-    t0 = clock_now(c);
+    t0 = stage_start(c);
     if (ss_push(fs, &h, g_line, SCAN_C_POINTS) != SS_OK) return r->status = 15;
     drain_feature(fs, r);
-    if (c) account(since(c, t0), &c->feature_total, &c->feature_max);
+    if (c) account(stage_ticks(c, t0), &c->feature_total, &c->feature_max);
   }
   if (ss_flush(fs) != SS_OK) return r->status = 16;
   drain_feature(fs, r);
@@ -359,6 +410,7 @@ int scan_run_timed(scan_result* r, scan_cost* c) {
     if (pass_status == 0) pass_status = target_pass(r, c, 1);
     if (pass_status != 0) return r->status = pass_status;
   }
+  if (c) c->check_total = g_check_ticks;
   return 0;
 }
 

@@ -30,7 +30,9 @@ typedef struct {
   int status;          /* 0, or the step that failed */
 } scan_result;
 
-/* What a profile costs, measured with a clock the image supplies (QEMU: SysTick under -icount). */
+/* What a profile costs, measured with a clock the image supplies (QEMU: SysTick under -icount). Each
+ * stage's figure is the library's calls and the loop around them; the check's CRC-32Cs over their
+ * output are clocked apart (check_total). */
 typedef struct {
   uint32_t (*clock)(void); /* a counter that goes up, modulo mask + 1 */
   uint32_t mask;
@@ -42,6 +44,7 @@ typedef struct {
   uint64_t split_step_total, split_step_max; /* ss_split_step and what it emits, polled: core 1's work a profile */
   uint64_t target_total, target_max; /* ss_push with a 15% target and what it emits, polled (frames on) */
   uint64_t flat_total, flat_max;   /* the same with flat_stream on */
+  uint64_t check_total; /* the check's bitwise CRC-32Cs over what came out, taken off the stages above */
   uint64_t profiles;
 } scan_cost;
 
