@@ -47,7 +47,12 @@ inline Direction direction(const std::int64_t d0, const std::int64_t d1) noexcep
 inline std::int64_t across_prediction(const Direction& dir, std::int64_t step_a) noexcept {
   const std::int64_t da = dir.d[dir.a], db = dir.d[dir.b];
   if (da == 0 || step_a >= kPredictMax || step_a <= -kPredictMax || db >= kPredictMax || db <= -kPredictMax) return 0;
-  return step_a * db / da;  // |step_a * db| < 2^40
+  const std::int64_t num = step_a * db;  // |step_a * db| < 2^40
+  // In 32 bits when both fit: the same quotient (truncated toward zero either way), and no 64-bit
+  // division, which a 32-bit core (the Cortex-M7) does in a library call of some hundred instructions.
+  if (num > INT32_MIN && num <= INT32_MAX && da >= -INT32_MAX && da <= INT32_MAX)
+    return static_cast<std::int32_t>(num) / static_cast<std::int32_t>(da);
+  return num / da;
 }
 
 }  // namespace
