@@ -167,7 +167,7 @@ nlohmann::json split_json(const LivePipeline& pl) {
   for (std::uint32_t i = 0; i < sp.lanes(); ++i)
     lanes.push_back({{"points_in", sp.stats(i).points_in}, {"kept", sp.stats(i).kept_flat + sp.stats(i).kept_steep}, {"busy_s", pl.split->lane_seconds(i)}});
   return {{"threads", {{"lanes", lanes}, {"lines_refused", sp.lines_refused()}, {"points_refused", sp.points_refused()},
-                       {"stage_thread_busy_s", pl.split->main_seconds()}}}};
+                       {"stage_thread_busy_s", pl.split->main_seconds()}, {"threads_started", pl.split->threads_started()}}}};
 }
 
 int run(const RunOptions& o) {

@@ -566,6 +566,7 @@ void print_stats(const SimplifyPipeline& pl, const ss::Config& cfg, const ss::io
                        {"cpu_seconds", pl.split->lane_cpu_seconds(i)}});
     j["lanes"] = lanes;
     j["merge_seconds"] = pl.split->main_seconds();
+    j["threads_started"] = pl.split->threads_started();  // N - 1: this thread is the N-th
   }
   if (extra.is_object()) j.update(extra);
   if (pl.filter) j.update(pl.filter->stats());

@@ -1,5 +1,8 @@
-// --threads N: the SplitSimplifier of lib/ with N lanes (scanlines split by sensor), one std::thread
-// a lane stepping it, the calling thread pushing and merging (docs/algorithm.md, "More than one core").
+// --threads N: the SplitSimplifier of lib/ with N lanes (scanlines split by sensor) on N threads, the
+// balanced drive: the calling thread pushes and merges and, while a lane's input is full, steps
+// whichever lane is free (step_any as the merger); N - 1 more threads step whichever lane is free
+// (docs/algorithm.md, "More than one core"). So --threads 2 is two threads, not a thread a lane
+// beside the pushing one (three on two cores), and no lane waits for a thread the OS has descheduled.
 #pragma once
 
 #include <algorithm>
@@ -56,33 +59,33 @@ class SplitStage {
     s->busy_.reset(new std::atomic<double>[lanes]);
     s->cpu_.reset(new std::atomic<double>[lanes]);
     for (std::uint32_t i = 0; i < lanes; ++i) s->busy_[i] = s->cpu_[i] = 0.0;
-    for (std::uint32_t i = 0; i < lanes; ++i) s->threads_.emplace_back([p = s.get(), i] { p->lane(i); });
+    for (std::uint32_t i = 0; i + 1 < lanes; ++i) s->threads_.emplace_back([p = s.get()] { p->stepper(); });
     return s;
   }
   ~SplitStage() { stop(); }
 
-  /// Pushes one scanline, merging (drain after each merge) while the lane's input is full.
+  /// Pushes one scanline; while its lane's input is full, steps a free lane or merges (drain after each).
   template <class Drain>
   void push(const ss::Scanline& l, Drain&& drain) {
     const auto t0 = Clock::now();
     while (split_->push(l) == ss::Status::kOutputFull) {
-      if (split_->poll() == ss::Status::kEmpty) std::this_thread::yield();
+      help();
       drain();
     }
     (void)split_->poll();
     main_ += std::chrono::duration<double>(Clock::now() - t0).count();
     drain();
   }
-  /// Ends the scan: every lane flushes, the merge runs to its end; the threads stop.
+  /// Ends the scan: every lane flushes, the merge runs to its end (this thread stepping too); the threads stop.
   template <class Drain>
   void flush(Drain&& drain) {
     const auto t0 = Clock::now();
     while (split_->finish() == ss::Status::kOutputFull) {
-      (void)split_->poll();
+      help();
       drain();
     }
     while (!split_->done()) {
-      if (split_->poll() == ss::Status::kEmpty) std::this_thread::yield();
+      help();
       drain();
     }
     main_ += std::chrono::duration<double>(Clock::now() - t0).count();
@@ -90,13 +93,15 @@ class SplitStage {
   }
 
   const ss::SplitSimplifier& split() const { return *split_; }
-  /// The pipeline's time is the BusyClock's (the union of every thread's busy intervals); these are
-  /// each thread's own: a lane's wall clock in its steps that did work, and this thread's in push and
-  /// flush (with its waits for a full lane).
+  /// The pipeline's time is the BusyClock's (the union of every thread's busy intervals). A lane's
+  /// wall clock in the steps that did work, whichever thread stepped it; this thread's in push and
+  /// flush (the steps it took while a lane's input was full included).
   double lane_seconds(std::uint32_t i) const { return busy_[i].load(); }
-  /// A lane thread's CPU time inside the steps that did work (what the lane itself cost).
+  /// The CPU time inside a lane's steps that did work, whichever thread stepped it (what the lane cost).
   double lane_cpu_seconds(std::uint32_t i) const { return cpu_[i].load(); }
   double main_seconds() const { return main_; }
+  /// Threads this stage started (lanes - 1; the calling thread is the last of the N).
+  std::size_t threads_started() const { return threads_.size(); }
 
  private:
   SplitStage() = default;
@@ -109,16 +114,28 @@ class SplitStage {
     x ^= x << 17;
     if ((x & 3u) == 0) std::this_thread::sleep_for(std::chrono::microseconds((x >> 8) % 40));
   }
-  void lane(std::uint32_t i) {
-    double busy = 0, cpu = 0;
+  // One step of a free lane with input, timed into that lane's figures. True when it did one.
+  bool step_timed(ss::StepAs as) {
+    const auto t0 = Clock::now();
+    const double c0 = thread_cpu_seconds();
+    std::uint32_t lane = 0;
+    if (split_->step_any(as, &lane) != ss::Status::kOk) return false;
+    const double c1 = thread_cpu_seconds();
+    const auto t1 = Clock::now();
+    busy_[lane].fetch_add(std::chrono::duration<double>(t1 - t0).count(), std::memory_order_relaxed);
+    cpu_[lane].fetch_add(c1 - c0, std::memory_order_relaxed);
+    if (clock_ != nullptr) clock_->add(t0, t1);
+    return true;
+  }
+  // This thread, while a push or the end of the scan waits: a step of a free lane (after merging
+  // what is ready), else a merge, else let the other threads run.
+  void help() {
+    if (!step_timed(ss::StepAs::kMerger) && split_->poll() == ss::Status::kEmpty) std::this_thread::yield();
+  }
+  // A started thread: steps whichever lane is free until stop().
+  void stepper() {
     for (unsigned idle = 0;;) {
-      const auto t0 = Clock::now();
-      const double c0 = thread_cpu_seconds();
-      if (split_->step(i) == ss::Status::kOk) {
-        cpu += thread_cpu_seconds() - c0;
-        const auto t1 = Clock::now();
-        busy += std::chrono::duration<double>(t1 - t0).count();
-        if (clock_ != nullptr) clock_->add(t0, t1);
+      if (step_timed(ss::StepAs::kLane)) {
         idle = 0;
         continue;
       }
@@ -127,8 +144,6 @@ class SplitStage {
       if (idle_sleep_us_ != 0 && idle > 1024) std::this_thread::sleep_for(std::chrono::microseconds(idle_sleep_us_));
       else std::this_thread::yield();
     }
-    busy_[i] = busy;
-    cpu_[i] = cpu;
   }
   void stop() {
     stop_.store(true, std::memory_order_release);

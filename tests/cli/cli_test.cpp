@@ -2160,6 +2160,8 @@ TEST(Cli, SimplifyThreadsDeterministicAndDefaultUnchanged) {
   EXPECT_NE(ru.err.find("--threads 2 does not go with --sink"), std::string::npos) << ru.err;
   EXPECT_NE(t1.out.find("\"balanced\":true"), std::string::npos) << t1.out;
   EXPECT_EQ(field(t1.out, "threads"), 2);
+  // The balanced drive: N threads in all, this one and N - 1 started (not one a lane beside it).
+  EXPECT_EQ(field(t1.out, "threads_started"), 1);
   const double in = field(t1.out, "points_in");
   EXPECT_EQ(in, 2.0 * 800 * 241);
   EXPECT_NEAR(field(t1.out, "points_out") / in, 0.15, 0.01);
