@@ -35,7 +35,7 @@ void JointExtractor::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
   lu_ = a.take<float>(max_points);
   lv_ = a.take<float>(max_points);
   idx_ = a.take<std::uint32_t>(max_points);
-  bins_ = a.take<Bin>(2 * kBins);  // the flange's, then the web's
+  bins_ = a.take<Bin>(std::size_t{2} * kBins);  // the flange's, then the web's
   cap_ = max_points;
 }
 
@@ -86,7 +86,7 @@ std::uint64_t JointExtractor::score(const Line& l, std::uint32_t n, std::uint64_
   const float tu = -l.nv, tv = l.nu;  // along the line
   const float band = cfg_.band_mm;
   for (std::uint32_t i = 0; i < n; ++i) {
-    if ((i & 7) == 0) {
+    if ((i & 3) == 0) {
       const std::uint64_t rest = n - i;
       if ((((covered + rest) << 32) | (c + rest)) <= beat) return 0;
     }
