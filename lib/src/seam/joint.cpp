@@ -67,9 +67,14 @@ namespace {
 // t is not exactly q's): every target, the same bins.
 inline std::uint32_t bin512(float t) {
   if (std::fabs(t) < 1073741824.0f) {
+#if defined(__ARM_ARCH_7EM__) && defined(__ARM_FP) && (__ARM_FP & 8)
+    // The Cortex-M7's FPv5 rounds down in one instruction (vrintm); floor is exact everywhere.
+    return static_cast<std::uint32_t>(static_cast<std::int32_t>(std::floor(t))) & 511u;
+#else
     auto q = static_cast<std::int32_t>(t);  // toward zero
     if (static_cast<float>(q) > t) --q;     // a negative t with a fraction: one lower
     return static_cast<std::uint32_t>(q) & 511u;
+#endif
   }
   return static_cast<std::uint32_t>(static_cast<std::int64_t>(std::floor(t)) & 511);
 }
