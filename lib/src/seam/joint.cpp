@@ -65,7 +65,7 @@ namespace {
 // floor(t) & 511, as (std::int64_t)std::floor(t) & 511 gives it, without the 64-bit conversion
 // and the libm call where |t| < 2^30 (an int32 holds it, and there (float)q is t's own value when
 // t is not exactly q's): every target, the same bins.
-inline std::uint32_t bin512(float t) {
+[[gnu::always_inline]] inline std::uint32_t bin512(float t) {
   if (std::fabs(t) < 1073741824.0f) {
 #if defined(__ARM_ARCH_7EM__) && defined(__ARM_FP) && (__ARM_FP & 8)
     // The Cortex-M7's FPv5 rounds down in one instruction (vrintm); floor is exact everywhere.
@@ -158,7 +158,7 @@ JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, co
 struct JointExtractor::Sums {
   double su = 0, sv = 0, suu = 0, svv = 0, suv = 0;
   std::uint32_t n = 0;
-  void add(float uf, float vf) noexcept {
+  [[gnu::always_inline]] void add(float uf, float vf) noexcept {
     const double u = static_cast<double>(uf), v = static_cast<double>(vf);
     su += u;
     sv += v;
@@ -294,7 +294,7 @@ bool JointExtractor::refit_corner(Corner& c, float lo_f, float lo_w, float b) co
   Line nf = c.f, nw = c.w;
   const float hi_f = lo_f + cfg_.window_mm, hi_w = lo_w + cfg_.window_mm;
   Sums sf, sw;
-  auto visit = [&](std::uint32_t i) {
+  auto visit = [&](std::uint32_t i) __attribute__((always_inline)) {
     if (std::fabs(dist(nf, i)) < b) {
       const float t = (u_[i] - c.root[0]) * c.tf[0] + (v_[i] - c.root[1]) * c.tf[1];
       if (!(t < lo_f || t > hi_f)) sf.add(u_[i], v_[i]);
@@ -353,7 +353,7 @@ std::uint32_t JointExtractor::toes(const Corner& c, float toe_at[2], bool found[
   Bin* const bwb = bins_ + kBins;
   for (std::uint32_t b = 0; b < 2 * kBins; ++b) bins_[b] = Bin{-1.0f, 1e30f};
   std::uint32_t nb = 0;
-  auto put = [&](Bin* bins, float a, bool bead, float h_own) {
+  auto put = [&](Bin* bins, float a, bool bead, float h_own) __attribute__((always_inline)) {
     if (!(a >= 0.0f && a < reach)) return;
     if (bead) {
       Bin& x = bins[std::min(kBins - 1, static_cast<std::uint32_t>(a / bw))];
@@ -591,13 +591,14 @@ double JointExtractor::load_axes(const Point* pts, std::size_t n) noexcept {
   float* const vo = v_;
   std::uint32_t* const idx = idx_;
   for (std::size_t i = 0; i < n; ++i) {
-    if (!is_finite(pts[i])) continue;
-    const float u = coord(pts[i], Ua), v = coord(pts[i], Va);
+    const Point& p = pts[i];
+    if (!(p.x_mm * 0.0f + p.y_mm * 0.0f + p.z_mm * 0.0f == 0.0f)) continue;  // is_finite(p), inlined under -Os too
+    const float u = coord(p, Ua), v = coord(p, Va);
     // Into the frame where up is +v.
     uo[m] = u * cv - v * cu;
     vo[m] = u * cu + v * cv;
     idx[m] = m;
-    travel += static_cast<double>(coord(pts[i], Ta));
+    travel += static_cast<double>(coord(p, Ta));
     ++m;
   }
   m_ = m;

@@ -95,8 +95,11 @@ class JointExtractor {
     std::uint32_t inliers;
   };
   struct Bin;
-  float dist(const Line& l, std::uint32_t i) const noexcept { return line_dist(l, u_[i], v_[i]); }
-  static float line_dist(const Line& l, float u, float v) noexcept { return l.nu * u + l.nv * v - l.d; }
+  // Inlined on every target: called a point in every pass, and -Os (the firmware's) would call them.
+  [[gnu::always_inline]] float dist(const Line& l, std::uint32_t i) const noexcept { return line_dist(l, u_[i], v_[i]); }
+  [[gnu::always_inline]] static float line_dist(const Line& l, float u, float v) noexcept {
+    return l.nu * u + l.nv * v - l.d;
+  }
   Line ransac(bool horizontal, std::uint32_t k, const Line* par, bool count_inliers) noexcept;
   std::uint32_t count(const Line& l, float band, std::uint32_t k, std::uint32_t stride) const noexcept;
   std::uint64_t score(const Line& l, std::uint32_t n, std::uint64_t beat) const noexcept;
