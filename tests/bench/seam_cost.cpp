@@ -8,7 +8,8 @@
 //     build/bin/seamstream_seam_cost --points-per-profile 1280
 // Options (each takes a value): --length-mm, --points-per-profile, --sensors, --noise-mm, --tilt-deg,
 // --warp-mm, --weld-leg-mm, --convexity-mm, --root-gap-mm, --tack-every-mm, --spatter-per-m,
-// --tack-leg-mm, --reflection, --step-mm, --dropout, --outlier, --seed.
+// --tack-leg-mm, --reflection, --step-mm, --dropout, --outlier, --seed; and the joint extractor's
+// --band-mm, --window-mm, --max-leg-mm, --angle-gate-deg, --hypotheses, --joint-seed.
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -21,9 +22,15 @@ namespace ss = seamstream;
 
 namespace {
 
-bool option(ss::SimConfig& sc, const std::string& k, const char* val) {
+bool option(ss::SimConfig& sc, ss::seam::JointConfig& jc, const std::string& k, const char* val) {
   const float f = std::strtof(val, nullptr);
-  if (k == "--length-mm") sc.length_mm = f;
+  if (k == "--band-mm") jc.band_mm = f;  // the joint extractor's configuration (JointConfig)
+  else if (k == "--window-mm") jc.window_mm = f;
+  else if (k == "--max-leg-mm") jc.max_leg_mm = f;
+  else if (k == "--angle-gate-deg") jc.angle_gate_deg = f;
+  else if (k == "--hypotheses") jc.hypotheses = static_cast<std::uint32_t>(std::strtoul(val, nullptr, 10));
+  else if (k == "--joint-seed") jc.seed = std::strtoull(val, nullptr, 10);
+  else if (k == "--length-mm") sc.length_mm = f;
   else if (k == "--points-per-profile") sc.points_per_profile = static_cast<std::uint32_t>(std::strtoul(val, nullptr, 10));
   else if (k == "--sensors") sc.sensors = static_cast<std::uint32_t>(std::strtoul(val, nullptr, 10));
   else if (k == "--noise-mm") sc.range_noise_mm = f;
@@ -48,15 +55,16 @@ bool option(ss::SimConfig& sc, const std::string& k, const char* val) {
 
 int main(int argc, char** argv) {
   ss::SimConfig sc;
+  ss::seam::JointConfig jc;
   sc.length_mm = 100.0f;
   for (int i = 1; i < argc; i += 2) {
-    if (i + 1 >= argc || !option(sc, argv[i], argv[i + 1])) {
+    if (i + 1 >= argc || !option(sc, jc, argv[i], argv[i + 1])) {
       std::fprintf(stderr, "seamstream_seam_cost: unknown option or missing value: %s (see the file's head)\n", argv[i]);
       return 2;
     }
   }
   const bench::SimScan scan = bench::sim_scan(sc);
-  const ss::test::SeamCrcs r = ss::test::seam_crcs(scan.lines.data(), scan.lines.size());
+  const ss::test::SeamCrcs r = ss::test::seam_crcs(scan.lines.data(), scan.lines.size(), jc);
   if (!r.ok) {
     std::fprintf(stderr, "seamstream_seam_cost: the seam stage was not created\n");
     return 1;

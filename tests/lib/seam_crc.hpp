@@ -1,6 +1,6 @@
 // The seam stage's results as CRC-32Cs of every joint's and every vertex's fields (not their
 // bytes: the structs have padding), over a scan's profiles through one SeamStage with the default
-// configuration. The cost driver (tests/bench/seam_cost.cpp) prints them; SeamJoint.SameBitsAsBefore
+// configuration (or a joint configuration given). The cost driver (tests/bench/seam_cost.cpp) prints them; SeamJoint.SameBitsAsBefore
 // pins them.
 #pragma once
 
@@ -47,11 +47,13 @@ inline void vertex(void* ctx, const seam::SeamVertex& v) {
 }
 }  // namespace seam_crc_detail
 
-/// The profiles lines[0, n) through a SeamStage (default configuration, up to 4,096 points a
-/// profile) as profile() takes them: joints(), then each joint to track(); then flush().
-inline SeamCrcs seam_crcs(const Scanline* lines, std::size_t n) {
+/// The profiles lines[0, n) through a SeamStage (the joint configuration jc, the tracker's default,
+/// up to 4,096 points a profile) as profile() takes them: joints(), then each joint to track();
+/// then flush().
+inline SeamCrcs seam_crcs(const Scanline* lines, std::size_t n, const seam::JointConfig& jc = {}) {
   SeamCrcs r;
   pipeline::SeamStageConfig cfg;
+  cfg.joint = jc;
   cfg.max_points = 4096;
   const std::size_t need = pipeline::SeamStage::required_bytes(cfg);
   std::unique_ptr<unsigned char[]> mem(new unsigned char[need + kArenaAlignment]);
