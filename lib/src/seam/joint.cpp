@@ -86,22 +86,24 @@ namespace {
 // candidates sampled into lu_, lv_[0, n) (ransac()). 0 as soon as the score cannot exceed `beat`
 // (even were every point left an inlier in a bin of its own): the caller keeps only a higher one.
 std::uint64_t JointExtractor::score(const Line& l, std::uint32_t n, std::uint64_t beat) const noexcept {
-  std::uint64_t bits[8] = {};
+  std::uint32_t bits[16] = {};  // 32-bit words: single instructions on the Cortex-M7
   std::uint32_t c = 0, covered = 0;
   const float tu = -l.nv, tv = l.nu;  // along the line
   const float band = cfg_.band_mm;
+  // ((covered + rest) << 32 | (c + rest)) <= beat, in 32-bit halves.
+  const auto beat_covered = static_cast<std::uint32_t>(beat >> 32), beat_c = static_cast<std::uint32_t>(beat);
   for (std::uint32_t i = 0; i < n; ++i) {
     if ((i & 3) == 0) {
-      const std::uint64_t rest = n - i;
-      if ((((covered + rest) << 32) | (c + rest)) <= beat) return 0;
+      const std::uint32_t rest = n - i, most = covered + rest;
+      if (most < beat_covered || (most == beat_covered && c + rest <= beat_c)) return 0;
     }
     const float u = lu_[i], v = lv_[i];
     if (!(std::fabs(l.nu * u + l.nv * v - l.d) < band)) continue;
     ++c;
     const std::uint32_t b = bin512(2.0f * (u * tu + v * tv));  // half millimetres
-    const std::uint64_t bit = std::uint64_t{1} << (b & 63);
-    covered += (bits[b >> 6] & bit) == 0 ? 1u : 0u;
-    bits[b >> 6] |= bit;
+    const std::uint32_t bit = 1u << (b & 31);
+    covered += (bits[b >> 5] & bit) == 0 ? 1u : 0u;
+    bits[b >> 5] |= bit;
   }
   return (std::uint64_t{covered} << 32) | c;
 }
