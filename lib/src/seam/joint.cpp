@@ -92,13 +92,17 @@ std::uint64_t JointExtractor::score(const Line& l, std::uint32_t n, std::uint64_
   const float band = cfg_.band_mm;
   // ((covered + rest) << 32 | (c + rest)) <= beat, in 32-bit halves.
   const auto beat_covered = static_cast<std::uint32_t>(beat >> 32), beat_c = static_cast<std::uint32_t>(beat);
+  // In locals: the stores to bits[] would have them loaded again a point (-Os).
+  const Line ln = l;
+  const float* const su = lu_;
+  const float* const sv = lv_;
   for (std::uint32_t i = 0; i < n; ++i) {
     if ((i & 3) == 0) {
       const std::uint32_t rest = n - i, most = covered + rest;
       if (most < beat_covered || (most == beat_covered && c + rest <= beat_c)) return 0;
     }
-    const float u = lu_[i], v = lv_[i];
-    if (!(std::fabs(l.nu * u + l.nv * v - l.d) < band)) continue;
+    const float u = su[i], v = sv[i];
+    if (!(std::fabs(ln.nu * u + ln.nv * v - ln.d) < band)) continue;
     ++c;
     const std::uint32_t b = bin512(2.0f * (u * tu + v * tv));  // half millimetres
     const std::uint32_t bit = 1u << (b & 31);
@@ -175,8 +179,12 @@ struct JointExtractor::Sums {
 // with fewer than 3.
 bool JointExtractor::refit(Line& l, float band, float* rss, std::uint32_t* k) const noexcept {
   Sums s;
-  for (std::uint32_t i = 0; i < m_; ++i)
-    if (std::fabs(dist(l, i)) < band) s.add(u_[i], v_[i]);
+  const Line ln = l;
+  const float* const u = u_;
+  const float* const v = v_;
+  const std::uint32_t m = m_;
+  for (std::uint32_t i = 0; i < m; ++i)
+    if (std::fabs(line_dist(ln, u[i], v[i])) < band) s.add(u[i], v[i]);
   *k = s.n;
   return solve(l, s, rss);
 }
@@ -296,14 +304,17 @@ bool JointExtractor::refit_corner(Corner& c, float lo_f, float lo_w, float b) co
   Line nf = c.f, nw = c.w;
   const float hi_f = lo_f + cfg_.window_mm, hi_w = lo_w + cfg_.window_mm;
   Sums sf, sw;
+  const float r0 = c.root[0], r1 = c.root[1], tf0 = c.tf[0], tf1 = c.tf[1], tw0 = c.tw[0], tw1 = c.tw[1];
+  const float* const u = u_;
+  const float* const v = v_;
   auto visit = [&](std::uint32_t i) __attribute__((always_inline)) {
-    if (std::fabs(dist(nf, i)) < b) {
-      const float t = (u_[i] - c.root[0]) * c.tf[0] + (v_[i] - c.root[1]) * c.tf[1];
-      if (!(t < lo_f || t > hi_f)) sf.add(u_[i], v_[i]);
+    if (std::fabs(line_dist(nf, u[i], v[i])) < b) {
+      const float t = (u[i] - r0) * tf0 + (v[i] - r1) * tf1;
+      if (!(t < lo_f || t > hi_f)) sf.add(u[i], v[i]);
     }
-    if (std::fabs(dist(nw, i)) < b) {
-      const float t = (u_[i] - c.root[0]) * c.tw[0] + (v_[i] - c.root[1]) * c.tw[1];
-      if (!(t < lo_w || t > hi_w)) sw.add(u_[i], v_[i]);
+    if (std::fabs(line_dist(nw, u[i], v[i])) < b) {
+      const float t = (u[i] - r0) * tw0 + (v[i] - r1) * tw1;
+      if (!(t < lo_w || t > hi_w)) sw.add(u[i], v[i]);
     }
   };
   // A point either fit takes is within b of its line (which passes through the root) and within
