@@ -57,7 +57,11 @@ Status JointExtractor::configure(const JointConfig& c) noexcept {
 // Candidates (idx_[0, k)) within `band` of l, on every stride-th candidate.
 std::uint32_t JointExtractor::count(const Line& l, float band, std::uint32_t k, std::uint32_t stride) const noexcept {
   std::uint32_t c = 0;
-  for (std::uint32_t i = 0; i < k; i += stride) c += std::fabs(dist(l, idx_[i])) < band ? 1u : 0u;
+  const Line ln = l;
+  const float* const u = u_;
+  const float* const v = v_;
+  const std::uint32_t* const idx = idx_;
+  for (std::uint32_t i = 0; i < k; i += stride) c += std::fabs(line_dist(ln, u[idx[i]], v[idx[i]])) < band ? 1u : 0u;
   return c;
 }
 
@@ -122,9 +126,16 @@ JointExtractor::Line JointExtractor::ransac(bool horizontal, std::uint32_t k, co
   const std::uint32_t scored = (k + stride - 1) / stride;  // candidates a hypothesis is scored on
   const float sampled = static_cast<float>(scored);
   // The scored candidates side by side (lu_, lv_ serve joint_of() only, later).
-  for (std::uint32_t i = 0, j = 0; i < k; i += stride, ++j) {
-    lu_[j] = u_[idx_[i]];
-    lv_[j] = v_[idx_[i]];
+  {
+    const float* const u = u_;
+    const float* const v = v_;
+    const std::uint32_t* const idx = idx_;
+    float* const su = lu_;
+    float* const sv = lv_;
+    for (std::uint32_t i = 0, j = 0; i < k; i += stride, ++j) {
+      su[j] = u[idx[i]];
+      sv[j] = v[idx[i]];
+    }
   }
   std::uint64_t best_score = 0;
   // Adaptive: stop once a better line than the best would have been drawn with 99% odds (the
@@ -634,10 +645,17 @@ int JointExtractor::find_faces(Line* flange, Line faces[2]) noexcept {
   // The web's candidates (above the flange's band) to idx_[0, k); the flange's band, for `behind`
   // below, to idx_[top, m_) (the two sets are apart: d > band against |d| < band).
   std::uint32_t k = 0, top = m_;
-  for (std::uint32_t i = 0; i < m_; ++i) {
-    const float d = dist(f, i);
-    if (d > cfg_.band_mm) idx_[k++] = i;
-    else if (std::fabs(d) < cfg_.band_mm) idx_[--top] = i;
+  {
+    const float band = cfg_.band_mm;  // in locals: the stores to idx_ would have them loaded again a point (-Os)
+    const float* const u = u_;
+    const float* const v = v_;
+    std::uint32_t* const idx = idx_;
+    const std::uint32_t m = m_;
+    for (std::uint32_t i = 0; i < m; ++i) {
+      const float d = line_dist(f, u[i], v[i]);
+      if (d > band) idx[k++] = i;
+      else if (std::fabs(d) < band) idx[--top] = i;
+    }
   }
   Line w1 = ransac(false, k, nullptr, true);
   if (w1.inliers < cfg_.min_plate_points) return 0;
@@ -659,8 +677,14 @@ int JointExtractor::find_faces(Line* flange, Line faces[2]) noexcept {
     behind = pos > neg ? -1.0f : pos < neg ? 1.0f : 0.0f;
   }
   std::uint32_t k2 = 0;
-  for (std::uint32_t i = 0; i < k && behind != 0.0f; ++i)
-    if (behind * dist(w1, idx_[i]) > 1.0f) idx_[k2++] = idx_[i];
+  {
+    const Line l1 = w1;
+    const float* const u = u_;
+    const float* const v = v_;
+    std::uint32_t* const idx = idx_;
+    for (std::uint32_t i = 0; i < k && behind != 0.0f; ++i)
+      if (behind * line_dist(l1, u[idx[i]], v[idx[i]]) > 1.0f) idx[k2++] = idx[i];
+  }
   Line w2 = ransac(false, k2, &w1, true);
   if (w2.inliers >= cfg_.min_plate_points && std::fabs(w2.d - w1.d * (w2.nu * w1.nu + w2.nv * w1.nv)) > 1.0f) {
     (void)refit(w2, cfg_.band_mm, &rss, &kw);
