@@ -33,8 +33,10 @@ class SplitStage {
     s->idle_sleep_us_ = idle_sleep_us;
     ss::SplitBudget sb;
     sb.lanes = lanes;
-    sb.in_points = 2 * bud.max_scanline;  // two of the longest lines in flight a lane
-    sb.in_lines = 64;
+    // Room for the reading thread to run ahead of the lanes (as the benchmarks give it): a full input
+    // makes it step a lane itself instead of reading on.
+    sb.in_points = std::max<std::uint32_t>(65536, 2 * bud.max_scanline);
+    sb.in_lines = 256;
     sb.out_points = std::max<std::uint32_t>(65536, bud.points_per_cell);
     const std::size_t need = ss::SplitSimplifier::required_bytes(cfg, bud, sb);
     if (need == 0) {
