@@ -103,7 +103,8 @@ figure_m7() {
   echo "\$ bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu.elf build/bin/seamstream_m7_reference"
   bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu.elf build/bin/seamstream_m7_reference
   # The same work on 1,280-point profiles (the same scan, 3.2x the points a line; QEMU's 4 MiB of RAM).
-  cmake --build build --target seamstream_m7_reference_1280 >/dev/null && cmake --build build-m7 --target seamstream_m7_qemu_1280 >/dev/null
+  cmake --build build --target seamstream_m7_reference_1280 >/dev/null || return 1
+  cmake --build build-m7 --target seamstream_m7_qemu_1280 >/dev/null || return 1
   echo "\$ SCAN_POINTS=1280 bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu_1280.elf build/bin/seamstream_m7_reference_1280"
   SCAN_POINTS=1280 bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu_1280.elf build/bin/seamstream_m7_reference_1280
 }

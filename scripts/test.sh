@@ -146,6 +146,8 @@ bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_firmware.elf
 bash scripts/check_firmware.sh build-m7/bin/seamstream_m7_qemu.elf
 # The image runs: under qemu-system-arm (mps2-an500, a Cortex-M7), its results checked against the host build.
 bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu.elf build/bin/seamstream_m7_reference
+# The same work on 1,280-point profiles (a 3-D profiler's line; QEMU's 4 MiB of RAM), about 9 s.
+SCAN_POINTS=1280 bash scripts/check_m7_qemu.sh build-m7/bin/seamstream_m7_qemu_1280.elf build/bin/seamstream_m7_reference_1280
 # The robot correction stage (seamstream_robot.h) on the same core, against the host's run of its workload.
 bash scripts/check_m7_robot_qemu.sh build-m7/bin/seamstream_m7_robot_qemu.elf build/bin/seamstream_robot_c_test
 # Worst-case stack of every C ABI call, from GCC's call graphs and the images' disassembly (nothing

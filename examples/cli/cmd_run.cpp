@@ -112,13 +112,13 @@ void make_pipeline(const RunOptions& o, const ss::Config& cfg, const ss::Budget&
 // split members) instead of lib's pipeline. The seam stage stays on the stage thread, ahead of the
 // split: it reads each raw profile of every sensor in input order (the tracker pairs the two
 // sides' joints across sensors), as lib's pipeline does with one thread, so its vertices are those
-// of --threads 1 bit for bit; it costs a few us a profile, about what the push and merge leave idle
-// on this thread while the lanes reduce.
+// of --threads 1 bit for bit. The lanes are stepped by lanes - 1 threads, and by this one whenever a
+// lane's input (two profiles: SplitStage::input_points, not deep) is full.
 void make_split_pipeline(const RunOptions& o, const ss::Config& cfg, const ss::Budget& bud, LivePipeline& pl) {
   std::string err;
   // Lines come at the sensor's pace: an idle lane sleeps 20 us rather than spin on the cores the
   // receiving thread needs.
-  pl.split = SplitStage::make(cfg, bud, o.threads, &LivePipeline::on_split_emit, &pl, pl.busy.get(), &err, 20);
+  pl.split = SplitStage::make(cfg, bud, o.threads, &LivePipeline::on_split_emit, &pl, pl.busy.get(), &err, 20, false);
   if (!pl.split) die(err);
   pl.filter = std::make_unique<StreamFilterStage>(o.filt, std::max<std::uint32_t>(bud.max_scanline, o.ring_points));
   if (!pl.xf.empty()) pl.moved.resize(std::max<std::uint32_t>(bud.points_per_cell, 4096));

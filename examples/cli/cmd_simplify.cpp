@@ -662,9 +662,9 @@ int simplify_file(const SimplifyOptions& o) {
     // Extras come back from a ring by ordinal: bound how long a cell may live so none is overwritten.
     // (The feature scan holds 3 lines a sensor ring before the window sees them.)
     const std::uint32_t held_lines = 2u + (feature ? ss::feature::ring_lines(bud.feature_line_stride) * bud.feature_rings : 0u);
-    // --threads: two lines more in each lane's input, and a lane's cell age counts its own points only.
+    // --threads: what each lane's input holds more, and a lane's cell age counts its own points only.
     const std::uint64_t held = bud.calib_points + std::uint64_t{held_lines} * bud.max_scanline + 4096 +
-                               (o.threads > 1 ? std::uint64_t{o.threads} * 2 * bud.max_scanline : 0);
+                               (o.threads > 1 ? std::uint64_t{o.threads} * SplitStage::input_points(bud, true) : 0);
     if (held * 2 > kRing)  // the ring must outlive the lines the stage holds, with room for the cells' age
       die(o.in + ": rows of " + std::to_string(bud.max_scanline) + " points are too wide to stream (" + std::to_string(held_lines) +
               " held rows must fit half of a ring of " + std::to_string(kRing) + " points); give --slice-mm to cut slices", 1);

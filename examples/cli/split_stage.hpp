@@ -2,7 +2,8 @@
 // balanced drive: the calling thread pushes and merges and, while a lane's input is full, steps
 // whichever lane is free (step_any as the merger); N - 1 more threads step whichever lane is free
 // (docs/algorithm.md, "More than one core"). So --threads 2 is two threads, not a thread a lane
-// beside the pushing one (three on two cores), and no lane waits for a thread the OS has descheduled.
+// beside the pushing one (three on two cores), and between steps no lane is tied to a thread the OS
+// has descheduled (a step under way keeps its lane until it ends).
 #pragma once
 
 #include <algorithm>
@@ -23,20 +24,28 @@ class SplitStage {
  public:
   using Clock = std::chrono::steady_clock;
 
-  /// Null and *err set when the budget is refused. Starts the lane threads. A lane with nothing to
-  /// do spins, then yields; with idle_sleep_us (a live source, whose lines come at the sensor's
-  /// pace, on cores shared with the receiving thread) it sleeps that long after 1,024 empty steps.
+  /// A lane's input, in points: `deep` (a file, read faster than the lanes reduce: room for the
+  /// reading thread to run ahead, as the benchmarks give it; a full input makes it step a lane itself
+  /// instead of reading on) or two of the longest lines (a live source: the stage thread steps as soon
+  /// as a lane is two lines behind, so no line waits long).
+  static std::uint32_t input_points(const ss::Budget& bud, bool deep) {
+    return deep ? std::max<std::uint32_t>(65536, 2 * bud.max_scanline) : 2 * bud.max_scanline;
+  }
+  /// Null and *err set when the budget is refused. Starts lanes - 1 stepping threads. A stepping
+  /// thread with nothing to do spins, then yields; with idle_sleep_us (a live source, whose lines
+  /// come at the sensor's pace, on cores shared with the receiving thread) it sleeps that long after
+  /// 1,024 empty steps. SEAMSTREAM_TEST_SPLIT_STEPPERS=0 (a test seam) starts none: this thread then
+  /// takes every step.
   static std::unique_ptr<SplitStage> make(const ss::Config& cfg, const ss::Budget& bud, std::uint32_t lanes, ss::EmitFn emit,
-                                          void* ctx, BusyClock* busy, std::string* err, unsigned idle_sleep_us = 0) {
+                                          void* ctx, BusyClock* busy, std::string* err, unsigned idle_sleep_us = 0,
+                                          bool deep = true) {
     auto s = std::unique_ptr<SplitStage>(new SplitStage());
     s->clock_ = busy;
     s->idle_sleep_us_ = idle_sleep_us;
     ss::SplitBudget sb;
     sb.lanes = lanes;
-    // Room for the reading thread to run ahead of the lanes (as the benchmarks give it): a full input
-    // makes it step a lane itself instead of reading on.
-    sb.in_points = std::max<std::uint32_t>(65536, 2 * bud.max_scanline);
-    sb.in_lines = 256;
+    sb.in_points = input_points(bud, deep);
+    sb.in_lines = deep ? 256 : 64;
     sb.out_points = std::max<std::uint32_t>(65536, bud.points_per_cell);
     const std::size_t need = ss::SplitSimplifier::required_bytes(cfg, bud, sb);
     if (need == 0) {
@@ -61,7 +70,9 @@ class SplitStage {
     s->busy_.reset(new std::atomic<double>[lanes]);
     s->cpu_.reset(new std::atomic<double>[lanes]);
     for (std::uint32_t i = 0; i < lanes; ++i) s->busy_[i] = s->cpu_[i] = 0.0;
-    for (std::uint32_t i = 0; i + 1 < lanes; ++i) s->threads_.emplace_back([p = s.get()] { p->stepper(); });
+    const char* steppers = std::getenv("SEAMSTREAM_TEST_SPLIT_STEPPERS");
+    const bool none = steppers != nullptr && std::string(steppers) == "0";
+    for (std::uint32_t i = 0; !none && i + 1 < lanes; ++i) s->threads_.emplace_back([p = s.get()] { p->stepper(); });
     return s;
   }
   ~SplitStage() { stop(); }
@@ -129,10 +140,11 @@ class SplitStage {
     if (clock_ != nullptr) clock_->add(t0, t1);
     return true;
   }
-  // This thread, while a push or the end of the scan waits: a step of a free lane (after merging
-  // what is ready), else a merge, else let the other threads run.
+  // This thread, while a push or the end of the scan waits: merge what is ready (untimed as lane
+  // work; the caller drains it), else a step of a free lane, else let the other threads run.
   void help() {
-    if (!step_timed(ss::StepAs::kMerger) && split_->poll() == ss::Status::kEmpty) std::this_thread::yield();
+    if (split_->poll() == ss::Status::kOk) return;
+    if (!step_timed(ss::StepAs::kMerger)) std::this_thread::yield();
   }
   // A started thread: steps whichever lane is free until stop().
   void stepper() {

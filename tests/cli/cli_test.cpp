@@ -2143,13 +2143,24 @@ TEST(Cli, SimplifyThreadsDeterministicAndDefaultUnchanged) {
   // The CLI's test seam: random sleeps at the hand-overs between the threads.
   const Result t3 = run("simplify " + scan + " " + d + "/thr_t3.ply --target-keep 0.15 --quiet --threads 2",
                         "SEAMSTREAM_TEST_SPLIT_DELAY=7 ");
+  // No thread started (the test seam): the pushing thread takes every step, as the merger.
+  const Result t4 = run("simplify " + scan + " " + d + "/thr_t4.ply --target-keep 0.15 --quiet --threads 2 --stats",
+                        "SEAMSTREAM_TEST_SPLIT_STEPPERS=0 timeout 60 ");  // a deadlock fails here, not at ctest's 600 s
+  // Three lanes for two sensors: the third stays empty, the first two get what they got with two.
+  const Result t5 = run("simplify " + scan + " " + d + "/thr_t5.ply --target-keep 0.15 --quiet --threads 3 --stats");
   ASSERT_EQ(t1.code, 0) << t1.err;
   ASSERT_EQ(t2.code, 0) << t2.err;
   ASSERT_EQ(t3.code, 0) << t3.err;
+  ASSERT_EQ(t4.code, 0) << t4.err;
+  ASSERT_EQ(t5.code, 0) << t5.err;
   const std::string o1 = slurp(d + "/thr_t1.ply");
   EXPECT_GT(o1.size(), 100000u);
   EXPECT_TRUE(o1 == slurp(d + "/thr_t2.ply")) << "--threads 2 differs between two runs (the second on one core)";
   EXPECT_TRUE(o1 == slurp(d + "/thr_t3.ply")) << "--threads 2 differs under random delays at the hand-overs";
+  EXPECT_TRUE(o1 == slurp(d + "/thr_t4.ply")) << "--threads 2 differs when the pushing thread takes every step";
+  EXPECT_EQ(field(t4.out, "threads_started"), 0);
+  EXPECT_TRUE(o1 == slurp(d + "/thr_t5.ply")) << "--threads 3 (one lane empty) differs from --threads 2";
+  EXPECT_EQ(field(t5.out, "threads_started"), 2);
   // run --source file: takes --threads through the same path; the live sources refuse it, said.
   const Result rf = run("run --source file:" + scan + " --out " + d + "/thr_run.ply --target-keep 0.15 --quiet --threads 2");
   ASSERT_EQ(rf.code, 0) << rf.err;
@@ -2183,7 +2194,7 @@ TEST(Cli, SimplifyThreadsDeterministicAndDefaultUnchanged) {
 // Simplifier of its own). The counters add up: every point delivered is in a lane, every kept
 // point came out of one.
 // The capture: the emulator's default scan over 60 mm (241 travel steps, 482 profiles) recorded over
-// loopback; replayed at full speed it fills the lanes' inputs (64 lines), so the hand-over waits.
+// loopback; replayed at full speed it fills the lanes' inputs (two profiles), so the stage thread steps too.
 TEST(CliRun, ThreadsReplayedSeamAsOneThreadKeptPointsDeterministic) {
   const std::string bin = SEAMSTREAM_CLI, d = tmpdir().string(), cap = d + "/rt.pcap";
   const int port = free_port(83);

@@ -82,6 +82,26 @@ std::size_t round_trip(const std::vector<pk::QPoint>& pts, std::size_t cap, unsi
 
 }  // namespace
 
+// The across prediction's quotient against the plain 64-bit division, at the edges of its 32-bit
+// path (INT32_MIN / -1 among them, which the 32-bit path must not take) and at random over the
+// range it is used on: encoder and decoder share it, so a round trip cannot see a wrong quotient.
+TEST(Packed, QuotientIsThe64BitDivisionEverywhere) {
+  const std::int64_t m = 2147483647, big = (std::int64_t{1} << 40) - 1;
+  const std::int64_t nums[] = {0, 1, -1, 7, -7, m - 1, m, m + 1, -m, -m - 1, -m - 2, big, -big, std::int64_t{1} << 31};
+  const std::int64_t dens[] = {1, -1, 2, -2, 3, -3, m, -m, m + 1, -m - 1, std::int64_t{1} << 35, -(std::int64_t{1} << 35)};
+  for (const std::int64_t n : nums)
+    for (const std::int64_t d : dens) EXPECT_EQ(pk::quotient(n, d), n / d) << n << " / " << d;
+  seamstream::Rng r(2026);
+  for (int i = 0; i < 200000; ++i) {
+    const auto wide = [&r](int bits) {
+      const double u = static_cast<double>(r.uniform()) * 2.0 - 1.0;
+      return static_cast<std::int64_t>(u * static_cast<double>(std::int64_t{1} << (1 + static_cast<int>(r.uniform() * static_cast<float>(bits)))));
+    };
+    const std::int64_t n = wide(40), d0 = wide(33), d = d0 != 0 ? d0 : 1;
+    ASSERT_EQ(pk::quotient(n, d), n / d) << n << " / " << d;
+  }
+}
+
 TEST(Packed, RoundTripsAnyPointsAtAnyRoom) {
   for (int shape = 0; shape < 4; ++shape)
     for (unsigned axis = 0; axis < 3; ++axis)

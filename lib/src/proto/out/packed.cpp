@@ -1,5 +1,7 @@
 #include "seamstream/proto/out/packed.hpp"
 
+#include <limits>
+
 namespace seamstream::proto::packed {
 
 namespace {
@@ -47,15 +49,20 @@ inline Direction direction(const std::int64_t d0, const std::int64_t d1) noexcep
 inline std::int64_t across_prediction(const Direction& dir, std::int64_t step_a) noexcept {
   const std::int64_t da = dir.d[dir.a], db = dir.d[dir.b];
   if (da == 0 || step_a >= kPredictMax || step_a <= -kPredictMax || db >= kPredictMax || db <= -kPredictMax) return 0;
-  const std::int64_t num = step_a * db;  // |step_a * db| < 2^40
-  // In 32 bits when both fit: the same quotient (truncated toward zero either way), and no 64-bit
-  // division, which a 32-bit core (the Cortex-M7) does in a library call of some hundred instructions.
-  if (num > INT32_MIN && num <= INT32_MAX && da >= -INT32_MAX && da <= INT32_MAX)
-    return static_cast<std::int32_t>(num) / static_cast<std::int32_t>(da);
-  return num / da;
+  return quotient(step_a * db, da);  // |step_a * db| < 2^40
 }
 
 }  // namespace
+
+std::int64_t quotient(std::int64_t num, std::int64_t den) noexcept {
+  // In 32 bits when both fit (num above INT32_MIN, so never INT32_MIN / -1): the same quotient,
+  // truncated toward zero either way, and no 64-bit division, which a 32-bit core (the Cortex-M7)
+  // does in a library call of some hundred instructions.
+  constexpr std::int64_t kMax32 = std::numeric_limits<std::int32_t>::max();
+  if (num >= -kMax32 && num <= kMax32 && den >= -kMax32 && den <= kMax32)
+    return static_cast<std::int32_t>(num) / static_cast<std::int32_t>(den);
+  return num / den;
+}
 
 void Model::reset() noexcept {
   for (Value& v : first) reset_value(v);

@@ -17,6 +17,11 @@
 
 namespace seamstream::proto::packed {
 
+/// The across prediction's quotient, num / den truncated toward zero (den != 0, |num| < 2^41):
+/// in 32 bits where both operands fit (no 64-bit library division on a 32-bit core), else in 64; the
+/// same value either way, as both sides of the link must compute it.
+std::int64_t quotient(std::int64_t num, std::int64_t den) noexcept;
+
 /// A point at the link's quantum (|q| <= 2^31 - 1), with its class (0 flat, 1 steep).
 struct QPoint {
   std::int32_t q[3];
