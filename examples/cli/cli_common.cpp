@@ -268,7 +268,7 @@ nlohmann::json stats_json(const ss::Stats& s, const ss::Derived& d, const ss::Co
                 {"neighbourhood_fits", s.cells_neighbourhood}};
   j["degraded"] = {{"forced_finishes", s.forced_finishes}, {"aged_finishes", s.aged_finishes},
                    {"cell_overflow_points", s.cell_overflow_points},
-                   {"thinned_points", s.thinned_points}, {"cells_thinned", s.cells_thinned}, {"thinned_steep", s.thinned_steep}, {"front_jumps", s.front_jumps},
+                   {"thinned_points", s.thinned_points}, {"cells_thinned", s.cells_thinned}, {"thinned_steep", s.thinned_steep}, {"cells_screened", s.cells_screened}, {"front_jumps", s.front_jumps},
                    {"oversize_scanlines", s.scanlines_oversize}};
   j["peak_live_cells"] = s.peak_live_cells;
   j["peak_live_points"] = s.peak_live_points;

@@ -55,7 +55,7 @@ int bench_memory(const MemoryOptions& o) {
   const nlohmann::json j = {{"scale", scale}, {"points_in", s->stats().points_in}, {"points_out", kept},
                             {"state_bytes", need}, {"peak_rss_mib", peak_rss_mib()}, {"balanced", s->stats().balanced()},
                             {"peak_live_points", s->stats().peak_live_points}, {"window_peak_points", window_peak}, {"thinned_points", s->stats().thinned_points},
-                            {"cells_thinned", s->stats().cells_thinned}, {"thinned_steep", s->stats().thinned_steep}};
+                            {"cells_thinned", s->stats().cells_thinned}, {"thinned_steep", s->stats().thinned_steep}, {"cells_screened", s->stats().cells_screened}};
   std::printf("%s\n", j.dump().c_str());
   return 0;
 }

@@ -339,6 +339,8 @@ struct Simplifier::Impl : Stages {
     // too sparse for a fit of its own is fitted over its neighbourhood (paper 000's k neighbours).
     // On a dense scan the few sparse cells are edges and slivers, and stay unfitted (flat).
     const bool sparse_scan = classified_points < std::uint64_t{2} * classify::kOwnFitPoints * classified_cells;
+    window::Hint* hint = nullptr;  // Config::flat_stream: the column's hint (screen, weights)
+    bool screen_failed = false;
     if (c.count < classify::kOwnFitPoints && sparse_scan) {
       // The reduction scratch holds the neighbourhood (no reduction runs during a classification).
       const std::uint32_t n = classify::gather_neighbourhood(
@@ -346,12 +348,27 @@ struct Simplifier::Impl : Stages {
       r = classify::points_curvature(scratch, n, *patch);
       st.cells_neighbourhood += r.valid ? 1u : 0u;
     } else {
+      if (kThinBuilt && win.thinning()) {
+        hint = win.hint_at(c.cj, c.ck);
+        if (screenable(c, hint)) {
+          if (passes_screen(id, *hint)) return;
+          screen_failed = true;
+        }
+      }
       r = classify::cell_curvature(win.points(id), *patch);
     }
     float h = 0.0f;
     if (r.valid) {
       h = r.mean_curvature;
-      thr.add(h);
+      // A full fit stands for the cells of its column the screen passed since the last one (their
+      // own curvature was not measured): the threshold's distribution stays one of all cells. A
+      // screen's failure stands for itself (the screen chose it: weighting it would bias).
+      std::uint32_t weight = 1;
+      if (hint != nullptr && !screen_failed) {
+        weight += hint->passed;
+        hint->passed = 0;
+      }
+      thr.add(h, weight);
       dv.threshold = thr.threshold();
       dv.curvature_mean = thr.mean();
       dv.curvature_median = thr.median();
@@ -366,9 +383,34 @@ struct Simplifier::Impl : Stages {
     const bool over = h > t;
     const bool follows = c.marks.follows == window::kFollows && h > classify::kFollowThreshold * t;
     c.marks.own_steep = (cfg.mode == Mode::kOctreeCurvature && h > 0.0f && t > 0.0f && (over || follows)) ? 1 : 0;
+    if (hint != nullptr && r.valid && !c.marks.own_steep) hint->ref = r.off_plane;  // the screen's reference
     if (!c.marks.own_steep) return;
     mark_followers(c);
     if (cfg.dilate != Dilate::kNone) flag_neighbours(c);
+  }
+
+  // Config::flat_stream's re-check without a fit. A cell predicted flat that is not its column's
+  // turn for the full fit (Cell::thin_fit), not beside a steep cell of the slab behind (follows)
+  // and whose column has a reference (the off-plane variance of the last cell of the column
+  // fitted flat) is screened: its stored points' mean squared distance from their own plane
+  // against kScreenFactor x the reference. A plate's is its noise (and its bending over a cell),
+  // alike from cell to cell; a crease, a step or a groove entering the cell is far over it, and
+  // the cell is then fitted and classified as any cell.
+  static constexpr float kScreenFactor = 2.0f;
+  static bool screenable(const window::Cell& c, const window::Hint* hint) {
+    return c.thin_q != 0 && c.thin_fit == 0 && c.marks.follows != window::kFollows && hint != nullptr &&
+           hint->ref > 0.0f;
+  }
+  bool passes_screen(std::uint32_t id, window::Hint& hint) {
+    const float v = classify::cell_off_plane(win.points(id));
+    if (!(v >= 0.0f && v <= kScreenFactor * hint.ref)) return false;
+    window::Cell& c = win.cell(id);
+    c.marks.curvature = 0.0f;  // not measured
+    c.marks.threshold = thr.threshold();
+    c.marks.own_steep = 0;
+    if (hint.passed < 255u) ++hint.passed;
+    ++st.cells_screened;
+    return true;
   }
 
   // Calls f on each live cell (ti + di, cj + dj, ck + dk), di in [di0, di1], dj and dk in [-1, 1],
@@ -444,16 +486,21 @@ struct Simplifier::Impl : Stages {
   // Config::flat_stream: what the cells born next at this cell's cross indices store. A steep one
   // (own curvature, dilation or follow) asks them to store all; a flat one a share of slack x what
   // it kept a point (its kept share as the rate control and the area rule made it), at least
-  // enough points for a fit (kFitPoints + a quarter), and all when that is most of them anyway.
+  // kScreenStore points for a cell re-checked by the plane screen and kFitPoints + a quarter for
+  // the column's cell fitted in full, and all when that is most of them anyway.
+  static constexpr float kScreenStore = 16.0f;
   void set_hint(const window::Cell& c, bool steep, std::uint32_t kept) {
-    std::uint32_t q = 0;
+    std::uint32_t q = 0, q_fit = 0;
     if (!steep && c.seen != 0 && (c.key & octree::kFeatureBit) == 0) {
       const float seen = static_cast<float>(c.seen);
-      const float share = std::max(cfg.flat_stream_slack * static_cast<float>(kept) / seen,
-                                   1.25f * static_cast<float>(kFitPoints) / seen);
-      q = share < 0.75f ? static_cast<std::uint32_t>(share * static_cast<float>(window::kThinOne)) : 0u;
+      const float sampled = cfg.flat_stream_slack * static_cast<float>(kept) / seen;
+      const auto share = [](float f) {
+        return f < 0.75f ? static_cast<std::uint32_t>(f * static_cast<float>(window::kThinOne)) : 0u;
+      };
+      q = share(std::max(sampled, kScreenStore / seen));
+      q_fit = share(std::max(sampled, 1.25f * static_cast<float>(kFitPoints) / seen));
     }
-    win.set_hint(c.ti, c.cj, c.ck, q);
+    win.set_hint(c.ti, c.cj, c.ck, q, q_fit);
   }
 
   // Out of order (budget, age): classify if not yet done, then reduce.

@@ -154,6 +154,7 @@ struct Stats {
   std::uint64_t thinned_points = 0;       ///< Config::flat_stream: points of thinned cells not stored (in represented)
   std::uint64_t cells_thinned = 0;        ///< Config::flat_stream: cells predicted flat (stored a share of their points)
   std::uint64_t thinned_steep = 0;        ///< of cells_thinned: proved steep at their finish (reduced as steep)
+  std::uint64_t cells_screened = 0;       ///< of cells_thinned: found flat by the plane screen, not fitted
   std::uint64_t front_jumps = 0;          ///< scan front moved past the whole window at once
   std::uint64_t reversals = 0;            ///< the travel turned back (a return pass): the pass was finished, the next runs the other way
   std::uint64_t peak_live_cells = 0;

@@ -2,6 +2,7 @@
 #include "seamstream/classify/cell_curvature.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <limits>
 
 #include "seamstream/classify/curvature.hpp"
@@ -124,6 +125,7 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
   const CurvatureResult c = fit_centred(q);
   if (!c.valid) return r;
   r.mean_curvature = c.mean_curvature;
+  r.off_plane = c.off_plane;
   r.valid = true;
   return r;
 }
@@ -155,6 +157,60 @@ CellCurvature points_curvature(const Point* pts, std::uint32_t n, FitPatch& q) n
   const std::uint32_t m = std::min<std::uint32_t>(n, static_cast<std::uint32_t>(kFitPoints));
   const std::uint32_t centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return pts[k]; });
   return fitted(q, centre);
+}
+
+float cell_off_plane(const window::CellPoints& pts) noexcept {
+  const std::uint32_t n = pts.size();
+  if (n < 6) return -1.0f;
+  // Relative to the first point (a cell's extent: float keeps the plate's noise), the sums of the
+  // coordinates and of their products, chunk by chunk; then the moments about the mean.
+  const Point& o = pts[0];
+  float c[6];
+  float sx, sy, sz;
+  if constexpr (kVectorUnit) {
+    // One point a vector (x, y, z, 0): its sums, its squares and its products with (y, z, x).
+    const F4 org{o.x_mm, o.y_mm, o.z_mm, 0.0f}, zero = splat(0.0f);
+    F4 s1 = zero, sq = zero, cr = zero;
+    for (std::uint32_t b = 0; b * window::kChunkPoints < n; ++b) {
+      const Point* p = pts.chunk(b);
+      const std::uint32_t m = std::min<std::uint32_t>(window::kChunkPoints, n - b * window::kChunkPoints);
+      for (std::uint32_t i = 0; i < m; ++i) {
+        F4 v;
+        std::memcpy(&v, &p[i].x_mm, sizeof(F4));  // x, y, z, intensity
+        v = __builtin_shufflevector(v - org, zero, 0, 1, 2, 4);
+        s1 += v;
+        sq += v * v;
+        cr += v * __builtin_shufflevector(v, v, 1, 2, 0, 3);
+      }
+    }
+    sx = s1[0], sy = s1[1], sz = s1[2];
+    c[0] = sq[0], c[3] = sq[1], c[5] = sq[2];  // xx, yy, zz
+    c[1] = cr[0], c[4] = cr[1], c[2] = cr[2];  // xy, yz, zx
+  } else {
+    float xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
+    sx = sy = sz = 0;
+    for (std::uint32_t b = 0; b * window::kChunkPoints < n; ++b) {
+      const Point* p = pts.chunk(b);
+      const std::uint32_t m = std::min<std::uint32_t>(window::kChunkPoints, n - b * window::kChunkPoints);
+      for (std::uint32_t i = 0; i < m; ++i) {
+        const float x = p[i].x_mm - o.x_mm, y = p[i].y_mm - o.y_mm, z = p[i].z_mm - o.z_mm;
+        sx += x;
+        sy += y;
+        sz += z;
+        xx += x * x;
+        xy += x * y;
+        xz += x * z;
+        yy += y * y;
+        yz += y * z;
+        zz += z * z;
+      }
+    }
+    c[0] = xx, c[1] = xy, c[2] = xz, c[3] = yy, c[4] = yz, c[5] = zz;
+  }
+  const float inv = 1.0f / static_cast<float>(n);
+  const float central[6] = {c[0] - sx * sx * inv, c[1] - sx * sy * inv, c[2] - sx * sz * inv,
+                            c[3] - sy * sy * inv, c[4] - sy * sz * inv, c[5] - sz * sz * inv};
+  return off_plane_variance(central, n);
 }
 
 }  // namespace seamstream::classify

@@ -121,7 +121,8 @@ Moments2 covariance(const FitPatch& q) noexcept {
 // PCA frame of the fit points. The normal starts as the least-squares plane normal solved along
 // the best-conditioned axis (no eigen-solver, no trigonometry) and is refined to the PCA normal.
 // The in-plane axes are any orthonormal pair: H does not depend on them. False for collinear points.
-bool pca_frame(const Moments2& c, Eigen::Vector3f* normal, Eigen::Vector3f* eu, Eigen::Vector3f* ev) noexcept {
+// Forced inline: fit_centred's code as it was before off_plane_variance shared it.
+[[gnu::always_inline]] inline bool pca_frame(const Moments2& c, Eigen::Vector3f* normal, Eigen::Vector3f* eu, Eigen::Vector3f* ev) noexcept {
   const float xx = c.xx, xy = c.xy, xz = c.xz, yy = c.yy, yz = c.yz, zz = c.zz;
   const float det_x = yy * zz - yz * yz, det_y = xx * zz - xz * xz, det_z = xx * yy - xy * xy;
   Eigen::Vector3f nrm;
@@ -241,7 +242,22 @@ void curvature_of(const Eigen::Matrix<float, 6, 1>& coef, float inv_len, const E
   if (!r->valid) r->mean_curvature = r->max_curvature = 0.0f;
 }
 
+// n^T C n for the unit normal n.
+float along(const Moments2& c, const Eigen::Vector3f& n) noexcept {
+  return n.x() * (c.xx * n.x() + c.xy * n.y() + c.xz * n.z()) + n.y() * (c.xy * n.x() + c.yy * n.y() + c.yz * n.z()) +
+         n.z() * (c.xz * n.x() + c.yz * n.y() + c.zz * n.z());
+}
+
 }  // namespace
+
+float off_plane_variance(const float central[6], std::size_t m) noexcept {
+  const Moments2 c{central[0], central[1], central[2], central[3], central[4], central[5]};
+  const float scale = c.xx + c.yy + c.zz;
+  if (m == 0 || !(scale > 0.0f) || !std::isfinite(scale)) return -1.0f;
+  Eigen::Vector3f nrm, eu, ev;
+  if (!pca_frame(c, &nrm, &eu, &ev)) return -1.0f;
+  return std::max(along(c, nrm), 0.0f) / static_cast<float>(m);
+}
 
 CurvatureResult fit_centred(const FitPatch& q) noexcept {
   CurvatureResult r;
@@ -257,6 +273,7 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
   Eigen::Matrix<float, 6, 1> coef;
   if (!fit_quadric(q, nrm, eu, ev, inv_len, &coef)) return r;
   curvature_of(coef, inv_len, nrm, &r);
+  r.off_plane = r.valid ? std::max(along(c, nrm), 0.0f) / static_cast<float>(m) : 0.0f;
   return r;
 }
 

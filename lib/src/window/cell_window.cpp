@@ -83,7 +83,7 @@ void CellWindow::init(std::uint64_t seed) noexcept {
   free_chunk_ = 0;
   std::fill(slab_head_, slab_head_ + bud_.travel_slabs, kNone);
   std::fill(slab_tail_, slab_tail_ + bud_.travel_slabs, kNone);
-  if (hints_ != nullptr) std::fill(hints_, hints_ + hint_mask_ + 1, Hint{std::numeric_limits<std::int64_t>::min(), 0, 0, 0, 0});
+  if (hints_ != nullptr) std::fill(hints_, hints_ + hint_mask_ + 1, Hint{std::numeric_limits<std::int64_t>::min(), 0, 0, 0, 0, 0, 0, 0, 0.0f});
 }
 
 // -- Geometry -------------------------------------------------------------------------------------
@@ -167,9 +167,22 @@ std::uint32_t CellWindow::hint_slot(std::int32_t cj, std::int32_t ck) const noex
   return static_cast<std::uint32_t>(mix64(cell_key(0, cj, ck))) & hint_mask_;
 }
 
-void CellWindow::set_hint(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint32_t q) noexcept {
+void CellWindow::set_hint(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint32_t q, std::uint32_t q_fit) noexcept {
   if (!kThinBuilt || hints_ == nullptr) return;
-  hints_[hint_slot(cj, ck)] = Hint{ti, cj, ck, q >= kThinOne ? 0u : q, 0};
+  Hint& h = hints_[hint_slot(cj, ck)];
+  const auto share = [](std::uint32_t v) { return static_cast<std::uint16_t>(v >= kThinOne ? 0u : v); };
+  if (h.cj != cj || h.ck != ck || h.ti == std::numeric_limits<std::int64_t>::min()) {
+    h = Hint{ti, cj, ck, 0, 0, 0, 0, 0, 0.0f};
+  }
+  h.ti = ti;
+  h.q = share(q);
+  h.q_fit = share(q_fit);
+}
+
+Hint* CellWindow::hint_at(std::int32_t cj, std::int32_t ck) noexcept {
+  if (!kThinBuilt || hints_ == nullptr) return nullptr;
+  Hint& h = hints_[hint_slot(cj, ck)];
+  return h.cj == cj && h.ck == ck && h.ti != std::numeric_limits<std::int64_t>::min() ? &h : nullptr;
 }
 
 std::uint32_t CellWindow::lookup(std::uint64_t key) const noexcept {
@@ -225,15 +238,24 @@ std::uint32_t CellWindow::create(std::uint64_t key, std::int64_t ti, std::int32_
   c.succ = kNone;
   c.thin_q = 0;
   c.thin_acc = 0;
+  c.thin_fit = 0;
   if (kThinBuilt && hints_ != nullptr) {
     // The hint of the cell of the same cross indices finished last, when it lies a few slabs behind
     // (a stale one, from before a front jump or of another pass, is ignored).
-    const Hint& h = hints_[hint_slot(cj, ck)];
-    if (h.cj == cj && h.ck == ck && h.ti < ti && ti - h.ti <= kHintReach && (key & octree::kFeatureBit) == 0) {
+    Hint& h = hints_[hint_slot(cj, ck)];
+    if (h.cj == cj && h.ck == ck && h.ti < ti && ti - h.ti <= kHintReach && (key & octree::kFeatureBit) == 0 && h.q != 0) {
+      // Every kFitEvery-th thinned cell of the column stores enough for the full fit, the others
+      // the share the screen needs.
+      const bool fit = h.run + 1u >= kFitEvery;
+      h.run = fit ? std::uint8_t{0} : static_cast<std::uint8_t>(h.run + 1u);
+      const std::uint32_t q = fit ? h.q_fit : h.q;
+      c.thin_fit = fit ? 1 : 0;
       // The phase makes the first point stored (load_box steps it by kGoldenStep, put() adds q before
       // the test): a cell that received points keeps one (Config::cell_floor), however few it gets.
-      c.thin_q = h.q;
-      c.thin_acc = (2u * kThinOne - h.q - kGoldenStep) & (kThinOne - 1u);
+      if (q != 0) {
+        c.thin_q = q;
+        c.thin_acc = (2u * kThinOne - q - kGoldenStep) & (kThinOne - 1u);
+      }
     }
   }
   // Append at the slab's tail, so a walk over the slab sees late-born cells.

@@ -29,7 +29,10 @@ class CurvatureThreshold {
 
   /// Adds one cell's |H|; recomputes the threshold for the first 64 cells, then every 16th.
   /// O(1), O(histogram bins) when it recomputes.
-  void add(float h) noexcept;
+  void add(float h) noexcept { add(h, 1u); }
+  /// Adds |H| for `weight` cells at once (a fitted cell standing for cells not fitted:
+  /// Config::flat_stream's screened cells); weight 1 is add(h).
+  void add(float h, std::uint32_t weight) noexcept;
   float threshold() const noexcept { return threshold_; }
   float mean() const noexcept { return mean_; }
   float median() const noexcept { return median_; }

@@ -65,6 +65,9 @@ struct Cell {
   /// point is stored), from the hint of its cross cell (set_hint); thin_acc is the running phase.
   std::uint32_t thin_q;
   std::uint32_t thin_acc;
+  /// Of a thinned cell: 1 when it is its column's turn to be fitted in full (it stored Hint::q_fit,
+  /// enough for the fit); 0 when it may be re-checked by the plane screen only (it stored Hint::q).
+  std::uint8_t thin_fit;
 };
 
 /// A hint for the cells born later at cross indices (cj, ck): store only q/65536 of their points
@@ -73,9 +76,16 @@ struct Cell {
 struct Hint {
   std::int64_t ti;
   std::int32_t cj, ck;
-  std::uint32_t q;
-  std::uint32_t pad;
+  std::uint16_t q;       ///< share a cell re-checked by the plane screen stores (0: all)
+  std::uint16_t q_fit;   ///< share a cell fitted in full stores (0: all)
+  std::uint8_t run;      ///< the window's: thinned cells born since the last one with thin_fit
+  std::uint8_t passed;   ///< the classifier's: cells passed by the screen since the last full fit
+  std::uint16_t pad;
+  float ref;             ///< the classifier's: off-plane variance of the last cell fitted flat (0: none)
 };
+/// A thinned cell in kFitEvery of a column is fitted in full (Cell::thin_fit); the others may be
+/// re-checked by the plane screen only.
+inline constexpr std::uint32_t kFitEvery = 4;
 inline constexpr std::int64_t kHintReach = 4;
 inline constexpr std::uint32_t kThinOne = 65536;
 
@@ -122,6 +132,8 @@ class CellPoints {
       : chunks_(chunks), table_(table), n_(n) {}
   std::uint32_t size() const noexcept { return n_; }
   const Point& operator[](std::uint32_t i) const noexcept { return chunks_[table_[i / kChunkPoints]].pts[i % kChunkPoints]; }
+  /// Points [c kChunkPoints, min(n, (c + 1) kChunkPoints)) in one run.
+  const Point* chunk(std::uint32_t c) const noexcept { return chunks_[table_[c]].pts; }
 
  private:
   const Chunk* chunks_;
@@ -203,7 +215,12 @@ class CellWindow {
   /// Cells born from now on at (cj, ck) within kHintReach slabs after ti store q/kThinOne of their
   /// points (q 0 or >= kThinOne: all). Direct-mapped: a later hint of another cross cell in the same
   /// slot replaces it. No-op without hint slots. O(1).
-  void set_hint(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint32_t q) noexcept;
+  /// q_fit: the share of the column's cell that is fitted in full (every kFitEvery-th thinned
+  /// cell); q: the others'. A hint of the same (cj, ck) keeps its run, passed and ref.
+  void set_hint(std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint32_t q, std::uint32_t q_fit) noexcept;
+  /// The hint of (cj, ck), or nullptr when its slot holds another cross cell's or none (the
+  /// classifier's passed and ref are written through it).
+  Hint* hint_at(std::int32_t cj, std::int32_t ck) noexcept;
   bool thinning() const noexcept { return hints_ != nullptr; }
 
   // -- Age FIFO (latency bound) ------------------------------------------------------------------
