@@ -9,6 +9,7 @@
 #include <map>
 #include <vector>
 
+#include "seamstream/classify/threshold.hpp"
 #include "seamstream/core/rng.hpp"
 #include "seamstream/simplifier.hpp"
 #include "test_util.hpp"
@@ -151,6 +152,60 @@ TEST(FlatStream, APredictedFlatCellThatProvesSteepComesOutSteep) {
   EXPECT_LT(worst, 0.5f) << "a hole in the groove's first cells";
   EXPECT_TRUE(on_st.balanced());
   EXPECT_EQ(on_st.live_points, 0u);
+}
+
+// Most predicted-flat cells are re-checked by the plane screen instead of the fit, and the
+// groove's first cells, predicted flat, fail it: they are fitted and come out steep (every cell of
+// the groove steep without the switch is steep with it, as in the test above).
+TEST(FlatStream, ThePlaneScreenPassesThePlateAndNotTheGroove) {
+  const ss::test::Scan scan = groove_scan();
+  ss::Stats on_st, off_st;
+  const FlatOut on = run(groove_config(true), scan, &on_st);
+  const FlatOut off = run(groove_config(false), scan, &off_st);
+  EXPECT_EQ(off_st.cells_screened, 0u);
+  EXPECT_GT(on_st.cells_screened, on_st.cells_thinned / 2) << "the screen replaced few fits";
+  EXPECT_LE(on_st.cells_screened + on_st.thinned_steep, on_st.cells_thinned);
+  std::size_t steep_off = 0, steep_both = 0;
+  for (const auto& [code, c] : off.cells) {
+    if (c.info.cls != ss::PointClass::kSteep || c.x < 30.0f || c.y < 18.0f || c.y > 24.0f) continue;
+    ++steep_off;
+    const auto it = on.cells.find(code);
+    if (it != on.cells.end() && it->second.info.cls == ss::PointClass::kSteep) ++steep_both;
+  }
+  EXPECT_GE(steep_off, 40u);
+  EXPECT_EQ(steep_both, steep_off) << "a groove cell passed the screen";
+}
+
+// A fitted cell standing for the screened cells of its column adds its curvature with their
+// weight: at each recompute the threshold is that of as many single adds.
+TEST(FlatStream, AWeightedThresholdAddIsThatManyAdds) {
+  ss::classify::CurvatureThreshold a, b;
+  ss::Rng rng(11);
+  std::uint64_t n = 0;
+  const auto h_of = [&rng]() { return 0.001f * static_cast<float>(1 + rng.below(1000)); };
+  for (; n < 64; ++n) {  // under 64 cells every add recomputes
+    const float h = h_of();
+    const std::uint32_t w = 1 + rng.below(3);
+    a.add(h, w);
+    for (std::uint32_t i = 0; i < w; ++i) b.add(h);
+    n += w - 1;
+    ASSERT_EQ(a.threshold(), b.threshold()) << n;
+  }
+  for (int step = 0; step < 200; ++step) {  // then every 16th: batches that end on one
+    const float h = h_of();
+    const auto w = static_cast<std::uint32_t>(16 - n % 16 + 16 * rng.below(2));
+    a.add(h, w);
+    for (std::uint32_t i = 0; i < w; ++i) b.add(h);
+    n += w;
+    ASSERT_EQ(a.count(), b.count());
+    ASSERT_EQ(a.threshold(), b.threshold()) << step;
+    ASSERT_EQ(a.median(), b.median()) << step;
+    ASSERT_FLOAT_EQ(a.mean(), b.mean()) << step;
+  }
+  const float t = a.threshold();
+  a.add(1.0f, 0);  // weight 0 adds nothing
+  EXPECT_EQ(a.count(), b.count());
+  EXPECT_EQ(a.threshold(), t);
 }
 
 // The counters add up after every push on the simulator's scan (points_in = kept + represented +
