@@ -145,6 +145,8 @@ void add_stage_options(CLI::App* app, StageOptions* s) {
   app->add_option("--flat-stream-slack", s->c.flat_stream_slack,
                   "--flat-stream: a predicted-flat cell stores this many times the share its cell behind kept")
       ->check(within(1, 1000))->capture_default_str();
+  app->add_flag("--flat-stream-screen", s->c.flat_stream_screen,
+                "--flat-stream: re-check a predicted-flat cell by a plane screen instead of the fit (one in four of a column fitted)");
   app->add_flag("--no-floor", s->no_floor, "let a flat cell asked for no point keep none (the paper's random sampling)");
   app->add_option("--seed", s->c.seed, "seed of the random sampling")->check(within(0, 9007199254740992.0, true))
       ->capture_default_str();

@@ -20,6 +20,7 @@ struct MemoryOptions {
   double scale = 1, target = 0;
   bool flat_stream = false;
   double flat_stream_slack = 4.0;
+  bool flat_stream_screen = false;
   std::string mode = "octree";
 };
 
@@ -32,6 +33,7 @@ int bench_memory(const MemoryOptions& o) {
   cfg.target_keep = static_cast<float>(o.target);
   cfg.flat_stream = o.flat_stream;
   cfg.flat_stream_slack = static_cast<float>(o.flat_stream_slack);
+  cfg.flat_stream_screen = o.flat_stream_screen;
   if (!ss::parse_mode(o.mode.c_str(), &cfg.mode)) die("--mode: '" + o.mode + "' is not a method");
   if (cfg.flat_stream && !ss::Simplifier::flat_stream_built())
     die("--flat-stream: this build has no flat_stream (configured with SEAMSTREAM_FLAT_STREAM=OFF)");
@@ -69,6 +71,7 @@ Command add_bench_memory(CLI::App& app) {
   c->add_flag("--flat-stream", o->flat_stream, "octree mode: predicted-flat cells store a share of their points (Config::flat_stream)");
   c->add_option("--flat-stream-slack", o->flat_stream_slack, "--flat-stream: a predicted-flat cell stores this many times its cell behind's kept share")
       ->check(within(1, 1000))->capture_default_str();
+  c->add_flag("--flat-stream-screen", o->flat_stream_screen, "--flat-stream: the plane screen instead of the fit (Config::flat_stream_screen)");
   c->add_option("--mode", o->mode, "method (random: the window's floor)")
       ->check(CLI::IsMember({"octree", "bbox", "random", "gravity", "curvature", "feature"}))->capture_default_str();
   add_sim_options(c, &o->sc);

@@ -87,6 +87,8 @@ simplify options:
   --flat-stream      octree: a cell whose cell behind finished flat stores only a share of its
                      points, checked at its finish (docs/algorithm.md, "Flat cells on the fly")
   --flat-stream-slack F   that share: F x what the cell behind kept a point (default 4)
+  --flat-stream-screen    --flat-stream: re-check a predicted-flat cell by a plane screen instead
+                     of the fit, one in four of a column fitted (Config::flat_stream_screen)
   --threshold F      curvature threshold factor (default 1.0)
   --threshold-mode auto|mean   reference: 4.5 x running median (auto) or the running mean (paper)
   --dilate cross|full|none     neighbours a steep cell makes steep: 8 in its cross-section

@@ -340,7 +340,7 @@ struct Simplifier::Impl : Stages {
     // On a dense scan the few sparse cells are edges and slivers, and stay unfitted (flat).
     const bool sparse_scan = classified_points < std::uint64_t{2} * classify::kOwnFitPoints * classified_cells;
     window::Hint* hint = nullptr;  // Config::flat_stream: the column's hint (screen, weights)
-    bool screen_failed = false;
+    bool stands_for_passed = false;
     if (c.count < classify::kOwnFitPoints && sparse_scan) {
       // The reduction scratch holds the neighbourhood (no reduction runs during a classification).
       const std::uint32_t n = classify::gather_neighbourhood(
@@ -348,11 +348,15 @@ struct Simplifier::Impl : Stages {
       r = classify::points_curvature(scratch, n, *patch);
       st.cells_neighbourhood += r.valid ? 1u : 0u;
     } else {
-      if (kThinBuilt && win.thinning()) {
+      if (kThinBuilt && cfg.flat_stream_screen && win.thinning()) {
         hint = win.hint_at(c.cj, c.ck);
         if (screenable(c, hint)) {
-          if (passes_screen(id, *hint)) return;
-          screen_failed = true;
+          const bool pass = passes_screen(id, *hint);
+          if (pass && c.thin_fit == 0) {
+            screened(c.marks, *hint);
+            return;
+          }
+          stands_for_passed = pass;  // the column's cell fitted in full that the screen would pass
         }
       }
       r = classify::cell_curvature(win.points(id), *patch);
@@ -360,11 +364,13 @@ struct Simplifier::Impl : Stages {
     float h = 0.0f;
     if (r.valid) {
       h = r.mean_curvature;
-      // A full fit stands for the cells of its column the screen passed since the last one (their
-      // own curvature was not measured): the threshold's distribution stays one of all cells. A
-      // screen's failure stands for itself (the screen chose it: weighting it would bias).
+      // The column's cell fitted in full, when the screen would have passed it too, stands for
+      // the cells of its column the screen passed since the last such one (their own curvature
+      // was not measured): the threshold's histogram stays one of all cells. Any other fit stands
+      // for itself (a screen's failure, or a full fit the screen would fail, is not a draw from
+      // the cells it passed: weighting it would raise the threshold).
       std::uint32_t weight = 1;
-      if (hint != nullptr && !screen_failed) {
+      if (stands_for_passed) {
         weight += hint->passed;
         hint->passed = 0;
       }
@@ -397,20 +403,21 @@ struct Simplifier::Impl : Stages {
   // alike from cell to cell; a crease, a step or a groove entering the cell is far over it, and
   // the cell is then fitted and classified as any cell.
   static constexpr float kScreenFactor = 2.0f;
+  // The column's cell fitted in full (thin_fit) is screened too, to know whether it stands for
+  // the cells the screen passed.
   static bool screenable(const window::Cell& c, const window::Hint* hint) {
-    return c.thin_q != 0 && c.thin_fit == 0 && c.marks.follows != window::kFollows && hint != nullptr &&
-           hint->ref > 0.0f;
+    return c.thin_q != 0 && c.marks.follows != window::kFollows && hint != nullptr && hint->ref > 0.0f;
   }
-  bool passes_screen(std::uint32_t id, window::Hint& hint) {
+  bool passes_screen(std::uint32_t id, const window::Hint& hint) {
     const float v = classify::cell_off_plane(win.points(id));
-    if (!(v >= 0.0f && v <= kScreenFactor * hint.ref)) return false;
-    window::Cell& c = win.cell(id);
-    c.marks.curvature = 0.0f;  // not measured
-    c.marks.threshold = thr.threshold();
-    c.marks.own_steep = 0;
+    return v >= 0.0f && v <= kScreenFactor * hint.ref;
+  }
+  void screened(window::CellMarks& m, window::Hint& hint) {
+    m.curvature = 0.0f;  // not measured
+    m.threshold = thr.threshold();
+    m.own_steep = 0;
     if (hint.passed < 255u) ++hint.passed;
     ++st.cells_screened;
-    return true;
   }
 
   // Calls f on each live cell (ti + di, cj + dj, ck + dk), di in [di0, di1], dj and dk in [-1, 1],
@@ -487,8 +494,11 @@ struct Simplifier::Impl : Stages {
   // (own curvature, dilation or follow) asks them to store all; a flat one a share of slack x what
   // it kept a point (its kept share as the rate control and the area rule made it), at least
   // kScreenStore points for a cell re-checked by the plane screen and kFitPoints + a quarter for
-  // the column's cell fitted in full, and all when that is most of them anyway.
-  static constexpr float kScreenStore = 16.0f;
+  // the column's cell fitted in full, and all when that is most of them anyway. The screen needs
+  // no more than 16 points, but the strata of a cell that stored 16 leave holes (2026-12-25,
+  // bench_holes.sh: worst maximum 2.66x VoxelGrid's against 2.42x): the screened cells store the
+  // fit's share too.
+  static constexpr float kScreenStore = 1.25f * static_cast<float>(kFitPoints);
   void set_hint(const window::Cell& c, bool steep, std::uint32_t kept) {
     std::uint32_t q = 0, q_fit = 0;
     if (!steep && c.seen != 0 && (c.key & octree::kFeatureBit) == 0) {

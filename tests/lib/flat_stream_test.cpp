@@ -154,15 +154,20 @@ TEST(FlatStream, APredictedFlatCellThatProvesSteepComesOutSteep) {
   EXPECT_EQ(on_st.live_points, 0u);
 }
 
-// Most predicted-flat cells are re-checked by the plane screen instead of the fit, and the
+// Config::flat_stream_screen: most predicted-flat cells are re-checked by the plane screen instead of the fit, and the
 // groove's first cells, predicted flat, fail it: they are fitted and come out steep (every cell of
 // the groove steep without the switch is steep with it, as in the test above).
 TEST(FlatStream, ThePlaneScreenPassesThePlateAndNotTheGroove) {
   const ss::test::Scan scan = groove_scan();
-  ss::Stats on_st, off_st;
-  const FlatOut on = run(groove_config(true), scan, &on_st);
+  ss::Stats on_st, off_st, fit_st;
+  ss::Config cfg = groove_config(true);
+  cfg.flat_stream_screen = true;
+  const FlatOut on = run(cfg, scan, &on_st, true);
   const FlatOut off = run(groove_config(false), scan, &off_st);
+  (void)run(groove_config(true), scan, &fit_st);  // flat_stream without the screen: every cell fitted
   EXPECT_EQ(off_st.cells_screened, 0u);
+  EXPECT_EQ(fit_st.cells_screened, 0u);
+  EXPECT_TRUE(on_st.balanced());
   EXPECT_GT(on_st.cells_screened, on_st.cells_thinned / 2) << "the screen replaced few fits";
   EXPECT_LE(on_st.cells_screened + on_st.thinned_steep, on_st.cells_thinned);
   std::size_t steep_off = 0, steep_both = 0;

@@ -83,6 +83,12 @@ struct Config {
   /// flat_stream_slack: in [1, 1000], checked whether flat_stream is on or not.
   bool flat_stream = false;
   float flat_stream_slack = 4.0f;
+  /// With flat_stream: a predicted-flat cell is re-checked by a plane screen instead of the fit
+  /// (its stored points' off-plane variance against 2x that of its column's last cell fitted flat;
+  /// a failure is fitted), except one thinned cell in four of a column, which is fitted in full and
+  /// stands for the screened ones in the threshold (docs/algorithm.md, "Flat cells on the fly").
+  /// false (default): every predicted-flat cell is fitted, flat_stream's output as before 2026-12-25.
+  bool flat_stream_screen = false;
   std::uint64_t seed = 1;
   /// Axis the scanner travels along: 0 x, 1 y, 2 z.
   std::uint8_t travel_axis = 0;
