@@ -341,6 +341,7 @@ struct Simplifier::Impl : Stages {
     const bool sparse_scan = classified_points < std::uint64_t{2} * classify::kOwnFitPoints * classified_cells;
     window::Hint* hint = nullptr;  // Config::flat_stream: the column's hint (screen, weights)
     bool stands_for_passed = false;
+    float off_plane = -1.0f;  // the screen's measure of the cell, when it was screened
     if (c.count < classify::kOwnFitPoints && sparse_scan) {
       // The reduction scratch holds the neighbourhood (no reduction runs during a classification).
       const std::uint32_t n = classify::gather_neighbourhood(
@@ -348,17 +349,7 @@ struct Simplifier::Impl : Stages {
       r = classify::points_curvature(scratch, n, *patch);
       st.cells_neighbourhood += r.valid ? 1u : 0u;
     } else {
-      if (kThinBuilt && cfg.flat_stream_screen && win.thinning()) {
-        hint = win.hint_at(c.cj, c.ck);
-        if (screenable(c, hint)) {
-          const bool pass = passes_screen(id, *hint);
-          if (pass && c.thin_fit == 0) {
-            screened(c.marks, *hint);
-            return;
-          }
-          stands_for_passed = pass;  // the column's cell fitted in full that the screen would pass
-        }
-      }
+      if (kThinBuilt && cfg.flat_stream_screen && win.thinning() && screen(c, id, &hint, &stands_for_passed, &off_plane)) return;
       r = classify::cell_curvature(win.points(id), *patch);
     }
     float h = 0.0f;
@@ -369,12 +360,12 @@ struct Simplifier::Impl : Stages {
       // was not measured): the threshold's histogram stays one of all cells. Any other fit stands
       // for itself (a screen's failure, or a full fit the screen would fail, is not a draw from
       // the cells it passed: weighting it would raise the threshold).
-      std::uint32_t weight = 1;
-      if (stands_for_passed) {
-        weight += hint->passed;
+      if (kThinBuilt && stands_for_passed) {
+        thr.add(h, 1u + hint->passed);
         hint->passed = 0;
+      } else {
+        thr.add(h);
       }
-      thr.add(h, weight);
       dv.threshold = thr.threshold();
       dv.curvature_mean = thr.mean();
       dv.curvature_median = thr.median();
@@ -389,7 +380,7 @@ struct Simplifier::Impl : Stages {
     const bool over = h > t;
     const bool follows = c.marks.follows == window::kFollows && h > classify::kFollowThreshold * t;
     c.marks.own_steep = (cfg.mode == Mode::kOctreeCurvature && h > 0.0f && t > 0.0f && (over || follows)) ? 1 : 0;
-    if (hint != nullptr && r.valid && !c.marks.own_steep) hint->ref = r.off_plane;  // the screen's reference
+    if (kThinBuilt && hint != nullptr && r.valid && !c.marks.own_steep) hint->ref = off_plane >= 0.0f ? off_plane : patch_off_plane(*patch);  // the screen's reference
     if (!c.marks.own_steep) return;
     mark_followers(c);
     if (cfg.dilate != Dilate::kNone) flag_neighbours(c);
@@ -403,14 +394,24 @@ struct Simplifier::Impl : Stages {
   // alike from cell to cell; a crease, a step or a groove entering the cell is far over it, and
   // the cell is then fitted and classified as any cell.
   static constexpr float kScreenFactor = 2.0f;
-  // The column's cell fitted in full (thin_fit) is screened too, to know whether it stands for
-  // the cells the screen passed.
+  // With Config::flat_stream_screen: *hint the column's hint (or nullptr); true when the screen
+  // passed the cell (classified flat, no fit). The column's cell fitted in full (thin_fit) is
+  // screened too, to know whether it stands for the cells the screen passed (*stands). Out of
+  // line: classify_cell's code without the screen stays as it was.
+  [[gnu::noinline]] bool screen(window::Cell& c, std::uint32_t id, window::Hint** hint, bool* stands, float* v) {
+    *hint = win.hint_at(c.cj, c.ck);
+    if (!screenable(c, *hint)) return false;
+    *v = classify::cell_off_plane(win.points(id));
+    const bool pass = *v >= 0.0f && *v <= kScreenFactor * (*hint)->ref;
+    if (pass && c.thin_fit == 0) {
+      screened(c.marks, **hint);
+      return true;
+    }
+    *stands = pass;  // the column's cell fitted in full that the screen would pass
+    return false;
+  }
   static bool screenable(const window::Cell& c, const window::Hint* hint) {
     return c.thin_q != 0 && c.marks.follows != window::kFollows && hint != nullptr && hint->ref > 0.0f;
-  }
-  bool passes_screen(std::uint32_t id, const window::Hint& hint) {
-    const float v = classify::cell_off_plane(win.points(id));
-    return v >= 0.0f && v <= kScreenFactor * hint.ref;
   }
   void screened(window::CellMarks& m, window::Hint& hint) {
     m.curvature = 0.0f;  // not measured

@@ -125,7 +125,6 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
   const CurvatureResult c = fit_centred(q);
   if (!c.valid) return r;
   r.mean_curvature = c.mean_curvature;
-  r.off_plane = c.off_plane;
   r.valid = true;
   return r;
 }

@@ -92,7 +92,7 @@ struct Moments2 {
   float xx, xy, xz, yy, yz, zz;
 };
 
-Moments2 covariance(const FitPatch& q) noexcept {
+[[gnu::always_inline]] inline Moments2 covariance(const FitPatch& q) noexcept {
   const std::size_t m = q.m, blocks = q.blocks();
   const F4 *qx = q.x, *qy = q.y, *qz = q.z, *live = q.live;
   F4 ax = splat(0), ay = splat(0), az = splat(0);
@@ -259,6 +259,13 @@ float off_plane_variance(const float central[6], std::size_t m) noexcept {
   return std::max(along(c, nrm), 0.0f) / static_cast<float>(m);
 }
 
+float patch_off_plane(const FitPatch& q) noexcept {
+  if (q.m < 3 || q.m > kFitPoints) return -1.0f;
+  const Moments2 c = covariance(q);
+  const float central[6] = {c.xx, c.xy, c.xz, c.yy, c.yz, c.zz};
+  return off_plane_variance(central, q.m);
+}
+
 CurvatureResult fit_centred(const FitPatch& q) noexcept {
   CurvatureResult r;
   const std::size_t m = q.m;
@@ -273,7 +280,6 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
   Eigen::Matrix<float, 6, 1> coef;
   if (!fit_quadric(q, nrm, eu, ev, inv_len, &coef)) return r;
   curvature_of(coef, inv_len, nrm, &r);
-  r.off_plane = r.valid ? std::max(along(c, nrm), 0.0f) / static_cast<float>(m) : 0.0f;
   return r;
 }
 

@@ -10,6 +10,15 @@ namespace {
 constexpr float kMedianReference = 4.5f;  // the median rule's reference: this x the median
 }
 
+void CurvatureThreshold::add(float h) noexcept {
+  sum_ += static_cast<double>(h);
+  ++n_;
+  int bin = 0;
+  if (h > 0.0f) bin = std::clamp(static_cast<int>(std::floor((std::log2(h) - kLo) * 4.0f)), 0, kBins - 1);
+  ++hist_[bin];
+  if (n_ < 64 || (n_ & 15u) == 0) update();
+}
+
 void CurvatureThreshold::add(float h, std::uint32_t weight) noexcept {
   if (weight == 0) return;
   sum_ += static_cast<double>(h) * static_cast<double>(weight);

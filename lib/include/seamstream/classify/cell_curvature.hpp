@@ -15,7 +15,6 @@ struct CellCurvature {
   float mean_curvature = 0.0f;  ///< |H|; 0 when not valid
   std::uint32_t centre = 0;     ///< index of the point nearest the gravity centre
   bool valid = false;           ///< false: fewer than 6 points or a degenerate fit (a sparse cell)
-  float off_plane = 0.0f;       ///< the fit points' mean squared distance from their plane (mm^2)
 };
 
 /// Reads up to 30 points in place. O(1) in the points the cell holds: a fixed-size fit. The patch

@@ -18,8 +18,6 @@ struct CurvatureResult {
   float max_curvature = 0.0f;
   float normal[3] = {0, 0, 1};  ///< unit normal of the PCA frame (smallest-variance axis)
   bool valid = false;           ///< false when fewer than 6 points or a degenerate fit
-  /// Mean squared distance of the fit points from their PCA plane (length unit squared).
-  float off_plane = 0.0f;
 };
 
 /// Largest number of points a fit uses (the paper's 30).
@@ -42,6 +40,9 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept;
 /// second moments about their mean (xx, xy, xz, yy, yz, zz: sums, not yet divided by m); -1 when
 /// the points are collinear or the moments not finite. O(1).
 float off_plane_variance(const float central[6], std::size_t m) noexcept;
+
+/// off_plane_variance of a patch's points (the points fit_centred fits). O(kFitPoints).
+float patch_off_plane(const FitPatch& q) noexcept;
 
 /// The fit points: [0, n) cut into m equal runs of indices, and from run k the point at fraction
 /// u_k of it, where u_k = frac(1/2 + k / golden ratio) (a Kronecker sequence, in 16-bit fixed point).

@@ -29,7 +29,7 @@ class CurvatureThreshold {
 
   /// Adds one cell's |H|; recomputes the threshold for the first 64 cells, then every 16th.
   /// O(1), O(histogram bins) when it recomputes.
-  void add(float h) noexcept { add(h, 1u); }
+  void add(float h) noexcept;
   /// Adds |H| for `weight` cells at once (a fitted cell standing for cells not fitted:
   /// Config::flat_stream's screened cells); weight 1 is add(h).
   void add(float h, std::uint32_t weight) noexcept;
