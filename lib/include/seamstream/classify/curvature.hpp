@@ -36,6 +36,14 @@ struct FitPatch {
 /// centre point (which is one of the patch's points).
 CurvatureResult fit_centred(const FitPatch& q) noexcept;
 
+/// Mean squared distance of m points from their PCA plane (the plane of fit_centred), from their
+/// second moments about their mean (xx, xy, xz, yy, yz, zz: sums, not yet divided by m); -1 when
+/// the points are collinear or the moments not finite. O(1).
+float off_plane_variance(const float central[6], std::size_t m) noexcept;
+
+/// off_plane_variance of a patch's points (the points fit_centred fits). O(kFitPoints).
+float patch_off_plane(const FitPatch& q) noexcept;
+
 /// The fit points: [0, n) cut into m equal runs of indices, and from run k the point at fraction
 /// u_k of it, where u_k = frac(1/2 + k / golden ratio) (a Kronecker sequence, in 16-bit fixed point).
 /// The cell's points are stored scanline after scanline, so a run is a piece of a line or a few
