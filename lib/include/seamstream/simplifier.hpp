@@ -83,6 +83,12 @@ struct Config {
   /// flat_stream_slack: in [1, 1000], checked whether flat_stream is on or not.
   bool flat_stream = false;
   float flat_stream_slack = 4.0f;
+  /// With flat_stream: a predicted-flat cell is re-checked by a plane screen instead of the fit
+  /// (its stored points' off-plane variance against 2x that of its column's last cell fitted flat;
+  /// a failure is fitted), except one thinned cell in four of a column, which is fitted in full and
+  /// stands for the screened ones in the threshold (docs/algorithm.md, "Flat cells on the fly").
+  /// false (default): every predicted-flat cell is fitted, flat_stream's output as before 2026-12-25.
+  bool flat_stream_screen = false;
   std::uint64_t seed = 1;
   /// Axis the scanner travels along: 0 x, 1 y, 2 z.
   std::uint8_t travel_axis = 0;
@@ -154,6 +160,7 @@ struct Stats {
   std::uint64_t thinned_points = 0;       ///< Config::flat_stream: points of thinned cells not stored (in represented)
   std::uint64_t cells_thinned = 0;        ///< Config::flat_stream: cells predicted flat (stored a share of their points)
   std::uint64_t thinned_steep = 0;        ///< of cells_thinned: proved steep at their finish (reduced as steep)
+  std::uint64_t cells_screened = 0;       ///< of cells_thinned: found flat by the plane screen, not fitted
   std::uint64_t front_jumps = 0;          ///< scan front moved past the whole window at once
   std::uint64_t reversals = 0;            ///< the travel turned back (a return pass): the pass was finished, the next runs the other way
   std::uint64_t peak_live_cells = 0;

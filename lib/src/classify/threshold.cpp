@@ -19,6 +19,18 @@ void CurvatureThreshold::add(float h) noexcept {
   if (n_ < 64 || (n_ & 15u) == 0) update();
 }
 
+void CurvatureThreshold::add(float h, std::uint32_t weight) noexcept {
+  if (weight == 0) return;
+  sum_ += static_cast<double>(h) * static_cast<double>(weight);
+  const std::uint64_t before = n_;
+  n_ += weight;
+  int bin = 0;
+  if (h > 0.0f) bin = std::clamp(static_cast<int>(std::floor((std::log2(h) - kLo) * 4.0f)), 0, kBins - 1);
+  hist_[bin] += weight;
+  // Weight 1: the first 64 cells, then every 16th (n_ & 15 == 0), as before weights.
+  if (n_ < 64 || (n_ >> 4) != (before >> 4)) update();
+}
+
 void CurvatureThreshold::update() noexcept {
   mean_ = static_cast<float>(sum_ / static_cast<double>(n_));
   std::uint64_t acc = 0;

@@ -24,4 +24,9 @@ CellCurvature cell_curvature(const window::CellPoints& pts, FitPatch& patch) noe
 /// The same for up to kFitPoints contiguous points (a gathered neighbourhood). O(1).
 CellCurvature points_curvature(const Point* pts, std::uint32_t n, FitPatch& patch) noexcept;
 
+/// The plane screen of a cell predicted flat (Config::flat_stream): the mean squared distance of
+/// all its stored points from their PCA plane (mm^2), from their running moments; -1 for fewer
+/// than 6 points or collinear ones. O(n), about 20 instructions a point and no fit.
+float cell_off_plane(const window::CellPoints& pts) noexcept;
+
 }  // namespace seamstream::classify
