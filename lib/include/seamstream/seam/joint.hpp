@@ -95,12 +95,17 @@ class JointExtractor {
     std::uint32_t inliers;
   };
   struct Bin;
-  float dist(const Line& l, std::uint32_t i) const noexcept { return l.nu * u_[i] + l.nv * v_[i] - l.d; }
-  Line ransac(bool horizontal, std::uint32_t k, const Line* par) noexcept;
+  // Inlined on every target: called a point in every pass, and -Os (the firmware's) would call them.
+  [[gnu::always_inline]] float dist(const Line& l, std::uint32_t i) const noexcept { return line_dist(l, u_[i], v_[i]); }
+  [[gnu::always_inline]] static float line_dist(const Line& l, float u, float v) noexcept {
+    return l.nu * u + l.nv * v - l.d;
+  }
+  Line ransac(bool horizontal, std::uint32_t k, const Line* par, bool count_inliers) noexcept;
   std::uint32_t count(const Line& l, float band, std::uint32_t k, std::uint32_t stride) const noexcept;
-  std::uint64_t score(const Line& l, std::uint32_t k, std::uint32_t stride) const noexcept;
-  bool refit(Line& l, float band, const float* root, const float* dir, float lo, float hi, float* rss,
-             std::uint32_t* k) const noexcept;
+  std::uint64_t score(const Line& l, std::uint32_t n, std::uint64_t beat) const noexcept;
+  struct Sums;
+  bool refit(Line& l, float band, float* rss, std::uint32_t* k) const noexcept;
+  static bool solve(Line& l, const Sums& s, float* rss) noexcept;
   bool joint_of(Line f, Line w, Joint& j) noexcept;
   // joint_of's steps, over the corner it works on.
   struct Corner {
@@ -111,17 +116,24 @@ class JointExtractor {
     float rss_f, rss_w;         // the last refit's residuals and points
     std::uint32_t kf, kw;
     float sigma, tau;           // the noise, and the band it gives
+    float r0[2];                // the root gather_near() was around
+    float inner_mm;             // its inner list's radius (0: no list)
+    std::uint32_t n_inner;
   };
-  std::uint32_t gather_near(const float root[2]) noexcept;
+  std::uint32_t gather_near(Corner& c, std::uint32_t side[2]) noexcept;
   bool load(const Point* pts, std::size_t n, float* travel_mm) noexcept;
+  template <unsigned Ta, unsigned Ua, unsigned Va>
+  double load_axes(const Point* pts, std::size_t n) noexcept;
   int find_faces(Line* flange, Line faces[2]) noexcept;
   void rate(Joint& j, float travel_mm) const noexcept;
-  bool orient(Corner& c) const noexcept;
+  bool orient(Corner& c, std::uint32_t pos, std::uint32_t neg) const noexcept;
   bool refit_corner(Corner& c, float lo_f, float lo_w, float band) const noexcept;
   void update_noise(Corner& c) const noexcept;
-  float toe(const Corner& c, bool flange, bool* found) noexcept;
-  float toe_end(const Corner& c, const float* t, const Line& own, float last_bead, float next) const noexcept;
-  void describe_bead(const Corner& c, float toe_a, float toe_b, Joint& j) const noexcept;
+  std::uint32_t toes(const Corner& c, float toe_at[2], bool found[2]) noexcept;
+  float toe_of(const Corner& c, const Bin* bins, bool flange, std::uint32_t nb, bool* found) const noexcept;
+  float toe_end(const Corner& c, const float* t, const Line& own, float last_bead, float next,
+                std::uint32_t nb) const noexcept;
+  void describe_bead(const Corner& c, float toe_a, float toe_b, std::uint32_t n_off, Joint& j) const noexcept;
   void describe_gap(const Corner& c, Joint& j) const noexcept;
 
   float* u_ = nullptr;
