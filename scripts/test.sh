@@ -79,7 +79,7 @@ later_builds() {
       -DSEAMSTREAM_HOST=OFF -DSEAMSTREAM_CROSS_TESTS=ON >/dev/null
     cmake --build "build-${n%%:*}" -j"$jobs"
   done
-  cmake -S . -B build-m7 -DCMAKE_TOOLCHAIN_FILE=toolchains/arm-none-eabi-cortex-m7.cmake -DCMAKE_BUILD_TYPE=MinSizeRel \
+  cmake -S . -B build-m7 -DCMAKE_TOOLCHAIN_FILE=toolchains/arm-none-eabi-cortex-m7.cmake -DCMAKE_BUILD_TYPE=Release \
     -DSEAMSTREAM_HOST=OFF >/dev/null
   cmake --build build-m7 -j"$jobs"
 }

@@ -159,11 +159,12 @@ void ss_default_budget(ss_budget* bud);
 typedef struct ss_instance ss_instance;
 
 /* Every call below: no allocation, no exception, no global state (instances are independent).
- * Worst stack on Cortex-M7 (-Os, measured by scripts/stack_usage.py from GCC's call graphs, and
- * checked in the test command; 2026-12-25, at 6cb1762 and with C ABI 0.8 alike): ss_push 3.7 KB
- * (3,820 B) and ss_flush 3.5 KB (3,628 B) (the simplifier's calibration replay, a finished cell
- * into the packed frame coder, its std::sort at its depth bound, 23 frames of 80 B), ss_init 2.1 KB,
- * ss_required_bytes 1.5 KB, the rest under 100 bytes. */
+ * Worst stack on Cortex-M7 (measured by scripts/stack_usage.py from GCC's call graphs, and checked
+ * in the test command; 2026-12-25 at a7abdc1, -O2, the test command's build): ss_push 3.7 KB
+ * (3,768 B) and ss_flush 3.4 KB (3,464 B) (the simplifier's calibration replay, a finished cell
+ * into the packed frame coder, its std::sort at its depth bound, 23 frames), ss_init 2.3 KB
+ * (2,352 B), ss_required_bytes 1.5 KB, the rest under 100 bytes; at -Os ss_push 3,820 B, ss_flush
+ * 3,628 B, ss_init 2,132 B. */
 
 /* Bytes an instance needs, 0 when the configuration or budget is invalid (among others: an output
  * queue smaller than max(window_points, calib_points) + max_scanline, which could refuse every

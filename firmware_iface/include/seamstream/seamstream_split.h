@@ -47,8 +47,9 @@
  * ss_split_step costs ss_push's (or ss_flush's) work plus 78 instructions an entry on x86-64 (on
  * the Cortex-M7 within the run-to-run difference of ss_push's own figure, 730,000 a profile). The
  * ring: 20 bytes a point and 48 an entry (80 KB for ss_split_default_budget's 4 x 1,024 points).
- * Worst stack on Cortex-M7 (scripts/stack_usage.py): ss_split_push and ss_split_flush 148 B,
- * ss_split_step 3,836 B (ss_push's 3,820 B and its own 16; 2026-12-25), ss_split_init 2,196 B.
+ * Worst stack on Cortex-M7 (scripts/stack_usage.py; 2026-12-25 at a7abdc1, -O2): ss_split_push 128 B,
+ * ss_split_flush 132 B, ss_split_step 3,776 B (ss_push's 3,768 B and its own 8), ss_split_init
+ * 2,408 B; at -Os 148, 148, 3,836 and 2,196 B.
  *
  * Threads: each call below is made from one core (thread) only, the one named; ss_split_instance's
  * instance belongs to core 1. ss_split_get_stats reads both cores' counters: call it while neither
