@@ -447,8 +447,9 @@ static void flat_stream_abi(void) {
     CHECK(off.points_in == 200u * SCAN_C_POINTS && polled_off == off.kept_flat + off.kept_steep);
     return;
   }
-  /* The hint table: 24 B a slot, 1,024 slots (the power of two >= 2 x 512 live cells). */
-  CHECK(need_on == need_off + 24u * 1024u);
+  /* The hint table: 32 B a slot (24 before 2026-12-25's plane screen), 1,024 slots (the power of
+   * two >= 2 x 512 live cells). */
+  CHECK(need_on == need_off + 32u * 1024u);
   for (i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
     cfg.flat_stream_slack = bad[i];
     CHECK(ss_required_bytes(&cfg, &bud) == 0);

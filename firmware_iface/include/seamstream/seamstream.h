@@ -81,8 +81,9 @@ typedef struct {
    * the fly"). A cell whose cross cell behind it finished flat stores only about flat_stream_slack x
    * the share that cell kept (at least a fit's worth), is still classified at its finish, and is
    * reduced as steep from what it stored if it proves steep. The window's stored points about halve
-   * (budget window_points can shrink); the instance takes a hint table of 24 B a slot, slots the
-   * power of two >= 2 x live_cells (at least 64): 24,576 B with ss_default_budget. Off by default.
+   * (budget window_points can shrink); the instance takes a hint table of 32 B a slot, slots the
+   * power of two >= 2 x live_cells (at least 64): 32,768 B with ss_default_budget (24 B a slot,
+   * 24,576 B, before 2026-12-25). Off by default.
    * Refused (ss_required_bytes 0, SS_ERR_ARGUMENT) when on and the library was built without it
    * (ss_flat_stream_built() 0), or when on with flat_stream_slack not in [1, 1000] (NaN too); when
    * off, flat_stream_slack is not read. */
