@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <map>
+#include <utility>
 #include <vector>
 
 #include "seamstream/classify/threshold.hpp"
@@ -119,6 +120,19 @@ float nearest_sq(const std::vector<ss::Point>& kept, const ss::Point& p) {
   return best;
 }
 
+// The groove's cells (their creases within the cell's cross band, x from 30 mm) steep in `off`: how
+// many, and how many of them are steep in `on` too.
+std::pair<std::size_t, std::size_t> groove_steep(const FlatOut& off, const FlatOut& on) {
+  std::size_t steep_off = 0, steep_both = 0;
+  for (const auto& [code, c] : off.cells) {
+    if (c.info.cls != ss::PointClass::kSteep || c.x < 30.0f || c.y < 18.0f || c.y > 24.0f) continue;
+    ++steep_off;
+    const auto it = on.cells.find(code);
+    if (it != on.cells.end() && it->second.info.cls == ss::PointClass::kSteep) ++steep_both;
+  }
+  return {steep_off, steep_both};
+}
+
 }  // namespace
 
 // The groove's first slabs are predicted flat (their cells behind are plate) and prove steep: they
@@ -135,13 +149,7 @@ TEST(FlatStream, APredictedFlatCellThatProvesSteepComesOutSteep) {
   // Every cell of the groove (its creases within the cell's cross band) steep without the switch is
   // steep with it. (The plate's few cells steep by noise alone, 5 um against a threshold of
   // 0.008 / mm, are left out: their fit sees other points with the switch.)
-  std::size_t steep_off = 0, steep_both = 0;
-  for (const auto& [code, c] : off.cells) {
-    if (c.info.cls != ss::PointClass::kSteep || c.x < 30.0f || c.y < 18.0f || c.y > 24.0f) continue;
-    ++steep_off;
-    const auto it = on.cells.find(code);
-    if (it != on.cells.end() && it->second.info.cls == ss::PointClass::kSteep) ++steep_both;
-  }
+  const auto [steep_off, steep_both] = groove_steep(off, on);
   EXPECT_GE(steep_off, 40u);
   EXPECT_EQ(steep_both, steep_off) << "a predicted-flat cell that is steep was reduced as flat";
   // The groove's points from its start on (x 30-40 mm: the predicted slabs and the next ones).
@@ -170,13 +178,7 @@ TEST(FlatStream, ThePlaneScreenPassesThePlateAndNotTheGroove) {
   EXPECT_TRUE(on_st.balanced());
   EXPECT_GT(on_st.cells_screened, on_st.cells_thinned / 2) << "the screen replaced few fits";
   EXPECT_LE(on_st.cells_screened + on_st.thinned_steep, on_st.cells_thinned);
-  std::size_t steep_off = 0, steep_both = 0;
-  for (const auto& [code, c] : off.cells) {
-    if (c.info.cls != ss::PointClass::kSteep || c.x < 30.0f || c.y < 18.0f || c.y > 24.0f) continue;
-    ++steep_off;
-    const auto it = on.cells.find(code);
-    if (it != on.cells.end() && it->second.info.cls == ss::PointClass::kSteep) ++steep_both;
-  }
+  const auto [steep_off, steep_both] = groove_steep(off, on);
   EXPECT_GE(steep_off, 40u);
   EXPECT_EQ(steep_both, steep_off) << "a groove cell passed the screen";
 }
