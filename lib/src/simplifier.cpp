@@ -20,6 +20,7 @@
 #include <new>
 
 #include "seamstream/calibrate/calibration.hpp"
+#include <cstdlib>  // XXX experiment
 #include "seamstream/classify/cell_curvature.hpp"
 #include "seamstream/classify/curvature.hpp"
 #include "seamstream/classify/neighbourhood.hpp"
@@ -458,6 +459,7 @@ struct Simplifier::Impl : Stages {
     return reduce::RateController::dilated_mix(m.curvature, m.threshold);
   }
 
+  static bool x_dilstrat() { static const bool v = std::getenv("SS_X_DILSTRAT") != nullptr; return v; }
   void reduce_cell(std::uint32_t id) {
     if (cls_cursor == id) cls_cursor = kNone;
     const window::Cell c = win.cell(id);  // a copy: release() recycles the cell
@@ -572,17 +574,24 @@ struct Simplifier::Impl : Stages {
         if (target) r = rate.octree_rates(cfg.steep_keep);
         dv.flat_rate = std::clamp(r.flat, 0.0f, 1.0f);
         dv.steep_rate = r.steep;
+        const float by_count = r.flat_count >= 0.0f ? r.flat_count : r.flat;
         if (!steep) {
           // A rate asked for alone is kept as asked. A thinned cell's rate is scaled to what it
           // stored, and the area a point stands for with it: by area and by length it is asked what
           // the cell would be asked with every point stored.
           strat.set_point_area(target ? point_area * thin_scale : 0.0f);
-          return strat.sample(scratch, n, of_stored(r.flat), out);
+          const std::uint32_t kept = strat.sample(scratch, n, of_stored(by_count), out, of_stored(r.flat));
+          if (target) rate.flat_finished(c.seen, kept, r.flat);
+          return kept;
         }
         // A cell steep only by dilation (a bead's flat face, or the plate beside an edge) keeps the
         // share of the way from the flat to the steep rate its own curvature earns: the budget goes
         // first to the cells whose own curvature is over the threshold, then to those near it.
         const float rs = at_steep_rate(c.marks) ? r.steep : r.flat + dilated_mix(c.marks) * (r.steep - r.flat);
+        if (x_dilstrat() && target && !at_steep_rate(c.marks)) {
+          strat.set_point_area(point_area * thin_scale);
+          return strat.sample(scratch, n, of_stored(rs), out, of_stored(r.flat));
+        }
         return sub.reduce(scratch, n, grid(of_stored(rs)), reduce::SubPick::kGravity, out);
       }
     }

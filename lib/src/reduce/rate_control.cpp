@@ -2,6 +2,7 @@
 #include "seamstream/reduce/rate_control.hpp"
 
 #include <algorithm>
+#include <cstdlib>  // XXX
 
 namespace seamstream::reduce {
 
@@ -16,6 +17,13 @@ constexpr float kHorizon = RateController::kHorizonPoints;
 void RateController::set_target(float target) noexcept {
   target_ = target;
   kept_ = static_cast<std::uint64_t>(static_cast<double>(points_) * static_cast<double>(target));
+}
+
+void RateController::flat_finished(std::uint32_t received, std::uint32_t kept, float flat) noexcept {
+  const float asked = flat * static_cast<float>(received) * kMixOne;
+  const std::int64_t cap = static_cast<std::int64_t>(round_count(flat * kHorizon * kMixOne));
+  flat_over_ += static_cast<std::int64_t>(kept) * static_cast<std::int64_t>(kMixOne) - static_cast<std::int64_t>(round_count(asked));
+  flat_over_ = std::clamp<std::int64_t>(flat_over_, 0, cap);
 }
 
 float RateController::corrected() const noexcept {
@@ -63,6 +71,7 @@ Rates RateController::octree_rates(float steep_keep) const noexcept {
   }
   r.flat = std::clamp(r.flat, 0.0f, 1.0f);
   r.steep = std::clamp(r.steep, 0.0f, 1.0f);
+  r.flat_count = std::getenv("SS_X_FLATINT") ? std::max(r.flat - static_cast<float>(flat_over_) / kMixOne / kHorizon, 0.0f) : r.flat;
   return r;
 }
 

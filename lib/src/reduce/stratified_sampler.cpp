@@ -236,9 +236,10 @@ std::uint32_t StratifiedSampler::keep_all(const Point* in, std::uint32_t n, floa
   return n;
 }
 
-std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float r, Point* out) noexcept {
+std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float r, Point* out, float r_area) noexcept {
   if (n == 0) return 0;
   r = std::clamp(r, 0.0f, 1.0f);
+  const float ra = r_area >= 0.0f ? std::min(r_area, 1.0f) : r;
   float want = r * static_cast<float>(n) + carry_;
   std::uint32_t k = want > 0.5f ? round_count(want) : 0u;
   if (k == 0) {
@@ -268,9 +269,9 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   // strip (one or two rows of points: a plate's end face seen edge-on) as many a length as the
   // plate's strata are long: a sparse patch asked by its count alone keeps strata wider than the
   // plate's, and holes of several spacings. The nominal stratum side s0 = sqrt(area / r).
-  if (point_area_ > 0.0f && r > 0.0f) {
-    const float by_area = r * patch.eu * patch.ev / point_area_;
-    const float by_length = std::max(patch.eu, patch.ev) * std::sqrt(r / point_area_);
+  if (point_area_ > 0.0f && ra > 0.0f) {
+    const float by_area = ra * patch.eu * patch.ev / point_area_;
+    const float by_length = std::max(patch.eu, patch.ev) * std::sqrt(ra / point_area_);
     const float by_extent = std::max(by_area, by_length);
     if (by_extent > want) {
       want = by_extent;

@@ -12,6 +12,9 @@ namespace seamstream::reduce {
 struct Rates {
   float flat;    ///< kept fraction of a flat cell
   float steep;   ///< kept fraction a steep cell aims at
+  /// The rate a flat cell is asked by its count (flat less what the area rule has kept over it
+  /// lately; flat keeps the area rule's density): see RateController::flat_finished.
+  float flat_count = -1.0f;  ///< negative: flat
 };
 
 class RateController {
@@ -49,6 +52,13 @@ class RateController {
     }
   }
 
+  /// Records one finished flat cell under a target: the points it received, kept, and the flat
+  /// rate in force. What flat cells keep over that rate (the area rule's points in sparse cells)
+  /// is taken back from the count of the next flat cells (Rates::flat_count, never below 0), so the
+  /// flat cells as a whole keep about their rate, and the overshoot no longer comes off the steep
+  /// cells. Bounded: at most flat x kHorizonPoints of debt is carried. O(1).
+  void flat_finished(std::uint32_t received, std::uint32_t kept, float flat) noexcept;
+
   /// The target plus the correction that pays back the error so far. O(1).
   float corrected() const noexcept;
   /// Share of received points that went to steep cells (0.1 until 1000 points are in).
@@ -64,6 +74,8 @@ class RateController {
   float flat_share_ = 0.4f;
   static constexpr float kMixOne = 256.0f;  // dilated_mix_ in 1/256 (integer sums: the same on every target)
   std::uint64_t points_ = 0, kept_ = 0, steep_points_ = 0, dilated_points_ = 0;
+  // Flat cells' points kept over their rate, in 1/kMixOne points, within [0, flat x horizon].
+  std::int64_t flat_over_ = 0;
   std::uint64_t dilated_mix_ = 0;  // sum of received x mix x kMixOne over the cells steep by dilation only
 };
 

@@ -37,7 +37,10 @@ class StratifiedSampler {
   /// A pass over the points for their box, and one over every second point for the strata (over
   /// the rest too when a stratum is left empty; and the strata once more, finer, when two or more
   /// are left empty). No hashing. Returns how many.
-  std::uint32_t sample(const Point* in, std::uint32_t n, float r, Point* out) noexcept;
+  /// r_area (set_point_area only; negative: r): the rate the area and length rule keep by, when
+  /// the count is asked at another (a dense cell asked for fewer points by count than the plate's
+  /// density keeps by area).
+  std::uint32_t sample(const Point* in, std::uint32_t n, float r, Point* out, float r_area = -1.0f) noexcept;
 
   /// The travel axis and the scanlines' step along it (0: points not on lines): the strata cover
   /// half a step more than the points' box at each end along that axis (their lines' bands).
