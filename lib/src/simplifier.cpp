@@ -21,6 +21,7 @@
 
 #include "seamstream/calibrate/calibration.hpp"
 #include <cstdlib>  // XXX experiment
+#include <cstdio>
 #include "seamstream/classify/cell_curvature.hpp"
 #include "seamstream/classify/curvature.hpp"
 #include "seamstream/classify/neighbourhood.hpp"
@@ -456,8 +457,15 @@ struct Simplifier::Impl : Stages {
   // threshold); steep by dilation only, RateController::dilated_mix of the way from the flat rate.
   static bool at_steep_rate(const window::CellMarks& m) { return m.own_steep != 0; }
   static float dilated_mix(const window::CellMarks& m) {
+    static const float fl = std::getenv("SS_X_DILFLOOR") ? static_cast<float>(std::atof(std::getenv("SS_X_DILFLOOR"))) : -1.0f;
+    if (fl >= 0.0f) {
+      const float q = m.threshold > 0.0f && m.curvature > 0.0f ? m.curvature / m.threshold : 0.0f;
+      return std::clamp(q, fl, 1.0f);
+    }
     return reduce::RateController::dilated_mix(m.curvature, m.threshold);
   }
+  // A cell's curvature over the threshold in force (1 when there is none).
+  static float over(const window::CellMarks& m) { return m.threshold > 0.0f ? m.curvature / m.threshold : 1.0f; }
 
   static bool x_dilstrat() { static const bool v = std::getenv("SS_X_DILSTRAT") != nullptr; return v; }
   void reduce_cell(std::uint32_t id) {
@@ -469,6 +477,20 @@ struct Simplifier::Impl : Stages {
     CellInfo info{window::CellWindow::code(c) & ~octree::kFeatureBit, c.ti, c.marks.curvature, c.marks.threshold, PointClass::kFlat, c.seen, c.born};
     const std::uint32_t kept = reduce(c, corner, n, &info);
     const bool steep = info.cls == PointClass::kSteep;
+    {  // XXX diag
+      static FILE* dbg = [] { const char* e = std::getenv("SEAMSTREAM_DIAG"); return e ? std::fopen(e, "wb") : nullptr; }();
+      static std::uint32_t cell_no = 0;
+      if (dbg) {
+        std::uint8_t kind = !steep ? 0 : (at_steep_rate(c.marks) ? 1 : 2);
+        for (std::uint32_t i = 0; i < n; ++i) {
+          std::uint8_t k = kind;
+          for (std::uint32_t j = 0; j < kept; ++j) if (out[j].tag == scratch[i].tag) { k |= 4; break; }
+          std::fwrite(&scratch[i].tag, 4, 1, dbg); std::fwrite(&cell_no, 4, 1, dbg); std::fwrite(&k, 1, 1, dbg);
+          float rr[4] = {dv.flat_rate, dv.steep_rate, c.marks.curvature, c.marks.threshold}; std::fwrite(rr, 4, 4, dbg);
+        }
+        ++cell_no;
+      }
+    }
     if (steep) {
       st.kept_steep += kept;
       ++st.cells_steep;
@@ -484,7 +506,7 @@ struct Simplifier::Impl : Stages {
     if (kThinBuilt && win.thinning()) set_hint(c, steep, kept);
     // The rate control's own-steep share: the cells reduced at the steep rate.
     const bool full = steep && at_steep_rate(c.marks);
-    rate.finished(c.seen, kept, full, steep && !full, dilated_mix(c.marks));
+    rate.finished(c.seen, kept, full, steep && !full, dilated_mix(c.marks), over(c.marks));
     sync();
     if (dir < 0.0f) {  // a backwards pass: the points and the cell back where they were
       for (std::uint32_t i = 0; i < kept; ++i) negate_travel(out[i], cfg.travel_axis);
@@ -587,7 +609,9 @@ struct Simplifier::Impl : Stages {
         // A cell steep only by dilation (a bead's flat face, or the plate beside an edge) keeps the
         // share of the way from the flat to the steep rate its own curvature earns: the budget goes
         // first to the cells whose own curvature is over the threshold, then to those near it.
-        const float rs = at_steep_rate(c.marks) ? r.steep : r.flat + dilated_mix(c.marks) * (r.steep - r.flat);
+        const float r1 = reduce::RateController::steep_rate(r, cfg.steep_keep, 1.0f);
+        const float rs = at_steep_rate(c.marks) ? reduce::RateController::steep_rate(r, cfg.steep_keep, over(c.marks))
+                                                : r.flat + dilated_mix(c.marks) * (r1 - r.flat);
         if (x_dilstrat() && target && !at_steep_rate(c.marks)) {
           strat.set_point_area(point_area * thin_scale);
           return strat.sample(scratch, n, of_stored(rs), out, of_stored(r.flat));

@@ -34,6 +34,37 @@ float RateController::steep_share() const noexcept {
   return points_ > 1000 ? static_cast<float>(steep_points_ + dilated_points_) / static_cast<float>(points_) : 0.1f;
 }
 
+// The steep budget over the flat rate, (r.steep - flat) x weight, shared by curvature: each
+// own-steep cell keeps flat + over x X, at most steep_keep (the cells of most curvature first at
+// it), the dilated share's at steep weight as over = 1. X from the bins: the highest k bins at the
+// cap, the rest linear in X.
+float RateController::per_curvature(const Rates& r, float steep_keep, float weight) const noexcept {
+  if (points_ <= 1000 || r.steep >= steep_keep || r.steep <= r.flat) return 1e30f;
+  const float inv = 1.0f / static_cast<float>(points_);
+  const float c = steep_keep - r.flat;
+  const float budget = (r.steep - r.flat) * weight;
+  float w[kOverBins], e[kOverBins];
+  for (unsigned b = 0; b < kOverBins; ++b) {
+    w[b] = static_cast<float>(bin_points_[b]) * inv;
+    e[b] = static_cast<float>(bin_over_[b]) / kMixOne * inv;
+  }
+  const float phi_m = static_cast<float>(dilated_mix_) / kMixOne * inv;  // at over = 1: bin 1
+  w[1] += phi_m;
+  e[1] += phi_m;
+  float w_cap = 0.0f, e_lin = 0.0f;
+  for (unsigned b = 0; b < kOverBins; ++b) e_lin += e[b];
+  for (unsigned k = kOverBins; k-- > 0;) {  // bins above k at the cap
+    if (e_lin <= 0.0f) break;
+    const float x = (budget - c * w_cap) / e_lin;
+    const float top = w[k] > 0.0f ? e[k] / w[k] : 0.0f;  // bin k's mean over
+    if (x <= 0.0f) return 0.0f;
+    if (top * x <= c) return x;
+    w_cap += w[k];
+    e_lin -= e[k];
+  }
+  return 1e30f;
+}
+
 Rates RateController::octree_rates(float steep_keep) const noexcept {
   const float phi = steep_share();
   // Of the steep share, the part steep only by dilation (phi_d) keeps flat + mix (steep - flat):
@@ -71,6 +102,7 @@ Rates RateController::octree_rates(float steep_keep) const noexcept {
   }
   r.flat = std::clamp(r.flat, 0.0f, 1.0f);
   r.steep = std::clamp(r.steep, 0.0f, 1.0f);
+  r.per_curvature = std::getenv("SS_X_WATER") ? per_curvature(r, steep_keep, weight) : 1e30f;
   r.flat_count = std::getenv("SS_X_FLATINT") ? std::max(r.flat - static_cast<float>(flat_over_) / kMixOne / kHorizon, 0.0f) : r.flat;
   return r;
 }

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <cstdlib>  // XXX
 #include <limits>
 
 #include "seamstream/core/lanes.hpp"
@@ -27,6 +28,7 @@ constexpr std::uint32_t kCoveredPerStratum = 4;
 // A box this much shorter along an axis than along the next is a patch thin along it.
 constexpr float kClearlyThin = 0.5f;
 
+bool x_rowpad() { static const bool v = std::getenv("SS_X_ROWPAD") != nullptr; return v; }
 F4 load_xyzi(const Point& p) noexcept {
   F4 v;
   std::memcpy(&v, &p, sizeof v);  // x, y, z and intensity: the first 16 bytes of a Point
@@ -264,6 +266,20 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
     ext[travel_] += travel_pad_;
   }
   const unsigned au = thin == 0 ? 1u : 0u, av = thin == 2 ? 1u : 2u;
+  // Across the lines the same (set_point_area only): each point of a line stands for a stretch of
+  // it one spacing long, the spacing the cell's own (its points a line over their extent along
+  // the lines: a face seen at a grazing angle holds rows a millimetre apart where the plate's are
+  // 0.2 mm), so a cell of two rows is two bands, not one gap between them.
+  if (x_rowpad() && point_area_ > 0.0f && travel_pad_ > 0.0f && travel_ != thin) {
+    const unsigned along = au == travel_ ? av : au;
+    const float lines = std::max(1.0f, std::round(ext[travel_] / travel_pad_));
+    const float per_line = static_cast<float>(n) / lines;
+    if (per_line >= 1.5f) {
+      const float spacing = ext[along] / (per_line - 1.0f);
+      lo[along] -= 0.5f * spacing;
+      ext[along] += spacing;
+    }
+  }
   const Patch patch{thin, lo[au], lo[av], lo[thin], std::max(ext[au], 1e-6f), std::max(ext[av], 1e-6f), ext[thin]};
   // As many points an area as a patch of the nominal density keeps (set_point_area), and along a
   // strip (one or two rows of points: a plate's end face seen edge-on) as many a length as the

@@ -4,6 +4,8 @@
 
 #include <cstdint>
 
+#include <algorithm>
+
 #include "seamstream/core/rounding.hpp"
 
 namespace seamstream::reduce {
@@ -15,6 +17,9 @@ struct Rates {
   /// The rate a flat cell is asked by its count (flat less what the area rule has kept over it
   /// lately; flat keeps the area rule's density): see RateController::flat_finished.
   float flat_count = -1.0f;  ///< negative: flat
+  /// A steep cell's rate above flat a unit of its curvature over the threshold earns (the budget
+  /// shared by curvature when it is short: RateController::steep_rate); infinite: all at steep.
+  float per_curvature = 1e30f;
 };
 
 class RateController {
@@ -42,10 +47,15 @@ class RateController {
 
   /// Records one finished cell: the points it received, kept, and whether it was reduced as steep
   /// by its own curvature (own) or only because a neighbour marked it (dilated, at rate mix).
-  void finished(std::uint32_t received, std::uint32_t kept, bool own, bool dilated, float mix) noexcept {
+  void finished(std::uint32_t received, std::uint32_t kept, bool own, bool dilated, float mix, float over = 1.0f) noexcept {
     points_ += received;
     kept_ += kept;
-    if (own) steep_points_ += received;
+    if (own) {
+      steep_points_ += received;
+      const unsigned b = over_bin(over);
+      bin_points_[b] += received;
+      bin_over_[b] += static_cast<std::uint64_t>(received) * round_count(std::min(over, kOverMax) * kMixOne);
+    }
     if (dilated) {
       dilated_points_ += received;
       dilated_mix_ += static_cast<std::uint64_t>(received) * round_count(mix * kMixOne);
@@ -68,15 +78,33 @@ class RateController {
   /// their mix of the way between the two rates, and the split accounts for them); both carry the
   /// correction. O(1).
   Rates octree_rates(float steep_keep) const noexcept;
+  /// A steep cell's rate by its curvature over the threshold (over = h / t): flat plus over x
+  /// per_curvature, at most steep_keep (all of them r.steep when the budget suffices). O(1).
+  static float steep_rate(const Rates& r, float steep_keep, float over) noexcept {
+    if (r.per_curvature >= 1e29f || r.steep <= r.flat) return r.steep;
+    return std::min(steep_keep, r.flat + std::min(over, kOverMax) * r.per_curvature);
+  }
+  static constexpr float kOverMax = 1024.0f;
 
  private:
+  float per_curvature(const Rates& r, float steep_keep, float weight) const noexcept;
   float target_ = 0.0f;
   float flat_share_ = 0.4f;
   static constexpr float kMixOne = 256.0f;  // dilated_mix_ in 1/256 (integer sums: the same on every target)
   std::uint64_t points_ = 0, kept_ = 0, steep_points_ = 0, dilated_points_ = 0;
   // Flat cells' points kept over their rate, in 1/kMixOne points, within [0, flat x horizon].
   std::int64_t flat_over_ = 0;
-  std::uint64_t dilated_mix_ = 0;  // sum of received x mix x kMixOne over the cells steep by dilation only
+  std::uint64_t dilated_mix_ = 0;
+  // Own-steep cells' points by their curvature over the threshold, log2 bins from 1/2 to kOverMax:
+  // points, and points x over in 1/kMixOne.
+  static constexpr unsigned kOverBins = 12;
+  static unsigned over_bin(float over) noexcept {
+    unsigned b = 0;
+    for (float e = 1.0f; b + 1 < kOverBins && over >= e; e *= 2.0f) ++b;
+    return b;
+  }
+  std::uint64_t bin_points_[kOverBins] = {};
+  std::uint64_t bin_over_[kOverBins] = {};  // sum of received x mix x kMixOne over the cells steep by dilation only
 };
 
 }  // namespace seamstream::reduce
