@@ -20,8 +20,6 @@
 #include <new>
 
 #include "seamstream/calibrate/calibration.hpp"
-#include <cstdlib>  // XXX experiment
-#include <cstdio>
 #include "seamstream/classify/cell_curvature.hpp"
 #include "seamstream/classify/curvature.hpp"
 #include "seamstream/classify/neighbourhood.hpp"
@@ -456,18 +454,16 @@ struct Simplifier::Impl : Stages {
   // A steep cell keeps the steep rate when its own curvature is over the threshold (or the follow
   // threshold); steep by dilation only, RateController::dilated_mix of the way from the flat rate.
   static bool at_steep_rate(const window::CellMarks& m) { return m.own_steep != 0; }
-  static float dilated_mix(const window::CellMarks& m) {
-    static const float fl = std::getenv("SS_X_DILFLOOR") ? static_cast<float>(std::atof(std::getenv("SS_X_DILFLOOR"))) : -1.0f;
-    if (fl >= 0.0f) {
-      const float q = m.threshold > 0.0f && m.curvature > 0.0f ? m.curvature / m.threshold : 0.0f;
-      return std::clamp(q, fl, 1.0f);
-    }
-    return reduce::RateController::dilated_mix(m.curvature, m.threshold);
+  // Under a target the floor kDilatedMix is off: a cell steep by its neighbour's mark alone keeps
+  // the share its own curvature earns, down to the flat rate (2026-12-25, bench_holes.sh).
+  static float dilated_mix(const window::CellMarks& m, bool target) {
+    if (!target) return reduce::RateController::dilated_mix(m.curvature, m.threshold);
+    const float q = m.threshold > 0.0f && m.curvature > 0.0f ? m.curvature / m.threshold : 0.0f;
+    return std::min(q, 1.0f);
   }
   // A cell's curvature over the threshold in force (1 when there is none).
   static float over(const window::CellMarks& m) { return m.threshold > 0.0f ? m.curvature / m.threshold : 1.0f; }
 
-  static bool x_dilstrat() { static const bool v = std::getenv("SS_X_DILSTRAT") != nullptr; return v; }
   void reduce_cell(std::uint32_t id) {
     if (cls_cursor == id) cls_cursor = kNone;
     const window::Cell c = win.cell(id);  // a copy: release() recycles the cell
@@ -477,20 +473,6 @@ struct Simplifier::Impl : Stages {
     CellInfo info{window::CellWindow::code(c) & ~octree::kFeatureBit, c.ti, c.marks.curvature, c.marks.threshold, PointClass::kFlat, c.seen, c.born};
     const std::uint32_t kept = reduce(c, corner, n, &info);
     const bool steep = info.cls == PointClass::kSteep;
-    {  // XXX diag
-      static FILE* dbg = [] { const char* e = std::getenv("SEAMSTREAM_DIAG"); return e ? std::fopen(e, "wb") : nullptr; }();
-      static std::uint32_t cell_no = 0;
-      if (dbg) {
-        std::uint8_t kind = !steep ? 0 : (at_steep_rate(c.marks) ? 1 : 2);
-        for (std::uint32_t i = 0; i < n; ++i) {
-          std::uint8_t k = kind;
-          for (std::uint32_t j = 0; j < kept; ++j) if (out[j].tag == scratch[i].tag) { k |= 4; break; }
-          std::fwrite(&scratch[i].tag, 4, 1, dbg); std::fwrite(&cell_no, 4, 1, dbg); std::fwrite(&k, 1, 1, dbg);
-          float rr[4] = {dv.flat_rate, dv.steep_rate, c.marks.curvature, c.marks.threshold}; std::fwrite(rr, 4, 4, dbg);
-        }
-        ++cell_no;
-      }
-    }
     if (steep) {
       st.kept_steep += kept;
       ++st.cells_steep;
@@ -506,7 +488,7 @@ struct Simplifier::Impl : Stages {
     if (kThinBuilt && win.thinning()) set_hint(c, steep, kept);
     // The rate control's own-steep share: the cells reduced at the steep rate.
     const bool full = steep && at_steep_rate(c.marks);
-    rate.finished(c.seen, kept, full, steep && !full, dilated_mix(c.marks), over(c.marks));
+    rate.finished(c.seen, kept, full, steep && !full, dilated_mix(c.marks, rate.active()), over(c.marks));
     sync();
     if (dir < 0.0f) {  // a backwards pass: the points and the cell back where they were
       for (std::uint32_t i = 0; i < kept; ++i) negate_travel(out[i], cfg.travel_axis);
@@ -544,6 +526,7 @@ struct Simplifier::Impl : Stages {
     reduce_cell(id);
   }
 
+  static constexpr float kStratifiedUnder = 4.0f;
   // Kept points of scratch[0, n) go to out[]; returns their number.
   std::uint32_t reduce(const window::Cell& c, const double corner[3], std::uint32_t n, CellInfo* info) {
     if (n == 0) return 0;
@@ -611,8 +594,13 @@ struct Simplifier::Impl : Stages {
         // first to the cells whose own curvature is over the threshold, then to those near it.
         const float r1 = reduce::RateController::steep_rate(r, cfg.steep_keep, 1.0f);
         const float rs = at_steep_rate(c.marks) ? reduce::RateController::steep_rate(r, cfg.steep_keep, over(c.marks))
-                                                : r.flat + dilated_mix(c.marks) * (r1 - r.flat);
-        if (x_dilstrat() && target && !at_steep_rate(c.marks)) {
+                                                : r.flat + dilated_mix(c.marks, target) * (r1 - r.flat);
+        // Under a target, a cell steep by dilation only, or steep at a rate under kStratifiedUnder
+        // times the flat rate (the budget shared by curvature leaves a cell near the threshold
+        // little more than the plate's rate), is sampled as the plate is: stratified, by area and
+        // length at the flat rate at least. The sub-cubes' gravity centres, chosen by occupancy,
+        // kept one point of a 16-point strip of an end face seen edge-on (2026-12-25).
+        if (target && (!at_steep_rate(c.marks) || rs < kStratifiedUnder * r.flat)) {
           strat.set_point_area(point_area * thin_scale);
           return strat.sample(scratch, n, of_stored(rs), out, of_stored(r.flat));
         }

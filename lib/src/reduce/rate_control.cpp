@@ -2,7 +2,6 @@
 #include "seamstream/reduce/rate_control.hpp"
 
 #include <algorithm>
-#include <cstdlib>  // XXX
 
 namespace seamstream::reduce {
 
@@ -53,14 +52,17 @@ float RateController::per_curvature(const Rates& r, float steep_keep, float weig
   e[1] += phi_m;
   float w_cap = 0.0f, e_lin = 0.0f;
   for (unsigned b = 0; b < kOverBins; ++b) e_lin += e[b];
-  for (unsigned k = kOverBins; k-- > 0;) {  // bins above k at the cap
-    if (e_lin <= 0.0f) break;
+  for (unsigned k = kOverBins; k-- > 0;) {  // bins above k at the cap, k and below linear in X
+    if (w[k] <= 0.0f) continue;
+    const float mean = e[k] / w[k];  // bin k's mean over
     const float x = (budget - c * w_cap) / e_lin;
-    const float top = w[k] > 0.0f ? e[k] / w[k] : 0.0f;  // bin k's mean over
-    if (x <= 0.0f) return 0.0f;
-    if (top * x <= c) return x;
+    if (mean * x <= c) return std::max(x, 0.0f);
+    // Bin k at the cap too, unless that leaves too little for it to be: then it is at the cap's edge.
+    const float rest = e_lin - e[k];
+    const float x2 = rest > 0.0f ? (budget - c * (w_cap + w[k])) / rest : -1.0f;
+    if (x2 * mean < c) return c / mean;
     w_cap += w[k];
-    e_lin -= e[k];
+    e_lin = rest;
   }
   return 1e30f;
 }
@@ -102,8 +104,8 @@ Rates RateController::octree_rates(float steep_keep) const noexcept {
   }
   r.flat = std::clamp(r.flat, 0.0f, 1.0f);
   r.steep = std::clamp(r.steep, 0.0f, 1.0f);
-  r.per_curvature = std::getenv("SS_X_WATER") ? per_curvature(r, steep_keep, weight) : 1e30f;
-  r.flat_count = std::getenv("SS_X_FLATINT") ? std::max(r.flat - static_cast<float>(flat_over_) / kMixOne / kHorizon, 0.0f) : r.flat;
+  r.per_curvature = per_curvature(r, steep_keep, weight);
+  r.flat_count = std::max(r.flat - static_cast<float>(flat_over_) / kMixOne / kHorizon, 0.0f);
   return r;
 }
 

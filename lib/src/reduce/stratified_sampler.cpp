@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <cstdlib>  // XXX
 #include <limits>
 
 #include "seamstream/core/lanes.hpp"
@@ -28,7 +27,6 @@ constexpr std::uint32_t kCoveredPerStratum = 4;
 // A box this much shorter along an axis than along the next is a patch thin along it.
 constexpr float kClearlyThin = 0.5f;
 
-bool x_rowpad() { static const bool v = std::getenv("SS_X_ROWPAD") != nullptr; return v; }
 F4 load_xyzi(const Point& p) noexcept {
   F4 v;
   std::memcpy(&v, &p, sizeof v);  // x, y, z and intensity: the first 16 bytes of a Point
@@ -270,7 +268,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   // it one spacing long, the spacing the cell's own (its points a line over their extent along
   // the lines: a face seen at a grazing angle holds rows a millimetre apart where the plate's are
   // 0.2 mm), so a cell of two rows is two bands, not one gap between them.
-  if (x_rowpad() && point_area_ > 0.0f && travel_pad_ > 0.0f && travel_ != thin) {
+  if (point_area_ > 0.0f && travel_pad_ > 0.0f && travel_ != thin) {
     const unsigned along = au == travel_ ? av : au;
     const float lines = std::max(1.0f, std::round(ext[travel_] / travel_pad_));
     const float per_line = static_cast<float>(n) / lines;
