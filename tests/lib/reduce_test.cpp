@@ -351,6 +351,112 @@ TEST(StratifiedSampler, TwoFacesInACellKeepPointsOnBoth) {
   }
 }
 
+// set_point_area: a face seen edge-on in one cell: two rows 1.1 mm apart (a grazing sensor's)
+// on 8 scanlines 0.25 mm apart, where the plate's rows are 0.2 mm apart. Each row stands for a
+// band one of its own spacings wide, as each line does along the travel, so the cell is 2.2 mm
+// of bands across, not the 1.1 mm gap between them, and keeps by area about two plate strata a
+// row: no point farther than a plate stratum's side s0 = sqrt(0.05 / 0.06) = 0.91 mm from a kept
+// one. Without the rows' bands the cell asks 3 points for its 16 and a row holds one of them:
+// its far end 1.3 mm from a kept point.
+TEST(StratifiedSampler, RowsOfAFaceSeenEdgeOnAreBandsOfTheirOwnSpacing) {
+  Sampler smp(1024);
+  std::vector<ss::Point> v;
+  for (std::uint32_t line = 0; line < 8; ++line)
+    for (std::uint32_t row = 0; row < 2; ++row)
+      v.push_back({0.25f * static_cast<float>(line), 0.0f, -1.1f * static_cast<float>(row), 0.0f, row});
+  const auto n = static_cast<std::uint32_t>(v.size());
+  std::vector<ss::Point> out(n);
+  smp.s.set_travel(0, 0.25f);
+  smp.s.set_point_area(0.2f * 0.25f);
+  const float r = 0.06f, s0 = std::sqrt(0.05f / r);
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    smp.s.seed(seed);
+    const std::uint32_t k = smp.s.sample(v.data(), n, r, out.data());
+    float worst = 0.0f;
+    for (const auto& p : v) {
+      float best = 1e9f;
+      for (std::uint32_t j = 0; j < k; ++j) {
+        const float dx = p.x_mm - out[j].x_mm, dz = p.z_mm - out[j].z_mm;
+        best = std::min(best, std::sqrt(dx * dx + dz * dz));
+      }
+      worst = std::max(worst, best);
+    }
+    EXPECT_LE(worst, s0) << seed << " kept " << k;
+  }
+}
+
+// sample's r_area: a cell asked by its count at one rate keeps by area at another. A full plate
+// patch (11 x 11 points at the nominal density) asked for none by count keeps what its area asks
+// at r_area: with r_area 0.1, about 0.1 x 121.
+TEST(StratifiedSampler, TheAreaRuleKeepsItsOwnRate) {
+  Sampler smp(1024);
+  std::vector<ss::Point> v;
+  for (std::uint32_t i = 0; i < 11; ++i)
+    for (std::uint32_t j = 0; j < 11; ++j)
+      v.push_back({0.25f * static_cast<float>(i), 0.2f * static_cast<float>(j), 0.0f, 0.0f, 0});
+  const auto n = static_cast<std::uint32_t>(v.size());
+  std::vector<ss::Point> out(n);
+  smp.s.set_travel(0, 0.25f);
+  smp.s.set_point_area(0.2f * 0.25f);
+  const std::uint32_t k = smp.s.sample(v.data(), n, 0.0f, out.data(), 0.1f);
+  EXPECT_GE(k, 10u);
+  EXPECT_LE(k, 16u);
+}
+
+// When the steep cells cannot all keep the steep rate, the budget goes first to the cells of most
+// curvature over the threshold: 1,000 points at 32x the threshold keep steep_keep, 4,000 at 1x
+// (a warped plate just over it) what is left, and the rates still spend the target. One rate for
+// both (r.steep, as before 2026-12-25) keeps 0.28 of the bead's points, not 0.9.
+TEST(RateController, AShortSteepBudgetGoesFirstToTheCellsOfMostCurvature) {
+  rd::RateController rc;
+  rc.set_target(0.15f);
+  rc.set_flat_share(0.4f);
+  const auto cell = [&](std::uint32_t n, bool own, float over) {
+    rc.finished(n, static_cast<std::uint32_t>(0.15f * static_cast<float>(n) + 0.5f), own, false, 0.0f, over);
+  };
+  for (int i = 0; i < 70; ++i) cell(100, false, 1.0f);
+  for (int i = 0; i < 40; ++i) cell(100, true, 1.0f);
+  for (int i = 0; i < 10; ++i) cell(100, true, 32.0f);
+  ASSERT_NEAR(rc.corrected(), 0.15f, 1e-4f);
+  const rd::Rates r = rc.octree_rates(0.9f);
+  EXPECT_LT(r.steep, 0.5f);  // one rate for both: far under the cap
+  const float bead = rd::RateController::steep_rate(r, 0.9f, 32.0f), plate = rd::RateController::steep_rate(r, 0.9f, 1.0f);
+  EXPECT_NEAR(bead, 0.9f, 1e-4f);
+  EXPECT_LT(plate, r.steep);
+  EXPECT_GT(plate, r.flat);
+  const float spent = (7000.0f * r.flat + 4000.0f * plate + 1000.0f * bead) / 12000.0f;
+  EXPECT_NEAR(spent, 0.15f, 2e-3f);
+  // With room for every steep cell at the cap, curvature makes no difference.
+  rd::RateController roomy;
+  roomy.set_target(0.15f);
+  for (int i = 0; i < 110; ++i) roomy.finished(100, 15, false, false, 0.0f);
+  for (int i = 0; i < 10; ++i) roomy.finished(100, 15, true, false, 0.0f, i < 5 ? 1.0f : 32.0f);
+  const rd::Rates q = roomy.octree_rates(0.9f);
+  EXPECT_EQ(rd::RateController::steep_rate(q, 0.9f, 1.0f), q.steep);
+  EXPECT_EQ(rd::RateController::steep_rate(q, 0.9f, 32.0f), q.steep);
+}
+
+// Flat cells that keep more than their rate (the area rule in sparse cells) are asked less by
+// count after them (Rates::flat_count), never below 0, and the flat rate the area rule keeps by is
+// unchanged; cells that keep their rate leave the count at it.
+TEST(RateController, FlatCellsOverTheirRateAreAskedLessByCount) {
+  rd::RateController rc;
+  rc.set_target(0.15f);
+  for (int i = 0; i < 100; ++i) rc.finished(100, 15, false, false, 0.0f);
+  const rd::Rates before = rc.octree_rates(0.9f);
+  EXPECT_FLOAT_EQ(before.flat_count, before.flat);
+  const float f = before.flat;  // 0.15: no steep cell yet, the plate has the whole target
+  const auto kept = [&](float share) { return static_cast<std::uint32_t>(share * 100.0f + 0.5f); };
+  for (int i = 0; i < 20; ++i) rc.flat_finished(100, kept(2.0f * f), f);  // 15 points a cell over
+  const rd::Rates after = rc.octree_rates(0.9f);
+  EXPECT_FLOAT_EQ(after.flat, before.flat);
+  EXPECT_NEAR(after.flat_count, f - 300.0f / rd::RateController::kHorizonPoints, 1e-4f);
+  for (int i = 0; i < 10000; ++i) rc.flat_finished(100, 100, f);  // bounded: at most the flat rate
+  EXPECT_NEAR(rc.octree_rates(0.9f).flat_count, 0.0f, 1e-6f);
+  for (int i = 0; i < 100000; ++i) rc.flat_finished(100, 0, f);  // and paid back, no debt below 0
+  EXPECT_FLOAT_EQ(rc.octree_rates(0.9f).flat_count, rc.octree_rates(0.9f).flat);
+}
+
 // The samplers' rounding of counts and divisions against std::round: every half, its two float
 // neighbours and a spread of other values up to 4096; NaN and the negatives give 0.
 // The rates spend the target exactly when every cell keeps its rate: a hand-written budget over
