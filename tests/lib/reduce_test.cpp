@@ -404,9 +404,10 @@ TEST(StratifiedSampler, TheAreaRuleKeepsItsOwnRate) {
 }
 
 // When the steep cells cannot all keep the steep rate, the budget goes first to the cells of most
-// curvature over the threshold: 1,000 points at 32x the threshold keep steep_keep, 4,000 at 1x
+// curvature over the threshold: 1,000 points at 32x the threshold keep steep_keep, 6,000 at 1x
 // (a warped plate just over it) what is left, and the rates still spend the target. One rate for
-// both (r.steep, as before 2026-12-25) keeps 0.28 of the bead's points, not 0.9.
+// both (r.steep, as before 2026-12-25) keeps 0.21 of the bead's points, not 0.9. Only when that
+// one rate is under kByCurvatureUnder x the flat rate: with room, curvature makes no difference.
 TEST(RateController, AShortSteepBudgetGoesFirstToTheCellsOfMostCurvature) {
   rd::RateController rc;
   rc.set_target(0.15f);
@@ -414,19 +415,18 @@ TEST(RateController, AShortSteepBudgetGoesFirstToTheCellsOfMostCurvature) {
   const auto cell = [&](std::uint32_t n, bool own, float over) {
     rc.finished(n, static_cast<std::uint32_t>(0.15f * static_cast<float>(n) + 0.5f), own, false, 0.0f, over);
   };
-  for (int i = 0; i < 70; ++i) cell(100, false, 1.0f);
-  for (int i = 0; i < 40; ++i) cell(100, true, 1.0f);
+  for (int i = 0; i < 50; ++i) cell(100, false, 1.0f);
+  for (int i = 0; i < 60; ++i) cell(100, true, 1.0f);
   for (int i = 0; i < 10; ++i) cell(100, true, 32.0f);
   ASSERT_NEAR(rc.corrected(), 0.15f, 1e-4f);
   const rd::Rates r = rc.octree_rates(0.9f);
-  EXPECT_LT(r.steep, 0.5f);  // one rate for both: far under the cap
+  EXPECT_LT(r.steep, rd::RateController::kByCurvatureUnder * r.flat);  // one rate for both: 0.21
   const float bead = rd::RateController::steep_rate(r, 0.9f, 32.0f), plate = rd::RateController::steep_rate(r, 0.9f, 1.0f);
   EXPECT_NEAR(bead, 0.9f, 1e-4f);
   EXPECT_LT(plate, r.steep);
   EXPECT_GT(plate, r.flat);
-  const float spent = (7000.0f * r.flat + 4000.0f * plate + 1000.0f * bead) / 12000.0f;
+  const float spent = (5000.0f * r.flat + 6000.0f * plate + 1000.0f * bead) / 12000.0f;
   EXPECT_NEAR(spent, 0.15f, 2e-3f);
-  // With room for every steep cell at the cap, curvature makes no difference.
   rd::RateController roomy;
   roomy.set_target(0.15f);
   for (int i = 0; i < 110; ++i) roomy.finished(100, 15, false, false, 0.0f);

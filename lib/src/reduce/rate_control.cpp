@@ -33,12 +33,15 @@ float RateController::steep_share() const noexcept {
   return points_ > 1000 ? static_cast<float>(steep_points_ + dilated_points_) / static_cast<float>(points_) : 0.1f;
 }
 
+// Only when one rate for every steep cell would be under kByCurvatureUnder x the flat rate: the
+// steep cells are then hardly kept more densely than the plate, a sign that far more of the scan
+// reads steep than its features (a noiseless warped plate at the threshold: 49% of its points).
 // The steep budget over the flat rate, (r.steep - flat) x weight, shared by curvature: each
 // own-steep cell keeps flat + over x X, at most steep_keep (the cells of most curvature first at
 // it), the dilated share's at steep weight as over = 1. X from the bins: the highest k bins at the
 // cap, the rest linear in X.
 float RateController::per_curvature(const Rates& r, float steep_keep, float weight) const noexcept {
-  if (points_ <= 1000 || r.steep >= steep_keep || r.steep <= r.flat) return 1e30f;
+  if (points_ <= 1000 || r.steep >= steep_keep || r.steep >= kByCurvatureUnder * r.flat) return 1e30f;
   const float inv = 1.0f / static_cast<float>(points_);
   const float c = steep_keep - r.flat;
   const float budget = (r.steep - r.flat) * weight;

@@ -85,6 +85,8 @@ class RateController {
     return std::min(steep_keep, r.flat + std::min(over, kOverMax) * r.per_curvature);
   }
   static constexpr float kOverMax = 1024.0f;
+  /// The budget goes by curvature only when one steep rate would be under this x the flat rate.
+  static constexpr float kByCurvatureUnder = 4.0f;
 
  private:
   float per_curvature(const Rates& r, float steep_keep, float weight) const noexcept;
