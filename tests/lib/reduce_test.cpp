@@ -351,17 +351,17 @@ TEST(StratifiedSampler, TwoFacesInACellKeepPointsOnBoth) {
   }
 }
 
-// set_point_area: a face seen edge-on in one cell: two rows 1.1 mm apart (a grazing sensor's)
-// on 8 scanlines 0.25 mm apart, where the plate's rows are 0.2 mm apart. Each row stands for a
-// band one of its own spacings wide, as each line does along the travel, so the cell is 2.2 mm
-// of bands across, not the 1.1 mm gap between them, and keeps by area about two plate strata a
-// row: no point farther than a plate stratum's side s0 = sqrt(0.05 / 0.06) = 0.91 mm from a kept
-// one. Without the rows' bands the cell asks 3 points for its 16 and a row holds one of them:
-// its far end 1.3 mm from a kept point.
+// set_point_area: a face seen edge-on in one cell: two rows 1.1 mm apart (a grazing sensor's) on
+// 16 scanlines 0.25 mm apart, where the plate's rows are 0.2 mm apart. Each row stands for a band
+// one of its own spacings wide, as each line does along the travel, so the cell is 2.2 mm of bands
+// across, not the 1.1 mm between its rows, and keeps by area 11 points, 4 x 3 strata, a row of them
+// on each row: no point farther than a plate stratum's side s0 = sqrt(0.05 / 0.06) = 0.91 mm from
+// a kept one. Without the bands it asks 5 points in 5 x 1 strata, the two rows compete for each,
+// and a row's points are 1.1 mm and more from a kept point where the other row won.
 TEST(StratifiedSampler, RowsOfAFaceSeenEdgeOnAreBandsOfTheirOwnSpacing) {
   Sampler smp(1024);
   std::vector<ss::Point> v;
-  for (std::uint32_t line = 0; line < 8; ++line)
+  for (std::uint32_t line = 0; line < 16; ++line)
     for (std::uint32_t row = 0; row < 2; ++row)
       v.push_back({0.25f * static_cast<float>(line), 0.0f, -1.1f * static_cast<float>(row), 0.0f, row});
   const auto n = static_cast<std::uint32_t>(v.size());
