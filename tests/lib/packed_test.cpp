@@ -5,8 +5,10 @@
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "seamstream/core/crc32c.hpp"
 #include "seamstream/core/rng.hpp"
 #include "seamstream/host/harness.hpp"
 #include "seamstream/host/sim.hpp"
@@ -256,4 +258,68 @@ TEST(Packed, TheDefaultScanAt15PercentTakesAtMostTwoBytesAPoint) {
   EXPECT_LE(packed, 2.0);
   RecordProperty("packed_bytes_per_point", std::to_string(packed));
   std::printf("default scan at 15%%: packed %.3f, varint %.3f bytes a point\n", packed, varint);
+}
+
+namespace {
+
+// The bytes of the packed coder over every shape, every travel axis and rooms from the smallest to a
+// whole cloud (the take-back near the end of the room included), and of packed frames whose cells
+// come out of scanline order (a cell's points ahead of the previous cell's: the frame's ordering, ties
+// in travel among them) and whose travel spans more than the ordering's 32-bit keys hold. Returns the
+// CRC-32C of all of it.
+std::uint32_t packed_bytes_crc() {
+  std::uint32_t crc = 0;
+  for (int shape = 0; shape < 4; ++shape)
+    for (unsigned axis = 0; axis < 3; ++axis)
+      for (std::size_t cap : {std::size_t{16}, std::size_t{43}, std::size_t{200}, std::size_t{1355}, std::size_t{60000}}) {
+        const auto pts = cloud(shape, 3000, 11 + static_cast<std::uint64_t>(shape));
+        pk::Model m;
+        pk::Encoder e;
+        std::vector<std::uint8_t> buf(cap);
+        e.start(&m, buf.data(), cap, axis);
+        std::size_t n = 0;
+        while (n < pts.size() && e.put(pts[n])) ++n;
+        const std::size_t len = e.finish();
+        const std::uint32_t head[2] = {static_cast<std::uint32_t>(n), static_cast<std::uint32_t>(len)};
+        crc = seamstream::crc32c(head, sizeof head, crc);
+        crc = seamstream::crc32c(buf.data(), len, crc);
+      }
+  for (int shape = 0; shape < 2; ++shape) {
+    fr::EncoderConfig ec;
+    ec.max_frame_bytes = shape == 0 ? 1400 : 600;
+    fr::Encoder enc;
+    const bool ok = enc.init(ec, [](void* c, const std::uint8_t* f, std::size_t n) {
+      auto* x = static_cast<std::uint32_t*>(c);
+      *x = seamstream::crc32c(f, n, *x);
+    }, &crc);
+    EXPECT_TRUE(ok);
+    const auto pts = cloud(shape, 20000, 3);
+    std::vector<seamstream::Point> cell;
+    // Cells of 13 points (so they straddle scanlines), every other pair of cells swapped.
+    std::vector<std::vector<seamstream::Point>> cells;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      cell.push_back({static_cast<float>(pts[i].q[0]) * 0.01f, static_cast<float>(pts[i].q[1]) * 0.01f,
+                      static_cast<float>(pts[i].q[2]) * 0.01f, 0, 0});
+      if (cell.size() == 13 || i + 1 == pts.size()) {
+        cells.push_back(cell);
+        cell.clear();
+      }
+    }
+    for (std::size_t c = 0; c + 1 < cells.size(); c += 2) std::swap(cells[c], cells[c + 1]);
+    for (std::size_t c = 0; c < cells.size(); ++c)
+      enc.add_cell(cells[c].data(), cells[c].size(), c % 3 == 0 ? seamstream::PointClass::kSteep : seamstream::PointClass::kFlat,
+                   c, shape == 0 ? 0u : 2u);
+    enc.flush();
+    EXPECT_EQ(enc.stats().points + enc.stats().points_unrepresentable, pts.size());
+  }
+  return crc;
+}
+
+}  // namespace
+
+// The coder's bytes are a wire format (the robot side decodes them): any change to the coder's speed
+// must leave them as they are. The CRC below is what the coder at 2ed85f3 (2026-12-25) wrote.
+TEST(Packed, TheBytesAreThoseOfTheFormat) {
+  const std::uint32_t crc = packed_bytes_crc();
+  EXPECT_EQ(crc, 0x1be88198u) << std::hex << "crc 0x" << crc;
 }
