@@ -125,61 +125,81 @@ void Encoder::shift_low() noexcept {
   low_ = (low_ & 0x00FFFFFFu) << 8;
 }
 
-void Encoder::bit(std::uint16_t& p, unsigned b) noexcept {
-  if (logging_) {
-    if (nundo_ < kUndo) undo_[nundo_] = Undo{&p, p};
-    ++nundo_;
-  }
-  // Branch-free: the bit is data, a branch on it would be mispredicted half the time.
-  const std::uint32_t bound = (range_ >> kProbBits) * p;
-  const std::uint32_t one = 0u - (b & 1u);  // all ones for a 1
-  low_ += bound & one;
-  range_ = (bound & ~one) | ((range_ - bound) & one);
-  const unsigned up = p + (((1u << kProbBits) - p) >> kAdapt), down = p - (p >> kAdapt);
-  p = static_cast<std::uint16_t>((up & ~one) | (down & one));
-  while (range_ < kTop) {
-    range_ <<= 8;
+void Encoder::renormalize(std::uint64_t& low, std::uint32_t& range) noexcept {
+  low_ = low;
+  do {
+    range <<= 8;
     shift_low();
-  }
+  } while (range < kTop);
+  low = low_;
 }
 
-void Encoder::direct(std::uint64_t v, unsigned nbits) noexcept {
-  while (nbits-- > 0) {
-    range_ >>= 1;
-    if ((v >> nbits) & 1u) low_ += range_;
-    while (range_ < kTop) {
-      range_ <<= 8;
-      shift_low();
+template <bool kLog>
+struct Encoder::Local {
+  Encoder& e;
+  std::uint64_t low;
+  std::uint32_t range;
+
+  explicit Local(Encoder& enc) noexcept : e(enc), low(enc.low_), range(enc.range_) {}
+  ~Local() {
+    e.low_ = low;
+    e.range_ = range;
+  }
+  Local(const Local&) = delete;
+  Local& operator=(const Local&) = delete;
+
+  [[gnu::always_inline]] void bit(std::uint16_t& p, unsigned b) noexcept {
+    if constexpr (kLog) {
+      if (e.nundo_ < kUndo) e.undo_[e.nundo_] = Undo{&p, p};
+      ++e.nundo_;
+    }
+    // Branch-free: the bit is data, a branch on it would be mispredicted half the time.
+    const std::uint32_t pv = p;
+    const std::uint32_t bound = (range >> kProbBits) * pv;
+    const std::uint32_t one = 0u - (b & 1u);  // all ones for a 1
+    low += bound & one;
+    range = (bound & ~one) | ((range - bound) & one);
+    const std::uint32_t up = pv + (((1u << kProbBits) - pv) >> kAdapt), down = pv - (pv >> kAdapt);
+    p = static_cast<std::uint16_t>((up & ~one) | (down & one));
+    if (range < kTop) [[unlikely]] e.renormalize(low, range);
+  }
+
+  // nbits <= 31 bits of v, the highest first.
+  [[gnu::always_inline]] void direct(std::uint32_t v, unsigned nbits) noexcept {
+    while (nbits-- > 0) {
+      range >>= 1;
+      low += range & (0u - ((v >> nbits) & 1u));
+      if (range < kTop) [[unlikely]] e.renormalize(low, range);
     }
   }
-}
 
-void Encoder::value(Model::Value& m, std::uint64_t v) noexcept {
-  const unsigned n = bit_length(v);  // 0 .. 33 for the values coded here
-  unsigned node = 1;
-  for (int i = 5; i >= 0; --i) {
-    const unsigned b = (n >> i) & 1u;
-    bit(m.len[node], b);
-    node = node * 2 + b;
+  // Its bit length on the 6-level tree (the node at level k: the length's top k bits under a 1),
+  // then its two bits below the top one, adaptive, then the rest direct.
+  [[gnu::always_inline]] void value(Model::Value& m, std::uint64_t v) noexcept {
+    const unsigned n = bit_length(v);  // 0 .. 33 for the values coded here
+    bit(m.len[1], n >> 5);
+    bit(m.len[2u | (n >> 5)], (n >> 4) & 1u);
+    bit(m.len[4u | (n >> 4)], (n >> 3) & 1u);
+    bit(m.len[8u | (n >> 3)], (n >> 2) & 1u);
+    bit(m.len[16u | (n >> 2)], (n >> 1) & 1u);
+    bit(m.len[32u | (n >> 1)], n & 1u);
+    if (n < 2) return;
+    const unsigned t1 = static_cast<unsigned>(v >> (n - 2)) & 1u;
+    bit(m.m1[n], t1);
+    if (n < 3) return;
+    bit(m.m2[n][t1], static_cast<unsigned>(v >> (n - 3)) & 1u);
+    direct(static_cast<std::uint32_t>(v), n - 3);  // n - 3 <= 30 bits: the low word holds them
   }
-  if (n < 2) return;
-  const unsigned t1 = static_cast<unsigned>(v >> (n - 2)) & 1u;
-  bit(m.m1[n], t1);
-  if (n < 3) return;
-  bit(m.m2[n][t1], static_cast<unsigned>(v >> (n - 3)) & 1u);
-  direct(v, n - 3);
-}
+};
 
 bool Encoder::put(const QPoint& p) noexcept {
   if (size_after_finish() + kWorstPoint <= cap_) {  // it fits whatever it costs: nothing to take back
-    logging_ = false;
-    code(p);
+    code<false>(p);
     ++n_;
     return true;
   }
   // Near the end: taken back whole if it does not fit (the coder's state, the history and the
   // models it touched).
-  logging_ = true;
   const std::uint64_t low = low_;
   const std::size_t cache_size = cache_size_;
   const std::uint32_t range = range_;
@@ -188,7 +208,7 @@ bool Encoder::put(const QPoint& p) noexcept {
   const bool first_byte = first_byte_;
   const History h = h_;
   nundo_ = 0;
-  code(p);
+  code<true>(p);
   if (!overflow_ && nundo_ <= kUndo && size_after_finish() <= cap_) {
     ++n_;
     return true;
@@ -206,11 +226,13 @@ bool Encoder::put(const QPoint& p) noexcept {
   return false;
 }
 
+template <bool kLog>
 void Encoder::code(const QPoint& p) noexcept {
+  Local<kLog> c(*this);
   const std::int64_t q[3] = {p.q[ta_], p.q[a0_], p.q[a1_]};  // travel, then the two across axes
   if (!h_.any) {
     for (int k = 0; k < 3; ++k) {
-      value(m_->first[k], magnitude(q[k]) * 2u + (q[k] < 0 ? 1u : 0u));
+      c.value(m_->first[k], magnitude(q[k]) * 2u + (q[k] < 0 ? 1u : 0u));
       h_.line0[k] = q[k];
     }
     h_.any = true;
@@ -218,14 +240,14 @@ void Encoder::code(const QPoint& p) noexcept {
   } else {
     const std::int64_t dt = q[0] - h_.p1[0];
     const unsigned nl = dt != 0 ? 1u : 0u;
-    bit(m_->new_line[h_.p2_on_line ? 1 : 0], nl);
+    c.bit(m_->new_line[h_.p2_on_line ? 1 : 0], nl);
     if (nl) {
-      value(m_->line_dt, magnitude(dt) - 1u);
-      bit(m_->sign_dt, dt < 0 ? 1u : 0u);
+      c.value(m_->line_dt, magnitude(dt) - 1u);
+      c.bit(m_->sign_dt, dt < 0 ? 1u : 0u);
       for (int k = 0; k < 2; ++k) {
         const std::int64_t du = q[1 + k] - h_.line0[1 + k];
-        value(m_->line_u[k], magnitude(du));
-        if (du != 0) bit(m_->sign_line[k], du < 0 ? 1u : 0u);
+        c.value(m_->line_u[k], magnitude(du));
+        if (du != 0) c.bit(m_->sign_line[k], du < 0 ? 1u : 0u);
       }
       for (int k = 0; k < 3; ++k) h_.line0[k] = q[k];
       h_.p2_on_line = false;
@@ -235,19 +257,19 @@ void Encoder::code(const QPoint& p) noexcept {
       const std::int64_t s[2] = {q[1] - h_.p1[1], q[2] - h_.p1[2]};
       const std::int64_t along = s[dir.a] * dir.sign;
       const unsigned ac = h_.along_ctx;
-      value(m_->along[ac], magnitude(along));
-      if (along != 0) bit(m_->sign_along[ac], along < 0 ? 1u : 0u);
+      c.value(m_->along[ac], magnitude(along));
+      if (along != 0) c.bit(m_->sign_along[ac], along < 0 ? 1u : 0u);
       const std::int64_t perp = s[dir.b] - across_prediction(dir, s[dir.a]);
       const unsigned alen = bit_length(magnitude(along)), pc = perp_ctx(alen);
-      value(m_->perp[pc], magnitude(perp));
-      if (perp != 0) bit(m_->sign_perp[pc], perp < 0 ? 1u : 0u);
+      c.value(m_->perp[pc], magnitude(perp));
+      if (perp != 0) c.bit(m_->sign_perp[pc], perp < 0 ? 1u : 0u);
       h_.along_ctx = along_ctx(alen);
       h_.last_dir[0] = s[0];
       h_.last_dir[1] = s[1];
       h_.p2_on_line = true;
     }
   }
-  bit(m_->cls[prev_cls_], p.cls & 1u);
+  c.bit(m_->cls[prev_cls_], p.cls & 1u);
   prev_cls_ = static_cast<std::uint8_t>(p.cls & 1u);
   for (int k = 0; k < 3; ++k) {
     h_.p2[k] = h_.p1[k];

@@ -66,10 +66,13 @@ class Encoder {
     std::uint16_t* p;
     std::uint16_t v;
   };
+  // The coder's range and low live in a local object for a point's code (in registers), its
+  // decisions inlined; kLog records what each adaptive bit changes, for put()'s take-back.
+  template <bool kLog>
+  struct Local;
+  template <bool kLog>
   void code(const QPoint& p) noexcept;
-  void bit(std::uint16_t& p, unsigned b) noexcept;
-  void direct(std::uint64_t v, unsigned nbits) noexcept;
-  void value(Model::Value& m, std::uint64_t v) noexcept;
+  void renormalize(std::uint64_t& low, std::uint32_t& range) noexcept;  // range < 2^24: out of line
   void shift_low() noexcept;
   void out(std::uint8_t b) noexcept;
   // The code's length if it ended now: every pending byte, the 5 flushed ones, less the first.
@@ -88,7 +91,6 @@ class Encoder {
   // A point's longest code: 29 adaptive bits of at most 8.1 bits each (probabilities stay within
   // [15, 4081] / 4096) and 90 direct bits, 41 bytes, with room for the coder's last bytes.
   static constexpr std::size_t kWorstPoint = 64;
-  bool logging_ = false;
   Undo undo_[kUndo];
   std::size_t nundo_ = 0;
   std::uint8_t prev_cls_ = 0;
