@@ -1,6 +1,7 @@
 #include "seamstream/proto/out/packed.hpp"
 
 #include <limits>
+#include <type_traits>
 
 namespace seamstream::proto::packed {
 
@@ -21,23 +22,33 @@ void reset_value(Model::Value& v) noexcept {
 inline unsigned bit_length(std::uint64_t v) noexcept {
   return v == 0 ? 0u : 64u - static_cast<unsigned>(__builtin_clzll(v));  // CLZ on every target
 }
-inline std::uint64_t magnitude(std::int64_t v) noexcept {
-  return v < 0 ? static_cast<std::uint64_t>(-(v + 1)) + 1u : static_cast<std::uint64_t>(v);
+inline unsigned bit_length(std::uint32_t v) noexcept {
+  return v == 0 ? 0u : 32u - static_cast<unsigned>(__builtin_clz(v));
+}
+// The magnitude of v in its unsigned type (std::int32_t or std::int64_t).
+template <class I>
+inline std::make_unsigned_t<I> magnitude(I v) noexcept {
+  using U = std::make_unsigned_t<I>;
+  return v < 0 ? static_cast<U>(static_cast<U>(-(v + 1)) + 1u) : static_cast<U>(v);
 }
 inline unsigned along_ctx(unsigned len) noexcept { return len <= 5 ? 0u : len <= 8 ? 1u : 2u; }
 inline unsigned perp_ctx(unsigned len) noexcept { return len <= 4 ? 0u : len <= 6 ? 1u : len <= 8 ? 2u : 3u; }
 
 // The same-scanline prediction, shared by both sides: the scanline's direction at its last point
 // (the step between its last two points, or the last direction seen when the scanline has only
-// one point yet), its dominant axis a and that axis' sign.
-struct Direction {
-  std::int64_t d[2];
+// one point yet), its dominant axis a and that axis' sign. In I = std::int32_t only where the
+// values fit (the encoder's small points): the same results as in std::int64_t.
+template <class I>
+struct DirectionOf {
+  I d[2];
   unsigned a, b;
-  std::int64_t sign;
+  I sign;
 };
-inline Direction direction(const std::int64_t d0, const std::int64_t d1) noexcept {
-  Direction r{{d0, d1}, 0, 1, 1};
-  const std::uint64_t m0 = magnitude(d0), m1 = magnitude(d1);
+using Direction = DirectionOf<std::int64_t>;
+template <class I>
+inline DirectionOf<I> direction(const I d0, const I d1) noexcept {
+  DirectionOf<I> r{{d0, d1}, 0, 1, 1};
+  const auto m0 = magnitude(d0), m1 = magnitude(d1);
   if (m1 > m0) {
     r.a = 1;
     r.b = 0;
@@ -46,10 +57,12 @@ inline Direction direction(const std::int64_t d0, const std::int64_t d1) noexcep
   return r;
 }
 // The across part's prediction from the along part: the straight continuation of the scanline.
-inline std::int64_t across_prediction(const Direction& dir, std::int64_t step_a) noexcept {
-  const std::int64_t da = dir.d[dir.a], db = dir.d[dir.b];
+template <class I>
+inline I across_prediction(const DirectionOf<I>& dir, I step_a) noexcept {
+  const I da = dir.d[dir.a], db = dir.d[dir.b];
   if (da == 0 || step_a >= kPredictMax || step_a <= -kPredictMax || db >= kPredictMax || db <= -kPredictMax) return 0;
-  return quotient(step_a * db, da);  // |step_a * db| < 2^40
+  // |step_a * db| < 2^40; the quotient's magnitude is at most |step_a| (|db| <= |da|): fits in I.
+  return static_cast<I>(quotient(static_cast<std::int64_t>(step_a) * db, da));
 }
 
 }  // namespace
@@ -175,7 +188,8 @@ struct Encoder::Local {
 
   // Its bit length on the 6-level tree (the node at level k: the length's top k bits under a 1),
   // then its two bits below the top one, adaptive, then the rest direct.
-  [[gnu::always_inline]] void value(Model::Value& m, std::uint64_t v) noexcept {
+  template <class V>  // std::uint32_t or std::uint64_t
+  [[gnu::always_inline]] void value(Model::Value& m, V v) noexcept {
     const unsigned n = bit_length(v);  // 0 .. 33 for the values coded here
     bit(m.len[1], n >> 5);
     bit(m.len[2u | (n >> 5)], (n >> 4) & 1u);
@@ -193,8 +207,12 @@ struct Encoder::Local {
 };
 
 bool Encoder::put(const QPoint& p) noexcept {
+  constexpr std::int32_t kSmall = std::int32_t{1} << 29;
+  const bool small = p.q[0] > -kSmall && p.q[0] < kSmall && p.q[1] > -kSmall && p.q[1] < kSmall && p.q[2] > -kSmall &&
+                     p.q[2] < kSmall;
   if (size_after_finish() + kWorstPoint <= cap_) {  // it fits whatever it costs: nothing to take back
-    code<false>(p);
+    if (small && h_.small_p1 && h_.small_p2 && h_.small_line0 && h_.small_dir) code<false, std::int32_t>(p, small);
+    else code<false, std::int64_t>(p, small);
     ++n_;
     return true;
   }
@@ -208,7 +226,7 @@ bool Encoder::put(const QPoint& p) noexcept {
   const bool first_byte = first_byte_;
   const History h = h_;
   nundo_ = 0;
-  code<true>(p);
+  code<true, std::int64_t>(p, small);
   if (!overflow_ && nundo_ <= kUndo && size_after_finish() <= cap_) {
     ++n_;
     return true;
@@ -226,46 +244,51 @@ bool Encoder::put(const QPoint& p) noexcept {
   return false;
 }
 
-template <bool kLog>
-void Encoder::code(const QPoint& p) noexcept {
+template <bool kLog, class I>
+void Encoder::code(const QPoint& p, bool small) noexcept {
   Local<kLog> c(*this);
-  const std::int64_t q[3] = {p.q[ta_], p.q[a0_], p.q[a1_]};  // travel, then the two across axes
+  const I q[3] = {p.q[ta_], p.q[a0_], p.q[a1_]};  // travel, then the two across axes
+  const auto hist = [](std::int64_t v) { return static_cast<I>(v); };  // exact: see History::small_*
   if (!h_.any) {
     for (int k = 0; k < 3; ++k) {
       c.value(m_->first[k], magnitude(q[k]) * 2u + (q[k] < 0 ? 1u : 0u));
       h_.line0[k] = q[k];
     }
+    h_.small_line0 = small;
     h_.any = true;
     h_.p2_on_line = false;
   } else {
-    const std::int64_t dt = q[0] - h_.p1[0];
+    const I dt = q[0] - hist(h_.p1[0]);
     const unsigned nl = dt != 0 ? 1u : 0u;
     c.bit(m_->new_line[h_.p2_on_line ? 1 : 0], nl);
     if (nl) {
       c.value(m_->line_dt, magnitude(dt) - 1u);
       c.bit(m_->sign_dt, dt < 0 ? 1u : 0u);
       for (int k = 0; k < 2; ++k) {
-        const std::int64_t du = q[1 + k] - h_.line0[1 + k];
+        const I du = q[1 + k] - hist(h_.line0[1 + k]);
         c.value(m_->line_u[k], magnitude(du));
         if (du != 0) c.bit(m_->sign_line[k], du < 0 ? 1u : 0u);
       }
       for (int k = 0; k < 3; ++k) h_.line0[k] = q[k];
+      h_.small_line0 = small;
       h_.p2_on_line = false;
     } else {
-      const Direction dir = h_.p2_on_line ? direction(h_.p1[1] - h_.p2[1], h_.p1[2] - h_.p2[2])
-                                          : direction(h_.last_dir[0], h_.last_dir[1]);
-      const std::int64_t s[2] = {q[1] - h_.p1[1], q[2] - h_.p1[2]};
-      const std::int64_t along = s[dir.a] * dir.sign;
+      const DirectionOf<I> dir = h_.p2_on_line ? direction<I>(hist(h_.p1[1]) - hist(h_.p2[1]), hist(h_.p1[2]) - hist(h_.p2[2]))
+                                               : direction<I>(hist(h_.last_dir[0]), hist(h_.last_dir[1]));
+      const I s[2] = {q[1] - hist(h_.p1[1]), q[2] - hist(h_.p1[2])};
+      const I along = s[dir.a] * dir.sign;
       const unsigned ac = h_.along_ctx;
-      c.value(m_->along[ac], magnitude(along));
+      const auto amag = magnitude(along);
+      c.value(m_->along[ac], amag);
       if (along != 0) c.bit(m_->sign_along[ac], along < 0 ? 1u : 0u);
-      const std::int64_t perp = s[dir.b] - across_prediction(dir, s[dir.a]);
-      const unsigned alen = bit_length(magnitude(along)), pc = perp_ctx(alen);
+      const I perp = s[dir.b] - across_prediction(dir, s[dir.a]);
+      const unsigned alen = bit_length(amag), pc = perp_ctx(alen);
       c.value(m_->perp[pc], magnitude(perp));
       if (perp != 0) c.bit(m_->sign_perp[pc], perp < 0 ? 1u : 0u);
       h_.along_ctx = along_ctx(alen);
       h_.last_dir[0] = s[0];
       h_.last_dir[1] = s[1];
+      h_.small_dir = small && h_.small_p1;  // |q - p1| < 2^30
       h_.p2_on_line = true;
     }
   }
@@ -275,6 +298,8 @@ void Encoder::code(const QPoint& p) noexcept {
     h_.p2[k] = h_.p1[k];
     h_.p1[k] = q[k];
   }
+  h_.small_p2 = h_.small_p1;
+  h_.small_p1 = small;
 }
 
 std::size_t Encoder::finish() noexcept {

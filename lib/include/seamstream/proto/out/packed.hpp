@@ -48,6 +48,9 @@ struct History {
   std::int64_t last_dir[2];  ///< the last step along a scanline, for a scanline's second point
   unsigned along_ctx = 0;
   bool any = false, p2_on_line = false;
+  // The encoder's: p1, p2 and line0 within +-2^29 and last_dir within +-2^30, so that every
+  // difference and value of the next point (its own within +-2^29 too) is exact in 32 bits.
+  bool small_p1 = true, small_p2 = true, small_line0 = true, small_dir = true;
 };
 
 /// Codes points into out[0, cap). A point that would not fit is taken back whole (the models and
@@ -70,8 +73,10 @@ class Encoder {
   // decisions inlined; kLog records what each adaptive bit changes, for put()'s take-back.
   template <bool kLog>
   struct Local;
-  template <bool kLog>
-  void code(const QPoint& p) noexcept;
+  // I: the integer type of the point's differences, std::int32_t when History::small_* and the
+  // point allow (the same values as in std::int64_t: a 32-bit core's cost), else std::int64_t.
+  template <bool kLog, class I>
+  void code(const QPoint& p, bool small) noexcept;
   void renormalize(std::uint64_t& low, std::uint32_t& range) noexcept;  // range < 2^24: out of line
   void shift_low() noexcept;
   void out(std::uint8_t b) noexcept;
