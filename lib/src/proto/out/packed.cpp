@@ -166,14 +166,16 @@ struct Encoder::Local {
       if (e.nundo_ < kUndo) e.undo_[e.nundo_] = Undo{&p, p};
       ++e.nundo_;
     }
-    // Branch-free: the bit is data, a branch on it would be mispredicted half the time.
     const std::uint32_t pv = p;
     const std::uint32_t bound = (range >> kProbBits) * pv;
-    const std::uint32_t one = 0u - (b & 1u);  // all ones for a 1
-    low += bound & one;
-    range = (bound & ~one) | ((range - bound) & one);
-    const std::uint32_t up = pv + (((1u << kProbBits) - pv) >> kAdapt), down = pv - (pv >> kAdapt);
-    p = static_cast<std::uint16_t>((up & ~one) | (down & one));
+    // Selects, not branches (conditional moves; IT blocks on Thumb-2): the bit is data. The
+    // probability moves a sixteenth of the way to 4096 for a 0, p - floor(p / 16) for a 1: that is
+    // p + floor((15 - p) / 16), one arithmetic shift for both.
+    const bool one = (b & 1u) != 0;
+    const std::int32_t toward = one ? std::int32_t{(1 << kAdapt) - 1} : std::int32_t{1 << kProbBits};
+    p = static_cast<std::uint16_t>(static_cast<std::int32_t>(pv) + ((toward - static_cast<std::int32_t>(pv)) >> kAdapt));
+    low += one ? bound : 0u;
+    range = one ? range - bound : bound;
     if (range < kTop) [[unlikely]] e.renormalize(low, range);
   }
 
