@@ -117,7 +117,22 @@ void Encoder::emit_packed(bool force) noexcept {
     t1 = pend_[i].q[ta] > t1 ? pend_[i].q[ta] : t1;
   }
   static_assert(kPending <= 2048, "the index takes 11 bits of a key");
-  if (t1 - t0 < (std::int64_t{1} << 21)) {
+  static_assert(kPending <= 65535, "a bucket's count is 16 bits");
+  if (t1 - t0 < static_cast<std::int64_t>(kTravelBuckets)) {
+    // The usual case (a few scanlines wait): a counting sort by t - t0, stable, so ties stay as
+    // they came: the order the keys below give, at a fraction of a comparison sort's cost.
+    const std::size_t nb = static_cast<std::size_t>(t1 - t0) + 1;
+    std::uint16_t* c = tcount_;
+    for (std::size_t b = 0; b < nb; ++b) c[b] = 0;
+    for (std::size_t i = 0; i < npend_; ++i) ++c[pend_[i].q[ta] - t0];
+    std::uint16_t sum = 0;
+    for (std::size_t b = 0; b < nb; ++b) {
+      const std::uint16_t k = c[b];
+      c[b] = sum;
+      sum = static_cast<std::uint16_t>(sum + k);
+    }
+    for (std::size_t i = 0; i < npend_; ++i) order_[c[pend_[i].q[ta] - t0]++] = static_cast<std::uint32_t>(i);
+  } else if (t1 - t0 < (std::int64_t{1} << 21)) {
     for (std::size_t i = 0; i < npend_; ++i) order_[i] = static_cast<std::uint32_t>((pend_[i].q[ta] - t0) << 11) | static_cast<std::uint32_t>(i);
     std::sort(order_, order_ + npend_);
     for (std::size_t i = 0; i < npend_; ++i) order_[i] &= 0x7FFu;

@@ -130,6 +130,8 @@ class Encoder {
   static constexpr std::size_t kPending = 2048;
   packed::QPoint pend_[kPending];
   std::uint32_t order_[kPending];
+  static constexpr std::size_t kTravelBuckets = 1024;  // the counting sort's, for a travel span below it
+  std::uint16_t tcount_[kTravelBuckets];
   std::size_t npend_ = 0, want_ = 0;
   unsigned pend_axis_ = 0;
   packed::Model model_;
