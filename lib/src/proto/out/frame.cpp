@@ -146,16 +146,13 @@ void Encoder::emit_packed(bool force) noexcept {
   packed::Encoder& e = coder_;
   e.start(&model_, buf_ + kHeaderBytes + 1, room, ta);
   std::size_t n = 0, runs = 0;
-  std::int64_t tmin = INT64_MAX, tmax = INT64_MIN;
-  std::uint8_t prev = 0;
+  std::uint8_t prev = 0xFF;  // no class: the first point starts a run
   static_assert(kPending <= 65535, "a frame's point count is 16 bits");
   while (n < npend_) {
     packed::QPoint& p = pend_[order_[n]];
     if (!e.put(p)) break;
-    if (n == 0 || p.cls != prev) ++runs;
+    runs += p.cls != prev ? 1u : 0u;
     prev = p.cls;
-    tmin = p.q[ta] < tmin ? p.q[ta] : tmin;
-    tmax = p.q[ta] > tmax ? p.q[ta] : tmax;
     p.cls = static_cast<std::uint8_t>(p.cls | 0x80u);  // sent
     ++n;
   }
@@ -164,6 +161,8 @@ void Encoder::emit_packed(bool force) noexcept {
     npend_ = 0;
     return;
   }
+  // Coded in travel order: the first point's travel is the frame's least, the last one's its most.
+  const std::int64_t tmin = pend_[order_[0]].q[ta], tmax = pend_[order_[n - 1]].q[ta];
   const std::size_t coded = e.finish();
   {  // how many points the next frame should wait for: as many as this one's bytes a point fill it
     const std::size_t w = n * room / (coded > 0 ? coded : 1) + n / 32 + 2;
