@@ -212,14 +212,18 @@ bool Encoder::put(const QPoint& p) noexcept {
   constexpr std::int32_t kSmall = std::int32_t{1} << 29;
   const bool small = p.q[0] > -kSmall && p.q[0] < kSmall && p.q[1] > -kSmall && p.q[1] < kSmall && p.q[2] > -kSmall &&
                      p.q[2] < kSmall;
-  if (size_after_finish() + kWorstPoint <= cap_) {  // it fits whatever it costs: nothing to take back
+  if (size_after_finish() + kWorstPoint <= cap_) [[likely]] {  // it fits whatever it costs: nothing to take back
     if (small && h_.small_p1 && h_.small_p2 && h_.small_line0 && h_.small_dir) code<false, std::int32_t>(p, small);
     else code<false, std::int64_t>(p, small);
     ++n_;
     return true;
   }
-  // Near the end: taken back whole if it does not fit (the coder's state, the history and the
-  // models it touched).
+  return put_near_end(p, small);
+}
+
+// Near the end: taken back whole if it does not fit (the coder's state, the history and the
+// models it touched). Out of line: put()'s common case needs no frame for these copies.
+bool Encoder::put_near_end(const QPoint& p, bool small) noexcept {
   const std::uint64_t low = low_;
   const std::size_t cache_size = cache_size_;
   const std::uint32_t range = range_;
