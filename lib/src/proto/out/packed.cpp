@@ -255,11 +255,14 @@ void Encoder::code(const QPoint& p, bool small) noexcept {
   Local<kLog> c(*this);
   const I q[3] = {p.q[ta_], p.q[a0_], p.q[a1_]};  // travel, then the two across axes
   const auto hist = [](std::int64_t v) { return static_cast<I>(v); };  // exact: see History::small_*
+  const std::int32_t* const pq = p.q;
   if (!h_.any) {
     for (int k = 0; k < 3; ++k) {
       c.value(m_->first[k], magnitude(q[k]) * 2u + (q[k] < 0 ? 1u : 0u));
-      h_.line0[k] = q[k];
     }
+    h_.line0[0] = pq[ta_];
+    h_.line0[1] = pq[a0_];
+    h_.line0[2] = pq[a1_];
     h_.small_line0 = small;
     h_.any = true;
     h_.p2_on_line = false;
@@ -275,7 +278,9 @@ void Encoder::code(const QPoint& p, bool small) noexcept {
         c.value(m_->line_u[k], magnitude(du));
         if (du != 0) c.bit(m_->sign_line[k], du < 0 ? 1u : 0u);
       }
-      for (int k = 0; k < 3; ++k) h_.line0[k] = q[k];
+      h_.line0[0] = pq[ta_];
+      h_.line0[1] = pq[a0_];
+      h_.line0[2] = pq[a1_];
       h_.small_line0 = small;
       h_.p2_on_line = false;
     } else {
@@ -300,10 +305,10 @@ void Encoder::code(const QPoint& p, bool small) noexcept {
   }
   c.bit(m_->cls[prev_cls_], p.cls & 1u);
   prev_cls_ = static_cast<std::uint8_t>(p.cls & 1u);
-  for (int k = 0; k < 3; ++k) {
-    h_.p2[k] = h_.p1[k];
-    h_.p1[k] = q[k];
-  }
+  for (int k = 0; k < 3; ++k) h_.p2[k] = h_.p1[k];
+  h_.p1[0] = pq[ta_];
+  h_.p1[1] = pq[a0_];
+  h_.p1[2] = pq[a1_];
   h_.small_p2 = h_.small_p1;
   h_.small_p1 = small;
 }
@@ -398,6 +403,15 @@ bool Decoder::value(Model::Value& m, std::uint64_t* v) noexcept {
   return true;
 }
 
+bool Decoder::in_range(const std::int64_t q[3]) noexcept {
+  for (int k = 0; k < 3; ++k)
+    if (q[k] > kLimit || q[k] < -kLimit) {
+      bad_ = true;
+      return false;
+    }
+  return true;
+}
+
 bool Decoder::next(QPoint* out) noexcept {
   if (bad_) return false;
   std::int64_t q[3];
@@ -409,8 +423,9 @@ bool Decoder::next(QPoint* out) noexcept {
     for (int k = 0; k < 3; ++k) {
       if (!value(m_->first[k], &v)) return false;
       q[k] = signed_of(v >> 1, static_cast<unsigned>(v & 1u));
-      h_.line0[k] = q[k];
     }
+    if (!in_range(q)) return false;
+    for (int k = 0; k < 3; ++k) h_.line0[k] = static_cast<std::int32_t>(q[k]);
     h_.any = true;
     h_.p2_on_line = false;
   } else {
@@ -422,10 +437,11 @@ bool Decoder::next(QPoint* out) noexcept {
         if (!value(m_->line_u[k], &v)) return false;
         q[1 + k] = h_.line0[1 + k] + (v != 0 ? signed_of(v, bit(m_->sign_line[k])) : 0);
       }
-      for (int k = 0; k < 3; ++k) h_.line0[k] = q[k];
+      if (!in_range(q)) return false;
+      for (int k = 0; k < 3; ++k) h_.line0[k] = static_cast<std::int32_t>(q[k]);
       h_.p2_on_line = false;
     } else {
-      const Direction dir = h_.p2_on_line ? direction(h_.p1[1] - h_.p2[1], h_.p1[2] - h_.p2[2])
+      const Direction dir = h_.p2_on_line ? direction(std::int64_t{h_.p1[1]} - h_.p2[1], std::int64_t{h_.p1[2]} - h_.p2[2])
                                           : direction(h_.last_dir[0], h_.last_dir[1]);
       const unsigned ac = h_.along_ctx;
       if (!value(m_->along[ac], &v)) return false;
@@ -447,13 +463,10 @@ bool Decoder::next(QPoint* out) noexcept {
   }
   const unsigned c = bit(m_->cls[prev_cls_]);
   prev_cls_ = static_cast<std::uint8_t>(c);
+  if (!in_range(q)) return false;
   for (int k = 0; k < 3; ++k) {
-    if (q[k] > kLimit || q[k] < -kLimit) {
-      bad_ = true;
-      return false;
-    }
     h_.p2[k] = h_.p1[k];
-    h_.p1[k] = q[k];
+    h_.p1[k] = static_cast<std::int32_t>(q[k]);
   }
   if (bad_) return false;
   out->q[ta_] = static_cast<std::int32_t>(q[0]);

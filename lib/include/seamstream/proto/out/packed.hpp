@@ -44,7 +44,7 @@ struct Model {
 /// What the coder remembers of the points before: the scanline's last two points and the
 /// previous scanline's first point.
 struct History {
-  std::int64_t p1[3], p2[3], line0[3];
+  std::int32_t p1[3], p2[3], line0[3];  ///< points as coded: int32 (a decoded one once checked)
   std::int64_t last_dir[2];  ///< the last step along a scanline, for a scanline's second point
   unsigned along_ctx = 0;
   bool any = false, p2_on_line = false;
@@ -116,6 +116,7 @@ class Decoder {
   std::uint64_t direct(unsigned nbits) noexcept;
   bool value(Model::Value& m, std::uint64_t* v) noexcept;
   void normalize() noexcept;
+  bool in_range(const std::int64_t q[3]) noexcept;  ///< false (and bad_) past +-(2^31 - 1)
   Model* m_ = nullptr;
   const std::uint8_t* in_ = nullptr;
   std::size_t len_ = 0, pos_ = 0;
