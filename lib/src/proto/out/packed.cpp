@@ -212,18 +212,19 @@ bool Encoder::put(const QPoint& p) noexcept {
   constexpr std::int32_t kSmall = std::int32_t{1} << 29;
   const bool small = p.q[0] > -kSmall && p.q[0] < kSmall && p.q[1] > -kSmall && p.q[1] < kSmall && p.q[2] > -kSmall &&
                      p.q[2] < kSmall;
+  const bool narrow = small && h_.small_p1 && h_.small_p2 && h_.small_line0 && h_.small_dir;
   if (size_after_finish() + kWorstPoint <= cap_) [[likely]] {  // it fits whatever it costs: nothing to take back
-    if (small && h_.small_p1 && h_.small_p2 && h_.small_line0 && h_.small_dir) code<false, std::int32_t>(p, small);
+    if (narrow) code<false, std::int32_t>(p, small);
     else code<false, std::int64_t>(p, small);
     ++n_;
     return true;
   }
-  return put_near_end(p, small);
+  return put_near_end(p, small, narrow);
 }
 
 // Near the end: taken back whole if it does not fit (the coder's state, the history and the
 // models it touched). Out of line: put()'s common case needs no frame for these copies.
-bool Encoder::put_near_end(const QPoint& p, bool small) noexcept {
+bool Encoder::put_near_end(const QPoint& p, bool small, bool narrow) noexcept {
   const std::uint64_t low = low_;
   const std::size_t cache_size = cache_size_;
   const std::uint32_t range = range_;
@@ -232,7 +233,8 @@ bool Encoder::put_near_end(const QPoint& p, bool small) noexcept {
   const bool first_byte = first_byte_;
   const History h = h_;
   nundo_ = 0;
-  code<true, std::int64_t>(p, small);
+  if (narrow) code<true, std::int32_t>(p, small);
+  else code<true, std::int64_t>(p, small);
   if (!overflow_ && nundo_ <= kUndo && size_after_finish() <= cap_) {
     ++n_;
     return true;

@@ -77,7 +77,7 @@ class Encoder {
   // point allow (the same values as in std::int64_t: a 32-bit core's cost), else std::int64_t.
   template <bool kLog, class I>
   void code(const QPoint& p, bool small) noexcept;
-  [[gnu::noinline]] bool put_near_end(const QPoint& p, bool small) noexcept;
+  [[gnu::noinline]] bool put_near_end(const QPoint& p, bool small, bool narrow) noexcept;
   void renormalize(std::uint64_t& low, std::uint32_t& range) noexcept;  // range < 2^24: out of line
   void shift_low() noexcept;
   void out(std::uint8_t b) noexcept;
