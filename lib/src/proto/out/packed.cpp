@@ -153,18 +153,21 @@ struct Encoder::Local {
   std::uint64_t low;
   std::uint32_t range;
 
-  explicit Local(Encoder& enc) noexcept : e(enc), low(enc.low_), range(enc.range_) {}
+  std::size_t nundo;  // the take-back's log, counted here (kLog)
+
+  explicit Local(Encoder& enc) noexcept : e(enc), low(enc.low_), range(enc.range_), nundo(enc.nundo_) {}
   ~Local() {
     e.low_ = low;
     e.range_ = range;
+    if constexpr (kLog) e.nundo_ = nundo;
   }
   Local(const Local&) = delete;
   Local& operator=(const Local&) = delete;
 
   [[gnu::always_inline]] void bit(std::uint16_t& p, unsigned b) noexcept {
     if constexpr (kLog) {
-      if (e.nundo_ < kUndo) e.undo_[e.nundo_] = Undo{&p, p};
-      ++e.nundo_;
+      if (nundo < kUndo) e.undo_[nundo] = Undo{&p, p};
+      ++nundo;
     }
     const std::uint32_t pv = p;
     const std::uint32_t bound = (range >> kProbBits) * pv;
