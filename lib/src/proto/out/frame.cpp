@@ -111,11 +111,13 @@ void Encoder::order_pending(unsigned ta) noexcept {
   // Ordered by t, then as they came: one 32-bit key a point, (t - t_min) above the index, when
   // the waiting points span less than 2^21 quanta of travel (21 m at 0.01 mm); else compared
   // through the points.
-  std::int64_t t0 = INT64_MAX, t1 = INT64_MIN;
+  if (npend_ == 0) return;
+  std::int32_t lo = INT32_MAX, hi = INT32_MIN;
   for (std::size_t i = 0; i < npend_; ++i) {
-    t0 = pend_[i].q[ta] < t0 ? pend_[i].q[ta] : t0;
-    t1 = pend_[i].q[ta] > t1 ? pend_[i].q[ta] : t1;
+    lo = pend_[i].q[ta] < lo ? pend_[i].q[ta] : lo;
+    hi = pend_[i].q[ta] > hi ? pend_[i].q[ta] : hi;
   }
+  const std::int64_t t0 = lo, t1 = hi;
   static_assert(kPending <= 2048, "the index takes 11 bits of a key");
   static_assert(kPending <= 65535, "a bucket's count is 16 bits");
   if (t1 - t0 < static_cast<std::int64_t>(kTravelBuckets)) {
@@ -124,14 +126,16 @@ void Encoder::order_pending(unsigned ta) noexcept {
     const std::size_t nb = static_cast<std::size_t>(t1 - t0) + 1;
     std::uint16_t* c = tcount_;
     for (std::size_t b = 0; b < nb; ++b) c[b] = 0;
-    for (std::size_t i = 0; i < npend_; ++i) ++c[pend_[i].q[ta] - t0];
+    // t - t0 in 32-bit unsigned arithmetic: exact, as it is below the bucket count.
+    const auto bucket = [&](std::size_t i) { return static_cast<std::uint32_t>(pend_[i].q[ta]) - static_cast<std::uint32_t>(lo); };
+    for (std::size_t i = 0; i < npend_; ++i) ++c[bucket(i)];
     std::uint16_t sum = 0;
     for (std::size_t b = 0; b < nb; ++b) {
       const std::uint16_t k = c[b];
       c[b] = sum;
       sum = static_cast<std::uint16_t>(sum + k);
     }
-    for (std::size_t i = 0; i < npend_; ++i) order_[c[pend_[i].q[ta] - t0]++] = static_cast<std::uint32_t>(i);
+    for (std::size_t i = 0; i < npend_; ++i) order_[c[bucket(i)]++] = static_cast<std::uint32_t>(i);
   } else if (t1 - t0 < (std::int64_t{1} << 21)) {
     for (std::size_t i = 0; i < npend_; ++i) order_[i] = static_cast<std::uint32_t>((pend_[i].q[ta] - t0) << 11) | static_cast<std::uint32_t>(i);
     std::sort(order_, order_ + npend_);
