@@ -100,9 +100,18 @@ void Encoder::add_packed(const std::int32_t (*q)[3], std::size_t k, PointClass c
   if (npend_ != 0 && axis != pend_axis_)
     while (npend_ != 0) emit_packed(true);
   pend_axis_ = axis;
-  for (std::size_t j = 0; j < k; ++j) {
-    pend_[npend_++] = packed::QPoint{{q[j][0], q[j][1], q[j][2]}, static_cast<std::uint8_t>(cls == PointClass::kSteep ? 1 : 0)};
-    if (npend_ >= want_ || npend_ == kPending) emit_packed(false);
+  const std::uint8_t c = static_cast<std::uint8_t>(cls == PointClass::kSteep ? 1 : 0);
+  std::size_t j = 0;
+  while (j < k) {
+    // A frame is tried as soon as a point brings the pending ones to want_ (or kPending): the
+    // points up to that one in one go.
+    const std::size_t lim = want_ < kPending ? want_ : kPending;
+    const std::size_t until = lim > npend_ + 1 ? lim - npend_ : 1, take = until < k - j ? until : k - j;
+    packed::QPoint* w = pend_ + npend_;
+    for (std::size_t i = 0; i < take; ++i) w[i] = packed::QPoint{{q[j + i][0], q[j + i][1], q[j + i][2]}, c};
+    npend_ += take;
+    j += take;
+    if (npend_ >= lim) emit_packed(false);
   }
 }
 
