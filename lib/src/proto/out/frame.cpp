@@ -85,8 +85,8 @@ bool Encoder::init(const EncoderConfig& cfg, FrameFn fn, void* ctx) noexcept {
   len_ = 0;
   npend_ = 0;
   want_ = packed_room() / 2;  // about 2 bytes a point, until a full frame tells better
-  snap_ = false;
-  snap_margin_ = 1;
+  snap_waited_ = false;
+  snap_margin_[0] = snap_margin_[1] = 1;
   return true;
 }
 
@@ -162,52 +162,58 @@ void Encoder::order_pending(unsigned ta) noexcept {
 // most the least of the points that came since are still the first of the new order (ordered by
 // travel, then index, and every later point has a larger index). The coder's state, saved before
 // the first of its points past a learnt margin below its greatest travel, goes on from there: the
-// same bytes as coding them again. The state lives in buf_ past the largest frame (nothing else
-// writes there); none when the frame may take all of buf_.
+// same bytes as coding them again. Two states (the margin the last frame needed and a quarter more,
+// for a scanline more), in buf_ past the largest frame (nothing else writes there); fewer when the
+// frame leaves no room for them.
 static_assert(std::is_trivially_copyable_v<packed::Model> && std::is_trivially_copyable_v<packed::Encoder>,
               "the coder's state is saved as bytes");
-std::size_t Encoder::snapshot_bytes() const noexcept { return sizeof(packed::Model) + sizeof(packed::Encoder); }
-bool Encoder::snapshot_room() const noexcept { return kMaxFrame - cfg_.max_frame_bytes >= snapshot_bytes(); }
+constexpr std::size_t kSnapBytes = sizeof(packed::Model) + sizeof(packed::Encoder);
+std::size_t Encoder::snapshot_slots() const noexcept {
+  const std::size_t k = (kMaxFrame - cfg_.max_frame_bytes) / kSnapBytes;
+  return k < kSnapSlots ? k : kSnapSlots;
+}
 
-void Encoder::save_snapshot(std::size_t n, std::size_t runs, std::uint8_t prev, unsigned ta) noexcept {
-  std::uint8_t* w = buf_ + cfg_.max_frame_bytes;
+void Encoder::save_snapshot(std::size_t s, std::size_t n, std::size_t runs, std::uint8_t prev, unsigned ta) noexcept {
+  std::uint8_t* w = buf_ + cfg_.max_frame_bytes + s * kSnapBytes;
   std::memcpy(w, &model_, sizeof(packed::Model));
   std::memcpy(w + sizeof(packed::Model), &coder_, sizeof(packed::Encoder));
-  snap_n_ = n;
-  snap_runs_ = runs;
-  snap_prev_ = prev;
-  snap_t_ = pend_[order_[n - 1]].q[ta];
+  snap_[s] = Snapshot{true, prev, n, runs, pend_[order_[n - 1]].q[ta]};
 }
 
 // After order_pending(): true when the last frame's coding resumes at *n (its runs and last class too).
 bool Encoder::resume(unsigned ta, std::size_t* n, std::size_t* runs, std::uint8_t* prev) noexcept {
-  const bool saved = snap_;
-  snap_ = false;
-  if (!saved || snap_axis_ != ta) return false;
+  const bool waited = snap_waited_;
+  snap_waited_ = false;
+  if (!waited || snap_axis_ != ta) return false;
   std::int64_t newest = INT64_MAX;  // the least travel of the points that came since
   for (std::size_t i = snap_old_; i < npend_; ++i) newest = pend_[i].q[ta] < newest ? pend_[i].q[ta] : newest;
-  // The margin that would have done this time, a quarter more, for the next frame.
-  const std::int64_t gap = snap_tmax_ - newest;
-  snap_margin_ = gap > 0 ? gap + gap / 4 + 1 : 1;
-  if (snap_t_ > newest) return false;
-  const std::uint8_t* r = buf_ + cfg_.max_frame_bytes;
-  std::memcpy(&model_, r, sizeof(packed::Model));
-  std::memcpy(&coder_, r + sizeof(packed::Model), sizeof(packed::Encoder));
-  for (std::size_t i = 0; i < snap_n_; ++i) pend_[order_[i]].cls = static_cast<std::uint8_t>(pend_[order_[i]].cls | 0x80u);
-  *n = snap_n_;
-  *runs = snap_runs_;
-  *prev = snap_prev_;
-  return true;
+  // The margin that would have done this time, and a quarter more, for the next frame.
+  const std::int64_t gap = snap_tmax_ - newest > 0 ? snap_tmax_ - newest : 0;
+  snap_margin_[0] = gap + 1;
+  snap_margin_[1] = gap + gap / 4 + 1;
+  for (std::size_t s = 0; s < kSnapSlots; ++s) {  // slot 0 the later state
+    const Snapshot& x = snap_[s];
+    if (!x.saved || x.t > newest) continue;
+    const std::uint8_t* r = buf_ + cfg_.max_frame_bytes + s * kSnapBytes;
+    std::memcpy(&model_, r, sizeof(packed::Model));
+    std::memcpy(&coder_, r + sizeof(packed::Model), sizeof(packed::Encoder));
+    for (std::size_t i = 0; i < x.n; ++i) pend_[order_[i]].cls = static_cast<std::uint8_t>(pend_[order_[i]].cls | 0x80u);
+    *n = x.n;
+    *runs = x.runs;
+    *prev = x.prev;
+    return true;
+  }
+  return false;
 }
 
-// Where this frame's coder state is saved: the first point of travel above its greatest less the
-// margin, past `from`; npend_ (never) when it cannot wait or has no room for the state.
-std::size_t Encoder::snapshot_index(bool force, unsigned ta, std::size_t from) const noexcept {
-  if (force || npend_ >= kPending || !snapshot_room()) return npend_;
-  const std::int64_t below = pend_[order_[npend_ - 1]].q[ta] - snap_margin_;
+// Where this frame's coder state s is saved: the first point of travel above its greatest less the
+// margin, past `from` (and before slot s - 1's); npend_ (never) when it cannot wait or has no room.
+std::size_t Encoder::snapshot_index(std::size_t s, bool force, unsigned ta, std::size_t from) const noexcept {
+  if (force || npend_ >= kPending || s >= snapshot_slots()) return npend_;
+  const std::int64_t below = pend_[order_[npend_ - 1]].q[ta] - snap_margin_[s];
   std::size_t j = npend_;
   while (j > from && pend_[order_[j - 1]].q[ta] > below) --j;
-  return j > from && j > 0 ? j : npend_;
+  return j > from ? j : npend_;
 }
 
 // One packed frame from the pending points, ordered by scanline (then as they came): as many as
@@ -221,10 +227,17 @@ void Encoder::emit_packed(bool force) noexcept {
   std::size_t n = 0, runs = 0;
   std::uint8_t prev = 0xFF;  // no class: the first point starts a run
   if (!resume(ta, &n, &runs, &prev)) e.start(&model_, buf_ + kHeaderBytes + 1, room, ta);
-  const std::size_t snap_at = snapshot_index(force, ta, n);
+  std::size_t snap_at[kSnapSlots];
+  for (std::size_t s = 0; s < kSnapSlots; ++s) {
+    snap_at[s] = snapshot_index(s, force, ta, n);
+    if (s > 0 && snap_at[s] >= snap_at[s - 1]) snap_at[s] = npend_;  // no earlier than the later state
+    snap_[s].saved = false;
+  }
+  static_assert(kSnapSlots == 2, "the loop below saves two states");
   static_assert(kPending <= 65535, "a frame's point count is 16 bits");
   while (n < npend_) {
-    if (n == snap_at) save_snapshot(n, runs, prev, ta);
+    if (n == snap_at[0]) save_snapshot(0, n, runs, prev, ta);
+    if (n == snap_at[1]) save_snapshot(1, n, runs, prev, ta);
     packed::QPoint& p = pend_[order_[n]];
     if (!e.put(p)) break;
     runs += p.cls != prev ? 1u : 0u;
@@ -247,7 +260,7 @@ void Encoder::emit_packed(bool force) noexcept {
   if (!force && n == npend_ && npend_ < kPending && coded + room / 32 < room) {
     // Everything fit with room to spare (the first frame's guess was low): wait for more points.
     for (std::size_t i = 0; i < npend_; ++i) pend_[i].cls = static_cast<std::uint8_t>(pend_[i].cls & 1u);
-    snap_ = snap_at < npend_;
+    snap_waited_ = true;
     snap_axis_ = ta;
     snap_old_ = npend_;
     snap_tmax_ = tmax;

@@ -106,11 +106,10 @@ class Encoder {
   void add_packed(const std::int32_t (*q)[3], std::size_t k, PointClass cls, unsigned travel_axis) noexcept;
   void emit_packed(bool force) noexcept;
   void order_pending(unsigned ta) noexcept;
-  std::size_t snapshot_bytes() const noexcept;
-  bool snapshot_room() const noexcept;
-  void save_snapshot(std::size_t n, std::size_t runs, std::uint8_t prev, unsigned ta) noexcept;
+  std::size_t snapshot_slots() const noexcept;
+  void save_snapshot(std::size_t s, std::size_t n, std::size_t runs, std::uint8_t prev, unsigned ta) noexcept;
   bool resume(unsigned ta, std::size_t* n, std::size_t* runs, std::uint8_t* prev) noexcept;
-  std::size_t snapshot_index(bool force, unsigned ta, std::size_t from) const noexcept;
+  std::size_t snapshot_index(std::size_t s, bool force, unsigned ta, std::size_t from) const noexcept;
   std::size_t packed_room() const noexcept;
   void seal(std::uint8_t* b, std::size_t& len, Kind kind, std::uint16_t records, std::uint16_t points, std::uint64_t ts,
             std::int64_t tmin_q, std::int64_t tmax_q) noexcept;
@@ -138,12 +137,20 @@ class Encoder {
   std::uint32_t order_[kPending];
   static constexpr std::size_t kTravelBuckets = 1024;  // the counting sort's, for a travel span below it
   std::uint16_t tcount_[kTravelBuckets];
-  // A frame that waited: its coder's state saved at point snap_n_ of its order (emit_packed).
-  bool snap_ = false;
+  // A frame that waited: its coder's states saved at points n of its order (emit_packed), with
+  // its runs and last class there, and the travel of the point before.
+  struct Snapshot {
+    bool saved;
+    std::uint8_t prev;
+    std::size_t n, runs;
+    std::int64_t t;
+  };
+  static constexpr std::size_t kSnapSlots = 2;
+  Snapshot snap_[kSnapSlots] = {};
+  bool snap_waited_ = false;
   unsigned snap_axis_ = 0;
-  std::uint8_t snap_prev_ = 0;
-  std::size_t snap_n_ = 0, snap_runs_ = 0, snap_old_ = 0;
-  std::int64_t snap_t_ = 0, snap_tmax_ = 0, snap_margin_ = 1;
+  std::size_t snap_old_ = 0;
+  std::int64_t snap_tmax_ = 0, snap_margin_[kSnapSlots] = {1, 1};
   std::size_t npend_ = 0, want_ = 0;
   unsigned pend_axis_ = 0;
   packed::Model model_;
