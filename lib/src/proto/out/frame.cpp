@@ -116,16 +116,18 @@ void Encoder::add_packed(const std::int32_t (*q)[3], std::size_t k, PointClass c
 }
 
 // The pending points' order: by t, then as they came (the order of the unique keys (t, index)).
-void Encoder::order_pending(unsigned ta) noexcept {
+bool Encoder::order_pending(unsigned ta, std::int32_t* lo_out, std::int32_t* hi_out) noexcept {
   // Ordered by t, then as they came: one 32-bit key a point, (t - t_min) above the index, when
   // the waiting points span less than 2^21 quanta of travel (21 m at 0.01 mm); else compared
   // through the points.
-  if (npend_ == 0) return;
   std::int32_t lo = INT32_MAX, hi = INT32_MIN;
   for (std::size_t i = 0; i < npend_; ++i) {
     lo = pend_[i].q[ta] < lo ? pend_[i].q[ta] : lo;
     hi = pend_[i].q[ta] > hi ? pend_[i].q[ta] : hi;
   }
+  *lo_out = lo;
+  *hi_out = hi;
+  if (npend_ == 0) return true;
   const std::int64_t t0 = lo, t1 = hi;
   static_assert(kPending <= 2048, "the index takes 11 bits of a key");
   static_assert(kPending <= 65535, "a bucket's count is 16 bits");
@@ -145,8 +147,17 @@ void Encoder::order_pending(unsigned ta) noexcept {
       sum = static_cast<std::uint16_t>(sum + k);
     }
     for (std::size_t i = 0; i < npend_; ++i) order_[c[bucket(i)]++] = static_cast<std::uint32_t>(i);
-  } else if (t1 - t0 < (std::int64_t{1} << 21)) {
-    for (std::size_t i = 0; i < npend_; ++i) order_[i] = static_cast<std::uint32_t>((pend_[i].q[ta] - t0) << 11) | static_cast<std::uint32_t>(i);
+    return true;
+  }
+  return false;
+}
+
+// The comparison sorts, for a wide travel span: in emit_packed()'s frame (the recursion under it
+// saves no more registers than that).
+[[gnu::always_inline]] inline void Encoder::sort_pending(unsigned ta, std::int32_t lo, std::int32_t hi) noexcept {
+  if (std::int64_t{hi} - lo < (std::int64_t{1} << 21)) {
+    for (std::size_t i = 0; i < npend_; ++i)
+      order_[i] = (static_cast<std::uint32_t>(pend_[i].q[ta]) - static_cast<std::uint32_t>(lo)) << 11 | static_cast<std::uint32_t>(i);
     std::sort(order_, order_ + npend_);
     for (std::size_t i = 0; i < npend_; ++i) order_[i] &= 0x7FFu;
   } else {
@@ -221,7 +232,8 @@ std::size_t Encoder::snapshot_index(std::size_t s, bool force, unsigned ta, std:
 void Encoder::emit_packed(bool force) noexcept {
   if (npend_ == 0) return;
   const unsigned ta = pend_axis_;
-  order_pending(ta);
+  std::int32_t lo, hi;
+  if (!order_pending(ta, &lo, &hi)) sort_pending(ta, lo, hi);
   const std::size_t room = packed_room();
   packed::Encoder& e = coder_;
   std::size_t n = 0, runs = 0;

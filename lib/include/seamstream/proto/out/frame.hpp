@@ -105,7 +105,10 @@ class Encoder {
   void finish() noexcept;
   void add_packed(const std::int32_t (*q)[3], std::size_t k, PointClass cls, unsigned travel_axis) noexcept;
   void emit_packed(bool force) noexcept;
-  void order_pending(unsigned ta) noexcept;
+  // The pending points' order (order_): a counting sort, false (lo and hi their travel's extremes)
+  // when their span is too wide for it; then sort_pending().
+  [[gnu::noinline]] bool order_pending(unsigned ta, std::int32_t* lo, std::int32_t* hi) noexcept;
+  void sort_pending(unsigned ta, std::int32_t lo, std::int32_t hi) noexcept;
   std::size_t snapshot_slots() const noexcept;
   void save_snapshot(std::size_t s, std::size_t n, std::size_t runs, std::uint8_t prev, unsigned ta) noexcept;
   bool resume(unsigned ta, std::size_t* n, std::size_t* runs, std::uint8_t* prev) noexcept;
