@@ -147,7 +147,7 @@ void Encoder::renormalize(std::uint64_t& low, std::uint32_t& range) noexcept {
   low = low_;
 }
 
-template <bool kLog>
+template <bool kLog, bool kCompact>
 struct Encoder::Local {
   Encoder& e;
   std::uint64_t low;
@@ -164,7 +164,15 @@ struct Encoder::Local {
   Local(const Local&) = delete;
   Local& operator=(const Local&) = delete;
 
+  // kCompact (the 64-bit differences' code, for coordinates past +-2^29 quanta: rare): a decision
+  // a call, a fraction of the inlined code's size.
   [[gnu::always_inline]] void bit(std::uint16_t& p, unsigned b) noexcept {
+    if constexpr (kCompact) bit_call(p, b);
+    else bit_inline(p, b);
+  }
+  [[gnu::noinline]] void bit_call(std::uint16_t& p, unsigned b) noexcept { bit_inline(p, b); }
+
+  [[gnu::always_inline]] void bit_inline(std::uint16_t& p, unsigned b) noexcept {
     if constexpr (kLog) {
       if (nundo < kUndo) e.undo_[nundo] = Undo{&p, p};
       ++nundo;
@@ -257,7 +265,7 @@ bool Encoder::put_near_end(const QPoint& p, bool small, bool narrow) noexcept {
 
 template <bool kLog, class I>
 void Encoder::code(const QPoint& p, bool small) noexcept {
-  Local<kLog> c(*this);
+  Local<kLog, !std::is_same_v<I, std::int32_t>> c(*this);
   const I q[3] = {p.q[ta_], p.q[a0_], p.q[a1_]};  // travel, then the two across axes
   const auto hist = [](std::int64_t v) { return static_cast<I>(v); };  // exact: see History::small_*
   const std::int32_t* const pq = p.q;

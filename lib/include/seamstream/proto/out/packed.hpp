@@ -70,8 +70,9 @@ class Encoder {
     std::uint16_t v;
   };
   // The coder's range and low live in a local object for a point's code (in registers), its
-  // decisions inlined; kLog records what each adaptive bit changes, for put()'s take-back.
-  template <bool kLog>
+  // decisions inlined (kCompact: called, for the rare 64-bit code); kLog records what each
+  // adaptive bit changes, for put()'s take-back.
+  template <bool kLog, bool kCompact>
   struct Local;
   // I: the integer type of the point's differences, std::int32_t when History::small_* and the
   // point allow (the same values as in std::int64_t: a 32-bit core's cost), else std::int64_t.
