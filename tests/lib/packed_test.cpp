@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <cstring>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -328,4 +329,50 @@ std::uint32_t packed_bytes_crc() {
 TEST(Packed, TheBytesAreThoseOfTheFormat) {
   const std::uint32_t crc = packed_bytes_crc();
   EXPECT_EQ(crc, 0x310e9e00u) << std::hex << "crc 0x" << crc;
+}
+
+// The same for packed frames of every size from the smallest to kMaxFrame (rooms that leave buf_
+// space for two saved coder states, one, none), travel and across coordinates past +-2^29 quanta, the
+// travel axis changing every 9,000 points and cells a scanline or three behind: the CRC-32C of every
+// frame is what the coder at 2ed85f3 (2026-12-25) wrote, on x86-64 and armhf alike.
+TEST(Packed, FramesOfEveryRoomAreThoseOfTheFormat) {
+  std::uint32_t crc = 0;
+  std::size_t frames = 0, points = 0;
+  struct Sink {
+    std::uint32_t* crc;
+    std::size_t* frames;
+  } sink{&crc, &frames};
+  for (int shape = 0; shape < 3; ++shape)
+    for (std::size_t room : {std::size_t{96}, std::size_t{600}, std::size_t{1400}, std::size_t{60000}, std::size_t{65535}}) {
+      SCOPED_TRACE(testing::Message() << "shape " << shape << " frames of " << room);
+      fr::EncoderConfig ec;
+      ec.max_frame_bytes = room;
+      auto enc = std::make_unique<fr::Encoder>();
+      ASSERT_TRUE(enc->init(ec, [](void* c, const std::uint8_t* f, std::size_t n) {
+        auto* s = static_cast<Sink*>(c);
+        ++*s->frames;
+        *s->crc = seamstream::crc32c(f, n, *s->crc);
+      }, &sink));
+      seamstream::Rng r(5 + static_cast<std::uint64_t>(shape));
+      std::vector<seamstream::Point> cell;
+      std::size_t unrepresentable = 0;
+      for (int i = 0; i < 30000; ++i) {
+        const int line = i / 40 - (r.uniform() < 0.3f ? 3 : 0);
+        const float t = shape == 2 ? (r.uniform() - 0.5f) * 4e7f : 0.25f * static_cast<float>(line);
+        const float u = shape == 1 ? (r.uniform() - 0.5f) * 4e7f : 0.3f * static_cast<float>(i % 40) + r.uniform() * 0.05f;
+        cell.push_back({t, u, r.uniform() * 0.1f, 0, 0});
+        if (cell.size() == 11) {
+          enc->add_cell(cell.data(), cell.size(), (i % 3) ? seamstream::PointClass::kFlat : seamstream::PointClass::kSteep, 0,
+                        static_cast<unsigned>(i / 9000) % 3);
+          cell.clear();
+        }
+      }
+      enc->flush();
+      unrepresentable = enc->stats().points_unrepresentable;
+      EXPECT_EQ(enc->stats().points + unrepresentable, 30000u - 30000u % 11u);
+      points += enc->stats().points;
+    }
+  EXPECT_EQ(frames, 12349u);
+  EXPECT_EQ(points, 449955u);
+  EXPECT_EQ(crc, 0x2f821556u) << std::hex << "crc 0x" << crc;
 }
