@@ -117,9 +117,6 @@ void Encoder::add_packed(const std::int32_t (*q)[3], std::size_t k, PointClass c
 
 // The pending points' order: by t, then as they came (the order of the unique keys (t, index)).
 bool Encoder::order_pending(unsigned ta, std::int32_t* lo_out, std::int32_t* hi_out) noexcept {
-  // Ordered by t, then as they came: one 32-bit key a point, (t - t_min) above the index, when
-  // the waiting points span less than 2^21 quanta of travel (21 m at 0.01 mm); else compared
-  // through the points.
   std::int32_t lo = INT32_MAX, hi = INT32_MIN;
   for (std::size_t i = 0; i < npend_; ++i) {
     lo = pend_[i].q[ta] < lo ? pend_[i].q[ta] : lo;
@@ -152,8 +149,9 @@ bool Encoder::order_pending(unsigned ta, std::int32_t* lo_out, std::int32_t* hi_
   return false;
 }
 
-// The comparison sorts, for a wide travel span: in emit_packed()'s frame (the recursion under it
-// saves no more registers than that).
+// The comparison sorts, for a wide travel span: one 32-bit key a point, (t - t_min) above the index,
+// when the waiting points span less than 2^21 quanta of travel (21 m at 0.01 mm); else compared
+// through the points. In emit_packed()'s frame (the recursion under it saves no more than that).
 [[gnu::always_inline]] inline void Encoder::sort_pending(unsigned ta, std::int32_t lo, std::int32_t hi) noexcept {
   if (std::int64_t{hi} - lo < (std::int64_t{1} << 21)) {
     for (std::size_t i = 0; i < npend_; ++i)
