@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstring>
 #include <initializer_list>
+#include <type_traits>
 
 #include "seamstream/core/bytes.hpp"
 #include "seamstream/core/crc32c.hpp"
@@ -84,6 +85,8 @@ bool Encoder::init(const EncoderConfig& cfg, FrameFn fn, void* ctx) noexcept {
   len_ = 0;
   npend_ = 0;
   want_ = packed_room() / 2;  // about 2 bytes a point, until a full frame tells better
+  snap_waited_ = false;
+  snap_margin_[0] = snap_margin_[1] = 1;
   return true;
 }
 
@@ -97,28 +100,62 @@ void Encoder::add_packed(const std::int32_t (*q)[3], std::size_t k, PointClass c
   if (npend_ != 0 && axis != pend_axis_)
     while (npend_ != 0) emit_packed(true);
   pend_axis_ = axis;
-  for (std::size_t j = 0; j < k; ++j) {
-    pend_[npend_++] = packed::QPoint{{q[j][0], q[j][1], q[j][2]}, static_cast<std::uint8_t>(cls == PointClass::kSteep ? 1 : 0)};
-    if (npend_ >= want_ || npend_ == kPending) emit_packed(false);
+  const std::uint8_t c = static_cast<std::uint8_t>(cls == PointClass::kSteep ? 1 : 0);
+  std::size_t j = 0;
+  while (j < k) {
+    // A frame is tried as soon as a point brings the pending ones to want_ (or kPending): the
+    // points up to that one in one go.
+    const std::size_t lim = want_ < kPending ? want_ : kPending;
+    const std::size_t until = lim > npend_ + 1 ? lim - npend_ : 1, take = until < k - j ? until : k - j;
+    packed::QPoint* w = pend_ + npend_;
+    for (std::size_t i = 0; i < take; ++i) w[i] = packed::QPoint{{q[j + i][0], q[j + i][1], q[j + i][2]}, c};
+    npend_ += take;
+    j += take;
+    if (npend_ >= lim) emit_packed(false);
   }
 }
 
-// One packed frame from the pending points, ordered by scanline (then as they came): as many as
-// fit; the rest wait for the next frame.
-void Encoder::emit_packed(bool force) noexcept {
-  if (npend_ == 0) return;
-  const unsigned ta = pend_axis_;
-  // Ordered by t, then as they came: one 32-bit key a point, (t - t_min) above the index, when
-  // the waiting points span less than 2^21 quanta of travel (21 m at 0.01 mm); else compared
-  // through the points.
-  std::int64_t t0 = INT64_MAX, t1 = INT64_MIN;
+// The pending points' order: by t, then as they came (the order of the unique keys (t, index)).
+bool Encoder::order_pending(unsigned ta, std::int32_t* lo_out, std::int32_t* hi_out) noexcept {
+  std::int32_t lo = INT32_MAX, hi = INT32_MIN;
   for (std::size_t i = 0; i < npend_; ++i) {
-    t0 = pend_[i].q[ta] < t0 ? pend_[i].q[ta] : t0;
-    t1 = pend_[i].q[ta] > t1 ? pend_[i].q[ta] : t1;
+    lo = pend_[i].q[ta] < lo ? pend_[i].q[ta] : lo;
+    hi = pend_[i].q[ta] > hi ? pend_[i].q[ta] : hi;
   }
+  *lo_out = lo;
+  *hi_out = hi;
+  if (npend_ == 0) return true;
+  const std::int64_t t0 = lo, t1 = hi;
   static_assert(kPending <= 2048, "the index takes 11 bits of a key");
-  if (t1 - t0 < (std::int64_t{1} << 21)) {
-    for (std::size_t i = 0; i < npend_; ++i) order_[i] = static_cast<std::uint32_t>((pend_[i].q[ta] - t0) << 11) | static_cast<std::uint32_t>(i);
+  static_assert(kPending <= 65535, "a bucket's count is 16 bits");
+  if (t1 - t0 < static_cast<std::int64_t>(kTravelBuckets)) {
+    // The usual case (a few scanlines wait): a counting sort by t - t0, stable, so ties stay as
+    // they came: the order the keys below give, at a fraction of a comparison sort's cost.
+    const std::size_t nb = static_cast<std::size_t>(t1 - t0) + 1;
+    std::uint16_t* c = tcount_;
+    for (std::size_t b = 0; b < nb; ++b) c[b] = 0;
+    // t - t0 in 32-bit unsigned arithmetic: exact, as it is below the bucket count.
+    const auto bucket = [&](std::size_t i) { return static_cast<std::uint32_t>(pend_[i].q[ta]) - static_cast<std::uint32_t>(lo); };
+    for (std::size_t i = 0; i < npend_; ++i) ++c[bucket(i)];
+    std::uint16_t sum = 0;
+    for (std::size_t b = 0; b < nb; ++b) {
+      const std::uint16_t k = c[b];
+      c[b] = sum;
+      sum = static_cast<std::uint16_t>(sum + k);
+    }
+    for (std::size_t i = 0; i < npend_; ++i) order_[c[bucket(i)]++] = static_cast<std::uint32_t>(i);
+    return true;
+  }
+  return false;
+}
+
+// The comparison sorts, for a wide travel span: one 32-bit key a point, (t - t_min) above the index,
+// when the waiting points span less than 2^21 quanta of travel (21 m at 0.01 mm); else compared
+// through the points. In emit_packed()'s frame (the recursion under it saves no more than that).
+[[gnu::always_inline]] inline void Encoder::sort_pending(unsigned ta, std::int32_t lo, std::int32_t hi) noexcept {
+  if (std::int64_t{hi} - lo < (std::int64_t{1} << 21)) {
+    for (std::size_t i = 0; i < npend_; ++i)
+      order_[i] = (static_cast<std::uint32_t>(pend_[i].q[ta]) - static_cast<std::uint32_t>(lo)) << 11 | static_cast<std::uint32_t>(i);
     std::sort(order_, order_ + npend_);
     for (std::size_t i = 0; i < npend_; ++i) order_[i] &= 0x7FFu;
   } else {
@@ -127,20 +164,94 @@ void Encoder::emit_packed(bool force) noexcept {
       return pend_[a].q[ta] != pend_[b].q[ta] ? pend_[a].q[ta] < pend_[b].q[ta] : a < b;
     });
   }
+}
+
+// A frame that waited for more points (all fit with room to spare) need not be coded again from its
+// first point: its points still lead the pending ones, and those of its order that have a travel at
+// most the least of the points that came since are still the first of the new order (ordered by
+// travel, then index, and every later point has a larger index). The coder's state, saved before
+// the first of its points past a learnt margin below its greatest travel, goes on from there: the
+// same bytes as coding them again. Two states (the margin the last frame needed and a quarter more,
+// for a scanline more), in buf_ past the largest frame (nothing else writes there); fewer when the
+// frame leaves no room for them.
+static_assert(std::is_trivially_copyable_v<packed::Model> && std::is_trivially_copyable_v<packed::Encoder>,
+              "the coder's state is saved as bytes");
+constexpr std::size_t kSnapBytes = sizeof(packed::Model) + sizeof(packed::Encoder);
+std::size_t Encoder::snapshot_slots() const noexcept {
+  const std::size_t k = (kMaxFrame - cfg_.max_frame_bytes) / kSnapBytes;
+  return k < kSnapSlots ? k : kSnapSlots;
+}
+
+void Encoder::save_snapshot(std::size_t s, std::size_t n, std::size_t runs, std::uint8_t prev, unsigned ta) noexcept {
+  std::uint8_t* w = buf_ + cfg_.max_frame_bytes + s * kSnapBytes;
+  std::memcpy(w, &model_, sizeof(packed::Model));
+  std::memcpy(w + sizeof(packed::Model), &coder_, sizeof(packed::Encoder));
+  snap_[s] = Snapshot{true, prev, n, runs, pend_[order_[n - 1]].q[ta]};
+}
+
+// After order_pending(): true when the last frame's coding resumes at *n (its runs and last class too).
+bool Encoder::resume(unsigned ta, std::size_t* n, std::size_t* runs, std::uint8_t* prev) noexcept {
+  const bool waited = snap_waited_;
+  snap_waited_ = false;
+  if (!waited || snap_axis_ != ta) return false;
+  std::int64_t newest = INT64_MAX;  // the least travel of the points that came since
+  for (std::size_t i = snap_old_; i < npend_; ++i) newest = pend_[i].q[ta] < newest ? pend_[i].q[ta] : newest;
+  // The margin that would have done this time, and a quarter more, for the next frame.
+  const std::int64_t gap = snap_tmax_ - newest > 0 ? snap_tmax_ - newest : 0;
+  snap_margin_[0] = gap + 1;
+  snap_margin_[1] = gap + gap / 4 + 1;
+  for (std::size_t s = 0; s < kSnapSlots; ++s) {  // slot 0 the later state
+    const Snapshot& x = snap_[s];
+    if (!x.saved || x.t > newest) continue;
+    const std::uint8_t* r = buf_ + cfg_.max_frame_bytes + s * kSnapBytes;
+    std::memcpy(&model_, r, sizeof(packed::Model));
+    std::memcpy(&coder_, r + sizeof(packed::Model), sizeof(packed::Encoder));
+    for (std::size_t i = 0; i < x.n; ++i) pend_[order_[i]].cls = static_cast<std::uint8_t>(pend_[order_[i]].cls | 0x80u);
+    *n = x.n;
+    *runs = x.runs;
+    *prev = x.prev;
+    return true;
+  }
+  return false;
+}
+
+// Where this frame's coder state s is saved: the first point of travel above its greatest less the
+// margin, past `from` (and before slot s - 1's); npend_ (never) when it cannot wait or has no room.
+std::size_t Encoder::snapshot_index(std::size_t s, bool force, unsigned ta, std::size_t from) const noexcept {
+  if (force || npend_ >= kPending || s >= snapshot_slots()) return npend_;
+  const std::int64_t below = pend_[order_[npend_ - 1]].q[ta] - snap_margin_[s];
+  std::size_t j = npend_;
+  while (j > from && pend_[order_[j - 1]].q[ta] > below) --j;
+  return j > from ? j : npend_;
+}
+
+// One packed frame from the pending points, ordered by scanline (then as they came): as many as
+// fit; the rest wait for the next frame.
+void Encoder::emit_packed(bool force) noexcept {
+  if (npend_ == 0) return;
+  const unsigned ta = pend_axis_;
+  std::int32_t lo, hi;
+  if (!order_pending(ta, &lo, &hi)) sort_pending(ta, lo, hi);
   const std::size_t room = packed_room();
   packed::Encoder& e = coder_;
-  e.start(&model_, buf_ + kHeaderBytes + 1, room, ta);
   std::size_t n = 0, runs = 0;
-  std::int64_t tmin = INT64_MAX, tmax = INT64_MIN;
-  std::uint8_t prev = 0;
+  std::uint8_t prev = 0xFF;  // no class: the first point starts a run
+  if (!resume(ta, &n, &runs, &prev)) e.start(&model_, buf_ + kHeaderBytes + 1, room, ta);
+  std::size_t snap_at[kSnapSlots];
+  for (std::size_t s = 0; s < kSnapSlots; ++s) {
+    snap_at[s] = snapshot_index(s, force, ta, n);
+    if (s > 0 && snap_at[s] >= snap_at[s - 1]) snap_at[s] = npend_;  // no earlier than the later state
+    snap_[s].saved = false;
+  }
+  static_assert(kSnapSlots == 2, "the loop below saves two states");
   static_assert(kPending <= 65535, "a frame's point count is 16 bits");
   while (n < npend_) {
+    if (n == snap_at[0]) save_snapshot(0, n, runs, prev, ta);
+    if (n == snap_at[1]) save_snapshot(1, n, runs, prev, ta);
     packed::QPoint& p = pend_[order_[n]];
     if (!e.put(p)) break;
-    if (n == 0 || p.cls != prev) ++runs;
+    runs += p.cls != prev ? 1u : 0u;
     prev = p.cls;
-    tmin = p.q[ta] < tmin ? p.q[ta] : tmin;
-    tmax = p.q[ta] > tmax ? p.q[ta] : tmax;
     p.cls = static_cast<std::uint8_t>(p.cls | 0x80u);  // sent
     ++n;
   }
@@ -149,6 +260,8 @@ void Encoder::emit_packed(bool force) noexcept {
     npend_ = 0;
     return;
   }
+  // Coded in travel order: the first point's travel is the frame's least, the last one's its most.
+  const std::int64_t tmin = pend_[order_[0]].q[ta], tmax = pend_[order_[n - 1]].q[ta];
   const std::size_t coded = e.finish();
   {  // how many points the next frame should wait for: as many as this one's bytes a point fill it
     const std::size_t w = n * room / (coded > 0 ? coded : 1) + n / 32 + 2;
@@ -157,6 +270,10 @@ void Encoder::emit_packed(bool force) noexcept {
   if (!force && n == npend_ && npend_ < kPending && coded + room / 32 < room) {
     // Everything fit with room to spare (the first frame's guess was low): wait for more points.
     for (std::size_t i = 0; i < npend_; ++i) pend_[i].cls = static_cast<std::uint8_t>(pend_[i].cls & 1u);
+    snap_waited_ = true;
+    snap_axis_ = ta;
+    snap_old_ = npend_;
+    snap_tmax_ = tmax;
     return;
   }
   std::size_t len = kHeaderBytes + 1 + coded;

@@ -1,6 +1,7 @@
 #include "seamstream/proto/out/packed.hpp"
 
 #include <limits>
+#include <type_traits>
 
 namespace seamstream::proto::packed {
 
@@ -21,23 +22,33 @@ void reset_value(Model::Value& v) noexcept {
 inline unsigned bit_length(std::uint64_t v) noexcept {
   return v == 0 ? 0u : 64u - static_cast<unsigned>(__builtin_clzll(v));  // CLZ on every target
 }
-inline std::uint64_t magnitude(std::int64_t v) noexcept {
-  return v < 0 ? static_cast<std::uint64_t>(-(v + 1)) + 1u : static_cast<std::uint64_t>(v);
+inline unsigned bit_length(std::uint32_t v) noexcept {
+  return v == 0 ? 0u : 32u - static_cast<unsigned>(__builtin_clz(v));
+}
+// The magnitude of v in its unsigned type (std::int32_t or std::int64_t).
+template <class I>
+inline std::make_unsigned_t<I> magnitude(I v) noexcept {
+  using U = std::make_unsigned_t<I>;
+  return v < 0 ? static_cast<U>(static_cast<U>(-(v + 1)) + 1u) : static_cast<U>(v);
 }
 inline unsigned along_ctx(unsigned len) noexcept { return len <= 5 ? 0u : len <= 8 ? 1u : 2u; }
 inline unsigned perp_ctx(unsigned len) noexcept { return len <= 4 ? 0u : len <= 6 ? 1u : len <= 8 ? 2u : 3u; }
 
 // The same-scanline prediction, shared by both sides: the scanline's direction at its last point
 // (the step between its last two points, or the last direction seen when the scanline has only
-// one point yet), its dominant axis a and that axis' sign.
-struct Direction {
-  std::int64_t d[2];
+// one point yet), its dominant axis a and that axis' sign. In I = std::int32_t only where the
+// values fit (the encoder's small points): the same results as in std::int64_t.
+template <class I>
+struct DirectionOf {
+  I d[2];
   unsigned a, b;
-  std::int64_t sign;
+  I sign;
 };
-inline Direction direction(const std::int64_t d0, const std::int64_t d1) noexcept {
-  Direction r{{d0, d1}, 0, 1, 1};
-  const std::uint64_t m0 = magnitude(d0), m1 = magnitude(d1);
+using Direction = DirectionOf<std::int64_t>;
+template <class I>
+inline DirectionOf<I> direction(const I d0, const I d1) noexcept {
+  DirectionOf<I> r{{d0, d1}, 0, 1, 1};
+  const auto m0 = magnitude(d0), m1 = magnitude(d1);
   if (m1 > m0) {
     r.a = 1;
     r.b = 0;
@@ -46,10 +57,12 @@ inline Direction direction(const std::int64_t d0, const std::int64_t d1) noexcep
   return r;
 }
 // The across part's prediction from the along part: the straight continuation of the scanline.
-inline std::int64_t across_prediction(const Direction& dir, std::int64_t step_a) noexcept {
-  const std::int64_t da = dir.d[dir.a], db = dir.d[dir.b];
+template <class I>
+inline I across_prediction(const DirectionOf<I>& dir, I step_a) noexcept {
+  const I da = dir.d[dir.a], db = dir.d[dir.b];
   if (da == 0 || step_a >= kPredictMax || step_a <= -kPredictMax || db >= kPredictMax || db <= -kPredictMax) return 0;
-  return quotient(step_a * db, da);  // |step_a * db| < 2^40
+  // |step_a * db| < 2^40; the quotient's magnitude is at most |step_a| (|db| <= |da|): fits in I.
+  return static_cast<I>(quotient(static_cast<std::int64_t>(step_a) * db, da));
 }
 
 }  // namespace
@@ -125,61 +138,104 @@ void Encoder::shift_low() noexcept {
   low_ = (low_ & 0x00FFFFFFu) << 8;
 }
 
-void Encoder::bit(std::uint16_t& p, unsigned b) noexcept {
-  if (logging_) {
-    if (nundo_ < kUndo) undo_[nundo_] = Undo{&p, p};
-    ++nundo_;
-  }
-  // Branch-free: the bit is data, a branch on it would be mispredicted half the time.
-  const std::uint32_t bound = (range_ >> kProbBits) * p;
-  const std::uint32_t one = 0u - (b & 1u);  // all ones for a 1
-  low_ += bound & one;
-  range_ = (bound & ~one) | ((range_ - bound) & one);
-  const unsigned up = p + (((1u << kProbBits) - p) >> kAdapt), down = p - (p >> kAdapt);
-  p = static_cast<std::uint16_t>((up & ~one) | (down & one));
-  while (range_ < kTop) {
-    range_ <<= 8;
+void Encoder::renormalize(std::uint64_t& low, std::uint32_t& range) noexcept {
+  low_ = low;
+  do {
+    range <<= 8;
     shift_low();
-  }
+  } while (range < kTop);
+  low = low_;
 }
 
-void Encoder::direct(std::uint64_t v, unsigned nbits) noexcept {
-  while (nbits-- > 0) {
-    range_ >>= 1;
-    if ((v >> nbits) & 1u) low_ += range_;
-    while (range_ < kTop) {
-      range_ <<= 8;
-      shift_low();
+template <bool kLog, bool kCompact>
+struct Encoder::Local {
+  Encoder& e;
+  std::uint64_t low;
+  std::uint32_t range;
+
+  std::size_t nundo;  // the take-back's log, counted here (kLog)
+
+  explicit Local(Encoder& enc) noexcept : e(enc), low(enc.low_), range(enc.range_), nundo(enc.nundo_) {}
+  ~Local() {
+    e.low_ = low;
+    e.range_ = range;
+    if constexpr (kLog) e.nundo_ = nundo;
+  }
+  Local(const Local&) = delete;
+  Local& operator=(const Local&) = delete;
+
+  // kCompact (the 64-bit differences' code, for coordinates past +-2^29 quanta: rare): a decision
+  // a call, a fraction of the inlined code's size.
+  [[gnu::always_inline]] void bit(std::uint16_t& p, unsigned b) noexcept {
+    if constexpr (kCompact) bit_call(p, b);
+    else bit_inline(p, b);
+  }
+  [[gnu::noinline]] void bit_call(std::uint16_t& p, unsigned b) noexcept { bit_inline(p, b); }
+
+  [[gnu::always_inline]] void bit_inline(std::uint16_t& p, unsigned b) noexcept {
+    if constexpr (kLog) {
+      if (nundo < kUndo) e.undo_[nundo] = Undo{&p, p};
+      ++nundo;
+    }
+    const std::uint32_t pv = p;
+    const std::uint32_t bound = (range >> kProbBits) * pv;
+    // Selects, not branches (conditional moves; IT blocks on Thumb-2): the bit is data. The
+    // probability moves a sixteenth of the way to 4096 for a 0, p - floor(p / 16) for a 1: that is
+    // p + floor((15 - p) / 16), one arithmetic shift for both.
+    const bool one = (b & 1u) != 0;
+    const std::int32_t toward = one ? std::int32_t{(1 << kAdapt) - 1} : std::int32_t{1 << kProbBits};
+    p = static_cast<std::uint16_t>(static_cast<std::int32_t>(pv) + ((toward - static_cast<std::int32_t>(pv)) >> kAdapt));
+    low += one ? bound : 0u;
+    range = one ? range - bound : bound;
+    if (range < kTop) [[unlikely]] e.renormalize(low, range);
+  }
+
+  // nbits <= 31 bits of v, the highest first.
+  [[gnu::always_inline]] void direct(std::uint32_t v, unsigned nbits) noexcept {
+    while (nbits-- > 0) {
+      range >>= 1;
+      low += range & (0u - ((v >> nbits) & 1u));
+      if (range < kTop) [[unlikely]] e.renormalize(low, range);
     }
   }
-}
 
-void Encoder::value(Model::Value& m, std::uint64_t v) noexcept {
-  const unsigned n = bit_length(v);  // 0 .. 33 for the values coded here
-  unsigned node = 1;
-  for (int i = 5; i >= 0; --i) {
-    const unsigned b = (n >> i) & 1u;
-    bit(m.len[node], b);
-    node = node * 2 + b;
+  // Its bit length on the 6-level tree (the node at level k: the length's top k bits under a 1),
+  // then its two bits below the top one, adaptive, then the rest direct.
+  template <class V>  // std::uint32_t or std::uint64_t
+  [[gnu::always_inline]] void value(Model::Value& m, V v) noexcept {
+    const unsigned n = bit_length(v);  // 0 .. 33 for the values coded here
+    bit(m.len[1], n >> 5);
+    bit(m.len[2u | (n >> 5)], (n >> 4) & 1u);
+    bit(m.len[4u | (n >> 4)], (n >> 3) & 1u);
+    bit(m.len[8u | (n >> 3)], (n >> 2) & 1u);
+    bit(m.len[16u | (n >> 2)], (n >> 1) & 1u);
+    bit(m.len[32u | (n >> 1)], n & 1u);
+    if (n < 2) return;
+    const unsigned t1 = static_cast<unsigned>(v >> (n - 2)) & 1u;
+    bit(m.m1[n], t1);
+    if (n < 3) return;
+    bit(m.m2[n][t1], static_cast<unsigned>(v >> (n - 3)) & 1u);
+    direct(static_cast<std::uint32_t>(v), n - 3);  // n - 3 <= 30 bits: the low word holds them
   }
-  if (n < 2) return;
-  const unsigned t1 = static_cast<unsigned>(v >> (n - 2)) & 1u;
-  bit(m.m1[n], t1);
-  if (n < 3) return;
-  bit(m.m2[n][t1], static_cast<unsigned>(v >> (n - 3)) & 1u);
-  direct(v, n - 3);
-}
+};
 
 bool Encoder::put(const QPoint& p) noexcept {
-  if (size_after_finish() + kWorstPoint <= cap_) {  // it fits whatever it costs: nothing to take back
-    logging_ = false;
-    code(p);
+  constexpr std::int32_t kSmall = std::int32_t{1} << 29;
+  const bool small = p.q[0] > -kSmall && p.q[0] < kSmall && p.q[1] > -kSmall && p.q[1] < kSmall && p.q[2] > -kSmall &&
+                     p.q[2] < kSmall;
+  const bool narrow = small && h_.small_p1 && h_.small_p2 && h_.small_line0 && h_.small_dir;
+  if (size_after_finish() + kWorstPoint <= cap_) [[likely]] {  // it fits whatever it costs: nothing to take back
+    if (narrow) code<false, std::int32_t>(p, small);
+    else code<false, std::int64_t>(p, small);
     ++n_;
     return true;
   }
-  // Near the end: taken back whole if it does not fit (the coder's state, the history and the
-  // models it touched).
-  logging_ = true;
+  return put_near_end(p, small, narrow);
+}
+
+// Near the end: taken back whole if it does not fit (the coder's state, the history and the
+// models it touched). Out of line: put()'s common case needs no frame for these copies.
+bool Encoder::put_near_end(const QPoint& p, bool small, bool narrow) noexcept {
   const std::uint64_t low = low_;
   const std::size_t cache_size = cache_size_;
   const std::uint32_t range = range_;
@@ -188,7 +244,8 @@ bool Encoder::put(const QPoint& p) noexcept {
   const bool first_byte = first_byte_;
   const History h = h_;
   nundo_ = 0;
-  code(p);
+  if (narrow) code<true, std::int32_t>(p, small);
+  else code<true, std::int64_t>(p, small);
   if (!overflow_ && nundo_ <= kUndo && size_after_finish() <= cap_) {
     ++n_;
     return true;
@@ -206,53 +263,67 @@ bool Encoder::put(const QPoint& p) noexcept {
   return false;
 }
 
-void Encoder::code(const QPoint& p) noexcept {
-  const std::int64_t q[3] = {p.q[ta_], p.q[a0_], p.q[a1_]};  // travel, then the two across axes
+template <bool kLog, class I>
+void Encoder::code(const QPoint& p, bool small) noexcept {
+  Local<kLog, !std::is_same_v<I, std::int32_t>> c(*this);
+  const I q[3] = {p.q[ta_], p.q[a0_], p.q[a1_]};  // travel, then the two across axes
+  const auto hist = [](std::int64_t v) { return static_cast<I>(v); };  // exact: see History::small_*
+  const std::int32_t* const pq = p.q;
   if (!h_.any) {
     for (int k = 0; k < 3; ++k) {
-      value(m_->first[k], magnitude(q[k]) * 2u + (q[k] < 0 ? 1u : 0u));
-      h_.line0[k] = q[k];
+      c.value(m_->first[k], magnitude(q[k]) * 2u + (q[k] < 0 ? 1u : 0u));
     }
+    h_.line0[0] = pq[ta_];
+    h_.line0[1] = pq[a0_];
+    h_.line0[2] = pq[a1_];
+    h_.small_line0 = small;
     h_.any = true;
     h_.p2_on_line = false;
   } else {
-    const std::int64_t dt = q[0] - h_.p1[0];
+    const I dt = q[0] - hist(h_.p1[0]);
     const unsigned nl = dt != 0 ? 1u : 0u;
-    bit(m_->new_line[h_.p2_on_line ? 1 : 0], nl);
+    c.bit(m_->new_line[h_.p2_on_line ? 1 : 0], nl);
     if (nl) {
-      value(m_->line_dt, magnitude(dt) - 1u);
-      bit(m_->sign_dt, dt < 0 ? 1u : 0u);
+      c.value(m_->line_dt, magnitude(dt) - 1u);
+      c.bit(m_->sign_dt, dt < 0 ? 1u : 0u);
       for (int k = 0; k < 2; ++k) {
-        const std::int64_t du = q[1 + k] - h_.line0[1 + k];
-        value(m_->line_u[k], magnitude(du));
-        if (du != 0) bit(m_->sign_line[k], du < 0 ? 1u : 0u);
+        const I du = q[1 + k] - hist(h_.line0[1 + k]);
+        c.value(m_->line_u[k], magnitude(du));
+        if (du != 0) c.bit(m_->sign_line[k], du < 0 ? 1u : 0u);
       }
-      for (int k = 0; k < 3; ++k) h_.line0[k] = q[k];
+      h_.line0[0] = pq[ta_];
+      h_.line0[1] = pq[a0_];
+      h_.line0[2] = pq[a1_];
+      h_.small_line0 = small;
       h_.p2_on_line = false;
     } else {
-      const Direction dir = h_.p2_on_line ? direction(h_.p1[1] - h_.p2[1], h_.p1[2] - h_.p2[2])
-                                          : direction(h_.last_dir[0], h_.last_dir[1]);
-      const std::int64_t s[2] = {q[1] - h_.p1[1], q[2] - h_.p1[2]};
-      const std::int64_t along = s[dir.a] * dir.sign;
+      const DirectionOf<I> dir = h_.p2_on_line ? direction<I>(hist(h_.p1[1]) - hist(h_.p2[1]), hist(h_.p1[2]) - hist(h_.p2[2]))
+                                               : direction<I>(hist(h_.last_dir[0]), hist(h_.last_dir[1]));
+      const I s[2] = {q[1] - hist(h_.p1[1]), q[2] - hist(h_.p1[2])};
+      const I along = s[dir.a] * dir.sign;
       const unsigned ac = h_.along_ctx;
-      value(m_->along[ac], magnitude(along));
-      if (along != 0) bit(m_->sign_along[ac], along < 0 ? 1u : 0u);
-      const std::int64_t perp = s[dir.b] - across_prediction(dir, s[dir.a]);
-      const unsigned alen = bit_length(magnitude(along)), pc = perp_ctx(alen);
-      value(m_->perp[pc], magnitude(perp));
-      if (perp != 0) bit(m_->sign_perp[pc], perp < 0 ? 1u : 0u);
+      const auto amag = magnitude(along);
+      c.value(m_->along[ac], amag);
+      if (along != 0) c.bit(m_->sign_along[ac], along < 0 ? 1u : 0u);
+      const I perp = s[dir.b] - across_prediction(dir, s[dir.a]);
+      const unsigned alen = bit_length(amag), pc = perp_ctx(alen);
+      c.value(m_->perp[pc], magnitude(perp));
+      if (perp != 0) c.bit(m_->sign_perp[pc], perp < 0 ? 1u : 0u);
       h_.along_ctx = along_ctx(alen);
       h_.last_dir[0] = s[0];
       h_.last_dir[1] = s[1];
+      h_.small_dir = small && h_.small_p1;  // |q - p1| < 2^30
       h_.p2_on_line = true;
     }
   }
-  bit(m_->cls[prev_cls_], p.cls & 1u);
+  c.bit(m_->cls[prev_cls_], p.cls & 1u);
   prev_cls_ = static_cast<std::uint8_t>(p.cls & 1u);
-  for (int k = 0; k < 3; ++k) {
-    h_.p2[k] = h_.p1[k];
-    h_.p1[k] = q[k];
-  }
+  for (int k = 0; k < 3; ++k) h_.p2[k] = h_.p1[k];
+  h_.p1[0] = pq[ta_];
+  h_.p1[1] = pq[a0_];
+  h_.p1[2] = pq[a1_];
+  h_.small_p2 = h_.small_p1;
+  h_.small_p1 = small;
 }
 
 std::size_t Encoder::finish() noexcept {
@@ -345,6 +416,15 @@ bool Decoder::value(Model::Value& m, std::uint64_t* v) noexcept {
   return true;
 }
 
+bool Decoder::in_range(const std::int64_t q[3]) noexcept {
+  for (int k = 0; k < 3; ++k)
+    if (q[k] > kLimit || q[k] < -kLimit) {
+      bad_ = true;
+      return false;
+    }
+  return true;
+}
+
 bool Decoder::next(QPoint* out) noexcept {
   if (bad_) return false;
   std::int64_t q[3];
@@ -356,8 +436,9 @@ bool Decoder::next(QPoint* out) noexcept {
     for (int k = 0; k < 3; ++k) {
       if (!value(m_->first[k], &v)) return false;
       q[k] = signed_of(v >> 1, static_cast<unsigned>(v & 1u));
-      h_.line0[k] = q[k];
     }
+    if (!in_range(q)) return false;
+    for (int k = 0; k < 3; ++k) h_.line0[k] = static_cast<std::int32_t>(q[k]);
     h_.any = true;
     h_.p2_on_line = false;
   } else {
@@ -369,10 +450,11 @@ bool Decoder::next(QPoint* out) noexcept {
         if (!value(m_->line_u[k], &v)) return false;
         q[1 + k] = h_.line0[1 + k] + (v != 0 ? signed_of(v, bit(m_->sign_line[k])) : 0);
       }
-      for (int k = 0; k < 3; ++k) h_.line0[k] = q[k];
+      if (!in_range(q)) return false;
+      for (int k = 0; k < 3; ++k) h_.line0[k] = static_cast<std::int32_t>(q[k]);
       h_.p2_on_line = false;
     } else {
-      const Direction dir = h_.p2_on_line ? direction(h_.p1[1] - h_.p2[1], h_.p1[2] - h_.p2[2])
+      const Direction dir = h_.p2_on_line ? direction(std::int64_t{h_.p1[1]} - h_.p2[1], std::int64_t{h_.p1[2]} - h_.p2[2])
                                           : direction(h_.last_dir[0], h_.last_dir[1]);
       const unsigned ac = h_.along_ctx;
       if (!value(m_->along[ac], &v)) return false;
@@ -394,13 +476,10 @@ bool Decoder::next(QPoint* out) noexcept {
   }
   const unsigned c = bit(m_->cls[prev_cls_]);
   prev_cls_ = static_cast<std::uint8_t>(c);
+  if (!in_range(q)) return false;
   for (int k = 0; k < 3; ++k) {
-    if (q[k] > kLimit || q[k] < -kLimit) {
-      bad_ = true;
-      return false;
-    }
     h_.p2[k] = h_.p1[k];
-    h_.p1[k] = q[k];
+    h_.p1[k] = static_cast<std::int32_t>(q[k]);
   }
   if (bad_) return false;
   out->q[ta_] = static_cast<std::int32_t>(q[0]);
