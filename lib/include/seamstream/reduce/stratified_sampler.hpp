@@ -12,7 +12,8 @@
 // when two or more strata more than asked for are empty (the points cover part of their box) the
 // cell is stratified once more, finer by as many as were empty. With set_point_area (the octree
 // method under a target) a cell keeps points by area as well as by count, a strip by its length,
-// and a cell as thick as its strata are wide is stratified in layers along its thickness too.
+// and a cell as thick as its strata are wide is stratified in layers along its thickness too;
+// across the lines too the strata cover each row's band, one of the cell's own spacings wide.
 //
 // This replaces paper 000's plain random sampling in flat cells: random draws leave holes of a
 // cell or more on the flat plate when the rate is low; strata cannot.
