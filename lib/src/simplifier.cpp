@@ -457,9 +457,7 @@ struct Simplifier::Impl : Stages {
   // Under a target the floor kDilatedMix is off: a cell steep by its neighbour's mark alone keeps
   // the share its own curvature earns, down to the flat rate (2026-12-25, bench_holes.sh).
   static float dilated_mix(const window::CellMarks& m, bool target) {
-    if (!target) return reduce::RateController::dilated_mix(m.curvature, m.threshold);
-    const float q = m.threshold > 0.0f && m.curvature > 0.0f ? m.curvature / m.threshold : 0.0f;
-    return std::min(q, 1.0f);
+    return reduce::RateController::dilated_mix(m.curvature, m.threshold, target);
   }
   // A cell's curvature over the threshold in force (1 when there is none).
   static float over(const window::CellMarks& m) { return m.threshold > 0.0f ? m.curvature / m.threshold : 1.0f; }

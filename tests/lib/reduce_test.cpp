@@ -488,6 +488,11 @@ TEST(RateController, TheRatesSpendTheTargetWithEachDilatedCellsMix) {
   EXPECT_FLOAT_EQ(rd::RateController::dilated_mix(0.06f, 0.08f), 0.75f);
   EXPECT_EQ(rd::RateController::dilated_mix(0.2f, 0.08f), 1.0f);
   EXPECT_EQ(rd::RateController::dilated_mix(0.05f, 0.0f), rd::RateController::kDilatedMix);
+  // Under a target without the floor: down to 0 (the flat rate), the same above it.
+  EXPECT_EQ(rd::RateController::dilated_mix(0.0f, 0.08f, true), 0.0f);
+  EXPECT_FLOAT_EQ(rd::RateController::dilated_mix(0.01f, 0.08f, true), 0.125f);
+  EXPECT_FLOAT_EQ(rd::RateController::dilated_mix(0.06f, 0.08f, true), 0.75f);
+  EXPECT_EQ(rd::RateController::dilated_mix(0.2f, 0.08f, true), 1.0f);
 }
 
 TEST(Rounding, RoundCountIsStdRound) {

@@ -32,10 +32,13 @@ class RateController {
   /// edge keeps little more than the plate, a bead's face that nearly made the threshold nearly
   /// the steep rate. The mean of the two rates (0.5 for every such cell) until cb89077 (2026-12-22).
   static constexpr float kDilatedMix = 0.25f;
-  /// The mix of a cell steep by dilation only, of curvature h under threshold t. O(1).
-  static float dilated_mix(float h, float t) noexcept {
+  /// The mix of a cell steep by dilation only, of curvature h under threshold t. Under a target
+  /// (2026-12-25) without the floor kDilatedMix: such a cell's share of the steep budget is what its
+  /// own curvature earns, down to the flat rate. O(1).
+  static float dilated_mix(float h, float t, bool target = false) noexcept {
     const float m = t > 0.0f && h > 0.0f ? h / t : 0.0f;
-    return m < kDilatedMix ? kDilatedMix : (m > 1.0f ? 1.0f : m);
+    const float floor = target ? 0.0f : kDilatedMix;
+    return m < floor ? floor : (m > 1.0f ? 1.0f : m);
   }
 
   /// 0 turns the target off. A new target starts the error integral afresh.
