@@ -448,10 +448,23 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
 #else
 #define SS_PLACE_INLINE [[gnu::always_inline]]
 #endif
-template <bool Thin>
+// On x86-64 the box test of the fast path is two vector compares of the point's first 16 bytes (x,
+// y, z, intensity) against the box in point-axis order (the intensity lane masked off): ten
+// instructions where the six scalar compares and their branches took fifteen, and the point stays
+// in a register for its store. Elsewhere (NEON has no cheap lane mask; the Cortex-M7 no vector
+// unit) the six scalar compares.
+#if defined(__SSE2__)
+#define SS_PLACE_VECTOR_BOX 1
+#else
+#define SS_PLACE_VECTOR_BOX 0
+#endif
+template <unsigned T, bool Thin>
 struct CellWindow::PlaceRun {
   CellWindow& w;
   PlaceCounters& k;
+#if SS_PLACE_VECTOR_BOX
+  F4 vlo = splat(1.0f), vhi = splat(0.0f);  // the box by point axis (x, y, z; lane 3 unused)
+#endif
   float lo0 = 1.0f, lo1 = 1.0f, lo2 = 1.0f, hi0 = 0.0f, hi1 = 0.0f, hi2 = 0.0f;
   Point* run_begin = nullptr;
   Point* slot = nullptr;
@@ -462,8 +475,22 @@ struct CellWindow::PlaceRun {
 
   SS_PLACE_INLINE void load_box() noexcept {
     const Cell& c = w.cells_[w.cache_];
+#if SS_PLACE_VECTOR_BOX
+    // Cell::lo and hi are by (travel, first cross, second cross); the point's lanes by axis.
+    if constexpr (T == 0) {
+      vlo = F4{c.lo[0], c.lo[1], c.lo[2], 0.0f};
+      vhi = F4{c.hi[0], c.hi[1], c.hi[2], 0.0f};
+    } else if constexpr (T == 1) {
+      vlo = F4{c.lo[1], c.lo[0], c.lo[2], 0.0f};
+      vhi = F4{c.hi[1], c.hi[0], c.hi[2], 0.0f};
+    } else {
+      vlo = F4{c.lo[1], c.lo[2], c.lo[0], 0.0f};
+      vhi = F4{c.hi[1], c.hi[2], c.hi[0], 0.0f};
+    }
+#else
     lo0 = c.lo[0], lo1 = c.lo[1], lo2 = c.lo[2];
     hi0 = c.hi[0], hi1 = c.hi[1], hi2 = c.hi[2];
+#endif
     if constexpr (Thin) {
       q = c.thin_q;
       // Each entry into the cell (mostly a new scanline) moves the phase by the golden ratio, so a
@@ -506,7 +533,8 @@ struct CellWindow::PlaceRun {
   }
   // p into the cached cell: false when a chunk is needed and none is free. A thinned cell stores
   // q / kThinOne of its points, evenly along the run (the phase carries over), and counts the rest.
-  SS_PLACE_INLINE bool put(const Point& p) noexcept {
+  // v: p's first 16 bytes already in a register (the vector box test's), stored from there.
+  SS_PLACE_INLINE bool put(const Point& p, const F4* v = nullptr) noexcept {
     if constexpr (Thin) {
       if (q != 0) {
         acc += q;
@@ -518,12 +546,33 @@ struct CellWindow::PlaceRun {
       }
     }
     if (slot != slot_end) {
-      *slot++ = p;
+      if (v != nullptr) {
+        std::memcpy(&slot->x_mm, v, sizeof(F4));
+        slot->tag = p.tag;
+        ++slot;
+      } else {
+        *slot++ = p;
+      }
       return true;
     }
     return store_slow(p);
   }
   // The cached cell becomes `id`: the run so far ended, the new box and run begun.
+#if SS_PLACE_VECTOR_BOX
+  // v (a point's x, y, z, intensity) lies in the box in x, y and z (false for NaN, as the scalar
+  // compares): no lane of x, y, z below lo or not below hi.
+  SS_PLACE_INLINE bool in_box(F4 v) const noexcept {
+    // cmpltps and cmpnltps by name: ~(v < vhi) in vector syntax compiles to a compare and two
+    // bitwise steps.
+    const F4 out = __builtin_ia32_orps(__builtin_ia32_cmpltps(v, vlo), __builtin_ia32_cmpnltps(v, vhi));
+    return (__builtin_ia32_movmskps(out) & 7) == 0;
+  }
+#else
+  SS_PLACE_INLINE bool in_box(const Point& p) const noexcept {
+    const float pt = coord<T>(p), pb = coord<T == 0 ? 1 : 0>(p), pc = coord<T == 2 ? 1 : 2>(p);
+    return pt >= lo0 && pt < hi0 && pb >= lo1 && pb < hi1 && pc >= lo2 && pc < hi2;
+  }
+#endif
   SS_PLACE_INLINE void switch_to(std::uint32_t id) noexcept {
     end_run();
     w.cache_ = id;
@@ -543,20 +592,31 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
   const double span = static_cast<double>(bud_.travel_slabs);
   const double b0 = cross_lo_[0], c0 = cross_lo_[1];
   const double nb = cross_span_[0], nc = cross_span_[1];
-  PlaceRun<Thin> r{*this, k};
+  PlaceRun<T, Thin> r{*this, k};
   if (cache_ != kNone) {
     r.load_box();
     r.begin_run();
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    const Point& p = pts[i];
+  // By pointer only (the index of a stop is its distance from pts): one step a point less.
+  const Point* const end = pts + n;
+  for (const Point* at = pts; at != end; ++at) {
+    const Point& p = *at;
     // Fast path: inside the box of the cell the previous point went to (consecutive points of a
     // scanline mostly share a cell). NaN fails every comparison and takes the full path.
-    const float pt = coord<T>(p), pb = coord<B>(p), pc = coord<C>(p);
-    if (pt >= r.lo0 && pt < r.hi0 && pb >= r.lo1 && pb < r.hi1 && pc >= r.lo2 && pc < r.hi2) {
-      if (!r.put(p)) return PlaceResult{i, true, cache_};
+#if SS_PLACE_VECTOR_BOX
+    F4 v;
+    std::memcpy(&v, &p.x_mm, sizeof v);
+    if (r.in_box(v)) [[likely]] {
+      if (!r.put(p, &v)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
       continue;
     }
+#else
+    if (r.in_box(p)) {
+      if (!r.put(p)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
+      continue;
+    }
+#endif
+    const float pt = coord<T>(p), pb = coord<B>(p), pc = coord<C>(p);
     // Leaving the cached cell, the point mostly enters the cell the previous line's point leaving
     // it entered (its successor): that cell's box first, the index path and the hash table only
     // when the point is not in it. Any live cell whose box holds the point is the one the index
@@ -569,7 +629,7 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
         if (pt >= c.lo[0] && pt < c.hi[0] && pb >= c.lo[1] && pb < c.hi[1] && pc >= c.lo[2] && pc < c.hi[2] &&
             c.ti >= closed_ && (c.key & octree::kFeatureBit) == code_bit_) {
           r.switch_to(s);
-          if (!r.put(p)) return PlaceResult{i, true, cache_};
+          if (!r.put(p)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
           continue;
         }
       }
@@ -594,15 +654,17 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     if (cache_ == kNone || ti != cells_[cache_].ti || cj != cells_[cache_].cj || ck != cells_[cache_].ck) {
       const std::uint32_t from = cache_;
       if (cache_ != kNone) r.end_run();
-      if (!open_cell(ti, cj, ck, points_in, from)) return PlaceResult{i, true, kNone};
+      if (!open_cell(ti, cj, ck, points_in, from)) return PlaceResult{static_cast<std::size_t>(at - pts), true, kNone};
       r.load_box();
       r.begin_run();
     }
-    if (!r.put(p)) return PlaceResult{i, true, cache_};
+    if (!r.put(p)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
   }
   if (cache_ != kNone) r.end_run();
   return PlaceResult{n, false, kNone};
 }
+
+#undef SS_PLACE_VECTOR_BOX
 
 // -- Invariants -----------------------------------------------------------------------------------
 

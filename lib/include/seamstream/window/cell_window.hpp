@@ -245,7 +245,7 @@ class CellWindow {
   void hash_erase(std::uint64_t key) noexcept;
   std::uint32_t create(std::uint64_t key, std::int64_t ti, std::int32_t cj, std::int32_t ck, std::uint64_t born) noexcept;
   void push_age(std::uint32_t id) noexcept;
-  template <bool Thin>
+  template <unsigned T, bool Thin>
   struct PlaceRun;  // place_loop's run of points into the cached cell (cell_window.cpp)
   template <unsigned T, bool Thin>
   PlaceResult place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
