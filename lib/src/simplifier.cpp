@@ -267,11 +267,16 @@ struct Simplifier::Impl : Stages {
     float m[4];
     for (float& v : m) v = std::numeric_limits<float>::max();
     std::size_t i = 0;
-    for (; i + 4 <= n; i += 4) {
-      if (i + 64 < n) __builtin_prefetch(pts + i + 64);  // the first pass over a new line: ask ahead
-      for (std::size_t j = 0; j < 4; ++j) m[j] = pts[i + j].*A < m[j] ? pts[i + j].*A : m[j];
+    // Eight points a step, two prefetches (their 160 bytes ahead) behind one test: the test and the
+    // loop's step cost half of what they did four points a step.
+    for (; i + 8 <= n; i += 8) {
+      if (i + 72 < n) {  // the first pass over a new line: ask ahead
+        __builtin_prefetch(pts + i + 64);
+        __builtin_prefetch(pts + i + 68);
+      }
+      for (std::size_t j = 0; j < 8; ++j) m[j & 3] = pts[i + j].*A < m[j & 3] ? pts[i + j].*A : m[j & 3];
     }
-    for (; i < n; ++i) m[0] = pts[i].*A < m[0] ? pts[i].*A : m[0];
+    for (; i < n; ++i) m[i & 3] = pts[i].*A < m[i & 3] ? pts[i].*A : m[i & 3];
     const float a = m[1] < m[0] ? m[1] : m[0], b = m[3] < m[2] ? m[3] : m[2];
     return b < a ? b : a;
   }

@@ -476,17 +476,8 @@ struct CellWindow::PlaceRun {
   SS_PLACE_INLINE void load_box() noexcept {
     const Cell& c = w.cells_[w.cache_];
 #if SS_PLACE_VECTOR_BOX
-    // Cell::lo and hi are by (travel, first cross, second cross); the point's lanes by axis.
-    if constexpr (T == 0) {
-      vlo = F4{c.lo[0], c.lo[1], c.lo[2], 0.0f};
-      vhi = F4{c.hi[0], c.hi[1], c.hi[2], 0.0f};
-    } else if constexpr (T == 1) {
-      vlo = F4{c.lo[1], c.lo[0], c.lo[2], 0.0f};
-      vhi = F4{c.hi[1], c.hi[0], c.hi[2], 0.0f};
-    } else {
-      vlo = F4{c.lo[1], c.lo[2], c.lo[0], 0.0f};
-      vhi = F4{c.hi[1], c.hi[2], c.hi[0], 0.0f};
-    }
+    vlo = box_lo(c);
+    vhi = box_hi(c);
 #else
     lo0 = c.lo[0], lo1 = c.lo[1], lo2 = c.lo[2];
     hi0 = c.hi[0], hi1 = c.hi[1], hi2 = c.hi[2];
@@ -559,14 +550,30 @@ struct CellWindow::PlaceRun {
   }
   // The cached cell becomes `id`: the run so far ended, the new box and run begun.
 #if SS_PLACE_VECTOR_BOX
-  // v (a point's x, y, z, intensity) lies in the box in x, y and z (false for NaN, as the scalar
-  // compares): no lane of x, y, z below lo or not below hi.
-  SS_PLACE_INLINE bool in_box(F4 v) const noexcept {
-    // cmpltps and cmpnltps by name: ~(v < vhi) in vector syntax compiles to a compare and two
-    // bitwise steps.
-    const F4 out = __builtin_ia32_orps(__builtin_ia32_cmpltps(v, vlo), __builtin_ia32_cmpnltps(v, vhi));
+  // A cell's box by point axis (Cell::lo and hi are by travel, first cross, second cross), lane 3
+  // whatever follows (never compared). Along x the box is in memory as the point's lanes are: one
+  // 16-byte load each (the 4 bytes past lo and hi are Cell fields).
+  static_assert(offsetof(Cell, hi) == offsetof(Cell, lo) + 3 * sizeof(float) && offsetof(Cell, hi) + sizeof(F4) <= sizeof(Cell));
+  SS_PLACE_INLINE static F4 box_lo(const Cell& c) noexcept {
+    if constexpr (T == 0) return __builtin_ia32_loadups(&c.lo[0]);
+    else if constexpr (T == 1) return F4{c.lo[1], c.lo[0], c.lo[2], 0.0f};
+    else return F4{c.lo[1], c.lo[2], c.lo[0], 0.0f};
+  }
+  SS_PLACE_INLINE static F4 box_hi(const Cell& c) noexcept {
+    if constexpr (T == 0) return __builtin_ia32_loadups(&c.hi[0]);
+    else if constexpr (T == 1) return F4{c.hi[1], c.hi[0], c.hi[2], 0.0f};
+    else return F4{c.hi[1], c.hi[2], c.hi[0], 0.0f};
+  }
+  // v (a point's x, y, z, intensity) lies in [lo, hi) in x, y and z (false for NaN, as the scalar
+  // compares): no lane of x, y, z below lo or not below hi. cmpltps and cmpnltps by name:
+  // ~(v < hi) in vector syntax compiles to a compare and two bitwise steps.
+  SS_PLACE_INLINE static bool in_box(F4 v, F4 lo, F4 hi) noexcept {
+    const F4 out = __builtin_ia32_orps(__builtin_ia32_cmpltps(v, lo), __builtin_ia32_cmpnltps(v, hi));
     return (__builtin_ia32_movmskps(out) & 7) == 0;
   }
+  // v (a point's x, y, z, intensity) lies in the box in x, y and z (false for NaN, as the scalar
+  // compares): no lane of x, y, z below lo or not below hi.
+  SS_PLACE_INLINE bool in_box(F4 v) const noexcept { return in_box(v, vlo, vhi); }
 #else
   SS_PLACE_INLINE bool in_box(const Point& p) const noexcept {
     const float pt = coord<T>(p), pb = coord<T == 0 ? 1 : 0>(p), pc = coord<T == 2 ? 1 : 2>(p);
@@ -616,7 +623,9 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
       continue;
     }
 #endif
+#if !SS_PLACE_VECTOR_BOX
     const float pt = coord<T>(p), pb = coord<B>(p), pc = coord<C>(p);
+#endif
     // Leaving the cached cell, the point mostly enters the cell the previous line's point leaving
     // it entered (its successor): that cell's box first, the index path and the hash table only
     // when the point is not in it. Any live cell whose box holds the point is the one the index
@@ -626,8 +635,12 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
       const std::uint32_t s = cells_[cache_].succ;
       if (s != kNone) {
         const Cell& c = cells_[s];
-        if (pt >= c.lo[0] && pt < c.hi[0] && pb >= c.lo[1] && pb < c.hi[1] && pc >= c.lo[2] && pc < c.hi[2] &&
-            c.ti >= closed_ && (c.key & octree::kFeatureBit) == code_bit_) {
+#if SS_PLACE_VECTOR_BOX
+        const bool in = PlaceRun<T, Thin>::in_box(v, PlaceRun<T, Thin>::box_lo(c), PlaceRun<T, Thin>::box_hi(c));
+#else
+        const bool in = pt >= c.lo[0] && pt < c.hi[0] && pb >= c.lo[1] && pb < c.hi[1] && pc >= c.lo[2] && pc < c.hi[2];
+#endif
+        if (in && c.ti >= closed_ && (c.key & octree::kFeatureBit) == code_bit_) {
           r.switch_to(s);
           if (!r.put(p)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
           continue;
