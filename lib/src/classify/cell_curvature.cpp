@@ -39,9 +39,17 @@ template <class Get>
     // the load); the full blocks without a per-lane test.
     const std::uint32_t full = m / kLanes;
     for (std::uint32_t b = 0; b < full; ++b) {
-      const Point &p0 = get(b * kLanes), &p1 = get(b * kLanes + 1), &p2 = get(b * kLanes + 2), &p3 = get(b * kLanes + 3);
-      const F4 x{p0.x_mm, p1.x_mm, p2.x_mm, p3.x_mm}, y{p0.y_mm, p1.y_mm, p2.y_mm, p3.y_mm};
-      const F4 z{p0.z_mm, p1.z_mm, p2.z_mm, p3.z_mm};
+      // Each point's first 16 bytes (x, y, z, intensity) in one load, then a 4 x 4 transpose:
+      // fewer instructions than gathering the twelve coordinates one by one.
+      F4 v0, v1, v2, v3;
+      std::memcpy(&v0, &get(b * kLanes).x_mm, sizeof(F4));
+      std::memcpy(&v1, &get(b * kLanes + 1).x_mm, sizeof(F4));
+      std::memcpy(&v2, &get(b * kLanes + 2).x_mm, sizeof(F4));
+      std::memcpy(&v3, &get(b * kLanes + 3).x_mm, sizeof(F4));
+      const F4 ab_lo = __builtin_shufflevector(v0, v1, 0, 4, 1, 5), ab_hi = __builtin_shufflevector(v0, v1, 2, 6, 3, 7);
+      const F4 cd_lo = __builtin_shufflevector(v2, v3, 0, 4, 1, 5), cd_hi = __builtin_shufflevector(v2, v3, 2, 6, 3, 7);
+      const F4 x = __builtin_shufflevector(ab_lo, cd_lo, 0, 1, 4, 5), y = __builtin_shufflevector(ab_lo, cd_lo, 2, 3, 6, 7);
+      const F4 z = __builtin_shufflevector(ab_hi, cd_hi, 0, 1, 4, 5);
       q.x[b] = x - ox;
       q.y[b] = y - oy;
       q.z[b] = z - oz;
@@ -119,6 +127,33 @@ std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
   return centre;
 }
 
+// The points of fit_picks(m, n) (the same indices, stepped the same way) as pointers into the
+// cell's chunks: the picks increase, so a pick's chunk is looked up only when it is not the
+// previous pick's (CellPoints::operator[] looked it up every time), and no index array is written
+// and read back. m <= n.
+[[gnu::always_inline]] inline void pick_points(const window::CellPoints& pts, std::uint32_t m, std::uint32_t n,
+                                               const Point** out) noexcept {
+  const std::uint32_t run = n / m, dr = n % m;
+  std::uint32_t q = 0, r = 0, u = kFitPickStart;
+  std::uint32_t chunk = 0;
+  const Point* base = pts.chunk(0);
+  for (std::uint32_t k = 0; k < m; ++k) {
+    const std::uint32_t i = q + static_cast<std::uint32_t>((static_cast<std::uint64_t>(u) * run) >> 16);
+    if (i / window::kChunkPoints != chunk) {
+      chunk = i / window::kChunkPoints;
+      base = pts.chunk(chunk);
+    }
+    out[k] = base + i % window::kChunkPoints;
+    u = (u + kFitPickStep) & 0xFFFFu;
+    q += run;
+    r += dr;
+    if (r >= m) {
+      r -= m;
+      ++q;
+    }
+  }
+}
+
 CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
   CellCurvature r;
   r.centre = centre;
@@ -143,11 +178,11 @@ CellCurvature cell_curvature(const window::CellPoints& pts, FitPatch& q) noexcep
     k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return pts[k]; });
     return fitted(q, k_centre);
   }
-  std::uint32_t idx[kFitPoints];
-  fit_picks(m, n, idx);
-  k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return pts[idx[k]]; });
+  const Point* picked[kFitPoints];
+  pick_points(pts, m, n, picked);
+  k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return *picked[k]; });
   CellCurvature r = fitted(q, k_centre);
-  r.centre = idx[k_centre];
+  r.centre = static_cast<std::uint32_t>(fit_pick(k_centre, m, n));
   return r;
 }
 
