@@ -258,7 +258,7 @@ struct Simplifier::Impl : Stages {
   // minima (a single one waits on each select's latency, point after point); the least value does
   // not depend on the order.
   template <float Point::*A>
-  static float least(const Point* pts, std::size_t n) {
+  [[gnu::always_inline]] static float least_steps(const Point* pts, std::size_t n) {
     if constexpr (!kVectorUnit) {  // an in-order core gains nothing from the extra minima
       float t = std::numeric_limits<float>::max();
       for (std::size_t i = 0; i < n; ++i) t = pts[i].*A < t ? pts[i].*A : t;
@@ -279,6 +279,20 @@ struct Simplifier::Impl : Stages {
     for (; i < n; ++i) m[i & 3] = pts[i].*A < m[i & 3] ? pts[i].*A : m[i & 3];
     const float a = m[1] < m[0] ? m[1] : m[0], b = m[3] < m[2] ? m[3] : m[2];
     return b < a ? b : a;
+  }
+#if SEAMSTREAM_AVX2_KERNELS
+  // Built for AVX2 (core/lanes.hpp): the three-operand minimum needs no copy of the loaded value.
+  template <float Point::*A>
+  [[gnu::target("avx2")]] static float least_avx2(const Point* pts, std::size_t n) {
+    return least_steps<A>(pts, n);
+  }
+#endif
+  template <float Point::*A>
+  static float least(const Point* pts, std::size_t n) {
+#if SEAMSTREAM_AVX2_KERNELS
+    if (has_avx2()) return least_avx2<A>(pts, n);
+#endif
+    return least_steps<A>(pts, n);
   }
 
   // Moves the scan front to the trailing edge of a line (and sets the cross volume on the first).

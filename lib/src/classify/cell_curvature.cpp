@@ -120,7 +120,7 @@ template <class Get>
 // it. The padding lanes sit far away while the nearest is sought and end at the origin. The three
 // steps are forced inline: the hot loop's code as it was in one function.
 template <class Get>
-std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
+[[gnu::always_inline]] inline std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
   gather(q, m, get);
   const std::uint32_t centre = nearest_to_mean(q, m);
   recentre(q, centre);
@@ -164,9 +164,8 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
   return r;
 }
 
-}  // namespace
-
-CellCurvature cell_curvature(const window::CellPoints& pts, FitPatch& q) noexcept {
+// cell_curvature's steps, forced inline into each of its builds (below).
+[[gnu::always_inline]] inline CellCurvature cell_curvature_body(const window::CellPoints& pts, FitPatch& q) noexcept {
   const std::uint32_t n = pts.size();
   if (n < 6) return CellCurvature{};
   // Up to kFitPoints points spread over the cell's points (stored in scan order): one from each of
@@ -184,6 +183,23 @@ CellCurvature cell_curvature(const window::CellPoints& pts, FitPatch& q) noexcep
   CellCurvature r = fitted(q, k_centre);
   r.centre = static_cast<std::uint32_t>(fit_pick(k_centre, m, n));
   return r;
+}
+
+#if SEAMSTREAM_AVX2_KERNELS
+// The same steps built for AVX2 (core/lanes.hpp: the same operations, the same bits; the
+// three-operand forms drop register copies).
+[[gnu::target("avx2")]] CellCurvature cell_curvature_avx2(const window::CellPoints& pts, FitPatch& q) noexcept {
+  return cell_curvature_body(pts, q);
+}
+#endif
+
+}  // namespace
+
+CellCurvature cell_curvature(const window::CellPoints& pts, FitPatch& q) noexcept {
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2()) return cell_curvature_avx2(pts, q);
+#endif
+  return cell_curvature_body(pts, q);
 }
 
 CellCurvature points_curvature(const Point* pts, std::uint32_t n, FitPatch& q) noexcept {

@@ -15,7 +15,7 @@ namespace {
 // finite. Against a Cholesky factor it takes no square root and six divisions instead of 27: each
 // pivot's reciprocal once, then products (the square roots and divisions lie on the critical path
 // of a solve that is otherwise a dozen dependent multiply-adds deep).
-bool solve_spd6(const Eigen::Matrix<float, 6, 6>& a, const Eigen::Matrix<float, 6, 1>& b,
+[[gnu::always_inline]] inline bool solve_spd6(const Eigen::Matrix<float, 6, 6>& a, const Eigen::Matrix<float, 6, 1>& b,
                 Eigen::Matrix<float, 6, 1>* x) noexcept {
   // L's 15 entries below the diagonal, packed row after row (no stack for the unused upper half
   // on a target whose registers do not hold them all: the Cortex-M7's ss_push worst case).
@@ -160,7 +160,7 @@ struct Moments2 {
 // (lengths times inv_len), by its normal equations. A^T A only holds 15 distinct moments
 // S(u^i v^j), i + j <= 4, so those are summed instead of 36 products per point. A padding lane
 // sits at the centre (u = v = w = 0) and adds nothing; S(1) is the point count.
-bool fit_quadric(const FitPatch& q, const Eigen::Vector3f& nrm, const Eigen::Vector3f& eu, const Eigen::Vector3f& ev,
+[[gnu::always_inline]] inline bool fit_quadric(const FitPatch& q, const Eigen::Vector3f& nrm, const Eigen::Vector3f& eu, const Eigen::Vector3f& ev,
                  float inv_len, Eigen::Matrix<float, 6, 1>* coef) noexcept {
   const std::size_t m = q.m, blocks = q.blocks();
   const F4 *qx = q.x, *qy = q.y, *qz = q.z;
@@ -223,7 +223,7 @@ bool fit_quadric(const FitPatch& q, const Eigen::Vector3f& nrm, const Eigen::Vec
 }
 
 // Mean and largest principal curvature of the quadric at the centre, in the caller's unit.
-void curvature_of(const Eigen::Matrix<float, 6, 1>& coef, float inv_len, const Eigen::Vector3f& nrm, CurvatureResult* r) noexcept {
+[[gnu::always_inline]] inline void curvature_of(const Eigen::Matrix<float, 6, 1>& coef, float inv_len, const Eigen::Vector3f& nrm, CurvatureResult* r) noexcept {
   const float fuu = 2.0f * coef(0), fuv = coef(1), fvv = 2.0f * coef(2);
   const float fu = coef(3), fv = coef(4);
   const float g = 1.0f + fu * fu + fv * fv;
@@ -266,7 +266,11 @@ float patch_off_plane(const FitPatch& q) noexcept {
   return off_plane_variance(central, q.m);
 }
 
-CurvatureResult fit_centred(const FitPatch& q) noexcept {
+namespace {
+
+// fit_centred's steps, forced inline into each of its builds (below). The helpers above are forced
+// inline too, so a build for another instruction set compiles all of the fit for it.
+[[gnu::always_inline]] inline CurvatureResult fit_centred_body(const FitPatch& q) noexcept {
   CurvatureResult r;
   const std::size_t m = q.m;
   if (m < 6 || m > kFitPoints) return r;
@@ -281,6 +285,22 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
   if (!fit_quadric(q, nrm, eu, ev, inv_len, &coef)) return r;
   curvature_of(coef, inv_len, nrm, &r);
   return r;
+}
+
+#if SEAMSTREAM_AVX2_KERNELS
+// The same fit built for AVX2 (chosen at run time, core/lanes.hpp): the same operations in the same
+// order (no fused multiply-add: -ffp-contract=off, and AVX2 does not enable FMA), so the same bits;
+// the three-operand forms drop the register copies that were a quarter of its SSE2 code.
+[[gnu::target("avx2")]] CurvatureResult fit_centred_avx2(const FitPatch& q) noexcept { return fit_centred_body(q); }
+#endif
+
+}  // namespace
+
+CurvatureResult fit_centred(const FitPatch& q) noexcept {
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2()) return fit_centred_avx2(q);
+#endif
+  return fit_centred_body(q);
 }
 
 }  // namespace seamstream

@@ -179,6 +179,33 @@ std::uint32_t SubCubeReducer::assign(std::uint32_t n, const SubGrid& g) noexcept
 }
 
 SubGrid SubCubeReducer::choose(const Point* in, std::uint32_t n, const double corner[3], float cell_mm, float r) noexcept {
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2()) return choose_avx2(in, n, corner, cell_mm, r);
+#endif
+  return choose_steps(in, n, corner, cell_mm, r);
+}
+
+std::uint32_t SubCubeReducer::reduce(const Point* in, std::uint32_t n, const SubGrid& g, SubPick pick, Point* out) noexcept {
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2()) return reduce_avx2(in, n, g, pick, out);
+#endif
+  return reduce_steps(in, n, g, pick, out);
+}
+
+#if SEAMSTREAM_AVX2_KERNELS
+// The same steps, everything they call inlined (flatten), built for AVX2: the same operations in
+// the same order, so the same sub-cubes and points; the VEX forms drop register copies.
+[[gnu::target("avx2"), gnu::flatten]] SubGrid SubCubeReducer::choose_avx2(const Point* in, std::uint32_t n, const double corner[3],
+                                                                          float cell_mm, float r) noexcept {
+  return choose_steps(in, n, corner, cell_mm, r);
+}
+[[gnu::target("avx2"), gnu::flatten]] std::uint32_t SubCubeReducer::reduce_avx2(const Point* in, std::uint32_t n, const SubGrid& g,
+                                                                                SubPick pick, Point* out) noexcept {
+  return reduce_steps(in, n, g, pick, out);
+}
+#endif
+
+SubGrid SubCubeReducer::choose_steps(const Point* in, std::uint32_t n, const double corner[3], float cell_mm, float r) noexcept {
   const float want = std::clamp(r, 0.0f, 1.0f) * static_cast<float>(n);
   if (want <= 1.0f) return grid_of_divisions(corner, cell_mm, 1);
   localise(in, n, corner);
@@ -206,7 +233,7 @@ SubGrid SubCubeReducer::choose(const Point* in, std::uint32_t n, const double co
   return grid_of_divisions(corner, cell_mm, best_m);
 }
 
-std::uint32_t SubCubeReducer::reduce(const Point* in, std::uint32_t n, const SubGrid& g, SubPick pick, Point* out) noexcept {
+std::uint32_t SubCubeReducer::reduce_steps(const Point* in, std::uint32_t n, const SubGrid& g, SubPick pick, Point* out) noexcept {
   // choose() left this cell's coordinates and, for the grid it returned, its assignment.
   if (local_in_ != in || local_n_ != n) {
     localise(in, n, g.corner);

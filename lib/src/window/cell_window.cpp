@@ -424,10 +424,14 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
   // subsampled, thinned or rejected).
   const std::uint64_t rejected0 = k.nonfinite + k.outside + k.late, sub0 = k.subsampled + k.thinned;
   PlaceResult r{};
-  if constexpr (kThinBuilt) {
-    r = hints_ != nullptr ? place_loop<T, true>(pts, n, points_in, k) : place_loop<T, false>(pts, n, points_in, k);
-  } else {
-    r = place_loop<T, false>(pts, n, points_in, k);
+  const bool thin = kThinBuilt && hints_ != nullptr;
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2()) {
+    r = thin ? place_loop_avx2<T, kThinBuilt>(pts, n, points_in, k) : place_loop_avx2<T, false>(pts, n, points_in, k);
+  } else
+#endif
+  {
+    r = thin ? place_loop<T, kThinBuilt>(pts, n, points_in, k) : place_loop<T, false>(pts, n, points_in, k);
   }
   const std::uint64_t stored = r.done - (k.nonfinite + k.outside + k.late - rejected0) - (k.subsampled + k.thinned - sub0);
   live_points_ += stored;
@@ -676,6 +680,16 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
   if (cache_ != kNone) r.end_run();
   return PlaceResult{n, false, kNone};
 }
+
+#if SEAMSTREAM_AVX2_KERNELS
+// The same loop, everything it calls inlined (flatten), built for AVX2: the same operations, so the
+// same cells and points; the VEX three-operand compares drop the fast path's register copies.
+template <unsigned T, bool Thin>
+[[gnu::target("avx2"), gnu::flatten]] PlaceResult CellWindow::place_loop_avx2(const Point* pts, std::size_t n, std::uint64_t points_in,
+                                                                              PlaceCounters& k) noexcept {
+  return place_loop<T, Thin>(pts, n, points_in, k);
+}
+#endif
 
 #undef SS_PLACE_VECTOR_BOX
 

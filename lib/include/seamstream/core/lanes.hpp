@@ -20,6 +20,20 @@ inline constexpr bool kVectorUnit = true;
 inline constexpr bool kVectorUnit = false;
 #endif
 
+/// Whether the core's hottest functions (the curvature fit, the placing loop) also have a build for
+/// AVX2, chosen at run time where the CPU has it. Their float operations are the same in the same
+/// order (no FMA), so the results are bit for bit those of the SSE2 build; the VEX three-operand
+/// forms only drop register copies. SEAMSTREAM_NO_AVX2 leaves the SSE2 build alone.
+#if defined(__x86_64__) && !defined(SEAMSTREAM_NO_AVX2)
+#define SEAMSTREAM_AVX2_KERNELS 1
+inline bool has_avx2() noexcept {
+  static const bool yes = __builtin_cpu_supports("avx2") != 0;
+  return yes;
+}
+#else
+#define SEAMSTREAM_AVX2_KERNELS 0
+#endif
+
 /// (a0 + a1) + (a2 + a3): a fixed order.
 inline float lane_sum(F4 a) noexcept { return (a[0] + a[1]) + (a[2] + a[3]); }
 

@@ -55,6 +55,11 @@ class SubCubeReducer {
     std::uint32_t key;
   };
   std::uint32_t slot(std::uint32_t key, std::uint32_t stamp, std::uint32_t* used) noexcept;
+  // choose() and reduce(), and their builds for AVX2 (x86-64, chosen at run time: core/lanes.hpp).
+  SubGrid choose_steps(const Point* in, std::uint32_t n, const double corner[3], float cell_mm, float r) noexcept;
+  std::uint32_t reduce_steps(const Point* in, std::uint32_t n, const SubGrid& g, SubPick pick, Point* out) noexcept;
+  SubGrid choose_avx2(const Point* in, std::uint32_t n, const double corner[3], float cell_mm, float r) noexcept;
+  std::uint32_t reduce_avx2(const Point* in, std::uint32_t n, const SubGrid& g, SubPick pick, Point* out) noexcept;
   void localise(const Point* in, std::uint32_t n, const double corner[3]) noexcept;
   std::uint32_t assign(std::uint32_t n, const SubGrid& g) noexcept;
   void direct_slots(std::uint32_t n, float scale, std::uint32_t m) noexcept;

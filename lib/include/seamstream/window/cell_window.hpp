@@ -249,6 +249,9 @@ class CellWindow {
   struct PlaceRun;  // place_loop's run of points into the cached cell (cell_window.cpp)
   template <unsigned T, bool Thin>
   PlaceResult place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
+  /// place_loop built for AVX2 (x86-64, chosen at run time: core/lanes.hpp).
+  template <unsigned T, bool Thin>
+  PlaceResult place_loop_avx2(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
   template <unsigned T>
   PlaceResult place_axis(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
   /// Finds or creates cell (ti, cj, ck) and makes it the cached one, the successor of `from`
