@@ -51,6 +51,24 @@ inline void copy_chunk(Point* dst, const Point* src) noexcept {
   }
 }
 
+#if SEAMSTREAM_AVX2_KERNELS
+// copy_chunk by 32-byte moves, inlined into the AVX2 build of release() (flatten).
+[[gnu::always_inline]] inline void copy_chunk_wide(Point* dst, const Point* src) noexcept {
+  typedef float F8 __attribute__((vector_size(32)));  // NOLINT(modernize-use-using): attribute syntax
+  constexpr std::size_t kBytes = sizeof(Point) * kChunkPoints;
+  static_assert(kBytes % 64 == 0, "a chunk is a whole number of 64-byte blocks");
+  auto* d = reinterpret_cast<unsigned char*>(dst);
+  const auto* s = reinterpret_cast<const unsigned char*>(src);
+  for (std::size_t o = 0; o < kBytes; o += 64) {
+    F8 a, b;
+    std::memcpy(&a, s + o, 32);
+    std::memcpy(&b, s + o + 32, 32);
+    std::memcpy(d + o, &a, 32);
+    std::memcpy(d + o + 32, &b, 32);
+  }
+}
+#endif
+
 }  // namespace
 
 void CellWindow::layout(ArenaLayout& a, const WindowBudget& b) noexcept {
@@ -280,6 +298,20 @@ CellPoints CellWindow::points(std::uint32_t id) noexcept {
 }
 
 std::uint32_t CellWindow::release(std::uint32_t id, Point* dst) noexcept {
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2()) return release_avx2(id, dst);
+#endif
+  return release_steps<false>(id, dst);
+}
+
+#if SEAMSTREAM_AVX2_KERNELS
+[[gnu::target("avx2"), gnu::flatten]] std::uint32_t CellWindow::release_avx2(std::uint32_t id, Point* dst) noexcept {
+  return release_steps<true>(id, dst);
+}
+#endif
+
+template <bool Wide>
+std::uint32_t CellWindow::release_steps(std::uint32_t id, Point* dst) noexcept {
   Cell& c = cells_[id];
   // Slab list.
   if (c.prev != kNone) cells_[c.prev].next = c.next;
@@ -294,8 +326,16 @@ std::uint32_t CellWindow::release(std::uint32_t id, Point* dst) noexcept {
     const std::uint32_t take = std::min(kChunkPoints, c.count - n);
     // A full chunk goes by 16-byte moves: memcpy of a few hundred bytes compiles to rep movs,
     // whose start-up cost was most of release()'s time.
-    if (kVectorUnit && take == kChunkPoints) copy_chunk(dst + n, chunks_[k].pts);
-    else std::memcpy(dst + n, chunks_[k].pts, sizeof(Point) * take);
+    if (kVectorUnit && take == kChunkPoints) {
+#if SEAMSTREAM_AVX2_KERNELS
+      if constexpr (Wide) copy_chunk_wide(dst + n, chunks_[k].pts);
+      else copy_chunk(dst + n, chunks_[k].pts);
+#else
+      copy_chunk(dst + n, chunks_[k].pts);
+#endif
+    } else {
+      std::memcpy(dst + n, chunks_[k].pts, sizeof(Point) * take);
+    }
     n += take;
     const std::uint32_t nx = chunks_[k].next;
     chunks_[k].next = free_chunk_;

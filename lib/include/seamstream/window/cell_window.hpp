@@ -249,6 +249,10 @@ class CellWindow {
   struct PlaceRun;  // place_loop's run of points into the cached cell (cell_window.cpp)
   template <unsigned T, bool Thin>
   PlaceResult place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
+  /// release()'s steps; Wide: full chunks copied by 32-byte moves (the AVX2 build).
+  template <bool Wide>
+  std::uint32_t release_steps(std::uint32_t id, Point* dst) noexcept;
+  std::uint32_t release_avx2(std::uint32_t id, Point* dst) noexcept;
   /// place_loop built for AVX2 (x86-64, chosen at run time: core/lanes.hpp).
   template <unsigned T, bool Thin>
   PlaceResult place_loop_avx2(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
