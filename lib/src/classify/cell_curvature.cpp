@@ -127,32 +127,21 @@ template <class Get>
   return centre;
 }
 
-// The points of fit_picks(m, n) (the same indices, stepped the same way) as pointers into the
-// cell's chunks: the picks increase, so a pick's chunk is looked up only when it is not the
-// previous pick's (CellPoints::operator[] looked it up every time), and no index array is written
-// and read back. m <= n.
-[[gnu::always_inline]] inline void pick_points(const window::CellPoints& pts, std::uint32_t m, std::uint32_t n,
-                                               const Point** out) noexcept {
-  const std::uint32_t run = n / m, dr = n % m;
-  std::uint32_t q = 0, r = 0, u = kFitPickStart;
-  std::uint32_t chunk = 0;
-  const Point* base = pts.chunk(0);
-  for (std::uint32_t k = 0; k < m; ++k) {
-    const std::uint32_t i = q + static_cast<std::uint32_t>((static_cast<std::uint64_t>(u) * run) >> 16);
-    if (i / window::kChunkPoints != chunk) {
-      chunk = i / window::kChunkPoints;
-      base = pts.chunk(chunk);
-    }
-    out[k] = base + i % window::kChunkPoints;
-    u = (u + kFitPickStep) & 0xFFFFu;
-    q += run;
-    r += dr;
-    if (r >= m) {
-      r -= m;
-      ++q;
-    }
-  }
+// fit_pick(k, kFitPoints, n) of every cell of kFitPoints < n <= kPickTableMax points, made by the
+// compiler (read-only data, 2,940 bytes): a pick is one byte read instead of the stepping's two
+// dozen instructions (which were most of cell_curvature's cost). Cells of more points (a budget of
+// more than kPickTableMax points a cell) step them (fit_picks).
+constexpr std::uint32_t kPickTableMax = 128;
+struct PickTable {
+  std::uint8_t idx[kPickTableMax - kFitPoints][kFitPoints];
+};
+constexpr PickTable make_pick_table() noexcept {
+  PickTable t{};
+  for (std::size_t n = kFitPoints + 1; n <= kPickTableMax; ++n)
+    for (std::size_t k = 0; k < kFitPoints; ++k) t.idx[n - kFitPoints - 1][k] = static_cast<std::uint8_t>(fit_pick(k, kFitPoints, n));
+  return t;
 }
+constexpr PickTable kPickTable = make_pick_table();
 
 CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
   CellCurvature r;
@@ -177,11 +166,24 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
     k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return pts[k]; });
     return fitted(q, k_centre);
   }
-  const Point* picked[kFitPoints];
-  pick_points(pts, m, n, picked);
-  k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return *picked[k]; });
+  if (n <= kPickTableMax) {
+    // The cell's chunks once (at most kPickTableMax / kChunkPoints), then a pick is a table byte, a
+    // chunk and an offset.
+    const std::uint8_t* idx = kPickTable.idx[n - kFitPoints - 1];
+    const Point* chunk[kPickTableMax / window::kChunkPoints];
+    for (std::uint32_t c = 0; c * window::kChunkPoints < n; ++c) chunk[c] = pts.chunk(c);
+    k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& {
+      return chunk[idx[k] / window::kChunkPoints][idx[k] % window::kChunkPoints];
+    });
+    CellCurvature r = fitted(q, k_centre);
+    r.centre = idx[k_centre];
+    return r;
+  }
+  std::uint32_t idx[kFitPoints];
+  fit_picks(m, n, idx);
+  k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return pts[idx[k]]; });
   CellCurvature r = fitted(q, k_centre);
-  r.centre = static_cast<std::uint32_t>(fit_pick(k_centre, m, n));
+  r.centre = idx[k_centre];
   return r;
 }
 

@@ -54,7 +54,7 @@ float patch_off_plane(const FitPatch& q) noexcept;
 /// the line length. Increasing, and within [0, n) for m <= n.
 inline constexpr std::uint32_t kFitPickStart = 0x8000u;  // u_0 = 1/2
 inline constexpr std::uint32_t kFitPickStep = 40503u;    // 2^16 / golden ratio, rounded
-inline std::size_t fit_pick(std::size_t k, std::size_t m, std::size_t n) noexcept {
+constexpr std::size_t fit_pick(std::size_t k, std::size_t m, std::size_t n) noexcept {
   const std::uint64_t run = n / m, u = (kFitPickStart + k * kFitPickStep) & 0xFFFFu;
   return k * n / m + static_cast<std::size_t>((u * run) >> 16);
 }
