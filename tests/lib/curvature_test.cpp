@@ -258,3 +258,30 @@ TEST(Curvature, PatchIsCentredOnThePointNearestItsMean) {
   plus[5] = {5, 5, -50, 0, 0};
   EXPECT_EQ(seamstream::classify::points_curvature(plus.data(), 8, patch).centre, nearest_to_mean(plus));
 }
+
+TEST(Curvature, CellFitIsTheFitOfItsPicks) {
+  // A cell's stored points in chunks linked out of order (as a window hands them out): its fit is
+  // the fit of the points fit_pick names, bit for bit, centred on the same point. Cells of 31-128
+  // points take their picks from a table, larger ones step them (fit_picks); 6-30 fit every point.
+  namespace win = seamstream::window;
+  seamstream::FitPatch patch, ref_patch;
+  for (std::uint32_t n : {6u, 17u, 30u, 31u, 32u, 47u, 64u, 89u, 90u, 100u, 127u, 128u, 129u, 200u, 300u}) {
+    auto v = sphere_cap(4.0f, 0.3f, static_cast<int>(n), 0.01f, n);
+    pose(v, 0.4f, 1.1f, 1200.0f, -35.0f, 80.0f);
+    const std::uint32_t chunks = (n + win::kChunkPoints - 1) / win::kChunkPoints;
+    std::vector<win::Chunk> pool(chunks + 3);
+    std::vector<std::uint32_t> table(chunks);
+    for (std::uint32_t c = 0; c < chunks; ++c) table[c] = chunks + 2 - c;  // descending, none at 0-2
+    for (std::uint32_t i = 0; i < n; ++i) pool[table[i / win::kChunkPoints]].pts[i % win::kChunkPoints] = v[i];
+    const win::CellPoints cell(pool.data(), table.data(), n);
+    const std::uint32_t m = std::min<std::uint32_t>(n, seamstream::kFitPoints);
+    std::vector<Point> picks(m);
+    for (std::uint32_t k = 0; k < m; ++k) picks[k] = v[m == n ? k : seamstream::fit_pick(k, m, n)];
+    const auto ref = seamstream::classify::points_curvature(picks.data(), m, ref_patch);
+    const auto r = seamstream::classify::cell_curvature(cell, patch);
+    ASSERT_TRUE(ref.valid) << n;
+    EXPECT_EQ(r.valid, ref.valid) << n;
+    EXPECT_EQ(r.mean_curvature, ref.mean_curvature) << n;  // the same bits
+    EXPECT_EQ(r.centre, m == n ? ref.centre : static_cast<std::uint32_t>(seamstream::fit_pick(ref.centre, m, n))) << n;
+  }
+}
