@@ -59,3 +59,25 @@ TEST(Octree, LevelsOfEquationTwo) {
   EXPECT_EQ(oc::levels_for(4.0, 1024.0), 8);
   EXPECT_EQ(oc::levels_for(4.0, 1025.0), 9);
 }
+
+#include "seamstream/core/rng.hpp"
+#include "seamstream/window/cell_window.hpp"
+
+TEST(Octree, CellCodeIsTheEncoding) {
+  // CellWindow::code (by bit deposits where the CPU has BMI2) is octree::encode of the cell's
+  // indices' low 21 bits, with the feature bit of its key: negative travel indices, every bit of
+  // each axis, and random cells.
+  namespace win = seamstream::window;
+  seamstream::Rng rng(38);
+  for (int t = 0; t < 20000; ++t) {
+    win::Cell c{};
+    c.ti = t < 64 ? (std::int64_t{1} << (t % 42)) - (t >= 42 ? 3 : 0) : static_cast<std::int64_t>(rng.next()) >> 23;
+    c.cj = static_cast<std::int32_t>(t < 64 ? (1u << (t % 21)) : rng.next() >> 43);
+    c.ck = static_cast<std::int32_t>(t < 64 ? oc::kAxisMask >> (t % 21) : rng.next() >> 43);
+    c.key = (t % 3 == 0) ? oc::kFeatureBit : 0;
+    const std::uint64_t want = oc::encode(static_cast<std::uint32_t>(static_cast<std::uint64_t>(c.ti)),
+                                          static_cast<std::uint32_t>(c.cj), static_cast<std::uint32_t>(c.ck)) |
+                               c.key;
+    ASSERT_EQ(win::CellWindow::code(c), want) << t << " " << c.ti << " " << c.cj << " " << c.ck;
+  }
+}

@@ -171,7 +171,30 @@ void CellWindow::reset_front() noexcept {
 
 // -- Cell table -----------------------------------------------------------------------------------
 
+#if SEAMSTREAM_AVX2_KERNELS
+namespace {
+// octree::encode by three bit deposits (BMI2, which every AVX2 CPU but a few early VIA ones has;
+// checked on its own): the same code at a tenth of the shifts and masks.
+[[gnu::target("bmi2")]] std::uint64_t encode_bmi2(std::uint32_t i, std::uint32_t j, std::uint32_t k) noexcept {
+  constexpr std::uint64_t kEvery3 = 0x1249249249249249ull;  // bits 0, 3, ..., 60: one axis's 21
+  return __builtin_ia32_pdep_di(i & octree::kAxisMask, kEvery3) | __builtin_ia32_pdep_di(j & octree::kAxisMask, kEvery3 << 1) |
+         __builtin_ia32_pdep_di(k & octree::kAxisMask, kEvery3 << 2);
+}
+bool has_bmi2() noexcept {
+  static const bool yes = __builtin_cpu_supports("bmi2") != 0;
+  return yes;
+}
+}  // namespace
+#endif
+
 std::uint64_t CellWindow::code(const Cell& c) noexcept {
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_bmi2()) {
+    return encode_bmi2(static_cast<std::uint32_t>(static_cast<std::uint64_t>(c.ti)), static_cast<std::uint32_t>(c.cj),
+                       static_cast<std::uint32_t>(c.ck)) |
+           (c.key & octree::kFeatureBit);
+  }
+#endif
   return octree::encode(static_cast<std::uint32_t>(static_cast<std::uint64_t>(c.ti)), static_cast<std::uint32_t>(c.cj),
                         static_cast<std::uint32_t>(c.ck)) |
          (c.key & octree::kFeatureBit);
