@@ -281,10 +281,42 @@ struct Simplifier::Impl : Stages {
     return b < a ? b : a;
   }
 #if SEAMSTREAM_AVX2_KERNELS
-  // Built for AVX2 (core/lanes.hpp): the three-operand minimum needs no copy of the loaded value.
+  // Built for AVX2 (core/lanes.hpp): eight points (160 bytes) a step as five 32-byte loads, each
+  // into a running lane-wise minimum of its own (a < m ? a : m lane by lane, as least_steps: NaN
+  // is passed over); the lanes that hold coordinate A (float 5 j + A's offset of the step) are
+  // the minima's candidates, the other lanes are never read. The rest of the line as least_steps.
   template <float Point::*A>
   [[gnu::target("avx2")]] static float least_avx2(const Point* pts, std::size_t n) {
-    return least_steps<A>(pts, n);
+    typedef float F8 __attribute__((vector_size(32)));  // NOLINT(modernize-use-using): attribute syntax
+    static_assert(sizeof(Point) == 20, "eight points are five 32-byte blocks");
+    constexpr float kMax = std::numeric_limits<float>::max();
+    F8 acc[5];
+    for (F8& a : acc) a = F8{kMax, kMax, kMax, kMax, kMax, kMax, kMax, kMax};
+    const std::size_t steps = n / 8;
+    const auto* base = reinterpret_cast<const unsigned char*>(pts);
+    for (std::size_t s = 0; s < steps; ++s) {
+      const unsigned char* b = base + s * 8 * sizeof(Point);
+      if ((s + 9) * 8 < n) {  // the first pass over a new line: ask ahead
+        __builtin_prefetch(b + 64 * sizeof(Point));
+        __builtin_prefetch(b + 68 * sizeof(Point));
+      }
+      for (int v = 0; v < 5; ++v) {
+        F8 x;
+        std::memcpy(&x, b + 32 * v, sizeof x);
+        acc[v] = x < acc[v] ? x : acc[v];
+      }
+    }
+    Point probe{};
+    const std::size_t off = static_cast<std::size_t>(reinterpret_cast<const unsigned char*>(&(probe.*A)) -
+                                                     reinterpret_cast<const unsigned char*>(&probe)) / sizeof(float);
+    float m = kMax;
+    for (std::size_t j = 0; j < 8; ++j) {
+      const std::size_t f = 5 * j + off;
+      const float a = acc[f / 8][f % 8];
+      m = a < m ? a : m;
+    }
+    const float rest = least_steps<A>(pts + steps * 8, n - steps * 8);
+    return rest < m ? rest : m;
   }
 #endif
   template <float Point::*A>

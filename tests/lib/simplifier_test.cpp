@@ -640,3 +640,48 @@ TEST(Simplifier, ASparseEndFaceKeepsPointsAsCloseAsThePlate) {
   EXPECT_GT(plate, 0.0f);
   EXPECT_LE(face, 1.5f * plate);
 }
+
+TEST(Simplifier, EveryTravelAxisPlacesAlike) {
+  // The same scan with its axes permuted so that the travel runs along y (x and y swapped) or z
+  // (x -> z, y -> x, z -> y), the cross axes in the same order: the window's boxes, its index path
+  // and the line's travel minimum are specialised on the travel axis (and the box test is a vector
+  // compare on x86-64), and in random mode (no float sums over the permuted coordinates) the kept
+  // points are the same points, in the same order.
+  const auto scan = make_scan(short_sim(40));
+  auto run = [&](std::uint8_t axis) {
+    std::vector<ss::Point> pts = scan.points;
+    for (ss::Point& p : pts) {
+      const ss::Point o = p;
+      if (axis == 1) p.x_mm = o.y_mm, p.y_mm = o.x_mm;
+      if (axis == 2) p.x_mm = o.y_mm, p.y_mm = o.z_mm, p.z_mm = o.x_mm;
+    }
+    ss::Config cfg;
+    cfg.mode = ss::Mode::kRandom;
+    cfg.target_keep = 0.2f;
+    cfg.travel_axis = axis;
+    auto h = harness(cfg);
+    std::size_t off = 0;
+    for (ss::Scanline l : scan.lines) {
+      l.points = pts.data() + off;
+      off += l.count;
+      EXPECT_EQ(h->stage().push(l), ss::Status::kOk);
+    }
+    EXPECT_EQ(h->stage().flush(), ss::Status::kOk);
+    EXPECT_TRUE(h->stage().stats().balanced());
+    std::vector<ss::Point> kept = h->kept;
+    for (ss::Point& p : kept) {  // back to the scan's axes
+      const ss::Point o = p;
+      if (axis == 1) p.x_mm = o.y_mm, p.y_mm = o.x_mm;
+      if (axis == 2) p.x_mm = o.z_mm, p.y_mm = o.x_mm, p.z_mm = o.y_mm;
+    }
+    return kept;
+  };
+  const auto a = run(0);
+  ASSERT_GT(a.size(), 1000u);
+  for (int axis : {1, 2}) {
+    const auto b = run(static_cast<std::uint8_t>(axis));
+    ASSERT_EQ(a.size(), b.size()) << axis;
+    EXPECT_TRUE(std::equal(a.begin(), a.end(), b.begin(), [](const ss::Point& p, const ss::Point& q) { return key(p) == key(q); }))
+        << axis;
+  }
+}
