@@ -127,18 +127,19 @@ template <class Get>
   return centre;
 }
 
-// fit_pick(k, kFitPoints, n) of every cell of kFitPoints < n <= kPickTableMax points, made by the
-// compiler (read-only data, 2,940 bytes): a pick is one byte read instead of the stepping's two
-// dozen instructions (which were most of cell_curvature's cost). Cells of more points (a budget of
-// more than kPickTableMax points a cell) step them (fit_picks).
-constexpr std::uint32_t kPickTableMax = 128;
+// The fit points of every cell of 6 to kPickTableMax points, made by the compiler (read-only data,
+// 3,690 bytes): up to 30 points all of them, over 30 fit_pick(k, kFitPoints, n). A pick is one byte
+// read instead of the stepping's two dozen instructions (which were most of cell_curvature's cost).
+// Cells of more points (a budget of more than kPickTableMax points a cell) step them (fit_picks).
+constexpr std::uint32_t kPickTableMin = 6, kPickTableMax = 128;
 struct PickTable {
-  std::uint8_t idx[kPickTableMax - kFitPoints][kFitPoints];
+  std::uint8_t idx[kPickTableMax - kPickTableMin + 1][kFitPoints];
 };
 constexpr PickTable make_pick_table() noexcept {
   PickTable t{};
-  for (std::size_t n = kFitPoints + 1; n <= kPickTableMax; ++n)
-    for (std::size_t k = 0; k < kFitPoints; ++k) t.idx[n - kFitPoints - 1][k] = static_cast<std::uint8_t>(fit_pick(k, kFitPoints, n));
+  for (std::size_t n = kPickTableMin; n <= kPickTableMax; ++n)
+    for (std::size_t k = 0; k < kFitPoints && k < n; ++k)
+      t.idx[n - kPickTableMin][k] = static_cast<std::uint8_t>(n <= kFitPoints ? k : fit_pick(k, kFitPoints, n));
   return t;
 }
 constexpr PickTable kPickTable = make_pick_table();
@@ -162,14 +163,17 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
   // the cell's gravity centre and the fit is centred on the sample point nearest it. O(30), whatever the cell holds.
   const std::uint32_t m = std::min<std::uint32_t>(n, static_cast<std::uint32_t>(kFitPoints));
   std::uint32_t k_centre;
-  if (m == n) {
+  static_assert(kPickTableMin == 6, "cells under 6 points are not fitted");
+  if (kVectorUnit && m == n) {
+    // All of them, read in place (a few instructions fewer than through the table; the Cortex-M7
+    // build takes them from the table, one copy of the gathering less in its flash).
     k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return pts[k]; });
     return fitted(q, k_centre);
   }
   if (n <= kPickTableMax) {
     // The cell's chunks once (at most kPickTableMax / kChunkPoints), then a pick is a table byte, a
     // chunk and an offset.
-    const std::uint8_t* idx = kPickTable.idx[n - kFitPoints - 1];
+    const std::uint8_t* idx = kPickTable.idx[n - kPickTableMin];
     const Point* chunk[kPickTableMax / window::kChunkPoints];
     for (std::uint32_t c = 0; c * window::kChunkPoints < n; ++c) chunk[c] = pts.chunk(c);
     k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& {
