@@ -516,9 +516,9 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
 #define SS_PLACE_INLINE [[gnu::always_inline]]
 #endif
 // On x86-64 the box test of the fast path is two vector compares of the point's first 16 bytes (x,
-// y, z, intensity) against the box in point-axis order (the intensity lane masked off): ten
-// instructions where the six scalar compares and their branches took fifteen, and the point stays
-// in a register for its store. Elsewhere (NEON has no cheap lane mask; the Cortex-M7 no vector
+// y, z, intensity) against the box in point-axis order (the intensity lane masked off): nine
+// instructions (six in the AVX2 build) where the six scalar compares and their branches took
+// fifteen, and the point stays in a register for its store. Elsewhere (NEON has no cheap lane mask; the Cortex-M7 no vector
 // unit) the six scalar compares.
 #if defined(__SSE2__)
 #define SS_PLACE_VECTOR_BOX 1
@@ -531,8 +531,9 @@ struct CellWindow::PlaceRun {
   PlaceCounters& k;
 #if SS_PLACE_VECTOR_BOX
   F4 vlo = splat(1.0f), vhi = splat(0.0f);  // the box by point axis (x, y, z; lane 3 unused)
-#endif
+#else
   float lo0 = 1.0f, lo1 = 1.0f, lo2 = 1.0f, hi0 = 0.0f, hi1 = 0.0f, hi2 = 0.0f;
+#endif
   Point* run_begin = nullptr;
   Point* slot = nullptr;
   Point* slot_end = nullptr;
@@ -615,7 +616,6 @@ struct CellWindow::PlaceRun {
     }
     return store_slow(p);
   }
-  // The cached cell becomes `id`: the run so far ended, the new box and run begun.
 #if SS_PLACE_VECTOR_BOX
   // A cell's box by point axis (Cell::lo and hi are by travel, first cross, second cross), lane 3
   // whatever follows (never compared). Along x the box is in memory as the point's lanes are: one
@@ -647,6 +647,7 @@ struct CellWindow::PlaceRun {
     return pt >= lo0 && pt < hi0 && pb >= lo1 && pb < hi1 && pc >= lo2 && pc < hi2;
   }
 #endif
+  // The cached cell becomes `id`: the run so far ended, the new box and run begun.
   SS_PLACE_INLINE void switch_to(std::uint32_t id) noexcept {
     end_run();
     w.cache_ = id;
