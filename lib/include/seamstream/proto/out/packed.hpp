@@ -44,10 +44,13 @@ struct Model {
 /// What the coder remembers of the points before: the scanline's last two points and the
 /// previous scanline's first point.
 struct History {
-  std::int64_t p1[3], p2[3], line0[3];
+  std::int32_t p1[3], p2[3], line0[3];  ///< points as coded: int32 (a decoded one once checked)
   std::int64_t last_dir[2];  ///< the last step along a scanline, for a scanline's second point
   unsigned along_ctx = 0;
   bool any = false, p2_on_line = false;
+  // The encoder's: p1, p2 and line0 within +-2^29 and last_dir within +-2^30, so that every
+  // difference and value of the next point (its own within +-2^29 too) is exact in 32 bits.
+  bool small_p1 = true, small_p2 = true, small_line0 = true, small_dir = true;
 };
 
 /// Codes points into out[0, cap). A point that would not fit is taken back whole (the models and
@@ -66,10 +69,17 @@ class Encoder {
     std::uint16_t* p;
     std::uint16_t v;
   };
-  void code(const QPoint& p) noexcept;
-  void bit(std::uint16_t& p, unsigned b) noexcept;
-  void direct(std::uint64_t v, unsigned nbits) noexcept;
-  void value(Model::Value& m, std::uint64_t v) noexcept;
+  // The coder's range and low live in a local object for a point's code (in registers), its
+  // decisions inlined (kCompact: called, for the rare 64-bit code); kLog records what each
+  // adaptive bit changes, for put()'s take-back.
+  template <bool kLog, bool kCompact>
+  struct Local;
+  // I: the integer type of the point's differences, std::int32_t when History::small_* and the
+  // point allow (the same values as in std::int64_t: a 32-bit core's cost), else std::int64_t.
+  template <bool kLog, class I>
+  void code(const QPoint& p, bool small) noexcept;
+  [[gnu::noinline]] bool put_near_end(const QPoint& p, bool small, bool narrow) noexcept;
+  void renormalize(std::uint64_t& low, std::uint32_t& range) noexcept;  // range < 2^24: out of line
   void shift_low() noexcept;
   void out(std::uint8_t b) noexcept;
   // The code's length if it ended now: every pending byte, the 5 flushed ones, less the first.
@@ -88,7 +98,6 @@ class Encoder {
   // A point's longest code: 29 adaptive bits of at most 8.1 bits each (probabilities stay within
   // [15, 4081] / 4096) and 90 direct bits, 41 bytes, with room for the coder's last bytes.
   static constexpr std::size_t kWorstPoint = 64;
-  bool logging_ = false;
   Undo undo_[kUndo];
   std::size_t nundo_ = 0;
   std::uint8_t prev_cls_ = 0;
@@ -108,6 +117,7 @@ class Decoder {
   std::uint64_t direct(unsigned nbits) noexcept;
   bool value(Model::Value& m, std::uint64_t* v) noexcept;
   void normalize() noexcept;
+  bool in_range(const std::int64_t q[3]) noexcept;  ///< false (and bad_) past +-(2^31 - 1)
   Model* m_ = nullptr;
   const std::uint8_t* in_ = nullptr;
   std::size_t len_ = 0, pos_ = 0;
