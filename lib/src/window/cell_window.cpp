@@ -51,6 +51,24 @@ inline void copy_chunk(Point* dst, const Point* src) noexcept {
   }
 }
 
+#if SEAMSTREAM_AVX2_KERNELS
+// copy_chunk by 32-byte moves, inlined into the AVX2 build of release() (flatten).
+[[gnu::always_inline]] inline void copy_chunk_wide(Point* dst, const Point* src) noexcept {
+  typedef float F8 __attribute__((vector_size(32)));  // NOLINT(modernize-use-using): attribute syntax
+  constexpr std::size_t kBytes = sizeof(Point) * kChunkPoints;
+  static_assert(kBytes % 64 == 0, "a chunk is a whole number of 64-byte blocks");
+  auto* d = reinterpret_cast<unsigned char*>(dst);
+  const auto* s = reinterpret_cast<const unsigned char*>(src);
+  for (std::size_t o = 0; o < kBytes; o += 64) {
+    F8 a, b;
+    std::memcpy(&a, s + o, 32);
+    std::memcpy(&b, s + o + 32, 32);
+    std::memcpy(d + o, &a, 32);
+    std::memcpy(d + o + 32, &b, 32);
+  }
+}
+#endif
+
 }  // namespace
 
 void CellWindow::layout(ArenaLayout& a, const WindowBudget& b) noexcept {
@@ -153,7 +171,30 @@ void CellWindow::reset_front() noexcept {
 
 // -- Cell table -----------------------------------------------------------------------------------
 
+#if SEAMSTREAM_AVX2_KERNELS
+namespace {
+// octree::encode by three bit deposits (BMI2, which every AVX2 CPU but a few early VIA ones has;
+// checked on its own): the same code at a tenth of the shifts and masks.
+[[gnu::target("bmi2")]] std::uint64_t encode_bmi2(std::uint32_t i, std::uint32_t j, std::uint32_t k) noexcept {
+  constexpr std::uint64_t kEvery3 = 0x1249249249249249ull;  // bits 0, 3, ..., 60: one axis's 21
+  return __builtin_ia32_pdep_di(i & octree::kAxisMask, kEvery3) | __builtin_ia32_pdep_di(j & octree::kAxisMask, kEvery3 << 1) |
+         __builtin_ia32_pdep_di(k & octree::kAxisMask, kEvery3 << 2);
+}
+bool has_bmi2() noexcept {
+  static const bool yes = __builtin_cpu_supports("bmi2") != 0;
+  return yes;
+}
+}  // namespace
+#endif
+
 std::uint64_t CellWindow::code(const Cell& c) noexcept {
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_bmi2()) {
+    return encode_bmi2(static_cast<std::uint32_t>(static_cast<std::uint64_t>(c.ti)), static_cast<std::uint32_t>(c.cj),
+                       static_cast<std::uint32_t>(c.ck)) |
+           (c.key & octree::kFeatureBit);
+  }
+#endif
   return octree::encode(static_cast<std::uint32_t>(static_cast<std::uint64_t>(c.ti)), static_cast<std::uint32_t>(c.cj),
                         static_cast<std::uint32_t>(c.ck)) |
          (c.key & octree::kFeatureBit);
@@ -280,6 +321,20 @@ CellPoints CellWindow::points(std::uint32_t id) noexcept {
 }
 
 std::uint32_t CellWindow::release(std::uint32_t id, Point* dst) noexcept {
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2()) return release_avx2(id, dst);
+#endif
+  return release_steps<false>(id, dst);
+}
+
+#if SEAMSTREAM_AVX2_KERNELS
+[[gnu::target("avx2"), gnu::flatten]] std::uint32_t CellWindow::release_avx2(std::uint32_t id, Point* dst) noexcept {
+  return release_steps<true>(id, dst);
+}
+#endif
+
+template <bool Wide>
+std::uint32_t CellWindow::release_steps(std::uint32_t id, Point* dst) noexcept {
   Cell& c = cells_[id];
   // Slab list.
   if (c.prev != kNone) cells_[c.prev].next = c.next;
@@ -294,8 +349,16 @@ std::uint32_t CellWindow::release(std::uint32_t id, Point* dst) noexcept {
     const std::uint32_t take = std::min(kChunkPoints, c.count - n);
     // A full chunk goes by 16-byte moves: memcpy of a few hundred bytes compiles to rep movs,
     // whose start-up cost was most of release()'s time.
-    if (kVectorUnit && take == kChunkPoints) copy_chunk(dst + n, chunks_[k].pts);
-    else std::memcpy(dst + n, chunks_[k].pts, sizeof(Point) * take);
+    if (kVectorUnit && take == kChunkPoints) {
+#if SEAMSTREAM_AVX2_KERNELS
+      if constexpr (Wide) copy_chunk_wide(dst + n, chunks_[k].pts);
+      else copy_chunk(dst + n, chunks_[k].pts);
+#else
+      copy_chunk(dst + n, chunks_[k].pts);
+#endif
+    } else {
+      std::memcpy(dst + n, chunks_[k].pts, sizeof(Point) * take);
+    }
     n += take;
     const std::uint32_t nx = chunks_[k].next;
     chunks_[k].next = free_chunk_;
@@ -424,10 +487,14 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
   // subsampled, thinned or rejected).
   const std::uint64_t rejected0 = k.nonfinite + k.outside + k.late, sub0 = k.subsampled + k.thinned;
   PlaceResult r{};
-  if constexpr (kThinBuilt) {
-    r = hints_ != nullptr ? place_loop<T, true>(pts, n, points_in, k) : place_loop<T, false>(pts, n, points_in, k);
-  } else {
-    r = place_loop<T, false>(pts, n, points_in, k);
+  const bool thin = kThinBuilt && hints_ != nullptr;
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2()) {
+    r = thin ? place_loop_avx2<T, kThinBuilt>(pts, n, points_in, k) : place_loop_avx2<T, false>(pts, n, points_in, k);
+  } else
+#endif
+  {
+    r = thin ? place_loop<T, kThinBuilt>(pts, n, points_in, k) : place_loop<T, false>(pts, n, points_in, k);
   }
   const std::uint64_t stored = r.done - (k.nonfinite + k.outside + k.late - rejected0) - (k.subsampled + k.thinned - sub0);
   live_points_ += stored;
@@ -448,11 +515,25 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
 #else
 #define SS_PLACE_INLINE [[gnu::always_inline]]
 #endif
-template <bool Thin>
+// On x86-64 the box test of the fast path is two vector compares of the point's first 16 bytes (x,
+// y, z, intensity) against the box in point-axis order (the intensity lane masked off): nine
+// instructions (six in the AVX2 build) where the six scalar compares and their branches took
+// fifteen, and the point stays in a register for its store. Elsewhere (NEON has no cheap lane mask; the Cortex-M7 no vector
+// unit) the six scalar compares.
+#if defined(__SSE2__)
+#define SS_PLACE_VECTOR_BOX 1
+#else
+#define SS_PLACE_VECTOR_BOX 0
+#endif
+template <unsigned T, bool Thin>
 struct CellWindow::PlaceRun {
   CellWindow& w;
   PlaceCounters& k;
+#if SS_PLACE_VECTOR_BOX
+  F4 vlo = splat(1.0f), vhi = splat(0.0f);  // the box by point axis (x, y, z; lane 3 unused)
+#else
   float lo0 = 1.0f, lo1 = 1.0f, lo2 = 1.0f, hi0 = 0.0f, hi1 = 0.0f, hi2 = 0.0f;
+#endif
   Point* run_begin = nullptr;
   Point* slot = nullptr;
   Point* slot_end = nullptr;
@@ -462,8 +543,13 @@ struct CellWindow::PlaceRun {
 
   SS_PLACE_INLINE void load_box() noexcept {
     const Cell& c = w.cells_[w.cache_];
+#if SS_PLACE_VECTOR_BOX
+    vlo = box_lo(c);
+    vhi = box_hi(c);
+#else
     lo0 = c.lo[0], lo1 = c.lo[1], lo2 = c.lo[2];
     hi0 = c.hi[0], hi1 = c.hi[1], hi2 = c.hi[2];
+#endif
     if constexpr (Thin) {
       q = c.thin_q;
       // Each entry into the cell (mostly a new scanline) moves the phase by the golden ratio, so a
@@ -506,7 +592,8 @@ struct CellWindow::PlaceRun {
   }
   // p into the cached cell: false when a chunk is needed and none is free. A thinned cell stores
   // q / kThinOne of its points, evenly along the run (the phase carries over), and counts the rest.
-  SS_PLACE_INLINE bool put(const Point& p) noexcept {
+  // v: p's first 16 bytes already in a register (the vector box test's), stored from there.
+  SS_PLACE_INLINE bool put(const Point& p, const F4* v = nullptr) noexcept {
     if constexpr (Thin) {
       if (q != 0) {
         acc += q;
@@ -518,11 +605,48 @@ struct CellWindow::PlaceRun {
       }
     }
     if (slot != slot_end) {
-      *slot++ = p;
+      if (v != nullptr) {
+        std::memcpy(&slot->x_mm, v, sizeof(F4));
+        slot->tag = p.tag;
+        ++slot;
+      } else {
+        *slot++ = p;
+      }
       return true;
     }
     return store_slow(p);
   }
+#if SS_PLACE_VECTOR_BOX
+  // A cell's box by point axis (Cell::lo and hi are by travel, first cross, second cross), lane 3
+  // whatever follows (never compared). Along x the box is in memory as the point's lanes are: one
+  // 16-byte load each (the 4 bytes past lo and hi are Cell fields).
+  static_assert(offsetof(Cell, hi) == offsetof(Cell, lo) + 3 * sizeof(float) && offsetof(Cell, hi) + sizeof(F4) <= sizeof(Cell));
+  SS_PLACE_INLINE static F4 box_lo(const Cell& c) noexcept {
+    if constexpr (T == 0) return __builtin_ia32_loadups(&c.lo[0]);
+    else if constexpr (T == 1) return F4{c.lo[1], c.lo[0], c.lo[2], 0.0f};
+    else return F4{c.lo[1], c.lo[2], c.lo[0], 0.0f};
+  }
+  SS_PLACE_INLINE static F4 box_hi(const Cell& c) noexcept {
+    if constexpr (T == 0) return __builtin_ia32_loadups(&c.hi[0]);
+    else if constexpr (T == 1) return F4{c.hi[1], c.hi[0], c.hi[2], 0.0f};
+    else return F4{c.hi[1], c.hi[2], c.hi[0], 0.0f};
+  }
+  // v (a point's x, y, z, intensity) lies in [lo, hi) in x, y and z (false for NaN, as the scalar
+  // compares): no lane of x, y, z below lo or not below hi. cmpltps and cmpnltps by name:
+  // ~(v < hi) in vector syntax compiles to a compare and two bitwise steps.
+  SS_PLACE_INLINE static bool in_box(F4 v, F4 lo, F4 hi) noexcept {
+    const F4 out = __builtin_ia32_orps(__builtin_ia32_cmpltps(v, lo), __builtin_ia32_cmpnltps(v, hi));
+    return (__builtin_ia32_movmskps(out) & 7) == 0;
+  }
+  // v (a point's x, y, z, intensity) lies in the box in x, y and z (false for NaN, as the scalar
+  // compares): no lane of x, y, z below lo or not below hi.
+  SS_PLACE_INLINE bool in_box(F4 v) const noexcept { return in_box(v, vlo, vhi); }
+#else
+  SS_PLACE_INLINE bool in_box(const Point& p) const noexcept {
+    const float pt = coord<T>(p), pb = coord<T == 0 ? 1 : 0>(p), pc = coord<T == 2 ? 1 : 2>(p);
+    return pt >= lo0 && pt < hi0 && pb >= lo1 && pb < hi1 && pc >= lo2 && pc < hi2;
+  }
+#endif
   // The cached cell becomes `id`: the run so far ended, the new box and run begun.
   SS_PLACE_INLINE void switch_to(std::uint32_t id) noexcept {
     end_run();
@@ -543,20 +667,33 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
   const double span = static_cast<double>(bud_.travel_slabs);
   const double b0 = cross_lo_[0], c0 = cross_lo_[1];
   const double nb = cross_span_[0], nc = cross_span_[1];
-  PlaceRun<Thin> r{*this, k};
+  PlaceRun<T, Thin> r{*this, k};
   if (cache_ != kNone) {
     r.load_box();
     r.begin_run();
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    const Point& p = pts[i];
+  // By pointer only (the index of a stop is its distance from pts): one step a point less.
+  const Point* const end = pts + n;
+  for (const Point* at = pts; at != end; ++at) {
+    const Point& p = *at;
     // Fast path: inside the box of the cell the previous point went to (consecutive points of a
     // scanline mostly share a cell). NaN fails every comparison and takes the full path.
-    const float pt = coord<T>(p), pb = coord<B>(p), pc = coord<C>(p);
-    if (pt >= r.lo0 && pt < r.hi0 && pb >= r.lo1 && pb < r.hi1 && pc >= r.lo2 && pc < r.hi2) {
-      if (!r.put(p)) return PlaceResult{i, true, cache_};
+#if SS_PLACE_VECTOR_BOX
+    F4 v;
+    std::memcpy(&v, &p.x_mm, sizeof v);
+    if (r.in_box(v)) [[likely]] {
+      if (!r.put(p, &v)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
       continue;
     }
+#else
+    if (r.in_box(p)) {
+      if (!r.put(p)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
+      continue;
+    }
+#endif
+#if !SS_PLACE_VECTOR_BOX
+    const float pt = coord<T>(p), pb = coord<B>(p), pc = coord<C>(p);
+#endif
     // Leaving the cached cell, the point mostly enters the cell the previous line's point leaving
     // it entered (its successor): that cell's box first, the index path and the hash table only
     // when the point is not in it. Any live cell whose box holds the point is the one the index
@@ -566,10 +703,14 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
       const std::uint32_t s = cells_[cache_].succ;
       if (s != kNone) {
         const Cell& c = cells_[s];
-        if (pt >= c.lo[0] && pt < c.hi[0] && pb >= c.lo[1] && pb < c.hi[1] && pc >= c.lo[2] && pc < c.hi[2] &&
-            c.ti >= closed_ && (c.key & octree::kFeatureBit) == code_bit_) {
+#if SS_PLACE_VECTOR_BOX
+        const bool in = PlaceRun<T, Thin>::in_box(v, PlaceRun<T, Thin>::box_lo(c), PlaceRun<T, Thin>::box_hi(c));
+#else
+        const bool in = pt >= c.lo[0] && pt < c.hi[0] && pb >= c.lo[1] && pb < c.hi[1] && pc >= c.lo[2] && pc < c.hi[2];
+#endif
+        if (in && c.ti >= closed_ && (c.key & octree::kFeatureBit) == code_bit_) {
           r.switch_to(s);
-          if (!r.put(p)) return PlaceResult{i, true, cache_};
+          if (!r.put(p)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
           continue;
         }
       }
@@ -594,15 +735,27 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     if (cache_ == kNone || ti != cells_[cache_].ti || cj != cells_[cache_].cj || ck != cells_[cache_].ck) {
       const std::uint32_t from = cache_;
       if (cache_ != kNone) r.end_run();
-      if (!open_cell(ti, cj, ck, points_in, from)) return PlaceResult{i, true, kNone};
+      if (!open_cell(ti, cj, ck, points_in, from)) return PlaceResult{static_cast<std::size_t>(at - pts), true, kNone};
       r.load_box();
       r.begin_run();
     }
-    if (!r.put(p)) return PlaceResult{i, true, cache_};
+    if (!r.put(p)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
   }
   if (cache_ != kNone) r.end_run();
   return PlaceResult{n, false, kNone};
 }
+
+#if SEAMSTREAM_AVX2_KERNELS
+// The same loop, everything it calls inlined (flatten), built for AVX2: the same operations, so the
+// same cells and points; the VEX three-operand compares drop the fast path's register copies.
+template <unsigned T, bool Thin>
+[[gnu::target("avx2"), gnu::flatten]] PlaceResult CellWindow::place_loop_avx2(const Point* pts, std::size_t n, std::uint64_t points_in,
+                                                                              PlaceCounters& k) noexcept {
+  return place_loop<T, Thin>(pts, n, points_in, k);
+}
+#endif
+
+#undef SS_PLACE_VECTOR_BOX
 
 // -- Invariants -----------------------------------------------------------------------------------
 
