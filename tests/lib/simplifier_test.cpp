@@ -14,6 +14,7 @@
 #include <tuple>
 #include <vector>
 
+#include "seamstream/core/lanes.hpp"
 #include "test_util.hpp"
 #include "cross_split.hpp"
 
@@ -684,4 +685,44 @@ TEST(Simplifier, EveryTravelAxisPlacesAlike) {
     EXPECT_TRUE(std::equal(a.begin(), a.end(), b.begin(), [](const ss::Point& p, const ss::Point& q) { return key(p) == key(q); }))
         << axis;
   }
+}
+
+TEST(Simplifier, TheSse2AndAvx2BuildsKeepTheSamePoints) {
+  // The hottest loops (the placing, the fit and its patch, the sub-cubes, the travel minimum, the
+  // release) have a second build for AVX2, chosen at run time (core/lanes.hpp). The test machines
+  // have AVX2, so without this test the SSE2 build every other x86-64 CPU runs would never be run:
+  // here both run in one binary, in the modes that reach them, and keep the same points in the
+  // same order, bit for bit.
+#if SEAMSTREAM_AVX2_KERNELS
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "this CPU has no AVX2: only the SSE2 build can run here";
+  ss::SimConfig sc = short_sim(50);
+  sc.range_noise_mm = 0.04f;  // sums over noisy points: an order changed in one build shows
+  sc.tilt_deg = 4.0f;  // the plate not level: the fit's cross terms
+  const auto scan = make_scan(sc);
+  auto run = [&](ss::Config cfg) {
+    auto h = harness(cfg);
+    stream(*h, scan);
+    return h->kept;
+  };
+  std::vector<ss::Config> cfgs(5);
+  cfgs[1].target_keep = 0.15f;
+  cfgs[2].mode = ss::Mode::kCurvatureSampling;
+  cfgs[2].target_keep = 0.15f;
+  cfgs[3].mode = ss::Mode::kGravity;
+  cfgs[4].mode = ss::Mode::kFeature;
+  cfgs[4].target_keep = 0.15f;
+  for (std::size_t i = 0; i < cfgs.size(); ++i) {
+    ss::g_avx2_disabled = false;
+    const auto a = run(cfgs[i]);
+    ss::g_avx2_disabled = true;
+    const auto b = run(cfgs[i]);
+    ss::g_avx2_disabled = false;
+    ASSERT_GT(a.size(), 1000u) << i;
+    ASSERT_EQ(a.size(), b.size()) << i;
+    EXPECT_TRUE(std::equal(a.begin(), a.end(), b.begin(), [](const ss::Point& p, const ss::Point& q) { return key(p) == key(q); }))
+        << "configuration " << i;
+  }
+#else
+  GTEST_SKIP() << "no AVX2 build in this target (not x86-64, or SEAMSTREAM_NO_AVX2)";
+#endif
 }

@@ -26,9 +26,13 @@ inline constexpr bool kVectorUnit = false;
 /// forms only drop register copies. SEAMSTREAM_NO_AVX2 leaves the SSE2 build alone.
 #if defined(__x86_64__) && !defined(SEAMSTREAM_NO_AVX2)
 #define SEAMSTREAM_AVX2_KERNELS 1
+/// Set to true, has_avx2() answers false and the SSE2 builds run: the test suite runs on AVX2 CPUs, so
+/// this is how it checks, in one binary, that both builds keep the same points. Flip it only while no
+/// simplifier is running (it is read once a call of each dispatched function).
+inline bool g_avx2_disabled = false;
 inline bool has_avx2() noexcept {
   static const bool yes = __builtin_cpu_supports("avx2") != 0;
-  return yes;
+  return yes && !g_avx2_disabled;
 }
 #else
 #define SEAMSTREAM_AVX2_KERNELS 0
