@@ -258,7 +258,7 @@ struct Simplifier::Impl : Stages {
   // minima (a single one waits on each select's latency, point after point); the least value does
   // not depend on the order.
   template <float Point::*A>
-  static float least(const Point* pts, std::size_t n) {
+  [[gnu::always_inline]] static float least_steps(const Point* pts, std::size_t n) {
     if constexpr (!kVectorUnit) {  // an in-order core gains nothing from the extra minima
       float t = std::numeric_limits<float>::max();
       for (std::size_t i = 0; i < n; ++i) t = pts[i].*A < t ? pts[i].*A : t;
@@ -267,13 +267,64 @@ struct Simplifier::Impl : Stages {
     float m[4];
     for (float& v : m) v = std::numeric_limits<float>::max();
     std::size_t i = 0;
-    for (; i + 4 <= n; i += 4) {
-      if (i + 64 < n) __builtin_prefetch(pts + i + 64);  // the first pass over a new line: ask ahead
-      for (std::size_t j = 0; j < 4; ++j) m[j] = pts[i + j].*A < m[j] ? pts[i + j].*A : m[j];
+    // Eight points a step, two prefetches (their 160 bytes ahead) behind one test: the test and the
+    // loop's step cost half of what they did four points a step.
+    for (; i + 8 <= n; i += 8) {
+      if (i + 72 < n) {  // the first pass over a new line: ask ahead
+        __builtin_prefetch(pts + i + 64);
+        __builtin_prefetch(pts + i + 68);
+      }
+      for (std::size_t j = 0; j < 8; ++j) m[j & 3] = pts[i + j].*A < m[j & 3] ? pts[i + j].*A : m[j & 3];
     }
-    for (; i < n; ++i) m[0] = pts[i].*A < m[0] ? pts[i].*A : m[0];
+    for (; i < n; ++i) m[i & 3] = pts[i].*A < m[i & 3] ? pts[i].*A : m[i & 3];
     const float a = m[1] < m[0] ? m[1] : m[0], b = m[3] < m[2] ? m[3] : m[2];
     return b < a ? b : a;
+  }
+#if SEAMSTREAM_AVX2_KERNELS
+  // Built for AVX2 (core/lanes.hpp): eight points (160 bytes) a step as five 32-byte loads, each
+  // into a running lane-wise minimum of its own (a < m ? a : m lane by lane, as least_steps: NaN
+  // is passed over); the lanes that hold coordinate A (float 5 j + A's offset of the step) are
+  // the minima's candidates, the other lanes are never read. The rest of the line as least_steps.
+  template <float Point::*A>
+  [[gnu::target("avx2")]] static float least_avx2(const Point* pts, std::size_t n) {
+    typedef float F8 __attribute__((vector_size(32)));  // NOLINT(modernize-use-using): attribute syntax
+    static_assert(sizeof(Point) == 20, "eight points are five 32-byte blocks");
+    constexpr float kMax = std::numeric_limits<float>::max();
+    F8 acc[5];
+    for (F8& a : acc) a = F8{kMax, kMax, kMax, kMax, kMax, kMax, kMax, kMax};
+    const std::size_t steps = n / 8;
+    const auto* base = reinterpret_cast<const unsigned char*>(pts);
+    for (std::size_t s = 0; s < steps; ++s) {
+      const unsigned char* b = base + s * 8 * sizeof(Point);
+      if ((s + 9) * 8 < n) {  // the first pass over a new line: ask ahead
+        __builtin_prefetch(b + 64 * sizeof(Point));
+        __builtin_prefetch(b + 68 * sizeof(Point));
+      }
+      for (int v = 0; v < 5; ++v) {
+        F8 x;
+        std::memcpy(&x, b + 32 * v, sizeof x);
+        acc[v] = x < acc[v] ? x : acc[v];
+      }
+    }
+    Point probe{};
+    const std::size_t off = static_cast<std::size_t>(reinterpret_cast<const unsigned char*>(&(probe.*A)) -
+                                                     reinterpret_cast<const unsigned char*>(&probe)) / sizeof(float);
+    float m = kMax;
+    for (std::size_t j = 0; j < 8; ++j) {
+      const std::size_t f = 5 * j + off;
+      const float a = acc[f / 8][f % 8];
+      m = a < m ? a : m;
+    }
+    const float rest = least_steps<A>(pts + steps * 8, n - steps * 8);
+    return rest < m ? rest : m;
+  }
+#endif
+  template <float Point::*A>
+  static float least(const Point* pts, std::size_t n) {
+#if SEAMSTREAM_AVX2_KERNELS
+    if (has_avx2()) return least_avx2<A>(pts, n);
+#endif
+    return least_steps<A>(pts, n);
   }
 
   // Moves the scan front to the trailing edge of a line (and sets the cross volume on the first).

@@ -14,6 +14,7 @@
 #include <tuple>
 #include <vector>
 
+#include "seamstream/core/lanes.hpp"
 #include "test_util.hpp"
 #include "cross_split.hpp"
 
@@ -639,4 +640,89 @@ TEST(Simplifier, ASparseEndFaceKeepsPointsAsCloseAsThePlate) {
               static_cast<double>(plate), static_cast<double>(face));
   EXPECT_GT(plate, 0.0f);
   EXPECT_LE(face, 1.5f * plate);
+}
+
+TEST(Simplifier, EveryTravelAxisPlacesAlike) {
+  // The same scan with its axes permuted so that the travel runs along y (x and y swapped) or z
+  // (x -> z, y -> x, z -> y), the cross axes in the same order: the window's boxes, its index path
+  // and the line's travel minimum are specialised on the travel axis (and the box test is a vector
+  // compare on x86-64), and in random mode (no float sums over the permuted coordinates) the kept
+  // points are the same points, in the same order.
+  const auto scan = make_scan(short_sim(40));
+  auto run = [&](std::uint8_t axis) {
+    std::vector<ss::Point> pts = scan.points;
+    for (ss::Point& p : pts) {
+      const ss::Point o = p;
+      if (axis == 1) p.x_mm = o.y_mm, p.y_mm = o.x_mm;
+      if (axis == 2) p.x_mm = o.y_mm, p.y_mm = o.z_mm, p.z_mm = o.x_mm;
+    }
+    ss::Config cfg;
+    cfg.mode = ss::Mode::kRandom;
+    cfg.target_keep = 0.2f;
+    cfg.travel_axis = axis;
+    auto h = harness(cfg);
+    std::size_t off = 0;
+    for (ss::Scanline l : scan.lines) {
+      l.points = pts.data() + off;
+      off += l.count;
+      EXPECT_EQ(h->stage().push(l), ss::Status::kOk);
+    }
+    EXPECT_EQ(h->stage().flush(), ss::Status::kOk);
+    EXPECT_TRUE(h->stage().stats().balanced());
+    std::vector<ss::Point> kept = h->kept;
+    for (ss::Point& p : kept) {  // back to the scan's axes
+      const ss::Point o = p;
+      if (axis == 1) p.x_mm = o.y_mm, p.y_mm = o.x_mm;
+      if (axis == 2) p.x_mm = o.z_mm, p.y_mm = o.x_mm, p.z_mm = o.y_mm;
+    }
+    return kept;
+  };
+  const auto a = run(0);
+  ASSERT_GT(a.size(), 1000u);
+  for (int axis : {1, 2}) {
+    const auto b = run(static_cast<std::uint8_t>(axis));
+    ASSERT_EQ(a.size(), b.size()) << axis;
+    EXPECT_TRUE(std::equal(a.begin(), a.end(), b.begin(), [](const ss::Point& p, const ss::Point& q) { return key(p) == key(q); }))
+        << axis;
+  }
+}
+
+TEST(Simplifier, TheSse2AndAvx2BuildsKeepTheSamePoints) {
+  // The hottest loops (the placing, the fit and its patch, the sub-cubes, the travel minimum, the
+  // release) have a second build for AVX2, chosen at run time (core/lanes.hpp). The test machines
+  // have AVX2, so without this test the SSE2 build every other x86-64 CPU runs would never be run:
+  // here both run in one binary, in the modes that reach them, and keep the same points in the
+  // same order, bit for bit.
+#if SEAMSTREAM_AVX2_KERNELS
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "this CPU has no AVX2: only the SSE2 build can run here";
+  ss::SimConfig sc = short_sim(50);
+  sc.range_noise_mm = 0.04f;  // sums over noisy points: an order changed in one build shows
+  sc.tilt_deg = 4.0f;  // the plate not level: the fit's cross terms
+  const auto scan = make_scan(sc);
+  auto run = [&](ss::Config cfg) {
+    auto h = harness(cfg);
+    stream(*h, scan);
+    return h->kept;
+  };
+  std::vector<ss::Config> cfgs(5);
+  cfgs[1].target_keep = 0.15f;
+  cfgs[2].mode = ss::Mode::kCurvatureSampling;
+  cfgs[2].target_keep = 0.15f;
+  cfgs[3].mode = ss::Mode::kGravity;
+  cfgs[4].mode = ss::Mode::kFeature;
+  cfgs[4].target_keep = 0.15f;
+  for (std::size_t i = 0; i < cfgs.size(); ++i) {
+    ss::g_avx2_disabled = false;
+    const auto a = run(cfgs[i]);
+    ss::g_avx2_disabled = true;
+    const auto b = run(cfgs[i]);
+    ss::g_avx2_disabled = false;
+    ASSERT_GT(a.size(), 1000u) << i;
+    ASSERT_EQ(a.size(), b.size()) << i;
+    EXPECT_TRUE(std::equal(a.begin(), a.end(), b.begin(), [](const ss::Point& p, const ss::Point& q) { return key(p) == key(q); }))
+        << "configuration " << i;
+  }
+#else
+  GTEST_SKIP() << "no AVX2 build in this target (not x86-64, or SEAMSTREAM_NO_AVX2)";
+#endif
 }

@@ -39,9 +39,17 @@ template <class Get>
     // the load); the full blocks without a per-lane test.
     const std::uint32_t full = m / kLanes;
     for (std::uint32_t b = 0; b < full; ++b) {
-      const Point &p0 = get(b * kLanes), &p1 = get(b * kLanes + 1), &p2 = get(b * kLanes + 2), &p3 = get(b * kLanes + 3);
-      const F4 x{p0.x_mm, p1.x_mm, p2.x_mm, p3.x_mm}, y{p0.y_mm, p1.y_mm, p2.y_mm, p3.y_mm};
-      const F4 z{p0.z_mm, p1.z_mm, p2.z_mm, p3.z_mm};
+      // Each point's first 16 bytes (x, y, z, intensity) in one load, then a 4 x 4 transpose:
+      // fewer instructions than gathering the twelve coordinates one by one.
+      F4 v0, v1, v2, v3;
+      std::memcpy(&v0, &get(b * kLanes).x_mm, sizeof(F4));
+      std::memcpy(&v1, &get(b * kLanes + 1).x_mm, sizeof(F4));
+      std::memcpy(&v2, &get(b * kLanes + 2).x_mm, sizeof(F4));
+      std::memcpy(&v3, &get(b * kLanes + 3).x_mm, sizeof(F4));
+      const F4 ab_lo = __builtin_shufflevector(v0, v1, 0, 4, 1, 5), ab_hi = __builtin_shufflevector(v0, v1, 2, 6, 3, 7);
+      const F4 cd_lo = __builtin_shufflevector(v2, v3, 0, 4, 1, 5), cd_hi = __builtin_shufflevector(v2, v3, 2, 6, 3, 7);
+      const F4 x = __builtin_shufflevector(ab_lo, cd_lo, 0, 1, 4, 5), y = __builtin_shufflevector(ab_lo, cd_lo, 2, 3, 6, 7);
+      const F4 z = __builtin_shufflevector(ab_hi, cd_hi, 0, 1, 4, 5);
       q.x[b] = x - ox;
       q.y[b] = y - oy;
       q.z[b] = z - oz;
@@ -112,12 +120,29 @@ template <class Get>
 // it. The padding lanes sit far away while the nearest is sought and end at the origin. The three
 // steps are forced inline: the hot loop's code as it was in one function.
 template <class Get>
-std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
+[[gnu::always_inline]] inline std::uint32_t gather_centred(FitPatch& q, std::uint32_t m, Get get) noexcept {
   gather(q, m, get);
   const std::uint32_t centre = nearest_to_mean(q, m);
   recentre(q, centre);
   return centre;
 }
+
+// The fit points of every cell of 6 to kPickTableMax points, made by the compiler (read-only data,
+// 3,690 bytes): up to 30 points all of them, over 30 fit_pick(k, kFitPoints, n). A pick is one byte
+// read instead of the stepping's two dozen instructions (which were most of cell_curvature's cost).
+// Cells of more points (a budget of more than kPickTableMax points a cell) step them (fit_picks).
+constexpr std::uint32_t kPickTableMin = 6, kPickTableMax = 128;
+struct PickTable {
+  std::uint8_t idx[kPickTableMax - kPickTableMin + 1][kFitPoints];
+};
+constexpr PickTable make_pick_table() noexcept {
+  PickTable t{};
+  for (std::size_t n = kPickTableMin; n <= kPickTableMax; ++n)
+    for (std::size_t k = 0; k < kFitPoints && k < n; ++k)
+      t.idx[n - kPickTableMin][k] = static_cast<std::uint8_t>(n <= kFitPoints ? k : fit_pick(k, kFitPoints, n));
+  return t;
+}
+constexpr PickTable kPickTable = make_pick_table();
 
 CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
   CellCurvature r;
@@ -129,9 +154,8 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
   return r;
 }
 
-}  // namespace
-
-CellCurvature cell_curvature(const window::CellPoints& pts, FitPatch& q) noexcept {
+// cell_curvature's steps, forced inline into each of its builds (below).
+[[gnu::always_inline]] inline CellCurvature cell_curvature_body(const window::CellPoints& pts, FitPatch& q) noexcept {
   const std::uint32_t n = pts.size();
   if (n < 6) return CellCurvature{};
   // Up to kFitPoints points spread over the cell's points (stored in scan order): one from each of
@@ -139,9 +163,25 @@ CellCurvature cell_curvature(const window::CellPoints& pts, FitPatch& q) noexcep
   // the cell's gravity centre and the fit is centred on the sample point nearest it. O(30), whatever the cell holds.
   const std::uint32_t m = std::min<std::uint32_t>(n, static_cast<std::uint32_t>(kFitPoints));
   std::uint32_t k_centre;
-  if (m == n) {
+  static_assert(kPickTableMin == 6, "cells under 6 points are not fitted");
+  if (kVectorUnit && m == n) {
+    // All of them, read in place (a few instructions fewer than through the table; the Cortex-M7
+    // build takes them from the table, one copy of the gathering less in its flash).
     k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return pts[k]; });
     return fitted(q, k_centre);
+  }
+  if (n <= kPickTableMax) {
+    // The cell's chunks once (at most kPickTableMax / kChunkPoints), then a pick is a table byte, a
+    // chunk and an offset.
+    const std::uint8_t* idx = kPickTable.idx[n - kPickTableMin];
+    const Point* chunk[kPickTableMax / window::kChunkPoints];
+    for (std::uint32_t c = 0; c * window::kChunkPoints < n; ++c) chunk[c] = pts.chunk(c);
+    k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& {
+      return chunk[idx[k] / window::kChunkPoints][idx[k] % window::kChunkPoints];
+    });
+    CellCurvature r = fitted(q, k_centre);
+    r.centre = idx[k_centre];
+    return r;
   }
   std::uint32_t idx[kFitPoints];
   fit_picks(m, n, idx);
@@ -149,6 +189,23 @@ CellCurvature cell_curvature(const window::CellPoints& pts, FitPatch& q) noexcep
   CellCurvature r = fitted(q, k_centre);
   r.centre = idx[k_centre];
   return r;
+}
+
+#if SEAMSTREAM_AVX2_KERNELS
+// The same steps built for AVX2 (core/lanes.hpp: the same operations, the same bits; the
+// three-operand forms drop register copies).
+[[gnu::target("avx2")]] CellCurvature cell_curvature_avx2(const window::CellPoints& pts, FitPatch& q) noexcept {
+  return cell_curvature_body(pts, q);
+}
+#endif
+
+}  // namespace
+
+CellCurvature cell_curvature(const window::CellPoints& pts, FitPatch& q) noexcept {
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2()) return cell_curvature_avx2(pts, q);
+#endif
+  return cell_curvature_body(pts, q);
 }
 
 CellCurvature points_curvature(const Point* pts, std::uint32_t n, FitPatch& q) noexcept {
