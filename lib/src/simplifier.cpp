@@ -505,9 +505,13 @@ struct Simplifier::Impl : Stages {
   // A steep cell keeps the steep rate when its own curvature is over the threshold (or the follow
   // threshold); steep by dilation only, RateController::dilated_mix of the way from the flat rate.
   static bool at_steep_rate(const window::CellMarks& m) { return m.own_steep != 0; }
-  static float dilated_mix(const window::CellMarks& m) {
-    return reduce::RateController::dilated_mix(m.curvature, m.threshold);
+  // Under a target the floor kDilatedMix is off: a cell steep by its neighbour's mark alone keeps
+  // the share its own curvature earns, down to the flat rate (2026-12-25, bench_holes.sh).
+  static float dilated_mix(const window::CellMarks& m, bool target) {
+    return reduce::RateController::dilated_mix(m.curvature, m.threshold, target);
   }
+  // A cell's curvature over the threshold in force (1 when there is none).
+  static float over(const window::CellMarks& m) { return m.threshold > 0.0f ? m.curvature / m.threshold : 1.0f; }
 
   void reduce_cell(std::uint32_t id) {
     if (cls_cursor == id) cls_cursor = kNone;
@@ -533,7 +537,7 @@ struct Simplifier::Impl : Stages {
     if (kThinBuilt && win.thinning()) set_hint(c, steep, kept);
     // The rate control's own-steep share: the cells reduced at the steep rate.
     const bool full = steep && at_steep_rate(c.marks);
-    rate.finished(c.seen, kept, full, steep && !full, dilated_mix(c.marks));
+    rate.finished(c.seen, kept, full, steep && !full, dilated_mix(c.marks, rate.active()), over(c.marks));
     sync();
     if (dir < 0.0f) {  // a backwards pass: the points and the cell back where they were
       for (std::uint32_t i = 0; i < kept; ++i) negate_travel(out[i], cfg.travel_axis);
@@ -571,6 +575,7 @@ struct Simplifier::Impl : Stages {
     reduce_cell(id);
   }
 
+  static constexpr float kStratifiedUnder = 4.0f;
   // Kept points of scratch[0, n) go to out[]; returns their number.
   std::uint32_t reduce(const window::Cell& c, const double corner[3], std::uint32_t n, CellInfo* info) {
     if (n == 0) return 0;
@@ -623,17 +628,31 @@ struct Simplifier::Impl : Stages {
         if (target) r = rate.octree_rates(cfg.steep_keep);
         dv.flat_rate = std::clamp(r.flat, 0.0f, 1.0f);
         dv.steep_rate = r.steep;
+        const float by_count = r.flat_count >= 0.0f ? r.flat_count : r.flat;
         if (!steep) {
           // A rate asked for alone is kept as asked. A thinned cell's rate is scaled to what it
           // stored, and the area a point stands for with it: by area and by length it is asked what
           // the cell would be asked with every point stored.
           strat.set_point_area(target ? point_area * thin_scale : 0.0f);
-          return strat.sample(scratch, n, of_stored(r.flat), out);
+          const std::uint32_t kept = strat.sample(scratch, n, of_stored(by_count), out, of_stored(r.flat));
+          if (target) rate.flat_finished(c.seen, kept, r.flat);
+          return kept;
         }
         // A cell steep only by dilation (a bead's flat face, or the plate beside an edge) keeps the
         // share of the way from the flat to the steep rate its own curvature earns: the budget goes
         // first to the cells whose own curvature is over the threshold, then to those near it.
-        const float rs = at_steep_rate(c.marks) ? r.steep : r.flat + dilated_mix(c.marks) * (r.steep - r.flat);
+        const float r1 = reduce::RateController::steep_rate(r, cfg.steep_keep, 1.0f);
+        const float rs = at_steep_rate(c.marks) ? reduce::RateController::steep_rate(r, cfg.steep_keep, over(c.marks))
+                                                : r.flat + dilated_mix(c.marks, target) * (r1 - r.flat);
+        // Under a target, a cell steep by dilation only, or steep at a rate under kStratifiedUnder
+        // times the flat rate (the budget shared by curvature leaves a cell near the threshold
+        // little more than the plate's rate), is sampled as the plate is: stratified, by area and
+        // length at the flat rate at least. The sub-cubes' gravity centres, chosen by occupancy,
+        // kept one point of a 16-point strip of an end face seen edge-on (2026-12-25).
+        if (target && (!at_steep_rate(c.marks) || rs < kStratifiedUnder * r.flat)) {
+          strat.set_point_area(point_area * thin_scale);
+          return strat.sample(scratch, n, of_stored(rs), out, of_stored(r.flat));
+        }
         return sub.reduce(scratch, n, grid(of_stored(rs)), reduce::SubPick::kGravity, out);
       }
     }

@@ -18,12 +18,56 @@ void RateController::set_target(float target) noexcept {
   kept_ = static_cast<std::uint64_t>(static_cast<double>(points_) * static_cast<double>(target));
 }
 
+void RateController::flat_finished(std::uint32_t received, std::uint32_t kept, float flat) noexcept {
+  const float asked = flat * static_cast<float>(received) * kMixOne;
+  const std::int64_t cap = static_cast<std::int64_t>(round_count(flat * kHorizon * kMixOne));
+  flat_over_ += static_cast<std::int64_t>(kept) * static_cast<std::int64_t>(kMixOne) - static_cast<std::int64_t>(round_count(asked));
+  flat_over_ = std::clamp<std::int64_t>(flat_over_, 0, cap);
+}
+
 float RateController::corrected() const noexcept {
   return target_ + (target_ * static_cast<float>(points_) - static_cast<float>(kept_)) / kHorizon;
 }
 
 float RateController::steep_share() const noexcept {
   return points_ > 1000 ? static_cast<float>(steep_points_ + dilated_points_) / static_cast<float>(points_) : 0.1f;
+}
+
+// Only when one rate for every steep cell would be under kByCurvatureUnder x the flat rate: the
+// steep cells are then hardly kept more densely than the plate, a sign that far more of the scan
+// reads steep than its features (a noiseless warped plate at the threshold: 49% of its points).
+// The steep budget over the flat rate, (r.steep - flat) x weight, shared by curvature: each
+// own-steep cell keeps flat + over x X, at most steep_keep (the cells of most curvature first at
+// it), the dilated share's at steep weight as over = 1. X from the bins: the highest k bins at the
+// cap, the rest linear in X.
+float RateController::per_curvature(const Rates& r, float steep_keep, float weight) const noexcept {
+  if (points_ <= 1000 || r.steep >= steep_keep || r.steep >= kByCurvatureUnder * r.flat) return 1e30f;
+  const float inv = 1.0f / static_cast<float>(points_);
+  const float c = steep_keep - r.flat;
+  const float budget = (r.steep - r.flat) * weight;
+  float w[kOverBins], e[kOverBins];
+  for (unsigned b = 0; b < kOverBins; ++b) {
+    w[b] = static_cast<float>(bin_points_[b]) * inv;
+    e[b] = static_cast<float>(bin_over_[b]) / kMixOne * inv;
+  }
+  const float phi_m = static_cast<float>(dilated_mix_) / kMixOne * inv;  // at over = 1: bin 1
+  w[1] += phi_m;
+  e[1] += phi_m;
+  float w_cap = 0.0f, e_lin = 0.0f;
+  for (unsigned b = 0; b < kOverBins; ++b) e_lin += e[b];
+  for (unsigned k = kOverBins; k-- > 0;) {  // bins above k at the cap, k and below linear in X
+    if (w[k] <= 0.0f) continue;
+    const float mean = e[k] / w[k];  // bin k's mean over
+    const float x = (budget - c * w_cap) / e_lin;
+    if (mean * x <= c) return std::max(x, 0.0f);
+    // Bin k at the cap too, unless that leaves too little for it to be: then it is at the cap's edge.
+    const float rest = e_lin - e[k];
+    const float x2 = rest > 0.0f ? (budget - c * (w_cap + w[k])) / rest : -1.0f;
+    if (x2 * mean < c) return c / mean;
+    w_cap += w[k];
+    e_lin = rest;
+  }
+  return 1e30f;
 }
 
 Rates RateController::octree_rates(float steep_keep) const noexcept {
@@ -63,6 +107,8 @@ Rates RateController::octree_rates(float steep_keep) const noexcept {
   }
   r.flat = std::clamp(r.flat, 0.0f, 1.0f);
   r.steep = std::clamp(r.steep, 0.0f, 1.0f);
+  r.per_curvature = per_curvature(r, steep_keep, weight);
+  r.flat_count = std::max(r.flat - static_cast<float>(flat_over_) / kMixOne / kHorizon, 0.0f);
   return r;
 }
 

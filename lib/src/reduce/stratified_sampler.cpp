@@ -236,9 +236,10 @@ std::uint32_t StratifiedSampler::keep_all(const Point* in, std::uint32_t n, floa
   return n;
 }
 
-std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float r, Point* out) noexcept {
+std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float r, Point* out, float r_area) noexcept {
   if (n == 0) return 0;
   r = std::clamp(r, 0.0f, 1.0f);
+  const float ra = r_area >= 0.0f ? std::min(r_area, 1.0f) : r;
   float want = r * static_cast<float>(n) + carry_;
   std::uint32_t k = want > 0.5f ? round_count(want) : 0u;
   if (k == 0) {
@@ -263,14 +264,28 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
     ext[travel_] += travel_pad_;
   }
   const unsigned au = thin == 0 ? 1u : 0u, av = thin == 2 ? 1u : 2u;
+  // Across the lines the same (set_point_area only): each point of a line stands for a stretch of
+  // it one spacing long, the spacing the cell's own (its points a line over their extent along
+  // the lines: a face seen at a grazing angle holds rows a millimetre apart where the plate's are
+  // 0.2 mm), so a cell of two rows is two bands, not one gap between them.
+  if (point_area_ > 0.0f && travel_pad_ > 0.0f && travel_ != thin) {
+    const unsigned along = au == travel_ ? av : au;
+    const float lines = std::max(1.0f, std::round(ext[travel_] / travel_pad_));
+    const float per_line = static_cast<float>(n) / lines;
+    if (per_line >= 1.5f) {
+      const float spacing = ext[along] / (per_line - 1.0f);
+      lo[along] -= 0.5f * spacing;
+      ext[along] += spacing;
+    }
+  }
   const Patch patch{thin, lo[au], lo[av], lo[thin], std::max(ext[au], 1e-6f), std::max(ext[av], 1e-6f), ext[thin]};
   // As many points an area as a patch of the nominal density keeps (set_point_area), and along a
   // strip (one or two rows of points: a plate's end face seen edge-on) as many a length as the
   // plate's strata are long: a sparse patch asked by its count alone keeps strata wider than the
   // plate's, and holes of several spacings. The nominal stratum side s0 = sqrt(area / r).
-  if (point_area_ > 0.0f && r > 0.0f) {
-    const float by_area = r * patch.eu * patch.ev / point_area_;
-    const float by_length = std::max(patch.eu, patch.ev) * std::sqrt(r / point_area_);
+  if (point_area_ > 0.0f && ra > 0.0f) {
+    const float by_area = ra * patch.eu * patch.ev / point_area_;
+    const float by_length = std::max(patch.eu, patch.ev) * std::sqrt(ra / point_area_);
     const float by_extent = std::max(by_area, by_length);
     if (by_extent > want) {
       want = by_extent;

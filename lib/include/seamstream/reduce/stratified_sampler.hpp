@@ -12,7 +12,8 @@
 // when two or more strata more than asked for are empty (the points cover part of their box) the
 // cell is stratified once more, finer by as many as were empty. With set_point_area (the octree
 // method under a target) a cell keeps points by area as well as by count, a strip by its length,
-// and a cell as thick as its strata are wide is stratified in layers along its thickness too.
+// and a cell as thick as its strata are wide is stratified in layers along its thickness too;
+// across the lines too the strata cover each row's band, one of the cell's own spacings wide.
 //
 // This replaces paper 000's plain random sampling in flat cells: random draws leave holes of a
 // cell or more on the flat plate when the rate is low; strata cannot.
@@ -37,7 +38,10 @@ class StratifiedSampler {
   /// A pass over the points for their box, and one over every second point for the strata (over
   /// the rest too when a stratum is left empty; and the strata once more, finer, when two or more
   /// are left empty). No hashing. Returns how many.
-  std::uint32_t sample(const Point* in, std::uint32_t n, float r, Point* out) noexcept;
+  /// r_area (set_point_area only; negative: r): the rate the area and length rule keep by, when
+  /// the count is asked at another (a dense cell asked for fewer points by count than the plate's
+  /// density keeps by area).
+  std::uint32_t sample(const Point* in, std::uint32_t n, float r, Point* out, float r_area = -1.0f) noexcept;
 
   /// The travel axis and the scanlines' step along it (0: points not on lines): the strata cover
   /// half a step more than the points' box at each end along that axis (their lines' bands).
