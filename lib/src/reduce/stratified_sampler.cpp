@@ -32,6 +32,14 @@ F4 load_xyzi(const Point& p) noexcept {
   std::memcpy(&v, &p, sizeof v);  // x, y, z and intensity: the first 16 bytes of a Point
   return v;
 }
+// The first 16 bytes of a record as four floats (a stratum's spot and best).
+template <typename T>
+F4 load_head(const T& r) noexcept {
+  static_assert(sizeof(T) >= sizeof(F4));
+  F4 v;
+  std::memcpy(&v, &r, sizeof v);
+  return v;
+}
 
 // Per axis the least and greatest coordinate of in[0, n), n >= 1. Four independent pairs of
 // accumulators: a single pair waits on each min/max's latency, point after point. Minimum and
@@ -109,6 +117,18 @@ unsigned thin_axis(const Point* in, std::uint32_t n, const float lo[3], const fl
 }
 }  // namespace
 
+// The row (column, layer) x falls in, of rows [0, last]: x clamped in float, then converted. For
+// x >= 0, trunc(min(x, last)) is min(trunc(x), last) (last a whole number), and the two ternaries
+// are written in the operand order of SSE's maxss and minss, one instruction each and no branch.
+// x is never negative (measured from the box's low corner, or a band's half below it); a NaN
+// comes out 0.
+namespace {
+[[gnu::always_inline]] inline std::uint32_t row_of(float x, float last) noexcept {
+  const float y = x > 0.0f ? x : 0.0f;
+  return static_cast<std::uint32_t>(y < last ? y : last);
+}
+}  // namespace
+
 // Each point to its stratum; the stratum keeps the point nearest its spot. U and V are the two
 // axes across the patch, W its thickness, fixed at compile time so the loop has no per-point axis
 // selection; Layered: the strata are stacked in layers along W too (a cell of two faces at an
@@ -116,34 +136,93 @@ unsigned thin_axis(const Point* in, std::uint32_t n, const float lo[3], const fl
 template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
 void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step,
                                const Grid& g) noexcept {
+  if constexpr (kVectorUnit) {
+    assign_lanes<U, V, W, Layered>(in, n, first, step, g);
+    return;
+  }
   const float iu = 1.0f / g.su, iv = 1.0f / g.sv, iw = Layered ? 1.0f / g.sw : 0.0f;
-  // Points come along their scanlines, so runs of them fall in one stratum: its best is kept in
-  // registers while the run lasts (a store and a reload per point would chain the iterations).
-  std::uint32_t cur = 0;
-  Stratum s = strata_[0];
+  const float lu = static_cast<float>(g.mu - 1), lv = static_cast<float>(g.mv - 1);
+  const float lw = static_cast<float>(g.mw - 1);
+  // Points come along their scanlines, so runs of them fall in one stratum: its best, index and
+  // spot are kept in registers while the run lasts (a store and a reload per point would chain the
+  // iterations), and at a change only the best and its index go back (the spot does not change).
+  std::uint32_t cur = 0, index = strata_[0].index;
+  float best = strata_[0].best, cu = strata_[0].cu, cv = strata_[0].cv, cw = strata_[0].cw;
   for (std::uint32_t i = first; i < n; i += step) {
-    const float u = in[i].*U - g.u0, v = in[i].*V - g.v0;
-    const std::uint32_t cu = std::min(static_cast<std::uint32_t>(std::max(u * iu, 0.0f)), g.mu - 1);
-    const std::uint32_t cv = std::min(static_cast<std::uint32_t>(std::max(v * iv, 0.0f)), g.mv - 1);
-    std::uint32_t k = cu * g.mv + cv;
+    const Point& q = in[i];
+    const float u = q.*U - g.u0, v = q.*V - g.v0;
+    std::uint32_t k = row_of(u * iu, lu) * g.mv + row_of(v * iv, lv);
     float w = 0.0f;
     if constexpr (Layered) {
-      w = in[i].*W - g.w0;
-      k = k * g.mw + std::min(static_cast<std::uint32_t>(std::max(w * iw, 0.0f)), g.mw - 1);
+      w = q.*W - g.w0;
+      k = k * g.mw + row_of(w * iw, lw);
     }
     if (k != cur) {
-      strata_[cur] = s;
+      strata_[cur].best = best;
+      strata_[cur].index = index;
       cur = k;
-      s = strata_[k];
+      const Stratum& s = strata_[k];
+      best = s.best;
+      index = s.index;
+      cu = s.cu;
+      cv = s.cv;
+      if constexpr (Layered) cw = s.cw;
     }
-    const float du = u - s.cu, dv = v - s.cv;
+    const float du = u - cu, dv = v - cv;
     float d = du * du + dv * dv;
-    if constexpr (Layered) d += (w - s.cw) * (w - s.cw);
-    const bool better = d < s.best;
-    s.best = better ? d : s.best;
-    s.index = better ? i : s.index;
+    if constexpr (Layered) d += (w - cw) * (w - cw);
+    const bool better = d < best;
+    best = better ? d : best;
+    index = better ? i : index;
   }
-  strata_[cur] = s;
+  strata_[cur].best = best;
+  strata_[cur].index = index;
+}
+
+// assign() on a vector unit: the point's U, V and W in lanes 0, 1 and 2 of one F4 (a load and a
+// shuffle), its offset, scaling, clamping and conversion one instruction each for the three axes,
+// and the offset to the stratum's spot (cu, cv, cw: the stratum's first 12 bytes) the same. Each
+// lane's operations are the scalar loop's, in its order, so the strata and kept points are the same
+// bit for bit; lane 3 (the intensity) is carried along and never read.
+template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
+void StratifiedSampler::assign_lanes(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step,
+                                     const Grid& g) noexcept {
+  typedef int I4 __attribute__((vector_size(16)));  // NOLINT(modernize-use-using): attribute syntax
+  constexpr int lu = U == &Point::x_mm ? 0 : (U == &Point::y_mm ? 1 : 2);
+  constexpr int lv = V == &Point::x_mm ? 0 : (V == &Point::y_mm ? 1 : 2);
+  constexpr int lw = 3 - lu - lv;
+  const F4 o{g.u0, g.v0, g.w0, 0.0f};
+  const F4 inv{1.0f / g.su, 1.0f / g.sv, Layered ? 1.0f / g.sw : 0.0f, 0.0f};
+  const F4 last{static_cast<float>(g.mu - 1), static_cast<float>(g.mv - 1), static_cast<float>(g.mw - 1), 0.0f};
+  const F4 zero = splat(0.0f);
+  std::uint32_t cur = 0, index = strata_[0].index;
+  float best = strata_[0].best;
+  F4 spot = load_head(strata_[0]);
+  for (std::uint32_t i = first; i < n; i += step) {
+    const F4 p = load_xyzi(in[i]);
+    const F4 q = __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
+    const F4 x = q * inv;
+    const F4 y = x > zero ? x : zero;
+    const I4 c = __builtin_convertvector(y < last ? y : last, I4);
+    std::uint32_t k = static_cast<std::uint32_t>(c[0]) * g.mv + static_cast<std::uint32_t>(c[1]);
+    if constexpr (Layered) k = k * g.mw + static_cast<std::uint32_t>(c[2]);
+    if (k != cur) {
+      strata_[cur].best = best;
+      strata_[cur].index = index;
+      cur = k;
+      best = strata_[k].best;
+      index = strata_[k].index;
+      spot = load_head(strata_[k]);
+    }
+    const F4 dq = q - spot, dd = dq * dq;
+    float d = dd[0] + dd[1];
+    if constexpr (Layered) d += dd[2];
+    const bool better = d < best;
+    best = better ? d : best;
+    index = better ? i : index;
+  }
+  strata_[cur].best = best;
+  strata_[cur].index = index;
 }
 
 void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
@@ -209,7 +288,7 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
   for (std::uint32_t row = 0, s = 0; row < mu; ++row) {  // stratum s = (row mv + col) mw + layer, in that order
     for (std::uint32_t col = 0; col < mv; ++col, ++s) {
       const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
-      strata_[s] = Stratum{kEmpty, 0, (static_cast<float>(row) + ju) * g.su, (static_cast<float>(col) + jv) * g.sv, 0.0f};
+      strata_[s] = Stratum{(static_cast<float>(row) + ju) * g.su, (static_cast<float>(col) + jv) * g.sv, 0.0f, kEmpty, 0};
     }
   }
   if (mw > 1) {  // layered (rare): each stratum mw times, a spot in the middle of each layer

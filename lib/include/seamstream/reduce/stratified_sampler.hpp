@@ -62,9 +62,9 @@ class StratifiedSampler {
 
  private:
   struct Stratum {
-    float best;
-    std::uint32_t index;
     float cu, cv, cw;  // the spot the stratum keeps the point nearest to (cw: layered grids only)
+    float best;        // after the spot: the spot and best are one 16-byte load (assign_lanes)
+    std::uint32_t index;
   };
   struct Grid {
     float u0, v0, w0, su, sv, sw;
@@ -78,6 +78,9 @@ class StratifiedSampler {
   };
   template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
   void assign(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
+  // assign() on a vector unit (SSE2, NEON): the axes in lanes; the same strata, bit for bit.
+  template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
+  void assign_lanes(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
   // assign() over the two axes other than `thin`.
   void pass(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
   // Strata [0, cells) that hold a point.
