@@ -115,17 +115,13 @@ unsigned thin_axis(const Point* in, std::uint32_t n, const float lo[3], const fl
   }
   return thin;
 }
-}  // namespace
 
-// The row (column, layer) x falls in, of rows [0, last]: x clamped in float, then converted. For
-// x >= 0, trunc(min(x, last)) is min(trunc(x), last) (last a whole number), and the two ternaries
-// are written in the operand order of SSE's maxss and minss, one instruction each and no branch.
-// x is never negative (measured from the box's low corner, or a band's half below it); a NaN
-// comes out 0.
-namespace {
+// The row (column, layer) x falls in, of rows [0, last]: x clamped in float, then converted (for
+// x >= 0, trunc(min(x, last)) is min(trunc(x), last), last a whole number: a compare and a move
+// fewer than clamping the integer). x is never negative: u, v and w are measured from the low corner
+// of the points' own box (or a band's half below it). A NaN comes out `last`.
 [[gnu::always_inline]] inline std::uint32_t row_of(float x, float last) noexcept {
-  const float y = x > 0.0f ? x : 0.0f;
-  return static_cast<std::uint32_t>(y < last ? y : last);
+  return static_cast<std::uint32_t>(x < last ? x : last);
 }
 }  // namespace
 
@@ -181,7 +177,8 @@ void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t f
 
 // assign() on a vector unit: the point's U, V and W in lanes 0, 1 and 2 of one F4 (a load and a
 // shuffle), its offset, scaling, clamping and conversion one instruction each for the three axes,
-// and the offset to the stratum's spot (cu, cv, cw: the stratum's first 12 bytes) the same. Each
+// and the offset to the stratum's spot (cu, cv, cw: the stratum's first 12 bytes) the same; the
+// clamp as row_of's. Each
 // lane's operations are the scalar loop's, in its order, so the strata and kept points are the same
 // bit for bit; lane 3 (the intensity) is carried along and never read.
 template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
@@ -194,16 +191,14 @@ void StratifiedSampler::assign_lanes(const Point* in, std::uint32_t n, std::uint
   const F4 o{g.u0, g.v0, g.w0, 0.0f};
   const F4 inv{1.0f / g.su, 1.0f / g.sv, Layered ? 1.0f / g.sw : 0.0f, 0.0f};
   const F4 last{static_cast<float>(g.mu - 1), static_cast<float>(g.mv - 1), static_cast<float>(g.mw - 1), 0.0f};
-  const F4 zero = splat(0.0f);
   std::uint32_t cur = 0, index = strata_[0].index;
   float best = strata_[0].best;
   F4 spot = load_head(strata_[0]);
   for (std::uint32_t i = first; i < n; i += step) {
     const F4 p = load_xyzi(in[i]);
     const F4 q = __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
-    const F4 x = q * inv;
-    const F4 y = x > zero ? x : zero;
-    const I4 c = __builtin_convertvector(y < last ? y : last, I4);
+    const F4 x = q * inv;  // >= 0 in lanes 0-2 (row_of)
+    const I4 c = __builtin_convertvector(x < last ? x : last, I4);
     std::uint32_t k = static_cast<std::uint32_t>(c[0]) * g.mv + static_cast<std::uint32_t>(c[1]);
     if constexpr (Layered) k = k * g.mw + static_cast<std::uint32_t>(c[2]);
     if (k != cur) {
