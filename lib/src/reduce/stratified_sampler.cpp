@@ -59,21 +59,26 @@ void bounding_box(const Point* in, std::uint32_t n, float lo[3], float hi[3]) no
     }
     return;
   }
+  // l < v ? l : v is minps with the accumulator as its destination (v < l ? v : l puts the result
+  // in v's register and costs a copy back, two a point with the maximum). The two differ only when
+  // l and v are equal: then the one kept is the other zero's sign (a NaN never reaches a cell), and
+  // a box's corner at -0 or +0 sets the same strata.
   F4 l[4], h[4];
   for (auto& a : l) a = load_xyzi(in[0]);
   for (auto& a : h) a = l[0];
-  std::uint32_t i = 1;
-  for (; i + 4 <= n; i += 4) {
+  const Point* p = in + 1;
+  const Point* const end = in + n;
+  for (; end - p >= 4; p += 4) {
     for (std::uint32_t j = 0; j < 4; ++j) {
-      const F4 v = load_xyzi(in[i + j]);
-      l[j] = v < l[j] ? v : l[j];
-      h[j] = v > h[j] ? v : h[j];
+      const F4 v = load_xyzi(p[j]);
+      l[j] = l[j] < v ? l[j] : v;
+      h[j] = h[j] > v ? h[j] : v;
     }
   }
-  for (; i < n; ++i) {
-    const F4 v = load_xyzi(in[i]);
-    l[0] = v < l[0] ? v : l[0];
-    h[0] = v > h[0] ? v : h[0];
+  for (; p < end; ++p) {
+    const F4 v = load_xyzi(*p);
+    l[0] = l[0] < v ? l[0] : v;
+    h[0] = h[0] > v ? h[0] : v;
   }
   for (std::uint32_t j = 1; j < 4; ++j) {
     l[0] = l[j] < l[0] ? l[j] : l[0];
