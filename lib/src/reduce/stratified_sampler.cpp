@@ -24,6 +24,8 @@ constexpr float kEmpty = std::numeric_limits<float>::max();  // a stratum's best
 // Points a stratum averages at least, for its strata left empty to mean a part of the box the points
 // do not cover (and not chance).
 constexpr std::uint32_t kCoveredPerStratum = 4;
+// Half of Rng::uniform()'s scale: 0.5f * uniform() in one multiplication, bit for bit.
+constexpr float kHalfUniform = 0.5f / 16777216.0f;
 // A box this much shorter along an axis than along the next is a patch thin along it.
 constexpr float kClearlyThin = 0.5f;
 
@@ -285,12 +287,20 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
   }
   const std::uint32_t m = *cells = mu * mv * mw;
   const Grid g{p.u0, p.v0, p.w0, su, sv, p.ew / static_cast<float>(mw), mu, mv, mw};
-  for (std::uint32_t row = 0, s = 0; row < mu; ++row) {  // stratum s = (row mv + col) mw + layer, in that order
-    for (std::uint32_t col = 0; col < mv; ++col, ++s) {
-      const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
-      strata_[s] = Stratum{(static_cast<float>(row) + ju) * g.su, (static_cast<float>(col) + jv) * g.sv, 0.0f, kEmpty, 0};
+  // Each spot in its stratum's middle half: 0.25 + 0.5 x uniform, in one multiplication (0.5 x m 2^-24
+  // is m 2^-25 exactly, m < 2^24), the row and column counted in float (whole numbers: exact).
+  Stratum* st = strata_;
+  Rng rng = rng_;  // in registers across the loop
+  float fr = 0.0f;
+  for (std::uint32_t row = 0; row < mu; ++row, fr += 1.0f) {  // stratum (row mv + col) mw + layer, in that order
+    float fc = 0.0f;
+    for (std::uint32_t col = 0; col < mv; ++col, fc += 1.0f) {
+      const float ju = 0.25f + static_cast<float>(rng.next() >> 40) * kHalfUniform;
+      const float jv = 0.25f + static_cast<float>(rng.next() >> 40) * kHalfUniform;
+      *st++ = Stratum{(fr + ju) * g.su, (fc + jv) * g.sv, 0.0f, kEmpty, 0};
     }
   }
+  rng_ = rng;
   if (mw > 1) {  // layered (rare): each stratum mw times, a spot in the middle of each layer
     for (std::uint32_t c = m / mw; c-- > 0;)
       for (std::uint32_t layer = mw; layer-- > 0;) {
