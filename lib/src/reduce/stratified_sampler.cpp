@@ -137,7 +137,7 @@ unsigned thin_axis(const Point* in, std::uint32_t n, const float lo[3], const fl
 // selection; Layered: the strata are stacked in layers along W too (a cell of two faces at an
 // angle), else W is not read.
 template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
-void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step,
+[[gnu::always_inline]] inline void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step,
                                const Grid& g) noexcept {
   if constexpr (kVectorUnit) {
     assign_lanes<U, V, W, Layered>(in, n, first, step, g);
@@ -189,7 +189,7 @@ void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t f
 // lane's operations are the scalar loop's, in its order, so the strata and kept points are the same
 // bit for bit; lane 3 (the intensity) is carried along and never read.
 template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
-void StratifiedSampler::assign_lanes(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step,
+[[gnu::always_inline]] inline void StratifiedSampler::assign_lanes(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step,
                                      const Grid& g) noexcept {
   typedef int I4 __attribute__((vector_size(16)));  // NOLINT(modernize-use-using): attribute syntax
   constexpr int lu = U == &Point::x_mm ? 0 : (U == &Point::y_mm ? 1 : 2);
@@ -233,8 +233,9 @@ void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcep
   bits_ = a.take<std::uint64_t>((max_points + 63) / 64);
 }
 
-void StratifiedSampler::pass(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step,
-                             const Grid& g) noexcept {
+[[gnu::always_inline]] inline void StratifiedSampler::pass_body(const Point* in, std::uint32_t n, unsigned thin,
+                                                              std::uint32_t first, std::uint32_t step,
+                                                              const Grid& g) noexcept {
   const bool layered = g.mw > 1;
   switch (thin + (layered ? 3u : 0u)) {
     case 0: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, false>(in, n, first, step, g); break;
@@ -244,6 +245,27 @@ void StratifiedSampler::pass(const Point* in, std::uint32_t n, unsigned thin, st
     case 4: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, true>(in, n, first, step, g); break;
     default: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, true>(in, n, first, step, g); break;
   }
+}
+
+#if SEAMSTREAM_AVX2_KERNELS
+// The same pass built for AVX2 (chosen at run time, core/lanes.hpp): the same operations in the same
+// order, so the same strata; the three-operand forms drop the register copies of the SSE2 loop.
+[[gnu::target("avx2")]] void StratifiedSampler::pass_avx2(const Point* in, std::uint32_t n, unsigned thin,
+                                                          std::uint32_t first, std::uint32_t step,
+                                                          const Grid& g) noexcept {
+  pass_body(in, n, thin, first, step, g);
+}
+#endif
+
+void StratifiedSampler::pass(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step,
+                             const Grid& g) noexcept {
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2()) {
+    pass_avx2(in, n, thin, first, step, g);
+    return;
+  }
+#endif
+  pass_body(in, n, thin, first, step, g);
 }
 
 std::uint32_t StratifiedSampler::filled(std::uint32_t cells) const noexcept {
