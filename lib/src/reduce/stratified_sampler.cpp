@@ -315,11 +315,25 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
   Rng rng = rng_;  // in registers across the loop
   float fr = 0.0f;
   for (std::uint32_t row = 0; row < mu; ++row, fr += 1.0f) {  // stratum (row mv + col) mw + layer, in that order
-    float fc = 0.0f;
-    for (std::uint32_t col = 0; col < mv; ++col, fc += 1.0f) {
-      const float ju = 0.25f + static_cast<float>(rng.next() >> 40) * kHalfUniform;
-      const float jv = 0.25f + static_cast<float>(rng.next() >> 40) * kHalfUniform;
-      *st++ = Stratum{(fr + ju) * g.su, (fc + jv) * g.sv, 0.0f, kEmpty, 0};
+    if constexpr (kVectorUnit) {  // u and v in two lanes: each lane the scalar loop's operations
+      typedef int I4 __attribute__((vector_size(16)));  // NOLINT(modernize-use-using): attribute syntax
+      const F4 side{g.su, g.sv, 0.0f, 0.0f}, quarter = splat(0.25f), half_unit = splat(kHalfUniform);
+      F4 at{fr, 0.0f, 0.0f, 0.0f};
+      const F4 next_col{0.0f, 1.0f, 0.0f, 0.0f};
+      for (std::uint32_t col = 0; col < mv; ++col, at += next_col) {
+        const auto mu24 = static_cast<int>(rng.next() >> 40);  // 24 bits: an exact int to float
+        const auto mv24 = static_cast<int>(rng.next() >> 40);
+        const F4 jitter = quarter + __builtin_convertvector((I4{mu24, mv24, 0, 0}), F4) * half_unit;
+        const F4 spot = (at + jitter) * side;
+        *st++ = Stratum{spot[0], spot[1], 0.0f, kEmpty, 0};
+      }
+    } else {
+      float fc = 0.0f;
+      for (std::uint32_t col = 0; col < mv; ++col, fc += 1.0f) {
+        const float ju = 0.25f + static_cast<float>(rng.next() >> 40) * kHalfUniform;
+        const float jv = 0.25f + static_cast<float>(rng.next() >> 40) * kHalfUniform;
+        *st++ = Stratum{(fr + ju) * g.su, (fc + jv) * g.sv, 0.0f, kEmpty, 0};
+      }
     }
   }
   rng_ = rng;
