@@ -2,6 +2,7 @@
 #include "seamstream/reduce/stratified_sampler.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -21,6 +22,7 @@ constexpr float kCarryLimit = 1.0f;  // rounding debt carried to the next cell, 
 // stratum holds the nearest of all its points, as a single pass would.
 constexpr std::uint32_t kStridedPerStratum = 8;
 constexpr float kEmpty = std::numeric_limits<float>::max();  // a stratum's best before any point
+constexpr std::uint32_t kEmptyBits = std::bit_cast<std::uint32_t>(kEmpty);
 // Points a stratum averages at least, for its strata left empty to mean a part of the box the points
 // do not cover (and not chance).
 constexpr std::uint32_t kCoveredPerStratum = 4;
@@ -361,6 +363,25 @@ std::uint32_t StratifiedSampler::keep_all(const Point* in, std::uint32_t n, floa
   return n;
 }
 
+// The kept points in input order: a bit a point, set by each stratum that holds one (without a
+// branch: an empty stratum's index is 0 and its bit 0; emptiness by the best's bits, which are
+// kEmpty's only for kEmpty: a distance is never a NaN), then the set bits word by word.
+[[gnu::always_inline]] inline std::uint32_t StratifiedSampler::emit(const Point* in, std::uint32_t n,
+                                                                  std::uint32_t cells, Point* out) noexcept {
+  const std::uint32_t words = (n + 63) / 64;
+  for (std::uint32_t w = 0; w < words; ++w) bits_[w] = 0;
+  for (std::uint32_t s = 0; s < cells; ++s) {
+    const std::uint64_t held = std::bit_cast<std::uint32_t>(strata_[s].best) != kEmptyBits ? 1u : 0u;
+    bits_[strata_[s].index >> 6] |= held << (strata_[s].index & 63u);
+  }
+  Point* o = out;
+  for (std::uint32_t w = 0; w < words; ++w) {
+    const Point* base = in + std::size_t{64} * w;
+    for (std::uint64_t b = bits_[w]; b != 0; b &= b - 1) *o++ = base[static_cast<unsigned>(__builtin_ctzll(b))];
+  }
+  return static_cast<std::uint32_t>(o - out);
+}
+
 std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float r, Point* out, float r_area) noexcept {
   if (n == 0) return 0;
   r = std::clamp(r, 0.0f, 1.0f);
@@ -433,14 +454,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
     const std::uint64_t grown = (static_cast<std::uint64_t>(k) * cells + occupied / 2) / occupied;
     stratify(in, n, patch, static_cast<std::uint32_t>(std::min<std::uint64_t>(grown, n)), &cells);
   }
-  // Emit in input order.
-  const std::uint32_t words = (n + 63) / 64;
-  for (std::uint32_t w = 0; w < words; ++w) bits_[w] = 0;
-  for (std::uint32_t s = 0; s < cells; ++s)
-    if (strata_[s].best != kEmpty) bits_[strata_[s].index >> 6] |= std::uint64_t{1} << (strata_[s].index & 63u);
-  std::uint32_t kept = 0;
-  for (std::uint32_t w = 0; w < words; ++w)
-    for (std::uint64_t b = bits_[w]; b != 0; b &= b - 1) out[kept++] = in[w * 64 + static_cast<unsigned>(__builtin_ctzll(b))];
+  const std::uint32_t kept = emit(in, n, cells, out);
   carry_ = std::clamp(want - static_cast<float>(kept), -kCarryLimit, kCarryLimit);
   return kept;
 }

@@ -93,6 +93,8 @@ class StratifiedSampler {
   // stratum is left empty). Returns how many hold a point.
   std::uint32_t stratify(const Point* in, std::uint32_t n, const Patch& p, std::uint32_t want, std::uint32_t* cells) noexcept;
 
+  // The points the strata [0, cells) hold, in input order, into out; returns how many.
+  std::uint32_t emit(const Point* in, std::uint32_t n, std::uint32_t cells, Point* out) noexcept;
   // Every point kept (asked for n or more); the carry from `want`.
   std::uint32_t keep_all(const Point* in, std::uint32_t n, float want, Point* out) noexcept;
 
