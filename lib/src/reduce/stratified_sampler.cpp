@@ -203,7 +203,7 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
   std::uint32_t cur = 0, index = strata_[0].index;
   float best = strata_[0].best;
   F4 spot = load_head(strata_[0]);
-  for (std::uint32_t i = first; i < n; i += step) {
+  for (std::size_t i = first; i < n; i += step) {  // size_t: the compiler walks a pointer
     const F4 p = load_xyzi(in[i]);
     const F4 q = __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
     const F4 x = q * inv;  // >= 0 in lanes 0-2 (row_of)
@@ -223,7 +223,7 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
     if constexpr (Layered) d += dd[2];
     const bool better = d < best;
     best = better ? d : best;
-    index = better ? i : index;
+    index = better ? static_cast<std::uint32_t>(i) : index;
   }
   strata_[cur].best = best;
   strata_[cur].index = index;
