@@ -125,6 +125,13 @@ unsigned thin_axis(const Point* in, std::uint32_t n, const float lo[3], const fl
   return thin;
 }
 
+// std::round(x) where the result is then taken at least 1, without the library call: for
+// 0 <= x < 2^23 round_count's (half away from zero), from 2^23 on x itself (a whole number), a
+// negative x or a NaN comes out 0 or itself, either of which max(1, .) turns into 1 as it did round's.
+[[gnu::always_inline]] inline float round_whole(float x) noexcept {
+  return x < 8388608.0f ? static_cast<float>(round_count(x)) : x;
+}
+
 // The row (column, layer) x falls in, of rows [0, last]: x clamped in float, then converted (for
 // x >= 0, trunc(min(x, last)) is min(trunc(x), last), last a whole number: a compare and a move
 // fewer than clamping the integer). x is never negative: u, v and w are measured from the low corner
@@ -279,15 +286,13 @@ std::uint32_t StratifiedSampler::filled(std::uint32_t cells) const noexcept {
 std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, const Patch& p, std::uint32_t want,
                                           std::uint32_t* cells) noexcept {
   const float fk = static_cast<float>(want);
-  std::uint32_t mu = std::max<std::uint32_t>(1u, round_count(std::sqrt(fk * p.eu / p.ev)));
-  mu = std::min(mu, want);
-  std::uint32_t mv = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(mu)));
+  const float x = std::sqrt(fk * p.eu / p.ev);
+  std::uint32_t mu = 0, mv = 0;
+  float best = std::numeric_limits<float>::max();
   if (point_area_ > 0.0f) {
     // Of the two grids about the box's shape, the one whose strata have the shorter diagonal (the
     // farthest a point can be from its stratum's kept point): 2 x 2 over two rows of a strip, not
     // 3 x 1 with both rows in every stratum.
-    const float x = std::sqrt(fk * p.eu / p.ev);
-    float best = std::numeric_limits<float>::max();
     for (std::uint32_t c : {static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(x) + 1u}) {
       const std::uint32_t u = std::clamp<std::uint32_t>(c, 1u, want);
       const std::uint32_t v = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(u)));
@@ -298,6 +303,10 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
         mv = v;
       }
     }
+  }
+  if (mu == 0) {  // by the count alone (and where no diagonal above was finite)
+    mu = std::min(std::max<std::uint32_t>(1u, round_count(x)), want);
+    mv = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(mu)));
   }
   while (mu * mv > cap_) mv > 1 ? --mv : --mu;
   const float su = p.eu / static_cast<float>(mu), sv = p.ev / static_cast<float>(mv);
@@ -416,7 +425,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   // 0.2 mm), so a cell of two rows is two bands, not one gap between them.
   if (point_area_ > 0.0f && travel_pad_ > 0.0f && travel_ != thin) {
     const unsigned along = au == travel_ ? av : au;
-    const float lines = std::max(1.0f, std::round(ext[travel_] / travel_pad_));
+    const float lines = std::max(1.0f, round_whole(ext[travel_] / travel_pad_));
     const float per_line = static_cast<float>(n) / lines;
     if (per_line >= 1.5f) {
       const float spacing = ext[along] / (per_line - 1.0f);
