@@ -208,8 +208,9 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
   const F4 inv{1.0f / g.su, 1.0f / g.sv, Layered ? 1.0f / g.sw : 0.0f, 0.0f};
   const F4 last{static_cast<float>(g.mu - 1), static_cast<float>(g.mv - 1), static_cast<float>(g.mw - 1), 0.0f};
   std::uint32_t cur = 0, index = strata_[0].index;
-  float best = strata_[0].best;
-  F4 spot = load_head(strata_[0]);
+  Stratum* at = strata_;  // strata_ + cur: its address is not computed twice at a change
+  float best = at->best;
+  F4 spot = load_head(*at);
   for (std::size_t i = first; i < n; i += step) {  // size_t: the compiler walks a pointer
     const F4 p = load_xyzi(in[i]);
     const F4 q = __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
@@ -218,12 +219,13 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
     std::uint32_t k = static_cast<std::uint32_t>(c[0]) * g.mv + static_cast<std::uint32_t>(c[1]);
     if constexpr (Layered) k = k * g.mw + static_cast<std::uint32_t>(c[2]);
     if (k != cur) {
-      strata_[cur].best = best;
-      strata_[cur].index = index;
+      at->best = best;
+      at->index = index;
       cur = k;
-      best = strata_[k].best;
-      index = strata_[k].index;
-      spot = load_head(strata_[k]);
+      at = strata_ + k;
+      best = at->best;
+      index = at->index;
+      spot = load_head(*at);
     }
     const F4 dq = q - spot, dd = dq * dq;
     float d = dd[0] + dd[1];
@@ -232,8 +234,8 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
     best = better ? d : best;
     index = better ? static_cast<std::uint32_t>(i) : index;
   }
-  strata_[cur].best = best;
-  strata_[cur].index = index;
+  at->best = best;
+  at->index = index;
 }
 
 void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
