@@ -159,7 +159,8 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
   // spot are kept in registers while the run lasts (a store and a reload per point would chain the
   // iterations), and at a change only the best and its index go back (the spot does not change).
   std::uint32_t cur = 0, index = strata_[0].index;
-  float best = strata_[0].best, cu = strata_[0].cu, cv = strata_[0].cv, cw = strata_[0].cw;
+  Stratum* at = strata_;  // strata_ + cur
+  float best = at->best, cu = at->cu, cv = at->cv, cw = at->cw;
   for (std::uint32_t i = first; i < n; i += step) {
     const Point& q = in[i];
     const float u = q.*U - g.u0, v = q.*V - g.v0;
@@ -170,15 +171,15 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
       k = k * g.mw + row_of(w * iw, lw);
     }
     if (k != cur) {
-      strata_[cur].best = best;
-      strata_[cur].index = index;
+      at->best = best;
+      at->index = index;
       cur = k;
-      const Stratum& s = strata_[k];
-      best = s.best;
-      index = s.index;
-      cu = s.cu;
-      cv = s.cv;
-      if constexpr (Layered) cw = s.cw;
+      at = strata_ + k;
+      best = at->best;
+      index = at->index;
+      cu = at->cu;
+      cv = at->cv;
+      if constexpr (Layered) cw = at->cw;
     }
     const float du = u - cu, dv = v - cv;
     float d = du * du + dv * dv;
@@ -187,8 +188,8 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
     best = better ? d : best;
     index = better ? i : index;
   }
-  strata_[cur].best = best;
-  strata_[cur].index = index;
+  at->best = best;
+  at->index = index;
 }
 
 // assign() on a vector unit: the point's U, V and W in lanes 0, 1 and 2 of one F4 (a load and a
