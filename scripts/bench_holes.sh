@@ -8,10 +8,11 @@
 # worst hole's place). Ends with the worst case of each column; exit 1 when a goal is missed
 # (retention >= 3x, max <= 2x, mean <= 1.5x, distinct originals).
 #   bash scripts/bench_holes.sh [--keep 0.147] [--length 200] [--build build] [--seed 1] [--bin SEAMSTREAM]
+#                               [--scans scripts/tprofile_scans_heldout.sh]   (another scan list)
 # Needs: cmake --build build --target seamstream gen_tprofile seamstream_hole_bench
 set -euo pipefail
 cd "$(dirname "$0")/.."
-build=build keep=0.147 length=200 seed=1 bin=""
+build=build keep=0.147 length=200 seed=1 bin="" scans_file=scripts/tprofile_scans.sh
 while [ $# -gt 0 ]; do
   case "$1" in
     --keep) keep="$2"; shift ;;
@@ -19,6 +20,7 @@ while [ $# -gt 0 ]; do
     --build) build="$2"; shift ;;
     --seed) seed="$2"; shift ;;
     --bin) bin="$2"; shift ;;
+    --scans) scans_file="$2"; shift ;;
     *) echo "bench_holes.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -34,7 +36,7 @@ dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
 # The scans (name | convex sag | gen_tprofile options), shared with scripts/bench_user.sh.
 # shellcheck source=scripts/tprofile_scans.sh
-source scripts/tprofile_scans.sh
+source "$scans_file"
 echo "# octree (default) at --target-keep $keep against PCL VoxelGrid at equal keep; $length mm scans; $(date -u +%Y-%m-%d)"
 printf "%-26s %8s %7s %6s %6s %6s %7s %7s  %s\n" scan points keep% weld_x max_x mean_x max_mm vg_max "worst (x,y,z; weld; spacings; points over vg max)"
 worst_w=1e9 worst_max=0 worst_mean=0 fail=0
