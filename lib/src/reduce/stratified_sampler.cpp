@@ -146,8 +146,8 @@ unsigned thin_axis(const Point* in, std::uint32_t n, const float lo[3], const fl
 // selection; Layered: the strata are stacked in layers along W too (a cell of two faces at an
 // angle), else W is not read.
 template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
-[[gnu::always_inline]] inline void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step,
-                               const Grid& g) noexcept {
+[[gnu::always_inline]] inline void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t first,
+                                                           std::uint32_t step, const Grid& g) noexcept {
   if constexpr (kVectorUnit) {
     assign_lanes<U, V, W, Layered>(in, n, first, step, g);
     return;
@@ -195,12 +195,12 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
 // assign() on a vector unit: the point's U, V and W in lanes 0, 1 and 2 of one F4 (a load and a
 // shuffle), its offset, scaling, clamping and conversion one instruction each for the three axes,
 // and the offset to the stratum's spot (cu, cv, cw: the stratum's first 12 bytes) the same; the
-// clamp as row_of's. Each
-// lane's operations are the scalar loop's, in its order, so the strata and kept points are the same
-// bit for bit; lane 3 (the intensity) is carried along and never read.
+// clamp as row_of's. Each lane's operations are the scalar loop's, in its order, so the strata and
+// kept points are the same bit for bit; lane 3 (the intensity) is carried along and never read.
 template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
-[[gnu::always_inline]] inline void StratifiedSampler::assign_lanes(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step,
-                                     const Grid& g) noexcept {
+[[gnu::always_inline]] inline void StratifiedSampler::assign_lanes(const Point* in, std::uint32_t n,
+                                                                 std::uint32_t first, std::uint32_t step,
+                                                                 const Grid& g) noexcept {
   typedef int I4 __attribute__((vector_size(16)));  // NOLINT(modernize-use-using): attribute syntax
   constexpr int lu = U == &Point::x_mm ? 0 : (U == &Point::y_mm ? 1 : 2);
   constexpr int lv = V == &Point::x_mm ? 0 : (V == &Point::y_mm ? 1 : 2);

@@ -83,9 +83,11 @@ class StratifiedSampler {
   void assign_lanes(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
   // assign() over the two axes other than `thin`.
   void pass(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
-  void pass_body(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
+  void pass_body(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step,
+                 const Grid& g) noexcept;
   // pass() built for AVX2 (x86-64; chosen at run time where the CPU has it, core/lanes.hpp).
-  void pass_avx2(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
+  void pass_avx2(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step,
+                 const Grid& g) noexcept;
   // Strata [0, cells) that hold a point.
   std::uint32_t filled(std::uint32_t cells) const noexcept;
   // About `want` strata (m_u x m_v, shaped like the patch; *cells of them), each point of in[0, n)
