@@ -2,6 +2,7 @@
 #include "seamstream/reduce/stratified_sampler.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -21,15 +22,26 @@ constexpr float kCarryLimit = 1.0f;  // rounding debt carried to the next cell, 
 // stratum holds the nearest of all its points, as a single pass would.
 constexpr std::uint32_t kStridedPerStratum = 8;
 constexpr float kEmpty = std::numeric_limits<float>::max();  // a stratum's best before any point
+constexpr std::uint32_t kEmptyBits = std::bit_cast<std::uint32_t>(kEmpty);
 // Points a stratum averages at least, for its strata left empty to mean a part of the box the points
 // do not cover (and not chance).
 constexpr std::uint32_t kCoveredPerStratum = 4;
+// Half of Rng::uniform()'s scale: 0.5f * uniform() in one multiplication, bit for bit.
+constexpr float kHalfUniform = 0.5f / 16777216.0f;
 // A box this much shorter along an axis than along the next is a patch thin along it.
 constexpr float kClearlyThin = 0.5f;
 
 F4 load_xyzi(const Point& p) noexcept {
   F4 v;
   std::memcpy(&v, &p, sizeof v);  // x, y, z and intensity: the first 16 bytes of a Point
+  return v;
+}
+// The first 16 bytes of a record as four floats (a stratum's spot and best).
+template <typename T>
+F4 load_head(const T& r) noexcept {
+  static_assert(sizeof(T) >= sizeof(F4));
+  F4 v;
+  std::memcpy(&v, &r, sizeof v);
   return v;
 }
 
@@ -51,21 +63,26 @@ void bounding_box(const Point* in, std::uint32_t n, float lo[3], float hi[3]) no
     }
     return;
   }
+  // l < v ? l : v is minps with the accumulator as its destination (v < l ? v : l puts the result
+  // in v's register and costs a copy back, two a point with the maximum). The two differ only when
+  // l and v are equal: then the one kept is the other zero's sign (a NaN never reaches a cell), and
+  // a box's corner at -0 or +0 sets the same strata.
   F4 l[4], h[4];
   for (auto& a : l) a = load_xyzi(in[0]);
   for (auto& a : h) a = l[0];
-  std::uint32_t i = 1;
-  for (; i + 4 <= n; i += 4) {
+  const Point* p = in + 1;
+  const Point* const end = in + n;
+  for (; end - p >= 4; p += 4) {
     for (std::uint32_t j = 0; j < 4; ++j) {
-      const F4 v = load_xyzi(in[i + j]);
-      l[j] = v < l[j] ? v : l[j];
-      h[j] = v > h[j] ? v : h[j];
+      const F4 v = load_xyzi(p[j]);
+      l[j] = l[j] < v ? l[j] : v;
+      h[j] = h[j] > v ? h[j] : v;
     }
   }
-  for (; i < n; ++i) {
-    const F4 v = load_xyzi(in[i]);
-    l[0] = v < l[0] ? v : l[0];
-    h[0] = v > h[0] ? v : h[0];
+  for (; p < end; ++p) {
+    const F4 v = load_xyzi(*p);
+    l[0] = l[0] < v ? l[0] : v;
+    h[0] = h[0] > v ? h[0] : v;
   }
   for (std::uint32_t j = 1; j < 4; ++j) {
     l[0] = l[j] < l[0] ? l[j] : l[0];
@@ -107,6 +124,21 @@ unsigned thin_axis(const Point* in, std::uint32_t n, const float lo[3], const fl
   }
   return thin;
 }
+
+// std::round(x) where the result is then taken at least 1, without the library call: for
+// 0 <= x < 2^23 round_count's (half away from zero), from 2^23 on x itself (a whole number), a
+// negative x or a NaN comes out 0 or itself, either of which max(1, .) turns into 1 as it did round's.
+[[gnu::always_inline]] inline float round_whole(float x) noexcept {
+  return x < 8388608.0f ? static_cast<float>(round_count(x)) : x;
+}
+
+// The row (column, layer) x falls in, of rows [0, last]: x clamped in float, then converted (for
+// x >= 0, trunc(min(x, last)) is min(trunc(x), last), last a whole number: a compare and a move
+// fewer than clamping the integer). x is never negative: u, v and w are measured from the low corner
+// of the points' own box (or a band's half below it). A NaN comes out `last`.
+[[gnu::always_inline]] inline std::uint32_t row_of(float x, float last) noexcept {
+  return static_cast<std::uint32_t>(x < last ? x : last);
+}
 }  // namespace
 
 // Each point to its stratum; the stratum keeps the point nearest its spot. U and V are the two
@@ -114,36 +146,97 @@ unsigned thin_axis(const Point* in, std::uint32_t n, const float lo[3], const fl
 // selection; Layered: the strata are stacked in layers along W too (a cell of two faces at an
 // angle), else W is not read.
 template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
-void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step,
-                               const Grid& g) noexcept {
+[[gnu::always_inline]] inline void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t first,
+                                                           std::uint32_t step, const Grid& g) noexcept {
+  if constexpr (kVectorUnit) {
+    assign_lanes<U, V, W, Layered>(in, n, first, step, g);
+    return;
+  }
   const float iu = 1.0f / g.su, iv = 1.0f / g.sv, iw = Layered ? 1.0f / g.sw : 0.0f;
-  // Points come along their scanlines, so runs of them fall in one stratum: its best is kept in
-  // registers while the run lasts (a store and a reload per point would chain the iterations).
-  std::uint32_t cur = 0;
-  Stratum s = strata_[0];
+  const float lu = static_cast<float>(g.mu - 1), lv = static_cast<float>(g.mv - 1);
+  const float lw = static_cast<float>(g.mw - 1);
+  // Points come along their scanlines, so runs of them fall in one stratum: its best, index and
+  // spot are kept in registers while the run lasts (a store and a reload per point would chain the
+  // iterations), and at a change only the best and its index go back (the spot does not change).
+  std::uint32_t cur = 0, index = strata_[0].index;
+  Stratum* at = strata_;  // strata_ + cur
+  float best = at->best, cu = at->cu, cv = at->cv, cw = at->cw;
   for (std::uint32_t i = first; i < n; i += step) {
-    const float u = in[i].*U - g.u0, v = in[i].*V - g.v0;
-    const std::uint32_t cu = std::min(static_cast<std::uint32_t>(std::max(u * iu, 0.0f)), g.mu - 1);
-    const std::uint32_t cv = std::min(static_cast<std::uint32_t>(std::max(v * iv, 0.0f)), g.mv - 1);
-    std::uint32_t k = cu * g.mv + cv;
+    const Point& q = in[i];
+    const float u = q.*U - g.u0, v = q.*V - g.v0;
+    std::uint32_t k = row_of(u * iu, lu) * g.mv + row_of(v * iv, lv);
     float w = 0.0f;
     if constexpr (Layered) {
-      w = in[i].*W - g.w0;
-      k = k * g.mw + std::min(static_cast<std::uint32_t>(std::max(w * iw, 0.0f)), g.mw - 1);
+      w = q.*W - g.w0;
+      k = k * g.mw + row_of(w * iw, lw);
     }
     if (k != cur) {
-      strata_[cur] = s;
+      at->best = best;
+      at->index = index;
       cur = k;
-      s = strata_[k];
+      at = strata_ + k;
+      best = at->best;
+      index = at->index;
+      cu = at->cu;
+      cv = at->cv;
+      if constexpr (Layered) cw = at->cw;
     }
-    const float du = u - s.cu, dv = v - s.cv;
+    const float du = u - cu, dv = v - cv;
     float d = du * du + dv * dv;
-    if constexpr (Layered) d += (w - s.cw) * (w - s.cw);
-    const bool better = d < s.best;
-    s.best = better ? d : s.best;
-    s.index = better ? i : s.index;
+    if constexpr (Layered) d += (w - cw) * (w - cw);
+    const bool better = d < best;
+    best = better ? d : best;
+    index = better ? i : index;
   }
-  strata_[cur] = s;
+  at->best = best;
+  at->index = index;
+}
+
+// assign() on a vector unit: the point's U, V and W in lanes 0, 1 and 2 of one F4 (a load and a
+// shuffle), its offset, scaling, clamping and conversion one instruction each for the three axes,
+// and the offset to the stratum's spot (cu, cv, cw: the stratum's first 12 bytes) the same; the
+// clamp as row_of's. Each lane's operations are the scalar loop's, in its order, so the strata and
+// kept points are the same bit for bit; lane 3 (the intensity) is carried along and never read.
+template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
+[[gnu::always_inline]] inline void StratifiedSampler::assign_lanes(const Point* in, std::uint32_t n,
+                                                                 std::uint32_t first, std::uint32_t step,
+                                                                 const Grid& g) noexcept {
+  typedef int I4 __attribute__((vector_size(16)));  // NOLINT(modernize-use-using): attribute syntax
+  constexpr int lu = U == &Point::x_mm ? 0 : (U == &Point::y_mm ? 1 : 2);
+  constexpr int lv = V == &Point::x_mm ? 0 : (V == &Point::y_mm ? 1 : 2);
+  constexpr int lw = 3 - lu - lv;
+  const F4 o{g.u0, g.v0, g.w0, 0.0f};
+  const F4 inv{1.0f / g.su, 1.0f / g.sv, Layered ? 1.0f / g.sw : 0.0f, 0.0f};
+  const F4 last{static_cast<float>(g.mu - 1), static_cast<float>(g.mv - 1), static_cast<float>(g.mw - 1), 0.0f};
+  std::uint32_t cur = 0, index = strata_[0].index;
+  Stratum* at = strata_;  // strata_ + cur: its address is not computed twice at a change
+  float best = at->best;
+  F4 spot = load_head(*at);
+  for (std::size_t i = first; i < n; i += step) {  // size_t: the compiler walks a pointer
+    const F4 p = load_xyzi(in[i]);
+    const F4 q = __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
+    const F4 x = q * inv;  // >= 0 in lanes 0-2 (row_of)
+    const I4 c = __builtin_convertvector(x < last ? x : last, I4);
+    std::uint32_t k = static_cast<std::uint32_t>(c[0]) * g.mv + static_cast<std::uint32_t>(c[1]);
+    if constexpr (Layered) k = k * g.mw + static_cast<std::uint32_t>(c[2]);
+    if (k != cur) {
+      at->best = best;
+      at->index = index;
+      cur = k;
+      at = strata_ + k;
+      best = at->best;
+      index = at->index;
+      spot = load_head(*at);
+    }
+    const F4 dq = q - spot, dd = dq * dq;
+    float d = dd[0] + dd[1];
+    if constexpr (Layered) d += dd[2];
+    const bool better = d < best;
+    best = better ? d : best;
+    index = better ? static_cast<std::uint32_t>(i) : index;
+  }
+  at->best = best;
+  at->index = index;
 }
 
 void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
@@ -152,8 +245,9 @@ void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcep
   bits_ = a.take<std::uint64_t>((max_points + 63) / 64);
 }
 
-void StratifiedSampler::pass(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step,
-                             const Grid& g) noexcept {
+[[gnu::always_inline]] inline void StratifiedSampler::pass_body(const Point* in, std::uint32_t n, unsigned thin,
+                                                              std::uint32_t first, std::uint32_t step,
+                                                              const Grid& g) noexcept {
   const bool layered = g.mw > 1;
   switch (thin + (layered ? 3u : 0u)) {
     case 0: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, false>(in, n, first, step, g); break;
@@ -165,6 +259,27 @@ void StratifiedSampler::pass(const Point* in, std::uint32_t n, unsigned thin, st
   }
 }
 
+#if SEAMSTREAM_AVX2_KERNELS
+// The same pass built for AVX2 (chosen at run time, core/lanes.hpp): the same operations in the same
+// order, so the same strata; the three-operand forms drop the register copies of the SSE2 loop.
+[[gnu::target("avx2")]] void StratifiedSampler::pass_avx2(const Point* in, std::uint32_t n, unsigned thin,
+                                                          std::uint32_t first, std::uint32_t step,
+                                                          const Grid& g) noexcept {
+  pass_body(in, n, thin, first, step, g);
+}
+#endif
+
+void StratifiedSampler::pass(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step,
+                             const Grid& g) noexcept {
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2()) {
+    pass_avx2(in, n, thin, first, step, g);
+    return;
+  }
+#endif
+  pass_body(in, n, thin, first, step, g);
+}
+
 std::uint32_t StratifiedSampler::filled(std::uint32_t cells) const noexcept {
   std::uint32_t f = 0;
   for (std::uint32_t s = 0; s < cells; ++s) f += strata_[s].best != kEmpty ? 1u : 0u;
@@ -174,15 +289,13 @@ std::uint32_t StratifiedSampler::filled(std::uint32_t cells) const noexcept {
 std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, const Patch& p, std::uint32_t want,
                                           std::uint32_t* cells) noexcept {
   const float fk = static_cast<float>(want);
-  std::uint32_t mu = std::max<std::uint32_t>(1u, round_count(std::sqrt(fk * p.eu / p.ev)));
-  mu = std::min(mu, want);
-  std::uint32_t mv = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(mu)));
+  const float x = std::sqrt(fk * p.eu / p.ev);
+  std::uint32_t mu = 0, mv = 0;
+  float best = std::numeric_limits<float>::max();
   if (point_area_ > 0.0f) {
     // Of the two grids about the box's shape, the one whose strata have the shorter diagonal (the
     // farthest a point can be from its stratum's kept point): 2 x 2 over two rows of a strip, not
     // 3 x 1 with both rows in every stratum.
-    const float x = std::sqrt(fk * p.eu / p.ev);
-    float best = std::numeric_limits<float>::max();
     for (std::uint32_t c : {static_cast<std::uint32_t>(x), static_cast<std::uint32_t>(x) + 1u}) {
       const std::uint32_t u = std::clamp<std::uint32_t>(c, 1u, want);
       const std::uint32_t v = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(u)));
@@ -193,6 +306,10 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
         mv = v;
       }
     }
+  }
+  if (mu == 0) {  // by the count alone (and where no diagonal above was finite)
+    mu = std::min(std::max<std::uint32_t>(1u, round_count(x)), want);
+    mv = std::max<std::uint32_t>(1u, round_count(fk / static_cast<float>(mu)));
   }
   while (mu * mv > cap_) mv > 1 ? --mv : --mu;
   const float su = p.eu / static_cast<float>(mu), sv = p.ev / static_cast<float>(mv);
@@ -206,12 +323,34 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
   }
   const std::uint32_t m = *cells = mu * mv * mw;
   const Grid g{p.u0, p.v0, p.w0, su, sv, p.ew / static_cast<float>(mw), mu, mv, mw};
-  for (std::uint32_t row = 0, s = 0; row < mu; ++row) {  // stratum s = (row mv + col) mw + layer, in that order
-    for (std::uint32_t col = 0; col < mv; ++col, ++s) {
-      const float ju = 0.25f + 0.5f * rng_.uniform(), jv = 0.25f + 0.5f * rng_.uniform();
-      strata_[s] = Stratum{kEmpty, 0, (static_cast<float>(row) + ju) * g.su, (static_cast<float>(col) + jv) * g.sv, 0.0f};
+  // Each spot in its stratum's middle half: 0.25 + 0.5 x uniform, in one multiplication (0.5 x m 2^-24
+  // is m 2^-25 exactly, m < 2^24), the row and column counted in float (whole numbers: exact).
+  Stratum* st = strata_;
+  Rng rng = rng_;  // in registers across the loop
+  float fr = 0.0f;
+  for (std::uint32_t row = 0; row < mu; ++row, fr += 1.0f) {  // stratum (row mv + col) mw + layer, in that order
+    if constexpr (kVectorUnit) {  // u and v in two lanes: each lane the scalar loop's operations
+      typedef int I4 __attribute__((vector_size(16)));  // NOLINT(modernize-use-using): attribute syntax
+      const F4 side{g.su, g.sv, 0.0f, 0.0f}, quarter = splat(0.25f), half_unit = splat(kHalfUniform);
+      F4 at{fr, 0.0f, 0.0f, 0.0f};
+      const F4 next_col{0.0f, 1.0f, 0.0f, 0.0f};
+      for (std::uint32_t col = 0; col < mv; ++col, at += next_col) {
+        const auto mu24 = static_cast<int>(rng.next() >> 40);  // 24 bits: an exact int to float
+        const auto mv24 = static_cast<int>(rng.next() >> 40);
+        const F4 jitter = quarter + __builtin_convertvector((I4{mu24, mv24, 0, 0}), F4) * half_unit;
+        const F4 spot = (at + jitter) * side;
+        *st++ = Stratum{spot[0], spot[1], 0.0f, kEmpty, 0};
+      }
+    } else {
+      float fc = 0.0f;
+      for (std::uint32_t col = 0; col < mv; ++col, fc += 1.0f) {
+        const float ju = 0.25f + static_cast<float>(rng.next() >> 40) * kHalfUniform;
+        const float jv = 0.25f + static_cast<float>(rng.next() >> 40) * kHalfUniform;
+        *st++ = Stratum{(fr + ju) * g.su, (fc + jv) * g.sv, 0.0f, kEmpty, 0};
+      }
     }
   }
+  rng_ = rng;
   if (mw > 1) {  // layered (rare): each stratum mw times, a spot in the middle of each layer
     for (std::uint32_t c = m / mw; c-- > 0;)
       for (std::uint32_t layer = mw; layer-- > 0;) {
@@ -234,6 +373,25 @@ std::uint32_t StratifiedSampler::keep_all(const Point* in, std::uint32_t n, floa
   carry_ = std::clamp(want - static_cast<float>(n), -kCarryLimit, kCarryLimit);
   std::memcpy(out, in, sizeof(Point) * n);
   return n;
+}
+
+// The kept points in input order: a bit a point, set by each stratum that holds one (without a
+// branch: an empty stratum's index is 0 and its bit 0; emptiness by the best's bits, which are
+// kEmpty's only for kEmpty: a distance is never a NaN), then the set bits word by word.
+[[gnu::always_inline]] inline std::uint32_t StratifiedSampler::emit(const Point* in, std::uint32_t n,
+                                                                  std::uint32_t cells, Point* out) noexcept {
+  const std::uint32_t words = (n + 63) / 64;
+  for (std::uint32_t w = 0; w < words; ++w) bits_[w] = 0;
+  for (std::uint32_t s = 0; s < cells; ++s) {
+    const std::uint64_t held = std::bit_cast<std::uint32_t>(strata_[s].best) != kEmptyBits ? 1u : 0u;
+    bits_[strata_[s].index >> 6] |= held << (strata_[s].index & 63u);
+  }
+  Point* o = out;
+  for (std::uint32_t w = 0; w < words; ++w) {
+    const Point* base = in + std::size_t{64} * w;
+    for (std::uint64_t b = bits_[w]; b != 0; b &= b - 1) *o++ = base[static_cast<unsigned>(__builtin_ctzll(b))];
+  }
+  return static_cast<std::uint32_t>(o - out);
 }
 
 std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float r, Point* out, float r_area) noexcept {
@@ -270,7 +428,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   // 0.2 mm), so a cell of two rows is two bands, not one gap between them.
   if (point_area_ > 0.0f && travel_pad_ > 0.0f && travel_ != thin) {
     const unsigned along = au == travel_ ? av : au;
-    const float lines = std::max(1.0f, std::round(ext[travel_] / travel_pad_));
+    const float lines = std::max(1.0f, round_whole(ext[travel_] / travel_pad_));
     const float per_line = static_cast<float>(n) / lines;
     if (per_line >= 1.5f) {
       const float spacing = ext[along] / (per_line - 1.0f);
@@ -308,14 +466,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
     const std::uint64_t grown = (static_cast<std::uint64_t>(k) * cells + occupied / 2) / occupied;
     stratify(in, n, patch, static_cast<std::uint32_t>(std::min<std::uint64_t>(grown, n)), &cells);
   }
-  // Emit in input order.
-  const std::uint32_t words = (n + 63) / 64;
-  for (std::uint32_t w = 0; w < words; ++w) bits_[w] = 0;
-  for (std::uint32_t s = 0; s < cells; ++s)
-    if (strata_[s].best != kEmpty) bits_[strata_[s].index >> 6] |= std::uint64_t{1} << (strata_[s].index & 63u);
-  std::uint32_t kept = 0;
-  for (std::uint32_t w = 0; w < words; ++w)
-    for (std::uint64_t b = bits_[w]; b != 0; b &= b - 1) out[kept++] = in[w * 64 + static_cast<unsigned>(__builtin_ctzll(b))];
+  const std::uint32_t kept = emit(in, n, cells, out);
   carry_ = std::clamp(want - static_cast<float>(kept), -kCarryLimit, kCarryLimit);
   return kept;
 }
