@@ -24,6 +24,11 @@ len=$(awk -v c="$cycles" 'BEGIN { printf "%d", 0.2 * c + 150 }')
 # The scan's source ends after idle_ms without a profile, counted from the start: the scanner emulator
 # lays out the whole plate first (about 5-10 ms a millimetre on a loaded 2-core host).
 idle_ms=$(( 20000 + len * 10 ))
+# The files exist before the background commands start: their redirections are made in the forked
+# child, which a loaded host may not have run yet when the loops below first read them (under set -e
+# and pipefail a sed on a missing file ended the script, 2026-12-25).
+: > "$t/run.err"
+: > "$t/scan.err"
 scan_port=$(python3 -c 'import socket; s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 "$ss" run --source "udp://127.0.0.1:$scan_port" --idle-ms "$idle_ms" --seam --robot "rsi://127.0.0.1:0?side=1&mode=$mode" \
   --robot-idle-ms 1000 --stats --quiet > "$t/run.json" 2> "$t/run.err" &
