@@ -302,7 +302,7 @@ struct Simplifier::Impl : Stages {
       }
       for (int v = 0; v < 5; ++v) {
         F8 x;
-        std::memcpy(&x, b + 32 * v, sizeof x);
+        std::memcpy(&x, b + std::size_t{32} * static_cast<std::size_t>(v), sizeof x);
         acc[v] = x < acc[v] ? x : acc[v];
       }
     }

@@ -522,6 +522,7 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
 // unit) the six scalar compares.
 #if defined(__SSE2__)
 #define SS_PLACE_VECTOR_BOX 1
+#include <immintrin.h>
 #else
 #define SS_PLACE_VECTOR_BOX 0
 #endif
@@ -622,22 +623,24 @@ struct CellWindow::PlaceRun {
   // 16-byte load each (the 4 bytes past lo and hi are Cell fields).
   static_assert(offsetof(Cell, hi) == offsetof(Cell, lo) + 3 * sizeof(float) && offsetof(Cell, hi) + sizeof(F4) <= sizeof(Cell));
   SS_PLACE_INLINE static F4 box_lo(const Cell& c) noexcept {
-    if constexpr (T == 0) return __builtin_ia32_loadups(&c.lo[0]);
+    if constexpr (T == 0) return load4(&c.lo[0]);
     else if constexpr (T == 1) return F4{c.lo[1], c.lo[0], c.lo[2], 0.0f};
     else return F4{c.lo[1], c.lo[2], c.lo[0], 0.0f};
   }
   SS_PLACE_INLINE static F4 box_hi(const Cell& c) noexcept {
-    if constexpr (T == 0) return __builtin_ia32_loadups(&c.hi[0]);
+    if constexpr (T == 0) return load4(&c.hi[0]);
     else if constexpr (T == 1) return F4{c.hi[1], c.hi[0], c.hi[2], 0.0f};
     else return F4{c.hi[1], c.hi[2], c.hi[0], 0.0f};
   }
   // v (a point's x, y, z, intensity) lies in [lo, hi) in x, y and z (false for NaN, as the scalar
   // compares): no lane of x, y, z below lo or not below hi. cmpltps and cmpnltps by name:
-  // ~(v < hi) in vector syntax compiles to a compare and two bitwise steps.
+  // ~(v < hi) in vector syntax compiles to a compare and two bitwise steps. The SSE intrinsics of
+  // <immintrin.h>, which GCC and Clang both have (the GCC-only __builtin_ia32_* forms broke Clang).
   SS_PLACE_INLINE static bool in_box(F4 v, F4 lo, F4 hi) noexcept {
-    const F4 out = __builtin_ia32_orps(__builtin_ia32_cmpltps(v, lo), __builtin_ia32_cmpnltps(v, hi));
-    return (__builtin_ia32_movmskps(out) & 7) == 0;
+    const __m128 out = _mm_or_ps(_mm_cmplt_ps(v, lo), _mm_cmpnlt_ps(v, hi));
+    return (_mm_movemask_ps(out) & 7) == 0;
   }
+  SS_PLACE_INLINE static F4 load4(const float* f) noexcept { return _mm_loadu_ps(f); }
   // v (a point's x, y, z, intensity) lies in the box in x, y and z (false for NaN, as the scalar
   // compares): no lane of x, y, z below lo or not below hi.
   SS_PLACE_INLINE bool in_box(F4 v) const noexcept { return in_box(v, vlo, vhi); }
