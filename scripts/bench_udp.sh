@@ -10,6 +10,7 @@
 #     --seam          the seam stage on too (run --seam)
 #     --threads N     run --threads N (the reduction split by sensor over N lane threads)
 #     --rcvbuf BYTES  the socket receive buffer asked for (run --rcvbuf; default run's, 32 MiB)
+#     --ring N        profiles between the receiving and the stage thread (run --ring; default run's, 4096)
 #     --search LO HI  bisect [LO, HI] to the highest rate with zero loss over SECONDS
 #     --step S        the search's resolution, steps a second (default 250)
 #
@@ -25,13 +26,14 @@
 # at the rate asked (within 1%; a sender that falls behind did not offer the rate).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-seam=0 threads=1 rcvbuf="" search_lo="" search_hi="" step=250
+seam=0 threads=1 rcvbuf="" ring="" search_lo="" search_hi="" step=250
 pos=()
 while (($#)); do
   case $1 in
     --seam) seam=1 ;;
     --threads) threads=${2:?--threads N}; shift ;;
     --rcvbuf) rcvbuf=${2:?--rcvbuf BYTES}; shift ;;
+    --ring) ring=${2:?--ring N}; shift ;;
     --search) search_lo=${2:?--search LO HI}; search_hi=${3:?--search LO HI}; shift 2 ;;
     --step) step=${2:?--step S}; shift ;;
     -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
@@ -54,6 +56,7 @@ one_run() {
   local args=(run --source "udp://127.0.0.1:$port" --idle-ms 8000 --stats --quiet --target-keep 0.15 --threads "$threads")
   ((seam)) && args+=(--seam)
   [[ -n $rcvbuf ]] && args+=(--rcvbuf "$rcvbuf")
+  [[ -n $ring ]] && args+=(--ring "$ring")
   load=$(cut -d' ' -f1-3 /proc/loadavg)
   start_listener "$err" $bin "${args[@]}" >"$out"
   rx=$listener
