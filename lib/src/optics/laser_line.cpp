@@ -6,6 +6,7 @@
 #include <new>
 #include <type_traits>
 
+#include "seamstream/core/lanes.hpp"
 
 namespace seamstream::optics {
 
@@ -190,10 +191,6 @@ __attribute__((target("avx2"))) std::uint32_t scan_avx2_16(const Image& img, std
                                                            std::uint16_t* a, std::uint16_t* s) noexcept {
   return scan_vector<16, true>(img, guard, p, a, s);
 }
-bool has_avx2() noexcept {
-  static const bool yes = __builtin_cpu_supports("avx2") != 0;
-  return yes;
-}
 #endif
 
 }  // namespace
@@ -220,7 +217,7 @@ void LineExtractor::passes(const Image& img, const LineConfig& cfg) noexcept {
     constexpr bool kWide = sizeof(Px) != 0 && std::is_same_v<Px, Px16>;
     if (cfg.kernel != LineKernel::kScalar) {
 #if defined(__x86_64__)
-      if (has_avx2()) {
+      if (cpu_has_avx2()) {
         done = kWide ? scan_avx2_16(img, guard, peak_, at_, second_) : scan_avx2_8(img, guard, peak_, at_, second_);
         kernel_ = "avx2";
       } else {

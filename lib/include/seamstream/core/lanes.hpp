@@ -24,16 +24,21 @@ inline constexpr bool kVectorUnit = false;
 /// AVX2, chosen at run time where the CPU has it. Their float operations are the same in the same
 /// order (no FMA), so the results are bit for bit those of the SSE2 build; the VEX three-operand
 /// forms only drop register copies. SEAMSTREAM_NO_AVX2 leaves the SSE2 build alone.
+#if defined(__x86_64__)
+/// Whether this CPU has AVX2, asked once: the one query behind has_avx2() below and the laser line's
+/// choice of its AVX2 scan (optics/laser_line.cpp).
+inline bool cpu_has_avx2() noexcept {
+  static const bool yes = __builtin_cpu_supports("avx2") != 0;
+  return yes;
+}
+#endif
 #if defined(__x86_64__) && !defined(SEAMSTREAM_NO_AVX2)
 #define SEAMSTREAM_AVX2_KERNELS 1
 /// Set to true, has_avx2() answers false and the SSE2 builds run: the test suite runs on AVX2 CPUs, so
 /// this is how it checks, in one binary, that both builds keep the same points. Flip it only while no
 /// simplifier is running (it is read once a call of each dispatched function).
 inline bool g_avx2_disabled = false;
-inline bool has_avx2() noexcept {
-  static const bool yes = __builtin_cpu_supports("avx2") != 0;
-  return yes && !g_avx2_disabled;
-}
+inline bool has_avx2() noexcept { return cpu_has_avx2() && !g_avx2_disabled; }
 #else
 #define SEAMSTREAM_AVX2_KERNELS 0
 #endif
