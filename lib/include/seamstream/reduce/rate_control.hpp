@@ -99,7 +99,7 @@ class RateController {
   std::uint64_t points_ = 0, kept_ = 0, steep_points_ = 0, dilated_points_ = 0;
   // Flat cells' points kept over their rate, in 1/kMixOne points, within [0, flat x horizon].
   std::int64_t flat_over_ = 0;
-  std::uint64_t dilated_mix_ = 0;
+  std::uint64_t dilated_mix_ = 0;  // sum of received x mix x kMixOne over the cells steep by dilation only
   // Own-steep cells' points by their curvature over the threshold, log2 bins from 1/2 to kOverMax:
   // points, and points x over in 1/kMixOne.
   static constexpr unsigned kOverBins = 12;
@@ -109,7 +109,7 @@ class RateController {
     return b;
   }
   std::uint64_t bin_points_[kOverBins] = {};
-  std::uint64_t bin_over_[kOverBins] = {};  // sum of received x mix x kMixOne over the cells steep by dilation only
+  std::uint64_t bin_over_[kOverBins] = {};
 };
 
 }  // namespace seamstream::reduce
