@@ -301,7 +301,7 @@ struct Simplifier::Impl : Stages {
         __builtin_prefetch(b + 68 * sizeof(Point));
       }
       for (int v = 0; v < 5; ++v) {
-        F8 x;
+        F8 x{};  // filled by the memcpy (cppcheck cannot see it)
         std::memcpy(&x, b + std::size_t{32} * static_cast<std::size_t>(v), sizeof x);
         acc[v] = x < acc[v] ? x : acc[v];
       }
