@@ -2,6 +2,7 @@
 #include "seamstream/window/cell_window.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -526,6 +527,25 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
 #else
 #define SS_PLACE_VECTOR_BOX 0
 #endif
+#if SEAMSTREAM_AVX2_KERNELS
+namespace {
+// The AVX2 build's run test: of the four points from p, how many lie in the box [lo, hi), counted
+// from the first (4: all). Two points to a 256-bit register (each half a point's x, y, z,
+// intensity, against the box by point axis in each half), the compares and the lane mask of
+// PlaceRun::in_box: a point counted in is one in_box takes in. Inlined into place_loop_avx2
+// (flatten).
+[[gnu::target("avx2")]] inline unsigned lead_in_box4(const Point* p, __m256 lo, __m256 hi) noexcept {
+  const __m256 a = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(&p[0].x_mm)), _mm_loadu_ps(&p[1].x_mm), 1);
+  const __m256 b = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(&p[2].x_mm)), _mm_loadu_ps(&p[3].x_mm), 1);
+  const __m256 oa = _mm256_or_ps(_mm256_cmp_ps(a, lo, _CMP_LT_OS), _mm256_cmp_ps(a, hi, _CMP_NLT_US));
+  const __m256 ob = _mm256_or_ps(_mm256_cmp_ps(b, lo, _CMP_LT_OS), _mm256_cmp_ps(b, hi, _CMP_NLT_US));
+  const __m256 xyz = _mm256_castsi256_ps(_mm256_setr_epi32(-1, -1, -1, 0, -1, -1, -1, 0));
+  if (_mm256_testz_ps(_mm256_or_ps(oa, ob), xyz) != 0) return 4;
+  const unsigned out = (static_cast<unsigned>(_mm256_movemask_ps(oa)) | static_cast<unsigned>(_mm256_movemask_ps(ob)) << 8) & 0x7777u;
+  return static_cast<unsigned>(std::countr_zero(out)) / 4u;
+}
+}  // namespace
+#endif
 template <unsigned T, bool Thin>
 struct CellWindow::PlaceRun {
   CellWindow& w;
@@ -650,6 +670,94 @@ struct CellWindow::PlaceRun {
     return pt >= lo0 && pt < hi0 && pb >= lo1 && pb < hi1 && pc >= lo2 && pc < hi2;
   }
 #endif
+#if SEAMSTREAM_AVX2_KERNELS
+  // The AVX2 build's fast path (place_loop<T, Thin, true>): from `at`, while four points remain,
+  // the leading points in the box go into the run four at a time, as far as the chunk's room
+  // takes them, a full chunk followed by a new one (next_chunk). Returns the first point not
+  // stored (out of the box, past the room, or one of the last three), which the point-by-point
+  // path takes; `out` is set when that point is known to be out of the box. Every point stored
+  // here is one in_box takes in and put() stores in the same slot, so the cells and their points
+  // are the same.
+  [[gnu::target("avx2")]] const Point* run4(const Point* at, const Point* end, bool& out) noexcept {
+    out = false;
+    if (end - at < 4) return at;
+    Point* s = slot;
+    const __m256 lo = _mm256_set_m128(vlo, vlo), hi = _mm256_set_m128(vhi, vhi);
+    for (;;) {
+      const unsigned in = lead_in_box4(at, lo, hi);
+      if (slot_end - s >= 4) {
+        if (in == 4) {
+          copy4(s, at);
+          s += 4;
+          at += 4;
+          if (end - at < 4) break;
+          continue;
+        }
+        copy_lead(s, at, in);
+        s += in;
+        at += in;
+        out = true;
+        break;
+      }
+      const auto room = static_cast<unsigned>(slot_end - s);  // 0 to 3 (0 also when no run began)
+      if (in <= room) {
+        copy_lead(s, at, in);
+        s += in;
+        at += in;
+        out = true;
+        break;
+      }
+      // The run fills the chunk and the point after it is in the box: on into a new chunk, which
+      // append() would link for that point.
+      copy_lead(s, at, room);
+      at += room;
+      slot = s + room;
+      if (!next_chunk()) return at;
+      s = slot;
+      if (end - at < 4) break;
+    }
+    slot = s;
+    return at;
+  }
+  // The run has filled its chunk (slot == slot_end), or none began because the cell's chunk was
+  // full, and the next point is in the box: the run ends, and a new chunk is linked and begins the
+  // next run, as append() does for that point. False (nothing changed) when the cell is full or no
+  // chunk is free: the point-by-point path (store_slow) handles the point.
+  [[gnu::target("avx2")]] bool next_chunk() noexcept {
+    if (w.cache_ == kNone || w.free_chunk_ == kNone) return false;
+    Cell& c = w.cells_[w.cache_];
+    const auto run = static_cast<std::uint32_t>(slot - run_begin);
+    const std::uint32_t count = c.count + run;
+    if (count >= w.bud_.points_per_cell || count % kChunkPoints != 0 || count == 0) return false;
+    c.count = count;
+    c.seen += run;
+    const std::uint32_t nk = w.free_chunk_;
+    w.free_chunk_ = w.chunks_[nk].next;
+    w.chunks_[nk].next = kNone;
+    w.chunks_[c.tail].next = nk;
+    c.tail = nk;
+    run_begin = slot = w.chunks_[nk].pts;
+    slot_end = slot + std::min(kChunkPoints, w.bud_.points_per_cell - count);
+    return true;
+  }
+  // The first n (0 to 3) of the four points from s.
+  static void copy_lead(Point* d, const Point* s, unsigned n) noexcept {
+    if (n > 0) copy1(d, s);
+    if (n > 1) copy1(d + 1, s + 1);
+    if (n > 2) copy1(d + 2, s + 2);
+  }
+  // Four points (80 bytes) by two 32-byte moves and a 16-byte one; one by a 16-byte and a 4-byte.
+  [[gnu::target("avx2")]] static void copy4(Point* d, const Point* s) noexcept {
+    float* df = &d->x_mm;
+    const float* sf = &s->x_mm;
+    const __m256 a = _mm256_loadu_ps(sf), b = _mm256_loadu_ps(sf + 8);
+    const __m128 c = _mm_loadu_ps(sf + 16);
+    _mm256_storeu_ps(df, a);
+    _mm256_storeu_ps(df + 8, b);
+    _mm_storeu_ps(df + 16, c);
+  }
+  static void copy1(Point* d, const Point* s) noexcept { std::memcpy(d, s, sizeof(Point)); }
+#endif
   // The cached cell becomes `id`: the run so far ended, the new box and run begun.
   SS_PLACE_INLINE void switch_to(std::uint32_t id) noexcept {
     end_run();
@@ -660,7 +768,7 @@ struct CellWindow::PlaceRun {
 };
 #undef SS_PLACE_INLINE
 
-template <unsigned T, bool Thin>
+template <unsigned T, bool Thin, bool Wide>
 PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept {
   constexpr unsigned B = T == 0 ? 1 : 0;
   constexpr unsigned C = T == 2 ? 1 : 2;
@@ -678,18 +786,27 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
   // By pointer only (the index of a stop is its distance from pts): one step a point less.
   const Point* const end = pts + n;
   for (const Point* at = pts; at != end; ++at) {
+#if SEAMSTREAM_AVX2_KERNELS
+    bool out = false;  // *at is known to be out of the cached box (run4 found it)
+    if constexpr (Wide && !Thin) {
+      at = r.run4(at, end, out);
+      if (at == end) break;
+    }
+#else
+    constexpr bool out = false;
+#endif
     const Point& p = *at;
     // Fast path: inside the box of the cell the previous point went to (consecutive points of a
     // scanline mostly share a cell). NaN fails every comparison and takes the full path.
 #if SS_PLACE_VECTOR_BOX
     F4 v;
     std::memcpy(&v, &p.x_mm, sizeof v);
-    if (r.in_box(v)) [[likely]] {
+    if (!out && r.in_box(v)) [[likely]] {
       if (!r.put(p, &v)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
       continue;
     }
 #else
-    if (r.in_box(p)) {
+    if (!out && r.in_box(p)) {
       if (!r.put(p)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
       continue;
     }
@@ -754,7 +871,7 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
 template <unsigned T, bool Thin>
 [[gnu::target("avx2"), gnu::flatten]] PlaceResult CellWindow::place_loop_avx2(const Point* pts, std::size_t n, std::uint64_t points_in,
                                                                               PlaceCounters& k) noexcept {
-  return place_loop<T, Thin>(pts, n, points_in, k);
+  return place_loop<T, Thin, true>(pts, n, points_in, k);
 }
 #endif
 

@@ -247,7 +247,8 @@ class CellWindow {
   void push_age(std::uint32_t id) noexcept;
   template <unsigned T, bool Thin>
   struct PlaceRun;  // place_loop's run of points into the cached cell (cell_window.cpp)
-  template <unsigned T, bool Thin>
+  /// Wide: runs inside the cached cell are tested and stored four points at a time (the AVX2 build).
+  template <unsigned T, bool Thin, bool Wide = false>
   PlaceResult place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept;
   /// release()'s steps; Wide: full chunks copied by 32-byte moves (the AVX2 build).
   template <bool Wide>
