@@ -529,20 +529,27 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
 #endif
 #if SEAMSTREAM_AVX2_KERNELS
 namespace {
-// The AVX2 build's run test: of the four points from p, how many lie in the box [lo, hi), counted
-// from the first (4: all). Two points to a 256-bit register (each half a point's x, y, z,
-// intensity, against the box by point axis in each half), the compares and the lane mask of
-// PlaceRun::in_box: a point counted in is one in_box takes in. Inlined into place_loop_avx2
-// (flatten).
-[[gnu::target("avx2")]] inline unsigned lead_in_box4(const Point* p, __m256 lo, __m256 hi) noexcept {
+// The AVX2 build's run test: the four points from p against the box [lo, hi), two points to a
+// 256-bit register (each half a point's x, y, z, intensity, against the box by point axis), by the
+// compares of PlaceRun::in_box. A lane of oa (points 0, 1) or ob (points 2, 3) is set when the
+// point is out on that axis; lanes 3 and 7 (intensity) are never read (kXyz4, lead_out4), so a
+// point counted in is one in_box takes in. Inlined into place_loop_avx2 (flatten).
+struct Out4 {
+  __m256 a, b;
+};
+[[gnu::target("avx2")]] inline Out4 out_box4(const Point* p, __m256 lo, __m256 hi) noexcept {
   const __m256 a = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(&p[0].x_mm)), _mm_loadu_ps(&p[1].x_mm), 1);
   const __m256 b = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(&p[2].x_mm)), _mm_loadu_ps(&p[3].x_mm), 1);
-  const __m256 oa = _mm256_or_ps(_mm256_cmp_ps(a, lo, _CMP_LT_OS), _mm256_cmp_ps(a, hi, _CMP_NLT_US));
-  const __m256 ob = _mm256_or_ps(_mm256_cmp_ps(b, lo, _CMP_LT_OS), _mm256_cmp_ps(b, hi, _CMP_NLT_US));
-  const __m256 xyz = _mm256_castsi256_ps(_mm256_setr_epi32(-1, -1, -1, 0, -1, -1, -1, 0));
-  if (_mm256_testz_ps(_mm256_or_ps(oa, ob), xyz) != 0) return 4;
-  const unsigned out = (static_cast<unsigned>(_mm256_movemask_ps(oa)) | static_cast<unsigned>(_mm256_movemask_ps(ob)) << 8) & 0x7777u;
-  return static_cast<unsigned>(std::countr_zero(out)) / 4u;
+  return Out4{_mm256_or_ps(_mm256_cmp_ps(a, lo, _CMP_LT_OS), _mm256_cmp_ps(a, hi, _CMP_NLT_US)),
+              _mm256_or_ps(_mm256_cmp_ps(b, lo, _CMP_LT_OS), _mm256_cmp_ps(b, hi, _CMP_NLT_US))};
+}
+// Whether all four are in: no x, y or z lane of either register set (kXyz4: the sign bits tested).
+[[gnu::target("avx2")]] inline bool all_in4(Out4 o, __m256 xyz) noexcept { return _mm256_testz_ps(_mm256_or_ps(o.a, o.b), xyz) != 0; }
+[[gnu::target("avx2")]] inline __m256 xyz4() noexcept { return _mm256_castsi256_ps(_mm256_setr_epi32(-1, -1, -1, 0, -1, -1, -1, 0)); }
+// How many of the four are in, counted from the first (4: all).
+[[gnu::target("avx2")]] inline unsigned lead_in4(Out4 o) noexcept {
+  const unsigned out = (static_cast<unsigned>(_mm256_movemask_ps(o.a)) | static_cast<unsigned>(_mm256_movemask_ps(o.b)) << 8) & 0x7777u;
+  return static_cast<unsigned>(std::countr_zero(out | 1u << 16)) / 4u;
 }
 }  // namespace
 #endif
@@ -682,17 +689,19 @@ struct CellWindow::PlaceRun {
     out = false;
     if (end - at < 4) return at;
     Point* s = slot;
-    const __m256 lo = _mm256_set_m128(vlo, vlo), hi = _mm256_set_m128(vhi, vhi);
+    const __m256 lo = _mm256_set_m128(vlo, vlo), hi = _mm256_set_m128(vhi, vhi), xyz = xyz4();
     for (;;) {
-      const unsigned in = lead_in_box4(at, lo, hi);
-      if (slot_end - s >= 4) {
-        if (in == 4) {
-          copy4(s, at);
-          s += 4;
-          at += 4;
-          if (end - at < 4) break;
-          continue;
-        }
+      const Out4 o = out_box4(at, lo, hi);
+      const bool wide_room = slot_end - s >= 4;
+      if (wide_room && all_in4(o, xyz)) {
+        copy4(s, at);
+        s += 4;
+        at += 4;
+        if (end - at < 4) break;
+        continue;
+      }
+      const unsigned in = lead_in4(o);
+      if (wide_room) {
         copy_lead(s, at, in);
         s += in;
         at += in;
