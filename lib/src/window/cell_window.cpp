@@ -529,26 +529,33 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
 #endif
 #if SEAMSTREAM_AVX2_KERNELS
 namespace {
-// The AVX2 build's run test: the four points from p against the box [lo, hi), two points to a
-// 256-bit register (each half a point's x, y, z, intensity, against the box by point axis), by the
-// compares of PlaceRun::in_box. A lane of oa (points 0, 1) or ob (points 2, 3) is set when the
-// point is out on that axis; lanes 3 and 7 (intensity) are never read (kXyz4, lead_out4), so a
-// point counted in is one in_box takes in. Inlined into place_loop_avx2 (flatten).
+// The AVX2 build's run test: the four points from p (80 bytes) as two 32-byte blocks, bytes 0-31
+// (point 0's x, y, z, intensity and tag, point 1's x, y, z) and 40-71 (points 2 and 3 the same),
+// against the box by point axis in lanes 0-2 and 5-7 (box4), by the compares of PlaceRun::in_box
+// (v < lo as lo > v, not v < hi as not hi > v: NaN is out; the quiet forms, as the tag lanes may
+// hold any bits). A lane of a (points 0, 1) or b (points 2, 3) is set where the point is out on
+// that axis; lanes 3 and 4 are never read (the masks of xyz4 and lead_in4), so a point counted in
+// is one in_box takes in. Inlined into place_loop_avx2 (flatten).
 struct Out4 {
   __m256 a, b;
 };
 [[gnu::target("avx2")]] inline Out4 out_box4(const Point* p, __m256 lo, __m256 hi) noexcept {
-  const __m256 a = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(&p[0].x_mm)), _mm_loadu_ps(&p[1].x_mm), 1);
-  const __m256 b = _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(&p[2].x_mm)), _mm_loadu_ps(&p[3].x_mm), 1);
-  return Out4{_mm256_or_ps(_mm256_cmp_ps(a, lo, _CMP_LT_OS), _mm256_cmp_ps(a, hi, _CMP_NLT_US)),
-              _mm256_or_ps(_mm256_cmp_ps(b, lo, _CMP_LT_OS), _mm256_cmp_ps(b, hi, _CMP_NLT_US))};
+  const __m256 a = _mm256_loadu_ps(&p[0].x_mm), b = _mm256_loadu_ps(&p[2].x_mm);
+  static_assert(sizeof(Point) == 5 * sizeof(float) && offsetof(Point, x_mm) == 0, "a point is five floats, x first");
+  return Out4{_mm256_or_ps(_mm256_cmp_ps(lo, a, _CMP_GT_OQ), _mm256_cmp_ps(hi, a, _CMP_NGT_UQ)),
+              _mm256_or_ps(_mm256_cmp_ps(lo, b, _CMP_GT_OQ), _mm256_cmp_ps(hi, b, _CMP_NGT_UQ))};
 }
-// Whether all four are in: no x, y or z lane of either register set (kXyz4: the sign bits tested).
+// A box by point axis (x, y, z, lane 3 unused) in lanes 0-2 and 5-7, as out_box4 compares it.
+[[gnu::target("avx2")]] inline __m256 box4(F4 v) noexcept {
+  return _mm256_permutevar8x32_ps(_mm256_castps128_ps256(v), _mm256_setr_epi32(0, 1, 2, 3, 3, 0, 1, 2));
+}
+// Whether all four are in: no x, y or z lane of either register set (the sign bits of lanes 0-2, 5-7).
 [[gnu::target("avx2")]] inline bool all_in4(Out4 o, __m256 xyz) noexcept { return _mm256_testz_ps(_mm256_or_ps(o.a, o.b), xyz) != 0; }
-[[gnu::target("avx2")]] inline __m256 xyz4() noexcept { return _mm256_castsi256_ps(_mm256_setr_epi32(-1, -1, -1, 0, -1, -1, -1, 0)); }
-// How many of the four are in, counted from the first (4: all).
+[[gnu::target("avx2")]] inline __m256 xyz4() noexcept { return _mm256_castsi256_ps(_mm256_setr_epi32(-1, -1, -1, 0, 0, -1, -1, -1)); }
+// How many of the four are in, counted from the first (4: all): the first out lane's bit is in
+// 0-2 (point 0), 5-7 (1), 8-10 (2) or 13-15 (3), a quarter of which is the point's index.
 [[gnu::target("avx2")]] inline unsigned lead_in4(Out4 o) noexcept {
-  const unsigned out = (static_cast<unsigned>(_mm256_movemask_ps(o.a)) | static_cast<unsigned>(_mm256_movemask_ps(o.b)) << 8) & 0x7777u;
+  const unsigned out = (static_cast<unsigned>(_mm256_movemask_ps(o.a)) | static_cast<unsigned>(_mm256_movemask_ps(o.b)) << 8) & 0xE7E7u;
   return static_cast<unsigned>(std::countr_zero(out | 1u << 16)) / 4u;
 }
 }  // namespace
@@ -562,6 +569,10 @@ struct CellWindow::PlaceRun {
 #else
   float lo0 = 1.0f, lo1 = 1.0f, lo2 = 1.0f, hi0 = 0.0f, hi1 = 0.0f, hi2 = 0.0f;
 #endif
+  // The cached cell (cells_[cache_]; nullptr while there is none), kept with the box by load_box:
+  // the stores of a run's counts may alias cache_, so a cell reached through it was reloaded and
+  // its address recomputed at every step.
+  Cell* cur = nullptr;
   Point* run_begin = nullptr;
   Point* slot = nullptr;
   Point* slot_end = nullptr;
@@ -570,7 +581,8 @@ struct CellWindow::PlaceRun {
   std::uint32_t q = 0, acc = 0, skipped = 0;
 
   SS_PLACE_INLINE void load_box() noexcept {
-    const Cell& c = w.cells_[w.cache_];
+    cur = &w.cells_[w.cache_];
+    const Cell& c = *cur;
 #if SS_PLACE_VECTOR_BOX
     vlo = box_lo(c);
     vhi = box_hi(c);
@@ -589,8 +601,8 @@ struct CellWindow::PlaceRun {
   SS_PLACE_INLINE void end_run() noexcept {
     const auto run = static_cast<std::uint32_t>(slot - run_begin);
     if constexpr (Thin) {
-      if (w.cache_ != kNone) {
-        Cell& c = w.cells_[w.cache_];
+      if (cur != nullptr) {
+        Cell& c = *cur;
         c.count += run;
         c.seen += run + skipped;
         c.thin_acc = acc;
@@ -598,14 +610,14 @@ struct CellWindow::PlaceRun {
         skipped = 0;
       }
     } else if (run != 0) {
-      Cell& c = w.cells_[w.cache_];
+      Cell& c = *cur;
       c.count += run;
       c.seen += run;
     }
     run_begin = slot = slot_end = nullptr;
   }
   SS_PLACE_INLINE void begin_run() noexcept {
-    const Cell& c = w.cells_[w.cache_];
+    const Cell& c = *cur;
     const std::uint32_t in_chunk = c.count % kChunkPoints;
     if (c.count >= w.bud_.points_per_cell || (in_chunk == 0 && c.count != 0)) return;  // append() links or squeezes
     run_begin = slot = &w.chunks_[c.tail].pts[in_chunk];
@@ -689,7 +701,7 @@ struct CellWindow::PlaceRun {
     out = false;
     if (end - at < 4) return at;
     Point* s = slot;
-    const __m256 lo = _mm256_set_m128(vlo, vlo), hi = _mm256_set_m128(vhi, vhi), xyz = xyz4();
+    const __m256 lo = box4(vlo), hi = box4(vhi), xyz = xyz4();
     for (;;) {
       const Out4 o = out_box4(at, lo, hi);
       const bool wide_room = slot_end - s >= 4;
@@ -733,8 +745,8 @@ struct CellWindow::PlaceRun {
   // next run, as append() does for that point. False (nothing changed) when the cell is full or no
   // chunk is free: the point-by-point path (store_slow) handles the point.
   [[gnu::target("avx2")]] bool next_chunk() noexcept {
-    if (w.cache_ == kNone || w.free_chunk_ == kNone) return false;
-    Cell& c = w.cells_[w.cache_];
+    if (cur == nullptr || w.free_chunk_ == kNone) return false;
+    Cell& c = *cur;
     const auto run = static_cast<std::uint32_t>(slot - run_begin);
     const std::uint32_t count = c.count + run;
     if (count >= w.bud_.points_per_cell || count % kChunkPoints != 0 || count == 0) return false;
@@ -828,8 +840,8 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     // when the point is not in it. Any live cell whose box holds the point is the one the index
     // path finds (up to the boxes' rounding to float, as on the fast path), unless its slab is
     // closed or it is a cell of the other kind.
-    if (cache_ != kNone) {
-      const std::uint32_t s = cells_[cache_].succ;
+    if (r.cur != nullptr) {
+      const std::uint32_t s = r.cur->succ;
       if (s != kNone) {
         const Cell& c = cells_[s];
 #if SS_PLACE_VECTOR_BOX
@@ -861,16 +873,16 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     }
     const std::int64_t ti = base_ + static_cast<std::int64_t>(rt);
     const std::int32_t cj = static_cast<std::int32_t>(rb), ck = static_cast<std::int32_t>(rc);
-    if (cache_ == kNone || ti != cells_[cache_].ti || cj != cells_[cache_].cj || ck != cells_[cache_].ck) {
+    if (r.cur == nullptr || ti != r.cur->ti || cj != r.cur->cj || ck != r.cur->ck) {
       const std::uint32_t from = cache_;
-      if (cache_ != kNone) r.end_run();
+      if (r.cur != nullptr) r.end_run();
       if (!open_cell(ti, cj, ck, points_in, from)) return PlaceResult{static_cast<std::size_t>(at - pts), true, kNone};
       r.load_box();
       r.begin_run();
     }
     if (!r.put(p)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
   }
-  if (cache_ != kNone) r.end_run();
+  if (r.cur != nullptr) r.end_run();
   return PlaceResult{n, false, kNone};
 }
 
