@@ -294,18 +294,28 @@ struct Simplifier::Impl : Stages {
     for (F8& a : acc) a = F8{kMax, kMax, kMax, kMax, kMax, kMax, kMax, kMax};
     const std::size_t steps = n / 8;
     const auto* base = reinterpret_cast<const unsigned char*>(pts);
-    for (std::size_t s = 0; s < steps; ++s) {
-      const unsigned char* b = base + s * 8 * sizeof(Point);
-      if ((s + 9) * 8 < n) {  // the first pass over a new line: ask ahead
-        __builtin_prefetch(b + 64 * sizeof(Point));
-        __builtin_prefetch(b + 68 * sizeof(Point));
-      }
+    const auto step = [&acc](const unsigned char* b) {
       for (int v = 0; v < 5; ++v) {
         F8 x{};  // filled by the memcpy (cppcheck cannot see it)
         std::memcpy(&x, b + std::size_t{32} * static_cast<std::size_t>(v), sizeof x);
         acc[v] = x < acc[v] ? x : acc[v];
       }
+    };
+    // Two steps a turn (the loop's test and count once for sixteen points); each minimum takes
+    // the same values in the same order as one step a turn.
+    std::size_t s = 0;
+    for (; s + 2 <= steps; s += 2) {
+      const unsigned char* b = base + s * 8 * sizeof(Point);
+      if ((s + 10) * 8 < n) {  // the first pass over a new line: ask ahead
+        __builtin_prefetch(b + 64 * sizeof(Point));
+        __builtin_prefetch(b + 68 * sizeof(Point));
+        __builtin_prefetch(b + 72 * sizeof(Point));
+        __builtin_prefetch(b + 76 * sizeof(Point));
+      }
+      step(b);
+      step(b + 8 * sizeof(Point));
     }
+    if (s < steps) step(base + s * 8 * sizeof(Point));
     Point probe{};
     const std::size_t off = static_cast<std::size_t>(reinterpret_cast<const unsigned char*>(&(probe.*A)) -
                                                      reinterpret_cast<const unsigned char*>(&probe)) / sizeof(float);

@@ -344,28 +344,34 @@ std::uint32_t CellWindow::release_steps(std::uint32_t id, Point* dst) noexcept {
   else slab_tail_[slot(c.ti)] = c.prev;
   hash_erase(c.key);
   if (cache_ == id) cache_ = kNone;
-  // Points out, chunks back to the pool.
+  // Points out, chunks back to the pool. The pool's head, the chunk table and the count in locals:
+  // the points' stores may alias the members, which were reloaded (and free_chunk_ stored) at
+  // every chunk.
+  Chunk* const chunks = chunks_;
+  const std::uint32_t count = c.count;
   std::uint32_t n = 0;
+  std::uint32_t free = free_chunk_;
   for (std::uint32_t k = c.head; k != kNone;) {
-    const std::uint32_t take = std::min(kChunkPoints, c.count - n);
+    const std::uint32_t take = std::min(kChunkPoints, count - n);
     // A full chunk goes by 16-byte moves: memcpy of a few hundred bytes compiles to rep movs,
     // whose start-up cost was most of release()'s time.
     if (kVectorUnit && take == kChunkPoints) {
 #if SEAMSTREAM_AVX2_KERNELS
-      if constexpr (Wide) copy_chunk_wide(dst + n, chunks_[k].pts);
-      else copy_chunk(dst + n, chunks_[k].pts);
+      if constexpr (Wide) copy_chunk_wide(dst + n, chunks[k].pts);
+      else copy_chunk(dst + n, chunks[k].pts);
 #else
-      copy_chunk(dst + n, chunks_[k].pts);
+      copy_chunk(dst + n, chunks[k].pts);
 #endif
     } else {
-      std::memcpy(dst + n, chunks_[k].pts, sizeof(Point) * take);
+      std::memcpy(dst + n, chunks[k].pts, sizeof(Point) * take);
     }
     n += take;
-    const std::uint32_t nx = chunks_[k].next;
-    chunks_[k].next = free_chunk_;
-    free_chunk_ = k;
+    const std::uint32_t nx = chunks[k].next;
+    chunks[k].next = free;
+    free = k;
     k = nx;
   }
+  free_chunk_ = free;
   live_points_ -= n;
   ++c.gen;
   // An empty box: a cell that still names this one its successor never places a point here.
