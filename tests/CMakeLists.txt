@@ -10,6 +10,7 @@ set(SEAMSTREAM_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
 
 add_executable(seamstream_tests
   lib/octree_test.cpp
+  lib/cell_window_test.cpp
   lib/curvature_test.cpp
   lib/calibration_test.cpp
   lib/feature_test.cpp
