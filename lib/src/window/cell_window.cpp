@@ -2,6 +2,7 @@
 #include "seamstream/window/cell_window.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -343,28 +344,34 @@ std::uint32_t CellWindow::release_steps(std::uint32_t id, Point* dst) noexcept {
   else slab_tail_[slot(c.ti)] = c.prev;
   hash_erase(c.key);
   if (cache_ == id) cache_ = kNone;
-  // Points out, chunks back to the pool.
+  // Points out, chunks back to the pool. The pool's head, the chunk table and the count in locals:
+  // the points' stores may alias the members, which were reloaded (and free_chunk_ stored) at
+  // every chunk.
+  Chunk* const chunks = chunks_;
+  const std::uint32_t count = c.count;
   std::uint32_t n = 0;
+  std::uint32_t free = free_chunk_;
   for (std::uint32_t k = c.head; k != kNone;) {
-    const std::uint32_t take = std::min(kChunkPoints, c.count - n);
+    const std::uint32_t take = std::min(kChunkPoints, count - n);
     // A full chunk goes by 16-byte moves: memcpy of a few hundred bytes compiles to rep movs,
     // whose start-up cost was most of release()'s time.
     if (kVectorUnit && take == kChunkPoints) {
 #if SEAMSTREAM_AVX2_KERNELS
-      if constexpr (Wide) copy_chunk_wide(dst + n, chunks_[k].pts);
-      else copy_chunk(dst + n, chunks_[k].pts);
+      if constexpr (Wide) copy_chunk_wide(dst + n, chunks[k].pts);
+      else copy_chunk(dst + n, chunks[k].pts);
 #else
-      copy_chunk(dst + n, chunks_[k].pts);
+      copy_chunk(dst + n, chunks[k].pts);
 #endif
     } else {
-      std::memcpy(dst + n, chunks_[k].pts, sizeof(Point) * take);
+      std::memcpy(dst + n, chunks[k].pts, sizeof(Point) * take);
     }
     n += take;
-    const std::uint32_t nx = chunks_[k].next;
-    chunks_[k].next = free_chunk_;
-    free_chunk_ = k;
+    const std::uint32_t nx = chunks[k].next;
+    chunks[k].next = free;
+    free = k;
     k = nx;
   }
+  free_chunk_ = free;
   live_points_ -= n;
   ++c.gen;
   // An empty box: a cell that still names this one its successor never places a point here.
@@ -526,6 +533,39 @@ PlaceResult CellWindow::place_axis(const Point* pts, std::size_t n, std::uint64_
 #else
 #define SS_PLACE_VECTOR_BOX 0
 #endif
+#if SEAMSTREAM_AVX2_KERNELS
+namespace {
+// The AVX2 build's run test: the four points from p (80 bytes) as two 32-byte blocks, bytes 0-31
+// (point 0's x, y, z, intensity and tag, point 1's x, y, z) and 40-71 (points 2 and 3 the same),
+// against the box by point axis in lanes 0-2 and 5-7 (box4), by the compares of PlaceRun::in_box
+// (v < lo as lo > v, not v < hi as not hi > v: NaN is out; the quiet forms, as the tag lanes may
+// hold any bits). A lane of a (points 0, 1) or b (points 2, 3) is set where the point is out on
+// that axis; lanes 3 and 4 are never read (the masks of xyz4 and lead_in4), so a point counted in
+// is one in_box takes in. Inlined into place_loop_avx2 (flatten).
+struct Out4 {
+  __m256 a, b;
+};
+[[gnu::target("avx2")]] inline Out4 out_box4(const Point* p, __m256 lo, __m256 hi) noexcept {
+  const __m256 a = _mm256_loadu_ps(&p[0].x_mm), b = _mm256_loadu_ps(&p[2].x_mm);
+  static_assert(sizeof(Point) == 5 * sizeof(float) && offsetof(Point, x_mm) == 0, "a point is five floats, x first");
+  return Out4{_mm256_or_ps(_mm256_cmp_ps(lo, a, _CMP_GT_OQ), _mm256_cmp_ps(hi, a, _CMP_NGT_UQ)),
+              _mm256_or_ps(_mm256_cmp_ps(lo, b, _CMP_GT_OQ), _mm256_cmp_ps(hi, b, _CMP_NGT_UQ))};
+}
+// A box by point axis (x, y, z, lane 3 unused) in lanes 0-2 and 5-7, as out_box4 compares it.
+[[gnu::target("avx2")]] inline __m256 box4(F4 v) noexcept {
+  return _mm256_permutevar8x32_ps(_mm256_castps128_ps256(v), _mm256_setr_epi32(0, 1, 2, 3, 3, 0, 1, 2));
+}
+// Whether all four are in: no x, y or z lane of either register set (the sign bits of lanes 0-2, 5-7).
+[[gnu::target("avx2")]] inline bool all_in4(Out4 o, __m256 xyz) noexcept { return _mm256_testz_ps(_mm256_or_ps(o.a, o.b), xyz) != 0; }
+[[gnu::target("avx2")]] inline __m256 xyz4() noexcept { return _mm256_castsi256_ps(_mm256_setr_epi32(-1, -1, -1, 0, 0, -1, -1, -1)); }
+// How many of the four are in, counted from the first (4: all): the first out lane's bit is in
+// 0-2 (point 0), 5-7 (1), 8-10 (2) or 13-15 (3), a quarter of which is the point's index.
+[[gnu::target("avx2")]] inline unsigned lead_in4(Out4 o) noexcept {
+  const unsigned out = (static_cast<unsigned>(_mm256_movemask_ps(o.a)) | static_cast<unsigned>(_mm256_movemask_ps(o.b)) << 8) & 0xE7E7u;
+  return static_cast<unsigned>(std::countr_zero(out | 1u << 16)) / 4u;
+}
+}  // namespace
+#endif
 template <unsigned T, bool Thin>
 struct CellWindow::PlaceRun {
   CellWindow& w;
@@ -535,6 +575,10 @@ struct CellWindow::PlaceRun {
 #else
   float lo0 = 1.0f, lo1 = 1.0f, lo2 = 1.0f, hi0 = 0.0f, hi1 = 0.0f, hi2 = 0.0f;
 #endif
+  // The cached cell (cells_[cache_]; nullptr while there is none), kept with the box by load_box:
+  // the stores of a run's counts may alias cache_, so a cell reached through it was reloaded and
+  // its address recomputed at every step.
+  Cell* cur = nullptr;
   Point* run_begin = nullptr;
   Point* slot = nullptr;
   Point* slot_end = nullptr;
@@ -543,7 +587,8 @@ struct CellWindow::PlaceRun {
   std::uint32_t q = 0, acc = 0, skipped = 0;
 
   SS_PLACE_INLINE void load_box() noexcept {
-    const Cell& c = w.cells_[w.cache_];
+    cur = &w.cells_[w.cache_];
+    const Cell& c = *cur;
 #if SS_PLACE_VECTOR_BOX
     vlo = box_lo(c);
     vhi = box_hi(c);
@@ -562,8 +607,8 @@ struct CellWindow::PlaceRun {
   SS_PLACE_INLINE void end_run() noexcept {
     const auto run = static_cast<std::uint32_t>(slot - run_begin);
     if constexpr (Thin) {
-      if (w.cache_ != kNone) {
-        Cell& c = w.cells_[w.cache_];
+      if (cur != nullptr) {
+        Cell& c = *cur;
         c.count += run;
         c.seen += run + skipped;
         c.thin_acc = acc;
@@ -571,14 +616,14 @@ struct CellWindow::PlaceRun {
         skipped = 0;
       }
     } else if (run != 0) {
-      Cell& c = w.cells_[w.cache_];
+      Cell& c = *cur;
       c.count += run;
       c.seen += run;
     }
     run_begin = slot = slot_end = nullptr;
   }
   SS_PLACE_INLINE void begin_run() noexcept {
-    const Cell& c = w.cells_[w.cache_];
+    const Cell& c = *cur;
     const std::uint32_t in_chunk = c.count % kChunkPoints;
     if (c.count >= w.bud_.points_per_cell || (in_chunk == 0 && c.count != 0)) return;  // append() links or squeezes
     run_begin = slot = &w.chunks_[c.tail].pts[in_chunk];
@@ -650,6 +695,96 @@ struct CellWindow::PlaceRun {
     return pt >= lo0 && pt < hi0 && pb >= lo1 && pb < hi1 && pc >= lo2 && pc < hi2;
   }
 #endif
+#if SEAMSTREAM_AVX2_KERNELS
+  // The AVX2 build's fast path (place_loop<T, Thin, true>): from `at`, while four points remain,
+  // the leading points in the box go into the run four at a time, as far as the chunk's room
+  // takes them, a full chunk followed by a new one (next_chunk). Returns the first point not
+  // stored (out of the box, past the room, or one of the last three), which the point-by-point
+  // path takes; `out` is set when that point is known to be out of the box. Every point stored
+  // here is one in_box takes in and put() stores in the same slot, so the cells and their points
+  // are the same.
+  [[gnu::target("avx2")]] const Point* run4(const Point* at, const Point* end, bool& out) noexcept {
+    out = false;
+    if (end - at < 4) return at;
+    Point* s = slot;
+    const __m256 lo = box4(vlo), hi = box4(vhi), xyz = xyz4();
+    for (;;) {
+      const Out4 o = out_box4(at, lo, hi);
+      const bool wide_room = slot_end - s >= 4;
+      if (wide_room && all_in4(o, xyz)) {
+        copy4(s, at);
+        s += 4;
+        at += 4;
+        if (end - at < 4) break;
+        continue;
+      }
+      const unsigned in = lead_in4(o);
+      if (wide_room) {
+        copy_lead(s, at, in);
+        s += in;
+        at += in;
+        out = true;
+        break;
+      }
+      const auto room = static_cast<unsigned>(slot_end - s);  // 0 to 3 (0 also when no run began)
+      if (in <= room) {
+        copy_lead(s, at, in);
+        s += in;
+        at += in;
+        out = true;
+        break;
+      }
+      // The run fills the chunk and the point after it is in the box: on into a new chunk, which
+      // append() would link for that point.
+      copy_lead(s, at, room);
+      at += room;
+      slot = s + room;
+      if (!next_chunk()) return at;
+      s = slot;
+      if (end - at < 4) break;
+    }
+    slot = s;
+    return at;
+  }
+  // The run has filled its chunk (slot == slot_end), or none began because the cell's chunk was
+  // full, and the next point is in the box: the run ends, and a new chunk is linked and begins the
+  // next run, as append() does for that point. False (nothing changed) when the cell is full or no
+  // chunk is free: the point-by-point path (store_slow) handles the point.
+  [[gnu::target("avx2")]] bool next_chunk() noexcept {
+    if (cur == nullptr || w.free_chunk_ == kNone) return false;
+    Cell& c = *cur;
+    const auto run = static_cast<std::uint32_t>(slot - run_begin);
+    const std::uint32_t count = c.count + run;
+    if (count >= w.bud_.points_per_cell || count % kChunkPoints != 0 || count == 0) return false;
+    c.count = count;
+    c.seen += run;
+    const std::uint32_t nk = w.free_chunk_;
+    w.free_chunk_ = w.chunks_[nk].next;
+    w.chunks_[nk].next = kNone;
+    w.chunks_[c.tail].next = nk;
+    c.tail = nk;
+    run_begin = slot = w.chunks_[nk].pts;
+    slot_end = slot + std::min(kChunkPoints, w.bud_.points_per_cell - count);
+    return true;
+  }
+  // The first n (0 to 3) of the four points from s.
+  static void copy_lead(Point* d, const Point* s, unsigned n) noexcept {
+    if (n > 0) copy1(d, s);
+    if (n > 1) copy1(d + 1, s + 1);
+    if (n > 2) copy1(d + 2, s + 2);
+  }
+  // Four points (80 bytes) by two 32-byte moves and a 16-byte one; one by a 16-byte and a 4-byte.
+  [[gnu::target("avx2")]] static void copy4(Point* d, const Point* s) noexcept {
+    float* df = &d->x_mm;
+    const float* sf = &s->x_mm;
+    const __m256 a = _mm256_loadu_ps(sf), b = _mm256_loadu_ps(sf + 8);
+    const __m128 c = _mm_loadu_ps(sf + 16);
+    _mm256_storeu_ps(df, a);
+    _mm256_storeu_ps(df + 8, b);
+    _mm_storeu_ps(df + 16, c);
+  }
+  static void copy1(Point* d, const Point* s) noexcept { std::memcpy(d, s, sizeof(Point)); }
+#endif
   // The cached cell becomes `id`: the run so far ended, the new box and run begun.
   SS_PLACE_INLINE void switch_to(std::uint32_t id) noexcept {
     end_run();
@@ -660,7 +795,7 @@ struct CellWindow::PlaceRun {
 };
 #undef SS_PLACE_INLINE
 
-template <unsigned T, bool Thin>
+template <unsigned T, bool Thin, bool Wide>
 PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_t points_in, PlaceCounters& k) noexcept {
   constexpr unsigned B = T == 0 ? 1 : 0;
   constexpr unsigned C = T == 2 ? 1 : 2;
@@ -678,18 +813,27 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
   // By pointer only (the index of a stop is its distance from pts): one step a point less.
   const Point* const end = pts + n;
   for (const Point* at = pts; at != end; ++at) {
+#if SEAMSTREAM_AVX2_KERNELS
+    bool out = false;  // *at is known to be out of the cached box (run4 found it)
+    if constexpr (Wide && !Thin) {
+      at = r.run4(at, end, out);
+      if (at == end) break;
+    }
+#else
+    constexpr bool out = false;
+#endif
     const Point& p = *at;
     // Fast path: inside the box of the cell the previous point went to (consecutive points of a
     // scanline mostly share a cell). NaN fails every comparison and takes the full path.
 #if SS_PLACE_VECTOR_BOX
     F4 v;
     std::memcpy(&v, &p.x_mm, sizeof v);
-    if (r.in_box(v)) [[likely]] {
+    if (!out && r.in_box(v)) [[likely]] {
       if (!r.put(p, &v)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
       continue;
     }
 #else
-    if (r.in_box(p)) {
+    if (!out && r.in_box(p)) {
       if (!r.put(p)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
       continue;
     }
@@ -702,8 +846,8 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     // when the point is not in it. Any live cell whose box holds the point is the one the index
     // path finds (up to the boxes' rounding to float, as on the fast path), unless its slab is
     // closed or it is a cell of the other kind.
-    if (cache_ != kNone) {
-      const std::uint32_t s = cells_[cache_].succ;
+    if (r.cur != nullptr) {
+      const std::uint32_t s = r.cur->succ;
       if (s != kNone) {
         const Cell& c = cells_[s];
 #if SS_PLACE_VECTOR_BOX
@@ -735,16 +879,16 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
     }
     const std::int64_t ti = base_ + static_cast<std::int64_t>(rt);
     const std::int32_t cj = static_cast<std::int32_t>(rb), ck = static_cast<std::int32_t>(rc);
-    if (cache_ == kNone || ti != cells_[cache_].ti || cj != cells_[cache_].cj || ck != cells_[cache_].ck) {
+    if (r.cur == nullptr || ti != r.cur->ti || cj != r.cur->cj || ck != r.cur->ck) {
       const std::uint32_t from = cache_;
-      if (cache_ != kNone) r.end_run();
+      if (r.cur != nullptr) r.end_run();
       if (!open_cell(ti, cj, ck, points_in, from)) return PlaceResult{static_cast<std::size_t>(at - pts), true, kNone};
       r.load_box();
       r.begin_run();
     }
     if (!r.put(p)) return PlaceResult{static_cast<std::size_t>(at - pts), true, cache_};
   }
-  if (cache_ != kNone) r.end_run();
+  if (r.cur != nullptr) r.end_run();
   return PlaceResult{n, false, kNone};
 }
 
@@ -754,7 +898,7 @@ PlaceResult CellWindow::place_loop(const Point* pts, std::size_t n, std::uint64_
 template <unsigned T, bool Thin>
 [[gnu::target("avx2"), gnu::flatten]] PlaceResult CellWindow::place_loop_avx2(const Point* pts, std::size_t n, std::uint64_t points_in,
                                                                               PlaceCounters& k) noexcept {
-  return place_loop<T, Thin>(pts, n, points_in, k);
+  return place_loop<T, Thin, true>(pts, n, points_in, k);
 }
 #endif
 
