@@ -285,3 +285,92 @@ TEST(Curvature, CellFitIsTheFitOfItsPicks) {
     EXPECT_EQ(r.centre, m == n ? ref.centre : static_cast<std::uint32_t>(seamstream::fit_pick(ref.centre, m, n))) << n;
   }
 }
+
+#include <bit>
+#include <cstring>
+
+#include "seamstream/core/lanes.hpp"
+
+namespace {
+
+// The bits of everything a fit hands on: its result and the patch it leaves (classify_cell reads the
+// patch again for the flat stream's reference, patch_off_plane).
+struct FitBits {
+  std::vector<std::uint32_t> words;
+  void add(float f) { words.push_back(std::bit_cast<std::uint32_t>(f)); }
+  void add(const seamstream::FitPatch& q) {
+    for (std::size_t b = 0; b < seamstream::FitPatch::kBlocks; ++b)
+      for (int l = 0; l < seamstream::kLanes; ++l) {
+        add(q.x[b][l]);
+        add(q.y[b][l]);
+        add(q.z[b][l]);
+        add(q.live[b][l]);
+      }
+    words.push_back(static_cast<std::uint32_t>(q.m));
+  }
+};
+
+// One cell of n points (a cap, a plane, a crease or a degenerate line, in its pose) through
+// cell_curvature and the patch's fit_centred.
+FitBits cell_fit_bits(std::uint32_t n, int shape, std::uint64_t seed) {
+  namespace win = seamstream::window;
+  std::vector<Point> v;
+  if (shape == 0) {
+    v = sphere_cap(3.0f + static_cast<float>(seed % 7), 0.35f, static_cast<int>(n), 0.02f, seed);
+  } else {
+    seamstream::Rng rng(seed);
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const float a = 3.0f * rng.uniform(), b = 3.0f * rng.uniform(), e = 0.03f * static_cast<float>(rng.normal());
+      if (shape == 1) v.push_back({a, b, e, 0, 0});                               // a noisy plane
+      else if (shape == 2) v.push_back({a, b, 0.6f * std::fabs(a - 1.5f) + e, 0, 0});  // a crease
+      else v.push_back({a, 0.5f * a, 0.25f * a, 0, 0});                           // collinear
+    }
+  }
+  pose(v, 0.3f + 0.1f * static_cast<float>(seed % 5), 0.7f * static_cast<float>(seed % 9), 1500.0f, -40.0f, 75.0f);
+  const std::uint32_t chunks = (n + win::kChunkPoints - 1) / win::kChunkPoints;
+  std::vector<win::Chunk> pool(chunks + 1);
+  std::vector<std::uint32_t> table(chunks);
+  for (std::uint32_t c = 0; c < chunks; ++c) table[c] = chunks - c;  // out of order
+  for (std::uint32_t i = 0; i < n; ++i) pool[table[i / win::kChunkPoints]].pts[i % win::kChunkPoints] = v[i];
+  seamstream::FitPatch patch;
+  const auto r = seamstream::classify::cell_curvature(win::CellPoints(pool.data(), table.data(), n), patch);
+  FitBits bits;
+  bits.add(r.mean_curvature);
+  bits.words.push_back(r.centre);
+  bits.words.push_back(r.valid ? 1u : 0u);
+  if (n < 6) return bits;
+  bits.add(patch);
+  const auto f = seamstream::fit_centred(patch);
+  bits.add(f.mean_curvature);
+  bits.add(f.max_curvature);
+  for (float c : f.normal) bits.add(c);
+  bits.words.push_back(f.valid ? 1u : 0u);
+  return bits;
+}
+
+}  // namespace
+
+TEST(Curvature, Avx2AndSse2FitsAreTheSameBits) {
+  // The fit and its patch have a build for AVX2 (core/lanes.hpp) whose sums are laid out otherwise
+  // (two to a 256-bit register, eight points a step): its results, patch included, must be the SSE2
+  // build's bit for bit, for every cell size (padding lanes, the pick table, stepped picks) and for
+  // curved, flat, creased and degenerate cells.
+#if SEAMSTREAM_AVX2_KERNELS
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "this CPU has no AVX2: only the SSE2 build can run here";
+  int compared = 0;
+  for (std::uint32_t n = 1; n <= 300; n += (n < 40 ? 1u : 7u))
+    for (int shape = 0; shape < 4; ++shape)
+      for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+        seamstream::g_avx2_disabled = false;
+        const FitBits a = cell_fit_bits(n, shape, seed * 31 + n);
+        seamstream::g_avx2_disabled = true;
+        const FitBits b = cell_fit_bits(n, shape, seed * 31 + n);
+        seamstream::g_avx2_disabled = false;
+        ASSERT_EQ(a.words, b.words) << "n " << n << " shape " << shape << " seed " << seed;
+        ++compared;
+      }
+  EXPECT_GT(compared, 500);
+#else
+  GTEST_SKIP() << "no AVX2 build in this target (not x86-64, or SEAMSTREAM_NO_AVX2)";
+#endif
+}

@@ -160,6 +160,8 @@ struct Moments2 {
 // (lengths times inv_len), by its normal equations. A^T A only holds 15 distinct moments
 // S(u^i v^j), i + j <= 4, so those are summed instead of 36 products per point. A padding lane
 // sits at the centre (u = v = w = 0) and adds nothing; S(1) is the point count.
+// Wide (the AVX2 build only): the same products and sums, two moments to a 256-bit register (below).
+template <bool Wide>
 [[gnu::always_inline]] inline bool fit_quadric(const FitPatch& q, const Eigen::Vector3f& nrm, const Eigen::Vector3f& eu, const Eigen::Vector3f& ev,
                  float inv_len, Eigen::Matrix<float, 6, 1>* coef) noexcept {
   const std::size_t m = q.m, blocks = q.blocks();
@@ -171,31 +173,80 @@ struct Moments2 {
   const F4 eux = splat(eu.x() * inv_len), euy = splat(eu.y() * inv_len), euz = splat(eu.z() * inv_len);
   const F4 evx = splat(ev.x() * inv_len), evy = splat(ev.y() * inv_len), evz = splat(ev.z() * inv_len);
   const F4 nx = splat(nrm.x() * inv_len), ny = splat(nrm.y() * inv_len), nz = splat(nrm.z() * inv_len);
-  for (std::size_t b = 0; b < blocks; ++b) {
-    const F4 u = qx[b] * eux + qy[b] * euy + qz[b] * euz;
-    const F4 v = qx[b] * evx + qy[b] * evy + qz[b] * evz;
-    const F4 w = qx[b] * nx + qy[b] * ny + qz[b] * nz;
-    const F4 uu = u * u, uv = u * v, vv = v * v;
-    v10 += u;
-    v01 += v;
-    v20 += uu;
-    v11 += uv;
-    v02 += vv;
-    v30 += uu * u;
-    v21 += uu * v;
-    v12 += u * vv;
-    v03 += vv * v;
-    v40 += uu * uu;
-    v31 += uu * uv;
-    v22 += uu * vv;
-    v13 += uv * vv;
-    v04 += vv * vv;
-    x00 += w;
-    x10 += w * u;
-    x01 += w * v;
-    x20 += w * uu;
-    x11 += w * uv;
-    x02 += w * vv;
+#if SEAMSTREAM_AVX2_KERNELS
+  if constexpr (Wide) {
+    // Each 256-bit register holds two of the 20 sums, [low | high], so each of their lanes takes
+    // the same products in the same order as the four-lane loop below: the same bits, in 43
+    // instructions a block instead of 69 (whose 20 sums and 9 factors did not fit in 16 registers).
+    // [u | v] from [x | x] [eux | evx] + ...; w as [w | w]; products commute bit for bit (v u is
+    // u v), and a sum whose partner lane has nothing to add takes its term times 1 (exact).
+    // Compiler vectors, not intrinsics: this body is compiled for AVX2 only once inlined into
+    // fit_centred_avx2.
+    typedef float F8 __attribute__((vector_size(32)));  // NOLINT(modernize-use-using): attribute syntax
+#define SS_PAIR(lo, hi) __builtin_shufflevector(lo, hi, 0, 1, 2, 3, 4, 5, 6, 7)
+    const F8 e1 = SS_PAIR(eux, evx), e2 = SS_PAIR(euy, evy), e3 = SS_PAIR(euz, evz);
+    const F8 n1 = SS_PAIR(nx, nx), n2 = SS_PAIR(ny, ny), n3 = SS_PAIR(nz, nz);
+    const F8 one = SS_PAIR(splat(1.0f), splat(1.0f)), zero{};
+    F8 a_u_v = zero, a_uu_vv = zero, a_uuu_vvv = zero, a_uuv_uvv = zero, a_u4_v4 = zero;
+    F8 a_uuuv_uvvv = zero, a_wu_wv = zero, a_wuu_wvv = zero, a_uv_wuv = zero, a_uuvv_w = zero;
+    for (std::size_t b = 0; b < blocks; ++b) {
+      const F8 x = SS_PAIR(qx[b], qx[b]), y = SS_PAIR(qy[b], qy[b]), z = SS_PAIR(qz[b], qz[b]);
+      const F8 uv = x * e1 + y * e2 + z * e3;  // [u | v]
+      const F8 ww = x * n1 + y * n2 + z * n3;  // [w | w]
+      const F8 vu = __builtin_shufflevector(uv, uv, 4, 5, 6, 7, 0, 1, 2, 3);
+      const F8 sq = uv * uv;  // [uu | vv]
+      const F8 cr = uv * vu;  // [uv | uv]
+      a_u_v += uv;                     // [v10 | v01]
+      a_uu_vv += sq;                   // [v20 | v02]
+      a_uuu_vvv += sq * uv;            // [v30 | v03]
+      a_uuv_uvv += sq * vu;            // [v21 | v12]
+      a_u4_v4 += sq * sq;              // [v40 | v04]
+      a_uuuv_uvvv += sq * cr;          // [v31 | v13]
+      a_wu_wv += ww * uv;              // [x10 | x01]
+      a_wuu_wvv += ww * sq;            // [x20 | x02]
+      a_uv_wuv += cr * __builtin_shufflevector(one, ww, 0, 1, 2, 3, 12, 13, 14, 15);  // [v11 | x11]
+      a_uuvv_w += __builtin_shufflevector(sq, ww, 0, 1, 2, 3, 12, 13, 14, 15) *
+                  __builtin_shufflevector(sq, one, 4, 5, 6, 7, 8, 9, 10, 11);  // [v22 | x00]
+    }
+#undef SS_PAIR
+#define SS_LO(a) __builtin_shufflevector(a, a, 0, 1, 2, 3)
+#define SS_HI(a) __builtin_shufflevector(a, a, 4, 5, 6, 7)
+    v10 = SS_LO(a_u_v), v01 = SS_HI(a_u_v), v20 = SS_LO(a_uu_vv), v02 = SS_HI(a_uu_vv);
+    v30 = SS_LO(a_uuu_vvv), v03 = SS_HI(a_uuu_vvv), v21 = SS_LO(a_uuv_uvv), v12 = SS_HI(a_uuv_uvv);
+    v40 = SS_LO(a_u4_v4), v04 = SS_HI(a_u4_v4), v31 = SS_LO(a_uuuv_uvvv), v13 = SS_HI(a_uuuv_uvvv);
+    x10 = SS_LO(a_wu_wv), x01 = SS_HI(a_wu_wv), x20 = SS_LO(a_wuu_wvv), x02 = SS_HI(a_wuu_wvv);
+    v11 = SS_LO(a_uv_wuv), x11 = SS_HI(a_uv_wuv), v22 = SS_LO(a_uuvv_w), x00 = SS_HI(a_uuvv_w);
+#undef SS_LO
+#undef SS_HI
+  } else
+#endif
+  {
+    for (std::size_t b = 0; b < blocks; ++b) {
+      const F4 u = qx[b] * eux + qy[b] * euy + qz[b] * euz;
+      const F4 v = qx[b] * evx + qy[b] * evy + qz[b] * evz;
+      const F4 w = qx[b] * nx + qy[b] * ny + qz[b] * nz;
+      const F4 uu = u * u, uv = u * v, vv = v * v;
+      v10 += u;
+      v01 += v;
+      v20 += uu;
+      v11 += uv;
+      v02 += vv;
+      v30 += uu * u;
+      v21 += uu * v;
+      v12 += u * vv;
+      v03 += vv * v;
+      v40 += uu * uu;
+      v31 += uu * uv;
+      v22 += uu * vv;
+      v13 += uv * vv;
+      v04 += vv * vv;
+      x00 += w;
+      x10 += w * u;
+      x01 += w * v;
+      x20 += w * uu;
+      x11 += w * uv;
+      x02 += w * vv;
+    }
   }
   const F4 m0 = lane_sums(v10, v01, v20, v11), m1 = lane_sums(v02, v30, v21, v12);
   const F4 m2 = lane_sums(v03, v40, v31, v22), m3 = lane_sums(v13, v04, x00, x10);
@@ -270,6 +321,7 @@ namespace {
 
 // fit_centred's steps, forced inline into each of its builds (below). The helpers above are forced
 // inline too, so a build for another instruction set compiles all of the fit for it.
+template <bool Wide>
 [[gnu::always_inline]] inline CurvatureResult fit_centred_body(const FitPatch& q) noexcept {
   CurvatureResult r;
   const std::size_t m = q.m;
@@ -282,7 +334,7 @@ namespace {
   const float len = std::sqrt(scale / static_cast<float>(m));
   const float inv_len = 1.0f / len;
   Eigen::Matrix<float, 6, 1> coef;
-  if (!fit_quadric(q, nrm, eu, ev, inv_len, &coef)) return r;
+  if (!fit_quadric<Wide>(q, nrm, eu, ev, inv_len, &coef)) return r;
   curvature_of(coef, inv_len, nrm, &r);
   return r;
 }
@@ -291,7 +343,7 @@ namespace {
 // The same fit built for AVX2 (chosen at run time, core/lanes.hpp): the same operations in the same
 // order (no fused multiply-add: -ffp-contract=off, and AVX2 does not enable FMA), so the same bits;
 // the three-operand forms drop the register copies that were a quarter of its SSE2 code.
-[[gnu::target("avx2")]] CurvatureResult fit_centred_avx2(const FitPatch& q) noexcept { return fit_centred_body(q); }
+[[gnu::target("avx2")]] CurvatureResult fit_centred_avx2(const FitPatch& q) noexcept { return fit_centred_body<true>(q); }
 #endif
 
 }  // namespace
@@ -300,7 +352,7 @@ CurvatureResult fit_centred(const FitPatch& q) noexcept {
 #if SEAMSTREAM_AVX2_KERNELS
   if (has_avx2()) return fit_centred_avx2(q);
 #endif
-  return fit_centred_body(q);
+  return fit_centred_body<false>(q);
 }
 
 }  // namespace seamstream
