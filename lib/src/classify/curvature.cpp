@@ -6,6 +6,10 @@
 
 #include "seamstream/core/lanes.hpp"
 
+#if SEAMSTREAM_AVX2_KERNELS
+#include <immintrin.h>
+#endif
+
 namespace seamstream {
 
 namespace {
@@ -87,11 +91,90 @@ CurvatureResult fit_mean_curvature(const Point* pts, std::size_t n, std::size_t 
 
 namespace {
 
+#if SEAMSTREAM_AVX2_KERNELS
+// The AVX2 build's sums of the covariance and of the quadric's moments: two four-lane sums to a
+// 256-bit register, [low | high], each lane taking the same products and sums in the same order as
+// the four-lane loops (covariance, fit_quadric), so the same bits in fewer instructions (the
+// quadric's 20 sums and 9 factors did not fit in 16 registers: 69 instructions a block, 43 here).
+// Products commute bit for bit (v u is u v), and a sum whose partner lane has nothing to add takes
+// its term times 1 (exact). Intrinsics for the 128-bit broadcast and insert from memory (compiler
+// vectors took a load and a shuffle for each); not forced inline (an AVX2 function does not inline
+// into the fit's portable body), GCC inlines them into fit_centred_avx2, their one caller.
+[[gnu::target("avx2")]] inline __m256 pair_avx2(F4 lo, F4 hi) noexcept {
+  return _mm256_insertf128_ps(_mm256_castps128_ps256(lo), hi, 1);
+}
+[[gnu::target("avx2")]] inline F4 low_avx2(__m256 a) noexcept { return _mm256_castps256_ps128(a); }
+[[gnu::target("avx2")]] inline F4 high_avx2(__m256 a) noexcept { return _mm256_extractf128_ps(a, 1); }
+
+[[gnu::target("avx2")]] void covariance_sums_avx2(const FitPatch& q, float mx, float my, float mz, F4& vxx, F4& vxy, F4& vxz,
+                                                  F4& vyy, F4& vyz, F4& vzz) noexcept {
+  const std::size_t blocks = q.blocks();
+  const __m256 mxy = pair_avx2(splat(mx), splat(my));
+  const __m128 mzz = _mm_set1_ps(mz);
+  __m256 s_xx_yy = _mm256_setzero_ps(), s_xy_yz = s_xx_yy, s_xz_zz = s_xx_yy;
+  for (std::size_t b = 0; b < blocks; ++b) {
+    const __m256 ll = _mm256_broadcast_ps(&q.live[b]);
+    const __m256 xy = _mm256_insertf128_ps(_mm256_castps128_ps256(q.x[b]), q.y[b], 1);
+    const __m256 dxy = _mm256_mul_ps(_mm256_sub_ps(xy, mxy), ll);                           // [dx | dy]
+    const __m128 dz = _mm_mul_ps(_mm_sub_ps(q.z[b], mzz), _mm256_castps256_ps128(ll));
+    const __m256 dzz = _mm256_insertf128_ps(_mm256_castps128_ps256(dz), dz, 1);              // [dz | dz]
+    s_xx_yy = _mm256_add_ps(s_xx_yy, _mm256_mul_ps(dxy, dxy));
+    s_xy_yz = _mm256_add_ps(s_xy_yz, _mm256_mul_ps(dxy, _mm256_permute2f128_ps(dxy, dzz, 0x21)));  // [dx dy | dy dz]
+    s_xz_zz = _mm256_add_ps(s_xz_zz, _mm256_mul_ps(_mm256_blend_ps(dxy, dzz, 0xF0), dzz));        // [dx dz | dz dz]
+  }
+  vxx = low_avx2(s_xx_yy), vyy = high_avx2(s_xx_yy);
+  vxy = low_avx2(s_xy_yz), vyz = high_avx2(s_xy_yz);
+  vxz = low_avx2(s_xz_zz), vzz = high_avx2(s_xz_zz);
+}
+
+struct QuadricSums {
+  F4 v10, v01, v20, v11, v02, v30, v21, v12, v03, v40, v31, v22, v13, v04, x00, x10, x01, x20, x11, x02;
+};
+
+[[gnu::target("avx2")]] QuadricSums quadric_sums_avx2(const FitPatch& q, F4 eux, F4 euy, F4 euz, F4 evx, F4 evy, F4 evz, F4 nx,
+                                                      F4 ny, F4 nz) noexcept {
+  const std::size_t blocks = q.blocks();
+  const __m256 e1 = pair_avx2(eux, evx), e2 = pair_avx2(euy, evy), e3 = pair_avx2(euz, evz);
+  const __m256 n1 = pair_avx2(nx, nx), n2 = pair_avx2(ny, ny), n3 = pair_avx2(nz, nz);
+  const __m256 one = _mm256_set1_ps(1.0f);
+  __m256 a_u_v = _mm256_setzero_ps(), a_uu_vv = a_u_v, a_uuu_vvv = a_u_v, a_uuv_uvv = a_u_v, a_u4_v4 = a_u_v;
+  __m256 a_uuuv_uvvv = a_u_v, a_wu_wv = a_u_v, a_wuu_wvv = a_u_v, a_uv_wuv = a_u_v, a_uuvv_w = a_u_v;
+  for (std::size_t b = 0; b < blocks; ++b) {
+    const __m256 x = _mm256_broadcast_ps(&q.x[b]), y = _mm256_broadcast_ps(&q.y[b]), z = _mm256_broadcast_ps(&q.z[b]);
+    const __m256 uv = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(x, e1), _mm256_mul_ps(y, e2)), _mm256_mul_ps(z, e3));  // [u | v]
+    const __m256 ww = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(x, n1), _mm256_mul_ps(y, n2)), _mm256_mul_ps(z, n3));  // [w | w]
+    const __m256 vu = _mm256_permute2f128_ps(uv, uv, 0x01);
+    const __m256 sq = _mm256_mul_ps(uv, uv);  // [uu | vv]
+    const __m256 cr = _mm256_mul_ps(uv, vu);  // [uv | uv]
+    a_u_v = _mm256_add_ps(a_u_v, uv);                                // [v10 | v01]
+    a_uu_vv = _mm256_add_ps(a_uu_vv, sq);                            // [v20 | v02]
+    a_uuu_vvv = _mm256_add_ps(a_uuu_vvv, _mm256_mul_ps(sq, uv));     // [v30 | v03]
+    a_uuv_uvv = _mm256_add_ps(a_uuv_uvv, _mm256_mul_ps(sq, vu));     // [v21 | v12]
+    a_u4_v4 = _mm256_add_ps(a_u4_v4, _mm256_mul_ps(sq, sq));         // [v40 | v04]
+    a_uuuv_uvvv = _mm256_add_ps(a_uuuv_uvvv, _mm256_mul_ps(sq, cr)); // [v31 | v13]
+    a_wu_wv = _mm256_add_ps(a_wu_wv, _mm256_mul_ps(ww, uv));         // [x10 | x01]
+    a_wuu_wvv = _mm256_add_ps(a_wuu_wvv, _mm256_mul_ps(ww, sq));     // [x20 | x02]
+    a_uv_wuv = _mm256_add_ps(a_uv_wuv, _mm256_mul_ps(cr, _mm256_blend_ps(ww, one, 0x0F)));  // [v11 | x11]: [uv | uv] [1 | w]
+    a_uuvv_w = _mm256_add_ps(a_uuvv_w, _mm256_mul_ps(_mm256_blend_ps(sq, ww, 0xF0),
+                                                     _mm256_permute2f128_ps(sq, one, 0x21)));  // [v22 | x00]: [uu | w] [vv | 1]
+  }
+  QuadricSums t;
+  t.v10 = low_avx2(a_u_v), t.v01 = high_avx2(a_u_v), t.v20 = low_avx2(a_uu_vv), t.v02 = high_avx2(a_uu_vv);
+  t.v30 = low_avx2(a_uuu_vvv), t.v03 = high_avx2(a_uuu_vvv), t.v21 = low_avx2(a_uuv_uvv), t.v12 = high_avx2(a_uuv_uvv);
+  t.v40 = low_avx2(a_u4_v4), t.v04 = high_avx2(a_u4_v4), t.v31 = low_avx2(a_uuuv_uvvv), t.v13 = high_avx2(a_uuuv_uvvv);
+  t.x10 = low_avx2(a_wu_wv), t.x01 = high_avx2(a_wu_wv), t.x20 = low_avx2(a_wuu_wvv), t.x02 = high_avx2(a_wuu_wvv);
+  t.v11 = low_avx2(a_uv_wuv), t.x11 = high_avx2(a_uv_wuv), t.v22 = low_avx2(a_uuvv_w), t.x00 = high_avx2(a_uuvv_w);
+  return t;
+}
+#endif
+
 // The fit points' second moments about their mean.
 struct Moments2 {
   float xx, xy, xz, yy, yz, zz;
 };
 
+// Wide (the AVX2 build only): the same sums, two to a 256-bit register (covariance_sums_avx2).
+template <bool Wide>
 [[gnu::always_inline]] inline Moments2 covariance(const FitPatch& q) noexcept {
   const std::size_t m = q.m, blocks = q.blocks();
   const F4 *qx = q.x, *qy = q.y, *qz = q.z, *live = q.live;
@@ -105,14 +188,21 @@ struct Moments2 {
   const F4 a3 = lane_sums(ax, ay, az, splat(0));
   const float mx = a3[0] * inv_m, my = a3[1] * inv_m, mz = a3[2] * inv_m;
   F4 vxx = splat(0), vxy = splat(0), vxz = splat(0), vyy = splat(0), vyz = splat(0), vzz = splat(0);
-  for (std::size_t b = 0; b < blocks; ++b) {
-    const F4 dx = (qx[b] - mx) * live[b], dy = (qy[b] - my) * live[b], dz = (qz[b] - mz) * live[b];
-    vxx += dx * dx;
-    vxy += dx * dy;
-    vxz += dx * dz;
-    vyy += dy * dy;
-    vyz += dy * dz;
-    vzz += dz * dz;
+#if SEAMSTREAM_AVX2_KERNELS
+  if constexpr (Wide) {
+    covariance_sums_avx2(q, mx, my, mz, vxx, vxy, vxz, vyy, vyz, vzz);
+  } else
+#endif
+  {
+    for (std::size_t b = 0; b < blocks; ++b) {
+      const F4 dx = (qx[b] - mx) * live[b], dy = (qy[b] - my) * live[b], dz = (qz[b] - mz) * live[b];
+      vxx += dx * dx;
+      vxy += dx * dy;
+      vxz += dx * dz;
+      vyy += dy * dy;
+      vyz += dy * dz;
+      vzz += dz * dz;
+    }
   }
   const F4 c0 = lane_sums(vxx, vxy, vxz, vyy), c1 = lane_sums(vyz, vzz, splat(0), splat(0));
   return Moments2{c0[0], c0[1], c0[2], c0[3], c1[0], c1[1]};
@@ -160,7 +250,7 @@ struct Moments2 {
 // (lengths times inv_len), by its normal equations. A^T A only holds 15 distinct moments
 // S(u^i v^j), i + j <= 4, so those are summed instead of 36 products per point. A padding lane
 // sits at the centre (u = v = w = 0) and adds nothing; S(1) is the point count.
-// Wide (the AVX2 build only): the same products and sums, two moments to a 256-bit register (below).
+// Wide (the AVX2 build only): the same products and sums, two to a 256-bit register (quadric_sums_avx2).
 template <bool Wide>
 [[gnu::always_inline]] inline bool fit_quadric(const FitPatch& q, const Eigen::Vector3f& nrm, const Eigen::Vector3f& eu, const Eigen::Vector3f& ev,
                  float inv_len, Eigen::Matrix<float, 6, 1>* coef) noexcept {
@@ -175,49 +265,10 @@ template <bool Wide>
   const F4 nx = splat(nrm.x() * inv_len), ny = splat(nrm.y() * inv_len), nz = splat(nrm.z() * inv_len);
 #if SEAMSTREAM_AVX2_KERNELS
   if constexpr (Wide) {
-    // Each 256-bit register holds two of the 20 sums, [low | high], so each of their lanes takes
-    // the same products in the same order as the four-lane loop below: the same bits, in 43
-    // instructions a block instead of 69 (whose 20 sums and 9 factors did not fit in 16 registers).
-    // [u | v] from [x | x] [eux | evx] + ...; w as [w | w]; products commute bit for bit (v u is
-    // u v), and a sum whose partner lane has nothing to add takes its term times 1 (exact).
-    // Compiler vectors, not intrinsics: this body is compiled for AVX2 only once inlined into
-    // fit_centred_avx2.
-    typedef float F8 __attribute__((vector_size(32)));  // NOLINT(modernize-use-using): attribute syntax
-#define SS_PAIR(lo, hi) __builtin_shufflevector(lo, hi, 0, 1, 2, 3, 4, 5, 6, 7)
-    const F8 e1 = SS_PAIR(eux, evx), e2 = SS_PAIR(euy, evy), e3 = SS_PAIR(euz, evz);
-    const F8 n1 = SS_PAIR(nx, nx), n2 = SS_PAIR(ny, ny), n3 = SS_PAIR(nz, nz);
-    const F8 one = SS_PAIR(splat(1.0f), splat(1.0f)), zero{};
-    F8 a_u_v = zero, a_uu_vv = zero, a_uuu_vvv = zero, a_uuv_uvv = zero, a_u4_v4 = zero;
-    F8 a_uuuv_uvvv = zero, a_wu_wv = zero, a_wuu_wvv = zero, a_uv_wuv = zero, a_uuvv_w = zero;
-    for (std::size_t b = 0; b < blocks; ++b) {
-      const F8 x = SS_PAIR(qx[b], qx[b]), y = SS_PAIR(qy[b], qy[b]), z = SS_PAIR(qz[b], qz[b]);
-      const F8 uv = x * e1 + y * e2 + z * e3;  // [u | v]
-      const F8 ww = x * n1 + y * n2 + z * n3;  // [w | w]
-      const F8 vu = __builtin_shufflevector(uv, uv, 4, 5, 6, 7, 0, 1, 2, 3);
-      const F8 sq = uv * uv;  // [uu | vv]
-      const F8 cr = uv * vu;  // [uv | uv]
-      a_u_v += uv;                     // [v10 | v01]
-      a_uu_vv += sq;                   // [v20 | v02]
-      a_uuu_vvv += sq * uv;            // [v30 | v03]
-      a_uuv_uvv += sq * vu;            // [v21 | v12]
-      a_u4_v4 += sq * sq;              // [v40 | v04]
-      a_uuuv_uvvv += sq * cr;          // [v31 | v13]
-      a_wu_wv += ww * uv;              // [x10 | x01]
-      a_wuu_wvv += ww * sq;            // [x20 | x02]
-      a_uv_wuv += cr * __builtin_shufflevector(one, ww, 0, 1, 2, 3, 12, 13, 14, 15);  // [v11 | x11]
-      a_uuvv_w += __builtin_shufflevector(sq, ww, 0, 1, 2, 3, 12, 13, 14, 15) *
-                  __builtin_shufflevector(sq, one, 4, 5, 6, 7, 8, 9, 10, 11);  // [v22 | x00]
-    }
-#undef SS_PAIR
-#define SS_LO(a) __builtin_shufflevector(a, a, 0, 1, 2, 3)
-#define SS_HI(a) __builtin_shufflevector(a, a, 4, 5, 6, 7)
-    v10 = SS_LO(a_u_v), v01 = SS_HI(a_u_v), v20 = SS_LO(a_uu_vv), v02 = SS_HI(a_uu_vv);
-    v30 = SS_LO(a_uuu_vvv), v03 = SS_HI(a_uuu_vvv), v21 = SS_LO(a_uuv_uvv), v12 = SS_HI(a_uuv_uvv);
-    v40 = SS_LO(a_u4_v4), v04 = SS_HI(a_u4_v4), v31 = SS_LO(a_uuuv_uvvv), v13 = SS_HI(a_uuuv_uvvv);
-    x10 = SS_LO(a_wu_wv), x01 = SS_HI(a_wu_wv), x20 = SS_LO(a_wuu_wvv), x02 = SS_HI(a_wuu_wvv);
-    v11 = SS_LO(a_uv_wuv), x11 = SS_HI(a_uv_wuv), v22 = SS_LO(a_uuvv_w), x00 = SS_HI(a_uuvv_w);
-#undef SS_LO
-#undef SS_HI
+    const QuadricSums t = quadric_sums_avx2(q, eux, euy, euz, evx, evy, evz, nx, ny, nz);
+    v10 = t.v10, v01 = t.v01, v20 = t.v20, v11 = t.v11, v02 = t.v02, v30 = t.v30, v21 = t.v21;
+    v12 = t.v12, v03 = t.v03, v40 = t.v40, v31 = t.v31, v22 = t.v22, v13 = t.v13, v04 = t.v04;
+    x00 = t.x00, x10 = t.x10, x01 = t.x01, x20 = t.x20, x11 = t.x11, x02 = t.x02;
   } else
 #endif
   {
@@ -312,7 +363,7 @@ float off_plane_variance(const float central[6], std::size_t m) noexcept {
 
 float patch_off_plane(const FitPatch& q) noexcept {
   if (q.m < 3 || q.m > kFitPoints) return -1.0f;
-  const Moments2 c = covariance(q);
+  const Moments2 c = covariance<false>(q);
   const float central[6] = {c.xx, c.xy, c.xz, c.yy, c.yz, c.zz};
   return off_plane_variance(central, q.m);
 }
@@ -326,7 +377,7 @@ template <bool Wide>
   CurvatureResult r;
   const std::size_t m = q.m;
   if (m < 6 || m > kFitPoints) return r;
-  const Moments2 c = covariance(q);
+  const Moments2 c = covariance<Wide>(q);
   const float scale = c.xx + c.yy + c.zz;
   if (!(scale > 0.0f) || !std::isfinite(scale)) return r;
   Eigen::Vector3f nrm, eu, ev;
