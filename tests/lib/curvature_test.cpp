@@ -310,7 +310,7 @@ struct FitBits {
   }
 };
 
-// One cell of n points (a cap, a plane, a crease or a degenerate line, in its pose) through
+// One cell of n points (a cap, a plane, a crease or a degenerate line, in its pose; or a lattice) through
 // cell_curvature and the patch's fit_centred.
 FitBits cell_fit_bits(std::uint32_t n, int shape, std::uint64_t seed) {
   namespace win = seamstream::window;
@@ -323,10 +323,15 @@ FitBits cell_fit_bits(std::uint32_t n, int shape, std::uint64_t seed) {
       const float a = 3.0f * rng.uniform(), b = 3.0f * rng.uniform(), e = 0.03f * static_cast<float>(rng.normal());
       if (shape == 1) v.push_back({a, b, e, 0, 0});                               // a noisy plane
       else if (shape == 2) v.push_back({a, b, 0.6f * std::fabs(a - 1.5f) + e, 0, 0});  // a crease
-      else v.push_back({a, 0.5f * a, 0.25f * a, 0, 0});                           // collinear
+      else if (shape == 3) v.push_back({a, 0.5f * a, 0.25f * a, 0, 0});          // collinear
+      else {  // rows of 4 on a bowl about the middle, not posed: points equally near the mean (ties) in
+              // one lane of two blocks and across lanes
+        const float l = static_cast<float>(i % 4), r = static_cast<float>(i / 4), mid = static_cast<float>((n + 3) / 4 - 1) * 0.5f;
+        v.push_back({1000.0f + l, 20.0f + r, 40.0f + 0.25f * ((l - 1.5f) * (l - 1.5f) + (r - mid) * (r - mid)), 0, 0});
+      }
     }
   }
-  pose(v, 0.3f + 0.1f * static_cast<float>(seed % 5), 0.7f * static_cast<float>(seed % 9), 1500.0f, -40.0f, 75.0f);
+  if (shape < 4) pose(v, 0.3f + 0.1f * static_cast<float>(seed % 5), 0.7f * static_cast<float>(seed % 9), 1500.0f, -40.0f, 75.0f);
   const std::uint32_t chunks = (n + win::kChunkPoints - 1) / win::kChunkPoints;
   std::vector<win::Chunk> pool(chunks + 1);
   std::vector<std::uint32_t> table(chunks);
@@ -354,12 +359,12 @@ TEST(Curvature, Avx2AndSse2FitsAreTheSameBits) {
   // The fit and its patch have a build for AVX2 (core/lanes.hpp) whose sums are laid out otherwise
   // (two to a 256-bit register, eight points a step): its results, patch included, must be the SSE2
   // build's bit for bit, for every cell size (padding lanes, the pick table, stepped picks) and for
-  // curved, flat, creased and degenerate cells.
+  // curved, flat, creased, degenerate and lattice (tied nearest points) cells.
 #if SEAMSTREAM_AVX2_KERNELS
   if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "this CPU has no AVX2: only the SSE2 build can run here";
   int compared = 0;
   for (std::uint32_t n = 1; n <= 300; n += (n < 40 ? 1u : 7u))
-    for (int shape = 0; shape < 4; ++shape)
+    for (int shape = 0; shape < 5; ++shape)
       for (std::uint64_t seed = 1; seed <= 3; ++seed) {
         seamstream::g_avx2_disabled = false;
         const FitBits a = cell_fit_bits(n, shape, seed * 31 + n);

@@ -8,6 +8,10 @@
 #include "seamstream/classify/curvature.hpp"
 #include "seamstream/core/lanes.hpp"
 
+#if SEAMSTREAM_AVX2_KERNELS
+#include <immintrin.h>
+#endif
+
 namespace seamstream::classify {
 
 namespace {
@@ -127,6 +131,131 @@ template <class Get>
   return centre;
 }
 
+#if SEAMSTREAM_AVX2_KERNELS
+// gather_centred built for AVX2: eight points a step in 256-bit registers, [block 2g | block 2g + 1],
+// every lane taking the same operations as gather_centred's four-lane code, so the same patch and
+// the same centre bit for bit, in fewer instructions:
+// - a point's first 16 bytes into each half of four registers, then one 4 x 4 transpose per half;
+// - the sums for the mean as each pair of blocks is made (a full block's lanes times 1, exact, so
+//   not multiplied; the padded block's as in nearest_to_mean);
+// - the nearest to the mean per lane over even and over odd blocks at once (the first of the
+//   nearest, strict <), then the two merged: the nearer, on a tie the lower index (the first), as
+//   the one running minimum over all blocks in order would pick (a lane neither ever took stays at
+//   infinity and index 0 in both);
+// - the recentring of full blocks without the product by live (times 1); blocks past the last
+//   padded one straight to their end state (0, not live) instead of far away and then 0.
+// Not forced inline (an AVX2 function does not inline into cell_curvature_body's portable code):
+// GCC inlines it into cell_curvature_avx2, its one caller for each kind of pick.
+// Blocks b and b + 1 of a patch array as eight floats.
+inline float* lanes(F4* a, std::size_t b) noexcept { return reinterpret_cast<float*>(a + b); }
+
+// Two points' first 16 bytes (x, y, z, intensity) as [a | b].
+[[gnu::target("avx2")]] inline __m256 row_avx2(const Point& a, const Point& b) noexcept {
+  return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(&a.x_mm)), _mm_loadu_ps(&b.x_mm), 1);
+}
+
+template <class Get>
+[[gnu::target("avx2")]] std::uint32_t gather_centred_avx2(FitPatch& q, std::uint32_t m, Get get) noexcept {
+  q.m = m;
+  const Point& o = get(0u);
+  const __m256 ox = _mm256_set1_ps(o.x_mm), oy = _mm256_set1_ps(o.y_mm), oz = _mm256_set1_ps(o.z_mm);
+  const __m256 one = _mm256_set1_ps(1.0f), zero = _mm256_setzero_ps();
+  const std::uint32_t full = m / 8, groups = (m + 7) / 8, blocks = (m + 3) / 4;
+  __m128 sx = _mm_setzero_ps(), sy = sx, sz = sx;
+  for (std::uint32_t g = 0; g < groups; ++g) {
+    const std::uint32_t k = g * 8, last = m - 1;
+    __m256 r0, r1, r2, r3;
+    if (g < full) {
+      r0 = row_avx2(get(k), get(k + 4)), r1 = row_avx2(get(k + 1), get(k + 5));
+      r2 = row_avx2(get(k + 2), get(k + 6)), r3 = row_avx2(get(k + 3), get(k + 7));
+    } else {  // the padded group: its padding lanes read the last point, then are set far away
+      const auto at = [&](std::uint32_t i) { return std::min(k + i, last); };
+      r0 = row_avx2(get(at(0)), get(at(4))), r1 = row_avx2(get(at(1)), get(at(5)));
+      r2 = row_avx2(get(at(2)), get(at(6))), r3 = row_avx2(get(at(3)), get(at(7)));
+    }
+    const __m256 t0 = _mm256_unpacklo_ps(r0, r1), t1 = _mm256_unpackhi_ps(r0, r1);
+    const __m256 t2 = _mm256_unpacklo_ps(r2, r3), t3 = _mm256_unpackhi_ps(r2, r3);
+    __m256 x = _mm256_sub_ps(_mm256_shuffle_ps(t0, t2, 0x44), ox);
+    __m256 y = _mm256_sub_ps(_mm256_shuffle_ps(t0, t2, 0xEE), oy);
+    __m256 z = _mm256_sub_ps(_mm256_shuffle_ps(t1, t3, 0x44), oz);
+    __m256 live = one;
+    if (g < full) {
+      sx = _mm_add_ps(_mm_add_ps(sx, _mm256_castps256_ps128(x)), _mm256_extractf128_ps(x, 1));
+      sy = _mm_add_ps(_mm_add_ps(sy, _mm256_castps256_ps128(y)), _mm256_extractf128_ps(y, 1));
+      sz = _mm_add_ps(_mm_add_ps(sz, _mm256_castps256_ps128(z)), _mm256_extractf128_ps(z, 1));
+    } else {
+      const __m256 lane = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
+      const __m256 in = _mm256_cmp_ps(_mm256_add_ps(lane, _mm256_set1_ps(static_cast<float>(k))),
+                                      _mm256_set1_ps(static_cast<float>(m)), _CMP_LT_OQ);
+      const __m256 far = _mm256_set1_ps(1e30f);  // gather's kFar
+      x = _mm256_blendv_ps(far, x, in), y = _mm256_blendv_ps(far, y, in), z = _mm256_blendv_ps(far, z, in);
+      live = _mm256_and_ps(in, one);
+      const __m128 l0 = _mm256_castps256_ps128(live), l1 = _mm256_extractf128_ps(live, 1);
+      sx = _mm_add_ps(sx, _mm_mul_ps(_mm256_castps256_ps128(x), l0));
+      sy = _mm_add_ps(sy, _mm_mul_ps(_mm256_castps256_ps128(y), l0));
+      sz = _mm_add_ps(sz, _mm_mul_ps(_mm256_castps256_ps128(z), l0));
+      if (2 * g + 1 < blocks) {
+        sx = _mm_add_ps(sx, _mm_mul_ps(_mm256_extractf128_ps(x, 1), l1));
+        sy = _mm_add_ps(sy, _mm_mul_ps(_mm256_extractf128_ps(y, 1), l1));
+        sz = _mm_add_ps(sz, _mm_mul_ps(_mm256_extractf128_ps(z, 1), l1));
+      }
+    }
+    _mm256_storeu_ps(lanes(q.x, 2 * g), x);
+    _mm256_storeu_ps(lanes(q.y, 2 * g), y);
+    _mm256_storeu_ps(lanes(q.z, 2 * g), z);
+    _mm256_storeu_ps(lanes(q.live, 2 * g), live);
+  }
+  for (std::size_t b = 2 * groups; b < FitPatch::kBlocks; ++b) {  // past the points: at the origin, not live
+    q.x[b] = q.y[b] = q.z[b] = q.live[b] = splat(0.0f);
+  }
+  // The mean, and per lane the nearest point to it, as nearest_to_mean.
+  const float inv = 1.0f / static_cast<float>(m);
+  const F4 sums = lane_sums(sx, sy, sz, splat(0));
+  const __m256 mx = _mm256_set1_ps(sums[0] * inv), my = _mm256_set1_ps(sums[1] * inv), mz = _mm256_set1_ps(sums[2] * inv);
+  __m256 best = _mm256_set1_ps(std::numeric_limits<float>::infinity()), at = zero;
+  const __m256 lane = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
+  for (std::uint32_t g = 0; g < groups; ++g) {
+    const __m256 dx = _mm256_sub_ps(_mm256_loadu_ps(lanes(q.x, 2 * g)), mx);
+    const __m256 dy = _mm256_sub_ps(_mm256_loadu_ps(lanes(q.y, 2 * g)), my);
+    const __m256 dz = _mm256_sub_ps(_mm256_loadu_ps(lanes(q.z, 2 * g)), mz);
+    const __m256 d = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)), _mm256_mul_ps(dz, dz));
+    const __m256 better = _mm256_cmp_ps(d, best, _CMP_LT_OQ);
+    best = _mm256_blendv_ps(best, d, better);
+    at = _mm256_blendv_ps(at, _mm256_add_ps(lane, _mm256_set1_ps(static_cast<float>(g * 8))), better);
+  }
+  const __m128 be = _mm256_castps256_ps128(best), bo = _mm256_extractf128_ps(best, 1);
+  const __m128 ae = _mm256_castps256_ps128(at), ao = _mm256_extractf128_ps(at, 1);
+  const __m128 odd = _mm_or_ps(_mm_cmplt_ps(bo, be), _mm_and_ps(_mm_cmpeq_ps(bo, be), _mm_cmplt_ps(ao, ae)));
+  const F4 best4 = _mm_blendv_ps(be, bo, odd), at4 = _mm_blendv_ps(ae, ao, odd);
+  std::uint32_t centre = 0;
+  float bd = std::numeric_limits<float>::infinity();
+  for (int l = 0; l < kLanes; ++l) {
+    const auto i = static_cast<std::uint32_t>(at4[l]);
+    if (best4[l] < bd || (best4[l] == bd && i < centre)) {
+      bd = best4[l];
+      centre = i;
+    }
+  }
+  // The origin onto the centre point, as recentre.
+  const __m256 cx = _mm256_set1_ps(q.x[centre / kLanes][centre % kLanes]);
+  const __m256 cy = _mm256_set1_ps(q.y[centre / kLanes][centre % kLanes]);
+  const __m256 cz = _mm256_set1_ps(q.z[centre / kLanes][centre % kLanes]);
+  for (std::uint32_t g = 0; g < groups; ++g) {
+    __m256 x = _mm256_sub_ps(_mm256_loadu_ps(lanes(q.x, 2 * g)), cx);
+    __m256 y = _mm256_sub_ps(_mm256_loadu_ps(lanes(q.y, 2 * g)), cy);
+    __m256 z = _mm256_sub_ps(_mm256_loadu_ps(lanes(q.z, 2 * g)), cz);
+    if (g >= full) {
+      const __m256 live = _mm256_loadu_ps(lanes(q.live, 2 * g));
+      x = _mm256_mul_ps(x, live), y = _mm256_mul_ps(y, live), z = _mm256_mul_ps(z, live);
+    }
+    _mm256_storeu_ps(lanes(q.x, 2 * g), x);
+    _mm256_storeu_ps(lanes(q.y, 2 * g), y);
+    _mm256_storeu_ps(lanes(q.z, 2 * g), z);
+  }
+  return centre;
+}
+#endif
+
 // The fit points of every cell of 6 to kPickTableMax points, made by the compiler (read-only data,
 // 3,690 bytes): up to 30 points all of them, over 30 fit_pick(k, kFitPoints, n). A pick is one byte
 // read instead of the stepping's two dozen instructions (which were most of cell_curvature's cost).
@@ -154,7 +283,37 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
   return r;
 }
 
+// gather_centred, or in the AVX2 build (Wide) gather_centred_avx2.
+template <bool Wide, class Get>
+[[gnu::always_inline]] inline std::uint32_t gather_centred_for(FitPatch& q, std::uint32_t m, Get get) noexcept {
+#if SEAMSTREAM_AVX2_KERNELS
+  if constexpr (Wide) return gather_centred_avx2(q, m, get);
+#endif
+  return gather_centred(q, m, get);
+}
+
+#if SEAMSTREAM_AVX2_KERNELS
+// kPickTable's picks for the AVX2 build as a chunk and a byte offset in it (7,380 bytes more, x86-64
+// only): a pick is two table reads and the chunk's address, not the index's division and product.
+struct PickOffsets {
+  std::uint8_t chunk[kPickTableMax - kPickTableMin + 1][kFitPoints];
+  std::uint16_t byte[kPickTableMax - kPickTableMin + 1][kFitPoints];
+};
+constexpr PickOffsets make_pick_offsets() noexcept {
+  PickOffsets t{};
+  for (std::size_t n = kPickTableMin; n <= kPickTableMax; ++n)
+    for (std::size_t k = 0; k < kFitPoints; ++k) {
+      const std::uint8_t i = kPickTable.idx[n - kPickTableMin][k];
+      t.chunk[n - kPickTableMin][k] = static_cast<std::uint8_t>(i / window::kChunkPoints);
+      t.byte[n - kPickTableMin][k] = static_cast<std::uint16_t>(i % window::kChunkPoints * sizeof(Point));
+    }
+  return t;
+}
+constexpr PickOffsets kPickOffsets = make_pick_offsets();
+#endif
+
 // cell_curvature's steps, forced inline into each of its builds (below).
+template <bool Wide>
 [[gnu::always_inline]] inline CellCurvature cell_curvature_body(const window::CellPoints& pts, FitPatch& q) noexcept {
   const std::uint32_t n = pts.size();
   if (n < 6) return CellCurvature{};
@@ -167,7 +326,7 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
   if (kVectorUnit && m == n) {
     // All of them, read in place (a few instructions fewer than through the table; the Cortex-M7
     // build takes them from the table, one copy of the gathering less in its flash).
-    k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return pts[k]; });
+    k_centre = gather_centred_for<Wide>(q, m, [&](std::uint32_t k) -> const Point& { return pts[k]; });
     return fitted(q, k_centre);
   }
   if (n <= kPickTableMax) {
@@ -176,16 +335,27 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
     const std::uint8_t* idx = kPickTable.idx[n - kPickTableMin];
     const Point* chunk[kPickTableMax / window::kChunkPoints];
     for (std::uint32_t c = 0; c * window::kChunkPoints < n; ++c) chunk[c] = pts.chunk(c);
-    k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& {
-      return chunk[idx[k] / window::kChunkPoints][idx[k] % window::kChunkPoints];
-    });
+#if SEAMSTREAM_AVX2_KERNELS
+    if constexpr (Wide) {
+      const std::uint8_t* pc = kPickOffsets.chunk[n - kPickTableMin];
+      const std::uint16_t* pb = kPickOffsets.byte[n - kPickTableMin];
+      k_centre = gather_centred_avx2(q, m, [&](std::uint32_t k) -> const Point& {
+        return *reinterpret_cast<const Point*>(reinterpret_cast<const char*>(chunk[pc[k]]) + pb[k]);
+      });
+    } else
+#endif
+    {
+      k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& {
+        return chunk[idx[k] / window::kChunkPoints][idx[k] % window::kChunkPoints];
+      });
+    }
     CellCurvature r = fitted(q, k_centre);
     r.centre = idx[k_centre];
     return r;
   }
   std::uint32_t idx[kFitPoints];
   fit_picks(m, n, idx);
-  k_centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return pts[idx[k]]; });
+  k_centre = gather_centred_for<Wide>(q, m, [&](std::uint32_t k) -> const Point& { return pts[idx[k]]; });
   CellCurvature r = fitted(q, k_centre);
   r.centre = idx[k_centre];
   return r;
@@ -195,7 +365,7 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
 // The same steps built for AVX2 (core/lanes.hpp: the same operations, the same bits; the
 // three-operand forms drop register copies).
 [[gnu::target("avx2")]] CellCurvature cell_curvature_avx2(const window::CellPoints& pts, FitPatch& q) noexcept {
-  return cell_curvature_body(pts, q);
+  return cell_curvature_body<true>(pts, q);
 }
 #endif
 
@@ -205,7 +375,7 @@ CellCurvature cell_curvature(const window::CellPoints& pts, FitPatch& q) noexcep
 #if SEAMSTREAM_AVX2_KERNELS
   if (has_avx2()) return cell_curvature_avx2(pts, q);
 #endif
-  return cell_curvature_body(pts, q);
+  return cell_curvature_body<false>(pts, q);
 }
 
 CellCurvature points_curvature(const Point* pts, std::uint32_t n, FitPatch& q) noexcept {
