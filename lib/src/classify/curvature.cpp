@@ -106,12 +106,15 @@ namespace {
 [[gnu::target("avx2")]] inline F4 low_avx2(__m256 a) noexcept { return _mm256_castps256_ps128(a); }
 [[gnu::target("avx2")]] inline F4 high_avx2(__m256 a) noexcept { return _mm256_extractf128_ps(a, 1); }
 
+// Blocks: the patch's blocks when known at compile time (a full patch), 0 when not.
+template <std::size_t Blocks>
 [[gnu::target("avx2")]] void covariance_sums_avx2(const FitPatch& q, float mx, float my, float mz, F4& vxx, F4& vxy, F4& vxz,
                                                   F4& vyy, F4& vyz, F4& vzz) noexcept {
-  const std::size_t blocks = q.blocks();
+  const std::size_t blocks = Blocks != 0 ? Blocks : q.blocks();
   const __m256 mxy = pair_avx2(splat(mx), splat(my));
   const __m128 mzz = _mm_set1_ps(mz);
   __m256 s_xx_yy = _mm256_setzero_ps(), s_xy_yz = s_xx_yy, s_xz_zz = s_xx_yy;
+#pragma GCC unroll 8
   for (std::size_t b = 0; b < blocks; ++b) {
     const __m256 ll = _mm256_broadcast_ps(&q.live[b]);
     const __m256 xy = _mm256_insertf128_ps(_mm256_castps128_ps256(q.x[b]), q.y[b], 1);
@@ -131,14 +134,16 @@ struct QuadricSums {
   F4 v10, v01, v20, v11, v02, v30, v21, v12, v03, v40, v31, v22, v13, v04, x00, x10, x01, x20, x11, x02;
 };
 
+template <std::size_t Blocks>
 [[gnu::target("avx2")]] QuadricSums quadric_sums_avx2(const FitPatch& q, F4 eux, F4 euy, F4 euz, F4 evx, F4 evy, F4 evz, F4 nx,
                                                       F4 ny, F4 nz) noexcept {
-  const std::size_t blocks = q.blocks();
+  const std::size_t blocks = Blocks != 0 ? Blocks : q.blocks();
   const __m256 e1 = pair_avx2(eux, evx), e2 = pair_avx2(euy, evy), e3 = pair_avx2(euz, evz);
   const __m256 n1 = pair_avx2(nx, nx), n2 = pair_avx2(ny, ny), n3 = pair_avx2(nz, nz);
   const __m256 one = _mm256_set1_ps(1.0f);
   __m256 a_u_v = _mm256_setzero_ps(), a_uu_vv = a_u_v, a_uuu_vvv = a_u_v, a_uuv_uvv = a_u_v, a_u4_v4 = a_u_v;
   __m256 a_uuuv_uvvv = a_u_v, a_wu_wv = a_u_v, a_wuu_wvv = a_u_v, a_uv_wuv = a_u_v, a_uuvv_w = a_u_v;
+#pragma GCC unroll 1  // unrolled, its 20 sums and the factors spill: more instructions
   for (std::size_t b = 0; b < blocks; ++b) {
     const __m256 x = _mm256_broadcast_ps(&q.x[b]), y = _mm256_broadcast_ps(&q.y[b]), z = _mm256_broadcast_ps(&q.z[b]);
     const __m256 uv = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(x, e1), _mm256_mul_ps(y, e2)), _mm256_mul_ps(z, e3));  // [u | v]
@@ -174,9 +179,10 @@ struct Moments2 {
 };
 
 // Wide (the AVX2 build only): the same sums, two to a 256-bit register (covariance_sums_avx2).
-template <bool Wide>
+// M: the patch's point count when known at compile time, 0 when not.
+template <bool Wide, std::size_t M = 0>
 [[gnu::always_inline]] inline Moments2 covariance(const FitPatch& q) noexcept {
-  const std::size_t m = q.m, blocks = q.blocks();
+  const std::size_t m = M != 0 ? M : q.m, blocks = (m + kLanes - 1) / kLanes;
   const F4 *qx = q.x, *qy = q.y, *qz = q.z, *live = q.live;
   F4 ax = splat(0), ay = splat(0), az = splat(0);
   for (std::size_t b = 0; b < blocks; ++b) {
@@ -190,7 +196,7 @@ template <bool Wide>
   F4 vxx = splat(0), vxy = splat(0), vxz = splat(0), vyy = splat(0), vyz = splat(0), vzz = splat(0);
 #if SEAMSTREAM_AVX2_KERNELS
   if constexpr (Wide) {
-    covariance_sums_avx2(q, mx, my, mz, vxx, vxy, vxz, vyy, vyz, vzz);
+    covariance_sums_avx2<M != 0 ? (M + kLanes - 1) / kLanes : 0>(q, mx, my, mz, vxx, vxy, vxz, vyy, vyz, vzz);
   } else
 #endif
   {
@@ -251,10 +257,10 @@ template <bool Wide>
 // S(u^i v^j), i + j <= 4, so those are summed instead of 36 products per point. A padding lane
 // sits at the centre (u = v = w = 0) and adds nothing; S(1) is the point count.
 // Wide (the AVX2 build only): the same products and sums, two to a 256-bit register (quadric_sums_avx2).
-template <bool Wide>
+template <bool Wide, std::size_t M>
 [[gnu::always_inline]] inline bool fit_quadric(const FitPatch& q, const Eigen::Vector3f& nrm, const Eigen::Vector3f& eu, const Eigen::Vector3f& ev,
                  float inv_len, Eigen::Matrix<float, 6, 1>* coef) noexcept {
-  const std::size_t m = q.m, blocks = q.blocks();
+  const std::size_t m = M != 0 ? M : q.m, blocks = (m + kLanes - 1) / kLanes;
   const F4 *qx = q.x, *qy = q.y, *qz = q.z;
   F4 v10 = splat(0), v01 = splat(0), v20 = splat(0), v11 = splat(0), v02 = splat(0), v30 = splat(0);
   F4 v21 = splat(0), v12 = splat(0), v03 = splat(0), v40 = splat(0), v31 = splat(0), v22 = splat(0);
@@ -265,7 +271,7 @@ template <bool Wide>
   const F4 nx = splat(nrm.x() * inv_len), ny = splat(nrm.y() * inv_len), nz = splat(nrm.z() * inv_len);
 #if SEAMSTREAM_AVX2_KERNELS
   if constexpr (Wide) {
-    const QuadricSums t = quadric_sums_avx2(q, eux, euy, euz, evx, evy, evz, nx, ny, nz);
+    const QuadricSums t = quadric_sums_avx2<M != 0 ? (M + kLanes - 1) / kLanes : 0>(q, eux, euy, euz, evx, evy, evz, nx, ny, nz);
     v10 = t.v10, v01 = t.v01, v20 = t.v20, v11 = t.v11, v02 = t.v02, v30 = t.v30, v21 = t.v21;
     v12 = t.v12, v03 = t.v03, v40 = t.v40, v31 = t.v31, v22 = t.v22, v13 = t.v13, v04 = t.v04;
     x00 = t.x00, x10 = t.x10, x01 = t.x01, x20 = t.x20, x11 = t.x11, x02 = t.x02;
@@ -372,12 +378,13 @@ namespace {
 
 // fit_centred's steps, forced inline into each of its builds (below). The helpers above are forced
 // inline too, so a build for another instruction set compiles all of the fit for it.
-template <bool Wide>
+// M: the patch's point count when known at compile time (the AVX2 build's full patches), 0 when not.
+template <bool Wide, std::size_t M = 0>
 [[gnu::always_inline]] inline CurvatureResult fit_centred_body(const FitPatch& q) noexcept {
   CurvatureResult r;
-  const std::size_t m = q.m;
+  const std::size_t m = M != 0 ? M : q.m;
   if (m < 6 || m > kFitPoints) return r;
-  const Moments2 c = covariance<Wide>(q);
+  const Moments2 c = covariance<Wide, M>(q);
   const float scale = c.xx + c.yy + c.zz;
   if (!(scale > 0.0f) || !std::isfinite(scale)) return r;
   Eigen::Vector3f nrm, eu, ev;
@@ -385,7 +392,7 @@ template <bool Wide>
   const float len = std::sqrt(scale / static_cast<float>(m));
   const float inv_len = 1.0f / len;
   Eigen::Matrix<float, 6, 1> coef;
-  if (!fit_quadric<Wide>(q, nrm, eu, ev, inv_len, &coef)) return r;
+  if (!fit_quadric<Wide, M>(q, nrm, eu, ev, inv_len, &coef)) return r;
   curvature_of(coef, inv_len, nrm, &r);
   return r;
 }
@@ -394,7 +401,12 @@ template <bool Wide>
 // The same fit built for AVX2 (chosen at run time, core/lanes.hpp): the same operations in the same
 // order (no fused multiply-add: -ffp-contract=off, and AVX2 does not enable FMA), so the same bits;
 // the three-operand forms drop the register copies that were a quarter of its SSE2 code.
-[[gnu::target("avx2")]] CurvatureResult fit_centred_avx2(const FitPatch& q) noexcept { return fit_centred_body<true>(q); }
+// A full patch (a cell of 30 points or more) with its count known at compile time: loops of fixed
+// length, unrolled without their tests.
+[[gnu::target("avx2")]] CurvatureResult fit_centred_avx2(const FitPatch& q) noexcept {
+  if (q.m == kFitPoints) return fit_centred_body<true, kFitPoints>(q);
+  return fit_centred_body<true>(q);
+}
 #endif
 
 }  // namespace
