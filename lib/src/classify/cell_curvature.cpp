@@ -154,8 +154,10 @@ inline float* lanes(F4* a, std::size_t b) noexcept { return reinterpret_cast<flo
   return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(&a.x_mm)), _mm_loadu_ps(&b.x_mm), 1);
 }
 
-template <class Get>
-[[gnu::target("avx2")]] std::uint32_t gather_centred_avx2(FitPatch& q, std::uint32_t m, Get get) noexcept {
+// M: m when known at compile time (kFitPoints, from a cell of more points), 0 when not.
+template <std::uint32_t M, class Get>
+[[gnu::target("avx2")]] std::uint32_t gather_centred_avx2(FitPatch& q, std::uint32_t m_arg, Get get) noexcept {
+  const std::uint32_t m = M != 0 ? M : m_arg;
   q.m = m;
   const Point& o = get(0u);
   const __m256 ox = _mm256_set1_ps(o.x_mm), oy = _mm256_set1_ps(o.y_mm), oz = _mm256_set1_ps(o.z_mm);
@@ -273,10 +275,16 @@ constexpr PickTable make_pick_table() noexcept {
 }
 constexpr PickTable kPickTable = make_pick_table();
 
+// Wide: cell_curvature's AVX2 build, which calls the fit's straight away.
+template <bool Wide>
 CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
   CellCurvature r;
   r.centre = centre;
+#if SEAMSTREAM_AVX2_KERNELS
+  const CurvatureResult c = Wide ? fit_centred_avx2(q) : fit_centred(q);
+#else
   const CurvatureResult c = fit_centred(q);
+#endif
   if (!c.valid) return r;
   r.mean_curvature = c.mean_curvature;
   r.valid = true;
@@ -287,7 +295,7 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
 template <bool Wide, class Get>
 [[gnu::always_inline]] inline std::uint32_t gather_centred_for(FitPatch& q, std::uint32_t m, Get get) noexcept {
 #if SEAMSTREAM_AVX2_KERNELS
-  if constexpr (Wide) return gather_centred_avx2(q, m, get);
+  if constexpr (Wide) return gather_centred_avx2<0>(q, m, get);
 #endif
   return gather_centred(q, m, get);
 }
@@ -327,7 +335,7 @@ template <bool Wide>
     // All of them, read in place (a few instructions fewer than through the table; the Cortex-M7
     // build takes them from the table, one copy of the gathering less in its flash).
     k_centre = gather_centred_for<Wide>(q, m, [&](std::uint32_t k) -> const Point& { return pts[k]; });
-    return fitted(q, k_centre);
+    return fitted<Wide>(q, k_centre);
   }
   if (n <= kPickTableMax) {
     // The cell's chunks once (at most kPickTableMax / kChunkPoints), then a pick is a table byte, a
@@ -339,7 +347,7 @@ template <bool Wide>
     if constexpr (Wide) {
       const std::uint8_t* pc = kPickOffsets.chunk[n - kPickTableMin];
       const std::uint16_t* pb = kPickOffsets.byte[n - kPickTableMin];
-      k_centre = gather_centred_avx2(q, m, [&](std::uint32_t k) -> const Point& {
+      k_centre = gather_centred_avx2<kFitPoints>(q, m, [&](std::uint32_t k) -> const Point& {
         return *reinterpret_cast<const Point*>(reinterpret_cast<const char*>(chunk[pc[k]]) + pb[k]);
       });
     } else
@@ -349,14 +357,19 @@ template <bool Wide>
         return chunk[idx[k] / window::kChunkPoints][idx[k] % window::kChunkPoints];
       });
     }
-    CellCurvature r = fitted(q, k_centre);
+    CellCurvature r = fitted<Wide>(q, k_centre);
     r.centre = idx[k_centre];
     return r;
   }
   std::uint32_t idx[kFitPoints];
   fit_picks(m, n, idx);
-  k_centre = gather_centred_for<Wide>(q, m, [&](std::uint32_t k) -> const Point& { return pts[idx[k]]; });
-  CellCurvature r = fitted(q, k_centre);
+  const auto get = [&](std::uint32_t k) -> const Point& { return pts[idx[k]]; };
+#if SEAMSTREAM_AVX2_KERNELS
+  if constexpr (Wide) k_centre = gather_centred_avx2<kFitPoints>(q, m, get);
+  else
+#endif
+    k_centre = gather_centred(q, m, get);
+  CellCurvature r = fitted<Wide>(q, k_centre);
   r.centre = idx[k_centre];
   return r;
 }
@@ -382,7 +395,7 @@ CellCurvature points_curvature(const Point* pts, std::uint32_t n, FitPatch& q) n
   if (n < 6) return CellCurvature{};
   const std::uint32_t m = std::min<std::uint32_t>(n, static_cast<std::uint32_t>(kFitPoints));
   const std::uint32_t centre = gather_centred(q, m, [&](std::uint32_t k) -> const Point& { return pts[k]; });
-  return fitted(q, centre);
+  return fitted<false>(q, centre);
 }
 
 float cell_off_plane(const window::CellPoints& pts) noexcept {

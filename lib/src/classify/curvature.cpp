@@ -397,6 +397,8 @@ template <bool Wide, std::size_t M = 0>
   return r;
 }
 
+}  // namespace
+
 #if SEAMSTREAM_AVX2_KERNELS
 // The same fit built for AVX2 (chosen at run time, core/lanes.hpp): the same operations in the same
 // order (no fused multiply-add: -ffp-contract=off, and AVX2 does not enable FMA), so the same bits;
@@ -408,8 +410,6 @@ template <bool Wide, std::size_t M = 0>
   return fit_centred_body<true>(q);
 }
 #endif
-
-}  // namespace
 
 CurvatureResult fit_centred(const FitPatch& q) noexcept {
 #if SEAMSTREAM_AVX2_KERNELS

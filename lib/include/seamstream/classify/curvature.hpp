@@ -35,6 +35,11 @@ struct FitPatch {
 /// The fit of fit_mean_curvature over a patch whose coordinates are already relative to the
 /// centre point (which is one of the patch's points).
 CurvatureResult fit_centred(const FitPatch& q) noexcept;
+#if SEAMSTREAM_AVX2_KERNELS
+/// fit_centred's AVX2 build (core/lanes.hpp), the same bits, for a caller that has chosen its own
+/// AVX2 build (cell_curvature's); only where has_avx2().
+CurvatureResult fit_centred_avx2(const FitPatch& q) noexcept;
+#endif
 
 /// Mean squared distance of m points from their PCA plane (the plane of fit_centred), from their
 /// second moments about their mean (xx, xy, xz, yy, yz, zz: sums, not yet divided by m); -1 when
