@@ -136,12 +136,11 @@ template <class Get>
 // every lane taking the same operations as gather_centred's four-lane code, so the same patch and
 // the same centre bit for bit, in fewer instructions:
 // - a point's first 16 bytes into each half of four registers, then one 4 x 4 transpose per half;
-// - the sums for the mean as each pair of blocks is made (a full block's lanes times 1, exact, so
-//   not multiplied; the padded block's as in nearest_to_mean);
+// - the sums for the mean with a full block's product by live (times 1, exact) left out;
 // - the nearest to the mean per lane over even and over odd blocks at once (the first of the
 //   nearest, strict <), then the two merged: the nearer, on a tie the lower index (the first), as
 //   the one running minimum over all blocks in order would pick (a lane neither ever took stays at
-//   infinity and index 0 in both);
+//   infinity and index 0 in both); across the lanes by minima instead of the scalar scan;
 // - the recentring of full blocks without the product by live (times 1); blocks past the last
 //   padded one straight to their end state (0, not live) instead of far away and then 0.
 // Not forced inline (an AVX2 function does not inline into cell_curvature_body's portable code):
@@ -181,26 +180,13 @@ template <std::uint32_t M, class Get>
     __m256 y = _mm256_sub_ps(_mm256_shuffle_ps(t0, t2, 0xEE), oy);
     __m256 z = _mm256_sub_ps(_mm256_shuffle_ps(t1, t3, 0x44), oz);
     __m256 live = one;
-    if (g < full) {
-      sx = _mm_add_ps(_mm_add_ps(sx, _mm256_castps256_ps128(x)), _mm256_extractf128_ps(x, 1));
-      sy = _mm_add_ps(_mm_add_ps(sy, _mm256_castps256_ps128(y)), _mm256_extractf128_ps(y, 1));
-      sz = _mm_add_ps(_mm_add_ps(sz, _mm256_castps256_ps128(z)), _mm256_extractf128_ps(z, 1));
-    } else {
+    if (g >= full) {
       const __m256 lane = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
       const __m256 in = _mm256_cmp_ps(_mm256_add_ps(lane, _mm256_set1_ps(static_cast<float>(k))),
                                       _mm256_set1_ps(static_cast<float>(m)), _CMP_LT_OQ);
       const __m256 far = _mm256_set1_ps(1e30f);  // gather's kFar
       x = _mm256_blendv_ps(far, x, in), y = _mm256_blendv_ps(far, y, in), z = _mm256_blendv_ps(far, z, in);
       live = _mm256_and_ps(in, one);
-      const __m128 l0 = _mm256_castps256_ps128(live), l1 = _mm256_extractf128_ps(live, 1);
-      sx = _mm_add_ps(sx, _mm_mul_ps(_mm256_castps256_ps128(x), l0));
-      sy = _mm_add_ps(sy, _mm_mul_ps(_mm256_castps256_ps128(y), l0));
-      sz = _mm_add_ps(sz, _mm_mul_ps(_mm256_castps256_ps128(z), l0));
-      if (2 * g + 1 < blocks) {
-        sx = _mm_add_ps(sx, _mm_mul_ps(_mm256_extractf128_ps(x, 1), l1));
-        sy = _mm_add_ps(sy, _mm_mul_ps(_mm256_extractf128_ps(y, 1), l1));
-        sz = _mm_add_ps(sz, _mm_mul_ps(_mm256_extractf128_ps(z, 1), l1));
-      }
     }
     _mm256_storeu_ps(lanes(q.x, 2 * g), x);
     _mm256_storeu_ps(lanes(q.y, 2 * g), y);
@@ -210,7 +196,17 @@ template <std::uint32_t M, class Get>
   for (std::size_t b = 2 * groups; b < FitPatch::kBlocks; ++b) {  // past the points: at the origin, not live
     q.x[b] = q.y[b] = q.z[b] = q.live[b] = splat(0.0f);
   }
-  // The mean, and per lane the nearest point to it, as nearest_to_mean.
+  // The mean (a full block's product by live left out: times 1), and per lane the nearest point to
+  // it, as nearest_to_mean.
+  for (std::uint32_t b = 0; b < blocks; ++b) {
+    if (b < m / kLanes) {
+      sx = _mm_add_ps(sx, q.x[b]), sy = _mm_add_ps(sy, q.y[b]), sz = _mm_add_ps(sz, q.z[b]);
+    } else {
+      sx = _mm_add_ps(sx, _mm_mul_ps(q.x[b], q.live[b]));
+      sy = _mm_add_ps(sy, _mm_mul_ps(q.y[b], q.live[b]));
+      sz = _mm_add_ps(sz, _mm_mul_ps(q.z[b], q.live[b]));
+    }
+  }
   const float inv = 1.0f / static_cast<float>(m);
   const F4 sums = lane_sums(sx, sy, sz, splat(0));
   const __m256 mx = _mm256_set1_ps(sums[0] * inv), my = _mm256_set1_ps(sums[1] * inv), mz = _mm256_set1_ps(sums[2] * inv);
@@ -228,16 +224,16 @@ template <std::uint32_t M, class Get>
   const __m128 be = _mm256_castps256_ps128(best), bo = _mm256_extractf128_ps(best, 1);
   const __m128 ae = _mm256_castps256_ps128(at), ao = _mm256_extractf128_ps(at, 1);
   const __m128 odd = _mm_or_ps(_mm_cmplt_ps(bo, be), _mm_and_ps(_mm_cmpeq_ps(bo, be), _mm_cmplt_ps(ao, ae)));
-  const F4 best4 = _mm_blendv_ps(be, bo, odd), at4 = _mm_blendv_ps(ae, ao, odd);
-  std::uint32_t centre = 0;
-  float bd = std::numeric_limits<float>::infinity();
-  for (int l = 0; l < kLanes; ++l) {
-    const auto i = static_cast<std::uint32_t>(at4[l]);
-    if (best4[l] < bd || (best4[l] == bd && i < centre)) {
-      bd = best4[l];
-      centre = i;
-    }
-  }
+  const __m128 best4 = _mm_blendv_ps(be, bo, odd), at4 = _mm_blendv_ps(ae, ao, odd);
+  // Across the lanes the nearest, the lowest index on a tie: nearest_to_mean's scan (which, from
+  // infinity and index 0, ends at the least distance and the least index having it; index 0 when
+  // every lane is at infinity, whose indices are all 0). No lane holds a NaN or a -0.
+  __m128 near = _mm_min_ps(best4, _mm_shuffle_ps(best4, best4, 0x4E));
+  near = _mm_min_ps(near, _mm_shuffle_ps(near, near, 0xB1));
+  __m128 first = _mm_blendv_ps(_mm_set1_ps(std::numeric_limits<float>::infinity()), at4, _mm_cmpeq_ps(best4, near));
+  first = _mm_min_ps(first, _mm_shuffle_ps(first, first, 0x4E));
+  first = _mm_min_ps(first, _mm_shuffle_ps(first, first, 0xB1));
+  const auto centre = static_cast<std::uint32_t>(_mm_cvttss_si32(first));
   // The origin onto the centre point, as recentre.
   const __m256 cx = _mm256_set1_ps(q.x[centre / kLanes][centre % kLanes]);
   const __m256 cy = _mm256_set1_ps(q.y[centre / kLanes][centre % kLanes]);
