@@ -91,6 +91,16 @@ CurvatureResult fit_mean_curvature(const Point* pts, std::size_t n, std::size_t 
 
 namespace {
 
+// The fit points' second moments about their mean.
+struct Moments2 {
+  float xx, xy, xz, yy, yz, zz;
+};
+
+// The sums S(u^i v^j) (s) and S(w u^i v^j) (w) of fit_quadric.
+struct QuadricMoments {
+  float s10, s01, s20, s11, s02, s30, s21, s12, s03, s40, s31, s22, s13, s04, w00, w10, w01, w20, w11, w02;
+};
+
 #if SEAMSTREAM_AVX2_KERNELS
 // The AVX2 build's sums of the covariance and of the quadric's moments: two four-lane sums to a
 // 256-bit register, [low | high], each lane taking the same products and sums in the same order as
@@ -103,13 +113,19 @@ namespace {
 [[gnu::target("avx2")]] inline __m256 pair_avx2(F4 lo, F4 hi) noexcept {
   return _mm256_insertf128_ps(_mm256_castps128_ps256(lo), hi, 1);
 }
-[[gnu::target("avx2")]] inline F4 low_avx2(__m256 a) noexcept { return _mm256_castps256_ps128(a); }
-[[gnu::target("avx2")]] inline F4 high_avx2(__m256 a) noexcept { return _mm256_extractf128_ps(a, 1); }
+// lane_sums of each half: [lane_sum(a.lo), .. lane_sum(d.lo) | lane_sum(a.hi), .. lane_sum(d.hi)],
+// bit for bit (the same transposition, within each half, and the same three additions).
+[[gnu::target("avx2")]] inline __m256 lane_sums_avx2(__m256 a, __m256 b, __m256 c, __m256 d) noexcept {
+  const __m256 ab_lo = _mm256_unpacklo_ps(a, b), ab_hi = _mm256_unpackhi_ps(a, b);
+  const __m256 cd_lo = _mm256_unpacklo_ps(c, d), cd_hi = _mm256_unpackhi_ps(c, d);
+  const __m256 l0 = _mm256_shuffle_ps(ab_lo, cd_lo, 0x44), l1 = _mm256_shuffle_ps(ab_lo, cd_lo, 0xEE);
+  const __m256 l2 = _mm256_shuffle_ps(ab_hi, cd_hi, 0x44), l3 = _mm256_shuffle_ps(ab_hi, cd_hi, 0xEE);
+  return _mm256_add_ps(_mm256_add_ps(l0, l1), _mm256_add_ps(l2, l3));
+}
 
 // Blocks: the patch's blocks when known at compile time (a full patch), 0 when not.
 template <std::size_t Blocks>
-[[gnu::target("avx2")]] void covariance_sums_avx2(const FitPatch& q, float mx, float my, float mz, F4& vxx, F4& vxy, F4& vxz,
-                                                  F4& vyy, F4& vyz, F4& vzz) noexcept {
+[[gnu::target("avx2")]] Moments2 covariance_sums_avx2(const FitPatch& q, float mx, float my, float mz) noexcept {
   const std::size_t blocks = Blocks != 0 ? Blocks : q.blocks();
   const __m256 mxy = pair_avx2(splat(mx), splat(my));
   const __m128 mzz = _mm_set1_ps(mz);
@@ -125,17 +141,14 @@ template <std::size_t Blocks>
     s_xy_yz = _mm256_add_ps(s_xy_yz, _mm256_mul_ps(dxy, _mm256_permute2f128_ps(dxy, dzz, 0x21)));  // [dx dy | dy dz]
     s_xz_zz = _mm256_add_ps(s_xz_zz, _mm256_mul_ps(_mm256_blend_ps(dxy, dzz, 0xF0), dzz));        // [dx dz | dz dz]
   }
-  vxx = low_avx2(s_xx_yy), vyy = high_avx2(s_xx_yy);
-  vxy = low_avx2(s_xy_yz), vyz = high_avx2(s_xy_yz);
-  vxz = low_avx2(s_xz_zz), vzz = high_avx2(s_xz_zz);
+  alignas(32) float r[8];
+  _mm256_store_ps(r, lane_sums_avx2(s_xx_yy, s_xy_yz, s_xz_zz, s_xz_zz));  // xx xy xz - | yy yz zz -
+  return Moments2{r[0], r[1], r[2], r[4], r[5], r[6]};
 }
 
-struct QuadricSums {
-  F4 v10, v01, v20, v11, v02, v30, v21, v12, v03, v40, v31, v22, v13, v04, x00, x10, x01, x20, x11, x02;
-};
 
 template <std::size_t Blocks>
-[[gnu::target("avx2")]] QuadricSums quadric_sums_avx2(const FitPatch& q, F4 eux, F4 euy, F4 euz, F4 evx, F4 evy, F4 evz, F4 nx,
+[[gnu::target("avx2")]] QuadricMoments quadric_sums_avx2(const FitPatch& q, F4 eux, F4 euy, F4 euz, F4 evx, F4 evy, F4 evz, F4 nx,
                                                       F4 ny, F4 nz) noexcept {
   const std::size_t blocks = Blocks != 0 ? Blocks : q.blocks();
   const __m256 e1 = pair_avx2(eux, evx), e2 = pair_avx2(euy, evy), e3 = pair_avx2(euz, evz);
@@ -163,20 +176,18 @@ template <std::size_t Blocks>
     a_uuvv_w = _mm256_add_ps(a_uuvv_w, _mm256_mul_ps(_mm256_blend_ps(sq, ww, 0xF0),
                                                      _mm256_permute2f128_ps(sq, one, 0x21)));  // [v22 | x00]: [uu | w] [vv | 1]
   }
-  QuadricSums t;
-  t.v10 = low_avx2(a_u_v), t.v01 = high_avx2(a_u_v), t.v20 = low_avx2(a_uu_vv), t.v02 = high_avx2(a_uu_vv);
-  t.v30 = low_avx2(a_uuu_vvv), t.v03 = high_avx2(a_uuu_vvv), t.v21 = low_avx2(a_uuv_uvv), t.v12 = high_avx2(a_uuv_uvv);
-  t.v40 = low_avx2(a_u4_v4), t.v04 = high_avx2(a_u4_v4), t.v31 = low_avx2(a_uuuv_uvvv), t.v13 = high_avx2(a_uuuv_uvvv);
-  t.x10 = low_avx2(a_wu_wv), t.x01 = high_avx2(a_wu_wv), t.x20 = low_avx2(a_wuu_wvv), t.x02 = high_avx2(a_wuu_wvv);
-  t.v11 = low_avx2(a_uv_wuv), t.x11 = high_avx2(a_uv_wuv), t.v22 = low_avx2(a_uuvv_w), t.x00 = high_avx2(a_uuvv_w);
+  // Twenty lane sums in three transpositions of eight.
+  alignas(32) float r[24];
+  _mm256_store_ps(r, lane_sums_avx2(a_u_v, a_uu_vv, a_uuu_vvv, a_uuv_uvv));       // v10 v20 v30 v21 | v01 v02 v03 v12
+  _mm256_store_ps(r + 8, lane_sums_avx2(a_u4_v4, a_uuuv_uvvv, a_wu_wv, a_wuu_wvv));  // v40 v31 x10 x20 | v04 v13 x01 x02
+  _mm256_store_ps(r + 16, lane_sums_avx2(a_uv_wuv, a_uuvv_w, one, one));              // v11 v22 - - | x11 x00 - -
+  QuadricMoments t;
+  t.s10 = r[0], t.s20 = r[1], t.s30 = r[2], t.s21 = r[3], t.s01 = r[4], t.s02 = r[5], t.s03 = r[6], t.s12 = r[7];
+  t.s40 = r[8], t.s31 = r[9], t.w10 = r[10], t.w20 = r[11], t.s04 = r[12], t.s13 = r[13], t.w01 = r[14], t.w02 = r[15];
+  t.s11 = r[16], t.s22 = r[17], t.w11 = r[20], t.w00 = r[21];
   return t;
 }
 #endif
-
-// The fit points' second moments about their mean.
-struct Moments2 {
-  float xx, xy, xz, yy, yz, zz;
-};
 
 // Wide (the AVX2 build only): the same sums, two to a 256-bit register (covariance_sums_avx2).
 // M: the patch's point count when known at compile time, 0 when not.
@@ -193,13 +204,13 @@ template <bool Wide, std::size_t M = 0>
   const float inv_m = 1.0f / static_cast<float>(m);
   const F4 a3 = lane_sums(ax, ay, az, splat(0));
   const float mx = a3[0] * inv_m, my = a3[1] * inv_m, mz = a3[2] * inv_m;
-  F4 vxx = splat(0), vxy = splat(0), vxz = splat(0), vyy = splat(0), vyz = splat(0), vzz = splat(0);
 #if SEAMSTREAM_AVX2_KERNELS
   if constexpr (Wide) {
-    covariance_sums_avx2<M != 0 ? (M + kLanes - 1) / kLanes : 0>(q, mx, my, mz, vxx, vxy, vxz, vyy, vyz, vzz);
+    return covariance_sums_avx2<M != 0 ? (M + kLanes - 1) / kLanes : 0>(q, mx, my, mz);
   } else
 #endif
   {
+    F4 vxx = splat(0), vxy = splat(0), vxz = splat(0), vyy = splat(0), vyz = splat(0), vzz = splat(0);
     for (std::size_t b = 0; b < blocks; ++b) {
       const F4 dx = (qx[b] - mx) * live[b], dy = (qy[b] - my) * live[b], dz = (qz[b] - mz) * live[b];
       vxx += dx * dx;
@@ -209,9 +220,9 @@ template <bool Wide, std::size_t M = 0>
       vyz += dy * dz;
       vzz += dz * dz;
     }
+    const F4 c0 = lane_sums(vxx, vxy, vxz, vyy), c1 = lane_sums(vyz, vzz, splat(0), splat(0));
+    return Moments2{c0[0], c0[1], c0[2], c0[3], c1[0], c1[1]};
   }
-  const F4 c0 = lane_sums(vxx, vxy, vxz, vyy), c1 = lane_sums(vyz, vzz, splat(0), splat(0));
-  return Moments2{c0[0], c0[1], c0[2], c0[3], c1[0], c1[1]};
 }
 
 // PCA frame of the fit points. The normal starts as the least-squares plane normal solved along
@@ -262,22 +273,20 @@ template <bool Wide, std::size_t M>
                  float inv_len, Eigen::Matrix<float, 6, 1>* coef) noexcept {
   const std::size_t m = M != 0 ? M : q.m, blocks = (m + kLanes - 1) / kLanes;
   const F4 *qx = q.x, *qy = q.y, *qz = q.z;
-  F4 v10 = splat(0), v01 = splat(0), v20 = splat(0), v11 = splat(0), v02 = splat(0), v30 = splat(0);
-  F4 v21 = splat(0), v12 = splat(0), v03 = splat(0), v40 = splat(0), v31 = splat(0), v22 = splat(0);
-  F4 v13 = splat(0), v04 = splat(0);
-  F4 x00 = splat(0), x10 = splat(0), x01 = splat(0), x20 = splat(0), x11 = splat(0), x02 = splat(0);
   const F4 eux = splat(eu.x() * inv_len), euy = splat(eu.y() * inv_len), euz = splat(eu.z() * inv_len);
   const F4 evx = splat(ev.x() * inv_len), evy = splat(ev.y() * inv_len), evz = splat(ev.z() * inv_len);
   const F4 nx = splat(nrm.x() * inv_len), ny = splat(nrm.y() * inv_len), nz = splat(nrm.z() * inv_len);
+  QuadricMoments t;
 #if SEAMSTREAM_AVX2_KERNELS
   if constexpr (Wide) {
-    const QuadricSums t = quadric_sums_avx2<M != 0 ? (M + kLanes - 1) / kLanes : 0>(q, eux, euy, euz, evx, evy, evz, nx, ny, nz);
-    v10 = t.v10, v01 = t.v01, v20 = t.v20, v11 = t.v11, v02 = t.v02, v30 = t.v30, v21 = t.v21;
-    v12 = t.v12, v03 = t.v03, v40 = t.v40, v31 = t.v31, v22 = t.v22, v13 = t.v13, v04 = t.v04;
-    x00 = t.x00, x10 = t.x10, x01 = t.x01, x20 = t.x20, x11 = t.x11, x02 = t.x02;
+    t = quadric_sums_avx2<M != 0 ? (M + kLanes - 1) / kLanes : 0>(q, eux, euy, euz, evx, evy, evz, nx, ny, nz);
   } else
 #endif
   {
+    F4 v10 = splat(0), v01 = splat(0), v20 = splat(0), v11 = splat(0), v02 = splat(0), v30 = splat(0);
+    F4 v21 = splat(0), v12 = splat(0), v03 = splat(0), v40 = splat(0), v31 = splat(0), v22 = splat(0);
+    F4 v13 = splat(0), v04 = splat(0);
+    F4 x00 = splat(0), x10 = splat(0), x01 = splat(0), x20 = splat(0), x11 = splat(0), x02 = splat(0);
     for (std::size_t b = 0; b < blocks; ++b) {
       const F4 u = qx[b] * eux + qy[b] * euy + qz[b] * euz;
       const F4 v = qx[b] * evx + qy[b] * evy + qz[b] * evz;
@@ -304,16 +313,19 @@ template <bool Wide, std::size_t M>
       x11 += w * uv;
       x02 += w * vv;
     }
+    const F4 m0 = lane_sums(v10, v01, v20, v11), m1 = lane_sums(v02, v30, v21, v12);
+    const F4 m2 = lane_sums(v03, v40, v31, v22), m3 = lane_sums(v13, v04, x00, x10);
+    const F4 m4 = lane_sums(x01, x20, x11, x02);
+    t.s10 = m0[0], t.s01 = m0[1], t.s20 = m0[2], t.s11 = m0[3], t.s02 = m1[0], t.s30 = m1[1], t.s21 = m1[2];
+    t.s12 = m1[3], t.s03 = m2[0], t.s40 = m2[1], t.s31 = m2[2], t.s22 = m2[3], t.s13 = m3[0], t.s04 = m3[1];
+    t.w00 = m3[2], t.w10 = m3[3], t.w01 = m4[0], t.w20 = m4[1], t.w11 = m4[2], t.w02 = m4[3];
   }
-  const F4 m0 = lane_sums(v10, v01, v20, v11), m1 = lane_sums(v02, v30, v21, v12);
-  const F4 m2 = lane_sums(v03, v40, v31, v22), m3 = lane_sums(v13, v04, x00, x10);
-  const F4 m4 = lane_sums(x01, x20, x11, x02);
-  const float s00 = static_cast<float>(m), s10 = m0[0], s01 = m0[1], s20 = m0[2];
-  const float s11 = m0[3], s02 = m1[0], s30 = m1[1], s21 = m1[2];
-  const float s12 = m1[3], s03 = m2[0], s40 = m2[1], s31 = m2[2];
-  const float s22 = m2[3], s13 = m3[0], s04 = m3[1];
-  const float w00 = m3[2], w10 = m3[3], w01 = m4[0], w20 = m4[1];
-  const float w11 = m4[2], w02 = m4[3];
+  const float s00 = static_cast<float>(m), s10 = t.s10, s01 = t.s01, s20 = t.s20;
+  const float s11 = t.s11, s02 = t.s02, s30 = t.s30, s21 = t.s21;
+  const float s12 = t.s12, s03 = t.s03, s40 = t.s40, s31 = t.s31;
+  const float s22 = t.s22, s13 = t.s13, s04 = t.s04;
+  const float w00 = t.w00, w10 = t.w10, w01 = t.w01, w20 = t.w20;
+  const float w11 = t.w11, w02 = t.w02;
   // Rows/columns ordered (u^2, uv, v^2, u, v, 1).
   Eigen::Matrix<float, 6, 6> ata;
   ata << s40, s31, s22, s30, s21, s20,
