@@ -326,7 +326,8 @@ FitBits cell_fit_bits(std::uint32_t n, int shape, std::uint64_t seed) {
       else if (shape == 3) v.push_back({a, 0.5f * a, 0.25f * a, 0, 0});          // collinear
       else {  // rows of 4 on a bowl about the middle, not posed: points equally near the mean (ties) in
               // one lane of two blocks and across lanes
-        const float l = static_cast<float>(i % 4), r = static_cast<float>(i / 4), mid = static_cast<float>((n + 3) / 4 - 1) * 0.5f;
+        const std::uint32_t lane = i % 4, row = i / 4, rows = (n + 3) / 4;
+        const float l = static_cast<float>(lane), r = static_cast<float>(row), mid = static_cast<float>(rows - 1) * 0.5f;
         v.push_back({1000.0f + l, 20.0f + r, 40.0f + 0.25f * ((l - 1.5f) * (l - 1.5f) + (r - mid) * (r - mid)), 0, 0});
       }
     }

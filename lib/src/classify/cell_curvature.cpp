@@ -146,7 +146,7 @@ template <class Get>
 // Not forced inline (an AVX2 function does not inline into cell_curvature_body's portable code):
 // GCC inlines it into cell_curvature_avx2, its one caller for each kind of pick.
 // Blocks b and b + 1 of a patch array as eight floats.
-inline float* lanes(F4* a, std::size_t b) noexcept { return reinterpret_cast<float*>(a + b); }
+inline float* lanes(F4* a, std::uint32_t b) noexcept { return reinterpret_cast<float*>(a + b); }
 
 // Two points' first 16 bytes (x, y, z, intensity) as [a | b].
 [[gnu::target("avx2")]] inline __m256 row_avx2(const Point& a, const Point& b) noexcept {
@@ -193,7 +193,7 @@ template <std::uint32_t M, class Get>
     _mm256_storeu_ps(lanes(q.z, 2 * g), z);
     _mm256_storeu_ps(lanes(q.live, 2 * g), live);
   }
-  for (std::size_t b = 2 * groups; b < FitPatch::kBlocks; ++b) {  // past the points: at the origin, not live
+  for (std::size_t b = static_cast<std::size_t>(groups) * 2; b < FitPatch::kBlocks; ++b) {  // past the points: at the origin, not live
     q.x[b] = q.y[b] = q.z[b] = q.live[b] = splat(0.0f);
   }
   // The mean (a full block's product by live left out: times 1), and per lane the nearest point to
