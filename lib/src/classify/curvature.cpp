@@ -6,6 +6,10 @@
 
 #include "seamstream/core/lanes.hpp"
 
+#if SEAMSTREAM_AVX2_KERNELS
+#include <immintrin.h>
+#endif
+
 namespace seamstream {
 
 namespace {
@@ -92,8 +96,104 @@ struct Moments2 {
   float xx, xy, xz, yy, yz, zz;
 };
 
+// The sums S(u^i v^j) (s) and S(w u^i v^j) (w) of fit_quadric.
+struct QuadricMoments {
+  float s10, s01, s20, s11, s02, s30, s21, s12, s03, s40, s31, s22, s13, s04, w00, w10, w01, w20, w11, w02;
+};
+
+#if SEAMSTREAM_AVX2_KERNELS
+// The AVX2 build's sums of the covariance and of the quadric's moments: two four-lane sums to a
+// 256-bit register, [low | high], each lane taking the same products and sums in the same order as
+// the four-lane loops (covariance, fit_quadric), so the same bits in fewer instructions (the
+// quadric's 20 sums and 9 factors did not fit in 16 registers: 69 instructions a block, 43 here).
+// Products commute bit for bit (v u is u v), and a sum whose partner lane has nothing to add takes
+// its term times 1 (exact). Intrinsics for the 128-bit broadcast and insert from memory (compiler
+// vectors took a load and a shuffle for each); not forced inline (an AVX2 function does not inline
+// into the fit's portable body), GCC inlines them into fit_centred_avx2, their one caller.
+[[gnu::target("avx2")]] inline __m256 pair_avx2(F4 lo, F4 hi) noexcept {
+  return _mm256_insertf128_ps(_mm256_castps128_ps256(lo), hi, 1);
+}
+// lane_sums of each half: [lane_sum(a.lo), .. lane_sum(d.lo) | lane_sum(a.hi), .. lane_sum(d.hi)],
+// bit for bit (the same transposition, within each half, and the same three additions).
+[[gnu::target("avx2")]] inline __m256 lane_sums_avx2(__m256 a, __m256 b, __m256 c, __m256 d) noexcept {
+  const __m256 ab_lo = _mm256_unpacklo_ps(a, b), ab_hi = _mm256_unpackhi_ps(a, b);
+  const __m256 cd_lo = _mm256_unpacklo_ps(c, d), cd_hi = _mm256_unpackhi_ps(c, d);
+  const __m256 l0 = _mm256_shuffle_ps(ab_lo, cd_lo, 0x44), l1 = _mm256_shuffle_ps(ab_lo, cd_lo, 0xEE);
+  const __m256 l2 = _mm256_shuffle_ps(ab_hi, cd_hi, 0x44), l3 = _mm256_shuffle_ps(ab_hi, cd_hi, 0xEE);
+  return _mm256_add_ps(_mm256_add_ps(l0, l1), _mm256_add_ps(l2, l3));
+}
+
+// Blocks: the patch's blocks when known at compile time (a full patch), 0 when not.
+template <std::size_t Blocks>
+[[gnu::target("avx2")]] Moments2 covariance_sums_avx2(const FitPatch& q, float mx, float my, float mz) noexcept {
+  const std::size_t blocks = Blocks != 0 ? Blocks : q.blocks();
+  const __m256 mxy = pair_avx2(splat(mx), splat(my));
+  const __m128 mzz = _mm_set1_ps(mz);
+  __m256 s_xx_yy = _mm256_setzero_ps(), s_xy_yz = s_xx_yy, s_xz_zz = s_xx_yy;
+#pragma GCC unroll 8
+  for (std::size_t b = 0; b < blocks; ++b) {
+    const __m256 ll = _mm256_broadcast_ps(&q.live[b]);
+    const __m256 xy = _mm256_insertf128_ps(_mm256_castps128_ps256(q.x[b]), q.y[b], 1);
+    const __m256 dxy = _mm256_mul_ps(_mm256_sub_ps(xy, mxy), ll);                           // [dx | dy]
+    const __m128 dz = _mm_mul_ps(_mm_sub_ps(q.z[b], mzz), _mm256_castps256_ps128(ll));
+    const __m256 dzz = _mm256_insertf128_ps(_mm256_castps128_ps256(dz), dz, 1);              // [dz | dz]
+    s_xx_yy = _mm256_add_ps(s_xx_yy, _mm256_mul_ps(dxy, dxy));
+    s_xy_yz = _mm256_add_ps(s_xy_yz, _mm256_mul_ps(dxy, _mm256_permute2f128_ps(dxy, dzz, 0x21)));  // [dx dy | dy dz]
+    s_xz_zz = _mm256_add_ps(s_xz_zz, _mm256_mul_ps(_mm256_blend_ps(dxy, dzz, 0xF0), dzz));        // [dx dz | dz dz]
+  }
+  alignas(32) float r[8];
+  _mm256_store_ps(r, lane_sums_avx2(s_xx_yy, s_xy_yz, s_xz_zz, s_xz_zz));  // xx xy xz - | yy yz zz -
+  return Moments2{r[0], r[1], r[2], r[4], r[5], r[6]};
+}
+
+
+template <std::size_t Blocks>
+[[gnu::target("avx2")]] QuadricMoments quadric_sums_avx2(const FitPatch& q, F4 eux, F4 euy, F4 euz, F4 evx, F4 evy, F4 evz, F4 nx,
+                                                      F4 ny, F4 nz) noexcept {
+  const std::size_t blocks = Blocks != 0 ? Blocks : q.blocks();
+  const __m256 e1 = pair_avx2(eux, evx), e2 = pair_avx2(euy, evy), e3 = pair_avx2(euz, evz);
+  const __m256 n1 = pair_avx2(nx, nx), n2 = pair_avx2(ny, ny), n3 = pair_avx2(nz, nz);
+  const __m256 one = _mm256_set1_ps(1.0f);
+  __m256 a_u_v = _mm256_setzero_ps(), a_uu_vv = a_u_v, a_uuu_vvv = a_u_v, a_uuv_uvv = a_u_v, a_u4_v4 = a_u_v;
+  __m256 a_uuuv_uvvv = a_u_v, a_wu_wv = a_u_v, a_wuu_wvv = a_u_v, a_uv_wuv = a_u_v, a_uuvv_w = a_u_v;
+#pragma GCC unroll 1  // unrolled, its 20 sums and the factors spill: more instructions
+  for (std::size_t b = 0; b < blocks; ++b) {
+    const __m256 x = _mm256_broadcast_ps(&q.x[b]), y = _mm256_broadcast_ps(&q.y[b]), z = _mm256_broadcast_ps(&q.z[b]);
+    const __m256 uv = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(x, e1), _mm256_mul_ps(y, e2)), _mm256_mul_ps(z, e3));  // [u | v]
+    const __m256 ww = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(x, n1), _mm256_mul_ps(y, n2)), _mm256_mul_ps(z, n3));  // [w | w]
+    const __m256 vu = _mm256_permute2f128_ps(uv, uv, 0x01);
+    const __m256 sq = _mm256_mul_ps(uv, uv);  // [uu | vv]
+    const __m256 cr = _mm256_mul_ps(uv, vu);  // [uv | uv]
+    a_u_v = _mm256_add_ps(a_u_v, uv);                                // [v10 | v01]
+    a_uu_vv = _mm256_add_ps(a_uu_vv, sq);                            // [v20 | v02]
+    a_uuu_vvv = _mm256_add_ps(a_uuu_vvv, _mm256_mul_ps(sq, uv));     // [v30 | v03]
+    a_uuv_uvv = _mm256_add_ps(a_uuv_uvv, _mm256_mul_ps(sq, vu));     // [v21 | v12]
+    a_u4_v4 = _mm256_add_ps(a_u4_v4, _mm256_mul_ps(sq, sq));         // [v40 | v04]
+    a_uuuv_uvvv = _mm256_add_ps(a_uuuv_uvvv, _mm256_mul_ps(sq, cr)); // [v31 | v13]
+    a_wu_wv = _mm256_add_ps(a_wu_wv, _mm256_mul_ps(ww, uv));         // [x10 | x01]
+    a_wuu_wvv = _mm256_add_ps(a_wuu_wvv, _mm256_mul_ps(ww, sq));     // [x20 | x02]
+    a_uv_wuv = _mm256_add_ps(a_uv_wuv, _mm256_mul_ps(cr, _mm256_blend_ps(ww, one, 0x0F)));  // [v11 | x11]: [uv | uv] [1 | w]
+    a_uuvv_w = _mm256_add_ps(a_uuvv_w, _mm256_mul_ps(_mm256_blend_ps(sq, ww, 0xF0),
+                                                     _mm256_permute2f128_ps(sq, one, 0x21)));  // [v22 | x00]: [uu | w] [vv | 1]
+  }
+  // Twenty lane sums in three transpositions of eight.
+  alignas(32) float r[24];
+  _mm256_store_ps(r, lane_sums_avx2(a_u_v, a_uu_vv, a_uuu_vvv, a_uuv_uvv));       // v10 v20 v30 v21 | v01 v02 v03 v12
+  _mm256_store_ps(r + 8, lane_sums_avx2(a_u4_v4, a_uuuv_uvvv, a_wu_wv, a_wuu_wvv));  // v40 v31 x10 x20 | v04 v13 x01 x02
+  _mm256_store_ps(r + 16, lane_sums_avx2(a_uv_wuv, a_uuvv_w, one, one));              // v11 v22 - - | x11 x00 - -
+  QuadricMoments t;
+  t.s10 = r[0], t.s20 = r[1], t.s30 = r[2], t.s21 = r[3], t.s01 = r[4], t.s02 = r[5], t.s03 = r[6], t.s12 = r[7];
+  t.s40 = r[8], t.s31 = r[9], t.w10 = r[10], t.w20 = r[11], t.s04 = r[12], t.s13 = r[13], t.w01 = r[14], t.w02 = r[15];
+  t.s11 = r[16], t.s22 = r[17], t.w11 = r[20], t.w00 = r[21];
+  return t;
+}
+#endif
+
+// Wide (the AVX2 build only): the same sums, two to a 256-bit register (covariance_sums_avx2).
+// M: the patch's point count when known at compile time, 0 when not.
+template <bool Wide, std::size_t M = 0>
 [[gnu::always_inline]] inline Moments2 covariance(const FitPatch& q) noexcept {
-  const std::size_t m = q.m, blocks = q.blocks();
+  const std::size_t m = M != 0 ? M : q.m, blocks = (m + kLanes - 1) / kLanes;
   const F4 *qx = q.x, *qy = q.y, *qz = q.z, *live = q.live;
   F4 ax = splat(0), ay = splat(0), az = splat(0);
   for (std::size_t b = 0; b < blocks; ++b) {
@@ -104,18 +204,25 @@ struct Moments2 {
   const float inv_m = 1.0f / static_cast<float>(m);
   const F4 a3 = lane_sums(ax, ay, az, splat(0));
   const float mx = a3[0] * inv_m, my = a3[1] * inv_m, mz = a3[2] * inv_m;
-  F4 vxx = splat(0), vxy = splat(0), vxz = splat(0), vyy = splat(0), vyz = splat(0), vzz = splat(0);
-  for (std::size_t b = 0; b < blocks; ++b) {
-    const F4 dx = (qx[b] - mx) * live[b], dy = (qy[b] - my) * live[b], dz = (qz[b] - mz) * live[b];
-    vxx += dx * dx;
-    vxy += dx * dy;
-    vxz += dx * dz;
-    vyy += dy * dy;
-    vyz += dy * dz;
-    vzz += dz * dz;
+#if SEAMSTREAM_AVX2_KERNELS
+  if constexpr (Wide) {
+    return covariance_sums_avx2<M != 0 ? (M + kLanes - 1) / kLanes : 0>(q, mx, my, mz);
+  } else
+#endif
+  {
+    F4 vxx = splat(0), vxy = splat(0), vxz = splat(0), vyy = splat(0), vyz = splat(0), vzz = splat(0);
+    for (std::size_t b = 0; b < blocks; ++b) {
+      const F4 dx = (qx[b] - mx) * live[b], dy = (qy[b] - my) * live[b], dz = (qz[b] - mz) * live[b];
+      vxx += dx * dx;
+      vxy += dx * dy;
+      vxz += dx * dz;
+      vyy += dy * dy;
+      vyz += dy * dz;
+      vzz += dz * dz;
+    }
+    const F4 c0 = lane_sums(vxx, vxy, vxz, vyy), c1 = lane_sums(vyz, vzz, splat(0), splat(0));
+    return Moments2{c0[0], c0[1], c0[2], c0[3], c1[0], c1[1]};
   }
-  const F4 c0 = lane_sums(vxx, vxy, vxz, vyy), c1 = lane_sums(vyz, vzz, splat(0), splat(0));
-  return Moments2{c0[0], c0[1], c0[2], c0[3], c1[0], c1[1]};
 }
 
 // PCA frame of the fit points. The normal starts as the least-squares plane normal solved along
@@ -160,52 +267,65 @@ struct Moments2 {
 // (lengths times inv_len), by its normal equations. A^T A only holds 15 distinct moments
 // S(u^i v^j), i + j <= 4, so those are summed instead of 36 products per point. A padding lane
 // sits at the centre (u = v = w = 0) and adds nothing; S(1) is the point count.
+// Wide (the AVX2 build only): the same products and sums, two to a 256-bit register (quadric_sums_avx2).
+template <bool Wide, std::size_t M>
 [[gnu::always_inline]] inline bool fit_quadric(const FitPatch& q, const Eigen::Vector3f& nrm, const Eigen::Vector3f& eu, const Eigen::Vector3f& ev,
                  float inv_len, Eigen::Matrix<float, 6, 1>* coef) noexcept {
-  const std::size_t m = q.m, blocks = q.blocks();
+  const std::size_t m = M != 0 ? M : q.m, blocks = (m + kLanes - 1) / kLanes;
   const F4 *qx = q.x, *qy = q.y, *qz = q.z;
-  F4 v10 = splat(0), v01 = splat(0), v20 = splat(0), v11 = splat(0), v02 = splat(0), v30 = splat(0);
-  F4 v21 = splat(0), v12 = splat(0), v03 = splat(0), v40 = splat(0), v31 = splat(0), v22 = splat(0);
-  F4 v13 = splat(0), v04 = splat(0);
-  F4 x00 = splat(0), x10 = splat(0), x01 = splat(0), x20 = splat(0), x11 = splat(0), x02 = splat(0);
   const F4 eux = splat(eu.x() * inv_len), euy = splat(eu.y() * inv_len), euz = splat(eu.z() * inv_len);
   const F4 evx = splat(ev.x() * inv_len), evy = splat(ev.y() * inv_len), evz = splat(ev.z() * inv_len);
   const F4 nx = splat(nrm.x() * inv_len), ny = splat(nrm.y() * inv_len), nz = splat(nrm.z() * inv_len);
-  for (std::size_t b = 0; b < blocks; ++b) {
-    const F4 u = qx[b] * eux + qy[b] * euy + qz[b] * euz;
-    const F4 v = qx[b] * evx + qy[b] * evy + qz[b] * evz;
-    const F4 w = qx[b] * nx + qy[b] * ny + qz[b] * nz;
-    const F4 uu = u * u, uv = u * v, vv = v * v;
-    v10 += u;
-    v01 += v;
-    v20 += uu;
-    v11 += uv;
-    v02 += vv;
-    v30 += uu * u;
-    v21 += uu * v;
-    v12 += u * vv;
-    v03 += vv * v;
-    v40 += uu * uu;
-    v31 += uu * uv;
-    v22 += uu * vv;
-    v13 += uv * vv;
-    v04 += vv * vv;
-    x00 += w;
-    x10 += w * u;
-    x01 += w * v;
-    x20 += w * uu;
-    x11 += w * uv;
-    x02 += w * vv;
+  QuadricMoments t;
+#if SEAMSTREAM_AVX2_KERNELS
+  if constexpr (Wide) {
+    t = quadric_sums_avx2<M != 0 ? (M + kLanes - 1) / kLanes : 0>(q, eux, euy, euz, evx, evy, evz, nx, ny, nz);
+  } else
+#endif
+  {
+    F4 v10 = splat(0), v01 = splat(0), v20 = splat(0), v11 = splat(0), v02 = splat(0), v30 = splat(0);
+    F4 v21 = splat(0), v12 = splat(0), v03 = splat(0), v40 = splat(0), v31 = splat(0), v22 = splat(0);
+    F4 v13 = splat(0), v04 = splat(0);
+    F4 x00 = splat(0), x10 = splat(0), x01 = splat(0), x20 = splat(0), x11 = splat(0), x02 = splat(0);
+    for (std::size_t b = 0; b < blocks; ++b) {
+      const F4 u = qx[b] * eux + qy[b] * euy + qz[b] * euz;
+      const F4 v = qx[b] * evx + qy[b] * evy + qz[b] * evz;
+      const F4 w = qx[b] * nx + qy[b] * ny + qz[b] * nz;
+      const F4 uu = u * u, uv = u * v, vv = v * v;
+      v10 += u;
+      v01 += v;
+      v20 += uu;
+      v11 += uv;
+      v02 += vv;
+      v30 += uu * u;
+      v21 += uu * v;
+      v12 += u * vv;
+      v03 += vv * v;
+      v40 += uu * uu;
+      v31 += uu * uv;
+      v22 += uu * vv;
+      v13 += uv * vv;
+      v04 += vv * vv;
+      x00 += w;
+      x10 += w * u;
+      x01 += w * v;
+      x20 += w * uu;
+      x11 += w * uv;
+      x02 += w * vv;
+    }
+    const F4 m0 = lane_sums(v10, v01, v20, v11), m1 = lane_sums(v02, v30, v21, v12);
+    const F4 m2 = lane_sums(v03, v40, v31, v22), m3 = lane_sums(v13, v04, x00, x10);
+    const F4 m4 = lane_sums(x01, x20, x11, x02);
+    t.s10 = m0[0], t.s01 = m0[1], t.s20 = m0[2], t.s11 = m0[3], t.s02 = m1[0], t.s30 = m1[1], t.s21 = m1[2];
+    t.s12 = m1[3], t.s03 = m2[0], t.s40 = m2[1], t.s31 = m2[2], t.s22 = m2[3], t.s13 = m3[0], t.s04 = m3[1];
+    t.w00 = m3[2], t.w10 = m3[3], t.w01 = m4[0], t.w20 = m4[1], t.w11 = m4[2], t.w02 = m4[3];
   }
-  const F4 m0 = lane_sums(v10, v01, v20, v11), m1 = lane_sums(v02, v30, v21, v12);
-  const F4 m2 = lane_sums(v03, v40, v31, v22), m3 = lane_sums(v13, v04, x00, x10);
-  const F4 m4 = lane_sums(x01, x20, x11, x02);
-  const float s00 = static_cast<float>(m), s10 = m0[0], s01 = m0[1], s20 = m0[2];
-  const float s11 = m0[3], s02 = m1[0], s30 = m1[1], s21 = m1[2];
-  const float s12 = m1[3], s03 = m2[0], s40 = m2[1], s31 = m2[2];
-  const float s22 = m2[3], s13 = m3[0], s04 = m3[1];
-  const float w00 = m3[2], w10 = m3[3], w01 = m4[0], w20 = m4[1];
-  const float w11 = m4[2], w02 = m4[3];
+  const float s00 = static_cast<float>(m), s10 = t.s10, s01 = t.s01, s20 = t.s20;
+  const float s11 = t.s11, s02 = t.s02, s30 = t.s30, s21 = t.s21;
+  const float s12 = t.s12, s03 = t.s03, s40 = t.s40, s31 = t.s31;
+  const float s22 = t.s22, s13 = t.s13, s04 = t.s04;
+  const float w00 = t.w00, w10 = t.w10, w01 = t.w01, w20 = t.w20;
+  const float w11 = t.w11, w02 = t.w02;
   // Rows/columns ordered (u^2, uv, v^2, u, v, 1).
   Eigen::Matrix<float, 6, 6> ata;
   ata << s40, s31, s22, s30, s21, s20,
@@ -261,7 +381,7 @@ float off_plane_variance(const float central[6], std::size_t m) noexcept {
 
 float patch_off_plane(const FitPatch& q) noexcept {
   if (q.m < 3 || q.m > kFitPoints) return -1.0f;
-  const Moments2 c = covariance(q);
+  const Moments2 c = covariance<false>(q);
   const float central[6] = {c.xx, c.xy, c.xz, c.yy, c.yz, c.zz};
   return off_plane_variance(central, q.m);
 }
@@ -270,11 +390,13 @@ namespace {
 
 // fit_centred's steps, forced inline into each of its builds (below). The helpers above are forced
 // inline too, so a build for another instruction set compiles all of the fit for it.
+// M: the patch's point count when known at compile time (the AVX2 build's full patches), 0 when not.
+template <bool Wide, std::size_t M = 0>
 [[gnu::always_inline]] inline CurvatureResult fit_centred_body(const FitPatch& q) noexcept {
   CurvatureResult r;
-  const std::size_t m = q.m;
+  const std::size_t m = M != 0 ? M : q.m;
   if (m < 6 || m > kFitPoints) return r;
-  const Moments2 c = covariance(q);
+  const Moments2 c = covariance<Wide, M>(q);
   const float scale = c.xx + c.yy + c.zz;
   if (!(scale > 0.0f) || !std::isfinite(scale)) return r;
   Eigen::Vector3f nrm, eu, ev;
@@ -282,25 +404,30 @@ namespace {
   const float len = std::sqrt(scale / static_cast<float>(m));
   const float inv_len = 1.0f / len;
   Eigen::Matrix<float, 6, 1> coef;
-  if (!fit_quadric(q, nrm, eu, ev, inv_len, &coef)) return r;
+  if (!fit_quadric<Wide, M>(q, nrm, eu, ev, inv_len, &coef)) return r;
   curvature_of(coef, inv_len, nrm, &r);
   return r;
 }
+
+}  // namespace
 
 #if SEAMSTREAM_AVX2_KERNELS
 // The same fit built for AVX2 (chosen at run time, core/lanes.hpp): the same operations in the same
 // order (no fused multiply-add: -ffp-contract=off, and AVX2 does not enable FMA), so the same bits;
 // the three-operand forms drop the register copies that were a quarter of its SSE2 code.
-[[gnu::target("avx2")]] CurvatureResult fit_centred_avx2(const FitPatch& q) noexcept { return fit_centred_body(q); }
+// A full patch (a cell of 30 points or more) with its count known at compile time: loops of fixed
+// length, unrolled without their tests.
+[[gnu::target("avx2")]] CurvatureResult fit_centred_avx2(const FitPatch& q) noexcept {
+  if (q.m == kFitPoints) return fit_centred_body<true, kFitPoints>(q);
+  return fit_centred_body<true>(q);
+}
 #endif
-
-}  // namespace
 
 CurvatureResult fit_centred(const FitPatch& q) noexcept {
 #if SEAMSTREAM_AVX2_KERNELS
   if (has_avx2()) return fit_centred_avx2(q);
 #endif
-  return fit_centred_body(q);
+  return fit_centred_body<false>(q);
 }
 
 }  // namespace seamstream
