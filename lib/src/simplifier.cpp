@@ -427,15 +427,13 @@ struct Simplifier::Impl : Stages {
     c.marks.curvature = h;
     c.marks.threshold = t;
     // Over the threshold, or over its follow fraction beside a steep cell of the slab behind
-    // (classify::kFollowThreshold). Either marks the cells it touches in the slab ahead. Under a
-    // target the follow fraction continues only a steep cell that bends the same way (bends_along).
+    // (classify::kFollowThreshold). Either marks the cells it touches in the slab ahead.
     const bool over = h > t;
-    const bool follows = c.marks.follows != 0 && h > classify::kFollowThreshold * t &&
-                         (!rate.active() || bends_along(c.marks.follows, r.bend));
+    const bool follows = c.marks.follows == window::kFollows && h > classify::kFollowThreshold * t;
     c.marks.own_steep = (cfg.mode == Mode::kOctreeCurvature && h > 0.0f && t > 0.0f && (over || follows)) ? 1 : 0;
     if (kThinBuilt && hint != nullptr && r.valid && !c.marks.own_steep) hint->ref = off_plane >= 0.0f ? off_plane : patch_off_plane(*patch);  // the screen's reference
     if (!c.marks.own_steep) return;
-    mark_followers(c, bend_axis(r.bend));
+    mark_followers(c);
     if (cfg.dilate != Dilate::kNone) flag_neighbours(c);
   }
 
@@ -464,7 +462,7 @@ struct Simplifier::Impl : Stages {
     return false;
   }
   static bool screenable(const window::Cell& c, const window::Hint* hint) {
-    return c.thin_q != 0 && c.marks.follows == 0 && hint != nullptr && hint->ref > 0.0f;
+    return c.thin_q != 0 && c.marks.follows != window::kFollows && hint != nullptr && hint->ref > 0.0f;
   }
   void screened(window::CellMarks& m, window::Hint& hint) {
     m.curvature = 0.0f;  // not measured
@@ -497,37 +495,11 @@ struct Simplifier::Impl : Stages {
   }
 
   // Marks the live cells of the next slab that touch a steep cell (the 9 of (ti + 1, j +- 1,
-  // k +- 1)): the seam goes on there. `axis`: the steep cell's bend (bend_axis), kept beside the
-  // mark (CellMarks::follows), so a follower can be asked to bend the same way.
-  void mark_followers(const window::Cell& c, std::uint8_t axis) {
-    each_neighbour(c, 1, 1, [axis](window::CellMarks& m) { m.follows = static_cast<std::uint8_t>(m.follows | window::kFollows | axis); });
-  }
-  // The mean curvature vector's (CellCurvature::bend: it points to the side the surface bends
-  // towards) largest component as a bit of CellMarks::follows: bit 1 + 2 a for +axis a, 2 + 2 a
-  // for -axis a. 0 for no bend.
-  static std::uint8_t bend_axis(const float bend[3]) {
-    unsigned a = 0;
-    for (unsigned k = 1; k < 3; ++k)
-      if (std::fabs(bend[k]) > std::fabs(bend[a])) a = k;
-    if (bend[a] == 0.0f) return 0;
-    return static_cast<std::uint8_t>((bend[a] > 0.0f ? 2u : 4u) << (2u * a));
-  }
-  // True when the bend has a positive component along one of the axes in `follows` (bend_axis's
-  // bits of the steep cells behind): a seam, an edge and a warp bend the same way slab after slab,
-  // so a cell continuing one does too; range noise bends either way at random (2026-12-25).
-  static bool bends_along(std::uint8_t follows, const float bend[3]) {
-    for (unsigned a = 0; a < 3; ++a) {
-      if ((follows & (2u << (2u * a))) != 0 && bend[a] > 0.0f) return true;
-      if ((follows & (4u << (2u * a))) != 0 && bend[a] < 0.0f) return true;
-    }
-    return false;
-  }
-  // Under a target, a cell steep by its own curvature that neither continues a steep cell of the
-  // slab behind (follows) nor touches one in its own slab (flagged) is a lone cell, reduced as the
-  // plate is (2026-12-25): a seam or an edge is a line of steep cells, range noise over the
-  // threshold a scatter of single ones. Not without dilation (flagged is then never set).
-  bool lone(const window::CellMarks& m) const {
-    return rate.active() && cfg.dilate != Dilate::kNone && m.own_steep != 0 && m.flagged == 0 && m.follows == 0;
+  // k +- 1)): the seam goes on there.
+  void mark_followers(const window::Cell& c) {
+    each_neighbour(c, 1, 1, [](window::CellMarks& m) {
+      if (m.follows == 0) m.follows = window::kFollows;
+    });
   }
 
   // A steep cell keeps the steep rate when its own curvature is over the threshold (or the follow
@@ -535,12 +507,8 @@ struct Simplifier::Impl : Stages {
   static bool at_steep_rate(const window::CellMarks& m) { return m.own_steep != 0; }
   // Under a target the floor kDilatedMix is off: a cell steep by its neighbour's mark alone keeps
   // the share its own curvature earns, down to the flat rate (2026-12-25, bench_holes.sh).
-  // And counted from the plate's noise level, the median the threshold was set from (the median
-  // rule's; none for the mean rule), under a target (2026-12-25).
-  float dilated_mix(const window::CellMarks& m, bool target) const {
-    const float factor = cfg.threshold > 0.0f ? cfg.threshold : 1.0f;
-    const float noise = cfg.threshold_mode == ThresholdMode::kMean ? 0.0f : m.threshold / (factor * classify::kMedianReference);
-    return reduce::RateController::dilated_mix(m.curvature, m.threshold, target, noise);
+  static float dilated_mix(const window::CellMarks& m, bool target) {
+    return reduce::RateController::dilated_mix(m.curvature, m.threshold, target);
   }
   // A cell's curvature over the threshold in force (1 when there is none).
   static float over(const window::CellMarks& m) { return m.threshold > 0.0f ? m.curvature / m.threshold : 1.0f; }
@@ -654,7 +622,7 @@ struct Simplifier::Impl : Stages {
       }
       case Mode::kOctreeCurvature:
       default: {
-        const bool steep = (c.marks.own_steep && !lone(c.marks)) || c.marks.flagged;
+        const bool steep = c.marks.own_steep || c.marks.flagged;
         info->cls = steep ? PointClass::kSteep : PointClass::kFlat;
         reduce::Rates r{cfg.flat_keep, cfg.steep_keep};
         if (target) r = rate.octree_rates(cfg.steep_keep);

@@ -493,13 +493,6 @@ TEST(RateController, TheRatesSpendTheTargetWithEachDilatedCellsMix) {
   EXPECT_FLOAT_EQ(rd::RateController::dilated_mix(0.01f, 0.08f, true), 0.125f);
   EXPECT_FLOAT_EQ(rd::RateController::dilated_mix(0.06f, 0.08f, true), 0.75f);
   EXPECT_EQ(rd::RateController::dilated_mix(0.2f, 0.08f, true), 1.0f);
-  // Counted from the plate's noise level (2026-12-25): nothing at or under it, the same at the threshold.
-  EXPECT_EQ(rd::RateController::dilated_mix(0.02f, 0.08f, true, 0.02f), 0.0f);
-  EXPECT_FLOAT_EQ(rd::RateController::dilated_mix(0.05f, 0.08f, true, 0.02f), 0.5f);
-  EXPECT_EQ(rd::RateController::dilated_mix(0.08f, 0.08f, true, 0.02f), 1.0f);
-  // Not without a target, nor from a noise level at the threshold or over it.
-  EXPECT_FLOAT_EQ(rd::RateController::dilated_mix(0.06f, 0.08f, false, 0.02f), 0.75f);
-  EXPECT_FLOAT_EQ(rd::RateController::dilated_mix(0.06f, 0.08f, true, 0.08f), 0.75f);
 }
 
 TEST(Rounding, RoundCountIsStdRound) {

@@ -150,7 +150,6 @@ CellCurvature fitted(const FitPatch& q, std::uint32_t centre) noexcept {
   const CurvatureResult c = fit_centred(q);
   if (!c.valid) return r;
   r.mean_curvature = c.mean_curvature;
-  for (int a = 0; a < 3; ++a) r.bend[a] = c.signed_mean * c.normal[a];
   r.valid = true;
   return r;
 }

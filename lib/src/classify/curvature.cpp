@@ -234,13 +234,12 @@ struct Moments2 {
   const float spread = std::sqrt(std::max(h * h - k_gauss, 0.0f));
   // Back to the caller's length unit: curvature scales as 1 / length.
   r->mean_curvature = std::fabs(h) * inv_len;
-  r->signed_mean = h * inv_len;
   r->max_curvature = (std::fabs(h) + spread) * inv_len;
   r->normal[0] = nrm.x();
   r->normal[1] = nrm.y();
   r->normal[2] = nrm.z();
   r->valid = std::isfinite(r->mean_curvature) && std::isfinite(r->max_curvature);
-  if (!r->valid) r->mean_curvature = r->max_curvature = r->signed_mean = 0.0f;
+  if (!r->valid) r->mean_curvature = r->max_curvature = 0.0f;
 }
 
 // n^T C n for the unit normal n.

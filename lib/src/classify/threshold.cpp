@@ -6,6 +6,10 @@
 
 namespace seamstream::classify {
 
+namespace {
+constexpr float kMedianReference = 4.5f;  // the median rule's reference: this x the median
+}
+
 void CurvatureThreshold::add(float h) noexcept {
   sum_ += static_cast<double>(h);
   ++n_;

@@ -13,9 +13,6 @@ namespace seamstream::classify {
 
 struct CellCurvature {
   float mean_curvature = 0.0f;  ///< |H|; 0 when not valid
-  /// The mean curvature vector H n (CurvatureResult::signed_mean x normal): it points to the side
-  /// the surface bends towards, whatever the sign the fit gave its normal. 0 when not valid.
-  float bend[3] = {0, 0, 0};
   std::uint32_t centre = 0;     ///< index of the point nearest the gravity centre
   bool valid = false;           ///< false: fewer than 6 points or a degenerate fit (a sparse cell)
 };

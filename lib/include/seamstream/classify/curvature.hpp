@@ -17,10 +17,6 @@ struct CurvatureResult {
   /// paper 002's valley-ridge measure. 0 when !valid.
   float max_curvature = 0.0f;
   float normal[3] = {0, 0, 1};  ///< unit normal of the PCA frame (smallest-variance axis)
-  /// H along normal: positive when the surface bends towards +normal (its centre of curvature on
-  /// that side). The normal's sign is the PCA's choice, so only signed_mean x normal, the mean
-  /// curvature vector, is a property of the surface. 0 when !valid.
-  float signed_mean = 0.0f;
   bool valid = false;           ///< false when fewer than 6 points or a degenerate fit
 };
 

@@ -19,9 +19,6 @@ enum class ThresholdRule : std::uint8_t {
 /// aarch64's simulator noise the small noisy plate's seam had two slabs with no steep cell at 0.8.
 inline constexpr float kFollowThreshold = 0.7f;
 
-/// The median rule's reference: this x the running median (the flat plate's noise level).
-inline constexpr float kMedianReference = 4.5f;
-
 class CurvatureThreshold {
  public:
   /// The rule and its factor (0 means 1).

@@ -34,12 +34,9 @@ class RateController {
   static constexpr float kDilatedMix = 0.25f;
   /// The mix of a cell steep by dilation only, of curvature h under threshold t. Under a target
   /// (2026-12-25) without the floor kDilatedMix: such a cell's share of the steep budget is what its
-  /// own curvature earns, down to the flat rate; and counted from `noise` (the flat plate's level,
-  /// the threshold's median; 0 for none, or when not under t), (h - noise) / (t - noise): a cell
-  /// no more bent than the plate's noise earns nothing over the plate's rate. O(1).
-  static float dilated_mix(float h, float t, bool target = false, float noise = 0.0f) noexcept {
-    const float n0 = target && noise < t ? noise : 0.0f;
-    const float m = t > 0.0f && h > n0 ? (h - n0) / (t - n0) : 0.0f;
+  /// own curvature earns, down to the flat rate. O(1).
+  static float dilated_mix(float h, float t, bool target = false) noexcept {
+    const float m = t > 0.0f && h > 0.0f ? h / t : 0.0f;
     const float floor = target ? 0.0f : kDilatedMix;
     return m < floor ? floor : (m > 1.0f ? 1.0f : m);
   }

@@ -40,9 +40,8 @@ struct CellMarks {
   std::uint8_t classified;
   std::uint8_t own_steep;     ///< its own curvature was over the threshold (or the follow threshold)
   std::uint8_t flagged;       ///< a neighbour was steep (dilation)
-  std::uint8_t follows;       ///< kFollows (bit 0): a steep cell of the slab behind touches it (it is steep
-                              ///< from classify::kFollowThreshold of the threshold); bits 1-6: those
-                              ///< cells' bends' main axes (the simplifier's bend_axis); 0: none
+  std::uint8_t follows;       ///< kFollows: a steep cell of the slab behind touches it (it is steep
+                              ///< from classify::kFollowThreshold of the threshold)
 };
 
 struct Cell {
