@@ -502,6 +502,15 @@ struct Simplifier::Impl : Stages {
     });
   }
 
+  // Under a target, a cell steep by its own curvature that neither continues a steep cell of the
+  // slab behind (follows) nor touches one in its own slab (flagged) is a lone cell, reduced as the
+  // plate is (2026-12-25, issue #38 section 1): a seam or an edge is a line of steep cells along the
+  // travel, range noise over the threshold a scatter of single ones. Not without dilation (flagged
+  // is then never set). Its neighbours, flagged at its classification, stay steep by dilation.
+  bool lone(const window::CellMarks& m) const {
+    return rate.active() && cfg.dilate != Dilate::kNone && m.own_steep != 0 && m.flagged == 0 && m.follows == 0;
+  }
+
   // A steep cell keeps the steep rate when its own curvature is over the threshold (or the follow
   // threshold); steep by dilation only, RateController::dilated_mix of the way from the flat rate.
   static bool at_steep_rate(const window::CellMarks& m) { return m.own_steep != 0; }
@@ -622,7 +631,7 @@ struct Simplifier::Impl : Stages {
       }
       case Mode::kOctreeCurvature:
       default: {
-        const bool steep = c.marks.own_steep || c.marks.flagged;
+        const bool steep = (c.marks.own_steep && !lone(c.marks)) || c.marks.flagged;
         info->cls = steep ? PointClass::kSteep : PointClass::kFlat;
         reduce::Rates r{cfg.flat_keep, cfg.steep_keep};
         if (target) r = rate.octree_rates(cfg.steep_keep);

@@ -532,6 +532,52 @@ TEST(Simplifier, TheWeldSeamIsSteepInEverySlab) {
   }
 }
 
+// Under a target, range noise over the threshold is not a seam (2026-12-25): a cell steep by its
+// own curvature that neither continues a steep cell of the slab behind nor touches one in its slab
+// is reduced as the plate is. On a noisy plate the noise's steep cells then take less of the steep
+// budget. Counted on the simulator's noisy one-sensor plate (0.08 mm): the kept points of steep
+// cells off the seam (not labelled weld) per kept weld point, and the cells over the threshold
+// reduced as flat.
+TEST(Simplifier, UnderATargetRangeNoiseDoesNotTakeTheSeamsBudget) {
+  SEAMSTREAM_CROSS_AARCH64_ONLY();
+  ss::SimConfig s = short_sim(150.0f);
+  s.flange_width_mm = 120.0f;
+  s.range_noise_mm = 0.08f;
+  s.sensors = 1;
+  s.seed = 7;
+  const auto scan = make_scan(s);
+  ss::Config cfg;
+  cfg.target_keep = 0.147f;
+  struct Count {
+    std::size_t weld = 0, steep_other = 0, kept = 0, over_flat = 0, over = 0;
+  } n;
+  auto h = harness(
+      cfg, ss::budget_for_sim(s),
+      [](void* c, const ss::Point* pts, std::size_t k, const ss::CellInfo& cell) {
+        auto* n = static_cast<Count*>(c);
+        n->kept += k;
+        const bool over = cell.threshold > 0.0f && cell.curvature > cell.threshold;
+        n->over += over ? 1u : 0u;
+        n->over_flat += over && cell.cls == ss::PointClass::kFlat ? 1u : 0u;
+        for (std::size_t i = 0; i < k; ++i) {
+          const bool weld = ss::sim_label(pts[i].tag) == ss::SimLabel::kWeld;
+          n->weld += weld ? 1u : 0u;
+          n->steep_other += !weld && cell.cls == ss::PointClass::kSteep ? 1u : 0u;
+        }
+      },
+      &n);
+  ASSERT_TRUE(h);
+  stream(*h, scan);
+  const double other_per_weld = static_cast<double>(n.steep_other) / static_cast<double>(std::max<std::size_t>(n.weld, 1));
+  std::printf("[noise] kept %zu, weld %zu, steep off the seam %zu (%.2f a weld point); cells over the threshold %zu, "
+              "reduced as flat %zu\n",
+              n.kept, n.weld, n.steep_other, other_per_weld, n.over, n.over_flat);
+  // 0.44 (2026-12-25, x86-64; weld 26,601 points kept); 0.56 with every lone cell steep (25,738).
+  EXPECT_GT(n.weld, 0u);
+  EXPECT_LT(other_per_weld, 0.50);
+  EXPECT_GT(n.over_flat, 0u);  // lone cells: over the threshold, reduced as flat
+}
+
 // A scanner that moves backwards (travel decreasing: a return pass) is a scan like any other: the
 // pass runs mirrored, so the reduced cloud is the forward scan's mirrored point for point, and
 // nothing is lost as late (before 2026-12-24: 77.5% of such a scan's points were, warned).
