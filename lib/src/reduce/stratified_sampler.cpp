@@ -212,8 +212,8 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
   Stratum* at = strata_;  // strata_ + cur: its address is not computed twice at a change
   float best = at->best;
   F4 spot = load_head(*at);
-  for (std::size_t i = first; i < n; i += step) {  // size_t: the compiler walks a pointer
-    const F4 p = load_xyzi(in[i]);
+  const auto visit = [&](const Point& pt, std::uint32_t i) [[gnu::always_inline]] {
+    const F4 p = load_xyzi(pt);
     const F4 q = __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
     const F4 x = q * inv;  // >= 0 in lanes 0-2 (row_of)
     const I4 c = __builtin_convertvector(x < last ? x : last, I4);
@@ -229,12 +229,22 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
       spot = load_head(*at);
     }
     const F4 dq = q - spot, dd = dq * dq;
-    float d = dd[0] + dd[1];
+    // dd[0] + dd[1] in lane 0 of one vector addition (a shuffle and an add: no copy, no scalar add).
+    float d = (dd + __builtin_shufflevector(dd, dd, 1, 0, 3, 2))[0];
     if constexpr (Layered) d += dd[2];
     const bool better = d < best;
     best = better ? d : best;
-    index = better ? static_cast<std::uint32_t>(i) : index;
+    index = better ? i : index;
+  };
+  // Two points a step (the loop's count, compare and branch once for both), in the same order.
+  const Point* pt = in + first;
+  const std::size_t stride = step;
+  std::uint32_t i = first;
+  for (; i + step < n; i += 2 * step, pt += 2 * stride) {
+    visit(pt[0], i);
+    visit(pt[stride], i + step);
   }
+  if (i < n) visit(pt[0], i);
   at->best = best;
   at->index = index;
 }
