@@ -51,12 +51,27 @@ void SubCubeReducer::localise(const Point* in, std::uint32_t n, const double cor
   float* lx = local_;
   float* ly = local_ + cap_;
   float* lz = local_ + 2 * std::size_t{cap_};
-  for (std::uint32_t i = 0; i < n; ++i) {
-    float l[3];
-    local_of(corner, in[i], l);
-    lx[i] = l[0];
-    ly[i] = l[1];
-    lz[i] = l[2];
+  if constexpr (kVectorUnit) {
+    // The three axes in lanes, in double: the same conversions and subtractions as local_of's, lane
+    // by lane (lane 3, the intensity, is carried along and never stored).
+    typedef double D4 __attribute__((vector_size(32)));  // NOLINT(modernize-use-using): attribute syntax
+    const D4 o{corner[0], corner[1], corner[2], 0.0};
+    for (std::uint32_t i = 0; i < n; ++i) {
+      F4 p;
+      std::memcpy(&p, &in[i], sizeof p);  // x, y, z and intensity: the first 16 bytes of a Point
+      const F4 l = __builtin_convertvector(__builtin_convertvector(p, D4) - o, F4);
+      lx[i] = l[0];
+      ly[i] = l[1];
+      lz[i] = l[2];
+    }
+  } else {
+    for (std::uint32_t i = 0; i < n; ++i) {
+      float l[3];
+      local_of(corner, in[i], l);
+      lx[i] = l[0];
+      ly[i] = l[1];
+      lz[i] = l[2];
+    }
   }
   local_in_ = in;
   local_n_ = n;
@@ -246,6 +261,11 @@ std::uint32_t SubCubeReducer::reduce_steps(const Point* in, std::uint32_t n, con
   const float* lz = local_ + 2 * std::size_t{cap_};
   local_in_ = nullptr;  // the caller reuses its buffer for the next cell
   assigned_ = false;
+  if (pick == SubPick::kGravity && used == n) {
+    // Every point alone in its sub-cube: each is its own mean, and every point is kept, in order.
+    std::memcpy(out, in, sizeof(Point) * n);
+    return n;
+  }
   if (pick == SubPick::kGravity) {
     for (std::uint32_t i = 0; i < n; ++i) {
       SubCube& s = subs_[point_slot_[i]];
@@ -301,11 +321,12 @@ std::uint32_t SubCubeReducer::reduce_steps(const Point* in, std::uint32_t n, con
     }
   }
   // Emit in input order: a point is kept when it is its sub-cube's best.
-  std::uint32_t kept = 0;
-  for (std::uint32_t i = 0; i < n && kept < used; ++i) {
-    if (subs_[point_slot_[i]].best_i == i) out[kept++] = in[i];
+  Point* o = out;
+  const Point* const full = out + used;  // every occupied sub-cube's point kept: the rest keep none
+  for (std::uint32_t i = 0; i < n && o != full; ++i) {
+    if (subs_[point_slot_[i]].best_i == i) *o++ = in[i];
   }
-  return kept;
+  return static_cast<std::uint32_t>(o - out);
 }
 
 }  // namespace seamstream::reduce
