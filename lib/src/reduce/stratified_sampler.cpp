@@ -10,6 +10,10 @@
 #include "seamstream/core/lanes.hpp"
 #include "seamstream/core/rounding.hpp"
 
+#if SEAMSTREAM_AVX2_KERNELS
+#include <immintrin.h>
+#endif
+
 
 namespace seamstream::reduce {
 
@@ -93,6 +97,64 @@ void bounding_box(const Point* in, std::uint32_t n, float lo[3], float hi[3]) no
     hi[a] = h[0][a];
   }
 }
+#if SEAMSTREAM_AVX2_KERNELS
+// bounding_box() built for AVX2 (chosen at run time, core/lanes.hpp): its four accumulators as the
+// two halves of two 256-bit registers (l[0] and l[1] in the first, l[2] and l[3] in the second),
+// each fed the same points in the same order, then split and combined as there. minps(a, b) is
+// a < b ? a : b and maxps(a, b) a > b ? a : b, the forms above, so the box is the same bit for bit
+// (the zero kept at a tie of -0 and +0 too). Two blocks of four points a loop step.
+// The first 16 bytes of p[0] and p[1] (x, y, z, intensity) as the low and high halves.
+[[gnu::target("avx2"), gnu::always_inline]] inline __m256 pair(const Point* p) noexcept {
+  return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(&p[0].x_mm)), _mm_loadu_ps(&p[1].x_mm), 1);
+}
+[[gnu::target("avx2")]] void bounding_box_avx2(const Point* in, std::uint32_t n, float lo[3], float hi[3]) noexcept {
+  const __m256 first = _mm256_broadcast_ps(reinterpret_cast<const __m128*>(&in[0].x_mm));
+  __m256 l01 = first, l23 = first, h01 = first, h23 = first;
+  const Point* p = in + 1;
+  const Point* const end = in + n;
+  for (std::uint32_t blocks = (n - 1) / 8; blocks != 0; --blocks, p += 8) {
+    const __m256 a = pair(p), b = pair(p + 2), c = pair(p + 4), d = pair(p + 6);
+    l01 = _mm256_min_ps(l01, a);
+    h01 = _mm256_max_ps(h01, a);
+    l23 = _mm256_min_ps(l23, b);
+    h23 = _mm256_max_ps(h23, b);
+    l01 = _mm256_min_ps(l01, c);
+    h01 = _mm256_max_ps(h01, c);
+    l23 = _mm256_min_ps(l23, d);
+    h23 = _mm256_max_ps(h23, d);
+  }
+  if (end - p >= 4) {
+    const __m256 a = pair(p), b = pair(p + 2);
+    l01 = _mm256_min_ps(l01, a);
+    h01 = _mm256_max_ps(h01, a);
+    l23 = _mm256_min_ps(l23, b);
+    h23 = _mm256_max_ps(h23, b);
+    p += 4;
+  }
+  __m128 l0 = _mm256_castps256_ps128(l01), h0 = _mm256_castps256_ps128(h01);
+  for (; p < end; ++p) {
+    const __m128 v = _mm_loadu_ps(&p->x_mm);
+    l0 = _mm_min_ps(l0, v);
+    h0 = _mm_max_ps(h0, v);
+  }
+  const __m128 l1 = _mm256_extractf128_ps(l01, 1), h1 = _mm256_extractf128_ps(h01, 1);
+  const __m128 l2 = _mm256_castps256_ps128(l23), h2 = _mm256_castps256_ps128(h23);
+  const __m128 l3 = _mm256_extractf128_ps(l23, 1), h3 = _mm256_extractf128_ps(h23, 1);
+  l0 = _mm_min_ps(l1, l0);  // l[j] < l[0] ? l[j] : l[0], j = 1, 2, 3
+  h0 = _mm_max_ps(h1, h0);
+  l0 = _mm_min_ps(l2, l0);
+  h0 = _mm_max_ps(h2, h0);
+  l0 = _mm_min_ps(l3, l0);
+  h0 = _mm_max_ps(h3, h0);
+  alignas(16) float lf[4], hf[4];
+  _mm_store_ps(lf, l0);
+  _mm_store_ps(hf, h0);
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = lf[a];
+    hi[a] = hf[a];
+  }
+}
+#endif
 // The axis a patch is thin along: the box's shortest, unless it is not much shorter than the next
 // (a stray return a cell away from a face makes the face's box a cube). Then the axis along which
 // the points spread least: a single stray point moves a variance by its squared distance over n,
@@ -421,7 +483,12 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   if (k >= n) return keep_all(in, n, want, out);
   // Bounding box: the strata lie across its two widest axes (a flat patch is thin along the third).
   float lo[3], hi[3];
-  bounding_box(in, n, lo, hi);
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2())
+    bounding_box_avx2(in, n, lo, hi);
+  else
+#endif
+    bounding_box(in, n, lo, hi);
   float ext[3] = {hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]};
   const unsigned thin = thin_axis(in, n, lo, ext);
   // Along the travel axis the points lie on scanlines a travel step apart, and each line stands for
