@@ -270,33 +270,29 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
   const F4 o{g.u0, g.v0, g.w0, 0.0f};
   const F4 inv{1.0f / g.su, 1.0f / g.sv, Layered ? 1.0f / g.sw : 0.0f, 0.0f};
   const F4 last{static_cast<float>(g.mu - 1), static_cast<float>(g.mv - 1), static_cast<float>(g.mw - 1), 0.0f};
-  std::uint32_t cur = 0, index = strata_[0].index;
-  Stratum* at = strata_;  // strata_ + cur: its address is not computed twice at a change
-  float best = at->best;
-  F4 spot = load_head(*at);
+  // Each point's stratum read, and written when the point is nearer its spot than the stratum's
+  // best so far: every stratum sees its points in input order and keeps the first nearest, as the
+  // scalar loop's runs do (there the best is written back at the end of a run). Runs along the
+  // lines are short (the stratum changed at about every second point visited): the read and the
+  // compare cost fewer instructions than a run's bookkeeping.
+  Stratum* const strata = strata_;
   const auto visit = [&](const Point& pt, std::uint32_t i) [[gnu::always_inline]] {
     const F4 p = load_xyzi(pt);
     const F4 q = __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
     const F4 x = q * inv;  // >= 0 in lanes 0-2 (row_of)
     const I4 c = __builtin_convertvector(x < last ? x : last, I4);
-    std::uint32_t k = static_cast<std::uint32_t>(c[0]) * g.mv + static_cast<std::uint32_t>(c[1]);
+    // In size_t: the index needs no zero extension before the address (k < m fits 32 bits).
+    std::size_t k = std::size_t{static_cast<std::uint32_t>(c[0])} * g.mv + static_cast<std::uint32_t>(c[1]);
     if constexpr (Layered) k = k * g.mw + static_cast<std::uint32_t>(c[2]);
-    if (k != cur) {
-      at->best = best;
-      at->index = index;
-      cur = k;
-      at = strata_ + k;
-      best = at->best;
-      index = at->index;
-      spot = load_head(*at);
-    }
-    const F4 dq = q - spot, dd = dq * dq;
+    Stratum& s = strata[k];
+    const F4 dq = q - load_head(s), dd = dq * dq;
     // dd[0] + dd[1] in lane 0 of one vector addition (a shuffle and an add: no copy, no scalar add).
     float d = (dd + __builtin_shufflevector(dd, dd, 1, 0, 3, 2))[0];
     if constexpr (Layered) d += dd[2];
-    const bool better = d < best;
-    best = better ? d : best;
-    index = better ? i : index;
+    if (d < s.best) {
+      s.best = d;
+      s.index = i;
+    }
   };
   // Two points a step (the loop's count, compare and branch once for both), in the same order.
   const Point* pt = in + first;
@@ -307,8 +303,6 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
     visit(pt[stride], i + step);
   }
   if (i < n) visit(pt[0], i);
-  at->best = best;
-  at->index = index;
 }
 
 void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
