@@ -26,7 +26,6 @@ constexpr float kCarryLimit = 1.0f;  // rounding debt carried to the next cell, 
 // stratum holds the nearest of all its points, as a single pass would.
 constexpr std::uint32_t kStridedPerStratum = 8;
 constexpr float kEmpty = std::numeric_limits<float>::max();  // a stratum's best before any point
-constexpr std::uint32_t kEmptyBits = std::bit_cast<std::uint32_t>(kEmpty);
 // Points a stratum averages at least, for its strata left empty to mean a part of the box the points
 // do not cover (and not chance).
 constexpr std::uint32_t kCoveredPerStratum = 4;
@@ -102,35 +101,33 @@ void bounding_box(const Point* in, std::uint32_t n, float lo[3], float hi[3]) no
 // two halves of two 256-bit registers (l[0] and l[1] in the first, l[2] and l[3] in the second),
 // each fed the same points in the same order, then split and combined as there. minps(a, b) is
 // a < b ? a : b and maxps(a, b) a > b ? a : b, the forms above, so the box is the same bit for bit
-// (the zero kept at a tie of -0 and +0 too). Two blocks of four points a loop step.
+// (the zero kept at a tie of -0 and +0 too). Four blocks of four points a loop step.
 // The first 16 bytes of p[0] and p[1] (x, y, z, intensity) as the low and high halves.
 [[gnu::target("avx2"), gnu::always_inline]] inline __m256 pair(const Point* p) noexcept {
   return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(&p[0].x_mm)), _mm_loadu_ps(&p[1].x_mm), 1);
+}
+// Points p[0, 4) into the four accumulators, one each, in that order.
+[[gnu::target("avx2"), gnu::always_inline]] inline void block4(const Point* p, __m256& l01, __m256& h01, __m256& l23,
+                                                               __m256& h23) noexcept {
+  const __m256 a = pair(p), b = pair(p + 2);
+  l01 = _mm256_min_ps(l01, a);
+  h01 = _mm256_max_ps(h01, a);
+  l23 = _mm256_min_ps(l23, b);
+  h23 = _mm256_max_ps(h23, b);
 }
 [[gnu::target("avx2")]] void bounding_box_avx2(const Point* in, std::uint32_t n, float lo[3], float hi[3]) noexcept {
   const __m256 first = _mm256_broadcast_ps(reinterpret_cast<const __m128*>(&in[0].x_mm));
   __m256 l01 = first, l23 = first, h01 = first, h23 = first;
   const Point* p = in + 1;
   const Point* const end = in + n;
-  for (std::uint32_t blocks = (n - 1) / 8; blocks != 0; --blocks, p += 8) {
-    const __m256 a = pair(p), b = pair(p + 2), c = pair(p + 4), d = pair(p + 6);
-    l01 = _mm256_min_ps(l01, a);
-    h01 = _mm256_max_ps(h01, a);
-    l23 = _mm256_min_ps(l23, b);
-    h23 = _mm256_max_ps(h23, b);
-    l01 = _mm256_min_ps(l01, c);
-    h01 = _mm256_max_ps(h01, c);
-    l23 = _mm256_min_ps(l23, d);
-    h23 = _mm256_max_ps(h23, d);
+  for (std::uint32_t blocks = (n - 1) / 16; blocks != 0; --blocks, p += 16) {
+    block4(p, l01, h01, l23, h23);
+    block4(p + 4, l01, h01, l23, h23);
+    block4(p + 8, l01, h01, l23, h23);
+    block4(p + 12, l01, h01, l23, h23);
   }
-  if (end - p >= 4) {
-    const __m256 a = pair(p), b = pair(p + 2);
-    l01 = _mm256_min_ps(l01, a);
-    h01 = _mm256_max_ps(h01, a);
-    l23 = _mm256_min_ps(l23, b);
-    h23 = _mm256_max_ps(h23, b);
-    p += 4;
-  }
+  for (std::uint32_t blocks = static_cast<std::uint32_t>(end - p) / 4; blocks != 0; --blocks, p += 4)
+    block4(p, l01, h01, l23, h23);
   __m128 l0 = _mm256_castps256_ps128(l01), h0 = _mm256_castps256_ps128(h01);
   for (; p < end; ++p) {
     const __m128 v = _mm_loadu_ps(&p->x_mm);
@@ -276,14 +273,15 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
   // lines are short (the stratum changed at about every second point visited): the read and the
   // compare cost fewer instructions than a run's bookkeeping.
   Stratum* const strata = strata_;
-  const auto visit = [&](const Point& pt, std::uint32_t i) [[gnu::always_inline]] {
+  const std::size_t mv = g.mv, mw = g.mw;
+  const auto visit = [&](const Point& pt, std::uint32_t i) {
     const F4 p = load_xyzi(pt);
     const F4 q = __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
     const F4 x = q * inv;  // >= 0 in lanes 0-2 (row_of)
     const I4 c = __builtin_convertvector(x < last ? x : last, I4);
     // In size_t: the index needs no zero extension before the address (k < m fits 32 bits).
-    std::size_t k = std::size_t{static_cast<std::uint32_t>(c[0])} * g.mv + static_cast<std::uint32_t>(c[1]);
-    if constexpr (Layered) k = k * g.mw + static_cast<std::uint32_t>(c[2]);
+    std::size_t k = std::size_t{static_cast<std::uint32_t>(c[0])} * mv + static_cast<std::uint32_t>(c[1]);
+    if constexpr (Layered) k = k * mw + static_cast<std::uint32_t>(c[2]);
     Stratum& s = strata[k];
     const F4 dq = q - load_head(s), dd = dq * dq;
     // dd[0] + dd[1] in lane 0 of one vector addition (a shuffle and an add: no copy, no scalar add).
@@ -308,7 +306,7 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
 void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
   cap_ = max_points;
   strata_ = a.take<Stratum>(max_points);
-  bits_ = a.take<std::uint64_t>((max_points + 63) / 64);
+  bits_ = a.take<std::uint64_t>(max_points / 64 + 1);  // bits [0, max_points]: emit()'s bit n too
 }
 
 [[gnu::always_inline]] inline void StratifiedSampler::pass_body(const Point* in, std::uint32_t n, unsigned thin,
@@ -405,14 +403,14 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
         const auto mv24 = static_cast<int>(rng.next() >> 40);
         const F4 jitter = quarter + __builtin_convertvector((I4{mu24, mv24, 0, 0}), F4) * half_unit;
         const F4 spot = (at + jitter) * side;
-        *st++ = Stratum{spot[0], spot[1], 0.0f, kEmpty, 0};
+        *st++ = Stratum{spot[0], spot[1], 0.0f, kEmpty, n};
       }
     } else {
       float fc = 0.0f;
       for (std::uint32_t col = 0; col < mv; ++col, fc += 1.0f) {
         const float ju = 0.25f + static_cast<float>(rng.next() >> 40) * kHalfUniform;
         const float jv = 0.25f + static_cast<float>(rng.next() >> 40) * kHalfUniform;
-        *st++ = Stratum{(fr + ju) * g.su, (fc + jv) * g.sv, 0.0f, kEmpty, 0};
+        *st++ = Stratum{(fr + ju) * g.su, (fc + jv) * g.sv, 0.0f, kEmpty, n};
       }
     }
   }
@@ -441,17 +439,16 @@ std::uint32_t StratifiedSampler::keep_all(const Point* in, std::uint32_t n, floa
   return n;
 }
 
-// The kept points in input order: a bit a point, set by each stratum that holds one (without a
-// branch: an empty stratum's index is 0 and its bit 0; emptiness by the best's bits, which are
-// kEmpty's only for kEmpty: a distance is never a NaN), then the set bits word by word.
+// The kept points in input order: a bit a point, set by each stratum's index (without a branch:
+// an empty stratum's index is n, as stratify() sets it, and bit n is cleared after), then the set bits
+// word by word. A stratum's index is a point's exactly when its best is not kEmpty: a point is
+// taken only when nearer than the best (strict <, kEmpty the greatest float).
 [[gnu::always_inline]] inline std::uint32_t StratifiedSampler::emit(const Point* in, std::uint32_t n,
                                                                   std::uint32_t cells, Point* out) noexcept {
   const std::uint32_t words = (n + 63) / 64;
-  for (std::uint32_t w = 0; w < words; ++w) bits_[w] = 0;
-  for (std::uint32_t s = 0; s < cells; ++s) {
-    const std::uint64_t held = std::bit_cast<std::uint32_t>(strata_[s].best) != kEmptyBits ? 1u : 0u;
-    bits_[strata_[s].index >> 6] |= held << (strata_[s].index & 63u);
-  }
+  for (std::uint32_t w = 0; w <= n / 64; ++w) bits_[w] = 0;  // bit n's word too
+  for (std::uint32_t s = 0; s < cells; ++s) bits_[strata_[s].index >> 6] |= std::uint64_t{1} << (strata_[s].index & 63u);
+  bits_[n / 64] &= ~(std::uint64_t{1} << (n & 63u));
   Point* o = out;
   for (std::uint32_t w = 0; w < words; ++w) {
     const Point* base = in + std::size_t{64} * w;

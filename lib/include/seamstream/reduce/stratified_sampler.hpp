@@ -64,7 +64,7 @@ class StratifiedSampler {
   struct Stratum {
     float cu, cv, cw;  // the spot the stratum keeps the point nearest to (cw: layered grids only)
     float best;        // after the spot: the spot and best are one 16-byte load (assign_lanes)
-    std::uint32_t index;
+    std::uint32_t index;  // the nearest point so far; the cell's n while none (emit)
   };
   struct Grid {
     float u0, v0, w0, su, sv, sw;
