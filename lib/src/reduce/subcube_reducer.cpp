@@ -2,6 +2,8 @@
 #include "seamstream/reduce/subcube_reducer.hpp"
 
 #include <algorithm>
+#include <bit>
+#include <cstddef>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -131,12 +133,13 @@ void SubCubeReducer::direct_slots(std::uint32_t n, float scale, std::uint32_t m)
     return __builtin_convertvector(v, I4);
   };
   const auto mi = static_cast<std::int32_t>(m);
+  std::uint32_t* const slots = point_slot_;  // in a register: a store through it could alias this
   std::uint32_t i = 0;
   for (; i + 4 <= n; i += 4) {
     const I4 h = (index(lx + i) * mi + index(ly + i)) * mi + index(lz + i);
-    std::memcpy(point_slot_ + i, &h, sizeof h);
+    std::memcpy(slots + i, &h, sizeof h);
   }
-  for (; i < n; ++i) point_slot_[i] = (sub_axis(lx[i], scale, m) * m + sub_axis(ly[i], scale, m)) * m + sub_axis(lz[i], scale, m);
+  for (; i < n; ++i) slots[i] = (sub_axis(lx[i], scale, m) * m + sub_axis(ly[i], scale, m)) * m + sub_axis(lz[i], scale, m);
 }
 
 // Each point to its sub-cube. While m^3 sub-cubes fit the table, a sub-cube's slot is its index
@@ -160,10 +163,19 @@ std::uint32_t SubCubeReducer::assign(std::uint32_t n, const SubGrid& g) noexcept
     // A direct sub-cube needs no key: its slot is its index, and reduce() takes a box centre
     // from the point's own indices (the same for every point of the sub-cube).
     direct_slots(n, scale, m);
+    // A sub-cube opens as SubCube{0, 0, 0, 0, max, 0, stamp, kNoKey}: its two halves as two
+    // vector stores (the compiler stores the eight fields one by one).
+    typedef std::uint32_t U4 __attribute__((vector_size(16)));  // NOLINT(modernize-use-using): attribute syntax
+    static_assert(sizeof(SubCube) == 2 * sizeof(U4) && offsetof(SubCube, best) == sizeof(U4));
+    const U4 sums{0, 0, 0, 0};
+    const U4 rest{std::bit_cast<std::uint32_t>(std::numeric_limits<float>::max()), 0, stamp, kNoKey};
+    SubCube* const subs = subs_;  // in registers: the stores could alias this
+    const std::uint32_t* const slots = point_slot_;
     for (std::uint32_t i = 0; i < n; ++i) {
-      SubCube& s = subs_[point_slot_[i]];
+      SubCube& s = subs[slots[i]];
       if (s.stamp != stamp) {
-        s = SubCube{0, 0, 0, 0, std::numeric_limits<float>::max(), 0, stamp, kNoKey};
+        std::memcpy(static_cast<void*>(&s), &sums, sizeof sums);
+        std::memcpy(reinterpret_cast<unsigned char*>(&s) + sizeof sums, &rest, sizeof rest);
         ++used;
       }
     }
@@ -266,36 +278,27 @@ std::uint32_t SubCubeReducer::reduce_steps(const Point* in, std::uint32_t n, con
     std::memcpy(out, in, sizeof(Point) * n);
     return n;
   }
+  SubCube* const subs = subs_;  // in registers: the stores to the sub-cubes could alias this
+  const std::uint32_t* const slots = point_slot_;
+  // The nearest point to each sub-cube's centre (cx, cy, cz), in input order, the first at a tie.
+  const auto nearest = [lx, ly, lz](SubCube& s, std::uint32_t i, float cx, float cy, float cz) {
+    const float dx = lx[i] - cx, dy = ly[i] - cy, dz = lz[i] - cz;
+    const float d = dx * dx + dy * dy + dz * dz;
+    if (d < s.best) {
+      s.best = d;
+      s.best_i = i;
+    }
+  };
   if (pick == SubPick::kGravity) {
     for (std::uint32_t i = 0; i < n; ++i) {
-      SubCube& s = subs_[point_slot_[i]];
+      SubCube& s = subs[slots[i]];
       s.sx += lx[i];
       s.sy += ly[i];
       s.sz += lz[i];
       ++s.count;
     }
-  }
-  const bool keyed = assigned_keyed_;
-  const float scale = 1.0f / g.side_mm;
-  for (std::uint32_t i = 0; i < n; ++i) {
-    SubCube& s = subs_[point_slot_[i]];
-    float cx, cy, cz;
-    if (pick == SubPick::kBoxCentre) {
-      // The centre once per sub-cube, at its first point (the sums, unused here, hold it).
-      if (s.count == 0) {
-        const std::uint32_t m = g.divisions;
-        const std::uint32_t a = keyed ? s.key >> 20 : sub_axis(lx[i], scale, m);
-        const std::uint32_t b = keyed ? (s.key >> 10) & 1023u : sub_axis(ly[i], scale, m);
-        const std::uint32_t c = keyed ? s.key & 1023u : sub_axis(lz[i], scale, m);
-        s.sx = box_centre(a, g.side_mm, g.cell_mm);
-        s.sy = box_centre(b, g.side_mm, g.cell_mm);
-        s.sz = box_centre(c, g.side_mm, g.cell_mm);
-        s.count = 1;
-      }
-      cx = s.sx;
-      cy = s.sy;
-      cz = s.sz;
-    } else {
+    for (std::uint32_t i = 0; i < n; ++i) {
+      SubCube& s = subs[slots[i]];
       if (s.count == 1) {  // alone: its own mean (the sums are its coordinates, d = 0)
         s.best_i = i;
         continue;
@@ -309,22 +312,33 @@ std::uint32_t SubCubeReducer::reduce_steps(const Point* in, std::uint32_t n, con
         s.sz *= inv;
         s.count = 0;
       }
-      cx = s.sx;
-      cy = s.sy;
-      cz = s.sz;
+      nearest(s, i, s.sx, s.sy, s.sz);
     }
-    const float dx = lx[i] - cx, dy = ly[i] - cy, dz = lz[i] - cz;
-    const float d = dx * dx + dy * dy + dz * dz;
-    if (d < s.best) {
-      s.best = d;
-      s.best_i = i;
+  } else {
+    const bool keyed = assigned_keyed_;
+    const float scale = 1.0f / g.side_mm;
+    for (std::uint32_t i = 0; i < n; ++i) {
+      SubCube& s = subs[slots[i]];
+      // The centre once per sub-cube, at its first point (the sums, unused here, hold it).
+      if (s.count == 0) {
+        const std::uint32_t m = g.divisions;
+        const std::uint32_t a = keyed ? s.key >> 20 : sub_axis(lx[i], scale, m);
+        const std::uint32_t b = keyed ? (s.key >> 10) & 1023u : sub_axis(ly[i], scale, m);
+        const std::uint32_t c = keyed ? s.key & 1023u : sub_axis(lz[i], scale, m);
+        s.sx = box_centre(a, g.side_mm, g.cell_mm);
+        s.sy = box_centre(b, g.side_mm, g.cell_mm);
+        s.sz = box_centre(c, g.side_mm, g.cell_mm);
+        s.count = 1;
+      }
+      nearest(s, i, s.sx, s.sy, s.sz);
     }
   }
   // Emit in input order: a point is kept when it is its sub-cube's best.
   Point* o = out;
   const Point* const full = out + used;  // every occupied sub-cube's point kept: the rest keep none
-  for (std::uint32_t i = 0; i < n && o != full; ++i) {
-    if (subs_[point_slot_[i]].best_i == i) *o++ = in[i];
+  const Point* p = in;  // in + i
+  for (std::uint32_t i = 0; i < n && o != full; ++i, ++p) {
+    if (subs[slots[i]].best_i == i) *o++ = *p;
   }
   return static_cast<std::uint32_t>(o - out);
 }
