@@ -292,15 +292,17 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
       s.index = i;
     }
   };
-  // Two points a step (the loop's count, compare and branch once for both), in the same order.
+  // Four points a step (the loop's count, compare and branch once for them), in the same order.
   const Point* pt = in + first;
   const std::size_t stride = step;
   std::uint32_t i = first;
-  for (; i + step < n; i += 2 * step, pt += 2 * stride) {
+  for (; i + 3 * step < n; i += 4 * step, pt += 4 * stride) {
     visit(pt[0], i);
     visit(pt[stride], i + step);
+    visit(pt[2 * stride], i + 2 * step);
+    visit(pt[3 * stride], i + 3 * step);
   }
-  if (i < n) visit(pt[0], i);
+  for (; i < n; i += step, pt += stride) visit(pt[0], i);
 }
 
 void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
