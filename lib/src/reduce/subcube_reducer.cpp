@@ -12,6 +12,10 @@
 #include "seamstream/core/lanes.hpp"
 #include "seamstream/core/rounding.hpp"
 
+#if SEAMSTREAM_AVX2_KERNELS
+#include <immintrin.h>
+#endif
+
 namespace seamstream::reduce {
 
 namespace {
@@ -36,6 +40,37 @@ inline float box_centre(std::uint32_t u, float side, float cell) {
   return 0.5f * (lo + std::min(lo + side, cell));
 }
 
+#if SEAMSTREAM_AVX2_KERNELS
+// SubCubeReducer::localise built for AVX2 (chosen at run time, core/lanes.hpp): a point's x, y, z
+// (and intensity) to four doubles in one conversion, less the corner, back to float, four points
+// transposed to an x, a y and a z vector. Each lane the conversions and subtraction of local_of(),
+// so the same coordinates bit for bit.
+[[gnu::target("avx2"), gnu::always_inline]] inline __m128 local_avx2(const Point& q, __m256d o) noexcept {
+  return _mm256_cvtpd_ps(_mm256_sub_pd(_mm256_cvtps_pd(_mm_loadu_ps(&q.x_mm)), o));
+}
+[[gnu::target("avx2")]] void localise_avx2(const Point* in, std::uint32_t n, const double corner[3], float* lx, float* ly,
+                                           float* lz) noexcept {
+  const __m256d o = _mm256_setr_pd(corner[0], corner[1], corner[2], 0.0);
+  std::uint32_t i = 0;
+  for (; i + 4 <= n; i += 4) {
+    const __m128 a = local_avx2(in[i], o), b = local_avx2(in[i + 1], o);
+    const __m128 c = local_avx2(in[i + 2], o), d = local_avx2(in[i + 3], o);
+    const __m128 ab_xy = _mm_unpacklo_ps(a, b), cd_xy = _mm_unpacklo_ps(c, d);  // x0 x1 y0 y1, x2 x3 y2 y3
+    const __m128 ab_z = _mm_unpackhi_ps(a, b), cd_z = _mm_unpackhi_ps(c, d);    // z0 z1 i0 i1, z2 z3 i2 i3
+    _mm_storeu_ps(lx + i, _mm_movelh_ps(ab_xy, cd_xy));
+    _mm_storeu_ps(ly + i, _mm_movehl_ps(cd_xy, ab_xy));
+    _mm_storeu_ps(lz + i, _mm_movelh_ps(ab_z, cd_z));
+  }
+  for (; i < n; ++i) {
+    alignas(16) float l[4];
+    _mm_store_ps(l, local_avx2(in[i], o));
+    lx[i] = l[0];
+    ly[i] = l[1];
+    lz[i] = l[2];
+  }
+}
+#endif
+
 }  // namespace
 
 void SubCubeReducer::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
@@ -53,15 +88,35 @@ void SubCubeReducer::localise(const Point* in, std::uint32_t n, const double cor
   float* lx = local_;
   float* ly = local_ + cap_;
   float* lz = local_ + 2 * std::size_t{cap_};
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2()) {
+    localise_avx2(in, n, corner, lx, ly, lz);
+  } else
+#endif
   if constexpr (kVectorUnit) {
     // The three axes in lanes, in double: the same conversions and subtractions as local_of's, lane
     // by lane (lane 3, the intensity, is carried along and never stored).
     typedef double D4 __attribute__((vector_size(32)));  // NOLINT(modernize-use-using): attribute syntax
     const D4 o{corner[0], corner[1], corner[2], 0.0};
-    for (std::uint32_t i = 0; i < n; ++i) {
+    const auto local = [&o](const Point& q) {
       F4 p;
-      std::memcpy(&p, &in[i], sizeof p);  // x, y, z and intensity: the first 16 bytes of a Point
-      const F4 l = __builtin_convertvector(__builtin_convertvector(p, D4) - o, F4);
+      std::memcpy(&p, &q, sizeof p);  // x, y, z and intensity: the first 16 bytes of a Point
+      return __builtin_convertvector(__builtin_convertvector(p, D4) - o, F4);
+    };
+    std::uint32_t i = 0;
+    for (; i + 4 <= n; i += 4) {  // four points, transposed to an x, a y and a z vector
+      const F4 a = local(in[i]), b = local(in[i + 1]), c = local(in[i + 2]), d = local(in[i + 3]);
+      const F4 ab_xy = __builtin_shufflevector(a, b, 0, 4, 1, 5), cd_xy = __builtin_shufflevector(c, d, 0, 4, 1, 5);
+      const F4 ab_z = __builtin_shufflevector(a, b, 2, 6, 2, 6), cd_z = __builtin_shufflevector(c, d, 2, 6, 2, 6);
+      const F4 x = __builtin_shufflevector(ab_xy, cd_xy, 0, 1, 4, 5);
+      const F4 y = __builtin_shufflevector(ab_xy, cd_xy, 2, 3, 6, 7);
+      const F4 z = __builtin_shufflevector(ab_z, cd_z, 0, 1, 4, 5);
+      std::memcpy(lx + i, &x, sizeof x);
+      std::memcpy(ly + i, &y, sizeof y);
+      std::memcpy(lz + i, &z, sizeof z);
+    }
+    for (; i < n; ++i) {
+      const F4 l = local(in[i]);
       lx[i] = l[0];
       ly[i] = l[1];
       lz[i] = l[2];
