@@ -204,11 +204,11 @@ unsigned thin_axis(const Point* in, std::uint32_t n, const float lo[3], const fl
 // axes across the patch, W its thickness, fixed at compile time so the loop has no per-point axis
 // selection; Layered: the strata are stacked in layers along W too (a cell of two faces at an
 // angle), else W is not read.
-template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
+template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool Wide>
 [[gnu::always_inline]] inline void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t first,
                                                            std::uint32_t step, const Grid& g) noexcept {
   if constexpr (kVectorUnit) {
-    assign_lanes<U, V, W, Layered>(in, n, first, step, g);
+    assign_lanes<U, V, W, Layered, Wide>(in, n, first, step, g);
     return;
   }
   const float iu = 1.0f / g.su, iv = 1.0f / g.sv, iw = Layered ? 1.0f / g.sw : 0.0f;
@@ -256,7 +256,7 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
 // and the offset to the stratum's spot (cu, cv, cw: the stratum's first 12 bytes) the same; the
 // clamp as row_of's. Each lane's operations are the scalar loop's, in its order, so the strata and
 // kept points are the same bit for bit; lane 3 (the intensity) is carried along and never read.
-template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
+template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool Wide>
 [[gnu::always_inline]] inline void StratifiedSampler::assign_lanes(const Point* in, std::uint32_t n,
                                                                  std::uint32_t first, std::uint32_t step,
                                                                  const Grid& g) noexcept {
@@ -274,14 +274,8 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
   // compare cost fewer instructions than a run's bookkeeping.
   Stratum* const strata = strata_;
   const std::size_t mv = g.mv, mw = g.mw;
-  const auto visit = [&](const Point& pt, std::uint32_t i) {
-    const F4 p = load_xyzi(pt);
-    const F4 q = __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
-    const F4 x = q * inv;  // >= 0 in lanes 0-2 (row_of)
-    const I4 c = __builtin_convertvector(x < last ? x : last, I4);
-    // In size_t: the index needs no zero extension before the address (k < m fits 32 bits).
-    std::size_t k = std::size_t{static_cast<std::uint32_t>(c[0])} * mv + static_cast<std::uint32_t>(c[1]);
-    if constexpr (Layered) k = k * mw + static_cast<std::uint32_t>(c[2]);
+  // A point (its U, V, W less the box's corner in q) to stratum k.
+  const auto take = [strata](F4 q, std::size_t k, std::uint32_t i) {
     Stratum& s = strata[k];
     const F4 dq = q - load_head(s), dd = dq * dq;
     // dd[0] + dd[1] in lane 0 of one vector addition (a shuffle and an add: no copy, no scalar add).
@@ -292,15 +286,47 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
       s.index = i;
     }
   };
+  const auto offset = [o](const Point& pt) {
+    const F4 p = load_xyzi(pt);
+    return __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
+  };
+  const auto visit = [&](const Point& pt, std::uint32_t i) {
+    const F4 q = offset(pt);
+    const F4 x = q * inv;  // >= 0 in lanes 0-2 (row_of)
+    const I4 c = __builtin_convertvector(x < last ? x : last, I4);
+    // In size_t: the index needs no zero extension before the address (k < m fits 32 bits).
+    std::size_t k = std::size_t{static_cast<std::uint32_t>(c[0])} * mv + static_cast<std::uint32_t>(c[1]);
+    if constexpr (Layered) k = k * mw + static_cast<std::uint32_t>(c[2]);
+    take(q, k, i);
+  };
   // Four points a step (the loop's count, compare and branch once for them), in the same order.
   const Point* pt = in + first;
   const std::size_t stride = step;
   std::uint32_t i = first;
-  for (; i + 3 * step < n; i += 4 * step, pt += 4 * stride) {
-    visit(pt[0], i);
-    visit(pt[stride], i + step);
-    visit(pt[2 * stride], i + 2 * step);
-    visit(pt[3 * stride], i + 3 * step);
+  if constexpr (Wide && !Layered) {
+    // The four points' u and v transposed into two vectors: scaled, clamped, converted and their
+    // strata (row mv + column) four at a time, each lane visit()'s operations on one point.
+    const F4 iu = splat(inv[0]), iv = splat(inv[1]), lu4 = splat(last[0]), lv4 = splat(last[1]);
+    const auto mvi = static_cast<int>(mv);
+    const I4 mv4{mvi, mvi, mvi, mvi};
+    for (; i + 3 * step < n; i += 4 * step, pt += 4 * stride) {
+      const F4 q0 = offset(pt[0]), q1 = offset(pt[stride]), q2 = offset(pt[2 * stride]), q3 = offset(pt[3 * stride]);
+      const F4 uv01 = __builtin_shufflevector(q0, q1, 0, 4, 1, 5), uv23 = __builtin_shufflevector(q2, q3, 0, 4, 1, 5);
+      const F4 xu = __builtin_shufflevector(uv01, uv23, 0, 1, 4, 5) * iu;
+      const F4 xv = __builtin_shufflevector(uv01, uv23, 2, 3, 6, 7) * iv;
+      const I4 k4 = __builtin_convertvector(xu < lu4 ? xu : lu4, I4) * mv4 + __builtin_convertvector(xv < lv4 ? xv : lv4, I4);
+      take(q0, static_cast<std::uint32_t>(k4[0]), i);
+      take(q1, static_cast<std::uint32_t>(k4[1]), i + step);
+      take(q2, static_cast<std::uint32_t>(k4[2]), i + 2 * step);
+      take(q3, static_cast<std::uint32_t>(k4[3]), i + 3 * step);
+    }
+  } else {
+    for (; i + 3 * step < n; i += 4 * step, pt += 4 * stride) {
+      visit(pt[0], i);
+      visit(pt[stride], i + step);
+      visit(pt[2 * stride], i + 2 * step);
+      visit(pt[3 * stride], i + 3 * step);
+    }
   }
   for (; i < n; i += step, pt += stride) visit(pt[0], i);
 }
@@ -311,17 +337,18 @@ void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcep
   bits_ = a.take<std::uint64_t>(max_points / 64 + 1);  // bits [0, max_points]: emit()'s bit n too
 }
 
+template <bool Wide>
 [[gnu::always_inline]] inline void StratifiedSampler::pass_body(const Point* in, std::uint32_t n, unsigned thin,
                                                               std::uint32_t first, std::uint32_t step,
                                                               const Grid& g) noexcept {
   const bool layered = g.mw > 1;
   switch (thin + (layered ? 3u : 0u)) {
-    case 0: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, false>(in, n, first, step, g); break;
-    case 1: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, false>(in, n, first, step, g); break;
-    case 2: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, false>(in, n, first, step, g); break;
-    case 3: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, true>(in, n, first, step, g); break;
-    case 4: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, true>(in, n, first, step, g); break;
-    default: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, true>(in, n, first, step, g); break;
+    case 0: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, false, Wide>(in, n, first, step, g); break;
+    case 1: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, false, Wide>(in, n, first, step, g); break;
+    case 2: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, false, Wide>(in, n, first, step, g); break;
+    case 3: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, true, Wide>(in, n, first, step, g); break;
+    case 4: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, true, Wide>(in, n, first, step, g); break;
+    default: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, true, Wide>(in, n, first, step, g); break;
   }
 }
 
@@ -331,7 +358,7 @@ void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcep
 [[gnu::target("avx2")]] void StratifiedSampler::pass_avx2(const Point* in, std::uint32_t n, unsigned thin,
                                                           std::uint32_t first, std::uint32_t step,
                                                           const Grid& g) noexcept {
-  pass_body(in, n, thin, first, step, g);
+  pass_body<true>(in, n, thin, first, step, g);
 }
 #endif
 
@@ -343,7 +370,7 @@ void StratifiedSampler::pass(const Point* in, std::uint32_t n, unsigned thin, st
     return;
   }
 #endif
-  pass_body(in, n, thin, first, step, g);
+  pass_body<false>(in, n, thin, first, step, g);
 }
 
 std::uint32_t StratifiedSampler::filled(std::uint32_t cells) const noexcept {

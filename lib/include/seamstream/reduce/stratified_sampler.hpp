@@ -76,13 +76,15 @@ class StratifiedSampler {
     unsigned thin;
     float u0, v0, w0, eu, ev, ew;
   };
-  template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
+  // Wide (the AVX2 build): the strata of four points at a time (SSE4.1's pmulld), the same strata.
+  template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool Wide>
   void assign(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
   // assign() on a vector unit (SSE2, NEON): the axes in lanes; the same strata, bit for bit.
-  template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
+  template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool Wide>
   void assign_lanes(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
   // assign() over the two axes other than `thin`.
   void pass(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
+  template <bool Wide>
   void pass_body(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step,
                  const Grid& g) noexcept;
   // pass() built for AVX2 (x86-64; chosen at run time where the CPU has it, core/lanes.hpp).
