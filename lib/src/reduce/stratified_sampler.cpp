@@ -2,7 +2,6 @@
 #include "seamstream/reduce/stratified_sampler.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -274,9 +273,10 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool 
   // compare cost fewer instructions than a run's bookkeeping.
   Stratum* const strata = strata_;
   const std::size_t mv = g.mv, mw = g.mw;
-  // A point (its U, V, W less the box's corner in q) to stratum k.
-  const auto take = [strata](F4 q, std::size_t k, std::uint32_t i) {
-    Stratum& s = strata[k];
+  // A point (its U, V, W less the box's corner in q) to stratum k, or the stratum at byte offset
+  // 4 k5 (k5 = 5 k: the address one scaled index, sizeof(Stratum) being 20).
+  static_assert(sizeof(Stratum) == 5 * 4);
+  const auto take_at = [](F4 q, Stratum& s, std::uint32_t i) {
     const F4 dq = q - load_head(s), dd = dq * dq;
     // dd[0] + dd[1] in lane 0 of one vector addition (a shuffle and an add: no copy, no scalar add).
     float d = (dd + __builtin_shufflevector(dd, dd, 1, 0, 3, 2))[0];
@@ -285,6 +285,10 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool 
       s.best = d;
       s.index = i;
     }
+  };
+  const auto take = [strata, take_at](F4 q, std::size_t k, std::uint32_t i) { take_at(q, strata[k], i); };
+  const auto take5 = [strata, take_at](F4 q, std::size_t k5, std::uint32_t i) {
+    take_at(q, *reinterpret_cast<Stratum*>(reinterpret_cast<unsigned char*>(strata) + 4 * k5), i);
   };
   const auto offset = [o](const Point& pt) {
     const F4 p = load_xyzi(pt);
@@ -305,20 +309,20 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool 
   std::uint32_t i = first;
   if constexpr (Wide && !Layered) {
     // The four points' u and v transposed into two vectors: scaled, clamped, converted and their
-    // strata (row mv + column) four at a time, each lane visit()'s operations on one point.
+    // strata (5 (row mv + column)) four at a time, each lane visit()'s operations on one point.
     const F4 iu = splat(inv[0]), iv = splat(inv[1]), lu4 = splat(last[0]), lv4 = splat(last[1]);
-    const auto mvi = static_cast<int>(mv);
-    const I4 mv4{mvi, mvi, mvi, mvi};
+    const auto mv5 = static_cast<int>(5 * mv);
+    const I4 mv4{mv5, mv5, mv5, mv5}, five{5, 5, 5, 5};
     for (; i + 3 * step < n; i += 4 * step, pt += 4 * stride) {
       const F4 q0 = offset(pt[0]), q1 = offset(pt[stride]), q2 = offset(pt[2 * stride]), q3 = offset(pt[3 * stride]);
       const F4 uv01 = __builtin_shufflevector(q0, q1, 0, 4, 1, 5), uv23 = __builtin_shufflevector(q2, q3, 0, 4, 1, 5);
       const F4 xu = __builtin_shufflevector(uv01, uv23, 0, 1, 4, 5) * iu;
       const F4 xv = __builtin_shufflevector(uv01, uv23, 2, 3, 6, 7) * iv;
-      const I4 k4 = __builtin_convertvector(xu < lu4 ? xu : lu4, I4) * mv4 + __builtin_convertvector(xv < lv4 ? xv : lv4, I4);
-      take(q0, static_cast<std::uint32_t>(k4[0]), i);
-      take(q1, static_cast<std::uint32_t>(k4[1]), i + step);
-      take(q2, static_cast<std::uint32_t>(k4[2]), i + 2 * step);
-      take(q3, static_cast<std::uint32_t>(k4[3]), i + 3 * step);
+      const I4 k5 = __builtin_convertvector(xu < lu4 ? xu : lu4, I4) * mv4 + __builtin_convertvector(xv < lv4 ? xv : lv4, I4) * five;
+      take5(q0, static_cast<std::uint32_t>(k5[0]), i);
+      take5(q1, static_cast<std::uint32_t>(k5[1]), i + step);
+      take5(q2, static_cast<std::uint32_t>(k5[2]), i + 2 * step);
+      take5(q3, static_cast<std::uint32_t>(k5[3]), i + 3 * step);
     }
   } else {
     for (; i + 3 * step < n; i += 4 * step, pt += 4 * stride) {
@@ -373,9 +377,22 @@ void StratifiedSampler::pass(const Point* in, std::uint32_t n, unsigned thin, st
   pass_body<false>(in, n, thin, first, step, g);
 }
 
-std::uint32_t StratifiedSampler::filled(std::uint32_t cells) const noexcept {
+// A bit a point, set by each stratum's index (without a branch: an empty stratum's index is n, as
+// stratify() sets it, and bit n is cleared after). A stratum's index is a point's exactly when its
+// best is not kEmpty (a point is taken only when nearer than the best: strict <, kEmpty the
+// greatest float): the strata whose index is not n are those filled() counted by the best, and
+// one pass over the strata both counts them and marks the points emit() keeps.
+std::uint32_t StratifiedSampler::mark(std::uint32_t n, std::uint32_t cells) noexcept {
+  std::uint64_t* const bits = bits_;  // in a register: the stores could alias this
+  const Stratum* const strata = strata_;
+  for (std::uint32_t w = 0; w <= n / 64; ++w) bits[w] = 0;  // bit n's word too
   std::uint32_t f = 0;
-  for (std::uint32_t s = 0; s < cells; ++s) f += strata_[s].best != kEmpty ? 1u : 0u;
+  for (std::uint32_t s = 0; s < cells; ++s) {
+    const std::uint32_t i = strata[s].index;
+    bits[i >> 6] |= std::uint64_t{1} << (i & 63u);
+    f += i != n ? 1u : 0u;
+  }
+  bits[n / 64] &= ~(std::uint64_t{1} << (n & 63u));
   return f;
 }
 
@@ -453,13 +470,13 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
   }
   if (n < kStridedPerStratum * m) {
     pass(in, n, p.thin, 0, 1, g);
-    return filled(m);
+    return mark(n, m);
   }
   pass(in, n, p.thin, 0, 2, g);
-  const std::uint32_t f = filled(m);
+  const std::uint32_t f = mark(n, m);
   if (f == m) return f;
   pass(in, n, p.thin, 1, 2, g);
-  return filled(m);
+  return mark(n, m);
 }
 
 std::uint32_t StratifiedSampler::keep_all(const Point* in, std::uint32_t n, float want, Point* out) noexcept {
@@ -468,16 +485,9 @@ std::uint32_t StratifiedSampler::keep_all(const Point* in, std::uint32_t n, floa
   return n;
 }
 
-// The kept points in input order: a bit a point, set by each stratum's index (without a branch:
-// an empty stratum's index is n, as stratify() sets it, and bit n is cleared after), then the set bits
-// word by word. A stratum's index is a point's exactly when its best is not kEmpty: a point is
-// taken only when nearer than the best (strict <, kEmpty the greatest float).
-[[gnu::always_inline]] inline std::uint32_t StratifiedSampler::emit(const Point* in, std::uint32_t n,
-                                                                  std::uint32_t cells, Point* out) noexcept {
+// The kept points in input order: the bits mark() set, word by word.
+[[gnu::always_inline]] inline std::uint32_t StratifiedSampler::emit(const Point* in, std::uint32_t n, Point* out) noexcept {
   const std::uint32_t words = (n + 63) / 64;
-  for (std::uint32_t w = 0; w <= n / 64; ++w) bits_[w] = 0;  // bit n's word too
-  for (std::uint32_t s = 0; s < cells; ++s) bits_[strata_[s].index >> 6] |= std::uint64_t{1} << (strata_[s].index & 63u);
-  bits_[n / 64] &= ~(std::uint64_t{1} << (n & 63u));
   Point* o = out;
   for (std::uint32_t w = 0; w < words; ++w) {
     const Point* base = in + std::size_t{64} * w;
@@ -563,7 +573,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
     const std::uint64_t grown = (static_cast<std::uint64_t>(k) * cells + occupied / 2) / occupied;
     stratify(in, n, patch, static_cast<std::uint32_t>(std::min<std::uint64_t>(grown, n)), &cells);
   }
-  const std::uint32_t kept = emit(in, n, cells, out);
+  const std::uint32_t kept = emit(in, n, out);  // the bits stratify() left
   carry_ = std::clamp(want - static_cast<float>(kept), -kCarryLimit, kCarryLimit);
   return kept;
 }
