@@ -275,7 +275,7 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool 
   const std::size_t mv = g.mv, mw = g.mw;
   // A point (its U, V, W less the box's corner in q) to stratum k, or the stratum at byte offset
   // 4 k5 (k5 = 5 k: the address one scaled index, sizeof(Stratum) being 20).
-  static_assert(sizeof(Stratum) == 5 * 4);
+  static_assert(sizeof(Stratum) == std::size_t{20});
   const auto take_at = [](F4 q, Stratum& s, std::uint32_t i) {
     const F4 dq = q - load_head(s), dd = dq * dq;
     // dd[0] + dd[1] in lane 0 of one vector addition (a shuffle and an add: no copy, no scalar add).
@@ -290,7 +290,7 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool 
   const auto take5 = [strata, take_at](F4 q, std::size_t k5, std::uint32_t i) {
     take_at(q, *reinterpret_cast<Stratum*>(reinterpret_cast<unsigned char*>(strata) + 4 * k5), i);
   };
-  const auto offset = [o](const Point& pt) {
+  const auto offset = [&](const Point& pt) {
     const F4 p = load_xyzi(pt);
     return __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
   };

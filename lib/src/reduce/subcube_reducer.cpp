@@ -28,7 +28,7 @@ inline std::uint32_t sub_axis(float local, float scale, std::uint32_t m) {
   return u >= m ? m - 1 : u;
 }
 
-inline void local_of(const double o[3], const Point& p, float* l) {
+[[maybe_unused]] inline void local_of(const double o[3], const Point& p, float* l) {  // no vector unit only
   l[0] = static_cast<float>(static_cast<double>(p.x_mm) - o[0]);
   l[1] = static_cast<float>(static_cast<double>(p.y_mm) - o[1]);
   l[2] = static_cast<float>(static_cast<double>(p.z_mm) - o[2]);
