@@ -190,25 +190,30 @@ void SubCubeReducer::direct_slots(std::uint32_t n, float scale, std::uint32_t m)
   const auto mi = static_cast<std::int32_t>(m);
   std::uint32_t* const slots = point_slot_;  // in a register: a store through it could alias this
   std::uint32_t i = 0;
-  // Eight points a step first, each lane the four-point step's operations (one 256-bit register
-  // each in the AVX2 build, two halves in the SSE2 one).
+#if SEAMSTREAM_AVX2_KERNELS
+  // In the AVX2 build (choose_avx2 and reduce_avx2 inline this), eight points a step first, one
+  // 256-bit register an axis, each lane the four-point step's operations. Not in the SSE2 one:
+  // SSE2 has no 32-bit lane multiply, and eight lanes cost it more than twice four.
   typedef float F8 __attribute__((vector_size(32)));         // NOLINT(modernize-use-using): attribute syntax
   typedef std::int32_t I8 __attribute__((vector_size(32)));  // NOLINT(modernize-use-using): attribute syntax
   const float t = top[0];
   const F8 sc8{scale, scale, scale, scale, scale, scale, scale, scale}, zero8{}, top8{t, t, t, t, t, t, t, t};
-  for (; i + 8 <= n; i += 8) {
-    const float* const axis[3] = {lx + i, ly + i, lz + i};
-    I8 h{};
-    for (int a = 0; a < 3; ++a) {  // h = (a m + b) m + c, as below (no 32-byte return: the SSE2 ABI)
-      F8 v;
-      std::memcpy(&v, axis[a], sizeof v);
-      v = v * sc8;
-      v = v > zero8 ? v : zero8;
-      v = v < top8 ? v : top8;
-      h = a == 0 ? __builtin_convertvector(v, I8) : h * mi + __builtin_convertvector(v, I8);
+  if (has_avx2()) {
+    for (; i + 8 <= n; i += 8) {
+      const float* const axis[3] = {lx + i, ly + i, lz + i};
+      I8 h{};
+      for (int a = 0; a < 3; ++a) {  // h = (a m + b) m + c, as below (no 32-byte return: the SSE2 ABI)
+        F8 v;
+        std::memcpy(&v, axis[a], sizeof v);
+        v = v * sc8;
+        v = v > zero8 ? v : zero8;
+        v = v < top8 ? v : top8;
+        h = a == 0 ? __builtin_convertvector(v, I8) : h * mi + __builtin_convertvector(v, I8);
+      }
+      std::memcpy(slots + i, &h, sizeof h);
     }
-    std::memcpy(slots + i, &h, sizeof h);
   }
+#endif
   for (; i + 4 <= n; i += 4) {
     const I4 h = (index(lx + i) * mi + index(ly + i)) * mi + index(lz + i);
     std::memcpy(slots + i, &h, sizeof h);
