@@ -160,6 +160,37 @@ TEST(SubCubeReducer, ChooseThenReduceIsReduceOnTheChosenGrid) {
   }
 }
 
+TEST(SubCubeReducer, EveryPointAloneIsKeptAndAPairIsNot) {
+  // Each point alone in its sub-cube keeps every point, in input order (reduce() copies them at
+  // once then); one sub-cube of two among them keeps one of the two, as the reference says.
+  Reducer red(256);
+  const double corner[3] = {5000.0, -300.0, 12.0};
+  const rd::SubGrid g = rd::SubCubeReducer::grid_of_divisions(corner, 2.0f, 8);  // sides of 0.25 mm
+  ss::Rng rng(11);
+  std::vector<ss::Point> v;
+  for (std::uint32_t a = 0; a < 8; a += 2)
+    for (std::uint32_t b = 0; b < 8; ++b)
+      for (std::uint32_t c = 0; c < 8; c += 3) {  // a sub-cube's centre, jittered within its middle half
+        const auto at = [&](std::uint32_t q, double o) {
+          return static_cast<float>(o + 0.25 * (q + 0.25 + 0.5 * static_cast<double>(rng.uniform())));
+        };
+        v.push_back({at(a, corner[0]), at(b, corner[1]), at(c, corner[2]), 0.0f, static_cast<std::uint32_t>(v.size())});
+      }
+  std::vector<ss::Point> out(256);
+  for (const rd::SubPick pick : {rd::SubPick::kGravity, rd::SubPick::kBoxCentre}) {
+    const auto n = static_cast<std::uint32_t>(v.size());
+    std::uint32_t k = red.r.reduce(v.data(), n, g, pick, out.data());
+    EXPECT_EQ(k, n);
+    EXPECT_EQ(check(v, tags(out, k), g, pick), "");
+    // One more point, in the first point's sub-cube: n + 1 points, n sub-cubes.
+    auto w = v;
+    w.push_back({v[0].x_mm + 0.01f, v[0].y_mm, v[0].z_mm, 0.0f, n});
+    k = red.r.reduce(w.data(), n + 1, g, pick, out.data());
+    EXPECT_EQ(k, n);
+    EXPECT_EQ(check(w, tags(out, k), g, pick), "");
+  }
+}
+
 namespace {
 // A flat patch at height z stored line after line: `lines` scanlines `line_step` apart along x, each
 // of `per_line` points `point_step` apart along y, tagged with their index.
