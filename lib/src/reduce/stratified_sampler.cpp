@@ -2,13 +2,16 @@
 #include "seamstream/reduce/stratified_sampler.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
 
 #include "seamstream/core/lanes.hpp"
 #include "seamstream/core/rounding.hpp"
+
+#if SEAMSTREAM_AVX2_KERNELS
+#include <immintrin.h>
+#endif
 
 
 namespace seamstream::reduce {
@@ -22,7 +25,6 @@ constexpr float kCarryLimit = 1.0f;  // rounding debt carried to the next cell, 
 // stratum holds the nearest of all its points, as a single pass would.
 constexpr std::uint32_t kStridedPerStratum = 8;
 constexpr float kEmpty = std::numeric_limits<float>::max();  // a stratum's best before any point
-constexpr std::uint32_t kEmptyBits = std::bit_cast<std::uint32_t>(kEmpty);
 // Points a stratum averages at least, for its strata left empty to mean a part of the box the points
 // do not cover (and not chance).
 constexpr std::uint32_t kCoveredPerStratum = 4;
@@ -93,6 +95,62 @@ void bounding_box(const Point* in, std::uint32_t n, float lo[3], float hi[3]) no
     hi[a] = h[0][a];
   }
 }
+#if SEAMSTREAM_AVX2_KERNELS
+// bounding_box() built for AVX2 (chosen at run time, core/lanes.hpp): its four accumulators as the
+// two halves of two 256-bit registers (l[0] and l[1] in the first, l[2] and l[3] in the second),
+// each fed the same points in the same order, then split and combined as there. minps(a, b) is
+// a < b ? a : b and maxps(a, b) a > b ? a : b, the forms above, so the box is the same bit for bit
+// (the zero kept at a tie of -0 and +0 too). Four blocks of four points a loop step.
+// The first 16 bytes of p[0] and p[1] (x, y, z, intensity) as the low and high halves.
+[[gnu::target("avx2"), gnu::always_inline]] inline __m256 pair(const Point* p) noexcept {
+  return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(&p[0].x_mm)), _mm_loadu_ps(&p[1].x_mm), 1);
+}
+// Points p[0, 4) into the four accumulators, one each, in that order.
+[[gnu::target("avx2"), gnu::always_inline]] inline void block4(const Point* p, __m256& l01, __m256& h01, __m256& l23,
+                                                               __m256& h23) noexcept {
+  const __m256 a = pair(p), b = pair(p + 2);
+  l01 = _mm256_min_ps(l01, a);
+  h01 = _mm256_max_ps(h01, a);
+  l23 = _mm256_min_ps(l23, b);
+  h23 = _mm256_max_ps(h23, b);
+}
+[[gnu::target("avx2")]] void bounding_box_avx2(const Point* in, std::uint32_t n, float lo[3], float hi[3]) noexcept {
+  const __m256 first = _mm256_broadcast_ps(reinterpret_cast<const __m128*>(&in[0].x_mm));
+  __m256 l01 = first, l23 = first, h01 = first, h23 = first;
+  const Point* p = in + 1;
+  const Point* const end = in + n;
+  for (std::uint32_t blocks = (n - 1) / 16; blocks != 0; --blocks, p += 16) {
+    block4(p, l01, h01, l23, h23);
+    block4(p + 4, l01, h01, l23, h23);
+    block4(p + 8, l01, h01, l23, h23);
+    block4(p + 12, l01, h01, l23, h23);
+  }
+  for (std::uint32_t blocks = static_cast<std::uint32_t>(end - p) / 4; blocks != 0; --blocks, p += 4)
+    block4(p, l01, h01, l23, h23);
+  __m128 l0 = _mm256_castps256_ps128(l01), h0 = _mm256_castps256_ps128(h01);
+  for (; p < end; ++p) {
+    const __m128 v = _mm_loadu_ps(&p->x_mm);
+    l0 = _mm_min_ps(l0, v);
+    h0 = _mm_max_ps(h0, v);
+  }
+  const __m128 l1 = _mm256_extractf128_ps(l01, 1), h1 = _mm256_extractf128_ps(h01, 1);
+  const __m128 l2 = _mm256_castps256_ps128(l23), h2 = _mm256_castps256_ps128(h23);
+  const __m128 l3 = _mm256_extractf128_ps(l23, 1), h3 = _mm256_extractf128_ps(h23, 1);
+  l0 = _mm_min_ps(l1, l0);  // l[j] < l[0] ? l[j] : l[0], j = 1, 2, 3
+  h0 = _mm_max_ps(h1, h0);
+  l0 = _mm_min_ps(l2, l0);
+  h0 = _mm_max_ps(h2, h0);
+  l0 = _mm_min_ps(l3, l0);
+  h0 = _mm_max_ps(h3, h0);
+  alignas(16) float lf[4], hf[4];
+  _mm_store_ps(lf, l0);
+  _mm_store_ps(hf, h0);
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = lf[a];
+    hi[a] = hf[a];
+  }
+}
+#endif
 // The axis a patch is thin along: the box's shortest, unless it is not much shorter than the next
 // (a stray return a cell away from a face makes the face's box a cube). Then the axis along which
 // the points spread least: a single stray point moves a variance by its squared distance over n,
@@ -145,11 +203,11 @@ unsigned thin_axis(const Point* in, std::uint32_t n, const float lo[3], const fl
 // axes across the patch, W its thickness, fixed at compile time so the loop has no per-point axis
 // selection; Layered: the strata are stacked in layers along W too (a cell of two faces at an
 // angle), else W is not read.
-template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
+template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool Wide>
 [[gnu::always_inline]] inline void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t first,
                                                            std::uint32_t step, const Grid& g) noexcept {
   if constexpr (kVectorUnit) {
-    assign_lanes<U, V, W, Layered>(in, n, first, step, g);
+    assign_lanes<U, V, W, Layered, Wide>(in, n, first, step, g);
     return;
   }
   const float iu = 1.0f / g.su, iv = 1.0f / g.sv, iw = Layered ? 1.0f / g.sw : 0.0f;
@@ -197,7 +255,7 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
 // and the offset to the stratum's spot (cu, cv, cw: the stratum's first 12 bytes) the same; the
 // clamp as row_of's. Each lane's operations are the scalar loop's, in its order, so the strata and
 // kept points are the same bit for bit; lane 3 (the intensity) is carried along and never read.
-template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
+template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool Wide>
 [[gnu::always_inline]] inline void StratifiedSampler::assign_lanes(const Point* in, std::uint32_t n,
                                                                  std::uint32_t first, std::uint32_t step,
                                                                  const Grid& g) noexcept {
@@ -208,54 +266,93 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
   const F4 o{g.u0, g.v0, g.w0, 0.0f};
   const F4 inv{1.0f / g.su, 1.0f / g.sv, Layered ? 1.0f / g.sw : 0.0f, 0.0f};
   const F4 last{static_cast<float>(g.mu - 1), static_cast<float>(g.mv - 1), static_cast<float>(g.mw - 1), 0.0f};
-  std::uint32_t cur = 0, index = strata_[0].index;
-  Stratum* at = strata_;  // strata_ + cur: its address is not computed twice at a change
-  float best = at->best;
-  F4 spot = load_head(*at);
-  for (std::size_t i = first; i < n; i += step) {  // size_t: the compiler walks a pointer
-    const F4 p = load_xyzi(in[i]);
-    const F4 q = __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
+  // Each point's stratum read, and written when the point is nearer its spot than the stratum's
+  // best so far: every stratum sees its points in input order and keeps the first nearest, as the
+  // scalar loop's runs do (there the best is written back at the end of a run). Runs along the
+  // lines are short (the stratum changed at about every second point visited): the read and the
+  // compare cost fewer instructions than a run's bookkeeping.
+  Stratum* const strata = strata_;
+  const std::size_t mv = g.mv, mw = g.mw;
+  // A point (its U, V, W less the box's corner in q) to stratum k, or the stratum at byte offset
+  // 4 k5 (k5 = 5 k: the address one scaled index, sizeof(Stratum) being 20).
+  static_assert(sizeof(Stratum) == std::size_t{20});
+  const auto take_at = [](F4 q, Stratum& s, std::uint32_t i) {
+    const F4 dq = q - load_head(s), dd = dq * dq;
+    // dd[0] + dd[1] in lane 0 of one vector addition (a shuffle and an add: no copy, no scalar add).
+    float d = (dd + __builtin_shufflevector(dd, dd, 1, 0, 3, 2))[0];
+    if constexpr (Layered) d += dd[2];
+    if (d < s.best) {
+      s.best = d;
+      s.index = i;
+    }
+  };
+  const auto take = [strata, take_at](F4 q, std::size_t k, std::uint32_t i) { take_at(q, strata[k], i); };
+  const auto take5 = [strata, take_at](F4 q, std::size_t k5, std::uint32_t i) {
+    take_at(q, *reinterpret_cast<Stratum*>(reinterpret_cast<unsigned char*>(strata) + 4 * k5), i);
+  };
+  const auto offset = [&](const Point& pt) {
+    const F4 p = load_xyzi(pt);
+    return __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
+  };
+  const auto visit = [&](const Point& pt, std::uint32_t i) {
+    const F4 q = offset(pt);
     const F4 x = q * inv;  // >= 0 in lanes 0-2 (row_of)
     const I4 c = __builtin_convertvector(x < last ? x : last, I4);
-    std::uint32_t k = static_cast<std::uint32_t>(c[0]) * g.mv + static_cast<std::uint32_t>(c[1]);
-    if constexpr (Layered) k = k * g.mw + static_cast<std::uint32_t>(c[2]);
-    if (k != cur) {
-      at->best = best;
-      at->index = index;
-      cur = k;
-      at = strata_ + k;
-      best = at->best;
-      index = at->index;
-      spot = load_head(*at);
+    // In size_t: the index needs no zero extension before the address (k < m fits 32 bits).
+    std::size_t k = std::size_t{static_cast<std::uint32_t>(c[0])} * mv + static_cast<std::uint32_t>(c[1]);
+    if constexpr (Layered) k = k * mw + static_cast<std::uint32_t>(c[2]);
+    take(q, k, i);
+  };
+  // Four points a step (the loop's count, compare and branch once for them), in the same order.
+  const Point* pt = in + first;
+  const std::size_t stride = step;
+  std::uint32_t i = first;
+  if constexpr (Wide && !Layered) {
+    // The four points' u and v transposed into two vectors: scaled, clamped, converted and their
+    // strata (5 (row mv + column)) four at a time, each lane visit()'s operations on one point.
+    const F4 iu = splat(inv[0]), iv = splat(inv[1]), lu4 = splat(last[0]), lv4 = splat(last[1]);
+    const auto mv5 = static_cast<int>(5 * mv);
+    const I4 mv4{mv5, mv5, mv5, mv5}, five{5, 5, 5, 5};
+    for (; i + 3 * step < n; i += 4 * step, pt += 4 * stride) {
+      const F4 q0 = offset(pt[0]), q1 = offset(pt[stride]), q2 = offset(pt[2 * stride]), q3 = offset(pt[3 * stride]);
+      const F4 uv01 = __builtin_shufflevector(q0, q1, 0, 4, 1, 5), uv23 = __builtin_shufflevector(q2, q3, 0, 4, 1, 5);
+      const F4 xu = __builtin_shufflevector(uv01, uv23, 0, 1, 4, 5) * iu;
+      const F4 xv = __builtin_shufflevector(uv01, uv23, 2, 3, 6, 7) * iv;
+      const I4 k5 = __builtin_convertvector(xu < lu4 ? xu : lu4, I4) * mv4 + __builtin_convertvector(xv < lv4 ? xv : lv4, I4) * five;
+      take5(q0, static_cast<std::uint32_t>(k5[0]), i);
+      take5(q1, static_cast<std::uint32_t>(k5[1]), i + step);
+      take5(q2, static_cast<std::uint32_t>(k5[2]), i + 2 * step);
+      take5(q3, static_cast<std::uint32_t>(k5[3]), i + 3 * step);
     }
-    const F4 dq = q - spot, dd = dq * dq;
-    float d = dd[0] + dd[1];
-    if constexpr (Layered) d += dd[2];
-    const bool better = d < best;
-    best = better ? d : best;
-    index = better ? static_cast<std::uint32_t>(i) : index;
+  } else {
+    for (; i + 3 * step < n; i += 4 * step, pt += 4 * stride) {
+      visit(pt[0], i);
+      visit(pt[stride], i + step);
+      visit(pt[2 * stride], i + 2 * step);
+      visit(pt[3 * stride], i + 3 * step);
+    }
   }
-  at->best = best;
-  at->index = index;
+  for (; i < n; i += step, pt += stride) visit(pt[0], i);
 }
 
 void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
   cap_ = max_points;
   strata_ = a.take<Stratum>(max_points);
-  bits_ = a.take<std::uint64_t>((max_points + 63) / 64);
+  bits_ = a.take<std::uint64_t>(max_points / 64 + 1);  // bits [0, max_points]: emit()'s bit n too
 }
 
+template <bool Wide>
 [[gnu::always_inline]] inline void StratifiedSampler::pass_body(const Point* in, std::uint32_t n, unsigned thin,
                                                               std::uint32_t first, std::uint32_t step,
                                                               const Grid& g) noexcept {
   const bool layered = g.mw > 1;
   switch (thin + (layered ? 3u : 0u)) {
-    case 0: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, false>(in, n, first, step, g); break;
-    case 1: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, false>(in, n, first, step, g); break;
-    case 2: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, false>(in, n, first, step, g); break;
-    case 3: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, true>(in, n, first, step, g); break;
-    case 4: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, true>(in, n, first, step, g); break;
-    default: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, true>(in, n, first, step, g); break;
+    case 0: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, false, Wide>(in, n, first, step, g); break;
+    case 1: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, false, Wide>(in, n, first, step, g); break;
+    case 2: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, false, Wide>(in, n, first, step, g); break;
+    case 3: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, true, Wide>(in, n, first, step, g); break;
+    case 4: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, true, Wide>(in, n, first, step, g); break;
+    default: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, true, Wide>(in, n, first, step, g); break;
   }
 }
 
@@ -265,7 +362,7 @@ void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcep
 [[gnu::target("avx2")]] void StratifiedSampler::pass_avx2(const Point* in, std::uint32_t n, unsigned thin,
                                                           std::uint32_t first, std::uint32_t step,
                                                           const Grid& g) noexcept {
-  pass_body(in, n, thin, first, step, g);
+  pass_body<true>(in, n, thin, first, step, g);
 }
 #endif
 
@@ -277,12 +374,25 @@ void StratifiedSampler::pass(const Point* in, std::uint32_t n, unsigned thin, st
     return;
   }
 #endif
-  pass_body(in, n, thin, first, step, g);
+  pass_body<false>(in, n, thin, first, step, g);
 }
 
-std::uint32_t StratifiedSampler::filled(std::uint32_t cells) const noexcept {
+// A bit a point, set by each stratum's index (without a branch: an empty stratum's index is n, as
+// stratify() sets it, and bit n is cleared after). A stratum's index is a point's exactly when its
+// best is not kEmpty (a point is taken only when nearer than the best: strict <, kEmpty the
+// greatest float): the strata whose index is not n are those filled() counted by the best, and
+// one pass over the strata both counts them and marks the points emit() keeps.
+std::uint32_t StratifiedSampler::mark(std::uint32_t n, std::uint32_t cells) noexcept {
+  std::uint64_t* const bits = bits_;  // in a register: the stores could alias this
+  const Stratum* const strata = strata_;
+  for (std::uint32_t w = 0; w <= n / 64; ++w) bits[w] = 0;  // bit n's word too
   std::uint32_t f = 0;
-  for (std::uint32_t s = 0; s < cells; ++s) f += strata_[s].best != kEmpty ? 1u : 0u;
+  for (std::uint32_t s = 0; s < cells; ++s) {
+    const std::uint32_t i = strata[s].index;
+    bits[i >> 6] |= std::uint64_t{1} << (i & 63u);
+    f += i != n ? 1u : 0u;
+  }
+  bits[n / 64] &= ~(std::uint64_t{1} << (n & 63u));
   return f;
 }
 
@@ -339,14 +449,14 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
         const auto mv24 = static_cast<int>(rng.next() >> 40);
         const F4 jitter = quarter + __builtin_convertvector((I4{mu24, mv24, 0, 0}), F4) * half_unit;
         const F4 spot = (at + jitter) * side;
-        *st++ = Stratum{spot[0], spot[1], 0.0f, kEmpty, 0};
+        *st++ = Stratum{spot[0], spot[1], 0.0f, kEmpty, n};
       }
     } else {
       float fc = 0.0f;
       for (std::uint32_t col = 0; col < mv; ++col, fc += 1.0f) {
         const float ju = 0.25f + static_cast<float>(rng.next() >> 40) * kHalfUniform;
         const float jv = 0.25f + static_cast<float>(rng.next() >> 40) * kHalfUniform;
-        *st++ = Stratum{(fr + ju) * g.su, (fc + jv) * g.sv, 0.0f, kEmpty, 0};
+        *st++ = Stratum{(fr + ju) * g.su, (fc + jv) * g.sv, 0.0f, kEmpty, n};
       }
     }
   }
@@ -360,13 +470,13 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
   }
   if (n < kStridedPerStratum * m) {
     pass(in, n, p.thin, 0, 1, g);
-    return filled(m);
+    return mark(n, m);
   }
   pass(in, n, p.thin, 0, 2, g);
-  const std::uint32_t f = filled(m);
+  const std::uint32_t f = mark(n, m);
   if (f == m) return f;
   pass(in, n, p.thin, 1, 2, g);
-  return filled(m);
+  return mark(n, m);
 }
 
 std::uint32_t StratifiedSampler::keep_all(const Point* in, std::uint32_t n, float want, Point* out) noexcept {
@@ -375,17 +485,9 @@ std::uint32_t StratifiedSampler::keep_all(const Point* in, std::uint32_t n, floa
   return n;
 }
 
-// The kept points in input order: a bit a point, set by each stratum that holds one (without a
-// branch: an empty stratum's index is 0 and its bit 0; emptiness by the best's bits, which are
-// kEmpty's only for kEmpty: a distance is never a NaN), then the set bits word by word.
-[[gnu::always_inline]] inline std::uint32_t StratifiedSampler::emit(const Point* in, std::uint32_t n,
-                                                                  std::uint32_t cells, Point* out) noexcept {
+// The kept points in input order: the bits mark() set, word by word.
+[[gnu::always_inline]] inline std::uint32_t StratifiedSampler::emit(const Point* in, std::uint32_t n, Point* out) noexcept {
   const std::uint32_t words = (n + 63) / 64;
-  for (std::uint32_t w = 0; w < words; ++w) bits_[w] = 0;
-  for (std::uint32_t s = 0; s < cells; ++s) {
-    const std::uint64_t held = std::bit_cast<std::uint32_t>(strata_[s].best) != kEmptyBits ? 1u : 0u;
-    bits_[strata_[s].index >> 6] |= held << (strata_[s].index & 63u);
-  }
   Point* o = out;
   for (std::uint32_t w = 0; w < words; ++w) {
     const Point* base = in + std::size_t{64} * w;
@@ -411,7 +513,12 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
   if (k >= n) return keep_all(in, n, want, out);
   // Bounding box: the strata lie across its two widest axes (a flat patch is thin along the third).
   float lo[3], hi[3];
-  bounding_box(in, n, lo, hi);
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2())
+    bounding_box_avx2(in, n, lo, hi);
+  else
+#endif
+    bounding_box(in, n, lo, hi);
   float ext[3] = {hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]};
   const unsigned thin = thin_axis(in, n, lo, ext);
   // Along the travel axis the points lie on scanlines a travel step apart, and each line stands for
@@ -466,7 +573,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
     const std::uint64_t grown = (static_cast<std::uint64_t>(k) * cells + occupied / 2) / occupied;
     stratify(in, n, patch, static_cast<std::uint32_t>(std::min<std::uint64_t>(grown, n)), &cells);
   }
-  const std::uint32_t kept = emit(in, n, cells, out);
+  const std::uint32_t kept = emit(in, n, out);  // the bits stratify() left
   carry_ = std::clamp(want - static_cast<float>(kept), -kCarryLimit, kCarryLimit);
   return kept;
 }

@@ -2,6 +2,8 @@
 #include "seamstream/reduce/subcube_reducer.hpp"
 
 #include <algorithm>
+#include <bit>
+#include <cstddef>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -9,6 +11,10 @@
 #include "seamstream/core/hash.hpp"
 #include "seamstream/core/lanes.hpp"
 #include "seamstream/core/rounding.hpp"
+
+#if SEAMSTREAM_AVX2_KERNELS
+#include <immintrin.h>
+#endif
 
 namespace seamstream::reduce {
 
@@ -22,7 +28,7 @@ inline std::uint32_t sub_axis(float local, float scale, std::uint32_t m) {
   return u >= m ? m - 1 : u;
 }
 
-inline void local_of(const double o[3], const Point& p, float* l) {
+[[maybe_unused]] inline void local_of(const double o[3], const Point& p, float* l) {  // no vector unit only
   l[0] = static_cast<float>(static_cast<double>(p.x_mm) - o[0]);
   l[1] = static_cast<float>(static_cast<double>(p.y_mm) - o[1]);
   l[2] = static_cast<float>(static_cast<double>(p.z_mm) - o[2]);
@@ -33,6 +39,37 @@ inline float box_centre(std::uint32_t u, float side, float cell) {
   const float lo = static_cast<float>(u) * side;
   return 0.5f * (lo + std::min(lo + side, cell));
 }
+
+#if SEAMSTREAM_AVX2_KERNELS
+// SubCubeReducer::localise built for AVX2 (chosen at run time, core/lanes.hpp): a point's x, y, z
+// (and intensity) to four doubles in one conversion, less the corner, back to float, four points
+// transposed to an x, a y and a z vector. Each lane the conversions and subtraction of local_of(),
+// so the same coordinates bit for bit.
+[[gnu::target("avx2"), gnu::always_inline]] inline __m128 local_avx2(const Point& q, __m256d o) noexcept {
+  return _mm256_cvtpd_ps(_mm256_sub_pd(_mm256_cvtps_pd(_mm_loadu_ps(&q.x_mm)), o));
+}
+[[gnu::target("avx2")]] void localise_avx2(const Point* in, std::uint32_t n, const double corner[3], float* lx, float* ly,
+                                           float* lz) noexcept {
+  const __m256d o = _mm256_setr_pd(corner[0], corner[1], corner[2], 0.0);
+  std::uint32_t i = 0;
+  for (; i + 4 <= n; i += 4) {
+    const __m128 a = local_avx2(in[i], o), b = local_avx2(in[i + 1], o);
+    const __m128 c = local_avx2(in[i + 2], o), d = local_avx2(in[i + 3], o);
+    const __m128 ab_xy = _mm_unpacklo_ps(a, b), cd_xy = _mm_unpacklo_ps(c, d);  // x0 x1 y0 y1, x2 x3 y2 y3
+    const __m128 ab_z = _mm_unpackhi_ps(a, b), cd_z = _mm_unpackhi_ps(c, d);    // z0 z1 i0 i1, z2 z3 i2 i3
+    _mm_storeu_ps(lx + i, _mm_movelh_ps(ab_xy, cd_xy));
+    _mm_storeu_ps(ly + i, _mm_movehl_ps(cd_xy, ab_xy));
+    _mm_storeu_ps(lz + i, _mm_movelh_ps(ab_z, cd_z));
+  }
+  for (; i < n; ++i) {
+    alignas(16) float l[4];
+    _mm_store_ps(l, local_avx2(in[i], o));
+    lx[i] = l[0];
+    ly[i] = l[1];
+    lz[i] = l[2];
+  }
+}
+#endif
 
 }  // namespace
 
@@ -51,12 +88,47 @@ void SubCubeReducer::localise(const Point* in, std::uint32_t n, const double cor
   float* lx = local_;
   float* ly = local_ + cap_;
   float* lz = local_ + 2 * std::size_t{cap_};
-  for (std::uint32_t i = 0; i < n; ++i) {
-    float l[3];
-    local_of(corner, in[i], l);
-    lx[i] = l[0];
-    ly[i] = l[1];
-    lz[i] = l[2];
+#if SEAMSTREAM_AVX2_KERNELS
+  if (has_avx2()) {
+    localise_avx2(in, n, corner, lx, ly, lz);
+  } else
+#endif
+  if constexpr (kVectorUnit) {
+    // The three axes in lanes, in double: the same conversions and subtractions as local_of's, lane
+    // by lane (lane 3, the intensity, is carried along and never stored).
+    typedef double D4 __attribute__((vector_size(32)));  // NOLINT(modernize-use-using): attribute syntax
+    const D4 o{corner[0], corner[1], corner[2], 0.0};
+    const auto local = [&o](const Point& q) {
+      F4 p;
+      std::memcpy(&p, &q, sizeof p);  // x, y, z and intensity: the first 16 bytes of a Point
+      return __builtin_convertvector(__builtin_convertvector(p, D4) - o, F4);
+    };
+    std::uint32_t i = 0;
+    for (; i + 4 <= n; i += 4) {  // four points, transposed to an x, a y and a z vector
+      const F4 a = local(in[i]), b = local(in[i + 1]), c = local(in[i + 2]), d = local(in[i + 3]);
+      const F4 ab_xy = __builtin_shufflevector(a, b, 0, 4, 1, 5), cd_xy = __builtin_shufflevector(c, d, 0, 4, 1, 5);
+      const F4 ab_z = __builtin_shufflevector(a, b, 2, 6, 2, 6), cd_z = __builtin_shufflevector(c, d, 2, 6, 2, 6);
+      const F4 x = __builtin_shufflevector(ab_xy, cd_xy, 0, 1, 4, 5);
+      const F4 y = __builtin_shufflevector(ab_xy, cd_xy, 2, 3, 6, 7);
+      const F4 z = __builtin_shufflevector(ab_z, cd_z, 0, 1, 4, 5);
+      std::memcpy(lx + i, &x, sizeof x);
+      std::memcpy(ly + i, &y, sizeof y);
+      std::memcpy(lz + i, &z, sizeof z);
+    }
+    for (; i < n; ++i) {
+      const F4 l = local(in[i]);
+      lx[i] = l[0];
+      ly[i] = l[1];
+      lz[i] = l[2];
+    }
+  } else {
+    for (std::uint32_t i = 0; i < n; ++i) {
+      float l[3];
+      local_of(corner, in[i], l);
+      lx[i] = l[0];
+      ly[i] = l[1];
+      lz[i] = l[2];
+    }
   }
   local_in_ = in;
   local_n_ = n;
@@ -116,12 +188,37 @@ void SubCubeReducer::direct_slots(std::uint32_t n, float scale, std::uint32_t m)
     return __builtin_convertvector(v, I4);
   };
   const auto mi = static_cast<std::int32_t>(m);
+  std::uint32_t* const slots = point_slot_;  // in a register: a store through it could alias this
   std::uint32_t i = 0;
+#if SEAMSTREAM_AVX2_KERNELS
+  // In the AVX2 build (choose_avx2 and reduce_avx2 inline this), eight points a step first, one
+  // 256-bit register an axis, each lane the four-point step's operations. Not in the SSE2 one:
+  // SSE2 has no 32-bit lane multiply, and eight lanes cost it more than twice four.
+  typedef float F8 __attribute__((vector_size(32)));         // NOLINT(modernize-use-using): attribute syntax
+  typedef std::int32_t I8 __attribute__((vector_size(32)));  // NOLINT(modernize-use-using): attribute syntax
+  const float t = top[0];
+  const F8 sc8{scale, scale, scale, scale, scale, scale, scale, scale}, zero8{}, top8{t, t, t, t, t, t, t, t};
+  if (has_avx2()) {
+    for (; i + 8 <= n; i += 8) {
+      const float* const axis[3] = {lx + i, ly + i, lz + i};
+      I8 h{};
+      for (int a = 0; a < 3; ++a) {  // h = (a m + b) m + c, as below (no 32-byte return: the SSE2 ABI)
+        F8 v;
+        std::memcpy(&v, axis[a], sizeof v);
+        v = v * sc8;
+        v = v > zero8 ? v : zero8;
+        v = v < top8 ? v : top8;
+        h = a == 0 ? __builtin_convertvector(v, I8) : h * mi + __builtin_convertvector(v, I8);
+      }
+      std::memcpy(slots + i, &h, sizeof h);
+    }
+  }
+#endif
   for (; i + 4 <= n; i += 4) {
     const I4 h = (index(lx + i) * mi + index(ly + i)) * mi + index(lz + i);
-    std::memcpy(point_slot_ + i, &h, sizeof h);
+    std::memcpy(slots + i, &h, sizeof h);
   }
-  for (; i < n; ++i) point_slot_[i] = (sub_axis(lx[i], scale, m) * m + sub_axis(ly[i], scale, m)) * m + sub_axis(lz[i], scale, m);
+  for (; i < n; ++i) slots[i] = (sub_axis(lx[i], scale, m) * m + sub_axis(ly[i], scale, m)) * m + sub_axis(lz[i], scale, m);
 }
 
 // Each point to its sub-cube. While m^3 sub-cubes fit the table, a sub-cube's slot is its index
@@ -145,10 +242,19 @@ std::uint32_t SubCubeReducer::assign(std::uint32_t n, const SubGrid& g) noexcept
     // A direct sub-cube needs no key: its slot is its index, and reduce() takes a box centre
     // from the point's own indices (the same for every point of the sub-cube).
     direct_slots(n, scale, m);
+    // A sub-cube opens as SubCube{0, 0, 0, 0, max, 0, stamp, kNoKey}: its two halves as two
+    // vector stores (the compiler stores the eight fields one by one).
+    typedef std::uint32_t U4 __attribute__((vector_size(16)));  // NOLINT(modernize-use-using): attribute syntax
+    static_assert(sizeof(SubCube) == 2 * sizeof(U4) && offsetof(SubCube, best) == sizeof(U4));
+    const U4 sums{0, 0, 0, 0};
+    const U4 rest{std::bit_cast<std::uint32_t>(std::numeric_limits<float>::max()), 0, stamp, kNoKey};
+    SubCube* const subs = subs_;  // in registers: the stores could alias this
+    const std::uint32_t* const slots = point_slot_;
     for (std::uint32_t i = 0; i < n; ++i) {
-      SubCube& s = subs_[point_slot_[i]];
+      SubCube& s = subs[slots[i]];
       if (s.stamp != stamp) {
-        s = SubCube{0, 0, 0, 0, std::numeric_limits<float>::max(), 0, stamp, kNoKey};
+        std::memcpy(static_cast<void*>(&s), &sums, sizeof sums);
+        std::memcpy(reinterpret_cast<unsigned char*>(&s) + sizeof sums, &rest, sizeof rest);
         ++used;
       }
     }
@@ -246,36 +352,32 @@ std::uint32_t SubCubeReducer::reduce_steps(const Point* in, std::uint32_t n, con
   const float* lz = local_ + 2 * std::size_t{cap_};
   local_in_ = nullptr;  // the caller reuses its buffer for the next cell
   assigned_ = false;
+  if (pick == SubPick::kGravity && used == n) {
+    // Every point alone in its sub-cube: each is its own mean, and every point is kept, in order.
+    std::memcpy(out, in, sizeof(Point) * n);
+    return n;
+  }
+  SubCube* const subs = subs_;  // in registers: the stores to the sub-cubes could alias this
+  const std::uint32_t* const slots = point_slot_;
+  // The nearest point to each sub-cube's centre (cx, cy, cz), in input order, the first at a tie.
+  const auto nearest = [lx, ly, lz](SubCube& s, std::uint32_t i, float cx, float cy, float cz) {
+    const float dx = lx[i] - cx, dy = ly[i] - cy, dz = lz[i] - cz;
+    const float d = dx * dx + dy * dy + dz * dz;
+    if (d < s.best) {
+      s.best = d;
+      s.best_i = i;
+    }
+  };
   if (pick == SubPick::kGravity) {
     for (std::uint32_t i = 0; i < n; ++i) {
-      SubCube& s = subs_[point_slot_[i]];
+      SubCube& s = subs[slots[i]];
       s.sx += lx[i];
       s.sy += ly[i];
       s.sz += lz[i];
       ++s.count;
     }
-  }
-  const bool keyed = assigned_keyed_;
-  const float scale = 1.0f / g.side_mm;
-  for (std::uint32_t i = 0; i < n; ++i) {
-    SubCube& s = subs_[point_slot_[i]];
-    float cx, cy, cz;
-    if (pick == SubPick::kBoxCentre) {
-      // The centre once per sub-cube, at its first point (the sums, unused here, hold it).
-      if (s.count == 0) {
-        const std::uint32_t m = g.divisions;
-        const std::uint32_t a = keyed ? s.key >> 20 : sub_axis(lx[i], scale, m);
-        const std::uint32_t b = keyed ? (s.key >> 10) & 1023u : sub_axis(ly[i], scale, m);
-        const std::uint32_t c = keyed ? s.key & 1023u : sub_axis(lz[i], scale, m);
-        s.sx = box_centre(a, g.side_mm, g.cell_mm);
-        s.sy = box_centre(b, g.side_mm, g.cell_mm);
-        s.sz = box_centre(c, g.side_mm, g.cell_mm);
-        s.count = 1;
-      }
-      cx = s.sx;
-      cy = s.sy;
-      cz = s.sz;
-    } else {
+    for (std::uint32_t i = 0; i < n; ++i) {
+      SubCube& s = subs[slots[i]];
       if (s.count == 1) {  // alone: its own mean (the sums are its coordinates, d = 0)
         s.best_i = i;
         continue;
@@ -289,23 +391,35 @@ std::uint32_t SubCubeReducer::reduce_steps(const Point* in, std::uint32_t n, con
         s.sz *= inv;
         s.count = 0;
       }
-      cx = s.sx;
-      cy = s.sy;
-      cz = s.sz;
+      nearest(s, i, s.sx, s.sy, s.sz);
     }
-    const float dx = lx[i] - cx, dy = ly[i] - cy, dz = lz[i] - cz;
-    const float d = dx * dx + dy * dy + dz * dz;
-    if (d < s.best) {
-      s.best = d;
-      s.best_i = i;
+  } else {
+    const bool keyed = assigned_keyed_;
+    const float scale = 1.0f / g.side_mm;
+    for (std::uint32_t i = 0; i < n; ++i) {
+      SubCube& s = subs[slots[i]];
+      // The centre once per sub-cube, at its first point (the sums, unused here, hold it).
+      if (s.count == 0) {
+        const std::uint32_t m = g.divisions;
+        const std::uint32_t a = keyed ? s.key >> 20 : sub_axis(lx[i], scale, m);
+        const std::uint32_t b = keyed ? (s.key >> 10) & 1023u : sub_axis(ly[i], scale, m);
+        const std::uint32_t c = keyed ? s.key & 1023u : sub_axis(lz[i], scale, m);
+        s.sx = box_centre(a, g.side_mm, g.cell_mm);
+        s.sy = box_centre(b, g.side_mm, g.cell_mm);
+        s.sz = box_centre(c, g.side_mm, g.cell_mm);
+        s.count = 1;
+      }
+      nearest(s, i, s.sx, s.sy, s.sz);
     }
   }
   // Emit in input order: a point is kept when it is its sub-cube's best.
-  std::uint32_t kept = 0;
-  for (std::uint32_t i = 0; i < n && kept < used; ++i) {
-    if (subs_[point_slot_[i]].best_i == i) out[kept++] = in[i];
+  Point* o = out;
+  const Point* const full = out + used;  // every occupied sub-cube's point kept: the rest keep none
+  const Point* p = in;  // in + i
+  for (std::uint32_t i = 0; i < n && o != full; ++i, ++p) {
+    if (subs[slots[i]].best_i == i) *o++ = *p;
   }
-  return kept;
+  return static_cast<std::uint32_t>(o - out);
 }
 
 }  // namespace seamstream::reduce
