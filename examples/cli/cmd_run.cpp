@@ -59,7 +59,7 @@ int run_file(const RunOptions& o) {
   return simplify_file(so);
 }
 
-// --seam: --seam-out opened; the seam stage itself is the pipeline's.
+// --seam: --seam-out opened; the seam stage itself is made with the pipeline (make_seam_stage, or pipe's with --sink).
 void open_seam(const RunOptions& o, LivePipeline& pl) {
   pl.seam = true;
   if (!o.seam_out.empty()) {
@@ -69,6 +69,17 @@ void open_seam(const RunOptions& o, LivePipeline& pl) {
   }
 }
 
+// The seam stage's configuration, whichever thread runs it.
+ss::pipeline::SeamStageConfig seam_stage_config(const RunOptions& o, const ss::Config& cfg) {
+  ss::pipeline::SeamStageConfig sc;
+  sc.joint.travel_axis = cfg.travel_axis;
+  sc.tracker = o.seam_tc;
+  sc.tracker.travel_axis = cfg.travel_axis;
+  sc.max_points = 65536;
+  return sc;
+}
+void make_seam_stage(const RunOptions& o, const ss::Config& cfg, LivePipeline& pl);
+
 // lib's pipeline for the run, in pl.arena: the stream filter, the simplifier, the seam stage and
 // the link's encoder as the options ask; what leaves goes to pl's hooks.
 void make_pipeline(const RunOptions& o, const ss::Config& cfg, const ss::Budget& bud, RobotLink& link, LivePipeline& pl) {
@@ -77,12 +88,9 @@ void make_pipeline(const RunOptions& o, const ss::Config& cfg, const ss::Budget&
   pc.core = cfg;
   pb.core = bud;
   pc.filter = stream_filter_config(o.filt, std::max<std::uint32_t>(ss::Budget{}.max_scanline, o.ring_points), &pc.filter_cfg);
-  if (pl.seam) {
+  if (pl.seam && link.enc) {  // the seam's vertices go into the link's encoder, with the cloud's frames: pipe's
     pc.seam = true;
-    pc.seam_cfg.joint.travel_axis = cfg.travel_axis;
-    pc.seam_cfg.tracker = o.seam_tc;
-    pc.seam_cfg.tracker.travel_axis = cfg.travel_axis;
-    pc.seam_cfg.max_points = 65536;
+    pc.seam_cfg = seam_stage_config(o, cfg);
   }
   if (link.enc) {
     pc.frames = true;
@@ -106,13 +114,14 @@ void make_pipeline(const RunOptions& o, const ss::Config& cfg, const ss::Budget&
   if (pl.pipe == nullptr) die(std::string("configuration rejected: ") + ss::status_name(st));
   pl.stage = &pl.pipe->simplifier();
   if (link.enc) use_encoder(link, pl, pl.pipe->encoder());
+  else if (pl.seam) make_seam_stage(o, cfg, pl);
 }
 
 // --threads N > 1: the stream filter, the split reduction and the seam stage (LivePipeline's
-// split members) instead of lib's pipeline. The seam stage stays on the stage thread, ahead of the
-// split: it reads each raw profile of every sensor in input order (the tracker pairs the two
-// sides' joints across sensors), as lib's pipeline does with one thread, so its vertices are those
-// of --threads 1 bit for bit. The lanes are stepped by lanes - 1 threads, and by this one whenever a
+// split members) instead of lib's pipeline. The seam stage is not split: it reads each raw profile
+// of every sensor in input order (the tracker pairs the two sides' joints across sensors), on the
+// stage thread ahead of the split or on a thread of its own (a live source), as with one thread,
+// so its vertices are those of --threads 1 bit for bit. The lanes are stepped by lanes - 1 threads, and by this one whenever a
 // lane's input (two profiles: SplitStage::input_points, not deep) is full.
 void make_split_pipeline(const RunOptions& o, const ss::Config& cfg, const ss::Budget& bud, LivePipeline& pl) {
   std::string err;
@@ -122,12 +131,14 @@ void make_split_pipeline(const RunOptions& o, const ss::Config& cfg, const ss::B
   if (!pl.split) die(err);
   pl.filter = std::make_unique<StreamFilterStage>(o.filt, std::max<std::uint32_t>(bud.max_scanline, o.ring_points));
   if (!pl.xf.empty()) pl.moved.resize(std::max<std::uint32_t>(bud.points_per_cell, 4096));
-  if (!pl.seam) return;
-  ss::pipeline::SeamStageConfig sc;
-  sc.joint.travel_axis = cfg.travel_axis;
-  sc.tracker = o.seam_tc;
-  sc.tracker.travel_axis = cfg.travel_axis;
-  sc.max_points = 65536;
+  if (pl.seam) make_seam_stage(o, cfg, pl);
+}
+
+// --seam without the link's encoder: the seam stage in LivePipeline's seam_stage, fed the raw
+// profiles in input order (LivePipeline::push_seam) by the stage thread or, for a live source, a
+// thread of its own (receive_threaded): lib's pipeline runs without it.
+void make_seam_stage(const RunOptions& o, const ss::Config& cfg, LivePipeline& pl) {
+  const ss::pipeline::SeamStageConfig sc = seam_stage_config(o, cfg);
   const std::size_t need = ss::pipeline::SeamStage::required_bytes(sc);
   if (need == 0) die("the seam's options are not usable");
   pl.seam_arena.resize(need + ss::kArenaAlignment);

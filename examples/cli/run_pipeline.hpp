@@ -61,7 +61,7 @@ struct LivePipeline {
   // (the sequence wrapped after 2^32 frames).
   std::string state_path;
   std::uint64_t persisted_id = 0;
-  // --seam: the seam of the raw profiles (pipe's seam stage), to the robot in seam frames and to --seam-out.
+  // --seam: the seam of the raw profiles (seam_stage, or pipe's with --sink), to the robot in seam frames and to --seam-out.
   bool seam = false;
   std::FILE* seam_csv = nullptr;
   std::uint64_t last_frame_ns = 0;
@@ -75,7 +75,8 @@ struct LivePipeline {
     for (const auto& consume : x->vertex_consumers) consume(v);
   }
   // The place for a per-vertex consumer of the seam (a robot correction interface, say): called in
-  // the simplifying thread, once a vertex, in order; it must not block.
+  // the thread that runs the seam (a live source's own seam thread, else the simplifying thread),
+  // once a vertex, in order; it must not block.
   std::vector<std::function<void(const ss::seam::SeamVertex&)>> vertex_consumers;
   // The link is never silent for longer than kHeartbeatNs: a quiet scanner from a dead one.
   void tick(std::uint64_t now) {
@@ -134,7 +135,7 @@ struct LivePipeline {
   std::unique_ptr<StreamFilterStage> filter;
   std::unique_ptr<SplitStage> split;
   std::unique_ptr<BusyClock> busy = std::make_unique<BusyClock>();  // with split: the union of the lanes' busy intervals
-  std::vector<unsigned char> seam_arena;
+  std::vector<unsigned char> seam_arena;     // --seam without --sink: seam_stage's memory
   ss::pipeline::SeamStage* seam_stage = nullptr;
   std::uint64_t seam_ns = 0;
   std::vector<ss::Point> moved;  // --transform with split: a cell's points in the robot's frame (sized once)
@@ -149,12 +150,16 @@ struct LivePipeline {
       at += k;
     }
   }
+  // The seam stage (seam_stage: every --seam run without --sink) on one raw profile, timed. Called
+  // by push() on the stage thread, or by the seam's own thread when seam_elsewhere (a live source,
+  // receive_threaded: the ring's second reader); in input order either way.
+  bool seam_elsewhere = false;
+  void push_seam(const ss::Scanline& l) {
+    const std::uint64_t t0 = mono_ns();
+    (void)seam_stage->profile(l.points, l.count, l.header.timestamp_ns);
+    seam_ns += mono_ns() - t0;
+  }
   void push_split(const ss::Scanline& l) {
-    if (seam_stage) {
-      const std::uint64_t t0 = mono_ns();
-      (void)seam_stage->profile(l.points, l.count, l.header.timestamp_ns);
-      seam_ns += mono_ns() - t0;
-    }
     if (filter->active()) filter->push(l, [this](const ss::Scanline& f) { split->push(f, [this] { drain(); }); });
     else split->push(l, [this] { drain(); });
     ++profiles;
@@ -167,11 +172,11 @@ struct LivePipeline {
     if (split) {
       if (filter->active()) filter->flush([this](const ss::Scanline& f) { split->push(f, [this] { drain(); }); });
       split->flush([this] { drain(); });
-      if (seam_stage) seam_stage->flush();
     } else {
       (void)pipe->flush();  // no point queue: never kOutputFull
       seconds += std::chrono::duration<double>(Clock::now() - t0).count();
     }
+    if (seam_stage) seam_stage->flush();
     drain();
   }
   // The stage's counters, whichever runs it (split: every lane's added, after flush()).
@@ -179,10 +184,11 @@ struct LivePipeline {
   const ss::Derived& stage_derived() const { return split ? split->split().derived(0) : stage->derived(); }
   std::size_t stage_bytes() const { return split ? split->split().state_bytes() : stage->state_bytes(); }
   double stage_seconds() const { return split ? busy->seconds() : seconds; }
-  const ss::pipeline::SeamStage* seam_of() const { return split ? seam_stage : pipe->seam(); }
-  std::uint64_t seam_time_ns() const { return split ? seam_ns : pipe->stats().seam_ns; }
+  const ss::pipeline::SeamStage* seam_of() const { return seam_stage ? seam_stage : pipe->seam(); }
+  std::uint64_t seam_time_ns() const { return seam_stage ? seam_ns : pipe->stats().seam_ns; }
   void push(const ss::Scanline& l) {
     if (raw && !failed) write_raw(l);
+    if (seam_stage && !seam_elsewhere) push_seam(l);
     if (split) return push_split(l);
     if (ctl) {
       ctl->input(l.count, mono_ns());

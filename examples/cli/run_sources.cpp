@@ -27,7 +27,12 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
                                 const ReceivePoll& poll, std::uint64_t* rx_cpu_ns) {
   std::size_t slots = 1;
   while (slots < static_cast<std::size_t>(o.ring)) slots <<= 1;
-  dr::ScanlineRing ring(slots, static_cast<std::size_t>(o.ring_points));
+  // With the seam (not in pipe: no --sink) a thread of its own reads the ring beside this one: the
+  // seam stage and the reduction each take a profile once, in input order, and neither waits for
+  // the other but through the ring (a slot is free when both have read it).
+  const bool seam_thread = pl.seam_stage != nullptr;
+  dr::ScanlineRing ring(slots, static_cast<std::size_t>(o.ring_points), seam_thread ? 2 : 1);
+  pl.seam_elsewhere = seam_thread;
   struct RxCtx {
     dr::ScanlineRing* ring;
     std::size_t ring_points;
@@ -64,6 +69,22 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
     *rx_cpu_ns = thread_cpu_ns() - cpu0;
     rx_done = true;
   });
+  std::thread seam([&] {
+    if (!seam_thread) return;
+    ss::Scanline sl;
+    for (;;) {
+      if (ring.front(&sl, 1)) {
+        pl.push_seam(sl);
+        ring.pop(1);
+        continue;
+      }
+      if (rx_done) {
+        if (!ring.front(&sl, 1)) break;
+        continue;
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(50));
+    }
+  });
   ss::Scanline l;
   for (;;) {
     if (ring.front(&l)) {
@@ -81,7 +102,9 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
     }
     std::this_thread::sleep_for(std::chrono::microseconds(50));
   }
+  seam.join();
   rx_thread.join();
+  pl.seam_elsewhere = false;
   if (!end.empty()) std::fprintf(stderr, "seamstream: warning: the source ended: %s\n", end.c_str());
   warn_ring_drops(rxc.ring_full, rxc.ring_full_points, rxc.too_long, rxc.too_long_points);
   const double pts = static_cast<double>(ingest.reassembly().points_delivered);

@@ -2260,14 +2260,17 @@ TEST(CliRun, ThreadsReplayedSeamAsOneThreadKeptPointsDeterministic) {
 // The live path itself: the emulator's stream received over loopback by run --threads 2 --seam
 // gives what the same stream recorded (seamstream record) and replayed gives, kept points byte for
 // byte and the seam but for its receive times; no profile lost (checked, not assumed).
-TEST(CliRun, ThreadsLiveUdpSameAsItsRecordingReplayed) {
-  const std::string bin = SEAMSTREAM_CLI, d = tmpdir().string();
-  const int port = free_port(71);
+// The emulator's stream received live (the seam on a thread of its own, the ring's second reader)
+// gives the kept points and seam its recording replayed gives (the seam on the stage thread).
+void live_udp_same_as_its_recording_replayed(const std::string& threads, int port_salt) {
+  const std::string bin = SEAMSTREAM_CLI, d = tmpdir().string() + "/t" + threads;
+  std::filesystem::create_directories(d);
+  const int port = free_port(port_salt);
   const std::string send = " sim --udp 127.0.0.1:" + std::to_string(port) + " --rate 2000 --length-mm 20 2>/dev/null";
   const std::string rec = listen_then(bin + " record --source udp://127.0.0.1:" + std::to_string(port) + " --out " + d +
                                           "/lu.pcap --idle-ms 1500", d + "/lu_rec.err", bin + send);
   ASSERT_EQ(std::system(rec.c_str()), 0);
-  const std::string opts = " --threads 2 --target-keep 0.15 --quiet --stats";
+  const std::string opts = " --threads " + threads + " --target-keep 0.15 --quiet --stats";
   const std::string live = listen_then(bin + " run --source udp://127.0.0.1:" + std::to_string(port) + " --idle-ms 1500" + opts +
                                            " --out " + d + "/lu_live.ply --seam-out " + d + "/lu_live.csv >" + d + "/lu_live.json",
                                        d + "/lu_live.err", bin + send);
@@ -2293,7 +2296,11 @@ TEST(CliRun, ThreadsLiveUdpSameAsItsRecordingReplayed) {
   const std::string ls = no_time(slurp(d + "/lu_live.csv"));
   EXPECT_GT(std::count(ls.begin(), ls.end(), '\n'), 20);
   EXPECT_TRUE(ls == no_time(slurp(d + "/lu_rp.csv"))) << "live and replayed seams differ";
+  EXPECT_EQ(field(lj, "profiles"), 2 * 81) << lj;  // the seam's: every profile the ring carried
 }
+
+TEST(CliRun, ThreadsLiveUdpSameAsItsRecordingReplayed) { live_udp_same_as_its_recording_replayed("2", 71); }
+TEST(CliRun, LiveUdpSeamThreadSameAsItsRecordingReplayed) { live_udp_same_as_its_recording_replayed("1", 73); }
 
 // The busy clock under `--stats seconds`: the union of the threads' intervals, whatever order they are
 // added in (a short step inside a long preempted one comes in first), each stretch counted once.

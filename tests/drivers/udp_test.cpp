@@ -3,6 +3,8 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <atomic>
+#include <thread>
 #include <vector>
 
 #include "seamstream/drivers/scanline_ring.hpp"
@@ -209,4 +211,90 @@ TEST(ScanlineRing, FullRingRefusesInsteadOfBlocking) {
   EXPECT_FALSE(ring.try_push(too_long));
   EXPECT_TRUE(ring.try_push(l));
   EXPECT_EQ(ring.size(), 4u);
+}
+
+// Two readers (the stage thread and the seam's): each sees every scanline, in order, and a slot is
+// not reused until both have popped it: the slower reader holds the ring full.
+TEST(ScanlineRing, TwoReadersEachSeeEveryLineAndTheSlowerHoldsTheSlot) {
+  dr::ScanlineRing ring(4, 8, 2);
+  EXPECT_EQ(ring.readers(), 2u);
+  std::vector<Point> p(8);
+  for (std::uint32_t i = 0; i < 4; ++i) {
+    p[0].tag = i;
+    Scanline l{{}, p.data(), 1 + i};
+    l.header.sequence = i;
+    ASSERT_TRUE(ring.try_push(l));
+  }
+  Scanline out;
+  for (std::uint32_t i = 0; i < 4; ++i) {  // reader 0 takes all four
+    ASSERT_TRUE(ring.front(&out, 0));
+    EXPECT_EQ(out.header.sequence, i);
+    EXPECT_EQ(out.count, 1u + i);
+    EXPECT_EQ(out.points[0].tag, i);
+    ring.pop(0);
+  }
+  EXPECT_FALSE(ring.front(&out, 0));
+  EXPECT_EQ(ring.size(), 4u);  // reader 1 has read none: every slot still held
+  Scanline l{{}, p.data(), 1};
+  l.header.sequence = 4;
+  EXPECT_FALSE(ring.try_push(l));
+  ASSERT_TRUE(ring.front(&out, 1));
+  EXPECT_EQ(out.header.sequence, 0u);
+  ring.pop(1);
+  EXPECT_EQ(ring.size(), 3u);
+  EXPECT_TRUE(ring.try_push(l));
+  EXPECT_FALSE(ring.try_push(l));
+  for (std::uint32_t i = 1; i < 5; ++i) {  // reader 1 still sees 1..3, then the new 4
+    ASSERT_TRUE(ring.front(&out, 1));
+    EXPECT_EQ(out.header.sequence, i);
+    ring.pop(1);
+  }
+  ASSERT_TRUE(ring.front(&out, 0));
+  EXPECT_EQ(out.header.sequence, 4u);
+}
+
+// The same across threads: a producer and two readers at different paces; every scanline pushed
+// reaches both readers whole (its points are its sequence, not a later line's) and in order.
+TEST(ScanlineRing, TwoReaderThreadsSeeEveryPushedLineWhole) {
+  constexpr std::uint32_t kLines = 20000, kPoints = 64;
+  dr::ScanlineRing ring(8, kPoints, 2);
+  std::atomic<bool> done{false};
+  std::vector<std::uint32_t> pushed;
+  const auto reader = [&](std::size_t who, std::vector<std::uint32_t>* seen, bool* whole) {
+    Scanline l;
+    for (std::uint64_t k = 0;; ++k) {
+      if (ring.front(&l, who)) {
+        for (std::size_t i = 0; i < l.count; ++i)
+          if (l.points[i].tag != l.header.sequence) *whole = false;
+        if (who == 1 && (k & 7) == 0) std::this_thread::yield();  // the slower one, now and then
+        seen->push_back(l.header.sequence);
+        ring.pop(who);
+        continue;
+      }
+      if (done.load()) {
+        if (!ring.front(&l, who)) break;
+        continue;
+      }
+      std::this_thread::yield();
+    }
+  };
+  std::vector<std::uint32_t> seen0, seen1;
+  bool whole0 = true, whole1 = true;
+  std::thread r0(reader, 0, &seen0, &whole0), r1(reader, 1, &seen1, &whole1);
+  std::vector<Point> p(kPoints);
+  for (std::uint32_t s = 0; s < kLines; ++s) {
+    for (auto& q : p) q.tag = s;
+    Scanline l{{}, p.data(), kPoints};
+    l.header.sequence = s;
+    if (ring.try_push(l)) pushed.push_back(s);
+    if ((s & 15) == 0) std::this_thread::yield();
+  }
+  done = true;
+  r0.join();
+  r1.join();
+  EXPECT_GT(pushed.size(), 1000u);
+  EXPECT_EQ(seen0, pushed);
+  EXPECT_EQ(seen1, pushed);
+  EXPECT_TRUE(whole0);
+  EXPECT_TRUE(whole1);
 }
