@@ -18,8 +18,10 @@
 # emulator's encoding of one pass of 1,280-point profiles up front takes seconds on a loaded VM).
 # Each run prints one JSON line: the rate asked and achieved by the sender, every loss counter
 # (profiles lost or incomplete in reassembly, kernel drops for a full receive buffer, profiles
-# dropped for a full ring before the stage, lines the split refused, datagrams the sender's kernel
-# refused), profiles sent and received whole, the receive buffer granted and the fullest queue the
+# dropped for a full ring before the stage (ring_full_seam: of those, while the seam's own thread was
+# the reader behind), lines the split refused, datagrams the sender's kernel refused), profiles sent
+# and received whole, each thread's CPU a profile (receiving, stage, seam; with --seam the seam runs
+# on a thread of its own beside the stage thread), the receive buffer granted and the fullest queue the
 # socket was seen holding (rcvbuf_peak, bytes as the kernel charges them against the buffer; the
 # --rcvbuf to ask for is about half of it, the kernel doubles what it is asked), the load average
 # at the start, and zero_loss: every counter 0, every profile sent received whole, and the sender
@@ -36,7 +38,7 @@ while (($#)); do
     --ring) ring=${2:?--ring N}; shift ;;
     --search) search_lo=${2:?--search LO HI}; search_hi=${3:?--search LO HI}; shift 2 ;;
     --step) step=${2:?--step S}; shift ;;
-    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     -*) echo "bench_udp.sh: unknown option $1" >&2; exit 2 ;;
     *) pos+=("$1") ;;
   esac
@@ -81,7 +83,9 @@ r = {"rate_steps_per_s": rate, "achieved_steps_per_s": achieved, "seconds_sent":
      "points_per_profile": pts, "mpts_per_s_offered": 2 * rate * pts / 1e6, "threads": threads, "seam": seam,
      "profiles_sent": sent, "profiles_complete": dr["profiles_complete"], **losses,
      "rcvbuf_granted": u["rcvbuf_granted"], "rcvbuf_peak": u.get("rcvbuf_peak", 0),
+     "ring_full_seam": u.get("ring_full_seam", 0),
      "receive_cpu_ms_per_mpt": u["receive_cpu_ns_per_mpt"] / 1e6, "stage_mpts_per_s": d["mpts_per_s"],
+     "cpu_us_per_profile": {k: round(u.get(k + "_cpu_ns_per_profile", 0) / 1e3, 2) for k in ("receive", "stage", "seam")},
      "seam_us_per_profile": d["seam"]["extract_us_per_profile"] if seam else None,
      "seam_vertices": d["seam"]["vertices"] if seam else None, "balanced": d["balanced"], "loadavg_at_start": load,
      "zero_loss": zero}

@@ -70,13 +70,20 @@ std::uint64_t thread_cpu_ns() {
 
 // Profiles dropped between the receiving and the simplifying thread: said on stderr.
 void warn_ring_drops(std::uint64_t ring_full, std::uint64_t ring_full_points, std::uint64_t too_long,
-                     std::uint64_t too_long_points) {
-  if (ring_full != 0)
+                     std::uint64_t too_long_points, std::uint64_t ring_full_seam) {
+  if (ring_full != 0 && ring_full_seam == 0)
     std::fprintf(stderr,
                  "seamstream: warning: %llu profiles (%llu points) were dropped because the simplifying thread fell "
                  "behind (the ring between the threads was full): try a larger --ring, a lower profile rate, or a "
                  "core of its own for each thread\n",
                  static_cast<unsigned long long>(ring_full), static_cast<unsigned long long>(ring_full_points));
+  else if (ring_full != 0)
+    std::fprintf(stderr,
+                 "seamstream: warning: %llu profiles (%llu points) were dropped because the threads behind the ring "
+                 "fell behind (the ring was full; %llu of them while the seam's thread was the one behind, the rest "
+                 "the simplifying thread): try a larger --ring, a lower profile rate, or a core of its own for each thread\n",
+                 static_cast<unsigned long long>(ring_full), static_cast<unsigned long long>(ring_full_points),
+                 static_cast<unsigned long long>(ring_full_seam));
   if (too_long != 0)
     std::fprintf(stderr, "seamstream: warning: %llu profiles (%llu points) were longer than --ring-points and dropped\n",
                  static_cast<unsigned long long>(too_long), static_cast<unsigned long long>(too_long_points));

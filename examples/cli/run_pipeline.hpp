@@ -233,8 +233,9 @@ nlohmann::json driver_json(const pr::IngestStats& in, const pr::ReassemblyStats&
 void warn_transport_loss(const std::string& source, const pr::IngestStats& in, const pr::ReassemblyStats& r,
                          const dr::PcapReadStats* pcap = nullptr);
 /// Profiles dropped between the receiving and the simplifying thread: said on stderr.
+/// `ring_full_seam` of `ring_full` were refused while the seam's own thread was the reader behind.
 void warn_ring_drops(std::uint64_t ring_full, std::uint64_t ring_full_points, std::uint64_t too_long,
-                     std::uint64_t too_long_points);
+                     std::uint64_t too_long_points, std::uint64_t ring_full_seam = 0);
 /// A camera source's counters.
 nlohmann::json camera_json(const dr::FrameProfiler& fp, std::uint64_t frames, const std::string& calib);
 /// CPU time of the calling thread, ns.

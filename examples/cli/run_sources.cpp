@@ -37,6 +37,7 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
     dr::ScanlineRing* ring;
     std::size_t ring_points;
     std::uint64_t ring_full = 0, ring_full_points = 0, too_long = 0, too_long_points = 0;
+    std::uint64_t ring_full_seam = 0;  // of ring_full: the seam's thread was the reader behind
   } rxc{&ring, static_cast<std::size_t>(o.ring_points)};
   pr::Reassembler* re = pr::Reassembler::create(
       r.cfg, ss::align_up(r.mem.data(), 16), r.mem.size() - 16,
@@ -50,6 +51,7 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
         } else {
           ++x->ring_full;
           x->ring_full_points += l.count;
+          x->ring_full_seam += x->ring->slowest_reader() == 1 ? 1u : 0u;
         }
       },
       &rxc);
@@ -69,8 +71,10 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
     *rx_cpu_ns = thread_cpu_ns() - cpu0;
     rx_done = true;
   });
+  std::uint64_t seam_cpu_ns = 0, stage_cpu0 = thread_cpu_ns();
   std::thread seam([&] {
     if (!seam_thread) return;
+    const std::uint64_t cpu0 = thread_cpu_ns();
     ss::Scanline sl;
     for (;;) {
       if (ring.front(&sl, 1)) {
@@ -84,6 +88,7 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
       }
       std::this_thread::sleep_for(std::chrono::microseconds(50));
     }
+    seam_cpu_ns = thread_cpu_ns() - cpu0;
   });
   ss::Scanline l;
   for (;;) {
@@ -102,17 +107,23 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
     }
     std::this_thread::sleep_for(std::chrono::microseconds(50));
   }
+  const std::uint64_t stage_cpu_ns = thread_cpu_ns() - stage_cpu0;
   seam.join();
   rx_thread.join();
   pl.seam_elsewhere = false;
   if (!end.empty()) std::fprintf(stderr, "seamstream: warning: the source ended: %s\n", end.c_str());
-  warn_ring_drops(rxc.ring_full, rxc.ring_full_points, rxc.too_long, rxc.too_long_points);
+  warn_ring_drops(rxc.ring_full, rxc.ring_full_points, rxc.too_long, rxc.too_long_points, rxc.ring_full_seam);
   const double pts = static_cast<double>(ingest.reassembly().points_delivered);
   warn_transport_loss(source, ingest.stats(), ingest.reassembly());
   nlohmann::json extra = driver_json(ingest.stats(), ingest.reassembly());
-  extra["ring"] = {{"ring_full", rxc.ring_full}, {"ring_full_points", rxc.ring_full_points}, {"too_long_for_ring", rxc.too_long},
-                   {"too_long_points", rxc.too_long_points},
-                   {"receive_cpu_ns_per_mpt", pts > 0 ? static_cast<double>(*rx_cpu_ns) / (pts / 1e6) : 0.0}};
+  // Each thread's CPU a profile delivered (the stage thread's from the ring's start to its end).
+  const double profiles = static_cast<double>(ingest.reassembly().profiles_complete + ingest.reassembly().profiles_incomplete_delivered);
+  const auto per_profile = [&](std::uint64_t ns) { return profiles > 0 ? static_cast<double>(ns) / profiles : 0.0; };
+  extra["ring"] = {{"ring_full", rxc.ring_full}, {"ring_full_points", rxc.ring_full_points}, {"ring_full_seam", rxc.ring_full_seam},
+                   {"too_long_for_ring", rxc.too_long}, {"too_long_points", rxc.too_long_points},
+                   {"receive_cpu_ns_per_mpt", pts > 0 ? static_cast<double>(*rx_cpu_ns) / (pts / 1e6) : 0.0},
+                   {"receive_cpu_ns_per_profile", per_profile(*rx_cpu_ns)}, {"stage_cpu_ns_per_profile", per_profile(stage_cpu_ns)},
+                   {"seam_thread", seam_thread}, {"seam_cpu_ns_per_profile", per_profile(seam_cpu_ns)}};
   extra["ended"] = end;
   return extra;
 }

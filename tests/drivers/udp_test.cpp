@@ -235,6 +235,7 @@ TEST(ScanlineRing, TwoReadersEachSeeEveryLineAndTheSlowerHoldsTheSlot) {
   }
   EXPECT_FALSE(ring.front(&out, 0));
   EXPECT_EQ(ring.size(), 4u);  // reader 1 has read none: every slot still held
+  EXPECT_EQ(ring.slowest_reader(), 1u);  // whom the full ring waits for (counted as the seam's)
   Scanline l{{}, p.data(), 1};
   l.header.sequence = 4;
   EXPECT_FALSE(ring.try_push(l));
@@ -249,8 +250,11 @@ TEST(ScanlineRing, TwoReadersEachSeeEveryLineAndTheSlowerHoldsTheSlot) {
     EXPECT_EQ(out.header.sequence, i);
     ring.pop(1);
   }
+  EXPECT_EQ(ring.slowest_reader(), 0u);  // now reader 0 is behind (4 not taken)
   ASSERT_TRUE(ring.front(&out, 0));
   EXPECT_EQ(out.header.sequence, 4u);
+  dr::ScanlineRing one(4, 8);
+  EXPECT_EQ(one.slowest_reader(), 0u);
 }
 
 // The same across threads: a producer and two readers at different paces; every scanline pushed
