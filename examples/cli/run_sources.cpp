@@ -76,6 +76,7 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
     if (!seam_thread) return;
     const std::uint64_t cpu0 = thread_cpu_ns();
     ss::Scanline sl;
+    IdleNap nap;
     for (;;) {
       if (ring.front(&sl, 1)) {
         pl.push_seam(sl);
@@ -86,11 +87,13 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
         if (!ring.front(&sl, 1)) break;
         continue;
       }
-      std::this_thread::sleep_for(std::chrono::microseconds(50));
+      std::this_thread::sleep_for(std::chrono::microseconds(nap.us()));
+      nap.woke(ring.pending(1));
     }
     seam_cpu_ns = thread_cpu_ns() - cpu0;
   });
   ss::Scanline l;
+  IdleNap nap;
   for (;;) {
     if (ring.front(&l)) {
       pl.push(l);
@@ -105,7 +108,8 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
       pl.tick(mono_ns());
       pl.sink->pump(mono_ns());
     }
-    std::this_thread::sleep_for(std::chrono::microseconds(50));
+    std::this_thread::sleep_for(std::chrono::microseconds(nap.us()));
+    nap.woke(ring.pending(0));
   }
   const std::uint64_t stage_cpu_ns = thread_cpu_ns() - stage_cpu0;
   seam.join();

@@ -13,6 +13,7 @@
 #include <functional>
 #include <string>
 
+#include "idle_nap.hpp"
 #include "run_pipeline.hpp"
 
 namespace cli {

@@ -25,6 +25,7 @@
 #include "seamstream/drivers/udp.hpp"
 #include "cli_util.hpp"
 #include "../../examples/cli/busy_clock.hpp"
+#include "../../examples/cli/idle_nap.hpp"
 
 namespace fs = std::filesystem;
 
@@ -2301,6 +2302,36 @@ void live_udp_same_as_its_recording_replayed(const std::string& threads, int por
 
 TEST(CliRun, ThreadsLiveUdpSameAsItsRecordingReplayed) { live_udp_same_as_its_recording_replayed("2", 71); }
 TEST(CliRun, LiveUdpSeamThreadSameAsItsRecordingReplayed) { live_udp_same_as_its_recording_replayed("1", 73); }
+
+// The nap of a ring's reader that caught up: it grows while the reader wakes to few profiles (to
+// 500 us while they come, 2 ms after 64 empty naps), drops back to 500 us as soon as one comes, and
+// halves to 50 us while it wakes to a backlog.
+TEST(Cli, RingReaderNapGrowsWhileIdleAndShrinksUnderABacklog) {
+  cli::IdleNap n;
+  EXPECT_EQ(n.us(), 50u);
+  n.woke(1);
+  EXPECT_EQ(n.us(), 100u);
+  n.woke(10);  // between few and many: unchanged
+  EXPECT_EQ(n.us(), 100u);
+  for (int i = 0; i < 10; ++i) n.woke(2);
+  EXPECT_EQ(n.us(), 500u);  // the cap while profiles come
+  for (int i = 0; i < 63; ++i) n.woke(0);
+  EXPECT_EQ(n.us(), 500u);  // 63 empty naps: not idle yet
+  n.woke(0);
+  EXPECT_EQ(n.us(), 1000u);
+  for (int i = 0; i < 10; ++i) n.woke(0);
+  EXPECT_EQ(n.us(), 2000u);  // idle: at most 2 ms
+  n.woke(10);
+  EXPECT_EQ(n.us(), 500u);  // profiles came: back to the busy cap at once
+  n.woke(40);
+  EXPECT_EQ(n.us(), 250u);
+  for (int i = 0; i < 5; ++i) n.woke(100);
+  EXPECT_EQ(n.us(), 50u);  // a backlog: down to the shortest
+  n.woke(0);
+  EXPECT_EQ(n.us(), 100u);  // one empty nap is not idleness: the busy cap holds
+  for (int i = 0; i < 5; ++i) n.woke(0);
+  EXPECT_EQ(n.us(), 500u);
+}
 
 // The busy clock under `--stats seconds`: the union of the threads' intervals, whatever order they are
 // added in (a short step inside a long preempted one comes in first), each stretch counted once.

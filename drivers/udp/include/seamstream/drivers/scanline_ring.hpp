@@ -62,6 +62,10 @@ class ScanlineRing {
   std::size_t size() const noexcept {
     return static_cast<std::size_t>(write_.v.load(std::memory_order_acquire) - slowest());
   }
+  /// Scanlines pushed that `reader` has not popped yet.
+  std::size_t pending(std::size_t reader) const noexcept {
+    return static_cast<std::size_t>(write_.v.load(std::memory_order_acquire) - read_[reader].v.load(std::memory_order_relaxed));
+  }
   /// The reader furthest behind (0 with one reader): whom a full ring waits for.
   std::size_t slowest_reader() const noexcept {
     return readers_ > 1 && read_[1].v.load(std::memory_order_acquire) < read_[0].v.load(std::memory_order_acquire) ? 1 : 0;
