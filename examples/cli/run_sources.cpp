@@ -72,8 +72,8 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
     rx_done = true;
   });
   std::uint64_t seam_cpu_ns = 0, stage_cpu0 = thread_cpu_ns();
-  std::thread seam([&] {
-    if (!seam_thread) return;
+  std::thread seam;
+  if (seam_thread) seam = std::thread([&] {
     const std::uint64_t cpu0 = thread_cpu_ns();
     ss::Scanline sl;
     IdleNap nap;
@@ -112,7 +112,7 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
     nap.woke(ring.pending(0));
   }
   const std::uint64_t stage_cpu_ns = thread_cpu_ns() - stage_cpu0;
-  seam.join();
+  if (seam.joinable()) seam.join();
   rx_thread.join();
   pl.seam_elsewhere = false;
   if (!end.empty()) std::fprintf(stderr, "seamstream: warning: the source ended: %s\n", end.c_str());
