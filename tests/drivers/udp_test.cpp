@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <thread>
 #include <vector>
 
@@ -257,8 +258,9 @@ TEST(ScanlineRing, TwoReadersEachSeeEveryLineAndTheSlowerHoldsTheSlot) {
   EXPECT_EQ(one.slowest_reader(), 0u);
 }
 
-// The same across threads: a producer and two readers at different paces; every scanline pushed
-// reaches both readers whole (its points are its sequence, not a later line's) and in order.
+// The same across threads: a producer (waiting while the ring is full) and two readers at different
+// paces; every scanline reaches both readers whole (its points are its sequence, not a later line's)
+// and in order.
 TEST(ScanlineRing, TwoReaderThreadsSeeEveryPushedLineWhole) {
   constexpr std::uint32_t kLines = 20000, kPoints = 64;
   dr::ScanlineRing ring(8, kPoints, 2);
@@ -270,7 +272,7 @@ TEST(ScanlineRing, TwoReaderThreadsSeeEveryPushedLineWhole) {
       if (ring.front(&l, who)) {
         for (std::size_t i = 0; i < l.count; ++i)
           if (l.points[i].tag != l.header.sequence) *whole = false;
-        if (who == 1 && (k & 7) == 0) std::this_thread::yield();  // the slower one, now and then
+        if (who == 1 && (k & 63) == 0) std::this_thread::sleep_for(std::chrono::microseconds(50));  // the slower one
         seen->push_back(l.header.sequence);
         ring.pop(who);
         continue;
@@ -290,13 +292,14 @@ TEST(ScanlineRing, TwoReaderThreadsSeeEveryPushedLineWhole) {
     for (auto& q : p) q.tag = s;
     Scanline l{{}, p.data(), kPoints};
     l.header.sequence = s;
-    if (ring.try_push(l)) pushed.push_back(s);
+    while (!ring.try_push(l)) std::this_thread::yield();  // full: the slower reader holds a slot
+    pushed.push_back(s);
     if ((s & 15) == 0) std::this_thread::yield();
   }
   done = true;
   r0.join();
   r1.join();
-  EXPECT_GT(pushed.size(), 1000u);
+  ASSERT_EQ(pushed.size(), kLines);
   EXPECT_EQ(seen0, pushed);
   EXPECT_EQ(seen1, pushed);
   EXPECT_TRUE(whole0);
