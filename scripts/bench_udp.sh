@@ -11,6 +11,7 @@
 #     --threads N     run --threads N (the reduction split by sensor over N lane threads)
 #     --rcvbuf BYTES  the socket receive buffer asked for (run --rcvbuf; default run's, 32 MiB)
 #     --ring N        profiles between the receiving and the stage thread (run --ring; default run's, 4096)
+#     --seam-thread on|off  run --seam-thread (default run's, on: the seam on a thread of its own)
 #     --search LO HI  bisect [LO, HI] to the highest rate with zero loss over SECONDS
 #     --step S        the search's resolution, steps a second (default 250)
 #
@@ -28,7 +29,7 @@
 # at the rate asked (within 1%; a sender that falls behind did not offer the rate).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-seam=0 threads=1 rcvbuf="" ring="" search_lo="" search_hi="" step=250
+seam=0 threads=1 rcvbuf="" ring="" seam_thread="" search_lo="" search_hi="" step=250
 pos=()
 while (($#)); do
   case $1 in
@@ -36,9 +37,10 @@ while (($#)); do
     --threads) threads=${2:?--threads N}; shift ;;
     --rcvbuf) rcvbuf=${2:?--rcvbuf BYTES}; shift ;;
     --ring) ring=${2:?--ring N}; shift ;;
+    --seam-thread) seam_thread=${2:?--seam-thread on|off}; shift ;;
     --search) search_lo=${2:?--search LO HI}; search_hi=${3:?--search LO HI}; shift 2 ;;
     --step) step=${2:?--step S}; shift ;;
-    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
     -*) echo "bench_udp.sh: unknown option $1" >&2; exit 2 ;;
     *) pos+=("$1") ;;
   esac
@@ -59,6 +61,7 @@ one_run() {
   ((seam)) && args+=(--seam)
   [[ -n $rcvbuf ]] && args+=(--rcvbuf "$rcvbuf")
   [[ -n $ring ]] && args+=(--ring "$ring")
+  [[ -n $seam_thread ]] && args+=(--seam-thread "$seam_thread")
   load=$(cut -d' ' -f1-3 /proc/loadavg)
   start_listener "$err" $bin "${args[@]}" >"$out"
   rx=$listener
@@ -83,7 +86,7 @@ r = {"rate_steps_per_s": rate, "achieved_steps_per_s": achieved, "seconds_sent":
      "points_per_profile": pts, "mpts_per_s_offered": 2 * rate * pts / 1e6, "threads": threads, "seam": seam,
      "profiles_sent": sent, "profiles_complete": dr["profiles_complete"], **losses,
      "rcvbuf_granted": u["rcvbuf_granted"], "rcvbuf_peak": u.get("rcvbuf_peak", 0),
-     "ring_full_seam": u.get("ring_full_seam", 0),
+     "ring_full_seam": u.get("ring_full_seam", 0), "seam_thread": u.get("seam_thread"),
      "receive_cpu_ms_per_mpt": u["receive_cpu_ns_per_mpt"] / 1e6, "stage_mpts_per_s": d["mpts_per_s"],
      "cpu_us_per_profile": {k: round(u.get(k + "_cpu_ns_per_profile", 0) / 1e3, 2) for k in ("receive", "stage", "seam")},
      "seam_us_per_profile": d["seam"]["extract_us_per_profile"] if seam else None,

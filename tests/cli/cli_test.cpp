@@ -2263,8 +2263,8 @@ TEST(CliRun, ThreadsReplayedSeamAsOneThreadKeptPointsDeterministic) {
 // byte and the seam but for its receive times; no profile lost (checked, not assumed).
 // The emulator's stream received live (the seam on a thread of its own, the ring's second reader)
 // gives the kept points and seam its recording replayed gives (the seam on the stage thread).
-void live_udp_same_as_its_recording_replayed(const std::string& threads, int port_salt) {
-  const std::string bin = SEAMSTREAM_CLI, d = tmpdir().string() + "/t" + threads;
+void live_udp_same_as_its_recording_replayed(const std::string& threads, int port_salt, bool seam_thread = true) {
+  const std::string bin = SEAMSTREAM_CLI, d = tmpdir().string() + "/t" + threads + (seam_thread ? "" : "s");
   std::filesystem::create_directories(d);
   const int port = free_port(port_salt);
   const std::string send = " sim --udp 127.0.0.1:" + std::to_string(port) + " --rate 2000 --length-mm 20 2>/dev/null";
@@ -2273,6 +2273,7 @@ void live_udp_same_as_its_recording_replayed(const std::string& threads, int por
   ASSERT_EQ(std::system(rec.c_str()), 0);
   const std::string opts = " --threads " + threads + " --target-keep 0.15 --quiet --stats";
   const std::string live = listen_then(bin + " run --source udp://127.0.0.1:" + std::to_string(port) + " --idle-ms 1500" + opts +
+                                           (seam_thread ? "" : " --seam-thread off") +
                                            " --out " + d + "/lu_live.ply --seam-out " + d + "/lu_live.csv >" + d + "/lu_live.json",
                                        d + "/lu_live.err", bin + send);
   ASSERT_EQ(std::system(live.c_str()), 0);
@@ -2298,10 +2299,12 @@ void live_udp_same_as_its_recording_replayed(const std::string& threads, int por
   EXPECT_GT(std::count(ls.begin(), ls.end(), '\n'), 20);
   EXPECT_TRUE(ls == no_time(slurp(d + "/lu_rp.csv"))) << "live and replayed seams differ";
   EXPECT_EQ(field(lj, "profiles"), 2 * 81) << lj;  // the seam's: every profile the ring carried
+  EXPECT_NE(lj.find(seam_thread ? "\"seam_thread\":true" : "\"seam_thread\":false"), std::string::npos) << lj;
 }
 
 TEST(CliRun, ThreadsLiveUdpSameAsItsRecordingReplayed) { live_udp_same_as_its_recording_replayed("2", 71); }
 TEST(CliRun, LiveUdpSeamThreadSameAsItsRecordingReplayed) { live_udp_same_as_its_recording_replayed("1", 73); }
+TEST(CliRun, LiveUdpSeamThreadOffSameAsItsRecordingReplayed) { live_udp_same_as_its_recording_replayed("1", 75, false); }
 
 // The nap of a ring's reader that caught up: it grows while the reader wakes to few profiles (to
 // 500 us while they come, 2 ms after 64 empty naps), drops back to 500 us as soon as one comes, and
