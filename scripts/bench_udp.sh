@@ -11,7 +11,8 @@
 #     --threads N     run --threads N (the reduction split by sensor over N lane threads)
 #     --rcvbuf BYTES  the socket receive buffer asked for (run --rcvbuf; default run's, 32 MiB)
 #     --ring N        profiles between the receiving and the stage thread (run --ring; default run's, 4096)
-#     --seam-thread on|off  run --seam-thread (default run's, on: the seam on a thread of its own)
+#     --seam-thread on|off|auto  run --seam-thread (default run's, auto: the seam on a thread of its own
+#                     with 4 or more hardware threads)
 #     --search LO HI  bisect [LO, HI] to the highest rate with zero loss over SECONDS
 #     --step S        the search's resolution, steps a second (default 250)
 #
@@ -22,7 +23,7 @@
 # dropped for a full ring before the stage (ring_full_seam: of those, while the seam's own thread was
 # the reader behind), lines the split refused, datagrams the sender's kernel refused), profiles sent
 # and received whole, each thread's CPU a profile (receiving, stage, seam; with --seam the seam runs
-# on a thread of its own beside the stage thread), the receive buffer granted and the fullest queue the
+# on a thread of its own beside the stage thread, by default with 4 or more hardware threads), the receive buffer granted and the fullest queue the
 # socket was seen holding (rcvbuf_peak, bytes as the kernel charges them against the buffer; the
 # --rcvbuf to ask for is about half of it, the kernel doubles what it is asked), the load average
 # at the start, and zero_loss: every counter 0, every profile sent received whole, and the sender
@@ -37,10 +38,10 @@ while (($#)); do
     --threads) threads=${2:?--threads N}; shift ;;
     --rcvbuf) rcvbuf=${2:?--rcvbuf BYTES}; shift ;;
     --ring) ring=${2:?--ring N}; shift ;;
-    --seam-thread) seam_thread=${2:?--seam-thread on|off}; shift ;;
+    --seam-thread) seam_thread=${2:?--seam-thread on|off|auto}; shift ;;
     --search) search_lo=${2:?--search LO HI}; search_hi=${3:?--search LO HI}; shift 2 ;;
     --step) step=${2:?--step S}; shift ;;
-    -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,30p' "$0"; exit 0 ;;
     -*) echo "bench_udp.sh: unknown option $1" >&2; exit 2 ;;
     *) pos+=("$1") ;;
   esac

@@ -299,8 +299,9 @@ Command add_run(CLI::App& app) {
       ->capture_default_str();
   c->add_flag("--seam", o->seam, "extract the weld seam from the raw profiles: seam frames to the robot, before the cloud's");
   c->add_option("--seam-thread", o->seam_thread, "on: a live source's seam (without --sink) on a thread of its own beside the stage "
-                "thread; off: on the stage thread, ahead of the reduction (the same vertices either way)")
-      ->check(CLI::IsMember({"on", "off"}))->capture_default_str();
+                "thread; off: on the stage thread, ahead of the reduction (the same vertices either way); auto: on with 4 or "
+                "more hardware threads (on 2 the sender or other work takes what a third thread would need)")
+      ->check(CLI::IsMember({"on", "off", "auto"}))->capture_default_str();
   c->add_option("--seam-out", o->seam_out, "FILE.csv: the seam vertices (docs/seam.md); implies --seam");
   c->add_option("--transform", o->transform, "FILE: a 4 x 4 rigid transform (row-major), the hand-eye result: the reduced cloud and "
                 "the seam leave in the robot's base frame");

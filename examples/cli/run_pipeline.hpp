@@ -28,7 +28,9 @@ struct RunOptions {
   std::uint32_t ring = 4096, ring_points = 2048, frame_bytes = 0, queue = 256;
   bool stats = false, quiet = false, deliver_incomplete = false;
   bool seam = false;
-  std::string seam_thread = "on";  // --seam-thread off: a live source's seam on the stage thread, as before 2026-12-25
+  // --seam-thread on|off|auto: a live source's seam on a thread of its own, or on the stage thread (as
+  // before 2026-12-25); auto: on with 4 or more hardware threads (receiving, seam, stage and one more).
+  std::string seam_thread = "auto";
   std::uint32_t threads = 1;  // --threads: the stage split by sensor (SplitStage; file: simplify_file's)
   std::string seam_out, transform;
   ss::seam::TrackerConfig seam_tc;

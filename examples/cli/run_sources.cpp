@@ -30,7 +30,8 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
   // With the seam (not in pipe: no --sink) a thread of its own reads the ring beside this one: the
   // seam stage and the reduction each take a profile once, in input order, and neither waits for
   // the other but through the ring (a slot is free when both have read it).
-  const bool seam_thread = pl.seam_stage != nullptr && o.seam_thread == "on";
+  const bool seam_thread = pl.seam_stage != nullptr &&
+                           (o.seam_thread == "on" || (o.seam_thread == "auto" && std::thread::hardware_concurrency() >= 4));
   dr::ScanlineRing ring(slots, static_cast<std::size_t>(o.ring_points), seam_thread ? 2 : 1);
   pl.seam_elsewhere = seam_thread;
   struct RxCtx {

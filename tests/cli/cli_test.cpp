@@ -2273,7 +2273,7 @@ void live_udp_same_as_its_recording_replayed(const std::string& threads, int por
   ASSERT_EQ(std::system(rec.c_str()), 0);
   const std::string opts = " --threads " + threads + " --target-keep 0.15 --quiet --stats";
   const std::string live = listen_then(bin + " run --source udp://127.0.0.1:" + std::to_string(port) + " --idle-ms 1500" + opts +
-                                           (seam_thread ? "" : " --seam-thread off") +
+                                           (seam_thread ? " --seam-thread on" : " --seam-thread off") +
                                            " --out " + d + "/lu_live.ply --seam-out " + d + "/lu_live.csv >" + d + "/lu_live.json",
                                        d + "/lu_live.err", bin + send);
   ASSERT_EQ(std::system(live.c_str()), 0);
