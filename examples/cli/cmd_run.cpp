@@ -270,7 +270,7 @@ Command add_run(CLI::App& app) {
   add_stream_filter_options(c, &o->filt);
   c->add_option("--out", o->out, "the reduced cloud (.ply or .pcd)");
   c->add_option("--raw-out", o->raw_out, "every decoded point as it reached the core (.ply or .pcd; every source but file:, which is its own raw cloud)");
-  c->add_option("--threads", o->threads, "threads for the reduction, scanlines split by sensor (as simplify --threads); a live source's seam runs on a thread of its own beside them; not with --sink yet")
+  c->add_option("--threads", o->threads, "threads for the reduction, scanlines split by sensor (as simplify --threads); a live source's seam is not split (--seam-thread says where it runs); not with --sink yet")
       ->check(CLI::Range(1u, 16u))->capture_default_str();
   c->add_flag("--stats", o->stats, "the counters (the driver's too) as JSON on stdout");
   c->add_flag("--quiet", o->quiet, "no progress line");
