@@ -11,6 +11,8 @@
 #     --threads N     run --threads N (the reduction split by sensor over N lane threads)
 #     --rcvbuf BYTES  the socket receive buffer asked for (run --rcvbuf; default run's, 32 MiB)
 #     --ring N        profiles between the receiving and the stage thread (run --ring; default run's, 4096)
+#     --seam-thread on|off|auto  run --seam-thread (default run's, auto: the seam on a thread of its own
+#                     with 4 or more hardware threads)
 #     --search LO HI  bisect [LO, HI] to the highest rate with zero loss over SECONDS
 #     --step S        the search's resolution, steps a second (default 250)
 #
@@ -18,15 +20,17 @@
 # emulator's encoding of one pass of 1,280-point profiles up front takes seconds on a loaded VM).
 # Each run prints one JSON line: the rate asked and achieved by the sender, every loss counter
 # (profiles lost or incomplete in reassembly, kernel drops for a full receive buffer, profiles
-# dropped for a full ring before the stage, lines the split refused, datagrams the sender's kernel
-# refused), profiles sent and received whole, the receive buffer granted and the fullest queue the
+# dropped for a full ring before the stage (ring_full_seam: of those, while the seam's own thread was
+# the reader behind), lines the split refused, datagrams the sender's kernel refused), profiles sent
+# and received whole, each thread's CPU a profile (receiving, stage, seam; with --seam the seam runs
+# on a thread of its own beside the stage thread, by default with 4 or more hardware threads), the receive buffer granted and the fullest queue the
 # socket was seen holding (rcvbuf_peak, bytes as the kernel charges them against the buffer; the
 # --rcvbuf to ask for is about half of it, the kernel doubles what it is asked), the load average
 # at the start, and zero_loss: every counter 0, every profile sent received whole, and the sender
 # at the rate asked (within 1%; a sender that falls behind did not offer the rate).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-seam=0 threads=1 rcvbuf="" ring="" search_lo="" search_hi="" step=250
+seam=0 threads=1 rcvbuf="" ring="" seam_thread="" search_lo="" search_hi="" step=250
 pos=()
 while (($#)); do
   case $1 in
@@ -34,9 +38,10 @@ while (($#)); do
     --threads) threads=${2:?--threads N}; shift ;;
     --rcvbuf) rcvbuf=${2:?--rcvbuf BYTES}; shift ;;
     --ring) ring=${2:?--ring N}; shift ;;
+    --seam-thread) seam_thread=${2:?--seam-thread on|off|auto}; shift ;;
     --search) search_lo=${2:?--search LO HI}; search_hi=${3:?--search LO HI}; shift 2 ;;
     --step) step=${2:?--step S}; shift ;;
-    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,30p' "$0"; exit 0 ;;
     -*) echo "bench_udp.sh: unknown option $1" >&2; exit 2 ;;
     *) pos+=("$1") ;;
   esac
@@ -57,6 +62,7 @@ one_run() {
   ((seam)) && args+=(--seam)
   [[ -n $rcvbuf ]] && args+=(--rcvbuf "$rcvbuf")
   [[ -n $ring ]] && args+=(--ring "$ring")
+  [[ -n $seam_thread ]] && args+=(--seam-thread "$seam_thread")
   load=$(cut -d' ' -f1-3 /proc/loadavg)
   start_listener "$err" $bin "${args[@]}" >"$out"
   rx=$listener
@@ -81,7 +87,9 @@ r = {"rate_steps_per_s": rate, "achieved_steps_per_s": achieved, "seconds_sent":
      "points_per_profile": pts, "mpts_per_s_offered": 2 * rate * pts / 1e6, "threads": threads, "seam": seam,
      "profiles_sent": sent, "profiles_complete": dr["profiles_complete"], **losses,
      "rcvbuf_granted": u["rcvbuf_granted"], "rcvbuf_peak": u.get("rcvbuf_peak", 0),
+     "ring_full_seam": u.get("ring_full_seam", 0), "seam_thread": u.get("seam_thread"),
      "receive_cpu_ms_per_mpt": u["receive_cpu_ns_per_mpt"] / 1e6, "stage_mpts_per_s": d["mpts_per_s"],
+     "cpu_us_per_profile": {k: round(u.get(k + "_cpu_ns_per_profile", 0) / 1e3, 2) for k in ("receive", "stage", "seam")},
      "seam_us_per_profile": d["seam"]["extract_us_per_profile"] if seam else None,
      "seam_vertices": d["seam"]["vertices"] if seam else None, "balanced": d["balanced"], "loadavg_at_start": load,
      "zero_loss": zero}

@@ -25,6 +25,7 @@
 #include "seamstream/drivers/udp.hpp"
 #include "cli_util.hpp"
 #include "../../examples/cli/busy_clock.hpp"
+#include "../../examples/cli/idle_nap.hpp"
 
 namespace fs = std::filesystem;
 
@@ -2260,15 +2261,19 @@ TEST(CliRun, ThreadsReplayedSeamAsOneThreadKeptPointsDeterministic) {
 // The live path itself: the emulator's stream received over loopback by run --threads 2 --seam
 // gives what the same stream recorded (seamstream record) and replayed gives, kept points byte for
 // byte and the seam but for its receive times; no profile lost (checked, not assumed).
-TEST(CliRun, ThreadsLiveUdpSameAsItsRecordingReplayed) {
-  const std::string bin = SEAMSTREAM_CLI, d = tmpdir().string();
-  const int port = free_port(71);
+// The emulator's stream received live (the seam on a thread of its own, the ring's second reader)
+// gives the kept points and seam its recording replayed gives (the seam on the stage thread).
+void live_udp_same_as_its_recording_replayed(const std::string& threads, int port_salt, bool seam_thread = true) {
+  const std::string bin = SEAMSTREAM_CLI, d = tmpdir().string() + "/t" + threads + (seam_thread ? "" : "s");
+  std::filesystem::create_directories(d);
+  const int port = free_port(port_salt);
   const std::string send = " sim --udp 127.0.0.1:" + std::to_string(port) + " --rate 2000 --length-mm 20 2>/dev/null";
   const std::string rec = listen_then(bin + " record --source udp://127.0.0.1:" + std::to_string(port) + " --out " + d +
                                           "/lu.pcap --idle-ms 1500", d + "/lu_rec.err", bin + send);
   ASSERT_EQ(std::system(rec.c_str()), 0);
-  const std::string opts = " --threads 2 --target-keep 0.15 --quiet --stats";
+  const std::string opts = " --threads " + threads + " --target-keep 0.15 --quiet --stats";
   const std::string live = listen_then(bin + " run --source udp://127.0.0.1:" + std::to_string(port) + " --idle-ms 1500" + opts +
+                                           (seam_thread ? " --seam-thread on" : " --seam-thread off") +
                                            " --out " + d + "/lu_live.ply --seam-out " + d + "/lu_live.csv >" + d + "/lu_live.json",
                                        d + "/lu_live.err", bin + send);
   ASSERT_EQ(std::system(live.c_str()), 0);
@@ -2293,6 +2298,42 @@ TEST(CliRun, ThreadsLiveUdpSameAsItsRecordingReplayed) {
   const std::string ls = no_time(slurp(d + "/lu_live.csv"));
   EXPECT_GT(std::count(ls.begin(), ls.end(), '\n'), 20);
   EXPECT_TRUE(ls == no_time(slurp(d + "/lu_rp.csv"))) << "live and replayed seams differ";
+  EXPECT_EQ(field(lj, "profiles"), 2 * 81) << lj;  // the seam's: every profile the ring carried
+  EXPECT_NE(lj.find(seam_thread ? "\"seam_thread\":true" : "\"seam_thread\":false"), std::string::npos) << lj;
+}
+
+TEST(CliRun, ThreadsLiveUdpSameAsItsRecordingReplayed) { live_udp_same_as_its_recording_replayed("2", 71); }
+TEST(CliRun, LiveUdpSeamThreadSameAsItsRecordingReplayed) { live_udp_same_as_its_recording_replayed("1", 73); }
+TEST(CliRun, LiveUdpSeamThreadOffSameAsItsRecordingReplayed) { live_udp_same_as_its_recording_replayed("1", 75, false); }
+
+// The nap of a ring's reader that caught up: it grows while the reader wakes to few profiles (to
+// 500 us while they come, 2 ms after 64 empty naps), drops back to 500 us as soon as one comes, and
+// halves to 50 us while it wakes to a backlog.
+TEST(Cli, RingReaderNapGrowsWhileIdleAndShrinksUnderABacklog) {
+  cli::IdleNap n;
+  EXPECT_EQ(n.us(), 50u);
+  n.woke(1);
+  EXPECT_EQ(n.us(), 100u);
+  n.woke(10);  // between few and many: unchanged
+  EXPECT_EQ(n.us(), 100u);
+  for (int i = 0; i < 10; ++i) n.woke(2);
+  EXPECT_EQ(n.us(), 500u);  // the cap while profiles come
+  for (int i = 0; i < 63; ++i) n.woke(0);
+  EXPECT_EQ(n.us(), 500u);  // 63 empty naps: not idle yet
+  n.woke(0);
+  EXPECT_EQ(n.us(), 1000u);
+  for (int i = 0; i < 10; ++i) n.woke(0);
+  EXPECT_EQ(n.us(), 2000u);  // idle: at most 2 ms
+  n.woke(10);
+  EXPECT_EQ(n.us(), 500u);  // profiles came: back to the busy cap at once
+  n.woke(40);
+  EXPECT_EQ(n.us(), 250u);
+  for (int i = 0; i < 5; ++i) n.woke(100);
+  EXPECT_EQ(n.us(), 50u);  // a backlog: down to the shortest
+  n.woke(0);
+  EXPECT_EQ(n.us(), 100u);  // one empty nap is not idleness: the busy cap holds
+  for (int i = 0; i < 5; ++i) n.woke(0);
+  EXPECT_EQ(n.us(), 500u);
 }
 
 // The busy clock under `--stats seconds`: the union of the threads' intervals, whatever order they are
