@@ -2,6 +2,7 @@
 #include "seamstream/reduce/stratified_sampler.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -203,11 +204,11 @@ unsigned thin_axis(const Point* in, std::uint32_t n, const float lo[3], const fl
 // axes across the patch, W its thickness, fixed at compile time so the loop has no per-point axis
 // selection; Layered: the strata are stacked in layers along W too (a cell of two faces at an
 // angle), else W is not read.
-template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool Wide>
+template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
 [[gnu::always_inline]] inline void StratifiedSampler::assign(const Point* in, std::uint32_t n, std::uint32_t first,
                                                            std::uint32_t step, const Grid& g) noexcept {
   if constexpr (kVectorUnit) {
-    assign_lanes<U, V, W, Layered, Wide>(in, n, first, step, g);
+    assign_lanes<U, V, W, Layered>(in, n, first, step, g);
     return;
   }
   const float iu = 1.0f / g.su, iv = 1.0f / g.sv, iw = Layered ? 1.0f / g.sw : 0.0f;
@@ -255,7 +256,7 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool 
 // and the offset to the stratum's spot (cu, cv, cw: the stratum's first 12 bytes) the same; the
 // clamp as row_of's. Each lane's operations are the scalar loop's, in its order, so the strata and
 // kept points are the same bit for bit; lane 3 (the intensity) is carried along and never read.
-template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool Wide>
+template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
 [[gnu::always_inline]] inline void StratifiedSampler::assign_lanes(const Point* in, std::uint32_t n,
                                                                  std::uint32_t first, std::uint32_t step,
                                                                  const Grid& g) noexcept {
@@ -266,73 +267,45 @@ template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool 
   const F4 o{g.u0, g.v0, g.w0, 0.0f};
   const F4 inv{1.0f / g.su, 1.0f / g.sv, Layered ? 1.0f / g.sw : 0.0f, 0.0f};
   const F4 last{static_cast<float>(g.mu - 1), static_cast<float>(g.mv - 1), static_cast<float>(g.mw - 1), 0.0f};
-  // Each point's stratum read, and written when the point is nearer its spot than the stratum's
-  // best so far: every stratum sees its points in input order and keeps the first nearest, as the
-  // scalar loop's runs do (there the best is written back at the end of a run). Runs along the
-  // lines are short (the stratum changed at about every second point visited): the read and the
-  // compare cost fewer instructions than a run's bookkeeping.
-  Stratum* const strata = strata_;
-  const std::size_t mv = g.mv, mw = g.mw;
-  // A point (its U, V, W less the box's corner in q) to stratum k, or the stratum at byte offset
-  // 4 k5 (k5 = 5 k: the address one scaled index, sizeof(Stratum) being 20).
-  static_assert(sizeof(Stratum) == std::size_t{20});
-  const auto take_at = [](F4 q, Stratum& s, std::uint32_t i) {
-    const F4 dq = q - load_head(s), dd = dq * dq;
+  std::uint32_t cur = 0, index = strata_[0].index;
+  Stratum* at = strata_;  // strata_ + cur: its address is not computed twice at a change
+  float best = at->best;
+  F4 spot = load_head(*at);
+  const auto visit = [&](const Point& pt, std::uint32_t i) __attribute__((always_inline)) {
+    const F4 p = load_xyzi(pt);
+    const F4 q = __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
+    const F4 x = q * inv;  // >= 0 in lanes 0-2 (row_of)
+    const I4 c = __builtin_convertvector(x < last ? x : last, I4);
+    std::uint32_t k = static_cast<std::uint32_t>(c[0]) * g.mv + static_cast<std::uint32_t>(c[1]);
+    if constexpr (Layered) k = k * g.mw + static_cast<std::uint32_t>(c[2]);
+    if (k != cur) {
+      at->best = best;
+      at->index = index;
+      cur = k;
+      at = strata_ + k;
+      best = at->best;
+      index = at->index;
+      spot = load_head(*at);
+    }
+    const F4 dq = q - spot, dd = dq * dq;
     // dd[0] + dd[1] in lane 0 of one vector addition (a shuffle and an add: no copy, no scalar add).
     float d = (dd + __builtin_shufflevector(dd, dd, 1, 0, 3, 2))[0];
     if constexpr (Layered) d += dd[2];
-    if (d < s.best) {
-      s.best = d;
-      s.index = i;
-    }
+    const bool better = d < best;
+    best = better ? d : best;
+    index = better ? i : index;
   };
-  const auto take = [strata, take_at](F4 q, std::size_t k, std::uint32_t i) { take_at(q, strata[k], i); };
-  const auto take5 = [strata, take_at](F4 q, std::size_t k5, std::uint32_t i) {
-    take_at(q, *reinterpret_cast<Stratum*>(reinterpret_cast<unsigned char*>(strata) + 4 * k5), i);
-  };
-  const auto offset = [&](const Point& pt) {
-    const F4 p = load_xyzi(pt);
-    return __builtin_shufflevector(p, p, lu, lv, lw, 3) - o;
-  };
-  const auto visit = [&](const Point& pt, std::uint32_t i) {
-    const F4 q = offset(pt);
-    const F4 x = q * inv;  // >= 0 in lanes 0-2 (row_of)
-    const I4 c = __builtin_convertvector(x < last ? x : last, I4);
-    // In size_t: the index needs no zero extension before the address (k < m fits 32 bits).
-    std::size_t k = std::size_t{static_cast<std::uint32_t>(c[0])} * mv + static_cast<std::uint32_t>(c[1]);
-    if constexpr (Layered) k = k * mw + static_cast<std::uint32_t>(c[2]);
-    take(q, k, i);
-  };
-  // Four points a step (the loop's count, compare and branch once for them), in the same order.
+  // Two points a step (the loop's count, compare and branch once for both), in the same order.
   const Point* pt = in + first;
   const std::size_t stride = step;
   std::uint32_t i = first;
-  if constexpr (Wide && !Layered) {
-    // The four points' u and v transposed into two vectors: scaled, clamped, converted and their
-    // strata (5 (row mv + column)) four at a time, each lane visit()'s operations on one point.
-    const F4 iu = splat(inv[0]), iv = splat(inv[1]), lu4 = splat(last[0]), lv4 = splat(last[1]);
-    const auto mv5 = static_cast<int>(5 * mv);
-    const I4 mv4{mv5, mv5, mv5, mv5}, five{5, 5, 5, 5};
-    for (; i + 3 * step < n; i += 4 * step, pt += 4 * stride) {
-      const F4 q0 = offset(pt[0]), q1 = offset(pt[stride]), q2 = offset(pt[2 * stride]), q3 = offset(pt[3 * stride]);
-      const F4 uv01 = __builtin_shufflevector(q0, q1, 0, 4, 1, 5), uv23 = __builtin_shufflevector(q2, q3, 0, 4, 1, 5);
-      const F4 xu = __builtin_shufflevector(uv01, uv23, 0, 1, 4, 5) * iu;
-      const F4 xv = __builtin_shufflevector(uv01, uv23, 2, 3, 6, 7) * iv;
-      const I4 k5 = __builtin_convertvector(xu < lu4 ? xu : lu4, I4) * mv4 + __builtin_convertvector(xv < lv4 ? xv : lv4, I4) * five;
-      take5(q0, static_cast<std::uint32_t>(k5[0]), i);
-      take5(q1, static_cast<std::uint32_t>(k5[1]), i + step);
-      take5(q2, static_cast<std::uint32_t>(k5[2]), i + 2 * step);
-      take5(q3, static_cast<std::uint32_t>(k5[3]), i + 3 * step);
-    }
-  } else {
-    for (; i + 3 * step < n; i += 4 * step, pt += 4 * stride) {
-      visit(pt[0], i);
-      visit(pt[stride], i + step);
-      visit(pt[2 * stride], i + 2 * step);
-      visit(pt[3 * stride], i + 3 * step);
-    }
+  for (; i + step < n; i += 2 * step, pt += 2 * stride) {
+    visit(pt[0], i);
+    visit(pt[stride], i + step);
   }
-  for (; i < n; i += step, pt += stride) visit(pt[0], i);
+  if (i < n) visit(pt[0], i);
+  at->best = best;
+  at->index = index;
 }
 
 void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcept {
@@ -341,18 +314,17 @@ void StratifiedSampler::layout(ArenaLayout& a, std::uint32_t max_points) noexcep
   bits_ = a.take<std::uint64_t>(max_points / 64 + 1);  // bits [0, max_points]: emit()'s bit n too
 }
 
-template <bool Wide>
 [[gnu::always_inline]] inline void StratifiedSampler::pass_body(const Point* in, std::uint32_t n, unsigned thin,
                                                               std::uint32_t first, std::uint32_t step,
                                                               const Grid& g) noexcept {
   const bool layered = g.mw > 1;
   switch (thin + (layered ? 3u : 0u)) {
-    case 0: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, false, Wide>(in, n, first, step, g); break;
-    case 1: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, false, Wide>(in, n, first, step, g); break;
-    case 2: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, false, Wide>(in, n, first, step, g); break;
-    case 3: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, true, Wide>(in, n, first, step, g); break;
-    case 4: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, true, Wide>(in, n, first, step, g); break;
-    default: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, true, Wide>(in, n, first, step, g); break;
+    case 0: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, false>(in, n, first, step, g); break;
+    case 1: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, false>(in, n, first, step, g); break;
+    case 2: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, false>(in, n, first, step, g); break;
+    case 3: assign<&Point::y_mm, &Point::z_mm, &Point::x_mm, true>(in, n, first, step, g); break;
+    case 4: assign<&Point::x_mm, &Point::z_mm, &Point::y_mm, true>(in, n, first, step, g); break;
+    default: assign<&Point::x_mm, &Point::y_mm, &Point::z_mm, true>(in, n, first, step, g); break;
   }
 }
 
@@ -362,7 +334,7 @@ template <bool Wide>
 [[gnu::target("avx2")]] void StratifiedSampler::pass_avx2(const Point* in, std::uint32_t n, unsigned thin,
                                                           std::uint32_t first, std::uint32_t step,
                                                           const Grid& g) noexcept {
-  pass_body<true>(in, n, thin, first, step, g);
+  pass_body(in, n, thin, first, step, g);
 }
 #endif
 
@@ -374,25 +346,12 @@ void StratifiedSampler::pass(const Point* in, std::uint32_t n, unsigned thin, st
     return;
   }
 #endif
-  pass_body<false>(in, n, thin, first, step, g);
+  pass_body(in, n, thin, first, step, g);
 }
 
-// A bit a point, set by each stratum's index (without a branch: an empty stratum's index is n, as
-// stratify() sets it, and bit n is cleared after). A stratum's index is a point's exactly when its
-// best is not kEmpty (a point is taken only when nearer than the best: strict <, kEmpty the
-// greatest float): the strata whose index is not n are those filled() counted by the best, and
-// one pass over the strata both counts them and marks the points emit() keeps.
-std::uint32_t StratifiedSampler::mark(std::uint32_t n, std::uint32_t cells) noexcept {
-  std::uint64_t* const bits = bits_;  // in a register: the stores could alias this
-  const Stratum* const strata = strata_;
-  for (std::uint32_t w = 0; w <= n / 64; ++w) bits[w] = 0;  // bit n's word too
+std::uint32_t StratifiedSampler::filled(std::uint32_t cells) const noexcept {
   std::uint32_t f = 0;
-  for (std::uint32_t s = 0; s < cells; ++s) {
-    const std::uint32_t i = strata[s].index;
-    bits[i >> 6] |= std::uint64_t{1} << (i & 63u);
-    f += i != n ? 1u : 0u;
-  }
-  bits[n / 64] &= ~(std::uint64_t{1} << (n & 63u));
+  for (std::uint32_t s = 0; s < cells; ++s) f += strata_[s].best != kEmpty ? 1u : 0u;
   return f;
 }
 
@@ -470,13 +429,13 @@ std::uint32_t StratifiedSampler::stratify(const Point* in, std::uint32_t n, cons
   }
   if (n < kStridedPerStratum * m) {
     pass(in, n, p.thin, 0, 1, g);
-    return mark(n, m);
+    return filled(m);
   }
   pass(in, n, p.thin, 0, 2, g);
-  const std::uint32_t f = mark(n, m);
+  const std::uint32_t f = filled(m);
   if (f == m) return f;
   pass(in, n, p.thin, 1, 2, g);
-  return mark(n, m);
+  return filled(m);
 }
 
 std::uint32_t StratifiedSampler::keep_all(const Point* in, std::uint32_t n, float want, Point* out) noexcept {
@@ -485,9 +444,16 @@ std::uint32_t StratifiedSampler::keep_all(const Point* in, std::uint32_t n, floa
   return n;
 }
 
-// The kept points in input order: the bits mark() set, word by word.
-[[gnu::always_inline]] inline std::uint32_t StratifiedSampler::emit(const Point* in, std::uint32_t n, Point* out) noexcept {
+// The kept points in input order: a bit a point, set by each stratum's index (without a branch:
+// an empty stratum's index is n, as stratify() sets it, and bit n is cleared after), then the set bits
+// word by word. A stratum's index is a point's exactly when its best is not kEmpty: a point is
+// taken only when nearer than the best (strict <, kEmpty the greatest float).
+[[gnu::always_inline]] inline std::uint32_t StratifiedSampler::emit(const Point* in, std::uint32_t n,
+                                                                  std::uint32_t cells, Point* out) noexcept {
   const std::uint32_t words = (n + 63) / 64;
+  for (std::uint32_t w = 0; w <= n / 64; ++w) bits_[w] = 0;  // bit n's word too
+  for (std::uint32_t s = 0; s < cells; ++s) bits_[strata_[s].index >> 6] |= std::uint64_t{1} << (strata_[s].index & 63u);
+  bits_[n / 64] &= ~(std::uint64_t{1} << (n & 63u));
   Point* o = out;
   for (std::uint32_t w = 0; w < words; ++w) {
     const Point* base = in + std::size_t{64} * w;
@@ -573,7 +539,7 @@ std::uint32_t StratifiedSampler::sample(const Point* in, std::uint32_t n, float 
     const std::uint64_t grown = (static_cast<std::uint64_t>(k) * cells + occupied / 2) / occupied;
     stratify(in, n, patch, static_cast<std::uint32_t>(std::min<std::uint64_t>(grown, n)), &cells);
   }
-  const std::uint32_t kept = emit(in, n, out);  // the bits stratify() left
+  const std::uint32_t kept = emit(in, n, cells, out);
   carry_ = std::clamp(want - static_cast<float>(kept), -kCarryLimit, kCarryLimit);
   return kept;
 }

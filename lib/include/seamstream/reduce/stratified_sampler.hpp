@@ -64,7 +64,7 @@ class StratifiedSampler {
   struct Stratum {
     float cu, cv, cw;  // the spot the stratum keeps the point nearest to (cw: layered grids only)
     float best;        // after the spot: the spot and best are one 16-byte load (assign_lanes)
-    std::uint32_t index;  // the nearest point so far; the cell's n while none (mark)
+    std::uint32_t index;  // the nearest point so far; the cell's n while none (emit)
   };
   struct Grid {
     float u0, v0, w0, su, sv, sw;
@@ -76,29 +76,27 @@ class StratifiedSampler {
     unsigned thin;
     float u0, v0, w0, eu, ev, ew;
   };
-  // Wide (the AVX2 build): the strata of four points at a time (SSE4.1's pmulld), the same strata.
-  template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool Wide>
+  template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
   void assign(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
   // assign() on a vector unit (SSE2, NEON): the axes in lanes; the same strata, bit for bit.
-  template <float Point::*U, float Point::*V, float Point::*W, bool Layered, bool Wide>
+  template <float Point::*U, float Point::*V, float Point::*W, bool Layered>
   void assign_lanes(const Point* in, std::uint32_t n, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
   // assign() over the two axes other than `thin`.
   void pass(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step, const Grid& g) noexcept;
-  template <bool Wide>
   void pass_body(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step,
                  const Grid& g) noexcept;
   // pass() built for AVX2 (x86-64; chosen at run time where the CPU has it, core/lanes.hpp).
   void pass_avx2(const Point* in, std::uint32_t n, unsigned thin, std::uint32_t first, std::uint32_t step,
                  const Grid& g) noexcept;
-  // Strata [0, cells) that hold a point; their points' bits set in bits_ (the others' none).
-  std::uint32_t mark(std::uint32_t n, std::uint32_t cells) noexcept;
+  // Strata [0, cells) that hold a point.
+  std::uint32_t filled(std::uint32_t cells) const noexcept;
   // About `want` strata (m_u x m_v, shaped like the patch; *cells of them), each point of in[0, n)
   // to its own (every second point first when they average 8 or more, the rest only when a
   // stratum is left empty). Returns how many hold a point.
   std::uint32_t stratify(const Point* in, std::uint32_t n, const Patch& p, std::uint32_t want, std::uint32_t* cells) noexcept;
 
-  // The points marked (the strata of the last stratify()), in input order, into out; returns how many.
-  std::uint32_t emit(const Point* in, std::uint32_t n, Point* out) noexcept;
+  // The points the strata [0, cells) hold, in input order, into out; returns how many.
+  std::uint32_t emit(const Point* in, std::uint32_t n, std::uint32_t cells, Point* out) noexcept;
   // Every point kept (asked for n or more); the carry from `want`.
   std::uint32_t keep_all(const Point* in, std::uint32_t n, float want, Point* out) noexcept;
 
