@@ -74,44 +74,37 @@ nlohmann::json receive_threaded(const RunOptions& o, const std::string& source, 
   });
   std::uint64_t seam_cpu_ns = 0, stage_cpu0 = thread_cpu_ns();
   std::thread seam;
-  if (seam_thread) seam = std::thread([&] {
-    const std::uint64_t cpu0 = thread_cpu_ns();
-    ss::Scanline sl;
+  // One reader of the ring (0: the stage thread, 1: the seam's) until the receiver is done and
+  // the ring empty: each profile to `take` in order; caught up, `idle` and a nap.
+  const auto read_ring = [&](std::size_t reader, const auto& take, const auto& idle) {
+    ss::Scanline l;
     IdleNap nap;
     for (;;) {
-      if (ring.front(&sl, 1)) {
-        pl.push_seam(sl);
-        ring.pop(1);
+      if (ring.front(&l, reader)) {
+        take(l);
+        ring.pop(reader);
         continue;
       }
       if (rx_done) {
-        if (!ring.front(&sl, 1)) break;
+        if (!ring.front(&l, reader)) break;
         continue;
       }
+      idle();
       std::this_thread::sleep_for(std::chrono::microseconds(nap.us()));
-      nap.woke(ring.pending(1));
+      nap.woke(ring.pending(reader));
     }
+  };
+  if (seam_thread) seam = std::thread([&] {
+    const std::uint64_t cpu0 = thread_cpu_ns();
+    read_ring(1, [&](const ss::Scanline& l) { pl.push_seam(l); }, [] {});
     seam_cpu_ns = thread_cpu_ns() - cpu0;
   });
-  ss::Scanline l;
-  IdleNap nap;
-  for (;;) {
-    if (ring.front(&l)) {
-      pl.push(l);
-      ring.pop();
-      continue;
-    }
-    if (rx_done) {
-      if (!ring.front(&l)) break;
-      continue;
-    }
+  read_ring(0, [&](const ss::Scanline& l) { pl.push(l); }, [&] {
     if (pl.sink) {  // nothing came: the link still hears from us (heartbeats)
       pl.tick(mono_ns());
       pl.sink->pump(mono_ns());
     }
-    std::this_thread::sleep_for(std::chrono::microseconds(nap.us()));
-    nap.woke(ring.pending(0));
-  }
+  });
   const std::uint64_t stage_cpu_ns = thread_cpu_ns() - stage_cpu0;
   if (seam.joinable()) seam.join();
   rx_thread.join();
