@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <array>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <map>
@@ -63,10 +64,7 @@ std::string listen_then(const std::string& listener, const std::string& err, con
          err + " 2>/dev/null && break; sleep 0.02; done; " + sender + "; wait";
 }
 
-std::string slurp(const std::string& p) {
-  std::ifstream i(p);
-  return std::string(std::istreambuf_iterator<char>(i), {});
-}
+std::string slurp(const std::string& p) { return cli_util::slurp(p); }
 
 }  // namespace
 
@@ -287,8 +285,7 @@ TEST(Cli, FeatureModeTakesTheBudgetSplitBetweenFeatureAndOtherPoints) {
 }
 
 TEST(Cli, MalformedInputFailsWithAMessage) {
-  std::ifstream i(data("table_scene_mug_stereo_textured.pcd"), std::ios::binary);
-  std::string mug((std::istreambuf_iterator<char>(i)), {});
+  const std::string mug = slurp(data("table_scene_mug_stereo_textured.pcd"));
   const std::string bad = (tmpdir() / "trunc.pcd").string();
   std::ofstream(bad, std::ios::binary) << mug.substr(0, 100000);
   const Result r = run("simplify " + bad + " " + (tmpdir() / "x.ply").string());
@@ -450,8 +447,7 @@ TEST(Cli, EmulatorRecorderAndLiveReceiverOverLoopback) {
                                            " --idle-ms 1500 --stats >" + out, out + ".err",
                                        bin + " sim --udp 127.0.0.1:" + std::to_string(port + 1) + " --rate 2000 --length-mm 5 2>/dev/null");
   ASSERT_EQ(std::system(live.c_str()), 0);
-  std::ifstream i(out);
-  const std::string j((std::istreambuf_iterator<char>(i)), {});
+  const std::string j = slurp(out);
   EXPECT_EQ(field(j, "profiles_complete"), 42) << j;
   EXPECT_EQ(field(j, "points_in"), 42 * 800);
   EXPECT_NE(j.find("\"balanced\":true"), std::string::npos);
@@ -523,12 +519,10 @@ TEST(Cli, WiresharkDissectorDecodesOurOwnOutput) {
     const std::string t = "tshark -X lua_script:" + lua + " -r " + cap + " -Y ssrf -T fields -e ssrf.sequence -e ssrf.points -e ssrf.cells -e ssrf.cell.points";
     const std::string o = dir + "/tshark.out";
     const int st = std::system((t + " >" + o + " 2>/dev/null").c_str());
-    std::ifstream i(o);
-    return Result{WIFEXITED(st) ? WEXITSTATUS(st) : -1, std::string(std::istreambuf_iterator<char>(i), {}), ""};
+    return Result{WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(o), ""};
   }();
   ASSERT_EQ(r.code, 0);
-  std::ifstream i(dir + "/tx.json");
-  const std::string tx((std::istreambuf_iterator<char>(i)), {});
+  const std::string tx = slurp(dir + "/tx.json");
   // Every frame decoded: sequences 1, 2, 3, ...; per frame the cell records add up to the header.
   std::istringstream lines(r.out);
   std::string line;
@@ -2091,13 +2085,22 @@ TEST(Cli, TheStreamsVoxelGridIsTheImprovedGrid) {
   EXPECT_NEAR(kept / whole, 1.0, 0.10) << kept << " against " << whole;
   EXPECT_NE(st.out.find("\"balanced\":true"), std::string::npos);
   EXPECT_NE(st.out.find("\"mode\":\"gravity\""), std::string::npos);
-  // Original points only: every kept point is one of the scan's.
-  std::vector<std::tuple<float, float, float>> in;  // the finite ones, sorted (NaN has no order)
+  // Original points only: every kept point is one of the scan's, to the bit. The C library's qsort and
+  // bsearch over 12-byte records: this file compiles at -O0 under the sanitizers, where std::sort over
+  // tuples was 79% of the test's CPU (2026-12-25).
+  struct Xyz {
+    float v[3];
+  };
+  int (*const cmp)(const void*, const void*) = [](const void* a, const void* b) { return std::memcmp(a, b, sizeof(Xyz)); };
+  std::vector<Xyz> in;  // the finite ones, sorted
   for (const auto& p : read_points(scan))
-    if (std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm)) in.emplace_back(p.x_mm, p.y_mm, p.z_mm);
-  std::sort(in.begin(), in.end());
+    if (std::isfinite(p.x_mm) && std::isfinite(p.y_mm) && std::isfinite(p.z_mm)) in.push_back({{p.x_mm, p.y_mm, p.z_mm}});
+  std::qsort(in.data(), in.size(), sizeof(Xyz), cmp);
   std::size_t foreign = 0;
-  for (const auto& p : read_points(s)) foreign += !std::binary_search(in.begin(), in.end(), std::make_tuple(p.x_mm, p.y_mm, p.z_mm));
+  for (const auto& p : read_points(s)) {
+    const Xyz k{{p.x_mm, p.y_mm, p.z_mm}};
+    foreign += std::bsearch(&k, in.data(), in.size(), sizeof(Xyz), cmp) == nullptr;
+  }
   EXPECT_EQ(foreign, 0u);
   const Result centroid = run("simplify " + scan + " " + s + " --voxel 1");
   EXPECT_EQ(centroid.code, 2);

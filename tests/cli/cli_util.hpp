@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iterator>
 #include <regex>
+#include <sstream>
 #include <string>
 
 namespace cli_util {
@@ -27,9 +28,14 @@ inline fs::path test_dir(const std::string& name) {
   return d;
 }
 
+/// A file's bytes ("" when it cannot be read). Through the stream buffer in one call: the test programs
+/// compile at -O0 under the sanitizers, where a string built from istreambuf_iterator took a call a
+/// character and was 40-60% of some tests' CPU (Trust.NoCommandWritesOverItsInput, 2026-12-25).
 inline std::string slurp(const fs::path& p) {
   std::ifstream i(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(i), {});
+  std::ostringstream s;
+  if (i && i.peek() != std::ifstream::traits_type::eof()) s << i.rdbuf();
+  return s.str();
 }
 
 /// `env seamstream ARGS` through the shell, its standard output and error kept in `dir`; env: assignments

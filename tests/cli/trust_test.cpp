@@ -23,6 +23,8 @@
 #include <thread>
 #include <vector>
 
+#include "cli_util.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -42,10 +44,7 @@ fs::path dir() {
   return d;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream i(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(i), {});
-}
+using cli_util::slurp;
 
 // Runs `seamstream ARGS` (through sh, which execs it, so wait4's usage is the tool's own).
 Ran cli(const std::string& args) {
