@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "seamstream/core/crc32c.hpp"
 #include "seamstream/host/harness.hpp"
 #include "seamstream/host/sim.hpp"
 #include "seamstream/proto/out/frame.hpp"
@@ -108,3 +109,18 @@ BENCHMARK_CAPTURE(BM_Ssrf_Encode, Packed, fr::Coding::kPacked)->Unit(benchmark::
 BENCHMARK_CAPTURE(BM_Ssrf_Encode, Varint, fr::Coding::kVarint)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Ssrf_Decode, Packed, fr::Coding::kPacked)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Ssrf_Decode, Varint, fr::Coding::kVarint)->Unit(benchmark::kMillisecond);
+
+// CRC-32C over a 1,280-point profile's bytes (15,372: header, points, CRC), the check every received
+// datagram and every emulated one pays: the tables against the CPU's path (SSE4.2's CRC32 on x86-64).
+template <bool kTables>
+static void BM_Crc32c_Profile(benchmark::State& st) {
+  std::vector<unsigned char> b(15372);
+  for (std::size_t i = 0; i < b.size(); ++i) b[i] = static_cast<unsigned char>(i * 31 + 7);
+  for (auto _ : st) {
+    const std::uint32_t c = kTables ? seamstream::crc32c_tables(b.data(), b.size()) : seamstream::crc32c(b.data(), b.size());
+    benchmark::DoNotOptimize(c);
+  }
+  st.SetBytesProcessed(static_cast<std::int64_t>(st.iterations()) * static_cast<std::int64_t>(b.size()));
+}
+BENCHMARK_TEMPLATE(BM_Crc32c_Profile, true)->Name("BM_Crc32c_Profile/tables");
+BENCHMARK_TEMPLATE(BM_Crc32c_Profile, false)->Name("BM_Crc32c_Profile/cpu");

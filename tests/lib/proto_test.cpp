@@ -25,6 +25,31 @@ TEST(Crc32c, KnownVectors) {
   EXPECT_EQ(seamstream::crc32c(s + 10, n - 10, seamstream::crc32c(s, 10)), seamstream::crc32c(s, n));
 }
 
+// The CPU's path (SSE4.2's CRC32 on x86-64 where present) against the tables and a bit-at-a-time
+// reference written from the polynomial: every length 0-300 at every start 0-7 (the 8-byte steps'
+// tails and misalignment), continued CRCs, and a datagram-sized buffer.
+TEST(Crc32c, TheCpusPathGivesTheTablesAndTheBitwiseCrc) {
+  const auto bitwise = [](const std::uint8_t* p, std::size_t n, std::uint32_t c) {
+    c = ~c;
+    for (std::size_t i = 0; i < n; ++i) {
+      c ^= p[i];
+      for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0x82F63B78u & (0u - (c & 1u)));
+    }
+    return ~c;
+  };
+  std::vector<std::uint8_t> b(16000);
+  std::uint32_t x = 12345;
+  for (auto& v : b) v = static_cast<std::uint8_t>((x = x * 1103515245u + 12345u) >> 23);
+  for (std::size_t start = 0; start < 8; ++start)
+    for (std::size_t n = 0; n <= 300; ++n) {
+      const std::uint32_t seed = n % 3 == 0 ? 0u : 0x9E3779B9u * static_cast<std::uint32_t>(n);
+      const std::uint32_t want = bitwise(b.data() + start, n, seed);
+      ASSERT_EQ(seamstream::crc32c(b.data() + start, n, seed), want) << "start " << start << ", length " << n;
+      ASSERT_EQ(seamstream::crc32c_tables(b.data() + start, n, seed), want) << "start " << start << ", length " << n;
+    }
+  EXPECT_EQ(seamstream::crc32c(b.data() + 3, b.size() - 3), bitwise(b.data() + 3, b.size() - 3, 0));
+}
+
 namespace {
 
 std::vector<Point> profile(std::size_t n, float y0 = -40.0f) {
