@@ -443,8 +443,12 @@ struct Simplifier::Impl : Stages {
     c.marks.own_steep = (cfg.mode == Mode::kOctreeCurvature && h > 0.0f && t > 0.0f && (over || follows)) ? 1 : 0;
     if (kThinBuilt && hint != nullptr && r.valid && !c.marks.own_steep) hint->ref = off_plane >= 0.0f ? off_plane : patch_off_plane(*patch);  // the screen's reference
     if (!c.marks.own_steep) return;
-    mark_followers(c);
-    if (cfg.dilate != Dilate::kNone) flag_neighbours(c);
+    // Under a target a cell lone so far (it continues no steep cell of the slab behind, and no
+    // neighbour classified before it in its slab was steep) starts no line: it marks no followers,
+    // and its neighbours' dilation is not a line's (2026-12-25, issue #38 section 1; lone()).
+    const bool line = !lone_rule() || c.marks.follows != 0 || c.marks.flagged != 0;
+    if (line) mark_followers(c);
+    if (cfg.dilate != Dilate::kNone) flag_neighbours(c, line);
   }
 
   // Config::flat_stream's re-check without a fit. A cell predicted flat that is not its column's
@@ -499,9 +503,10 @@ struct Simplifier::Impl : Stages {
 
   // Marks the live neighbours of a steep cell: the 8 around it in its own cross-section slab, or
   // all 26 (paper 000, Section 3: (i +- 1, j +- 1, k +- 1)).
-  void flag_neighbours(const window::Cell& c) {
+  void flag_neighbours(const window::Cell& c, bool line) {
     const int span = cfg.dilate == Dilate::kFull ? 1 : 0;
-    each_neighbour(c, -span, span, [](window::CellMarks& m) { m.flagged = 1; });
+    const std::uint8_t f = line ? window::kFlagged | window::kByLine : window::kFlagged;
+    each_neighbour(c, -span, span, [f](window::CellMarks& m) { m.flagged |= f; });
   }
 
   // Marks the live cells of the next slab that touch a steep cell (the 9 of (ti + 1, j +- 1,
@@ -513,13 +518,25 @@ struct Simplifier::Impl : Stages {
   }
 
   // Under a target, a cell steep by its own curvature that neither continues a steep cell of the
-  // slab behind (follows) nor touches one in its own slab (flagged) is a lone cell, reduced as the
-  // plate is (2026-12-25, issue #38 section 1): a seam or an edge is a line of steep cells along the
-  // travel, range noise over the threshold a scatter of single ones. Not without dilation (flagged
-  // is then never set). Its neighbours, flagged at its classification, stay steep by dilation.
+  // slab behind (follows) nor touches one in its own slab (flagged) is a lone cell, sampled as the
+  // plate is at kLoneRate x its rate (2026-12-25, issue #38 section 1): a seam is a line of steep
+  // cells along the travel and across the section (a fillet's root, toes and face side by side),
+  // range noise over the threshold a scatter of single ones. A lone cell starts no line
+  // (classify_cell): the cell ahead of it must pass the threshold itself, so a line one cell wide
+  // (a plate's or a web's free edge) stays lone along its length, and the cells it flags keep the
+  // flat rate (kByLine unset). Not without dilation (flagged is then never set).
+  bool lone_rule() const { return rate.active() && cfg.dilate != Dilate::kNone; }
   bool lone(const window::CellMarks& m) const {
-    return rate.active() && cfg.dilate != Dilate::kNone && m.own_steep != 0 && m.flagged == 0 && m.follows == 0;
+    return lone_rule() && m.own_steep != 0 && m.flagged == 0 && m.follows == 0;
   }
+  // A cell steep by dilation: flagged, and under the lone rule by a line's cell.
+  bool dilated(const window::CellMarks& m) const {
+    return lone_rule() ? (m.flagged & window::kByLine) != 0 : m.flagged != 0;
+  }
+  // A lone cell's points, sampled as the plate's, at this times the flat rate: at the flat rate a
+  // plate's edge seen one cell wide kept holes over 2x VoxelGrid's (bench_holes.sh, 2026-12-25).
+  // The extra is the next flat cells' (RateController::flat_finished counts it over the flat rate).
+  static constexpr float kLoneRate = 2.0f;
 
   // A steep cell keeps the steep rate when its own curvature is over the threshold (or the follow
   // threshold); steep by dilation only, RateController::dilated_mix of the way from the flat rate.
@@ -641,7 +658,7 @@ struct Simplifier::Impl : Stages {
       }
       case Mode::kOctreeCurvature:
       default: {
-        const bool steep = (c.marks.own_steep && !lone(c.marks)) || c.marks.flagged;
+        const bool steep = (c.marks.own_steep && !lone(c.marks)) || dilated(c.marks);
         info->cls = steep ? PointClass::kSteep : PointClass::kFlat;
         reduce::Rates r{cfg.flat_keep, cfg.steep_keep};
         if (target) r = rate.octree_rates(cfg.steep_keep);
@@ -653,7 +670,8 @@ struct Simplifier::Impl : Stages {
           // stored, and the area a point stands for with it: by area and by length it is asked what
           // the cell would be asked with every point stored.
           strat.set_point_area(target ? point_area * thin_scale : 0.0f);
-          const std::uint32_t kept = strat.sample(scratch, n, of_stored(by_count), out, of_stored(r.flat));
+          const float k = c.marks.own_steep != 0 ? kLoneRate : 1.0f;  // a lone cell (steep otherwise)
+          const std::uint32_t kept = strat.sample(scratch, n, of_stored(k * by_count), out, of_stored(k * r.flat));
           if (target) rate.flat_finished(c.seen, kept, r.flat);
           return kept;
         }

@@ -1642,8 +1642,8 @@ TEST(CliSeam, SeamCountersAddUp) {
   // gen_tprofile's tilted two-sensor scan on 0.5 mm lines: at 15% kept many profiles widen their pool
   // (119 of 162 at 1442c92; 81 at 11bdae9, whose flat cells keep points by area; 40 with the rates
   // of 2026-12-25 under a target, docs/algorithm.md, whose weld retention on the full-length scan
-  // of this kind went from 1.89x to 2.16x VoxelGrid's; the simulator's denser scan widens none), so
-  // the wider pools' counters are exercised.
+  // of this kind went from 1.89x to 2.16x VoxelGrid's; 18 with the line rule of 2026-12-25, 2.24x ->
+  // 3.30x; the simulator's denser scan widens none), so the wider pools' counters are exercised.
   const std::string gen = std::string(SEAMSTREAM_GEN_TPROFILE) + " --out " + scan + " --length 40 --sensors 2 --line-spacing 0.5 "
                           "--noise 0.05 --point-spacing 0.3 --leg 6 --sag 0.9 --tilt-deg -8 >/dev/null 2>&1";
   ASSERT_EQ(std::system(gen.c_str()), 0) << gen;
@@ -1662,7 +1662,7 @@ TEST(CliSeam, SeamCountersAddUp) {
       EXPECT_EQ(field(r.out, "profiles_pooled_wider"), 0) << r.out;
       EXPECT_EQ(field(r.out, "pool_mm"), 0.5) << r.out;
     } else if (args == red) {
-      EXPECT_GT(field(r.out, "profiles_pooled_wider"), 0.15 * profiles) << r.out;
+      EXPECT_GT(field(r.out, "profiles_pooled_wider"), 0.08 * profiles) << r.out;
       EXPECT_LE(field(r.out, "profiles_pooled_wider"), profiles) << r.out;
     }
   }

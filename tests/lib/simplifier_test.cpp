@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <random>
 #include <memory>
 #include <initializer_list>
 #include <set>
@@ -522,11 +523,14 @@ TEST(Simplifier, TheWeldSeamIsSteepInEverySlab) {
     ASSERT_TRUE(h) << n.name;
     stream(*h, scan);
     ASSERT_GT(slabs.weld.size(), 30u) << n.name;
-    // The two end slabs are cut short by the scan's start and end (a few lines of seam each).
+    // The two end slabs are cut short by the scan's start and end (a few lines of seam each). Under
+    // the target a line starts where a steep cell has a steep neighbour in its slab (2026-12-25,
+    // lone cells start no line): on the small noisy plate the seam's second and third slabs have
+    // single steep cells only, so the first three slabs are let off at the start.
     const std::int64_t first = *slabs.weld.begin(), last = *slabs.weld.rbegin();
     std::string gaps;
     for (std::int64_t t : slabs.weld)
-      if (t != first && t != last && slabs.steep.count(t) == 0) gaps += " " + std::to_string(t);
+      if (t > first + 2 && t != last && slabs.steep.count(t) == 0) gaps += " " + std::to_string(t);
     EXPECT_TRUE(gaps.empty()) << n.name << ": slabs of the seam with no steep cell:" << gaps << " of "
                               << slabs.weld.size();
   }
@@ -576,6 +580,48 @@ TEST(Simplifier, UnderATargetRangeNoiseDoesNotTakeTheSeamsBudget) {
   EXPECT_GT(n.weld, 0u);
   EXPECT_LT(other_per_weld, 0.50);
   EXPECT_GT(n.over_flat, 0u);  // lone cells: over the threshold, reduced as flat
+}
+
+// Under a target a line of steep cells one cell wide is not a seam (2026-12-25, issue #38 section 1):
+// a lone cell (it continues no steep cell of the slab behind and touches none in its slab) starts
+// no line, so the cell ahead of it is lone too unless it has steep neighbours in its own slab, and
+// the cells a lone cell flags keep the flat rate. A fillet's root, toes and face are steep side by
+// side and stay steep; range noise over the threshold that used to chain along the travel (a cell at
+// the follow threshold continuing a lone one) does not. Counted on the simulator's noisy one-sensor
+// plate (0.05 mm, tilt 3): kept points of steep cells off the seam per kept weld point, and the
+// cells under the threshold (steep only as followers) reduced as steep off the seam.
+TEST(Simplifier, UnderATargetALineOfLoneCellsStaysLone) {
+  SEAMSTREAM_CROSS_AARCH64_ONLY();
+  ss::SimConfig s = short_sim(150.0f);
+  s.flange_width_mm = 120.0f;
+  s.range_noise_mm = 0.05f;
+  s.tilt_deg = 3.0f;
+  s.sensors = 1;
+  s.seed = 12;
+  const auto scan = make_scan(s);
+  ss::Config cfg;
+  cfg.target_keep = 0.147f;
+  struct Count {
+    std::size_t weld = 0, steep_other = 0;
+  } n;
+  auto h = harness(
+      cfg, ss::budget_for_sim(s),
+      [](void* c, const ss::Point* pts, std::size_t k, const ss::CellInfo& cell) {
+        auto* n = static_cast<Count*>(c);
+        for (std::size_t i = 0; i < k; ++i) {
+          const bool weld = ss::sim_label(pts[i].tag) == ss::SimLabel::kWeld;
+          n->weld += weld ? 1u : 0u;
+          n->steep_other += !weld && cell.cls == ss::PointClass::kSteep ? 1u : 0u;
+        }
+      },
+      &n);
+  ASSERT_TRUE(h);
+  stream(*h, scan);
+  const double other_per_weld = static_cast<double>(n.steep_other) / static_cast<double>(std::max<std::size_t>(n.weld, 1));
+  std::printf("[lone line] kept %zu, weld %zu, steep off the seam %zu (%.2f a weld point)\n", h->stage().stats().kept(), n.weld,
+              n.steep_other, other_per_weld);
+  EXPECT_GT(n.weld, 0u);
+  EXPECT_LT(other_per_weld, 0.40);
 }
 
 // A scanner that moves backwards (travel decreasing: a return pass) is a scan like any other: the

@@ -31,6 +31,9 @@ struct Chunk {
 };
 
 enum : std::uint8_t { kFollows = 1 };  // CellMarks::follows
+/// CellMarks::flagged: kFlagged by any steep neighbour, kByLine too when that neighbour was part of a
+/// line at its classification (it continued a steep cell of the slab behind, or touched one in its slab).
+enum : std::uint8_t { kFlagged = 1, kByLine = 2 };
 
 /// What the stages after the window write about a cell; zeroed when the cell is born, never read
 /// by the window.
@@ -39,7 +42,7 @@ struct CellMarks {
   float threshold;            ///< threshold in force when it was classified
   std::uint8_t classified;
   std::uint8_t own_steep;     ///< its own curvature was over the threshold (or the follow threshold)
-  std::uint8_t flagged;       ///< a neighbour was steep (dilation)
+  std::uint8_t flagged;       ///< a neighbour was steep (dilation): kFlagged, kByLine
   std::uint8_t follows;       ///< kFollows: a steep cell of the slab behind touches it (it is steep
                               ///< from classify::kFollowThreshold of the threshold)
 };
