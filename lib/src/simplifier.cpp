@@ -444,9 +444,10 @@ struct Simplifier::Impl : Stages {
     if (kThinBuilt && hint != nullptr && r.valid && !c.marks.own_steep) hint->ref = off_plane >= 0.0f ? off_plane : patch_off_plane(*patch);  // the screen's reference
     if (!c.marks.own_steep) return;
     // Under a target a cell lone so far (it continues no steep cell of the slab behind, and no
-    // neighbour classified before it in its slab was steep) starts no line: it marks no followers,
-    // and its neighbours' dilation is not a line's (2026-12-25, issue #38 section 1; lone()).
-    const bool line = !lone_rule() || c.marks.follows != 0 || c.marks.flagged != 0;
+    // neighbour classified before it in its slab was steep) and far over the threshold (kLineStart)
+    // starts no line: it marks no followers, and its neighbours' dilation is not a line's
+    // (2026-12-25, issue #38 section 1; lone()). One near the threshold starts one.
+    const bool line = !lone_rule() || c.marks.follows != 0 || c.marks.flagged != 0 || h < kLineStart * t;
     if (line) mark_followers(c);
     if (cfg.dilate != Dilate::kNone) flag_neighbours(c, line);
   }
@@ -524,10 +525,14 @@ struct Simplifier::Impl : Stages {
   // range noise over the threshold a scatter of single ones. A lone cell starts no line
   // (classify_cell): the cell ahead of it must pass the threshold itself, so a line one cell wide
   // (a plate's or a web's free edge) stays lone along its length, and the cells it flags keep the
-  // flat rate (kByLine unset). Not without dilation (flagged is then never set).
+  // flat rate (kByLine unset). Only a cell at kLineStart x the threshold or over is lone: at 0.05 mm
+  // range noise a seam's cells are just over the threshold (1.0-2.1x on gen_tprofile's one-sensor
+  // tilt-7 scan) and one in their slab in most slabs, and taken as lone its weld went to the plate
+  // (1.66x -> 1.11x VoxelGrid's); the flange end's and web top's cells are far over it (median 7x). Not without
+  // dilation (flagged is then never set).
   bool lone_rule() const { return rate.active() && cfg.dilate != Dilate::kNone; }
   bool lone(const window::CellMarks& m) const {
-    return lone_rule() && m.own_steep != 0 && m.flagged == 0 && m.follows == 0;
+    return lone_rule() && m.own_steep != 0 && m.flagged == 0 && m.follows == 0 && m.curvature >= kLineStart * m.threshold;
   }
   // A cell steep by dilation: flagged, and under the lone rule by a line's cell.
   bool dilated(const window::CellMarks& m) const {
@@ -537,6 +542,9 @@ struct Simplifier::Impl : Stages {
   // plate's edge seen one cell wide kept holes over 2x VoxelGrid's (bench_holes.sh, 2026-12-25).
   // The extra is the next flat cells' (RateController::flat_finished counts it over the flat rate).
   static constexpr float kLoneRate = 2.0f;
+  // A steep cell under this times the threshold starts a line though it touches no steep cell
+  // (lone()): bench_holes.sh, 2026-12-25 (docs/performance.md).
+  static constexpr float kLineStart = 2.0f;
 
   // A steep cell keeps the steep rate when its own curvature is over the threshold (or the follow
   // threshold); steep by dilation only, RateController::dilated_mix of the way from the flat rate.

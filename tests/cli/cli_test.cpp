@@ -1558,6 +1558,57 @@ IndependentSeamError against_gen_truth(const std::string& seam, const std::strin
 
 }  // namespace
 
+// Under a target the seam of a noisy tilted one-sensor scan is not taken for lone cells (2026-12-25):
+// at 0.05 mm range noise the seam's cells are just over the threshold and often one in their slab;
+// a rule that reduced every steep cell with no steep neighbour as the plate (93a8d37) took the weld
+// of gen_tprofile's 0.3 mm tilt-7 scan (scripts/tprofile_scans_heldout2.sh) from 1.66x to 1.11x
+// VoxelGrid's. Counted here without VoxelGrid: the share of the points near the bead (within 1.5 mm
+// of the toes' chord of the seen side, truth seam) kept, over the share of all points kept.
+TEST(Cli, UnderATargetANoisyTiltedSeamIsNotTakenForLoneCells) {
+  const std::string base = (tmpdir() / "lone_seam").string();
+  const std::string gen = std::string(SEAMSTREAM_GEN_TPROFILE) + " --out " + base + ".ply --truth-seam " + base +
+                          ".csv --length 200 --sensors 1 --line-spacing 0.3 --noise 0.05 --tilt-deg 7 --seed 21 >/dev/null 2>&1";
+  ASSERT_EQ(std::system(gen.c_str()), 0) << gen;
+  const Result r = run("simplify " + base + ".ply " + base + ".out.ply --target-keep 0.147 --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::map<long, std::array<double, 4>> chord;  // travel (um) -> toe_flange y, z, toe_web y, z of side -1
+  for (const auto& t : read_csv(base + ".csv"))
+    if (num(t, "side") < 0)
+      chord[std::lround(num(t, "travel_mm") * 1000)] = {num(t, "toe_flange_y"), num(t, "toe_flange_z"), num(t, "toe_web_y"),
+                                                       num(t, "toe_web_z")};
+  ASSERT_FALSE(chord.empty());
+  const auto count = [&](const std::string& path, std::size_t* near) {
+    std::string err;
+    auto rd = seamstream::io::CloudReader::open(path, &err);
+    EXPECT_TRUE(rd) << err;
+    if (!rd) return std::size_t{0};
+    std::vector<unsigned char> ex(rd->info().extras_stride * 4096 + 1);
+    std::vector<seamstream::Point> pts(4096);
+    std::size_t n = 0;
+    for (long k; (k = rd->read(pts.data(), ex.data(), pts.size(), &err)) > 0;)
+      for (long i = 0; i < k; ++i, ++n) {
+        const seamstream::Point& p = pts[static_cast<std::size_t>(i)];
+        auto it = chord.lower_bound(std::lround(static_cast<double>(p.x_mm) * 1000) - 150);
+        if (it == chord.end()) continue;
+        const auto& c = it->second;
+        const double vy = c[2] - c[0], vz = c[3] - c[1];
+        const double u = std::clamp(((p.y_mm - c[0]) * vy + (p.z_mm - c[1]) * vz) / (vy * vy + vz * vz), 0.0, 1.0);
+        *near += std::hypot(p.y_mm - c[0] - u * vy, p.z_mm - c[1] - u * vz) < 1.5 ? 1u : 0u;
+      }
+    return n;
+  };
+  std::size_t near_in = 0, near_out = 0;
+  const std::size_t in = count(base + ".ply", &near_in), out = count(base + ".out.ply", &near_out);
+  ASSERT_GT(near_in, 0u);
+  ASSERT_GT(out, 0u);
+  const double ratio = (static_cast<double>(near_out) / static_cast<double>(near_in)) /
+                       (static_cast<double>(out) / static_cast<double>(in));
+  std::printf("[noisy tilted seam] near the bead %zu of %zu kept, all %zu of %zu: %.2fx the mean share\n", near_out, near_in,
+              out, in, ratio);
+  // 1.87x (2026-12-25, x86-64); 1.13x with every steep cell without a steep neighbour lone (93a8d37).
+  EXPECT_GT(ratio, 1.5);
+}
+
 // The robot's side on scans from the independent generator (tests/tools/gen_tprofile, never tuned
 // on): the cloud simplify kept at 15% carries each point's profile and sensor; the seam from it holds
 // the raw stream's goals (root <= 0.05 mm rms, coverage >= 99% a side seen), invents no tack, and
