@@ -536,6 +536,40 @@ TEST(Simplifier, TheWeldSeamIsSteepInEverySlab) {
   }
 }
 
+// Under a 14.7% target on the simulator's scan s, cell by cell as they come out: kept points, those
+// labelled weld, those of steep cells off the seam; cells over their threshold, and of them those
+// reduced as flat.
+namespace {
+struct SeamBudget {
+  std::size_t weld = 0, steep_other = 0, kept = 0, over_flat = 0, over = 0;
+  double other_per_weld() const { return static_cast<double>(steep_other) / static_cast<double>(std::max<std::size_t>(weld, 1)); }
+};
+SeamBudget seam_budget(const ss::SimConfig& s) {
+  const auto scan = make_scan(s);
+  ss::Config cfg;
+  cfg.target_keep = 0.147f;
+  SeamBudget n;
+  auto h = harness(
+      cfg, ss::budget_for_sim(s),
+      [](void* c, const ss::Point* pts, std::size_t k, const ss::CellInfo& cell) {
+        auto* n = static_cast<SeamBudget*>(c);
+        n->kept += k;
+        const bool over = cell.threshold > 0.0f && cell.curvature > cell.threshold;
+        n->over += over ? 1u : 0u;
+        n->over_flat += over && cell.cls == ss::PointClass::kFlat ? 1u : 0u;
+        for (std::size_t i = 0; i < k; ++i) {
+          const bool weld = ss::sim_label(pts[i].tag) == ss::SimLabel::kWeld;
+          n->weld += weld ? 1u : 0u;
+          n->steep_other += !weld && cell.cls == ss::PointClass::kSteep ? 1u : 0u;
+        }
+      },
+      &n);
+  EXPECT_TRUE(h);
+  if (h) stream(*h, scan);
+  return n;
+}
+}  // namespace
+
 // Under a target, range noise over the threshold is not a seam (2026-12-25): a cell steep by its
 // own curvature that neither continues a steep cell of the slab behind nor touches one in its slab
 // is reduced as the plate is. On a noisy plate the noise's steep cells then take less of the steep
@@ -549,30 +583,8 @@ TEST(Simplifier, UnderATargetRangeNoiseDoesNotTakeTheSeamsBudget) {
   s.range_noise_mm = 0.08f;
   s.sensors = 1;
   s.seed = 7;
-  const auto scan = make_scan(s);
-  ss::Config cfg;
-  cfg.target_keep = 0.147f;
-  struct Count {
-    std::size_t weld = 0, steep_other = 0, kept = 0, over_flat = 0, over = 0;
-  } n;
-  auto h = harness(
-      cfg, ss::budget_for_sim(s),
-      [](void* c, const ss::Point* pts, std::size_t k, const ss::CellInfo& cell) {
-        auto* n = static_cast<Count*>(c);
-        n->kept += k;
-        const bool over = cell.threshold > 0.0f && cell.curvature > cell.threshold;
-        n->over += over ? 1u : 0u;
-        n->over_flat += over && cell.cls == ss::PointClass::kFlat ? 1u : 0u;
-        for (std::size_t i = 0; i < k; ++i) {
-          const bool weld = ss::sim_label(pts[i].tag) == ss::SimLabel::kWeld;
-          n->weld += weld ? 1u : 0u;
-          n->steep_other += !weld && cell.cls == ss::PointClass::kSteep ? 1u : 0u;
-        }
-      },
-      &n);
-  ASSERT_TRUE(h);
-  stream(*h, scan);
-  const double other_per_weld = static_cast<double>(n.steep_other) / static_cast<double>(std::max<std::size_t>(n.weld, 1));
+  const SeamBudget n = seam_budget(s);
+  const double other_per_weld = n.other_per_weld();
   std::printf("[noise] kept %zu, weld %zu, steep off the seam %zu (%.2f a weld point); cells over the threshold %zu, "
               "reduced as flat %zu\n",
               n.kept, n.weld, n.steep_other, other_per_weld, n.over, n.over_flat);
@@ -605,28 +617,10 @@ TEST(Simplifier, UnderATargetALineOfLoneCellsStaysLone) {
   s.tilt_deg = 3.0f;
   s.sensors = 1;
   s.seed = 12;
-  const auto scan = make_scan(s);
-  ss::Config cfg;
-  cfg.target_keep = 0.147f;
-  struct Count {
-    std::size_t weld = 0, steep_other = 0;
-  } n;
-  auto h = harness(
-      cfg, ss::budget_for_sim(s),
-      [](void* c, const ss::Point* pts, std::size_t k, const ss::CellInfo& cell) {
-        auto* n = static_cast<Count*>(c);
-        for (std::size_t i = 0; i < k; ++i) {
-          const bool weld = ss::sim_label(pts[i].tag) == ss::SimLabel::kWeld;
-          n->weld += weld ? 1u : 0u;
-          n->steep_other += !weld && cell.cls == ss::PointClass::kSteep ? 1u : 0u;
-        }
-      },
-      &n);
-  ASSERT_TRUE(h);
-  stream(*h, scan);
-  const double other_per_weld = static_cast<double>(n.steep_other) / static_cast<double>(std::max<std::size_t>(n.weld, 1));
-  std::printf("[lone line] kept %zu, weld %zu, steep off the seam %zu (%.2f a weld point)\n", h->stage().stats().kept(), n.weld,
-              n.steep_other, other_per_weld);
+  const SeamBudget n = seam_budget(s);
+  const double other_per_weld = n.other_per_weld();
+  std::printf("[lone line] kept %zu, weld %zu, steep off the seam %zu (%.2f a weld point)\n", n.kept, n.weld, n.steep_other,
+              other_per_weld);
   EXPECT_GT(n.weld, 0u);
   // Under 0.40 with every cell without a steep neighbour lone (93a8d37); 0.67 since a cell under 2x
   // the threshold starts a line (2026-12-25: the noise near the threshold chains again, the seam's
