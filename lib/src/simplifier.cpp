@@ -447,7 +447,7 @@ struct Simplifier::Impl : Stages {
     // neighbour classified before it in its slab was steep) and far over the threshold (kLineStart)
     // starts no line: it marks no followers, and its neighbours' dilation is not a line's
     // (2026-12-25, issue #38 section 1; lone()). One near the threshold starts one.
-    const bool line = !lone_rule() || c.marks.follows != 0 || c.marks.flagged != 0 || h < kLineStart * t;
+    const bool line = !lone(c.marks);
     if (line) mark_followers(c);
     if (cfg.dilate != Dilate::kNone) flag_neighbours(c, line);
   }
