@@ -64,7 +64,7 @@ std::string listen_then(const std::string& listener, const std::string& err, con
          err + " 2>/dev/null && break; sleep 0.02; done; " + sender + "; wait";
 }
 
-std::string slurp(const std::string& p) { return cli_util::slurp(p); }
+using cli_util::slurp;
 
 }  // namespace
 
@@ -1552,6 +1552,10 @@ IndependentSeamError against_gen_truth(const std::string& seam, const std::strin
 
 }  // namespace
 
+namespace {
+std::vector<seamstream::Point> read_points(const std::string& path);  // every point of a cloud (below)
+}  // namespace
+
 // Under a target the seam of a noisy tilted one-sensor scan is not taken for lone cells (2026-12-25):
 // at 0.05 mm range noise the seam's cells are just over the threshold and often one in their slab;
 // a rule that reduced every steep cell with no steep neighbour as the plate (93a8d37) took the weld
@@ -1571,28 +1575,20 @@ TEST(Cli, UnderATargetANoisyTiltedSeamIsNotTakenForLoneCells) {
       chord[std::lround(num(t, "travel_mm") * 1000)] = {num(t, "toe_flange_y"), num(t, "toe_flange_z"), num(t, "toe_web_y"),
                                                        num(t, "toe_web_z")};
   ASSERT_FALSE(chord.empty());
-  const auto count = [&](const std::string& path, std::size_t* near) {
-    std::string err;
-    auto rd = seamstream::io::CloudReader::open(path, &err);
-    EXPECT_TRUE(rd) << err;
-    if (!rd) return std::size_t{0};
-    std::vector<unsigned char> ex(rd->info().extras_stride * 4096 + 1);
-    std::vector<seamstream::Point> pts(4096);
-    std::size_t n = 0;
-    for (long k; (k = rd->read(pts.data(), ex.data(), pts.size(), &err)) > 0;)
-      for (long i = 0; i < k; ++i, ++n) {
-        const seamstream::Point& p = pts[static_cast<std::size_t>(i)];
-        auto it = chord.lower_bound(std::lround(static_cast<double>(p.x_mm) * 1000) - 150);
-        if (it == chord.end()) continue;
-        const auto& c = it->second;
-        const double vy = c[2] - c[0], vz = c[3] - c[1];
-        const double u = std::clamp(((p.y_mm - c[0]) * vy + (p.z_mm - c[1]) * vz) / (vy * vy + vz * vz), 0.0, 1.0);
-        *near += std::hypot(p.y_mm - c[0] - u * vy, p.z_mm - c[1] - u * vz) < 1.5 ? 1u : 0u;
-      }
-    return n;
+  const auto near_bead = [&](const std::vector<seamstream::Point>& pts) {
+    std::size_t near = 0;
+    for (const seamstream::Point& p : pts) {
+      auto it = chord.lower_bound(std::lround(static_cast<double>(p.x_mm) * 1000) - 150);
+      if (it == chord.end()) continue;
+      const auto& c = it->second;
+      const double vy = c[2] - c[0], vz = c[3] - c[1];
+      const double u = std::clamp(((p.y_mm - c[0]) * vy + (p.z_mm - c[1]) * vz) / (vy * vy + vz * vz), 0.0, 1.0);
+      near += std::hypot(p.y_mm - c[0] - u * vy, p.z_mm - c[1] - u * vz) < 1.5 ? 1u : 0u;
+    }
+    return near;
   };
-  std::size_t near_in = 0, near_out = 0;
-  const std::size_t in = count(base + ".ply", &near_in), out = count(base + ".out.ply", &near_out);
+  const std::vector<seamstream::Point> all = read_points(base + ".ply"), kept = read_points(base + ".out.ply");
+  const std::size_t near_in = near_bead(all), near_out = near_bead(kept), in = all.size(), out = kept.size();
   ASSERT_GT(near_in, 0u);
   ASSERT_GT(out, 0u);
   const double ratio = (static_cast<double>(near_out) / static_cast<double>(near_in)) /
